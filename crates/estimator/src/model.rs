@@ -1,0 +1,120 @@
+//! The model file: what the trainer (`gyrowheel-gaann`) writes and the runtime
+//! estimator loads. RON, human-readable, with a format version.
+//!
+//! This module is the contract between the two crates. Field meanings:
+//!
+//! * Inputs of every network are `(φx, φy, ωs)` in rad, rad/s (in this order).
+//! * Targets are SI: δ_rex, δ_rey in rad/s; k_tx, k_ty in (rad/s)/A (Eq. 18).
+//! * Inputs and target are mapped to [−1, 1] by Eq. (23) (MATLAB's mapminmax):
+//!   `y = 2 (x − xmin)/(xmax − xmin) − 1`; a constant range (xmax == xmin) maps with
+//!   gain 1 to −1, as mapminmax does.
+//! * The network is Eq. (21) with one hidden layer: tansig hidden (Eq. 27), purelin
+//!   output. `w1` is hidden-major: `w1[j * n_inputs + i]` is ¹W_{i,j}, the weight from
+//!   input i to hidden neuron j; `b1[j]` is ¹b_j; `w2[j]` is ²W_{j,1}; `b2` is ²b_1.
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+/// Current model-file format version.
+pub const FORMAT_VERSION: u32 = 1;
+
+/// The `kind` of a model file implementing the paper's Eq. (28).
+pub const KIND_PAPER: &str = "paper-eq28";
+
+/// Min-max mapping of one variable to [−1, 1] (Eq. 23).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct MinMax {
+    pub xmin: f64,
+    pub xmax: f64,
+}
+
+/// One value per data split.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct SplitValues {
+    pub train: f64,
+    pub validation: f64,
+    pub test: f64,
+}
+
+/// Metrics of a trained network per split (Table 5, Fig. 9).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Metrics {
+    /// MSE of Eq. (22) in mapped units ([−1, 1] targets), as the paper's Table 5.
+    pub mse_mapped: SplitValues,
+    /// MSE in physical (SI) units of the target.
+    pub mse_physical: SplitValues,
+    /// Correlation coefficient R between outputs and targets (Fig. 9).
+    pub r: SplitValues,
+}
+
+/// How a network was trained.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct Training {
+    /// Initialization: `ga`, `random` (Nguyen–Widrow) or `memetic`.
+    pub init: String,
+    /// The seed of this network's random stream.
+    pub seed: u64,
+    /// trainbr epochs actually run.
+    pub epochs_run: u64,
+    /// Why trainbr stopped (`epochs`, `mu_max`, `min_grad`, `goal`).
+    pub stop_reason: String,
+    /// Final Bayesian hyper-parameters: effective number of parameters γ, α, β.
+    pub gamma: f64,
+    pub alpha: f64,
+    pub beta: f64,
+    /// Final Levenberg–Marquardt μ.
+    pub mu: f64,
+    /// Wall time of this network's training (GA + trainbr), seconds. Informative only:
+    /// it is the one field not fixed by the seed.
+    pub seconds: f64,
+}
+
+/// A trained 1-hidden-layer network with its mappings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Network {
+    /// Which quantity it predicts: `delta_rex`, `delta_rey`, `k_tx`, `k_ty`.
+    pub name: String,
+    pub n_inputs: usize,
+    pub n_hidden: usize,
+    /// One mapping per input.
+    pub input_map: Vec<MinMax>,
+    pub target_map: MinMax,
+    pub w1: Vec<f64>,
+    pub b1: Vec<f64>,
+    pub w2: Vec<f64>,
+    pub b2: f64,
+    pub metrics: Metrics,
+    pub training: Training,
+}
+
+/// The operating envelope the networks were trained on. Angles in rad.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Envelope {
+    /// Largest tilt magnitude φ = sqrt(φx² + φy²).
+    pub tilt_max: f64,
+    pub spin_min: f64,
+    pub spin_max: f64,
+    /// Sector of tilt directions λ = atan2(φy, φx), taken in [0, 2π): the paper's
+    /// grid is [0, π/2]; the full disc is [0, 2π].
+    pub lambda_min: f64,
+    pub lambda_max: f64,
+}
+
+/// A model file of kind [`KIND_PAPER`]: the four networks of Eq. (26).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PaperModel {
+    pub format_version: u32,
+    pub kind: String,
+    /// Tool and version that wrote it, e.g. `gyrowheel-gaann 0.1.0`.
+    pub producer: String,
+    /// The master seed.
+    pub seed: u64,
+    /// The trainer settings, as key = value text.
+    pub settings: BTreeMap<String, String>,
+    /// The training data it was made from (path as given).
+    pub data: String,
+    pub envelope: Envelope,
+    pub delta_rex: Network,
+    pub delta_rey: Network,
+    pub k_tx: Network,
+    pub k_ty: Network,
+}

@@ -1,0 +1,1 @@
+//! Tests that drive the `xtask` binary as a user would.
