@@ -119,7 +119,7 @@ impl Table {
             }
         };
         let header_rec = rdr.headers().map_err(|e| csv_err(&path, e))?.clone();
-        let header_line = rdr.position().line().max(1);
+        let header_line = header_rec.position().map(|p| p.line()).unwrap_or(1).max(1);
         if header_rec.is_empty() || header_rec.iter().all(|h| h.is_empty()) {
             return Err(IoError::Empty { path });
         }
@@ -287,7 +287,11 @@ impl TableWriter {
 
     /// Appends a row; it must have one cell per header column.
     pub fn push(&mut self, cells: &[Cell<'_>]) {
-        assert_eq!(cells.len(), self.headers.len(), "row length must match header");
+        assert_eq!(
+            cells.len(),
+            self.headers.len(),
+            "row length must match header"
+        );
         for (i, c) in cells.iter().enumerate() {
             if i > 0 {
                 self.body.push(',');
@@ -429,11 +433,18 @@ mod tests {
     fn nan_names_line_and_column() {
         let t = Table::parse("t.csv", b"a,b\n1,2\n3,NaN\n").unwrap();
         let e = t.f64_column("b").unwrap_err().to_string();
-        assert!(e.contains("line 3") && e.contains("`b`") && e.contains("finite"), "{e}");
+        assert!(
+            e.contains("line 3") && e.contains("`b`") && e.contains("finite"),
+            "{e}"
+        );
         let t = Table::parse("t.csv", b"a,b\n1,2\n3,inf\n").unwrap();
         assert!(t.f64_column("b").is_err());
         let t = Table::parse("t.csv", b"a,b\n1,abc\n").unwrap();
-        assert!(t.f64_column("b").unwrap_err().to_string().contains("line 2"));
+        assert!(t
+            .f64_column("b")
+            .unwrap_err()
+            .to_string()
+            .contains("line 2"));
     }
 
     #[test]
@@ -449,13 +460,22 @@ mod tests {
 
     #[test]
     fn ragged_row_refused_with_line() {
-        let e = Table::parse("t.csv", b"a,b\n1,2\n3\n").unwrap_err().to_string();
+        let e = Table::parse("t.csv", b"a,b\n1,2\n3\n")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("line 3"), "{e}");
     }
 
     #[test]
     fn f64_round_trips_through_writer() {
-        let vals = [0.1, 1e-300, -2.2250738585072014e-308, 1.0 / 3.0, 157.08, 6.02e23];
+        let vals = [
+            0.1,
+            1e-300,
+            -2.2250738585072014e-308,
+            1.0 / 3.0,
+            157.08,
+            6.02e23,
+        ];
         let mut w = TableWriter::new(&["v", "s"]);
         for v in vals {
             w.push(&[Cell::F(v), Cell::S("a,b")]);
@@ -473,7 +493,10 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let p = dir.path().join("o.csv");
         write_atomic(&p, b"x\n").unwrap();
-        let names: Vec<_> = std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name()).collect();
+        let names: Vec<_> = std::fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
         assert_eq!(names.len(), 1);
         assert!(write_atomic(dir.path().join("no/such/dir/o.csv"), b"x").is_err());
     }

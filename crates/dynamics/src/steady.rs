@@ -1,0 +1,193 @@
+//! The sensor-mode steady state (model.md §6, the paper's Section 3.1).
+//!
+//! In sensor mode the tilt is held constant in the case frame and the spin rate is
+//! constant: θz = ωs t, (φx, φy) fixed, ω_c constant. θx(t), θy(t) follow in closed
+//! form (model.md §4) and are periodic with period 2π/ωs; so are their derivatives,
+//! obtained here analytically. Inverse dynamics gives the generalized torques that hold
+//! this motion, and the coil mapping the currents a perfect rebalance loop would draw,
+//! i = τ_c / k_c(φ). Their means over one spin period are the steady-state currents of
+//! the rate-table test (Section 4.2).
+//!
+//! Quadrature: the mean of a smooth periodic function over its period by N equispaced
+//! points (the periodic trapezoidal rule), which converges geometrically in N; the
+//! tests show the convergence. [`DEFAULT_POINTS`] = 64 is converged to round-off over
+//! the envelope.
+use crate::eom::{currents_for_torques, inverse_dynamics, CaseMotion, State};
+use crate::kinematics::axis_from_tilt;
+use crate::params::Params;
+use nalgebra::Vector3;
+
+/// Default number of equispaced points per spin period.
+pub const DEFAULT_POINTS: usize = 64;
+
+/// An operating condition with a constant case rate.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Condition {
+    /// Case-frame tilt φx, φy, rad (model.md §4).
+    pub phi_x: f64,
+    pub phi_y: f64,
+    /// Spin rate ωs = θ̇z, rad/s.
+    pub omega_s: f64,
+    /// Case inertial rate ω_c, rad/s, in F_c.
+    pub omega_c: Vector3<f64>,
+}
+
+/// Mean coil currents and motor torque over one spin period.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SteadyState {
+    pub i_x: f64,
+    pub i_y: f64,
+    pub t_m: f64,
+}
+
+/// One point of the periodic steady motion.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SteadySample {
+    /// Spin angle θz, rad.
+    pub theta_z: f64,
+    pub state: State,
+    pub i_x: f64,
+    pub i_y: f64,
+    pub t_m: f64,
+}
+
+/// Errors of the steady-state solve.
+#[derive(Debug, thiserror::Error, PartialEq)]
+#[non_exhaustive]
+pub enum SteadyError {
+    #[error("condition parameter `{parameter}` = {value}: {reason}")]
+    Condition {
+        parameter: &'static str,
+        value: f64,
+        reason: &'static str,
+    },
+    #[error("the coil mapping is singular at this condition (cos θx = 0)")]
+    Singular,
+}
+
+impl Condition {
+    /// Checks that the condition is finite and physically meaningful.
+    pub fn validate(&self) -> Result<(), SteadyError> {
+        let checks = [
+            ("phi_x", self.phi_x),
+            ("phi_y", self.phi_y),
+            ("omega_s", self.omega_s),
+            ("omega_cx", self.omega_c.x),
+            ("omega_cy", self.omega_c.y),
+            ("omega_cz", self.omega_c.z),
+        ];
+        for (parameter, value) in checks {
+            if !value.is_finite() {
+                return Err(SteadyError::Condition {
+                    parameter,
+                    value,
+                    reason: "must be a finite number",
+                });
+            }
+        }
+        for (parameter, value) in [("phi_x", self.phi_x), ("phi_y", self.phi_y)] {
+            if value.abs() >= std::f64::consts::FRAC_PI_4 {
+                return Err(SteadyError::Condition {
+                    parameter,
+                    value,
+                    reason: "tilt must be below 45° (0.785 rad); is it in degrees by mistake?",
+                });
+            }
+        }
+        if self.omega_s <= 0.0 {
+            return Err(SteadyError::Condition {
+                parameter: "omega_s",
+                value: self.omega_s,
+                reason: "spin rate must be positive (rad/s)",
+            });
+        }
+        Ok(())
+    }
+}
+
+/// The sensor-mode state at spin angle θz: (θx, θy, θz), its rates and accelerations,
+/// for a tilt (φx, φy) held constant in the case frame and θ̇z = ωs, θ̈z = 0.
+///
+/// With n the spin axis and m = Rz(θz)ᵀ n: ṁ = ωs (m_y, −m_x, 0), m̈ = −ωs² (m_x, m_y, 0);
+/// θy = asin m_x ⇒ θ̇y = ṁ_x / cos θy, θ̈y = (m̈_x + θ̇y² sin θy)/cos θy;
+/// θx = atan2(−m_y, m_z), m_z constant ⇒ θ̇x = −m_z ṁ_y / D, θ̈x = −m_z (m̈_y D − ṁ_y Ḋ)/D²,
+/// D = m_y² + m_z², Ḋ = 2 m_y ṁ_y.
+pub fn sensor_motion(phi_x: f64, phi_y: f64, omega_s: f64, theta_z: f64) -> (State, Vector3<f64>) {
+    let n = axis_from_tilt(phi_x, phi_y);
+    let (s, c) = theta_z.sin_cos();
+    let m = Vector3::new(c * n.x + s * n.y, -s * n.x + c * n.y, n.z);
+    let md = Vector3::new(omega_s * m.y, -omega_s * m.x, 0.0);
+    let mdd = Vector3::new(-omega_s * omega_s * m.x, -omega_s * omega_s * m.y, 0.0);
+    let theta_y = m.x.clamp(-1.0, 1.0).asin();
+    let theta_x = (-m.y).atan2(m.z);
+    let d = m.y * m.y + m.z * m.z;
+    let cy = d.sqrt();
+    let thd_y = md.x / cy;
+    let thdd_y = (mdd.x + thd_y * thd_y * theta_y.sin()) / cy;
+    let thd_x = -m.z * md.y / d;
+    let dd = 2.0 * m.y * md.y;
+    let thdd_x = -m.z * (mdd.y * d - md.y * dd) / (d * d);
+    (
+        State {
+            q: Vector3::new(theta_x, theta_y, theta_z),
+            qd: Vector3::new(thd_x, thd_y, omega_s),
+        },
+        Vector3::new(thdd_x, thdd_y, 0.0),
+    )
+}
+
+/// The currents and motor torque that hold the sensor motion at spin angle θz.
+pub fn sample_at(p: &Params, cond: &Condition, theta_z: f64) -> Result<SteadySample, SteadyError> {
+    let (state, qdd) = sensor_motion(cond.phi_x, cond.phi_y, cond.omega_s, theta_z);
+    let tg = inverse_dynamics(p, &state, &CaseMotion::constant(cond.omega_c), &qdd);
+    let (i_x, i_y) = currents_for_torques(p, &state.q, tg.x, tg.y).ok_or(SteadyError::Singular)?;
+    Ok(SteadySample {
+        theta_z,
+        state,
+        i_x,
+        i_y,
+        t_m: tg.z,
+    })
+}
+
+/// `n` equispaced samples over one spin period, θz = 2πk/n.
+pub fn steady_samples(
+    p: &Params,
+    cond: &Condition,
+    n: usize,
+) -> Result<Vec<SteadySample>, SteadyError> {
+    cond.validate()?;
+    let n = n.max(1);
+    (0..n)
+        .map(|k| sample_at(p, cond, std::f64::consts::TAU * k as f64 / n as f64))
+        .collect()
+}
+
+/// The steady-state mean currents and motor torque over one spin period by the
+/// periodic trapezoidal rule with `n` points (use [`DEFAULT_POINTS`]).
+pub fn steady_state_with(
+    p: &Params,
+    cond: &Condition,
+    n: usize,
+) -> Result<SteadyState, SteadyError> {
+    cond.validate()?;
+    let n = n.max(1);
+    let (mut sx, mut sy, mut sm) = (0.0, 0.0, 0.0);
+    for k in 0..n {
+        let s = sample_at(p, cond, std::f64::consts::TAU * k as f64 / n as f64)?;
+        sx += s.i_x;
+        sy += s.i_y;
+        sm += s.t_m;
+    }
+    let inv = 1.0 / n as f64;
+    Ok(SteadyState {
+        i_x: sx * inv,
+        i_y: sy * inv,
+        t_m: sm * inv,
+    })
+}
+
+/// [`steady_state_with`] at [`DEFAULT_POINTS`].
+pub fn steady_state(p: &Params, cond: &Condition) -> Result<SteadyState, SteadyError> {
+    steady_state_with(p, cond, DEFAULT_POINTS)
+}
