@@ -1,5 +1,34 @@
-//! GyroWheel runtime rate estimator (Zhao et al. 2017, Eqs. 18, 26, 28).
+//! GyroWheel runtime rate estimator (Zhao et al., Sensors 2017, 17, 1692: Eqs. 18,
+//! 21, 23, 26–28).
+//!
+//! * The no_std core (no allocation): [`PaperEstimator`], the four networks of
+//!   Eq. (26) compiled into fixed arrays, evaluated by Eq. (28)
+//!   `ω_cx = −k_ty·i_y − δ_rex`, `ω_cy = k_tx·i_x − δ_rey` on one [`Telemetry`] row
+//!   ([`PaperEstimator::estimate`]) or on a batch ([`PaperEstimator::estimate_slice`],
+//!   [`PaperEstimator::estimate_columns`]), with the envelope flag of [`envelope`].
+//! * With the default `std` feature: the model file ([`model`]), [`load`] with typed
+//!   errors, and [`PaperEstimator::from_model`].
+//!
+//! See `docs/estimator.md` for the equations, the layout, the tanh and the figures.
 #![cfg_attr(not(feature = "std"), no_std)]
 
+pub mod compiled;
+pub mod envelope;
+pub mod error;
+pub mod tanh;
+
+#[cfg(feature = "std")]
+pub mod load;
 #[cfg(feature = "std")]
 pub mod model;
+#[cfg(feature = "std")]
+pub mod synthetic;
+
+pub use compiled::{
+    Coefficients, NetParams, PaperEstimator, Range, RateColumns, RateEstimate, RateEstimator,
+    Telemetry, TelemetryColumns, BLOCK, MAX_HIDDEN, N_INPUTS,
+};
+pub use envelope::{EnvelopeCheck, EnvelopeFlags, EnvelopeLimits, ANGLE_TOL, SPIN_REL_TOL};
+pub use error::{BatchError, ModelError, NetId};
+#[cfg(feature = "std")]
+pub use load::{load, load_estimator, parse, validate, LoadError, LoadedModel};

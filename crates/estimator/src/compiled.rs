@@ -1,0 +1,693 @@
+//! The compiled, allocation-free form of the four networks of Eq. (26) and the rate
+//! estimate of Eq. (28).
+//!
+//! # Layout
+//!
+//! The hidden neurons of the four networks are packed one after the other into
+//! *lanes* (δ_rex first, then δ_rey, k_tx, k_ty; at most [`MAX_HIDDEN`] each), in
+//! chunks of [`CHUNK`] lanes, structure-of-arrays. Lane `l`, hidden neuron `j` of
+//! network `m`, holds
+//!
+//! * `c[i][l]`: the centre of input `i`'s range, so that Eq. (23) is
+//!   `x̄_i = g_i (x_i − c_i)` (for a constant range `g_i = 1`, `c_i = xmin + 1`:
+//!   mapminmax's gain-1 mapping, `x_min ↦ −1`),
+//! * `w[i][l] = ¹W_{i,j} · g_i`: the input weight with the gain folded in,
+//! * `b[l] = ¹b_j`, `v[l] = ²W_{j,1}`.
+//!
+//! So the pre-activation of a lane is `n = ((b + w₀(φx − c₀)) + w₁(φy − c₁)) + w₂(ωs − c₂)`,
+//! the same for every lane whatever network it belongs to: one estimate is a
+//! vectorizable loop over all lanes followed by four short sums. Unused lanes of
+//! the last chunk are zero. Each network's head holds `²b₁` and the un-mapping of
+//! its target, `y = h·ȳ + c` with `h = (ymax − ymin)/2`, `c = ymin + h`.
+//!
+//! # Evaluation order (so that one sample and a batch give the same bits)
+//!
+//! For network `m` with `n_h` neurons, `p_j = v_j · tansig(n_j)` (Eq. 27), partial sums
+//! `s_q = Σ_{j ≡ q mod 4} p_j` in increasing `j`, `ȳ = ²b₁ + ((s₀ + s₁) + (s₂ + s₃))`
+//! (purelin), `y = h·ȳ + c`. Then Eq. (28)/(18):
+//! `ω_cx = −(k_ty·i_y) − δ_rex`, `ω_cy = k_tx·i_x − δ_rey`. The single-sample path
+//! vectorizes across lanes, the batched path across samples; both perform exactly
+//! these IEEE operations, so their results are identical bit for bit.
+use crate::envelope::{EnvelopeCheck, EnvelopeFlags, EnvelopeLimits};
+use crate::error::{BatchError, ModelError, NetId};
+use crate::tanh::{FastTanh, LibmTanh, Tansig};
+
+/// Number of network inputs (φx, φy, ωs).
+pub const N_INPUTS: usize = 3;
+/// Largest number of hidden neurons per network in the compiled form.
+pub const MAX_HIDDEN: usize = 16;
+/// Lanes per chunk of the packed layout.
+pub const CHUNK: usize = 8;
+const MAX_LANES: usize = 4 * MAX_HIDDEN;
+const MAX_CHUNKS: usize = MAX_LANES / CHUNK;
+/// Samples per block of the batched path.
+pub const BLOCK: usize = 16;
+
+/// A min-max range of Eq. (23) (no_std twin of `model::MinMax`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Range {
+    pub xmin: f64,
+    pub xmax: f64,
+}
+
+/// The parameters of one trained network, borrowed (Eq. 21 with one hidden layer).
+///
+/// `w1` is hidden-major: `w1[j * n_inputs + i]` is ¹W_{i,j}; `b1[j]` is ¹b_j, `w2[j]`
+/// is ²W_{j,1}, `b2` is ²b₁ (the model-file convention).
+#[derive(Debug, Clone, Copy)]
+pub struct NetParams<'a> {
+    pub n_inputs: usize,
+    pub n_hidden: usize,
+    pub input_map: &'a [Range],
+    pub target_map: Range,
+    pub w1: &'a [f64],
+    pub b1: &'a [f64],
+    pub w2: &'a [f64],
+    pub b2: f64,
+}
+
+/// One row of telemetry: tilt angles φx, φy (rad), spin rate ωs (rad/s), torque-coil
+/// currents i_x, i_y (A).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Telemetry {
+    pub phi_x: f64,
+    pub phi_y: f64,
+    pub omega_s: f64,
+    pub i_x: f64,
+    pub i_y: f64,
+}
+
+/// The estimated spacecraft rates ω_cx, ω_cy (rad/s, Eq. 28) and the envelope flag.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct RateEstimate {
+    pub omega_cx: f64,
+    pub omega_cy: f64,
+    /// The row is inside the trained envelope (`flags.in_envelope()`).
+    pub in_envelope: bool,
+    /// Why it is not, if it is not.
+    pub flags: EnvelopeFlags,
+}
+
+/// The four network outputs of Eq. (26) at one operating point, SI.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Coefficients {
+    /// δ_rex, rad/s
+    pub delta_rex: f64,
+    /// δ_rey, rad/s
+    pub delta_rey: f64,
+    /// k_tx, (rad/s)/A
+    pub k_tx: f64,
+    /// k_ty, (rad/s)/A
+    pub k_ty: f64,
+}
+
+/// Telemetry as columns (structure of arrays), all of the same length.
+#[derive(Debug, Clone, Copy)]
+pub struct TelemetryColumns<'a> {
+    pub phi_x: &'a [f64],
+    pub phi_y: &'a [f64],
+    pub omega_s: &'a [f64],
+    pub i_x: &'a [f64],
+    pub i_y: &'a [f64],
+}
+
+/// Output columns of a batched estimate, of the input's length.
+#[derive(Debug)]
+pub struct RateColumns<'a> {
+    pub omega_cx: &'a mut [f64],
+    pub omega_cy: &'a mut [f64],
+    /// Per row; `flags[k].in_envelope()` is the `in_envelope` flag.
+    pub flags: &'a mut [EnvelopeFlags],
+}
+
+/// What every runtime rate estimator of this crate provides (the paper's
+/// [`PaperEstimator`] now; further model kinds implement the same trait).
+pub trait RateEstimator {
+    /// One estimate. Allocation-free.
+    fn estimate(&self, t: &Telemetry) -> RateEstimate;
+    /// A batch, rows of structs. `out.len()` must equal `input.len()`.
+    fn estimate_slice(
+        &self,
+        input: &[Telemetry],
+        out: &mut [RateEstimate],
+    ) -> Result<(), BatchError>;
+    /// A batch, columns. All slices must have the same length.
+    fn estimate_columns(
+        &self,
+        input: TelemetryColumns<'_>,
+        out: RateColumns<'_>,
+    ) -> Result<(), BatchError>;
+    /// The envelope the model was trained on.
+    fn envelope(&self) -> &EnvelopeCheck;
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[repr(C, align(64))]
+struct Chunk {
+    c: [[f64; CHUNK]; N_INPUTS],
+    w: [[f64; CHUNK]; N_INPUTS],
+    b: [f64; CHUNK],
+    v: [f64; CHUNK],
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+struct Head {
+    start: usize,
+    n: usize,
+    b2: f64,
+    /// y = h·ȳ + c
+    h: f64,
+    c: f64,
+}
+
+/// The paper's estimator (Eq. 28) compiled from four networks: fixed-size arrays,
+/// no allocation, `no_std`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PaperEstimator {
+    chunks: [Chunk; MAX_CHUNKS],
+    n_chunks: usize,
+    heads: [Head; 4],
+    envelope: EnvelopeCheck,
+}
+
+/// Gain and centre of Eq. (23): `x̄ = g (x − c)`; inverse `x = h x̄ + c`, `h = 1/g`.
+fn map_params(r: Range) -> (f64, f64, f64) {
+    if r.xmax == r.xmin {
+        (1.0, 1.0, r.xmin + 1.0)
+    } else {
+        let h = 0.5 * (r.xmax - r.xmin);
+        (1.0 / h, h, r.xmin + h)
+    }
+}
+
+fn check_range(net: NetId, input: Option<usize>, r: Range) -> Result<(), ModelError> {
+    let ok = r.xmin.is_finite()
+        && r.xmax.is_finite()
+        && r.xmin <= r.xmax
+        && (r.xmax - r.xmin).is_finite()
+        && (r.xmax == r.xmin || (2.0 / (r.xmax - r.xmin)).is_finite());
+    if ok {
+        Ok(())
+    } else {
+        Err(ModelError::Range {
+            net,
+            input,
+            xmin: r.xmin,
+            xmax: r.xmax,
+        })
+    }
+}
+
+fn check_net(net: NetId, p: &NetParams<'_>) -> Result<(), ModelError> {
+    if p.n_inputs != N_INPUTS {
+        return Err(ModelError::Inputs {
+            net,
+            n_inputs: p.n_inputs,
+        });
+    }
+    if p.n_hidden == 0 || p.n_hidden > MAX_HIDDEN {
+        return Err(ModelError::Hidden {
+            net,
+            n_hidden: p.n_hidden,
+        });
+    }
+    let nh = p.n_hidden;
+    for (field, found, expected) in [
+        ("input_map", p.input_map.len(), N_INPUTS),
+        ("w1", p.w1.len(), nh * N_INPUTS),
+        ("b1", p.b1.len(), nh),
+        ("w2", p.w2.len(), nh),
+    ] {
+        if found != expected {
+            return Err(ModelError::Length {
+                net,
+                field,
+                found,
+                expected,
+            });
+        }
+    }
+    for (field, vals) in [("w1", p.w1), ("b1", p.b1), ("w2", p.w2)] {
+        if let Some((index, &value)) = vals.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+            return Err(ModelError::NonFinite {
+                net,
+                field,
+                index,
+                value,
+            });
+        }
+    }
+    if !p.b2.is_finite() {
+        return Err(ModelError::NonFinite {
+            net,
+            field: "b2",
+            index: 0,
+            value: p.b2,
+        });
+    }
+    for (i, r) in p.input_map.iter().enumerate() {
+        check_range(net, Some(i), *r)?;
+    }
+    check_range(net, None, p.target_map)?;
+    // the folded weights must stay finite too
+    for j in 0..nh {
+        for (i, r) in p.input_map.iter().enumerate() {
+            let (g, _, _) = map_params(*r);
+            let w = p.w1[j * N_INPUTS + i] * g;
+            if !w.is_finite() {
+                return Err(ModelError::NonFinite {
+                    net,
+                    field: "w1",
+                    index: j * N_INPUTS + i,
+                    value: p.w1[j * N_INPUTS + i],
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
+impl PaperEstimator {
+    /// Compiles the four networks `[δ_rex, δ_rey, k_tx, k_ty]` (Eq. 26 order) and the
+    /// envelope, after checking them: `n_inputs = 3`, `1 ≤ n_hidden ≤ MAX_HIDDEN`,
+    /// lengths `w1 = 3·n_h`, `b1 = w2 = n_h`, `input_map = 3`, all weights finite,
+    /// ranges finite and not inverted, envelope valid.
+    pub fn new(nets: [NetParams<'_>; 4], envelope: EnvelopeLimits) -> Result<Self, ModelError> {
+        for (id, p) in NetId::ALL.iter().zip(nets.iter()) {
+            check_net(*id, p)?;
+        }
+        let envelope = EnvelopeCheck::new(envelope)?;
+        let mut chunks = [Chunk::default(); MAX_CHUNKS];
+        let mut heads = [Head::default(); 4];
+        let mut lane = 0usize;
+        for (m, p) in nets.iter().enumerate() {
+            let maps: [(f64, f64, f64); N_INPUTS] =
+                core::array::from_fn(|i| map_params(p.input_map[i]));
+            for j in 0..p.n_hidden {
+                let ch = &mut chunks[lane / CHUNK];
+                let k = lane % CHUNK;
+                for (i, &(g, _, c)) in maps.iter().enumerate() {
+                    ch.c[i][k] = c;
+                    ch.w[i][k] = p.w1[j * N_INPUTS + i] * g;
+                }
+                ch.b[k] = p.b1[j];
+                ch.v[k] = p.w2[j];
+                lane += 1;
+            }
+            let (_, h, c) = map_params(p.target_map);
+            heads[m] = Head {
+                start: lane - p.n_hidden,
+                n: p.n_hidden,
+                b2: p.b2,
+                h,
+                c,
+            };
+        }
+        Ok(PaperEstimator {
+            chunks,
+            n_chunks: lane.div_ceil(CHUNK),
+            heads,
+            envelope,
+        })
+    }
+
+    /// Hidden neurons of each network, in Eq. (26) order.
+    pub fn n_hidden(&self) -> [usize; 4] {
+        core::array::from_fn(|m| self.heads[m].n)
+    }
+
+    /// The envelope check.
+    pub fn envelope_check(&self) -> &EnvelopeCheck {
+        &self.envelope
+    }
+
+    // ---------------------------------------------------------------- single
+
+    /// `p_l = v_l · tansig(n_l)` for every lane (vectorized across lanes).
+    #[inline(always)]
+    fn lanes<T: Tansig>(&self, x: [f64; 3], p: &mut [[f64; CHUNK]; MAX_CHUNKS]) {
+        let n = self.n_chunks.min(MAX_CHUNKS);
+        for (ch, out) in self.chunks[..n].iter().zip(p.iter_mut()) {
+            for k in 0..CHUNK {
+                let pre = ((ch.b[k] + ch.w[0][k] * (x[0] - ch.c[0][k]))
+                    + ch.w[1][k] * (x[1] - ch.c[1][k]))
+                    + ch.w[2][k] * (x[2] - ch.c[2][k]);
+                out[k] = ch.v[k] * T::tansig(pre);
+            }
+        }
+    }
+
+    #[inline(always)]
+    fn head_out(h: &Head, p: &[[f64; CHUNK]; MAX_CHUNKS]) -> f64 {
+        let mut s = [0.0f64; 4];
+        for j in 0..h.n {
+            let l = h.start + j;
+            s[j & 3] += p[(l / CHUNK) % MAX_CHUNKS][l % CHUNK];
+        }
+        let ybar = h.b2 + ((s[0] + s[1]) + (s[2] + s[3]));
+        h.h * ybar + h.c
+    }
+
+    #[inline(always)]
+    fn coefficients_with<T: Tansig>(&self, x: [f64; 3]) -> Coefficients {
+        let mut p = [[0.0f64; CHUNK]; MAX_CHUNKS];
+        self.lanes::<T>(x, &mut p);
+        Coefficients {
+            delta_rex: Self::head_out(&self.heads[0], &p),
+            delta_rey: Self::head_out(&self.heads[1], &p),
+            k_tx: Self::head_out(&self.heads[2], &p),
+            k_ty: Self::head_out(&self.heads[3], &p),
+        }
+    }
+
+    #[inline(always)]
+    fn finish(&self, t: &Telemetry, c: &Coefficients) -> RateEstimate {
+        let mut flags = self.envelope.check(t.phi_x, t.phi_y, t.omega_s);
+        if !(t.i_x.is_finite() && t.i_y.is_finite()) {
+            flags = flags | EnvelopeFlags::NON_FINITE;
+        }
+        RateEstimate {
+            omega_cx: -(c.k_ty * t.i_y) - c.delta_rex,
+            omega_cy: c.k_tx * t.i_x - c.delta_rey,
+            in_envelope: flags.in_envelope(),
+            flags,
+        }
+    }
+
+    #[inline(always)]
+    fn estimate_generic<T: Tansig>(&self, t: &Telemetry) -> RateEstimate {
+        let c = self.coefficients_with::<T>([t.phi_x, t.phi_y, t.omega_s]);
+        self.finish(t, &c)
+    }
+
+    /// One estimate of Eq. (28) with `libm::tanh` instead of the crate's tanh: the
+    /// reference/baseline. Same layout and order; results differ by the tanh only.
+    pub fn estimate_libm(&self, t: &Telemetry) -> RateEstimate {
+        self.estimate_generic::<LibmTanh>(t)
+    }
+
+    // ---------------------------------------------------------------- batch
+
+    /// ȳ-then-y of the four networks for one block of samples (vectorized across
+    /// samples). `x[i][s]` is input `i` of sample `s`; `y[m][s]` the output of net `m`.
+    #[inline(always)]
+    fn block<T: Tansig>(&self, x: &[[f64; BLOCK]; 3], y: &mut [[f64; BLOCK]; 4]) {
+        for (head, ym) in self.heads.iter().zip(y.iter_mut()) {
+            let mut s = [[0.0f64; BLOCK]; 4];
+            for j in 0..head.n {
+                let l = head.start + j;
+                let ch = &self.chunks[(l / CHUNK) % MAX_CHUNKS];
+                let k = l % CHUNK;
+                let (c0, c1, c2) = (ch.c[0][k], ch.c[1][k], ch.c[2][k]);
+                let (w0, w1, w2) = (ch.w[0][k], ch.w[1][k], ch.w[2][k]);
+                let (b, v) = (ch.b[k], ch.v[k]);
+                let sq = &mut s[j & 3];
+                for i in 0..BLOCK {
+                    let pre =
+                        ((b + w0 * (x[0][i] - c0)) + w1 * (x[1][i] - c1)) + w2 * (x[2][i] - c2);
+                    sq[i] += v * T::tansig(pre);
+                }
+            }
+            for i in 0..BLOCK {
+                let ybar = head.b2 + ((s[0][i] + s[1][i]) + (s[2][i] + s[3][i]));
+                ym[i] = head.h * ybar + head.c;
+            }
+        }
+    }
+
+    #[inline(always)]
+    fn columns_generic<T: Tansig>(&self, input: &TelemetryColumns<'_>, out: &mut RateColumns<'_>) {
+        let n = input.phi_x.len();
+        let mut start = 0;
+        while start < n {
+            let len = BLOCK.min(n - start);
+            let mut x = [[0.0f64; BLOCK]; 3];
+            x[0][..len].copy_from_slice(&input.phi_x[start..start + len]);
+            x[1][..len].copy_from_slice(&input.phi_y[start..start + len]);
+            x[2][..len].copy_from_slice(&input.omega_s[start..start + len]);
+            let mut y = [[0.0f64; BLOCK]; 4];
+            self.block::<T>(&x, &mut y);
+            for i in 0..len {
+                let r = start + i;
+                let t = Telemetry {
+                    phi_x: x[0][i],
+                    phi_y: x[1][i],
+                    omega_s: x[2][i],
+                    i_x: input.i_x[r],
+                    i_y: input.i_y[r],
+                };
+                let c = Coefficients {
+                    delta_rex: y[0][i],
+                    delta_rey: y[1][i],
+                    k_tx: y[2][i],
+                    k_ty: y[3][i],
+                };
+                let e = self.finish(&t, &c);
+                out.omega_cx[r] = e.omega_cx;
+                out.omega_cy[r] = e.omega_cy;
+                out.flags[r] = e.flags;
+            }
+            start += len;
+        }
+    }
+
+    #[inline(always)]
+    fn slice_generic<T: Tansig>(&self, input: &[Telemetry], out: &mut [RateEstimate]) {
+        for (ib, ob) in input.chunks(BLOCK).zip(out.chunks_mut(BLOCK)) {
+            let mut x = [[0.0f64; BLOCK]; 3];
+            for (i, t) in ib.iter().enumerate() {
+                x[0][i] = t.phi_x;
+                x[1][i] = t.phi_y;
+                x[2][i] = t.omega_s;
+            }
+            let mut y = [[0.0f64; BLOCK]; 4];
+            self.block::<T>(&x, &mut y);
+            for (i, (t, o)) in ib.iter().zip(ob.iter_mut()).enumerate() {
+                let c = Coefficients {
+                    delta_rex: y[0][i],
+                    delta_rey: y[1][i],
+                    k_tx: y[2][i],
+                    k_ty: y[3][i],
+                };
+                *o = self.finish(t, &c);
+            }
+        }
+    }
+
+    /// A batch with `libm::tanh` (the baseline of the benches).
+    pub fn estimate_slice_libm(
+        &self,
+        input: &[Telemetry],
+        out: &mut [RateEstimate],
+    ) -> Result<(), BatchError> {
+        check_len("out", out.len(), input.len())?;
+        self.slice_generic::<LibmTanh>(input, out);
+        Ok(())
+    }
+}
+
+fn check_len(slice: &'static str, len: usize, expected: usize) -> Result<(), BatchError> {
+    if len == expected {
+        Ok(())
+    } else {
+        Err(BatchError {
+            slice,
+            len,
+            expected,
+        })
+    }
+}
+
+/// Instruction-set variants of the hot loops. The run-time choice needs `std`
+/// (CPU feature detection); without `std` only [`Isa::Baseline`] exists, compiled
+/// for the build's target features (e.g. `-C target-cpu=...` in flight code). All
+/// variants perform the same IEEE operations in the same order (Rust never
+/// contracts `a*b + c` into an FMA), so they return the same bits.
+#[doc(hidden)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Isa {
+    Baseline,
+    Avx2,
+    Avx512,
+}
+
+impl Isa {
+    /// The best variant this CPU runs.
+    pub fn best() -> Isa {
+        #[cfg(all(feature = "std", target_arch = "x86_64"))]
+        {
+            if std::is_x86_feature_detected!("avx512f") {
+                return Isa::Avx512;
+            }
+            if std::is_x86_feature_detected!("avx2") {
+                return Isa::Avx2;
+            }
+        }
+        Isa::Baseline
+    }
+
+    /// True when this CPU can run the variant.
+    pub fn available(self) -> bool {
+        match self {
+            Isa::Baseline => true,
+            #[cfg(all(feature = "std", target_arch = "x86_64"))]
+            Isa::Avx2 => std::is_x86_feature_detected!("avx2"),
+            #[cfg(all(feature = "std", target_arch = "x86_64"))]
+            Isa::Avx512 => std::is_x86_feature_detected!("avx512f"),
+            #[allow(unreachable_patterns)]
+            _ => false,
+        }
+    }
+}
+
+/// Generates `$name(&self, args)` (best variant) and `$isa_name(&self, isa, args)`,
+/// each calling the `#[inline(always)]` generic `$inner::<$T>` compiled per variant.
+macro_rules! multiversion {
+    ($(#[$m:meta])* $vis:vis fn $name:ident / $isa_name:ident (&self $(, $a:ident : $t:ty)*) -> $ret:ty => $inner:ident::<$T:ty>) => {
+        $(#[$m])*
+        #[inline]
+        $vis fn $name(&self $(, $a: $t)*) -> $ret {
+            self.$isa_name(best_isa() $(, $a)*)
+        }
+
+        #[doc(hidden)]
+        #[inline]
+        $vis fn $isa_name(&self, isa: Isa $(, $a: $t)*) -> $ret {
+            #[cfg(all(feature = "std", target_arch = "x86_64"))]
+            {
+                #[target_feature(enable = "avx512f")]
+                fn v512(e: &PaperEstimator $(, $a: $t)*) -> $ret {
+                    e.$inner::<$T>($($a),*)
+                }
+                #[target_feature(enable = "avx2")]
+                fn v256(e: &PaperEstimator $(, $a: $t)*) -> $ret {
+                    e.$inner::<$T>($($a),*)
+                }
+                match isa {
+                    // SAFETY: the variant is only called when the CPU has the feature.
+                    Isa::Avx512 if Isa::Avx512.available() => return unsafe { v512(self $(, $a)*) },
+                    Isa::Avx2 if Isa::Avx2.available() => return unsafe { v256(self $(, $a)*) },
+                    _ => {}
+                }
+            }
+            let _ = isa;
+            self.$inner::<$T>($($a),*)
+        }
+    };
+}
+
+#[inline]
+fn best_isa() -> Isa {
+    #[cfg(all(feature = "std", target_arch = "x86_64"))]
+    {
+        use std::sync::atomic::{AtomicU8, Ordering};
+        static BEST: AtomicU8 = AtomicU8::new(0);
+        match BEST.load(Ordering::Relaxed) {
+            1 => Isa::Baseline,
+            2 => Isa::Avx2,
+            3 => Isa::Avx512,
+            _ => {
+                let b = Isa::best();
+                let code = match b {
+                    Isa::Baseline => 1,
+                    Isa::Avx2 => 2,
+                    Isa::Avx512 => 3,
+                };
+                BEST.store(code, Ordering::Relaxed);
+                b
+            }
+        }
+    }
+    #[cfg(not(all(feature = "std", target_arch = "x86_64")))]
+    {
+        Isa::Baseline
+    }
+}
+
+impl PaperEstimator {
+    multiversion! {
+        /// One estimate of Eq. (28): ω_cx = −k_ty·i_y − δ_rex, ω_cy = k_tx·i_x − δ_rey,
+        /// with the four networks of Eq. (26) at (φx, φy, ωs), and the envelope flag.
+        /// Allocation-free; non-finite telemetry gives a flagged (NaN) result.
+        pub fn estimate / estimate_isa(&self, t: &Telemetry) -> RateEstimate => estimate_generic::<FastTanh>
+    }
+
+    multiversion! {
+        /// The four network outputs of Eq. (26) at (φx, φy, ωs): δ_rex, δ_rey (rad/s),
+        /// k_tx, k_ty ((rad/s)/A). No envelope check.
+        pub fn coefficients / coefficients_isa(&self, x: [f64; 3]) -> Coefficients => coefficients_with::<FastTanh>
+    }
+
+    multiversion! {
+        fn columns_best / columns_isa_inner(&self, input: &TelemetryColumns<'_>, out: &mut RateColumns<'_>) -> () => columns_generic::<FastTanh>
+    }
+
+    multiversion! {
+        fn slice_best / slice_isa_inner(&self, input: &[Telemetry], out: &mut [RateEstimate]) -> () => slice_generic::<FastTanh>
+    }
+
+    /// A batch of rows (Eq. 28 per row), vectorized across samples in blocks of
+    /// [`BLOCK`]; bit-identical to [`PaperEstimator::estimate`] row by row.
+    pub fn estimate_slice(
+        &self,
+        input: &[Telemetry],
+        out: &mut [RateEstimate],
+    ) -> Result<(), BatchError> {
+        check_len("out", out.len(), input.len())?;
+        self.slice_best(input, out);
+        Ok(())
+    }
+
+    #[doc(hidden)]
+    pub fn estimate_slice_isa(
+        &self,
+        isa: Isa,
+        input: &[Telemetry],
+        out: &mut [RateEstimate],
+    ) -> Result<(), BatchError> {
+        check_len("out", out.len(), input.len())?;
+        self.slice_isa_inner(isa, input, out);
+        Ok(())
+    }
+
+    /// A batch of columns (structure of arrays); see [`PaperEstimator::estimate_slice`].
+    pub fn estimate_columns(
+        &self,
+        input: TelemetryColumns<'_>,
+        mut out: RateColumns<'_>,
+    ) -> Result<(), BatchError> {
+        let n = input.phi_x.len();
+        check_len("phi_y", input.phi_y.len(), n)?;
+        check_len("omega_s", input.omega_s.len(), n)?;
+        check_len("i_x", input.i_x.len(), n)?;
+        check_len("i_y", input.i_y.len(), n)?;
+        check_len("omega_cx", out.omega_cx.len(), n)?;
+        check_len("omega_cy", out.omega_cy.len(), n)?;
+        check_len("flags", out.flags.len(), n)?;
+        self.columns_best(&input, &mut out);
+        Ok(())
+    }
+}
+
+impl RateEstimator for PaperEstimator {
+    fn estimate(&self, t: &Telemetry) -> RateEstimate {
+        PaperEstimator::estimate(self, t)
+    }
+    fn estimate_slice(
+        &self,
+        input: &[Telemetry],
+        out: &mut [RateEstimate],
+    ) -> Result<(), BatchError> {
+        PaperEstimator::estimate_slice(self, input, out)
+    }
+    fn estimate_columns(
+        &self,
+        input: TelemetryColumns<'_>,
+        out: RateColumns<'_>,
+    ) -> Result<(), BatchError> {
+        PaperEstimator::estimate_columns(self, input, out)
+    }
+    fn envelope(&self) -> &EnvelopeCheck {
+        &self.envelope
+    }
+}

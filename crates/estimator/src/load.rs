@@ -1,0 +1,221 @@
+//! Loading and checking a model file (`std` feature).
+//!
+//! [`load`] reads a RON model file of kind [`KIND_PAPER`] and checks it whole:
+//! format version, kind, the four networks present and named as their slots, sizes
+//! (`n_inputs = 3`, `w1 = n_h·3`, `b1 = w2 = n_h`, `input_map = 3`,
+//! `1 ≤ n_h ≤ MAX_HIDDEN`), finite weights, finite non-inverted ranges, a valid
+//! envelope. Every error names the file; syntax errors also the line and column.
+//! Nothing here panics on a hand-edited or truncated file.
+use crate::compiled::{NetParams, PaperEstimator, Range};
+use crate::envelope::EnvelopeLimits;
+use crate::error::{ModelError, NetId};
+use crate::model::{Envelope, MinMax, Network, PaperModel, FORMAT_VERSION, KIND_PAPER};
+use std::path::{Path, PathBuf};
+
+/// Model kinds this build can load.
+pub const KNOWN_KINDS: &[&str] = &[KIND_PAPER];
+
+/// Why a model file was refused. Every variant names the file.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum LoadError {
+    #[error("{path}: cannot read the model file: {source}")]
+    Read {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{path}:{line}:{column}: not a valid model file: {message}")]
+    Syntax {
+        path: PathBuf,
+        line: usize,
+        column: usize,
+        message: String,
+    },
+    #[error(
+        "{path}: format_version {found} is not supported (this build reads version {expected})"
+    )]
+    FormatVersion {
+        path: PathBuf,
+        found: u64,
+        expected: u32,
+    },
+    #[error("{path}: model kind `{found}` is not supported (known kinds: {})", KNOWN_KINDS.join(", "))]
+    Kind { path: PathBuf, found: String },
+    #[error("{path}:{line}:{column}: network `{name}` is missing (a model of kind `{KIND_PAPER}` has delta_rex, delta_rey, k_tx, k_ty)")]
+    MissingNetwork {
+        path: PathBuf,
+        name: String,
+        line: usize,
+        column: usize,
+    },
+    #[error("{path}: the network stored as `{slot}` is named `{found}`")]
+    NetworkName {
+        path: PathBuf,
+        slot: NetId,
+        found: String,
+    },
+    #[error("{path}: {source}")]
+    Invalid {
+        path: PathBuf,
+        #[source]
+        source: ModelError,
+    },
+}
+
+/// A loaded, checked model file with its compiled estimator.
+#[derive(Debug, Clone)]
+pub struct LoadedModel {
+    pub path: PathBuf,
+    pub model: PaperModel,
+    pub estimator: PaperEstimator,
+}
+
+/// Reads and checks a model file of kind [`KIND_PAPER`].
+pub fn load(path: impl AsRef<Path>) -> Result<PaperModel, LoadError> {
+    let path = path.as_ref();
+    let text = std::fs::read_to_string(path).map_err(|source| LoadError::Read {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    parse(path, &text)
+}
+
+/// Reads, checks and compiles a model file.
+pub fn load_estimator(path: impl AsRef<Path>) -> Result<LoadedModel, LoadError> {
+    let path = path.as_ref();
+    let model = load(path)?;
+    let estimator = PaperEstimator::from_model(&model).map_err(|source| LoadError::Invalid {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    Ok(LoadedModel {
+        path: path.to_path_buf(),
+        model,
+        estimator,
+    })
+}
+
+/// The first fields of any model file, read before the kind-specific body.
+#[derive(serde::Deserialize)]
+#[serde(rename = "PaperModel")]
+struct Header {
+    format_version: u64,
+    kind: String,
+}
+
+fn syntax(path: &Path, e: ron::error::SpannedError) -> LoadError {
+    let pos = e.span.start;
+    if let ron::Error::MissingStructField { field, .. } = &e.code {
+        if NetId::ALL.iter().any(|n| n.name() == *field) {
+            return LoadError::MissingNetwork {
+                path: path.to_path_buf(),
+                name: field.to_string(),
+                line: pos.line,
+                column: pos.col,
+            };
+        }
+    }
+    LoadError::Syntax {
+        path: path.to_path_buf(),
+        line: pos.line,
+        column: pos.col,
+        message: e.code.to_string(),
+    }
+}
+
+/// Parses and checks model-file text; `path` names it in errors.
+pub fn parse(path: impl AsRef<Path>, text: &str) -> Result<PaperModel, LoadError> {
+    let path = path.as_ref();
+    let header: Header = ron::from_str(text).map_err(|e| syntax(path, e))?;
+    if header.format_version != u64::from(FORMAT_VERSION) {
+        return Err(LoadError::FormatVersion {
+            path: path.to_path_buf(),
+            found: header.format_version,
+            expected: FORMAT_VERSION,
+        });
+    }
+    if header.kind != KIND_PAPER {
+        return Err(LoadError::Kind {
+            path: path.to_path_buf(),
+            found: header.kind,
+        });
+    }
+    let model: PaperModel = ron::from_str(text).map_err(|e| syntax(path, e))?;
+    for (id, net) in NetId::ALL.iter().zip(model.networks()) {
+        if net.name != id.name() {
+            return Err(LoadError::NetworkName {
+                path: path.to_path_buf(),
+                slot: *id,
+                found: net.name.clone(),
+            });
+        }
+    }
+    validate(&model).map_err(|source| LoadError::Invalid {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    Ok(model)
+}
+
+/// Checks an in-memory model (everything [`load`] checks after parsing, except the
+/// format version and kind fields): e.g. for the trainer before it writes a file.
+pub fn validate(model: &PaperModel) -> Result<(), ModelError> {
+    PaperEstimator::from_model(model).map(|_| ())
+}
+
+impl From<MinMax> for Range {
+    fn from(m: MinMax) -> Range {
+        Range {
+            xmin: m.xmin,
+            xmax: m.xmax,
+        }
+    }
+}
+
+impl From<Envelope> for EnvelopeLimits {
+    fn from(e: Envelope) -> EnvelopeLimits {
+        EnvelopeLimits {
+            tilt_max: e.tilt_max,
+            spin_min: e.spin_min,
+            spin_max: e.spin_max,
+            lambda_min: e.lambda_min,
+            lambda_max: e.lambda_max,
+        }
+    }
+}
+
+impl PaperModel {
+    /// The four networks in Eq. (26) order: δ_rex, δ_rey, k_tx, k_ty.
+    pub fn networks(&self) -> [&Network; 4] {
+        [&self.delta_rex, &self.delta_rey, &self.k_tx, &self.k_ty]
+    }
+}
+
+impl PaperEstimator {
+    /// Checks and compiles an in-memory model (see [`PaperEstimator::new`]; also
+    /// checks that each network's `name` matches its slot).
+    pub fn from_model(model: &PaperModel) -> Result<PaperEstimator, ModelError> {
+        let nets = model.networks();
+        for (id, net) in NetId::ALL.iter().zip(nets) {
+            if net.name != id.name() {
+                return Err(ModelError::NetworkName { slot: *id });
+            }
+        }
+        let maps: [Vec<Range>; 4] =
+            core::array::from_fn(|m| nets[m].input_map.iter().map(|&r| r.into()).collect());
+        let params: [NetParams<'_>; 4] = core::array::from_fn(|m| {
+            let n = nets[m];
+            NetParams {
+                n_inputs: n.n_inputs,
+                n_hidden: n.n_hidden,
+                input_map: &maps[m],
+                target_map: n.target_map.into(),
+                w1: &n.w1,
+                b1: &n.b1,
+                w2: &n.w2,
+                b2: n.b2,
+            }
+        });
+        PaperEstimator::new(params, model.envelope.into())
+    }
+}
