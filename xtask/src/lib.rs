@@ -1,0 +1,62 @@
+//! `cargo xtask …`: the front door that chains the GyroWheel crates (also a library,
+//! so that workspace tests can drive the commands in-process).
+//!
+//! Each command lives in its own module; libraries return typed errors and this
+//! binary turns them into messages (with a non-zero exit status).
+use clap::{Parser, Subcommand};
+
+pub mod campaign;
+pub mod estimate;
+pub mod evaluate;
+pub mod fit;
+pub mod pipeline;
+pub mod progress;
+pub mod steady;
+pub mod train;
+
+#[derive(Parser)]
+#[command(name = "cargo xtask", version, about = "GyroWheel rate sensing: model, calibrate, train, estimate")]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Subcommand)]
+pub enum Command {
+    /// Sensor-mode steady-state mean coil currents for conditions (model.md §6).
+    Steady(steady::Args),
+    /// Simulated rate-table campaign over a grid (Section 4.2).
+    Campaign(campaign::Args),
+    /// Fit Eq. (20) to rate-table measurements (simulated or from a lab).
+    Fit(fit::Args),
+    /// Train the four GA-optimized networks of Eq. (26).
+    Train(train::Args),
+    /// Estimate rates from telemetry with a model file (Eq. 28).
+    Estimate(estimate::Args),
+    /// Evaluate a model against a unit: error tables, figures, eval.json.
+    Evaluate(evaluate::Args),
+    /// The whole job: campaign, training, evaluation and the report.
+    Pipeline(pipeline::Args),
+}
+
+/// Runs one parsed command.
+pub fn run(command: Command) -> anyhow::Result<()> {
+    match command {
+        Command::Steady(a) => steady::run(a),
+        Command::Campaign(a) => campaign::run(a),
+        Command::Fit(a) => fit::run(a),
+        Command::Train(a) => train::run(a),
+        Command::Estimate(a) => estimate::run(a),
+        Command::Evaluate(a) => evaluate::run(a),
+        Command::Pipeline(a) => pipeline::run(a),
+    }
+}
+
+/// The binary's entry: parse, run, report an error with a non-zero exit.
+pub fn cli_main() {
+    let cli = Cli::parse();
+    if let Err(e) = run(cli.command) {
+        eprintln!("error: {e:#}");
+        std::process::exit(1);
+    }
+}
