@@ -1,1 +1,53 @@
-//! placeholder
+//! `gyrowheel-gaann`: the GA-optimized neural network trainer of Zhao et al., "Angular
+//! Rate Sensing with GyroWheel Using Genetic Algorithm Optimized Neural Networks",
+//! Sensors 2017, Section 4.3 (Tables 3–5).
+//!
+//! * [`mlp`]: the one-hidden-layer MLP (Eq. 21), tansig (Eq. 27), gene order, the
+//!   Eqs. (24)–(25) check, Nguyen–Widrow initialization.
+//! * [`data`]: the min-max mapping (Eq. 23, mapminmax) and the random split (dividerand).
+//! * [`ga`]: the genetic algorithm (Fig. 6, Table 3) with batched population fitness.
+//! * [`trainbr`]: Bayesian-regularized Levenberg–Marquardt (MATLAB trainbr, Table 4).
+//! * [`fit_network`]: one network end to end; [`train_paper_model`]: the four networks
+//!   of Eq. (26) in parallel, as a [`gyrowheel_estimator::model::PaperModel`].
+//!
+//! The library never prints: progress goes to an [`Observer`]. Every random number
+//! comes serially from a named ChaCha12 stream ([`derive_seed`]), so a seed fixes the
+//! model bit for bit whatever `RAYON_NUM_THREADS` is (except the wall time
+//! `training.seconds`). See `docs/gaann.md`.
+
+pub mod data;
+pub mod error;
+mod fit;
+pub mod ga;
+pub mod mlp;
+pub mod observer;
+mod paper;
+pub mod settings;
+pub mod simd;
+pub mod trainbr;
+
+pub use data::{fit_minmax, map_value, unmap_value, Dataset, MappedSet, Split};
+pub use error::GaannError;
+pub use fit::{fit_network, pearson, split_metrics, FittedNetwork};
+pub use mlp::{hidden_neuron_check, Layout, Warning};
+pub use observer::{Event, NoObserver, Observer};
+pub use paper::{
+    derive_seed, envelope, model_to_ron, synthetic_campaign, synthetic_point, train_paper_model,
+    train_paper_model_full, CampaignData, PaperTraining, INPUTS, SPLIT_STREAM, TARGETS,
+};
+pub use settings::{
+    CheckedSettings, GaSettings, Init, MemeticSettings, SplitRatios, TrainSettings, TrainbrSettings,
+};
+
+impl CheckedSettings {
+    /// linfa-style entry: trains one network (see [`fit_network`]).
+    pub fn fit(
+        &self,
+        data: &Dataset,
+        split: &Split,
+        net_seed: u64,
+        observer: &mut dyn Observer,
+    ) -> Result<FittedNetwork, GaannError> {
+        fit_network(self, data, split, net_seed, 0, observer)
+    }
+}

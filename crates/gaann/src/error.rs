@@ -1,0 +1,58 @@
+//! Typed errors. Every variant names the parameter or the column at fault.
+use thiserror::Error;
+
+/// Errors of the trainer. Nothing in this crate panics on user data: bad data and
+/// bad settings come back as one of these.
+#[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
+pub enum GaannError {
+    /// The data has fewer rows than the split needs.
+    #[error("too few rows: {rows} rows, but the {split} split needs at least {needed}")]
+    TooFewRows {
+        rows: usize,
+        needed: usize,
+        /// Which split (`training`, `validation`, `test`) came out too small.
+        split: String,
+    },
+    /// An input or target column has a single value: its min-max mapping (Eq. 23) is
+    /// degenerate and the network cannot learn from it.
+    #[error("column `{column}` is constant (every row is {value:e})")]
+    ConstantColumn { column: String, value: f64 },
+    /// A NaN or an infinity in the data.
+    #[error("column `{column}`, row {row} (0-based): not a finite number ({value})")]
+    NonFinite {
+        column: String,
+        row: usize,
+        value: f64,
+    },
+    /// Columns of different lengths.
+    #[error("column `{column}` has {len} rows, expected {expected}")]
+    LengthMismatch {
+        column: String,
+        len: usize,
+        expected: usize,
+    },
+    /// A setting outside its domain.
+    #[error("bad setting `{parameter}` = {value}: {reason}")]
+    BadSetting {
+        parameter: String,
+        value: String,
+        reason: String,
+    },
+    /// A network description (e.g. from a model file) inconsistent with its layout.
+    #[error("network `{name}`: {reason}")]
+    BadNetwork { name: String, reason: String },
+    /// Serialization failure of the model file.
+    #[error("cannot serialize the model: {0}")]
+    Serialize(String),
+}
+
+impl GaannError {
+    pub(crate) fn setting(parameter: &str, value: impl std::fmt::Display, reason: &str) -> Self {
+        GaannError::BadSetting {
+            parameter: parameter.to_string(),
+            value: value.to_string(),
+            reason: reason.to_string(),
+        }
+    }
+}

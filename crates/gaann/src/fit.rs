@@ -1,0 +1,271 @@
+//! Training one network: mapping, split, initialization (GA / Nguyen–Widrow /
+//! memetic), trainbr, metrics.
+use crate::data::{fit_minmax, unmap_value, Dataset, MappedSet, Split};
+use crate::error::GaannError;
+use crate::ga::{run_ga, GenerationRecord};
+use crate::mlp::{forward_reference, hidden_neuron_check, nguyen_widrow, Layout, Warning};
+use crate::observer::{Event, Observer};
+use crate::settings::{CheckedSettings, Init};
+use crate::trainbr::{EpochRecord, Trainbr};
+use gyrowheel_estimator::model::{Metrics, MinMax, Network, SplitValues, Training};
+use rand::SeedableRng;
+use rand_chacha::ChaCha12Rng;
+
+/// A trained network with its mappings, metrics and training records.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FittedNetwork {
+    pub layout: Layout,
+    /// Parameters in gene order ([`crate::mlp`]).
+    pub params: Vec<f64>,
+    pub input_map: Vec<MinMax>,
+    pub target_map: MinMax,
+    pub metrics: Metrics,
+    pub training: Training,
+    /// GA history (empty for `random`).
+    pub ga_record: Vec<GenerationRecord>,
+    /// trainbr record: epoch 0 (start) to the last.
+    pub trainbr_record: Vec<EpochRecord>,
+    /// Eqs. (24)–(25) warnings.
+    pub warnings: Vec<Warning>,
+    /// Training MSE (mapped) of the initial weights handed to trainbr.
+    pub initial_mse: f64,
+}
+
+impl FittedNetwork {
+    /// Prediction in physical units for physical inputs (Eqs. 21, 23), `f64::tanh`.
+    pub fn predict(&self, inputs: &[f64]) -> f64 {
+        let u: Vec<f64> = inputs
+            .iter()
+            .zip(&self.input_map)
+            .map(|(&x, m)| crate::data::map_value(m, x))
+            .collect();
+        unmap_value(
+            &self.target_map,
+            forward_reference(&self.layout, &self.params, &u),
+        )
+    }
+
+    /// The model-file form.
+    pub fn to_network(&self, name: &str) -> Network {
+        let l = self.layout;
+        let (ni, nh) = (l.n_inputs, l.n_hidden);
+        Network {
+            name: name.to_string(),
+            n_inputs: ni,
+            n_hidden: nh,
+            input_map: self.input_map.clone(),
+            target_map: self.target_map,
+            w1: self.params[..nh * ni].to_vec(),
+            b1: self.params[l.b1(0)..l.b1(0) + nh].to_vec(),
+            w2: self.params[l.w2(0)..l.w2(0) + nh].to_vec(),
+            b2: self.params[l.b2()],
+            metrics: self.metrics,
+            training: self.training.clone(),
+        }
+    }
+
+    /// Back from the model-file form (parameters in gene order).
+    pub fn params_from_network(net: &Network) -> Result<(Layout, Vec<f64>), GaannError> {
+        let l = Layout::new(net.n_inputs, net.n_hidden);
+        let bad = |r: &str| GaannError::BadNetwork {
+            name: net.name.clone(),
+            reason: r.to_string(),
+        };
+        if net.w1.len() != l.n_inputs * l.n_hidden {
+            return Err(bad("w1 length is not n_inputs·n_hidden"));
+        }
+        if net.b1.len() != l.n_hidden || net.w2.len() != l.n_hidden {
+            return Err(bad("b1/w2 length is not n_hidden"));
+        }
+        let mut x = Vec::with_capacity(l.n_params());
+        x.extend_from_slice(&net.w1);
+        x.extend_from_slice(&net.b1);
+        x.extend_from_slice(&net.w2);
+        x.push(net.b2);
+        Ok((l, x))
+    }
+}
+
+/// MSE (mapped and physical) and R of a parameter vector on some rows.
+pub fn split_metrics(
+    layout: &Layout,
+    x: &[f64],
+    data: &Dataset,
+    rows: &[usize],
+    input_map: &[MinMax],
+    target_map: &MinMax,
+) -> (f64, f64, f64) {
+    if rows.is_empty() {
+        return (f64::NAN, f64::NAN, f64::NAN);
+    }
+    let set = MappedSet::new(data, rows, input_map, target_map);
+    let mut u = vec![0.0; set.n_inputs];
+    let (mut sm, mut sp) = (0.0, 0.0);
+    let mut ys = Vec::with_capacity(rows.len());
+    for s in 0..set.n {
+        set.row(s, &mut u);
+        let y = forward_reference(layout, x, &u);
+        sm += (set.t[s] - y).powi(2);
+        let yp = unmap_value(target_map, y);
+        sp += (data.target[rows[s]] - yp).powi(2);
+        ys.push(yp);
+    }
+    let n = rows.len() as f64;
+    let ts: Vec<f64> = rows.iter().map(|&r| data.target[r]).collect();
+    (sm / n, sp / n, pearson(&ys, &ts))
+}
+
+/// Pearson correlation coefficient R (Fig. 9); NaN when a side has no variance.
+pub fn pearson(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len() as f64;
+    let ma = a.iter().sum::<f64>() / n;
+    let mb = b.iter().sum::<f64>() / n;
+    let (mut sab, mut saa, mut sbb) = (0.0, 0.0, 0.0);
+    for (x, y) in a.iter().zip(b) {
+        sab += (x - ma) * (y - mb);
+        saa += (x - ma).powi(2);
+        sbb += (y - mb).powi(2);
+    }
+    sab / (saa * sbb).sqrt()
+}
+
+/// Trains one network on `data` with the given split and network seed (the seed of
+/// its ChaCha12 stream). Events go to `observer` tagged `net`. The mapping of
+/// Eq. (23) is fitted on all rows (MATLAB processes before dividing).
+pub fn fit_network(
+    settings: &CheckedSettings,
+    data: &Dataset,
+    split: &Split,
+    net_seed: u64,
+    net: usize,
+    observer: &mut dyn Observer,
+) -> Result<FittedNetwork, GaannError> {
+    let start = std::time::Instant::now();
+    let s = settings.get();
+    data.validate()?;
+    let n_rows = data.n_rows();
+    if let Some(&bad) = split
+        .train
+        .iter()
+        .chain(&split.validation)
+        .chain(&split.test)
+        .find(|&&r| r >= n_rows)
+    {
+        return Err(GaannError::setting(
+            "split",
+            bad,
+            "row index beyond the data",
+        ));
+    }
+    let layout = Layout::new(data.n_inputs(), s.n_hidden);
+    let input_map: Vec<MinMax> = data.inputs.iter().map(|c| fit_minmax(c)).collect();
+    let target_map = fit_minmax(&data.target);
+    let mut train_rows = split.train.clone();
+    if s.trainbr.fold_validation {
+        train_rows.extend_from_slice(&split.validation);
+    }
+    let train = MappedSet::new(data, &train_rows, &input_map, &target_map);
+    let warnings = hidden_neuron_check(layout.n_inputs, 1, layout.n_hidden, train_rows.len());
+    let mut rng = ChaCha12Rng::seed_from_u64(net_seed);
+    let generations = if s.init == Init::Random {
+        0
+    } else {
+        s.ga.generations
+    };
+    observer.observe(
+        net,
+        &Event::Started {
+            init: s.init,
+            generations,
+            epochs: s.trainbr.epochs,
+        },
+    );
+    let (x0, ga_record) = match s.init {
+        Init::Random => (nguyen_widrow(&layout, &mut rng), Vec::new()),
+        Init::Ga | Init::Memetic => {
+            let memetic = (s.init == Init::Memetic).then_some((&s.trainbr, &s.memetic));
+            let out = run_ga(layout, &train, &s.ga, memetic, &mut rng, |r| {
+                observer.observe(
+                    net,
+                    &Event::Generation {
+                        generation: r.generation,
+                        generations,
+                        best_mse: r.best_mse,
+                        mean_mse: r.mean_mse,
+                    },
+                )
+            });
+            (out.best, out.history)
+        }
+    };
+    let mut br = Trainbr::new(layout, &train, &s.trainbr, &x0);
+    let initial_mse = br.mse();
+    let mut record = Vec::with_capacity(s.trainbr.epochs as usize + 1);
+    record.push(br.record());
+    let epochs = s.trainbr.epochs;
+    let reason = br.run(|r| {
+        record.push(*r);
+        observer.observe(
+            net,
+            &Event::Epoch {
+                epoch: r.epoch,
+                epochs,
+                mse: r.mse,
+                gamma: r.gamma,
+                mu: r.mu,
+            },
+        );
+    });
+    let x = br.x().to_vec();
+    let last = br.record();
+    let m = |rows: &[usize]| split_metrics(&layout, &x, data, rows, &input_map, &target_map);
+    let (tr, va, te) = (m(&train_rows), m(&split.validation), m(&split.test));
+    let metrics = Metrics {
+        mse_mapped: SplitValues {
+            train: tr.0,
+            validation: va.0,
+            test: te.0,
+        },
+        mse_physical: SplitValues {
+            train: tr.1,
+            validation: va.1,
+            test: te.1,
+        },
+        r: SplitValues {
+            train: tr.2,
+            validation: va.2,
+            test: te.2,
+        },
+    };
+    let training = Training {
+        init: s.init.to_string(),
+        seed: net_seed,
+        epochs_run: br.epochs_run(),
+        stop_reason: reason.as_str().to_string(),
+        gamma: last.gamma,
+        alpha: last.alpha,
+        beta: last.beta,
+        mu: last.mu,
+        seconds: start.elapsed().as_secs_f64(),
+    };
+    observer.observe(
+        net,
+        &Event::Finished {
+            stop_reason: training.stop_reason.clone(),
+            epochs_run: training.epochs_run,
+            test_mse_mapped: metrics.mse_mapped.test,
+        },
+    );
+    Ok(FittedNetwork {
+        layout,
+        params: x,
+        input_map,
+        target_map,
+        metrics,
+        training,
+        ga_record,
+        trainbr_record: record,
+        warnings,
+        initial_mse,
+    })
+}

@@ -1,0 +1,279 @@
+//! The paper's model (Eq. 26): four networks δ_rex, δ_rey, k_tx, k_ty of (φx, φy, ωs),
+//! trained in parallel, written as a [`PaperModel`].
+use crate::data::{Dataset, Split};
+use crate::error::GaannError;
+use crate::fit::{fit_network, FittedNetwork};
+use crate::observer::{Observer, Shared};
+use crate::settings::TrainSettings;
+use gyrowheel_estimator::model::{Envelope, PaperModel, FORMAT_VERSION, KIND_PAPER};
+use rand::SeedableRng;
+use rand_chacha::ChaCha12Rng;
+use rayon::prelude::*;
+use std::f64::consts::PI;
+
+/// Input column names, in network input order.
+pub const INPUTS: [&str; 3] = ["phi_x", "phi_y", "omega_s"];
+/// Target names in the model's network order (network index 0..3).
+pub const TARGETS: [&str; 4] = ["delta_rex", "delta_rey", "k_tx", "k_ty"];
+/// The stream index of the data split in [`derive_seed`].
+pub const SPLIT_STREAM: u64 = 1_000;
+
+/// A campaign table (`campaign.csv`), SI units.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct CampaignData {
+    /// Where it came from (path as given), recorded in the model file.
+    pub source: String,
+    pub phi_x: Vec<f64>,
+    pub phi_y: Vec<f64>,
+    pub omega_s: Vec<f64>,
+    pub delta_rex: Vec<f64>,
+    pub delta_rey: Vec<f64>,
+    pub k_tx: Vec<f64>,
+    pub k_ty: Vec<f64>,
+}
+
+impl CampaignData {
+    pub fn n_rows(&self) -> usize {
+        self.phi_x.len()
+    }
+
+    /// The dataset of network `k` (0 = δ_rex, 1 = δ_rey, 2 = k_tx, 3 = k_ty).
+    pub fn dataset(&self, k: usize) -> Dataset {
+        let target = match k {
+            0 => &self.delta_rex,
+            1 => &self.delta_rey,
+            2 => &self.k_tx,
+            _ => &self.k_ty,
+        };
+        Dataset::new(
+            &INPUTS,
+            vec![self.phi_x.clone(), self.phi_y.clone(), self.omega_s.clone()],
+            TARGETS[k.min(3)],
+            target.clone(),
+        )
+    }
+
+    /// Checks lengths, NaN/inf and constant columns of all seven columns.
+    pub fn validate(&self) -> Result<(), GaannError> {
+        for k in 0..4 {
+            self.dataset(k).validate()?;
+        }
+        Ok(())
+    }
+}
+
+/// Seed of stream `stream` of master seed `seed`: SplitMix64 of seed ⊕ a
+/// SplitMix64-scrambled stream index. Network k uses stream k, the split
+/// [`SPLIT_STREAM`]; each stream is a `ChaCha12Rng::seed_from_u64(derive_seed(..))`.
+pub fn derive_seed(seed: u64, stream: u64) -> u64 {
+    fn splitmix(mut z: u64) -> u64 {
+        z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+    splitmix(seed ^ splitmix(stream.wrapping_add(0x5EED)))
+}
+
+/// The operating envelope of the data: tilt_max = max √(φx² + φy²); spin range; the
+/// λ sector: directions λ = atan2(φy, φx) in [0, 2π) of the rows with φ > 1e-12·tilt_max
+/// (λ of a zero tilt is undefined); the sector is the complement of the largest
+/// circular gap between sorted directions. If that gap is smaller than π (the data
+/// covers more than a half-plane) or no row is tilted, the full disc [0, 2π] is
+/// recorded. A sector that wraps through λ = 0 has `lambda_min > lambda_max`.
+/// Directions within 1e-9 rad of 2π count as 0.
+pub fn envelope(phi_x: &[f64], phi_y: &[f64], omega_s: &[f64]) -> Envelope {
+    let tilt: Vec<f64> = phi_x.iter().zip(phi_y).map(|(x, y)| x.hypot(*y)).collect();
+    let tilt_max = tilt.iter().cloned().fold(0.0, f64::max);
+    let spin_min = omega_s.iter().cloned().fold(f64::INFINITY, f64::min);
+    let spin_max = omega_s.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+    let mut lam: Vec<f64> = phi_x
+        .iter()
+        .zip(phi_y)
+        .zip(&tilt)
+        .filter(|(_, &t)| t > 1e-12 * tilt_max && t > 0.0)
+        .map(|((x, y), _)| {
+            let mut l = y.atan2(*x);
+            if l < 0.0 {
+                l += 2.0 * PI;
+            }
+            if l >= 2.0 * PI - 1e-9 {
+                l = 0.0;
+            }
+            l
+        })
+        .collect();
+    let full = Envelope {
+        tilt_max,
+        spin_min,
+        spin_max,
+        lambda_min: 0.0,
+        lambda_max: 2.0 * PI,
+    };
+    if lam.is_empty() {
+        return full;
+    }
+    lam.sort_by(f64::total_cmp);
+    // Largest gap, including the wrap-around gap from the last to the first + 2π.
+    let mut gap = lam[0] + 2.0 * PI - lam[lam.len() - 1];
+    let mut after = 0; // the sector starts at lam[after]
+    for k in 1..lam.len() {
+        let g = lam[k] - lam[k - 1];
+        if g > gap {
+            gap = g;
+            after = k;
+        }
+    }
+    if gap < PI {
+        return full;
+    }
+    let lambda_min = lam[after];
+    let lambda_max = if after == 0 {
+        lam[lam.len() - 1]
+    } else {
+        lam[after - 1]
+    };
+    Envelope {
+        lambda_min,
+        lambda_max,
+        ..full
+    }
+}
+
+/// The four trained networks and the model file built from them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PaperTraining {
+    pub model: PaperModel,
+    /// δ_rex, δ_rey, k_tx, k_ty, with their GA and trainbr records.
+    pub networks: Vec<FittedNetwork>,
+    pub split: Split,
+}
+
+/// Trains the four networks of Eq. (26) in parallel (rayon) and builds the model.
+/// Bit-identical for a given seed whatever the thread count, except the wall-time
+/// field `training.seconds`.
+pub fn train_paper_model(
+    data: &CampaignData,
+    settings: &TrainSettings,
+    seed: u64,
+    observer: &mut (dyn Observer + Send),
+) -> Result<PaperModel, GaannError> {
+    train_paper_model_full(data, settings, seed, observer).map(|t| t.model)
+}
+
+/// As [`train_paper_model`], also returning the fitted networks (records, warnings)
+/// and the split.
+pub fn train_paper_model_full(
+    data: &CampaignData,
+    settings: &TrainSettings,
+    seed: u64,
+    observer: &mut (dyn Observer + Send),
+) -> Result<PaperTraining, GaannError> {
+    let checked = settings.check()?;
+    data.validate()?;
+    let mut split_rng = ChaCha12Rng::seed_from_u64(derive_seed(seed, SPLIT_STREAM));
+    let split = Split::random(data.n_rows(), &settings.split, &mut split_rng)?;
+    let shared = std::sync::Mutex::new(observer);
+    let networks: Vec<FittedNetwork> = (0..4usize)
+        .into_par_iter()
+        .map(|k| {
+            let mut obs = Shared(&shared);
+            fit_network(
+                &checked,
+                &data.dataset(k),
+                &split,
+                derive_seed(seed, k as u64),
+                k,
+                &mut obs,
+            )
+        })
+        .collect::<Result<_, _>>()?;
+    let mut settings_map = settings.to_map();
+    settings_map.insert(
+        "split.rows".into(),
+        format!(
+            "{}/{}/{}",
+            split.train.len(),
+            split.validation.len(),
+            split.test.len()
+        ),
+    );
+    let model = PaperModel {
+        format_version: FORMAT_VERSION,
+        kind: KIND_PAPER.to_string(),
+        producer: format!("gyrowheel-gaann {}", env!("CARGO_PKG_VERSION")),
+        seed,
+        settings: settings_map,
+        data: data.source.clone(),
+        envelope: envelope(&data.phi_x, &data.phi_y, &data.omega_s),
+        delta_rex: networks[0].to_network(TARGETS[0]),
+        delta_rey: networks[1].to_network(TARGETS[1]),
+        k_tx: networks[2].to_network(TARGETS[2]),
+        k_ty: networks[3].to_network(TARGETS[3]),
+    };
+    Ok(PaperTraining {
+        model,
+        networks,
+        split,
+    })
+}
+
+/// RON text of a model file.
+pub fn model_to_ron(model: &PaperModel) -> Result<String, GaannError> {
+    ron::ser::to_string_pretty(model, ron::ser::PrettyConfig::default())
+        .map_err(|e| GaannError::Serialize(e.to_string()))
+}
+
+/// Synthetic campaign table on the paper's grid (287 rows) from the linearized
+/// physics with the design values, plus a small smooth nonlinear term: for tests,
+/// benches and demos only (the real table comes from the physics crates).
+///
+/// φ ∈ {0, 0.5, …, 4}°, λ ∈ {0, 22.5, …, 90}° (φ = 0 once: 41 tilts), ωs ∈ {133.52, …,
+/// 180.64} rad/s; h_s = (I_rs + I_gs/2) ωs, K_d = K − (I_gt − I_gs/2) ωs²,
+/// k_t = k_c0 (1 − κφ²)/h_s, δ_rex = −(K_d φy − C_g ωs φx)/h_s,
+/// δ_rey = (K_d φx + C_g ωs φy)/h_s, each δ times (1 + 1e-3·φ²/φ_max²·…) nonlinearity.
+pub fn synthetic_campaign() -> CampaignData {
+    let spins = [133.52, 141.37, 149.23, 157.08, 164.93, 172.79, 180.64];
+    let mut tilts = vec![(0.0f64, 0.0f64)];
+    for a in 1..=8 {
+        for l in 0..5 {
+            tilts.push((
+                (a as f64 * 0.5).to_radians(),
+                (l as f64 * 22.5).to_radians(),
+            ));
+        }
+    }
+    let mut d = CampaignData {
+        source: "synthetic".into(),
+        ..Default::default()
+    };
+    for &ws in &spins {
+        for &(phi, lam) in &tilts {
+            let (px, py) = (phi * lam.cos(), phi * lam.sin());
+            let p = synthetic_point(px, py, ws);
+            d.phi_x.push(px);
+            d.phi_y.push(py);
+            d.omega_s.push(ws);
+            d.delta_rex.push(p[0]);
+            d.delta_rey.push(p[1]);
+            d.k_tx.push(p[2]);
+            d.k_ty.push(p[3]);
+        }
+    }
+    d
+}
+
+/// The synthetic targets (δ_rex, δ_rey, k_tx, k_ty) at one operating condition.
+pub fn synthetic_point(px: f64, py: f64, ws: f64) -> [f64; 4] {
+    let (i_rs, i_gs, i_gt, k, c_g, k_c0, kappa) =
+        (6.402e-3, 1.805e-5, 1.276e-5, 0.092, 3.1e-8, 0.05, 20.0);
+    let phi2 = px * px + py * py;
+    let hs = (i_rs + i_gs / 2.0) * ws;
+    let kd = k - (i_gt - i_gs / 2.0) * ws * ws;
+    let kt = k_c0 * (1.0 - kappa * phi2) / hs;
+    let drx = -(kd * py - c_g * ws * px) / hs;
+    let dry = (kd * px + c_g * ws * py) / hs;
+    // Smooth nonlinearity: 1e-3·φ²·δ in units of rad² scaled so it matters (φ ≤ 0.07 rad).
+    let nl = 1.0 + 1e-3 * phi2 / (0.07f64 * 0.07) + 2e-3 * (px * 20.0).sin() * (ws / 157.08);
+    [drx * nl, dry * nl, kt, kt]
+}

@@ -1,0 +1,379 @@
+//! Trainer settings: the paper's Tables 3 and 4, MATLAB `trainbr` defaults
+//! (spec/trainbr.md), and the choices made where the paper is silent. They
+//! (de)serialize from `assets/train.ron`; every field has a default, so a file may
+//! give only what it changes.
+//!
+//! linfa style: [`TrainSettings`] is unchecked; [`TrainSettings::check`] validates it
+//! into [`CheckedSettings`], whose `fit` trains (see [`crate::fit_network`]).
+use crate::error::GaannError;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+/// How the initial weights given to trainbr are found.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Init {
+    /// The paper's method (Fig. 6): the GA's best chromosome.
+    #[default]
+    Ga,
+    /// Nguyen–Widrow (MATLAB `initnw`), MATLAB's default, the baseline.
+    Random,
+    /// GA in which each chromosome gets a short trainbr run before its fitness.
+    Memetic,
+}
+
+impl Init {
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            Init::Ga => "ga",
+            Init::Random => "random",
+            Init::Memetic => "memetic",
+        }
+    }
+}
+
+impl std::fmt::Display for Init {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl std::str::FromStr for Init {
+    type Err = GaannError;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "ga" => Ok(Init::Ga),
+            "random" => Ok(Init::Random),
+            "memetic" => Ok(Init::Memetic),
+            _ => Err(GaannError::setting(
+                "init",
+                s,
+                "expected `ga`, `random` or `memetic`",
+            )),
+        }
+    }
+}
+
+/// Division of the rows (MATLAB `dividerand`): fractions of training, validation,
+/// test. The paper: 80/10/10 (287 rows → 229/29/29).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SplitRatios {
+    pub train: f64,
+    pub validation: f64,
+    pub test: f64,
+}
+
+impl Default for SplitRatios {
+    fn default() -> Self {
+        SplitRatios {
+            train: 0.8,
+            validation: 0.1,
+            test: 0.1,
+        }
+    }
+}
+
+/// Genetic algorithm (Fig. 6, Table 3).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct GaSettings {
+    /// Population size (Table 3: 100).
+    pub population: usize,
+    /// Generations after the initial population (Table 3 "iterations": 50).
+    pub generations: usize,
+    /// Probability that a selected pair is crossed (Table 3: 60 %).
+    pub crossover: f64,
+    /// Probability that a gene mutates (Table 3: 0.5 %).
+    pub mutation: f64,
+    /// Best chromosomes copied unchanged into the next generation (paper silent: 1).
+    pub elitism: usize,
+    /// Initial genes are uniform in [−init_range, init_range] (paper silent: 1).
+    pub init_range: f64,
+    /// A mutated gene gets N(0, mutation_sigma²) added (paper silent: 0.1).
+    pub mutation_sigma: f64,
+}
+
+impl Default for GaSettings {
+    fn default() -> Self {
+        GaSettings {
+            population: 100,
+            generations: 50,
+            crossover: 0.6,
+            mutation: 0.005,
+            elitism: 1,
+            init_range: 1.0,
+            mutation_sigma: 0.1,
+        }
+    }
+}
+
+/// Bayesian-regularized Levenberg–Marquardt (MATLAB `trainbr`, Foresee & Hagan 1997).
+/// The loop is the 2010-and-later release's; defaults are the current documentation's
+/// except `epochs` (Table 4: 2000).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TrainbrSettings {
+    /// Maximum epochs (Table 4: 2000; trainbr default 1000).
+    pub epochs: u64,
+    /// Initial μ (0.005).
+    pub mu: f64,
+    /// μ multiplier after a successful step (0.1).
+    pub mu_dec: f64,
+    /// μ multiplier after a failed step (10).
+    pub mu_inc: f64,
+    /// Stop when μ exceeds this (1e10).
+    pub mu_max: f64,
+    /// Stop when ‖Jᵀe‖ ≤ min_grad (current docs 1e-7; 2010: 1e-5; help text: 1e-10).
+    pub min_grad: f64,
+    /// Stop when the training MSE ≤ goal (0).
+    pub goal: f64,
+    /// Return the epoch with the lowest E_D (2008 release) instead of the last (2010+).
+    pub return_best: bool,
+    /// Fold the validation rows into training (2010 release). Off by default: the
+    /// paper trains on 229 rows and reports a separate validation MSE.
+    pub fold_validation: bool,
+}
+
+impl Default for TrainbrSettings {
+    fn default() -> Self {
+        TrainbrSettings {
+            epochs: 2000,
+            mu: 0.005,
+            mu_dec: 0.1,
+            mu_inc: 10.0,
+            mu_max: 1e10,
+            min_grad: 1e-7,
+            goal: 0.0,
+            return_best: false,
+            fold_validation: false,
+        }
+    }
+}
+
+/// The memetic variant: each chromosome's fitness is taken after a short trainbr run.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct MemeticSettings {
+    /// trainbr epochs per chromosome and generation (20).
+    pub epochs: u64,
+    /// Lamarckian (the trained weights replace the genes, default) or Baldwinian
+    /// (only the fitness benefits).
+    pub lamarckian: bool,
+}
+
+impl Default for MemeticSettings {
+    fn default() -> Self {
+        MemeticSettings {
+            epochs: 20,
+            lamarckian: true,
+        }
+    }
+}
+
+/// All trainer settings (`assets/train.ron`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TrainSettings {
+    /// Hidden neurons n_h (Table 4: 10; Eqs. 24–25 checked, see [`crate::hidden_neuron_check`]).
+    pub n_hidden: usize,
+    pub split: SplitRatios,
+    pub init: Init,
+    pub ga: GaSettings,
+    pub trainbr: TrainbrSettings,
+    pub memetic: MemeticSettings,
+}
+
+impl Default for TrainSettings {
+    fn default() -> Self {
+        TrainSettings {
+            n_hidden: 10,
+            split: SplitRatios::default(),
+            init: Init::Ga,
+            ga: GaSettings::default(),
+            trainbr: TrainbrSettings::default(),
+            memetic: MemeticSettings::default(),
+        }
+    }
+}
+
+/// Settings that passed [`TrainSettings::check`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct CheckedSettings(pub(crate) TrainSettings);
+
+impl CheckedSettings {
+    pub fn get(&self) -> &TrainSettings {
+        &self.0
+    }
+}
+
+fn prob(name: &str, p: f64) -> Result<(), GaannError> {
+    if (0.0..=1.0).contains(&p) {
+        Ok(())
+    } else {
+        Err(GaannError::setting(
+            name,
+            p,
+            "a probability must be in [0, 1]",
+        ))
+    }
+}
+
+fn pos_finite(name: &str, v: f64) -> Result<(), GaannError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(GaannError::setting(name, v, "must be finite and > 0"))
+    }
+}
+
+impl TrainSettings {
+    /// Parses RON text (e.g. `assets/train.ron`).
+    pub fn from_ron(text: &str) -> Result<Self, GaannError> {
+        ron::from_str(text).map_err(|e| GaannError::setting("settings file", "RON", &e.to_string()))
+    }
+
+    /// RON text of these settings.
+    pub fn to_ron(&self) -> String {
+        ron::ser::to_string_pretty(self, ron::ser::PrettyConfig::default())
+            .unwrap_or_else(|e| format!("/* {e} */"))
+    }
+
+    /// Validates every setting; errors name the parameter.
+    pub fn check(&self) -> Result<CheckedSettings, GaannError> {
+        if self.n_hidden == 0 {
+            return Err(GaannError::setting(
+                "n_hidden",
+                0,
+                "at least one hidden neuron is needed",
+            ));
+        }
+        let s = &self.split;
+        for (n, v) in [
+            ("split.train", s.train),
+            ("split.validation", s.validation),
+            ("split.test", s.test),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(GaannError::setting(n, v, "must be finite and ≥ 0"));
+            }
+        }
+        if s.train <= 0.0 {
+            return Err(GaannError::setting(
+                "split.train",
+                s.train,
+                "the training fraction must be > 0",
+            ));
+        }
+        let g = &self.ga;
+        if g.population < 2 {
+            return Err(GaannError::setting(
+                "ga.population",
+                g.population,
+                "at least 2 chromosomes are needed",
+            ));
+        }
+        prob("ga.crossover", g.crossover)?;
+        prob("ga.mutation", g.mutation)?;
+        if g.elitism > g.population {
+            return Err(GaannError::setting(
+                "ga.elitism",
+                g.elitism,
+                "cannot exceed ga.population",
+            ));
+        }
+        pos_finite("ga.init_range", g.init_range)?;
+        if !(g.mutation_sigma.is_finite() && g.mutation_sigma >= 0.0) {
+            return Err(GaannError::setting(
+                "ga.mutation_sigma",
+                g.mutation_sigma,
+                "must be finite and ≥ 0",
+            ));
+        }
+        let t = &self.trainbr;
+        pos_finite("trainbr.mu", t.mu)?;
+        if !(t.mu_dec > 0.0 && t.mu_dec < 1.0) {
+            return Err(GaannError::setting(
+                "trainbr.mu_dec",
+                t.mu_dec,
+                "must be in (0, 1)",
+            ));
+        }
+        if !(t.mu_inc > 1.0 && t.mu_inc.is_finite()) {
+            return Err(GaannError::setting(
+                "trainbr.mu_inc",
+                t.mu_inc,
+                "must be finite and > 1",
+            ));
+        }
+        if !(t.mu_max >= t.mu) || t.mu_max.is_nan() {
+            return Err(GaannError::setting(
+                "trainbr.mu_max",
+                t.mu_max,
+                "must be ≥ trainbr.mu",
+            ));
+        }
+        if !(t.min_grad >= 0.0) {
+            return Err(GaannError::setting(
+                "trainbr.min_grad",
+                t.min_grad,
+                "must be ≥ 0",
+            ));
+        }
+        if !(t.goal >= 0.0) {
+            return Err(GaannError::setting("trainbr.goal", t.goal, "must be ≥ 0"));
+        }
+        Ok(CheckedSettings(self.clone()))
+    }
+
+    /// The settings as `key = value` text, for the model file's `settings` map.
+    pub fn to_map(&self) -> BTreeMap<String, String> {
+        let mut m = BTreeMap::new();
+        let mut put = |k: &str, v: String| {
+            m.insert(k.to_string(), v);
+        };
+        put("n_hidden", self.n_hidden.to_string());
+        put("init", self.init.to_string());
+        put("split.train", format!("{:?}", self.split.train));
+        put("split.validation", format!("{:?}", self.split.validation));
+        put("split.test", format!("{:?}", self.split.test));
+        let g = &self.ga;
+        put("ga.population", g.population.to_string());
+        put("ga.generations", g.generations.to_string());
+        put("ga.crossover", format!("{:?}", g.crossover));
+        put("ga.mutation", format!("{:?}", g.mutation));
+        put("ga.elitism", g.elitism.to_string());
+        put("ga.init_range", format!("{:?}", g.init_range));
+        put("ga.mutation_sigma", format!("{:?}", g.mutation_sigma));
+        put("ga.selection", "roulette-wheel on 1/MSE".into());
+        put(
+            "ga.crossover_operator",
+            "whole arithmetic, one r~U(0,1) per pair".into(),
+        );
+        put(
+            "ga.mutation_operator",
+            "gaussian N(0, sigma^2) added per gene".into(),
+        );
+        let t = &self.trainbr;
+        put("trainbr.epochs", t.epochs.to_string());
+        put("trainbr.mu", format!("{:?}", t.mu));
+        put("trainbr.mu_dec", format!("{:?}", t.mu_dec));
+        put("trainbr.mu_inc", format!("{:?}", t.mu_inc));
+        put("trainbr.mu_max", format!("{:?}", t.mu_max));
+        put("trainbr.min_grad", format!("{:?}", t.min_grad));
+        put("trainbr.goal", format!("{:?}", t.goal));
+        put("trainbr.return_best", t.return_best.to_string());
+        put("trainbr.fold_validation", t.fold_validation.to_string());
+        put(
+            "trainbr.release",
+            "MATLAB trainbr 2010+ loop, current-docs defaults".into(),
+        );
+        put("memetic.epochs", self.memetic.epochs.to_string());
+        put("memetic.lamarckian", self.memetic.lamarckian.to_string());
+        put(
+            "rng",
+            "ChaCha12Rng::seed_from_u64(derive_seed(seed, stream))".into(),
+        );
+        m
+    }
+}

@@ -1,0 +1,496 @@
+//! Bayesian-regularized Levenberg–Marquardt, as MATLAB's `trainbr` (Foresee & Hagan
+//! 1997; `shared/spec/trainbr.md`), following the **2010-and-later** loop:
+//!
+//! * errors e = t − y over the training rows (mapped units), J = ∂e/∂x (exact,
+//!   [`crate::mlp`]), E_D = Σe², E_W = Σx², F = β E_D + α E_W;
+//! * start: γ = N, β = (n − γ)/(2 E_D) (1 if E_D = 0 or β ≤ 0), α = γ/(2 E_W);
+//! * each epoch, while μ ≤ μ_max: dx = −(β JᵀJ + (μ + α) I)⁻¹ (β Jᵀe + α x)
+//!   (nalgebra Cholesky); accept if F falls, dx is finite and the factorization
+//!   succeeded, then μ ← max(μ μ_dec, 1e-20); otherwise μ ← μ μ_inc;
+//! * after the inner loop, if μ ≤ μ_max: J, e, E_D at the new x;
+//!   γ = N − α tr((β JᵀJ + α I)⁻¹) (tr via ‖L⁻¹‖²_F of the Cholesky factor);
+//!   α = γ/(2 E_W) (1 if E_W = 0); β = (n − γ)/(2 E_D) (1 if E_D = 0); F recomputed;
+//! * stop at the start of an epoch on: MSE ≤ goal, epochs reached, μ > μ_max,
+//!   ‖Jᵀe‖ ≤ min_grad (the gradient norm of MATLAB's `calcjejj`), in that order;
+//! * the last x is returned (2010+), or the lowest-E_D one with `return_best` (2008).
+//!
+//! The epoch is allocation-free: every buffer lives in [`Trainbr`] and is reused;
+//! JᵀJ (the hot part, lower triangle only) is one faer triangular product, `Par::Seq`.
+use crate::data::MappedSet;
+use crate::mlp::{forward_set, jacobian_set, Layout};
+use crate::settings::TrainbrSettings;
+use faer::linalg::matmul::triangular::{matmul as tri_matmul, BlockStructure};
+use faer::{Accum, MatMut, MatRef, Par};
+use nalgebra::{Cholesky, DMatrix, DVector};
+
+/// Why trainbr stopped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StopReason {
+    Epochs,
+    MuMax,
+    MinGrad,
+    Goal,
+}
+
+impl StopReason {
+    /// The model file's text: `epochs`, `mu_max`, `min_grad`, `goal`.
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            StopReason::Epochs => "epochs",
+            StopReason::MuMax => "mu_max",
+            StopReason::MinGrad => "min_grad",
+            StopReason::Goal => "goal",
+        }
+    }
+}
+
+/// One row of the training record (MATLAB `tr`): after `epoch` epochs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EpochRecord {
+    pub epoch: u64,
+    /// Training MSE E_D / n in mapped units.
+    pub mse: f64,
+    /// Effective number of parameters γ.
+    pub gamma: f64,
+    pub alpha: f64,
+    pub beta: f64,
+    pub mu: f64,
+    /// E_W = Σ x².
+    pub ssx: f64,
+    /// ‖Jᵀe‖.
+    pub grad_norm: f64,
+}
+
+/// The state and workspace of one trainbr run.
+pub struct Trainbr<'a> {
+    layout: Layout,
+    set: &'a MappedSet,
+    s: TrainbrSettings,
+    n_p: usize,
+    x: Vec<f64>,
+    x_trial: Vec<f64>,
+    h: Vec<f64>,
+    h_trial: Vec<f64>,
+    e: Vec<f64>,
+    e_trial: Vec<f64>,
+    jac: Vec<f64>,
+    jtj: Vec<f64>,
+    jte: Vec<f64>,
+    m: DMatrix<f64>,
+    rhs: DVector<f64>,
+    linv: DMatrix<f64>,
+    ed: f64,
+    ew: f64,
+    f: f64,
+    alpha: f64,
+    beta: f64,
+    gamma: f64,
+    mu: f64,
+    grad_norm: f64,
+    epoch: u64,
+    best_ed: f64,
+    best_x: Vec<f64>,
+    stopped: Option<StopReason>,
+}
+
+impl<'a> Trainbr<'a> {
+    /// A run on the training set `set`, starting from `x0` (N = layout.n_params()).
+    pub fn new(layout: Layout, set: &'a MappedSet, settings: &TrainbrSettings, x0: &[f64]) -> Self {
+        let n_p = layout.n_params();
+        let n = set.n;
+        let mut t = Trainbr {
+            layout,
+            set,
+            s: *settings,
+            n_p,
+            x: vec![0.0; n_p],
+            x_trial: vec![0.0; n_p],
+            h: vec![0.0; n * layout.n_hidden],
+            h_trial: vec![0.0; n * layout.n_hidden],
+            e: vec![0.0; n],
+            e_trial: vec![0.0; n],
+            jac: vec![0.0; n * n_p],
+            jtj: vec![0.0; n_p * n_p],
+            jte: vec![0.0; n_p],
+            m: DMatrix::zeros(n_p, n_p),
+            rhs: DVector::zeros(n_p),
+            linv: DMatrix::zeros(n_p, n_p),
+            ed: 0.0,
+            ew: 0.0,
+            f: 0.0,
+            alpha: 0.0,
+            beta: 0.0,
+            gamma: 0.0,
+            mu: 0.0,
+            grad_norm: 0.0,
+            epoch: 0,
+            best_ed: f64::INFINITY,
+            best_x: vec![0.0; n_p],
+            stopped: None,
+        };
+        t.reset(x0);
+        t
+    }
+
+    /// Restarts from `x0` with the initial μ, γ, α, β (reuses all buffers).
+    pub fn reset(&mut self, x0: &[f64]) {
+        self.x.copy_from_slice(&x0[..self.n_p]);
+        self.mu = self.s.mu;
+        self.epoch = 0;
+        self.stopped = None;
+        self.ed = self.forward_current();
+        self.ew = crate::simd::dot(&self.x, &self.x);
+        self.jacobian_products();
+        let n_err = self.set.n as f64;
+        self.gamma = self.n_p as f64;
+        self.beta = if self.ed == 0.0 {
+            1.0
+        } else {
+            (n_err - self.gamma) / (2.0 * self.ed)
+        };
+        if !(self.beta > 0.0) {
+            self.beta = 1.0;
+        }
+        self.alpha = if self.ew == 0.0 {
+            1.0
+        } else {
+            self.gamma / (2.0 * self.ew)
+        };
+        self.f = self.beta * self.ed + self.alpha * self.ew;
+        self.best_ed = self.ed;
+        self.best_x.copy_from_slice(&self.x);
+    }
+
+    fn forward_current(&mut self) -> f64 {
+        let l = self.layout;
+        forward_set(
+            &self.x,
+            l.n_inputs,
+            l.n_hidden,
+            &self.set.u,
+            &self.set.t,
+            &mut self.h,
+            &mut self.e,
+        )
+    }
+
+    /// J at the current x (from the current `h`), then JᵀJ (lower) and Jᵀe.
+    fn jacobian_products(&mut self) {
+        let l = self.layout;
+        let n = self.set.n;
+        jacobian_set(
+            &self.x,
+            l.n_inputs,
+            l.n_hidden,
+            &self.set.u,
+            &self.h,
+            n,
+            &mut self.jac,
+        );
+        jtj_lower(&self.jac, n, self.n_p, &mut self.jtj);
+        for k in 0..self.n_p {
+            self.jte[k] = crate::simd::dot(&self.jac[k * n..(k + 1) * n], &self.e);
+        }
+        self.grad_norm = crate::simd::dot(&self.jte, &self.jte).sqrt();
+    }
+
+    /// Factorizes `self.m` in place (lower Cholesky); false if not positive definite.
+    fn factor(&mut self) -> bool {
+        let m = std::mem::replace(&mut self.m, DMatrix::zeros(0, 0));
+        let chol = Cholesky::new_unchecked(m);
+        let ok = (0..self.n_p).all(|k| {
+            let d = chol.l_dirty()[(k, k)];
+            d.is_finite() && d > 0.0
+        });
+        self.m = chol.unpack_dirty();
+        ok
+    }
+
+    /// m ← β JᵀJ + shift·I (lower triangle).
+    fn fill_m(&mut self, shift: f64) {
+        let np = self.n_p;
+        let ms = self.m.as_mut_slice();
+        for c in 0..np {
+            for r in c..np {
+                ms[c * np + r] = self.beta * self.jtj[c * np + r];
+            }
+            ms[c * np + c] += shift;
+        }
+    }
+
+    /// Solves m·z = rhs with the factor in `m` (z into `rhs`).
+    fn solve_factored(&mut self) {
+        let chol = Cholesky::pack_dirty(std::mem::replace(&mut self.m, DMatrix::zeros(0, 0)));
+        chol.solve_mut(&mut self.rhs);
+        self.m = chol.unpack_dirty();
+    }
+
+    fn check_stop(&self) -> Option<StopReason> {
+        let mse = self.ed / self.set.n as f64;
+        if mse <= self.s.goal {
+            Some(StopReason::Goal)
+        } else if self.epoch >= self.s.epochs {
+            Some(StopReason::Epochs)
+        } else if self.mu > self.s.mu_max {
+            Some(StopReason::MuMax)
+        } else if self.grad_norm <= self.s.min_grad {
+            Some(StopReason::MinGrad)
+        } else {
+            None
+        }
+    }
+
+    /// Runs one epoch. Returns `Some(reason)` (and does nothing) when a stopping
+    /// condition holds at its start.
+    pub fn epoch(&mut self) -> Option<StopReason> {
+        if let Some(r) = self.stopped {
+            return Some(r);
+        }
+        if let Some(r) = self.check_stop() {
+            self.stopped = Some(r);
+            if self.s.return_best && self.best_ed < self.ed {
+                self.x.copy_from_slice(&self.best_x);
+                self.ed = self.forward_current();
+                self.ew = crate::simd::dot(&self.x, &self.x);
+            }
+            return Some(r);
+        }
+        let l = self.layout;
+        let np = self.n_p;
+        while self.mu <= self.s.mu_max {
+            self.fill_m(self.mu + self.alpha);
+            for k in 0..np {
+                self.rhs[k] = self.beta * self.jte[k] + self.alpha * self.x[k];
+            }
+            let ok = self.factor();
+            if ok {
+                self.solve_factored();
+                let mut finite = true;
+                for k in 0..np {
+                    let dx = -self.rhs[k];
+                    finite &= dx.is_finite();
+                    self.x_trial[k] = self.x[k] + dx;
+                }
+                if finite {
+                    let ew2 = crate::simd::dot(&self.x_trial, &self.x_trial);
+                    let ed2 = forward_set(
+                        &self.x_trial,
+                        l.n_inputs,
+                        l.n_hidden,
+                        &self.set.u,
+                        &self.set.t,
+                        &mut self.h_trial,
+                        &mut self.e_trial,
+                    );
+                    let f2 = self.beta * ed2 + self.alpha * ew2;
+                    if f2 < self.f {
+                        std::mem::swap(&mut self.x, &mut self.x_trial);
+                        std::mem::swap(&mut self.h, &mut self.h_trial);
+                        std::mem::swap(&mut self.e, &mut self.e_trial);
+                        self.ed = ed2;
+                        self.ew = ew2;
+                        self.f = f2;
+                        self.mu = (self.mu * self.s.mu_dec).max(1e-20);
+                        break;
+                    }
+                }
+            }
+            self.mu *= self.s.mu_inc;
+        }
+        if self.mu <= self.s.mu_max {
+            self.jacobian_products();
+            self.fill_m(self.alpha);
+            if self.factor() {
+                // L⁻¹ by forward substitution on I; tr(A⁻¹) = ‖L⁻¹‖²_F.
+                self.linv.fill(0.0);
+                self.linv.fill_diagonal(1.0);
+                self.m.solve_lower_triangular_unchecked_mut(&mut self.linv);
+                let tr = crate::simd::dot(self.linv.as_slice(), self.linv.as_slice());
+                self.gamma = np as f64 - self.alpha * tr;
+                self.alpha = if self.ew == 0.0 {
+                    1.0
+                } else {
+                    self.gamma / (2.0 * self.ew)
+                };
+                self.beta = if self.ed == 0.0 {
+                    1.0
+                } else {
+                    (self.set.n as f64 - self.gamma) / (2.0 * self.ed)
+                };
+                self.f = self.beta * self.ed + self.alpha * self.ew;
+            }
+            // else: keep γ, α, β (MATLAB would invert a singular matrix).
+        }
+        self.epoch += 1;
+        if self.ed < self.best_ed {
+            self.best_ed = self.ed;
+            self.best_x.copy_from_slice(&self.x);
+        }
+        None
+    }
+
+    /// Runs until a stopping condition; `on_epoch` sees the record after every epoch.
+    pub fn run(&mut self, mut on_epoch: impl FnMut(&EpochRecord)) -> StopReason {
+        loop {
+            if let Some(r) = self.epoch() {
+                return r;
+            }
+            on_epoch(&self.record());
+        }
+    }
+
+    /// The record of the current state.
+    pub fn record(&self) -> EpochRecord {
+        EpochRecord {
+            epoch: self.epoch,
+            mse: self.ed / self.set.n as f64,
+            gamma: self.gamma,
+            alpha: self.alpha,
+            beta: self.beta,
+            mu: self.mu,
+            ssx: self.ew,
+            grad_norm: self.grad_norm,
+        }
+    }
+
+    /// Current parameters.
+    pub fn x(&self) -> &[f64] {
+        &self.x
+    }
+
+    /// Training MSE (mapped) at the current parameters.
+    pub fn mse(&self) -> f64 {
+        self.ed / self.set.n as f64
+    }
+
+    /// The Jacobian of the errors at the current x (n × N, column-major).
+    pub fn jacobian(&self) -> &[f64] {
+        &self.jac
+    }
+
+    pub fn epochs_run(&self) -> u64 {
+        self.epoch
+    }
+
+    pub fn stop_reason(&self) -> Option<StopReason> {
+        self.stopped
+    }
+}
+
+/// Lower triangle of JᵀJ (N × N, column-major) for J (n × N, column-major).
+pub(crate) fn jtj_lower(jac: &[f64], n: usize, n_p: usize, out: &mut [f64]) {
+    let j = MatRef::from_column_major_slice(&jac[..n * n_p], n, n_p);
+    let dst = MatMut::from_column_major_slice_mut(&mut out[..n_p * n_p], n_p, n_p);
+    tri_matmul(
+        dst,
+        BlockStructure::TriangularLower,
+        Accum::Replace,
+        j.transpose(),
+        BlockStructure::Rectangular,
+        j,
+        BlockStructure::Rectangular,
+        1.0,
+        Par::Seq,
+    );
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mlp::forward_reference;
+    use rand::{Rng, SeedableRng};
+
+    fn toy_set(n: usize, seed: u64) -> MappedSet {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let mut u = vec![0.0f64; 3 * n];
+        for v in u.iter_mut() {
+            *v = rng.random_range(-1.0..=1.0);
+        }
+        let t = (0..n)
+            .map(|s| (1.3 * u[s] - 0.4 * u[n + s]).sin() * 0.8 + 0.1 * u[2 * n + s] * u[s])
+            .collect();
+        MappedSet {
+            n,
+            n_inputs: 3,
+            u,
+            t,
+        }
+    }
+
+    #[test]
+    fn jacobian_matches_central_differences() {
+        let set = toy_set(37, 3);
+        let l = Layout::new(3, 5);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+        let x0: Vec<f64> = (0..l.n_params())
+            .map(|_| rng.random_range(-1.5..1.5))
+            .collect();
+        let br = Trainbr::new(l, &set, &TrainbrSettings::default(), &x0);
+        let jac = br.jacobian();
+        let mut u = [0.0; 3];
+        let err = |x: &[f64], s: usize, u: &mut [f64; 3]| {
+            set.row(s, u);
+            set.t[s] - forward_reference(&l, x, u)
+        };
+        let hstep = 1e-6;
+        let mut worst: f64 = 0.0;
+        for k in 0..l.n_params() {
+            let mut xp = x0.clone();
+            let mut xm = x0.clone();
+            xp[k] += hstep;
+            xm[k] -= hstep;
+            for s in 0..set.n {
+                let fd = (err(&xp, s, &mut u) - err(&xm, s, &mut u)) / (2.0 * hstep);
+                worst = worst.max((fd - jac[k * set.n + s]).abs());
+            }
+        }
+        assert!(worst < 1e-8, "max |J − FD| = {worst:e}");
+    }
+
+    #[test]
+    fn jtj_matches_naive() {
+        let set = toy_set(29, 4);
+        let l = Layout::new(3, 4);
+        let x0: Vec<f64> = (0..l.n_params()).map(|k| (k as f64 * 0.37).sin()).collect();
+        let br = Trainbr::new(l, &set, &TrainbrSettings::default(), &x0);
+        let np = l.n_params();
+        for c in 0..np {
+            for r in c..np {
+                let naive: f64 = (0..set.n)
+                    .map(|s| br.jac[r * set.n + s] * br.jac[c * set.n + s])
+                    .sum();
+                assert!((naive - br.jtj[c * np + r]).abs() < 1e-12 * (1.0 + naive.abs()));
+            }
+        }
+    }
+
+    #[test]
+    fn trainbr_decreases_objective_and_fits() {
+        let set = toy_set(120, 5);
+        let l = Layout::new(3, 6);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2);
+        let x0 = crate::mlp::nguyen_widrow(&l, &mut rng);
+        let s = TrainbrSettings {
+            epochs: 200,
+            ..Default::default()
+        };
+        let mut br = Trainbr::new(l, &set, &s, &x0);
+        let mse0 = br.mse();
+        let mut last_gamma = f64::NAN;
+        let reason = br.run(|r| {
+            assert!(
+                r.gamma > 0.0 && r.gamma <= l.n_params() as f64 + 1e-9,
+                "γ = {}",
+                r.gamma
+            );
+            last_gamma = r.gamma;
+        });
+        assert!(br.mse() < mse0 * 1e-3, "mse {} from {}", br.mse(), mse0);
+        assert!(br.mse() < 1e-4, "mse {}", br.mse());
+        assert!(matches!(
+            reason,
+            StopReason::Epochs | StopReason::MinGrad | StopReason::MuMax
+        ));
+        assert!(last_gamma.is_finite());
+    }
+}
