@@ -80,7 +80,9 @@ pub fn derive_seed(seed: u64, stream: u64) -> u64 {
 /// (λ of a zero tilt is undefined); the sector is the complement of the largest
 /// circular gap between sorted directions. If that gap is smaller than π (the data
 /// covers more than a half-plane) or no row is tilted, the full disc [0, 2π] is
-/// recorded. A sector that wraps through λ = 0 has `lambda_min > lambda_max`.
+/// recorded. The model file (and the estimator's check) requires
+/// 0 ≤ lambda_min ≤ lambda_max ≤ 2π, so a sector that wraps through λ = 0 cannot be
+/// written: it is recorded as the full disc too (a known limitation of the contract).
 /// Directions within 1e-9 rad of 2π count as 0.
 pub fn envelope(phi_x: &[f64], phi_y: &[f64], omega_s: &[f64]) -> Envelope {
     let tilt: Vec<f64> = phi_x.iter().zip(phi_y).map(|(x, y)| x.hypot(*y)).collect();
@@ -124,7 +126,8 @@ pub fn envelope(phi_x: &[f64], phi_y: &[f64], omega_s: &[f64]) -> Envelope {
             after = k;
         }
     }
-    if gap < PI {
+    if gap < PI || after != 0 {
+        // `after != 0`: the sector lam[after] → lam[after − 1] wraps through 0.
         return full;
     }
     let lambda_min = lam[after];
