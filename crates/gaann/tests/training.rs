@@ -181,17 +181,21 @@ fn envelope_full_disc_and_wrapped_sector() {
         .unzip();
     let e = envelope(&px, &py, &[100.0; 5]);
     assert_eq!((e.lambda_min, e.lambda_max), (0.0, 2.0 * PI));
-    // A sector through 0: [−0.5, 0.5] → min 2π − 0.5 > max 0.5.
-    let lam = [-0.5, 0.0, 0.5];
-    let (px, py): (Vec<f64>, Vec<f64>) = lam
-        .iter()
-        .map(|l: &f64| (0.01 * l.cos(), 0.01 * l.sin()))
-        .unzip();
+    // A sector through 0 ([−0.5, 0.5]) cannot be written in the contract: full disc.
+    let sector = |lam: &[f64]| -> (Vec<f64>, Vec<f64>) {
+        lam.iter().map(|l| (0.01 * l.cos(), 0.01 * l.sin())).unzip()
+    };
+    let (px, py) = sector(&[-0.5, 0.0, 0.5]);
     let e = envelope(&px, &py, &[100.0; 3]);
+    assert_eq!((e.lambda_min, e.lambda_max), (0.0, 2.0 * PI));
+    // A sector not through 0: [1, 2.5].
+    let (px, py) = sector(&[1.0, 2.5, 1.7]);
+    let e = envelope(&px, &py, &[100.0, 120.0, 110.0]);
     assert!(
-        (e.lambda_min - (2.0 * PI - 0.5)).abs() < 1e-12 && (e.lambda_max - 0.5).abs() < 1e-12,
+        (e.lambda_min - 1.0).abs() < 1e-12 && (e.lambda_max - 2.5).abs() < 1e-12,
         "{e:?}"
     );
+    assert_eq!((e.spin_min, e.spin_max), (100.0, 120.0));
 }
 
 #[test]
