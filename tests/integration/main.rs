@@ -1,2 +1,4 @@
-//! One integration-test binary for the workspace; each module guards one cross-crate behaviour.
+//! One integration-test binary for the workspace; each module guards one cross-crate
+//! behaviour, and tests are named after what they guard.
 mod cli;
+mod fuzz;

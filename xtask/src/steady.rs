@@ -17,7 +17,8 @@ pub struct Args {
     /// Conditions (CSV): phi_x, phi_y, omega_s, omega_cx, omega_cy (rad, rad/s).
     #[arg(long)]
     pub input: PathBuf,
-    /// Output CSV: the condition columns, i_x, i_y, t_m, then any extra input columns.
+    /// Output CSV: the condition columns, i_x, i_y, t_m, then any extra input columns
+    /// (input columns named i_x, i_y or t_m are replaced by the computed values).
     #[arg(long)]
     pub output: PathBuf,
     /// Quadrature points per spin period.
@@ -37,7 +38,10 @@ pub fn run(args: Args) -> Result<()> {
         .par_iter()
         .map(|c| steady_state_with(&unit.truth, c, args.points))
         .collect();
-    let extra = table.extra_columns(&COLS);
+    // Input columns named like an output (i_x, i_y, t_m, e.g. from an earlier run) are
+    // replaced by the computed values rather than duplicated.
+    let known: Vec<&str> = COLS.iter().copied().chain(["i_x", "i_y", "t_m"]).collect();
+    let extra = table.extra_columns(&known);
     let mut header: Vec<String> = COLS.iter().map(|s| s.to_string()).collect();
     header.extend(["i_x", "i_y", "t_m"].map(String::from));
     header.extend(extra.iter().map(|&i| table.headers[i].clone()));
