@@ -14,7 +14,8 @@
 //! * `w[i][l] = ¹W_{i,j} · g_i`: the input weight with the gain folded in,
 //! * `b[l] = ¹b_j`, `v[l] = ²W_{j,1}`.
 //!
-//! So the pre-activation of a lane is `n = ((b + w₀(φx − c₀)) + w₁(φy − c₁)) + w₂(ωs − c₂)`,
+//! So the pre-activation of a lane is `n = ((b + w₀(φx − c₀)) + w₁(φy − c₁)) + w₂(ωs − c₂)`
+//! (each `+ w·(…)` one fused multiply-add with the `fma` feature, see [`crate::tanh::madd`]),
 //! the same for every lane whatever network it belongs to: one estimate is a
 //! vectorizable loop over all lanes followed by four short sums. Unused lanes of
 //! the last chunk are zero. Each network's head holds `²b₁` and the un-mapping of
@@ -30,7 +31,7 @@
 //! these IEEE operations, so their results are identical bit for bit.
 use crate::envelope::{EnvelopeCheck, EnvelopeFlags, EnvelopeLimits};
 use crate::error::{BatchError, ModelError, NetId};
-use crate::tanh::{FastTanh, LibmTanh, Tansig};
+use crate::tanh::{madd, FastTanh, LibmTanh, Tansig};
 
 /// Number of network inputs (φx, φy, ωs).
 pub const N_INPUTS: usize = 3;
@@ -329,9 +330,10 @@ impl PaperEstimator {
         let n = self.n_chunks.min(MAX_CHUNKS);
         for (ch, out) in self.chunks[..n].iter().zip(p.iter_mut()) {
             for k in 0..CHUNK {
-                let pre = ((ch.b[k] + ch.w[0][k] * (x[0] - ch.c[0][k]))
-                    + ch.w[1][k] * (x[1] - ch.c[1][k]))
-                    + ch.w[2][k] * (x[2] - ch.c[2][k]);
+                let f = T::FUSED;
+                let pre = madd(f, ch.w[0][k], x[0] - ch.c[0][k], ch.b[k]);
+                let pre = madd(f, ch.w[1][k], x[1] - ch.c[1][k], pre);
+                let pre = madd(f, ch.w[2][k], x[2] - ch.c[2][k], pre);
                 out[k] = ch.v[k] * T::tansig(pre);
             }
         }
@@ -339,12 +341,27 @@ impl PaperEstimator {
 
     #[inline(always)]
     fn head_out(h: &Head, p: &[[f64; CHUNK]; MAX_CHUNKS]) -> f64 {
-        let mut s = [0.0f64; 4];
-        for j in 0..h.n {
-            let l = h.start + j;
-            s[j & 3] += p[(l / CHUNK) % MAX_CHUNKS][l % CHUNK];
+        let flat = p.as_flattened();
+        let lanes = &flat[h.start.min(flat.len())..(h.start + h.n).min(flat.len())];
+        let (mut s0, mut s1, mut s2, mut s3) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+        let mut quads = lanes.chunks_exact(4);
+        for q in &mut quads {
+            s0 += q[0];
+            s1 += q[1];
+            s2 += q[2];
+            s3 += q[3];
         }
-        let ybar = h.b2 + ((s[0] + s[1]) + (s[2] + s[3]));
+        let rest = quads.remainder();
+        if let Some(v) = rest.first() {
+            s0 += *v;
+        }
+        if let Some(v) = rest.get(1) {
+            s1 += *v;
+        }
+        if let Some(v) = rest.get(2) {
+            s2 += *v;
+        }
+        let ybar = h.b2 + ((s0 + s1) + (s2 + s3));
         h.h * ybar + h.c
     }
 
@@ -380,12 +397,6 @@ impl PaperEstimator {
         self.finish(t, &c)
     }
 
-    /// One estimate of Eq. (28) with `libm::tanh` instead of the crate's tanh: the
-    /// reference/baseline. Same layout and order; results differ by the tanh only.
-    pub fn estimate_libm(&self, t: &Telemetry) -> RateEstimate {
-        self.estimate_generic::<LibmTanh>(t)
-    }
-
     // ---------------------------------------------------------------- batch
 
     /// ȳ-then-y of the four networks for one block of samples (vectorized across
@@ -403,8 +414,10 @@ impl PaperEstimator {
                 let (b, v) = (ch.b[k], ch.v[k]);
                 let sq = &mut s[j & 3];
                 for i in 0..BLOCK {
-                    let pre =
-                        ((b + w0 * (x[0][i] - c0)) + w1 * (x[1][i] - c1)) + w2 * (x[2][i] - c2);
+                    let f = T::FUSED;
+                    let pre = madd(f, w0, x[0][i] - c0, b);
+                    let pre = madd(f, w1, x[1][i] - c1, pre);
+                    let pre = madd(f, w2, x[2][i] - c2, pre);
                     sq[i] += v * T::tansig(pre);
                 }
             }
@@ -474,6 +487,24 @@ impl PaperEstimator {
         }
     }
 
+    /// One estimate with an explicit tanh/arithmetic, baseline ISA (for tests).
+    #[doc(hidden)]
+    pub fn estimate_with<T: Tansig>(&self, t: &Telemetry) -> RateEstimate {
+        self.estimate_generic::<T>(t)
+    }
+
+    /// A batch with an explicit tanh/arithmetic, baseline ISA (for tests).
+    #[doc(hidden)]
+    pub fn estimate_slice_with<T: Tansig>(
+        &self,
+        input: &[Telemetry],
+        out: &mut [RateEstimate],
+    ) -> Result<(), BatchError> {
+        check_len("out", out.len(), input.len())?;
+        self.slice_generic::<T>(input, out);
+        Ok(())
+    }
+
     /// A batch with `libm::tanh` (the baseline of the benches).
     pub fn estimate_slice_libm(
         &self,
@@ -481,7 +512,7 @@ impl PaperEstimator {
         out: &mut [RateEstimate],
     ) -> Result<(), BatchError> {
         check_len("out", out.len(), input.len())?;
-        self.slice_generic::<LibmTanh>(input, out);
+        self.slice_libm(input, out);
         Ok(())
     }
 }
@@ -498,7 +529,7 @@ fn check_len(slice: &'static str, len: usize, expected: usize) -> Result<(), Bat
     }
 }
 
-/// Instruction-set variants of the hot loops. The run-time choice needs `std`
+/// Instruction-set variants of the hot loops (each with FMA). The run-time choice needs `std`
 /// (CPU feature detection); without `std` only [`Isa::Baseline`] exists, compiled
 /// for the build's target features (e.g. `-C target-cpu=...` in flight code). All
 /// variants perform the same IEEE operations in the same order (Rust never
@@ -516,10 +547,10 @@ impl Isa {
     pub fn best() -> Isa {
         #[cfg(all(feature = "std", target_arch = "x86_64"))]
         {
-            if std::is_x86_feature_detected!("avx512f") {
+            if Isa::Avx512.available() {
                 return Isa::Avx512;
             }
-            if std::is_x86_feature_detected!("avx2") {
+            if Isa::Avx2.available() {
                 return Isa::Avx2;
             }
         }
@@ -531,9 +562,13 @@ impl Isa {
         match self {
             Isa::Baseline => true,
             #[cfg(all(feature = "std", target_arch = "x86_64"))]
-            Isa::Avx2 => std::is_x86_feature_detected!("avx2"),
+            Isa::Avx2 => {
+                std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma")
+            }
             #[cfg(all(feature = "std", target_arch = "x86_64"))]
-            Isa::Avx512 => std::is_x86_feature_detected!("avx512f"),
+            Isa::Avx512 => {
+                std::is_x86_feature_detected!("avx512f") && std::is_x86_feature_detected!("fma")
+            }
             #[allow(unreachable_patterns)]
             _ => false,
         }
@@ -555,11 +590,11 @@ macro_rules! multiversion {
         $vis fn $isa_name(&self, isa: Isa $(, $a: $t)*) -> $ret {
             #[cfg(all(feature = "std", target_arch = "x86_64"))]
             {
-                #[target_feature(enable = "avx512f")]
+                #[target_feature(enable = "avx512f,fma")]
                 fn v512(e: &PaperEstimator $(, $a: $t)*) -> $ret {
                     e.$inner::<$T>($($a),*)
                 }
-                #[target_feature(enable = "avx2")]
+                #[target_feature(enable = "avx2,fma")]
                 fn v256(e: &PaperEstimator $(, $a: $t)*) -> $ret {
                     e.$inner::<$T>($($a),*)
                 }
@@ -620,6 +655,16 @@ impl PaperEstimator {
 
     multiversion! {
         fn columns_best / columns_isa_inner(&self, input: &TelemetryColumns<'_>, out: &mut RateColumns<'_>) -> () => columns_generic::<FastTanh>
+    }
+
+    multiversion! {
+        /// One estimate of Eq. (28) with `libm::tanh` instead of the crate's tanh: the
+        /// reference/baseline. Same layout and order; results differ by the tanh only.
+        pub fn estimate_libm / estimate_libm_isa(&self, t: &Telemetry) -> RateEstimate => estimate_generic::<LibmTanh>
+    }
+
+    multiversion! {
+        fn slice_libm / slice_libm_isa(&self, input: &[Telemetry], out: &mut [RateEstimate]) -> () => slice_generic::<LibmTanh>
     }
 
     multiversion! {

@@ -11,7 +11,9 @@
 //! 1. `e = expm1(2z)` by Cody–Waite reduction `2z = k·ln2 + r`, `|r| ≤ ln2/2`,
 //!    `k = round(2z/ln2)`, and `expm1(r) = r + r²·(1/2 + r·g(r))`, where `g` is the
 //!    Chebyshev-economized Taylor series of `(e^r − 1 − r − r²/2)/r³` on
-//!    `[−0.35, 0.35]` (degree 9, truncation error 9e−18 on `g`); then
+//!    `[−0.35, 0.35]` (degree 9, truncation error 9e−18 on `g`), evaluated by
+//!    Estrin's scheme (dependency depth 7 instead of Horner's 11, for the latency
+//!    of a single estimate); then
 //!    `e = 2^k·expm1(r) + (2^k − 1)`, both terms exact scalings or exact integers.
 //! 2. `tanh(z) = e/(e + 2)`. The relative sensitivity of this quotient to an error in
 //!    `e` is `2/(e + 2) ≤ 1`, so the error of `expm1` is never amplified; near 0 the
@@ -52,37 +54,86 @@ const ROUND_MAGIC: f64 = 6_755_399_441_055_744.0;
 /// Above this magnitude tanh(x) rounds to ±1 (tanh(19.1) = 1 − 5.4e−17).
 const CLAMP: f64 = 20.0;
 
+/// True when this build's arithmetic uses fused multiply-adds (feature `fma`, on with
+/// `std`): see [`madd`].
+pub const FUSED: bool = cfg!(feature = "fma");
+
+/// `a·b + c`: with `fused`, one correctly rounded fused multiply-add (hardware FMA
+/// where the code is compiled with it, a correctly rounded software `fma` otherwise:
+/// the same bits either way); without, a product then a sum, each rounded.
+#[inline(always)]
+pub fn madd(fused: bool, a: f64, b: f64, c: f64) -> f64 {
+    if fused {
+        fma(a, b, c)
+    } else {
+        a * b + c
+    }
+}
+
+#[inline(always)]
+fn fma(a: f64, b: f64, c: f64) -> f64 {
+    #[cfg(feature = "std")]
+    {
+        a.mul_add(b, c)
+    }
+    #[cfg(all(not(feature = "std"), target_arch = "x86_64", target_feature = "fma"))]
+    {
+        use core::arch::x86_64::{_mm_cvtsd_f64, _mm_fmadd_sd, _mm_set_sd};
+        // SAFETY: the build enables the `fma` target feature.
+        #[allow(unused_unsafe)]
+        unsafe {
+            _mm_cvtsd_f64(_mm_fmadd_sd(_mm_set_sd(a), _mm_set_sd(b), _mm_set_sd(c)))
+        }
+    }
+    #[cfg(all(
+        not(feature = "std"),
+        not(all(target_arch = "x86_64", target_feature = "fma"))
+    ))]
+    {
+        libm::fma(a, b, c)
+    }
+}
+
 /// `tanh(x)` (the paper's `tansig`, Eq. 27): branch-free, vectorizable, within 4 ulp
-/// of `libm::tanh` over the whole range.
+/// of `libm::tanh` over the whole range. Uses this build's arithmetic ([`FUSED`]).
 #[inline(always)]
 pub fn tanh(x: f64) -> f64 {
+    tanh_with(FUSED, x)
+}
+
+/// [`tanh`] with the arithmetic chosen explicitly (`fused`: FMA, see [`madd`]). Both
+/// variants meet the same accuracy; they may differ in the last bit.
+#[inline(always)]
+pub fn tanh_with(fused: bool, x: f64) -> f64 {
+    let f = fused;
     let sign = x.to_bits() & 0x8000_0000_0000_0000;
     let a = f64::from_bits(x.to_bits() & 0x7fff_ffff_ffff_ffff);
     // NaN stays NaN (the comparison is false), ±inf and large |x| clamp.
     let z = if a > CLAMP { CLAMP } else { a };
     let y = z + z; // 2z, exact
                    // k = round(2z / ln2), in [0, 58]
-    let kt = y * INV_LN2 + ROUND_MAGIC;
+    let kt = madd(f, y, INV_LN2, ROUND_MAGIC);
     let k = kt - ROUND_MAGIC;
-    let r = (y - k * LN2_HI) - k * LN2_LO;
-    // expm1(r) = r + r²(1/2 + r g(r))
-    let mut g = G[9];
-    g = g * r + G[8];
-    g = g * r + G[7];
-    g = g * r + G[6];
-    g = g * r + G[5];
-    g = g * r + G[4];
-    g = g * r + G[3];
-    g = g * r + G[2];
-    g = g * r + G[1];
-    g = g * r + G[0];
+    let r = madd(f, -k, LN2_LO, madd(f, -k, LN2_HI, y));
+    // expm1(r) = r + r²·h(r), h(r) = 1/2 + r·g(r): Estrin's scheme (depth 7, not 11)
     let r2 = r * r;
-    let p = r + r2 * (0.5 + r * g);
+    let r4 = r2 * r2;
+    let r8 = r4 * r4;
+    let a0 = madd(f, G[0], r, 0.5);
+    let a1 = madd(f, G[2], r, G[1]);
+    let a2 = madd(f, G[4], r, G[3]);
+    let a3 = madd(f, G[6], r, G[5]);
+    let a4 = madd(f, G[8], r, G[7]);
+    let b0 = madd(f, a1, r2, a0);
+    let b1 = madd(f, a3, r2, a2);
+    let b2 = madd(f, G[9], r2, a4);
+    let h = madd(f, b2, r8, madd(f, b1, r4, b0));
+    let p = madd(f, r2, h, r);
     // 2^k from the integer in the low mantissa bits of kt (0 ≤ k ≤ 58).
     let ki = kt.to_bits().wrapping_sub(ROUND_MAGIC.to_bits());
     let two_k = f64::from_bits(ki.wrapping_add(1023) << 52);
     // e = expm1(2z) = 2^k·expm1(r) + (2^k − 1)
-    let e = two_k * p + (two_k - 1.0);
+    let e = madd(f, two_k, p, two_k - 1.0);
     let t = e / (e + 2.0);
     f64::from_bits(t.to_bits() | sign)
 }
@@ -98,6 +149,8 @@ pub fn libm_tanh(x: f64) -> f64 {
 /// [`FastTanh`] is the default; [`LibmTanh`] exists so that benches and tests can
 /// run the same compiled networks with the reference tanh.
 pub trait Tansig {
+    /// Arithmetic of the layer sums around it (see [`madd`]).
+    const FUSED: bool;
     fn tansig(x: f64) -> f64;
 }
 
@@ -110,6 +163,7 @@ pub struct FastTanh;
 pub struct LibmTanh;
 
 impl Tansig for FastTanh {
+    const FUSED: bool = FUSED;
     #[inline(always)]
     fn tansig(x: f64) -> f64 {
         tanh(x)
@@ -117,9 +171,24 @@ impl Tansig for FastTanh {
 }
 
 impl Tansig for LibmTanh {
+    const FUSED: bool = FUSED;
     #[inline(always)]
     fn tansig(x: f64) -> f64 {
         libm::tanh(x)
+    }
+}
+
+/// The crate's tanh with an explicit arithmetic: `FastTanhOf<true>` fused,
+/// `FastTanhOf<false>` unfused (for tests of the variant a build does not use).
+#[doc(hidden)]
+#[derive(Debug, Clone, Copy, Default)]
+pub struct FastTanhOf<const F: bool>;
+
+impl<const F: bool> Tansig for FastTanhOf<F> {
+    const FUSED: bool = F;
+    #[inline(always)]
+    fn tansig(x: f64) -> f64 {
+        tanh_with(F, x)
     }
 }
 
@@ -143,10 +212,18 @@ mod tests {
     use super::*;
 
     fn check(x: f64, max: &mut (u64, f64)) {
-        let got = tanh(x);
+        check_with(true, x, max);
+        check_with(false, x, max);
+    }
+
+    fn check_with(fused: bool, x: f64, max: &mut (u64, f64)) {
+        let got = tanh_with(fused, x);
         let want = libm::tanh(x);
         let d = ulp_distance(got, want);
-        assert!(d <= 4, "tanh({x:e}) = {got:e}, libm {want:e}: {d} ulp");
+        assert!(
+            d <= 4,
+            "fused={fused}: tanh({x:e}) = {got:e}, libm {want:e}: {d} ulp"
+        );
         if d > max.0 {
             *max = (d, x);
         }
@@ -201,6 +278,12 @@ mod tests {
 
     #[test]
     fn tanh_special_values() {
+        for f in [true, false] {
+            special(|x| tanh_with(f, x));
+        }
+    }
+
+    fn special(tanh: impl Fn(f64) -> f64) {
         assert_eq!(tanh(0.0).to_bits(), 0.0f64.to_bits());
         assert_eq!(tanh(-0.0).to_bits(), (-0.0f64).to_bits());
         assert_eq!(tanh(f64::INFINITY), 1.0);

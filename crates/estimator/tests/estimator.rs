@@ -2,6 +2,7 @@
 use gyrowheel_estimator::compiled::Isa;
 use gyrowheel_estimator::model::{Network, PaperModel};
 use gyrowheel_estimator::synthetic::{synthetic_model, PAPER_SPIN, PAPER_TILT_MAX};
+use gyrowheel_estimator::tanh::FastTanhOf;
 use gyrowheel_estimator::*;
 
 const EPS: f64 = f64::EPSILON;
@@ -120,9 +121,16 @@ fn core_matches_plain_reference() {
                 rx <= 16.0 && ry <= 16.0,
                 "n_h={nh} {t:?}: {e:?} vs ({wcx:e}, {wcy:e}): {rx} {ry} eps·scale"
             );
-            // the libm variant of the compiled form too
+            // the libm variant of the compiled form, and both arithmetic variants
             let l = est.estimate_libm(&t);
             assert!((l.omega_cx - wcx).abs() <= 16.0 * EPS * sx);
+            for e in [
+                est.estimate_with::<FastTanhOf<true>>(&t),
+                est.estimate_with::<FastTanhOf<false>>(&t),
+            ] {
+                assert!((e.omega_cx - wcx).abs() <= 16.0 * EPS * sx, "{e:?}");
+                assert!((e.omega_cy - wcy).abs() <= 16.0 * EPS * sy, "{e:?}");
+            }
         }
         eprintln!("n_h = {nh}: worst error {worst:.2} eps·scale");
     }
@@ -204,6 +212,24 @@ fn batch_equals_single_bit_for_bit() {
                 );
             }
         }
+    }
+    // both arithmetic variants: batch == single
+    let a: Vec<RateEstimate> = rows
+        .iter()
+        .map(|t| est.estimate_with::<FastTanhOf<false>>(t))
+        .collect();
+    let mut b = vec![RateEstimate::default(); rows.len()];
+    est.estimate_slice_with::<FastTanhOf<false>>(&rows, &mut b)
+        .unwrap();
+    for k in [0usize, 1, 2, 5, 17, 500, 999] {
+        assert!(same(&a[k], &b[k]), "unfused row {k}");
+    }
+    let a: Vec<RateEstimate> = rows[..40]
+        .iter()
+        .map(|t| est.estimate_with::<FastTanhOf<true>>(t))
+        .collect();
+    for k in [0usize, 1, 2, 5, 17, 39] {
+        assert!(same(&a[k], &single[k]), "fused baseline row {k}");
     }
     // columns API (best ISA)
     let n = rows.len();

@@ -1,0 +1,144 @@
+//! Cost of the rate estimate (Eq. 28): one estimate and a batch, with the crate's
+//! tanh and, as the in-run baseline, with `libm::tanh`; per ISA variant.
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
+use gyrowheel_estimator::compiled::Isa;
+use gyrowheel_estimator::synthetic::{synthetic_model, PAPER_TILT_MAX};
+use gyrowheel_estimator::tanh::{tanh_with, FUSED};
+use gyrowheel_estimator::{PaperEstimator, RateEstimate, Telemetry};
+use std::hint::black_box;
+
+const N: usize = 1024;
+
+fn rows(n: usize) -> Vec<Telemetry> {
+    let mut s = 0x1234_5678_9abc_def1u64;
+    let mut u = || {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        (s >> 11) as f64 / (1u64 << 53) as f64
+    };
+    (0..n)
+        .map(|_| {
+            let a = PAPER_TILT_MAX * u();
+            let l = core::f64::consts::FRAC_PI_2 * u();
+            Telemetry {
+                phi_x: a * l.cos(),
+                phi_y: a * l.sin(),
+                omega_s: 133.52 + 47.12 * u(),
+                i_x: 0.02 * (u() - 0.5),
+                i_y: 0.02 * (u() - 0.5),
+            }
+        })
+        .collect()
+}
+
+fn bench(c: &mut Criterion) {
+    let est = PaperEstimator::from_model(&synthetic_model(7, 10)).unwrap();
+    let input = rows(N);
+    let mut out = vec![RateEstimate::default(); N];
+    let isas: Vec<Isa> = [Isa::Baseline, Isa::Avx2, Isa::Avx512]
+        .into_iter()
+        // the baseline ISA has no FMA: with fused arithmetic it runs a software fma
+        .filter(|i| i.available() && !(*i == Isa::Baseline && FUSED))
+        .collect();
+
+    let mut g = c.benchmark_group("single");
+    g.throughput(Throughput::Elements(1));
+    let mut k = 0usize;
+    g.bench_function("fast_tanh", |b| {
+        b.iter(|| {
+            k = (k + 1) & (N - 1);
+            est.estimate(black_box(&input[k]))
+        })
+    });
+    for &isa in &isas {
+        g.bench_with_input(
+            BenchmarkId::new("fast_tanh", format!("{isa:?}")),
+            &isa,
+            |b, &isa| {
+                b.iter(|| {
+                    k = (k + 1) & (N - 1);
+                    est.estimate_isa(isa, black_box(&input[k]))
+                })
+            },
+        );
+    }
+    g.bench_function("libm_tanh", |b| {
+        b.iter(|| {
+            k = (k + 1) & (N - 1);
+            est.estimate_libm(black_box(&input[k]))
+        })
+    });
+    g.finish();
+
+    let mut g = c.benchmark_group("batch1024");
+    g.throughput(Throughput::Elements(N as u64));
+    g.bench_function("fast_tanh", |b| {
+        b.iter(|| est.estimate_slice(black_box(&input), &mut out).unwrap())
+    });
+    for &isa in &isas {
+        g.bench_with_input(
+            BenchmarkId::new("fast_tanh", format!("{isa:?}")),
+            &isa,
+            |b, &isa| {
+                b.iter(|| {
+                    est.estimate_slice_isa(isa, black_box(&input), &mut out)
+                        .unwrap()
+                })
+            },
+        );
+    }
+    g.bench_function("libm_tanh", |b| {
+        b.iter(|| {
+            est.estimate_slice_libm(black_box(&input), &mut out)
+                .unwrap()
+        })
+    });
+    g.finish();
+}
+
+#[target_feature(enable = "avx512f,fma")]
+fn tanh_1024_avx512(fused: bool, x: &[f64; 1024], y: &mut [f64; 1024]) {
+    for (a, b) in x.iter().zip(y.iter_mut()) {
+        *b = tanh_with(fused, *a);
+    }
+}
+
+fn tanh_1024_sse2(x: &[f64; 1024], y: &mut [f64; 1024]) {
+    for (a, b) in x.iter().zip(y.iter_mut()) {
+        *b = tanh_with(false, *a);
+    }
+}
+
+fn bench_tanh(c: &mut Criterion) {
+    let mut x = [0.0f64; 1024];
+    for (i, v) in x.iter_mut().enumerate() {
+        *v = (i as f64 - 512.0) / 100.0;
+    }
+    let mut y = [0.0f64; 1024];
+    let mut g = c.benchmark_group("tanh1024");
+    g.throughput(Throughput::Elements(1024));
+    if Isa::Avx512.available() {
+        // SAFETY: the features are present.
+        g.bench_function("fused_avx512", |b| {
+            b.iter(|| unsafe { tanh_1024_avx512(true, black_box(&x), &mut y) })
+        });
+        g.bench_function("unfused_avx512", |b| {
+            b.iter(|| unsafe { tanh_1024_avx512(false, black_box(&x), &mut y) })
+        });
+    }
+    g.bench_function("unfused_sse2", |b| {
+        b.iter(|| tanh_1024_sse2(black_box(&x), &mut y))
+    });
+    g.bench_function("libm", |b| {
+        b.iter(|| {
+            for (a, o) in black_box(&x).iter().zip(y.iter_mut()) {
+                *o = libm::tanh(*a);
+            }
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench_tanh, bench);
+criterion_main!(benches);

@@ -1,0 +1,345 @@
+//! Model files: round trip, and every malformed case refused with its error.
+use gyrowheel_estimator::model::{PaperModel, FORMAT_VERSION, KIND_PAPER};
+use gyrowheel_estimator::synthetic::synthetic_model;
+use gyrowheel_estimator::*;
+use std::path::PathBuf;
+
+fn to_text(m: &PaperModel) -> String {
+    ron::ser::to_string_pretty(m, ron::ser::PrettyConfig::default()).unwrap()
+}
+
+fn write(dir: &tempfile::TempDir, name: &str, text: &str) -> PathBuf {
+    let p = dir.path().join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn refuse(m: &PaperModel) -> LoadError {
+    let dir = tempfile::tempdir().unwrap();
+    let p = write(&dir, "bad.ron", &to_text(m));
+    let e = load(&p).unwrap_err();
+    assert!(
+        e.to_string().contains("bad.ron"),
+        "error must name the file: {e}"
+    );
+    e
+}
+
+fn invalid(m: &PaperModel) -> ModelError {
+    match refuse(m) {
+        LoadError::Invalid { source, .. } => source,
+        e => panic!("expected Invalid, got {e}"),
+    }
+}
+
+#[test]
+fn round_trip() {
+    let dir = tempfile::tempdir().unwrap();
+    let m = synthetic_model(3, 10);
+    let p = write(&dir, "m.ron", &to_text(&m));
+    let back = load(&p).unwrap();
+    assert_eq!(back, m);
+    let loaded = load_estimator(&p).unwrap();
+    assert_eq!(loaded.model, m);
+    assert_eq!(loaded.estimator, PaperEstimator::from_model(&m).unwrap());
+    assert_eq!(loaded.estimator.n_hidden(), [10; 4]);
+    // with struct names too (another writer's choice), and compact
+    let named =
+        ron::ser::to_string_pretty(&m, ron::ser::PrettyConfig::default().struct_names(true))
+            .unwrap();
+    assert!(named.starts_with("PaperModel("));
+    assert_eq!(parse("named.ron", &named).unwrap(), m);
+    assert_eq!(
+        parse("compact.ron", &ron::to_string(&m).unwrap()).unwrap(),
+        m
+    );
+}
+
+#[test]
+fn unreadable_and_syntax_errors_name_file_line_column() {
+    let e = load("/no/such/model.ron").unwrap_err();
+    assert!(matches!(e, LoadError::Read { .. }) && e.to_string().contains("/no/such/model.ron"));
+    let text = to_text(&synthetic_model(1, 4));
+    // truncated at several places
+    for cut in [0, 1, 10, text.len() / 3, text.len() / 2, text.len() - 2] {
+        let e = parse("t.ron", &text[..cut]).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                LoadError::Syntax { .. } | LoadError::MissingNetwork { .. }
+            ),
+            "cut {cut}: {e}"
+        );
+        assert!(e.to_string().starts_with("t.ron:"), "{e}");
+    }
+    // a bad token on a known line
+    let mut lines: Vec<String> = text.lines().map(String::from).collect();
+    let k = lines.iter().position(|l| l.contains("b2:")).unwrap();
+    lines[k] = "    b2: oops,".into();
+    let e = parse("t.ron", &lines.join("\n")).unwrap_err();
+    match &e {
+        LoadError::Syntax { line, column, .. } => {
+            assert_eq!(*line, k + 1, "{e}");
+            assert!(*column > 1, "{e}");
+        }
+        _ => panic!("{e}"),
+    }
+    assert!(e.to_string().contains(&format!("t.ron:{}:", k + 1)), "{e}");
+    // not RON at all / wrong types
+    assert!(matches!(
+        parse("t.ron", "phi_x,phi_y\n1,2\n"),
+        Err(LoadError::Syntax { .. })
+    ));
+    let e = parse("t.ron", &text.replacen("n_hidden: 4", "n_hidden: -4", 1)).unwrap_err();
+    assert!(matches!(e, LoadError::Syntax { .. }), "{e}");
+}
+
+#[test]
+fn wrong_version_and_kind() {
+    let mut m = synthetic_model(1, 4);
+    m.format_version = FORMAT_VERSION + 1;
+    assert!(
+        matches!(refuse(&m), LoadError::FormatVersion { found, .. } if found == u64::from(FORMAT_VERSION) + 1)
+    );
+    let mut m = synthetic_model(1, 4);
+    m.kind = "cross-axis-v2".into();
+    let e = refuse(&m);
+    assert!(
+        matches!(&e, LoadError::Kind { found, .. } if found == "cross-axis-v2"),
+        "{e}"
+    );
+    assert!(e.to_string().contains(KIND_PAPER));
+    // the version is checked before the body: a future file with other fields
+    let e = parse(
+        "f.ron",
+        "(format_version: 2, kind: \"paper-eq28\", something_new: [1, 2])",
+    )
+    .unwrap_err();
+    assert!(
+        matches!(e, LoadError::FormatVersion { found: 2, .. }),
+        "{e}"
+    );
+}
+
+#[test]
+fn missing_network() {
+    let text = to_text(&synthetic_model(1, 4));
+    let cut = text.find("k_ty:").unwrap();
+    let e = parse("m.ron", &format!("{})", &text[..cut])).unwrap_err();
+    assert!(
+        matches!(&e, LoadError::MissingNetwork { name, .. } if name == "k_ty"),
+        "{e}"
+    );
+    let e = parse("m.ron", "(format_version: 1, kind: \"paper-eq28\")").unwrap_err();
+    assert!(
+        matches!(
+            e,
+            LoadError::Syntax { .. } | LoadError::MissingNetwork { .. }
+        ),
+        "{e}"
+    );
+}
+
+#[test]
+fn network_name_must_match_slot() {
+    let mut m = synthetic_model(1, 4);
+    m.k_tx.name = "k_ty".into();
+    assert!(matches!(
+        refuse(&m),
+        LoadError::NetworkName {
+            slot: NetId::KTx,
+            ..
+        }
+    ));
+    assert_eq!(
+        PaperEstimator::from_model(&m).unwrap_err(),
+        ModelError::NetworkName { slot: NetId::KTx }
+    );
+}
+
+#[test]
+fn inconsistent_sizes() {
+    let base = synthetic_model(1, 10);
+    let mut m = base.clone();
+    m.delta_rey.w1.pop();
+    assert_eq!(
+        invalid(&m),
+        ModelError::Length {
+            net: NetId::DeltaRey,
+            field: "w1",
+            found: 29,
+            expected: 30
+        }
+    );
+    let mut m = base.clone();
+    m.k_tx.b1.push(0.0);
+    assert!(matches!(
+        invalid(&m),
+        ModelError::Length {
+            net: NetId::KTx,
+            field: "b1",
+            ..
+        }
+    ));
+    let mut m = base.clone();
+    m.k_ty.w2.clear();
+    assert!(matches!(
+        invalid(&m),
+        ModelError::Length {
+            net: NetId::KTy,
+            field: "w2",
+            found: 0,
+            ..
+        }
+    ));
+    let mut m = base.clone();
+    m.delta_rex.input_map.pop();
+    assert!(matches!(
+        invalid(&m),
+        ModelError::Length {
+            field: "input_map",
+            found: 2,
+            ..
+        }
+    ));
+    let mut m = base.clone();
+    m.delta_rex.n_inputs = 4;
+    assert!(matches!(
+        invalid(&m),
+        ModelError::Inputs { n_inputs: 4, .. }
+    ));
+    let mut m = base.clone();
+    m.delta_rex.n_hidden = 0;
+    assert!(matches!(
+        invalid(&m),
+        ModelError::Hidden { n_hidden: 0, .. }
+    ));
+    let mut m = synthetic_model(1, MAX_HIDDEN + 1);
+    m.format_version = FORMAT_VERSION;
+    assert!(matches!(
+        invalid(&m),
+        ModelError::Hidden { n_hidden: 17, .. }
+    ));
+    // n_hidden consistent with itself but not with the vectors
+    let mut m = base.clone();
+    m.k_tx.n_hidden = 9;
+    assert!(matches!(
+        invalid(&m),
+        ModelError::Length {
+            net: NetId::KTx,
+            field: "w1",
+            ..
+        }
+    ));
+}
+
+#[test]
+fn non_finite_weights() {
+    let base = synthetic_model(1, 10);
+    for (v, which) in [
+        (f64::NAN, 0),
+        (f64::INFINITY, 1),
+        (f64::NEG_INFINITY, 2),
+        (f64::NAN, 3),
+    ] {
+        let mut m = base.clone();
+        match which {
+            0 => m.delta_rex.w1[7] = v,
+            1 => m.delta_rey.b1[2] = v,
+            2 => m.k_tx.w2[9] = v,
+            _ => m.k_ty.b2 = v,
+        }
+        let e = invalid(&m);
+        assert!(matches!(e, ModelError::NonFinite { .. }), "{e}");
+    }
+    let mut m = base.clone();
+    m.delta_rex.w1[7] = f64::NAN;
+    assert!(matches!(
+        invalid(&m),
+        ModelError::NonFinite {
+            net: NetId::DeltaRex,
+            field: "w1",
+            index: 7,
+            ..
+        }
+    ));
+    // a finite weight that overflows once the gain is folded in
+    let mut m = base.clone();
+    m.k_ty.input_map[0] = model::MinMax {
+        xmin: 0.0,
+        xmax: 1e-300,
+    };
+    m.k_ty.w1[0] = 1e300;
+    assert!(matches!(
+        invalid(&m),
+        ModelError::NonFinite {
+            net: NetId::KTy,
+            ..
+        }
+    ));
+}
+
+#[test]
+fn bad_ranges_and_envelope() {
+    let base = synthetic_model(1, 10);
+    let mut m = base.clone();
+    m.k_tx.input_map[1] = model::MinMax {
+        xmin: 0.1,
+        xmax: 0.0,
+    };
+    assert!(matches!(
+        invalid(&m),
+        ModelError::Range {
+            net: NetId::KTx,
+            input: Some(1),
+            ..
+        }
+    ));
+    let mut m = base.clone();
+    m.delta_rey.target_map.xmin = f64::NAN;
+    assert!(matches!(
+        invalid(&m),
+        ModelError::Range {
+            net: NetId::DeltaRey,
+            input: None,
+            ..
+        }
+    ));
+    let mut m = base.clone();
+    m.delta_rey.input_map[2].xmax = f64::INFINITY;
+    assert!(matches!(
+        invalid(&m),
+        ModelError::Range { input: Some(2), .. }
+    ));
+    let mut m = base.clone();
+    m.delta_rey.target_map = model::MinMax {
+        xmin: -1e308,
+        xmax: 1e308,
+    };
+    assert!(matches!(invalid(&m), ModelError::Range { .. }));
+    let mut m = base.clone();
+    m.envelope.spin_min = 200.0;
+    assert!(matches!(
+        invalid(&m),
+        ModelError::Envelope {
+            field: "spin_min",
+            ..
+        }
+    ));
+    let mut m = base.clone();
+    m.envelope.tilt_max = f64::NAN;
+    assert!(matches!(
+        invalid(&m),
+        ModelError::Envelope {
+            field: "tilt_max",
+            ..
+        }
+    ));
+    let mut m = base.clone();
+    m.envelope.lambda_max = 10.0;
+    let e = refuse(&m);
+    assert!(e.to_string().contains("lambda_max"), "{e}");
+    // validate() gives the same answers in memory
+    assert!(validate(&base).is_ok());
+    assert!(validate(&m).is_err());
+}
