@@ -1,9 +1,121 @@
-//! `cargo xtask campaign` (see shared spec interfaces.md).
+//! `cargo xtask campaign --unit U [--grid paper|disc|FILE] [--method steady|closed-loop]
+//! [--config assets/campaign.ron] --out DIR`: the simulated rate-table campaign of
+//! Section 4.2 over a grid; writes DIR/rate_table_raw.csv and DIR/campaign.csv, each
+//! with a provenance sidecar. Nothing is written unless the whole campaign succeeds.
+use anyhow::{Context, Result};
+use gyrowheel_dynamics::Unit;
+use gyrowheel_io::Provenance;
+use gyrowheel_ratetable::{
+    campaign_table, raw_table, run_campaign, CampaignResult, CampaignSettings, Grid, Method,
+    Progress,
+};
+use std::path::{Path, PathBuf};
 
 /// Arguments of `cargo xtask campaign`.
 #[derive(clap::Args, Debug)]
-pub struct Args {}
+pub struct Args {
+    /// Unit file (RON), e.g. assets/units/design.ron; its true values are simulated.
+    #[arg(long)]
+    pub unit: PathBuf,
+    /// Grid: `paper` (287 conditions), `disc` (903) or a CSV of phi_x, phi_y, omega_s.
+    #[arg(long, default_value = "paper")]
+    pub grid: String,
+    /// Method: `steady` (ideal loop, model.md §6) or `closed-loop` (simulation);
+    /// overrides the settings file.
+    #[arg(long)]
+    pub method: Option<Method>,
+    /// Campaign settings (RON); without it, the built-in defaults (= assets/campaign.ron).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Seed of the sensor noise; overrides the settings file.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Output directory (created if needed).
+    #[arg(long)]
+    pub out: PathBuf,
+}
 
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    anyhow::bail!("`cargo xtask campaign` is not implemented yet")
+/// Parses the `--grid` argument.
+pub fn parse_grid(s: &str) -> Result<Grid> {
+    Ok(match s {
+        "paper" => Grid::Paper,
+        "disc" => Grid::Disc,
+        file => Grid::read_csv(file)?,
+    })
+}
+
+/// Runs a campaign with a progress bar.
+pub fn campaign_with_bar(
+    unit: &Unit,
+    grid: &Grid,
+    settings: &CampaignSettings,
+) -> Result<CampaignResult> {
+    let n = grid.points().len() as u64;
+    let pb = crate::progress::bar(n, format!("campaign ({})", settings.method.name()));
+    let obs = |p: Progress| pb.set_position(p.done as u64);
+    let r = run_campaign(unit, grid, settings, &obs);
+    pb.finish_and_clear();
+    Ok(r?)
+}
+
+/// Writes DIR/rate_table_raw.csv and DIR/campaign.csv with provenance sidecars.
+pub fn write_outputs(out: &Path, r: &CampaignResult, provenance: &Provenance) -> Result<()> {
+    // Render both tables first; the directory is created only when there is something to write.
+    let raw = raw_table(&r.raw);
+    let camp = campaign_table(&r.fits);
+    std::fs::create_dir_all(out)
+        .with_context(|| format!("{}: cannot create the output directory", out.display()))?;
+    let raw_path = out.join("rate_table_raw.csv");
+    let camp_path = out.join("campaign.csv");
+    raw.write(&raw_path)?;
+    provenance.write_for(&raw_path)?;
+    camp.write(&camp_path)?;
+    provenance.write_for(&camp_path)?;
+    Ok(())
+}
+
+pub fn run(args: Args) -> Result<()> {
+    let unit = Unit::load(&args.unit)?;
+    let mut settings = match &args.config {
+        Some(p) => CampaignSettings::load(p)?,
+        None => CampaignSettings::default(),
+    };
+    if let Some(m) = args.method {
+        settings.method = m;
+    }
+    if let Some(s) = args.seed {
+        settings.seed = s;
+    }
+    settings.validate()?;
+    let grid = parse_grid(&args.grid)?;
+    let r = campaign_with_bar(&unit, &grid, &settings)?;
+    let mut inputs = vec![args.unit.display().to_string()];
+    if let Some(c) = &args.config {
+        inputs.push(c.display().to_string());
+    }
+    if !matches!(grid, Grid::Paper | Grid::Disc) {
+        inputs.push(args.grid.clone());
+    }
+    let provenance = Provenance {
+        tool: "cargo xtask campaign".into(),
+        version: env!("CARGO_PKG_VERSION").into(),
+        seed: Some(settings.seed),
+        inputs,
+        config: serde_json::json!({
+            "unit": unit.name,
+            "grid": grid.name(),
+            "conditions": r.points.len(),
+            "method": settings.method.name(),
+            "settings_ron": settings.to_ron(),
+        }),
+    };
+    write_outputs(&args.out, &r, &provenance)?;
+    eprintln!(
+        "campaign: {} conditions, {} tests ({}) -> {}",
+        r.fits.len(),
+        r.raw.len(),
+        settings.method.name(),
+        args.out.display()
+    );
+    Ok(())
 }

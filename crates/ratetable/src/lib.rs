@@ -1,1 +1,36 @@
-//! placeholder
+//! # gyrowheel-ratetable
+//!
+//! The GyroWheel on a rate table, after Zhao et al., *Sensors* 2017, 17, 1692:
+//! the simulation platform of Fig. 7 (Part 1) and the test procedure of Section 4.2.
+//!
+//! * [`sim`]: a closed-loop time-domain simulation of a unit on a rate table (the
+//!   exact nonlinear plant of gyrowheel-dynamics with the unit's true parameters, a
+//!   spin-rate loop, a tilt rebalance loop, sensor models, a rate-table profile).
+//! * [`campaign`]: at each operating condition (φx, φy, ωs) and each table rate ω_k,
+//!   the mean coil currents, by the closed loop or by the ideal sensor-mode steady
+//!   state (model.md §6), over a grid ([`Grid`]), in parallel and deterministic.
+//! * [`fit`]: the least-squares fit of Eq. (20) giving k_ty, δ_rex (x_c on the table)
+//!   and k_tx, δ_rey (y_c on the table), with residuals: `campaign.csv`.
+//! * [`raw`]: `rate_table_raw.csv`, simulated or measured in a lab.
+//!
+//! SI units and radians throughout; f64. The library never prints; progress goes to
+//! an [`Observer`].
+#![forbid(unsafe_code)]
+
+pub mod campaign;
+pub mod error;
+pub mod fit;
+pub mod grid;
+pub mod raw;
+pub mod settings;
+pub mod sim;
+
+pub use campaign::{run_campaign, run_condition, CampaignResult, Observer, Progress, Silent};
+pub use error::RatetableError;
+pub use fit::{campaign_table, fit_line, fit_raw, write_campaign, FitIssue, FitRow, LineFit};
+pub use grid::{Grid, GridPoint};
+pub use raw::{parse_raw, raw_table, read_raw, write_raw, Axis, RawData, RawRow};
+pub use settings::{CampaignSettings, Method, TableRates};
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,61 @@
+//! Typed errors of the rate-table crate. Every variant that comes from a file names
+//! the file and the line.
+use std::path::PathBuf;
+
+/// Errors of campaigns, raw files and the fit of Eq. (20).
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum RatetableError {
+    /// A file could not be read or written, or a CSV cell is malformed.
+    #[error(transparent)]
+    Io(#[from] gyrowheel_io::IoError),
+    /// A row of a raw rate-table file (or of a conditions file) is not acceptable.
+    #[error("{path}: line {line}: {message}")]
+    Row {
+        path: PathBuf,
+        line: u64,
+        message: String,
+    },
+    /// The fit of Eq. (20) is impossible for a condition.
+    #[error("{path}: line {line}: condition (phi_x = {phi_x}, phi_y = {phi_y}, omega_s = {omega_s}): {message}")]
+    Fit {
+        path: PathBuf,
+        line: u64,
+        phi_x: f64,
+        phi_y: f64,
+        omega_s: f64,
+        message: String,
+    },
+    /// Settings that cannot be used.
+    #[error("campaign settings: `{field}`: {message}")]
+    Settings { field: String, message: String },
+    /// A settings file that does not parse.
+    #[error("{path}:{line}:{column}: campaign settings: {message}")]
+    SettingsSyntax {
+        path: PathBuf,
+        line: usize,
+        column: usize,
+        message: String,
+    },
+    /// The steady-state solve refused a condition.
+    #[error("condition {index} (phi_x = {phi_x}, phi_y = {phi_y}, omega_s = {omega_s}): {source}")]
+    Steady {
+        index: usize,
+        phi_x: f64,
+        phi_y: f64,
+        omega_s: f64,
+        source: gyrowheel_dynamics::SteadyError,
+    },
+    /// The closed-loop simulation failed (diverged, singular mass matrix, bad input).
+    #[error("closed-loop simulation at condition {index} (phi_x = {phi_x}, phi_y = {phi_y}, omega_s = {omega_s}): {message}")]
+    Simulation {
+        index: usize,
+        phi_x: f64,
+        phi_y: f64,
+        omega_s: f64,
+        message: String,
+    },
+    /// A campaign was asked of an empty grid.
+    #[error("the grid has no conditions")]
+    EmptyGrid,
+}

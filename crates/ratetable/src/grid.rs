@@ -1,0 +1,157 @@
+//! Campaign grids: the paper's 287 conditions (Section 4.3.2), the full disc of tilt
+//! directions, or a CSV of conditions.
+use crate::error::RatetableError;
+use gyrowheel_io::{IoError, Table};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// The seven spin rates of Section 4.3.2, rad/s.
+pub const PAPER_SPIN_RATES: [f64; 7] = [133.52, 141.37, 149.23, 157.08, 164.93, 172.79, 180.64];
+
+/// Tilt magnitudes of Section 4.3.2 in degrees: 0, 0.5, …, 4.
+pub fn paper_tilts_deg() -> Vec<f64> {
+    (0..=8).map(|k| 0.5 * k as f64).collect()
+}
+
+/// An operating condition of the campaign.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct GridPoint {
+    /// Commanded case-frame tilt φx, φy, rad.
+    pub phi_x: f64,
+    pub phi_y: f64,
+    /// Spin rate ωs, rad/s.
+    pub omega_s: f64,
+}
+
+/// A grid of operating conditions.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Grid {
+    /// Section 4.3.2: φ ∈ {0, 0.5, …, 4}°, λ ∈ {0, 22.5, 45, 67.5, 90}° (φ = 0 once)
+    /// = 41 tilt conditions × 7 spin rates = 287.
+    Paper,
+    /// The same magnitudes and spin rates over the full disc: λ every 22.5° over
+    /// 360° (φ = 0 once) = 129 tilt conditions × 7 = 903.
+    Disc,
+    /// Explicit conditions.
+    Points(Vec<GridPoint>),
+}
+
+/// φx = φ cos λ, φy = φ sin λ (Section 4.3.2, Step 1), with λ in multiples of 22.5°;
+/// on the axes (λ a multiple of 90°) the zero component is exactly 0, not cos 90° ≈ 6e-17.
+fn tilt(phi_deg: f64, lambda_deg: f64) -> (f64, f64) {
+    let phi = phi_deg.to_radians();
+    let q = lambda_deg / 90.0;
+    if q.fract() == 0.0 {
+        let (c, s) = match (q as i64).rem_euclid(4) {
+            0 => (1.0, 0.0),
+            1 => (0.0, 1.0),
+            2 => (-1.0, 0.0),
+            _ => (0.0, -1.0),
+        };
+        return (phi * c, phi * s);
+    }
+    let l = lambda_deg.to_radians();
+    (phi * l.cos(), phi * l.sin())
+}
+
+fn tilt_grid(lambdas: &[f64]) -> Vec<(f64, f64)> {
+    let mut v = vec![(0.0, 0.0)];
+    for &phi in paper_tilts_deg().iter().skip(1) {
+        for &l in lambdas {
+            v.push(tilt(phi, l));
+        }
+    }
+    v
+}
+
+impl Grid {
+    /// The conditions, tilt-major: for each tilt (φ = 0 first, then φ ascending and
+    /// λ ascending), each spin rate ascending.
+    pub fn points(&self) -> Vec<GridPoint> {
+        let tilts = match self {
+            Grid::Paper => tilt_grid(&[0.0, 22.5, 45.0, 67.5, 90.0]),
+            Grid::Disc => tilt_grid(&(0..16).map(|k| 22.5 * k as f64).collect::<Vec<_>>()),
+            Grid::Points(p) => return p.clone(),
+        };
+        tilts
+            .iter()
+            .flat_map(|&(phi_x, phi_y)| {
+                PAPER_SPIN_RATES.iter().map(move |&omega_s| GridPoint {
+                    phi_x,
+                    phi_y,
+                    omega_s,
+                })
+            })
+            .collect()
+    }
+
+    /// A short name for provenance.
+    pub fn name(&self) -> String {
+        match self {
+            Grid::Paper => "paper".into(),
+            Grid::Disc => "disc".into(),
+            Grid::Points(p) => format!("{} conditions", p.len()),
+        }
+    }
+
+    /// Reads a CSV of conditions (`phi_x, phi_y, omega_s`, rad and rad/s; extra columns
+    /// ignored). Values must be finite, tilts below 45°, spin rates positive.
+    pub fn read_csv(path: impl AsRef<Path>) -> Result<Grid, RatetableError> {
+        let t = Table::read(path)?;
+        Self::from_table(&t)
+    }
+
+    /// [`Grid::read_csv`] from a parsed table.
+    pub fn from_table(t: &Table) -> Result<Grid, RatetableError> {
+        t.require_rows()?;
+        let cols = ["phi_x", "phi_y", "omega_s"];
+        let idx: Vec<usize> = cols
+            .iter()
+            .map(|c| t.require(c))
+            .collect::<Result<_, _>>()?;
+        let mut pts = Vec::with_capacity(t.len());
+        for r in 0..t.len() {
+            let v: Vec<f64> = idx
+                .iter()
+                .map(|&c| t.f64_at(r, c))
+                .collect::<Result<_, _>>()?;
+            for (name, val) in [("phi_x", v[0]), ("phi_y", v[1])] {
+                if val.abs() >= std::f64::consts::FRAC_PI_4 {
+                    return Err(IoError::bad_value(
+                        t,
+                        r,
+                        name,
+                        "tilt must be below 45° (0.785 rad); is it in degrees by mistake?",
+                    )
+                    .into());
+                }
+            }
+            if v[2] <= 0.0 {
+                return Err(IoError::bad_value(
+                    t,
+                    r,
+                    "omega_s",
+                    "spin rate must be positive (rad/s)",
+                )
+                .into());
+            }
+            let g = GridPoint {
+                phi_x: v[0],
+                phi_y: v[1],
+                omega_s: v[2],
+            };
+            if let Some(j) = pts.iter().position(|p| *p == g) {
+                return Err(RatetableError::Row {
+                    path: t.path.clone(),
+                    line: t.line(r),
+                    message: format!(
+                        "the condition (phi_x, phi_y, omega_s) of line {} appears twice",
+                        t.line(j)
+                    ),
+                });
+            }
+            pts.push(g);
+        }
+        Ok(Grid::Points(pts))
+    }
+}

@@ -1,0 +1,175 @@
+//! The raw rate-table file `rate_table_raw.csv` (interfaces.md): one row per test,
+//! `axis, phi_x, phi_y, omega_s, table_rate, i_x, i_y`. Both currents are recorded in
+//! every test. Simulated or from a lab: columns are found by name, extra columns are
+//! allowed, every error names the file and the line.
+use crate::error::RatetableError;
+use gyrowheel_io::{Cell, IoError, Table, TableWriter};
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// The case-frame axis on the table's rotation axis (the mounting).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum Axis {
+    /// x_c on the table axis: ω_c = ω (1, 0, 0) (Eq. 19, k_ty and δ_rex).
+    X,
+    /// y_c on the table axis: ω_c = ω (0, 1, 0) (k_tx and δ_rey).
+    Y,
+    /// The diagonal between x_c and y_c (the unit mounted at 45°):
+    /// ω_c = ω (1, 1, 0)/√2. Recorded and simulated; not used by Eq. (20).
+    XY,
+}
+
+impl Axis {
+    /// The name in `rate_table_raw.csv`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Axis::X => "x",
+            Axis::Y => "y",
+            Axis::XY => "xy",
+        }
+    }
+
+    /// Parses the `axis` column.
+    pub fn parse(s: &str) -> Option<Axis> {
+        match s {
+            "x" | "X" => Some(Axis::X),
+            "y" | "Y" => Some(Axis::Y),
+            "xy" | "XY" => Some(Axis::XY),
+            _ => None,
+        }
+    }
+
+    /// The unit vector of the table axis in the case frame F_c: a table rate ω gives
+    /// ω_c = ω · direction.
+    pub fn direction(&self) -> Vector3<f64> {
+        match self {
+            Axis::X => Vector3::x(),
+            Axis::Y => Vector3::y(),
+            Axis::XY => Vector3::new(1.0, 1.0, 0.0) * std::f64::consts::FRAC_1_SQRT_2,
+        }
+    }
+}
+
+/// One rate-table test: the condition, the axis, the table rate and the mean currents.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RawRow {
+    pub axis: Axis,
+    /// Commanded case-frame tilt φx, φy, rad (model.md §4).
+    pub phi_x: f64,
+    pub phi_y: f64,
+    /// Spin rate ωs, rad/s.
+    pub omega_s: f64,
+    /// Table rate ω_k about the table axis, rad/s.
+    pub table_rate: f64,
+    /// Mean coil currents over whole spin periods, A.
+    pub i_x: f64,
+    pub i_y: f64,
+}
+
+/// Raw rows read from a file, with the file line of each row (for messages).
+#[derive(Debug, Clone, PartialEq)]
+pub struct RawData {
+    pub path: PathBuf,
+    pub rows: Vec<RawRow>,
+    pub lines: Vec<u64>,
+}
+
+/// The columns of `rate_table_raw.csv`, in the order written.
+pub const RAW_COLUMNS: [&str; 7] = [
+    "axis",
+    "phi_x",
+    "phi_y",
+    "omega_s",
+    "table_rate",
+    "i_x",
+    "i_y",
+];
+
+/// Reads a raw rate-table file.
+pub fn read_raw(path: impl AsRef<Path>) -> Result<RawData, RatetableError> {
+    let t = Table::read(path)?;
+    raw_from_table(&t)
+}
+
+/// Parses raw rate-table CSV bytes; `name` names the source in errors.
+pub fn parse_raw(name: impl AsRef<Path>, bytes: &[u8]) -> Result<RawData, RatetableError> {
+    let t = Table::parse(name, bytes)?;
+    raw_from_table(&t)
+}
+
+/// Checks a table and turns it into raw rows: every column present, every number
+/// finite, `axis` one of x, y, xy, tilt below 45° (radians), spin rate positive.
+pub fn raw_from_table(t: &Table) -> Result<RawData, RatetableError> {
+    let idx: Vec<usize> = RAW_COLUMNS
+        .iter()
+        .map(|c| t.require(c))
+        .collect::<Result<_, _>>()?;
+    t.require_rows()?;
+    let mut rows = Vec::with_capacity(t.len());
+    let mut lines = Vec::with_capacity(t.len());
+    for r in 0..t.len() {
+        let a = t.cell(r, idx[0]);
+        let axis = Axis::parse(a).ok_or_else(|| {
+            IoError::bad_value(t, r, "axis", "the table axis must be `x`, `y` or `xy`")
+        })?;
+        let v: Vec<f64> = idx[1..]
+            .iter()
+            .map(|&c| t.f64_at(r, c))
+            .collect::<Result<_, _>>()?;
+        for (name, val) in [("phi_x", v[0]), ("phi_y", v[1])] {
+            if val.abs() >= std::f64::consts::FRAC_PI_4 {
+                return Err(IoError::bad_value(
+                    t,
+                    r,
+                    name,
+                    "tilt must be below 45° (0.785 rad); is it in degrees by mistake?",
+                )
+                .into());
+            }
+        }
+        if v[2] <= 0.0 {
+            return Err(
+                IoError::bad_value(t, r, "omega_s", "spin rate must be positive (rad/s)").into(),
+            );
+        }
+        rows.push(RawRow {
+            axis,
+            phi_x: v[0],
+            phi_y: v[1],
+            omega_s: v[2],
+            table_rate: v[3],
+            i_x: v[4],
+            i_y: v[5],
+        });
+        lines.push(t.line(r));
+    }
+    Ok(RawData {
+        path: t.path.clone(),
+        rows,
+        lines,
+    })
+}
+
+/// The raw rows as a table (full round-trip precision).
+pub fn raw_table(rows: &[RawRow]) -> TableWriter {
+    let mut w = TableWriter::new(&RAW_COLUMNS);
+    for r in rows {
+        w.push(&[
+            Cell::S(r.axis.name()),
+            Cell::F(r.phi_x),
+            Cell::F(r.phi_y),
+            Cell::F(r.omega_s),
+            Cell::F(r.table_rate),
+            Cell::F(r.i_x),
+            Cell::F(r.i_y),
+        ]);
+    }
+    w
+}
+
+/// Writes `rate_table_raw.csv` atomically.
+pub fn write_raw(path: impl AsRef<Path>, rows: &[RawRow]) -> Result<(), RatetableError> {
+    raw_table(rows).write(path)?;
+    Ok(())
+}
