@@ -1,9 +1,131 @@
-//! `cargo xtask estimate` (see shared spec interfaces.md).
+//! `cargo xtask estimate --model M --input T --output O`: the spacecraft rates of
+//! Eq. (28) from telemetry, with the paper's estimator (see docs/estimator.md).
+//!
+//! Reads telemetry columns `phi_x, phi_y, omega_s, i_x, i_y` (rad, rad/s, A; any order,
+//! extra columns carried through), writes every input column in order, then
+//! `omega_cx, omega_cy` (rad/s) and `in_envelope`. Input columns already named like an
+//! output column are replaced (not duplicated). Rows outside the model's envelope are
+//! computed and flagged `in_envelope = false`, never silently extrapolated. On any
+//! error: a message naming the file (and line and column), a non-zero exit, and no
+//! output file.
+use anyhow::{Context, Result};
+use gyrowheel_estimator::{load_estimator, EnvelopeFlags, RateColumns, TelemetryColumns};
+use gyrowheel_io::{Cell, Provenance, Table, TableWriter};
+use std::path::PathBuf;
 
 /// Arguments of `cargo xtask estimate`.
 #[derive(clap::Args, Debug)]
-pub struct Args {}
+pub struct Args {
+    /// Model file (RON) written by `cargo xtask train`.
+    #[arg(long)]
+    pub model: PathBuf,
+    /// Telemetry (CSV): phi_x, phi_y (rad), omega_s (rad/s), i_x, i_y (A).
+    #[arg(long)]
+    pub input: PathBuf,
+    /// Output CSV: the input columns, then omega_cx, omega_cy (rad/s), in_envelope.
+    #[arg(long)]
+    pub output: PathBuf,
+}
 
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    anyhow::bail!("`cargo xtask estimate` is not implemented yet")
+const INPUTS: [&str; 5] = ["phi_x", "phi_y", "omega_s", "i_x", "i_y"];
+const OUTPUTS: [&str; 3] = ["omega_cx", "omega_cy", "in_envelope"];
+
+pub fn run(args: Args) -> Result<()> {
+    let loaded = load_estimator(&args.model)?;
+    let table = Table::read(&args.input)?;
+    table.require_rows()?;
+    let cols: Vec<Vec<f64>> = INPUTS
+        .iter()
+        .map(|c| table.f64_column(c))
+        .collect::<Result<_, _>>()?;
+    let n = table.len();
+    let mut omega_cx = vec![0.0; n];
+    let mut omega_cy = vec![0.0; n];
+    let mut flags = vec![EnvelopeFlags::IN; n];
+    loaded
+        .estimator
+        .estimate_columns(
+            TelemetryColumns {
+                phi_x: &cols[0],
+                phi_y: &cols[1],
+                omega_s: &cols[2],
+                i_x: &cols[3],
+                i_y: &cols[4],
+            },
+            RateColumns {
+                omega_cx: &mut omega_cx,
+                omega_cy: &mut omega_cy,
+                flags: &mut flags,
+            },
+        )
+        .context("estimating")?;
+
+    // every input column in order, except ones named like an output (replaced)
+    let carried = table.extra_columns(&OUTPUTS);
+    let replaced: Vec<&str> = table
+        .headers
+        .iter()
+        .map(String::as_str)
+        .filter(|h| OUTPUTS.contains(h))
+        .collect();
+    if !replaced.is_empty() {
+        eprintln!(
+            "estimate: input column(s) {} replaced by the estimate",
+            replaced.join(", ")
+        );
+    }
+    let mut header: Vec<String> = carried.iter().map(|&i| table.headers[i].clone()).collect();
+    header.extend(OUTPUTS.map(String::from));
+    let mut w = TableWriter::new(&header);
+    for r in 0..n {
+        let mut cells: Vec<Cell<'_>> = carried.iter().map(|&i| Cell::S(table.cell(r, i))).collect();
+        cells.push(Cell::F(omega_cx[r]));
+        cells.push(Cell::F(omega_cy[r]));
+        cells.push(Cell::B(flags[r].in_envelope()));
+        w.push(&cells);
+    }
+    w.write(&args.output)?;
+
+    let count = |f: EnvelopeFlags| flags.iter().filter(|x| x.contains(f)).count();
+    let outside = flags.iter().filter(|x| !x.in_envelope()).count();
+    let m = &loaded.model;
+    Provenance {
+        tool: "cargo xtask estimate".into(),
+        version: env!("CARGO_PKG_VERSION").into(),
+        seed: None,
+        inputs: vec![args.model.display().to_string(), args.input.display().to_string()],
+        config: serde_json::json!({
+            "method": "Zhao et al. 2017 Eq. (28): omega_cx = -k_ty*i_y - delta_rex, omega_cy = k_tx*i_x - delta_rey, networks of Eq. (26)",
+            "model": {
+                "kind": m.kind,
+                "format_version": m.format_version,
+                "producer": m.producer,
+                "seed": m.seed,
+                "data": m.data,
+                "n_hidden": loaded.estimator.n_hidden(),
+            },
+            "envelope": {
+                "tilt_max": m.envelope.tilt_max,
+                "spin_min": m.envelope.spin_min,
+                "spin_max": m.envelope.spin_max,
+                "lambda_min": m.envelope.lambda_min,
+                "lambda_max": m.envelope.lambda_max,
+                "angle_tol": gyrowheel_estimator::ANGLE_TOL,
+                "spin_rel_tol": gyrowheel_estimator::SPIN_REL_TOL,
+            },
+            "fused_multiply_add": gyrowheel_estimator::tanh::FUSED,
+            "rows": n,
+            "rows_outside_envelope": outside,
+        }),
+    }
+    .write_for(&args.output)
+    .context("writing the provenance sidecar")?;
+    eprintln!(
+        "estimate: {n} rows -> {} ({outside} outside the envelope: tilt {}, spin {}, sector {})",
+        args.output.display(),
+        count(EnvelopeFlags::TILT),
+        count(EnvelopeFlags::SPIN),
+        count(EnvelopeFlags::SECTOR),
+    );
+    Ok(())
 }
