@@ -31,7 +31,7 @@
 //! # Coefficient layout
 //! `c[2 j + k]` with j = 0 b, 1 a_·x, 2 a_·y, 3 q_·xx, 4 q_·yy, 5 q_·xy and k = 0 for
 //! i_x, 1 for i_y.
-use crate::compiled::{RateEstimate, RateEstimator, Telemetry, TelemetryColumns, RateColumns};
+use crate::compiled::{RateColumns, RateEstimate, RateEstimator, Telemetry, TelemetryColumns};
 use crate::envelope::{EnvelopeCheck, EnvelopeFlags, EnvelopeLimits};
 use crate::error::BatchError;
 
@@ -46,7 +46,8 @@ pub const MAX_TERMS: usize = (MAX_DEG_XY + 1) * (MAX_DEG_XY + 2) / 2 * (MAX_DEG_
 
 /// Names of the 12 coefficients in layout order.
 pub const COEF_NAMES: [&str; N_COEF] = [
-    "b_x", "b_y", "a_xx", "a_yx", "a_xy", "a_yy", "q_xxx", "q_yxx", "q_xyy", "q_yyy", "q_xxy", "q_yxy",
+    "b_x", "b_y", "a_xx", "a_yx", "a_xy", "a_yy", "q_xxx", "q_yxx", "q_xyy", "q_yyy", "q_xxy",
+    "q_yxy",
 ];
 
 /// The second-order current model at one condition.
@@ -194,7 +195,11 @@ pub enum CoupledError {
     /// Basis degrees beyond the fixed storage.
     Degree { deg_xy: usize, deg_z: usize },
     /// A surface has the wrong number of coefficients.
-    Length { coefficient: &'static str, expected: usize, found: usize },
+    Length {
+        coefficient: &'static str,
+        expected: usize,
+        found: usize,
+    },
     /// A coefficient or scaling value is not finite (or a scale is not positive).
     NonFinite { what: &'static str },
     /// The envelope is invalid.
@@ -242,27 +247,45 @@ impl CoupledEstimator {
         envelope: EnvelopeLimits,
     ) -> Result<Self, CoupledError> {
         if !basis.is_supported() {
-            return Err(CoupledError::Degree { deg_xy: basis.deg_xy, deg_z: basis.deg_z });
+            return Err(CoupledError::Degree {
+                deg_xy: basis.deg_xy,
+                deg_z: basis.deg_z,
+            });
         }
         let ok = |v: f64| v.is_finite() && v > 0.0;
-        if !ok(scaling.tilt_max) || !ok(scaling.spin_half) || !scaling.spin_mid.is_finite() || !scaling.kappa.is_finite() {
+        if !ok(scaling.tilt_max)
+            || !ok(scaling.spin_half)
+            || !scaling.spin_mid.is_finite()
+            || !scaling.kappa.is_finite()
+        {
             return Err(CoupledError::NonFinite { what: "scaling" });
         }
         let n = basis.n_terms();
         let mut coef = [[0.0; N_COEF]; MAX_TERMS];
         for (k, s) in surfaces.iter().enumerate() {
             if s.len() != n {
-                return Err(CoupledError::Length { coefficient: COEF_NAMES[k], expected: n, found: s.len() });
+                return Err(CoupledError::Length {
+                    coefficient: COEF_NAMES[k],
+                    expected: n,
+                    found: s.len(),
+                });
             }
             for (t, v) in s.iter().enumerate() {
                 if !v.is_finite() {
-                    return Err(CoupledError::NonFinite { what: COEF_NAMES[k] });
+                    return Err(CoupledError::NonFinite {
+                        what: COEF_NAMES[k],
+                    });
                 }
                 coef[t][k] = *v;
             }
         }
         let envelope = EnvelopeCheck::new(envelope).map_err(|_| CoupledError::Envelope)?;
-        Ok(CoupledEstimator { basis, scaling, coef, envelope })
+        Ok(CoupledEstimator {
+            basis,
+            scaling,
+            coef,
+            envelope,
+        })
     }
 
     /// The basis.
@@ -293,7 +316,8 @@ impl RateEstimator for CoupledEstimator {
         let mut flags = self.envelope.check(t.phi_x, t.phi_y, t.omega_s);
         let finite = t.i_x.is_finite() && t.i_y.is_finite();
         let w = if finite && !flags.contains(EnvelopeFlags::NON_FINITE) {
-            self.coefficients(t.phi_x, t.phi_y, t.omega_s).invert([t.i_x, t.i_y])
+            self.coefficients(t.phi_x, t.phi_y, t.omega_s)
+                .invert([t.i_x, t.i_y])
         } else {
             None
         };
@@ -304,12 +328,25 @@ impl RateEstimator for CoupledEstimator {
                 (f64::NAN, f64::NAN)
             }
         };
-        RateEstimate { omega_cx, omega_cy, in_envelope: flags.in_envelope(), flags }
+        RateEstimate {
+            omega_cx,
+            omega_cy,
+            in_envelope: flags.in_envelope(),
+            flags,
+        }
     }
 
-    fn estimate_slice(&self, input: &[Telemetry], out: &mut [RateEstimate]) -> Result<(), BatchError> {
+    fn estimate_slice(
+        &self,
+        input: &[Telemetry],
+        out: &mut [RateEstimate],
+    ) -> Result<(), BatchError> {
         if input.len() != out.len() {
-            return Err(BatchError::Length { expected: input.len(), found: out.len() });
+            return Err(BatchError {
+                slice: "out",
+                len: out.len(),
+                expected: input.len(),
+            });
         }
         for (t, o) in input.iter().zip(out.iter_mut()) {
             *o = self.estimate(t);
@@ -317,11 +354,28 @@ impl RateEstimator for CoupledEstimator {
         Ok(())
     }
 
-    fn estimate_columns(&self, input: TelemetryColumns<'_>, out: RateColumns<'_>) -> Result<(), BatchError> {
+    fn estimate_columns(
+        &self,
+        input: TelemetryColumns<'_>,
+        out: RateColumns<'_>,
+    ) -> Result<(), BatchError> {
         let n = input.phi_x.len();
-        for len in [input.phi_y.len(), input.omega_s.len(), input.i_x.len(), input.i_y.len(), out.omega_cx.len(), out.omega_cy.len(), out.flags.len()] {
+        let lens = [
+            ("phi_y", input.phi_y.len()),
+            ("omega_s", input.omega_s.len()),
+            ("i_x", input.i_x.len()),
+            ("i_y", input.i_y.len()),
+            ("omega_cx", out.omega_cx.len()),
+            ("omega_cy", out.omega_cy.len()),
+            ("flags", out.flags.len()),
+        ];
+        for (slice, len) in lens {
             if len != n {
-                return Err(BatchError::Length { expected: n, found: len });
+                return Err(BatchError {
+                    slice,
+                    len,
+                    expected: n,
+                });
             }
         }
         for r in 0..n {
@@ -351,19 +405,27 @@ mod tests {
     #[test]
     fn inversion_recovers_the_rate_of_a_quadratic_model() {
         let m = SecondOrder {
-            c: [0.03, -0.02, 1e-3, -19.0, 19.5, 2e-3, 0.05, -0.04, 0.03, 0.06, -0.02, 0.01],
+            c: [
+                0.03, -0.02, 1e-3, -19.0, 19.5, 2e-3, 0.05, -0.04, 0.03, 0.06, -0.02, 0.01,
+            ],
         };
         for (wx, wy) in [(0.05, -0.05), (0.0, 0.0), (-0.03, 0.02), (0.049, 0.049)] {
             let i = m.currents([wx, wy]);
             let w = m.invert(i).unwrap();
-            assert!((w[0] - wx).abs() < 1e-15 && (w[1] - wy).abs() < 1e-15, "{w:?}");
+            assert!(
+                (w[0] - wx).abs() < 1e-15 && (w[1] - wy).abs() < 1e-15,
+                "{w:?}"
+            );
         }
         assert!(SecondOrder::default().invert([1.0, 0.0]).is_none());
     }
 
     #[test]
     fn basis_counts_and_values() {
-        let b = ChebBasis { deg_xy: 2, deg_z: 1 };
+        let b = ChebBasis {
+            deg_xy: 2,
+            deg_z: 1,
+        };
         assert_eq!(b.n_terms(), 12);
         let mut t = [0.0; MAX_TERMS];
         let n = b.eval(0.5, -0.5, 0.25, &mut t);

@@ -13,6 +13,7 @@
 #![cfg_attr(not(feature = "std"), no_std)]
 
 pub mod compiled;
+pub mod coupled;
 pub mod envelope;
 pub mod error;
 pub mod tanh;
