@@ -1,0 +1,279 @@
+//! The linearized baseline's parameter sensitivity: the paper's Table 2 (model.md §8).
+//!
+//! Eq. (14) is linear in the tilt: with T_c/h_s of Eq. (15) taken as known, the rate
+//! error due to a parameter off its design value is the difference of the residual
+//! terms, Δω = r(design) − r(true) with r = Eq. (14) at T_c = 0. For a tilt of
+//! magnitude φ in direction λ, Δω(λ) = φ (A cos λ + B sin λ) where A, B are the errors
+//! at a unit tilt along x and along y; its maximum over the direction is φ·hypot(A, B)
+//! at λ = atan2(B, A) (exact, no grid). The spin range is searched on a grid that
+//! includes its ends, and both signs of the deviation are tried.
+//!
+//! Reading B ("T_c known" instead of "T_c/h_s known") is computed beside it: the coil
+//! torque is known, so a wrong h_s also scales the torque term; the rate applied is
+//! then ±`rate` (the table's largest rate) and the direction is searched on a grid.
+use gyrowheel_dynamics::linear::rates_eq14;
+use gyrowheel_dynamics::{Params, Unit};
+use serde::{Deserialize, Serialize};
+
+/// Settings of the Table 2 computation.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Table2Settings {
+    /// Tilt magnitudes, degrees (the paper: 0.5° and 4°).
+    pub tilts_deg: Vec<f64>,
+    /// Fractional deviation of the one parameter (the paper: ±10 %).
+    pub deviation: f64,
+    /// Spin-rate grid points over the unit's spin range (ends included).
+    pub spin_points: usize,
+    /// Direction grid points over [0, 2π) for reading B.
+    pub lambda_points: usize,
+}
+
+impl Default for Table2Settings {
+    fn default() -> Self {
+        Table2Settings {
+            tilts_deg: vec![0.5, 4.0],
+            deviation: 0.1,
+            spin_points: 2001,
+            lambda_points: 720,
+        }
+    }
+}
+
+/// The parameters of the paper's Table 2: (field name, label).
+pub const TABLE2_PARAMS: [(&str, &str); 6] = [
+    ("i_gt", "I_gt"),
+    ("i_gs", "I_gs"),
+    ("i_rs", "I_rs"),
+    ("k_x", "K_x"),
+    ("k_y", "K_y"),
+    ("c_g", "C_g"),
+];
+
+/// Where one axis' maximum error was found.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct AxisMax {
+    /// max |Δω|, rad/s.
+    pub error: f64,
+    /// Spin rate of the maximum, rad/s.
+    pub omega_s: f64,
+    /// Tilt direction of the maximum, degrees.
+    pub lambda_deg: f64,
+    /// Sign of the deviation at the maximum (+1 or −1).
+    pub sign: f64,
+}
+
+/// One row of Table 2 at one tilt.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Table2Row {
+    pub parameter: String,
+    pub label: String,
+    pub tilt_deg: f64,
+    /// Reading A (model.md §8): T_c/h_s known.
+    pub x: AxisMax,
+    pub y: AxisMax,
+    /// Reading B: T_c known, rates ±`rate_b` applied on the measured axis.
+    pub x_tc_known: f64,
+    pub y_tc_known: f64,
+}
+
+/// Table 2 with its settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Table2 {
+    pub settings: Table2Settings,
+    pub spin_min: f64,
+    pub spin_max: f64,
+    /// Rate applied in reading B, rad/s.
+    pub rate_b: f64,
+    pub reading_a: String,
+    pub reading_b: String,
+    pub rows: Vec<Table2Row>,
+}
+
+/// The design values with one parameter scaled by (1 + d).
+fn deviated(design: &Params, name: &str, d: f64) -> anyhow::Result<Params> {
+    let mut p = *design;
+    let f = match name {
+        "i_gt" => &mut p.i_gt,
+        "i_gs" => &mut p.i_gs,
+        "i_rs" => &mut p.i_rs,
+        "k_x" => &mut p.k_x,
+        "k_y" => &mut p.k_y,
+        "c_g" => &mut p.c_g,
+        _ => anyhow::bail!("table2: unknown parameter `{name}`"),
+    };
+    *f *= 1.0 + d;
+    Ok(p)
+}
+
+fn linspace(a: f64, b: f64, n: usize) -> impl Iterator<Item = f64> {
+    let n = n.max(2);
+    (0..n).map(move |k| {
+        if k + 1 == n {
+            b
+        } else {
+            a + (b - a) * k as f64 / (n - 1) as f64
+        }
+    })
+}
+
+/// The residual terms of Eq. (14) (T_c = 0) at a tilt.
+fn residual(p: &Params, px: f64, py: f64, ws: f64) -> (f64, f64) {
+    rates_eq14(p, px, py, ws, 0.0, 0.0)
+}
+
+/// Reading B at one condition: the coil torque that holds true rate `w` on one axis
+/// by the true Eq. (14), then the design Eq. (14) from that torque; the error.
+fn tc_known_error(
+    design: &Params,
+    truth: &Params,
+    px: f64,
+    py: f64,
+    ws: f64,
+    w: f64,
+    axis_x: bool,
+) -> f64 {
+    let (wx, wy) = if axis_x { (w, 0.0) } else { (0.0, w) };
+    // Eq. (14) inverted with the true values: T_cy = −h ω_cx + r_x h, T_cx = h ω_cy − r_y h
+    // where (r_x, r_y) are the residual terms: ω = (−T_cy, T_cx)/h + r.
+    let h = truth.h_s(ws);
+    let (rx, ry) = residual(truth, px, py, ws);
+    let t_cy = -h * (wx - rx);
+    let t_cx = h * (wy - ry);
+    let (ex, ey) = rates_eq14(design, px, py, ws, t_cx, t_cy);
+    if axis_x {
+        ex - wx
+    } else {
+        ey - wy
+    }
+}
+
+/// Computes Table 2 for a unit's design values and spin range.
+pub fn table2(unit: &Unit, s: &Table2Settings, rate_b: f64) -> anyhow::Result<Table2> {
+    anyhow::ensure!(
+        s.deviation.is_finite() && s.deviation > 0.0 && s.deviation < 1.0,
+        "table2.deviation = {}: must be a fraction in (0, 1)",
+        s.deviation
+    );
+    anyhow::ensure!(
+        s.spin_points >= 2,
+        "table2.spin_points = {}: at least 2",
+        s.spin_points
+    );
+    anyhow::ensure!(
+        s.lambda_points >= 4,
+        "table2.lambda_points = {}: at least 4",
+        s.lambda_points
+    );
+    for &t in &s.tilts_deg {
+        anyhow::ensure!(
+            t.is_finite() && t > 0.0 && t < 45.0,
+            "table2.tilts_deg: {t}: must be in (0, 45)"
+        );
+    }
+    let design = unit.design;
+    let (smin, smax) = (unit.envelope.spin_min, unit.envelope.spin_max);
+    let mut rows = Vec::new();
+    for (name, label) in TABLE2_PARAMS {
+        let truths = [
+            (1.0, deviated(&design, name, s.deviation)?),
+            (-1.0, deviated(&design, name, -s.deviation)?),
+        ];
+        for &tilt_deg in &s.tilts_deg {
+            let phi = tilt_deg.to_radians();
+            let mut x = AxisMax {
+                error: -1.0,
+                omega_s: 0.0,
+                lambda_deg: 0.0,
+                sign: 0.0,
+            };
+            let mut y = x;
+            let (mut xb, mut yb) = (0.0f64, 0.0f64);
+            for &(sign, truth) in &truths {
+                for ws in linspace(smin, smax, s.spin_points) {
+                    // Unit tilts along x and y (Eq. 14 is linear in the tilt).
+                    let (dx0, dy0) = residual(&design, 1.0, 0.0, ws);
+                    let (tx0, ty0) = residual(&truth, 1.0, 0.0, ws);
+                    let (dx1, dy1) = residual(&design, 0.0, 1.0, ws);
+                    let (tx1, ty1) = residual(&truth, 0.0, 1.0, ws);
+                    let (ax, bx) = (dx0 - tx0, dx1 - tx1);
+                    let (ay, by) = (dy0 - ty0, dy1 - ty1);
+                    let ex = phi * ax.hypot(bx);
+                    if ex > x.error {
+                        x = AxisMax {
+                            error: ex,
+                            omega_s: ws,
+                            lambda_deg: bx.atan2(ax).to_degrees(),
+                            sign,
+                        };
+                    }
+                    let ey = phi * ay.hypot(by);
+                    if ey > y.error {
+                        y = AxisMax {
+                            error: ey,
+                            omega_s: ws,
+                            lambda_deg: by.atan2(ay).to_degrees(),
+                            sign,
+                        };
+                    }
+                }
+                for ws in linspace(smin, smax, 201) {
+                    for k in 0..s.lambda_points {
+                        let lam = std::f64::consts::TAU * k as f64 / s.lambda_points as f64;
+                        let (px, py) = (phi * lam.cos(), phi * lam.sin());
+                        for w in [rate_b, -rate_b] {
+                            xb = xb.max(tc_known_error(&design, &truth, px, py, ws, w, true).abs());
+                            yb =
+                                yb.max(tc_known_error(&design, &truth, px, py, ws, w, false).abs());
+                        }
+                    }
+                }
+            }
+            rows.push(Table2Row {
+                parameter: name.to_string(),
+                label: label.to_string(),
+                tilt_deg,
+                x,
+                y,
+                x_tc_known: xb,
+                y_tc_known: yb,
+            });
+        }
+    }
+    Ok(Table2 {
+        settings: s.clone(),
+        spin_min: smin,
+        spin_max: smax,
+        rate_b,
+        reading_a: "T_c/h_s of Eq. (15) known; error = residual terms of Eq. (14) with design values minus with true values; max over the spin range (grid, ends included), the tilt direction (exact) and the sign of the deviation".into(),
+        reading_b: "T_c = k_c·i known (not T_c/h_s): a wrong h_s also scales the torque term; true rate ±rate_b on the measured axis; max over spin (201 points), direction (grid) and sign".into(),
+        rows,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn i_gt_row_matches_the_closed_form() {
+        let unit = Unit::design();
+        let s = Table2Settings {
+            tilts_deg: vec![0.5],
+            lambda_points: 8,
+            ..Default::default()
+        };
+        let t = table2(&unit, &s, 0.05).unwrap();
+        let row = t.rows.iter().find(|r| r.parameter == "i_gt").unwrap();
+        // ΔI_gt ωs² φ / h_s at the top of the spin range.
+        let p = Params::DESIGN;
+        let ws = 180.64;
+        let want = 0.1 * p.i_gt * ws * ws * 0.5f64.to_radians() / p.h_s(ws);
+        assert!(
+            (row.x.error - want).abs() < 1e-9 * want,
+            "{} vs {want}",
+            row.x.error
+        );
+        assert!((row.y.error - want).abs() < 1e-9 * want);
+    }
+}

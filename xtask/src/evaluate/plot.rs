@@ -1,0 +1,370 @@
+//! Figures as PNG with plotters (bitmap backend, the bundled DejaVu Sans font: no
+//! system fonts are needed). Every figure is drawn to a temporary file beside the
+//! target and renamed into place, so a failure never leaves a half-written PNG.
+use anyhow::{anyhow, Context as _, Result};
+use plotters::prelude::*;
+use plotters::style::FontStyle;
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+
+static FONT: &[u8] = include_bytes!("../../../assets/fonts/DejaVuSans.ttf");
+
+/// Registers the bundled font as "sans-serif" (once).
+fn font() -> Result<()> {
+    static DONE: OnceLock<std::result::Result<(), String>> = OnceLock::new();
+    DONE.get_or_init(|| {
+        plotters::style::register_font("sans-serif", FontStyle::Normal, FONT)
+            .map_err(|_| "assets/fonts/DejaVuSans.ttf: not a usable font".to_string())
+    })
+    .clone()
+    .map_err(|e| anyhow!(e))
+}
+
+/// One named curve or point group.
+#[derive(Debug, Clone)]
+pub struct Series {
+    pub label: String,
+    pub points: Vec<(f64, f64)>,
+}
+
+/// One panel of line plots.
+#[derive(Debug, Clone)]
+pub struct LinePanel {
+    pub title: String,
+    pub x_label: String,
+    pub y_label: String,
+    pub series: Vec<Series>,
+}
+
+/// One histogram panel.
+#[derive(Debug, Clone)]
+pub struct HistPanel {
+    pub title: String,
+    pub x_label: String,
+    pub values: Vec<f64>,
+    pub bins: usize,
+}
+
+/// One scatter panel (output against target, with the y = x line).
+#[derive(Debug, Clone)]
+pub struct ScatterPanel {
+    pub title: String,
+    pub x_label: String,
+    pub y_label: String,
+    pub groups: Vec<Series>,
+}
+
+const COLORS: [RGBColor; 8] = [
+    RGBColor(31, 119, 180),
+    RGBColor(214, 39, 40),
+    RGBColor(44, 160, 44),
+    RGBColor(148, 103, 189),
+    RGBColor(255, 127, 14),
+    RGBColor(23, 190, 207),
+    RGBColor(140, 86, 75),
+    RGBColor(0, 0, 0),
+];
+
+fn color(i: usize) -> RGBColor {
+    COLORS[i % COLORS.len()]
+}
+
+/// A padded range of finite values (never empty).
+fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for v in values.filter(|v| v.is_finite()) {
+        lo = lo.min(v);
+        hi = hi.max(v);
+    }
+    if !lo.is_finite() {
+        return (-1.0, 1.0);
+    }
+    let span = hi - lo;
+    let pad = if span > 0.0 {
+        0.06 * span
+    } else {
+        (lo.abs() * 0.1).max(1e-12)
+    };
+    (lo - pad, hi + pad)
+}
+
+fn tick(v: f64) -> String {
+    if v.abs() < 1e-20 {
+        "0".into()
+    } else if (1e-2..1e3).contains(&v.abs()) {
+        let s = format!("{v:.3}");
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        format!("{v:.1e}")
+    }
+}
+
+fn tmp_path(path: &Path) -> PathBuf {
+    let name = path
+        .file_name()
+        .map(|f| f.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "figure.png".into());
+    let stem = name.trim_end_matches(".png");
+    path.with_file_name(format!(".{stem}.tmp-{}.png", std::process::id()))
+}
+
+/// Draws into a temporary PNG with `draw`, then renames it to `path`.
+fn render(
+    path: &Path,
+    size: (u32, u32),
+    draw: impl FnOnce(&DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>) -> Result<()>,
+) -> Result<()> {
+    font()?;
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("{}: cannot create", dir.display()))?;
+    }
+    let tmp = tmp_path(path);
+    let result = (|| -> Result<()> {
+        {
+            let root = BitMapBackend::new(&tmp, size).into_drawing_area();
+            root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
+            draw(&root)?;
+            root.present().map_err(|e| anyhow!("{e}"))?;
+        }
+        std::fs::rename(&tmp, path)?;
+        Ok(())
+    })();
+    if let Err(e) = result {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(e.context(format!("{}: cannot draw the figure", path.display())));
+    }
+    Ok(())
+}
+
+fn grid_size(n: usize, cols: usize) -> (usize, usize) {
+    let cols = cols.max(1).min(n.max(1));
+    (n.div_ceil(cols).max(1), cols)
+}
+
+/// Panels of line plots on a grid with `cols` columns.
+pub fn line_panels(path: &Path, caption: &str, panels: &[LinePanel], cols: usize) -> Result<()> {
+    let (rows, cols) = grid_size(panels.len(), cols);
+    let size = (620 * cols as u32, 460 * rows as u32 + 50);
+    render(path, size, |root| {
+        let (top, body) = root.split_vertically(50);
+        top.titled(caption, ("sans-serif", 24))
+            .map_err(|e| anyhow!("{e}"))?;
+        let areas = body.split_evenly((rows, cols));
+        for (panel, area) in panels.iter().zip(areas.iter()) {
+            let (x0, x1) = range(
+                panel
+                    .series
+                    .iter()
+                    .flat_map(|s| s.points.iter().map(|p| p.0)),
+            );
+            let (y0, y1) = range(
+                panel
+                    .series
+                    .iter()
+                    .flat_map(|s| s.points.iter().map(|p| p.1)),
+            );
+            let mut chart = ChartBuilder::on(area)
+                .caption(&panel.title, ("sans-serif", 17))
+                .margin(12)
+                .x_label_area_size(42)
+                .y_label_area_size(78)
+                .build_cartesian_2d(x0..x1, y0..y1)
+                .map_err(|e| anyhow!("{e}"))?;
+            chart
+                .configure_mesh()
+                .x_desc(panel.x_label.as_str())
+                .y_desc(panel.y_label.as_str())
+                .x_label_formatter(&|v| tick(*v))
+                .y_label_formatter(&|v| tick(*v))
+                .label_style(("sans-serif", 13))
+                .draw()
+                .map_err(|e| anyhow!("{e}"))?;
+            for (k, s) in panel.series.iter().enumerate() {
+                let c = color(k);
+                chart
+                    .draw_series(LineSeries::new(s.points.iter().copied(), c.stroke_width(2)))
+                    .map_err(|e| anyhow!("{e}"))?
+                    .label(s.label.as_str())
+                    .legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2))
+                    });
+            }
+            chart
+                .configure_series_labels()
+                .position(SeriesLabelPosition::UpperLeft)
+                .label_font(("sans-serif", 13))
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                .draw()
+                .map_err(|e| anyhow!("{e}"))?;
+        }
+        Ok(())
+    })
+}
+
+/// Histogram counts of `values` over `bins` equal bins spanning their range:
+/// (bin lower edge, bin upper edge, count).
+pub fn histogram(values: &[f64], bins: usize) -> Vec<(f64, f64, usize)> {
+    let bins = bins.max(1);
+    let finite: Vec<f64> = values.iter().copied().filter(|v| v.is_finite()).collect();
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for &v in &finite {
+        lo = lo.min(v);
+        hi = hi.max(v);
+    }
+    if !lo.is_finite() {
+        return Vec::new();
+    }
+    if hi <= lo {
+        let pad = (lo.abs() * 1e-3).max(1e-15);
+        lo -= pad;
+        hi += pad;
+    }
+    let w = (hi - lo) / bins as f64;
+    let mut counts = vec![0usize; bins];
+    for v in finite {
+        let k = (((v - lo) / w) as usize).min(bins - 1);
+        counts[k] += 1;
+    }
+    counts
+        .into_iter()
+        .enumerate()
+        .map(|(k, c)| (lo + k as f64 * w, lo + (k + 1) as f64 * w, c))
+        .collect()
+}
+
+/// Histogram panels on a grid with `cols` columns.
+pub fn histogram_panels(
+    path: &Path,
+    caption: &str,
+    panels: &[HistPanel],
+    cols: usize,
+) -> Result<()> {
+    let (rows, cols) = grid_size(panels.len(), cols);
+    let size = (620 * cols as u32, 460 * rows as u32 + 50);
+    render(path, size, |root| {
+        let (top, body) = root.split_vertically(50);
+        top.titled(caption, ("sans-serif", 24))
+            .map_err(|e| anyhow!("{e}"))?;
+        let areas = body.split_evenly((rows, cols));
+        for (panel, area) in panels.iter().zip(areas.iter()) {
+            let h = histogram(&panel.values, panel.bins);
+            let (x0, x1) = range(h.iter().flat_map(|b| [b.0, b.1]));
+            let ymax = h.iter().map(|b| b.2).max().unwrap_or(1).max(1) as f64 * 1.08;
+            let mut chart = ChartBuilder::on(area)
+                .caption(&panel.title, ("sans-serif", 17))
+                .margin(12)
+                .x_label_area_size(42)
+                .y_label_area_size(60)
+                .build_cartesian_2d(x0..x1, 0.0..ymax)
+                .map_err(|e| anyhow!("{e}"))?;
+            chart
+                .configure_mesh()
+                .x_desc(panel.x_label.as_str())
+                .y_desc("number of conditions")
+                .x_label_formatter(&|v| tick(*v))
+                .y_label_formatter(&|v| format!("{v:.0}"))
+                .label_style(("sans-serif", 13))
+                .x_labels(6)
+                .draw()
+                .map_err(|e| anyhow!("{e}"))?;
+            let fill = color(0).mix(0.75).filled();
+            chart
+                .draw_series(
+                    h.iter()
+                        .map(|&(a, b, c)| Rectangle::new([(a, 0.0), (b, c as f64)], fill)),
+                )
+                .map_err(|e| anyhow!("{e}"))?;
+            chart
+                .draw_series(h.iter().map(|&(a, b, c)| {
+                    Rectangle::new([(a, 0.0), (b, c as f64)], BLACK.stroke_width(1))
+                }))
+                .map_err(|e| anyhow!("{e}"))?;
+        }
+        Ok(())
+    })
+}
+
+/// Scatter panels (with the y = x line) on a grid with `cols` columns.
+pub fn scatter_panels(
+    path: &Path,
+    caption: &str,
+    panels: &[ScatterPanel],
+    cols: usize,
+) -> Result<()> {
+    let (rows, cols) = grid_size(panels.len(), cols);
+    let size = (620 * cols as u32, 500 * rows as u32 + 50);
+    render(path, size, |root| {
+        let (top, body) = root.split_vertically(50);
+        top.titled(caption, ("sans-serif", 24))
+            .map_err(|e| anyhow!("{e}"))?;
+        let areas = body.split_evenly((rows, cols));
+        for (panel, area) in panels.iter().zip(areas.iter()) {
+            let all = || {
+                panel
+                    .groups
+                    .iter()
+                    .flat_map(|s| s.points.iter().flat_map(|p| [p.0, p.1]))
+            };
+            let (lo, hi) = range(all());
+            let mut chart = ChartBuilder::on(area)
+                .caption(&panel.title, ("sans-serif", 16))
+                .margin(12)
+                .x_label_area_size(42)
+                .y_label_area_size(78)
+                .build_cartesian_2d(lo..hi, lo..hi)
+                .map_err(|e| anyhow!("{e}"))?;
+            chart
+                .configure_mesh()
+                .x_desc(panel.x_label.as_str())
+                .y_desc(panel.y_label.as_str())
+                .x_label_formatter(&|v| tick(*v))
+                .y_label_formatter(&|v| tick(*v))
+                .label_style(("sans-serif", 13))
+                .x_labels(5)
+                .draw()
+                .map_err(|e| anyhow!("{e}"))?;
+            chart
+                .draw_series(LineSeries::new([(lo, lo), (hi, hi)], BLACK.stroke_width(1)))
+                .map_err(|e| anyhow!("{e}"))?
+                .label("y = x")
+                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], BLACK));
+            for (k, g) in panel.groups.iter().enumerate() {
+                let c = color(k);
+                chart
+                    .draw_series(
+                        g.points
+                            .iter()
+                            .map(|&p| Circle::new(p, 3, c.mix(0.8).filled())),
+                    )
+                    .map_err(|e| anyhow!("{e}"))?
+                    .label(g.label.as_str())
+                    .legend(move |(x, y)| Circle::new((x + 9, y), 4, c.filled()));
+            }
+            chart
+                .configure_series_labels()
+                .position(SeriesLabelPosition::UpperLeft)
+                .label_font(("sans-serif", 13))
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                .draw()
+                .map_err(|e| anyhow!("{e}"))?;
+        }
+        Ok(())
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn histogram_counts_every_finite_value_once() {
+        let v = [0.0, 1.0, 2.0, 3.0, f64::NAN, 3.0];
+        let h = histogram(&v, 3);
+        assert_eq!(h.len(), 3);
+        assert_eq!(h.iter().map(|b| b.2).sum::<usize>(), 5);
+        assert_eq!((h[0].2, h[1].2, h[2].2), (1, 1, 3));
+    }
+}
