@@ -18,6 +18,7 @@
 #![forbid(unsafe_code)]
 
 pub mod campaign;
+pub mod coupled;
 pub mod error;
 pub mod fit;
 pub mod grid;
