@@ -16,6 +16,7 @@
 //! `training.seconds`). See `docs/gaann.md`.
 
 pub mod data;
+pub mod dense;
 pub mod error;
 mod fit;
 pub mod ga;

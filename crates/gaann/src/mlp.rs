@@ -126,37 +126,37 @@ multiversion! {
 
 multiversion! {
     /// Jacobian of the errors e = t − y with respect to x (n × N, column-major), from
-    /// the hidden outputs `h` of [`forward_set`]:
+    /// the hidden outputs `h` of [`forward_set`], columns `ld` apart (rows n..ld untouched):
     /// ∂e/∂¹W_{i,j} = −²W_j (1 − h_j²) u_i, ∂e/∂¹b_j = −²W_j (1 − h_j²),
     /// ∂e/∂²W_j = −h_j, ∂e/∂²b = −1.
-    pub(crate) fn jacobian_set(x: &[f64], n_i: usize, n_h: usize, u: &[f64], h: &[f64], n: usize, jac: &mut [f64]) {
+    pub(crate) fn jacobian_set(x: &[f64], n_i: usize, n_h: usize, u: &[f64], h: &[f64], n: usize, ld: usize, jac: &mut [f64]) {
         for j in 0..n_h {
             let w2 = x[n_h * (n_i + 1) + j];
             let hj = &h[j * n..(j + 1) * n];
             let cb = n_h * n_i + j;
             {
-                let d = &mut jac[cb * n..(cb + 1) * n];
+                let d = &mut jac[cb * ld..cb * ld + n];
                 for (dv, &hv) in d.iter_mut().zip(hj) {
                     *dv = -w2 * hv.mul_add(-hv, 1.0);
                 }
             }
             for i in 0..n_i {
                 let c = j * n_i + i;
-                let (lo, hi) = jac.split_at_mut(cb * n);
+                let (lo, hi) = jac.split_at_mut(cb * ld);
                 let d = &hi[..n];
-                let col = &mut lo[c * n..(c + 1) * n];
+                let col = &mut lo[c * ld..c * ld + n];
                 let ui = &u[i * n..(i + 1) * n];
                 for ((cv, &dv), &uv) in col.iter_mut().zip(d).zip(ui) {
                     *cv = dv * uv;
                 }
             }
             let cw = n_h * (n_i + 1) + j;
-            for (cv, &hv) in jac[cw * n..(cw + 1) * n].iter_mut().zip(hj) {
+            for (cv, &hv) in jac[cw * ld..cw * ld + n].iter_mut().zip(hj) {
                 *cv = -hv;
             }
         }
         let cb2 = n_h * (n_i + 2);
-        jac[cb2 * n..(cb2 + 1) * n].fill(-1.0);
+        jac[cb2 * ld..cb2 * ld + n].fill(-1.0);
     }
 }
 

@@ -5,8 +5,9 @@
 //!   [`crate::mlp`]), E_D = Σe², E_W = Σx², F = β E_D + α E_W;
 //! * start: γ = N, β = (n − γ)/(2 E_D) (1 if E_D = 0 or β ≤ 0), α = γ/(2 E_W);
 //! * each epoch, while μ ≤ μ_max: dx = −(β JᵀJ + (μ + α) I)⁻¹ (β Jᵀe + α x)
-//!   (nalgebra Cholesky); accept if F falls, dx is finite and the factorization
-//!   succeeded, then μ ← max(μ μ_dec, 1e-20); otherwise μ ← μ μ_inc;
+//!   (Cholesky; like MATLAB's `\\`, an LU solve when Cholesky finds the matrix not
+//!   positive definite); accept if F falls and dx is finite, then
+//!   μ ← max(μ μ_dec, 1e-20); otherwise μ ← μ μ_inc;
 //! * after the inner loop, if μ ≤ μ_max: J, e, E_D at the new x;
 //!   γ = N − α tr((β JᵀJ + α I)⁻¹) (tr via ‖L⁻¹‖²_F of the Cholesky factor);
 //!   α = γ/(2 E_W) (1 if E_W = 0); β = (n − γ)/(2 E_D) (1 if E_D = 0); F recomputed;
@@ -15,13 +16,19 @@
 //! * the last x is returned (2010+), or the lowest-E_D one with `return_best` (2008).
 //!
 //! The epoch is allocation-free: every buffer lives in [`Trainbr`] and is reused;
-//! JᵀJ (the hot part, lower triangle only) is one faer triangular product, `Par::Seq`.
+//! JᵀJ (the hot part, lower triangle only) is a register-tiled kernel ([`crate::dense`]).
+//! The N × N Cholesky factorization, solves and tr(A⁻¹) are the small kernels of
+//! [`crate::dense`] (faer's general-size LLᵀ and triangular product measured 3–5×
+//! slower at N = 51, nalgebra's dynamic Cholesky slower still); nalgebra is the
+//! reference they are tested against and does the LU fallback (MATLAB's `\\` on a
+//! non-SPD matrix). [`jtj_lower_faer`] keeps the faer triangular product as a reference.
 use crate::data::MappedSet;
+use crate::dense::{cholesky_lower, cholesky_solve, cholesky_trace_inverse};
 use crate::mlp::{forward_set, jacobian_set, Layout};
 use crate::settings::TrainbrSettings;
 use faer::linalg::matmul::triangular::{matmul as tri_matmul, BlockStructure};
 use faer::{Accum, MatMut, MatRef, Par};
-use nalgebra::{Cholesky, DMatrix, DVector};
+use nalgebra::{DMatrix, DVector};
 
 /// Why trainbr stopped.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -76,9 +83,14 @@ pub struct Trainbr<'a> {
     jac: Vec<f64>,
     jtj: Vec<f64>,
     jte: Vec<f64>,
-    m: DMatrix<f64>,
-    rhs: DVector<f64>,
-    linv: DMatrix<f64>,
+    /// N × N column-major: β JᵀJ + shift·I, then its Cholesky factor (lower).
+    m: Vec<f64>,
+    /// Right-hand side, then the solution.
+    rhs: Vec<f64>,
+    /// Scratch for tr(A⁻¹).
+    scratch: Vec<f64>,
+    /// Leading dimension of `jac` (n rounded up to 8; padding rows are zero).
+    ld: usize,
     ed: f64,
     ew: f64,
     f: f64,
@@ -98,6 +110,7 @@ impl<'a> Trainbr<'a> {
     pub fn new(layout: Layout, set: &'a MappedSet, settings: &TrainbrSettings, x0: &[f64]) -> Self {
         let n_p = layout.n_params();
         let n = set.n;
+        let ld = n.div_ceil(8) * 8;
         let mut t = Trainbr {
             layout,
             set,
@@ -109,12 +122,13 @@ impl<'a> Trainbr<'a> {
             h_trial: vec![0.0; n * layout.n_hidden],
             e: vec![0.0; n],
             e_trial: vec![0.0; n],
-            jac: vec![0.0; n * n_p],
+            jac: vec![0.0; ld * n_p],
             jtj: vec![0.0; n_p * n_p],
             jte: vec![0.0; n_p],
-            m: DMatrix::zeros(n_p, n_p),
-            rhs: DVector::zeros(n_p),
-            linv: DMatrix::zeros(n_p, n_p),
+            m: vec![0.0; n_p * n_p],
+            rhs: vec![0.0; n_p],
+            scratch: vec![0.0; n_p],
+            ld,
             ed: 0.0,
             ew: 0.0,
             f: 0.0,
@@ -177,7 +191,7 @@ impl<'a> Trainbr<'a> {
     /// J at the current x (from the current `h`), then JᵀJ (lower) and Jᵀe.
     fn jacobian_products(&mut self) {
         let l = self.layout;
-        let n = self.set.n;
+        let (n, ld) = (self.set.n, self.ld);
         jacobian_set(
             &self.x,
             l.n_inputs,
@@ -185,44 +199,57 @@ impl<'a> Trainbr<'a> {
             &self.set.u,
             &self.h,
             n,
+            ld,
             &mut self.jac,
         );
-        jtj_lower(&self.jac, n, self.n_p, &mut self.jtj);
+        crate::dense::jtj_lower(&self.jac, ld, self.n_p, &mut self.jtj);
         for k in 0..self.n_p {
-            self.jte[k] = crate::simd::dot(&self.jac[k * n..(k + 1) * n], &self.e);
+            self.jte[k] = crate::simd::dot(&self.jac[k * ld..k * ld + n], &self.e);
         }
         self.grad_norm = crate::simd::dot(&self.jte, &self.jte).sqrt();
     }
 
     /// Factorizes `self.m` in place (lower Cholesky); false if not positive definite.
     fn factor(&mut self) -> bool {
-        let m = std::mem::replace(&mut self.m, DMatrix::zeros(0, 0));
-        let chol = Cholesky::new_unchecked(m);
-        let ok = (0..self.n_p).all(|k| {
-            let d = chol.l_dirty()[(k, k)];
-            d.is_finite() && d > 0.0
-        });
-        self.m = chol.unpack_dirty();
-        ok
+        cholesky_lower(&mut self.m, self.n_p)
     }
 
     /// m ← β JᵀJ + shift·I (lower triangle).
     fn fill_m(&mut self, shift: f64) {
         let np = self.n_p;
-        let ms = self.m.as_mut_slice();
         for c in 0..np {
             for r in c..np {
-                ms[c * np + r] = self.beta * self.jtj[c * np + r];
+                self.m[c * np + r] = self.beta * self.jtj[c * np + r];
             }
-            ms[c * np + c] += shift;
+            self.m[c * np + c] += shift;
         }
     }
 
     /// Solves m·z = rhs with the factor in `m` (z into `rhs`).
     fn solve_factored(&mut self) {
-        let chol = Cholesky::pack_dirty(std::mem::replace(&mut self.m, DMatrix::zeros(0, 0)));
-        chol.solve_mut(&mut self.rhs);
-        self.m = chol.unpack_dirty();
+        cholesky_solve(&self.m, self.n_p, &mut self.rhs);
+    }
+
+    /// The LU fallback (nalgebra, allocating: rare) on β JᵀJ + shift·I; false if singular.
+    fn solve_lu(&mut self, shift: f64) -> bool {
+        let np = self.n_p;
+        let a = DMatrix::from_fn(np, np, |r, c| {
+            let (r, c) = if r >= c { (r, c) } else { (c, r) };
+            self.beta * self.jtj[c * np + r] + if r == c { shift } else { 0.0 }
+        });
+        let b = DVector::from_column_slice(&self.rhs);
+        match a.lu().solve(&b) {
+            Some(z) => {
+                self.rhs.copy_from_slice(z.as_slice());
+                true
+            }
+            None => false,
+        }
+    }
+
+    /// tr((β JᵀJ + α I)⁻¹) = ‖L⁻¹‖²_F from the factor in `m`.
+    fn trace_inverse_factored(&mut self) -> f64 {
+        cholesky_trace_inverse(&self.m, self.n_p, &mut self.scratch)
     }
 
     fn check_stop(&self) -> Option<StopReason> {
@@ -262,9 +289,16 @@ impl<'a> Trainbr<'a> {
             for k in 0..np {
                 self.rhs[k] = self.beta * self.jte[k] + self.alpha * self.x[k];
             }
-            let ok = self.factor();
-            if ok {
+            let ok = if self.factor() {
                 self.solve_factored();
+                true
+            } else {
+                for k in 0..np {
+                    self.rhs[k] = self.beta * self.jte[k] + self.alpha * self.x[k];
+                }
+                self.solve_lu(self.mu + self.alpha)
+            };
+            if ok {
                 let mut finite = true;
                 for k in 0..np {
                     let dx = -self.rhs[k];
@@ -301,11 +335,7 @@ impl<'a> Trainbr<'a> {
             self.jacobian_products();
             self.fill_m(self.alpha);
             if self.factor() {
-                // L⁻¹ by forward substitution on I; tr(A⁻¹) = ‖L⁻¹‖²_F.
-                self.linv.fill(0.0);
-                self.linv.fill_diagonal(1.0);
-                self.m.solve_lower_triangular_unchecked_mut(&mut self.linv);
-                let tr = crate::simd::dot(self.linv.as_slice(), self.linv.as_slice());
+                let tr = self.trace_inverse_factored();
                 self.gamma = np as f64 - self.alpha * tr;
                 self.alpha = if self.ew == 0.0 {
                     1.0
@@ -363,9 +393,15 @@ impl<'a> Trainbr<'a> {
         self.ed / self.set.n as f64
     }
 
-    /// The Jacobian of the errors at the current x (n × N, column-major).
+    /// The Jacobian of the errors at the current x (N columns of length
+    /// [`Trainbr::jacobian_ld`], rows beyond n zero).
     pub fn jacobian(&self) -> &[f64] {
         &self.jac
+    }
+
+    /// Leading dimension of [`Trainbr::jacobian`].
+    pub fn jacobian_ld(&self) -> usize {
+        self.ld
     }
 
     pub fn epochs_run(&self) -> u64 {
@@ -377,8 +413,9 @@ impl<'a> Trainbr<'a> {
     }
 }
 
-/// Lower triangle of JᵀJ (N × N, column-major) for J (n × N, column-major).
-pub(crate) fn jtj_lower(jac: &[f64], n: usize, n_p: usize, out: &mut [f64]) {
+/// Lower triangle of JᵀJ (N × N, column-major) for J (ld × N, column-major) by faer's
+/// triangular product: the reference and bench comparison for [`crate::dense::jtj_lower`].
+pub fn jtj_lower_faer(jac: &[f64], n: usize, n_p: usize, out: &mut [f64]) {
     let j = MatRef::from_column_major_slice(&jac[..n * n_p], n, n_p);
     let dst = MatMut::from_column_major_slice_mut(&mut out[..n_p * n_p], n_p, n_p);
     tri_matmul(
@@ -441,7 +478,7 @@ mod tests {
             xm[k] -= hstep;
             for s in 0..set.n {
                 let fd = (err(&xp, s, &mut u) - err(&xm, s, &mut u)) / (2.0 * hstep);
-                worst = worst.max((fd - jac[k * set.n + s]).abs());
+                worst = worst.max((fd - jac[k * br.ld + s]).abs());
             }
         }
         assert!(worst < 1e-8, "max |J − FD| = {worst:e}");
@@ -457,10 +494,70 @@ mod tests {
         for c in 0..np {
             for r in c..np {
                 let naive: f64 = (0..set.n)
-                    .map(|s| br.jac[r * set.n + s] * br.jac[c * set.n + s])
+                    .map(|s| br.jac[r * br.ld + s] * br.jac[c * br.ld + s])
                     .sum();
                 assert!((naive - br.jtj[c * np + r]).abs() < 1e-12 * (1.0 + naive.abs()));
             }
+        }
+    }
+
+    #[test]
+    fn tiled_jtj_equals_faer_product() {
+        let set = toy_set(229, 12);
+        let l = Layout::new(3, 10);
+        let x0: Vec<f64> = (0..l.n_params()).map(|k| (k as f64 * 0.37).sin()).collect();
+        let br = Trainbr::new(l, &set, &TrainbrSettings::default(), &x0);
+        let np = l.n_params();
+        let mut f = vec![0.0; np * np];
+        jtj_lower_faer(&br.jac, br.ld, np, &mut f);
+        for c in 0..np {
+            for r in c..np {
+                let (a, b) = (br.jtj[c * np + r], f[c * np + r]);
+                assert!(
+                    (a - b).abs() <= 1e-12 * (1.0 + b.abs()),
+                    "({r},{c}) {a} vs {b}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn kernel_solves_match_nalgebra_reference() {
+        let set = toy_set(60, 8);
+        let l = Layout::new(3, 5);
+        let x0: Vec<f64> = (0..l.n_params()).map(|k| (k as f64 * 0.71).cos()).collect();
+        let mut br = Trainbr::new(l, &set, &TrainbrSettings::default(), &x0);
+        let np = l.n_params();
+        let shift = br.mu + br.alpha;
+        let full = nalgebra::DMatrix::from_fn(np, np, |r, c| {
+            let (r, c) = if r >= c { (r, c) } else { (c, r) };
+            br.beta * br.jtj[c * np + r] + if r == c { shift } else { 0.0 }
+        });
+        let b = nalgebra::DVector::from_fn(np, |k, _| br.beta * br.jte[k] + br.alpha * br.x[k]);
+        let want = nalgebra::Cholesky::new(full.clone()).unwrap().solve(&b);
+        br.fill_m(shift);
+        br.rhs.copy_from_slice(b.as_slice());
+        assert!(br.factor());
+        br.solve_factored();
+        let scale = want.amax();
+        for k in 0..np {
+            assert!(
+                (br.rhs[k] - want[k]).abs() <= 1e-10 * scale,
+                "{k}: {} vs {}",
+                br.rhs[k],
+                want[k]
+            );
+        }
+        let tr_want = full.clone().try_inverse().unwrap().trace();
+        let tr = br.trace_inverse_factored();
+        assert!(
+            (tr - tr_want).abs() <= 1e-10 * tr_want.abs(),
+            "{tr} vs {tr_want}"
+        );
+        br.rhs.copy_from_slice(b.as_slice());
+        assert!(br.solve_lu(shift));
+        for k in 0..np {
+            assert!((br.rhs[k] - want[k]).abs() <= 1e-10 * scale);
         }
     }
 
