@@ -5,7 +5,9 @@
 //! binary turns them into messages (with a non-zero exit status).
 use clap::{Parser, Subcommand};
 
+pub mod calibrate;
 pub mod campaign;
+pub mod coupled;
 pub mod estimate;
 pub mod evaluate;
 pub mod fit;
@@ -29,6 +31,11 @@ pub enum Command {
     Campaign(campaign::Args),
     /// Fit Eq. (20) to rate-table measurements (simulated or from a lab).
     Fit(fit::Args),
+    /// Beyond the paper: calibrate the coupled second-order model (x, y, xy tests).
+    Calibrate(calibrate::Args),
+    /// Beyond the paper: the coupled study (Eq. 14, the paper's estimator and the
+    /// coupled one, single-axis and both rates, quadrant and disc, two units).
+    Coupled(coupled::Args),
     /// Train the four GA-optimized networks of Eq. (26).
     Train(train::Args),
     /// Estimate rates from telemetry with a model file (Eq. 28).
@@ -45,6 +52,8 @@ pub fn run(command: Command) -> anyhow::Result<()> {
         Command::Steady(a) => steady::run(a),
         Command::Campaign(a) => campaign::run(a),
         Command::Fit(a) => fit::run(a),
+        Command::Calibrate(a) => calibrate::run(a),
+        Command::Coupled(a) => coupled::run(a),
         Command::Train(a) => train::run(a),
         Command::Estimate(a) => estimate::run(a),
         Command::Evaluate(a) => evaluate::run(a),

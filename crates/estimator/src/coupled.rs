@@ -437,3 +437,133 @@ mod tests {
         }
     }
 }
+
+/// The model file of the coupled estimator (std feature).
+#[cfg(feature = "std")]
+pub mod file {
+    use super::*;
+    use crate::model::{Envelope, FORMAT_VERSION};
+    use serde::{Deserialize, Serialize};
+    use std::collections::BTreeMap;
+    use std::path::{Path, PathBuf};
+
+    /// The `kind` of a coupled model file.
+    pub const KIND_COUPLED: &str = "coupled-second-order";
+
+    /// One coefficient surface.
+    #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+    pub struct Surface {
+        /// One of [`COEF_NAMES`], in layout order.
+        pub name: String,
+        /// Chebyshev coefficients in basis order.
+        pub coef: Vec<f64>,
+        /// Largest absolute fit residual over the calibration conditions.
+        pub residual_max: f64,
+        /// Largest absolute value over the calibration conditions.
+        pub value_max: f64,
+    }
+
+    /// A model file of kind [`KIND_COUPLED`].
+    #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+    pub struct CoupledModel {
+        pub format_version: u32,
+        pub kind: String,
+        pub producer: String,
+        /// The calibration data (path as given).
+        pub data: String,
+        /// Settings as key = value text.
+        pub settings: BTreeMap<String, String>,
+        pub envelope: Envelope,
+        pub deg_xy: usize,
+        pub deg_z: usize,
+        pub tilt_max: f64,
+        pub spin_mid: f64,
+        pub spin_half: f64,
+        /// κ̂ of the coil factor taken out of the surfaces.
+        pub kappa: f64,
+        /// The 12 surfaces, in [`COEF_NAMES`] order.
+        pub surfaces: Vec<Surface>,
+    }
+
+    /// Why a coupled model file was refused; every variant names the file.
+    #[derive(Debug, thiserror::Error)]
+    #[non_exhaustive]
+    pub enum CoupledLoadError {
+        #[error("{path}: cannot read the model file: {source}")]
+        Read { path: PathBuf, source: std::io::Error },
+        #[error("{path}:{line}:{column}: not a valid coupled model file: {message}")]
+        Syntax { path: PathBuf, line: usize, column: usize, message: String },
+        #[error("{path}: format_version {found} is not supported (this build reads version {FORMAT_VERSION})")]
+        FormatVersion { path: PathBuf, found: u32 },
+        #[error("{path}: model kind `{found}` is not `{KIND_COUPLED}`")]
+        Kind { path: PathBuf, found: String },
+        #[error("{path}: surface {index} is named `{found}`, expected `{expected}` (12 surfaces in the order {})", COEF_NAMES.join(", "))]
+        Surface { path: PathBuf, index: usize, found: String, expected: &'static str },
+        #[error("{path}: {source}")]
+        Invalid { path: PathBuf, source: CoupledError },
+    }
+
+    impl CoupledModel {
+        /// Checks the file and compiles the estimator (boxed: it is large).
+        pub fn compile(&self, path: &Path) -> Result<Box<CoupledEstimator>, CoupledLoadError> {
+            let p = || path.to_path_buf();
+            if self.format_version != FORMAT_VERSION {
+                return Err(CoupledLoadError::FormatVersion { path: p(), found: self.format_version });
+            }
+            if self.kind != KIND_COUPLED {
+                return Err(CoupledLoadError::Kind { path: p(), found: self.kind.clone() });
+            }
+            for (index, expected) in COEF_NAMES.iter().enumerate() {
+                let found = self.surfaces.get(index).map(|s| s.name.clone()).unwrap_or_else(|| "(missing)".into());
+                if found != *expected {
+                    return Err(CoupledLoadError::Surface { path: p(), index, found, expected });
+                }
+            }
+            if self.surfaces.len() != N_COEF {
+                return Err(CoupledLoadError::Surface { path: p(), index: N_COEF, found: self.surfaces[N_COEF].name.clone(), expected: "(none: 12 surfaces)" });
+            }
+            let e = self.envelope;
+            let limits = EnvelopeLimits { tilt_max: e.tilt_max, spin_min: e.spin_min, spin_max: e.spin_max, lambda_min: e.lambda_min, lambda_max: e.lambda_max };
+            let surfaces: [&[f64]; N_COEF] = core::array::from_fn(|k| self.surfaces[k].coef.as_slice());
+            let basis = ChebBasis { deg_xy: self.deg_xy, deg_z: self.deg_z };
+            let scaling = Scaling { tilt_max: self.tilt_max, spin_mid: self.spin_mid, spin_half: self.spin_half, kappa: self.kappa };
+            // Build on the heap: the estimator is ~44 KB.
+            let est = CoupledEstimator::new(basis, scaling, surfaces, limits).map_err(|source| CoupledLoadError::Invalid { path: p(), source })?;
+            Ok(Box::new(est))
+        }
+
+        /// Parses a coupled model file's text.
+        pub fn parse(path: &Path, text: &str) -> Result<CoupledModel, CoupledLoadError> {
+            ron::from_str(text).map_err(|e| CoupledLoadError::Syntax {
+                path: path.to_path_buf(),
+                line: e.span.start.line,
+                column: e.span.start.col,
+                message: e.code.to_string(),
+            })
+        }
+
+        /// Loads and checks a coupled model file.
+        pub fn load(path: impl AsRef<Path>) -> Result<(CoupledModel, Box<CoupledEstimator>), CoupledLoadError> {
+            let path = path.as_ref();
+            let text = std::fs::read_to_string(path).map_err(|source| CoupledLoadError::Read { path: path.to_path_buf(), source })?;
+            let m = Self::parse(path, &text)?;
+            let est = m.compile(path)?;
+            Ok((m, est))
+        }
+
+        /// Serializes to RON text.
+        pub fn to_ron(&self) -> String {
+            ron::ser::to_string_pretty(self, ron::ser::PrettyConfig::default()).expect("a coupled model serializes")
+        }
+    }
+
+    /// The `kind` field of a model file's text, without parsing the rest (to dispatch).
+    pub fn peek_kind(text: &str) -> Option<String> {
+        let i = text.find("kind")?;
+        let rest = &text[i + 4..];
+        let q1 = rest.find('"')?;
+        let rest = &rest[q1 + 1..];
+        let q2 = rest.find('"')?;
+        Some(rest[..q2].to_string())
+    }
+}
