@@ -129,3 +129,129 @@ pub fn run(args: Args) -> Result<()> {
     );
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use gyrowheel_estimator::synthetic::synthetic_model;
+    use gyrowheel_estimator::{PaperEstimator, Telemetry};
+
+    fn dir(name: &str) -> PathBuf {
+        let d = std::env::temp_dir().join(format!("xtask-estimate-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        d
+    }
+
+    fn write_model(d: &std::path::Path) -> (PathBuf, PaperEstimator) {
+        let m = synthetic_model(5, 10);
+        let p = d.join("model.ron");
+        std::fs::write(
+            &p,
+            ron::ser::to_string_pretty(&m, Default::default()).unwrap(),
+        )
+        .unwrap();
+        (p, PaperEstimator::from_model(&m).unwrap())
+    }
+
+    #[test]
+    fn estimates_carry_columns_and_flag_envelope() {
+        let d = dir("ok");
+        let (model, est) = write_model(&d);
+        let input = d.join("tel.csv");
+        std::fs::write(
+            &input,
+            "note,i_y,phi_x,phi_y,omega_s,i_x,omega_cx\n\
+             a,-0.002,0.01,0.02,157.08,0.001,1.5\n\
+             \"b,c\",0.003,-0.05,0.0,157.08,0.001,2.5\n\
+             d,0,0.0,0.0,100,0,3.5\n",
+        )
+        .unwrap();
+        let output = d.join("out.csv");
+        run(Args {
+            model,
+            input,
+            output: output.clone(),
+        })
+        .unwrap();
+        let t = Table::read(&output).unwrap();
+        assert_eq!(
+            t.headers,
+            [
+                "note",
+                "i_y",
+                "phi_x",
+                "phi_y",
+                "omega_s",
+                "i_x",
+                "omega_cx",
+                "omega_cy",
+                "in_envelope"
+            ]
+        );
+        assert_eq!(t.str_column("note").unwrap(), ["a", "b,c", "d"]);
+        assert_eq!(
+            t.str_column("in_envelope").unwrap(),
+            ["true", "false", "false"]
+        );
+        let cx = t.f64_column("omega_cx").unwrap();
+        let cy = t.f64_column("omega_cy").unwrap();
+        let rows = [
+            (0.01, 0.02, 157.08, 0.001, -0.002),
+            (-0.05, 0.0, 157.08, 0.001, 0.003),
+            (0.0, 0.0, 100.0, 0.0, 0.0),
+        ];
+        for (k, &(phi_x, phi_y, omega_s, i_x, i_y)) in rows.iter().enumerate() {
+            let e = est.estimate(&Telemetry {
+                phi_x,
+                phi_y,
+                omega_s,
+                i_x,
+                i_y,
+            });
+            assert_eq!(cx[k].to_bits(), e.omega_cx.to_bits());
+            assert_eq!(cy[k].to_bits(), e.omega_cy.to_bits());
+        }
+        assert!(Provenance::sidecar_path(&output).exists());
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    #[test]
+    fn errors_leave_no_output() {
+        let d = dir("bad");
+        let (model, _) = write_model(&d);
+        let output = d.join("out.csv");
+        let input = d.join("tel.csv");
+        std::fs::write(&input, "phi_x,phi_y,omega_s,i_x\n0.01,0.02,157.08,0.001\n").unwrap();
+        let e = run(Args {
+            model: model.clone(),
+            input: input.clone(),
+            output: output.clone(),
+        })
+        .unwrap_err();
+        assert!(e.to_string().contains("i_y"), "{e}");
+        std::fs::write(
+            &input,
+            "phi_x,phi_y,omega_s,i_x,i_y\n0.01,0.02,157.08,0.001,nan\n",
+        )
+        .unwrap();
+        let e = run(Args {
+            model: model.clone(),
+            input: input.clone(),
+            output: output.clone(),
+        })
+        .unwrap_err();
+        assert!(e.to_string().contains("line 2"), "{e}");
+        let bad = d.join("bad.ron");
+        std::fs::write(&bad, "(format_version: 1, kind: \"paper-eq28\"").unwrap();
+        let e = run(Args {
+            model: bad,
+            input,
+            output: output.clone(),
+        })
+        .unwrap_err();
+        assert!(e.to_string().contains("bad.ron:1:"), "{e}");
+        assert!(!output.exists());
+        let _ = std::fs::remove_dir_all(&d);
+    }
+}
