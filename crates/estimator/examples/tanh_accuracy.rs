@@ -24,7 +24,13 @@ fn main() {
             x *= 1.0001;
         }
         let total: u64 = hist.iter().sum();
-        let pct: Vec<String> = hist.iter().map(|&h| format!("{:.4}%", 100.0 * h as f64 / total as f64)).collect();
-        println!("fused={fused}: {total} points, ulp 0..=4,>4: {pct:?}, worst {} ulp at x = {:e}", worst.0, worst.1);
+        let pct: Vec<String> = hist
+            .iter()
+            .map(|&h| format!("{:.4}%", 100.0 * h as f64 / total as f64))
+            .collect();
+        println!(
+            "fused={fused}: {total} points, ulp 0..=4,>4: {pct:?}, worst {} ulp at x = {:e}",
+            worst.0, worst.1
+        );
     }
 }

@@ -490,15 +490,28 @@ pub mod file {
     #[non_exhaustive]
     pub enum CoupledLoadError {
         #[error("{path}: cannot read the model file: {source}")]
-        Read { path: PathBuf, source: std::io::Error },
+        Read {
+            path: PathBuf,
+            source: std::io::Error,
+        },
         #[error("{path}:{line}:{column}: not a valid coupled model file: {message}")]
-        Syntax { path: PathBuf, line: usize, column: usize, message: String },
+        Syntax {
+            path: PathBuf,
+            line: usize,
+            column: usize,
+            message: String,
+        },
         #[error("{path}: format_version {found} is not supported (this build reads version {FORMAT_VERSION})")]
         FormatVersion { path: PathBuf, found: u32 },
         #[error("{path}: model kind `{found}` is not `{KIND_COUPLED}`")]
         Kind { path: PathBuf, found: String },
         #[error("{path}: surface {index} is named `{found}`, expected `{expected}` (12 surfaces in the order {})", COEF_NAMES.join(", "))]
-        Surface { path: PathBuf, index: usize, found: String, expected: &'static str },
+        Surface {
+            path: PathBuf,
+            index: usize,
+            found: String,
+            expected: &'static str,
+        },
         #[error("{path}: {source}")]
         Invalid { path: PathBuf, source: CoupledError },
     }
@@ -508,27 +521,63 @@ pub mod file {
         pub fn compile(&self, path: &Path) -> Result<Box<CoupledEstimator>, CoupledLoadError> {
             let p = || path.to_path_buf();
             if self.format_version != FORMAT_VERSION {
-                return Err(CoupledLoadError::FormatVersion { path: p(), found: self.format_version });
+                return Err(CoupledLoadError::FormatVersion {
+                    path: p(),
+                    found: self.format_version,
+                });
             }
             if self.kind != KIND_COUPLED {
-                return Err(CoupledLoadError::Kind { path: p(), found: self.kind.clone() });
+                return Err(CoupledLoadError::Kind {
+                    path: p(),
+                    found: self.kind.clone(),
+                });
             }
             for (index, expected) in COEF_NAMES.iter().enumerate() {
-                let found = self.surfaces.get(index).map(|s| s.name.clone()).unwrap_or_else(|| "(missing)".into());
+                let found = self
+                    .surfaces
+                    .get(index)
+                    .map(|s| s.name.clone())
+                    .unwrap_or_else(|| "(missing)".into());
                 if found != *expected {
-                    return Err(CoupledLoadError::Surface { path: p(), index, found, expected });
+                    return Err(CoupledLoadError::Surface {
+                        path: p(),
+                        index,
+                        found,
+                        expected,
+                    });
                 }
             }
             if self.surfaces.len() != N_COEF {
-                return Err(CoupledLoadError::Surface { path: p(), index: N_COEF, found: self.surfaces[N_COEF].name.clone(), expected: "(none: 12 surfaces)" });
+                return Err(CoupledLoadError::Surface {
+                    path: p(),
+                    index: N_COEF,
+                    found: self.surfaces[N_COEF].name.clone(),
+                    expected: "(none: 12 surfaces)",
+                });
             }
             let e = self.envelope;
-            let limits = EnvelopeLimits { tilt_max: e.tilt_max, spin_min: e.spin_min, spin_max: e.spin_max, lambda_min: e.lambda_min, lambda_max: e.lambda_max };
-            let surfaces: [&[f64]; N_COEF] = core::array::from_fn(|k| self.surfaces[k].coef.as_slice());
-            let basis = ChebBasis { deg_xy: self.deg_xy, deg_z: self.deg_z };
-            let scaling = Scaling { tilt_max: self.tilt_max, spin_mid: self.spin_mid, spin_half: self.spin_half, kappa: self.kappa };
+            let limits = EnvelopeLimits {
+                tilt_max: e.tilt_max,
+                spin_min: e.spin_min,
+                spin_max: e.spin_max,
+                lambda_min: e.lambda_min,
+                lambda_max: e.lambda_max,
+            };
+            let surfaces: [&[f64]; N_COEF] =
+                core::array::from_fn(|k| self.surfaces[k].coef.as_slice());
+            let basis = ChebBasis {
+                deg_xy: self.deg_xy,
+                deg_z: self.deg_z,
+            };
+            let scaling = Scaling {
+                tilt_max: self.tilt_max,
+                spin_mid: self.spin_mid,
+                spin_half: self.spin_half,
+                kappa: self.kappa,
+            };
             // Build on the heap: the estimator is ~44 KB.
-            let est = CoupledEstimator::new(basis, scaling, surfaces, limits).map_err(|source| CoupledLoadError::Invalid { path: p(), source })?;
+            let est = CoupledEstimator::new(basis, scaling, surfaces, limits)
+                .map_err(|source| CoupledLoadError::Invalid { path: p(), source })?;
             Ok(Box::new(est))
         }
 
@@ -543,9 +592,14 @@ pub mod file {
         }
 
         /// Loads and checks a coupled model file.
-        pub fn load(path: impl AsRef<Path>) -> Result<(CoupledModel, Box<CoupledEstimator>), CoupledLoadError> {
+        pub fn load(
+            path: impl AsRef<Path>,
+        ) -> Result<(CoupledModel, Box<CoupledEstimator>), CoupledLoadError> {
             let path = path.as_ref();
-            let text = std::fs::read_to_string(path).map_err(|source| CoupledLoadError::Read { path: path.to_path_buf(), source })?;
+            let text = std::fs::read_to_string(path).map_err(|source| CoupledLoadError::Read {
+                path: path.to_path_buf(),
+                source,
+            })?;
             let m = Self::parse(path, &text)?;
             let est = m.compile(path)?;
             Ok((m, est))
@@ -553,7 +607,8 @@ pub mod file {
 
         /// Serializes to RON text.
         pub fn to_ron(&self) -> String {
-            ron::ser::to_string_pretty(self, ron::ser::PrettyConfig::default()).expect("a coupled model serializes")
+            ron::ser::to_string_pretty(self, ron::ser::PrettyConfig::default())
+                .expect("a coupled model serializes")
         }
     }
 

@@ -343,3 +343,58 @@ fn bad_ranges_and_envelope() {
     assert!(validate(&base).is_ok());
     assert!(validate(&m).is_err());
 }
+
+/// Hand-edited and damaged files: random edits of a valid file are refused or
+/// accepted, never a panic; an accepted one gives a working estimator.
+#[test]
+fn mutated_files_never_panic() {
+    let text = to_text(&synthetic_model(2, 3));
+    let bytes = text.as_bytes();
+    let mut s = 0x9e37_79b9_7f4a_7c15u64;
+    let mut rnd = |n: usize| {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        (s % n as u64) as usize
+    };
+    let alphabet = b"()[]{},:.-+eE0123456789 \n\"abNaninf_";
+    let (mut ok, mut refused) = (0, 0);
+    for _ in 0..3000 {
+        let mut b = bytes.to_vec();
+        for _ in 0..1 + rnd(3) {
+            let i = rnd(b.len());
+            match rnd(3) {
+                0 => b[i] = alphabet[rnd(alphabet.len())],
+                1 => {
+                    let j = (i + rnd(20)).min(b.len());
+                    b.drain(i..j);
+                }
+                _ => b.insert(i, alphabet[rnd(alphabet.len())]),
+            }
+            if b.is_empty() {
+                break;
+            }
+        }
+        let Ok(t) = std::str::from_utf8(&b) else {
+            continue;
+        };
+        match parse("mut.ron", t) {
+            Ok(m) => {
+                ok += 1;
+                let est = PaperEstimator::from_model(&m).expect("a loaded model compiles");
+                let _ = est.estimate(&Telemetry {
+                    phi_x: 0.01,
+                    phi_y: 0.01,
+                    omega_s: 150.0,
+                    i_x: 0.0,
+                    i_y: 0.0,
+                });
+            }
+            Err(e) => {
+                refused += 1;
+                assert!(e.to_string().starts_with("mut.ron"), "{e}");
+            }
+        }
+    }
+    assert!(refused > 1000, "{ok} accepted, {refused} refused");
+}
