@@ -241,28 +241,29 @@ pub fn fit_surfaces(
             ),
         ));
     }
-    let kappa = if settings.kappa_scaling {
-        identify_kappa(fits)
-    } else {
-        0.0
-    };
-    let scaling = Scaling {
-        tilt_max,
-        spin_mid: 0.5 * (spin.0 + spin.1),
-        spin_half: 0.5 * (spin.1 - spin.0),
-        kappa,
-    };
+    let spin_mid = 0.5 * (spin.0 + spin.1);
+    let spin_half = 0.5 * (spin.1 - spin.0);
     let n = fits.len();
+    // The design matrix does not depend on κ̂ (only the targets do): one SVD serves
+    // every κ̂ tried.
+    let probe = Scaling {
+        tilt_max,
+        spin_mid,
+        spin_half,
+        kappa: 0.0,
+    };
     let mut a = DMatrix::zeros(n, m);
     let mut terms = vec![0.0; MAX_TERMS];
-    let mut factor = vec![0.0; n];
+    let p2: Vec<f64> = fits
+        .iter()
+        .map(|f| f.phi_x * f.phi_x + f.phi_y * f.phi_y)
+        .collect();
     for (i, f) in fits.iter().enumerate() {
-        let (xyz, inv) = scaling.apply(f.phi_x, f.phi_y, f.omega_s);
+        let (xyz, _) = probe.apply(f.phi_x, f.phi_y, f.omega_s);
         basis.eval(xyz[0], xyz[1], xyz[2], &mut terms);
         for j in 0..m {
             a[(i, j)] = terms[j];
         }
-        factor[i] = 1.0 / inv;
     }
     let svd = a.clone().svd(true, true);
     let smax = svd.singular_values.max();
@@ -272,20 +273,75 @@ pub fn fit_surfaces(
             format!("the grid does not determine a degree ({}, {}) surface (rank-deficient; lower the degrees or use the disc grid)", basis.deg_xy, basis.deg_z),
         ));
     }
-    let mut coef = Vec::with_capacity(N_COEF);
-    let mut residual_max = Vec::with_capacity(N_COEF);
-    let mut value_max = Vec::with_capacity(N_COEF);
-    for k in 0..N_COEF {
-        let t = DVector::from_fn(n, |i, _| fits[i].model.c[k] * factor[i]);
-        let x = svd
-            .solve(&t, 0.0)
-            .map_err(|e| bad(COEF_NAMES[k], e.to_string()))?;
-        let r = &a * &x - &t;
-        let res = (0..n).map(|i| (r[i] / factor[i]).abs()).fold(0.0, f64::max);
-        residual_max.push(res);
-        value_max.push(fits.iter().map(|f| f.model.c[k].abs()).fold(0.0, f64::max));
-        coef.push(x.iter().copied().collect());
-    }
+    let value_max: Vec<f64> = (0..N_COEF)
+        .map(|k| fits.iter().map(|f| f.model.c[k].abs()).fold(0.0, f64::max))
+        .collect();
+    // All 12 surfaces for a κ̂: (coefficients, max |residual| per coefficient).
+    let fit_all = |kappa: f64| -> Result<(Vec<Vec<f64>>, Vec<f64>), RatetableError> {
+        let mut coef = Vec::with_capacity(N_COEF);
+        let mut res = Vec::with_capacity(N_COEF);
+        for k in 0..N_COEF {
+            let t = DVector::from_fn(n, |i, _| fits[i].model.c[k] * (1.0 - kappa * p2[i]));
+            let x = svd
+                .solve(&t, 0.0)
+                .map_err(|e| bad(COEF_NAMES[k], e.to_string()))?;
+            let r = &a * &x - &t;
+            res.push(
+                (0..n)
+                    .map(|i| (r[i] / (1.0 - kappa * p2[i])).abs())
+                    .fold(0.0, f64::max),
+            );
+            coef.push(x.iter().copied().collect());
+        }
+        Ok((coef, res))
+    };
+    // κ̂: first from the rate gain (identify_kappa), then refined by a golden-section
+    // search for the smallest relative surface residual: the gain's κ̂ also carries
+    // the O(φ²) part of the remaining nonlinearity, and the surfaces decide better.
+    let kappa = if settings.kappa_scaling {
+        let k0 = identify_kappa(fits);
+        let cost = |k: f64| -> Result<f64, RatetableError> {
+            let (_, r) = fit_all(k)?;
+            Ok(r.iter()
+                .zip(&value_max)
+                .map(|(r, v)| (r / v.max(1e-300)).powi(2))
+                .sum())
+        };
+        let (mut lo, mut hi) = (k0 - 0.1 * k0.abs() - 0.5, k0 + 0.1 * k0.abs() + 0.5);
+        let g = 0.5 * (5f64.sqrt() - 1.0);
+        let (mut x1, mut x2) = (hi - g * (hi - lo), lo + g * (hi - lo));
+        let (mut f1, mut f2) = (cost(x1)?, cost(x2)?);
+        for _ in 0..40 {
+            if f1 < f2 {
+                hi = x2;
+                x2 = x1;
+                f2 = f1;
+                x1 = hi - g * (hi - lo);
+                f1 = cost(x1)?;
+            } else {
+                lo = x1;
+                x1 = x2;
+                f1 = f2;
+                x2 = lo + g * (hi - lo);
+                f2 = cost(x2)?;
+            }
+        }
+        let best = 0.5 * (lo + hi);
+        if cost(best)? <= cost(k0)? {
+            best
+        } else {
+            k0
+        }
+    } else {
+        0.0
+    };
+    let scaling = Scaling {
+        tilt_max,
+        spin_mid,
+        spin_half,
+        kappa,
+    };
+    let (coef, residual_max) = fit_all(kappa)?;
     Ok(Surfaces {
         basis,
         scaling,
