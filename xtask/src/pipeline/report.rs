@@ -1,0 +1,629 @@
+//! `report.md`: the paper's results beside ours. Every number of ours is read back
+//! from the files of the run (the model file, `eval.json`, `ablation.json`,
+//! `campaign.csv` in memory as written); the only numbers written here are the
+//! paper's printed values, labelled as the paper's.
+use super::{Ablation, PipelineConfig, StageTime};
+use crate::evaluate::plot::{scatter_panels, ScatterPanel, Series};
+use crate::evaluate::{AxisErrors, EvalReport, Stats};
+use anyhow::{Context as _, Result};
+use gyrowheel_dynamics::Unit;
+use gyrowheel_estimator::model::PaperModel;
+use gyrowheel_gaann::{CampaignData, PaperTraining};
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// The paper's Table 2 (Zhao et al. 2017): parameter, |Δω| at 0.5° and at 4° (the
+/// x and y columns print the same values), rad/s.
+pub const PAPER_TABLE2: [(&str, f64, f64); 6] = [
+    ("I_gt", 3.137e-4, 2.510e-3),
+    ("I_gs", 2.220e-4, 1.776e-3),
+    ("I_rs", 1.019e-4, 8.150e-4),
+    ("K_x", 4.690e-5, 3.752e-4),
+    ("K_y", 4.690e-5, 3.752e-4),
+    ("C_g", 4.220e-9, 3.376e-8),
+];
+
+/// The paper's Table 5: MSE training, validation, testing for ANN 1–4 (δ_rex, δ_rey,
+/// k_tx, k_ty).
+pub const PAPER_TABLE5: [[f64; 3]; 4] = [
+    [1.1142e-8, 7.3956e-9, 1.5940e-8],
+    [7.7689e-9, 1.6244e-8, 1.0707e-8],
+    [1.7201e-9, 9.4487e-10, 7.4277e-10],
+    [5.8538e-10, 8.4108e-10, 1.2611e-9],
+];
+
+/// The paper's Table 6 output biases ²b₁ of ANN 1–4.
+pub const PAPER_TABLE6_B2: [f64; 4] = [3.7141, -2.1126, 0.8952, 1.0207];
+
+/// The paper's Table 1 (design values).
+pub const PAPER_TABLE1: [(&str, &str, &str); 8] = [
+    ("i_rt", "I_rt", "3.458e-3 kg·m²"),
+    ("i_rs", "I_rs", "6.402e-3 kg·m²"),
+    ("i_gt", "I_gt", "1.276e-5 kg·m²"),
+    ("i_gs", "I_gs", "1.805e-5 kg·m²"),
+    ("k_x", "K_x", "0.092 N·m/rad"),
+    ("k_y", "K_y", "0.092 N·m/rad"),
+    ("c_g", "C_g", "3.100e-8 N·m/(rad/s)"),
+    ("", "", ""),
+];
+
+/// What the report is made from.
+pub struct Inputs<'a> {
+    pub out: &'a Path,
+    pub config_path: &'a Path,
+    pub config: &'a PipelineConfig,
+    pub unit: &'a Unit,
+    pub model_path: &'a Path,
+    pub data: &'a CampaignData,
+    pub training: &'a PaperTraining,
+    pub timings: &'a [StageTime],
+    pub ablation: bool,
+}
+
+/// Formats a number as the report does: 4 decimals of mantissa.
+pub fn e4(v: f64) -> String {
+    format!("{v:.4e}")
+}
+
+fn pct(v: f64) -> String {
+    format!("{:.1} %", 100.0 * v)
+}
+
+fn rel(a: f64, b: f64) -> String {
+    format!("{:+.2e}", (a - b) / b)
+}
+
+const NET_NAMES: [&str; 4] = ["δ_rex", "δ_rey", "k_tx", "k_ty"];
+
+/// Writes `report.md` and `figures/fig9_correlation.png` under `out`.
+pub fn write(inp: &Inputs<'_>) -> Result<()> {
+    let model = gyrowheel_estimator::load(inp.model_path)?;
+    let eval_path = inp.out.join("eval.json");
+    let eval: EvalReport = serde_json::from_str(
+        &std::fs::read_to_string(&eval_path)
+            .with_context(|| format!("{}: cannot read", eval_path.display()))?,
+    )
+    .with_context(|| format!("{}: not an evaluation report", eval_path.display()))?;
+    let abl_path = inp.out.join("ablation.json");
+    let ablation: Option<Ablation> = if inp.ablation {
+        let t = std::fs::read_to_string(&abl_path)
+            .with_context(|| format!("{}: cannot read", abl_path.display()))?;
+        Some(
+            serde_json::from_str(&t)
+                .with_context(|| format!("{}: not an ablation record", abl_path.display()))?,
+        )
+    } else {
+        let _ = std::fs::remove_file(&abl_path);
+        None
+    };
+    fig9(inp, &model)?;
+    let md = render(inp, &model, &eval, ablation.as_ref())?;
+    let p = inp.out.join("report.md");
+    gyrowheel_io::write_atomic(&p, md.as_bytes())?;
+    gyrowheel_io::Provenance {
+        tool: "gyrowheel xtask pipeline (report)".into(),
+        version: env!("CARGO_PKG_VERSION").into(),
+        seed: Some(inp.config.seed),
+        inputs: vec![
+            inp.config_path.display().to_string(),
+            inp.model_path.display().to_string(),
+            eval_path.display().to_string(),
+        ],
+        config: serde_json::to_value(inp.config)?,
+    }
+    .write_for(&p)?;
+    Ok(())
+}
+
+fn fig9(inp: &Inputs<'_>, model: &PaperModel) -> Result<()> {
+    let d = inp.data;
+    let split = &inp.training.split;
+    let targets = [&d.delta_rex, &d.delta_rey, &d.k_tx, &d.k_ty];
+    let units = ["rad/s", "rad/s", "(rad/s)/A", "(rad/s)/A"];
+    let nets = model.networks();
+    let panels: Vec<ScatterPanel> = (0..4)
+        .map(|k| {
+            let net = &inp.training.networks[k];
+            let r = nets[k].metrics.r;
+            let group = |label: &str, rows: &[usize]| Series {
+                label: label.to_string(),
+                points: rows
+                    .iter()
+                    .map(|&i| {
+                        (
+                            targets[k][i],
+                            net.predict(&[d.phi_x[i], d.phi_y[i], d.omega_s[i]]),
+                        )
+                    })
+                    .collect(),
+            };
+            ScatterPanel {
+                title: format!(
+                    "ANN {} ({}): R train {:.6}, val {:.6}, test {:.6}",
+                    k + 1,
+                    NET_NAMES[k],
+                    r.train,
+                    r.validation,
+                    r.test
+                ),
+                x_label: format!("target ({})", units[k]),
+                y_label: format!("output ({})", units[k]),
+                groups: vec![
+                    group("training", &split.train),
+                    group("validation", &split.validation),
+                    group("test", &split.test),
+                ],
+            }
+        })
+        .collect();
+    let p = inp.out.join("figures/fig9_correlation.png");
+    scatter_panels(
+        &p,
+        "Fig. 9: GA-ANN outputs against targets (campaign data)",
+        &panels,
+        2,
+    )?;
+    Ok(())
+}
+
+fn stats_row(name: &str, s: &Stats) -> String {
+    format!(
+        "| {name} | {} | {} | {} | {} | {} | {} |\n",
+        s.n,
+        e4(s.max_abs),
+        e4(s.rms),
+        e4(s.p95_abs),
+        pct(s.frac_within),
+        s.n_beyond_limit
+    )
+}
+
+fn axis_table(out: &mut String, e: &AxisErrors, single: bool) {
+    out.push_str("| errors | n | max abs (rad/s) | rms (rad/s) | 95 % of abs (rad/s) | within 1e-6 | beyond 2e-6 |\n|---|---|---|---|---|---|---|\n");
+    out.push_str(&stats_row("x", &e.x));
+    out.push_str(&stats_row("y", &e.y));
+    out.push_str(&stats_row("x and y", &e.pooled));
+    if single {
+        if let Some(c) = &e.cross_in_x_run {
+            out.push_str(&stats_row("off-axis: ω_cy with ω_cx alone", c));
+        }
+        if let Some(c) = &e.cross_in_y_run {
+            out.push_str(&stats_row("off-axis: ω_cx with ω_cy alone", c));
+        }
+    }
+}
+
+fn render(
+    inp: &Inputs<'_>,
+    model: &PaperModel,
+    eval: &EvalReport,
+    ablation: Option<&Ablation>,
+) -> Result<String> {
+    let cfg = inp.config;
+    let unit = inp.unit;
+    let mut s = String::new();
+    let w = &mut s;
+    writeln!(
+        w,
+        "# GyroWheel rate sensing with GA-optimized neural networks: reproduction report\n"
+    )?;
+    writeln!(w, "Reproduces Zhao et al., \"Angular Rate Sensing with GyroWheel Using Genetic Algorithm Optimized Neural Networks\", *Sensors* 2017, 17, 1692, Sections 3–4. Written by `cargo xtask pipeline` from the files of this run; every number marked *paper* is the paper's printed value, every other number comes from this run's `model.ron`, `eval.json`, `ablation.json` and `campaign.csv`.\n")?;
+    writeln!(w, "## The run\n")?;
+    writeln!(w, "| item | value |\n|---|---|")?;
+    writeln!(w, "| configuration | `{}` |", inp.config_path.display())?;
+    writeln!(w, "| unit | `{}` (`{}`) |", unit.name, cfg.unit.display())?;
+    writeln!(
+        w,
+        "| campaign | grid `{}`, {} conditions, method `{}`, {} table rates in ±{} rad/s |",
+        cfg.grid,
+        inp.data.n_rows(),
+        cfg.campaign.method.name(),
+        cfg.campaign.rates.values().len(),
+        cfg.campaign
+            .rates
+            .values()
+            .iter()
+            .fold(0.0f64, |m, r| m.max(r.abs()))
+    )?;
+    let st = &model.settings;
+    let g = |k: &str| st.get(k).cloned().unwrap_or_else(|| "?".into());
+    writeln!(w, "| training | init `{}`, GA population {}, generations {}, crossover {}, mutation {}; trainbr epochs {}; split {} (train/val/test); `{}` |", g("init"), g("ga.population"), g("ga.generations"), g("ga.crossover"), g("ga.mutation"), g("trainbr.epochs"), g("split.rows"), cfg.train.display())?;
+    writeln!(
+        w,
+        "| seeds | training {}, evaluation {} |",
+        model.seed, eval.seed
+    )?;
+    writeln!(w, "| producer | {} |", model.producer)?;
+    writeln!(w)?;
+    writeln!(w, "Stage timings (wall, this machine; information only):\n")?;
+    writeln!(w, "| stage | seconds |\n|---|---|")?;
+    for t in inp.timings {
+        writeln!(w, "| {} | {:.2} |", t.stage, t.seconds)?;
+    }
+    writeln!(
+        w,
+        "| total before the report | {:.2} |\n",
+        inp.timings.iter().map(|t| t.seconds).sum::<f64>()
+    )?;
+
+    // Evaluation conditions.
+    let sm = &eval.sampling;
+    writeln!(
+        w,
+        "## Evaluation conditions (stated, because they change the answer)\n"
+    )?;
+    writeln!(w, "{} random operating conditions (seed {}): tilt φ uniform in [0, {:.4}°], direction λ uniform in [{:.4}°, {:.4}°] (the model's trained sector), spin rate uniform in [{}, {}] rad/s, rates uniform in ±{} rad/s (the table's range). Telemetry: the sensor-mode steady-state mean coil currents of the unit's TRUE parameters (`gyrowheel-dynamics`, {} quadrature points per spin period). Eq. (14) uses the design values with T_c = k_c(φ)·i known.\n", eval.settings.n, eval.seed, sm.tilt_max_deg, sm.lambda_min_deg, sm.lambda_max_deg, sm.spin_min, sm.spin_max, sm.rate_max, eval.settings.steady_points)?;
+    for m in &eval.modes {
+        writeln!(w, "- **{}**: {}.", m.mode, m.description)?;
+    }
+    writeln!(w)?;
+
+    // Table 1.
+    writeln!(w, "## Table 1: the unit as simulated\n")?;
+    writeln!(w, "| parameter | paper (design) | design here | true value of this unit | deviation |\n|---|---|---|---|---|")?;
+    let paper1: std::collections::HashMap<&str, &str> = PAPER_TABLE1
+        .iter()
+        .filter(|r| !r.0.is_empty())
+        .map(|r| (r.0, r.2))
+        .collect();
+    let dev = unit.to_file().deviation;
+    let devs = [
+        dev.i_rt, dev.i_rs, dev.i_gt, dev.i_gs, dev.i_mt, dev.i_mz, dev.k_x, dev.k_y, dev.c_g,
+        dev.k_c0, dev.kappa,
+    ];
+    for (((name, d), (_, t)), dv) in unit
+        .design
+        .fields()
+        .iter()
+        .zip(unit.truth.fields().iter())
+        .zip(devs)
+    {
+        let paper = paper1.get(name).copied().unwrap_or("— (model.md §5)");
+        writeln!(
+            w,
+            "| {name} | {paper} | {} | {} | {:+.1} % |",
+            e4(*d),
+            e4(*t),
+            100.0 * dv
+        )?;
+    }
+    let env = unit.envelope;
+    writeln!(
+        w,
+        "| tilt range | 0 ≤ φ ≤ 4° | 0 ≤ φ ≤ {}° | | |",
+        env.tilt_max_deg
+    )?;
+    writeln!(
+        w,
+        "| spin range | 133.52 … 180.64 rad/s | {} … {} rad/s | | |",
+        env.spin_min, env.spin_max
+    )?;
+    if let Some(tw) = unit.truth.tuned_spin_rate() {
+        writeln!(
+            w,
+            "\nTuned spin rate of the true unit sqrt(K/(I_gt − I_gs/2)) = {tw:.3} rad/s."
+        )?;
+    }
+    writeln!(w)?;
+
+    // Table 2.
+    let t2 = &eval.table2;
+    writeln!(
+        w,
+        "## Table 2: rate errors of Eq. (14) from ±{:.0} % single-parameter errors\n",
+        100.0 * t2.settings.deviation
+    )?;
+    writeln!(w, "Reading used (model.md §8): {}. Spin range [{}, {}] rad/s ({} points). Our x and y columns come out equal, as the paper's.\n", t2.reading_a, t2.spin_min, t2.spin_max, t2.settings.spin_points)?;
+    writeln!(w, "| parameter | tilt | paper \\|Δω_cxm\\| = \\|Δω_cym\\| | ours \\|Δω_cxm\\| | ours \\|Δω_cym\\| | ours/paper − 1 | at ωs (rad/s), sign | reading B (T_c known, ±{} rad/s) |\n|---|---|---|---|---|---|---|---|", t2.rate_b)?;
+    for (label, p05, p4) in PAPER_TABLE2 {
+        for r in t2.rows.iter().filter(|r| r.label == label) {
+            let paper = if (r.tilt_deg - 0.5).abs() < 1e-9 {
+                Some(p05)
+            } else if (r.tilt_deg - 4.0).abs() < 1e-9 {
+                Some(p4)
+            } else {
+                None
+            };
+            let (ps, rs) = match paper {
+                Some(p) => (format!("{p:.3e}"), rel(r.x.error, p)),
+                None => ("—".into(), "—".into()),
+            };
+            writeln!(
+                w,
+                "| {} | {}° | {} | {} | {} | {} | {}, {:+} | {} |",
+                label,
+                r.tilt_deg,
+                ps,
+                e4(r.x.error),
+                e4(r.y.error),
+                rs,
+                r.x.omega_s,
+                r.x.sign,
+                e4(r.x_tc_known)
+            )?;
+        }
+    }
+    let irs: Vec<_> = t2.rows.iter().filter(|r| r.parameter == "i_rs").collect();
+    if let Some(r) = irs.first() {
+        writeln!(w, "\n**The I_rs row.** With the reading above, I_rs enters Eq. (14) only through h_s in the residual terms, whose bracket vanishes at the tuned speed; the largest error is at the lowest spin rate ({} rad/s): {} rad/s at {}°, which is {:.3} of the paper's {:.3e}. Reading B (the coil torque known, so a wrong h_s also scales the torque term) gives {} rad/s, dominated by 10 % of the applied rate, and does not scale with the tilt as the paper's row does (the paper's 4° value is 8.0× its 0.5° value). No natural reading we tried reproduces the paper's I_rs row; the paper's value corresponds to an error coefficient of {:.4e} (rad/s)/rad of tilt. We report reading A as our Table 2.", r.x.omega_s, e4(r.x.error), r.tilt_deg, r.x.error / PAPER_TABLE2[2].1, PAPER_TABLE2[2].1, e4(r.x_tc_known), PAPER_TABLE2[2].1 / 0.5f64.to_radians())?;
+    }
+    writeln!(w)?;
+
+    // Fig. 3.
+    let sw = &eval.sweeps;
+    writeln!(w, "## Fig. 3: Eq. (14) rate error against tilt\n")?;
+    writeln!(w, "![Fig. 3](figures/fig3_eq14_error_vs_tilt.png)\n")?;
+    writeln!(w, "Single-axis rate {} rad/s on the axis whose error is shown; tilt along x (λ = 0) or y (λ = 90°) from 0 to {:.4}°; spin rates {:?} rad/s. *Paper*: errors up to about 1e-2 rad/s at 4°.\n", sw.rate, sw.tilt_deg.last().copied().unwrap_or(0.0), sw.spins)?;
+    writeln!(w, "| panel | ours: max \\|error\\| of Eq. (14) (rad/s) | ours: max \\|error\\| of the networks (rad/s) |\n|---|---|---|")?;
+    for p in &sw.panels {
+        writeln!(
+            w,
+            "| {} | {} | {} |",
+            p.title,
+            e4(p.eq14_max_abs),
+            e4(p.networks_max_abs)
+        )?;
+    }
+    writeln!(w)?;
+
+    // Table 5.
+    writeln!(w, "## Table 5: MSE of the four networks\n")?;
+    writeln!(w, "MSE of Eq. (22) on targets mapped to [−1, 1] by Eq. (23) (as the paper's Table 5; the physical-unit MSE is given beside).\n")?;
+    writeln!(w, "| ANN | target | split | paper MSE | ours MSE (mapped) | ours MSE (SI) | ours R |\n|---|---|---|---|---|---|---|")?;
+    for (k, net) in model.networks().iter().enumerate() {
+        let m = &net.metrics;
+        for (j, (split, ours, phys, r)) in [
+            (
+                "training",
+                m.mse_mapped.train,
+                m.mse_physical.train,
+                m.r.train,
+            ),
+            (
+                "validation",
+                m.mse_mapped.validation,
+                m.mse_physical.validation,
+                m.r.validation,
+            ),
+            ("testing", m.mse_mapped.test, m.mse_physical.test, m.r.test),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            writeln!(
+                w,
+                "| {} | {} | {} | {} | {} | {} | {:.8} |",
+                k + 1,
+                net.name,
+                split,
+                e4(PAPER_TABLE5[k][j]),
+                e4(ours),
+                e4(phys),
+                r
+            )?;
+        }
+    }
+    writeln!(
+        w,
+        "\nTraining record: {}.\n",
+        model
+            .networks()
+            .iter()
+            .map(|n| format!(
+                "{} {} epochs ({}), γ = {:.2}",
+                n.name, n.training.epochs_run, n.training.stop_reason, n.training.gamma
+            ))
+            .collect::<Vec<_>>()
+            .join("; ")
+    )?;
+
+    // Fig. 9.
+    writeln!(w, "## Fig. 9: correlation of outputs and targets\n")?;
+    writeln!(w, "![Fig. 9](figures/fig9_correlation.png)\n")?;
+    writeln!(
+        w,
+        "*Paper*: R close to 1 on all splits (no over-fitting). Ours (from the model file):\n"
+    )?;
+    writeln!(
+        w,
+        "| ANN | R training | R validation | R test |\n|---|---|---|---|"
+    )?;
+    for (k, net) in model.networks().iter().enumerate() {
+        writeln!(
+            w,
+            "| {} ({}) | {:.8} | {:.8} | {:.8} |",
+            k + 1,
+            net.name,
+            net.metrics.r.train,
+            net.metrics.r.validation,
+            net.metrics.r.test
+        )?;
+    }
+    writeln!(w)?;
+
+    // Table 6.
+    writeln!(w, "## Table 6: trained weights and biases\n")?;
+    writeln!(w, "Networks of Eq. (26) on inputs (φx, φy, ωs) and targets mapped to [−1, 1]. Weights of different training runs are not comparable entry by entry (any permutation of hidden neurons and sign flip is the same network); the paper's output biases ²b₁ are given for reference only.\n")?;
+    for (k, net) in model.networks().iter().enumerate() {
+        writeln!(w, "**ANN {} ({})**: ²b₁ = {:.4} (*paper*: {:.4}); input ranges {}; target range [{:e}, {:e}].\n", k + 1, net.name, net.b2, PAPER_TABLE6_B2[k], net.input_map.iter().map(|m| format!("[{:e}, {:e}]", m.xmin, m.xmax)).collect::<Vec<_>>().join(", "), net.target_map.xmin, net.target_map.xmax)?;
+        writeln!(w, "| j | ¹W(φx, j) | ¹W(φy, j) | ¹W(ωs, j) | ¹b_j | ²W(j, 1) |\n|---|---|---|---|---|---|")?;
+        for j in 0..net.n_hidden {
+            let wj = &net.w1[j * net.n_inputs..(j + 1) * net.n_inputs];
+            writeln!(
+                w,
+                "| {} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} |",
+                j + 1,
+                wj[0],
+                wj[1],
+                wj[2],
+                net.b1[j],
+                net.w2[j]
+            )?;
+        }
+        writeln!(w)?;
+    }
+
+    // Fig. 10.
+    writeln!(w, "## Fig. 10: network rate error against tilt\n")?;
+    writeln!(w, "![Fig. 10](figures/fig10_ann_error_vs_tilt.png)\n")?;
+    writeln!(w, "Same conditions as Fig. 3. *Paper*: the GA-ANN method improves the accuracy markedly over Eq. (14), even at 4° (its Fig. 10 gives no number in the text). Ours: max |error| per panel in the Fig. 3 table above; over all panels, networks {} rad/s against Eq. (14) {} rad/s.\n", e4(sw.panels.iter().map(|p| p.networks_max_abs).fold(0.0, f64::max)), e4(sw.panels.iter().map(|p| p.eq14_max_abs).fold(0.0, f64::max)))?;
+
+    // Fig. 11 and the modes.
+    writeln!(
+        w,
+        "## Fig. 11: rate errors over {} random operating conditions\n",
+        eval.settings.n
+    )?;
+    writeln!(w, "*Paper*: the rate sensing accuracy reaches about 1e-6 rad/s (500 conditions; the mode is not stated, the paper's data are single-axis rate-table tests).\n")?;
+    for m in &eval.modes {
+        let single = m.mode == "single-axis";
+        let fig = if single {
+            "fig11_histograms_single.png"
+        } else {
+            "fig11_histograms_both.png"
+        };
+        writeln!(
+            w,
+            "### {} ({} conditions, {} flagged out of envelope)\n",
+            m.mode, m.n_conditions, m.out_of_envelope
+        )?;
+        writeln!(w, "![Fig. 11 {}](figures/{fig})\n", m.mode)?;
+        writeln!(w, "GA-ANN networks (Eq. 28):\n")?;
+        axis_table(w, &m.networks, single);
+        writeln!(w, "\nEq. (14) with design values, same telemetry:\n")?;
+        axis_table(w, &m.eq14, single);
+        writeln!(w)?;
+    }
+    if let Some(a) = &eval.acceptance {
+        writeln!(
+            w,
+            "### Acceptance statistics (single-axis, on-axis errors of the networks)\n"
+        )?;
+        writeln!(w, "| statistic | value | required |\n|---|---|---|")?;
+        writeln!(
+            w,
+            "| fraction within {:e} rad/s | {} (x {}, y {}) | ≥ {} |",
+            a.within,
+            pct(a.fraction_within),
+            pct(a.fraction_within_x),
+            pct(a.fraction_within_y),
+            pct(a.required_fraction)
+        )?;
+        writeln!(
+            w,
+            "| max \\|error\\| | {} rad/s (x {}, y {}) | ≤ {:e} rad/s |",
+            e4(a.max_abs_error),
+            e4(a.max_abs_x),
+            e4(a.max_abs_y),
+            a.limit
+        )?;
+        writeln!(
+            w,
+            "| errors beyond {:e} rad/s | {} of {} | 0 |",
+            a.limit, a.n_beyond_limit, a.n_errors
+        )?;
+        writeln!(
+            w,
+            "| including the off-axis outputs | {} within, max {} rad/s | (information) |",
+            pct(a.fraction_within_all_outputs),
+            e4(a.max_abs_all_outputs)
+        )?;
+        writeln!(
+            w,
+            "| verdict on our own telemetry | **{}** | |\n",
+            if a.pass { "pass" } else { "fail" }
+        )?;
+    }
+    if let (Some(s1), Some(b)) = (eval.mode("single-axis"), eval.mode("both-at-once")) {
+        let ratio = b.networks.pooled.max_abs / s1.networks.pooled.max_abs;
+        let cross = cross_coupling(inp.data);
+        writeln!(w, "### Why the mode changes the answer\n")?;
+        writeln!(w, "The torque factors and equivalent rates are identified one axis at a time on the table (Eq. 19): with x_c on the table only ω_cx is applied and only i_y is fitted. When both rates act together, a rate about one axis also shifts the other coil's current at a tilt (gyroscopic coupling through the tilted rotor); Eq. (28) has no term for it. In this run's campaign the cross-axis slopes are up to {} A/(rad/s) (d i_x/dω with x_c on the table) and {} A/(rad/s) (d i_y/dω with y_c on the table); times the torque factors that is up to {} rad/s of error per rad/s of the other axis' rate, i.e. up to {} rad/s at {} rad/s. Measured: max |error| single-axis {} rad/s, both at once {} rad/s ({:.1}×).\n", e4(cross.0), e4(cross.1), e4(cross.2), e4(cross.2 * sm.rate_max), sm.rate_max, e4(s1.networks.pooled.max_abs), e4(b.networks.pooled.max_abs), ratio)?;
+    }
+
+    // Ablation.
+    writeln!(
+        w,
+        "## Ablation: GA-optimized against random and memetic initial weights\n"
+    )?;
+    match ablation {
+        None => writeln!(
+            w,
+            "Not run (disabled in the configuration or `--no-ablation`).\n"
+        )?,
+        Some(a) => {
+            writeln!(w, "Same campaign data, split and trainbr settings; only the initial weights differ: `ga` (the paper: GA best chromosome), `random` (Nguyen–Widrow, MATLAB's default), `memetic` (GA with a short trainbr run per chromosome). Seeds {:?}; rate errors single-axis on the evaluation's {} conditions. *Paper*: the GA is added \"to avoid local minima\"; it gives no comparison.\n", a.seeds, a.eval_conditions)?;
+            writeln!(w, "| init | seed | test MSE δ_rex | test MSE δ_rey | test MSE k_tx | test MSE k_ty | max \\|rate error\\| (rad/s) | rms (rad/s) | within {:e} | training time (s) |\n|---|---|---|---|---|---|---|---|---|---|", a.within)?;
+            for r in &a.runs {
+                let m: Vec<String> = r.mse_mapped.iter().map(|v| e4(v.test)).collect();
+                writeln!(
+                    w,
+                    "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {:.2} |",
+                    r.init,
+                    r.seed,
+                    m[0],
+                    m[1],
+                    m[2],
+                    m[3],
+                    e4(r.max_abs_error),
+                    e4(r.rms_error),
+                    pct(r.fraction_within),
+                    r.train_seconds
+                )?;
+            }
+            writeln!(w, "\nMedians over seeds:\n")?;
+            writeln!(w, "| init | median max \\|rate error\\| (rad/s) | median rms (rad/s) | median within | median training time (s) |\n|---|---|---|---|---|")?;
+            for init in &a.inits {
+                let rs: Vec<_> = a.runs.iter().filter(|r| &r.init == init).collect();
+                let med = |f: &dyn Fn(&super::AblationRun) -> f64| {
+                    let mut v: Vec<f64> = rs.iter().map(|r| f(r)).collect();
+                    v.sort_by(f64::total_cmp);
+                    if v.is_empty() {
+                        f64::NAN
+                    } else if v.len() % 2 == 1 {
+                        v[v.len() / 2]
+                    } else {
+                        0.5 * (v[v.len() / 2 - 1] + v[v.len() / 2])
+                    }
+                };
+                writeln!(
+                    w,
+                    "| {} | {} | {} | {} | {:.2} |",
+                    init,
+                    e4(med(&|r| r.max_abs_error)),
+                    e4(med(&|r| r.rms_error)),
+                    pct(med(&|r| r.fraction_within)),
+                    med(&|r| r.train_seconds)
+                )?;
+            }
+            writeln!(w)?;
+        }
+    }
+
+    writeln!(w, "## Files\n")?;
+    writeln!(w, "`rate_table_raw.csv`, `campaign.csv` (campaign), `model.ron` (the four networks), `eval.json` and {} (evaluation), `ablation.json` and `ablation/` (ablation), `timings.json`; each data file has a `.meta.json` provenance sidecar.", eval.files.iter().filter(|f| f.as_str() != "eval.json").map(|f| format!("`{f}`")).collect::<Vec<_>>().join(", "))?;
+    Ok(s)
+}
+
+/// Max |cross slopes| of the campaign and the rate error per unit off-axis rate they
+/// imply through the torque factors: (max |d i_x/dω| x-tests, max |d i_y/dω| y-tests,
+/// max of |k_tx·cross_x|, |k_ty·cross_y|).
+fn cross_coupling(d: &CampaignData) -> (f64, f64, f64) {
+    // The campaign table in memory does not carry the cross slopes; recompute them
+    // from the fitted factors is not possible, so read campaign.csv's columns when
+    // present (the ratetable writer includes `cross_x`, `cross_y`).
+    let path = Path::new(&d.source);
+    let t = match gyrowheel_io::Table::read(path) {
+        Ok(t) => t,
+        Err(_) => return (f64::NAN, f64::NAN, f64::NAN),
+    };
+    let (Ok(cx), Ok(cy)) = (t.f64_column("cross_x"), t.f64_column("cross_y")) else {
+        return (f64::NAN, f64::NAN, f64::NAN);
+    };
+    let mx = cx.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let my = cy.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let e = (0..d.n_rows().min(cx.len()))
+        .map(|i| (d.k_tx[i] * cx[i]).abs().max((d.k_ty[i] * cy[i]).abs()))
+        .fold(0.0f64, f64::max);
+    (mx, my, e)
+}
