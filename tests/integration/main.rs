@@ -1,4 +1,6 @@
 //! One integration-test binary for the workspace; each module guards one cross-crate
 //! behaviour, and tests are named after what they guard.
 mod cli;
+mod coupled;
 mod fuzz;
+mod pipeline;
