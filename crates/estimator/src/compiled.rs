@@ -326,6 +326,7 @@ impl PaperEstimator {
 
     /// `p_l = v_l · tansig(n_l)` for every lane (vectorized across lanes).
     #[inline(always)]
+    #[allow(clippy::needless_range_loop)] // index form keeps the lanes in step (SLP-vectorized)
     fn lanes<T: Tansig>(&self, x: [f64; 3], p: &mut [[f64; CHUNK]; MAX_CHUNKS]) {
         let n = self.n_chunks.min(MAX_CHUNKS);
         for (ch, out) in self.chunks[..n].iter().zip(p.iter_mut()) {

@@ -165,6 +165,8 @@ impl EnvelopeCheck {
     /// Non-finite values give [`EnvelopeFlags::NON_FINITE`] (with the other flags
     /// their comparisons produce).
     #[inline]
+    // `!(a <= b)` on purpose: NaN compares false, so NaN is flagged.
+    #[allow(clippy::neg_cmp_op_on_partial_ord)]
     pub fn check(&self, phi_x: f64, phi_y: f64, omega_s: f64) -> EnvelopeFlags {
         let finite = phi_x.is_finite() && phi_y.is_finite() && omega_s.is_finite();
         let r2 = phi_x * phi_x + phi_y * phi_y;

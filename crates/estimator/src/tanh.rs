@@ -45,8 +45,8 @@ const G: [f64; 10] = [
 ];
 
 /// ln 2 split so that `k·LN2_HI` is exact for |k| < 2^20 (fdlibm's constants).
-const LN2_HI: f64 = 6.931_471_803_691_238_164_90e-1;
-const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
+const LN2_HI: f64 = 0.693_147_180_369_123_8; // 0x1.62e42fee00000p-1
+const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
 const INV_LN2: f64 = core::f64::consts::LOG2_E;
 /// 1.5·2^52: adding it rounds a small float to an integer (ties to even) and leaves
 /// the integer in the low bits of the sum's mantissa.

@@ -27,6 +27,7 @@ fn unmap(y: f64, xmin: f64, xmax: f64) -> f64 {
 /// Eq. (21) with plain loops and libm's tanh; returns (value, error scale): the scale
 /// is the sum of the magnitudes of every term, which bounds the rounding error of
 /// any evaluation order by a small multiple of EPS·scale.
+#[allow(clippy::needless_range_loop)] // plain loops on purpose: the reference
 fn reference_net(n: &Network, x: [f64; 3]) -> (f64, f64) {
     let xb: Vec<f64> = (0..3)
         .map(|i| map(x[i], n.input_map[i].xmin, n.input_map[i].xmax))
