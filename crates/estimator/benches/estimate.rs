@@ -69,6 +69,19 @@ fn bench(c: &mut Criterion) {
             est.estimate_libm(black_box(&input[k]))
         })
     });
+    // latency: each estimate's input depends on the previous result (0·ω keeps the
+    // value and creates the dependency), so calls cannot overlap
+    let mut prev = 0.0f64;
+    g.bench_function("fast_tanh_latency", |b| {
+        b.iter(|| {
+            k = (k + 1) & (N - 1);
+            let mut t = input[k];
+            t.phi_x += 0.0 * prev;
+            let e = est.estimate(&t);
+            prev = e.omega_cx;
+            e
+        })
+    });
     g.finish();
 
     let mut g = c.benchmark_group("batch1024");

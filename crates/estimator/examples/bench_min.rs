@@ -54,7 +54,14 @@ fn main() {
             k = (k + 1) & 1023;
             black_box(est.estimate_isa(isa, black_box(&input[k])));
         });
-        println!("{isa:?}: batch {b:.1} ns/estimate, single {s:.1} ns");
+        let mut prev = 0.0f64;
+        let l = min_ns(200, 1000, || {
+            k = (k + 1) & 1023;
+            let mut t = input[k];
+            t.phi_x += 0.0 * prev;
+            prev = est.estimate_isa(isa, &t).omega_cx;
+        });
+        println!("{isa:?}: batch {b:.1} ns/estimate, single {s:.1} ns (latency {l:.1} ns)");
     }
     let b = min_ns(50, 2, || {
         est.estimate_slice_libm(black_box(&input), &mut out)
