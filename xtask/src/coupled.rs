@@ -107,6 +107,9 @@ pub struct Cell {
     pub eq18_exact: Stats,
     pub paper_networks: Stats,
     pub coupled: Stats,
+    /// The same coupled model with its 12 coefficients learned by the GA-optimized
+    /// networks (same scaled targets, same data) instead of Chebyshev surfaces.
+    pub coupled_ann: Stats,
 }
 
 /// Per unit: what the calibration found.
@@ -187,6 +190,60 @@ fn campaign_data(fits: &[gyrowheel_ratetable::FitRow], source: &str) -> Campaign
     }
 }
 
+/// The 12 coupled coefficients × (1 − κ̂ φ²), each learned by one GA-optimized
+/// network (the paper's trainer and settings), for the side-by-side with the surfaces.
+fn ann_surfaces(
+    fits: &[gyrowheel_ratetable::coupled::ConditionFit],
+    kappa: f64,
+    train: &TrainSettings,
+    seed: u64,
+) -> Result<Vec<gyrowheel_gaann::FittedNetwork>> {
+    let checked = train.check()?;
+    let inputs = vec![
+        fits.iter().map(|f| f.phi_x).collect::<Vec<_>>(),
+        fits.iter().map(|f| f.phi_y).collect::<Vec<_>>(),
+        fits.iter().map(|f| f.omega_s).collect::<Vec<_>>(),
+    ];
+    let mut rng = ChaCha12Rng::seed_from_u64(seed ^ 0xC0FFEE);
+    let split = gyrowheel_gaann::Split::random(fits.len(), &train.split, &mut rng)?;
+    (0..gyrowheel_estimator::coupled::N_COEF)
+        .into_par_iter()
+        .map(|k| {
+            let target = fits
+                .iter()
+                .map(|f| f.model.c[k] * (1.0 - kappa * (f.phi_x * f.phi_x + f.phi_y * f.phi_y)))
+                .collect();
+            let data = gyrowheel_gaann::Dataset::new(
+                &["phi_x", "phi_y", "omega_s"],
+                inputs.clone(),
+                gyrowheel_estimator::coupled::COEF_NAMES[k],
+                target,
+            );
+            gyrowheel_gaann::fit_network(
+                &checked,
+                &data,
+                &split,
+                gyrowheel_gaann::derive_seed(seed, 100 + k as u64),
+                k,
+                &mut NoObserver,
+            )
+            .map_err(Into::into)
+        })
+        .collect()
+}
+
+fn ann_estimate(nets: &[gyrowheel_gaann::FittedNetwork], kappa: f64, t: &Telemetry) -> (f64, f64) {
+    let f = 1.0 / (1.0 - kappa * (t.phi_x * t.phi_x + t.phi_y * t.phi_y));
+    let mut c = [0.0; gyrowheel_estimator::coupled::N_COEF];
+    for (k, n) in nets.iter().enumerate() {
+        c[k] = n.predict(&[t.phi_x, t.phi_y, t.omega_s]) * f;
+    }
+    match (gyrowheel_estimator::coupled::SecondOrder { c }).invert([t.i_x, t.i_y]) {
+        Some(w) => (w[0], w[1]),
+        None => (f64::NAN, f64::NAN),
+    }
+}
+
 /// Runs the whole study. `base` resolves relative paths of the settings.
 pub fn study(settings: &StudySettings, base: &Path, progress: &dyn Fn(&str)) -> Result<Study> {
     let train_path = resolve(base, &settings.train);
@@ -217,6 +274,11 @@ pub fn study(settings: &StudySettings, base: &Path, progress: &dyn Fn(&str)) -> 
         let (model, fits) =
             crate::calibrate::calibrate(&raw, &settings.surfaces, &raw.path.display().to_string())?;
         let coupled: Box<CoupledEstimator> = model.compile(Path::new("coupled"))?;
+        progress(&format!(
+            "{}: GA-ANN coefficient networks (side by side)",
+            unit.name
+        ));
+        let ann = ann_surfaces(&fits, model.kappa, &train, settings.seed)?;
         progress(&format!(
             "{}: paper networks (quadrant and disc)",
             unit.name
@@ -295,9 +357,9 @@ pub fn study(settings: &StudySettings, base: &Path, progress: &dyn Fn(&str)) -> 
                     })
                     .collect();
                 let paper = if sector == "quadrant" { &est_q } else { &est_d };
-                let errs: Vec<[f64; 4]> = conds
+                let errs: Vec<[f64; 5]> = conds
                     .par_iter()
-                    .map(|&(fx, fy, ws, wx, wy, parity)| -> Result<[f64; 4]> {
+                    .map(|&(fx, fy, ws, wx, wy, parity)| -> Result<[f64; 5]> {
                         let s = steady_state(
                             &unit.truth,
                             &Condition {
@@ -327,11 +389,13 @@ pub fn study(settings: &StudySettings, base: &Path, progress: &dyn Fn(&str)) -> 
                         };
                         let p = paper.estimate(&t);
                         let c = coupled.estimate(&t);
+                        let a = ann_estimate(&ann, model.kappa, &t);
                         Ok([
                             e(rates_from_currents(&unit.design, fx, fy, ws, s.i_x, s.i_y)),
                             e(eq18_exact(&unit, fx, fy, ws, &rates, s.i_x, s.i_y)?),
                             e((p.omega_cx, p.omega_cy)),
                             e((c.omega_cx, c.omega_cy)),
+                            e(a),
                         ])
                     })
                     .collect::<Result<_>>()?;
@@ -345,6 +409,7 @@ pub fn study(settings: &StudySettings, base: &Path, progress: &dyn Fn(&str)) -> 
                     eq18_exact: col(1),
                     paper_networks: col(2),
                     coupled: col(3),
+                    coupled_ann: col(4),
                 });
             }
         }
@@ -363,10 +428,10 @@ pub fn markdown(s: &Study, settings: &StudySettings) -> String {
         settings.n_eval,
         settings.rates.values().iter().fold(0.0f64, |a, r| a.max(r.abs()))
     ));
-    m.push_str("| unit | sector | rates | Eq. 14 max | Eq. 18 exact max | paper networks max | paper networks ≤1e-6 | coupled max | coupled p95 | coupled ≤1e-6 |\n|---|---|---|---|---|---|---|---|---|---|\n");
+    m.push_str("| unit | sector | rates | Eq. 14 max | Eq. 18 exact max | paper networks max | paper networks ≤1e-6 | coupled, GA-ANN coefficients max | coupled, Chebyshev max | coupled, Chebyshev p95 | coupled, Chebyshev ≤1e-6 |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
     for c in &s.cells {
         m.push_str(&format!(
-            "| {} | {} | {} | {:.2e} | {:.2e} | {:.2e} | {:.1} % | {:.2e} | {:.2e} | {:.1} % |\n",
+            "| {} | {} | {} | {:.2e} | {:.2e} | {:.2e} | {:.1} % | {:.2e} | {:.2e} | {:.2e} | {:.1} % |\n",
             c.unit,
             c.sector,
             c.mode,
@@ -374,6 +439,7 @@ pub fn markdown(s: &Study, settings: &StudySettings) -> String {
             c.eq18_exact.max,
             c.paper_networks.max,
             100.0 * c.paper_networks.within_1e6,
+            c.coupled_ann.max,
             c.coupled.max,
             c.coupled.p95,
             100.0 * c.coupled.within_1e6
