@@ -58,7 +58,8 @@ fn benches(c: &mut Criterion) {
             }
         })
     });
-    let jac = br.jacobian().to_vec();
+    let mut jac = gyrowheel_gaann::simd::AlignedBuf::zeros(br.jacobian().len());
+    jac.copy_from_slice(br.jacobian());
     let ld = br.jacobian_ld();
     let mut jtj = vec![0.0; np * np];
     c.bench_function("trainbr_jtj_lower_229x51_tiled", |b| {

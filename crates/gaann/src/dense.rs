@@ -14,19 +14,30 @@ fn reduce8(a: &[f64; 8]) -> f64 {
 /// Lower triangle of G = JᵀJ (np × np, column-major, `out[c·np + r]`, r ≥ c) for J
 /// column-major with leading dimension `ld` (a multiple of 8; rows beyond the data
 /// are zero). 4 × 4 register tiles of 8-lane accumulators (explicit AVX-512 when the
-/// CPU has it, the same arithmetic in portable code otherwise: identical bits);
-/// leftover rows by dots.
+/// CPU has it, the same arithmetic in portable code otherwise: identical bits).
+/// When `jac` holds [`padded4`]`(np)` columns (the extra ones zero) the last partial
+/// tile is computed as a tile too; otherwise leftover rows are done by dots.
 pub fn jtj_lower(jac: &[f64], ld: usize, np: usize, out: &mut [f64]) {
     assert!(ld % 8 == 0 && jac.len() >= ld * np && out.len() >= np * np);
+    let tiles = if jac.len() >= ld * padded4(np) {
+        padded4(np) / 4
+    } else {
+        np / 4
+    };
     #[cfg(target_arch = "x86_64")]
     if crate::simd::level() == 4 {
-        // SAFETY: AVX-512F is present; all loads are within `jac` (asserted above).
-        unsafe { jtj_tiles_avx512(jac, ld, np, out) };
-        jtj_tail(jac, ld, np, out);
+        // SAFETY: AVX-512F is present; all loads are within `jac` (checked above).
+        unsafe { jtj_tiles_avx512(jac, ld, np, tiles, out) };
+        jtj_tail(jac, ld, np, tiles, out);
         return;
     }
-    jtj_tiles_portable(jac, ld, np, out);
-    jtj_tail(jac, ld, np, out);
+    jtj_tiles_portable(jac, ld, np, tiles, out);
+    jtj_tail(jac, ld, np, tiles, out);
+}
+
+/// np rounded up to 4 (columns of a Jacobian buffer for the full-tile path).
+pub fn padded4(np: usize) -> usize {
+    np.div_ceil(4) * 4
 }
 
 #[inline(always)]
@@ -34,15 +45,14 @@ fn store_tile(acc: &[[f64; 8]; 16], rb: usize, cb: usize, np: usize, out: &mut [
     for q in 0..4 {
         for p in 0..4 {
             let (r, c) = (rb * 4 + q, cb * 4 + p);
-            if r >= c {
+            if r >= c && r < np {
                 out[c * np + r] = reduce8(&acc[q * 4 + p]);
             }
         }
     }
 }
 
-fn jtj_tiles_portable(jac: &[f64], ld: usize, np: usize, out: &mut [f64]) {
-    let nb = np / 4;
+fn jtj_tiles_portable(jac: &[f64], ld: usize, np: usize, nb: usize, out: &mut [f64]) {
     for cb in 0..nb {
         for rb in cb..nb {
             let mut acc = [[0.0f64; 8]; 16];
@@ -67,9 +77,8 @@ fn jtj_tiles_portable(jac: &[f64], ld: usize, np: usize, out: &mut [f64]) {
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
-unsafe fn jtj_tiles_avx512(jac: &[f64], ld: usize, np: usize, out: &mut [f64]) {
+unsafe fn jtj_tiles_avx512(jac: &[f64], ld: usize, np: usize, nb: usize, out: &mut [f64]) {
     use std::arch::x86_64::*;
-    let nb = np / 4;
     let base = jac.as_ptr();
     for cb in 0..nb {
         for rb in cb..nb {
@@ -96,8 +105,7 @@ unsafe fn jtj_tiles_avx512(jac: &[f64], ld: usize, np: usize, out: &mut [f64]) {
     }
 }
 
-fn jtj_tail(jac: &[f64], ld: usize, np: usize, out: &mut [f64]) {
-    let nb = np / 4;
+fn jtj_tail(jac: &[f64], ld: usize, np: usize, nb: usize, out: &mut [f64]) {
     for c in 0..np {
         for r in c.max(4 * nb)..np {
             out[c * np + r] =
@@ -106,78 +114,199 @@ fn jtj_tail(jac: &[f64], ld: usize, np: usize, out: &mut [f64]) {
     }
 }
 
-multiversion! {
-    /// In-place Cholesky A = L Lᵀ of the lower triangle of `a` (n × n column-major);
-    /// the strict upper triangle is not touched. False if a pivot is not > 0 and finite.
-    pub fn cholesky_lower(a: &mut [f64], n: usize) -> bool {
-        for j in 0..n {
-            let d = a[j * n + j];
-            if !(d > 0.0 && d.is_finite()) {
-                return false;
-            }
-            let d = d.sqrt();
-            a[j * n + j] = d;
-            let inv = 1.0 / d;
-            for i in j + 1..n {
-                a[j * n + i] *= inv;
-            }
-            // Right-looking update of the trailing columns.
-            let (head, tail) = a.split_at_mut((j + 1) * n);
-            let colj = &head[j * n..];
-            for c in j + 1..n {
-                let f = colj[c];
-                let dst = &mut tail[(c - j - 1) * n + c..(c - j) * n];
-                let src = &colj[c..n];
-                for (x, &y) in dst.iter_mut().zip(src) {
-                    *x = (-f).mul_add(y, *x);
-                }
+/// `dst[b·8 + l] −= Σ_{k<kn} coef(k) · src[k·stride + b·8 + l]` for B blocks of 8,
+/// `coef(k) = coefs[k·cstride]`: the accumulate-in-registers core of the Cholesky
+/// and the inverse (one broadcast, B loads and B FMAs per k).
+#[inline(always)]
+fn gemv_sub_portable<const B: usize>(
+    dst: &mut [f64],
+    src: &[f64],
+    stride: usize,
+    coefs: &[f64],
+    cstride: usize,
+    kn: usize,
+) {
+    let mut acc = [[0.0f64; 8]; B];
+    for b in 0..B {
+        acc[b].copy_from_slice(&dst[b * 8..b * 8 + 8]);
+    }
+    for k in 0..kn {
+        let f = coefs[k * cstride];
+        let sk = &src[k * stride..k * stride + B * 8];
+        for b in 0..B {
+            for l in 0..8 {
+                acc[b][l] = (-f).mul_add(sk[b * 8 + l], acc[b][l]);
             }
         }
-        true
     }
+    for b in 0..B {
+        dst[b * 8..b * 8 + 8].copy_from_slice(&acc[b]);
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+#[inline]
+unsafe fn gemv_sub_avx512<const B: usize>(
+    dst: *mut f64,
+    src: *const f64,
+    stride: usize,
+    coefs: *const f64,
+    cstride: usize,
+    kn: usize,
+) {
+    use std::arch::x86_64::*;
+    let mut acc = [_mm512_setzero_pd(); B];
+    for b in 0..B {
+        acc[b] = _mm512_loadu_pd(dst.add(b * 8));
+    }
+    for k in 0..kn {
+        let f = _mm512_set1_pd(*coefs.add(k * cstride));
+        let sk = src.add(k * stride);
+        for b in 0..B {
+            acc[b] = _mm512_fnmadd_pd(f, _mm512_loadu_pd(sk.add(b * 8)), acc[b]);
+        }
+    }
+    for b in 0..B {
+        _mm512_storeu_pd(dst.add(b * 8), acc[b]);
+    }
+}
+
+/// Dispatches [`gemv_sub_portable`] / AVX-512 over groups of at most 8 blocks.
+/// `dst` has `blocks·8` entries; `src[k·stride ..]` has them for every k < kn.
+fn gemv_sub(
+    dst: &mut [f64],
+    blocks: usize,
+    src: &[f64],
+    stride: usize,
+    coefs: &[f64],
+    cstride: usize,
+    kn: usize,
+) {
+    assert!(dst.len() >= blocks * 8);
+    assert!(
+        kn == 0
+            || (src.len() >= (kn - 1) * stride + blocks * 8 && coefs.len() > (kn - 1) * cstride)
+    );
+    let mut b0 = 0;
+    while b0 < blocks {
+        let g = (blocks - b0).min(8);
+        let d = &mut dst[b0 * 8..];
+        let s = &src[b0 * 8..];
+        #[cfg(target_arch = "x86_64")]
+        if crate::simd::level() == 4 {
+            // SAFETY: AVX-512F present; bounds asserted above.
+            unsafe {
+                let (dp, sp, cp) = (d.as_mut_ptr(), s.as_ptr(), coefs.as_ptr());
+                match g {
+                    1 => gemv_sub_avx512::<1>(dp, sp, stride, cp, cstride, kn),
+                    2 => gemv_sub_avx512::<2>(dp, sp, stride, cp, cstride, kn),
+                    3 => gemv_sub_avx512::<3>(dp, sp, stride, cp, cstride, kn),
+                    4 => gemv_sub_avx512::<4>(dp, sp, stride, cp, cstride, kn),
+                    5 => gemv_sub_avx512::<5>(dp, sp, stride, cp, cstride, kn),
+                    6 => gemv_sub_avx512::<6>(dp, sp, stride, cp, cstride, kn),
+                    7 => gemv_sub_avx512::<7>(dp, sp, stride, cp, cstride, kn),
+                    _ => gemv_sub_avx512::<8>(dp, sp, stride, cp, cstride, kn),
+                }
+            }
+            b0 += g;
+            continue;
+        }
+        match g {
+            1 => gemv_sub_portable::<1>(d, s, stride, coefs, cstride, kn),
+            2 => gemv_sub_portable::<2>(d, s, stride, coefs, cstride, kn),
+            3 => gemv_sub_portable::<3>(d, s, stride, coefs, cstride, kn),
+            4 => gemv_sub_portable::<4>(d, s, stride, coefs, cstride, kn),
+            5 => gemv_sub_portable::<5>(d, s, stride, coefs, cstride, kn),
+            6 => gemv_sub_portable::<6>(d, s, stride, coefs, cstride, kn),
+            7 => gemv_sub_portable::<7>(d, s, stride, coefs, cstride, kn),
+            _ => gemv_sub_portable::<8>(d, s, stride, coefs, cstride, kn),
+        }
+        b0 += g;
+    }
+}
+
+/// Leading dimension used by the N × N kernels: n rounded up to 8.
+pub fn padded(n: usize) -> usize {
+    n.div_ceil(8) * 8
+}
+
+/// In-place Cholesky A = L Lᵀ of the lower triangle of `a` (n × n, column-major with
+/// leading dimension `ld` = [`padded`]`(n)`; padding rows zero). Left-looking by
+/// columns, the update of column j kept in registers. The strict upper triangle is
+/// scratch (overwritten with garbage). False if a pivot is not > 0 and finite.
+pub fn cholesky_lower(a: &mut [f64], n: usize, ld: usize) -> bool {
+    assert!(ld % 8 == 0 && ld >= n && a.len() >= ld * n);
+    for j in 0..n {
+        let r0 = j / 8 * 8;
+        let blocks = (ld - r0) / 8;
+        if j > 0 {
+            let (head, tail) = a.split_at_mut(j * ld);
+            gemv_sub(
+                &mut tail[r0..ld],
+                blocks,
+                &head[r0..],
+                ld,
+                &head[j..],
+                ld,
+                j,
+            );
+        }
+        let d = a[j * ld + j];
+        if !(d > 0.0 && d.is_finite()) {
+            return false;
+        }
+        let d = d.sqrt();
+        a[j * ld + j] = d;
+        for v in &mut a[j * ld + j + 1..j * ld + n] {
+            *v /= d;
+        }
+    }
+    true
 }
 
 multiversion! {
     /// Solves (L Lᵀ) z = b in place (`z` holds b on entry) with the factor of
-    /// [`cholesky_lower`].
-    pub fn cholesky_solve(l: &[f64], n: usize, z: &mut [f64]) {
+    /// [`cholesky_lower`] (leading dimension `ld`).
+    pub fn cholesky_solve(l: &[f64], n: usize, ld: usize, z: &mut [f64]) {
         for j in 0..n {
-            let v = z[j] / l[j * n + j];
+            let v = z[j] / l[j * ld + j];
             z[j] = v;
-            let col = &l[j * n + j + 1..(j + 1) * n];
+            let col = &l[j * ld + j + 1..j * ld + n];
             for (x, &y) in z[j + 1..n].iter_mut().zip(col) {
                 *x = (-v).mul_add(y, *x);
             }
         }
         for j in (0..n).rev() {
-            let col = &l[j * n + j + 1..(j + 1) * n];
+            let col = &l[j * ld + j + 1..j * ld + n];
             let s = dot8(col, &z[j + 1..n]);
-            z[j] = (z[j] - s) / l[j * n + j];
+            z[j] = (z[j] - s) / l[j * ld + j];
         }
     }
 }
 
-multiversion! {
-    /// tr(A⁻¹) = ‖L⁻¹‖²_F for A = L Lᵀ; `y` is scratch of length n.
-    pub fn cholesky_trace_inverse(l: &[f64], n: usize, y: &mut [f64]) -> f64 {
-        let mut tr = 0.0;
-        for k in 0..n {
-            // Column k of L⁻¹: solve L y = e_k (y[..k] = 0).
-            let y = &mut y[..n];
-            y[k..].fill(0.0);
-            y[k] = 1.0;
-            for j in k..n {
-                let v = y[j] / l[j * n + j];
-                y[j] = v;
-                let col = &l[j * n + j + 1..(j + 1) * n];
-                for (x, &c) in y[j + 1..n].iter_mut().zip(col) {
-                    *x = (-v).mul_add(c, *x);
-                }
-            }
-            tr += dot8(&y[k..n], &y[k..n]);
+/// tr(A⁻¹) = ‖L⁻¹‖²_F for A = L Lᵀ ([`cholesky_lower`], leading dimension `ld`).
+/// X = L⁻¹ is built row by row in `x` (row-major, ld × ld scratch):
+/// X_{i,·} = (e_i − Σ_{j<i} L_{ij} X_{j,·}) / L_ii.
+pub fn cholesky_trace_inverse(l: &[f64], n: usize, ld: usize, x: &mut [f64]) -> f64 {
+    assert!(x.len() >= ld * ld && l.len() >= ld * n);
+    let mut tr = 0.0;
+    for i in 0..n {
+        let (done, rest) = x.split_at_mut(i * ld);
+        let row = &mut rest[..ld];
+        row.fill(0.0);
+        let blocks = i.div_ceil(8);
+        if i > 0 {
+            gemv_sub(row, blocks, done, ld, &l[i..], ld, i);
         }
-        tr
+        let d = l[i * ld + i];
+        for v in &mut row[..i] {
+            *v /= d;
+        }
+        row[i] = 1.0 / d;
+        tr += crate::simd::dot(&row[..=i], &row[..=i]);
     }
+    tr
 }
 
 #[cfg(test)]
@@ -189,7 +318,15 @@ mod tests {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
         let b = nalgebra::DMatrix::from_fn(n + 7, n, |_, _| rng.random_range(-1.0..1.0));
         let a = b.transpose() * &b + nalgebra::DMatrix::identity(n, n) * 0.01;
-        (a.as_slice().to_vec(), a)
+        let ld = padded(n);
+        let mut p = vec![0.0; ld * n];
+        for c in 0..n {
+            for r in 0..n {
+                // Lower triangle only; garbage above to show it is not read.
+                p[c * ld + r] = if r >= c { a[(r, c)] } else { f64::NAN };
+            }
+        }
+        (p, a)
     }
 
     #[test]
@@ -208,8 +345,13 @@ mod tests {
             let mut out = vec![f64::NAN; np * np];
             jtj_lower(&jac, ld, np, &mut out);
             let mut portable = vec![f64::NAN; np * np];
-            jtj_tiles_portable(&jac, ld, np, &mut portable);
-            jtj_tail(&jac, ld, np, &mut portable);
+            jtj_tiles_portable(&jac, ld, np, np / 4, &mut portable);
+            jtj_tail(&jac, ld, np, np / 4, &mut portable);
+            // The padded full-tile path gives the same values (to rounding: other order).
+            let mut padj = jac.clone();
+            padj.resize(ld * padded4(np), 0.0);
+            let mut padded_out = vec![f64::NAN; np * np];
+            jtj_lower(&padj, ld, np, &mut padded_out);
             for c in 0..np {
                 for r in c..np {
                     assert_eq!(
@@ -232,12 +374,22 @@ mod tests {
 
     #[test]
     fn cholesky_solve_and_trace_match_nalgebra() {
-        for n in [1, 5, 51] {
+        for n in [1usize, 5, 8, 9, 51, 70] {
+            let ld = padded(n);
             let (mut a, am) = random_spd(n, n as u64 + 3);
-            assert!(cholesky_lower(&mut a, n));
+            assert!(cholesky_lower(&mut a, n, ld));
+            let lref = am.clone().cholesky().unwrap().l();
+            for c in 0..n {
+                for r in c..n {
+                    assert!(
+                        (a[c * ld + r] - lref[(r, c)]).abs() < 1e-10 * lref.amax(),
+                        "L({r},{c})"
+                    );
+                }
+            }
             let b: Vec<f64> = (0..n).map(|k| (k as f64 * 0.3).sin()).collect();
             let mut z = b.clone();
-            cholesky_solve(&a, n, &mut z);
+            cholesky_solve(&a, n, ld, &mut z);
             let want = am
                 .clone()
                 .cholesky()
@@ -251,16 +403,32 @@ mod tests {
                     want[k]
                 );
             }
-            let mut y = vec![0.0; n];
-            let tr = cholesky_trace_inverse(&a, n, &mut y);
+            let mut x = vec![0.0; ld * ld];
+            let tr = cholesky_trace_inverse(&a, n, ld, &mut x);
             let tw = am.try_inverse().unwrap().trace();
             assert!((tr - tw).abs() <= 1e-9 * tw, "{tr} vs {tw}");
         }
-        let mut not_spd = vec![1.0, 2.0, 2.0, 1.0];
-        assert!(!cholesky_lower(&mut not_spd, 2));
-        let mut nan = vec![f64::NAN];
-        assert!(!cholesky_lower(&mut nan, 1));
-        let mut not_spd = vec![1.0, 2.0, 2.0, 1.0];
-        assert!(!cholesky_lower(&mut not_spd, 2));
+        let mut not_spd = vec![
+            1.0, 2.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 2.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+        ];
+        assert!(!cholesky_lower(&mut not_spd, 2, 8));
+        let mut nan = vec![f64::NAN, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+        assert!(!cholesky_lower(&mut nan, 1, 8));
+    }
+
+    #[test]
+    fn gemv_paths_agree_bit_for_bit() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(4);
+        let src: Vec<f64> = (0..40 * 80).map(|_| rng.random_range(-1.0..1.0)).collect();
+        let coefs: Vec<f64> = (0..40 * 3).map(|_| rng.random_range(-1.0..1.0)).collect();
+        let d0: Vec<f64> = (0..80).map(|_| rng.random_range(-1.0..1.0)).collect();
+        let mut a = d0.clone();
+        gemv_sub(&mut a, 10, &src, 80, &coefs, 3, 40);
+        let mut b = d0.clone();
+        gemv_sub_portable::<8>(&mut b, &src, 80, &coefs, 3, 40);
+        gemv_sub_portable::<2>(&mut b[64..], &src[64..], 80, &coefs, 3, 40);
+        for k in 0..80 {
+            assert_eq!(a[k].to_bits(), b[k].to_bits());
+        }
     }
 }

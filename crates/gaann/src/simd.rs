@@ -69,11 +69,15 @@ pub(crate) fn level() -> u8 {
 }
 
 /// Branch-free tansig (Eq. 27), `tanh(x) = 2/(1+e^{−2x}) − 1`, written so that the
-/// compiler vectorizes it: tanh|x| = (1 − e)/(1 + e) with e = exp(−2|x|), exp by
-/// Cody–Waite reduction (k = round(z/ln 2) by the 1.5·2⁵² trick, r = z − k ln 2,
-/// |r| ≤ ln2/2), a degree-12 Taylor polynomial in r (truncation < 2e-16 relative)
-/// and 2ᵏ put into the exponent bits. |x| ≥ 20 gives ±1 exactly (as `f64::tanh`).
-/// Absolute error ≤ 3e-16 against `f64::tanh` (tested); NaN propagates.
+/// compiler vectorizes it and without a division (a vector division costs as much as
+/// the rest together): tanh|x| = (1 − e)·q with e = exp(−2|x|) and q = 1/(1 + e).
+/// exp by Cody–Waite reduction (k = round(z/ln 2) by the 1.5·2⁵² trick, r = z − k ln 2,
+/// |r| ≤ ln2/2), a degree-12 Taylor polynomial in r (truncation < 2e-16 relative) and
+/// 2ᵏ put into the exponent bits; q by the minimax line 24/17 − 8/17·d on d ∈ [1, 2]
+/// (error ≤ 1/17) and four Newton steps q ← q + q(1 − d q) (error 1/17^16 ≈ 2e-20
+/// before rounding). |x| ≥ 20 gives ±1 exactly (as `f64::tanh`). Only correctly
+/// rounded operations: the same bits on every CPU. Absolute error ≤ 3e-16 against
+/// `f64::tanh` (tested); NaN propagates.
 #[inline(always)]
 pub fn tanh_fast(x: f64) -> f64 {
     const LOG2E: f64 = std::f64::consts::LOG2_E;
@@ -101,7 +105,13 @@ pub fn tanh_fast(x: f64) -> f64 {
     p = p.mul_add(r, 1.0);
     let k = (t.to_bits() as i64).wrapping_sub(MAGIC.to_bits() as i64);
     let e = f64::from_bits((p.to_bits() as i64).wrapping_add(k << 52) as u64);
-    let th = ((1.0 - e) / (1.0 + e)).copysign(x);
+    let d = 1.0 + e;
+    let mut q = d.mul_add(-8.0 / 17.0, 24.0 / 17.0);
+    for _ in 0..4 {
+        let eps = d.mul_add(-q, 1.0);
+        q = q.mul_add(eps, q);
+    }
+    let th = ((1.0 - e) * q).copysign(x);
     if x.is_nan() {
         x
     } else {
@@ -199,5 +209,37 @@ mod tests {
             assert_eq!(tanh_fast(*a).to_bits(), b.to_bits());
         }
         assert_eq!(dot(&v, &w).to_bits(), dot8(&v, &w).to_bits());
+    }
+}
+
+/// A zero-initialized `f64` buffer whose data starts on a 64-byte boundary (so that
+/// 512-bit loads of columns with a leading dimension that is a multiple of 8 never
+/// split cache lines). Derefs to a slice of exactly `len` values.
+#[derive(Clone, Debug, Default)]
+pub struct AlignedBuf {
+    raw: Vec<f64>,
+    off: usize,
+    len: usize,
+}
+
+impl AlignedBuf {
+    pub fn zeros(len: usize) -> Self {
+        let raw = vec![0.0f64; len + 8];
+        let addr = raw.as_ptr() as usize;
+        let off = ((64 - addr % 64) % 64) / 8;
+        AlignedBuf { raw, off, len }
+    }
+}
+
+impl std::ops::Deref for AlignedBuf {
+    type Target = [f64];
+    fn deref(&self) -> &[f64] {
+        &self.raw[self.off..self.off + self.len]
+    }
+}
+
+impl std::ops::DerefMut for AlignedBuf {
+    fn deref_mut(&mut self) -> &mut [f64] {
+        &mut self.raw[self.off..self.off + self.len]
     }
 }

@@ -80,15 +80,17 @@ pub struct Trainbr<'a> {
     h_trial: Vec<f64>,
     e: Vec<f64>,
     e_trial: Vec<f64>,
-    jac: Vec<f64>,
+    jac: crate::simd::AlignedBuf,
     jtj: Vec<f64>,
     jte: Vec<f64>,
     /// N × N column-major: β JᵀJ + shift·I, then its Cholesky factor (lower).
     m: Vec<f64>,
     /// Right-hand side, then the solution.
     rhs: Vec<f64>,
-    /// Scratch for tr(A⁻¹).
+    /// Scratch for tr(A⁻¹) (ldm × ldm).
     scratch: Vec<f64>,
+    /// Leading dimension of `m` (N rounded up to 8).
+    ldm: usize,
     /// Leading dimension of `jac` (n rounded up to 8; padding rows are zero).
     ld: usize,
     ed: f64,
@@ -122,12 +124,13 @@ impl<'a> Trainbr<'a> {
             h_trial: vec![0.0; n * layout.n_hidden],
             e: vec![0.0; n],
             e_trial: vec![0.0; n],
-            jac: vec![0.0; ld * n_p],
+            jac: crate::simd::AlignedBuf::zeros(ld * crate::dense::padded4(n_p)),
             jtj: vec![0.0; n_p * n_p],
             jte: vec![0.0; n_p],
-            m: vec![0.0; n_p * n_p],
+            m: vec![0.0; crate::dense::padded(n_p) * n_p],
             rhs: vec![0.0; n_p],
-            scratch: vec![0.0; n_p],
+            scratch: vec![0.0; crate::dense::padded(n_p) * crate::dense::padded(n_p)],
+            ldm: crate::dense::padded(n_p),
             ld,
             ed: 0.0,
             ew: 0.0,
@@ -211,23 +214,23 @@ impl<'a> Trainbr<'a> {
 
     /// Factorizes `self.m` in place (lower Cholesky); false if not positive definite.
     fn factor(&mut self) -> bool {
-        cholesky_lower(&mut self.m, self.n_p)
+        cholesky_lower(&mut self.m, self.n_p, self.ldm)
     }
 
     /// m ← β JᵀJ + shift·I (lower triangle).
     fn fill_m(&mut self, shift: f64) {
-        let np = self.n_p;
+        let (np, ld) = (self.n_p, self.ldm);
         for c in 0..np {
             for r in c..np {
-                self.m[c * np + r] = self.beta * self.jtj[c * np + r];
+                self.m[c * ld + r] = self.beta * self.jtj[c * np + r];
             }
-            self.m[c * np + c] += shift;
+            self.m[c * ld + c] += shift;
         }
     }
 
     /// Solves m·z = rhs with the factor in `m` (z into `rhs`).
     fn solve_factored(&mut self) {
-        cholesky_solve(&self.m, self.n_p, &mut self.rhs);
+        cholesky_solve(&self.m, self.n_p, self.ldm, &mut self.rhs);
     }
 
     /// The LU fallback (nalgebra, allocating: rare) on β JᵀJ + shift·I; false if singular.
@@ -249,7 +252,7 @@ impl<'a> Trainbr<'a> {
 
     /// tr((β JᵀJ + α I)⁻¹) = ‖L⁻¹‖²_F from the factor in `m`.
     fn trace_inverse_factored(&mut self) -> f64 {
-        cholesky_trace_inverse(&self.m, self.n_p, &mut self.scratch)
+        cholesky_trace_inverse(&self.m, self.n_p, self.ldm, &mut self.scratch)
     }
 
     fn check_stop(&self) -> Option<StopReason> {
