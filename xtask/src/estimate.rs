@@ -1,5 +1,7 @@
-//! `cargo xtask estimate --model M --input T --output O`: the spacecraft rates of
-//! Eq. (28) from telemetry, with the paper's estimator (see docs/estimator.md).
+//! `cargo xtask estimate --model M --input T --output O`: the spacecraft rates from
+//! telemetry, with the paper's estimator (Eq. 28, kind `paper-eq28`, see
+//! docs/estimator.md) or the coupled one of issue 6 (kind `coupled-second-order`),
+//! chosen by the model file's `kind`.
 //!
 //! Reads telemetry columns `phi_x, phi_y, omega_s, i_x, i_y` (rad, rad/s, A; any order,
 //! extra columns carried through), writes every input column in order, then
@@ -9,7 +11,11 @@
 //! error: a message naming the file (and line and column), a non-zero exit, and no
 //! output file.
 use anyhow::{Context, Result};
-use gyrowheel_estimator::{load_estimator, EnvelopeFlags, RateColumns, TelemetryColumns};
+use gyrowheel_estimator::coupled::file::{CoupledModel, KIND_COUPLED};
+use gyrowheel_estimator::model::KIND_PAPER;
+use gyrowheel_estimator::{
+    load_estimator, parse_header, EnvelopeFlags, RateColumns, RateEstimator, TelemetryColumns,
+};
 use gyrowheel_io::{Cell, Provenance, Table, TableWriter};
 use std::path::PathBuf;
 
@@ -30,8 +36,54 @@ pub struct Args {
 const INPUTS: [&str; 5] = ["phi_x", "phi_y", "omega_s", "i_x", "i_y"];
 const OUTPUTS: [&str; 3] = ["omega_cx", "omega_cy", "in_envelope"];
 
+/// A loaded model of either kind, with what the provenance records of it.
+struct Loaded {
+    estimator: Box<dyn RateEstimator>,
+    envelope: gyrowheel_estimator::model::Envelope,
+    info: serde_json::Value,
+}
+
+/// Loads a model file of kind `paper-eq28` (the paper's Eq. 28) or
+/// `coupled-second-order` (issue 6), dispatching on its `kind`.
+fn load_any(path: &std::path::Path) -> Result<Loaded> {
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("{}: cannot read the model file", path.display()))?;
+    let header = parse_header(path, &text)?;
+    if header.kind == KIND_COUPLED {
+        let (m, est) = CoupledModel::load(path)?;
+        return Ok(Loaded {
+            estimator: est,
+            envelope: m.envelope,
+            info: serde_json::json!({
+                "kind": m.kind,
+                "format_version": m.format_version,
+                "producer": m.producer,
+                "data": m.data,
+                "method": "coupled second-order current model, inverted for (omega_cx, omega_cy) (issue 6)",
+            }),
+        });
+    }
+    // the paper's kind, or an error naming the unknown kind
+    let loaded = load_estimator(path)?;
+    let m = &loaded.model;
+    debug_assert_eq!(m.kind, KIND_PAPER);
+    Ok(Loaded {
+        envelope: m.envelope,
+        info: serde_json::json!({
+            "kind": m.kind,
+            "format_version": m.format_version,
+            "producer": m.producer,
+            "seed": m.seed,
+            "data": m.data,
+            "n_hidden": loaded.estimator.n_hidden(),
+            "method": "Zhao et al. 2017 Eq. (28): omega_cx = -k_ty*i_y - delta_rex, omega_cy = k_tx*i_x - delta_rey, networks of Eq. (26)",
+        }),
+        estimator: Box::new(loaded.estimator),
+    })
+}
+
 pub fn run(args: Args) -> Result<()> {
-    let loaded = load_estimator(&args.model)?;
+    let loaded = load_any(&args.model)?;
     let table = Table::read(&args.input)?;
     table.require_rows()?;
     let cols: Vec<Vec<f64>> = INPUTS
@@ -88,28 +140,23 @@ pub fn run(args: Args) -> Result<()> {
 
     let count = |f: EnvelopeFlags| flags.iter().filter(|x| x.contains(f)).count();
     let outside = flags.iter().filter(|x| !x.in_envelope()).count();
-    let m = &loaded.model;
+    let env = &loaded.envelope;
     Provenance {
         tool: "cargo xtask estimate".into(),
         version: env!("CARGO_PKG_VERSION").into(),
         seed: None,
-        inputs: vec![args.model.display().to_string(), args.input.display().to_string()],
+        inputs: vec![
+            args.model.display().to_string(),
+            args.input.display().to_string(),
+        ],
         config: serde_json::json!({
-            "method": "Zhao et al. 2017 Eq. (28): omega_cx = -k_ty*i_y - delta_rex, omega_cy = k_tx*i_x - delta_rey, networks of Eq. (26)",
-            "model": {
-                "kind": m.kind,
-                "format_version": m.format_version,
-                "producer": m.producer,
-                "seed": m.seed,
-                "data": m.data,
-                "n_hidden": loaded.estimator.n_hidden(),
-            },
+            "model": loaded.info,
             "envelope": {
-                "tilt_max": m.envelope.tilt_max,
-                "spin_min": m.envelope.spin_min,
-                "spin_max": m.envelope.spin_max,
-                "lambda_min": m.envelope.lambda_min,
-                "lambda_max": m.envelope.lambda_max,
+                "tilt_max": env.tilt_max,
+                "spin_min": env.spin_min,
+                "spin_max": env.spin_max,
+                "lambda_min": env.lambda_min,
+                "lambda_max": env.lambda_max,
                 "angle_tol": gyrowheel_estimator::ANGLE_TOL,
                 "spin_rel_tol": gyrowheel_estimator::SPIN_REL_TOL,
             },
@@ -252,6 +299,55 @@ mod tests {
         .unwrap_err();
         assert!(e.to_string().contains("bad.ron:1:"), "{e}");
         assert!(!output.exists());
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    /// A coupled model (issue 6) whose currents are the rates (i = ω): the command
+    /// dispatches on the kind and inverts it.
+    #[test]
+    fn coupled_kind_is_dispatched() {
+        let d = dir("coupled");
+        let names = gyrowheel_estimator::coupled::COEF_NAMES;
+        let surfaces: Vec<String> = names
+            .iter()
+            .map(|n| {
+                let v = if *n == "a_xx" || *n == "a_yy" {
+                    1.0
+                } else {
+                    0.0
+                };
+                format!("(name: \"{n}\", coef: [{v:?}], residual_max: 0.0, value_max: 1.0)")
+            })
+            .collect();
+        let text = format!(
+            "(format_version: 1, kind: \"{KIND_COUPLED}\", producer: \"test\", data: \"\", settings: {{}}, \
+             envelope: (tilt_max: 0.07, spin_min: 130.0, spin_max: 190.0, lambda_min: 0.0, lambda_max: 6.283185307179586), \
+             deg_xy: 0, deg_z: 0, tilt_max: 0.07, spin_mid: 160.0, spin_half: 30.0, kappa: 0.0, surfaces: [{}])",
+            surfaces.join(", ")
+        );
+        let model = d.join("coupled.ron");
+        std::fs::write(&model, text).unwrap();
+        let input = d.join("tel.csv");
+        std::fs::write(
+            &input,
+            "phi_x,phi_y,omega_s,i_x,i_y\n0.01,-0.02,150,1e-4,-2e-4\n",
+        )
+        .unwrap();
+        let output = d.join("out.csv");
+        run(Args {
+            model,
+            input,
+            output: output.clone(),
+        })
+        .unwrap();
+        let t = Table::read(&output).unwrap();
+        let cx = t.f64_column("omega_cx").unwrap()[0];
+        let cy = t.f64_column("omega_cy").unwrap()[0];
+        assert!(
+            (cx - 1e-4).abs() < 1e-12 && (cy + 2e-4).abs() < 1e-12,
+            "{cx} {cy}"
+        );
+        assert_eq!(t.str_column("in_envelope").unwrap(), ["true"]);
         let _ = std::fs::remove_dir_all(&d);
     }
 }

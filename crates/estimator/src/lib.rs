@@ -32,4 +32,6 @@ pub use compiled::{
 pub use envelope::{EnvelopeCheck, EnvelopeFlags, EnvelopeLimits, ANGLE_TOL, SPIN_REL_TOL};
 pub use error::{BatchError, ModelError, NetId};
 #[cfg(feature = "std")]
-pub use load::{load, load_estimator, parse, validate, LoadError, LoadedModel};
+pub use load::{
+    load, load_estimator, parse, parse_header, validate, LoadError, LoadedModel, ModelHeader,
+};

@@ -103,6 +103,44 @@ struct Header {
     kind: String,
 }
 
+/// `format_version` and `kind` of a model file of any kind (to dispatch on the kind).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ModelHeader {
+    pub format_version: u64,
+    pub kind: String,
+}
+
+/// Reads `format_version` and `kind` from model-file text of any kind, ignoring the
+/// other fields and a leading struct name; `path` names it in errors.
+pub fn parse_header(path: impl AsRef<Path>, text: &str) -> Result<ModelHeader, LoadError> {
+    let path = path.as_ref();
+    // blank out a leading struct name (`CoupledModel(…`), keeping every position
+    let trimmed = text.trim_start();
+    let lead = text.len() - trimmed.len();
+    let ident = trimmed
+        .char_indices()
+        .take_while(|(_, c)| c.is_ascii_alphanumeric() || *c == '_')
+        .last()
+        .map_or(0, |(i, c)| i + c.len_utf8());
+    let blanked;
+    let text = if ident > 0 && trimmed[ident..].trim_start().starts_with('(') {
+        blanked = format!(
+            "{}{}{}",
+            &text[..lead],
+            " ".repeat(ident),
+            &trimmed[ident..]
+        );
+        blanked.as_str()
+    } else {
+        text
+    };
+    let h: Header = ron::from_str(text).map_err(|e| syntax(path, e))?;
+    Ok(ModelHeader {
+        format_version: h.format_version,
+        kind: h.kind,
+    })
+}
+
 fn syntax(path: &Path, e: ron::error::SpannedError) -> LoadError {
     let pos = e.span.start;
     if let ron::Error::MissingStructField { field, .. } = &e.code {
@@ -126,7 +164,7 @@ fn syntax(path: &Path, e: ron::error::SpannedError) -> LoadError {
 /// Parses and checks model-file text; `path` names it in errors.
 pub fn parse(path: impl AsRef<Path>, text: &str) -> Result<PaperModel, LoadError> {
     let path = path.as_ref();
-    let header: Header = ron::from_str(text).map_err(|e| syntax(path, e))?;
+    let header = parse_header(path, text)?;
     if header.format_version != u64::from(FORMAT_VERSION) {
         return Err(LoadError::FormatVersion {
             path: path.to_path_buf(),

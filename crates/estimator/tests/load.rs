@@ -109,6 +109,22 @@ fn wrong_version_and_kind() {
         "{e}"
     );
     assert!(e.to_string().contains(KIND_PAPER));
+    // the header of any kind, with or without a struct name
+    let h = parse_header(
+        "c.ron",
+        "CoupledModel(format_version: 1, kind: \"coupled-second-order\", deg_xy: 4)",
+    )
+    .unwrap();
+    assert_eq!(
+        (h.format_version, h.kind.as_str()),
+        (1, "coupled-second-order")
+    );
+    let h = parse_header("c.ron", "  (kind: \"x\", format_version: 3)").unwrap();
+    assert_eq!((h.format_version, h.kind.as_str()), (3, "x"));
+    assert!(matches!(
+        parse_header("c.ron", "(kind: 3)"),
+        Err(LoadError::Syntax { .. })
+    ));
     // the version is checked before the body: a future file with other fields
     let e = parse(
         "f.ron",
