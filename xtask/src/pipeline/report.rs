@@ -69,8 +69,10 @@ fn pct(v: f64) -> String {
     format!("{:.1} %", 100.0 * v)
 }
 
-fn rel(a: f64, b: f64) -> String {
-    format!("{:+.2e}", (a - b) / b)
+/// (ours − paper) in units of the last digit of the paper's 4-digit value.
+fn last_digit_units(ours: f64, paper: f64) -> String {
+    let unit = 10f64.powi(paper.abs().log10().floor() as i32 - 3);
+    format!("{:+.2}", (ours - paper) / unit)
 }
 
 const NET_NAMES: [&str; 4] = ["δ_rex", "δ_rey", "k_tx", "k_ty"];
@@ -314,7 +316,7 @@ fn render(
         100.0 * t2.settings.deviation
     )?;
     writeln!(w, "Reading used (model.md §8): {}. Spin range [{}, {}] rad/s ({} points). Our x and y columns come out equal, as the paper's.\n", t2.reading_a, t2.spin_min, t2.spin_max, t2.settings.spin_points)?;
-    writeln!(w, "| parameter | tilt | paper \\|Δω_cxm\\| = \\|Δω_cym\\| | ours \\|Δω_cxm\\| | ours \\|Δω_cym\\| | ours/paper − 1 | at ωs (rad/s), sign | reading B (T_c known, ±{} rad/s) |\n|---|---|---|---|---|---|---|---|", t2.rate_b)?;
+    writeln!(w, "| parameter | tilt | paper \\|Δω_cxm\\| = \\|Δω_cym\\| | ours \\|Δω_cxm\\| | ours \\|Δω_cym\\| | ours − paper, in units of the paper's last digit | at ωs (rad/s), sign | reading B (T_c known, ±{} rad/s) |\n|---|---|---|---|---|---|---|---|", t2.rate_b)?;
     for (label, p05, p4) in PAPER_TABLE2 {
         for r in t2.rows.iter().filter(|r| r.label == label) {
             let paper = if (r.tilt_deg - 0.5).abs() < 1e-9 {
@@ -325,7 +327,7 @@ fn render(
                 None
             };
             let (ps, rs) = match paper {
-                Some(p) => (format!("{p:.3e}"), rel(r.x.error, p)),
+                Some(p) => (format!("{p:.3e}"), last_digit_units(r.x.error, p)),
                 None => ("—".into(), "—".into()),
             };
             writeln!(
