@@ -222,3 +222,16 @@ fn observer_sees_generations_and_epochs() {
         assert_eq!(c[3], 1);
     }
 }
+
+#[test]
+fn estimator_accepts_the_model_file() {
+    let d = synthetic_campaign();
+    let s = reduced(Init::Random);
+    let m = train_paper_model(&d, &s, 11, &mut NoObserver).unwrap();
+    let text = model_to_ron(&m).unwrap();
+    let back = gyrowheel_estimator::parse("model.ron", &text)
+        .expect("the estimator parses the model file");
+    gyrowheel_estimator::validate(&back).expect("the estimator validates the model file");
+    gyrowheel_estimator::PaperEstimator::from_model(&back)
+        .expect("the estimator compiles the model");
+}
