@@ -6,19 +6,22 @@
 //! comparisons and bit operations, all of which are correctly rounded or exact in
 //! IEEE 754, so a SIMD lane and a scalar call give the same bits).
 //!
-//! Method, with `z = min(|x|, 20)` (for `|x| ≥ 20`, tanh rounds to ±1):
+//! Method, with `z = |x|`:
 //!
-//! 1. `e = expm1(2z)` by Cody–Waite reduction `2z = k·ln2 + r`, `|r| ≤ ln2/2`,
-//!    `k = round(2z/ln2)`, and `expm1(r) = r + r²·(1/2 + r·g(r))`, where `g` is the
-//!    Chebyshev-economized Taylor series of `(e^r − 1 − r − r²/2)/r³` on
-//!    `[−0.35, 0.35]` (degree 9, truncation error 9e−18 on `g`), evaluated by
-//!    Estrin's scheme (dependency depth 7 instead of Horner's 11, for the latency
-//!    of a single estimate); then
-//!    `e = 2^k·expm1(r) + (2^k − 1)`, both terms exact scalings or exact integers.
+//! 1. `e = expm1(2z)` by Cody–Waite reduction `2z = k·ln2 + 2r`, `|2r| ≤ ln2/2`,
+//!    `k = round(2z/ln2)` (the 1.5·2⁵² trick), and `expm1(s) = s + s²·(1/2 + s·g(s))`
+//!    at `s = 2r`, where `g` is the Chebyshev-economized Taylor series of
+//!    `(eˢ − 1 − s − s²/2)/s³` on `[−0.35, 0.35]` (degree 9, truncation error 9e−18 on
+//!    `g`), evaluated by Estrin's scheme (dependency depth 7 instead of Horner's 11,
+//!    for the latency of a single estimate) with the coefficients pre-scaled so that
+//!    it runs on `r` (exact powers of two: the values are those of the unscaled form);
+//!    then `e = 2^k·expm1(2r) + (2^k − 1)`, an exact scaling and an exact integer.
 //! 2. `tanh(z) = e/(e + 2)`. The relative sensitivity of this quotient to an error in
 //!    `e` is `2/(e + 2) ≤ 1`, so the error of `expm1` is never amplified; near 0 the
 //!    formula keeps full relative precision (no `1 − …` cancellation).
-//! 3. The sign of `x` is copied onto the result (so `tanh(−0) = −0`); NaN gives NaN.
+//! 3. For `z > 20` the result is 1 (tanh rounds to 1 above 19.1; the lanes' values
+//!    are computed and discarded, so there is no branch); NaN gives NaN. The sign of
+//!    `x` is copied onto the result (so `tanh(−0) = −0`).
 //!
 //! Accuracy (test `tanh_ulp_sweep`, against `libm::tanh`, itself within 1 ulp of the
 //! exact value): at most 4 ulp over a dense sweep of `[−25, 25]` (4·10⁶ points: 96.9 %
@@ -42,6 +45,21 @@ const G: [f64; 10] = [
     2.7557271830298764e-07,
     2.5101336573140253e-08,
     2.091543404701214e-09,
+];
+
+/// `Ĥ_n = 4·2ⁿ·H_n` with `H_0 = 1/2`, `H_{n+1} = G_n`: `Ĥ(r) = 4 h(2r)`, exact scalings.
+const H: [f64; 11] = [
+    2.0,
+    G[0] * 8.0,
+    G[1] * 16.0,
+    G[2] * 32.0,
+    G[3] * 64.0,
+    G[4] * 128.0,
+    G[5] * 256.0,
+    G[6] * 512.0,
+    G[7] * 1024.0,
+    G[8] * 2048.0,
+    G[9] * 4096.0,
 ];
 
 /// ln 2 split so that `k·LN2_HI` is exact for |k| < 2^20 (fdlibm's constants).
@@ -107,34 +125,37 @@ pub fn tanh(x: f64) -> f64 {
 pub fn tanh_with(fused: bool, x: f64) -> f64 {
     let f = fused;
     let sign = x.to_bits() & 0x8000_0000_0000_0000;
-    let a = f64::from_bits(x.to_bits() & 0x7fff_ffff_ffff_ffff);
-    // NaN stays NaN (the comparison is false), ±inf and large |x| clamp.
-    let z = if a > CLAMP { CLAMP } else { a };
-    let y = z + z; // 2z, exact
-                   // k = round(2z / ln2), in [0, 58]
-    let kt = madd(f, y, INV_LN2, ROUND_MAGIC);
+    let z = f64::from_bits(x.to_bits() & 0x7fff_ffff_ffff_ffff);
+    // k = round(2z / ln2); r = (2z − k ln2)/2, so 2r is the usual reduced argument.
+    // (Working with r = half the reduced argument keeps the doubling off the critical
+    // path; every scaling by 2 is exact, so the values are those of 2z − k ln2.)
+    let kt = madd(f, z, 2.0 * INV_LN2, ROUND_MAGIC);
     let k = kt - ROUND_MAGIC;
-    let r = madd(f, -k, LN2_LO, madd(f, -k, LN2_HI, y));
-    // expm1(r) = r + r²·h(r), h(r) = 1/2 + r·g(r): Estrin's scheme (depth 7, not 11)
+    let r = madd(f, -k, 0.5 * LN2_LO, madd(f, -k, 0.5 * LN2_HI, z));
+    // expm1(2r) = 2r + (2r)²·h(2r), h(s) = 1/2 + s·g(s); with Ĥ(r) = 4 h(2r):
+    // expm1(2r) = 2r + r²·Ĥ(r). Estrin's scheme (depth 7, not 11).
     let r2 = r * r;
     let r4 = r2 * r2;
     let r8 = r4 * r4;
-    let a0 = madd(f, G[0], r, 0.5);
-    let a1 = madd(f, G[2], r, G[1]);
-    let a2 = madd(f, G[4], r, G[3]);
-    let a3 = madd(f, G[6], r, G[5]);
-    let a4 = madd(f, G[8], r, G[7]);
+    let a0 = madd(f, H[1], r, H[0]);
+    let a1 = madd(f, H[3], r, H[2]);
+    let a2 = madd(f, H[5], r, H[4]);
+    let a3 = madd(f, H[7], r, H[6]);
+    let a4 = madd(f, H[9], r, H[8]);
     let b0 = madd(f, a1, r2, a0);
     let b1 = madd(f, a3, r2, a2);
-    let b2 = madd(f, G[9], r2, a4);
+    let b2 = madd(f, H[10], r2, a4);
     let h = madd(f, b2, r8, madd(f, b1, r4, b0));
-    let p = madd(f, r2, h, r);
-    // 2^k from the integer in the low mantissa bits of kt (0 ≤ k ≤ 58).
+    let p = madd(f, r2, h, r + r);
+    // 2^k from the integer in the low mantissa bits of kt.
     let ki = kt.to_bits().wrapping_sub(ROUND_MAGIC.to_bits());
     let two_k = f64::from_bits(ki.wrapping_add(1023) << 52);
-    // e = expm1(2z) = 2^k·expm1(r) + (2^k − 1)
+    // e = expm1(2z) = 2^k·expm1(2r) + (2^k − 1); tanh z = e/(e + 2). (Computing e + 2
+    // from p in parallel would round it independently of e and lose the attenuation.)
     let e = madd(f, two_k, p, two_k - 1.0);
     let t = e / (e + 2.0);
+    // |x| > 20: tanh rounds to 1 (the lanes' garbage above is discarded); NaN stays NaN.
+    let t = if z > CLAMP { 1.0 } else { t };
     f64::from_bits(t.to_bits() | sign)
 }
 
