@@ -536,11 +536,19 @@ fn render(
             if a.pass { "pass" } else { "fail" }
         )?;
     }
+    if let Some(m) = eval.mode("single-axis") {
+        if let Some(txt) = where_errors(&inp.out.join(&m.table), inp.data, &eval.settings.accuracy)?
+        {
+            w.push_str(&txt);
+        }
+    }
     if let (Some(s1), Some(b)) = (eval.mode("single-axis"), eval.mode("both-at-once")) {
         let ratio = b.networks.pooled.max_abs / s1.networks.pooled.max_abs;
         let cross = cross_coupling(inp.data);
         writeln!(w, "### Why the mode changes the answer\n")?;
-        writeln!(w, "The torque factors and equivalent rates are identified one axis at a time on the table (Eq. 19): with x_c on the table only ω_cx is applied and only i_y is fitted. When both rates act together, a rate about one axis also shifts the other coil's current at a tilt (gyroscopic coupling through the tilted rotor); Eq. (28) has no term for it. In this run's campaign the cross-axis slopes are up to {} A/(rad/s) (d i_x/dω with x_c on the table) and {} A/(rad/s) (d i_y/dω with y_c on the table); times the torque factors that is up to {} rad/s of error per rad/s of the other axis' rate, i.e. up to {} rad/s at {} rad/s. Measured: max |error| single-axis {} rad/s, both at once {} rad/s ({:.1}×).\n", e4(cross.0), e4(cross.1), e4(cross.2), e4(cross.2 * sm.rate_max), sm.rate_max, e4(s1.networks.pooled.max_abs), e4(b.networks.pooled.max_abs), ratio)?;
+        let (dx, dy) = mode_effect(&inp.out.join(&s1.table), &inp.out.join(&b.table));
+        writeln!(w, "The torque factors and equivalent rates are identified one axis at a time on the table (Eq. 19): with x_c on the table only ω_cx is applied and only i_y is fitted. When both rates act together, a rate about one axis also shifts the other coil's current at a tilt (gyroscopic coupling through the tilted rotor); Eq. (28) has no term for it. In this run's campaign the cross-axis slopes are up to {} A/(rad/s) (d i_x/dω with x_c on the table) and {} A/(rad/s) (d i_y/dω with y_c on the table); times the torque factors that is up to {} rad/s of error per rad/s of the other axis' rate, i.e. up to {} rad/s at {} rad/s.\n", e4(cross.0), e4(cross.1), e4(cross.2), e4(cross.2 * sm.rate_max), sm.rate_max)?;
+        writeln!(w, "Measured on the same conditions: adding the other rate changes the networks' x-axis error by up to {} rad/s and the y-axis error by up to {} rad/s (both-at-once minus single-axis, per condition) — against an accuracy target of {:e} rad/s. Max |error| single-axis {} rad/s, both at once {} rad/s ({:.2}×): in this run the networks' own interpolation error {} the coupling.\n", e4(dx), e4(dy), eval.settings.accuracy.within, e4(s1.networks.pooled.max_abs), e4(b.networks.pooled.max_abs), ratio, if dx.max(dy) < 0.5 * s1.networks.pooled.max_abs { "dominates" } else { "does not hide" })?;
     }
 
     // Ablation.
@@ -628,4 +636,153 @@ fn cross_coupling(d: &CampaignData) -> (f64, f64, f64) {
         .map(|i| (d.k_tx[i] * cx[i]).abs().max((d.k_ty[i] * cy[i]).abs()))
         .fold(0.0f64, f64::max);
     (mx, my, e)
+}
+
+/// Where the single-axis errors are: by the angular distance of the condition's tilt
+/// direction to the nearest direction of the campaign grid, and by tilt (read back
+/// from the error table and the campaign data).
+fn where_errors(
+    table: &Path,
+    d: &CampaignData,
+    acc: &crate::evaluate::Accuracy,
+) -> Result<Option<String>> {
+    let t = match gyrowheel_io::Table::read(table) {
+        Ok(t) => t,
+        Err(_) => return Ok(None),
+    };
+    let px = t.f64_column("phi_x")?;
+    let py = t.f64_column("phi_y")?;
+    let ex = t.f64_column("net_err_x")?;
+    let ey = t.f64_column("net_err_y")?;
+    let run = t.str_column("run")?;
+    let tilt_max = d
+        .phi_x
+        .iter()
+        .zip(&d.phi_y)
+        .map(|(x, y)| x.hypot(*y))
+        .fold(0.0f64, f64::max);
+    let mut dirs: Vec<f64> = d
+        .phi_x
+        .iter()
+        .zip(&d.phi_y)
+        .filter(|(x, y)| x.hypot(**y) > 1e-9 * tilt_max.max(1e-300))
+        .map(|(x, y)| y.atan2(*x).to_degrees())
+        .collect();
+    dirs.sort_by(f64::total_cmp);
+    dirs.dedup_by(|a, b| (*a - *b).abs() < 1e-6);
+    if dirs.is_empty() {
+        return Ok(None);
+    }
+    let rows: Vec<(f64, f64, f64)> = (0..t.len())
+        .map(|k| {
+            let lam = py[k].atan2(px[k]).to_degrees();
+            let dist = dirs
+                .iter()
+                .map(|g| {
+                    let mut a = (lam - g).abs() % 360.0;
+                    if a > 180.0 {
+                        a = 360.0 - a;
+                    }
+                    a
+                })
+                .fold(f64::INFINITY, f64::min);
+            let e = if run[k] == "y" { ey[k] } else { ex[k] };
+            (dist, px[k].hypot(py[k]).to_degrees(), e)
+        })
+        .collect();
+    let mut s = String::new();
+    let _ = writeln!(s, "### Where the single-axis errors are\n");
+    let _ = writeln!(s, "The campaign measured {} tilt directions ({}°). Errors of the networks (on-axis, single-axis runs) by distance to those directions and by tilt:\n", dirs.len(), dirs.iter().map(|v| format!("{v:.4}")).collect::<Vec<_>>().join(", "));
+    let _ = writeln!(s, "| distance of λ to the nearest campaign direction | n | max abs (rad/s) | rms (rad/s) | within 1e-6 |\n|---|---|---|---|---|");
+    for (lo, hi) in [(0.0, 1.0), (1.0, 3.0), (3.0, 6.0), (6.0, 180.0)] {
+        let e: Vec<f64> = rows
+            .iter()
+            .filter(|r| r.0 >= lo && r.0 < hi)
+            .map(|r| r.2)
+            .collect();
+        if e.is_empty() {
+            continue;
+        }
+        let st = Stats::of(&e, acc);
+        let _ = writeln!(
+            s,
+            "| {lo}° … {hi}° | {} | {} | {} | {} |",
+            st.n,
+            e4(st.max_abs),
+            e4(st.rms),
+            pct(st.frac_within)
+        );
+    }
+    let _ = writeln!(
+        s,
+        "\n| tilt φ | n | max abs (rad/s) | rms (rad/s) | within 1e-6 |\n|---|---|---|---|---|"
+    );
+    let tm = tilt_max.to_degrees();
+    for k in 0..4 {
+        let (lo, hi) = (tm * k as f64 / 4.0, tm * (k + 1) as f64 / 4.0);
+        let e: Vec<f64> = rows
+            .iter()
+            .filter(|r| r.1 >= lo && (r.1 < hi || k == 3))
+            .map(|r| r.2)
+            .collect();
+        if e.is_empty() {
+            continue;
+        }
+        let st = Stats::of(&e, acc);
+        let _ = writeln!(
+            s,
+            "| {lo:.2}° … {hi:.2}° | {} | {} | {} | {} |",
+            st.n,
+            e4(st.max_abs),
+            e4(st.rms),
+            pct(st.frac_within)
+        );
+    }
+    s.push('\n');
+    Ok(Some(s))
+}
+
+/// Max |error(both at once) − error(single-axis)| per axis over the conditions, read
+/// from the two error tables (rows matched by `condition`).
+fn mode_effect(single: &Path, both: &Path) -> (f64, f64) {
+    let (Ok(s), Ok(b)) = (
+        gyrowheel_io::Table::read(single),
+        gyrowheel_io::Table::read(both),
+    ) else {
+        return (f64::NAN, f64::NAN);
+    };
+    let get = |t: &gyrowheel_io::Table, c: &str| t.f64_column(c).unwrap_or_default();
+    let (sc, sx, sy) = (
+        get(&s, "condition"),
+        get(&s, "net_err_x"),
+        get(&s, "net_err_y"),
+    );
+    let srun = s.str_column("run").unwrap_or_default();
+    let (bc, bx, by) = (
+        get(&b, "condition"),
+        get(&b, "net_err_x"),
+        get(&b, "net_err_y"),
+    );
+    let n = bc.len();
+    let mut ex = vec![f64::NAN; n];
+    let mut ey = vec![f64::NAN; n];
+    for k in 0..sc.len().min(srun.len()) {
+        let c = sc[k] as usize;
+        if c < n {
+            if srun[k] == "x" {
+                ex[c] = sx[k];
+            } else if srun[k] == "y" {
+                ey[c] = sy[k];
+            }
+        }
+    }
+    let (mut dx, mut dy) = (0.0f64, 0.0f64);
+    for k in 0..n {
+        let c = bc[k] as usize;
+        if c < n {
+            dx = dx.max((bx[k] - ex[c]).abs());
+            dy = dy.max((by[k] - ey[c]).abs());
+        }
+    }
+    (dx, dy)
 }
