@@ -1,33 +1,982 @@
-//! The closed-loop simulation platform (Fig. 7, Part 1). Work in progress.
+//! The closed-loop simulation platform of Fig. 7 (Part 1): a unit on a rate table.
+//!
+//! * **Plant**: the exact nonlinear 3-body model of gyrowheel-dynamics
+//!   ([`forward_dynamics`]) with the unit's *true* parameters, the coil mapping of
+//!   model.md §3 ([`generalized_torques`]), the case turning with the table:
+//!   ω_c(t) = ω(t)·a, ω̇_c(t) = ω̇(t)·a, a the table axis in F_c ([`Axis::direction`]).
+//! * **Spin loop**: the motor torque T_m locks the spin angle to θ_ref = ωs t (PD on
+//!   the angle with the measured spin rate, integral action, and resonant terms at
+//!   the spin harmonics n ωs), so that the mean spin rate is exactly ωs and its ripple
+//!   is driven to zero.
+//! * **Rebalance (tilt) loop**: holds the commanded case-frame tilt z_c = φx_c + i φy_c
+//!   through the coil currents. Written with complex signals z = φx + i φy,
+//!   u = T_cx + i T_cy, the linearized case-frame plant is isotropic,
+//!
+//!   J z̈ − i H ż + K_d z = u − H (i ω_cx − ω_cy) + …,  P(s) = 1 / (J s² − i H s + K_d),
+//!
+//!   (H = h_s of Eq. 13, J ≈ I_rt + I_gt/2, K_d of Eq. 13), and the controller is
+//!
+//!   C(s) = −i H k_p + c s ω_f/(s + ω_f) + g_0/s + Σ_{n = ±1…±N} g_n/(s − i n ωs):
+//!
+//!   a precession-rate term (−i H k_p: the torque that makes ż = k_p e), a direct
+//!   damping of the nutation (c, on a filtered derivative of the measured tilt), an
+//!   integrator (mean tilt error → 0) and resonant (internal-model) terms at the spin
+//!   harmonics, positive and negative frequency, which drive the periodic part of the
+//!   tilt error to zero at those harmonics. The resonant gains are placed from the
+//!   nominal (design) model: g_n = r_n (1/P(i n ωs) + C_0(i n ωs)), which moves each
+//!   resonator's open-loop pole from i n ωs to i n ωs − r_n (first order in r_n).
+//!   Nothing in the controller uses the unit's true parameters.
+//! * **Sensors** ([`SensorModel`]): tilt pick-offs, spin rate, coil current; white
+//!   noise and quantization, ideal by default, a documented [`SensorModel::realistic`]
+//!   preset, seeded with one ChaCha RNG per run.
+//! * **Integrator**: classical fixed-step RK4 on plant and controller together, with
+//!   the step a whole fraction of the spin period, h = (2π/ωs)/N_step, so that every
+//!   averaging window is a whole number of spin periods and the discrete mean is the
+//!   periodic trapezoidal rule. The default N_step = 256 resolves the fastest dynamics
+//!   (nutation ≈ 1.85 ωs, the 2ωs ripple, the resonators up to N ωs, the derivative
+//!   filter ω_f): the largest |λ h| is about 0.3, well inside RK4's stability region,
+//!   and the step-halving test shows the result converged.
 use crate::error::RatetableError;
 use crate::grid::GridPoint;
-use crate::raw::RawRow;
+use crate::raw::{Axis, RawRow};
 use crate::settings::CampaignSettings;
-use gyrowheel_dynamics::Unit;
+use gyrowheel_dynamics::eom::{forward_dynamics, generalized_torques, CaseMotion, Inputs, State};
+use gyrowheel_dynamics::kinematics::tilt_from_gimbal;
+use gyrowheel_dynamics::steady::sensor_motion;
+use gyrowheel_dynamics::{Params, Unit};
+use nalgebra::{Complex, Vector3};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
+use std::f64::consts::TAU;
 
-/// Settings of the closed-loop method.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+type C64 = Complex<f64>;
+const I: C64 = Complex { re: 0.0, im: 1.0 };
+
+/// The largest number of spin harmonics of the resonant terms.
+pub const MAX_HARMONICS: usize = 8;
+
+/// Gains of the spin and rebalance loops, normalized by the spin rate so that one set
+/// serves the whole spin range (the plant's time scales all scale with ωs, except K_d).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
-pub struct ClosedLoopSettings {}
+pub struct LoopGains {
+    /// Precession-rate gain k_p / ωs (the loop crossover of the tilt loop).
+    pub precession: f64,
+    /// Direct nutation damping c / H (the nutation decays at ≈ c/J).
+    pub nutation_damping: f64,
+    /// Derivative filter ω_f / Ω_n, with Ω_n = H/J the nutation frequency.
+    pub derivative_filter: f64,
+    /// Integral rate r_0 / ωs of the tilt loop.
+    pub integral: f64,
+    /// The spin harmonics n (signed: +n and −n are distinct circular components of
+    /// the case-frame tilt) with a resonant term in the tilt loop; |n| ≤ 8. The spin
+    /// loop gets one resonant term at each distinct |n|.
+    pub harmonics: Vec<i32>,
+    /// Resonant rate r_n / ωs of the tilt loop (each harmonic).
+    pub resonant: f64,
+    /// Spin-loop bandwidth ω_z / ωs (PD on the spin angle).
+    pub spin_bandwidth: f64,
+    /// Spin-loop damping ratio ζ_z.
+    pub spin_damping: f64,
+    /// Spin-loop integral rate / ωs.
+    pub spin_integral: f64,
+    /// Spin-loop resonant rate / ωs (harmonics 1 … N).
+    pub spin_resonant: f64,
+}
 
-impl ClosedLoopSettings {
-    pub fn validate(&self) -> Result<(), RatetableError> {
+impl Default for LoopGains {
+    fn default() -> Self {
+        LoopGains {
+            precession: 0.3,
+            nutation_damping: 0.35,
+            derivative_filter: 0.0,
+            integral: 0.1,
+            harmonics: vec![2, -2, 4],
+            resonant: 0.08,
+            spin_bandwidth: 0.5,
+            spin_damping: 0.7,
+            spin_integral: 0.1,
+            spin_resonant: 0.05,
+        }
+    }
+}
+
+/// Sensor models: white noise (standard deviation per sample, held over one step) and
+/// quantization (resolution; 0 = none). The loops see the tilt and spin-rate sensors;
+/// the recorded (averaged) currents are those of the current sensor.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[serde(default, deny_unknown_fields)]
+pub struct SensorModel {
+    /// Tilt pick-off noise, rad (each of φx, φy).
+    pub tilt_noise: f64,
+    /// Tilt pick-off resolution, rad.
+    pub tilt_resolution: f64,
+    /// Tilt-rate signal noise, rad/s (the rate used for nutation damping).
+    pub tilt_rate_noise: f64,
+    /// Spin-rate sensor noise, rad/s.
+    pub spin_rate_noise: f64,
+    /// Spin-angle (encoder) resolution, rad.
+    pub spin_angle_resolution: f64,
+    /// Coil-current sensor noise, A.
+    pub current_noise: f64,
+    /// Coil-current ADC resolution, A.
+    pub current_resolution: f64,
+}
+
+impl SensorModel {
+    /// Ideal sensors (the reproduction of the paper).
+    pub const IDEAL: SensorModel = SensorModel {
+        tilt_noise: 0.0,
+        tilt_resolution: 0.0,
+        tilt_rate_noise: 0.0,
+        spin_rate_noise: 0.0,
+        spin_angle_resolution: 0.0,
+        current_noise: 0.0,
+        current_resolution: 0.0,
+    };
+
+    /// A realistic preset (docs/ratetable.md gives the reasoning; the paper gives no
+    /// sensor data): tilt pick-offs of a 16-bit conversion over ±5° (resolution
+    /// 2.7 µrad) with 2 µrad RMS noise per sample; a spin-angle encoder of 2¹⁶ counts
+    /// per turn and 1e-3 rad/s spin-rate noise; coil currents read by a 16-bit ADC
+    /// over ±2 A (61 µA) with 20 µA RMS noise.
+    pub fn realistic() -> SensorModel {
+        SensorModel {
+            tilt_noise: 2.0e-6,
+            tilt_resolution: 2.0 * 5f64.to_radians() / 65536.0,
+            tilt_rate_noise: 1.0e-4,
+            spin_rate_noise: 1.0e-3,
+            spin_angle_resolution: TAU / 65536.0,
+            current_noise: 20.0e-6,
+            current_resolution: 4.0 / 65536.0,
+        }
+    }
+
+    fn validate(&self) -> Result<(), RatetableError> {
+        for (n, v) in [
+            ("tilt_noise", self.tilt_noise),
+            ("tilt_resolution", self.tilt_resolution),
+            ("tilt_rate_noise", self.tilt_rate_noise),
+            ("spin_rate_noise", self.spin_rate_noise),
+            ("spin_angle_resolution", self.spin_angle_resolution),
+            ("current_noise", self.current_noise),
+            ("current_resolution", self.current_resolution),
+        ] {
+            if !v.is_finite() || v < 0.0 {
+                return Err(bad(
+                    &format!("closed_loop.sensors.{n}"),
+                    "must be finite and non-negative",
+                ));
+            }
+        }
         Ok(())
     }
 }
 
-pub fn closed_loop_condition(
-    _unit: &Unit,
+/// Which sensors the closed loop uses.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+pub enum Sensors {
+    /// Noise-free, unquantized (default; the reproduction).
+    #[default]
+    Ideal,
+    /// [`SensorModel::realistic`].
+    Realistic,
+    /// Explicit values.
+    Custom(SensorModel),
+}
+
+impl Sensors {
+    /// The model in use.
+    pub fn model(&self) -> SensorModel {
+        match self {
+            Sensors::Ideal => SensorModel::IDEAL,
+            Sensors::Realistic => SensorModel::realistic(),
+            Sensors::Custom(m) => *m,
+        }
+    }
+}
+
+/// Settings of the closed-loop method: step, the test timing (in whole spin periods)
+/// and the loops.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ClosedLoopSettings {
+    /// RK4 steps per spin period, N_step: h = (2π/ωs)/N_step.
+    pub steps_per_period: usize,
+    /// Settling at the first table rate of each axis, spin periods.
+    pub settle_periods: usize,
+    /// Table ramp from one rate to the next, spin periods.
+    pub ramp_periods: usize,
+    /// Settling after each ramp, spin periods.
+    pub rate_settle_periods: usize,
+    /// Averaging window of i_x, i_y, spin periods.
+    pub average_periods: usize,
+    /// Loop gains.
+    pub gains: LoopGains,
+    /// Sensors.
+    pub sensors: Sensors,
+}
+
+impl Default for ClosedLoopSettings {
+    fn default() -> Self {
+        ClosedLoopSettings {
+            steps_per_period: 512,
+            settle_periods: 120,
+            ramp_periods: 2,
+            rate_settle_periods: 40,
+            average_periods: 4,
+            gains: LoopGains::default(),
+            sensors: Sensors::Ideal,
+        }
+    }
+}
+
+fn bad(field: &str, message: &str) -> RatetableError {
+    RatetableError::Settings {
+        field: field.to_string(),
+        message: message.to_string(),
+    }
+}
+
+impl ClosedLoopSettings {
+    /// Checks the values.
+    pub fn validate(&self) -> Result<(), RatetableError> {
+        if self.steps_per_period < 32 {
+            return Err(bad(
+                "closed_loop.steps_per_period",
+                "must be at least 32 (the nutation and the 2ωs ripple must be resolved)",
+            ));
+        }
+        if self.average_periods == 0 {
+            return Err(bad("closed_loop.average_periods", "must be at least 1"));
+        }
+        let g = &self.gains;
+        for (i, &n) in g.harmonics.iter().enumerate() {
+            if n == 0 || n.unsigned_abs() as usize > MAX_HARMONICS {
+                return Err(bad(
+                    "closed_loop.gains.harmonics",
+                    "each harmonic must be non-zero with |n| ≤ 8 (the integrator is n = 0)",
+                ));
+            }
+            if g.harmonics[..i].contains(&n) {
+                return Err(bad(
+                    "closed_loop.gains.harmonics",
+                    "a harmonic is given twice",
+                ));
+            }
+        }
+        for (n, v) in [
+            ("precession", g.precession),
+            ("nutation_damping", g.nutation_damping),
+            ("spin_bandwidth", g.spin_bandwidth),
+            ("spin_damping", g.spin_damping),
+        ] {
+            if !v.is_finite() || v <= 0.0 {
+                return Err(bad(
+                    &format!("closed_loop.gains.{n}"),
+                    "must be positive and finite",
+                ));
+            }
+        }
+        for (n, v) in [
+            ("derivative_filter", g.derivative_filter),
+            ("integral", g.integral),
+            ("resonant", g.resonant),
+            ("spin_integral", g.spin_integral),
+            ("spin_resonant", g.spin_resonant),
+        ] {
+            if !v.is_finite() || v < 0.0 {
+                return Err(bad(
+                    &format!("closed_loop.gains.{n}"),
+                    "must be finite and non-negative",
+                ));
+            }
+        }
+        self.sensors.model().validate()
+    }
+}
+
+/// One piece of a rate-table profile: ω(t) about the table axis.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Segment {
+    /// Hold `rate` for `periods` spin periods; `average` marks the averaging window.
+    Hold {
+        rate: f64,
+        periods: usize,
+        average: bool,
+    },
+    /// Ramp linearly from `from` to `to` over `periods` spin periods (ω̇ constant).
+    Ramp { from: f64, to: f64, periods: usize },
+}
+
+impl Segment {
+    fn periods(&self) -> usize {
+        match *self {
+            Segment::Hold { periods, .. } | Segment::Ramp { periods, .. } => periods,
+        }
+    }
+    /// (ω, ω̇) at fraction `x` ∈ [0, 1] of the segment of duration `dur`.
+    fn rate(&self, x: f64, dur: f64) -> (f64, f64) {
+        match *self {
+            Segment::Hold { rate, .. } => (rate, 0.0),
+            Segment::Ramp { from, to, .. } => {
+                if dur > 0.0 {
+                    (from + (to - from) * x, (to - from) / dur)
+                } else {
+                    (to, 0.0)
+                }
+            }
+        }
+    }
+}
+
+/// The Section 4.2 profile of one axis: settle at the first rate, average; then for
+/// each next rate, ramp, settle, average.
+pub fn test_profile(rates: &[f64], s: &ClosedLoopSettings) -> Vec<Segment> {
+    let mut v = Vec::new();
+    for (k, &r) in rates.iter().enumerate() {
+        if k == 0 {
+            v.push(Segment::Hold {
+                rate: r,
+                periods: s.settle_periods,
+                average: false,
+            });
+        } else {
+            v.push(Segment::Ramp {
+                from: rates[k - 1],
+                to: r,
+                periods: s.ramp_periods,
+            });
+            v.push(Segment::Hold {
+                rate: r,
+                periods: s.rate_settle_periods,
+                average: false,
+            });
+        }
+        v.push(Segment::Hold {
+            rate: r,
+            periods: s.average_periods,
+            average: true,
+        });
+    }
+    v
+}
+
+/// The result of one averaging window.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WindowMean {
+    /// The table rate, rad/s.
+    pub table_rate: f64,
+    /// Mean recorded coil currents over the window, A.
+    pub i_x: f64,
+    pub i_y: f64,
+    /// Mean of the true tilt error (φ_c − φ), rad.
+    pub tilt_error_mean: (f64, f64),
+    /// RMS over the window of the true tilt error magnitude |φ_c − φ|, rad.
+    pub tilt_error_rms: f64,
+    /// RMS over the window of the spin-rate error θ̇z − ωs, rad/s.
+    pub spin_rate_error_rms: f64,
+}
+
+/// The simulation at one step point.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sample {
+    /// Time, s.
+    pub t: f64,
+    /// Applied coil currents, A.
+    pub i_x: f64,
+    pub i_y: f64,
+    /// True tilt error φ_c − φ, rad.
+    pub tilt_error: (f64, f64),
+    /// Spin-rate error θ̇z − ωs, rad/s, and spin-angle error θz − ωs t, rad.
+    pub spin_rate_error: f64,
+    pub spin_angle_error: f64,
+    /// Inside an averaging window.
+    pub averaging: bool,
+}
+
+/// The gains in absolute units at one spin rate, from the design (nominal) model.
+#[derive(Debug, Clone)]
+pub struct Controller {
+    /// Nominal H = (I_rs + I_gs/2) ωs, J = I_rt + I_gt/2, K_d (Eq. 13), M_z (spin inertia).
+    pub h: f64,
+    pub j: f64,
+    pub k_d: f64,
+    pub m_z: f64,
+    pub omega_s: f64,
+    /// Tilt loop: precession gain k_p, damping c, derivative filter ω_f.
+    pub k_p: f64,
+    pub c: f64,
+    pub omega_f: f64,
+    /// Integrator gain g_0 and resonant gains g_n for n = +1, −1, +2, −2, … (complex).
+    pub g0: C64,
+    pub g: Vec<(i32, C64)>,
+    /// Spin loop: PD on the angle, integrator, resonant gains (n = 1 … N).
+    pub kz_p: f64,
+    pub kz_d: f64,
+    pub gz0: f64,
+    pub gz: Vec<(i32, C64)>,
+    /// Design coil constant at the commanded tilt (the loop's own k_c).
+    pub k_c: f64,
+}
+
+impl Controller {
+    /// Inverse nominal tilt plant 1/P(s) = J s² − i H s + K_d.
+    pub fn plant_inv(&self, s: C64) -> C64 {
+        s * s * self.j - I * self.h * s + self.k_d
+    }
+    /// The base tilt controller C_0(s) = −i H k_p + c s ω_f/(s + ω_f).
+    pub fn c0(&self, s: C64) -> C64 {
+        let d = if self.omega_f > 0.0 {
+            s * self.omega_f / (s + self.omega_f)
+        } else {
+            s
+        };
+        -I * self.h * self.k_p + d * self.c
+    }
+    /// The whole tilt controller C(s).
+    pub fn c_full(&self, s: C64) -> C64 {
+        let mut c = self.c0(s) + self.g0 / s;
+        for &(n, g) in &self.g {
+            c += g / (s - I * (n as f64 * self.omega_s));
+        }
+        c
+    }
+
+    /// Designs the loops for a unit's *design* values at spin rate ωs and commanded tilt.
+    pub fn design(design: &Params, omega_s: f64, phi_x: f64, phi_y: f64, g: &LoopGains) -> Self {
+        let h = design.h_s(omega_s);
+        let j = design.i_rt + 0.5 * design.i_gt;
+        let k_d = gyrowheel_dynamics::linear::k_d(design, omega_s);
+        let m_z = design.i_rs + design.i_gs + design.i_mz;
+        let omega_n = h / j;
+        let mut c = Controller {
+            h,
+            j,
+            k_d,
+            m_z,
+            omega_s,
+            k_p: g.precession * omega_s,
+            c: g.nutation_damping * h,
+            omega_f: g.derivative_filter * omega_n,
+            g0: Complex::new(0.0, 0.0),
+            g: Vec::new(),
+            kz_p: 0.0,
+            kz_d: 0.0,
+            gz0: 0.0,
+            gz: Vec::new(),
+            k_c: design.coil_constant(phi_x, phi_y),
+        };
+        // Each added pole at s_n moves to s_n − r_n: g_n = r_n / (S_0 P)(s_n) = r_n (1/P + C_0).
+        let s0p_inv = |c: &Controller, s: C64| c.plant_inv(s) + c.c0(s);
+        c.g0 = s0p_inv(&c, Complex::new(0.0, 0.0)) * (g.integral * omega_s);
+        // Sequentially: each resonator is placed against the loop with the integrator
+        // and the resonators placed before it (1/P + C_{k−1} at its own frequency).
+        for &n in &g.harmonics {
+            let s = I * (n as f64 * omega_s);
+            let gn = (c.plant_inv(s) + c.c_full(s)) * (g.resonant * omega_s);
+            c.g.push((n, gn));
+        }
+        // Spin loop: P_z = 1/(M_z s²), C_0z = M_z (ω_z² + 2 ζ ω_z s).
+        let wz = g.spin_bandwidth * omega_s;
+        c.kz_p = m_z * wz * wz;
+        c.kz_d = 2.0 * g.spin_damping * wz * m_z;
+        c.gz0 = g.spin_integral * omega_s * c.kz_p;
+        let mut spin_h: Vec<i32> = g.harmonics.iter().map(|n| n.abs()).collect();
+        spin_h.sort_unstable();
+        spin_h.dedup();
+        c.gz = spin_h
+            .into_iter()
+            .map(|n| {
+                let s = I * (n as f64 * omega_s);
+                let inv = s * s * m_z + c.kz_p + s * c.kz_d;
+                (n, inv * (g.spin_resonant * omega_s))
+            })
+            .collect();
+        c
+    }
+
+    /// The state matrix of the linearized tilt loop (complex model, written as a real
+    /// matrix), with the plant of `plant` (J, H, K_d) and this controller: its
+    /// eigenvalues are the closed-loop poles. States: z, ż, w (derivative filter),
+    /// ξ_0, ξ_n.
+    pub fn linear_closed_loop(
+        &self,
+        plant_j: f64,
+        plant_h: f64,
+        plant_kd: f64,
+    ) -> nalgebra::DMatrix<f64> {
+        let nr = self.g.len();
+        let n = 4 + nr;
+        let mut a = nalgebra::DMatrix::<C64>::zeros(n, n);
+        let zero = Complex::new(0.0, 0.0);
+        let one = Complex::new(1.0, 0.0);
+        // u = C e with e = −z: u = i H k_p z − c ω_f (z − w) + g0 ξ0 + Σ g_n ξ_n.
+        let mut u_row = vec![zero; n];
+        if self.omega_f > 0.0 {
+            u_row[0] = I * self.h * self.k_p - self.c * self.omega_f;
+            u_row[2] = one * (self.c * self.omega_f);
+        } else {
+            u_row[0] = I * self.h * self.k_p;
+            u_row[1] = -one * self.c;
+        }
+        u_row[3] = self.g0;
+        for (k, &(_, g)) in self.g.iter().enumerate() {
+            u_row[4 + k] = g;
+        }
+        // ż
+        a[(0, 1)] = one;
+        // z̈ = (u − K_d z + i H ż)/J
+        for col in 0..n {
+            a[(1, col)] = u_row[col] / plant_j;
+        }
+        a[(1, 0)] -= one * (plant_kd / plant_j);
+        a[(1, 1)] += I * (plant_h / plant_j);
+        // ẇ = ω_f (z − w) (unused with the exact rate: a decoupled stable state)
+        if self.omega_f > 0.0 {
+            a[(2, 0)] = one * self.omega_f;
+            a[(2, 2)] = -one * self.omega_f;
+        } else {
+            a[(2, 2)] = -one * (10.0 * self.omega_s);
+        }
+        // ξ̇0 = −z
+        a[(3, 0)] = -one;
+        for (k, &(nh, _)) in self.g.iter().enumerate() {
+            a[(4 + k, 0)] = -one;
+            a[(4 + k, 4 + k)] = I * (nh as f64 * self.omega_s);
+        }
+        let mut r = nalgebra::DMatrix::<f64>::zeros(2 * n, 2 * n);
+        for i in 0..n {
+            for j in 0..n {
+                let v = a[(i, j)];
+                r[(i, j)] = v.re;
+                r[(i, j + n)] = -v.im;
+                r[(i + n, j)] = v.im;
+                r[(i + n, j + n)] = v.re;
+            }
+        }
+        r
+    }
+}
+
+// State layout of the simulation (real components).
+const Q: usize = 0; // q (3), qd (3)
+const XI0: usize = 6; // tilt integrator (complex)
+const W: usize = 8; // derivative filter (complex)
+const ZI: usize = 10; // spin integrator
+const RES: usize = 11; // tilt resonators (2N complex), then spin resonators (N complex)
+const LEN: usize = RES + 6 * MAX_HARMONICS;
+
+type X = [f64; LEN];
+
+/// The case-frame tilt rates (φ̇x, φ̇y): the time derivative of model.md §4's
+/// φx = atan2(−n_y, n_z), φy = atan2(n_x, n_z), with ṅ = ω_rel × n and the rotor's
+/// angular velocity relative to the case ω_rel = θ̇z e_z + θ̇x Rz(θz) e_x +
+/// θ̇y Rz(θz) Rx(θx) e_y (model.md §3).
+pub fn tilt_rate(q: &Vector3<f64>, qd: &Vector3<f64>) -> (f64, f64) {
+    let n = gyrowheel_dynamics::kinematics::spin_axis(q);
+    let (sz, cz) = q.z.sin_cos();
+    let (sx, cx) = q.x.sin_cos();
+    let a = Vector3::new(cz, sz, 0.0);
+    let b = Vector3::new(-sz * cx, cz * cx, sx);
+    let w = Vector3::z() * qd.z + a * qd.x + b * qd.y;
+    let nd = w.cross(&n);
+    let fx = (-nd.y * n.z + n.y * nd.z) / (n.y * n.y + n.z * n.z);
+    let fy = (nd.x * n.z - n.x * nd.z) / (n.x * n.x + n.z * n.z);
+    (fx, fy)
+}
+
+/// Per-step sensor errors (held over the step).
+#[derive(Debug, Clone, Copy, Default)]
+struct Noise {
+    tilt: (f64, f64),
+    tilt_rate: (f64, f64),
+    spin_rate: f64,
+}
+
+fn quantize(v: f64, q: f64) -> f64 {
+    if q > 0.0 {
+        (v / q).round() * q
+    } else {
+        v
+    }
+}
+
+/// A unit on a rate table at one condition and axis, with its loops.
+pub struct Simulation<'a> {
+    truth: &'a Params,
+    ctl: Controller,
+    z_c: C64,
+    axis: Vector3<f64>,
+    sensors: SensorModel,
+    /// Number of tilt and spin resonators.
+    nt: usize,
+    nz: usize,
+    /// Step, s.
+    pub h: f64,
+    steps_per_period: usize,
+    x: X,
+    /// Steps taken.
+    pub step: u64,
+    rng: ChaCha8Rng,
+}
+
+/// Outputs at a step point.
+#[derive(Debug, Clone, Copy)]
+struct Out {
+    i_x: f64,
+    i_y: f64,
+    tilt_err: C64,
+    spin_rate_err: f64,
+    spin_angle_err: f64,
+}
+
+impl<'a> Simulation<'a> {
+    /// A unit spinning at ωs with its rotor at the commanded tilt (the sensor-mode
+    /// kinematics of model.md §6 at θz = 0, no case rate), the loops at rest.
+    /// `rng` feeds the sensor noise (unused with ideal sensors).
+    pub fn new(
+        unit: &'a Unit,
+        point: &GridPoint,
+        axis: Axis,
+        settings: &ClosedLoopSettings,
+        rng: ChaCha8Rng,
+    ) -> Self {
+        let ctl = Controller::design(
+            &unit.design,
+            point.omega_s,
+            point.phi_x,
+            point.phi_y,
+            &settings.gains,
+        );
+        let (st, _) = sensor_motion(point.phi_x, point.phi_y, point.omega_s, 0.0);
+        let mut x = [0.0; LEN];
+        for k in 0..3 {
+            x[Q + k] = st.q[k];
+            x[Q + 3 + k] = st.qd[k];
+        }
+        let nz = ctl.gz.len();
+        Simulation {
+            truth: &unit.truth,
+            ctl,
+            z_c: Complex::new(point.phi_x, point.phi_y),
+            axis: axis.direction(),
+            sensors: settings.sensors.model(),
+            nt: settings.gains.harmonics.len(),
+            nz,
+            h: TAU / point.omega_s / settings.steps_per_period as f64,
+            steps_per_period: settings.steps_per_period,
+            x,
+            step: 0,
+            rng,
+        }
+    }
+
+    /// The loop design in use.
+    pub fn controller(&self) -> &Controller {
+        &self.ctl
+    }
+
+    /// The plant state (θx, θy, θz and rates).
+    pub fn state(&self) -> State {
+        State {
+            q: Vector3::new(self.x[Q], self.x[Q + 1], self.x[Q + 2]),
+            qd: Vector3::new(self.x[Q + 3], self.x[Q + 4], self.x[Q + 5]),
+        }
+    }
+
+    fn c(x: &X, k: usize) -> C64 {
+        Complex::new(x[k], x[k + 1])
+    }
+
+    /// The controller outputs and the state derivative at time t.
+    fn eval(&self, t: f64, x: &X, case: &CaseMotion, nz: &Noise, dx: &mut X) -> Option<Out> {
+        let ctl = &self.ctl;
+        let ws = ctl.omega_s;
+        let q = Vector3::new(x[Q], x[Q + 1], x[Q + 2]);
+        let qd = Vector3::new(x[Q + 3], x[Q + 4], x[Q + 5]);
+        // Sensors.
+        let (fx, fy) = tilt_from_gimbal(&q);
+        let sm = &self.sensors;
+        let z_true = Complex::new(fx, fy);
+        let z_m = Complex::new(
+            quantize(fx + nz.tilt.0, sm.tilt_resolution),
+            quantize(fy + nz.tilt.1, sm.tilt_resolution),
+        );
+        let thz_m = quantize(q.z, sm.spin_angle_resolution);
+        let thzd_m = qd.z + nz.spin_rate;
+        // Tilt loop.
+        let e = self.z_c - z_m;
+        let w = Self::c(x, W);
+        let d = if ctl.omega_f > 0.0 {
+            (z_m - w) * ctl.omega_f // ż estimate: filtered derivative of the pick-off
+        } else {
+            let (rx, ry) = tilt_rate(&q, &qd);
+            Complex::new(rx + nz.tilt_rate.0, ry + nz.tilt_rate.1)
+        };
+        let mut u = -I * ctl.h * ctl.k_p * e - d * ctl.c + ctl.g0 * Self::c(x, XI0);
+        for k in 0..self.nt {
+            u += ctl.g[k].1 * Self::c(x, RES + 2 * k);
+        }
+        let i_cmd = u / ctl.k_c;
+        // Spin loop: lock θz to ωs t.
+        let ez = ws * t - thz_m;
+        let ezd = ws - thzd_m;
+        let mut t_m = ctl.kz_p * ez + ctl.kz_d * ezd + ctl.gz0 * x[ZI];
+        let zr = RES + 2 * self.nt;
+        for k in 0..self.nz {
+            t_m += 2.0 * (ctl.gz[k].1 * Self::c(x, zr + 2 * k)).re;
+        }
+        // Plant.
+        let inputs = Inputs {
+            i_x: i_cmd.re,
+            i_y: i_cmd.im,
+            t_m,
+        };
+        let tg = generalized_torques(self.truth, &q, &inputs);
+        let qdd = forward_dynamics(self.truth, &State { q, qd }, case, &tg)?;
+        for k in 0..3 {
+            dx[Q + k] = qd[k];
+            dx[Q + 3 + k] = qdd[k];
+        }
+        dx[XI0] = e.re;
+        dx[XI0 + 1] = e.im;
+        dx[W] = d.re;
+        dx[W + 1] = d.im;
+        dx[ZI] = ez;
+        for k in 0..self.nt {
+            let xi = Self::c(x, RES + 2 * k);
+            let v = I * (ctl.g[k].0 as f64 * ws) * xi + e;
+            dx[RES + 2 * k] = v.re;
+            dx[RES + 2 * k + 1] = v.im;
+        }
+        for k in 0..self.nz {
+            let zeta = Self::c(x, zr + 2 * k);
+            let v = I * (ctl.gz[k].0 as f64 * ws) * zeta + ez;
+            dx[zr + 2 * k] = v.re;
+            dx[zr + 2 * k + 1] = v.im;
+        }
+        Some(Out {
+            i_x: i_cmd.re,
+            i_y: i_cmd.im,
+            tilt_err: self.z_c - z_true,
+            spin_rate_err: qd.z - ws,
+            spin_angle_err: q.z - ws * t,
+        })
+    }
+
+    fn draw_noise(&mut self) -> Noise {
+        let sm = self.sensors;
+        if sm.tilt_noise == 0.0 && sm.spin_rate_noise == 0.0 && sm.tilt_rate_noise == 0.0 {
+            return Noise::default();
+        }
+        let mut n = || -> f64 { StandardNormal.sample(&mut self.rng) };
+        Noise {
+            tilt: (sm.tilt_noise * n(), sm.tilt_noise * n()),
+            tilt_rate: (sm.tilt_rate_noise * n(), sm.tilt_rate_noise * n()),
+            spin_rate: sm.spin_rate_noise * n(),
+        }
+    }
+
+    /// The recorded currents: the current sensor's reading of the applied currents.
+    fn record(&mut self, i_x: f64, i_y: f64) -> (f64, f64) {
+        let sm = self.sensors;
+        let (mut a, mut b) = (i_x, i_y);
+        if sm.current_noise > 0.0 {
+            let na: f64 = StandardNormal.sample(&mut self.rng);
+            let nb: f64 = StandardNormal.sample(&mut self.rng);
+            a += sm.current_noise * na;
+            b += sm.current_noise * nb;
+        }
+        (
+            quantize(a, sm.current_resolution),
+            quantize(b, sm.current_resolution),
+        )
+    }
+
+    /// One RK4 step with the case motion given by `rate(t) → (ω, ω̇)`; returns the
+    /// outputs at the start of the step.
+    fn rk4(&mut self, rate: &dyn Fn(f64) -> (f64, f64)) -> Result<Out, String> {
+        let h = self.h;
+        let t = self.step as f64 * h;
+        let nz = self.draw_noise();
+        let case = |t: f64| {
+            let (w, wd) = rate(t);
+            CaseMotion {
+                omega: self.axis * w,
+                omega_dot: self.axis * wd,
+            }
+        };
+        let fail = || "singular mass matrix (the state left the physical range)".to_string();
+        let x0 = self.x;
+        let mut k1 = [0.0; LEN];
+        let mut k2 = [0.0; LEN];
+        let mut k3 = [0.0; LEN];
+        let mut k4 = [0.0; LEN];
+        let out = self.eval(t, &x0, &case(t), &nz, &mut k1).ok_or_else(fail)?;
+        let mut xt = [0.0; LEN];
+        for i in 0..LEN {
+            xt[i] = x0[i] + 0.5 * h * k1[i];
+        }
+        self.eval(t + 0.5 * h, &xt, &case(t + 0.5 * h), &nz, &mut k2)
+            .ok_or_else(fail)?;
+        for i in 0..LEN {
+            xt[i] = x0[i] + 0.5 * h * k2[i];
+        }
+        self.eval(t + 0.5 * h, &xt, &case(t + 0.5 * h), &nz, &mut k3)
+            .ok_or_else(fail)?;
+        for i in 0..LEN {
+            xt[i] = x0[i] + h * k3[i];
+        }
+        self.eval(t + h, &xt, &case(t + h), &nz, &mut k4)
+            .ok_or_else(fail)?;
+        for i in 0..LEN {
+            self.x[i] = x0[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+        }
+        self.step += 1;
+        if !self.x.iter().all(|v| v.is_finite())
+            || self.x[Q].abs() > 0.5
+            || self.x[Q + 1].abs() > 0.5
+        {
+            return Err(format!(
+                "the loop diverged at t = {:.4} s (gimbal angles {:.3e}, {:.3e} rad)",
+                t + h,
+                self.x[Q],
+                self.x[Q + 1]
+            ));
+        }
+        Ok(out)
+    }
+
+    /// Runs a profile; returns one [`WindowMean`] per averaging segment. Each segment
+    /// lasts a whole number of spin periods; averages use the left-point (periodic
+    /// trapezoidal) rule over the window's steps.
+    pub fn run(&mut self, profile: &[Segment]) -> Result<Vec<WindowMean>, String> {
+        self.run_with(profile, &mut |_| {})
+    }
+
+    /// [`Simulation::run`], calling `probe` at every step point (time series, for
+    /// diagnostics and long runs).
+    pub fn run_with(
+        &mut self,
+        profile: &[Segment],
+        probe: &mut dyn FnMut(&Sample),
+    ) -> Result<Vec<WindowMean>, String> {
+        let mut means = Vec::new();
+        for seg in profile {
+            let n = seg.periods() * self.steps_per_period;
+            let t0 = self.step as f64 * self.h;
+            let dur = n as f64 * self.h;
+            let seg = *seg;
+            let rate = move |t: f64| {
+                let x = if dur > 0.0 {
+                    ((t - t0) / dur).clamp(0.0, 1.0)
+                } else {
+                    1.0
+                };
+                seg.rate(x, dur)
+            };
+            let average = matches!(seg, Segment::Hold { average: true, .. });
+            let (mut sx, mut sy, mut ex, mut ey, mut e2, mut s2) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+            for _ in 0..n {
+                let t = self.step as f64 * self.h;
+                let o = self.rk4(&rate)?;
+                probe(&Sample {
+                    t,
+                    i_x: o.i_x,
+                    i_y: o.i_y,
+                    tilt_error: (o.tilt_err.re, o.tilt_err.im),
+                    spin_rate_error: o.spin_rate_err,
+                    spin_angle_error: o.spin_angle_err,
+                    averaging: average,
+                });
+                if average {
+                    let (a, b) = self.record(o.i_x, o.i_y);
+                    sx += a;
+                    sy += b;
+                    ex += o.tilt_err.re;
+                    ey += o.tilt_err.im;
+                    e2 += o.tilt_err.norm_sqr();
+                    s2 += o.spin_rate_err * o.spin_rate_err;
+                }
+            }
+            if let (true, Segment::Hold { rate, .. }) = (average, seg) {
+                let inv = 1.0 / n as f64;
+                means.push(WindowMean {
+                    table_rate: rate,
+                    i_x: sx * inv,
+                    i_y: sy * inv,
+                    tilt_error_mean: (ex * inv, ey * inv),
+                    tilt_error_rms: (e2 * inv).sqrt(),
+                    spin_rate_error_rms: (s2 * inv).sqrt(),
+                });
+            }
+        }
+        Ok(means)
+    }
+}
+
+/// The noise RNG of one run: ChaCha8 seeded with the master seed, on a stream
+/// derived from the condition index and the axis, so that every run has its own
+/// reproducible sequence whatever the thread that runs it.
+pub fn run_rng(seed: u64, condition: usize, axis: Axis) -> ChaCha8Rng {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let a = match axis {
+        Axis::X => 0,
+        Axis::Y => 1,
+        Axis::XY => 2,
+    };
+    rng.set_stream(condition as u64 * 4 + a);
+    // Touch the generator so that an unused one is still well defined.
+    let _ = rng.random::<u32>();
+    rng
+}
+
+/// The closed-loop test of one axis at one condition: the Section 4.2 profile
+/// ([`test_profile`]) over `rates`; one window mean per rate.
+pub fn simulate_axis(
+    unit: &Unit,
     point: &GridPoint,
-    _settings: &CampaignSettings,
+    axis: Axis,
+    rates: &[f64],
+    settings: &ClosedLoopSettings,
+    rng: ChaCha8Rng,
+) -> Result<Vec<WindowMean>, String> {
+    let mut sim = Simulation::new(unit, point, axis, settings, rng);
+    sim.run(&test_profile(rates, settings))
+}
+
+/// The tests of Section 4.2 at one condition by the closed-loop method.
+pub fn closed_loop_condition(
+    unit: &Unit,
+    point: &GridPoint,
+    settings: &CampaignSettings,
     index: usize,
 ) -> Result<Vec<RawRow>, RatetableError> {
-    Err(RatetableError::Simulation {
-        index,
-        phi_x: point.phi_x,
-        phi_y: point.phi_y,
-        omega_s: point.omega_s,
-        message: "the closed-loop method is not implemented yet".into(),
-    })
+    let rates = settings.rates.values();
+    let mut out = Vec::with_capacity(rates.len() * settings.axes.len());
+    for &axis in &settings.axes {
+        let rng = run_rng(settings.seed, index, axis);
+        let means = simulate_axis(unit, point, axis, &rates, &settings.closed_loop, rng).map_err(
+            |message| RatetableError::Simulation {
+                index,
+                phi_x: point.phi_x,
+                phi_y: point.phi_y,
+                omega_s: point.omega_s,
+                message,
+            },
+        )?;
+        out.extend(means.iter().map(|m| RawRow {
+            axis,
+            phi_x: point.phi_x,
+            phi_y: point.phi_y,
+            omega_s: point.omega_s,
+            table_rate: m.table_rate,
+            i_x: m.i_x,
+            i_y: m.i_y,
+        }));
+    }
+    Ok(out)
 }

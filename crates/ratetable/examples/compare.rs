@@ -1,0 +1,45 @@
+//! Closed loop vs steady at a few conditions: Δδ, relative Δk, time.
+use gyrowheel_dynamics::Unit;
+use gyrowheel_ratetable::campaign::steady_condition;
+use gyrowheel_ratetable::sim::closed_loop_condition;
+use gyrowheel_ratetable::*;
+fn main() {
+    let a: Vec<usize> = std::env::args()
+        .skip(1)
+        .map(|x| x.parse().unwrap())
+        .collect();
+    let unit = Unit::design();
+    let mut s = CampaignSettings::default();
+    s.closed_loop.steps_per_period = a.first().copied().unwrap_or(512);
+    s.closed_loop.settle_periods = a.get(1).copied().unwrap_or(150);
+    s.closed_loop.rate_settle_periods = a.get(2).copied().unwrap_or(25);
+    let d = 4f64.to_radians();
+    let pts = [
+        (0.0, 0.0, 157.08),
+        (d, 0.0, 133.52),
+        (d * 0.7071, d * 0.7071, 180.64),
+        (0.0, d, 157.08),
+        (d * 0.5, d * 0.3, 141.37),
+    ];
+    for (px, py, ws) in pts {
+        let p = GridPoint {
+            phi_x: px,
+            phi_y: py,
+            omega_s: ws,
+        };
+        let t = std::time::Instant::now();
+        let cl = closed_loop_condition(&unit, &p, &s, 0).unwrap();
+        let el = t.elapsed();
+        let st = steady_condition(&unit.truth, &p, &s, 0).unwrap();
+        let fc = fit_raw(&cl).unwrap()[0];
+        let fs = fit_raw(&st).unwrap()[0];
+        let di = cl
+            .iter()
+            .zip(&st)
+            .map(|(c, s)| (c.i_x - s.i_x).abs().max((c.i_y - s.i_y).abs()))
+            .fold(0.0, f64::max);
+        println!("({:.2},{:.2},{ws}) dd_rex {:.2e} dd_rey {:.2e} dk_tx {:.2e} dk_ty {:.2e} max|di| {:.2e} [{el:.2?}]",
+            px.to_degrees(), py.to_degrees(), fc.delta_rex - fs.delta_rex, fc.delta_rey - fs.delta_rey,
+            (fc.k_tx - fs.k_tx) / fs.k_tx, (fc.k_ty - fs.k_ty) / fs.k_ty, di);
+    }
+}
