@@ -119,18 +119,18 @@ fn core_matches_plain_reference() {
             let ry = (e.omega_cy - wcy).abs() / (EPS * sy);
             worst = worst.max(rx).max(ry);
             assert!(
-                rx <= 16.0 && ry <= 16.0,
+                rx <= 4.0 && ry <= 4.0,
                 "n_h={nh} {t:?}: {e:?} vs ({wcx:e}, {wcy:e}): {rx} {ry} eps·scale"
             );
             // the libm variant of the compiled form, and both arithmetic variants
             let l = est.estimate_libm(&t);
-            assert!((l.omega_cx - wcx).abs() <= 16.0 * EPS * sx);
+            assert!((l.omega_cx - wcx).abs() <= 4.0 * EPS * sx);
             for e in [
                 est.estimate_with::<FastTanhOf<true>>(&t),
                 est.estimate_with::<FastTanhOf<false>>(&t),
             ] {
-                assert!((e.omega_cx - wcx).abs() <= 16.0 * EPS * sx, "{e:?}");
-                assert!((e.omega_cy - wcy).abs() <= 16.0 * EPS * sy, "{e:?}");
+                assert!((e.omega_cx - wcx).abs() <= 4.0 * EPS * sx, "{e:?}");
+                assert!((e.omega_cy - wcy).abs() <= 4.0 * EPS * sy, "{e:?}");
             }
         }
         eprintln!("n_h = {nh}: worst error {worst:.2} eps·scale");
@@ -152,7 +152,7 @@ fn coefficients_match_reference() {
         ] {
             let (want, s) = reference_net(net, x);
             assert!(
-                (got - want).abs() <= 16.0 * EPS * s,
+                (got - want).abs() <= 4.0 * EPS * s,
                 "{} {got:e} vs {want:e}",
                 net.name
             );
@@ -169,8 +169,8 @@ fn constant_ranges_map_like_mapminmax() {
     for t in telemetry(200, 3) {
         let (wcx, wcy, sx, sy) = reference(&m, &t);
         let e = est.estimate(&t);
-        assert!((e.omega_cx - wcx).abs() <= 16.0 * EPS * sx);
-        assert!((e.omega_cy - wcy).abs() <= 16.0 * EPS * sy);
+        assert!((e.omega_cx - wcx).abs() <= 4.0 * EPS * sx);
+        assert!((e.omega_cy - wcy).abs() <= 4.0 * EPS * sy);
     }
 }
 
