@@ -395,3 +395,47 @@ fn evaluate_is_deterministic_for_a_seed_and_its_telemetry_is_the_steady_state() 
     assert_eq!(both.f64_column("omega_cx").unwrap()[0], wx[0]);
     assert_eq!(both.f64_column("omega_cy").unwrap()[0], wy[1]);
 }
+
+#[test]
+fn a_bad_pipeline_configuration_is_refused_naming_the_file_and_nothing_is_written() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = reduced_config(tmp.path());
+    let text = std::fs::read_to_string(&cfg).unwrap();
+    let out = tmp.path().join("results");
+    for (bad, what) in [
+        (text.replace("seed: 7,", "seed: 7, colour: 3,"), "colour"),
+        (text.replace("n: 40,", "n: 0,"), "n = 0"),
+        (
+            text.replace(
+                "rates: Even(count: 5, max: 0.05)",
+                "rates: Even(count: 1, max: 0.05)",
+            ),
+            "rates.count",
+        ),
+        (
+            text.replace("grid.csv", "no-such-grid.csv"),
+            "no-such-grid.csv",
+        ),
+    ] {
+        std::fs::write(&cfg, &bad).unwrap();
+        let err = xtask::pipeline::execute(&xtask::pipeline::Args {
+            config: Some(cfg.clone()),
+            out: Some(out.clone()),
+            no_ablation: true,
+            quiet: true,
+        })
+        .expect_err("a bad configuration is refused");
+        let msg = format!("{err:#}");
+        assert!(msg.contains(what), "`{what}` not named in: {msg}");
+        if what != "no-such-grid.csv" {
+            assert!(
+                msg.contains("pipeline.ron"),
+                "the file is not named in: {msg}"
+            );
+        }
+        assert!(
+            !out.join("model.ron").exists(),
+            "nothing is trained on a bad configuration"
+        );
+    }
+}
