@@ -11,6 +11,8 @@ pub mod coupled;
 pub mod estimate;
 pub mod evaluate;
 pub mod fit;
+pub mod montecarlo;
+pub mod noise;
 pub mod pipeline;
 pub mod progress;
 pub mod steady;
@@ -42,6 +44,12 @@ pub enum Command {
     Estimate(estimate::Args),
     /// Evaluate a model against a unit: error tables, figures, eval.json.
     Evaluate(evaluate::Args),
+    /// Sensor-noise study: the rate error under a realistic sensor preset against the
+    /// floor the coil-current noise imposes after averaging (issue 7).
+    Noise(noise::Args),
+    /// Monte Carlo over units: deviations within ±10 %, each unit calibrated on its own
+    /// simulated table and evaluated; Eq. (14) beside the networks (issue 7).
+    Montecarlo(montecarlo::Args),
     /// The whole job: campaign, training, evaluation and the report.
     Pipeline(pipeline::Args),
 }
@@ -57,6 +65,8 @@ pub fn run(command: Command) -> anyhow::Result<()> {
         Command::Train(a) => train::run(a),
         Command::Estimate(a) => estimate::run(a),
         Command::Evaluate(a) => evaluate::run(a),
+        Command::Noise(a) => noise::run(a),
+        Command::Montecarlo(a) => montecarlo::run(a),
         Command::Pipeline(a) => pipeline::run(a),
     }
 }
