@@ -8,8 +8,37 @@ fn main() {
         .skip(1)
         .map(|x| x.parse().unwrap())
         .collect();
-    let unit = Unit::design();
+    let unit = if a.get(3).copied().unwrap_or(0) == 1 {
+        Unit::with_deviation(
+            "dev",
+            gyrowheel_dynamics::Deviation {
+                i_rt: 0.08,
+                i_rs: -0.1,
+                i_gt: 0.1,
+                i_gs: -0.08,
+                k_x: 0.1,
+                k_y: -0.1,
+                c_g: 0.1,
+                k_c0: -0.1,
+                kappa: 0.1,
+                ..Default::default()
+            },
+        )
+        .unwrap()
+    } else {
+        Unit::design()
+    };
+    if let Some(&n) = a.get(4) {
+        s_rates(n);
+    }
     let mut s = CampaignSettings::default();
+    fn s_rates(_n: usize) {}
+    if let Some(&n) = a.get(4) {
+        s.rates = TableRates::Even {
+            count: n,
+            max: 0.05,
+        };
+    }
     s.closed_loop.steps_per_period = a.first().copied().unwrap_or(512);
     s.closed_loop.settle_periods = a.get(1).copied().unwrap_or(150);
     s.closed_loop.rate_settle_periods = a.get(2).copied().unwrap_or(25);

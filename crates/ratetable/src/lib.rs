@@ -34,4 +34,6 @@ pub use raw::{parse_raw, raw_table, read_raw, write_raw, Axis, RawData, RawRow};
 pub use settings::{CampaignSettings, Method, TableRates};
 
 #[cfg(test)]
+mod sim_tests;
+#[cfg(test)]
 mod tests;

@@ -225,7 +225,7 @@ impl Default for ClosedLoopSettings {
             steps_per_period: 512,
             settle_periods: 120,
             ramp_periods: 2,
-            rate_settle_periods: 40,
+            rate_settle_periods: 60,
             average_periods: 4,
             gains: LoopGains::default(),
             sensors: Sensors::Ideal,

@@ -1,0 +1,310 @@
+//! Tests of the closed-loop simulation (release mode: `cargo test --release`).
+use crate::campaign::steady_condition;
+use crate::sim::*;
+use crate::*;
+use gyrowheel_dynamics::kinematics::tilt_from_gimbal;
+use gyrowheel_dynamics::{Deviation, Unit};
+use nalgebra::Vector3;
+
+const DEG: f64 = std::f64::consts::PI / 180.0;
+
+/// Three table rates (−0.05, 0, 0.05 rad/s) and the default loops: the reduced
+/// configuration of the tests.
+fn reduced(method: Method) -> CampaignSettings {
+    CampaignSettings {
+        method,
+        rates: TableRates::Even {
+            count: 3,
+            max: 0.05,
+        },
+        ..CampaignSettings::default()
+    }
+}
+
+fn pt(phi: f64, lam: f64, omega_s: f64) -> GridPoint {
+    GridPoint {
+        phi_x: phi * lam.cos(),
+        phi_y: phi * lam.sin(),
+        omega_s,
+    }
+}
+
+/// Conditions spread over the envelope: zero tilt, the largest tilt in several
+/// directions (both quadrants and outside the paper's), both ends of the spin range,
+/// the tuned speed and a middle point.
+fn spread() -> Vec<GridPoint> {
+    vec![
+        pt(0.0, 0.0, 157.08),
+        pt(4.0 * DEG, 0.0, 133.52),
+        pt(4.0 * DEG, 45.0 * DEG, 180.64),
+        pt(4.0 * DEG, 200.0 * DEG, 156.9),
+        pt(2.5 * DEG, 1.2, 141.37),
+    ]
+}
+
+/// Closed loop against the ideal loop (model.md §6). What differs: the RK4
+/// discretization of the closed loop (O(h⁴); about 4e-8 A at 4° with 512 steps per
+/// spin period), the transient left after the settling times (< 1e-10 A), and the
+/// harmonics of the tilt ripple the resonant terms do not cover (|n| = 4 negative,
+/// 6, 8, …; their effect on the means is second order, < 1e-12 A).
+/// Tolerances: |Δδ| ≤ 1e-8 rad/s (the issue's), relative |Δk| ≤ 1e-8, |Δi| ≤ 2e-7 A.
+#[test]
+fn closed_loop_agrees_with_the_steady_state_over_the_envelope() {
+    let dev = Unit::with_deviation(
+        "dev",
+        Deviation {
+            i_rt: 0.08,
+            i_rs: -0.1,
+            i_gt: 0.1,
+            i_gs: -0.08,
+            k_x: 0.1,
+            k_y: -0.1,
+            c_g: 0.1,
+            k_c0: -0.1,
+            kappa: 0.1,
+            ..Deviation::default()
+        },
+    )
+    .unwrap();
+    for unit in [Unit::design(), dev] {
+        let g = Grid::Points(spread());
+        let cl = run_campaign(&unit, &g, &reduced(Method::ClosedLoop), &Silent).unwrap();
+        let st = run_campaign(&unit, &g, &reduced(Method::Steady), &Silent).unwrap();
+        for (a, b) in cl.raw.iter().zip(&st.raw) {
+            assert_eq!((a.axis, a.table_rate), (b.axis, b.table_rate));
+            let di = (a.i_x - b.i_x).abs().max((a.i_y - b.i_y).abs());
+            assert!(di < 2e-7, "{}: {a:?} vs {b:?}: Δi {di:e}", unit.name);
+        }
+        for (a, b) in cl.fits.iter().zip(&st.fits) {
+            let dd = (a.delta_rex - b.delta_rex)
+                .abs()
+                .max((a.delta_rey - b.delta_rey).abs());
+            let dk = ((a.k_tx - b.k_tx) / b.k_tx)
+                .abs()
+                .max(((a.k_ty - b.k_ty) / b.k_ty).abs());
+            assert!(dd < 1e-8, "{}: Δδ {dd:e} at {a:?}", unit.name);
+            assert!(dk < 1e-8, "{}: relative Δk {dk:e} at {a:?}", unit.name);
+        }
+    }
+}
+
+/// Halving the step (512 → 1024 per spin period) changes the mean currents by less
+/// than 1e-7 A at the hardest condition (4°, the lowest spin rate, the largest rate).
+#[test]
+fn halving_the_step_changes_the_mean_currents_by_less_than_1e_7_a() {
+    let unit = Unit::design();
+    let p = pt(4.0 * DEG, 30.0 * DEG, 133.52);
+    let mut s = ClosedLoopSettings::default();
+    let rates = [0.05, -0.05];
+    let run = |s: &ClosedLoopSettings| {
+        simulate_axis(&unit, &p, Axis::X, &rates, s, run_rng(0, 0, Axis::X)).unwrap()
+    };
+    let a = run(&s);
+    s.steps_per_period *= 2;
+    let b = run(&s);
+    let st: Vec<_> = rates
+        .iter()
+        .map(|&w| {
+            gyrowheel_dynamics::steady_state(
+                &unit.truth,
+                &gyrowheel_dynamics::Condition {
+                    phi_x: p.phi_x,
+                    phi_y: p.phi_y,
+                    omega_s: p.omega_s,
+                    omega_c: Vector3::new(w, 0.0, 0.0),
+                },
+            )
+            .unwrap()
+        })
+        .collect();
+    for k in 0..rates.len() {
+        let d = (a[k].i_x - b[k].i_x).abs().max((a[k].i_y - b[k].i_y).abs());
+        assert!(d < 1e-7, "halving the step moved the currents by {d:e} A");
+        // And the halved step is closer to the ideal loop (measured: 4.0e-8 → 1.1e-8 A;
+        // below ~1e-8 A what remains is not the step: the settling transient and the
+        // harmonics without a resonant term).
+        let ea = (a[k].i_x - st[k].i_x).abs() + (a[k].i_y - st[k].i_y).abs();
+        let eb = (b[k].i_x - st[k].i_x).abs() + (b[k].i_y - st[k].i_y).abs();
+        assert!(eb < ea, "no convergence: {ea:e} → {eb:e}");
+    }
+}
+
+/// The loops hold the unit at the corners of the envelope and in the middle, for a
+/// design unit and for one with ±10 % deviations: after settling, the mean tilt error
+/// is below 1e-10 rad, its RMS (the uncorrected ripple) below 1e-7 rad, the spin-rate
+/// ripple below 1e-4 rad/s.
+#[test]
+fn loops_are_stable_over_the_envelope_corners() {
+    let dev = Unit::with_deviation(
+        "dev",
+        Deviation {
+            i_rt: -0.1,
+            i_rs: 0.1,
+            i_gt: -0.1,
+            i_gs: 0.1,
+            i_mz: 0.1,
+            k_x: -0.1,
+            k_y: 0.1,
+            k_c0: 0.1,
+            ..Deviation::default()
+        },
+    )
+    .unwrap();
+    let mut pts = Vec::new();
+    for ws in [133.52, 180.64] {
+        pts.push(pt(0.0, 0.0, ws));
+        for lam in [0.0, 90.0, 135.0, 270.0] {
+            pts.push(pt(4.0 * DEG, lam * DEG, ws));
+        }
+    }
+    pts.push(pt(2.0 * DEG, 60.0 * DEG, 157.08));
+    let s = ClosedLoopSettings::default();
+    use rayon::prelude::*;
+    for unit in [Unit::design(), dev] {
+        let res: Vec<_> = pts
+            .par_iter()
+            .map(|p| {
+                let axis = if p.phi_y > 0.0 { Axis::Y } else { Axis::X };
+                simulate_axis(&unit, p, axis, &[0.05], &s, run_rng(0, 0, axis))
+            })
+            .collect();
+        for (p, r) in pts.iter().zip(res) {
+            let m = r.unwrap_or_else(|e| panic!("{}: {p:?}: {e}", unit.name))[0];
+            let em = m.tilt_error_mean.0.hypot(m.tilt_error_mean.1);
+            assert!(em < 1e-10, "{}: {p:?}: mean tilt error {em:e}", unit.name);
+            assert!(
+                m.tilt_error_rms < 1e-7,
+                "{}: {p:?}: tilt ripple {:e}",
+                unit.name,
+                m.tilt_error_rms
+            );
+            assert!(m.spin_rate_error_rms < 1e-4, "{}: {p:?}: {m:?}", unit.name);
+        }
+    }
+}
+
+/// The linearized tilt loop (the complex model of [`sim`]) is stable over the spin
+/// range and tilt, with the plant's J, H, K_d off by ±10 % from the design the
+/// controller was placed on.
+#[test]
+fn linear_tilt_loop_is_stable_with_parameter_errors() {
+    let unit = Unit::design();
+    let g = LoopGains::default();
+    for ws in [133.52, 145.0, 156.9, 170.0, 180.64] {
+        let c = Controller::design(&unit.design, ws, 0.0, 0.0, &g);
+        for fj in [0.9, 1.0, 1.1] {
+            for fh in [0.9, 1.0, 1.1] {
+                for kd in [c.k_d * 0.9, c.k_d * 1.1, c.k_d + 0.01, c.k_d - 0.01] {
+                    let a = c.linear_closed_loop(c.j * fj, c.h * fh, kd);
+                    let m = a
+                        .complex_eigenvalues()
+                        .iter()
+                        .map(|e| e.re)
+                        .fold(f64::MIN, f64::max);
+                    assert!(
+                        m < -1.0,
+                        "ωs {ws}, J×{fj}, H×{fh}, K_d {kd}: pole at Re {m}"
+                    );
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn tilt_rate_is_the_derivative_of_the_tilt() {
+    let q = Vector3::new(0.03, -0.05, 1.3);
+    let qd = Vector3::new(2.1, -1.7, 150.0);
+    let (rx, ry) = tilt_rate(&q, &qd);
+    let e = 1e-7;
+    let (ax, ay) = tilt_from_gimbal(&(q + qd * e));
+    let (bx, by) = tilt_from_gimbal(&(q - qd * e));
+    let (fx, fy) = ((ax - bx) / (2.0 * e), (ay - by) / (2.0 * e));
+    assert!((rx - fx).abs() < 1e-6 * fx.abs().max(1.0), "{rx} {fx}");
+    assert!((ry - fy).abs() < 1e-6 * fy.abs().max(1.0), "{ry} {fy}");
+}
+
+/// With the realistic sensors, the campaign is bit-identical on 1 and 2 threads, a
+/// different seed changes it, and the noise does not bias the fit beyond what the
+/// averaging window allows.
+#[test]
+fn noisy_closed_loop_is_deterministic_per_seed() {
+    let unit = Unit::design();
+    let mut s = reduced(Method::ClosedLoop);
+    s.closed_loop.sensors = Sensors::Realistic;
+    s.closed_loop.settle_periods = 60;
+    s.closed_loop.rate_settle_periods = 20;
+    let g = Grid::Points(vec![pt(1.0 * DEG, 0.3, 150.0), pt(3.0 * DEG, 2.0, 170.0)]);
+    let run = |n: usize, s: &CampaignSettings| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()
+            .unwrap()
+            .install(|| run_campaign(&unit, &g, s, &Silent).unwrap())
+    };
+    let a = run(1, &s);
+    let b = run(2, &s);
+    assert_eq!(raw_table(&a.raw).to_text(), raw_table(&b.raw).to_text());
+    let mut s2 = s.clone();
+    s2.seed += 1;
+    let c = run(2, &s2);
+    assert_ne!(raw_table(&a.raw).to_text(), raw_table(&c.raw).to_text());
+    let st = run(1, &reduced(Method::Steady));
+    for (f, e) in a.fits.iter().zip(&st.fits) {
+        assert!(((f.k_tx - e.k_tx) / e.k_tx).abs() < 1e-3, "{f:?} {e:?}");
+        assert!((f.delta_rey - e.delta_rey).abs() < 1e-4, "{f:?} {e:?}");
+        // Noise shows in the residuals.
+        assert!(f.rms_x > 1e-9 && f.rms_y > 1e-9, "{f:?}");
+    }
+}
+
+#[test]
+fn profile_has_whole_periods_and_ramps_between_rates() {
+    let s = ClosedLoopSettings::default();
+    let p = test_profile(&[-0.05, 0.0, 0.05], &s);
+    assert_eq!(p.len(), 2 + 3 * 2);
+    assert!(matches!(p[2], Segment::Ramp { from, to, .. } if from == -0.05 && to == 0.0));
+    let n_avg = p
+        .iter()
+        .filter(|x| matches!(x, Segment::Hold { average: true, .. }))
+        .count();
+    assert_eq!(n_avg, 3);
+}
+
+#[test]
+fn closed_loop_settings_are_checked() {
+    let mut s = CampaignSettings::default();
+    s.closed_loop.steps_per_period = 8;
+    assert!(s.validate().is_err());
+    let mut s = CampaignSettings::default();
+    s.closed_loop.gains.harmonics = vec![2, 2];
+    assert!(s.validate().is_err());
+    let mut s = CampaignSettings::default();
+    s.closed_loop.gains.harmonics = vec![0];
+    assert!(s.validate().is_err());
+    let mut s = CampaignSettings::default();
+    s.closed_loop.sensors = Sensors::Custom(SensorModel {
+        tilt_noise: -1.0,
+        ..SensorModel::IDEAL
+    });
+    assert!(s.validate().is_err());
+    let r = CampaignSettings::from_ron(
+        "c.ron".as_ref(),
+        "(method: ClosedLoop, closed_loop: (sensors: Realistic, gains: (harmonics: [2])))",
+    )
+    .unwrap();
+    assert_eq!(r.closed_loop.sensors.model(), SensorModel::realistic());
+    assert_eq!(r.closed_loop.gains.harmonics, vec![2]);
+}
+
+/// The steady method at the same condition and rates as the closed loop: used above.
+#[test]
+fn steady_condition_records_both_currents_per_axis() {
+    let unit = Unit::design();
+    let s = reduced(Method::Steady);
+    let rows = steady_condition(&unit.truth, &pt(2.0 * DEG, 0.5, 150.0), &s, 0).unwrap();
+    assert_eq!(rows.len(), 6);
+    // On the x axis the main response is in i_y (Eq. 19), on y in i_x; both recorded.
+    let x: Vec<_> = rows.iter().filter(|r| r.axis == Axis::X).collect();
+    assert!((x[2].i_y - x[0].i_y).abs() > 1.0 && (x[2].i_x - x[0].i_x).abs() > 0.0);
+}
