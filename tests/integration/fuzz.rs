@@ -8,11 +8,17 @@ use proptest::prelude::*;
 use std::path::Path;
 
 fn cases() -> u32 {
-    std::env::var("PROPTEST_CASES").ok().and_then(|s| s.parse().ok()).unwrap_or(2000)
+    std::env::var("PROPTEST_CASES")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(2000)
 }
 
 fn design_text() -> String {
-    std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/units/design.ron")).unwrap()
+    std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/units/design.ron"),
+    )
+    .unwrap()
 }
 
 /// CSV-like text: header words, separators, numbers of every kind.
@@ -29,7 +35,12 @@ fn csvish() -> impl Strategy<Value = String> {
         any::<f64>().prop_map(|v| format!("{v:?}")),
         "[ -~]{0,6}",
     ];
-    prop::collection::vec(prop::collection::vec(cell, 0..6), 0..6).prop_map(|rows| rows.into_iter().map(|r| r.join(",")).collect::<Vec<_>>().join("\n"))
+    prop::collection::vec(prop::collection::vec(cell, 0..6), 0..6).prop_map(|rows| {
+        rows.into_iter()
+            .map(|r| r.join(","))
+            .collect::<Vec<_>>()
+            .join("\n")
+    })
 }
 
 proptest! {
@@ -75,6 +86,54 @@ proptest! {
         let ok = v.is_finite() && (v > 0.0 || ((key == "c_g" || key == "kappa") && v >= 0.0));
         if !ok {
             prop_assert!(r.is_err(), "{key} = {v} accepted");
+        }
+    }
+}
+
+mod estimator {
+    use super::cases;
+    use gyrowheel_estimator::synthetic::synthetic_model;
+    use gyrowheel_estimator::{PaperEstimator, RateEstimator, Telemetry};
+    use proptest::prelude::*;
+
+    fn est() -> PaperEstimator {
+        PaperEstimator::from_model(&synthetic_model(7, 10)).unwrap()
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: cases(), failure_persistence: None, .. ProptestConfig::default() })]
+
+        /// Any f64 telemetry (NaN, infinities, huge values included): no panic, and a
+        /// non-finite or out-of-range row is flagged rather than silently returned.
+        #[test]
+        fn paper_estimator_never_panics_and_flags_what_it_cannot_trust(
+            px in any::<f64>(), py in any::<f64>(), ws in any::<f64>(), ix in any::<f64>(), iy in any::<f64>()
+        ) {
+            let e = est().estimate(&Telemetry { phi_x: px, phi_y: py, omega_s: ws, i_x: ix, i_y: iy });
+            if e.in_envelope {
+                prop_assert!(px.hypot(py) <= 0.0699 && (133.0..=181.0).contains(&ws), "in envelope at {px} {py} {ws}");
+                if ix.is_finite() && iy.is_finite() && ix.abs() < 1e6 && iy.abs() < 1e6 {
+                    prop_assert!(e.omega_cx.is_finite() && e.omega_cy.is_finite());
+                }
+            }
+        }
+
+        /// Finite telemetry inside the envelope gives finite rates, and a batch equals
+        /// the single estimates bit for bit.
+        #[test]
+        fn paper_estimator_batch_equals_single_on_finite_inputs(
+            rows in prop::collection::vec((-0.07f64..0.07, -0.07f64..0.07, 130.0f64..185.0, -5.0f64..5.0, -5.0f64..5.0), 1..40)
+        ) {
+            let e = est();
+            let t: Vec<Telemetry> = rows.iter().map(|&(a, b, c, d, f)| Telemetry { phi_x: a, phi_y: b, omega_s: c, i_x: d, i_y: f }).collect();
+            let mut out = vec![Default::default(); t.len()];
+            e.estimate_slice(&t, &mut out).unwrap();
+            for (ti, o) in t.iter().zip(&out) {
+                let s = e.estimate(ti);
+                prop_assert_eq!(s.omega_cx.to_bits(), o.omega_cx.to_bits());
+                prop_assert_eq!(s.omega_cy.to_bits(), o.omega_cy.to_bits());
+                prop_assert!(s.omega_cx.is_finite() && s.omega_cy.is_finite());
+            }
         }
     }
 }
