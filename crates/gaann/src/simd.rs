@@ -68,50 +68,82 @@ pub(crate) fn level() -> u8 {
     }
 }
 
-/// Branch-free tansig (Eq. 27), `tanh(x) = 2/(1+e^{−2x}) − 1`, written so that the
-/// compiler vectorizes it and without a division (a vector division costs as much as
-/// the rest together): tanh|x| = (1 − e)·q with e = exp(−2|x|) and q = 1/(1 + e).
-/// exp by Cody–Waite reduction (k = round(z/ln 2) by the 1.5·2⁵² trick, r = z − k ln 2,
-/// |r| ≤ ln2/2), a degree-12 Taylor polynomial in r (truncation < 2e-16 relative) and
-/// 2ᵏ put into the exponent bits; q by the minimax line 24/17 − 8/17·d on d ∈ [1, 2]
-/// (error ≤ 1/17) and four Newton steps q ← q + q(1 − d q) (error 1/17^16 ≈ 2e-20
-/// before rounding). |x| ≥ 20 gives ±1 exactly (as `f64::tanh`). Only correctly
-/// rounded operations: the same bits on every CPU. Absolute error ≤ 3e-16 against
-/// `f64::tanh` (tested); NaN propagates.
+/// 2^(j/16), j = 0..15, correctly rounded.
+const EXP2_16: [f64; 16] = [
+    1.0,
+    1.0442737824274138,
+    1.0905077326652577,
+    1.1387886347566916,
+    1.189207115002721,
+    1.241857812073484,
+    1.2968395546510096,
+    1.3542555469368927,
+    1.4142135623730951,
+    1.4768261459394993,
+    1.5422108254079407,
+    1.6104903319492543,
+    1.681792830507429,
+    1.7562521603732995,
+    1.8340080864093424,
+    1.9152065613971474,
+];
+const C_K: f64 = -32.0 * std::f64::consts::LOG2_E; // k = round(−2a·16/ln 2)
+const LN2_16_HI: f64 = 6.931_471_803_691_238_164_90e-1 / 16.0; // 32 significant bits
+const LN2_16_LO: f64 = 1.908_214_929_270_587_700_02e-10 / 16.0;
+const MAGIC: f64 = 6_755_399_441_055_744.0; // 1.5 * 2^52
+const P7: [f64; 8] = [
+    1.0 / 5040.0 / 8.0,
+    1.0 / 5040.0,
+    1.0 / 720.0,
+    1.0 / 120.0,
+    1.0 / 24.0,
+    1.0 / 6.0,
+    0.5,
+    1.0,
+];
+
+/// Branch-free tansig (Eq. 27), `tanh(x) = 2/(1+e^{−2x}) − 1`, without a division (a
+/// vector division costs as much as the rest together): tanh|x| = 1 − 2e·q with
+/// e = exp(−2a), a = min(|x|, 20), q = 1/(1 + e) (one rounding for 1 − 2eq).
+///
+/// * exp: k = round(−2a·16/ln 2) (the 1.5·2⁵² trick), r = −2a − k·ln2/16 (Cody–Waite,
+///   |r| ≤ ln2/32), e = 2^(k>>4) · 2^((k&15)/16) · P(r) with a 16-entry table and the
+///   degree-7 Taylor polynomial P (truncation < 2e-18), T·P(r) formed as
+///   T + T·(P(r) − 1) with a single rounding;
+/// * q: the minimax line 24/17 − 8/17·d on d ∈ [1, 2] (error ≤ 1/17) and four Newton
+///   steps q ← q + q(1 − d q) (1/17¹⁶ ≈ 2e-20 before rounding).
+///
+/// |x| ≥ 20 gives ±1 exactly (as `f64::tanh`); NaN propagates; −0 stays −0. Only
+/// correctly rounded operations in a fixed order: the scalar code here and the
+/// AVX-512 kernel of [`tanh_slice`] give the same bits (tested). Absolute error
+/// ≤ 3e-16 against `f64::tanh` (tested).
 #[inline(always)]
 pub fn tanh_fast(x: f64) -> f64 {
-    const LOG2E: f64 = std::f64::consts::LOG2_E;
-    const LN2_HI: f64 = 6.931_471_803_691_238_164_90e-1;
-    const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
-    const MAGIC: f64 = 6_755_399_441_055_744.0; // 1.5 * 2^52
-    let z0 = -2.0 * x.abs();
-    let z = if z0 < -40.0 { -40.0 } else { z0 };
-    let t = z.mul_add(LOG2E, MAGIC);
+    let ax = x.abs();
+    let a = if ax < 20.0 { ax } else { 20.0 };
+    let t = a.mul_add(C_K, MAGIC);
     let kf = t - MAGIC;
-    let r = kf.mul_add(-LN2_HI, z);
-    let r = kf.mul_add(-LN2_LO, r);
-    let mut p: f64 = 1.0 / 479_001_600.0;
-    p = p.mul_add(r, 1.0 / 39_916_800.0);
-    p = p.mul_add(r, 1.0 / 3_628_800.0);
-    p = p.mul_add(r, 1.0 / 362_880.0);
-    p = p.mul_add(r, 1.0 / 40_320.0);
-    p = p.mul_add(r, 1.0 / 5_040.0);
-    p = p.mul_add(r, 1.0 / 720.0);
-    p = p.mul_add(r, 1.0 / 120.0);
-    p = p.mul_add(r, 1.0 / 24.0);
-    p = p.mul_add(r, 1.0 / 6.0);
-    p = p.mul_add(r, 0.5);
-    p = p.mul_add(r, 1.0);
-    p = p.mul_add(r, 1.0);
-    let k = (t.to_bits() as i64).wrapping_sub(MAGIC.to_bits() as i64);
-    let e = f64::from_bits((p.to_bits() as i64).wrapping_add(k << 52) as u64);
+    let z = -2.0 * a;
+    let r = kf.mul_add(-LN2_16_HI, z);
+    let r = kf.mul_add(-LN2_16_LO, r);
+    let mut p = P7[0] * 8.0;
+    for c in &P7[1..] {
+        p = p.mul_add(r, *c);
+    }
+    // p ≈ (e^r − 1)/r; T·e^r = T + T·(r p) with one rounding at the end.
+    let pm1 = p * r;
+    let tb = t.to_bits() as i64;
+    let tab = EXP2_16[(tb & 15) as usize];
+    let k = tb.wrapping_sub(MAGIC.to_bits() as i64);
+    let em = tab.mul_add(pm1, tab);
+    let e = f64::from_bits((em.to_bits() as i64).wrapping_add((k >> 4) << 52) as u64);
     let d = 1.0 + e;
     let mut q = d.mul_add(-8.0 / 17.0, 24.0 / 17.0);
     for _ in 0..4 {
         let eps = d.mul_add(-q, 1.0);
         q = q.mul_add(eps, q);
     }
-    let th = ((1.0 - e) * q).copysign(x);
+    let th = (-2.0 * e).mul_add(q, 1.0).copysign(x);
     if x.is_nan() {
         x
     } else {
@@ -119,12 +151,85 @@ pub fn tanh_fast(x: f64) -> f64 {
     }
 }
 
+/// `xs[k] ← tanh(xs[k])` with [`tanh_fast`]: an explicit AVX-512 kernel (8 lanes, the
+/// table by a two-register permute) when the CPU has it, the scalar code otherwise.
+pub fn tanh_slice(xs: &mut [f64]) {
+    #[cfg(target_arch = "x86_64")]
+    if level() == 4 {
+        // SAFETY: AVX-512F/DQ present (checked by `level`).
+        unsafe { tanh_slice_avx512(xs) };
+        return;
+    }
+    tanh_slice_portable(xs);
+}
+
 multiversion! {
-    /// `xs[k] ← tanh(xs[k])` with [`tanh_fast`], vectorized.
-    pub fn tanh_slice(xs: &mut [f64]) {
+    fn tanh_slice_portable(xs: &mut [f64]) {
         for v in xs.iter_mut() {
             *v = tanh_fast(*v);
         }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512dq")]
+unsafe fn tanh_slice_avx512(xs: &mut [f64]) {
+    use std::arch::x86_64::*;
+    let n8 = xs.len() / 8 * 8;
+    let ptr = xs.as_mut_ptr();
+    let sign = _mm512_set1_pd(-0.0);
+    let c20 = _mm512_set1_pd(20.0);
+    let ck = _mm512_set1_pd(C_K);
+    let magic = _mm512_set1_pd(MAGIC);
+    let m2 = _mm512_set1_pd(-2.0);
+    let lhi = _mm512_set1_pd(-LN2_16_HI);
+    let llo = _mm512_set1_pd(-LN2_16_LO);
+    let one = _mm512_set1_pd(1.0);
+    let tlo = _mm512_loadu_pd(EXP2_16.as_ptr());
+    let thi = _mm512_loadu_pd(EXP2_16.as_ptr().add(8));
+    let magic_bits = _mm512_set1_epi64(MAGIC.to_bits() as i64);
+    let qa = _mm512_set1_pd(-8.0 / 17.0);
+    let qb = _mm512_set1_pd(24.0 / 17.0);
+    let pc = P7.map(|c| _mm512_set1_pd(c));
+    let p0 = _mm512_set1_pd(P7[0] * 8.0);
+    let mut i = 0;
+    while i < n8 {
+        let x = _mm512_loadu_pd(ptr.add(i));
+        let ax = _mm512_andnot_pd(sign, x);
+        // a = ax < 20 ? ax : 20 (NaN → 20, as the scalar code).
+        let lt = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(ax, c20);
+        let a = _mm512_mask_mov_pd(c20, lt, ax);
+        let t = _mm512_fmadd_pd(a, ck, magic);
+        let kf = _mm512_sub_pd(t, magic);
+        let z = _mm512_mul_pd(m2, a);
+        let r = _mm512_fmadd_pd(kf, lhi, z);
+        let r = _mm512_fmadd_pd(kf, llo, r);
+        let mut p = p0;
+        for c in &pc[1..] {
+            p = _mm512_fmadd_pd(p, r, *c);
+        }
+        let pm1 = _mm512_mul_pd(p, r);
+        let tb = _mm512_castpd_si512(t);
+        let tab = _mm512_permutex2var_pd(tlo, tb, thi);
+        let k = _mm512_sub_epi64(tb, magic_bits);
+        let em = _mm512_fmadd_pd(tab, pm1, tab);
+        let sh = _mm512_slli_epi64::<52>(_mm512_srai_epi64::<4>(k));
+        let e = _mm512_castsi512_pd(_mm512_add_epi64(_mm512_castpd_si512(em), sh));
+        let d = _mm512_add_pd(one, e);
+        let mut q = _mm512_fmadd_pd(d, qa, qb);
+        for _ in 0..4 {
+            let eps = _mm512_fnmadd_pd(d, q, one);
+            q = _mm512_fmadd_pd(q, eps, q);
+        }
+        let th = _mm512_fmadd_pd(_mm512_mul_pd(m2, e), q, one);
+        // copysign(th, x): magnitude bits of th, sign bit of x.
+        let th = _mm512_or_pd(_mm512_andnot_pd(sign, th), _mm512_and_pd(sign, x));
+        let nan = _mm512_cmp_pd_mask::<_CMP_UNORD_Q>(x, x);
+        _mm512_storeu_pd(ptr.add(i), _mm512_mask_mov_pd(th, nan, x));
+        i += 8;
+    }
+    for v in &mut xs[n8..] {
+        *v = tanh_fast(*v);
     }
 }
 
@@ -203,10 +308,29 @@ mod tests {
     #[test]
     fn slice_variants_agree_bit_for_bit_with_scalar() {
         let v: Vec<f64> = (0..1001).map(|k| (k as f64 - 500.0) * 0.0371).collect();
+        let mut v = v;
+        v.extend_from_slice(&[
+            0.0,
+            -0.0,
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            20.0,
+            -19.999,
+            1e-300,
+            5e-324,
+            1e300,
+            0.3465,
+        ]);
         let mut w = v.clone();
         tanh_slice(&mut w);
         for (a, b) in v.iter().zip(&w) {
-            assert_eq!(tanh_fast(*a).to_bits(), b.to_bits());
+            assert_eq!(tanh_fast(*a).to_bits(), b.to_bits(), "x = {a:e}");
+        }
+        let mut u = v.clone();
+        tanh_slice_portable(&mut u);
+        for (a, b) in u.iter().zip(&w) {
+            assert_eq!(a.to_bits(), b.to_bits());
         }
         assert_eq!(dot(&v, &w).to_bits(), dot8(&v, &w).to_bits());
     }
