@@ -141,7 +141,7 @@ fn fig9(inp: &Inputs<'_>, model: &PaperModel) -> Result<()> {
             };
             ScatterPanel {
                 title: format!(
-                    "ANN {} ({}): R train {:.6}, val {:.6}, test {:.6}",
+                    "ANN {} ({}): R train {:.8}, val {:.8}, test {:.8}",
                     k + 1,
                     NET_NAMES[k],
                     r.train,
@@ -165,6 +165,14 @@ fn fig9(inp: &Inputs<'_>, model: &PaperModel) -> Result<()> {
         &panels,
         2,
     )?;
+    gyrowheel_io::Provenance {
+        tool: "gyrowheel xtask pipeline (report)".into(),
+        version: env!("CARGO_PKG_VERSION").into(),
+        seed: Some(model.seed),
+        inputs: vec![inp.model_path.display().to_string(), d.source.clone()],
+        config: serde_json::json!({ "figure": "Fig. 9", "split": model.settings.get("split.rows") }),
+    }
+    .write_for(&p)?;
     Ok(())
 }
 
