@@ -33,7 +33,11 @@ pub struct FittedNetwork {
 
 impl FittedNetwork {
     /// Prediction in physical units for physical inputs (Eqs. 21, 23), `f64::tanh`.
+    /// NaN when `inputs` does not have `n_inputs` values.
     pub fn predict(&self, inputs: &[f64]) -> f64 {
+        if inputs.len() != self.layout.n_inputs {
+            return f64::NAN;
+        }
         let u: Vec<f64> = inputs
             .iter()
             .zip(&self.input_map)

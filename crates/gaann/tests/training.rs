@@ -153,6 +153,18 @@ fn model_file_round_trips_and_matches_predictions() {
     let net = &t.networks[2];
     assert_eq!(l, net.layout);
     assert_eq!(x, net.params);
+    assert!(
+        net.predict(&[0.0, 0.0]).is_nan(),
+        "wrong input count gives NaN, no panic"
+    );
+    for r in [0usize, 100, 286] {
+        let y = net.predict(&[d.phi_x[r], d.phi_y[r], d.omega_s[r]]);
+        assert!(
+            (y - d.k_tx[r]).abs() < 1e-2 * d.k_tx[r].abs(),
+            "row {r}: {y} vs {}",
+            d.k_tx[r]
+        );
+    }
     // The envelope of the paper grid: 4°, spin range, λ in [0, π/2].
     let e = m.envelope;
     assert!((e.tilt_max - 4f64.to_radians()).abs() < 1e-15);
