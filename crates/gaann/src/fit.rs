@@ -63,6 +63,7 @@ impl FittedNetwork {
             b1: self.params[l.b1(0)..l.b1(0) + nh].to_vec(),
             w2: self.params[l.w2(0)..l.w2(0) + nh].to_vec(),
             b2: self.params[l.b2()],
+            baseline: Vec::new(),
             metrics: self.metrics,
             training: self.training.clone(),
         }

@@ -15,6 +15,14 @@
 //! model bit for bit whatever `RAYON_NUM_THREADS` is (except the wall time
 //! `training.seconds`). See `docs/gaann.md`.
 
+// Index loops mirror the paper's subscripts; NaN-aware negated comparisons are deliberate.
+#![allow(
+    clippy::needless_range_loop,
+    clippy::neg_cmp_op_on_partial_ord,
+    clippy::too_many_arguments,
+    clippy::manual_is_multiple_of
+)]
+
 pub mod data;
 pub mod dense;
 pub mod error;

@@ -78,7 +78,7 @@ const EXP2_16: [f64; 16] = [
     1.241857812073484,
     1.2968395546510096,
     1.3542555469368927,
-    1.4142135623730951,
+    std::f64::consts::SQRT_2,
     1.4768261459394993,
     1.5422108254079407,
     1.6104903319492543,
@@ -88,8 +88,9 @@ const EXP2_16: [f64; 16] = [
     1.9152065613971474,
 ];
 const C_K: f64 = -32.0 * std::f64::consts::LOG2_E; // k = round(−2a·16/ln 2)
-const LN2_16_HI: f64 = 6.931_471_803_691_238_164_90e-1 / 16.0; // 32 significant bits
-const LN2_16_LO: f64 = 1.908_214_929_270_587_700_02e-10 / 16.0;
+                                                   // fdlibm's ln2_hi (32 significant bits, so k·LN2_16_HI is exact) and ln2_lo, over 16.
+const LN2_16_HI: f64 = f64::from_bits(0x3fe6_2e42_fee0_0000) / 16.0;
+const LN2_16_LO: f64 = f64::from_bits(0x3dea_39ef_3579_3c76) / 16.0;
 const MAGIC: f64 = 6_755_399_441_055_744.0; // 1.5 * 2^52
 const P7: [f64; 8] = [
     1.0 / 5040.0 / 8.0,
