@@ -29,6 +29,7 @@
 //! `ω_cx = −(k_ty·i_y) − δ_rex`, `ω_cy = k_tx·i_x − δ_rey`. The single-sample path
 //! vectorizes across lanes, the batched path across samples; both perform exactly
 //! these IEEE operations, so their results are identical bit for bit.
+use crate::baseline::{self, BaselineKind, N_BASE};
 use crate::envelope::{EnvelopeCheck, EnvelopeFlags, EnvelopeLimits};
 use crate::error::{BatchError, ModelError, NetId};
 use crate::tanh::{madd, FastTanh, LibmTanh, Tansig};
@@ -169,6 +170,10 @@ pub struct PaperEstimator {
     n_chunks: usize,
     heads: [Head; 4],
     envelope: EnvelopeCheck,
+    /// Physics-shaped baseline coefficients per network (all 0: none, the paper's
+    /// networks exactly); see [`crate::baseline`].
+    baseline: [[f64; N_BASE]; 4],
+    has_baseline: bool,
 }
 
 /// Gain and centre of Eq. (23): `x̄ = g (x − c)`; inverse `x = h x̄ + c`, `h = 1/g`.
@@ -309,7 +314,50 @@ impl PaperEstimator {
             n_chunks: lane.div_ceil(CHUNK),
             heads,
             envelope,
+            baseline: [[0.0; N_BASE]; 4],
+            has_baseline: false,
         })
+    }
+
+    /// Adds the physics-shaped baselines of [`crate::baseline`] under the networks, in
+    /// Eq. (26) order; an empty slice leaves that network without one. Each non-empty
+    /// slice must have the length of its kind and finite values.
+    pub fn with_baseline(mut self, coef: [&[f64]; 4]) -> Result<Self, ModelError> {
+        for (m, c) in coef.iter().enumerate() {
+            if c.is_empty() {
+                continue;
+            }
+            let kind = BaselineKind::of_slot(m);
+            let net = NetId::ALL[m];
+            if c.len() != kind.len() {
+                return Err(ModelError::Length {
+                    net,
+                    field: "baseline",
+                    found: c.len(),
+                    expected: kind.len(),
+                });
+            }
+            if let Some((index, &value)) = c.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+                return Err(ModelError::NonFinite {
+                    net,
+                    field: "baseline",
+                    index,
+                    value,
+                });
+            }
+            self.baseline[m][..c.len()].copy_from_slice(c);
+            self.has_baseline = true;
+        }
+        Ok(self)
+    }
+
+    /// The baselines at x (0 where a network has none).
+    #[inline(always)]
+    fn baseline_at(&self, x: [f64; 3]) -> [f64; 4] {
+        if !self.has_baseline {
+            return [0.0; 4];
+        }
+        core::array::from_fn(|m| baseline::eval(BaselineKind::of_slot(m), &self.baseline[m], x))
     }
 
     /// Hidden neurons of each network, in Eq. (26) order.
@@ -370,11 +418,12 @@ impl PaperEstimator {
     fn coefficients_with<T: Tansig>(&self, x: [f64; 3]) -> Coefficients {
         let mut p = [[0.0f64; CHUNK]; MAX_CHUNKS];
         self.lanes::<T>(x, &mut p);
+        let b = self.baseline_at(x);
         Coefficients {
-            delta_rex: Self::head_out(&self.heads[0], &p),
-            delta_rey: Self::head_out(&self.heads[1], &p),
-            k_tx: Self::head_out(&self.heads[2], &p),
-            k_ty: Self::head_out(&self.heads[3], &p),
+            delta_rex: Self::head_out(&self.heads[0], &p) + b[0],
+            delta_rey: Self::head_out(&self.heads[1], &p) + b[1],
+            k_tx: Self::head_out(&self.heads[2], &p) + b[2],
+            k_ty: Self::head_out(&self.heads[3], &p) + b[3],
         }
     }
 
@@ -450,11 +499,12 @@ impl PaperEstimator {
                     i_x: input.i_x[r],
                     i_y: input.i_y[r],
                 };
+                let b = self.baseline_at([x[0][i], x[1][i], x[2][i]]);
                 let c = Coefficients {
-                    delta_rex: y[0][i],
-                    delta_rey: y[1][i],
-                    k_tx: y[2][i],
-                    k_ty: y[3][i],
+                    delta_rex: y[0][i] + b[0],
+                    delta_rey: y[1][i] + b[1],
+                    k_tx: y[2][i] + b[2],
+                    k_ty: y[3][i] + b[3],
                 };
                 let e = self.finish(&t, &c);
                 out.omega_cx[r] = e.omega_cx;
@@ -477,11 +527,12 @@ impl PaperEstimator {
             let mut y = [[0.0f64; BLOCK]; 4];
             self.block::<T>(&x, &mut y);
             for (i, (t, o)) in ib.iter().zip(ob.iter_mut()).enumerate() {
+                let b = self.baseline_at([x[0][i], x[1][i], x[2][i]]);
                 let c = Coefficients {
-                    delta_rex: y[0][i],
-                    delta_rey: y[1][i],
-                    k_tx: y[2][i],
-                    k_ty: y[3][i],
+                    delta_rex: y[0][i] + b[0],
+                    delta_rey: y[1][i] + b[1],
+                    k_tx: y[2][i] + b[2],
+                    k_ty: y[3][i] + b[3],
                 };
                 *o = self.finish(t, &c);
             }

@@ -12,6 +12,7 @@
 //! See `docs/estimator.md` for the equations, the layout, the tanh and the figures.
 #![cfg_attr(not(feature = "std"), no_std)]
 
+pub mod baseline;
 pub mod compiled;
 pub mod coupled;
 pub mod envelope;

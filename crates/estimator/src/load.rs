@@ -254,6 +254,7 @@ impl PaperEstimator {
                 b2: n.b2,
             }
         });
-        PaperEstimator::new(params, model.envelope.into())
+        PaperEstimator::new(params, model.envelope.into())?
+            .with_baseline(core::array::from_fn(|m| nets[m].baseline.as_slice()))
     }
 }

@@ -82,6 +82,12 @@ pub struct Network {
     pub b1: Vec<f64>,
     pub w2: Vec<f64>,
     pub b2: f64,
+    /// Beyond the paper (optional): coefficients of the physics-shaped baseline under
+    /// the network (`gyrowheel_estimator::baseline`); the target is baseline + network,
+    /// and the network (its maps and metrics) is fitted to the residual. Empty (the
+    /// default, and what the paper's method writes): no baseline.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub baseline: Vec<f64>,
     pub metrics: Metrics,
     pub training: Training,
 }

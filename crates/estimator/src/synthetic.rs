@@ -50,6 +50,7 @@ fn network(rng: &mut SplitMix, name: &str, n_hidden: usize, target: MinMax) -> N
         b1: (0..n_hidden).map(|_| rng.uniform(-2.0, 2.0)).collect(),
         w2: (0..n_hidden).map(|_| rng.uniform(-0.6, 0.6)).collect(),
         b2: rng.uniform(-0.2, 0.2),
+        baseline: Vec::new(),
         metrics: Metrics::default(),
         training: Training {
             init: "synthetic".into(),
