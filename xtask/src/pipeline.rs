@@ -84,13 +84,18 @@ impl Default for AblationSettings {
 pub struct PipelineConfig {
     /// Unit file (its true values are simulated; its design values feed Eq. 14).
     pub unit: PathBuf,
-    /// `paper`, `disc` or a CSV of conditions.
+    /// `paper`, `disc`, `sector:N` (the paper's tilt magnitudes and spin rates with the
+    /// directions λ = 0 … 90° in N equal steps; `sector:4` is `paper`) or a CSV of
+    /// conditions.
     pub grid: String,
     /// Campaign settings (gyrowheel-ratetable); missing fields take their defaults.
     #[serde(default)]
     pub campaign: CampaignSettings,
     /// GA/ANN settings file (assets/train.ron).
     pub train: PathBuf,
+    /// Departures from the settings file (none for the paper's settings).
+    #[serde(default)]
+    pub train_overrides: TrainOverrides,
     /// Evaluation settings; missing fields take their defaults.
     #[serde(default)]
     pub eval: EvalSettings,
@@ -131,7 +136,7 @@ impl PipelineConfig {
         };
         c.unit = fix(&c.unit);
         c.train = fix(&c.train);
-        if !matches!(c.grid.as_str(), "paper" | "disc") {
+        if !matches!(c.grid.as_str(), "paper" | "disc") && !c.grid.starts_with("sector:") {
             c.grid = fix(Path::new(&c.grid)).display().to_string();
         }
         c.campaign
@@ -151,6 +156,72 @@ impl PipelineConfig {
         }
         Ok(c)
     }
+}
+
+/// Departures from the GA/ANN settings file.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TrainOverrides {
+    /// Hidden neurons (the paper: 10; the estimator compiles at most 16).
+    pub n_hidden: Option<usize>,
+    /// trainbr epochs (the paper: 2000).
+    pub trainbr_epochs: Option<u64>,
+}
+
+impl TrainOverrides {
+    /// Applies the overrides to settings read from a file.
+    pub fn apply(&self, s: &mut TrainSettings) {
+        if let Some(n) = self.n_hidden {
+            s.n_hidden = n;
+        }
+        if let Some(e) = self.trainbr_epochs {
+            s.trainbr.epochs = e;
+        }
+    }
+}
+
+/// Parses the grid of the configuration: `paper`, `disc`, `sector:N` or a CSV path.
+pub fn parse_grid(s: &str) -> Result<gyrowheel_ratetable::Grid> {
+    use gyrowheel_ratetable::grid::{paper_tilts_deg, PAPER_SPIN_RATES};
+    use gyrowheel_ratetable::{Grid, GridPoint};
+    let Some(n) = s.strip_prefix("sector:") else {
+        return crate::campaign::parse_grid(s);
+    };
+    let n: usize = n
+        .trim()
+        .parse()
+        .ok()
+        .filter(|n| (1..=360).contains(n))
+        .with_context(|| {
+            format!("grid `{s}`: sector:N needs N = 1 … 360 direction steps over 0 … 90°")
+        })?;
+    let mut tilts = vec![(0.0, 0.0)];
+    for &phi in paper_tilts_deg().iter().skip(1) {
+        let p = phi.to_radians();
+        for k in 0..=n {
+            // Exact zeros on the axes, as the paper grid.
+            tilts.push(if k == 0 {
+                (p, 0.0)
+            } else if k == n {
+                (0.0, p)
+            } else {
+                let l = (90.0 * k as f64 / n as f64).to_radians();
+                (p * l.cos(), p * l.sin())
+            });
+        }
+    }
+    Ok(Grid::Points(
+        tilts
+            .iter()
+            .flat_map(|&(phi_x, phi_y)| {
+                PAPER_SPIN_RATES.iter().map(move |&omega_s| GridPoint {
+                    phi_x,
+                    phi_y,
+                    omega_s,
+                })
+            })
+            .collect(),
+    ))
 }
 
 /// Wall time of one stage.
@@ -299,7 +370,16 @@ pub fn execute(args: &Args) -> Result<Outcome> {
     std::fs::create_dir_all(&out)
         .with_context(|| format!("{}: cannot create the output directory", out.display()))?;
     let unit = Unit::load(&cfg.unit)?;
-    let train_settings = crate::train::read_settings(&cfg.train)?;
+    let mut train_settings = crate::train::read_settings(&cfg.train)?;
+    cfg.train_overrides.apply(&mut train_settings);
+    if train_settings.n_hidden > gyrowheel_estimator::MAX_HIDDEN {
+        bail!(
+            "{}: n_hidden = {}: the estimator compiles at most {} hidden neurons",
+            config_path.display(),
+            train_settings.n_hidden,
+            gyrowheel_estimator::MAX_HIDDEN
+        );
+    }
     train_settings
         .check()
         .with_context(|| format!("{}: bad settings", cfg.train.display()))?;
@@ -315,7 +395,7 @@ pub fn execute(args: &Args) -> Result<Outcome> {
 
     // 1. Campaign.
     let t0 = Instant::now();
-    let grid = crate::campaign::parse_grid(&cfg.grid)?;
+    let grid = parse_grid(&cfg.grid).with_context(|| format!("{}: grid", config_path.display()))?;
     let camp = if show {
         crate::campaign::campaign_with_bar(&unit, &grid, &cfg.campaign)?
     } else {
@@ -540,4 +620,31 @@ fn ablation(
     let p = out.join("ablation.json");
     gyrowheel_io::write_atomic(&p, serde_json::to_string_pretty(&a)?.as_bytes())?;
     Ok(a)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sector_4_is_the_paper_grid_and_bad_sectors_are_refused() {
+        let a = parse_grid("sector:4").unwrap().points();
+        let b = gyrowheel_ratetable::Grid::Paper.points();
+        assert_eq!(a.len(), 287);
+        assert_eq!(a.len(), b.len());
+        for (p, q) in a.iter().zip(&b) {
+            assert!(
+                (p.phi_x - q.phi_x).abs() < 1e-15
+                    && (p.phi_y - q.phi_y).abs() < 1e-15
+                    && p.omega_s == q.omega_s
+            );
+        }
+        assert_eq!(
+            parse_grid("sector:8").unwrap().points().len(),
+            (1 + 8 * 9) * 7
+        );
+        for bad in ["sector:0", "sector:x", "sector:-2"] {
+            assert!(parse_grid(bad).is_err(), "{bad}");
+        }
+    }
 }

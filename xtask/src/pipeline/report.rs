@@ -243,6 +243,16 @@ fn render(
         "| seeds | training {}, evaluation {} |",
         model.seed, eval.seed
     )?;
+    let departures = departures(cfg, st);
+    writeln!(
+        w,
+        "| departures from the paper's settings | {} |",
+        if departures.is_empty() {
+            "none".to_string()
+        } else {
+            format!("**{}**", departures.join("; "))
+        }
+    )?;
     writeln!(w, "| producer | {} |", model.producer)?;
     writeln!(w)?;
     writeln!(w, "Stage timings (wall, this machine; information only):\n")?;
@@ -793,4 +803,34 @@ fn mode_effect(single: &Path, both: &Path) -> (f64, f64) {
         }
     }
     (dx, dy)
+}
+
+/// The paper's Tables 3 and 4 and its grid, against this run's settings.
+fn departures(
+    cfg: &PipelineConfig,
+    st: &std::collections::BTreeMap<String, String>,
+) -> Vec<String> {
+    let mut d = Vec::new();
+    if cfg.grid != "paper" {
+        d.push(format!(
+            "grid `{}` (paper: the 287-condition grid)",
+            cfg.grid
+        ));
+    }
+    // (setting, the paper's value: Table 3 GA, Table 4 ANN)
+    for (k, paper) in [
+        ("n_hidden", "10"),
+        ("trainbr.epochs", "2000"),
+        ("ga.population", "100"),
+        ("ga.generations", "50"),
+        ("ga.crossover", "0.6"),
+        ("ga.mutation", "0.005"),
+        ("init", "ga"),
+    ] {
+        match st.get(k) {
+            Some(v) if v != paper => d.push(format!("{k} = {v} (paper: {paper})")),
+            _ => {}
+        }
+    }
+    d
 }
