@@ -308,3 +308,54 @@ fn steady_condition_records_both_currents_per_axis() {
     let x: Vec<_> = rows.iter().filter(|r| r.axis == Axis::X).collect();
     assert!((x[2].i_y - x[0].i_y).abs() > 1.0 && (x[2].i_x - x[0].i_x).abs() > 0.0);
 }
+
+/// Long runs (issue 7, item 5): 60 simulated seconds at the corners of the envelope
+/// with the largest table rate, after settling: no drift of the mean tilt, and the
+/// mean currents stay put window after window.
+#[test]
+fn sixty_second_runs_hold_the_tilt_without_drift() {
+    let unit = Unit::design();
+    let s = ClosedLoopSettings::default();
+    let corners = [
+        pt(0.0, 0.0, 133.52),
+        pt(0.0, 0.0, 180.64),
+        pt(4.0 * DEG, 30.0 * DEG, 133.52),
+        pt(4.0 * DEG, 300.0 * DEG, 180.64),
+    ];
+    use rayon::prelude::*;
+    let res: Vec<_> = corners
+        .par_iter()
+        .map(|p| {
+            let mut sim = Simulation::new(&unit, p, Axis::Y, &s, run_rng(0, 0, Axis::Y));
+            let periods = (60.0 * p.omega_s / std::f64::consts::TAU).ceil() as usize;
+            let mut prof = vec![Segment::Hold {
+                rate: 0.05,
+                periods: s.settle_periods,
+                average: false,
+            }];
+            let n = 10;
+            prof.extend((0..n).map(|_| Segment::Hold {
+                rate: 0.05,
+                periods: periods.div_ceil(n),
+                average: true,
+            }));
+            (sim.run(&prof).unwrap(), sim.step as f64 * sim.h)
+        })
+        .collect();
+    for (p, (w, t)) in corners.iter().zip(res) {
+        assert!(t > 60.0 + 4.0, "{t}");
+        for m in &w {
+            let e = m.tilt_error_mean.0.hypot(m.tilt_error_mean.1);
+            assert!(e < 1e-10, "{p:?}: mean tilt error {e:e}");
+        }
+        // The window means wander by ~2.5e-10 A at 4° and 133.52 rad/s, without a
+        // trend (measured window by window over 60 s; 1e-3 of the 2e-7 A budget of the
+        // campaign); the bound is 1e-9 A between any two windows.
+        for m in &w {
+            for n in &w {
+                let d = (m.i_x - n.i_x).abs().max((m.i_y - n.i_y).abs());
+                assert!(d < 1e-9, "{p:?}: window means differ by {d:e} A over 60 s");
+            }
+        }
+    }
+}
