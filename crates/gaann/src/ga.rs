@@ -41,8 +41,8 @@ struct BlockBuf {
 /// chromosomes is one faer product H = Ũ·W̃ (n × (n_i+1)) × ((n_i+1) × B·n_h), with Ũ
 /// the inputs plus a column of ones and W̃ the stacked hidden weights and biases
 /// (the transpose of the (B·n_h × (n_i+1)) × ((n_i+1) × n) form, so that each hidden
-/// unit's activations over the samples are contiguous); then a vectorized tanh over
-/// H, and the output layer as axpys. Blocks run in parallel with rayon, each product
+/// unit's activations over the samples are contiguous); then the output layer as
+/// axpys with the vectorized tanh fused in (one pass over H). Blocks run in parallel with rayon, each product
 /// with `Par::Seq`. Workspaces are preallocated and reused (no allocation per call).
 pub struct PopulationEvaluator<'a> {
     layout: Layout,
@@ -123,7 +123,6 @@ fn eval_block(
         let dst = MatMut::from_column_major_slice_mut(&mut buf.h[..n * cols], n, cols);
         faer::linalg::matmul::matmul(dst, Accum::Replace, lhs, rhs, 1.0, Par::Seq);
     }
-    crate::simd::tanh_slice(&mut buf.h[..n * cols]);
     for (p, x) in chroms.chunks_exact(np).enumerate() {
         let w2 = &x[layout.w2(0)..layout.w2(0) + nh];
         let hp = &buf.h[p * nh * n..(p + 1) * nh * n];
@@ -131,18 +130,20 @@ fn eval_block(
     }
 }
 
+/// y = ²b + Σ_j ²W_j tanh(a_j) over the samples from the pre-activations a_j
+/// (tanh fused into the axpy, one pass over H); returns Σ (t − y)².
+fn output_sse(w2: &[f64], b2: f64, h: &[f64], t: &[f64], y: &mut [f64]) -> f64 {
+    let n = t.len();
+    let y = &mut y[..n];
+    y.fill(b2);
+    for (j, &w) in w2.iter().enumerate() {
+        crate::simd::tanh_axpy(w, &h[j * n..(j + 1) * n], y);
+    }
+    sse(t, y)
+}
+
 multiversion! {
-    /// y = ²b + Σ_j ²W_j h_j over the samples; returns Σ (t − y)².
-    fn output_sse(w2: &[f64], b2: f64, h: &[f64], t: &[f64], y: &mut [f64]) -> f64 {
-        let n = t.len();
-        let y = &mut y[..n];
-        y.fill(b2);
-        for (j, &w) in w2.iter().enumerate() {
-            let hj = &h[j * n..(j + 1) * n];
-            for (a, &hv) in y.iter_mut().zip(hj) {
-                *a = w.mul_add(hv, *a);
-            }
-        }
+    fn sse(t: &[f64], y: &[f64]) -> f64 {
         crate::simd::sse8(t, y)
     }
 }

@@ -172,65 +172,106 @@ multiversion! {
     }
 }
 
+/// `y[s] ← y[s] + w·tanh(h[s])` (fused tanh and output-layer axpy, the GA's hot loop).
+pub fn tanh_axpy(w: f64, h: &[f64], y: &mut [f64]) {
+    #[cfg(target_arch = "x86_64")]
+    if level() == 4 {
+        // SAFETY: AVX-512F/DQ present (checked by `level`).
+        unsafe { tanh_axpy_avx512(w, h, y) };
+        return;
+    }
+    tanh_axpy_portable(w, h, y);
+}
+
+multiversion! {
+    fn tanh_axpy_portable(w: f64, h: &[f64], y: &mut [f64]) {
+        for (a, &b) in y.iter_mut().zip(h) {
+            *a = w.mul_add(tanh_fast(b), *a);
+        }
+    }
+}
+
+/// Eight lanes of [`tanh_fast`], operation for operation.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512dq")]
+#[inline]
+unsafe fn tanh8(x: std::arch::x86_64::__m512d) -> std::arch::x86_64::__m512d {
+    use std::arch::x86_64::*;
+    let sign = _mm512_set1_pd(-0.0);
+    let c20 = _mm512_set1_pd(20.0);
+    let one = _mm512_set1_pd(1.0);
+    let m2 = _mm512_set1_pd(-2.0);
+    let magic = _mm512_set1_pd(MAGIC);
+    let ax = _mm512_andnot_pd(sign, x);
+    // a = ax < 20 ? ax : 20 (NaN → 20, as the scalar code).
+    let lt = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(ax, c20);
+    let a = _mm512_mask_mov_pd(c20, lt, ax);
+    let t = _mm512_fmadd_pd(a, _mm512_set1_pd(C_K), magic);
+    let kf = _mm512_sub_pd(t, magic);
+    let z = _mm512_mul_pd(m2, a);
+    let r = _mm512_fmadd_pd(kf, _mm512_set1_pd(-LN2_16_HI), z);
+    let r = _mm512_fmadd_pd(kf, _mm512_set1_pd(-LN2_16_LO), r);
+    let mut p = _mm512_set1_pd(P7[0] * 8.0);
+    for c in &P7[1..] {
+        p = _mm512_fmadd_pd(p, r, _mm512_set1_pd(*c));
+    }
+    let pm1 = _mm512_mul_pd(p, r);
+    let tb = _mm512_castpd_si512(t);
+    let tlo = _mm512_loadu_pd(EXP2_16.as_ptr());
+    let thi = _mm512_loadu_pd(EXP2_16.as_ptr().add(8));
+    let tab = _mm512_permutex2var_pd(tlo, tb, thi);
+    let k = _mm512_sub_epi64(tb, _mm512_set1_epi64(MAGIC.to_bits() as i64));
+    let em = _mm512_fmadd_pd(tab, pm1, tab);
+    let sh = _mm512_slli_epi64::<52>(_mm512_srai_epi64::<4>(k));
+    let e = _mm512_castsi512_pd(_mm512_add_epi64(_mm512_castpd_si512(em), sh));
+    let d = _mm512_add_pd(one, e);
+    let mut q = _mm512_fmadd_pd(d, _mm512_set1_pd(-8.0 / 17.0), _mm512_set1_pd(24.0 / 17.0));
+    for _ in 0..4 {
+        let eps = _mm512_fnmadd_pd(d, q, one);
+        q = _mm512_fmadd_pd(q, eps, q);
+    }
+    let th = _mm512_fmadd_pd(_mm512_mul_pd(m2, e), q, one);
+    // copysign(th, x): magnitude bits of th, sign bit of x; NaN passes through.
+    let th = _mm512_or_pd(_mm512_andnot_pd(sign, th), _mm512_and_pd(sign, x));
+    let nan = _mm512_cmp_pd_mask::<_CMP_UNORD_Q>(x, x);
+    _mm512_mask_mov_pd(th, nan, x)
+}
+
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512dq")]
 unsafe fn tanh_slice_avx512(xs: &mut [f64]) {
     use std::arch::x86_64::*;
     let n8 = xs.len() / 8 * 8;
     let ptr = xs.as_mut_ptr();
-    let sign = _mm512_set1_pd(-0.0);
-    let c20 = _mm512_set1_pd(20.0);
-    let ck = _mm512_set1_pd(C_K);
-    let magic = _mm512_set1_pd(MAGIC);
-    let m2 = _mm512_set1_pd(-2.0);
-    let lhi = _mm512_set1_pd(-LN2_16_HI);
-    let llo = _mm512_set1_pd(-LN2_16_LO);
-    let one = _mm512_set1_pd(1.0);
-    let tlo = _mm512_loadu_pd(EXP2_16.as_ptr());
-    let thi = _mm512_loadu_pd(EXP2_16.as_ptr().add(8));
-    let magic_bits = _mm512_set1_epi64(MAGIC.to_bits() as i64);
-    let qa = _mm512_set1_pd(-8.0 / 17.0);
-    let qb = _mm512_set1_pd(24.0 / 17.0);
-    let pc = P7.map(|c| _mm512_set1_pd(c));
-    let p0 = _mm512_set1_pd(P7[0] * 8.0);
     let mut i = 0;
     while i < n8 {
-        let x = _mm512_loadu_pd(ptr.add(i));
-        let ax = _mm512_andnot_pd(sign, x);
-        // a = ax < 20 ? ax : 20 (NaN → 20, as the scalar code).
-        let lt = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(ax, c20);
-        let a = _mm512_mask_mov_pd(c20, lt, ax);
-        let t = _mm512_fmadd_pd(a, ck, magic);
-        let kf = _mm512_sub_pd(t, magic);
-        let z = _mm512_mul_pd(m2, a);
-        let r = _mm512_fmadd_pd(kf, lhi, z);
-        let r = _mm512_fmadd_pd(kf, llo, r);
-        let mut p = p0;
-        for c in &pc[1..] {
-            p = _mm512_fmadd_pd(p, r, *c);
-        }
-        let pm1 = _mm512_mul_pd(p, r);
-        let tb = _mm512_castpd_si512(t);
-        let tab = _mm512_permutex2var_pd(tlo, tb, thi);
-        let k = _mm512_sub_epi64(tb, magic_bits);
-        let em = _mm512_fmadd_pd(tab, pm1, tab);
-        let sh = _mm512_slli_epi64::<52>(_mm512_srai_epi64::<4>(k));
-        let e = _mm512_castsi512_pd(_mm512_add_epi64(_mm512_castpd_si512(em), sh));
-        let d = _mm512_add_pd(one, e);
-        let mut q = _mm512_fmadd_pd(d, qa, qb);
-        for _ in 0..4 {
-            let eps = _mm512_fnmadd_pd(d, q, one);
-            q = _mm512_fmadd_pd(q, eps, q);
-        }
-        let th = _mm512_fmadd_pd(_mm512_mul_pd(m2, e), q, one);
-        // copysign(th, x): magnitude bits of th, sign bit of x.
-        let th = _mm512_or_pd(_mm512_andnot_pd(sign, th), _mm512_and_pd(sign, x));
-        let nan = _mm512_cmp_pd_mask::<_CMP_UNORD_Q>(x, x);
-        _mm512_storeu_pd(ptr.add(i), _mm512_mask_mov_pd(th, nan, x));
+        _mm512_storeu_pd(ptr.add(i), tanh8(_mm512_loadu_pd(ptr.add(i))));
         i += 8;
     }
     for v in &mut xs[n8..] {
         *v = tanh_fast(*v);
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512dq")]
+unsafe fn tanh_axpy_avx512(w: f64, h: &[f64], y: &mut [f64]) {
+    use std::arch::x86_64::*;
+    let n = h.len().min(y.len());
+    let n8 = n / 8 * 8;
+    let (hp, yp) = (h.as_ptr(), y.as_mut_ptr());
+    let wv = _mm512_set1_pd(w);
+    let mut i = 0;
+    while i < n8 {
+        let th = tanh8(_mm512_loadu_pd(hp.add(i)));
+        _mm512_storeu_pd(
+            yp.add(i),
+            _mm512_fmadd_pd(wv, th, _mm512_loadu_pd(yp.add(i))),
+        );
+        i += 8;
+    }
+    for k in n8..n {
+        y[k] = w.mul_add(tanh_fast(h[k]), y[k]);
     }
 }
 
@@ -327,6 +368,13 @@ mod tests {
         tanh_slice(&mut w);
         for (a, b) in v.iter().zip(&w) {
             assert_eq!(tanh_fast(*a).to_bits(), b.to_bits(), "x = {a:e}");
+        }
+        let mut y1: Vec<f64> = (0..v.len()).map(|k| k as f64 * 0.01).collect();
+        let mut y2 = y1.clone();
+        tanh_axpy(-0.37, &v, &mut y1);
+        tanh_axpy_portable(-0.37, &v, &mut y2);
+        for (a, b) in y1.iter().zip(&y2) {
+            assert!(a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan()));
         }
         let mut u = v.clone();
         tanh_slice_portable(&mut u);
