@@ -341,6 +341,8 @@ pub struct Acceptance {
     /// The same including the off-axis outputs (true value 0) of each run.
     pub fraction_within_all_outputs: f64,
     pub max_abs_all_outputs: f64,
+    /// What was counted, in words.
+    pub definition: String,
 }
 
 /// Where the random conditions were drawn.
@@ -777,6 +779,7 @@ pub fn evaluate(inp: &Inputs<'_>) -> Result<EvalReport> {
                 pass: p.frac_within >= a.fraction && p.n_beyond_limit == 0,
                 fraction_within_all_outputs: all.frac_within,
                 max_abs_all_outputs: all.max_abs,
+                definition: "single-axis runs of the networks (Eq. 28) on the true unit's steady-state telemetry: |ω_cx estimate − ω_cx| with ω_cx alone applied and |ω_cy estimate − ω_cy| with ω_cy alone applied, one error per condition and axis; pass = fraction_within ≥ required_fraction and no error above limit".into(),
             });
         }
         modes.push(ModeResult {
