@@ -14,9 +14,19 @@
 //! learns the residual, whose range is ~500× (δ) and ~150× (k) smaller. The features,
 //! with w = ωs / [`OMEGA_REF`] and p = (φx² + φy²) / [`PHI2_REF`]:
 //!
-//! * δ_rex, δ_rey ([`BaselineKind::Delta`], 13 features): a · g · pᵉ for a ∈ {φx, φy},
-//!   g ∈ {1/w, w}, e ∈ {0, 1, 2}, then 1.
-//! * k_tx, k_ty ([`BaselineKind::TorqueFactor`], 5 features): 1/w, p/w, p²/w, 1, w.
+//! * δ_rex, δ_rey ([`BaselineKind::Delta`], 13 features): for a ∈ {φx, φy} and
+//!   g ∈ {1/w, w}: a·g, a·g·p, a·g·p²; then 1.
+//! * k_tx, k_ty ([`BaselineKind::TorqueFactor`], 8 features): 1/w, p/w, p²/w, 1, w,
+//!   q/w, q·w, p·w with q = φx²/[`PHI2_REF`] (the tilt-direction dependence; φy² is
+//!   p·PHI2_REF − φx², so it adds nothing).
+//!
+//! On the paper's grid (design unit) the fitted baselines alone leave residuals of
+//! range 3.5e-5 rad/s (δ, against a target range of 1.75e-2) and 2.8e-6 (rad/s)/A
+//! (k, against 1.9e-2), which the networks then learn. Measured and rejected: adding
+//! a³·g to δ shrinks its residual to 5.9e-6 but leaves one the networks cannot learn
+//! (Bayesian regularization treats it as noise, R < 0) and the rate error grows from
+//! 1.2e-6 to 3.3e-6 rad/s; a⁵ and a³p make the 287-condition least-squares problem
+//! rank-deficient (condition number 6e17).
 //!
 //! An empty coefficient list means no baseline: the paper's networks exactly.
 
@@ -32,7 +42,7 @@ pub const N_BASE: usize = 13;
 pub enum BaselineKind {
     /// δ_rex, δ_rey: 13 features.
     Delta,
-    /// k_tx, k_ty: 5 features.
+    /// k_tx, k_ty: 8 features.
     TorqueFactor,
 }
 
@@ -50,7 +60,7 @@ impl BaselineKind {
     pub const fn len(self) -> usize {
         match self {
             BaselineKind::Delta => 13,
-            BaselineKind::TorqueFactor => 5,
+            BaselineKind::TorqueFactor => 8,
         }
     }
 
@@ -87,6 +97,10 @@ pub fn features(kind: BaselineKind, x: [f64; 3]) -> [f64; N_BASE] {
             f[2] = p * p * iw;
             f[3] = 1.0;
             f[4] = w;
+            let q = x[0] * x[0] * (1.0 / PHI2_REF);
+            f[5] = q * iw;
+            f[6] = q * w;
+            f[7] = p * w;
         }
     }
     f

@@ -45,7 +45,8 @@ pub use paper::{
     train_paper_model_full, CampaignData, PaperTraining, INPUTS, SPLIT_STREAM, TARGETS,
 };
 pub use settings::{
-    CheckedSettings, GaSettings, Init, MemeticSettings, SplitRatios, TrainSettings, TrainbrSettings,
+    Baseline, CheckedSettings, GaSettings, Init, MemeticSettings, SplitRatios, TrainSettings,
+    TrainbrSettings,
 };
 
 impl CheckedSettings {

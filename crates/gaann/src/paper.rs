@@ -4,7 +4,9 @@ use crate::data::{Dataset, Split};
 use crate::error::GaannError;
 use crate::fit::{fit_network, FittedNetwork};
 use crate::observer::{Observer, Shared};
-use crate::settings::TrainSettings;
+use crate::settings::{Baseline, TrainSettings};
+use gyrowheel_estimator::baseline::BaselineKind;
+use gyrowheel_estimator::model::Network;
 use gyrowheel_estimator::model::{Envelope, PaperModel, FORMAT_VERSION, KIND_PAPER};
 use rand::SeedableRng;
 use rand_chacha::ChaCha12Rng;
@@ -176,6 +178,40 @@ pub fn train_paper_model_full(
     data.validate()?;
     let mut split_rng = ChaCha12Rng::seed_from_u64(derive_seed(seed, SPLIT_STREAM));
     let split = Split::random(data.n_rows(), &settings.split, &mut split_rng)?;
+    // Beyond the paper (settings.baseline = physics): fit the physics-shaped baseline
+    // of each target by least squares; the network then learns the residual.
+    let inputs: Vec<[f64; 3]> = (0..data.n_rows())
+        .map(|r| [data.phi_x[r], data.phi_y[r], data.omega_s[r]])
+        .collect();
+    let baselines: Vec<Vec<f64>> = (0..4usize)
+        .map(|k| match settings.baseline {
+            Baseline::None => Ok(Vec::new()),
+            Baseline::Physics => {
+                let ds = data.dataset(k);
+                gyrowheel_estimator::baseline::fit(BaselineKind::of_slot(k), &inputs, &ds.target)
+                    .ok_or_else(|| {
+                        GaannError::setting(
+                            "baseline",
+                            "physics",
+                            "the data do not determine the physics baseline (too few or degenerate conditions)",
+                        )
+                    })
+            }
+        })
+        .collect::<Result<_, _>>()?;
+    let datasets: Vec<Dataset> = (0..4usize)
+        .map(|k| {
+            let mut ds = data.dataset(k);
+            if !baselines[k].is_empty() {
+                let mut c = [0.0; gyrowheel_estimator::baseline::N_BASE];
+                c[..baselines[k].len()].copy_from_slice(&baselines[k]);
+                for (t, x) in ds.target.iter_mut().zip(&inputs) {
+                    *t -= gyrowheel_estimator::baseline::eval(BaselineKind::of_slot(k), &c, *x);
+                }
+            }
+            ds
+        })
+        .collect();
     let shared = std::sync::Mutex::new(observer);
     let networks: Vec<FittedNetwork> = (0..4usize)
         .into_par_iter()
@@ -183,7 +219,7 @@ pub fn train_paper_model_full(
             let mut obs = Shared(&shared);
             fit_network(
                 &checked,
-                &data.dataset(k),
+                &datasets[k],
                 &split,
                 derive_seed(seed, k as u64),
                 k,
@@ -209,16 +245,21 @@ pub fn train_paper_model_full(
         settings: settings_map,
         data: data.source.clone(),
         envelope: envelope(&data.phi_x, &data.phi_y, &data.omega_s),
-        delta_rex: networks[0].to_network(TARGETS[0]),
-        delta_rey: networks[1].to_network(TARGETS[1]),
-        k_tx: networks[2].to_network(TARGETS[2]),
-        k_ty: networks[3].to_network(TARGETS[3]),
+        delta_rex: with_baseline(networks[0].to_network(TARGETS[0]), &baselines[0]),
+        delta_rey: with_baseline(networks[1].to_network(TARGETS[1]), &baselines[1]),
+        k_tx: with_baseline(networks[2].to_network(TARGETS[2]), &baselines[2]),
+        k_ty: with_baseline(networks[3].to_network(TARGETS[3]), &baselines[3]),
     };
     Ok(PaperTraining {
         model,
         networks,
         split,
     })
+}
+
+fn with_baseline(mut n: Network, coef: &[f64]) -> Network {
+    n.baseline = coef.to_vec();
+    n
 }
 
 /// RON text of a model file.

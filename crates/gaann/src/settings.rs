@@ -54,6 +54,28 @@ impl std::str::FromStr for Init {
     }
 }
 
+/// What the networks learn (beyond the paper; see `gyrowheel_estimator::baseline`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Baseline {
+    /// The paper: each network learns its target (δ or k) directly.
+    #[default]
+    None,
+    /// A physics-shaped baseline (the shapes of Eqs. 15–16 and the cubic tilt terms,
+    /// coefficients fitted by least squares on the data) under each network; the
+    /// network learns the residual.
+    Physics,
+}
+
+impl Baseline {
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            Baseline::None => "none",
+            Baseline::Physics => "physics",
+        }
+    }
+}
+
 /// Division of the rows (MATLAB `dividerand`): fractions of training, validation,
 /// test. The paper: 80/10/10 (287 rows → 229/29/29).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -182,6 +204,8 @@ pub struct TrainSettings {
     pub ga: GaSettings,
     pub trainbr: TrainbrSettings,
     pub memetic: MemeticSettings,
+    /// Beyond the paper: a physics-shaped baseline under each network.
+    pub baseline: Baseline,
 }
 
 impl Default for TrainSettings {
@@ -193,6 +217,7 @@ impl Default for TrainSettings {
             ga: GaSettings::default(),
             trainbr: TrainbrSettings::default(),
             memetic: MemeticSettings::default(),
+            baseline: Baseline::None,
         }
     }
 }
@@ -333,6 +358,7 @@ impl TrainSettings {
             m.insert(k.to_string(), v);
         };
         put("n_hidden", self.n_hidden.to_string());
+        put("baseline", self.baseline.as_str().to_string());
         put("init", self.init.to_string());
         put("split.train", format!("{:?}", self.split.train));
         put("split.validation", format!("{:?}", self.split.validation));

@@ -12,14 +12,22 @@ fn reduced(init: Init) -> TrainSettings {
 }
 
 #[test]
-fn assets_train_ron_is_the_default() {
+fn assets_train_ron_is_the_paper_default_plus_the_physics_baseline() {
     let text = std::fs::read_to_string(concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/../../assets/train.ron"
     ))
     .unwrap();
     let s = TrainSettings::from_ron(&text).unwrap();
-    assert_eq!(s, TrainSettings::default());
+    // assets/train.ron = the paper's Tables 3-4 (the code defaults) with one change
+    // beyond the paper: the physics-shaped baseline under each network.
+    assert_eq!(
+        s,
+        TrainSettings {
+            baseline: gyrowheel_gaann::Baseline::Physics,
+            ..TrainSettings::default()
+        }
+    );
     // Partial files take defaults; unknown keys are refused.
     let p = TrainSettings::from_ron("(ga: (population: 7))").unwrap();
     assert_eq!(p.ga.population, 7);
