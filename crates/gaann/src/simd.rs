@@ -203,9 +203,8 @@ unsafe fn tanh8(x: std::arch::x86_64::__m512d) -> std::arch::x86_64::__m512d {
     let m2 = _mm512_set1_pd(-2.0);
     let magic = _mm512_set1_pd(MAGIC);
     let ax = _mm512_andnot_pd(sign, x);
-    // a = ax < 20 ? ax : 20 (NaN → 20, as the scalar code).
-    let lt = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(ax, c20);
-    let a = _mm512_mask_mov_pd(c20, lt, ax);
+    // a = ax < 20 ? ax : 20 (vminpd returns its second operand on NaN, as the scalar code).
+    let a = _mm512_min_pd(ax, c20);
     let t = _mm512_fmadd_pd(a, _mm512_set1_pd(C_K), magic);
     let kf = _mm512_sub_pd(t, magic);
     let z = _mm512_mul_pd(m2, a);
@@ -220,10 +219,9 @@ unsafe fn tanh8(x: std::arch::x86_64::__m512d) -> std::arch::x86_64::__m512d {
     let tlo = _mm512_loadu_pd(EXP2_16.as_ptr());
     let thi = _mm512_loadu_pd(EXP2_16.as_ptr().add(8));
     let tab = _mm512_permutex2var_pd(tlo, tb, thi);
-    let k = _mm512_sub_epi64(tb, _mm512_set1_epi64(MAGIC.to_bits() as i64));
     let em = _mm512_fmadd_pd(tab, pm1, tab);
-    let sh = _mm512_slli_epi64::<52>(_mm512_srai_epi64::<4>(k));
-    let e = _mm512_castsi512_pd(_mm512_add_epi64(_mm512_castpd_si512(em), sh));
+    // em · 2^floor(k/16), exact (em ∈ [1/2, 2], k/16 ≥ −58): the scalar code's exponent add.
+    let e = _mm512_scalef_pd(em, _mm512_mul_pd(kf, _mm512_set1_pd(1.0 / 16.0)));
     let d = _mm512_add_pd(one, e);
     let mut q = _mm512_fmadd_pd(d, _mm512_set1_pd(-8.0 / 17.0), _mm512_set1_pd(24.0 / 17.0));
     for _ in 0..4 {
@@ -232,7 +230,11 @@ unsafe fn tanh8(x: std::arch::x86_64::__m512d) -> std::arch::x86_64::__m512d {
     }
     let th = _mm512_fmadd_pd(_mm512_mul_pd(m2, e), q, one);
     // copysign(th, x): magnitude bits of th, sign bit of x; NaN passes through.
-    let th = _mm512_or_pd(_mm512_andnot_pd(sign, th), _mm512_and_pd(sign, x));
+    let th = _mm512_castsi512_pd(_mm512_ternarylogic_epi64::<0xCA>(
+        _mm512_castpd_si512(sign),
+        _mm512_castpd_si512(x),
+        _mm512_castpd_si512(th),
+    ));
     let nan = _mm512_cmp_pd_mask::<_CMP_UNORD_Q>(x, x);
     _mm512_mask_mov_pd(th, nan, x)
 }
