@@ -123,21 +123,21 @@ fn fig9(inp: &Inputs<'_>, model: &PaperModel) -> Result<()> {
     let targets = [&d.delta_rex, &d.delta_rey, &d.k_tx, &d.k_ty];
     let units = ["rad/s", "rad/s", "(rad/s)/A", "(rad/s)/A"];
     let nets = model.networks();
+    // The outputs as the runtime estimator computes them from the model file (with its
+    // baseline, if the model has one).
+    let est = gyrowheel_estimator::load_estimator(inp.model_path)?.estimator;
+    let out: Vec<[f64; 4]> = (0..d.n_rows())
+        .map(|i| {
+            let c = est.coefficients([d.phi_x[i], d.phi_y[i], d.omega_s[i]]);
+            [c.delta_rex, c.delta_rey, c.k_tx, c.k_ty]
+        })
+        .collect();
     let panels: Vec<ScatterPanel> = (0..4)
         .map(|k| {
-            let net = &inp.training.networks[k];
             let r = nets[k].metrics.r;
             let group = |label: &str, rows: &[usize]| Series {
                 label: label.to_string(),
-                points: rows
-                    .iter()
-                    .map(|&i| {
-                        (
-                            targets[k][i],
-                            net.predict(&[d.phi_x[i], d.phi_y[i], d.omega_s[i]]),
-                        )
-                    })
-                    .collect(),
+                points: rows.iter().map(|&i| (targets[k][i], out[i][k])).collect(),
             };
             ScatterPanel {
                 title: format!(
@@ -218,6 +218,7 @@ fn render(
         "# GyroWheel rate sensing with GA-optimized neural networks: reproduction report\n"
     )?;
     writeln!(w, "Reproduces Zhao et al., \"Angular Rate Sensing with GyroWheel Using Genetic Algorithm Optimized Neural Networks\", *Sensors* 2017, 17, 1692, Sections 3–4. Written by `cargo xtask pipeline` from the files of this run; every number marked *paper* is the paper's printed value, every other number comes from this run's `model.ron`, `eval.json`, `ablation.json` and `campaign.csv`.\n")?;
+    summary(w, cfg, model, eval)?;
     writeln!(w, "## The run\n")?;
     writeln!(w, "| item | value |\n|---|---|")?;
     writeln!(w, "| configuration | `{}` |", inp.config_path.display())?;
@@ -389,6 +390,13 @@ fn render(
     // Table 5.
     writeln!(w, "## Table 5: MSE of the four networks\n")?;
     writeln!(w, "MSE of Eq. (22) on targets mapped to [−1, 1] by Eq. (23) (as the paper's Table 5; the physical-unit MSE is given beside).\n")?;
+    if let Some(b) = model
+        .settings
+        .get("baseline")
+        .filter(|b| b.as_str() != "none")
+    {
+        writeln!(w, "**This model departs from the paper: baseline `{b}`** — each network learns what a fitted physics-shaped baseline leaves (docs/gaann.md), so its MSE is measured on a different, much smaller target and is not comparable with the paper's entry by entry; the rate errors below are the comparable result.\n")?;
+    }
     writeln!(w, "| ANN | target | split | paper MSE | ours MSE (mapped) | ours MSE (SI) | ours R |\n|---|---|---|---|---|---|---|")?;
     for (k, net) in model.networks().iter().enumerate() {
         let m = &net.metrics;
@@ -826,6 +834,7 @@ fn departures(
         ("ga.crossover", "0.6"),
         ("ga.mutation", "0.005"),
         ("init", "ga"),
+        ("baseline", "none"),
     ] {
         match st.get(k) {
             Some(v) if v != paper => d.push(format!("{k} = {v} (paper: {paper})")),
@@ -833,4 +842,80 @@ fn departures(
         }
     }
     d
+}
+
+/// The headline numbers, each from the files of the run.
+fn summary(
+    w: &mut String,
+    cfg: &PipelineConfig,
+    model: &PaperModel,
+    eval: &EvalReport,
+) -> Result<()> {
+    writeln!(w, "## Summary\n")?;
+    let mut agree = Vec::new();
+    let mut differ = Vec::new();
+    for (label, p05, p4) in PAPER_TABLE2 {
+        for r in eval.table2.rows.iter().filter(|r| r.label == label) {
+            let paper = if (r.tilt_deg - 0.5).abs() < 1e-9 {
+                p05
+            } else if (r.tilt_deg - 4.0).abs() < 1e-9 {
+                p4
+            } else {
+                continue;
+            };
+            let unit = 10f64.powi(paper.abs().log10().floor() as i32 - 3);
+            let d = (r.x.error.max(r.y.error) - paper) / unit;
+            let item = format!("{label} at {}° ({:+.2})", r.tilt_deg, d);
+            if d.abs() <= 1.0 {
+                agree.push(item);
+            } else {
+                differ.push(item);
+            }
+        }
+    }
+    writeln!(w, "- Table 2 (Eq. 14, ±10 % parameter errors): within one unit of the paper's last printed digit: {}; different: {}.", if agree.is_empty() { "none".into() } else { agree.join(", ") }, if differ.is_empty() { "none".into() } else { differ.join(", ") })?;
+    let eq14_4 = eval
+        .sweeps
+        .panels
+        .iter()
+        .map(|p| p.eq14_max_abs)
+        .fold(0.0, f64::max);
+    writeln!(w, "- Fig. 3: Eq. (14)'s error reaches {} rad/s at {:.1}° (*paper*: up to about 1e-2 rad/s at 4°).", e4(eq14_4), eval.sweeps.tilt_deg.last().copied().unwrap_or(0.0))?;
+    let t5: Vec<String> = model
+        .networks()
+        .iter()
+        .enumerate()
+        .map(|(k, n)| {
+            format!(
+                "{} {} (*paper* {})",
+                n.name,
+                e4(n.metrics.mse_mapped.test),
+                e4(PAPER_TABLE5[k][2])
+            )
+        })
+        .collect();
+    writeln!(w, "- Table 5, test MSE (mapped): {}.", t5.join(", "))?;
+    if let Some(a) = &eval.acceptance {
+        writeln!(w, "- Rate error of the networks, single-axis, {} random conditions: {} within {:e} rad/s, max {} rad/s — the acceptance asks ≥ {} within and none above {:e} rad/s: **{}** (*paper*: about 1e-6 rad/s).", eval.settings.n, pct(a.fraction_within), a.within, e4(a.max_abs_error), pct(a.required_fraction), a.limit, if a.pass { "pass" } else { "fail" })?;
+    }
+    if let Some(b) = eval.mode("both-at-once") {
+        writeln!(
+            w,
+            "- Both rates at once: {} within {:e} rad/s, max {} rad/s.",
+            pct(b.networks.pooled.frac_within),
+            eval.settings.accuracy.within,
+            e4(b.networks.pooled.max_abs)
+        )?;
+    }
+    let dep = departures(cfg, &model.settings);
+    writeln!(
+        w,
+        "- Settings: {}.\n",
+        if dep.is_empty() {
+            "the paper's (grid, Tables 3 and 4)".to_string()
+        } else {
+            format!("departures from the paper: {}", dep.join("; "))
+        }
+    )?;
+    Ok(())
 }
