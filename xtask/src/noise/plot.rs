@@ -259,7 +259,7 @@ pub fn unit_bars(path: &Path, caption: &str, y_label: &str, groups: &[UnitBars])
         .collect();
     anyhow::ensure!(!all.is_empty(), "nothing positive to plot");
     let y0 = all.iter().copied().fold(f64::INFINITY, f64::min) / 3.0;
-    let y1 = all.iter().copied().fold(0.0, f64::max) * 3.0;
+    let y1 = all.iter().copied().fold(0.0, f64::max) * 30.0;
     let ng = groups.len().max(1) as f64;
     render(path, (1000, 620), |root| {
         let mut chart = ChartBuilder::on(root)
