@@ -217,6 +217,20 @@ fn reduced_pipeline_writes_everything_and_the_report_matches_the_files() {
     assert_eq!(a.max_abs_error, single.networks.pooled.max_abs);
     assert_eq!(a.max_abs_error, a.max_abs_x.max(a.max_abs_y));
     assert!(eval.mode("both-at-once").is_some());
+    // The summary repeats the acceptance statistics.
+    let summary = format!(
+        "{:.1} % within 1e-6 rad/s, max {:.4e} rad/s",
+        100.0 * a.fraction_within,
+        a.max_abs_error
+    );
+    assert!(
+        report.contains(&summary),
+        "summary line `{summary}` missing"
+    );
+    assert!(
+        report.contains("departures from the paper"),
+        "the reduced run departs from the paper and must say so"
+    );
 
     // Table 2 and Fig. 3 come from eval.json.
     for r in &eval.table2.rows {
