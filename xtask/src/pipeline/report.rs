@@ -574,7 +574,10 @@ fn render(
         writeln!(w, "### Why the mode changes the answer\n")?;
         let (dx, dy) = mode_effect(&inp.out.join(&s1.table), &inp.out.join(&b.table));
         writeln!(w, "The torque factors and equivalent rates are identified one axis at a time on the table (Eq. 19): with x_c on the table only ω_cx is applied and only i_y is fitted. When both rates act together, a rate about one axis also shifts the other coil's current at a tilt (gyroscopic coupling through the tilted rotor); Eq. (28) has no term for it. In this run's campaign the cross-axis slopes are up to {} A/(rad/s) (d i_x/dω with x_c on the table) and {} A/(rad/s) (d i_y/dω with y_c on the table); times the torque factors that is up to {} rad/s of error per rad/s of the other axis' rate, i.e. up to {} rad/s at {} rad/s.\n", e4(cross.0), e4(cross.1), e4(cross.2), e4(cross.2 * sm.rate_max), sm.rate_max)?;
-        writeln!(w, "Measured on the same conditions: adding the other rate changes the networks' x-axis error by up to {} rad/s and the y-axis error by up to {} rad/s (both-at-once minus single-axis, per condition) — against an accuracy target of {:e} rad/s. Max |error| single-axis {} rad/s, both at once {} rad/s ({:.2}×): in this run the networks' own interpolation error {} the coupling.\n", e4(dx), e4(dy), eval.settings.accuracy.within, e4(s1.networks.pooled.max_abs), e4(b.networks.pooled.max_abs), ratio, if dx.max(dy) < 0.5 * s1.networks.pooled.max_abs { "dominates" } else { "does not hide" })?;
+        writeln!(w, "Measured on the same conditions: adding the other rate changes the networks' x-axis error by up to {} rad/s and the y-axis error by up to {} rad/s (both-at-once minus single-axis, per condition) — against an accuracy target of {:e} rad/s. Max |error| single-axis {} rad/s, both at once {} rad/s ({:.2}×): in this run {}.\n", e4(dx), e4(dy), eval.settings.accuracy.within, e4(s1.networks.pooled.max_abs), e4(b.networks.pooled.max_abs), ratio, {
+            let (m, c) = (s1.networks.pooled.max_abs, dx.max(dy));
+            if c < 0.5 * m { "the networks' own (single-axis) error dominates the coupling" } else if c > 2.0 * m { "the coupling dominates the networks' own (single-axis) error" } else { "the coupling and the networks' own error are of the same size" }
+        })?;
     }
 
     // Ablation.
