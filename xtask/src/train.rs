@@ -13,7 +13,8 @@ pub struct Args {
     /// Campaign table (CSV with phi_x, phi_y, omega_s, k_tx, k_ty, delta_rex, delta_rey).
     #[arg(long)]
     pub data: PathBuf,
-    /// GA/ANN settings (RON); without it, the built-in defaults (= assets/train.ron).
+    /// GA/ANN settings (RON); without it `assets/train.ron` when that file exists,
+    /// else the built-in defaults (the paper's Tables 3-4).
     #[arg(long)]
     pub config: Option<PathBuf>,
     /// The model file to write (RON).
@@ -99,7 +100,12 @@ impl Observer for Bars {
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let mut settings = match &args.config {
+    let default_config = PathBuf::from("assets/train.ron");
+    let config_path = args
+        .config
+        .clone()
+        .or_else(|| default_config.exists().then_some(default_config));
+    let mut settings = match &config_path {
         Some(p) => read_settings(p)?,
         None => TrainSettings::default(),
     };
@@ -126,7 +132,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         version: env!("CARGO_PKG_VERSION").into(),
         seed: Some(args.seed),
         inputs: std::iter::once(args.data.display().to_string())
-            .chain(args.config.iter().map(|p| p.display().to_string()))
+            .chain(config_path.iter().map(|p| p.display().to_string()))
             .collect(),
         config: serde_json::Value::Object(config),
     };
