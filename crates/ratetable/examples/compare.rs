@@ -42,6 +42,9 @@ fn main() {
     s.closed_loop.steps_per_period = a.first().copied().unwrap_or(512);
     s.closed_loop.settle_periods = a.get(1).copied().unwrap_or(150);
     s.closed_loop.rate_settle_periods = a.get(2).copied().unwrap_or(25);
+    if a.get(5).copied().unwrap_or(0) == 1 {
+        s.closed_loop.sensors = gyrowheel_ratetable::sim::Sensors::Realistic;
+    }
     let d = 4f64.to_radians();
     let pts = [
         (0.0, 0.0, 157.08),

@@ -19,7 +19,8 @@
 //!   C(s) = −i H k_p + c s ω_f/(s + ω_f) + g_0/s + Σ_{n = ±1…±N} g_n/(s − i n ωs):
 //!
 //!   a precession-rate term (−i H k_p: the torque that makes ż = k_p e), a direct
-//!   damping of the nutation (c, on a filtered derivative of the measured tilt), an
+//!   damping of the nutation (c, on the pick-off rate signal, or with
+//!   `derivative_filter` > 0 on a filtered derivative of the measured tilt), an
 //!   integrator (mean tilt error → 0) and resonant (internal-model) terms at the spin
 //!   harmonics, positive and negative frequency, which drive the periodic part of the
 //!   tilt error to zero at those harmonics. The resonant gains are placed from the
@@ -32,10 +33,11 @@
 //! * **Integrator**: classical fixed-step RK4 on plant and controller together, with
 //!   the step a whole fraction of the spin period, h = (2π/ωs)/N_step, so that every
 //!   averaging window is a whole number of spin periods and the discrete mean is the
-//!   periodic trapezoidal rule. The default N_step = 256 resolves the fastest dynamics
-//!   (nutation ≈ 1.85 ωs, the 2ωs ripple, the resonators up to N ωs, the derivative
-//!   filter ω_f): the largest |λ h| is about 0.3, well inside RK4's stability region,
-//!   and the step-halving test shows the result converged.
+//!   periodic trapezoidal rule. The default N_step = 512 resolves the fastest dynamics
+//!   (nutation ≈ 1.85 ωs, the 2ωs ripple, the resonators up to 4 ωs): the largest
+//!   |λ h| is about 0.05, far inside RK4's stability region; the step is set by the
+//!   accuracy of the mean currents (O(h⁴): 4e-8 A at 4°), and the step-halving test
+//!   shows the result converged.
 use crate::error::RatetableError;
 use crate::grid::GridPoint;
 use crate::raw::{Axis, RawRow};
@@ -66,7 +68,8 @@ pub struct LoopGains {
     pub precession: f64,
     /// Direct nutation damping c / H (the nutation decays at ≈ c/J).
     pub nutation_damping: f64,
-    /// Derivative filter ω_f / Ω_n, with Ω_n = H/J the nutation frequency.
+    /// Derivative filter ω_f / Ω_n, with Ω_n = H/J the nutation frequency; 0 (default)
+    /// = use the pick-off rate signal ([`tilt_rate`]) instead of differentiating.
     pub derivative_filter: f64,
     /// Integral rate r_0 / ωs of the tilt loop.
     pub integral: f64,
@@ -139,16 +142,22 @@ impl SensorModel {
 
     /// A realistic preset (docs/ratetable.md gives the reasoning; the paper gives no
     /// sensor data): tilt pick-offs of a 16-bit conversion over ±5° (resolution
-    /// 2.7 µrad) with 2 µrad RMS noise per sample; a spin-angle encoder of 2¹⁶ counts
-    /// per turn and 1e-3 rad/s spin-rate noise; coil currents read by a 16-bit ADC
-    /// over ±2 A (61 µA) with 20 µA RMS noise.
+    /// 2.7 µrad) with 2 µrad RMS noise per sample, tilt-rate signal noise 1e-4 rad/s;
+    /// spin-rate noise 1e-3 rad/s and an interpolated (unquantized) spin angle; coil
+    /// currents read by a 16-bit ADC over ±2 A (61 µA) with 20 µA RMS noise.
+    ///
+    /// The spin angle is left unquantized on purpose: with the step locked to the spin
+    /// period, an encoder's quantization error repeats synchronously and, through the
+    /// angle-locked spin loop, biases the means (measured at 4°, 180.64 rad/s: 2¹⁶
+    /// counts per turn, |Δδ| = 1.8e-5 rad/s and relative Δk = 3e-3; 2²⁰ counts,
+    /// 4e-6 rad/s). Set `spin_angle_resolution` to study it.
     pub fn realistic() -> SensorModel {
         SensorModel {
             tilt_noise: 2.0e-6,
             tilt_resolution: 2.0 * 5f64.to_radians() / 65536.0,
             tilt_rate_noise: 1.0e-4,
             spin_rate_noise: 1.0e-3,
-            spin_angle_resolution: TAU / 65536.0,
+            spin_angle_resolution: 0.0,
             current_noise: 20.0e-6,
             current_resolution: 4.0 / 65536.0,
         }

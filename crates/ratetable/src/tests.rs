@@ -319,3 +319,20 @@ fn conditions_csv_grid_is_checked() {
     let e = Grid::from_table(&t).unwrap_err().to_string();
     assert!(e.contains("line 3") && e.contains("twice"), "{e}");
 }
+
+#[test]
+fn diagonal_axis_is_recorded_and_ignored_by_eq20() {
+    let unit = Unit::design();
+    let g = Grid::Points(Grid::Paper.points()[150..153].to_vec());
+    let mut s = CampaignSettings::default();
+    let a = run_campaign(&unit, &g, &s, &Silent).unwrap();
+    s.axes = vec![Axis::X, Axis::XY, Axis::Y];
+    let b = run_campaign(&unit, &g, &s, &Silent).unwrap();
+    assert_eq!(a.fits, b.fits);
+    let xy: Vec<_> = b.raw.iter().filter(|r| r.axis == Axis::XY).collect();
+    assert_eq!(xy.len(), 3 * 11);
+    let text = raw_table(&b.raw).to_text();
+    assert!(text.contains("\nxy,"));
+    let back = parse_raw("b.csv", text.as_bytes()).unwrap();
+    assert_eq!(back.fit().unwrap(), b.fits);
+}
