@@ -308,8 +308,10 @@ fn train(
     show: bool,
     label: &str,
 ) -> Result<(PaperTraining, f64)> {
-    let per_net = settings.ga.generations as u64 + 1 + settings.trainbr.epochs + 1;
-    let mut obs = TrainBar(bar(show, 4 * per_net, label));
+    let per_net = (settings.ga.generations as u64)
+        .saturating_add(settings.trainbr.epochs)
+        .saturating_add(2);
+    let mut obs = TrainBar(bar(show, per_net.saturating_mul(4), label));
     let t0 = Instant::now();
     let t = train_paper_model_full(data, settings, seed, &mut obs)
         .with_context(|| format!("training ({label}, seed {seed})"))?;
