@@ -3,4 +3,6 @@
 mod cli;
 mod coupled;
 mod fuzz;
+mod longrun;
+mod noise;
 mod pipeline;

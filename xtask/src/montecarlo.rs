@@ -155,6 +155,8 @@ pub struct UnitResult {
     pub eq14: Spread,
     pub networks: Spread,
     pub out_of_envelope: usize,
+    /// Wall time (not written: the JSON is bit-identical for a seed).
+    #[serde(skip)]
     pub seconds: f64,
 }
 

@@ -890,6 +890,8 @@ pub struct NetworksInfo {
     pub train_settings: String,
     pub ga_generations: usize,
     pub seed: u64,
+    /// Wall time of the training (not written: the JSON is bit-identical for a seed).
+    #[serde(skip)]
     pub seconds: f64,
     /// The networks' own error on noise-free steady telemetry at the same conditions
     /// (single-axis), rad/s: their model error.
@@ -1314,8 +1316,8 @@ pub fn markdown(st: &NoiseStudy) -> String {
     if let Some(n) = &st.networks {
         let _ = writeln!(
             o,
-            "The networks ({}; {}, {} GA generations, {:.1} s) have a noise-free model error of {} rad/s RMS (max {}) at the same conditions: that, not the sensors, is what their noisy error shows. {} of {} runs had reported telemetry outside their envelope (flagged, still estimated).\n",
-            n.campaign, n.train_settings, n.ga_generations, n.seconds, sci(n.noise_free.rms), sci(n.noise_free.max_abs), st.out_of_envelope, st.n_runs
+            "The networks ({}; {}, {} GA generations) have a noise-free model error of {} rad/s RMS (max {}) at the same conditions: that, not the sensors, is what their noisy error shows. {} of {} runs had reported telemetry outside their envelope (flagged, still estimated).\n",
+            n.campaign, n.train_settings, n.ga_generations, sci(n.noise_free.rms), sci(n.noise_free.max_abs), st.out_of_envelope, st.n_runs
         );
     }
     if !st.shares.is_empty() {
