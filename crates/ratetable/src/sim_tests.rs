@@ -359,3 +359,27 @@ fn sixty_second_runs_hold_the_tilt_without_drift() {
         }
     }
 }
+
+/// The 45° mount (`xy`, issue 6): the closed loop on the diagonal agrees with the ideal
+/// loop as on the x and y axes.
+#[test]
+fn closed_loop_on_the_diagonal_axis_agrees_with_the_steady_state() {
+    let unit = Unit::design();
+    let p = pt(3.0 * DEG, 110.0 * DEG, 170.0);
+    let mut cl = reduced(Method::ClosedLoop);
+    cl.axes = vec![Axis::X, Axis::Y, Axis::XY];
+    let mut st = cl.clone();
+    st.method = Method::Steady;
+    let a = crate::campaign::run_condition(&unit, &p, &cl, 0).unwrap();
+    let b = crate::campaign::run_condition(&unit, &p, &st, 0).unwrap();
+    let xy: Vec<_> = a
+        .iter()
+        .zip(&b)
+        .filter(|(r, _)| r.axis == Axis::XY)
+        .collect();
+    assert_eq!(xy.len(), 3);
+    for (r, s) in xy {
+        let d = (r.i_x - s.i_x).abs().max((r.i_y - s.i_y).abs());
+        assert!(d < 2e-7, "{r:?} vs {s:?}: {d:e}");
+    }
+}
