@@ -565,6 +565,30 @@ mod tests {
     }
 
     #[test]
+    fn return_best_gives_the_lowest_recorded_error() {
+        let set = toy_set(80, 6);
+        let l = Layout::new(3, 4);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(4);
+        let x0 = crate::mlp::nguyen_widrow(&l, &mut rng);
+        for return_best in [false, true] {
+            let s = TrainbrSettings {
+                epochs: 40,
+                return_best,
+                ..Default::default()
+            };
+            let mut br = Trainbr::new(l, &set, &s, &x0);
+            let mut mses = vec![br.mse()];
+            br.run(|r| mses.push(r.mse));
+            let best = mses.iter().cloned().fold(f64::INFINITY, f64::min);
+            if return_best {
+                assert_eq!(br.mse(), best);
+            } else {
+                assert_eq!(br.mse(), *mses.last().unwrap());
+            }
+        }
+    }
+
+    #[test]
     fn trainbr_decreases_objective_and_fits() {
         let set = toy_set(120, 5);
         let l = Layout::new(3, 6);
