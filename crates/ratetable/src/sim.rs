@@ -819,6 +819,8 @@ impl<'a> Simulation<'a> {
             }
         };
         let fail = || "singular mass matrix (the state left the physical range)".to_string();
+        // Only the states in use (plant, integrators, filter, resonators) are advanced.
+        let na = RES + 2 * (self.nt + self.nz);
         let x0 = self.x;
         let mut k1 = [0.0; LEN];
         let mut k2 = [0.0; LEN];
@@ -826,22 +828,22 @@ impl<'a> Simulation<'a> {
         let mut k4 = [0.0; LEN];
         let out = self.eval(t, &x0, &case(t), &nz, &mut k1).ok_or_else(fail)?;
         let mut xt = [0.0; LEN];
-        for i in 0..LEN {
+        for i in 0..na {
             xt[i] = x0[i] + 0.5 * h * k1[i];
         }
         self.eval(t + 0.5 * h, &xt, &case(t + 0.5 * h), &nz, &mut k2)
             .ok_or_else(fail)?;
-        for i in 0..LEN {
+        for i in 0..na {
             xt[i] = x0[i] + 0.5 * h * k2[i];
         }
         self.eval(t + 0.5 * h, &xt, &case(t + 0.5 * h), &nz, &mut k3)
             .ok_or_else(fail)?;
-        for i in 0..LEN {
+        for i in 0..na {
             xt[i] = x0[i] + h * k3[i];
         }
         self.eval(t + h, &xt, &case(t + h), &nz, &mut k4)
             .ok_or_else(fail)?;
-        for i in 0..LEN {
+        for i in 0..na {
             self.x[i] = x0[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
         }
         self.step += 1;
