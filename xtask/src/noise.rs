@@ -1316,8 +1316,16 @@ pub fn markdown(st: &NoiseStudy) -> String {
     if let Some(n) = &st.networks {
         let _ = writeln!(
             o,
-            "The networks ({}; {}, {} GA generations) have a noise-free model error of {} rad/s RMS (max {}) at the same conditions: that, not the sensors, is what their noisy error shows. {} of {} runs had reported telemetry outside their envelope (flagged, still estimated).\n",
-            n.campaign, n.train_settings, n.ga_generations, sci(n.noise_free.rms), sci(n.noise_free.max_abs), st.out_of_envelope, st.n_runs
+            "The networks ({}; {}, {} GA generations) have a noise-free model error of {} rad/s RMS (max {}) at the same conditions; with the noise their error is {} rad/s RMS, against √(model² + exact-inverse²) = {} rad/s if the two add independently. {} of {} runs had reported telemetry outside their envelope (flagged, still estimated).\n",
+            n.campaign,
+            n.train_settings,
+            n.ga_generations,
+            sci(n.noise_free.rms),
+            sci(n.noise_free.max_abs),
+            sci(st.estimators.get(2).map(|e| e.reported.rms).unwrap_or(f64::NAN)),
+            sci(n.noise_free.rms.hypot(st.estimators[0].reported.rms)),
+            st.out_of_envelope,
+            st.n_runs
         );
     }
     if !st.shares.is_empty() {
