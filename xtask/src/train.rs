@@ -142,16 +142,19 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             eprintln!("warning: {w}");
         }
     }
-    for net in [
+    for (net, fitted) in [
         &trained.model.delta_rex,
         &trained.model.delta_rey,
         &trained.model.k_tx,
         &trained.model.k_ty,
-    ] {
+    ]
+    .into_iter()
+    .zip(&trained.networks)
+    {
         let m = net.metrics.mse_mapped;
         eprintln!(
             "{:>10}: MSE mapped train {:.3e} val {:.3e} test {:.3e}; R test {:.6}; {} epochs ({}), {:.1} s",
-            net.name, m.train, m.validation, m.test, net.metrics.r.test, net.training.epochs_run, net.training.stop_reason, net.training.seconds
+            net.name, m.train, m.validation, m.test, net.metrics.r.test, net.training.epochs_run, net.training.stop_reason, fitted.training.seconds
         );
     }
     Ok(())

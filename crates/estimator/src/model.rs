@@ -63,8 +63,9 @@ pub struct Training {
     pub beta: f64,
     /// Final Levenberg–Marquardt μ.
     pub mu: f64,
-    /// Wall time of this network's training (GA + trainbr), seconds. Informative only:
-    /// it is the one field not fixed by the seed.
+    /// Wall time of this network's training (GA + trainbr), seconds. Written as 0 by
+    /// this project's trainer, so that a seed fixes the model file bit for bit; the
+    /// timings are in the provenance sidecar and the pipeline's timings.json.
     pub seconds: f64,
 }
 

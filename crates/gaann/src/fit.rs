@@ -65,7 +65,12 @@ impl FittedNetwork {
             b2: self.params[l.b2()],
             baseline: Vec::new(),
             metrics: self.metrics,
-            training: self.training.clone(),
+            // Wall time stays in `self.training`: in the file it would make model files
+            // differ from run to run (issue 7: bit-identical for a seed).
+            training: Training {
+                seconds: 0.0,
+                ..self.training.clone()
+            },
         }
     }
 
@@ -120,7 +125,8 @@ pub fn split_metrics(
     (sm / n, sp / n, pearson(&ys, &ts))
 }
 
-/// Pearson correlation coefficient R (Fig. 9); NaN when a side has no variance.
+/// Pearson correlation coefficient R (Fig. 9); 0 when a side has no variance (no
+/// linear relation can be measured; a NaN would end up in the model file).
 pub fn pearson(a: &[f64], b: &[f64]) -> f64 {
     let n = a.len() as f64;
     let ma = a.iter().sum::<f64>() / n;
@@ -131,7 +137,12 @@ pub fn pearson(a: &[f64], b: &[f64]) -> f64 {
         saa += (x - ma).powi(2);
         sbb += (y - mb).powi(2);
     }
-    sab / (saa * sbb).sqrt()
+    let d = (saa * sbb).sqrt();
+    if d > 0.0 && d.is_finite() {
+        sab / d
+    } else {
+        0.0
+    }
 }
 
 /// Trains one network on `data` with the given split and network seed (the seed of
