@@ -2,6 +2,7 @@
 //! behaviour, and tests are named after what they guard.
 mod cli;
 mod coupled;
+mod determinism;
 mod fuzz;
 mod longrun;
 mod noise;

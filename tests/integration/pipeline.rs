@@ -17,7 +17,7 @@ fn assets() -> PathBuf {
 
 /// A reduced pipeline: 21 conditions, GA 20 × 3 generations, 150 trainbr epochs,
 /// 40 evaluation conditions, a one-seed ablation of the three initializations.
-fn reduced_config(dir: &Path) -> PathBuf {
+pub fn reduced_config(dir: &Path) -> PathBuf {
     let grid = dir.join("grid.csv");
     let mut g = String::from("phi_x,phi_y,omega_s\n");
     let mut tilts = vec![(0.0f64, 0.0f64)];
