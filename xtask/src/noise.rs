@@ -763,7 +763,8 @@ impl Estimators<'_> {
         r: &Reported,
         fl: &CurrentFloor,
     ) -> Result<RunErrors> {
-        let (rate, pick): (f64, fn((f64, f64)) -> f64) = match axis {
+        type Pick = fn((f64, f64)) -> f64;
+        let (rate, pick): (f64, Pick) = match axis {
             Axis::X => (c.w_x, |v| v.0),
             _ => (c.w_y, |v| v.1),
         };
@@ -1397,7 +1398,7 @@ pub fn figures(st: &NoiseStudy, out: &Path) -> Result<()> {
                 format!("−RMS measured ({:.2}× floor)", st.acceptance.ratio),
                 -st.acceptance.rms,
             ),
-            (format!("+RMS measured"), st.acceptance.rms),
+            ("+RMS measured".to_string(), st.acceptance.rms),
         ],
     )?;
     if !st.windows.is_empty() {
@@ -1481,6 +1482,12 @@ pub fn run(args: Args) -> Result<()> {
     }
     s.check()
         .with_context(|| "command-line overrides".to_string())?;
+    if 2 * s.n_conditions < 100 {
+        eprintln!(
+            "noise: note: {} runs; an RMS from fewer than 100 runs has a sampling error above 7 % (1σ)",
+            2 * s.n_conditions
+        );
+    }
     let t0 = Instant::now();
     let bar = std::sync::Mutex::new((String::new(), crate::progress::bar(1, "noise")));
     let st = study(&s, &|stage, done, total| {
