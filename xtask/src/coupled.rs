@@ -33,13 +33,13 @@ use std::time::Instant;
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct StudySettings {
-    /// Unit files, relative to the workspace (or absolute).
+    /// Unit files, relative to the settings file (or absolute).
     pub units: Vec<PathBuf>,
     /// Table rates of every test.
     pub rates: TableRates,
     /// The surface fit.
     pub surfaces: SurfaceSettings,
-    /// GA/ANN settings file for the paper's networks (relative to the workspace).
+    /// GA/ANN settings file for the paper's networks (relative to the settings file).
     pub train: PathBuf,
     /// Random conditions per (sector, mode).
     pub n_eval: usize,
@@ -55,7 +55,7 @@ impl Default for StudySettings {
             ],
             rates: TableRates::default(),
             surfaces: SurfaceSettings::default(),
-            train: "assets/train.ron".into(),
+            train: "train.ron".into(),
             n_eval: 500,
             seed: 2017,
         }
@@ -129,10 +129,13 @@ pub struct UnitSummary {
 pub struct Study {
     pub units: Vec<UnitSummary>,
     pub cells: Vec<Cell>,
+    /// The calibrated coupled model of each unit (written as `model-<unit>.ron`).
+    #[serde(skip)]
+    pub models: Vec<(String, gyrowheel_estimator::coupled::file::CoupledModel)>,
 }
 
 fn resolve(base: &Path, p: &Path) -> PathBuf {
-    if p.is_absolute() || p.exists() {
+    if p.is_absolute() {
         p.to_path_buf()
     } else {
         base.join(p)
@@ -255,6 +258,7 @@ pub fn study(settings: &StudySettings, base: &Path, progress: &dyn Fn(&str)) -> 
     let rates = settings.rates.values();
     let mut units = Vec::new();
     let mut cells = Vec::new();
+    let mut models = Vec::new();
     for (ui, upath) in settings.units.iter().enumerate() {
         let t0 = Instant::now();
         let unit = Unit::load(resolve(base, upath))?;
@@ -306,6 +310,7 @@ pub fn study(settings: &StudySettings, base: &Path, progress: &dyn Fn(&str)) -> 
         )?;
         let est_q = PaperEstimator::from_model(&nets_q)?;
         let est_d = PaperEstimator::from_model(&nets_d)?;
+        models.push((unit.name.clone(), model.clone()));
         let surf_rel = model
             .surfaces
             .iter()
@@ -414,7 +419,11 @@ pub fn study(settings: &StudySettings, base: &Path, progress: &dyn Fn(&str)) -> 
             }
         }
     }
-    Ok(Study { units, cells })
+    Ok(Study {
+        units,
+        cells,
+        models,
+    })
 }
 
 /// The study as a markdown section.
@@ -462,49 +471,68 @@ pub fn markdown(s: &Study, settings: &StudySettings) -> String {
     m
 }
 
-pub fn run(args: Args) -> Result<()> {
-    let base = std::env::current_dir()?;
-    let settings: StudySettings = if args.config.exists() {
-        let text = std::fs::read_to_string(&args.config)?;
-        ron::from_str(&text).map_err(|e| {
-            anyhow::anyhow!(
-                "{}:{}:{}: {}",
-                args.config.display(),
-                e.span.start.line,
-                e.span.start.col,
-                e.code
-            )
-        })?
-    } else {
-        anyhow::bail!("{}: no such settings file", args.config.display())
-    };
+/// Reads a study settings file; relative paths in it are relative to its directory
+/// (returned as the base).
+pub fn load_settings(path: &Path) -> Result<(StudySettings, PathBuf)> {
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("{}: cannot read the coupled-study settings", path.display()))?;
+    let settings: StudySettings = ron::from_str(&text).map_err(|e| {
+        anyhow::anyhow!(
+            "{}:{}:{}: {}",
+            path.display(),
+            e.span.start.line,
+            e.span.start.col,
+            e.code
+        )
+    })?;
     anyhow::ensure!(
         settings.n_eval >= 1,
         "{}: `n_eval` must be at least 1",
-        args.config.display()
+        path.display()
     );
-    let t0 = Instant::now();
-    let s = study(&settings, &base, &|msg| {
-        eprintln!("coupled: {msg} ({:.1} s)", t0.elapsed().as_secs_f64())
-    })?;
-    std::fs::create_dir_all(&args.out)?;
-    let json = args.out.join("coupled.json");
-    write_atomic(&json, serde_json::to_string_pretty(&s)?.as_bytes())?;
-    let md = args.out.join("coupled.md");
-    write_atomic(&md, markdown(&s, &settings).as_bytes())?;
+    anyhow::ensure!(
+        !settings.units.is_empty(),
+        "{}: `units` must name at least one unit file",
+        path.display()
+    );
+    let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
+    Ok((settings, base))
+}
+
+/// Writes coupled.json, coupled.md and one coupled model file per unit into `dir`,
+/// each with its provenance.
+pub fn write_outputs(s: &Study, settings: &StudySettings, config: &Path, dir: &Path) -> Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create", dir.display()))?;
     let prov = Provenance {
         tool: "cargo xtask coupled".into(),
         version: env!("CARGO_PKG_VERSION").into(),
         seed: Some(settings.seed),
-        inputs: settings
-            .units
-            .iter()
-            .map(|p| p.display().to_string())
+        inputs: std::iter::once(config.display().to_string())
+            .chain(settings.units.iter().map(|p| p.display().to_string()))
             .collect(),
-        config: serde_json::to_value(&settings)?,
+        config: serde_json::to_value(settings)?,
     };
+    let json = dir.join("coupled.json");
+    write_atomic(&json, serde_json::to_string_pretty(s)?.as_bytes())?;
     prov.write_for(&json)?;
+    let md = dir.join("coupled.md");
+    write_atomic(&md, markdown(s, settings).as_bytes())?;
     prov.write_for(&md)?;
+    for (name, m) in &s.models {
+        let p = dir.join(format!("model-{name}.ron"));
+        write_atomic(&p, m.to_ron().as_bytes())?;
+        prov.write_for(&p)?;
+    }
+    Ok(())
+}
+
+pub fn run(args: Args) -> Result<()> {
+    let (settings, base) = load_settings(&args.config)?;
+    let t0 = Instant::now();
+    let s = study(&settings, &base, &|msg| {
+        eprintln!("coupled: {msg} ({:.1} s)", t0.elapsed().as_secs_f64())
+    })?;
+    write_outputs(&s, &settings, &args.config, &args.out)?;
     eprintln!(
         "coupled: done in {:.1} s -> {}",
         t0.elapsed().as_secs_f64(),

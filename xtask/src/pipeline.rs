@@ -45,6 +45,20 @@ pub struct AblationArm {
     pub init: Init,
     /// Training seeds: seed, seed + 1, …
     pub seeds: usize,
+    /// The baseline setting of this arm (default: the training settings'); `Some(none)`
+    /// trains the paper's method as printed.
+    #[serde(default)]
+    pub baseline: Option<gyrowheel_gaann::Baseline>,
+}
+
+impl AblationArm {
+    /// The arm's label in tables and file names.
+    pub fn label(&self, base: &TrainSettings) -> String {
+        match self.baseline {
+            Some(b) if b != base.baseline => format!("{}, baseline {}", self.init, b.as_str()),
+            _ => self.init.to_string(),
+        }
+    }
 }
 
 /// The ablation of the initial weights.
@@ -64,14 +78,17 @@ impl Default for AblationSettings {
                 AblationArm {
                     init: Init::Ga,
                     seeds: 5,
+                    baseline: None,
                 },
                 AblationArm {
                     init: Init::Random,
                     seeds: 5,
+                    baseline: None,
                 },
                 AblationArm {
                     init: Init::Memetic,
                     seeds: 1,
+                    baseline: None,
                 },
             ],
         }
@@ -105,6 +122,10 @@ pub struct PipelineConfig {
     pub eval_seed: u64,
     #[serde(default)]
     pub ablation: AblationSettings,
+    /// Beyond the paper (issue 6): the coupled study's settings file (relative to this
+    /// file, like every path here); `None` skips it.
+    #[serde(default)]
+    pub coupled: Option<PathBuf>,
 }
 
 fn default_eval_seed() -> u64 {
@@ -136,6 +157,7 @@ impl PipelineConfig {
         };
         c.unit = fix(&c.unit);
         c.train = fix(&c.train);
+        c.coupled = c.coupled.as_deref().map(fix);
         if !matches!(c.grid.as_str(), "paper" | "disc") && !c.grid.starts_with("sector:") {
             c.grid = fix(Path::new(&c.grid)).display().to_string();
         }
@@ -499,6 +521,28 @@ pub fn execute(args: &Args) -> Result<Outcome> {
         ablation: ablation.is_some(),
     })?;
     stage("report", t0, &mut timings);
+
+    // 6. Beyond the paper: the coupled study, appended to the report.
+    if let Some(cp) = &cfg.coupled {
+        let t0 = Instant::now();
+        let (settings, base) = crate::coupled::load_settings(cp)?;
+        let dir = out.join("coupled");
+        let say = |m: &str| {
+            if show {
+                eprintln!("  coupled: {m}");
+            }
+        };
+        let st = crate::coupled::study(&settings, &base, &say)?;
+        crate::coupled::write_outputs(&st, &settings, cp, &dir)?;
+        let rp = out.join("report.md");
+        let mut text = std::fs::read_to_string(&rp)
+            .with_context(|| format!("{}: cannot read", rp.display()))?;
+        text.push('\n');
+        text.push_str(&crate::coupled::markdown(&st, &settings));
+        text.push_str("Files: `coupled/coupled.json`, the coupled model files `coupled/model-<unit>.ron` (read by `cargo xtask estimate`).\n");
+        gyrowheel_io::write_atomic(&rp, text.as_bytes())?;
+        stage("coupled", t0, &mut timings);
+    }
     let tj = out.join("timings.json");
     gyrowheel_io::write_atomic(&tj, serde_json::to_string_pretty(&timings)?.as_bytes())?;
     Ok(Outcome {
@@ -546,13 +590,15 @@ fn ablation(
     let mut runs = Vec::new();
     for arm in &cfg.ablation.arms {
         let init = arm.init;
+        let label = arm.label(base);
+        let file_label = label.replace(", ", "-").replace(' ', "-");
         for &seed in &seeds[..arm.seeds] {
             let single = |e: &EvalReport| {
                 e.mode("single-axis")
                     .map(|m| m.networks.pooled)
                     .context("single-axis result missing")
             };
-            if init == base.init && seed == cfg.seed {
+            if init == base.init && seed == cfg.seed && label == base.init.to_string() {
                 // The pipeline's own model: not trained twice.
                 let p = single(main_eval)?;
                 runs.push(AblationRun {
@@ -571,8 +617,11 @@ fn ablation(
             }
             let mut s = base.clone();
             s.init = init;
-            let (t, secs) = train(data, &s, seed, show, &format!("ablation {init} {seed}"))?;
-            let mp = dir.join(format!("model-{init}-{seed}.ron"));
+            if let Some(b) = arm.baseline {
+                s.baseline = b;
+            }
+            let (t, secs) = train(data, &s, seed, show, &format!("ablation {label} {seed}"))?;
+            let mp = dir.join(format!("model-{file_label}-{seed}.ron"));
             write_model(
                 &mp,
                 &t.model,
@@ -581,7 +630,7 @@ fn ablation(
                     cfg.train.display().to_string(),
                 ],
             )?;
-            let ed = dir.join(format!("eval-{init}-{seed}"));
+            let ed = dir.join(format!("eval-{file_label}-{seed}"));
             let e = crate::evaluate::evaluate(&crate::evaluate::Inputs {
                 model_path: &mp,
                 model: &t.model,
@@ -594,7 +643,7 @@ fn ablation(
             })?;
             let p = single(&e)?;
             runs.push(AblationRun {
-                init: init.to_string(),
+                init: label.clone(),
                 seed,
                 train_seconds: secs,
                 mse_mapped: mse(&t.model),
@@ -608,12 +657,7 @@ fn ablation(
         }
     }
     let a = Ablation {
-        inits: cfg
-            .ablation
-            .arms
-            .iter()
-            .map(|a| a.init.to_string())
-            .collect(),
+        inits: cfg.ablation.arms.iter().map(|a| a.label(base)).collect(),
         seeds,
         eval_conditions: cfg.eval.n,
         within: cfg.eval.accuracy.within,
