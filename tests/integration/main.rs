@@ -1,5 +1,6 @@
 //! One integration-test binary for the workspace; each module guards one cross-crate
 //! behaviour, and tests are named after what they guard.
+mod bad_input;
 mod cli;
 mod coupled;
 mod determinism;

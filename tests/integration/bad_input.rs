@@ -1,0 +1,439 @@
+//! Issue 7: every malformed input we could think of, tried on the commands through the
+//! command line: each gets an error naming the file (and line/column or parameter), and
+//! no output file is written. The same list is docs/robustness.md; running this test
+//! with `--nocapture` prints that table with the messages as they are now.
+use clap::Parser;
+use std::path::Path;
+
+struct Case {
+    what: &'static str,
+    /// command line after `cargo xtask`; `{d}` is the case's directory
+    args: &'static str,
+    /// files written before the run: (name, content)
+    files: Vec<(&'static str, String)>,
+    /// outputs that must not exist afterwards
+    outputs: &'static [&'static str],
+    /// substrings the message must contain
+    needles: &'static [&'static str],
+}
+
+fn design() -> String {
+    std::fs::read_to_string(crate::cli::assets().join("units/design.ron")).unwrap()
+}
+
+const RAW_HEAD: &str = "axis,phi_x,phi_y,omega_s,table_rate,i_x,i_y\n";
+
+fn raw_ok() -> String {
+    let mut s = String::from(RAW_HEAD);
+    for axis in ["x", "y"] {
+        for (k, w) in [-0.05, 0.0, 0.05].iter().enumerate() {
+            s.push_str(&format!(
+                "{axis},0.01,0.0,150.0,{w},{},{}\n",
+                0.1 * k as f64,
+                -0.2 * k as f64
+            ));
+        }
+    }
+    s
+}
+
+fn campaign_ok(rows: usize) -> String {
+    let mut s = String::from("phi_x,phi_y,omega_s,k_tx,k_ty,delta_rex,delta_rey\n");
+    for r in 0..rows {
+        let f = r as f64;
+        s.push_str(&format!(
+            "{},{},{},{},{},{},{}\n",
+            0.001 * f,
+            0.0005 * (f % 7.0),
+            133.0 + f,
+            0.05 + 1e-4 * f,
+            0.05 - 1e-4 * f,
+            1e-4 * f,
+            -1e-4 * f
+        ));
+    }
+    s
+}
+
+fn model_ok() -> String {
+    ron::ser::to_string_pretty(
+        &gyrowheel_estimator::synthetic::synthetic_model(3, 10),
+        ron::ser::PrettyConfig::default(),
+    )
+    .unwrap()
+}
+
+const TEL_HEAD: &str = "phi_x,phi_y,omega_s,i_x,i_y\n";
+
+fn cases() -> Vec<Case> {
+    let m = model_ok();
+    vec![
+        Case {
+            what: "unit: negative inertia",
+            args: "steady --unit {d}/u.ron --input {d}/c.csv --output {d}/o.csv",
+            files: vec![
+                (
+                    "u.ron",
+                    design().replace("i_rt: 3.458e-3", "i_rt: -3.458e-3"),
+                ),
+                (
+                    "c.csv",
+                    "phi_x,phi_y,omega_s,omega_cx,omega_cy\n0,0,150,0,0\n".into(),
+                ),
+            ],
+            outputs: &["o.csv"],
+            needles: &["u.ron", "`i_rt`", "positive"],
+        },
+        Case {
+            what: "unit: truncated file",
+            args: "campaign --unit {d}/u.ron --out {d}/out",
+            files: vec![("u.ron", design()[..300].to_string())],
+            outputs: &["out/campaign.csv", "out/rate_table_raw.csv"],
+            needles: &["u.ron:"],
+        },
+        Case {
+            what: "unit: empty spin range",
+            args: "campaign --unit {d}/u.ron --out {d}/out",
+            files: vec![(
+                "u.ron",
+                design().replace("spin_max: 180.64", "spin_max: 133.0"),
+            )],
+            outputs: &["out/campaign.csv"],
+            needles: &["u.ron", "`spin_max`"],
+        },
+        Case {
+            what: "grid CSV: tilt in degrees",
+            args: "campaign --unit {d}/u.ron --grid {d}/g.csv --out {d}/out",
+            files: vec![
+                ("u.ron", design()),
+                ("g.csv", "phi_x,phi_y,omega_s\n2.0,0,150\n".into()),
+            ],
+            outputs: &["out/campaign.csv", "out/rate_table_raw.csv"],
+            needles: &["g.csv", "line 2"],
+        },
+        Case {
+            what: "grid CSV: missing column",
+            args: "campaign --unit {d}/u.ron --grid {d}/g.csv --out {d}/out",
+            files: vec![("u.ron", design()), ("g.csv", "phi_x,phi_y\n0,0\n".into())],
+            outputs: &["out/campaign.csv"],
+            needles: &["g.csv", "omega_s"],
+        },
+        Case {
+            what: "raw: missing column",
+            args: "fit --raw {d}/r.csv --output {d}/c.csv",
+            files: vec![(
+                "r.csv",
+                raw_ok()
+                    .replace(",i_y\n", "\n")
+                    .lines()
+                    .map(|l| l.rsplitn(2, ',').nth(1).unwrap_or(l).to_string() + "\n")
+                    .collect::<String>()
+                    .replacen(
+                        "axis,phi_x,phi_y,omega_s,table_rate\n",
+                        "axis,phi_x,phi_y,omega_s,table_rate,i_x\n",
+                        1,
+                    ),
+            )],
+            outputs: &["c.csv"],
+            needles: &["r.csv", "i_y"],
+        },
+        Case {
+            what: "raw: duplicated column",
+            args: "fit --raw {d}/r.csv --output {d}/c.csv",
+            files: vec![(
+                "r.csv",
+                raw_ok()
+                    .replacen("i_y\n", "i_y,i_x\n", 1)
+                    .lines()
+                    .enumerate()
+                    .map(|(k, l)| {
+                        if k == 0 {
+                            l.to_string() + "\n"
+                        } else {
+                            l.to_string() + ",0\n"
+                        }
+                    })
+                    .collect(),
+            )],
+            outputs: &["c.csv"],
+            needles: &["r.csv", "more than once"],
+        },
+        Case {
+            what: "raw: NaN current",
+            args: "fit --raw {d}/r.csv --output {d}/c.csv",
+            files: vec![("r.csv", raw_ok().replacen(",0.1,", ",NaN,", 1))],
+            outputs: &["c.csv"],
+            needles: &["r.csv", "line"],
+        },
+        Case {
+            what: "raw: infinite rate",
+            args: "fit --raw {d}/r.csv --output {d}/c.csv",
+            files: vec![("r.csv", raw_ok().replacen(",0.05,", ",inf,", 1))],
+            outputs: &["c.csv"],
+            needles: &["r.csv", "line"],
+        },
+        Case {
+            what: "raw: unknown axis",
+            args: "fit --raw {d}/r.csv --output {d}/c.csv",
+            files: vec![("r.csv", raw_ok().replacen("\nx,", "\nz,", 1))],
+            outputs: &["c.csv"],
+            needles: &["r.csv", "line 2", "axis"],
+        },
+        Case {
+            what: "raw: a condition with one rate",
+            args: "fit --raw {d}/r.csv --output {d}/c.csv",
+            files: vec![(
+                "r.csv",
+                format!("{RAW_HEAD}x,0.01,0,150,0.05,0.1,0.2\ny,0.01,0,150,0.05,0.1,0.2\n"),
+            )],
+            outputs: &["c.csv"],
+            needles: &["r.csv", "line"],
+        },
+        Case {
+            what: "raw: a condition with one axis only",
+            args: "fit --raw {d}/r.csv --output {d}/c.csv",
+            files: vec![(
+                "r.csv",
+                raw_ok()
+                    .lines()
+                    .filter(|l| !l.starts_with("y,"))
+                    .map(|l| l.to_string() + "\n")
+                    .collect(),
+            )],
+            outputs: &["c.csv"],
+            needles: &["r.csv"],
+        },
+        Case {
+            what: "raw: empty file",
+            args: "fit --raw {d}/r.csv --output {d}/c.csv",
+            files: vec![("r.csv", String::new())],
+            outputs: &["c.csv"],
+            needles: &["r.csv", "empty"],
+        },
+        Case {
+            what: "campaign: fewer rows than the split needs",
+            args: "train --data {d}/c.csv --output {d}/m.ron",
+            files: vec![("c.csv", campaign_ok(4))],
+            outputs: &["m.ron"],
+            needles: &["c.csv"],
+        },
+        Case {
+            what: "campaign: a constant column",
+            args: "train --data {d}/c.csv --output {d}/m.ron",
+            files: vec![("c.csv", {
+                let mut s = String::from("phi_x,phi_y,omega_s,k_tx,k_ty,delta_rex,delta_rey\n");
+                for r in 0..40 {
+                    s.push_str(&format!(
+                        "{},{},150.0,0.05,{},{},{}\n",
+                        0.001 * r as f64,
+                        0.0002 * r as f64,
+                        0.05 + 1e-5 * r as f64,
+                        1e-5 * r as f64,
+                        2e-5 * r as f64
+                    ));
+                }
+                s
+            })],
+            outputs: &["m.ron"],
+            needles: &["omega_s", "constant"],
+        },
+        Case {
+            what: "campaign: NaN",
+            args: "train --data {d}/c.csv --output {d}/m.ron",
+            files: vec![("c.csv", campaign_ok(40).replacen("0.05,", "NaN,", 1))],
+            outputs: &["m.ron"],
+            needles: &["c.csv", "line"],
+        },
+        Case {
+            what: "model: truncated",
+            args: "estimate --model {d}/m.ron --input {d}/t.csv --output {d}/o.csv",
+            files: vec![
+                ("m.ron", m[..m.len() / 2].to_string()),
+                ("t.csv", format!("{TEL_HEAD}0,0,150,0,0\n")),
+            ],
+            outputs: &["o.csv"],
+            needles: &["m.ron:"],
+        },
+        Case {
+            what: "model: wrong format version",
+            args: "estimate --model {d}/m.ron --input {d}/t.csv --output {d}/o.csv",
+            files: vec![
+                (
+                    "m.ron",
+                    m.replacen("format_version: 1", "format_version: 99", 1),
+                ),
+                ("t.csv", format!("{TEL_HEAD}0,0,150,0,0\n")),
+            ],
+            outputs: &["o.csv"],
+            needles: &["m.ron", "format_version"],
+        },
+        Case {
+            what: "model: hand-edited weight to NaN",
+            args: "estimate --model {d}/m.ron --input {d}/t.csv --output {d}/o.csv",
+            files: vec![
+                ("m.ron", {
+                    let i = m.find("b2: ").unwrap();
+                    let j = i + m[i..].find(',').unwrap();
+                    format!("{}b2: NaN{}", &m[..i], &m[j..])
+                }),
+                ("t.csv", format!("{TEL_HEAD}0,0,150,0,0\n")),
+            ],
+            outputs: &["o.csv"],
+            needles: &["m.ron", "b2"],
+        },
+        Case {
+            what: "model: wrong kind",
+            args: "estimate --model {d}/m.ron --input {d}/t.csv --output {d}/o.csv",
+            files: vec![
+                ("m.ron", m.replacen("paper-eq28", "something-else", 1)),
+                ("t.csv", format!("{TEL_HEAD}0,0,150,0,0\n")),
+            ],
+            outputs: &["o.csv"],
+            needles: &["m.ron", "kind"],
+        },
+        Case {
+            what: "telemetry: missing column",
+            args: "estimate --model {d}/m.ron --input {d}/t.csv --output {d}/o.csv",
+            files: vec![
+                ("m.ron", m.clone()),
+                ("t.csv", "phi_x,phi_y,omega_s,i_x\n0,0,150,0\n".into()),
+            ],
+            outputs: &["o.csv"],
+            needles: &["t.csv", "i_y"],
+        },
+        Case {
+            what: "telemetry: infinite current",
+            args: "estimate --model {d}/m.ron --input {d}/t.csv --output {d}/o.csv",
+            files: vec![
+                ("m.ron", m.clone()),
+                ("t.csv", format!("{TEL_HEAD}0,0,150,inf,0\n")),
+            ],
+            outputs: &["o.csv"],
+            needles: &["t.csv", "line 2", "i_x"],
+        },
+        Case {
+            what: "telemetry: header only",
+            args: "estimate --model {d}/m.ron --input {d}/t.csv --output {d}/o.csv",
+            files: vec![("m.ron", m.clone()), ("t.csv", TEL_HEAD.into())],
+            outputs: &["o.csv"],
+            needles: &["t.csv"],
+        },
+        Case {
+            what: "evaluate: model missing",
+            args: "evaluate --model {d}/nope.ron --unit {d}/u.ron --out {d}/ev",
+            files: vec![("u.ron", design())],
+            outputs: &["ev/eval.json"],
+            needles: &["nope.ron"],
+        },
+        Case {
+            what: "calibrate: no diagonal tests",
+            args: "calibrate --raw {d}/r.csv --output {d}/m.ron",
+            files: vec![("r.csv", raw_ok())],
+            outputs: &["m.ron"],
+            needles: &["r.csv", "xy"],
+        },
+        Case {
+            what: "pipeline: configuration with an unknown field",
+            args: "pipeline --config {d}/p.ron --out {d}/res",
+            files: vec![(
+                "p.ron",
+                "(unit: \"u.ron\", grid: \"paper\", train: \"t.ron\", seed: 1, colour: 3)".into(),
+            )],
+            outputs: &["res/report.md", "res/campaign.csv"],
+            needles: &["p.ron", "colour"],
+        },
+    ]
+}
+
+#[test]
+fn every_malformed_input_is_refused_naming_the_file_and_nothing_is_written() {
+    let mut table = String::from("| input | command | error |\n|---|---|---|\n");
+    for c in cases() {
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path();
+        for (name, text) in &c.files {
+            std::fs::write(d.join(name), text).unwrap();
+        }
+        let line = c.args.replace("{d}", &d.display().to_string());
+        let argv: Vec<&str> = std::iter::once("cargo xtask")
+            .chain(line.split_whitespace())
+            .collect();
+        let cli = xtask::Cli::try_parse_from(argv).unwrap_or_else(|e| panic!("{}: {e}", c.what));
+        let err = match xtask::run(cli.command) {
+            Ok(()) => panic!("{}: accepted", c.what),
+            Err(e) => format!("{e:#}"),
+        };
+        for n in c.needles {
+            assert!(
+                err.contains(n),
+                "{}: `{n}` not in the message: {err}",
+                c.what
+            );
+        }
+        for o in c.outputs {
+            let p = d.join(o);
+            assert!(!p.exists(), "{}: {} was written", c.what, p.display());
+            assert!(
+                !gyrowheel_io::Provenance::sidecar_path(&p).exists(),
+                "{}: sidecar of {o} written",
+                c.what
+            );
+        }
+        let leftovers: Vec<_> = walk(d)
+            .into_iter()
+            .filter(|p| p.contains(".tmp-"))
+            .collect();
+        assert!(
+            leftovers.is_empty(),
+            "{}: temporary files left: {leftovers:?}",
+            c.what
+        );
+        let cmd = c.args.split_whitespace().next().unwrap();
+        table.push_str(&format!(
+            "| {} | `{}` | {} |\n",
+            c.what,
+            cmd,
+            err.replace(&d.display().to_string(), "DIR")
+                .replace('|', "\\|")
+                .replace('\n', " ")
+        ));
+    }
+    eprintln!("{table}");
+}
+
+fn walk(d: &Path) -> Vec<String> {
+    let mut v = Vec::new();
+    if let Ok(rd) = std::fs::read_dir(d) {
+        for e in rd.flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                v.extend(walk(&p));
+            } else {
+                v.push(p.display().to_string());
+            }
+        }
+    }
+    v
+}
+
+#[test]
+fn out_of_envelope_telemetry_is_flagged_not_extrapolated_silently() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(d.join("m.ron"), model_ok()).unwrap();
+    // 5° tilt (beyond 4°), 200 rad/s (beyond 180.64), a direction outside the quadrant
+    std::fs::write(d.join("t.csv"), format!("{TEL_HEAD}0.0873,0,150,0,0\n0.01,0.01,200,0,0\n-0.02,-0.02,150,0,0\n0.01,0.01,150,0,0\n")).unwrap();
+    let line = format!(
+        "estimate --model {0}/m.ron --input {0}/t.csv --output {0}/o.csv",
+        d.display()
+    );
+    let cli =
+        xtask::Cli::try_parse_from(std::iter::once("cargo xtask").chain(line.split_whitespace()))
+            .unwrap();
+    xtask::run(cli.command).unwrap();
+    let t = gyrowheel_io::Table::read(d.join("o.csv")).unwrap();
+    assert_eq!(
+        t.str_column("in_envelope").unwrap(),
+        vec!["false", "false", "false", "true"]
+    );
+}
