@@ -19,7 +19,11 @@ pub mod steady;
 pub mod train;
 
 #[derive(Parser)]
-#[command(name = "cargo xtask", version, about = "GyroWheel rate sensing: model, calibrate, train, estimate")]
+#[command(
+    name = "cargo xtask",
+    version,
+    about = "GyroWheel rate sensing: model, calibrate, train, estimate"
+)]
 pub struct Cli {
     #[command(subcommand)]
     pub command: Command,

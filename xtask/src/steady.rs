@@ -49,9 +49,9 @@ pub fn run(args: Args) -> Result<()> {
     for (r, (c, res)) in conds.iter().zip(&results).enumerate() {
         let s = match res {
             Ok(s) => s,
-            Err(SteadyError::Condition { parameter, reason, .. }) => {
-                return Err(IoError::bad_value(&table, r, parameter, *reason).into())
-            }
+            Err(SteadyError::Condition {
+                parameter, reason, ..
+            }) => return Err(IoError::bad_value(&table, r, parameter, *reason).into()),
             Err(e) => return Err(IoError::bad_value(&table, r, "phi_x", e.to_string()).into()),
         };
         let mut cells = vec![
@@ -77,19 +77,36 @@ pub fn run(args: Args) -> Result<()> {
     }
     .write_for(&args.output)
     .context("writing the provenance sidecar")?;
-    eprintln!("steady: {} conditions -> {}", conds.len(), args.output.display());
+    eprintln!(
+        "steady: {} conditions -> {}",
+        conds.len(),
+        args.output.display()
+    );
     Ok(())
 }
 
 /// Reads and checks condition rows, naming the line and column of a bad value.
 pub fn read_conditions(table: &Table) -> Result<Vec<Condition>, IoError> {
-    let idx: Vec<usize> = COLS.iter().map(|c| table.require(c)).collect::<Result<_, _>>()?;
+    let idx: Vec<usize> = COLS
+        .iter()
+        .map(|c| table.require(c))
+        .collect::<Result<_, _>>()?;
     (0..table.len())
         .map(|r| {
-            let v: Vec<f64> = idx.iter().map(|&c| table.f64_at(r, c)).collect::<Result<_, _>>()?;
-            let c = Condition { phi_x: v[0], phi_y: v[1], omega_s: v[2], omega_c: Vector3::new(v[3], v[4], 0.0) };
+            let v: Vec<f64> = idx
+                .iter()
+                .map(|&c| table.f64_at(r, c))
+                .collect::<Result<_, _>>()?;
+            let c = Condition {
+                phi_x: v[0],
+                phi_y: v[1],
+                omega_s: v[2],
+                omega_c: Vector3::new(v[3], v[4], 0.0),
+            };
             c.validate().map_err(|e| match e {
-                SteadyError::Condition { parameter, reason, .. } => IoError::bad_value(table, r, parameter, reason),
+                SteadyError::Condition {
+                    parameter, reason, ..
+                } => IoError::bad_value(table, r, parameter, reason),
                 other => IoError::bad_value(table, r, "phi_x", other.to_string()),
             })?;
             Ok(c)
