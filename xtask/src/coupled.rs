@@ -14,11 +14,11 @@ use gyrowheel_dynamics::steady::{steady_state, Condition};
 use gyrowheel_dynamics::Unit;
 use gyrowheel_estimator::coupled::CoupledEstimator;
 use gyrowheel_estimator::{PaperEstimator, RateEstimator, Telemetry};
-use gyrowheel_gaann::{CampaignData, NoObserver, TrainSettings};
+use gyrowheel_gaann::{NoObserver, TrainSettings};
 use gyrowheel_io::{write_atomic, Provenance};
 use gyrowheel_ratetable::coupled::SurfaceSettings;
 use gyrowheel_ratetable::{
-    fit_raw, run_campaign, Axis, CampaignSettings, Grid, RawData, Silent, TableRates,
+    run_campaign, Axis, CampaignSettings, Grid, RawData, Silent, TableRates,
 };
 use nalgebra::Vector3;
 use rand::{Rng, SeedableRng};
@@ -152,45 +152,8 @@ fn eq18_exact(
     ix: f64,
     iy: f64,
 ) -> Result<(f64, f64)> {
-    let mut rows = Vec::new();
-    for axis in [Axis::X, Axis::Y] {
-        for &w in rates {
-            let s = steady_state(
-                &unit.truth,
-                &Condition {
-                    phi_x: fx,
-                    phi_y: fy,
-                    omega_s: ws,
-                    omega_c: axis.direction() * w,
-                },
-            )?;
-            rows.push(gyrowheel_ratetable::RawRow {
-                axis,
-                phi_x: fx,
-                phi_y: fy,
-                omega_s: ws,
-                table_rate: w,
-                i_x: s.i_x,
-                i_y: s.i_y,
-            });
-        }
-    }
-    let f = fit_raw(&rows).map_err(|e| anyhow::anyhow!("{e:?}"))?;
-    let f = &f[0];
+    let f = crate::noise::exact_coefficients(unit, fx, fy, ws, rates)?;
     Ok((-f.k_ty * iy - f.delta_rex, f.k_tx * ix - f.delta_rey))
-}
-
-fn campaign_data(fits: &[gyrowheel_ratetable::FitRow], source: &str) -> CampaignData {
-    CampaignData {
-        source: source.into(),
-        phi_x: fits.iter().map(|f| f.phi_x).collect(),
-        phi_y: fits.iter().map(|f| f.phi_y).collect(),
-        omega_s: fits.iter().map(|f| f.omega_s).collect(),
-        delta_rex: fits.iter().map(|f| f.delta_rex).collect(),
-        delta_rey: fits.iter().map(|f| f.delta_rey).collect(),
-        k_tx: fits.iter().map(|f| f.k_tx).collect(),
-        k_ty: fits.iter().map(|f| f.k_ty).collect(),
-    }
 }
 
 /// The 12 coupled coefficients × (1 − κ̂ φ²), each learned by one GA-optimized
@@ -297,13 +260,13 @@ pub fn study(settings: &StudySettings, base: &Path, progress: &dyn Fn(&str)) -> 
             &Silent,
         )?;
         let nets_q = gyrowheel_gaann::train_paper_model(
-            &campaign_data(&paper_q.fits, "paper grid"),
+            &crate::pipeline::campaign_data(&paper_q.fits, "paper grid"),
             &train,
             settings.seed,
             &mut NoObserver,
         )?;
         let nets_d = gyrowheel_gaann::train_paper_model(
-            &campaign_data(&disc.fits, "disc grid"),
+            &crate::pipeline::campaign_data(&disc.fits, "disc grid"),
             &train,
             settings.seed,
             &mut NoObserver,

@@ -33,7 +33,7 @@ use gyrowheel_dynamics::linear::rates_from_currents;
 use gyrowheel_dynamics::steady::{steady_state, Condition};
 use gyrowheel_dynamics::Unit;
 use gyrowheel_estimator::{PaperEstimator, Telemetry};
-use gyrowheel_gaann::{CampaignData, NoObserver, TrainSettings};
+use gyrowheel_gaann::{NoObserver, TrainSettings};
 use gyrowheel_io::{write_atomic, Provenance};
 use gyrowheel_ratetable::sim::{
     run_rng, ClosedLoopSettings, Sample, Segment, SensorModel, Sensors, Simulation,
@@ -525,19 +525,7 @@ pub fn invert_single(
     Ok(w)
 }
 
-/// Campaign fits as the trainer's input.
-pub fn campaign_data(fits: &[FitRow], source: &str) -> CampaignData {
-    CampaignData {
-        source: source.into(),
-        phi_x: fits.iter().map(|f| f.phi_x).collect(),
-        phi_y: fits.iter().map(|f| f.phi_y).collect(),
-        omega_s: fits.iter().map(|f| f.omega_s).collect(),
-        delta_rex: fits.iter().map(|f| f.delta_rex).collect(),
-        delta_rey: fits.iter().map(|f| f.delta_rey).collect(),
-        k_tx: fits.iter().map(|f| f.k_tx).collect(),
-        k_ty: fits.iter().map(|f| f.k_ty).collect(),
-    }
-}
+pub use crate::pipeline::campaign_data;
 
 /// Reads the GA/ANN settings, with an optional GA-generations override.
 pub fn load_train(path: &Path, generations: Option<usize>) -> Result<TrainSettings> {

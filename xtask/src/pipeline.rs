@@ -361,7 +361,8 @@ fn write_model(path: &Path, model: &PaperModel, inputs: Vec<String>) -> Result<(
     Ok(())
 }
 
-fn campaign_data(fits: &[gyrowheel_ratetable::FitRow], source: &str) -> CampaignData {
+/// The campaign's fits as the trainer's data (Eq. 20 results → the targets of Eq. 26).
+pub fn campaign_data(fits: &[gyrowheel_ratetable::FitRow], source: &str) -> CampaignData {
     CampaignData {
         source: source.to_string(),
         phi_x: fits.iter().map(|f| f.phi_x).collect(),
