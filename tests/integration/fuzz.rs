@@ -93,7 +93,7 @@ proptest! {
 mod estimator {
     use super::cases;
     use gyrowheel_estimator::synthetic::synthetic_model;
-    use gyrowheel_estimator::{PaperEstimator, RateEstimator, Telemetry};
+    use gyrowheel_estimator::{PaperEstimator, Telemetry};
     use proptest::prelude::*;
 
     fn est() -> PaperEstimator {

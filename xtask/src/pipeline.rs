@@ -126,6 +126,12 @@ pub struct PipelineConfig {
     /// file, like every path here); `None` skips it.
     #[serde(default)]
     pub coupled: Option<PathBuf>,
+    /// Issue 7: the sensor-noise study's settings file; `None` skips it.
+    #[serde(default)]
+    pub noise: Option<PathBuf>,
+    /// Issue 7: the Monte Carlo over units' settings file; `None` skips it.
+    #[serde(default)]
+    pub montecarlo: Option<PathBuf>,
 }
 
 fn default_eval_seed() -> u64 {
@@ -158,6 +164,8 @@ impl PipelineConfig {
         c.unit = fix(&c.unit);
         c.train = fix(&c.train);
         c.coupled = c.coupled.as_deref().map(fix);
+        c.noise = c.noise.as_deref().map(fix);
+        c.montecarlo = c.montecarlo.as_deref().map(fix);
         if !matches!(c.grid.as_str(), "paper" | "disc") && !c.grid.starts_with("sector:") {
             c.grid = fix(Path::new(&c.grid)).display().to_string();
         }
@@ -543,6 +551,40 @@ pub fn execute(args: &Args) -> Result<Outcome> {
         text.push_str("Files: `coupled/coupled.json`, the coupled model files `coupled/model-<unit>.ron` (read by `cargo xtask estimate`).\n");
         gyrowheel_io::write_atomic(&rp, text.as_bytes())?;
         stage("coupled", t0, &mut timings);
+    }
+    // 7. Issue 7: sensor noise and unit-to-unit spread, appended to the report with
+    // their figures (image links made relative to the report).
+    let mut appendix = String::new();
+    if let Some(np) = &cfg.noise {
+        let t0 = Instant::now();
+        let ns = crate::noise::NoiseSettings::load(np)?;
+        let st = crate::noise::study(&ns, &|_, _, _| {})?;
+        let dir = out.join("noise");
+        crate::noise::write(&st, &dir, np)?;
+        appendix.push_str(
+            &crate::noise::markdown(&st)
+                .replace("](noise_", "](noise/noise_"),
+        );
+        stage("noise", t0, &mut timings);
+    }
+    if let Some(mp) = &cfg.montecarlo {
+        let t0 = Instant::now();
+        let ms = crate::montecarlo::McSettings::load(mp)?;
+        let m = crate::montecarlo::monte_carlo(&ms, &|_, _| {})?;
+        let dir = out.join("montecarlo");
+        crate::montecarlo::write(&m, &dir, mp)?;
+        appendix.push_str(
+            &crate::montecarlo::markdown(&m).replace("](montecarlo.png)", "](montecarlo/montecarlo.png)"),
+        );
+        stage("montecarlo", t0, &mut timings);
+    }
+    if !appendix.is_empty() {
+        let rp = out.join("report.md");
+        let mut text = std::fs::read_to_string(&rp)
+            .with_context(|| format!("{}: cannot read", rp.display()))?;
+        text.push('\n');
+        text.push_str(&appendix);
+        gyrowheel_io::write_atomic(&rp, text.as_bytes())?;
     }
     let tj = out.join("timings.json");
     gyrowheel_io::write_atomic(&tj, serde_json::to_string_pretty(&timings)?.as_bytes())?;
