@@ -561,10 +561,7 @@ pub fn execute(args: &Args) -> Result<Outcome> {
         let st = crate::noise::study(&ns, &|_, _, _| {})?;
         let dir = out.join("noise");
         crate::noise::write(&st, &dir, np)?;
-        appendix.push_str(
-            &crate::noise::markdown(&st)
-                .replace("](noise_", "](noise/noise_"),
-        );
+        appendix.push_str(&crate::noise::markdown(&st).replace("](noise_", "](noise/noise_"));
         stage("noise", t0, &mut timings);
     }
     if let Some(mp) = &cfg.montecarlo {
@@ -574,7 +571,8 @@ pub fn execute(args: &Args) -> Result<Outcome> {
         let dir = out.join("montecarlo");
         crate::montecarlo::write(&m, &dir, mp)?;
         appendix.push_str(
-            &crate::montecarlo::markdown(&m).replace("](montecarlo.png)", "](montecarlo/montecarlo.png)"),
+            &crate::montecarlo::markdown(&m)
+                .replace("](montecarlo.png)", "](montecarlo/montecarlo.png)"),
         );
         stage("montecarlo", t0, &mut timings);
     }
