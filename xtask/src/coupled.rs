@@ -437,17 +437,7 @@ pub fn markdown(s: &Study, settings: &StudySettings) -> String {
 /// Reads a study settings file; relative paths in it are relative to its directory
 /// (returned as the base).
 pub fn load_settings(path: &Path) -> Result<(StudySettings, PathBuf)> {
-    let text = std::fs::read_to_string(path)
-        .with_context(|| format!("{}: cannot read the coupled-study settings", path.display()))?;
-    let settings: StudySettings = ron::from_str(&text).map_err(|e| {
-        anyhow::anyhow!(
-            "{}:{}:{}: {}",
-            path.display(),
-            e.span.start.line,
-            e.span.start.col,
-            e.code
-        )
-    })?;
+    let settings: StudySettings = crate::settings_file::read_ron(path, "coupled-study settings")?;
     anyhow::ensure!(
         settings.n_eval >= 1,
         "{}: `n_eval` must be at least 1",

@@ -153,17 +153,7 @@ impl Default for EvalSettings {
 impl EvalSettings {
     /// Reads settings from a RON file; errors name the file.
     pub fn load(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path)
-            .with_context(|| format!("{}: cannot read", path.display()))?;
-        let s: EvalSettings = ron::from_str(&text).map_err(|e| {
-            anyhow::anyhow!(
-                "{}:{}:{}: evaluation settings: {}",
-                path.display(),
-                e.span.start.line,
-                e.span.start.col,
-                e.code
-            )
-        })?;
+        let s: EvalSettings = crate::settings_file::read_ron(path, "evaluation settings")?;
         s.check()
             .with_context(|| format!("{}: bad evaluation settings", path.display()))?;
         Ok(s)

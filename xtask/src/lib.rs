@@ -15,6 +15,7 @@ pub mod montecarlo;
 pub mod noise;
 pub mod pipeline;
 pub mod progress;
+pub mod settings_file;
 pub mod steady;
 pub mod train;
 

@@ -85,17 +85,7 @@ impl Default for McSettings {
 impl McSettings {
     /// Reads and checks a settings file; errors name the file and the parameter.
     pub fn load(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path)
-            .with_context(|| format!("{}: cannot read the Monte Carlo settings", path.display()))?;
-        let s: McSettings = ron::from_str(&text).map_err(|e| {
-            anyhow::anyhow!(
-                "{}:{}:{}: {}",
-                path.display(),
-                e.span.start.line,
-                e.span.start.col,
-                e.code
-            )
-        })?;
+        let s: McSettings = crate::settings_file::read_ron(path, "Monte Carlo settings")?;
         s.check().with_context(|| path.display().to_string())?;
         Ok(s)
     }

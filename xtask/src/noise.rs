@@ -158,17 +158,7 @@ impl Default for NoiseSettings {
 impl NoiseSettings {
     /// Reads and checks a settings file; errors name the file and the parameter.
     pub fn load(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path)
-            .with_context(|| format!("{}: cannot read the noise settings", path.display()))?;
-        let s: NoiseSettings = ron::from_str(&text).map_err(|e| {
-            anyhow::anyhow!(
-                "{}:{}:{}: {}",
-                path.display(),
-                e.span.start.line,
-                e.span.start.col,
-                e.code
-            )
-        })?;
+        let s: NoiseSettings = crate::settings_file::read_ron(path, "noise settings")?;
         s.check().with_context(|| path.display().to_string())?;
         Ok(s)
     }

@@ -141,18 +141,7 @@ fn default_eval_seed() -> u64 {
 impl PipelineConfig {
     /// Reads a configuration; relative paths are made relative to the file's directory.
     pub fn load(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).with_context(|| {
-            format!("{}: cannot read the pipeline configuration", path.display())
-        })?;
-        let mut c: PipelineConfig = ron::from_str(&text).map_err(|e| {
-            anyhow::anyhow!(
-                "{}:{}:{}: pipeline configuration: {}",
-                path.display(),
-                e.span.start.line,
-                e.span.start.col,
-                e.code
-            )
-        })?;
+        let mut c: PipelineConfig = crate::settings_file::read_ron(path, "pipeline configuration")?;
         let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
         let fix = |p: &Path| {
             if p.is_relative() {

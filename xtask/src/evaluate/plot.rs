@@ -10,7 +10,8 @@ use std::sync::OnceLock;
 static FONT: &[u8] = include_bytes!("../../../assets/fonts/DejaVuSans.ttf");
 
 /// Registers the bundled font as "sans-serif" (once).
-fn font() -> Result<()> {
+/// Registers the bundled font once (shared by every figure of xtask).
+pub fn font() -> Result<()> {
     static DONE: OnceLock<std::result::Result<(), String>> = OnceLock::new();
     DONE.get_or_init(|| {
         plotters::style::register_font("sans-serif", FontStyle::Normal, FONT)
@@ -54,7 +55,8 @@ pub struct ScatterPanel {
     pub groups: Vec<Series>,
 }
 
-const COLORS: [RGBColor; 8] = [
+/// The figures' palette.
+pub const COLORS: [RGBColor; 8] = [
     RGBColor(31, 119, 180),
     RGBColor(214, 39, 40),
     RGBColor(44, 160, 44),
@@ -65,7 +67,8 @@ const COLORS: [RGBColor; 8] = [
     RGBColor(0, 0, 0),
 ];
 
-fn color(i: usize) -> RGBColor {
+/// The i-th colour of the palette (cyclic).
+pub fn color(i: usize) -> RGBColor {
     COLORS[i % COLORS.len()]
 }
 

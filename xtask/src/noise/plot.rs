@@ -3,34 +3,9 @@
 //! target and renamed into place.
 use anyhow::{anyhow, Context as _, Result};
 use plotters::prelude::*;
-use plotters::style::FontStyle;
 use std::path::Path;
-use std::sync::OnceLock;
 
-static FONT: &[u8] = include_bytes!("../../../assets/fonts/DejaVuSans.ttf");
-
-fn font() -> Result<()> {
-    static DONE: OnceLock<std::result::Result<(), String>> = OnceLock::new();
-    DONE.get_or_init(|| {
-        plotters::style::register_font("sans-serif", FontStyle::Normal, FONT)
-            .map_err(|_| "assets/fonts/DejaVuSans.ttf: not a usable font".to_string())
-    })
-    .clone()
-    .map_err(|e| anyhow!(e))
-}
-
-const COLORS: [RGBColor; 6] = [
-    RGBColor(31, 119, 180),
-    RGBColor(214, 39, 40),
-    RGBColor(44, 160, 44),
-    RGBColor(148, 103, 189),
-    RGBColor(255, 127, 14),
-    RGBColor(0, 0, 0),
-];
-
-fn color(i: usize) -> RGBColor {
-    COLORS[i % COLORS.len()]
-}
+use crate::evaluate::plot::{color, font};
 
 fn e<E: std::fmt::Display>(err: E) -> anyhow::Error {
     anyhow!("{err}")
