@@ -21,7 +21,7 @@ fn calibrated(unit: &Unit) -> Box<gyrowheel_estimator::coupled::CoupledEstimator
         rows: c.raw,
     };
     let (model, _) =
-        xtask::calibrate::calibrate(&raw, &SurfaceSettings::default(), "disc").unwrap();
+        gyrowheel_ratetable::coupled::calibrate(&raw, &SurfaceSettings::default(), "disc").unwrap();
     // the file round-trips through RON and the loader's checks
     let text = model.to_ron();
     let back = gyrowheel_estimator::coupled::file::CoupledModel::parse(

@@ -157,7 +157,12 @@ fn closed_loop_holds_the_corners_for_60_s_without_tilt_drift() {
 #[test]
 fn closed_loop_with_noisy_sensors_holds_4_degrees_for_60_s_without_tilt_drift() {
     let unit = Unit::design();
-    let w = long_run(&unit, corner(4.0, 133.52), Axis::X, xtask::noise::preset());
+    let w = long_run(
+        &unit,
+        corner(4.0, 133.52),
+        Axis::X,
+        gyrowheel_studies::noise::preset(),
+    );
     let d = drift(&w);
     eprintln!(
         "long run, noise preset, 4° 133.52 rad/s: max |mean tilt error| {:.3e} rad, first-to-last change {:.3e} rad, current change {:.3e} A",

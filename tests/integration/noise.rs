@@ -1,9 +1,59 @@
-//! Issue 7, items 1 and 4 (reduced): the sensor-noise study and the Monte Carlo over
-//! units are deterministic for a seed, and the numbers they report are consistent:
+//! The sensor-noise study and the Monte Carlo over units (reduced) are deterministic
+//! for a seed, and the numbers they report are consistent:
 //! the derived current-noise floor against a direct Monte Carlo of the averaging and
 //! against the current sensor's own contribution in the closed-loop runs.
-use xtask::montecarlo::{monte_carlo, McSettings};
-use xtask::noise::{floor_check, preset, study, CurrentFloor, NoiseSettings};
+use gyrowheel_studies::montecarlo::{monte_carlo, McSettings};
+use gyrowheel_studies::noise::{floor_check, preset, CurrentFloor, NoiseSettings};
+use gyrowheel_studies::Silent;
+
+fn study(s: &NoiseSettings) -> gyrowheel_studies::Result<gyrowheel_studies::noise::NoiseStudy> {
+    study_with(s, None)
+}
+
+fn study_with(
+    s: &NoiseSettings,
+    est: Option<&gyrowheel_estimator::PaperEstimator>,
+) -> gyrowheel_studies::Result<gyrowheel_studies::noise::NoiseStudy> {
+    let unit = gyrowheel_dynamics::Unit::load(&s.unit).unwrap();
+    let nets = est.map(|e| gyrowheel_studies::noise::Networks {
+        estimator: e,
+        campaign: "steady, paper grid".into(),
+        train_settings: "train.ron".into(),
+        ga_generations: 2,
+        seed: s.seed,
+        seconds: 0.0,
+    });
+    gyrowheel_studies::noise::study(s, &unit, nets, &Silent)
+}
+
+fn artifacts(dir: &std::path::Path) -> gyrowheel_report::Artifacts {
+    gyrowheel_report::Artifacts::new(
+        dir,
+        gyrowheel_report::provenance("test", Some(1), vec![], serde_json::json!({})),
+    )
+}
+
+/// The paper's networks of the design unit with 2 GA generations (fast).
+fn quick_networks(seed: u64) -> gyrowheel_estimator::PaperEstimator {
+    let unit = gyrowheel_dynamics::Unit::design();
+    let camp = gyrowheel_ratetable::run_campaign(
+        &unit,
+        &gyrowheel_ratetable::Grid::Paper,
+        &Default::default(),
+        &gyrowheel_ratetable::Silent,
+    )
+    .unwrap();
+    let mut t = xtask::settings_file::read_train(&assets("train.ron")).unwrap();
+    t.ga.generations = 2;
+    let m = gyrowheel_gaann::train_paper_model(
+        &gyrowheel_studies::campaign_data(&camp.fits, "paper"),
+        &t,
+        seed,
+        &mut gyrowheel_gaann::NoObserver,
+    )
+    .unwrap();
+    gyrowheel_estimator::PaperEstimator::from_model(&m).unwrap()
+}
 
 fn assets(p: &str) -> std::path::PathBuf {
     std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -39,19 +89,20 @@ fn noise_study_is_deterministic_for_a_seed() {
         ga_generations: Some(2),
         ..reduced(3)
     };
-    let a = study(&s, &|_, _, _| {}).unwrap();
-    let b = study(&s, &|_, _, _| {}).unwrap();
+    let nets = quick_networks(s.seed);
+    let a = study_with(&s, Some(&nets)).unwrap();
+    let b = study_with(&s, Some(&nets)).unwrap();
     let (ja, jb) = (
         serde_json::to_string(&a).unwrap(),
         serde_json::to_string(&b).unwrap(),
     );
     assert_eq!(ja, jb, "two runs with the same seed differ");
-    let c = study(
+    let c = study_with(
         &NoiseSettings {
             seed: s.seed + 1,
             ..s.clone()
         },
-        &|_, _, _| {},
+        Some(&nets),
     )
     .unwrap();
     assert_ne!(
@@ -61,7 +112,7 @@ fn noise_study_is_deterministic_for_a_seed() {
     );
     // Files: written atomically, with provenance; the JSON reads back.
     let dir = tempfile::tempdir().unwrap();
-    xtask::noise::write(&a, dir.path(), std::path::Path::new("test")).unwrap();
+    gyrowheel_report::noise::write(&a, &mut artifacts(dir.path())).unwrap();
     for f in [
         "noise.json",
         "noise.md",
@@ -77,7 +128,7 @@ fn noise_study_is_deterministic_for_a_seed() {
     assert_eq!(back["n_runs"], 6);
 }
 
-fn ja_pretty(st: &xtask::noise::NoiseStudy) -> Vec<u8> {
+fn ja_pretty(st: &gyrowheel_studies::noise::NoiseStudy) -> Vec<u8> {
     serde_json::to_string_pretty(st).unwrap().into_bytes()
 }
 
@@ -98,7 +149,7 @@ fn derived_floor_matches_a_direct_monte_carlo_of_the_averaging() {
     assert!((f.sigma_eff - se).abs() <= 1e-15 * se);
     assert!((f.sigma_mean - se / 2048f64.sqrt()).abs() <= 1e-15 * se);
     // Quantization alone counts: with a 10× coarser ADC the floor grows accordingly.
-    let coarse = xtask::noise::floor_check(
+    let coarse = floor_check(
         &gyrowheel_ratetable::sim::SensorModel {
             current_resolution: 10.0 * m.current_resolution,
             current_noise: 5.0 * m.current_resolution,
@@ -118,7 +169,7 @@ fn derived_floor_matches_a_direct_monte_carlo_of_the_averaging() {
 #[test]
 fn current_sensor_share_in_the_closed_loop_matches_the_derived_floor() {
     let s = reduced(40);
-    let st = study(&s, &|_, _, _| {}).unwrap();
+    let st = study(&s).unwrap();
     assert_eq!(st.n_runs, 80);
     assert_eq!(st.floor.samples, 4 * 256);
     // The floor RMS is the RMS of the per-run k·σ_ī with k = k_c/h_s (Eq. 15).
@@ -129,7 +180,7 @@ fn current_sensor_share_in_the_closed_loop_matches_the_derived_floor() {
         k2 += r.floor * r.floor;
     }
     assert!(((k2 / 80.0).sqrt() - st.floor_rms).abs() <= 1e-12 * st.floor_rms);
-    let k = xtask::noise::rate_gain(&unit, 0.0, 0.0, 157.08);
+    let k = gyrowheel_studies::noise::rate_gain(&unit, 0.0, 0.0, 157.08);
     assert!((k - 0.05 / unit.design.h_s(157.08)).abs() < 1e-15);
     // The current sensor's own contribution (reported − applied currents through the
     // exact inverse) against the derived floor: 80 runs give the RMS to ±8 % (1σ).
@@ -138,7 +189,7 @@ fn current_sensor_share_in_the_closed_loop_matches_the_derived_floor() {
         (0.7..1.3).contains(&cs),
         "current-sensor share {cs} × the derived floor"
     );
-    // With this preset the acceptance of issue 7 holds on the reduced study too, and
+    // With this preset the noise acceptance (1.5× the floor) holds on the reduced study too, and
     // the exact inverse is not worse than Eq. (18) with exact coefficients by much.
     assert!(st.acceptance.ratio < 1.5, "{:?}", st.acceptance);
     assert!(st.acceptance.ratio > 0.7, "{:?}", st.acceptance);
@@ -159,7 +210,7 @@ fn ideal_sensors_leave_only_the_closed_loop_error() {
         settle_periods: 120,
         ..reduced(4)
     };
-    let st = study(&s, &|_, _, _| {}).unwrap();
+    let st = study(&s).unwrap();
     let e = &st.estimators[0];
     assert!(e.reported.max_abs < 1e-8, "{:?}", e.reported);
     // Eq. (18) with exact coefficients keeps its linear model-form error (the Eq. 19
@@ -172,22 +223,22 @@ fn bad_noise_and_montecarlo_settings_name_the_file_and_parameter() {
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("noise.ron");
     std::fs::write(&p, "(rate_max: 5.0)").unwrap();
-    let e = format!("{:#}", NoiseSettings::load(&p).unwrap_err());
+    let e = format!("{:#}", xtask::noise::load(&p).unwrap_err());
     assert!(e.contains("noise.ron") && e.contains("rate_max"), "{e}");
     std::fs::write(&p, "(n_conditons: 5)").unwrap();
-    let e = format!("{:#}", NoiseSettings::load(&p).unwrap_err());
+    let e = format!("{:#}", xtask::noise::load(&p).unwrap_err());
     assert!(e.contains("noise.ron") && e.contains("n_conditons"), "{e}");
     std::fs::write(&p, "(sensors: (current_noise: -1.0))").unwrap();
-    let e = format!("{:#}", NoiseSettings::load(&p).unwrap_err());
+    let e = format!("{:#}", xtask::noise::load(&p).unwrap_err());
     assert!(e.contains("current_noise"), "{e}");
     let q = dir.path().join("mc.ron");
     std::fs::write(&q, "(deviation: 10.0)").unwrap();
-    let e = format!("{:#}", McSettings::load(&q).unwrap_err());
+    let e = format!("{:#}", xtask::montecarlo::load(&q).unwrap_err());
     assert!(e.contains("mc.ron") && e.contains("deviation"), "{e}");
-    assert!(NoiseSettings::load(&dir.path().join("none.ron")).is_err());
+    assert!(xtask::noise::load(&dir.path().join("none.ron")).is_err());
     // The shipped settings load.
-    NoiseSettings::load(&assets("noise.ron")).unwrap();
-    McSettings::load(&assets("montecarlo.ron")).unwrap();
+    xtask::noise::load(&assets("noise.ron")).unwrap();
+    xtask::montecarlo::load(&assets("montecarlo.ron")).unwrap();
 }
 
 #[test]
@@ -200,8 +251,16 @@ fn montecarlo_is_deterministic_and_consistent() {
         figures: false,
         ..McSettings::default()
     };
-    let a = monte_carlo(&s, &|_, _| {}).unwrap();
-    let b = monte_carlo(&s, &|_, _| {}).unwrap();
+    let unit = gyrowheel_dynamics::Unit::design();
+    let train = xtask::settings_file::read_train(&assets("train.ron")).unwrap();
+    let inp = gyrowheel_studies::montecarlo::Inputs {
+        unit: &unit,
+        grid: gyrowheel_ratetable::Grid::Paper,
+        campaign: &Default::default(),
+        train: &train,
+    };
+    let a = monte_carlo(&s, &inp, &Silent).unwrap();
+    let b = monte_carlo(&s, &inp, &Silent).unwrap();
     let ja = serde_json::to_string(&a).unwrap();
     assert_eq!(ja, serde_json::to_string(&b).unwrap());
     assert_eq!(a.units.len(), 2);
@@ -219,7 +278,7 @@ fn montecarlo_is_deterministic_and_consistent() {
     assert_ne!(a.units[0].deviation, a.units[1].deviation);
     assert!(a.eq14_max.max >= a.eq14_max.median && a.eq14_max.median >= a.eq14_max.min);
     let dir = tempfile::tempdir().unwrap();
-    xtask::montecarlo::write(&a, dir.path(), std::path::Path::new("test")).unwrap();
+    gyrowheel_report::montecarlo::write(&a, &mut artifacts(dir.path())).unwrap();
     assert!(dir.path().join("montecarlo.json").exists());
     assert!(dir.path().join("montecarlo.md.meta.json").exists());
 }

@@ -7,9 +7,9 @@ use gyrowheel_dynamics::steady::{steady_state_with, Condition};
 use gyrowheel_dynamics::Unit;
 use gyrowheel_estimator::model::PaperModel;
 use gyrowheel_estimator::{PaperEstimator, Telemetry};
+use gyrowheel_studies::ablation::Ablation;
+use gyrowheel_studies::evaluate::{EvalReport, EvalSettings, ModeSel};
 use std::path::{Path, PathBuf};
-use xtask::evaluate::{EvalReport, EvalSettings, ModeSel};
-use xtask::pipeline::Ablation;
 
 fn assets() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets")
@@ -170,10 +170,13 @@ fn reduced_pipeline_writes_everything_and_the_report_matches_the_files() {
     let abl: Ablation =
         serde_json::from_str(&std::fs::read_to_string(out.join("ablation.json")).unwrap()).unwrap();
     let report = std::fs::read_to_string(out.join("report.md")).unwrap();
-    assert_eq!(model, outcome.model);
+    assert_eq!(model, outcome.outcome.training.model);
     // eval.json holds what the run computed (serde_json may move a last digit).
-    assert_eq!(eval.modes.len(), outcome.eval.modes.len());
-    assert_eq!(eval.files, outcome.eval.files);
+    assert_eq!(
+        eval.modes.len(),
+        outcome.outcome.evaluation.report.modes.len()
+    );
+    assert_eq!(eval.files, outcome.outcome.evaluation.report.files);
 
     // Table 5: MSE per network and split, mapped, and R.
     for (k, net) in model.networks().iter().enumerate() {
@@ -284,20 +287,32 @@ fn small_eval() -> EvalSettings {
 }
 
 fn evaluate(dir: &Path, model: &Path, seed: u64) -> EvalReport {
+    evaluate_with(dir, model, seed, &small_eval())
+}
+
+/// The evaluation in memory, then its files written under `dir`, as the command does.
+fn evaluate_with(dir: &Path, model: &Path, seed: u64, s: &EvalSettings) -> EvalReport {
     let loaded = gyrowheel_estimator::load(model).unwrap();
     let unit_path = assets().join("units/unit-a.ron");
     let unit = Unit::load(&unit_path).unwrap();
-    xtask::evaluate::evaluate(&xtask::evaluate::Inputs {
-        model_path: model,
-        model: &loaded,
-        unit_path: &unit_path,
-        unit: &unit,
-        settings: &small_eval(),
-        seed,
-        out: dir,
-        progress: false,
-    })
-    .unwrap()
+    let ev = gyrowheel_studies::evaluate::evaluate(
+        &gyrowheel_studies::evaluate::Inputs {
+            model_label: &model.display().to_string(),
+            model: &loaded,
+            unit_label: &unit_path.display().to_string(),
+            unit: &unit,
+            settings: s,
+            seed,
+        },
+        &gyrowheel_studies::Silent,
+    )
+    .unwrap();
+    let mut out = gyrowheel_report::Artifacts::new(
+        dir,
+        gyrowheel_report::provenance("test", Some(seed), vec![], serde_json::json!({})),
+    );
+    gyrowheel_report::eval::write(&ev, &mut out).unwrap();
+    ev.report
 }
 
 #[test]
@@ -388,19 +403,7 @@ fn evaluate_is_deterministic_for_a_seed_and_its_telemetry_is_the_steady_state() 
     // Fewer modes: only what was asked.
     let mut s = small_eval();
     s.mode = ModeSel::Both;
-    let loaded = gyrowheel_estimator::load(&model).unwrap();
-    let unit_path = assets().join("units/unit-a.ron");
-    let r = xtask::evaluate::evaluate(&xtask::evaluate::Inputs {
-        model_path: &model,
-        model: &loaded,
-        unit_path: &unit_path,
-        unit: &unit,
-        settings: &s,
-        seed: 42,
-        out: &tmp.path().join("d"),
-        progress: false,
-    })
-    .unwrap();
+    let r = evaluate_with(&tmp.path().join("d"), &model, 42, &s);
     assert!(r.acceptance.is_none());
     assert_eq!(r.modes.len(), 1);
     // The both-at-once conditions are the single-axis ones with both rates.
@@ -438,7 +441,8 @@ fn a_bad_pipeline_configuration_is_refused_naming_the_file_and_nothing_is_writte
             no_ablation: true,
             quiet: true,
         })
-        .expect_err("a bad configuration is refused");
+        .err()
+        .expect("a bad configuration is refused");
         let msg = format!("{err:#}");
         assert!(msg.contains(what), "`{what}` not named in: {msg}");
         if what != "no-such-grid.csv" {

@@ -1,8 +1,10 @@
 //! `cargo xtask …`: the front door that chains the GyroWheel crates (also a library,
-//! so that workspace tests can drive the commands in-process).
+//! so that the command-line tests can drive the commands in-process).
 //!
-//! Each command lives in its own module; libraries return typed errors and this
-//! binary turns them into messages (with a non-zero exit status).
+//! Each command lives in its own module: its arguments, its settings file (every path
+//! in it relative to the file), progress bars, and the call into the libraries
+//! (`gyrowheel-studies` computes, `gyrowheel-report` writes). The libraries return
+//! typed errors and this binary turns them into messages (with a non-zero exit).
 use clap::{Parser, Subcommand};
 
 pub mod calibrate;
@@ -50,10 +52,10 @@ pub enum Command {
     /// Evaluate a model against a unit: error tables, figures, eval.json.
     Evaluate(evaluate::Args),
     /// Sensor-noise study: the rate error under a realistic sensor preset against the
-    /// floor the coil-current noise imposes after averaging (issue 7).
+    /// floor the coil-current noise imposes after averaging.
     Noise(noise::Args),
     /// Monte Carlo over units: deviations within ±10 %, each unit calibrated on its own
-    /// simulated table and evaluated; Eq. (14) beside the networks (issue 7).
+    /// simulated table and evaluated; Eq. (14) beside the networks.
     Montecarlo(montecarlo::Args),
     /// The whole job: campaign, training, evaluation and the report.
     Pipeline(pipeline::Args),

@@ -1,14 +1,16 @@
-//! Reading a RON settings file: one place for the message that names the file, the
-//! line and the column.
+//! Reading settings files: one loader for every RON file, the message naming the file,
+//! the line and the column, and one rule for the paths a file names: relative to the
+//! file's own directory (so a command runs the same from any working directory).
 use anyhow::{Context, Result};
 use serde::de::DeserializeOwned;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// Parses the RON file at `path` as `T`; `what` names the settings in messages.
 pub fn read_ron<T: DeserializeOwned>(path: &Path, what: &str) -> Result<T> {
     let text = std::fs::read_to_string(path)
         .with_context(|| format!("{}: cannot read the {what}", path.display()))?;
-    ron::from_str(&text).map_err(|e| {
+    let text = text.strip_prefix('\u{feff}').unwrap_or(&text);
+    ron::from_str(text).map_err(|e| {
         anyhow::anyhow!(
             "{}:{}:{}: {what}: {}",
             path.display(),
@@ -17,4 +19,34 @@ pub fn read_ron<T: DeserializeOwned>(path: &Path, what: &str) -> Result<T> {
             e.code
         )
     })
+}
+
+/// `p` as named by the settings file `file`: relative paths are relative to the
+/// file's directory.
+pub fn resolve(file: &Path, p: &Path) -> PathBuf {
+    if p.is_absolute() {
+        p.to_path_buf()
+    } else {
+        file.parent().unwrap_or(Path::new("")).join(p)
+    }
+}
+
+/// The default settings file `assets/<name>`: of the current directory when it has
+/// one, else of the workspace this binary was built from.
+pub fn default_asset(name: &str) -> PathBuf {
+    let local = Path::new("assets").join(name);
+    if local.exists() {
+        return local;
+    }
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../assets")
+        .join(name)
+}
+
+/// Reads GA/ANN settings from a RON file (the file named in errors).
+pub fn read_train(path: &Path) -> Result<gyrowheel_gaann::TrainSettings> {
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("{}: cannot read the training settings", path.display()))?;
+    let text = text.strip_prefix('\u{feff}').unwrap_or(&text);
+    gyrowheel_gaann::TrainSettings::from_ron(text).with_context(|| path.display().to_string())
 }

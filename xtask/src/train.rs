@@ -1,4 +1,4 @@
-//! `cargo xtask train` (see shared spec interfaces.md): reads `campaign.csv`, trains
+//! `cargo xtask train`: reads `campaign.csv`, trains
 //! the four GA-optimized networks of Eq. (26) with `gyrowheel-gaann`, writes the
 //! model file (RON) atomically and its provenance sidecar.
 use anyhow::Context as _;
@@ -46,9 +46,7 @@ pub fn read_campaign(path: &std::path::Path) -> anyhow::Result<CampaignData> {
 
 /// Reads settings from a RON file.
 pub fn read_settings(path: &std::path::Path) -> anyhow::Result<TrainSettings> {
-    let text = std::fs::read_to_string(path)
-        .with_context(|| format!("{}: cannot read", path.display()))?;
-    TrainSettings::from_ron(&text).with_context(|| format!("{}: bad settings", path.display()))
+    crate::settings_file::read_train(path)
 }
 
 /// One progress bar per network (GA generations + trainbr epochs).

@@ -364,6 +364,18 @@ impl Unit {
         .check(name)
     }
 
+    /// A unit with this unit's design values and envelope whose true values deviate
+    /// from the design by `deviation` (its own deviation is replaced, not added).
+    pub fn deviated(&self, name: &str, deviation: Deviation) -> Result<Unit, ParamError> {
+        UnitFile {
+            name: name.into(),
+            design: self.design,
+            deviation,
+            envelope: self.envelope,
+        }
+        .check(name)
+    }
+
     /// Parses a unit file's text; `path` names it in errors.
     pub fn parse(path: &Path, text: &str) -> Result<Unit, ParamError> {
         let file: UnitFile = ron::from_str(text).map_err(|e| ParamError::Syntax {

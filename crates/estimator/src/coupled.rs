@@ -611,14 +611,4 @@ pub mod file {
                 .expect("a coupled model serializes")
         }
     }
-
-    /// The `kind` field of a model file's text, without parsing the rest (to dispatch).
-    pub fn peek_kind(text: &str) -> Option<String> {
-        let i = text.find("kind")?;
-        let rest = &text[i + 4..];
-        let q1 = rest.find('"')?;
-        let rest = &rest[q1 + 1..];
-        let q2 = rest.find('"')?;
-        Some(rest[..q2].to_string())
-    }
 }

@@ -16,6 +16,7 @@ pub mod baseline;
 pub mod compiled;
 pub mod coupled;
 pub mod envelope;
+pub mod eq18;
 pub mod error;
 pub mod tanh;
 

@@ -11,7 +11,6 @@ use gyrowheel_estimator::model::{Envelope, PaperModel, FORMAT_VERSION, KIND_PAPE
 use rand::SeedableRng;
 use rand_chacha::ChaCha12Rng;
 use rayon::prelude::*;
-use std::f64::consts::PI;
 
 /// Input column names, in network input order.
 pub const INPUTS: [&str; 3] = ["phi_x", "phi_y", "omega_s"];
@@ -77,72 +76,10 @@ pub fn derive_seed(seed: u64, stream: u64) -> u64 {
     splitmix(seed ^ splitmix(stream.wrapping_add(0x5EED)))
 }
 
-/// The operating envelope of the data: tilt_max = max √(φx² + φy²); spin range; the
-/// λ sector: directions λ = atan2(φy, φx) in [0, 2π) of the rows with φ > 1e-12·tilt_max
-/// (λ of a zero tilt is undefined); the sector is the complement of the largest
-/// circular gap between sorted directions. If that gap is smaller than π (the data
-/// covers more than a half-plane) or no row is tilted, the full disc [0, 2π] is
-/// recorded. The model file (and the estimator's check) requires
-/// 0 ≤ lambda_min ≤ lambda_max ≤ 2π, so a sector that wraps through λ = 0 cannot be
-/// written: it is recorded as the full disc too (a known limitation of the contract).
-/// Directions within 1e-9 rad of 2π count as 0.
+/// The operating envelope of the data ([`Envelope::of_data`], which the coupled
+/// calibration uses too).
 pub fn envelope(phi_x: &[f64], phi_y: &[f64], omega_s: &[f64]) -> Envelope {
-    let tilt: Vec<f64> = phi_x.iter().zip(phi_y).map(|(x, y)| x.hypot(*y)).collect();
-    let tilt_max = tilt.iter().cloned().fold(0.0, f64::max);
-    let spin_min = omega_s.iter().cloned().fold(f64::INFINITY, f64::min);
-    let spin_max = omega_s.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
-    let mut lam: Vec<f64> = phi_x
-        .iter()
-        .zip(phi_y)
-        .zip(&tilt)
-        .filter(|(_, &t)| t > 1e-12 * tilt_max && t > 0.0)
-        .map(|((x, y), _)| {
-            let mut l = y.atan2(*x);
-            if l < 0.0 {
-                l += 2.0 * PI;
-            }
-            if l >= 2.0 * PI - 1e-9 {
-                l = 0.0;
-            }
-            l
-        })
-        .collect();
-    let full = Envelope {
-        tilt_max,
-        spin_min,
-        spin_max,
-        lambda_min: 0.0,
-        lambda_max: 2.0 * PI,
-    };
-    if lam.is_empty() {
-        return full;
-    }
-    lam.sort_by(f64::total_cmp);
-    // Largest gap, including the wrap-around gap from the last to the first + 2π.
-    let mut gap = lam[0] + 2.0 * PI - lam[lam.len() - 1];
-    let mut after = 0; // the sector starts at lam[after]
-    for k in 1..lam.len() {
-        let g = lam[k] - lam[k - 1];
-        if g > gap {
-            gap = g;
-            after = k;
-        }
-    }
-    if gap < PI || after != 0 {
-        // `after != 0`: the sector lam[after] → lam[after − 1] wraps through 0.
-        return full;
-    }
-    let lambda_min = lam[after];
-    let lambda_max = if after == 0 {
-        lam[lam.len() - 1]
-    } else {
-        lam[after - 1]
-    };
-    Envelope {
-        lambda_min,
-        lambda_max,
-        ..full
-    }
+    Envelope::of_data(phi_x, phi_y, omega_s)
 }
 
 /// The four trained networks and the model file built from them.

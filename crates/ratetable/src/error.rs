@@ -55,6 +55,9 @@ pub enum RatetableError {
         omega_s: f64,
         message: String,
     },
+    /// The coupled calibration cannot be made from this data.
+    #[error("{path}: coupled calibration: {message}")]
+    Calibration { path: PathBuf, message: String },
     /// A campaign was asked of an empty grid.
     #[error("the grid has no conditions")]
     EmptyGrid,

@@ -47,6 +47,18 @@ pub struct FitRow {
     pub cross_y: f64,
 }
 
+impl FitRow {
+    /// The four coefficients of Eq. (26) this fit found; `.rates(i_x, i_y)` is Eq. (18).
+    pub fn coefficients(&self) -> gyrowheel_estimator::Coefficients {
+        gyrowheel_estimator::Coefficients {
+            delta_rex: self.delta_rex,
+            delta_rey: self.delta_rey,
+            k_tx: self.k_tx,
+            k_ty: self.k_ty,
+        }
+    }
+}
+
 /// The columns of `campaign.csv`, in the order written.
 pub const CAMPAIGN_COLUMNS: [&str; 13] = [
     "phi_x",

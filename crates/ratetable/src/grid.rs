@@ -155,3 +155,58 @@ impl Grid {
         Ok(Grid::Points(pts))
     }
 }
+
+/// The paper's tilt magnitudes and spin rates with the tilt directions λ = 0 … 90° in
+/// `n` equal steps (exact zeros on the axes, as the paper grid); `sector(4)` is the
+/// paper grid. A denser direction grid for labs that want more margin off the grid's
+/// directions.
+pub fn sector(n: usize) -> Grid {
+    let n = n.max(1);
+    let mut tilts = vec![(0.0, 0.0)];
+    for &phi in paper_tilts_deg().iter().skip(1) {
+        let p = phi.to_radians();
+        for k in 0..=n {
+            tilts.push(if k == 0 {
+                (p, 0.0)
+            } else if k == n {
+                (0.0, p)
+            } else {
+                let l = (90.0 * k as f64 / n as f64).to_radians();
+                (p * l.cos(), p * l.sin())
+            });
+        }
+    }
+    Grid::Points(
+        tilts
+            .iter()
+            .flat_map(|&(phi_x, phi_y)| {
+                PAPER_SPIN_RATES.iter().map(move |&omega_s| GridPoint {
+                    phi_x,
+                    phi_y,
+                    omega_s,
+                })
+            })
+            .collect(),
+    )
+}
+
+#[cfg(test)]
+mod sector_tests {
+    use super::*;
+
+    #[test]
+    fn sector_4_is_the_paper_grid() {
+        let a = sector(4).points();
+        let b = Grid::Paper.points();
+        assert_eq!(a.len(), 287);
+        assert_eq!(a.len(), b.len());
+        for (p, q) in a.iter().zip(&b) {
+            assert!(
+                (p.phi_x - q.phi_x).abs() < 1e-15
+                    && (p.phi_y - q.phi_y).abs() < 1e-15
+                    && p.omega_s == q.omega_s
+            );
+        }
+        assert_eq!(sector(8).points().len(), (1 + 8 * 9) * 7);
+    }
+}

@@ -404,6 +404,13 @@ pub struct Sample {
     pub spin_angle_error: f64,
     /// Inside an averaging window.
     pub averaging: bool,
+    /// The tilt pick-offs' reading (noise and resolution), rad: what the loop sees.
+    pub tilt_reading: (f64, f64),
+    /// The spin-rate sensor's reading, rad/s.
+    pub spin_rate_reading: f64,
+    /// The current sensor's reading of the applied currents (noise and ADC), A; it is
+    /// sampled inside averaging windows only.
+    pub current_reading: Option<(f64, f64)>,
 }
 
 /// The gains in absolute units at one spin rate, from the design (nominal) model.
@@ -640,6 +647,9 @@ struct Out {
     tilt_err: C64,
     spin_rate_err: f64,
     spin_angle_err: f64,
+    /// What the tilt pick-offs and the spin-rate sensor read.
+    tilt_reading: C64,
+    spin_rate_reading: f64,
 }
 
 impl<'a> Simulation<'a> {
@@ -773,6 +783,8 @@ impl<'a> Simulation<'a> {
             tilt_err: self.z_c - z_true,
             spin_rate_err: qd.z - ws,
             spin_angle_err: q.z - ws * t,
+            tilt_reading: z_m,
+            spin_rate_reading: thzd_m,
         })
     }
 
@@ -894,6 +906,11 @@ impl<'a> Simulation<'a> {
             for _ in 0..n {
                 let t = self.step as f64 * self.h;
                 let o = self.rk4(&rate)?;
+                let current = if average {
+                    Some(self.record(o.i_x, o.i_y))
+                } else {
+                    None
+                };
                 probe(&Sample {
                     t,
                     i_x: o.i_x,
@@ -902,9 +919,11 @@ impl<'a> Simulation<'a> {
                     spin_rate_error: o.spin_rate_err,
                     spin_angle_error: o.spin_angle_err,
                     averaging: average,
+                    tilt_reading: (o.tilt_reading.re, o.tilt_reading.im),
+                    spin_rate_reading: o.spin_rate_reading,
+                    current_reading: current,
                 });
-                if average {
-                    let (a, b) = self.record(o.i_x, o.i_y);
+                if let Some((a, b)) = current {
                     sx += a;
                     sy += b;
                     ex += o.tilt_err.re;

@@ -1,14 +1,18 @@
-//! `report.md`: the paper's results beside ours. Every number of ours is read back
-//! from the files of the run (the model file, `eval.json`, `ablation.json`,
-//! `campaign.csv` in memory as written); the only numbers written here are the
+//! `report.md`: the paper's results beside ours. Every number of ours comes from the
+//! run's outcome in memory (the same values its `model.ron`, `eval.json`,
+//! `ablation.json` and `campaign.csv` hold); the only numbers written here are the
 //! paper's printed values, labelled as the paper's.
-use super::{Ablation, PipelineConfig, StageTime};
-use crate::evaluate::plot::{scatter_panels, ScatterPanel, Series};
-use crate::evaluate::{AxisErrors, EvalReport, Stats};
-use anyhow::{Context as _, Result};
-use gyrowheel_dynamics::Unit;
+use crate::plot::{scatter_panels, ScatterPanel, Series};
+use crate::Result;
 use gyrowheel_estimator::model::PaperModel;
-use gyrowheel_gaann::{CampaignData, PaperTraining};
+use gyrowheel_estimator::PaperEstimator;
+use gyrowheel_gaann::CampaignData;
+use gyrowheel_ratetable::FitRow;
+use gyrowheel_studies::ablation::Ablation;
+use gyrowheel_studies::evaluate::{AxisErrors, EvalReport, Evaluation};
+use gyrowheel_studies::pipeline::{Config, Outcome, StageTime};
+use gyrowheel_studies::sample::Run;
+use gyrowheel_studies::Stats;
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -47,17 +51,14 @@ pub const PAPER_TABLE1: [(&str, &str, &str); 8] = [
     ("", "", ""),
 ];
 
-/// What the report is made from.
+/// What the report is made from: the pipeline's settings and its outcome, in memory.
 pub struct Inputs<'a> {
-    pub out: &'a Path,
-    pub config_path: &'a Path,
-    pub config: &'a PipelineConfig,
-    pub unit: &'a Unit,
-    pub model_path: &'a Path,
-    pub data: &'a CampaignData,
-    pub training: &'a PaperTraining,
+    /// How the report names the configuration (its file, as given).
+    pub config_label: &'a str,
+    pub config: &'a Config,
+    pub outcome: &'a Outcome,
+    /// Every stage's time, the report's excluded.
     pub timings: &'a [StageTime],
-    pub ablation: bool,
 }
 
 /// Formats a number as the report does: 4 decimals of mantissa.
@@ -77,55 +78,46 @@ fn last_digit_units(ours: f64, paper: f64) -> String {
 
 const NET_NAMES: [&str; 4] = ["δ_rex", "δ_rey", "k_tx", "k_ty"];
 
-/// Writes `report.md` and `figures/fig9_correlation.png` under `out`.
-pub fn write(inp: &Inputs<'_>) -> Result<()> {
-    let model = gyrowheel_estimator::load(inp.model_path)?;
-    let eval_path = inp.out.join("eval.json");
-    let eval: EvalReport = serde_json::from_str(
-        &std::fs::read_to_string(&eval_path)
-            .with_context(|| format!("{}: cannot read", eval_path.display()))?,
-    )
-    .with_context(|| format!("{}: not an evaluation report", eval_path.display()))?;
-    let abl_path = inp.out.join("ablation.json");
-    let ablation: Option<Ablation> = if inp.ablation {
-        let t = std::fs::read_to_string(&abl_path)
-            .with_context(|| format!("{}: cannot read", abl_path.display()))?;
-        Some(
-            serde_json::from_str(&t)
-                .with_context(|| format!("{}: not an ablation record", abl_path.display()))?,
-        )
-    } else {
-        let _ = std::fs::remove_file(&abl_path);
-        None
-    };
-    fig9(inp, &model)?;
-    let md = render(inp, &model, &eval, ablation.as_ref())?;
-    let p = inp.out.join("report.md");
-    gyrowheel_io::write_atomic(&p, md.as_bytes())?;
-    gyrowheel_io::Provenance {
-        tool: "gyrowheel xtask pipeline (report)".into(),
-        version: env!("CARGO_PKG_VERSION").into(),
-        seed: Some(inp.config.seed),
-        inputs: vec![
-            inp.config_path.display().to_string(),
-            inp.model_path.display().to_string(),
-            eval_path.display().to_string(),
-        ],
-        config: serde_json::to_value(inp.config)?,
+/// The pipeline's report: `report.md`'s text (the studies beyond the paper
+/// appended), written by [`crate::write_pipeline`] with Fig. 9.
+pub fn markdown(inp: &Inputs<'_>) -> Result<String> {
+    let o = inp.outcome;
+    let mut md = render(
+        inp,
+        &o.training.model,
+        &o.evaluation.report,
+        o.ablation.as_ref().map(|a| &a.0),
+    )?;
+    if let Some(c) = &o.coupled {
+        md.push('\n');
+        md.push_str(&crate::coupled::markdown(c));
+        md.push_str("Files: `coupled/coupled.json`, the coupled model files `coupled/model-<unit>.ron` (read by `cargo xtask estimate`).\n");
     }
-    .write_for(&p)?;
-    Ok(())
+    if let Some(n) = &o.noise {
+        md.push('\n');
+        md.push_str(&crate::noise::markdown(n, "noise/"));
+    }
+    if let Some(m) = &o.montecarlo {
+        md.push('\n');
+        md.push_str(&crate::montecarlo::markdown(m, "montecarlo/"));
+    }
+    Ok(md)
 }
 
-fn fig9(inp: &Inputs<'_>, model: &PaperModel) -> Result<()> {
-    let d = inp.data;
-    let split = &inp.training.split;
+/// Fig. 9 of the pipeline's model into `path`.
+pub fn fig9_file(inp: &Inputs<'_>, path: &Path) -> Result<()> {
+    fig9(inp, &inp.outcome.training.model, path)
+}
+
+fn fig9(inp: &Inputs<'_>, model: &PaperModel, p: &Path) -> Result<()> {
+    let d = &inp.outcome.data;
+    let split = &inp.outcome.training.split;
     let targets = [&d.delta_rex, &d.delta_rey, &d.k_tx, &d.k_ty];
     let units = ["rad/s", "rad/s", "(rad/s)/A", "(rad/s)/A"];
     let nets = model.networks();
     // The outputs as the runtime estimator computes them from the model file (with its
     // baseline, if the model has one).
-    let est = gyrowheel_estimator::load_estimator(inp.model_path)?.estimator;
+    let est = PaperEstimator::from_model(model)?;
     let out: Vec<[f64; 4]> = (0..d.n_rows())
         .map(|i| {
             let c = est.coefficients([d.phi_x[i], d.phi_y[i], d.omega_s[i]]);
@@ -158,21 +150,12 @@ fn fig9(inp: &Inputs<'_>, model: &PaperModel) -> Result<()> {
             }
         })
         .collect();
-    let p = inp.out.join("figures/fig9_correlation.png");
     scatter_panels(
-        &p,
+        p,
         "Fig. 9: GA-ANN outputs against targets (campaign data)",
         &panels,
         2,
     )?;
-    gyrowheel_io::Provenance {
-        tool: "gyrowheel xtask pipeline (report)".into(),
-        version: env!("CARGO_PKG_VERSION").into(),
-        seed: Some(model.seed),
-        inputs: vec![inp.model_path.display().to_string(), d.source.clone()],
-        config: serde_json::json!({ "figure": "Fig. 9", "split": model.settings.get("split.rows") }),
-    }
-    .write_for(&p)?;
     Ok(())
 }
 
@@ -210,24 +193,25 @@ fn render(
     ablation: Option<&Ablation>,
 ) -> Result<String> {
     let cfg = inp.config;
-    let unit = inp.unit;
+    let unit = &cfg.unit;
+    let data = &inp.outcome.data;
     let mut s = String::new();
     let w = &mut s;
     writeln!(
         w,
         "# GyroWheel rate sensing with GA-optimized neural networks: reproduction report\n"
     )?;
-    writeln!(w, "Reproduces Zhao et al., \"Angular Rate Sensing with GyroWheel Using Genetic Algorithm Optimized Neural Networks\", *Sensors* 2017, 17, 1692, Sections 3–4. Written by `cargo xtask pipeline` from the files of this run; every number marked *paper* is the paper's printed value, every other number comes from this run's `model.ron`, `eval.json`, `ablation.json` and `campaign.csv`.\n")?;
+    writeln!(w, "Reproduces Zhao et al., \"Angular Rate Sensing with GyroWheel Using Genetic Algorithm Optimized Neural Networks\", *Sensors* 2017, 17, 1692, Sections 3–4. Written by `cargo xtask pipeline` from this run's results; every number marked *paper* is the paper's printed value, every other number comes from this run, and is in its `model.ron`, `eval.json`, `ablation.json` and `campaign.csv`.\n")?;
     summary(w, cfg, model, eval)?;
     writeln!(w, "## The run\n")?;
     writeln!(w, "| item | value |\n|---|---|")?;
-    writeln!(w, "| configuration | `{}` |", inp.config_path.display())?;
-    writeln!(w, "| unit | `{}` (`{}`) |", unit.name, cfg.unit.display())?;
+    writeln!(w, "| configuration | `{}` |", inp.config_label)?;
+    writeln!(w, "| unit | `{}` (`{}`) |", unit.name, cfg.unit_label)?;
     writeln!(
         w,
         "| campaign | grid `{}`, {} conditions, method `{}`, {} table rates in ±{} rad/s |",
-        cfg.grid,
-        inp.data.n_rows(),
+        cfg.grid_label,
+        data.n_rows(),
         cfg.campaign.method.name(),
         cfg.campaign.rates.values().len(),
         cfg.campaign
@@ -238,7 +222,7 @@ fn render(
     )?;
     let st = &model.settings;
     let g = |k: &str| st.get(k).cloned().unwrap_or_else(|| "?".into());
-    writeln!(w, "| training | init `{}`, GA population {}, generations {}, crossover {}, mutation {}; trainbr epochs {}; split {} (train/val/test); `{}` |", g("init"), g("ga.population"), g("ga.generations"), g("ga.crossover"), g("ga.mutation"), g("trainbr.epochs"), g("split.rows"), cfg.train.display())?;
+    writeln!(w, "| training | init `{}`, GA population {}, generations {}, crossover {}, mutation {}; trainbr epochs {}; split {} (train/val/test); `{}` |", g("init"), g("ga.population"), g("ga.generations"), g("ga.crossover"), g("ga.mutation"), g("trainbr.epochs"), g("split.rows"), cfg.train_label)?;
     writeln!(
         w,
         "| seeds | training {}, evaluation {} |",
@@ -563,16 +547,16 @@ fn render(
         )?;
     }
     if let Some(m) = eval.mode("single-axis") {
-        if let Some(txt) = where_errors(&inp.out.join(&m.table), inp.data, &eval.settings.accuracy)?
-        {
+        let _ = m;
+        if let Some(txt) = where_errors(&inp.outcome.evaluation, data, &eval.settings.accuracy)? {
             w.push_str(&txt);
         }
     }
     if let (Some(s1), Some(b)) = (eval.mode("single-axis"), eval.mode("both-at-once")) {
         let ratio = b.networks.pooled.max_abs / s1.networks.pooled.max_abs;
-        let cross = cross_coupling(inp.data);
+        let cross = cross_coupling(&inp.outcome.campaign.fits);
         writeln!(w, "### Why the mode changes the answer\n")?;
-        let (dx, dy) = mode_effect(&inp.out.join(&s1.table), &inp.out.join(&b.table));
+        let (dx, dy) = mode_effect(&inp.outcome.evaluation);
         writeln!(w, "The torque factors and equivalent rates are identified one axis at a time on the table (Eq. 19): with x_c on the table only ω_cx is applied and only i_y is fitted. When both rates act together, a rate about one axis also shifts the other coil's current at a tilt (gyroscopic coupling through the tilted rotor); Eq. (28) has no term for it. In this run's campaign the cross-axis slopes are up to {} A/(rad/s) (d i_x/dω with x_c on the table) and {} A/(rad/s) (d i_y/dω with y_c on the table); times the torque factors that is up to {} rad/s of error per rad/s of the other axis' rate, i.e. up to {} rad/s at {} rad/s.\n", e4(cross.0), e4(cross.1), e4(cross.2), e4(cross.2 * sm.rate_max), sm.rate_max)?;
         writeln!(w, "Measured on the same conditions: adding the other rate changes the networks' x-axis error by up to {} rad/s and the y-axis error by up to {} rad/s (both-at-once minus single-axis, per condition) — against an accuracy target of {:e} rad/s. Max |error| single-axis {} rad/s, both at once {} rad/s ({:.2}×): in this run {}.\n", e4(dx), e4(dy), eval.settings.accuracy.within, e4(s1.networks.pooled.max_abs), e4(b.networks.pooled.max_abs), ratio, {
             let (m, c) = (s1.networks.pooled.max_abs, dx.max(dy));
@@ -614,7 +598,7 @@ fn render(
             writeln!(w, "| init | median max \\|rate error\\| (rad/s) | median rms (rad/s) | median within | median training time (s) |\n|---|---|---|---|---|")?;
             for init in &a.inits {
                 let rs: Vec<_> = a.runs.iter().filter(|r| &r.init == init).collect();
-                let med = |f: &dyn Fn(&super::AblationRun) -> f64| {
+                let med = |f: &dyn Fn(&gyrowheel_studies::ablation::AblationRun) -> f64| {
                     let mut v: Vec<f64> = rs.iter().map(|r| f(r)).collect();
                     v.sort_by(f64::total_cmp);
                     if v.is_empty() {
@@ -647,22 +631,12 @@ fn render(
 /// Max |cross slopes| of the campaign and the rate error per unit off-axis rate they
 /// imply through the torque factors: (max |d i_x/dω| x-tests, max |d i_y/dω| y-tests,
 /// max of |k_tx·cross_x|, |k_ty·cross_y|).
-fn cross_coupling(d: &CampaignData) -> (f64, f64, f64) {
-    // The campaign table in memory does not carry the cross slopes; recompute them
-    // from the fitted factors is not possible, so read campaign.csv's columns when
-    // present (the ratetable writer includes `cross_x`, `cross_y`).
-    let path = Path::new(&d.source);
-    let t = match gyrowheel_io::Table::read(path) {
-        Ok(t) => t,
-        Err(_) => return (f64::NAN, f64::NAN, f64::NAN),
-    };
-    let (Ok(cx), Ok(cy)) = (t.f64_column("cross_x"), t.f64_column("cross_y")) else {
-        return (f64::NAN, f64::NAN, f64::NAN);
-    };
-    let mx = cx.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-    let my = cy.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-    let e = (0..d.n_rows().min(cx.len()))
-        .map(|i| (d.k_tx[i] * cx[i]).abs().max((d.k_ty[i] * cy[i]).abs()))
+fn cross_coupling(fits: &[FitRow]) -> (f64, f64, f64) {
+    let mx = fits.iter().fold(0.0f64, |m, f| m.max(f.cross_x.abs()));
+    let my = fits.iter().fold(0.0f64, |m, f| m.max(f.cross_y.abs()));
+    let e = fits
+        .iter()
+        .map(|f| (f.k_tx * f.cross_x).abs().max((f.k_ty * f.cross_y).abs()))
         .fold(0.0f64, f64::max);
     (mx, my, e)
 }
@@ -671,19 +645,18 @@ fn cross_coupling(d: &CampaignData) -> (f64, f64, f64) {
 /// direction to the nearest direction of the campaign grid, and by tilt (read back
 /// from the error table and the campaign data).
 fn where_errors(
-    table: &Path,
+    ev: &Evaluation,
     d: &CampaignData,
-    acc: &crate::evaluate::Accuracy,
+    acc: &gyrowheel_studies::Accuracy,
 ) -> Result<Option<String>> {
-    let t = match gyrowheel_io::Table::read(table) {
-        Ok(t) => t,
-        Err(_) => return Ok(None),
+    let Some(m) = ev.modes.iter().find(|m| m.mode == "single-axis") else {
+        return Ok(None);
     };
-    let px = t.f64_column("phi_x")?;
-    let py = t.f64_column("phi_y")?;
-    let ex = t.f64_column("net_err_x")?;
-    let ey = t.f64_column("net_err_y")?;
-    let run = t.str_column("run")?;
+    let px: Vec<f64> = m.jobs.iter().map(|j| ev.conditions[j.0].phi_x).collect();
+    let py: Vec<f64> = m.jobs.iter().map(|j| ev.conditions[j.0].phi_y).collect();
+    let ex: Vec<f64> = m.outs.iter().map(|o| o.net_err().0).collect();
+    let ey: Vec<f64> = m.outs.iter().map(|o| o.net_err().1).collect();
+    let run: Vec<Run> = m.jobs.iter().map(|j| j.1).collect();
     let tilt_max = d
         .phi_x
         .iter()
@@ -702,7 +675,7 @@ fn where_errors(
     if dirs.is_empty() {
         return Ok(None);
     }
-    let rows: Vec<(f64, f64, f64)> = (0..t.len())
+    let rows: Vec<(f64, f64, f64)> = (0..px.len())
         .map(|k| {
             let lam = py[k].atan2(px[k]).to_degrees();
             let dist = dirs
@@ -715,7 +688,7 @@ fn where_errors(
                     a
                 })
                 .fold(f64::INFINITY, f64::min);
-            let e = if run[k] == "y" { ey[k] } else { ex[k] };
+            let e = if run[k] == Run::Y { ey[k] } else { ex[k] };
             (dist, px[k].hypot(py[k]).to_degrees(), e)
         })
         .collect();
@@ -771,61 +744,40 @@ fn where_errors(
     Ok(Some(s))
 }
 
-/// Max |error(both at once) − error(single-axis)| per axis over the conditions, read
-/// from the two error tables (rows matched by `condition`).
-fn mode_effect(single: &Path, both: &Path) -> (f64, f64) {
-    let (Ok(s), Ok(b)) = (
-        gyrowheel_io::Table::read(single),
-        gyrowheel_io::Table::read(both),
+/// Max |error(both at once) − error(single-axis)| per axis over the conditions.
+fn mode_effect(ev: &Evaluation) -> (f64, f64) {
+    let (Some(s), Some(b)) = (
+        ev.modes.iter().find(|m| m.mode == "single-axis"),
+        ev.modes.iter().find(|m| m.mode == "both-at-once"),
     ) else {
         return (f64::NAN, f64::NAN);
     };
-    let get = |t: &gyrowheel_io::Table, c: &str| t.f64_column(c).unwrap_or_default();
-    let (sc, sx, sy) = (
-        get(&s, "condition"),
-        get(&s, "net_err_x"),
-        get(&s, "net_err_y"),
-    );
-    let srun = s.str_column("run").unwrap_or_default();
-    let (bc, bx, by) = (
-        get(&b, "condition"),
-        get(&b, "net_err_x"),
-        get(&b, "net_err_y"),
-    );
-    let n = bc.len();
+    let n = ev.conditions.len();
     let mut ex = vec![f64::NAN; n];
     let mut ey = vec![f64::NAN; n];
-    for k in 0..sc.len().min(srun.len()) {
-        let c = sc[k] as usize;
-        if c < n {
-            if srun[k] == "x" {
-                ex[c] = sx[k];
-            } else if srun[k] == "y" {
-                ey[c] = sy[k];
-            }
+    for (j, o) in s.jobs.iter().zip(&s.outs) {
+        match j.1 {
+            Run::X => ex[j.0] = o.net_err().0,
+            Run::Y => ey[j.0] = o.net_err().1,
+            Run::Xy => {}
         }
     }
     let (mut dx, mut dy) = (0.0f64, 0.0f64);
-    for k in 0..n {
-        let c = bc[k] as usize;
-        if c < n {
-            dx = dx.max((bx[k] - ex[c]).abs());
-            dy = dy.max((by[k] - ey[c]).abs());
-        }
+    for (j, o) in b.jobs.iter().zip(&b.outs) {
+        let (x, y) = o.net_err();
+        dx = dx.max((x - ex[j.0]).abs());
+        dy = dy.max((y - ey[j.0]).abs());
     }
     (dx, dy)
 }
 
 /// The paper's Tables 3 and 4 and its grid, against this run's settings.
-fn departures(
-    cfg: &PipelineConfig,
-    st: &std::collections::BTreeMap<String, String>,
-) -> Vec<String> {
+fn departures(cfg: &Config, st: &std::collections::BTreeMap<String, String>) -> Vec<String> {
     let mut d = Vec::new();
-    if cfg.grid != "paper" {
+    if cfg.grid_label != "paper" {
         d.push(format!(
             "grid `{}` (paper: the 287-condition grid)",
-            cfg.grid
+            cfg.grid_label
         ));
     }
     // (setting, the paper's value: Table 3 GA, Table 4 ANN)
@@ -848,12 +800,7 @@ fn departures(
 }
 
 /// The headline numbers, each from the files of the run.
-fn summary(
-    w: &mut String,
-    cfg: &PipelineConfig,
-    model: &PaperModel,
-    eval: &EvalReport,
-) -> Result<()> {
+fn summary(w: &mut String, cfg: &Config, model: &PaperModel, eval: &EvalReport) -> Result<()> {
     writeln!(w, "## Summary\n")?;
     let mut agree = Vec::new();
     let mut differ = Vec::new();
@@ -920,5 +867,57 @@ fn summary(
             format!("departures from the paper: {}", dep.join("; "))
         }
     )?;
+    Ok(())
+}
+
+/// Writes the whole pipeline's results under `out.dir()`: the campaign, the model,
+/// the evaluation, the ablation, the studies beyond the paper, Fig. 9, `report.md`
+/// and `timings.json`, each file once and each with its sidecar.
+pub fn write_pipeline(inp: &Inputs<'_>, out: &mut crate::Artifacts) -> Result<()> {
+    let o = inp.outcome;
+    let cfg = inp.config;
+    let base = out.provenance_mut().clone();
+    let with = |tool: &str, seed: u64| gyrowheel_io::Provenance {
+        tool: format!("{} ({tool})", base.tool),
+        seed: Some(seed),
+        ..base.clone()
+    };
+    *out.provenance_mut() = with("campaign", cfg.campaign.seed);
+    crate::write_campaign(out, &o.campaign)?;
+    *out.provenance_mut() = with("train", cfg.seed);
+    crate::write_model(out, "model.ron", &o.training.model)?;
+    *out.provenance_mut() = with("evaluate", cfg.eval_seed);
+    crate::eval::write(&o.evaluation, out)?;
+    if let Some((a, models)) = &o.ablation {
+        *out.provenance_mut() = with("ablation", cfg.seed);
+        for m in models {
+            crate::write_model(out, &format!("ablation/model-{}.ron", m.stem), &m.model)?;
+            let mut sub = crate::Artifacts::new(
+                out.dir().join(format!("ablation/eval-{}", m.stem)),
+                with("ablation evaluate", cfg.eval_seed),
+            );
+            crate::eval::write(&m.eval, &mut sub)?;
+        }
+        out.json("ablation.json", a)?;
+    }
+    if let Some(c) = &o.coupled {
+        let mut sub = crate::Artifacts::new(out.dir().join("coupled"), with("coupled", c.seed));
+        crate::coupled::write(c, &mut sub)?;
+    }
+    if let Some(n) = &o.noise {
+        let mut sub = crate::Artifacts::new(out.dir().join("noise"), with("noise", n.seed));
+        crate::noise::write(n, &mut sub)?;
+    }
+    if let Some(m) = &o.montecarlo {
+        let mut sub =
+            crate::Artifacts::new(out.dir().join("montecarlo"), with("montecarlo", m.seed));
+        crate::montecarlo::write(m, &mut sub)?;
+    }
+    *out.provenance_mut() = with("report", cfg.seed);
+    out.figure("figures/fig9_correlation.png", |p| fig9_file(inp, p))?;
+    let md = markdown(inp)?;
+    out.text("report.md", &md)?;
+    out.json("timings.json", &inp.timings)?;
+    *out.provenance_mut() = base;
     Ok(())
 }

@@ -91,7 +91,7 @@ pub struct Table2 {
 }
 
 /// The design values with one parameter scaled by (1 + d).
-fn deviated(design: &Params, name: &str, d: f64) -> anyhow::Result<Params> {
+fn deviated(design: &Params, name: &str, d: f64) -> crate::error::Result<Params> {
     let mut p = *design;
     let f = match name {
         "i_gt" => &mut p.i_gt,
@@ -100,7 +100,7 @@ fn deviated(design: &Params, name: &str, d: f64) -> anyhow::Result<Params> {
         "k_x" => &mut p.k_x,
         "k_y" => &mut p.k_y,
         "c_g" => &mut p.c_g,
-        _ => anyhow::bail!("table2: unknown parameter `{name}`"),
+        _ => crate::error::bail!("table2: unknown parameter `{name}`"),
     };
     *f *= 1.0 + d;
     Ok(p)
@@ -149,24 +149,24 @@ fn tc_known_error(
 }
 
 /// Computes Table 2 for a unit's design values and spin range.
-pub fn table2(unit: &Unit, s: &Table2Settings, rate_b: f64) -> anyhow::Result<Table2> {
-    anyhow::ensure!(
+pub fn table2(unit: &Unit, s: &Table2Settings, rate_b: f64) -> crate::error::Result<Table2> {
+    crate::error::ensure!(
         s.deviation.is_finite() && s.deviation > 0.0 && s.deviation < 1.0,
         "table2.deviation = {}: must be a fraction in (0, 1)",
         s.deviation
     );
-    anyhow::ensure!(
+    crate::error::ensure!(
         s.spin_points >= 2,
         "table2.spin_points = {}: at least 2",
         s.spin_points
     );
-    anyhow::ensure!(
+    crate::error::ensure!(
         s.lambda_points >= 4,
         "table2.lambda_points = {}: at least 4",
         s.lambda_points
     );
     for &t in &s.tilts_deg {
-        anyhow::ensure!(
+        crate::error::ensure!(
             t.is_finite() && t > 0.0 && t < 45.0,
             "table2.tilts_deg: {t}: must be in (0, 45)"
         );

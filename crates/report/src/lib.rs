@@ -1,0 +1,216 @@
+//! Renders GyroWheel studies from their outcome in memory: the markdown report
+//! (`report.md`, the paper's numbers beside ours), the figures (plotters, the bundled
+//! font) and every artifact with its provenance sidecar, each file written once.
+//!
+//! ```no_run
+//! # fn main() -> Result<(), Box<dyn std::error::Error>> {
+//! use gyrowheel_report::Artifacts;
+//! use gyrowheel_io::Provenance;
+//! let prov = Provenance {
+//!     tool: "my tool".into(),
+//!     version: "0.1.0".into(),
+//!     seed: Some(1),
+//!     inputs: vec![],
+//!     config: serde_json::json!({}),
+//! };
+//! let mut out = Artifacts::new("results", prov);
+//! out.text("notes.md", "# notes\n")?;
+//! # Ok(()) }
+//! ```
+#![forbid(unsafe_code)]
+
+pub mod coupled;
+pub mod eval;
+pub mod montecarlo;
+pub mod noise;
+pub mod pipeline;
+pub mod plot;
+
+use gyrowheel_io::Provenance;
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+/// Errors of rendering and writing.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum ReportError {
+    #[error(transparent)]
+    Io(#[from] gyrowheel_io::IoError),
+    #[error(transparent)]
+    Study(#[from] gyrowheel_studies::StudyError),
+    #[error(transparent)]
+    Model(#[from] gyrowheel_estimator::ModelError),
+    #[error(transparent)]
+    Gaann(#[from] gyrowheel_gaann::GaannError),
+    #[error(transparent)]
+    Ratetable(#[from] gyrowheel_ratetable::RatetableError),
+    /// JSON rendering failed (a value serde cannot write).
+    #[error("JSON: {0}")]
+    Json(#[from] serde_json::Error),
+    /// A figure could not be drawn, or a markdown line written.
+    #[error("{0}")]
+    Render(String),
+    #[error("{context}: {source}")]
+    Context {
+        context: String,
+        #[source]
+        source: Box<ReportError>,
+    },
+}
+
+impl From<fmt::Error> for ReportError {
+    fn from(e: fmt::Error) -> Self {
+        ReportError::Render(e.to_string())
+    }
+}
+
+impl ReportError {
+    /// The error with what was being done on top.
+    pub fn context(self, c: impl fmt::Display) -> Self {
+        ReportError::Context {
+            context: c.to_string(),
+            source: Box::new(self),
+        }
+    }
+}
+
+/// `Result` of the report crate.
+pub type Result<T, E = ReportError> = std::result::Result<T, E>;
+
+/// Adds what was being done to an error.
+pub trait Context<T> {
+    fn with_context<C: fmt::Display>(self, f: impl FnOnce() -> C) -> Result<T>;
+}
+
+impl<T, E: Into<ReportError>> Context<T> for std::result::Result<T, E> {
+    fn with_context<C: fmt::Display>(self, f: impl FnOnce() -> C) -> Result<T> {
+        self.map_err(|e| e.into().context(f()))
+    }
+}
+
+impl<T> Context<T> for std::result::Result<T, std::io::Error> {
+    fn with_context<C: fmt::Display>(self, f: impl FnOnce() -> C) -> Result<T> {
+        self.map_err(|e| ReportError::Render(format!("{}: {e}", f())))
+    }
+}
+
+/// A [`ReportError::Render`] from a format string.
+macro_rules! anyhow {
+    ($($t:tt)*) => { $crate::ReportError::Render(format!($($t)*)) };
+}
+pub(crate) use anyhow;
+
+/// Files written into one folder, each with its provenance sidecar
+/// (`<file>.meta.json`), each written once; the names written are kept in order.
+pub struct Artifacts {
+    dir: PathBuf,
+    prov: Provenance,
+    written: Vec<String>,
+}
+
+impl Artifacts {
+    /// Artifacts under `dir` (created on the first write) made by `prov`.
+    pub fn new(dir: impl Into<PathBuf>, prov: Provenance) -> Artifacts {
+        Artifacts {
+            dir: dir.into(),
+            prov,
+            written: Vec::new(),
+        }
+    }
+
+    /// The folder.
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
+    /// The provenance the next files get.
+    pub fn provenance_mut(&mut self) -> &mut Provenance {
+        &mut self.prov
+    }
+
+    /// The files written so far, relative to the folder.
+    pub fn written(&self) -> &[String] {
+        &self.written
+    }
+
+    fn path(&self, rel: &str) -> Result<PathBuf> {
+        let p = self.dir.join(rel);
+        if let Some(parent) = p.parent() {
+            std::fs::create_dir_all(parent)
+                .map_err(|e| anyhow!("{}: cannot create the folder: {e}", parent.display()))?;
+        }
+        Ok(p)
+    }
+
+    fn done(&mut self, rel: &str, p: &Path) -> Result<()> {
+        self.prov.write_for(p)?;
+        self.written.push(rel.to_string());
+        Ok(())
+    }
+
+    /// Writes `bytes` to `rel` atomically, then its sidecar.
+    pub fn bytes(&mut self, rel: &str, bytes: &[u8]) -> Result<()> {
+        let p = self.path(rel)?;
+        gyrowheel_io::write_atomic(&p, bytes)?;
+        self.done(rel, &p)
+    }
+
+    /// Writes text.
+    pub fn text(&mut self, rel: &str, text: &str) -> Result<()> {
+        self.bytes(rel, text.as_bytes())
+    }
+
+    /// Writes a value as pretty JSON.
+    pub fn json<T: serde::Serialize>(&mut self, rel: &str, v: &T) -> Result<()> {
+        let t = serde_json::to_string_pretty(v)?;
+        self.bytes(rel, t.as_bytes())
+    }
+
+    /// Writes a table (CSV, round-trip f64).
+    pub fn table(&mut self, rel: &str, t: &gyrowheel_io::TableWriter) -> Result<()> {
+        let p = self.path(rel)?;
+        t.write(&p)?;
+        self.done(rel, &p)
+    }
+
+    /// Draws a figure with `draw(path)`, then writes its sidecar.
+    pub fn figure(&mut self, rel: &str, draw: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
+        let p = self.path(rel)?;
+        draw(&p)?;
+        self.done(rel, &p)
+    }
+}
+
+/// The campaign's files: `rate_table_raw.csv` and `campaign.csv`.
+pub fn write_campaign(out: &mut Artifacts, r: &gyrowheel_ratetable::CampaignResult) -> Result<()> {
+    let raw = gyrowheel_ratetable::raw_table(&r.raw);
+    let camp = gyrowheel_ratetable::campaign_table(&r.fits);
+    out.table("rate_table_raw.csv", &raw)?;
+    out.table("campaign.csv", &camp)
+}
+
+/// A model file (RON) of the paper's networks.
+pub fn write_model(
+    out: &mut Artifacts,
+    rel: &str,
+    model: &gyrowheel_estimator::model::PaperModel,
+) -> Result<()> {
+    let text = gyrowheel_gaann::model_to_ron(model)?;
+    out.text(rel, &text)
+}
+
+/// The provenance of a pipeline output: tool, version, seed, inputs, configuration.
+pub fn provenance(
+    tool: &str,
+    seed: Option<u64>,
+    inputs: Vec<String>,
+    config: serde_json::Value,
+) -> Provenance {
+    Provenance {
+        tool: tool.into(),
+        version: env!("CARGO_PKG_VERSION").into(),
+        seed,
+        inputs,
+        config,
+    }
+}

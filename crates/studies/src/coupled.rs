@@ -1,0 +1,388 @@
+//! The coupled study: both rates at once, over the whole disc.
+//!
+//! For each unit: a simulated rate-table campaign over the full disc with the table
+//! about x_c, y_c and the diagonal (steady method), the coupled calibration, and the
+//! paper's networks trained on the quadrant grid and on the disc grid (x and y tests,
+//! Eq. 20). Then, on the same random conditions: the linearized Eq. (14), Eq. (18) with
+//! *exact* coefficients (fitted by Eq. 20 at the evaluation condition itself: the floor
+//! of the paper's model form, free of any network error), the paper's networks
+//! (Eq. 28), and the coupled estimator; single-axis rates and both rates at once; the
+//! paper's quadrant and the full disc.
+use crate::error::{Context as _, Result};
+use crate::progress::Progress;
+use crate::sample::Sampling;
+pub use crate::stats::Stats;
+use gyrowheel_dynamics::linear::rates_from_currents;
+use gyrowheel_dynamics::steady::{steady_state, Condition};
+use gyrowheel_dynamics::Unit;
+use gyrowheel_estimator::coupled::CoupledEstimator;
+use gyrowheel_estimator::{PaperEstimator, RateEstimator, Telemetry};
+use gyrowheel_gaann::{derive_seed, NoObserver, TrainSettings};
+use gyrowheel_ratetable::coupled::SurfaceSettings;
+use gyrowheel_ratetable::{
+    run_campaign, Axis, CampaignSettings, Grid, RawData, Silent, TableRates,
+};
+use nalgebra::Vector3;
+use rand::SeedableRng;
+use rand_chacha::ChaCha12Rng;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Settings of the study (`assets/coupled.ron`).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct StudySettings {
+    /// Unit files (the command line resolves them relative to the settings file).
+    pub units: Vec<PathBuf>,
+    /// Table rates of every test.
+    pub rates: TableRates,
+    /// The surface fit.
+    pub surfaces: SurfaceSettings,
+    /// GA/ANN settings file for the paper's networks (relative to the settings file).
+    pub train: PathBuf,
+    /// Random conditions per (sector, mode).
+    pub n_eval: usize,
+    pub seed: u64,
+}
+
+impl Default for StudySettings {
+    fn default() -> Self {
+        StudySettings {
+            units: vec!["units/design.ron".into(), "units/unit-a.ron".into()],
+            rates: TableRates::default(),
+            surfaces: SurfaceSettings::default(),
+            train: "train.ron".into(),
+            n_eval: 500,
+            seed: 2017,
+        }
+    }
+}
+
+impl StudySettings {
+    /// Checks the values (errors name the parameter).
+    pub fn check(&self) -> Result<()> {
+        crate::error::ensure!(self.n_eval >= 1, "`n_eval` must be at least 1");
+        crate::error::ensure!(
+            self.n_eval <= crate::MAX_CONDITIONS,
+            "`n_eval` = {}: at most {}",
+            self.n_eval,
+            crate::MAX_CONDITIONS
+        );
+        Ok(())
+    }
+}
+
+/// One (unit, sector, mode) cell of the comparison.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct Cell {
+    pub unit: String,
+    pub sector: String,
+    pub mode: String,
+    pub n: usize,
+    pub eq14: Stats,
+    pub eq18_exact: Stats,
+    pub paper_networks: Stats,
+    pub coupled: Stats,
+    /// The same coupled model with its 12 coefficients learned by the GA-optimized
+    /// networks (same scaled targets, same data) instead of Chebyshev surfaces.
+    pub coupled_ann: Stats,
+}
+
+/// Per unit: what the calibration found.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct UnitSummary {
+    pub unit: String,
+    pub conditions: usize,
+    pub kappa_true: f64,
+    pub kappa_identified: f64,
+    pub condition_fit_rms_max: f64,
+    pub surface_residual_rel_max: f64,
+    /// Wall time (not written: the JSON is bit-identical for a seed).
+    #[serde(skip)]
+    pub seconds: f64,
+}
+
+/// The study's results.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct Study {
+    pub format: String,
+    pub version: String,
+    pub seed: u64,
+    pub n_eval: usize,
+    /// The largest table rate, rad/s.
+    pub rate_max: f64,
+    pub units: Vec<UnitSummary>,
+    pub cells: Vec<Cell>,
+    /// The calibrated coupled model of each unit (written as `model-<unit>.ron`).
+    #[serde(skip)]
+    pub models: Vec<(String, gyrowheel_estimator::coupled::file::CoupledModel)>,
+}
+
+/// One unit of the study, with its quadrant networks when they are already trained
+/// (the pipeline's own, on the same campaign settings): not trained twice.
+pub struct StudyUnit<'a> {
+    pub unit: &'a Unit,
+    pub quadrant_networks: Option<&'a PaperEstimator>,
+}
+
+/// Eq. (18) with the coefficients fitted by Eq. (20) at exactly this condition.
+fn eq18_exact(
+    unit: &Unit,
+    fx: f64,
+    fy: f64,
+    ws: f64,
+    rates: &[f64],
+    ix: f64,
+    iy: f64,
+) -> Result<(f64, f64)> {
+    Ok(crate::noise::exact_coefficients(unit, fx, fy, ws, rates)?
+        .coefficients()
+        .rates(ix, iy))
+}
+
+/// The 12 coupled coefficients × (1 − κ̂ φ²), each learned by one GA-optimized
+/// network (the paper's trainer and settings), for the side-by-side with the surfaces.
+fn ann_surfaces(
+    fits: &[gyrowheel_ratetable::coupled::ConditionFit],
+    kappa: f64,
+    train: &TrainSettings,
+    seed: u64,
+) -> Result<Vec<gyrowheel_gaann::FittedNetwork>> {
+    let checked = train.check()?;
+    let inputs = vec![
+        fits.iter().map(|f| f.phi_x).collect::<Vec<_>>(),
+        fits.iter().map(|f| f.phi_y).collect::<Vec<_>>(),
+        fits.iter().map(|f| f.omega_s).collect::<Vec<_>>(),
+    ];
+    let mut rng = ChaCha12Rng::seed_from_u64(derive_seed(seed, 0xC0FFEE));
+    let split = gyrowheel_gaann::Split::random(fits.len(), &train.split, &mut rng)?;
+    (0..gyrowheel_estimator::coupled::N_COEF)
+        .into_par_iter()
+        .map(|k| {
+            let target = fits
+                .iter()
+                .map(|f| f.model.c[k] * (1.0 - kappa * (f.phi_x * f.phi_x + f.phi_y * f.phi_y)))
+                .collect();
+            let data = gyrowheel_gaann::Dataset::new(
+                &["phi_x", "phi_y", "omega_s"],
+                inputs.clone(),
+                gyrowheel_estimator::coupled::COEF_NAMES[k],
+                target,
+            );
+            gyrowheel_gaann::fit_network(
+                &checked,
+                &data,
+                &split,
+                gyrowheel_gaann::derive_seed(seed, 100 + k as u64),
+                k,
+                &mut NoObserver,
+            )
+            .map_err(Into::into)
+        })
+        .collect()
+}
+
+fn ann_estimate(nets: &[gyrowheel_gaann::FittedNetwork], kappa: f64, t: &Telemetry) -> (f64, f64) {
+    let f = 1.0 / (1.0 - kappa * (t.phi_x * t.phi_x + t.phi_y * t.phi_y));
+    let mut c = [0.0; gyrowheel_estimator::coupled::N_COEF];
+    for (k, n) in nets.iter().enumerate() {
+        c[k] = n.predict(&[t.phi_x, t.phi_y, t.omega_s]) * f;
+    }
+    match (gyrowheel_estimator::coupled::SecondOrder { c }).invert([t.i_x, t.i_y]) {
+        Some(w) => (w[0], w[1]),
+        None => (f64::NAN, f64::NAN),
+    }
+}
+
+/// Runs the whole study on `units` with the paper's networks trained by `train`.
+pub fn study(
+    settings: &StudySettings,
+    units_in: &[StudyUnit<'_>],
+    train: &TrainSettings,
+    progress: &dyn Progress,
+) -> Result<Study> {
+    settings.check()?;
+    let rates = settings.rates.values();
+    let rmax = rates.iter().fold(0.0f64, |a, r| a.max(r.abs()));
+    let mut units = Vec::new();
+    let mut cells = Vec::new();
+    let mut models = Vec::new();
+    // Per unit: campaign, calibration, two networks, evaluation.
+    progress.start("coupled", 5 * units_in.len() as u64);
+    for (ui, su) in units_in.iter().enumerate() {
+        let unit = su.unit;
+        let t0 = Instant::now();
+        let cs = CampaignSettings {
+            rates: settings.rates.clone(),
+            axes: vec![Axis::X, Axis::Y, Axis::XY],
+            ..CampaignSettings::default()
+        };
+        let disc = run_campaign(unit, &Grid::Disc, &cs, &Silent)
+            .with_context(|| format!("{}: disc campaign", unit.name))?;
+        progress.inc(1);
+        let raw = RawData {
+            path: PathBuf::from(format!("{}-disc-raw", unit.name)),
+            lines: (0..disc.raw.len() as u64).map(|l| l + 2).collect(),
+            rows: disc.raw.clone(),
+        };
+        let (model, fits) = gyrowheel_ratetable::coupled::calibrate(
+            &raw,
+            &settings.surfaces,
+            &raw.path.display().to_string(),
+        )?;
+        let coupled: Box<CoupledEstimator> = model.compile(Path::new("coupled"))?;
+        progress.inc(1);
+        let ann = ann_surfaces(&fits, model.kappa, train, settings.seed)?;
+        progress.inc(1);
+        let trained_q;
+        let est_q = match su.quadrant_networks {
+            Some(e) => e,
+            None => {
+                let paper_q = run_campaign(
+                    unit,
+                    &Grid::Paper,
+                    &CampaignSettings {
+                        rates: settings.rates.clone(),
+                        ..CampaignSettings::default()
+                    },
+                    &Silent,
+                )?;
+                let nets_q = gyrowheel_gaann::train_paper_model(
+                    &crate::campaign_data(&paper_q.fits, "paper grid"),
+                    train,
+                    settings.seed,
+                    &mut NoObserver,
+                )?;
+                trained_q = PaperEstimator::from_model(&nets_q)?;
+                &trained_q
+            }
+        };
+        let nets_d = gyrowheel_gaann::train_paper_model(
+            &crate::campaign_data(&disc.fits, "disc grid"),
+            train,
+            settings.seed,
+            &mut NoObserver,
+        )?;
+        let est_d = PaperEstimator::from_model(&nets_d)?;
+        progress.inc(1);
+        models.push((unit.name.clone(), model.clone()));
+        let surf_rel = model
+            .surfaces
+            .iter()
+            .map(|s| s.residual_max / s.value_max.max(1e-300))
+            .fold(0.0, f64::max);
+        units.push(UnitSummary {
+            unit: unit.name.clone(),
+            conditions: fits.len(),
+            kappa_true: unit.truth.kappa,
+            kappa_identified: model.kappa,
+            condition_fit_rms_max: fits
+                .iter()
+                .map(|f| f.residual_rms[0].max(f.residual_rms[1]))
+                .fold(0.0, f64::max),
+            surface_residual_rel_max: surf_rel,
+            seconds: t0.elapsed().as_secs_f64(),
+        });
+        for (si, (sector, lam_max_deg)) in [("quadrant", 90.0), ("disc", 360.0)]
+            .into_iter()
+            .enumerate()
+        {
+            let domain = Sampling {
+                lambda_max_deg: lam_max_deg,
+                ..Sampling::of_unit(unit, rmax)
+            };
+            for (mi, mode) in ["single-axis", "single-axis-cross", "both"]
+                .into_iter()
+                .enumerate()
+            {
+                // The one sampler, on a named stream of the study's seed; the
+                // single-axis modes turn about x at even and about y at odd indices.
+                let stream = 0xC0_0000 + (ui as u64) * 16 + (si as u64) * 4 + mi as u64;
+                let conds: Vec<(f64, f64, f64, f64, f64, usize)> = domain
+                    .draw(settings.n_eval, derive_seed(settings.seed, stream))
+                    .iter()
+                    .enumerate()
+                    .map(|(k, c)| {
+                        let (wx, wy) = if mode == "both" {
+                            (c.w_x, c.w_y)
+                        } else if k % 2 == 0 {
+                            (c.w_x, 0.0)
+                        } else {
+                            (0.0, c.w_y)
+                        };
+                        (c.phi_x, c.phi_y, c.omega_s, wx, wy, k % 2)
+                    })
+                    .collect();
+                let paper = if sector == "quadrant" { est_q } else { &est_d };
+                let errs: Vec<[f64; 5]> = conds
+                    .par_iter()
+                    .map(|&(fx, fy, ws, wx, wy, parity)| -> Result<[f64; 5]> {
+                        let s = steady_state(
+                            &unit.truth,
+                            &Condition {
+                                phi_x: fx,
+                                phi_y: fy,
+                                omega_s: ws,
+                                omega_c: Vector3::new(wx, wy, 0.0),
+                            },
+                        )?;
+                        // single-axis: the error of the axis turned about (as the table
+                        // test reads it); single-axis-cross: the reading of the other
+                        // axis, which should be 0; both: the larger of the two axes.
+                        let e = |(ex, ey): (f64, f64)| {
+                            let (dx, dy) = ((ex - wx).abs(), (ey - wy).abs());
+                            match (mode, parity) {
+                                ("single-axis", 0) | ("single-axis-cross", 1) => dx,
+                                ("single-axis", _) | ("single-axis-cross", _) => dy,
+                                _ => dx.max(dy),
+                            }
+                        };
+                        let t = Telemetry {
+                            phi_x: fx,
+                            phi_y: fy,
+                            omega_s: ws,
+                            i_x: s.i_x,
+                            i_y: s.i_y,
+                        };
+                        let p = paper.estimate(&t);
+                        let c = coupled.estimate(&t);
+                        let a = ann_estimate(&ann, model.kappa, &t);
+                        Ok([
+                            e(rates_from_currents(&unit.design, fx, fy, ws, s.i_x, s.i_y)),
+                            e(eq18_exact(unit, fx, fy, ws, &rates, s.i_x, s.i_y)?),
+                            e((p.omega_cx, p.omega_cy)),
+                            e((c.omega_cx, c.omega_cy)),
+                            e(a),
+                        ])
+                    })
+                    .collect::<Result<_>>()?;
+                let col = |j: usize| Stats::plain(&errs.iter().map(|e| e[j]).collect::<Vec<_>>());
+                cells.push(Cell {
+                    unit: unit.name.clone(),
+                    sector: sector.into(),
+                    mode: mode.into(),
+                    n: conds.len(),
+                    eq14: col(0),
+                    eq18_exact: col(1),
+                    paper_networks: col(2),
+                    coupled: col(3),
+                    coupled_ann: col(4),
+                });
+            }
+        }
+        progress.inc(1);
+    }
+    progress.finish();
+    Ok(Study {
+        format: "gyrowheel-coupled/1".into(),
+        version: env!("CARGO_PKG_VERSION").into(),
+        seed: settings.seed,
+        n_eval: settings.n_eval,
+        rate_max: rmax,
+        units,
+        cells,
+        models,
+    })
+}

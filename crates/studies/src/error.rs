@@ -1,0 +1,83 @@
+//! The studies' error type: every failure of a domain crate, or a value a study
+//! refuses, with the context (which condition, which unit, which setting) on top.
+use std::fmt;
+
+/// Errors of the studies. Each message names what failed and where.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum StudyError {
+    /// A setting or an input the study cannot use; the message names the parameter.
+    #[error("{0}")]
+    Invalid(String),
+    #[error(transparent)]
+    Param(#[from] gyrowheel_dynamics::ParamError),
+    #[error(transparent)]
+    Steady(#[from] gyrowheel_dynamics::steady::SteadyError),
+    #[error(transparent)]
+    Ratetable(#[from] gyrowheel_ratetable::RatetableError),
+    #[error(transparent)]
+    Gaann(#[from] gyrowheel_gaann::GaannError),
+    #[error(transparent)]
+    Model(#[from] gyrowheel_estimator::ModelError),
+    #[error(transparent)]
+    Coupled(#[from] gyrowheel_estimator::coupled::CoupledError),
+    #[error(transparent)]
+    CoupledLoad(#[from] gyrowheel_estimator::coupled::file::CoupledLoadError),
+    /// An error with what the study was doing when it happened.
+    #[error("{context}: {source}")]
+    Context {
+        context: String,
+        #[source]
+        source: Box<StudyError>,
+    },
+}
+
+/// `Result` of the studies.
+pub type Result<T, E = StudyError> = std::result::Result<T, E>;
+
+impl StudyError {
+    /// A refused value or setting.
+    pub fn invalid(msg: impl fmt::Display) -> Self {
+        StudyError::Invalid(msg.to_string())
+    }
+}
+
+/// Adds what the study was doing to an error.
+pub trait Context<T> {
+    fn context(self, c: impl fmt::Display) -> Result<T>;
+    fn with_context<C: fmt::Display>(self, f: impl FnOnce() -> C) -> Result<T>;
+}
+
+impl<T, E: Into<StudyError>> Context<T> for std::result::Result<T, E> {
+    fn context(self, c: impl fmt::Display) -> Result<T> {
+        self.map_err(|e| StudyError::Context {
+            context: c.to_string(),
+            source: Box::new(e.into()),
+        })
+    }
+    fn with_context<C: fmt::Display>(self, f: impl FnOnce() -> C) -> Result<T> {
+        self.map_err(|e| StudyError::Context {
+            context: f().to_string(),
+            source: Box::new(e.into()),
+        })
+    }
+}
+
+impl<T> Context<T> for Option<T> {
+    fn context(self, c: impl fmt::Display) -> Result<T> {
+        self.ok_or_else(|| StudyError::Invalid(c.to_string()))
+    }
+    fn with_context<C: fmt::Display>(self, f: impl FnOnce() -> C) -> Result<T> {
+        self.ok_or_else(|| StudyError::Invalid(f().to_string()))
+    }
+}
+
+/// Returns early with [`StudyError::Invalid`].
+macro_rules! bail {
+    ($($t:tt)*) => { return Err($crate::error::StudyError::Invalid(format!($($t)*))) };
+}
+/// Returns early with [`StudyError::Invalid`] unless the condition holds.
+macro_rules! ensure {
+    ($c:expr, $($t:tt)*) => { if !$c { $crate::error::bail!($($t)*); } };
+}
+pub(crate) use {bail, ensure};

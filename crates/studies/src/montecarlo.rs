@@ -1,0 +1,308 @@
+//! The Monte Carlo over units.
+//!
+//! N units, each with every parameter deviation drawn uniformly in ±`deviation`
+//! (model.md §5: up to ±10 % between true and design values); each unit is
+//! calibrated on its own simulated rate table (steady method, paper grid, Eq. 20),
+//! its own networks trained (the pipeline's GA-ANN settings), and both are
+//! evaluated on random operating conditions (single-axis, model.md §9) against the
+//! linearized Eq. (14) with design values, which cannot be calibrated. Per unit: the
+//! RMS, 95th percentile and maximum of |error|.
+//!
+//! Every random number is drawn serially before any work starts (deviations from one
+//! ChaCha12 stream, conditions from another, training seeds derived from the master
+//! seed and the unit index); units are then processed in parallel (rayon) and
+//! collected in order, so the output is bit-identical for a seed whatever
+//! RAYON_NUM_THREADS is.
+use crate::error::{ensure, Context as _, Result};
+use crate::progress::Progress;
+use crate::sample::{single_axis_errors, Sample, Sampling};
+use crate::stats::Stats;
+use gyrowheel_dynamics::{Deviation, Unit};
+use gyrowheel_estimator::PaperEstimator;
+use gyrowheel_gaann::{derive_seed, NoObserver, TrainSettings};
+use gyrowheel_ratetable::{run_campaign, CampaignSettings, Grid, Silent};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha12Rng;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::time::Instant;
+
+/// Settings (`assets/montecarlo.ron`); every field is optional.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct McSettings {
+    /// Number of units.
+    pub n_units: usize,
+    /// Every deviation is uniform in ±deviation (relative; 0.10 = ±10 %).
+    pub deviation: f64,
+    pub seed: u64,
+    /// GA/ANN settings file (read by the command line; the pipeline gives its own).
+    pub train: std::path::PathBuf,
+    /// Overrides the GA generations of the training settings (None: as in the file).
+    pub ga_generations: Option<usize>,
+    /// Random conditions per unit (each: ω_cx alone, then ω_cy alone).
+    pub n_eval: usize,
+    /// Rates uniform in ±rate_max, rad/s.
+    pub rate_max: f64,
+    pub figures: bool,
+}
+
+impl Default for McSettings {
+    fn default() -> Self {
+        McSettings {
+            n_units: 20,
+            deviation: 0.10,
+            seed: 2017,
+            train: "assets/train.ron".into(),
+            ga_generations: None,
+            n_eval: 250,
+            rate_max: 0.05,
+            figures: true,
+        }
+    }
+}
+
+impl McSettings {
+    /// Checks the values (errors name the parameter).
+    pub fn check(&self) -> Result<()> {
+        ensure!(self.n_units >= 1, "`n_units` must be at least 1");
+        ensure!(
+            self.n_units <= crate::MAX_UNITS,
+            "`n_units` = {}: at most {}",
+            self.n_units,
+            crate::MAX_UNITS
+        );
+        ensure!(
+            self.deviation.is_finite() && (0.0..0.5).contains(&self.deviation),
+            "`deviation` = {}: must be in [0, 0.5) (a fraction: 0.10 = ±10 %)",
+            self.deviation
+        );
+        ensure!(self.n_eval >= 1, "`n_eval` must be at least 1");
+        ensure!(
+            self.n_eval <= crate::MAX_CONDITIONS,
+            "`n_eval` = {}: at most {}",
+            self.n_eval,
+            crate::MAX_CONDITIONS
+        );
+        ensure!(
+            self.rate_max.is_finite() && self.rate_max > 0.0 && self.rate_max <= 1.0,
+            "`rate_max` = {}: must be in (0, 1] rad/s (degrees by mistake?)",
+            self.rate_max
+        );
+        if let Some(g) = self.ga_generations {
+            ensure!(g >= 1, "`ga_generations` must be at least 1");
+        }
+        Ok(())
+    }
+}
+
+/// One unit's result.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct UnitResult {
+    pub index: usize,
+    pub name: String,
+    pub deviation: Deviation,
+    /// Largest |deviation| of the unit.
+    pub max_deviation: f64,
+    /// The unit's tuned spin rate (rad/s), if it has one.
+    pub tuned_spin_rate: Option<f64>,
+    /// Training seed.
+    pub train_seed: u64,
+    /// Largest RMS residual of the Eq. (20) fits of its campaign, rad/s.
+    pub fit_rms_max: f64,
+    pub eq14: Stats,
+    pub networks: Stats,
+    pub out_of_envelope: usize,
+    /// Wall time (not written: the JSON is bit-identical for a seed).
+    #[serde(skip)]
+    pub seconds: f64,
+}
+
+/// Across units: min, median and max of a per-unit number.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Range3 {
+    pub min: f64,
+    pub median: f64,
+    pub max: f64,
+}
+
+impl Range3 {
+    /// The min, nearest-rank median and max of the values.
+    pub fn of(v: impl Iterator<Item = f64>) -> Range3 {
+        let mut a: Vec<f64> = v.collect();
+        a.sort_by(f64::total_cmp);
+        Range3 {
+            min: a.first().copied().unwrap_or(f64::NAN),
+            median: crate::stats::quantile(&a, 0.5),
+            max: a.last().copied().unwrap_or(f64::NAN),
+        }
+    }
+}
+
+/// The Monte Carlo.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MonteCarlo {
+    pub format: String,
+    pub tool: String,
+    pub version: String,
+    pub seed: u64,
+    pub settings: McSettings,
+    /// GA generations actually used.
+    pub ga_generations: usize,
+    pub n_conditions: usize,
+    pub units: Vec<UnitResult>,
+    /// Across units: per-unit p95 and max of |error|.
+    pub eq14_p95: Range3,
+    pub eq14_max: Range3,
+    pub networks_p95: Range3,
+    pub networks_max: Range3,
+    /// Units whose networks' max |error| is below Eq. (14)'s.
+    pub networks_better: usize,
+    /// For reference: Eq. (14) on the design unit itself (no deviation) at the same
+    /// conditions: its linearization error alone.
+    pub eq14_design_unit: Stats,
+}
+
+/// Draws the deviations of `n` units serially (field order of [`Deviation`]).
+pub fn draw_deviations(n: usize, d: f64, seed: u64) -> Vec<Deviation> {
+    let mut rng = ChaCha12Rng::seed_from_u64(derive_seed(seed, 0xDE71));
+    let mut u = || d * (2.0 * rng.random::<f64>() - 1.0);
+    (0..n)
+        .map(|_| Deviation {
+            i_rt: u(),
+            i_rs: u(),
+            i_gt: u(),
+            i_gs: u(),
+            i_mt: u(),
+            i_mz: u(),
+            k_x: u(),
+            k_y: u(),
+            c_g: u(),
+            k_c0: u(),
+            kappa: u(),
+        })
+        .collect()
+}
+
+fn max_dev(d: &Deviation) -> f64 {
+    [
+        d.i_rt, d.i_rs, d.i_gt, d.i_gs, d.i_mt, d.i_mz, d.k_x, d.k_y, d.c_g, d.k_c0, d.kappa,
+    ]
+    .iter()
+    .fold(0.0f64, |a, v| a.max(v.abs()))
+}
+
+fn one_unit(
+    index: usize,
+    dev: &Deviation,
+    base: &Unit,
+    conds: &[Sample],
+    inp: &Inputs<'_>,
+    seed: u64,
+) -> Result<UnitResult> {
+    let t0 = Instant::now();
+    let name = format!("mc-{:03}", index + 1);
+    let unit = base
+        .deviated(&name, *dev)
+        .with_context(|| format!("unit {name}"))?;
+    let camp = run_campaign(&unit, &inp.grid, inp.campaign, &Silent)
+        .with_context(|| format!("unit {name}: campaign"))?;
+    let train_seed = derive_seed(seed, 1000 + index as u64);
+    let model = gyrowheel_gaann::train_paper_model(
+        &crate::campaign_data(&camp.fits, &format!("{name}: campaign")),
+        inp.train,
+        train_seed,
+        &mut NoObserver,
+    )
+    .with_context(|| format!("unit {name}: training"))?;
+    let est = PaperEstimator::from_model(&model).with_context(|| format!("unit {name}"))?;
+    let (en, e14, out) = single_axis_errors(
+        &unit,
+        Some(&est),
+        conds,
+        gyrowheel_dynamics::steady::DEFAULT_POINTS,
+    )
+    .with_context(|| format!("unit {name}"))?;
+    Ok(UnitResult {
+        index,
+        name,
+        deviation: *dev,
+        max_deviation: max_dev(dev),
+        tuned_spin_rate: unit.truth.tuned_spin_rate(),
+        train_seed,
+        fit_rms_max: camp
+            .fits
+            .iter()
+            .map(|f| f.rms_x.max(f.rms_y))
+            .fold(0.0, f64::max),
+        eq14: Stats::plain(&e14),
+        networks: Stats::plain(&en),
+        out_of_envelope: out,
+        seconds: t0.elapsed().as_secs_f64(),
+    })
+}
+
+/// What the Monte Carlo works on: the base unit whose design values every unit
+/// deviates from, and the calibration chain (grid, campaign, training) each unit gets.
+pub struct Inputs<'a> {
+    pub unit: &'a Unit,
+    pub grid: Grid,
+    pub campaign: &'a CampaignSettings,
+    pub train: &'a TrainSettings,
+}
+
+/// Runs the Monte Carlo; `progress` counts the units.
+pub fn monte_carlo(
+    s: &McSettings,
+    inp: &Inputs<'_>,
+    progress: &dyn Progress,
+) -> Result<MonteCarlo> {
+    s.check()?;
+    let mut train = inp.train.clone();
+    if let Some(g) = s.ga_generations {
+        train.ga.generations = g;
+    }
+    let inp = Inputs {
+        train: &train,
+        grid: inp.grid.clone(),
+        ..*inp
+    };
+    let devs = draw_deviations(s.n_units, s.deviation, s.seed);
+    let conds = Sampling::of_unit(inp.unit, s.rate_max).draw(s.n_eval, derive_seed(s.seed, 0xC04D));
+    progress.start("montecarlo", devs.len() as u64);
+    let units: Vec<UnitResult> = devs
+        .par_iter()
+        .enumerate()
+        .map(|(i, d)| {
+            let r = one_unit(i, d, inp.unit, &conds, &inp, s.seed);
+            progress.inc(1);
+            r
+        })
+        .collect::<Result<_>>()?;
+    progress.finish();
+    let (_, e14, _) = single_axis_errors(
+        inp.unit,
+        None,
+        &conds,
+        gyrowheel_dynamics::steady::DEFAULT_POINTS,
+    )?;
+    Ok(MonteCarlo {
+        eq14_design_unit: Stats::plain(&e14),
+        format: "gyrowheel-montecarlo/1".into(),
+        tool: "gyrowheel montecarlo".into(),
+        version: env!("CARGO_PKG_VERSION").into(),
+        seed: s.seed,
+        settings: s.clone(),
+        ga_generations: train.ga.generations,
+        n_conditions: conds.len(),
+        eq14_p95: Range3::of(units.iter().map(|u| u.eq14.p95_abs)),
+        eq14_max: Range3::of(units.iter().map(|u| u.eq14.max_abs)),
+        networks_p95: Range3::of(units.iter().map(|u| u.networks.p95_abs)),
+        networks_max: Range3::of(units.iter().map(|u| u.networks.max_abs)),
+        networks_better: units
+            .iter()
+            .filter(|u| u.networks.max_abs < u.eq14.max_abs)
+            .count(),
+        units,
+    })
+}

@@ -1,0 +1,1033 @@
+//! The sensor-noise study.
+//!
+//! The rate error under a realistic sensor preset over random operating conditions,
+//! single-axis as on the table, against the floor that the coil-current noise alone
+//! imposes after averaging (docs/noise.md derives it).
+//!
+//! Each run is a closed-loop simulation (gyrowheel-ratetable's [`Simulation`]: the
+//! nonlinear plant, the spin and rebalance loops, the sensors) at one condition with
+//! the table holding one rate; after settling, the telemetry is averaged over the
+//! window *as the sensors report it*: the simulation hands every step's tilt
+//! pick-off, spin-rate and current-sensor readings to a probe, which averages them.
+//!
+//! The estimators given that telemetry: Eq. (18) with the *exact* coefficients of
+//! the unit (fitted by Eq. 20 at the reported condition itself from the unit's
+//! steady states: no network error, so only the noise and the closed loop remain),
+//! the paper's networks (Eq. 28, handed in by the caller: the pipeline gives its own),
+//! and Eq. (14) with design values for reference.
+//!
+//! Every random number is drawn serially from seeded generators (conditions from the
+//! one sampler's ChaCha12 stream; the noise of each run from ratetable's per-run
+//! ChaCha8 stream); only the simulations run in parallel, so the results are
+//! bit-identical for a seed whatever RAYON_NUM_THREADS is.
+use crate::error::{ensure, Context as _, Result, StudyError};
+use crate::progress::Progress;
+use crate::sample::{single_axis_errors, Sample, Sampling};
+pub use crate::stats::{quantile, rms, Stats};
+use gyrowheel_dynamics::linear::rates_from_currents;
+use gyrowheel_dynamics::steady::{steady_state, Condition};
+use gyrowheel_dynamics::Unit;
+use gyrowheel_estimator::{Coefficients, PaperEstimator, Telemetry};
+use gyrowheel_gaann::derive_seed;
+use gyrowheel_ratetable::sim::{
+    run_rng, ClosedLoopSettings, Sample as SimSample, Segment, SensorModel, Sensors, Simulation,
+};
+use gyrowheel_ratetable::{fit_raw, Axis, FitRow, GridPoint, RawRow, TableRates};
+use rand::{Rng, SeedableRng};
+use rand_chacha::{ChaCha12Rng, ChaCha8Rng};
+use rand_distr::{Distribution, StandardNormal};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::path::PathBuf;
+
+/// The realistic sensor preset of this study (docs/noise.md gives the reasoning for
+/// every value; they are engineering assumptions, the paper gives no sensor data).
+///
+/// * Tilt pick-offs: a DTG pick-off (inductive bridge, carrier demodulated) read by an
+///   18-bit converter over ±5°: resolution 2·5°/2¹⁸ = 0.666 µrad; white noise 1 µrad
+///   RMS per sample at the loop rate (10.9–14.7 kHz, ≈ 12 nrad/√Hz), which also dithers
+///   the converter (σ/Δ = 1.5).
+/// * Tilt-rate signal of the nutation damping: 1e-5 rad/s RMS per sample.
+/// * Spin: an interpolated optical encoder of 2²⁴ counts per turn (0.37 µrad) and a
+///   spin-rate signal with 1e-3 rad/s RMS per sample.
+/// * Coil currents: a shunt amplifier into the drive electronics' 12-bit ADC over
+///   ±2 A: step Δ = 0.977 mA, white noise 1 mA RMS per sample (≈ 1 LSB: amplifier
+///   noise and the ADC's own transition noise), which dithers the quantizer.
+pub fn preset() -> SensorModel {
+    SensorModel {
+        tilt_noise: 1.0e-6,
+        tilt_resolution: 2.0 * 5f64.to_radians() / 262144.0,
+        tilt_rate_noise: 1.0e-5,
+        spin_rate_noise: 1.0e-3,
+        spin_angle_resolution: std::f64::consts::TAU / 16777216.0,
+        current_noise: 1.0e-3,
+        current_resolution: 4.0 / 4096.0,
+    }
+}
+
+/// Settings of the study (`assets/noise.ron`); every field is optional.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct NoiseSettings {
+    /// Unit file (read by the command line, relative to the settings file; the
+    /// pipeline gives its own unit).
+    pub unit: PathBuf,
+    /// The sensor preset.
+    pub sensors: SensorModel,
+    /// RK4 steps per spin period = sensor samples per spin period.
+    pub steps_per_period: usize,
+    /// Settling at the table rate before the window, spin periods.
+    pub settle_periods: usize,
+    /// Averaging window, spin periods.
+    pub average_periods: usize,
+    /// Random operating conditions (each: ω_cx alone, then ω_cy alone).
+    pub n_conditions: usize,
+    /// Table rates drawn uniformly in ±rate_max, rad/s.
+    pub rate_max: f64,
+    pub seed: u64,
+    /// Also run each condition with only one sensor group noisy (ideal, current only,
+    /// tilt only, spin only) to measure each group's share.
+    pub shares: bool,
+    /// Averaging windows of the window sweep (spin periods); empty = no sweep.
+    pub windows: Vec<usize>,
+    /// Conditions of the window sweep.
+    pub n_window_conditions: usize,
+    /// Evaluate the paper's networks too (the command line trains them with `train`;
+    /// the pipeline gives its own).
+    pub networks: bool,
+    /// GA/ANN settings file (relative to the settings file).
+    pub train: PathBuf,
+    /// Overrides the GA generations of the training settings (None: as in the file).
+    pub ga_generations: Option<usize>,
+    /// Trials of the direct Monte Carlo of the current averaging (floor check).
+    pub floor_check_trials: usize,
+    pub histogram_bins: usize,
+    /// Draw the figures.
+    pub figures: bool,
+}
+
+impl Default for NoiseSettings {
+    fn default() -> Self {
+        NoiseSettings {
+            unit: "units/design.ron".into(),
+            sensors: preset(),
+            steps_per_period: 512,
+            settle_periods: 120,
+            average_periods: 25,
+            n_conditions: 100,
+            rate_max: 0.05,
+            seed: 2017,
+            shares: true,
+            windows: vec![1, 2, 5, 10, 25, 50],
+            n_window_conditions: 30,
+            networks: true,
+            train: "train.ron".into(),
+            ga_generations: None,
+            floor_check_trials: 2000,
+            histogram_bins: 30,
+            figures: true,
+        }
+    }
+}
+
+impl NoiseSettings {
+    /// Checks the values (errors name the parameter).
+    pub fn check(&self) -> Result<()> {
+        let m = &self.sensors;
+        for (n, v) in [
+            ("tilt_noise", m.tilt_noise),
+            ("tilt_resolution", m.tilt_resolution),
+            ("tilt_rate_noise", m.tilt_rate_noise),
+            ("spin_rate_noise", m.spin_rate_noise),
+            ("spin_angle_resolution", m.spin_angle_resolution),
+            ("current_noise", m.current_noise),
+            ("current_resolution", m.current_resolution),
+        ] {
+            ensure!(
+                v.is_finite() && v >= 0.0,
+                "`sensors.{n}` = {v}: must be finite and non-negative"
+            );
+        }
+        ensure!(
+            m.current_noise > 0.0 || m.current_resolution > 0.0,
+            "`sensors.current_noise` and `sensors.current_resolution` are both 0: there is no current-noise floor to compare with"
+        );
+        ensure!(
+            self.steps_per_period >= 32,
+            "`steps_per_period` = {}: must be at least 32",
+            self.steps_per_period
+        );
+        ensure!(
+            self.average_periods >= 1,
+            "`average_periods` must be at least 1"
+        );
+        ensure!(
+            self.settle_periods >= 20,
+            "`settle_periods` = {}: must be at least 20 (the loops must settle)",
+            self.settle_periods
+        );
+        ensure!(self.n_conditions >= 1, "`n_conditions` must be at least 1");
+        ensure!(
+            self.n_conditions <= crate::MAX_CONDITIONS
+                && self.n_window_conditions <= crate::MAX_CONDITIONS,
+            "`n_conditions` = {}, `n_window_conditions` = {}: at most {} each",
+            self.n_conditions,
+            self.n_window_conditions,
+            crate::MAX_CONDITIONS
+        );
+        ensure!(
+            self.steps_per_period <= 65536
+                && self.settle_periods <= 100_000
+                && self.average_periods <= 100_000
+                && self.windows.len() <= 64
+                && self.windows.iter().all(|&w| w <= 100_000)
+                && self.floor_check_trials <= 10_000_000,
+            "a count is beyond its limit: steps_per_period ≤ 65536, settle_periods, average_periods and each of `windows` ≤ 100000, at most 64 `windows`, floor_check_trials ≤ 10000000"
+        );
+        ensure!(
+            self.rate_max.is_finite() && self.rate_max > 0.0 && self.rate_max <= 1.0,
+            "`rate_max` = {}: must be in (0, 1] rad/s (degrees by mistake?)",
+            self.rate_max
+        );
+        ensure!(
+            self.windows.iter().all(|&w| w >= 1),
+            "`windows`: every window must be at least 1 spin period"
+        );
+        ensure!(
+            self.windows.is_empty() || self.n_window_conditions >= 1,
+            "`n_window_conditions` must be at least 1 when `windows` is given"
+        );
+        ensure!(
+            self.histogram_bins >= 1,
+            "`histogram_bins` must be at least 1"
+        );
+        if let Some(g) = self.ga_generations {
+            ensure!(g >= 1, "`ga_generations` must be at least 1");
+        }
+        Ok(())
+    }
+}
+
+/// The telemetry of one averaging window, as the sensors report it, beside the truth.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Reported {
+    /// Window length, samples (= steps).
+    pub samples: usize,
+    /// Mean of the tilt pick-off readings, rad.
+    pub phi_x: f64,
+    pub phi_y: f64,
+    /// Mean of the spin-rate sensor readings, rad/s.
+    pub omega_s: f64,
+    /// Mean of the current-sensor readings, A.
+    pub i_x: f64,
+    pub i_y: f64,
+    /// Mean true tilt, rad; mean true spin rate, rad/s.
+    pub true_phi_x: f64,
+    pub true_phi_y: f64,
+    pub true_omega_s: f64,
+    /// Mean applied (true) coil currents, A.
+    pub applied_i_x: f64,
+    pub applied_i_y: f64,
+}
+
+fn quantize(v: f64, q: f64) -> f64 {
+    if q > 0.0 {
+        (v / q).round() * q
+    } else {
+        v
+    }
+}
+
+#[derive(Default, Clone, Copy)]
+struct Acc {
+    n: usize,
+    fx: f64,
+    fy: f64,
+    ws: f64,
+    ix: f64,
+    iy: f64,
+    tfx: f64,
+    tfy: f64,
+    tws: f64,
+    aix: f64,
+    aiy: f64,
+}
+
+/// One closed-loop run of `unit` at `point` with the table about `axis` holding
+/// `rate`: settle for `settings.settle_periods`, then consecutive averaging windows of
+/// `windows` spin periods; the reported telemetry of each window, averaged from what
+/// the simulation's sensors read at every step. `rng` is the run's noise generator
+/// (ratetable's [`run_rng`]).
+pub fn simulate_reported(
+    unit: &Unit,
+    point: &GridPoint,
+    axis: Axis,
+    rate: f64,
+    settings: &ClosedLoopSettings,
+    windows: &[usize],
+    rng: ChaCha8Rng,
+) -> Result<Vec<Reported>> {
+    let mut sim = Simulation::new(unit, point, axis, settings, rng);
+    let mut profile = vec![Segment::Hold {
+        rate,
+        periods: settings.settle_periods,
+        average: false,
+    }];
+    for &w in windows {
+        profile.push(Segment::Hold {
+            rate,
+            periods: w,
+            average: true,
+        });
+    }
+    let bounds: Vec<usize> = windows
+        .iter()
+        .scan(0usize, |c, &w| {
+            *c += w * settings.steps_per_period;
+            Some(*c)
+        })
+        .collect();
+    let (zx, zy, ws) = (point.phi_x, point.phi_y, point.omega_s);
+    let mut accs: Vec<Acc> = vec![Acc::default(); windows.len()];
+    let mut k_avg = 0usize;
+    let mut probe = |s: &SimSample| {
+        let Some((cx, cy)) = s.current_reading else {
+            return;
+        };
+        let w = bounds.iter().position(|&b| k_avg < b).unwrap_or(0);
+        k_avg += 1;
+        let a = &mut accs[w];
+        a.n += 1;
+        a.fx += s.tilt_reading.0;
+        a.fy += s.tilt_reading.1;
+        a.ws += s.spin_rate_reading;
+        a.ix += cx;
+        a.iy += cy;
+        a.tfx += zx - s.tilt_error.0;
+        a.tfy += zy - s.tilt_error.1;
+        a.tws += ws + s.spin_rate_error;
+        a.aix += s.i_x;
+        a.aiy += s.i_y;
+    };
+    let means = sim.run_with(&profile, &mut probe).map_err(|m| {
+        StudyError::invalid(format!(
+            "closed loop at {point:?}, axis {}: {m}",
+            axis.name()
+        ))
+    })?;
+    ensure!(
+        means.len() == windows.len(),
+        "the simulation returned {} windows, expected {}",
+        means.len(),
+        windows.len()
+    );
+    Ok(accs
+        .iter()
+        .map(|a| {
+            let inv = 1.0 / a.n as f64;
+            Reported {
+                samples: a.n,
+                phi_x: a.fx * inv,
+                phi_y: a.fy * inv,
+                omega_s: a.ws * inv,
+                i_x: a.ix * inv,
+                i_y: a.iy * inv,
+                true_phi_x: a.tfx * inv,
+                true_phi_y: a.tfy * inv,
+                true_omega_s: a.tws * inv,
+                applied_i_x: a.aix * inv,
+                applied_i_y: a.aiy * inv,
+            }
+        })
+        .collect())
+}
+
+/// Eq. (18) with the coefficients fitted by Eq. (20) at exactly this condition from
+/// the unit's steady states (its true parameters): the paper's model form free of any
+/// network error.
+pub fn exact_coefficients(unit: &Unit, fx: f64, fy: f64, ws: f64, rates: &[f64]) -> Result<FitRow> {
+    let mut rows = Vec::with_capacity(2 * rates.len());
+    for axis in [Axis::X, Axis::Y] {
+        for &w in rates {
+            let s = steady_state(
+                &unit.truth,
+                &Condition {
+                    phi_x: fx,
+                    phi_y: fy,
+                    omega_s: ws,
+                    omega_c: axis.direction() * w,
+                },
+            )?;
+            rows.push(RawRow {
+                axis,
+                phi_x: fx,
+                phi_y: fy,
+                omega_s: ws,
+                table_rate: w,
+                i_x: s.i_x,
+                i_y: s.i_y,
+            });
+        }
+    }
+    let f =
+        fit_raw(&rows).map_err(|e| StudyError::invalid(format!("Eq. (20) fit: {}", e.message)))?;
+    f.into_iter().next().context("Eq. (20) fit gave no row")
+}
+
+/// The unit's own steady-state map inverted for a single-axis rate: the ω about
+/// `axis` whose steady-state current on the sensing axis (i_y for x, i_x for y)
+/// equals the reading, by Newton steps on the map with the slope of Eq. (18) (`fit`
+/// at this condition) as the derivative. An ideal calibration (infinitely many
+/// table rates, no model form): what is left is noise and the closed loop.
+#[allow(clippy::too_many_arguments)]
+pub fn invert_single(
+    unit: &Unit,
+    fx: f64,
+    fy: f64,
+    ws: f64,
+    axis: Axis,
+    ix: f64,
+    iy: f64,
+    fit: &FitRow,
+) -> Result<f64> {
+    let (mut w, slope, target) = match axis {
+        Axis::X => (-fit.k_ty * iy - fit.delta_rex, -1.0 / fit.k_ty, iy),
+        _ => (fit.k_tx * ix - fit.delta_rey, 1.0 / fit.k_tx, ix),
+    };
+    ensure!(
+        slope.is_finite() && slope != 0.0,
+        "Eq. (18) slope is zero at ({fx}, {fy}, {ws})"
+    );
+    for _ in 0..8 {
+        let s = steady_state(
+            &unit.truth,
+            &Condition {
+                phi_x: fx,
+                phi_y: fy,
+                omega_s: ws,
+                omega_c: axis.direction() * w,
+            },
+        )?;
+        let i = if axis == Axis::X { s.i_y } else { s.i_x };
+        let dw = (i - target) / slope;
+        w -= dw;
+        if dw.abs() <= 1e-16 * w.abs().max(1e-3) {
+            break;
+        }
+    }
+    Ok(w)
+}
+
+/// The current-noise floor (docs/noise.md §2).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct CurrentFloor {
+    /// White noise per sample σ_i, A.
+    pub sigma_i: f64,
+    /// ADC step Δ, A.
+    pub lsb: f64,
+    /// σ_i ≥ Δ/2: the quantization error is white, uniform and independent of the
+    /// signal, and adds Δ²/12 per sample.
+    pub dithered: bool,
+    /// Δ/√12, A.
+    pub sigma_quantization: f64,
+    /// σ_eff = √(σ_i² + Δ²/12), A per sample.
+    pub sigma_eff: f64,
+    /// Samples per window N.
+    pub samples: usize,
+    /// σ_eff/√N, A: the standard deviation of a window-mean current.
+    pub sigma_mean: f64,
+}
+
+impl CurrentFloor {
+    pub fn new(m: &SensorModel, samples: usize) -> CurrentFloor {
+        let sq = m.current_resolution / 12f64.sqrt();
+        let se = (m.current_noise.powi(2) + sq * sq).sqrt();
+        CurrentFloor {
+            sigma_i: m.current_noise,
+            lsb: m.current_resolution,
+            dithered: m.current_resolution == 0.0 || m.current_noise >= 0.5 * m.current_resolution,
+            sigma_quantization: sq,
+            sigma_eff: se,
+            samples,
+            sigma_mean: se / (samples as f64).sqrt(),
+        }
+    }
+}
+
+/// The rate gain of Eq. (15), k ≈ k_c(φ)/h_s(ωs), (rad/s)/A, design values.
+pub fn rate_gain(unit: &Unit, fx: f64, fy: f64, ws: f64) -> f64 {
+    unit.design.coil_constant(fx, fy) / unit.design.h_s(ws)
+}
+
+/// The direct Monte Carlo of the averaging: `trials` windows of `samples` readings of a
+/// current with a random offset (uniform over one ADC step), a 2ωs ripple of three
+/// steps at a random phase, white noise σ_i and the ADC; the RMS of (mean reading −
+/// mean current) against σ_eff/√N.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct FloorCheck {
+    pub trials: usize,
+    pub samples: usize,
+    pub measured_rms: f64,
+    pub derived: f64,
+    pub ratio: f64,
+    /// Relative standard error of the measured RMS, 1/√(2·trials).
+    pub relative_standard_error: f64,
+}
+
+pub fn floor_check(
+    m: &SensorModel,
+    samples: usize,
+    steps_per_period: usize,
+    trials: usize,
+    seed: u64,
+) -> FloorCheck {
+    let f = CurrentFloor::new(m, samples);
+    let mut rng = ChaCha12Rng::seed_from_u64(derive_seed(seed, 0xF100));
+    let lsb = m.current_resolution;
+    let mut s2 = 0.0;
+    for _ in 0..trials {
+        let off = 0.3 + lsb * (rng.random::<f64>() - 0.5);
+        let ph = std::f64::consts::TAU * rng.random::<f64>();
+        let amp = 3.0 * lsb;
+        let (mut sr, mut sx) = (0.0, 0.0);
+        for k in 0..samples {
+            let x = off
+                + amp
+                    * (2.0 * std::f64::consts::TAU * k as f64 / steps_per_period as f64 + ph).sin();
+            let n: f64 = StandardNormal.sample(&mut rng);
+            sr += quantize(x + m.current_noise * n, lsb);
+            sx += x;
+        }
+        let d = (sr - sx) / samples as f64;
+        s2 += d * d;
+    }
+    let measured = (s2 / trials.max(1) as f64).sqrt();
+    FloorCheck {
+        trials,
+        samples,
+        measured_rms: measured,
+        derived: f.sigma_mean,
+        ratio: measured / f.sigma_mean,
+        relative_standard_error: 1.0 / (2.0 * trials.max(1) as f64).sqrt(),
+    }
+}
+
+/// The sensor groups of the share runs.
+pub fn variants(m: &SensorModel) -> Vec<(&'static str, SensorModel)> {
+    let ideal = SensorModel::IDEAL;
+    vec![
+        ("all", *m),
+        ("ideal", ideal),
+        (
+            "current only",
+            SensorModel {
+                current_noise: m.current_noise,
+                current_resolution: m.current_resolution,
+                ..ideal
+            },
+        ),
+        (
+            "tilt only",
+            SensorModel {
+                tilt_noise: m.tilt_noise,
+                tilt_resolution: m.tilt_resolution,
+                tilt_rate_noise: m.tilt_rate_noise,
+                ..ideal
+            },
+        ),
+        (
+            "spin only",
+            SensorModel {
+                spin_rate_noise: m.spin_rate_noise,
+                spin_angle_resolution: m.spin_angle_resolution,
+                ..ideal
+            },
+        ),
+    ]
+}
+
+/// The errors of one run (estimate − truth on the axis turned about), rad/s.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct RunErrors {
+    pub condition: usize,
+    /// `x` (ω_cx alone) or `y` (ω_cy alone).
+    pub axis: char,
+    pub rate: f64,
+    /// The current-noise floor of this run, k·σ_eff/√N, rad/s.
+    pub floor: f64,
+    /// The unit's exact steady-state map inverted at the reported telemetry (no model
+    /// error at all: only the noise and the closed loop remain).
+    pub inverse: f64,
+    /// … with the applied currents instead of the current sensor's.
+    pub inverse_no_current_sensor: f64,
+    /// … with the true mean tilt and spin rate as inputs.
+    pub inverse_true_inputs: f64,
+    /// Eq. (18), exact coefficients, reported telemetry.
+    pub exact: f64,
+    /// … with the applied currents instead of the current sensor's (no current-sensor
+    /// noise; tilt, spin and closed loop remain).
+    pub exact_no_current_sensor: f64,
+    /// … with the true mean tilt and spin rate instead of the sensors' (the noise
+    /// enters through the loop only).
+    pub exact_true_inputs: f64,
+    /// The networks (Eq. 28), reported telemetry (NaN without networks).
+    pub networks: f64,
+    /// The networks with the applied currents.
+    pub networks_no_current_sensor: f64,
+    /// Eq. (14), design values, reported telemetry.
+    pub eq14: f64,
+    /// The reported telemetry was outside the networks' envelope.
+    pub out_of_envelope: bool,
+}
+
+struct Estimators<'a> {
+    unit: &'a Unit,
+    rates: Vec<f64>,
+    nets: Option<&'a PaperEstimator>,
+}
+
+impl Estimators<'_> {
+    fn errors(
+        &self,
+        c: &Sample,
+        idx: usize,
+        axis: Axis,
+        r: &Reported,
+        fl: &CurrentFloor,
+    ) -> Result<RunErrors> {
+        type Pick = fn((f64, f64)) -> f64;
+        let (rate, pick): (f64, Pick) = match axis {
+            Axis::X => (c.w_x, |v| v.0),
+            _ => (c.w_y, |v| v.1),
+        };
+        let eq18 = |fx: f64, fy: f64, ws: f64, ix: f64, iy: f64| -> Result<f64> {
+            let f = exact_coefficients(self.unit, fx, fy, ws, &self.rates)?;
+            Ok(pick(f.coefficients().rates(ix, iy)) - rate)
+        };
+        let f = exact_coefficients(self.unit, r.phi_x, r.phi_y, r.omega_s, &self.rates)?;
+        let c18: Coefficients = f.coefficients();
+        let lin = |ix: f64, iy: f64| pick(c18.rates(ix, iy)) - rate;
+        let (mut nets, mut nets_nc, mut out) = (f64::NAN, f64::NAN, false);
+        if let Some(est) = self.nets {
+            let t = |ix: f64, iy: f64| Telemetry {
+                phi_x: r.phi_x,
+                phi_y: r.phi_y,
+                omega_s: r.omega_s,
+                i_x: ix,
+                i_y: iy,
+            };
+            let e = est.estimate(&t(r.i_x, r.i_y));
+            nets = pick((e.omega_cx, e.omega_cy)) - rate;
+            out = !e.in_envelope;
+            let e = est.estimate(&t(r.applied_i_x, r.applied_i_y));
+            nets_nc = pick((e.omega_cx, e.omega_cy)) - rate;
+        }
+        let inv = |fx: f64, fy: f64, ws: f64, ix: f64, iy: f64| -> Result<f64> {
+            invert_single(self.unit, fx, fy, ws, axis, ix, iy, &f).map(|w| w - rate)
+        };
+        Ok(RunErrors {
+            inverse: inv(r.phi_x, r.phi_y, r.omega_s, r.i_x, r.i_y)?,
+            inverse_no_current_sensor: inv(
+                r.phi_x,
+                r.phi_y,
+                r.omega_s,
+                r.applied_i_x,
+                r.applied_i_y,
+            )?,
+            inverse_true_inputs: inv(r.true_phi_x, r.true_phi_y, r.true_omega_s, r.i_x, r.i_y)?,
+            condition: idx,
+            axis: if axis == Axis::X { 'x' } else { 'y' },
+            rate,
+            floor: rate_gain(self.unit, c.phi_x, c.phi_y, c.omega_s) * fl.sigma_mean,
+            exact: lin(r.i_x, r.i_y),
+            exact_no_current_sensor: lin(r.applied_i_x, r.applied_i_y),
+            exact_true_inputs: eq18(r.true_phi_x, r.true_phi_y, r.true_omega_s, r.i_x, r.i_y)?,
+            networks: nets,
+            networks_no_current_sensor: nets_nc,
+            eq14: pick(rates_from_currents(
+                &self.unit.design,
+                r.phi_x,
+                r.phi_y,
+                r.omega_s,
+                r.i_x,
+                r.i_y,
+            )) - rate,
+            out_of_envelope: out,
+        })
+    }
+}
+
+/// Statistics of one estimator in the main study.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EstimatorResult {
+    pub estimator: String,
+    /// Reported telemetry (what the acceptance is about).
+    pub reported: Stats,
+    /// Applied currents instead of the current sensor's: everything but the current
+    /// sensor (tilt and spin sensors, the closed loop, the estimator's model error).
+    pub no_current_sensor: Stats,
+    /// reported − no_current_sensor: the current sensor's contribution alone.
+    pub current_sensor_only: Stats,
+    /// reported RMS / floor RMS.
+    pub ratio_to_floor: f64,
+}
+
+/// One sensor group's share (the condition set of the main study).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Share {
+    pub variant: String,
+    pub sensors: SensorModel,
+    /// Exact inverse, reported telemetry.
+    pub inverse: Stats,
+    /// Exact inverse, true tilt and spin as inputs (noise through the loop only).
+    pub inverse_true_inputs: Stats,
+    /// Eq. (18) exact, reported telemetry.
+    pub exact: Stats,
+    /// Networks, reported telemetry.
+    pub networks: Option<Stats>,
+    /// inverse RMS / floor RMS.
+    pub ratio_to_floor: f64,
+}
+
+/// One point of the window sweep.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct WindowPoint {
+    pub periods: usize,
+    pub samples: usize,
+    /// Exact inverse, reported telemetry; and with the applied currents.
+    pub inverse: Stats,
+    pub inverse_no_current_sensor: Stats,
+    /// Eq. (18) exact.
+    pub exact: Stats,
+    pub floor_rms: f64,
+    pub ratio_to_floor: f64,
+}
+
+/// The acceptance (issue 7): rate-error RMS within 1.5× of the derived floor.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Acceptance {
+    pub estimator: String,
+    pub rms: f64,
+    pub floor_rms: f64,
+    pub ratio: f64,
+    pub bound: f64,
+    /// 95 % interval of the ratio from the sampling error of the RMS (1.96/√(2n)).
+    pub ratio_interval: (f64, f64),
+    pub pass: bool,
+}
+
+/// Training summary of the networks.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct NetworksInfo {
+    pub campaign: String,
+    pub train_settings: String,
+    pub ga_generations: usize,
+    pub seed: u64,
+    /// Wall time of the training (not written: the JSON is bit-identical for a seed).
+    #[serde(skip)]
+    pub seconds: f64,
+    /// The networks' own error on noise-free steady telemetry at the same conditions
+    /// (single-axis), rad/s: their model error.
+    pub noise_free: Stats,
+}
+
+/// Everything the study produced.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct NoiseStudy {
+    pub format: String,
+    pub tool: String,
+    pub version: String,
+    pub seed: u64,
+    pub unit: String,
+    pub settings: NoiseSettings,
+    /// Window length in seconds at the ends of the spin range.
+    pub window_seconds: (f64, f64),
+    /// Sensor sample rate at the ends of the spin range, Hz.
+    pub sample_rate_hz: (f64, f64),
+    pub floor: CurrentFloor,
+    /// The rate gain k = k_c/h_s of Eq. (15) over the runs: min, max, RMS.
+    pub rate_gain: (f64, f64, f64),
+    /// RMS over the runs of k·σ_eff/√N, rad/s.
+    pub floor_rms: f64,
+    pub floor_check: FloorCheck,
+    pub n_conditions: usize,
+    pub n_runs: usize,
+    pub estimators: Vec<EstimatorResult>,
+    pub shares: Vec<Share>,
+    pub windows: Vec<WindowPoint>,
+    pub networks: Option<NetworksInfo>,
+    pub out_of_envelope: usize,
+    pub acceptance: Acceptance,
+    pub runs: Vec<RunErrors>,
+}
+
+fn closed_loop(s: &NoiseSettings, m: SensorModel) -> ClosedLoopSettings {
+    ClosedLoopSettings {
+        steps_per_period: s.steps_per_period,
+        settle_periods: s.settle_periods,
+        average_periods: s.average_periods,
+        sensors: Sensors::Custom(m),
+        ..ClosedLoopSettings::default()
+    }
+}
+
+/// Per-variant seeds (the run streams of ratetable's run_rng hang off these).
+fn variant_seed(seed: u64, v: usize) -> u64 {
+    derive_seed(seed, 0x5E05 + v as u64)
+}
+
+/// The paper's networks the study evaluates, with how they were made.
+pub struct Networks<'a> {
+    pub estimator: &'a PaperEstimator,
+    /// The campaign they were trained on, in words.
+    pub campaign: String,
+    /// The training settings file, as given.
+    pub train_settings: String,
+    pub ga_generations: usize,
+    pub seed: u64,
+    /// Training wall time, s.
+    pub seconds: f64,
+}
+
+/// Runs the study. `progress(done, total, stage)` is called as simulations finish.
+pub fn study(
+    s: &NoiseSettings,
+    unit: &Unit,
+    networks: Option<Networks<'_>>,
+    progress: &dyn Progress,
+) -> Result<NoiseStudy> {
+    s.check()?;
+    let rates = TableRates::default().values();
+    let nets = networks
+        .as_ref()
+        .filter(|_| s.networks)
+        .map(|n| n.estimator);
+    let domain = Sampling::of_unit(unit, s.rate_max);
+    let conds = domain.draw(s.n_conditions, s.seed);
+    let n_samples = s.average_periods * s.steps_per_period;
+    let fl = CurrentFloor::new(&s.sensors, n_samples);
+    let ests = Estimators {
+        unit,
+        rates: rates.clone(),
+        nets,
+    };
+    let all_variants = variants(&s.sensors);
+    let vs: Vec<usize> = if s.shares {
+        (0..all_variants.len()).collect()
+    } else {
+        vec![0]
+    };
+    // Jobs: (variant, condition, axis), in order; simulations in parallel.
+    let jobs: Vec<(usize, usize, Axis)> = vs
+        .iter()
+        .flat_map(|&v| (0..conds.len()).flat_map(move |c| [(v, c, Axis::X), (v, c, Axis::Y)]))
+        .collect();
+    let total = jobs.len() as u64
+        + if s.windows.is_empty() {
+            0
+        } else {
+            2 * s.n_window_conditions as u64
+        };
+    progress.start("noise", total);
+    let results: Vec<RunErrors> = jobs
+        .par_iter()
+        .map(|&(v, ci, axis)| -> Result<RunErrors> {
+            let c = &conds[ci];
+            let cl = closed_loop(s, all_variants[v].1);
+            let p = GridPoint {
+                phi_x: c.phi_x,
+                phi_y: c.phi_y,
+                omega_s: c.omega_s,
+            };
+            let rate = if axis == Axis::X { c.w_x } else { c.w_y };
+            let rng = run_rng(variant_seed(s.seed, v), ci, axis);
+            let r = simulate_reported(unit, &p, axis, rate, &cl, &[s.average_periods], rng)?;
+            let e = ests.errors(c, ci, axis, &r[0], &fl)?;
+            progress.inc(1);
+            Ok(e)
+        })
+        .collect::<Result<_>>()?;
+    let nrun = 2 * conds.len();
+    let main = &results[..nrun];
+    let floor_rms = rms(main.iter().map(|r| r.floor));
+    let gains: Vec<f64> = conds
+        .iter()
+        .map(|c| rate_gain(unit, c.phi_x, c.phi_y, c.omega_s))
+        .collect();
+    let col = |rs: &[RunErrors], f: fn(&RunErrors) -> f64| {
+        Stats::plain(&rs.iter().map(f).collect::<Vec<_>>())
+    };
+    let mut estimators = vec![
+        EstimatorResult {
+            estimator: "exact inverse of the unit's map".into(),
+            reported: col(main, |r| r.inverse),
+            no_current_sensor: col(main, |r| r.inverse_no_current_sensor),
+            current_sensor_only: col(main, |r| r.inverse - r.inverse_no_current_sensor),
+            ratio_to_floor: col(main, |r| r.inverse).rms / floor_rms,
+        },
+        EstimatorResult {
+            estimator: "Eq. (18), exact coefficients".into(),
+            reported: col(main, |r| r.exact),
+            no_current_sensor: col(main, |r| r.exact_no_current_sensor),
+            current_sensor_only: col(main, |r| r.exact - r.exact_no_current_sensor),
+            ratio_to_floor: col(main, |r| r.exact).rms / floor_rms,
+        },
+    ];
+    if nets.is_some() {
+        estimators.push(EstimatorResult {
+            estimator: "networks (Eq. 28)".into(),
+            reported: col(main, |r| r.networks),
+            no_current_sensor: col(main, |r| r.networks_no_current_sensor),
+            current_sensor_only: col(main, |r| r.networks - r.networks_no_current_sensor),
+            ratio_to_floor: col(main, |r| r.networks).rms / floor_rms,
+        });
+    }
+    estimators.push(EstimatorResult {
+        estimator: "Eq. (14), design values".into(),
+        reported: col(main, |r| r.eq14),
+        no_current_sensor: Stats::plain(&[]),
+        current_sensor_only: Stats::plain(&[]),
+        ratio_to_floor: col(main, |r| r.eq14).rms / floor_rms,
+    });
+    let shares: Vec<Share> = vs
+        .iter()
+        .enumerate()
+        .map(|(k, &v)| {
+            let rs = &results[k * nrun..(k + 1) * nrun];
+            Share {
+                variant: all_variants[v].0.into(),
+                sensors: all_variants[v].1,
+                inverse: col(rs, |r| r.inverse),
+                inverse_true_inputs: col(rs, |r| r.inverse_true_inputs),
+                exact: col(rs, |r| r.exact),
+                networks: nets.is_some().then(|| col(rs, |r| r.networks)),
+                ratio_to_floor: col(rs, |r| r.inverse).rms / floor_rms,
+            }
+        })
+        .collect();
+    // The networks' own (noise-free, steady) error at the same conditions.
+    let networks = match (networks.as_ref(), nets) {
+        (Some(n), Some(est)) => {
+            let (e, _, _) = single_axis_errors(
+                unit,
+                Some(est),
+                &conds,
+                gyrowheel_dynamics::steady::DEFAULT_POINTS,
+            )?;
+            Some(NetworksInfo {
+                campaign: n.campaign.clone(),
+                train_settings: n.train_settings.clone(),
+                ga_generations: n.ga_generations,
+                seed: n.seed,
+                seconds: n.seconds,
+                noise_free: Stats::plain(&e),
+            })
+        }
+        _ => None,
+    };
+    // Window sweep: one run per condition and axis with consecutive windows.
+    let mut windows = Vec::new();
+    if !s.windows.is_empty() {
+        let wconds = domain.draw(s.n_window_conditions, derive_seed(s.seed, 0x77));
+        let wjobs: Vec<(usize, Axis)> = (0..wconds.len())
+            .flat_map(|c| [(c, Axis::X), (c, Axis::Y)])
+            .collect();
+        let cl = closed_loop(s, s.sensors);
+        let per: Vec<Vec<RunErrors>> = wjobs
+            .par_iter()
+            .map(|&(ci, axis)| -> Result<Vec<RunErrors>> {
+                let c = &wconds[ci];
+                let p = GridPoint {
+                    phi_x: c.phi_x,
+                    phi_y: c.phi_y,
+                    omega_s: c.omega_s,
+                };
+                let rate = if axis == Axis::X { c.w_x } else { c.w_y };
+                let rng = run_rng(variant_seed(s.seed, 100), ci, axis);
+                let rs = simulate_reported(unit, &p, axis, rate, &cl, &s.windows, rng)?;
+                let no_nets = Estimators {
+                    unit,
+                    rates: rates.clone(),
+                    nets: None,
+                };
+                let out = rs
+                    .iter()
+                    .map(|r| {
+                        no_nets.errors(c, ci, axis, r, &CurrentFloor::new(&s.sensors, r.samples))
+                    })
+                    .collect::<Result<Vec<_>>>()?;
+                progress.inc(1);
+                Ok(out)
+            })
+            .collect::<Result<_>>()?;
+        for (k, &w) in s.windows.iter().enumerate() {
+            let rs: Vec<RunErrors> = per.iter().map(|v| v[k]).collect();
+            let fr = rms(rs.iter().map(|r| r.floor));
+            let ex = col(&rs, |r| r.inverse);
+            windows.push(WindowPoint {
+                periods: w,
+                samples: w * s.steps_per_period,
+                inverse: ex,
+                inverse_no_current_sensor: col(&rs, |r| r.inverse_no_current_sensor),
+                exact: col(&rs, |r| r.exact),
+                floor_rms: fr,
+                ratio_to_floor: ex.rms / fr,
+            });
+        }
+    }
+    progress.finish();
+    let floor_check = floor_check(
+        &s.sensors,
+        n_samples,
+        s.steps_per_period,
+        s.floor_check_trials,
+        s.seed,
+    );
+    let ex = &estimators[0];
+    let half = 1.96 / (2.0 * nrun as f64).sqrt();
+    let ratio = ex.reported.rms / floor_rms;
+    let acceptance = Acceptance {
+        estimator: ex.estimator.clone(),
+        rms: ex.reported.rms,
+        floor_rms,
+        ratio,
+        bound: 1.5,
+        ratio_interval: (ratio * (1.0 - half), ratio * (1.0 + half)),
+        pass: ratio <= 1.5,
+    };
+    let (wmin, wmax) = (unit.envelope.spin_min, unit.envelope.spin_max);
+    let tau = std::f64::consts::TAU;
+    Ok(NoiseStudy {
+        format: "gyrowheel-noise/1".into(),
+        tool: "gyrowheel noise".into(),
+        version: env!("CARGO_PKG_VERSION").into(),
+        seed: s.seed,
+        unit: unit.name.clone(),
+        settings: s.clone(),
+        window_seconds: (
+            s.average_periods as f64 * tau / wmax,
+            s.average_periods as f64 * tau / wmin,
+        ),
+        sample_rate_hz: (
+            s.steps_per_period as f64 * wmin / tau,
+            s.steps_per_period as f64 * wmax / tau,
+        ),
+        floor: fl,
+        rate_gain: (
+            gains.iter().copied().fold(f64::INFINITY, f64::min),
+            gains.iter().copied().fold(0.0, f64::max),
+            rms(gains.iter().copied()),
+        ),
+        floor_rms,
+        floor_check,
+        n_conditions: conds.len(),
+        n_runs: nrun,
+        estimators,
+        shares,
+        windows,
+        networks,
+        out_of_envelope: main.iter().filter(|r| r.out_of_envelope).count(),
+        acceptance,
+        runs: main.to_vec(),
+    })
+}
