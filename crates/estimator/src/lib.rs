@@ -10,6 +10,20 @@
 //!   errors, and [`PaperEstimator::from_model`].
 //!
 //! See `docs/estimator.md` for the equations, the layout, the tanh and the figures.
+//!
+//! One estimate (Eq. 28) from a model file's networks (here a synthetic model):
+//!
+//! ```
+//! use gyrowheel_estimator::{synthetic::synthetic_model, PaperEstimator, Telemetry};
+//!
+//! let model = synthetic_model(7, 10); // random weights, the paper's shapes
+//! let est = PaperEstimator::from_model(&model).unwrap();
+//! let t = Telemetry { phi_x: 0.02, phi_y: 0.03, omega_s: 160.0, i_x: 0.01, i_y: -0.02 };
+//! let r = est.estimate(&t);
+//! let c = est.coefficients([t.phi_x, t.phi_y, t.omega_s]);
+//! assert_eq!(r.omega_cx, -(c.k_ty * t.i_y) - c.delta_rex);
+//! assert!(r.in_envelope);
+//! ```
 #![cfg_attr(not(feature = "std"), no_std)]
 
 pub mod baseline;

@@ -15,6 +15,24 @@
 //! model bit for bit whatever `RAYON_NUM_THREADS` is (except the wall time
 //! `training.seconds`). See `docs/gaann.md`.
 
+//!
+//! The four networks of Eq. (26) from a campaign (here the synthetic one, a short
+//! training), then the runtime estimator of Eq. (28) built from the model:
+//!
+//! ```
+//! use gyrowheel_gaann::{synthetic_campaign, train_paper_model, NoObserver, TrainSettings};
+//!
+//! let data = synthetic_campaign(); // the paper grid's 287 conditions
+//! let mut s = TrainSettings::default();
+//! s.ga.population = 10;
+//! s.ga.generations = 2;
+//! s.trainbr.epochs = 20;
+//! let model = train_paper_model(&data, &s, 2017, &mut NoObserver).unwrap();
+//! let est = gyrowheel_estimator::PaperEstimator::from_model(&model).unwrap();
+//! let c = est.coefficients([data.phi_x[5], data.phi_y[5], data.omega_s[5]]);
+//! assert!(c.k_tx.is_finite() && c.delta_rex.is_finite());
+//! ```
+
 // Index loops mirror the paper's subscripts; NaN-aware negated comparisons are deliberate.
 #![allow(
     clippy::needless_range_loop,

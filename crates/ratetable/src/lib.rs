@@ -15,6 +15,22 @@
 //!
 //! SI units and radians throughout; f64. The library never prints; progress goes to
 //! an [`Observer`].
+//!
+//! A campaign and its fit of Eq. (20), as a lab would run it:
+//!
+//! ```
+//! use gyrowheel_dynamics::Unit;
+//! use gyrowheel_ratetable::{run_campaign, CampaignSettings, Grid, GridPoint, Silent};
+//!
+//! let unit = Unit::design();
+//! let grid = Grid::Points(vec![GridPoint { phi_x: 0.03, phi_y: 0.04, omega_s: 157.08 }]);
+//! let r = run_campaign(&unit, &grid, &CampaignSettings::default(), &Silent).unwrap();
+//! assert_eq!(r.raw.len(), 22); // 11 table rates about x_c and about y_c
+//! let f = &r.fits[0];
+//! // Eq. (20): k ≈ k_c(φ)/h_s (Eq. 15), δ the equivalent rates.
+//! let k15 = unit.truth.coil_constant(0.03, 0.04) / unit.truth.h_s(157.08);
+//! assert!((f.k_tx / k15 - 1.0).abs() < 0.05 && (f.k_ty / k15 - 1.0).abs() < 0.05);
+//! ```
 #![forbid(unsafe_code)]
 
 pub mod campaign;
