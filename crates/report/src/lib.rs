@@ -214,3 +214,37 @@ pub fn provenance(
         config,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_artifact_gets_its_sidecar_and_is_listed_once() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut a = Artifacts::new(
+            dir.path().join("out"),
+            provenance(
+                "test",
+                Some(3),
+                vec!["in.csv".into()],
+                serde_json::json!({"k": 1}),
+            ),
+        );
+        a.text("a/b.md", "x").unwrap();
+        a.json("c.json", &vec![1.5f64]).unwrap();
+        assert_eq!(a.written(), ["a/b.md", "c.json"]);
+        for f in ["a/b.md", "a/b.md.meta.json", "c.json", "c.json.meta.json"] {
+            assert!(dir.path().join("out").join(f).exists(), "{f}");
+        }
+        let meta: serde_json::Value = serde_json::from_slice(
+            &std::fs::read(dir.path().join("out/c.json.meta.json")).unwrap(),
+        )
+        .unwrap();
+        assert_eq!(meta["seed"], 3);
+        // A figure that fails to draw leaves neither the figure nor its sidecar.
+        let e = a.figure("f.png", |_| Err(anyhow!("no")));
+        assert!(e.is_err());
+        assert!(!dir.path().join("out/f.png.meta.json").exists());
+    }
+}

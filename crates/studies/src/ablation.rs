@@ -256,3 +256,24 @@ pub fn ablation(
         models.into_iter().flatten().collect(),
     ))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn arms_without_seeds_are_refused_and_labels_name_the_baseline() {
+        let mut s = AblationSettings::default();
+        s.arms[0].seeds = 0;
+        assert!(s.check().unwrap_err().to_string().contains("seeds = 0"));
+        s.enabled = false;
+        assert!(s.check().is_ok());
+        let base = TrainSettings::default();
+        let arm = AblationArm {
+            init: Init::Random,
+            seeds: 1,
+            baseline: Some(gyrowheel_gaann::Baseline::Physics),
+        };
+        assert_eq!(arm.label(&base), "random, baseline physics");
+    }
+}

@@ -386,3 +386,36 @@ pub fn study(
         models,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn eq18_exact_reads_the_axis_turned_about_at_a_grid_rate() {
+        // At a table rate of the fit itself, Eq. (18) with the exact coefficients
+        // reproduces the rate to the Eq. (20) residual (≪ 1e-6 rad/s at 2°).
+        let unit = Unit::design();
+        let rates = TableRates::default().values();
+        let (fx, fy, ws) = (0.02, 0.02, 157.08);
+        let w = rates[7];
+        let s = steady_state(
+            &unit.truth,
+            &Condition {
+                phi_x: fx,
+                phi_y: fy,
+                omega_s: ws,
+                omega_c: Vector3::new(w, 0.0, 0.0),
+            },
+        )
+        .unwrap();
+        let (ex, _) = eq18_exact(&unit, fx, fy, ws, &rates, s.i_x, s.i_y).unwrap();
+        assert!((ex - w).abs() < 1e-6, "{ex} vs {w}");
+        assert!(StudySettings {
+            n_eval: 0,
+            ..StudySettings::default()
+        }
+        .check()
+        .is_err());
+    }
+}

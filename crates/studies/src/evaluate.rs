@@ -599,3 +599,79 @@ impl std::str::FromStr for ModeSel {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::progress::Silent;
+
+    fn small() -> EvalSettings {
+        let mut s = EvalSettings {
+            n: 6,
+            figures: false,
+            ..EvalSettings::default()
+        };
+        s.sweep.points = 3;
+        s.sweep.spins = vec![157.08];
+        s.table2.spin_points = 11;
+        s.table2.lambda_points = 8;
+        s
+    }
+
+    #[test]
+    fn evaluation_is_deterministic_and_its_statistics_are_of_its_runs() {
+        let model = gyrowheel_estimator::synthetic::synthetic_model(3, 6);
+        let unit = Unit::design();
+        let s = small();
+        let inp = Inputs {
+            model_label: "m",
+            model: &model,
+            unit_label: "u",
+            unit: &unit,
+            settings: &s,
+            seed: 9,
+        };
+        let a = evaluate(&inp, &Silent).unwrap();
+        assert_eq!(a, evaluate(&inp, &Silent).unwrap());
+        let single = &a.modes[0];
+        assert_eq!(single.mode, "single-axis");
+        assert_eq!(single.outs.len(), 2 * s.n);
+        // The pooled statistics are those of the on-axis errors of the runs.
+        let e: Vec<f64> = single
+            .jobs
+            .iter()
+            .zip(&single.outs)
+            .map(|(j, o)| {
+                if j.1 == Run::X {
+                    o.net_err().0
+                } else {
+                    o.net_err().1
+                }
+            })
+            .collect();
+        let want = Stats::of(&e, &s.accuracy);
+        let got = a.report.mode("single-axis").unwrap().networks.pooled;
+        assert_eq!(got.n, want.n);
+        assert_eq!(got.max_abs, want.max_abs);
+        // The both-at-once runs apply the same conditions' two rates.
+        let both = &a.modes[1];
+        assert_eq!(both.outs[0].omega_cx, a.conditions[0].w_x);
+        assert_eq!(both.outs[0].omega_cy, a.conditions[0].w_y);
+        assert_eq!(a.report.files, eval_files(&s));
+    }
+
+    #[test]
+    fn bad_settings_name_the_parameter() {
+        let mut s = small();
+        s.n = 0;
+        assert!(s.check().unwrap_err().to_string().contains("n = 0"));
+        let mut s = small();
+        s.accuracy.limit = 0.5e-6;
+        assert!(s
+            .check()
+            .unwrap_err()
+            .to_string()
+            .contains("accuracy.limit"));
+        assert!("both".parse::<ModeSel>().is_ok() && "x".parse::<ModeSel>().is_err());
+    }
+}

@@ -306,3 +306,31 @@ pub fn monte_carlo(
         units,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn deviations_are_seeded_and_within_bounds() {
+        let a = draw_deviations(50, 0.1, 3);
+        assert_eq!(a, draw_deviations(50, 0.1, 3));
+        assert_ne!(a, draw_deviations(50, 0.1, 4));
+        for d in &a {
+            assert!(max_dev(d) <= 0.1 && max_dev(d) > 0.0);
+        }
+        let r = Range3::of([3.0, 1.0, 2.0].into_iter());
+        assert_eq!((r.min, r.median, r.max), (1.0, 2.0, 3.0));
+    }
+
+    #[test]
+    fn a_huge_unit_count_is_refused_by_name() {
+        let s = McSettings {
+            n_units: MAX_UNITS_FOR_TEST,
+            ..McSettings::default()
+        };
+        assert!(s.check().unwrap_err().to_string().contains("n_units"));
+    }
+
+    const MAX_UNITS_FOR_TEST: usize = crate::MAX_UNITS + 1;
+}

@@ -1031,3 +1031,69 @@ pub fn study(
         runs: main.to_vec(),
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ideal_sensors_report_the_true_telemetry() {
+        // A second way to the reported telemetry: with ideal sensors every reading is
+        // the true value, so the averaged readings equal the true means exactly.
+        let unit = Unit::design();
+        let cl = ClosedLoopSettings {
+            steps_per_period: 64,
+            settle_periods: 4,
+            average_periods: 2,
+            sensors: Sensors::Custom(SensorModel::IDEAL),
+            ..ClosedLoopSettings::default()
+        };
+        let p = GridPoint {
+            phi_x: 0.02,
+            phi_y: 0.03,
+            omega_s: 157.08,
+        };
+        let r = simulate_reported(
+            &unit,
+            &p,
+            Axis::X,
+            0.01,
+            &cl,
+            &[2, 1],
+            run_rng(1, 0, Axis::X),
+        )
+        .unwrap();
+        assert_eq!(r.len(), 2);
+        assert_eq!(r[0].samples, 2 * 64);
+        assert_eq!(r[1].samples, 64);
+        for w in &r {
+            assert_eq!(w.phi_x, w.true_phi_x);
+            assert_eq!(w.phi_y, w.true_phi_y);
+            assert_eq!(w.omega_s, w.true_omega_s);
+            assert_eq!(w.i_x, w.applied_i_x);
+            assert_eq!(w.i_y, w.applied_i_y);
+        }
+    }
+
+    #[test]
+    fn the_floor_is_the_dithered_white_noise_of_the_mean() {
+        let f = CurrentFloor::new(&preset(), 100);
+        assert!(f.dithered);
+        let want = (1e-6f64 + (4.0f64 / 4096.0).powi(2) / 12.0).sqrt() / 10.0;
+        assert!((f.sigma_mean - want).abs() < 1e-15, "{f:?}");
+    }
+
+    #[test]
+    fn settings_out_of_range_are_refused_by_name() {
+        let s = NoiseSettings {
+            rate_max: 5.0,
+            ..NoiseSettings::default()
+        };
+        assert!(s.check().unwrap_err().to_string().contains("rate_max"));
+        let s = NoiseSettings {
+            n_conditions: crate::MAX_CONDITIONS + 1,
+            ..NoiseSettings::default()
+        };
+        assert!(s.check().unwrap_err().to_string().contains("n_conditions"));
+    }
+}
