@@ -319,7 +319,7 @@ fn render(
         100.0 * t2.settings.deviation
     )?;
     writeln!(w, "Reading used (model.md §8): {}. Spin range [{}, {}] rad/s ({} points). Our x and y columns come out equal, as the paper's.\n", t2.reading_a, t2.spin_min, t2.spin_max, t2.settings.spin_points)?;
-    writeln!(w, "| parameter | tilt | paper \\|Δω_cxm\\| = \\|Δω_cym\\| | ours \\|Δω_cxm\\| | ours \\|Δω_cym\\| | ours − paper, in units of the paper's last digit | at ωs (rad/s), sign | reading B (T_c known, ±{} rad/s) |\n|---|---|---|---|---|---|---|---|", t2.rate_b)?;
+    writeln!(w, "| parameter | tilt | paper \\|Δω_cxm\\| = \\|Δω_cym\\| | ours \\|Δω_cxm\\| | ours \\|Δω_cym\\| | ours − paper, in units of the paper's last digit | at ωs (rad/s), sign | reading B (T_c known, ±{} rad/s) | reading C (spring term over the design h_s) | C − paper, last digits |\n|---|---|---|---|---|---|---|---|---|---|", t2.rate_b)?;
     for (label, p05, p4) in PAPER_TABLE2 {
         for r in t2.rows.iter().filter(|r| r.label == label) {
             let paper = if (r.tilt_deg - 0.5).abs() < 1e-9 {
@@ -329,13 +329,18 @@ fn render(
             } else {
                 None
             };
-            let (ps, rs) = match paper {
-                Some(p) => (format!("{p:.3e}"), last_digit_units(r.x.error, p)),
-                None => ("—".into(), "—".into()),
+            let c = r.x_spring_design_h.max(r.y_spring_design_h);
+            let (ps, rs, cs) = match paper {
+                Some(p) => (
+                    format!("{p:.3e}"),
+                    last_digit_units(r.x.error, p),
+                    last_digit_units(c, p),
+                ),
+                None => ("—".into(), "—".into(), "—".into()),
             };
             writeln!(
                 w,
-                "| {} | {}° | {} | {} | {} | {} | {}, {:+} | {} |",
+                "| {} | {}° | {} | {} | {} | {} | {}, {:+} | {} | {} | {} |",
                 label,
                 r.tilt_deg,
                 ps,
@@ -344,13 +349,16 @@ fn render(
                 rs,
                 r.x.omega_s,
                 r.x.sign,
-                e4(r.x_tc_known)
+                e4(r.x_tc_known),
+                e4(c),
+                cs
             )?;
         }
     }
     let irs: Vec<_> = t2.rows.iter().filter(|r| r.parameter == "i_rs").collect();
     if let Some(r) = irs.first() {
-        writeln!(w, "\n**The I_rs row.** With the reading above, I_rs enters Eq. (14) only through h_s in the residual terms, whose bracket vanishes at the tuned speed; the largest error is at the lowest spin rate ({} rad/s): {} rad/s at {}°, which is {:.3} of the paper's {:.3e}. Reading B (the coil torque known, so a wrong h_s also scales the torque term) gives {} rad/s, dominated by 10 % of the applied rate, and does not scale with the tilt as the paper's row does (the paper's 4° value is 8.0× its 0.5° value). No natural reading we tried reproduces the paper's I_rs row; the paper's value corresponds to an error coefficient of {:.4e} (rad/s)/rad of tilt. We report reading A as our Table 2.", r.x.omega_s, e4(r.x.error), r.tilt_deg, r.x.error / PAPER_TABLE2[2].1, PAPER_TABLE2[2].1, e4(r.x_tc_known), PAPER_TABLE2[2].1 / 0.5f64.to_radians())?;
+        let c = r.x_spring_design_h.max(r.y_spring_design_h);
+        writeln!(w, "\n**The I_rs row.** With reading A, I_rs enters Eq. (14) only through h_s in the residual terms, whose bracket vanishes at the tuned speed; the largest error is at the lowest spin rate ({} rad/s): {} rad/s at {}°, {:.3} of the paper's {:.3e}. Reading B (the coil torque known, so a wrong h_s also scales the torque term) gives {} rad/s, dominated by 10 % of the applied rate, and does not scale with the tilt as the paper's row does. **Reading C reproduces all twelve printed cells**, the I_rs row included ({} rad/s at {}°): the true values' spring term K·φ/h_s kept over the *design* h_s while the damping and dynamic-tuning terms go over the true h_s. The physics supports reading A: a unit with a wrong I_rs has one h_s, and Eq. (14) divides every term by it, the spring term included; reading C is what a computation that normalized the spring term once, with the design h_s, would print. We report reading A as our Table 2 and C beside it.", r.x.omega_s, e4(r.x.error), r.tilt_deg, r.x.error / PAPER_TABLE2[2].1, PAPER_TABLE2[2].1, e4(r.x_tc_known), e4(c), r.tilt_deg)?;
     }
     writeln!(w)?;
 
@@ -823,7 +831,30 @@ fn summary(w: &mut String, cfg: &Config, model: &PaperModel, eval: &EvalReport) 
             }
         }
     }
-    writeln!(w, "- Table 2 (Eq. 14, ±10 % parameter errors): within one unit of the paper's last printed digit: {}; different: {}.", if agree.is_empty() { "none".into() } else { agree.join(", ") }, if differ.is_empty() { "none".into() } else { differ.join(", ") })?;
+    let c_agree = PAPER_TABLE2
+        .iter()
+        .flat_map(|(label, p05, p4)| {
+            eval.table2
+                .rows
+                .iter()
+                .filter(move |r| r.label == *label)
+                .filter_map(move |r| {
+                    let paper = if (r.tilt_deg - 0.5).abs() < 1e-9 {
+                        *p05
+                    } else if (r.tilt_deg - 4.0).abs() < 1e-9 {
+                        *p4
+                    } else {
+                        return None;
+                    };
+                    let unit = 10f64.powi(paper.abs().log10().floor() as i32 - 3);
+                    Some(
+                        ((r.x_spring_design_h.max(r.y_spring_design_h) - paper) / unit).abs()
+                            <= 1.0,
+                    )
+                })
+        })
+        .collect::<Vec<bool>>();
+    writeln!(w, "- Table 2 (Eq. 14, ±10 % parameter errors), reading A: within one unit of the paper's last printed digit: {}; different: {}. Reading C (the spring term over the design h_s) matches {} of the {} printed cells (section Table 2 says which reading the physics supports).", if agree.is_empty() { "none".into() } else { agree.join(", ") }, if differ.is_empty() { "none".into() } else { differ.join(", ") }, c_agree.iter().filter(|b| **b).count(), c_agree.len())?;
     let eq14_4 = eval
         .sweeps
         .panels

@@ -11,6 +11,13 @@
 //! Reading B ("T_c known" instead of "T_c/h_s known") is computed beside it: the coil
 //! torque is known, so a wrong h_s also scales the torque term; the rate applied is
 //! then ±`rate` (the table's largest rate) and the direction is searched on a grid.
+//!
+//! Reading C reproduces the paper's I_rs row (the one row readings A and B do not):
+//! as A, but with the true values' spring term K·φ/h_s kept over the *design* h_s
+//! while the damping and dynamic-tuning terms go over the true h_s. The other rows are
+//! the same as A's (their parameters do not change h_s, or, for I_gs, only through
+//! I_gs/2 in h_s). The physics supports A: a wrong I_rs changes h_s, and Eq. (14)
+//! divides every term by the one h_s the unit has, the spring term included.
 use gyrowheel_dynamics::linear::rates_eq14;
 use gyrowheel_dynamics::{Params, Unit};
 use serde::{Deserialize, Serialize};
@@ -75,6 +82,11 @@ pub struct Table2Row {
     /// Reading B: T_c known, rates ±`rate_b` applied on the measured axis.
     pub x_tc_known: f64,
     pub y_tc_known: f64,
+    /// Reading C: as A, but the spring term K·φ/h_s of the true values kept over the
+    /// design h_s (the damping and gyroscopic terms over the true h_s); max over spin
+    /// and direction (exact), both signs.
+    pub x_spring_design_h: f64,
+    pub y_spring_design_h: f64,
 }
 
 /// Table 2 with its settings.
@@ -87,6 +99,7 @@ pub struct Table2 {
     pub rate_b: f64,
     pub reading_a: String,
     pub reading_b: String,
+    pub reading_c: String,
     pub rows: Vec<Table2Row>,
 }
 
@@ -120,6 +133,20 @@ fn linspace(a: f64, b: f64, n: usize) -> impl Iterator<Item = f64> {
 /// The residual terms of Eq. (14) (T_c = 0) at a tilt.
 fn residual(p: &Params, px: f64, py: f64, ws: f64) -> (f64, f64) {
     rates_eq14(p, px, py, ws, 0.0, 0.0)
+}
+
+/// Reading C's residual of the true values: the spring term K·φ over the design h_s,
+/// the dynamic-tuning (gyroscopic) term (I_gt − I_gs/2) ωs² φ and the damping term
+/// C_g ωs φ over the true h_s.
+fn residual_c(design: &Params, truth: &Params, px: f64, py: f64, ws: f64) -> (f64, f64) {
+    let (hd, ht) = (design.h_s(ws), truth.h_s(ws));
+    let spring = 0.5 * (truth.k_x + truth.k_y);
+    let dynamic = (truth.i_gt - 0.5 * truth.i_gs) * ws * ws;
+    let cg = truth.c_g * ws;
+    (
+        spring * py / hd - dynamic * py / ht - cg * px / ht,
+        -spring * px / hd + dynamic * px / ht - cg * py / ht,
+    )
 }
 
 /// Reading B at one condition: the coil torque that holds true rate `w` on one axis
@@ -189,7 +216,16 @@ pub fn table2(unit: &Unit, s: &Table2Settings, rate_b: f64) -> crate::error::Res
             };
             let mut y = x;
             let (mut xb, mut yb) = (0.0f64, 0.0f64);
+            let (mut xc, mut yc) = (0.0f64, 0.0f64);
             for &(sign, truth) in &truths {
+                for ws in linspace(smin, smax, s.spin_points) {
+                    let (dx0, dy0) = residual(&design, 1.0, 0.0, ws);
+                    let (tx0, ty0) = residual_c(&design, &truth, 1.0, 0.0, ws);
+                    let (dx1, dy1) = residual(&design, 0.0, 1.0, ws);
+                    let (tx1, ty1) = residual_c(&design, &truth, 0.0, 1.0, ws);
+                    xc = xc.max(phi * (dx0 - tx0).hypot(dx1 - tx1));
+                    yc = yc.max(phi * (dy0 - ty0).hypot(dy1 - ty1));
+                }
                 for ws in linspace(smin, smax, s.spin_points) {
                     // Unit tilts along x and y (Eq. 14 is linear in the tilt).
                     let (dx0, dy0) = residual(&design, 1.0, 0.0, ws);
@@ -237,6 +273,8 @@ pub fn table2(unit: &Unit, s: &Table2Settings, rate_b: f64) -> crate::error::Res
                 y,
                 x_tc_known: xb,
                 y_tc_known: yb,
+                x_spring_design_h: xc,
+                y_spring_design_h: yc,
             });
         }
     }
@@ -247,6 +285,7 @@ pub fn table2(unit: &Unit, s: &Table2Settings, rate_b: f64) -> crate::error::Res
         rate_b,
         reading_a: "T_c/h_s of Eq. (15) known; error = residual terms of Eq. (14) with design values minus with true values; max over the spin range (grid, ends included), the tilt direction (exact) and the sign of the deviation".into(),
         reading_b: "T_c = k_c·i known (not T_c/h_s): a wrong h_s also scales the torque term; true rate ±rate_b on the measured axis; max over spin (201 points), direction (grid) and sign".into(),
+        reading_c: "as A, but the true spring term K·φ kept over the design h_s (the damping and gyroscopic terms over the true h_s)".into(),
         rows,
     })
 }

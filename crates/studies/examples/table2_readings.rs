@@ -1,0 +1,19 @@
+//! The paper's Table 2 under the three readings of Eq. (14)'s sensitivity:
+//! `cargo run --release -p gyrowheel-studies --example table2_readings`.
+fn main() {
+    let unit = gyrowheel_dynamics::Unit::design();
+    let t = gyrowheel_studies::table2::table2(&unit, &Default::default(), 0.05).unwrap();
+    println!(
+        "| parameter | tilt | A (T_c/h_s known) | B (T_c known) | C (spring over design h_s) |"
+    );
+    for r in &t.rows {
+        println!(
+            "| {} | {}° | {:.4e} | {:.4e} | {:.4e} |",
+            r.label,
+            r.tilt_deg,
+            r.x.error.max(r.y.error),
+            r.x_tc_known.max(r.y_tc_known),
+            r.x_spring_design_h.max(r.y_spring_design_h)
+        );
+    }
+}
