@@ -126,7 +126,17 @@ fn fig9(inp: &Inputs<'_>, model: &PaperModel, p: &Path) -> Result<()> {
         .collect();
     let panels: Vec<ScatterPanel> = (0..4)
         .map(|k| {
-            let r = nets[k].metrics.r;
+            let rr = |rows: &[usize]| {
+                let a: Vec<f64> = rows.iter().map(|&i| targets[k][i]).collect();
+                let b: Vec<f64> = rows.iter().map(|&i| out[i][k]).collect();
+                gyrowheel_gaann::pearson(&a, &b)
+            };
+            let r = gyrowheel_estimator::model::SplitValues {
+                train: rr(&split.train),
+                validation: rr(&split.validation),
+                test: rr(&split.test),
+            };
+            let _ = &nets;
             let group = |label: &str, rows: &[usize]| Series {
                 label: label.to_string(),
                 points: rows.iter().map(|&i| (targets[k][i], out[i][k])).collect(),
@@ -157,6 +167,89 @@ fn fig9(inp: &Inputs<'_>, model: &PaperModel, p: &Path) -> Result<()> {
         2,
     )?;
     Ok(())
+}
+
+/// The names of the baseline's features of network `k` (docs of the estimator's
+/// `baseline` module, in its order).
+fn baseline_feature_names(k: usize) -> Vec<String> {
+    if k < 2 {
+        let mut v = Vec::new();
+        for a in ["φx", "φy"] {
+            for g in ["1/w", "w"] {
+                v.push(format!("{a}·{g}"));
+                v.push(format!("{a}·{g}·p"));
+                v.push(format!("{a}·{g}·p²"));
+            }
+        }
+        v.push("1".into());
+        v
+    } else {
+        ["1/w", "p/w", "p²/w", "1", "w", "q/w", "q·w", "p·w"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect()
+    }
+}
+
+/// R (Pearson) of the full targets against the estimator's outputs (baseline +
+/// network) on the training, validation and test rows, per network.
+fn full_target_r(inp: &Inputs<'_>, model: &PaperModel) -> Result<Vec<[f64; 3]>> {
+    let d = &inp.outcome.data;
+    let split = &inp.outcome.training.split;
+    let est = PaperEstimator::from_model(model)?;
+    let targets = [&d.delta_rex, &d.delta_rey, &d.k_tx, &d.k_ty];
+    let out: Vec<[f64; 4]> = (0..d.n_rows())
+        .map(|i| {
+            let c = est.coefficients([d.phi_x[i], d.phi_y[i], d.omega_s[i]]);
+            [c.delta_rex, c.delta_rey, c.k_tx, c.k_ty]
+        })
+        .collect();
+    Ok((0..4)
+        .map(|k| {
+            let r = |rows: &[usize]| {
+                let a: Vec<f64> = rows.iter().map(|&i| targets[k][i]).collect();
+                let b: Vec<f64> = rows.iter().map(|&i| out[i][k]).collect();
+                gyrowheel_gaann::pearson(&a, &b)
+            };
+            [r(&split.train), r(&split.validation), r(&split.test)]
+        })
+        .collect())
+}
+
+/// Figs. 3 and 10 on log axes: |error| against tilt for both methods, the largest
+/// over the spin rates, per panel.
+pub fn log_overlay(eval: &EvalReport, path: &Path) -> Result<()> {
+    let sw = &eval.sweeps;
+    let mut curves = Vec::new();
+    for p in &sw.panels {
+        for (label, e, dashed) in [
+            ("Eq. (14)", &p.eq14, true),
+            ("networks", &p.networks, false),
+        ] {
+            let pts = sw
+                .tilt_deg
+                .iter()
+                .enumerate()
+                .map(|(j, &t)| (t, e.iter().map(|v| v[j].abs()).fold(0.0f64, f64::max)))
+                .filter(|(t, v)| *t > 0.0 && *v > 0.0)
+                .collect();
+            curves.push(crate::plot::Curve {
+                label: format!("{} {label}", &p.title[..3]),
+                points: pts,
+                dashed,
+            });
+        }
+    }
+    crate::plot::loglog(
+        path,
+        &format!(
+            "Figs. 3 and 10: |rate error| against tilt, single-axis rate {} rad/s (max over spin rates)",
+            sw.rate
+        ),
+        "tilt (deg)",
+        "|estimate − true rate| (rad/s)",
+        &curves,
+    )
 }
 
 fn stats_row(name: &str, s: &Stats) -> String {
@@ -377,7 +470,21 @@ fn render(
             e4(p.networks_max_abs)
         )?;
     }
-    writeln!(w)?;
+    let eq14_wins: Vec<&str> = sw
+        .panels
+        .iter()
+        .filter(|p| p.eq14_max_abs < p.networks_max_abs)
+        .map(|p| p.title.as_str())
+        .collect();
+    if eq14_wins.is_empty() {
+        writeln!(w, "\nThe networks beat Eq. (14) in every panel.")?;
+    } else {
+        writeln!(w, "\n**Where Eq. (14) beats the networks:** {}. Along a tilt axis the on-axis error of Eq. (14) is its small cubic term only (the tilt along x does not enter ω_cx's linear residual), so at this single rate it is below the networks' error floor; the networks win where Eq. (14)'s first-order terms act (the cross panels) and over the whole quadrant (Fig. 11). The log plot below shows both on every panel.", eq14_wins.join("; "))?;
+    }
+    writeln!(
+        w,
+        "\n![Figs. 3 and 10 on log axes](figures/fig3_10_log_overlay.png)\n"
+    )?;
 
     // Table 5.
     writeln!(w, "## Table 5: MSE of the four networks\n")?;
@@ -444,28 +551,50 @@ fn render(
         w,
         "*Paper*: R close to 1 on all splits (no over-fitting). Ours (from the model file):\n"
     )?;
+    let has_base = model.networks().iter().any(|n| !n.baseline.is_empty());
+    let full = full_target_r(inp, model)?;
     writeln!(
         w,
-        "| ANN | R training | R validation | R test |\n|---|---|---|---|"
+        "| ANN | R training | R validation | R test | what R is of | R of the full target (train, val, test) |\n|---|---|---|---|---|---|"
     )?;
     for (k, net) in model.networks().iter().enumerate() {
         writeln!(
             w,
-            "| {} ({}) | {:.8} | {:.8} | {:.8} |",
+            "| {} ({}) | {:.8} | {:.8} | {:.8} | {} | {:.10}, {:.10}, {:.10} |",
             k + 1,
             net.name,
             net.metrics.r.train,
             net.metrics.r.validation,
-            net.metrics.r.test
+            net.metrics.r.test,
+            if net.baseline.is_empty() {
+                "the full target"
+            } else {
+                "the network's residual target (target − baseline)"
+            },
+            full[k][0],
+            full[k][1],
+            full[k][2]
         )?;
+    }
+    if has_base {
+        writeln!(w, "\nThe figure plots the full target against baseline + network (what Eq. 28 uses); its panel titles give the R of what they plot, the last column here.")?;
     }
     writeln!(w)?;
 
     // Table 6.
     writeln!(w, "## Table 6: trained weights and biases\n")?;
-    writeln!(w, "Networks of Eq. (26) on inputs (φx, φy, ωs) and targets mapped to [−1, 1]. Weights of different training runs are not comparable entry by entry (any permutation of hidden neurons and sign flip is the same network); the paper's output biases ²b₁ are given for reference only.\n")?;
+    writeln!(w, "Networks of Eq. (26) on inputs (φx, φy, ωs) and targets mapped to [−1, 1]; with a baseline, each target of Eq. (28) is Σ c_j f_j(φx, φy, ωs) + the network, and both parts are printed, so Eq. (28) can be rebuilt from this table. Weights of different training runs are not comparable entry by entry (any permutation of hidden neurons and sign flip is the same network); the paper's output biases ²b₁ are given for reference only.\n")?;
     for (k, net) in model.networks().iter().enumerate() {
         writeln!(w, "**ANN {} ({})**: ²b₁ = {:.4} (*paper*: {:.4}); input ranges {}; target range [{:e}, {:e}].\n", k + 1, net.name, net.b2, PAPER_TABLE6_B2[k], net.input_map.iter().map(|m| format!("[{:e}, {:e}]", m.xmin, m.xmax)).collect::<Vec<_>>().join(", "), net.target_map.xmin, net.target_map.xmax)?;
+        if !net.baseline.is_empty() {
+            let names = baseline_feature_names(k);
+            writeln!(w, "Baseline under this network (its output adds to the network's, unmapped, SI units; features with w = ωs/{} rad/s, p = (φx² + φy²)/{:e} rad², q = φx²/{:e} rad²):\n", gyrowheel_estimator::baseline::OMEGA_REF, gyrowheel_estimator::baseline::PHI2_REF, gyrowheel_estimator::baseline::PHI2_REF)?;
+            writeln!(w, "| feature | coefficient |\n|---|---|")?;
+            for (n, c) in names.iter().zip(&net.baseline) {
+                writeln!(w, "| {n} | {c:e} |")?;
+            }
+            writeln!(w)?;
+        }
         writeln!(w, "| j | ¹W(φx, j) | ¹W(φy, j) | ¹W(ωs, j) | ¹b_j | ²W(j, 1) |\n|---|---|---|---|---|---|")?;
         for j in 0..net.n_hidden {
             let wj = &net.w1[j * net.n_inputs..(j + 1) * net.n_inputs];
@@ -584,14 +713,22 @@ fn render(
         )?,
         Some(a) => {
             writeln!(w, "Same campaign data, split and trainbr settings; only the initial weights differ: `ga` (the paper: GA best chromosome), `random` (Nguyen–Widrow, MATLAB's default), `memetic` (GA with a short trainbr run per chromosome). Seeds {:?}; rate errors single-axis on the evaluation's {} conditions. *Paper*: the GA is added \"to avoid local minima\"; it gives no comparison.\n", a.seeds, a.eval_conditions)?;
-            writeln!(w, "| init | seed | test MSE δ_rex | test MSE δ_rey | test MSE k_tx | test MSE k_ty | max \\|rate error\\| (rad/s) | rms (rad/s) | within {:e} | training time (s) |\n|---|---|---|---|---|---|---|---|---|---|", a.within)?;
+            writeln!(w, "Test MSE in each network's own mapping: of the residual target (target − baseline) for arms with the physics baseline, of the full target for `baseline none` (the paper's method), so the two kinds of rows are not comparable column by column; the rate errors are.\n")?;
+            writeln!(w, "| init | seed | MSE of | test MSE δ_rex | test MSE δ_rey | test MSE k_tx | test MSE k_ty | max \\|rate error\\| (rad/s) | rms (rad/s) | within {:e} | training time (s) |\n|---|---|---|---|---|---|---|---|---|---|---|", a.within)?;
             for r in &a.runs {
                 let m: Vec<String> = r.mse_mapped.iter().map(|v| e4(v.test)).collect();
                 writeln!(
                     w,
-                    "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {:.2} |",
+                    "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {:.2} |",
                     r.init,
                     r.seed,
+                    if r.init.contains("baseline none")
+                        || (!has_base && !r.init.contains("baseline"))
+                    {
+                        "full target"
+                    } else {
+                        "residual"
+                    },
                     m[0],
                     m[1],
                     m[2],
@@ -602,8 +739,8 @@ fn render(
                     r.train_seconds
                 )?;
             }
-            writeln!(w, "\nMedians over seeds:\n")?;
-            writeln!(w, "| init | median max \\|rate error\\| (rad/s) | median rms (rad/s) | median within | median training time (s) |\n|---|---|---|---|---|")?;
+            writeln!(w, "\nSpread over seeds (min / median / max; a median alone would hide a failed seed):\n")?;
+            writeln!(w, "| init | max \\|rate error\\| (rad/s) | rms (rad/s) | within | median training time (s) |\n|---|---|---|---|---|")?;
             for init in &a.inits {
                 let rs: Vec<_> = a.runs.iter().filter(|r| &r.init == init).collect();
                 let med = |f: &dyn Fn(&gyrowheel_studies::ablation::AblationRun) -> f64| {
@@ -617,13 +754,18 @@ fn render(
                         0.5 * (v[v.len() / 2 - 1] + v[v.len() / 2])
                     }
                 };
+                let spread = |f: &dyn Fn(&gyrowheel_studies::ablation::AblationRun) -> f64,
+                              fmt: &dyn Fn(f64) -> String| {
+                    let r = gyrowheel_studies::montecarlo::Range3::of(rs.iter().map(|r| f(r)));
+                    format!("{} / {} / {}", fmt(r.min), fmt(r.median), fmt(r.max))
+                };
                 writeln!(
                     w,
                     "| {} | {} | {} | {} | {:.2} |",
                     init,
-                    e4(med(&|r| r.max_abs_error)),
-                    e4(med(&|r| r.rms_error)),
-                    pct(med(&|r| r.fraction_within)),
+                    spread(&|r| r.max_abs_error, &e4),
+                    spread(&|r| r.rms_error, &e4),
+                    spread(&|r| r.fraction_within, &pct),
                     med(&|r| r.train_seconds)
                 )?;
             }
@@ -946,6 +1088,9 @@ pub fn write_pipeline(inp: &Inputs<'_>, out: &mut crate::Artifacts) -> Result<()
     }
     *out.provenance_mut() = with("report", cfg.seed);
     out.figure("figures/fig9_correlation.png", |p| fig9_file(inp, p))?;
+    out.figure("figures/fig3_10_log_overlay.png", |p| {
+        log_overlay(&o.evaluation.report, p)
+    })?;
     let md = markdown(inp)?;
     out.text("report.md", &md)?;
     out.json("timings.json", &inp.timings)?;
