@@ -1,4 +1,4 @@
-//! Issue 7: every malformed input we could think of, tried on the commands through the
+//! Every malformed input we could think of, tried on the commands through the
 //! command line: each gets an error naming the file (and line/column or parameter), and
 //! no output file is written. The same list is docs/robustness.md; running this test
 //! with `--nocapture` prints that table with the messages as they are now.

@@ -1,4 +1,4 @@
-//! Issue 6 end to end: a disc campaign about x, y and the diagonal, the coupled
+//! The coupled calibration end to end: a disc campaign about x, y and the diagonal, the coupled
 //! calibration, and the coupled estimator on both rates at once over the full disc,
 //! for the design unit and a unit with deviations, on conditions off the grid.
 use gyrowheel_dynamics::steady::{steady_state, Condition};

@@ -1,4 +1,4 @@
-//! Issue 7: a seed fixes every output bit for bit, whatever the number of threads.
+//! A seed fixes every output bit for bit, whatever the number of threads.
 //! The reduced pipeline runs in a rayon pool of 1 thread and in one of 2 threads; the
 //! campaign, the model file, the evaluation and the report must be byte-identical.
 use std::path::Path;

@@ -1,4 +1,4 @@
-//! Issue 7, item 5: the closed-loop simulation holds a unit for 60 simulated seconds
+//! The closed-loop simulation holds a unit for 60 simulated seconds
 //! at the corners of the envelope (0° and 4° tilt, both ends of the spin range, the
 //! largest table rate 0.05 rad/s) with no drift of the mean tilt.
 //!

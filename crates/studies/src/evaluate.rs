@@ -184,7 +184,7 @@ pub struct ModeResult {
     pub table: String,
 }
 
-/// The acceptance statistics of issue 5 (single-axis, the networks).
+/// The acceptance statistics (single-axis, the networks).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Acceptance {
     pub mode: String,

@@ -703,7 +703,7 @@ pub struct WindowPoint {
     pub ratio_to_floor: f64,
 }
 
-/// The acceptance (issue 7): rate-error RMS within 1.5× of the derived floor.
+/// The acceptance: rate-error RMS within 1.5× of the derived floor.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Acceptance {
     pub estimator: String,
