@@ -611,12 +611,13 @@ fn scaled(p: &AllanPoint, f: f64, reading: Reading) -> Term {
 /// Reads the IEEE 952 terms off an Allan deviation (docs/allan.md §3):
 ///
 /// * N: at the point of the white-rate region (the type behind its EDF,
-///   [`AllanPoint::noise`]) with the most EDF, N = σ(τ)√τ (the −1/2 line through it,
-///   read at τ = 1 s); without such a point, the smallest σ√τ over all points, an
-///   upper bound.
+///   [`AllanPoint::noise`]) nearest τ = 1 s on the log scale, N = σ(τ)√τ: the −1/2
+///   line through it read at τ = 1 s (σ(1 s) itself when 1 s is in the region);
+///   without such a point, the smallest σ√τ over all points, an upper bound (σ² ≥
+///   N²/τ everywhere).
 /// * B: σ_min / 0.664 at the minimum of σ; an estimate when the minimum is interior
 ///   and flat (flicker-rate type there), else an upper bound.
-/// * K: at the point of the rate-random-walk region with the most EDF, K = σ √(3/τ)
+/// * K: at the point of the rate-random-walk region nearest τ = 3 s, K = σ √(3/τ)
 ///   (the +1/2 line read at τ = 3 s); without one, the smallest σ√(3/τ), an upper
 ///   bound.
 ///
@@ -627,24 +628,25 @@ pub fn read_terms(adev: &AllanDeviation) -> Option<NoiseTerms> {
     if pts.is_empty() {
         return None;
     }
-    let best = |t: NoiseType| {
+    let best = |t: NoiseType, at: f64| {
+        let d = |p: &AllanPoint| (p.tau / at).ln().abs();
         pts.iter()
             .filter(|p| p.noise == t && p.sigma > 0.0)
-            .max_by(|a, b| a.edf.total_cmp(&b.edf))
+            .min_by(|a, b| d(a).total_cmp(&d(b)))
     };
     let bound = |f: &dyn Fn(&AllanPoint) -> f64| {
         pts.iter()
             .min_by(|a, b| (a.sigma * f(a)).total_cmp(&(b.sigma * f(b))))
             .expect("non-empty")
     };
-    let arw = match best(NoiseType::WhiteRate) {
+    let arw = match best(NoiseType::WhiteRate, 1.0) {
         Some(p) => scaled(p, p.tau.sqrt(), Reading::Estimate),
         None => {
             let p = bound(&|p| p.tau.sqrt());
             scaled(p, p.tau.sqrt(), Reading::UpperBound)
         }
     };
-    let rrw = match best(NoiseType::RandomWalkRate) {
+    let rrw = match best(NoiseType::RandomWalkRate, 3.0) {
         Some(p) => scaled(p, (3.0 / p.tau).sqrt(), Reading::Estimate),
         None => {
             let p = bound(&|p| (3.0 / p.tau).sqrt());

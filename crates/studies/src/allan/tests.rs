@@ -195,7 +195,9 @@ fn white_rate_noise_gives_n_over_root_tau() {
     let t = read_terms(&a).unwrap();
     assert_eq!(t.arw.reading, Reading::Estimate);
     assert!(t.arw.lower <= n_arw && n_arw <= t.arw.upper, "{:?}", t.arw);
-    assert!(t.arw.upper / t.arw.lower < 1.02, "{:?}", t.arw);
+    // Read at τ = 1.28 s (m = 128 of 2^17: EDF ≈ 680, about ±5 % at 95 %).
+    assert_eq!(t.arw.tau, 1.28);
+    assert!(t.arw.upper / t.arw.lower < 1.12, "{:?}", t.arw);
     // Neither a flat region nor a +1/2 slope: bounds only, both above nothing at all.
     assert_eq!(t.rrw.reading, Reading::UpperBound);
 }
@@ -213,8 +215,8 @@ fn rate_random_walk_gives_k_root_tau_over_three() {
     let a = overlapping(&r, tau0, &AllanSettings::default()).unwrap();
     let t = read_terms(&a).unwrap();
     assert_eq!(t.rrw.reading, Reading::Estimate);
-    // The point read is at m ≥ 2 (the Auto model calls m = 1 white or walk): the
-    // continuous K sits inside the discrete interval once the (1 + 1/(2m²)) is small.
+    // Read near τ = 3 s (m = 256); the discrete factor (1 + 1/(2m²)) is kept anyway.
+    assert_eq!(t.rrw.tau, 2.56);
     let m = t.rrw.tau / tau0;
     let kd = k * (1.0 + 1.0 / (2.0 * m * m)).sqrt();
     assert!(t.rrw.lower <= kd && kd <= t.rrw.upper, "{:?} vs {kd}", t.rrw);
