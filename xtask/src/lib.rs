@@ -5,6 +5,7 @@
 //! binary turns them into messages (with a non-zero exit status).
 use clap::{Parser, Subcommand};
 
+pub mod allan;
 pub mod calibrate;
 pub mod campaign;
 pub mod coupled;
@@ -57,6 +58,8 @@ pub enum Command {
     Montecarlo(montecarlo::Args),
     /// The whole job: campaign, training, evaluation and the report.
     Pipeline(pipeline::Args),
+    /// Overlapping Allan deviation of rate series (CSV, or a static closed-loop run).
+    Allan(allan::Args),
 }
 
 /// Runs one parsed command.
@@ -73,6 +76,7 @@ pub fn run(command: Command) -> anyhow::Result<()> {
         Command::Noise(a) => noise::run(a),
         Command::Montecarlo(a) => montecarlo::run(a),
         Command::Pipeline(a) => pipeline::run(a),
+        Command::Allan(a) => allan::run(a),
     }
 }
 

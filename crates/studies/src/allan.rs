@@ -611,42 +611,58 @@ fn scaled(p: &AllanPoint, f: f64, reading: Reading) -> Term {
 /// Reads the IEEE 952 terms off an Allan deviation (docs/allan.md §3):
 ///
 /// * N: at the point of the white-rate region (the type behind its EDF,
-///   [`AllanPoint::noise`]) nearest τ = 1 s on the log scale, N = σ(τ)√τ: the −1/2
+///   [`AllanPoint::noise`], before the first flicker or walk point) nearest τ = 1 s
+///   on the log scale, N = σ(τ)√τ: the −1/2
 ///   line through it read at τ = 1 s (σ(1 s) itself when 1 s is in the region);
 ///   without such a point, the smallest σ√τ over all points, an upper bound (σ² ≥
 ///   N²/τ everywhere).
-/// * B: σ_min / 0.664 at the minimum of σ; an estimate when the minimum is interior
-///   and flat (flicker-rate type there), else an upper bound.
-/// * K: at the point of the rate-random-walk region nearest τ = 3 s, K = σ √(3/τ)
+/// * B: σ_min / 0.664 at the minimum of σ; an estimate when the minimum is interior,
+///   flat (flicker-rate type there) and significantly above the white-rate line (the
+///   lower end of its interval above N/√τ), else an upper bound.
+/// * K: at the point of the rate-random-walk region (after the white region, each
+///   point significantly above the white line) nearest τ = 3 s, K = σ √(3/τ)
 ///   (the +1/2 line read at τ = 3 s); without one, the smallest σ√(3/τ), an upper
 ///   bound.
 ///
-/// The intervals are those of the single point read (the points are correlated, so no
-/// combination of them is claimed).
+/// Where more than one term is an estimate, each is corrected for the others' share
+/// at its point ([`separate`]). The intervals are those of the single point read (the
+/// points are correlated, so no combination of them is claimed).
 pub fn read_terms(adev: &AllanDeviation) -> Option<NoiseTerms> {
     let pts = &adev.points;
     if pts.is_empty() {
         return None;
     }
-    let best = |t: NoiseType, at: f64| {
-        let d = |p: &AllanPoint| (p.tau / at).ln().abs();
-        pts.iter()
-            .filter(|p| p.noise == t && p.sigma > 0.0)
-            .min_by(|a, b| d(a).total_cmp(&d(b)))
-    };
+    // For a sum of power-law terms the log-log slope of σ never decreases with τ, so
+    // the white-rate region comes before any flicker or walk point: white points past
+    // the first flicker/walk point are noise in the slope of a sparse tail.
+    let first_slow = pts
+        .iter()
+        .position(|p| matches!(p.noise, NoiseType::FlickerRate | NoiseType::RandomWalkRate))
+        .unwrap_or(pts.len());
     let bound = |f: &dyn Fn(&AllanPoint) -> f64| {
         pts.iter()
             .min_by(|a, b| (a.sigma * f(a)).total_cmp(&(b.sigma * f(b))))
             .expect("non-empty")
     };
-    let arw = match best(NoiseType::WhiteRate, 1.0) {
+    let white: Vec<&AllanPoint> = pts[..first_slow]
+        .iter()
+        .filter(|p| p.noise == NoiseType::WhiteRate && p.sigma > 0.0)
+        .collect();
+    let arw = match nearest(white, 1.0) {
         Some(p) => scaled(p, p.tau.sqrt(), Reading::Estimate),
         None => {
             let p = bound(&|p| p.tau.sqrt());
             scaled(p, p.tau.sqrt(), Reading::UpperBound)
         }
     };
-    let rrw = match best(NoiseType::RandomWalkRate, 3.0) {
+    // A walk point counts where it stands significantly above the white line read off
+    // (the lower end of its interval above N/√τ).
+    let above = |p: &AllanPoint| arw.reading != Reading::Estimate || p.lower > arw.value / p.tau.sqrt();
+    let walk: Vec<&AllanPoint> = pts[first_slow..]
+        .iter()
+        .filter(|p| p.noise == NoiseType::RandomWalkRate && p.sigma > 0.0 && above(p))
+        .collect();
+    let rrw = match nearest(walk, 3.0) {
         Some(p) => scaled(p, (3.0 / p.tau).sqrt(), Reading::Estimate),
         None => {
             let p = bound(&|p| (3.0 / p.tau).sqrt());
@@ -659,17 +675,106 @@ pub fn read_terms(adev: &AllanDeviation) -> Option<NoiseTerms> {
         .min_by(|a, b| a.1.sigma.total_cmp(&b.1.sigma))
         .expect("non-empty");
     let interior = imin > 0 && imin + 1 < pts.len();
-    let reading = if interior && pmin.noise == NoiseType::FlickerRate {
+    // A flat minimum counts only where it stands significantly above the white-rate
+    // line read off (its interval's lower end above N/√τ): a noisy tail of a white
+    // curve is not a bias instability.
+    let above_white = above(pmin);
+    let reading = if interior && pmin.noise == NoiseType::FlickerRate && above_white {
         Reading::Estimate
     } else {
         Reading::UpperBound
     };
     let bias_instability = scaled(pmin, 1.0 / BIAS_INSTABILITY_FACTOR, reading);
+    let mut terms = [arw, bias_instability, rrw];
+    separate(&mut terms);
     Some(NoiseTerms {
-        arw,
-        bias_instability,
-        rrw,
+        arw: terms[0],
+        bias_instability: terms[1],
+        rrw: terms[2],
     })
+}
+
+/// σ²(τ) of each term per unit coefficient (IEEE 952 Eq. C.2 without the angle and
+/// ramp terms): N²/τ, (2 ln 2/π) B², K² τ/3.
+fn basis(j: usize, tau: f64) -> f64 {
+    match j {
+        0 => 1.0 / tau,
+        1 => BIAS_INSTABILITY_FACTOR * BIAS_INSTABILITY_FACTOR,
+        _ => tau / 3.0,
+    }
+}
+
+/// The estimated terms, each read at its own point, carry the others' share there
+/// (the white rate adds N²/τ at the walk's point, …). The squared terms solve the
+/// small linear system σ²(τ_i) = Σ_j basis_j(τ_i) x_j over the estimated terms; each
+/// term's interval is its point's interval with the other terms held at their values.
+/// Where the system gives a term ≤ 0 (inconsistent readings), the single-point
+/// readings are kept.
+fn separate(t: &mut [Term; 3]) {
+    let est: Vec<usize> = (0..3).filter(|&j| t[j].reading == Reading::Estimate).collect();
+    let k = est.len();
+    if k < 2 {
+        return;
+    }
+    let f = [1.0, BIAS_INSTABILITY_FACTOR, (1.0f64 / 3.0).sqrt()];
+    // σ at each point: the reading divided by its scale (N = σ√τ, B = σ/0.664, K = σ√(3/τ)).
+    let (tau_n, tau_k) = (t[0].tau, t[2].tau);
+    let sig = |j: usize, v: f64| -> f64 {
+        match j {
+            0 => v / tau_n.sqrt(),
+            1 => v * f[1],
+            _ => v * f[2] * tau_k.sqrt(),
+        }
+    };
+    let mut a = vec![vec![0.0; k + 1]; k];
+    for (r, &i) in est.iter().enumerate() {
+        for (c, &j) in est.iter().enumerate() {
+            a[r][c] = basis(j, t[i].tau);
+        }
+        a[r][k] = sig(i, t[i].value).powi(2);
+    }
+    // Gaussian elimination with partial pivoting.
+    for c in 0..k {
+        let p = (c..k)
+            .max_by(|&x, &y| a[x][c].abs().total_cmp(&a[y][c].abs()))
+            .unwrap_or(c);
+        a.swap(c, p);
+        if a[c][c] == 0.0 {
+            return;
+        }
+        for r in 0..k {
+            if r != c {
+                let m = a[r][c] / a[c][c];
+                for q in c..=k {
+                    a[r][q] -= m * a[c][q];
+                }
+            }
+        }
+    }
+    let x: Vec<f64> = (0..k).map(|r| a[r][k] / a[r][r]).collect();
+    if x.iter().any(|&v| !(v > 0.0)) {
+        return;
+    }
+    let old = *t;
+    for (r, &j) in est.iter().enumerate() {
+        let tau = old[j].tau;
+        let others: f64 = est
+            .iter()
+            .enumerate()
+            .filter(|&(q, _)| q != r)
+            .map(|(q, &l)| basis(l, tau) * x[q])
+            .sum();
+        let coef = |s: f64| ((s * s - others).max(0.0) / basis(j, tau)).sqrt();
+        t[j].value = x[r].sqrt();
+        t[j].lower = coef(sig(j, old[j].lower));
+        t[j].upper = coef(sig(j, old[j].upper));
+    }
+}
+
+/// The candidate nearest `at` on the log scale.
+fn nearest(cands: Vec<&AllanPoint>, at: f64) -> Option<&AllanPoint> {
+    let d = |p: &AllanPoint| (p.tau / at).ln().abs();
+    cands.into_iter().min_by(|a, b| d(a).total_cmp(&d(b)))
 }
 
 #[cfg(test)]

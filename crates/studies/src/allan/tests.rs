@@ -200,6 +200,8 @@ fn white_rate_noise_gives_n_over_root_tau() {
     assert!(t.arw.upper / t.arw.lower < 1.12, "{:?}", t.arw);
     // Neither a flat region nor a +1/2 slope: bounds only, both above nothing at all.
     assert_eq!(t.rrw.reading, Reading::UpperBound);
+    assert_eq!(t.bias_instability.reading, Reading::UpperBound);
+    assert!(t.rrw.value > 0.0 && t.bias_instability.value > 0.0);
 }
 
 #[test]

@@ -1,0 +1,828 @@
+//! `cargo xtask allan`: the overlapping Allan deviation of rate time series
+//! (gyrowheel-studies' [`allan`](gyrowheel_studies::allan); docs/allan.md).
+//!
+//! * `--input FILE`: any CSV with a time column (`--time`, default `time`, s) and one
+//!   or more rate columns (`--rate NAME`, repeatable; default every other column),
+//!   rad/s. The sampling must be uniform within `--tolerance` (relative to τ0); the
+//!   command says how uniform it found it.
+//! * `--closed-loop`: instead, a long static closed-loop run of the GyroWheel under
+//!   the sensor preset (`--config`, default `assets/allan.ron`): the table at rest,
+//!   the rate estimated every spin period by Eq. (18) with the unit's exact
+//!   coefficients at the condition, written to `closed_loop.csv` and analysed; the
+//!   angle random walk is set against the one the current-noise floor predicts.
+//!
+//! Writes, in `--out` (default `results/allan`): `allan.csv` (column, m, τ, σ, lower,
+//! upper, EDF, noise type), `allan_terms.json` (N, B, K with their intervals), and
+//! `allan.png` (log-log), each with a `.meta.json` provenance sidecar. Bad input gets
+//! an error naming the file, the line and the column, and nothing is written.
+use anyhow::{anyhow, ensure, Context, Result};
+use gyrowheel_dynamics::steady::{steady_state, Condition};
+use gyrowheel_dynamics::Unit;
+use gyrowheel_io::{fmt_f64, write_atomic, Cell, IoError, Provenance, Table, TableWriter};
+use gyrowheel_ratetable::sim::{run_rng, ClosedLoopSettings, Segment, SensorModel, Sensors, Simulation};
+use gyrowheel_ratetable::{fit_raw, Axis, GridPoint, RawRow, TableRates};
+use gyrowheel_studies::allan::{
+    overlapping, read_terms, AllanDeviation, AllanSettings, ClusterTimes, NoiseModel, NoiseTerms,
+    Reading, Term, RAD_PER_SQRT_S_TO_DEG_PER_SQRT_H,
+};
+use plotters::prelude::*;
+use plotters::style::FontStyle;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+
+/// Arguments of `cargo xtask allan`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// Rate time series (CSV): a time column and rate columns (rad/s).
+    #[arg(long, required_unless_present = "closed_loop", conflicts_with = "closed_loop")]
+    pub input: Option<PathBuf>,
+    /// Name of the time column (s).
+    #[arg(long, default_value = "time")]
+    pub time: String,
+    /// A rate column to analyse (repeatable); default: every column but the time.
+    #[arg(long = "rate")]
+    pub rates: Vec<String>,
+    /// Cluster times: `octave`, `decade:K` (K per decade) or a comma-separated list of
+    /// seconds.
+    #[arg(long, default_value = "octave")]
+    pub clusters: String,
+    /// Two-sided confidence level of the intervals.
+    #[arg(long, default_value_t = 0.95)]
+    pub confidence: f64,
+    /// Largest allowed |Δt − τ0| / τ0 between consecutive time stamps.
+    #[arg(long, default_value_t = 1e-3)]
+    pub tolerance: f64,
+    /// Simulate a long static closed-loop run instead of reading a file.
+    #[arg(long)]
+    pub closed_loop: bool,
+    /// Settings of the closed-loop run.
+    #[arg(long, default_value = "assets/allan.ron")]
+    pub config: PathBuf,
+    /// Override the closed-loop run's duration, s.
+    #[arg(long)]
+    pub seconds: Option<f64>,
+    /// Override the closed-loop run's seed.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Output directory.
+    #[arg(long, default_value = "results/allan")]
+    pub out: PathBuf,
+}
+
+/// Parses `--clusters`.
+pub fn parse_clusters(s: &str) -> Result<ClusterTimes> {
+    let s = s.trim();
+    if s == "octave" {
+        return Ok(ClusterTimes::Octave);
+    }
+    if let Some(k) = s.strip_prefix("decade:") {
+        let k: usize = k
+            .parse()
+            .map_err(|_| anyhow!("--clusters {s}: `decade:K` needs a whole K ≥ 1"))?;
+        ensure!(k >= 1, "--clusters {s}: `decade:K` needs K ≥ 1");
+        return Ok(ClusterTimes::PerDecade(k));
+    }
+    let v = s
+        .split(',')
+        .map(|t| t.trim().parse::<f64>())
+        .collect::<std::result::Result<Vec<f64>, _>>()
+        .map_err(|_| {
+            anyhow!("--clusters {s}: expected `octave`, `decade:K` or seconds like `0.1,1,10`")
+        })?;
+    Ok(ClusterTimes::Seconds(v))
+}
+
+/// A uniformly sampled series read from a CSV file.
+#[derive(Debug, Clone)]
+pub struct Series {
+    /// τ0 = (t_last − t_first)/(n − 1), s.
+    pub tau0: f64,
+    /// Largest |Δt − τ0| / τ0 found.
+    pub jitter: f64,
+    /// (column name, rates).
+    pub columns: Vec<(String, Vec<f64>)>,
+}
+
+/// Reads `path`: the time column must increase with uniform steps within `tolerance`.
+pub fn read_series(path: &Path, time: &str, rates: &[String], tolerance: f64) -> Result<Series> {
+    ensure!(
+        tolerance.is_finite() && tolerance >= 0.0,
+        "--tolerance {tolerance}: must be a non-negative number"
+    );
+    let table = Table::read(path)?;
+    table.require_rows()?;
+    let t = table.f64_column(time)?;
+    ensure!(
+        t.len() >= 3,
+        "{}: {} data rows; the Allan deviation needs at least 3",
+        path.display(),
+        t.len()
+    );
+    let names: Vec<String> = if rates.is_empty() {
+        table
+            .headers
+            .iter()
+            .filter(|h| h.as_str() != time)
+            .cloned()
+            .collect()
+    } else {
+        rates.to_vec()
+    };
+    ensure!(
+        !names.is_empty(),
+        "{}: no rate column (the header has only `{time}`)",
+        path.display()
+    );
+    let n = t.len();
+    let tau0 = (t[n - 1] - t[0]) / (n - 1) as f64;
+    for k in 1..n {
+        if t[k] <= t[k - 1] {
+            return Err(IoError::bad_value(
+                &table,
+                k,
+                time,
+                format!("time does not increase (previous row {})", fmt_f64(t[k - 1])),
+            )
+            .into());
+        }
+    }
+    let mut jitter = 0.0f64;
+    for k in 1..n {
+        let d = ((t[k] - t[k - 1]) - tau0).abs() / tau0;
+        if d > tolerance {
+            return Err(IoError::bad_value(
+                &table,
+                k,
+                time,
+                format!(
+                    "not uniformly sampled: step {} s against τ0 = {} s ({:.2e} relative, tolerance {tolerance:e}; see --tolerance)",
+                    fmt_f64(t[k] - t[k - 1]),
+                    fmt_f64(tau0),
+                    d
+                ),
+            )
+            .into());
+        }
+        jitter = jitter.max(d);
+    }
+    let mut columns = Vec::with_capacity(names.len());
+    for c in names {
+        ensure!(
+            c != time,
+            "{}: `--rate {c}` is the time column",
+            path.display()
+        );
+        let v = table.f64_column(&c)?;
+        columns.push((c, v));
+    }
+    Ok(Series {
+        tau0,
+        jitter,
+        columns,
+    })
+}
+
+/// The read-off terms of one column, in SI and datasheet units.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct ColumnTerms {
+    pub column: String,
+    /// Angle random walk N, rad/√s and °/√h.
+    pub arw: Term,
+    pub arw_deg_per_sqrt_h: (f64, f64, f64),
+    /// Bias instability B, rad/s and °/h.
+    pub bias_instability: Term,
+    pub bias_instability_deg_per_h: (f64, f64, f64),
+    /// Rate random walk K, rad/s/√s and °/h/√h.
+    pub rrw: Term,
+    pub rrw_deg_per_h_sqrt_h: (f64, f64, f64),
+}
+
+fn triple(t: &Term, f: f64) -> (f64, f64, f64) {
+    (t.value * f, t.lower * f, t.upper * f)
+}
+
+impl ColumnTerms {
+    fn new(column: &str, t: &NoiseTerms) -> ColumnTerms {
+        let deg_h = 3600.0 * 180.0 / std::f64::consts::PI;
+        ColumnTerms {
+            column: column.to_string(),
+            arw: t.arw,
+            arw_deg_per_sqrt_h: triple(&t.arw, RAD_PER_SQRT_S_TO_DEG_PER_SQRT_H),
+            bias_instability: t.bias_instability,
+            bias_instability_deg_per_h: triple(&t.bias_instability, deg_h),
+            rrw: t.rrw,
+            // rad/s/√s → °/h/√h: × (180/π) · 3600 · 60.
+            rrw_deg_per_h_sqrt_h: triple(&t.rrw, deg_h * 60.0),
+        }
+    }
+}
+
+/// The closed-loop run's settings (`assets/allan.ron`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ClosedLoopRun {
+    /// The unit file.
+    pub unit: PathBuf,
+    /// The sensor preset (docs/noise.md §1).
+    pub sensors: SensorModel,
+    /// Tilt φ, rad, and its direction λ, rad; spin rate ωs, rad/s.
+    pub tilt: f64,
+    pub lambda: f64,
+    pub omega_s: f64,
+    /// Table axis (at rest: the rate is 0; the axis fixes the loop's set-up only).
+    pub axis: Axis,
+    /// RK4 steps per spin period.
+    pub steps_per_period: usize,
+    /// Settling before the record, spin periods.
+    pub settle_periods: usize,
+    /// Length of the record, s (rounded to whole spin periods).
+    pub seconds: f64,
+    pub seed: u64,
+}
+
+impl Default for ClosedLoopRun {
+    fn default() -> Self {
+        ClosedLoopRun {
+            unit: PathBuf::from("assets/units/design.ron"),
+            sensors: SensorModel::IDEAL,
+            tilt: 2f64.to_radians(),
+            lambda: 30f64.to_radians(),
+            omega_s: 157.08,
+            axis: Axis::X,
+            steps_per_period: 512,
+            settle_periods: 120,
+            seconds: 300.0,
+            seed: 2017,
+        }
+    }
+}
+
+impl ClosedLoopRun {
+    fn check(&self, path: &Path) -> Result<()> {
+        let p = path.display();
+        ensure!(
+            self.tilt.is_finite() && (0.0..=0.1).contains(&self.tilt),
+            "{p}: `tilt` = {} rad: expected 0 … 0.1 rad (radians, not degrees)",
+            self.tilt
+        );
+        ensure!(self.lambda.is_finite(), "{p}: `lambda` must be finite");
+        ensure!(
+            self.omega_s.is_finite() && self.omega_s > 0.0,
+            "{p}: `omega_s` must be positive"
+        );
+        ensure!(
+            self.steps_per_period >= 16,
+            "{p}: `steps_per_period` must be at least 16"
+        );
+        ensure!(
+            self.seconds.is_finite() && self.seconds > 0.0 && self.seconds <= 1e5,
+            "{p}: `seconds` = {}: expected 0 < seconds ≤ 1e5",
+            self.seconds
+        );
+        let s = &self.sensors;
+        for (name, v) in [
+            ("tilt_noise", s.tilt_noise),
+            ("tilt_resolution", s.tilt_resolution),
+            ("tilt_rate_noise", s.tilt_rate_noise),
+            ("spin_rate_noise", s.spin_rate_noise),
+            ("spin_angle_resolution", s.spin_angle_resolution),
+            ("current_noise", s.current_noise),
+            ("current_resolution", s.current_resolution),
+        ] {
+            ensure!(
+                v.is_finite() && v >= 0.0,
+                "{p}: `sensors.{name}` = {v}: must be a non-negative number"
+            );
+        }
+        Ok(())
+    }
+}
+
+/// The result of the closed-loop run, beside the current-noise floor's prediction.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct ClosedLoopResult {
+    pub settings: ClosedLoopRun,
+    /// Spin periods recorded; τ0 = one spin period, s.
+    pub periods: usize,
+    pub tau0: f64,
+    /// Eq. (18) exact coefficients at the condition (Eq. 20 fit of the unit's steady
+    /// states): ω̂_x = −k_ty ī_y − δ_rex, ω̂_y = k_tx ī_x − δ_rey.
+    pub k_ty: f64,
+    pub k_tx: f64,
+    /// σ_eff = √(σ_i² + Δ²/12), A per sample; h, s (one RK4 step).
+    pub sigma_eff: f64,
+    pub step: f64,
+    /// The floor's angle random walk N = k σ_eff √h (rad/√s) per axis: the floor
+    /// σ_ω(T) = k σ_eff/√(T/h) times √T.
+    pub arw_floor_x: f64,
+    pub arw_floor_y: f64,
+    /// Mean estimate over the record (the closed loop's bias), rad/s.
+    pub mean_x: f64,
+    pub mean_y: f64,
+}
+
+/// Eq. (18)'s coefficients at one condition from the unit's own steady states at the
+/// table rates (the fit of Eq. 20): what `cargo xtask fit` gives on a noise-free table.
+fn exact_fit(unit: &Unit, p: &GridPoint) -> Result<gyrowheel_ratetable::FitRow> {
+    let mut rows = Vec::new();
+    for axis in [Axis::X, Axis::Y] {
+        for w in TableRates::default().values() {
+            let s = steady_state(
+                &unit.truth,
+                &Condition {
+                    phi_x: p.phi_x,
+                    phi_y: p.phi_y,
+                    omega_s: p.omega_s,
+                    omega_c: axis.direction() * w,
+                },
+            )?;
+            rows.push(RawRow {
+                axis,
+                phi_x: p.phi_x,
+                phi_y: p.phi_y,
+                omega_s: p.omega_s,
+                table_rate: w,
+                i_x: s.i_x,
+                i_y: s.i_y,
+            });
+        }
+    }
+    let f = fit_raw(&rows).map_err(|e| anyhow!("Eq. (20) fit: {}", e.message))?;
+    f.into_iter()
+        .next()
+        .ok_or_else(|| anyhow!("Eq. (20) fit gave no row"))
+}
+
+/// Runs the static closed loop: settle, then one averaging window per spin period;
+/// the per-period estimates (rad/s) about x_c and y_c.
+pub fn closed_loop_series(run: &ClosedLoopRun) -> Result<(ClosedLoopResult, Vec<f64>, Vec<f64>)> {
+    let unit = Unit::load(&run.unit).with_context(|| run.unit.display().to_string())?;
+    let p = GridPoint {
+        phi_x: run.tilt * run.lambda.cos(),
+        phi_y: run.tilt * run.lambda.sin(),
+        omega_s: run.omega_s,
+    };
+    let fit = exact_fit(&unit, &p)?;
+    let tau0 = std::f64::consts::TAU / run.omega_s;
+    let periods = ((run.seconds / tau0).round() as usize).max(4);
+    let cl = ClosedLoopSettings {
+        steps_per_period: run.steps_per_period,
+        settle_periods: run.settle_periods,
+        average_periods: 1,
+        sensors: Sensors::Custom(run.sensors),
+        ..ClosedLoopSettings::default()
+    };
+    let mut profile = vec![Segment::Hold {
+        rate: 0.0,
+        periods: run.settle_periods,
+        average: false,
+    }];
+    profile.extend((0..periods).map(|_| Segment::Hold {
+        rate: 0.0,
+        periods: 1,
+        average: true,
+    }));
+    let mut sim = Simulation::new(&unit, &p, run.axis, &cl, run_rng(run.seed, 0, run.axis));
+    let means = sim
+        .run(&profile)
+        .map_err(|m| anyhow!("closed loop at {p:?}: {m}"))?;
+    ensure!(means.len() == periods, "the simulation returned {} windows", means.len());
+    let wx: Vec<f64> = means.iter().map(|m| -fit.k_ty * m.i_y - fit.delta_rex).collect();
+    let wy: Vec<f64> = means.iter().map(|m| fit.k_tx * m.i_x - fit.delta_rey).collect();
+    let s = &run.sensors;
+    let sigma_eff = (s.current_noise.powi(2) + s.current_resolution.powi(2) / 12.0).sqrt();
+    let step = tau0 / run.steps_per_period as f64;
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    let res = ClosedLoopResult {
+        settings: run.clone(),
+        periods,
+        tau0,
+        k_ty: fit.k_ty,
+        k_tx: fit.k_tx,
+        sigma_eff,
+        step,
+        arw_floor_x: fit.k_ty.abs() * sigma_eff * step.sqrt(),
+        arw_floor_y: fit.k_tx.abs() * sigma_eff * step.sqrt(),
+        mean_x: mean(&wx),
+        mean_y: mean(&wy),
+    };
+    Ok((res, wx, wy))
+}
+
+/// The bundled font (assets/fonts), registered once as "sans-serif".
+fn font() -> Result<()> {
+    static FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
+    static DONE: OnceLock<std::result::Result<(), String>> = OnceLock::new();
+    DONE.get_or_init(|| {
+        plotters::style::register_font("sans-serif", FontStyle::Normal, FONT)
+            .map_err(|_| "assets/fonts/DejaVuSans.ttf: not a usable font".to_string())
+    })
+    .clone()
+    .map_err(|e| anyhow!(e))
+}
+
+const COLORS: [RGBColor; 4] = [
+    RGBColor(31, 119, 180),
+    RGBColor(214, 39, 40),
+    RGBColor(44, 160, 44),
+    RGBColor(148, 103, 189),
+];
+
+/// The log-log figure: σ(τ) with its interval per column, and the N/√τ and K√(τ/3)
+/// lines read off (dashed: estimates only). Drawn to a temporary file, then renamed.
+pub fn plot(path: &Path, title: &str, curves: &[(String, AllanDeviation, ColumnTerms)]) -> Result<()> {
+    font()?;
+    let pts = curves.iter().flat_map(|c| c.1.points.iter());
+    let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, 0.0f64, f64::INFINITY, 0.0f64);
+    for p in pts.filter(|p| p.sigma > 0.0) {
+        x0 = x0.min(p.tau);
+        x1 = x1.max(p.tau);
+        y0 = y0.min(p.lower.max(p.sigma * 1e-3));
+        y1 = y1.max(p.upper);
+    }
+    ensure!(x1 > 0.0 && y1 > 0.0, "{}: nothing to plot (σ is zero everywhere)", path.display());
+    let (x0, x1) = (x0 / 1.5, x1 * 1.5);
+    let (y0, y1) = (y0 / 2.0, y1 * 2.0);
+    let tmp = path.with_file_name(format!(".allan.tmp-{}.png", std::process::id()));
+    let r = (|| -> Result<()> {
+        {
+            let root = BitMapBackend::new(&tmp, (900, 650)).into_drawing_area();
+            root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
+            let mut chart = ChartBuilder::on(&root)
+                .caption(title, ("sans-serif", 20))
+                .margin(14)
+                .x_label_area_size(46)
+                .y_label_area_size(86)
+                .build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())
+                .map_err(|e| anyhow!("{e}"))?;
+            chart
+                .configure_mesh()
+                .x_desc("cluster time τ (s)")
+                .y_desc("Allan deviation σ(τ) (rad/s)")
+                .x_label_formatter(&|v| format!("{v:.0e}"))
+                .y_label_formatter(&|v| format!("{v:.0e}"))
+                .label_style(("sans-serif", 14))
+                .draw()
+                .map_err(|e| anyhow!("{e}"))?;
+            for (k, (name, a, t)) in curves.iter().enumerate() {
+                let c = COLORS[k % COLORS.len()];
+                let good: Vec<_> = a.points.iter().filter(|p| p.sigma > 0.0).collect();
+                chart
+                    .draw_series(LineSeries::new(good.iter().map(|p| (p.tau, p.sigma)), c.stroke_width(2)))
+                    .map_err(|e| anyhow!("{e}"))?
+                    .label(name.as_str())
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2)));
+                chart
+                    .draw_series(good.iter().map(|p| {
+                        ErrorBar::new_vertical(p.tau, p.lower.max(y0), p.sigma, p.upper, c.filled(), 6)
+                    }))
+                    .map_err(|e| anyhow!("{e}"))?;
+                let line = |f: &dyn Fn(f64) -> f64| -> Vec<(f64, f64)> {
+                    (0..=40)
+                        .map(|i| x0 * (x1 / x0).powf(i as f64 / 40.0))
+                        .map(|x| (x, f(x)))
+                        .filter(|&(_, y)| y >= y0 && y <= y1)
+                        .collect()
+                };
+                if t.arw.reading == Reading::Estimate {
+                    let n = t.arw.value;
+                    chart
+                        .draw_series(DashedLineSeries::new(line(&|x| n / x.sqrt()), 6, 4, c.mix(0.6).stroke_width(1)))
+                        .map_err(|e| anyhow!("{e}"))?
+                        .label(format!("{name}: N = {n:.2e} rad/√s"))
+                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.mix(0.6)));
+                }
+                if t.rrw.reading == Reading::Estimate {
+                    let kk = t.rrw.value;
+                    chart
+                        .draw_series(DashedLineSeries::new(line(&|x| kk * (x / 3.0).sqrt()), 2, 4, c.mix(0.6).stroke_width(1)))
+                        .map_err(|e| anyhow!("{e}"))?
+                        .label(format!("{name}: K = {kk:.2e} rad/s/√s"))
+                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.mix(0.6)));
+                }
+            }
+            chart
+                .configure_series_labels()
+                .position(SeriesLabelPosition::UpperRight)
+                .label_font(("sans-serif", 13))
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                .draw()
+                .map_err(|e| anyhow!("{e}"))?;
+            root.present().map_err(|e| anyhow!("{e}"))?;
+        }
+        std::fs::rename(&tmp, path)?;
+        Ok(())
+    })();
+    if let Err(e) = r {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(e.context(format!("{}: cannot draw the figure", path.display())));
+    }
+    Ok(())
+}
+
+/// Everything the command computes, before anything is written.
+struct Analysis {
+    tau0: f64,
+    curves: Vec<(String, AllanDeviation, ColumnTerms)>,
+}
+
+fn analyse(series: &[(String, Vec<f64>)], tau0: f64, settings: &AllanSettings, source: &str) -> Result<Analysis> {
+    let mut curves = Vec::new();
+    for (name, v) in series {
+        let a = overlapping(v, tau0, settings).with_context(|| format!("{source}: column `{name}`"))?;
+        let t = read_terms(&a).ok_or_else(|| anyhow!("{source}: column `{name}`: no cluster time"))?;
+        let ct = ColumnTerms::new(name, &t);
+        curves.push((name.clone(), a, ct));
+    }
+    Ok(Analysis { tau0, curves })
+}
+
+fn csv_of(an: &Analysis) -> TableWriter {
+    let mut w = TableWriter::new(&["column", "m", "tau", "sigma", "lower", "upper", "edf", "noise"]);
+    for (name, a, _) in &an.curves {
+        for p in &a.points {
+            w.push(&[
+                Cell::S(name),
+                Cell::U(p.m as u64),
+                Cell::F(p.tau),
+                Cell::F(p.sigma),
+                Cell::F(p.lower),
+                Cell::F(p.upper),
+                Cell::F(p.edf),
+                Cell::S(p.noise.name()),
+            ]);
+        }
+    }
+    w
+}
+
+pub fn run(args: Args) -> Result<()> {
+    ensure!(
+        args.confidence > 0.0 && args.confidence < 1.0,
+        "--confidence {}: must lie strictly between 0 and 1",
+        args.confidence
+    );
+    let settings = AllanSettings {
+        clusters: parse_clusters(&args.clusters)?,
+        confidence: args.confidence,
+        noise: NoiseModel::Auto,
+    };
+    let mut closed = None;
+    let (series, tau0, inputs, source, seed) = if args.closed_loop {
+        let mut run: ClosedLoopRun = crate::settings_file::read_ron(&args.config, "Allan closed-loop settings")?;
+        if let Some(s) = args.seconds {
+            run.seconds = s;
+        }
+        if let Some(s) = args.seed {
+            run.seed = s;
+        }
+        run.check(&args.config)?;
+        let t0 = std::time::Instant::now();
+        let (res, wx, wy) = closed_loop_series(&run)?;
+        eprintln!(
+            "allan: closed loop, {} spin periods ({:.1} s simulated) in {:.1} s",
+            res.periods,
+            res.periods as f64 * res.tau0,
+            t0.elapsed().as_secs_f64()
+        );
+        let tau0 = res.tau0;
+        let seed = run.seed;
+        closed = Some(res);
+        (
+            vec![("omega_x".to_string(), wx), ("omega_y".to_string(), wy)],
+            tau0,
+            vec![args.config.display().to_string()],
+            format!("closed loop ({})", args.config.display()),
+            Some(seed),
+        )
+    } else {
+        let input = args.input.as_ref().expect("clap requires --input");
+        let s = read_series(input, &args.time, &args.rates, args.tolerance)?;
+        eprintln!(
+            "allan: {}: {} samples, τ0 = {} s, uniform to {:.1e} (tolerance {:.1e})",
+            input.display(),
+            s.columns[0].1.len(),
+            fmt_f64(s.tau0),
+            s.jitter,
+            args.tolerance
+        );
+        (
+            s.columns,
+            s.tau0,
+            vec![input.display().to_string()],
+            input.display().to_string(),
+            None,
+        )
+    };
+    let an = analyse(&series, tau0, &settings, &source)?;
+    // Everything is computed; now write (each file atomically).
+    std::fs::create_dir_all(&args.out).with_context(|| format!("{}: cannot create", args.out.display()))?;
+    let config = serde_json::json!({
+        "estimator": "overlapping Allan deviation (IEEE 952/1554; NIST SP 1065 §5.2.4)",
+        "clusters": args.clusters,
+        "confidence": args.confidence,
+        "edf": "Howe/Allan/Barnes 1981 (NIST SP 1065 Table 5), noise type from the local slope",
+        "tau0": tau0,
+        "closed_loop": closed.as_ref().map(|c| serde_json::to_value(&c.settings).unwrap_or_default()),
+    });
+    let prov = |tool_out: &Path| -> Result<()> {
+        Provenance {
+            tool: "cargo xtask allan".into(),
+            version: env!("CARGO_PKG_VERSION").into(),
+            seed,
+            inputs: inputs.clone(),
+            config: config.clone(),
+        }
+        .write_for(tool_out)?;
+        Ok(())
+    };
+    if args.closed_loop {
+        let p = args.out.join("closed_loop.csv");
+        let mut w = TableWriter::new(&["time", "omega_x", "omega_y"]);
+        for k in 0..series[0].1.len() {
+            w.push(&[
+                Cell::F(k as f64 * tau0),
+                Cell::F(series[0].1[k]),
+                Cell::F(series[1].1[k]),
+            ]);
+        }
+        w.write(&p)?;
+        prov(&p)?;
+    }
+    let csv = args.out.join("allan.csv");
+    csv_of(&an).write(&csv)?;
+    prov(&csv)?;
+    let json = args.out.join("allan_terms.json");
+    let terms: Vec<&ColumnTerms> = an.curves.iter().map(|c| &c.2).collect();
+    let doc = serde_json::json!({
+        "format": "gyrowheel-allan/1",
+        "tau0": an.tau0,
+        "samples": an.curves.first().map(|c| c.1.samples),
+        "confidence": args.confidence,
+        "terms": terms,
+        "closed_loop": closed,
+    });
+    write_atomic(&json, serde_json::to_string_pretty(&doc)?.as_bytes())?;
+    prov(&json)?;
+    let png = args.out.join("allan.png");
+    plot(&png, &format!("Overlapping Allan deviation: {source}"), &an.curves)?;
+    prov(&png)?;
+    for c in &an.curves {
+        let t = &c.2;
+        let r = |t: &Term| if t.reading == Reading::Estimate { "" } else { " (upper bound)" };
+        eprintln!(
+            "allan: {}: N = {:.3e} rad/√s [{:.3e}, {:.3e}] = {:.3e} °/√h{}; B = {:.3e} rad/s{}; K = {:.3e} rad/s/√s{}",
+            t.column,
+            t.arw.value,
+            t.arw.lower,
+            t.arw.upper,
+            t.arw_deg_per_sqrt_h.0,
+            r(&t.arw),
+            t.bias_instability.value,
+            r(&t.bias_instability),
+            t.rrw.value,
+            r(&t.rrw)
+        );
+    }
+    if let Some(c) = &closed {
+        for (name, floor) in [("omega_x", c.arw_floor_x), ("omega_y", c.arw_floor_y)] {
+            if let Some(t) = an.curves.iter().find(|k| k.0 == name) {
+                eprintln!(
+                    "allan: {name}: N / N_floor = {:.3} [{:.3}, {:.3}] (N_floor = k σ_eff √h = {:.3e} rad/√s)",
+                    t.2.arw.value / floor,
+                    t.2.arw.lower / floor,
+                    t.2.arw.upper / floor,
+                    floor
+                );
+            }
+        }
+    }
+    eprintln!("allan: wrote {}", args.out.display());
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha12Rng;
+    use rand_distr::{Distribution, StandardNormal};
+    use std::sync::atomic::{AtomicUsize, Ordering};
+
+    /// A fresh directory under the system temporary directory.
+    struct Tmp(PathBuf);
+    impl Tmp {
+        fn new() -> Tmp {
+            static N: AtomicUsize = AtomicUsize::new(0);
+            let p = std::env::temp_dir().join(format!(
+                "xtask-allan-test-{}-{}",
+                std::process::id(),
+                N.fetch_add(1, Ordering::Relaxed)
+            ));
+            std::fs::create_dir_all(&p).unwrap();
+            Tmp(p)
+        }
+    }
+    impl Drop for Tmp {
+        fn drop(&mut self) {
+            let _ = std::fs::remove_dir_all(&self.0);
+        }
+    }
+
+    fn args(input: &Path, out: &Path) -> Args {
+        Args {
+            input: Some(input.to_path_buf()),
+            time: "t".into(),
+            rates: vec![],
+            clusters: "octave".into(),
+            confidence: 0.95,
+            tolerance: 1e-3,
+            closed_loop: false,
+            config: PathBuf::from("assets/allan.ron"),
+            seconds: None,
+            seed: None,
+            out: out.to_path_buf(),
+        }
+    }
+
+    #[test]
+    fn recovers_known_arw_and_rrw_from_a_csv() {
+        // White rate noise N = 1e-4 rad/√s plus a rate random walk K with the
+        // crossover √3 N/K at 30 s, τ0 = 0.1 s, 2^17 samples; a bias of 0.01 rad/s and
+        // time stamps printed to 1e-9 s.
+        let dir = Tmp::new();
+        let (tau0, n_arw) = (0.1f64, 1e-4f64);
+        let k = 3f64.sqrt() * n_arw / 30.0;
+        let mut rng = ChaCha12Rng::seed_from_u64(14);
+        let mut walk = 0.0;
+        let mut text = String::from("t,gyro_x,note\n");
+        for i in 0..(1usize << 17) {
+            let a: f64 = StandardNormal.sample(&mut rng);
+            let b: f64 = StandardNormal.sample(&mut rng);
+            walk += k * tau0.sqrt() * b;
+            let w = 0.01 + n_arw / tau0.sqrt() * a + walk;
+            text.push_str(&format!("{:.9},{w:e},{}\n", i as f64 * tau0 + 1000.0, 7));
+        }
+        let input = dir.0.join("series.csv");
+        std::fs::write(&input, text).unwrap();
+        let out = dir.0.join("out");
+        let mut a = args(&input, &out);
+        a.rates = vec!["gyro_x".into()];
+        run(a).unwrap();
+        let doc: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(out.join("allan_terms.json")).unwrap()).unwrap();
+        let t: ColumnTerms = serde_json::from_value(doc["terms"][0].clone()).unwrap();
+        assert_eq!(t.arw.reading, Reading::Estimate);
+        assert!(t.arw.lower <= n_arw && n_arw <= t.arw.upper, "{:?}", t.arw);
+        assert_eq!(t.rrw.reading, Reading::Estimate);
+        assert!(t.rrw.lower <= k && k <= t.rrw.upper, "{:?} vs {k}", t.rrw);
+        for f in ["allan.csv", "allan_terms.json", "allan.png"] {
+            assert!(out.join(f).is_file(), "{f}");
+            assert!(Provenance::sidecar_path(&out.join(f)).is_file(), "{f} sidecar");
+        }
+        let csv = Table::read(out.join("allan.csv")).unwrap();
+        assert_eq!(csv.str_column("column").unwrap()[0], "gyro_x");
+    }
+
+    #[test]
+    fn bad_series_name_file_line_and_column_and_write_nothing() {
+        let dir = Tmp::new();
+        let out = dir.0.join("out");
+        let case = |name: &str, text: &str, rates: &[&str]| -> String {
+            let p = dir.0.join(name);
+            std::fs::write(&p, text).unwrap();
+            let mut a = args(&p, &out);
+            a.rates = rates.iter().map(|s| s.to_string()).collect();
+            let e = format!("{:#}", run(a).unwrap_err());
+            assert!(!out.join("allan.csv").exists(), "{name}: output written");
+            assert!(e.contains(name), "{name}: {e}");
+            e
+        };
+        let e = case("jitter.csv", "t,w\n0,1\n1,2\n2.5,3\n3,4\n", &[]);
+        assert!(e.contains("line 4") && e.contains("`t`") && e.contains("uniformly"), "{e}");
+        let e = case("back.csv", "t,w\n0,1\n1,2\n0.5,3\n", &[]);
+        assert!(e.contains("line 4") && e.contains("does not increase"), "{e}");
+        let e = case("nan.csv", "t,w\n0,1\n1,NaN\n2,3\n", &[]);
+        assert!(e.contains("line 3") && e.contains("`w`"), "{e}");
+        let e = case("missing.csv", "t,w\n0,1\n1,2\n2,3\n", &["gyro"]);
+        assert!(e.contains("gyro"), "{e}");
+        let e = case("short.csv", "t,w\n0,1\n1,2\n", &[]);
+        assert!(e.contains("at least 3"), "{e}");
+        let e = case("notime.csv", "time,w\n0,1\n1,2\n2,3\n", &[]);
+        assert!(e.contains("`t`"), "{e}");
+    }
+
+    #[test]
+    fn cluster_option() {
+        assert_eq!(parse_clusters("octave").unwrap(), ClusterTimes::Octave);
+        assert_eq!(parse_clusters("decade:5").unwrap(), ClusterTimes::PerDecade(5));
+        assert_eq!(
+            parse_clusters("0.1, 1,10").unwrap(),
+            ClusterTimes::Seconds(vec![0.1, 1.0, 10.0])
+        );
+        assert!(parse_clusters("decade:x").is_err());
+        assert!(parse_clusters("fast").is_err());
+    }
+}
