@@ -1,0 +1,83 @@
+//! Why the noise study's window sweep can show a 25-period window well above the
+//! current-noise floor (docs/noise.md §3, "The 25-period window"): the sweep of the
+//! pipeline's settings (`assets/noise-pipeline.ron`: 10 conditions × 2 axes, windows
+//! 1, 5, 25 spin periods) repeated over `R` seeds, splitting each run's error into the
+//! current sensor's share (reported − applied currents) and the rest.
+//!
+//! `cargo run --release -p xtask --example window_spread -- [R] [CONDITIONS]`
+use anyhow::Result;
+use gyrowheel_dynamics::Unit;
+use gyrowheel_ratetable::sim::{run_rng, ClosedLoopSettings, Sensors};
+use gyrowheel_ratetable::{Axis, GridPoint, TableRates};
+use rayon::prelude::*;
+use xtask::noise::{
+    draw, exact_coefficients, invert_single, rate_gain, simulate_reported, CurrentFloor,
+    NoiseSettings,
+};
+
+fn main() -> Result<()> {
+    let args: Vec<String> = std::env::args().collect();
+    let reps: u64 = args.get(1).map(|a| a.parse()).transpose()?.unwrap_or(8);
+    let nc: usize = args.get(2).map(|a| a.parse()).transpose()?.unwrap_or(10);
+    let s = NoiseSettings::load(std::path::Path::new("assets/noise-pipeline.ron"))?;
+    let unit = Unit::load(&s.unit)?;
+    let rates = TableRates::default().values();
+    let cl = ClosedLoopSettings {
+        steps_per_period: s.steps_per_period,
+        settle_periods: s.settle_periods,
+        average_periods: s.average_periods,
+        sensors: Sensors::Custom(s.sensors),
+        ..ClosedLoopSettings::default()
+    };
+    let windows = s.windows.clone();
+    println!("seed windows: ratio(total) ratio(current share) ratio(rest) corr(current,rest)");
+    for r in 0..reps {
+        let seed = s.seed + r;
+        let conds = draw(&unit, nc, s.rate_max, seed ^ 0x77);
+        let jobs: Vec<(usize, Axis)> = (0..nc).flat_map(|c| [(c, Axis::X), (c, Axis::Y)]).collect();
+        // per job, per window: (total error, current share, rest, floor)
+        let per: Vec<Vec<(f64, f64, f64, f64)>> = jobs
+            .par_iter()
+            .map(|&(ci, axis)| -> Result<Vec<(f64, f64, f64, f64)>> {
+                let c = &conds[ci];
+                let p = GridPoint { phi_x: c.phi_x, phi_y: c.phi_y, omega_s: c.omega_s };
+                let rate = if axis == Axis::X { c.w_x } else { c.w_y };
+                let rng = run_rng(gyrowheel_gaann::derive_seed(seed, 0x5E05 + 100), ci, axis);
+                let rs = simulate_reported(&unit, &p, axis, rate, &cl, &windows, rng)?;
+                rs.iter()
+                    .map(|rp| {
+                        let f = exact_coefficients(&unit, rp.phi_x, rp.phi_y, rp.omega_s, &rates)?;
+                        let inv = |ix, iy| {
+                            invert_single(&unit, rp.phi_x, rp.phi_y, rp.omega_s, axis, ix, iy, &f)
+                                .map(|w| w - rate)
+                        };
+                        let tot = inv(rp.i_x, rp.i_y)?;
+                        let rest = inv(rp.applied_i_x, rp.applied_i_y)?;
+                        let fl = rate_gain(&unit, c.phi_x, c.phi_y, c.omega_s)
+                            * CurrentFloor::new(&s.sensors, rp.samples).sigma_mean;
+                        Ok((tot, tot - rest, rest, fl))
+                    })
+                    .collect()
+            })
+            .collect::<Result<_>>()?;
+        let mut line = format!("{seed}");
+        for (k, w) in windows.iter().enumerate() {
+            let n = per.len() as f64;
+            let ms = |g: &dyn Fn(&(f64, f64, f64, f64)) -> f64| {
+                (per.iter().map(|v| g(&v[k]).powi(2)).sum::<f64>() / n).sqrt()
+            };
+            let fl = ms(&|t| t.3);
+            let cov = per.iter().map(|v| v[k].1 * v[k].2).sum::<f64>() / n;
+            let (tot, cur, rest) = (ms(&|t| t.0), ms(&|t| t.1), ms(&|t| t.2));
+            line += &format!(
+                " | w{w}: {:.3} {:.3} {:.3} {:+.2}",
+                tot / fl,
+                cur / fl,
+                rest / fl,
+                cov / (cur * rest)
+            );
+        }
+        println!("{line}");
+    }
+    Ok(())
+}
