@@ -1,6 +1,6 @@
 //! Why the noise study's window sweep can show a 25-period window well above the
 //! current-noise floor (docs/noise.md §3, "The 25-period window"): the sweep of the
-//! pipeline's settings (`assets/noise-pipeline.ron`: 10 conditions × 2 axes, windows
+//! pipeline's settings (`assets/noise-pipeline.ron`; by default its former 10 conditions × 2 axes, windows
 //! 1, 5, 25 spin periods) repeated over `R` seeds, splitting each run's error into the
 //! current sensor's share (reported − applied currents) and the rest.
 //!
@@ -40,7 +40,11 @@ fn main() -> Result<()> {
             .par_iter()
             .map(|&(ci, axis)| -> Result<Vec<(f64, f64, f64, f64)>> {
                 let c = &conds[ci];
-                let p = GridPoint { phi_x: c.phi_x, phi_y: c.phi_y, omega_s: c.omega_s };
+                let p = GridPoint {
+                    phi_x: c.phi_x,
+                    phi_y: c.phi_y,
+                    omega_s: c.omega_s,
+                };
                 let rate = if axis == Axis::X { c.w_x } else { c.w_y };
                 let rng = run_rng(gyrowheel_gaann::derive_seed(seed, 0x5E05 + 100), ci, axis);
                 let rs = simulate_reported(&unit, &p, axis, rate, &cl, &windows, rng)?;

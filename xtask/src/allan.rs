@@ -19,7 +19,9 @@ use anyhow::{anyhow, ensure, Context, Result};
 use gyrowheel_dynamics::steady::{steady_state, Condition};
 use gyrowheel_dynamics::Unit;
 use gyrowheel_io::{fmt_f64, write_atomic, Cell, IoError, Provenance, Table, TableWriter};
-use gyrowheel_ratetable::sim::{run_rng, ClosedLoopSettings, Segment, SensorModel, Sensors, Simulation};
+use gyrowheel_ratetable::sim::{
+    run_rng, ClosedLoopSettings, Segment, SensorModel, Sensors, Simulation,
+};
 use gyrowheel_ratetable::{fit_raw, Axis, GridPoint, RawRow, TableRates};
 use gyrowheel_studies::allan::{
     overlapping, read_terms, AllanDeviation, AllanSettings, ClusterTimes, NoiseModel, NoiseTerms,
@@ -35,7 +37,11 @@ use std::sync::OnceLock;
 #[derive(clap::Args, Debug)]
 pub struct Args {
     /// Rate time series (CSV): a time column and rate columns (rad/s).
-    #[arg(long, required_unless_present = "closed_loop", conflicts_with = "closed_loop")]
+    #[arg(
+        long,
+        required_unless_present = "closed_loop",
+        conflicts_with = "closed_loop"
+    )]
     pub input: Option<PathBuf>,
     /// Name of the time column (s).
     #[arg(long, default_value = "time")]
@@ -142,7 +148,10 @@ pub fn read_series(path: &Path, time: &str, rates: &[String], tolerance: f64) ->
                 &table,
                 k,
                 time,
-                format!("time does not increase (previous row {})", fmt_f64(t[k - 1])),
+                format!(
+                    "time does not increase (previous row {})",
+                    fmt_f64(t[k - 1])
+                ),
             )
             .into());
         }
@@ -387,9 +396,19 @@ pub fn closed_loop_series(run: &ClosedLoopRun) -> Result<(ClosedLoopResult, Vec<
     let means = sim
         .run(&profile)
         .map_err(|m| anyhow!("closed loop at {p:?}: {m}"))?;
-    ensure!(means.len() == periods, "the simulation returned {} windows", means.len());
-    let wx: Vec<f64> = means.iter().map(|m| -fit.k_ty * m.i_y - fit.delta_rex).collect();
-    let wy: Vec<f64> = means.iter().map(|m| fit.k_tx * m.i_x - fit.delta_rey).collect();
+    ensure!(
+        means.len() == periods,
+        "the simulation returned {} windows",
+        means.len()
+    );
+    let wx: Vec<f64> = means
+        .iter()
+        .map(|m| -fit.k_ty * m.i_y - fit.delta_rex)
+        .collect();
+    let wy: Vec<f64> = means
+        .iter()
+        .map(|m| fit.k_tx * m.i_x - fit.delta_rey)
+        .collect();
     let s = &run.sensors;
     let sigma_eff = (s.current_noise.powi(2) + s.current_resolution.powi(2) / 12.0).sqrt();
     let step = tau0 / run.steps_per_period as f64;
@@ -431,7 +450,11 @@ const COLORS: [RGBColor; 4] = [
 
 /// The log-log figure: σ(τ) with its interval per column, and the N/√τ and K√(τ/3)
 /// lines read off (dashed: estimates only). Drawn to a temporary file, then renamed.
-pub fn plot(path: &Path, title: &str, curves: &[(String, AllanDeviation, ColumnTerms)]) -> Result<()> {
+pub fn plot(
+    path: &Path,
+    title: &str,
+    curves: &[(String, AllanDeviation, ColumnTerms)],
+) -> Result<()> {
     font()?;
     let pts = curves.iter().flat_map(|c| c.1.points.iter());
     let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, 0.0f64, f64::INFINITY, 0.0f64);
@@ -441,7 +464,11 @@ pub fn plot(path: &Path, title: &str, curves: &[(String, AllanDeviation, ColumnT
         y0 = y0.min(p.lower.max(p.sigma * 1e-3));
         y1 = y1.max(p.upper);
     }
-    ensure!(x1 > 0.0 && y1 > 0.0, "{}: nothing to plot (σ is zero everywhere)", path.display());
+    ensure!(
+        x1 > 0.0 && y1 > 0.0,
+        "{}: nothing to plot (σ is zero everywhere)",
+        path.display()
+    );
     let (x0, x1) = (x0 / 1.5, x1 * 1.5);
     let (y0, y1) = (y0 / 2.0, y1 * 2.0);
     let tmp = path.with_file_name(format!(".allan.tmp-{}.png", std::process::id()));
@@ -469,13 +496,25 @@ pub fn plot(path: &Path, title: &str, curves: &[(String, AllanDeviation, ColumnT
                 let c = COLORS[k % COLORS.len()];
                 let good: Vec<_> = a.points.iter().filter(|p| p.sigma > 0.0).collect();
                 chart
-                    .draw_series(LineSeries::new(good.iter().map(|p| (p.tau, p.sigma)), c.stroke_width(2)))
+                    .draw_series(LineSeries::new(
+                        good.iter().map(|p| (p.tau, p.sigma)),
+                        c.stroke_width(2),
+                    ))
                     .map_err(|e| anyhow!("{e}"))?
                     .label(name.as_str())
-                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2)));
+                    .legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2))
+                    });
                 chart
                     .draw_series(good.iter().map(|p| {
-                        ErrorBar::new_vertical(p.tau, p.lower.max(y0), p.sigma, p.upper, c.filled(), 6)
+                        ErrorBar::new_vertical(
+                            p.tau,
+                            p.lower.max(y0),
+                            p.sigma,
+                            p.upper,
+                            c.filled(),
+                            6,
+                        )
                     }))
                     .map_err(|e| anyhow!("{e}"))?;
                 let line = |f: &dyn Fn(f64) -> f64| -> Vec<(f64, f64)> {
@@ -488,18 +527,32 @@ pub fn plot(path: &Path, title: &str, curves: &[(String, AllanDeviation, ColumnT
                 if t.arw.reading == Reading::Estimate {
                     let n = t.arw.value;
                     chart
-                        .draw_series(DashedLineSeries::new(line(&|x| n / x.sqrt()), 6, 4, c.mix(0.6).stroke_width(1)))
+                        .draw_series(DashedLineSeries::new(
+                            line(&|x| n / x.sqrt()),
+                            6,
+                            4,
+                            c.mix(0.6).stroke_width(1),
+                        ))
                         .map_err(|e| anyhow!("{e}"))?
                         .label(format!("{name}: N = {n:.2e} rad/√s"))
-                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.mix(0.6)));
+                        .legend(move |(x, y)| {
+                            PathElement::new(vec![(x, y), (x + 18, y)], c.mix(0.6))
+                        });
                 }
                 if t.rrw.reading == Reading::Estimate {
                     let kk = t.rrw.value;
                     chart
-                        .draw_series(DashedLineSeries::new(line(&|x| kk * (x / 3.0).sqrt()), 2, 4, c.mix(0.6).stroke_width(1)))
+                        .draw_series(DashedLineSeries::new(
+                            line(&|x| kk * (x / 3.0).sqrt()),
+                            2,
+                            4,
+                            c.mix(0.6).stroke_width(1),
+                        ))
                         .map_err(|e| anyhow!("{e}"))?
                         .label(format!("{name}: K = {kk:.2e} rad/s/√s"))
-                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.mix(0.6)));
+                        .legend(move |(x, y)| {
+                            PathElement::new(vec![(x, y), (x + 18, y)], c.mix(0.6))
+                        });
                 }
             }
             chart
@@ -528,11 +581,18 @@ struct Analysis {
     curves: Vec<(String, AllanDeviation, ColumnTerms)>,
 }
 
-fn analyse(series: &[(String, Vec<f64>)], tau0: f64, settings: &AllanSettings, source: &str) -> Result<Analysis> {
+fn analyse(
+    series: &[(String, Vec<f64>)],
+    tau0: f64,
+    settings: &AllanSettings,
+    source: &str,
+) -> Result<Analysis> {
     let mut curves = Vec::new();
     for (name, v) in series {
-        let a = overlapping(v, tau0, settings).with_context(|| format!("{source}: column `{name}`"))?;
-        let t = read_terms(&a).ok_or_else(|| anyhow!("{source}: column `{name}`: no cluster time"))?;
+        let a =
+            overlapping(v, tau0, settings).with_context(|| format!("{source}: column `{name}`"))?;
+        let t =
+            read_terms(&a).ok_or_else(|| anyhow!("{source}: column `{name}`: no cluster time"))?;
         let ct = ColumnTerms::new(name, &t);
         curves.push((name.clone(), a, ct));
     }
@@ -540,7 +600,9 @@ fn analyse(series: &[(String, Vec<f64>)], tau0: f64, settings: &AllanSettings, s
 }
 
 fn csv_of(an: &Analysis) -> TableWriter {
-    let mut w = TableWriter::new(&["column", "m", "tau", "sigma", "lower", "upper", "edf", "noise"]);
+    let mut w = TableWriter::new(&[
+        "column", "m", "tau", "sigma", "lower", "upper", "edf", "noise",
+    ]);
     for (name, a, _) in &an.curves {
         for p in &a.points {
             w.push(&[
@@ -571,7 +633,8 @@ pub fn run(args: Args) -> Result<()> {
     };
     let mut closed = None;
     let (series, tau0, inputs, source, seed) = if args.closed_loop {
-        let mut run: ClosedLoopRun = crate::settings_file::read_ron(&args.config, "Allan closed-loop settings")?;
+        let mut run: ClosedLoopRun =
+            crate::settings_file::read_ron(&args.config, "Allan closed-loop settings")?;
         if let Some(s) = args.seconds {
             run.seconds = s;
         }
@@ -618,7 +681,8 @@ pub fn run(args: Args) -> Result<()> {
     };
     let an = analyse(&series, tau0, &settings, &source)?;
     // Everything is computed; now write (each file atomically).
-    std::fs::create_dir_all(&args.out).with_context(|| format!("{}: cannot create", args.out.display()))?;
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("{}: cannot create", args.out.display()))?;
     let config = serde_json::json!({
         "estimator": "overlapping Allan deviation (IEEE 952/1554; NIST SP 1065 §5.2.4)",
         "clusters": args.clusters,
@@ -667,11 +731,21 @@ pub fn run(args: Args) -> Result<()> {
     write_atomic(&json, serde_json::to_string_pretty(&doc)?.as_bytes())?;
     prov(&json)?;
     let png = args.out.join("allan.png");
-    plot(&png, &format!("Overlapping Allan deviation: {source}"), &an.curves)?;
+    plot(
+        &png,
+        &format!("Overlapping Allan deviation: {source}"),
+        &an.curves,
+    )?;
     prov(&png)?;
     for c in &an.curves {
         let t = &c.2;
-        let r = |t: &Term| if t.reading == Reading::Estimate { "" } else { " (upper bound)" };
+        let r = |t: &Term| {
+            if t.reading == Reading::Estimate {
+                ""
+            } else {
+                " (upper bound)"
+            }
+        };
         eprintln!(
             "allan: {}: N = {:.3e} rad/√s [{:.3e}, {:.3e}] = {:.3e} °/√h{}; B = {:.3e} rad/s{}; K = {:.3e} rad/s/√s{}",
             t.column,
@@ -780,7 +854,10 @@ mod tests {
         assert!(t.rrw.lower <= k && k <= t.rrw.upper, "{:?} vs {k}", t.rrw);
         for f in ["allan.csv", "allan_terms.json", "allan.png"] {
             assert!(out.join(f).is_file(), "{f}");
-            assert!(Provenance::sidecar_path(&out.join(f)).is_file(), "{f} sidecar");
+            assert!(
+                Provenance::sidecar_path(&out.join(f)).is_file(),
+                "{f} sidecar"
+            );
         }
         let csv = Table::read(out.join("allan.csv")).unwrap();
         assert_eq!(csv.str_column("column").unwrap()[0], "gyro_x");
@@ -801,9 +878,15 @@ mod tests {
             e
         };
         let e = case("jitter.csv", "t,w\n0,1\n1,2\n2.5,3\n3,4\n", &[]);
-        assert!(e.contains("line 4") && e.contains("`t`") && e.contains("uniformly"), "{e}");
+        assert!(
+            e.contains("line 4") && e.contains("`t`") && e.contains("uniformly"),
+            "{e}"
+        );
         let e = case("back.csv", "t,w\n0,1\n1,2\n0.5,3\n", &[]);
-        assert!(e.contains("line 4") && e.contains("does not increase"), "{e}");
+        assert!(
+            e.contains("line 4") && e.contains("does not increase"),
+            "{e}"
+        );
         let e = case("nan.csv", "t,w\n0,1\n1,NaN\n2,3\n", &[]);
         assert!(e.contains("line 3") && e.contains("`w`"), "{e}");
         let e = case("missing.csv", "t,w\n0,1\n1,2\n2,3\n", &["gyro"]);
@@ -817,7 +900,10 @@ mod tests {
     #[test]
     fn cluster_option() {
         assert_eq!(parse_clusters("octave").unwrap(), ClusterTimes::Octave);
-        assert_eq!(parse_clusters("decade:5").unwrap(), ClusterTimes::PerDecade(5));
+        assert_eq!(
+            parse_clusters("decade:5").unwrap(),
+            ClusterTimes::PerDecade(5)
+        );
         assert_eq!(
             parse_clusters("0.1, 1,10").unwrap(),
             ClusterTimes::Seconds(vec![0.1, 1.0, 10.0])

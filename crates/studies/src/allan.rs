@@ -657,7 +657,8 @@ pub fn read_terms(adev: &AllanDeviation) -> Option<NoiseTerms> {
     };
     // A walk point counts where it stands significantly above the white line read off
     // (the lower end of its interval above N/√τ).
-    let above = |p: &AllanPoint| arw.reading != Reading::Estimate || p.lower > arw.value / p.tau.sqrt();
+    let above =
+        |p: &AllanPoint| arw.reading != Reading::Estimate || p.lower > arw.value / p.tau.sqrt();
     let walk: Vec<&AllanPoint> = pts[first_slow..]
         .iter()
         .filter(|p| p.noise == NoiseType::RandomWalkRate && p.sigma > 0.0 && above(p))
@@ -711,7 +712,9 @@ fn basis(j: usize, tau: f64) -> f64 {
 /// Where the system gives a term ≤ 0 (inconsistent readings), the single-point
 /// readings are kept.
 fn separate(t: &mut [Term; 3]) {
-    let est: Vec<usize> = (0..3).filter(|&j| t[j].reading == Reading::Estimate).collect();
+    let est: Vec<usize> = (0..3)
+        .filter(|&j| t[j].reading == Reading::Estimate)
+        .collect();
     let k = est.len();
     if k < 2 {
         return;
@@ -742,17 +745,18 @@ fn separate(t: &mut [Term; 3]) {
         if a[c][c] == 0.0 {
             return;
         }
-        for r in 0..k {
+        let pivot = a[c].clone();
+        for (r, row) in a.iter_mut().enumerate() {
             if r != c {
-                let m = a[r][c] / a[c][c];
-                for q in c..=k {
-                    a[r][q] -= m * a[c][q];
+                let m = row[c] / pivot[c];
+                for (v, &pv) in row.iter_mut().zip(&pivot).skip(c) {
+                    *v -= m * pv;
                 }
             }
         }
     }
     let x: Vec<f64> = (0..k).map(|r| a[r][k] / a[r][r]).collect();
-    if x.iter().any(|&v| !(v > 0.0)) {
+    if x.iter().any(|&v| v.is_nan() || v <= 0.0) {
         return;
     }
     let old = *t;

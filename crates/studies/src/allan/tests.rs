@@ -87,7 +87,11 @@ fn tiny_series_by_hand() {
     let a = overlapping(
         &r,
         1.0,
-        &fixed(NoiseType::WhiteRate, ClusterTimes::Factors(vec![1, 2]), 0.683),
+        &fixed(
+            NoiseType::WhiteRate,
+            ClusterTimes::Factors(vec![1, 2]),
+            0.683,
+        ),
     )
     .unwrap();
     assert_eq!(a.points.len(), 2);
@@ -155,16 +159,37 @@ fn nist_sp1065_test_data() {
         ),
     )
     .unwrap();
-    for (p, want) in a.points.iter().zip([2.922319e-01, 9.159953e-02, 3.241343e-02]) {
-        assert!((p.sigma / want - 1.0).abs() < 5e-7, "τ {}: {} vs {want}", p.tau, p.sigma);
+    for (p, want) in a
+        .points
+        .iter()
+        .zip([2.922319e-01, 9.159953e-02, 3.241343e-02])
+    {
+        assert!(
+            (p.sigma / want - 1.0).abs() < 5e-7,
+            "τ {}: {} vs {want}",
+            p.tau,
+            p.sigma
+        );
     }
 }
 
 /// Every point inside its interval at the per-point level 1 − 0.05/k (Bonferroni: the
 /// family of k points at 95 %).
-fn family_within(rate: &[f64], tau0: f64, noise: NoiseType, theory: &dyn Fn(usize) -> f64) -> AllanDeviation {
-    let k = factors(&ClusterTimes::Octave, rate.len(), tau0).unwrap().len();
-    let a = overlapping(rate, tau0, &fixed(noise, ClusterTimes::Octave, 1.0 - 0.05 / k as f64)).unwrap();
+fn family_within(
+    rate: &[f64],
+    tau0: f64,
+    noise: NoiseType,
+    theory: &dyn Fn(usize) -> f64,
+) -> AllanDeviation {
+    let k = factors(&ClusterTimes::Octave, rate.len(), tau0)
+        .unwrap()
+        .len();
+    let a = overlapping(
+        rate,
+        tau0,
+        &fixed(noise, ClusterTimes::Octave, 1.0 - 0.05 / k as f64),
+    )
+    .unwrap();
     for p in &a.points {
         let t = theory(p.m);
         assert!(
@@ -187,11 +212,21 @@ fn white_rate_noise_gives_n_over_root_tau() {
     let (tau0, sigma) = (0.01, 1e-3);
     let n_arw = sigma * f64::sqrt(tau0);
     let r = white(1 << 17, sigma, 2017);
-    family_within(&r, tau0, NoiseType::WhiteRate, &|m| n_arw / (m as f64 * tau0).sqrt());
+    family_within(&r, tau0, NoiseType::WhiteRate, &|m| {
+        n_arw / (m as f64 * tau0).sqrt()
+    });
     // Read off with the automatic noise model.
     let a = overlapping(&r, tau0, &AllanSettings::default()).unwrap();
-    let auto_white = a.points.iter().filter(|p| p.noise == NoiseType::WhiteRate).count();
-    assert!(auto_white * 10 >= a.points.len() * 7, "{auto_white} of {}", a.points.len());
+    let auto_white = a
+        .points
+        .iter()
+        .filter(|p| p.noise == NoiseType::WhiteRate)
+        .count();
+    assert!(
+        auto_white * 10 >= a.points.len() * 7,
+        "{auto_white} of {}",
+        a.points.len()
+    );
     let t = read_terms(&a).unwrap();
     assert_eq!(t.arw.reading, Reading::Estimate);
     assert!(t.arw.lower <= n_arw && n_arw <= t.arw.upper, "{:?}", t.arw);
@@ -221,7 +256,11 @@ fn rate_random_walk_gives_k_root_tau_over_three() {
     assert_eq!(t.rrw.tau, 2.56);
     let m = t.rrw.tau / tau0;
     let kd = k * (1.0 + 1.0 / (2.0 * m * m)).sqrt();
-    assert!(t.rrw.lower <= kd && kd <= t.rrw.upper, "{:?} vs {kd}", t.rrw);
+    assert!(
+        t.rrw.lower <= kd && kd <= t.rrw.upper,
+        "{:?} vs {kd}",
+        t.rrw
+    );
 }
 
 #[test]
@@ -232,7 +271,9 @@ fn sinusoid_matches_its_closed_form() {
     let (tau0, f0, amp) = (0.01, 0.37, 2e-4);
     let w = std::f64::consts::TAU * f0;
     let n = 1 << 17;
-    let r: Vec<f64> = (0..n).map(|k| amp * (w * k as f64 * tau0 + 0.3).sin()).collect();
+    let r: Vec<f64> = (0..n)
+        .map(|k| amp * (w * k as f64 * tau0 + 0.3).sin())
+        .collect();
     let a = overlapping(
         &r,
         tau0,
@@ -254,7 +295,12 @@ fn sinusoid_matches_its_closed_form() {
         // from sin(x)/x by O((ωτ0)²).
         let x = std::f64::consts::PI * f0 * p.tau;
         let cont = amp * x.sin().powi(2) / x;
-        assert!((p.sigma - cont).abs() <= 2e-3 * amp + tol.sqrt(), "τ {}: {} vs {cont}", p.tau, p.sigma);
+        assert!(
+            (p.sigma - cont).abs() <= 2e-3 * amp + tol.sqrt(),
+            "τ {}: {} vs {cont}",
+            p.tau,
+            p.sigma
+        );
     }
     // The first peak is near τ ≈ 0.371/f0 with σ ≈ 0.7246 A.
     let peak = a.points.iter().map(|p| p.sigma).fold(0.0, f64::max);
@@ -273,7 +319,12 @@ fn coverage(
     let mut hit = vec![0usize; ms.len()];
     for s in 0..trials {
         let r = gen(1000 + s);
-        let a = overlapping(&r, tau0, &fixed(noise, ClusterTimes::Factors(ms.to_vec()), 0.95)).unwrap();
+        let a = overlapping(
+            &r,
+            tau0,
+            &fixed(noise, ClusterTimes::Factors(ms.to_vec()), 0.95),
+        )
+        .unwrap();
         for (i, p) in a.points.iter().enumerate() {
             let t = theory(p.m);
             if p.lower <= t && t <= p.upper {
@@ -316,13 +367,19 @@ fn intervals_cover_the_truth_95_percent_of_the_time() {
         trials,
     );
     for (m, v) in [2, 8, 32, 128].iter().zip(&c) {
-        assert!((0.92..=0.98).contains(v), "random walk, m {m}: coverage {v}");
+        assert!(
+            (0.92..=0.98).contains(v),
+            "random walk, m {m}: coverage {v}"
+        );
     }
 }
 
 #[test]
 fn cluster_times() {
-    assert_eq!(factors(&ClusterTimes::Octave, 20, 1.0).unwrap(), vec![1, 2, 4, 8]);
+    assert_eq!(
+        factors(&ClusterTimes::Octave, 20, 1.0).unwrap(),
+        vec![1, 2, 4, 8]
+    );
     assert_eq!(
         factors(&ClusterTimes::PerDecade(3), 100, 1.0).unwrap(),
         vec![1, 2, 5, 10, 22, 46]
@@ -352,7 +409,10 @@ fn bad_input_is_a_typed_error() {
         overlapping(&[1.0, f64::NAN, 2.0], 1.0, &s),
         Err(AllanError::NonFinite { index: 1, .. })
     ));
-    assert_eq!(overlapping(&[1.0, 2.0], 0.0, &s), Err(AllanError::SamplePeriod(0.0)));
+    assert_eq!(
+        overlapping(&[1.0, 2.0], 0.0, &s),
+        Err(AllanError::SamplePeriod(0.0))
+    );
     assert_eq!(
         overlapping(
             &[1.0, 2.0],
@@ -385,4 +445,25 @@ fn edf_formulas_at_known_points() {
         assert!(t.edf(101, 50) >= 1.0);
         assert_eq!(NoiseType::from_slope(t.slope()).slope(), t.slope());
     }
+}
+
+#[test]
+fn white_noise_and_a_walk_are_separated() {
+    // N = 1e-4 rad/√s and K with the crossover √3 N/K at 30 s, τ0 = 0.1 s: the walk is
+    // read where white noise still adds (τc/τ)² to σ²; the separation removes it.
+    let (tau0, n_arw) = (0.1f64, 1e-4f64);
+    let k = 3f64.sqrt() * n_arw / 30.0;
+    let w = white(1 << 17, n_arw / tau0.sqrt(), 21);
+    let rw = random_walk(1 << 17, k, tau0, 22);
+    let r: Vec<f64> = w.iter().zip(&rw).map(|(a, b)| a + b).collect();
+    let a = overlapping(&r, tau0, &AllanSettings::default()).unwrap();
+    let t = read_terms(&a).unwrap();
+    assert_eq!(t.arw.reading, Reading::Estimate);
+    assert_eq!(t.rrw.reading, Reading::Estimate);
+    assert!(t.arw.lower <= n_arw && n_arw <= t.arw.upper, "{:?}", t.arw);
+    assert!(t.rrw.lower <= k && k <= t.rrw.upper, "{:?} vs {k}", t.rrw);
+    // Without the separation the walk's point alone overstates K by √(1 + (τc/τ)²).
+    let p = a.points.iter().find(|p| p.tau == t.rrw.tau).unwrap();
+    let raw = p.sigma * (3.0 / p.tau).sqrt();
+    assert!(raw > t.rrw.value, "{raw} vs {:?}", t.rrw);
 }
