@@ -684,7 +684,7 @@ pub fn run(args: Args) -> Result<()> {
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("{}: cannot create", args.out.display()))?;
     let config = serde_json::json!({
-        "estimator": "overlapping Allan deviation (IEEE 952/1554; NIST SP 1065 §5.2.4)",
+        "estimator": "overlapping Allan deviation (IEEE 952/1554; NIST SP 1065)",
         "clusters": args.clusters,
         "confidence": args.confidence,
         "edf": "Howe/Allan/Barnes 1981 (NIST SP 1065 Table 5), noise type from the local slope",

@@ -1,6 +1,6 @@
 //! The overlapping Allan deviation of a rate series, as gyro datasheets give it
 //! (IEEE Std 952-1997, Annex C; IEEE Std 1554-2005; the estimator and its confidence
-//! as in NIST SP 1065, Riley 2008, §5.2.4 and §5.3). docs/allan.md has the derivations.
+//! as in NIST SP 1065, Riley 2008). docs/allan.md has the derivations.
 //!
 //! Input: a uniformly sampled rate Ω_k (rad/s), k = 0 … n−1, sample period τ0. The
 //! angle θ_j = τ0 Σ_{k<j} Ω_k (j = 0 … n, N = n + 1 points) gives, for the cluster time
@@ -24,7 +24,7 @@
 use serde::{Deserialize, Serialize};
 
 /// √(2 ln 2 / π): the flat level of the Allan deviation of flicker rate noise in units
-/// of the bias instability B (IEEE 952 Annex C, Eq. C.18).
+/// of the bias instability B (IEEE 952 Annex C).
 pub const BIAS_INSTABILITY_FACTOR: f64 = 0.664_282_095_674_964_9;
 
 /// Degrees per radian × √(s/h) (= 60): rad/√s to °/√h.
@@ -695,7 +695,7 @@ pub fn read_terms(adev: &AllanDeviation) -> Option<NoiseTerms> {
     })
 }
 
-/// σ²(τ) of each term per unit coefficient (IEEE 952 Eq. C.2 without the angle and
+/// σ²(τ) of each term per unit coefficient (IEEE 952 Annex C, without the angle and
 /// ramp terms): N²/τ, (2 ln 2/π) B², K² τ/3.
 fn basis(j: usize, tau: f64) -> f64 {
     match j {

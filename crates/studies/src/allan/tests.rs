@@ -140,7 +140,7 @@ fn angle_formula_equals_the_direct_block_means() {
 
 #[test]
 fn nist_sp1065_test_data() {
-    // NIST SP 1065 §12.3: 1000 frequency values from the generator
+    // NIST SP 1065 p. 108: 1000 frequency values from the generator
     // n_{i+1} = 16807 n_i mod 2147483647, n_1 = 1234567890, divided by 2147483647;
     // published overlapping ADEV at τ = 1, 10, 100 (τ0 = 1) to 7 digits.
     let mut v = Vec::with_capacity(1000);
