@@ -10,6 +10,8 @@
 //! * [`montecarlo`]: units with random deviations, each calibrated and evaluated;
 //! * [`coupled`]: both rates at once over the whole disc, the coupled estimator;
 //! * [`pipeline`]: all of it, the campaign and the networks computed once;
+//! * [`allan`]: the overlapping Allan deviation of a rate series (IEEE Std 952 /
+//!   1554), its confidence intervals and the noise terms read off it;
 //! * the shared pieces: one condition sampler and one steady-state probe
 //!   ([`sample`]), one statistics type ([`stats`]), one seed scheme ([`seeds`]).
 //!
@@ -29,6 +31,7 @@
 #![forbid(unsafe_code)]
 
 pub mod ablation;
+pub mod allan;
 pub mod coupled;
 pub mod error;
 pub mod evaluate;
