@@ -1,0 +1,191 @@
+//! Units (design values, deviations, envelope) and the sensor-mode steady state.
+use crate::arrays::{columns, dict_of, or_zero};
+use crate::err;
+use gyrowheel_dynamics::steady::{steady_state_with, Condition, SteadyError, DEFAULT_POINTS};
+use gyrowheel_dynamics::{Params, Unit};
+use nalgebra::Vector3;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use rayon::prelude::*;
+use std::path::PathBuf;
+
+/// A checked GyroWheel unit: design values, deviations, true values
+/// (true = design × (1 + deviation)) and envelope, SI units.
+#[pyclass(name = "Unit", module = "gyrowheel", frozen)]
+#[derive(Clone)]
+pub struct PyUnit {
+    pub(crate) inner: Unit,
+}
+
+fn params_dict<'py>(py: Python<'py>, p: &Params) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    for (k, v) in p.fields() {
+        d.set_item(k, v)?;
+    }
+    Ok(d)
+}
+
+#[pymethods]
+impl PyUnit {
+    /// Loads and checks a unit file (RON, e.g. assets/units/design.ron).
+    #[staticmethod]
+    fn load(path: PathBuf) -> PyResult<Self> {
+        Ok(PyUnit {
+            inner: Unit::load(&path).map_err(err)?,
+        })
+    }
+
+    /// Parses and checks unit-file text; `name` names it in error messages.
+    #[staticmethod]
+    #[pyo3(signature = (text, name = "<string>"))]
+    fn parse(text: &str, name: &str) -> PyResult<Self> {
+        Ok(PyUnit {
+            inner: Unit::parse(std::path::Path::new(name), text).map_err(err)?,
+        })
+    }
+
+    /// The design unit: the paper's Table 1 values, no deviation, the paper's envelope.
+    #[staticmethod]
+    fn design_unit() -> Self {
+        PyUnit {
+            inner: Unit::design(),
+        }
+    }
+
+    /// The unit's name.
+    #[getter]
+    fn name(&self) -> &str {
+        &self.inner.name
+    }
+
+    /// Design values (what the linearized Eq. (14) knows), SI: dict name → value.
+    #[getter]
+    fn design<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        params_dict(py, &self.inner.design)
+    }
+
+    /// True values (what the plant is, what the steady state simulates), SI.
+    #[getter]
+    fn truth<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        params_dict(py, &self.inner.truth)
+    }
+
+    /// Fractional deviations of the true values from design, by parameter name.
+    #[getter]
+    fn deviation<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = &self.inner.deviation;
+        let v = [
+            d.i_rt, d.i_rs, d.i_gt, d.i_gs, d.i_mt, d.i_mz, d.k_x, d.k_y, d.c_g, d.k_c0, d.kappa,
+        ];
+        let out = PyDict::new(py);
+        for ((k, _), x) in Params::DESIGN.fields().iter().zip(v) {
+            out.set_item(*k, x)?;
+        }
+        Ok(out)
+    }
+
+    /// The envelope: tilt_max_deg (degrees), spin_min, spin_max (rad/s), and
+    /// tilt_max (rad).
+    #[getter]
+    fn envelope<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let e = &self.inner.envelope;
+        let d = PyDict::new(py);
+        d.set_item("tilt_max_deg", e.tilt_max_deg)?;
+        d.set_item("tilt_max", e.tilt_max())?;
+        d.set_item("spin_min", e.spin_min)?;
+        d.set_item("spin_max", e.spin_max)?;
+        Ok(d)
+    }
+
+    /// The tuned spin rate sqrt(K / (I_gt − I_gs/2)) of the true values, rad/s, or
+    /// None when I_gt ≤ I_gs/2.
+    #[getter]
+    fn tuned_spin_rate(&self) -> Option<f64> {
+        self.inner.truth.tuned_spin_rate()
+    }
+
+    /// The unit file's RON text (loads back to an equal unit).
+    fn to_ron(&self) -> PyResult<String> {
+        ron::ser::to_string_pretty(&self.inner.to_file(), ron::ser::PrettyConfig::default())
+            .map_err(err)
+    }
+
+    fn __repr__(&self) -> String {
+        format!("Unit(name={:?})", self.inner.name)
+    }
+
+    fn __eq__(&self, other: &Self) -> bool {
+        self.inner == other.inner
+    }
+}
+
+/// Loads and checks a unit file (RON); the same as `Unit.load(path)`.
+#[pyfunction]
+pub fn load_unit(path: PathBuf) -> PyResult<PyUnit> {
+    PyUnit::load(path)
+}
+
+/// The sensor-mode steady-state mean coil currents i_x, i_y (A) and motor torque
+/// t_m (N·m) over one spin period (model.md §6), per condition: the numbers
+/// `cargo xtask steady` writes. Inputs are arrays or numbers (broadcast): tilts
+/// phi_x, phi_y (rad), spin rate omega_s (rad/s), case rates omega_cx, omega_cy
+/// (rad/s, default 0). `params` is "truth" (the unit's true values, as the command)
+/// or "design". Returns a dict of float64 arrays `i_x`, `i_y`, `t_m`.
+#[pyfunction]
+#[pyo3(signature = (unit, phi_x, phi_y, omega_s, omega_cx = None, omega_cy = None, points = DEFAULT_POINTS, params = "truth"))]
+#[allow(clippy::too_many_arguments)]
+pub fn steady_state<'py>(
+    py: Python<'py>,
+    unit: &PyUnit,
+    phi_x: &Bound<'py, PyAny>,
+    phi_y: &Bound<'py, PyAny>,
+    omega_s: &Bound<'py, PyAny>,
+    omega_cx: Option<&Bound<'py, PyAny>>,
+    omega_cy: Option<&Bound<'py, PyAny>>,
+    points: usize,
+    params: &str,
+) -> PyResult<Bound<'py, PyDict>> {
+    if points < 1 {
+        return Err(err("parameter `points` must be at least 1"));
+    }
+    let p = match params {
+        "truth" => unit.inner.truth,
+        "design" => unit.inner.design,
+        other => {
+            return Err(err(format!(
+                "parameter `params` = {other:?}: expected \"truth\" or \"design\""
+            )))
+        }
+    };
+    let (cx, cy) = (or_zero(py, omega_cx), or_zero(py, omega_cy));
+    let [px, py_, ws, cx, cy] = columns(
+        ["phi_x", "phi_y", "omega_s", "omega_cx", "omega_cy"],
+        [phi_x, phi_y, omega_s, &cx, &cy],
+    )?;
+    let conds: Vec<Condition> = (0..px.len())
+        .map(|r| Condition {
+            phi_x: px[r],
+            phi_y: py_[r],
+            omega_s: ws[r],
+            omega_c: Vector3::new(cx[r], cy[r], 0.0),
+        })
+        .collect();
+    for (r, c) in conds.iter().enumerate() {
+        c.validate().map_err(|e| err(format!("row {r}: {e}")))?;
+    }
+    let res: Vec<Result<_, SteadyError>> = py.detach(|| {
+        conds
+            .par_iter()
+            .map(|c| steady_state_with(&p, c, points))
+            .collect()
+    });
+    let n = conds.len();
+    let (mut ix, mut iy, mut tm) = (Vec::with_capacity(n), Vec::with_capacity(n), Vec::with_capacity(n));
+    for (r, s) in res.into_iter().enumerate() {
+        let s = s.map_err(|e| err(format!("row {r}: {e}")))?;
+        ix.push(s.i_x);
+        iy.push(s.i_y);
+        tm.push(s.t_m);
+    }
+    dict_of(py, vec![("i_x", ix), ("i_y", iy), ("t_m", tm)])
+}
