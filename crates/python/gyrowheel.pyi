@@ -1,0 +1,249 @@
+"""GyroWheel rate sensing (Zhao et al., Sensors 2017, 17, 1692) from Python.
+
+Units, the sensor-mode steady state (model.md §6), simulated rate-table campaigns and
+the fit of Eq. (20), the four GA-optimized networks of Eq. (26), both runtime
+estimators (the paper's Eq. (28) and the coupled second-order model), the coupled
+calibration, and the model files. SI units and radians throughout; float64.
+
+Arguments typed ``ArrayLike`` take a number or a 1-D array-like; numbers and
+length-1 arrays are repeated to the common length. Every library error is raised
+as :class:`GyroWheelError` with the library's message, naming the file, line and
+column or the parameter.
+"""
+
+import os
+from typing import Dict, List, Optional, Sequence, Tuple, Union
+
+import numpy as np
+import numpy.typing as npt
+
+__version__: str
+
+ArrayLike = Union[float, Sequence[float], npt.NDArray[np.floating]]
+PathLike = Union[str, "os.PathLike[str]"]
+FloatArray = npt.NDArray[np.float64]
+
+DEFAULT_STEADY_POINTS: int
+"""Quadrature points per spin period of the steady state (model.md §6)."""
+ENVELOPE_TILT: int
+"""Flag bit: the tilt is beyond the model's tilt_max."""
+ENVELOPE_SPIN: int
+"""Flag bit: the spin rate is outside [spin_min, spin_max]."""
+ENVELOPE_SECTOR: int
+"""Flag bit: the tilt direction is outside the trained sector of directions."""
+ENVELOPE_NON_FINITE: int
+"""Flag bit: a telemetry value is NaN or infinite."""
+
+class GyroWheelError(ValueError):
+    """An error of the GyroWheel libraries; the message names the file, line and
+    column, or the parameter."""
+
+class Unit:
+    """A checked GyroWheel unit: design values, deviations, true values
+    (true = design × (1 + deviation)) and envelope, SI units."""
+
+    @staticmethod
+    def load(path: PathLike) -> "Unit":
+        """Loads and checks a unit file (RON, e.g. ``assets/units/design.ron``)."""
+    @staticmethod
+    def parse(text: str, name: str = "<string>") -> "Unit":
+        """Parses and checks unit-file text; ``name`` names it in error messages."""
+    @staticmethod
+    def design_unit() -> "Unit":
+        """The design unit: Table 1 values, no deviation, the paper's envelope."""
+    @property
+    def name(self) -> str:
+        """The unit's name."""
+    @property
+    def design(self) -> Dict[str, float]:
+        """Design values by parameter name (i_rt, i_rs, i_gt, i_gs, i_mt, i_mz, k_x,
+        k_y, c_g, k_c0, kappa)."""
+    @property
+    def truth(self) -> Dict[str, float]:
+        """True values by parameter name (what the steady state simulates)."""
+    @property
+    def deviation(self) -> Dict[str, float]:
+        """Fractional deviations of the true values from design."""
+    @property
+    def envelope(self) -> Dict[str, float]:
+        """tilt_max_deg (degrees), tilt_max (rad), spin_min, spin_max (rad/s)."""
+    @property
+    def tuned_spin_rate(self) -> Optional[float]:
+        """sqrt(K / (I_gt − I_gs/2)) of the true values, rad/s."""
+    def to_ron(self) -> str:
+        """The unit file's RON text."""
+
+def load_unit(path: PathLike) -> Unit:
+    """Loads and checks a unit file (RON); the same as ``Unit.load(path)``."""
+
+def steady_state(
+    unit: Unit,
+    phi_x: ArrayLike,
+    phi_y: ArrayLike,
+    omega_s: ArrayLike,
+    omega_cx: Optional[ArrayLike] = None,
+    omega_cy: Optional[ArrayLike] = None,
+    points: int = 64,
+    params: str = "truth",
+) -> Dict[str, FloatArray]:
+    """Sensor-mode steady-state mean coil currents ``i_x``, ``i_y`` (A) and motor
+    torque ``t_m`` (N·m) per condition (model.md §6), as ``cargo xtask steady``.
+
+    Tilts in rad, rates in rad/s; ``omega_cx``/``omega_cy`` default to 0. ``params``
+    is ``"truth"`` (the unit's true values, as the command) or ``"design"``.
+    """
+
+class RawData:
+    """Raw rate-table tests: axis ("x", "y", "xy"), phi_x, phi_y (rad), omega_s,
+    table_rate (rad/s), mean coil currents i_x, i_y (A). Simulated or from a lab."""
+
+    def __init__(
+        self,
+        axis: Union[str, Sequence[str]],
+        phi_x: ArrayLike,
+        phi_y: ArrayLike,
+        omega_s: ArrayLike,
+        table_rate: ArrayLike,
+        i_x: ArrayLike,
+        i_y: ArrayLike,
+        source: str = "<arrays>",
+    ) -> None:
+        """Builds raw data from columns, checked like a file named ``source`` whose
+        line k + 2 is row k."""
+    @staticmethod
+    def read(path: PathLike) -> "RawData":
+        """Reads ``rate_table_raw.csv`` (columns by name, extra columns allowed)."""
+    @staticmethod
+    def parse(text: str, name: str = "<string>") -> "RawData":
+        """Parses raw rate-table CSV text."""
+    @property
+    def source(self) -> str:
+        """Where the rows came from."""
+    @property
+    def axis(self) -> List[str]:
+        """The table axis of each test."""
+    @property
+    def lines(self) -> npt.NDArray[np.uint64]:
+        """The file line of each row."""
+    def to_dict(self) -> Dict[str, Union[List[str], FloatArray]]:
+        """Columns: axis (list of str) and float64 arrays."""
+    def to_csv(self) -> str:
+        """The rows as ``rate_table_raw.csv`` text."""
+    def write(self, path: PathLike) -> None:
+        """Writes ``rate_table_raw.csv`` atomically."""
+    def fit(self) -> "Fits":
+        """The least-squares fit of Eq. (20) per condition."""
+    def __len__(self) -> int: ...
+
+class Fits:
+    """The fit of Eq. (20) per condition: one row of ``campaign.csv`` each."""
+
+    def to_dict(self) -> Dict[str, npt.NDArray[np.generic]]:
+        """phi_x, phi_y, omega_s, k_tx, k_ty, delta_rex, delta_rey, rms_x, rms_y,
+        n_x, n_y (int64), cross_x, cross_y."""
+    def to_csv(self) -> str:
+        """The rows as ``campaign.csv`` text."""
+    def write(self, path: PathLike) -> None:
+        """Writes ``campaign.csv`` atomically."""
+    @property
+    def source(self) -> str:
+        """Where the fitted data came from."""
+    def __len__(self) -> int: ...
+
+def read_raw(path: PathLike) -> RawData:
+    """Reads a raw rate-table file; the same as ``RawData.read(path)``."""
+
+def fit(raw: Union[RawData, PathLike]) -> Fits:
+    """The fit of Eq. (20) (what ``cargo xtask fit`` writes) of raw data or a file."""
+
+def campaign(
+    unit: Unit,
+    grid: Union[str, PathLike, Tuple[ArrayLike, ArrayLike, ArrayLike], None] = None,
+    method: Optional[str] = None,
+    settings: Optional[PathLike] = None,
+    seed: Optional[int] = None,
+) -> Tuple[RawData, Fits]:
+    """A simulated rate-table campaign (Section 4.2), as ``cargo xtask campaign``.
+
+    ``grid``: ``"paper"`` (default, 287 conditions), ``"disc"`` (903), a CSV path, or
+    a tuple of arrays (phi_x, phi_y, omega_s). ``settings``: a campaign settings file
+    (RON); ``method`` (``"steady"``, ``"closed-loop"``) and ``seed`` override it.
+    """
+
+def read_columns(path: PathLike, columns: Sequence[str]) -> Dict[str, FloatArray]:
+    """Float columns of a CSV file by name, with the commands' parser."""
+
+class Model:
+    """A rate-estimation model: the paper's networks (kind ``"paper-eq28"``) or the
+    coupled second-order model (kind ``"coupled-second-order"``)."""
+
+    @staticmethod
+    def load(path: PathLike) -> "Model":
+        """Loads and checks a model file (RON) of either kind."""
+    @staticmethod
+    def parse(text: str, name: str = "<string>") -> "Model":
+        """Parses and checks model-file text."""
+    @property
+    def kind(self) -> str:
+        """``"paper-eq28"`` or ``"coupled-second-order"``."""
+    @property
+    def producer(self) -> str:
+        """The tool and version that wrote the model."""
+    @property
+    def data(self) -> str:
+        """The data the model was made from."""
+    @property
+    def seed(self) -> Optional[int]:
+        """The training seed (paper kind), else None."""
+    @property
+    def settings(self) -> Dict[str, str]:
+        """The settings recorded in the file."""
+    @property
+    def envelope(self) -> Dict[str, float]:
+        """tilt_max (rad), spin_min, spin_max (rad/s), lambda_min, lambda_max (rad)."""
+    def metrics(self) -> Dict[str, Dict[str, object]]:
+        """Per network (paper kind): mse_mapped, mse_physical, r per split, n_hidden,
+        epochs_run, stop_reason."""
+    def to_ron(self) -> str:
+        """The model file's RON text."""
+    def save(self, path: PathLike) -> None:
+        """Writes the model file atomically."""
+    def estimate(
+        self,
+        phi_x: ArrayLike,
+        phi_y: ArrayLike,
+        omega_s: ArrayLike,
+        i_x: ArrayLike,
+        i_y: ArrayLike,
+    ) -> Dict[str, npt.NDArray[np.generic]]:
+        """Rates from telemetry, as ``cargo xtask estimate``: omega_cx, omega_cy
+        (rad/s), in_envelope (bool), flags (uint8 ENVELOPE_* bits)."""
+    def coefficients(
+        self, phi_x: ArrayLike, phi_y: ArrayLike, omega_s: ArrayLike
+    ) -> Dict[str, FloatArray]:
+        """The networks of Eq. (26) (paper kind): delta_rex, delta_rey, k_tx, k_ty."""
+
+def load_model(path: PathLike) -> Model:
+    """Loads and checks a model file of either kind."""
+
+def train(
+    data: Union[Fits, PathLike],
+    settings: Optional[PathLike] = None,
+    seed: int = 2017,
+    init: Optional[str] = None,
+) -> Model:
+    """The four GA-optimized networks of Eq. (26), as ``cargo xtask train``.
+
+    ``data``: Fits or a ``campaign.csv`` path; ``settings``: a RON settings file
+    (default: the paper's Tables 3–4); ``init`` (``"ga"``, ``"random"``,
+    ``"memetic"``) overrides it. A seed fixes the model bit for bit.
+    """
+
+def calibrate(
+    raw: Union[RawData, PathLike],
+    deg_xy: int = 7,
+    deg_z: int = 3,
+    kappa: bool = True,
+) -> Model:
+    """The coupled second-order calibration (``cargo xtask calibrate``) from tests
+    about x, y and xy."""
