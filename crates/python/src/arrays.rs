@@ -27,7 +27,8 @@ pub(crate) fn columns<const N: usize>(
         }
         raw.push(view.iter().copied().collect());
     }
-    let n = raw.iter().map(Vec::len).filter(|&l| l != 1).max().unwrap_or(1);
+    // the common length is that of the first argument that is not a single value
+    let n = raw.iter().map(Vec::len).find(|&l| l != 1).unwrap_or(1);
     for (name, v) in names.iter().zip(&raw) {
         if v.len() != 1 && v.len() != n {
             return Err(err(format!(

@@ -44,8 +44,14 @@ fn gyrowheel(m: &Bound<'_, PyModule>) -> PyResult<()> {
         "DEFAULT_STEADY_POINTS",
         gyrowheel_dynamics::steady::DEFAULT_POINTS,
     )?;
-    m.add("ENVELOPE_TILT", gyrowheel_estimator::EnvelopeFlags::TILT.bits())?;
-    m.add("ENVELOPE_SPIN", gyrowheel_estimator::EnvelopeFlags::SPIN.bits())?;
+    m.add(
+        "ENVELOPE_TILT",
+        gyrowheel_estimator::EnvelopeFlags::TILT.bits(),
+    )?;
+    m.add(
+        "ENVELOPE_SPIN",
+        gyrowheel_estimator::EnvelopeFlags::SPIN.bits(),
+    )?;
     m.add(
         "ENVELOPE_SECTOR",
         gyrowheel_estimator::EnvelopeFlags::SECTOR.bits(),

@@ -82,8 +82,12 @@ impl PyModel {
     /// Loads and checks a model file (RON) of either kind.
     #[staticmethod]
     fn load(path: PathBuf) -> PyResult<Self> {
-        let text = std::fs::read_to_string(&path)
-            .map_err(|e| err(format!("{}: cannot read the model file: {e}", path.display())))?;
+        let text = std::fs::read_to_string(&path).map_err(|e| {
+            err(format!(
+                "{}: cannot read the model file: {e}",
+                path.display()
+            ))
+        })?;
         parse_any(&path, &text)
     }
 

@@ -6,8 +6,8 @@ use crate::unit::PyUnit;
 use gyrowheel_io::{Cell, Table, TableWriter};
 use gyrowheel_ratetable::raw::RAW_COLUMNS;
 use gyrowheel_ratetable::{
-    campaign_table, parse_raw, raw_table, read_raw as lib_read_raw, run_campaign,
-    CampaignSettings, FitRow, Grid, Method, RawData, Silent,
+    campaign_table, parse_raw, raw_table, read_raw as lib_read_raw, run_campaign, CampaignSettings,
+    FitRow, Grid, Method, RawData, Silent,
 };
 use numpy::IntoPyArray;
 use pyo3::prelude::*;
@@ -238,7 +238,11 @@ impl PyFits {
     }
 
     fn __repr__(&self) -> String {
-        format!("Fits({} conditions from {:?})", self.rows.len(), self.source)
+        format!(
+            "Fits({} conditions from {:?})",
+            self.rows.len(),
+            self.source
+        )
     }
 }
 

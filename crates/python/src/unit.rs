@@ -180,7 +180,11 @@ pub fn steady_state<'py>(
             .collect()
     });
     let n = conds.len();
-    let (mut ix, mut iy, mut tm) = (Vec::with_capacity(n), Vec::with_capacity(n), Vec::with_capacity(n));
+    let (mut ix, mut iy, mut tm) = (
+        Vec::with_capacity(n),
+        Vec::with_capacity(n),
+        Vec::with_capacity(n),
+    );
     for (r, s) in res.into_iter().enumerate() {
         let s = s.map_err(|e| err(format!("row {r}: {e}")))?;
         ix.push(s.i_x);
