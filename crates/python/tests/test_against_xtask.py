@@ -249,3 +249,30 @@ def test_calibrate_and_coupled_estimate_match_xtask(repo, run_xtask, scratch):
     assert [str(b).lower() for b in est["in_envelope"]] == rust["in_envelope"]
     inside = est["in_envelope"]
     assert np.max(np.abs(est["omega_cx"][inside] - true_cx[inside])) < 1e-9
+
+
+def test_train_with_the_paper_settings_matches_xtask(run_xtask, scratch, paper_campaign):
+    """assets/train.ron: the paper's Tables 3–4 (population 100, 50 generations,
+    2000 epochs), the default of the command."""
+    data = str(paper_campaign / "campaign.csv")
+    out = scratch / "model-paper.ron"
+    run_xtask("train", "--data", data, "--config", "assets/train.ron", "--output", out)
+    m = gw.train(data, settings="assets/train.ron")
+    assert m.seed == 2017
+    assert m.to_ron() == out.read_text()
+
+
+def test_fit_of_eq20_by_numpy_least_squares(paper_campaign):
+    """A second way to the fit of Eq. (20): numpy's least squares per condition."""
+    raw = gw.read_raw(paper_campaign / "rate_table_raw.csv").to_dict()
+    fits = gw.fit(paper_campaign / "rate_table_raw.csv").to_dict()
+    axis = np.array(raw["axis"])
+    for k in range(287):
+        at = (raw["phi_x"] == fits["phi_x"][k]) & (raw["phi_y"] == fits["phi_y"][k]) & (raw["omega_s"] == fits["omega_s"][k])
+        x, y = at & (axis == "x"), at & (axis == "y")
+        # x_c on the table: w = k_ty (−i_y) − δ_rex; y_c: w = k_tx i_x − δ_rey
+        (k_ty, c_x), *_ = np.linalg.lstsq(np.c_[-raw["i_y"][x], np.ones(x.sum())], raw["table_rate"][x], rcond=None)
+        (k_tx, c_y), *_ = np.linalg.lstsq(np.c_[raw["i_x"][y], np.ones(y.sum())], raw["table_rate"][y], rcond=None)
+        np.testing.assert_allclose([k_ty, k_tx], [fits["k_ty"][k], fits["k_tx"][k]], rtol=1e-13)
+        # δ to a few ulp of the table rates (0.05 rad/s: ulp 6.9e-18); δ → 0 at zero tilt
+        np.testing.assert_allclose([-c_x, -c_y], [fits["delta_rex"][k], fits["delta_rey"][k]], rtol=0, atol=1e-16)
