@@ -366,7 +366,9 @@ pub fn train(
 /// Chebyshev degrees in (phi_x, phi_y) and in omega_s; `kappa`: identify κ̂ and take
 /// the coil factor out of the surfaces.
 #[pyfunction]
-#[pyo3(signature = (raw, deg_xy = SurfaceSettings::default().deg_xy, deg_z = SurfaceSettings::default().deg_z, kappa = true))]
+// Literal defaults (shown by Python) = SurfaceSettings::default(), the command's;
+// the tests compare `calibrate(raw)` with `cargo xtask calibrate`.
+#[pyo3(signature = (raw, deg_xy = 7, deg_z = 3, kappa = true))]
 pub fn calibrate(
     py: Python<'_>,
     raw: &Bound<'_, PyAny>,

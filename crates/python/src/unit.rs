@@ -119,6 +119,9 @@ impl PyUnit {
     }
 }
 
+// The default of `points` in `steady_state` (a literal, so that Python shows it).
+const _: () = assert!(DEFAULT_POINTS == 64);
+
 /// Loads and checks a unit file (RON); the same as `Unit.load(path)`.
 #[pyfunction]
 pub fn load_unit(path: PathBuf) -> PyResult<PyUnit> {
@@ -132,7 +135,7 @@ pub fn load_unit(path: PathBuf) -> PyResult<PyUnit> {
 /// (rad/s, default 0). `params` is "truth" (the unit's true values, as the command)
 /// or "design". Returns a dict of float64 arrays `i_x`, `i_y`, `t_m`.
 #[pyfunction]
-#[pyo3(signature = (unit, phi_x, phi_y, omega_s, omega_cx = None, omega_cy = None, points = DEFAULT_POINTS, params = "truth"))]
+#[pyo3(signature = (unit, phi_x, phi_y, omega_s, omega_cx = None, omega_cy = None, points = 64, params = "truth"))]
 #[allow(clippy::too_many_arguments)]
 pub fn steady_state<'py>(
     py: Python<'py>,
