@@ -1,40 +1,20 @@
-//! Cost of the rate estimate (Eq. 28): one estimate and a batch, with the crate's
-//! tanh and, as the in-run baseline, with `libm::tanh`; per ISA variant.
+//! Cost of the rate estimate (Eq. 28) on the model the pipeline ships (physics
+//! baseline included, `benches/data/model.ron`): one estimate and a batch, with the
+//! crate's tanh and, as the in-run baseline, with `libm::tanh`; per ISA variant. The
+//! coupled estimator (`benches/data/coupled.ron`) the same way.
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use gyrowheel_estimator::compiled::Isa;
-use gyrowheel_estimator::synthetic::{synthetic_model, PAPER_TILT_MAX};
 use gyrowheel_estimator::tanh::{tanh_with, FUSED};
-use gyrowheel_estimator::{PaperEstimator, RateEstimate, Telemetry};
+use gyrowheel_estimator::{RateEstimate, RateEstimator};
 use std::hint::black_box;
+
+mod common;
 
 const N: usize = 1024;
 
-fn rows(n: usize) -> Vec<Telemetry> {
-    let mut s = 0x1234_5678_9abc_def1u64;
-    let mut u = || {
-        s ^= s << 13;
-        s ^= s >> 7;
-        s ^= s << 17;
-        (s >> 11) as f64 / (1u64 << 53) as f64
-    };
-    (0..n)
-        .map(|_| {
-            let a = PAPER_TILT_MAX * u();
-            let l = core::f64::consts::FRAC_PI_2 * u();
-            Telemetry {
-                phi_x: a * l.cos(),
-                phi_y: a * l.sin(),
-                omega_s: 133.52 + 47.12 * u(),
-                i_x: 0.02 * (u() - 0.5),
-                i_y: 0.02 * (u() - 0.5),
-            }
-        })
-        .collect()
-}
-
 fn bench(c: &mut Criterion) {
-    let est = PaperEstimator::from_model(&synthetic_model(7, 10)).unwrap();
-    let input = rows(N);
+    let est = common::paper();
+    let input = common::paper_rows(&est, N);
     let mut out = vec![RateEstimate::default(); N];
     let isas: Vec<Isa> = [Isa::Baseline, Isa::Avx2, Isa::Avx512]
         .into_iter()
@@ -82,6 +62,16 @@ fn bench(c: &mut Criterion) {
             e
         })
     });
+    g.bench_function("libm_tanh_latency", |b| {
+        b.iter(|| {
+            k = (k + 1) & (N - 1);
+            let mut t = input[k];
+            t.phi_x += 0.0 * prev;
+            let e = est.estimate_libm(&t);
+            prev = e.omega_cx;
+            e
+        })
+    });
     g.finish();
 
     let mut g = c.benchmark_group("batch1024");
@@ -104,6 +94,56 @@ fn bench(c: &mut Criterion) {
     g.bench_function("libm_tanh", |b| {
         b.iter(|| {
             est.estimate_slice_libm(black_box(&input), &mut out)
+                .unwrap()
+        })
+    });
+    g.finish();
+}
+
+/// The coupled estimator on its shipped model, beside the paper-kind estimator with
+/// `libm::tanh` in the same run (the in-run baseline).
+fn bench_coupled(c: &mut Criterion) {
+    let est = common::coupled();
+    let input = common::coupled_rows(&est, N);
+    let paper = common::paper();
+    let prows = common::paper_rows(&paper, N);
+    let mut out = vec![RateEstimate::default(); N];
+    let mut g = c.benchmark_group("coupled_single");
+    g.throughput(Throughput::Elements(1));
+    let mut k = 0usize;
+    g.bench_function("coupled", |b| {
+        b.iter(|| {
+            k = (k + 1) & (N - 1);
+            est.estimate(black_box(&input[k]))
+        })
+    });
+    let mut prev = 0.0f64;
+    g.bench_function("coupled_latency", |b| {
+        b.iter(|| {
+            k = (k + 1) & (N - 1);
+            let mut t = input[k];
+            t.phi_x += 0.0 * prev;
+            let e = est.estimate(&t);
+            prev = e.omega_cx;
+            e
+        })
+    });
+    g.bench_function("paper_libm_tanh", |b| {
+        b.iter(|| {
+            k = (k + 1) & (N - 1);
+            paper.estimate_libm(black_box(&prows[k]))
+        })
+    });
+    g.finish();
+    let mut g = c.benchmark_group("coupled_batch1024");
+    g.throughput(Throughput::Elements(N as u64));
+    g.bench_function("coupled", |b| {
+        b.iter(|| est.estimate_slice(black_box(&input), &mut out).unwrap())
+    });
+    g.bench_function("paper_libm_tanh", |b| {
+        b.iter(|| {
+            paper
+                .estimate_slice_libm(black_box(&prows), &mut out)
                 .unwrap()
         })
     });
@@ -153,5 +193,5 @@ fn bench_tanh(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench_tanh, bench);
+criterion_group!(benches, bench_tanh, bench, bench_coupled);
 criterion_main!(benches);

@@ -1,32 +1,15 @@
-//! Min-of-N timings (robust to a busy machine): `cargo run --release --example bench_min`.
+//! Min-of-N timings (robust to a busy machine) on the shipped models
+//! (`benches/data/`, physics baseline included):
+//! `cargo run --release -p gyrowheel-estimator --example bench_min [-- REPS]`.
+//! Every line is beside an in-run baseline: the same compiled networks with
+//! `libm::tanh`, and glibc-free `libm::tanh` alone.
 use gyrowheel_estimator::compiled::Isa;
-use gyrowheel_estimator::synthetic::{synthetic_model, PAPER_TILT_MAX};
-use gyrowheel_estimator::{PaperEstimator, RateEstimate, Telemetry};
+use gyrowheel_estimator::{RateEstimate, RateEstimator, Telemetry};
 use std::hint::black_box;
 use std::time::Instant;
 
-fn rows(n: usize) -> Vec<Telemetry> {
-    let mut s = 0x1234_5678_9abc_def1u64;
-    let mut u = || {
-        s ^= s << 13;
-        s ^= s >> 7;
-        s ^= s << 17;
-        (s >> 11) as f64 / (1u64 << 53) as f64
-    };
-    (0..n)
-        .map(|_| {
-            let a = PAPER_TILT_MAX * u();
-            let l = core::f64::consts::FRAC_PI_2 * u();
-            Telemetry {
-                phi_x: a * l.cos(),
-                phi_y: a * l.sin(),
-                omega_s: 133.52 + 47.12 * u(),
-                i_x: 0.02 * (u() - 0.5),
-                i_y: 0.02 * (u() - 0.5),
-            }
-        })
-        .collect()
-}
+#[path = "../benches/common.rs"]
+mod common;
 
 fn min_ns(reps: usize, inner: usize, mut f: impl FnMut()) -> f64 {
     let mut best = f64::INFINITY;
@@ -40,45 +23,66 @@ fn min_ns(reps: usize, inner: usize, mut f: impl FnMut()) -> f64 {
     best
 }
 
+/// (throughput, latency) of one estimate, min of `reps`.
+fn single(reps: usize, input: &[Telemetry], f: impl Fn(&Telemetry) -> RateEstimate) -> (f64, f64) {
+    let mut k = 0;
+    let s = min_ns(reps, 1000, || {
+        k = (k + 1) & 1023;
+        black_box(f(black_box(&input[k])));
+    });
+    let mut prev = 0.0f64;
+    let l = min_ns(reps, 1000, || {
+        k = (k + 1) & 1023;
+        let mut t = input[k];
+        t.phi_x += 0.0 * prev;
+        prev = f(&t).omega_cx;
+    });
+    (s, l)
+}
+
 fn main() {
-    let est = PaperEstimator::from_model(&synthetic_model(7, 10)).unwrap();
-    let input = rows(1024);
+    let reps: usize = std::env::args()
+        .nth(1)
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(200);
+    let est = common::paper();
+    let input = common::paper_rows(&est, 1024);
     let mut out = vec![RateEstimate::default(); 1024];
+    println!("paper-eq28 model (benches/data/model.ron, baseline included), min of {reps}:");
     for isa in [Isa::Avx2, Isa::Avx512] {
-        let b = min_ns(200, 5, || {
+        if !isa.available() {
+            continue;
+        }
+        let b = min_ns(reps, 5, || {
             est.estimate_slice_isa(isa, black_box(&input), &mut out)
                 .unwrap()
         }) / 1024.0;
-        let mut k = 0;
-        let s = min_ns(200, 1000, || {
-            k = (k + 1) & 1023;
-            black_box(est.estimate_isa(isa, black_box(&input[k])));
-        });
-        let mut prev = 0.0f64;
-        let l = min_ns(200, 1000, || {
-            k = (k + 1) & 1023;
-            let mut t = input[k];
-            t.phi_x += 0.0 * prev;
-            prev = est.estimate_isa(isa, &t).omega_cx;
-        });
-        println!("{isa:?}: batch {b:.1} ns/estimate, single {s:.1} ns (latency {l:.1} ns)");
+        let (s, l) = single(reps, &input, |t| est.estimate_isa(isa, t));
+        println!("  {isa:?}: batch {b:.1} ns/estimate, single {s:.1} ns, latency {l:.1} ns");
     }
-    let b = min_ns(50, 2, || {
+    let bl = min_ns(reps / 4 + 1, 2, || {
         est.estimate_slice_libm(black_box(&input), &mut out)
             .unwrap()
     }) / 1024.0;
-    let mut k = 0;
-    let s = min_ns(50, 200, || {
-        k = (k + 1) & 1023;
-        black_box(est.estimate_libm(black_box(&input[k])));
-    });
-    println!("libm tanh: batch {b:.1} ns/estimate, single {s:.1} ns");
+    let (sl, ll) = single(reps / 4 + 1, &input, |t| est.estimate_libm(t));
+    println!("  libm tanh: batch {bl:.1} ns/estimate, single {sl:.1} ns, latency {ll:.1} ns");
+
+    let cst = common::coupled();
+    let cin = common::coupled_rows(&cst, 1024);
+    let cb = min_ns(reps / 4 + 1, 2, || {
+        cst.estimate_slice(black_box(&cin), &mut out).unwrap()
+    }) / 1024.0;
+    let (cs, cl) = single(reps / 4 + 1, &cin, |t| cst.estimate(t));
+    println!(
+        "coupled-second-order model (benches/data/coupled.ron): batch {cb:.1} ns/estimate, single {cs:.1} ns, latency {cl:.1} ns"
+    );
+
     let x: Vec<f64> = (0..1024).map(|i| (i as f64 - 512.0) / 100.0).collect();
     let mut y = vec![0.0; 1024];
-    let l = min_ns(100, 5, || {
+    let l = min_ns(reps / 2 + 1, 5, || {
         for (a, o) in black_box(&x).iter().zip(y.iter_mut()) {
             *o = libm::tanh(*a);
         }
     }) / 1024.0;
-    println!("libm::tanh alone: {l:.2} ns");
+    println!("libm::tanh alone: {l:.2} ns/call");
 }
