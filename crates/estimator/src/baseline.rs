@@ -106,6 +106,30 @@ pub fn features(kind: BaselineKind, x: [f64; 3]) -> [f64; N_BASE] {
     f
 }
 
+/// The features of both kinds at (φx, φy, ωs), network-minor: `f[j][m]` is feature `j`
+/// of the kind of Eq. (26) slot `m` (0 where the kind has fewer). The same values as
+/// [`features`] (same expressions), computed once for the four networks.
+#[inline(always)]
+pub fn features_all(x: [f64; 3]) -> [[f64; 4]; N_BASE] {
+    let d = features(BaselineKind::Delta, x);
+    let t = features(BaselineKind::TorqueFactor, x);
+    core::array::from_fn(|j| [d[j], d[j], t[j], t[j]])
+}
+
+/// The four baselines at once: `Σ_j coef[j][m] · f[j][m]` summed in increasing `j`
+/// (the order of [`eval`], so the values are the same bits), `coef` network-minor with
+/// zeros past each kind's length.
+#[inline(always)]
+pub fn eval_all(coef: &[[f64; 4]; N_BASE], f: &[[f64; 4]; N_BASE]) -> [f64; 4] {
+    let mut s = [0.0f64; 4];
+    for (c, f) in coef.iter().zip(f) {
+        for m in 0..4 {
+            s[m] += c[m] * f[m];
+        }
+    }
+    s
+}
+
 /// Σ_j c_j f_j in a fixed order (so that single and batched estimates agree bit for bit).
 #[inline(always)]
 pub fn eval(kind: BaselineKind, coef: &[f64; N_BASE], x: [f64; 3]) -> f64 {

@@ -156,6 +156,8 @@ struct Chunk {
 struct Head {
     start: usize,
     n: usize,
+    /// Centres of the network's input ranges (every lane of the network holds them).
+    c_in: [f64; N_INPUTS],
     b2: f64,
     /// y = h·ȳ + c
     h: f64,
@@ -173,6 +175,8 @@ pub struct PaperEstimator {
     /// Physics-shaped baseline coefficients per network (all 0: none, the paper's
     /// networks exactly); see [`crate::baseline`].
     baseline: [[f64; N_BASE]; 4],
+    /// The same, network-minor (`base_t[j][m]`), for the four-at-once evaluation.
+    base_t: [[f64; 4]; N_BASE],
     has_baseline: bool,
 }
 
@@ -304,6 +308,7 @@ impl PaperEstimator {
             heads[m] = Head {
                 start: lane - p.n_hidden,
                 n: p.n_hidden,
+                c_in: core::array::from_fn(|i| maps[i].2),
                 b2: p.b2,
                 h,
                 c,
@@ -315,6 +320,7 @@ impl PaperEstimator {
             heads,
             envelope,
             baseline: [[0.0; N_BASE]; 4],
+            base_t: [[0.0; 4]; N_BASE],
             has_baseline: false,
         })
     }
@@ -346,18 +352,63 @@ impl PaperEstimator {
                 });
             }
             self.baseline[m][..c.len()].copy_from_slice(c);
+            for (j, v) in c.iter().enumerate() {
+                self.base_t[j][m] = *v;
+            }
             self.has_baseline = true;
         }
         Ok(self)
     }
 
-    /// The baselines at x (0 where a network has none).
+    /// The baselines at x (0 where a network has none): the features once, the four
+    /// sums side by side (the same bits as one [`baseline::eval`] per network).
     #[inline(always)]
     fn baseline_at(&self, x: [f64; 3]) -> [f64; 4] {
         if !self.has_baseline {
             return [0.0; 4];
         }
-        core::array::from_fn(|m| baseline::eval(BaselineKind::of_slot(m), &self.baseline[m], x))
+        baseline::eval_all(&self.base_t, &baseline::features_all(x))
+    }
+
+    /// The baselines of a block of samples added to `y` (vectorized across samples;
+    /// the same expressions and order as [`baseline::features`] and [`baseline::eval`]).
+    #[inline(always)]
+    fn baseline_block(&self, x: &[[f64; BLOCK]; 3], y: &mut [[f64; BLOCK]; 4]) {
+        if !self.has_baseline {
+            return;
+        }
+        use baseline::{OMEGA_REF, PHI2_REF};
+        let cd = &self.baseline;
+        for i in 0..BLOCK {
+            let (x0, x1) = (x[0][i], x[1][i]);
+            let w = x[2][i] * (1.0 / OMEGA_REF);
+            let iw = 1.0 / w;
+            let p = (x0 * x0 + x1 * x1) * (1.0 / PHI2_REF);
+            for (m, c) in cd.iter().enumerate().take(2) {
+                let mut s = 0.0f64;
+                let mut n = 0;
+                for a in [x0, x1] {
+                    for g in [iw, w] {
+                        let ag = a * g;
+                        s += c[n] * ag;
+                        s += c[n + 1] * (ag * p);
+                        s += c[n + 2] * (ag * p * p);
+                        n += 3;
+                    }
+                }
+                s += c[12] * 1.0;
+                y[m][i] += s;
+            }
+            let q = x0 * x0 * (1.0 / PHI2_REF);
+            let f = [iw, p * iw, p * p * iw, 1.0, w, q * iw, q * w, p * w];
+            for (m, c) in cd.iter().enumerate().skip(2) {
+                let mut s = 0.0f64;
+                for j in 0..8 {
+                    s += c[j] * f[j];
+                }
+                y[m][i] += s;
+            }
+        }
     }
 
     /// Hidden neurons of each network, in Eq. (26) order.
@@ -455,19 +506,21 @@ impl PaperEstimator {
     fn block<T: Tansig>(&self, x: &[[f64; BLOCK]; 3], y: &mut [[f64; BLOCK]; 4]) {
         for (head, ym) in self.heads.iter().zip(y.iter_mut()) {
             let mut s = [[0.0f64; BLOCK]; 4];
+            // x_i − c_i once per network (every lane of it has the same centres)
+            let d: [[f64; BLOCK]; 3] =
+                core::array::from_fn(|i| core::array::from_fn(|s| x[i][s] - head.c_in[i]));
             for j in 0..head.n {
                 let l = head.start + j;
                 let ch = &self.chunks[(l / CHUNK) % MAX_CHUNKS];
                 let k = l % CHUNK;
-                let (c0, c1, c2) = (ch.c[0][k], ch.c[1][k], ch.c[2][k]);
                 let (w0, w1, w2) = (ch.w[0][k], ch.w[1][k], ch.w[2][k]);
                 let (b, v) = (ch.b[k], ch.v[k]);
                 let sq = &mut s[j & 3];
                 for i in 0..BLOCK {
                     let f = T::FUSED;
-                    let pre = madd(f, w0, x[0][i] - c0, b);
-                    let pre = madd(f, w1, x[1][i] - c1, pre);
-                    let pre = madd(f, w2, x[2][i] - c2, pre);
+                    let pre = madd(f, w0, d[0][i], b);
+                    let pre = madd(f, w1, d[1][i], pre);
+                    let pre = madd(f, w2, d[2][i], pre);
                     sq[i] += v * T::tansig(pre);
                 }
             }
@@ -476,6 +529,7 @@ impl PaperEstimator {
                 ym[i] = head.h * ybar + head.c;
             }
         }
+        self.baseline_block(x, y);
     }
 
     #[inline(always)]
@@ -499,12 +553,11 @@ impl PaperEstimator {
                     i_x: input.i_x[r],
                     i_y: input.i_y[r],
                 };
-                let b = self.baseline_at([x[0][i], x[1][i], x[2][i]]);
                 let c = Coefficients {
-                    delta_rex: y[0][i] + b[0],
-                    delta_rey: y[1][i] + b[1],
-                    k_tx: y[2][i] + b[2],
-                    k_ty: y[3][i] + b[3],
+                    delta_rex: y[0][i],
+                    delta_rey: y[1][i],
+                    k_tx: y[2][i],
+                    k_ty: y[3][i],
                 };
                 let e = self.finish(&t, &c);
                 out.omega_cx[r] = e.omega_cx;
@@ -527,12 +580,11 @@ impl PaperEstimator {
             let mut y = [[0.0f64; BLOCK]; 4];
             self.block::<T>(&x, &mut y);
             for (i, (t, o)) in ib.iter().zip(ob.iter_mut()).enumerate() {
-                let b = self.baseline_at([x[0][i], x[1][i], x[2][i]]);
                 let c = Coefficients {
-                    delta_rex: y[0][i] + b[0],
-                    delta_rey: y[1][i] + b[1],
-                    k_tx: y[2][i] + b[2],
-                    k_ty: y[3][i] + b[3],
+                    delta_rex: y[0][i],
+                    delta_rey: y[1][i],
+                    k_tx: y[2][i],
+                    k_ty: y[3][i],
                 };
                 *o = self.finish(t, &c);
             }

@@ -147,9 +147,9 @@ pub fn tanh_with(fused: bool, x: f64) -> f64 {
     let b2 = madd(f, H[10], r2, a4);
     let h = madd(f, b2, r8, madd(f, b1, r4, b0));
     let p = madd(f, r2, h, r + r);
-    // 2^k from the integer in the low mantissa bits of kt.
-    let ki = kt.to_bits().wrapping_sub(ROUND_MAGIC.to_bits());
-    let two_k = f64::from_bits(ki.wrapping_add(1023) << 52);
+    // 2^k from the integer in the low mantissa bits of kt: 0 ≤ k ≤ 58 here, so the
+    // shift keeps exactly k's bits (the magic's bit 51 and exponent fall off).
+    let two_k = f64::from_bits((kt.to_bits() << 52).wrapping_add(1023 << 52));
     // e = expm1(2z) = 2^k·expm1(2r) + (2^k − 1); tanh z = e/(e + 2). (Computing e + 2
     // from p in parallel would round it independently of e and lose the attenuation.)
     let e = madd(f, two_k, p, two_k - 1.0);
