@@ -154,7 +154,6 @@ struct Chunk {
 
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 struct Head {
-    start: usize,
     n: usize,
     /// Centres of the network's input ranges (every lane of the network holds them).
     c_in: [f64; N_INPUTS],
@@ -178,6 +177,13 @@ pub struct PaperEstimator {
     /// The same, network-minor (`base_t[j][m]`), for the four-at-once evaluation.
     base_t: [[f64; 4]; N_BASE],
     has_baseline: bool,
+}
+
+/// The lane of hidden neuron `j` of network `m` (Eq. 26 order): neuron-major, so that
+/// the four networks' partial sums are vertical additions.
+#[inline(always)]
+const fn lane_of(m: usize, j: usize) -> usize {
+    4 * j + m
 }
 
 /// Gain and centre of Eq. (23): `x̄ = g (x − c)`; inverse `x = h x̄ + c`, `h = 1/g`.
@@ -289,11 +295,14 @@ impl PaperEstimator {
         let envelope = EnvelopeCheck::new(envelope)?;
         let mut chunks = [Chunk::default(); MAX_CHUNKS];
         let mut heads = [Head::default(); 4];
-        let mut lane = 0usize;
+        let mut n_lanes = 0usize;
         for (m, p) in nets.iter().enumerate() {
             let maps: [(f64, f64, f64); N_INPUTS] =
                 core::array::from_fn(|i| map_params(p.input_map[i]));
             for j in 0..p.n_hidden {
+                // neuron-major, network-minor: lane 4j + m
+                let lane = lane_of(m, j);
+                n_lanes = n_lanes.max(lane + 1);
                 let ch = &mut chunks[lane / CHUNK];
                 let k = lane % CHUNK;
                 for (i, &(g, _, c)) in maps.iter().enumerate() {
@@ -302,11 +311,9 @@ impl PaperEstimator {
                 }
                 ch.b[k] = p.b1[j];
                 ch.v[k] = p.w2[j];
-                lane += 1;
             }
             let (_, h, c) = map_params(p.target_map);
             heads[m] = Head {
-                start: lane - p.n_hidden,
                 n: p.n_hidden,
                 c_in: core::array::from_fn(|i| maps[i].2),
                 b2: p.b2,
@@ -314,9 +321,16 @@ impl PaperEstimator {
                 c,
             };
         }
+        // every lane, padding included, holds its network's centres (lane 4j + m), so
+        // that x − c is the same vector for every chunk; padding lanes have zero weights
+        for (l, ch) in (0..MAX_LANES).map(|l| (l, l / CHUNK)) {
+            for i in 0..N_INPUTS {
+                chunks[ch].c[i][l % CHUNK] = heads[l % 4].c_in[i];
+            }
+        }
         Ok(PaperEstimator {
             chunks,
-            n_chunks: lane.div_ceil(CHUNK),
+            n_chunks: n_lanes.div_ceil(CHUNK),
             heads,
             envelope,
             baseline: [[0.0; N_BASE]; 4],
@@ -423,58 +437,67 @@ impl PaperEstimator {
 
     // ---------------------------------------------------------------- single
 
-    /// `p_l = v_l · tansig(n_l)` for every lane (vectorized across lanes).
+    /// `p_l = v_l · tansig(n_l)` for the lanes of one chunk (vectorized across lanes);
+    /// `d[i][k] = x_i − c_i` of lane `k` (the same for every chunk).
     #[inline(always)]
     #[allow(clippy::needless_range_loop)] // index form keeps the lanes in step (SLP-vectorized)
-    fn lanes<T: Tansig>(&self, x: [f64; 3], p: &mut [[f64; CHUNK]; MAX_CHUNKS]) {
-        let n = self.n_chunks.min(MAX_CHUNKS);
-        for (ch, out) in self.chunks[..n].iter().zip(p.iter_mut()) {
-            for k in 0..CHUNK {
-                let f = T::FUSED;
-                let pre = madd(f, ch.w[0][k], x[0] - ch.c[0][k], ch.b[k]);
-                let pre = madd(f, ch.w[1][k], x[1] - ch.c[1][k], pre);
-                let pre = madd(f, ch.w[2][k], x[2] - ch.c[2][k], pre);
-                out[k] = ch.v[k] * T::tansig(pre);
-            }
+    fn chunk_out<T: Tansig>(ch: &Chunk, d: &[[f64; CHUNK]; 3]) -> [f64; CHUNK] {
+        let mut out = [0.0f64; CHUNK];
+        for k in 0..CHUNK {
+            let f = T::FUSED;
+            let pre = madd(f, ch.w[0][k], d[0][k], ch.b[k]);
+            let pre = madd(f, ch.w[1][k], d[1][k], pre);
+            let pre = madd(f, ch.w[2][k], d[2][k], pre);
+            out[k] = ch.v[k] * T::tansig(pre);
         }
+        out
     }
 
+    /// The four network outputs at x: partial sums `s_q = Σ_{j ≡ q mod 4} p_j` in
+    /// increasing `j`, side by side for the four networks. Lane `4j + m` is neuron `j`
+    /// of network `m`, so an even chunk `2c` holds neurons `4c, 4c + 1` (to `s₀, s₁`) and
+    /// the odd chunk `2c + 1` neurons `4c + 2, 4c + 3` (to `s₂, s₃`) of all four
+    /// networks: vertical additions in registers, no horizontal sums. Then
+    /// `ȳ = ²b₁ + ((s₀ + s₁) + (s₂ + s₃))`, `y = h ȳ + c`. Lanes past a network's `n_h`
+    /// hold zero weights and add exact zeros.
     #[inline(always)]
-    fn head_out(h: &Head, p: &[[f64; CHUNK]; MAX_CHUNKS]) -> f64 {
-        let flat = p.as_flattened();
-        let lanes = &flat[h.start.min(flat.len())..(h.start + h.n).min(flat.len())];
-        let (mut s0, mut s1, mut s2, mut s3) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
-        let mut quads = lanes.chunks_exact(4);
-        for q in &mut quads {
-            s0 += q[0];
-            s1 += q[1];
-            s2 += q[2];
-            s3 += q[3];
+    fn heads_at<T: Tansig>(&self, x: [f64; 3]) -> [f64; 4] {
+        let n = self.n_chunks.min(MAX_CHUNKS);
+        let mut even = [0.0f64; CHUNK];
+        let mut odd = [0.0f64; CHUNK];
+        let c0 = &self.chunks[0];
+        let d: [[f64; CHUNK]; 3] =
+            core::array::from_fn(|i| core::array::from_fn(|k| x[i] - c0.c[i][k]));
+        let mut c = 0;
+        while c < n {
+            let p = Self::chunk_out::<T>(&self.chunks[c], &d);
+            for k in 0..CHUNK {
+                even[k] += p[k];
+            }
+            if c + 1 < n {
+                let p = Self::chunk_out::<T>(&self.chunks[c + 1], &d);
+                for k in 0..CHUNK {
+                    odd[k] += p[k];
+                }
+            }
+            c += 2;
         }
-        let rest = quads.remainder();
-        if let Some(v) = rest.first() {
-            s0 += *v;
-        }
-        if let Some(v) = rest.get(1) {
-            s1 += *v;
-        }
-        if let Some(v) = rest.get(2) {
-            s2 += *v;
-        }
-        let ybar = h.b2 + ((s0 + s1) + (s2 + s3));
-        h.h * ybar + h.c
+        core::array::from_fn(|m| {
+            let h = &self.heads[m];
+            let ybar = h.b2 + ((even[m] + even[4 + m]) + (odd[m] + odd[4 + m]));
+            h.h * ybar + h.c
+        })
     }
 
     #[inline(always)]
     fn coefficients_with<T: Tansig>(&self, x: [f64; 3]) -> Coefficients {
-        let mut p = [[0.0f64; CHUNK]; MAX_CHUNKS];
-        self.lanes::<T>(x, &mut p);
+        let y = self.heads_at::<T>(x);
         let b = self.baseline_at(x);
         Coefficients {
-            delta_rex: Self::head_out(&self.heads[0], &p) + b[0],
-            delta_rey: Self::head_out(&self.heads[1], &p) + b[1],
-            k_tx: Self::head_out(&self.heads[2], &p) + b[2],
-            k_ty: Self::head_out(&self.heads[3], &p) + b[3],
+            delta_rex: y[0] + b[0],
+            delta_rey: y[1] + b[1],
+            k_tx: y[2] + b[2],
+            k_ty: y[3] + b[3],
         }
     }
 
@@ -504,13 +527,13 @@ impl PaperEstimator {
     /// samples). `x[i][s]` is input `i` of sample `s`; `y[m][s]` the output of net `m`.
     #[inline(always)]
     fn block<T: Tansig>(&self, x: &[[f64; BLOCK]; 3], y: &mut [[f64; BLOCK]; 4]) {
-        for (head, ym) in self.heads.iter().zip(y.iter_mut()) {
+        for (m, (head, ym)) in self.heads.iter().zip(y.iter_mut()).enumerate() {
             let mut s = [[0.0f64; BLOCK]; 4];
             // x_i − c_i once per network (every lane of it has the same centres)
             let d: [[f64; BLOCK]; 3] =
                 core::array::from_fn(|i| core::array::from_fn(|s| x[i][s] - head.c_in[i]));
             for j in 0..head.n {
-                let l = head.start + j;
+                let l = lane_of(m, j);
                 let ch = &self.chunks[(l / CHUNK) % MAX_CHUNKS];
                 let k = l % CHUNK;
                 let (w0, w1, w2) = (ch.w[0][k], ch.w[1][k], ch.w[2][k]);
