@@ -179,6 +179,24 @@ pub struct PaperEstimator {
     has_baseline: bool,
 }
 
+/// One lane of the compiled layout (lane `4j + m`).
+pub(crate) struct LaneParts {
+    pub w: [f64; N_INPUTS],
+    pub b: f64,
+    pub v: f64,
+}
+
+/// The compiled values, by lane and by network.
+pub(crate) struct Parts {
+    pub lanes: [LaneParts; MAX_LANES],
+    pub c_in: [[f64; N_INPUTS]; 4],
+    pub b2: [f64; 4],
+    pub h: [f64; 4],
+    pub c: [f64; 4],
+    pub base_t: [[f64; 4]; N_BASE],
+    pub has_baseline: bool,
+}
+
 /// The lane of hidden neuron `j` of network `m` (Eq. 26 order): neuron-major, so that
 /// the four networks' partial sums are vertical additions.
 #[inline(always)]
@@ -422,6 +440,26 @@ impl PaperEstimator {
                 }
                 y[m][i] += s;
             }
+        }
+    }
+
+    /// The compiled values (for the `f32` form of [`crate::single`]).
+    pub(crate) fn parts(&self) -> Parts {
+        Parts {
+            lanes: core::array::from_fn(|l| {
+                let (ch, k) = (&self.chunks[l / CHUNK], l % CHUNK);
+                LaneParts {
+                    w: [ch.w[0][k], ch.w[1][k], ch.w[2][k]],
+                    b: ch.b[k],
+                    v: ch.v[k],
+                }
+            }),
+            c_in: core::array::from_fn(|m| self.heads[m].c_in),
+            b2: core::array::from_fn(|m| self.heads[m].b2),
+            h: core::array::from_fn(|m| self.heads[m].h),
+            c: core::array::from_fn(|m| self.heads[m].c),
+            base_t: self.base_t,
+            has_baseline: self.has_baseline,
         }
     }
 

@@ -17,6 +17,7 @@ pub mod compiled;
 pub mod coupled;
 pub mod envelope;
 pub mod error;
+pub mod single;
 pub mod tanh;
 
 #[cfg(feature = "std")]
@@ -36,3 +37,4 @@ pub use error::{BatchError, ModelError, NetId};
 pub use load::{
     load, load_estimator, parse, parse_header, validate, LoadError, LoadedModel, ModelHeader,
 };
+pub use single::{tanh_f32, FinalStep, PaperEstimatorF32};
