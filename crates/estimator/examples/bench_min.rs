@@ -4,11 +4,11 @@
 //! Every line is beside an in-run baseline: the same compiled networks with
 //! `libm::tanh`, and glibc-free `libm::tanh` alone.
 use gyrowheel_estimator::compiled::Isa;
-use gyrowheel_estimator::{RateEstimate, RateEstimator, Telemetry};
+use gyrowheel_estimator::{FinalStep, PaperEstimatorF32, RateEstimate, RateEstimator, Telemetry};
 use std::hint::black_box;
 use std::time::Instant;
 
-#[path = "../benches/common.rs"]
+#[path = "../benches/common/mod.rs"]
 mod common;
 
 fn min_ns(reps: usize, inner: usize, mut f: impl FnMut()) -> f64 {
@@ -66,6 +66,23 @@ fn main() {
     }) / 1024.0;
     let (sl, ll) = single(reps / 4 + 1, &input, |t| est.estimate_libm(t));
     println!("  libm tanh: batch {bl:.1} ns/estimate, single {sl:.1} ns, latency {ll:.1} ns");
+
+    // the f32 form (both last steps), compiled here for AVX-512 (the core has no run-time
+    // dispatch for it: a flight build uses its target's features)
+    #[target_feature(enable = "avx512f,fma")]
+    fn f32_avx512(e: &PaperEstimatorF32, t: &Telemetry) -> RateEstimate {
+        e.estimate(t)
+    }
+    if Isa::Avx512.available() {
+        for step in [FinalStep::F32, FinalStep::F64] {
+            let e32 = PaperEstimatorF32::new(&est, step);
+            // SAFETY: the features are present.
+            let (s, l) = single(reps, &input, |t| unsafe { f32_avx512(&e32, t) });
+            println!(
+                "  f32 networks, {step:?} last step, AVX-512: single {s:.1} ns, latency {l:.1} ns"
+            );
+        }
+    }
 
     let cst = common::coupled();
     let cin = common::coupled_rows(&cst, 1024);

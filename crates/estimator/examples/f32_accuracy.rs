@@ -3,7 +3,7 @@
 //! design unit: `cargo run --release -p gyrowheel-estimator --example f32_accuracy [-- N]`.
 use gyrowheel_estimator::{load_estimator, FinalStep};
 
-#[path = "../tests/common_f32.rs"]
+#[path = "../tests/common_f32/mod.rs"]
 mod common_f32;
 use common_f32::*;
 

@@ -12,7 +12,7 @@
 //! The layout is that of the `f64` form (lane `4j + m`, partial sums `s_{j mod 4}` in
 //! increasing `j`), with 16 lanes per chunk. The envelope test is the `f64` one.
 //! docs/estimator.md gives the accuracy of both against `f64` over the operating range.
-use crate::baseline::{BaselineKind, N_BASE, OMEGA_REF, PHI2_REF};
+use crate::baseline::{N_BASE, OMEGA_REF, PHI2_REF};
 use crate::compiled::{PaperEstimator, RateEstimate, Telemetry};
 use crate::envelope::{EnvelopeCheck, EnvelopeFlags};
 
@@ -103,6 +103,10 @@ pub struct PaperEstimatorF32 {
     h: [f64; 4],
     c: [f64; 4],
     base_t: [[f64; 4]; N_BASE],
+    /// The same rounded to f32, and h, c rounded to f32 (the all-f32 last step).
+    base_t32: [[f32; 4]; N_BASE],
+    h32: [f32; 4],
+    c32: [f32; 4],
     has_baseline: bool,
     final_step: FinalStep,
     envelope: EnvelopeCheck,
@@ -137,6 +141,9 @@ impl PaperEstimatorF32 {
             h: parts.h,
             c: parts.c,
             base_t: parts.base_t,
+            base_t32: core::array::from_fn(|j| core::array::from_fn(|m| parts.base_t[j][m] as f32)),
+            h32: core::array::from_fn(|m| parts.h[m] as f32),
+            c32: core::array::from_fn(|m| parts.c[m] as f32),
             has_baseline: parts.has_baseline,
             final_step,
             envelope: *e.envelope_check(),
@@ -179,12 +186,12 @@ impl PaperEstimatorF32 {
             }
             FinalStep::F32 => {
                 let b = if self.has_baseline {
-                    baseline_f32(&self.base_t, xf)
+                    baseline_f32(&self.base_t32, xf)
                 } else {
                     [0.0; 4]
                 };
                 let y: [f32; 4] =
-                    core::array::from_fn(|m| (self.h[m] as f32 * yb[m] + self.c[m] as f32) + b[m]);
+                    core::array::from_fn(|m| (self.h32[m] * yb[m] + self.c32[m]) + b[m]);
                 core::array::from_fn(|m| y[m] as f64)
             }
         }
@@ -226,7 +233,7 @@ impl PaperEstimatorF32 {
 
 /// The physics baseline in `f32` (features and sums as [`crate::baseline::eval`]).
 #[inline(always)]
-fn baseline_f32(coef: &[[f64; 4]; N_BASE], x: [f32; 3]) -> [f32; 4] {
+fn baseline_f32(coef: &[[f32; 4]; N_BASE], x: [f32; 3]) -> [f32; 4] {
     let w = x[2] * (1.0 / OMEGA_REF as f32);
     let iw = 1.0 / w;
     let p = (x[0] * x[0] + x[1] * x[1]) * (1.0 / PHI2_REF as f32);
@@ -244,20 +251,16 @@ fn baseline_f32(coef: &[[f64; 4]; N_BASE], x: [f32; 3]) -> [f32; 4] {
     }
     fd[12] = 1.0;
     let ft = [iw, p * iw, p * p * iw, 1.0, w, q * iw, q * w, p * w];
-    core::array::from_fn(|m| {
-        let mut s = 0.0f32;
-        match BaselineKind::of_slot(m) {
-            BaselineKind::Delta => {
-                for j in 0..13 {
-                    s += coef[j][m] as f32 * fd[j];
-                }
-            }
-            BaselineKind::TorqueFactor => {
-                for j in 0..8 {
-                    s += coef[j][m] as f32 * ft[j];
-                }
-            }
+    // features network-minor (zeros past a kind's length), the four sums side by side
+    let f: [[f32; 4]; N_BASE] = core::array::from_fn(|j| {
+        let t = if j < 8 { ft[j] } else { 0.0 };
+        [fd[j], fd[j], t, t]
+    });
+    let mut s = [0.0f32; 4];
+    for (c, f) in coef.iter().zip(&f) {
+        for m in 0..4 {
+            s[m] += c[m] * f[m];
         }
-        s
-    })
+    }
+    s
 }
