@@ -6,6 +6,8 @@
 //!   `ω_cx = −k_ty·i_y − δ_rex`, `ω_cy = k_tx·i_x − δ_rey` on one [`Telemetry`] row
 //!   ([`PaperEstimator::estimate`]) or on a batch ([`PaperEstimator::estimate_slice`],
 //!   [`PaperEstimator::estimate_columns`]), with the envelope flag of [`envelope`].
+//! * The `f32` form for single-precision flight processors: [`PaperEstimatorF32`]
+//!   ([`single`]).
 //! * With the default `std` feature: the model file ([`model`]), [`load`] with typed
 //!   errors, and [`PaperEstimator::from_model`].
 //!
