@@ -98,8 +98,9 @@ fn same(a: &RateEstimate, b: &RateEstimate) -> bool {
 }
 
 /// How far the compiled estimator is from the first compiled form's order, in ulp of
-/// the rate and in rad/s, over 200 000 random rows. The bound asserted is the one the
-/// documentation states for the reordered sums (docs/estimator.md, "Speed").
+/// the rate and in rad/s, over 200 000 random rows. The reorganised layout performs
+/// the same operations in the same order, so the bits must be identical
+/// (docs/estimator.md, "The compiled layout").
 #[test]
 fn shipped_model_matches_the_first_compiled_order() {
     let loaded = load_estimator(MODEL).unwrap();
@@ -134,8 +135,8 @@ fn shipped_model_matches_the_first_compiled_order() {
          max {max_abs:.2e} rad/s, coefficients max relative {max_rel_coef:.2e}",
         100.0 * n_same as f64 / rows.len() as f64
     );
-    assert!(max_abs <= 1e-16, "{max_abs:e} rad/s");
-    assert!(max_rel_coef <= 1e-14, "{max_rel_coef:e}");
+    assert_eq!(max_ulp, 0, "{max_abs:e} rad/s");
+    assert_eq!(max_rel_coef, 0.0);
 }
 
 #[test]
