@@ -6,6 +6,8 @@
 //!   `ω_cx = −k_ty·i_y − δ_rex`, `ω_cy = k_tx·i_x − δ_rey` on one [`Telemetry`] row
 //!   ([`PaperEstimator::estimate`]) or on a batch ([`PaperEstimator::estimate_slice`],
 //!   [`PaperEstimator::estimate_columns`]), with the envelope flag of [`envelope`].
+//! * The `f32` form for single-precision flight processors: [`PaperEstimatorF32`]
+//!   ([`single`]).
 //! * With the default `std` feature: the model file ([`model`]), [`load`] with typed
 //!   errors, and [`PaperEstimator::from_model`].
 //!
@@ -32,6 +34,7 @@ pub mod coupled;
 pub mod envelope;
 pub mod eq18;
 pub mod error;
+pub mod single;
 pub mod tanh;
 
 #[cfg(feature = "std")]
@@ -51,3 +54,4 @@ pub use error::{BatchError, ModelError, NetId};
 pub use load::{
     load, load_estimator, parse, parse_header, validate, LoadError, LoadedModel, ModelHeader,
 };
+pub use single::{tanh_f32, FinalStep, PaperEstimatorF32};
