@@ -143,6 +143,7 @@ impl ChebBasis {
     }
 
     /// Evaluates all terms at (x, y, z) into `out[..n_terms]`; returns n_terms.
+    #[allow(clippy::needless_range_loop)] // `a` also bounds the inner loop over `ty`
     pub fn eval(&self, x: f64, y: f64, z: f64, out: &mut [f64]) -> usize {
         let mut tx = [0.0; MAX_DEG_XY + 1];
         let mut ty = [0.0; MAX_DEG_XY + 1];
