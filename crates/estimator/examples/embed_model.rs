@@ -2,8 +2,10 @@
 //! flight code that cannot read files (no_std):
 //! `cargo run -p gyrowheel-estimator --example embed_model -- MODEL.ron > model_data.rs`,
 //! then in the flight crate `include!("model_data.rs")` and call `paper_estimator()`.
-//! Values are written with round-trip precision, so the embedded estimator is the
-//! loaded one bit for bit.
+//! Values are written with round-trip precision, and the physics baselines under the
+//! networks (empty for the paper's method as printed) with them, so the embedded
+//! estimator is the loaded one bit for bit. For C flight code see the C interface's
+//! `embed_model_c` (crates/capi).
 use gyrowheel_estimator::load;
 use gyrowheel_estimator::model::Network;
 use std::fmt::Write as _;
@@ -20,6 +22,7 @@ fn net(out: &mut String, tag: &str, n: &Network) {
     arr(out, &format!("{tag}_W1"), &n.w1);
     arr(out, &format!("{tag}_B1"), &n.b1);
     arr(out, &format!("{tag}_W2"), &n.w2);
+    arr(out, &format!("{tag}_BASE"), &n.baseline);
     let _ = writeln!(out, "static {tag}_MAP: [gyrowheel_estimator::Range; 3] = [");
     for m in &n.input_map {
         let _ = writeln!(
@@ -71,7 +74,7 @@ fn main() {
     let e = m.envelope;
     let _ = writeln!(
         out,
-        "        ],\n        gyrowheel_estimator::EnvelopeLimits {{ tilt_max: {:?}, spin_min: {:?}, spin_max: {:?}, lambda_min: {:?}, lambda_max: {:?} }},\n    )\n}}",
+        "        ],\n        gyrowheel_estimator::EnvelopeLimits {{ tilt_max: {:?}, spin_min: {:?}, spin_max: {:?}, lambda_min: {:?}, lambda_max: {:?} }},\n    )?\n    .with_baseline([&DREX_BASE, &DREY_BASE, &KTX_BASE, &KTY_BASE])\n}}",
         e.tilt_max, e.spin_min, e.spin_max, e.lambda_min, e.lambda_max
     );
     print!("{out}");

@@ -15,6 +15,8 @@ LIBDIR ?= $(if $(CARGO_TARGET_DIR),$(CARGO_TARGET_DIR),$(ROOT)/target)/release
 OUT ?= .
 EMBED ?= model_data.c
 KIND ?= 1
+# more C sources or objects to link (e.g. check.sh's stub for the no_std library on a hosted target)
+EXTRA ?=
 # what the static library needs from the system (`cargo rustc -p gyrowheel-capi
 # --release --crate-type staticlib -- --print native-static-libs`)
 LDLIBS ?= -lgcc_s -lutil -lrt -lpthread -lm -ldl -lc
@@ -24,7 +26,7 @@ SRC := $(dir $(lastword $(MAKEFILE_LIST)))
 all: $(OUT)/estimate
 
 $(OUT)/estimate: $(SRC)estimate.c $(INCLUDE)/gyrowheel.h $(LIBDIR)/libgyrowheel_capi.a
-	$(CC) $(CFLAGS) -I$(INCLUDE) $(SRC)estimate.c $(LIBDIR)/libgyrowheel_capi.a $(LDLIBS) -o $@
+	$(CC) $(CFLAGS) -I$(INCLUDE) $(SRC)estimate.c $(EXTRA) $(LIBDIR)/libgyrowheel_capi.a $(LDLIBS) -o $@
 
 $(OUT)/estimate_embedded: $(SRC)estimate.c $(EMBED) $(INCLUDE)/gyrowheel.h $(LIBDIR)/libgyrowheel_capi.a
-	$(CC) $(CFLAGS) -DGW_EMBEDDED=$(KIND) -I$(INCLUDE) $(SRC)estimate.c $(EMBED) $(LIBDIR)/libgyrowheel_capi.a $(LDLIBS) -o $@
+	$(CC) $(CFLAGS) -DGW_EMBEDDED=$(KIND) -I$(INCLUDE) $(SRC)estimate.c $(EMBED) $(EXTRA) $(LIBDIR)/libgyrowheel_capi.a $(LDLIBS) -o $@

@@ -28,12 +28,16 @@ cp "$TARGET/release/libgyrowheel_capi.a" "$W/lib-std/"
 cargo rustc -q -p gyrowheel-capi --release --no-default-features --features fma,panic-handler \
     --crate-type staticlib --target-dir "$NOSTD_TARGET" -- -C panic=abort
 cp "$NOSTD_TARGET/release/libgyrowheel_capi.a" "$W/lib-nostd/"
+# On a hosted target the precompiled `core` refers to the unwinding personality even in
+# a panic=abort build; nothing calls it (bare-metal targets do not need this stub).
+printf 'void rust_eh_personality(void);\nvoid rust_eh_personality(void) {}\n' >"$W/eh_stub.c"
+declare -A EXTRA=([std]="" [nostd]="$W/eh_stub.c")
 COMPARE="$TARGET/release/examples/compare_rates"
 EMBED="$TARGET/release/examples/embed_model_c"
 
 echo "== capi: models and telemetry from the project's commands"
 cargo xtask campaign --unit assets/units/design.ron --grid paper --method steady --out "$W/paper"
-printf '(ga: (population: 20, generations: 3), trainbr: (epochs: 100))\n' >"$W/train-quick.ron"
+printf '(baseline: physics, ga: (population: 20, generations: 3), trainbr: (epochs: 100))\n' >"$W/train-quick.ron"
 cargo xtask train --data "$W/paper/campaign.csv" --config "$W/train-quick.ron" --output "$W/paper.ron"
 cargo xtask campaign --unit assets/units/design.ron --grid disc \
     --config assets/campaign-coupled.ron --out "$W/coupled"
@@ -71,7 +75,7 @@ for kind in paper coupled; do
     "$EMBED" "$W/$kind.ron" >"$W/${kind}_data.c"
     for lib in std nostd; do
         mkdir -p "$W/$kind-$lib"
-        "${MAKE[@]}" OUT="$W/$kind-$lib" LIBDIR="$W/lib-$lib" EMBED="$W/${kind}_data.c" KIND="$code" \
+        "${MAKE[@]}" OUT="$W/$kind-$lib" LIBDIR="$W/lib-$lib" EMBED="$W/${kind}_data.c" KIND="$code" EXTRA="${EXTRA[$lib]}" \
             "$W/$kind-$lib/estimate_embedded"
         for mode in columns single; do
             "$W/$kind-$lib/estimate_embedded" --mode "$mode" "$W/telemetry.csv" "$W/c-embedded-$kind-$lib-$mode.csv"
@@ -80,11 +84,11 @@ for kind in paper coupled; do
     done
 done
 # the no_std library refuses file loading with its code, and says so
-"${MAKE[@]}" OUT="$W/paper-nostd" LIBDIR="$W/lib-nostd" "$W/paper-nostd/estimate"
+"${MAKE[@]}" OUT="$W/paper-nostd" LIBDIR="$W/lib-nostd" EXTRA="${EXTRA[nostd]}" "$W/paper-nostd/estimate"
 if "$W/paper-nostd/estimate" "$W/paper.ron" "$W/telemetry.csv" "$W/never.csv" 2>"$W/nostd.err"; then
     echo "the no_std library loaded a model file" >&2
     exit 1
 fi
 grep -q "code 12" "$W/nostd.err"
 test ! -e "$W/never.csv"
-echo "capi C example: 10 outputs identical to cargo xtask estimate bit for bit"
+echo "capi C example: 14 outputs (6 file-loaded, 8 embedded) identical to cargo xtask estimate bit for bit"
