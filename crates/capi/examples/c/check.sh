@@ -39,6 +39,7 @@ echo "== capi: models and telemetry from the project's commands"
 cargo xtask campaign --unit assets/units/design.ron --grid paper --method steady --out "$W/paper"
 printf '(baseline: physics, ga: (population: 20, generations: 3), trainbr: (epochs: 100))\n' >"$W/train-quick.ron"
 cargo xtask train --data "$W/paper/campaign.csv" --config "$W/train-quick.ron" --output "$W/paper.ron"
+[ "$(grep -c 'baseline: \[' "$W/paper.ron")" = 4 ] # the physics baselines, as the pipeline's models have
 cargo xtask campaign --unit assets/units/design.ron --grid disc \
     --config assets/campaign-coupled.ron --out "$W/coupled"
 cargo xtask calibrate --raw "$W/coupled/rate_table_raw.csv" --output "$W/coupled.ron"
