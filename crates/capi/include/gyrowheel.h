@@ -120,7 +120,7 @@
 /**
  * Bytes of a `GwPaperEstimator`.
  */
-#define GW_PAPER_ESTIMATOR_SIZE 4864
+#define GW_PAPER_ESTIMATOR_SIZE 5376
 
 /**
  * Bytes of a `GwCoupledEstimator`.

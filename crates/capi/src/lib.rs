@@ -215,7 +215,7 @@ pub struct GwCoupledParams {
 // ------------------------------------------------------------------ objects
 
 /// Bytes of a `GwPaperEstimator`.
-pub const GW_PAPER_ESTIMATOR_SIZE: usize = 4864;
+pub const GW_PAPER_ESTIMATOR_SIZE: usize = 5376;
 /// Bytes of a `GwCoupledEstimator`.
 pub const GW_COUPLED_ESTIMATOR_SIZE: usize = 44544;
 /// Alignment the estimator objects need, bytes.
