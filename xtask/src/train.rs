@@ -26,6 +26,42 @@ pub struct Args {
     /// Initialization, overriding the settings file: ga | random | memetic.
     #[arg(long)]
     pub init: Option<String>,
+    /// Restarts per network, overriding the settings file (`restarts`).
+    #[arg(long)]
+    pub restarts: Option<usize>,
+    /// Exit non-zero when the accuracy estimate's max single-axis rate error (rad/s)
+    /// is worse than this (overrides `accuracy.require`; implies the estimate).
+    #[arg(long)]
+    pub require: Option<f64>,
+    /// Skip the accuracy estimate (cross-validation over the grid).
+    #[arg(long)]
+    pub no_accuracy: bool,
+}
+
+/// Refuses settings the estimator cannot load and warns when they do no training.
+pub fn check_settings(settings: &TrainSettings, source: &str) -> anyhow::Result<()> {
+    settings
+        .check()
+        .with_context(|| format!("{source}: bad settings"))?;
+    if settings.n_hidden > gyrowheel_estimator::MAX_HIDDEN {
+        anyhow::bail!(
+            "{source}: n_hidden = {}: the estimator compiles at most {} hidden neurons (gyrowheel_estimator::MAX_HIDDEN); the model could not be loaded",
+            settings.n_hidden,
+            gyrowheel_estimator::MAX_HIDDEN
+        );
+    }
+    let ga = settings.init != Init::Random && settings.ga.generations > 0;
+    if !ga && settings.trainbr.epochs == 0 {
+        eprintln!(
+            "WARNING: {source}: {} and trainbr.epochs = 0: NO TRAINING will happen; the networks keep their initial weights",
+            if settings.init == Init::Random {
+                "init = random (Nguyen-Widrow)".to_string()
+            } else {
+                format!("ga.generations = {}", settings.ga.generations)
+            }
+        );
+    }
+    Ok(())
 }
 
 /// Reads a campaign table; errors name the file, line and column.
@@ -51,47 +87,46 @@ pub fn read_settings(path: &std::path::Path) -> anyhow::Result<TrainSettings> {
     TrainSettings::from_ron(&text).with_context(|| format!("{}: bad settings", path.display()))
 }
 
-/// One progress bar per network (GA generations + trainbr epochs).
+/// One progress bar per network: its restarts done (they train in parallel).
 struct Bars {
     bars: Vec<indicatif::ProgressBar>,
-    ga_len: u64,
+    done: Vec<u64>,
 }
 
 impl Observer for Bars {
     fn observe(&mut self, net: usize, ev: &Event) {
         let Some(pb) = self.bars.get(net) else { return };
         match ev {
-            Event::Started {
-                generations,
-                epochs,
-                ..
+            Event::Generation { generation, .. } if *generation == 0 => {
+                pb.set_message(format!("{} GA", TARGETS[net]));
+            }
+            Event::RestartFinished {
+                restart,
+                restarts,
+                record,
             } => {
-                self.ga_len = *generations as u64 + u64::from(*generations > 0);
-                pb.set_length(self.ga_len + epochs);
-                pb.set_position(0);
+                self.done[net] += 1;
+                pb.set_length(*restarts as u64);
+                pb.set_position(self.done[net]);
+                pb.set_message(format!(
+                    "{} restart {restart}: val {:.2e}, {} epochs ({}){}",
+                    TARGETS[net],
+                    record.mse_mapped.validation,
+                    record.epochs_run,
+                    record.stop_reason,
+                    if record.collapsed { " COLLAPSED" } else { "" }
+                ));
             }
-            Event::Generation {
-                generation,
-                best_mse,
-                ..
-            } => {
-                pb.set_position(*generation as u64 + 1);
-                pb.set_message(format!("{} GA {:.2e}", TARGETS[net], best_mse));
-            }
-            Event::Epoch { epoch, mse, .. } => {
-                pb.set_position(self.ga_len + epoch);
-                if epoch % 20 == 0 {
-                    pb.set_message(format!("{} BR {:.2e}", TARGETS[net], mse));
-                }
-            }
-            Event::Finished {
-                test_mse_mapped,
-                stop_reason,
+            Event::Chosen {
+                restart,
+                restarts,
+                collapsed_restarts,
+                validation_mse_mapped,
                 ..
             } => {
                 pb.finish_with_message(format!(
-                    "{} test {:.2e} ({stop_reason})",
-                    TARGETS[net], test_mse_mapped
+                    "{} kept restart {restart}/{restarts}: val {validation_mse_mapped:.2e}; {collapsed_restarts} collapsed",
+                    TARGETS[net]
                 ));
             }
             _ => {}
@@ -112,15 +147,54 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if let Some(i) = &args.init {
         settings.init = i.parse::<Init>()?;
     }
-    settings.check()?;
+    if let Some(r) = args.restarts {
+        settings.restarts = r;
+    }
+    if let Some(r) = args.require {
+        settings.accuracy.require = Some(r);
+        settings.accuracy.enabled = true;
+    }
+    if args.no_accuracy {
+        if settings.accuracy.require.is_some() {
+            anyhow::bail!("--no-accuracy: a required accuracy (--require or accuracy.require) needs the estimate");
+        }
+        settings.accuracy.enabled = false;
+    }
+    let source = config_path
+        .as_ref()
+        .map_or("built-in settings".to_string(), |p| p.display().to_string());
+    check_settings(&settings, &source)?;
     let data = read_campaign(&args.data)?;
     let multi = indicatif::MultiProgress::new();
     let bars = (0..4)
         .map(|k| multi.add(crate::progress::bar(1, TARGETS[k])))
         .collect();
-    let mut obs = Bars { bars, ga_len: 0 };
-    let trained = train_paper_model_full(&data, &settings, args.seed, &mut obs)
+    let mut obs = Bars {
+        bars,
+        done: vec![0; 4],
+    };
+    let mut trained = train_paper_model_full(&data, &settings, args.seed, &mut obs)
         .with_context(|| format!("training on {}", args.data.display()))?;
+    if settings.accuracy.enabled {
+        let pb = multi.add(crate::progress::bar(1, "accuracy estimate"));
+        let mut fold_obs = |_: usize, ev: &Event| {
+            if let Event::Fold {
+                fold,
+                folds,
+                held_out,
+                max,
+            } = ev
+            {
+                pb.set_length(*folds as u64);
+                pb.set_position(*fold as u64 + 1);
+                pb.set_message(format!("fold {held_out}: max {max:.2e} rad/s"));
+            }
+        };
+        let acc = gyrowheel_gaann::estimate_accuracy(&data, &settings, args.seed, &mut fold_obs)
+            .with_context(|| format!("accuracy estimate on {}", args.data.display()))?;
+        pb.finish_and_clear();
+        trained.model.accuracy = Some(acc);
+    }
     let text = gyrowheel_gaann::model_to_ron(&trained.model)?;
     gyrowheel_io::write_atomic(&args.output, text.as_bytes())?;
     let mut config = serde_json::Map::new();
@@ -156,6 +230,60 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             "{:>10}: MSE mapped train {:.3e} val {:.3e} test {:.3e}; R test {:.6}; {} epochs ({}), {:.1} s",
             net.name, m.train, m.validation, m.test, net.metrics.r.test, net.training.epochs_run, net.training.stop_reason, fitted.training.seconds
         );
+        let t = &net.training;
+        eprintln!(
+            "{:>10}  restart {} of {} kept (lowest validation MSE among healthy); {} collapsed: {}",
+            "",
+            t.chosen_restart,
+            t.restarts.len(),
+            t.collapsed_restarts,
+            t.restarts
+                .iter()
+                .filter(|r| r.collapsed)
+                .map(|r| format!("#{} ({})", r.restart, r.reasons.join("; ")))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+        if t.collapsed {
+            eprintln!(
+                "WARNING: {}: EVERY restart collapsed; the network kept is not trustworthy (raise `restarts` or check the data)",
+                net.name
+            );
+        }
+    }
+    let total: usize = [
+        &trained.model.delta_rex,
+        &trained.model.delta_rey,
+        &trained.model.k_tx,
+        &trained.model.k_ty,
+    ]
+    .iter()
+    .map(|n| n.training.collapsed_restarts)
+    .sum();
+    eprintln!(
+        "collapsed restarts: {total} of {}",
+        4 * settings.restarts
+    );
+    if let Some(a) = &trained.model.accuracy {
+        eprintln!(
+            "accuracy estimate (calibration data only, {} folds, {} errors at ±{} rad/s): single-axis p95 {:.2e} rad/s, max {:.2e} rad/s",
+            a.folds.len(),
+            a.n_errors,
+            a.rate,
+            a.p95,
+            a.max
+        );
+        if let Some(req) = settings.accuracy.require {
+            if !(a.max <= req) {
+                anyhow::bail!(
+                    "required accuracy not met: estimated max single-axis rate error {:.3e} rad/s > required {:.3e} rad/s (the model file {} was written, for inspection)",
+                    a.max,
+                    req,
+                    args.output.display()
+                );
+            }
+            eprintln!("required accuracy met: estimated max {:.2e} <= {:.2e} rad/s", a.max, req);
+        }
     }
     Ok(())
 }

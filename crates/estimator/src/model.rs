@@ -67,6 +67,76 @@ pub struct Training {
     /// this project's trainer, so that a seed fixes the model file bit for bit; the
     /// timings are in the provenance sidecar and the pipeline's timings.json.
     pub seconds: f64,
+    /// Every restart of this network (beyond the paper: several trainbr runs from
+    /// independent starts, the winner chosen by validation MSE). Empty in files written
+    /// before restarts existed.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub restarts: Vec<RestartRecord>,
+    /// Index into `restarts` of the network kept.
+    #[serde(default)]
+    pub chosen_restart: usize,
+    /// How many restarts were diagnosed as collapsed or failed.
+    #[serde(default)]
+    pub collapsed_restarts: usize,
+    /// The kept network itself is diagnosed as collapsed (only when every restart was).
+    #[serde(default)]
+    pub collapsed: bool,
+}
+
+/// One restart of one network: its start, how trainbr ended, its metrics and the
+/// collapse diagnosis (see `docs/gaann.md`, "Restarts and collapse detection").
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct RestartRecord {
+    pub restart: usize,
+    /// `ga`, `random` (Nguyen–Widrow) or `memetic`.
+    pub init: String,
+    /// Seed of this restart's random stream.
+    pub seed: u64,
+    pub epochs_run: u64,
+    pub stop_reason: String,
+    /// Final effective number of parameters γ.
+    pub gamma: f64,
+    /// MSE in mapped units per split (the winner is chosen on `validation` only).
+    pub mse_mapped: SplitValues,
+    /// Standard deviation of the network output over all rows divided by that of the
+    /// target (mapped units): ≈ 0 for a constant output.
+    pub output_spread: f64,
+    pub collapsed: bool,
+    /// Why it was diagnosed as collapsed (empty when healthy).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub reasons: Vec<String>,
+}
+
+/// The accuracy estimate from the calibration data alone (beyond the paper):
+/// cross-validation over the campaign grid, the held-out conditions' predicted δ and
+/// k turned into single-axis rate errors through Eq. (28) at the table rates.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct AccuracyEstimate {
+    /// How it was made, e.g. `leave-one-direction-out + leave-one-spin-rate-out`.
+    pub method: String,
+    /// Table rates the errors are evaluated at (±rate, rad/s).
+    pub rate: f64,
+    /// 95th percentile and maximum of |single-axis rate error| over all folds, rad/s.
+    pub p95: f64,
+    pub max: f64,
+    /// Number of rate errors pooled.
+    pub n_errors: usize,
+    /// GA generations and restarts used for the fold networks.
+    pub ga_generations: usize,
+    pub restarts: usize,
+    pub folds: Vec<FoldRecord>,
+}
+
+/// One cross-validation fold of an [`AccuracyEstimate`].
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct FoldRecord {
+    /// e.g. `lambda=0.3927` or `omega_s=149.23`.
+    pub held_out: String,
+    pub n_held_out: usize,
+    pub p95: f64,
+    pub max: f64,
+    /// Collapsed restarts over the fold's four networks.
+    pub collapsed_restarts: usize,
 }
 
 /// A trained 1-hidden-layer network with its mappings.
@@ -124,4 +194,7 @@ pub struct PaperModel {
     pub delta_rey: Network,
     pub k_tx: Network,
     pub k_ty: Network,
+    /// Beyond the paper (optional): the accuracy estimate from the calibration data.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub accuracy: Option<AccuracyEstimate>,
 }

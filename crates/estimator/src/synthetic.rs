@@ -91,5 +91,6 @@ pub fn synthetic_model(seed: u64, n_hidden: usize) -> PaperModel {
         delta_rey: network(&mut rng, "delta_rey", n_hidden, d),
         k_tx: network(&mut rng, "k_tx", n_hidden, k),
         k_ty: network(&mut rng, "k_ty", n_hidden, k),
+        accuracy: None,
     }
 }

@@ -5,9 +5,11 @@ use crate::error::GaannError;
 use crate::ga::{run_ga, GenerationRecord};
 use crate::mlp::{forward_reference, hidden_neuron_check, nguyen_widrow, Layout, Warning};
 use crate::observer::{Event, Observer};
-use crate::settings::{CheckedSettings, Init};
+use crate::settings::{CheckedSettings, CollapseSettings, Init};
 use crate::trainbr::{EpochRecord, Trainbr};
-use gyrowheel_estimator::model::{Metrics, MinMax, Network, SplitValues, Training};
+use gyrowheel_estimator::model::{
+    Metrics, MinMax, Network, RestartRecord, SplitValues, Training,
+};
 use rand::SeedableRng;
 use rand_chacha::ChaCha12Rng;
 
@@ -29,6 +31,10 @@ pub struct FittedNetwork {
     pub warnings: Vec<Warning>,
     /// Training MSE (mapped) of the initial weights handed to trainbr.
     pub initial_mse: f64,
+    /// Standard deviation of the output over all rows / that of the target (mapped).
+    pub output_spread: f64,
+    /// Why this network counts as collapsed or failed ([`diagnose`]); empty: healthy.
+    pub collapse_reasons: Vec<String>,
 }
 
 impl FittedNetwork {
@@ -47,6 +53,22 @@ impl FittedNetwork {
             &self.target_map,
             forward_reference(&self.layout, &self.params, &u),
         )
+    }
+
+    /// This training as one restart of the model file's record.
+    pub fn restart_record(&self, restart: usize) -> RestartRecord {
+        RestartRecord {
+            restart,
+            init: self.training.init.clone(),
+            seed: self.training.seed,
+            epochs_run: self.training.epochs_run,
+            stop_reason: self.training.stop_reason.clone(),
+            gamma: self.training.gamma,
+            mse_mapped: self.metrics.mse_mapped,
+            output_spread: self.output_spread,
+            collapsed: !self.collapse_reasons.is_empty(),
+            reasons: self.collapse_reasons.clone(),
+        }
     }
 
     /// The model-file form.
@@ -123,6 +145,83 @@ pub fn split_metrics(
     let n = rows.len() as f64;
     let ts: Vec<f64> = rows.iter().map(|&r| data.target[r]).collect();
     (sm / n, sp / n, pearson(&ys, &ts))
+}
+
+/// The collapse and failure rules (thresholds in [`CollapseSettings`], the
+/// measurements behind them in `docs/gaann.md`): returns why a trained network counts
+/// as collapsed or failed, empty when it is healthy.
+///
+/// * γ < `gamma_min`: the Bayesian regularization switched the weights off;
+/// * output spread < `output_spread_min`: an (almost) constant output;
+/// * trainbr stopped on μ > μ_max within `early_epochs` epochs;
+/// * validation MSE > `validation_ratio_max` × training MSE (mapped);
+/// * a non-finite training or validation MSE.
+pub fn diagnose(
+    metrics: &Metrics,
+    training: &Training,
+    output_spread: f64,
+    c: &CollapseSettings,
+) -> Vec<String> {
+    let mut why = Vec::new();
+    let m = metrics.mse_mapped;
+    if !m.train.is_finite() {
+        why.push(format!("training MSE is {}", m.train));
+    }
+    if !(training.gamma >= c.gamma_min) {
+        why.push(format!(
+            "gamma {:.3e} < collapse.gamma_min {}",
+            training.gamma, c.gamma_min
+        ));
+    }
+    if !(output_spread >= c.output_spread_min) {
+        why.push(format!(
+            "output spread {:.3e} < collapse.output_spread_min {} (almost constant output)",
+            output_spread, c.output_spread_min
+        ));
+    }
+    if training.stop_reason == "mu_max" && training.epochs_run < c.early_epochs {
+        why.push(format!(
+            "mu_max reached after {} epochs (< collapse.early_epochs {})",
+            training.epochs_run, c.early_epochs
+        ));
+    }
+    if m.validation.is_nan() && !m.train.is_nan() {
+        // No validation rows: nothing to compare.
+    } else if !m.validation.is_finite() {
+        why.push(format!("validation MSE is {}", m.validation));
+    } else if m.validation > c.validation_ratio_max * m.train {
+        why.push(format!(
+            "validation MSE {:.3e} > collapse.validation_ratio_max {} x training MSE {:.3e}",
+            m.validation, c.validation_ratio_max, m.train
+        ));
+    }
+    why
+}
+
+/// Standard deviation of the network output over `rows` / that of the target, both
+/// mapped (Eq. 23); 0 for a constant output, NaN when the target is constant.
+pub fn output_spread(
+    layout: &Layout,
+    x: &[f64],
+    data: &Dataset,
+    rows: &[usize],
+    input_map: &[MinMax],
+    target_map: &MinMax,
+) -> f64 {
+    let set = MappedSet::new(data, rows, input_map, target_map);
+    let mut u = vec![0.0; set.n_inputs];
+    let ys: Vec<f64> = (0..set.n)
+        .map(|s| {
+            set.row(s, &mut u);
+            forward_reference(layout, x, &u)
+        })
+        .collect();
+    fn sd(v: &[f64]) -> f64 {
+        let n = v.len() as f64;
+        let m = v.iter().sum::<f64>() / n;
+        (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / n).sqrt()
+    }
+    sd(&ys) / sd(&set.t[..set.n])
 }
 
 /// Pearson correlation coefficient R (Fig. 9); 0 when a side has no variance (no
@@ -263,7 +362,11 @@ pub fn fit_network(
         beta: last.beta,
         mu: last.mu,
         seconds: start.elapsed().as_secs_f64(),
+        ..Training::default()
     };
+    let all_rows: Vec<usize> = (0..n_rows).collect();
+    let spread = output_spread(&layout, &x, data, &all_rows, &input_map, &target_map);
+    let collapse_reasons = diagnose(&metrics, &training, spread, &s.collapse);
     observer.observe(
         net,
         &Event::Finished {
@@ -283,5 +386,7 @@ pub fn fit_network(
         trainbr_record: record,
         warnings,
         initial_mse,
+        output_spread: spread,
+        collapse_reasons,
     })
 }

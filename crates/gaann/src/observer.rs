@@ -39,6 +39,30 @@ pub enum Event {
         /// Test-split MSE in mapped units (Table 5).
         test_mse_mapped: f64,
     },
+    /// One restart of network `net` done (beyond the paper; restarts run in
+    /// parallel, so these come in any order; the model does not depend on it).
+    RestartFinished {
+        restart: usize,
+        restarts: usize,
+        record: gyrowheel_estimator::model::RestartRecord,
+    },
+    /// The restart kept for network `net` (lowest validation MSE among the healthy).
+    Chosen {
+        restart: usize,
+        restarts: usize,
+        /// Restarts diagnosed as collapsed or failed.
+        collapsed_restarts: usize,
+        /// The kept one is collapsed too (every restart was).
+        collapsed: bool,
+        validation_mse_mapped: f64,
+    },
+    /// One cross-validation fold of the accuracy estimate done.
+    Fold {
+        fold: usize,
+        folds: usize,
+        held_out: String,
+        max: f64,
+    },
 }
 
 /// Receives progress events. Called from the training threads, serialized by the

@@ -3,7 +3,7 @@
 use crate::data::{Dataset, Split};
 use crate::error::GaannError;
 use crate::fit::{fit_network, FittedNetwork};
-use crate::observer::{Observer, Shared};
+use crate::observer::{Event, Observer, Shared};
 use crate::settings::{Baseline, TrainSettings};
 use gyrowheel_estimator::baseline::BaselineKind;
 use gyrowheel_estimator::model::Network;
@@ -175,16 +175,56 @@ pub fn train_paper_model_full(
     observer: &mut (dyn Observer + Send),
 ) -> Result<PaperTraining, GaannError> {
     let checked = settings.check()?;
+    let (split, baselines, networks) = fit_parts(data, &checked, seed, observer)?;
+    let mut settings_map = settings.to_map();
+    settings_map.insert(
+        "split.rows".into(),
+        format!(
+            "{}/{}/{}",
+            split.train.len(),
+            split.validation.len(),
+            split.test.len()
+        ),
+    );
+    let model = PaperModel {
+        format_version: FORMAT_VERSION,
+        kind: KIND_PAPER.to_string(),
+        producer: format!("gyrowheel-gaann {}", env!("CARGO_PKG_VERSION")),
+        seed,
+        settings: settings_map,
+        data: data.source.clone(),
+        envelope: envelope(&data.phi_x, &data.phi_y, &data.omega_s),
+        delta_rex: with_baseline(networks[0].to_network(TARGETS[0]), &baselines[0]),
+        delta_rey: with_baseline(networks[1].to_network(TARGETS[1]), &baselines[1]),
+        k_tx: with_baseline(networks[2].to_network(TARGETS[2]), &baselines[2]),
+        k_ty: with_baseline(networks[3].to_network(TARGETS[3]), &baselines[3]),
+        accuracy: None,
+    };
+    Ok(PaperTraining {
+        model,
+        networks,
+        split,
+    })
+}
+
+/// The split, the baselines' coefficients (empty without a baseline) and the four
+/// trained networks (restarts chosen) of a campaign table.
+pub(crate) fn fit_parts(
+    data: &CampaignData,
+    checked: &crate::settings::CheckedSettings,
+    seed: u64,
+    observer: &mut (dyn Observer + Send),
+) -> Result<(Split, Vec<Vec<f64>>, Vec<FittedNetwork>), GaannError> {
     data.validate()?;
     let mut split_rng = ChaCha12Rng::seed_from_u64(derive_seed(seed, SPLIT_STREAM));
-    let split = Split::random(data.n_rows(), &settings.split, &mut split_rng)?;
-    // Beyond the paper (settings.baseline = physics): fit the physics-shaped baseline
+    let split = Split::random(data.n_rows(), &checked.get().split, &mut split_rng)?;
+    // Beyond the paper (checked.get().baseline = physics): fit the physics-shaped baseline
     // of each target by least squares; the network then learns the residual.
     let inputs: Vec<[f64; 3]> = (0..data.n_rows())
         .map(|r| [data.phi_x[r], data.phi_y[r], data.omega_s[r]])
         .collect();
     let baselines: Vec<Vec<f64>> = (0..4usize)
-        .map(|k| match settings.baseline {
+        .map(|k| match checked.get().baseline {
             Baseline::None => Ok(Vec::new()),
             Baseline::Physics => {
                 let ds = data.dataset(k);
@@ -212,49 +252,140 @@ pub fn train_paper_model_full(
             ds
         })
         .collect();
+    let networks = train_networks(checked, &datasets, &split, seed, observer)?;
+    Ok((split, baselines, networks))
+}
+
+/// Target `k` (0 = δ_rex … 3 = k_ty) predicted at one condition: the baseline (if
+/// any) plus the network (Eq. 21, `f64::tanh`).
+pub(crate) fn predict_target(net: &FittedNetwork, baseline: &[f64], k: usize, x: [f64; 3]) -> f64 {
+    let mut y = net.predict(&x);
+    if !baseline.is_empty() {
+        let mut c = [0.0; gyrowheel_estimator::baseline::N_BASE];
+        c[..baseline.len()].copy_from_slice(baseline);
+        y += gyrowheel_estimator::baseline::eval(BaselineKind::of_slot(k), &c, x);
+    }
+    y
+}
+
+/// The seed of restart `restart` of network `net` under master seed `seed`: restart 0
+/// is `derive_seed(seed, net)` (the seed of the single training before restarts
+/// existed, so `restarts: 1` gives the same model as then), restart r > 0 is
+/// `derive_seed(derive_seed(seed, net), r)`.
+pub fn restart_seed(seed: u64, net: usize, restart: usize) -> u64 {
+    let s = derive_seed(seed, net as u64);
+    if restart == 0 {
+        s
+    } else {
+        derive_seed(s, restart as u64)
+    }
+}
+
+/// The restart kept among `candidates`: the lowest validation MSE (mapped) among the
+/// healthy ones (no collapse reason); only when every restart collapsed, the lowest
+/// validation MSE among all. Ties go to the lower index. Without validation rows (NaN
+/// validation MSE) the training MSE decides. The test split is never looked at.
+pub fn choose_restart(candidates: &[FittedNetwork]) -> usize {
+    let key = |f: &FittedNetwork| {
+        let m = f.metrics.mse_mapped;
+        let v = if m.validation.is_nan() {
+            m.train
+        } else {
+            m.validation
+        };
+        if v.is_nan() {
+            f64::INFINITY
+        } else {
+            v
+        }
+    };
+    let healthy = candidates.iter().any(|f| f.collapse_reasons.is_empty());
+    let mut best: Option<(usize, f64)> = None;
+    for (i, f) in candidates.iter().enumerate() {
+        if healthy && !f.collapse_reasons.is_empty() {
+            continue;
+        }
+        let k = key(f);
+        if best.is_none_or(|(_, b)| k < b) {
+            best = Some((i, k));
+        }
+    }
+    best.map_or(0, |(i, _)| i)
+}
+
+/// Trains every restart of the networks of `datasets` (network k has index k in the
+/// observer and the seeds) in parallel and keeps one per network
+/// ([`choose_restart`]); the kept network's `training` carries every restart's
+/// record. Bit-identical for a seed at any thread count: each restart has its own
+/// derived stream ([`restart_seed`]) and results are collected in order.
+pub fn train_networks(
+    checked: &crate::settings::CheckedSettings,
+    datasets: &[Dataset],
+    split: &Split,
+    seed: u64,
+    observer: &mut (dyn Observer + Send),
+) -> Result<Vec<FittedNetwork>, GaannError> {
+    let restarts = checked.get().restarts.max(1);
     let shared = std::sync::Mutex::new(observer);
-    let networks: Vec<FittedNetwork> = (0..4usize)
-        .into_par_iter()
-        .map(|k| {
+    let jobs: Vec<(usize, usize)> = (0..datasets.len())
+        .flat_map(|k| (0..restarts).map(move |r| (k, r)))
+        .collect();
+    let fitted: Vec<FittedNetwork> = jobs
+        .par_iter()
+        .map(|&(k, r)| {
             let mut obs = Shared(&shared);
-            fit_network(
-                &checked,
+            let f = fit_network(
+                checked,
                 &datasets[k],
-                &split,
-                derive_seed(seed, k as u64),
+                split,
+                restart_seed(seed, k, r),
                 k,
                 &mut obs,
-            )
+            )?;
+            obs.observe(
+                k,
+                &Event::RestartFinished {
+                    restart: r,
+                    restarts,
+                    record: f.restart_record(r),
+                },
+            );
+            Ok(f)
         })
-        .collect::<Result<_, _>>()?;
-    let mut settings_map = settings.to_map();
-    settings_map.insert(
-        "split.rows".into(),
-        format!(
-            "{}/{}/{}",
-            split.train.len(),
-            split.validation.len(),
-            split.test.len()
-        ),
-    );
-    let model = PaperModel {
-        format_version: FORMAT_VERSION,
-        kind: KIND_PAPER.to_string(),
-        producer: format!("gyrowheel-gaann {}", env!("CARGO_PKG_VERSION")),
-        seed,
-        settings: settings_map,
-        data: data.source.clone(),
-        envelope: envelope(&data.phi_x, &data.phi_y, &data.omega_s),
-        delta_rex: with_baseline(networks[0].to_network(TARGETS[0]), &baselines[0]),
-        delta_rey: with_baseline(networks[1].to_network(TARGETS[1]), &baselines[1]),
-        k_tx: with_baseline(networks[2].to_network(TARGETS[2]), &baselines[2]),
-        k_ty: with_baseline(networks[3].to_network(TARGETS[3]), &baselines[3]),
-    };
-    Ok(PaperTraining {
-        model,
-        networks,
-        split,
-    })
+        .collect::<Result<_, GaannError>>()?;
+    let mut out = Vec::with_capacity(datasets.len());
+    let mut it = fitted.into_iter();
+    for k in 0..datasets.len() {
+        let cands: Vec<FittedNetwork> = it.by_ref().take(restarts).collect();
+        let chosen = choose_restart(&cands);
+        let records: Vec<_> = cands
+            .iter()
+            .enumerate()
+            .map(|(r, f)| f.restart_record(r))
+            .collect();
+        let collapsed_restarts = records.iter().filter(|r| r.collapsed).count();
+        let mut best = cands
+            .into_iter()
+            .nth(chosen)
+            .ok_or_else(|| GaannError::setting("restarts", restarts, "no restart trained"))?;
+        best.training.collapsed = !best.collapse_reasons.is_empty();
+        best.training.chosen_restart = chosen;
+        best.training.collapsed_restarts = collapsed_restarts;
+        best.training.restarts = records;
+        let mut obs = Shared(&shared);
+        obs.observe(
+            k,
+            &Event::Chosen {
+                restart: chosen,
+                restarts,
+                collapsed_restarts,
+                collapsed: best.training.collapsed,
+                validation_mse_mapped: best.metrics.mse_mapped.validation,
+            },
+        );
+        out.push(best);
+    }
+    Ok(out)
 }
 
 fn with_baseline(mut n: Network, coef: &[f64]) -> Network {

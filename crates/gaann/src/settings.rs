@@ -193,6 +193,65 @@ impl Default for MemeticSettings {
     }
 }
 
+/// Beyond the paper: when a trained network counts as collapsed or failed (see
+/// `docs/gaann.md`, "Restarts and collapse detection", for the measurements behind
+/// the defaults). A collapsed restart never wins while a healthy one exists.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct CollapseSettings {
+    /// γ (effective number of parameters) below this: the regularization has
+    /// switched the network off (1.0: less than one parameter in use).
+    pub gamma_min: f64,
+    /// Output standard deviation over all rows / target standard deviation below
+    /// this: an (almost) constant output (0.1).
+    pub output_spread_min: f64,
+    /// trainbr stopping on μ > μ_max within this many epochs: failed (50).
+    pub early_epochs: u64,
+    /// Validation MSE / training MSE above this: failed to generalize (100).
+    pub validation_ratio_max: f64,
+}
+
+impl Default for CollapseSettings {
+    fn default() -> Self {
+        CollapseSettings {
+            gamma_min: 1.0,
+            output_spread_min: 0.1,
+            early_epochs: 50,
+            validation_ratio_max: 100.0,
+        }
+    }
+}
+
+/// Beyond the paper: the accuracy estimate from the calibration data alone
+/// ([`crate::estimate_accuracy`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct AccuracySettings {
+    /// Compute it after training (`cargo xtask train` stores it in the model file).
+    pub enabled: bool,
+    /// GA generations of the fold networks (None: as `ga.generations`).
+    pub ga_generations: Option<usize>,
+    /// Restarts of the fold networks (None: as `restarts`).
+    pub restarts: Option<usize>,
+    /// Table rate (±rate, rad/s) at which the held-out δ, k become rate errors.
+    pub rate: f64,
+    /// Refuse the calibration (xtask: non-zero exit) when the estimated max single-axis
+    /// rate error exceeds this (rad/s). None: no requirement.
+    pub require: Option<f64>,
+}
+
+impl Default for AccuracySettings {
+    fn default() -> Self {
+        AccuracySettings {
+            enabled: true,
+            ga_generations: None,
+            restarts: None,
+            rate: 0.05,
+            require: None,
+        }
+    }
+}
+
 /// All trainer settings (`assets/train.ron`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -206,7 +265,17 @@ pub struct TrainSettings {
     pub memetic: MemeticSettings,
     /// Beyond the paper: a physics-shaped baseline under each network.
     pub baseline: Baseline,
+    /// Beyond the paper: independent trainings (starts) per network, the winner chosen
+    /// by validation MSE among the healthy ones. 1 = the paper (one training).
+    pub restarts: usize,
+    /// Beyond the paper: collapse detection thresholds.
+    pub collapse: CollapseSettings,
+    /// Beyond the paper: the accuracy estimate from the calibration data.
+    pub accuracy: AccuracySettings,
 }
+
+/// Default of [`TrainSettings::restarts`] (measurements in `docs/gaann.md`).
+pub const DEFAULT_RESTARTS: usize = 4;
 
 impl Default for TrainSettings {
     fn default() -> Self {
@@ -218,6 +287,9 @@ impl Default for TrainSettings {
             trainbr: TrainbrSettings::default(),
             memetic: MemeticSettings::default(),
             baseline: Baseline::None,
+            restarts: DEFAULT_RESTARTS,
+            collapse: CollapseSettings::default(),
+            accuracy: AccuracySettings::default(),
         }
     }
 }
@@ -272,6 +344,34 @@ impl TrainSettings {
                 0,
                 "at least one hidden neuron is needed",
             ));
+        }
+        if self.restarts == 0 {
+            return Err(GaannError::setting(
+                "restarts",
+                0,
+                "at least one training per network is needed",
+            ));
+        }
+        if self.accuracy.restarts == Some(0) {
+            return Err(GaannError::setting(
+                "accuracy.restarts",
+                0,
+                "at least one training per network is needed",
+            ));
+        }
+        pos_finite("accuracy.rate", self.accuracy.rate)?;
+        if let Some(r) = self.accuracy.require {
+            pos_finite("accuracy.require", r)?;
+        }
+        let c = &self.collapse;
+        for (n, v) in [
+            ("collapse.gamma_min", c.gamma_min),
+            ("collapse.output_spread_min", c.output_spread_min),
+            ("collapse.validation_ratio_max", c.validation_ratio_max),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(GaannError::setting(n, v, "must be finite and ≥ 0"));
+            }
         }
         let s = &self.split;
         for (n, v) in [
@@ -394,6 +494,31 @@ impl TrainSettings {
             "trainbr.release",
             "MATLAB trainbr 2010+ loop, current-docs defaults".into(),
         );
+        put("restarts", self.restarts.to_string());
+        put(
+            "restarts.choice",
+            "lowest validation MSE (mapped) among healthy restarts".into(),
+        );
+        let c = &self.collapse;
+        put("collapse.gamma_min", format!("{:?}", c.gamma_min));
+        put(
+            "collapse.output_spread_min",
+            format!("{:?}", c.output_spread_min),
+        );
+        put("collapse.early_epochs", c.early_epochs.to_string());
+        put(
+            "collapse.validation_ratio_max",
+            format!("{:?}", c.validation_ratio_max),
+        );
+        let a = &self.accuracy;
+        put("accuracy.enabled", a.enabled.to_string());
+        put(
+            "accuracy.ga_generations",
+            format!("{:?}", a.ga_generations),
+        );
+        put("accuracy.restarts", format!("{:?}", a.restarts));
+        put("accuracy.rate", format!("{:?}", a.rate));
+        put("accuracy.require", format!("{:?}", a.require));
         put("memetic.epochs", self.memetic.epochs.to_string());
         put("memetic.lamarckian", self.memetic.lamarckian.to_string());
         put(

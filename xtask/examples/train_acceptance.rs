@@ -1,0 +1,216 @@
+//! Measurement study of the trainer (not a command): units never seen (deviations
+//! uniform in ±10 % on every parameter, drawn from their own seed), each calibrated by
+//! the default chain (steady campaign on the paper grid, training with a settings file)
+//! at several training seeds, read with noise-free single-axis steady telemetry at
+//! random conditions in the paper's range; prints p95 and max |rate error| per run,
+//! the training record of each network, and the accuracy estimate from the
+//! calibration data alone when the settings ask for it.
+//!
+//!     cargo run --release -p xtask --example train_acceptance -- \
+//!         [--units 5] [--unit-seed 4242] [--seeds 1,2,3] [--config assets/train.ron] \
+//!         [--restarts N] [--n-eval 250] [--cv] [--cv-generations G]
+use anyhow::{Context, Result};
+use gyrowheel_dynamics::steady::{steady_state, Condition};
+use gyrowheel_dynamics::{Deviation, Unit};
+use gyrowheel_estimator::{PaperEstimator, Telemetry};
+use gyrowheel_gaann::{derive_seed, CampaignData, NoObserver, TrainSettings};
+use gyrowheel_ratetable::{run_campaign, CampaignSettings, Grid, Silent};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha12Rng;
+
+fn arg<T: std::str::FromStr>(name: &str, default: T) -> T {
+    let a: Vec<String> = std::env::args().collect();
+    a.iter()
+        .position(|x| x == name)
+        .and_then(|i| a.get(i + 1))
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(default)
+}
+
+fn flag(name: &str) -> bool {
+    std::env::args().any(|x| x == name)
+}
+
+fn draw_dev(rng: &mut ChaCha12Rng, d: f64) -> Deviation {
+    let mut u = || d * (2.0 * rng.random::<f64>() - 1.0);
+    Deviation {
+        i_rt: u(),
+        i_rs: u(),
+        i_gt: u(),
+        i_gs: u(),
+        i_mt: u(),
+        i_mz: u(),
+        k_x: u(),
+        k_y: u(),
+        c_g: u(),
+        k_c0: u(),
+        kappa: u(),
+    }
+}
+
+fn quantile(sorted: &[f64], q: f64) -> f64 {
+    let p = q * (sorted.len() - 1) as f64;
+    let i = p.floor() as usize;
+    let j = (i + 1).min(sorted.len() - 1);
+    sorted[i] + (p - i as f64) * (sorted[j] - sorted[i])
+}
+
+fn main() -> Result<()> {
+    let n_units: usize = arg("--units", 5);
+    let unit_seed: u64 = arg("--unit-seed", 4242);
+    let first_unit: usize = arg("--first-unit", 0);
+    let seeds: String = arg("--seeds", "1,2,3".to_string());
+    let seeds: Vec<u64> = seeds.split(',').filter_map(|s| s.parse().ok()).collect();
+    let config: String = arg("--config", "assets/train.ron".to_string());
+    let n_eval: usize = arg("--n-eval", 250);
+    let mut settings = TrainSettings::from_ron(&std::fs::read_to_string(&config)?)?;
+    if let Some(r) = std::env::args()
+        .position(|x| x == "--restarts")
+        .map(|_| arg("--restarts", 1usize))
+    {
+        settings.restarts = r;
+    }
+    if let Some(g) = std::env::args()
+        .position(|x| x == "--generations")
+        .map(|_| arg("--generations", 50usize))
+    {
+        settings.ga.generations = g;
+    }
+    let cv = flag("--cv");
+    if let Some(g) = std::env::args()
+        .position(|x| x == "--cv-generations")
+        .map(|_| arg("--cv-generations", 10usize))
+    {
+        settings.accuracy.ga_generations = Some(g);
+    }
+    let mut rng = ChaCha12Rng::seed_from_u64(derive_seed(unit_seed, 0xDE71));
+    let devs: Vec<Deviation> = (0..first_unit + n_units)
+        .map(|_| draw_dev(&mut rng, 0.10))
+        .collect();
+    // Conditions: φ ≤ 4°, λ ∈ [0, 90°], ωs in the spin range, rates ±0.05 rad/s.
+    let env = Unit::design().envelope;
+    let mut crng = ChaCha12Rng::seed_from_u64(derive_seed(unit_seed, 0xC04D));
+    let mut u = |lo: f64, hi: f64| lo + (hi - lo) * crng.random::<f64>();
+    let conds: Vec<[f64; 5]> = (0..n_eval)
+        .map(|_| {
+            let phi = u(0.0, env.tilt_max());
+            let lam = u(0.0, std::f64::consts::FRAC_PI_2);
+            let ws = u(env.spin_min, env.spin_max);
+            [
+                phi * lam.cos(),
+                phi * lam.sin(),
+                ws,
+                u(-0.05, 0.05),
+                u(-0.05, 0.05),
+            ]
+        })
+        .collect();
+    println!(
+        "config {config}, restarts {}, generations {}, {} conditions x 2 axes",
+        settings.restarts,
+        settings.ga.generations,
+        conds.len()
+    );
+    println!("unit seed p95 max | est_p95 est_max | per network: epochs stop gamma collapsed-restarts | seconds");
+    for (ui, dev) in devs.iter().enumerate().skip(first_unit) {
+        let name = format!("u{ui}");
+        let unit = Unit::with_deviation(&name, *dev)?;
+        let camp = run_campaign(&unit, &Grid::Paper, &CampaignSettings::default(), &Silent)?;
+        let f = &camp.fits;
+        let data = CampaignData {
+            source: name.clone(),
+            phi_x: f.iter().map(|f| f.phi_x).collect(),
+            phi_y: f.iter().map(|f| f.phi_y).collect(),
+            omega_s: f.iter().map(|f| f.omega_s).collect(),
+            delta_rex: f.iter().map(|f| f.delta_rex).collect(),
+            delta_rey: f.iter().map(|f| f.delta_rey).collect(),
+            k_tx: f.iter().map(|f| f.k_tx).collect(),
+            k_ty: f.iter().map(|f| f.k_ty).collect(),
+        };
+        // Truth telemetry once per unit.
+        let tele: Vec<(Telemetry, usize, f64)> = conds
+            .iter()
+            .flat_map(|c| {
+                (0..2).map(move |k| {
+                    let (wx, wy) = if k == 0 { (c[3], 0.0) } else { (0.0, c[4]) };
+                    (c, k, wx, wy)
+                })
+            })
+            .map(|(c, k, wx, wy)| {
+                let s = steady_state(
+                    &unit.truth,
+                    &Condition {
+                        phi_x: c[0],
+                        phi_y: c[1],
+                        omega_s: c[2],
+                        omega_c: nalgebra::Vector3::new(wx, wy, 0.0),
+                    },
+                )?;
+                Ok((
+                    Telemetry {
+                        phi_x: c[0],
+                        phi_y: c[1],
+                        omega_s: c[2],
+                        i_x: s.i_x,
+                        i_y: s.i_y,
+                    },
+                    k,
+                    if k == 0 { wx } else { wy },
+                ))
+            })
+            .collect::<Result<_>>()?;
+        for &seed in &seeds {
+            let t0 = std::time::Instant::now();
+            let trained =
+                gyrowheel_gaann::train_paper_model_full(&data, &settings, seed, &mut NoObserver)
+                    .context("training")?;
+            let est_acc = if cv {
+                Some(gyrowheel_gaann::estimate_accuracy(
+                    &data,
+                    &settings,
+                    seed,
+                    &mut NoObserver,
+                )?)
+            } else {
+                None
+            };
+            let model = &trained.model;
+            let est = PaperEstimator::from_model(model)?;
+            let mut e: Vec<f64> = tele
+                .iter()
+                .map(|(t, k, w)| {
+                    let r = est.estimate(t);
+                    (if *k == 0 { r.omega_cx } else { r.omega_cy } - w).abs()
+                })
+                .collect();
+            e.sort_by(f64::total_cmp);
+            let mut nets = String::new();
+            for n in [&model.delta_rex, &model.delta_rey, &model.k_tx, &model.k_ty] {
+                let t = &n.training;
+                let collapsed = t.restarts.iter().filter(|r| r.collapsed).count();
+                nets += &format!(
+                    " {}:{}/{}/{:.1e}/{}of{}",
+                    &n.name,
+                    t.epochs_run,
+                    t.stop_reason,
+                    t.gamma,
+                    collapsed,
+                    t.restarts.len().max(1)
+                );
+            }
+            let (ep, em) = est_acc
+                .as_ref()
+                .map(|a| (a.p95, a.max))
+                .unwrap_or((f64::NAN, f64::NAN));
+            println!(
+                "{name} {seed} {:.2e} {:.2e} | {:.2e} {:.2e} |{nets} | {:.0}",
+                quantile(&e, 0.95),
+                e[e.len() - 1],
+                ep,
+                em,
+                t0.elapsed().as_secs_f64()
+            );
+        }
+    }
+    Ok(())
+}
