@@ -111,7 +111,7 @@ fn main() -> Result<()> {
         settings.ga.generations,
         conds.len()
     );
-    println!("unit seed p95 max | est_p95 est_max | per network: epochs stop gamma collapsed-restarts | seconds");
+    println!("unit seed p95 max | raw_cv_p95 est_max | per network: epochs stop gamma collapsed-restarts | seconds");
     for (ui, dev) in devs.iter().enumerate().skip(first_unit) {
         let name = format!("u{ui}");
         let unit = Unit::with_deviation(&name, *dev)?;
@@ -175,6 +175,47 @@ fn main() -> Result<()> {
                 None
             };
             let model = &trained.model;
+            // Held-out split rows (validation + test) with the final networks.
+            let mut ho: Vec<f64> = Vec::new();
+            for &r in trained.split.validation.iter().chain(&trained.split.test) {
+                let x = [data.phi_x[r], data.phi_y[r], data.omega_s[r]];
+                let nets = [&model.delta_rex, &model.delta_rey, &model.k_tx, &model.k_ty];
+                let p: [f64; 4] = std::array::from_fn(|k| {
+                    let mut y = trained.networks[k].predict(&x);
+                    if !nets[k].baseline.is_empty() {
+                        let mut c = [0.0; gyrowheel_estimator::baseline::N_BASE];
+                        c[..nets[k].baseline.len()].copy_from_slice(&nets[k].baseline);
+                        y += gyrowheel_estimator::baseline::eval(
+                            gyrowheel_estimator::baseline::BaselineKind::of_slot(k),
+                            &c,
+                            x,
+                        );
+                    }
+                    y
+                });
+                let t = [data.delta_rex[r], data.delta_rey[r], data.k_tx[r], data.k_ty[r]];
+                ho.extend(
+                    gyrowheel_gaann::accuracy::rate_errors(p, t, 0.05)
+                        .iter()
+                        .map(|e| e.abs()),
+                );
+            }
+            ho.sort_by(f64::total_cmp);
+            let folds_txt = est_acc
+                .as_ref()
+                .map(|a| {
+                    a.folds
+                        .iter()
+                        .map(|f| format!("{}:{:.1e}", f.held_out, f.max))
+                        .collect::<Vec<_>>()
+                        .join(" ")
+                })
+                .unwrap_or_default();
+            println!(
+                "   split-held-out p95 {:.2e} max {:.2e} | {folds_txt}",
+                quantile(&ho, 0.95),
+                ho[ho.len() - 1]
+            );
             let est = PaperEstimator::from_model(model)?;
             let mut e: Vec<f64> = tele
                 .iter()
@@ -200,7 +241,7 @@ fn main() -> Result<()> {
             }
             let (ep, em) = est_acc
                 .as_ref()
-                .map(|a| (a.p95, a.max))
+                .map(|a| (a.raw_p95, a.max))
                 .unwrap_or((f64::NAN, f64::NAN));
             println!(
                 "{name} {seed} {:.2e} {:.2e} | {:.2e} {:.2e} |{nets} | {:.0}",

@@ -266,12 +266,15 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     );
     if let Some(a) = &trained.model.accuracy {
         eprintln!(
-            "accuracy estimate (calibration data only, {} folds, {} errors at ±{} rad/s): single-axis p95 {:.2e} rad/s, max {:.2e} rad/s",
+            "accuracy estimate (calibration data only, {} folds, {} errors at ±{} rad/s): single-axis p95 {:.2e} rad/s, max {:.2e} rad/s (fold errors x 2^-{}; unscaled: p95 {:.2e}, max {:.2e})",
             a.folds.len(),
             a.n_errors,
             a.rate,
             a.p95,
-            a.max
+            a.max,
+            a.gap_order,
+            a.raw_p95,
+            a.raw_max
         );
         if let Some(req) = settings.accuracy.require {
             if !(a.max <= req) {

@@ -116,9 +116,19 @@ pub struct AccuracyEstimate {
     pub method: String,
     /// Table rates the errors are evaluated at (±rate, rad/s).
     pub rate: f64,
-    /// 95th percentile and maximum of |single-axis rate error| over all folds, rad/s.
+    /// The estimate: 95th percentile and maximum of |single-axis rate error| over all
+    /// folds, rad/s, each fold's errors scaled by 2^−`gap_order` (a fold doubles the
+    /// grid gap the networks interpolate across; error ∝ gap^gap_order).
     pub p95: f64,
     pub max: f64,
+    /// The same without the gap scaling (the fold errors themselves: conservative).
+    #[serde(default)]
+    pub raw_p95: f64,
+    #[serde(default)]
+    pub raw_max: f64,
+    /// The assumed order of the interpolation error in the grid gap.
+    #[serde(default)]
+    pub gap_order: f64,
     /// Number of rate errors pooled.
     pub n_errors: usize,
     /// GA generations and restarts used for the fold networks.

@@ -14,9 +14,11 @@
 //!
 //! error = ω̂ − ω. The edge directions and spin rates are not held out: without them
 //! the networks would extrapolate, which the estimator refuses anyway (envelope).
-//! Holding out a direction doubles the gap the networks interpolate across, so the
-//! estimate is expected to be pessimistic; `docs/gaann.md` gives how it tracks the
-//! true off-grid error.
+//! Holding out a grid value doubles the gap the networks interpolate across, so the
+//! fold errors themselves (`raw_p95`, `raw_max`) overstate the off-grid error; the
+//! estimate scales them by 2^−p, p = `accuracy.gap_order` (error ∝ gap^p; 3 for an
+//! interpolant exact on quadratics). `docs/gaann.md` gives how both track the true
+//! off-grid error.
 use crate::error::GaannError;
 use crate::fit::FittedNetwork;
 use crate::observer::{Event, NoObserver, Observer};
@@ -189,11 +191,16 @@ pub fn estimate_accuracy(
     }
     // NaN (a broken fold) sorts last and makes the max NaN: never a silent pass.
     all.sort_by(f64::total_cmp);
+    let p = settings.accuracy.gap_order;
+    let scale = 0.5f64.powf(p);
     Ok(AccuracyEstimate {
         method: METHOD.to_string(),
         rate,
-        p95: quantile(&all, 0.95),
-        max: all.last().copied().unwrap_or(f64::NAN),
+        p95: scale * quantile(&all, 0.95),
+        max: scale * all.last().copied().unwrap_or(f64::NAN),
+        raw_p95: quantile(&all, 0.95),
+        raw_max: all.last().copied().unwrap_or(f64::NAN),
+        gap_order: p,
         n_errors: all.len(),
         ga_generations: fs.ga.generations,
         restarts: fs.restarts,

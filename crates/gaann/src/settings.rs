@@ -235,6 +235,10 @@ pub struct AccuracySettings {
     pub restarts: Option<usize>,
     /// Table rate (±rate, rad/s) at which the held-out δ, k become rate errors.
     pub rate: f64,
+    /// Order p of the interpolation error in the grid gap: a fold doubles the gap,
+    /// so its errors are scaled by 2^−p for the estimate (3: an interpolant exact on
+    /// quadratics; measured in `docs/gaann.md`).
+    pub gap_order: f64,
     /// Refuse the calibration (xtask: non-zero exit) when the estimated max single-axis
     /// rate error exceeds this (rad/s). None: no requirement.
     pub require: Option<f64>,
@@ -247,6 +251,7 @@ impl Default for AccuracySettings {
             ga_generations: None,
             restarts: None,
             rate: 0.05,
+            gap_order: 3.0,
             require: None,
         }
     }
@@ -360,6 +365,13 @@ impl TrainSettings {
             ));
         }
         pos_finite("accuracy.rate", self.accuracy.rate)?;
+        if !(self.accuracy.gap_order.is_finite() && self.accuracy.gap_order >= 0.0) {
+            return Err(GaannError::setting(
+                "accuracy.gap_order",
+                self.accuracy.gap_order,
+                "must be finite and ≥ 0",
+            ));
+        }
         if let Some(r) = self.accuracy.require {
             pos_finite("accuracy.require", r)?;
         }
@@ -518,6 +530,7 @@ impl TrainSettings {
         );
         put("accuracy.restarts", format!("{:?}", a.restarts));
         put("accuracy.rate", format!("{:?}", a.rate));
+        put("accuracy.gap_order", format!("{:?}", a.gap_order));
         put("accuracy.require", format!("{:?}", a.require));
         put("memetic.epochs", self.memetic.epochs.to_string());
         put("memetic.lamarckian", self.memetic.lamarckian.to_string());

@@ -222,24 +222,30 @@ fn envelope_full_disc_and_wrapped_sector() {
 fn observer_sees_generations_and_epochs() {
     let d = synthetic_campaign();
     let s = reduced(Init::Ga);
-    let mut counts = [[0usize; 4]; 4];
+    let mut counts = [[0usize; 6]; 4];
     let mut obs = |net: usize, ev: &Event| {
         let k = match ev {
             Event::Started { .. } => 0,
             Event::Generation { .. } => 1,
             Event::Epoch { .. } => 2,
             Event::Finished { .. } => 3,
+            Event::RestartFinished { .. } => 4,
+            Event::Chosen { .. } => 5,
             _ => return,
         };
         counts[net][k] += 1;
     };
     let m = train_paper_model(&d, &s, 3, &mut obs).unwrap();
+    let r = s.restarts;
     for (k, c) in counts.iter().enumerate() {
-        assert_eq!(c[0], 1);
-        assert_eq!(c[1], s.ga.generations + 1);
+        assert_eq!(c[0], r);
+        assert_eq!(c[1], r * (s.ga.generations + 1));
         let net = [&m.delta_rex, &m.delta_rey, &m.k_tx, &m.k_ty][k];
-        assert_eq!(c[2] as u64, net.training.epochs_run);
-        assert_eq!(c[3], 1);
+        let epochs: u64 = net.training.restarts.iter().map(|x| x.epochs_run).sum();
+        assert_eq!(c[2] as u64, epochs);
+        assert_eq!(c[3], r);
+        assert_eq!(c[4], r);
+        assert_eq!(c[5], 1);
     }
 }
 
@@ -254,4 +260,195 @@ fn estimator_accepts_the_model_file() {
     gyrowheel_estimator::validate(&back).expect("the estimator validates the model file");
     gyrowheel_estimator::PaperEstimator::from_model(&back)
         .expect("the estimator compiles the model");
+}
+
+#[test]
+fn a_collapsing_setup_is_detected() {
+    // Starts of ~zero weights and no training: an (almost) constant output.
+    let d = synthetic_campaign();
+    let mut s = reduced(Init::Ga);
+    s.restarts = 2;
+    s.ga.init_range = 1e-9;
+    s.ga.mutation_sigma = 0.0;
+    s.trainbr.epochs = 0;
+    let t = train_paper_model_full(&d, &s, 5, &mut NoObserver).unwrap();
+    for n in &t.networks {
+        assert!(n.output_spread < 1e-3, "spread {}", n.output_spread);
+        assert!(
+            n.collapse_reasons.iter().any(|r| r.contains("output spread")),
+            "{:?}",
+            n.collapse_reasons
+        );
+        // Every restart collapsed: counted, recorded, and the kept one flagged.
+        assert_eq!(n.training.collapsed_restarts, 2);
+        assert!(n.training.collapsed);
+        assert_eq!(n.training.restarts.len(), 2);
+        assert!(n.training.restarts.iter().all(|r| r.collapsed));
+    }
+    // μ > μ_max at once (μ_max = μ: the first failed step ends trainbr): an early stop.
+    let mut s = reduced(Init::Ga);
+    s.restarts = 1;
+    s.trainbr.mu_max = s.trainbr.mu;
+    let t = train_paper_model_full(&d, &s, 5, &mut NoObserver).unwrap();
+    let early: Vec<_> = t
+        .networks
+        .iter()
+        .filter(|n| n.training.stop_reason == "mu_max")
+        .collect();
+    assert!(!early.is_empty());
+    for n in early {
+        assert!(
+            n.collapse_reasons.iter().any(|r| r.contains("mu_max reached")),
+            "{:?}",
+            n.collapse_reasons
+        );
+    }
+    // A healthy training of the same data is not flagged.
+    let mut s = reduced(Init::Ga);
+    s.restarts = 1;
+    s.trainbr.epochs = 200;
+    let t = train_paper_model_full(&d, &s, 5, &mut NoObserver).unwrap();
+    for n in &t.networks {
+        assert!(n.collapse_reasons.is_empty(), "{:?}", n.collapse_reasons);
+        assert!(n.training.gamma > 1.0 && n.output_spread > 0.9);
+    }
+}
+
+#[test]
+fn diagnose_applies_each_rule() {
+    use gyrowheel_estimator::model::{Metrics, SplitValues, Training};
+    let c = CollapseSettings::default();
+    let m = |train: f64, validation: f64| Metrics {
+        mse_mapped: SplitValues {
+            train,
+            validation,
+            test: 1.0,
+        },
+        ..Metrics::default()
+    };
+    let t = |gamma: f64, epochs_run: u64, stop: &str| Training {
+        gamma,
+        epochs_run,
+        stop_reason: stop.into(),
+        ..Training::default()
+    };
+    assert!(diagnose(&m(1e-6, 2e-6), &t(40.0, 900, "mu_max"), 1.0, &c).is_empty());
+    // The test MSE (1.0 here) is never looked at.
+    let one = |mm, tt, sp| diagnose(&mm, &tt, sp, &c);
+    assert!(one(m(1e-6, 2e-6), t(1e-14, 900, "mu_max"), 1.0)[0].contains("gamma"));
+    assert!(one(m(1e-6, 2e-6), t(40.0, 900, "mu_max"), 0.01)[0].contains("output spread"));
+    assert!(one(m(1e-6, 2e-6), t(40.0, 19, "mu_max"), 1.0)[0].contains("mu_max reached"));
+    assert!(one(m(1e-6, 2e-6), t(40.0, 19, "epochs"), 1.0).is_empty());
+    assert!(one(m(1e-6, 2e-3), t(40.0, 900, "epochs"), 1.0)[0].contains("validation MSE"));
+    assert!(!one(m(f64::NAN, 2e-6), t(40.0, 900, "epochs"), 1.0).is_empty());
+}
+
+#[test]
+fn the_restart_kept_is_chosen_by_validation_only() {
+    let d = synthetic_campaign();
+    let mut s = reduced(Init::Ga);
+    s.restarts = 1;
+    let base = train_paper_model_full(&d, &s, 9, &mut NoObserver)
+        .unwrap()
+        .networks
+        .remove(0);
+    let with = |val: f64, test: f64, collapsed: bool| {
+        let mut f = base.clone();
+        f.metrics.mse_mapped.validation = val;
+        f.metrics.mse_mapped.test = test;
+        f.collapse_reasons = if collapsed {
+            vec!["gamma".into()]
+        } else {
+            vec![]
+        };
+        f
+    };
+    // The best test MSE (restart 0) and the best validation MSE of a collapsed one
+    // (restart 2) lose against the best healthy validation MSE (restart 1).
+    let c = [
+        with(3e-6, 1e-12, false),
+        with(2e-6, 1e-3, false),
+        with(1e-9, 1e-12, true),
+        with(5e-6, 1e-12, false),
+    ];
+    assert_eq!(choose_restart(&c), 1);
+    // Every restart collapsed: the lowest validation MSE among all.
+    let c = [with(3e-6, 0.0, true), with(1e-6, 1.0, true)];
+    assert_eq!(choose_restart(&c), 1);
+    // Ties go to the lower index.
+    let c = [with(1e-6, 1.0, false), with(1e-6, 0.0, false)];
+    assert_eq!(choose_restart(&c), 0);
+}
+
+#[test]
+fn restarts_and_accuracy_same_bits_with_1_and_2_threads() {
+    let d = synthetic_campaign();
+    let mut s = reduced(Init::Ga);
+    s.restarts = 3;
+    s.accuracy.ga_generations = Some(2);
+    s.accuracy.restarts = Some(2);
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let mut m = train_paper_model(&d, &s, 42, &mut NoObserver).unwrap();
+            m.accuracy = Some(estimate_accuracy(&d, &s, 42, &mut NoObserver).unwrap());
+            m
+        })
+    };
+    let a = run(1);
+    let b = run(2);
+    assert_eq!(a.delta_rex.training.restarts.len(), 3);
+    let acc = a.accuracy.clone().unwrap();
+    // 3 interior directions + 5 interior spin rates of the paper grid.
+    assert_eq!(acc.folds.len(), 8);
+    assert_eq!(acc.folds[0].n_held_out, 7 * 8);
+    assert_eq!(acc.folds[3].n_held_out, 41);
+    assert!(acc.max.is_finite() && acc.max > 0.0 && acc.p95 <= acc.max);
+    assert!((acc.raw_max * 0.125 - acc.max).abs() <= 1e-15 * acc.raw_max);
+    let (ra, rb) = (ron_without_seconds(a), ron_without_seconds(b));
+    assert!(ra == rb, "1-thread and 2-thread models differ");
+}
+
+#[test]
+fn model_files_without_the_restart_record_still_load() {
+    let d = synthetic_campaign();
+    let mut s = reduced(Init::Ga);
+    s.restarts = 2;
+    let mut m = train_paper_model(&d, &s, 3, &mut NoObserver).unwrap();
+    let text = model_to_ron(&m).unwrap();
+    assert!(text.contains("restarts") && text.contains("chosen_restart"));
+    let back = gyrowheel_estimator::parse(std::path::Path::new("new.ron"), &text).unwrap();
+    assert_eq!(back, m);
+    // The format before restarts existed: no restart record, no accuracy.
+    for n in [&mut m.delta_rex, &mut m.delta_rey, &mut m.k_tx, &mut m.k_ty] {
+        n.training.restarts.clear();
+    }
+    let old: String = model_to_ron(&m)
+        .unwrap()
+        .lines()
+        .filter(|l| !l.contains("chosen_restart") && !l.contains("collapsed"))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    assert!(!old.contains("restarts: [") && !old.contains("accuracy: "));
+    let back = gyrowheel_estimator::parse(std::path::Path::new("old.ron"), &old).unwrap();
+    assert_eq!(back.delta_rex.training.chosen_restart, 0);
+    assert!(back.delta_rex.training.restarts.is_empty() && back.accuracy.is_none());
+}
+
+#[test]
+fn restart_zero_is_the_single_training_of_before() {
+    // restarts: 1 trains exactly the network of the seed derivation used before
+    // restarts existed: stream k of the master seed.
+    let d = synthetic_campaign();
+    let mut s = reduced(Init::Ga);
+    s.restarts = 1;
+    let t = train_paper_model_full(&d, &s, 7, &mut NoObserver).unwrap();
+    for (k, n) in t.networks.iter().enumerate() {
+        assert_eq!(n.training.seed, derive_seed(7, k as u64));
+        assert_eq!(restart_seed(7, k, 0), derive_seed(7, k as u64));
+    }
+    assert_ne!(restart_seed(7, 0, 1), restart_seed(7, 0, 2));
 }
