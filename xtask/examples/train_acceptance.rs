@@ -193,7 +193,12 @@ fn main() -> Result<()> {
                     }
                     y
                 });
-                let t = [data.delta_rex[r], data.delta_rey[r], data.k_tx[r], data.k_ty[r]];
+                let t = [
+                    data.delta_rex[r],
+                    data.delta_rey[r],
+                    data.k_tx[r],
+                    data.k_ty[r],
+                ];
                 ho.extend(
                     gyrowheel_gaann::accuracy::rate_errors(p, t, 0.05)
                         .iter()

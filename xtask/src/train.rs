@@ -232,18 +232,22 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         );
         let t = &net.training;
         eprintln!(
-            "{:>10}  restart {} of {} kept (lowest validation MSE among healthy); {} collapsed: {}",
+            "{:>10}  restart {} of {} kept (lowest validation MSE among the healthy); {} collapsed",
             "",
             t.chosen_restart,
             t.restarts.len(),
             t.collapsed_restarts,
-            t.restarts
-                .iter()
-                .filter(|r| r.collapsed)
-                .map(|r| format!("#{} ({})", r.restart, r.reasons.join("; ")))
-                .collect::<Vec<_>>()
-                .join(", ")
         );
+        for r in t.restarts.iter().filter(|r| r.collapsed) {
+            eprintln!(
+                "{:>10}  COLLAPSED restart {} ({} epochs, {}): {}",
+                "",
+                r.restart,
+                r.epochs_run,
+                r.stop_reason,
+                r.reasons.join("; ")
+            );
+        }
         if t.collapsed {
             eprintln!(
                 "WARNING: {}: EVERY restart collapsed; the network kept is not trustworthy (raise `restarts` or check the data)",
@@ -260,10 +264,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     .iter()
     .map(|n| n.training.collapsed_restarts)
     .sum();
-    eprintln!(
-        "collapsed restarts: {total} of {}",
-        4 * settings.restarts
-    );
+    eprintln!("collapsed restarts: {total} of {}", 4 * settings.restarts);
     if let Some(a) = &trained.model.accuracy {
         eprintln!(
             "accuracy estimate (calibration data only, {} folds, {} errors at ±{} rad/s): single-axis p95 {:.2e} rad/s, max {:.2e} rad/s (fold errors x 2^-{}; unscaled: p95 {:.2e}, max {:.2e})",
@@ -285,7 +286,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                     args.output.display()
                 );
             }
-            eprintln!("required accuracy met: estimated max {:.2e} <= {:.2e} rad/s", a.max, req);
+            eprintln!(
+                "required accuracy met: estimated max {:.2e} <= {:.2e} rad/s",
+                a.max, req
+            );
         }
     }
     Ok(())

@@ -166,7 +166,12 @@ pub fn estimate_accuracy(
             let p: [f64; 4] = std::array::from_fn(|k| {
                 predict_target(&nets[k] as &FittedNetwork, &baselines[k], k, x)
             });
-            let t = [data.delta_rex[r], data.delta_rey[r], data.k_tx[r], data.k_ty[r]];
+            let t = [
+                data.delta_rex[r],
+                data.delta_rey[r],
+                data.k_tx[r],
+                data.k_ty[r],
+            ];
             errs.extend(rate_errors(p, t, rate).iter().map(|e| e.abs()));
         }
         errs.sort_by(f64::total_cmp);

@@ -7,9 +7,7 @@ use crate::mlp::{forward_reference, hidden_neuron_check, nguyen_widrow, Layout, 
 use crate::observer::{Event, Observer};
 use crate::settings::{CheckedSettings, CollapseSettings, Init};
 use crate::trainbr::{EpochRecord, Trainbr};
-use gyrowheel_estimator::model::{
-    Metrics, MinMax, Network, RestartRecord, SplitValues, Training,
-};
+use gyrowheel_estimator::model::{Metrics, MinMax, Network, RestartRecord, SplitValues, Training};
 use rand::SeedableRng;
 use rand_chacha::ChaCha12Rng;
 
@@ -155,6 +153,7 @@ pub fn split_metrics(
 /// * output spread < `output_spread_min`: an (almost) constant output;
 /// * trainbr stopped on μ > μ_max within `early_epochs` epochs;
 /// * validation MSE > `validation_ratio_max` × training MSE (mapped);
+/// * training MSE (mapped) > `train_mse_max`: did not fit (e.g. no training at all);
 /// * a non-finite training or validation MSE.
 pub fn diagnose(
     metrics: &Metrics,
@@ -166,6 +165,11 @@ pub fn diagnose(
     let m = metrics.mse_mapped;
     if !m.train.is_finite() {
         why.push(format!("training MSE is {}", m.train));
+    } else if m.train > c.train_mse_max {
+        why.push(format!(
+            "training MSE {:.3e} > collapse.train_mse_max {} (did not fit)",
+            m.train, c.train_mse_max
+        ));
     }
     if !(training.gamma >= c.gamma_min) {
         why.push(format!(

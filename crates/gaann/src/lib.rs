@@ -40,17 +40,18 @@ pub use accuracy::estimate_accuracy;
 pub use data::{fit_minmax, map_value, unmap_value, Dataset, MappedSet, Split};
 pub use error::GaannError;
 pub use fit::{diagnose, fit_network, output_spread, pearson, split_metrics, FittedNetwork};
+pub use gyrowheel_estimator::model::{AccuracyEstimate, FoldRecord, RestartRecord};
 pub use mlp::{hidden_neuron_check, Layout, Warning};
 pub use observer::{Event, NoObserver, Observer};
 pub use paper::{
-    choose_restart, derive_seed, envelope, model_to_ron, restart_seed, synthetic_campaign, synthetic_point, train_paper_model,
-    train_paper_model_full, train_networks, CampaignData, PaperTraining, INPUTS, SPLIT_STREAM, TARGETS,
+    choose_restart, derive_seed, envelope, model_to_ron, restart_seed, synthetic_campaign,
+    synthetic_point, train_networks, train_paper_model, train_paper_model_full, CampaignData,
+    PaperTraining, INPUTS, SPLIT_STREAM, TARGETS,
 };
 pub use settings::{
-    AccuracySettings, Baseline, CheckedSettings, CollapseSettings, GaSettings, Init, MemeticSettings, SplitRatios, TrainSettings,
-    TrainbrSettings, DEFAULT_RESTARTS,
+    AccuracySettings, Baseline, CheckedSettings, CollapseSettings, GaSettings, Init,
+    MemeticSettings, SplitRatios, TrainSettings, TrainbrSettings, DEFAULT_RESTARTS,
 };
-pub use gyrowheel_estimator::model::{AccuracyEstimate, FoldRecord, RestartRecord};
 
 impl CheckedSettings {
     /// linfa-style entry: trains one network (see [`fit_network`]).

@@ -209,6 +209,8 @@ pub struct CollapseSettings {
     pub early_epochs: u64,
     /// Validation MSE / training MSE above this: failed to generalize (100).
     pub validation_ratio_max: f64,
+    /// Training MSE (mapped, targets in [−1, 1]) above this: did not fit (1e-3).
+    pub train_mse_max: f64,
 }
 
 impl Default for CollapseSettings {
@@ -218,6 +220,7 @@ impl Default for CollapseSettings {
             output_spread_min: 0.1,
             early_epochs: 50,
             validation_ratio_max: 100.0,
+            train_mse_max: 1e-3,
         }
     }
 }
@@ -380,6 +383,7 @@ impl TrainSettings {
             ("collapse.gamma_min", c.gamma_min),
             ("collapse.output_spread_min", c.output_spread_min),
             ("collapse.validation_ratio_max", c.validation_ratio_max),
+            ("collapse.train_mse_max", c.train_mse_max),
         ] {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(GaannError::setting(n, v, "must be finite and ≥ 0"));
@@ -522,12 +526,10 @@ impl TrainSettings {
             "collapse.validation_ratio_max",
             format!("{:?}", c.validation_ratio_max),
         );
+        put("collapse.train_mse_max", format!("{:?}", c.train_mse_max));
         let a = &self.accuracy;
         put("accuracy.enabled", a.enabled.to_string());
-        put(
-            "accuracy.ga_generations",
-            format!("{:?}", a.ga_generations),
-        );
+        put("accuracy.ga_generations", format!("{:?}", a.ga_generations));
         put("accuracy.restarts", format!("{:?}", a.restarts));
         put("accuracy.rate", format!("{:?}", a.rate));
         put("accuracy.gap_order", format!("{:?}", a.gap_order));

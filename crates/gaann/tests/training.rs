@@ -275,7 +275,9 @@ fn a_collapsing_setup_is_detected() {
     for n in &t.networks {
         assert!(n.output_spread < 1e-3, "spread {}", n.output_spread);
         assert!(
-            n.collapse_reasons.iter().any(|r| r.contains("output spread")),
+            n.collapse_reasons
+                .iter()
+                .any(|r| r.contains("output spread")),
             "{:?}",
             n.collapse_reasons
         );
@@ -298,7 +300,9 @@ fn a_collapsing_setup_is_detected() {
     assert!(!early.is_empty());
     for n in early {
         assert!(
-            n.collapse_reasons.iter().any(|r| r.contains("mu_max reached")),
+            n.collapse_reasons
+                .iter()
+                .any(|r| r.contains("mu_max reached")),
             "{:?}",
             n.collapse_reasons
         );
@@ -341,6 +345,7 @@ fn diagnose_applies_each_rule() {
     assert!(one(m(1e-6, 2e-6), t(40.0, 19, "epochs"), 1.0).is_empty());
     assert!(one(m(1e-6, 2e-3), t(40.0, 900, "epochs"), 1.0)[0].contains("validation MSE"));
     assert!(!one(m(f64::NAN, 2e-6), t(40.0, 900, "epochs"), 1.0).is_empty());
+    assert!(one(m(5e-2, 6e-2), t(40.0, 900, "epochs"), 1.0)[0].contains("did not fit"));
 }
 
 #[test]
