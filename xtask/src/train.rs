@@ -278,7 +278,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             a.raw_max
         );
         if let Some(req) = settings.accuracy.require {
-            if !(a.max <= req) {
+            if a.max.is_nan() || a.max > req {
                 anyhow::bail!(
                     "required accuracy not met: estimated max single-axis rate error {:.3e} rad/s > required {:.3e} rad/s (the model file {} was written, for inspection)",
                     a.max,

@@ -209,12 +209,15 @@ pub fn train_paper_model_full(
 
 /// The split, the baselines' coefficients (empty without a baseline) and the four
 /// trained networks (restarts chosen) of a campaign table.
+pub(crate) type Parts = (Split, Vec<Vec<f64>>, Vec<FittedNetwork>);
+
+/// See [`Parts`].
 pub(crate) fn fit_parts(
     data: &CampaignData,
     checked: &crate::settings::CheckedSettings,
     seed: u64,
     observer: &mut (dyn Observer + Send),
-) -> Result<(Split, Vec<Vec<f64>>, Vec<FittedNetwork>), GaannError> {
+) -> Result<Parts, GaannError> {
     data.validate()?;
     let mut split_rng = ChaCha12Rng::seed_from_u64(derive_seed(seed, SPLIT_STREAM));
     let split = Split::random(data.n_rows(), &checked.get().split, &mut split_rng)?;
