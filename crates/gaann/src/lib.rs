@@ -41,6 +41,7 @@
     clippy::manual_is_multiple_of
 )]
 
+pub mod accuracy;
 pub mod data;
 pub mod dense;
 pub mod error;
@@ -53,18 +54,21 @@ pub mod settings;
 pub mod simd;
 pub mod trainbr;
 
+pub use accuracy::estimate_accuracy;
 pub use data::{fit_minmax, map_value, unmap_value, Dataset, MappedSet, Split};
 pub use error::GaannError;
-pub use fit::{fit_network, pearson, split_metrics, FittedNetwork};
+pub use fit::{diagnose, fit_network, output_spread, pearson, split_metrics, FittedNetwork};
+pub use gyrowheel_estimator::model::{AccuracyEstimate, FoldRecord, RestartRecord};
 pub use mlp::{hidden_neuron_check, Layout, Warning};
 pub use observer::{Event, NoObserver, Observer};
 pub use paper::{
-    derive_seed, envelope, model_to_ron, synthetic_campaign, synthetic_point, train_paper_model,
-    train_paper_model_full, CampaignData, PaperTraining, INPUTS, SPLIT_STREAM, TARGETS,
+    choose_restart, derive_seed, envelope, model_to_ron, restart_seed, synthetic_campaign,
+    synthetic_point, train_networks, train_paper_model, train_paper_model_full, CampaignData,
+    PaperTraining, INPUTS, SPLIT_STREAM, TARGETS,
 };
 pub use settings::{
-    Baseline, CheckedSettings, GaSettings, Init, MemeticSettings, SplitRatios, TrainSettings,
-    TrainbrSettings,
+    AccuracySettings, Baseline, CheckedSettings, CollapseSettings, GaSettings, Init,
+    MemeticSettings, SplitRatios, TrainSettings, TrainbrSettings, DEFAULT_RESTARTS,
 };
 
 impl CheckedSettings {

@@ -13,7 +13,7 @@
 use gyrowheel_dynamics::Unit;
 use gyrowheel_estimator::{PaperEstimator, Telemetry};
 use gyrowheel_ratetable::{
-    fit_raw, raw_table, read_raw, run_campaign, CampaignSettings, Grid, Silent,
+    fit_raw, raw_table, read_raw, run_campaign, CampaignSettings, Silent,
 };
 use gyrowheel_studies::sample::{probe, Point};
 

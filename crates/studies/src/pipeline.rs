@@ -81,12 +81,13 @@ impl Observer for TrainProgress<'_> {
     }
 }
 
-/// The number of progress steps of one training (four networks).
+/// The number of progress steps of one training (four networks, each restart).
 pub fn training_steps(s: &TrainSettings) -> u64 {
     (s.ga.generations as u64)
         .saturating_add(s.trainbr.epochs)
         .saturating_add(2)
         .saturating_mul(4)
+        .saturating_mul(s.restarts.max(1) as u64)
 }
 
 /// Runs the pipeline with its stages reported to `progress`.

@@ -4,23 +4,25 @@
 //! 1, 5, 25 spin periods) repeated over `R` seeds, splitting each run's error into the
 //! current sensor's share (reported − applied currents) and the rest.
 //!
-//! `cargo run --release -p xtask --example window_spread -- [R] [CONDITIONS]`
-use anyhow::Result;
+//! `cargo run --release -p gyrowheel-studies --example window_spread -- [R] [CONDITIONS]`
+type Result<T> = std::result::Result<T, Box<dyn std::error::Error + Send + Sync>>;
 use gyrowheel_dynamics::Unit;
 use gyrowheel_ratetable::sim::{run_rng, ClosedLoopSettings, Sensors};
 use gyrowheel_ratetable::{Axis, GridPoint, TableRates};
 use rayon::prelude::*;
-use xtask::noise::{
-    draw, exact_coefficients, invert_single, rate_gain, simulate_reported, CurrentFloor,
-    NoiseSettings,
+use gyrowheel_studies::noise::{
+    exact_coefficients, invert_single, rate_gain, simulate_reported, CurrentFloor, NoiseSettings,
 };
+use gyrowheel_studies::sample::Sampling;
 
 fn main() -> Result<()> {
     let args: Vec<String> = std::env::args().collect();
     let reps: u64 = args.get(1).map(|a| a.parse()).transpose()?.unwrap_or(8);
     let nc: usize = args.get(2).map(|a| a.parse()).transpose()?.unwrap_or(10);
-    let s = NoiseSettings::load(std::path::Path::new("assets/noise-pipeline.ron"))?;
-    let unit = Unit::load(&s.unit)?;
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets");
+    let s: NoiseSettings =
+        ron::from_str(&std::fs::read_to_string(root.join("noise-pipeline.ron"))?)?;
+    let unit = Unit::load(root.join(&s.unit))?;
     let rates = TableRates::default().values();
     let cl = ClosedLoopSettings {
         steps_per_period: s.steps_per_period,
@@ -33,7 +35,7 @@ fn main() -> Result<()> {
     println!("seed windows: ratio(total) ratio(current share) ratio(rest) corr(current,rest)");
     for r in 0..reps {
         let seed = s.seed + r;
-        let conds = draw(&unit, nc, s.rate_max, seed ^ 0x77);
+        let conds = Sampling::of_unit(&unit, s.rate_max).draw(nc, gyrowheel_studies::seeds::derive(seed, 0x77));
         let jobs: Vec<(usize, Axis)> = (0..nc).flat_map(|c| [(c, Axis::X), (c, Axis::Y)]).collect();
         // per job, per window: (total error, current share, rest, floor)
         let per: Vec<Vec<(f64, f64, f64, f64)>> = jobs
