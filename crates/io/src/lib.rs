@@ -3,13 +3,29 @@
 //! * [`Table`]: a CSV file with a header row. Columns are found by name (order is
 //!   free, extra columns are carried through, rows keep their order). Every error
 //!   names the file, the line and the column.
+//! * [`TableReader`] / [`StreamWriter`] ([`stream`]): the same, row by row in
+//!   constant memory.
 //! * [`TableWriter`]: writes a table with full round-trip precision (`{:?}` of an
 //!   `f64` is the shortest string that reads back as the same `f64`), atomically:
 //!   to a temporary file in the same directory, then renamed into place, so a
-//!   failure never leaves a half-written output.
+//!   failure never leaves a half-written output. A non-finite number is refused.
 //! * [`Provenance`]: the version, seed and configuration that produced a file,
-//!   written beside it as `<file>.meta.json` (CSV stays plain for other tools).
+//!   written beside it as `<file>.meta.json` (CSV stays plain for other tools);
+//!   [`write_set`] and [`TableWriter::write_set`] write the pair both or neither
+//!   ([`outputs`]), [`OutputDir`] a whole folder at once with a manifest.
+//! * [`check_distinct`] ([`collide`]): no output is one of the inputs.
+//! * [`temp`]: every temporary is removed on SIGINT/SIGTERM.
 #![forbid(unsafe_code)]
+
+pub mod collide;
+pub mod outputs;
+pub mod stream;
+pub mod temp;
+
+pub use collide::check_distinct;
+pub use outputs::{verify_dir, verify_set, write_set, ContentHash, Manifest, OutputDir, SetState};
+pub use stream::{RawRow, StreamWriter, TableHeader, TableReader};
+pub use temp::install_interrupt_cleanup;
 
 use std::fmt::Write as _;
 use std::io::Write as _;
@@ -37,6 +53,8 @@ pub enum IoError {
         line: u64,
         message: String,
     },
+    #[error("{path}: malformed CSV: {message}")]
+    CsvNoLine { path: PathBuf, message: String },
     #[error("{path}: line {line}: missing column `{column}` (header has: {header})")]
     MissingColumn {
         path: PathBuf,
@@ -61,6 +79,31 @@ pub enum IoError {
     },
     #[error("{path}: no data rows")]
     NoRows { path: PathBuf },
+    #[error("{path}: line {line}, column `{column}`: the computed value is {value}: the inputs of this row are out of range (the computation overflows); nothing written")]
+    OutputOverflow {
+        path: PathBuf,
+        line: u64,
+        column: String,
+        value: f64,
+    },
+    #[error("{path}: line {line}: {found} cells for {expected} columns")]
+    RowLength {
+        path: PathBuf,
+        line: u64,
+        found: usize,
+        expected: usize,
+    },
+    #[error("{output_arg} {output} is the same file as {input_arg} {input}: the command would overwrite its own input; choose another output")]
+    Collision {
+        input_arg: String,
+        input: PathBuf,
+        output_arg: String,
+        output: PathBuf,
+    },
+    #[error("{path}: {message}")]
+    Mismatch { path: PathBuf, message: String },
+    #[error("cannot install the interrupt handler: {message}")]
+    Signal { message: String },
 }
 
 impl IoError {
@@ -76,6 +119,182 @@ impl IoError {
             reason: reason.into(),
         }
     }
+}
+
+/// The largest magnitude accepted in an input cell: beyond it, squares and products
+/// of the physics overflow long before a result could mean anything.
+pub const INPUT_MAX: f64 = 1e150;
+
+/// Parses a finite `f64`, telling apart what is wrong: not a number, NaN or an
+/// infinity written as such, a number too large for an `f64` (`1e999`), or one beyond
+/// [`INPUT_MAX`].
+pub fn parse_finite(text: &str) -> Result<f64, String> {
+    let v: f64 = text.parse().map_err(|_| "not a number".to_string())?;
+    if v.is_nan() {
+        return Err("not a finite number (NaN)".into());
+    }
+    if v.is_infinite() {
+        let t = text.to_ascii_lowercase();
+        return Err(if t.contains("inf") {
+            "not a finite number".into()
+        } else {
+            "out of range: too large for a 64-bit float".into()
+        });
+    }
+    if v.abs() > INPUT_MAX {
+        return Err(format!(
+            "out of range: magnitude too large (above {INPUT_MAX:e}) for any physical quantity here"
+        ));
+    }
+    Ok(v)
+}
+
+pub(crate) fn reader_builder() -> csv::ReaderBuilder {
+    let mut b = csv::ReaderBuilder::new();
+    b.has_headers(true)
+        .comment(Some(b'#'))
+        .trim(csv::Trim::All)
+        .flexible(true);
+    b
+}
+
+pub(crate) fn csv_error(path: &Path, e: csv::Error) -> IoError {
+    let line = e.position().map(|p| p.line()).filter(|&l| l > 0);
+    let message = match e.kind() {
+        // the OS error alone: the path is already in the message
+        csv::ErrorKind::Io(io) => io.to_string(),
+        _ => e.to_string(),
+    };
+    match line {
+        Some(line) => IoError::Csv {
+            path: path.to_path_buf(),
+            line,
+            message,
+        },
+        None => {
+            if let csv::ErrorKind::Io(_) = e.kind() {
+                return IoError::Read {
+                    path: path.to_path_buf(),
+                    source: match e.into_kind() {
+                        csv::ErrorKind::Io(io) => io,
+                        _ => unreachable!("matched above"),
+                    },
+                };
+            }
+            IoError::CsvNoLine {
+                path: path.to_path_buf(),
+                message,
+            }
+        }
+    }
+}
+
+/// Where the newlines of the bytes read so far are (those not yet passed), and the
+/// first byte of each line, to give every row its file line: the csv crate's own
+/// count skips blank and comment lines.
+#[derive(Debug, Default)]
+pub(crate) struct Lines {
+    /// (offset of a newline, the byte after it, known)
+    pending: std::collections::VecDeque<(u64, u8, bool)>,
+    offset: u64,
+    /// lines passed
+    line: u64,
+    /// first byte of the current line
+    first: Option<u8>,
+}
+
+/// A reader that notes where its newlines are.
+pub(crate) struct Counting<R> {
+    pub(crate) inner: R,
+    pub(crate) lines: std::sync::Arc<std::sync::Mutex<Lines>>,
+}
+
+impl<R: std::io::Read> std::io::Read for Counting<R> {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        let n = self.inner.read(buf)?;
+        let mut l = self.lines.lock().unwrap_or_else(|p| p.into_inner());
+        if n > 0 {
+            if l.offset == 0 {
+                let bom = buf[..n].starts_with(b"\xef\xbb\xbf");
+                l.first = buf[..n].get(if bom { 3 } else { 0 }).copied();
+            }
+            if let Some(last) = l.pending.back_mut() {
+                if !last.2 {
+                    *last = (last.0, buf[0], true);
+                }
+            }
+        }
+        let base = l.offset;
+        for i in memchr_all(&buf[..n]) {
+            let next = buf.get(i + 1).copied();
+            l.pending
+                .push_back((base + i as u64, next.unwrap_or(0), next.is_some()));
+        }
+        l.offset += n as u64;
+        Ok(n)
+    }
+}
+
+fn memchr_all(b: &[u8]) -> impl Iterator<Item = usize> + '_ {
+    b.iter()
+        .enumerate()
+        .filter_map(|(i, &c)| (c == b'\n').then_some(i))
+}
+
+/// The file line (1-based) of a record whose scan started at `byte`: blank and comment
+/// lines before it are passed.
+pub(crate) fn line_of(lines: &std::sync::Mutex<Lines>, byte: u64) -> u64 {
+    let mut l = lines.lock().unwrap_or_else(|p| p.into_inner());
+    while let Some(&(o, next, _)) = l.pending.front() {
+        if o >= byte {
+            break;
+        }
+        l.pending.pop_front();
+        l.line += 1;
+        l.first = Some(next);
+    }
+    // pass blank and comment lines
+    while matches!(l.first, Some(b'\n' | b'\r' | b'#')) {
+        match l.pending.pop_front() {
+            Some((_, next, _)) => {
+                l.line += 1;
+                l.first = Some(next);
+            }
+            None => break,
+        }
+    }
+    l.line + 1
+}
+
+/// Reads and checks the header: not empty, no column twice (a linear check).
+pub(crate) fn read_header<R: std::io::Read>(
+    path: &Path,
+    rdr: &mut csv::Reader<R>,
+    line_of: impl FnOnce(u64) -> u64,
+) -> Result<(Vec<String>, u64), IoError> {
+    let header_rec = rdr.headers().map_err(|e| csv_error(path, e))?.clone();
+    let header_line = header_rec
+        .position()
+        .map(|p| line_of(p.byte()))
+        .unwrap_or(1)
+        .max(1);
+    if header_rec.is_empty() || header_rec.iter().all(|h| h.is_empty()) {
+        return Err(IoError::Empty {
+            path: path.to_path_buf(),
+        });
+    }
+    let headers: Vec<String> = header_rec.iter().map(|s| s.to_string()).collect();
+    let mut seen = std::collections::HashSet::with_capacity(headers.len());
+    for h in &headers {
+        if !seen.insert(h.as_str()) {
+            return Err(IoError::DuplicateColumn {
+                path: path.to_path_buf(),
+                line: header_line,
+                column: h.clone(),
+            });
+        }
+    }
+    Ok((headers, header_line))
 }
 
 /// A CSV table read whole, with its header and the file line of every row.
@@ -104,40 +323,20 @@ impl Table {
     /// Parses CSV bytes; `name` is used in error messages as the file name.
     pub fn parse(name: impl AsRef<Path>, bytes: &[u8]) -> Result<Table, IoError> {
         let path = name.as_ref().to_path_buf();
-        let mut rdr = csv::ReaderBuilder::new()
-            .has_headers(true)
-            .comment(Some(b'#'))
-            .trim(csv::Trim::All)
-            .flexible(true)
-            .from_reader(bytes);
-        let csv_err = |path: &PathBuf, e: csv::Error| {
-            let line = e.position().map(|p| p.line()).unwrap_or(0);
-            IoError::Csv {
-                path: path.clone(),
-                line,
-                message: e.to_string(),
-            }
-        };
-        let header_rec = rdr.headers().map_err(|e| csv_err(&path, e))?.clone();
-        let header_line = header_rec.position().map(|p| p.line()).unwrap_or(1).max(1);
-        if header_rec.is_empty() || header_rec.iter().all(|h| h.is_empty()) {
-            return Err(IoError::Empty { path });
-        }
-        let headers: Vec<String> = header_rec.iter().map(|s| s.to_string()).collect();
-        for (i, h) in headers.iter().enumerate() {
-            if headers[..i].contains(h) {
-                return Err(IoError::DuplicateColumn {
-                    path,
-                    line: header_line,
-                    column: h.clone(),
-                });
-            }
-        }
+        let lines = std::sync::Arc::new(std::sync::Mutex::new(Lines::default()));
+        let mut rdr = reader_builder().from_reader(Counting {
+            inner: bytes,
+            lines: lines.clone(),
+        });
+        let (headers, header_line) = read_header(&path, &mut rdr, |b| line_of(&lines, b))?;
         let mut rows = Vec::new();
-        let mut lines = Vec::new();
+        let mut lines_of_rows = Vec::new();
         for rec in rdr.records() {
-            let rec = rec.map_err(|e| csv_err(&path, e))?;
-            let line = rec.position().map(|p| p.line()).unwrap_or(0);
+            let rec = rec.map_err(|e| csv_error(&path, e))?;
+            let line = rec
+                .position()
+                .map(|p| line_of(&lines, p.byte()))
+                .unwrap_or(0);
             if rec.iter().all(|f| f.is_empty()) {
                 continue;
             }
@@ -153,13 +352,13 @@ impl Table {
                 });
             }
             rows.push(rec.iter().map(|s| s.to_string()).collect());
-            lines.push(line);
+            lines_of_rows.push(line);
         }
         Ok(Table {
             path,
             headers,
             rows,
-            lines,
+            lines: lines_of_rows,
             header_line,
         })
     }
@@ -218,19 +417,14 @@ impl Table {
     /// A finite `f64` at a cell; NaN, infinities and non-numbers are errors.
     pub fn f64_at(&self, row: usize, col: usize) -> Result<f64, IoError> {
         let text = &self.rows[row][col];
-        let bad = |reason: &str| IoError::BadValue {
+        parse_finite(text).map_err(|reason| IoError::BadValue {
             path: self.path.clone(),
             line: self.lines[row],
             col_index: col + 1,
             column: self.headers[col].clone(),
             value: text.clone(),
-            reason: reason.to_string(),
-        };
-        let v: f64 = text.parse().map_err(|_| bad("not a number"))?;
-        if !v.is_finite() {
-            return Err(bad("not a finite number"));
-        }
-        Ok(v)
+            reason,
+        })
     }
 
     /// A whole required column of finite `f64`.
@@ -264,6 +458,8 @@ pub struct TableWriter {
     headers: Vec<String>,
     body: String,
     n_rows: usize,
+    /// The first non-finite number pushed: (data row, column).
+    non_finite: Option<(usize, usize, f64)>,
 }
 
 /// One cell of an output row.
@@ -275,6 +471,19 @@ pub enum Cell<'a> {
     U(u64),
 }
 
+pub(crate) fn push_cell(s: &mut String, c: &Cell<'_>) {
+    match c {
+        Cell::F(v) => {
+            let _ = write!(s, "{v:?}");
+        }
+        Cell::S(t) => s.push_str(&quote(t)),
+        Cell::B(b) => s.push_str(if *b { "true" } else { "false" }),
+        Cell::U(u) => {
+            let _ = write!(s, "{u}");
+        }
+    }
+}
+
 impl TableWriter {
     /// A writer with the given header.
     pub fn new<S: AsRef<str>>(headers: &[S]) -> Self {
@@ -282,10 +491,13 @@ impl TableWriter {
             headers: headers.iter().map(|s| s.as_ref().to_string()).collect(),
             body: String::new(),
             n_rows: 0,
+            non_finite: None,
         }
     }
 
-    /// Appends a row; it must have one cell per header column.
+    /// Appends a row; it must have one cell per header column. A non-finite number
+    /// is recorded and makes [`TableWriter::write`] refuse the table, naming its row
+    /// and column.
     pub fn push(&mut self, cells: &[Cell<'_>]) {
         assert_eq!(
             cells.len(),
@@ -296,16 +508,12 @@ impl TableWriter {
             if i > 0 {
                 self.body.push(',');
             }
-            match c {
-                Cell::F(v) => {
-                    let _ = write!(self.body, "{v:?}");
-                }
-                Cell::S(s) => self.body.push_str(&quote(s)),
-                Cell::B(b) => self.body.push_str(if *b { "true" } else { "false" }),
-                Cell::U(u) => {
-                    let _ = write!(self.body, "{u}");
+            if let Cell::F(v) = c {
+                if !v.is_finite() && self.non_finite.is_none() {
+                    self.non_finite = Some((self.n_rows, i, *v));
                 }
             }
+            push_cell(&mut self.body, c);
         }
         self.body.push('\n');
         self.n_rows += 1;
@@ -334,9 +542,34 @@ impl TableWriter {
         s
     }
 
-    /// Writes the table to `path` atomically.
+    /// Errors with [`IoError::OutputOverflow`] (naming the output line and column)
+    /// when a non-finite number was pushed.
+    pub fn check_finite(&self, path: &Path) -> Result<(), IoError> {
+        match self.non_finite {
+            Some((row, col, v)) => Err(IoError::OutputOverflow {
+                path: path.to_path_buf(),
+                line: row as u64 + 2,
+                column: self.headers[col].clone(),
+                value: v,
+            }),
+            None => Ok(()),
+        }
+    }
+
+    /// Writes the table to `path` atomically (refused if a number is not finite).
     pub fn write(&self, path: impl AsRef<Path>) -> Result<(), IoError> {
+        self.check_finite(path.as_ref())?;
         write_atomic(path, self.to_text().as_bytes())
+    }
+
+    /// Writes the table and its provenance sidecar as one set ([`write_set`]).
+    pub fn write_set(
+        &self,
+        path: impl AsRef<Path>,
+        provenance: &Provenance,
+    ) -> Result<(), IoError> {
+        self.check_finite(path.as_ref())?;
+        write_set(path, self.to_text().as_bytes(), provenance)
     }
 }
 
@@ -350,33 +583,20 @@ fn quote(s: &str) -> String {
 
 /// Writes bytes to `path` through a temporary file in the same directory and a
 /// rename, so that `path` is either the old file, absent, or the complete new one.
+/// The temporary is removed on error and on SIGINT/SIGTERM ([`temp`]).
 pub fn write_atomic(path: impl AsRef<Path>, bytes: &[u8]) -> Result<(), IoError> {
     let path = path.as_ref();
-    let err = |source| IoError::Write {
+    let (tmp, mut f) = temp::TempFile::beside(path)?;
+    (|| {
+        f.write_all(bytes)?;
+        f.sync_all()
+    })()
+    .map_err(|source| IoError::Write {
         path: path.to_path_buf(),
         source,
-    };
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    let fname = path
-        .file_name()
-        .map(|f| f.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "out".into());
-    let tmp = dir.join(format!(".{fname}.tmp-{}", std::process::id()));
-    let result = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        drop(f);
-        std::fs::rename(&tmp, path)
-    })();
-    if let Err(e) = result {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(err(e));
-    }
-    Ok(())
+    })?;
+    drop(f);
+    tmp.persist()
 }
 
 /// What produced an output file: written beside it as `<file>.meta.json`.
@@ -499,5 +719,286 @@ mod tests {
             .collect();
         assert_eq!(names.len(), 1);
         assert!(write_atomic(dir.path().join("no/such/dir/o.csv"), b"x").is_err());
+    }
+
+    #[test]
+    fn duplicate_check_is_linear_on_a_wide_header() {
+        // 200 000 columns, the last one repeating the first: found, and quickly
+        // (a quadratic check takes tens of seconds here; no timing is asserted)
+        let mut head: Vec<String> = (0..200_000).map(|i| format!("c{i}")).collect();
+        head.push("c0".into());
+        let text = head.join(",") + "\n";
+        match Table::parse("w.csv", text.as_bytes()) {
+            Err(IoError::DuplicateColumn { column, .. }) => assert_eq!(column, "c0"),
+            other => panic!("{other:?}"),
+        }
+        let text = head[..200_000].join(",") + "\n";
+        assert_eq!(
+            Table::parse("w.csv", text.as_bytes())
+                .unwrap()
+                .headers
+                .len(),
+            200_000
+        );
+    }
+
+    #[test]
+    fn extreme_values_are_out_of_range_not_not_finite() {
+        let t = Table::parse("t.csv", b"a\n1e308\n1e999\n-1e200\n1e150\n").unwrap();
+        let e = t.f64_at(0, 0).unwrap_err().to_string();
+        assert!(
+            e.contains("out of range") && !e.contains("not finite"),
+            "{e}"
+        );
+        let e = t.f64_at(1, 0).unwrap_err().to_string();
+        assert!(e.contains("too large for a 64-bit float"), "{e}");
+        assert!(t.f64_at(2, 0).is_err());
+        assert_eq!(t.f64_at(3, 0).unwrap(), 1e150);
+        let t = Table::parse("t.csv", b"a\nNaN\n-inf\n").unwrap();
+        assert!(t.f64_at(0, 0).unwrap_err().to_string().contains("NaN"));
+        assert!(t
+            .f64_at(1, 0)
+            .unwrap_err()
+            .to_string()
+            .contains("not a finite number"));
+    }
+
+    #[test]
+    fn no_line_zero_and_os_errors_name_the_path_once() {
+        let e = Table::read("/no/such/file.csv").unwrap_err().to_string();
+        assert!(e.starts_with("/no/such/file.csv: cannot read: "), "{e}");
+        assert_eq!(e.matches("os error").count(), 1, "{e}");
+        let e = Table::parse("t.csv", b"a,b\n1,2\n\xff\xfe,3\n")
+            .unwrap_err()
+            .to_string();
+        assert!(!e.contains("line 0"), "{e}");
+    }
+
+    #[test]
+    fn non_finite_output_is_refused_naming_line_and_column() {
+        let d = tempfile::tempdir().unwrap();
+        let p = d.path().join("o.csv");
+        let mut w = TableWriter::new(&["a", "b"]);
+        w.push(&[Cell::F(1.0), Cell::F(2.0)]);
+        w.push(&[Cell::F(1.0), Cell::F(f64::INFINITY)]);
+        let e = w.write(&p).unwrap_err().to_string();
+        assert!(
+            e.contains("line 3") && e.contains("`b`") && e.contains("out of range"),
+            "{e}"
+        );
+        assert!(!p.exists());
+    }
+
+    #[test]
+    fn stream_reader_reads_what_table_reads() {
+        let text = b"\xef\xbb\xbf# comment\nb , a,note\n2,1.5,x\n\n4,3,\"y,z\"\n";
+        let t = Table::parse("t.csv", text).unwrap();
+        let mut r = TableReader::from_reader("t.csv", &text[..]).unwrap();
+        assert_eq!(r.header().headers, t.headers);
+        let h = r.header().clone();
+        let (a, note) = (h.require("a").unwrap(), h.require("note").unwrap());
+        let mut row = RawRow::default();
+        let mut k = 0;
+        while r.read_row(&mut row).unwrap() {
+            assert_eq!(row.line(), t.line(k));
+            assert_eq!(h.f64_at(&row, a).unwrap(), t.f64_at(k, a).unwrap());
+            assert_eq!(h.str_at(&row, note), t.cell(k, note));
+            k += 1;
+        }
+        assert_eq!(k, 2);
+        let lines = |s: &[u8]| {
+            let t = Table::parse("t.csv", s).unwrap();
+            (0..t.len()).map(|k| t.line(k)).collect::<Vec<_>>()
+        };
+        assert_eq!(lines(b"a\n1\n\n2\n"), [2, 4]);
+        assert_eq!(lines(b"#c\na\n1\n2\n"), [3, 4]);
+        assert_eq!(lines(b"a\n1\n#c\n\n2\n"), [2, 5]);
+        assert_eq!(lines(b"a\n\"x\ny\"\n2\n"), [2, 4]);
+        let e = h.require("zz").unwrap_err().to_string();
+        assert!(e.contains("t.csv: line 2: missing column `zz`"), "{e}");
+        let mut r = TableReader::from_reader("t.csv", &b"a,b\n1,2\n3,x\n4\n"[..]).unwrap();
+        let h = r.header().clone();
+        let mut chunk = Vec::new();
+        assert_eq!(
+            r.read_chunk(&mut chunk, 10).unwrap_err().to_string(),
+            "t.csv: line 4: malformed CSV: row has 1 fields but the header has 2"
+        );
+        let e = h.f64_at(&chunk[1], 1).unwrap_err().to_string();
+        assert!(e.contains("line 3, column 2 `b`: not a number"), "{e}");
+    }
+
+    #[test]
+    fn stream_writer_round_trips_and_leaves_nothing_when_dropped() {
+        let d = tempfile::tempdir().unwrap();
+        let p = d.path().join("o.csv");
+        let prov = Provenance {
+            tool: "t".into(),
+            version: "0".into(),
+            seed: None,
+            inputs: vec![],
+            config: serde_json::json!({}),
+        };
+        let mut w = StreamWriter::create(&p, &["v", "s"]).unwrap();
+        w.write_row(&[Cell::F(0.1), Cell::S("a,\"b")]).unwrap();
+        let e = w
+            .write_row(&[Cell::F(f64::NAN), Cell::S("")])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("line 3") && e.contains("`v`"), "{e}");
+        drop(w);
+        assert_eq!(std::fs::read_dir(d.path()).unwrap().count(), 0);
+        let mut w = StreamWriter::create(&p, &["v", "s"]).unwrap();
+        w.write_row(&[Cell::F(1.0 / 3.0), Cell::S("a,\"b")])
+            .unwrap();
+        w.finish(&prov).unwrap();
+        let mut tw = TableWriter::new(&["v", "s"]);
+        tw.push(&[Cell::F(1.0 / 3.0), Cell::S("a,\"b")]);
+        assert_eq!(std::fs::read_to_string(&p).unwrap(), tw.to_text());
+        assert_eq!(verify_set(&p).unwrap(), SetState::Consistent);
+        let mut names: Vec<_> = std::fs::read_dir(d.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name().into_string().unwrap())
+            .collect();
+        names.sort();
+        assert_eq!(names, ["o.csv", "o.csv.meta.json"]);
+    }
+
+    fn prov(tag: &str) -> Provenance {
+        Provenance {
+            tool: tag.into(),
+            version: "0".into(),
+            seed: None,
+            inputs: vec![],
+            config: serde_json::json!({ "tag": tag }),
+        }
+    }
+
+    #[test]
+    fn a_set_is_both_or_neither() {
+        let d = tempfile::tempdir().unwrap();
+        let p = d.path().join("o.csv");
+        write_set(&p, b"old\n", &prov("old")).unwrap();
+        assert_eq!(verify_set(&p).unwrap(), SetState::Consistent);
+        // the sidecar cannot be put in place (a non-empty folder has its name)
+        let side = Provenance::sidecar_path(&p);
+        std::fs::remove_file(&side).unwrap();
+        std::fs::create_dir(&side).unwrap();
+        std::fs::write(side.join("x"), "").unwrap();
+        assert!(write_set(&p, b"new\n", &prov("new")).is_err());
+        assert_eq!(
+            std::fs::read(&p).unwrap(),
+            b"old\n",
+            "the previous data is back"
+        );
+        // and with no previous data: nothing left
+        let q = d.path().join("q.csv");
+        let qs = Provenance::sidecar_path(&q);
+        std::fs::create_dir(&qs).unwrap();
+        std::fs::write(qs.join("x"), "").unwrap();
+        assert!(write_set(&q, b"new\n", &prov("new")).is_err());
+        assert!(!q.exists());
+        let left: Vec<_> = std::fs::read_dir(d.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name().into_string().unwrap())
+            .filter(|n| n.starts_with('.'))
+            .collect();
+        assert!(left.is_empty(), "{left:?}");
+        // a sidecar describing other data is told apart
+        write_set(&q.with_extension("b"), b"1\n", &prov("b")).unwrap();
+        std::fs::write(q.with_extension("b"), b"2\n").unwrap();
+        assert_eq!(
+            verify_set(q.with_extension("b")).unwrap(),
+            SetState::Mismatch
+        );
+    }
+
+    #[test]
+    fn racing_writers_leave_one_consistent_set() {
+        let d = tempfile::tempdir().unwrap();
+        let p = d.path().join("o.csv");
+        for round in 0..20 {
+            let handles: Vec<_> = (0..2)
+                .map(|k| {
+                    let p = p.clone();
+                    std::thread::spawn(move || {
+                        let data = format!("writer {k} round {round}\n").repeat(2000 * (k + 1));
+                        write_set(&p, data.as_bytes(), &prov(&format!("w{k}"))).unwrap();
+                    })
+                })
+                .collect();
+            for h in handles {
+                h.join().unwrap();
+            }
+            assert_eq!(
+                verify_set(&p).unwrap(),
+                SetState::Consistent,
+                "round {round}"
+            );
+            let side: serde_json::Value = serde_json::from_str(
+                &std::fs::read_to_string(Provenance::sidecar_path(&p)).unwrap(),
+            )
+            .unwrap();
+            let data = std::fs::read_to_string(&p).unwrap();
+            let tag = side["tool"].as_str().unwrap();
+            assert!(data.starts_with(&format!("writer {}", &tag[1..])), "{tag}");
+        }
+        let n = std::fs::read_dir(d.path()).unwrap().count();
+        assert_eq!(n, 2, "only the pair remains (no lock or temporary file)");
+    }
+
+    #[test]
+    fn an_output_folder_appears_whole_with_its_manifest() {
+        let d = tempfile::tempdir().unwrap();
+        let dest = d.path().join("results");
+        let o = OutputDir::create(&dest, "test run").unwrap();
+        std::fs::write(o.path().join("a.csv"), "1\n").unwrap();
+        std::fs::create_dir(o.path().join("fig")).unwrap();
+        std::fs::write(o.path().join("fig/b.png"), "png").unwrap();
+        assert!(!dest.exists(), "nothing at the destination before commit");
+        let m1 = o.commit().unwrap();
+        assert_eq!(verify_dir(&dest).unwrap(), m1);
+        assert_eq!(m1.files.len(), 2);
+        // a second run that fails: the first folder is untouched, no temporary left
+        let o = OutputDir::create(&dest, "test run").unwrap();
+        std::fs::write(o.path().join("other.csv"), "2\n").unwrap();
+        drop(o);
+        assert_eq!(verify_dir(&dest).unwrap().run, m1.run);
+        assert_eq!(std::fs::read_dir(d.path()).unwrap().count(), 1);
+        // a second run that succeeds replaces the whole folder: old files are gone
+        let o = OutputDir::create(&dest, "test run").unwrap();
+        std::fs::write(o.path().join("other.csv"), "2\n").unwrap();
+        let m2 = o.commit().unwrap();
+        assert_ne!(m2.run, m1.run);
+        assert!(!dest.join("a.csv").exists());
+        assert_eq!(verify_dir(&dest).unwrap(), m2);
+        // a file changed afterwards is named
+        std::fs::write(dest.join("other.csv"), "3\n").unwrap();
+        let e = verify_dir(&dest).unwrap_err().to_string();
+        assert!(e.contains("other.csv"), "{e}");
+        assert_eq!(std::fs::read_dir(d.path()).unwrap().count(), 1);
+    }
+
+    #[test]
+    fn content_hash_does_not_depend_on_the_split() {
+        let data: Vec<u8> = (0..1000u32).map(|i| (i * 7 % 251) as u8).collect();
+        let whole = ContentHash::of(&data);
+        for split in [1, 3, 7, 8, 9, 500] {
+            let mut h = ContentHash::default();
+            for c in data.chunks(split) {
+                h.update(c);
+            }
+            assert_eq!(h.hex(), whole);
+        }
+        assert_ne!(ContentHash::of(b"a"), ContentHash::of(b"a\0"));
+    }
+
+    #[test]
+    fn temporaries_are_registered_until_persisted_or_dropped() {
+        let d = tempfile::tempdir().unwrap();
+        let (t, _f) = temp::TempFile::beside(&d.path().join("x")).unwrap();
+        let p = t.path().to_path_buf();
+        assert!(temp::live_temporaries().contains(&p));
+        drop(t);
+        assert!(!p.exists() && !temp::live_temporaries().contains(&p));
     }
 }

@@ -1,0 +1,482 @@
+//! Outputs written as a set.
+//!
+//! * A data file and its provenance sidecar (`<file>.meta.json`) appear both or
+//!   neither: both are written completely to temporaries beside their destinations,
+//!   then renamed, data first; if the sidecar's rename fails the previous data file is
+//!   put back (or the new one removed when there was none). The sidecar carries the
+//!   data's length and a 64-bit content hash (`data_bytes`, `data_hash`), so that a
+//!   pair can be checked afterwards ([`verify_set`]).
+//! * Concurrent writers of one output serialize on an advisory lock of
+//!   `.<name>.lock` beside it (an OS lock, released if the holder dies), held from the
+//!   first rename to the last: whoever renames last leaves its complete pair.
+//! * [`OutputDir`]: a whole folder built in a temporary folder beside its destination,
+//!   given a `manifest.json` naming the run and every file with its size and hash,
+//!   then swapped into place; an interrupted or failed run leaves the previous folder.
+use crate::temp::{locked, parent_dir, register_existing, TempDir, TempFile};
+use crate::{IoError, Provenance};
+use std::fs::File;
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+
+/// A 64-bit content hash, fed by byte slices of any split (the result depends on the
+/// bytes only). Not cryptographic: it tells a data file from another one.
+#[derive(Debug, Clone)]
+pub struct ContentHash {
+    h: u64,
+    tail: [u8; 8],
+    tail_len: usize,
+    len: u64,
+}
+
+const K: u64 = 0x9E37_79B9_7F4A_7C15;
+
+impl Default for ContentHash {
+    fn default() -> Self {
+        ContentHash {
+            h: 0xcbf2_9ce4_8422_2325,
+            tail: [0; 8],
+            tail_len: 0,
+            len: 0,
+        }
+    }
+}
+
+impl ContentHash {
+    #[inline]
+    fn word(&mut self, w: u64) {
+        self.h = (self.h.rotate_left(23) ^ w).wrapping_mul(K);
+    }
+
+    /// Adds bytes.
+    pub fn update(&mut self, mut b: &[u8]) {
+        self.len += b.len() as u64;
+        if self.tail_len > 0 {
+            let take = (8 - self.tail_len).min(b.len());
+            self.tail[self.tail_len..self.tail_len + take].copy_from_slice(&b[..take]);
+            self.tail_len += take;
+            b = &b[take..];
+            if self.tail_len < 8 {
+                return;
+            }
+            let w = u64::from_le_bytes(self.tail);
+            self.word(w);
+            self.tail_len = 0;
+        }
+        let mut chunks = b.chunks_exact(8);
+        for c in &mut chunks {
+            self.word(u64::from_le_bytes(c.try_into().expect("8 bytes")));
+        }
+        let r = chunks.remainder();
+        self.tail[..r.len()].copy_from_slice(r);
+        self.tail_len = r.len();
+    }
+
+    /// Number of bytes added.
+    pub fn len(&self) -> u64 {
+        self.len
+    }
+
+    /// True when nothing was added.
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// The hash as 16 hex digits.
+    pub fn hex(&self) -> String {
+        let mut s = self.clone();
+        let mut t = [0u8; 8];
+        t[..s.tail_len].copy_from_slice(&s.tail[..s.tail_len]);
+        s.word(u64::from_le_bytes(t));
+        s.word(s.len);
+        let mut h = s.h;
+        h ^= h >> 33;
+        h = h.wrapping_mul(0xff51_afd7_ed55_8ccd);
+        h ^= h >> 33;
+        format!("{h:016x}")
+    }
+
+    /// The hash of a byte string.
+    pub fn of(bytes: &[u8]) -> String {
+        let mut h = ContentHash::default();
+        h.update(bytes);
+        h.hex()
+    }
+}
+
+/// An exclusive advisory lock on one output, `.<name>.lock` beside it. The lock file
+/// is removed before the lock is released, and an acquirer checks it locked the file
+/// still at that path, so the file never outlives the writers.
+#[derive(Debug)]
+pub struct OutputLock {
+    path: PathBuf,
+    reg: u64,
+    file: Option<File>,
+}
+
+impl OutputLock {
+    /// Waits for and takes the lock of output `dest`.
+    pub fn acquire(dest: &Path) -> Result<OutputLock, IoError> {
+        let _ = crate::temp::install_interrupt_cleanup();
+        let name = dest
+            .file_name()
+            .map(|f| f.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "out".into());
+        let path = parent_dir(dest).join(format!(".{name}.lock"));
+        let werr = |source| IoError::Write {
+            path: dest.to_path_buf(),
+            source,
+        };
+        loop {
+            let f = locked(|_| {
+                std::fs::OpenOptions::new()
+                    .create(true)
+                    .truncate(false)
+                    .write(true)
+                    .open(&path)
+            })
+            .map_err(werr)?;
+            f.lock().map_err(werr)?;
+            // the holder before us may have removed the file it locked: then retry
+            use std::os::unix::fs::MetadataExt as _;
+            let mine = f.metadata().map_err(werr)?;
+            match std::fs::metadata(&path) {
+                Ok(m) if m.ino() == mine.ino() && m.dev() == mine.dev() => {
+                    let reg = locked(|m| register_existing(m, &path));
+                    return Ok(OutputLock {
+                        path,
+                        reg,
+                        file: Some(f),
+                    });
+                }
+                _ => continue,
+            }
+        }
+    }
+}
+
+impl Drop for OutputLock {
+    fn drop(&mut self) {
+        locked(|m| {
+            m.remove(&self.reg);
+            let _ = std::fs::remove_file(&self.path);
+        });
+        drop(self.file.take()); // closing releases the lock
+    }
+}
+
+/// The sidecar text: the provenance with the data's length and hash added.
+fn sidecar_text(p: &Provenance, data: &ContentHash) -> String {
+    let mut v = serde_json::to_value(p).expect("provenance serializes");
+    if let serde_json::Value::Object(m) = &mut v {
+        m.insert("data_bytes".into(), data.len().into());
+        m.insert("data_hash".into(), data.hex().into());
+    }
+    serde_json::to_string_pretty(&v).expect("provenance serializes")
+}
+
+fn write_all_synced(f: &mut File, bytes: &[u8]) -> std::io::Result<()> {
+    f.write_all(bytes)?;
+    f.sync_all()
+}
+
+/// Renames a completed data temporary and its sidecar into place as one set (see the
+/// module documentation). `data` is the hash of what the temporary holds.
+pub(crate) fn commit_pair(
+    data_tmp: TempFile,
+    data: &ContentHash,
+    provenance: &Provenance,
+) -> Result<(), IoError> {
+    let dest = data_tmp.dest().to_path_buf();
+    let side = Provenance::sidecar_path(&dest);
+    let (side_tmp, mut sf) = TempFile::beside(&side)?;
+    write_all_synced(&mut sf, sidecar_text(provenance, data).as_bytes()).map_err(|source| {
+        IoError::Write {
+            path: side.clone(),
+            source,
+        }
+    })?;
+    drop(sf);
+    let _lock = OutputLock::acquire(&dest)?;
+    let backup = crate::temp::temp_path_beside(&dest);
+    locked(|m| {
+        // keep the previous data file (a hard link) until the sidecar is in place
+        let had_old = std::fs::hard_link(&dest, &backup).is_ok();
+        let backup_id = had_old.then(|| register_existing(m, &backup));
+        let werr = |path: &Path, source| IoError::Write {
+            path: path.to_path_buf(),
+            source,
+        };
+        if let Err(e) = data_tmp.persist_locked(m, &dest) {
+            if let Some(id) = backup_id {
+                m.remove(&id);
+                let _ = std::fs::remove_file(&backup);
+            }
+            return Err(werr(&dest, e));
+        }
+        match side_tmp.persist_locked(m, &side) {
+            Ok(()) => {
+                if let Some(id) = backup_id {
+                    m.remove(&id);
+                    let _ = std::fs::remove_file(&backup);
+                }
+                Ok(())
+            }
+            Err(e) => {
+                match backup_id {
+                    Some(id) => {
+                        let _ = std::fs::rename(&backup, &dest);
+                        m.remove(&id);
+                    }
+                    None => {
+                        let _ = std::fs::remove_file(&dest);
+                    }
+                }
+                Err(werr(&side, e))
+            }
+        }
+    })
+}
+
+/// Writes `bytes` to `path` and its provenance sidecar as one set (both or neither;
+/// concurrent writers leave one complete set).
+pub fn write_set(
+    path: impl AsRef<Path>,
+    bytes: &[u8],
+    provenance: &Provenance,
+) -> Result<(), IoError> {
+    let path = path.as_ref();
+    let (tmp, mut f) = TempFile::beside(path)?;
+    write_all_synced(&mut f, bytes).map_err(|source| IoError::Write {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    drop(f);
+    let mut h = ContentHash::default();
+    h.update(bytes);
+    commit_pair(tmp, &h, provenance)
+}
+
+/// What [`verify_set`] found.
+#[derive(Debug, Clone, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum SetState {
+    /// The sidecar's length and hash are those of the data file.
+    Consistent,
+    /// The sidecar records no hash (written by [`Provenance::write_for`] alone).
+    Unverifiable,
+    /// The data file is not the one the sidecar describes.
+    Mismatch,
+}
+
+/// Checks that `path` and its sidecar belong together.
+pub fn verify_set(path: impl AsRef<Path>) -> Result<SetState, IoError> {
+    let path = path.as_ref();
+    let side = Provenance::sidecar_path(path);
+    let rerr = |p: &Path| {
+        let p = p.to_path_buf();
+        move |source| IoError::Read { path: p, source }
+    };
+    let text = std::fs::read_to_string(&side).map_err(rerr(&side))?;
+    let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| IoError::Csv {
+        path: side.clone(),
+        line: e.line() as u64,
+        message: format!("not a provenance sidecar: {e}"),
+    })?;
+    let Some(hash) = v.get("data_hash").and_then(|h| h.as_str()) else {
+        return Ok(SetState::Unverifiable);
+    };
+    let data = std::fs::read(path).map_err(rerr(path))?;
+    Ok(if ContentHash::of(&data) == hash {
+        SetState::Consistent
+    } else {
+        SetState::Mismatch
+    })
+}
+
+/// One file of a [`Manifest`].
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct ManifestEntry {
+    /// Path relative to the folder, `/`-separated.
+    pub path: String,
+    pub bytes: u64,
+    /// [`ContentHash`] of the file.
+    pub hash: String,
+}
+
+/// `manifest.json` of an [`OutputDir`]: the run that made the folder and every file
+/// in it.
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct Manifest {
+    /// Unique per run: `<tool>-<unix seconds>-<pid>-<n>`.
+    pub run: String,
+    pub tool: String,
+    pub version: String,
+    pub files: Vec<ManifestEntry>,
+}
+
+/// The name of the manifest file in an [`OutputDir`].
+pub const MANIFEST: &str = "manifest.json";
+
+/// A whole output folder that appears at once: built in a temporary folder beside
+/// `dest` ([`OutputDir::path`]), then [`OutputDir::commit`] writes its manifest and
+/// swaps it into place. Dropped without commit (an error, an interrupt), the
+/// temporary folder is removed and the previous `dest`, if any, is untouched.
+#[derive(Debug)]
+pub struct OutputDir {
+    dest: PathBuf,
+    staging: TempDir,
+    run: String,
+    tool: String,
+}
+
+impl OutputDir {
+    /// Starts a folder that will become `dest`; creates `dest`'s parent if needed.
+    /// `tool` names the producing command in the manifest.
+    pub fn create(dest: impl AsRef<Path>, tool: &str) -> Result<OutputDir, IoError> {
+        let dest = dest.as_ref().to_path_buf();
+        let parent = parent_dir(&dest);
+        std::fs::create_dir_all(&parent).map_err(|source| IoError::Write {
+            path: dest.clone(),
+            source,
+        })?;
+        let staging = TempDir::beside(&dest)?;
+        let secs = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map(|d| d.as_secs())
+            .unwrap_or(0);
+        let run = format!(
+            "{}-{secs}-{}-{}",
+            tool.replace(' ', "_"),
+            std::process::id(),
+            staging.id
+        );
+        Ok(OutputDir {
+            dest,
+            staging,
+            run,
+            tool: tool.into(),
+        })
+    }
+
+    /// Where to write the folder's files now.
+    pub fn path(&self) -> &Path {
+        self.staging.path()
+    }
+
+    /// The run identifier written in the manifest.
+    pub fn run_id(&self) -> &str {
+        &self.run
+    }
+
+    /// The final path.
+    pub fn dest(&self) -> &Path {
+        &self.dest
+    }
+
+    /// Writes `manifest.json` and puts the folder in place of `dest` (a previous
+    /// `dest` is moved aside in the same locked step and then removed). Returns the
+    /// manifest.
+    pub fn commit(self) -> Result<Manifest, IoError> {
+        let mut files = Vec::new();
+        collect(self.path(), "", &mut files).map_err(|source| IoError::Write {
+            path: self.dest.clone(),
+            source,
+        })?;
+        files.sort_by(|a, b| a.path.cmp(&b.path));
+        let manifest = Manifest {
+            run: self.run.clone(),
+            tool: self.tool.clone(),
+            version: env!("CARGO_PKG_VERSION").into(),
+            files,
+        };
+        let text = serde_json::to_string_pretty(&manifest).expect("manifest serializes");
+        crate::write_atomic(self.path().join(MANIFEST), text.as_bytes())?;
+        let _lock = OutputLock::acquire(&self.dest)?;
+        let aside = crate::temp::temp_path_beside(&self.dest);
+        let werr = |source| IoError::Write {
+            path: self.dest.clone(),
+            source,
+        };
+        let aside_id = locked(|m| {
+            let moved = match std::fs::rename(&self.dest, &aside) {
+                Ok(()) => Some(register_existing(m, &aside)),
+                Err(e) if e.kind() == std::io::ErrorKind::NotFound => None,
+                Err(e) => return Err(werr(e)),
+            };
+            if let Err(e) = std::fs::rename(self.staging.path(), &self.dest) {
+                if let Some(id) = moved {
+                    let _ = std::fs::rename(&aside, &self.dest);
+                    m.remove(&id);
+                }
+                return Err(werr(e));
+            }
+            m.remove(&self.staging.id);
+            Ok(moved)
+        })?;
+        if let Some(id) = aside_id {
+            let _ = std::fs::remove_dir_all(&aside).or_else(|_| std::fs::remove_file(&aside));
+            locked(|m| m.remove(&id));
+        }
+        Ok(manifest)
+    }
+}
+
+fn collect(dir: &Path, rel: &str, out: &mut Vec<ManifestEntry>) -> std::io::Result<()> {
+    for e in std::fs::read_dir(dir)? {
+        let e = e?;
+        let name = e.file_name().to_string_lossy().into_owned();
+        let r = if rel.is_empty() {
+            name.clone()
+        } else {
+            format!("{rel}/{name}")
+        };
+        let ty = e.file_type()?;
+        if ty.is_dir() {
+            collect(&e.path(), &r, out)?;
+        } else if name != MANIFEST || !rel.is_empty() {
+            let bytes = std::fs::read(e.path())?;
+            out.push(ManifestEntry {
+                path: r,
+                bytes: bytes.len() as u64,
+                hash: ContentHash::of(&bytes),
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Reads `manifest.json` of a committed folder and checks every file against it;
+/// returns the manifest, or an error naming the first file that differs, is missing
+/// or is not listed.
+pub fn verify_dir(dir: impl AsRef<Path>) -> Result<Manifest, IoError> {
+    let dir = dir.as_ref();
+    let mp = dir.join(MANIFEST);
+    let text = std::fs::read_to_string(&mp).map_err(|source| IoError::Read {
+        path: mp.clone(),
+        source,
+    })?;
+    let m: Manifest = serde_json::from_str(&text).map_err(|e| IoError::Csv {
+        path: mp.clone(),
+        line: e.line() as u64,
+        message: format!("not a manifest: {e}"),
+    })?;
+    let mut now = Vec::new();
+    collect(dir, "", &mut now).map_err(|source| IoError::Read {
+        path: dir.to_path_buf(),
+        source,
+    })?;
+    now.sort_by(|a, b| a.path.cmp(&b.path));
+    if now != m.files {
+        let bad = now
+            .iter()
+            .find(|e| !m.files.contains(e))
+            .or_else(|| m.files.iter().find(|e| !now.contains(e)))
+            .map(|e| e.path.clone())
+            .unwrap_or_default();
+        return Err(IoError::Mismatch {
+            path: dir.join(bad),
+            message: format!("not as listed in the manifest of run {}", m.run),
+        });
+    }
+    Ok(m)
+}

@@ -1,0 +1,361 @@
+//! CSV read row by row and written row by row, in constant memory.
+//!
+//! [`TableReader`] reads the header (the same checks as [`crate::Table`]: BOM,
+//! comments, trimmed fields, linear duplicate-column check) and then rows one at a
+//! time, or in chunks of reused records; cells are read through its [`TableHeader`],
+//! which is `Sync` so that chunks can be parsed on several threads, and every error
+//! names the file, the line and the column. [`StreamWriter`] writes rows to a
+//! temporary beside the destination and commits it with its provenance sidecar as one
+//! set ([`crate::outputs`]); dropped before [`StreamWriter::finish`], it leaves nothing.
+use crate::outputs::{commit_pair, ContentHash};
+use crate::temp::TempFile;
+use crate::{line_of, push_cell, Cell, Counting, IoError, Lines, Provenance};
+use std::fs::File;
+use std::io::{BufWriter, Read, Write as _};
+use std::path::{Path, PathBuf};
+
+/// The header of a table being streamed: file name, column names, header line.
+#[derive(Debug, Clone)]
+pub struct TableHeader {
+    pub path: PathBuf,
+    pub headers: Vec<String>,
+    pub header_line: u64,
+}
+
+/// One data row as read: the fields and the file line.
+#[derive(Debug, Clone, Default)]
+pub struct RawRow {
+    rec: csv::ByteRecord,
+    line: u64,
+}
+
+impl RawRow {
+    /// The file line (1-based).
+    pub fn line(&self) -> u64 {
+        self.line
+    }
+
+    /// The raw bytes of field `col` (trimmed; valid UTF-8, checked on reading).
+    pub fn field(&self, col: usize) -> &[u8] {
+        &self.rec[col]
+    }
+}
+
+impl TableHeader {
+    /// Index of a column, if present.
+    pub fn index_of(&self, column: &str) -> Option<usize> {
+        self.headers.iter().position(|h| h == column)
+    }
+
+    /// Index of a required column.
+    pub fn require(&self, column: &str) -> Result<usize, IoError> {
+        self.index_of(column).ok_or_else(|| IoError::MissingColumn {
+            path: self.path.clone(),
+            line: self.header_line,
+            column: column.to_string(),
+            header: self.headers.join(","),
+        })
+    }
+
+    /// Columns not in `known`, in file order.
+    pub fn extra_columns(&self, known: &[&str]) -> Vec<usize> {
+        (0..self.headers.len())
+            .filter(|&i| !known.contains(&self.headers[i].as_str()))
+            .collect()
+    }
+
+    /// The text of a cell.
+    pub fn str_at<'r>(&self, row: &'r RawRow, col: usize) -> &'r str {
+        // rows are checked to be UTF-8 when read
+        std::str::from_utf8(&row.rec[col]).unwrap_or("")
+    }
+
+    /// A finite `f64` at a cell; NaN, infinities, out-of-range and non-numbers are
+    /// errors naming the line and the column.
+    pub fn f64_at(&self, row: &RawRow, col: usize) -> Result<f64, IoError> {
+        let text = self.str_at(row, col);
+        crate::parse_finite(text).map_err(|reason| self.bad_value(row, col, reason))
+    }
+
+    /// A value error at a cell, for checks done by the caller.
+    pub fn bad_value(&self, row: &RawRow, col: usize, reason: impl Into<String>) -> IoError {
+        IoError::BadValue {
+            path: self.path.clone(),
+            line: row.line,
+            col_index: col + 1,
+            column: self.headers.get(col).cloned().unwrap_or_default(),
+            value: self.str_at(row, col).to_string(),
+            reason: reason.into(),
+        }
+    }
+}
+
+/// A CSV file read row by row.
+pub struct TableReader<R: Read = File> {
+    header: TableHeader,
+    rdr: csv::Reader<Counting<R>>,
+    lines: std::sync::Arc<std::sync::Mutex<Lines>>,
+}
+
+impl TableReader<File> {
+    /// Opens a CSV file and reads its header.
+    pub fn open(path: impl AsRef<Path>) -> Result<Self, IoError> {
+        let path = path.as_ref();
+        let f = File::open(path).map_err(|source| IoError::Read {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        if f.metadata().map(|m| m.is_dir()).unwrap_or(false) {
+            return Err(IoError::Read {
+                path: path.to_path_buf(),
+                source: std::io::Error::new(std::io::ErrorKind::IsADirectory, "is a directory"),
+            });
+        }
+        TableReader::from_reader(path, f)
+    }
+}
+
+impl<R: Read> TableReader<R> {
+    /// Reads the header from `reader`; `name` names it in messages.
+    pub fn from_reader(name: impl AsRef<Path>, reader: R) -> Result<Self, IoError> {
+        let path = name.as_ref().to_path_buf();
+        let lines = std::sync::Arc::new(std::sync::Mutex::new(Lines::default()));
+        let mut rdr = crate::reader_builder().from_reader(Counting {
+            inner: reader,
+            lines: lines.clone(),
+        });
+        let (headers, header_line) = crate::read_header(&path, &mut rdr, |b| line_of(&lines, b))?;
+        Ok(TableReader {
+            header: TableHeader {
+                path,
+                headers,
+                header_line,
+            },
+            rdr,
+            lines,
+        })
+    }
+
+    /// The header (shareable across threads).
+    pub fn header(&self) -> &TableHeader {
+        &self.header
+    }
+
+    /// Reads the next non-blank data row into `row`; false at the end of the file.
+    pub fn read_row(&mut self, row: &mut RawRow) -> Result<bool, IoError> {
+        loop {
+            let more = self
+                .rdr
+                .read_byte_record(&mut row.rec)
+                .map_err(|e| crate::csv_error(&self.header.path, e))?;
+            if !more {
+                return Ok(false);
+            }
+            row.line = row
+                .rec
+                .position()
+                .map(|p| line_of(&self.lines, p.byte()))
+                .unwrap_or(0);
+            if row.rec.iter().all(|f| f.is_empty()) {
+                continue;
+            }
+            if row.rec.len() != self.header.headers.len() {
+                return Err(IoError::Csv {
+                    path: self.header.path.clone(),
+                    line: row.line,
+                    message: format!(
+                        "row has {} fields but the header has {}",
+                        row.rec.len(),
+                        self.header.headers.len()
+                    ),
+                });
+            }
+            if let Err(e) = std::str::from_utf8(row.rec.as_slice()) {
+                return Err(IoError::Csv {
+                    path: self.header.path.clone(),
+                    line: row.line,
+                    message: format!("invalid UTF-8: {e}"),
+                });
+            }
+            return Ok(true);
+        }
+    }
+
+    /// Reads up to `max` rows into `chunk` (reusing its records); returns how many.
+    pub fn read_chunk(&mut self, chunk: &mut Vec<RawRow>, max: usize) -> Result<usize, IoError> {
+        let mut n = 0;
+        while n < max {
+            if chunk.len() <= n {
+                chunk.push(RawRow::default());
+            }
+            if !self.read_row(&mut chunk[n])? {
+                break;
+            }
+            n += 1;
+        }
+        Ok(n)
+    }
+}
+
+/// Formats one row of cells (CSV, full round-trip precision) onto `buf`.
+pub fn format_row(buf: &mut Vec<u8>, cells: &[Cell<'_>]) {
+    let mut s = String::new();
+    for (i, c) in cells.iter().enumerate() {
+        if i > 0 {
+            s.push(',');
+        }
+        push_cell(&mut s, c);
+    }
+    s.push('\n');
+    buf.extend_from_slice(s.as_bytes());
+}
+
+/// Appends a text field, quoted if needed.
+pub fn push_field(buf: &mut Vec<u8>, field: &[u8]) {
+    if field
+        .iter()
+        .any(|b| matches!(b, b',' | b'"' | b'\n' | b'\r'))
+    {
+        buf.push(b'"');
+        for &b in field {
+            if b == b'"' {
+                buf.push(b'"');
+            }
+            buf.push(b);
+        }
+        buf.push(b'"');
+    } else {
+        buf.extend_from_slice(field);
+    }
+}
+
+/// Appends an `f64` with full round-trip precision (the text of `{:?}`).
+pub fn push_f64(buf: &mut Vec<u8>, v: f64) {
+    use std::io::Write as _;
+    let _ = write!(buf, "{v:?}");
+}
+
+/// A CSV output written row by row to a temporary beside its destination.
+pub struct StreamWriter {
+    tmp: TempFile,
+    out: BufWriter<File>,
+    hash: ContentHash,
+    headers: Vec<String>,
+    rows: u64,
+    line_buf: Vec<u8>,
+}
+
+impl StreamWriter {
+    /// Starts `dest` with the given header.
+    pub fn create<S: AsRef<str>>(dest: impl AsRef<Path>, headers: &[S]) -> Result<Self, IoError> {
+        let dest = dest.as_ref();
+        let (tmp, f) = TempFile::beside(dest)?;
+        let headers: Vec<String> = headers.iter().map(|h| h.as_ref().to_string()).collect();
+        let mut w = StreamWriter {
+            tmp,
+            out: BufWriter::with_capacity(1 << 20, f),
+            hash: ContentHash::default(),
+            headers,
+            rows: 0,
+            line_buf: Vec::new(),
+        };
+        let mut head = Vec::new();
+        for (i, h) in w.headers.iter().enumerate() {
+            if i > 0 {
+                head.push(b',');
+            }
+            push_field(&mut head, h.as_bytes());
+        }
+        head.push(b'\n');
+        w.write_text(&head, 0)?;
+        Ok(w)
+    }
+
+    fn werr(&self, source: std::io::Error) -> IoError {
+        IoError::Write {
+            path: self.tmp.dest().to_path_buf(),
+            source,
+        }
+    }
+
+    /// The destination.
+    pub fn dest(&self) -> &Path {
+        self.tmp.dest()
+    }
+
+    /// Appends pre-formatted rows (`rows` of them, each ending in a newline). The
+    /// caller has checked their values (see [`check_finite`]).
+    pub fn write_text(&mut self, text: &[u8], rows: u64) -> Result<(), IoError> {
+        self.hash.update(text);
+        self.rows += rows;
+        self.out.write_all(text).map_err(|e| self.werr(e))
+    }
+
+    /// Appends one row; a non-finite number is refused, naming the output's line and
+    /// column.
+    pub fn write_row(&mut self, cells: &[Cell<'_>]) -> Result<(), IoError> {
+        if cells.len() != self.headers.len() {
+            return Err(IoError::RowLength {
+                path: self.dest().to_path_buf(),
+                line: self.rows + 2,
+                found: cells.len(),
+                expected: self.headers.len(),
+            });
+        }
+        for (i, c) in cells.iter().enumerate() {
+            if let Cell::F(v) = c {
+                check_finite(self.dest(), self.rows + 2, &self.headers[i], *v)?;
+            }
+        }
+        let mut buf = std::mem::take(&mut self.line_buf);
+        buf.clear();
+        format_row(&mut buf, cells);
+        let r = self.write_text(&buf, 1);
+        self.line_buf = buf;
+        r
+    }
+
+    /// Data rows written.
+    pub fn rows(&self) -> u64 {
+        self.rows
+    }
+
+    fn flush_sync(self) -> Result<(TempFile, ContentHash), IoError> {
+        let dest = self.tmp.dest().to_path_buf();
+        let werr = |source| IoError::Write {
+            path: dest.clone(),
+            source,
+        };
+        let f = self.out.into_inner().map_err(|e| werr(e.into_error()))?;
+        f.sync_all().map_err(werr)?;
+        Ok((self.tmp, self.hash))
+    }
+
+    /// Completes the file and puts it in place together with its provenance sidecar
+    /// (both or neither).
+    pub fn finish(self, provenance: &Provenance) -> Result<(), IoError> {
+        let (tmp, hash) = self.flush_sync()?;
+        commit_pair(tmp, &hash, provenance)
+    }
+
+    /// Completes the file and puts it in place, without a sidecar.
+    pub fn finish_plain(self) -> Result<(), IoError> {
+        let (tmp, _) = self.flush_sync()?;
+        tmp.persist()
+    }
+}
+
+/// Errors with [`IoError::OutputOverflow`] when a computed value is not finite:
+/// `line` and `column` of the output, `path` the output file.
+pub fn check_finite(path: &Path, line: u64, column: &str, v: f64) -> Result<(), IoError> {
+    if v.is_finite() {
+        Ok(())
+    } else {
+        Err(IoError::OutputOverflow {
+            path: path.to_path_buf(),
+            line,
+            column: column.to_string(),
+            value: v,
+        })
+    }
+}
