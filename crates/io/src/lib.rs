@@ -904,7 +904,7 @@ mod tests {
             .collect();
         assert!(left.is_empty(), "{left:?}");
         // a sidecar describing other data is told apart
-        write_set(&q.with_extension("b"), b"1\n", &prov("b")).unwrap();
+        write_set(q.with_extension("b"), b"1\n", &prov("b")).unwrap();
         std::fs::write(q.with_extension("b"), b"2\n").unwrap();
         assert_eq!(
             verify_set(q.with_extension("b")).unwrap(),
