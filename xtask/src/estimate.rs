@@ -16,7 +16,9 @@ use gyrowheel_estimator::model::KIND_PAPER;
 use gyrowheel_estimator::{
     load_estimator, parse_header, EnvelopeFlags, RateColumns, RateEstimator, TelemetryColumns,
 };
-use gyrowheel_io::{Cell, Provenance, Table, TableWriter};
+use gyrowheel_io::stream::{push_f64, push_field};
+use gyrowheel_io::{IoError, Provenance, RawRow, StreamWriter, TableHeader, TableReader};
+use rayon::prelude::*;
 use std::path::PathBuf;
 
 /// Arguments of `cargo xtask estimate`.
@@ -38,7 +40,7 @@ const OUTPUTS: [&str; 3] = ["omega_cx", "omega_cy", "in_envelope"];
 
 /// A loaded model of either kind, with what the provenance records of it.
 struct Loaded {
-    estimator: Box<dyn RateEstimator>,
+    estimator: Box<dyn RateEstimator + Send + Sync>,
     envelope: gyrowheel_estimator::model::Envelope,
     info: serde_json::Value,
 }
@@ -82,66 +84,114 @@ fn load_any(path: &std::path::Path) -> Result<Loaded> {
     })
 }
 
+/// Rows read, estimated and written per step (constant memory whatever the file).
+pub const CHUNK_ROWS: usize = 1 << 14;
+/// Rows per parallel task within a step.
+const PART_ROWS: usize = 1 << 11;
+
+/// What a part of a chunk gives: its text, its envelope counts, or the first error.
+struct Part {
+    text: Vec<u8>,
+    counts: [usize; 4],
+}
+
 pub fn run(args: Args) -> Result<()> {
+    run_chunked(args, CHUNK_ROWS)
+}
+
+/// The command, reading, estimating and writing `chunk_rows` rows at a time; rows stay
+/// in order and every bit of the output is that of one batched estimate per row.
+pub fn run_chunked(args: Args, chunk_rows: usize) -> Result<()> {
+    gyrowheel_io::check_distinct(
+        &[("--model", &args.model), ("--input", &args.input)],
+        &[("--output", &args.output)],
+    )?;
+    let _ = gyrowheel_io::install_interrupt_cleanup();
     let loaded = load_any(&args.model)?;
-    let table = Table::read(&args.input)?;
-    table.require_rows()?;
-    let cols: Vec<Vec<f64>> = INPUTS
+    let mut reader = TableReader::open(&args.input)?;
+    let head = reader.header().clone();
+    let idx: Vec<usize> = INPUTS
         .iter()
-        .map(|c| table.f64_column(c))
+        .map(|c| head.require(c))
         .collect::<Result<_, _>>()?;
-    let n = table.len();
-    let mut omega_cx = vec![0.0; n];
-    let mut omega_cy = vec![0.0; n];
-    let mut flags = vec![EnvelopeFlags::IN; n];
-    loaded
-        .estimator
-        .estimate_columns(
-            TelemetryColumns {
-                phi_x: &cols[0],
-                phi_y: &cols[1],
-                omega_s: &cols[2],
-                i_x: &cols[3],
-                i_y: &cols[4],
-            },
-            RateColumns {
-                omega_cx: &mut omega_cx,
-                omega_cy: &mut omega_cy,
-                flags: &mut flags,
-            },
-        )
-        .context("estimating")?;
 
     // every input column in order, except ones named like an output (replaced)
-    let carried = table.extra_columns(&OUTPUTS);
-    let replaced: Vec<&str> = table
+    let carried = head.extra_columns(&OUTPUTS);
+    let replaced: Vec<&str> = head
         .headers
         .iter()
         .map(String::as_str)
         .filter(|h| OUTPUTS.contains(h))
         .collect();
+    let mut header: Vec<String> = carried.iter().map(|&i| head.headers[i].clone()).collect();
+    header.extend(OUTPUTS.map(String::from));
+
+    let mut first: Vec<RawRow> = Vec::new();
+    let n0 = reader.read_chunk(&mut first, chunk_rows)?;
+    if n0 == 0 {
+        return Err(IoError::NoRows {
+            path: args.input.clone(),
+        }
+        .into());
+    }
     if !replaced.is_empty() {
         eprintln!(
             "estimate: input column(s) {} replaced by the estimate",
             replaced.join(", ")
         );
     }
-    let mut header: Vec<String> = carried.iter().map(|&i| table.headers[i].clone()).collect();
-    header.extend(OUTPUTS.map(String::from));
-    let mut w = TableWriter::new(&header);
-    for r in 0..n {
-        let mut cells: Vec<Cell<'_>> = carried.iter().map(|&i| Cell::S(table.cell(r, i))).collect();
-        cells.push(Cell::F(omega_cx[r]));
-        cells.push(Cell::F(omega_cy[r]));
-        cells.push(Cell::B(flags[r].in_envelope()));
-        w.push(&cells);
-    }
-    w.write(&args.output)?;
+    let mut w = StreamWriter::create(&args.output, &header)?;
+    let est: &(dyn RateEstimator + Sync) = &*loaded.estimator;
+    let mut total = 0usize;
+    // outside, tilt, spin, sector
+    let mut counts = [0usize; 4];
+    // The next chunk is read on its own thread while this one is estimated and
+    // written; two chunk buffers go round.
+    std::thread::scope(|s| -> Result<()> {
+        let (full_tx, full_rx) = std::sync::mpsc::sync_channel::<Result<(Vec<RawRow>, usize), IoError>>(1);
+        let (empty_tx, empty_rx) = std::sync::mpsc::channel::<Vec<RawRow>>();
+        empty_tx.send(Vec::new()).ok();
+        s.spawn(move || {
+            while let Ok(mut buf) = empty_rx.recv() {
+                let r = reader.read_chunk(&mut buf, chunk_rows);
+                let done = !matches!(r, Ok(n) if n > 0);
+                if full_tx.send(r.map(|n| (buf, n))).is_err() || done {
+                    break;
+                }
+            }
+        });
+        let mut chunk = first;
+        let mut n = n0;
+        loop {
+            let parts: Vec<Result<Part, IoError>> = chunk[..n]
+                .par_chunks(PART_ROWS)
+                .map(|rows| estimate_part(est, &head, &idx, &carried, rows))
+                .collect();
+            for p in parts {
+                let p = p?;
+                w.write_text(&p.text, 0)?;
+                for (c, k) in counts.iter_mut().zip(p.counts) {
+                    *c += k;
+                }
+            }
+            total += n;
+            let (next, m) = match full_rx.recv() {
+                Ok(r) => r?,
+                Err(_) => break,
+            };
+            if m == 0 {
+                break;
+            }
+            empty_tx.send(chunk).ok();
+            chunk = next;
+            n = m;
+        }
+        Ok(())
+    })?;
 
-    let count = |f: EnvelopeFlags| flags.iter().filter(|x| x.contains(f)).count();
-    let outside = flags.iter().filter(|x| !x.in_envelope()).count();
+    let outside = counts[0];
     let env = &loaded.envelope;
-    Provenance {
+    let provenance = Provenance {
         tool: "cargo xtask estimate".into(),
         version: env!("CARGO_PKG_VERSION").into(),
         seed: None,
@@ -161,20 +211,83 @@ pub fn run(args: Args) -> Result<()> {
                 "spin_rel_tol": gyrowheel_estimator::SPIN_REL_TOL,
             },
             "fused_multiply_add": gyrowheel_estimator::tanh::FUSED,
-            "rows": n,
+            "rows": total,
             "rows_outside_envelope": outside,
         }),
-    }
-    .write_for(&args.output)
-    .context("writing the provenance sidecar")?;
+    };
+    w.finish(&provenance)?;
     eprintln!(
-        "estimate: {n} rows -> {} ({outside} outside the envelope: tilt {}, spin {}, sector {})",
+        "estimate: {total} rows -> {} ({outside} outside the envelope: tilt {}, spin {}, sector {})",
         args.output.display(),
-        count(EnvelopeFlags::TILT),
-        count(EnvelopeFlags::SPIN),
-        count(EnvelopeFlags::SECTOR),
+        counts[1],
+        counts[2],
+        counts[3],
     );
     Ok(())
+}
+
+/// Parses, estimates (one batched call) and formats a run of rows.
+fn estimate_part(
+    est: &(dyn RateEstimator + Sync),
+    head: &TableHeader,
+    idx: &[usize],
+    carried: &[usize],
+    rows: &[RawRow],
+) -> Result<Part, IoError> {
+    let m = rows.len();
+    let mut cols: [Vec<f64>; 5] = std::array::from_fn(|_| Vec::with_capacity(m));
+    for r in rows {
+        for (col, &i) in cols.iter_mut().zip(idx) {
+            col.push(head.f64_at(r, i)?);
+        }
+    }
+    let mut omega_cx = vec![0.0; m];
+    let mut omega_cy = vec![0.0; m];
+    let mut flags = vec![EnvelopeFlags::IN; m];
+    est.estimate_columns(
+        TelemetryColumns {
+            phi_x: &cols[0],
+            phi_y: &cols[1],
+            omega_s: &cols[2],
+            i_x: &cols[3],
+            i_y: &cols[4],
+        },
+        RateColumns {
+            omega_cx: &mut omega_cx,
+            omega_cy: &mut omega_cy,
+            flags: &mut flags,
+        },
+    )
+    .map_err(|e| IoError::Csv {
+        path: head.path.clone(),
+        line: rows[0].line(),
+        message: format!("estimating: {e}"),
+    })?;
+    let mut text = Vec::with_capacity(m * 96);
+    let mut counts = [0usize; 4];
+    for (k, r) in rows.iter().enumerate() {
+        for (name, v) in [("omega_cx", omega_cx[k]), ("omega_cy", omega_cy[k])] {
+            gyrowheel_io::stream::check_finite(&head.path, r.line(), name, v)?;
+        }
+        for &i in carried {
+            push_field(&mut text, r.field(i));
+            text.push(b',');
+        }
+        push_f64(&mut text, omega_cx[k]);
+        text.push(b',');
+        push_f64(&mut text, omega_cy[k]);
+        let f = flags[k];
+        text.extend_from_slice(if f.in_envelope() {
+            b",true\n"
+        } else {
+            b",false\n"
+        });
+        counts[0] += usize::from(!f.in_envelope());
+        counts[1] += usize::from(f.contains(EnvelopeFlags::TILT));
+        counts[2] += usize::from(f.contains(EnvelopeFlags::SPIN));
+        counts[3] += usize::from(f.contains(EnvelopeFlags::SECTOR));
+    }
+    Ok(Part { text, counts })
 }
 
 #[cfg(test)]
@@ -182,6 +295,104 @@ mod tests {
     use super::*;
     use gyrowheel_estimator::synthetic::synthetic_model;
     use gyrowheel_estimator::{PaperEstimator, Telemetry};
+    use gyrowheel_io::{Cell, Table, TableWriter};
+
+    /// The implementation before streaming (the whole file in memory), kept to check
+        /// the streamed output against it bit for bit.
+        fn run_in_memory(args: Args) -> Result<()> {
+        let loaded = load_any(&args.model)?;
+        let table = Table::read(&args.input)?;
+        table.require_rows()?;
+        let cols: Vec<Vec<f64>> = INPUTS
+            .iter()
+            .map(|c| table.f64_column(c))
+            .collect::<Result<_, _>>()?;
+        let n = table.len();
+        let mut omega_cx = vec![0.0; n];
+        let mut omega_cy = vec![0.0; n];
+        let mut flags = vec![EnvelopeFlags::IN; n];
+        loaded
+            .estimator
+            .estimate_columns(
+                TelemetryColumns {
+                    phi_x: &cols[0],
+                    phi_y: &cols[1],
+                    omega_s: &cols[2],
+                    i_x: &cols[3],
+                    i_y: &cols[4],
+                },
+                RateColumns {
+                    omega_cx: &mut omega_cx,
+                    omega_cy: &mut omega_cy,
+                    flags: &mut flags,
+                },
+            )
+            .context("estimating")?;
+    
+        // every input column in order, except ones named like an output (replaced)
+        let carried = table.extra_columns(&OUTPUTS);
+        let replaced: Vec<&str> = table
+            .headers
+            .iter()
+            .map(String::as_str)
+            .filter(|h| OUTPUTS.contains(h))
+            .collect();
+        if !replaced.is_empty() {
+            eprintln!(
+                "estimate: input column(s) {} replaced by the estimate",
+                replaced.join(", ")
+            );
+        }
+        let mut header: Vec<String> = carried.iter().map(|&i| table.headers[i].clone()).collect();
+        header.extend(OUTPUTS.map(String::from));
+        let mut w = TableWriter::new(&header);
+        for r in 0..n {
+            let mut cells: Vec<Cell<'_>> = carried.iter().map(|&i| Cell::S(table.cell(r, i))).collect();
+            cells.push(Cell::F(omega_cx[r]));
+            cells.push(Cell::F(omega_cy[r]));
+            cells.push(Cell::B(flags[r].in_envelope()));
+            w.push(&cells);
+        }
+        w.write(&args.output)?;
+    
+        let count = |f: EnvelopeFlags| flags.iter().filter(|x| x.contains(f)).count();
+        let outside = flags.iter().filter(|x| !x.in_envelope()).count();
+        let env = &loaded.envelope;
+        Provenance {
+            tool: "cargo xtask estimate".into(),
+            version: env!("CARGO_PKG_VERSION").into(),
+            seed: None,
+            inputs: vec![
+                args.model.display().to_string(),
+                args.input.display().to_string(),
+            ],
+            config: serde_json::json!({
+                "model": loaded.info,
+                "envelope": {
+                    "tilt_max": env.tilt_max,
+                    "spin_min": env.spin_min,
+                    "spin_max": env.spin_max,
+                    "lambda_min": env.lambda_min,
+                    "lambda_max": env.lambda_max,
+                    "angle_tol": gyrowheel_estimator::ANGLE_TOL,
+                    "spin_rel_tol": gyrowheel_estimator::SPIN_REL_TOL,
+                },
+                "fused_multiply_add": gyrowheel_estimator::tanh::FUSED,
+                "rows": n,
+                "rows_outside_envelope": outside,
+            }),
+        }
+        .write_for(&args.output)
+        .context("writing the provenance sidecar")?;
+        eprintln!(
+            "estimate: {n} rows -> {} ({outside} outside the envelope: tilt {}, spin {}, sector {})",
+            args.output.display(),
+            count(EnvelopeFlags::TILT),
+            count(EnvelopeFlags::SPIN),
+            count(EnvelopeFlags::SECTOR),
+        );
+        Ok(())
+    }
 
     fn dir(name: &str) -> PathBuf {
         let d = std::env::temp_dir().join(format!("xtask-estimate-{name}-{}", std::process::id()));
@@ -348,6 +559,112 @@ mod tests {
             "{cx} {cy}"
         );
         assert_eq!(t.str_column("in_envelope").unwrap(), ["true"]);
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    /// The streamed command writes, bit for bit, what the in-memory implementation
+    /// wrote, at any chunk size (rows across chunk and part boundaries, quoted and
+    /// replaced columns, rows in and out of the envelope).
+    #[test]
+    fn streamed_output_is_bit_for_bit_the_in_memory_output() {
+        let d = dir("stream");
+        let (model, _) = write_model(&d);
+        let input = d.join("tel.csv");
+        let mut s = String::from("note,phi_x,omega_cy,phi_y,omega_s,i_x,i_y\n");
+        let mut x: u64 = 12345;
+        let mut u = || {
+            x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (x >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        for k in 0..5000 {
+            let note = match k % 3 {
+                0 => format!("r{k}"),
+                1 => format!("\"a,{k}\""),
+                _ => String::new(),
+            };
+            s.push_str(&format!(
+                "{note},{:?},9,{:?},{:?},{:?},{:?}\n",
+                0.12 * u(),
+                0.12 * u(),
+                157.0 + 60.0 * u(),
+                1e-3 * u(),
+                1e-3 * u()
+            ));
+            if k % 977 == 0 {
+                s.push_str("\n# a comment\n");
+            }
+        }
+        std::fs::write(&input, s).unwrap();
+        let reference = d.join("ref.csv");
+        run_in_memory(Args {
+            model: model.clone(),
+            input: input.clone(),
+            output: reference.clone(),
+        })
+        .unwrap();
+        let want = std::fs::read(&reference).unwrap();
+        for chunk in [1, 7, 2048, 3000, CHUNK_ROWS] {
+            let out = d.join(format!("o{chunk}.csv"));
+            run_chunked(
+                Args {
+                    model: model.clone(),
+                    input: input.clone(),
+                    output: out.clone(),
+                },
+                chunk,
+            )
+            .unwrap();
+            assert!(std::fs::read(&out).unwrap() == want, "chunk {chunk}");
+            assert_eq!(gyrowheel_io::verify_set(&out).unwrap(), gyrowheel_io::SetState::Consistent);
+        }
+        // a bad row far down: refused with its line, nothing written, the previous
+        // output intact
+        let text = std::fs::read_to_string(&input).unwrap();
+        let mut lines: Vec<&str> = text.lines().collect();
+        lines[4000] = "x,0.01,9,0.0,150,1e308,0";
+        let bad = lines.join("\n") + "\n";
+        std::fs::write(&input, bad).unwrap();
+        let e = run_chunked(
+            Args {
+                model,
+                input,
+                output: reference.clone(),
+            },
+            7,
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("line 4001") && e.contains("`i_x`") && e.contains("out of range"), "{e}");
+        assert!(std::fs::read(&reference).unwrap() == want);
+        let names: Vec<String> = std::fs::read_dir(&d)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().into_string().unwrap())
+            .filter(|n| n.starts_with('.'))
+            .collect();
+        assert!(names.is_empty(), "{names:?}");
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    #[test]
+    fn output_over_an_input_is_refused_before_any_work() {
+        let d = dir("collide");
+        let (model, _) = write_model(&d);
+        let input = d.join("tel.csv");
+        std::fs::write(&input, "phi_x,phi_y,omega_s,i_x,i_y\n0,0,150,0,0\n").unwrap();
+        for out in [input.clone(), model.clone()] {
+            let e = run(Args {
+                model: model.clone(),
+                input: input.clone(),
+                output: out,
+            })
+            .unwrap_err()
+            .to_string();
+            assert!(e.contains("--output") && e.contains("same file"), "{e}");
+        }
+        assert_eq!(
+            std::fs::read_to_string(&input).unwrap(),
+            "phi_x,phi_y,omega_s,i_x,i_y\n0,0,150,0,0\n"
+        );
         let _ = std::fs::remove_dir_all(&d);
     }
 }

@@ -236,9 +236,7 @@ impl<R: std::io::Read> std::io::Read for Counting<R> {
 }
 
 fn memchr_all(b: &[u8]) -> impl Iterator<Item = usize> + '_ {
-    b.iter()
-        .enumerate()
-        .filter_map(|(i, &c)| (c == b'\n').then_some(i))
+    memchr::memchr_iter(b'\n', b)
 }
 
 /// The file line (1-based) of a record whose scan started at `byte`: blank and comment

@@ -212,10 +212,7 @@ pub fn format_row(buf: &mut Vec<u8>, cells: &[Cell<'_>]) {
 
 /// Appends a text field, quoted if needed.
 pub fn push_field(buf: &mut Vec<u8>, field: &[u8]) {
-    if field
-        .iter()
-        .any(|b| matches!(b, b',' | b'"' | b'\n' | b'\r'))
-    {
+    if memchr::memchr3(b',', b'"', b'\n', field).is_some() || field.contains(&b'\r') {
         buf.push(b'"');
         for &b in field {
             if b == b'"' {
