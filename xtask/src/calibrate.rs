@@ -6,7 +6,7 @@ use anyhow::{Context, Result};
 use gyrowheel_estimator::coupled::file::{CoupledModel, Surface, KIND_COUPLED};
 use gyrowheel_estimator::coupled::COEF_NAMES;
 use gyrowheel_estimator::model::FORMAT_VERSION;
-use gyrowheel_io::{write_atomic, Provenance};
+use gyrowheel_io::{write_set, Provenance};
 use gyrowheel_ratetable::coupled::{fit_conditions, fit_surfaces, ConditionFit, SurfaceSettings};
 use gyrowheel_ratetable::{read_raw, RawData};
 use std::collections::BTreeMap;
@@ -98,6 +98,7 @@ pub fn calibrate(
 }
 
 pub fn run(args: Args) -> Result<()> {
+    gyrowheel_io::check_distinct(&[("--raw", &args.raw)], &[("--output", &args.output)])?;
     let raw = read_raw(&args.raw)?;
     let settings = SurfaceSettings {
         deg_xy: args.deg_xy,
@@ -105,15 +106,14 @@ pub fn run(args: Args) -> Result<()> {
         kappa_scaling: !args.no_kappa,
     };
     let (model, fits) = calibrate(&raw, &settings, &args.raw.display().to_string())?;
-    write_atomic(&args.output, model.to_ron().as_bytes())?;
-    Provenance {
+    let provenance = Provenance {
         tool: "cargo xtask calibrate".into(),
         version: env!("CARGO_PKG_VERSION").into(),
         seed: None,
         inputs: vec![args.raw.display().to_string()],
         config: serde_json::to_value(settings)?,
-    }
-    .write_for(&args.output)?;
+    };
+    write_set(&args.output, model.to_ron().as_bytes(), &provenance)?;
     eprintln!(
         "calibrate: {} conditions, κ̂ = {:.4}, degree ({}, {}) -> {}",
         fits.len(),

@@ -3,7 +3,7 @@
 //! Section 4.2 over a grid; writes DIR/rate_table_raw.csv and DIR/campaign.csv, each
 //! with a provenance sidecar. Nothing is written unless the whole campaign succeeds.
 use anyhow::{Context, Result};
-use gyrowheel_dynamics::Unit;
+use gyrowheel_dynamics::{Condition, SteadyError, Unit};
 use gyrowheel_io::Provenance;
 use gyrowheel_ratetable::{
     campaign_table, raw_table, run_campaign, CampaignResult, CampaignSettings, Grid, Method,
@@ -58,23 +58,73 @@ pub fn campaign_with_bar(
     Ok(r?)
 }
 
-/// Writes DIR/rate_table_raw.csv and DIR/campaign.csv with provenance sidecars.
+/// The raw rate-table file written in the output directory.
+pub const RAW_FILE: &str = "rate_table_raw.csv";
+/// The campaign table written in the output directory.
+pub const CAMPAIGN_FILE: &str = "campaign.csv";
+
+/// Checks every grid condition against the unit ([`Condition::check_for`]: inside
+/// the envelope, k_c(φ) positive with margin); a condition from a grid file is named
+/// by its line.
+pub fn check_grid(unit: &Unit, grid: &Grid, grid_arg: &str) -> Result<()> {
+    let table = match grid {
+        Grid::Points(_) => Some(gyrowheel_io::Table::read(grid_arg)?),
+        _ => None,
+    };
+    for (k, p) in grid.points().iter().enumerate() {
+        let c = Condition {
+            phi_x: p.phi_x,
+            phi_y: p.phi_y,
+            omega_s: p.omega_s,
+            omega_c: nalgebra::Vector3::zeros(),
+        };
+        if let Err(e) = c.check_for(unit) {
+            let (parameter, reason) = match &e {
+                SteadyError::Condition {
+                    parameter, reason, ..
+                } => (*parameter, reason.to_string()),
+                other => ("phi_x", other.to_string()),
+            };
+            return Err(match &table {
+                Some(t) if k < t.len() => gyrowheel_io::IoError::bad_value(t, k, parameter, reason).into(),
+                _ => anyhow::anyhow!(
+                    "grid `{}`, condition {} (phi_x = {}, phi_y = {}, omega_s = {}): {e}; the unit {} cannot run this grid",
+                    grid.name(),
+                    k + 1,
+                    p.phi_x,
+                    p.phi_y,
+                    p.omega_s,
+                    unit.name
+                ),
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Writes DIR/rate_table_raw.csv and DIR/campaign.csv, each with its provenance
+/// sidecar as one set.
 pub fn write_outputs(out: &Path, r: &CampaignResult, provenance: &Provenance) -> Result<()> {
     // Render both tables first; the directory is created only when there is something to write.
     let raw = raw_table(&r.raw);
     let camp = campaign_table(&r.fits);
     std::fs::create_dir_all(out)
         .with_context(|| format!("{}: cannot create the output directory", out.display()))?;
-    let raw_path = out.join("rate_table_raw.csv");
-    let camp_path = out.join("campaign.csv");
-    raw.write(&raw_path)?;
-    provenance.write_for(&raw_path)?;
-    camp.write(&camp_path)?;
-    provenance.write_for(&camp_path)?;
+    raw.write_set(out.join(RAW_FILE), provenance)?;
+    camp.write_set(out.join(CAMPAIGN_FILE), provenance)?;
     Ok(())
 }
 
 pub fn run(args: Args) -> Result<()> {
+    let mut inputs: Vec<(&str, &Path)> = vec![("--unit", &args.unit)];
+    if let Some(c) = &args.config {
+        inputs.push(("--config", c));
+    }
+    if !matches!(args.grid.as_str(), "paper" | "disc") {
+        inputs.push(("--grid", Path::new(&args.grid)));
+    }
+    let (raw_out, camp_out) = (args.out.join(RAW_FILE), args.out.join(CAMPAIGN_FILE));
+    gyrowheel_io::check_distinct(&inputs, &[("--out", &raw_out), ("--out", &camp_out)])?;
     let unit = Unit::load(&args.unit)?;
     let mut settings = match &args.config {
         Some(p) => CampaignSettings::load(p)?,
@@ -88,6 +138,7 @@ pub fn run(args: Args) -> Result<()> {
     }
     settings.validate()?;
     let grid = parse_grid(&args.grid)?;
+    check_grid(&unit, &grid, &args.grid)?;
     let r = campaign_with_bar(&unit, &grid, &settings)?;
     let mut inputs = vec![args.unit.display().to_string()];
     if let Some(c) = &args.config {

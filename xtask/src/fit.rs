@@ -2,7 +2,7 @@
 //! rate-table file (simulated or measured in a lab, same format: columns by name,
 //! extra columns allowed); writes campaign.csv and its provenance sidecar. A
 //! malformed file gets an error naming the file and the line, and nothing is written.
-use anyhow::Result;
+use anyhow::{Context, Result};
 use gyrowheel_io::Provenance;
 use gyrowheel_ratetable::{campaign_table, read_raw};
 use std::path::PathBuf;
@@ -19,14 +19,15 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> Result<()> {
+    gyrowheel_io::check_distinct(&[("--raw", &args.raw)], &[("--output", &args.output)])?;
     let data = read_raw(&args.raw)?;
     let fits = data.fit()?;
     let table = campaign_table(&fits);
     if let Some(dir) = args.output.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir)?;
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("{}: cannot create the output directory", dir.display()))?;
     }
-    table.write(&args.output)?;
-    Provenance {
+    let provenance = Provenance {
         tool: "cargo xtask fit".into(),
         version: env!("CARGO_PKG_VERSION").into(),
         seed: None,
@@ -36,8 +37,8 @@ pub fn run(args: Args) -> Result<()> {
             "rows": data.rows.len(),
             "conditions": fits.len(),
         }),
-    }
-    .write_for(&args.output)?;
+    };
+    table.write_set(&args.output, &provenance)?;
     eprintln!(
         "fit: {} conditions from {} tests -> {}",
         fits.len(),

@@ -1,6 +1,6 @@
 //! `cargo xtask steady --unit U --input C --output O`: the sensor-mode steady-state
 //! mean coil currents (model.md §6) at each condition row.
-use anyhow::{Context, Result};
+use anyhow::Result;
 use gyrowheel_dynamics::steady::{steady_state_with, Condition, SteadyError, DEFAULT_POINTS};
 use gyrowheel_dynamics::Unit;
 use gyrowheel_io::{Cell, IoError, Provenance, Table, TableWriter};
@@ -26,14 +26,25 @@ pub struct Args {
     pub points: usize,
 }
 
+/// Upper bound of `--points` (the quadrature converges to round-off by 64).
+pub const MAX_POINTS: usize = 1 << 16;
+
 const COLS: [&str; 5] = ["phi_x", "phi_y", "omega_s", "omega_cx", "omega_cy"];
 
 pub fn run(args: Args) -> Result<()> {
-    anyhow::ensure!(args.points >= 1, "--points must be at least 1");
+    anyhow::ensure!(
+        (1..=MAX_POINTS).contains(&args.points),
+        "--points {}: must be between 1 and {MAX_POINTS}",
+        args.points
+    );
+    gyrowheel_io::check_distinct(
+        &[("--unit", &args.unit), ("--input", &args.input)],
+        &[("--output", &args.output)],
+    )?;
     let unit = Unit::load(&args.unit)?;
     let table = Table::read(&args.input)?;
     table.require_rows()?;
-    let conds = read_conditions(&table)?;
+    let conds = read_conditions(&table, &unit)?;
     let results: Vec<_> = conds
         .par_iter()
         .map(|c| steady_state_with(&unit.truth, c, args.points))
@@ -67,16 +78,14 @@ pub fn run(args: Args) -> Result<()> {
         cells.extend(extra.iter().map(|&i| Cell::S(table.cell(r, i))));
         w.push(&cells);
     }
-    w.write(&args.output)?;
-    Provenance {
+    let provenance = Provenance {
         tool: "cargo xtask steady".into(),
         version: env!("CARGO_PKG_VERSION").into(),
         seed: None,
         inputs: vec![args.unit.display().to_string(), args.input.display().to_string()],
         config: serde_json::json!({ "points": args.points, "unit": unit.name, "method": "sensor-mode steady state, periodic trapezoidal mean (model.md §6)" }),
-    }
-    .write_for(&args.output)
-    .context("writing the provenance sidecar")?;
+    };
+    w.write_set(&args.output, &provenance)?;
     eprintln!(
         "steady: {} conditions -> {}",
         conds.len(),
@@ -85,8 +94,10 @@ pub fn run(args: Args) -> Result<()> {
     Ok(())
 }
 
-/// Reads and checks condition rows, naming the line and column of a bad value.
-pub fn read_conditions(table: &Table) -> Result<Vec<Condition>, IoError> {
+/// Reads and checks condition rows against `unit` ([`Condition::check_for`]: finite,
+/// inside the envelope, k_c(φ) positive with margin), naming the line and column of
+/// a bad value.
+pub fn read_conditions(table: &Table, unit: &Unit) -> Result<Vec<Condition>, IoError> {
     let idx: Vec<usize> = COLS
         .iter()
         .map(|c| table.require(c))
@@ -103,7 +114,7 @@ pub fn read_conditions(table: &Table) -> Result<Vec<Condition>, IoError> {
                 omega_s: v[2],
                 omega_c: Vector3::new(v[3], v[4], 0.0),
             };
-            c.validate().map_err(|e| match e {
+            c.check_for(unit).map_err(|e| match e {
                 SteadyError::Condition {
                     parameter, reason, ..
                 } => IoError::bad_value(table, r, parameter, reason),

@@ -14,8 +14,17 @@
 //! the envelope.
 use crate::eom::{currents_for_torques, inverse_dynamics, CaseMotion, State};
 use crate::kinematics::axis_from_tilt;
-use crate::params::Params;
+use crate::params::{EnvelopeSpec, Params, Unit};
 use nalgebra::Vector3;
+
+/// Margin of the coil constant: a condition needs k_c(φ) ≥ `COIL_MARGIN` · k_c0
+/// (model.md §3). Below it the currents i = τ_c / k_c(φ) grow without bound
+/// (k_c → 0) or change sign (k_c < 0).
+pub const COIL_MARGIN: f64 = 0.1;
+
+/// Relative tolerance of the envelope check (a grid point exactly on the boundary,
+/// e.g. 4° converted to radians, is inside).
+pub const ENVELOPE_REL_TOL: f64 = 1e-9;
 
 /// Default number of equispaced points per spin period.
 pub const DEFAULT_POINTS: usize = 64;
@@ -99,6 +108,64 @@ impl Condition {
                 parameter: "omega_s",
                 value: self.omega_s,
                 reason: "spin rate must be positive (rad/s)",
+            });
+        }
+        Ok(())
+    }
+}
+
+impl Condition {
+    /// [`Condition::validate`], then the unit's envelope and its coil constant:
+    /// the tilt φ = √(φx² + φy²) at most `tilt_max_deg`, the spin rate in
+    /// [`spin_min`, `spin_max`] (Table 1; relative tolerance [`ENVELOPE_REL_TOL`]),
+    /// and k_c(φ) ≥ [`COIL_MARGIN`] · k_c0 for the unit's design and true values.
+    /// Every command that takes conditions for a unit checks them with this.
+    pub fn check_for(&self, unit: &Unit) -> Result<(), SteadyError> {
+        self.validate()?;
+        self.check_envelope(&unit.envelope)?;
+        let tilt_param = if self.phi_x.abs() >= self.phi_y.abs() {
+            "phi_x"
+        } else {
+            "phi_y"
+        };
+        for p in [&unit.design, &unit.truth] {
+            let kc = p.coil_constant(self.phi_x, self.phi_y);
+            if !(kc >= COIL_MARGIN * p.k_c0) {
+                return Err(SteadyError::Condition {
+                    parameter: tilt_param,
+                    value: if tilt_param == "phi_x" {
+                        self.phi_x
+                    } else {
+                        self.phi_y
+                    },
+                    reason: "at this tilt the unit's coil constant k_c(φ) = k_c0 (1 − κ φ²) is below 10 % of k_c0 (or negative): the currents would be meaningless",
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// The tilt and spin parts of [`Condition::check_for`].
+    pub fn check_envelope(&self, e: &EnvelopeSpec) -> Result<(), SteadyError> {
+        let tol = 1.0 + ENVELOPE_REL_TOL;
+        let tilt = self.phi_x.hypot(self.phi_y);
+        if tilt > e.tilt_max() * tol {
+            let (parameter, value) = if self.phi_x.abs() >= self.phi_y.abs() {
+                ("phi_x", self.phi_x)
+            } else {
+                ("phi_y", self.phi_y)
+            };
+            return Err(SteadyError::Condition {
+                parameter,
+                value,
+                reason: "the tilt √(φx² + φy²) is outside the unit's envelope (above tilt_max_deg of the unit file)",
+            });
+        }
+        if self.omega_s < e.spin_min / tol || self.omega_s > e.spin_max * tol {
+            return Err(SteadyError::Condition {
+                parameter: "omega_s",
+                value: self.omega_s,
+                reason: "the spin rate is outside the unit's envelope [spin_min, spin_max]",
             });
         }
         Ok(())

@@ -645,3 +645,32 @@ fn conditions_in_degrees_or_nan_are_refused() {
     };
     assert!(steady_state(&P, &c).is_err());
 }
+
+#[test]
+fn conditions_are_checked_against_the_envelope_and_the_coil_constant() {
+    use crate::steady::{Condition, SteadyError};
+    let unit = Unit::design();
+    let c = |phi_x: f64, phi_y: f64, omega_s: f64| Condition {
+        phi_x,
+        phi_y,
+        omega_s,
+        omega_c: Vector3::zeros(),
+    };
+    let t = unit.envelope.tilt_max();
+    // on the boundary (4° in radians, at 45° direction too) and inside: accepted
+    c(t, 0.0, 133.52).check_for(&unit).unwrap();
+    c(t * 0.5f64.sqrt(), t * 0.5f64.sqrt(), 180.64).check_for(&unit).unwrap();
+    // just outside the tilt: refused, naming the larger tilt component
+    let e = c(0.0, -t * 1.001, 150.0).check_for(&unit).unwrap_err();
+    assert!(matches!(e, SteadyError::Condition { parameter: "phi_y", .. }), "{e}");
+    let e = c(0.0, 0.0, 200.0).check_for(&unit).unwrap_err();
+    assert!(matches!(e, SteadyError::Condition { parameter: "omega_s", .. }), "{e}");
+    // a unit whose κ makes k_c(φ) small inside its envelope: refused there
+    let mut weak = unit.clone();
+    weak.truth.kappa = 0.95 / (t * t);
+    let e = c(t, 0.0, 150.0).check_for(&weak).unwrap_err().to_string();
+    assert!(e.contains("k_c"), "{e}");
+    c(0.5 * t, 0.0, 150.0).check_for(&weak).unwrap();
+    // NaN still refused as before
+    assert!(c(f64::NAN, 0.0, 150.0).check_for(&unit).is_err());
+}
