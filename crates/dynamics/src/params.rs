@@ -366,11 +366,17 @@ impl Unit {
 
     /// Parses a unit file's text; `path` names it in errors.
     pub fn parse(path: &Path, text: &str) -> Result<Unit, ParamError> {
+        let text = gyrowheel_io::text::strip_bom(text);
         let file: UnitFile = ron::from_str(text).map_err(|e| ParamError::Syntax {
             path: path.to_path_buf(),
             line: e.span.start.line,
             column: e.span.start.col,
-            message: e.code.to_string(),
+            message: gyrowheel_io::text::explain_syntax(
+                text,
+                e.span.start.line,
+                e.span.start.col,
+                &e.code.to_string(),
+            ),
         })?;
         file.check(&path.display().to_string())
     }

@@ -21,6 +21,7 @@ pub mod collide;
 pub mod outputs;
 pub mod stream;
 pub mod temp;
+pub mod text;
 
 pub use collide::check_distinct;
 pub use outputs::{verify_dir, verify_set, write_set, ContentHash, Manifest, OutputDir, SetState};

@@ -29,6 +29,13 @@ pub enum RatetableError {
     /// Settings that cannot be used.
     #[error("campaign settings: `{field}`: {message}")]
     Settings { field: String, message: String },
+    /// A settings file whose value cannot be used.
+    #[error("{path}: campaign settings: `{field}`: {message}")]
+    SettingsValue {
+        path: PathBuf,
+        field: String,
+        message: String,
+    },
     /// A settings file that does not parse.
     #[error("{path}:{line}:{column}: campaign settings: {message}")]
     SettingsSyntax {

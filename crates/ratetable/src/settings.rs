@@ -83,6 +83,18 @@ impl TableRates {
     }
 }
 
+/// Upper bound of the number of table rates (`rates.count`, or a `rates` list).
+pub const MAX_TABLE_RATES: usize = 1001;
+/// Upper bound of `steady_points` (the quadrature is converged to round-off at 64).
+pub const MAX_STEADY_POINTS: usize = 1 << 16;
+/// Upper bound of `closed_loop.steps_per_period`.
+pub const MAX_STEPS_PER_PERIOD: usize = 1 << 14;
+/// Upper bound of each period count of `closed_loop` (settle, ramp, rate settle, average).
+pub const MAX_PERIODS: usize = 100_000;
+/// Upper bound of the integration steps of one test: (settle + ramp + rate settle +
+/// average periods) × steps per period.
+pub const MAX_STEPS_PER_TEST: usize = 100_000_000;
+
 /// Everything a campaign needs besides the unit and the grid.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -122,16 +134,72 @@ fn bad(field: &str, message: impl Into<String>) -> RatetableError {
 }
 
 impl CampaignSettings {
+    /// Every count and size against its upper bound, before anything is allocated
+    /// from them.
+    pub fn check_sizes(&self) -> Result<(), RatetableError> {
+        let limit = |field: &str, v: usize, max: usize| {
+            if v > max {
+                Err(bad(field, format!("{v} is above the limit of {max}")))
+            } else {
+                Ok(())
+            }
+        };
+        match &self.rates {
+            TableRates::Even { count, .. } => limit("rates.count", *count, MAX_TABLE_RATES)?,
+            TableRates::List(v) => limit("rates", v.len(), MAX_TABLE_RATES)?,
+        }
+        limit("axes", self.axes.len(), 3)?;
+        limit("steady_points", self.steady_points, MAX_STEADY_POINTS)?;
+        let c = &self.closed_loop;
+        limit(
+            "closed_loop.steps_per_period",
+            c.steps_per_period,
+            MAX_STEPS_PER_PERIOD,
+        )?;
+        let periods = [
+            ("closed_loop.settle_periods", c.settle_periods),
+            ("closed_loop.ramp_periods", c.ramp_periods),
+            ("closed_loop.rate_settle_periods", c.rate_settle_periods),
+            ("closed_loop.average_periods", c.average_periods),
+        ];
+        for (f, v) in periods {
+            limit(f, v, MAX_PERIODS)?;
+        }
+        let total: usize = periods.iter().map(|(_, v)| v).sum::<usize>() * c.steps_per_period;
+        if total > MAX_STEPS_PER_TEST {
+            return Err(bad(
+                "closed_loop.steps_per_period",
+                format!(
+                    "(settle + ramp + rate_settle + average periods) × steps_per_period = {total} steps per test is above the limit of {MAX_STEPS_PER_TEST}"
+                ),
+            ));
+        }
+        Ok(())
+    }
+
     /// Parses RON text; `path` names the source in errors. The result is validated.
     pub fn from_ron(path: &Path, text: &str) -> Result<Self, RatetableError> {
+        let text = gyrowheel_io::text::strip_bom(text);
         let s: CampaignSettings =
             ron::from_str(text).map_err(|e| RatetableError::SettingsSyntax {
                 path: path.to_path_buf(),
                 line: e.span.start.line,
                 column: e.span.start.col,
-                message: e.code.to_string(),
+                message: gyrowheel_io::text::explain_syntax(
+                    text,
+                    e.span.start.line,
+                    e.span.start.col,
+                    &e.code.to_string(),
+                ),
             })?;
-        s.validate()?;
+        s.validate().map_err(|e| match e {
+            RatetableError::Settings { field, message } => RatetableError::SettingsValue {
+                path: path.to_path_buf(),
+                field,
+                message,
+            },
+            other => other,
+        })?;
         Ok(s)
     }
 
@@ -156,6 +224,7 @@ impl CampaignSettings {
     /// Checks the values: at least two distinct finite rates, both x and y axes,
     /// positive quadrature, and sane closed-loop settings.
     pub fn validate(&self) -> Result<(), RatetableError> {
+        self.check_sizes()?;
         let rates = self.rates.values();
         if let TableRates::Even { count, max } = self.rates {
             if count < 2 {
@@ -206,5 +275,44 @@ impl CampaignSettings {
             return Err(bad("steady_points", "must be at least 4"));
         }
         self.closed_loop.validate()
+    }
+}
+
+
+#[cfg(test)]
+mod bounds_tests {
+    use super::*;
+
+    fn err(text: &str) -> String {
+        CampaignSettings::from_ron(Path::new("c.ron"), text)
+            .unwrap_err()
+            .to_string()
+    }
+
+    #[test]
+    fn every_count_has_an_upper_bound_named_with_its_limit() {
+        let cases = [
+            ("(rates: Even(count: 1000000000000000000, max: 0.05))", "rates.count", "1001"),
+            ("(steady_points: 100000000000)", "steady_points", "65536"),
+            ("(closed_loop: (steps_per_period: 10000000))", "closed_loop.steps_per_period", "16384"),
+            ("(closed_loop: (settle_periods: 10000000))", "closed_loop.settle_periods", "100000"),
+            ("(closed_loop: (average_periods: 100000, settle_periods: 100000))", "steps per test", "100000000"),
+            ("(axes: [X, Y, X, Y, X])", "axes", "3"),
+        ];
+        for (text, field, limit) in cases {
+            let e = err(text);
+            assert!(e.starts_with("c.ron: campaign settings: "), "{e}");
+            assert!(e.contains(field) && e.contains(limit), "{text}: {e}");
+        }
+        let list = format!("(rates: List([{}]))", vec!["0.01"; 2000].join(","));
+        assert!(err(&list).contains("limit of 1001"));
+    }
+
+    #[test]
+    fn a_byte_order_mark_is_accepted_and_a_fraction_for_an_integer_is_named() {
+        let s = CampaignSettings::from_ron(Path::new("c.ron"), "\u{feff}(steady_points: 32)").unwrap();
+        assert_eq!(s.steady_points, 32);
+        let e = err("(steady_points: 4.5)");
+        assert!(e.contains("c.ron:1:") && e.contains("expected an integer") && e.contains("4.5"), "{e}");
     }
 }
