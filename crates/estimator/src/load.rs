@@ -54,6 +54,13 @@ pub enum LoadError {
         slot: NetId,
         found: String,
     },
+    #[error("{path}: {what} = {value:e}: {reason}")]
+    Implausible {
+        path: PathBuf,
+        what: String,
+        value: f64,
+        reason: String,
+    },
     #[error("{path}: {source}")]
     Invalid {
         path: PathBuf,
@@ -192,7 +199,67 @@ pub fn parse(path: impl AsRef<Path>, text: &str) -> Result<PaperModel, LoadError
         path: path.to_path_buf(),
         source,
     })?;
+    plausible(&model).map_err(|(what, value, reason)| LoadError::Implausible {
+        path: path.to_path_buf(),
+        what,
+        value,
+        reason: reason.into(),
+    })?;
     Ok(model)
+}
+
+/// Largest spin rate a model's envelope may name, rad/s (about 95 000 rpm).
+pub const SPIN_LIMIT: f64 = 1e4;
+/// Largest magnitude any network output may reach in physical units (a bound from
+/// the weights, tanh being at most 1 in magnitude).
+pub const OUTPUT_LIMIT: f64 = 1e6;
+
+/// Checks that an envelope and weights that are valid numbers are also plausible:
+/// the envelope no wider than the physics allows (a tilt below 45°, a spin range in
+/// (0, [`SPIN_LIMIT`]], a sector of at most 2π), and every network's output bounded
+/// by [`OUTPUT_LIMIT`]: |y| ≤ |x_min| + (|b2| + Σ|w2| + 1)/2 · (x_max − x_min) after
+/// mapminmax's inverse (Eq. 23). Returns (what, value, why) of the first failure.
+pub fn plausible(model: &PaperModel) -> Result<(), (String, f64, &'static str)> {
+    let e = &model.envelope;
+    let fail = |what: &str, v: f64, why: &'static str| Err((what.to_string(), v, why));
+    if !(e.tilt_max > 0.0 && e.tilt_max < core::f64::consts::FRAC_PI_4) {
+        return fail(
+            "envelope.tilt_max",
+            e.tilt_max,
+            "the tilt envelope must be in (0, π/4) rad (below 45°); is it in degrees, or absurdly wide?",
+        );
+    }
+    if !(e.spin_min > 0.0 && e.spin_max > e.spin_min && e.spin_max <= SPIN_LIMIT) {
+        return fail(
+            "envelope.spin_max",
+            e.spin_max,
+            "the spin envelope must satisfy 0 < spin_min < spin_max ≤ 1e4 rad/s",
+        );
+    }
+    let tau = 2.0 * core::f64::consts::PI;
+    if !(e.lambda_max - e.lambda_min <= tau * (1.0 + 1e-9)
+        && e.lambda_min >= -tau
+        && e.lambda_max <= 2.0 * tau)
+    {
+        return fail(
+            "envelope.lambda_max",
+            e.lambda_max,
+            "the direction sector must be at most 2π wide, within [-2π, 4π]",
+        );
+    }
+    for net in model.networks() {
+        let n: f64 = net.b2.abs() + net.w2.iter().map(|w| w.abs()).sum::<f64>();
+        let t = net.target_map;
+        let bound = t.xmin.abs() + (n + 1.0) / 2.0 * (t.xmax - t.xmin).abs();
+        if !(bound <= OUTPUT_LIMIT) {
+            return Err((
+                format!("network `{}`: bound of the output", net.name),
+                bound,
+                "the weights can make outputs beyond 1e6 in physical units: not a trained network of this model",
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// Checks an in-memory model (everything [`load`] checks after parsing, except the
@@ -256,5 +323,38 @@ impl PaperEstimator {
         });
         PaperEstimator::new(params, model.envelope.into())?
             .with_baseline(core::array::from_fn(|m| nets[m].baseline.as_slice()))
+    }
+}
+
+#[cfg(test)]
+mod plausibility_tests {
+    use super::*;
+    use crate::synthetic::synthetic_model;
+
+    fn load_text(m: &PaperModel) -> Result<PaperModel, LoadError> {
+        parse("m.ron", &ron::ser::to_string(m).unwrap())
+    }
+
+    #[test]
+    fn absurd_envelopes_and_weights_are_refused_on_load() {
+        let good = synthetic_model(3, 10);
+        load_text(&good).unwrap();
+        let mut m = good.clone();
+        m.envelope.tilt_max = 1e300;
+        let e = load_text(&m).unwrap_err().to_string();
+        assert!(e.starts_with("m.ron: envelope.tilt_max"), "{e}");
+        let mut m = good.clone();
+        m.envelope.spin_max = 1e300;
+        assert!(load_text(&m).unwrap_err().to_string().contains("spin"));
+        let mut m = good.clone();
+        m.envelope.lambda_min = -1e300;
+        assert!(load_text(&m).unwrap_err().to_string().starts_with("m.ron: "));
+        let mut m = good.clone();
+        m.k_tx.w2[0] = 1e305;
+        let e = load_text(&m).unwrap_err().to_string();
+        assert!(e.contains("`k_tx`") && e.contains("1e6"), "{e}");
+        let mut m = good.clone();
+        m.delta_rex.target_map.xmax = 1e300;
+        assert!(load_text(&m).is_err());
     }
 }
