@@ -333,6 +333,233 @@ fn cases() -> Vec<Case> {
             needles: &["r.csv", "xy"],
         },
         Case {
+            what: "raw: 200 000 columns, one twice (the check is linear)",
+            args: "fit --raw {d}/r.csv --output {d}/c.csv",
+            files: vec![("r.csv", {
+                let mut h: Vec<String> = (0..200_000).map(|i| format!("c{i}")).collect();
+                h.push("c7".into());
+                h.join(",") + "\n"
+            })],
+            outputs: &["c.csv"],
+            needles: &["r.csv", "line 1", "`c7`", "more than once"],
+        },
+        Case {
+            what: "fit: output is the raw input",
+            args: "fit --raw {d}/r.csv --output {d}/r.csv",
+            files: vec![("r.csv", raw_ok())],
+            outputs: &[],
+            needles: &["--output", "--raw", "r.csv", "same file"],
+        },
+        Case {
+            what: "steady: output is the condition input",
+            args: "steady --unit {d}/u.ron --input {d}/c.csv --output {d}/c.csv",
+            files: vec![
+                ("u.ron", design()),
+                (
+                    "c.csv",
+                    "phi_x,phi_y,omega_s,omega_cx,omega_cy\n0,0,150,0,0\n".into(),
+                ),
+            ],
+            outputs: &[],
+            needles: &["--output", "--input", "c.csv", "same file"],
+        },
+        Case {
+            what: "steady: output is the unit file",
+            args: "steady --unit {d}/u.ron --input {d}/c.csv --output {d}/./u.ron",
+            files: vec![
+                ("u.ron", design()),
+                (
+                    "c.csv",
+                    "phi_x,phi_y,omega_s,omega_cx,omega_cy\n0,0,150,0,0\n".into(),
+                ),
+            ],
+            outputs: &[],
+            needles: &["--output", "--unit", "same file"],
+        },
+        Case {
+            what: "estimate: output is the model file",
+            args: "estimate --model {d}/m.ron --input {d}/t.csv --output {d}/m.ron",
+            files: vec![
+                ("m.ron", m.clone()),
+                ("t.csv", format!("{TEL_HEAD}0,0,150,0,0\n")),
+            ],
+            outputs: &[],
+            needles: &["--output", "--model", "same file"],
+        },
+        Case {
+            what: "campaign: grid file is where an output goes",
+            args: "campaign --unit {d}/u.ron --grid {d}/campaign.csv --out {d}",
+            files: vec![
+                ("u.ron", design()),
+                ("campaign.csv", "phi_x,phi_y,omega_s\n0,0,150\n".into()),
+            ],
+            outputs: &["rate_table_raw.csv"],
+            needles: &["--out", "--grid", "same file"],
+        },
+        Case {
+            what: "calibrate: output is the raw input",
+            args: "calibrate --raw {d}/r.csv --output {d}/r.csv",
+            files: vec![("r.csv", raw_ok())],
+            outputs: &[],
+            needles: &["--output", "--raw", "same file"],
+        },
+        Case {
+            what: "telemetry: a finite but extreme current (1e308)",
+            args: "estimate --model {d}/m.ron --input {d}/t.csv --output {d}/o.csv",
+            files: vec![
+                ("m.ron", m.clone()),
+                ("t.csv", format!("{TEL_HEAD}0,0,150,0,0\n0,0,150,1e308,0\n")),
+            ],
+            outputs: &["o.csv"],
+            needles: &["t.csv", "line 3", "`i_x`", "out of range"],
+        },
+        Case {
+            what: "telemetry: a number beyond f64 (1e999)",
+            args: "estimate --model {d}/m.ron --input {d}/t.csv --output {d}/o.csv",
+            files: vec![
+                ("m.ron", m.clone()),
+                ("t.csv", format!("{TEL_HEAD}0,0,1e999,0,0\n")),
+            ],
+            outputs: &["o.csv"],
+            needles: &["t.csv", "line 2", "`omega_s`", "too large"],
+        },
+        Case {
+            what: "telemetry file missing",
+            args: "estimate --model {d}/m.ron --input {d}/nope.csv --output {d}/o.csv",
+            files: vec![("m.ron", m.clone())],
+            outputs: &["o.csv"],
+            needles: &["nope.csv: cannot read: No such file"],
+        },
+        Case {
+            what: "steady: a condition outside the unit's tilt envelope",
+            args: "steady --unit {d}/u.ron --input {d}/c.csv --output {d}/o.csv",
+            files: vec![
+                ("u.ron", design()),
+                (
+                    "c.csv",
+                    "phi_x,phi_y,omega_s,omega_cx,omega_cy\n0,0,150,0,0\n0.0873,0,150,0,0\n".into(),
+                ),
+            ],
+            outputs: &["o.csv"],
+            needles: &["c.csv", "line 3", "`phi_x`", "envelope"],
+        },
+        Case {
+            what: "steady: a spin rate outside the unit's envelope",
+            args: "steady --unit {d}/u.ron --input {d}/c.csv --output {d}/o.csv",
+            files: vec![
+                ("u.ron", design()),
+                (
+                    "c.csv",
+                    "phi_x,phi_y,omega_s,omega_cx,omega_cy\n0,0,400,0,0\n".into(),
+                ),
+            ],
+            outputs: &["o.csv"],
+            needles: &["c.csv", "line 2", "`omega_s`", "envelope"],
+        },
+        Case {
+            what: "steady: k_c(φ) near zero inside the envelope (κ = 195 rad⁻²)",
+            args: "steady --unit {d}/u.ron --input {d}/c.csv --output {d}/o.csv",
+            files: vec![
+                ("u.ron", design().replace("kappa: 20.0", "kappa: 195.0")),
+                (
+                    "c.csv",
+                    "phi_x,phi_y,omega_s,omega_cx,omega_cy\n0.069,0,150,0,0\n".into(),
+                ),
+            ],
+            outputs: &["o.csv"],
+            needles: &["c.csv", "line 2", "k_c"],
+        },
+        Case {
+            what: "campaign: paper grid on a unit with a 2° envelope",
+            args: "campaign --unit {d}/u.ron --out {d}/out",
+            files: vec![(
+                "u.ron",
+                design().replace("tilt_max_deg: 4.0", "tilt_max_deg: 2.0"),
+            )],
+            outputs: &["out/campaign.csv", "out/rate_table_raw.csv"],
+            needles: &["grid `paper`", "envelope", "design"],
+        },
+        Case {
+            what: "campaign settings: 10^18 table rates",
+            args: "campaign --unit {d}/u.ron --config {d}/c.ron --out {d}/out",
+            files: vec![
+                ("u.ron", design()),
+                (
+                    "c.ron",
+                    "(rates: Even(count: 1000000000000000000, max: 0.05))".into(),
+                ),
+            ],
+            outputs: &["out/campaign.csv"],
+            needles: &["c.ron", "rates.count", "limit of 1001"],
+        },
+        Case {
+            what: "campaign settings: 10^9 steps per period",
+            args: "campaign --unit {d}/u.ron --config {d}/c.ron --out {d}/out --method closed-loop",
+            files: vec![
+                ("u.ron", design()),
+                (
+                    "c.ron",
+                    "(closed_loop: (steps_per_period: 1000000000))".into(),
+                ),
+            ],
+            outputs: &["out/campaign.csv"],
+            needles: &["c.ron", "closed_loop.steps_per_period", "limit"],
+        },
+        Case {
+            what: "campaign settings: a fraction for an integer",
+            args: "campaign --unit {d}/u.ron --config {d}/c.ron --out {d}/out",
+            files: vec![
+                ("u.ron", design()),
+                ("c.ron", "(steady_points: 4.5)".into()),
+            ],
+            outputs: &["out/campaign.csv"],
+            needles: &["c.ron:1:", "expected an integer", "4.5"],
+        },
+        Case {
+            what: "unit file with a byte-order mark: read, its bad value named",
+            args: "steady --unit {d}/u.ron --input {d}/c.csv --output {d}/o.csv",
+            files: vec![
+                (
+                    "u.ron",
+                    format!("\u{feff}{}", design().replace("k_c0: 0.05", "k_c0: -0.05")),
+                ),
+                (
+                    "c.csv",
+                    "phi_x,phi_y,omega_s,omega_cx,omega_cy\n0,0,150,0,0\n".into(),
+                ),
+            ],
+            outputs: &["o.csv"],
+            needles: &["u.ron", "`k_c0`"],
+        },
+        Case {
+            what: "model: an absurdly wide envelope (tilt_max = 1e300)",
+            args: "estimate --model {d}/m.ron --input {d}/t.csv --output {d}/o.csv",
+            files: vec![
+                ("m.ron", {
+                    let i = m.find("tilt_max: ").unwrap();
+                    let j = i + m[i..].find(',').unwrap();
+                    format!("{}tilt_max: 1e300{}", &m[..i], &m[j..])
+                }),
+                ("t.csv", format!("{TEL_HEAD}0,0,150,0,0\n")),
+            ],
+            outputs: &["o.csv"],
+            needles: &["m.ron", "envelope.tilt_max"],
+        },
+        Case {
+            what: "model: a weight making outputs of 1e305",
+            args: "estimate --model {d}/m.ron --input {d}/t.csv --output {d}/o.csv",
+            files: vec![
+                ("m.ron", {
+                    let i = m.find("b2: ").unwrap();
+                    let j = i + m[i..].find(',').unwrap();
+                    format!("{}b2: 1e305{}", &m[..i], &m[j..])
+                }),
+                ("t.csv", format!("{TEL_HEAD}0,0,150,0,0\n")),
+            ],
+            outputs: &["o.csv"],
+            needles: &["m.ron", "network `", "1e6"],
+        },
+        Case {
             what: "pipeline: configuration with an unknown field",
             args: "pipeline --config {d}/p.ron --out {d}/res",
             files: vec![(
@@ -361,12 +588,20 @@ fn every_malformed_input_is_refused_naming_the_file_and_nothing_is_written() {
         let cli = xtask::Cli::try_parse_from(argv).unwrap_or_else(|e| panic!("{}: {e}", c.what));
         let err = match xtask::run(cli.command) {
             Ok(()) => panic!("{}: accepted", c.what),
-            Err(e) => format!("{e:#}"),
+            Err(e) => xtask::message(&e),
         };
         for n in c.needles {
             assert!(
                 err.contains(n),
                 "{}: `{n}` not in the message: {err}",
+                c.what
+            );
+        }
+        for (name, text) in &c.files {
+            let now = std::fs::read(d.join(name)).unwrap_or_default();
+            assert!(
+                now == text.as_bytes(),
+                "{}: input {name} was changed",
                 c.what
             );
         }

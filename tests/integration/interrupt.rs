@@ -16,10 +16,9 @@ fn interrupt_child() {
     let Ok(line) = std::env::var(ENV) else {
         return; // not started by the parent: nothing to do
     };
-    let cli = xtask::Cli::try_parse_from(
-        std::iter::once("cargo xtask").chain(line.split_whitespace()),
-    )
-    .unwrap();
+    let cli =
+        xtask::Cli::try_parse_from(std::iter::once("cargo xtask").chain(line.split_whitespace()))
+            .unwrap();
     xtask::run(cli.command).unwrap();
 }
 
@@ -42,7 +41,11 @@ fn sigint_or_sigterm_mid_write_leaves_no_temporary_and_the_previous_output_intac
     )
     .unwrap();
     // a previous output, from a small run
-    std::fs::write(d.join("small.csv"), "phi_x,phi_y,omega_s,i_x,i_y\n0.01,0.01,150,1e-4,2e-4\n").unwrap();
+    std::fs::write(
+        d.join("small.csv"),
+        "phi_x,phi_y,omega_s,i_x,i_y\n0.01,0.01,150,1e-4,2e-4\n",
+    )
+    .unwrap();
     let line = |input: &str| {
         format!(
             "estimate --model {0}/m.ron --input {0}/{input} --output {0}/o.csv",
@@ -73,7 +76,12 @@ fn sigint_or_sigterm_mid_write_leaves_no_temporary_and_the_previous_output_intac
     let exe = std::env::current_exe().unwrap();
     for signal in ["INT", "TERM"] {
         let mut child = std::process::Command::new(&exe)
-            .args(["--exact", "interrupt::interrupt_child", "--nocapture", "--test-threads=1"])
+            .args([
+                "--exact",
+                "interrupt::interrupt_child",
+                "--nocapture",
+                "--test-threads=1",
+            ])
             .env(ENV, line("big.csv"))
             .stdout(std::process::Stdio::null())
             .stderr(std::process::Stdio::null())
@@ -96,17 +104,26 @@ fn sigint_or_sigterm_mid_write_leaves_no_temporary_and_the_previous_output_intac
             }
             std::thread::sleep(Duration::from_millis(2));
         }
-        assert!(caught, "SIG{signal}: the child finished before it could be interrupted");
+        assert!(
+            caught,
+            "SIG{signal}: the child finished before it could be interrupted"
+        );
         let ok = std::process::Command::new("kill")
             .args([&format!("-{signal}"), &child.id().to_string()])
             .status()
             .unwrap();
         assert!(ok.success());
         let status = child.wait().unwrap();
-        assert!(!status.success(), "SIG{signal}: the child was not interrupted");
+        assert!(
+            !status.success(),
+            "SIG{signal}: the child was not interrupted"
+        );
         let left = hidden_leftovers(d);
         assert!(left.is_empty(), "SIG{signal}: left behind: {left:?}");
-        assert!(std::fs::read(d.join("o.csv")).unwrap() == before, "SIG{signal}: output changed");
+        assert!(
+            std::fs::read(d.join("o.csv")).unwrap() == before,
+            "SIG{signal}: output changed"
+        );
         assert!(
             std::fs::read(d.join("o.csv.meta.json")).unwrap() == before_side,
             "SIG{signal}: sidecar changed"

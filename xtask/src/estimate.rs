@@ -148,7 +148,8 @@ pub fn run_chunked(args: Args, chunk_rows: usize) -> Result<()> {
     // The next chunk is read on its own thread while this one is estimated and
     // written; two chunk buffers go round.
     std::thread::scope(|s| -> Result<()> {
-        let (full_tx, full_rx) = std::sync::mpsc::sync_channel::<Result<(Vec<RawRow>, usize), IoError>>(1);
+        let (full_tx, full_rx) =
+            std::sync::mpsc::sync_channel::<Result<(Vec<RawRow>, usize), IoError>>(1);
         let (empty_tx, empty_rx) = std::sync::mpsc::channel::<Vec<RawRow>>();
         empty_tx.send(Vec::new()).ok();
         s.spawn(move || {
@@ -298,8 +299,8 @@ mod tests {
     use gyrowheel_io::{Cell, Table, TableWriter};
 
     /// The implementation before streaming (the whole file in memory), kept to check
-        /// the streamed output against it bit for bit.
-        fn run_in_memory(args: Args) -> Result<()> {
+    /// the streamed output against it bit for bit.
+    fn run_in_memory(args: Args) -> Result<()> {
         let loaded = load_any(&args.model)?;
         let table = Table::read(&args.input)?;
         table.require_rows()?;
@@ -328,7 +329,7 @@ mod tests {
                 },
             )
             .context("estimating")?;
-    
+
         // every input column in order, except ones named like an output (replaced)
         let carried = table.extra_columns(&OUTPUTS);
         let replaced: Vec<&str> = table
@@ -347,14 +348,15 @@ mod tests {
         header.extend(OUTPUTS.map(String::from));
         let mut w = TableWriter::new(&header);
         for r in 0..n {
-            let mut cells: Vec<Cell<'_>> = carried.iter().map(|&i| Cell::S(table.cell(r, i))).collect();
+            let mut cells: Vec<Cell<'_>> =
+                carried.iter().map(|&i| Cell::S(table.cell(r, i))).collect();
             cells.push(Cell::F(omega_cx[r]));
             cells.push(Cell::F(omega_cy[r]));
             cells.push(Cell::B(flags[r].in_envelope()));
             w.push(&cells);
         }
         w.write(&args.output)?;
-    
+
         let count = |f: EnvelopeFlags| flags.iter().filter(|x| x.contains(f)).count();
         let outside = flags.iter().filter(|x| !x.in_envelope()).count();
         let env = &loaded.envelope;
@@ -573,7 +575,9 @@ mod tests {
         let mut s = String::from("note,phi_x,omega_cy,phi_y,omega_s,i_x,i_y\n");
         let mut x: u64 = 12345;
         let mut u = || {
-            x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            x = x
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             (x >> 11) as f64 / (1u64 << 53) as f64 - 0.5
         };
         for k in 0..5000 {
@@ -615,7 +619,10 @@ mod tests {
             )
             .unwrap();
             assert!(std::fs::read(&out).unwrap() == want, "chunk {chunk}");
-            assert_eq!(gyrowheel_io::verify_set(&out).unwrap(), gyrowheel_io::SetState::Consistent);
+            assert_eq!(
+                gyrowheel_io::verify_set(&out).unwrap(),
+                gyrowheel_io::SetState::Consistent
+            );
         }
         // a bad row far down: refused with its line, nothing written, the previous
         // output intact
@@ -634,7 +641,10 @@ mod tests {
         )
         .unwrap_err()
         .to_string();
-        assert!(e.contains("line 4001") && e.contains("`i_x`") && e.contains("out of range"), "{e}");
+        assert!(
+            e.contains("line 4001") && e.contains("`i_x`") && e.contains("out of range"),
+            "{e}"
+        );
         assert!(std::fs::read(&reference).unwrap() == want);
         let names: Vec<String> = std::fs::read_dir(&d)
             .unwrap()

@@ -80,7 +80,25 @@ pub fn run(command: Command) -> anyhow::Result<()> {
 pub fn cli_main() {
     let cli = Cli::parse();
     if let Err(e) = run(cli.command) {
-        eprintln!("error: {e:#}");
+        eprintln!("error: {}", message(&e));
         std::process::exit(1);
     }
+}
+
+/// The message of an error and its causes, each said once: a cause whose text is
+/// already part of the message so far (an error that prints its source, an OS error
+/// repeated) is left out.
+pub fn message(e: &anyhow::Error) -> String {
+    let mut out = String::new();
+    for cause in e.chain() {
+        let s = cause.to_string();
+        if out.contains(&s) {
+            continue;
+        }
+        if !out.is_empty() {
+            out.push_str(": ");
+        }
+        out.push_str(&s);
+    }
+    out
 }

@@ -82,7 +82,10 @@ pub fn run(args: Args) -> Result<()> {
         tool: "cargo xtask steady".into(),
         version: env!("CARGO_PKG_VERSION").into(),
         seed: None,
-        inputs: vec![args.unit.display().to_string(), args.input.display().to_string()],
+        inputs: vec![
+            args.unit.display().to_string(),
+            args.input.display().to_string(),
+        ],
         config: serde_json::json!({ "points": args.points, "unit": unit.name, "method": "sensor-mode steady state, periodic trapezoidal mean (model.md §6)" }),
     };
     w.write_set(&args.output, &provenance)?;

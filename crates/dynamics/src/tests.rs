@@ -659,12 +659,32 @@ fn conditions_are_checked_against_the_envelope_and_the_coil_constant() {
     let t = unit.envelope.tilt_max();
     // on the boundary (4° in radians, at 45° direction too) and inside: accepted
     c(t, 0.0, 133.52).check_for(&unit).unwrap();
-    c(t * 0.5f64.sqrt(), t * 0.5f64.sqrt(), 180.64).check_for(&unit).unwrap();
+    c(t * 0.5f64.sqrt(), t * 0.5f64.sqrt(), 180.64)
+        .check_for(&unit)
+        .unwrap();
     // just outside the tilt: refused, naming the larger tilt component
     let e = c(0.0, -t * 1.001, 150.0).check_for(&unit).unwrap_err();
-    assert!(matches!(e, SteadyError::Condition { parameter: "phi_y", .. }), "{e}");
+    assert!(
+        matches!(
+            e,
+            SteadyError::Condition {
+                parameter: "phi_y",
+                ..
+            }
+        ),
+        "{e}"
+    );
     let e = c(0.0, 0.0, 200.0).check_for(&unit).unwrap_err();
-    assert!(matches!(e, SteadyError::Condition { parameter: "omega_s", .. }), "{e}");
+    assert!(
+        matches!(
+            e,
+            SteadyError::Condition {
+                parameter: "omega_s",
+                ..
+            }
+        ),
+        "{e}"
+    );
     // a unit whose κ makes k_c(φ) small inside its envelope: refused there
     let mut weak = unit.clone();
     weak.truth.kappa = 0.95 / (t * t);

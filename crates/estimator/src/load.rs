@@ -348,7 +348,10 @@ mod plausibility_tests {
         assert!(load_text(&m).unwrap_err().to_string().contains("spin"));
         let mut m = good.clone();
         m.envelope.lambda_min = -1e300;
-        assert!(load_text(&m).unwrap_err().to_string().starts_with("m.ron: "));
+        assert!(load_text(&m)
+            .unwrap_err()
+            .to_string()
+            .starts_with("m.ron: "));
         let mut m = good.clone();
         m.k_tx.w2[0] = 1e305;
         let e = load_text(&m).unwrap_err().to_string();

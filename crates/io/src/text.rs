@@ -31,8 +31,11 @@ pub fn explain_syntax(text: &str, line: usize, column: usize, message: &str) -> 
         || message.starts_with("Invalid digit")
         || message.contains("out of bounds");
     match number {
-        Some(v) if wrong_kind && (token.contains(['.', 'e', 'E']) || message.contains("Invalid digit")) => {
-            format!("expected an integer (a whole number), found `{token}` = {v}")
+        Some(_)
+            if wrong_kind
+                && (token.contains(['.', 'e', 'E']) || message.contains("Invalid digit")) =>
+        {
+            format!("expected an integer (a whole number), found `{token}`")
         }
         Some(_) if message.contains("out of bounds") => format!(
             "expected a non-negative integer within range, found `{token}` (negative or too large)"
@@ -48,12 +51,29 @@ mod tests {
     #[test]
     fn number_kinds_are_named() {
         let m = explain_syntax("(n: 4.5)", 1, 6, "Expected comma");
-        assert!(m.contains("expected an integer") && m.contains("`4.5`"), "{m}");
-        let m = explain_syntax("(\n  n: 1e20,\n)", 2, 6, "Invalid digit 'e' for base 10 integers");
-        assert!(m.contains("expected an integer") && m.contains("`1e20`"), "{m}");
+        assert!(
+            m.contains("expected an integer") && m.contains("`4.5`"),
+            "{m}"
+        );
+        let m = explain_syntax(
+            "(\n  n: 1e20,\n)",
+            2,
+            6,
+            "Invalid digit 'e' for base 10 integers",
+        );
+        assert!(
+            m.contains("expected an integer") && m.contains("`1e20`"),
+            "{m}"
+        );
         let m = explain_syntax("(n: -3)", 1, 5, "Integer is out of bounds");
-        assert!(m.contains("negative or too large") && m.contains("`-3`"), "{m}");
-        assert_eq!(explain_syntax("(n: x)", 1, 5, "Expected comma"), "Expected comma");
+        assert!(
+            m.contains("negative or too large") && m.contains("`-3`"),
+            "{m}"
+        );
+        assert_eq!(
+            explain_syntax("(n: x)", 1, 5, "Expected comma"),
+            "Expected comma"
+        );
         assert_eq!(strip_bom("\u{feff}(a)"), "(a)");
     }
 }

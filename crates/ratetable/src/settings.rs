@@ -278,7 +278,6 @@ impl CampaignSettings {
     }
 }
 
-
 #[cfg(test)]
 mod bounds_tests {
     use super::*;
@@ -292,11 +291,27 @@ mod bounds_tests {
     #[test]
     fn every_count_has_an_upper_bound_named_with_its_limit() {
         let cases = [
-            ("(rates: Even(count: 1000000000000000000, max: 0.05))", "rates.count", "1001"),
+            (
+                "(rates: Even(count: 1000000000000000000, max: 0.05))",
+                "rates.count",
+                "1001",
+            ),
             ("(steady_points: 100000000000)", "steady_points", "65536"),
-            ("(closed_loop: (steps_per_period: 10000000))", "closed_loop.steps_per_period", "16384"),
-            ("(closed_loop: (settle_periods: 10000000))", "closed_loop.settle_periods", "100000"),
-            ("(closed_loop: (average_periods: 100000, settle_periods: 100000))", "steps per test", "100000000"),
+            (
+                "(closed_loop: (steps_per_period: 10000000))",
+                "closed_loop.steps_per_period",
+                "16384",
+            ),
+            (
+                "(closed_loop: (settle_periods: 10000000))",
+                "closed_loop.settle_periods",
+                "100000",
+            ),
+            (
+                "(closed_loop: (average_periods: 100000, settle_periods: 100000))",
+                "steps per test",
+                "100000000",
+            ),
             ("(axes: [X, Y, X, Y, X])", "axes", "3"),
         ];
         for (text, field, limit) in cases {
@@ -310,9 +325,13 @@ mod bounds_tests {
 
     #[test]
     fn a_byte_order_mark_is_accepted_and_a_fraction_for_an_integer_is_named() {
-        let s = CampaignSettings::from_ron(Path::new("c.ron"), "\u{feff}(steady_points: 32)").unwrap();
+        let s =
+            CampaignSettings::from_ron(Path::new("c.ron"), "\u{feff}(steady_points: 32)").unwrap();
         assert_eq!(s.steady_points, 32);
         let e = err("(steady_points: 4.5)");
-        assert!(e.contains("c.ron:1:") && e.contains("expected an integer") && e.contains("4.5"), "{e}");
+        assert!(
+            e.contains("c.ron:1:") && e.contains("expected an integer") && e.contains("4.5"),
+            "{e}"
+        );
     }
 }
