@@ -130,7 +130,7 @@ impl Condition {
         };
         for p in [&unit.design, &unit.truth] {
             let kc = p.coil_constant(self.phi_x, self.phi_y);
-            if !(kc >= COIL_MARGIN * p.k_c0) {
+            if kc.is_nan() || kc < COIL_MARGIN * p.k_c0 {
                 return Err(SteadyError::Condition {
                     parameter: tilt_param,
                     value: if tilt_param == "phi_x" {

@@ -222,14 +222,17 @@ pub const OUTPUT_LIMIT: f64 = 1e6;
 pub fn plausible(model: &PaperModel) -> Result<(), (String, f64, &'static str)> {
     let e = &model.envelope;
     let fail = |what: &str, v: f64, why: &'static str| Err((what.to_string(), v, why));
-    if !(e.tilt_max > 0.0 && e.tilt_max < core::f64::consts::FRAC_PI_4) {
+    let in_range = |v: f64, lo: f64, hi: f64| v > lo && v < hi;
+    if !in_range(e.tilt_max, 0.0, core::f64::consts::FRAC_PI_4) {
         return fail(
             "envelope.tilt_max",
             e.tilt_max,
             "the tilt envelope must be in (0, π/4) rad (below 45°); is it in degrees, or absurdly wide?",
         );
     }
-    if !(e.spin_min > 0.0 && e.spin_max > e.spin_min && e.spin_max <= SPIN_LIMIT) {
+    if !(in_range(e.spin_min, 0.0, f64::INFINITY)
+        && in_range(e.spin_max, e.spin_min, SPIN_LIMIT * (1.0 + f64::EPSILON)))
+    {
         return fail(
             "envelope.spin_max",
             e.spin_max,
@@ -237,9 +240,10 @@ pub fn plausible(model: &PaperModel) -> Result<(), (String, f64, &'static str)> 
         );
     }
     let tau = 2.0 * core::f64::consts::PI;
-    if !(e.lambda_max - e.lambda_min <= tau * (1.0 + 1e-9)
-        && e.lambda_min >= -tau
-        && e.lambda_max <= 2.0 * tau)
+    let width = e.lambda_max - e.lambda_min;
+    if !(in_range(width, -1.0, tau * (1.0 + 1e-9))
+        && in_range(e.lambda_min, -tau * (1.0 + 1e-9), f64::INFINITY)
+        && in_range(e.lambda_max, f64::NEG_INFINITY, 2.0 * tau * (1.0 + 1e-9)))
     {
         return fail(
             "envelope.lambda_max",
@@ -251,7 +255,7 @@ pub fn plausible(model: &PaperModel) -> Result<(), (String, f64, &'static str)> 
         let n: f64 = net.b2.abs() + net.w2.iter().map(|w| w.abs()).sum::<f64>();
         let t = net.target_map;
         let bound = t.xmin.abs() + (n + 1.0) / 2.0 * (t.xmax - t.xmin).abs();
-        if !(bound <= OUTPUT_LIMIT) {
+        if bound.is_nan() || bound > OUTPUT_LIMIT {
             return Err((
                 format!("network `{}`: bound of the output", net.name),
                 bound,
