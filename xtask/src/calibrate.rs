@@ -2,7 +2,7 @@
 //! (`rate_table_raw.csv`, simulated or from a lab) to a model file of kind
 //! `coupled-second-order`, which `cargo xtask estimate` reads like the paper's.
 use anyhow::Result;
-use gyrowheel_io::{write_atomic, Provenance};
+use gyrowheel_io::{write_set, Provenance};
 use gyrowheel_ratetable::coupled::SurfaceSettings;
 use gyrowheel_ratetable::read_raw;
 use std::path::PathBuf;
@@ -30,6 +30,7 @@ pub struct Args {
 pub use gyrowheel_ratetable::coupled::calibrate;
 
 pub fn run(args: Args) -> Result<()> {
+    gyrowheel_io::check_distinct(&[("--raw", &args.raw)], &[("--output", &args.output)])?;
     let raw = read_raw(&args.raw)?;
     let settings = SurfaceSettings {
         deg_xy: args.deg_xy,
@@ -37,15 +38,14 @@ pub fn run(args: Args) -> Result<()> {
         kappa_scaling: !args.no_kappa,
     };
     let (model, fits) = calibrate(&raw, &settings, &args.raw.display().to_string())?;
-    write_atomic(&args.output, model.to_ron().as_bytes())?;
-    Provenance {
+    let provenance = Provenance {
         tool: "cargo xtask calibrate".into(),
         version: env!("CARGO_PKG_VERSION").into(),
         seed: None,
         inputs: vec![args.raw.display().to_string()],
         config: serde_json::to_value(settings)?,
-    }
-    .write_for(&args.output)?;
+    };
+    write_set(&args.output, model.to_ron().as_bytes(), &provenance)?;
     eprintln!(
         "calibrate: {} conditions, κ̂ = {:.4}, degree ({}, {}) -> {}",
         fits.len(),

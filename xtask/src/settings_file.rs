@@ -8,15 +8,20 @@ use std::path::{Path, PathBuf};
 /// Parses the RON file at `path` as `T`; `what` names the settings in messages.
 pub fn read_ron<T: DeserializeOwned>(path: &Path, what: &str) -> Result<T> {
     let text = std::fs::read_to_string(path)
-        .with_context(|| format!("{}: cannot read the {what}", path.display()))?;
-    let text = text.strip_prefix('\u{feff}').unwrap_or(&text);
+        .map_err(|e| anyhow::anyhow!("{}: cannot read the {what}: {e}", path.display()))?;
+    let text = gyrowheel_io::text::strip_bom(&text);
     ron::from_str(text).map_err(|e| {
         anyhow::anyhow!(
             "{}:{}:{}: {what}: {}",
             path.display(),
             e.span.start.line,
             e.span.start.col,
-            e.code
+            gyrowheel_io::text::explain_syntax(
+                text,
+                e.span.start.line,
+                e.span.start.col,
+                &e.code.to_string()
+            )
         )
     })
 }
@@ -45,8 +50,9 @@ pub fn default_asset(name: &str) -> PathBuf {
 
 /// Reads GA/ANN settings from a RON file (the file named in errors).
 pub fn read_train(path: &Path) -> Result<gyrowheel_gaann::TrainSettings> {
-    let text = std::fs::read_to_string(path)
-        .with_context(|| format!("{}: cannot read the training settings", path.display()))?;
-    let text = text.strip_prefix('\u{feff}').unwrap_or(&text);
+    let text = std::fs::read_to_string(path).map_err(|e| {
+        anyhow::anyhow!("{}: cannot read the training settings: {e}", path.display())
+    })?;
+    let text = gyrowheel_io::text::strip_bom(&text);
     gyrowheel_gaann::TrainSettings::from_ron(text).with_context(|| path.display().to_string())
 }
