@@ -1,7 +1,9 @@
-//! Cost of one forward-dynamics evaluation and of one steady-state solve.
+//! Cost of one forward-dynamics evaluation (hand-written and the general nalgebra
+//! route it replaced, side by side) and of one steady-state solve.
 use criterion::{criterion_group, criterion_main, Criterion};
 use gyrowheel_dynamics::{
-    forward_dynamics, inverse_dynamics, steady::steady_state, CaseMotion, Condition, Params, State,
+    eom::forward_dynamics_reference, forward_dynamics, inverse_dynamics, steady::steady_state,
+    CaseMotion, Condition, Params, State,
 };
 use nalgebra::Vector3;
 use std::hint::black_box;
@@ -20,6 +22,17 @@ fn bench(c: &mut Criterion) {
     c.bench_function("forward_dynamics", |b| {
         b.iter(|| {
             forward_dynamics(
+                black_box(&p),
+                black_box(&s),
+                black_box(&case),
+                black_box(&tg),
+            )
+        })
+    });
+    // The general route (nalgebra matrices, Cholesky): the baseline of the above.
+    c.bench_function("forward_dynamics_reference", |b| {
+        b.iter(|| {
+            forward_dynamics_reference(
                 black_box(&p),
                 black_box(&s),
                 black_box(&case),

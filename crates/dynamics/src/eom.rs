@@ -176,7 +176,158 @@ pub fn nonlinear_terms(p: &Params, s: &State, case: &CaseMotion) -> Vector3<f64>
 /// Forward dynamics: q̈ from the state, the case motion and the generalized torques,
 /// M(q) q̈ = T_g − C q̇ − K q + F_nl. Returns `None` if M is not positive definite
 /// (it always is for positive inertias).
+///
+/// This is the hand-written form of [`forward_dynamics_reference`] (same equations,
+/// scalar code: one `sin_cos` per angle, the closed-form mass matrix of model.md §2,
+/// the body-rate recursion of Eqs. 2–4 with the diagonal inertias of Eq. 7, and the
+/// 3×3 solve by the Schur complement of the (θx, θy) block, which is diagonal since
+/// M₁₂ = 0). A test checks the two against each other to 1e-13 at random states.
+#[inline]
 pub fn forward_dynamics(
+    p: &Params,
+    s: &State,
+    case: &CaseMotion,
+    tg: &Vector3<f64>,
+) -> Option<Vector3<f64>> {
+    forward_dynamics_sc(p, &SinCos::of(&s.q), s, case, tg)
+}
+
+/// Sines and cosines of the gimbal angles, computed once per state and shared by
+/// the forward dynamics, the coil mapping and the tilt (the closed-loop simulation
+/// needs all three at every evaluation).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SinCos {
+    pub sx: f64,
+    pub cx: f64,
+    pub sy: f64,
+    pub cy: f64,
+    pub sz: f64,
+    pub cz: f64,
+}
+
+impl SinCos {
+    /// sin and cos of θx, θy, θz.
+    #[inline]
+    pub fn of(q: &Vector3<f64>) -> Self {
+        let (sx, cx) = q.x.sin_cos();
+        let (sy, cy) = q.y.sin_cos();
+        let (sz, cz) = q.z.sin_cos();
+        SinCos {
+            sx,
+            cx,
+            sy,
+            cy,
+            sz,
+            cz,
+        }
+    }
+
+    /// The spin axis n = Rz(θz) Rx(θx) Ry(θy) e_z in F_c (as
+    /// [`crate::kinematics::spin_axis`]).
+    #[inline]
+    pub fn spin_axis(&self) -> [f64; 3] {
+        let (mx, my, mz) = (self.sy, -self.sx * self.cy, self.cx * self.cy);
+        [self.cz * mx - self.sz * my, self.sz * mx + self.cz * my, mz]
+    }
+}
+
+/// [`forward_dynamics`] with the sines and cosines of `s.q` given.
+#[inline]
+pub fn forward_dynamics_sc(
+    p: &Params,
+    t: &SinCos,
+    s: &State,
+    case: &CaseMotion,
+    tg: &Vector3<f64>,
+) -> Option<Vector3<f64>> {
+    let SinCos {
+        sx,
+        cx,
+        sy,
+        cy,
+        sz,
+        cz,
+    } = *t;
+    let (qdx, qdy, qdz) = (s.qd.x, s.qd.y, s.qd.z);
+    let (w, dw) = (&case.omega, &case.omega_dot);
+    // Motor shaft (Eq. 2): ω_m = θ̇z e_z + Rzᵀ ω_c, ω̇_m at q̈ = 0.
+    let wcx = cz * w.x + sz * w.y;
+    let wcy = -sz * w.x + cz * w.y;
+    let wm = [wcx, wcy, w.z + qdz];
+    let am = [
+        cz * dw.x + sz * dw.y + qdz * wcy,
+        -sz * dw.x + cz * dw.y - qdz * wcx,
+        dw.z,
+    ];
+    // Gimbal (Eq. 3): ω_g = θ̇x e_x + Rxᵀ ω_m.
+    let uy = cx * wm[1] + sx * wm[2];
+    let uz = -sx * wm[1] + cx * wm[2];
+    let wg = [wm[0] + qdx, uy, uz];
+    let ag = [
+        am[0],
+        cx * am[1] + sx * am[2] + qdx * uz,
+        -sx * am[1] + cx * am[2] - qdx * uy,
+    ];
+    // Rotor (Eq. 4): ω_r = θ̇y e_y + Ryᵀ ω_g.
+    let vx = cy * wg[0] - sy * wg[2];
+    let vz = sy * wg[0] + cy * wg[2];
+    let wr = [vx, wg[1] + qdy, vz];
+    let ar = [
+        cy * ag[0] - sy * ag[2] - qdy * vz,
+        ag[1],
+        sy * ag[0] + cy * ag[2] + qdy * vx,
+    ];
+    // I_b α_b + ω_b × I_b ω_b for I_b = diag(t, t, s): the gyroscopic part is
+    // ((s − t) ω_y ω_z, −(s − t) ω_x ω_z, 0).
+    let body = |it: f64, is: f64, a: &[f64; 3], w: &[f64; 3]| {
+        let d = is - it;
+        [
+            it * a[0] + d * w[1] * w[2],
+            it * a[1] - d * w[0] * w[2],
+            is * a[2],
+        ]
+    };
+    let tgm = body(p.i_gt, p.i_gs, &ag, &wg);
+    let trr = body(p.i_rt, p.i_rs, &ar, &wr);
+    // F_nl = −Σ_b J_bᵀ t_b with J_m = [0, 0, e_z], J_g = [e_x, 0, Rxᵀ e_z],
+    // J_r = [Ryᵀ e_x, e_y, Ryᵀ Rxᵀ e_z]; (Ryᵀ v)·t = v·(Ry t).
+    let ryt_x = cy * trr[0] + sy * trr[2];
+    let ryt_z = -sy * trr[0] + cy * trr[2];
+    let f0x = tgm[0] + ryt_x;
+    let f0y = trr[1];
+    let f0z = p.i_mz * am[2] + sx * (tgm[1] + trr[1]) + cx * (tgm[2] + ryt_z);
+    let r1 = tg.x - (p.k_x * s.q.x + p.c_g * qdx) - f0x;
+    let r2 = tg.y - (p.k_y * s.q.y + p.c_g * qdy) - f0y;
+    let r3 = tg.z - f0z;
+    // The closed-form mass matrix (model.md §2), M₁₂ = 0.
+    let m11 = p.i_rt * cy * cy + p.i_rs * sy * sy + p.i_gt;
+    let m13 = (p.i_rs - p.i_rt) * cx * sy * cy;
+    let m22 = p.i_rt;
+    let m23 = p.i_rt * sx;
+    let c2 = cx * cx * cy * cy;
+    let m33 = p.i_gs * cx * cx + p.i_gt * sx * sx + p.i_mz + p.i_rs * c2 + p.i_rt * (1.0 - c2);
+    // Schur complement of the diagonal (1, 2) block.
+    if !(m11 > 0.0 && m22 > 0.0) {
+        return None;
+    }
+    let (a1, a2) = (m13 / m11, m23 / m22);
+    let schur = m33 - a1 * m13 - a2 * m23;
+    if !(schur > 0.0) {
+        return None;
+    }
+    let q3 = (r3 - a1 * r1 - a2 * r2) / schur;
+    Some(Vector3::new(
+        (r1 - m13 * q3) / m11,
+        (r2 - m23 * q3) / m22,
+        q3,
+    ))
+}
+
+/// Forward dynamics by the general route (nalgebra matrices: the partial angular
+/// velocities, M = Σ_b J_bᵀ I_b J_b and a Cholesky solve). [`forward_dynamics`] is
+/// the same computation written by hand; this one is kept as its check and as the
+/// baseline of the benches.
+pub fn forward_dynamics_reference(
     p: &Params,
     s: &State,
     case: &CaseMotion,

@@ -645,3 +645,36 @@ fn conditions_in_degrees_or_nan_are_refused() {
     };
     assert!(steady_state(&P, &c).is_err());
 }
+
+/// The hand-written forward dynamics against the general (nalgebra, Cholesky) route
+/// at random states: the operating range of the tests above, and wider (gimbal
+/// angles to ±0.7 rad, gimbal rates to ±50 rad/s, case rates to ±2 rad/s, large
+/// torques), relative to the largest component of q̈.
+#[test]
+fn hand_written_forward_dynamics_matches_the_general_route() {
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    let mut worst: f64 = 0.0;
+    for i in 0..20_000 {
+        let (mut s, mut case) = random_state(&mut rng);
+        let mut tg = Vector3::new(
+            rng.random_range(-0.05..0.05),
+            rng.random_range(-0.05..0.05),
+            rng.random_range(-0.01..0.01),
+        );
+        if i % 2 == 1 {
+            let mut u = |a: f64| rng.random_range(-a..a);
+            s.q = Vector3::new(u(0.7), u(0.7), u(10.0));
+            s.qd = Vector3::new(u(50.0), u(50.0), u(300.0));
+            case.omega = Vector3::new(u(2.0), u(2.0), u(2.0));
+            case.omega_dot = Vector3::new(u(20.0), u(20.0), u(20.0));
+            tg = Vector3::new(u(2.0), u(2.0), u(1.0));
+        }
+        let a = forward_dynamics(&P, &s, &case, &tg).unwrap();
+        let b = forward_dynamics_reference(&P, &s, &case, &tg).unwrap();
+        let r = (a - b).amax() / b.amax();
+        worst = worst.max(r);
+        assert!(r < 1e-13, "{s:?} {case:?} {tg}: {a} vs {b} ({r:e})");
+    }
+    // Not a bit-identical copy by accident either: the routes round differently.
+    assert!(worst > 0.0);
+}
