@@ -1,8 +1,8 @@
 //! The closed-loop simulation platform of Fig. 7 (Part 1): a unit on a rate table.
 //!
 //! * **Plant**: the exact nonlinear 3-body model of gyrowheel-dynamics
-//!   ([`forward_dynamics`]) with the unit's *true* parameters, the coil mapping of
-//!   model.md §3 ([`generalized_torques`]), the case turning with the table:
+//!   ([`gyrowheel_dynamics::forward_dynamics`]) with the unit's *true* parameters, the coil mapping of
+//!   model.md §3 ([`gyrowheel_dynamics::generalized_torques`]), the case turning with the table:
 //!   ω_c(t) = ω(t)·a, ω̇_c(t) = ω̇(t)·a, a the table axis in F_c ([`Axis::direction`]).
 //! * **Spin loop**: the motor torque T_m locks the spin angle to θ_ref = ωs t (PD on
 //!   the angle with the measured spin rate, integral action, and resonant terms at
@@ -42,14 +42,14 @@ use crate::error::RatetableError;
 use crate::grid::GridPoint;
 use crate::raw::{Axis, RawRow};
 use crate::settings::CampaignSettings;
-use gyrowheel_dynamics::eom::{forward_dynamics, generalized_torques, CaseMotion, Inputs, State};
-use gyrowheel_dynamics::kinematics::tilt_from_gimbal;
-use gyrowheel_dynamics::steady::sensor_motion;
+use gyrowheel_dynamics::eom::{forward_dynamics_sc, CaseMotion, SinCos, State};
+use gyrowheel_dynamics::steady::{sample_at, sensor_motion, Condition};
 use gyrowheel_dynamics::{Params, Unit};
 use nalgebra::{Complex, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::TAU;
 
@@ -207,6 +207,22 @@ impl Sensors {
     }
 }
 
+/// How each closed-loop test begins.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+pub enum Start {
+    /// Every (axis, rate) test is a run of its own, started on the exact periodic
+    /// steady state of model.md §6 with the controller states consistent with it
+    /// ([`Simulation::at_steady_state`]), plus, after the first rate of an axis, the
+    /// departure from it the previous rate's run settled to
+    /// ([`simulate_axis_from_steady`]); the default.
+    #[default]
+    Steady,
+    /// The Section 4.2 procedure as a lab runs it: per axis one run from rest
+    /// ([`Simulation::new`]), `settle_periods` at the first rate, then ramps and
+    /// `rate_settle_periods` between rates ([`test_profile`]).
+    Rest,
+}
+
 /// Settings of the closed-loop method: step, the test timing (in whole spin periods)
 /// and the loops.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -214,6 +230,14 @@ impl Sensors {
 pub struct ClosedLoopSettings {
     /// RK4 steps per spin period, N_step: h = (2π/ωs)/N_step.
     pub steps_per_period: usize,
+    /// How each test begins ([`Start::Steady`] by default).
+    pub start: Start,
+    /// With [`Start::Steady`]: settling of the first table rate of each axis, spin
+    /// periods.
+    pub steady_settle_periods: usize,
+    /// With [`Start::Steady`]: settling of each next rate (started with the previous
+    /// rate's departure), spin periods.
+    pub steady_rate_settle_periods: usize,
     /// Settling at the first table rate of each axis, spin periods.
     pub settle_periods: usize,
     /// Table ramp from one rate to the next, spin periods.
@@ -232,6 +256,9 @@ impl Default for ClosedLoopSettings {
     fn default() -> Self {
         ClosedLoopSettings {
             steps_per_period: 512,
+            start: Start::Steady,
+            steady_settle_periods: 24,
+            steady_rate_settle_periods: 4,
             settle_periods: 120,
             ramp_periods: 2,
             rate_settle_periods: 60,
@@ -570,6 +597,10 @@ impl Controller {
     }
 }
 
+/// Steady samples per spin period from which [`Simulation::at_steady_state`] takes
+/// the harmonics of the steady currents and motor torque.
+pub const STEADY_START_POINTS: usize = 128;
+
 // State layout of the simulation (real components).
 const Q: usize = 0; // q (3), qd (3)
 const XI0: usize = 6; // tilt integrator (complex)
@@ -585,15 +616,26 @@ type X = [f64; LEN];
 /// angular velocity relative to the case ω_rel = θ̇z e_z + θ̇x Rz(θz) e_x +
 /// θ̇y Rz(θz) Rx(θx) e_y (model.md §3).
 pub fn tilt_rate(q: &Vector3<f64>, qd: &Vector3<f64>) -> (f64, f64) {
-    let n = gyrowheel_dynamics::kinematics::spin_axis(q);
-    let (sz, cz) = q.z.sin_cos();
-    let (sx, cx) = q.x.sin_cos();
-    let a = Vector3::new(cz, sz, 0.0);
-    let b = Vector3::new(-sz * cx, cz * cx, sx);
-    let w = Vector3::z() * qd.z + a * qd.x + b * qd.y;
-    let nd = w.cross(&n);
-    let fx = (-nd.y * n.z + n.y * nd.z) / (n.y * n.y + n.z * n.z);
-    let fy = (nd.x * n.z - n.x * nd.z) / (n.x * n.x + n.z * n.z);
+    let t = SinCos::of(q);
+    tilt_rate_sc(&t, &t.spin_axis(), qd)
+}
+
+/// [`tilt_rate`] with the sines and cosines of q and the spin axis n given.
+#[inline]
+fn tilt_rate_sc(t: &SinCos, n: &[f64; 3], qd: &Vector3<f64>) -> (f64, f64) {
+    // ω_rel = θ̇z e_z + θ̇x a + θ̇y b, a = (cz, sz, 0), b = (−sz cx, cz cx, sx).
+    let w = [
+        qd.x * t.cz - qd.y * t.sz * t.cx,
+        qd.x * t.sz + qd.y * t.cz * t.cx,
+        qd.z + qd.y * t.sx,
+    ];
+    let nd = [
+        w[1] * n[2] - w[2] * n[1],
+        w[2] * n[0] - w[0] * n[2],
+        w[0] * n[1] - w[1] * n[0],
+    ];
+    let fx = (-nd[1] * n[2] + n[1] * nd[2]) / (n[1] * n[1] + n[2] * n[2]);
+    let fy = (nd[0] * n[2] - n[0] * nd[2]) / (n[0] * n[0] + n[2] * n[2]);
     (fx, fy)
 }
 
@@ -627,10 +669,16 @@ pub struct Simulation<'a> {
     pub h: f64,
     steps_per_period: usize,
     x: X,
+    /// The state the run started on (for [`Simulation::departure`]).
+    x_start: X,
     /// Steps taken.
     pub step: u64,
     rng: ChaCha8Rng,
 }
+
+/// The departure of a run from its start state ([`Simulation::departure`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Departure([f64; LEN]);
 
 /// Outputs at a step point.
 #[derive(Debug, Clone, Copy)]
@@ -678,8 +726,106 @@ impl<'a> Simulation<'a> {
             h: TAU / point.omega_s / settings.steps_per_period as f64,
             steps_per_period: settings.steps_per_period,
             x,
+            x_start: x,
             step: 0,
             rng,
+        }
+    }
+
+    /// A unit on the table turning at the constant `rate` about `axis`, started on the
+    /// exact periodic steady state of model.md §6 (the ideal loop of the true
+    /// parameters), with the controller states consistent with it: the plant at the
+    /// sensor-mode kinematics at θz = 0 (as [`Simulation::new`]); the tilt integrator
+    /// and each tilt resonator holding the mean and that harmonic of the steady coil
+    /// currents (with the tilt error zero, the controller's output is
+    /// u = g_0 ξ_0 + Σ g_n ξ_n(t), ξ_n(t) = ξ_n(0) e^{i n ωs t}, and u / k_c must be the
+    /// steady currents); the spin integrator and resonators likewise for the steady
+    /// motor torque; the derivative filter at the commanded tilt. The harmonics
+    /// without a resonator (−4, ±6, …) are left to the loop: they set the remaining
+    /// transient, together with the O(h⁴) difference between the exact orbit and the
+    /// RK4 one. The harmonics come from `STEADY_START_POINTS` equispaced steady
+    /// samples per spin period (periodic trapezoidal rule, converged to round-off).
+    pub fn at_steady_state(
+        unit: &'a Unit,
+        point: &GridPoint,
+        axis: Axis,
+        rate: f64,
+        settings: &ClosedLoopSettings,
+        rng: ChaCha8Rng,
+    ) -> Result<Self, String> {
+        let mut sim = Self::new(unit, point, axis, settings, rng);
+        let cond = Condition {
+            phi_x: point.phi_x,
+            phi_y: point.phi_y,
+            omega_s: point.omega_s,
+            omega_c: axis.direction() * rate,
+        };
+        cond.validate().map_err(|e| e.to_string())?;
+        let ctl = &sim.ctl;
+        let n = STEADY_START_POINTS;
+        let zero = Complex::new(0.0, 0.0);
+        let (mut i0, mut t0) = (zero, 0.0);
+        let mut ih = vec![zero; ctl.g.len()];
+        let mut th = vec![zero; ctl.gz.len()];
+        for j in 0..n {
+            let a = TAU * j as f64 / n as f64; // ωs t_j
+            let smp = sample_at(&unit.truth, &cond, a).map_err(|e| e.to_string())?;
+            let i = Complex::new(smp.i_x, smp.i_y);
+            i0 += i;
+            t0 += smp.t_m;
+            for (k, &(nh, _)) in ctl.g.iter().enumerate() {
+                ih[k] += i * Complex::from_polar(1.0, -(nh as f64) * a);
+            }
+            for (k, &(nh, _)) in ctl.gz.iter().enumerate() {
+                th[k] += Complex::from_polar(smp.t_m, -(nh as f64) * a);
+            }
+        }
+        let inv = 1.0 / n as f64;
+        let set = |x: &mut X, k: usize, v: C64| {
+            x[k] = v.re;
+            x[k + 1] = v.im;
+        };
+        let div = |a: C64, g: C64| if g.norm() > 0.0 { a / g } else { zero };
+        let mut x = sim.x;
+        set(&mut x, XI0, div(i0 * (ctl.k_c * inv), ctl.g0));
+        for (k, &(_, g)) in ctl.g.iter().enumerate() {
+            set(&mut x, RES + 2 * k, div(ih[k] * (ctl.k_c * inv), g));
+        }
+        set(&mut x, W, sim.z_c);
+        if ctl.gz0 != 0.0 {
+            x[ZI] = t0 * inv / ctl.gz0;
+        }
+        let zr = RES + 2 * sim.nt;
+        for (k, &(_, g)) in ctl.gz.iter().enumerate() {
+            set(&mut x, zr + 2 * k, div(th[k] * inv, g));
+        }
+        sim.x = x;
+        sim.x_start = x;
+        Ok(sim)
+    }
+
+    /// How far the run has moved from the state it started on, at the end of a whole
+    /// number of spin periods (the spin angle taken modulo those periods). For a run
+    /// started by [`Simulation::at_steady_state`] and settled, this is the difference
+    /// between the closed loop's periodic orbit (its RK4 discretization, and the
+    /// harmonics the resonators do not hold) and the ideal steady state.
+    pub fn departure(&self) -> Departure {
+        let mut d = [0.0; LEN];
+        for (k, v) in d.iter_mut().enumerate() {
+            *v = self.x[k] - self.x_start[k];
+        }
+        let periods = self.step / self.steps_per_period as u64;
+        d[Q + 2] -= TAU * periods as f64;
+        Departure(d)
+    }
+
+    /// Adds a [`Departure`] measured on another run of the same condition and axis to
+    /// the start state (typically the settled departure of the previous table rate,
+    /// which varies slowly with the rate), so that a test started on the steady state
+    /// starts closer to the closed loop's own periodic orbit.
+    pub fn add_departure(&mut self, d: &Departure) {
+        for k in 0..LEN {
+            self.x[k] += d.0[k];
         }
     }
 
@@ -706,8 +852,12 @@ impl<'a> Simulation<'a> {
         let ws = ctl.omega_s;
         let q = Vector3::new(x[Q], x[Q + 1], x[Q + 2]);
         let qd = Vector3::new(x[Q + 3], x[Q + 4], x[Q + 5]);
-        // Sensors.
-        let (fx, fy) = tilt_from_gimbal(&q);
+        // One sin_cos per gimbal angle, shared by the tilt, its rate, the coil mapping
+        // and the forward dynamics.
+        let sc = SinCos::of(&q);
+        let n = sc.spin_axis();
+        // Sensors: the case-frame tilt (model.md §4), φx = atan2(−n_y, n_z), φy = atan2(n_x, n_z).
+        let (fx, fy) = ((-n[1]).atan2(n[2]), n[0].atan2(n[2]));
         let sm = &self.sensors;
         let z_true = Complex::new(fx, fy);
         let z_m = Complex::new(
@@ -722,7 +872,7 @@ impl<'a> Simulation<'a> {
         let d = if ctl.omega_f > 0.0 {
             (z_m - w) * ctl.omega_f // ż estimate: filtered derivative of the pick-off
         } else {
-            let (rx, ry) = tilt_rate(&q, &qd);
+            let (rx, ry) = tilt_rate_sc(&sc, &n, &qd);
             Complex::new(rx + nz.tilt_rate.0, ry + nz.tilt_rate.1)
         };
         let mut u = -I * ctl.h * ctl.k_p * e - d * ctl.c + ctl.g0 * Self::c(x, XI0);
@@ -738,14 +888,17 @@ impl<'a> Simulation<'a> {
         for k in 0..self.nz {
             t_m += 2.0 * (ctl.gz[k].1 * Self::c(x, zr + 2 * k)).re;
         }
-        // Plant.
-        let inputs = Inputs {
-            i_x: i_cmd.re,
-            i_y: i_cmd.im,
+        // Plant: the coil mapping of model.md §3 (τ_c = k_c(φ) [i_x, i_y, 0] in F_c on
+        // the θx and θy axes a = Rz e_x, b = Rz Rx e_y; as `generalized_torques`), then
+        // the forward dynamics.
+        let kc = self.truth.coil_constant(fx, fy);
+        let (tx, ty) = (kc * i_cmd.re, kc * i_cmd.im);
+        let tg = Vector3::new(
+            tx * sc.cz + ty * sc.sz,
+            tx * (-sc.sz * sc.cx) + ty * (sc.cz * sc.cx),
             t_m,
-        };
-        let tg = generalized_torques(self.truth, &q, &inputs);
-        let qdd = forward_dynamics(self.truth, &State { q, qd }, case, &tg)?;
+        );
+        let qdd = forward_dynamics_sc(self.truth, &sc, &State { q, qd }, case, &tg)?;
         for k in 0..3 {
             dx[Q + k] = qd[k];
             dx[Q + 3 + k] = qdd[k];
@@ -945,6 +1098,66 @@ pub fn run_rng(seed: u64, condition: usize, axis: Axis) -> ChaCha8Rng {
     rng
 }
 
+/// The noise RNG of one table rate's run started on the steady state ([`Start::Steady`]):
+/// ChaCha8 seeded with the master seed, on a stream given by the condition index,
+/// the axis and the index of the table rate (top bit set, so that these streams are
+/// apart from those of [`run_rng`]); independent of the thread that runs the test.
+pub fn test_rng(seed: u64, condition: usize, axis: Axis, rate_index: usize) -> ChaCha8Rng {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let a = match axis {
+        Axis::X => 0,
+        Axis::Y => 1,
+        Axis::XY => 2,
+    };
+    rng.set_stream(1 << 63 | (condition as u64 * 4 + a) << 20 | rate_index as u64);
+    let _ = rng.random::<u32>();
+    rng
+}
+
+/// The closed-loop tests of one axis at one condition started on the steady state
+/// ([`Start::Steady`]), one run per table rate, in the order of `rates`: the first
+/// run starts on the exact steady state ([`Simulation::at_steady_state`]) and settles
+/// `steady_settle_periods`; each next one starts on its own rate's steady state plus
+/// the departure the previous run had settled to ([`Simulation::departure`]) and
+/// settles `steady_rate_settle_periods`; each then averages over `average_periods`.
+/// `rng(k)` is the noise generator of the k-th rate's run.
+pub fn simulate_axis_from_steady(
+    unit: &Unit,
+    point: &GridPoint,
+    axis: Axis,
+    rates: &[f64],
+    settings: &ClosedLoopSettings,
+    rng: &dyn Fn(usize) -> ChaCha8Rng,
+) -> Result<Vec<WindowMean>, String> {
+    let mut dep: Option<Departure> = None;
+    let mut out = Vec::with_capacity(rates.len());
+    for (k, &w) in rates.iter().enumerate() {
+        let mut sim = Simulation::at_steady_state(unit, point, axis, w, settings, rng(k))?;
+        let settle = match &dep {
+            Some(d) => {
+                sim.add_departure(d);
+                settings.steady_rate_settle_periods
+            }
+            None => settings.steady_settle_periods,
+        };
+        let m = sim.run(&[
+            Segment::Hold {
+                rate: w,
+                periods: settle,
+                average: false,
+            },
+            Segment::Hold {
+                rate: w,
+                periods: settings.average_periods,
+                average: true,
+            },
+        ])?;
+        dep = Some(sim.departure());
+        out.push(m[0]);
+    }
+    Ok(out)
+}
+
 /// The closed-loop test of one axis at one condition: the Section 4.2 profile
 /// ([`test_profile`]) over `rates`; one window mean per rate.
 pub fn simulate_axis(
@@ -967,27 +1180,46 @@ pub fn closed_loop_condition(
     index: usize,
 ) -> Result<Vec<RawRow>, RatetableError> {
     let rates = settings.rates.values();
+    let cl = &settings.closed_loop;
+    let err = |message| RatetableError::Simulation {
+        index,
+        phi_x: point.phi_x,
+        phi_y: point.phi_y,
+        omega_s: point.omega_s,
+        message,
+    };
+    let row = |axis: Axis, m: &WindowMean| RawRow {
+        axis,
+        phi_x: point.phi_x,
+        phi_y: point.phi_y,
+        omega_s: point.omega_s,
+        table_rate: m.table_rate,
+        i_x: m.i_x,
+        i_y: m.i_y,
+    };
     let mut out = Vec::with_capacity(rates.len() * settings.axes.len());
-    for &axis in &settings.axes {
-        let rng = run_rng(settings.seed, index, axis);
-        let means = simulate_axis(unit, point, axis, &rates, &settings.closed_loop, rng).map_err(
-            |message| RatetableError::Simulation {
-                index,
-                phi_x: point.phi_x,
-                phi_y: point.phi_y,
-                omega_s: point.omega_s,
-                message,
-            },
-        )?;
-        out.extend(means.iter().map(|m| RawRow {
-            axis,
-            phi_x: point.phi_x,
-            phi_y: point.phi_y,
-            omega_s: point.omega_s,
-            table_rate: m.table_rate,
-            i_x: m.i_x,
-            i_y: m.i_y,
-        }));
+    match cl.start {
+        Start::Rest => {
+            for &axis in &settings.axes {
+                let rng = run_rng(settings.seed, index, axis);
+                let means = simulate_axis(unit, point, axis, &rates, cl, rng).map_err(err)?;
+                out.extend(means.iter().map(|m| row(axis, m)));
+            }
+        }
+        Start::Steady => {
+            // The axes in parallel (the rates of an axis are chained); collected in order.
+            let means: Vec<Result<Vec<WindowMean>, String>> = settings
+                .axes
+                .par_iter()
+                .map(|&axis| {
+                    let rng = |k: usize| test_rng(settings.seed, index, axis, k);
+                    simulate_axis_from_steady(unit, point, axis, &rates, cl, &rng)
+                })
+                .collect();
+            for (&axis, m) in settings.axes.iter().zip(means) {
+                out.extend(m.map_err(err)?.iter().map(|m| row(axis, m)));
+            }
+        }
     }
     Ok(out)
 }
