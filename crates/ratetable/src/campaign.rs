@@ -148,3 +148,71 @@ pub fn run_campaign(
     })?;
     Ok(CampaignResult { points, raw, fits })
 }
+
+/// The closed-loop campaign beside the steady one on the same grid: both fit tables
+/// (k_tx, k_ty, δ_rex, δ_rey per condition) and their largest differences.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MethodComparison {
+    /// The conditions, in grid order.
+    pub points: Vec<GridPoint>,
+    /// The fit of Eq. (20) by the steady method (the ideal loop, model.md §6).
+    pub steady: Vec<FitRow>,
+    /// The fit of Eq. (20) by the closed-loop simulation.
+    pub closed_loop: Vec<FitRow>,
+    /// Largest |Δδ| over δ_rex and δ_rey and the conditions, rad/s.
+    pub max_abs_delta: f64,
+    /// Largest relative |Δk| over k_tx and k_ty and the conditions.
+    pub max_rel_k: f64,
+    /// Largest |Δi| over every test (i_x and i_y), A.
+    pub max_abs_current: f64,
+    /// Index (in `points`) of the condition with the largest |Δδ|, and of the one
+    /// with the largest relative |Δk|.
+    pub worst_delta_at: usize,
+    pub worst_k_at: usize,
+}
+
+/// Runs the campaign on `grid` by both methods with the same `settings` (its
+/// `method` is ignored) and compares them; the report shows this on a reduced grid
+/// ([`Grid::paper_every`]). Progress is that of the closed loop.
+pub fn compare_methods(
+    unit: &Unit,
+    grid: &Grid,
+    settings: &CampaignSettings,
+    observer: &dyn Observer,
+) -> Result<MethodComparison, RatetableError> {
+    let with = |method| CampaignSettings {
+        method,
+        ..settings.clone()
+    };
+    let st = run_campaign(unit, grid, &with(Method::Steady), &Silent)?;
+    let cl = run_campaign(unit, grid, &with(Method::ClosedLoop), observer)?;
+    let mut c = MethodComparison {
+        points: st.points,
+        steady: st.fits,
+        closed_loop: cl.fits,
+        max_abs_delta: 0.0,
+        max_rel_k: 0.0,
+        max_abs_current: 0.0,
+        worst_delta_at: 0,
+        worst_k_at: 0,
+    };
+    for (i, (a, b)) in c.closed_loop.iter().zip(&c.steady).enumerate() {
+        let dd = (a.delta_rex - b.delta_rex)
+            .abs()
+            .max((a.delta_rey - b.delta_rey).abs());
+        let dk = ((a.k_tx - b.k_tx) / b.k_tx)
+            .abs()
+            .max(((a.k_ty - b.k_ty) / b.k_ty).abs());
+        if dd > c.max_abs_delta {
+            (c.max_abs_delta, c.worst_delta_at) = (dd, i);
+        }
+        if dk > c.max_rel_k {
+            (c.max_rel_k, c.worst_k_at) = (dk, i);
+        }
+    }
+    for (a, b) in cl.raw.iter().zip(&st.raw) {
+        let di = (a.i_x - b.i_x).abs().max((a.i_y - b.i_y).abs());
+        c.max_abs_current = c.max_abs_current.max(di);
+    }
+    Ok(c)
+}

@@ -85,6 +85,13 @@ impl Grid {
             .collect()
     }
 
+    /// Every `n`-th condition of the paper grid from the first (a reduced grid that
+    /// keeps its spread: with n = 41, seven conditions, one per spin rate, tilts from
+    /// 0 to 3.5° in all five directions); `n` = 0 is taken as 1.
+    pub fn paper_every(n: usize) -> Grid {
+        Grid::Points(Grid::Paper.points().into_iter().step_by(n.max(1)).collect())
+    }
+
     /// A short name for provenance.
     pub fn name(&self) -> String {
         match self {

@@ -26,7 +26,10 @@ pub mod raw;
 pub mod settings;
 pub mod sim;
 
-pub use campaign::{run_campaign, run_condition, CampaignResult, Observer, Progress, Silent};
+pub use campaign::{
+    compare_methods, run_campaign, run_condition, CampaignResult, MethodComparison, Observer,
+    Progress, Silent,
+};
 pub use error::RatetableError;
 pub use fit::{campaign_table, fit_line, fit_raw, write_campaign, FitIssue, FitRow, LineFit};
 pub use grid::{Grid, GridPoint};

@@ -42,7 +42,11 @@ use crate::error::RatetableError;
 use crate::grid::GridPoint;
 use crate::raw::{Axis, RawRow};
 use crate::settings::CampaignSettings;
-use gyrowheel_dynamics::eom::{forward_dynamics_sc, CaseMotion, SinCos, State};
+use gyrowheel_dynamics::eom::{
+    forward_dynamics_reference, forward_dynamics_sc, generalized_torques, CaseMotion, Inputs,
+    SinCos, State,
+};
+use gyrowheel_dynamics::kinematics::tilt_from_gimbal;
 use gyrowheel_dynamics::steady::{sample_at, sensor_motion, Condition};
 use gyrowheel_dynamics::{Params, Unit};
 use nalgebra::{Complex, Vector3};
@@ -616,13 +620,22 @@ type X = [f64; LEN];
 /// angular velocity relative to the case ω_rel = θ̇z e_z + θ̇x Rz(θz) e_x +
 /// θ̇y Rz(θz) Rx(θx) e_y (model.md §3).
 pub fn tilt_rate(q: &Vector3<f64>, qd: &Vector3<f64>) -> (f64, f64) {
-    let t = SinCos::of(q);
-    tilt_rate_sc(&t, &t.spin_axis(), qd)
+    let n = gyrowheel_dynamics::kinematics::spin_axis(q);
+    let (sz, cz) = q.z.sin_cos();
+    let (sx, cx) = q.x.sin_cos();
+    let a = Vector3::new(cz, sz, 0.0);
+    let b = Vector3::new(-sz * cx, cz * cx, sx);
+    let w = Vector3::z() * qd.z + a * qd.x + b * qd.y;
+    let nd = w.cross(&n);
+    let fx = (-nd.y * n.z + n.y * nd.z) / (n.y * n.y + n.z * n.z);
+    let fy = (nd.x * n.z - n.x * nd.z) / (n.x * n.x + n.z * n.z);
+    (fx, fy)
 }
 
-/// [`tilt_rate`] with the sines and cosines of q and the spin axis n given.
+/// [`tilt_rate`] with the sines and cosines of q and the spin axis n given (what
+/// the simulation uses).
 #[inline]
-fn tilt_rate_sc(t: &SinCos, n: &[f64; 3], qd: &Vector3<f64>) -> (f64, f64) {
+pub(crate) fn tilt_rate_sc(t: &SinCos, n: &[f64; 3], qd: &Vector3<f64>) -> (f64, f64) {
     // ω_rel = θ̇z e_z + θ̇x a + θ̇y b, a = (cz, sz, 0), b = (−sz cx, cz cx, sx).
     let w = [
         qd.x * t.cz - qd.y * t.sz * t.cx,
@@ -669,6 +682,8 @@ pub struct Simulation<'a> {
     pub h: f64,
     steps_per_period: usize,
     x: X,
+    /// Evaluate the plant by the general routes (the baseline of the benches).
+    reference_plant: bool,
     /// The state the run started on (for [`Simulation::departure`]).
     x_start: X,
     /// Steps taken.
@@ -727,6 +742,7 @@ impl<'a> Simulation<'a> {
             steps_per_period: settings.steps_per_period,
             x,
             x_start: x,
+            reference_plant: false,
             step: 0,
             rng,
         }
@@ -829,6 +845,15 @@ impl<'a> Simulation<'a> {
         }
     }
 
+    /// Evaluates the plant by the general routes it was first written with
+    /// (`tilt_from_gimbal`, [`tilt_rate`], `generalized_torques`,
+    /// `forward_dynamics_reference`: a sin_cos per angle in each, nalgebra matrices
+    /// and a Cholesky solve) instead of the fused evaluation; the same equations, for
+    /// the benches' baseline and the check that the two agree.
+    pub fn use_reference_plant(&mut self, on: bool) {
+        self.reference_plant = on;
+    }
+
     /// The loop design in use.
     pub fn controller(&self) -> &Controller {
         &self.ctl
@@ -853,11 +878,16 @@ impl<'a> Simulation<'a> {
         let q = Vector3::new(x[Q], x[Q + 1], x[Q + 2]);
         let qd = Vector3::new(x[Q + 3], x[Q + 4], x[Q + 5]);
         // One sin_cos per gimbal angle, shared by the tilt, its rate, the coil mapping
-        // and the forward dynamics.
-        let sc = SinCos::of(&q);
-        let n = sc.spin_axis();
+        // and the forward dynamics (or, as a baseline, the general route of each).
+        let fast = (!self.reference_plant).then(|| {
+            let sc = SinCos::of(&q);
+            (sc, sc.spin_axis())
+        });
         // Sensors: the case-frame tilt (model.md §4), φx = atan2(−n_y, n_z), φy = atan2(n_x, n_z).
-        let (fx, fy) = ((-n[1]).atan2(n[2]), n[0].atan2(n[2]));
+        let (fx, fy) = match &fast {
+            Some((_, n)) => ((-n[1]).atan2(n[2]), n[0].atan2(n[2])),
+            None => tilt_from_gimbal(&q),
+        };
         let sm = &self.sensors;
         let z_true = Complex::new(fx, fy);
         let z_m = Complex::new(
@@ -872,7 +902,10 @@ impl<'a> Simulation<'a> {
         let d = if ctl.omega_f > 0.0 {
             (z_m - w) * ctl.omega_f // ż estimate: filtered derivative of the pick-off
         } else {
-            let (rx, ry) = tilt_rate_sc(&sc, &n, &qd);
+            let (rx, ry) = match &fast {
+                Some((sc, n)) => tilt_rate_sc(sc, n, &qd),
+                None => tilt_rate(&q, &qd),
+            };
             Complex::new(rx + nz.tilt_rate.0, ry + nz.tilt_rate.1)
         };
         let mut u = -I * ctl.h * ctl.k_p * e - d * ctl.c + ctl.g0 * Self::c(x, XI0);
@@ -891,14 +924,28 @@ impl<'a> Simulation<'a> {
         // Plant: the coil mapping of model.md §3 (τ_c = k_c(φ) [i_x, i_y, 0] in F_c on
         // the θx and θy axes a = Rz e_x, b = Rz Rx e_y; as `generalized_torques`), then
         // the forward dynamics.
-        let kc = self.truth.coil_constant(fx, fy);
-        let (tx, ty) = (kc * i_cmd.re, kc * i_cmd.im);
-        let tg = Vector3::new(
-            tx * sc.cz + ty * sc.sz,
-            tx * (-sc.sz * sc.cx) + ty * (sc.cz * sc.cx),
-            t_m,
-        );
-        let qdd = forward_dynamics_sc(self.truth, &sc, &State { q, qd }, case, &tg)?;
+        let state = State { q, qd };
+        let qdd = match &fast {
+            Some((sc, _)) => {
+                let kc = self.truth.coil_constant(fx, fy);
+                let (tx, ty) = (kc * i_cmd.re, kc * i_cmd.im);
+                let tg = Vector3::new(
+                    tx * sc.cz + ty * sc.sz,
+                    tx * (-sc.sz * sc.cx) + ty * (sc.cz * sc.cx),
+                    t_m,
+                );
+                forward_dynamics_sc(self.truth, sc, &state, case, &tg)?
+            }
+            None => {
+                let inputs = Inputs {
+                    i_x: i_cmd.re,
+                    i_y: i_cmd.im,
+                    t_m,
+                };
+                let tg = generalized_torques(self.truth, &q, &inputs);
+                forward_dynamics_reference(self.truth, &state, case, &tg)?
+            }
+        };
         for k in 0..3 {
             dx[Q + k] = qd[k];
             dx[Q + 3 + k] = qdd[k];

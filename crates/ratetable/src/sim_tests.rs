@@ -222,6 +222,33 @@ fn tilt_rate_is_the_derivative_of_the_tilt() {
     let (fx, fy) = ((ax - bx) / (2.0 * e), (ay - by) / (2.0 * e));
     assert!((rx - fx).abs() < 1e-6 * fx.abs().max(1.0), "{rx} {fx}");
     assert!((ry - fy).abs() < 1e-6 * fy.abs().max(1.0), "{ry} {fy}");
+    // The fused form the simulation uses gives the same, to the round-off of terms
+    // of the size of |q̇|.
+    let sc = gyrowheel_dynamics::eom::SinCos::of(&q);
+    let (sx, sy) = tilt_rate_sc(&sc, &sc.spin_axis(), &qd);
+    let tol = 1e-15 * qd.norm();
+    assert!((sx - rx).abs() <= tol && (sy - ry).abs() <= tol, "{sx} {rx} {sy} {ry}");
+}
+
+/// The fused plant evaluation of the simulation against the general routes it
+/// replaced (tilt, tilt rate, coil mapping, nalgebra forward dynamics), over a whole
+/// test from rest at 4°: the window means agree to round-off.
+#[test]
+fn fused_plant_evaluation_matches_the_general_routes() {
+    let unit = Unit::design();
+    let p = pt(4.0 * DEG, 250.0 * DEG, 141.37);
+    let mut s = ClosedLoopSettings::default();
+    s.settle_periods = 10;
+    let prof = test_profile(&[0.03], &s);
+    let mut a = Simulation::new(&unit, &p, Axis::Y, &s, run_rng(0, 0, Axis::Y));
+    let mut b = Simulation::new(&unit, &p, Axis::Y, &s, run_rng(0, 0, Axis::Y));
+    b.use_reference_plant(true);
+    let (ma, mb) = (a.run(&prof).unwrap()[0], b.run(&prof).unwrap()[0]);
+    let d = (ma.i_x - mb.i_x).abs().max((ma.i_y - mb.i_y).abs());
+    assert!(d < 1e-12, "{ma:?} vs {mb:?}: {d:e} A");
+    let sa = a.state();
+    let sb = b.state();
+    assert!((sa.q - sb.q).amax() < 1e-12 && (sa.qd - sb.qd).amax() < 1e-9);
 }
 
 /// With the realistic sensors, the campaign is bit-identical on 1 and 2 threads, a
@@ -381,5 +408,77 @@ fn closed_loop_on_the_diagonal_axis_agrees_with_the_steady_state() {
     for (r, s) in xy {
         let d = (r.i_x - s.i_x).abs().max((r.i_y - s.i_y).abs());
         assert!(d < 2e-7, "{r:?} vs {s:?}: {d:e}");
+    }
+}
+
+/// The closed loop with the defaults (each test started on the steady state) beside
+/// the steady method on a reduced paper grid (every 7th condition: 41 of the 287,
+/// all spin rates, tilts 0–4° in the five directions), 11 table rates on both axes,
+/// and on a few conditions for a unit with ±10 % deviations: |Δδ| ≤ 1e-8 rad/s,
+/// relative |Δk| ≤ 1e-7, |Δi| ≤ 2e-7 A per test.
+#[test]
+fn closed_loop_campaign_agrees_with_the_steady_one_on_a_reduced_grid() {
+    let dev = Unit::with_deviation(
+        "dev",
+        Deviation {
+            i_rt: -0.1,
+            i_rs: 0.08,
+            i_gt: 0.1,
+            i_gs: -0.1,
+            i_mz: 0.1,
+            k_x: 0.1,
+            k_y: -0.08,
+            c_g: -0.1,
+            k_c0: 0.1,
+            kappa: -0.1,
+            ..Deviation::default()
+        },
+    )
+    .unwrap();
+    let s = CampaignSettings::default();
+    for (unit, grid) in [
+        (Unit::design(), Grid::paper_every(7)),
+        (dev, Grid::paper_every(41)),
+    ] {
+        let c = compare_methods(&unit, &grid, &s, &Silent).unwrap();
+        assert_eq!(c.steady.len(), c.closed_loop.len());
+        let at = |i: usize| c.points[i];
+        assert!(
+            c.max_abs_delta <= 1e-8,
+            "{}: Δδ {:e} at {:?}",
+            unit.name,
+            c.max_abs_delta,
+            at(c.worst_delta_at)
+        );
+        assert!(
+            c.max_rel_k <= 1e-7,
+            "{}: relative Δk {:e} at {:?}",
+            unit.name,
+            c.max_rel_k,
+            at(c.worst_k_at)
+        );
+        assert!(c.max_abs_current <= 2e-7, "{}: Δi {:e}", unit.name, c.max_abs_current);
+        // Not trivially equal: the closed loop has its own (RK4) error.
+        assert!(c.max_abs_delta > 0.0);
+    }
+}
+
+/// Started on the steady state or from rest (the Section 4.2 procedure with its
+/// long settling), the closed loop settles to the same means: the start changes the
+/// answer by less than 2e-9 A (1 % of the campaign's current budget).
+#[test]
+fn steady_start_and_start_from_rest_settle_to_the_same_means() {
+    let unit = Unit::design();
+    let p = pt(4.0 * DEG, 67.5 * DEG, 180.64);
+    let rates = [-0.05, 0.0, 0.05];
+    let mut s = ClosedLoopSettings::default();
+    let steady =
+        simulate_axis_from_steady(&unit, &p, Axis::X, &rates, &s, &|k| test_rng(0, 0, Axis::X, k))
+            .unwrap();
+    s.start = Start::Rest;
+    let rest = simulate_axis(&unit, &p, Axis::X, &rates, &s, run_rng(0, 0, Axis::X)).unwrap();
+    for (a, b) in steady.iter().zip(&rest) {
+        let d = (a.i_x - b.i_x).abs().max((a.i_y - b.i_y).abs());
+        assert!(d < 2e-9, "{a:?} vs {b:?}: {d:e} A");
     }
 }
