@@ -111,9 +111,8 @@ pub fn mass_matrix(p: &Params, q: &Vector3<f64>) -> Matrix3<f64> {
 #[inline]
 fn mass_from(k: &Kin, inr: &[Vector3<f64>; 3]) -> Matrix3<f64> {
     let mut m = Matrix3::zeros();
-    for b in 0..3 {
-        let ij = Matrix3::from_diagonal(&inr[b]) * k.j[b];
-        m += k.j[b].transpose() * ij;
+    for (j, i) in k.j.iter().zip(inr) {
+        m += j.transpose() * (Matrix3::from_diagonal(i) * j);
     }
     m
 }
@@ -135,11 +134,11 @@ pub fn mass_matrix_closed_form(p: &Params, q: &Vector3<f64>) -> Matrix3<f64> {
 #[inline]
 fn inertia_force(k: &Kin, inr: &[Vector3<f64>; 3], qdd: &Vector3<f64>) -> Vector3<f64> {
     let mut f = Vector3::zeros();
-    for b in 0..3 {
-        let alpha = k.a0[b] + k.j[b] * qdd;
-        let iw = inr[b].component_mul(&k.w[b]);
-        let t = inr[b].component_mul(&alpha) + k.w[b].cross(&iw);
-        f += k.j[b].transpose() * t;
+    for (((j, a0), w), i) in k.j.iter().zip(&k.a0).zip(&k.w).zip(inr) {
+        let alpha = a0 + j * qdd;
+        let iw = i.component_mul(w);
+        let t = i.component_mul(&alpha) + w.cross(&iw);
+        f += j.transpose() * t;
     }
     f
 }
@@ -307,12 +306,14 @@ pub fn forward_dynamics_sc(
     let c2 = cx * cx * cy * cy;
     let m33 = p.i_gs * cx * cx + p.i_gt * sx * sx + p.i_mz + p.i_rs * c2 + p.i_rt * (1.0 - c2);
     // Schur complement of the diagonal (1, 2) block.
-    if !(m11 > 0.0 && m22 > 0.0) {
+    if m11.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater)
+        || m22.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater)
+    {
         return None;
     }
     let (a1, a2) = (m13 / m11, m23 / m22);
     let schur = m33 - a1 * m13 - a2 * m23;
-    if !(schur > 0.0) {
+    if schur.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
         return None;
     }
     let q3 = (r3 - a1 * r1 - a2 * r2) / schur;

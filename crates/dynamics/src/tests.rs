@@ -48,6 +48,7 @@ fn random_state(rng: &mut ChaCha8Rng) -> (State, CaseMotion) {
 }
 
 #[test]
+#[allow(clippy::needless_range_loop)] // r indexes the columns of the golden table
 fn golden_dynamics_probe_forward_mass_energy() {
     let t = golden("dynamics_probe.csv");
     let col = |n: &str| t.f64_column(n).unwrap();

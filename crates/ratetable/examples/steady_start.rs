@@ -99,8 +99,9 @@ fn main() {
                 m = sim.run(&prof).unwrap();
             }
             let last = m.last().unwrap();
-            let d = |a: &gyrowheel_ratetable::sim::WindowMean,
-                     b: (f64, f64)| { (a.i_x - b.0).abs().max((a.i_y - b.1).abs()) };
+            let d = |a: &gyrowheel_ratetable::sim::WindowMean, b: (f64, f64)| {
+                (a.i_x - b.0).abs().max((a.i_y - b.1).abs())
+            };
             let vs_last: Vec<String> = [0usize, 1, 2, 3, 4, 6, 8, 12, 16, 24]
                 .iter()
                 .filter(|&&k| k < m.len())

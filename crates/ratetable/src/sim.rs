@@ -38,6 +38,12 @@
 //!   |λ h| is about 0.05, far inside RK4's stability region; the step is set by the
 //!   accuracy of the mean currents (O(h⁴): 4e-8 A at 4°), and the step-halving test
 //!   shows the result converged.
+//! * **Start**: by default each (axis, rate) test starts on the exact periodic steady
+//!   state of model.md §6 with the controller states consistent with it
+//!   ([`Simulation::at_steady_state`]), each next rate of an axis also with the
+//!   departure the previous one settled to ([`simulate_axis_from_steady`]), so that
+//!   a test settles in a few spin periods; [`Start::Rest`] runs the Section 4.2
+//!   procedure from rest ([`test_profile`]).
 use crate::error::RatetableError;
 use crate::grid::GridPoint;
 use crate::raw::{Axis, RawRow};

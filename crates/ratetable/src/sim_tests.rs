@@ -227,7 +227,10 @@ fn tilt_rate_is_the_derivative_of_the_tilt() {
     let sc = gyrowheel_dynamics::eom::SinCos::of(&q);
     let (sx, sy) = tilt_rate_sc(&sc, &sc.spin_axis(), &qd);
     let tol = 1e-15 * qd.norm();
-    assert!((sx - rx).abs() <= tol && (sy - ry).abs() <= tol, "{sx} {rx} {sy} {ry}");
+    assert!(
+        (sx - rx).abs() <= tol && (sy - ry).abs() <= tol,
+        "{sx} {rx} {sy} {ry}"
+    );
 }
 
 /// The fused plant evaluation of the simulation against the general routes it
@@ -237,8 +240,10 @@ fn tilt_rate_is_the_derivative_of_the_tilt() {
 fn fused_plant_evaluation_matches_the_general_routes() {
     let unit = Unit::design();
     let p = pt(4.0 * DEG, 250.0 * DEG, 141.37);
-    let mut s = ClosedLoopSettings::default();
-    s.settle_periods = 10;
+    let s = ClosedLoopSettings {
+        settle_periods: 10,
+        ..ClosedLoopSettings::default()
+    };
     let prof = test_profile(&[0.03], &s);
     let mut a = Simulation::new(&unit, &p, Axis::Y, &s, run_rng(0, 0, Axis::Y));
     let mut b = Simulation::new(&unit, &p, Axis::Y, &s, run_rng(0, 0, Axis::Y));
@@ -457,7 +462,12 @@ fn closed_loop_campaign_agrees_with_the_steady_one_on_a_reduced_grid() {
             c.max_rel_k,
             at(c.worst_k_at)
         );
-        assert!(c.max_abs_current <= 2e-7, "{}: Δi {:e}", unit.name, c.max_abs_current);
+        assert!(
+            c.max_abs_current <= 2e-7,
+            "{}: Δi {:e}",
+            unit.name,
+            c.max_abs_current
+        );
         // Not trivially equal: the closed loop has its own (RK4) error.
         assert!(c.max_abs_delta > 0.0);
     }
@@ -472,9 +482,10 @@ fn steady_start_and_start_from_rest_settle_to_the_same_means() {
     let p = pt(4.0 * DEG, 67.5 * DEG, 180.64);
     let rates = [-0.05, 0.0, 0.05];
     let mut s = ClosedLoopSettings::default();
-    let steady =
-        simulate_axis_from_steady(&unit, &p, Axis::X, &rates, &s, &|k| test_rng(0, 0, Axis::X, k))
-            .unwrap();
+    let steady = simulate_axis_from_steady(&unit, &p, Axis::X, &rates, &s, &|k| {
+        test_rng(0, 0, Axis::X, k)
+    })
+    .unwrap();
     s.start = Start::Rest;
     let rest = simulate_axis(&unit, &p, Axis::X, &rates, &s, run_rng(0, 0, Axis::X)).unwrap();
     for (a, b) in steady.iter().zip(&rest) {
