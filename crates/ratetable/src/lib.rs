@@ -22,6 +22,7 @@ pub mod coupled;
 pub mod error;
 pub mod fit;
 pub mod grid;
+pub mod profile;
 pub mod raw;
 pub mod settings;
 pub mod sim;

@@ -46,6 +46,7 @@
 //!   procedure from rest ([`test_profile`]).
 use crate::error::RatetableError;
 use crate::grid::GridPoint;
+pub use crate::profile::{SensorSample, TableProfile};
 use crate::raw::{Axis, RawRow};
 use crate::settings::CampaignSettings;
 use gyrowheel_dynamics::eom::{
@@ -709,6 +710,11 @@ struct Out {
     tilt_err: C64,
     spin_rate_err: f64,
     spin_angle_err: f64,
+    /// What the loops read: tilt pick-off, tilt-rate signal, spin angle and rate.
+    tilt_m: C64,
+    tilt_rate_m: C64,
+    spin_angle_m: f64,
+    spin_rate_m: f64,
 }
 
 impl<'a> Simulation<'a> {
@@ -979,6 +985,10 @@ impl<'a> Simulation<'a> {
             tilt_err: self.z_c - z_true,
             spin_rate_err: qd.z - ws,
             spin_angle_err: q.z - ws * t,
+            tilt_m: z_m,
+            tilt_rate_m: d,
+            spin_angle_m: thz_m,
+            spin_rate_m: thzd_m,
         })
     }
 
@@ -1013,17 +1023,10 @@ impl<'a> Simulation<'a> {
 
     /// One RK4 step with the case motion given by `rate(t) → (ω, ω̇)`; returns the
     /// outputs at the start of the step.
-    fn rk4(&mut self, rate: &dyn Fn(f64) -> (f64, f64)) -> Result<Out, String> {
+    fn rk4(&mut self, case: &dyn Fn(f64) -> CaseMotion) -> Result<Out, String> {
         let h = self.h;
         let t = self.step as f64 * h;
         let nz = self.draw_noise();
-        let case = |t: f64| {
-            let (w, wd) = rate(t);
-            CaseMotion {
-                omega: self.axis * w,
-                omega_dot: self.axis * wd,
-            }
-        };
         let fail = || "singular mass matrix (the state left the physical range)".to_string();
         // Only the states in use (plant, integrators, filter, resonators) are advanced.
         let na = RES + 2 * (self.nt + self.nz);
@@ -1087,19 +1090,24 @@ impl<'a> Simulation<'a> {
             let t0 = self.step as f64 * self.h;
             let dur = n as f64 * self.h;
             let seg = *seg;
-            let rate = move |t: f64| {
+            let axis = self.axis;
+            let case = move |t: f64| {
                 let x = if dur > 0.0 {
                     ((t - t0) / dur).clamp(0.0, 1.0)
                 } else {
                     1.0
                 };
-                seg.rate(x, dur)
+                let (w, wd) = seg.rate(x, dur);
+                CaseMotion {
+                    omega: axis * w,
+                    omega_dot: axis * wd,
+                }
             };
             let average = matches!(seg, Segment::Hold { average: true, .. });
             let (mut sx, mut sy, mut ex, mut ey, mut e2, mut s2) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
             for _ in 0..n {
                 let t = self.step as f64 * self.h;
-                let o = self.rk4(&rate)?;
+                let o = self.rk4(&case)?;
                 probe(&Sample {
                     t,
                     i_x: o.i_x,
@@ -1132,6 +1140,51 @@ impl<'a> Simulation<'a> {
             }
         }
         Ok(means)
+    }
+}
+
+impl Simulation<'_> {
+    /// Runs a time-varying table motion about x_c and y_c at once
+    /// ([`TableProfile`]) for `duration` seconds (rounded up to whole steps),
+    /// calling `record` at every step point with what the sensors read
+    /// ([`SensorSample`]). The table axis given at construction is not used here; the
+    /// current sensor is read (and its noise drawn) at every sample. Time continues
+    /// from the steps already taken, and the profile's time origin is where this run
+    /// starts.
+    pub fn run_table_profile(
+        &mut self,
+        profile: &TableProfile,
+        duration: f64,
+        record: &mut dyn FnMut(&SensorSample),
+    ) -> Result<(), String> {
+        profile.validate()?;
+        if !duration.is_finite() || duration < 0.0 {
+            return Err(format!(
+                "duration = {duration}: must be finite and non-negative (s)"
+            ));
+        }
+        let n = (duration / self.h).ceil() as u64;
+        let t0 = self.step as f64 * self.h;
+        let case = |t: f64| profile.motion(t - t0);
+        for _ in 0..n {
+            let t = self.step as f64 * self.h;
+            let o = self.rk4(&case)?;
+            let (i_x, i_y) = self.record(o.i_x, o.i_y);
+            let m = profile.motion(t - t0);
+            record(&SensorSample {
+                t: t - t0,
+                table_rate: (m.omega.x, m.omega.y),
+                table_acceleration: (m.omega_dot.x, m.omega_dot.y),
+                tilt: (o.tilt_m.re, o.tilt_m.im),
+                tilt_rate: (o.tilt_rate_m.re, o.tilt_rate_m.im),
+                spin_angle: o.spin_angle_m,
+                spin_rate: o.spin_rate_m,
+                i_x,
+                i_y,
+                tilt_error: (o.tilt_err.re, o.tilt_err.im),
+            });
+        }
+        Ok(())
     }
 }
 

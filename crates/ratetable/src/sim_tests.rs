@@ -493,3 +493,161 @@ fn steady_start_and_start_from_rest_settle_to_the_same_means() {
         assert!(d < 2e-9, "{a:?} vs {b:?}: {d:e} A");
     }
 }
+
+/// A slew about both table axes at once (rest, constant ω̇ to (0.03, −0.02) rad/s,
+/// coast, stop): the recorded table rate is the profile's; the loop holds the tilt
+/// through it; over the last whole spin periods of the coast the recorded currents
+/// are the steady state's at ω_c = (0.03, −0.02, 0) to 1e-7 A; the same seed gives the
+/// same streams.
+#[test]
+fn slew_about_two_axes_records_the_streams_and_settles_to_the_steady_state() {
+    let unit = Unit::design();
+    let p = pt(3.0 * DEG, 40.0 * DEG, 150.0);
+    let s = ClosedLoopSettings::default();
+    let prof = TableProfile::Slew {
+        rest: 0.1,
+        acceleration: (0.06, -0.04),
+        accelerate: 0.5,
+        coast: 2.0,
+    };
+    let run = || {
+        let mut sim =
+            Simulation::at_steady_state(&unit, &p, Axis::X, 0.0, &s, test_rng(1, 0, Axis::X, 0))
+                .unwrap();
+        let mut v = Vec::new();
+        sim.run_table_profile(&prof, 3.2, &mut |x| v.push(*x))
+            .unwrap();
+        (v, sim.h)
+    };
+    let (v, h) = run();
+    assert_eq!(v.len(), (3.2 / h).ceil() as usize);
+    let at = |t: f64| v[(t / h).round() as usize];
+    assert_eq!(at(0.05).table_rate, (0.0, 0.0));
+    let r = at(0.35).table_rate;
+    assert!((r.0 - 0.06 * 0.25).abs() < 1e-3 * 0.06 && (r.1 + 0.04 * 0.25).abs() < 1e-3 * 0.04);
+    assert_eq!(at(1.5).table_rate, (0.06 * 0.5, -0.04 * 0.5));
+    assert_eq!(at(3.15).table_rate, (0.0, 0.0));
+    let worst = v
+        .iter()
+        .map(|x| x.tilt_error.0.hypot(x.tilt_error.1))
+        .fold(0.0, f64::max);
+    // The acceleration phases are a ramp disturbance to the tilt loop: measured
+    // 1.1e-4 rad at most; the bound says the loop stays in control.
+    assert!(worst < 5e-4, "tilt error {worst:e} rad during the slew");
+    // The last 20 whole spin periods of the coast (it ends at 2.6 s).
+    let n = s.steps_per_period;
+    let end = (2.6 / h).floor() as usize;
+    let w = &v[end - 20 * n..end];
+    let mean = |f: &dyn Fn(&SensorSample) -> f64| w.iter().map(f).sum::<f64>() / w.len() as f64;
+    let st = gyrowheel_dynamics::steady_state(
+        &unit.truth,
+        &gyrowheel_dynamics::Condition {
+            phi_x: p.phi_x,
+            phi_y: p.phi_y,
+            omega_s: p.omega_s,
+            omega_c: Vector3::new(0.03, -0.02, 0.0),
+        },
+    )
+    .unwrap();
+    let rms = mean(&|x| x.tilt_error.0.powi(2) + x.tilt_error.1.powi(2)).sqrt();
+    assert!(
+        rms < 1e-7,
+        "tilt error {rms:e} rad RMS at the end of the coast"
+    );
+    let d = (mean(&|x| x.i_x) - st.i_x)
+        .abs()
+        .max((mean(&|x| x.i_y) - st.i_y).abs());
+    assert!(
+        d < 1e-7,
+        "coast mean currents off the steady state by {d:e} A"
+    );
+    assert_eq!(run().0, v);
+}
+
+/// A sine about both axes with the realistic sensors: the recorded tilt is the true
+/// tilt plus the pick-off's noise and quantization (RMS √(σ² + q²/12)), and the
+/// recorded table rate is the sine.
+#[test]
+fn sine_profile_records_what_the_sensors_read() {
+    let unit = Unit::design();
+    let p = pt(2.0 * DEG, 120.0 * DEG, 160.0);
+    let s = ClosedLoopSettings {
+        sensors: Sensors::Realistic,
+        ..ClosedLoopSettings::default()
+    };
+    let prof = TableProfile::Sine {
+        amplitude: (0.05, 0.03),
+        frequency: 2.0,
+        phase: (0.0, 1.0),
+    };
+    let mut sim =
+        Simulation::at_steady_state(&unit, &p, Axis::X, 0.0, &s, test_rng(3, 0, Axis::X, 0))
+            .unwrap();
+    let mut v = Vec::new();
+    sim.run_table_profile(&prof, 1.0, &mut |x| v.push(*x))
+        .unwrap();
+    let m = SensorModel::realistic();
+    let expect = (m.tilt_noise.powi(2) + m.tilt_resolution.powi(2) / 12.0).sqrt();
+    let mut e2 = 0.0;
+    for x in &v {
+        // true tilt = φ_c − error
+        let ex = x.tilt.0 - (p.phi_x - x.tilt_error.0);
+        let ey = x.tilt.1 - (p.phi_y - x.tilt_error.1);
+        e2 += ex * ex + ey * ey;
+        let wx = 0.05 * (std::f64::consts::TAU * 2.0 * x.t).sin();
+        assert!((x.table_rate.0 - wx).abs() < 1e-15);
+    }
+    let rms = (e2 / (2 * v.len()) as f64).sqrt();
+    assert!(
+        (rms / expect - 1.0).abs() < 0.05,
+        "pick-off error RMS {rms:e} vs {expect:e}"
+    );
+    let worst = v
+        .iter()
+        .map(|x| x.tilt_error.0.hypot(x.tilt_error.1))
+        .fold(0.0, f64::max);
+    // 2 Hz is inside the tilt loop's bandwidth (crossover ≈ 8 Hz) but not far:
+    // measured 9.5e-4 rad at most; the bound says the loop stays in control.
+    assert!(worst < 3e-3, "tilt error {worst:e}");
+}
+
+#[test]
+fn steps_reach_each_rate_and_bad_profiles_are_refused() {
+    let prof = TableProfile::Steps {
+        times: vec![0.1, 0.5],
+        rates: vec![(0.02, 0.0), (-0.01, 0.03)],
+        rise: 0.05,
+    };
+    prof.validate().unwrap();
+    assert_eq!(prof.motion(0.05).omega, Vector3::zeros());
+    let m = prof.motion(0.125);
+    assert!((m.omega.x - 0.01).abs() < 1e-15 && (m.omega_dot.x - 0.4).abs() < 1e-12);
+    assert_eq!(prof.motion(0.3).omega, Vector3::new(0.02, 0.0, 0.0));
+    assert_eq!(prof.motion(0.7).omega, Vector3::new(-0.01, 0.03, 0.0));
+    for bad in [
+        TableProfile::Steps {
+            times: vec![0.1, 0.12],
+            rates: vec![(0.0, 0.0), (0.1, 0.0)],
+            rise: 0.05,
+        },
+        TableProfile::Steps {
+            times: vec![0.1],
+            rates: vec![],
+            rise: 0.05,
+        },
+        TableProfile::Sine {
+            amplitude: (f64::NAN, 0.0),
+            frequency: 1.0,
+            phase: (0.0, 0.0),
+        },
+        TableProfile::Slew {
+            rest: -1.0,
+            acceleration: (0.1, 0.0),
+            accelerate: 0.1,
+            coast: 0.0,
+        },
+    ] {
+        let e = bad.validate().unwrap_err();
+        assert!(e.contains("table profile"), "{e}");
+    }
+}
