@@ -1,8 +1,8 @@
 //! The closed-loop simulation platform of Fig. 7 (Part 1): a unit on a rate table.
 //!
 //! * **Plant**: the exact nonlinear 3-body model of gyrowheel-dynamics
-//!   ([`forward_dynamics`]) with the unit's *true* parameters, the coil mapping of
-//!   model.md §3 ([`generalized_torques`]), the case turning with the table:
+//!   ([`gyrowheel_dynamics::forward_dynamics`]) with the unit's *true* parameters, the coil mapping of
+//!   model.md §3 ([`gyrowheel_dynamics::generalized_torques`]), the case turning with the table:
 //!   ω_c(t) = ω(t)·a, ω̇_c(t) = ω̇(t)·a, a the table axis in F_c ([`Axis::direction`]).
 //! * **Spin loop**: the motor torque T_m locks the spin angle to θ_ref = ωs t (PD on
 //!   the angle with the measured spin rate, integral action, and resonant terms at
@@ -38,18 +38,29 @@
 //!   |λ h| is about 0.05, far inside RK4's stability region; the step is set by the
 //!   accuracy of the mean currents (O(h⁴): 4e-8 A at 4°), and the step-halving test
 //!   shows the result converged.
+//! * **Start**: by default each (axis, rate) test starts on the exact periodic steady
+//!   state of model.md §6 with the controller states consistent with it
+//!   ([`Simulation::at_steady_state`]), each next rate of an axis also with the
+//!   departure the previous one settled to ([`simulate_axis_from_steady`]), so that
+//!   a test settles in a few spin periods; [`Start::Rest`] runs the Section 4.2
+//!   procedure from rest ([`test_profile`]).
 use crate::error::RatetableError;
 use crate::grid::GridPoint;
+pub use crate::profile::{SensorSample, TableProfile};
 use crate::raw::{Axis, RawRow};
 use crate::settings::CampaignSettings;
-use gyrowheel_dynamics::eom::{forward_dynamics, generalized_torques, CaseMotion, Inputs, State};
+use gyrowheel_dynamics::eom::{
+    forward_dynamics_reference, forward_dynamics_sc, generalized_torques, CaseMotion, Inputs,
+    SinCos, State,
+};
 use gyrowheel_dynamics::kinematics::tilt_from_gimbal;
-use gyrowheel_dynamics::steady::sensor_motion;
+use gyrowheel_dynamics::steady::{sample_at, sensor_motion, Condition};
 use gyrowheel_dynamics::{Params, Unit};
 use nalgebra::{Complex, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::TAU;
 
@@ -207,6 +218,22 @@ impl Sensors {
     }
 }
 
+/// How each closed-loop test begins.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+pub enum Start {
+    /// Every (axis, rate) test is a run of its own, started on the exact periodic
+    /// steady state of model.md §6 with the controller states consistent with it
+    /// ([`Simulation::at_steady_state`]), plus, after the first rate of an axis, the
+    /// departure from it the previous rate's run settled to
+    /// ([`simulate_axis_from_steady`]); the default.
+    #[default]
+    Steady,
+    /// The Section 4.2 procedure as a lab runs it: per axis one run from rest
+    /// ([`Simulation::new`]), `settle_periods` at the first rate, then ramps and
+    /// `rate_settle_periods` between rates ([`test_profile`]).
+    Rest,
+}
+
 /// Settings of the closed-loop method: step, the test timing (in whole spin periods)
 /// and the loops.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -214,6 +241,14 @@ impl Sensors {
 pub struct ClosedLoopSettings {
     /// RK4 steps per spin period, N_step: h = (2π/ωs)/N_step.
     pub steps_per_period: usize,
+    /// How each test begins ([`Start::Steady`] by default).
+    pub start: Start,
+    /// With [`Start::Steady`]: settling of the first table rate of each axis, spin
+    /// periods.
+    pub steady_settle_periods: usize,
+    /// With [`Start::Steady`]: settling of each next rate (started with the previous
+    /// rate's departure), spin periods.
+    pub steady_rate_settle_periods: usize,
     /// Settling at the first table rate of each axis, spin periods.
     pub settle_periods: usize,
     /// Table ramp from one rate to the next, spin periods.
@@ -232,6 +267,9 @@ impl Default for ClosedLoopSettings {
     fn default() -> Self {
         ClosedLoopSettings {
             steps_per_period: 512,
+            start: Start::Steady,
+            steady_settle_periods: 24,
+            steady_rate_settle_periods: 4,
             settle_periods: 120,
             ramp_periods: 2,
             rate_settle_periods: 60,
@@ -577,6 +615,10 @@ impl Controller {
     }
 }
 
+/// Steady samples per spin period from which [`Simulation::at_steady_state`] takes
+/// the harmonics of the steady currents and motor torque.
+pub const STEADY_START_POINTS: usize = 128;
+
 // State layout of the simulation (real components).
 const Q: usize = 0; // q (3), qd (3)
 const XI0: usize = 6; // tilt integrator (complex)
@@ -601,6 +643,26 @@ pub fn tilt_rate(q: &Vector3<f64>, qd: &Vector3<f64>) -> (f64, f64) {
     let nd = w.cross(&n);
     let fx = (-nd.y * n.z + n.y * nd.z) / (n.y * n.y + n.z * n.z);
     let fy = (nd.x * n.z - n.x * nd.z) / (n.x * n.x + n.z * n.z);
+    (fx, fy)
+}
+
+/// [`tilt_rate`] with the sines and cosines of q and the spin axis n given (what
+/// the simulation uses).
+#[inline]
+pub(crate) fn tilt_rate_sc(t: &SinCos, n: &[f64; 3], qd: &Vector3<f64>) -> (f64, f64) {
+    // ω_rel = θ̇z e_z + θ̇x a + θ̇y b, a = (cz, sz, 0), b = (−sz cx, cz cx, sx).
+    let w = [
+        qd.x * t.cz - qd.y * t.sz * t.cx,
+        qd.x * t.sz + qd.y * t.cz * t.cx,
+        qd.z + qd.y * t.sx,
+    ];
+    let nd = [
+        w[1] * n[2] - w[2] * n[1],
+        w[2] * n[0] - w[0] * n[2],
+        w[0] * n[1] - w[1] * n[0],
+    ];
+    let fx = (-nd[1] * n[2] + n[1] * nd[2]) / (n[1] * n[1] + n[2] * n[2]);
+    let fy = (nd[0] * n[2] - n[0] * nd[2]) / (n[0] * n[0] + n[2] * n[2]);
     (fx, fy)
 }
 
@@ -634,10 +696,18 @@ pub struct Simulation<'a> {
     pub h: f64,
     steps_per_period: usize,
     x: X,
+    /// Evaluate the plant by the general routes (the baseline of the benches).
+    reference_plant: bool,
+    /// The state the run started on (for [`Simulation::departure`]).
+    x_start: X,
     /// Steps taken.
     pub step: u64,
     rng: ChaCha8Rng,
 }
+
+/// The departure of a run from its start state ([`Simulation::departure`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Departure([f64; LEN]);
 
 /// Outputs at a step point.
 #[derive(Debug, Clone, Copy)]
@@ -647,9 +717,11 @@ struct Out {
     tilt_err: C64,
     spin_rate_err: f64,
     spin_angle_err: f64,
-    /// What the tilt pick-offs and the spin-rate sensor read.
-    tilt_reading: C64,
-    spin_rate_reading: f64,
+    /// What the loops read: tilt pick-off, tilt-rate signal, spin angle and rate.
+    tilt_m: C64,
+    tilt_rate_m: C64,
+    spin_angle_m: f64,
+    spin_rate_m: f64,
 }
 
 impl<'a> Simulation<'a> {
@@ -688,9 +760,117 @@ impl<'a> Simulation<'a> {
             h: TAU / point.omega_s / settings.steps_per_period as f64,
             steps_per_period: settings.steps_per_period,
             x,
+            x_start: x,
+            reference_plant: false,
             step: 0,
             rng,
         }
+    }
+
+    /// A unit on the table turning at the constant `rate` about `axis`, started on the
+    /// exact periodic steady state of model.md §6 (the ideal loop of the true
+    /// parameters), with the controller states consistent with it: the plant at the
+    /// sensor-mode kinematics at θz = 0 (as [`Simulation::new`]); the tilt integrator
+    /// and each tilt resonator holding the mean and that harmonic of the steady coil
+    /// currents (with the tilt error zero, the controller's output is
+    /// u = g_0 ξ_0 + Σ g_n ξ_n(t), ξ_n(t) = ξ_n(0) e^{i n ωs t}, and u / k_c must be the
+    /// steady currents); the spin integrator and resonators likewise for the steady
+    /// motor torque; the derivative filter at the commanded tilt. The harmonics
+    /// without a resonator (−4, ±6, …) are left to the loop: they set the remaining
+    /// transient, together with the O(h⁴) difference between the exact orbit and the
+    /// RK4 one. The harmonics come from `STEADY_START_POINTS` equispaced steady
+    /// samples per spin period (periodic trapezoidal rule, converged to round-off).
+    pub fn at_steady_state(
+        unit: &'a Unit,
+        point: &GridPoint,
+        axis: Axis,
+        rate: f64,
+        settings: &ClosedLoopSettings,
+        rng: ChaCha8Rng,
+    ) -> Result<Self, String> {
+        let mut sim = Self::new(unit, point, axis, settings, rng);
+        let cond = Condition {
+            phi_x: point.phi_x,
+            phi_y: point.phi_y,
+            omega_s: point.omega_s,
+            omega_c: axis.direction() * rate,
+        };
+        cond.validate().map_err(|e| e.to_string())?;
+        let ctl = &sim.ctl;
+        let n = STEADY_START_POINTS;
+        let zero = Complex::new(0.0, 0.0);
+        let (mut i0, mut t0) = (zero, 0.0);
+        let mut ih = vec![zero; ctl.g.len()];
+        let mut th = vec![zero; ctl.gz.len()];
+        for j in 0..n {
+            let a = TAU * j as f64 / n as f64; // ωs t_j
+            let smp = sample_at(&unit.truth, &cond, a).map_err(|e| e.to_string())?;
+            let i = Complex::new(smp.i_x, smp.i_y);
+            i0 += i;
+            t0 += smp.t_m;
+            for (k, &(nh, _)) in ctl.g.iter().enumerate() {
+                ih[k] += i * Complex::from_polar(1.0, -(nh as f64) * a);
+            }
+            for (k, &(nh, _)) in ctl.gz.iter().enumerate() {
+                th[k] += Complex::from_polar(smp.t_m, -(nh as f64) * a);
+            }
+        }
+        let inv = 1.0 / n as f64;
+        let set = |x: &mut X, k: usize, v: C64| {
+            x[k] = v.re;
+            x[k + 1] = v.im;
+        };
+        let div = |a: C64, g: C64| if g.norm() > 0.0 { a / g } else { zero };
+        let mut x = sim.x;
+        set(&mut x, XI0, div(i0 * (ctl.k_c * inv), ctl.g0));
+        for (k, &(_, g)) in ctl.g.iter().enumerate() {
+            set(&mut x, RES + 2 * k, div(ih[k] * (ctl.k_c * inv), g));
+        }
+        set(&mut x, W, sim.z_c);
+        if ctl.gz0 != 0.0 {
+            x[ZI] = t0 * inv / ctl.gz0;
+        }
+        let zr = RES + 2 * sim.nt;
+        for (k, &(_, g)) in ctl.gz.iter().enumerate() {
+            set(&mut x, zr + 2 * k, div(th[k] * inv, g));
+        }
+        sim.x = x;
+        sim.x_start = x;
+        Ok(sim)
+    }
+
+    /// How far the run has moved from the state it started on, at the end of a whole
+    /// number of spin periods (the spin angle taken modulo those periods). For a run
+    /// started by [`Simulation::at_steady_state`] and settled, this is the difference
+    /// between the closed loop's periodic orbit (its RK4 discretization, and the
+    /// harmonics the resonators do not hold) and the ideal steady state.
+    pub fn departure(&self) -> Departure {
+        let mut d = [0.0; LEN];
+        for (k, v) in d.iter_mut().enumerate() {
+            *v = self.x[k] - self.x_start[k];
+        }
+        let periods = self.step / self.steps_per_period as u64;
+        d[Q + 2] -= TAU * periods as f64;
+        Departure(d)
+    }
+
+    /// Adds a [`Departure`] measured on another run of the same condition and axis to
+    /// the start state (typically the settled departure of the previous table rate,
+    /// which varies slowly with the rate), so that a test started on the steady state
+    /// starts closer to the closed loop's own periodic orbit.
+    pub fn add_departure(&mut self, d: &Departure) {
+        for k in 0..LEN {
+            self.x[k] += d.0[k];
+        }
+    }
+
+    /// Evaluates the plant by the general routes it was first written with
+    /// (`tilt_from_gimbal`, [`tilt_rate`], `generalized_torques`,
+    /// `forward_dynamics_reference`: a sin_cos per angle in each, nalgebra matrices
+    /// and a Cholesky solve) instead of the fused evaluation; the same equations, for
+    /// the benches' baseline and the check that the two agree.
+    pub fn use_reference_plant(&mut self, on: bool) {
+        self.reference_plant = on;
     }
 
     /// The loop design in use.
@@ -716,8 +896,17 @@ impl<'a> Simulation<'a> {
         let ws = ctl.omega_s;
         let q = Vector3::new(x[Q], x[Q + 1], x[Q + 2]);
         let qd = Vector3::new(x[Q + 3], x[Q + 4], x[Q + 5]);
-        // Sensors.
-        let (fx, fy) = tilt_from_gimbal(&q);
+        // One sin_cos per gimbal angle, shared by the tilt, its rate, the coil mapping
+        // and the forward dynamics (or, as a baseline, the general route of each).
+        let fast = (!self.reference_plant).then(|| {
+            let sc = SinCos::of(&q);
+            (sc, sc.spin_axis())
+        });
+        // Sensors: the case-frame tilt (model.md §4), φx = atan2(−n_y, n_z), φy = atan2(n_x, n_z).
+        let (fx, fy) = match &fast {
+            Some((_, n)) => ((-n[1]).atan2(n[2]), n[0].atan2(n[2])),
+            None => tilt_from_gimbal(&q),
+        };
         let sm = &self.sensors;
         let z_true = Complex::new(fx, fy);
         let z_m = Complex::new(
@@ -732,7 +921,10 @@ impl<'a> Simulation<'a> {
         let d = if ctl.omega_f > 0.0 {
             (z_m - w) * ctl.omega_f // ż estimate: filtered derivative of the pick-off
         } else {
-            let (rx, ry) = tilt_rate(&q, &qd);
+            let (rx, ry) = match &fast {
+                Some((sc, n)) => tilt_rate_sc(sc, n, &qd),
+                None => tilt_rate(&q, &qd),
+            };
             Complex::new(rx + nz.tilt_rate.0, ry + nz.tilt_rate.1)
         };
         let mut u = -I * ctl.h * ctl.k_p * e - d * ctl.c + ctl.g0 * Self::c(x, XI0);
@@ -748,14 +940,31 @@ impl<'a> Simulation<'a> {
         for k in 0..self.nz {
             t_m += 2.0 * (ctl.gz[k].1 * Self::c(x, zr + 2 * k)).re;
         }
-        // Plant.
-        let inputs = Inputs {
-            i_x: i_cmd.re,
-            i_y: i_cmd.im,
-            t_m,
+        // Plant: the coil mapping of model.md §3 (τ_c = k_c(φ) [i_x, i_y, 0] in F_c on
+        // the θx and θy axes a = Rz e_x, b = Rz Rx e_y; as `generalized_torques`), then
+        // the forward dynamics.
+        let state = State { q, qd };
+        let qdd = match &fast {
+            Some((sc, _)) => {
+                let kc = self.truth.coil_constant(fx, fy);
+                let (tx, ty) = (kc * i_cmd.re, kc * i_cmd.im);
+                let tg = Vector3::new(
+                    tx * sc.cz + ty * sc.sz,
+                    tx * (-sc.sz * sc.cx) + ty * (sc.cz * sc.cx),
+                    t_m,
+                );
+                forward_dynamics_sc(self.truth, sc, &state, case, &tg)?
+            }
+            None => {
+                let inputs = Inputs {
+                    i_x: i_cmd.re,
+                    i_y: i_cmd.im,
+                    t_m,
+                };
+                let tg = generalized_torques(self.truth, &q, &inputs);
+                forward_dynamics_reference(self.truth, &state, case, &tg)?
+            }
         };
-        let tg = generalized_torques(self.truth, &q, &inputs);
-        let qdd = forward_dynamics(self.truth, &State { q, qd }, case, &tg)?;
         for k in 0..3 {
             dx[Q + k] = qd[k];
             dx[Q + 3 + k] = qdd[k];
@@ -783,8 +992,10 @@ impl<'a> Simulation<'a> {
             tilt_err: self.z_c - z_true,
             spin_rate_err: qd.z - ws,
             spin_angle_err: q.z - ws * t,
-            tilt_reading: z_m,
-            spin_rate_reading: thzd_m,
+            tilt_m: z_m,
+            tilt_rate_m: d,
+            spin_angle_m: thz_m,
+            spin_rate_m: thzd_m,
         })
     }
 
@@ -819,17 +1030,10 @@ impl<'a> Simulation<'a> {
 
     /// One RK4 step with the case motion given by `rate(t) → (ω, ω̇)`; returns the
     /// outputs at the start of the step.
-    fn rk4(&mut self, rate: &dyn Fn(f64) -> (f64, f64)) -> Result<Out, String> {
+    fn rk4(&mut self, case: &dyn Fn(f64) -> CaseMotion) -> Result<Out, String> {
         let h = self.h;
         let t = self.step as f64 * h;
         let nz = self.draw_noise();
-        let case = |t: f64| {
-            let (w, wd) = rate(t);
-            CaseMotion {
-                omega: self.axis * w,
-                omega_dot: self.axis * wd,
-            }
-        };
         let fail = || "singular mass matrix (the state left the physical range)".to_string();
         // Only the states in use (plant, integrators, filter, resonators) are advanced.
         let na = RES + 2 * (self.nt + self.nz);
@@ -893,19 +1097,24 @@ impl<'a> Simulation<'a> {
             let t0 = self.step as f64 * self.h;
             let dur = n as f64 * self.h;
             let seg = *seg;
-            let rate = move |t: f64| {
+            let axis = self.axis;
+            let case = move |t: f64| {
                 let x = if dur > 0.0 {
                     ((t - t0) / dur).clamp(0.0, 1.0)
                 } else {
                     1.0
                 };
-                seg.rate(x, dur)
+                let (w, wd) = seg.rate(x, dur);
+                CaseMotion {
+                    omega: axis * w,
+                    omega_dot: axis * wd,
+                }
             };
             let average = matches!(seg, Segment::Hold { average: true, .. });
             let (mut sx, mut sy, mut ex, mut ey, mut e2, mut s2) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
             for _ in 0..n {
                 let t = self.step as f64 * self.h;
-                let o = self.rk4(&rate)?;
+                let o = self.rk4(&case)?;
                 let current = if average {
                     Some(self.record(o.i_x, o.i_y))
                 } else {
@@ -919,8 +1128,8 @@ impl<'a> Simulation<'a> {
                     spin_rate_error: o.spin_rate_err,
                     spin_angle_error: o.spin_angle_err,
                     averaging: average,
-                    tilt_reading: (o.tilt_reading.re, o.tilt_reading.im),
-                    spin_rate_reading: o.spin_rate_reading,
+                    tilt_reading: (o.tilt_m.re, o.tilt_m.im),
+                    spin_rate_reading: o.spin_rate_m,
                     current_reading: current,
                 });
                 if let Some((a, b)) = current {
@@ -948,6 +1157,51 @@ impl<'a> Simulation<'a> {
     }
 }
 
+impl Simulation<'_> {
+    /// Runs a time-varying table motion about x_c and y_c at once
+    /// ([`TableProfile`]) for `duration` seconds (rounded up to whole steps),
+    /// calling `record` at every step point with what the sensors read
+    /// ([`SensorSample`]). The table axis given at construction is not used here; the
+    /// current sensor is read (and its noise drawn) at every sample. Time continues
+    /// from the steps already taken, and the profile's time origin is where this run
+    /// starts.
+    pub fn run_table_profile(
+        &mut self,
+        profile: &TableProfile,
+        duration: f64,
+        record: &mut dyn FnMut(&SensorSample),
+    ) -> Result<(), String> {
+        profile.validate()?;
+        if !duration.is_finite() || duration < 0.0 {
+            return Err(format!(
+                "duration = {duration}: must be finite and non-negative (s)"
+            ));
+        }
+        let n = (duration / self.h).ceil() as u64;
+        let t0 = self.step as f64 * self.h;
+        let case = |t: f64| profile.motion(t - t0);
+        for _ in 0..n {
+            let t = self.step as f64 * self.h;
+            let o = self.rk4(&case)?;
+            let (i_x, i_y) = self.record(o.i_x, o.i_y);
+            let m = profile.motion(t - t0);
+            record(&SensorSample {
+                t: t - t0,
+                table_rate: (m.omega.x, m.omega.y),
+                table_acceleration: (m.omega_dot.x, m.omega_dot.y),
+                tilt: (o.tilt_m.re, o.tilt_m.im),
+                tilt_rate: (o.tilt_rate_m.re, o.tilt_rate_m.im),
+                spin_angle: o.spin_angle_m,
+                spin_rate: o.spin_rate_m,
+                i_x,
+                i_y,
+                tilt_error: (o.tilt_err.re, o.tilt_err.im),
+            });
+        }
+        Ok(())
+    }
+}
+
 /// The noise RNG of one run: ChaCha8 seeded with the master seed, on a stream
 /// derived from the condition index and the axis, so that every run has its own
 /// reproducible sequence whatever the thread that runs it.
@@ -962,6 +1216,66 @@ pub fn run_rng(seed: u64, condition: usize, axis: Axis) -> ChaCha8Rng {
     // Touch the generator so that an unused one is still well defined.
     let _ = rng.random::<u32>();
     rng
+}
+
+/// The noise RNG of one table rate's run started on the steady state ([`Start::Steady`]):
+/// ChaCha8 seeded with the master seed, on a stream given by the condition index,
+/// the axis and the index of the table rate (top bit set, so that these streams are
+/// apart from those of [`run_rng`]); independent of the thread that runs the test.
+pub fn test_rng(seed: u64, condition: usize, axis: Axis, rate_index: usize) -> ChaCha8Rng {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let a = match axis {
+        Axis::X => 0,
+        Axis::Y => 1,
+        Axis::XY => 2,
+    };
+    rng.set_stream(1 << 63 | (condition as u64 * 4 + a) << 20 | rate_index as u64);
+    let _ = rng.random::<u32>();
+    rng
+}
+
+/// The closed-loop tests of one axis at one condition started on the steady state
+/// ([`Start::Steady`]), one run per table rate, in the order of `rates`: the first
+/// run starts on the exact steady state ([`Simulation::at_steady_state`]) and settles
+/// `steady_settle_periods`; each next one starts on its own rate's steady state plus
+/// the departure the previous run had settled to ([`Simulation::departure`]) and
+/// settles `steady_rate_settle_periods`; each then averages over `average_periods`.
+/// `rng(k)` is the noise generator of the k-th rate's run.
+pub fn simulate_axis_from_steady(
+    unit: &Unit,
+    point: &GridPoint,
+    axis: Axis,
+    rates: &[f64],
+    settings: &ClosedLoopSettings,
+    rng: &dyn Fn(usize) -> ChaCha8Rng,
+) -> Result<Vec<WindowMean>, String> {
+    let mut dep: Option<Departure> = None;
+    let mut out = Vec::with_capacity(rates.len());
+    for (k, &w) in rates.iter().enumerate() {
+        let mut sim = Simulation::at_steady_state(unit, point, axis, w, settings, rng(k))?;
+        let settle = match &dep {
+            Some(d) => {
+                sim.add_departure(d);
+                settings.steady_rate_settle_periods
+            }
+            None => settings.steady_settle_periods,
+        };
+        let m = sim.run(&[
+            Segment::Hold {
+                rate: w,
+                periods: settle,
+                average: false,
+            },
+            Segment::Hold {
+                rate: w,
+                periods: settings.average_periods,
+                average: true,
+            },
+        ])?;
+        dep = Some(sim.departure());
+        out.push(m[0]);
+    }
+    Ok(out)
 }
 
 /// The closed-loop test of one axis at one condition: the Section 4.2 profile
@@ -986,27 +1300,46 @@ pub fn closed_loop_condition(
     index: usize,
 ) -> Result<Vec<RawRow>, RatetableError> {
     let rates = settings.rates.values();
+    let cl = &settings.closed_loop;
+    let err = |message| RatetableError::Simulation {
+        index,
+        phi_x: point.phi_x,
+        phi_y: point.phi_y,
+        omega_s: point.omega_s,
+        message,
+    };
+    let row = |axis: Axis, m: &WindowMean| RawRow {
+        axis,
+        phi_x: point.phi_x,
+        phi_y: point.phi_y,
+        omega_s: point.omega_s,
+        table_rate: m.table_rate,
+        i_x: m.i_x,
+        i_y: m.i_y,
+    };
     let mut out = Vec::with_capacity(rates.len() * settings.axes.len());
-    for &axis in &settings.axes {
-        let rng = run_rng(settings.seed, index, axis);
-        let means = simulate_axis(unit, point, axis, &rates, &settings.closed_loop, rng).map_err(
-            |message| RatetableError::Simulation {
-                index,
-                phi_x: point.phi_x,
-                phi_y: point.phi_y,
-                omega_s: point.omega_s,
-                message,
-            },
-        )?;
-        out.extend(means.iter().map(|m| RawRow {
-            axis,
-            phi_x: point.phi_x,
-            phi_y: point.phi_y,
-            omega_s: point.omega_s,
-            table_rate: m.table_rate,
-            i_x: m.i_x,
-            i_y: m.i_y,
-        }));
+    match cl.start {
+        Start::Rest => {
+            for &axis in &settings.axes {
+                let rng = run_rng(settings.seed, index, axis);
+                let means = simulate_axis(unit, point, axis, &rates, cl, rng).map_err(err)?;
+                out.extend(means.iter().map(|m| row(axis, m)));
+            }
+        }
+        Start::Steady => {
+            // The axes in parallel (the rates of an axis are chained); collected in order.
+            let means: Vec<Result<Vec<WindowMean>, String>> = settings
+                .axes
+                .par_iter()
+                .map(|&axis| {
+                    let rng = |k: usize| test_rng(settings.seed, index, axis, k);
+                    simulate_axis_from_steady(unit, point, axis, &rates, cl, &rng)
+                })
+                .collect();
+            for (&axis, m) in settings.axes.iter().zip(means) {
+                out.extend(m.map_err(err)?.iter().map(|m| row(axis, m)));
+            }
+        }
     }
     Ok(out)
 }

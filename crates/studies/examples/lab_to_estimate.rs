@@ -12,9 +12,7 @@
 //! not on the table's grid, beside the truth and Eq. (14).
 use gyrowheel_dynamics::Unit;
 use gyrowheel_estimator::{PaperEstimator, Telemetry};
-use gyrowheel_ratetable::{
-    fit_raw, raw_table, read_raw, run_campaign, CampaignSettings, Silent,
-};
+use gyrowheel_ratetable::{fit_raw, raw_table, read_raw, run_campaign, CampaignSettings, Silent};
 use gyrowheel_studies::sample::{probe, Point};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {

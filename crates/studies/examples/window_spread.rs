@@ -9,11 +9,11 @@ type Result<T> = std::result::Result<T, Box<dyn std::error::Error + Send + Sync>
 use gyrowheel_dynamics::Unit;
 use gyrowheel_ratetable::sim::{run_rng, ClosedLoopSettings, Sensors};
 use gyrowheel_ratetable::{Axis, GridPoint, TableRates};
-use rayon::prelude::*;
 use gyrowheel_studies::noise::{
     exact_coefficients, invert_single, rate_gain, simulate_reported, CurrentFloor, NoiseSettings,
 };
 use gyrowheel_studies::sample::Sampling;
+use rayon::prelude::*;
 
 fn main() -> Result<()> {
     let args: Vec<String> = std::env::args().collect();
@@ -35,7 +35,8 @@ fn main() -> Result<()> {
     println!("seed windows: ratio(total) ratio(current share) ratio(rest) corr(current,rest)");
     for r in 0..reps {
         let seed = s.seed + r;
-        let conds = Sampling::of_unit(&unit, s.rate_max).draw(nc, gyrowheel_studies::seeds::derive(seed, 0x77));
+        let conds = Sampling::of_unit(&unit, s.rate_max)
+            .draw(nc, gyrowheel_studies::seeds::derive(seed, 0x77));
         let jobs: Vec<(usize, Axis)> = (0..nc).flat_map(|c| [(c, Axis::X), (c, Axis::Y)]).collect();
         // per job, per window: (total error, current share, rest, floor)
         let per: Vec<Vec<(f64, f64, f64, f64)>> = jobs
