@@ -126,7 +126,7 @@ fn cases() -> Vec<Case> {
                 raw_ok()
                     .replace(",i_y\n", "\n")
                     .lines()
-                    .map(|l| l.rsplitn(2, ',').nth(1).unwrap_or(l).to_string() + "\n")
+                    .map(|l| l.rsplit_once(',').map_or(l, |(a, _)| a).to_string() + "\n")
                     .collect::<String>()
                     .replacen(
                         "axis,phi_x,phi_y,omega_s,table_rate\n",

@@ -276,13 +276,15 @@ fn synthetic_model_file(dir: &Path) -> PathBuf {
 }
 
 fn small_eval() -> EvalSettings {
-    let mut s = EvalSettings::default();
-    s.n = 30;
+    let mut s = EvalSettings {
+        n: 30,
+        figures: false,
+        ..EvalSettings::default()
+    };
     s.sweep.points = 4;
     s.sweep.spins = vec![140.0];
     s.table2.spin_points = 51;
     s.table2.lambda_points = 16;
-    s.figures = false;
     s
 }
 

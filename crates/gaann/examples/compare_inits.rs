@@ -32,8 +32,10 @@ fn main() {
     let paper = [1.5940e-8, 1.0707e-8, 7.4277e-10, 1.2611e-9];
     println!("init    seed net        train_mse   test_mse    offgrid_mse  paper_test  epochs stop      init_mse    seconds");
     for init in inits {
-        let mut s = TrainSettings::default();
-        s.init = init;
+        let mut s = TrainSettings {
+            init,
+            ..TrainSettings::default()
+        };
         if let Some(e) = epochs {
             s.trainbr.epochs = e;
         }

@@ -1,4 +1,5 @@
 //! End-to-end tests on a synthetic campaign table of the paper's grid.
+#![allow(clippy::field_reassign_with_default, clippy::type_complexity)] // test tables
 use gyrowheel_gaann::*;
 
 fn reduced(init: Init) -> TrainSettings {

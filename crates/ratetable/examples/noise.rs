@@ -7,8 +7,8 @@ fn main() {
     let unit = Unit::design();
     let d = 4f64.to_radians();
     let p = GridPoint {
-        phi_x: d * 0.7071,
-        phi_y: d * 0.7071,
+        phi_x: d * std::f64::consts::FRAC_1_SQRT_2,
+        phi_y: d * std::f64::consts::FRAC_1_SQRT_2,
         omega_s: 180.64,
     };
     let r = SensorModel::realistic();

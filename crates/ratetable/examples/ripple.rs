@@ -13,7 +13,7 @@ fn main() {
         };
         let s = steady_samples(&unit.truth, &c, 256).unwrap();
         let amp = |f: &dyn Fn(&gyrowheel_dynamics::steady::SteadySample) -> f64| {
-            let m = s.iter().map(|x| f(x)).sum::<f64>() / s.len() as f64;
+            let m = s.iter().map(f).sum::<f64>() / s.len() as f64;
             (m, s.iter().map(|x| (f(x) - m).abs()).fold(0.0, f64::max))
         };
         println!(

@@ -351,6 +351,86 @@ pub fn fit_surfaces(
     })
 }
 
+/// The whole coupled calibration of a raw rate-table data set (tests about x, y and
+/// the diagonal): the per-condition fits ([`fit_conditions`]), the Chebyshev surfaces
+/// ([`fit_surfaces`]) over the data's envelope, and the model file of kind
+/// `coupled-second-order`, checked to compile through the estimator's own loader.
+/// `data` is how the model file names its data (a path, as given).
+pub fn calibrate(
+    raw: &RawData,
+    settings: &SurfaceSettings,
+    data: &str,
+) -> Result<
+    (
+        gyrowheel_estimator::coupled::file::CoupledModel,
+        Vec<ConditionFit>,
+    ),
+    RatetableError,
+> {
+    use gyrowheel_estimator::coupled::file::{CoupledModel, Surface, KIND_COUPLED};
+    let fits = fit_conditions(raw)?;
+    let px: Vec<f64> = fits.iter().map(|f| f.phi_x).collect();
+    let py: Vec<f64> = fits.iter().map(|f| f.phi_y).collect();
+    let ws: Vec<f64> = fits.iter().map(|f| f.omega_s).collect();
+    let envelope = gyrowheel_estimator::model::Envelope::of_data(&px, &py, &ws);
+    if !(envelope.tilt_max > 0.0 && envelope.spin_max > envelope.spin_min) {
+        return Err(RatetableError::Calibration {
+            path: raw.path.clone(),
+            message: "the calibration needs tilted conditions and at least two spin rates".into(),
+        });
+    }
+    let s = fit_surfaces(
+        &fits,
+        settings,
+        envelope.tilt_max,
+        (envelope.spin_min, envelope.spin_max),
+    )?;
+    let mut map = BTreeMap::new();
+    map.insert("deg_xy".into(), settings.deg_xy.to_string());
+    map.insert("deg_z".into(), settings.deg_z.to_string());
+    map.insert("kappa_scaling".into(), settings.kappa_scaling.to_string());
+    map.insert("conditions".into(), fits.len().to_string());
+    let worst = |k: usize| fits.iter().map(|f| f.residual_rms[k]).fold(0.0, f64::max);
+    map.insert(
+        "condition_fit_rms_max_i_x".into(),
+        format!("{:e}", worst(0)),
+    );
+    map.insert(
+        "condition_fit_rms_max_i_y".into(),
+        format!("{:e}", worst(1)),
+    );
+    let model = CoupledModel {
+        format_version: gyrowheel_estimator::model::FORMAT_VERSION,
+        kind: KIND_COUPLED.into(),
+        producer: format!("gyrowheel calibrate {}", env!("CARGO_PKG_VERSION")),
+        data: data.into(),
+        settings: map,
+        envelope,
+        deg_xy: s.basis.deg_xy,
+        deg_z: s.basis.deg_z,
+        tilt_max: s.scaling.tilt_max,
+        spin_mid: s.scaling.spin_mid,
+        spin_half: s.scaling.spin_half,
+        kappa: s.scaling.kappa,
+        surfaces: (0..COEF_NAMES.len())
+            .map(|k| Surface {
+                name: COEF_NAMES[k].into(),
+                coef: s.coef[k].clone(),
+                residual_max: s.residual_max[k],
+                value_max: s.value_max[k],
+            })
+            .collect(),
+    };
+    // What is written must load.
+    if let Err(e) = model.compile(std::path::Path::new(data)) {
+        return Err(RatetableError::Calibration {
+            path: raw.path.clone(),
+            message: format!("the calibrated model does not compile: {e}"),
+        });
+    }
+    Ok((model, fits))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -476,84 +556,4 @@ mod tests {
         let e = fit_conditions(&raw).unwrap_err().to_string();
         assert!(e.contains("xy") && e.contains("mem.csv"), "{e}");
     }
-}
-
-/// The whole coupled calibration of a raw rate-table data set (tests about x, y and
-/// the diagonal): the per-condition fits ([`fit_conditions`]), the Chebyshev surfaces
-/// ([`fit_surfaces`]) over the data's envelope, and the model file of kind
-/// `coupled-second-order`, checked to compile through the estimator's own loader.
-/// `data` is how the model file names its data (a path, as given).
-pub fn calibrate(
-    raw: &RawData,
-    settings: &SurfaceSettings,
-    data: &str,
-) -> Result<
-    (
-        gyrowheel_estimator::coupled::file::CoupledModel,
-        Vec<ConditionFit>,
-    ),
-    RatetableError,
-> {
-    use gyrowheel_estimator::coupled::file::{CoupledModel, Surface, KIND_COUPLED};
-    let fits = fit_conditions(raw)?;
-    let px: Vec<f64> = fits.iter().map(|f| f.phi_x).collect();
-    let py: Vec<f64> = fits.iter().map(|f| f.phi_y).collect();
-    let ws: Vec<f64> = fits.iter().map(|f| f.omega_s).collect();
-    let envelope = gyrowheel_estimator::model::Envelope::of_data(&px, &py, &ws);
-    if !(envelope.tilt_max > 0.0 && envelope.spin_max > envelope.spin_min) {
-        return Err(RatetableError::Calibration {
-            path: raw.path.clone(),
-            message: "the calibration needs tilted conditions and at least two spin rates".into(),
-        });
-    }
-    let s = fit_surfaces(
-        &fits,
-        settings,
-        envelope.tilt_max,
-        (envelope.spin_min, envelope.spin_max),
-    )?;
-    let mut map = BTreeMap::new();
-    map.insert("deg_xy".into(), settings.deg_xy.to_string());
-    map.insert("deg_z".into(), settings.deg_z.to_string());
-    map.insert("kappa_scaling".into(), settings.kappa_scaling.to_string());
-    map.insert("conditions".into(), fits.len().to_string());
-    let worst = |k: usize| fits.iter().map(|f| f.residual_rms[k]).fold(0.0, f64::max);
-    map.insert(
-        "condition_fit_rms_max_i_x".into(),
-        format!("{:e}", worst(0)),
-    );
-    map.insert(
-        "condition_fit_rms_max_i_y".into(),
-        format!("{:e}", worst(1)),
-    );
-    let model = CoupledModel {
-        format_version: gyrowheel_estimator::model::FORMAT_VERSION,
-        kind: KIND_COUPLED.into(),
-        producer: format!("gyrowheel calibrate {}", env!("CARGO_PKG_VERSION")),
-        data: data.into(),
-        settings: map,
-        envelope,
-        deg_xy: s.basis.deg_xy,
-        deg_z: s.basis.deg_z,
-        tilt_max: s.scaling.tilt_max,
-        spin_mid: s.scaling.spin_mid,
-        spin_half: s.scaling.spin_half,
-        kappa: s.scaling.kappa,
-        surfaces: (0..COEF_NAMES.len())
-            .map(|k| Surface {
-                name: COEF_NAMES[k].into(),
-                coef: s.coef[k].clone(),
-                residual_max: s.residual_max[k],
-                value_max: s.value_max[k],
-            })
-            .collect(),
-    };
-    // What is written must load.
-    if let Err(e) = model.compile(std::path::Path::new(data)) {
-        return Err(RatetableError::Calibration {
-            path: raw.path.clone(),
-            message: format!("the calibrated model does not compile: {e}"),
-        });
-    }
-    Ok((model, fits))
 }

@@ -18,8 +18,8 @@ pub fn markdown(m: &MonteCarlo, prefix: &str) -> String {
     let _ = writeln!(o, "## Monte Carlo over units\n");
     let _ = writeln!(
         o,
-        "{} units, every parameter deviation (the 11 of model.md §5) uniform in ±{:.0} %, seed {}. Each unit: its own simulated rate table (steady method, paper grid, Eq. 20), its own networks ({}, {} GA generations), then {} random conditions × 2 (ω_cx alone, ω_cy alone; φ ≤ 4°, λ in the trained quadrant, noise-free steady telemetry). Eq. (14) uses the design values: it cannot be calibrated.\n",
-        m.units.len(), 100.0 * s.deviation, m.seed, "the pipeline's training settings", m.ga_generations, m.n_conditions
+        "{} units, every parameter deviation (the 11 of model.md §5) uniform in ±{:.0} %, seed {}. Each unit: its own simulated rate table (steady method, paper grid, Eq. 20), its own networks (the pipeline's training settings, {} GA generations), then {} random conditions × 2 (ω_cx alone, ω_cy alone; φ ≤ 4°, λ in the trained quadrant, noise-free steady telemetry). Eq. (14) uses the design values: it cannot be calibrated.\n",
+        m.units.len(), 100.0 * s.deviation, m.seed, m.ga_generations, m.n_conditions
     );
     let _ = writeln!(o, "| across units | Eq. (14) p95 | Eq. (14) max | networks p95 | networks max |\n|---|---|---|---|---|");
     for (name, f) in [

@@ -534,7 +534,7 @@ pub struct UnitBars {
 /// The Monte Carlo figure: per-unit p95..max of |error| of each estimator, log scale.
 pub fn unit_bars(path: &Path, caption: &str, y_label: &str, groups: &[UnitBars]) -> Result<()> {
     let n = groups.iter().map(|g| g.values.len()).max().unwrap_or(0);
-    if !(n > 0) {
+    if n == 0 {
         return Err(anyhow!("no units to plot"));
     }
     let all: Vec<f64> = groups
@@ -542,7 +542,7 @@ pub fn unit_bars(path: &Path, caption: &str, y_label: &str, groups: &[UnitBars])
         .flat_map(|g| g.values.iter().flat_map(|v| [v.0, v.1]))
         .filter(|v| v.is_finite() && *v > 0.0)
         .collect();
-    if !(!all.is_empty()) {
+    if all.is_empty() {
         return Err(anyhow!("nothing positive to plot"));
     }
     let y0 = all.iter().copied().fold(f64::INFINITY, f64::min) / 3.0;

@@ -6,6 +6,8 @@
 //!
 //! `cargo run --release -p gyrowheel-studies --example window_spread -- [R] [CONDITIONS]`
 type Result<T> = std::result::Result<T, Box<dyn std::error::Error + Send + Sync>>;
+/// Per run and window: (total error, current share, rest, floor).
+type Split = (f64, f64, f64, f64);
 use gyrowheel_dynamics::Unit;
 use gyrowheel_ratetable::sim::{run_rng, ClosedLoopSettings, Sensors};
 use gyrowheel_ratetable::{Axis, GridPoint, TableRates};
@@ -39,9 +41,9 @@ fn main() -> Result<()> {
             .draw(nc, gyrowheel_studies::seeds::derive(seed, 0x77));
         let jobs: Vec<(usize, Axis)> = (0..nc).flat_map(|c| [(c, Axis::X), (c, Axis::Y)]).collect();
         // per job, per window: (total error, current share, rest, floor)
-        let per: Vec<Vec<(f64, f64, f64, f64)>> = jobs
+        let per: Vec<Vec<Split>> = jobs
             .par_iter()
-            .map(|&(ci, axis)| -> Result<Vec<(f64, f64, f64, f64)>> {
+            .map(|&(ci, axis)| -> Result<Vec<Split>> {
                 let c = &conds[ci];
                 let p = GridPoint {
                     phi_x: c.phi_x,
@@ -70,7 +72,7 @@ fn main() -> Result<()> {
         let mut line = format!("{seed}");
         for (k, w) in windows.iter().enumerate() {
             let n = per.len() as f64;
-            let ms = |g: &dyn Fn(&(f64, f64, f64, f64)) -> f64| {
+            let ms = |g: &dyn Fn(&Split) -> f64| {
                 (per.iter().map(|v| g(&v[k]).powi(2)).sum::<f64>() / n).sqrt()
             };
             let fl = ms(&|t| t.3);
