@@ -19,6 +19,7 @@
 //! ```
 #![forbid(unsafe_code)]
 
+pub mod allan;
 pub mod coupled;
 pub mod eval;
 pub mod montecarlo;

@@ -111,7 +111,7 @@ fn tmp_path(path: &Path) -> PathBuf {
 }
 
 /// Draws into a temporary PNG with `draw`, then renames it to `path`.
-fn render(
+pub(crate) fn render(
     path: &Path,
     size: (u32, u32),
     draw: impl FnOnce(&DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>) -> Result<()>,

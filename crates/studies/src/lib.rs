@@ -34,6 +34,7 @@
 
 pub mod ablation;
 pub mod allan;
+pub mod allan_run;
 pub mod coupled;
 pub mod error;
 pub mod evaluate;
