@@ -1,6 +1,6 @@
 //! `cargo xtask estimate --model M --input T --output O`: the spacecraft rates from
 //! telemetry, with the paper's estimator (Eq. 28, kind `paper-eq28`, see
-//! docs/estimator.md) or the coupled one of issue 6 (kind `coupled-second-order`),
+//! docs/estimator.md) or the coupled one (kind `coupled-second-order`),
 //! chosen by the model file's `kind`.
 //!
 //! Reads telemetry columns `phi_x, phi_y, omega_s, i_x, i_y` (rad, rad/s, A; any order,
@@ -46,7 +46,7 @@ struct Loaded {
 }
 
 /// Loads a model file of kind `paper-eq28` (the paper's Eq. 28) or
-/// `coupled-second-order` (issue 6), dispatching on its `kind`.
+/// `coupled-second-order`, dispatching on its `kind`.
 fn load_any(path: &std::path::Path) -> Result<Loaded> {
     let text = std::fs::read_to_string(path)
         .with_context(|| format!("{}: cannot read the model file", path.display()))?;
@@ -61,7 +61,7 @@ fn load_any(path: &std::path::Path) -> Result<Loaded> {
                 "format_version": m.format_version,
                 "producer": m.producer,
                 "data": m.data,
-                "method": "coupled second-order current model, inverted for (omega_cx, omega_cy) (issue 6)",
+                "method": "coupled second-order current model, inverted for (omega_cx, omega_cy)",
             }),
         });
     }
@@ -515,7 +515,7 @@ mod tests {
         let _ = std::fs::remove_dir_all(&d);
     }
 
-    /// A coupled model (issue 6) whose currents are the rates (i = ω): the command
+    /// A coupled model whose currents are the rates (i = ω): the command
     /// dispatches on the kind and inverts it.
     #[test]
     fn coupled_kind_is_dispatched() {

@@ -81,6 +81,8 @@ pub struct TrainOverrides {
     pub n_hidden: Option<usize>,
     /// trainbr epochs (the paper: 2000).
     pub trainbr_epochs: Option<u64>,
+    /// Restarts per network (the settings file's `restarts`).
+    pub restarts: Option<usize>,
 }
 
 /// Parses the grid of the configuration: `paper`, `disc`, `sector:N` or a CSV path
@@ -118,6 +120,9 @@ pub fn load(path: &Path, no_ablation: bool) -> Result<Config> {
     }
     if let Some(e) = f.train_overrides.trainbr_epochs {
         train.trainbr.epochs = e;
+    }
+    if let Some(r) = f.train_overrides.restarts {
+        train.restarts = r;
     }
     if train.n_hidden > gyrowheel_estimator::MAX_HIDDEN {
         bail!(
@@ -204,6 +209,22 @@ pub fn execute(args: &Args) -> Result<Done> {
         .unwrap_or_else(|| crate::settings_file::default_asset("pipeline.ron"));
     let cfg = load(&config_path, args.no_ablation)?;
     let out = args.out.clone().unwrap_or_else(|| PathBuf::from("results"));
+    // No input may live where the results folder will be swapped in.
+    for (what, p) in [
+        ("--config", config_path.as_path()),
+        ("unit", Path::new(&cfg.unit_label)),
+        ("train", Path::new(&cfg.train_label)),
+    ] {
+        if let (Ok(a), Ok(b)) = (p.canonicalize(), out.canonicalize()) {
+            if a.starts_with(&b) {
+                bail!(
+                    "{what} {} is inside the output folder {}, which the pipeline replaces as a whole",
+                    p.display(),
+                    out.display()
+                );
+            }
+        }
+    }
     let bars = Bars::new(args.quiet);
     let outcome = gyrowheel_studies::pipeline::run(&cfg, &bars)?;
     let mut timings = outcome.timings.clone();
@@ -231,7 +252,10 @@ pub fn execute(args: &Args) -> Result<Done> {
             "eval_seed": cfg.eval_seed,
         }),
     );
-    let mut art = gyrowheel_report::Artifacts::new(&out, prov);
+    // The results folder appears at once, with a manifest naming this run: an
+    // interrupted or failed run leaves the previous folder as it was.
+    let staging = gyrowheel_io::OutputDir::create(&out, "gyrowheel xtask pipeline")?;
+    let mut art = gyrowheel_report::Artifacts::new(staging.path(), prov);
     gyrowheel_report::pipeline::write_pipeline(
         &gyrowheel_report::pipeline::Inputs {
             config_label: &label,
@@ -241,6 +265,7 @@ pub fn execute(args: &Args) -> Result<Done> {
         },
         &mut art,
     )?;
+    staging.commit()?;
     let t = StageTime {
         stage: "report".into(),
         seconds: t0.elapsed().as_secs_f64(),

@@ -133,6 +133,11 @@ impl Observer for Bars {
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
+    let mut inputs = vec![("--data", args.data.as_path())];
+    if let Some(c) = &args.config {
+        inputs.push(("--config", c.as_path()));
+    }
+    gyrowheel_io::check_distinct(&inputs, &[("--output", &args.output)])?;
     let default_config = PathBuf::from("assets/train.ron");
     let config_path = args
         .config

@@ -1,4 +1,4 @@
-//! Beyond the paper (issue 6): a second-order, cross-coupled current model and its
+//! Beyond the paper: a second-order, cross-coupled current model and its
 //! inversion, for rates about both axes at once and tilts over the whole disc.
 //!
 //! # The model
@@ -515,6 +515,15 @@ pub mod file {
         },
         #[error("{path}: {source}")]
         Invalid { path: PathBuf, source: CoupledError },
+        /// Valid numbers, but not a model of a GyroWheel (an absurd envelope, surface
+        /// coefficients beyond any current).
+        #[error("{path}: `{what}` = {value:e}: {reason}")]
+        Implausible {
+            path: PathBuf,
+            what: String,
+            value: f64,
+            reason: &'static str,
+        },
     }
 
     impl CoupledModel {
@@ -532,6 +541,24 @@ pub mod file {
                     path: p(),
                     found: self.kind.clone(),
                 });
+            }
+            let implausible = |(what, value, reason): (String, f64, &'static str)| {
+                CoupledLoadError::Implausible {
+                    path: p(),
+                    what,
+                    value,
+                    reason,
+                }
+            };
+            crate::load::plausible_envelope(&self.envelope).map_err(implausible)?;
+            for s in &self.surfaces {
+                if let Some(c) = s.coef.iter().find(|c| !c.is_finite() || c.abs() > 1e6) {
+                    return Err(implausible((
+                        format!("surface `{}`: coefficient", s.name),
+                        *c,
+                        "a surface coefficient beyond 1e6 (or not finite): not a calibration of this model",
+                    )));
+                }
             }
             for (index, expected) in COEF_NAMES.iter().enumerate() {
                 let found = self

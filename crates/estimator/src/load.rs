@@ -220,7 +220,35 @@ pub const OUTPUT_LIMIT: f64 = 1e6;
 /// by [`OUTPUT_LIMIT`]: |y| ≤ |x_min| + (|b2| + Σ|w2| + 1)/2 · (x_max − x_min) after
 /// mapminmax's inverse (Eq. 23). Returns (what, value, why) of the first failure.
 pub fn plausible(model: &PaperModel) -> Result<(), (String, f64, &'static str)> {
-    let e = &model.envelope;
+    plausible_envelope(&model.envelope)?;
+    for net in model.networks() {
+        let n: f64 = net.b2.abs() + net.w2.iter().map(|w| w.abs()).sum::<f64>();
+        let t = net.target_map;
+        let bound = t.xmin.abs() + (n + 1.0) / 2.0 * (t.xmax - t.xmin).abs();
+        if bound.is_nan() || bound > OUTPUT_LIMIT {
+            return Err((
+                format!("network `{}`: bound of the output", net.name),
+                bound,
+                "the weights can make outputs beyond 1e6 in physical units: not a trained network of this model",
+            ));
+        }
+        if let Some(c) = net
+            .baseline
+            .iter()
+            .find(|c| !c.is_finite() || c.abs() > OUTPUT_LIMIT)
+        {
+            return Err((
+                format!("network `{}`: baseline coefficient", net.name),
+                *c,
+                "a baseline coefficient beyond 1e6 (or not finite): not a fit of this model's targets",
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// The envelope part of [`plausible`], shared by every model kind.
+pub fn plausible_envelope(e: &Envelope) -> Result<(), (String, f64, &'static str)> {
     let fail = |what: &str, v: f64, why: &'static str| Err((what.to_string(), v, why));
     let in_range = |v: f64, lo: f64, hi: f64| v > lo && v < hi;
     if !in_range(e.tilt_max, 0.0, core::f64::consts::FRAC_PI_4) {
@@ -250,18 +278,6 @@ pub fn plausible(model: &PaperModel) -> Result<(), (String, f64, &'static str)> 
             e.lambda_max,
             "the direction sector must be at most 2π wide, within [-2π, 4π]",
         );
-    }
-    for net in model.networks() {
-        let n: f64 = net.b2.abs() + net.w2.iter().map(|w| w.abs()).sum::<f64>();
-        let t = net.target_map;
-        let bound = t.xmin.abs() + (n + 1.0) / 2.0 * (t.xmax - t.xmin).abs();
-        if bound.is_nan() || bound > OUTPUT_LIMIT {
-            return Err((
-                format!("network `{}`: bound of the output", net.name),
-                bound,
-                "the weights can make outputs beyond 1e6 in physical units: not a trained network of this model",
-            ));
-        }
     }
     Ok(())
 }

@@ -86,7 +86,7 @@ impl FittedNetwork {
             baseline: Vec::new(),
             metrics: self.metrics,
             // Wall time stays in `self.training`: in the file it would make model files
-            // differ from run to run (issue 7: bit-identical for a seed).
+            // differ from run to run (a seed fixes the model bit for bit).
             training: Training {
                 seconds: 0.0,
                 ..self.training.clone()

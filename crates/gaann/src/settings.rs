@@ -1,5 +1,5 @@
 //! Trainer settings: the paper's Tables 3 and 4, MATLAB `trainbr` defaults
-//! (spec/trainbr.md), and the choices made where the paper is silent. They
+//! (docs/gaann.md, "trainbr"), and the choices made where the paper is silent. They
 //! (de)serialize from `assets/train.ron`; every field has a default, so a file may
 //! give only what it changes.
 //!
@@ -359,6 +359,35 @@ impl TrainSettings {
                 0,
                 "at least one training per network is needed",
             ));
+        }
+        // Upper bounds on every count, checked before anything is sized from them.
+        for (name, v, max) in [
+            ("n_hidden", self.n_hidden as u64, 1024),
+            ("restarts", self.restarts as u64, 1000),
+            ("ga.population", self.ga.population as u64, 1_000_000),
+            ("ga.generations", self.ga.generations as u64, 10_000_000),
+            ("ga.elitism", self.ga.elitism as u64, 1_000_000),
+            ("trainbr.epochs", self.trainbr.epochs, 100_000_000),
+            ("memetic.epochs", self.memetic.epochs, 1_000_000),
+        ] {
+            if v > max {
+                return Err(GaannError::setting(
+                    name,
+                    v,
+                    match max {
+                        1024 => "at most 1024 (the runtime estimator compiles at most 16)",
+                        1000 => "at most 1000",
+                        1_000_000 => "at most 1000000",
+                        10_000_000 => "at most 10000000",
+                        _ => "at most 100000000",
+                    },
+                ));
+            }
+        }
+        if let Some(r) = self.accuracy.restarts {
+            if r > 1000 {
+                return Err(GaannError::setting("accuracy.restarts", r, "at most 1000"));
+            }
         }
         if self.accuracy.restarts == Some(0) {
             return Err(GaannError::setting(

@@ -1,5 +1,5 @@
 //! Bayesian-regularized Levenberg–Marquardt, as MATLAB's `trainbr` (Foresee & Hagan
-//! 1997; `shared/spec/trainbr.md`), following the **2010-and-later** loop:
+//! 1997; docs/gaann.md, "trainbr"), following the **2010-and-later** loop:
 //!
 //! * errors e = t − y over the training rows (mapped units), J = ∂e/∂x (exact,
 //!   [`crate::mlp`]), E_D = Σe², E_W = Σx², F = β E_D + α E_W;

@@ -1,4 +1,4 @@
-//! Beyond the paper (issue 6): the calibration of the second-order, cross-coupled
+//! Beyond the paper: the calibration of the second-order, cross-coupled
 //! current model `i = b + A ω + (q_xx ωx² + q_yy ωy² + q_xy ωx ωy)` at every operating
 //! condition, from single-axis rate-table tests about x_c, y_c and the diagonal `xy`,
 //! and its coefficient surfaces over the envelope.

@@ -1,4 +1,4 @@
-//! The raw rate-table file `rate_table_raw.csv` (interfaces.md): one row per test,
+//! The raw rate-table file `rate_table_raw.csv` (README, "From a lab's rate table to flight code"): one row per test,
 //! `axis, phi_x, phi_y, omega_s, table_rate, i_x, i_y`. Both currents are recorded in
 //! every test. Simulated or from a lab: columns are found by name, extra columns are
 //! allowed, every error names the file and the line.

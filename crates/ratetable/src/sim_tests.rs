@@ -47,7 +47,7 @@ fn spread() -> Vec<GridPoint> {
 /// spin period), the transient left after the settling times (< 1e-10 A), and the
 /// harmonics of the tilt ripple the resonant terms do not cover (|n| = 4 negative,
 /// 6, 8, …; their effect on the means is second order, < 1e-12 A).
-/// Tolerances: |Δδ| ≤ 1e-8 rad/s (the issue's), relative |Δk| ≤ 1e-8, |Δi| ≤ 2e-7 A.
+/// Tolerances: |Δδ| ≤ 1e-8 rad/s (the acceptance bound), relative |Δk| ≤ 1e-8, |Δi| ≤ 2e-7 A.
 #[test]
 fn closed_loop_agrees_with_the_steady_state_over_the_envelope() {
     let dev = Unit::with_deviation(
@@ -341,7 +341,7 @@ fn steady_condition_records_both_currents_per_axis() {
     assert!((x[2].i_y - x[0].i_y).abs() > 1.0 && (x[2].i_x - x[0].i_x).abs() > 0.0);
 }
 
-/// Long runs (issue 7, item 5): 60 simulated seconds at the corners of the envelope
+/// Long runs: 60 simulated seconds at the corners of the envelope
 /// with the largest table rate, after settling: no drift of the mean tilt, and the
 /// mean currents stay put window after window.
 #[test]
@@ -392,7 +392,7 @@ fn sixty_second_runs_hold_the_tilt_without_drift() {
     }
 }
 
-/// The 45° mount (`xy`, issue 6): the closed loop on the diagonal agrees with the ideal
+/// The 45° mount (`xy`): the closed loop on the diagonal agrees with the ideal
 /// loop as on the x and y axes.
 #[test]
 fn closed_loop_on_the_diagonal_axis_agrees_with_the_steady_state() {

@@ -149,11 +149,12 @@ impl Artifacts {
         Ok(())
     }
 
-    /// Writes `bytes` to `rel` atomically, then its sidecar.
+    /// Writes `bytes` to `rel` and its sidecar as one set (both or neither).
     pub fn bytes(&mut self, rel: &str, bytes: &[u8]) -> Result<()> {
         let p = self.path(rel)?;
-        gyrowheel_io::write_atomic(&p, bytes)?;
-        self.done(rel, &p)
+        gyrowheel_io::write_set(&p, bytes, &self.prov)?;
+        self.written.push(rel.to_string());
+        Ok(())
     }
 
     /// Writes text.
@@ -167,18 +168,25 @@ impl Artifacts {
         self.bytes(rel, t.as_bytes())
     }
 
-    /// Writes a table (CSV, round-trip f64).
+    /// Writes a table (CSV, round-trip f64; every value checked finite) and its
+    /// sidecar as one set.
     pub fn table(&mut self, rel: &str, t: &gyrowheel_io::TableWriter) -> Result<()> {
         let p = self.path(rel)?;
-        t.write(&p)?;
-        self.done(rel, &p)
+        t.write_set(&p, &self.prov)?;
+        self.written.push(rel.to_string());
+        Ok(())
     }
 
-    /// Draws a figure with `draw(path)`, then writes its sidecar.
+    /// Draws a figure with `draw(path)` (to a temporary file, then renamed), then
+    /// writes its sidecar; if the sidecar cannot be written the figure is removed.
     pub fn figure(&mut self, rel: &str, draw: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
         let p = self.path(rel)?;
         draw(&p)?;
-        self.done(rel, &p)
+        if let Err(e) = self.done(rel, &p) {
+            let _ = std::fs::remove_file(&p);
+            return Err(e);
+        }
+        Ok(())
     }
 }
 

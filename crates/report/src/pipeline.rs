@@ -774,7 +774,7 @@ fn render(
     }
 
     writeln!(w, "## Files\n")?;
-    writeln!(w, "`rate_table_raw.csv`, `campaign.csv` (campaign), `model.ron` (the four networks), `eval.json` and {} (evaluation), `ablation.json` and `ablation/` (ablation), `timings.json`; each data file has a `.meta.json` provenance sidecar.", eval.files.iter().filter(|f| f.as_str() != "eval.json").map(|f| format!("`{f}`")).collect::<Vec<_>>().join(", "))?;
+    writeln!(w, "`rate_table_raw.csv`, `campaign.csv` (campaign), `model.ron` (the four networks), `eval.json` and {} (evaluation), `ablation.json` and `ablation/` (ablation), `timings.json`, `manifest.json` (the run that made the folder, every file with its size and hash); each data file has a `.meta.json` provenance sidecar.", eval.files.iter().filter(|f| f.as_str() != "eval.json").map(|f| format!("`{f}`")).collect::<Vec<_>>().join(", "))?;
     Ok(s)
 }
 

@@ -24,6 +24,9 @@ pub struct AblationArm {
     /// trains the paper's method as printed.
     #[serde(default)]
     pub baseline: Option<gyrowheel_gaann::Baseline>,
+    /// Restarts per network of this arm (default: the training settings').
+    #[serde(default)]
+    pub restarts: Option<usize>,
 }
 
 impl AblationArm {
@@ -51,6 +54,7 @@ impl Default for AblationSettings {
             init,
             seeds,
             baseline: None,
+            restarts: None,
         };
         AblationSettings {
             enabled: true,
@@ -204,6 +208,9 @@ pub fn ablation(
             if let Some(b) = arm.baseline {
                 st.baseline = b;
             }
+            if let Some(r) = arm.restarts {
+                st.restarts = r;
+            }
             let t0 = Instant::now();
             let model = train_paper_model(inp.data, &st, *seed, &mut gyrowheel_gaann::NoObserver)
                 .with_context(|| format!("ablation {label}, seed {seed}"))?;
@@ -273,6 +280,7 @@ mod tests {
             init: Init::Random,
             seeds: 1,
             baseline: Some(gyrowheel_gaann::Baseline::Physics),
+            restarts: None,
         };
         assert_eq!(arm.label(&base), "random, baseline physics");
     }

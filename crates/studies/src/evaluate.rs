@@ -98,6 +98,22 @@ impl EvalSettings {
     pub fn check(&self) -> Result<()> {
         ensure!(self.n >= 1, "n = {}: at least one condition", self.n);
         ensure!(
+            self.n <= crate::MAX_CONDITIONS,
+            "n = {}: at most {} conditions",
+            self.n,
+            crate::MAX_CONDITIONS
+        );
+        ensure!(
+            self.steady_points <= 65536
+                && self.histogram_bins <= 10_000
+                && self.sweep.points <= 100_000
+                && self.sweep.spins.len() <= 64
+                && self.table2.spin_points <= 1_000_000
+                && self.table2.lambda_points <= 1_000_000
+                && self.table2.tilts_deg.len() <= 64,
+            "a count is beyond its limit: steady_points ≤ 65536, histogram_bins ≤ 10000, sweep.points ≤ 100000, at most 64 sweep.spins and table2.tilts_deg, table2.spin_points and table2.lambda_points ≤ 1000000"
+        );
+        ensure!(
             self.rate_max.is_finite() && self.rate_max > 0.0,
             "rate_max = {}: must be finite and > 0 (rad/s)",
             self.rate_max
