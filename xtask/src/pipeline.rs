@@ -209,22 +209,17 @@ pub fn execute(args: &Args) -> Result<Done> {
         .unwrap_or_else(|| crate::settings_file::default_asset("pipeline.ron"));
     let cfg = load(&config_path, args.no_ablation)?;
     let out = args.out.clone().unwrap_or_else(|| PathBuf::from("results"));
-    // No input may live where the results folder will be swapped in.
-    for (what, p) in [
-        ("--config", config_path.as_path()),
-        ("unit", Path::new(&cfg.unit_label)),
-        ("train", Path::new(&cfg.train_label)),
-    ] {
-        if let (Ok(a), Ok(b)) = (p.canonicalize(), out.canonicalize()) {
-            if a.starts_with(&b) {
-                bail!(
-                    "{what} {} is inside the output folder {}, which the pipeline replaces as a whole",
-                    p.display(),
-                    out.display()
-                );
-            }
-        }
-    }
+    // The results folder is built beside `out` and swapped in whole at the end (with
+    // a manifest naming the run): a failed or interrupted run leaves the previous one.
+    let staging = crate::settings_file::output_folder(
+        &out,
+        "cargo xtask pipeline",
+        &[
+            ("--config", config_path.as_path()),
+            ("unit", Path::new(&cfg.unit_label)),
+            ("train", Path::new(&cfg.train_label)),
+        ],
+    )?;
     let bars = Bars::new(args.quiet);
     let outcome = gyrowheel_studies::pipeline::run(&cfg, &bars)?;
     let mut timings = outcome.timings.clone();
@@ -252,9 +247,6 @@ pub fn execute(args: &Args) -> Result<Done> {
             "eval_seed": cfg.eval_seed,
         }),
     );
-    // The results folder appears at once, with a manifest naming this run: an
-    // interrupted or failed run leaves the previous folder as it was.
-    let staging = gyrowheel_io::OutputDir::create(&out, "gyrowheel xtask pipeline")?;
     let mut art = gyrowheel_report::Artifacts::new(staging.path(), prov);
     gyrowheel_report::pipeline::write_pipeline(
         &gyrowheel_report::pipeline::Inputs {

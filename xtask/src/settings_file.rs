@@ -56,3 +56,28 @@ pub fn read_train(path: &Path) -> Result<gyrowheel_gaann::TrainSettings> {
     let text = gyrowheel_io::text::strip_bom(&text);
     gyrowheel_gaann::TrainSettings::from_ron(text).with_context(|| path.display().to_string())
 }
+
+/// The output folder of a command, built beside `out` and swapped in whole by
+/// `commit` (with a manifest naming the run): an interrupted or failed run leaves the
+/// previous folder as it was. Refuses an input that lives inside `out`, which the
+/// swap would remove.
+pub fn output_folder(
+    out: &Path,
+    tool: &str,
+    inputs: &[(&str, &Path)],
+) -> Result<gyrowheel_io::OutputDir> {
+    if let Ok(o) = out.canonicalize() {
+        for (what, p) in inputs {
+            if let Ok(a) = p.canonicalize() {
+                if a.starts_with(&o) {
+                    anyhow::bail!(
+                        "{what} {} is inside the output folder {}, which {tool} replaces as a whole",
+                        p.display(),
+                        out.display()
+                    );
+                }
+            }
+        }
+    }
+    Ok(gyrowheel_io::OutputDir::create(out, tool)?)
+}

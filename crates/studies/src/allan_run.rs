@@ -106,8 +106,14 @@ impl ClosedLoopRun {
             "{p}: `omega_s` must be positive"
         );
         ensure!(
-            self.steps_per_period >= 16,
-            "{p}: `steps_per_period` must be at least 16"
+            (16..=65536).contains(&self.steps_per_period),
+            "{p}: `steps_per_period` = {}: must be in 16 … 65536",
+            self.steps_per_period
+        );
+        ensure!(
+            self.settle_periods <= 100_000,
+            "{p}: `settle_periods` = {}: at most 100000",
+            self.settle_periods
         );
         ensure!(
             self.seconds.is_finite() && self.seconds > 0.0 && self.seconds <= 1e5,
