@@ -311,7 +311,8 @@ fn read_campaign(path: &Path) -> PyResult<CampaignData> {
 /// k_tx, k_ty, delta_rex, delta_rey). `settings` is a GA/ANN settings file (RON, e.g.
 /// assets/train.ron; default: the built-in defaults, the paper's Tables 3–4), `init`
 /// ("ga", "random", "memetic") overrides it. A seed fixes the model bit for bit at any
-/// thread count. Returns a Model of kind "paper-eq28".
+/// thread count. Returns a Model of kind "paper-eq28" (without the cross-validated
+/// accuracy estimate: the same model as `cargo xtask train --no-accuracy`).
 #[pyfunction]
 #[pyo3(signature = (data, settings = None, seed = 2017, init = None))]
 pub fn train(
@@ -333,6 +334,9 @@ pub fn train(
     if let Some(i) = init {
         s.init = i.parse::<Init>().map_err(err)?;
     }
+    // The accuracy estimate is the command's (`cargo xtask train`), not the trainer's.
+    s.accuracy.enabled = false;
+    s.accuracy.require = None;
     s.check().map_err(err)?;
     let campaign = if let Ok(f) = data.cast::<PyFits>() {
         let f = f.get();

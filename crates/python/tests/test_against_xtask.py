@@ -153,7 +153,9 @@ def trained(run_xtask, scratch, paper_campaign):
     cfg.write_text(SMALL_TRAIN)
     data = str(paper_campaign / "campaign.csv")
     out = scratch / "model.ron"
-    run_xtask("train", "--data", data, "--config", cfg, "--output", out, "--seed", 11)
+    run_xtask(
+        "train", "--data", data, "--config", cfg, "--output", out, "--seed", 11, "--no-accuracy"
+    )
     return dict(config=cfg, data=data, model=out)
 
 
@@ -231,7 +233,8 @@ def test_calibrate_and_coupled_estimate_match_xtask(repo, run_xtask, scratch):
         return [l for l in text.splitlines() if not any(f"{k}:" in l for k in skip)]
 
     assert body(py_model.to_ron()) == body(model_path.read_text())
-    assert py_model.producer.startswith("gyrowheel-python")
+    # the library's calibration, the same one `cargo xtask calibrate` runs
+    assert py_model.producer.startswith("gyrowheel calibrate")
     # Python's own campaign, same settings, calibrates the same
     raw, _ = gw.campaign(gw.load_unit(repo / UNIT_A), "disc", settings=repo / "assets/campaign-coupled.ron")
     assert raw.to_csv() == (out / "rate_table_raw.csv").read_text()
@@ -256,7 +259,9 @@ def test_train_with_the_paper_settings_matches_xtask(run_xtask, scratch, paper_c
     2000 epochs), the default of the command."""
     data = str(paper_campaign / "campaign.csv")
     out = scratch / "model-paper.ron"
-    run_xtask("train", "--data", data, "--config", "assets/train.ron", "--output", out)
+    run_xtask(
+        "train", "--data", data, "--config", "assets/train.ron", "--output", out, "--no-accuracy"
+    )
     m = gw.train(data, settings="assets/train.ron")
     assert m.seed == 2017
     assert m.to_ron() == out.read_text()
