@@ -55,7 +55,13 @@ awk 'BEGIN {
         printf "%.17g,%.17g,%s,%s,%s\n", phi * cos(lam), phi * sin(lam), s[c], w[1], w[2]
     }
 }' >"$W/conditions.csv"
-cargo xtask steady --unit assets/units/unit-a.ron --input "$W/conditions.csv" --output "$W/telemetry.csv"
+# `steady` refuses conditions outside the unit's envelope, so the telemetry comes from
+# unit-a with its envelope widened to the conditions above (tilt 5°, spin 120-200):
+# outside the *models'* envelopes, which the estimates must flag.
+sed 's/envelope: (tilt_max_deg: 4.0, spin_min: 133.52, spin_max: 180.64)/envelope: (tilt_max_deg: 5.0, spin_min: 120.0, spin_max: 200.0)/' \
+    assets/units/unit-a.ron >"$W/unit-a-wide.ron"
+grep -q "tilt_max_deg: 5.0" "$W/unit-a-wide.ron"
+cargo xtask steady --unit "$W/unit-a-wide.ron" --input "$W/conditions.csv" --output "$W/telemetry.csv"
 for kind in paper coupled; do
     cargo xtask estimate --model "$W/$kind.ron" --input "$W/telemetry.csv" --output "$W/ref-$kind.csv"
 done
