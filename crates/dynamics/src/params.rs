@@ -355,13 +355,7 @@ impl Unit {
 
     /// A unit with the given deviations from the design values.
     pub fn with_deviation(name: &str, deviation: Deviation) -> Result<Unit, ParamError> {
-        UnitFile {
-            name: name.into(),
-            design: Params::DESIGN,
-            deviation,
-            envelope: EnvelopeSpec::PAPER,
-        }
-        .check(name)
+        Unit::design().deviated(name, deviation)
     }
 
     /// A unit with this unit's design values and envelope whose true values deviate

@@ -342,6 +342,27 @@ pub fn simulate_reported(
         .collect())
 }
 
+/// The unit's true sensor-mode steady state at (φx, φy, ωs) with the table turning
+/// about `axis` at `w` rad/s (model.md §6).
+fn table_steady(
+    unit: &Unit,
+    fx: f64,
+    fy: f64,
+    ws: f64,
+    axis: Axis,
+    w: f64,
+) -> Result<gyrowheel_dynamics::SteadyState> {
+    Ok(steady_state(
+        &unit.truth,
+        &Condition {
+            phi_x: fx,
+            phi_y: fy,
+            omega_s: ws,
+            omega_c: axis.direction() * w,
+        },
+    )?)
+}
+
 /// Eq. (18) with the coefficients fitted by Eq. (20) at exactly this condition from
 /// the unit's steady states (its true parameters): the paper's model form free of any
 /// network error.
@@ -349,15 +370,7 @@ pub fn exact_coefficients(unit: &Unit, fx: f64, fy: f64, ws: f64, rates: &[f64])
     let mut rows = Vec::with_capacity(2 * rates.len());
     for axis in [Axis::X, Axis::Y] {
         for &w in rates {
-            let s = steady_state(
-                &unit.truth,
-                &Condition {
-                    phi_x: fx,
-                    phi_y: fy,
-                    omega_s: ws,
-                    omega_c: axis.direction() * w,
-                },
-            )?;
+            let s = table_steady(unit, fx, fy, ws, axis, w)?;
             rows.push(RawRow {
                 axis,
                 phi_x: fx,
@@ -399,15 +412,7 @@ pub fn invert_single(
         "Eq. (18) slope is zero at ({fx}, {fy}, {ws})"
     );
     for _ in 0..8 {
-        let s = steady_state(
-            &unit.truth,
-            &Condition {
-                phi_x: fx,
-                phi_y: fy,
-                omega_s: ws,
-                omega_c: axis.direction() * w,
-            },
-        )?;
+        let s = table_steady(unit, fx, fy, ws, axis, w)?;
         let i = if axis == Axis::X { s.i_y } else { s.i_x };
         let dw = (i - target) / slope;
         w -= dw;
