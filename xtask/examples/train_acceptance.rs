@@ -8,7 +8,10 @@
 //!
 //!     cargo run --release -p xtask --example train_acceptance -- \
 //!         [--units 5] [--unit-seed 4242] [--seeds 1,2,3] [--config assets/train.ron] \
-//!         [--restarts N] [--n-eval 250] [--cv] [--cv-generations G]
+//!         [--restarts N] [--n-eval 250] [--cv [--retrain] [--cv-generations G]]
+//!
+//! `--cv` adds the accuracy estimate (the reference-surface method; `--retrain` the
+//! networks retrained on every fold) and the ratio of the estimated max to the true max.
 use anyhow::{Context, Result};
 use gyrowheel_dynamics::steady::{steady_state, Condition};
 use gyrowheel_dynamics::{Deviation, Unit};
@@ -111,7 +114,7 @@ fn main() -> Result<()> {
         settings.ga.generations,
         conds.len()
     );
-    println!("unit seed p95 max | raw_cv_p95 est_max | per network: epochs stop gamma collapsed-restarts | seconds");
+    println!("unit seed p95 max | est_p95 est_max | per network: epochs stop gamma collapsed-restarts | seconds");
     for (ui, dev) in devs.iter().enumerate().skip(first_unit) {
         let name = format!("u{ui}");
         let unit = Unit::with_deviation(&name, *dev)?;
@@ -165,12 +168,11 @@ fn main() -> Result<()> {
                 gyrowheel_gaann::train_paper_model_full(&data, &settings, seed, &mut NoObserver)
                     .context("training")?;
             let est_acc = if cv {
-                Some(gyrowheel_gaann::estimate_accuracy(
-                    &data,
-                    &settings,
-                    seed,
-                    &mut NoObserver,
-                )?)
+                Some(if flag("--retrain") {
+                    gyrowheel_gaann::estimate_accuracy_retrain(&data, &settings, seed, &mut NoObserver)?
+                } else {
+                    gyrowheel_gaann::estimate_accuracy(&data, &trained, &settings)?
+                })
             } else {
                 None
             };
@@ -246,14 +248,15 @@ fn main() -> Result<()> {
             }
             let (ep, em) = est_acc
                 .as_ref()
-                .map(|a| (a.raw_p95, a.max))
+                .map(|a| (a.p95, a.max))
                 .unwrap_or((f64::NAN, f64::NAN));
             println!(
-                "{name} {seed} {:.2e} {:.2e} | {:.2e} {:.2e} |{nets} | {:.0}",
+                "{name} {seed} {:.2e} {:.2e} | {:.2e} {:.2e} ratio {:.2} |{nets} | {:.0}",
                 quantile(&e, 0.95),
                 e[e.len() - 1],
                 ep,
                 em,
+                em / e[e.len() - 1],
                 t0.elapsed().as_secs_f64()
             );
         }

@@ -193,8 +193,18 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 pb.set_message(format!("fold {held_out}: max {max:.2e} rad/s"));
             }
         };
-        let acc = gyrowheel_gaann::estimate_accuracy(&data, &settings, args.seed, &mut fold_obs)
-            .with_context(|| format!("accuracy estimate on {}", args.data.display()))?;
+        let acc = match settings.accuracy.method {
+            gyrowheel_gaann::AccuracyMethod::Reference => {
+                gyrowheel_gaann::estimate_accuracy(&data, &trained, &settings)
+            }
+            gyrowheel_gaann::AccuracyMethod::Retrain => gyrowheel_gaann::estimate_accuracy_retrain(
+                &data,
+                &settings,
+                args.seed,
+                &mut fold_obs,
+            ),
+        }
+        .with_context(|| format!("accuracy estimate on {}", args.data.display()))?;
         pb.finish_and_clear();
         trained.model.accuracy = Some(acc);
     }
@@ -269,17 +279,33 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     .sum();
     eprintln!("collapsed restarts: {total} of {}", 4 * settings.restarts);
     if let Some(a) = &trained.model.accuracy {
-        eprintln!(
-            "accuracy estimate (calibration data only, {} folds, {} errors at ±{} rad/s): single-axis p95 {:.2e} rad/s, max {:.2e} rad/s (fold errors x 2^-{}; unscaled: p95 {:.2e}, max {:.2e})",
-            a.folds.len(),
-            a.n_errors,
-            a.rate,
-            a.p95,
-            a.max,
-            a.gap_order,
-            a.raw_p95,
-            a.raw_max
-        );
+        if a.reference.is_empty() {
+            eprintln!(
+                "accuracy estimate (calibration data only, networks retrained on {} folds, {} errors at ±{} rad/s): single-axis p95 {:.2e} rad/s, max {:.2e} rad/s (fold errors x 2^-{}; unscaled: p95 {:.2e}, max {:.2e})",
+                a.folds.len(),
+                a.n_errors,
+                a.rate,
+                a.p95,
+                a.max,
+                a.gap_order,
+                a.raw_p95,
+                a.raw_max
+            );
+        } else {
+            eprintln!(
+                "accuracy estimate (calibration data only, at ±{} rad/s): single-axis p95 {:.2e} rad/s, max {:.2e} rad/s = reference surface between grid values (p95 {:.2e}, max {:.2e}: {} folds x 2^-{}) + networks' departure from it (p95 {:.2e}, max {:.2e} over {} probes)",
+                a.rate,
+                a.p95,
+                a.max,
+                a.raw_p95 * 0.5f64.powf(a.gap_order),
+                a.raw_max * 0.5f64.powf(a.gap_order),
+                a.folds.len(),
+                a.gap_order,
+                a.audit_p95,
+                a.audit_max,
+                a.n_probes
+            );
+        }
         if let Some(req) = settings.accuracy.require {
             if a.max.is_nan() || a.max > req {
                 anyhow::bail!(

@@ -136,6 +136,19 @@ pub struct AccuracyEstimate {
     pub ga_generations: usize,
     pub restarts: usize,
     pub folds: Vec<FoldRecord>,
+    /// The networks' departure from the reference surface over the probe lattice
+    /// (95th percentile and maximum of the rate difference, Eq. 28 at ±rate), rad/s;
+    /// part of `p95` and `max` (reference-surface method only).
+    #[serde(default)]
+    pub audit_p95: f64,
+    #[serde(default)]
+    pub audit_max: f64,
+    /// Probe conditions of the audit.
+    #[serde(default)]
+    pub n_probes: usize,
+    /// The reference model (reference-surface method only).
+    #[serde(default)]
+    pub reference: String,
 }
 
 /// One cross-validation fold of an [`AccuracyEstimate`].

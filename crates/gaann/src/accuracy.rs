@@ -24,14 +24,22 @@ use crate::fit::FittedNetwork;
 use crate::observer::{Event, NoObserver, Observer};
 use crate::paper::{derive_seed, fit_parts, predict_target, CampaignData};
 use crate::settings::TrainSettings;
-use gyrowheel_estimator::model::{AccuracyEstimate, FoldRecord};
+use gyrowheel_estimator::baseline::{self, BaselineKind, N_BASE};
+use gyrowheel_estimator::coupled::ChebBasis;
+use gyrowheel_estimator::model::{AccuracyEstimate, Envelope, FoldRecord};
+use nalgebra::{DMatrix, DVector};
 
 /// Stream index base of the fold trainings in [`derive_seed`].
 pub const FOLD_STREAM: u64 = 2_000;
 
-/// Method text recorded in [`AccuracyEstimate::method`].
-pub const METHOD: &str =
+/// Method text recorded in [`AccuracyEstimate::method`] by [`estimate_accuracy_retrain`].
+pub const METHOD_RETRAIN: &str =
     "leave-one-direction-out + leave-one-spin-rate-out (interior grid values), Eq. (28) at ±rate";
+
+/// Method text recorded in [`AccuracyEstimate::method`] by [`estimate_accuracy`].
+pub const METHOD: &str = "reference surface: leave-one-direction-out + leave-one-spin-rate-out \
+     of a Chebyshev surface over the physics baseline, scaled by 2^-gap_order, plus the \
+     networks' largest departure from the surface, Eq. (28) at ±rate";
 
 /// Distinct values of `v` (sorted), merging values closer than `tol`.
 fn distinct(mut v: Vec<f64>, tol: f64) -> Vec<f64> {
@@ -122,7 +130,7 @@ pub fn quantile(sorted: &[f64], q: f64) -> f64 {
 /// `derive_seed(seed, FOLD_STREAM + f)`; folds run one after the other, each fold's
 /// networks and restarts in parallel, so a seed fixes the result at any thread count.
 /// `observer` gets one [`Event::Fold`] per fold (tagged net 0).
-pub fn estimate_accuracy(
+pub fn estimate_accuracy_retrain(
     data: &CampaignData,
     settings: &TrainSettings,
     seed: u64,
@@ -154,12 +162,13 @@ pub fn estimate_accuracy(
             .filter(|r| held.binary_search(r).is_err())
             .collect();
         let reduced = subset(data, &keep);
-        let (_, baselines, nets) = fit_parts(
+        let (_, baselines, trained) = fit_parts(
             &reduced,
             &checked,
             derive_seed(seed, FOLD_STREAM + f as u64),
             &mut NoObserver,
         )?;
+        let nets: Vec<FittedNetwork> = trained.into_iter().map(|t| t.kept).collect();
         let mut errs = Vec::with_capacity(4 * held.len());
         for &r in held {
             let x = [data.phi_x[r], data.phi_y[r], data.omega_s[r]];
@@ -199,7 +208,7 @@ pub fn estimate_accuracy(
     let p = settings.accuracy.gap_order;
     let scale = 0.5f64.powf(p);
     Ok(AccuracyEstimate {
-        method: METHOD.to_string(),
+        method: METHOD_RETRAIN.to_string(),
         rate,
         p95: scale * quantile(&all, 0.95),
         max: scale * all.last().copied().unwrap_or(f64::NAN),
@@ -210,5 +219,229 @@ pub fn estimate_accuracy(
         ga_generations: fs.ga.generations,
         restarts: fs.restarts,
         folds: records,
+        ..AccuracyEstimate::default()
+    })
+}
+
+/// Chebyshev degrees of the reference surface: T_a(x) T_b(y) T_c(z), a + b ≤ 4, c ≤ 3
+/// (60 terms; on the paper's grid of 287 conditions, 33 tilt points per spin rate
+/// remain when a direction is held out).
+pub const REFERENCE_BASIS: ChebBasis = ChebBasis {
+    deg_xy: 4,
+    deg_z: 3,
+};
+
+/// A second model of the same campaign, used to audit the networks: each target is
+/// fitted by one linear least-squares problem over the physics baseline's features
+/// ([`gyrowheel_estimator::baseline`]) together with a Chebyshev surface
+/// ([`REFERENCE_BASIS`]) in the normalized inputs (minimum-norm solution by SVD: the
+/// two sets share their constant and linear-in-ωs directions). It has no random start
+/// and no training: it is the same for every seed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Reference {
+    basis: ChebBasis,
+    tilt_max: f64,
+    spin_mid: f64,
+    spin_half: f64,
+    /// Per target: the baseline features' coefficients, then the surface's.
+    coef: Vec<Vec<f64>>,
+}
+
+impl Reference {
+    /// Fits the reference on the rows `rows` of `data`; the input scaling comes from
+    /// all of `data` (the grid's envelope). None when the rows do not determine it.
+    pub fn fit(data: &CampaignData, rows: &[usize], basis: ChebBasis) -> Option<Reference> {
+        let n = data.n_rows();
+        let tilt_max = (0..n)
+            .map(|r| data.phi_x[r].hypot(data.phi_y[r]))
+            .fold(0.0, f64::max);
+        let smin = data.omega_s.iter().cloned().fold(f64::INFINITY, f64::min);
+        let smax = data.omega_s.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+        let nt = basis.n_terms();
+        if !(tilt_max > 0.0 && smax > smin) || rows.len() < nt + N_BASE || !basis.is_supported() {
+            return None;
+        }
+        let mut r = Reference {
+            basis,
+            tilt_max,
+            spin_mid: 0.5 * (smin + smax),
+            spin_half: 0.5 * (smax - smin),
+            coef: Vec::with_capacity(4),
+        };
+        let inputs: Vec<[f64; 3]> = rows
+            .iter()
+            .map(|&i| [data.phi_x[i], data.phi_y[i], data.omega_s[i]])
+            .collect();
+        let mut solved: Vec<(BaselineKind, nalgebra::SVD<f64, nalgebra::Dyn, nalgebra::Dyn>)> =
+            Vec::new();
+        for k in 0..4 {
+            let kind = BaselineKind::of_slot(k);
+            if !solved.iter().any(|(c, _)| *c == kind) {
+                let nb = kind.len();
+                let a = DMatrix::from_fn(rows.len(), nb + nt, |i, c| r.columns(kind, inputs[i])[c]);
+                solved.push((kind, a.svd(true, true)));
+            }
+            let svd = &solved.iter().find(|(c, _)| *c == kind)?.1;
+            let target = data.dataset(k).target;
+            let b = DVector::from_fn(rows.len(), |i, _| target[rows[i]]);
+            let sol = svd.solve(&b, 1e-12 * svd.singular_values.max()).ok()?;
+            if sol.iter().any(|v| !v.is_finite()) {
+                return None;
+            }
+            r.coef.push(sol.iter().copied().collect());
+        }
+        Some(r)
+    }
+
+    /// The baseline features of `kind`, then the surface's terms, at x.
+    fn columns(&self, kind: BaselineKind, x: [f64; 3]) -> Vec<f64> {
+        let nb = kind.len();
+        let mut out = vec![0.0; nb + self.basis.n_terms()];
+        out[..nb].copy_from_slice(&baseline::features(kind, x)[..nb]);
+        self.basis.eval(
+            x[0] / self.tilt_max,
+            x[1] / self.tilt_max,
+            (x[2] - self.spin_mid) / self.spin_half,
+            &mut out[nb..],
+        );
+        out
+    }
+
+    /// (δ_rex, δ_rey, k_tx, k_ty) at (φx, φy, ωs).
+    pub fn predict(&self, x: [f64; 3]) -> [f64; 4] {
+        let cd = self.columns(BaselineKind::Delta, x);
+        let ck = self.columns(BaselineKind::TorqueFactor, x);
+        std::array::from_fn(|k| {
+            let c = if k < 2 { &cd } else { &ck };
+            self.coef[k].iter().zip(c).map(|(a, f)| a * f).sum::<f64>()
+        })
+    }
+}
+
+/// The probe conditions of the audit: a lattice over the grid's envelope — 12 tilt
+/// magnitudes φ_max·j/12 (j = 1 … 12), 37 directions evenly over the λ sector, 13 spin
+/// rates evenly over the spin range, ends included (5772 conditions).
+pub fn probes(data: &CampaignData) -> Vec<[f64; 3]> {
+    let env = Envelope::of_data(&data.phi_x, &data.phi_y, &data.omega_s);
+    let mut out = Vec::with_capacity(12 * 37 * 13);
+    for j in 1..=12 {
+        let phi = env.tilt_max * j as f64 / 12.0;
+        for l in 0..37 {
+            let lam = env.lambda_min + (env.lambda_max - env.lambda_min) * l as f64 / 36.0;
+            for w in 0..13 {
+                let ws = env.spin_min + (env.spin_max - env.spin_min) * w as f64 / 12.0;
+                out.push([phi * lam.cos(), phi * lam.sin(), ws]);
+            }
+        }
+    }
+    out
+}
+
+/// The accuracy estimate of trained networks from the calibration data alone, with no
+/// retraining and no random numbers.
+///
+/// The networks' error at an off-grid condition x is the sum of two parts,
+/// e_net(x) = [ref(x) − truth(x)] + [net(x) − ref(x)], where ref is the [`Reference`]
+/// model of the same campaign:
+/// * the first, the error any smooth model of this grid makes between its grid
+///   values (on the paper's grid it is common to the networks and the reference, and
+///   dominated by the gaps between the five tilt directions), is estimated by
+///   cross-validating the reference: each interior direction and each interior spin
+///   rate held out in turn, the held-out conditions' predicted δ, k turned into rate
+///   errors through Eq. (28) at ±`rate` against the campaign's values, scaled by
+///   2^−`gap_order` (a fold doubles the gap; error ∝ gap^p);
+/// * the second is known exactly wherever it is evaluated: the networks against the
+///   reference at the [`probes`], through Eq. (28) at ±`rate`.
+///
+/// The estimate is the sum of the two (p95 with p95, max with max): the bound
+/// |e_net| ≤ |e_ref| + |net − ref|. A collapsed or badly interpolating network shows
+/// in the second part whatever the first.
+pub fn estimate_accuracy(
+    data: &CampaignData,
+    training: &crate::paper::PaperTraining,
+    settings: &TrainSettings,
+) -> Result<AccuracyEstimate, GaannError> {
+    data.validate()?;
+    let acc = &settings.accuracy;
+    let rate = acc.rate;
+    let bad = |why: &str| GaannError::setting("accuracy", "reference surface", why);
+    let folds = folds(data);
+    if folds.is_empty() {
+        return Err(bad(
+            "the grid has fewer than 3 tilt directions and fewer than 3 spin rates: nothing interior to hold out",
+        ));
+    }
+    let all: Vec<usize> = (0..data.n_rows()).collect();
+    let full = Reference::fit(data, &all, REFERENCE_BASIS)
+        .ok_or_else(|| bad("the campaign does not determine the reference surface (too few or degenerate conditions)"))?;
+    let t_of = |r: usize| {
+        [
+            data.delta_rex[r],
+            data.delta_rey[r],
+            data.k_tx[r],
+            data.k_ty[r],
+        ]
+    };
+    let mut pooled = Vec::new();
+    let mut records = Vec::with_capacity(folds.len());
+    for (label, held) in &folds {
+        let keep: Vec<usize> = all
+            .iter()
+            .copied()
+            .filter(|r| held.binary_search(r).is_err())
+            .collect();
+        let reference = Reference::fit(data, &keep, REFERENCE_BASIS).ok_or_else(|| {
+            bad(&format!("with {label} held out the rest does not determine the reference surface"))
+        })?;
+        let mut errs = Vec::with_capacity(4 * held.len());
+        for &r in held {
+            let x = [data.phi_x[r], data.phi_y[r], data.omega_s[r]];
+            errs.extend(rate_errors(reference.predict(x), t_of(r), rate).iter().map(|e| e.abs()));
+        }
+        errs.sort_by(f64::total_cmp);
+        records.push(FoldRecord {
+            held_out: label.clone(),
+            n_held_out: held.len(),
+            p95: quantile(&errs, 0.95),
+            max: errs.last().copied().unwrap_or(f64::NAN),
+            collapsed_restarts: 0,
+        });
+        pooled.extend(errs);
+    }
+    pooled.sort_by(f64::total_cmp);
+    let scale = 0.5f64.powf(acc.gap_order);
+    let raw_p95 = quantile(&pooled, 0.95);
+    let raw_max = pooled.last().copied().unwrap_or(f64::NAN);
+    // The networks against the reference.
+    let mut audit = Vec::new();
+    for x in probes(data) {
+        let p: [f64; 4] = std::array::from_fn(|k| {
+            predict_target(&training.networks[k], &training.baselines[k], k, x)
+        });
+        audit.extend(rate_errors(p, full.predict(x), rate).iter().map(|e| e.abs()));
+    }
+    audit.sort_by(f64::total_cmp);
+    let audit_p95 = quantile(&audit, 0.95);
+    // NaN (a broken network) sorts last and makes the max NaN: never a silent pass.
+    let audit_max = audit.last().copied().unwrap_or(f64::NAN);
+    Ok(AccuracyEstimate {
+        method: METHOD.to_string(),
+        rate,
+        p95: scale * raw_p95 + audit_p95,
+        max: scale * raw_max + audit_max,
+        raw_p95,
+        raw_max,
+        gap_order: acc.gap_order,
+        n_errors: pooled.len(),
+        ga_generations: 0,
+        restarts: 0,
+        folds: records,
+        audit_p95,
+        audit_max,
+        n_probes: audit.len() / 4,
+        reference: format!(
+            "Chebyshev deg_xy {} deg_z {} over the physics baseline",
+            REFERENCE_BASIS.deg_xy, REFERENCE_BASIS.deg_z
+        ),
     })
 }

@@ -54,7 +54,7 @@ pub mod settings;
 pub mod simd;
 pub mod trainbr;
 
-pub use accuracy::estimate_accuracy;
+pub use accuracy::{estimate_accuracy, estimate_accuracy_retrain, Reference};
 pub use data::{fit_minmax, map_value, unmap_value, Dataset, MappedSet, Split};
 pub use error::GaannError;
 pub use fit::{diagnose, fit_network, output_spread, pearson, split_metrics, FittedNetwork};
@@ -63,11 +63,11 @@ pub use mlp::{hidden_neuron_check, Layout, Warning};
 pub use observer::{Event, NoObserver, Observer};
 pub use paper::{
     choose_restart, derive_seed, envelope, model_to_ron, restart_seed, synthetic_campaign,
-    synthetic_point, train_networks, train_paper_model, train_paper_model_full, CampaignData,
+    synthetic_point, train_candidates, train_networks, TrainedNetwork, train_paper_model, train_paper_model_full, CampaignData,
     PaperTraining, INPUTS, SPLIT_STREAM, TARGETS,
 };
 pub use settings::{
-    AccuracySettings, Baseline, CheckedSettings, CollapseSettings, GaSettings, Init,
+    AccuracyMethod, AccuracySettings, Baseline, CheckedSettings, CollapseSettings, GaSettings, Init,
     MemeticSettings, SplitRatios, TrainSettings, TrainbrSettings, DEFAULT_RESTARTS,
 };
 

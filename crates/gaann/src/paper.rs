@@ -88,6 +88,11 @@ pub struct PaperTraining {
     pub model: PaperModel,
     /// δ_rex, δ_rey, k_tx, k_ty, with their GA and trainbr records.
     pub networks: Vec<FittedNetwork>,
+    /// Per network, the healthy restarts that were not kept (restart order): the
+    /// ensemble the accuracy estimate compares the kept network with.
+    pub alternates: Vec<Vec<FittedNetwork>>,
+    /// The baselines' coefficients per network (empty without a baseline).
+    pub baselines: Vec<Vec<f64>>,
     pub split: Split,
 }
 
@@ -112,7 +117,9 @@ pub fn train_paper_model_full(
     observer: &mut (dyn Observer + Send),
 ) -> Result<PaperTraining, GaannError> {
     let checked = settings.check()?;
-    let (split, baselines, networks) = fit_parts(data, &checked, seed, observer)?;
+    let (split, baselines, trained) = fit_parts(data, &checked, seed, observer)?;
+    let (networks, alternates): (Vec<FittedNetwork>, Vec<Vec<FittedNetwork>>) =
+        trained.into_iter().map(|t| (t.kept, t.alternates)).unzip();
     let mut settings_map = settings.to_map();
     settings_map.insert(
         "split.rows".into(),
@@ -140,13 +147,15 @@ pub fn train_paper_model_full(
     Ok(PaperTraining {
         model,
         networks,
+        alternates,
+        baselines,
         split,
     })
 }
 
 /// The split, the baselines' coefficients (empty without a baseline) and the four
-/// trained networks (restarts chosen) of a campaign table.
-pub(crate) type Parts = (Split, Vec<Vec<f64>>, Vec<FittedNetwork>);
+/// trained networks (restarts chosen, with the healthy alternates) of a campaign table.
+pub(crate) type Parts = (Split, Vec<Vec<f64>>, Vec<TrainedNetwork>);
 
 /// See [`Parts`].
 pub(crate) fn fit_parts(
@@ -192,7 +201,7 @@ pub(crate) fn fit_parts(
             ds
         })
         .collect();
-    let networks = train_networks(checked, &datasets, &split, seed, observer)?;
+    let networks = train_candidates(checked, &datasets, &split, seed, observer)?;
     Ok((split, baselines, networks))
 }
 
@@ -265,6 +274,28 @@ pub fn train_networks(
     seed: u64,
     observer: &mut (dyn Observer + Send),
 ) -> Result<Vec<FittedNetwork>, GaannError> {
+    Ok(train_candidates(checked, datasets, split, seed, observer)?
+        .into_iter()
+        .map(|t| t.kept)
+        .collect())
+}
+
+/// One network's restarts: the one kept and the healthy ones that were not.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrainedNetwork {
+    pub kept: FittedNetwork,
+    /// Healthy restarts other than the kept one, in restart order.
+    pub alternates: Vec<FittedNetwork>,
+}
+
+/// As [`train_networks`], also keeping the healthy restarts that were not chosen.
+pub fn train_candidates(
+    checked: &crate::settings::CheckedSettings,
+    datasets: &[Dataset],
+    split: &Split,
+    seed: u64,
+    observer: &mut (dyn Observer + Send),
+) -> Result<Vec<TrainedNetwork>, GaannError> {
     let restarts = checked.get().restarts.max(1);
     let shared = std::sync::Mutex::new(observer);
     let jobs: Vec<(usize, usize)> = (0..datasets.len())
@@ -304,10 +335,17 @@ pub fn train_networks(
             .map(|(r, f)| f.restart_record(r))
             .collect();
         let collapsed_restarts = records.iter().filter(|r| r.collapsed).count();
-        let mut best = cands
-            .into_iter()
-            .nth(chosen)
-            .ok_or_else(|| GaannError::setting("restarts", restarts, "no restart trained"))?;
+        let mut best = None;
+        let mut alternates = Vec::new();
+        for (r, f) in cands.into_iter().enumerate() {
+            if r == chosen {
+                best = Some(f);
+            } else if f.collapse_reasons.is_empty() {
+                alternates.push(f);
+            }
+        }
+        let mut best =
+            best.ok_or_else(|| GaannError::setting("restarts", restarts, "no restart trained"))?;
         best.training.collapsed = !best.collapse_reasons.is_empty();
         best.training.chosen_restart = chosen;
         best.training.collapsed_restarts = collapsed_restarts;
@@ -323,7 +361,10 @@ pub fn train_networks(
                 validation_mse_mapped: best.metrics.mse_mapped.validation,
             },
         );
-        out.push(best);
+        out.push(TrainedNetwork {
+            kept: best,
+            alternates,
+        });
     }
     Ok(out)
 }

@@ -232,9 +232,14 @@ impl Default for CollapseSettings {
 pub struct AccuracySettings {
     /// Compute it after training (`cargo xtask train` stores it in the model file).
     pub enabled: bool,
-    /// GA generations of the fold networks (None: as `ga.generations`).
+    /// `reference` (default): cross-validation of a reference surface plus the
+    /// networks' departure from it, no retraining ([`crate::estimate_accuracy`]);
+    /// `retrain`: the networks themselves retrained on every fold, about 8 × the
+    /// training ([`crate::estimate_accuracy_retrain`]).
+    pub method: AccuracyMethod,
+    /// `retrain` only: GA generations of the fold networks (None: as `ga.generations`).
     pub ga_generations: Option<usize>,
-    /// Restarts of the fold networks (None: as `restarts`).
+    /// `retrain` only: restarts of the fold networks (None: as `restarts`).
     pub restarts: Option<usize>,
     /// Table rate (±rate, rad/s) at which the held-out δ, k become rate errors.
     pub rate: f64,
@@ -251,6 +256,7 @@ impl Default for AccuracySettings {
     fn default() -> Self {
         AccuracySettings {
             enabled: true,
+            method: AccuracyMethod::Reference,
             ga_generations: None,
             restarts: None,
             rate: 0.05,
@@ -258,6 +264,17 @@ impl Default for AccuracySettings {
             require: None,
         }
     }
+}
+
+/// How the accuracy estimate is made ([`AccuracySettings::method`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum AccuracyMethod {
+    /// A reference surface cross-validated over the grid, plus the networks'
+    /// departure from it.
+    Reference,
+    /// The networks retrained on every cross-validation fold.
+    Retrain,
 }
 
 /// All trainer settings (`assets/train.ron`).
@@ -558,6 +575,7 @@ impl TrainSettings {
         put("collapse.train_mse_max", format!("{:?}", c.train_mse_max));
         let a = &self.accuracy;
         put("accuracy.enabled", a.enabled.to_string());
+        put("accuracy.method", format!("{:?}", a.method).to_lowercase());
         put("accuracy.ga_generations", format!("{:?}", a.ga_generations));
         put("accuracy.restarts", format!("{:?}", a.restarts));
         put("accuracy.rate", format!("{:?}", a.rate));

@@ -400,7 +400,7 @@ fn restarts_and_accuracy_same_bits_with_1_and_2_threads() {
             .unwrap();
         pool.install(|| {
             let mut m = train_paper_model(&d, &s, 42, &mut NoObserver).unwrap();
-            m.accuracy = Some(estimate_accuracy(&d, &s, 42, &mut NoObserver).unwrap());
+            m.accuracy = Some(estimate_accuracy_retrain(&d, &s, 42, &mut NoObserver).unwrap());
             m
         })
     };
@@ -457,4 +457,60 @@ fn restart_zero_is_the_single_training_of_before() {
         assert_eq!(restart_seed(7, k, 0), derive_seed(7, k as u64));
     }
     assert_ne!(restart_seed(7, 0, 1), restart_seed(7, 0, 2));
+}
+
+#[test]
+fn reference_accuracy_is_exact_on_a_surface_it_can_represent_and_sees_a_broken_network() {
+    // Targets = physics-baseline shapes + a low-degree polynomial, in the span of the
+    // reference's columns: the least-squares fit reproduces them at the grid, and a
+    // held-out spin rate (interpolation in ωs of a cubic in z) to rounding. A held-out
+    // direction is not determined by the other four (several surfaces agree there), so
+    // its error is only bounded.
+    let mut d = synthetic_campaign();
+    let n = d.n_rows();
+    let f = |x: f64, y: f64, ws: f64| {
+        let w = ws / 157.08;
+        [
+            1e-3 + 0.2 * x / w + 0.01 * x * y * w,
+            -1e-3 + 0.2 * y / w - 0.02 * x * x,
+            0.3 / w + 0.01 * w + 0.5 * x * y,
+            0.3 / w - 0.01 * w + 0.4 * y * y * w,
+        ]
+    };
+    for r in 0..n {
+        let v = f(d.phi_x[r], d.phi_y[r], d.omega_s[r]);
+        d.delta_rex[r] = v[0];
+        d.delta_rey[r] = v[1];
+        d.k_tx[r] = v[2];
+        d.k_ty[r] = v[3];
+    }
+    let s = reduced(Init::Ga);
+    let t = train_paper_model_full(&d, &s, 3, &mut NoObserver).unwrap();
+    let a = estimate_accuracy(&d, &t, &s).unwrap();
+    assert_eq!(a.folds.len(), 8);
+    for fold in &a.folds {
+        let bound = if fold.held_out.starts_with("omega_s") { 1e-12 } else { 1e-3 };
+        assert!(fold.max < bound, "fold {fold:?}");
+    }
+    assert!(a.audit_max > 0.0 && a.audit_max.is_finite());
+    assert!((a.max - (a.raw_max * 0.125 + a.audit_max)).abs() <= 1e-15 * a.max);
+    // At the grid the full reference reproduces the targets.
+    let r = Reference::fit(&d, &(0..n).collect::<Vec<_>>(), accuracy::REFERENCE_BASIS).unwrap();
+    for row in [0, 17, 100, 286] {
+        let x = [d.phi_x[row], d.phi_y[row], d.omega_s[row]];
+        let (q, t) = (r.predict(x), f(x[0], x[1], x[2]));
+        for k in 0..4 {
+            assert!((q[k] - t[k]).abs() <= 1e-12, "row {row} target {k}: {} {}", q[k], t[k]);
+        }
+    }
+    assert_eq!(accuracy::probes(&d).len(), 12 * 37 * 13);
+    // A broken network (weights zeroed: a constant output) shows in the estimate.
+    let mut broken = t.clone();
+    for p in broken.networks[0].params.iter_mut() {
+        *p = 0.0;
+    }
+    let b = estimate_accuracy(&d, &broken, &s).unwrap();
+    assert!(b.max > 10.0 * a.max, "broken {} against healthy {}", b.max, a.max);
+    // No random numbers: the same bits twice.
+    assert_eq!(estimate_accuracy(&d, &t, &s).unwrap(), a);
 }
