@@ -68,12 +68,21 @@ pub fn run(args: Args) -> Result<()> {
     let mut out = gyrowheel_report::Artifacts::new(&args.out, prov);
     gyrowheel_report::montecarlo::write(&m, &mut out)?;
     eprintln!(
-        "montecarlo: {} units; max |error| per unit: Eq. (14) {:.2e}…{:.2e}, networks {:.2e}…{:.2e} rad/s; {:.1} s -> {}",
+        "montecarlo: {} units, {} pass (p95 <= {:.1e}, max <= {:.1e}); max |error| per unit: Eq. (14) {:.2e}…{:.2e}, networks {:.2e}…{:.2e} rad/s{}{}; {:.1} s -> {}",
         m.units.len(),
+        m.passed,
+        s.pass_p95,
+        s.pass_max,
         m.eq14_max.min,
         m.eq14_max.max,
         m.networks_max.min,
         m.networks_max.max,
+        m.estimate_within_2x
+            .map(|w| format!("; accuracy estimate within 2x of the true max on {w} units"))
+            .unwrap_or_default(),
+        m.paper_passed
+            .map(|p| format!("; paper as printed: {p} pass"))
+            .unwrap_or_default(),
         t0.elapsed().as_secs_f64(),
         args.out.join("montecarlo.md").display()
     );

@@ -295,7 +295,7 @@ fn render(
         "# GyroWheel rate sensing with GA-optimized neural networks: reproduction report\n"
     )?;
     writeln!(w, "Reproduces Zhao et al., \"Angular Rate Sensing with GyroWheel Using Genetic Algorithm Optimized Neural Networks\", *Sensors* 2017, 17, 1692, Sections 3–4. Written by `cargo xtask pipeline` from this run's results; every number marked *paper* is the paper's printed value, every other number comes from this run, and is in its `model.ron`, `eval.json`, `ablation.json` and `campaign.csv`.\n")?;
-    summary(w, cfg, model, eval)?;
+    summary(w, cfg, model, eval, ablation)?;
     writeln!(w, "## The run\n")?;
     writeln!(w, "| item | value |\n|---|---|")?;
     writeln!(w, "| configuration | `{}` |", inp.config_label)?;
@@ -714,12 +714,12 @@ fn render(
         Some(a) => {
             writeln!(w, "Same campaign data, split and trainbr settings; only the initial weights differ: `ga` (the paper: GA best chromosome), `random` (Nguyen–Widrow, MATLAB's default), `memetic` (GA with a short trainbr run per chromosome). Seeds {:?}; rate errors single-axis on the evaluation's {} conditions. *Paper*: the GA is added \"to avoid local minima\"; it gives no comparison.\n", a.seeds, a.eval_conditions)?;
             writeln!(w, "Test MSE in each network's own mapping: of the residual target (target − baseline) for arms with the physics baseline, of the full target for `baseline none` (the paper's method), so the two kinds of rows are not comparable column by column; the rate errors are.\n")?;
-            writeln!(w, "| init | seed | MSE of | test MSE δ_rex | test MSE δ_rey | test MSE k_tx | test MSE k_ty | max \\|rate error\\| (rad/s) | rms (rad/s) | within {:e} | training time (s) |\n|---|---|---|---|---|---|---|---|---|---|---|", a.within)?;
+            writeln!(w, "| init | seed | MSE of | test MSE δ_rex | test MSE δ_rey | test MSE k_tx | test MSE k_ty | max \\|rate error\\| (rad/s) | rms (rad/s) | within {:e} | estimated max (campaign only) | collapsed restarts | training time (s) |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|", a.within)?;
             for r in &a.runs {
                 let m: Vec<String> = r.mse_mapped.iter().map(|v| e4(v.test)).collect();
                 writeln!(
                     w,
-                    "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {:.2} |",
+                    "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {}{} | {:.2} |",
                     r.init,
                     r.seed,
                     if r.init.contains("baseline none")
@@ -736,6 +736,13 @@ fn render(
                     e4(r.max_abs_error),
                     e4(r.rms_error),
                     pct(r.fraction_within),
+                    r.estimated_max.map(e4).unwrap_or_else(|| "–".into()),
+                    r.collapsed_restarts,
+                    if r.collapsed_kept {
+                        " (**a kept network collapsed**)"
+                    } else {
+                        ""
+                    },
                     r.train_seconds
                 )?;
             }
@@ -950,8 +957,58 @@ fn departures(cfg: &Config, st: &std::collections::BTreeMap<String, String>) -> 
 }
 
 /// The headline numbers, each from the files of the run.
-fn summary(w: &mut String, cfg: &Config, model: &PaperModel, eval: &EvalReport) -> Result<()> {
+fn summary(
+    w: &mut String,
+    cfg: &Config,
+    model: &PaperModel,
+    eval: &EvalReport,
+    ablation: Option<&Ablation>,
+) -> Result<()> {
     writeln!(w, "## Summary\n")?;
+    // First what the paper's own method reaches here, against its claim.
+    let paper_label = "ga, baseline none";
+    if let Some(a) = ablation {
+        let runs: Vec<_> = a.runs.iter().filter(|r| r.init == paper_label).collect();
+        if !runs.is_empty() {
+            let lo_hi = |f: &dyn Fn(&gyrowheel_studies::ablation::AblationRun) -> f64| {
+                let v: Vec<f64> = runs.iter().map(|r| f(r)).collect();
+                (
+                    v.iter().cloned().fold(f64::INFINITY, f64::min),
+                    v.iter().cloned().fold(f64::NEG_INFINITY, f64::max),
+                )
+            };
+            let (w0, w1) = lo_hi(&|r| r.fraction_within);
+            let (m0, m1) = lo_hi(&|r| r.max_abs_error);
+            let reached = m1 <= 2.0 * 1e-6;
+            writeln!(w, "- **The paper's method as printed** (GA + trainbr with Tables 3–4, the networks learning δ and k directly; {} trainings per network kept by validation MSE), {} training seeds on this run's campaign: {}–{} of single-axis errors within {:e} rad/s, worst error {}–{} rad/s over {} random conditions, against the paper's claim of about 1e-6 rad/s: **{}**. Trained once (one start per network) it does worse (the ablation below and docs/gaann.md).", cfg.train.restarts, runs.len(), pct(w0), pct(w1), eval.settings.accuracy.within, e4(m0), e4(m1), eval.settings.n, if reached { "reached" } else { "not reached here" })?;
+        }
+    }
+    if let Some(a) = &eval.acceptance {
+        writeln!(w, "- **What the default adds** ({}): single-axis, {} random conditions: {} within {:e} rad/s, max {} rad/s — the acceptance asks ≥ {} within and none above {:e} rad/s: **{}** (*paper*: about 1e-6 rad/s).", departures(cfg, &model.settings).join(", "), eval.settings.n, pct(a.fraction_within), a.within, e4(a.max_abs_error), pct(a.required_fraction), a.limit, if a.pass { "pass" } else { "fail" })?;
+        if let Some(acc) = &model.accuracy {
+            writeln!(w, "- **Accuracy estimate from the campaign alone** (what a user without truth gets, docs/gaann.md): max {} rad/s, p95 {} rad/s, against the true max {} rad/s on the random conditions (ratio {:.2}).", e4(acc.max), e4(acc.p95), e4(a.max_abs_error), acc.max / a.max_abs_error)?;
+        }
+    }
+    let nets = model.networks();
+    let collapsed: usize = nets.iter().map(|n| n.training.collapsed_restarts).sum();
+    let kept_bad = nets.iter().filter(|n| n.training.collapsed).count();
+    let abl_bad = ablation
+        .map(|a| a.runs.iter().filter(|r| r.collapsed_kept).count())
+        .unwrap_or(0);
+    let abl_collapsed: usize = ablation
+        .map(|a| a.runs.iter().map(|r| r.collapsed_restarts).sum())
+        .unwrap_or(0);
+    writeln!(w, "- Training health: {collapsed} of {} restarts of the model's networks collapsed (detected, not kept){}; in the ablation {abl_collapsed} restarts collapsed and {abl_bad} runs kept a collapsed network.", nets.len() * cfg.train.restarts.max(1), if kept_bad > 0 { format!(", **{kept_bad} kept networks are collapsed (every restart failed)**") } else { ", every kept network healthy".into() })?;
+    let beats: Vec<String> = eval
+        .sweeps
+        .panels
+        .iter()
+        .filter(|p| p.eq14_max_abs < p.networks_max_abs)
+        .map(|p| format!("{} (Eq. 14 {} against the networks' {})", p.title, e4(p.eq14_max_abs), e4(p.networks_max_abs)))
+        .collect();
+    if !beats.is_empty() {
+        writeln!(w, "- Where Eq. (14) beats the networks: {} — along a tilt axis the rate about that same axis is read almost exactly by the linearized model, while the networks carry their interpolation error everywhere (Figs. 3/10 on log axes: `figures/fig3_10_log_overlay.png`).", beats.join("; "))?;
+    }
     let mut agree = Vec::new();
     let mut differ = Vec::new();
     for (label, p05, p4) in PAPER_TABLE2 {
@@ -1018,9 +1075,6 @@ fn summary(w: &mut String, cfg: &Config, model: &PaperModel, eval: &EvalReport) 
         })
         .collect();
     writeln!(w, "- Table 5, test MSE (mapped): {}.", t5.join(", "))?;
-    if let Some(a) = &eval.acceptance {
-        writeln!(w, "- Rate error of the networks, single-axis, {} random conditions: {} within {:e} rad/s, max {} rad/s — the acceptance asks ≥ {} within and none above {:e} rad/s: **{}** (*paper*: about 1e-6 rad/s).", eval.settings.n, pct(a.fraction_within), a.within, e4(a.max_abs_error), pct(a.required_fraction), a.limit, if a.pass { "pass" } else { "fail" })?;
-    }
     if let Some(b) = eval.mode("both-at-once") {
         writeln!(
             w,

@@ -622,3 +622,89 @@ mod tests {
         assert_eq!((h[0].2, h[1].2, h[2].2), (1, 1, 3));
     }
 }
+
+/// A log-log scatter of estimated against true values with the lines y = x, y = 2x and
+/// y = x/2 (a factor-of-2 band): one colour per group.
+pub fn estimate_vs_truth(
+    path: &Path,
+    caption: &str,
+    x_label: &str,
+    y_label: &str,
+    groups: &[Series],
+) -> Result<()> {
+    let vals = || {
+        groups
+            .iter()
+            .flat_map(|g| g.points.iter().flat_map(|p| [p.0, p.1]))
+            .filter(|v| v.is_finite() && *v > 0.0)
+    };
+    let lo = vals().fold(f64::INFINITY, f64::min) / 2.5;
+    let hi = vals().fold(0.0f64, f64::max) * 2.5;
+    if !(lo.is_finite() && hi > lo) {
+        return Err(anyhow!("nothing positive to plot"));
+    }
+    render(path, (760, 680), |root| {
+        let mut chart = ChartBuilder::on(root)
+            .caption(caption, ("sans-serif", 18))
+            .margin(16)
+            .x_label_area_size(48)
+            .y_label_area_size(78)
+            .build_cartesian_2d((lo..hi).log_scale(), (lo..hi).log_scale())
+            .map_err(e)?;
+        chart
+            .configure_mesh()
+            .x_desc(x_label)
+            .y_desc(y_label)
+            .x_label_formatter(&|v| tick(*v))
+            .y_label_formatter(&|v| tick(*v))
+            .label_style(("sans-serif", 13))
+            .draw()
+            .map_err(e)?;
+        chart
+            .draw_series(LineSeries::new([(lo, lo), (hi, hi)], BLACK.stroke_width(1)))
+            .map_err(e)?
+            .label("estimate = truth")
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], BLACK));
+        let grey = RGBColor(120, 120, 120);
+        chart
+            .draw_series(DashedLineSeries::new(
+                [(lo, 2.0 * lo), (hi / 2.0, hi)],
+                6,
+                4,
+                grey.stroke_width(1),
+            ))
+            .map_err(e)?
+            .label("factor 2")
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], grey));
+        chart
+            .draw_series(DashedLineSeries::new(
+                [(2.0 * lo, lo), (hi, hi / 2.0)],
+                6,
+                4,
+                grey.stroke_width(1),
+            ))
+            .map_err(e)?;
+        for (k, g) in groups.iter().enumerate() {
+            let c = color(k);
+            chart
+                .draw_series(
+                    g.points
+                        .iter()
+                        .filter(|p| p.0 > 0.0 && p.1 > 0.0 && p.0.is_finite() && p.1.is_finite())
+                        .map(|&p| Circle::new(p, 3, c.mix(0.8).filled())),
+                )
+                .map_err(e)?
+                .label(g.label.as_str())
+                .legend(move |(x, y)| Circle::new((x + 9, y), 4, c.filled()));
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperLeft)
+            .label_font(("sans-serif", 13))
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .draw()
+            .map_err(e)?;
+        Ok(())
+    })
+}

@@ -8,7 +8,7 @@ use crate::evaluate::{evaluate, EvalSettings, Evaluation, Inputs as EvalInputs, 
 use crate::progress::{Progress, Silent};
 use gyrowheel_dynamics::Unit;
 use gyrowheel_estimator::model::{PaperModel, SplitValues};
-use gyrowheel_gaann::{train_paper_model, CampaignData, Init, TrainSettings};
+use gyrowheel_gaann::{train_paper_model_full, CampaignData, Init, TrainSettings};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
@@ -105,6 +105,15 @@ pub struct AblationRun {
     pub fraction_within: f64,
     pub max_abs_error: f64,
     pub rms_error: f64,
+    /// Restarts diagnosed as collapsed over the four networks, and whether a kept
+    /// network is one (every restart of it collapsed).
+    #[serde(default)]
+    pub collapsed_restarts: usize,
+    #[serde(default)]
+    pub collapsed_kept: bool,
+    /// The accuracy estimate from the campaign alone (max, rad/s), when computed.
+    #[serde(default)]
+    pub estimated_max: Option<f64>,
     /// Model and evaluation files (relative to the output directory).
     pub model: String,
     pub eval: String,
@@ -146,6 +155,15 @@ pub struct Inputs<'a> {
 
 fn mse(m: &PaperModel) -> Vec<SplitValues> {
     m.networks().iter().map(|n| n.metrics.mse_mapped).collect()
+}
+
+/// (collapsed restarts over the four networks, a kept network collapsed).
+fn collapsed(m: &PaperModel) -> (usize, bool) {
+    let n = m.networks();
+    (
+        n.iter().map(|n| n.training.collapsed_restarts).sum(),
+        n.iter().any(|n| n.training.collapsed),
+    )
 }
 
 fn epochs(m: &PaperModel) -> Vec<u64> {
@@ -197,6 +215,9 @@ pub fn ablation(
                         fraction_within: p.frac_within,
                         max_abs_error: p.max_abs,
                         rms_error: p.rms,
+                        collapsed_restarts: collapsed(inp.main_model).0,
+                        collapsed_kept: collapsed(inp.main_model).1,
+                        estimated_max: inp.main_model.accuracy.as_ref().map(|a| a.max),
                         model: "model.ron".into(),
                         eval: "eval.json".into(),
                     },
@@ -212,8 +233,15 @@ pub fn ablation(
                 st.restarts = r;
             }
             let t0 = Instant::now();
-            let model = train_paper_model(inp.data, &st, *seed, &mut gyrowheel_gaann::NoObserver)
+            let trained = train_paper_model_full(inp.data, &st, *seed, &mut gyrowheel_gaann::NoObserver)
                 .with_context(|| format!("ablation {label}, seed {seed}"))?;
+            let mut model = trained.model.clone();
+            if st.accuracy.enabled {
+                model.accuracy = Some(
+                    gyrowheel_gaann::estimate_accuracy(inp.data, &trained, &st)
+                        .with_context(|| format!("ablation {label}, seed {seed}: accuracy estimate"))?,
+                );
+            }
             let secs = t0.elapsed().as_secs_f64();
             let stem = format!("{}-{seed}", label.replace(", ", "-").replace(' ', "-"));
             let e = evaluate(
@@ -239,6 +267,9 @@ pub fn ablation(
                     fraction_within: p.frac_within,
                     max_abs_error: p.max_abs,
                     rms_error: p.rms,
+                    collapsed_restarts: collapsed(&model).0,
+                    collapsed_kept: collapsed(&model).1,
+                    estimated_max: model.accuracy.as_ref().map(|a| a.max),
                     model: format!("ablation/model-{stem}.ron"),
                     eval: format!("ablation/eval-{stem}/eval.json"),
                 },

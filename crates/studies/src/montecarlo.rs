@@ -45,6 +45,16 @@ pub struct McSettings {
     /// Rates uniform in ±rate_max, rad/s.
     pub rate_max: f64,
     pub figures: bool,
+    /// Beyond the paper: each unit's accuracy estimate from its own campaign alone
+    /// (`gaann::estimate_accuracy`), beside its true error.
+    pub accuracy: bool,
+    /// Also calibrate every unit with the paper's method as printed (the training
+    /// settings with `baseline: none`, same restarts and seed).
+    pub paper_as_printed: bool,
+    /// The acceptance of a unit: p95 ≤ `pass_p95` and max ≤ `pass_max` (rad/s,
+    /// single-axis, noise-free).
+    pub pass_p95: f64,
+    pub pass_max: f64,
 }
 
 impl Default for McSettings {
@@ -58,6 +68,10 @@ impl Default for McSettings {
             n_eval: 250,
             rate_max: 0.05,
             figures: true,
+            accuracy: true,
+            paper_as_printed: false,
+            pass_p95: 1e-6,
+            pass_max: 2e-6,
         }
     }
 }
@@ -92,6 +106,12 @@ impl McSettings {
         if let Some(g) = self.ga_generations {
             ensure!(g >= 1, "`ga_generations` must be at least 1");
         }
+        for (name, v) in [("pass_p95", self.pass_p95), ("pass_max", self.pass_max)] {
+            ensure!(
+                v.is_finite() && v > 0.0 && v <= 1.0,
+                "`{name}` = {v}: must be in (0, 1] rad/s"
+            );
+        }
         Ok(())
     }
 }
@@ -112,6 +132,18 @@ pub struct UnitResult {
     pub fit_rms_max: f64,
     pub eq14: Stats,
     pub networks: Stats,
+    /// p95 ≤ pass_p95 and max ≤ pass_max.
+    pub pass: bool,
+    /// Restarts diagnosed as collapsed over the four networks, and whether a kept
+    /// network is one (every restart of it collapsed).
+    pub collapsed_restarts: usize,
+    pub collapsed_kept: bool,
+    /// The accuracy estimate from the unit's campaign alone (p95, max; rad/s).
+    pub estimated_p95: Option<f64>,
+    pub estimated_max: Option<f64>,
+    /// The paper's method as printed on the same campaign (same restarts and seed).
+    pub paper: Option<Stats>,
+    pub paper_estimated_max: Option<f64>,
     pub out_of_envelope: usize,
     /// Wall time (not written: the JSON is bit-identical for a seed).
     #[serde(skip)]
@@ -158,6 +190,23 @@ pub struct MonteCarlo {
     pub networks_max: Range3,
     /// Units whose networks' max |error| is below Eq. (14)'s.
     pub networks_better: usize,
+    /// Units that pass (p95 ≤ pass_p95 and max ≤ pass_max).
+    pub passed: usize,
+    /// Units with a kept network that collapsed (every restart of it).
+    pub collapsed_kept: usize,
+    /// Estimated max / true max across units, and how many units are within a factor
+    /// of 2 (0.5 ≤ ratio ≤ 2); the same for the p95.
+    pub estimate_ratio: Option<Range3>,
+    pub estimate_within_2x: Option<usize>,
+    pub estimate_ratio_p95: Option<Range3>,
+    pub estimate_within_2x_p95: Option<usize>,
+    /// The paper's method as printed: across units, per-unit p95, max, fraction within
+    /// the accuracy bound, the units passing, and its estimate's tracking.
+    pub paper_p95: Option<Range3>,
+    pub paper_max: Option<Range3>,
+    pub paper_within: Option<Range3>,
+    pub paper_passed: Option<usize>,
+    pub paper_estimate_within_2x: Option<usize>,
     /// For reference: Eq. (14) on the design unit itself (no deviation) at the same
     /// conditions: its linearization error alone.
     pub eq14_design_unit: Stats,
@@ -184,6 +233,16 @@ pub fn draw_deviations(n: usize, d: f64, seed: u64) -> Vec<Deviation> {
         .collect()
 }
 
+fn ratio_range(units: &[UnitResult], f: impl Fn(&UnitResult) -> Option<f64>) -> Option<Range3> {
+    let v: Vec<f64> = units.iter().filter_map(f).collect();
+    (!v.is_empty()).then(|| Range3::of(v.into_iter()))
+}
+
+fn within_2x(units: &[UnitResult], f: impl Fn(&UnitResult) -> Option<f64>) -> Option<usize> {
+    let v: Vec<f64> = units.iter().filter_map(f).collect();
+    (!v.is_empty()).then(|| v.iter().filter(|r| (0.5..=2.0).contains(*r)).count())
+}
+
 fn max_dev(d: &Deviation) -> f64 {
     [
         d.i_rt, d.i_rs, d.i_gt, d.i_gs, d.i_mt, d.i_mz, d.k_x, d.k_y, d.c_g, d.k_c0, d.kappa,
@@ -197,7 +256,7 @@ fn one_unit(
     dev: &Deviation,
     base: &Unit,
     conds: &[Sample],
-    inp: &Inputs<'_>,
+    inp: &UnitInputs<'_>,
     seed: u64,
 ) -> Result<UnitResult> {
     let t0 = Instant::now();
@@ -208,14 +267,22 @@ fn one_unit(
     let camp = run_campaign(&unit, &inp.grid, inp.campaign, &Silent)
         .with_context(|| format!("unit {name}: campaign"))?;
     let train_seed = derive_seed(seed, 1000 + index as u64);
-    let model = gyrowheel_gaann::train_paper_model(
-        &crate::campaign_data(&camp.fits, &format!("{name}: campaign")),
-        inp.train,
-        train_seed,
-        &mut NoObserver,
-    )
-    .with_context(|| format!("unit {name}: training"))?;
-    let est = PaperEstimator::from_model(&model).with_context(|| format!("unit {name}"))?;
+    let data = crate::campaign_data(&camp.fits, &format!("{name}: campaign"));
+    let calibrate = |settings: &TrainSettings, label: &str| -> Result<_> {
+        let t = gyrowheel_gaann::train_paper_model_full(&data, settings, train_seed, &mut NoObserver)
+            .with_context(|| format!("unit {name}: training ({label})"))?;
+        let acc = if inp.accuracy {
+            Some(
+                gyrowheel_gaann::estimate_accuracy(&data, &t, settings)
+                    .with_context(|| format!("unit {name}: accuracy estimate ({label})"))?,
+            )
+        } else {
+            None
+        };
+        let est = PaperEstimator::from_model(&t.model).with_context(|| format!("unit {name}"))?;
+        Ok((t, acc, est))
+    };
+    let (trained, acc, est) = calibrate(inp.train, "default")?;
     let (en, e14, out) = single_axis_errors(
         &unit,
         Some(&est),
@@ -223,6 +290,24 @@ fn one_unit(
         gyrowheel_dynamics::steady::DEFAULT_POINTS,
     )
     .with_context(|| format!("unit {name}"))?;
+    let (paper, paper_estimated_max) = if inp.paper_as_printed {
+        let mut ps = inp.train.clone();
+        ps.baseline = gyrowheel_gaann::Baseline::None;
+        let (_, pacc, pest) = calibrate(&ps, "paper as printed")?;
+        let (ep, _, _) = single_axis_errors(
+            &unit,
+            Some(&pest),
+            conds,
+            gyrowheel_dynamics::steady::DEFAULT_POINTS,
+        )
+        .with_context(|| format!("unit {name}"))?;
+        (Some(Stats::plain(&ep)), pacc.map(|a| a.max))
+    } else {
+        (None, None)
+    };
+    let networks = Stats::plain(&en);
+    let m = &trained.model;
+    let nets = [&m.delta_rex, &m.delta_rey, &m.k_tx, &m.k_ty];
     Ok(UnitResult {
         index,
         name,
@@ -236,7 +321,14 @@ fn one_unit(
             .map(|f| f.rms_x.max(f.rms_y))
             .fold(0.0, f64::max),
         eq14: Stats::plain(&e14),
-        networks: Stats::plain(&en),
+        pass: networks.p95_abs <= inp.pass.0 && networks.max_abs <= inp.pass.1,
+        networks,
+        collapsed_restarts: nets.iter().map(|n| n.training.collapsed_restarts).sum(),
+        collapsed_kept: nets.iter().any(|n| n.training.collapsed),
+        estimated_p95: acc.as_ref().map(|a| a.p95),
+        estimated_max: acc.as_ref().map(|a| a.max),
+        paper,
+        paper_estimated_max,
         out_of_envelope: out,
         seconds: t0.elapsed().as_secs_f64(),
     })
@@ -251,6 +343,16 @@ pub struct Inputs<'a> {
     pub train: &'a TrainSettings,
 }
 
+/// What one unit's work needs beyond [`Inputs`].
+struct UnitInputs<'a> {
+    grid: Grid,
+    campaign: &'a CampaignSettings,
+    train: &'a TrainSettings,
+    accuracy: bool,
+    paper_as_printed: bool,
+    pass: (f64, f64),
+}
+
 /// Runs the Monte Carlo; `progress` counts the units.
 pub fn monte_carlo(
     s: &McSettings,
@@ -262,10 +364,13 @@ pub fn monte_carlo(
     if let Some(g) = s.ga_generations {
         train.ga.generations = g;
     }
-    let inp = Inputs {
-        train: &train,
+    let uinp = UnitInputs {
         grid: inp.grid.clone(),
-        ..*inp
+        campaign: inp.campaign,
+        train: &train,
+        accuracy: s.accuracy,
+        paper_as_printed: s.paper_as_printed,
+        pass: (s.pass_p95, s.pass_max),
     };
     let devs = draw_deviations(s.n_units, s.deviation, s.seed);
     let conds = Sampling::of_unit(inp.unit, s.rate_max).draw(s.n_eval, derive_seed(s.seed, 0xC04D));
@@ -274,7 +379,7 @@ pub fn monte_carlo(
         .par_iter()
         .enumerate()
         .map(|(i, d)| {
-            let r = one_unit(i, d, inp.unit, &conds, &inp, s.seed);
+            let r = one_unit(i, d, inp.unit, &conds, &uinp, s.seed);
             progress.inc(1);
             r
         })
@@ -303,6 +408,41 @@ pub fn monte_carlo(
             .iter()
             .filter(|u| u.networks.max_abs < u.eq14.max_abs)
             .count(),
+        passed: units.iter().filter(|u| u.pass).count(),
+        collapsed_kept: units.iter().filter(|u| u.collapsed_kept).count(),
+        estimate_ratio: ratio_range(&units, |u| u.estimated_max.map(|e| e / u.networks.max_abs)),
+        estimate_within_2x: within_2x(&units, |u| u.estimated_max.map(|e| e / u.networks.max_abs)),
+        estimate_ratio_p95: ratio_range(&units, |u| u.estimated_p95.map(|e| e / u.networks.p95_abs)),
+        estimate_within_2x_p95: within_2x(&units, |u| {
+            u.estimated_p95.map(|e| e / u.networks.p95_abs)
+        }),
+        paper_p95: s
+            .paper_as_printed
+            .then(|| Range3::of(units.iter().filter_map(|u| u.paper.map(|p| p.p95_abs)))),
+        paper_max: s
+            .paper_as_printed
+            .then(|| Range3::of(units.iter().filter_map(|u| u.paper.map(|p| p.max_abs)))),
+        paper_within: s
+            .paper_as_printed
+            .then(|| Range3::of(units.iter().filter_map(|u| u.paper.map(|p| p.frac_within)))),
+        paper_passed: s.paper_as_printed.then(|| {
+            units
+                .iter()
+                .filter(|u| {
+                    u.paper
+                        .is_some_and(|p| p.p95_abs <= s.pass_p95 && p.max_abs <= s.pass_max)
+                })
+                .count()
+        }),
+        paper_estimate_within_2x: if s.paper_as_printed {
+            within_2x(&units, |u| {
+                u.paper_estimated_max
+                    .zip(u.paper)
+                    .map(|(e, p)| e / p.max_abs)
+            })
+        } else {
+            None
+        },
         units,
     })
 }

@@ -121,6 +121,13 @@ pub fn run(cfg: &Config, progress: &dyn Progress) -> Result<Outcome> {
             progress.note(&format!("warning: {w}"));
         }
     }
+    let mut training = training;
+    if cfg.train.accuracy.enabled {
+        training.model.accuracy = Some(
+            gyrowheel_gaann::estimate_accuracy(&data, &training, &cfg.train)
+                .context("accuracy estimate")?,
+        );
+    }
     let train_seconds = t0.elapsed().as_secs_f64();
     stage("train", t0);
     let est = PaperEstimator::from_model(&training.model)?;
