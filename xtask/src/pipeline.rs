@@ -67,6 +67,10 @@ pub struct PipelineFile {
     /// The Monte Carlo over units' settings file; `None` skips it.
     #[serde(default)]
     pub montecarlo: Option<PathBuf>,
+    /// The closed-loop campaign beside the steady one on every n-th grid condition;
+    /// `None` skips it.
+    #[serde(default)]
+    pub closed_loop_check: Option<usize>,
 }
 
 fn default_eval_seed() -> u64 {
@@ -179,6 +183,7 @@ pub fn load(path: &Path, no_ablation: bool) -> Result<Config> {
         coupled,
         noise,
         montecarlo,
+        closed_loop_check: f.closed_loop_check,
     })
 }
 

@@ -455,6 +455,10 @@ fn render(
     }
     writeln!(w)?;
 
+    if let Some(c) = &inp.outcome.closed_loop {
+        closed_loop_section(w, c, &cfg.campaign)?;
+    }
+
     // Fig. 3.
     let sw = &eval.sweeps;
     writeln!(w, "## Fig. 3: Eq. (14) rate error against tilt\n")?;
@@ -954,6 +958,38 @@ fn departures(cfg: &Config, st: &std::collections::BTreeMap<String, String>) -> 
         }
     }
     d
+}
+
+/// The closed-loop campaign beside the steady one (reduced grid).
+fn closed_loop_section(
+    w: &mut String,
+    c: &gyrowheel_ratetable::MethodComparison,
+    cs: &gyrowheel_ratetable::CampaignSettings,
+) -> Result<()> {
+    let (dd, dk) = (1e-8, 1e-7);
+    writeln!(w, "## The closed-loop campaign beside the steady method
+")?;
+    writeln!(w, "The campaign above uses the steady method: the exact periodic steady state of the ideal rebalance loop (model.md §6). The closed-loop method simulates the table test as a lab runs it: the spin-rate and rebalance loops, the sensors and the 3-body dynamics integrated by RK4 at {} steps per spin period, each test settling from the previous rate's state and averaging whole spin periods. Here both run on {} conditions of the grid (every n-th), with the same table rates, and the Eq. (20) fits are compared: largest |Δδ| = {} rad/s (acceptance ≤ {:e}), largest relative |Δk| = {} (≤ {:e}), largest |Δi| over every test {} A: **{}**.\n", cs.closed_loop.steps_per_period, c.points.len(), e4(c.max_abs_delta), dd, e4(c.max_rel_k), dk, e4(c.max_abs_current), if c.max_abs_delta <= dd && c.max_rel_k <= dk { "the two methods agree" } else { "the methods differ beyond the acceptance" })?;
+    writeln!(w, "| φx (°) | φy (°) | ωs (rad/s) | δ_rex steady (rad/s) | Δδ_rex closed − steady | δ_rey steady | Δδ_rey | k_tx steady ((rad/s)/A) | Δk_tx / k_tx | k_ty steady | Δk_ty / k_ty |\n|---|---|---|---|---|---|---|---|---|---|---|")?;
+    for ((p, a), b) in c.points.iter().zip(&c.closed_loop).zip(&c.steady) {
+        writeln!(
+            w,
+            "| {:.3} | {:.3} | {:.2} | {} | {:.2e} | {} | {:.2e} | {} | {:.2e} | {} | {:.2e} |",
+            p.phi_x.to_degrees(),
+            p.phi_y.to_degrees(),
+            p.omega_s,
+            e4(b.delta_rex),
+            a.delta_rex - b.delta_rex,
+            e4(b.delta_rey),
+            a.delta_rey - b.delta_rey,
+            e4(b.k_tx),
+            (a.k_tx - b.k_tx) / b.k_tx,
+            e4(b.k_ty),
+            (a.k_ty - b.k_ty) / b.k_ty
+        )?;
+    }
+    writeln!(w)?;
+    Ok(())
 }
 
 /// The headline numbers, each from the files of the run.

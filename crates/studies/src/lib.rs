@@ -111,3 +111,18 @@ pub fn campaign(
     progress.finish();
     Ok(r)
 }
+
+/// The closed-loop campaign beside the steady one on `grid` (the closed loop's
+/// progress reported).
+pub fn compare_methods(
+    unit: &Unit,
+    grid: &Grid,
+    settings: &CampaignSettings,
+    progress: &dyn Progress,
+) -> Result<gyrowheel_ratetable::MethodComparison> {
+    progress.start("closed-loop check", grid.points().len() as u64);
+    let obs = CampaignProgress(progress, Default::default());
+    let r = gyrowheel_ratetable::compare_methods(unit, grid, settings, &obs)?;
+    progress.finish();
+    Ok(r)
+}

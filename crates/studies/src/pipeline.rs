@@ -16,7 +16,7 @@ use gyrowheel_estimator::PaperEstimator;
 use gyrowheel_gaann::{
     train_paper_model_full, CampaignData, Event, Observer, PaperTraining, TrainSettings,
 };
-use gyrowheel_ratetable::{CampaignResult, CampaignSettings, Grid};
+use gyrowheel_ratetable::{CampaignResult, CampaignSettings, Grid, MethodComparison};
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
 
@@ -46,6 +46,9 @@ pub struct Config {
     pub coupled: Option<(CoupledSettings, Vec<Unit>)>,
     pub noise: Option<NoiseSettings>,
     pub montecarlo: Option<McSettings>,
+    /// Beyond the paper: the closed-loop campaign (spin and rebalance loops simulated)
+    /// beside the steady one on every `n`-th condition of the grid (`None` skips it).
+    pub closed_loop_check: Option<usize>,
 }
 
 /// Wall time of one stage.
@@ -67,6 +70,8 @@ pub struct Outcome {
     pub coupled: Option<CoupledStudy>,
     pub noise: Option<NoiseStudy>,
     pub montecarlo: Option<MonteCarlo>,
+    /// The closed-loop campaign beside the steady one (reduced grid).
+    pub closed_loop: Option<MethodComparison>,
     pub timings: Vec<StageTime>,
 }
 
@@ -107,6 +112,18 @@ pub fn run(cfg: &Config, progress: &dyn Progress) -> Result<Outcome> {
     let t0 = Instant::now();
     let campaign = crate::campaign(&cfg.unit, &cfg.grid, &cfg.campaign, progress)?;
     stage("campaign", t0);
+
+    // 1b. The closed loop beside the steady method, on every n-th condition.
+    let closed_loop = match cfg.closed_loop_check {
+        Some(n) => {
+            let t0 = Instant::now();
+            let grid = Grid::Points(cfg.grid.points().into_iter().step_by(n.max(1)).collect());
+            let c = crate::compare_methods(&cfg.unit, &grid, &cfg.campaign, progress)?;
+            stage("closed-loop check", t0);
+            Some(c)
+        }
+        None => None,
+    };
 
     // 2. Training.
     let t0 = Instant::now();
@@ -251,6 +268,7 @@ pub fn run(cfg: &Config, progress: &dyn Progress) -> Result<Outcome> {
         coupled,
         noise,
         montecarlo,
+        closed_loop,
         timings,
     })
 }
