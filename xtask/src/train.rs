@@ -204,9 +204,16 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 &mut fold_obs,
             ),
         }
-        .with_context(|| format!("accuracy estimate on {}", args.data.display()))?;
+        .with_context(|| format!("accuracy estimate on {}", args.data.display()));
         pb.finish_and_clear();
-        trained.model.accuracy = Some(acc);
+        match acc {
+            Ok(a) => trained.model.accuracy = Some(a),
+            // Without a requirement a grid the estimate cannot use is not an error.
+            Err(e) if settings.accuracy.require.is_none() => {
+                eprintln!("warning: no accuracy estimate: {e:#}")
+            }
+            Err(e) => return Err(e),
+        }
     }
     let text = gyrowheel_gaann::model_to_ron(&trained.model)?;
     gyrowheel_io::write_atomic(&args.output, text.as_bytes())?;

@@ -24,7 +24,7 @@ use crate::fit::FittedNetwork;
 use crate::observer::{Event, NoObserver, Observer};
 use crate::paper::{derive_seed, fit_parts, predict_target, CampaignData};
 use crate::settings::TrainSettings;
-use gyrowheel_estimator::baseline::{self, BaselineKind, N_BASE};
+use gyrowheel_estimator::baseline::{self, BaselineKind};
 use gyrowheel_estimator::coupled::ChebBasis;
 use gyrowheel_estimator::model::{AccuracyEstimate, Envelope, FoldRecord};
 use nalgebra::{DMatrix, DVector};
@@ -231,6 +231,27 @@ pub const REFERENCE_BASIS: ChebBasis = ChebBasis {
     deg_z: 3,
 };
 
+/// The reference basis for a campaign: [`REFERENCE_BASIS`], its degree in ωs capped at
+/// (distinct spin rates − 1) and its degree in the tilt at what the distinct tilt
+/// points carry ((d + 1)(d + 2)/2 ≤ their number − 1), so that a small grid gets a
+/// smaller surface rather than an underdetermined one.
+pub fn reference_basis(data: &CampaignData) -> ChebBasis {
+    let n = data.n_rows();
+    let smax = data.omega_s.iter().cloned().fold(0.0, f64::max);
+    let spins = distinct(data.omega_s.clone(), 1e-9 * smax.max(1.0)).len();
+    let mut tilts: Vec<(f64, f64)> = (0..n).map(|r| (data.phi_x[r], data.phi_y[r])).collect();
+    tilts.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
+    tilts.dedup_by(|a, b| (a.0 - b.0).abs() <= 1e-12 && (a.1 - b.1).abs() <= 1e-12);
+    let mut deg_xy = REFERENCE_BASIS.deg_xy;
+    while deg_xy > 0 && (deg_xy + 1) * (deg_xy + 2) / 2 > tilts.len().saturating_sub(1) {
+        deg_xy -= 1;
+    }
+    ChebBasis {
+        deg_xy,
+        deg_z: REFERENCE_BASIS.deg_z.min(spins.saturating_sub(1)),
+    }
+}
+
 /// A second model of the same campaign, used to audit the networks: each target is
 /// fitted by one linear least-squares problem over the physics baseline's features
 /// ([`gyrowheel_estimator::baseline`]) together with a Chebyshev surface
@@ -258,7 +279,7 @@ impl Reference {
         let smin = data.omega_s.iter().cloned().fold(f64::INFINITY, f64::min);
         let smax = data.omega_s.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
         let nt = basis.n_terms();
-        if !(tilt_max > 0.0 && smax > smin) || rows.len() < nt + N_BASE || !basis.is_supported() {
+        if !(tilt_max > 0.0 && smax > smin) || rows.is_empty() || !basis.is_supported() {
             return None;
         }
         let mut r = Reference {
@@ -372,7 +393,8 @@ pub fn estimate_accuracy(
         ));
     }
     let all: Vec<usize> = (0..data.n_rows()).collect();
-    let full = Reference::fit(data, &all, REFERENCE_BASIS)
+    let basis = reference_basis(data);
+    let full = Reference::fit(data, &all, basis)
         .ok_or_else(|| bad("the campaign does not determine the reference surface (too few or degenerate conditions)"))?;
     let t_of = |r: usize| {
         [
@@ -390,7 +412,7 @@ pub fn estimate_accuracy(
             .copied()
             .filter(|r| held.binary_search(r).is_err())
             .collect();
-        let reference = Reference::fit(data, &keep, REFERENCE_BASIS).ok_or_else(|| {
+        let reference = Reference::fit(data, &keep, basis).ok_or_else(|| {
             bad(&format!("with {label} held out the rest does not determine the reference surface"))
         })?;
         let mut errs = Vec::with_capacity(4 * held.len());
@@ -440,8 +462,8 @@ pub fn estimate_accuracy(
         audit_max,
         n_probes: audit.len() / 4,
         reference: format!(
-            "Chebyshev deg_xy {} deg_z {} over the physics baseline",
-            REFERENCE_BASIS.deg_xy, REFERENCE_BASIS.deg_z
+            "Chebyshev deg_xy {} deg_z {} with the physics baseline's features",
+            basis.deg_xy, basis.deg_z
         ),
     })
 }

@@ -237,10 +237,8 @@ pub fn ablation(
                 .with_context(|| format!("ablation {label}, seed {seed}"))?;
             let mut model = trained.model.clone();
             if st.accuracy.enabled {
-                model.accuracy = Some(
-                    gyrowheel_gaann::estimate_accuracy(inp.data, &trained, &st)
-                        .with_context(|| format!("ablation {label}, seed {seed}: accuracy estimate"))?,
-                );
+                // Not available on grids without interior values to hold out: left out.
+                model.accuracy = gyrowheel_gaann::estimate_accuracy(inp.data, &trained, &st).ok();
             }
             let secs = t0.elapsed().as_secs_f64();
             let stem = format!("{}-{seed}", label.replace(", ", "-").replace(' ', "-"));

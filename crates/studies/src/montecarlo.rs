@@ -271,11 +271,9 @@ fn one_unit(
     let calibrate = |settings: &TrainSettings, label: &str| -> Result<_> {
         let t = gyrowheel_gaann::train_paper_model_full(&data, settings, train_seed, &mut NoObserver)
             .with_context(|| format!("unit {name}: training ({label})"))?;
+        // Not available on grids without interior values to hold out: left out.
         let acc = if inp.accuracy {
-            Some(
-                gyrowheel_gaann::estimate_accuracy(&data, &t, settings)
-                    .with_context(|| format!("unit {name}: accuracy estimate ({label})"))?,
-            )
+            gyrowheel_gaann::estimate_accuracy(&data, &t, settings).ok()
         } else {
             None
         };

@@ -140,10 +140,10 @@ pub fn run(cfg: &Config, progress: &dyn Progress) -> Result<Outcome> {
     }
     let mut training = training;
     if cfg.train.accuracy.enabled {
-        training.model.accuracy = Some(
-            gyrowheel_gaann::estimate_accuracy(&data, &training, &cfg.train)
-                .context("accuracy estimate")?,
-        );
+        match gyrowheel_gaann::estimate_accuracy(&data, &training, &cfg.train) {
+            Ok(a) => training.model.accuracy = Some(a),
+            Err(e) => progress.note(&format!("accuracy estimate not available: {e}")),
+        }
     }
     let train_seconds = t0.elapsed().as_secs_f64();
     stage("train", t0);
