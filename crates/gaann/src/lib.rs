@@ -67,7 +67,7 @@ pub use paper::{
     PaperTraining, INPUTS, SPLIT_STREAM, TARGETS,
 };
 pub use settings::{
-    AccuracyMethod, AccuracySettings, Baseline, CheckedSettings, CollapseSettings, GaSettings, Init,
+    AccuracyMethod, AccuracySettings, Baseline, RestartChoice, CheckedSettings, CollapseSettings, GaSettings, Init,
     MemeticSettings, SplitRatios, TrainSettings, TrainbrSettings, DEFAULT_RESTARTS,
 };
 

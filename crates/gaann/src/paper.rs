@@ -201,7 +201,16 @@ pub(crate) fn fit_parts(
             ds
         })
         .collect();
-    let networks = train_candidates(checked, &datasets, &split, seed, observer)?;
+    let mut networks = train_candidates(checked, &datasets, &split, seed, observer)?;
+    if checked.get().choose == crate::settings::RestartChoice::Reference {
+        networks = choose_by_reference(
+            data,
+            &split,
+            &baselines,
+            networks,
+            checked.get().accuracy.rate,
+        );
+    }
     Ok((split, baselines, networks))
 }
 
@@ -286,6 +295,8 @@ pub struct TrainedNetwork {
     pub kept: FittedNetwork,
     /// Healthy restarts other than the kept one, in restart order.
     pub alternates: Vec<FittedNetwork>,
+    /// The restart index of each alternate.
+    pub alternate_restarts: Vec<usize>,
 }
 
 /// As [`train_networks`], also keeping the healthy restarts that were not chosen.
@@ -324,10 +335,48 @@ pub fn train_candidates(
             Ok(f)
         })
         .collect::<Result<_, GaannError>>()?;
-    let mut out = Vec::with_capacity(datasets.len());
+    let mut per_net: Vec<Vec<FittedNetwork>> = Vec::with_capacity(datasets.len());
     let mut it = fitted.into_iter();
-    for k in 0..datasets.len() {
-        let cands: Vec<FittedNetwork> = it.by_ref().take(restarts).collect();
+    for _ in 0..datasets.len() {
+        per_net.push(it.by_ref().take(restarts).collect());
+    }
+    // Recovery: a network whose every restart collapsed gets up to `extra_restarts`
+    // more, one after the other (restart indices restarts, restarts + 1, ...), until one
+    // is healthy; networks in parallel, each sequence in order: the same bits at any
+    // thread count.
+    let extra = checked.get().extra_restarts;
+    let more: Vec<Vec<FittedNetwork>> = per_net
+        .par_iter()
+        .enumerate()
+        .map(|(k, cands)| -> Result<Vec<FittedNetwork>, GaannError> {
+            let mut more = Vec::new();
+            if cands.iter().any(|f| f.collapse_reasons.is_empty()) {
+                return Ok(more);
+            }
+            for r in restarts..restarts + extra {
+                let mut obs = Shared(&shared);
+                let f = fit_network(checked, &datasets[k], split, restart_seed(seed, k, r), k, &mut obs)?;
+                obs.observe(
+                    k,
+                    &Event::RestartFinished {
+                        restart: r,
+                        restarts: restarts + extra,
+                        record: f.restart_record(r),
+                    },
+                );
+                let healthy = f.collapse_reasons.is_empty();
+                more.push(f);
+                if healthy {
+                    break;
+                }
+            }
+            Ok(more)
+        })
+        .collect::<Result<_, GaannError>>()?;
+    let mut out = Vec::with_capacity(datasets.len());
+    for (k, (mut cands, more)) in per_net.into_iter().zip(more).enumerate() {
+        cands.extend(more);
+        let n_tried = cands.len();
         let chosen = choose_restart(&cands);
         let records: Vec<_> = cands
             .iter()
@@ -337,11 +386,13 @@ pub fn train_candidates(
         let collapsed_restarts = records.iter().filter(|r| r.collapsed).count();
         let mut best = None;
         let mut alternates = Vec::new();
+        let mut alternate_restarts = Vec::new();
         for (r, f) in cands.into_iter().enumerate() {
             if r == chosen {
                 best = Some(f);
             } else if f.collapse_reasons.is_empty() {
                 alternates.push(f);
+                alternate_restarts.push(r);
             }
         }
         let mut best =
@@ -355,7 +406,7 @@ pub fn train_candidates(
             k,
             &Event::Chosen {
                 restart: chosen,
-                restarts,
+                restarts: n_tried,
                 collapsed_restarts,
                 collapsed: best.training.collapsed,
                 validation_mse_mapped: best.metrics.mse_mapped.validation,
@@ -364,9 +415,86 @@ pub fn train_candidates(
         out.push(TrainedNetwork {
             kept: best,
             alternates,
+            alternate_restarts,
         });
     }
     Ok(out)
+}
+
+/// The kept restart of each network re-chosen by [`RestartChoice::Reference`]: among
+/// the healthy restarts, the smallest largest departure from a reference surface fitted
+/// on the training and validation rows (never the test split), over the probe lattice,
+/// in rate units at ±`accuracy.rate` (δ directly, k times (rate + |δ|)/k). A collapsed
+/// kept network (every restart collapsed) is left as it is.
+fn choose_by_reference(
+    data: &CampaignData,
+    split: &Split,
+    baselines: &[Vec<f64>],
+    trained: Vec<TrainedNetwork>,
+    rate: f64,
+) -> Vec<TrainedNetwork> {
+    let mut rows: Vec<usize> = split.train.iter().chain(&split.validation).copied().collect();
+    rows.sort_unstable();
+    let basis = crate::accuracy::reference_basis(data);
+    let Some(reference) = crate::accuracy::Reference::fit(data, &rows, basis) else {
+        return trained;
+    };
+    let probes = crate::accuracy::probes(data);
+    let refs: Vec<[f64; 4]> = probes.iter().map(|&x| reference.predict(x)).collect();
+    trained
+        .into_iter()
+        .enumerate()
+        .map(|(k, t)| {
+            if !t.kept.collapse_reasons.is_empty() || t.alternates.is_empty() {
+                return t;
+            }
+            let score = |f: &FittedNetwork| {
+                probes
+                    .iter()
+                    .zip(&refs)
+                    .map(|(&x, q)| {
+                        let d = (predict_target(f, &baselines[k], k, x) - q[k]).abs();
+                        if k < 2 {
+                            d
+                        } else {
+                            let delta = if k == 2 { q[1] } else { q[0] };
+                            d * (rate + delta.abs()) / q[k].abs()
+                        }
+                    })
+                    .fold(0.0, |a: f64, v| if v.is_nan() { f64::INFINITY } else { a.max(v) })
+            };
+            let kept_score = score(&t.kept);
+            let mut best: Option<(usize, f64)> = None;
+            for (i, a) in t.alternates.iter().enumerate() {
+                let sc = score(a);
+                if sc < kept_score && best.is_none_or(|(_, b)| sc < b) {
+                    best = Some((i, sc));
+                }
+            }
+            let Some((i, _)) = best else { return t };
+            let TrainedNetwork {
+                kept,
+                mut alternates,
+                mut alternate_restarts,
+            } = t;
+            let old_index = kept.training.chosen_restart;
+            let mut new = alternates.remove(i);
+            let new_index = alternate_restarts.remove(i);
+            new.training.restarts = kept.training.restarts.clone();
+            new.training.collapsed_restarts = kept.training.collapsed_restarts;
+            new.training.collapsed = false;
+            new.training.chosen_restart = new_index;
+            // The old kept one becomes an alternate, in restart order.
+            let pos = alternate_restarts.partition_point(|&r| r < old_index);
+            alternates.insert(pos, kept);
+            alternate_restarts.insert(pos, old_index);
+            TrainedNetwork {
+                kept: new,
+                alternates,
+                alternate_restarts,
+            }
+        })
+        .collect()
 }
 
 fn with_baseline(mut n: Network, coef: &[f64]) -> Network {

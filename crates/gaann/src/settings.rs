@@ -293,10 +293,28 @@ pub struct TrainSettings {
     /// Beyond the paper: independent trainings (starts) per network, the winner chosen
     /// by validation MSE among the healthy ones. 1 = the paper (one training).
     pub restarts: usize,
+    /// Beyond the paper: how the kept restart is chosen among the healthy ones.
+    pub choose: RestartChoice,
+    /// Beyond the paper: when every restart of a network collapsed, up to this many
+    /// further restarts are trained, one after the other, until one is healthy.
+    pub extra_restarts: usize,
     /// Beyond the paper: collapse detection thresholds.
     pub collapse: CollapseSettings,
     /// Beyond the paper: the accuracy estimate from the calibration data.
     pub accuracy: AccuracySettings,
+}
+
+/// How the kept restart is chosen among the healthy ones ([`TrainSettings::choose`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum RestartChoice {
+    /// The lowest validation MSE (mapped).
+    Validation,
+    /// The smallest largest departure from the reference surface
+    /// ([`crate::accuracy::Reference`], fitted on the training and validation rows;
+    /// never the test split) over the probe lattice, in rate units: the restart that
+    /// interpolates between the grid values most like a smooth model of the same data.
+    Reference,
 }
 
 /// Default of [`TrainSettings::restarts`] (measurements in `docs/gaann.md`).
@@ -313,6 +331,8 @@ impl Default for TrainSettings {
             memetic: MemeticSettings::default(),
             baseline: Baseline::None,
             restarts: DEFAULT_RESTARTS,
+            choose: RestartChoice::Reference,
+            extra_restarts: 4,
             collapse: CollapseSettings::default(),
             accuracy: AccuracySettings::default(),
         }
@@ -381,6 +401,7 @@ impl TrainSettings {
         for (name, v, max) in [
             ("n_hidden", self.n_hidden as u64, 1024),
             ("restarts", self.restarts as u64, 1000),
+            ("extra_restarts", self.extra_restarts as u64, 1000),
             ("ga.population", self.ga.population as u64, 1_000_000),
             ("ga.generations", self.ga.generations as u64, 10_000_000),
             ("ga.elitism", self.ga.elitism as u64, 1_000_000),
@@ -557,6 +578,8 @@ impl TrainSettings {
             "MATLAB trainbr 2010+ loop, current-docs defaults".into(),
         );
         put("restarts", self.restarts.to_string());
+        put("choose", format!("{:?}", self.choose).to_lowercase());
+        put("extra_restarts", self.extra_restarts.to_string());
         put(
             "restarts.choice",
             "lowest validation MSE (mapped) among healthy restarts".into(),
