@@ -514,3 +514,41 @@ fn reference_accuracy_is_exact_on_a_surface_it_can_represent_and_sees_a_broken_n
     // No random numbers: the same bits twice.
     assert_eq!(estimate_accuracy(&d, &t, &s).unwrap(), a);
 }
+
+#[test]
+fn every_restart_collapsed_gets_extra_restarts_and_the_reference_choice_keeps_records_consistent() {
+    let d = synthetic_campaign();
+    // Thresholds no training can meet: every restart counts as failed, so each network
+    // gets its extra restarts, then keeps the best of all (flagged collapsed).
+    let mut s = reduced(Init::Ga);
+    s.restarts = 2;
+    s.extra_restarts = 2;
+    s.collapse.train_mse_max = 1e-300;
+    let t = train_paper_model_full(&d, &s, 5, &mut NoObserver).unwrap();
+    for n in &t.networks {
+        assert_eq!(n.training.restarts.len(), 4, "2 restarts + 2 extra");
+        assert!(n.training.collapsed);
+        assert_eq!(n.training.collapsed_restarts, 4);
+    }
+    assert!(t.alternates.iter().all(|a| a.is_empty()));
+    // Healthy restarts, chosen by the reference: the kept network's index names a
+    // healthy record, and the alternates are the other healthy restarts.
+    let mut s = reduced(Init::Ga);
+    s.restarts = 3;
+    s.choose = RestartChoice::Reference;
+    let t = train_paper_model_full(&d, &s, 5, &mut NoObserver).unwrap();
+    for (n, alts) in t.networks.iter().zip(&t.alternates) {
+        let rec = &n.training.restarts[n.training.chosen_restart];
+        assert!(!rec.collapsed);
+        let healthy = n.training.restarts.iter().filter(|r| !r.collapsed).count();
+        assert_eq!(alts.len() + 1, healthy);
+    }
+    // The same data and seed chosen by validation MSE: the same restarts trained.
+    let mut v = s.clone();
+    v.choose = RestartChoice::Validation;
+    let tv = train_paper_model_full(&d, &v, 5, &mut NoObserver).unwrap();
+    for (a, b) in t.networks.iter().zip(&tv.networks) {
+        assert_eq!(a.training.restarts.len(), b.training.restarts.len());
+        assert_eq!(a.training.restarts[0].seed, b.training.restarts[0].seed);
+    }
+}
