@@ -19,6 +19,7 @@
 
 pub mod collide;
 pub mod outputs;
+pub mod plain;
 pub mod stream;
 pub mod temp;
 pub mod text;

@@ -226,10 +226,150 @@ pub fn push_field(buf: &mut Vec<u8>, field: &[u8]) {
     }
 }
 
-/// Appends an `f64` with full round-trip precision (the text of `{:?}`).
+/// Appends an `f64` with full round-trip precision: exactly the text of `{:?}`
+/// (shortest round-trip digits; exponent notation below 1e-4 and from 1e16 on).
+///
+/// The digits come from `zmij` (shortest, correctly rounded, as the standard
+/// library's) and are laid out as `{:?}` lays them out; any text of an unexpected shape
+/// falls back to `{:?}` itself. The two algorithms differ only where two shortest texts
+/// are equally close to the value (zmij then rounds to even, the standard library up).
+/// Such a tie needs the value's exact decimal expansion to have at most 18 significant
+/// digits; with `sb` significant bits and binary exponent `e` that expansion has at
+/// least `sb − 1 − 0.69897·e` digits, so a tie needs `sb < 19 + 0.69897·e`: values
+/// with that few bits (and all from 1e14 on, NaN, the infinities) go to `{:?}`.
+/// Tested against `{:?}` on random bit patterns, short-mantissa values (the ties) and
+/// the edge values.
 pub fn push_f64(buf: &mut Vec<u8>, v: f64) {
+    if !(v.abs() < 1e14) || may_tie(v) {
+        return push_f64_std(buf, v);
+    }
+    let mut zb = zmij::Buffer::new();
+    let s = zb.format_finite(v).as_bytes();
+    let abs = v.abs();
+    // the standard library's choice between the notations for `{:?}`
+    let exponential = (abs >= 1e16 || abs < 1e-4) && abs != 0.0;
+    if !exponential && !s.contains(&b'e') {
+        // fixed notation: zmij's text is the standard library's
+        buf.extend_from_slice(s);
+        return;
+    }
+    if !relayout(buf, s, exponential) {
+        push_f64_std(buf, v);
+    }
+}
+
+/// Whether two shortest texts of `v` can be equally close to it (see [`push_f64`]).
+fn may_tie(v: f64) -> bool {
+    let bits = v.to_bits();
+    let biased = ((bits >> 52) & 0x7ff) as i64;
+    if biased == 0 {
+        // zero and subnormals: zero has one text; a subnormal's exact expansion has
+        // hundreds of digits
+        return false;
+    }
+    let e = biased - 1023;
+    let sig = (bits & ((1u64 << 52) - 1)) | (1u64 << 52);
+    let sb = 53 - i64::from(sig.trailing_zeros());
+    // sb < 19 + 0.69897 e, with a margin
+    1000 * (sb - 20) < 699 * e
+}
+
+fn push_f64_std(buf: &mut Vec<u8>, v: f64) {
     use std::io::Write as _;
     let _ = write!(buf, "{v:?}");
+}
+
+/// Lays the digits of `s` (zmij's text of a finite non-zero value) out in `{:?}`'s
+/// notation; false (nothing appended) when `s` is not of an expected shape.
+fn relayout(buf: &mut Vec<u8>, s: &[u8], exponential: bool) -> bool {
+    let (neg, s) = match s.split_first() {
+        Some((b'-', rest)) => (true, rest),
+        _ => (false, s),
+    };
+    let (mant, e10) = match s.iter().position(|&c| c == b'e') {
+        Some(p) => {
+            let (sign, digits) = match s.get(p + 1) {
+                Some(b'-') => (-1, &s[p + 2..]),
+                Some(b'+') => (1, &s[p + 2..]),
+                _ => (1, &s[p + 1..]),
+            };
+            if digits.is_empty() || digits.len() > 4 || !digits.iter().all(u8::is_ascii_digit) {
+                return false;
+            }
+            let e = digits
+                .iter()
+                .fold(0i32, |a, &c| a * 10 + i32::from(c - b'0'));
+            (&s[..p], sign * e)
+        }
+        None => (s, 0),
+    };
+    let mut d = [0u8; 40];
+    let mut n = 0usize;
+    let mut point = None;
+    for &c in mant {
+        if c == b'.' && point.is_none() {
+            point = Some(n);
+        } else if c.is_ascii_digit() && n < d.len() {
+            d[n] = c;
+            n += 1;
+        } else {
+            return false;
+        }
+    }
+    let point = point.unwrap_or(n);
+    let lead = d[..n].iter().take_while(|&&c| c == b'0').count();
+    let mut end = n;
+    while end > lead && d[end - 1] == b'0' {
+        end -= 1;
+    }
+    let digits = &d[lead..end];
+    if digits.is_empty() {
+        return false;
+    }
+    // the value is 0.digits × 10^exp
+    let exp = point as i32 - lead as i32 + e10;
+    let len = digits.len() as i32;
+    if neg {
+        buf.push(b'-');
+    }
+    if exponential {
+        buf.push(digits[0]);
+        if digits.len() > 1 {
+            buf.push(b'.');
+            buf.extend_from_slice(&digits[1..]);
+        }
+        buf.push(b'e');
+        let e = exp - 1;
+        if e < 0 {
+            buf.push(b'-');
+        }
+        let mut t = [0u8; 4];
+        let mut k = t.len();
+        let mut u = e.unsigned_abs();
+        loop {
+            k -= 1;
+            t[k] = b'0' + (u % 10) as u8;
+            u /= 10;
+            if u == 0 || k == 0 {
+                break;
+            }
+        }
+        buf.extend_from_slice(&t[k..]);
+    } else if exp <= 0 {
+        buf.extend_from_slice(b"0.");
+        buf.resize(buf.len() + (-exp) as usize, b'0');
+        buf.extend_from_slice(digits);
+    } else if exp < len {
+        let (a, b) = digits.split_at(exp as usize);
+        buf.extend_from_slice(a);
+        buf.push(b'.');
+        buf.extend_from_slice(b);
+    } else {
+        buf.extend_from_slice(digits);
+        buf.resize(buf.len() + (exp - len) as usize, b'0');
+        buf.extend_from_slice(b".0");
+    }
+    true
 }
 
 /// A CSV output written row by row to a temporary beside its destination.
@@ -240,6 +380,9 @@ pub struct StreamWriter {
     headers: Vec<String>,
     rows: u64,
     line_buf: Vec<u8>,
+    /// write the data to the disk every this many bytes (see [`StreamWriter::sync_every`])
+    sync_every: Option<u64>,
+    unsynced: u64,
 }
 
 impl StreamWriter {
@@ -255,6 +398,8 @@ impl StreamWriter {
             headers,
             rows: 0,
             line_buf: Vec::new(),
+            sync_every: None,
+            unsynced: 0,
         };
         let mut head = Vec::new();
         for (i, h) in w.headers.iter().enumerate() {
@@ -285,7 +430,24 @@ impl StreamWriter {
     pub fn write_text(&mut self, text: &[u8], rows: u64) -> Result<(), IoError> {
         self.hash.update(text);
         self.rows += rows;
-        self.out.write_all(text).map_err(|e| self.werr(e))
+        self.out.write_all(text).map_err(|e| self.werr(e))?;
+        if let Some(every) = self.sync_every {
+            self.unsynced += text.len() as u64;
+            if self.unsynced >= every {
+                self.unsynced = 0;
+                self.out.flush().map_err(|e| self.werr(e))?;
+                self.out.get_ref().sync_data().map_err(|e| self.werr(e))?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Writes the data to the disk every `bytes` bytes as it goes (the final sync of
+    /// [`StreamWriter::finish`] then has little left to do): for a writer on its own
+    /// thread, so that the disk works while the rows are computed. The file is still
+    /// put in place only by `finish`.
+    pub fn sync_every(&mut self, bytes: u64) {
+        self.sync_every = Some(bytes.max(1));
     }
 
     /// Appends one row; a non-finite number is refused, naming the output's line and
@@ -354,5 +516,87 @@ pub fn check_finite(path: &Path, line: u64, column: &str, v: f64) -> Result<(), 
             column: column.to_string(),
             value: v,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn check(v: f64) {
+        let mut b = Vec::new();
+        push_f64(&mut b, v);
+        assert_eq!(
+            std::str::from_utf8(&b).unwrap(),
+            format!("{v:?}"),
+            "bits {:#018x}",
+            v.to_bits()
+        );
+    }
+
+    /// `push_f64` writes the text of `{:?}`: on random bit patterns (every exponent),
+    /// random values of the sizes the estimates have, and the edges of the notations.
+    #[test]
+    fn push_f64_is_debug_text() {
+        let mut x: u64 = 0x9E37_79B9_7F4A_7C15;
+        let mut next = || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            x
+        };
+        for _ in 0..400_000 {
+            check(f64::from_bits(next()));
+            // few significant bits: where two shortest texts can tie
+            let r = next();
+            let sb = 1 + (r % 53) as u32;
+            let e = ((r >> 8) % 200) as i32 - 120;
+            let m = (next() >> (64 - sb)) | (1u64 << (sb - 1));
+            check(m as f64 * 2f64.powi(e - sb as i32 + 1));
+            check(-(m as f64) * 2f64.powi(e - sb as i32 + 1));
+            let u = (next() >> 11) as f64 / (1u64 << 53) as f64;
+            check(u);
+            check(-1e-3 * u);
+            check(1e-6 * u);
+            check(200.0 * u - 100.0);
+        }
+        let mut edges = vec![
+            0.0,
+            -0.0,
+            1.0,
+            0.1,
+            0.5,
+            f64::MAX,
+            f64::MIN,
+            f64::MIN_POSITIVE,
+            f64::EPSILON,
+            5e-324,
+            1e-4,
+            1e16,
+            1e15,
+            9007199254740992.0,
+            9007199254740993.0,
+            123456789012345680.0,
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        ];
+        for e in -330..=310 {
+            let p = 10f64.powi(e);
+            edges.extend([p, 2.0 * p, 5.0 * p, 1.5 * p, 9.999999999999999 * p]);
+        }
+        for e in -1075..=1024 {
+            edges.push(2f64.powi(e));
+        }
+        for v in edges {
+            for w in [
+                v,
+                -v,
+                f64::from_bits(v.to_bits().wrapping_add(1)),
+                f64::from_bits(v.to_bits().wrapping_sub(1)),
+            ] {
+                check(w);
+            }
+        }
     }
 }
