@@ -96,7 +96,290 @@ struct Part {
 }
 
 pub fn run(args: Args) -> Result<()> {
-    run_chunked(args, CHUNK_ROWS)
+    match run_plain(&args, PLAIN_BLOCK) {
+        Some(r) => r,
+        None => run_chunked(args, CHUNK_ROWS),
+    }
+}
+
+/// Bytes read per block on the plain path (constant memory whatever the file).
+const PLAIN_BLOCK: usize = 1 << 21;
+/// Bytes per parallel task within a block.
+const PLAIN_PART: usize = 1 << 16;
+/// The plain path writes its output to the disk every this many bytes, on the writer
+/// thread, so that the final sync has little left.
+const PLAIN_SYNC: u64 = 32 << 20;
+
+/// What the plain path sends its writer: the texts of a block's parts, rows, counts.
+type Batch = Vec<(Vec<u8>, usize, [usize; 4])>;
+
+/// The command on a plain file (no quotes, no lone carriage returns, UTF-8: see
+/// `gyrowheel_io::plain`), in blocks of whole lines: a reader thread, the parts of a
+/// block estimated in parallel, a writer thread. Its output is byte for byte that of
+/// [`run_chunked`] (the same parser, the same batched estimate per row, the same
+/// number text); on anything else (a file that is not plain, a bad row, any error)
+/// it leaves nothing and says `None`, and [`run_chunked`] does the work again from the
+/// start, giving its exact output or error. Only the last step's error, putting the
+/// output in place, is its own (the same as the chunked path's there).
+fn run_plain(args: &Args, block: usize) -> Option<Result<()>> {
+    gyrowheel_io::check_distinct(
+        &[("--model", &args.model), ("--input", &args.input)],
+        &[("--output", &args.output)],
+    )
+    .ok()?;
+    let _ = gyrowheel_io::install_interrupt_cleanup();
+    let loaded = load_any(&args.model).ok()?;
+    let head = TableReader::open(&args.input).ok()?.header().clone();
+    let idx: Vec<usize> = INPUTS
+        .iter()
+        .map(|c| head.require(c))
+        .collect::<Result<_, _>>()
+        .ok()?;
+    let ncols = head.headers.len();
+    let carried = head.extra_columns(&OUTPUTS);
+    let mask: Vec<bool> = (0..ncols).map(|i| carried.contains(&i)).collect();
+    let all_carried = carried.len() == ncols;
+    let replaced: Vec<&str> = head
+        .headers
+        .iter()
+        .map(String::as_str)
+        .filter(|h| OUTPUTS.contains(h))
+        .collect();
+    let mut header: Vec<String> = carried.iter().map(|&i| head.headers[i].clone()).collect();
+    header.extend(OUTPUTS.map(String::from));
+    let mut blocks = gyrowheel_io::plain::PlainBlocks::open(&head, block).ok()??;
+    let mut w = StreamWriter::create(&args.output, &header).ok()?;
+    w.sync_every(PLAIN_SYNC);
+    let est: &(dyn RateEstimator + Sync) = &*loaded.estimator;
+    let layout = PlainLayout {
+        ncols,
+        idx: &idx,
+        mask: &mask,
+        all_carried,
+    };
+
+    let (w, total, counts) = std::thread::scope(|s| {
+        let (block_tx, block_rx) = std::sync::mpsc::sync_channel::<Option<Vec<u8>>>(2);
+        let (batch_tx, batch_rx) = std::sync::mpsc::sync_channel::<Batch>(2);
+        // reader: blocks of whole lines; None when not plain or unreadable
+        s.spawn(move || loop {
+            let mut buf = Vec::new();
+            let msg = match blocks.next_block(&mut buf) {
+                Ok(Some(true)) => Some(buf),
+                Ok(Some(false)) => break,
+                _ => None,
+            };
+            let stop = msg.is_none();
+            if block_tx.send(msg).is_err() || stop {
+                break;
+            }
+        });
+        // writer: the texts in order; the writer back, or None on a write error
+        let writer = s.spawn(move || -> Option<(StreamWriter, usize, [usize; 4])> {
+            let mut total = 0usize;
+            let mut counts = [0usize; 4];
+            while let Ok(batch) = batch_rx.recv() {
+                for (text, rows, c) in batch {
+                    w.write_text(&text, 0).ok()?;
+                    total += rows;
+                    for (a, b) in counts.iter_mut().zip(c) {
+                        *a += b;
+                    }
+                }
+            }
+            Some((w, total, counts))
+        });
+        let mut ok = true;
+        while let Ok(msg) = block_rx.recv() {
+            let Some(buf) = msg else {
+                ok = false;
+                break;
+            };
+            let Ok(text) = std::str::from_utf8(&buf) else {
+                ok = false;
+                break;
+            };
+            let parts: Option<Batch> = split_parts(text, PLAIN_PART)
+                .par_iter()
+                .map(|part| estimate_plain_part(est, &layout, part))
+                .collect();
+            if !parts.is_some_and(|b| batch_tx.send(b).is_ok()) {
+                ok = false;
+                break;
+            }
+        }
+        drop(block_rx);
+        drop(batch_tx);
+        let r = writer.join().ok().flatten();
+        if ok {
+            r
+        } else {
+            None
+        }
+    })?;
+    if total == 0 {
+        return None;
+    }
+
+    let outside = counts[0];
+    let env = &loaded.envelope;
+    let provenance = provenance(args, &loaded, env, total, outside);
+    if !replaced.is_empty() {
+        eprintln!(
+            "estimate: input column(s) {} replaced by the estimate",
+            replaced.join(", ")
+        );
+    }
+    if let Err(e) = w.finish(&provenance) {
+        return Some(Err(e.into()));
+    }
+    eprintln!(
+        "estimate: {total} rows -> {} ({outside} outside the envelope: tilt {}, spin {}, sector {})",
+        args.output.display(),
+        counts[1],
+        counts[2],
+        counts[3],
+    );
+    Some(Ok(()))
+}
+
+/// Where the plain path finds its inputs and what it carries.
+struct PlainLayout<'a> {
+    ncols: usize,
+    /// the columns of `INPUTS`
+    idx: &'a [usize],
+    /// the carried columns
+    mask: &'a [bool],
+    /// every column is carried, in order
+    all_carried: bool,
+}
+
+/// `text` (whole lines) cut after a newline about every `part` bytes.
+fn split_parts(text: &str, part: usize) -> Vec<&str> {
+    let b = text.as_bytes();
+    let mut out = Vec::with_capacity(b.len() / part + 1);
+    let mut start = 0;
+    while start < b.len() {
+        let end = if b.len() - start <= part {
+            b.len()
+        } else {
+            memchr_newline(&b[start + part..]).map_or(b.len(), |p| start + part + p + 1)
+        };
+        out.push(&text[start..end]);
+        start = end;
+    }
+    out
+}
+
+fn memchr_newline(b: &[u8]) -> Option<usize> {
+    b.iter().position(|&c| c == b'\n')
+}
+
+/// Parses, estimates (one batched call) and formats the rows of a plain part, as
+/// [`estimate_part`] does; `None` on anything that part would refuse.
+fn estimate_plain_part(
+    est: &(dyn RateEstimator + Sync),
+    layout: &PlainLayout<'_>,
+    text: &str,
+) -> Option<(Vec<u8>, usize, [usize; 4])> {
+    let cap = text.len() / 64 + 1;
+    let mut cols: [Vec<f64>; 5] = std::array::from_fn(|_| Vec::with_capacity(cap));
+    let mut lines: Vec<(&str, bool)> = Vec::with_capacity(cap);
+    let mut rows = gyrowheel_io::plain::PlainRows::new(text);
+    let mut fields = Vec::with_capacity(layout.ncols);
+    while let Some(row) = rows.next_row(layout.ncols, &mut fields) {
+        let row = row?;
+        for (col, &i) in cols.iter_mut().zip(layout.idx) {
+            col.push(gyrowheel_io::parse_finite(fields[i]).ok()?);
+        }
+        lines.push((row.line, row.untrimmed));
+    }
+    let m = lines.len();
+    let mut omega_cx = vec![0.0; m];
+    let mut omega_cy = vec![0.0; m];
+    let mut flags = vec![EnvelopeFlags::IN; m];
+    est.estimate_columns(
+        TelemetryColumns {
+            phi_x: &cols[0],
+            phi_y: &cols[1],
+            omega_s: &cols[2],
+            i_x: &cols[3],
+            i_y: &cols[4],
+        },
+        RateColumns {
+            omega_cx: &mut omega_cx,
+            omega_cy: &mut omega_cy,
+            flags: &mut flags,
+        },
+    )
+    .ok()?;
+    let mut out = Vec::with_capacity(text.len() + m * 48);
+    let mut counts = [0usize; 4];
+    for (k, &(line, untrimmed)) in lines.iter().enumerate() {
+        let (cx, cy) = (omega_cx[k], omega_cy[k]);
+        if !(cx.is_finite() && cy.is_finite()) {
+            return None;
+        }
+        if layout.all_carried && untrimmed {
+            out.extend_from_slice(line.as_bytes());
+            out.push(b',');
+        } else {
+            for (f, &keep) in line.split(',').zip(layout.mask) {
+                if keep {
+                    out.extend_from_slice(f.trim_ascii().as_bytes());
+                    out.push(b',');
+                }
+            }
+        }
+        push_f64(&mut out, cx);
+        out.push(b',');
+        push_f64(&mut out, cy);
+        let f = flags[k];
+        out.extend_from_slice(if f.in_envelope() {
+            b",true\n"
+        } else {
+            b",false\n"
+        });
+        counts[0] += usize::from(!f.in_envelope());
+        counts[1] += usize::from(f.contains(EnvelopeFlags::TILT));
+        counts[2] += usize::from(f.contains(EnvelopeFlags::SPIN));
+        counts[3] += usize::from(f.contains(EnvelopeFlags::SECTOR));
+    }
+    Some((out, m, counts))
+}
+
+/// The provenance of an estimate run.
+fn provenance(
+    args: &Args,
+    loaded: &Loaded,
+    env: &gyrowheel_estimator::model::Envelope,
+    total: usize,
+    outside: usize,
+) -> Provenance {
+    Provenance {
+        tool: "cargo xtask estimate".into(),
+        version: env!("CARGO_PKG_VERSION").into(),
+        seed: None,
+        inputs: vec![
+            args.model.display().to_string(),
+            args.input.display().to_string(),
+        ],
+        config: serde_json::json!({
+            "model": loaded.info,
+            "envelope": {
+                "tilt_max": env.tilt_max,
+                "spin_min": env.spin_min,
+                "spin_max": env.spin_max,
+                "lambda_min": env.lambda_min,
+                "lambda_max": env.lambda_max,
+                "angle_tol": gyrowheel_estimator::ANGLE_TOL,
+                "spin_rel_tol": gyrowheel_estimator::SPIN_REL_TOL,
+            },
+            "fused_multiply_add": gyrowheel_estimator::tanh::FUSED,
+            "rows": total,
+            "rows_outside_envelope": outside,
+        }),
+    }
 }
 
 /// The command, reading, estimating and writing `chunk_rows` rows at a time; rows stay
@@ -191,31 +474,7 @@ pub fn run_chunked(args: Args, chunk_rows: usize) -> Result<()> {
     })?;
 
     let outside = counts[0];
-    let env = &loaded.envelope;
-    let provenance = Provenance {
-        tool: "cargo xtask estimate".into(),
-        version: env!("CARGO_PKG_VERSION").into(),
-        seed: None,
-        inputs: vec![
-            args.model.display().to_string(),
-            args.input.display().to_string(),
-        ],
-        config: serde_json::json!({
-            "model": loaded.info,
-            "envelope": {
-                "tilt_max": env.tilt_max,
-                "spin_min": env.spin_min,
-                "spin_max": env.spin_max,
-                "lambda_min": env.lambda_min,
-                "lambda_max": env.lambda_max,
-                "angle_tol": gyrowheel_estimator::ANGLE_TOL,
-                "spin_rel_tol": gyrowheel_estimator::SPIN_REL_TOL,
-            },
-            "fused_multiply_add": gyrowheel_estimator::tanh::FUSED,
-            "rows": total,
-            "rows_outside_envelope": outside,
-        }),
-    };
+    let provenance = provenance(&args, &loaded, &loaded.envelope, total, outside);
     w.finish(&provenance)?;
     eprintln!(
         "estimate: {total} rows -> {} ({outside} outside the envelope: tilt {}, spin {}, sector {})",

@@ -175,7 +175,7 @@ fn header_matches(line: &[u8], first_line: bool, headers: &[String]) -> bool {
 
 /// The rows of a plain block (see [`PlainBlocks`]), as the csv crate reads them.
 pub struct PlainRows<'a> {
-    lines: std::str::Split<'a, char>,
+    rest: &'a str,
 }
 
 /// One row of a plain block.
@@ -190,9 +190,7 @@ pub struct PlainRow<'a> {
 impl<'a> PlainRows<'a> {
     /// The rows of `block` (whole lines, checked plain).
     pub fn new(block: &'a str) -> Self {
-        PlainRows {
-            lines: block.split('\n'),
-        }
+        PlainRows { rest: block }
     }
 
     /// The next row, its `ncols` trimmed fields in `fields` (replaced); `Some(None)`
@@ -204,7 +202,17 @@ impl<'a> PlainRows<'a> {
         fields: &mut Vec<&'a str>,
     ) -> Option<Option<PlainRow<'a>>> {
         loop {
-            let line = self.lines.next()?;
+            if self.rest.is_empty() {
+                return None;
+            }
+            let line = match memchr::memchr(b'\n', self.rest.as_bytes()) {
+                Some(p) => {
+                    let (line, rest) = (&self.rest[..p], &self.rest[p + 1..]);
+                    self.rest = rest;
+                    line
+                }
+                None => std::mem::take(&mut self.rest),
+            };
             let line = line.strip_suffix('\r').unwrap_or(line);
             if line.is_empty() || line.starts_with('#') {
                 continue;
@@ -212,7 +220,11 @@ impl<'a> PlainRows<'a> {
             fields.clear();
             let mut untrimmed = true;
             let mut all_empty = true;
-            for f in line.split(',') {
+            let mut start = 0;
+            let b = line.as_bytes();
+            for end in memchr::memchr_iter(b',', b).chain(std::iter::once(b.len())) {
+                let f = &line[start..end];
+                start = end + 1;
                 let t = f.trim_ascii();
                 untrimmed &= t.len() == f.len();
                 all_empty &= t.is_empty();

@@ -380,9 +380,17 @@ pub struct StreamWriter {
     headers: Vec<String>,
     rows: u64,
     line_buf: Vec<u8>,
-    /// write the data to the disk every this many bytes (see [`StreamWriter::sync_every`])
+    /// the data is written to the disk every this many bytes, on `syncer`'s thread
+    /// (see [`StreamWriter::sync_every`])
     sync_every: Option<u64>,
     unsynced: u64,
+    syncer: Option<Syncer>,
+}
+
+/// A thread that writes a file's data to the disk when told, while the writer goes on.
+struct Syncer {
+    tick: std::sync::mpsc::SyncSender<()>,
+    thread: std::thread::JoinHandle<std::io::Result<()>>,
 }
 
 impl StreamWriter {
@@ -400,6 +408,7 @@ impl StreamWriter {
             line_buf: Vec::new(),
             sync_every: None,
             unsynced: 0,
+            syncer: None,
         };
         let mut head = Vec::new();
         for (i, h) in w.headers.iter().enumerate() {
@@ -431,23 +440,38 @@ impl StreamWriter {
         self.hash.update(text);
         self.rows += rows;
         self.out.write_all(text).map_err(|e| self.werr(e))?;
-        if let Some(every) = self.sync_every {
+        if let (Some(every), Some(syncer)) = (self.sync_every, &self.syncer) {
             self.unsynced += text.len() as u64;
             if self.unsynced >= every {
                 self.unsynced = 0;
-                self.out.flush().map_err(|e| self.werr(e))?;
-                self.out.get_ref().sync_data().map_err(|e| self.werr(e))?;
+                // a tick while the last sync is still running is not needed
+                let _ = syncer.tick.try_send(());
             }
         }
         Ok(())
     }
 
-    /// Writes the data to the disk every `bytes` bytes as it goes (the final sync of
-    /// [`StreamWriter::finish`] then has little left to do): for a writer on its own
-    /// thread, so that the disk works while the rows are computed. The file is still
-    /// put in place only by `finish`.
+    /// Has the data written to the disk every `bytes` bytes as it goes, on a thread of
+    /// its own (the writer does not wait; the final sync of [`StreamWriter::finish`]
+    /// then has little left to do), so that the disk works while the rows are
+    /// computed. The file is still put in place only by `finish`, which reports any
+    /// error of those syncs. Without a second handle on the file, nothing changes.
     pub fn sync_every(&mut self, bytes: u64) {
+        if self.syncer.is_some() {
+            return;
+        }
+        let Ok(file) = self.out.get_ref().try_clone() else {
+            return;
+        };
+        let (tick, ticks) = std::sync::mpsc::sync_channel::<()>(1);
+        let thread = std::thread::spawn(move || -> std::io::Result<()> {
+            while ticks.recv().is_ok() {
+                file.sync_data()?;
+            }
+            Ok(())
+        });
         self.sync_every = Some(bytes.max(1));
+        self.syncer = Some(Syncer { tick, thread });
     }
 
     /// Appends one row; a non-finite number is refused, naming the output's line and
@@ -479,12 +503,19 @@ impl StreamWriter {
         self.rows
     }
 
-    fn flush_sync(self) -> Result<(TempFile, ContentHash), IoError> {
+    fn flush_sync(mut self) -> Result<(TempFile, ContentHash), IoError> {
         let dest = self.tmp.dest().to_path_buf();
         let werr = |source| IoError::Write {
             path: dest.clone(),
             source,
         };
+        if let Some(Syncer { tick, thread }) = self.syncer.take() {
+            drop(tick);
+            match thread.join() {
+                Ok(r) => r.map_err(werr)?,
+                Err(_) => return Err(werr(std::io::Error::other("the sync thread failed"))),
+            }
+        }
         let f = self.out.into_inner().map_err(|e| werr(e.into_error()))?;
         f.sync_all().map_err(werr)?;
         Ok((self.tmp, self.hash))
