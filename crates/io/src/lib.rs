@@ -18,7 +18,6 @@
 #![forbid(unsafe_code)]
 
 pub mod collide;
-pub mod num;
 pub mod outputs;
 pub mod plain;
 pub mod stream;
@@ -132,12 +131,6 @@ pub const INPUT_MAX: f64 = 1e150;
 /// infinity written as such, a number too large for an `f64` (`1e999`), or one beyond
 /// [`INPUT_MAX`].
 pub fn parse_finite(text: &str) -> Result<f64, String> {
-    // plain decimals: the same value as `str::parse`, faster (see `num`)
-    if let Some(v) = num::parse_decimal(text) {
-        if v.abs() <= INPUT_MAX {
-            return Ok(v);
-        }
-    }
     let v: f64 = text.parse().map_err(|_| "not a number".to_string())?;
     if v.is_nan() {
         return Err("not a finite number (NaN)".into());

@@ -81,24 +81,17 @@ impl PlainBlocks {
     fn fill(&mut self, min: usize) -> Result<(), IoError> {
         let target = self.carry.len() + min;
         while !self.eof && self.carry.len() < target {
-            let old = self.carry.len();
-            self.carry.resize(target, 0);
-            let r = self.file.read(&mut self.carry[old..]);
-            match r {
-                Ok(0) => {
-                    self.carry.truncate(old);
-                    self.eof = true;
-                }
-                Ok(n) => self.carry.truncate(old + n),
-                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {
-                    self.carry.truncate(old);
-                }
+            let want = (target - self.carry.len()) as u64;
+            self.carry.reserve(want as usize);
+            // into the spare capacity, without clearing it first
+            match (&mut self.file).take(want).read_to_end(&mut self.carry) {
+                Ok(0) => self.eof = true,
+                Ok(_) => {}
                 Err(source) => {
-                    self.carry.truncate(old);
                     return Err(IoError::Read {
                         path: self.path.clone(),
                         source,
-                    });
+                    })
                 }
             }
         }
