@@ -914,6 +914,96 @@ mod tests {
         let _ = std::fs::remove_dir_all(&d);
     }
 
+    /// The plain path (files without quotes) writes, bit for bit, what the in-memory
+    /// implementation wrote, at any block size: CRLF and LF lines, comments, blank
+    /// lines, fields padded with spaces, a replaced column, rows in and out of the
+    /// envelope. A file with a quote is left to the chunked path, and a bad row in a
+    /// plain file is refused with its line and column.
+    #[test]
+    fn plain_path_is_bit_for_bit_the_in_memory_output() {
+        let d = dir("plain");
+        let (model, _) = write_model(&d);
+        let input = d.join("tel.csv");
+        let mut s = String::from("# telemetry\nnote,phi_x,omega_cy,phi_y,omega_s,i_x,i_y\n");
+        let mut x: u64 = 777;
+        let mut u = || {
+            x = x
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (x >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        for k in 0..3000 {
+            let end = if k % 5 == 0 { "\r\n" } else { "\n" };
+            let pad = if k % 7 == 0 { " " } else { "" };
+            s.push_str(&format!(
+                "r{k},{pad}{:?}{pad},9,{:?},{:?},{:e},{:?}{end}",
+                0.12 * u(),
+                0.12 * u(),
+                157.0 + 60.0 * u(),
+                1e-3 * u(),
+                1e-7 * u()
+            ));
+            if k % 977 == 0 {
+                s.push_str("\n# a comment\n , ,\n");
+            }
+        }
+        std::fs::write(&input, &s).unwrap();
+        let reference = d.join("ref.csv");
+        run_in_memory(Args {
+            model: model.clone(),
+            input: input.clone(),
+            output: reference.clone(),
+        })
+        .unwrap();
+        let want = std::fs::read(&reference).unwrap();
+        for block in [1, 5000, PLAIN_BLOCK] {
+            let out = d.join(format!("p{block}.csv"));
+            let args = Args {
+                model: model.clone(),
+                input: input.clone(),
+                output: out.clone(),
+            };
+            assert!(
+                run_plain(&args, block).is_some_and(|r| r.is_ok()),
+                "block {block}"
+            );
+            assert!(std::fs::read(&out).unwrap() == want, "block {block}");
+            assert_eq!(
+                gyrowheel_io::verify_set(&out).unwrap(),
+                gyrowheel_io::SetState::Consistent
+            );
+        }
+        // a quote: not for the plain path, and nothing left behind
+        let quoted = d.join("quoted.csv");
+        std::fs::write(&quoted, s.replacen("r5,", "\"r,5\",", 1)).unwrap();
+        let out = d.join("q.csv");
+        let args = Args {
+            model: model.clone(),
+            input: quoted,
+            output: out.clone(),
+        };
+        assert!(run_plain(&args, PLAIN_BLOCK).is_none());
+        assert!(!out.exists());
+        run(args).unwrap();
+        // a bad row far down: refused with its line and column
+        let bad = s.replacen("r2500,", "r2500,x", 1);
+        let line = bad.lines().position(|l| l.starts_with("r2500,")).unwrap() + 1;
+        std::fs::write(&input, bad).unwrap();
+        let e = run(Args {
+            model,
+            input,
+            output: d.join("bad.csv"),
+        })
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains(&format!("line {line}")) && e.contains("`phi_x`"),
+            "{e}"
+        );
+        assert!(!d.join("bad.csv").exists());
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
     #[test]
     fn output_over_an_input_is_refused_before_any_work() {
         let d = dir("collide");

@@ -246,7 +246,11 @@ mod tests {
         let n = r.header().headers.len();
         let mut out = Vec::new();
         while r.read_row(&mut row).unwrap() {
-            out.push((0..n).map(|i| r.header().str_at(&row, i).to_string()).collect());
+            out.push(
+                (0..n)
+                    .map(|i| r.header().str_at(&row, i).to_string())
+                    .collect(),
+            );
         }
         out
     }
