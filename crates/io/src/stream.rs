@@ -240,14 +240,14 @@ pub fn push_field(buf: &mut Vec<u8>, field: &[u8]) {
 /// Tested against `{:?}` on random bit patterns, short-mantissa values (the ties) and
 /// the edge values.
 pub fn push_f64(buf: &mut Vec<u8>, v: f64) {
-    if !(v.abs() < 1e14) || may_tie(v) {
+    if !v.is_finite() || v.abs() >= 1e14 || may_tie(v) {
         return push_f64_std(buf, v);
     }
     let mut zb = zmij::Buffer::new();
     let s = zb.format_finite(v).as_bytes();
     let abs = v.abs();
     // the standard library's choice between the notations for `{:?}`
-    let exponential = (abs >= 1e16 || abs < 1e-4) && abs != 0.0;
+    let exponential = !(1e-4..1e16).contains(&abs) && abs != 0.0;
     if !exponential && !s.contains(&b'e') {
         // fixed notation: zmij's text is the standard library's
         buf.extend_from_slice(s);
