@@ -203,7 +203,7 @@ fn run_plain(args: &Args, block: usize) -> Option<Result<()>> {
                 .par_iter()
                 .map(|part| estimate_plain_part(est, &layout, part))
                 .collect();
-            if !parts.is_some_and(|b| batch_tx.send(b).is_ok()) {
+            if parts.is_none_or(|b| batch_tx.send(b).is_err()) {
                 ok = false;
                 break;
             }
