@@ -169,7 +169,12 @@ fn main() -> Result<()> {
                     .context("training")?;
             let est_acc = if cv {
                 Some(if flag("--retrain") {
-                    gyrowheel_gaann::estimate_accuracy_retrain(&data, &settings, seed, &mut NoObserver)?
+                    gyrowheel_gaann::estimate_accuracy_retrain(
+                        &data,
+                        &settings,
+                        seed,
+                        &mut NoObserver,
+                    )?
                 } else {
                     gyrowheel_gaann::estimate_accuracy(&data, &trained, &settings)?
                 })

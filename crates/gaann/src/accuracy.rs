@@ -277,7 +277,11 @@ impl Reference {
             .map(|r| data.phi_x[r].hypot(data.phi_y[r]))
             .fold(0.0, f64::max);
         let smin = data.omega_s.iter().cloned().fold(f64::INFINITY, f64::min);
-        let smax = data.omega_s.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+        let smax = data
+            .omega_s
+            .iter()
+            .cloned()
+            .fold(f64::NEG_INFINITY, f64::max);
         let nt = basis.n_terms();
         if !(tilt_max > 0.0 && smax > smin) || rows.is_empty() || !basis.is_supported() {
             return None;
@@ -293,8 +297,10 @@ impl Reference {
             .iter()
             .map(|&i| [data.phi_x[i], data.phi_y[i], data.omega_s[i]])
             .collect();
-        let mut solved: Vec<(BaselineKind, nalgebra::SVD<f64, nalgebra::Dyn, nalgebra::Dyn>)> =
-            Vec::new();
+        let mut solved: Vec<(
+            BaselineKind,
+            nalgebra::SVD<f64, nalgebra::Dyn, nalgebra::Dyn>,
+        )> = Vec::new();
         for k in 0..4 {
             let kind = BaselineKind::of_slot(k);
             if !solved.iter().any(|(c, _)| *c == kind) {
@@ -413,12 +419,18 @@ pub fn estimate_accuracy(
             .filter(|r| held.binary_search(r).is_err())
             .collect();
         let reference = Reference::fit(data, &keep, basis).ok_or_else(|| {
-            bad(&format!("with {label} held out the rest does not determine the reference surface"))
+            bad(&format!(
+                "with {label} held out the rest does not determine the reference surface"
+            ))
         })?;
         let mut errs = Vec::with_capacity(4 * held.len());
         for &r in held {
             let x = [data.phi_x[r], data.phi_y[r], data.omega_s[r]];
-            errs.extend(rate_errors(reference.predict(x), t_of(r), rate).iter().map(|e| e.abs()));
+            errs.extend(
+                rate_errors(reference.predict(x), t_of(r), rate)
+                    .iter()
+                    .map(|e| e.abs()),
+            );
         }
         errs.sort_by(f64::total_cmp);
         records.push(FoldRecord {
@@ -440,7 +452,11 @@ pub fn estimate_accuracy(
         let p: [f64; 4] = std::array::from_fn(|k| {
             predict_target(&training.networks[k], &training.baselines[k], k, x)
         });
-        audit.extend(rate_errors(p, full.predict(x), rate).iter().map(|e| e.abs()));
+        audit.extend(
+            rate_errors(p, full.predict(x), rate)
+                .iter()
+                .map(|e| e.abs()),
+        );
     }
     audit.sort_by(f64::total_cmp);
     let audit_p95 = quantile(&audit, 0.95);

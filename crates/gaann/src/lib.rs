@@ -63,12 +63,13 @@ pub use mlp::{hidden_neuron_check, Layout, Warning};
 pub use observer::{Event, NoObserver, Observer};
 pub use paper::{
     choose_restart, derive_seed, envelope, model_to_ron, restart_seed, synthetic_campaign,
-    synthetic_point, train_candidates, train_networks, TrainedNetwork, train_paper_model, train_paper_model_full, CampaignData,
-    PaperTraining, INPUTS, SPLIT_STREAM, TARGETS,
+    synthetic_point, train_candidates, train_networks, train_paper_model, train_paper_model_full,
+    CampaignData, PaperTraining, TrainedNetwork, INPUTS, SPLIT_STREAM, TARGETS,
 };
 pub use settings::{
-    AccuracyMethod, AccuracySettings, Baseline, RestartChoice, CheckedSettings, CollapseSettings, GaSettings, Init,
-    MemeticSettings, SplitRatios, TrainSettings, TrainbrSettings, DEFAULT_RESTARTS,
+    AccuracyMethod, AccuracySettings, Baseline, CheckedSettings, CollapseSettings, GaSettings,
+    Init, MemeticSettings, RestartChoice, SplitRatios, TrainSettings, TrainbrSettings,
+    DEFAULT_RESTARTS,
 };
 
 impl CheckedSettings {

@@ -355,7 +355,14 @@ pub fn train_candidates(
             }
             for r in restarts..restarts + extra {
                 let mut obs = Shared(&shared);
-                let f = fit_network(checked, &datasets[k], split, restart_seed(seed, k, r), k, &mut obs)?;
+                let f = fit_network(
+                    checked,
+                    &datasets[k],
+                    split,
+                    restart_seed(seed, k, r),
+                    k,
+                    &mut obs,
+                )?;
                 obs.observe(
                     k,
                     &Event::RestartFinished {
@@ -433,7 +440,12 @@ fn choose_by_reference(
     trained: Vec<TrainedNetwork>,
     rate: f64,
 ) -> Vec<TrainedNetwork> {
-    let mut rows: Vec<usize> = split.train.iter().chain(&split.validation).copied().collect();
+    let mut rows: Vec<usize> = split
+        .train
+        .iter()
+        .chain(&split.validation)
+        .copied()
+        .collect();
     rows.sort_unstable();
     let basis = crate::accuracy::reference_basis(data);
     let Some(reference) = crate::accuracy::Reference::fit(data, &rows, basis) else {
@@ -461,7 +473,10 @@ fn choose_by_reference(
                             d * (rate + delta.abs()) / q[k].abs()
                         }
                     })
-                    .fold(0.0, |a: f64, v| if v.is_nan() { f64::INFINITY } else { a.max(v) })
+                    .fold(
+                        0.0,
+                        |a: f64, v| if v.is_nan() { f64::INFINITY } else { a.max(v) },
+                    )
             };
             let kept_score = score(&t.kept);
             let mut best: Option<(usize, f64)> = None;

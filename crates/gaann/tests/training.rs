@@ -489,7 +489,11 @@ fn reference_accuracy_is_exact_on_a_surface_it_can_represent_and_sees_a_broken_n
     let a = estimate_accuracy(&d, &t, &s).unwrap();
     assert_eq!(a.folds.len(), 8);
     for fold in &a.folds {
-        let bound = if fold.held_out.starts_with("omega_s") { 1e-12 } else { 1e-3 };
+        let bound = if fold.held_out.starts_with("omega_s") {
+            1e-12
+        } else {
+            1e-3
+        };
         assert!(fold.max < bound, "fold {fold:?}");
     }
     assert!(a.audit_max > 0.0 && a.audit_max.is_finite());
@@ -500,7 +504,12 @@ fn reference_accuracy_is_exact_on_a_surface_it_can_represent_and_sees_a_broken_n
         let x = [d.phi_x[row], d.phi_y[row], d.omega_s[row]];
         let (q, t) = (r.predict(x), f(x[0], x[1], x[2]));
         for k in 0..4 {
-            assert!((q[k] - t[k]).abs() <= 1e-12, "row {row} target {k}: {} {}", q[k], t[k]);
+            assert!(
+                (q[k] - t[k]).abs() <= 1e-12,
+                "row {row} target {k}: {} {}",
+                q[k],
+                t[k]
+            );
         }
     }
     assert_eq!(accuracy::probes(&d).len(), 12 * 37 * 13);
@@ -510,7 +519,12 @@ fn reference_accuracy_is_exact_on_a_surface_it_can_represent_and_sees_a_broken_n
         *p = 0.0;
     }
     let b = estimate_accuracy(&d, &broken, &s).unwrap();
-    assert!(b.max > 10.0 * a.max, "broken {} against healthy {}", b.max, a.max);
+    assert!(
+        b.max > 10.0 * a.max,
+        "broken {} against healthy {}",
+        b.max,
+        a.max
+    );
     // No random numbers: the same bits twice.
     assert_eq!(estimate_accuracy(&d, &t, &s).unwrap(), a);
 }

@@ -127,8 +127,12 @@ pub fn markdown(m: &MonteCarlo, prefix: &str) -> String {
             if paper {
                 format!(
                     " {} | {} | {} |",
-                    u.paper.map(|p| sci(p.p95_abs)).unwrap_or_else(|| "–".into()),
-                    u.paper.map(|p| sci(p.max_abs)).unwrap_or_else(|| "–".into()),
+                    u.paper
+                        .map(|p| sci(p.p95_abs))
+                        .unwrap_or_else(|| "–".into()),
+                    u.paper
+                        .map(|p| sci(p.max_abs))
+                        .unwrap_or_else(|| "–".into()),
                     u.paper_estimated_max.map(sci).unwrap_or_else(|| "–".into())
                 )
             } else {
@@ -138,7 +142,10 @@ pub fn markdown(m: &MonteCarlo, prefix: &str) -> String {
         );
     }
     if s.figures && m.estimate_ratio.is_some() {
-        let _ = writeln!(o, "\n![accuracy estimate against the true error]({prefix}montecarlo_estimate.png)\n");
+        let _ = writeln!(
+            o,
+            "\n![accuracy estimate against the true error]({prefix}montecarlo_estimate.png)\n"
+        );
     }
     if s.figures {
         let _ = writeln!(o, "\n![per-unit errors]({prefix}montecarlo.png)\n");
@@ -197,13 +204,20 @@ pub fn write(m: &MonteCarlo, out: &mut Artifacts) -> Result<()> {
                     points: m
                         .units
                         .iter()
-                        .filter_map(|u| u.paper_estimated_max.zip(u.paper).map(|(e, s)| (s.max_abs, e)))
+                        .filter_map(|u| {
+                            u.paper_estimated_max
+                                .zip(u.paper)
+                                .map(|(e, s)| (s.max_abs, e))
+                        })
                         .collect(),
                 });
             }
             plot::estimate_vs_truth(
                 p,
-                &format!("{} units: accuracy estimate (campaign only) against the true max", m.units.len()),
+                &format!(
+                    "{} units: accuracy estimate (campaign only) against the true max",
+                    m.units.len()
+                ),
                 "true max |single-axis rate error| (rad/s)",
                 "estimated max (rad/s)",
                 &groups,

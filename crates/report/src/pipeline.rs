@@ -967,8 +967,11 @@ fn closed_loop_section(
     cs: &gyrowheel_ratetable::CampaignSettings,
 ) -> Result<()> {
     let (dd, dk) = (1e-8, 1e-7);
-    writeln!(w, "## The closed-loop campaign beside the steady method
-")?;
+    writeln!(
+        w,
+        "## The closed-loop campaign beside the steady method
+"
+    )?;
     writeln!(w, "The campaign above uses the steady method: the exact periodic steady state of the ideal rebalance loop (model.md §6). The closed-loop method simulates the table test as a lab runs it: the spin-rate and rebalance loops, the sensors and the 3-body dynamics integrated by RK4 at {} steps per spin period, each test settling from the previous rate's state and averaging whole spin periods. Here both run on {} conditions of the grid (every n-th), with the same table rates, and the Eq. (20) fits are compared: largest |Δδ| = {} rad/s (acceptance ≤ {:e}), largest relative |Δk| = {} (≤ {:e}), largest |Δi| over every test {} A: **{}**.\n", cs.closed_loop.steps_per_period, c.points.len(), e4(c.max_abs_delta), dd, e4(c.max_rel_k), dk, e4(c.max_abs_current), if c.max_abs_delta <= dd && c.max_rel_k <= dk { "the two methods agree" } else { "the methods differ beyond the acceptance" })?;
     writeln!(w, "| φx (°) | φy (°) | ωs (rad/s) | δ_rex steady (rad/s) | Δδ_rex closed − steady | δ_rey steady | Δδ_rey | k_tx steady ((rad/s)/A) | Δk_tx / k_tx | k_ty steady | Δk_ty / k_ty |\n|---|---|---|---|---|---|---|---|---|---|---|")?;
     for ((p, a), b) in c.points.iter().zip(&c.closed_loop).zip(&c.steady) {
@@ -1040,7 +1043,14 @@ fn summary(
         .panels
         .iter()
         .filter(|p| p.eq14_max_abs < p.networks_max_abs)
-        .map(|p| format!("{} (Eq. 14 {} against the networks' {})", p.title, e4(p.eq14_max_abs), e4(p.networks_max_abs)))
+        .map(|p| {
+            format!(
+                "{} (Eq. 14 {} against the networks' {})",
+                p.title,
+                e4(p.eq14_max_abs),
+                e4(p.networks_max_abs)
+            )
+        })
         .collect();
     if !beats.is_empty() {
         writeln!(w, "- Where Eq. (14) beats the networks: {} — along a tilt axis the rate about that same axis is read almost exactly by the linearized model, while the networks carry their interpolation error everywhere (Figs. 3/10 on log axes: `figures/fig3_10_log_overlay.png`).", beats.join("; "))?;

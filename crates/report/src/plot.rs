@@ -609,20 +609,6 @@ pub fn unit_bars(path: &Path, caption: &str, y_label: &str, groups: &[UnitBars])
     })
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn histogram_counts_every_finite_value_once() {
-        let v = [0.0, 1.0, 2.0, 3.0, f64::NAN, 3.0];
-        let h = histogram(&v, 3);
-        assert_eq!(h.len(), 3);
-        assert_eq!(h.iter().map(|b| b.2).sum::<usize>(), 5);
-        assert_eq!((h[0].2, h[1].2, h[2].2), (1, 1, 3));
-    }
-}
-
 /// A log-log scatter of estimated against true values with the lines y = x, y = 2x and
 /// y = x/2 (a factor-of-2 band): one colour per group.
 pub fn estimate_vs_truth(
@@ -707,4 +693,18 @@ pub fn estimate_vs_truth(
             .map_err(e)?;
         Ok(())
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn histogram_counts_every_finite_value_once() {
+        let v = [0.0, 1.0, 2.0, 3.0, f64::NAN, 3.0];
+        let h = histogram(&v, 3);
+        assert_eq!(h.len(), 3);
+        assert_eq!(h.iter().map(|b| b.2).sum::<usize>(), 5);
+        assert_eq!((h[0].2, h[1].2, h[2].2), (1, 1, 3));
+    }
 }

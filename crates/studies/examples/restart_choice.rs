@@ -19,7 +19,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .split(',')
         .filter_map(|s| s.parse().ok())
         .collect();
-    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets/train.ron"))?;
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../assets/train.ron"
+    ))?;
     let base = TrainSettings::from_ron(&text)?;
     let seed = 2017u64;
     let devs = draw_deviations(100, 0.10, seed);
@@ -35,10 +38,16 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         for choose in [RestartChoice::Validation, RestartChoice::Reference] {
             let mut s = base.clone();
             s.choose = choose;
-            let t = gyrowheel_gaann::train_paper_model_full(&data, &s, train_seed, &mut NoObserver)?;
+            let t =
+                gyrowheel_gaann::train_paper_model_full(&data, &s, train_seed, &mut NoObserver)?;
             let a = gyrowheel_gaann::estimate_accuracy(&data, &t, &s)?;
             let est = PaperEstimator::from_model(&t.model)?;
-            let (e, _, _) = single_axis_errors(&unit, Some(&est), &conds, gyrowheel_dynamics::steady::DEFAULT_POINTS)?;
+            let (e, _, _) = single_axis_errors(
+                &unit,
+                Some(&est),
+                &conds,
+                gyrowheel_dynamics::steady::DEFAULT_POINTS,
+            )?;
             let st = Stats::plain(&e);
             line += &format!(" | {:.2e} {:.2e} {:.2e}", st.p95_abs, st.max_abs, a.max);
         }

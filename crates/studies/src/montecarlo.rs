@@ -269,8 +269,9 @@ fn one_unit(
     let train_seed = derive_seed(seed, 1000 + index as u64);
     let data = crate::campaign_data(&camp.fits, &format!("{name}: campaign"));
     let calibrate = |settings: &TrainSettings, label: &str| -> Result<_> {
-        let t = gyrowheel_gaann::train_paper_model_full(&data, settings, train_seed, &mut NoObserver)
-            .with_context(|| format!("unit {name}: training ({label})"))?;
+        let t =
+            gyrowheel_gaann::train_paper_model_full(&data, settings, train_seed, &mut NoObserver)
+                .with_context(|| format!("unit {name}: training ({label})"))?;
         // Not available on grids without interior values to hold out: left out.
         let acc = if inp.accuracy {
             gyrowheel_gaann::estimate_accuracy(&data, &t, settings).ok()
@@ -410,7 +411,9 @@ pub fn monte_carlo(
         collapsed_kept: units.iter().filter(|u| u.collapsed_kept).count(),
         estimate_ratio: ratio_range(&units, |u| u.estimated_max.map(|e| e / u.networks.max_abs)),
         estimate_within_2x: within_2x(&units, |u| u.estimated_max.map(|e| e / u.networks.max_abs)),
-        estimate_ratio_p95: ratio_range(&units, |u| u.estimated_p95.map(|e| e / u.networks.p95_abs)),
+        estimate_ratio_p95: ratio_range(&units, |u| {
+            u.estimated_p95.map(|e| e / u.networks.p95_abs)
+        }),
         estimate_within_2x_p95: within_2x(&units, |u| {
             u.estimated_p95.map(|e| e / u.networks.p95_abs)
         }),
