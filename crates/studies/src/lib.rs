@@ -12,6 +12,8 @@
 //! * [`pipeline`]: all of it, the campaign and the networks computed once;
 //! * [`allan`]: the overlapping Allan deviation of a rate series (IEEE Std 952 /
 //!   1554), its confidence intervals and the noise terms read off it;
+//! * [`dynamic`]: the GyroWheel as a gyro in time: frequency response, bandwidth,
+//!   group delay, step and slew of the estimators run online through causal filters;
 //! * the shared pieces: one condition sampler and one steady-state probe
 //!   ([`sample`]), one statistics type ([`stats`]), one seed scheme ([`seeds`]).
 //!
@@ -36,6 +38,7 @@ pub mod ablation;
 pub mod allan;
 pub mod allan_run;
 pub mod coupled;
+pub mod dynamic;
 pub mod error;
 pub mod evaluate;
 pub mod montecarlo;

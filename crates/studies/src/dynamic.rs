@@ -1,0 +1,1488 @@
+//! The GyroWheel as a gyro, in time: the closed loop of gyrowheel-ratetable
+//! (spin and rebalance loops, sensor models) driven by a time-varying spacecraft rate
+//! about x_c and y_c (sine tests at a list of frequencies, a step, a slew), with the
+//! rate estimators run online on the sensor streams through a causal filter
+//! (docs/gyro.md).
+//!
+//! **Where the filter sits.** Every filter acts on the five sensor streams the
+//! estimators read (tilt pick-offs φx, φy, spin-rate reading ωs, coil-current
+//! readings i_x, i_y), sampled at the loop rate h = T/`steps_per_period` (T = 2π/ωs,
+//! the spin period), before the estimator; the estimator is evaluated on the filtered
+//! streams every `decimation` samples (the output rate). Three reasons: the
+//! estimators were calibrated on spin-period means of the currents at a held
+//! condition (Eq. 20), so the spin-period mean of the streams is what they were
+//! fitted to; Eq. (28) is linear in the currents with coefficients that vary slowly
+//! with (φx, φy, ωs), so for the paper's networks filtering before or after the
+//! estimator is the same to first order, while the coupled estimator's second-order
+//! inversion is only consistent with averaged currents; and filtering after the
+//! estimator would need it evaluated at every loop sample (four networks at
+//! 10–15 kHz) instead of at the output rate.
+//!
+//! **Filters** ([`Filter`]), each initialized on its first input (as if that value
+//! had always been there), so a run that starts on the steady state starts settled:
+//!
+//! * `MovingAverage`: the boxcar over the n = T/h samples of one spin period,
+//!   H(z) = (1/n) Σ_{k<n} z⁻ᵏ. On the unit circle H = e^{−iω(n−1)h/2} sin(nωh/2) /
+//!   (n sin(ωh/2)); in continuous time |H| = |sin(πfT)/(πfT)| with delay T/2. Its
+//!   zeros at every multiple of 1/T remove the spin harmonics of the currents (the
+//!   2ωs ripple of the tilted rotor) exactly, whatever their amplitude.
+//! * `TwoStage`: two such boxcars in cascade (a triangle over 2T): |H|² of the
+//!   above, delay T, the same zeros doubled (sidelobes −26.5 dB instead of −13.3 dB).
+//! * `CriticallyDamped { corner }`: two equal first-order stages, y_k = y_{k−1} +
+//!   α (x_k − y_{k−1}), α = 1 − e^{−ω_p h}, ω_p = 2π·`corner` (the pole, Hz):
+//!   H(s) = ω_p²/(s + ω_p)², no overshoot, |H| = 1/(1 + (ω/ω_p)²) (−3 dB at
+//!   0.644 ω_p), DC group delay 2/ω_p (discrete: 2(1−α)/α samples). It does not null
+//!   the spin harmonics: the 2ωs ripple is attenuated by (ω_p/2ωs)² only.
+//! * `Raw`: no filter (the loop's own response, a diagnostic: the spin ripple is in
+//!   the estimate).
+//!
+//! **Measures.** Frequency response (gain and phase of the estimate against the true
+//! rate by a least-squares sine fit at the known frequency, over whole periods after
+//! the transient), the −3 dB bandwidth (interpolated in log f between tested
+//! frequencies), the group delay τ_g = −dφ/dω between the two lowest frequencies; the
+//! step response (10–90 % rise time, 2 % settling time, overshoot, 50 % delay); the
+//! slew error e(t) = ω̂(t) − ω(t) and its maximum, set against the pure-delay
+//! prediction ω(t − τ_g) − ω(t) ≈ −ω̇ τ_g.
+//!
+//! Seeded and deterministic: the sensor noise of run k comes from [`run_rng`]
+//! (ChaCha8 on stream k of the seed); runs go in parallel (rayon) and are collected in
+//! order, so the outcome is bit-identical at any thread count.
+use crate::error::{ensure, Result, StudyError};
+use crate::progress::Progress;
+use gyrowheel_dynamics::Unit;
+use gyrowheel_estimator::coupled::CoupledEstimator;
+use gyrowheel_estimator::{Coefficients, PaperEstimator, RateEstimator, Telemetry};
+use gyrowheel_ratetable::profile::{SensorSample, TableProfile};
+use gyrowheel_ratetable::sim::{ClosedLoopSettings, Segment, SensorModel, Sensors, Simulation};
+use gyrowheel_ratetable::{Axis, GridPoint, TableRates};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::f64::consts::{PI, TAU};
+use std::path::PathBuf;
+
+/// A causal filter on the sensor streams (see the module documentation).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub enum Filter {
+    /// No filter.
+    Raw,
+    /// Boxcar over one spin period of samples.
+    MovingAverage,
+    /// Two spin-period boxcars in cascade.
+    TwoStage,
+    /// Two first-order stages with their pole at `corner` Hz.
+    CriticallyDamped { corner: f64 },
+}
+
+impl Filter {
+    /// A short name for tables and files.
+    pub fn name(&self) -> String {
+        match self {
+            Filter::Raw => "raw".into(),
+            Filter::MovingAverage => "MA(T)".into(),
+            Filter::TwoStage => "MA(T)²".into(),
+            Filter::CriticallyDamped { corner } => format!("CD2({corner} Hz)"),
+        }
+    }
+
+    /// Checks the parameters.
+    pub fn check(&self) -> Result<()> {
+        if let Filter::CriticallyDamped { corner } = self {
+            ensure!(
+                corner.is_finite() && *corner > 0.0 && *corner <= 1e4,
+                "filter CriticallyDamped: `corner` = {corner} Hz: expected 0 < corner ≤ 1e4"
+            );
+        }
+        Ok(())
+    }
+
+    /// The exact discrete transfer function H(e^{iωh}) at frequency `f` (Hz) for the
+    /// sample step `h` (s) and `n` samples per spin period.
+    pub fn response(&self, f: f64, h: f64, n: usize) -> (f64, f64) {
+        let w = TAU * f * h; // rad per sample
+        let boxcar = || {
+            let nf = n as f64;
+            let mag = if w.abs() < 1e-12 {
+                1.0
+            } else {
+                (nf * w / 2.0).sin() / (nf * (w / 2.0).sin())
+            };
+            // Complex value: e^{−iw(n−1)/2} · mag (mag may be negative past a zero).
+            let ph = -w * (nf - 1.0) / 2.0;
+            (mag * ph.cos(), mag * ph.sin())
+        };
+        let mul = |a: (f64, f64), b: (f64, f64)| (a.0 * b.0 - a.1 * b.1, a.0 * b.1 + a.1 * b.0);
+        match *self {
+            Filter::Raw => (1.0, 0.0),
+            Filter::MovingAverage => boxcar(),
+            Filter::TwoStage => {
+                let b = boxcar();
+                mul(b, b)
+            }
+            Filter::CriticallyDamped { corner } => {
+                let alpha = 1.0 - (-TAU * corner * h).exp();
+                // α / (1 − (1−α) e^{−iw})
+                let (c, s) = (w.cos(), w.sin());
+                let den = (1.0 - (1.0 - alpha) * c, (1.0 - alpha) * s);
+                let d2 = den.0 * den.0 + den.1 * den.1;
+                let one = (alpha * den.0 / d2, -alpha * den.1 / d2);
+                mul(one, one)
+            }
+        }
+    }
+
+    /// The DC group delay of the exact discrete filter, s.
+    pub fn delay(&self, h: f64, n: usize) -> f64 {
+        match *self {
+            Filter::Raw => 0.0,
+            Filter::MovingAverage => (n as f64 - 1.0) / 2.0 * h,
+            Filter::TwoStage => (n as f64 - 1.0) * h,
+            Filter::CriticallyDamped { corner } => {
+                let alpha = 1.0 - (-TAU * corner * h).exp();
+                2.0 * (1.0 - alpha) / alpha * h
+            }
+        }
+    }
+}
+
+/// The running state of a [`Filter`] on `C` channels.
+#[derive(Debug, Clone)]
+pub struct FilterState<const C: usize> {
+    filter: Filter,
+    n: usize,
+    alpha: f64,
+    /// Boxcar rings (one per stage) and their running sums.
+    rings: Vec<Vec<[f64; C]>>,
+    sums: Vec<[f64; C]>,
+    pos: usize,
+    /// First-order stages' outputs.
+    stages: [[f64; C]; 2],
+    started: bool,
+}
+
+impl<const C: usize> FilterState<C> {
+    /// A filter at sample step `h` (s) with `n` samples per spin period (n ≥ 1).
+    pub fn new(filter: Filter, h: f64, n: usize) -> Self {
+        let n = n.max(1);
+        let stages = match filter {
+            Filter::MovingAverage => 1,
+            Filter::TwoStage => 2,
+            _ => 0,
+        };
+        let alpha = match filter {
+            Filter::CriticallyDamped { corner } => 1.0 - (-TAU * corner * h).exp(),
+            _ => 1.0,
+        };
+        FilterState {
+            filter,
+            n,
+            alpha,
+            rings: vec![vec![[0.0; C]; n]; stages],
+            sums: vec![[0.0; C]; stages],
+            pos: 0,
+            stages: [[0.0; C]; 2],
+            started: false,
+        }
+    }
+
+    /// Takes one sample; returns the filter's output at this sample.
+    pub fn push(&mut self, x: [f64; C]) -> [f64; C] {
+        if !self.started {
+            self.started = true;
+            for (r, s) in self.rings.iter_mut().zip(self.sums.iter_mut()) {
+                r.fill(x);
+                for c in 0..C {
+                    s[c] = x[c] * self.n as f64;
+                }
+            }
+            self.stages = [x, x];
+        }
+        match self.filter {
+            Filter::Raw => x,
+            Filter::CriticallyDamped { .. } => {
+                let a = self.alpha;
+                let [s0, s1] = &mut self.stages;
+                for ((y0, y1), xc) in s0.iter_mut().zip(s1.iter_mut()).zip(x) {
+                    *y0 += a * (xc - *y0);
+                    *y1 += a * (*y0 - *y1);
+                }
+                self.stages[1]
+            }
+            Filter::MovingAverage | Filter::TwoStage => {
+                let inv = 1.0 / self.n as f64;
+                let mut v = x;
+                let wrap = self.pos + 1 == self.n;
+                for (ring, sum) in self.rings.iter_mut().zip(self.sums.iter_mut()) {
+                    let old = ring[self.pos];
+                    ring[self.pos] = v;
+                    for c in 0..C {
+                        sum[c] += v[c] - old[c];
+                    }
+                    if wrap {
+                        // Re-sum once per period: no drift of the running sum.
+                        let mut s = [0.0; C];
+                        for r in ring.iter() {
+                            for c in 0..C {
+                                s[c] += r[c];
+                            }
+                        }
+                        *sum = s;
+                    }
+                    for c in 0..C {
+                        v[c] = sum[c] * inv;
+                    }
+                }
+                self.pos = if wrap { 0 } else { self.pos + 1 };
+                v
+            }
+        }
+    }
+}
+
+/// Least-squares fit of y ≈ a sin(2πft) + b cos(2πft) + c (normal equations, LU);
+/// returns (A, φ, c) with y ≈ A sin(2πft + φ) + c, A = √(a² + b²), φ = atan2(b, a).
+/// `None` when fewer than four samples or the system is singular.
+pub fn sine_fit(t: &[f64], y: &[f64], f: f64) -> Option<(f64, f64, f64)> {
+    if t.len() != y.len() || t.len() < 4 {
+        return None;
+    }
+    let w = TAU * f;
+    let mut m = nalgebra::Matrix3::<f64>::zeros();
+    let mut r = nalgebra::Vector3::<f64>::zeros();
+    for (&tk, &yk) in t.iter().zip(y) {
+        let (s, c) = (w * tk).sin_cos();
+        let v = nalgebra::Vector3::new(s, c, 1.0);
+        m += v * v.transpose();
+        r += v * yk;
+    }
+    let x = m.lu().solve(&r)?;
+    // a sin + b cos = A sin(wt + φ), A = √(a²+b²), φ = atan2(b, a).
+    let amp = x[0].hypot(x[1]);
+    let ph = x[1].atan2(x[0]);
+    (amp.is_finite() && ph.is_finite()).then_some((amp, ph, x[2]))
+}
+
+/// The phase φ wrapped into (−π, π].
+fn wrap(p: f64) -> f64 {
+    let mut p = p % TAU;
+    if p > PI {
+        p -= TAU;
+    } else if p <= -PI {
+        p += TAU;
+    }
+    p
+}
+
+/// The sine tests.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SineSettings {
+    /// Test frequencies, Hz, increasing.
+    pub frequencies: Vec<f64>,
+    /// Rate amplitude, rad/s (one axis at a time).
+    pub amplitude: f64,
+    /// Time before the fit window, s (rounded up to whole sine periods): the loop's
+    /// and the filter's transient.
+    pub settle: f64,
+    /// Fit window, s (rounded up to whole sine periods), at least `min_periods`.
+    pub fit_seconds: f64,
+    pub min_periods: usize,
+}
+
+impl Default for SineSettings {
+    fn default() -> Self {
+        SineSettings {
+            frequencies: vec![0.2, 0.5, 1.0, 2.0, 3.0, 5.0, 7.0, 10.0, 12.0, 15.0, 20.0],
+            amplitude: 0.02,
+            settle: 1.0,
+            fit_seconds: 1.0,
+            min_periods: 2,
+        }
+    }
+}
+
+/// The step tests: one axis at a time (the other axis' estimate shows the coupling).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct StepSettings {
+    /// Final rate about the stepped axis, rad/s.
+    pub rate: f64,
+    /// Time of the step, s (the filters settled on the rate 0 before it).
+    pub at: f64,
+    /// Ramp time of the step, s (a true step would be an impulsive acceleration).
+    pub rise: f64,
+    /// Total duration, s; the final value is the mean over the last `tail` s.
+    pub duration: f64,
+    pub tail: f64,
+}
+
+impl Default for StepSettings {
+    fn default() -> Self {
+        StepSettings {
+            rate: 0.02,
+            at: 0.2,
+            rise: 0.002,
+            duration: 1.5,
+            tail: 0.3,
+        }
+    }
+}
+
+/// The slew: rest, constant ω̇ up to the rate, coast, stop, about both axes.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SlewSettings {
+    pub rest: f64,
+    /// (ω̇_x, ω̇_y), rad/s².
+    pub acceleration: (f64, f64),
+    pub accelerate: f64,
+    pub coast: f64,
+    /// At rest after the stop, s.
+    pub after: f64,
+}
+
+impl Default for SlewSettings {
+    fn default() -> Self {
+        SlewSettings {
+            rest: 0.5,
+            acceleration: (0.008, -0.006),
+            accelerate: 4.0,
+            coast: 2.0,
+            after: 1.0,
+        }
+    }
+}
+
+/// Settings of the study (`assets/gyro.ron`); every field is optional.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct GyroSettings {
+    /// The unit file (read by the command line, relative to the settings file).
+    pub unit: PathBuf,
+    /// The operating condition: tilt φ (rad), its direction λ (rad), spin rate ωs
+    /// (rad/s).
+    pub tilt: f64,
+    pub lambda: f64,
+    pub omega_s: f64,
+    /// The sensor model (docs/noise.md §1).
+    pub sensors: SensorModel,
+    /// RK4 steps (= sensor samples) per spin period.
+    pub steps_per_period: usize,
+    /// Settling on the steady state at rest before each run, spin periods.
+    pub settle_periods: usize,
+    /// The estimators run every `decimation` samples (the output rate).
+    pub decimation: usize,
+    pub filters: Vec<Filter>,
+    pub sine: SineSettings,
+    pub step: StepSettings,
+    pub slew: SlewSettings,
+    /// Train the paper's networks for the command (steady campaign, paper grid).
+    pub networks: bool,
+    /// GA/ANN settings file of that training (relative to the settings file).
+    pub train: PathBuf,
+    /// Override of the GA generations of that training (a quicker run).
+    pub ga_generations: Option<usize>,
+    /// Calibrate the coupled estimator for the command (steady disc campaign).
+    pub coupled: bool,
+    pub seed: u64,
+}
+
+impl Default for GyroSettings {
+    fn default() -> Self {
+        GyroSettings {
+            unit: PathBuf::from("units/design.ron"),
+            tilt: 2f64.to_radians(),
+            lambda: 30f64.to_radians(),
+            omega_s: 157.08,
+            sensors: crate::noise::preset(),
+            steps_per_period: 512,
+            settle_periods: 24,
+            decimation: 16,
+            filters: vec![
+                Filter::Raw,
+                Filter::MovingAverage,
+                Filter::TwoStage,
+                Filter::CriticallyDamped { corner: 10.0 },
+            ],
+            sine: SineSettings::default(),
+            step: StepSettings::default(),
+            slew: SlewSettings::default(),
+            networks: true,
+            train: PathBuf::from("train.ron"),
+            ga_generations: None,
+            coupled: true,
+            seed: 2017,
+        }
+    }
+}
+
+fn pos(name: &str, v: f64) -> Result<()> {
+    ensure!(
+        v.is_finite() && v > 0.0,
+        "gyro: `{name}` = {v}: must be a positive number"
+    );
+    Ok(())
+}
+
+fn nonneg(name: &str, v: f64) -> Result<()> {
+    ensure!(
+        v.is_finite() && v >= 0.0,
+        "gyro: `{name}` = {v}: must be a non-negative number"
+    );
+    Ok(())
+}
+
+/// Rates inside the estimators' envelope (the table's range).
+const RATE_LIMIT: f64 = 0.05;
+/// The longest simulated run, s.
+const MAX_RUN: f64 = 3600.0;
+
+impl GyroSettings {
+    /// Checks the values (errors name the parameter).
+    pub fn check(&self) -> Result<()> {
+        ensure!(
+            self.tilt.is_finite() && (0.0..=0.1).contains(&self.tilt),
+            "gyro: `tilt` = {} rad: expected 0 … 0.1 rad (radians, not degrees)",
+            self.tilt
+        );
+        ensure!(self.lambda.is_finite(), "gyro: `lambda` must be finite");
+        pos("omega_s", self.omega_s)?;
+        ensure!(
+            (16..=65536).contains(&self.steps_per_period),
+            "gyro: `steps_per_period` = {}: must be in 16 … 65536",
+            self.steps_per_period
+        );
+        ensure!(
+            self.settle_periods <= 100_000,
+            "gyro: `settle_periods` = {}: at most 100000",
+            self.settle_periods
+        );
+        ensure!(
+            (1..=self.steps_per_period).contains(&self.decimation),
+            "gyro: `decimation` = {}: must be in 1 … steps_per_period ({})",
+            self.decimation,
+            self.steps_per_period
+        );
+        ensure!(!self.filters.is_empty(), "gyro: `filters` is empty");
+        for f in &self.filters {
+            f.check()?;
+        }
+        let s = &self.sensors;
+        for (name, v) in [
+            ("tilt_noise", s.tilt_noise),
+            ("tilt_resolution", s.tilt_resolution),
+            ("tilt_rate_noise", s.tilt_rate_noise),
+            ("spin_rate_noise", s.spin_rate_noise),
+            ("spin_angle_resolution", s.spin_angle_resolution),
+            ("current_noise", s.current_noise),
+            ("current_resolution", s.current_resolution),
+        ] {
+            nonneg(&format!("sensors.{name}"), v)?;
+        }
+        let sn = &self.sine;
+        ensure!(
+            sn.frequencies.len() >= 2,
+            "gyro: `sine.frequencies` needs at least two frequencies (the group delay)"
+        );
+        let nyquist =
+            self.omega_s / TAU * self.steps_per_period as f64 / self.decimation as f64 / 2.0;
+        for (k, &f) in sn.frequencies.iter().enumerate() {
+            pos("sine.frequencies", f)?;
+            ensure!(
+                k == 0 || f > sn.frequencies[k - 1],
+                "gyro: `sine.frequencies`[{k}] = {f}: must be increasing"
+            );
+            ensure!(
+                f < nyquist,
+                "gyro: `sine.frequencies`[{k}] = {f} Hz: at or above the output's Nyquist frequency {nyquist:.1} Hz"
+            );
+        }
+        pos("sine.amplitude", sn.amplitude)?;
+        ensure!(
+            sn.amplitude <= RATE_LIMIT,
+            "gyro: `sine.amplitude` = {}: at most {RATE_LIMIT} rad/s (the estimators' envelope)",
+            sn.amplitude
+        );
+        nonneg("sine.settle", sn.settle)?;
+        pos("sine.fit_seconds", sn.fit_seconds)?;
+        ensure!(
+            (1..=10_000).contains(&sn.min_periods),
+            "gyro: `sine.min_periods` = {}: must be in 1 … 10000",
+            sn.min_periods
+        );
+        let longest = sn
+            .frequencies
+            .iter()
+            .map(|&f| self.sine_duration(f).1)
+            .fold(0.0, f64::max);
+        ensure!(
+            longest <= MAX_RUN,
+            "gyro: a sine run of {longest:.0} s: at most {MAX_RUN} s (lower `sine.min_periods` or raise the lowest frequency)"
+        );
+        let st = &self.step;
+        ensure!(
+            st.rate.is_finite() && st.rate != 0.0 && st.rate.abs() <= RATE_LIMIT,
+            "gyro: `step.rate` = {}: must be non-zero and at most {RATE_LIMIT} rad/s in magnitude",
+            st.rate
+        );
+        pos("step.at", st.at)?;
+        pos("step.rise", st.rise)?;
+        pos("step.tail", st.tail)?;
+        ensure!(
+            st.duration.is_finite()
+                && st.duration <= MAX_RUN
+                && st.duration - st.tail > st.at + st.rise,
+            "gyro: `step.duration` = {}: must leave the tail ({} s) after the step ends ({} s), at most {MAX_RUN} s",
+            st.duration,
+            st.tail,
+            st.at + st.rise
+        );
+        let sl = &self.slew;
+        nonneg("slew.rest", sl.rest)?;
+        nonneg("slew.coast", sl.coast)?;
+        nonneg("slew.after", sl.after)?;
+        pos("slew.accelerate", sl.accelerate)?;
+        let a = sl.acceleration;
+        ensure!(
+            a.0.is_finite() && a.1.is_finite() && a.0.hypot(a.1) > 0.0,
+            "gyro: `slew.acceleration` = {a:?}: must be finite and not zero"
+        );
+        let peak = a.0.abs().max(a.1.abs()) * sl.accelerate;
+        ensure!(
+            peak <= RATE_LIMIT,
+            "gyro: the slew reaches {peak} rad/s on an axis: at most {RATE_LIMIT} rad/s (`slew.acceleration` × `slew.accelerate`)"
+        );
+        ensure!(
+            self.slew_duration() <= MAX_RUN,
+            "gyro: the slew lasts {} s: at most {MAX_RUN} s",
+            self.slew_duration()
+        );
+        if let Some(g) = self.ga_generations {
+            ensure!(g >= 1, "gyro: `ga_generations` must be at least 1");
+        }
+        Ok(())
+    }
+
+    /// Start of the fit window and end of the run of the sine test at `f`, s.
+    fn sine_duration(&self, f: f64) -> (f64, f64) {
+        let p = 1.0 / f;
+        let start = (self.sine.settle / p).ceil() * p;
+        let periods = ((self.sine.fit_seconds / p).ceil() as usize).max(self.sine.min_periods);
+        (start, start + periods as f64 * p)
+    }
+
+    fn slew_duration(&self) -> f64 {
+        let s = &self.slew;
+        s.rest + 2.0 * s.accelerate + s.coast + s.after
+    }
+
+    /// The operating condition.
+    pub fn point(&self) -> GridPoint {
+        GridPoint {
+            phi_x: self.tilt * self.lambda.cos(),
+            phi_y: self.tilt * self.lambda.sin(),
+            omega_s: self.omega_s,
+        }
+    }
+}
+
+/// The rate estimators the study runs.
+#[derive(Clone, Copy)]
+pub enum Estimator<'a> {
+    /// Eq. (18) with the unit's exact Eq. (20) coefficients at the nominal condition
+    /// (no network error; the reference).
+    Exact(Coefficients),
+    /// The paper's networks (Eq. 28), on the filtered tilt and spin-rate readings.
+    Paper(&'a PaperEstimator),
+    /// The coupled second-order estimator (docs/coupled.md).
+    Coupled(&'a CoupledEstimator),
+}
+
+impl Estimator<'_> {
+    /// The estimate (ω̂_x, ω̂_y), rad/s, from filtered streams [φx, φy, ωs, i_x, i_y].
+    pub fn estimate(&self, s: &[f64; 5]) -> (f64, f64) {
+        let t = Telemetry {
+            phi_x: s[0],
+            phi_y: s[1],
+            omega_s: s[2],
+            i_x: s[3],
+            i_y: s[4],
+        };
+        match self {
+            Estimator::Exact(c) => c.rates(s[3], s[4]),
+            Estimator::Paper(e) => {
+                let r = e.estimate(&t);
+                (r.omega_cx, r.omega_cy)
+            }
+            Estimator::Coupled(e) => {
+                let r = RateEstimator::estimate(*e, &t);
+                (r.omega_cx, r.omega_cy)
+            }
+        }
+    }
+}
+
+/// The noise generator of run `k` of a study: ChaCha8 seeded with the study's seed,
+/// on stream k.
+pub fn run_rng(seed: u64, k: u64) -> ChaCha8Rng {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(k);
+    rng
+}
+
+/// The output of one run: per (estimator, filter) channel, the estimates at the
+/// output samples; and the true rates there.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Trace {
+    /// Output times, s from the start of the profile.
+    pub t: Vec<f64>,
+    /// True rate (ω_x, ω_y) and its derivative, rad/s and rad/s².
+    pub rate: Vec<(f64, f64)>,
+    pub acceleration: Vec<(f64, f64)>,
+    /// `estimates[c]`: channel c = estimator index × filters + filter index.
+    pub estimates: Vec<Vec<(f64, f64)>>,
+}
+
+/// Runs one table profile from the settled steady state at rest, filtering and
+/// estimating online.
+fn run_profile(
+    s: &GyroSettings,
+    unit: &Unit,
+    ests: &[(String, Estimator<'_>)],
+    profile: &TableProfile,
+    duration: f64,
+    k: u64,
+) -> Result<Trace> {
+    let p = s.point();
+    let cl = ClosedLoopSettings {
+        steps_per_period: s.steps_per_period,
+        sensors: Sensors::Custom(s.sensors),
+        ..ClosedLoopSettings::default()
+    };
+    let mut sim = Simulation::at_steady_state(unit, &p, Axis::X, 0.0, &cl, run_rng(s.seed, k))
+        .map_err(|m| StudyError::invalid(format!("gyro: steady start at {p:?}: {m}")))?;
+    let h = sim.h;
+    let n = s.steps_per_period;
+    let mut filters: Vec<FilterState<5>> = s
+        .filters
+        .iter()
+        .map(|&f| FilterState::new(f, h, n))
+        .collect();
+    // Settle at rest with the filters running on the readings (an averaging segment,
+    // so that the current sensor is read): the profile starts with every filter on
+    // the loop's periodic orbit, ripple included.
+    sim.run_with(
+        &[Segment::Hold {
+            rate: 0.0,
+            periods: s.settle_periods,
+            average: true,
+        }],
+        &mut |x| {
+            if let Some((ix, iy)) = x.current_reading {
+                let v = [
+                    x.tilt_reading.0,
+                    x.tilt_reading.1,
+                    x.spin_rate_reading,
+                    ix,
+                    iy,
+                ];
+                for f in filters.iter_mut() {
+                    f.push(v);
+                }
+            }
+        },
+    )
+    .map_err(|m| StudyError::invalid(format!("gyro: settling at {p:?}: {m}")))?;
+    let cap = (duration / h / s.decimation as f64).ceil() as usize + 1;
+    let mut tr = Trace {
+        t: Vec::with_capacity(cap),
+        rate: Vec::with_capacity(cap),
+        acceleration: Vec::with_capacity(cap),
+        estimates: vec![Vec::with_capacity(cap); ests.len() * s.filters.len()],
+    };
+    let mut count = 0usize;
+    let mut outs = vec![[0.0; 5]; filters.len()];
+    let mut record = |x: &SensorSample| {
+        let v = [x.tilt.0, x.tilt.1, x.spin_rate, x.i_x, x.i_y];
+        for (o, f) in outs.iter_mut().zip(filters.iter_mut()) {
+            *o = f.push(v);
+        }
+        if count.is_multiple_of(s.decimation) {
+            tr.t.push(x.t);
+            tr.rate.push(x.table_rate);
+            tr.acceleration.push(x.table_acceleration);
+            for (e, (_, est)) in ests.iter().enumerate() {
+                for (fi, o) in outs.iter().enumerate() {
+                    tr.estimates[e * outs.len() + fi].push(est.estimate(o));
+                }
+            }
+        }
+        count += 1;
+    };
+    sim.run_table_profile(profile, duration, &mut record)
+        .map_err(|m| StudyError::invalid(format!("gyro: run {k} at {p:?}: {m}")))?;
+    Ok(tr)
+}
+
+/// One (estimator, filter) channel.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Channel {
+    pub estimator: String,
+    pub filter: Filter,
+    pub filter_name: String,
+}
+
+/// The response at one frequency and axis of one channel.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
+pub struct Point {
+    pub frequency: f64,
+    /// |ω̂|/|ω| and in dB; phase of ω̂ against ω, rad (unwrapped over frequency).
+    pub gain: f64,
+    pub gain_db: f64,
+    pub phase: f64,
+    /// The other axis' estimate at this frequency, relative to the input amplitude,
+    /// and its phase against the input, rad.
+    pub cross: f64,
+    pub cross_phase: f64,
+}
+
+/// Step-response figures of one axis, s and %.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
+pub struct StepFigures {
+    /// 10–90 % rise time, s.
+    pub rise: f64,
+    /// Time after the step's start until the estimate stays within 2 % of the step of
+    /// its final value, s.
+    pub settling: f64,
+    /// Overshoot, % of the step.
+    pub overshoot: f64,
+    /// 50 % crossing after the middle of the step's ramp, s.
+    pub delay50: f64,
+    /// Final value − final true rate, rad/s (the static error).
+    pub static_error: f64,
+    /// Largest excursion of the other axis' estimate from its value before the step,
+    /// % of the step.
+    pub cross_peak: f64,
+}
+
+/// Slew-error figures of one axis.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
+pub struct SlewFigures {
+    /// Mean error over the second half of the acceleration phase (the steady lag),
+    /// rad/s; its prediction −ω̇ τ_g + κ ω̇_other from the channel's group delay and
+    /// cross-axis coefficient (both measured by the sine tests), and −ω̇ τ_f with the
+    /// filter's own delay alone.
+    pub lag: f64,
+    pub lag_predicted: f64,
+    pub lag_filter: f64,
+    /// RMS error over the rest before the slew (noise and ripple), rad/s.
+    pub rest_rms: f64,
+    /// max |ω̂ − ω| over the slew, rad/s.
+    pub max_error: f64,
+    /// max |ω̇| τ_g with τ_g the channel's measured group delay, rad/s.
+    pub delay_bound: f64,
+    /// max and RMS of the error left after the model ω(t − τ_g) − ω(t) + κ ω̇_other,
+    /// rad/s; RMS of the error itself.
+    pub max_residual: f64,
+    pub rms_residual: f64,
+    pub rms_error: f64,
+}
+
+/// Everything measured on one channel.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct ChannelResult {
+    pub channel: Channel,
+    /// Frequency response per axis (x, y).
+    pub response: [Vec<Point>; 2],
+    /// −3 dB bandwidth per axis, Hz (`None`: above the highest frequency tested).
+    pub bandwidth: [Option<f64>; 2],
+    /// Group delay −dφ/dω between the two lowest frequencies, per axis, s.
+    pub group_delay: [f64; 2],
+    /// The cross-axis response at the lowest frequency as a derivative: the other
+    /// axis' estimate ≈ κ ω̇ of the driven axis, κ = Im(C)/ω with C the complex
+    /// cross response, per driven axis, s (compare [`GyroStudy::inertia_ratio`]).
+    pub cross_derivative: [f64; 2],
+    /// The filter's own DC group delay (exact discrete), s.
+    pub filter_delay: f64,
+    /// The filter inside the loop against its own transfer function: the largest
+    /// |ΔdB| and |Δφ| (rad), over frequencies and axes, between this channel's
+    /// response divided by the same estimator's unfiltered one and the filter's exact
+    /// H(e^{iωh}) (`None` without a `Raw` filter in the study).
+    pub filter_check: Option<(f64, f64)>,
+    pub step: [StepFigures; 2],
+    pub slew: [SlewFigures; 2],
+}
+
+/// The study's outcome.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct GyroStudy {
+    pub settings: GyroSettings,
+    /// The unit's name; spin period T, s; sample step h, s; output step, s.
+    pub unit: String,
+    pub spin_period: f64,
+    pub step_h: f64,
+    pub output_step: f64,
+    pub channels: Vec<ChannelResult>,
+    /// J/H of the design (J = I_rt + I_gt/2, H = (I_rs + I_gs/2) ωs), s: the
+    /// coupling of a case acceleration into the other axis' estimate expected from the
+    /// inertia torque J ω̇ that Eq. (18) leaves out.
+    pub inertia_ratio: f64,
+    /// The step traces (about x, about y) and the slew trace (output samples).
+    pub step_trace: [Trace; 2],
+    pub slew_trace: Trace,
+    pub seed: u64,
+}
+
+/// Gain and phase of the estimate `e` (one axis) against the input `w` at `f`.
+fn response_at(
+    t: &[f64],
+    w: &[f64],
+    e: &[f64],
+    other: &[f64],
+    f: f64,
+) -> Result<(f64, f64, f64, f64)> {
+    let fit = |y: &[f64]| {
+        sine_fit(t, y, f)
+            .ok_or_else(|| StudyError::invalid(format!("gyro: sine fit at {f} Hz failed")))
+    };
+    let (aw, pw, _) = fit(w)?;
+    let (ae, pe, _) = fit(e)?;
+    let (ao, po, _) = fit(other)?;
+    ensure!(aw > 0.0, "gyro: no input at {f} Hz");
+    Ok((ae / aw, wrap(pe - pw), ao / aw, wrap(po - pw)))
+}
+
+/// The −3 dB bandwidth: the first crossing of −3 dB going up in frequency,
+/// interpolated linearly in (log f, dB).
+pub fn bandwidth(points: &[Point]) -> Option<f64> {
+    let lim = -3.0;
+    if points.first()?.gain_db < lim {
+        return Some(points[0].frequency);
+    }
+    points.windows(2).find_map(|w| {
+        let (a, b) = (w[0], w[1]);
+        (b.gain_db < lim).then(|| {
+            let x = (lim - a.gain_db) / (b.gain_db - a.gain_db);
+            (a.frequency.ln() + x * (b.frequency.ln() - a.frequency.ln())).exp()
+        })
+    })
+}
+
+/// The figures of a step response `y` at times `t` to a step from 0 to `r_final`
+/// starting at `t0` with ramp time `rise`.
+pub fn step_figures(
+    t: &[f64],
+    y: &[f64],
+    t0: f64,
+    rise: f64,
+    tail: f64,
+    r_final: f64,
+) -> StepFigures {
+    let end = t.last().copied().unwrap_or(0.0);
+    let mean = |a: f64, b: f64| {
+        let v: Vec<f64> = t
+            .iter()
+            .zip(y)
+            .filter(|(tk, _)| **tk >= a && **tk < b)
+            .map(|p| *p.1)
+            .collect();
+        v.iter().sum::<f64>() / v.len().max(1) as f64
+    };
+    let y0 = mean(0.0, t0);
+    let yf = mean(end - tail, end + 1.0);
+    let d = yf - y0;
+    // First crossing of a level, interpolated.
+    let cross = |frac: f64| -> f64 {
+        let lvl = y0 + frac * d;
+        for k in 1..t.len() {
+            if t[k] < t0 {
+                continue;
+            }
+            let (a, b) = ((y[k - 1] - lvl) * d.signum(), (y[k] - lvl) * d.signum());
+            if a < 0.0 && b >= 0.0 {
+                return t[k - 1] + (t[k] - t[k - 1]) * (-a / (b - a));
+            }
+        }
+        f64::NAN
+    };
+    let (t10, t50, t90) = (cross(0.1), cross(0.5), cross(0.9));
+    let band = 0.02 * d.abs();
+    let mut settle = t0;
+    for k in 0..t.len() {
+        if t[k] >= t0 && (y[k] - yf).abs() > band {
+            settle = t.get(k + 1).copied().unwrap_or(t[k]);
+        }
+    }
+    let peak = t
+        .iter()
+        .zip(y)
+        .filter(|(tk, _)| **tk >= t0)
+        .map(|(_, &v)| (v - yf) * d.signum())
+        .fold(0.0, f64::max);
+    StepFigures {
+        rise: t90 - t10,
+        settling: settle - t0,
+        overshoot: 100.0 * peak / d.abs(),
+        delay50: t50 - (t0 + rise / 2.0),
+        static_error: yf - r_final,
+        cross_peak: 0.0,
+    }
+}
+
+/// The phases of a slew, s from its start: rest until `rest`, accelerating until
+/// `accel_end`.
+#[derive(Debug, Clone, Copy)]
+pub struct SlewPhases {
+    pub rest: f64,
+    pub accel_end: f64,
+    /// ω̇ during the acceleration, rad/s² (this axis and the other).
+    pub acceleration: f64,
+    pub other_acceleration: f64,
+    /// The other axis' acceleration into this axis' estimate, s (κ of
+    /// [`ChannelResult::cross_derivative`]).
+    pub kappa: f64,
+    /// The filter's own delay, s.
+    pub filter_delay: f64,
+}
+
+/// The slew error of `e` against the true rate `w`, with the model of a delay `tau`
+/// and the cross-axis term: ω(t − τ) − ω(t) + κ ω̇_other(t) (ω linearly interpolated
+/// on the output samples).
+#[allow(clippy::too_many_arguments)]
+pub fn slew_figures(
+    t: &[f64],
+    w: &[f64],
+    acc: &[f64],
+    acc_other: &[f64],
+    e: &[f64],
+    tau: f64,
+    ph: &SlewPhases,
+) -> SlewFigures {
+    let mean_err = |a: f64, b: f64, sq: bool| {
+        let (mut s, mut n) = (0.0, 0usize);
+        for k in 0..t.len() {
+            if t[k] >= a && t[k] < b {
+                let d = e[k] - w[k];
+                s += if sq { d * d } else { d };
+                n += 1;
+            }
+        }
+        s / n.max(1) as f64
+    };
+    let mid = 0.5 * (ph.rest + ph.accel_end);
+    let lag = mean_err(mid, ph.accel_end, false);
+    let rest_rms = mean_err(0.0, ph.rest, true).sqrt();
+    let dt = if t.len() > 1 { t[1] - t[0] } else { 1.0 };
+    let at = |x: f64| -> f64 {
+        if x <= t[0] {
+            return w[0];
+        }
+        let u = (x - t[0]) / dt;
+        let k = (u.floor() as usize).min(t.len() - 2);
+        let f = u - k as f64;
+        w[k] + f * (w[k + 1] - w[k])
+    };
+    let (mut me, mut mr, mut se, mut sr, mut mb) = (0.0f64, 0.0f64, 0.0, 0.0, 0.0f64);
+    for k in 0..t.len() {
+        let err = e[k] - w[k];
+        let model = at(t[k] - tau) - w[k] + ph.kappa * acc_other[k];
+        let r = err - model;
+        me = me.max(err.abs());
+        mr = mr.max(r.abs());
+        mb = mb.max(acc[k].abs() * tau.abs());
+        se += err * err;
+        sr += r * r;
+    }
+    let n = t.len().max(1) as f64;
+    SlewFigures {
+        lag,
+        lag_predicted: -ph.acceleration * tau + ph.kappa * ph.other_acceleration,
+        lag_filter: -ph.acceleration * ph.filter_delay,
+        rest_rms,
+        max_error: me,
+        delay_bound: mb,
+        max_residual: mr,
+        rms_residual: (sr / n).sqrt(),
+        rms_error: (se / n).sqrt(),
+    }
+}
+
+/// Runs the study on `unit` with the estimators `ests` (name, estimator).
+pub fn study(
+    s: &GyroSettings,
+    unit: &Unit,
+    ests: &[(String, Estimator<'_>)],
+    progress: &dyn Progress,
+) -> Result<GyroStudy> {
+    s.check()?;
+    ensure!(!ests.is_empty(), "gyro: no estimator");
+    let nf = s.sine.frequencies.len();
+    // Runs: (frequency, axis) sine tests, then the step, then the slew.
+    enum Run {
+        Sine(usize, usize),
+        Step(usize),
+        Slew,
+    }
+    let mut runs: Vec<Run> = (0..nf)
+        .flat_map(|k| [Run::Sine(k, 0), Run::Sine(k, 1)])
+        .collect();
+    runs.push(Run::Step(0));
+    runs.push(Run::Step(1));
+    runs.push(Run::Slew);
+    progress.start("gyro (closed-loop runs)", runs.len() as u64);
+    let traces: Vec<Result<Trace>> = runs
+        .par_iter()
+        .enumerate()
+        .map(|(k, r)| {
+            let (prof, dur) = match *r {
+                Run::Sine(fi, axis) => {
+                    let f = s.sine.frequencies[fi];
+                    let a = s.sine.amplitude;
+                    (
+                        TableProfile::Sine {
+                            amplitude: if axis == 0 { (a, 0.0) } else { (0.0, a) },
+                            frequency: f,
+                            phase: (0.0, 0.0),
+                        },
+                        s.sine_duration(f).1,
+                    )
+                }
+                Run::Step(axis) => (
+                    TableProfile::Steps {
+                        times: vec![s.step.at],
+                        rates: vec![if axis == 0 {
+                            (s.step.rate, 0.0)
+                        } else {
+                            (0.0, s.step.rate)
+                        }],
+                        rise: s.step.rise,
+                    },
+                    s.step.duration,
+                ),
+                Run::Slew => (
+                    TableProfile::Slew {
+                        rest: s.slew.rest,
+                        acceleration: s.slew.acceleration,
+                        accelerate: s.slew.accelerate,
+                        coast: s.slew.coast,
+                    },
+                    s.slew_duration(),
+                ),
+            };
+            let tr = run_profile(s, unit, ests, &prof, dur, k as u64);
+            progress.inc(1);
+            tr
+        })
+        .collect();
+    progress.finish();
+    let mut traces = traces.into_iter().collect::<Result<Vec<_>>>()?;
+    let slew_trace = traces.pop().expect("slew run");
+    let step_y = traces.pop().expect("step run about y");
+    let step_x = traces.pop().expect("step run about x");
+
+    let tau = TAU / s.omega_s;
+    let h = tau / s.steps_per_period as f64;
+    let inertia_ratio = (unit.design.i_rt + 0.5 * unit.design.i_gt) / unit.design.h_s(s.omega_s);
+    // The frequency responses of every channel first (the filter check divides by the
+    // unfiltered channel of the same estimator).
+    let mut raw_responses: Vec<[Vec<Point>; 2]> = Vec::new();
+    for (ei, (ename, _)) in ests.iter().enumerate() {
+        for (fi, &filter) in s.filters.iter().enumerate() {
+            let c = ei * s.filters.len() + fi;
+            let mut response: [Vec<Point>; 2] = [Vec::new(), Vec::new()];
+            for (k, &f) in s.sine.frequencies.iter().enumerate() {
+                for axis in 0..2 {
+                    let tr = &traces[2 * k + axis];
+                    let (t0, t1) = s.sine_duration(f);
+                    let idx: Vec<usize> = (0..tr.t.len())
+                        .filter(|&j| tr.t[j] >= t0 - 1e-12 && tr.t[j] < t1 - 1e-12)
+                        .collect();
+                    let pick =
+                        |v: &dyn Fn(usize) -> f64| idx.iter().map(|&j| v(j)).collect::<Vec<_>>();
+                    let t = pick(&|j| tr.t[j]);
+                    let comp = |p: (f64, f64), a: usize| if a == 0 { p.0 } else { p.1 };
+                    let w = pick(&|j| comp(tr.rate[j], axis));
+                    let e = pick(&|j| comp(tr.estimates[c][j], axis));
+                    let o = pick(&|j| comp(tr.estimates[c][j], 1 - axis));
+                    let (g, ph, cross, cross_phase) =
+                        response_at(&t, &w, &e, &o, f).map_err(|er| {
+                            StudyError::invalid(format!("{ename}, {}: {er}", filter.name()))
+                        })?;
+                    response[axis].push(Point {
+                        frequency: f,
+                        gain: g,
+                        gain_db: 20.0 * g.log10(),
+                        phase: ph,
+                        cross,
+                        cross_phase,
+                    });
+                }
+            }
+            // Unwrap the phase over frequency, starting near 0 at the lowest one.
+            for r in response.iter_mut() {
+                for k in 1..r.len() {
+                    let prev = r[k - 1].phase;
+                    r[k].phase = prev + wrap(r[k].phase - prev);
+                }
+            }
+            raw_responses.push(response);
+        }
+    }
+    let mut channels = Vec::new();
+    for (ei, (ename, _)) in ests.iter().enumerate() {
+        for (fi, &filter) in s.filters.iter().enumerate() {
+            let c = ei * s.filters.len() + fi;
+            let response = raw_responses[c].clone();
+            let gd = |r: &[Point]| {
+                -(r[1].phase - r[0].phase) / (TAU * (r[1].frequency - r[0].frequency))
+            };
+            let group_delay = [gd(&response[0]), gd(&response[1])];
+            let kap = |r: &[Point]| r[0].cross * r[0].cross_phase.sin() / (TAU * r[0].frequency);
+            let cross_derivative = [kap(&response[0]), kap(&response[1])];
+            let bw = [bandwidth(&response[0]), bandwidth(&response[1])];
+            let step_axis = |a: usize| {
+                let tr = if a == 0 { &step_x } else { &step_y };
+                let comp = |p: &(f64, f64), b: usize| if b == 0 { p.0 } else { p.1 };
+                let y: Vec<f64> = tr.estimates[c].iter().map(|p| comp(p, a)).collect();
+                let o: Vec<f64> = tr.estimates[c].iter().map(|p| comp(p, 1 - a)).collect();
+                let mut f =
+                    step_figures(&tr.t, &y, s.step.at, s.step.rise, s.step.tail, s.step.rate);
+                let before: Vec<f64> =
+                    tr.t.iter()
+                        .zip(&o)
+                        .filter(|(t, _)| **t < s.step.at)
+                        .map(|p| *p.1)
+                        .collect();
+                let o0 = before.iter().sum::<f64>() / before.len().max(1) as f64;
+                let peak =
+                    tr.t.iter()
+                        .zip(&o)
+                        .filter(|(t, _)| **t >= s.step.at)
+                        .map(|(_, v)| (v - o0).abs())
+                        .fold(0.0, f64::max);
+                f.cross_peak = 100.0 * peak / s.step.rate.abs();
+                f
+            };
+            let slew_axis = |a: usize| {
+                let comp = |p: &(f64, f64)| if a == 0 { p.0 } else { p.1 };
+                let w: Vec<f64> = slew_trace.rate.iter().map(comp).collect();
+                let acc: Vec<f64> = slew_trace.acceleration.iter().map(comp).collect();
+                let acc_o: Vec<f64> = slew_trace
+                    .acceleration
+                    .iter()
+                    .map(|p| if a == 0 { p.1 } else { p.0 })
+                    .collect();
+                let e: Vec<f64> = slew_trace.estimates[c].iter().map(comp).collect();
+                let ph = SlewPhases {
+                    rest: s.slew.rest,
+                    accel_end: s.slew.rest + s.slew.accelerate,
+                    acceleration: if a == 0 {
+                        s.slew.acceleration.0
+                    } else {
+                        s.slew.acceleration.1
+                    },
+                    other_acceleration: if a == 0 {
+                        s.slew.acceleration.1
+                    } else {
+                        s.slew.acceleration.0
+                    },
+                    kappa: cross_derivative[1 - a],
+                    filter_delay: filter.delay(h, s.steps_per_period),
+                };
+                slew_figures(&slew_trace.t, &w, &acc, &acc_o, &e, group_delay[a], &ph)
+            };
+            let filter_check = s.filters.iter().position(|f| *f == Filter::Raw).map(|ri| {
+                let raw = &raw_responses[ei * s.filters.len() + ri];
+                let (mut db, mut dp) = (0.0f64, 0.0f64);
+                for a in 0..2 {
+                    for (p, q) in response[a].iter().zip(&raw[a]) {
+                        let (re, im) = filter.response(p.frequency, h, s.steps_per_period);
+                        let g = re.hypot(im);
+                        if g > 0.1 {
+                            db = db.max((p.gain_db - q.gain_db - 20.0 * g.log10()).abs());
+                            dp = dp.max(wrap(p.phase - q.phase - im.atan2(re)).abs());
+                        }
+                    }
+                }
+                (db, dp)
+            });
+            channels.push(ChannelResult {
+                filter_check,
+                channel: Channel {
+                    estimator: ename.clone(),
+                    filter,
+                    filter_name: filter.name(),
+                },
+                bandwidth: bw,
+                group_delay,
+                cross_derivative,
+                filter_delay: filter.delay(h, s.steps_per_period),
+                step: [step_axis(0), step_axis(1)],
+                slew: [slew_axis(0), slew_axis(1)],
+                response,
+            });
+        }
+    }
+    Ok(GyroStudy {
+        settings: s.clone(),
+        unit: unit.name.clone(),
+        spin_period: tau,
+        step_h: h,
+        output_step: h * s.decimation as f64,
+        channels,
+        inertia_ratio,
+        step_trace: [step_x, step_y],
+        slew_trace,
+        seed: s.seed,
+    })
+}
+
+/// The exact Eq. (18) reference estimator of the settings' condition: Eq. (20) fitted
+/// to the unit's steady states at the table rates `rates`.
+pub fn exact_estimator(s: &GyroSettings, unit: &Unit) -> Result<Coefficients> {
+    let p = s.point();
+    let fit = crate::noise::exact_coefficients(
+        unit,
+        p.phi_x,
+        p.phi_y,
+        p.omega_s,
+        &TableRates::default().values(),
+    )?;
+    Ok(fit.coefficients())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A sine through a filter alone: the sine fit of the output against the input
+    /// gives the exact discrete transfer function, and the moving average approaches
+    /// the continuous |sin(πfT)/(πfT)| with delay T/2.
+    #[test]
+    fn filters_have_their_transfer_functions() {
+        let n = 512;
+        let t_spin = TAU / 157.08;
+        let h = t_spin / n as f64;
+        for filter in [
+            Filter::MovingAverage,
+            Filter::TwoStage,
+            Filter::CriticallyDamped { corner: 10.0 },
+        ] {
+            for f in [0.5, 3.0, 11.0, 20.0, 40.0] {
+                let mut fs = FilterState::<1>::new(filter, h, n);
+                let m = (3.0 / h) as usize;
+                let (mut t, mut x, mut y) = (vec![], vec![], vec![]);
+                for k in 0..m {
+                    let tk = k as f64 * h;
+                    let xk = 0.7 * (TAU * f * tk + 0.3).sin() + 0.1;
+                    let yk = fs.push([xk])[0];
+                    // after a second (every filter has forgotten its start)
+                    if tk >= 1.0 {
+                        t.push(tk);
+                        x.push(xk);
+                        y.push(yk);
+                    }
+                }
+                let (ax, px, _) = sine_fit(&t, &x, f).unwrap();
+                let (ay, py, cy) = sine_fit(&t, &y, f).unwrap();
+                let (re, im) = filter.response(f, h, n);
+                let g = re.hypot(im);
+                let ph = im.atan2(re);
+                let gm = ay / ax;
+                assert!(
+                    (gm - g).abs() < 2e-3 * g.max(1e-3),
+                    "{filter:?} {f} Hz: gain {gm} vs {g}"
+                );
+                if g > 1e-2 {
+                    let d = wrap(py - px - ph);
+                    assert!(d.abs() < 2e-3, "{filter:?} {f} Hz: phase off by {d}");
+                }
+                assert!((cy - 0.1).abs() < 1e-3, "DC {cy}");
+                if filter == Filter::MovingAverage {
+                    // continuous form: |sin(πfT)/(πfT)|, delay T/2 (to h/2)
+                    let u = PI * f * t_spin;
+                    let gc = (u.sin() / u).abs();
+                    assert!((gm - gc).abs() < 1e-3, "{f} Hz: {gm} vs sinc {gc}");
+                    if f < 25.0 {
+                        let delay = -wrap(py - px) / (TAU * f);
+                        assert!(
+                            (delay - t_spin / 2.0).abs() < 0.6 * h + 1e-4 * t_spin,
+                            "{f} Hz: delay {delay} vs T/2 = {}",
+                            t_spin / 2.0
+                        );
+                    }
+                }
+            }
+            // the DC delay of the discrete filter vs the slope of its phase
+            let f = 0.05;
+            let (re, im) = filter.response(f, h, n);
+            let tau = -im.atan2(re) / (TAU * f);
+            assert!((tau - filter.delay(h, n)).abs() < 1e-3 * filter.delay(h, n));
+        }
+        // The moving average nulls the spin harmonics exactly.
+        let mut fs = FilterState::<1>::new(Filter::MovingAverage, h, n);
+        let mut worst = 0.0f64;
+        for k in 0..(4 * n) {
+            let tk = k as f64 * h;
+            let v = fs.push([1.0 + 0.3 * (2.0 * 157.08 * tk).sin() + 0.2 * (157.08 * tk).cos()])[0];
+            if k >= n {
+                worst = worst.max((v - 1.0).abs());
+            }
+        }
+        assert!(worst < 1e-12, "ripple through the MA: {worst:e}");
+    }
+
+    /// The sine fit recovers a known amplitude, phase and offset on a noisy signal
+    /// with a harmonic, over whole periods.
+    #[test]
+    fn sine_fit_recovers_gain_and_phase() {
+        let f = 3.7;
+        let mut rng = run_rng(5, 0);
+        use rand_distr::{Distribution, Normal};
+        let nd = Normal::new(0.0, 1e-3).unwrap();
+        let m = 20_000;
+        let dt = 4.0 / f / m as f64;
+        let t: Vec<f64> = (0..m).map(|k| k as f64 * dt).collect();
+        let y: Vec<f64> = t
+            .iter()
+            .map(|&tk| {
+                0.013 * (TAU * f * tk - 0.9).sin()
+                    + 0.004
+                    + 0.002 * (TAU * 5.0 * f * tk).sin()
+                    + nd.sample(&mut rng)
+            })
+            .collect();
+        let (a, p, c) = sine_fit(&t, &y, f).unwrap();
+        assert!((a - 0.013).abs() < 1e-4, "amplitude {a}");
+        assert!((p + 0.9).abs() < 1e-2, "phase {p}");
+        assert!((c - 0.004).abs() < 1e-4, "offset {c}");
+        // A pure delay of τ: the response routine reads gain 1 and phase −ωτ.
+        let tau = 0.011;
+        let w: Vec<f64> = t.iter().map(|&tk| (TAU * f * tk).sin()).collect();
+        let e: Vec<f64> = t
+            .iter()
+            .map(|&tk| 0.5 * (TAU * f * (tk - tau)).sin())
+            .collect();
+        let o = vec![0.0; t.len()];
+        let (g, ph, cr, _) = response_at(&t, &w, &e, &o, f).unwrap();
+        assert!((g - 0.5).abs() < 1e-9 && (ph + TAU * f * tau).abs() < 1e-9 && cr < 1e-12);
+    }
+
+    #[test]
+    fn step_and_bandwidth_figures_on_known_signals() {
+        // A first-order response y = 1 − e^{−t/τ} after t0: rise τ ln 9, 2 % settling τ ln 50.
+        let tau = 0.05;
+        let dt = 1e-4;
+        let t: Vec<f64> = (0..20_000).map(|k| k as f64 * dt).collect();
+        let y: Vec<f64> = t
+            .iter()
+            .map(|&tk| {
+                if tk < 0.2 {
+                    0.0
+                } else {
+                    1.0 - (-(tk - 0.2) / tau).exp()
+                }
+            })
+            .collect();
+        let s = step_figures(&t, &y, 0.2, 0.0, 0.2, 1.0);
+        assert!((s.rise - tau * 9f64.ln()).abs() < 2e-4, "{s:?}");
+        assert!((s.settling - tau * 50f64.ln()).abs() < 2e-4, "{s:?}");
+        assert!(s.overshoot < 1e-9 && s.static_error.abs() < 1e-6);
+        assert!((s.delay50 - tau * 2f64.ln()).abs() < 2e-4);
+        // Bandwidth of 1/(1 + i f/fc) sampled at a few frequencies, fc = 4 Hz.
+        let pts: Vec<Point> = [1.0, 2.0, 4.0, 8.0]
+            .iter()
+            .map(|&f: &f64| {
+                let g = 1.0 / (1.0 + (f / 4.0f64).powi(2)).sqrt();
+                Point {
+                    frequency: f,
+                    gain: g,
+                    gain_db: 20.0 * g.log10(),
+                    phase: 0.0,
+                    cross: 0.0,
+                    cross_phase: 0.0,
+                }
+            })
+            .collect();
+        let bw = bandwidth(&pts).unwrap();
+        assert!((bw - 4.0).abs() < 0.2, "{bw}");
+        assert_eq!(bandwidth(&pts[..2]), None);
+    }
+
+    #[test]
+    fn bad_settings_are_refused_with_the_parameter_named() {
+        let bad = |f: &dyn Fn(&mut GyroSettings), what: &str| {
+            let mut s = GyroSettings::default();
+            f(&mut s);
+            let e = s.check().unwrap_err().to_string();
+            assert!(e.contains(what), "{e}");
+        };
+        bad(&|s| s.tilt = 2.0, "tilt");
+        bad(&|s| s.sine.frequencies = vec![1.0, 0.5], "sine.frequencies");
+        bad(&|s| s.sine.frequencies = vec![1.0, 500.0], "Nyquist");
+        bad(&|s| s.sine.amplitude = 0.2, "sine.amplitude");
+        bad(&|s| s.step.duration = 0.1, "step.duration");
+        bad(&|s| s.slew.acceleration = (0.1, 0.0), "slew.acceleration");
+        bad(
+            &|s| s.filters = vec![Filter::CriticallyDamped { corner: -1.0 }],
+            "corner",
+        );
+        bad(&|s| s.decimation = 0, "decimation");
+        assert!(GyroSettings::default().check().is_ok());
+    }
+
+    fn tiny() -> GyroSettings {
+        GyroSettings {
+            sine: SineSettings {
+                frequencies: vec![1.0, 4.0],
+                settle: 0.3,
+                fit_seconds: 0.5,
+                min_periods: 1,
+                ..SineSettings::default()
+            },
+            step: StepSettings {
+                duration: 0.5,
+                tail: 0.1,
+                ..StepSettings::default()
+            },
+            slew: SlewSettings {
+                rest: 0.1,
+                acceleration: (0.05, -0.04),
+                accelerate: 0.3,
+                coast: 0.2,
+                after: 0.1,
+            },
+            settle_periods: 4,
+            filters: vec![
+                Filter::MovingAverage,
+                Filter::CriticallyDamped { corner: 10.0 },
+            ],
+            ..GyroSettings::default()
+        }
+    }
+
+    /// The same seed gives the same bits at 1 and 2 threads; another seed differs.
+    #[test]
+    fn deterministic_at_any_thread_count() {
+        let unit = Unit::design();
+        let s = tiny();
+        let c = exact_estimator(&s, &unit).unwrap();
+        let ests = [("exact".to_string(), Estimator::Exact(c))];
+        let at = |threads: usize, seed: u64| {
+            let mut s = s.clone();
+            s.seed = seed;
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            let st = pool
+                .install(|| study(&s, &unit, &ests, &crate::Silent))
+                .unwrap();
+            serde_json::to_string(&st).unwrap()
+        };
+        let a = at(1, 3);
+        assert_eq!(a, at(2, 3));
+        assert_ne!(a, at(2, 4));
+    }
+}
