@@ -14,6 +14,7 @@ pub mod coupled;
 pub mod estimate;
 pub mod evaluate;
 pub mod fit;
+pub mod gyro;
 pub mod montecarlo;
 pub mod noise;
 pub mod pipeline;
@@ -62,6 +63,9 @@ pub enum Command {
     Pipeline(pipeline::Args),
     /// Overlapping Allan deviation of rate series (CSV, or a static closed-loop run).
     Allan(allan::Args),
+    /// The GyroWheel as a gyro in time: frequency response, bandwidth, group delay,
+    /// step and slew of the estimators run online through causal filters.
+    Gyro(gyro::Args),
 }
 
 /// Runs one parsed command.
@@ -79,6 +83,7 @@ pub fn run(command: Command) -> anyhow::Result<()> {
         Command::Montecarlo(a) => montecarlo::run(a),
         Command::Pipeline(a) => pipeline::run(a),
         Command::Allan(a) => allan::run(a),
+        Command::Gyro(a) => gyro::run(a),
     }
 }
 

@@ -67,6 +67,10 @@ pub struct PipelineFile {
     /// The Monte Carlo over units' settings file; `None` skips it.
     #[serde(default)]
     pub montecarlo: Option<PathBuf>,
+    /// The GyroWheel as a gyro (`cargo xtask gyro` settings; its unit, training and
+    /// coupled fields are ignored: the pipeline's are used); `None` skips it.
+    #[serde(default)]
+    pub gyro: Option<PathBuf>,
 }
 
 fn default_eval_seed() -> u64 {
@@ -164,6 +168,10 @@ pub fn load(path: &Path, no_ablation: bool) -> Result<Config> {
         Some(p) => Some(crate::montecarlo::load(&at(p))?),
         None => None,
     };
+    let gyro = match &f.gyro {
+        Some(p) => Some(crate::gyro::load(&at(p))?),
+        None => None,
+    };
     Ok(Config {
         unit,
         unit_label: unit_path.display().to_string(),
@@ -179,6 +187,7 @@ pub fn load(path: &Path, no_ablation: bool) -> Result<Config> {
         coupled,
         noise,
         montecarlo,
+        gyro,
     })
 }
 

@@ -22,6 +22,7 @@
 pub mod allan;
 pub mod coupled;
 pub mod eval;
+pub mod gyro;
 pub mod montecarlo;
 pub mod noise;
 pub mod pipeline;

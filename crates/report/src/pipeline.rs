@@ -101,6 +101,10 @@ pub fn markdown(inp: &Inputs<'_>) -> Result<String> {
         md.push('\n');
         md.push_str(&crate::montecarlo::markdown(m, "montecarlo/"));
     }
+    if let Some(g) = &o.gyro {
+        md.push('\n');
+        md.push_str(&crate::gyro::markdown(g, "gyro/"));
+    }
     Ok(md)
 }
 
@@ -1085,6 +1089,10 @@ pub fn write_pipeline(inp: &Inputs<'_>, out: &mut crate::Artifacts) -> Result<()
         let mut sub =
             crate::Artifacts::new(out.dir().join("montecarlo"), with("montecarlo", m.seed));
         crate::montecarlo::write(m, &mut sub)?;
+    }
+    if let Some(g) = &o.gyro {
+        let mut sub = crate::Artifacts::new(out.dir().join("gyro"), with("gyro", g.seed));
+        crate::gyro::write(g, &mut sub)?;
     }
     *out.provenance_mut() = with("report", cfg.seed);
     out.figure("figures/fig9_correlation.png", |p| fig9_file(inp, p))?;

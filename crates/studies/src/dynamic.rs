@@ -86,6 +86,16 @@ impl Filter {
         }
     }
 
+    /// A key for file and column names (`raw`, `ma`, `ma2`, `cd2`).
+    pub fn key(&self) -> &'static str {
+        match self {
+            Filter::Raw => "raw",
+            Filter::MovingAverage => "ma",
+            Filter::TwoStage => "ma2",
+            Filter::CriticallyDamped { .. } => "cd2",
+        }
+    }
+
     /// Checks the parameters.
     pub fn check(&self) -> Result<()> {
         if let Filter::CriticallyDamped { corner } = self {
@@ -465,8 +475,12 @@ impl GyroSettings {
             self.steps_per_period
         );
         ensure!(!self.filters.is_empty(), "gyro: `filters` is empty");
-        for f in &self.filters {
+        for (k, f) in self.filters.iter().enumerate() {
             f.check()?;
+            ensure!(
+                !self.filters[..k].iter().any(|g| g.key() == f.key()),
+                "gyro: `filters`[{k}] = {f:?}: a filter of this kind is already listed"
+            );
         }
         let s = &self.sensors;
         for (name, v) in [
@@ -633,7 +647,7 @@ pub fn run_rng(seed: u64, k: u64) -> ChaCha8Rng {
 
 /// The output of one run: per (estimator, filter) channel, the estimates at the
 /// output samples; and the true rates there.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct Trace {
     /// Output times, s from the start of the profile.
     pub t: Vec<f64>,
@@ -753,7 +767,8 @@ pub struct StepFigures {
     /// 10–90 % rise time, s.
     pub rise: f64,
     /// Time after the step's start until the estimate stays within 2 % of the step of
-    /// its final value, s.
+    /// its final value, s (NaN: still outside the band in the final `tail`, as the
+    /// unfiltered ripple is).
     pub settling: f64,
     /// Overshoot, % of the step.
     pub overshoot: f64,
@@ -828,8 +843,11 @@ pub struct GyroStudy {
     /// coupling of a case acceleration into the other axis' estimate expected from the
     /// inertia torque J ω̇ that Eq. (18) leaves out.
     pub inertia_ratio: f64,
-    /// The step traces (about x, about y) and the slew trace (output samples).
+    /// The step traces (about x, about y) and the slew trace (output samples; not
+    /// serialized: the report writes them as CSV).
+    #[serde(skip)]
     pub step_trace: [Trace; 2],
+    #[serde(skip)]
     pub slew_trace: Trace,
     pub seed: u64,
 }
@@ -911,7 +929,11 @@ pub fn step_figures(
     let mut settle = t0;
     for k in 0..t.len() {
         if t[k] >= t0 && (y[k] - yf).abs() > band {
-            settle = t.get(k + 1).copied().unwrap_or(t[k]);
+            settle = if t[k] >= end - tail {
+                f64::NAN
+            } else {
+                t.get(k + 1).copied().unwrap_or(t[k])
+            };
         }
     }
     let peak = t
@@ -1017,6 +1039,12 @@ pub fn study(
 ) -> Result<GyroStudy> {
     s.check()?;
     ensure!(!ests.is_empty(), "gyro: no estimator");
+    for (k, (name, _)) in ests.iter().enumerate() {
+        ensure!(
+            !ests[..k].iter().any(|e| &e.0 == name),
+            "gyro: estimator name `{name}` given twice"
+        );
+    }
     let nf = s.sine.frequencies.len();
     // Runs: (frequency, axis) sine tests, then the step, then the slew.
     enum Run {
@@ -1479,10 +1507,17 @@ mod tests {
             let st = pool
                 .install(|| study(&s, &unit, &ests, &crate::Silent))
                 .unwrap();
-            serde_json::to_string(&st).unwrap()
+            (
+                serde_json::to_string(&st).unwrap(),
+                st.step_trace,
+                st.slew_trace,
+            )
         };
         let a = at(1, 3);
+        assert!(a.1[0].t.len() > 100 && a.2.estimates.len() == 2);
         assert_eq!(a, at(2, 3));
-        assert_ne!(a, at(2, 4));
+        let b = at(2, 4);
+        assert_ne!(a.0, b.0);
+        assert_ne!(a.2, b.2);
     }
 }

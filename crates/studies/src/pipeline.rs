@@ -46,6 +46,8 @@ pub struct Config {
     pub coupled: Option<(CoupledSettings, Vec<Unit>)>,
     pub noise: Option<NoiseSettings>,
     pub montecarlo: Option<McSettings>,
+    /// The GyroWheel as a gyro in time (run last, on the pipeline's unit and networks).
+    pub gyro: Option<crate::dynamic::GyroSettings>,
 }
 
 /// Wall time of one stage.
@@ -67,6 +69,7 @@ pub struct Outcome {
     pub coupled: Option<CoupledStudy>,
     pub noise: Option<NoiseStudy>,
     pub montecarlo: Option<MonteCarlo>,
+    pub gyro: Option<crate::dynamic::GyroStudy>,
     pub timings: Vec<StageTime>,
 }
 
@@ -234,6 +237,36 @@ pub fn run(cfg: &Config, progress: &dyn Progress) -> Result<Outcome> {
         }
         None => None,
     };
+
+    // 8. The GyroWheel as a gyro: the exact Eq. (18), the pipeline's networks and, when
+    //    the coupled study calibrated the pipeline's unit, its coupled estimator.
+    let gyro = match &cfg.gyro {
+        Some(gs) => {
+            let t0 = Instant::now();
+            let exact = crate::dynamic::exact_estimator(gs, &cfg.unit)?;
+            let coupled_est = match coupled
+                .as_ref()
+                .and_then(|c| c.models.iter().find(|m| m.0 == cfg.unit.name))
+            {
+                Some((_, m)) => Some(m.compile(std::path::Path::new("coupled"))?),
+                None => None,
+            };
+            let mut ests = vec![
+                (
+                    "eq18-exact".to_string(),
+                    crate::dynamic::Estimator::Exact(exact),
+                ),
+                ("paper".to_string(), crate::dynamic::Estimator::Paper(&est)),
+            ];
+            if let Some(c) = &coupled_est {
+                ests.push(("coupled".to_string(), crate::dynamic::Estimator::Coupled(c)));
+            }
+            let st = crate::dynamic::study(gs, &cfg.unit, &ests, progress)?;
+            stage("gyro", t0);
+            Some(st)
+        }
+        None => None,
+    };
     Ok(Outcome {
         campaign,
         data,
@@ -244,6 +277,7 @@ pub fn run(cfg: &Config, progress: &dyn Progress) -> Result<Outcome> {
         coupled,
         noise,
         montecarlo,
+        gyro,
         timings,
     })
 }

@@ -1,0 +1,560 @@
+//! The "As a gyro" section and its files: `gyro.json` (the figures of every
+//! estimator × filter), `gyro.md`, `gyro_response.csv` (the Bode data),
+//! `gyro_step.csv` and `gyro_slew.csv` (the traces), and the figures `gyro_bode.png`,
+//! `gyro_step.png`, `gyro_slew.png` (docs/gyro.md).
+use crate::plot::{self, LinePanel, Series};
+use crate::{anyhow, Artifacts, Result};
+use gyrowheel_io::{Cell, TableWriter};
+use gyrowheel_studies::dynamic::{ChannelResult, Filter, GyroStudy, Trace};
+use plotters::prelude::*;
+use std::fmt::Write as _;
+use std::path::Path;
+
+fn ms(v: f64) -> String {
+    if v.is_finite() {
+        format!("{:.1}", v * 1e3)
+    } else {
+        "–".into()
+    }
+}
+
+fn settling(v: [f64; 2]) -> String {
+    if v[0].is_nan() || v[1].is_nan() {
+        "not within 2 %".into()
+    } else {
+        ms(v[0].max(v[1]))
+    }
+}
+
+fn sci(v: f64) -> String {
+    if v.is_finite() {
+        format!("{v:.2e}")
+    } else {
+        "–".into()
+    }
+}
+
+fn worst(v: [f64; 2]) -> f64 {
+    if v[0].abs() >= v[1].abs() {
+        v[0]
+    } else {
+        v[1]
+    }
+}
+
+fn bw(c: &ChannelResult, fmax: f64) -> String {
+    match (c.bandwidth[0], c.bandwidth[1]) {
+        (Some(a), Some(b)) => format!("{:.2}", a.min(b)),
+        _ => format!("> {fmax}"),
+    }
+}
+
+/// The section as markdown; `prefix` is the figures' folder relative to the page.
+pub fn markdown(st: &GyroStudy, prefix: &str) -> String {
+    let s = &st.settings;
+    let mut o = String::new();
+    let fmax = s.sine.frequencies.last().copied().unwrap_or(0.0);
+    let _ = writeln!(o, "## As a gyro: bandwidth, delay, step and slew\n");
+    let _ = writeln!(
+        o,
+        "The closed loop (spin and rebalance loops, the sensor model) of unit `{}` at φ = {:.2}°, λ = {:.1}°, ωs = {} rad/s (spin period T = {:.2} ms, {} samples per period, h = {:.1} µs), driven by a time-varying spacecraft rate; the estimators run online on the filtered sensor streams (tilts, spin rate, currents) at {:.0} Hz (every {} samples). Seed {}. Worst of the two axes; the filters are causal and act on the streams before the estimator.\n",
+        st.unit,
+        s.tilt.to_degrees(),
+        s.lambda.to_degrees(),
+        s.omega_s,
+        st.spin_period * 1e3,
+        s.steps_per_period,
+        st.step_h * 1e6,
+        1.0 / st.output_step,
+        s.decimation,
+        st.seed
+    );
+    let _ = writeln!(
+        o,
+        "| estimator | filter | −3 dB bandwidth (Hz) | group delay (ms) | filter's own delay (ms) | rise 10–90 % (ms) | settling 2 % (ms) | overshoot (%) | noise + ripple at rest, RMS (rad/s) | slew max error (rad/s) | slew lag: measured / predicted (rad/s) |"
+    );
+    let _ = writeln!(o, "|---|---|---|---|---|---|---|---|---|---|---|");
+    for c in &st.channels {
+        let lag = worst([c.slew[0].lag, c.slew[1].lag]);
+        let k = if c.slew[0].lag.abs() >= c.slew[1].lag.abs() {
+            0
+        } else {
+            1
+        };
+        let _ = writeln!(
+            o,
+            "| {} | {} | {} | {} | {} | {} | {} | {:.1} | {} | {} | {} / {} |",
+            c.channel.estimator,
+            c.channel.filter_name,
+            bw(c, fmax),
+            ms(c.group_delay[0].max(c.group_delay[1])),
+            ms(c.filter_delay),
+            ms(c.step[0].rise.max(c.step[1].rise)),
+            settling([c.step[0].settling, c.step[1].settling]),
+            c.step[0].overshoot.max(c.step[1].overshoot),
+            sci(c.slew[0].rest_rms.max(c.slew[1].rest_rms)),
+            sci(c.slew[0].max_error.max(c.slew[1].max_error)),
+            sci(lag),
+            sci(c.slew[k].lag_predicted),
+        );
+    }
+    let _ = writeln!(o);
+    // What the loop does on its own, and the independent checks.
+    let raw = st.channels.iter().find(|c| c.channel.filter == Filter::Raw);
+    let ma = st
+        .channels
+        .iter()
+        .find(|c| c.channel.filter == Filter::MovingAverage);
+    if let Some(r) = raw {
+        let peak = r.response[0]
+            .iter()
+            .chain(&r.response[1])
+            .max_by(|a, b| a.gain_db.total_cmp(&b.gain_db));
+        if let Some(p) = peak {
+            let _ = writeln!(
+                o,
+                "**The loop alone** (`raw`, no filter): the estimate follows the rebalance loop's closed-loop response, peaking at {:+.2} dB at {} Hz, −3 dB at {} Hz, group delay {} ms at low frequency. Its spin-harmonic ripple (the 2ωs current ripple of the tilted rotor) is {} rad/s RMS at rest: the estimate needs a filter.\n",
+                p.gain_db,
+                p.frequency,
+                bw(r, fmax),
+                ms(r.group_delay[0].max(r.group_delay[1])),
+                sci(r.slew[0].rest_rms.max(r.slew[1].rest_rms))
+            );
+        }
+    }
+    let checks: Vec<String> = st
+        .channels
+        .iter()
+        .filter(|c| c.channel.filter != Filter::Raw)
+        .filter_map(|c| {
+            c.filter_check.map(|(db, ph)| {
+                format!(
+                    "{} {}: {:.3} dB, {:.2}°",
+                    c.channel.estimator,
+                    c.channel.filter_name,
+                    db,
+                    ph.to_degrees()
+                )
+            })
+        })
+        .collect();
+    if !checks.is_empty() {
+        let _ = writeln!(
+            o,
+            "**The filters inside the loop against their own transfer functions** (each channel's response divided by the unfiltered one of the same estimator, against the filter's exact H(e^{{iωh}}); |H| = |sin(πfT)/(πfT)| with delay T/2 for the moving average), largest difference over the tested frequencies with |H| > 0.1: {}.\n",
+            checks.join("; ")
+        );
+    }
+    if let Some(m) = ma {
+        let _ = writeln!(
+            o,
+            "**Where the delay comes from.** With the spin-period moving average the group delay is {} ms: the filter's own T/2 = {} ms plus {} ms of the loop. A case acceleration also leaks into the other axis' estimate as κ ω̇ with κ = {:.2e} / {:.2e} s (x, y driven), against J/H = {:.2e} s of the design: the inertia torque J ω̇ that Eq. (18) leaves out. Together they predict the slew's steady lag during the acceleration to within {:.0} % (−ω̇ τ_g + κ ω̇_other; the table's last column).\n",
+            ms(m.group_delay[0].max(m.group_delay[1])),
+            ms(m.filter_delay),
+            ms(m.group_delay[0].max(m.group_delay[1]) - m.filter_delay),
+            m.cross_derivative[0],
+            m.cross_derivative[1],
+            st.inertia_ratio,
+            100.0
+                * (0..2)
+                    .map(|a| {
+                        ((m.slew[a].lag - m.slew[a].lag_predicted) / m.slew[a].lag_predicted).abs()
+                    })
+                    .fold(0.0, f64::max)
+        );
+    }
+    let _ = writeln!(
+        o,
+        "Tests: sines of {} rad/s about one axis at a time at {} Hz (settle ≥ {} s, fit over ≥ {} s of whole periods); steps of {} rad/s about one axis at a time (ramp {} ms); a slew about both axes at once: rest {} s, ω̇ = ({}, {}) rad/s² for {} s, coast {} s, stop, rest {} s. Rise and settling are measured against the estimate's own final value; overshoot includes the loop's peaking. The slew's max error includes the transients at the corners of the profile; its lag is the mean error over the second half of the acceleration.\n",
+        s.sine.amplitude,
+        s.sine
+            .frequencies
+            .iter()
+            .map(|f| format!("{f}"))
+            .collect::<Vec<_>>()
+            .join(", "),
+        s.sine.settle,
+        s.sine.fit_seconds,
+        s.step.rate,
+        s.step.rise * 1e3,
+        s.slew.rest,
+        s.slew.acceleration.0,
+        s.slew.acceleration.1,
+        s.slew.accelerate,
+        s.slew.coast,
+        s.slew.after
+    );
+    let _ = writeln!(
+        o,
+        "![Bode plot]({prefix}gyro_bode.png)\n\n![Step responses]({prefix}gyro_step.png)\n\n![Slew]({prefix}gyro_slew.png)\n"
+    );
+    let _ = writeln!(
+        o,
+        "Files: `{prefix}gyro.json` (every figure), `{prefix}gyro_response.csv` (gain and phase per estimator, filter, axis, frequency), `{prefix}gyro_step.csv`, `{prefix}gyro_slew.csv` (the traces). Method: docs/gyro.md.\n"
+    );
+    o
+}
+
+/// `gyro_response.csv`.
+pub fn response_csv(st: &GyroStudy) -> TableWriter {
+    let mut w = TableWriter::new(&[
+        "estimator",
+        "filter",
+        "axis",
+        "frequency",
+        "gain",
+        "gain_db",
+        "phase",
+        "cross",
+        "cross_phase",
+    ]);
+    for c in &st.channels {
+        for (a, name) in ["x", "y"].iter().enumerate() {
+            for p in &c.response[a] {
+                w.push(&[
+                    Cell::S(&c.channel.estimator),
+                    Cell::S(c.channel.filter.key()),
+                    Cell::S(name),
+                    Cell::F(p.frequency),
+                    Cell::F(p.gain),
+                    Cell::F(p.gain_db),
+                    Cell::F(p.phase),
+                    Cell::F(p.cross),
+                    Cell::F(p.cross_phase),
+                ]);
+            }
+        }
+    }
+    w
+}
+
+fn column_names(st: &GyroStudy) -> Vec<String> {
+    st.channels
+        .iter()
+        .map(|c| format!("{}_{}", c.channel.estimator, c.channel.filter.key()))
+        .collect()
+}
+
+/// A trace as a wide table: t, the true rates, then each channel's estimates;
+/// every `every`-th output sample.
+fn trace_csv(st: &GyroStudy, traces: &[(&str, &Trace)], every: usize) -> TableWriter {
+    let mut head = vec![
+        "run".to_string(),
+        "t".into(),
+        "omega_x".into(),
+        "omega_y".into(),
+    ];
+    for n in column_names(st) {
+        head.push(format!("{n}_x"));
+        head.push(format!("{n}_y"));
+    }
+    let mut w = TableWriter::new(&head);
+    for (run, tr) in traces {
+        for k in (0..tr.t.len()).step_by(every.max(1)) {
+            let mut row = vec![
+                Cell::S(run),
+                Cell::F(tr.t[k]),
+                Cell::F(tr.rate[k].0),
+                Cell::F(tr.rate[k].1),
+            ];
+            for e in &tr.estimates {
+                row.push(Cell::F(e[k].0));
+                row.push(Cell::F(e[k].1));
+            }
+            w.push(&row);
+        }
+    }
+    w
+}
+
+/// The Bode plot: gain (dB) and phase (°) against frequency on a log axis, the
+/// measured response of the first estimator per filter (x axis; solid, points) and
+/// each filter's own transfer function (dashed).
+pub fn bode(st: &GyroStudy, path: &Path) -> Result<()> {
+    let est = st
+        .channels
+        .first()
+        .map(|c| c.channel.estimator.clone())
+        .unwrap_or_default();
+    let chans: Vec<&ChannelResult> = st
+        .channels
+        .iter()
+        .filter(|c| c.channel.estimator == est)
+        .collect();
+    let f0 = st.settings.sine.frequencies.first().copied().unwrap_or(0.1);
+    let f1 = st.settings.sine.frequencies.last().copied().unwrap_or(10.0);
+    let (x0, x1) = (f0 / 1.3, f1 * 1.3);
+    let theory = |f: &Filter| -> Vec<(f64, f64, f64)> {
+        let mut prev = 0.0;
+        (0..=120)
+            .map(|i| x0 * (x1 / x0).powf(i as f64 / 120.0))
+            .map(|fq| {
+                let (re, im) = f.response(fq, st.step_h, st.settings.steps_per_period);
+                let g = 20.0 * re.hypot(im).log10();
+                let mut ph = im.atan2(re).to_degrees();
+                while ph - prev > 180.0 {
+                    ph -= 360.0;
+                }
+                while ph - prev < -180.0 {
+                    ph += 360.0;
+                }
+                prev = ph;
+                (fq, g, ph)
+            })
+            .collect()
+    };
+    let mut g_lo: f64 = -6.0;
+    let mut g_hi: f64 = 3.0;
+    let mut p_lo: f64 = -90.0;
+    for c in &chans {
+        for p in &c.response[0] {
+            g_lo = g_lo.min(p.gain_db);
+            g_hi = g_hi.max(p.gain_db);
+            p_lo = p_lo.min(p.phase.to_degrees());
+        }
+    }
+    let g_lo = (g_lo - 3.0).max(-80.0);
+    let g_hi = g_hi + 1.0;
+    let p_lo = p_lo - 20.0;
+    let e = |e: DrawingAreaErrorKind<_>| anyhow!("{e}");
+    plot::render(path, (1000, 900), |root| {
+        let (top, body) = root.split_vertically(46);
+        top.titled(
+            &format!("Frequency response of the estimate ({est}, x axis): measured (points) and the filter alone (dashed)"),
+            ("sans-serif", 18),
+        )
+        .map_err(e)?;
+        let panels = body.split_evenly((2, 1));
+        for (k, area) in panels.iter().enumerate() {
+            let (y0, y1, ylab) = if k == 0 {
+                (g_lo, g_hi, "gain (dB)")
+            } else {
+                (p_lo, 10.0, "phase (°)")
+            };
+            let mut chart = ChartBuilder::on(area)
+                .margin(12)
+                .x_label_area_size(42)
+                .y_label_area_size(64)
+                .build_cartesian_2d((x0..x1).log_scale(), y0..y1)
+                .map_err(e)?;
+            chart
+                .configure_mesh()
+                .x_desc("frequency (Hz)")
+                .y_desc(ylab)
+                .x_label_formatter(&|v| format!("{v:.1}"))
+                .y_label_formatter(&|v| format!("{v:.0}"))
+                .label_style(("sans-serif", 13))
+                .draw()
+                .map_err(e)?;
+            if k == 0 {
+                chart
+                    .draw_series(DashedLineSeries::new(
+                        vec![(x0, -3.0), (x1, -3.0)],
+                        4,
+                        4,
+                        BLACK.mix(0.4).stroke_width(1),
+                    ))
+                    .map_err(e)?;
+            }
+            for (i, c) in chans.iter().enumerate() {
+                let col = plot::color(i);
+                let pts: Vec<(f64, f64)> = c.response[0]
+                    .iter()
+                    .map(|p| {
+                        (
+                            p.frequency,
+                            if k == 0 {
+                                p.gain_db
+                            } else {
+                                p.phase.to_degrees()
+                            },
+                        )
+                    })
+                    .collect();
+                chart
+                    .draw_series(LineSeries::new(pts.clone(), col.stroke_width(2)))
+                    .map_err(e)?
+                    .label(format!("{} (measured)", c.channel.filter_name))
+                    .legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 18, y)], col.stroke_width(2))
+                    });
+                chart
+                    .draw_series(pts.iter().map(|&p| Circle::new(p, 4, col.filled())))
+                    .map_err(e)?;
+                if c.channel.filter != Filter::Raw {
+                    let th: Vec<(f64, f64)> = theory(&c.channel.filter)
+                        .into_iter()
+                        .map(|(f, g, ph)| (f, if k == 0 { g } else { ph }))
+                        .filter(|p| p.1 >= y0 && p.1 <= y1)
+                        .collect();
+                    chart
+                        .draw_series(DashedLineSeries::new(
+                            th,
+                            6,
+                            4,
+                            col.mix(0.7).stroke_width(1),
+                        ))
+                        .map_err(e)?;
+                }
+            }
+            chart
+                .configure_series_labels()
+                .position(SeriesLabelPosition::LowerLeft)
+                .label_font(("sans-serif", 13))
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                .draw()
+                .map_err(e)?;
+        }
+        Ok(())
+    })
+}
+
+fn first_estimator(st: &GyroStudy) -> Vec<(usize, &ChannelResult)> {
+    let est = st
+        .channels
+        .first()
+        .map(|c| c.channel.estimator.as_str())
+        .unwrap_or("");
+    st.channels
+        .iter()
+        .enumerate()
+        .filter(|(_, c)| c.channel.estimator == est)
+        .collect()
+}
+
+/// The step responses (first estimator, every filter but `raw` drawn beside it).
+pub fn step_figure(st: &GyroStudy, path: &Path) -> Result<()> {
+    let s = &st.settings.step;
+    let (t0, t1) = (s.at - 0.05, (s.at + 0.6).min(s.duration));
+    let panels: Vec<LinePanel> = (0..2)
+        .map(|a| {
+            let tr = &st.step_trace[a];
+            let comp = |p: &(f64, f64)| if a == 0 { p.0 } else { p.1 };
+            let pick = |v: &[(f64, f64)]| -> Vec<(f64, f64)> {
+                tr.t.iter()
+                    .zip(v)
+                    .filter(|(t, _)| **t >= t0 && **t <= t1)
+                    .map(|(t, p)| (*t, comp(p)))
+                    .collect()
+            };
+            let mut series = vec![Series {
+                label: "true rate".into(),
+                points: pick(&tr.rate),
+            }];
+            for (ci, c) in first_estimator(st) {
+                series.push(Series {
+                    label: format!("{} {}", c.channel.estimator, c.channel.filter_name),
+                    points: pick(&tr.estimates[ci]),
+                });
+            }
+            LinePanel {
+                title: format!("step of {} rad/s about {}", s.rate, ["x", "y"][a]),
+                x_label: "t (s)".into(),
+                y_label: format!("ω_{} and its estimate (rad/s)", ["x", "y"][a]),
+                series,
+            }
+        })
+        .collect();
+    plot::line_panels(path, "Step responses (one axis at a time)", &panels, 2)
+}
+
+/// The slew: the rates with the moving average's estimates, then the error of each
+/// filter per axis (first estimator), with the delay-and-coupling model of the
+/// moving average.
+pub fn slew_figure(st: &GyroStudy, path: &Path) -> Result<()> {
+    let tr = &st.slew_trace;
+    let chans = first_estimator(st);
+    let every = 4;
+    let idx: Vec<usize> = (0..tr.t.len()).step_by(every).collect();
+    let comp = |p: &(f64, f64), a: usize| if a == 0 { p.0 } else { p.1 };
+    let mut rates = vec![];
+    for a in 0..2 {
+        rates.push(Series {
+            label: format!("ω_{}", ["x", "y"][a]),
+            points: idx
+                .iter()
+                .map(|&k| (tr.t[k], comp(&tr.rate[k], a)))
+                .collect(),
+        });
+    }
+    let mut panels = vec![LinePanel {
+        title: format!(
+            "slew about both axes: ω̇ = ({}, {}) rad/s²",
+            st.settings.slew.acceleration.0, st.settings.slew.acceleration.1
+        ),
+        x_label: "t (s)".into(),
+        y_label: "rate (rad/s)".into(),
+        series: rates,
+    }];
+    for a in 0..2 {
+        let mut series = Vec::new();
+        if let Some(&(_, m)) = chans
+            .iter()
+            .find(|(_, c)| c.channel.filter == Filter::MovingAverage)
+        {
+            let tau = m.group_delay[a];
+            let kappa = m.cross_derivative[1 - a];
+            series.push(Series {
+                label: format!("model −ω̇τ_g + κω̇_other (MA, τ_g = {:.1} ms)", tau * 1e3),
+                points: idx
+                    .iter()
+                    .map(|&k| {
+                        (
+                            tr.t[k],
+                            -comp(&tr.acceleration[k], a) * tau
+                                + kappa * comp(&tr.acceleration[k], 1 - a),
+                        )
+                    })
+                    .collect(),
+            });
+        }
+        for &(ci, c) in &chans {
+            if c.channel.filter == Filter::Raw {
+                continue;
+            }
+            series.push(Series {
+                label: format!("{} {}", c.channel.estimator, c.channel.filter_name),
+                points: idx
+                    .iter()
+                    .map(|&k| {
+                        (
+                            tr.t[k],
+                            comp(&tr.estimates[ci][k], a) - comp(&tr.rate[k], a),
+                        )
+                    })
+                    .collect(),
+            });
+        }
+        panels.push(LinePanel {
+            title: format!("error of ω̂_{}", ["x", "y"][a]),
+            x_label: "t (s)".into(),
+            y_label: "estimate − true (rad/s)".into(),
+            series,
+        });
+    }
+    plot::line_panels(path, "Slew: rates and estimation errors", &panels, 3)
+}
+
+/// Writes gyro.json, gyro.md, the CSV files and the figures (each with its sidecar).
+pub fn write(st: &GyroStudy, out: &mut Artifacts) -> Result<()> {
+    out.json("gyro.json", st)?;
+    out.text("gyro.md", &markdown(st, ""))?;
+    out.table("gyro_response.csv", &response_csv(st))?;
+    out.table(
+        "gyro_step.csv",
+        &trace_csv(
+            st,
+            &[("step_x", &st.step_trace[0]), ("step_y", &st.step_trace[1])],
+            1,
+        ),
+    )?;
+    out.table(
+        "gyro_slew.csv",
+        &trace_csv(st, &[("slew", &st.slew_trace)], 4),
+    )?;
+    out.figure("gyro_bode.png", |p| bode(st, p))?;
+    out.figure("gyro_step.png", |p| step_figure(st, p))?;
+    out.figure("gyro_slew.png", |p| slew_figure(st, p))?;
+    Ok(())
+}

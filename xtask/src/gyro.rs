@@ -1,0 +1,164 @@
+//! `cargo xtask gyro [--config assets/gyro.ron] [--out results/gyro]`: the GyroWheel
+//! as a gyro in time (gyrowheel-studies' [`dynamic`](gyrowheel_studies::dynamic);
+//! docs/gyro.md): sine tests, steps and a slew on the closed loop with the estimators
+//! run online through causal filters. The estimators: Eq. (18) with the unit's exact
+//! coefficients; the paper's networks trained for the unit (steady campaign, paper
+//! grid) when `networks`; the coupled estimator calibrated for the unit (steady disc
+//! campaign, x, y and xy tests) when `coupled`.
+//!
+//! Writes, in `--out`: `gyro.md`, `gyro.json`, `gyro_response.csv`, `gyro_step.csv`,
+//! `gyro_slew.csv`, `gyro_bode.png`, `gyro_step.png`, `gyro_slew.png`, each with a
+//! `.meta.json` provenance sidecar. Everything is computed before anything is
+//! written.
+use crate::progress::Bars;
+use crate::settings_file::{read_ron, read_train, resolve};
+use anyhow::{Context, Result};
+use gyrowheel_dynamics::Unit;
+use gyrowheel_estimator::coupled::CoupledEstimator;
+use gyrowheel_estimator::PaperEstimator;
+use gyrowheel_ratetable::{run_campaign, Axis, CampaignSettings, Grid, RawData};
+use gyrowheel_studies::dynamic::{exact_estimator, study, Estimator, GyroSettings};
+use gyrowheel_studies::Progress as _;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Arguments of `cargo xtask gyro`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// Study settings (RON); default assets/gyro.ron.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Output directory.
+    #[arg(long, default_value = "results/gyro")]
+    pub out: PathBuf,
+    /// Override the seed.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Hide progress bars even on a terminal.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// Reads and checks the settings; `unit` and `train` are resolved relative to the file.
+pub fn load(path: &Path) -> Result<GyroSettings> {
+    let mut s: GyroSettings = read_ron(path, "gyro settings")?;
+    s.unit = resolve(path, &s.unit);
+    s.train = resolve(path, &s.train);
+    s.check().with_context(|| path.display().to_string())?;
+    Ok(s)
+}
+
+/// The paper's networks of `unit` (steady campaign on the paper grid, the settings'
+/// training file and seed).
+pub fn networks(s: &GyroSettings, unit: &Unit, bars: &Bars) -> Result<PaperEstimator> {
+    let mut train = read_train(&s.train)?;
+    if let Some(g) = s.ga_generations {
+        train.ga.generations = g;
+    }
+    train
+        .check()
+        .with_context(|| s.train.display().to_string())?;
+    let camp = gyrowheel_studies::campaign(unit, &Grid::Paper, &Default::default(), bars)?;
+    bars.start(
+        "train (GA-ANN)",
+        gyrowheel_studies::pipeline::training_steps(&train),
+    );
+    let model = gyrowheel_gaann::train_paper_model(
+        &gyrowheel_studies::campaign_data(&camp.fits, "steady campaign, paper grid"),
+        &train,
+        s.seed,
+        &mut gyrowheel_studies::pipeline::TrainProgress(bars),
+    )?;
+    bars.finish();
+    Ok(PaperEstimator::from_model(&model)?)
+}
+
+/// The coupled estimator of `unit` (steady campaign on the disc grid, x, y and xy
+/// tests, the default surfaces).
+pub fn coupled(unit: &Unit, bars: &Bars) -> Result<Box<CoupledEstimator>> {
+    let cs = CampaignSettings {
+        axes: vec![Axis::X, Axis::Y, Axis::XY],
+        ..CampaignSettings::default()
+    };
+    bars.start("coupled calibration (disc campaign)", 1);
+    let disc = run_campaign(unit, &Grid::Disc, &cs, &gyrowheel_ratetable::Silent)?;
+    let raw = RawData {
+        path: PathBuf::from(format!("{}-disc-raw", unit.name)),
+        lines: (0..disc.raw.len() as u64).map(|l| l + 2).collect(),
+        rows: disc.raw,
+    };
+    let (model, _) = gyrowheel_ratetable::coupled::calibrate(
+        &raw,
+        &Default::default(),
+        &raw.path.display().to_string(),
+    )?;
+    bars.finish();
+    Ok(model.compile(Path::new("coupled"))?)
+}
+
+pub fn run(args: Args) -> Result<()> {
+    let config = args
+        .config
+        .clone()
+        .unwrap_or_else(|| crate::settings_file::default_asset("gyro.ron"));
+    let mut s = load(&config)?;
+    if let Some(seed) = args.seed {
+        s.seed = seed;
+    }
+    s.check().context("command-line overrides")?;
+    let bars = Bars::new(args.quiet);
+    let t0 = Instant::now();
+    let unit = Unit::load(&s.unit)?;
+    let exact = exact_estimator(&s, &unit)?;
+    let nets = if s.networks {
+        Some(networks(&s, &unit, &bars)?)
+    } else {
+        None
+    };
+    let coupled_est = if s.coupled {
+        Some(coupled(&unit, &bars)?)
+    } else {
+        None
+    };
+    let mut ests = vec![("eq18-exact".to_string(), Estimator::Exact(exact))];
+    if let Some(n) = &nets {
+        ests.push(("paper".to_string(), Estimator::Paper(n)));
+    }
+    if let Some(c) = &coupled_est {
+        ests.push(("coupled".to_string(), Estimator::Coupled(c)));
+    }
+    let st = study(&s, &unit, &ests, &bars)?;
+    let prov = gyrowheel_report::provenance(
+        "gyrowheel xtask gyro",
+        Some(st.seed),
+        vec![
+            config.display().to_string(),
+            s.unit.display().to_string(),
+            s.train.display().to_string(),
+        ],
+        serde_json::to_value(&s)?,
+    );
+    let mut out = gyrowheel_report::Artifacts::new(&args.out, prov);
+    gyrowheel_report::gyro::write(&st, &mut out)?;
+    for c in &st.channels {
+        let bw = match (c.bandwidth[0], c.bandwidth[1]) {
+            (Some(a), Some(b)) => format!("{:.2} Hz", a.min(b)),
+            _ => "above the highest frequency".into(),
+        };
+        eprintln!(
+            "gyro: {} {}: −3 dB {bw}, group delay {:.1} ms, rise {:.1} ms, settling {:.0} ms (NaN: not within 2 %), slew max error {:.2e} rad/s",
+            c.channel.estimator,
+            c.channel.filter_name,
+            c.group_delay[0].max(c.group_delay[1]) * 1e3,
+            c.step[0].rise.max(c.step[1].rise) * 1e3,
+            c.step[0].settling.max(c.step[1].settling) * 1e3,
+            c.slew[0].max_error.max(c.slew[1].max_error),
+        );
+    }
+    eprintln!(
+        "gyro: {:.1} s -> {}",
+        t0.elapsed().as_secs_f64(),
+        args.out.join("gyro.md").display()
+    );
+    Ok(())
+}
