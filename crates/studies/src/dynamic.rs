@@ -288,12 +288,13 @@ fn wrap(p: f64) -> f64 {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct SineSettings {
-    /// Test frequencies, Hz, increasing.
+    /// Test frequencies, Hz, increasing. The group delay is read between the two
+    /// lowest, which must lie well below the loop's peaking (≈ 3 Hz on the design
+    /// unit): ≤ 0.5 Hz.
     pub frequencies: Vec<f64>,
     /// Rate amplitude, rad/s (one axis at a time).
     pub amplitude: f64,
-    /// Time before the fit window, s (rounded up to whole sine periods): the loop's
-    /// and the filter's transient.
+    /// Time before the fit window, s: the loop's and the filter's transient.
     pub settle: f64,
     /// Fit window, s (rounded up to whole sine periods), at least `min_periods`.
     pub fit_seconds: f64,
@@ -581,7 +582,7 @@ impl GyroSettings {
     /// Start of the fit window and end of the run of the sine test at `f`, s.
     fn sine_duration(&self, f: f64) -> (f64, f64) {
         let p = 1.0 / f;
-        let start = (self.sine.settle / p).ceil() * p;
+        let start = self.sine.settle;
         let periods = ((self.sine.fit_seconds / p).ceil() as usize).max(self.sine.min_periods);
         (start, start + periods as f64 * p)
     }
