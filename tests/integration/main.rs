@@ -5,6 +5,7 @@ mod cli;
 mod coupled;
 mod determinism;
 mod fuzz;
+mod gyro;
 mod interrupt;
 mod longrun;
 mod noise;

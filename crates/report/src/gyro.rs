@@ -423,7 +423,8 @@ fn first_estimator(st: &GyroStudy) -> Vec<(usize, &ChannelResult)> {
         .collect()
 }
 
-/// The step responses (first estimator, every filter but `raw` drawn beside it).
+/// The step responses (first estimator, every filter but `raw`, whose spin ripple
+/// would hide the others; it is in `gyro_step.csv`).
 pub fn step_figure(st: &GyroStudy, path: &Path) -> Result<()> {
     let s = &st.settings.step;
     let (t0, t1) = (s.at - 0.05, (s.at + 0.6).min(s.duration));
@@ -443,6 +444,9 @@ pub fn step_figure(st: &GyroStudy, path: &Path) -> Result<()> {
                 points: pick(&tr.rate),
             }];
             for (ci, c) in first_estimator(st) {
+                if c.channel.filter == Filter::Raw {
+                    continue;
+                }
                 series.push(Series {
                     label: format!("{} {}", c.channel.estimator, c.channel.filter_name),
                     points: pick(&tr.estimates[ci]),

@@ -1,0 +1,208 @@
+//! The GyroWheel as a gyro (gyrowheel-studies `dynamic`): the study's gain and phase
+//! against a hand sine test (the same closed-loop run, a hand-written spin-period
+//! moving average of the current, Eq. 18 by hand and a direct correlation at the test
+//! frequency over the whole samples), and `cargo xtask gyro` on a very reduced
+//! configuration writing its files.
+use gyrowheel_dynamics::Unit;
+use gyrowheel_ratetable::profile::TableProfile;
+use gyrowheel_ratetable::sim::{ClosedLoopSettings, Segment, Sensors, Simulation};
+use gyrowheel_ratetable::Axis;
+use gyrowheel_studies::dynamic::{
+    exact_estimator, run_rng, study, Estimator, Filter, GyroSettings, SineSettings, SlewSettings,
+    StepSettings,
+};
+use std::f64::consts::TAU;
+
+fn reduced() -> GyroSettings {
+    GyroSettings {
+        filters: vec![Filter::MovingAverage],
+        settle_periods: 6,
+        sine: SineSettings {
+            frequencies: vec![0.2, 2.0, 8.0],
+            settle: 0.4,
+            fit_seconds: 1.0,
+            min_periods: 1,
+            ..SineSettings::default()
+        },
+        step: StepSettings {
+            duration: 0.6,
+            tail: 0.15,
+            ..StepSettings::default()
+        },
+        slew: SlewSettings {
+            rest: 0.2,
+            acceleration: (0.04, -0.03),
+            accelerate: 0.5,
+            coast: 0.2,
+            after: 0.2,
+        },
+        networks: false,
+        coupled: false,
+        ..GyroSettings::default()
+    }
+}
+
+/// The hand sine test at the study's k-th frequency about x: gain and phase of ω̂_x
+/// against ω_x.
+fn hand_sine(s: &GyroSettings, unit: &Unit, k: usize) -> (f64, f64) {
+    let f = s.sine.frequencies[k];
+    let c = exact_estimator(s, unit).unwrap();
+    let cl = ClosedLoopSettings {
+        steps_per_period: s.steps_per_period,
+        sensors: Sensors::Custom(s.sensors),
+        ..ClosedLoopSettings::default()
+    };
+    // The study's run of this frequency and axis: its noise stream and its settling.
+    let mut sim = Simulation::at_steady_state(
+        unit,
+        &s.point(),
+        Axis::X,
+        0.0,
+        &cl,
+        run_rng(s.seed, 2 * k as u64),
+    )
+    .unwrap();
+    sim.run(&[Segment::Hold {
+        rate: 0.0,
+        periods: s.settle_periods,
+        average: true,
+    }])
+    .unwrap();
+    let prof = TableProfile::Sine {
+        amplitude: (s.sine.amplitude, 0.0),
+        frequency: f,
+        phase: (0.0, 0.0),
+    };
+    let periods = ((s.sine.fit_seconds * f).ceil() as usize).max(s.sine.min_periods);
+    let dur = s.sine.settle + periods as f64 / f;
+    let (mut t, mut w, mut iy) = (vec![], vec![], vec![]);
+    sim.run_table_profile(&prof, dur, &mut |x| {
+        t.push(x.t);
+        w.push(x.table_rate.0);
+        iy.push(x.i_y);
+    })
+    .unwrap();
+    // Moving average over one spin period: the mean of the last n readings.
+    let n = s.steps_per_period;
+    let h = sim.h;
+    let start = (s.sine.settle / h).ceil() as usize;
+    assert!(start >= n);
+    let len = (periods as f64 / f / h).round() as usize;
+    let (mut zw, mut ze) = (num(0.0, 0.0), num(0.0, 0.0));
+    let mut sum: f64 = iy[start + 1 - n..=start].iter().sum();
+    for j in start..(start + len).min(t.len()) {
+        if j > start {
+            sum += iy[j] - iy[j - n];
+        }
+        let est = -c.k_ty * (sum / n as f64) - c.delta_rex;
+        let e = num((TAU * f * t[j]).cos(), -(TAU * f * t[j]).sin());
+        zw = add(zw, scale(e, w[j]));
+        ze = add(ze, scale(e, est));
+    }
+    // ratio of phasors; the mean of ω̂ (its offset) leaks by < 1/(number of samples)
+    let g = (ze.0.hypot(ze.1)) / (zw.0.hypot(zw.1));
+    let ph = ze.1.atan2(ze.0) - zw.1.atan2(zw.0);
+    (
+        g,
+        (ph + std::f64::consts::PI).rem_euclid(TAU) - std::f64::consts::PI,
+    )
+}
+
+fn num(a: f64, b: f64) -> (f64, f64) {
+    (a, b)
+}
+fn add(a: (f64, f64), b: (f64, f64)) -> (f64, f64) {
+    (a.0 + b.0, a.1 + b.1)
+}
+fn scale(a: (f64, f64), k: f64) -> (f64, f64) {
+    (a.0 * k, a.1 * k)
+}
+
+#[test]
+fn gyro_study_matches_a_hand_sine_test_and_the_moving_average_at_low_frequency() {
+    let unit = Unit::design();
+    let s = reduced();
+    let c = exact_estimator(&s, &unit).unwrap();
+    let ests = [("exact".to_string(), Estimator::Exact(c))];
+    let st = study(&s, &unit, &ests, &gyrowheel_studies::Silent).unwrap();
+    let ch = &st.channels[0];
+    for k in 0..s.sine.frequencies.len() {
+        let (g, ph) = hand_sine(&s, &unit, k);
+        let p = ch.response[0][k];
+        assert!(
+            (p.gain / g - 1.0).abs() < 2e-3,
+            "{} Hz: study gain {} vs hand {g}",
+            p.frequency,
+            p.gain
+        );
+        let d = (p.phase - ph + std::f64::consts::PI).rem_euclid(TAU) - std::f64::consts::PI;
+        assert!(
+            d.abs() < 3e-3,
+            "{} Hz: study phase {} vs hand {ph} rad",
+            p.frequency,
+            p.phase
+        );
+    }
+    // At the lowest frequency the response is the moving average's to within the
+    // loop's share: |H| = |sin(πfT)/(πfT)| and the delay T/2 (the loop adds ≈ 1 ms).
+    let t = st.spin_period;
+    let p = ch.response[0][0];
+    let u = std::f64::consts::PI * p.frequency * t;
+    assert!((p.gain - (u.sin() / u).abs()).abs() < 0.01, "{p:?}");
+    let delay = -p.phase / (TAU * p.frequency);
+    assert!(
+        delay > t / 2.0 - 1e-3 && delay < t / 2.0 + 0.1 * t,
+        "phase delay {delay} s at {} Hz vs T/2 = {} s",
+        p.frequency,
+        t / 2.0
+    );
+}
+
+#[test]
+fn xtask_gyro_writes_its_section_figures_and_data() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut s = reduced();
+    s.unit = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/units/design.ron");
+    s.filters = vec![Filter::Raw, Filter::MovingAverage];
+    let cfg = dir.path().join("gyro.ron");
+    std::fs::write(&cfg, ron::to_string(&s).unwrap()).unwrap();
+    let out = dir.path().join("out");
+    xtask::run(xtask::Command::Gyro(xtask::gyro::Args {
+        config: Some(cfg.clone()),
+        out: out.clone(),
+        seed: None,
+        quiet: true,
+    }))
+    .unwrap();
+    for f in [
+        "gyro.md",
+        "gyro.json",
+        "gyro_response.csv",
+        "gyro_step.csv",
+        "gyro_slew.csv",
+        "gyro_bode.png",
+        "gyro_step.png",
+        "gyro_slew.png",
+    ] {
+        assert!(out.join(f).is_file(), "{f} missing");
+        assert!(out.join(format!("{f}.meta.json")).is_file(), "{f} sidecar");
+    }
+    let md = std::fs::read_to_string(out.join("gyro.md")).unwrap();
+    assert!(md.starts_with("## As a gyro"), "{md}");
+    let j: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("gyro.json")).unwrap()).unwrap();
+    assert_eq!(j["channels"].as_array().unwrap().len(), 2);
+    // A bad setting is refused with the parameter named, and nothing is written.
+    s.sine.amplitude = 1.0;
+    std::fs::write(&cfg, ron::to_string(&s).unwrap()).unwrap();
+    let out2 = dir.path().join("out2");
+    let e = xtask::run(xtask::Command::Gyro(xtask::gyro::Args {
+        config: Some(cfg),
+        out: out2.clone(),
+        seed: None,
+        quiet: true,
+    }))
+    .unwrap_err();
+    assert!(format!("{e:#}").contains("sine.amplitude"), "{e:#}");
+    assert!(!out2.exists());
+}
