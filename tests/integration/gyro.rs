@@ -206,3 +206,21 @@ fn xtask_gyro_writes_its_section_figures_and_data() {
     assert!(format!("{e:#}").contains("sine.amplitude"), "{e:#}");
     assert!(!out2.exists());
 }
+
+/// `assets/gyro.ron` is the built-in default (its paths resolved), and the pipeline's
+/// configuration names the reduced study, which loads.
+#[test]
+fn gyro_settings_files_are_the_default_and_the_pipeline_names_the_reduced_one() {
+    let assets = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets");
+    let s = xtask::gyro::load(&assets.join("gyro.ron")).unwrap();
+    let d = GyroSettings {
+        unit: assets.join("units/design.ron"),
+        train: assets.join("train.ron"),
+        ..GyroSettings::default()
+    };
+    assert_eq!(s, d);
+    let cfg = xtask::pipeline::load(&assets.join("pipeline.ron"), true).unwrap();
+    let g = cfg.gyro.expect("pipeline.ron names the gyro study");
+    assert!(g.sine.frequencies.len() < d.sine.frequencies.len());
+    assert_eq!(g.sine.frequencies[..2], [0.2, 0.5]);
+}

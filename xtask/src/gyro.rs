@@ -141,17 +141,24 @@ pub fn run(args: Args) -> Result<()> {
     let mut out = gyrowheel_report::Artifacts::new(&args.out, prov);
     gyrowheel_report::gyro::write(&st, &mut out)?;
     for c in &st.channels {
+        let settling = if c.step[0].settling.is_nan() || c.step[1].settling.is_nan() {
+            "not within 2 %".to_string()
+        } else {
+            format!(
+                "settling {:.0} ms",
+                c.step[0].settling.max(c.step[1].settling) * 1e3
+            )
+        };
         let bw = match (c.bandwidth[0], c.bandwidth[1]) {
             (Some(a), Some(b)) => format!("{:.2} Hz", a.min(b)),
             _ => "above the highest frequency".into(),
         };
         eprintln!(
-            "gyro: {} {}: −3 dB {bw}, group delay {:.1} ms, rise {:.1} ms, settling {:.0} ms (NaN: not within 2 %), slew max error {:.2e} rad/s",
+            "gyro: {} {}: −3 dB {bw}, group delay {:.1} ms, rise {:.1} ms, {settling}, slew max error {:.2e} rad/s",
             c.channel.estimator,
             c.channel.filter_name,
             c.group_delay[0].max(c.group_delay[1]) * 1e3,
             c.step[0].rise.max(c.step[1].rise) * 1e3,
-            c.step[0].settling.max(c.step[1].settling) * 1e3,
             c.slew[0].max_error.max(c.slew[1].max_error),
         );
     }
