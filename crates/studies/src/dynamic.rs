@@ -526,6 +526,13 @@ impl GyroSettings {
             "gyro: `sine.min_periods` = {}: must be in 1 … 10000",
             sn.min_periods
         );
+        let out_step = TAU / self.omega_s / self.steps_per_period as f64 * self.decimation as f64;
+        ensure!(
+            self.slew.accelerate >= 4.0 * out_step,
+            "gyro: `slew.accelerate` = {} s: at least four output steps ({:.4} s)",
+            self.slew.accelerate,
+            4.0 * out_step
+        );
         let longest = sn
             .frequencies
             .iter()
@@ -996,7 +1003,24 @@ pub fn slew_figures(
     let mid = 0.5 * (ph.rest + ph.accel_end);
     let lag = mean_err(mid, ph.accel_end, false);
     let rest_rms = mean_err(0.0, ph.rest, true).sqrt();
-    let dt = if t.len() > 1 { t[1] - t[0] } else { 1.0 };
+    if t.len() < 2
+        || [w.len(), e.len(), acc.len(), acc_other.len()]
+            .iter()
+            .any(|&n| n != t.len())
+    {
+        return SlewFigures {
+            lag: f64::NAN,
+            lag_predicted: f64::NAN,
+            lag_filter: f64::NAN,
+            rest_rms: f64::NAN,
+            max_error: f64::NAN,
+            delay_bound: f64::NAN,
+            max_residual: f64::NAN,
+            rms_residual: f64::NAN,
+            rms_error: f64::NAN,
+        };
+    }
+    let dt = t[1] - t[0];
     let at = |x: f64| -> f64 {
         if x <= t[0] {
             return w[0];
@@ -1458,6 +1482,8 @@ mod tests {
             "corner",
         );
         bad(&|s| s.decimation = 0, "decimation");
+        bad(&|s| s.slew.accelerate = 0.001, "slew.accelerate");
+        bad(&|s| s.filters = vec![Filter::Raw, Filter::Raw], "already listed");
         assert!(GyroSettings::default().check().is_ok());
     }
 
