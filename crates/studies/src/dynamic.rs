@@ -1483,7 +1483,10 @@ mod tests {
         );
         bad(&|s| s.decimation = 0, "decimation");
         bad(&|s| s.slew.accelerate = 0.001, "slew.accelerate");
-        bad(&|s| s.filters = vec![Filter::Raw, Filter::Raw], "already listed");
+        bad(
+            &|s| s.filters = vec![Filter::Raw, Filter::Raw],
+            "already listed",
+        );
         assert!(GyroSettings::default().check().is_ok());
     }
 
