@@ -71,6 +71,10 @@ pub struct PipelineFile {
     /// `None` skips it.
     #[serde(default)]
     pub closed_loop_check: Option<usize>,
+    /// The GyroWheel as a gyro (`cargo xtask gyro` settings; its unit, training and
+    /// coupled fields are ignored: the pipeline's are used); `None` skips it.
+    #[serde(default)]
+    pub gyro: Option<PathBuf>,
 }
 
 fn default_eval_seed() -> u64 {
@@ -168,6 +172,10 @@ pub fn load(path: &Path, no_ablation: bool) -> Result<Config> {
         Some(p) => Some(crate::montecarlo::load(&at(p))?),
         None => None,
     };
+    let gyro = match &f.gyro {
+        Some(p) => Some(crate::gyro::load(&at(p))?),
+        None => None,
+    };
     Ok(Config {
         unit,
         unit_label: unit_path.display().to_string(),
@@ -184,6 +192,7 @@ pub fn load(path: &Path, no_ablation: bool) -> Result<Config> {
         noise,
         montecarlo,
         closed_loop_check: f.closed_loop_check,
+        gyro,
     })
 }
 
