@@ -1023,7 +1023,7 @@ fn summary(
             let (w0, w1) = lo_hi(&|r| r.fraction_within);
             let (m0, m1) = lo_hi(&|r| r.max_abs_error);
             let reached = m1 <= 2.0 * 1e-6;
-            writeln!(w, "- **The paper's method as printed** (GA + trainbr with Tables 3–4, the networks learning δ and k directly; {} trainings per network kept by validation MSE), {} training seeds on this run's campaign: {}–{} of single-axis errors within {:e} rad/s, worst error {}–{} rad/s over {} random conditions, against the paper's claim of about 1e-6 rad/s: **{}**. Trained once (one start per network) it does worse (the ablation below and docs/gaann.md).", cfg.train.restarts, runs.len(), pct(w0), pct(w1), eval.settings.accuracy.within, e4(m0), e4(m1), eval.settings.n, if reached { "reached" } else { "not reached here" })?;
+            writeln!(w, "- **The paper's method as printed** (GA + trainbr with Tables 3–4, the networks learning δ and k directly; {} trainings per network, the kept one {}), {} training seeds on this run's campaign: {}–{} of single-axis errors within {:e} rad/s, worst error {}–{} rad/s over {} random conditions, against the paper's claim of about 1e-6 rad/s: **{}**. Trained once (one start per network) it does worse (the ablation below and docs/gaann.md).", cfg.train.restarts, match cfg.train.choose { gyrowheel_gaann::RestartChoice::Validation => "by validation MSE", _ => "the closest to the reference surface (docs/gaann.md)" }, runs.len(), pct(w0), pct(w1), eval.settings.accuracy.within, e4(m0), e4(m1), eval.settings.n, if reached { "reached" } else { "not reached here" })?;
         }
     }
     if let Some(a) = &eval.acceptance {
