@@ -712,7 +712,7 @@ fn render(
     // Ablation.
     writeln!(
         w,
-        "## Ablation: GA-optimized against random and memetic initial weights\n"
+        "## Ablation: GA-optimized against other initial weights, with and without the baseline\n"
     )?;
     match ablation {
         None => writeln!(
