@@ -312,28 +312,30 @@ pub fn train_candidates(
     let jobs: Vec<(usize, usize)> = (0..datasets.len())
         .flat_map(|k| (0..restarts).map(move |r| (k, r)))
         .collect();
+    // Restart r of network k (of `of` planned), reported when done.
+    let fit_restart = |k: usize, r: usize, of: usize| -> Result<FittedNetwork, GaannError> {
+        let mut obs = Shared(&shared);
+        let f = fit_network(
+            checked,
+            &datasets[k],
+            split,
+            restart_seed(seed, k, r),
+            k,
+            &mut obs,
+        )?;
+        obs.observe(
+            k,
+            &Event::RestartFinished {
+                restart: r,
+                restarts: of,
+                record: f.restart_record(r),
+            },
+        );
+        Ok(f)
+    };
     let fitted: Vec<FittedNetwork> = jobs
         .par_iter()
-        .map(|&(k, r)| {
-            let mut obs = Shared(&shared);
-            let f = fit_network(
-                checked,
-                &datasets[k],
-                split,
-                restart_seed(seed, k, r),
-                k,
-                &mut obs,
-            )?;
-            obs.observe(
-                k,
-                &Event::RestartFinished {
-                    restart: r,
-                    restarts,
-                    record: f.restart_record(r),
-                },
-            );
-            Ok(f)
-        })
+        .map(|&(k, r)| fit_restart(k, r, restarts))
         .collect::<Result<_, GaannError>>()?;
     let mut per_net: Vec<Vec<FittedNetwork>> = Vec::with_capacity(datasets.len());
     let mut it = fitted.into_iter();
@@ -354,23 +356,7 @@ pub fn train_candidates(
                 return Ok(more);
             }
             for r in restarts..restarts + extra {
-                let mut obs = Shared(&shared);
-                let f = fit_network(
-                    checked,
-                    &datasets[k],
-                    split,
-                    restart_seed(seed, k, r),
-                    k,
-                    &mut obs,
-                )?;
-                obs.observe(
-                    k,
-                    &Event::RestartFinished {
-                        restart: r,
-                        restarts: restarts + extra,
-                        record: f.restart_record(r),
-                    },
-                );
+                let f = fit_restart(k, r, restarts + extra)?;
                 let healthy = f.collapse_reasons.is_empty();
                 more.push(f);
                 if healthy {
