@@ -282,10 +282,12 @@ fn a_collapsing_setup_is_detected() {
             "{:?}",
             n.collapse_reasons
         );
-        // Every restart collapsed: counted, recorded, and the kept one flagged.
-        assert_eq!(n.training.collapsed_restarts, 2);
+        // Every restart collapsed, the extra ones too: counted, recorded, and the
+        // kept one flagged.
+        let tried = s.restarts + s.extra_restarts;
+        assert_eq!(n.training.collapsed_restarts, tried);
         assert!(n.training.collapsed);
-        assert_eq!(n.training.restarts.len(), 2);
+        assert_eq!(n.training.restarts.len(), tried);
         assert!(n.training.restarts.iter().all(|r| r.collapsed));
     }
     // μ > μ_max at once (μ_max = μ: the first failed step ends trainbr): an early stop.
