@@ -618,33 +618,9 @@ mod tests {
 
         let count = |f: EnvelopeFlags| flags.iter().filter(|x| x.contains(f)).count();
         let outside = flags.iter().filter(|x| !x.in_envelope()).count();
-        let env = &loaded.envelope;
-        Provenance {
-            tool: "cargo xtask estimate".into(),
-            version: env!("CARGO_PKG_VERSION").into(),
-            seed: None,
-            inputs: vec![
-                args.model.display().to_string(),
-                args.input.display().to_string(),
-            ],
-            config: serde_json::json!({
-                "model": loaded.info,
-                "envelope": {
-                    "tilt_max": env.tilt_max,
-                    "spin_min": env.spin_min,
-                    "spin_max": env.spin_max,
-                    "lambda_min": env.lambda_min,
-                    "lambda_max": env.lambda_max,
-                    "angle_tol": gyrowheel_estimator::ANGLE_TOL,
-                    "spin_rel_tol": gyrowheel_estimator::SPIN_REL_TOL,
-                },
-                "fused_multiply_add": gyrowheel_estimator::tanh::FUSED,
-                "rows": n,
-                "rows_outside_envelope": outside,
-            }),
-        }
-        .write_for(&args.output)
-        .context("writing the provenance sidecar")?;
+        super::provenance(&args, &loaded, &loaded.envelope, n, outside)
+            .write_for(&args.output)
+            .context("writing the provenance sidecar")?;
         eprintln!(
             "estimate: {n} rows -> {} ({outside} outside the envelope: tilt {}, spin {}, sector {})",
             args.output.display(),

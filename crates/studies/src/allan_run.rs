@@ -120,21 +120,7 @@ impl ClosedLoopRun {
             "{p}: `seconds` = {}: expected 0 < seconds ≤ 1e5",
             self.seconds
         );
-        let s = &self.sensors;
-        for (name, v) in [
-            ("tilt_noise", s.tilt_noise),
-            ("tilt_resolution", s.tilt_resolution),
-            ("tilt_rate_noise", s.tilt_rate_noise),
-            ("spin_rate_noise", s.spin_rate_noise),
-            ("spin_angle_resolution", s.spin_angle_resolution),
-            ("current_noise", s.current_noise),
-            ("current_resolution", s.current_resolution),
-        ] {
-            ensure!(
-                v.is_finite() && v >= 0.0,
-                "{p}: `sensors.{name}` = {v}: must be a non-negative number"
-            );
-        }
+        crate::check_sensors(p, &self.sensors)?;
         Ok(())
     }
 }

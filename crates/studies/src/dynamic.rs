@@ -483,18 +483,7 @@ impl GyroSettings {
                 "gyro: `filters`[{k}] = {f:?}: a filter of this kind is already listed"
             );
         }
-        let s = &self.sensors;
-        for (name, v) in [
-            ("tilt_noise", s.tilt_noise),
-            ("tilt_resolution", s.tilt_resolution),
-            ("tilt_rate_noise", s.tilt_rate_noise),
-            ("spin_rate_noise", s.spin_rate_noise),
-            ("spin_angle_resolution", s.spin_angle_resolution),
-            ("current_noise", s.current_noise),
-            ("current_resolution", s.current_resolution),
-        ] {
-            nonneg(&format!("sensors.{name}"), v)?;
-        }
+        crate::check_sensors("gyro", &self.sensors)?;
         let sn = &self.sine;
         ensure!(
             sn.frequencies.len() >= 2,
