@@ -12,6 +12,7 @@ fn run_in_pool(threads: usize, dir: &Path) -> std::path::PathBuf {
         .unwrap();
     pool.install(|| {
         xtask::pipeline::execute(&xtask::pipeline::Args {
+            full: false,
             config: Some(cfg),
             out: Some(out.clone()),
             no_ablation: true,

@@ -104,6 +104,7 @@ fn reduced_pipeline_writes_everything_and_the_report_matches_the_files() {
     let cfg = reduced_config(tmp.path());
     let out = tmp.path().join("results");
     let outcome = xtask::pipeline::execute(&xtask::pipeline::Args {
+        full: false,
         config: Some(cfg),
         out: Some(out.clone()),
         no_ablation: false,
@@ -305,6 +306,7 @@ fn evaluate_with(dir: &Path, model: &Path, seed: u64, s: &EvalSettings) -> EvalR
             unit: &unit,
             settings: s,
             seed,
+            table2: None,
         },
         &gyrowheel_studies::Silent,
     )
@@ -438,6 +440,7 @@ fn a_bad_pipeline_configuration_is_refused_naming_the_file_and_nothing_is_writte
     ] {
         std::fs::write(&cfg, &bad).unwrap();
         let err = xtask::pipeline::execute(&xtask::pipeline::Args {
+            full: false,
             config: Some(cfg.clone()),
             out: Some(out.clone()),
             no_ablation: true,
@@ -458,4 +461,33 @@ fn a_bad_pipeline_configuration_is_refused_naming_the_file_and_nothing_is_writte
             "nothing is trained on a bad configuration"
         );
     }
+}
+
+#[test]
+fn shipped_pipeline_configurations_load_quick_and_full() {
+    // The default run is the quick one: the paper's chain as in the full run, the
+    // studies smaller, the Monte Carlo left to the full run; both files must load.
+    let a = assets();
+    let quick = xtask::pipeline::load(&a.join("pipeline.ron"), false).unwrap();
+    let full = xtask::pipeline::load(&a.join("pipeline-full.ron"), false).unwrap();
+    assert_eq!(quick.grid_label, full.grid_label);
+    assert_eq!(quick.train, full.train);
+    assert_eq!(quick.eval, full.eval);
+    assert_eq!(quick.campaign, full.campaign);
+    assert!(quick.montecarlo.is_none() && full.montecarlo.is_some());
+    let (qc, _) = quick.coupled.as_ref().unwrap();
+    let (fc, fmore) = full.coupled.as_ref().unwrap();
+    assert!(!qc.networks && fc.networks && !fmore.is_empty());
+    assert!(quick
+        .ablation
+        .arms
+        .iter()
+        .all(|a| a.restarts == Some(1) && a.seeds >= 3));
+    assert!(full
+        .ablation
+        .arms
+        .iter()
+        .all(|a| a.restarts.is_none() && a.seeds == 5));
+    let (qn, fnz) = (quick.noise.as_ref().unwrap(), full.noise.as_ref().unwrap());
+    assert!(qn.n_conditions < fnz.n_conditions && qn.sensors == fnz.sensors);
 }

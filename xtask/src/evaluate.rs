@@ -71,6 +71,7 @@ pub fn run(args: Args) -> Result<()> {
             unit: &unit,
             settings: &settings,
             seed: args.seed,
+            table2: None,
         },
         &Bars::new(false),
     )?;

@@ -1,4 +1,4 @@
-//! `cargo xtask pipeline [--config assets/pipeline.ron] [--out results]`: reads the
+//! `cargo xtask pipeline [--full | --config assets/pipeline.ron] [--out results]`: reads the
 //! pipeline's settings file and every file it names (paths relative to the file),
 //! runs `gyrowheel_studies::pipeline::run` with progress bars, and writes the results
 //! with `gyrowheel-report`. Each stage is timed.
@@ -17,9 +17,13 @@ use std::time::Instant;
 /// Arguments of `cargo xtask pipeline`.
 #[derive(clap::Args, Debug, Clone, Default)]
 pub struct Args {
-    /// Pipeline configuration (RON); default assets/pipeline.ron.
-    #[arg(long)]
+    /// Pipeline configuration (RON); default assets/pipeline.ron (the paper's chain in
+    /// full, the studies beyond it at a reduced size).
+    #[arg(long, conflicts_with = "full")]
     pub config: Option<PathBuf>,
+    /// Every study at its full size: the same as `--config assets/pipeline-full.ron`.
+    #[arg(long)]
+    pub full: bool,
     /// Output directory; default `results`.
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -217,10 +221,13 @@ pub fn run(args: Args) -> Result<()> {
 
 /// Runs the pipeline and writes its results; returns what it produced.
 pub fn execute(args: &Args) -> Result<Done> {
-    let config_path = args
-        .config
-        .clone()
-        .unwrap_or_else(|| crate::settings_file::default_asset("pipeline.ron"));
+    let config_path = args.config.clone().unwrap_or_else(|| {
+        crate::settings_file::default_asset(if args.full {
+            "pipeline-full.ron"
+        } else {
+            "pipeline.ron"
+        })
+    });
     let cfg = load(&config_path, args.no_ablation)?;
     let out = args.out.clone().unwrap_or_else(|| PathBuf::from("results"));
     // The results folder is built beside `out` and swapped in whole at the end (with

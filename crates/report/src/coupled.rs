@@ -10,22 +10,29 @@ pub fn markdown(s: &Study) -> String {
     m.push_str("The paper's Eq. (18) reads ω_cx from i_y alone and ω_cy from i_x alone. With the rotor tilted, each current answers to both rates and to their squares; the steady currents of the ideal loop are *exactly* i = b + A ω + (q_xx ωx² + q_yy ωy² + q_xy ωx ωy) (docs/coupled.md). ");
     m.push_str("The coupled calibration fits that model at every condition of the disc grid (903 conditions) from tests about x_c, y_c and the 45° diagonal, represents each of its 12 coefficients × (1 − κ̂ φ²) by a Chebyshev surface, and inverts the model by Newton's method at run time.\n\n");
     m.push_str(&format!(
-        "Evaluation: {} random conditions per cell, φ uniform in [0, 4°], λ uniform in the sector, ωs uniform in the spin range, rates uniform in ±{} rad/s; *single-axis* = one rate at a time (as on the table), *both* = ω_cx and ω_cy drawn together. Error, rad/s: for *single-axis*, |estimated − true| of the axis turned about (as the table test reads it); for *single-axis-cross*, the same tests' reading of the other axis, which should be 0 (the cross-coupling Eq. 18 leaves out); for *both*, the larger of the two axes' errors. `Eq. 18 exact` uses k, δ fitted by Eq. (20) at the evaluation condition itself: the floor of the paper's model form, with no network error. The paper's networks are trained (GA + trainbr, the pipeline's training settings) on the quadrant grid for the quadrant cells and on the disc grid for the disc cells.\n\n",
+        "Evaluation: {} random conditions per cell, φ uniform in [0, 4°], λ uniform in the sector, ωs uniform in the spin range, rates uniform in ±{} rad/s; *single-axis* = one rate at a time (as on the table), *both* = ω_cx and ω_cy drawn together. Error, rad/s: for *single-axis*, |estimated − true| of the axis turned about (as the table test reads it); for *single-axis-cross*, the same tests' reading of the other axis, which should be 0 (the cross-coupling Eq. 18 leaves out); for *both*, the larger of the two axes' errors. `Eq. 18 exact` uses k, δ fitted by Eq. (20) at the evaluation condition itself: the floor of the paper's model form, with no network error. The paper's networks are trained (GA + trainbr, the pipeline's training settings) on the quadrant grid for the quadrant cells and on the disc grid for the disc cells.{}\n\n",
         s.n_eval,
-        s.rate_max
+        s.rate_max,
+        if s.networks { "" } else { " This run trains no networks of its own (`networks: false`): the quadrant cells of the pipeline's unit use the pipeline's networks; the disc networks and the GA-ANN coefficients (—) are in the full configuration." }
     ));
     m.push_str("| unit | sector | rates | Eq. 14 max | Eq. 18 exact max | paper networks max | paper networks ≤1e-6 | coupled, GA-ANN coefficients max | coupled, Chebyshev max | coupled, Chebyshev p95 | coupled, Chebyshev ≤1e-6 |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
     for c in &s.cells {
         m.push_str(&format!(
-            "| {} | {} | {} | {:.2e} | {:.2e} | {:.2e} | {:.1} % | {:.2e} | {:.2e} | {:.2e} | {:.1} % |\n",
+            "| {} | {} | {} | {:.2e} | {:.2e} | {} | {} | {} | {:.2e} | {:.2e} | {:.1} % |\n",
             c.unit,
             c.sector,
             c.mode,
             c.eq14.max_abs,
             c.eq18_exact.max_abs,
-            c.paper_networks.max_abs,
-            100.0 * c.paper_networks.frac_within,
-            c.coupled_ann.max_abs,
+            c.paper_networks
+                .as_ref()
+                .map_or("—".into(), |p| format!("{:.2e}", p.max_abs)),
+            c.paper_networks
+                .as_ref()
+                .map_or("—".into(), |p| format!("{:.1} %", 100.0 * p.frac_within)),
+            c.coupled_ann
+                .as_ref()
+                .map_or("—".into(), |p| format!("{:.2e}", p.max_abs)),
             c.coupled.max_abs,
             c.coupled.p95_abs,
             100.0 * c.coupled.frac_within

@@ -23,8 +23,8 @@ pub fn markdown(st: &NoiseStudy, prefix: &str) -> String {
     );
     let _ = writeln!(
         o,
-        "Unit `{}`; {} random conditions (φ ≤ 4°, λ in the trained quadrant, ωs in the spin range, rate uniform in ±{} rad/s), single-axis (ω_cx alone, then ω_cy alone): {} closed-loop runs with the sensors on, seed {}. Each run settles {} spin periods at its table rate, then the telemetry is averaged over {} spin periods ({} samples, {:.3}–{:.3} s).\n",
-        st.unit, st.n_conditions, s.rate_max, st.n_runs, st.seed, s.settle_periods, s.average_periods, f.samples, st.window_seconds.0, st.window_seconds.1
+        "Unit `{}`; {} random conditions (φ ≤ 4°, λ in the trained quadrant, ωs in the spin range, rate uniform in ±{} rad/s), single-axis (ω_cx alone, then ω_cy alone): {} closed-loop runs with the sensors on, seed {}. Each run starts {} and settles {} spin periods at its table rate, then the telemetry is averaged over {} spin periods ({} samples, {:.3}–{:.3} s).\n",
+        st.unit, st.n_conditions, s.rate_max, st.n_runs, st.seed, match s.start { gyrowheel_ratetable::sim::Start::Steady => "on the exact periodic steady state of the ideal loop (controller states consistent with it)", _ => "from rest (loops at rest, spun up at the commanded tilt)" }, s.settle_periods, s.average_periods, f.samples, st.window_seconds.0, st.window_seconds.1
     );
     let _ = writeln!(o, "| sensor | preset |\n|---|---|");
     let _ = writeln!(

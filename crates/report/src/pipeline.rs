@@ -336,6 +336,7 @@ fn render(
         }
     )?;
     writeln!(w, "| producer | {} |", model.producer)?;
+    writeln!(w, "| studies beyond the paper | {} |", studies_run(cfg))?;
     writeln!(w)?;
     writeln!(w, "Stage timings (wall, this machine; information only):\n")?;
     writeln!(w, "| stage | seconds |\n|---|---|")?;
@@ -722,14 +723,15 @@ fn render(
         Some(a) => {
             writeln!(w, "Same campaign data, split and trainbr settings; only the initial weights differ: `ga` (the paper: GA best chromosome), `random` (Nguyen–Widrow, MATLAB's default), `memetic` (GA with a short trainbr run per chromosome). Seeds {:?}; rate errors single-axis on the evaluation's {} conditions. *Paper*: the GA is added \"to avoid local minima\"; it gives no comparison.\n", a.seeds, a.eval_conditions)?;
             writeln!(w, "Test MSE in each network's own mapping: of the residual target (target − baseline) for arms with the physics baseline, of the full target for `baseline none` (the paper's method), so the two kinds of rows are not comparable column by column; the rate errors are.\n")?;
-            writeln!(w, "| init | seed | MSE of | test MSE δ_rex | test MSE δ_rey | test MSE k_tx | test MSE k_ty | max \\|rate error\\| (rad/s) | rms (rad/s) | within {:e} | estimated max (campaign only) | collapsed restarts | training time (s) |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|", a.within)?;
+            writeln!(w, "| init | seed | trainings per network | MSE of | test MSE δ_rex | test MSE δ_rey | test MSE k_tx | test MSE k_ty | max \\|rate error\\| (rad/s) | rms (rad/s) | within {:e} | estimated max (campaign only) | collapsed restarts | training time (s) |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|", a.within)?;
             for r in &a.runs {
                 let m: Vec<String> = r.mse_mapped.iter().map(|v| e4(v.test)).collect();
                 writeln!(
                     w,
-                    "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {}{} | {:.2} |",
+                    "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {}{} | {:.2} |",
                     r.init,
                     r.seed,
+                    r.restarts,
                     if r.init.contains("baseline none")
                         || (!has_base && !r.init.contains("baseline"))
                     {
@@ -965,6 +967,61 @@ fn departures(cfg: &Config, st: &std::collections::BTreeMap<String, String>) -> 
 }
 
 /// The closed-loop campaign beside the steady one (reduced grid).
+/// What this run's configuration runs beyond the paper, at what size, and what it
+/// leaves out (the quick default leaves out the Monte Carlo).
+fn studies_run(cfg: &Config) -> String {
+    let mut v = Vec::new();
+    if cfg.ablation.enabled {
+        let n: usize = cfg.ablation.arms.iter().map(|a| a.seeds).sum();
+        v.push(format!(
+            "ablation: {} arms, {n} trainings",
+            cfg.ablation.arms.len()
+        ));
+    } else {
+        v.push("ablation: not run".into());
+    }
+    match &cfg.coupled {
+        Some((c, more)) => v.push(format!(
+            "coupled: {} unit{}, {} conditions per cell{}",
+            1 + more.len(),
+            if more.is_empty() { "" } else { "s" },
+            c.n_eval,
+            if c.networks {
+                ""
+            } else {
+                ", no networks of its own"
+            }
+        )),
+        None => v.push("coupled: not run".into()),
+    }
+    match &cfg.noise {
+        Some(n) => v.push(format!(
+            "noise: {} closed-loop runs, window sweep {} runs",
+            2 * n.n_conditions,
+            if n.windows.is_empty() {
+                0
+            } else {
+                2 * n.n_window_conditions
+            }
+        )),
+        None => v.push("noise: not run".into()),
+    }
+    match &cfg.montecarlo {
+        Some(m) => v.push(format!("Monte Carlo: {} units", m.n_units)),
+        None => v.push("**Monte Carlo over units: not run** (`cargo xtask pipeline --full`: 10 units; `cargo xtask montecarlo`: 100)".into()),
+    }
+    v.push(match cfg.closed_loop_check {
+        Some(n) => format!("closed-loop check: every {n}th condition"),
+        None => "closed-loop check: not run".into(),
+    });
+    v.push(if cfg.gyro.is_some() {
+        "gyro: run".into()
+    } else {
+        "gyro: not run".into()
+    });
+    v.join("; ")
+}
+
 fn closed_loop_section(
     w: &mut String,
     c: &gyrowheel_ratetable::MethodComparison,
@@ -1009,8 +1066,15 @@ fn summary(
 ) -> Result<()> {
     writeln!(w, "## Summary\n")?;
     // First what the paper's own method reaches here, against its claim.
-    let paper_label = "ga, baseline none";
+    // The paper's method as printed: the first `ga, baseline none` arm (with the
+    // training's restarts, or one start per network).
     if let Some(a) = ablation {
+        let paper_label = a
+            .inits
+            .iter()
+            .find(|l| l.starts_with("ga, baseline none"))
+            .cloned()
+            .unwrap_or_default();
         let runs: Vec<_> = a.runs.iter().filter(|r| r.init == paper_label).collect();
         if !runs.is_empty() {
             let lo_hi = |f: &dyn Fn(&gyrowheel_studies::ablation::AblationRun) -> f64| {
@@ -1023,7 +1087,19 @@ fn summary(
             let (w0, w1) = lo_hi(&|r| r.fraction_within);
             let (m0, m1) = lo_hi(&|r| r.max_abs_error);
             let reached = m1 <= 2.0 * 1e-6;
-            writeln!(w, "- **The paper's method as printed** (GA + trainbr with Tables 3–4, the networks learning δ and k directly; {} trainings per network, the kept one {}), {} training seeds on this run's campaign: {}–{} of single-axis errors within {:e} rad/s, worst error {}–{} rad/s over {} random conditions, against the paper's claim of about 1e-6 rad/s: **{}**. Trained once (one start per network) it does worse (the ablation below and docs/gaann.md).", cfg.train.restarts, match cfg.train.choose { gyrowheel_gaann::RestartChoice::Validation => "by validation MSE", _ => "the closest to the reference surface (docs/gaann.md)" }, runs.len(), pct(w0), pct(w1), eval.settings.accuracy.within, e4(m0), e4(m1), eval.settings.n, if reached { "reached" } else { "not reached here" })?;
+            let restarts = runs[0].restarts.max(1);
+            let how = if restarts == 1 {
+                "one training per network, as the paper trains".to_string()
+            } else {
+                format!(
+                    "{restarts} trainings per network, the kept one {}",
+                    match cfg.train.choose {
+                        gyrowheel_gaann::RestartChoice::Validation => "by validation MSE",
+                        _ => "the closest to the reference surface (docs/gaann.md)",
+                    }
+                )
+            };
+            writeln!(w, "- **The paper's method as printed** (GA + trainbr with Tables 3–4, the networks learning δ and k directly; {how}), {} training seeds on this run's campaign: {}–{} of single-axis errors within {:e} rad/s, worst error {}–{} rad/s over {} random conditions, against the paper's claim of about 1e-6 rad/s: **{}**.{}", runs.len(), pct(w0), pct(w1), eval.settings.accuracy.within, e4(m0), e4(m1), eval.settings.n, if reached { "reached" } else { "not reached here" }, if restarts == 1 { " With restarts (the full configuration) it does better but still misses (docs/gaann.md)." } else { " Trained once (one start per network) it does worse (the ablation below and docs/gaann.md)." })?;
         }
     }
     if let Some(a) = &eval.acceptance {

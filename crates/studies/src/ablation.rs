@@ -32,10 +32,16 @@ pub struct AblationArm {
 impl AblationArm {
     /// The arm's label in tables and file names.
     pub fn label(&self, base: &TrainSettings) -> String {
-        match self.baseline {
+        let mut l = match self.baseline {
             Some(b) if b != base.baseline => format!("{}, baseline {}", self.init, b.as_str()),
             _ => self.init.to_string(),
+        };
+        match self.restarts {
+            Some(1) if base.restarts != 1 => l.push_str(", one start"),
+            Some(r) if r != base.restarts => l.push_str(&format!(", {r} restarts")),
+            _ => {}
         }
+        l
     }
 }
 
@@ -96,6 +102,9 @@ impl AblationSettings {
 pub struct AblationRun {
     pub init: String,
     pub seed: u64,
+    /// Trainings per network (the kept one chosen among them).
+    #[serde(default)]
+    pub restarts: usize,
     /// Training wall time (all four networks), s.
     pub train_seconds: f64,
     /// Mapped MSE per network (δ_rex, δ_rey, k_tx, k_ty).
@@ -209,6 +218,7 @@ pub fn ablation(
                     AblationRun {
                         init: arm.init.to_string(),
                         seed: *seed,
+                        restarts: inp.base.restarts,
                         train_seconds: inp.main_seconds,
                         mse_mapped: mse(inp.main_model),
                         epochs_run: epochs(inp.main_model),
@@ -251,6 +261,7 @@ pub fn ablation(
                     unit: inp.unit,
                     settings: &eval_settings,
                     seed: inp.eval_seed,
+                    table2: Some(&inp.main_eval.report.table2),
                 },
                 &Silent,
             )?;
@@ -260,6 +271,7 @@ pub fn ablation(
                 AblationRun {
                     init: label.clone(),
                     seed: *seed,
+                    restarts: st.restarts,
                     train_seconds: secs,
                     mse_mapped: mse(&model),
                     epochs_run: epochs(&model),
@@ -313,5 +325,15 @@ mod tests {
             restarts: None,
         };
         assert_eq!(arm.label(&base), "random, baseline physics");
+        let one = AblationArm {
+            restarts: Some(1),
+            ..arm.clone()
+        };
+        assert_eq!(one.label(&base), "random, baseline physics, one start");
+        let same = AblationArm {
+            restarts: Some(base.restarts),
+            ..arm
+        };
+        assert_eq!(same.label(&base), "random, baseline physics");
     }
 }

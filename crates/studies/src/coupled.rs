@@ -45,6 +45,12 @@ pub struct StudySettings {
     /// Random conditions per (sector, mode).
     pub n_eval: usize,
     pub seed: u64,
+    /// Also train the comparisons that need networks of their own: the paper's
+    /// networks on the disc grid (for the disc cells; the quadrant cells use the
+    /// pipeline's, or networks trained on the paper grid for further units) and the
+    /// coupled model with GA-ANN coefficients. `false` leaves those columns empty and
+    /// costs no training for the pipeline's unit.
+    pub networks: bool,
 }
 
 impl Default for StudySettings {
@@ -56,6 +62,7 @@ impl Default for StudySettings {
             train: "train.ron".into(),
             n_eval: 500,
             seed: 2017,
+            networks: true,
         }
     }
 }
@@ -83,11 +90,13 @@ pub struct Cell {
     pub n: usize,
     pub eq14: Stats,
     pub eq18_exact: Stats,
-    pub paper_networks: Stats,
+    /// The paper's networks (None: not trained, `networks: false`).
+    pub paper_networks: Option<Stats>,
     pub coupled: Stats,
     /// The same coupled model with its 12 coefficients learned by the GA-optimized
-    /// networks (same scaled targets, same data) instead of Chebyshev surfaces.
-    pub coupled_ann: Stats,
+    /// networks (same scaled targets, same data) instead of Chebyshev surfaces (None:
+    /// not trained, `networks: false`).
+    pub coupled_ann: Option<Stats>,
 }
 
 /// Per unit: what the calibration found.
@@ -113,6 +122,8 @@ pub struct Study {
     pub n_eval: usize,
     /// The largest table rate, rad/s.
     pub rate_max: f64,
+    /// Whether the study trained networks of its own (its `networks` setting).
+    pub networks: bool,
     pub units: Vec<UnitSummary>,
     pub cells: Vec<Cell>,
     /// The calibrated coupled model of each unit (written as `model-<unit>.ron`).
@@ -234,11 +245,16 @@ pub fn study(
         )?;
         let coupled: Box<CoupledEstimator> = model.compile(Path::new("coupled"))?;
         progress.inc(1);
-        let ann = ann_surfaces(&fits, model.kappa, train, settings.seed)?;
+        let ann = if settings.networks {
+            Some(ann_surfaces(&fits, model.kappa, train, settings.seed)?)
+        } else {
+            None
+        };
         progress.inc(1);
         let trained_q;
         let est_q = match su.quadrant_networks {
-            Some(e) => e,
+            Some(e) => Some(e),
+            None if !settings.networks => None,
             None => {
                 let paper_q = run_campaign(
                     unit,
@@ -256,16 +272,20 @@ pub fn study(
                     &mut NoObserver,
                 )?;
                 trained_q = PaperEstimator::from_model(&nets_q)?;
-                &trained_q
+                Some(&trained_q)
             }
         };
-        let nets_d = gyrowheel_gaann::train_paper_model(
-            &crate::campaign_data(&disc.fits, "disc grid"),
-            train,
-            settings.seed,
-            &mut NoObserver,
-        )?;
-        let est_d = PaperEstimator::from_model(&nets_d)?;
+        let est_d = if settings.networks {
+            let nets_d = gyrowheel_gaann::train_paper_model(
+                &crate::campaign_data(&disc.fits, "disc grid"),
+                train,
+                settings.seed,
+                &mut NoObserver,
+            )?;
+            Some(PaperEstimator::from_model(&nets_d)?)
+        } else {
+            None
+        };
         progress.inc(1);
         models.push((unit.name.clone(), model.clone()));
         let surf_rel = model
@@ -315,7 +335,11 @@ pub fn study(
                         (c.phi_x, c.phi_y, c.omega_s, wx, wy, k % 2)
                     })
                     .collect();
-                let paper = if sector == "quadrant" { est_q } else { &est_d };
+                let paper = if sector == "quadrant" {
+                    est_q
+                } else {
+                    est_d.as_ref()
+                };
                 let errs: Vec<[f64; 5]> = conds
                     .par_iter()
                     .map(|&(fx, fy, ws, wx, wy, parity)| -> Result<[f64; 5]> {
@@ -346,15 +370,20 @@ pub fn study(
                             i_x: s.i_x,
                             i_y: s.i_y,
                         };
-                        let p = paper.estimate(&t);
                         let c = coupled.estimate(&t);
-                        let a = ann_estimate(&ann, model.kappa, &t);
+                        let p = paper.map_or(f64::NAN, |n| {
+                            let p = n.estimate(&t);
+                            e((p.omega_cx, p.omega_cy))
+                        });
+                        let a = ann
+                            .as_ref()
+                            .map_or(f64::NAN, |a| e(ann_estimate(a, model.kappa, &t)));
                         Ok([
                             e(rates_from_currents(&unit.design, fx, fy, ws, s.i_x, s.i_y)),
                             e(eq18_exact(unit, fx, fy, ws, &rates, s.i_x, s.i_y)?),
-                            e((p.omega_cx, p.omega_cy)),
+                            p,
                             e((c.omega_cx, c.omega_cy)),
-                            e(a),
+                            a,
                         ])
                     })
                     .collect::<Result<_>>()?;
@@ -366,9 +395,9 @@ pub fn study(
                     n: conds.len(),
                     eq14: col(0),
                     eq18_exact: col(1),
-                    paper_networks: col(2),
+                    paper_networks: paper.map(|_| col(2)),
                     coupled: col(3),
-                    coupled_ann: col(4),
+                    coupled_ann: ann.as_ref().map(|_| col(4)),
                 });
             }
         }
@@ -381,6 +410,7 @@ pub fn study(
         seed: settings.seed,
         n_eval: settings.n_eval,
         rate_max: rmax,
+        networks: settings.networks,
         units,
         cells,
         models,

@@ -334,6 +334,10 @@ pub struct Inputs<'a> {
     pub unit: &'a Unit,
     pub settings: &'a EvalSettings,
     pub seed: u64,
+    /// Table 2 when it is already computed for this unit's design values, spin range
+    /// and `settings.table2` (it does not depend on the model): the ablation's runs
+    /// take the pipeline's instead of computing it again. `None`: computed here.
+    pub table2: Option<&'a Table2>,
 }
 
 /// The runs of one mode: the conditions, which run of which condition, the outputs.
@@ -477,7 +481,17 @@ pub fn evaluate(inp: &Inputs<'_>, progress: &dyn Progress) -> Result<Evaluation>
     progress.finish();
 
     let (sweeps, sweep_runs) = sweeps(unit, &est, &samp, s)?;
-    let table2 = crate::table2::table2(unit, &s.table2, s.rate_max)?;
+    let table2 = match inp.table2 {
+        Some(t)
+            if t.settings == s.table2
+                && t.rate_b == s.rate_max
+                && t.spin_min == unit.envelope.spin_min
+                && t.spin_max == unit.envelope.spin_max =>
+        {
+            t.clone()
+        }
+        _ => crate::table2::table2(unit, &s.table2, s.rate_max)?,
+    };
     let report = EvalReport {
         format: "gyrowheel-eval/1".into(),
         tool: "gyrowheel evaluate".into(),
@@ -646,6 +660,7 @@ mod tests {
             unit: &unit,
             settings: &s,
             seed: 9,
+            table2: None,
         };
         let a = evaluate(&inp, &Silent).unwrap();
         assert_eq!(a, evaluate(&inp, &Silent).unwrap());

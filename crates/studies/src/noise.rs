@@ -31,6 +31,7 @@ use gyrowheel_estimator::{Coefficients, PaperEstimator, Telemetry};
 use gyrowheel_gaann::derive_seed;
 use gyrowheel_ratetable::sim::{
     run_rng, ClosedLoopSettings, Sample as SimSample, Segment, SensorModel, Sensors, Simulation,
+    Start,
 };
 use gyrowheel_ratetable::{fit_raw, Axis, FitRow, GridPoint, RawRow, TableRates};
 use rand::{Rng, SeedableRng};
@@ -76,6 +77,12 @@ pub struct NoiseSettings {
     pub sensors: SensorModel,
     /// RK4 steps per spin period = sensor samples per spin period.
     pub steps_per_period: usize,
+    /// How each run begins: `Steady` (the default) on the exact periodic steady state
+    /// of the ideal loop at the run's condition and table rate, with the controller
+    /// states consistent with it (the closed-loop campaign's start), so that only the
+    /// noise's own transient is left to settle; `Rest` spun up with the loops at rest,
+    /// which must learn the 2ωs ripple first (at least 20 periods).
+    pub start: Start,
     /// Settling at the table rate before the window, spin periods.
     pub settle_periods: usize,
     /// Averaging window, spin periods.
@@ -112,7 +119,8 @@ impl Default for NoiseSettings {
             unit: "units/design.ron".into(),
             sensors: preset(),
             steps_per_period: 512,
-            settle_periods: 120,
+            start: Start::Steady,
+            settle_periods: 24,
             average_periods: 25,
             n_conditions: 100,
             rate_max: 0.05,
@@ -161,10 +169,15 @@ impl NoiseSettings {
             self.average_periods >= 1,
             "`average_periods` must be at least 1"
         );
+        let min_settle = match self.start {
+            Start::Steady => 4,
+            Start::Rest => 20,
+        };
         ensure!(
-            self.settle_periods >= 20,
-            "`settle_periods` = {}: must be at least 20 (the loops must settle)",
-            self.settle_periods
+            self.settle_periods >= min_settle,
+            "`settle_periods` = {}: must be at least {min_settle} with `start: {:?}` (the loops must settle)",
+            self.settle_periods,
+            self.start
         );
         ensure!(self.n_conditions >= 1, "`n_conditions` must be at least 1");
         ensure!(
@@ -267,7 +280,16 @@ pub fn simulate_reported(
     windows: &[usize],
     rng: ChaCha8Rng,
 ) -> Result<Vec<Reported>> {
-    let mut sim = Simulation::new(unit, point, axis, settings, rng);
+    let mut sim = match settings.start {
+        Start::Steady => Simulation::at_steady_state(unit, point, axis, rate, settings, rng)
+            .map_err(|m| {
+                StudyError::invalid(format!(
+                    "closed loop at {point:?}, axis {}: {m}",
+                    axis.name()
+                ))
+            })?,
+        Start::Rest => Simulation::new(unit, point, axis, settings, rng),
+    };
     let mut profile = vec![Segment::Hold {
         rate,
         periods: settings.settle_periods,
@@ -769,7 +791,9 @@ pub struct NoiseStudy {
 fn closed_loop(s: &NoiseSettings, m: SensorModel) -> ClosedLoopSettings {
     ClosedLoopSettings {
         steps_per_period: s.steps_per_period,
+        start: s.start,
         settle_periods: s.settle_periods,
+        steady_settle_periods: s.settle_periods,
         average_periods: s.average_periods,
         sensors: Sensors::Custom(m),
         ..ClosedLoopSettings::default()

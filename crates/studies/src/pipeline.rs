@@ -162,6 +162,7 @@ pub fn run(cfg: &Config, progress: &dyn Progress) -> Result<Outcome> {
             unit: &cfg.unit,
             settings: &cfg.eval,
             seed: cfg.eval_seed,
+            table2: None,
         },
         progress,
     )?;

@@ -20,6 +20,7 @@
 //! divides every term by the one h_s the unit has, the spring term included.
 use gyrowheel_dynamics::linear::rates_eq14;
 use gyrowheel_dynamics::{Params, Unit};
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 /// Settings of the Table 2 computation.
@@ -200,84 +201,94 @@ pub fn table2(unit: &Unit, s: &Table2Settings, rate_b: f64) -> crate::error::Res
     }
     let design = unit.design;
     let (smin, smax) = (unit.envelope.spin_min, unit.envelope.spin_max);
-    let mut rows = Vec::new();
-    for (name, label) in TABLE2_PARAMS {
-        let truths = [
-            (1.0, deviated(&design, name, s.deviation)?),
-            (-1.0, deviated(&design, name, -s.deviation)?),
-        ];
-        for &tilt_deg in &s.tilts_deg {
-            let phi = tilt_deg.to_radians();
-            let mut x = AxisMax {
-                error: -1.0,
-                omega_s: 0.0,
-                lambda_deg: 0.0,
-                sign: 0.0,
-            };
-            let mut y = x;
-            let (mut xb, mut yb) = (0.0f64, 0.0f64);
-            let (mut xc, mut yc) = (0.0f64, 0.0f64);
-            for &(sign, truth) in &truths {
-                for ws in linspace(smin, smax, s.spin_points) {
-                    let (dx0, dy0) = residual(&design, 1.0, 0.0, ws);
-                    let (tx0, ty0) = residual_c(&design, &truth, 1.0, 0.0, ws);
-                    let (dx1, dy1) = residual(&design, 0.0, 1.0, ws);
-                    let (tx1, ty1) = residual_c(&design, &truth, 0.0, 1.0, ws);
-                    xc = xc.max(phi * (dx0 - tx0).hypot(dx1 - tx1));
-                    yc = yc.max(phi * (dy0 - ty0).hypot(dy1 - ty1));
-                }
-                for ws in linspace(smin, smax, s.spin_points) {
-                    // Unit tilts along x and y (Eq. 14 is linear in the tilt).
-                    let (dx0, dy0) = residual(&design, 1.0, 0.0, ws);
-                    let (tx0, ty0) = residual(&truth, 1.0, 0.0, ws);
-                    let (dx1, dy1) = residual(&design, 0.0, 1.0, ws);
-                    let (tx1, ty1) = residual(&truth, 0.0, 1.0, ws);
-                    let (ax, bx) = (dx0 - tx0, dx1 - tx1);
-                    let (ay, by) = (dy0 - ty0, dy1 - ty1);
-                    let ex = phi * ax.hypot(bx);
-                    if ex > x.error {
-                        x = AxisMax {
-                            error: ex,
-                            omega_s: ws,
-                            lambda_deg: bx.atan2(ax).to_degrees(),
-                            sign,
-                        };
+    // One row per (parameter, tilt), computed in parallel, collected in table order.
+    let jobs: Vec<(&str, &str, f64)> = TABLE2_PARAMS
+        .iter()
+        .flat_map(|&(name, label)| s.tilts_deg.iter().map(move |&t| (name, label, t)))
+        .collect();
+    let rows = jobs
+        .par_iter()
+        .map(
+            |&(name, label, tilt_deg)| -> crate::error::Result<Table2Row> {
+                let truths = [
+                    (1.0, deviated(&design, name, s.deviation)?),
+                    (-1.0, deviated(&design, name, -s.deviation)?),
+                ];
+                let phi = tilt_deg.to_radians();
+                let mut x = AxisMax {
+                    error: -1.0,
+                    omega_s: 0.0,
+                    lambda_deg: 0.0,
+                    sign: 0.0,
+                };
+                let mut y = x;
+                let (mut xb, mut yb) = (0.0f64, 0.0f64);
+                let (mut xc, mut yc) = (0.0f64, 0.0f64);
+                for &(sign, truth) in &truths {
+                    for ws in linspace(smin, smax, s.spin_points) {
+                        let (dx0, dy0) = residual(&design, 1.0, 0.0, ws);
+                        let (tx0, ty0) = residual_c(&design, &truth, 1.0, 0.0, ws);
+                        let (dx1, dy1) = residual(&design, 0.0, 1.0, ws);
+                        let (tx1, ty1) = residual_c(&design, &truth, 0.0, 1.0, ws);
+                        xc = xc.max(phi * (dx0 - tx0).hypot(dx1 - tx1));
+                        yc = yc.max(phi * (dy0 - ty0).hypot(dy1 - ty1));
                     }
-                    let ey = phi * ay.hypot(by);
-                    if ey > y.error {
-                        y = AxisMax {
-                            error: ey,
-                            omega_s: ws,
-                            lambda_deg: by.atan2(ay).to_degrees(),
-                            sign,
-                        };
+                    for ws in linspace(smin, smax, s.spin_points) {
+                        // Unit tilts along x and y (Eq. 14 is linear in the tilt).
+                        let (dx0, dy0) = residual(&design, 1.0, 0.0, ws);
+                        let (tx0, ty0) = residual(&truth, 1.0, 0.0, ws);
+                        let (dx1, dy1) = residual(&design, 0.0, 1.0, ws);
+                        let (tx1, ty1) = residual(&truth, 0.0, 1.0, ws);
+                        let (ax, bx) = (dx0 - tx0, dx1 - tx1);
+                        let (ay, by) = (dy0 - ty0, dy1 - ty1);
+                        let ex = phi * ax.hypot(bx);
+                        if ex > x.error {
+                            x = AxisMax {
+                                error: ex,
+                                omega_s: ws,
+                                lambda_deg: bx.atan2(ax).to_degrees(),
+                                sign,
+                            };
+                        }
+                        let ey = phi * ay.hypot(by);
+                        if ey > y.error {
+                            y = AxisMax {
+                                error: ey,
+                                omega_s: ws,
+                                lambda_deg: by.atan2(ay).to_degrees(),
+                                sign,
+                            };
+                        }
                     }
-                }
-                for ws in linspace(smin, smax, 201) {
-                    for k in 0..s.lambda_points {
-                        let lam = std::f64::consts::TAU * k as f64 / s.lambda_points as f64;
-                        let (px, py) = (phi * lam.cos(), phi * lam.sin());
-                        for w in [rate_b, -rate_b] {
-                            xb = xb.max(tc_known_error(&design, &truth, px, py, ws, w, true).abs());
-                            yb =
-                                yb.max(tc_known_error(&design, &truth, px, py, ws, w, false).abs());
+                    for ws in linspace(smin, smax, 201) {
+                        for k in 0..s.lambda_points {
+                            let lam = std::f64::consts::TAU * k as f64 / s.lambda_points as f64;
+                            let (px, py) = (phi * lam.cos(), phi * lam.sin());
+                            for w in [rate_b, -rate_b] {
+                                xb = xb.max(
+                                    tc_known_error(&design, &truth, px, py, ws, w, true).abs(),
+                                );
+                                yb = yb.max(
+                                    tc_known_error(&design, &truth, px, py, ws, w, false).abs(),
+                                );
+                            }
                         }
                     }
                 }
-            }
-            rows.push(Table2Row {
-                parameter: name.to_string(),
-                label: label.to_string(),
-                tilt_deg,
-                x,
-                y,
-                x_tc_known: xb,
-                y_tc_known: yb,
-                x_spring_design_h: xc,
-                y_spring_design_h: yc,
-            });
-        }
-    }
+                Ok(Table2Row {
+                    parameter: name.to_string(),
+                    label: label.to_string(),
+                    tilt_deg,
+                    x,
+                    y,
+                    x_tc_known: xb,
+                    y_tc_known: yb,
+                    x_spring_design_h: xc,
+                    y_spring_design_h: yc,
+                })
+            },
+        )
+        .collect::<crate::error::Result<Vec<_>>>()?;
     Ok(Table2 {
         settings: s.clone(),
         spin_min: smin,
