@@ -172,6 +172,7 @@ fn xtask_gyro_writes_its_section_figures_and_data() {
         out: out.clone(),
         seed: None,
         quiet: true,
+        envelope: None,
     }))
     .unwrap();
     for f in [
@@ -201,6 +202,7 @@ fn xtask_gyro_writes_its_section_figures_and_data() {
         out: out2.clone(),
         seed: None,
         quiet: true,
+        envelope: None,
     }))
     .unwrap_err();
     assert!(format!("{e:#}").contains("sine.amplitude"), "{e:#}");
@@ -223,4 +225,103 @@ fn gyro_settings_files_are_the_default_and_the_pipeline_names_the_reduced_one() 
     let g = cfg.gyro.expect("pipeline.ron names the gyro study");
     assert!(g.sine.frequencies.len() < d.sine.frequencies.len());
     assert_eq!(g.sine.frequencies[..2], [0.2, 0.5]);
+}
+
+#[test]
+fn gyro_envelope_scales_the_moving_average_with_the_spin_period() {
+    // MA(T) with T = 2π/ωs: its own delay is (T − h)/2 exactly, and the measured
+    // bandwidth must grow with the spin rate (the −3 dB point of the filter alone is
+    // near 0.443/T, 1.35× higher at 180.64 than at 133.52 rad/s).
+    use gyrowheel_studies::gyro_envelope::{envelope, EnvelopeSettings, OperatingPoint};
+    let unit = Unit::design();
+    let base = GyroSettings {
+        sine: SineSettings {
+            frequencies: vec![0.2, 0.5, 5.0, 8.0, 10.0, 12.0, 15.0],
+            settle: 0.4,
+            fit_seconds: 0.5,
+            min_periods: 1,
+            ..SineSettings::default()
+        },
+        ..reduced()
+    };
+    let p = |omega_s| OperatingPoint {
+        tilt_deg: 2.0,
+        lambda_deg: 30.0,
+        omega_s,
+    };
+    let s = EnvelopeSettings {
+        gyro: "unused".into(),
+        conditions: vec![p(133.52), p(180.64)],
+    };
+    let e = envelope(
+        &s,
+        &base,
+        &unit,
+        None,
+        None,
+        &gyrowheel_studies::progress::Silent,
+    )
+    .unwrap();
+    assert_eq!(e.rows.len(), 2);
+    for r in &e.rows {
+        let t = TAU / r.condition.omega_s;
+        let h = t / base.steps_per_period as f64;
+        assert!((r.spin_period - t).abs() < 1e-15);
+        assert!(((r.filter_delay - (t - h) / 2.0) / t).abs() < 1e-9, "{r:?}");
+        // the loop adds a little delay of its own, never removes the filter's
+        let loop_share = r.group_delay - r.filter_delay;
+        assert!(loop_share > 0.0 && loop_share < 0.1 * t, "{r:?}");
+    }
+    let (lo, hi) = (&e.rows[0], &e.rows[1]);
+    let (blo, bhi) = (lo.bandwidth.unwrap(), hi.bandwidth.unwrap());
+    let ratio = bhi / blo;
+    assert!(
+        ratio > 1.0 && ratio < 180.64 / 133.52 * 1.1,
+        "{blo} Hz -> {bhi} Hz"
+    );
+    assert!(hi.group_delay < lo.group_delay);
+}
+
+#[test]
+fn xtask_gyro_envelope_writes_its_table_and_refuses_a_condition_outside_the_envelope() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut s = reduced();
+    s.unit = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/units/design.ron");
+    std::fs::write(dir.path().join("base.ron"), ron::to_string(&s).unwrap()).unwrap();
+    let env = dir.path().join("env.ron");
+    let write_env = |omega_s: f64| {
+        std::fs::write(
+            &env,
+            format!("(gyro: \"base.ron\", conditions: [(tilt_deg: 1.0, lambda_deg: 45.0, omega_s: {omega_s:?})])"),
+        )
+        .unwrap()
+    };
+    write_env(170.0);
+    let out = dir.path().join("out");
+    let args = |out: &std::path::Path| xtask::gyro::Args {
+        config: None,
+        out: out.to_path_buf(),
+        seed: None,
+        quiet: true,
+        envelope: Some(env.clone()),
+    };
+    xtask::run(xtask::Command::Gyro(args(&out))).unwrap();
+    for f in ["gyro-envelope.md", "gyro-envelope.json"] {
+        assert!(out.join(f).is_file(), "{f} missing");
+        assert!(out.join(format!("{f}.meta.json")).is_file(), "{f} sidecar");
+    }
+    let md = std::fs::read_to_string(out.join("gyro-envelope.md")).unwrap();
+    assert!(
+        md.contains("| 1 | 45 | 170 |") && md.contains("MA(T)"),
+        "{md}"
+    );
+    write_env(100.0);
+    let out2 = dir.path().join("out2");
+    let e = xtask::run(xtask::Command::Gyro(args(&out2))).unwrap_err();
+    let msg = format!("{e:#}");
+    assert!(
+        msg.contains("env.ron") && msg.contains("conditions[0].omega_s"),
+        "{msg}"
+    );
+    assert!(!out2.exists());
 }

@@ -251,8 +251,9 @@ fn reduced_pipeline_writes_everything_and_the_report_matches_the_files() {
     assert_eq!(abl.runs.len(), 4);
     for r in &abl.runs {
         let cells = row(&report, &[&r.init, &r.seed.to_string()]);
-        close4(num(&cells[3]), r.mse_mapped[0].test);
-        close4(num(&cells[7]), r.max_abs_error);
+        assert_eq!(cells[2], r.restarts.to_string());
+        close4(num(&cells[4]), r.mse_mapped[0].test);
+        close4(num(&cells[8]), r.max_abs_error);
         assert!(out.join(&r.model).exists(), "{}", r.model);
     }
     // The pipeline's own GA model is the ablation's ga row at the training seed.

@@ -37,6 +37,11 @@ pub struct Args {
     /// Hide progress bars even on a terminal.
     #[arg(long)]
     pub quiet: bool,
+    /// The study at several operating conditions instead (settings RON, e.g.
+    /// assets/gyro-envelope.ron, naming the gyro settings it repeats): writes
+    /// `gyro-envelope.md` and `gyro-envelope.json` in `--out`.
+    #[arg(long, conflicts_with = "config")]
+    pub envelope: Option<PathBuf>,
 }
 
 /// Reads and checks the settings; `unit` and `train` are resolved relative to the file.
@@ -96,7 +101,56 @@ pub fn coupled(unit: &Unit, bars: &Bars) -> Result<Box<CoupledEstimator>> {
     Ok(model.compile(Path::new("coupled"))?)
 }
 
+/// `--envelope FILE`: the gyro study at every condition of FILE.
+fn run_envelope(args: &Args, path: &Path) -> Result<()> {
+    use gyrowheel_studies::gyro_envelope::{envelope, EnvelopeSettings};
+    let mut e: EnvelopeSettings = read_ron(path, "gyro envelope settings")?;
+    e.gyro = resolve(path, &e.gyro);
+    let mut s = load(&e.gyro)?;
+    if let Some(seed) = args.seed {
+        s.seed = seed;
+    }
+    let bars = Bars::new(args.quiet);
+    let t0 = Instant::now();
+    let unit = Unit::load(&s.unit)?;
+    e.check(&unit).with_context(|| path.display().to_string())?;
+    let nets = if s.networks {
+        Some(networks(&s, &unit, &bars)?)
+    } else {
+        None
+    };
+    let coupled_est = if s.coupled {
+        Some(coupled(&unit, &bars)?)
+    } else {
+        None
+    };
+    let env = envelope(&e, &s, &unit, nets.as_ref(), coupled_est.as_deref(), &bars)?;
+    let prov = gyrowheel_report::provenance(
+        "gyrowheel xtask gyro --envelope",
+        Some(s.seed),
+        vec![
+            path.display().to_string(),
+            e.gyro.display().to_string(),
+            s.unit.display().to_string(),
+            s.train.display().to_string(),
+        ],
+        serde_json::to_value(&e)?,
+    );
+    let mut out = gyrowheel_report::Artifacts::new(&args.out, prov);
+    gyrowheel_report::gyro::write_envelope(&env, &mut out)?;
+    eprintln!(
+        "gyro envelope: {} conditions, {:.1} s -> {}",
+        e.conditions.len(),
+        t0.elapsed().as_secs_f64(),
+        args.out.join("gyro-envelope.md").display()
+    );
+    Ok(())
+}
+
 pub fn run(args: Args) -> Result<()> {
+    if let Some(p) = args.envelope.clone() {
+        return run_envelope(&args, &p);
+    }
     let config = args
         .config
         .clone()

@@ -562,3 +562,59 @@ pub fn write(st: &GyroStudy, out: &mut Artifacts) -> Result<()> {
     out.figure("gyro_slew.png", |p| slew_figure(st, p))?;
     Ok(())
 }
+
+/// The envelope study (the gyro study at several operating conditions) as markdown.
+pub fn envelope_markdown(e: &gyrowheel_studies::gyro_envelope::Envelope) -> String {
+    let mut m = String::new();
+    m.push_str("## As a gyro across the envelope\n\n");
+    m.push_str(&format!(
+        "Unit `{}`. The gyro study (sine tests at {:?} Hz, amplitude {} rad/s; steps of {} rad/s; a two-axis slew at ({}, {}) rad/s²; sensors of the noise preset) repeated at each operating condition below; Eq. (18) with the exact coefficients at each condition, and the paper's networks and the coupled estimator calibrated once for the unit. The spin-period moving average MA(T) has its own delay (T − h)/2 and its −3 dB point near 0.443/T, so both scale with 1/ωs; the filter's delay is beside the measured one.\n\n",
+        e.unit,
+        e.base.sine.frequencies,
+        e.base.sine.amplitude,
+        e.base.step.rate,
+        e.base.slew.acceleration.0,
+        e.base.slew.acceleration.1
+    ));
+    m.push_str("| φ (°) | λ (°) | ωs (rad/s) | T (ms) | estimator | filter | −3 dB (Hz) | group delay (ms) | filter delay (ms) | rise (ms) | settling 2 % (ms) | overshoot (%) | slew lag (rad/s) | predicted |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+    for r in &e.rows {
+        let c = &r.condition;
+        let ms = |v: f64| {
+            if v.is_nan() {
+                "—".to_string()
+            } else {
+                format!("{:.1}", v * 1e3)
+            }
+        };
+        m.push_str(&format!(
+            "| {} | {} | {} | {:.2} | {} | {} | {} | {} | {} | {} | {} | {:.1} | {:.2e} | {:.2e} |\n",
+            c.tilt_deg,
+            c.lambda_deg,
+            c.omega_s,
+            r.spin_period * 1e3,
+            r.estimator,
+            r.filter,
+            r.bandwidth
+                .map_or("above the tests".to_string(), |b| format!("{b:.2}")),
+            ms(r.group_delay),
+            ms(r.filter_delay),
+            ms(r.rise),
+            ms(r.settling),
+            r.overshoot,
+            r.slew_lag,
+            r.slew_lag_predicted
+        ));
+    }
+    m.push('\n');
+    m
+}
+
+/// Writes `gyro-envelope.md` and `gyro-envelope.json` (with sidecars).
+pub fn write_envelope(
+    e: &gyrowheel_studies::gyro_envelope::Envelope,
+    out: &mut Artifacts,
+) -> Result<()> {
+    out.json("gyro-envelope.json", e)?;
+    out.text("gyro-envelope.md", &envelope_markdown(e))?;
+    Ok(())
+}

@@ -41,6 +41,7 @@ pub mod coupled;
 pub mod dynamic;
 pub mod error;
 pub mod evaluate;
+pub mod gyro_envelope;
 pub mod montecarlo;
 pub mod noise;
 pub mod pipeline;

@@ -1,0 +1,228 @@
+//! The GyroWheel as a gyro across its operating envelope: the time-domain study of
+//! [`crate::dynamic`] (sine tests, steps, a slew through the closed loop, the
+//! estimators online behind causal filters) repeated at several operating conditions
+//! (tilt φ, its direction λ, spin rate ωs), one row per (condition, channel).
+//!
+//! What to expect, independently of the simulation: the spin-period moving average
+//! MA(T), T = 2π/ωs, has the DC group delay (T − h)/2 and its −3 dB point at
+//! ≈ 0.443/T (sinc² = 1/2), so both scale with 1/ωs: from 133.52 to 180.64 rad/s the
+//! bandwidth should grow by the ratio of the spin rates (1.35×) and the delay shrink by
+//! it, less the loop's own share (its peaking near 3–5 Hz and ~1 ms of delay,
+//! docs/gyro.md). Each row carries the filter's own delay beside the measured one, and
+//! the table can be read against that ratio.
+use crate::dynamic::{exact_estimator, study, Estimator, GyroSettings};
+use crate::error::{ensure, Result};
+use crate::progress::{Progress, Silent};
+use gyrowheel_dynamics::Unit;
+use gyrowheel_estimator::coupled::CoupledEstimator;
+use gyrowheel_estimator::PaperEstimator;
+use serde::{Deserialize, Serialize};
+
+/// One operating condition: tilt and its direction in degrees (as a user writes them),
+/// spin rate in rad/s.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OperatingPoint {
+    pub tilt_deg: f64,
+    pub lambda_deg: f64,
+    pub omega_s: f64,
+}
+
+/// Settings of the envelope study (`assets/gyro-envelope.ron`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct EnvelopeSettings {
+    /// The gyro study run at each condition (its own condition is replaced), a path
+    /// relative to this file.
+    pub gyro: std::path::PathBuf,
+    pub conditions: Vec<OperatingPoint>,
+}
+
+impl Default for EnvelopeSettings {
+    fn default() -> Self {
+        let p = |tilt_deg, omega_s| OperatingPoint {
+            tilt_deg,
+            lambda_deg: 30.0,
+            omega_s,
+        };
+        EnvelopeSettings {
+            gyro: "gyro-pipeline.ron".into(),
+            conditions: vec![
+                p(0.5, 133.52),
+                p(0.5, 157.08),
+                p(0.5, 180.64),
+                p(2.0, 133.52),
+                p(2.0, 157.08),
+                p(2.0, 180.64),
+                p(4.0, 133.52),
+                p(4.0, 157.08),
+                p(4.0, 180.64),
+            ],
+        }
+    }
+}
+
+impl EnvelopeSettings {
+    /// Checks the values against `unit`'s envelope (errors name the parameter).
+    pub fn check(&self, unit: &Unit) -> Result<()> {
+        ensure!(
+            !self.conditions.is_empty() && self.conditions.len() <= 64,
+            "gyro envelope: `conditions`: between 1 and 64"
+        );
+        let env = &unit.envelope;
+        for (k, c) in self.conditions.iter().enumerate() {
+            ensure!(
+                c.tilt_deg.is_finite()
+                    && c.tilt_deg >= 0.0
+                    && c.tilt_deg <= env.tilt_max_deg * (1.0 + 1e-12),
+                "gyro envelope: conditions[{k}].tilt_deg = {}: must be in [0, {}]° (the unit's envelope)",
+                c.tilt_deg,
+                env.tilt_max_deg
+            );
+            ensure!(
+                c.lambda_deg.is_finite(),
+                "gyro envelope: conditions[{k}].lambda_deg must be finite"
+            );
+            ensure!(
+                c.omega_s.is_finite()
+                    && c.omega_s >= env.spin_min * (1.0 - 1e-12)
+                    && c.omega_s <= env.spin_max * (1.0 + 1e-12),
+                "gyro envelope: conditions[{k}].omega_s = {}: must be in [{}, {}] rad/s (the unit's envelope)",
+                c.omega_s,
+                env.spin_min,
+                env.spin_max
+            );
+        }
+        Ok(())
+    }
+}
+
+/// One (condition, estimator, filter) row.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct EnvelopeRow {
+    pub condition: OperatingPoint,
+    /// Spin period T = 2π/ωs, s.
+    pub spin_period: f64,
+    pub estimator: String,
+    pub filter: String,
+    /// −3 dB bandwidth, the lower of the two axes, Hz (`None`: above the highest test
+    /// frequency).
+    pub bandwidth: Option<f64>,
+    /// Group delay at low frequency, the larger of the two axes, s; and the filter's
+    /// own exact DC delay, s.
+    pub group_delay: f64,
+    pub filter_delay: f64,
+    /// Step response, the worse of the two axes: 10–90 % rise, s; settling to 2 %, s
+    /// (NaN: not within 2 %); overshoot, %.
+    pub rise: f64,
+    pub settling: f64,
+    pub overshoot: f64,
+    /// Slew: the worse axis' steady lag, rad/s, and its prediction from the measured
+    /// delay and cross-axis coefficient.
+    pub slew_lag: f64,
+    pub slew_lag_predicted: f64,
+}
+
+/// The study's outcome.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Envelope {
+    pub unit: String,
+    pub base: GyroSettings,
+    pub rows: Vec<EnvelopeRow>,
+}
+
+fn worse(a: f64, b: f64) -> f64 {
+    if a.is_nan() || b.is_nan() {
+        f64::NAN
+    } else {
+        a.max(b)
+    }
+}
+
+/// Runs [`crate::dynamic::study`] at every condition of `s` with `base`'s tests and
+/// filters; the estimators: Eq. (18) with the exact coefficients at each condition,
+/// and `networks` and `coupled` when given (calibrated once for the unit). `progress`
+/// counts the conditions.
+pub fn envelope(
+    s: &EnvelopeSettings,
+    base: &GyroSettings,
+    unit: &Unit,
+    networks: Option<&PaperEstimator>,
+    coupled: Option<&CoupledEstimator>,
+    progress: &dyn Progress,
+) -> Result<Envelope> {
+    s.check(unit)?;
+    base.check()?;
+    progress.start("gyro envelope", s.conditions.len() as u64);
+    let mut rows = Vec::new();
+    for c in &s.conditions {
+        let g = GyroSettings {
+            tilt: c.tilt_deg.to_radians(),
+            lambda: c.lambda_deg.to_radians(),
+            omega_s: c.omega_s,
+            ..base.clone()
+        };
+        let exact = exact_estimator(&g, unit)?;
+        let mut ests = vec![("eq18-exact".to_string(), Estimator::Exact(exact))];
+        if let Some(n) = networks {
+            ests.push(("paper".to_string(), Estimator::Paper(n)));
+        }
+        if let Some(k) = coupled {
+            ests.push(("coupled".to_string(), Estimator::Coupled(k)));
+        }
+        let st = study(&g, unit, &ests, &Silent)?;
+        for ch in &st.channels {
+            let bw = match ch.bandwidth {
+                [Some(a), Some(b)] => Some(a.min(b)),
+                _ => None,
+            };
+            let (lag, pred) = if ch.slew[0].lag.abs() >= ch.slew[1].lag.abs() {
+                (ch.slew[0].lag, ch.slew[0].lag_predicted)
+            } else {
+                (ch.slew[1].lag, ch.slew[1].lag_predicted)
+            };
+            rows.push(EnvelopeRow {
+                condition: *c,
+                spin_period: st.spin_period,
+                estimator: ch.channel.estimator.clone(),
+                filter: ch.channel.filter_name.clone(),
+                bandwidth: bw,
+                group_delay: ch.group_delay[0].max(ch.group_delay[1]),
+                filter_delay: ch.filter_delay,
+                rise: worse(ch.step[0].rise, ch.step[1].rise),
+                settling: worse(ch.step[0].settling, ch.step[1].settling),
+                overshoot: worse(ch.step[0].overshoot, ch.step[1].overshoot),
+                slew_lag: lag,
+                slew_lag_predicted: pred,
+            });
+        }
+        progress.inc(1);
+    }
+    progress.finish();
+    Ok(Envelope {
+        unit: unit.name.clone(),
+        base: base.clone(),
+        rows,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn conditions_outside_the_envelope_are_refused_with_their_index() {
+        let unit = Unit::design();
+        let mut s = EnvelopeSettings::default();
+        assert!(s.check(&unit).is_ok());
+        s.conditions[3].omega_s = 100.0;
+        let e = s.check(&unit).unwrap_err().to_string();
+        assert!(e.contains("conditions[3].omega_s"), "{e}");
+        s.conditions[3].omega_s = 157.08;
+        s.conditions[1].tilt_deg = 9.0;
+        let e = s.check(&unit).unwrap_err().to_string();
+        assert!(e.contains("conditions[1].tilt_deg"), "{e}");
+        s.conditions.clear();
+        assert!(s.check(&unit).is_err());
+    }
+}
