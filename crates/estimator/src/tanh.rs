@@ -6,22 +6,30 @@
 //! comparisons and bit operations, all of which are correctly rounded or exact in
 //! IEEE 754, so a SIMD lane and a scalar call give the same bits).
 //!
-//! Method, with `z = |x|`:
+//! Method, with `z = min(|x|, 20)` (tanh rounds to 1 above 19.1 and the formula below
+//! gives exactly 1.0 at 20, so the clamp replaces a final select; NaN stays NaN):
 //!
-//! 1. `e = expm1(2z)` by Cody–Waite reduction `2z = k·ln2 + 2r`, `|2r| ≤ ln2/2`,
-//!    `k = round(2z/ln2)` (the 1.5·2⁵² trick), and `expm1(s) = s + s²·(1/2 + s·g(s))`
-//!    at `s = 2r`, where `g` is the Chebyshev-economized Taylor series of
-//!    `(eˢ − 1 − s − s²/2)/s³` on `[−0.35, 0.35]` (degree 9, truncation error 9e−18 on
-//!    `g`), evaluated by Estrin's scheme (dependency depth 7 instead of Horner's 11,
-//!    for the latency of a single estimate) with the coefficients pre-scaled so that
-//!    it runs on `r` (exact powers of two: the values are those of the unscaled form);
-//!    then `e = 2^k·expm1(2r) + (2^k − 1)`, an exact scaling and an exact integer.
-//! 2. `tanh(z) = e/(e + 2)`. The relative sensitivity of this quotient to an error in
-//!    `e` is `2/(e + 2) ≤ 1`, so the error of `expm1` is never amplified; near 0 the
-//!    formula keeps full relative precision (no `1 − …` cancellation).
-//! 3. For `z > 20` the result is 1 (tanh rounds to 1 above 19.1; the lanes' values
-//!    are computed and discarded, so there is no branch); NaN gives NaN. The sign of
-//!    `x` is copied onto the result (so `tanh(−0) = −0`).
+//! 1. `u = expm1(2z)/2` by Cody–Waite reduction `2z = k·ln2 + 2r`, `|2r| ≤ ln2/2`,
+//!    `k = round(2z/ln2)` (the 1.5·2⁵² trick; in the fused variant the constant also
+//!    carries the exponent bias, so 2^k is one shift of the sum's bits), and
+//!    `expm1(s) = s + s²·(1/2 + s·g(s))` at `s = 2r`, where `g` is the
+//!    Chebyshev-economized Taylor series of `(eˢ − 1 − s − s²/2)/s³` on `[−0.35, 0.35]`
+//!    (degree 9, truncation error 9e−18 on `g`), evaluated by Estrin's scheme
+//!    (dependency depth 7 instead of Horner's 11, for the latency of a single estimate)
+//!    with the coefficients pre-scaled so that it runs on `r` and returns
+//!    `expm1(2r)/2 = r + r²·Ĥ(r)` (exact powers of two: the values are those of the
+//!    unscaled form, halved); then `u = 2^k·expm1(2r)/2 + (2^k − 1)/2`, an exact
+//!    scaling and an exactly halved integer.
+//! 2. `tanh(z) = e/(e + 2) = u/(u + 1)` with `e = 2u` (every value is the old `e/(e+2)`
+//!    form's, halved exactly, so the bits are the same). The relative sensitivity of
+//!    this quotient to an error in `e` is `2/(e + 2) ≤ 1`, so the error of `expm1` is
+//!    never amplified; near 0 the formula keeps full relative precision (no `1 − …`
+//!    cancellation).
+//! 3. The sign of `x` is copied onto the result (so `tanh(−0) = −0`).
+//!
+//! Three operations shorter than the first form (`e/(e + 2)`, `2r` formed in the
+//! polynomial, the bias added to 2^k, a select of 1 after the quotient), with the same
+//! bits in both arithmetic variants: test `tanh_bits_equal_the_first_form`.
 //!
 //! Accuracy (test `tanh_ulp_sweep`, against `libm::tanh`, itself within 1 ulp of the
 //! exact value): at most 4 ulp over a dense sweep of `[−25, 25]` (4·10⁶ points: 96.9 %
@@ -47,19 +55,19 @@ const G: [f64; 10] = [
     2.091543404701214e-09,
 ];
 
-/// `Ĥ_n = 4·2ⁿ·H_n` with `H_0 = 1/2`, `H_{n+1} = G_n`: `Ĥ(r) = 4 h(2r)`, exact scalings.
+/// `Ĥ_n = 2·2ⁿ·H_n` with `H_0 = 1/2`, `H_{n+1} = G_n`: `Ĥ(r) = 2 h(2r)`, exact scalings.
 const H: [f64; 11] = [
-    2.0,
-    G[0] * 8.0,
-    G[1] * 16.0,
-    G[2] * 32.0,
-    G[3] * 64.0,
-    G[4] * 128.0,
-    G[5] * 256.0,
-    G[6] * 512.0,
-    G[7] * 1024.0,
-    G[8] * 2048.0,
-    G[9] * 4096.0,
+    1.0,
+    G[0] * 4.0,
+    G[1] * 8.0,
+    G[2] * 16.0,
+    G[3] * 32.0,
+    G[4] * 64.0,
+    G[5] * 128.0,
+    G[6] * 256.0,
+    G[7] * 512.0,
+    G[8] * 1024.0,
+    G[9] * 2048.0,
 ];
 
 /// ln 2 split so that `k·LN2_HI` is exact for |k| < 2^20 (fdlibm's constants).
@@ -69,6 +77,12 @@ const INV_LN2: f64 = core::f64::consts::LOG2_E;
 /// 1.5·2^52: adding it rounds a small float to an integer (ties to even) and leaves
 /// the integer in the low bits of the sum's mantissa.
 const ROUND_MAGIC: f64 = 6_755_399_441_055_744.0;
+/// 1.5·2^52 + 1023, for the fused arithmetic: the same rounding (ties cannot occur:
+/// the exact product z·2/ln2 of a double z < 2^50 is never a half-integer) and the
+/// low bits of the sum are k + 1023, the exponent field of 2^k. (The unfused product
+/// is rounded first and can be a half-integer; ties to even would then pick the other
+/// k than with an even constant, so that variant keeps [`ROUND_MAGIC`].)
+const ROUND_MAGIC_BIASED: f64 = 6_755_399_441_056_767.0;
 /// Above this magnitude tanh(x) rounds to ±1 (tanh(19.1) = 1 − 5.4e−17).
 const CLAMP: f64 = 20.0;
 
@@ -126,14 +140,19 @@ pub fn tanh_with(fused: bool, x: f64) -> f64 {
     let f = fused;
     let sign = x.to_bits() & 0x8000_0000_0000_0000;
     let z = f64::from_bits(x.to_bits() & 0x7fff_ffff_ffff_ffff);
+    // |x| > 20: tanh rounds to 1, and tanh(20) as computed below is exactly 1.0, so
+    // clamping z gives the same bits as selecting 1 at the end (one `min`, not a
+    // compare and a blend). NaN fails the comparison and stays NaN.
+    let z = if z > CLAMP { CLAMP } else { z };
     // k = round(2z / ln2); r = (2z − k ln2)/2, so 2r is the usual reduced argument.
     // (Working with r = half the reduced argument keeps the doubling off the critical
     // path; every scaling by 2 is exact, so the values are those of 2z − k ln2.)
-    let kt = madd(f, z, 2.0 * INV_LN2, ROUND_MAGIC);
-    let k = kt - ROUND_MAGIC;
+    let magic = if f { ROUND_MAGIC_BIASED } else { ROUND_MAGIC };
+    let kt = madd(f, z, 2.0 * INV_LN2, magic);
+    let k = kt - magic;
     let r = madd(f, -k, 0.5 * LN2_LO, madd(f, -k, 0.5 * LN2_HI, z));
-    // expm1(2r) = 2r + (2r)²·h(2r), h(s) = 1/2 + s·g(s); with Ĥ(r) = 4 h(2r):
-    // expm1(2r) = 2r + r²·Ĥ(r). Estrin's scheme (depth 7, not 11).
+    // expm1(2r) = 2r + (2r)²·h(2r), h(s) = 1/2 + s·g(s); with Ĥ(r) = 2 h(2r):
+    // expm1(2r)/2 = r + r²·Ĥ(r). Estrin's scheme (depth 7, not 11).
     let r2 = r * r;
     let r4 = r2 * r2;
     let r8 = r4 * r4;
@@ -146,16 +165,17 @@ pub fn tanh_with(fused: bool, x: f64) -> f64 {
     let b1 = madd(f, a3, r2, a2);
     let b2 = madd(f, H[10], r2, a4);
     let h = madd(f, b2, r8, madd(f, b1, r4, b0));
-    let p = madd(f, r2, h, r + r);
+    let p = madd(f, r2, h, r);
     // 2^k from the integer in the low mantissa bits of kt: 0 ≤ k ≤ 58 here, so the
-    // shift keeps exactly k's bits (the magic's bit 51 and exponent fall off).
-    let two_k = f64::from_bits((kt.to_bits() << 52).wrapping_add(1023 << 52));
-    // e = expm1(2z) = 2^k·expm1(2r) + (2^k − 1); tanh z = e/(e + 2). (Computing e + 2
-    // from p in parallel would round it independently of e and lose the attenuation.)
-    let e = madd(f, two_k, p, two_k - 1.0);
-    let t = e / (e + 2.0);
-    // |x| > 20: tanh rounds to 1 (the lanes' garbage above is discarded); NaN stays NaN.
-    let t = if z > CLAMP { 1.0 } else { t };
+    // shift keeps exactly the bits of k + 1023 (fused: the magic holds the bias) or of
+    // k (the bias is added); the magic's upper bits fall off.
+    let bias = if f { 0 } else { 1023 << 52 };
+    let two_k = f64::from_bits((kt.to_bits() << 52).wrapping_add(bias));
+    // u = expm1(2z)/2 = 2^k·expm1(2r)/2 + (2^k − 1)/2 (an exact scaling and an exactly
+    // halved integer); tanh z = e/(e + 2) = u/(u + 1). (Computing u + 1 from p in
+    // parallel would round it independently of u and lose the attenuation.)
+    let u = madd(f, two_k, p, madd(f, two_k, 0.5, -0.5));
+    let t = u / (u + 1.0);
     f64::from_bits(t.to_bits() | sign)
 }
 
@@ -295,6 +315,80 @@ mod tests {
             check(-x, &mut max);
         }
         eprintln!("tanh max error vs libm: {} ulp at x = {:e}", max.0, max.1);
+    }
+
+    /// The first form of [`tanh_with`] (select after the quotient, `e/(e + 2)`, the
+    /// bias added to 2^k, `r + r` in the polynomial), kept to check that the shorter
+    /// form gives the same bits.
+    fn tanh_first_form(f: bool, x: f64) -> f64 {
+        const H4: [f64; 11] = [
+            2.0,
+            G[0] * 8.0,
+            G[1] * 16.0,
+            G[2] * 32.0,
+            G[3] * 64.0,
+            G[4] * 128.0,
+            G[5] * 256.0,
+            G[6] * 512.0,
+            G[7] * 1024.0,
+            G[8] * 2048.0,
+            G[9] * 4096.0,
+        ];
+        let sign = x.to_bits() & 0x8000_0000_0000_0000;
+        let z = f64::from_bits(x.to_bits() & 0x7fff_ffff_ffff_ffff);
+        let kt = madd(f, z, 2.0 * INV_LN2, ROUND_MAGIC);
+        let k = kt - ROUND_MAGIC;
+        let r = madd(f, -k, 0.5 * LN2_LO, madd(f, -k, 0.5 * LN2_HI, z));
+        let (r2, h) = (r * r, H4);
+        let (r4, r8) = (r2 * r2, r2 * r2 * (r2 * r2));
+        let b0 = madd(f, madd(f, h[3], r, h[2]), r2, madd(f, h[1], r, h[0]));
+        let b1 = madd(f, madd(f, h[7], r, h[6]), r2, madd(f, h[5], r, h[4]));
+        let b2 = madd(f, h[10], r2, madd(f, h[9], r, h[8]));
+        let hh = madd(f, b2, r8, madd(f, b1, r4, b0));
+        let p = madd(f, r2, hh, r + r);
+        let two_k = f64::from_bits((kt.to_bits() << 52).wrapping_add(1023 << 52));
+        let e = madd(f, two_k, p, two_k - 1.0);
+        let t = e / (e + 2.0);
+        let t = if z > CLAMP { 1.0 } else { t };
+        f64::from_bits(t.to_bits() | sign)
+    }
+
+    #[test]
+    fn tanh_bits_equal_the_first_form() {
+        let mut xs: Vec<f64> = (0..=2_000_000)
+            .map(|i| -25.0 + 50.0 * (i as f64) / 2e6)
+            .collect();
+        let mut x = 1e-300f64;
+        while x < 1e300 {
+            xs.extend([x, -x]);
+            x *= 1.001;
+        }
+        for k in 0..60 {
+            let c = (k as f64 + 0.5) * core::f64::consts::LN_2 / 2.0;
+            xs.extend((0..50).map(|i| f64::from_bits(c.to_bits() + i)));
+        }
+        xs.extend([
+            0.0,
+            -0.0,
+            5e-324,
+            f64::MIN_POSITIVE,
+            20.0,
+            20.000001,
+            f64::MAX,
+        ]);
+        xs.extend([f64::INFINITY, f64::NEG_INFINITY, f64::NAN]);
+        for f in [true, false] {
+            let differ = xs
+                .iter()
+                .filter(|&&x| tanh_with(f, x).to_bits() != tanh_first_form(f, x).to_bits())
+                .count();
+            assert_eq!(
+                differ,
+                0,
+                "fused={f}: {differ} of {} points differ",
+                xs.len()
+            );
+        }
     }
 
     #[test]
