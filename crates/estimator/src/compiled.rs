@@ -157,10 +157,15 @@ struct Head {
     n: usize,
     /// Centres of the network's input ranges (every lane of the network holds them).
     c_in: [f64; N_INPUTS],
-    b2: f64,
-    /// y = h·ȳ + c
-    h: f64,
-    c: f64,
+}
+
+/// The heads' `²b₁` and un-mapping `y = h·ȳ + c` by network (Eq. 26 order), side by
+/// side so that the last step of one estimate is 4-lane operations.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+struct HeadVectors {
+    b2: [f64; 4],
+    h: [f64; 4],
+    c: [f64; 4],
 }
 
 /// The paper's estimator (Eq. 28) compiled from four networks: fixed-size arrays,
@@ -170,6 +175,7 @@ pub struct PaperEstimator {
     chunks: [Chunk; MAX_CHUNKS],
     n_chunks: usize,
     heads: [Head; 4],
+    head_v: HeadVectors,
     envelope: EnvelopeCheck,
     /// Physics-shaped baseline coefficients per network (all 0: none, the paper's
     /// networks exactly); see [`crate::baseline`].
@@ -313,6 +319,7 @@ impl PaperEstimator {
         let envelope = EnvelopeCheck::new(envelope)?;
         let mut chunks = [Chunk::default(); MAX_CHUNKS];
         let mut heads = [Head::default(); 4];
+        let mut head_v = HeadVectors::default();
         let mut n_lanes = 0usize;
         for (m, p) in nets.iter().enumerate() {
             let maps: [(f64, f64, f64); N_INPUTS] =
@@ -334,10 +341,10 @@ impl PaperEstimator {
             heads[m] = Head {
                 n: p.n_hidden,
                 c_in: core::array::from_fn(|i| maps[i].2),
-                b2: p.b2,
-                h,
-                c,
             };
+            head_v.b2[m] = p.b2;
+            head_v.h[m] = h;
+            head_v.c[m] = c;
         }
         // every lane, padding included, holds its network's centres (lane 4j + m), so
         // that x − c is the same vector for every chunk; padding lanes have zero weights
@@ -350,6 +357,7 @@ impl PaperEstimator {
             chunks,
             n_chunks: n_lanes.div_ceil(CHUNK),
             heads,
+            head_v,
             envelope,
             baseline: [[0.0; N_BASE]; 4],
             base_t: [[0.0; 4]; N_BASE],
@@ -455,9 +463,9 @@ impl PaperEstimator {
                 }
             }),
             c_in: core::array::from_fn(|m| self.heads[m].c_in),
-            b2: core::array::from_fn(|m| self.heads[m].b2),
-            h: core::array::from_fn(|m| self.heads[m].h),
-            c: core::array::from_fn(|m| self.heads[m].c),
+            b2: self.head_v.b2,
+            h: self.head_v.h,
+            c: self.head_v.c,
             base_t: self.base_t,
             has_baseline: self.has_baseline,
         }
@@ -491,6 +499,29 @@ impl PaperEstimator {
         out
     }
 
+    /// The sums of the even and of the odd chunks' lane outputs, each in increasing
+    /// chunk order from `0.0`, for the first `N` chunks.
+    #[inline(always)]
+    fn chunk_sums<T: Tansig, const N: usize>(
+        &self,
+        d: &[[f64; CHUNK]; 3],
+    ) -> ([f64; CHUNK], [f64; CHUNK]) {
+        let mut acc = [[0.0f64; CHUNK]; 2];
+        macro_rules! chunk {
+            ($($c:literal)*) => {$(
+                if $c < N {
+                    let p = Self::chunk_out::<T>(&self.chunks[$c], d);
+                    for k in 0..CHUNK {
+                        acc[$c & 1][k] += p[k];
+                    }
+                }
+            )*};
+        }
+        const _: () = assert!(MAX_CHUNKS == 8);
+        chunk!(0 1 2 3 4 5 6 7);
+        (acc[0], acc[1])
+    }
+
     /// The four network outputs at x: partial sums `s_q = Σ_{j ≡ q mod 4} p_j` in
     /// increasing `j`, side by side for the four networks. Lane `4j + m` is neuron `j`
     /// of network `m`, so an even chunk `2c` holds neurons `4c, 4c + 1` (to `s₀, s₁`) and
@@ -501,29 +532,30 @@ impl PaperEstimator {
     #[inline(always)]
     fn heads_at<T: Tansig>(&self, x: [f64; 3]) -> [f64; 4] {
         let n = self.n_chunks.min(MAX_CHUNKS);
-        let mut even = [0.0f64; CHUNK];
-        let mut odd = [0.0f64; CHUNK];
         let c0 = &self.chunks[0];
         let d: [[f64; CHUNK]; 3] =
             core::array::from_fn(|i| core::array::from_fn(|k| x[i] - c0.c[i][k]));
-        let mut c = 0;
-        while c < n {
-            let p = Self::chunk_out::<T>(&self.chunks[c], &d);
-            for k in 0..CHUNK {
-                even[k] += p[k];
-            }
-            if c + 1 < n {
-                let p = Self::chunk_out::<T>(&self.chunks[c + 1], &d);
-                for k in 0..CHUNK {
-                    odd[k] += p[k];
-                }
-            }
-            c += 2;
-        }
+        // One straight-line form per chunk count (the shipped model has 5): constant
+        // indices keep the two accumulators in vector registers and let the chunks'
+        // tanh chains overlap.
+        let (even, odd) = match n {
+            0 => ([0.0; CHUNK], [0.0; CHUNK]),
+            1 => self.chunk_sums::<T, 1>(&d),
+            2 => self.chunk_sums::<T, 2>(&d),
+            3 => self.chunk_sums::<T, 3>(&d),
+            4 => self.chunk_sums::<T, 4>(&d),
+            5 => self.chunk_sums::<T, 5>(&d),
+            6 => self.chunk_sums::<T, 6>(&d),
+            7 => self.chunk_sums::<T, 7>(&d),
+            _ => self.chunk_sums::<T, 8>(&d),
+        };
+        // ȳ = ²b₁ + ((s₀ + s₁) + (s₂ + s₃)) for the four networks as 4-lane operations
+        let e: [f64; 4] = core::array::from_fn(|m| even[m] + even[4 + m]);
+        let o: [f64; 4] = core::array::from_fn(|m| odd[m] + odd[4 + m]);
+        let hv = &self.head_v;
         core::array::from_fn(|m| {
-            let h = &self.heads[m];
-            let ybar = h.b2 + ((even[m] + even[4 + m]) + (odd[m] + odd[4 + m]));
-            h.h * ybar + h.c
+            let ybar = hv.b2[m] + (e[m] + o[m]);
+            hv.h[m] * ybar + hv.c[m]
         })
     }
 
@@ -585,9 +617,10 @@ impl PaperEstimator {
                     sq[i] += v * T::tansig(pre);
                 }
             }
+            let (b2, h, c) = (self.head_v.b2[m], self.head_v.h[m], self.head_v.c[m]);
             for i in 0..BLOCK {
-                let ybar = head.b2 + ((s[0][i] + s[1][i]) + (s[2][i] + s[3][i]));
-                ym[i] = head.h * ybar + head.c;
+                let ybar = b2 + ((s[0][i] + s[1][i]) + (s[2][i] + s[3][i]));
+                ym[i] = h * ybar + c;
             }
         }
         self.baseline_block(x, y);
