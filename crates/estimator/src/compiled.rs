@@ -573,13 +573,26 @@ impl PaperEstimator {
 
     #[inline(always)]
     fn finish(&self, t: &Telemetry, c: &Coefficients) -> RateEstimate {
-        let mut flags = self.envelope.check(t.phi_x, t.phi_y, t.omega_s);
-        if !(t.i_x.is_finite() && t.i_y.is_finite()) {
+        let flags = self.envelope.check(t.phi_x, t.phi_y, t.omega_s);
+        Self::finish_with(
+            flags,
+            t.i_x,
+            t.i_y,
+            [c.delta_rex, c.delta_rey, c.k_tx, c.k_ty],
+        )
+    }
+
+    /// Eq. (28) from the four network outputs `y` (Eq. 26 order) and the envelope flags
+    /// of (φx, φy, ωs); non-finite currents add [`EnvelopeFlags::NON_FINITE`].
+    #[inline(always)]
+    fn finish_with(flags: EnvelopeFlags, i_x: f64, i_y: f64, y: [f64; 4]) -> RateEstimate {
+        let mut flags = flags;
+        if !(i_x.is_finite() && i_y.is_finite()) {
             flags = flags | EnvelopeFlags::NON_FINITE;
         }
         RateEstimate {
-            omega_cx: -(c.k_ty * t.i_y) - c.delta_rex,
-            omega_cy: c.k_tx * t.i_x - c.delta_rey,
+            omega_cx: -(y[3] * i_y) - y[0],
+            omega_cy: y[2] * i_x - y[1],
             in_envelope: flags.in_envelope(),
             flags,
         }
@@ -638,22 +651,15 @@ impl PaperEstimator {
             x[2][..len].copy_from_slice(&input.omega_s[start..start + len]);
             let mut y = [[0.0f64; BLOCK]; 4];
             self.block::<T>(&x, &mut y);
+            let flags = self.envelope.check_many(&x[0], &x[1], &x[2]);
             for i in 0..len {
                 let r = start + i;
-                let t = Telemetry {
-                    phi_x: x[0][i],
-                    phi_y: x[1][i],
-                    omega_s: x[2][i],
-                    i_x: input.i_x[r],
-                    i_y: input.i_y[r],
-                };
-                let c = Coefficients {
-                    delta_rex: y[0][i],
-                    delta_rey: y[1][i],
-                    k_tx: y[2][i],
-                    k_ty: y[3][i],
-                };
-                let e = self.finish(&t, &c);
+                let e = Self::finish_with(
+                    flags[i],
+                    input.i_x[r],
+                    input.i_y[r],
+                    [y[0][i], y[1][i], y[2][i], y[3][i]],
+                );
                 out.omega_cx[r] = e.omega_cx;
                 out.omega_cy[r] = e.omega_cy;
                 out.flags[r] = e.flags;
@@ -673,14 +679,10 @@ impl PaperEstimator {
             }
             let mut y = [[0.0f64; BLOCK]; 4];
             self.block::<T>(&x, &mut y);
+            let flags = self.envelope.check_many(&x[0], &x[1], &x[2]);
             for (i, (t, o)) in ib.iter().zip(ob.iter_mut()).enumerate() {
-                let c = Coefficients {
-                    delta_rex: y[0][i],
-                    delta_rey: y[1][i],
-                    k_tx: y[2][i],
-                    k_ty: y[3][i],
-                };
-                *o = self.finish(t, &c);
+                *o =
+                    Self::finish_with(flags[i], t.i_x, t.i_y, [y[0][i], y[1][i], y[2][i], y[3][i]]);
             }
         }
     }

@@ -184,6 +184,50 @@ impl EnvelopeCheck {
     }
 
     /// Sector test for a point away from the origin (distance tolerance).
+    /// [`EnvelopeCheck::check`] of `N` rows at once, the same flags: the tilt, spin and
+    /// finiteness tests and the sector's inside test are branch-free over the rows (they
+    /// vectorize); a row the inside test does not clear (outside the sector or within
+    /// the tolerance of its edges, or not finite) is then checked by `check` itself.
+    #[inline(always)]
+    #[allow(clippy::neg_cmp_op_on_partial_ord)]
+    pub fn check_many<const N: usize>(
+        &self,
+        phi_x: &[f64; N],
+        phi_y: &[f64; N],
+        omega_s: &[f64; N],
+    ) -> [EnvelopeFlags; N] {
+        let mut bits = [0u8; N];
+        let mut slow = [false; N];
+        for i in 0..N {
+            let (px, py, ws) = (phi_x[i], phi_y[i], omega_s[i]);
+            let finite = px.is_finite() & py.is_finite() & ws.is_finite();
+            let r2 = px * px + py * py;
+            let tilt = !(r2 <= self.tilt_lim_sq);
+            let spin = !((ws >= self.spin_lo) & (ws <= self.spin_hi));
+            let c_min = self.u_min.0 * py - self.u_min.1 * px;
+            let c_max = self.u_max.0 * py - self.u_max.1 * px;
+            let inside = if self.wide {
+                (c_min >= 0.0) | (c_max <= 0.0)
+            } else {
+                (c_min >= 0.0) & (c_max <= 0.0)
+            };
+            let sector_clear = self.full_disc | (r2 <= ANGLE_TOL * ANGLE_TOL) | inside;
+            bits[i] = ((tilt as u8) * EnvelopeFlags::TILT.0)
+                | ((spin as u8) * EnvelopeFlags::SPIN.0)
+                | ((!finite as u8) * EnvelopeFlags::NON_FINITE.0);
+            slow[i] = !sector_clear;
+        }
+        let mut out = [EnvelopeFlags::IN; N];
+        for i in 0..N {
+            out[i] = if slow[i] {
+                self.check(phi_x[i], phi_y[i], omega_s[i])
+            } else {
+                EnvelopeFlags(bits[i])
+            };
+        }
+        out
+    }
+
     #[inline]
     fn in_sector(&self, px: f64, py: f64, r2: f64) -> bool {
         // > 0: counter-clockwise of the ray

@@ -454,3 +454,71 @@ fn envelope_sectors_wide_and_full() {
         );
     }
 }
+
+#[test]
+fn envelope_check_many_equals_check() {
+    let pi = core::f64::consts::PI;
+    let tol = gyrowheel_estimator::envelope::ANGLE_TOL;
+    let mut rng = Rng(7);
+    for (lmin, lmax) in [
+        (0.0, pi / 2.0),
+        (0.3, 1.1),
+        (0.5, 0.5 + 1.2 * pi),
+        (0.0, 2.0 * pi),
+        (1.0, 1.0),
+    ] {
+        let env = EnvelopeCheck::new(EnvelopeLimits {
+            tilt_max: 0.07,
+            spin_min: 133.52,
+            spin_max: 180.64,
+            lambda_min: lmin,
+            lambda_max: lmax,
+        })
+        .unwrap();
+        let mut rows: Vec<[f64; 3]> = vec![];
+        for _ in 0..20_000 {
+            let a = rng.u(-0.5, 2.0 * pi + 0.5);
+            let r = rng.u(0.0, 0.08);
+            rows.push([r * a.cos(), r * a.sin(), rng.u(130.0, 185.0)]);
+        }
+        // on and near the rays, the origin, the limits, non-finite values
+        for l in [lmin, lmax] {
+            for off in [
+                -2.0 * tol,
+                -0.5 * tol,
+                0.0,
+                0.5 * tol,
+                2.0 * tol,
+                -1e-6,
+                1e-6,
+            ] {
+                let (c, s) = (l.cos(), l.sin());
+                for r in [0.0, 1e-10, 0.01, 0.07, 0.07 + 0.5 * tol, 0.071] {
+                    rows.push([r * c - off * s, r * s + off * c, 157.08]);
+                    rows.push([-r * c - off * s, -r * s + off * c, 157.08]);
+                }
+            }
+        }
+        for v in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            rows.extend([[v, 0.01, 150.0], [0.01, v, 150.0], [0.01, 0.01, v]]);
+        }
+        rows.extend([[0.0, 0.0, 133.52], [0.0, 0.0, 180.64], [0.0, 0.0, 200.0]]);
+        for ch in rows.chunks(16) {
+            let mut x = [[0.0f64; 16]; 3];
+            for (i, r) in ch.iter().enumerate() {
+                for k in 0..3 {
+                    x[k][i] = r[k];
+                }
+            }
+            let many = env.check_many(&x[0], &x[1], &x[2]);
+            for i in 0..16 {
+                assert_eq!(
+                    many[i],
+                    env.check(x[0][i], x[1][i], x[2][i]),
+                    "λ ∈ [{lmin}, {lmax}], row {:?}",
+                    [x[0][i], x[1][i], x[2][i]]
+                );
+            }
+        }
+    }
+}
