@@ -137,6 +137,15 @@ pub fn tanh(x: f64) -> f64 {
 /// variants meet the same accuracy; they may differ in the last bit.
 #[inline(always)]
 pub fn tanh_with(fused: bool, x: f64) -> f64 {
+    tanh_with_quotient(fused, x, |u, d| u / d)
+}
+
+/// [`tanh_with`] with the final quotient `u/d` (`d = u + 1 ∈ [1, 2^57]`) computed by
+/// `quot`: the division for the crate's tanh; the example `tanh_division_free` passes
+/// division-free forms to compare them.
+#[doc(hidden)]
+#[inline(always)]
+pub fn tanh_with_quotient(fused: bool, x: f64, quot: impl Fn(f64, f64) -> f64) -> f64 {
     let f = fused;
     let sign = x.to_bits() & 0x8000_0000_0000_0000;
     let z = f64::from_bits(x.to_bits() & 0x7fff_ffff_ffff_ffff);
@@ -175,7 +184,7 @@ pub fn tanh_with(fused: bool, x: f64) -> f64 {
     // halved integer); tanh z = e/(e + 2) = u/(u + 1). (Computing u + 1 from p in
     // parallel would round it independently of u and lose the attenuation.)
     let u = madd(f, two_k, p, madd(f, two_k, 0.5, -0.5));
-    let t = u / (u + 1.0);
+    let t = quot(u, u + 1.0);
     f64::from_bits(t.to_bits() | sign)
 }
 

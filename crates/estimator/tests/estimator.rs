@@ -522,3 +522,22 @@ fn envelope_check_many_equals_check() {
         }
     }
 }
+
+/// Every chunk count of the single-estimate path (n_h = 1 … 16: 1 … 8 chunks) against
+/// the batch, bit for bit, on every ISA variant.
+#[test]
+fn batch_equals_single_for_every_chunk_count() {
+    let rows = telemetry(64, 5);
+    for nh in 1..=16 {
+        let est = PaperEstimator::from_model(&synthetic_model(40 + nh as u64, nh)).unwrap();
+        for isa in isas() {
+            let mut out = vec![RateEstimate::default(); rows.len()];
+            est.estimate_slice_isa(isa, &rows, &mut out).unwrap();
+            for (t, b) in rows.iter().zip(&out) {
+                let s = est.estimate_isa(isa, t);
+                assert!(same(&s, b), "n_h={nh} {isa:?} {t:?}: {s:?} vs {b:?}");
+                assert!(same(&s, &est.estimate_isa(Isa::Baseline, t)));
+            }
+        }
+    }
+}
