@@ -5,7 +5,8 @@
 //! (`q0 = u'·y`, `r = fma(−q0, m, u')`, `q = fma(r, y, q0)` with `u' = u·2^−E`, exact).
 //! Prints how many points give other bits than the division (dense sweep of [−25, 25],
 //! log-spaced magnitudes, random arguments) and the throughput and latency of each
-//! form on 1024 arguments (AVX-512 where the CPU has it, otherwise the build's ISA):
+//! form on 1024 arguments (AVX-512 where the CPU has it, otherwise the build's ISA),
+//! beside a multiplication in place of the quotient (wrong values, the cost of the rest):
 //! `cargo run --release -p gyrowheel-estimator --example tanh_division_free [-- REPS]`.
 use gyrowheel_estimator::tanh::tanh_with_quotient;
 use std::hint::black_box;
@@ -40,14 +41,17 @@ enum Form {
     P5Horner,
     /// degree 5 (Estrin), two quadratic steps
     P5Estrin,
+    /// `u · d`: wrong values, timed only, to show what the division costs
+    MulNotTanh,
 }
 
-const FORMS: [Form; 5] = [
+const FORMS: [Form; 6] = [
     Form::Div,
     Form::P3Horner,
     Form::P3Estrin,
     Form::P5Horner,
     Form::P5Estrin,
+    Form::MulNotTanh,
 ];
 
 #[inline(always)]
@@ -57,8 +61,10 @@ fn fma(a: f64, b: f64, c: f64) -> f64 {
 
 #[inline(always)]
 fn quotient(form: Form, u: f64, d: f64) -> f64 {
-    if let Form::Div = form {
-        return u / d;
+    match form {
+        Form::Div => return u / d,
+        Form::MulNotTanh => return u * d,
+        _ => {}
     }
     let db = d.to_bits();
     let m = f64::from_bits((db & 0x000f_ffff_ffff_ffff) | 0x3ff0_0000_0000_0000);
@@ -139,7 +145,8 @@ fn timed(form: usize, x: &[f64; 1024], y: &mut [f64; 1024], latency: bool) {
         1 => timed_form::<1>(x, y, latency),
         2 => timed_form::<2>(x, y, latency),
         3 => timed_form::<3>(x, y, latency),
-        _ => timed_form::<4>(x, y, latency),
+        4 => timed_form::<4>(x, y, latency),
+        _ => timed_form::<5>(x, y, latency),
     }
 }
 
@@ -167,7 +174,8 @@ fn main() {
         "{} points (dense sweep, log sweep, 1e7 random in [0, 20])",
         xs.len()
     );
-    for form in FORMS {
+    for form in &FORMS[..5] {
+        let form = *form;
         let differ = xs
             .iter()
             .filter(|&&x| tanh_form(form, x).to_bits() != tanh_form(Form::Div, x).to_bits())
