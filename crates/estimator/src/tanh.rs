@@ -32,11 +32,12 @@
 //! bits in both arithmetic variants: test `tanh_bits_equal_the_first_form`.
 //!
 //! Accuracy (test `tanh_ulp_sweep`, against `libm::tanh`, itself within 1 ulp of the
-//! exact value): at most 4 ulp over a dense sweep of `[−25, 25]` (4·10⁶ points: 96.9 %
-//! identical to libm, 3.0 % at 1 ulp, 0.08 % at 2 ulp, 0.003 % at 3 ulp, one point at
-//! 4 ulp, near |x| = 0.21), over logarithmically spaced magnitudes from `1e−300` to
-//! `1e300`, around every reduction boundary and at the extremes. The worst cases are
-//! at |x| < 0.3, where the two roundings of `e/(e + 2)` add to that of `expm1`.
+//! exact value; example `tanh_accuracy`): over 3.2·10⁷ points (a dense sweep of
+//! `[−25, 25]` and logarithmically spaced magnitudes from `1e−300` to `1e300`, both
+//! signs) 98.50 % identical to libm, 1.35 % at 1 ulp, 0.15 % at 2 ulp, 0.0007 % at 3
+//! ulp, a few points at 4 ulp near |x| = 0.2525 (fused; unfused at most 3 ulp); the
+//! test also covers every reduction boundary and the extremes. The worst cases are at
+//! |x| < 0.3, where the two roundings of `u/(u + 1)` add to that of `expm1`.
 //!
 //! [`libm_tanh`] is the reference (`libm::tanh`, the fdlibm/musl algorithm), used as
 //! the baseline in the benches and in the reference implementation of the tests.
