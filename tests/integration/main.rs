@@ -10,3 +10,4 @@ mod interrupt;
 mod longrun;
 mod noise;
 mod pipeline;
+mod range;

@@ -19,6 +19,7 @@ pub mod montecarlo;
 pub mod noise;
 pub mod pipeline;
 pub mod progress;
+pub mod range;
 pub mod settings_file;
 pub mod steady;
 pub mod train;
@@ -47,6 +48,9 @@ pub enum Command {
     /// Beyond the paper: the coupled study (Eq. 14, the paper's estimator and the
     /// coupled one, single-axis and both rates, quadrant and disc, two units).
     Coupled(coupled::Args),
+    /// Beyond the table's range: rates past ±0.05 rad/s, ω_cz ≠ 0, a wider table
+    /// range, and ω_cz from another sensor.
+    Range(range::Args),
     /// Train the four GA-optimized networks of Eq. (26).
     Train(train::Args),
     /// Estimate rates from telemetry with a model file (Eq. 28).
@@ -76,6 +80,7 @@ pub fn run(command: Command) -> anyhow::Result<()> {
         Command::Fit(a) => fit::run(a),
         Command::Calibrate(a) => calibrate::run(a),
         Command::Coupled(a) => coupled::run(a),
+        Command::Range(a) => range::run(a),
         Command::Train(a) => train::run(a),
         Command::Estimate(a) => estimate::run(a),
         Command::Evaluate(a) => evaluate::run(a),

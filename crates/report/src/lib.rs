@@ -27,6 +27,7 @@ pub mod montecarlo;
 pub mod noise;
 pub mod pipeline;
 pub mod plot;
+pub mod range;
 
 use gyrowheel_io::Provenance;
 use std::fmt;

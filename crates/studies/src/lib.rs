@@ -45,6 +45,7 @@ pub mod montecarlo;
 pub mod noise;
 pub mod pipeline;
 pub mod progress;
+pub mod range;
 pub mod sample;
 pub mod stats;
 pub mod table2;

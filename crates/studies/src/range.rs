@@ -1,0 +1,1064 @@
+//! Beyond the table's range: rates past ±0.05 rad/s, a rate about the spin axis
+//! (ω_cz ≠ 0), a calibration over a wider table range, and a correction that uses
+//! ω_cz from another sensor.
+//!
+//! Every calibration here is a simulated rate-table campaign (steady method) as today;
+//! every evaluation is the exact periodic steady state of the ideal rebalance loop
+//! ([`steady_state`], model.md §6) at random conditions from the one sampler
+//! ([`Sampling`]), read by
+//!
+//! * the paper's networks (Eq. 28 = Eq. 18 with the networks, default training),
+//!   trained on the paper's quadrant grid with x and y tests (Eq. 20), once per seed
+//!   of `network_seeds` (the spread over seeds is reported); evaluated in their trained
+//!   quadrant λ ∈ [0°, 90°];
+//! * the coupled estimator (the second-order model i = b + A ω + Q(ω) inverted by
+//!   Newton, `gyrowheel_estimator::coupled`), calibrated on the disc grid with x, y and
+//!   diagonal tests; evaluated on the full disc;
+//! * the coupled estimator with the ω_cz terms of [`ZCorrection`] and ω_cz given.
+//!
+//! **Magnitude sweep**: at each |ω| of `magnitudes`, single-axis (ω about x_c at even
+//! and y_c at odd indices, random sign; the error of the axis turned about) and both
+//! rates at once (ω = |ω| (cos α, sin α), α uniform; the larger error of the two axes),
+//! for the narrow (`narrow`) and the wide (`wide`) calibration on the same draws.
+//! **ω_cz sweep**: ω_cx, ω_cy uniform in ± the narrow table's largest rate, ω_cz = ±v
+//! (sign alternating with the index) for each v of `omega_z`. **Sensitivity**:
+//! ∂ω̂/∂ω_cz at ω_cz = 0 by central differences (step [`DZ_STEP`]). **Third order**:
+//! along random directions, the degree-4 polynomial through the steady currents at
+//! t·r, t ∈ {−1, −½, 0, ½, 1}, r the largest magnitude; its t³ and t⁴ terms divided by
+//! the rate gain √|det A| are the size, in rad/s at |ω| = r, of what a third- and a
+//! fourth-order model would add.
+use crate::error::{ensure, Context as _, Result};
+use crate::progress::Progress;
+use crate::sample::Sampling;
+pub use crate::stats::Stats;
+use gyrowheel_dynamics::steady::{steady_state, Condition};
+use gyrowheel_dynamics::Unit;
+use gyrowheel_estimator::coupled::{ChebBasis, CoupledEstimator, Scaling, SecondOrder, MAX_TERMS};
+use gyrowheel_estimator::{PaperEstimator, RateEstimator, Telemetry};
+use gyrowheel_gaann::{derive_seed, NoObserver, TrainSettings};
+use gyrowheel_ratetable::coupled::{ConditionFit, SurfaceSettings};
+use gyrowheel_ratetable::{
+    run_campaign, Axis, CampaignSettings, Grid, RawData, Silent, TableRates,
+};
+use nalgebra::{DMatrix, DVector, Vector3};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::path::PathBuf;
+
+/// Step of the central difference of ∂ω̂/∂ω_cz, rad/s.
+pub const DZ_STEP: f64 = 1e-3;
+
+/// Number of ω_cz coefficients per condition: per current k ∈ {x, y}, a_kz, q_kzz,
+/// q_kxz, q_kyz, stored `2 j + k` for j = 0 a_·z, 1 q_·zz, 2 q_·xz, 3 q_·yz.
+pub const N_ZCOEF: usize = 8;
+
+/// Settings of the study (`assets/range.ron`).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RangeSettings {
+    /// The unit file (the command line resolves it relative to the settings file).
+    pub unit: PathBuf,
+    /// GA/ANN settings file for the paper's networks (relative to the settings file).
+    pub train: PathBuf,
+    /// Today's table rates (about x, y and, for the coupled model, the diagonal).
+    pub narrow: TableRates,
+    /// The wider table range.
+    pub wide: TableRates,
+    /// Table rates of the tests with a z component (about z_c, (x_c + z_c)/√2 and
+    /// (y_c + z_c)/√2) that calibrate [`ZCorrection`].
+    pub z_rates: TableRates,
+    /// The coupled model's surface fit (also used for the ω_cz terms).
+    pub surfaces: SurfaceSettings,
+    /// Rate magnitudes |ω| of the sweep, rad/s.
+    pub magnitudes: Vec<f64>,
+    /// |ω_cz| of the spin-axis sweep, rad/s.
+    pub omega_z: Vec<f64>,
+    /// Random conditions per cell.
+    pub n_eval: usize,
+    /// Conditions of the third-order probe.
+    pub n_third: usize,
+    /// Trainings of the paper's networks per calibration (seeds derived from `seed`).
+    pub network_seeds: usize,
+    pub seed: u64,
+}
+
+impl Default for RangeSettings {
+    fn default() -> Self {
+        RangeSettings {
+            unit: "units/design.ron".into(),
+            train: "train.ron".into(),
+            narrow: TableRates::default(),
+            wide: TableRates::Even {
+                count: 21,
+                max: 0.2,
+            },
+            z_rates: TableRates::default(),
+            surfaces: SurfaceSettings::default(),
+            magnitudes: vec![0.05, 0.075, 0.1, 0.15, 0.2],
+            omega_z: vec![0.0, 0.05, 0.1, 0.2],
+            n_eval: 300,
+            n_third: 100,
+            network_seeds: 3,
+            seed: 2017,
+        }
+    }
+}
+
+fn check_rates(name: &str, r: &TableRates) -> Result<()> {
+    let v = r.values();
+    ensure!(
+        v.iter().all(|x| x.is_finite()),
+        "`{name}`: every table rate must be finite"
+    );
+    let mut d: Vec<u64> = v.iter().map(|x| x.to_bits()).collect();
+    d.sort_unstable();
+    d.dedup();
+    ensure!(
+        d.len() >= 3,
+        "`{name}`: at least 3 distinct table rates (the second-order fit needs 3 per axis)"
+    );
+    Ok(())
+}
+
+impl RangeSettings {
+    /// Checks the values (errors name the parameter).
+    pub fn check(&self) -> Result<()> {
+        check_rates("narrow", &self.narrow)?;
+        check_rates("wide", &self.wide)?;
+        check_rates("z_rates", &self.z_rates)?;
+        ensure!(
+            !self.magnitudes.is_empty() && self.magnitudes.len() <= 64,
+            "`magnitudes`: 1 to 64 values"
+        );
+        ensure!(
+            self.magnitudes
+                .iter()
+                .all(|m| m.is_finite() && *m > 0.0 && *m <= 1.0),
+            "`magnitudes`: each in (0, 1] rad/s"
+        );
+        ensure!(
+            self.omega_z.len() <= 64
+                && self
+                    .omega_z
+                    .iter()
+                    .all(|m| m.is_finite() && *m >= 0.0 && *m <= 1.0),
+            "`omega_z`: at most 64 values, each in [0, 1] rad/s"
+        );
+        for (name, n) in [("n_eval", self.n_eval), ("n_third", self.n_third)] {
+            ensure!(
+                (1..=crate::MAX_CONDITIONS).contains(&n),
+                "`{name}` = {n}: from 1 to {}",
+                crate::MAX_CONDITIONS
+            );
+        }
+        ensure!(
+            (1..=16).contains(&self.network_seeds),
+            "`network_seeds` = {}: from 1 to 16",
+            self.network_seeds
+        );
+        Ok(())
+    }
+}
+
+/// One evaluated cell.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct Cell {
+    /// `magnitude`, `within` (today's sampling: rates uniform in ± the narrow
+    /// table's range), `omega_z` or `sensitivity` (|∂ω̂/∂ω_cz|, dimensionless).
+    pub part: String,
+    /// `narrow` or `wide`.
+    pub calibration: String,
+    /// `networks`, `coupled` or `coupled+z` (ω_cz given).
+    pub estimator: String,
+    /// `single-axis` or `both`.
+    pub mode: String,
+    /// |ω| (magnitude part), or the largest |ω_cx|, |ω_cy| (others), rad/s.
+    pub rate: f64,
+    /// |ω_cz|, rad/s.
+    pub omega_z: f64,
+    /// One entry per training seed (networks) or one (coupled), rad/s (the
+    /// sensitivity: rad/s per rad/s).
+    pub stats: Vec<Stats>,
+}
+
+impl Cell {
+    /// The smallest and largest over seeds of a statistic.
+    pub fn spread(&self, f: impl Fn(&Stats) -> f64) -> (f64, f64) {
+        self.stats
+            .iter()
+            .map(f)
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+                (a.min(v), b.max(v))
+            })
+    }
+}
+
+/// The third- and fourth-order size, rad/s at |ω| = `rate`.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct Orders {
+    /// `xy` (directions in the x–y plane) or `z` (about the spin axis).
+    pub direction: String,
+    pub rate: f64,
+    /// |quadratic term| / gain (for scale).
+    pub second: Stats,
+    pub third: Stats,
+    pub fourth: Stats,
+}
+
+/// What each calibration found.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct Calibration {
+    pub name: String,
+    pub rate_max: f64,
+    /// Largest RMS residual of the per-condition second-order fit, A.
+    pub condition_fit_rms_max: f64,
+    pub kappa_identified: f64,
+}
+
+/// The study's results.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct RangeStudy {
+    pub format: String,
+    pub version: String,
+    pub unit: String,
+    pub seed: u64,
+    pub n_eval: usize,
+    pub network_seeds: Vec<u64>,
+    pub calibrations: Vec<Calibration>,
+    /// Largest RMS residual of the per-condition ω_cz fit, A.
+    pub z_fit_rms_max: f64,
+    /// Largest surface residual of the ω_cz coefficients relative to their range.
+    pub z_surface_residual_rel_max: f64,
+    pub cells: Vec<Cell>,
+    pub orders: Vec<Orders>,
+}
+
+impl RangeStudy {
+    /// The cell with these keys.
+    pub fn cell(
+        &self,
+        part: &str,
+        calibration: &str,
+        estimator: &str,
+        mode: &str,
+        rate: f64,
+        omega_z: f64,
+    ) -> Option<&Cell> {
+        self.cells.iter().find(|c| {
+            c.part == part
+                && c.calibration == calibration
+                && c.estimator == estimator
+                && c.mode == mode
+                && c.rate == rate
+                && c.omega_z == omega_z
+        })
+    }
+}
+
+/// The ω_cz terms of the coupled model, for a rate ω_cz known from another sensor:
+///
+///     i_k = b_k + a_kx ωx + a_ky ωy + q_kxx ωx² + q_kyy ωy² + q_kxy ωx ωy
+///           + a_kz ωz + q_kzz ωz² + q_kxz ωx ωz + q_kyz ωy ωz,   k ∈ {x, y}
+///
+/// (the second-order form of docs/coupled.md with ω_cz: the body rates of Eqs. 2–4
+/// are affine in ω_c = (ωx, ωy, ωz), so the held currents are a quadratic in all
+/// three). The 8 ω_cz coefficients × (1 − κ̂ φ²) are tensor Chebyshev surfaces in the
+/// base model's scaled (φx, φy, ωs), fitted by least squares from rate-table tests
+/// about axes with a z component.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ZCorrection {
+    pub basis: ChebBasis,
+    /// The base model's scaling and κ̂.
+    pub scaling: Scaling,
+    /// Per basis term, the 8 coefficients (layout: [`N_ZCOEF`]).
+    pub coef: Vec<[f64; N_ZCOEF]>,
+}
+
+impl ZCorrection {
+    /// The 8 ω_cz coefficients at a condition.
+    pub fn coefficients(&self, phi_x: f64, phi_y: f64, omega_s: f64) -> [f64; N_ZCOEF] {
+        let ([x, y, z], f) = self.scaling.apply(phi_x, phi_y, omega_s);
+        let mut terms = [0.0; MAX_TERMS];
+        let n = self.basis.eval(x, y, z, &mut terms);
+        let mut c = [0.0; N_ZCOEF];
+        for (t, row) in terms[..n].iter().zip(&self.coef) {
+            for k in 0..N_ZCOEF {
+                c[k] += t * row[k];
+            }
+        }
+        c.map(|v| v * f)
+    }
+
+    /// The base model at a condition with the ω_cz terms folded in for a known ω_cz:
+    /// b' = b + a_z ωz + q_zz ωz², a'_·x = a_·x + q_·xz ωz, a'_·y = a_·y + q_·yz ωz.
+    pub fn fold(&self, base: &SecondOrder, z: &[f64; N_ZCOEF], omega_z: f64) -> SecondOrder {
+        let mut c = base.c;
+        for k in 0..2 {
+            c[k] += z[k] * omega_z + z[2 + k] * omega_z * omega_z;
+            c[2 + k] += z[4 + k] * omega_z;
+            c[4 + k] += z[6 + k] * omega_z;
+        }
+        SecondOrder { c }
+    }
+
+    /// (ω_cx, ω_cy) from the telemetry and ω_cz: the folded model inverted by Newton
+    /// (as [`SecondOrder::invert`]); `None` if the inversion fails or an input is not
+    /// finite. The envelope is the base estimator's (not checked here).
+    pub fn estimate_with_omega_z(
+        &self,
+        base: &CoupledEstimator,
+        t: &Telemetry,
+        omega_z: f64,
+    ) -> Option<[f64; 2]> {
+        if ![t.phi_x, t.phi_y, t.omega_s, t.i_x, t.i_y, omega_z]
+            .iter()
+            .all(|v| v.is_finite())
+        {
+            return None;
+        }
+        let b = base.coefficients(t.phi_x, t.phi_y, t.omega_s);
+        let z = self.coefficients(t.phi_x, t.phi_y, t.omega_s);
+        self.fold(&b, &z, omega_z).invert([t.i_x, t.i_y])
+    }
+}
+
+/// The steady mean currents at a condition with case rate `w`.
+fn currents(unit: &Unit, fx: f64, fy: f64, ws: f64, w: Vector3<f64>) -> Result<[f64; 2]> {
+    let s = steady_state(
+        &unit.truth,
+        &Condition {
+            phi_x: fx,
+            phi_y: fy,
+            omega_s: ws,
+            omega_c: w,
+        },
+    )
+    .with_context(|| format!("steady state at φx = {fx}, φy = {fy}, ωs = {ws}, ω_c = {w:?}"))?;
+    Ok([s.i_x, s.i_y])
+}
+
+/// The directions of the ω_cz tests.
+fn z_axes() -> [Vector3<f64>; 3] {
+    let h = std::f64::consts::FRAC_1_SQRT_2;
+    [
+        Vector3::z(),
+        Vector3::new(h, 0.0, h),
+        Vector3::new(0.0, h, h),
+    ]
+}
+
+/// Per condition: the 8 ω_cz coefficients fitted by least squares to the currents of
+/// the z tests minus the condition's own second-order (x–y) model; RMS residual.
+pub fn fit_z_condition(
+    unit: &Unit,
+    fit: &ConditionFit,
+    rates: &[f64],
+) -> Result<([f64; N_ZCOEF], f64)> {
+    let axes = z_axes();
+    let n = axes.len() * rates.len();
+    let mut a = DMatrix::zeros(n, 4);
+    let mut t = [DVector::zeros(n), DVector::zeros(n)];
+    let mut row = 0;
+    for d in axes {
+        for &r in rates {
+            let w = d * r;
+            let i = currents(unit, fit.phi_x, fit.phi_y, fit.omega_s, w)?;
+            let base = fit.model.currents([w.x, w.y]);
+            for (j, v) in [w.z, w.z * w.z, w.x * w.z, w.y * w.z].iter().enumerate() {
+                a[(row, j)] = *v;
+            }
+            t[0][row] = i[0] - base[0];
+            t[1][row] = i[1] - base[1];
+            row += 1;
+        }
+    }
+    let scale: Vec<f64> = (0..4).map(|j| a.column(j).amax().max(1e-300)).collect();
+    for (j, s) in scale.iter().enumerate() {
+        a.column_mut(j).scale_mut(1.0 / s);
+    }
+    let svd = a.clone().svd(true, true);
+    ensure!(
+        svd.singular_values.min() > 1e-10 * svd.singular_values.max(),
+        "the ω_cz tests do not determine the ω_cz terms at φx = {}, φy = {}, ωs = {}",
+        fit.phi_x,
+        fit.phi_y,
+        fit.omega_s
+    );
+    let mut c = [0.0; N_ZCOEF];
+    let mut ss = 0.0;
+    for (k, tk) in t.iter().enumerate() {
+        let x = svd.solve(tk, 0.0).map_err(crate::StudyError::invalid)?;
+        ss += (&a * &x - tk).norm_squared();
+        for j in 0..4 {
+            c[2 * j + k] = x[j] / scale[j];
+        }
+    }
+    Ok((c, (ss / (2 * n) as f64).sqrt()))
+}
+
+/// Fits the ω_cz surfaces over the conditions of `fits` (the base model's basis and
+/// scaling). Returns the correction, the largest per-condition RMS residual (A) and
+/// the largest surface residual relative to each coefficient's range.
+pub fn calibrate_z(
+    unit: &Unit,
+    fits: &[ConditionFit],
+    base: &CoupledEstimator,
+    rates: &[f64],
+    scaling: Scaling,
+) -> Result<(ZCorrection, f64, f64)> {
+    let per: Vec<([f64; N_ZCOEF], f64)> = fits
+        .par_iter()
+        .map(|f| fit_z_condition(unit, f, rates))
+        .collect::<Result<_>>()?;
+    let basis = base.basis();
+    let m = basis.n_terms();
+    ensure!(
+        fits.len() >= m,
+        "{} basis terms need at least as many conditions; the grid has {}",
+        m,
+        fits.len()
+    );
+    let mut a = DMatrix::zeros(fits.len(), m);
+    let mut terms = [0.0; MAX_TERMS];
+    let p2: Vec<f64> = fits
+        .iter()
+        .map(|f| f.phi_x * f.phi_x + f.phi_y * f.phi_y)
+        .collect();
+    for (i, f) in fits.iter().enumerate() {
+        let (xyz, _) = scaling.apply(f.phi_x, f.phi_y, f.omega_s);
+        basis.eval(xyz[0], xyz[1], xyz[2], &mut terms);
+        for j in 0..m {
+            a[(i, j)] = terms[j];
+        }
+    }
+    let svd = a.clone().svd(true, true);
+    ensure!(
+        svd.singular_values.min() > 1e-12 * svd.singular_values.max(),
+        "the grid does not determine the ω_cz surfaces (rank-deficient)"
+    );
+    let mut coef = vec![[0.0; N_ZCOEF]; m];
+    let mut rel = 0.0f64;
+    for k in 0..N_ZCOEF {
+        let t = DVector::from_fn(fits.len(), |i, _| {
+            per[i].0[k] * (1.0 - scaling.kappa * p2[i])
+        });
+        let x = svd.solve(&t, 0.0).map_err(crate::StudyError::invalid)?;
+        let r = &a * &x - &t;
+        let vmax = per.iter().map(|p| p.0[k].abs()).fold(0.0, f64::max);
+        let rmax = (0..fits.len())
+            .map(|i| (r[i] / (1.0 - scaling.kappa * p2[i])).abs())
+            .fold(0.0, f64::max);
+        rel = rel.max(rmax / vmax.max(1e-300));
+        for j in 0..m {
+            coef[j][k] = x[j];
+        }
+    }
+    let fit_rms = per.iter().map(|p| p.1).fold(0.0, f64::max);
+    Ok((
+        ZCorrection {
+            basis,
+            scaling,
+            coef,
+        },
+        fit_rms,
+        rel,
+    ))
+}
+
+/// The coupled calibration on the disc grid with `rates` about x, y and the diagonal.
+fn coupled_calibration(
+    unit: &Unit,
+    rates: &TableRates,
+    surfaces: &SurfaceSettings,
+    name: &str,
+) -> Result<(
+    Box<CoupledEstimator>,
+    Vec<ConditionFit>,
+    Scaling,
+    Calibration,
+)> {
+    let cs = CampaignSettings {
+        rates: rates.clone(),
+        axes: vec![Axis::X, Axis::Y, Axis::XY],
+        ..CampaignSettings::default()
+    };
+    let disc = run_campaign(unit, &Grid::Disc, &cs, &Silent)
+        .with_context(|| format!("{}: {name} disc campaign", unit.name))?;
+    let raw = RawData {
+        path: PathBuf::from(format!("{}-{name}-disc-raw", unit.name)),
+        lines: (0..disc.raw.len() as u64).map(|l| l + 2).collect(),
+        rows: disc.raw,
+    };
+    let (model, fits) =
+        gyrowheel_ratetable::coupled::calibrate(&raw, surfaces, &raw.path.display().to_string())?;
+    let est = model.compile(&raw.path)?;
+    let scaling = Scaling {
+        tilt_max: model.tilt_max,
+        spin_mid: model.spin_mid,
+        spin_half: model.spin_half,
+        kappa: model.kappa,
+    };
+    let cal = Calibration {
+        name: name.into(),
+        rate_max: rates.values().iter().fold(0.0f64, |a, r| a.max(r.abs())),
+        condition_fit_rms_max: fits
+            .iter()
+            .map(|f| f.residual_rms[0].max(f.residual_rms[1]))
+            .fold(0.0, f64::max),
+        kappa_identified: model.kappa,
+    };
+    Ok((est, fits, scaling, cal))
+}
+
+/// The paper's networks on the quadrant grid with `rates` about x and y, one training
+/// per seed.
+fn networks(
+    unit: &Unit,
+    rates: &TableRates,
+    train: &TrainSettings,
+    seeds: &[u64],
+    name: &str,
+    progress: &dyn Progress,
+) -> Result<Vec<PaperEstimator>> {
+    let paper = run_campaign(
+        unit,
+        &Grid::Paper,
+        &CampaignSettings {
+            rates: rates.clone(),
+            ..CampaignSettings::default()
+        },
+        &Silent,
+    )
+    .with_context(|| format!("{}: {name} paper-grid campaign", unit.name))?;
+    let data = crate::campaign_data(&paper.fits, &format!("{name} paper grid"));
+    // The networks as trained by `train`; the campaign-only accuracy estimate (fold
+    // networks that change no network of the model) is not needed here.
+    let mut train = train.clone();
+    train.accuracy.enabled = false;
+    let train = &train;
+    seeds
+        .iter()
+        .map(|&s| {
+            let m = gyrowheel_gaann::train_paper_model(&data, train, s, &mut NoObserver)
+                .with_context(|| format!("{name} networks, seed {s}"))?;
+            progress.inc(1);
+            Ok(PaperEstimator::from_model(&m)?)
+        })
+        .collect()
+}
+
+/// One evaluation condition.
+#[derive(Debug, Clone, Copy)]
+struct Eval {
+    fx: f64,
+    fy: f64,
+    ws: f64,
+    w: Vector3<f64>,
+    /// 0: the error of ω_cx, 1: of ω_cy, 2: the larger of the two.
+    metric: usize,
+}
+
+impl Eval {
+    fn error(&self, e: (f64, f64)) -> f64 {
+        let (dx, dy) = ((e.0 - self.w.x).abs(), (e.1 - self.w.y).abs());
+        let d = match self.metric {
+            0 => dx,
+            1 => dy,
+            _ => dx.max(dy),
+        };
+        if d.is_nan() {
+            f64::INFINITY
+        } else {
+            d
+        }
+    }
+    fn telemetry(&self, i: [f64; 2]) -> Telemetry {
+        Telemetry {
+            phi_x: self.fx,
+            phi_y: self.fy,
+            omega_s: self.ws,
+            i_x: i[0],
+            i_y: i[1],
+        }
+    }
+}
+
+/// The estimators of one sector.
+struct Readers<'a> {
+    /// (calibration name, networks per seed).
+    nets: Vec<(&'a str, &'a [PaperEstimator])>,
+    /// (calibration name, coupled estimator, ω_cz correction).
+    coupled: Vec<(&'a str, &'a CoupledEstimator, Option<&'a ZCorrection>)>,
+}
+
+/// Errors of every estimator at `evals`: (calibration, estimator, per-seed errors).
+type Columns = Vec<(String, String, Vec<Vec<f64>>)>;
+
+fn evaluate(unit: &Unit, evals: &[Eval], r: &Readers<'_>) -> Result<Columns> {
+    // Per condition, in a fixed order: for each network calibration its seeds, then
+    // for each coupled calibration the plain estimate and (if any) the ω_cz one.
+    let rows: Vec<Vec<f64>> = evals
+        .par_iter()
+        .map(|e| -> Result<Vec<f64>> {
+            let t = e.telemetry(currents(unit, e.fx, e.fy, e.ws, e.w)?);
+            let mut out = Vec::new();
+            for (_, nets) in &r.nets {
+                for n in nets.iter() {
+                    let p = n.estimate(&t);
+                    out.push(e.error((p.omega_cx, p.omega_cy)));
+                }
+            }
+            for (_, c, z) in &r.coupled {
+                let p = c.estimate(&t);
+                out.push(e.error((p.omega_cx, p.omega_cy)));
+                if let Some(z) = z {
+                    let w = z
+                        .estimate_with_omega_z(c, &t, e.w.z)
+                        .unwrap_or([f64::NAN; 2]);
+                    out.push(e.error((w[0], w[1])));
+                }
+            }
+            Ok(out)
+        })
+        .collect::<Result<_>>()?;
+    let mut cols: Columns = Vec::new();
+    let mut j = 0;
+    let take = |j: &mut usize| -> Vec<f64> {
+        let v = rows.iter().map(|r| r[*j]).collect();
+        *j += 1;
+        v
+    };
+    for (name, nets) in &r.nets {
+        let per = (0..nets.len()).map(|_| take(&mut j)).collect();
+        cols.push((name.to_string(), "networks".into(), per));
+    }
+    for (name, _, z) in &r.coupled {
+        cols.push((name.to_string(), "coupled".into(), vec![take(&mut j)]));
+        if z.is_some() {
+            cols.push((name.to_string(), "coupled+z".into(), vec![take(&mut j)]));
+        }
+    }
+    Ok(cols)
+}
+
+/// |∂ω̂/∂ω_cz| (the larger of the two axes) at ω_cz = 0 by central differences.
+fn sensitivity(unit: &Unit, evals: &[Eval], r: &Readers<'_>) -> Result<Columns> {
+    let h = DZ_STEP;
+    let rows: Vec<Vec<f64>> = evals
+        .par_iter()
+        .map(|e| -> Result<Vec<f64>> {
+            let at = |dz: f64| -> Result<Telemetry> {
+                let w = Vector3::new(e.w.x, e.w.y, dz);
+                Ok(e.telemetry(currents(unit, e.fx, e.fy, e.ws, w)?))
+            };
+            let (tp, tm) = (at(h)?, at(-h)?);
+            let d = |p: (f64, f64), m: (f64, f64)| {
+                let s = ((p.0 - m.0) / (2.0 * h))
+                    .abs()
+                    .max(((p.1 - m.1) / (2.0 * h)).abs());
+                if s.is_nan() {
+                    f64::INFINITY
+                } else {
+                    s
+                }
+            };
+            let mut out = Vec::new();
+            for (_, nets) in &r.nets {
+                for n in nets.iter() {
+                    let (p, m) = (n.estimate(&tp), n.estimate(&tm));
+                    out.push(d((p.omega_cx, p.omega_cy), (m.omega_cx, m.omega_cy)));
+                }
+            }
+            for (_, c, _) in &r.coupled {
+                let (p, m) = (c.estimate(&tp), c.estimate(&tm));
+                out.push(d((p.omega_cx, p.omega_cy), (m.omega_cx, m.omega_cy)));
+            }
+            Ok(out)
+        })
+        .collect::<Result<_>>()?;
+    let mut cols: Columns = Vec::new();
+    let mut j = 0;
+    for (name, nets) in &r.nets {
+        let per = (0..nets.len())
+            .map(|s| rows.iter().map(|r| r[j + s]).collect())
+            .collect();
+        j += nets.len();
+        cols.push((name.to_string(), "networks".into(), per));
+    }
+    for (name, _, _) in &r.coupled {
+        cols.push((
+            name.to_string(),
+            "coupled".into(),
+            vec![rows.iter().map(|r| r[j]).collect()],
+        ));
+        j += 1;
+    }
+    Ok(cols)
+}
+
+/// The degree-4 polynomial through f(t) at t = −1, −½, 0, ½, 1: coefficients of
+/// t⁰ … t⁴.
+pub fn quartic_through(f: [f64; 5]) -> [f64; 5] {
+    let [fm1, fmh, f0, fph, fp1] = f;
+    // Even part e(t) = c0 + c2 t² + c4 t⁴, odd part o(t) = c1 t + c3 t³.
+    let (e1, eh) = (0.5 * (fp1 + fm1), 0.5 * (fph + fmh));
+    let (o1, oh) = (0.5 * (fp1 - fm1), 0.5 * (fph - fmh));
+    let c0 = f0;
+    // c2 + c4 = e1 − c0 and c2/4 + c4/16 = eh − c0.
+    let c4 = 4.0 / 3.0 * ((e1 - c0) - 4.0 * (eh - c0));
+    let c2 = (e1 - c0) - c4;
+    // c1 + c3 = o1 and c1/2 + c3/8 = oh.
+    let c3 = 4.0 / 3.0 * (o1 - 2.0 * oh);
+    let c1 = o1 - c3;
+    [c0, c1, c2, c3, c4]
+}
+
+/// The size of the second-, third- and fourth-order terms along random directions at
+/// |ω| = `rate`, in rad/s (each term of both currents through the rate gain).
+fn orders(
+    unit: &Unit,
+    coupled: &CoupledEstimator,
+    domain: &Sampling,
+    n: usize,
+    rate: f64,
+    seed: u64,
+) -> Result<Vec<Orders>> {
+    let conds = domain.draw(n, seed);
+    let mut out = Vec::new();
+    for (di, dir) in ["xy", "z"].into_iter().enumerate() {
+        let rows: Vec<[f64; 3]> = conds
+            .par_iter()
+            .map(|c| -> Result<[f64; 3]> {
+                let a = std::f64::consts::PI * c.w_x;
+                let d = if di == 0 {
+                    Vector3::new(a.cos(), a.sin(), 0.0)
+                } else {
+                    Vector3::z()
+                };
+                let mut f = [[0.0; 5]; 2];
+                for (k, t) in [-1.0, -0.5, 0.0, 0.5, 1.0].into_iter().enumerate() {
+                    let i = currents(unit, c.phi_x, c.phi_y, c.omega_s, d * (t * rate))?;
+                    f[0][k] = i[0];
+                    f[1][k] = i[1];
+                }
+                let m = coupled.coefficients(c.phi_x, c.phi_y, c.omega_s).c;
+                let g = (m[2] * m[5] - m[4] * m[3]).abs().sqrt();
+                let (px, py) = (quartic_through(f[0]), quartic_through(f[1]));
+                let size = |j: usize| px[j].abs().max(py[j].abs()) / g;
+                Ok([size(2), size(3), size(4)])
+            })
+            .collect::<Result<_>>()?;
+        let col = |j: usize| Stats::plain(&rows.iter().map(|r| r[j]).collect::<Vec<_>>());
+        out.push(Orders {
+            direction: dir.into(),
+            rate,
+            second: col(0),
+            third: col(1),
+            fourth: col(2),
+        });
+    }
+    Ok(out)
+}
+
+/// Draws the conditions of one cell: `mode` 0 single-axis at |ω| = `rate`, 1 both at
+/// |ω| = `rate`, 2 today's sampling (uniform in ± `rate` per axis, both), 3 today's
+/// sampling single-axis; ω_cz = ±`omega_z`, alternating.
+fn draws(
+    domain: &Sampling,
+    n: usize,
+    seed: u64,
+    mode: usize,
+    rate: f64,
+    omega_z: f64,
+) -> Vec<Eval> {
+    let dom = Sampling {
+        rate_max: 1.0,
+        ..domain.clone()
+    };
+    dom.draw(n, seed)
+        .iter()
+        .enumerate()
+        .map(|(k, c)| {
+            let wz = if k % 2 == 0 { omega_z } else { -omega_z };
+            let (w, metric) = match mode {
+                0 if k % 2 == 0 => (Vector3::new(rate * c.w_x.signum(), 0.0, 0.0), 0),
+                0 => (Vector3::new(0.0, rate * c.w_y.signum(), 0.0), 1),
+                1 => {
+                    let a = std::f64::consts::PI * c.w_x;
+                    (Vector3::new(rate * a.cos(), rate * a.sin(), 0.0), 2)
+                }
+                3 if k % 2 == 0 => (Vector3::new(rate * c.w_x, 0.0, 0.0), 0),
+                3 => (Vector3::new(0.0, rate * c.w_y, 0.0), 1),
+                _ => (Vector3::new(rate * c.w_x, rate * c.w_y, 0.0), 2),
+            };
+            Eval {
+                fx: c.phi_x,
+                fy: c.phi_y,
+                ws: c.omega_s,
+                w: Vector3::new(w.x, w.y, wz),
+                metric,
+            }
+        })
+        .collect()
+}
+
+/// Runs the study on `unit` with the paper's networks trained by `train`.
+pub fn study(
+    settings: &RangeSettings,
+    unit: &Unit,
+    train: &TrainSettings,
+    progress: &dyn Progress,
+) -> Result<RangeStudy> {
+    settings.check()?;
+    let nseeds = settings.network_seeds;
+    let seeds: Vec<u64> = (0..nseeds as u64)
+        .map(|k| derive_seed(settings.seed, 0x5A00 + k))
+        .collect();
+    let steps = 2 * nseeds as u64 + 4;
+    progress.start("range: calibrations", steps);
+    let (c_narrow, fits_narrow, scaling, cal_n) =
+        coupled_calibration(unit, &settings.narrow, &settings.surfaces, "narrow")?;
+    progress.inc(1);
+    let (c_wide, _, _, cal_w) =
+        coupled_calibration(unit, &settings.wide, &settings.surfaces, "wide")?;
+    progress.inc(1);
+    let (zc, z_fit_rms_max, z_rel) = calibrate_z(
+        unit,
+        &fits_narrow,
+        &c_narrow,
+        &settings.z_rates.values(),
+        scaling,
+    )?;
+    progress.inc(1);
+    let n_narrow = networks(unit, &settings.narrow, train, &seeds, "narrow", progress)?;
+    let n_wide = networks(unit, &settings.wide, train, &seeds, "wide", progress)?;
+    progress.finish();
+
+    let quadrant = Sampling::of_unit(unit, 1.0);
+    let disc = Sampling {
+        lambda_max_deg: 360.0,
+        ..quadrant.clone()
+    };
+    let narrow_max = cal_n.rate_max;
+    let quad_readers = Readers {
+        nets: vec![("narrow", &n_narrow), ("wide", &n_wide)],
+        coupled: vec![],
+    };
+    let disc_readers = Readers {
+        nets: vec![],
+        coupled: vec![("narrow", &c_narrow, None), ("wide", &c_wide, None)],
+    };
+    let z_quad = Readers {
+        nets: vec![("narrow", &n_narrow)],
+        coupled: vec![],
+    };
+    let z_disc = Readers {
+        nets: vec![],
+        coupled: vec![("narrow", &c_narrow, Some(&zc))],
+    };
+    let mut cells = Vec::new();
+    let mut push = |part: &str, mode: &str, rate: f64, wz: f64, cols: Columns| {
+        for (cal, est, per) in cols {
+            cells.push(Cell {
+                part: part.into(),
+                calibration: cal,
+                estimator: est,
+                mode: mode.into(),
+                rate,
+                omega_z: wz,
+                stats: per.iter().map(|e| Stats::plain(e)).collect(),
+            });
+        }
+    };
+    let n = settings.n_eval;
+    let jobs = 2 * (settings.magnitudes.len() + 1) + settings.omega_z.len() + 2;
+    progress.start("range: evaluation", jobs as u64);
+    // Named streams: sector s (0 quadrant, 1 disc), part p, index i, mode m.
+    let stream = |s: u64, p: u64, i: u64, m: u64| 0x5A_0000 + (s << 16) + (p << 12) + (i << 4) + m;
+    for (mi, mode) in ["single-axis", "both"].into_iter().enumerate() {
+        for (s, (dom, rd)) in [(&quadrant, &quad_readers), (&disc, &disc_readers)]
+            .into_iter()
+            .enumerate()
+        {
+            let today = if mi == 0 { 3 } else { 2 };
+            let ev = draws(
+                dom,
+                n,
+                derive_seed(settings.seed, stream(s as u64, 0, 0, mi as u64)),
+                today,
+                narrow_max,
+                0.0,
+            );
+            push("within", mode, narrow_max, 0.0, evaluate(unit, &ev, rd)?);
+        }
+        progress.inc(1);
+        for (ri, &r) in settings.magnitudes.iter().enumerate() {
+            for (s, (dom, rd)) in [(&quadrant, &quad_readers), (&disc, &disc_readers)]
+                .into_iter()
+                .enumerate()
+            {
+                let seed = derive_seed(settings.seed, stream(s as u64, 1, ri as u64, mi as u64));
+                let ev = draws(dom, n, seed, mi, r, 0.0);
+                push("magnitude", mode, r, 0.0, evaluate(unit, &ev, rd)?);
+            }
+            progress.inc(1);
+        }
+    }
+    for (zi, &wz) in settings.omega_z.iter().enumerate() {
+        for (s, (dom, rd)) in [(&quadrant, &z_quad), (&disc, &z_disc)]
+            .into_iter()
+            .enumerate()
+        {
+            let seed = derive_seed(settings.seed, stream(s as u64, 2, zi as u64, 1));
+            let ev = draws(dom, n, seed, 2, narrow_max, wz);
+            push("omega_z", "both", narrow_max, wz, evaluate(unit, &ev, rd)?);
+        }
+        progress.inc(1);
+    }
+    for (s, (dom, rd)) in [(&quadrant, &z_quad), (&disc, &z_disc)]
+        .into_iter()
+        .enumerate()
+    {
+        let seed = derive_seed(settings.seed, stream(s as u64, 3, 0, 1));
+        let ev = draws(dom, n, seed, 2, narrow_max, 0.0);
+        push(
+            "sensitivity",
+            "both",
+            narrow_max,
+            0.0,
+            sensitivity(unit, &ev, rd)?,
+        );
+    }
+    progress.inc(1);
+    let rate_top = settings.magnitudes.iter().fold(0.0f64, |a, &b| a.max(b));
+    let orders = orders(
+        unit,
+        &c_narrow,
+        &disc,
+        settings.n_third,
+        rate_top,
+        derive_seed(settings.seed, stream(1, 4, 0, 0)),
+    )?;
+    progress.inc(1);
+    progress.finish();
+    Ok(RangeStudy {
+        format: "gyrowheel-range/1".into(),
+        version: env!("CARGO_PKG_VERSION").into(),
+        unit: unit.name.clone(),
+        seed: settings.seed,
+        n_eval: n,
+        network_seeds: seeds,
+        calibrations: vec![cal_n, cal_w],
+        z_fit_rms_max,
+        z_surface_residual_rel_max: z_rel,
+        cells,
+        orders,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn quartic_through_recovers_a_polynomial() {
+        let c = [0.3, -1.2, 0.7, 2.5, -0.4];
+        let f = [-1.0, -0.5, 0.0, 0.5, 1.0]
+            .map(|t: f64| c[0] + c[1] * t + c[2] * t * t + c[3] * t.powi(3) + c[4] * t.powi(4));
+        let g = quartic_through(f);
+        for k in 0..5 {
+            assert!((g[k] - c[k]).abs() < 1e-14, "{k}: {g:?}");
+        }
+    }
+
+    #[test]
+    fn settings_are_checked() {
+        assert!(RangeSettings::default().check().is_ok());
+        for bad in [
+            RangeSettings {
+                n_eval: 0,
+                ..RangeSettings::default()
+            },
+            RangeSettings {
+                magnitudes: vec![],
+                ..RangeSettings::default()
+            },
+            RangeSettings {
+                magnitudes: vec![-0.1],
+                ..RangeSettings::default()
+            },
+            RangeSettings {
+                omega_z: vec![f64::NAN],
+                ..RangeSettings::default()
+            },
+            RangeSettings {
+                wide: TableRates::List(vec![0.1, 0.1, 0.0]),
+                ..RangeSettings::default()
+            },
+            RangeSettings {
+                network_seeds: 0,
+                ..RangeSettings::default()
+            },
+        ] {
+            assert!(bad.check().is_err(), "{bad:?}");
+        }
+    }
+
+    #[test]
+    fn steady_currents_are_quadratic_in_omega_z() {
+        // The body rates are affine in ω_c (Eqs. 2–4): the held currents are a
+        // quadratic in ω_cz too; the per-condition ω_cz fit leaves round-off only.
+        let unit = Unit::design();
+        let rates = TableRates::default().values();
+        let cs = CampaignSettings {
+            axes: vec![Axis::X, Axis::Y, Axis::XY],
+            ..CampaignSettings::default()
+        };
+        let p = gyrowheel_ratetable::grid::GridPoint {
+            phi_x: 0.03,
+            phi_y: -0.02,
+            omega_s: 160.0,
+        };
+        let r = run_campaign(&unit, &Grid::Points(vec![p]), &cs, &Silent).unwrap();
+        let raw = RawData {
+            path: "t".into(),
+            lines: (0..r.raw.len() as u64).collect(),
+            rows: r.raw,
+        };
+        let fit = gyrowheel_ratetable::coupled::fit_conditions(&raw).unwrap()[0];
+        let (c, rms) = fit_z_condition(&unit, &fit, &rates).unwrap();
+        let scale = fit.model.c[2].abs() * 0.05;
+        assert!(rms < 1e-9 * scale, "rms {rms} vs current scale {scale}");
+        // ω_cz does enter the currents (it is not a null effect).
+        assert!(c[0].abs() + c[1].abs() > 0.0);
+        // And the fitted terms predict a test at a larger ω_cz, off the fit's rates.
+        let w = Vector3::new(0.02, -0.03, 0.2);
+        let i = currents(&unit, p.phi_x, p.phi_y, p.omega_s, w).unwrap();
+        let zc = ZCorrection {
+            basis: ChebBasis {
+                deg_xy: 0,
+                deg_z: 0,
+            },
+            scaling: Scaling {
+                tilt_max: 1.0,
+                spin_mid: 0.0,
+                spin_half: 1.0,
+                kappa: 0.0,
+            },
+            coef: vec![c],
+        };
+        let folded = zc.fold(&fit.model, &c, w.z);
+        let pred = folded.currents([w.x, w.y]);
+        for k in 0..2 {
+            assert!(
+                (pred[k] - i[k]).abs() < 1e-9 * scale,
+                "{k}: {pred:?} vs {i:?}"
+            );
+        }
+        let back = folded.invert(i).unwrap();
+        assert!(
+            (back[0] - w.x).abs() < 1e-9 && (back[1] - w.y).abs() < 1e-9,
+            "{back:?}"
+        );
+    }
+}

@@ -1,0 +1,59 @@
+//! `cargo xtask range [--config assets/range.ron] --out DIR`: beyond the table's
+//! range (gyrowheel-studies `range`).
+use crate::progress::Bars;
+use crate::settings_file::{read_ron, read_train, resolve};
+use anyhow::Result;
+use gyrowheel_dynamics::Unit;
+use gyrowheel_studies::range::{study, RangeSettings};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Arguments of `cargo xtask range`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// Study settings (RON); default assets/range.ron.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Output directory.
+    #[arg(long, default_value = "results/range")]
+    pub out: PathBuf,
+}
+
+/// Reads the settings; the unit and training files are resolved relative to it.
+pub fn load(path: &Path) -> Result<RangeSettings> {
+    let mut s: RangeSettings = read_ron(path, "range-study settings")?;
+    s.unit = resolve(path, &s.unit);
+    s.train = resolve(path, &s.train);
+    s.check()
+        .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+    Ok(s)
+}
+
+pub fn run(args: Args) -> Result<()> {
+    let config = args
+        .config
+        .clone()
+        .unwrap_or_else(|| crate::settings_file::default_asset("range.ron"));
+    let settings = load(&config)?;
+    let train = read_train(&settings.train)?;
+    let unit = Unit::load(&settings.unit)?;
+    let t0 = Instant::now();
+    let st = study(&settings, &unit, &train, &Bars::new(false))?;
+    let prov = gyrowheel_report::provenance(
+        "gyrowheel xtask range",
+        Some(settings.seed),
+        vec![
+            config.display().to_string(),
+            settings.unit.display().to_string(),
+        ],
+        serde_json::to_value(&settings)?,
+    );
+    let mut out = gyrowheel_report::Artifacts::new(&args.out, prov);
+    gyrowheel_report::range::write(&st, &mut out)?;
+    eprintln!(
+        "range: done in {:.1} s -> {}",
+        t0.elapsed().as_secs_f64(),
+        args.out.join("range.md").display()
+    );
+    Ok(())
+}
