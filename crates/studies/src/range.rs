@@ -449,8 +449,8 @@ pub fn calibrate_z(
             .map(|i| (r[i] / (1.0 - scaling.kappa * p2[i])).abs())
             .fold(0.0, f64::max);
         rel = rel.max(rmax / vmax.max(1e-300));
-        for j in 0..m {
-            coef[j][k] = x[j];
+        for (row, v) in coef.iter_mut().zip(x.iter()) {
+            row[k] = *v;
         }
     }
     let fit_rms = per.iter().map(|p| p.1).fold(0.0, f64::max);
