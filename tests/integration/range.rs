@@ -89,3 +89,22 @@ fn range_study_coupled_exact_past_the_table_networks_degrade_omega_z_corrected()
     assert!(z < 1e-9, "coupled with ω_cz given at ω_cz = 0.1: {z:e}");
     assert!(s.z_fit_rms_max < 1e-12, "{}", s.z_fit_rms_max);
 }
+
+#[test]
+fn range_settings_file_loads_and_bad_values_name_the_file() {
+    let s = xtask::range::load(&assets().join("range.ron")).unwrap();
+    let d = RangeSettings::default();
+    assert_eq!(s.narrow, d.narrow);
+    assert_eq!(s.wide, d.wide);
+    assert_eq!(s.magnitudes, d.magnitudes);
+    assert_eq!(s.omega_z, d.omega_z);
+    assert!(s.unit.exists() && s.train.exists(), "{s:?}");
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("bad-range.ron");
+    std::fs::write(&bad, "(magnitudes: [0.05, -0.1])").unwrap();
+    let msg = xtask::range::load(&bad).unwrap_err().to_string();
+    assert!(
+        msg.contains("bad-range.ron") && msg.contains("magnitudes"),
+        "{msg}"
+    );
+}
