@@ -735,6 +735,18 @@ impl<'a> Simulation<'a> {
         settings: &ClosedLoopSettings,
         rng: ChaCha8Rng,
     ) -> Self {
+        Self::new_about(unit, point, axis.direction(), settings, rng)
+    }
+
+    /// [`Simulation::new`] with the table axis a general direction `a` in F_c (a
+    /// unit vector, or zero; not checked): the case turns as ω_c(t) = ω(t)·a.
+    pub fn new_about(
+        unit: &'a Unit,
+        point: &GridPoint,
+        direction: Vector3<f64>,
+        settings: &ClosedLoopSettings,
+        rng: ChaCha8Rng,
+    ) -> Self {
         let ctl = Controller::design(
             &unit.design,
             point.omega_s,
@@ -753,7 +765,7 @@ impl<'a> Simulation<'a> {
             truth: &unit.truth,
             ctl,
             z_c: Complex::new(point.phi_x, point.phi_y),
-            axis: axis.direction(),
+            axis: direction,
             sensors: settings.sensors.model(),
             nt: settings.gains.harmonics.len(),
             nz,
@@ -788,12 +800,33 @@ impl<'a> Simulation<'a> {
         settings: &ClosedLoopSettings,
         rng: ChaCha8Rng,
     ) -> Result<Self, String> {
-        let mut sim = Self::new(unit, point, axis, settings, rng);
+        Self::at_steady_state_about(unit, point, axis.direction(), rate, settings, rng)
+    }
+
+    /// [`Simulation::at_steady_state`] about a general table axis `direction` in F_c
+    /// (a unit vector, e.g. (cos β, sin β, 0) for a rate vector (ω_cx, ω_cy) = ω (cos β,
+    /// sin β) in the case's x–y plane; ω_cz ≠ 0 is allowed, the steady state of
+    /// model.md §6 takes any ω_c): the case turns at ω_c = `rate` · `direction`.
+    /// With `direction` = [`Axis::direction`] it is the same run bit for bit.
+    pub fn at_steady_state_about(
+        unit: &'a Unit,
+        point: &GridPoint,
+        direction: Vector3<f64>,
+        rate: f64,
+        settings: &ClosedLoopSettings,
+        rng: ChaCha8Rng,
+    ) -> Result<Self, String> {
+        if !direction.iter().all(|v| v.is_finite()) || (direction.norm() - 1.0).abs() > 1e-9 {
+            return Err(format!(
+                "table axis {direction:?}: must be a unit vector in F_c"
+            ));
+        }
+        let mut sim = Self::new_about(unit, point, direction, settings, rng);
         let cond = Condition {
             phi_x: point.phi_x,
             phi_y: point.phi_y,
             omega_s: point.omega_s,
-            omega_c: axis.direction() * rate,
+            omega_c: direction * rate,
         };
         cond.validate().map_err(|e| e.to_string())?;
         let ctl = &sim.ctl;

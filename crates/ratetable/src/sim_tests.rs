@@ -651,3 +651,60 @@ fn steps_reach_each_rate_and_bad_profiles_are_refused() {
         assert!(e.contains("table profile"), "{e}");
     }
 }
+
+/// A table axis in a general in-plane direction: about x_c it is the same run bit for
+/// bit as [`Axis::X`]; about (cos β, sin β, 0) the settled window means agree with the
+/// ideal loop's steady currents at that ω_c (the same 2e-7 A bound as over the
+/// envelope); a non-unit direction is refused.
+#[test]
+fn steady_start_about_a_general_direction() {
+    let unit = Unit::design();
+    let p = pt(3.0 * DEG, 2.2, 150.0);
+    let cl = ClosedLoopSettings::default();
+    let rng = || run_rng(7, 0, Axis::X);
+    let hold = |rate: f64| {
+        [
+            Segment::Hold {
+                rate,
+                periods: 24,
+                average: false,
+            },
+            Segment::Hold {
+                rate,
+                periods: 4,
+                average: true,
+            },
+        ]
+    };
+    let w = 0.047;
+    let a = Simulation::at_steady_state(&unit, &p, Axis::X, w, &cl, rng())
+        .unwrap()
+        .run(&hold(w))
+        .unwrap();
+    let b = Simulation::at_steady_state_about(&unit, &p, Vector3::x(), w, &cl, rng())
+        .unwrap()
+        .run(&hold(w))
+        .unwrap();
+    assert_eq!(a, b);
+    let beta: f64 = 2.5;
+    let dir = Vector3::new(beta.cos(), beta.sin(), 0.0);
+    let m = Simulation::at_steady_state_about(&unit, &p, dir, w, &cl, rng())
+        .unwrap()
+        .run(&hold(w))
+        .unwrap();
+    let s = gyrowheel_dynamics::steady::steady_state(
+        &unit.truth,
+        &gyrowheel_dynamics::steady::Condition {
+            phi_x: p.phi_x,
+            phi_y: p.phi_y,
+            omega_s: p.omega_s,
+            omega_c: dir * w,
+        },
+    )
+    .unwrap();
+    let di = (m[0].i_x - s.i_x).abs().max((m[0].i_y - s.i_y).abs());
+    assert!(di < 2e-7, "Δi {di:e}: {:?} vs ({}, {})", m[0], s.i_x, s.i_y);
+    // The x-only run differs in i_x: the direction did reach the plant.
+    assert!((m[0].i_x - a[0].i_x).abs() > 1e-3);
+    assert!(Simulation::at_steady_state_about(&unit, &p, dir * 2.0, w, &cl, rng()).is_err());
+}
