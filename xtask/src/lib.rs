@@ -11,6 +11,7 @@ pub mod allan;
 pub mod calibrate;
 pub mod campaign;
 pub mod coupled;
+pub mod coupled_loop;
 pub mod estimate;
 pub mod evaluate;
 pub mod fit;
@@ -66,6 +67,9 @@ pub enum Command {
     /// The GyroWheel as a gyro in time: frequency response, bandwidth, group delay,
     /// step and slew of the estimators run online through causal filters.
     Gyro(gyro::Args),
+    /// The coupled estimator calibrated from closed-loop campaigns and tested on
+    /// closed-loop telemetry under the noise preset, both rates at once, and in a slew.
+    CoupledLoop(coupled_loop::Args),
 }
 
 /// Runs one parsed command.
@@ -84,6 +88,7 @@ pub fn run(command: Command) -> anyhow::Result<()> {
         Command::Pipeline(a) => pipeline::run(a),
         Command::Allan(a) => allan::run(a),
         Command::Gyro(a) => gyro::run(a),
+        Command::CoupledLoop(a) => coupled_loop::run(a),
     }
 }
 

@@ -21,6 +21,7 @@
 
 pub mod allan;
 pub mod coupled;
+pub mod coupled_loop;
 pub mod eval;
 pub mod gyro;
 pub mod montecarlo;

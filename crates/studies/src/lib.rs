@@ -9,6 +9,7 @@
 //! * [`noise`]: the rate error under a sensor preset against the current-noise floor;
 //! * [`montecarlo`]: units with random deviations, each calibrated and evaluated;
 //! * [`coupled`]: both rates at once over the whole disc, the coupled estimator;
+//! * [`coupled_loop`]: the coupled estimator calibrated and tested in the closed loop;
 //! * [`pipeline`]: all of it, the campaign and the networks computed once;
 //! * [`allan`]: the overlapping Allan deviation of a rate series (IEEE Std 952 /
 //!   1554), its confidence intervals and the noise terms read off it;
@@ -38,6 +39,7 @@ pub mod ablation;
 pub mod allan;
 pub mod allan_run;
 pub mod coupled;
+pub mod coupled_loop;
 pub mod dynamic;
 pub mod error;
 pub mod evaluate;

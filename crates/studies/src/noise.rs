@@ -280,15 +280,31 @@ pub fn simulate_reported(
     windows: &[usize],
     rng: ChaCha8Rng,
 ) -> Result<Vec<Reported>> {
+    simulate_reported_about(unit, point, axis.direction(), rate, settings, windows, rng)
+}
+
+/// [`simulate_reported`] about a general table axis `direction` (a unit vector in
+/// F_c): the case turns at ω_c = `rate` · `direction` (both rates at once for an
+/// in-plane direction).
+pub fn simulate_reported_about(
+    unit: &Unit,
+    point: &GridPoint,
+    direction: nalgebra::Vector3<f64>,
+    rate: f64,
+    settings: &ClosedLoopSettings,
+    windows: &[usize],
+    rng: ChaCha8Rng,
+) -> Result<Vec<Reported>> {
+    let axis = format!(
+        "({:.6}, {:.6}, {:.6})",
+        direction.x, direction.y, direction.z
+    );
     let mut sim = match settings.start {
-        Start::Steady => Simulation::at_steady_state(unit, point, axis, rate, settings, rng)
-            .map_err(|m| {
-                StudyError::invalid(format!(
-                    "closed loop at {point:?}, axis {}: {m}",
-                    axis.name()
-                ))
-            })?,
-        Start::Rest => Simulation::new(unit, point, axis, settings, rng),
+        Start::Steady => Simulation::at_steady_state_about(
+            unit, point, direction, rate, settings, rng,
+        )
+        .map_err(|m| StudyError::invalid(format!("closed loop at {point:?}, axis {axis}: {m}")))?,
+        Start::Rest => Simulation::new_about(unit, point, direction, settings, rng),
     };
     let mut profile = vec![Segment::Hold {
         rate,
@@ -331,12 +347,9 @@ pub fn simulate_reported(
         a.aix += s.i_x;
         a.aiy += s.i_y;
     };
-    let means = sim.run_with(&profile, &mut probe).map_err(|m| {
-        StudyError::invalid(format!(
-            "closed loop at {point:?}, axis {}: {m}",
-            axis.name()
-        ))
-    })?;
+    let means = sim
+        .run_with(&profile, &mut probe)
+        .map_err(|m| StudyError::invalid(format!("closed loop at {point:?}, axis {axis}: {m}")))?;
     ensure!(
         means.len() == windows.len(),
         "the simulation returned {} windows, expected {}",

@@ -1,0 +1,44 @@
+//! The coupled-loop study (docs/coupled.md, "Calibrated and tested in the closed
+//! loop") from a settings file, without networks; prints the JSON.
+//!
+//! `cargo run --release -p gyrowheel-studies --example coupled_loop -- [SETTINGS.ron] [SEED]`
+//! (default `assets/coupled-loop.ron`; the units resolved relative to the file).
+type Result<T> = std::result::Result<T, Box<dyn std::error::Error + Send + Sync>>;
+use gyrowheel_dynamics::Unit;
+use gyrowheel_studies::coupled_loop::{study, CoupledLoopSettings, StudyUnit};
+
+fn main() -> Result<()> {
+    let args: Vec<String> = std::env::args().collect();
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets");
+    let path = args
+        .get(1)
+        .map(std::path::PathBuf::from)
+        .unwrap_or_else(|| root.join("coupled-loop.ron"));
+    let mut s: CoupledLoopSettings = ron::from_str(&std::fs::read_to_string(&path)?)?;
+    if let Some(seed) = args.get(2) {
+        s.seed = seed.parse()?;
+    }
+    let dir = path.parent().unwrap_or(std::path::Path::new("."));
+    let units = s
+        .units
+        .iter()
+        .map(|u| Unit::load(dir.join(u)))
+        .collect::<std::result::Result<Vec<_>, _>>()?;
+    let su: Vec<StudyUnit<'_>> = units
+        .iter()
+        .map(|unit| StudyUnit {
+            unit,
+            networks: None,
+        })
+        .collect();
+    let t0 = std::time::Instant::now();
+    let r = study(&s, &su, &gyrowheel_studies::Silent)?;
+    for u in &r.units {
+        for c in &u.calibrations {
+            eprintln!("{} {}: {:.1} s", u.unit, c.method, c.seconds);
+        }
+    }
+    eprintln!("total {:.1} s", t0.elapsed().as_secs_f64());
+    println!("{}", serde_json::to_string_pretty(&r)?);
+    Ok(())
+}

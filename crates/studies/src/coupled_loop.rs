@@ -1,0 +1,1207 @@
+//! The coupled estimator calibrated and tested in the closed loop.
+//!
+//! docs/coupled.md calibrates the coupled second-order model
+//!
+//!   i_k = b_k + a_kx ω_cx + a_ky ω_cy + q_kxx ω_cx² + q_kyy ω_cy² + q_kxy ω_cx ω_cy,
+//!
+//! (k ∈ {x, y}) on the ideal loop (the steady method of model.md §6). Here:
+//!
+//! 1. **Calibration from closed-loop campaigns.** gyrowheel-ratetable's closed-loop
+//!    method (RK4 with the spin and rebalance loops and the sensor models, started on
+//!    the steady state) with the table about x_c, y_c and the diagonal, on a reduced
+//!    disc grid ([`CoupledLoopSettings::grid`]); the same campaign by the steady method
+//!    on the same grid is calibrated beside it, so that what differs is the loop alone.
+//!    Optionally the closed-loop campaign again with the noisy sensors (the same
+//!    averaging), to see what noisy calibration data costs.
+//! 2. **Evaluation on independent closed-loop telemetry.** Random conditions over the
+//!    full disc (φ ≤ φ_max, λ over 360°, ωs over the spin range) with both rates at
+//!    once (ω_cx, ω_cy uniform in ±`rate_max`): each run turns the case about the
+//!    in-plane axis (ω_cx, ω_cy)/|ω| at |ω| (ratetable's
+//!    [`Simulation::at_steady_state_about`]), starts on the steady state, settles
+//!    `settle_periods` and averages the telemetry as the sensors report it over
+//!    `average_periods` spin periods (noise.rs' [`simulate_reported_about`]). Every run
+//!    is made twice, with the noisy `sensors` and with ideal ones (the same
+//!    condition): the first against the current-noise floor (docs/noise.md §2), the
+//!    second for what the estimators add without noise. The **exact inverse** (the ω
+//!    whose ideal-loop steady currents of the unit's true parameters at the reported
+//!    tilt and spin equal the reported currents, by Newton steps) is evaluated on the
+//!    same telemetry: its error is the noise and the loop, so the difference of another
+//!    estimator from it is that estimator's own excess, free of the noise's sampling.
+//! 3. **Slew** (both axes at once, the slew of [`crate::dynamic`]) through the
+//!    spin-period moving average MA(T) on the five sensor streams: the coupled
+//!    estimator's lag against the filter's delay alone (−ω̇ τ_f), and the term in ω̇_c the
+//!    second-order model lacks, measured in the closed loop: during a ramp at constant
+//!    ω̇_c the mean currents exceed the model's quasi-static currents by D ω̇_c (2 × 2,
+//!    [`RateDerivativeTerm`]): the inertia torque J ω̇ the coils must supply to turn the
+//!    rotor with the case (Eq. 18 omits it; it reads as κ ω̇ of the other axis, κ ≈
+//!    J/H), and the loop's own lag. The estimator extended by that term, ω̂ =
+//!    model⁻¹(ī − D ω̇̄_c) with the table's acceleration through the same filter, is run
+//!    beside the plain one.
+//!
+//! Deterministic for a seed at any thread count: the conditions come from the one
+//! sampler's ChaCha12 stream, the noise of run k from its own ChaCha8 generator seeded
+//! by [`derive_seed`] on a named stream; rayon runs the evaluation and collects it in
+//! order.
+use crate::dynamic::{Filter, FilterState, SlewSettings};
+use crate::error::{ensure, Context as _, Result, StudyError};
+use crate::noise::{simulate_reported_about, CurrentFloor, Reported};
+use crate::progress::Progress;
+use crate::sample::Sampling;
+use crate::stats::rms;
+use gyrowheel_dynamics::steady::{steady_state, Condition};
+use gyrowheel_dynamics::Unit;
+use gyrowheel_estimator::coupled::file::CoupledModel;
+use gyrowheel_estimator::coupled::{CoupledEstimator, SecondOrder};
+use gyrowheel_estimator::{PaperEstimator, RateEstimator, Telemetry};
+use gyrowheel_gaann::derive_seed;
+use gyrowheel_ratetable::coupled::SurfaceSettings;
+use gyrowheel_ratetable::profile::TableProfile;
+use gyrowheel_ratetable::sim::{ClosedLoopSettings, Segment, SensorModel, Sensors, Simulation};
+use gyrowheel_ratetable::{
+    run_campaign, Axis, CampaignSettings, Grid, GridPoint, Method, RawData, Silent, TableRates,
+};
+use nalgebra::Vector3;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// Named streams of the study's seed.
+const STREAM_CONDITIONS: u64 = 0xC1_0000;
+const STREAM_RUN: u64 = 0xC1_1000_0000;
+const STREAM_CAMPAIGN: u64 = 0xC1_2000;
+const STREAM_SLEW: u64 = 0xC1_3000;
+
+/// The reduced disc grid of the calibration: every tilt magnitude in `tilts_deg`
+/// (0 once) in `directions` equispaced directions λ = 360° k/`directions`, at every
+/// spin rate of `spin_rates`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct DiscGrid {
+    /// Tilt magnitudes φ, degrees, ascending (0 first for the zero-tilt condition).
+    pub tilts_deg: Vec<f64>,
+    /// Directions λ over 360°.
+    pub directions: usize,
+    /// Spin rates ωs, rad/s.
+    pub spin_rates: Vec<f64>,
+}
+
+impl Default for DiscGrid {
+    fn default() -> Self {
+        DiscGrid {
+            tilts_deg: vec![0.0, 1.0, 2.0, 3.0, 4.0],
+            directions: 16,
+            spin_rates: vec![133.52, 149.23, 164.93, 180.64],
+        }
+    }
+}
+
+impl DiscGrid {
+    /// The conditions, tilt-major then spin rate.
+    pub fn points(&self) -> Vec<GridPoint> {
+        let mut tilts = Vec::new();
+        for &p in &self.tilts_deg {
+            if p == 0.0 {
+                tilts.push((0.0, 0.0));
+                continue;
+            }
+            for k in 0..self.directions {
+                let l = std::f64::consts::TAU * k as f64 / self.directions as f64;
+                let phi = p.to_radians();
+                tilts.push((phi * l.cos(), phi * l.sin()));
+            }
+        }
+        let mut v = Vec::with_capacity(tilts.len() * self.spin_rates.len());
+        for &(phi_x, phi_y) in &tilts {
+            for &omega_s in &self.spin_rates {
+                v.push(GridPoint {
+                    phi_x,
+                    phi_y,
+                    omega_s,
+                });
+            }
+        }
+        v
+    }
+
+    fn check(&self, s: &SurfaceSettings) -> Result<()> {
+        ensure!(
+            self.tilts_deg
+                .iter()
+                .all(|t| t.is_finite() && (0.0..=10.0).contains(t)),
+            "`grid.tilts_deg`: every tilt must be in [0, 10]°"
+        );
+        let nonzero = self.tilts_deg.iter().filter(|&&t| t > 0.0).count();
+        ensure!(
+            nonzero >= 1 + s.deg_xy / 2,
+            "`grid.tilts_deg`: {nonzero} non-zero tilts resolve no surface of total degree {} in (φx, φy) (at least {} needed)",
+            s.deg_xy,
+            1 + s.deg_xy / 2
+        );
+        ensure!(
+            self.directions > s.deg_xy,
+            "`grid.directions` = {}: must exceed `surfaces.deg_xy` = {} (angular harmonics up to deg_xy)",
+            self.directions,
+            s.deg_xy
+        );
+        ensure!(
+            self.spin_rates.iter().all(|w| w.is_finite() && *w > 0.0),
+            "`grid.spin_rates`: every spin rate must be positive (rad/s)"
+        );
+        let mut w = self.spin_rates.clone();
+        w.sort_by(f64::total_cmp);
+        w.dedup();
+        ensure!(
+            w.len() > s.deg_z,
+            "`grid.spin_rates`: {} distinct spin rates resolve no degree {} in ωs",
+            w.len(),
+            s.deg_z
+        );
+        Ok(())
+    }
+}
+
+/// Settings of the study (`assets/coupled-loop.ron`); every field is optional.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct CoupledLoopSettings {
+    /// Unit files (the command line resolves them relative to the settings file).
+    pub units: Vec<PathBuf>,
+    /// Table rates of every calibration test (x, y and xy).
+    pub rates: TableRates,
+    /// The calibration grid.
+    pub grid: DiscGrid,
+    /// The surface fit of the reduced-grid calibrations.
+    pub surfaces: SurfaceSettings,
+    /// The surface fit of the ideal-loop reference on the full disc grid
+    /// (docs/coupled.md: degree 7 in (φx, φy), 3 in ωs).
+    pub reference_surfaces: SurfaceSettings,
+    /// The closed-loop method of the calibration campaigns (ratetable's settings; the
+    /// sensors given here are replaced by ideal ones, and by `sensors` for the noisy
+    /// calibration).
+    pub calibration: ClosedLoopSettings,
+    /// Also calibrate from a closed-loop campaign with the noisy `sensors` (the same
+    /// grid, rates and averaging).
+    pub noisy_calibration: bool,
+    /// The sensors of the evaluation runs (docs/noise.md §1).
+    pub sensors: SensorModel,
+    /// RK4 steps (= sensor samples) per spin period of the evaluation runs.
+    pub steps_per_period: usize,
+    /// Evaluation runs: settling on the steady state, then the averaging window, in
+    /// spin periods.
+    pub settle_periods: usize,
+    pub average_periods: usize,
+    /// Random conditions per unit.
+    pub n_eval: usize,
+    /// The largest rate per axis of the evaluation, rad/s.
+    pub rate_max: f64,
+    /// The spin-rate range of the evaluation, rad/s (`None`: the unit's envelope); a
+    /// single spin rate pairs with a calibration grid of that one spin rate and
+    /// `surfaces.deg_z: 0` (the reduced configuration of the tests).
+    pub eval_spin: Option<(f64, f64)>,
+    /// The slew (both axes at once) and its condition (tilt φ and direction λ, rad;
+    /// spin rate, rad/s); the first unit only.
+    pub slew: SlewSettings,
+    pub slew_tilt: f64,
+    pub slew_lambda: f64,
+    pub slew_omega_s: f64,
+    /// The ramp that measures the ω̇_c term: |ω̇| (rad/s²), its length and the
+    /// averaging window at its end (spin periods).
+    pub ramp_acceleration: f64,
+    pub ramp_periods: usize,
+    pub ramp_average_periods: usize,
+    /// Train the paper's networks (Eq. 28) for the command: steady campaign of the
+    /// unit on ratetable's disc grid (x and y tests, Eq. 20), the GA/ANN settings file
+    /// `train` (relative to the settings file), `ga_generations` overriding its GA
+    /// generations. The study itself takes them from the caller ([`StudyUnit`]).
+    pub networks: bool,
+    pub train: PathBuf,
+    pub ga_generations: Option<usize>,
+    pub seed: u64,
+}
+
+impl Default for CoupledLoopSettings {
+    fn default() -> Self {
+        CoupledLoopSettings {
+            units: vec!["units/design.ron".into(), "units/unit-a.ron".into()],
+            rates: TableRates::default(),
+            grid: DiscGrid::default(),
+            surfaces: SurfaceSettings::default(),
+            reference_surfaces: SurfaceSettings::default(),
+            calibration: ClosedLoopSettings::default(),
+            noisy_calibration: false,
+            sensors: crate::noise::preset(),
+            steps_per_period: 512,
+            settle_periods: 24,
+            average_periods: 25,
+            n_eval: 200,
+            rate_max: 0.05,
+            eval_spin: None,
+            slew: SlewSettings::default(),
+            slew_tilt: 2f64.to_radians(),
+            slew_lambda: 30f64.to_radians(),
+            slew_omega_s: 157.08,
+            ramp_acceleration: 0.008,
+            ramp_periods: 100,
+            ramp_average_periods: 50,
+            networks: true,
+            train: "train.ron".into(),
+            ga_generations: None,
+            seed: 2017,
+        }
+    }
+}
+
+impl CoupledLoopSettings {
+    /// Checks the values (errors name the parameter).
+    pub fn check(&self) -> Result<()> {
+        ensure!(!self.units.is_empty(), "`units`: at least one unit");
+        self.grid.check(&self.surfaces)?;
+        self.calibration
+            .validate()
+            .context("`calibration` (closed-loop settings)")?;
+        crate::check_sensors("coupled-loop", &self.sensors)?;
+        ensure!(
+            self.steps_per_period >= 16,
+            "`steps_per_period` = {}: at least 16",
+            self.steps_per_period
+        );
+        ensure!(
+            self.average_periods >= 1,
+            "`average_periods` must be at least 1"
+        );
+        ensure!(self.n_eval >= 2, "`n_eval` must be at least 2");
+        if let Some((a, b)) = self.eval_spin {
+            ensure!(
+                a.is_finite() && b.is_finite() && a > 0.0 && b >= a,
+                "`eval_spin` = ({a}, {b}): must be positive and ascending (rad/s)"
+            );
+        }
+        if let Some(g) = self.ga_generations {
+            ensure!(g >= 1, "`ga_generations` must be at least 1");
+        }
+        ensure!(
+            self.n_eval <= crate::MAX_CONDITIONS,
+            "`n_eval` = {}: at most {}",
+            self.n_eval,
+            crate::MAX_CONDITIONS
+        );
+        ensure!(
+            self.rate_max.is_finite() && self.rate_max > 0.0 && self.rate_max <= 1.0,
+            "`rate_max` = {}: must be in (0, 1] rad/s",
+            self.rate_max
+        );
+        ensure!(
+            self.ramp_acceleration.is_finite() && self.ramp_acceleration > 0.0,
+            "`ramp_acceleration` = {}: must be positive (rad/s²)",
+            self.ramp_acceleration
+        );
+        ensure!(
+            self.ramp_average_periods >= 1 && self.ramp_average_periods < self.ramp_periods,
+            "`ramp_average_periods` = {}: must be at least 1 and below `ramp_periods` = {}",
+            self.ramp_average_periods,
+            self.ramp_periods
+        );
+        let s = &self.slew;
+        for (name, v) in [
+            ("slew.rest", s.rest),
+            ("slew.accelerate", s.accelerate),
+            ("slew.coast", s.coast),
+            ("slew.after", s.after),
+        ] {
+            ensure!(
+                v.is_finite() && v >= 0.0,
+                "`{name}` = {v}: must be non-negative (s)"
+            );
+        }
+        ensure!(
+            s.accelerate > 0.0 && s.rest > 0.0,
+            "`slew.rest` and `slew.accelerate` must be positive"
+        );
+        let peak = s.acceleration.0.abs().max(s.acceleration.1.abs()) * s.accelerate;
+        ensure!(
+            peak <= self.rate_max,
+            "the slew's peak rate {peak} rad/s exceeds `rate_max` = {}",
+            self.rate_max
+        );
+        ensure!(
+            self.slew_tilt.is_finite()
+                && self.slew_tilt >= 0.0
+                && self.slew_lambda.is_finite()
+                && self.slew_omega_s.is_finite()
+                && self.slew_omega_s > 0.0,
+            "`slew_tilt`, `slew_lambda`, `slew_omega_s`: finite, the tilt non-negative and the spin rate positive"
+        );
+        Ok(())
+    }
+
+    fn eval_loop(&self, sensors: SensorModel) -> ClosedLoopSettings {
+        ClosedLoopSettings {
+            steps_per_period: self.steps_per_period,
+            settle_periods: self.settle_periods,
+            sensors: Sensors::Custom(sensors),
+            ..self.calibration.clone()
+        }
+    }
+}
+
+/// One calibration of a unit.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct Calibration {
+    /// `steady`, `closed-loop` or `closed-loop-noisy`.
+    pub method: String,
+    pub conditions: usize,
+    pub tests: usize,
+    pub kappa_identified: f64,
+    /// The largest RMS residual of the per-condition fits, A.
+    pub condition_fit_rms_max: f64,
+    /// The largest surface residual relative to the coefficient's range.
+    pub surface_residual_rel_max: f64,
+    /// Wall time, s (not written: the JSON is bit-identical for a seed).
+    #[serde(skip)]
+    pub seconds: f64,
+}
+
+/// One estimator on the evaluation runs of a unit (errors per axis, both axes pooled).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct EstimatorRow {
+    pub name: String,
+    /// Noisy telemetry: error RMS (rad/s) and RMS / floor, with the 95 % interval of the
+    /// ratio from the sampling of an RMS of 2n errors (± 1.96/√(4n) relative).
+    pub rms: f64,
+    pub ratio: f64,
+    pub ratio_low: f64,
+    pub ratio_high: f64,
+    /// RMS over the runs of (this estimate − the exact inverse's) on the same noisy
+    /// telemetry: the estimator's own excess, free of the sampling of the noise, rad/s.
+    pub excess_rms: f64,
+    /// Noise-free closed-loop telemetry: error RMS, largest error and mean (ω_cx, ω_cy)
+    /// error (the bias common to every rate), rad/s.
+    pub noise_free_rms: f64,
+    pub noise_free_max: f64,
+    pub noise_free_mean: (f64, f64),
+}
+
+/// The ω̇_c term measured at one condition: the mean currents during a ramp at
+/// constant ω̇_c exceed the model's quasi-static currents (the mean of the model over
+/// the window's true rates) by D ω̇_c.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
+pub struct RateDerivativeTerm {
+    /// D, A/(rad/s²): rows = (i_x, i_y), columns = (ω̇_cx, ω̇_cy).
+    pub d: [[f64; 2]; 2],
+    /// The inertia torque alone, J/k_c(φ) (design J = I_rt + I_gt/2): the diagonal D
+    /// would have without the loop's lag, A/(rad/s²).
+    pub inertia_only: f64,
+    /// κ = J/H of docs/gyro.md (design values), s.
+    pub kappa: f64,
+    /// A⁻¹ D (A = ∂ī/∂ω of the model at ω = 0), s: the rate error the term gives an
+    /// estimator that omits it, per unit ω̇_c (rows ω̂_cx, ω̂_cy). The off-diagonal is the
+    /// inertia coupling (≈ ±κ), the diagonal the loop's own lag.
+    pub rate_equivalent: [[f64; 2]; 2],
+}
+
+/// One axis of the slew through MA(T).
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
+pub struct SlewAxis {
+    /// The acceleration of this axis and the other during the ramp-up, rad/s².
+    pub acceleration: f64,
+    pub other_acceleration: f64,
+    /// Mean error over the second half of the ramp-up (the steady lag), rad/s, of the
+    /// coupled estimator and of the one extended by D ω̇_c.
+    pub lag: f64,
+    pub lag_extended: f64,
+    /// The filter's delay alone, −ω̇ τ_f, and with the measured ω̇_c term,
+    /// −ω̇ τ_f + (A⁻¹ D ω̇_c) of this axis ([`RateDerivativeTerm::rate_equivalent`]).
+    pub lag_filter: f64,
+    pub lag_predicted: f64,
+    /// Largest |error| and RMS error over the slew (after the first 0.1 s), both
+    /// estimators; the extended one's error against the pure filter delay
+    /// ω(t − τ_f) − ω(t): its largest |residual| and RMS.
+    pub max_error: f64,
+    pub max_error_extended: f64,
+    pub rms_error: f64,
+    pub rms_error_extended: f64,
+    pub max_residual_extended: f64,
+    pub rms_residual_extended: f64,
+}
+
+/// The slew result.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct Slew {
+    pub unit: String,
+    pub phi_x: f64,
+    pub phi_y: f64,
+    pub omega_s: f64,
+    /// MA(T)'s delay τ_f = (n − 1) h / 2, s.
+    pub filter_delay: f64,
+    pub term: RateDerivativeTerm,
+    pub axes: [SlewAxis; 2],
+}
+
+/// Per unit.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct UnitResult {
+    pub unit: String,
+    pub calibrations: Vec<Calibration>,
+    pub n_runs: usize,
+    /// The current-noise floor of the runs (docs/noise.md §2), per axis, rad/s:
+    /// σ_ī √(mean over the runs of ‖J⁻¹‖²_F / 2), J = ∂ī/∂ω of the unit at the run's
+    /// condition and rate (for J = k⁻¹ × a rotation this is σ_ī k).
+    pub floor: f64,
+    /// σ_ī = σ_eff/√N, A.
+    pub sigma_mean: f64,
+    pub estimators: Vec<EstimatorRow>,
+    /// The loop's own share on noise-free telemetry, free of any surface error: the RMS
+    /// error of the exact inverse of the ideal loop's map (what the loop adds to the
+    /// ideal loop), and what is left of it after the closed-loop calibration, e_ex −
+    /// (e_steady − e_closed-loop) with e_steady and e_closed-loop the errors of the
+    /// steady- and closed-loop-calibrated estimators of the same grid and surfaces
+    /// (their surface errors are the same linear fit of nearly the same data, so their
+    /// difference is the fitted loop share), rad/s.
+    pub loop_share_rms: f64,
+    pub loop_share_after_rms: f64,
+}
+
+/// The study's results.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct CoupledLoopStudy {
+    pub format: String,
+    pub version: String,
+    pub settings: CoupledLoopSettings,
+    pub conditions: usize,
+    pub units: Vec<UnitResult>,
+    pub slew: Option<Slew>,
+    /// The calibrated models (unit, method, model); written as `model-<unit>-<method>.ron`.
+    #[serde(skip)]
+    pub models: Vec<(String, String, CoupledModel)>,
+}
+
+/// One unit of the study, with the paper's networks (Eq. 28) to compare when given.
+pub struct StudyUnit<'a> {
+    pub unit: &'a Unit,
+    pub networks: Option<&'a PaperEstimator>,
+}
+
+fn calibrate(
+    s: &CoupledLoopSettings,
+    unit: &Unit,
+    method: &str,
+    progress: &dyn Progress,
+) -> Result<(CoupledModel, Calibration)> {
+    let t0 = std::time::Instant::now();
+    let grid = Grid::Points(s.grid.points());
+    let (m, sensors) = match method {
+        "steady" => (Method::Steady, Sensors::Ideal),
+        "closed-loop" => (Method::ClosedLoop, Sensors::Ideal),
+        _ => (Method::ClosedLoop, Sensors::Custom(s.sensors)),
+    };
+    let cs = CampaignSettings {
+        method: m,
+        rates: s.rates.clone(),
+        axes: vec![Axis::X, Axis::Y, Axis::XY],
+        seed: derive_seed(s.seed, STREAM_CAMPAIGN),
+        closed_loop: ClosedLoopSettings {
+            sensors,
+            ..s.calibration.clone()
+        },
+        ..CampaignSettings::default()
+    };
+    let c = run_campaign(unit, &grid, &cs, &Silent)
+        .with_context(|| format!("{}: {method} calibration campaign", unit.name))?;
+    progress.inc(1);
+    let raw = RawData {
+        path: PathBuf::from(format!("{}-{method}-reduced-disc-raw", unit.name)),
+        lines: (0..c.raw.len() as u64).map(|l| l + 2).collect(),
+        rows: c.raw,
+    };
+    let (model, fits) = gyrowheel_ratetable::coupled::calibrate(
+        &raw,
+        &s.surfaces,
+        &raw.path.display().to_string(),
+    )?;
+    let cal = Calibration {
+        method: method.into(),
+        conditions: fits.len(),
+        tests: raw.rows.len(),
+        kappa_identified: model.kappa,
+        condition_fit_rms_max: fits
+            .iter()
+            .map(|f| f.residual_rms[0].max(f.residual_rms[1]))
+            .fold(0.0, f64::max),
+        surface_residual_rel_max: model
+            .surfaces
+            .iter()
+            .map(|x| x.residual_max / x.value_max.max(1e-300))
+            .fold(0.0, f64::max),
+        seconds: t0.elapsed().as_secs_f64(),
+    };
+    Ok((model, cal))
+}
+
+/// The unit's exact inverse: the ω = (ω_cx, ω_cy) whose ideal-loop steady mean
+/// currents (model.md §6, the true parameters) at (φx, φy, ωs) equal (i_x, i_y), by
+/// Newton steps from `guess`'s inverse with `guess`'s Jacobian (the coupled model at
+/// that condition: exact to ~1e-9 relative, so the steps converge at once).
+pub fn exact_inverse(
+    unit: &Unit,
+    phi_x: f64,
+    phi_y: f64,
+    omega_s: f64,
+    i: [f64; 2],
+    guess: &SecondOrder,
+) -> Result<[f64; 2]> {
+    let mut w = guess
+        .invert(i)
+        .ok_or_else(|| StudyError::invalid("exact inverse: the model's Jacobian is singular"))?;
+    for _ in 0..6 {
+        let st = steady_state(
+            &unit.truth,
+            &Condition {
+                phi_x,
+                phi_y,
+                omega_s,
+                omega_c: Vector3::new(w[0], w[1], 0.0),
+            },
+        )?;
+        let r = [st.i_x - i[0], st.i_y - i[1]];
+        let j = guess.jacobian(w);
+        let det = j[0][0] * j[1][1] - j[0][1] * j[1][0];
+        ensure!(
+            det.is_finite() && det != 0.0,
+            "exact inverse: singular Jacobian"
+        );
+        let dx = (r[0] * j[1][1] - r[1] * j[0][1]) / det;
+        let dy = (j[0][0] * r[1] - j[1][0] * r[0]) / det;
+        w[0] -= dx;
+        w[1] -= dy;
+        if dx.abs().max(dy.abs()) <= 1e-15 {
+            break;
+        }
+    }
+    Ok(w)
+}
+
+fn inv_frobenius_sq(j: [[f64; 2]; 2]) -> f64 {
+    let det = j[0][0] * j[1][1] - j[0][1] * j[1][0];
+    (j[0][0].powi(2) + j[0][1].powi(2) + j[1][0].powi(2) + j[1][1].powi(2)) / (det * det)
+}
+
+/// The outputs of one evaluation run: per estimator the (x, y) errors on noisy and on
+/// noise-free telemetry; ‖J⁻¹‖²_F.
+struct RunOut {
+    noisy: Vec<[f64; 2]>,
+    clean: Vec<[f64; 2]>,
+    jinv2: f64,
+}
+
+/// The noise generator of evaluation run `k` of unit `u` (and `clean`: the
+/// noise-free twin, which draws nothing).
+fn run_rng(seed: u64, u: usize, k: usize) -> ChaCha8Rng {
+    ChaCha8Rng::seed_from_u64(derive_seed(
+        seed,
+        STREAM_RUN + (u as u64) * (crate::MAX_CONDITIONS as u64) + k as u64,
+    ))
+}
+
+#[allow(clippy::too_many_arguments)]
+fn run_one(
+    s: &CoupledLoopSettings,
+    unit: &Unit,
+    ests: &[(String, Est<'_>)],
+    reference: &CoupledEstimator,
+    c: &crate::sample::Sample,
+    u: usize,
+    k: usize,
+) -> Result<RunOut> {
+    let w = [c.w_x, c.w_y];
+    let mag = w[0].hypot(w[1]);
+    let dir = if mag > 0.0 {
+        Vector3::new(w[0] / mag, w[1] / mag, 0.0)
+    } else {
+        Vector3::x()
+    };
+    let p = GridPoint {
+        phi_x: c.phi_x,
+        phi_y: c.phi_y,
+        omega_s: c.omega_s,
+    };
+    let mut out = RunOut {
+        noisy: Vec::new(),
+        clean: Vec::new(),
+        jinv2: inv_frobenius_sq(
+            reference
+                .coefficients(c.phi_x, c.phi_y, c.omega_s)
+                .jacobian(w),
+        ),
+    };
+    for noisy in [true, false] {
+        let m = if noisy {
+            s.sensors
+        } else {
+            SensorModel::default()
+        };
+        let r: Reported = simulate_reported_about(
+            unit,
+            &p,
+            dir,
+            mag,
+            &s.eval_loop(m),
+            &[s.average_periods],
+            run_rng(s.seed, u, k),
+        )?[0];
+        let t = Telemetry {
+            phi_x: r.phi_x,
+            phi_y: r.phi_y,
+            omega_s: r.omega_s,
+            i_x: r.i_x,
+            i_y: r.i_y,
+        };
+        let g = reference.coefficients(r.phi_x, r.phi_y, r.omega_s);
+        let ex = exact_inverse(unit, r.phi_x, r.phi_y, r.omega_s, [r.i_x, r.i_y], &g)
+            .with_context(|| format!("run {k} at {p:?}"))?;
+        let mut errs = vec![[ex[0] - w[0], ex[1] - w[1]]];
+        for (_, e) in ests {
+            let (x, y) = e.estimate(&t);
+            errs.push([x - w[0], y - w[1]]);
+        }
+        if noisy {
+            out.noisy = errs;
+        } else {
+            out.clean = errs;
+        }
+    }
+    Ok(out)
+}
+
+#[derive(Clone, Copy)]
+enum Est<'a> {
+    Coupled(&'a CoupledEstimator),
+    Paper(&'a PaperEstimator),
+}
+
+impl Est<'_> {
+    fn estimate(&self, t: &Telemetry) -> (f64, f64) {
+        let r = match self {
+            Est::Coupled(e) => RateEstimator::estimate(*e, t),
+            Est::Paper(e) => e.estimate(t),
+        };
+        (r.omega_cx, r.omega_cy)
+    }
+}
+
+/// Measures the ω̇_c term at `p` with ideal sensors: for each axis j ∈ {x, y}, a run
+/// started on the steady state at ω_j = −a T_r/2 ramps at ω̇_j = a for T_r =
+/// `ramp_periods` spin periods; over the last `ramp_average_periods` (whole periods,
+/// so the spin ripple averages out) the mean applied currents minus the mean of the
+/// unit's quasi-static (ideal-loop steady) currents at the true rates of those
+/// samples, divided by a, is column j of D. `model` gives A for
+/// [`RateDerivativeTerm::rate_equivalent`].
+pub fn rate_derivative_term(
+    s: &CoupledLoopSettings,
+    unit: &Unit,
+    model: &CoupledEstimator,
+    p: &GridPoint,
+) -> Result<RateDerivativeTerm> {
+    let cl = s.eval_loop(SensorModel::default());
+    let tau = std::f64::consts::TAU / p.omega_s;
+    let a = s.ramp_acceleration;
+    let dur = s.ramp_periods as f64 * tau;
+    let (from, to) = (-0.5 * a * dur, 0.5 * a * dur);
+    ensure!(
+        to <= s.rate_max,
+        "the ramp reaches {to} rad/s: above `rate_max` = {} (shorten `ramp_periods` or lower `ramp_acceleration`)",
+        s.rate_max
+    );
+    let so = model.coefficients(p.phi_x, p.phi_y, p.omega_s);
+    let mut d = [[0.0; 2]; 2];
+    for (j, axis) in [Axis::X, Axis::Y].into_iter().enumerate() {
+        // The quasi-static currents along the ramp: the unit's ideal-loop steady map
+        // about this axis, exactly quadratic in the rate (docs/coupled.md), from three
+        // rates (not the calibrated model: its own error would leak into D).
+        let st = |w: f64| -> Result<[f64; 2]> {
+            let x = steady_state(
+                &unit.truth,
+                &Condition {
+                    phi_x: p.phi_x,
+                    phi_y: p.phi_y,
+                    omega_s: p.omega_s,
+                    omega_c: axis.direction() * w,
+                },
+            )?;
+            Ok([x.i_x, x.i_y])
+        };
+        let (i0, ip, im) = (st(0.0)?, st(to)?, st(from)?);
+        let quad = |w: f64| -> [f64; 2] {
+            let u = w / to;
+            let f = |r: usize| {
+                i0[r] + 0.5 * (ip[r] - im[r]) * u + 0.5 * (ip[r] + im[r] - 2.0 * i0[r]) * u * u
+            };
+            [f(0), f(1)]
+        };
+        let mut sim = Simulation::at_steady_state(
+            unit,
+            p,
+            axis,
+            from,
+            &cl,
+            ChaCha8Rng::seed_from_u64(derive_seed(s.seed, STREAM_SLEW + 1 + j as u64)),
+        )
+        .map_err(|m| StudyError::invalid(format!("ramp at {p:?}: {m}")))?;
+        let h = sim.h;
+        let n_total = s.ramp_periods * s.steps_per_period;
+        let n_avg = s.ramp_average_periods * s.steps_per_period;
+        let mut k = 0usize;
+        let (mut si, mut sm) = ([0.0; 2], [0.0; 2]);
+        sim.run_with(
+            &[Segment::Ramp {
+                from,
+                to,
+                periods: s.ramp_periods,
+            }],
+            &mut |x| {
+                if k >= n_total - n_avg {
+                    let m = quad(from + a * (k as f64 * h));
+                    si[0] += x.i_x;
+                    si[1] += x.i_y;
+                    sm[0] += m[0];
+                    sm[1] += m[1];
+                }
+                k += 1;
+            },
+        )
+        .map_err(|m| StudyError::invalid(format!("ramp at {p:?}: {m}")))?;
+        for r in 0..2 {
+            d[r][j] = (si[r] - sm[r]) / n_avg as f64 / a;
+        }
+    }
+    let j_design = unit.design.i_rt + 0.5 * unit.design.i_gt;
+    let a = so.jacobian([0.0, 0.0]);
+    let det = a[0][0] * a[1][1] - a[0][1] * a[1][0];
+    let ainv = [
+        [a[1][1] / det, -a[0][1] / det],
+        [-a[1][0] / det, a[0][0] / det],
+    ];
+    let mut re = [[0.0; 2]; 2];
+    for r in 0..2 {
+        for c in 0..2 {
+            re[r][c] = ainv[r][0] * d[0][c] + ainv[r][1] * d[1][c];
+        }
+    }
+    Ok(RateDerivativeTerm {
+        rate_equivalent: re,
+        d,
+        inertia_only: j_design / unit.design.coil_constant(p.phi_x, p.phi_y),
+        kappa: j_design / unit.design.h_s(p.omega_s),
+    })
+}
+
+/// The slew of [`crate::dynamic`] (both axes at once) through MA(T) on the five
+/// sensor streams under `s.sensors`, the coupled estimator `model` plain and extended
+/// by the ω̇_c term (the table's acceleration through the same filter).
+pub fn slew(
+    s: &CoupledLoopSettings,
+    unit: &Unit,
+    model: &CoupledEstimator,
+    term: &RateDerivativeTerm,
+    p: &GridPoint,
+) -> Result<Slew> {
+    let cl = s.eval_loop(s.sensors);
+    let mut sim = Simulation::at_steady_state(
+        unit,
+        p,
+        Axis::X,
+        0.0,
+        &cl,
+        ChaCha8Rng::seed_from_u64(derive_seed(s.seed, STREAM_SLEW)),
+    )
+    .map_err(|m| StudyError::invalid(format!("slew at {p:?}: {m}")))?;
+    let h = sim.h;
+    let n = s.steps_per_period;
+    let mut filt: FilterState<7> = FilterState::new(Filter::MovingAverage, h, n);
+    // Settle at rest with the filter running (as the gyro study).
+    sim.run_with(
+        &[Segment::Hold {
+            rate: 0.0,
+            periods: s.settle_periods,
+            average: true,
+        }],
+        &mut |x| {
+            if let Some((ix, iy)) = x.current_reading {
+                filt.push([
+                    x.tilt_reading.0,
+                    x.tilt_reading.1,
+                    x.spin_rate_reading,
+                    ix,
+                    iy,
+                    0.0,
+                    0.0,
+                ]);
+            }
+        },
+    )
+    .map_err(|m| StudyError::invalid(format!("slew at {p:?}: {m}")))?;
+    let sl = &s.slew;
+    let prof = TableProfile::Slew {
+        rest: sl.rest,
+        acceleration: sl.acceleration,
+        accelerate: sl.accelerate,
+        coast: sl.coast,
+    };
+    let duration = sl.rest + 2.0 * sl.accelerate + sl.coast + sl.after;
+    let (mut t, mut w, mut e, mut ee) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let d = term.d;
+    sim.run_table_profile(&prof, duration, &mut |x| {
+        let (ax, ay) = x.table_acceleration;
+        let o = filt.push([x.tilt.0, x.tilt.1, x.spin_rate, x.i_x, x.i_y, ax, ay]);
+        let tel = Telemetry {
+            phi_x: o[0],
+            phi_y: o[1],
+            omega_s: o[2],
+            i_x: o[3],
+            i_y: o[4],
+        };
+        let r = RateEstimator::estimate(model, &tel);
+        let so = model.coefficients(o[0], o[1], o[2]);
+        let ic = [
+            o[3] - d[0][0] * o[5] - d[0][1] * o[6],
+            o[4] - d[1][0] * o[5] - d[1][1] * o[6],
+        ];
+        let x2 = so.invert(ic).unwrap_or([f64::NAN; 2]);
+        t.push(x.t);
+        w.push([x.table_rate.0, x.table_rate.1]);
+        e.push([r.omega_cx, r.omega_cy]);
+        ee.push(x2);
+    })
+    .map_err(|m| StudyError::invalid(format!("slew at {p:?}: {m}")))?;
+    let tau_f = Filter::MovingAverage.delay(h, n);
+    let (mid, end) = (sl.rest + 0.5 * sl.accelerate, sl.rest + sl.accelerate);
+    let axis = |a: usize| {
+        let acc = [sl.acceleration.0, sl.acceleration.1];
+        let mean = |v: &[[f64; 2]]| {
+            let (mut sum, mut cnt) = (0.0, 0usize);
+            for k in 0..t.len() {
+                if t[k] >= mid && t[k] < end {
+                    sum += v[k][a] - w[k][a];
+                    cnt += 1;
+                }
+            }
+            sum / cnt.max(1) as f64
+        };
+        // The true rate at t − τ_f (the profile is piecewise linear: interpolate).
+        let at = |x: f64| -> f64 {
+            if x <= t[0] {
+                return w[0][a];
+            }
+            let u = (x - t[0]) / h;
+            let k = (u.floor() as usize).min(t.len() - 2);
+            let f = u - k as f64;
+            w[k][a] + f * (w[k + 1][a] - w[k][a])
+        };
+        let (mut me, mut mee, mut se, mut see, mut mr, mut sr, mut cnt) =
+            (0.0f64, 0.0f64, 0.0, 0.0, 0.0f64, 0.0, 0usize);
+        for k in 0..t.len() {
+            if t[k] < 0.1 {
+                continue;
+            }
+            let er = e[k][a] - w[k][a];
+            let ere = ee[k][a] - w[k][a];
+            let res = ee[k][a] - at(t[k] - tau_f);
+            me = me.max(er.abs());
+            mee = mee.max(ere.abs());
+            mr = mr.max(res.abs());
+            se += er * er;
+            see += ere * ere;
+            sr += res * res;
+            cnt += 1;
+        }
+        let c = cnt.max(1) as f64;
+        SlewAxis {
+            acceleration: acc[a],
+            other_acceleration: acc[1 - a],
+            lag: mean(&e),
+            lag_extended: mean(&ee),
+            lag_filter: -acc[a] * tau_f,
+            lag_predicted: -acc[a] * tau_f
+                + term.rate_equivalent[a][0] * acc[0]
+                + term.rate_equivalent[a][1] * acc[1],
+            max_error: me,
+            max_error_extended: mee,
+            rms_error: (se / c).sqrt(),
+            rms_error_extended: (see / c).sqrt(),
+            max_residual_extended: mr,
+            rms_residual_extended: (sr / c).sqrt(),
+        }
+    };
+    Ok(Slew {
+        unit: unit.name.clone(),
+        phi_x: p.phi_x,
+        phi_y: p.phi_y,
+        omega_s: p.omega_s,
+        filter_delay: tau_f,
+        term: *term,
+        axes: [axis(0), axis(1)],
+    })
+}
+
+/// The ideal-loop calibration the study compares against: the steady method on the
+/// full disc grid of ratetable with x, y and xy tests and `surfaces` (docs/coupled.md).
+pub fn ideal_loop_model(
+    unit: &Unit,
+    rates: &TableRates,
+    surfaces: &SurfaceSettings,
+) -> Result<CoupledModel> {
+    let cs = CampaignSettings {
+        rates: rates.clone(),
+        axes: vec![Axis::X, Axis::Y, Axis::XY],
+        ..CampaignSettings::default()
+    };
+    let disc = run_campaign(unit, &Grid::Disc, &cs, &Silent)
+        .with_context(|| format!("{}: steady disc campaign", unit.name))?;
+    let raw = RawData {
+        path: PathBuf::from(format!("{}-disc-raw", unit.name)),
+        lines: (0..disc.raw.len() as u64).map(|l| l + 2).collect(),
+        rows: disc.raw,
+    };
+    Ok(gyrowheel_ratetable::coupled::calibrate(&raw, surfaces, &raw.path.display().to_string())?.0)
+}
+
+/// Runs the study.
+pub fn study(
+    s: &CoupledLoopSettings,
+    units_in: &[StudyUnit<'_>],
+    progress: &dyn Progress,
+) -> Result<CoupledLoopStudy> {
+    s.check()?;
+    ensure!(!units_in.is_empty(), "coupled-loop: no unit");
+    let ncal = 2 + usize::from(s.noisy_calibration);
+    let mut units = Vec::new();
+    let mut models = Vec::new();
+    let mut slew_out = None;
+    let conditions = s.grid.points().len();
+    progress.start(
+        "coupled-loop (calibrations, evaluation runs)",
+        (units_in.len() * (1 + ncal + s.n_eval)) as u64 + 1,
+    );
+    for (ui, su) in units_in.iter().enumerate() {
+        let unit = su.unit;
+        // The reference: the ideal loop, full disc grid (docs/coupled.md).
+        let ideal = ideal_loop_model(unit, &s.rates, &s.reference_surfaces)?;
+        progress.inc(1);
+        let mut cals = Vec::new();
+        let mut compiled: Vec<(String, Box<CoupledEstimator>)> = vec![(
+            "coupled, ideal loop (full disc)".into(),
+            ideal.compile(Path::new("coupled-ideal"))?,
+        )];
+        models.push((unit.name.clone(), "ideal-disc".into(), ideal));
+        let methods: &[&str] = if s.noisy_calibration {
+            &["steady", "closed-loop", "closed-loop-noisy"]
+        } else {
+            &["steady", "closed-loop"]
+        };
+        for &m in methods {
+            let (model, cal) = calibrate(s, unit, m, progress)?;
+            compiled.push((
+                format!("coupled, {m} (reduced disc)"),
+                model.compile(Path::new(m))?,
+            ));
+            models.push((unit.name.clone(), m.into(), model));
+            cals.push(cal);
+        }
+        let mut ests: Vec<(String, Est<'_>)> = compiled
+            .iter()
+            .map(|(n, e)| (n.clone(), Est::Coupled(e)))
+            .collect();
+        if let Some(n) = su.networks {
+            ests.push(("paper networks (Eq. 28)".into(), Est::Paper(n)));
+        }
+        let reference = &compiled[0].1;
+        let mut domain = Sampling {
+            lambda_max_deg: 360.0,
+            ..Sampling::of_unit(unit, s.rate_max)
+        };
+        if let Some((a, b)) = s.eval_spin {
+            domain.spin_min = a;
+            domain.spin_max = b;
+        }
+        let conds = domain.draw(s.n_eval, derive_seed(s.seed, STREAM_CONDITIONS + ui as u64));
+        let outs: Vec<RunOut> = conds
+            .par_iter()
+            .enumerate()
+            .map(|(k, c)| {
+                let r = run_one(s, unit, &ests, reference, c, ui, k);
+                progress.inc(1);
+                r
+            })
+            .collect::<Result<_>>()?;
+        let floor_c = CurrentFloor::new(&s.sensors, s.average_periods * s.steps_per_period);
+        let floor = floor_c.sigma_mean
+            * (outs.iter().map(|o| o.jinv2 / 2.0).sum::<f64>() / outs.len() as f64).sqrt();
+        let n2 = 2.0 * outs.len() as f64;
+        let half = 1.96 / (2.0 * n2).sqrt();
+        let mut names = vec!["exact inverse".to_string()];
+        names.extend(ests.iter().map(|e| e.0.clone()));
+        let rows = names
+            .iter()
+            .enumerate()
+            .map(|(j, name)| {
+                let flat = |v: &dyn Fn(&RunOut) -> [f64; 2]| {
+                    outs.iter()
+                        .flat_map(|o| v(o).into_iter())
+                        .collect::<Vec<f64>>()
+                };
+                let noisy = flat(&|o| o.noisy[j]);
+                let clean = flat(&|o| o.clean[j]);
+                let excess =
+                    flat(&|o| [o.noisy[j][0] - o.noisy[0][0], o.noisy[j][1] - o.noisy[0][1]]);
+                let r = rms(noisy.iter().copied());
+                let ratio = r / floor;
+                let mean_axis =
+                    |a: usize| outs.iter().map(|o| o.clean[j][a]).sum::<f64>() / outs.len() as f64;
+                EstimatorRow {
+                    name: name.clone(),
+                    rms: r,
+                    ratio,
+                    ratio_low: ratio * (1.0 - half),
+                    ratio_high: ratio * (1.0 + half),
+                    excess_rms: rms(excess.iter().copied()),
+                    noise_free_rms: rms(clean.iter().copied()),
+                    noise_free_max: clean
+                        .iter()
+                        .map(|v| if v.is_nan() { f64::INFINITY } else { v.abs() })
+                        .fold(0.0, f64::max),
+                    noise_free_mean: (mean_axis(0), mean_axis(1)),
+                }
+            })
+            .collect();
+        // Columns: 0 exact inverse, 1 ideal loop (full disc), 2 steady (reduced),
+        // 3 closed loop (reduced).
+        let loop_share_rms = rms(outs.iter().flat_map(|o| o.clean[0]));
+        let loop_share_after_rms = rms(outs
+            .iter()
+            .flat_map(|o| (0..2).map(|a| o.clean[0][a] - (o.clean[2][a] - o.clean[3][a]))));
+        if ui == 0 {
+            let p = GridPoint {
+                phi_x: s.slew_tilt * s.slew_lambda.cos(),
+                phi_y: s.slew_tilt * s.slew_lambda.sin(),
+                omega_s: s.slew_omega_s,
+            };
+            let cl_model = &compiled[2].1;
+            let term = rate_derivative_term(s, unit, cl_model, &p)?;
+            slew_out = Some(slew(s, unit, cl_model, &term, &p)?);
+            progress.inc(1);
+        }
+        units.push(UnitResult {
+            unit: unit.name.clone(),
+            calibrations: cals,
+            n_runs: outs.len(),
+            floor,
+            sigma_mean: floor_c.sigma_mean,
+            estimators: rows,
+            loop_share_rms,
+            loop_share_after_rms,
+        });
+    }
+    progress.finish();
+    Ok(CoupledLoopStudy {
+        format: "gyrowheel-coupled-loop/1".into(),
+        version: env!("CARGO_PKG_VERSION").into(),
+        settings: s.clone(),
+        conditions,
+        units,
+        slew: slew_out,
+        models,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_reduced_grid_has_the_documented_conditions() {
+        let g = DiscGrid::default();
+        let p = g.points();
+        assert_eq!(p.len(), (1 + 4 * 16) * 4);
+        assert!(p
+            .iter()
+            .all(|q| q.phi_x.hypot(q.phi_y) <= 4f64.to_radians() + 1e-15));
+        // Every direction of the disc, not only the paper's quadrant.
+        assert!(p.iter().any(|q| q.phi_x < -0.01 && q.phi_y < -0.01));
+    }
+
+    #[test]
+    fn settings_out_of_range_are_refused_by_name() {
+        let ok = CoupledLoopSettings::default();
+        ok.check().unwrap();
+        let bad = |f: &dyn Fn(&mut CoupledLoopSettings), name: &str| {
+            let mut s = ok.clone();
+            f(&mut s);
+            let e = s.check().unwrap_err().to_string();
+            assert!(e.contains(name), "{name}: {e}");
+        };
+        bad(&|s| s.n_eval = 1, "n_eval");
+        bad(&|s| s.rate_max = 5.0, "rate_max");
+        bad(&|s| s.grid.directions = 7, "grid.directions");
+        bad(
+            &|s| s.grid.spin_rates = vec![150.0, 160.0],
+            "grid.spin_rates",
+        );
+        bad(&|s| s.grid.tilts_deg = vec![0.0, 4.0], "grid.tilts_deg");
+        bad(&|s| s.ramp_average_periods = 200, "ramp_average_periods");
+        bad(&|s| s.sensors.current_noise = -1.0, "current_noise");
+        bad(&|s| s.slew.acceleration = (0.1, 0.0), "slew");
+        bad(&|s| s.units.clear(), "units");
+        bad(&|s| s.eval_spin = Some((160.0, 150.0)), "eval_spin");
+    }
+
+    #[test]
+    fn the_exact_inverse_inverts_the_steady_map_of_both_rates() {
+        // At a tilted condition, the steady currents of a general (ω_cx, ω_cy) are
+        // read back to round-off, from a deliberately rough guess of the map.
+        let unit = Unit::design();
+        let (fx, fy, ws) = (-0.04, 0.045, 171.0);
+        let w = [0.031, -0.044];
+        let st = steady_state(
+            &unit.truth,
+            &Condition {
+                phi_x: fx,
+                phi_y: fy,
+                omega_s: ws,
+                omega_c: Vector3::new(w[0], w[1], 0.0),
+            },
+        )
+        .unwrap();
+        // A linear guess from two single-axis secant slopes (no quadratic terms).
+        let i = |wx: f64, wy: f64| {
+            let s = steady_state(
+                &unit.truth,
+                &Condition {
+                    phi_x: fx,
+                    phi_y: fy,
+                    omega_s: ws,
+                    omega_c: Vector3::new(wx, wy, 0.0),
+                },
+            )
+            .unwrap();
+            [s.i_x, s.i_y]
+        };
+        let (i0, ix, iy) = (i(0.0, 0.0), i(0.05, 0.0), i(0.0, 0.05));
+        let mut c = [0.0; 12];
+        c[0] = i0[0];
+        c[1] = i0[1];
+        c[2] = (ix[0] - i0[0]) / 0.05;
+        c[3] = (ix[1] - i0[1]) / 0.05;
+        c[4] = (iy[0] - i0[0]) / 0.05;
+        c[5] = (iy[1] - i0[1]) / 0.05;
+        let g = SecondOrder { c };
+        let lin = g.invert([st.i_x, st.i_y]).unwrap();
+        let e = exact_inverse(&unit, fx, fy, ws, [st.i_x, st.i_y], &g).unwrap();
+        assert!(
+            (e[0] - w[0]).abs() < 1e-13 && (e[1] - w[1]).abs() < 1e-13,
+            "{e:?}"
+        );
+        // The linear guess alone is visibly off: the Newton steps did the work.
+        assert!((lin[0] - w[0]).abs().max((lin[1] - w[1]).abs()) > 1e-7);
+    }
+}
