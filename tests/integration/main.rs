@@ -3,6 +3,7 @@
 mod bad_input;
 mod cli;
 mod coupled;
+mod coupled_loop;
 mod determinism;
 mod fuzz;
 mod gyro;
