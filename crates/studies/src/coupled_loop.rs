@@ -134,7 +134,7 @@ impl DiscGrid {
         );
         let nonzero = self.tilts_deg.iter().filter(|&&t| t > 0.0).count();
         ensure!(
-            nonzero >= 1 + s.deg_xy / 2,
+            nonzero > s.deg_xy / 2,
             "`grid.tilts_deg`: {nonzero} non-zero tilts resolve no surface of total degree {} in (φx, φy) (at least {} needed)",
             s.deg_xy,
             1 + s.deg_xy / 2
