@@ -9,13 +9,12 @@
 //! Writes, in `--out`: `coupled-loop.md`, `coupled-loop.json` and the calibrated models
 //! `model-<unit>-<method>.ron`, each with a `.meta.json` provenance sidecar.
 use crate::progress::Bars;
-use crate::settings_file::{read_ron, read_train, resolve};
+use crate::settings_file::{read_ron, resolve};
 use anyhow::{Context, Result};
 use gyrowheel_dynamics::Unit;
 use gyrowheel_estimator::PaperEstimator;
 use gyrowheel_ratetable::Grid;
 use gyrowheel_studies::coupled_loop::{study, CoupledLoopSettings, StudyUnit};
-use gyrowheel_studies::Progress as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -59,26 +58,15 @@ pub fn load(path: &Path) -> Result<CoupledLoopSettings> {
 /// The paper's networks of `unit`: steady campaign on the disc grid (x, y), trained
 /// with the settings' training file, seed and GA generations.
 pub fn networks(s: &CoupledLoopSettings, unit: &Unit, bars: &Bars) -> Result<PaperEstimator> {
-    let mut train = read_train(&s.train)?;
-    if let Some(g) = s.ga_generations {
-        train.ga.generations = g;
-    }
-    train
-        .check()
-        .with_context(|| s.train.display().to_string())?;
-    let camp = gyrowheel_studies::campaign(unit, &Grid::Disc, &Default::default(), bars)?;
-    bars.start(
-        &format!("train (GA-ANN, {}, disc grid)", unit.name),
-        gyrowheel_studies::pipeline::training_steps(&train),
-    );
-    let model = gyrowheel_gaann::train_paper_model(
-        &gyrowheel_studies::campaign_data(&camp.fits, "steady campaign, disc grid"),
-        &train,
+    crate::gyro::networks_on(
+        unit,
+        &Grid::Disc,
+        "disc grid",
+        &s.train,
+        s.ga_generations,
         s.seed,
-        &mut gyrowheel_studies::pipeline::TrainProgress(bars),
-    )?;
-    bars.finish();
-    Ok(PaperEstimator::from_model(&model)?)
+        bars,
+    )
 }
 
 pub fn run(args: Args) -> Result<()> {

@@ -16,7 +16,7 @@ use anyhow::{Context, Result};
 use gyrowheel_dynamics::Unit;
 use gyrowheel_estimator::coupled::CoupledEstimator;
 use gyrowheel_estimator::PaperEstimator;
-use gyrowheel_ratetable::{run_campaign, Axis, CampaignSettings, Grid, RawData};
+use gyrowheel_ratetable::Grid;
 use gyrowheel_studies::dynamic::{exact_estimator, study, Estimator, GyroSettings};
 use gyrowheel_studies::Progress as _;
 use std::path::{Path, PathBuf};
@@ -56,22 +56,45 @@ pub fn load(path: &Path) -> Result<GyroSettings> {
 /// The paper's networks of `unit` (steady campaign on the paper grid, the settings'
 /// training file and seed).
 pub fn networks(s: &GyroSettings, unit: &Unit, bars: &Bars) -> Result<PaperEstimator> {
-    let mut train = read_train(&s.train)?;
-    if let Some(g) = s.ga_generations {
-        train.ga.generations = g;
+    networks_on(
+        unit,
+        &Grid::Paper,
+        "paper grid",
+        &s.train,
+        s.ga_generations,
+        s.seed,
+        bars,
+    )
+}
+
+/// The paper's networks of `unit` trained for a command: a steady campaign on `grid`
+/// (named `grid_name`), the training file `train` with its GA generations overridden
+/// when given, the master seed `seed`.
+pub fn networks_on(
+    unit: &Unit,
+    grid: &Grid,
+    grid_name: &str,
+    train: &Path,
+    ga_generations: Option<usize>,
+    seed: u64,
+    bars: &Bars,
+) -> Result<PaperEstimator> {
+    let mut settings = read_train(train)?;
+    if let Some(g) = ga_generations {
+        settings.ga.generations = g;
     }
-    train
+    settings
         .check()
-        .with_context(|| s.train.display().to_string())?;
-    let camp = gyrowheel_studies::campaign(unit, &Grid::Paper, &Default::default(), bars)?;
+        .with_context(|| train.display().to_string())?;
+    let camp = gyrowheel_studies::campaign(unit, grid, &Default::default(), bars)?;
     bars.start(
-        "train (GA-ANN)",
-        gyrowheel_studies::pipeline::training_steps(&train),
+        &format!("train (GA-ANN, {}, {grid_name})", unit.name),
+        gyrowheel_studies::pipeline::training_steps(&settings),
     );
     let model = gyrowheel_gaann::train_paper_model(
-        &gyrowheel_studies::campaign_data(&camp.fits, "steady campaign, paper grid"),
-        &train,
-        s.seed,
+        &gyrowheel_studies::campaign_data(&camp.fits, &format!("steady campaign, {grid_name}")),
+        &settings,
+        seed,
         &mut gyrowheel_studies::pipeline::TrainProgress(bars),
     )?;
     bars.finish();
@@ -81,21 +104,13 @@ pub fn networks(s: &GyroSettings, unit: &Unit, bars: &Bars) -> Result<PaperEstim
 /// The coupled estimator of `unit` (steady campaign on the disc grid, x, y and xy
 /// tests, the default surfaces).
 pub fn coupled(unit: &Unit, bars: &Bars) -> Result<Box<CoupledEstimator>> {
-    let cs = CampaignSettings {
-        axes: vec![Axis::X, Axis::Y, Axis::XY],
-        ..CampaignSettings::default()
-    };
     bars.start("coupled calibration (disc campaign)", 1);
-    let disc = run_campaign(unit, &Grid::Disc, &cs, &gyrowheel_ratetable::Silent)?;
-    let raw = RawData {
-        path: PathBuf::from(format!("{}-disc-raw", unit.name)),
-        lines: (0..disc.raw.len() as u64).map(|l| l + 2).collect(),
-        rows: disc.raw,
-    };
-    let (model, _) = gyrowheel_ratetable::coupled::calibrate(
-        &raw,
+    let label = format!("{}-disc-raw", unit.name);
+    let (model, _, _) = gyrowheel_studies::coupled::steady_disc_calibration(
+        unit,
         &Default::default(),
-        &raw.path.display().to_string(),
+        &Default::default(),
+        &label,
     )?;
     bars.finish();
     Ok(model.compile(Path::new("coupled"))?)

@@ -207,6 +207,37 @@ fn ann_estimate(nets: &[gyrowheel_gaann::FittedNetwork], kappa: f64, t: &Telemet
     }
 }
 
+/// The coupled model of `unit` from the ideal loop: a steady campaign (model.md §6) on
+/// the disc grid with tests about x_c, y_c and the 45° diagonal at `rates`, fitted per
+/// condition and by `surfaces` (docs/coupled.md). `label` names the campaign's rows in
+/// the model file and in messages. Returns the model, its per-condition fits and the
+/// campaign's Eq. (20) fits (what the paper's networks train on).
+pub fn steady_disc_calibration(
+    unit: &Unit,
+    rates: &TableRates,
+    surfaces: &gyrowheel_ratetable::coupled::SurfaceSettings,
+    label: &str,
+) -> Result<(
+    gyrowheel_estimator::coupled::file::CoupledModel,
+    Vec<gyrowheel_ratetable::coupled::ConditionFit>,
+    Vec<gyrowheel_ratetable::FitRow>,
+)> {
+    let cs = CampaignSettings {
+        rates: rates.clone(),
+        axes: vec![Axis::X, Axis::Y, Axis::XY],
+        ..CampaignSettings::default()
+    };
+    let disc = run_campaign(unit, &Grid::Disc, &cs, &Silent)
+        .with_context(|| format!("{label}: steady disc campaign"))?;
+    let raw = RawData {
+        path: PathBuf::from(label),
+        lines: (0..disc.raw.len() as u64).map(|l| l + 2).collect(),
+        rows: disc.raw,
+    };
+    let (model, fits) = gyrowheel_ratetable::coupled::calibrate(&raw, surfaces, label)?;
+    Ok((model, fits, disc.fits))
+}
+
 /// Runs the whole study on `units` with the paper's networks trained by `train`.
 pub fn study(
     settings: &StudySettings,
@@ -225,24 +256,13 @@ pub fn study(
     for (ui, su) in units_in.iter().enumerate() {
         let unit = su.unit;
         let t0 = Instant::now();
-        let cs = CampaignSettings {
-            rates: settings.rates.clone(),
-            axes: vec![Axis::X, Axis::Y, Axis::XY],
-            ..CampaignSettings::default()
-        };
-        let disc = run_campaign(unit, &Grid::Disc, &cs, &Silent)
-            .with_context(|| format!("{}: disc campaign", unit.name))?;
-        progress.inc(1);
-        let raw = RawData {
-            path: PathBuf::from(format!("{}-disc-raw", unit.name)),
-            lines: (0..disc.raw.len() as u64).map(|l| l + 2).collect(),
-            rows: disc.raw.clone(),
-        };
-        let (model, fits) = gyrowheel_ratetable::coupled::calibrate(
-            &raw,
+        let (model, fits, disc_fits) = steady_disc_calibration(
+            unit,
+            &settings.rates,
             &settings.surfaces,
-            &raw.path.display().to_string(),
+            &format!("{}-disc-raw", unit.name),
         )?;
+        progress.inc(1);
         let coupled: Box<CoupledEstimator> = model.compile(Path::new("coupled"))?;
         progress.inc(1);
         let ann = if settings.networks {
@@ -277,7 +297,7 @@ pub fn study(
         };
         let est_d = if settings.networks {
             let nets_d = gyrowheel_gaann::train_paper_model(
-                &crate::campaign_data(&disc.fits, "disc grid"),
+                &crate::campaign_data(&disc_fits, "disc grid"),
                 train,
                 settings.seed,
                 &mut NoObserver,

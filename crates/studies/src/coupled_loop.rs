@@ -951,19 +951,13 @@ pub fn ideal_loop_model(
     rates: &TableRates,
     surfaces: &SurfaceSettings,
 ) -> Result<CoupledModel> {
-    let cs = CampaignSettings {
-        rates: rates.clone(),
-        axes: vec![Axis::X, Axis::Y, Axis::XY],
-        ..CampaignSettings::default()
-    };
-    let disc = run_campaign(unit, &Grid::Disc, &cs, &Silent)
-        .with_context(|| format!("{}: steady disc campaign", unit.name))?;
-    let raw = RawData {
-        path: PathBuf::from(format!("{}-disc-raw", unit.name)),
-        lines: (0..disc.raw.len() as u64).map(|l| l + 2).collect(),
-        rows: disc.raw,
-    };
-    Ok(gyrowheel_ratetable::coupled::calibrate(&raw, surfaces, &raw.path.display().to_string())?.0)
+    Ok(crate::coupled::steady_disc_calibration(
+        unit,
+        rates,
+        surfaces,
+        &format!("{}-disc-raw", unit.name),
+    )?
+    .0)
 }
 
 /// Runs the study.

@@ -37,9 +37,7 @@ use gyrowheel_estimator::coupled::{ChebBasis, CoupledEstimator, Scaling, SecondO
 use gyrowheel_estimator::{PaperEstimator, RateEstimator, Telemetry};
 use gyrowheel_gaann::{derive_seed, NoObserver, TrainSettings};
 use gyrowheel_ratetable::coupled::{ConditionFit, SurfaceSettings};
-use gyrowheel_ratetable::{
-    run_campaign, Axis, CampaignSettings, Grid, RawData, Silent, TableRates,
-};
+use gyrowheel_ratetable::{run_campaign, CampaignSettings, Grid, Silent, TableRates};
 use nalgebra::{DMatrix, DVector, Vector3};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -257,8 +255,10 @@ impl RangeStudy {
 
 /// The ω_cz terms of the coupled model, for a rate ω_cz known from another sensor:
 ///
-///     i_k = b_k + a_kx ωx + a_ky ωy + q_kxx ωx² + q_kyy ωy² + q_kxy ωx ωy
-///           + a_kz ωz + q_kzz ωz² + q_kxz ωx ωz + q_kyz ωy ωz,   k ∈ {x, y}
+/// ```text
+/// i_k = b_k + a_kx ωx + a_ky ωy + q_kxx ωx² + q_kyy ωy² + q_kxy ωx ωy
+///       + a_kz ωz + q_kzz ωz² + q_kxz ωx ωz + q_kyz ωy ωz,   k ∈ {x, y}
+/// ```
 ///
 /// (the second-order form of docs/coupled.md with ω_cz: the body rates of Eqs. 2–4
 /// are affine in ω_c = (ωx, ωy, ωz), so the held currents are a quadratic in all
@@ -477,21 +477,9 @@ fn coupled_calibration(
     Scaling,
     Calibration,
 )> {
-    let cs = CampaignSettings {
-        rates: rates.clone(),
-        axes: vec![Axis::X, Axis::Y, Axis::XY],
-        ..CampaignSettings::default()
-    };
-    let disc = run_campaign(unit, &Grid::Disc, &cs, &Silent)
-        .with_context(|| format!("{}: {name} disc campaign", unit.name))?;
-    let raw = RawData {
-        path: PathBuf::from(format!("{}-{name}-disc-raw", unit.name)),
-        lines: (0..disc.raw.len() as u64).map(|l| l + 2).collect(),
-        rows: disc.raw,
-    };
-    let (model, fits) =
-        gyrowheel_ratetable::coupled::calibrate(&raw, surfaces, &raw.path.display().to_string())?;
-    let est = model.compile(&raw.path)?;
+    let label = format!("{}-{name}-disc-raw", unit.name);
+    let (model, fits, _) = crate::coupled::steady_disc_calibration(unit, rates, surfaces, &label)?;
+    let est = model.compile(std::path::Path::new(&label))?;
     let scaling = Scaling {
         tilt_max: model.tilt_max,
         spin_mid: model.spin_mid,
