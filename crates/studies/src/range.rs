@@ -947,6 +947,7 @@ pub fn study(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use gyrowheel_ratetable::{Axis, RawData};
 
     #[test]
     fn quartic_through_recovers_a_polynomial() {
