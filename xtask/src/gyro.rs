@@ -116,6 +116,27 @@ pub fn coupled(unit: &Unit, bars: &Bars) -> Result<Box<CoupledEstimator>> {
     Ok(model.compile(Path::new("coupled"))?)
 }
 
+/// The estimators calibrated once for `unit`, as the settings ask: the paper's networks
+/// (`networks`) and the coupled estimator (`coupled`).
+#[allow(clippy::type_complexity)]
+fn calibrated(
+    s: &GyroSettings,
+    unit: &Unit,
+    bars: &Bars,
+) -> Result<(Option<PaperEstimator>, Option<Box<CoupledEstimator>>)> {
+    let nets = if s.networks {
+        Some(networks(s, unit, bars)?)
+    } else {
+        None
+    };
+    let coupled_est = if s.coupled {
+        Some(coupled(unit, bars)?)
+    } else {
+        None
+    };
+    Ok((nets, coupled_est))
+}
+
 /// `--envelope FILE`: the gyro study at every condition of FILE.
 fn run_envelope(args: &Args, path: &Path) -> Result<()> {
     use gyrowheel_studies::gyro_envelope::{envelope, EnvelopeSettings};
@@ -129,16 +150,7 @@ fn run_envelope(args: &Args, path: &Path) -> Result<()> {
     let t0 = Instant::now();
     let unit = Unit::load(&s.unit)?;
     e.check(&unit).with_context(|| path.display().to_string())?;
-    let nets = if s.networks {
-        Some(networks(&s, &unit, &bars)?)
-    } else {
-        None
-    };
-    let coupled_est = if s.coupled {
-        Some(coupled(&unit, &bars)?)
-    } else {
-        None
-    };
+    let (nets, coupled_est) = calibrated(&s, &unit, &bars)?;
     let env = envelope(&e, &s, &unit, nets.as_ref(), coupled_est.as_deref(), &bars)?;
     let prov = gyrowheel_report::provenance(
         "gyrowheel xtask gyro --envelope",
@@ -179,16 +191,7 @@ pub fn run(args: Args) -> Result<()> {
     let t0 = Instant::now();
     let unit = Unit::load(&s.unit)?;
     let exact = exact_estimator(&s, &unit)?;
-    let nets = if s.networks {
-        Some(networks(&s, &unit, &bars)?)
-    } else {
-        None
-    };
-    let coupled_est = if s.coupled {
-        Some(coupled(&unit, &bars)?)
-    } else {
-        None
-    };
+    let (nets, coupled_est) = calibrated(&s, &unit, &bars)?;
     let mut ests = vec![("eq18-exact".to_string(), Estimator::Exact(exact))];
     if let Some(n) = &nets {
         ests.push(("paper".to_string(), Estimator::Paper(n)));
