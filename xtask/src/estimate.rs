@@ -4,7 +4,9 @@
 //! chosen by the model file's `kind`.
 //!
 //! Reads telemetry columns `phi_x, phi_y, omega_s, i_x, i_y` (rad, rad/s, A; any order,
-//! extra columns carried through), writes every input column in order, then
+//! extra columns carried through), and for a coupled model with the terms, the optional
+//! inputs `omega_cz` (rad/s, from another sensor) and `omega_dot_cx, omega_dot_cy`
+//! (rad/s², e.g. the commanded acceleration); writes every input column in order, then
 //! `omega_cx, omega_cy` (rad/s) and `in_envelope`. Input columns already named like an
 //! output column are replaced (not duplicated). Rows outside the model's envelope are
 //! computed and flagged `in_envelope = false`, never silently extrapolated. On any
@@ -12,9 +14,11 @@
 //! output file.
 use anyhow::{Context, Result};
 use gyrowheel_estimator::coupled::file::{CoupledModel, KIND_COUPLED};
+use gyrowheel_estimator::coupled::{AuxRates, ExtendedCoupled};
 use gyrowheel_estimator::model::KIND_PAPER;
 use gyrowheel_estimator::{
-    load_estimator, parse_header, EnvelopeFlags, RateColumns, RateEstimator, TelemetryColumns,
+    load_estimator, parse_header, EnvelopeFlags, RateColumns, RateEstimator, Telemetry,
+    TelemetryColumns,
 };
 use gyrowheel_io::stream::{push_f64, push_field};
 use gyrowheel_io::{IoError, Provenance, RawRow, StreamWriter, TableHeader, TableReader};
@@ -37,10 +41,22 @@ pub struct Args {
 
 const INPUTS: [&str; 5] = ["phi_x", "phi_y", "omega_s", "i_x", "i_y"];
 const OUTPUTS: [&str; 3] = ["omega_cx", "omega_cy", "in_envelope"];
+/// Optional inputs of the extended coupled model: ω_cz, ω̇_cx, ω̇_cy.
+const AUX: [&str; 3] = ["omega_cz", "omega_dot_cx", "omega_dot_cy"];
+
+/// The extended coupled estimator and where its optional inputs are in the telemetry.
+#[derive(Clone, Copy)]
+struct AuxColumns<'a> {
+    est: &'a ExtendedCoupled,
+    omega_z: Option<usize>,
+    omega_dot: Option<[usize; 2]>,
+}
 
 /// A loaded model of either kind, with what the provenance records of it.
 struct Loaded {
     estimator: Box<dyn RateEstimator + Send + Sync>,
+    /// The coupled model with its ω_cz and ω̇_c terms (coupled kind only).
+    extended: Option<Box<ExtendedCoupled>>,
     envelope: gyrowheel_estimator::model::Envelope,
     info: serde_json::Value,
 }
@@ -53,6 +69,7 @@ fn load_any(path: &std::path::Path) -> Result<Loaded> {
     let header = parse_header(path, &text)?;
     if header.kind == KIND_COUPLED {
         let (m, est) = CoupledModel::load(path)?;
+        let ext = m.compile_extended(path)?;
         return Ok(Loaded {
             estimator: est,
             envelope: m.envelope,
@@ -62,7 +79,10 @@ fn load_any(path: &std::path::Path) -> Result<Loaded> {
                 "producer": m.producer,
                 "data": m.data,
                 "method": "coupled second-order current model, inverted for (omega_cx, omega_cy)",
+                "omega_z_terms": ext.has_omega_z_terms(),
+                "rate_derivative_term": ext.has_rate_derivative_term(),
             }),
+            extended: Some(ext),
         });
     }
     // the paper's kind, or an error naming the unknown kind
@@ -81,6 +101,7 @@ fn load_any(path: &std::path::Path) -> Result<Loaded> {
             "method": "Zhao et al. 2017 Eq. (28): omega_cx = -k_ty*i_y - delta_rex, omega_cy = k_tx*i_x - delta_rey, networks of Eq. (26)",
         }),
         estimator: Box::new(loaded.estimator),
+        extended: None,
     })
 }
 
@@ -130,6 +151,9 @@ fn run_plain(args: &Args, block: usize) -> Option<Result<()>> {
     let _ = gyrowheel_io::install_interrupt_cleanup();
     let loaded = load_any(&args.model).ok()?;
     let head = TableReader::open(&args.input).ok()?.header().clone();
+    if AUX.iter().any(|c| head.index_of(c).is_some()) {
+        return None;
+    }
     let idx: Vec<usize> = INPUTS
         .iter()
         .map(|c| head.require(c))
@@ -397,6 +421,7 @@ pub fn run_chunked(args: Args, chunk_rows: usize) -> Result<()> {
         .iter()
         .map(|c| head.require(c))
         .collect::<Result<_, _>>()?;
+    let aux = aux_columns(&args, &loaded, &head)?;
 
     // every input column in order, except ones named like an output (replaced)
     let carried = head.extra_columns(&OUTPUTS);
@@ -449,7 +474,7 @@ pub fn run_chunked(args: Args, chunk_rows: usize) -> Result<()> {
         loop {
             let parts: Vec<Result<Part, IoError>> = chunk[..n]
                 .par_chunks(PART_ROWS)
-                .map(|rows| estimate_part(est, &head, &idx, &carried, rows))
+                .map(|rows| estimate_part(est, aux, &head, &idx, &carried, rows))
                 .collect();
             for p in parts {
                 let p = p?;
@@ -486,9 +511,70 @@ pub fn run_chunked(args: Args, chunk_rows: usize) -> Result<()> {
     Ok(())
 }
 
-/// Parses, estimates (one batched call) and formats a run of rows.
+/// The optional inputs of the telemetry, checked against the model: both ω̇ columns or
+/// neither, and a coupled model with the terms of every one given.
+fn aux_columns<'a>(
+    args: &Args,
+    loaded: &'a Loaded,
+    head: &TableHeader,
+) -> Result<Option<AuxColumns<'a>>> {
+    let [z, dx, dy] = AUX.map(|c| head.index_of(c));
+    if z.is_none() && dx.is_none() && dy.is_none() {
+        return Ok(None);
+    }
+    let given: Vec<&str> = AUX
+        .iter()
+        .zip([z, dx, dy])
+        .filter(|(_, i)| i.is_some())
+        .map(|(c, _)| *c)
+        .collect();
+    let Some(est) = loaded.extended.as_deref() else {
+        anyhow::bail!(
+            "{}: column(s) {} are inputs of the coupled model only; {} is a model of kind `{KIND_PAPER}`",
+            args.input.display(),
+            given.join(", "),
+            args.model.display()
+        );
+    };
+    let omega_dot = match (dx, dy) {
+        (Some(a), Some(b)) => Some([a, b]),
+        (None, None) => None,
+        (Some(_), None) | (None, Some(_)) => anyhow::bail!(
+            "{}: the angular acceleration needs both columns omega_dot_cx and omega_dot_cy (rad/s²); only {} is present",
+            args.input.display(),
+            if dx.is_some() { "omega_dot_cx" } else { "omega_dot_cy" }
+        ),
+    };
+    if z.is_some() && !est.has_omega_z_terms() {
+        anyhow::bail!(
+            "{}: column omega_cz is given, but the coupled model {} has no omega_cz terms (calibrate it with omega_z tests)",
+            args.input.display(),
+            args.model.display()
+        );
+    }
+    if omega_dot.is_some() && !est.has_rate_derivative_term() {
+        anyhow::bail!(
+            "{}: columns omega_dot_cx, omega_dot_cy are given, but the coupled model {} has no omega-dot term (calibrate it with ramp tests)",
+            args.input.display(),
+            args.model.display()
+        );
+    }
+    eprintln!(
+        "estimate: using {} (the coupled model's extension terms)",
+        given.join(", ")
+    );
+    Ok(Some(AuxColumns {
+        est,
+        omega_z: z,
+        omega_dot,
+    }))
+}
+
+/// Parses, estimates (one batched call; row by row with the extended coupled model
+/// when the telemetry has its optional inputs) and formats a run of rows.
 fn estimate_part(
     est: &(dyn RateEstimator + Sync),
+    aux: Option<AuxColumns<'_>>,
     head: &TableHeader,
     idx: &[usize],
     carried: &[usize],
@@ -504,25 +590,53 @@ fn estimate_part(
     let mut omega_cx = vec![0.0; m];
     let mut omega_cy = vec![0.0; m];
     let mut flags = vec![EnvelopeFlags::IN; m];
-    est.estimate_columns(
-        TelemetryColumns {
-            phi_x: &cols[0],
-            phi_y: &cols[1],
-            omega_s: &cols[2],
-            i_x: &cols[3],
-            i_y: &cols[4],
-        },
-        RateColumns {
-            omega_cx: &mut omega_cx,
-            omega_cy: &mut omega_cy,
-            flags: &mut flags,
-        },
-    )
-    .map_err(|e| IoError::Csv {
-        path: head.path.clone(),
-        line: rows[0].line(),
-        message: format!("estimating: {e}"),
-    })?;
+    if let Some(a) = aux {
+        for (k, r) in rows.iter().enumerate() {
+            let ar = AuxRates {
+                omega_z: a.omega_z.map(|i| head.f64_at(r, i)).transpose()?,
+                omega_dot: match a.omega_dot {
+                    Some([i, j]) => Some([head.f64_at(r, i)?, head.f64_at(r, j)?]),
+                    None => None,
+                },
+            };
+            let t = Telemetry {
+                phi_x: cols[0][k],
+                phi_y: cols[1][k],
+                omega_s: cols[2][k],
+                i_x: cols[3][k],
+                i_y: cols[4][k],
+            };
+            // The terms were checked against the columns in `aux_columns`.
+            let e = a.est.estimate_with(&t, &ar).map_err(|e| IoError::Csv {
+                path: head.path.clone(),
+                line: r.line(),
+                message: format!("estimating: {e}"),
+            })?;
+            omega_cx[k] = e.omega_cx;
+            omega_cy[k] = e.omega_cy;
+            flags[k] = e.flags;
+        }
+    } else {
+        est.estimate_columns(
+            TelemetryColumns {
+                phi_x: &cols[0],
+                phi_y: &cols[1],
+                omega_s: &cols[2],
+                i_x: &cols[3],
+                i_y: &cols[4],
+            },
+            RateColumns {
+                omega_cx: &mut omega_cx,
+                omega_cy: &mut omega_cy,
+                flags: &mut flags,
+            },
+        )
+        .map_err(|e| IoError::Csv {
+            path: head.path.clone(),
+            line: rows[0].line(),
+            message: format!("estimating: {e}"),
+        })?;
+    }
     let mut text = Vec::with_capacity(m * 96);
     let mut counts = [0usize; 4];
     for (k, r) in rows.iter().enumerate() {
@@ -796,6 +910,125 @@ mod tests {
             "{cx} {cy}"
         );
         assert_eq!(t.str_column("in_envelope").unwrap(), ["true"]);
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    /// The coupled model i = ω + (1.5 ω_cz, −0.5 ω_cz) + 0.07 ω̇ (constant ω_cz and ω̇_c
+    /// surfaces): with the columns `omega_cz`, `omega_dot_cx`, `omega_dot_cy` the command
+    /// removes those terms; without them it reads them as rate; refused cleanly when a
+    /// column is missing its partner or the model lacks the terms.
+    #[test]
+    fn coupled_extension_columns_are_used() {
+        let d = dir("coupled-ext");
+        let surf = |names: &[&str], v: &dyn Fn(&str) -> f64| -> String {
+            names
+                .iter()
+                .map(|n| {
+                    format!(
+                        "(name: \"{n}\", coef: [{:?}], residual_max: 0.0, value_max: 1.0)",
+                        v(n)
+                    )
+                })
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        let base = surf(&gyrowheel_estimator::coupled::COEF_NAMES, &|n| {
+            f64::from(u8::from(n == "a_xx" || n == "a_yy"))
+        });
+        let ext = gyrowheel_estimator::coupled::EXT_NAMES;
+        let z = surf(&ext[..8], &|n| match n {
+            "a_xz" => 1.5,
+            "a_yz" => -0.5,
+            _ => 0.0,
+        });
+        let dd = surf(&ext[8..], &|n| {
+            if n == "d_xx" || n == "d_yy" {
+                0.07
+            } else {
+                0.0
+            }
+        });
+        let head = format!(
+            "(format_version: 1, kind: \"{KIND_COUPLED}\", producer: \"test\", data: \"\", settings: {{}}, \
+             envelope: (tilt_max: 0.07, spin_min: 130.0, spin_max: 190.0, lambda_min: 0.0, lambda_max: 6.283185307179586), \
+             deg_xy: 0, deg_z: 0, tilt_max: 0.07, spin_mid: 160.0, spin_half: 30.0, kappa: 0.0, surfaces: [{base}]"
+        );
+        let full = d.join("full.ron");
+        std::fs::write(
+            &full,
+            format!("{head}, omega_z_surfaces: [{z}], rate_derivative_surfaces: [{dd}])"),
+        )
+        .unwrap();
+        let plain = d.join("plain.ron");
+        std::fs::write(&plain, format!("{head})")).unwrap();
+        let (wx, wy, wz, ax, ay) = (1e-4, -2e-4, 0.03, 0.01, -0.02);
+        let (ix, iy) = (wx + 1.5 * wz + 0.07 * ax, wy - 0.5 * wz + 0.07 * ay);
+        let input = d.join("tel.csv");
+        std::fs::write(
+            &input,
+            format!("phi_x,phi_y,omega_s,i_x,i_y,omega_cz,omega_dot_cx,omega_dot_cy\n0.01,-0.02,150,{ix:?},{iy:?},{wz:?},{ax:?},{ay:?}\n"),
+        )
+        .unwrap();
+        let output = d.join("out.csv");
+        run(Args {
+            model: full.clone(),
+            input: input.clone(),
+            output: output.clone(),
+        })
+        .unwrap();
+        let t = Table::read(&output).unwrap();
+        let cx = t.f64_column("omega_cx").unwrap()[0];
+        let cy = t.f64_column("omega_cy").unwrap()[0];
+        assert!(
+            (cx - wx).abs() < 1e-15 && (cy - wy).abs() < 1e-15,
+            "{cx} {cy}"
+        );
+        assert_eq!(t.f64_column("omega_cz").unwrap(), [wz]);
+        std::fs::remove_file(&output).unwrap();
+        // a model without the terms: refused, naming the column and the model
+        let e = run(Args {
+            model: plain.clone(),
+            input: input.clone(),
+            output: output.clone(),
+        })
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("omega_cz") && e.contains("plain.ron"), "{e}");
+        assert!(!output.exists());
+        // half an acceleration: refused
+        let half = d.join("half.csv");
+        std::fs::write(
+            &half,
+            format!(
+                "phi_x,phi_y,omega_s,i_x,i_y,omega_dot_cx\n0.01,-0.02,150,{ix:?},{iy:?},{ax:?}\n"
+            ),
+        )
+        .unwrap();
+        let e = run(Args {
+            model: full.clone(),
+            input: half,
+            output: output.clone(),
+        })
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("omega_dot_cy"), "{e}");
+        assert!(!output.exists());
+        // a bad aux value names the line and the column
+        let bad = d.join("bad.csv");
+        std::fs::write(
+            &bad,
+            format!("phi_x,phi_y,omega_s,i_x,i_y,omega_cz\n0.01,-0.02,150,{ix:?},{iy:?},{wz:?}\n0.01,-0.02,150,{ix:?},{iy:?},x\n"),
+        )
+        .unwrap();
+        let e = run(Args {
+            model: full,
+            input: bad,
+            output: output.clone(),
+        })
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("line 3") && e.contains("omega_cz"), "{e}");
+        assert!(!output.exists());
         let _ = std::fs::remove_dir_all(&d);
     }
 

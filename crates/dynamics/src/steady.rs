@@ -258,3 +258,64 @@ pub fn steady_state_with(
 pub fn steady_state(p: &Params, cond: &Condition) -> Result<SteadyState, SteadyError> {
     steady_state_with(p, cond, DEFAULT_POINTS)
 }
+
+/// The ω̇_c term of the held currents, D = ∂ī/∂ω̇_c (A per rad/s²; rows (i_x, i_y),
+/// columns (ω̇_cx, ω̇_cy)), at the condition's tilt and spin rate, by the periodic
+/// trapezoidal rule with `n` points.
+///
+/// With the sensor motion held (the ideal rebalance loop of model.md §6) and a case
+/// rate that varies in time, the body rates of Eqs. (2)–(4) stay affine in ω_c and
+/// their rates ω̇_b are affine in ω̇_c with coefficients that depend on the gimbal
+/// angles only (the rotations from F_c to each body). The inertia force of Eq. (9) is
+/// linear in ω̇_b, and the coil mapping is linear, so at every instant
+///
+/// ```text
+/// i(t) = i_steady(θz(t), ω_c(t)) + D_inst(θz(t)) ω̇_c(t)
+/// ```
+///
+/// exactly, and D_inst does not depend on ω_c. D is its mean over one spin period: the
+/// inertia torque the coils must supply to turn the held rotor with the case. For a
+/// small tilt its diagonal is J/k_c(φ) with J = I_rt + I_gt/2 (the rotor's transverse
+/// inertia and half the gimbal's, whose spin-averaged share is half), and its
+/// off-diagonal vanishes; the tests check both. The ω_c of `cond` is not used.
+///
+/// For a slowly varying rate, the mean current over a spin period is then
+/// ī = ī_steady(ω̄_c) + D ω̇_c (to first order in ω̇_c and up to a spin-phase ripple
+/// of zero mean): the quasi-static model extended by one term.
+pub fn rate_derivative_term(
+    p: &Params,
+    cond: &Condition,
+    n: usize,
+) -> Result<[[f64; 2]; 2], SteadyError> {
+    let cond = Condition {
+        omega_c: Vector3::zeros(),
+        ..*cond
+    };
+    cond.validate()?;
+    let n = n.max(1);
+    let mut d = [[0.0; 2]; 2];
+    for k in 0..n {
+        let theta_z = std::f64::consts::TAU * k as f64 / n as f64;
+        let (state, qdd) = sensor_motion(cond.phi_x, cond.phi_y, cond.omega_s, theta_z);
+        let base = inverse_dynamics(p, &state, &CaseMotion::default(), &qdd);
+        for (j, e) in [Vector3::x(), Vector3::y()].into_iter().enumerate() {
+            let case = CaseMotion {
+                omega: Vector3::zeros(),
+                omega_dot: e,
+            };
+            // Inverse dynamics is affine in ω̇_c: the difference is the linear part.
+            let tg = inverse_dynamics(p, &state, &case, &qdd) - base;
+            let (ix, iy) =
+                currents_for_torques(p, &state.q, tg.x, tg.y).ok_or(SteadyError::Singular)?;
+            d[0][j] += ix;
+            d[1][j] += iy;
+        }
+    }
+    let inv = 1.0 / n as f64;
+    for row in &mut d {
+        for v in row {
+            *v *= inv;
+        }
+    }
+    Ok(d)
+}

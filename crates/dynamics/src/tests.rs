@@ -728,3 +728,141 @@ fn hand_written_forward_dynamics_matches_the_general_route() {
     // Not a bit-identical copy by accident either: the routes round differently.
     assert!(worst > 0.0);
 }
+
+/// The mean held currents over one spin period that starts at spin angle `theta0`,
+/// with a case rate ramping through the condition's ω_c at `a` (ω_c(t) = ω_c + a (t −
+/// T/2), ω̇_c = a): the inverse dynamics of the held sensor motion at `n` points.
+fn ramp_mean_currents(cond: &Condition, a: Vector3<f64>, theta0: f64, n: usize) -> [f64; 2] {
+    let period = std::f64::consts::TAU / cond.omega_s;
+    let mut s = [0.0; 2];
+    for k in 0..n {
+        // Midpoints: the ramp is not periodic, and their mean time is exactly T/2.
+        let t = period * (k as f64 + 0.5) / n as f64;
+        let (state, qdd) = sensor_motion(
+            cond.phi_x,
+            cond.phi_y,
+            cond.omega_s,
+            theta0 + cond.omega_s * t,
+        );
+        let case = CaseMotion {
+            omega: cond.omega_c + a * (t - 0.5 * period),
+            omega_dot: a,
+        };
+        let tg = inverse_dynamics(&P, &state, &case, &qdd);
+        let (ix, iy) = currents_for_torques(&P, &state.q, tg.x, tg.y).unwrap();
+        s[0] += ix;
+        s[1] += iy;
+    }
+    [s[0] / n as f64, s[1] / n as f64]
+}
+
+/// The ω̇_c term at small tilt against its closed form J/k_c(φ), J = I_rt + I_gt/2,
+/// with no cross-axis part, and independent of the spin rate.
+#[test]
+fn rate_derivative_term_small_tilt_is_inertia_over_coil_constant() {
+    let j = P.i_rt + 0.5 * P.i_gt;
+    for (fx, fy) in [
+        (0.0, 0.0),
+        (1e-4, -2e-4),
+        (0.02, 0.05),
+        (-0.05, 0.03),
+        (0.06, 0.0),
+    ] {
+        let p2: f64 = fx * fx + fy * fy;
+        let at = |ws: f64| {
+            let cond = Condition {
+                phi_x: fx,
+                phi_y: fy,
+                omega_s: ws,
+                omega_c: Vector3::new(0.04, -0.03, 0.01),
+            };
+            rate_derivative_term(&P, &cond, DEFAULT_POINTS).unwrap()
+        };
+        let d = at(157.08);
+        let jk = j / P.coil_constant(fx, fy);
+        for k in 0..2 {
+            let r = rel(d[k][k], jk);
+            assert!(
+                r <= 0.5 * p2 + 1e-14,
+                "φ = ({fx}, {fy}): D_{k}{k} = {} vs J/k_c = {jk}",
+                d[k][k]
+            );
+            let off = d[k][1 - k].abs();
+            assert!(
+                off <= 0.25 * p2 * jk + 1e-16,
+                "φ = ({fx}, {fy}): cross term {off:e}"
+            );
+        }
+        for ws in [133.52, 180.64] {
+            let e = at(ws);
+            for k in 0..2 {
+                for c in 0..2 {
+                    assert!(
+                        (e[k][c] - d[k][c]).abs() <= 1e-12 * jk,
+                        "ωs = {ws}: {e:?} vs {d:?}"
+                    );
+                }
+            }
+        }
+    }
+}
+
+/// A second way to the ω̇_c term: the mean currents over one spin period of the held
+/// motion with a ramping case rate (full inverse dynamics with ω_c(t) and ω̇_c), averaged
+/// over the spin angle at which the period starts, equal the steady currents at the
+/// mid-period rate plus D ω̇_c. (For one start angle they differ by a term that
+/// oscillates with that angle and has zero mean: the spin ripple of the current
+/// correlated with the ramp.)
+#[test]
+fn rate_derivative_term_is_the_phase_averaged_ramp() {
+    let mut rng = ChaCha8Rng::seed_from_u64(77);
+    for _ in 0..6 {
+        let cond = Condition {
+            phi_x: rng.random_range(-0.05..0.05),
+            phi_y: rng.random_range(-0.05..0.05),
+            omega_s: rng.random_range(133.52..180.64),
+            omega_c: Vector3::new(
+                rng.random_range(-0.05..0.05),
+                rng.random_range(-0.05..0.05),
+                0.0,
+            ),
+        };
+        let a = Vector3::new(
+            rng.random_range(-0.02..0.02),
+            rng.random_range(-0.02..0.02),
+            0.0,
+        );
+        let d = rate_derivative_term(&P, &cond, DEFAULT_POINTS).unwrap();
+        let st = steady_state(&P, &cond).unwrap();
+        let pred = [
+            st.i_x + d[0][0] * a.x + d[0][1] * a.y,
+            st.i_y + d[1][0] * a.x + d[1][1] * a.y,
+        ];
+        let phases = 16;
+        let mut mean = [0.0; 2];
+        let mut one_max = 0.0f64;
+        for m in 0..phases {
+            let th = std::f64::consts::TAU * m as f64 / phases as f64;
+            let r = ramp_mean_currents(&cond, a, th, DEFAULT_POINTS);
+            one_max = one_max
+                .max((r[0] - pred[0]).abs())
+                .max((r[1] - pred[1]).abs());
+            mean[0] += r[0] / phases as f64;
+            mean[1] += r[1] / phases as f64;
+        }
+        let da = (d[0][0] * a.x + d[0][1] * a.y)
+            .abs()
+            .max((d[1][0] * a.x + d[1][1] * a.y).abs());
+        let err = (mean[0] - pred[0]).abs().max((mean[1] - pred[1]).abs());
+        assert!(
+            err <= 1e-6 * da,
+            "{cond:?}, a = {a:?}: {err:e} against D a = {da:e}"
+        );
+        // One start angle alone carries the ripple's correlation with the ramp: far
+        // above the phase average's error, and a small share of D ω̇.
+        assert!(
+            one_max > 100.0 * err && one_max < 0.01 * da,
+            "{cond:?}: one phase {one_max:e}, averaged {err:e}, D a {da:e}"
+        );
+    }
+}

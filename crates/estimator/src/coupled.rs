@@ -399,6 +399,257 @@ impl RateEstimator for CoupledEstimator {
     }
 }
 
+/// Number of extension coefficients per condition: the 8 ω_cz terms, then the 4 of
+/// the ω̇_c term (layout: [`EXT_NAMES`]).
+pub const N_EXT: usize = 12;
+/// Number of ω_cz coefficients.
+pub const N_ZCOEF: usize = 8;
+/// Number of ω̇_c coefficients.
+pub const N_DCOEF: usize = 4;
+
+/// Names of the extension coefficients, in layout order: per current k ∈ {x, y}
+/// (`2 j + k`), the ω_cz terms a_kz, q_kzz, q_kxz, q_kyz (j = 0..4), then the ω̇_c term
+/// D = ∂ī/∂ω̇_c, d_kx, d_ky (j = 4, 5).
+pub const EXT_NAMES: [&str; N_EXT] = [
+    "a_xz", "a_yz", "q_xzz", "q_yzz", "q_xxz", "q_yxz", "q_xyz", "q_yyz", "d_xx", "d_yx", "d_xy",
+    "d_yy",
+];
+
+/// What the extended model is given beyond the telemetry.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct AuxRates {
+    /// The rate about the spin axis ω_cz (rad/s), from another sensor (a star tracker,
+    /// an attitude filter, a third gyro); `None`: taken as 0.
+    pub omega_z: Option<f64>,
+    /// The case's angular acceleration (ω̇_cx, ω̇_cy) (rad/s²), e.g. the attitude
+    /// controller's commanded acceleration; `None`: taken as 0 (a steady rate).
+    pub omega_dot: Option<[f64; 2]>,
+}
+
+/// Why an extended estimate was refused: the model lacks the terms of a given input.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum AuxError {
+    /// ω_cz was given, but the model has no ω_cz terms.
+    NoOmegaZTerms,
+    /// ω̇_c was given, but the model has no ω̇_c term.
+    NoRateDerivativeTerm,
+}
+
+impl core::fmt::Display for AuxError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            AuxError::NoOmegaZTerms => write!(
+                f,
+                "omega_cz was given, but the coupled model has no omega_cz terms (calibrate with omega_z tests)"
+            ),
+            AuxError::NoRateDerivativeTerm => write!(
+                f,
+                "an angular acceleration was given, but the coupled model has no omega-dot term (calibrate with ramp tests)"
+            ),
+        }
+    }
+}
+
+#[cfg(feature = "std")]
+impl std::error::Error for AuxError {}
+
+/// The coupled estimator extended past constant rates about the tilt axes: the
+/// second-order model of [`CoupledEstimator`] plus, when calibrated,
+///
+/// ```text
+/// i_k = b_k + a_kx ωx + a_ky ωy + q_kxx ωx² + q_kyy ωy² + q_kxy ωx ωy
+///     + a_kz ωz + q_kzz ωz² + q_kxz ωx ωz + q_kyz ωy ωz          (ω_cz terms)
+///     + d_kx ω̇x + d_ky ω̇y                                       (ω̇_c term)
+/// ```
+///
+/// * **ω_cz**: the body rates of Eqs. (2)–(4) are affine in ω_c = (ωx, ωy, ωz), so the
+///   held currents are a quadratic in all three; the table turning about x_c, y_c only
+///   never excites the ω_cz terms, and a rate about the spin axis reads as a false
+///   transverse rate of about φ ω_cz. Given ω_cz, the terms are folded into b and A
+///   and the same Newton inversion applies.
+/// * **ω̇_c**: with the sensor motion held, the inertia torque the coils supply to turn
+///   the rotor with the case is linear in ω̇_c with coefficients that depend on the
+///   gimbal angles only, so the mean current over a spin period gains D ω̇_c (D ≈ J/k_c(φ)
+///   on the diagonal, J = I_rt + I_gt/2). Given ω̇_c, the estimate inverts
+///   ī − D ω̇_c; the filter's delay is the only lag left.
+///
+/// Each extension coefficient × (1 − κ̂ φ²) is a Chebyshev surface in the base model's
+/// basis and scaling. Without aux inputs the estimate is bit for bit the base
+/// estimator's. `no_std`, no allocation; large (≈ 88 KB): keep it in a `static` or a
+/// `Box`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ExtendedCoupled {
+    base: CoupledEstimator,
+    ext: [[f64; N_EXT]; MAX_TERMS],
+    has_z: bool,
+    has_d: bool,
+}
+
+impl ExtendedCoupled {
+    /// Extends `base` by the ω_cz surfaces (8, [`EXT_NAMES`] 0..8) and/or the ω̇_c
+    /// surfaces (4, [`EXT_NAMES`] 8..12), each of `base.basis().n_terms()` values.
+    pub fn new(
+        base: CoupledEstimator,
+        omega_z: Option<[&[f64]; N_ZCOEF]>,
+        omega_dot: Option<[&[f64]; N_DCOEF]>,
+    ) -> Result<Self, CoupledError> {
+        let n = base.basis.n_terms();
+        let mut ext = [[0.0; N_EXT]; MAX_TERMS];
+        let mut put = |offset: usize, surfaces: &[&[f64]]| -> Result<(), CoupledError> {
+            for (j, s) in surfaces.iter().enumerate() {
+                let k = offset + j;
+                if s.len() != n {
+                    return Err(CoupledError::Length {
+                        coefficient: EXT_NAMES[k],
+                        expected: n,
+                        found: s.len(),
+                    });
+                }
+                for (t, v) in s.iter().enumerate() {
+                    if !v.is_finite() {
+                        return Err(CoupledError::NonFinite { what: EXT_NAMES[k] });
+                    }
+                    ext[t][k] = *v;
+                }
+            }
+            Ok(())
+        };
+        if let Some(z) = &omega_z {
+            put(0, z)?;
+        }
+        if let Some(d) = &omega_dot {
+            put(N_ZCOEF, d)?;
+        }
+        Ok(ExtendedCoupled {
+            base,
+            ext,
+            has_z: omega_z.is_some(),
+            has_d: omega_dot.is_some(),
+        })
+    }
+
+    /// The base (second-order, ω_cz = 0, steady) estimator.
+    pub fn base(&self) -> &CoupledEstimator {
+        &self.base
+    }
+
+    /// Whether the model has the ω_cz terms.
+    pub fn has_omega_z_terms(&self) -> bool {
+        self.has_z
+    }
+
+    /// Whether the model has the ω̇_c term.
+    pub fn has_rate_derivative_term(&self) -> bool {
+        self.has_d
+    }
+
+    /// The base model's 12 coefficients and the 12 extension coefficients (zero where
+    /// not calibrated) at an operating condition.
+    pub fn coefficients(
+        &self,
+        phi_x: f64,
+        phi_y: f64,
+        omega_s: f64,
+    ) -> (SecondOrder, [f64; N_EXT]) {
+        let ([x, y, z], f) = self.base.scaling.apply(phi_x, phi_y, omega_s);
+        let mut terms = [0.0; MAX_TERMS];
+        let n = self.base.basis.eval(x, y, z, &mut terms);
+        let mut c = [0.0; N_COEF];
+        let mut e = [0.0; N_EXT];
+        for ((t, row), erow) in terms[..n]
+            .iter()
+            .zip(&self.base.coef[..n])
+            .zip(&self.ext[..n])
+        {
+            for k in 0..N_COEF {
+                c[k] += t * row[k];
+            }
+            for k in 0..N_EXT {
+                e[k] += t * erow[k];
+            }
+        }
+        for v in &mut c {
+            *v *= f;
+        }
+        for v in &mut e {
+            *v *= f;
+        }
+        (SecondOrder { c }, e)
+    }
+
+    /// D = ∂ī/∂ω̇_c at a condition (rows (i_x, i_y), columns (ω̇x, ω̇y)), A/(rad/s²);
+    /// `None` without the ω̇_c term.
+    pub fn rate_derivative(&self, phi_x: f64, phi_y: f64, omega_s: f64) -> Option<[[f64; 2]; 2]> {
+        self.has_d.then(|| {
+            let (_, e) = self.coefficients(phi_x, phi_y, omega_s);
+            [[e[8], e[10]], [e[9], e[11]]]
+        })
+    }
+
+    /// The second-order model in (ωx, ωy) at a condition with a known ω_cz folded in:
+    /// b' = b + a_z ωz + q_zz ωz², a'_·x = a_·x + q_·xz ωz, a'_·y = a_·y + q_·yz ωz.
+    pub fn fold(base: &SecondOrder, e: &[f64; N_EXT], omega_z: f64) -> SecondOrder {
+        let mut c = base.c;
+        for k in 0..2 {
+            c[k] += e[k] * omega_z + e[2 + k] * omega_z * omega_z;
+            c[2 + k] += e[4 + k] * omega_z;
+            c[4 + k] += e[6 + k] * omega_z;
+        }
+        SecondOrder { c }
+    }
+
+    /// (ω_cx, ω_cy) from the telemetry and the aux inputs: the model with ω_cz folded in,
+    /// inverted for the currents less D ω̇_c. With no aux input this is the base
+    /// estimate, bit for bit. A non-finite aux input is flagged like a non-finite
+    /// telemetry value (NaN rates, [`EnvelopeFlags::NON_FINITE`]).
+    pub fn estimate_with(&self, t: &Telemetry, aux: &AuxRates) -> Result<RateEstimate, AuxError> {
+        if aux.omega_z.is_some() && !self.has_z {
+            return Err(AuxError::NoOmegaZTerms);
+        }
+        if aux.omega_dot.is_some() && !self.has_d {
+            return Err(AuxError::NoRateDerivativeTerm);
+        }
+        if aux.omega_z.is_none() && aux.omega_dot.is_none() {
+            return Ok(self.base.estimate(t));
+        }
+        let mut flags = self.base.envelope.check(t.phi_x, t.phi_y, t.omega_s);
+        let wz = aux.omega_z.unwrap_or(0.0);
+        let wd = aux.omega_dot.unwrap_or([0.0; 2]);
+        let finite = [t.i_x, t.i_y, wz, wd[0], wd[1]]
+            .iter()
+            .all(|v| v.is_finite());
+        let w = if finite && !flags.contains(EnvelopeFlags::NON_FINITE) {
+            let (so, e) = self.coefficients(t.phi_x, t.phi_y, t.omega_s);
+            let m = if aux.omega_z.is_some() {
+                Self::fold(&so, &e, wz)
+            } else {
+                so
+            };
+            let i = [
+                t.i_x - (e[8] * wd[0] + e[10] * wd[1]),
+                t.i_y - (e[9] * wd[0] + e[11] * wd[1]),
+            ];
+            m.invert(i)
+        } else {
+            None
+        };
+        let (omega_cx, omega_cy) = match w {
+            Some(w) => (w[0], w[1]),
+            None => {
+                flags = flags | EnvelopeFlags::NON_FINITE;
+                (f64::NAN, f64::NAN)
+            }
+        };
+        Ok(RateEstimate {
+            omega_cx,
+            omega_cy,
+            in_envelope: flags.in_envelope(),
+            flags,
+        })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -419,6 +670,109 @@ mod tests {
             );
         }
         assert!(SecondOrder::default().invert([1.0, 0.0]).is_none());
+    }
+
+    /// A model whose currents are i = A ω + Z(ω, ωz) + D ω̇ with constant surfaces:
+    /// the extended estimate recovers (ωx, ωy) given ωz and ω̇, and without aux inputs
+    /// is bit for bit the base estimate.
+    #[test]
+    fn extended_estimate_inverts_the_omega_z_and_rate_derivative_terms() {
+        let basis = ChebBasis {
+            deg_xy: 0,
+            deg_z: 0,
+        };
+        let scaling = Scaling {
+            tilt_max: 0.07,
+            spin_mid: 157.0,
+            spin_half: 24.0,
+            kappa: 0.0,
+        };
+        let c = [
+            0.03, -0.02, 1e-3, -19.0, 19.5, 2e-3, 0.05, -0.04, 0.03, 0.06, -0.02, 0.01,
+        ];
+        let e = [
+            1.3, -1.1, 0.02, 0.03, 0.2, -0.1, 0.15, 0.05, 0.074, 0.001, -0.002, 0.073,
+        ];
+        let cs: Vec<[f64; 1]> = c.iter().map(|v| [*v]).collect();
+        let es: Vec<[f64; 1]> = e.iter().map(|v| [*v]).collect();
+        let env = EnvelopeLimits {
+            tilt_max: 0.07,
+            spin_min: 133.0,
+            spin_max: 181.0,
+            lambda_min: 0.0,
+            lambda_max: core::f64::consts::TAU,
+        };
+        let base = CoupledEstimator::new(basis, scaling, core::array::from_fn(|k| &cs[k][..]), env)
+            .unwrap();
+        let z: [&[f64]; N_ZCOEF] = core::array::from_fn(|k| &es[k][..]);
+        let d: [&[f64]; N_DCOEF] = core::array::from_fn(|k| &es[N_ZCOEF + k][..]);
+        let x = ExtendedCoupled::new(base.clone(), Some(z), Some(d)).unwrap();
+        let m = SecondOrder { c };
+        for (wx, wy, wz, ax, ay) in [
+            (0.05, -0.05, 0.03, 0.01, -0.02),
+            (-0.03, 0.02, -0.2, 0.0, 0.5),
+        ] {
+            let i0 = m.currents([wx, wy]);
+            let i = [
+                i0[0]
+                    + e[0] * wz
+                    + e[2] * wz * wz
+                    + e[4] * wx * wz
+                    + e[6] * wy * wz
+                    + e[8] * ax
+                    + e[10] * ay,
+                i0[1]
+                    + e[1] * wz
+                    + e[3] * wz * wz
+                    + e[5] * wx * wz
+                    + e[7] * wy * wz
+                    + e[9] * ax
+                    + e[11] * ay,
+            ];
+            let t = Telemetry {
+                phi_x: 0.01,
+                phi_y: 0.02,
+                omega_s: 150.0,
+                i_x: i[0],
+                i_y: i[1],
+            };
+            let aux = AuxRates {
+                omega_z: Some(wz),
+                omega_dot: Some([ax, ay]),
+            };
+            let r = x.estimate_with(&t, &aux).unwrap();
+            assert!(
+                (r.omega_cx - wx).abs() < 1e-14 && (r.omega_cy - wy).abs() < 1e-14,
+                "{r:?}"
+            );
+            let plain = x.estimate_with(&t, &AuxRates::default()).unwrap();
+            assert_eq!(plain, base.estimate(&t));
+            // ignoring ω_cz reads it as a false transverse rate
+            assert!((plain.omega_cx - wx).abs() > 1e-4);
+            let bad = AuxRates {
+                omega_z: Some(f64::NAN),
+                omega_dot: None,
+            };
+            let r = x.estimate_with(&t, &bad).unwrap();
+            assert!(r.omega_cx.is_nan() && r.flags.contains(EnvelopeFlags::NON_FINITE));
+        }
+        let zonly = ExtendedCoupled::new(base, Some(z), None).unwrap();
+        let t = Telemetry {
+            phi_x: 0.0,
+            phi_y: 0.0,
+            omega_s: 150.0,
+            i_x: 0.0,
+            i_y: 0.0,
+        };
+        let aux = AuxRates {
+            omega_z: None,
+            omega_dot: Some([0.0; 2]),
+        };
+        assert_eq!(
+            zonly.estimate_with(&t, &aux),
+            Err(AuxError::NoRateDerivativeTerm)
+        );
+        assert!(zonly.rate_derivative(0.0, 0.0, 150.0).is_none());
     }
 
     #[test]
@@ -484,6 +838,12 @@ pub mod file {
         pub kappa: f64,
         /// The 12 surfaces, in [`COEF_NAMES`] order.
         pub surfaces: Vec<Surface>,
+        /// The 8 ω_cz surfaces ([`EXT_NAMES`] 0..8), or none.
+        #[serde(default, skip_serializing_if = "Vec::is_empty")]
+        pub omega_z_surfaces: Vec<Surface>,
+        /// The 4 surfaces of the ω̇_c term ([`EXT_NAMES`] 8..12), or none.
+        #[serde(default, skip_serializing_if = "Vec::is_empty")]
+        pub rate_derivative_surfaces: Vec<Surface>,
     }
 
     /// Why a coupled model file was refused; every variant names the file.
@@ -607,6 +967,82 @@ pub mod file {
             let est = CoupledEstimator::new(basis, scaling, surfaces, limits)
                 .map_err(|source| CoupledLoadError::Invalid { path: p(), source })?;
             Ok(Box::new(est))
+        }
+
+        /// Checks the file and compiles the estimator with its extension terms (the
+        /// ω_cz and ω̇_c surfaces, when the file has them).
+        pub fn compile_extended(
+            &self,
+            path: &Path,
+        ) -> Result<Box<ExtendedCoupled>, CoupledLoadError> {
+            let base = self.compile(path)?;
+            let check = |list: &[Surface], names: &'static [&'static str]| {
+                if list.is_empty() {
+                    return Ok(());
+                }
+                for (index, expected) in names.iter().enumerate() {
+                    let found = list
+                        .get(index)
+                        .map(|s| s.name.clone())
+                        .unwrap_or_else(|| "(missing)".into());
+                    if found != *expected {
+                        return Err(CoupledLoadError::Surface {
+                            path: path.to_path_buf(),
+                            index,
+                            found,
+                            expected,
+                        });
+                    }
+                }
+                if let Some(extra) = list.get(names.len()) {
+                    return Err(CoupledLoadError::Surface {
+                        path: path.to_path_buf(),
+                        index: names.len(),
+                        found: extra.name.clone(),
+                        expected: "(none)",
+                    });
+                }
+                for s in list {
+                    if let Some(c) = s.coef.iter().find(|c| !c.is_finite() || c.abs() > 1e6) {
+                        return Err(CoupledLoadError::Implausible {
+                            path: path.to_path_buf(),
+                            what: format!("surface `{}`: coefficient", s.name),
+                            value: *c,
+                            reason: "a surface coefficient beyond 1e6 (or not finite): not a calibration of this model",
+                        });
+                    }
+                }
+                Ok(())
+            };
+            let (zn, dn) = EXT_NAMES.split_at(N_ZCOEF);
+            check(&self.omega_z_surfaces, zn)?;
+            check(&self.rate_derivative_surfaces, dn)?;
+            let z: Option<[&[f64]; N_ZCOEF]> = (!self.omega_z_surfaces.is_empty())
+                .then(|| core::array::from_fn(|k| self.omega_z_surfaces[k].coef.as_slice()));
+            let d: Option<[&[f64]; N_DCOEF]> =
+                (!self.rate_derivative_surfaces.is_empty()).then(|| {
+                    core::array::from_fn(|k| self.rate_derivative_surfaces[k].coef.as_slice())
+                });
+            let est =
+                ExtendedCoupled::new(*base, z, d).map_err(|source| CoupledLoadError::Invalid {
+                    path: path.to_path_buf(),
+                    source,
+                })?;
+            Ok(Box::new(est))
+        }
+
+        /// Loads and checks a coupled model file with its extension terms.
+        pub fn load_extended(
+            path: impl AsRef<Path>,
+        ) -> Result<(CoupledModel, Box<ExtendedCoupled>), CoupledLoadError> {
+            let path = path.as_ref();
+            let text = std::fs::read_to_string(path).map_err(|source| CoupledLoadError::Read {
+                path: path.to_path_buf(),
+                source,
+            })?;
+            let m = Self::parse(path, &text)?;
+            let est = m.compile_extended(path)?;
+            Ok((m, est))
         }
 
         /// Parses a coupled model file's text.

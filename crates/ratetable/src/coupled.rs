@@ -16,10 +16,12 @@
 //!   the scaled (φx, φy, ωs), by least squares (SVD), giving the model file.
 use crate::error::RatetableError;
 use crate::raw::{Axis, RawData};
+use gyrowheel_dynamics::steady::{rate_derivative_term, steady_state, Condition, DEFAULT_POINTS};
+use gyrowheel_dynamics::Params;
 use gyrowheel_estimator::coupled::{
-    ChebBasis, Scaling, SecondOrder, COEF_NAMES, MAX_TERMS, N_COEF,
+    ChebBasis, Scaling, SecondOrder, COEF_NAMES, MAX_TERMS, N_COEF, N_DCOEF, N_ZCOEF,
 };
-use nalgebra::{DMatrix, DVector};
+use nalgebra::{DMatrix, DVector, Vector3};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -420,6 +422,8 @@ pub fn calibrate(
                 value_max: s.value_max[k],
             })
             .collect(),
+        omega_z_surfaces: Vec::new(),
+        rate_derivative_surfaces: Vec::new(),
     };
     // What is written must load.
     if let Err(e) = model.compile(std::path::Path::new(data)) {
@@ -429,6 +433,269 @@ pub fn calibrate(
         });
     }
     Ok((model, fits))
+}
+
+/// The directions of the ω_cz tests: the spin axis z_c and the two diagonals
+/// (x_c + z_c)/√2, (y_c + z_c)/√2 (the unit mounted so that the table axis has a
+/// spin-axis component).
+pub fn omega_z_axes() -> [Vector3<f64>; 3] {
+    let h = std::f64::consts::FRAC_1_SQRT_2;
+    [
+        Vector3::z(),
+        Vector3::new(h, 0.0, h),
+        Vector3::new(0.0, h, h),
+    ]
+}
+
+/// The ω_cz terms at one condition by the steady method (the ideal loop's held
+/// currents, model.md §6): tests about [`omega_z_axes`] at `rates`, and per current a
+/// least-squares fit of (a_kz, q_kzz, q_kxz, q_kyz) to the currents less the
+/// condition's own second-order (x–y) model. Returns the 8 coefficients in the layout
+/// of `gyrowheel_estimator::coupled::EXT_NAMES` and the RMS residual (A).
+pub fn steady_omega_z_terms(
+    p: &Params,
+    fit: &ConditionFit,
+    rates: &[f64],
+) -> Result<([f64; N_ZCOEF], f64), RatetableError> {
+    let err = |message: String| RatetableError::Calibration {
+        path: "omega_z tests".into(),
+        message: format!(
+            "at phi_x = {}, phi_y = {}, omega_s = {}: {message}",
+            fit.phi_x, fit.phi_y, fit.omega_s
+        ),
+    };
+    let axes = omega_z_axes();
+    let n = axes.len() * rates.len();
+    let mut a = DMatrix::zeros(n, 4);
+    let mut t = [DVector::zeros(n), DVector::zeros(n)];
+    let mut row = 0;
+    for d in axes {
+        for &r in rates {
+            let w = d * r;
+            let cond = Condition {
+                phi_x: fit.phi_x,
+                phi_y: fit.phi_y,
+                omega_s: fit.omega_s,
+                omega_c: w,
+            };
+            let st = steady_state(p, &cond).map_err(|e| err(e.to_string()))?;
+            let base = fit.model.currents([w.x, w.y]);
+            for (j, v) in [w.z, w.z * w.z, w.x * w.z, w.y * w.z].iter().enumerate() {
+                a[(row, j)] = *v;
+            }
+            t[0][row] = st.i_x - base[0];
+            t[1][row] = st.i_y - base[1];
+            row += 1;
+        }
+    }
+    let scale: Vec<f64> = (0..4).map(|j| a.column(j).amax().max(1e-300)).collect();
+    for (j, sc) in scale.iter().enumerate() {
+        a.column_mut(j).scale_mut(1.0 / sc);
+    }
+    let svd = a.clone().svd(true, true);
+    if !(svd.singular_values.min() > 1e-10 * svd.singular_values.max()) {
+        return Err(err(
+            "the omega_z tests do not determine the omega_z terms (need at least 2 distinct nonzero rates)".into(),
+        ));
+    }
+    let mut c = [0.0; N_ZCOEF];
+    let mut ss = 0.0;
+    for (k, tk) in t.iter().enumerate() {
+        let x = svd.solve(tk, 0.0).map_err(|e| err(e.to_string()))?;
+        ss += (&a * &x - tk).norm_squared();
+        for j in 0..4 {
+            c[2 * j + k] = x[j] / scale[j];
+        }
+    }
+    Ok((c, (ss / (2 * n) as f64).sqrt()))
+}
+
+/// The ω̇_c term at one condition by the steady method: D = ∂ī/∂ω̇_c of the held motion
+/// ([`gyrowheel_dynamics::steady::rate_derivative_term`]), which is what a ramp test at
+/// constant ω̇_c gives, averaged over the spin angle at which its window starts, on the
+/// ideal loop. Layout d_xx, d_yx, d_xy, d_yy (of `EXT_NAMES` 8..12).
+pub fn steady_rate_derivative_terms(
+    p: &Params,
+    fit: &ConditionFit,
+) -> Result<[f64; N_DCOEF], RatetableError> {
+    let cond = Condition {
+        phi_x: fit.phi_x,
+        phi_y: fit.phi_y,
+        omega_s: fit.omega_s,
+        omega_c: Vector3::zeros(),
+    };
+    let d = rate_derivative_term(p, &cond, DEFAULT_POINTS).map_err(|e| {
+        RatetableError::Calibration {
+            path: "ramp tests".into(),
+            message: format!(
+                "at phi_x = {}, phi_y = {}, omega_s = {}: {e}",
+                fit.phi_x, fit.phi_y, fit.omega_s
+            ),
+        }
+    })?;
+    Ok([d[0][0], d[1][0], d[0][1], d[1][1]])
+}
+
+/// Least-squares Chebyshev surfaces, in `model`'s basis and scaling (its κ̂ factor
+/// included), of per-condition values `values[i][k]` at the conditions of `fits`,
+/// named `names[k]`: the model file's extension surfaces.
+pub fn extension_surfaces(
+    model: &gyrowheel_estimator::coupled::file::CoupledModel,
+    fits: &[ConditionFit],
+    values: &[&[f64]],
+    names: &[&str],
+) -> Result<Vec<gyrowheel_estimator::coupled::file::Surface>, RatetableError> {
+    use gyrowheel_estimator::coupled::file::Surface;
+    let bad = |message: String| RatetableError::Settings {
+        field: "deg_xy".into(),
+        message,
+    };
+    let basis = ChebBasis {
+        deg_xy: model.deg_xy,
+        deg_z: model.deg_z,
+    };
+    let scaling = Scaling {
+        tilt_max: model.tilt_max,
+        spin_mid: model.spin_mid,
+        spin_half: model.spin_half,
+        kappa: model.kappa,
+    };
+    let (n, m) = (fits.len(), basis.n_terms());
+    if n < m || values.len() != n {
+        return Err(bad(format!(
+            "{m} basis terms need at least as many conditions with values; there are {n} conditions and {} values",
+            values.len()
+        )));
+    }
+    let mut a = DMatrix::zeros(n, m);
+    let mut terms = vec![0.0; MAX_TERMS];
+    let mut factor = Vec::with_capacity(n);
+    for (i, f) in fits.iter().enumerate() {
+        let (xyz, g) = scaling.apply(f.phi_x, f.phi_y, f.omega_s);
+        basis.eval(xyz[0], xyz[1], xyz[2], &mut terms);
+        for j in 0..m {
+            a[(i, j)] = terms[j];
+        }
+        factor.push(1.0 / g);
+    }
+    let svd = a.clone().svd(true, true);
+    if !(svd.singular_values.min() > 1e-12 * svd.singular_values.max()) {
+        return Err(bad(
+            "the conditions do not determine the surfaces (rank-deficient)".into(),
+        ));
+    }
+    let mut out = Vec::with_capacity(names.len());
+    for (k, name) in names.iter().enumerate() {
+        let t = DVector::from_fn(n, |i, _| values[i][k] * factor[i]);
+        let x = svd.solve(&t, 0.0).map_err(|e| bad(e.to_string()))?;
+        let r = &a * &x - &t;
+        out.push(Surface {
+            name: (*name).into(),
+            coef: x.iter().copied().collect(),
+            residual_max: (0..n).map(|i| (r[i] / factor[i]).abs()).fold(0.0, f64::max),
+            value_max: values.iter().map(|v| v[k].abs()).fold(0.0, f64::max),
+        });
+    }
+    Ok(out)
+}
+
+/// What [`extend_by_steady_method`] adds to a model.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ExtensionSettings {
+    /// The table rates of the ω_cz tests (about each of [`omega_z_axes`]), rad/s.
+    pub omega_z_rates: Vec<f64>,
+    /// Whether to add ω_cz terms.
+    pub omega_z: bool,
+    /// Whether to add the ω̇_c term.
+    pub rate_derivative: bool,
+}
+
+impl Default for ExtensionSettings {
+    fn default() -> Self {
+        ExtensionSettings {
+            omega_z_rates: vec![-0.05, -0.025, 0.025, 0.05],
+            omega_z: true,
+            rate_derivative: true,
+        }
+    }
+}
+
+/// The largest per-condition RMS residual of the ω_cz fits (A) and the largest surface
+/// residual of any extension coefficient relative to that coefficient's range.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ExtensionFit {
+    pub omega_z_fit_rms_max: f64,
+    pub surface_residual_rel_max: f64,
+}
+
+/// Adds the ω_cz and ω̇_c surfaces to a coupled model from the unit's ideal loop (the
+/// steady method: [`steady_omega_z_terms`] and [`steady_rate_derivative_terms`] at
+/// every condition of `fits`), recorded in the model's settings. The result is
+/// checked to compile through the estimator's loader.
+pub fn extend_by_steady_method(
+    model: &mut gyrowheel_estimator::coupled::file::CoupledModel,
+    fits: &[ConditionFit],
+    p: &Params,
+    settings: &ExtensionSettings,
+) -> Result<ExtensionFit, RatetableError> {
+    use gyrowheel_estimator::coupled::EXT_NAMES;
+    let mut out = ExtensionFit::default();
+    let rel = |s: &[gyrowheel_estimator::coupled::file::Surface]| {
+        s.iter()
+            .map(|s| s.residual_max / s.value_max.max(1e-300))
+            .fold(0.0, f64::max)
+    };
+    if settings.omega_z {
+        if settings
+            .omega_z_rates
+            .iter()
+            .any(|r| !r.is_finite() || *r == 0.0)
+        {
+            return Err(RatetableError::Settings {
+                field: "omega_z_rates".into(),
+                message: "the omega_z test rates must be finite and nonzero (rad/s)".into(),
+            });
+        }
+        let per: Vec<([f64; N_ZCOEF], f64)> = fits
+            .iter()
+            .map(|f| steady_omega_z_terms(p, f, &settings.omega_z_rates))
+            .collect::<Result<_, _>>()?;
+        let vals: Vec<&[f64]> = per.iter().map(|v| &v.0[..]).collect();
+        model.omega_z_surfaces = extension_surfaces(model, fits, &vals, &EXT_NAMES[..N_ZCOEF])?;
+        out.omega_z_fit_rms_max = per.iter().map(|v| v.1).fold(0.0, f64::max);
+        out.surface_residual_rel_max = rel(&model.omega_z_surfaces);
+        model.settings.insert(
+            "omega_z_terms".into(),
+            format!(
+                "steady method, tests about z, (x+z)/sqrt2, (y+z)/sqrt2 at {:?} rad/s",
+                settings.omega_z_rates
+            ),
+        );
+    }
+    if settings.rate_derivative {
+        let per: Vec<[f64; N_DCOEF]> = fits
+            .iter()
+            .map(|f| steady_rate_derivative_terms(p, f))
+            .collect::<Result<_, _>>()?;
+        let vals: Vec<&[f64]> = per.iter().map(|v| &v[..]).collect();
+        model.rate_derivative_surfaces =
+            extension_surfaces(model, fits, &vals, &EXT_NAMES[N_ZCOEF..])?;
+        out.surface_residual_rel_max = out
+            .surface_residual_rel_max
+            .max(rel(&model.rate_derivative_surfaces));
+        model.settings.insert(
+            "rate_derivative_term".into(),
+            "steady method: the held motion's inertia torque per unit case acceleration, averaged over a spin period".into(),
+        );
+    }
+    if let Err(e) = model.compile_extended(std::path::Path::new(&model.data)) {
+        return Err(RatetableError::Calibration {
+            path: model.data.clone().into(),
+            message: format!("the extended model does not compile: {e}"),
+        });
+    }
+    Ok(out)
 }
 
 #[cfg(test)]

@@ -209,8 +209,9 @@ fn ann_estimate(nets: &[gyrowheel_gaann::FittedNetwork], kappa: f64, t: &Telemet
 
 /// The coupled model of `unit` from the ideal loop: a steady campaign (model.md §6) on
 /// the disc grid with tests about x_c, y_c and the 45° diagonal at `rates`, fitted per
-/// condition and by `surfaces` (docs/coupled.md). `label` names the campaign's rows in
-/// the model file and in messages. Returns the model, its per-condition fits and the
+/// condition and by `surfaces` (docs/coupled.md), extended by the ω_cz and ω̇_c terms
+/// of the same ideal loop (`ExtensionSettings::default()`, docs/coupled.md). `label`
+/// names the campaign's rows in the model file and in messages. Returns the model, its per-condition fits and the
 /// campaign's Eq. (20) fits (what the paper's networks train on).
 pub fn steady_disc_calibration(
     unit: &Unit,
@@ -234,7 +235,14 @@ pub fn steady_disc_calibration(
         lines: (0..disc.raw.len() as u64).map(|l| l + 2).collect(),
         rows: disc.raw,
     };
-    let (model, fits) = gyrowheel_ratetable::coupled::calibrate(&raw, surfaces, label)?;
+    let (mut model, fits) = gyrowheel_ratetable::coupled::calibrate(&raw, surfaces, label)?;
+    gyrowheel_ratetable::coupled::extend_by_steady_method(
+        &mut model,
+        &fits,
+        &unit.truth,
+        &gyrowheel_ratetable::coupled::ExtensionSettings::default(),
+    )
+    .with_context(|| format!("{label}: omega_z and omega-dot terms"))?;
     Ok((model, fits, disc.fits))
 }
 

@@ -14,7 +14,9 @@
 //! * the coupled estimator (the second-order model i = b + A ω + Q(ω) inverted by
 //!   Newton, `gyrowheel_estimator::coupled`), calibrated on the disc grid with x, y and
 //!   diagonal tests; evaluated on the full disc;
-//! * the coupled estimator with the ω_cz terms of [`ZCorrection`] and ω_cz given.
+//! * the coupled estimator extended by its ω_cz terms ([`ExtendedCoupled`], calibrated
+//!   by the steady method from tests about axes with a spin-axis component) and ω_cz
+//!   given.
 //!
 //! **Magnitude sweep**: at each |ω| of `magnitudes`, single-axis (ω about x_c at even
 //! and y_c at odd indices, random sign; the error of the axis turned about) and both
@@ -33,22 +35,21 @@ use crate::sample::Sampling;
 pub use crate::stats::Stats;
 use gyrowheel_dynamics::steady::{steady_state, Condition};
 use gyrowheel_dynamics::Unit;
-use gyrowheel_estimator::coupled::{ChebBasis, CoupledEstimator, Scaling, SecondOrder, MAX_TERMS};
+use gyrowheel_estimator::coupled::file::CoupledModel;
+use gyrowheel_estimator::coupled::{AuxRates, CoupledEstimator, ExtendedCoupled};
 use gyrowheel_estimator::{PaperEstimator, RateEstimator, Telemetry};
 use gyrowheel_gaann::{derive_seed, NoObserver, TrainSettings};
-use gyrowheel_ratetable::coupled::{ConditionFit, SurfaceSettings};
+use gyrowheel_ratetable::coupled::{
+    extend_by_steady_method, ConditionFit, ExtensionSettings, SurfaceSettings,
+};
 use gyrowheel_ratetable::{run_campaign, CampaignSettings, Grid, Silent, TableRates};
-use nalgebra::{DMatrix, DVector, Vector3};
+use nalgebra::Vector3;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 
 /// Step of the central difference of ∂ω̂/∂ω_cz, rad/s.
 pub const DZ_STEP: f64 = 1e-3;
-
-/// Number of ω_cz coefficients per condition: per current k ∈ {x, y}, a_kz, q_kzz,
-/// q_kxz, q_kyz, stored `2 j + k` for j = 0 a_·z, 1 q_·zz, 2 q_·xz, 3 q_·yz.
-pub const N_ZCOEF: usize = 8;
 
 /// Settings of the study (`assets/range.ron`).
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -63,7 +64,7 @@ pub struct RangeSettings {
     /// The wider table range.
     pub wide: TableRates,
     /// Table rates of the tests with a z component (about z_c, (x_c + z_c)/√2 and
-    /// (y_c + z_c)/√2) that calibrate [`ZCorrection`].
+    /// (y_c + z_c)/√2) that calibrate the ω_cz terms.
     pub z_rates: TableRates,
     /// The coupled model's surface fit (also used for the ω_cz terms).
     pub surfaces: SurfaceSettings,
@@ -253,75 +254,6 @@ impl RangeStudy {
     }
 }
 
-/// The ω_cz terms of the coupled model, for a rate ω_cz known from another sensor:
-///
-/// ```text
-/// i_k = b_k + a_kx ωx + a_ky ωy + q_kxx ωx² + q_kyy ωy² + q_kxy ωx ωy
-///       + a_kz ωz + q_kzz ωz² + q_kxz ωx ωz + q_kyz ωy ωz,   k ∈ {x, y}
-/// ```
-///
-/// (the second-order form of docs/coupled.md with ω_cz: the body rates of Eqs. 2–4
-/// are affine in ω_c = (ωx, ωy, ωz), so the held currents are a quadratic in all
-/// three). The 8 ω_cz coefficients × (1 − κ̂ φ²) are tensor Chebyshev surfaces in the
-/// base model's scaled (φx, φy, ωs), fitted by least squares from rate-table tests
-/// about axes with a z component.
-#[derive(Debug, Clone, PartialEq)]
-pub struct ZCorrection {
-    pub basis: ChebBasis,
-    /// The base model's scaling and κ̂.
-    pub scaling: Scaling,
-    /// Per basis term, the 8 coefficients (layout: [`N_ZCOEF`]).
-    pub coef: Vec<[f64; N_ZCOEF]>,
-}
-
-impl ZCorrection {
-    /// The 8 ω_cz coefficients at a condition.
-    pub fn coefficients(&self, phi_x: f64, phi_y: f64, omega_s: f64) -> [f64; N_ZCOEF] {
-        let ([x, y, z], f) = self.scaling.apply(phi_x, phi_y, omega_s);
-        let mut terms = [0.0; MAX_TERMS];
-        let n = self.basis.eval(x, y, z, &mut terms);
-        let mut c = [0.0; N_ZCOEF];
-        for (t, row) in terms[..n].iter().zip(&self.coef) {
-            for k in 0..N_ZCOEF {
-                c[k] += t * row[k];
-            }
-        }
-        c.map(|v| v * f)
-    }
-
-    /// The base model at a condition with the ω_cz terms folded in for a known ω_cz:
-    /// b' = b + a_z ωz + q_zz ωz², a'_·x = a_·x + q_·xz ωz, a'_·y = a_·y + q_·yz ωz.
-    pub fn fold(&self, base: &SecondOrder, z: &[f64; N_ZCOEF], omega_z: f64) -> SecondOrder {
-        let mut c = base.c;
-        for k in 0..2 {
-            c[k] += z[k] * omega_z + z[2 + k] * omega_z * omega_z;
-            c[2 + k] += z[4 + k] * omega_z;
-            c[4 + k] += z[6 + k] * omega_z;
-        }
-        SecondOrder { c }
-    }
-
-    /// (ω_cx, ω_cy) from the telemetry and ω_cz: the folded model inverted by Newton
-    /// (as [`SecondOrder::invert`]); `None` if the inversion fails or an input is not
-    /// finite. The envelope is the base estimator's (not checked here).
-    pub fn estimate_with_omega_z(
-        &self,
-        base: &CoupledEstimator,
-        t: &Telemetry,
-        omega_z: f64,
-    ) -> Option<[f64; 2]> {
-        if ![t.phi_x, t.phi_y, t.omega_s, t.i_x, t.i_y, omega_z]
-            .iter()
-            .all(|v| v.is_finite())
-        {
-            return None;
-        }
-        let b = base.coefficients(t.phi_x, t.phi_y, t.omega_s);
-        let z = self.coefficients(t.phi_x, t.phi_y, t.omega_s);
-        self.fold(&b, &z, omega_z).invert([t.i_x, t.i_y])
-    }
-}
-
 /// The steady mean currents at a condition with case rate `w`.
 fn currents(unit: &Unit, fx: f64, fy: f64, ws: f64, w: Vector3<f64>) -> Result<[f64; 2]> {
     let s = steady_state(
@@ -337,134 +269,6 @@ fn currents(unit: &Unit, fx: f64, fy: f64, ws: f64, w: Vector3<f64>) -> Result<[
     Ok([s.i_x, s.i_y])
 }
 
-/// The directions of the ω_cz tests.
-fn z_axes() -> [Vector3<f64>; 3] {
-    let h = std::f64::consts::FRAC_1_SQRT_2;
-    [
-        Vector3::z(),
-        Vector3::new(h, 0.0, h),
-        Vector3::new(0.0, h, h),
-    ]
-}
-
-/// Per condition: the 8 ω_cz coefficients fitted by least squares to the currents of
-/// the z tests minus the condition's own second-order (x–y) model; RMS residual.
-pub fn fit_z_condition(
-    unit: &Unit,
-    fit: &ConditionFit,
-    rates: &[f64],
-) -> Result<([f64; N_ZCOEF], f64)> {
-    let axes = z_axes();
-    let n = axes.len() * rates.len();
-    let mut a = DMatrix::zeros(n, 4);
-    let mut t = [DVector::zeros(n), DVector::zeros(n)];
-    let mut row = 0;
-    for d in axes {
-        for &r in rates {
-            let w = d * r;
-            let i = currents(unit, fit.phi_x, fit.phi_y, fit.omega_s, w)?;
-            let base = fit.model.currents([w.x, w.y]);
-            for (j, v) in [w.z, w.z * w.z, w.x * w.z, w.y * w.z].iter().enumerate() {
-                a[(row, j)] = *v;
-            }
-            t[0][row] = i[0] - base[0];
-            t[1][row] = i[1] - base[1];
-            row += 1;
-        }
-    }
-    let scale: Vec<f64> = (0..4).map(|j| a.column(j).amax().max(1e-300)).collect();
-    for (j, s) in scale.iter().enumerate() {
-        a.column_mut(j).scale_mut(1.0 / s);
-    }
-    let svd = a.clone().svd(true, true);
-    ensure!(
-        svd.singular_values.min() > 1e-10 * svd.singular_values.max(),
-        "the ω_cz tests do not determine the ω_cz terms at φx = {}, φy = {}, ωs = {}",
-        fit.phi_x,
-        fit.phi_y,
-        fit.omega_s
-    );
-    let mut c = [0.0; N_ZCOEF];
-    let mut ss = 0.0;
-    for (k, tk) in t.iter().enumerate() {
-        let x = svd.solve(tk, 0.0).map_err(crate::StudyError::invalid)?;
-        ss += (&a * &x - tk).norm_squared();
-        for j in 0..4 {
-            c[2 * j + k] = x[j] / scale[j];
-        }
-    }
-    Ok((c, (ss / (2 * n) as f64).sqrt()))
-}
-
-/// Fits the ω_cz surfaces over the conditions of `fits` (the base model's basis and
-/// scaling). Returns the correction, the largest per-condition RMS residual (A) and
-/// the largest surface residual relative to each coefficient's range.
-pub fn calibrate_z(
-    unit: &Unit,
-    fits: &[ConditionFit],
-    base: &CoupledEstimator,
-    rates: &[f64],
-    scaling: Scaling,
-) -> Result<(ZCorrection, f64, f64)> {
-    let per: Vec<([f64; N_ZCOEF], f64)> = fits
-        .par_iter()
-        .map(|f| fit_z_condition(unit, f, rates))
-        .collect::<Result<_>>()?;
-    let basis = base.basis();
-    let m = basis.n_terms();
-    ensure!(
-        fits.len() >= m,
-        "{} basis terms need at least as many conditions; the grid has {}",
-        m,
-        fits.len()
-    );
-    let mut a = DMatrix::zeros(fits.len(), m);
-    let mut terms = [0.0; MAX_TERMS];
-    let p2: Vec<f64> = fits
-        .iter()
-        .map(|f| f.phi_x * f.phi_x + f.phi_y * f.phi_y)
-        .collect();
-    for (i, f) in fits.iter().enumerate() {
-        let (xyz, _) = scaling.apply(f.phi_x, f.phi_y, f.omega_s);
-        basis.eval(xyz[0], xyz[1], xyz[2], &mut terms);
-        for j in 0..m {
-            a[(i, j)] = terms[j];
-        }
-    }
-    let svd = a.clone().svd(true, true);
-    ensure!(
-        svd.singular_values.min() > 1e-12 * svd.singular_values.max(),
-        "the grid does not determine the ω_cz surfaces (rank-deficient)"
-    );
-    let mut coef = vec![[0.0; N_ZCOEF]; m];
-    let mut rel = 0.0f64;
-    for k in 0..N_ZCOEF {
-        let t = DVector::from_fn(fits.len(), |i, _| {
-            per[i].0[k] * (1.0 - scaling.kappa * p2[i])
-        });
-        let x = svd.solve(&t, 0.0).map_err(crate::StudyError::invalid)?;
-        let r = &a * &x - &t;
-        let vmax = per.iter().map(|p| p.0[k].abs()).fold(0.0, f64::max);
-        let rmax = (0..fits.len())
-            .map(|i| (r[i] / (1.0 - scaling.kappa * p2[i])).abs())
-            .fold(0.0, f64::max);
-        rel = rel.max(rmax / vmax.max(1e-300));
-        for (row, v) in coef.iter_mut().zip(x.iter()) {
-            row[k] = *v;
-        }
-    }
-    let fit_rms = per.iter().map(|p| p.1).fold(0.0, f64::max);
-    Ok((
-        ZCorrection {
-            basis,
-            scaling,
-            coef,
-        },
-        fit_rms,
-        rel,
-    ))
-}
-
 /// The coupled calibration on the disc grid with `rates` about x, y and the diagonal.
 fn coupled_calibration(
     unit: &Unit,
@@ -474,18 +278,12 @@ fn coupled_calibration(
 ) -> Result<(
     Box<CoupledEstimator>,
     Vec<ConditionFit>,
-    Scaling,
+    CoupledModel,
     Calibration,
 )> {
     let label = format!("{}-{name}-disc-raw", unit.name);
     let (model, fits, _) = crate::coupled::steady_disc_calibration(unit, rates, surfaces, &label)?;
     let est = model.compile(std::path::Path::new(&label))?;
-    let scaling = Scaling {
-        tilt_max: model.tilt_max,
-        spin_mid: model.spin_mid,
-        spin_half: model.spin_half,
-        kappa: model.kappa,
-    };
     let cal = Calibration {
         name: name.into(),
         rate_max: rates.values().iter().fold(0.0f64, |a, r| a.max(r.abs())),
@@ -495,7 +293,7 @@ fn coupled_calibration(
             .fold(0.0, f64::max),
         kappa_identified: model.kappa,
     };
-    Ok((est, fits, scaling, cal))
+    Ok((est, fits, model, cal))
 }
 
 /// The paper's networks on the quadrant grid with `rates` about x and y, one training
@@ -576,7 +374,7 @@ struct Readers<'a> {
     /// (calibration name, networks per seed).
     nets: Vec<(&'a str, &'a [PaperEstimator])>,
     /// (calibration name, coupled estimator, ω_cz correction).
-    coupled: Vec<(&'a str, &'a CoupledEstimator, Option<&'a ZCorrection>)>,
+    coupled: Vec<(&'a str, &'a CoupledEstimator, Option<&'a ExtendedCoupled>)>,
 }
 
 /// Errors of every estimator at `evals`: (calibration, estimator, per-seed errors).
@@ -600,10 +398,14 @@ fn evaluate(unit: &Unit, evals: &[Eval], r: &Readers<'_>) -> Result<Columns> {
                 let p = c.estimate(&t);
                 out.push(e.error((p.omega_cx, p.omega_cy)));
                 if let Some(z) = z {
+                    let aux = AuxRates {
+                        omega_z: Some(e.w.z),
+                        omega_dot: None,
+                    };
                     let w = z
-                        .estimate_with_omega_z(c, &t, e.w.z)
-                        .unwrap_or([f64::NAN; 2]);
-                    out.push(e.error((w[0], w[1])));
+                        .estimate_with(&t, &aux)
+                        .map_or((f64::NAN, f64::NAN), |p| (p.omega_cx, p.omega_cy));
+                    out.push(e.error(w));
                 }
             }
             Ok(out)
@@ -804,19 +606,24 @@ pub fn study(
         .collect();
     let steps = 2 * nseeds as u64 + 4;
     progress.start("range: calibrations", steps);
-    let (c_narrow, fits_narrow, scaling, cal_n) =
+    let (c_narrow, fits_narrow, mut model_narrow, cal_n) =
         coupled_calibration(unit, &settings.narrow, &settings.surfaces, "narrow")?;
     progress.inc(1);
     let (c_wide, _, _, cal_w) =
         coupled_calibration(unit, &settings.wide, &settings.surfaces, "wide")?;
     progress.inc(1);
-    let (zc, z_fit_rms_max, z_rel) = calibrate_z(
-        unit,
+    let zfit = extend_by_steady_method(
+        &mut model_narrow,
         &fits_narrow,
-        &c_narrow,
-        &settings.z_rates.values(),
-        scaling,
+        &unit.truth,
+        &ExtensionSettings {
+            omega_z_rates: settings.z_rates.values(),
+            omega_z: true,
+            rate_derivative: false,
+        },
     )?;
+    let (z_fit_rms_max, z_rel) = (zfit.omega_z_fit_rms_max, zfit.surface_residual_rel_max);
+    let zc = model_narrow.compile_extended(std::path::Path::new(&model_narrow.data))?;
     progress.inc(1);
     let n_narrow = networks(unit, &settings.narrow, train, &seeds, "narrow", progress)?;
     let n_wide = networks(unit, &settings.wide, train, &seeds, "wide", progress)?;
@@ -842,7 +649,7 @@ pub fn study(
     };
     let z_disc = Readers {
         nets: vec![],
-        coupled: vec![("narrow", &c_narrow, Some(&zc))],
+        coupled: vec![("narrow", &c_narrow, Some(&*zc))],
     };
     let mut cells = Vec::new();
     let mut push = |part: &str, mode: &str, rate: f64, wz: f64, cols: Columns| {
@@ -1015,7 +822,8 @@ mod tests {
             rows: r.raw,
         };
         let fit = gyrowheel_ratetable::coupled::fit_conditions(&raw).unwrap()[0];
-        let (c, rms) = fit_z_condition(&unit, &fit, &rates).unwrap();
+        let (c, rms) =
+            gyrowheel_ratetable::coupled::steady_omega_z_terms(&unit.truth, &fit, &rates).unwrap();
         let scale = fit.model.c[2].abs() * 0.05;
         assert!(rms < 1e-9 * scale, "rms {rms} vs current scale {scale}");
         // ω_cz does enter the currents (it is not a null effect).
@@ -1023,20 +831,9 @@ mod tests {
         // And the fitted terms predict a test at a larger ω_cz, off the fit's rates.
         let w = Vector3::new(0.02, -0.03, 0.2);
         let i = currents(&unit, p.phi_x, p.phi_y, p.omega_s, w).unwrap();
-        let zc = ZCorrection {
-            basis: ChebBasis {
-                deg_xy: 0,
-                deg_z: 0,
-            },
-            scaling: Scaling {
-                tilt_max: 1.0,
-                spin_mid: 0.0,
-                spin_half: 1.0,
-                kappa: 0.0,
-            },
-            coef: vec![c],
-        };
-        let folded = zc.fold(&fit.model, &c, w.z);
+        let mut e = [0.0; gyrowheel_estimator::coupled::N_EXT];
+        e[..8].copy_from_slice(&c);
+        let folded = ExtendedCoupled::fold(&fit.model, &e, w.z);
         let pred = folded.currents([w.x, w.y]);
         for k in 0..2 {
             assert!(
