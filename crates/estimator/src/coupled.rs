@@ -481,22 +481,34 @@ impl std::error::Error for AuxError {}
 #[derive(Debug, Clone, PartialEq)]
 pub struct ExtendedCoupled {
     base: CoupledEstimator,
+    /// The ω_cz surfaces over the base basis, then the ω̇_c surfaces over `d_basis`
+    /// (columns [`EXT_NAMES`] order), term-major.
     ext: [[f64; N_EXT]; MAX_TERMS],
+    /// The basis of the ω̇_c surfaces (a closed-loop ramp campaign may use a coarser grid
+    /// than the steady one, so its own degrees); the base's scaling.
+    d_basis: ChebBasis,
     has_z: bool,
     has_d: bool,
 }
 
 impl ExtendedCoupled {
-    /// Extends `base` by the ω_cz surfaces (8, [`EXT_NAMES`] 0..8) and/or the ω̇_c
-    /// surfaces (4, [`EXT_NAMES`] 8..12), each of `base.basis().n_terms()` values.
+    /// Extends `base` by the ω_cz surfaces (8, [`EXT_NAMES`] 0..8, each of
+    /// `base.basis().n_terms()` values) and/or the ω̇_c surfaces (4, [`EXT_NAMES`]
+    /// 8..12, each of `basis.n_terms()` values in their own basis, default the base's).
     pub fn new(
         base: CoupledEstimator,
         omega_z: Option<[&[f64]; N_ZCOEF]>,
-        omega_dot: Option<[&[f64]; N_DCOEF]>,
+        omega_dot: Option<(ChebBasis, [&[f64]; N_DCOEF])>,
     ) -> Result<Self, CoupledError> {
-        let n = base.basis.n_terms();
         let mut ext = [[0.0; N_EXT]; MAX_TERMS];
-        let mut put = |offset: usize, surfaces: &[&[f64]]| -> Result<(), CoupledError> {
+        let d_basis = omega_dot.as_ref().map_or(base.basis, |d| d.0);
+        if !d_basis.is_supported() {
+            return Err(CoupledError::Degree {
+                deg_xy: d_basis.deg_xy,
+                deg_z: d_basis.deg_z,
+            });
+        }
+        let mut put = |offset: usize, n: usize, surfaces: &[&[f64]]| -> Result<(), CoupledError> {
             for (j, s) in surfaces.iter().enumerate() {
                 let k = offset + j;
                 if s.len() != n {
@@ -516,14 +528,15 @@ impl ExtendedCoupled {
             Ok(())
         };
         if let Some(z) = &omega_z {
-            put(0, z)?;
+            put(0, base.basis.n_terms(), z)?;
         }
-        if let Some(d) = &omega_dot {
-            put(N_ZCOEF, d)?;
+        if let Some((b, d)) = &omega_dot {
+            put(N_ZCOEF, b.n_terms(), d)?;
         }
         Ok(ExtendedCoupled {
             base,
             ext,
+            d_basis,
             has_z: omega_z.is_some(),
             has_d: omega_dot.is_some(),
         })
@@ -542,6 +555,11 @@ impl ExtendedCoupled {
     /// Whether the model has the ω̇_c term.
     pub fn has_rate_derivative_term(&self) -> bool {
         self.has_d
+    }
+
+    /// The basis of the ω̇_c surfaces.
+    pub fn rate_derivative_basis(&self) -> ChebBasis {
+        self.d_basis
     }
 
     /// The base model's 12 coefficients and the 12 extension coefficients (zero where
@@ -565,8 +583,20 @@ impl ExtendedCoupled {
             for k in 0..N_COEF {
                 c[k] += t * row[k];
             }
-            for k in 0..N_EXT {
+            for k in 0..N_ZCOEF {
                 e[k] += t * erow[k];
+            }
+        }
+        if self.has_d {
+            let nd = if self.d_basis == self.base.basis {
+                n
+            } else {
+                self.d_basis.eval(x, y, z, &mut terms)
+            };
+            for (t, erow) in terms[..nd].iter().zip(&self.ext[..nd]) {
+                for k in N_ZCOEF..N_EXT {
+                    e[k] += t * erow[k];
+                }
             }
         }
         for v in &mut c {
@@ -706,7 +736,7 @@ mod tests {
             .unwrap();
         let z: [&[f64]; N_ZCOEF] = core::array::from_fn(|k| &es[k][..]);
         let d: [&[f64]; N_DCOEF] = core::array::from_fn(|k| &es[N_ZCOEF + k][..]);
-        let x = ExtendedCoupled::new(base.clone(), Some(z), Some(d)).unwrap();
+        let x = ExtendedCoupled::new(base.clone(), Some(z), Some((basis, d))).unwrap();
         let m = SecondOrder { c };
         for (wx, wy, wz, ax, ay) in [
             (0.05, -0.05, 0.03, 0.01, -0.02),
@@ -844,6 +874,9 @@ pub mod file {
         /// The 4 surfaces of the ω̇_c term ([`EXT_NAMES`] 8..12), or none.
         #[serde(default, skip_serializing_if = "Vec::is_empty")]
         pub rate_derivative_surfaces: Vec<Surface>,
+        /// The degrees (deg_xy, deg_z) of the ω̇_c surfaces; none: the model's.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        pub rate_derivative_degrees: Option<(usize, usize)>,
     }
 
     /// Why a coupled model file was refused; every variant names the file.
@@ -1019,9 +1052,19 @@ pub mod file {
             check(&self.rate_derivative_surfaces, dn)?;
             let z: Option<[&[f64]; N_ZCOEF]> = (!self.omega_z_surfaces.is_empty())
                 .then(|| core::array::from_fn(|k| self.omega_z_surfaces[k].coef.as_slice()));
-            let d: Option<[&[f64]; N_DCOEF]> =
+            let (dxy, dz) = self
+                .rate_derivative_degrees
+                .unwrap_or((self.deg_xy, self.deg_z));
+            let d_basis = ChebBasis {
+                deg_xy: dxy,
+                deg_z: dz,
+            };
+            let d: Option<(ChebBasis, [&[f64]; N_DCOEF])> =
                 (!self.rate_derivative_surfaces.is_empty()).then(|| {
-                    core::array::from_fn(|k| self.rate_derivative_surfaces[k].coef.as_slice())
+                    (
+                        d_basis,
+                        core::array::from_fn(|k| self.rate_derivative_surfaces[k].coef.as_slice()),
+                    )
                 });
             let est =
                 ExtendedCoupled::new(*base, z, d).map_err(|source| CoupledLoadError::Invalid {

@@ -424,6 +424,7 @@ pub fn calibrate(
             .collect(),
         omega_z_surfaces: Vec::new(),
         rate_derivative_surfaces: Vec::new(),
+        rate_derivative_degrees: None,
     };
     // What is written must load.
     if let Err(e) = model.compile(std::path::Path::new(data)) {
@@ -536,12 +537,14 @@ pub fn steady_rate_derivative_terms(
     Ok([d[0][0], d[1][0], d[0][1], d[1][1]])
 }
 
-/// Least-squares Chebyshev surfaces, in `model`'s basis and scaling (its κ̂ factor
-/// included), of per-condition values `values[i][k]` at the conditions of `fits`,
-/// named `names[k]`: the model file's extension surfaces.
+/// Least-squares Chebyshev surfaces, in `basis` (default `model`'s) and `model`'s
+/// scaling (its κ̂ factor included), of per-condition values `values[i][k]` at the
+/// conditions `at[i]` = (φx, φy, ωs), named `names[k]`: the model file's extension
+/// surfaces.
 pub fn extension_surfaces(
     model: &gyrowheel_estimator::coupled::file::CoupledModel,
-    fits: &[ConditionFit],
+    basis: Option<ChebBasis>,
+    at: &[[f64; 3]],
     values: &[&[f64]],
     names: &[&str],
 ) -> Result<Vec<gyrowheel_estimator::coupled::file::Surface>, RatetableError> {
@@ -550,17 +553,23 @@ pub fn extension_surfaces(
         field: "deg_xy".into(),
         message,
     };
-    let basis = ChebBasis {
+    let basis = basis.unwrap_or(ChebBasis {
         deg_xy: model.deg_xy,
         deg_z: model.deg_z,
-    };
+    });
+    if !basis.is_supported() {
+        return Err(bad(format!(
+            "degrees ({}, {}) beyond the supported maximum",
+            basis.deg_xy, basis.deg_z
+        )));
+    }
     let scaling = Scaling {
         tilt_max: model.tilt_max,
         spin_mid: model.spin_mid,
         spin_half: model.spin_half,
         kappa: model.kappa,
     };
-    let (n, m) = (fits.len(), basis.n_terms());
+    let (n, m) = (at.len(), basis.n_terms());
     if n < m || values.len() != n {
         return Err(bad(format!(
             "{m} basis terms need at least as many conditions with values; there are {n} conditions and {} values",
@@ -570,8 +579,8 @@ pub fn extension_surfaces(
     let mut a = DMatrix::zeros(n, m);
     let mut terms = vec![0.0; MAX_TERMS];
     let mut factor = Vec::with_capacity(n);
-    for (i, f) in fits.iter().enumerate() {
-        let (xyz, g) = scaling.apply(f.phi_x, f.phi_y, f.omega_s);
+    for (i, f) in at.iter().enumerate() {
+        let (xyz, g) = scaling.apply(f[0], f[1], f[2]);
         basis.eval(xyz[0], xyz[1], xyz[2], &mut terms);
         for j in 0..m {
             a[(i, j)] = terms[j];
@@ -641,6 +650,7 @@ pub fn extend_by_steady_method(
 ) -> Result<ExtensionFit, RatetableError> {
     use gyrowheel_estimator::coupled::EXT_NAMES;
     let mut out = ExtensionFit::default();
+    let at: Vec<[f64; 3]> = fits.iter().map(|f| [f.phi_x, f.phi_y, f.omega_s]).collect();
     let rel = |s: &[gyrowheel_estimator::coupled::file::Surface]| {
         s.iter()
             .map(|s| s.residual_max / s.value_max.max(1e-300))
@@ -662,7 +672,8 @@ pub fn extend_by_steady_method(
             .map(|f| steady_omega_z_terms(p, f, &settings.omega_z_rates))
             .collect::<Result<_, _>>()?;
         let vals: Vec<&[f64]> = per.iter().map(|v| &v.0[..]).collect();
-        model.omega_z_surfaces = extension_surfaces(model, fits, &vals, &EXT_NAMES[..N_ZCOEF])?;
+        model.omega_z_surfaces =
+            extension_surfaces(model, None, &at, &vals, &EXT_NAMES[..N_ZCOEF])?;
         out.omega_z_fit_rms_max = per.iter().map(|v| v.1).fold(0.0, f64::max);
         out.surface_residual_rel_max = rel(&model.omega_z_surfaces);
         model.settings.insert(
@@ -680,7 +691,8 @@ pub fn extend_by_steady_method(
             .collect::<Result<_, _>>()?;
         let vals: Vec<&[f64]> = per.iter().map(|v| &v[..]).collect();
         model.rate_derivative_surfaces =
-            extension_surfaces(model, fits, &vals, &EXT_NAMES[N_ZCOEF..])?;
+            extension_surfaces(model, None, &at, &vals, &EXT_NAMES[N_ZCOEF..])?;
+        model.rate_derivative_degrees = None;
         out.surface_residual_rel_max = out
             .surface_residual_rel_max
             .max(rel(&model.rate_derivative_surfaces));

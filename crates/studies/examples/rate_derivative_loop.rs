@@ -1,0 +1,108 @@
+//! The ω̇_c term of the coupled model (docs/coupled.md, "The ω̇_c term"): D calibrated by
+//! the steady method (the ideal loop's held motion) against D measured in the closed
+//! loop by a ramp at constant ω̇_c, at conditions across the envelope, and the slew
+//! through MA(T) with each D removed.
+//!
+//! `cargo run --release -p gyrowheel-studies --example rate_derivative_loop -- [UNIT.ron ...]`
+//! (default the design unit and unit-a of `assets/units`).
+type Result<T> = std::result::Result<T, Box<dyn std::error::Error + Send + Sync>>;
+use gyrowheel_dynamics::Unit;
+use gyrowheel_ratetable::grid::GridPoint;
+use gyrowheel_ratetable::TableRates;
+use gyrowheel_studies::coupled_loop::{
+    rate_derivative_term, slew, CoupledLoopSettings, RateDerivativeTerm,
+};
+
+fn main() -> Result<()> {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/units");
+    let paths: Vec<std::path::PathBuf> = if args.is_empty() {
+        vec![root.join("design.ron"), root.join("unit-a.ron")]
+    } else {
+        args.iter().map(std::path::PathBuf::from).collect()
+    };
+    let s = CoupledLoopSettings::default();
+    println!("| unit | φ (°) | λ (°) | ωs (rad/s) | D model (steady method) | D closed loop | closed/model − 1 (diagonal) | closed − model (off-diagonal) |");
+    println!("|---|---|---|---|---|---|---|---|");
+    for path in &paths {
+        let unit = Unit::load(path)?;
+        let label = format!("{}-disc", unit.name);
+        let (model, _, _) = gyrowheel_studies::coupled::steady_disc_calibration(
+            &unit,
+            &TableRates::default(),
+            &Default::default(),
+            &label,
+        )?;
+        let ext = model.compile_extended(std::path::Path::new(&label))?;
+        let base = ext.base().clone();
+        for (tilt, lam, ws) in [
+            (0.5, 30.0, 157.08),
+            (2.0, 30.0, 157.08),
+            (4.0, 30.0, 157.08),
+            (2.0, 200.0, 133.52),
+            (2.0, 200.0, 180.64),
+            (4.0, 300.0, 180.64),
+        ] {
+            let (t, l) = (f64::to_radians(tilt), f64::to_radians(lam));
+            let p = GridPoint {
+                phi_x: t * l.cos(),
+                phi_y: t * l.sin(),
+                omega_s: ws,
+            };
+            let dm = ext
+                .rate_derivative(p.phi_x, p.phi_y, p.omega_s)
+                .ok_or("the model has no ω̇_c term")?;
+            let cl = rate_derivative_term(&s, &unit, &base, &p)?;
+            let dc = cl.d;
+            println!(
+                "| {} | {tilt} | {lam} | {ws} | [[{:.5}, {:.1e}], [{:.1e}, {:.5}]] | [[{:.5}, {:.5}], [{:.5}, {:.5}]] | {:+.2} %, {:+.2} % | {:+.5}, {:+.5} |",
+                unit.name,
+                dm[0][0], dm[0][1], dm[1][0], dm[1][1],
+                dc[0][0], dc[0][1], dc[1][0], dc[1][1],
+                100.0 * (dc[0][0] / dm[0][0] - 1.0),
+                100.0 * (dc[1][1] / dm[1][1] - 1.0),
+                dc[0][1] - dm[0][1],
+                dc[1][0] - dm[1][0],
+            );
+            if (tilt, lam, ws) == (2.0, 30.0, 157.08) && unit.name == "design" {
+                // The slew with the closed-loop D and with the model's D removed.
+                let so = base.coefficients(p.phi_x, p.phi_y, p.omega_s);
+                let a = so.jacobian([0.0, 0.0]);
+                let det = a[0][0] * a[1][1] - a[0][1] * a[1][0];
+                let ainv = [
+                    [a[1][1] / det, -a[0][1] / det],
+                    [-a[1][0] / det, a[0][0] / det],
+                ];
+                let mut re = [[0.0; 2]; 2];
+                for r in 0..2 {
+                    for c in 0..2 {
+                        re[r][c] = ainv[r][0] * dm[0][c] + ainv[r][1] * dm[1][c];
+                    }
+                }
+                let model_term = RateDerivativeTerm {
+                    d: dm,
+                    rate_equivalent: re,
+                    ..cl
+                };
+                for (name, term) in [("closed-loop D", &cl), ("model D", &model_term)] {
+                    let sl = slew(&s, &unit, &base, term, &p)?;
+                    for (k, ax) in sl.axes.iter().enumerate() {
+                        eprintln!(
+                            "slew, {name}, axis {}: lag {:.4e}, filter alone {:.4e}, D removed {:.4e} ({:+.2} % of the filter's), RMS {:.3e} -> {:.3e}, residual against ω(t − τ_f) RMS {:.2e} max {:.2e}",
+                            ["x", "y"][k],
+                            ax.lag,
+                            ax.lag_filter,
+                            ax.lag_extended,
+                            100.0 * (ax.lag_extended / ax.lag_filter - 1.0),
+                            ax.rms_error,
+                            ax.rms_error_extended,
+                            ax.rms_residual_extended,
+                            ax.max_residual_extended
+                        );
+                    }
+                }
+            }
+        }
+    }
+    Ok(())
+}
