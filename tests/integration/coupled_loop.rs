@@ -2,11 +2,14 @@
 //! independent closed-loop telemetry (gyrowheel-studies' coupled_loop), on a reduced
 //! configuration: the design unit, a coarse disc grid (φ ∈ {0, 2, 4}°, 8 directions,
 //! 2 spin rates, 3 table rates per axis), surfaces of degree 3/1 without κ̂, 16 evaluation runs
-//! under the noise preset, a short slew.
+//! under the noise preset, a short slew; the spread over evaluation seeds and the paper's
+//! networks scored inside the envelope they were trained on.
 use gyrowheel_dynamics::Unit;
 use gyrowheel_ratetable::coupled::SurfaceSettings;
 use gyrowheel_ratetable::TableRates;
-use gyrowheel_studies::coupled_loop::{study, CoupledLoopSettings, DiscGrid, StudyUnit};
+use gyrowheel_studies::coupled_loop::{
+    network_seed, study, CoupledLoopSettings, CoupledLoopStudy, DiscGrid, Networks, StudyUnit,
+};
 use gyrowheel_studies::dynamic::SlewSettings;
 
 fn reduced(seed: u64) -> CoupledLoopSettings {
@@ -50,10 +53,11 @@ fn coupled_loop_reads_at_the_floor_and_measures_the_rate_derivative_term() {
     let s = reduced(2017);
     let su = [StudyUnit {
         unit: &unit,
-        networks: None,
+        networks: &[],
     }];
     let st = study(&s, &su, &gyrowheel_studies::Silent).unwrap();
-    let u = &st.units[0];
+    assert_eq!(st.units[0].seeds.len(), 1);
+    let u = &st.units[0].seeds[0];
     let row = |name: &str| {
         u.estimators
             .iter()
@@ -118,10 +122,10 @@ fn coupled_loop_reads_at_the_floor_and_measures_the_rate_derivative_term() {
     }
 }
 
-#[test]
-fn coupled_loop_is_deterministic_at_any_thread_count() {
-    let unit = Unit::design();
-    let tiny = |seed| CoupledLoopSettings {
+/// The reduced configuration cut further (10 calibration conditions, surfaces 1/1,
+/// `n_eval` runs per seed).
+fn tiny(seed: u64, eval_seeds: &[u64], n_eval: usize) -> CoupledLoopSettings {
+    CoupledLoopSettings {
         grid: DiscGrid {
             tilts_deg: vec![0.0, 4.0],
             directions: 4,
@@ -132,24 +136,163 @@ fn coupled_loop_is_deterministic_at_any_thread_count() {
             deg_z: 1,
             kappa_scaling: false,
         },
-        n_eval: 3,
+        n_eval,
+        eval_seeds: eval_seeds.to_vec(),
         ..reduced(seed)
+    }
+}
+
+fn run_at(threads: usize, s: &CoupledLoopSettings, networks: &[Networks]) -> CoupledLoopStudy {
+    let unit = Unit::design();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
+    let su = [StudyUnit {
+        unit: &unit,
+        networks,
+    }];
+    pool.install(|| study(s, &su, &gyrowheel_studies::Silent))
+        .unwrap()
+}
+
+macro_rules! json {
+    ($v:expr) => {
+        serde_json::to_string($v).unwrap()
     };
-    let at = |threads: usize, seed: u64| {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
-        let su = [StudyUnit {
+}
+
+#[test]
+fn coupled_loop_is_deterministic_at_any_thread_count() {
+    // Two evaluation seeds on the calibrations of seed 3: the same bits at 1 and 2
+    // threads.
+    let two = run_at(1, &tiny(3, &[3, 4], 3), &[]);
+    assert_eq!(json!(&two), json!(&run_at(2, &tiny(3, &[3, 4], 3), &[])));
+    let u = &two.units[0];
+    assert_eq!(u.seeds.len(), 2);
+    assert_eq!((u.seeds[0].seed, u.seeds[1].seed), (3, 4));
+    // The seeds draw other conditions and noise.
+    assert_ne!(u.seeds[0].floor, u.seeds[1].floor);
+    for (a, b) in u.seeds[0].estimators.iter().zip(&u.seeds[1].estimators) {
+        assert_ne!(a.rms, b.rms, "{}", a.name);
+    }
+    // Per seed, a 2-seed run is the 1-seed runs bit for bit (the calibrations are
+    // shared, the evaluation of a seed depends on that seed alone); no `eval_seeds` is
+    // the one seed `seed`.
+    let one3 = run_at(2, &tiny(3, &[3], 3), &[]);
+    let one4 = run_at(1, &tiny(3, &[4], 3), &[]);
+    let none = run_at(2, &tiny(3, &[], 3), &[]);
+    assert_eq!(json!(&u.seeds[0]), json!(&one3.units[0].seeds[0]));
+    assert_eq!(json!(&u.seeds[1]), json!(&one4.units[0].seeds[0]));
+    assert_eq!(json!(&none.units[0].seeds), json!(&one3.units[0].seeds));
+    assert_eq!(json!(&u.calibrations), json!(&one4.units[0].calibrations));
+    // The spread: per estimator the ratio of every seed, in order, and min ≤ median ≤ max
+    // of them (the median of two is their mean).
+    assert_eq!(u.spread.len(), u.seeds[0].estimators.len());
+    for (j, sp) in u.spread.iter().enumerate() {
+        let r = [
+            u.seeds[0].estimators[j].ratio,
+            u.seeds[1].estimators[j].ratio,
+        ];
+        assert_eq!(sp.ratio, r.to_vec(), "{}", sp.name);
+        assert_eq!(sp.seeds, vec![3, 4]);
+        assert_eq!(sp.ratio_min, r[0].min(r[1]));
+        assert_eq!(sp.ratio_max, r[0].max(r[1]));
+        assert_eq!(sp.ratio_median, 0.5 * (r[0] + r[1]));
+        assert_eq!(sp.runs, 6);
+    }
+}
+
+/// The paper's networks of the design unit on the paper's quadrant grid (λ in [0°,
+/// 90°]), 1 GA generation, one training per network (fast).
+fn quadrant_networks(seed: u64) -> Networks {
+    let unit = Unit::design();
+    let camp = gyrowheel_ratetable::run_campaign(
+        &unit,
+        &gyrowheel_ratetable::Grid::Paper,
+        &Default::default(),
+        &gyrowheel_ratetable::Silent,
+    )
+    .unwrap();
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/train.ron");
+    let mut t = xtask::settings_file::read_train(&path).unwrap();
+    t.ga.generations = 1;
+    t.restarts = 1;
+    t.accuracy.enabled = false;
+    let m = gyrowheel_gaann::train_paper_model(
+        &gyrowheel_studies::campaign_data(&camp.fits, "paper"),
+        &t,
+        seed,
+        &mut gyrowheel_gaann::NoObserver,
+    )
+    .unwrap();
+    Networks {
+        estimator: gyrowheel_estimator::PaperEstimator::from_model(&m).unwrap(),
+        training_seed: seed,
+        campaign: "steady campaign, paper grid".into(),
+    }
+}
+
+#[test]
+fn coupled_loop_scores_the_networks_inside_their_trained_quadrant_per_seed() {
+    let seeds = [3, 4];
+    let nets: Vec<Networks> = seeds
+        .iter()
+        .map(|&e| quadrant_networks(network_seed(e)))
+        .collect();
+    let s = tiny(3, &seeds, 12);
+    // One network set per evaluation seed, or none.
+    let unit = Unit::design();
+    let e = study(
+        &s,
+        &[StudyUnit {
             unit: &unit,
-            networks: None,
-        }];
-        let st = pool
-            .install(|| study(&tiny(seed), &su, &gyrowheel_studies::Silent))
+            networks: &nets[..1],
+        }],
+        &gyrowheel_studies::Silent,
+    )
+    .expect_err("one network set for two seeds is refused")
+    .to_string();
+    assert!(e.contains("eval_seeds"), "{e}");
+    let st = run_at(2, &s, &nets);
+    let u = &st.units[0];
+    for (k, sd) in u.seeds.iter().enumerate() {
+        let info = sd.networks.as_ref().unwrap();
+        assert_eq!(info.training_seed, network_seed(seeds[k]));
+        assert!(!info.full_disc);
+        let net = sd
+            .estimators
+            .iter()
+            .find(|r| r.name.starts_with("paper networks"))
             .unwrap();
-        serde_json::to_string(&st).unwrap()
-    };
-    let a = at(1, 3);
-    assert_eq!(a, at(2, 3));
-    assert_ne!(a, at(2, 4));
+        // Trained on the quadrant, scored on the runs drawn inside it only: some of the
+        // full disc's 12, not all; everything else on every run, against the floor of
+        // its own runs.
+        assert!(
+            net.runs > 0 && net.runs < sd.n_runs,
+            "seed {}: {} of {} runs",
+            sd.seed,
+            net.runs,
+            sd.n_runs
+        );
+        for r in sd.estimators.iter().filter(|r| r.name != net.name) {
+            assert_eq!(r.runs, sd.n_runs, "{}", r.name);
+            assert_eq!(r.floor, sd.floor, "{}", r.name);
+        }
+        assert!(net.ratio.is_finite() && net.ratio > 0.0);
+    }
+    // Each seed its own networks and draws; the networks' spread over both seeds.
+    let rows: Vec<_> = u
+        .seeds
+        .iter()
+        .map(|sd| sd.estimators.last().unwrap().clone())
+        .collect();
+    assert_ne!(rows[0].rms, rows[1].rms);
+    let sp = u.spread.last().unwrap();
+    assert!(sp.name.starts_with("paper networks"));
+    assert_eq!(sp.ratio, vec![rows[0].ratio, rows[1].ratio]);
+    assert_eq!(sp.runs, rows[0].runs + rows[1].runs);
+    // A seed's networks row is that of its 1-seed run with its own networks.
+    let one = run_at(1, &tiny(3, &[4], 12), &nets[1..]);
+    assert_eq!(json!(&u.seeds[1]), json!(&one.units[0].seeds[0]));
 }

@@ -1,20 +1,26 @@
 //! `cargo xtask coupled-loop [--config assets/coupled-loop.ron] [--out results/coupled-loop]
-//! [--seed S] [--n N] [--no-networks]`: the coupled estimator calibrated from closed-loop
-//! campaigns and tested on independent closed-loop telemetry under the noise preset,
-//! both rates at once, and during a slew (gyrowheel-studies'
-//! [`coupled_loop`](gyrowheel_studies::coupled_loop); docs/coupled.md). The paper's
-//! networks (Eq. 28) are trained per unit on a steady campaign of ratetable's disc grid
-//! when the settings' `networks` is on.
+//! [--seed S] [--seeds A,B,..] [--n N] [--no-networks]`: the coupled estimator calibrated
+//! from closed-loop campaigns and tested on independent closed-loop telemetry under the
+//! noise preset, both rates at once, and during a slew (gyrowheel-studies'
+//! [`coupled_loop`](gyrowheel_studies::coupled_loop); docs/coupled.md), once per
+//! evaluation seed. The paper's networks (Eq. 28) are trained, when the settings'
+//! `networks` is on, per unit on one steady campaign of ratetable's disc grid (the full
+//! disc of tilt directions, the evaluation's domain) and once per evaluation seed, with
+//! the master seed [`network_seed`] of that seed; the trainer's campaign-only accuracy
+//! estimate is switched off (its fold networks change no network of the model).
 //!
 //! Writes, in `--out`: `coupled-loop.md`, `coupled-loop.json` and the calibrated models
 //! `model-<unit>-<method>.ron`, each with a `.meta.json` provenance sidecar.
 use crate::progress::Bars;
-use crate::settings_file::{read_ron, resolve};
+use crate::settings_file::{read_ron, read_train, resolve};
 use anyhow::{Context, Result};
 use gyrowheel_dynamics::Unit;
 use gyrowheel_estimator::PaperEstimator;
 use gyrowheel_ratetable::Grid;
-use gyrowheel_studies::coupled_loop::{study, CoupledLoopSettings, StudyUnit};
+use gyrowheel_studies::coupled_loop::{
+    network_seed, study, CoupledLoopSettings, Networks, StudyUnit,
+};
+use gyrowheel_studies::Progress as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -27,9 +33,12 @@ pub struct Args {
     /// Output directory.
     #[arg(long, default_value = "results/coupled-loop")]
     pub out: PathBuf,
-    /// Override the seed.
+    /// Override the seed (calibrations and slew) and evaluate this one seed only.
     #[arg(long)]
     pub seed: Option<u64>,
+    /// Override the evaluation seeds (comma-separated); applied after `--seed`.
+    #[arg(long, value_delimiter = ',')]
+    pub seeds: Option<Vec<u64>>,
     /// Override the evaluation runs per unit.
     #[arg(long)]
     pub n: Option<usize>,
@@ -55,18 +64,44 @@ pub fn load(path: &Path) -> Result<CoupledLoopSettings> {
     Ok(s)
 }
 
-/// The paper's networks of `unit`: steady campaign on the disc grid (x, y), trained
-/// with the settings' training file, seed and GA generations.
-pub fn networks(s: &CoupledLoopSettings, unit: &Unit, bars: &Bars) -> Result<PaperEstimator> {
-    crate::gyro::networks_on(
-        unit,
-        &Grid::Disc,
-        "disc grid",
-        &s.train,
-        s.ga_generations,
-        s.seed,
-        bars,
-    )
+/// The paper's networks of `unit`, one set per evaluation seed: one steady campaign on
+/// the disc grid (x, y), then a training per seed with the settings' training file and
+/// GA generations and the master seed [`network_seed`] of the evaluation seed.
+pub fn networks(s: &CoupledLoopSettings, unit: &Unit, bars: &Bars) -> Result<Vec<Networks>> {
+    let mut settings = read_train(&s.train)?;
+    if let Some(g) = s.ga_generations {
+        settings.ga.generations = g;
+    }
+    // The campaign-only accuracy estimate trains fold networks that change no network of
+    // the model: off, as in the range study.
+    settings.accuracy.enabled = false;
+    settings
+        .check()
+        .with_context(|| s.train.display().to_string())?;
+    let camp = gyrowheel_studies::campaign(unit, &Grid::Disc, &Default::default(), bars)?;
+    let data = gyrowheel_studies::campaign_data(&camp.fits, "steady campaign, disc grid");
+    s.evaluation_seeds()
+        .into_iter()
+        .map(|e| {
+            let seed = network_seed(e);
+            bars.start(
+                &format!("train (GA-ANN, {}, disc grid, seed {e})", unit.name),
+                gyrowheel_studies::pipeline::training_steps(&settings),
+            );
+            let model = gyrowheel_gaann::train_paper_model(
+                &data,
+                &settings,
+                seed,
+                &mut gyrowheel_studies::pipeline::TrainProgress(bars),
+            )?;
+            bars.finish();
+            Ok(Networks {
+                estimator: PaperEstimator::from_model(&model)?,
+                training_seed: seed,
+                campaign: "steady campaign, disc grid".into(),
+            })
+        })
+        .collect()
 }
 
 pub fn run(args: Args) -> Result<()> {
@@ -77,6 +112,10 @@ pub fn run(args: Args) -> Result<()> {
     let mut s = load(&config)?;
     if let Some(seed) = args.seed {
         s.seed = seed;
+        s.eval_seeds.clear();
+    }
+    if let Some(seeds) = &args.seeds {
+        s.eval_seeds = seeds.clone();
     }
     if let Some(n) = args.n {
         s.n_eval = n;
@@ -92,21 +131,18 @@ pub fn run(args: Args) -> Result<()> {
         .iter()
         .map(|p| Unit::load(p).map_err(anyhow::Error::from))
         .collect::<Result<Vec<_>>>()?;
-    let nets = if s.networks {
+    let nets: Vec<Vec<Networks>> = if s.networks {
         units
             .iter()
-            .map(|u| networks(&s, u, &bars).map(Some))
-            .collect::<Result<Vec<_>>>()?
+            .map(|u| networks(&s, u, &bars))
+            .collect::<Result<_>>()?
     } else {
-        units.iter().map(|_| None).collect()
+        units.iter().map(|_| Vec::new()).collect()
     };
     let su: Vec<StudyUnit<'_>> = units
         .iter()
         .zip(&nets)
-        .map(|(unit, n)| StudyUnit {
-            unit,
-            networks: n.as_ref(),
-        })
+        .map(|(unit, n)| StudyUnit { unit, networks: n })
         .collect();
     let st = study(&s, &su, &bars)?;
     let mut inputs = vec![config.display().to_string()];
@@ -123,10 +159,18 @@ pub fn run(args: Args) -> Result<()> {
     let mut out = gyrowheel_report::Artifacts::new(&args.out, prov);
     gyrowheel_report::coupled_loop::write(&st, &mut out)?;
     for u in &st.units {
-        for e in &u.estimators {
+        for sd in &u.seeds {
+            for e in &sd.estimators {
+                eprintln!(
+                    "coupled-loop: {} seed {} {}: {} runs, RMS {:.3e} rad/s = {:.3} × floor ({:.3}–{:.3}), excess {:.2e}, noise-free {:.2e}",
+                    u.unit, sd.seed, e.name, e.runs, e.rms, e.ratio, e.ratio_low, e.ratio_high, e.excess_rms, e.noise_free_rms
+                );
+            }
+        }
+        for sp in &u.spread {
             eprintln!(
-                "coupled-loop: {} {}: RMS {:.3e} rad/s = {:.3} × floor ({:.3}–{:.3}), excess {:.2e}, noise-free {:.2e}",
-                u.unit, e.name, e.rms, e.ratio, e.ratio_low, e.ratio_high, e.excess_rms, e.noise_free_rms
+                "coupled-loop: {} {}: RMS / floor over seeds {:?}: min {:.3}, median {:.3}, max {:.3}",
+                u.unit, sp.name, sp.seeds, sp.ratio_min, sp.ratio_median, sp.ratio_max
             );
         }
     }

@@ -19,35 +19,80 @@ pub fn markdown(s: &CoupledLoopStudy) -> String {
         st.surfaces.deg_z,
     ));
     m.push_str(&format!(
-        "Evaluation: {} closed-loop runs per unit at random conditions over the full disc with ω_cx and ω_cy drawn together (uniform in ±{} rad/s), the case turning about the in-plane axis of the rate vector; settled {} spin periods from the steady state, telemetry averaged over {} spin periods as the sensors report it; each run made under the noise preset and again with ideal sensors. Errors per axis, both axes pooled; the floor is the current-noise floor of docs/noise.md §2 for these runs; the ratio's interval is the 95 % sampling interval of an RMS of 2n errors; *excess* is the RMS of the estimate minus the exact inverse's on the same noisy telemetry (the estimator's own share, free of the noise's sampling). Seed {}.\n\n",
-        st.n_eval, st.rate_max, st.settle_periods, st.average_periods, st.seed
+        "Evaluation: {} closed-loop runs per unit at random conditions over the full disc with ω_cx and ω_cy drawn together (uniform in ±{} rad/s), the case turning about the in-plane axis of the rate vector; settled {} spin periods from the steady state, telemetry averaged over {} spin periods as the sensors report it; each run made under the noise preset and again with ideal sensors. Errors per axis, both axes pooled; the floor is the current-noise floor of docs/noise.md §2 for these runs; the ratio's interval is the 95 % sampling interval of an RMS of 2n errors; *excess* is the RMS of the estimate minus the exact inverse's on the same noisy telemetry (the estimator's own share, free of the noise's sampling). Calibration seed {}; evaluation seeds {:?}: per seed its own condition draws and noise (and its own network set, when the networks are on) on the same calibrations. The paper's networks are scored on the runs whose true condition lies inside the envelope they were trained on (*runs* gives how many).\n\n",
+        st.n_eval, st.rate_max, st.settle_periods, st.average_periods, st.seed, st.evaluation_seeds()
     ));
     for u in &s.units {
         m.push_str(&format!(
-            "**{}** ({} runs; floor {:.3e} rad/s, σ_ī = {:.3e} A)\n\n",
-            u.unit, u.n_runs, u.floor, u.sigma_mean
+            "**{}**: RMS / floor over {} evaluation seed(s) of {} runs each\n\n",
+            u.unit,
+            u.seeds.len(),
+            st.n_eval
         ));
-        m.push_str("| estimator | RMS (rad/s) | RMS / floor | 95 % interval | excess RMS (rad/s) | noise-free RMS | noise-free max | noise-free mean (x, y) |\n|---|---|---|---|---|---|---|---|\n");
-        for e in &u.estimators {
+        m.push_str("| estimator | RMS / floor per seed | min | median | max | RMS (rad/s) min–max | excess RMS max (rad/s) | noise-free RMS max | runs scored |\n|---|---|---|---|---|---|---|---|---|\n");
+        for sp in &u.spread {
+            let per: Vec<String> = sp
+                .seeds
+                .iter()
+                .zip(&sp.ratio)
+                .map(|(seed, r)| format!("{seed}: {r:.3}"))
+                .collect();
             m.push_str(&format!(
-                "| {} | {:.3e} | {:.3} | {:.3}–{:.3} | {:.2e} | {:.2e} | {:.2e} | {:.1e}, {:.1e} |\n",
-                e.name,
-                e.rms,
-                e.ratio,
-                e.ratio_low,
-                e.ratio_high,
-                e.excess_rms,
-                e.noise_free_rms,
-                e.noise_free_max,
-                e.noise_free_mean.0,
-                e.noise_free_mean.1
+                "| {} | {} | {:.3} | {:.3} | {:.3} | {:.3e}–{:.3e} | {:.2e} | {:.2e} | {} |\n",
+                sp.name,
+                per.join(", "),
+                sp.ratio_min,
+                sp.ratio_median,
+                sp.ratio_max,
+                sp.rms_min,
+                sp.rms_max,
+                sp.excess_rms_max,
+                sp.noise_free_rms_max,
+                sp.runs
             ));
         }
-        m.push_str(&format!(
-            "\nThe loop's own share without noise (free of surface error): the exact inverse of the ideal loop's map reads the closed loop's telemetry to {:.2e} rad/s RMS; after the closed-loop calibration {:.2e} rad/s is left of it.\n",
-            u.loop_share_rms, u.loop_share_after_rms
-        ));
-        m.push_str("\n| calibration | conditions | tests | κ̂ | per-condition fit RMS max (A) | surface residual (rel. max) |\n|---|---|---|---|---|---|\n");
+        m.push('\n');
+        for sd in &u.seeds {
+            let nets = match &sd.networks {
+                Some(n) => format!(
+                    "; networks trained with seed {} on the {} ({})",
+                    n.training_seed,
+                    n.campaign,
+                    if n.full_disc {
+                        "full disc of directions"
+                    } else {
+                        "a sector of directions only"
+                    }
+                ),
+                None => String::new(),
+            };
+            m.push_str(&format!(
+                "*{}, seed {}* ({} runs; floor {:.3e} rad/s, σ_ī = {:.3e} A{})\n\n",
+                u.unit, sd.seed, sd.n_runs, sd.floor, sd.sigma_mean, nets
+            ));
+            m.push_str("| estimator | runs | RMS (rad/s) | RMS / floor | 95 % interval | excess RMS (rad/s) | noise-free RMS | noise-free max | noise-free mean (x, y) |\n|---|---|---|---|---|---|---|---|---|\n");
+            for e in &sd.estimators {
+                m.push_str(&format!(
+                    "| {} | {} | {:.3e} | {:.3} | {:.3}–{:.3} | {:.2e} | {:.2e} | {:.2e} | {:.1e}, {:.1e} |\n",
+                    e.name,
+                    e.runs,
+                    e.rms,
+                    e.ratio,
+                    e.ratio_low,
+                    e.ratio_high,
+                    e.excess_rms,
+                    e.noise_free_rms,
+                    e.noise_free_max,
+                    e.noise_free_mean.0,
+                    e.noise_free_mean.1
+                ));
+            }
+            m.push_str(&format!(
+                "\nThe loop's own share without noise (free of surface error): the exact inverse of the ideal loop's map reads the closed loop's telemetry to {:.2e} rad/s RMS; after the closed-loop calibration {:.2e} rad/s is left of it.\n\n",
+                sd.loop_share_rms, sd.loop_share_after_rms
+            ));
+        }
+        m.push_str("| calibration | conditions | tests | κ̂ | per-condition fit RMS max (A) | surface residual (rel. max) |\n|---|---|---|---|---|---|\n");
         for c in &u.calibrations {
             m.push_str(&format!(
                 "| {} | {} | {} | {:.4} | {:.1e} | {:.1e} |\n",

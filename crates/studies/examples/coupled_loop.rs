@@ -2,7 +2,8 @@
 //! loop") from a settings file, without networks; prints the JSON.
 //!
 //! `cargo run --release -p gyrowheel-studies --example coupled_loop -- [SETTINGS.ron] [SEED]`
-//! (default `assets/coupled-loop.ron`; the units resolved relative to the file).
+//! (default `assets/coupled-loop.ron`; the units resolved relative to the file; SEED
+//! replaces the seed and evaluates that one seed only).
 type Result<T> = std::result::Result<T, Box<dyn std::error::Error + Send + Sync>>;
 use gyrowheel_dynamics::Unit;
 use gyrowheel_studies::coupled_loop::{study, CoupledLoopSettings, StudyUnit};
@@ -17,6 +18,7 @@ fn main() -> Result<()> {
     let mut s: CoupledLoopSettings = ron::from_str(&std::fs::read_to_string(&path)?)?;
     if let Some(seed) = args.get(2) {
         s.seed = seed.parse()?;
+        s.eval_seeds.clear();
     }
     let dir = path.parent().unwrap_or(std::path::Path::new("."));
     let units = s
@@ -28,7 +30,7 @@ fn main() -> Result<()> {
         .iter()
         .map(|unit| StudyUnit {
             unit,
-            networks: None,
+            networks: &[],
         })
         .collect();
     let t0 = std::time::Instant::now();

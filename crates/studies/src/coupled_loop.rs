@@ -38,10 +38,26 @@
 //!    model⁻¹(ī − D ω̇̄_c) with the table's acceleration through the same filter, is run
 //!    beside the plain one.
 //!
-//! Deterministic for a seed at any thread count: the conditions come from the one
-//! sampler's ChaCha12 stream, the noise of run k from its own ChaCha8 generator seeded
-//! by [`derive_seed`] on a named stream; rayon runs the evaluation and collects it in
-//! order.
+//! 4. **A spread over seeds.** The evaluation (2.) is repeated for every evaluation
+//!    seed ([`CoupledLoopSettings::eval_seeds`]) on the same calibrations (those of
+//!    `seed`; they draw no noise unless `noisy_calibration`, whose one noisy campaign
+//!    is then shared by every evaluation seed), with the paper's networks, when the
+//!    caller gives them, one set per seed (the command trains them with the master
+//!    seed [`network_seed`] of the evaluation seed). Per estimator the ratio to the
+//!    floor of every seed is kept, with its smallest, median and largest value.
+//!
+//! The paper's networks are scored only on the runs whose true condition lies inside
+//! the envelope they were trained on (their tilt, spin range and tilt-direction
+//! sector): trained on the disc grid, as the command trains them, that is every run;
+//! trained on the paper's quadrant grid, the runs with λ in [0°, 90°]. Each row says
+//! how many runs it scored and gives the floor of those runs.
+//!
+//! Deterministic for a seed at any thread count: the conditions of evaluation seed e
+//! come from the one sampler's ChaCha12 stream of e, the noise of run k from its own
+//! ChaCha8 generator seeded by [`derive_seed`] of e on a named stream; rayon runs the
+//! evaluation and collects it in order. The evaluation of a seed depends on that seed
+//! and the calibrations only: a run with seeds [a, b] gives, per seed, the bits of the
+//! runs with [a] and with [b].
 use crate::dynamic::{Filter, FilterState, SlewSettings};
 use crate::error::{ensure, Context as _, Result, StudyError};
 use crate::noise::{simulate_reported_about, CurrentFloor, Reported};
@@ -72,6 +88,17 @@ const STREAM_CONDITIONS: u64 = 0xC1_0000;
 const STREAM_RUN: u64 = 0xC1_1000_0000;
 const STREAM_CAMPAIGN: u64 = 0xC1_2000;
 const STREAM_SLEW: u64 = 0xC1_3000;
+const STREAM_NETWORKS: u64 = 0xC1_4000;
+
+/// The most evaluation seeds of one study.
+pub const MAX_EVAL_SEEDS: usize = 64;
+
+/// The master seed of the paper's networks trained for evaluation seed `eval_seed`
+/// (one network set per evaluation seed, so that the spread over seeds covers the
+/// networks' initialization as well as the draws).
+pub fn network_seed(eval_seed: u64) -> u64 {
+    derive_seed(eval_seed, STREAM_NETWORKS)
+}
 
 /// The reduced disc grid of the calibration: every tilt magnitude in `tilts_deg`
 /// (0 once) in `directions` equispaced directions λ = 360° k/`directions`, at every
@@ -218,7 +245,13 @@ pub struct CoupledLoopSettings {
     pub networks: bool,
     pub train: PathBuf,
     pub ga_generations: Option<usize>,
+    /// The seed of the calibrations (the noisy calibration's sensor noise) and of the
+    /// slew; with `eval_seeds` empty, also the one evaluation seed.
     pub seed: u64,
+    /// The evaluation seeds: per seed and unit `n_eval` runs with their own condition
+    /// draws and noise (and, when the caller gives networks, their own network set),
+    /// on the same calibrations (those of `seed`). Empty (the default): `[seed]`.
+    pub eval_seeds: Vec<u64>,
 }
 
 impl Default for CoupledLoopSettings {
@@ -249,6 +282,7 @@ impl Default for CoupledLoopSettings {
             train: "train.ron".into(),
             ga_generations: None,
             seed: 2017,
+            eval_seeds: Vec::new(),
         }
     }
 }
@@ -278,6 +312,19 @@ impl CoupledLoopSettings {
                 "`eval_spin` = ({a}, {b}): must be positive and ascending (rad/s)"
             );
         }
+        ensure!(
+            self.eval_seeds.len() <= MAX_EVAL_SEEDS,
+            "`eval_seeds`: at most {MAX_EVAL_SEEDS} seeds ({} given)",
+            self.eval_seeds.len()
+        );
+        let mut seeds = self.eval_seeds.clone();
+        seeds.sort_unstable();
+        seeds.dedup();
+        ensure!(
+            seeds.len() == self.eval_seeds.len(),
+            "`eval_seeds` = {:?}: a seed given twice would repeat the same draws, not spread them",
+            self.eval_seeds
+        );
         if let Some(g) = self.ga_generations {
             ensure!(g >= 1, "`ga_generations` must be at least 1");
         }
@@ -336,6 +383,15 @@ impl CoupledLoopSettings {
         Ok(())
     }
 
+    /// The evaluation seeds: `eval_seeds`, or `[seed]` when it is empty.
+    pub fn evaluation_seeds(&self) -> Vec<u64> {
+        if self.eval_seeds.is_empty() {
+            vec![self.seed]
+        } else {
+            self.eval_seeds.clone()
+        }
+    }
+
     fn eval_loop(&self, sensors: SensorModel) -> ClosedLoopSettings {
         ClosedLoopSettings {
             steps_per_period: self.steps_per_period,
@@ -367,6 +423,12 @@ pub struct Calibration {
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct EstimatorRow {
     pub name: String,
+    /// The runs scored: every run for the coupled estimators and the exact inverse;
+    /// for the networks the runs whose true condition (φx, φy, ωs) lies inside the
+    /// envelope they were trained on (tilt, spin range and sector of their grid).
+    pub runs: usize,
+    /// The current-noise floor over the scored runs (as [`SeedResult::floor`]), rad/s.
+    pub floor: f64,
     /// Noisy telemetry: error RMS (rad/s) and RMS / floor, with the 95 % interval of the
     /// ratio from the sampling of an RMS of 2n errors (± 1.96/√(4n) relative).
     pub rms: f64,
@@ -439,11 +501,15 @@ pub struct Slew {
     pub axes: [SlewAxis; 2],
 }
 
-/// Per unit.
+/// One evaluation seed of a unit: `n_eval` runs with that seed's condition draws and
+/// noise, on the unit's calibrations.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
-pub struct UnitResult {
-    pub unit: String,
-    pub calibrations: Vec<Calibration>,
+pub struct SeedResult {
+    /// The evaluation seed.
+    pub seed: u64,
+    /// The networks of this seed (when given): their training master seed and the grid
+    /// they were trained on.
+    pub networks: Option<NetworksInfo>,
     pub n_runs: usize,
     /// The current-noise floor of the runs (docs/noise.md §2), per axis, rad/s:
     /// σ_ī √(mean over the runs of ‖J⁻¹‖²_F / 2), J = ∂ī/∂ω of the unit at the run's
@@ -463,6 +529,40 @@ pub struct UnitResult {
     pub loop_share_after_rms: f64,
 }
 
+/// One estimator over the evaluation seeds of a unit: RMS / floor per seed (in the
+/// order of [`UnitResult::seeds`]) and its smallest, median and largest value, so
+/// that a seed that fails shows in the maximum instead of being averaged away.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct SeedSpread {
+    pub name: String,
+    pub seeds: Vec<u64>,
+    pub ratio: Vec<f64>,
+    pub ratio_min: f64,
+    pub ratio_median: f64,
+    pub ratio_max: f64,
+    /// RMS (rad/s) per seed, and its smallest, median and largest value.
+    pub rms: Vec<f64>,
+    pub rms_min: f64,
+    pub rms_median: f64,
+    pub rms_max: f64,
+    /// The largest excess RMS and noise-free RMS over the seeds, rad/s.
+    pub excess_rms_max: f64,
+    pub noise_free_rms_max: f64,
+    /// Scored runs summed over the seeds.
+    pub runs: usize,
+}
+
+/// Per unit.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct UnitResult {
+    pub unit: String,
+    pub calibrations: Vec<Calibration>,
+    /// One evaluation per seed, in the order of the evaluation seeds.
+    pub seeds: Vec<SeedResult>,
+    /// Per estimator (the rows of every seed), the spread over the seeds.
+    pub spread: Vec<SeedSpread>,
+}
+
 /// The study's results.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct CoupledLoopStudy {
@@ -477,10 +577,31 @@ pub struct CoupledLoopStudy {
     pub models: Vec<(String, String, CoupledModel)>,
 }
 
-/// One unit of the study, with the paper's networks (Eq. 28) to compare when given.
+/// Where a network set came from (recorded per seed).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct NetworksInfo {
+    /// The training master seed ([`network_seed`] of the evaluation seed, when the
+    /// caller follows the command).
+    pub training_seed: u64,
+    /// The campaign it was trained on (e.g. `steady, disc grid`).
+    pub campaign: String,
+    /// Its envelope covers the full disc of tilt directions.
+    pub full_disc: bool,
+}
+
+/// The paper's networks (Eq. 28) of one evaluation seed.
+pub struct Networks {
+    pub estimator: PaperEstimator,
+    pub training_seed: u64,
+    pub campaign: String,
+}
+
+/// One unit of the study, with the paper's networks (Eq. 28) to compare when given:
+/// one set per evaluation seed ([`CoupledLoopSettings::evaluation_seeds`], the same
+/// order), or none.
 pub struct StudyUnit<'a> {
     pub unit: &'a Unit,
-    pub networks: Option<&'a PaperEstimator>,
+    pub networks: &'a [Networks],
 }
 
 fn calibrate(
@@ -608,6 +729,7 @@ fn run_rng(seed: u64, u: usize, k: usize) -> ChaCha8Rng {
 fn run_one(
     s: &CoupledLoopSettings,
     unit: &Unit,
+    seed: u64,
     ests: &[(String, Est<'_>)],
     reference: &CoupledEstimator,
     c: &crate::sample::Sample,
@@ -648,7 +770,7 @@ fn run_one(
             mag,
             &s.eval_loop(m),
             &[s.average_periods],
-            run_rng(s.seed, u, k),
+            run_rng(seed, u, k),
         )?[0];
         let t = Telemetry {
             phi_x: r.phi_x,
@@ -960,7 +1082,183 @@ pub fn ideal_loop_model(
     .0)
 }
 
-/// Runs the study.
+/// Median of a non-empty slice (the mean of the two middle values for an even count).
+fn median(v: &[f64]) -> f64 {
+    let mut w = v.to_vec();
+    w.sort_by(f64::total_cmp);
+    let n = w.len();
+    if n % 2 == 1 {
+        w[n / 2]
+    } else {
+        0.5 * (w[n / 2 - 1] + w[n / 2])
+    }
+}
+
+/// The spread over the seeds of every estimator of `seeds` (the rows of the first seed,
+/// matched by name in the others).
+fn spread(seeds: &[SeedResult]) -> Vec<SeedSpread> {
+    let Some(first) = seeds.first() else {
+        return Vec::new();
+    };
+    first
+        .estimators
+        .iter()
+        .map(|row| {
+            let rows: Vec<&EstimatorRow> = seeds
+                .iter()
+                .filter_map(|sd| sd.estimators.iter().find(|e| e.name == row.name))
+                .collect();
+            let ratio: Vec<f64> = rows.iter().map(|e| e.ratio).collect();
+            let r: Vec<f64> = rows.iter().map(|e| e.rms).collect();
+            let fmax = |v: &[f64]| v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            let fmin = |v: &[f64]| v.iter().copied().fold(f64::INFINITY, f64::min);
+            SeedSpread {
+                name: row.name.clone(),
+                seeds: seeds
+                    .iter()
+                    .filter(|sd| sd.estimators.iter().any(|e| e.name == row.name))
+                    .map(|sd| sd.seed)
+                    .collect(),
+                ratio_min: fmin(&ratio),
+                ratio_median: median(&ratio),
+                ratio_max: fmax(&ratio),
+                rms_min: fmin(&r),
+                rms_median: median(&r),
+                rms_max: fmax(&r),
+                excess_rms_max: rows.iter().map(|e| e.excess_rms).fold(0.0, f64::max),
+                noise_free_rms_max: rows.iter().map(|e| e.noise_free_rms).fold(0.0, f64::max),
+                runs: rows.iter().map(|e| e.runs).sum(),
+                ratio,
+                rms: r,
+            }
+        })
+        .collect()
+}
+
+/// One evaluation of unit `ui` with evaluation seed `seed`: `n_eval` runs drawn from
+/// that seed; the networks among `ests` are scored on the runs inside their envelope,
+/// everything else on every run.
+#[allow(clippy::too_many_arguments)]
+fn evaluate(
+    s: &CoupledLoopSettings,
+    unit: &Unit,
+    ui: usize,
+    seed: u64,
+    ests: &[(String, Est<'_>)],
+    reference: &CoupledEstimator,
+    networks: Option<NetworksInfo>,
+    progress: &dyn Progress,
+) -> Result<SeedResult> {
+    let mut domain = Sampling {
+        lambda_max_deg: 360.0,
+        ..Sampling::of_unit(unit, s.rate_max)
+    };
+    if let Some((a, b)) = s.eval_spin {
+        domain.spin_min = a;
+        domain.spin_max = b;
+    }
+    let conds = domain.draw(s.n_eval, derive_seed(seed, STREAM_CONDITIONS + ui as u64));
+    let outs: Vec<RunOut> = conds
+        .par_iter()
+        .enumerate()
+        .map(|(k, c)| {
+            let r = run_one(s, unit, seed, ests, reference, c, ui, k);
+            progress.inc(1);
+            r
+        })
+        .collect::<Result<_>>()?;
+    let floor_c = CurrentFloor::new(&s.sensors, s.average_periods * s.steps_per_period);
+    let floor_of = |mask: &[bool]| {
+        let (sum, n) = outs
+            .iter()
+            .zip(mask)
+            .filter(|(_, &m)| m)
+            .fold((0.0, 0usize), |(a, n), (o, _)| (a + o.jinv2 / 2.0, n + 1));
+        floor_c.sigma_mean * (sum / n.max(1) as f64).sqrt()
+    };
+    let all = vec![true; outs.len()];
+    let floor = floor_of(&all);
+    let mut names = vec![("exact inverse".to_string(), None)];
+    names.extend(ests.iter().map(|e| (e.0.clone(), Some(e.1))));
+    let mut rows = Vec::with_capacity(names.len());
+    for (j, (name, est)) in names.iter().enumerate() {
+        // The networks are scored inside the envelope they were trained on only (the
+        // true condition of the run); everything else on every run.
+        let mask: Vec<bool> = match est {
+            Some(Est::Paper(p)) => conds
+                .iter()
+                .map(|c| {
+                    p.envelope_check()
+                        .check(c.phi_x, c.phi_y, c.omega_s)
+                        .in_envelope()
+                })
+                .collect(),
+            _ => all.clone(),
+        };
+        let runs = mask.iter().filter(|&&m| m).count();
+        ensure!(
+            runs >= 1,
+            "coupled-loop: {} seed {seed}: no evaluation run inside the envelope of `{name}` (draw more runs: `n_eval`)",
+            unit.name
+        );
+        let scored: Vec<&RunOut> = outs
+            .iter()
+            .zip(&mask)
+            .filter(|(_, &m)| m)
+            .map(|(o, _)| o)
+            .collect();
+        let flat = |v: &dyn Fn(&RunOut) -> [f64; 2]| {
+            scored
+                .iter()
+                .flat_map(|o| v(o).into_iter())
+                .collect::<Vec<f64>>()
+        };
+        let noisy = flat(&|o| o.noisy[j]);
+        let clean = flat(&|o| o.clean[j]);
+        let excess = flat(&|o| [o.noisy[j][0] - o.noisy[0][0], o.noisy[j][1] - o.noisy[0][1]]);
+        let row_floor = floor_of(&mask);
+        let r = rms(noisy.iter().copied());
+        let ratio = r / row_floor;
+        let half = 1.96 / (2.0 * (2.0 * runs as f64)).sqrt();
+        let mean_axis = |a: usize| scored.iter().map(|o| o.clean[j][a]).sum::<f64>() / runs as f64;
+        rows.push(EstimatorRow {
+            name: name.clone(),
+            runs,
+            floor: row_floor,
+            rms: r,
+            ratio,
+            ratio_low: ratio * (1.0 - half),
+            ratio_high: ratio * (1.0 + half),
+            excess_rms: rms(excess.iter().copied()),
+            noise_free_rms: rms(clean.iter().copied()),
+            noise_free_max: clean
+                .iter()
+                .map(|v| if v.is_nan() { f64::INFINITY } else { v.abs() })
+                .fold(0.0, f64::max),
+            noise_free_mean: (mean_axis(0), mean_axis(1)),
+        });
+    }
+    // Columns: 0 exact inverse, 1 ideal loop (full disc), 2 steady (reduced),
+    // 3 closed loop (reduced).
+    let loop_share_rms = rms(outs.iter().flat_map(|o| o.clean[0]));
+    let loop_share_after_rms = rms(outs
+        .iter()
+        .flat_map(|o| (0..2).map(|a| o.clean[0][a] - (o.clean[2][a] - o.clean[3][a]))));
+    Ok(SeedResult {
+        seed,
+        networks,
+        n_runs: outs.len(),
+        floor,
+        sigma_mean: floor_c.sigma_mean,
+        estimators: rows,
+        loop_share_rms,
+        loop_share_after_rms,
+    })
+}
+
+/// Runs the study: per unit the calibrations once (seed `seed`), then one evaluation
+/// per evaluation seed ([`CoupledLoopSettings::evaluation_seeds`]) and the spread over
+/// them; the slew once (first unit).
 pub fn study(
     s: &CoupledLoopSettings,
     units_in: &[StudyUnit<'_>],
@@ -968,6 +1266,16 @@ pub fn study(
 ) -> Result<CoupledLoopStudy> {
     s.check()?;
     ensure!(!units_in.is_empty(), "coupled-loop: no unit");
+    let seeds = s.evaluation_seeds();
+    for su in units_in {
+        ensure!(
+            su.networks.is_empty() || su.networks.len() == seeds.len(),
+            "coupled-loop: {}: {} network sets for {} evaluation seeds (`eval_seeds`): one per seed, or none",
+            su.unit.name,
+            su.networks.len(),
+            seeds.len()
+        );
+    }
     let ncal = 2 + usize::from(s.noisy_calibration);
     let mut units = Vec::new();
     let mut models = Vec::new();
@@ -975,7 +1283,7 @@ pub fn study(
     let conditions = s.grid.points().len();
     progress.start(
         "coupled-loop (calibrations, evaluation runs)",
-        (units_in.len() * (1 + ncal + s.n_eval)) as u64 + 1,
+        (units_in.len() * (1 + ncal + seeds.len() * s.n_eval)) as u64 + 1,
     );
     for (ui, su) in units_in.iter().enumerate() {
         let unit = su.unit;
@@ -1002,78 +1310,26 @@ pub fn study(
             models.push((unit.name.clone(), m.into(), model));
             cals.push(cal);
         }
-        let mut ests: Vec<(String, Est<'_>)> = compiled
-            .iter()
-            .map(|(n, e)| (n.clone(), Est::Coupled(e)))
-            .collect();
-        if let Some(n) = su.networks {
-            ests.push(("paper networks (Eq. 28)".into(), Est::Paper(n)));
-        }
         let reference = &compiled[0].1;
-        let mut domain = Sampling {
-            lambda_max_deg: 360.0,
-            ..Sampling::of_unit(unit, s.rate_max)
-        };
-        if let Some((a, b)) = s.eval_spin {
-            domain.spin_min = a;
-            domain.spin_max = b;
+        let mut per_seed = Vec::with_capacity(seeds.len());
+        for (si, &seed) in seeds.iter().enumerate() {
+            let mut ests: Vec<(String, Est<'_>)> = compiled
+                .iter()
+                .map(|(n, e)| (n.clone(), Est::Coupled(e)))
+                .collect();
+            let net = su.networks.get(si);
+            if let Some(n) = net {
+                ests.push(("paper networks (Eq. 28)".into(), Est::Paper(&n.estimator)));
+            }
+            let info = net.map(|n| NetworksInfo {
+                training_seed: n.training_seed,
+                campaign: n.campaign.clone(),
+                full_disc: n.estimator.envelope_check().is_full_disc(),
+            });
+            per_seed.push(evaluate(
+                s, unit, ui, seed, &ests, reference, info, progress,
+            )?);
         }
-        let conds = domain.draw(s.n_eval, derive_seed(s.seed, STREAM_CONDITIONS + ui as u64));
-        let outs: Vec<RunOut> = conds
-            .par_iter()
-            .enumerate()
-            .map(|(k, c)| {
-                let r = run_one(s, unit, &ests, reference, c, ui, k);
-                progress.inc(1);
-                r
-            })
-            .collect::<Result<_>>()?;
-        let floor_c = CurrentFloor::new(&s.sensors, s.average_periods * s.steps_per_period);
-        let floor = floor_c.sigma_mean
-            * (outs.iter().map(|o| o.jinv2 / 2.0).sum::<f64>() / outs.len() as f64).sqrt();
-        let n2 = 2.0 * outs.len() as f64;
-        let half = 1.96 / (2.0 * n2).sqrt();
-        let mut names = vec!["exact inverse".to_string()];
-        names.extend(ests.iter().map(|e| e.0.clone()));
-        let rows = names
-            .iter()
-            .enumerate()
-            .map(|(j, name)| {
-                let flat = |v: &dyn Fn(&RunOut) -> [f64; 2]| {
-                    outs.iter()
-                        .flat_map(|o| v(o).into_iter())
-                        .collect::<Vec<f64>>()
-                };
-                let noisy = flat(&|o| o.noisy[j]);
-                let clean = flat(&|o| o.clean[j]);
-                let excess =
-                    flat(&|o| [o.noisy[j][0] - o.noisy[0][0], o.noisy[j][1] - o.noisy[0][1]]);
-                let r = rms(noisy.iter().copied());
-                let ratio = r / floor;
-                let mean_axis =
-                    |a: usize| outs.iter().map(|o| o.clean[j][a]).sum::<f64>() / outs.len() as f64;
-                EstimatorRow {
-                    name: name.clone(),
-                    rms: r,
-                    ratio,
-                    ratio_low: ratio * (1.0 - half),
-                    ratio_high: ratio * (1.0 + half),
-                    excess_rms: rms(excess.iter().copied()),
-                    noise_free_rms: rms(clean.iter().copied()),
-                    noise_free_max: clean
-                        .iter()
-                        .map(|v| if v.is_nan() { f64::INFINITY } else { v.abs() })
-                        .fold(0.0, f64::max),
-                    noise_free_mean: (mean_axis(0), mean_axis(1)),
-                }
-            })
-            .collect();
-        // Columns: 0 exact inverse, 1 ideal loop (full disc), 2 steady (reduced),
-        // 3 closed loop (reduced).
-        let loop_share_rms = rms(outs.iter().flat_map(|o| o.clean[0]));
-        let loop_share_after_rms = rms(outs
-            .iter()
-            .flat_map(|o| (0..2).map(|a| o.clean[0][a] - (o.clean[2][a] - o.clean[3][a]))));
         if ui == 0 {
             let p = GridPoint {
                 phi_x: s.slew_tilt * s.slew_lambda.cos(),
@@ -1088,17 +1344,13 @@ pub fn study(
         units.push(UnitResult {
             unit: unit.name.clone(),
             calibrations: cals,
-            n_runs: outs.len(),
-            floor,
-            sigma_mean: floor_c.sigma_mean,
-            estimators: rows,
-            loop_share_rms,
-            loop_share_after_rms,
+            spread: spread(&per_seed),
+            seeds: per_seed,
         });
     }
     progress.finish();
     Ok(CoupledLoopStudy {
-        format: "gyrowheel-coupled-loop/1".into(),
+        format: "gyrowheel-coupled-loop/2".into(),
         version: env!("CARGO_PKG_VERSION").into(),
         settings: s.clone(),
         conditions,
@@ -1147,6 +1399,25 @@ mod tests {
         bad(&|s| s.slew.acceleration = (0.1, 0.0), "slew");
         bad(&|s| s.units.clear(), "units");
         bad(&|s| s.eval_spin = Some((160.0, 150.0)), "eval_spin");
+        bad(&|s| s.eval_seeds = vec![2017, 2018, 2017], "eval_seeds");
+        bad(&|s| s.eval_seeds = (0..65).collect(), "eval_seeds");
+    }
+
+    #[test]
+    fn the_evaluation_seeds_default_to_the_seed_and_the_median_is_the_middle() {
+        let mut s = CoupledLoopSettings {
+            seed: 11,
+            ..CoupledLoopSettings::default()
+        };
+        assert_eq!(s.evaluation_seeds(), vec![11]);
+        s.eval_seeds = vec![3, 1, 2];
+        assert_eq!(s.evaluation_seeds(), vec![3, 1, 2]);
+        // An old settings file (no `eval_seeds`) still loads, to one seed.
+        let old: CoupledLoopSettings = ron::from_str("(seed: 5, n_eval: 10)").unwrap();
+        assert_eq!(old.evaluation_seeds(), vec![5]);
+        assert_eq!(median(&[3.0, 1.0, 2.0]), 2.0);
+        assert_eq!(median(&[4.0, 1.0, 2.0, 3.0]), 2.5);
+        assert_ne!(network_seed(2017), network_seed(2018));
     }
 
     #[test]
