@@ -296,3 +296,18 @@ fn coupled_loop_scores_the_networks_inside_their_trained_quadrant_per_seed() {
     let one = run_at(1, &tiny(3, &[4], 12), &nets[1..]);
     assert_eq!(json!(&u.seeds[1]), json!(&one.units[0].seeds[0]));
 }
+
+#[test]
+fn coupled_loop_settings_file_loads_with_three_seeds_and_the_networks() {
+    let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/coupled-loop.ron");
+    let s = xtask::coupled_loop::load(&p).unwrap();
+    assert_eq!(s.evaluation_seeds(), vec![2017, 2018, 2019]);
+    assert!(s.networks && s.noisy_calibration);
+    assert_eq!(s.n_eval, 200);
+    // A seed given twice is refused, the file and the field named.
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("bad.ron");
+    std::fs::write(&bad, "(eval_seeds: [1, 2, 1])").unwrap();
+    let e = format!("{:#}", xtask::coupled_loop::load(&bad).unwrap_err());
+    assert!(e.contains("eval_seeds") && e.contains("bad.ron"), "{e}");
+}
