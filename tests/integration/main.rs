@@ -5,6 +5,7 @@ mod cli;
 mod coupled;
 mod coupled_loop;
 mod determinism;
+mod extension;
 mod fuzz;
 mod gyro;
 mod interrupt;

@@ -48,6 +48,7 @@ pub mod montecarlo;
 pub mod noise;
 pub mod pipeline;
 pub mod progress;
+pub mod ramp;
 pub mod range;
 pub mod sample;
 pub mod stats;

@@ -1,0 +1,276 @@
+//! The ω̇_c term of the coupled model calibrated in the closed loop: ramp tests on the
+//! rate table.
+//!
+//! The steady method gives the ω̇_c term of the held motion, D = ∂ī/∂ω̇_c ≈ J/k_c(φ)
+//! (`gyrowheel_dynamics::steady::rate_derivative_term`). The closed loop adds to it: a
+//! ramp at constant ω̇_c, its mean currents less the unit's quasi-static currents at
+//! the same rates, gives D_loop = D + ΔD with ΔD growing as φ² (docs/coupled.md: 0.4 %,
+//! 3–5 % and 12–21 % of the diagonal at 0.5°, 2° and 4°, and an off-diagonal of the
+//! same order). A lab's ramp tests measure D_loop on the real loop. This module runs
+//! those tests in the closed-loop simulation, one pair (about x_c and about y_c) per
+//! condition of a disc grid ([`crate::coupled_loop::rate_derivative_term`]), and fits
+//! the four coefficients as Chebyshev surfaces of their own degrees (the grid can be
+//! coarser than the steady calibration's) into the coupled model file, replacing the
+//! steady method's ω̇_c surfaces.
+//!
+//! Deterministic: ideal sensors, no random number enters; rayon runs the conditions
+//! and collects them in grid order.
+use crate::coupled_loop::{rate_derivative_term, CoupledLoopSettings, DiscGrid};
+use crate::error::{ensure, Result};
+use crate::progress::Progress;
+use gyrowheel_dynamics::steady::{rate_derivative_term as steady_term, Condition};
+use gyrowheel_dynamics::Unit;
+use gyrowheel_estimator::coupled::file::CoupledModel;
+use gyrowheel_estimator::coupled::{ChebBasis, EXT_NAMES, N_ZCOEF};
+use gyrowheel_ratetable::coupled::extension_surfaces;
+use nalgebra::Vector3;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// Settings of the closed-loop ramp calibration.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(default, deny_unknown_fields)]
+pub struct RampSettings {
+    /// The conditions of the ramp tests.
+    pub grid: DiscGrid,
+    /// Degrees of the four ω̇_c surfaces (ΔD is close to φ² (a + b cos 2λ + c sin 2λ)
+    /// with a, b, c smooth in the spin rate: degree 3 in (x, y) leaves room; `deg_xy`
+    /// must stay below half the number of directions, whose harmonic it aliases).
+    pub deg_xy: usize,
+    pub deg_z: usize,
+    /// |ω̇_c| of the ramps, rad/s², their length and the whole spin periods averaged at
+    /// their end.
+    pub acceleration: f64,
+    pub periods: usize,
+    pub average_periods: usize,
+}
+
+impl Default for RampSettings {
+    fn default() -> Self {
+        RampSettings {
+            grid: DiscGrid {
+                tilts_deg: vec![0.0, 1.0, 2.0, 3.0, 4.0],
+                directions: 8,
+                spin_rates: vec![133.52, 157.08, 180.64],
+            },
+            deg_xy: 3,
+            deg_z: 2,
+            acceleration: 0.008,
+            periods: 100,
+            average_periods: 50,
+        }
+    }
+}
+
+impl RampSettings {
+    /// Checks the settings; each error names the parameter.
+    pub fn check(&self) -> Result<()> {
+        let b = ChebBasis {
+            deg_xy: self.deg_xy,
+            deg_z: self.deg_z,
+        };
+        ensure!(
+            b.is_supported(),
+            "`deg_xy` = {}, `deg_z` = {}: beyond the supported maximum",
+            self.deg_xy,
+            self.deg_z
+        );
+        ensure!(
+            self.acceleration.is_finite() && self.acceleration > 0.0,
+            "`acceleration` = {}: must be positive (rad/s²)",
+            self.acceleration
+        );
+        ensure!(
+            self.average_periods >= 1 && self.average_periods < self.periods,
+            "`average_periods` = {} must be at least 1 and below `periods` = {}",
+            self.average_periods,
+            self.periods
+        );
+        ensure!(
+            !self.grid.spin_rates.is_empty()
+                && self
+                    .grid
+                    .spin_rates
+                    .iter()
+                    .all(|w| w.is_finite() && *w > 0.0)
+                && self.grid.directions >= 1
+                && self
+                    .grid
+                    .tilts_deg
+                    .iter()
+                    .all(|t| t.is_finite() && *t >= 0.0),
+            "`grid`: spin rates positive, at least one direction, tilts non-negative"
+        );
+        ensure!(
+            2 * self.deg_xy < self.grid.directions.max(1) || self.deg_xy == 0,
+            "`deg_xy` = {}: the grid's {} directions alias harmonics from {} on; use at most {}",
+            self.deg_xy,
+            self.grid.directions,
+            self.grid.directions.div_ceil(2),
+            self.grid.directions.saturating_sub(1) / 2
+        );
+        let spins = {
+            let mut v: Vec<u64> = self.grid.spin_rates.iter().map(|w| w.to_bits()).collect();
+            v.sort_unstable();
+            v.dedup();
+            v.len()
+        };
+        ensure!(
+            self.deg_z < spins,
+            "`deg_z` = {}: needs more than {} distinct spin rates in `grid`",
+            self.deg_z,
+            self.deg_z
+        );
+        let n = self.grid.points().len();
+        ensure!(
+            n >= b.n_terms(),
+            "`grid` has {n} conditions; degrees ({}, {}) need at least {}",
+            self.deg_xy,
+            self.deg_z,
+            b.n_terms()
+        );
+        Ok(())
+    }
+}
+
+/// One ramp condition: D measured in the closed loop and by the steady method,
+/// A/(rad/s²), rows (i_x, i_y), columns (ω̇_cx, ω̇_cy).
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
+pub struct RampPoint {
+    pub phi_x: f64,
+    pub phi_y: f64,
+    pub omega_s: f64,
+    pub d_loop: [[f64; 2]; 2],
+    pub d_steady: [[f64; 2]; 2],
+}
+
+/// What the calibration measured.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct RampCalibration {
+    pub points: Vec<RampPoint>,
+    /// The largest |surface − measured D| over the grid, A/(rad/s²).
+    pub surface_residual_max: f64,
+}
+
+/// Runs the ramp tests of `s` on `unit` in the closed loop (ideal sensors, the loop of
+/// [`CoupledLoopSettings::default`]) and writes the ω̇_c surfaces (degrees of `s`)
+/// into `model`, replacing any. `model` supplies the coupled estimator whose A turns
+/// D into a rate error (only for the record) and the scaling of the surfaces.
+pub fn calibrate_closed_loop(
+    s: &RampSettings,
+    unit: &Unit,
+    model: &mut CoupledModel,
+    progress: &dyn Progress,
+) -> Result<RampCalibration> {
+    s.check()?;
+    let label = std::path::PathBuf::from(&model.data);
+    let est = model.compile(&label)?;
+    let cl = CoupledLoopSettings {
+        ramp_acceleration: s.acceleration,
+        ramp_periods: s.periods,
+        ramp_average_periods: s.average_periods,
+        ..CoupledLoopSettings::default()
+    };
+    let grid = s.grid.points();
+    progress.start("ramp tests (closed loop)", grid.len() as u64);
+    let points: Vec<RampPoint> = grid
+        .par_iter()
+        .map(|p| -> Result<RampPoint> {
+            let t = rate_derivative_term(&cl, unit, &est, p)?;
+            let d = steady_term(
+                &unit.truth,
+                &Condition {
+                    phi_x: p.phi_x,
+                    phi_y: p.phi_y,
+                    omega_s: p.omega_s,
+                    omega_c: Vector3::zeros(),
+                },
+                gyrowheel_dynamics::steady::DEFAULT_POINTS,
+            )
+            .map_err(|e| crate::StudyError::invalid(format!("ramp condition {p:?}: {e}")))?;
+            progress.inc(1);
+            Ok(RampPoint {
+                phi_x: p.phi_x,
+                phi_y: p.phi_y,
+                omega_s: p.omega_s,
+                d_loop: t.d,
+                d_steady: d,
+            })
+        })
+        .collect::<Result<_>>()?;
+    progress.finish();
+    let at: Vec<[f64; 3]> = points
+        .iter()
+        .map(|p| [p.phi_x, p.phi_y, p.omega_s])
+        .collect();
+    // Layout d_xx, d_yx, d_xy, d_yy.
+    let vals: Vec<[f64; 4]> = points
+        .iter()
+        .map(|p| {
+            [
+                p.d_loop[0][0],
+                p.d_loop[1][0],
+                p.d_loop[0][1],
+                p.d_loop[1][1],
+            ]
+        })
+        .collect();
+    let refs: Vec<&[f64]> = vals.iter().map(|v| &v[..]).collect();
+    let basis = ChebBasis {
+        deg_xy: s.deg_xy,
+        deg_z: s.deg_z,
+    };
+    let surfaces = extension_surfaces(model, Some(basis), &at, &refs, &EXT_NAMES[N_ZCOEF..])?;
+    let surface_residual_max = surfaces.iter().map(|x| x.residual_max).fold(0.0, f64::max);
+    model.rate_derivative_surfaces = surfaces;
+    model.rate_derivative_degrees = Some((s.deg_xy, s.deg_z));
+    model.settings.insert(
+        "rate_derivative_term".into(),
+        format!(
+            "closed-loop ramp tests at {} rad/s^2 ({} periods, last {} averaged) on {} conditions, surfaces of degree ({}, {})",
+            s.acceleration,
+            s.periods,
+            s.average_periods,
+            points.len(),
+            s.deg_xy,
+            s.deg_z
+        ),
+    );
+    model.compile_extended(&label)?;
+    Ok(RampCalibration {
+        points,
+        surface_residual_max,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn settings_are_refused_by_name() {
+        assert!(RampSettings::default().check().is_ok());
+        let bad = |f: &dyn Fn(&mut RampSettings), name: &str| {
+            let mut s = RampSettings::default();
+            f(&mut s);
+            let e = s.check().unwrap_err().to_string();
+            assert!(e.contains(name), "{name}: {e}");
+        };
+        bad(&|s| s.acceleration = 0.0, "acceleration");
+        bad(&|s| s.average_periods = 100, "average_periods");
+        bad(&|s| s.deg_xy = 11, "deg_xy");
+        bad(&|s| s.deg_xy = 4, "deg_xy");
+        bad(&|s| s.grid.spin_rates.clear(), "grid");
+        bad(&|s| s.deg_z = 3, "deg_z");
+        bad(
+            &|s| {
+                s.deg_xy = 7;
+                s.deg_z = 0;
+                s.grid.directions = 16;
+                s.grid.tilts_deg = vec![0.0, 1.0];
+                s.grid.spin_rates = vec![150.0];
+            },
+            "grid",
+        );
+    }
+}
