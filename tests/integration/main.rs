@@ -12,3 +12,4 @@ mod longrun;
 mod noise;
 mod pipeline;
 mod range;
+mod range_loop;

@@ -3,6 +3,7 @@
 use crate::plot::{self, LinePanel, Series};
 use crate::{Artifacts, Result};
 use gyrowheel_studies::range::{Cell, RangeStudy};
+use gyrowheel_studies::range_loop::{LoopCell, RangeLoop};
 
 fn e2(v: f64) -> String {
     format!("{v:.2e}")
@@ -91,6 +92,109 @@ pub fn markdown(s: &RangeStudy) -> String {
             e2(o.second.max_abs),
             e2(o.third.max_abs),
             e2(o.fourth.max_abs)
+        ));
+    }
+    if let Some(l) = &s.closed_loop {
+        m.push_str(&closed_loop_markdown(l));
+    }
+    m
+}
+
+fn lspread(c: &LoopCell, f: impl Fn(&gyrowheel_studies::Stats) -> f64) -> String {
+    let (a, b) = c.spread(f);
+    if c.stats.len() == 1 || a == b {
+        e2(b)
+    } else {
+        format!("{} – {}", e2(a), e2(b))
+    }
+}
+
+/// The closed-loop part as a markdown subsection.
+pub fn closed_loop_markdown(l: &RangeLoop) -> String {
+    let s = &l.settings;
+    let mut m = String::new();
+    m.push_str("\n### The closed loop past the table's range\n\n");
+    m.push_str(&format!(
+        "{} conditions per sector (networks: quadrant, coupled: disc) for each mode and |ω|; each run starts on the steady state, settles {} spin periods and averages {} ({} RK4 steps per period), noise-free and under the noise preset (σ_ī = {} A per window mean); *clipped*: the preset's current readings clipped to ±{} A. Errors in rad/s, the range study's metric; *steady*: the ideal loop's steady state at the same condition and rate; *loop − steady*: the metric of the estimate's change from the steady to the noise-free loop telemetry. The preset RMS is given with its 95 % sampling interval (± 1.96/√(2n) relative, n runs).\n\n",
+        l.n_conditions, s.settle_periods, s.average_periods, s.steps_per_period, e2(l.sigma_mean), s.adc_full_scale
+    ));
+    m.push_str("| estimator, calibration, mode, \\|ω\\| | steady max | loop max | loop − steady max | preset RMS (95 %) | preset max | clipped max |\n|---|---|---|---|---|---|---|\n");
+    let keys: Vec<(String, String, String, f64)> = {
+        let mut v: Vec<(String, String, String, f64)> = Vec::new();
+        for c in &l.cells {
+            let k = (
+                c.estimator.clone(),
+                c.calibration.clone(),
+                c.mode.clone(),
+                c.rate,
+            );
+            if !v.contains(&k) {
+                v.push(k);
+            }
+        }
+        v
+    };
+    for (est, cal, mode, rate) in &keys {
+        let get = |t: &str| l.cell(est, cal, mode, *rate, t);
+        let (Some(st), Some(lp), Some(pr), Some(cl), Some(d)) = (
+            get("steady"),
+            get("loop"),
+            get("preset"),
+            get("preset-clipped"),
+            get("loop-minus-steady"),
+        ) else {
+            continue;
+        };
+        let n = pr.stats.first().map_or(0, |x| x.n).max(1) as f64;
+        let h = 1.96 / (2.0 * n).sqrt();
+        let (a, b) = pr.spread(|x| x.rms);
+        m.push_str(&format!(
+            "| {est}, {cal}, {mode}, {rate} | {} | {} | {} | {} ({} – {}) | {} | {} |\n",
+            lspread(st, |x| x.max_abs),
+            lspread(lp, |x| x.max_abs),
+            lspread(d, |x| x.max_abs),
+            lspread(pr, |x| x.rms),
+            e2(a * (1.0 - h)),
+            e2(b * (1.0 + h)),
+            lspread(pr, |x| x.max_abs),
+            lspread(cl, |x| x.max_abs),
+        ));
+    }
+    m.push_str("\nThe current-noise floor of the disc runs, σ_ī √(mean ‖J⁻¹‖²_F/2), rad/s: ");
+    let f: Vec<String> = l
+        .floor
+        .iter()
+        .map(|(mode, r, v)| format!("{mode} {r}: {}", e2(*v)))
+        .collect();
+    m.push_str(&f.join("; "));
+    m.push_str(".\n\n**The loop itself** (both sectors pooled; noise-free unless marked): *share* = the exact inverse of the ideal loop's map on the loop's telemetry minus the true ω; *rate part* = the share minus the same reading of the loop at ω = 0 at the same condition; k Δī = the rate gain (Eq. 15) times max(|ī_loop − ī_steady|) of the two axes; tilt deviation = max |φ_c − φ| over the window; peak = max(|i_x|, |i_y|) applied over the run; settling = k |ī(second half) − ī(first half)| of the window.\n\n");
+    m.push_str("| mode, \\|ω\\| | runs | share RMS | share max | share mean | rate part RMS | rate part max | k Δī RMS | tilt dev. max, rad | preset | peak current, A | steady mean max, A | runs > FS | readings > FS max | settling max |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+    for b in &l.behaviour {
+        m.push_str(&format!(
+            "| {}, {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {:.3} | {:.3} | {} | {:.1} % | {} |\n",
+            b.mode,
+            b.rate,
+            b.runs,
+            e2(b.share.rms),
+            e2(b.share.max_abs),
+            e2(b.share_mean_signed),
+            e2(b.share_increment.rms),
+            e2(b.share_increment.max_abs),
+            e2(b.share_gain.rms),
+            e2(b.tilt_deviation_max),
+            e2(b.tilt_deviation_max_noisy),
+            b.peak_current,
+            b.steady_mean_current_max,
+            b.runs_beyond_full_scale,
+            100.0 * b.readings_beyond_full_scale_max,
+            e2(b.settling.max_abs),
+        ));
+    }
+    m.push_str("\nOrder in |ω| between consecutive magnitudes, log(s₂/s₁)/log(r₂/r₁) of the RMS:\n\n| mode | r₁ → r₂ | share | rate part |\n|---|---|---|---|\n");
+    for o in &l.share_order {
+        m.push_str(&format!(
+            "| {} | {} → {} | {:.2} | {:.2} |\n",
+            o.mode, o.from, o.to, o.share, o.increment
         ));
     }
     m

@@ -49,6 +49,7 @@ pub mod noise;
 pub mod pipeline;
 pub mod progress;
 pub mod range;
+pub mod range_loop;
 pub mod sample;
 pub mod stats;
 pub mod table2;

@@ -78,6 +78,8 @@ pub struct RangeSettings {
     /// Trainings of the paper's networks per calibration (seeds derived from `seed`).
     pub network_seeds: usize,
     pub seed: u64,
+    /// The closed-loop part ([`crate::range_loop`]; off unless `enabled`).
+    pub closed_loop: crate::range_loop::LoopSettings,
 }
 
 impl Default for RangeSettings {
@@ -98,6 +100,7 @@ impl Default for RangeSettings {
             n_third: 100,
             network_seeds: 3,
             seed: 2017,
+            closed_loop: crate::range_loop::LoopSettings::default(),
         }
     }
 }
@@ -154,6 +157,7 @@ impl RangeSettings {
             "`network_seeds` = {}: from 1 to 16",
             self.network_seeds
         );
+        self.closed_loop.check()?;
         Ok(())
     }
 }
@@ -229,6 +233,9 @@ pub struct RangeStudy {
     pub z_surface_residual_rel_max: f64,
     pub cells: Vec<Cell>,
     pub orders: Vec<Orders>,
+    /// The closed-loop part ([`crate::range_loop`]), when run.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub closed_loop: Option<crate::range_loop::RangeLoop>,
 }
 
 impl RangeStudy {
@@ -941,6 +948,15 @@ pub fn study(
         z_surface_residual_rel_max: z_rel,
         cells,
         orders,
+        closed_loop: crate::range_loop::part(
+            settings,
+            unit,
+            &quadrant,
+            &disc,
+            [("narrow", &n_narrow[..]), ("wide", &n_wide[..])],
+            [("narrow", &*c_narrow), ("wide", &*c_wide)],
+            progress,
+        )?,
     })
 }
 
