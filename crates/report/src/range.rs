@@ -118,11 +118,13 @@ pub fn closed_loop_markdown(l: &RangeLoop) -> String {
         "{} conditions per sector (networks: quadrant, coupled: disc) for each mode and |ω|; each run starts on the steady state, settles {} spin periods and averages {} ({} RK4 steps per period), noise-free and under the noise preset (σ_ī = {} A per window mean); *clipped*: the preset's current readings clipped to ±{} A. Errors in rad/s, the range study's metric; *steady*: the ideal loop's steady state at the same condition and rate; *loop − steady*: the metric of the estimate's change from the steady to the noise-free loop telemetry. The preset RMS is given with its 95 % sampling interval (± 1.96/√(2n) relative, n runs).\n\n",
         l.n_conditions, s.settle_periods, s.average_periods, s.steps_per_period, e2(l.sigma_mean), s.adc_full_scale
     ));
-    m.push_str("| estimator, calibration, mode, \\|ω\\| | steady max | loop max | loop − steady max | preset RMS (95 %) | preset max | clipped max |\n|---|---|---|---|---|---|---|\n");
-    let keys: Vec<(String, String, String, f64)> = {
-        let mut v: Vec<(String, String, String, f64)> = Vec::new();
+    m.push_str("| estimator, calibration, mode, \\|ω\\|, sector | steady max | loop max | loop − steady max | preset RMS (95 %) | preset max | clipped max |\n|---|---|---|---|---|---|---|\n");
+    type Key = (String, String, String, String, f64);
+    let keys: Vec<Key> = {
+        let mut v: Vec<Key> = Vec::new();
         for c in &l.cells {
             let k = (
+                c.sector.clone(),
                 c.estimator.clone(),
                 c.calibration.clone(),
                 c.mode.clone(),
@@ -134,8 +136,8 @@ pub fn closed_loop_markdown(l: &RangeLoop) -> String {
         }
         v
     };
-    for (est, cal, mode, rate) in &keys {
-        let get = |t: &str| l.cell(est, cal, mode, *rate, t);
+    for (sector, est, cal, mode, rate) in &keys {
+        let get = |t: &str| l.cell_in(sector, est, cal, mode, *rate, t);
         let (Some(st), Some(lp), Some(pr), Some(cl), Some(d)) = (
             get("steady"),
             get("loop"),
@@ -149,7 +151,7 @@ pub fn closed_loop_markdown(l: &RangeLoop) -> String {
         let h = 1.96 / (2.0 * n).sqrt();
         let (a, b) = pr.spread(|x| x.rms);
         m.push_str(&format!(
-            "| {est}, {cal}, {mode}, {rate} | {} | {} | {} | {} ({} – {}) | {} | {} |\n",
+            "| {est}, {cal}, {mode}, {rate}, {sector} | {} | {} | {} | {} ({} – {}) | {} | {} |\n",
             lspread(st, |x| x.max_abs),
             lspread(lp, |x| x.max_abs),
             lspread(d, |x| x.max_abs),

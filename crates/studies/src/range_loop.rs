@@ -33,9 +33,11 @@
 //!   Δī = ī_loop − ī_steady   (A),      k Δī   (k = k_c(φ)/h_s(ωs), Eq. 15)
 //!   ```
 //!   with ī_loop the mean applied currents and ī_steady the ideal loop's at the
-//!   commanded tilt (the larger axis);
-//! * the **order** of the share in |ω|: log(s₂/s₁)/log(r₂/r₁) of the RMS share between
-//!   consecutive magnitudes;
+//!   commanded tilt (the larger axis); and the share's **rate part**: the share minus
+//!   the exact inverse's reading of the noise-free loop at ω = 0 at the same condition
+//!   (one more run per condition);
+//! * the **order** of the share and of its rate part in |ω|: log(s₂/s₁)/log(r₂/r₁) of
+//!   the RMS between consecutive magnitudes;
 //! * **the held tilt**: the largest |φ_c − φ| over the averaging window and the largest
 //!   |mean (φ_c − φ)|;
 //! * **the peak coil current** max(|i_x|, |i_y|) over the whole run (settling and
@@ -270,7 +272,28 @@ pub struct RangeLoop {
 }
 
 impl RangeLoop {
-    /// The cell with these keys.
+    /// The cell with these keys in `sector` (`quadrant` or `disc`).
+    pub fn cell_in(
+        &self,
+        sector: &str,
+        estimator: &str,
+        calibration: &str,
+        mode: &str,
+        rate: f64,
+        telemetry: &str,
+    ) -> Option<&LoopCell> {
+        self.cells.iter().find(|c| {
+            c.sector == sector
+                && c.estimator == estimator
+                && c.calibration == calibration
+                && c.mode == mode
+                && c.rate == rate
+                && c.telemetry == telemetry
+        })
+    }
+
+    /// The first cell with these keys (the exact inverse is in both sectors: see
+    /// [`RangeLoop::cell_in`]).
     pub fn cell(
         &self,
         estimator: &str,
