@@ -135,3 +135,21 @@ fn range_loop_matches_coupled_loop_at_005_share_grows_with_rate_same_bits_any_th
     let one = run(&unit, &est, 1);
     assert_eq!(one, a);
 }
+
+#[test]
+fn range_loop_settings_in_the_file_and_bad_values_name_the_field() {
+    let s = xtask::range::load(&crate::cli::assets().join("range.ron")).unwrap();
+    assert!(s.closed_loop.enabled, "{:?}", s.closed_loop);
+    assert_eq!(s.closed_loop.magnitudes, vec![0.05, 0.1, 0.15, 0.2]);
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("bad-loop.ron");
+    std::fs::write(&bad, "(closed_loop: (enabled: true, adc_full_scale: -2.0))").unwrap();
+    let msg = xtask::range::load(&bad).unwrap_err().to_string();
+    assert!(
+        msg.contains("bad-loop.ron") && msg.contains("closed_loop.adc_full_scale"),
+        "{msg}"
+    );
+    std::fs::write(&bad, "(closed_loop: (n_runs: 3))").unwrap();
+    let msg = xtask::range::load(&bad).unwrap_err().to_string();
+    assert!(msg.contains("n_runs"), "{msg}");
+}

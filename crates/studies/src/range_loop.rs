@@ -872,3 +872,101 @@ pub(crate) fn part(
     )
     .map(Some)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn loop_settings_are_checked_and_errors_name_the_parameter() {
+        assert!(LoopSettings::default().check().is_ok());
+        let d = LoopSettings::default;
+        for (bad, field) in [
+            (
+                LoopSettings {
+                    magnitudes: vec![],
+                    ..d()
+                },
+                "closed_loop.magnitudes",
+            ),
+            (
+                LoopSettings {
+                    magnitudes: vec![0.1, f64::NAN],
+                    ..d()
+                },
+                "closed_loop.magnitudes",
+            ),
+            (
+                LoopSettings {
+                    n_conditions: 1,
+                    ..d()
+                },
+                "closed_loop.n_conditions",
+            ),
+            (
+                LoopSettings {
+                    steps_per_period: 8,
+                    ..d()
+                },
+                "closed_loop.steps_per_period",
+            ),
+            (
+                LoopSettings {
+                    average_periods: 1,
+                    ..d()
+                },
+                "closed_loop.average_periods",
+            ),
+            (
+                LoopSettings {
+                    adc_full_scale: 0.0,
+                    ..d()
+                },
+                "closed_loop.adc_full_scale",
+            ),
+            (
+                LoopSettings {
+                    sensors: SensorModel {
+                        current_noise: -1.0,
+                        ..crate::noise::preset()
+                    },
+                    ..d()
+                },
+                "sensors.current_noise",
+            ),
+        ] {
+            let msg = bad.check().unwrap_err().to_string();
+            assert!(msg.contains(field), "{field}: {msg}");
+        }
+        // The range study's settings check the part too.
+        let s = crate::range::RangeSettings {
+            closed_loop: LoopSettings {
+                n_conditions: 0,
+                ..d()
+            },
+            ..Default::default()
+        };
+        assert!(s
+            .check()
+            .unwrap_err()
+            .to_string()
+            .contains("closed_loop.n_conditions"));
+    }
+
+    #[test]
+    fn single_axis_and_both_rates_have_the_magnitude() {
+        let c = Sample {
+            phi: 0.0,
+            lambda: 0.0,
+            phi_x: 0.0,
+            phi_y: 0.0,
+            omega_s: 150.0,
+            w_x: -0.3,
+            w_y: 0.7,
+        };
+        assert_eq!(rates(&c, 0, 0, 0.2), [-0.2, 0.0]);
+        assert_eq!(rates(&c, 0, 1, 0.2), [0.0, 0.2]);
+        let w = rates(&c, 1, 0, 0.2);
+        assert!((w[0].hypot(w[1]) - 0.2).abs() < 1e-15, "{w:?}");
+    }
+}
