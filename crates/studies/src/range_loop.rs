@@ -230,7 +230,8 @@ pub struct LoopBehaviour {
     pub tilt_deviation_max_noisy: f64,
     /// Largest |mean (φ_c − φ)| over the window, rad (noise-free).
     pub tilt_mean_max: f64,
-    /// Largest applied max(|i_x|, |i_y|) over the run, A; largest ideal-loop steady
+    /// Largest applied max(|i_x|, |i_y|) over the run (settling and averaging, the
+    /// noise-free and the noisy run), A; largest ideal-loop steady
     /// mean max(|ī_x|, |ī_y|), A.
     pub peak_current: f64,
     pub steady_mean_current_max: f64,
