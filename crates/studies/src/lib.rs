@@ -50,6 +50,7 @@ pub mod pipeline;
 pub mod progress;
 pub mod ramp;
 pub mod range;
+pub mod range_loop;
 pub mod sample;
 pub mod stats;
 pub mod table2;
