@@ -13,9 +13,12 @@ use nalgebra::Vector3;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+/// A condition (φx, φy, ωs), a rate about all three axes and an acceleration.
+type Draw = (f64, f64, f64, Vector3<f64>, [f64; 2]);
+
 /// Random conditions over the disc and the spin range, with rates about all three axes
 /// and an acceleration.
-fn draws(n: usize) -> Vec<(f64, f64, f64, Vector3<f64>, [f64; 2])> {
+fn draws(n: usize) -> Vec<Draw> {
     let mut rng = ChaCha8Rng::seed_from_u64(41);
     (0..n)
         .map(|_| {
@@ -185,11 +188,14 @@ fn closed_loop_ramp_tests_calibrate_the_loop_share_of_the_acceleration_term() {
     let (mut fit, mut share_ss) = (0.0, 0.0);
     for p in &r.points {
         let dm = ext.rate_derivative(p.phi_x, p.phi_y, p.omega_s).unwrap();
-        for r_ in 0..2 {
-            for c in 0..2 {
-                fit += (dm[r_][c] - p.d_loop[r_][c]).powi(2);
-                share_ss += (p.d_steady[r_][c] - p.d_loop[r_][c]).powi(2);
-            }
+        for ((m, l), st) in dm
+            .iter()
+            .flatten()
+            .zip(p.d_loop.iter().flatten())
+            .zip(p.d_steady.iter().flatten())
+        {
+            fit += (m - l).powi(2);
+            share_ss += (st - l).powi(2);
         }
     }
     // Over the grid, the surfaces of degree (2, 1) leave less than a tenth of what the

@@ -1,7 +1,8 @@
 //! The ω̇_c term of the coupled model (docs/coupled.md, "The ω̇_c term"): D calibrated by
-//! the steady method (the ideal loop's held motion) against D measured in the closed
-//! loop by a ramp at constant ω̇_c, at conditions across the envelope, and the slew
-//! through MA(T) with each D removed.
+//! the steady method (the ideal loop's held motion) and by closed-loop ramp tests on
+//! `assets/ramp.ron`'s grid, against D measured in the closed loop by a ramp at
+//! constant ω̇_c at conditions off that grid, and the slew through MA(T) with each D
+//! removed.
 //!
 //! `cargo run --release -p gyrowheel-studies --example rate_derivative_loop -- [UNIT.ron ...]`
 //! (default the design unit and unit-a of `assets/units`).
@@ -22,8 +23,8 @@ fn main() -> Result<()> {
         args.iter().map(std::path::PathBuf::from).collect()
     };
     let s = CoupledLoopSettings::default();
-    println!("| unit | φ (°) | λ (°) | ωs (rad/s) | D model (steady method) | D closed loop | closed/model − 1 (diagonal) | closed − model (off-diagonal) |");
-    println!("|---|---|---|---|---|---|---|---|");
+    println!("| unit | φ (°) | λ (°) | ωs (rad/s) | D closed loop (measured here) | steady method: diagonal off by | off-diagonal off by | ramp-calibrated: diagonal off by | off-diagonal off by |");
+    println!("|---|---|---|---|---|---|---|---|---|");
     for path in &paths {
         let unit = Unit::load(path)?;
         let label = format!("{}-disc", unit.name);
@@ -35,6 +36,16 @@ fn main() -> Result<()> {
         )?;
         let ext = model.compile_extended(std::path::Path::new(&label))?;
         let base = ext.base().clone();
+        let mut ramp_model = model.clone();
+        let rs: gyrowheel_studies::ramp::RampSettings =
+            ron::from_str(&std::fs::read_to_string(root.join("../ramp.ron"))?)?;
+        gyrowheel_studies::ramp::calibrate_closed_loop(
+            &rs,
+            &unit,
+            &mut ramp_model,
+            &gyrowheel_studies::Silent,
+        )?;
+        let ext_ramp = ramp_model.compile_extended(std::path::Path::new(&label))?;
         for (tilt, lam, ws) in [
             (0.5, 30.0, 157.08),
             (2.0, 30.0, 157.08),
@@ -52,19 +63,25 @@ fn main() -> Result<()> {
             let dm = ext
                 .rate_derivative(p.phi_x, p.phi_y, p.omega_s)
                 .ok_or("the model has no ω̇_c term")?;
+            let dr = ext_ramp
+                .rate_derivative(p.phi_x, p.phi_y, p.omega_s)
+                .ok_or("the model has no ω̇_c term")?;
             let cl = rate_derivative_term(&s, &unit, &base, &p)?;
             let dc = cl.d;
             println!(
-                "| {} | {tilt} | {lam} | {ws} | [[{:.5}, {:.1e}], [{:.1e}, {:.5}]] | [[{:.5}, {:.5}], [{:.5}, {:.5}]] | {:+.2} %, {:+.2} % | {:+.5}, {:+.5} |",
+                "| {} | {tilt} | {lam} | {ws} | [[{:.5}, {:.5}], [{:.5}, {:.5}]] | {:+.2} %, {:+.2} % | {:+.5}, {:+.5} | {:+.2} %, {:+.2} % | {:+.5}, {:+.5} |",
                 unit.name,
-                dm[0][0], dm[0][1], dm[1][0], dm[1][1],
                 dc[0][0], dc[0][1], dc[1][0], dc[1][1],
-                100.0 * (dc[0][0] / dm[0][0] - 1.0),
-                100.0 * (dc[1][1] / dm[1][1] - 1.0),
-                dc[0][1] - dm[0][1],
-                dc[1][0] - dm[1][0],
+                100.0 * (dm[0][0] / dc[0][0] - 1.0),
+                100.0 * (dm[1][1] / dc[1][1] - 1.0),
+                dm[0][1] - dc[0][1],
+                dm[1][0] - dc[1][0],
+                100.0 * (dr[0][0] / dc[0][0] - 1.0),
+                100.0 * (dr[1][1] / dc[1][1] - 1.0),
+                dr[0][1] - dc[0][1],
+                dr[1][0] - dc[1][0],
             );
-            if (tilt, lam, ws) == (2.0, 30.0, 157.08) && unit.name == "design" {
+            if lam == 30.0 && tilt >= 2.0 && unit.name == "design" {
                 // The slew with the closed-loop D and with the model's D removed.
                 let so = base.coefficients(p.phi_x, p.phi_y, p.omega_s);
                 let a = so.jacobian([0.0, 0.0]);
@@ -73,22 +90,29 @@ fn main() -> Result<()> {
                     [a[1][1] / det, -a[0][1] / det],
                     [-a[1][0] / det, a[0][0] / det],
                 ];
-                let mut re = [[0.0; 2]; 2];
-                for r in 0..2 {
-                    for c in 0..2 {
-                        re[r][c] = ainv[r][0] * dm[0][c] + ainv[r][1] * dm[1][c];
+                let term_of = |d: [[f64; 2]; 2]| {
+                    let mut re = [[0.0; 2]; 2];
+                    for r in 0..2 {
+                        for c in 0..2 {
+                            re[r][c] = ainv[r][0] * d[0][c] + ainv[r][1] * d[1][c];
+                        }
                     }
-                }
-                let model_term = RateDerivativeTerm {
-                    d: dm,
-                    rate_equivalent: re,
-                    ..cl
+                    RateDerivativeTerm {
+                        d,
+                        rate_equivalent: re,
+                        ..cl
+                    }
                 };
-                for (name, term) in [("closed-loop D", &cl), ("model D", &model_term)] {
+                let (steady_t, ramp_t) = (term_of(dm), term_of(dr));
+                for (name, term) in [
+                    ("D measured here", &cl),
+                    ("steady-method D", &steady_t),
+                    ("ramp-calibrated D", &ramp_t),
+                ] {
                     let sl = slew(&s, &unit, &base, term, &p)?;
                     for (k, ax) in sl.axes.iter().enumerate() {
-                        eprintln!(
-                            "slew, {name}, axis {}: lag {:.4e}, filter alone {:.4e}, D removed {:.4e} ({:+.2} % of the filter's), RMS {:.3e} -> {:.3e}, residual against ω(t − τ_f) RMS {:.2e} max {:.2e}",
+                        println!(
+                            "slew at {tilt}°, {name}, axis {}: lag {:.4e}, filter alone {:.4e}, D removed {:.4e} ({:+.2} % of the filter's), RMS {:.3e} -> {:.3e}, residual against ω(t − τ_f) RMS {:.2e} max {:.2e}",
                             ["x", "y"][k],
                             ax.lag,
                             ax.lag_filter,
