@@ -130,7 +130,7 @@ fn extended_coupled_model_reads_omega_z_and_the_acceleration_term() {
 }
 
 #[test]
-fn closed_loop_ramp_tests_calibrate_the_loop_share_of_the_acceleration_term() {
+fn closed_loop_ramp_tests_give_the_held_motion_term_at_the_held_tilt() {
     let unit = Unit::design();
     let (mut model, _, _) = gyrowheel_studies::coupled::steady_disc_calibration(
         &unit,
@@ -151,12 +151,13 @@ fn closed_loop_ramp_tests_calibrate_the_loop_share_of_the_acceleration_term() {
     };
     let r = calibrate_closed_loop(&s, &unit, &mut model, &gyrowheel_studies::Silent).unwrap();
     assert_eq!(r.points.len(), 34);
-    // The loop's share of D: at zero tilt a small part that changes sign with the spin
-    // rate (−1.5 % at 133.52 rad/s, +1 % at 180.64 rad/s), and a part growing as φ²
-    // (about 4 % of the diagonal at 2°, 20 % at 4°, along the tilt).
+    // Against the commanded tilt, the ramps' D exceeds the held motion's: at zero tilt
+    // by a small part that changes sign with the spin rate (−1.5 % at 133.52 rad/s,
+    // +1 % at 180.64 rad/s), and by a part growing as φ² (about 4 % of the diagonal at
+    // 2°, 20 % at 4°, along the tilt): the loop's tracking error in the tilt.
     let share = |p: &gyrowheel_studies::ramp::RampPoint| {
         (0..2)
-            .map(|k| p.d_loop[k][k] / p.d_steady[k][k] - 1.0)
+            .map(|k| p.d_commanded[k][k] / p.d_steady[k][k] - 1.0)
             .fold(0.0f64, |a, b| a.max(b.abs()))
     };
     let tilt = |p: &gyrowheel_studies::ramp::RampPoint| p.phi_x.hypot(p.phi_y).to_degrees();
@@ -180,6 +181,18 @@ fn closed_loop_ramp_tests_calibrate_the_loop_share_of_the_acceleration_term() {
         mean(2.0),
         mean(4.0)
     );
+    // Against the tilt the loop holds, the ramps give the steady method's D: the
+    // excess is all in the tilt, which the estimator reads.
+    for p in &r.points {
+        for k in 0..2 {
+            let rel = p.d_loop[k][k] / p.d_steady[k][k] - 1.0;
+            assert!(rel.abs() < 0.005, "{p:?}: held-tilt D off by {rel:e}");
+            assert!(
+                (p.d_loop[k][1 - k] - p.d_steady[k][1 - k]).abs() < 5e-4,
+                "{p:?}"
+            );
+        }
+    }
     // The model now carries the closed-loop D: its surfaces reproduce the ramp tests.
     let ext = model
         .compile_extended(std::path::Path::new("design-disc"))
@@ -192,17 +205,17 @@ fn closed_loop_ramp_tests_calibrate_the_loop_share_of_the_acceleration_term() {
             .iter()
             .flatten()
             .zip(p.d_loop.iter().flatten())
-            .zip(p.d_steady.iter().flatten())
+            .zip(p.d_commanded.iter().flatten())
         {
             fit += (m - l).powi(2);
             share_ss += (st - l).powi(2);
         }
     }
     // Over the grid, the surfaces of degree (2, 1) leave less than a tenth of what the
-    // steady method's D misses.
+    // ramps against the commanded tilt would have added.
     assert!(
         fit.sqrt() < 0.1 * share_ss.sqrt(),
-        "surfaces miss {:.3e}, the steady method {:.3e} (RMS)",
+        "surfaces miss {:.3e}, the commanded-tilt reference {:.3e} (RMS)",
         (fit / r.points.len() as f64).sqrt(),
         (share_ss / r.points.len() as f64).sqrt()
     );

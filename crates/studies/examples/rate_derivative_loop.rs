@@ -23,7 +23,7 @@ fn main() -> Result<()> {
         args.iter().map(std::path::PathBuf::from).collect()
     };
     let s = CoupledLoopSettings::default();
-    println!("| unit | φ (°) | λ (°) | ωs (rad/s) | D closed loop (measured here) | steady method: diagonal off by | off-diagonal off by | ramp-calibrated: diagonal off by | off-diagonal off by |");
+    println!("| unit | φ (°) | λ (°) | ωs (rad/s) | D, closed-loop ramp against the commanded tilt | steady method against it: diagonal | off-diagonal | ramp against the held tilt, against the steady method: diagonal | ramp-calibrated surfaces against the held-tilt ramp: diagonal |");
     println!("|---|---|---|---|---|---|---|---|---|");
     for path in &paths {
         let unit = Unit::load(path)?;
@@ -67,19 +67,20 @@ fn main() -> Result<()> {
                 .rate_derivative(p.phi_x, p.phi_y, p.omega_s)
                 .ok_or("the model has no ω̇_c term")?;
             let cl = rate_derivative_term(&s, &unit, &base, &p)?;
+            let dh = gyrowheel_studies::ramp::held_tilt_term(&s, &unit, &base, &p)?;
             let dc = cl.d;
             println!(
-                "| {} | {tilt} | {lam} | {ws} | [[{:.5}, {:.5}], [{:.5}, {:.5}]] | {:+.2} %, {:+.2} % | {:+.5}, {:+.5} | {:+.2} %, {:+.2} % | {:+.5}, {:+.5} |",
+                "| {} | {tilt} | {lam} | {ws} | [[{:.5}, {:.5}], [{:.5}, {:.5}]] | {:+.2} %, {:+.2} % | {:+.5}, {:+.5} | {:+.2} %, {:+.2} % | {:+.2} %, {:+.2} % |",
                 unit.name,
                 dc[0][0], dc[0][1], dc[1][0], dc[1][1],
                 100.0 * (dm[0][0] / dc[0][0] - 1.0),
                 100.0 * (dm[1][1] / dc[1][1] - 1.0),
                 dm[0][1] - dc[0][1],
                 dm[1][0] - dc[1][0],
-                100.0 * (dr[0][0] / dc[0][0] - 1.0),
-                100.0 * (dr[1][1] / dc[1][1] - 1.0),
-                dr[0][1] - dc[0][1],
-                dr[1][0] - dc[1][0],
+                100.0 * (dh[0][0] / dm[0][0] - 1.0),
+                100.0 * (dh[1][1] / dm[1][1] - 1.0),
+                100.0 * (dr[0][0] / dh[0][0] - 1.0),
+                100.0 * (dr[1][1] / dh[1][1] - 1.0),
             );
             if lam == 30.0 && tilt >= 2.0 && unit.name == "design" {
                 // The slew with the closed-loop D and with the model's D removed.
@@ -105,7 +106,7 @@ fn main() -> Result<()> {
                 };
                 let (steady_t, ramp_t) = (term_of(dm), term_of(dr));
                 for (name, term) in [
-                    ("D measured here", &cl),
+                    ("D of the ramp against the commanded tilt", &cl),
                     ("steady-method D", &steady_t),
                     ("ramp-calibrated D", &ramp_t),
                 ] {

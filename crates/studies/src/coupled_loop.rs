@@ -392,7 +392,7 @@ impl CoupledLoopSettings {
         }
     }
 
-    fn eval_loop(&self, sensors: SensorModel) -> ClosedLoopSettings {
+    pub(crate) fn eval_loop(&self, sensors: SensorModel) -> ClosedLoopSettings {
         ClosedLoopSettings {
             steps_per_period: self.steps_per_period,
             settle_periods: self.settle_periods,

@@ -2,16 +2,20 @@
 //! rate table.
 //!
 //! The steady method gives the ω̇_c term of the held motion, D = ∂ī/∂ω̇_c ≈ J/k_c(φ)
-//! (`gyrowheel_dynamics::steady::rate_derivative_term`). The closed loop adds to it: a
-//! ramp at constant ω̇_c, its mean currents less the unit's quasi-static currents at
-//! the same rates, gives D_loop = D + ΔD with ΔD growing as φ² (docs/coupled.md: 0.4 %,
-//! 3–5 % and 12–21 % of the diagonal at 0.5°, 2° and 4°, and an off-diagonal of the
-//! same order). A lab's ramp tests measure D_loop on the real loop. This module runs
-//! those tests in the closed-loop simulation, one pair (about x_c and about y_c) per
-//! condition of a disc grid ([`crate::coupled_loop::rate_derivative_term`]), and fits
-//! the four coefficients as Chebyshev surfaces of their own degrees (the grid can be
-//! coarser than the steady calibration's) into the coupled model file, replacing the
-//! steady method's ω̇_c surfaces.
+//! (`gyrowheel_dynamics::steady::rate_derivative_term`). A ramp at constant ω̇_c in the
+//! closed loop, its mean currents less the quasi-static currents at the *commanded*
+//! tilt, gives more: D + ΔD with ΔD growing as φ² (docs/coupled.md: 0.4 %, 3–5 % and
+//! 11–21 % of the diagonal at 0.5°, 2° and 4°, an off-diagonal of the same order). That
+//! excess is the loop's tracking error: during a ramp the held tilt departs from the
+//! commanded one in proportion to ω̇, and the currents follow the tilt. Taken against
+//! the quasi-static currents at the tilt the loop holds ([`held_tilt_term`]), the ramp
+//! gives the steady method's D to 0.15 %, and that is the D an estimator that reads the
+//! tilt pick-offs needs (the slew of docs/coupled.md confirms it). This module runs the
+//! ramp tests in the closed-loop simulation, one pair (about x_c and y_c) per
+//! condition of a disc grid, and fits the held-tilt D as Chebyshev surfaces of their
+//! own degrees (the grid can be coarser than the steady calibration's) into the model
+//! file, in place of the steady method's ω̇_c surfaces: the calibration a lab makes
+//! with its own loop.
 //!
 //! Deterministic: ideal sensors, no random number enters; rayon runs the conditions
 //! and collects them in grid order.
@@ -21,9 +25,14 @@ use crate::progress::Progress;
 use gyrowheel_dynamics::steady::{rate_derivative_term as steady_term, Condition};
 use gyrowheel_dynamics::Unit;
 use gyrowheel_estimator::coupled::file::CoupledModel;
+use gyrowheel_estimator::coupled::CoupledEstimator;
 use gyrowheel_estimator::coupled::{ChebBasis, EXT_NAMES, N_ZCOEF};
 use gyrowheel_ratetable::coupled::extension_surfaces;
+use gyrowheel_ratetable::sim::{Segment, SensorModel, Simulation};
+use gyrowheel_ratetable::{Axis, GridPoint};
 use nalgebra::Vector3;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -133,14 +142,16 @@ impl RampSettings {
     }
 }
 
-/// One ramp condition: D measured in the closed loop and by the steady method,
-/// A/(rad/s²), rows (i_x, i_y), columns (ω̇_cx, ω̇_cy).
+/// One ramp condition, A/(rad/s²), rows (i_x, i_y), columns (ω̇_cx, ω̇_cy): D of the
+/// closed-loop ramps against the held tilt (what is calibrated) and against the
+/// commanded tilt, and by the steady method.
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
 pub struct RampPoint {
     pub phi_x: f64,
     pub phi_y: f64,
     pub omega_s: f64,
     pub d_loop: [[f64; 2]; 2],
+    pub d_commanded: [[f64; 2]; 2],
     pub d_steady: [[f64; 2]; 2],
 }
 
@@ -177,6 +188,7 @@ pub fn calibrate_closed_loop(
         .par_iter()
         .map(|p| -> Result<RampPoint> {
             let t = rate_derivative_term(&cl, unit, &est, p)?;
+            let held = held_tilt_term(&cl, unit, &est, p)?;
             let d = steady_term(
                 &unit.truth,
                 &Condition {
@@ -193,7 +205,8 @@ pub fn calibrate_closed_loop(
                 phi_x: p.phi_x,
                 phi_y: p.phi_y,
                 omega_s: p.omega_s,
-                d_loop: t.d,
+                d_loop: held,
+                d_commanded: t.d,
                 d_steady: d,
             })
         })
@@ -227,7 +240,7 @@ pub fn calibrate_closed_loop(
     model.settings.insert(
         "rate_derivative_term".into(),
         format!(
-            "closed-loop ramp tests at {} rad/s^2 ({} periods, last {} averaged) on {} conditions, surfaces of degree ({}, {})",
+            "closed-loop ramp tests at {} rad/s^2 ({} periods, last {} averaged; quasi-static currents at the held tilt) on {} conditions, surfaces of degree ({}, {})",
             s.acceleration,
             s.periods,
             s.average_periods,
@@ -241,6 +254,66 @@ pub fn calibrate_closed_loop(
         points,
         surface_residual_max,
     })
+}
+
+/// D from a pair of closed-loop ramps at `p` (ideal sensors; as
+/// [`crate::coupled_loop::rate_derivative_term`]) with the quasi-static reference taken
+/// at the tilt and spin rate the loop actually holds: over the last
+/// `ramp_average_periods`, D column j = mean(i − model(φ(t), ωs(t), ω(t)))/ω̇_j, the
+/// calibrated base `model` evaluated at every sample's true tilt φ = φ_c − (tilt
+/// error) and spin rate. This is what an estimator that reads the tilt pick-offs sees:
+/// the currents the loop's tracking error moves through the tilt are already in the
+/// model at the measured tilt.
+pub fn held_tilt_term(
+    s: &CoupledLoopSettings,
+    unit: &Unit,
+    model: &CoupledEstimator,
+    p: &GridPoint,
+) -> Result<[[f64; 2]; 2]> {
+    let cl = s.eval_loop(SensorModel::default());
+    let tau = std::f64::consts::TAU / p.omega_s;
+    let a = s.ramp_acceleration;
+    let dur = s.ramp_periods as f64 * tau;
+    let (from, to) = (-0.5 * a * dur, 0.5 * a * dur);
+    let mut d = [[0.0; 2]; 2];
+    for (j, axis) in [Axis::X, Axis::Y].into_iter().enumerate() {
+        let mut sim =
+            Simulation::at_steady_state(unit, p, axis, from, &cl, ChaCha8Rng::seed_from_u64(0))
+                .map_err(|m| crate::StudyError::invalid(format!("ramp at {p:?}: {m}")))?;
+        let h = sim.h;
+        let n_total = s.ramp_periods * s.steps_per_period;
+        let n_avg = s.ramp_average_periods * s.steps_per_period;
+        let mut k = 0usize;
+        let mut sd = [0.0; 2];
+        sim.run_with(
+            &[Segment::Ramp {
+                from,
+                to,
+                periods: s.ramp_periods,
+            }],
+            &mut |x| {
+                if k >= n_total - n_avg {
+                    let w = from + a * (k as f64 * h);
+                    let wv = axis.direction() * w;
+                    let m = model
+                        .coefficients(
+                            p.phi_x - x.tilt_error.0,
+                            p.phi_y - x.tilt_error.1,
+                            p.omega_s + x.spin_rate_error,
+                        )
+                        .currents([wv.x, wv.y]);
+                    sd[0] += x.i_x - m[0];
+                    sd[1] += x.i_y - m[1];
+                }
+                k += 1;
+            },
+        )
+        .map_err(|m| crate::StudyError::invalid(format!("ramp at {p:?}: {m}")))?;
+        for r in 0..2 {
+            d[r][j] = sd[r] / n_avg as f64 / a;
+        }
+    }
+    Ok(d)
 }
 
 #[cfg(test)]
