@@ -322,21 +322,7 @@ fn estimate_plain_part(
     let mut omega_cx = vec![0.0; m];
     let mut omega_cy = vec![0.0; m];
     let mut flags = vec![EnvelopeFlags::IN; m];
-    est.estimate_columns(
-        TelemetryColumns {
-            phi_x: &cols[0],
-            phi_y: &cols[1],
-            omega_s: &cols[2],
-            i_x: &cols[3],
-            i_y: &cols[4],
-        },
-        RateColumns {
-            omega_cx: &mut omega_cx,
-            omega_cy: &mut omega_cy,
-            flags: &mut flags,
-        },
-    )
-    .ok()?;
+    estimate_into(est, &cols, &mut omega_cx, &mut omega_cy, &mut flags).ok()?;
     let mut out = Vec::with_capacity(text.len() + m * 48);
     let mut counts = [0usize; 4];
     for (k, &(line, untrimmed)) in lines.iter().enumerate() {
@@ -570,6 +556,30 @@ fn aux_columns<'a>(
     }))
 }
 
+/// One batched estimate of the telemetry columns (phi_x, phi_y, omega_s, i_x, i_y).
+fn estimate_into(
+    est: &(dyn RateEstimator + Sync),
+    cols: &[Vec<f64>; 5],
+    omega_cx: &mut [f64],
+    omega_cy: &mut [f64],
+    flags: &mut [EnvelopeFlags],
+) -> Result<(), gyrowheel_estimator::BatchError> {
+    est.estimate_columns(
+        TelemetryColumns {
+            phi_x: &cols[0],
+            phi_y: &cols[1],
+            omega_s: &cols[2],
+            i_x: &cols[3],
+            i_y: &cols[4],
+        },
+        RateColumns {
+            omega_cx,
+            omega_cy,
+            flags,
+        },
+    )
+}
+
 /// Parses, estimates (one batched call; row by row with the extended coupled model
 /// when the telemetry has its optional inputs) and formats a run of rows.
 fn estimate_part(
@@ -617,24 +627,12 @@ fn estimate_part(
             flags[k] = e.flags;
         }
     } else {
-        est.estimate_columns(
-            TelemetryColumns {
-                phi_x: &cols[0],
-                phi_y: &cols[1],
-                omega_s: &cols[2],
-                i_x: &cols[3],
-                i_y: &cols[4],
-            },
-            RateColumns {
-                omega_cx: &mut omega_cx,
-                omega_cy: &mut omega_cy,
-                flags: &mut flags,
-            },
-        )
-        .map_err(|e| IoError::Csv {
-            path: head.path.clone(),
-            line: rows[0].line(),
-            message: format!("estimating: {e}"),
+        estimate_into(est, &cols, &mut omega_cx, &mut omega_cy, &mut flags).map_err(|e| {
+            IoError::Csv {
+                path: head.path.clone(),
+                line: rows[0].line(),
+                message: format!("estimating: {e}"),
+            }
         })?;
     }
     let mut text = Vec::with_capacity(m * 96);

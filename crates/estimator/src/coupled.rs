@@ -1079,13 +1079,18 @@ pub mod file {
             path: impl AsRef<Path>,
         ) -> Result<(CoupledModel, Box<ExtendedCoupled>), CoupledLoadError> {
             let path = path.as_ref();
+            let m = Self::read(path)?;
+            let est = m.compile_extended(path)?;
+            Ok((m, est))
+        }
+
+        /// Reads and parses a coupled model file.
+        fn read(path: &Path) -> Result<CoupledModel, CoupledLoadError> {
             let text = std::fs::read_to_string(path).map_err(|source| CoupledLoadError::Read {
                 path: path.to_path_buf(),
                 source,
             })?;
-            let m = Self::parse(path, &text)?;
-            let est = m.compile_extended(path)?;
-            Ok((m, est))
+            Self::parse(path, &text)
         }
 
         /// Parses a coupled model file's text.
@@ -1103,11 +1108,7 @@ pub mod file {
             path: impl AsRef<Path>,
         ) -> Result<(CoupledModel, Box<CoupledEstimator>), CoupledLoadError> {
             let path = path.as_ref();
-            let text = std::fs::read_to_string(path).map_err(|source| CoupledLoadError::Read {
-                path: path.to_path_buf(),
-                source,
-            })?;
-            let m = Self::parse(path, &text)?;
+            let m = Self::read(path)?;
             let est = m.compile(path)?;
             Ok((m, est))
         }

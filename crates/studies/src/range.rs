@@ -187,12 +187,7 @@ pub struct Cell {
 impl Cell {
     /// The smallest and largest over seeds of a statistic.
     pub fn spread(&self, f: impl Fn(&Stats) -> f64) -> (f64, f64) {
-        self.stats
-            .iter()
-            .map(f)
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
-                (a.min(v), b.max(v))
-            })
+        crate::stats::spread(&self.stats, f)
     }
 }
 

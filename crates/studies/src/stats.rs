@@ -115,6 +115,16 @@ pub fn rms(v: impl IntoIterator<Item = f64>) -> f64 {
     (s / n.max(1) as f64).sqrt()
 }
 
+/// The smallest and largest of a statistic over several results (seeds, trainings).
+pub fn spread(stats: &[Stats], f: impl Fn(&Stats) -> f64) -> (f64, f64) {
+    stats
+        .iter()
+        .map(f)
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+            (a.min(v), b.max(v))
+        })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
