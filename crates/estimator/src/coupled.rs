@@ -226,6 +226,34 @@ impl core::fmt::Display for CoupledError {
 #[cfg(feature = "std")]
 impl std::error::Error for CoupledError {}
 
+/// Stores surfaces term-major: surface j (named `names[offset + j]`), each of `n`
+/// finite values, into column `offset + j` of `dest`.
+fn put_surfaces<const K: usize>(
+    dest: &mut [[f64; K]; MAX_TERMS],
+    offset: usize,
+    names: &[&'static str; K],
+    n: usize,
+    surfaces: &[&[f64]],
+) -> Result<(), CoupledError> {
+    for (j, s) in surfaces.iter().enumerate() {
+        let k = offset + j;
+        if s.len() != n {
+            return Err(CoupledError::Length {
+                coefficient: names[k],
+                expected: n,
+                found: s.len(),
+            });
+        }
+        for (t, v) in s.iter().enumerate() {
+            if !v.is_finite() {
+                return Err(CoupledError::NonFinite { what: names[k] });
+            }
+            dest[t][k] = *v;
+        }
+    }
+    Ok(())
+}
+
 /// The coupled estimator: 12 coefficient surfaces in fixed storage, no allocation,
 /// `no_std`. Large (≈ 44 KB): keep one in a `static` or a `Box`.
 #[derive(Debug, Clone, PartialEq)]
@@ -261,25 +289,8 @@ impl CoupledEstimator {
         {
             return Err(CoupledError::NonFinite { what: "scaling" });
         }
-        let n = basis.n_terms();
         let mut coef = [[0.0; N_COEF]; MAX_TERMS];
-        for (k, s) in surfaces.iter().enumerate() {
-            if s.len() != n {
-                return Err(CoupledError::Length {
-                    coefficient: COEF_NAMES[k],
-                    expected: n,
-                    found: s.len(),
-                });
-            }
-            for (t, v) in s.iter().enumerate() {
-                if !v.is_finite() {
-                    return Err(CoupledError::NonFinite {
-                        what: COEF_NAMES[k],
-                    });
-                }
-                coef[t][k] = *v;
-            }
-        }
+        put_surfaces(&mut coef, 0, &COEF_NAMES, basis.n_terms(), &surfaces)?;
         let envelope = EnvelopeCheck::new(envelope).map_err(|_| CoupledError::Envelope)?;
         Ok(CoupledEstimator {
             basis,
@@ -508,30 +519,11 @@ impl ExtendedCoupled {
                 deg_z: d_basis.deg_z,
             });
         }
-        let mut put = |offset: usize, n: usize, surfaces: &[&[f64]]| -> Result<(), CoupledError> {
-            for (j, s) in surfaces.iter().enumerate() {
-                let k = offset + j;
-                if s.len() != n {
-                    return Err(CoupledError::Length {
-                        coefficient: EXT_NAMES[k],
-                        expected: n,
-                        found: s.len(),
-                    });
-                }
-                for (t, v) in s.iter().enumerate() {
-                    if !v.is_finite() {
-                        return Err(CoupledError::NonFinite { what: EXT_NAMES[k] });
-                    }
-                    ext[t][k] = *v;
-                }
-            }
-            Ok(())
-        };
         if let Some(z) = &omega_z {
-            put(0, base.basis.n_terms(), z)?;
+            put_surfaces(&mut ext, 0, &EXT_NAMES, base.basis.n_terms(), z)?;
         }
         if let Some((b, d)) = &omega_dot {
-            put(N_ZCOEF, b.n_terms(), d)?;
+            put_surfaces(&mut ext, N_ZCOEF, &EXT_NAMES, b.n_terms(), d)?;
         }
         Ok(ExtendedCoupled {
             base,

@@ -278,14 +278,7 @@ impl RangeLoop {
         rate: f64,
         telemetry: &str,
     ) -> Option<&LoopCell> {
-        self.cells.iter().find(|c| {
-            c.sector == sector
-                && c.estimator == estimator
-                && c.calibration == calibration
-                && c.mode == mode
-                && c.rate == rate
-                && c.telemetry == telemetry
-        })
+        self.find(Some(sector), estimator, calibration, mode, rate, telemetry)
     }
 
     /// The first cell with these keys (the exact inverse is in both sectors: see
@@ -298,8 +291,21 @@ impl RangeLoop {
         rate: f64,
         telemetry: &str,
     ) -> Option<&LoopCell> {
+        self.find(None, estimator, calibration, mode, rate, telemetry)
+    }
+
+    fn find(
+        &self,
+        sector: Option<&str>,
+        estimator: &str,
+        calibration: &str,
+        mode: &str,
+        rate: f64,
+        telemetry: &str,
+    ) -> Option<&LoopCell> {
         self.cells.iter().find(|c| {
-            c.estimator == estimator
+            sector.is_none_or(|s| c.sector == s)
+                && c.estimator == estimator
                 && c.calibration == calibration
                 && c.mode == mode
                 && c.rate == rate
