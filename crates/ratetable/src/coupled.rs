@@ -657,14 +657,13 @@ pub fn extend_by_steady_method(
             .fold(0.0, f64::max)
     };
     if settings.omega_z {
-        if settings
-            .omega_z_rates
-            .iter()
-            .any(|r| !r.is_finite() || *r == 0.0)
-        {
+        let rates = &settings.omega_z_rates;
+        if rates.iter().any(|r| !r.is_finite()) || rates.iter().filter(|r| **r != 0.0).count() < 2 {
             return Err(RatetableError::Settings {
                 field: "omega_z_rates".into(),
-                message: "the omega_z test rates must be finite and nonzero (rad/s)".into(),
+                message:
+                    "the omega_z test rates must be finite, at least two of them nonzero (rad/s)"
+                        .into(),
             });
         }
         let per: Vec<([f64; N_ZCOEF], f64)> = fits
