@@ -22,6 +22,7 @@ use gyrowheel_estimator::coupled::{
     ChebBasis, Scaling, SecondOrder, COEF_NAMES, MAX_TERMS, N_COEF, N_DCOEF, N_ZCOEF,
 };
 use nalgebra::{DMatrix, DVector, Vector3};
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -640,8 +641,9 @@ pub struct ExtensionFit {
 
 /// Adds the ω_cz and ω̇_c surfaces to a coupled model from the unit's ideal loop (the
 /// steady method: [`steady_omega_z_terms`] and [`steady_rate_derivative_terms`] at
-/// every condition of `fits`), recorded in the model's settings. The result is
-/// checked to compile through the estimator's loader.
+/// every condition of `fits`, in parallel and collected in order: the same bits at any
+/// thread count), recorded in the model's settings. The result is checked to compile
+/// through the estimator's loader.
 pub fn extend_by_steady_method(
     model: &mut gyrowheel_estimator::coupled::file::CoupledModel,
     fits: &[ConditionFit],
@@ -667,7 +669,7 @@ pub fn extend_by_steady_method(
             });
         }
         let per: Vec<([f64; N_ZCOEF], f64)> = fits
-            .iter()
+            .par_iter()
             .map(|f| steady_omega_z_terms(p, f, &settings.omega_z_rates))
             .collect::<Result<_, _>>()?;
         let vals: Vec<&[f64]> = per.iter().map(|v| &v.0[..]).collect();
@@ -685,7 +687,7 @@ pub fn extend_by_steady_method(
     }
     if settings.rate_derivative {
         let per: Vec<[f64; N_DCOEF]> = fits
-            .iter()
+            .par_iter()
             .map(|f| steady_rate_derivative_terms(p, f))
             .collect::<Result<_, _>>()?;
         let vals: Vec<&[f64]> = per.iter().map(|v| &v[..]).collect();
