@@ -414,3 +414,112 @@ fn mutated_files_never_panic() {
     }
     assert!(refused > 1000, "{ok} accepted, {refused} refused");
 }
+
+/// A coupled model file with malformed extension surfaces (a missing, misnamed or extra
+/// surface, a wrong length, a coefficient beyond any current, degrees beyond the
+/// storage) is refused with the file named, never a panic; without extension fields it
+/// compiles with no terms.
+#[test]
+fn coupled_extension_surfaces_are_checked() {
+    use gyrowheel_estimator::coupled::file::{CoupledModel, Surface};
+    use gyrowheel_estimator::coupled::{COEF_NAMES, EXT_NAMES};
+    let surf = |name: &str, n: usize, v: f64| Surface {
+        name: name.into(),
+        coef: vec![v; n],
+        residual_max: 0.0,
+        value_max: 1.0,
+    };
+    let base = CoupledModel {
+        format_version: gyrowheel_estimator::model::FORMAT_VERSION,
+        kind: gyrowheel_estimator::coupled::file::KIND_COUPLED.into(),
+        producer: "test".into(),
+        data: "".into(),
+        settings: Default::default(),
+        envelope: gyrowheel_estimator::model::Envelope {
+            tilt_max: 0.07,
+            spin_min: 130.0,
+            spin_max: 190.0,
+            lambda_min: 0.0,
+            lambda_max: std::f64::consts::TAU,
+        },
+        deg_xy: 1,
+        deg_z: 1,
+        tilt_max: 0.07,
+        spin_mid: 160.0,
+        spin_half: 30.0,
+        kappa: 0.0,
+        surfaces: COEF_NAMES
+            .iter()
+            .map(|n| {
+                surf(
+                    n,
+                    6,
+                    if *n == "a_xy" || *n == "a_yx" {
+                        1.0
+                    } else {
+                        0.0
+                    },
+                )
+            })
+            .collect(),
+        omega_z_surfaces: vec![],
+        rate_derivative_surfaces: vec![],
+        rate_derivative_degrees: None,
+    };
+    let path = std::path::Path::new("ext.ron");
+    let plain = base.compile_extended(path).unwrap();
+    assert!(!plain.has_omega_z_terms() && !plain.has_rate_derivative_term());
+    // a round trip keeps the optional fields out of a plain file
+    assert!(!base.to_ron().contains("omega_z_surfaces"));
+    let z = |n: usize| {
+        EXT_NAMES[..8]
+            .iter()
+            .map(|k| surf(k, n, 0.1))
+            .collect::<Vec<_>>()
+    };
+    let d = |n: usize| {
+        EXT_NAMES[8..]
+            .iter()
+            .map(|k| surf(k, n, 0.07))
+            .collect::<Vec<_>>()
+    };
+    let good = CoupledModel {
+        omega_z_surfaces: z(6),
+        rate_derivative_surfaces: d(1),
+        rate_derivative_degrees: Some((0, 0)),
+        ..base.clone()
+    };
+    let e = good.compile_extended(path).unwrap();
+    assert!(e.has_omega_z_terms() && e.has_rate_derivative_term());
+    assert_eq!(e.rate_derivative(0.0, 0.0, 160.0).unwrap()[0][0], 0.07);
+    let back = CoupledModel::parse(path, &good.to_ron()).unwrap();
+    assert_eq!(back, good);
+    let bad = |m: CoupledModel, want: &str| {
+        let msg = m.compile_extended(path).unwrap_err().to_string();
+        assert!(
+            msg.contains("ext.ron") && msg.contains(want),
+            "{want}: {msg}"
+        );
+    };
+    let mut m = good.clone();
+    m.omega_z_surfaces.pop();
+    bad(m, "(missing)");
+    let mut m = good.clone();
+    m.omega_z_surfaces[3].name = "q_xxz".into();
+    bad(m, "q_xxz");
+    let mut m = good.clone();
+    m.rate_derivative_surfaces.push(surf("d_zz", 1, 0.0));
+    bad(m, "d_zz");
+    let mut m = good.clone();
+    m.omega_z_surfaces[0].coef.pop();
+    bad(m, "a_xz");
+    let mut m = good.clone();
+    m.rate_derivative_surfaces[1].coef[0] = 1e9;
+    bad(m, "d_yx");
+    let mut m = good.clone();
+    m.rate_derivative_degrees = Some((40, 0));
+    bad(m, "deg_xy");
+    let mut m = good.clone();
+    m.rate_derivative_degrees = None; // the model's (1, 1): 6 values each, not 1
+    bad(m, "d_xx");
+}
