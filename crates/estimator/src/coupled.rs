@@ -226,6 +226,22 @@ impl core::fmt::Display for CoupledError {
 #[cfg(feature = "std")]
 impl std::error::Error for CoupledError {}
 
+/// The estimate from an inversion's result: NaN rates flagged
+/// [`EnvelopeFlags::NON_FINITE`] when it failed.
+#[inline]
+fn rate_estimate(w: Option<[f64; 2]>, flags: EnvelopeFlags) -> RateEstimate {
+    let (omega_cx, omega_cy, flags) = match w {
+        Some(w) => (w[0], w[1], flags),
+        None => (f64::NAN, f64::NAN, flags | EnvelopeFlags::NON_FINITE),
+    };
+    RateEstimate {
+        omega_cx,
+        omega_cy,
+        in_envelope: flags.in_envelope(),
+        flags,
+    }
+}
+
 /// Stores surfaces term-major: surface j (named `names[offset + j]`), each of `n`
 /// finite values, into column `offset + j` of `dest`.
 fn put_surfaces<const K: usize>(
@@ -325,7 +341,7 @@ impl CoupledEstimator {
 
 impl RateEstimator for CoupledEstimator {
     fn estimate(&self, t: &Telemetry) -> RateEstimate {
-        let mut flags = self.envelope.check(t.phi_x, t.phi_y, t.omega_s);
+        let flags = self.envelope.check(t.phi_x, t.phi_y, t.omega_s);
         let finite = t.i_x.is_finite() && t.i_y.is_finite();
         let w = if finite && !flags.contains(EnvelopeFlags::NON_FINITE) {
             self.coefficients(t.phi_x, t.phi_y, t.omega_s)
@@ -333,19 +349,7 @@ impl RateEstimator for CoupledEstimator {
         } else {
             None
         };
-        let (omega_cx, omega_cy) = match w {
-            Some(w) => (w[0], w[1]),
-            None => {
-                flags = flags | EnvelopeFlags::NON_FINITE;
-                (f64::NAN, f64::NAN)
-            }
-        };
-        RateEstimate {
-            omega_cx,
-            omega_cy,
-            in_envelope: flags.in_envelope(),
-            flags,
-        }
+        rate_estimate(w, flags)
     }
 
     fn estimate_slice(
@@ -635,7 +639,7 @@ impl ExtendedCoupled {
         if aux.omega_z.is_none() && aux.omega_dot.is_none() {
             return Ok(self.base.estimate(t));
         }
-        let mut flags = self.base.envelope.check(t.phi_x, t.phi_y, t.omega_s);
+        let flags = self.base.envelope.check(t.phi_x, t.phi_y, t.omega_s);
         let wz = aux.omega_z.unwrap_or(0.0);
         let wd = aux.omega_dot.unwrap_or([0.0; 2]);
         let finite = [t.i_x, t.i_y, wz, wd[0], wd[1]]
@@ -656,19 +660,7 @@ impl ExtendedCoupled {
         } else {
             None
         };
-        let (omega_cx, omega_cy) = match w {
-            Some(w) => (w[0], w[1]),
-            None => {
-                flags = flags | EnvelopeFlags::NON_FINITE;
-                (f64::NAN, f64::NAN)
-            }
-        };
-        Ok(RateEstimate {
-            omega_cx,
-            omega_cy,
-            in_envelope: flags.in_envelope(),
-            flags,
-        })
+        Ok(rate_estimate(w, flags))
     }
 }
 
