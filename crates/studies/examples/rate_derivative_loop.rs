@@ -67,8 +67,7 @@ fn main() -> Result<()> {
                 .rate_derivative(p.phi_x, p.phi_y, p.omega_s)
                 .ok_or("the model has no ω̇_c term")?;
             let cl = rate_derivative_term(&s, &unit, &base, &p)?;
-            let dh = gyrowheel_studies::ramp::held_tilt_term(&s, &unit, &base, &p)?;
-            let dc = cl.d;
+            let (dc, dh) = (cl.d, cl.d_held);
             println!(
                 "| {} | {tilt} | {lam} | {ws} | [[{:.5}, {:.5}], [{:.5}, {:.5}]] | {:+.2} %, {:+.2} % | {:+.5}, {:+.5} | {:+.2} %, {:+.2} % | {:+.2} %, {:+.2} % |",
                 unit.name,

@@ -392,7 +392,7 @@ impl CoupledLoopSettings {
         }
     }
 
-    pub(crate) fn eval_loop(&self, sensors: SensorModel) -> ClosedLoopSettings {
+    fn eval_loop(&self, sensors: SensorModel) -> ClosedLoopSettings {
         ClosedLoopSettings {
             steps_per_period: self.steps_per_period,
             settle_periods: self.settle_periods,
@@ -450,8 +450,15 @@ pub struct EstimatorRow {
 /// the window's true rates) by D ω̇_c.
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
 pub struct RateDerivativeTerm {
-    /// D, A/(rad/s²): rows = (i_x, i_y), columns = (ω̇_cx, ω̇_cy).
+    /// D, A/(rad/s²): rows = (i_x, i_y), columns = (ω̇_cx, ω̇_cy), against the
+    /// quasi-static currents at the commanded tilt.
     pub d: [[f64; 2]; 2],
+    /// D of the same ramps against the quasi-static currents at the tilt and spin rate
+    /// the loop holds (the model at φ_c − tilt error, ωs + spin-rate error, at every
+    /// sample): what an estimator reading the tilt pick-offs sees. The difference from
+    /// `d` is the loop's tracking error in the tilt (docs/coupled.md).
+    #[serde(default)]
+    pub d_held: [[f64; 2]; 2],
     /// The inertia torque alone, J/k_c(φ) (design J = I_rt + I_gt/2): the diagonal D
     /// would have without the loop's lag, A/(rad/s²).
     pub inertia_only: f64,
@@ -818,7 +825,8 @@ impl Est<'_> {
 /// so the spin ripple averages out) the mean applied currents minus the mean of the
 /// unit's quasi-static (ideal-loop steady) currents at the true rates of those
 /// samples, divided by a, is column j of D. `model` gives A for
-/// [`RateDerivativeTerm::rate_equivalent`].
+/// [`RateDerivativeTerm::rate_equivalent`] and, evaluated at every sample's held tilt
+/// and spin rate, the reference of [`RateDerivativeTerm::d_held`] (the same runs).
 pub fn rate_derivative_term(
     s: &CoupledLoopSettings,
     unit: &Unit,
@@ -836,7 +844,7 @@ pub fn rate_derivative_term(
         s.rate_max
     );
     let so = model.coefficients(p.phi_x, p.phi_y, p.omega_s);
-    let mut d = [[0.0; 2]; 2];
+    let (mut d, mut d_held) = ([[0.0; 2]; 2], [[0.0; 2]; 2]);
     for (j, axis) in [Axis::X, Axis::Y].into_iter().enumerate() {
         // The quasi-static currents along the ramp: the unit's ideal-loop steady map
         // about this axis, exactly quadratic in the rate (docs/coupled.md), from three
@@ -874,7 +882,7 @@ pub fn rate_derivative_term(
         let n_total = s.ramp_periods * s.steps_per_period;
         let n_avg = s.ramp_average_periods * s.steps_per_period;
         let mut k = 0usize;
-        let (mut si, mut sm) = ([0.0; 2], [0.0; 2]);
+        let (mut si, mut sm, mut sh) = ([0.0; 2], [0.0; 2], [0.0; 2]);
         sim.run_with(
             &[Segment::Ramp {
                 from,
@@ -883,11 +891,22 @@ pub fn rate_derivative_term(
             }],
             &mut |x| {
                 if k >= n_total - n_avg {
-                    let m = quad(from + a * (k as f64 * h));
-                    si[0] += x.i_x;
-                    si[1] += x.i_y;
-                    sm[0] += m[0];
-                    sm[1] += m[1];
+                    let w = from + a * (k as f64 * h);
+                    let m = quad(w);
+                    let wv = axis.direction() * w;
+                    let mh = model
+                        .coefficients(
+                            p.phi_x - x.tilt_error.0,
+                            p.phi_y - x.tilt_error.1,
+                            p.omega_s + x.spin_rate_error,
+                        )
+                        .currents([wv.x, wv.y]);
+                    for r in 0..2 {
+                        let i = [x.i_x, x.i_y][r];
+                        si[r] += i;
+                        sm[r] += m[r];
+                        sh[r] += i - mh[r];
+                    }
                 }
                 k += 1;
             },
@@ -895,6 +914,7 @@ pub fn rate_derivative_term(
         .map_err(|m| StudyError::invalid(format!("ramp at {p:?}: {m}")))?;
         for r in 0..2 {
             d[r][j] = (si[r] - sm[r]) / n_avg as f64 / a;
+            d_held[r][j] = sh[r] / n_avg as f64 / a;
         }
     }
     let j_design = unit.design.i_rt + 0.5 * unit.design.i_gt;
@@ -913,6 +933,7 @@ pub fn rate_derivative_term(
     Ok(RateDerivativeTerm {
         rate_equivalent: re,
         d,
+        d_held,
         inertia_only: j_design / unit.design.coil_constant(p.phi_x, p.phi_y),
         kappa: j_design / unit.design.h_s(p.omega_s),
     })

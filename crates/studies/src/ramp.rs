@@ -8,7 +8,8 @@
 //! 11–21 % of the diagonal at 0.5°, 2° and 4°, an off-diagonal of the same order). That
 //! excess is the loop's tracking error: during a ramp the held tilt departs from the
 //! commanded one in proportion to ω̇, and the currents follow the tilt. Taken against
-//! the quasi-static currents at the tilt the loop holds ([`held_tilt_term`]), the ramp
+//! the quasi-static currents at the tilt the loop holds
+//! ([`crate::coupled_loop::RateDerivativeTerm::d_held`], from the same ramps), the ramp
 //! gives the steady method's D to 0.15 %, and that is the D an estimator that reads the
 //! tilt pick-offs needs (the slew of docs/coupled.md confirms it). This module runs the
 //! ramp tests in the closed-loop simulation, one pair (about x_c and y_c) per
@@ -25,14 +26,9 @@ use crate::progress::Progress;
 use gyrowheel_dynamics::steady::{rate_derivative_term as steady_term, Condition};
 use gyrowheel_dynamics::Unit;
 use gyrowheel_estimator::coupled::file::CoupledModel;
-use gyrowheel_estimator::coupled::CoupledEstimator;
 use gyrowheel_estimator::coupled::{ChebBasis, EXT_NAMES, N_ZCOEF};
 use gyrowheel_ratetable::coupled::extension_surfaces;
-use gyrowheel_ratetable::sim::{Segment, SensorModel, Simulation};
-use gyrowheel_ratetable::{Axis, GridPoint};
 use nalgebra::Vector3;
-use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -188,7 +184,6 @@ pub fn calibrate_closed_loop(
         .par_iter()
         .map(|p| -> Result<RampPoint> {
             let t = rate_derivative_term(&cl, unit, &est, p)?;
-            let held = held_tilt_term(&cl, unit, &est, p)?;
             let d = steady_term(
                 &unit.truth,
                 &Condition {
@@ -205,7 +200,7 @@ pub fn calibrate_closed_loop(
                 phi_x: p.phi_x,
                 phi_y: p.phi_y,
                 omega_s: p.omega_s,
-                d_loop: held,
+                d_loop: t.d_held,
                 d_commanded: t.d,
                 d_steady: d,
             })
@@ -254,66 +249,6 @@ pub fn calibrate_closed_loop(
         points,
         surface_residual_max,
     })
-}
-
-/// D from a pair of closed-loop ramps at `p` (ideal sensors; as
-/// [`crate::coupled_loop::rate_derivative_term`]) with the quasi-static reference taken
-/// at the tilt and spin rate the loop actually holds: over the last
-/// `ramp_average_periods`, D column j = mean(i − model(φ(t), ωs(t), ω(t)))/ω̇_j, the
-/// calibrated base `model` evaluated at every sample's true tilt φ = φ_c − (tilt
-/// error) and spin rate. This is what an estimator that reads the tilt pick-offs sees:
-/// the currents the loop's tracking error moves through the tilt are already in the
-/// model at the measured tilt.
-pub fn held_tilt_term(
-    s: &CoupledLoopSettings,
-    unit: &Unit,
-    model: &CoupledEstimator,
-    p: &GridPoint,
-) -> Result<[[f64; 2]; 2]> {
-    let cl = s.eval_loop(SensorModel::default());
-    let tau = std::f64::consts::TAU / p.omega_s;
-    let a = s.ramp_acceleration;
-    let dur = s.ramp_periods as f64 * tau;
-    let (from, to) = (-0.5 * a * dur, 0.5 * a * dur);
-    let mut d = [[0.0; 2]; 2];
-    for (j, axis) in [Axis::X, Axis::Y].into_iter().enumerate() {
-        let mut sim =
-            Simulation::at_steady_state(unit, p, axis, from, &cl, ChaCha8Rng::seed_from_u64(0))
-                .map_err(|m| crate::StudyError::invalid(format!("ramp at {p:?}: {m}")))?;
-        let h = sim.h;
-        let n_total = s.ramp_periods * s.steps_per_period;
-        let n_avg = s.ramp_average_periods * s.steps_per_period;
-        let mut k = 0usize;
-        let mut sd = [0.0; 2];
-        sim.run_with(
-            &[Segment::Ramp {
-                from,
-                to,
-                periods: s.ramp_periods,
-            }],
-            &mut |x| {
-                if k >= n_total - n_avg {
-                    let w = from + a * (k as f64 * h);
-                    let wv = axis.direction() * w;
-                    let m = model
-                        .coefficients(
-                            p.phi_x - x.tilt_error.0,
-                            p.phi_y - x.tilt_error.1,
-                            p.omega_s + x.spin_rate_error,
-                        )
-                        .currents([wv.x, wv.y]);
-                    sd[0] += x.i_x - m[0];
-                    sd[1] += x.i_y - m[1];
-                }
-                k += 1;
-            },
-        )
-        .map_err(|m| crate::StudyError::invalid(format!("ramp at {p:?}: {m}")))?;
-        for r in 0..2 {
-            d[r][j] = sd[r] / n_avg as f64 / a;
-        }
-    }
-    Ok(d)
 }
 
 #[cfg(test)]
