@@ -11,13 +11,14 @@
 //!   coefficients at the condition, written to `closed_loop.csv` and analysed; the
 //!   angle random walk is set against the one the current-noise floor predicts.
 //!
-//! Writes, in `--out` (default `results/allan`): `allan.csv` (column, m, τ, σ, lower,
+//! Writes, in `--out` (default `results-allan`): `allan.csv` (column, m, τ, σ, lower,
 //! upper, EDF, noise type), `allan_terms.json` (N, B, K with their intervals), and
-//! `allan.png` (log-log), each with a `.meta.json` provenance sidecar. Bad input gets
-//! an error naming the file, the line and the column, and nothing is written.
-use anyhow::{anyhow, ensure, Context, Result};
+//! `allan.png` (log-log), each with a `.meta.json` provenance sidecar, as one folder
+//! with its manifest (built beside `--out` and put in place whole). Bad input gets an
+//! error naming the file, the line and the column, and nothing is written.
+use anyhow::{anyhow, ensure, Result};
 use gyrowheel_dynamics::Unit;
-use gyrowheel_io::{fmt_f64, write_atomic, Cell, IoError, Provenance, Table, TableWriter};
+use gyrowheel_io::{fmt_f64, write_set, Cell, IoError, Provenance, Table, TableWriter};
 use gyrowheel_studies::allan::{AllanSettings, ClusterTimes, NoiseModel, Reading, Term};
 use gyrowheel_studies::allan_run::{analyse, closed_loop_series, ClosedLoopRun, ColumnTerms};
 use std::path::{Path, PathBuf};
@@ -61,7 +62,7 @@ pub struct Args {
     #[arg(long)]
     pub seed: Option<u64>,
     /// Output directory.
-    #[arg(long, default_value = "results/allan")]
+    #[arg(long, default_value = "results-allan")]
     pub out: PathBuf,
 }
 
@@ -193,6 +194,7 @@ pub fn run(args: Args) -> Result<()> {
         noise: NoiseModel::Auto,
     };
     let mut closed = None;
+    let staging;
     let (series, tau0, inputs, source, seed) = if args.closed_loop {
         let mut run: ClosedLoopRun =
             crate::settings_file::read_ron(&args.config, "Allan closed-loop settings")?;
@@ -206,6 +208,14 @@ pub fn run(args: Args) -> Result<()> {
         run.check()
             .map_err(|e| anyhow!("{}: {e}", args.config.display()))?;
         let unit = Unit::load(&run.unit)?;
+        staging = Some(crate::settings_file::output_folder(
+            &args.out,
+            "cargo xtask allan",
+            &[
+                ("--config".into(), args.config.clone()),
+                ("unit".into(), run.unit.clone()),
+            ],
+        )?);
         let t0 = std::time::Instant::now();
         let (res, wx, wy) = closed_loop_series(&run, &unit)?;
         eprintln!(
@@ -227,6 +237,11 @@ pub fn run(args: Args) -> Result<()> {
     } else {
         let input = args.input.as_ref().expect("clap requires --input");
         let s = read_series(input, &args.time, &args.rates, args.tolerance)?;
+        staging = Some(crate::settings_file::output_folder(
+            &args.out,
+            "cargo xtask allan",
+            &[("--input".into(), input.clone())],
+        )?);
         eprintln!(
             "allan: {}: {} samples, τ0 = {} s, uniform to {:.1e} (tolerance {:.1e})",
             input.display(),
@@ -244,9 +259,9 @@ pub fn run(args: Args) -> Result<()> {
         )
     };
     let an = analyse(&series, tau0, &settings, &source)?;
-    // Everything is computed; now write (each file atomically).
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("{}: cannot create", args.out.display()))?;
+    // Everything is computed; now write into the staging folder, put in place whole.
+    let staging = staging.expect("the output folder is claimed on both paths");
+    let dir = staging.path().to_path_buf();
     let config = serde_json::json!({
         "estimator": "overlapping Allan deviation (IEEE 952/1554; NIST SP 1065)",
         "clusters": args.clusters,
@@ -255,19 +270,15 @@ pub fn run(args: Args) -> Result<()> {
         "tau0": tau0,
         "closed_loop": closed.as_ref().map(|c| serde_json::to_value(&c.settings).unwrap_or_default()),
     });
-    let prov = |tool_out: &Path| -> Result<()> {
-        Provenance {
-            tool: "cargo xtask allan".into(),
-            version: env!("CARGO_PKG_VERSION").into(),
-            seed,
-            inputs: inputs.clone(),
-            config: config.clone(),
-        }
-        .write_for(tool_out)?;
-        Ok(())
+    let prov = Provenance {
+        tool: "cargo xtask allan".into(),
+        version: env!("CARGO_PKG_VERSION").into(),
+        seed,
+        inputs: inputs.clone(),
+        config: config.clone(),
     };
     if args.closed_loop {
-        let p = args.out.join("closed_loop.csv");
+        let p = dir.join("closed_loop.csv");
         let mut w = TableWriter::new(&["time", "omega_x", "omega_y"]);
         for k in 0..series[0].1.len() {
             w.push(&[
@@ -276,13 +287,11 @@ pub fn run(args: Args) -> Result<()> {
                 Cell::F(series[1].1[k]),
             ]);
         }
-        w.write(&p)?;
-        prov(&p)?;
+        w.write_set(&p, &prov)?;
     }
-    let csv = args.out.join("allan.csv");
-    gyrowheel_report::allan::csv_of(&an).write(&csv)?;
-    prov(&csv)?;
-    let json = args.out.join("allan_terms.json");
+    let csv = dir.join("allan.csv");
+    gyrowheel_report::allan::csv_of(&an).write_set(&csv, &prov)?;
+    let json = dir.join("allan_terms.json");
     let terms: Vec<&ColumnTerms> = an.curves.iter().map(|c| &c.2).collect();
     let doc = serde_json::json!({
         "format": "gyrowheel-allan/1",
@@ -292,15 +301,15 @@ pub fn run(args: Args) -> Result<()> {
         "terms": terms,
         "closed_loop": closed,
     });
-    write_atomic(&json, serde_json::to_string_pretty(&doc)?.as_bytes())?;
-    prov(&json)?;
-    let png = args.out.join("allan.png");
+    write_set(&json, serde_json::to_string_pretty(&doc)?.as_bytes(), &prov)?;
+    let png = dir.join("allan.png");
     gyrowheel_report::allan::plot(
         &png,
         &format!("Overlapping Allan deviation: {source}"),
         &an.curves,
     )?;
-    prov(&png)?;
+    gyrowheel_io::seal(&png, &prov)?;
+    staging.commit()?;
     for c in &an.curves {
         let t = &c.2;
         let r = |t: &Term| {

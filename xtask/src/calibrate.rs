@@ -43,7 +43,10 @@ pub struct Args {
 pub use gyrowheel_ratetable::coupled::calibrate;
 
 pub fn run(args: Args) -> Result<()> {
-    gyrowheel_io::check_distinct(&[("--raw", &args.raw)], &[("--output", &args.output)])?;
+    let mut inputs: crate::settings_file::Inputs = vec![("--raw".into(), args.raw.clone())];
+    inputs.extend(args.extend_unit.iter().map(|p| ("--extend-unit".into(), p.clone())));
+    inputs.extend(args.ramp.iter().map(|p| ("--ramp".into(), p.clone())));
+    crate::settings_file::check_files(&inputs, &[("--output", &args.output)])?;
     if args.ramp.is_some() && args.extend_unit.is_none() {
         anyhow::bail!("--ramp needs --extend-unit: the unit whose closed loop runs the ramp tests");
     }

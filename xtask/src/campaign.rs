@@ -1,7 +1,9 @@
 //! `cargo xtask campaign --unit U [--grid paper|disc|FILE] [--method steady|closed-loop]
 //! [--config assets/campaign.ron] --out DIR`: the simulated rate-table campaign of
 //! Section 4.2 over a grid; writes DIR/rate_table_raw.csv and DIR/campaign.csv, each
-//! with a provenance sidecar. Nothing is written unless the whole campaign succeeds.
+//! with a provenance sidecar, as one folder with its manifest (built beside DIR and put
+//! in place whole). Nothing is written unless the whole campaign succeeds; DIR must be
+//! new, empty or a folder this tool wrote.
 use anyhow::{Context, Result};
 use gyrowheel_dynamics::{Condition, SteadyError, Unit};
 use gyrowheel_io::Provenance;
@@ -116,15 +118,13 @@ pub fn write_outputs(out: &Path, r: &CampaignResult, provenance: &Provenance) ->
 }
 
 pub fn run(args: Args) -> Result<()> {
-    let mut inputs: Vec<(&str, &Path)> = vec![("--unit", &args.unit)];
+    let mut reads: crate::settings_file::Inputs = vec![("--unit".into(), args.unit.clone())];
     if let Some(c) = &args.config {
-        inputs.push(("--config", c));
+        reads.push(("--config".into(), c.clone()));
     }
     if !matches!(args.grid.as_str(), "paper" | "disc") {
-        inputs.push(("--grid", Path::new(&args.grid)));
+        reads.push(("--grid".into(), PathBuf::from(&args.grid)));
     }
-    let (raw_out, camp_out) = (args.out.join(RAW_FILE), args.out.join(CAMPAIGN_FILE));
-    gyrowheel_io::check_distinct(&inputs, &[("--out", &raw_out), ("--out", &camp_out)])?;
     let unit = Unit::load(&args.unit)?;
     let mut settings = match &args.config {
         Some(p) => CampaignSettings::load(p)?,
@@ -139,6 +139,8 @@ pub fn run(args: Args) -> Result<()> {
     settings.validate()?;
     let grid = parse_grid(&args.grid)?;
     check_grid(&unit, &grid, &args.grid)?;
+    // the two tables are one set: built beside --out and put in place together
+    let staging = crate::settings_file::output_folder(&args.out, "cargo xtask campaign", &reads)?;
     let r = campaign_with_bar(&unit, &grid, &settings)?;
     let mut inputs = vec![args.unit.display().to_string()];
     if let Some(c) = &args.config {
@@ -160,7 +162,8 @@ pub fn run(args: Args) -> Result<()> {
             "settings_ron": settings.to_ron(),
         }),
     };
-    write_outputs(&args.out, &r, &provenance)?;
+    write_outputs(staging.path(), &r, &provenance)?;
+    staging.commit()?;
     eprintln!(
         "campaign: {} conditions, {} tests ({}) -> {}",
         r.fits.len(),

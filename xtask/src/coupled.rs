@@ -15,7 +15,7 @@ pub struct Args {
     #[arg(long)]
     pub config: Option<PathBuf>,
     /// Output directory.
-    #[arg(long, default_value = "results/coupled")]
+    #[arg(long, default_value = "results-coupled")]
     pub out: PathBuf,
 }
 
@@ -39,6 +39,14 @@ pub fn load(path: &Path) -> Result<StudySettings> {
     Ok(s)
 }
 
+/// The files the settings `s` (read from `config`) make a run read.
+pub fn inputs(config: &Path, s: &StudySettings) -> crate::settings_file::Inputs {
+    let mut v = vec![("coupled settings".to_string(), config.to_path_buf())];
+    v.extend(s.units.iter().map(|u| ("unit".to_string(), u.clone())));
+    v.push(("train".into(), s.train.clone()));
+    v
+}
+
 /// The units the settings name, loaded.
 pub fn units(s: &StudySettings) -> Result<Vec<Unit>> {
     s.units
@@ -55,6 +63,11 @@ pub fn run(args: Args) -> Result<()> {
     let settings = load(&config)?;
     let train = read_train(&settings.train)?;
     let us = units(&settings)?;
+    let staging = crate::settings_file::output_folder(
+        &args.out,
+        "cargo xtask coupled",
+        &inputs(&config, &settings),
+    )?;
     let t0 = Instant::now();
     let su: Vec<StudyUnit<'_>> = us
         .iter()
@@ -72,8 +85,9 @@ pub fn run(args: Args) -> Result<()> {
             .collect(),
         serde_json::to_value(&settings)?,
     );
-    let mut out = gyrowheel_report::Artifacts::new(&args.out, prov);
+    let mut out = gyrowheel_report::Artifacts::new(staging.path(), prov);
     gyrowheel_report::coupled::write(&st, &mut out)?;
+    staging.commit()?;
     eprintln!(
         "coupled: done in {:.1} s -> {}",
         t0.elapsed().as_secs_f64(),

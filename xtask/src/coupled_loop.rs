@@ -1,4 +1,4 @@
-//! `cargo xtask coupled-loop [--config assets/coupled-loop.ron] [--out results/coupled-loop]
+//! `cargo xtask coupled-loop [--config assets/coupled-loop.ron] [--out results-coupled-loop]
 //! [--seed S] [--seeds A,B,..] [--n N] [--no-networks]`: the coupled estimator calibrated
 //! from closed-loop campaigns and tested on independent closed-loop telemetry under the
 //! noise preset, both rates at once, and during a slew (gyrowheel-studies'
@@ -31,7 +31,7 @@ pub struct Args {
     #[arg(long)]
     pub config: Option<PathBuf>,
     /// Output directory.
-    #[arg(long, default_value = "results/coupled-loop")]
+    #[arg(long, default_value = "results-coupled-loop")]
     pub out: PathBuf,
     /// Override the seed (calibrations and slew) and evaluate this one seed only.
     #[arg(long)]
@@ -131,6 +131,13 @@ pub fn run(args: Args) -> Result<()> {
         .iter()
         .map(|p| Unit::load(p).map_err(anyhow::Error::from))
         .collect::<Result<Vec<_>>>()?;
+    let mut reads = vec![("coupled-loop settings".to_string(), config.clone())];
+    reads.extend(s.units.iter().map(|u| ("unit".to_string(), u.clone())));
+    if s.networks {
+        reads.push(("train".into(), s.train.clone()));
+    }
+    let staging =
+        crate::settings_file::output_folder(&args.out, "cargo xtask coupled-loop", &reads)?;
     let nets: Vec<Vec<Networks>> = if s.networks {
         units
             .iter()
@@ -156,8 +163,9 @@ pub fn run(args: Args) -> Result<()> {
         inputs,
         serde_json::to_value(&s)?,
     );
-    let mut out = gyrowheel_report::Artifacts::new(&args.out, prov);
+    let mut out = gyrowheel_report::Artifacts::new(staging.path(), prov);
     gyrowheel_report::coupled_loop::write(&st, &mut out)?;
+    staging.commit()?;
     for u in &st.units {
         for sd in &u.seeds {
             for e in &sd.estimators {

@@ -1,5 +1,6 @@
 //! `cargo xtask evaluate`: a model against a unit (gyrowheel-studies' evaluation),
-//! its files written by gyrowheel-report.
+//! its files written by gyrowheel-report as one folder with its manifest (built beside
+//! `--out` and put in place whole).
 use crate::progress::Bars;
 use anyhow::{bail, Context as _, Result};
 use gyrowheel_dynamics::Unit;
@@ -58,6 +59,13 @@ pub fn run(args: Args) -> Result<()> {
     settings.check().context("command-line overrides")?;
     let loaded = gyrowheel_estimator::load_estimator(&args.model)?;
     let unit = Unit::load(&args.unit)?;
+    let mut inputs: crate::settings_file::Inputs = vec![
+        ("--model".into(), args.model.clone()),
+        ("--unit".into(), args.unit.clone()),
+    ];
+    inputs.extend(args.config.iter().map(|p| ("--config".into(), p.clone())));
+    let staging =
+        crate::settings_file::output_folder(&args.out, "cargo xtask evaluate", &inputs)?;
     let t0 = std::time::Instant::now();
     let (ml, ul) = (
         args.model.display().to_string(),
@@ -81,8 +89,9 @@ pub fn run(args: Args) -> Result<()> {
         vec![ml, ul],
         serde_json::to_value(&settings)?,
     );
-    let mut out = gyrowheel_report::Artifacts::new(&args.out, prov);
+    let mut out = gyrowheel_report::Artifacts::new(staging.path(), prov);
     gyrowheel_report::eval::write(&ev, &mut out)?;
+    staging.commit()?;
     print_summary(&ev.report);
     eprintln!("evaluate: {:.1} s", t0.elapsed().as_secs_f64());
     Ok(())

@@ -1,4 +1,4 @@
-//! `cargo xtask gyro [--config assets/gyro.ron] [--out results/gyro]`: the GyroWheel
+//! `cargo xtask gyro [--config assets/gyro.ron] [--out results-gyro]`: the GyroWheel
 //! as a gyro in time (gyrowheel-studies' [`dynamic`](gyrowheel_studies::dynamic);
 //! docs/gyro.md): sine tests, steps and a slew on the closed loop with the estimators
 //! run online through causal filters. The estimators: Eq. (18) with the unit's exact
@@ -29,7 +29,7 @@ pub struct Args {
     #[arg(long)]
     pub config: Option<PathBuf>,
     /// Output directory.
-    #[arg(long, default_value = "results/gyro")]
+    #[arg(long, default_value = "results-gyro")]
     pub out: PathBuf,
     /// Override the seed.
     #[arg(long)]
@@ -42,6 +42,18 @@ pub struct Args {
     /// `gyro-envelope.md` and `gyro-envelope.json` in `--out`.
     #[arg(long, conflicts_with = "config")]
     pub envelope: Option<PathBuf>,
+}
+
+/// The files the settings `s` (read from `config`) make a run read.
+pub fn inputs(config: &Path, s: &GyroSettings) -> crate::settings_file::Inputs {
+    let mut v = vec![
+        ("gyro settings".to_string(), config.to_path_buf()),
+        ("unit".into(), s.unit.clone()),
+    ];
+    if s.networks {
+        v.push(("train".into(), s.train.clone()));
+    }
+    v
 }
 
 /// Reads and checks the settings; `unit` and `train` are resolved relative to the file.
@@ -150,6 +162,10 @@ fn run_envelope(args: &Args, path: &Path) -> Result<()> {
     let t0 = Instant::now();
     let unit = Unit::load(&s.unit)?;
     e.check(&unit).with_context(|| path.display().to_string())?;
+    let mut reads = vec![("--envelope".to_string(), path.to_path_buf())];
+    reads.extend(inputs(&e.gyro, &s));
+    let staging =
+        crate::settings_file::output_folder(&args.out, "cargo xtask gyro --envelope", &reads)?;
     let (nets, coupled_est) = calibrated(&s, &unit, &bars)?;
     let env = envelope(&e, &s, &unit, nets.as_ref(), coupled_est.as_deref(), &bars)?;
     let prov = gyrowheel_report::provenance(
@@ -163,8 +179,9 @@ fn run_envelope(args: &Args, path: &Path) -> Result<()> {
         ],
         serde_json::to_value(&e)?,
     );
-    let mut out = gyrowheel_report::Artifacts::new(&args.out, prov);
+    let mut out = gyrowheel_report::Artifacts::new(staging.path(), prov);
     gyrowheel_report::gyro::write_envelope(&env, &mut out)?;
+    staging.commit()?;
     eprintln!(
         "gyro envelope: {} conditions, {:.1} s -> {}",
         e.conditions.len(),
@@ -190,6 +207,8 @@ pub fn run(args: Args) -> Result<()> {
     let bars = Bars::new(args.quiet);
     let t0 = Instant::now();
     let unit = Unit::load(&s.unit)?;
+    let staging =
+        crate::settings_file::output_folder(&args.out, "cargo xtask gyro", &inputs(&config, &s))?;
     let exact = exact_estimator(&s, &unit)?;
     let (nets, coupled_est) = calibrated(&s, &unit, &bars)?;
     let mut ests = vec![("eq18-exact".to_string(), Estimator::Exact(exact))];
@@ -210,8 +229,9 @@ pub fn run(args: Args) -> Result<()> {
         ],
         serde_json::to_value(&s)?,
     );
-    let mut out = gyrowheel_report::Artifacts::new(&args.out, prov);
+    let mut out = gyrowheel_report::Artifacts::new(staging.path(), prov);
     gyrowheel_report::gyro::write(&st, &mut out)?;
+    staging.commit()?;
     for c in &st.channels {
         let settling = if c.step[0].settling.is_nan() || c.step[1].settling.is_nan() {
             "not within 2 %".to_string()

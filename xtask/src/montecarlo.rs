@@ -15,7 +15,7 @@ pub struct Args {
     #[arg(long)]
     pub config: Option<PathBuf>,
     /// Output directory.
-    #[arg(long, default_value = "results/montecarlo")]
+    #[arg(long, default_value = "results-montecarlo")]
     pub out: PathBuf,
     /// Override the number of units.
     #[arg(long)]
@@ -23,6 +23,14 @@ pub struct Args {
     /// Override the seed.
     #[arg(long)]
     pub seed: Option<u64>,
+}
+
+/// The files the settings `s` (read from `config`) make a run read.
+pub fn inputs(config: &Path, s: &McSettings) -> crate::settings_file::Inputs {
+    vec![
+        ("Monte Carlo settings".into(), config.to_path_buf()),
+        ("train".into(), s.train.clone()),
+    ]
 }
 
 /// Reads and checks the settings; `train` is resolved relative to the file.
@@ -47,6 +55,11 @@ pub fn run(args: Args) -> Result<()> {
     }
     s.check().context("command-line overrides")?;
     let train = read_train(&s.train)?;
+    let staging = crate::settings_file::output_folder(
+        &args.out,
+        "cargo xtask montecarlo",
+        &inputs(&config, &s),
+    )?;
     let t0 = Instant::now();
     let unit = Unit::design();
     let m = monte_carlo(
@@ -65,8 +78,9 @@ pub fn run(args: Args) -> Result<()> {
         vec![config.display().to_string(), s.train.display().to_string()],
         serde_json::to_value(&s)?,
     );
-    let mut out = gyrowheel_report::Artifacts::new(&args.out, prov);
+    let mut out = gyrowheel_report::Artifacts::new(staging.path(), prov);
     gyrowheel_report::montecarlo::write(&m, &mut out)?;
+    staging.commit()?;
     eprintln!(
         "montecarlo: {} units, {} pass (p95 <= {:.1e}, max <= {:.1e}); max |error| per unit: Eq. (14) {:.2e}…{:.2e}, networks {:.2e}…{:.2e} rad/s{}{}; {:.1} s -> {}",
         m.units.len(),

@@ -1,4 +1,4 @@
-//! `cargo xtask noise [--config assets/noise.ron] [--out results/noise]`: the
+//! `cargo xtask noise [--config assets/noise.ron] [--out results-noise]`: the
 //! sensor-noise study (gyrowheel-studies), with the paper's networks trained for the
 //! settings' unit.
 use crate::progress::Bars;
@@ -18,7 +18,7 @@ pub struct Args {
     #[arg(long)]
     pub config: Option<PathBuf>,
     /// Output directory.
-    #[arg(long, default_value = "results/noise")]
+    #[arg(long, default_value = "results-noise")]
     pub out: PathBuf,
     /// Override the number of random conditions (each gives an x and a y run).
     #[arg(long)]
@@ -26,6 +26,15 @@ pub struct Args {
     /// Override the seed.
     #[arg(long)]
     pub seed: Option<u64>,
+}
+
+/// The files the settings `s` (read from `config`) make a run read.
+pub fn inputs(config: &Path, s: &NoiseSettings) -> crate::settings_file::Inputs {
+    vec![
+        ("noise settings".into(), config.to_path_buf()),
+        ("unit".into(), s.unit.clone()),
+        ("train".into(), s.train.clone()),
+    ]
 }
 
 /// Reads and checks the settings; `unit` and `train` are resolved relative to the file.
@@ -50,6 +59,8 @@ pub fn run(args: Args) -> Result<()> {
         s.seed = seed;
     }
     s.check().context("command-line overrides")?;
+    let staging =
+        crate::settings_file::output_folder(&args.out, "cargo xtask noise", &inputs(&config, &s))?;
     let bars = Bars::new(false);
     if 2 * s.n_conditions < 100 {
         bars.note(&format!(
@@ -107,8 +118,9 @@ pub fn run(args: Args) -> Result<()> {
         ],
         serde_json::to_value(&s)?,
     );
-    let mut out = gyrowheel_report::Artifacts::new(&args.out, prov);
+    let mut out = gyrowheel_report::Artifacts::new(staging.path(), prov);
     gyrowheel_report::noise::write(&st, &mut out)?;
+    staging.commit()?;
     let a = &st.acceptance;
     eprintln!(
         "noise: {} runs; {}: error RMS {:.3e} rad/s, floor {:.3e} rad/s, ratio {:.3} ({}); {:.1} s -> {}",

@@ -200,6 +200,35 @@ pub fn load(path: &Path, no_ablation: bool) -> Result<Config> {
     })
 }
 
+/// Every file a run of the settings file `path` reads (`cfg` its loaded
+/// configuration): the settings file, the unit, the training settings, a grid file,
+/// and each study's settings file with the files it names.
+pub fn inputs(path: &Path, cfg: &Config) -> Result<crate::settings_file::Inputs> {
+    let f: PipelineFile = read_ron(path, "pipeline configuration")?;
+    let at = |p: &Path| resolve(path, p);
+    let mut v: crate::settings_file::Inputs = vec![
+        ("--config".into(), path.to_path_buf()),
+        ("unit".into(), PathBuf::from(&cfg.unit_label)),
+        ("train".into(), PathBuf::from(&cfg.train_label)),
+    ];
+    if !(matches!(f.grid.as_str(), "paper" | "disc") || f.grid.starts_with("sector:")) {
+        v.push(("grid".into(), at(Path::new(&f.grid))));
+    }
+    if let (Some(p), Some((s, _))) = (&f.coupled, &cfg.coupled) {
+        v.extend(crate::coupled::inputs(&at(p), s));
+    }
+    if let (Some(p), Some(s)) = (&f.noise, &cfg.noise) {
+        v.extend(crate::noise::inputs(&at(p), s));
+    }
+    if let (Some(p), Some(s)) = (&f.montecarlo, &cfg.montecarlo) {
+        v.extend(crate::montecarlo::inputs(&at(p), s));
+    }
+    if let (Some(p), Some(s)) = (&f.gyro, &cfg.gyro) {
+        v.extend(crate::gyro::inputs(&at(p), s));
+    }
+    Ok(v)
+}
+
 /// What the command produced.
 pub struct Done {
     pub out: PathBuf,
@@ -235,11 +264,7 @@ pub fn execute(args: &Args) -> Result<Done> {
     let staging = crate::settings_file::output_folder(
         &out,
         "cargo xtask pipeline",
-        &[
-            ("--config", config_path.as_path()),
-            ("unit", Path::new(&cfg.unit_label)),
-            ("train", Path::new(&cfg.train_label)),
-        ],
+        &inputs(&config_path, &cfg)?,
     )?;
     let bars = Bars::new(args.quiet);
     let outcome = gyrowheel_studies::pipeline::run(&cfg, &bars)?;

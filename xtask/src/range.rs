@@ -15,7 +15,7 @@ pub struct Args {
     #[arg(long)]
     pub config: Option<PathBuf>,
     /// Output directory.
-    #[arg(long, default_value = "results/range")]
+    #[arg(long, default_value = "results-range")]
     pub out: PathBuf,
 }
 
@@ -37,6 +37,15 @@ pub fn run(args: Args) -> Result<()> {
     let settings = load(&config)?;
     let train = read_train(&settings.train)?;
     let unit = Unit::load(&settings.unit)?;
+    let staging = crate::settings_file::output_folder(
+        &args.out,
+        "cargo xtask range",
+        &[
+            ("range settings".into(), config.clone()),
+            ("unit".into(), settings.unit.clone()),
+            ("train".into(), settings.train.clone()),
+        ],
+    )?;
     let t0 = Instant::now();
     let st = study(&settings, &unit, &train, &Bars::new(false))?;
     let prov = gyrowheel_report::provenance(
@@ -48,8 +57,9 @@ pub fn run(args: Args) -> Result<()> {
         ],
         serde_json::to_value(&settings)?,
     );
-    let mut out = gyrowheel_report::Artifacts::new(&args.out, prov);
+    let mut out = gyrowheel_report::Artifacts::new(staging.path(), prov);
     gyrowheel_report::range::write(&st, &mut out)?;
+    staging.commit()?;
     eprintln!(
         "range: done in {:.1} s -> {}",
         t0.elapsed().as_secs_f64(),

@@ -57,27 +57,37 @@ pub fn read_train(path: &Path) -> Result<gyrowheel_gaann::TrainSettings> {
     gyrowheel_gaann::TrainSettings::from_ron(text).with_context(|| path.display().to_string())
 }
 
-/// The output folder of a command, built beside `out` and swapped in whole by
-/// `commit` (with a manifest naming the run): an interrupted or failed run leaves the
-/// previous folder as it was. Refuses an input that lives inside `out`, which the
-/// swap would remove.
+/// The files a run reads, explicit and implicit (defaults, files named inside
+/// settings files): `(what, path)`, compared with its outputs before any work.
+pub type Inputs = Vec<(String, PathBuf)>;
+
+/// `inputs` as the `(argument, path)` pairs the output checks take.
+pub fn pairs(inputs: &[(String, PathBuf)]) -> Vec<(&str, &Path)> {
+    inputs
+        .iter()
+        .map(|(w, p)| (w.as_str(), p.as_path()))
+        .collect()
+}
+
+/// The output folder `out` of a command, checked before any work
+/// ([`gyrowheel_io::OutputDir::claim`]: absent, empty or the tool's, holding none of
+/// `inputs`), then built beside `out` and swapped in whole by `commit` (with a
+/// manifest naming the run): an interrupted or failed run leaves the previous folder
+/// as it was.
 pub fn output_folder(
     out: &Path,
     tool: &str,
-    inputs: &[(&str, &Path)],
+    inputs: &[(String, PathBuf)],
 ) -> Result<gyrowheel_io::OutputDir> {
-    if let Ok(o) = out.canonicalize() {
-        for (what, p) in inputs {
-            if let Ok(a) = p.canonicalize() {
-                if a.starts_with(&o) {
-                    anyhow::bail!(
-                        "{what} {} is inside the output folder {}, which {tool} replaces as a whole",
-                        p.display(),
-                        out.display()
-                    );
-                }
-            }
-        }
-    }
-    Ok(gyrowheel_io::OutputDir::create(out, tool)?)
+    Ok(gyrowheel_io::OutputDir::claim(
+        ("--out", out),
+        tool,
+        &pairs(inputs),
+    )?)
+}
+
+/// Checks, before any work, that the output files are distinct from every input and
+/// are the tool's to replace ([`gyrowheel_io::check_distinct`]).
+pub fn check_files(inputs: &[(String, PathBuf)], outputs: &[(&str, &Path)]) -> Result<()> {
+    Ok(gyrowheel_io::check_distinct(&pairs(inputs), outputs)?)
 }

@@ -1,6 +1,7 @@
 //! `cargo xtask train`: reads `campaign.csv`, trains
 //! the four GA-optimized networks of Eq. (26) with `gyrowheel-gaann`, writes the
-//! model file (RON) atomically and its provenance sidecar.
+//! model file (RON) and its provenance sidecar (with the model's content hash) as one
+//! set.
 use anyhow::Context as _;
 use gyrowheel_gaann::{
     train_paper_model_full, CampaignData, Event, Init, Observer, TrainSettings, TARGETS,
@@ -133,16 +134,22 @@ impl Observer for Bars {
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let mut inputs = vec![("--data", args.data.as_path())];
-    if let Some(c) = &args.config {
-        inputs.push(("--config", c.as_path()));
-    }
-    gyrowheel_io::check_distinct(&inputs, &[("--output", &args.output)])?;
     let default_config = PathBuf::from("assets/train.ron");
     let config_path = args
         .config
         .clone()
         .or_else(|| default_config.exists().then_some(default_config));
+    // every input, the default settings file included, against the model file
+    let mut inputs: crate::settings_file::Inputs = vec![("--data".into(), args.data.clone())];
+    if let Some(c) = &config_path {
+        let what = if args.config.is_some() {
+            "--config"
+        } else {
+            "the default settings"
+        };
+        inputs.push((what.into(), c.clone()));
+    }
+    crate::settings_file::check_files(&inputs, &[("--output", &args.output)])?;
     let mut settings = match &config_path {
         Some(p) => read_settings(p)?,
         None => TrainSettings::default(),
@@ -216,7 +223,6 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
     }
     let text = gyrowheel_gaann::model_to_ron(&trained.model)?;
-    gyrowheel_io::write_atomic(&args.output, text.as_bytes())?;
     let mut config = serde_json::Map::new();
     for (k, v) in &trained.model.settings {
         config.insert(k.clone(), serde_json::Value::String(v.clone()));
@@ -230,7 +236,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             .collect(),
         config: serde_json::Value::Object(config),
     };
-    prov.write_for(&args.output)?;
+    // the model and its sidecar (with the model's content hash) as one set
+    gyrowheel_io::write_set(&args.output, text.as_bytes(), &prov)?;
     for n in &trained.networks {
         for w in &n.warnings {
             eprintln!("warning: {w}");

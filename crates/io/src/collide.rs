@@ -8,9 +8,9 @@ use std::path::{Component, Path, PathBuf};
 /// How a path is known: its canonical form (of the file, or of its nearest existing
 /// ancestor joined with the rest) and, if it exists, its (device, inode).
 #[derive(Debug, Clone, PartialEq, Eq)]
-struct Identity {
-    canonical: PathBuf,
-    inode: Option<(u64, u64)>,
+pub(crate) struct Identity {
+    pub(crate) canonical: PathBuf,
+    pub(crate) inode: Option<(u64, u64)>,
 }
 
 fn lexical_absolute(p: &Path) -> PathBuf {
@@ -32,7 +32,7 @@ fn lexical_absolute(p: &Path) -> PathBuf {
     out
 }
 
-fn identity(p: &Path) -> Identity {
+pub(crate) fn identity(p: &Path) -> Identity {
     if let Ok(m) = std::fs::metadata(p) {
         return Identity {
             canonical: std::fs::canonicalize(p).unwrap_or_else(|_| lexical_absolute(p)),
@@ -73,9 +73,12 @@ fn same(a: &Identity, b: &Identity) -> bool {
     a.canonical == b.canonical || matches!((a.inode, b.inode), (Some(x), Some(y)) if x == y)
 }
 
-/// Errors with [`IoError::Collision`] when an output (or its `.meta.json` sidecar)
-/// is one of the inputs — the same path, a symbolic link to it or a hard link of
-/// it. Arguments are `(argument name, path)`, e.g. `("--input", &args.input)`.
+/// Errors with [`IoError::Collision`] when an output file (or its `.meta.json`
+/// sidecar) is one of the inputs — the same path, a symbolic link to it or a hard
+/// link of it — and with [`IoError::OutputRefused`] when an output is a file the tool
+/// may not replace ([`crate::outputs::check_output_file`]: a folder, a file it did
+/// not write or one changed since). Arguments are `(argument name, path)`, e.g.
+/// `("--input", &args.input)`. Call before any work.
 pub fn check_distinct(inputs: &[(&str, &Path)], outputs: &[(&str, &Path)]) -> Result<(), IoError> {
     let ins: Vec<Identity> = inputs.iter().map(|(_, p)| identity(p)).collect();
     for (oarg, op) in outputs {
@@ -93,6 +96,9 @@ pub fn check_distinct(inputs: &[(&str, &Path)], outputs: &[(&str, &Path)]) -> Re
                 }
             }
         }
+    }
+    for (oarg, op) in outputs {
+        crate::outputs::check_output_file(oarg, op)?;
     }
     Ok(())
 }

@@ -25,7 +25,10 @@ pub mod temp;
 pub mod text;
 
 pub use collide::check_distinct;
-pub use outputs::{verify_dir, verify_set, write_set, ContentHash, Manifest, OutputDir, SetState};
+pub use outputs::{
+    check_output_dir, check_output_file, seal, verify_dir, verify_set, write_set, ContentHash,
+    Manifest, OutputDir, SetState,
+};
 pub use stream::{RawRow, StreamWriter, TableHeader, TableReader};
 pub use temp::install_interrupt_cleanup;
 
@@ -104,6 +107,14 @@ pub enum IoError {
     },
     #[error("{path}: {message}")]
     Mismatch { path: PathBuf, message: String },
+    /// An output the command refuses before any work: a folder or file it did not
+    /// write, or a folder holding one of its inputs ([`outputs`]).
+    #[error("{arg} {path}: {reason}")]
+    OutputRefused {
+        arg: String,
+        path: PathBuf,
+        reason: String,
+    },
     #[error("cannot install the interrupt handler: {message}")]
     Signal { message: String },
 }

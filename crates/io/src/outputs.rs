@@ -12,8 +12,24 @@
 //! * [`OutputDir`]: a whole folder built in a temporary folder beside its destination,
 //!   given a `manifest.json` naming the run and every file with its size and hash,
 //!   then swapped into place; an interrupted or failed run leaves the previous folder.
-use crate::temp::{locked, parent_dir, register_existing, TempDir, TempFile};
+//!
+//! What a command may replace ([`check_output_dir`], [`check_output_file`], both run
+//! before any work):
+//! * A folder is the tool's when its `manifest.json` says so: every entry in it is a
+//!   file the manifest lists, unchanged. An absent or empty folder may be written; a
+//!   regular file, or a folder holding anything else (a user's file, subfolder,
+//!   dotfile, link, a file changed since the run), is refused and left as it is. A
+//!   folder holding one of the run's inputs (by canonical path, or a hard link of it)
+//!   is refused too, since the swap would remove it. The ownership is checked again
+//!   under the lock just before the swap, so a file added during the run is not lost.
+//! * A file is the tool's when its provenance sidecar says so (and, when the sidecar
+//!   records a content hash, the file still has it); an existing file without one, or
+//!   a folder where a file is to go, is refused.
+//! * Symbolic links are followed, not replaced: a linked output folder or file is
+//!   written at the link's target and the link stays.
+use crate::temp::{follow_links, locked, parent_dir, register_existing, TempDir, TempFile};
 use crate::{IoError, Provenance};
+use std::os::unix::fs::MetadataExt as _;
 use std::fs::File;
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
@@ -186,9 +202,10 @@ pub(crate) fn commit_pair(
     data: &ContentHash,
     provenance: &Provenance,
 ) -> Result<(), IoError> {
-    let dest = data_tmp.dest().to_path_buf();
-    let side = Provenance::sidecar_path(&dest);
-    let (side_tmp, mut sf) = TempFile::beside(&side)?;
+    // a symbolic link is written through (data and sidecar both): the link stays
+    let dest = data_tmp.target().to_path_buf();
+    let (side_tmp, mut sf) = TempFile::beside(&Provenance::sidecar_path(data_tmp.dest()))?;
+    let side = side_tmp.target().to_path_buf();
     write_all_synced(&mut sf, sidecar_text(provenance, data).as_bytes()).map_err(|source| {
         IoError::Write {
             path: side.clone(),
@@ -323,7 +340,10 @@ pub const MANIFEST: &str = "manifest.json";
 /// temporary folder is removed and the previous `dest`, if any, is untouched.
 #[derive(Debug)]
 pub struct OutputDir {
+    /// where the folder goes (a symbolic link followed)
     dest: PathBuf,
+    /// the option that named it, for messages
+    arg: String,
     staging: TempDir,
     run: String,
     tool: String,
@@ -331,9 +351,22 @@ pub struct OutputDir {
 
 impl OutputDir {
     /// Starts a folder that will become `dest`; creates `dest`'s parent if needed.
-    /// `tool` names the producing command in the manifest.
+    /// `tool` names the producing command in the manifest. The same as
+    /// [`OutputDir::claim`] with no inputs.
     pub fn create(dest: impl AsRef<Path>, tool: &str) -> Result<OutputDir, IoError> {
-        let dest = dest.as_ref().to_path_buf();
+        Self::claim(("--out", dest.as_ref()), tool, &[])
+    }
+
+    /// Checks that the folder `dest` (named by option `arg`) is the tool's to write
+    /// ([`check_output_dir`], with the run's `inputs` as `(argument, path)`), then
+    /// starts it: a staging folder beside its destination (a symbolic link's target),
+    /// stale staging folders of dead runs removed first. Call before any work.
+    pub fn claim(
+        (arg, dest): (&str, &Path),
+        tool: &str,
+        inputs: &[(&str, &Path)],
+    ) -> Result<OutputDir, IoError> {
+        let dest = check_output_dir(arg, dest, inputs)?;
         let parent = parent_dir(&dest);
         std::fs::create_dir_all(&parent).map_err(|source| IoError::Write {
             path: dest.clone(),
@@ -352,6 +385,7 @@ impl OutputDir {
         );
         Ok(OutputDir {
             dest,
+            arg: arg.into(),
             staging,
             run,
             tool: tool.into(),
@@ -397,6 +431,16 @@ impl OutputDir {
             path: self.dest.clone(),
             source,
         };
+        // what is there now must still be the tool's (nothing added during the run)
+        if let Some(reason) = foreign_content(&self.dest)? {
+            return Err(IoError::OutputRefused {
+                arg: self.arg.clone(),
+                path: self.dest.clone(),
+                reason: format!(
+                    "{reason}; it changed during the run and is left as it is, the new results not put in place. Move that out of the folder (or choose another folder) and run again"
+                ),
+            });
+        }
         let aside_id = locked(|m| {
             let moved = match std::fs::rename(&self.dest, &aside) {
                 Ok(()) => Some(register_existing(m, &aside)),
@@ -479,4 +523,250 @@ pub fn verify_dir(dir: impl AsRef<Path>) -> Result<Manifest, IoError> {
         });
     }
     Ok(m)
+}
+
+/// One entry found in an existing output folder.
+struct Found {
+    rel: String,
+    kind: FoundKind,
+    inode: (u64, u64),
+}
+
+enum FoundKind {
+    File { bytes: u64 },
+    /// a folder with nothing in it
+    EmptyDir,
+    /// a symbolic link, a socket, a device
+    Other,
+}
+
+fn scan(dir: &Path, rel: &str, out: &mut Vec<Found>) -> std::io::Result<()> {
+    for e in std::fs::read_dir(dir)? {
+        let e = e?;
+        let name = e.file_name().to_string_lossy().into_owned();
+        let r = if rel.is_empty() {
+            name
+        } else {
+            format!("{rel}/{name}")
+        };
+        let m = std::fs::symlink_metadata(e.path())?;
+        let inode = (m.dev(), m.ino());
+        if m.is_dir() {
+            let before = out.len();
+            scan(&e.path(), &r, out)?;
+            if out.len() == before {
+                out.push(Found {
+                    rel: r,
+                    kind: FoundKind::EmptyDir,
+                    inode,
+                });
+            }
+        } else if m.is_file() {
+            out.push(Found {
+                rel: r,
+                kind: FoundKind::File { bytes: m.len() },
+                inode,
+            });
+        } else {
+            out.push(Found {
+                rel: r,
+                kind: FoundKind::Other,
+                inode,
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Why the existing `dir` is not a folder this tool may replace, or `None` when it
+/// may: absent, empty, or holding exactly files its `manifest.json` lists, unchanged
+/// (a listed file missing is fine). A regular file at `dir` is not the tool's folder.
+pub fn foreign_content(dir: &Path) -> Result<Option<String>, IoError> {
+    let rerr = |source| IoError::Read {
+        path: dir.to_path_buf(),
+        source,
+    };
+    let meta = match std::fs::metadata(dir) {
+        Ok(m) => m,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+        Err(e) => return Err(rerr(e)),
+    };
+    if !meta.is_dir() {
+        return Ok(Some(
+            "is a file, not a folder, and this tool never replaces a file it did not write by a folder".into(),
+        ));
+    }
+    let mut found = Vec::new();
+    scan(dir, "", &mut found).map_err(rerr)?;
+    if found.is_empty() {
+        return Ok(None);
+    }
+    let mp = dir.join(MANIFEST);
+    let manifest: Option<Manifest> = std::fs::read(&mp)
+        .ok()
+        .and_then(|b| serde_json::from_slice(&b).ok())
+        .filter(|m: &Manifest| !m.tool.is_empty() && !m.run.is_empty());
+    let Some(manifest) = manifest else {
+        let first = found
+            .iter()
+            .map(|f| f.rel.as_str())
+            .find(|r| *r != MANIFEST)
+            .unwrap_or(MANIFEST);
+        return Ok(Some(format!(
+            "is a folder this tool did not write (it holds `{first}` and no manifest.json of this tool), and a run replaces its output folder whole"
+        )));
+    };
+    for f in &found {
+        if f.rel == MANIFEST {
+            continue;
+        }
+        let listed = manifest.files.iter().find(|e| e.path == f.rel);
+        match (&f.kind, listed) {
+            (FoundKind::File { bytes }, Some(e)) => {
+                let same = *bytes == e.bytes
+                    && std::fs::read(dir.join(&f.rel))
+                        .map(|b| ContentHash::of(&b) == e.hash)
+                        .unwrap_or(false);
+                if !same {
+                    return Ok(Some(format!(
+                        "`{}` was changed after run {} of `{}` wrote it (it is not as its manifest.json lists it)",
+                        f.rel, manifest.run, manifest.tool
+                    )));
+                }
+            }
+            (FoundKind::EmptyDir, _)
+                if manifest
+                    .files
+                    .iter()
+                    .any(|e| e.path.starts_with(&format!("{}/", f.rel))) =>
+            {
+                // a folder of the run whose files are gone
+            }
+            _ => {
+                return Ok(Some(format!(
+                    "holds `{}`, which run {} of `{}` did not write (it is not in its manifest.json), and a run replaces its output folder whole",
+                    f.rel, manifest.run, manifest.tool
+                )));
+            }
+        }
+    }
+    Ok(None)
+}
+
+/// Checks, before any work, that the folder `dest` (named by option `arg`) may be
+/// written by a run with these `inputs` (`(argument, path)`): it is absent, empty or
+/// the tool's ([`foreign_content`]), and holds none of the inputs (by canonical path,
+/// or by device and inode: a hard link). Returns where the folder goes (a symbolic
+/// link followed). The error says why and what to do.
+pub fn check_output_dir(
+    arg: &str,
+    dest: &Path,
+    inputs: &[(&str, &Path)],
+) -> Result<PathBuf, IoError> {
+    let refuse = |reason: String| IoError::OutputRefused {
+        arg: arg.into(),
+        path: dest.to_path_buf(),
+        reason,
+    };
+    let mut target = follow_links(dest);
+    if let Ok(c) = std::fs::canonicalize(&target) {
+        target = c;
+    }
+    if target.file_name().is_none() {
+        return Err(refuse(
+            "names no folder that can be replaced (a root or `..`); nothing was written. Name a folder".into(),
+        ));
+    }
+    if let Some(reason) = foreign_content(&target)? {
+        return Err(refuse(format!(
+            "{reason}; nothing was written. Choose a new or empty folder, or move its contents out"
+        )));
+    }
+    let out = crate::collide::identity(&target).canonical;
+    let mut inodes = Vec::new();
+    if target.is_dir() {
+        let mut found = Vec::new();
+        scan(&target, "", &mut found).map_err(|source| IoError::Read {
+            path: target.clone(),
+            source,
+        })?;
+        inodes = found.into_iter().map(|f| (f.inode, f.rel)).collect();
+    }
+    for (iarg, ip) in inputs {
+        let id = crate::collide::identity(ip);
+        let inside = id.canonical.starts_with(&out)
+            || id
+                .inode
+                .is_some_and(|i| inodes.iter().any(|(n, _)| *n == i));
+        if inside {
+            return Err(refuse(format!(
+                "holds the input {iarg} {}, and a run replaces its output folder whole; nothing was written. Choose an output folder that holds none of the run's inputs (or move the input out)",
+                ip.display()
+            )));
+        }
+    }
+    Ok(target)
+}
+
+/// Checks, before any work, that the file `path` (named by option `arg`) may be
+/// written: absent, or the tool's (its provenance sidecar is there and, when it
+/// records a content hash, the file still has it). A folder, a file without a sidecar
+/// or a file changed since the tool wrote it is refused; the error says why and what
+/// to do. A symbolic link is judged by its target.
+pub fn check_output_file(arg: &str, path: &Path) -> Result<(), IoError> {
+    let target = follow_links(path);
+    let refuse = |reason: String| IoError::OutputRefused {
+        arg: arg.into(),
+        path: path.to_path_buf(),
+        reason,
+    };
+    let meta = match std::fs::metadata(&target) {
+        Ok(m) => m,
+        Err(_) => return Ok(()),
+    };
+    if meta.is_dir() {
+        return Err(refuse(
+            "is a folder, and the command writes a file here; nothing was written. Name a file (e.g. inside that folder)".into(),
+        ));
+    }
+    let side = Provenance::sidecar_path(path);
+    let record: Option<serde_json::Value> = std::fs::read(&side)
+        .ok()
+        .and_then(|b| serde_json::from_slice(&b).ok())
+        .filter(|v: &serde_json::Value| v.get("tool").is_some_and(|t| t.is_string()));
+    let Some(record) = record else {
+        return Err(refuse(format!(
+            "exists and this tool did not write it (no provenance sidecar {} beside it); it is not replaced and nothing was written. Choose another output, or remove the file",
+            side.display()
+        )));
+    };
+    if let Some(hash) = record.get("data_hash").and_then(|h| h.as_str()) {
+        let now = std::fs::read(&target).map_err(|source| IoError::Read {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        if ContentHash::of(&now) != hash {
+            return Err(refuse(format!(
+                "was changed after this tool wrote it (it no longer has the content hash {} records); it is not replaced and nothing was written. Choose another output, or remove the file",
+                side.display()
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// Writes the provenance sidecar of `path`, a file already complete in place (a
+/// figure drawn into a staging folder), with its length and content hash.
+pub fn seal(path: impl AsRef<Path>, provenance: &Provenance) -> Result<(), IoError> {
+    let path = path.as_ref();
+    let bytes = std::fs::read(path).map_err(|source| IoError::Read {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let mut h = ContentHash::default();
+    h.update(&bytes);
+    crate::write_atomic(
+        Provenance::sidecar_path(path),
+        sidecar_text(provenance, &h).as_bytes(),
+    )
 }

@@ -12,6 +12,13 @@
 //!
 //! Temporary names are `.<name>.tmp-<pid>-<n>` beside their destination: hidden, on
 //! the same file system (so the final rename is atomic), unique per process and call.
+//! A run that could not clean up (SIGKILL, a power cut) leaves its temporaries; the
+//! next temporary made beside the same destination removes those whose process is no
+//! longer alive ([`remove_stale_beside`]).
+//!
+//! A destination that is a symbolic link is written through: the temporary goes beside
+//! the link's target and is renamed onto the target, so the link stays
+//! ([`follow_links`]).
 use crate::IoError;
 use std::collections::BTreeMap;
 use std::fs::File;
@@ -43,6 +50,70 @@ pub fn temp_path_beside(dest: &Path) -> PathBuf {
         .map(|f| f.to_string_lossy().into_owned())
         .unwrap_or_else(|| "out".into());
     dir.join(format!(".{fname}.tmp-{}-{n}", std::process::id()))
+}
+
+/// The path a write to `path` lands on: symbolic links of its last component are
+/// followed (also a dangling one, to where it points), so that writing replaces the
+/// target and keeps the link. A path that is not a link is returned as it is.
+pub fn follow_links(path: &Path) -> PathBuf {
+    let mut cur = path.to_path_buf();
+    for _ in 0..40 {
+        match std::fs::symlink_metadata(&cur) {
+            Ok(m) if m.file_type().is_symlink() => match std::fs::read_link(&cur) {
+                Ok(t) if t.is_absolute() => cur = t,
+                Ok(t) => cur = parent_dir(&cur).join(t),
+                Err(_) => return cur,
+            },
+            _ => return cur,
+        }
+    }
+    cur
+}
+
+/// Whether the process `pid` may still be running (its own process, or any process
+/// `/proc` lists; true when the system has no `/proc` to ask).
+fn pid_alive(pid: u32) -> bool {
+    pid == std::process::id()
+        || !Path::new("/proc/self").exists()
+        || Path::new("/proc").join(pid.to_string()).exists()
+}
+
+/// The process id in a temporary's name `.<name>.tmp-<pid>-<n>` of destination
+/// file name `name`.
+fn temp_owner(entry: &str, name: &str) -> Option<u32> {
+    let rest = entry.strip_prefix('.')?.strip_prefix(name)?.strip_prefix(".tmp-")?;
+    let (pid, n) = rest.split_once('-')?;
+    if n.is_empty() || !n.bytes().all(|b| b.is_ascii_digit()) {
+        return None;
+    }
+    pid.parse().ok()
+}
+
+/// Removes the temporaries of destination `dest` that runs no longer alive left
+/// beside it (`.<name>.tmp-<pid>-<n>` whose process `pid` is gone: a staging folder, a
+/// half-written file, a folder moved aside); those of live processes are left alone.
+/// Returns the paths removed.
+pub fn remove_stale_beside(dest: &Path) -> Vec<PathBuf> {
+    let Some(name) = dest.file_name().map(|f| f.to_string_lossy().into_owned()) else {
+        return Vec::new();
+    };
+    let dir = parent_dir(dest);
+    let Ok(rd) = std::fs::read_dir(&dir) else {
+        return Vec::new();
+    };
+    let mut removed = Vec::new();
+    for e in rd.flatten() {
+        let entry = e.file_name().to_string_lossy().into_owned();
+        match temp_owner(&entry, &name) {
+            Some(pid) if !pid_alive(pid) => {
+                let p = dir.join(&entry);
+                remove_path(&p);
+                removed.push(p);
+            }
+            _ => {}
+        }
+    }
+    removed
 }
 
 /// The directory of `path` (`.` for a bare file name).
@@ -126,14 +197,18 @@ pub struct TempFile {
     id: u64,
     path: PathBuf,
     dest: PathBuf,
+    target: PathBuf,
 }
 
 impl TempFile {
-    /// Creates `.<name>.tmp-<pid>-<n>` beside `dest` (registered in the same step) and
-    /// returns it with the open file.
+    /// Creates `.<name>.tmp-<pid>-<n>` beside `dest` (beside its target when `dest` is
+    /// a symbolic link; registered in the same step) and returns it with the open file.
+    /// Stale temporaries of `dest` from dead runs are removed first.
     pub fn beside(dest: &Path) -> Result<(TempFile, File), IoError> {
         let _ = install_interrupt_cleanup();
-        let path = temp_path_beside(dest);
+        let target = follow_links(dest);
+        remove_stale_beside(&target);
+        let path = temp_path_beside(&target);
         let werr = |source| IoError::Write {
             path: dest.to_path_buf(),
             source,
@@ -151,6 +226,7 @@ impl TempFile {
                 id,
                 path,
                 dest: dest.to_path_buf(),
+                target,
             },
             file,
         ))
@@ -161,15 +237,21 @@ impl TempFile {
         &self.path
     }
 
-    /// The destination it will be renamed to.
+    /// The destination as named by the caller.
     pub fn dest(&self) -> &Path {
         &self.dest
+    }
+
+    /// The path it will be renamed to: the destination, or the target of the
+    /// destination's symbolic link.
+    pub fn target(&self) -> &Path {
+        &self.target
     }
 
     /// Renames the temporary onto its destination (atomic on one file system).
     pub fn persist(self) -> Result<(), IoError> {
         let r = locked(|m| {
-            let r = std::fs::rename(&self.path, &self.dest);
+            let r = std::fs::rename(&self.path, &self.target);
             if r.is_ok() {
                 m.remove(&self.id);
             }
@@ -214,8 +296,10 @@ pub struct TempDir {
 
 impl TempDir {
     /// Creates `.<name>.tmp-<pid>-<n>` beside `dest`, registered in the same step.
+    /// Stale temporaries of `dest` from dead runs are removed first.
     pub fn beside(dest: &Path) -> Result<TempDir, IoError> {
         let _ = install_interrupt_cleanup();
+        remove_stale_beside(dest);
         let path = temp_path_beside(dest);
         let id = locked(|m| {
             std::fs::create_dir(&path).map_err(|source| IoError::Write {

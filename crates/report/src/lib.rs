@@ -147,7 +147,8 @@ impl Artifacts {
     }
 
     fn done(&mut self, rel: &str, p: &Path) -> Result<()> {
-        self.prov.write_for(p)?;
+        // the sidecar carries the figure's length and content hash
+        gyrowheel_io::seal(p, &self.prov)?;
         self.written.push(rel.to_string());
         Ok(())
     }
