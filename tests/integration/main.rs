@@ -11,6 +11,7 @@ mod gyro;
 mod interrupt;
 mod longrun;
 mod noise;
+mod ownership;
 mod pipeline;
 mod range;
 mod range_loop;

@@ -677,6 +677,11 @@ pub fn check_output_dir(
             "names no folder that can be replaced (a root or `..`); nothing was written. Name a folder".into(),
         ));
     }
+    // looked at under the lock a swap holds, so never half way through another run's
+    let _lock = match std::fs::metadata(parent_dir(&target)) {
+        Ok(m) if m.is_dir() => Some(OutputLock::acquire(&target)?),
+        _ => None,
+    };
     if let Some(reason) = foreign_content(&target)? {
         return Err(refuse(format!(
             "{reason}; nothing was written. Choose a new or empty folder, or move its contents out"
