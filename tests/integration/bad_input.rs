@@ -394,7 +394,7 @@ fn cases() -> Vec<Case> {
                 ("campaign.csv", "phi_x,phi_y,omega_s\n0,0,150\n".into()),
             ],
             outputs: &["rate_table_raw.csv"],
-            needles: &["--out", "--grid", "same file"],
+            needles: &["--out", "holds the input"],
         },
         Case {
             what: "calibrate: output is the raw input",

@@ -682,11 +682,6 @@ pub fn check_output_dir(
         Ok(m) if m.is_dir() => Some(OutputLock::acquire(&target)?),
         _ => None,
     };
-    if let Some(reason) = foreign_content(&target)? {
-        return Err(refuse(format!(
-            "{reason}; nothing was written. Choose a new or empty folder, or move its contents out"
-        )));
-    }
     let out = crate::collide::identity(&target).canonical;
     let mut inodes = Vec::new();
     if target.is_dir() {
@@ -704,11 +699,17 @@ pub fn check_output_dir(
                 .inode
                 .is_some_and(|i| inodes.iter().any(|(n, _)| *n == i));
         if inside {
+            let what = if target.is_dir() { "holds" } else { "is" };
             return Err(refuse(format!(
-                "holds the input {iarg} {}, and a run replaces its output folder whole; nothing was written. Choose an output folder that holds none of the run's inputs (or move the input out)",
+                "{what} the input {iarg} {}, and a run replaces its output folder whole; nothing was written. Choose an output folder that holds none of the run's inputs (or move the input out)",
                 ip.display()
             )));
         }
+    }
+    if let Some(reason) = foreign_content(&target)? {
+        return Err(refuse(format!(
+            "{reason}; nothing was written. Choose a new or empty folder, or move its contents out"
+        )));
     }
     Ok(target)
 }
