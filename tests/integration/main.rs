@@ -5,6 +5,7 @@ mod cli;
 mod coupled;
 mod coupled_loop;
 mod determinism;
+mod envelope;
 mod extension;
 mod fuzz;
 mod gyro;

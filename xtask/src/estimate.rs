@@ -110,10 +110,50 @@ pub const CHUNK_ROWS: usize = 1 << 14;
 /// Rows per parallel task within a step.
 const PART_ROWS: usize = 1 << 11;
 
+/// Rows outside the envelope, by tilt, spin, sector, aux input; rows not computed (NaN
+/// rates, flagged `NON_FINITE` or `RANGE`).
+const N_COUNTS: usize = 6;
+type Counts = [usize; N_COUNTS];
+
+/// Counts a row's flags.
+fn tally(counts: &mut Counts, f: EnvelopeFlags) {
+    counts[0] += usize::from(!f.in_envelope());
+    counts[1] += usize::from(f.contains(EnvelopeFlags::TILT));
+    counts[2] += usize::from(f.contains(EnvelopeFlags::SPIN));
+    counts[3] += usize::from(f.contains(EnvelopeFlags::SECTOR));
+    counts[4] += usize::from(
+        f.contains(EnvelopeFlags::NON_FINITE) || f.contains(EnvelopeFlags::RANGE),
+    );
+    counts[5] += usize::from(f.contains(EnvelopeFlags::AUX));
+}
+
+/// The summary line of a run.
+fn summary(total: usize, output: &std::path::Path, c: &Counts) -> String {
+    let mut s = format!(
+        "estimate: {total} rows -> {} ({} outside the envelope: tilt {}, spin {}, sector {}",
+        output.display(),
+        c[0],
+        c[1],
+        c[2],
+        c[3],
+    );
+    if c[5] > 0 {
+        s += &format!(", aux input outside its calibrated range {}", c[5]);
+    }
+    s.push(')');
+    if c[4] > 0 {
+        s += &format!(
+            "; {} row(s) not computed (NaN rates, in_envelope false): a value or a rate no model gives (docs/robustness.md, \"One envelope rule\")",
+            c[4]
+        );
+    }
+    s
+}
+
 /// What a part of a chunk gives: its text, its envelope counts, or the first error.
 struct Part {
     text: Vec<u8>,
-    counts: [usize; 4],
+    counts: Counts,
 }
 
 pub fn run(args: Args) -> Result<()> {
@@ -132,7 +172,7 @@ const PLAIN_PART: usize = 1 << 16;
 const PLAIN_SYNC: u64 = 32 << 20;
 
 /// What the plain path sends its writer: the texts of a block's parts, rows, counts.
-type Batch = Vec<(Vec<u8>, usize, [usize; 4])>;
+type Batch = Vec<(Vec<u8>, usize, Counts)>;
 
 /// The command on a plain file (no quotes, no lone carriage returns, UTF-8: see
 /// `gyrowheel_io::plain`), in blocks of whole lines: a reader thread, the parts of a
@@ -199,9 +239,9 @@ fn run_plain(args: &Args, block: usize) -> Option<Result<()>> {
             }
         });
         // writer: the texts in order; the writer back, or None on a write error
-        let writer = s.spawn(move || -> Option<(StreamWriter, usize, [usize; 4])> {
+        let writer = s.spawn(move || -> Option<(StreamWriter, usize, Counts)> {
             let mut total = 0usize;
-            let mut counts = [0usize; 4];
+            let mut counts = [0usize; N_COUNTS];
             while let Ok(batch) = batch_rx.recv() {
                 for (text, rows, c) in batch {
                     w.write_text(&text, 0).ok()?;
@@ -257,13 +297,7 @@ fn run_plain(args: &Args, block: usize) -> Option<Result<()>> {
     if let Err(e) = w.finish(&provenance) {
         return Some(Err(e.into()));
     }
-    eprintln!(
-        "estimate: {total} rows -> {} ({outside} outside the envelope: tilt {}, spin {}, sector {})",
-        args.output.display(),
-        counts[1],
-        counts[2],
-        counts[3],
-    );
+    eprintln!("{}", summary(total, &args.output, &counts));
     Some(Ok(()))
 }
 
@@ -305,7 +339,7 @@ fn estimate_plain_part(
     est: &(dyn RateEstimator + Sync),
     layout: &PlainLayout<'_>,
     text: &str,
-) -> Option<(Vec<u8>, usize, [usize; 4])> {
+) -> Option<(Vec<u8>, usize, Counts)> {
     let cap = text.len() / 64 + 1;
     let mut cols: [Vec<f64>; 5] = std::array::from_fn(|_| Vec::with_capacity(cap));
     let mut lines: Vec<(&str, bool)> = Vec::with_capacity(cap);
@@ -324,12 +358,10 @@ fn estimate_plain_part(
     let mut flags = vec![EnvelopeFlags::IN; m];
     estimate_into(est, &cols, &mut omega_cx, &mut omega_cy, &mut flags).ok()?;
     let mut out = Vec::with_capacity(text.len() + m * 48);
-    let mut counts = [0usize; 4];
+    let mut counts = [0usize; N_COUNTS];
     for (k, &(line, untrimmed)) in lines.iter().enumerate() {
+        // rows not computed carry NaN rates, flagged (the one envelope rule)
         let (cx, cy) = (omega_cx[k], omega_cy[k]);
-        if !(cx.is_finite() && cy.is_finite()) {
-            return None;
-        }
         if layout.all_carried && untrimmed {
             out.extend_from_slice(line.as_bytes());
             out.push(b',');
@@ -350,10 +382,7 @@ fn estimate_plain_part(
         } else {
             b",false\n"
         });
-        counts[0] += usize::from(!f.in_envelope());
-        counts[1] += usize::from(f.contains(EnvelopeFlags::TILT));
-        counts[2] += usize::from(f.contains(EnvelopeFlags::SPIN));
-        counts[3] += usize::from(f.contains(EnvelopeFlags::SECTOR));
+        tally(&mut counts, f);
     }
     Some((out, m, counts))
 }
@@ -438,7 +467,7 @@ pub fn run_chunked(args: Args, chunk_rows: usize) -> Result<()> {
     let est: &(dyn RateEstimator + Sync) = &*loaded.estimator;
     let mut total = 0usize;
     // outside, tilt, spin, sector
-    let mut counts = [0usize; 4];
+    let mut counts = [0usize; N_COUNTS];
     // The next chunk is read on its own thread while this one is estimated and
     // written; two chunk buffers go round.
     std::thread::scope(|s| -> Result<()> {
@@ -487,13 +516,7 @@ pub fn run_chunked(args: Args, chunk_rows: usize) -> Result<()> {
     let outside = counts[0];
     let provenance = provenance(&args, &loaded, &loaded.envelope, total, outside);
     w.finish(&provenance)?;
-    eprintln!(
-        "estimate: {total} rows -> {} ({outside} outside the envelope: tilt {}, spin {}, sector {})",
-        args.output.display(),
-        counts[1],
-        counts[2],
-        counts[3],
-    );
+    eprintln!("{}", summary(total, &args.output, &counts));
     Ok(())
 }
 
@@ -549,6 +572,25 @@ fn aux_columns<'a>(
         "estimate: using {} (the coupled model's extension terms)",
         given.join(", ")
     );
+    let lim = est.aux_limits();
+    let unranged: Vec<&str> = [
+        (z.is_some() && lim.omega_z_max.is_none(), "omega_cz"),
+        (
+            omega_dot.is_some() && lim.omega_dot_max.is_none(),
+            "omega_dot_cx, omega_dot_cy",
+        ),
+    ]
+    .into_iter()
+    .filter(|(b, _)| *b)
+    .map(|(_, c)| c)
+    .collect();
+    if !unranged.is_empty() {
+        eprintln!(
+            "estimate: the model {} records no calibrated range for {} (a file from before the range was stored): every row flagged in_envelope = false",
+            args.model.display(),
+            unranged.join(" and ")
+        );
+    }
     Ok(Some(AuxColumns {
         est,
         omega_z: z,
@@ -636,11 +678,9 @@ fn estimate_part(
         })?;
     }
     let mut text = Vec::with_capacity(m * 96);
-    let mut counts = [0usize; 4];
+    let mut counts = [0usize; N_COUNTS];
     for (k, r) in rows.iter().enumerate() {
-        for (name, v) in [("omega_cx", omega_cx[k]), ("omega_cy", omega_cy[k])] {
-            gyrowheel_io::stream::check_finite(&head.path, r.line(), name, v)?;
-        }
+        // rows not computed carry NaN rates, flagged (the one envelope rule)
         for &i in carried {
             push_field(&mut text, r.field(i));
             text.push(b',');
@@ -654,10 +694,7 @@ fn estimate_part(
         } else {
             b",false\n"
         });
-        counts[0] += usize::from(!f.in_envelope());
-        counts[1] += usize::from(f.contains(EnvelopeFlags::TILT));
-        counts[2] += usize::from(f.contains(EnvelopeFlags::SPIN));
-        counts[3] += usize::from(f.contains(EnvelopeFlags::SECTOR));
+        tally(&mut counts, f);
     }
     Ok(Part { text, counts })
 }

@@ -27,7 +27,7 @@ pub struct Args {
 }
 
 /// Upper bound of `--points` (the quadrature converges to round-off by 64).
-pub const MAX_POINTS: usize = 1 << 16;
+pub const MAX_POINTS: usize = gyrowheel_dynamics::steady::MAX_POINTS;
 
 const COLS: [&str; 5] = ["phi_x", "phi_y", "omega_s", "omega_cx", "omega_cy"];
 

@@ -81,9 +81,14 @@ pub const GW_FLAG_TILT: u8 = 1;
 pub const GW_FLAG_SPIN: u8 = 2;
 /// Envelope flag: the tilt direction λ = atan2(φy, φx) is outside the trained sector.
 pub const GW_FLAG_SECTOR: u8 = 4;
-/// Envelope flag: a telemetry value is NaN or infinite, or (coupled) the model could
-/// not be inverted; the rates are then NaN or meaningless.
+/// Envelope flag: a telemetry value is NaN or infinite, or the rates did not come out
+/// finite (a spin rate of 0, a coupled model that cannot be inverted); the rates are
+/// then NaN (always: NaN rates always carry this flag or `GW_FLAG_RANGE`).
 pub const GW_FLAG_NON_FINITE: u8 = 8;
+/// Envelope flag: not computed, the rates are NaN: a telemetry value beyond ±1e150 (the
+/// bound the command line's reader applies to every number), or a rate beyond the
+/// model's largest spin rate (at least 1 rad/s; e.g. from a spin rate of 1e-300).
+pub const GW_FLAG_RANGE: u8 = 16;
 
 /// Model kind: the paper's Eq. (28) (`kind: "paper-eq28"`).
 pub const GW_KIND_PAPER: i32 = 1;
@@ -95,6 +100,7 @@ const _: () = {
     assert!(EnvelopeFlags::SPIN.bits() == GW_FLAG_SPIN);
     assert!(EnvelopeFlags::SECTOR.bits() == GW_FLAG_SECTOR);
     assert!(EnvelopeFlags::NON_FINITE.bits() == GW_FLAG_NON_FINITE);
+    assert!(EnvelopeFlags::RANGE.bits() == GW_FLAG_RANGE);
 };
 
 // ------------------------------------------------------------------ plain data

@@ -72,6 +72,8 @@ pub enum SteadyError {
     },
     #[error("the coil mapping is singular at this condition (cos θx = 0)")]
     Singular,
+    #[error("`points` = {points}: must be between 1 and {MAX_POINTS}")]
+    Points { points: usize },
 }
 
 impl Condition {
@@ -228,6 +230,27 @@ pub fn steady_samples(
     (0..n)
         .map(|k| sample_at(p, cond, std::f64::consts::TAU * k as f64 / n as f64))
         .collect()
+}
+
+/// Upper bound of the quadrature points per spin period every interface accepts (the
+/// quadrature converges to round-off by [`DEFAULT_POINTS`]).
+pub const MAX_POINTS: usize = 1 << 16;
+
+/// The steady state of `unit`'s true parameters at `cond` with `n` points, under the
+/// one envelope rule: the condition is checked with [`Condition::check_for`] (inside
+/// the unit's envelope) and `n` must be in 1 ..= [`MAX_POINTS`]. The entry point for
+/// every caller that simulates a unit (the command line's `steady`, Python's
+/// `steady_state`).
+pub fn steady_state_for(
+    unit: &Unit,
+    cond: &Condition,
+    n: usize,
+) -> Result<SteadyState, SteadyError> {
+    if !(1..=MAX_POINTS).contains(&n) {
+        return Err(SteadyError::Points { points: n });
+    }
+    cond.check_for(unit)?;
+    steady_state_with(&unit.truth, cond, n)
 }
 
 /// The steady-state mean currents and motor torque over one spin period by the

@@ -574,25 +574,24 @@ impl PaperEstimator {
     #[inline(always)]
     fn finish(&self, t: &Telemetry, c: &Coefficients) -> RateEstimate {
         let flags = self.envelope.check(t.phi_x, t.phi_y, t.omega_s);
-        Self::finish_with(
-            flags,
-            t.i_x,
-            t.i_y,
-            [c.delta_rex, c.delta_rey, c.k_tx, c.k_ty],
-        )
+        self.finish_with(flags, t, [c.delta_rex, c.delta_rey, c.k_tx, c.k_ty])
     }
 
     /// Eq. (28) from the four network outputs `y` (Eq. 26 order) and the envelope flags
-    /// of (φx, φy, ωs); non-finite currents add [`EnvelopeFlags::NON_FINITE`].
+    /// of (φx, φy, ωs), through the one rule of [`crate::envelope::settle`] (NaN rates
+    /// flagged for non-finite or absurd inputs or results).
     #[inline(always)]
-    fn finish_with(flags: EnvelopeFlags, i_x: f64, i_y: f64, y: [f64; 4]) -> RateEstimate {
-        let mut flags = flags;
-        if !(i_x.is_finite() && i_y.is_finite()) {
-            flags = flags | EnvelopeFlags::NON_FINITE;
-        }
+    fn finish_with(&self, flags: EnvelopeFlags, t: &Telemetry, y: [f64; 4]) -> RateEstimate {
+        let (omega_cx, omega_cy, flags) = crate::envelope::settle(
+            flags,
+            &[t.phi_x, t.phi_y, t.omega_s, t.i_x, t.i_y],
+            -(y[3] * t.i_y) - y[0],
+            y[2] * t.i_x - y[1],
+            self.envelope.rate_max(),
+        );
         RateEstimate {
-            omega_cx: -(y[3] * i_y) - y[0],
-            omega_cy: y[2] * i_x - y[1],
+            omega_cx,
+            omega_cy,
             in_envelope: flags.in_envelope(),
             flags,
         }
@@ -654,12 +653,14 @@ impl PaperEstimator {
             let flags = self.envelope.check_many(&x[0], &x[1], &x[2]);
             for i in 0..len {
                 let r = start + i;
-                let e = Self::finish_with(
-                    flags[i],
-                    input.i_x[r],
-                    input.i_y[r],
-                    [y[0][i], y[1][i], y[2][i], y[3][i]],
-                );
+                let t = Telemetry {
+                    phi_x: x[0][i],
+                    phi_y: x[1][i],
+                    omega_s: x[2][i],
+                    i_x: input.i_x[r],
+                    i_y: input.i_y[r],
+                };
+                let e = self.finish_with(flags[i], &t, [y[0][i], y[1][i], y[2][i], y[3][i]]);
                 out.omega_cx[r] = e.omega_cx;
                 out.omega_cy[r] = e.omega_cy;
                 out.flags[r] = e.flags;
@@ -681,8 +682,7 @@ impl PaperEstimator {
             self.block::<T>(&x, &mut y);
             let flags = self.envelope.check_many(&x[0], &x[1], &x[2]);
             for (i, (t, o)) in ib.iter().zip(ob.iter_mut()).enumerate() {
-                *o =
-                    Self::finish_with(flags[i], t.i_x, t.i_y, [y[0][i], y[1][i], y[2][i], y[3][i]]);
+                *o = self.finish_with(flags[i], t, [y[0][i], y[1][i], y[2][i], y[3][i]]);
             }
         }
     }

@@ -226,20 +226,34 @@ impl core::fmt::Display for CoupledError {
 #[cfg(feature = "std")]
 impl std::error::Error for CoupledError {}
 
-/// The estimate from an inversion's result: NaN rates flagged
-/// [`EnvelopeFlags::NON_FINITE`] when it failed.
+/// The estimate from an inversion's result, through the one rule of
+/// [`crate::envelope::settle`]: NaN rates flagged [`EnvelopeFlags::NON_FINITE`] when an
+/// input was not finite or the inversion failed, [`EnvelopeFlags::RANGE`] for an input
+/// or a rate beyond what the model can give.
 #[inline]
-fn rate_estimate(w: Option<[f64; 2]>, flags: EnvelopeFlags) -> RateEstimate {
-    let (omega_cx, omega_cy, flags) = match w {
-        Some(w) => (w[0], w[1], flags),
-        None => (f64::NAN, f64::NAN, flags | EnvelopeFlags::NON_FINITE),
-    };
+fn rate_estimate(
+    w: Option<[f64; 2]>,
+    flags: EnvelopeFlags,
+    inputs: &[f64],
+    rate_max: f64,
+) -> RateEstimate {
+    let [wx, wy] = w.unwrap_or([f64::NAN; 2]);
+    let (omega_cx, omega_cy, flags) = crate::envelope::settle(flags, inputs, wx, wy, rate_max);
     RateEstimate {
         omega_cx,
         omega_cy,
         in_envelope: flags.in_envelope(),
         flags,
     }
+}
+
+/// True when every input is finite and within ±[`crate::envelope::INPUT_MAX`] (the
+/// only inputs the inversion is run on).
+#[inline]
+fn computable(inputs: &[f64]) -> bool {
+    inputs
+        .iter()
+        .all(|v| v.is_finite() && v.abs() <= crate::envelope::INPUT_MAX)
 }
 
 /// Stores surfaces term-major: surface j (named `names[offset + j]`), each of `n`
@@ -342,14 +356,14 @@ impl CoupledEstimator {
 impl RateEstimator for CoupledEstimator {
     fn estimate(&self, t: &Telemetry) -> RateEstimate {
         let flags = self.envelope.check(t.phi_x, t.phi_y, t.omega_s);
-        let finite = t.i_x.is_finite() && t.i_y.is_finite();
-        let w = if finite && !flags.contains(EnvelopeFlags::NON_FINITE) {
+        let inputs = [t.phi_x, t.phi_y, t.omega_s, t.i_x, t.i_y];
+        let w = if computable(&inputs) {
             self.coefficients(t.phi_x, t.phi_y, t.omega_s)
                 .invert([t.i_x, t.i_y])
         } else {
             None
         };
-        rate_estimate(w, flags)
+        rate_estimate(w, flags, &inputs, self.envelope.rate_max())
     }
 
     fn estimate_slice(
@@ -441,6 +455,38 @@ pub struct AuxRates {
     pub omega_dot: Option<[f64; 2]>,
 }
 
+/// The range of the aux inputs the extension terms were calibrated over (the aux
+/// inputs' envelope, stored in the model file): |ω_cz| ≤ `omega_z_max` (rad/s),
+/// |ω̇_cx|, |ω̇_cy| ≤ `omega_dot_max` (rad/s²), each with the relative tolerance
+/// [`crate::SPIN_REL_TOL`]. `None`: no range recorded (a model file written before the
+/// range was stored): every row that gives that input is flagged
+/// [`EnvelopeFlags::AUX`], since it is not known to be inside.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct AuxLimits {
+    pub omega_z_max: Option<f64>,
+    pub omega_dot_max: Option<f64>,
+}
+
+impl AuxLimits {
+    /// The [`EnvelopeFlags::AUX`] flag of the aux inputs of a row.
+    #[inline]
+    pub fn check(&self, aux: &AuxRates) -> EnvelopeFlags {
+        let outside = |v: f64, max: Option<f64>| match max {
+            Some(m) => !(v.abs() <= m * (1.0 + crate::SPIN_REL_TOL)),
+            None => true,
+        };
+        let z = aux.omega_z.is_some_and(|z| outside(z, self.omega_z_max));
+        let d = aux.omega_dot.is_some_and(|[a, b]| {
+            outside(a, self.omega_dot_max) || outside(b, self.omega_dot_max)
+        });
+        if z || d {
+            EnvelopeFlags::AUX
+        } else {
+            EnvelopeFlags::IN
+        }
+    }
+}
+
 /// Why an extended estimate was refused: the model lacks the terms of a given input.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[non_exhaustive]
@@ -504,6 +550,8 @@ pub struct ExtendedCoupled {
     d_basis: ChebBasis,
     has_z: bool,
     has_d: bool,
+    /// The calibrated range of the aux inputs.
+    aux_limits: AuxLimits,
 }
 
 impl ExtendedCoupled {
@@ -535,7 +583,31 @@ impl ExtendedCoupled {
             d_basis,
             has_z: omega_z.is_some(),
             has_d: omega_dot.is_some(),
+            aux_limits: AuxLimits::default(),
         })
+    }
+
+    /// The same estimator with the calibrated range of its aux inputs (by default none:
+    /// every row giving an aux input is flagged [`EnvelopeFlags::AUX`]). A limit must be
+    /// finite and positive.
+    pub fn with_aux_limits(mut self, limits: AuxLimits) -> Result<Self, CoupledError> {
+        for (what, v) in [
+            ("omega_z_max", limits.omega_z_max),
+            ("omega_dot_max", limits.omega_dot_max),
+        ] {
+            if let Some(v) = v {
+                if !(v.is_finite() && v > 0.0) {
+                    return Err(CoupledError::NonFinite { what });
+                }
+            }
+        }
+        self.aux_limits = limits;
+        Ok(self)
+    }
+
+    /// The calibrated range of the aux inputs.
+    pub fn aux_limits(&self) -> AuxLimits {
+        self.aux_limits
     }
 
     /// The base (second-order, ω_cz = 0, steady) estimator.
@@ -628,7 +700,9 @@ impl ExtendedCoupled {
     /// (ω_cx, ω_cy) from the telemetry and the aux inputs: the model with ω_cz folded in,
     /// inverted for the currents less D ω̇_c. With no aux input this is the base
     /// estimate, bit for bit. A non-finite aux input is flagged like a non-finite
-    /// telemetry value (NaN rates, [`EnvelopeFlags::NON_FINITE`]).
+    /// telemetry value (NaN rates, [`EnvelopeFlags::NON_FINITE`]), one beyond
+    /// ±[`crate::INPUT_MAX`] [`EnvelopeFlags::RANGE`] (NaN rates), and one outside the
+    /// calibrated range ([`AuxLimits`]) [`EnvelopeFlags::AUX`] (computed).
     pub fn estimate_with(&self, t: &Telemetry, aux: &AuxRates) -> Result<RateEstimate, AuxError> {
         if aux.omega_z.is_some() && !self.has_z {
             return Err(AuxError::NoOmegaZTerms);
@@ -639,13 +713,12 @@ impl ExtendedCoupled {
         if aux.omega_z.is_none() && aux.omega_dot.is_none() {
             return Ok(self.base.estimate(t));
         }
-        let flags = self.base.envelope.check(t.phi_x, t.phi_y, t.omega_s);
+        let flags =
+            self.base.envelope.check(t.phi_x, t.phi_y, t.omega_s) | self.aux_limits.check(aux);
         let wz = aux.omega_z.unwrap_or(0.0);
         let wd = aux.omega_dot.unwrap_or([0.0; 2]);
-        let finite = [t.i_x, t.i_y, wz, wd[0], wd[1]]
-            .iter()
-            .all(|v| v.is_finite());
-        let w = if finite && !flags.contains(EnvelopeFlags::NON_FINITE) {
+        let inputs = [t.phi_x, t.phi_y, t.omega_s, t.i_x, t.i_y, wz, wd[0], wd[1]];
+        let w = if computable(&inputs) {
             let (so, e) = self.coefficients(t.phi_x, t.phi_y, t.omega_s);
             let m = if aux.omega_z.is_some() {
                 Self::fold(&so, &e, wz)
@@ -660,7 +733,7 @@ impl ExtendedCoupled {
         } else {
             None
         };
-        Ok(rate_estimate(w, flags))
+        Ok(rate_estimate(w, flags, &inputs, self.base.envelope.rate_max()))
     }
 }
 
@@ -861,6 +934,15 @@ pub mod file {
         /// The degrees (deg_xy, deg_z) of the ω̇_c surfaces; none: the model's.
         #[serde(default, skip_serializing_if = "Option::is_none")]
         pub rate_derivative_degrees: Option<(usize, usize)>,
+        /// The envelope of the ω_cz input: the largest |ω_cz| (rad/s) the ω_cz terms
+        /// were calibrated at. Absent (files written before it was stored): every row
+        /// giving ω_cz is flagged outside ([`AuxLimits`]).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        pub omega_z_max: Option<f64>,
+        /// The envelope of the ω̇_c input: the largest |ω̇_cx|, |ω̇_cy| (rad/s²) the ω̇_c
+        /// term was calibrated for. Absent: as `omega_z_max`.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        pub omega_dot_max: Option<f64>,
     }
 
     /// Why a coupled model file was refused; every variant names the file.
@@ -1050,8 +1132,28 @@ pub mod file {
                         core::array::from_fn(|k| self.rate_derivative_surfaces[k].coef.as_slice()),
                     )
                 });
-            let est =
-                ExtendedCoupled::new(*base, z, d).map_err(|source| CoupledLoadError::Invalid {
+            for (what, v) in [
+                ("omega_z_max", self.omega_z_max),
+                ("omega_dot_max", self.omega_dot_max),
+            ] {
+                if let Some(v) = v {
+                    if !(v.is_finite() && v > 0.0 && v <= 1e3) {
+                        return Err(CoupledLoadError::Implausible {
+                            path: path.to_path_buf(),
+                            what: what.into(),
+                            value: v,
+                            reason: "the calibrated range of an aux input must be positive and at most 1e3",
+                        });
+                    }
+                }
+            }
+            let limits = AuxLimits {
+                omega_z_max: self.omega_z_max,
+                omega_dot_max: self.omega_dot_max,
+            };
+            let est = ExtendedCoupled::new(*base, z, d)
+                .and_then(|e| e.with_aux_limits(limits))
+                .map_err(|source| CoupledLoadError::Invalid {
                     path: path.to_path_buf(),
                     source,
                 })?;

@@ -15,12 +15,67 @@
 //!
 //! Out-of-envelope rows are still computed, and flagged: the networks are never
 //! silently extrapolated.
+//!
+//! # One rule for what comes out ([`settle`])
+//!
+//! Every estimator of this crate (the paper's, its `f32` form, the coupled one and its
+//! extension) passes its result through [`settle`], so that the command line, the C
+//! interface and the Python package, which all call these estimators, give the same
+//! rates and flags for the same row:
+//!
+//! * an input (a telemetry value or an aux rate) that is NaN or infinite: NaN rates,
+//!   [`EnvelopeFlags::NON_FINITE`];
+//! * an input beyond ±[`INPUT_MAX`] (the bound every reader of the project applies to
+//!   a number): NaN rates, [`EnvelopeFlags::RANGE`];
+//! * rates that do not come out finite (e.g. a spin rate of 0 in a term ∝ 1/ωs): NaN
+//!   rates, [`EnvelopeFlags::NON_FINITE`];
+//! * a rate beyond [`EnvelopeCheck::rate_max`] (the envelope's largest spin rate, at
+//!   least 1 rad/s: a case rate as fast as the rotor is nothing the model describes,
+//!   e.g. 1e299 rad/s from a spin of 1e-300 rad/s): NaN rates,
+//!   [`EnvelopeFlags::RANGE`];
+//! * otherwise the rates as computed, with the envelope flags of the row.
 use crate::error::ModelError;
 
 /// Tolerance on angles and tilt distances, rad.
 pub const ANGLE_TOL: f64 = 1e-9;
 /// Relative tolerance on the spin limits: `1e−9·max(1, |spin_min|, |spin_max|)` rad/s.
 pub const SPIN_REL_TOL: f64 = 1e-9;
+/// Largest magnitude of an input the estimators compute with (the bound the project's
+/// readers apply to every number, `gyrowheel_io::INPUT_MAX`): beyond it a row is
+/// flagged [`EnvelopeFlags::RANGE`] and not computed.
+pub const INPUT_MAX: f64 = 1e150;
+
+/// The one rule for an estimate (module docs): the rates `(omega_cx, omega_cy)` as
+/// computed from `inputs` with the envelope flags `flags`, or NaN with
+/// [`EnvelopeFlags::NON_FINITE`] / [`EnvelopeFlags::RANGE`] when an input or a rate is
+/// not one the model can give. `rate_max` is [`EnvelopeCheck::rate_max`].
+#[inline(always)]
+pub fn settle(
+    flags: EnvelopeFlags,
+    inputs: &[f64],
+    omega_cx: f64,
+    omega_cy: f64,
+    rate_max: f64,
+) -> (f64, f64, EnvelopeFlags) {
+    let mut finite = true;
+    let mut bounded = true;
+    for v in inputs {
+        finite &= v.is_finite();
+        bounded &= v.abs() <= INPUT_MAX;
+    }
+    let bad = if !finite {
+        EnvelopeFlags::NON_FINITE
+    } else if !bounded {
+        EnvelopeFlags::RANGE
+    } else if !(omega_cx.is_finite() && omega_cy.is_finite()) {
+        EnvelopeFlags::NON_FINITE
+    } else if omega_cx.abs() > rate_max || omega_cy.abs() > rate_max {
+        EnvelopeFlags::RANGE
+    } else {
+        return (omega_cx, omega_cy, flags);
+    };
+    (f64::NAN, f64::NAN, flags | bad)
+}
 
 const TWO_PI: f64 = core::f64::consts::TAU;
 
@@ -51,8 +106,19 @@ impl EnvelopeFlags {
     pub const SPIN: EnvelopeFlags = EnvelopeFlags(2);
     /// Tilt direction outside `[lambda_min, lambda_max]`.
     pub const SECTOR: EnvelopeFlags = EnvelopeFlags(4);
-    /// A telemetry value is NaN or infinite (the rates are then NaN or meaningless).
+    /// A telemetry value (or an aux rate) is NaN or infinite, or the rates did not come
+    /// out finite (a coupled model that cannot be inverted, a spin rate of 0): the
+    /// rates are NaN.
     pub const NON_FINITE: EnvelopeFlags = EnvelopeFlags(8);
+    /// Not computed: an input beyond ±[`INPUT_MAX`], or a rate beyond
+    /// [`EnvelopeCheck::rate_max`]; the rates are NaN.
+    pub const RANGE: EnvelopeFlags = EnvelopeFlags(16);
+    /// An aux input of the extended coupled model (ω_cz, ω̇_c) outside the range the
+    /// model was calibrated over (or given to a model file that records no range):
+    /// computed, and flagged.
+    pub const AUX: EnvelopeFlags = EnvelopeFlags(32);
+    /// The flags whose rates are NaN (not computed).
+    pub const NOT_COMPUTED: EnvelopeFlags = EnvelopeFlags(8 | 16);
 
     /// True when no flag is set.
     #[inline]
@@ -96,6 +162,8 @@ pub struct EnvelopeCheck {
     /// Unit vectors of the boundary rays λ_min and λ_max.
     u_min: (f64, f64),
     u_max: (f64, f64),
+    /// [`EnvelopeCheck::rate_max`].
+    rate_max: f64,
 }
 
 impl EnvelopeCheck {
@@ -148,12 +216,20 @@ impl EnvelopeCheck {
             wide: width > core::f64::consts::PI,
             u_min: (libm::cos(lambda_min), libm::sin(lambda_min)),
             u_max: (libm::cos(lambda_max), libm::sin(lambda_max)),
+            rate_max: spin_min.abs().max(spin_max.abs()).max(1.0),
         })
     }
 
     /// The limits it was built from.
     pub fn limits(&self) -> &EnvelopeLimits {
         &self.limits
+    }
+
+    /// The largest rate magnitude an estimate may give, rad/s: the envelope's largest
+    /// spin rate, at least 1 rad/s (see [`settle`]).
+    #[inline]
+    pub fn rate_max(&self) -> f64 {
+        self.rate_max
     }
 
     /// True when the sector is the full disc of directions.

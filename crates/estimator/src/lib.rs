@@ -48,7 +48,9 @@ pub use compiled::{
     Coefficients, NetParams, PaperEstimator, Range, RateColumns, RateEstimate, RateEstimator,
     Telemetry, TelemetryColumns, BLOCK, MAX_HIDDEN, N_INPUTS,
 };
-pub use envelope::{EnvelopeCheck, EnvelopeFlags, EnvelopeLimits, ANGLE_TOL, SPIN_REL_TOL};
+pub use envelope::{
+    settle, EnvelopeCheck, EnvelopeFlags, EnvelopeLimits, ANGLE_TOL, INPUT_MAX, SPIN_REL_TOL,
+};
 pub use error::{BatchError, ModelError, NetId};
 #[cfg(feature = "std")]
 pub use load::{

@@ -14,7 +14,7 @@
 //! docs/estimator.md gives the accuracy of both against `f64` over the operating range.
 use crate::baseline::{N_BASE, OMEGA_REF, PHI2_REF};
 use crate::compiled::{PaperEstimator, RateEstimate, Telemetry};
-use crate::envelope::{EnvelopeCheck, EnvelopeFlags};
+use crate::envelope::EnvelopeCheck;
 
 /// Lanes per chunk of the `f32` layout.
 pub const CHUNK_F32: usize = 16;
@@ -213,13 +213,16 @@ impl PaperEstimatorF32 {
                 ((-(c[3] * iy) - c[0]) as f64, (c[2] * ix - c[1]) as f64)
             }
         };
-        let mut flags = self.envelope.check(t.phi_x, t.phi_y, t.omega_s);
-        if !(t.i_x.is_finite() && t.i_y.is_finite()) {
-            flags = flags | EnvelopeFlags::NON_FINITE;
-        }
+        let (omega_cx, omega_cy, flags) = crate::envelope::settle(
+            self.envelope.check(t.phi_x, t.phi_y, t.omega_s),
+            &[t.phi_x, t.phi_y, t.omega_s, t.i_x, t.i_y],
+            wx,
+            wy,
+            self.envelope.rate_max(),
+        );
         RateEstimate {
-            omega_cx: wx,
-            omega_cy: wy,
+            omega_cx,
+            omega_cy,
             in_envelope: flags.in_envelope(),
             flags,
         }

@@ -541,3 +541,95 @@ fn batch_equals_single_for_every_chunk_count() {
         }
     }
 }
+
+/// The one envelope rule (docs/robustness.md, "One envelope rule"), on hostile rows,
+/// for the paper's estimator with baselines (one estimate, rows, columns, every ISA,
+/// the f32 forms) and the coupled one: NaN rates exactly when flagged NON_FINITE or
+/// RANGE, NaN inputs always NON_FINITE, inputs beyond ±1e150 RANGE, no finite rate
+/// beyond the model's largest spin rate (never 1e299 from a spin of 1e-300).
+#[test]
+fn hostile_rows_follow_the_one_envelope_rule() {
+    let mut m = synthetic_model(5, 10);
+    for (k, n) in [&mut m.delta_rex, &mut m.delta_rey, &mut m.k_tx, &mut m.k_ty]
+        .into_iter()
+        .enumerate()
+    {
+        let len = if k < 2 { 13 } else { 8 };
+        n.baseline = (0..len).map(|j| (j as f64 + 1.0) * 1e-4).collect();
+    }
+    let est = PaperEstimator::from_model(&m).unwrap();
+    let nan = f64::NAN;
+    let inf = f64::INFINITY;
+    // (row, the flag it must carry when not computed, or IN when it must be computed)
+    let base = [0.01, 0.02, 157.08, 1e-3, -2e-3];
+    let with = |k: usize, v: f64| {
+        let mut r = base;
+        r[k] = v;
+        r
+    };
+    let rows: Vec<([f64; 5], EnvelopeFlags)> = vec![
+        (base, EnvelopeFlags::IN),
+        (with(2, 0.0), EnvelopeFlags::NON_FINITE),
+        (with(2, 1e-300), EnvelopeFlags::RANGE),
+        (with(2, nan), EnvelopeFlags::NON_FINITE),
+        (with(0, inf), EnvelopeFlags::NON_FINITE),
+        (with(3, nan), EnvelopeFlags::NON_FINITE),
+        (with(4, -inf), EnvelopeFlags::NON_FINITE),
+        (with(3, 1e308), EnvelopeFlags::RANGE),
+        (with(4, -1e308), EnvelopeFlags::RANGE),
+        (with(1, 1e200), EnvelopeFlags::RANGE),
+        (with(3, 1e100), EnvelopeFlags::RANGE),
+    ];
+    let rate_max = est.envelope_check().rate_max();
+    assert_eq!(rate_max, PAPER_SPIN.1);
+    let tel: Vec<Telemetry> = rows
+        .iter()
+        .map(|(r, _)| Telemetry {
+            phi_x: r[0],
+            phi_y: r[1],
+            omega_s: r[2],
+            i_x: r[3],
+            i_y: r[4],
+        })
+        .collect();
+    let check = |e: &RateEstimate, want: EnvelopeFlags, k: usize| {
+        let computed = !(e.flags.contains(EnvelopeFlags::NON_FINITE)
+            || e.flags.contains(EnvelopeFlags::RANGE));
+        if want == EnvelopeFlags::IN {
+            assert!(computed && e.omega_cx.is_finite(), "row {k}: {e:?}");
+        } else {
+            assert!(e.flags.contains(want), "row {k}: {e:?}");
+        }
+        assert_eq!(e.omega_cx.is_nan(), !computed, "row {k}: {e:?}");
+        assert_eq!(e.omega_cy.is_nan(), !computed, "row {k}: {e:?}");
+        if computed {
+            assert!(e.omega_cx.abs() <= rate_max && e.omega_cy.abs() <= rate_max);
+        } else {
+            assert!(!e.in_envelope);
+        }
+    };
+    let mut batch = vec![RateEstimate::default(); tel.len()];
+    est.estimate_slice(&tel, &mut batch).unwrap();
+    let f32s = [FinalStep::F32, FinalStep::F64].map(|f| PaperEstimatorF32::new(&est, f));
+    for (k, (t, (_, want))) in tel.iter().zip(&rows).enumerate() {
+        let e = est.estimate(t);
+        check(&e, *want, k);
+        assert_eq!(batch[k].flags, e.flags, "row {k}");
+        assert!(batch[k].omega_cx.to_bits() == e.omega_cx.to_bits() || e.omega_cx.is_nan());
+        for isa in [Isa::Baseline, Isa::Avx2, Isa::Avx512]
+            .into_iter()
+            .filter(|i| i.available())
+        {
+            let s = est.estimate_isa(isa, t);
+            assert_eq!(s.flags, e.flags, "row {k} {isa:?}");
+        }
+        for f in &f32s {
+            let s = f.estimate(t);
+            assert_eq!(
+                s.flags.contains(EnvelopeFlags::NON_FINITE) || s.flags.contains(EnvelopeFlags::RANGE),
+                s.omega_cx.is_nan(),
+                "row {k} f32"
+            );
+        }
+    }
+}

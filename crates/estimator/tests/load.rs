@@ -465,6 +465,8 @@ fn coupled_extension_surfaces_are_checked() {
         omega_z_surfaces: vec![],
         rate_derivative_surfaces: vec![],
         rate_derivative_degrees: None,
+        omega_z_max: None,
+        omega_dot_max: None,
     };
     let path = std::path::Path::new("ext.ron");
     let plain = base.compile_extended(path).unwrap();
@@ -487,6 +489,8 @@ fn coupled_extension_surfaces_are_checked() {
         omega_z_surfaces: z(6),
         rate_derivative_surfaces: d(1),
         rate_derivative_degrees: Some((0, 0)),
+        omega_z_max: None,
+        omega_dot_max: None,
         ..base.clone()
     };
     let e = good.compile_extended(path).unwrap();

@@ -1,6 +1,7 @@
 //! numpy arrays in and out: named float64 columns with scalar broadcasting.
 use crate::err;
 use numpy::{AllowTypeChange, IntoPyArray, PyArrayLikeDyn};
+use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -13,6 +14,7 @@ pub(crate) fn columns<const N: usize>(
 ) -> PyResult<[Vec<f64>; N]> {
     let mut raw: Vec<Vec<f64>> = Vec::with_capacity(N);
     for (name, a) in names.iter().zip(args) {
+        check_real(name, a)?;
         let arr: PyArrayLikeDyn<'_, f64, AllowTypeChange> = a.extract().map_err(|e| {
             err(format!(
                 "parameter `{name}`: expected a float array or a number: {e}"
@@ -45,6 +47,32 @@ pub(crate) fn columns<const N: usize>(
         }
     });
     Ok(std::array::from_fn(|_| out.next().expect("N columns")))
+}
+
+/// Refuses what is not a real number or an array of them, with `TypeError` naming the
+/// parameter: `None`, strings (numeric or not), booleans, complex numbers, and arrays
+/// (or sequences) whose numpy dtype is not integer or floating point (complex, object,
+/// string, bool). Numbers are never guessed from text, an imaginary part is never
+/// dropped and `None` never becomes NaN.
+pub(crate) fn check_real(name: &str, a: &Bound<'_, PyAny>) -> PyResult<()> {
+    let refuse = |what: String| {
+        Err(PyTypeError::new_err(format!(
+            "parameter `{name}`: expected a real number or an array of real numbers, got {what}"
+        )))
+    };
+    if a.is_none() {
+        return refuse("None".into());
+    }
+    let np = a.py().import("numpy")?;
+    let arr = np.call_method1("asarray", (a,)).or_else(|_| refuse("a value numpy cannot read as an array".into()))?;
+    let kind: String = arr.getattr("dtype")?.getattr("kind")?.extract()?;
+    match kind.as_str() {
+        "i" | "u" | "f" => Ok(()),
+        _ => {
+            let dtype = arr.getattr("dtype")?.str()?.to_string();
+            refuse(format!("{} (dtype {dtype})", a.get_type().name()?))
+        }
+    }
 }
 
 /// Reads an optional column; `None` is zeros (broadcast).

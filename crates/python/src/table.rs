@@ -7,8 +7,9 @@ use gyrowheel_io::{Cell, Table, TableWriter};
 use gyrowheel_ratetable::raw::RAW_COLUMNS;
 use gyrowheel_ratetable::{
     campaign_table, parse_raw, raw_table, read_raw as lib_read_raw, run_campaign, CampaignSettings,
-    FitRow, Grid, Method, RawData, Silent,
+    FitRow, Grid, Method, Observer, Progress, RawData,
 };
+use std::sync::atomic::{AtomicBool, Ordering};
 use numpy::IntoPyArray;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString};
@@ -334,9 +335,7 @@ pub fn campaign(
         None => Grid::Paper,
     };
     let u = &unit.inner;
-    let r = py
-        .detach(|| run_campaign(u, &grid, &s, &Silent))
-        .map_err(err)?;
+    let r = interruptible(py, |obs| run_campaign(u, &grid, &s, obs))?.map_err(err)?;
     let n = r.raw.len() as u64;
     let name = "<campaign>";
     Ok((
@@ -352,6 +351,45 @@ pub fn campaign(
             source: name.into(),
         },
     ))
+}
+
+/// An observer that stops a campaign when asked (Ctrl-C from Python).
+struct Stop<'a>(&'a AtomicBool);
+
+impl Observer for Stop<'_> {
+    fn progress(&self, _p: Progress) {}
+    fn cancelled(&self) -> bool {
+        self.0.load(Ordering::Relaxed)
+    }
+}
+
+/// Runs `work` on its own thread without the GIL while this thread checks for Python
+/// signals (Ctrl-C) every few milliseconds: on a signal the work is told to stop (it
+/// stops before its next condition), joined, and the signal's exception raised.
+fn interruptible<T: Send>(
+    py: Python<'_>,
+    work: impl FnOnce(&dyn Observer) -> T + Send,
+) -> PyResult<T> {
+    let stop = AtomicBool::new(false);
+    std::thread::scope(|scope| {
+        let obs = Stop(&stop);
+        let h = scope.spawn(move || work(&obs));
+        loop {
+            if h.is_finished() {
+                return h
+                    .join()
+                    .map_err(|_| err("internal error: the campaign's thread stopped unexpectedly"));
+            }
+            if let Err(e) = py.check_signals() {
+                stop.store(true, Ordering::Relaxed);
+                py.detach(|| {
+                    let _ = h.join();
+                });
+                return Err(e);
+            }
+            py.detach(|| std::thread::sleep(std::time::Duration::from_millis(20)));
+        }
+    })
 }
 
 /// Reads float columns of a CSV file by name (any order, extra columns ignored), with

@@ -1,7 +1,9 @@
 //! Units (design values, deviations, envelope) and the sensor-mode steady state.
 use crate::arrays::{columns, dict_of, or_zero};
 use crate::err;
-use gyrowheel_dynamics::steady::{steady_state_with, Condition, SteadyError, DEFAULT_POINTS};
+use gyrowheel_dynamics::steady::{
+    steady_state_for, Condition, SteadyError, DEFAULT_POINTS, MAX_POINTS,
+};
 use gyrowheel_dynamics::{Params, Unit};
 use nalgebra::Vector3;
 use pyo3::prelude::*;
@@ -119,6 +121,9 @@ impl PyUnit {
     }
 }
 
+/// Conditions per chunk of `steady_state` (Ctrl-C is checked between chunks).
+const STEADY_CHUNK: usize = 256;
+
 // The default of `points` in `steady_state` (a literal, so that Python shows it).
 const _: () = assert!(DEFAULT_POINTS == 64);
 
@@ -148,8 +153,10 @@ pub fn steady_state<'py>(
     points: usize,
     params: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
-    if points < 1 {
-        return Err(err("parameter `points` must be at least 1"));
+    if !(1..=MAX_POINTS).contains(&points) {
+        return Err(err(format!(
+            "parameter `points` = {points}: must be between 1 and {MAX_POINTS} (as `cargo xtask steady --points`)"
+        )));
     }
     let p = match params {
         "truth" => unit.inner.truth,
@@ -173,15 +180,27 @@ pub fn steady_state<'py>(
             omega_c: Vector3::new(cx[r], cy[r], 0.0),
         })
         .collect();
+    // the one envelope rule (as `cargo xtask steady`): every condition inside the
+    // unit's envelope, before any work
     for (r, c) in conds.iter().enumerate() {
-        c.validate().map_err(|e| err(format!("row {r}: {e}")))?;
+        c.check_for(&unit.inner)
+            .map_err(|e| err(format!("row {r}: {e}")))?;
     }
-    let res: Vec<Result<_, SteadyError>> = py.detach(|| {
-        conds
-            .par_iter()
-            .map(|c| steady_state_with(&p, c, points))
-            .collect()
-    });
+    // the "design" parameters are simulated under the same rule (the unit's envelope)
+    let mut sim_unit = unit.inner.clone();
+    sim_unit.truth = p;
+    // in chunks, with Ctrl-C honoured between them (the same numbers as one call)
+    let mut res: Vec<Result<_, SteadyError>> = Vec::with_capacity(conds.len());
+    for chunk in conds.chunks(STEADY_CHUNK) {
+        py.check_signals()?;
+        let part: Vec<_> = py.detach(|| {
+            chunk
+                .par_iter()
+                .map(|c| steady_state_for(&sim_unit, c, points))
+                .collect()
+        });
+        res.extend(part);
+    }
     let n = conds.len();
     let (mut ix, mut iy, mut tm) = (
         Vec::with_capacity(n),

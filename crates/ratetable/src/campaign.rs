@@ -23,6 +23,12 @@ pub struct Progress {
 /// Receives progress reports. Called from rayon worker threads, so it must be `Sync`.
 pub trait Observer: Sync {
     fn progress(&self, p: Progress);
+    /// Polled before each condition: `true` stops the campaign with
+    /// [`RatetableError::Cancelled`] (conditions already started finish first). E.g. a
+    /// Python caller's Ctrl-C. Default: never.
+    fn cancelled(&self) -> bool {
+        false
+    }
 }
 
 /// An observer that ignores everything.
@@ -122,12 +128,25 @@ pub fn run_campaign(
     if points.is_empty() {
         return Err(RatetableError::EmptyGrid);
     }
+    // the one envelope rule: every condition inside the unit's envelope, before any work
+    for (index, p) in points.iter().enumerate() {
+        crate::grid::check_point(unit, p).map_err(|source| RatetableError::Steady {
+            index,
+            phi_x: p.phi_x,
+            phi_y: p.phi_y,
+            omega_s: p.omega_s,
+            source,
+        })?;
+    }
     let total = points.len();
     let done = AtomicUsize::new(0);
     let per: Vec<Result<Vec<RawRow>, RatetableError>> = points
         .par_iter()
         .enumerate()
         .map(|(i, p)| {
+            if observer.cancelled() {
+                return Err(RatetableError::Cancelled);
+            }
             let r = run_condition(unit, p, settings, i);
             let d = done.fetch_add(1, Ordering::Relaxed) + 1;
             observer.progress(Progress { done: d, total });

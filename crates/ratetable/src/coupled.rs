@@ -426,6 +426,8 @@ pub fn calibrate(
         omega_z_surfaces: Vec::new(),
         rate_derivative_surfaces: Vec::new(),
         rate_derivative_degrees: None,
+        omega_z_max: None,
+        omega_dot_max: None,
     };
     // What is written must load.
     if let Err(e) = model.compile(std::path::Path::new(data)) {
@@ -619,6 +621,12 @@ pub struct ExtensionSettings {
     pub omega_z: bool,
     /// Whether to add the ω̇_c term.
     pub rate_derivative: bool,
+    /// The range of case accelerations |ω̇_cx|, |ω̇_cy| (rad/s²) the steady-method ω̇_c
+    /// term is declared for (stored in the model as its `omega_dot_max`; rows beyond it
+    /// are flagged). The term is derived from the held motion, not fitted to tests, so
+    /// this is a declared range: the one over which the extension was verified
+    /// (docs/coupled.md).
+    pub omega_dot_max: f64,
 }
 
 impl Default for ExtensionSettings {
@@ -627,6 +635,7 @@ impl Default for ExtensionSettings {
             omega_z_rates: vec![-0.05, -0.025, 0.025, 0.05],
             omega_z: true,
             rate_derivative: true,
+            omega_dot_max: 0.02,
         }
     }
 }
@@ -676,6 +685,8 @@ pub fn extend_by_steady_method(
         model.omega_z_surfaces =
             extension_surfaces(model, None, &at, &vals, &EXT_NAMES[..N_ZCOEF])?;
         out.omega_z_fit_rms_max = per.iter().map(|v| v.1).fold(0.0, f64::max);
+        // the envelope of the ω_cz input: the largest test rate
+        model.omega_z_max = Some(rates.iter().map(|r| r.abs()).fold(0.0, f64::max));
         out.surface_residual_rel_max = rel(&model.omega_z_surfaces);
         model.settings.insert(
             "omega_z_terms".into(),
@@ -686,6 +697,14 @@ pub fn extend_by_steady_method(
         );
     }
     if settings.rate_derivative {
+        let m = settings.omega_dot_max;
+        if !(m.is_finite() && m > 0.0 && m <= 1e3) {
+            return Err(RatetableError::Settings {
+                field: "omega_dot_max".into(),
+                message: "must be positive and at most 1e3 (rad/s²)".into(),
+            });
+        }
+        model.omega_dot_max = Some(m);
         let per: Vec<[f64; N_DCOEF]> = fits
             .par_iter()
             .map(|f| steady_rate_derivative_terms(p, f))

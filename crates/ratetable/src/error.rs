@@ -44,6 +44,9 @@ pub enum RatetableError {
         column: usize,
         message: String,
     },
+    /// The caller's observer asked the campaign to stop ([`crate::Observer::cancelled`]).
+    #[error("the campaign was interrupted")]
+    Cancelled,
     /// The steady-state solve refused a condition.
     #[error("condition {index} (phi_x = {phi_x}, phi_y = {phi_y}, omega_s = {omega_s}): {source}")]
     Steady {

@@ -684,6 +684,8 @@ fn quantize(v: f64, q: f64) -> f64 {
 
 /// A unit on a rate table at one condition and axis, with its loops.
 pub struct Simulation<'a> {
+    /// Why the condition is refused (outside the unit's envelope): every run fails so.
+    refused: Option<String>,
     truth: &'a Params,
     ctl: Controller,
     z_c: C64,
@@ -761,7 +763,16 @@ impl<'a> Simulation<'a> {
             x[Q + 3 + k] = st.qd[k];
         }
         let nz = ctl.gz.len();
+        // the one envelope rule: a condition outside the unit's envelope is refused by
+        // every run of this simulation
+        let refused = crate::grid::check_point(unit, point).err().map(|e| {
+            format!(
+                "condition (phi_x = {}, phi_y = {}, omega_s = {}): {e}; the unit {} cannot be simulated there",
+                point.phi_x, point.phi_y, point.omega_s, unit.name
+            )
+        });
         Simulation {
+            refused,
             truth: &unit.truth,
             ctl,
             z_c: Complex::new(point.phi_x, point.phi_y),
@@ -822,6 +833,9 @@ impl<'a> Simulation<'a> {
             ));
         }
         let mut sim = Self::new_about(unit, point, direction, settings, rng);
+        if let Some(m) = &sim.refused {
+            return Err(m.clone());
+        }
         let cond = Condition {
             phi_x: point.phi_x,
             phi_y: point.phi_y,
@@ -1124,6 +1138,9 @@ impl<'a> Simulation<'a> {
         profile: &[Segment],
         probe: &mut dyn FnMut(&Sample),
     ) -> Result<Vec<WindowMean>, String> {
+        if let Some(m) = &self.refused {
+            return Err(m.clone());
+        }
         let mut means = Vec::new();
         for seg in profile {
             let n = seg.periods() * self.steps_per_period;
@@ -1204,6 +1221,9 @@ impl Simulation<'_> {
         duration: f64,
         record: &mut dyn FnMut(&SensorSample),
     ) -> Result<(), String> {
+        if let Some(m) = &self.refused {
+            return Err(m.clone());
+        }
         profile.validate()?;
         if !duration.is_finite() || duration < 0.0 {
             return Err(format!(

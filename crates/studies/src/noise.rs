@@ -387,15 +387,15 @@ fn table_steady(
     axis: Axis,
     w: f64,
 ) -> Result<gyrowheel_dynamics::SteadyState> {
-    Ok(steady_state(
-        &unit.truth,
-        &Condition {
-            phi_x: fx,
-            phi_y: fy,
-            omega_s: ws,
-            omega_c: axis.direction() * w,
-        },
-    )?)
+    let cond = Condition {
+        phi_x: fx,
+        phi_y: fy,
+        omega_s: ws,
+        omega_c: axis.direction() * w,
+    };
+    // the one envelope rule: only conditions inside the unit's envelope
+    cond.check_for(unit)?;
+    Ok(steady_state(&unit.truth, &cond)?)
 }
 
 /// Eq. (18) with the coefficients fitted by Eq. (20) at exactly this condition from

@@ -232,6 +232,8 @@ pub fn calibrate_closed_loop(
     let surface_residual_max = surfaces.iter().map(|x| x.residual_max).fold(0.0, f64::max);
     model.rate_derivative_surfaces = surfaces;
     model.rate_derivative_degrees = Some((s.deg_xy, s.deg_z));
+    // the envelope of the ω̇_c input: the ramps' acceleration
+    model.omega_dot_max = Some(s.acceleration);
     model.settings.insert(
         "rate_derivative_term".into(),
         format!(

@@ -258,16 +258,17 @@ impl RangeStudy {
 
 /// The steady mean currents at a condition with case rate `w`.
 fn currents(unit: &Unit, fx: f64, fy: f64, ws: f64, w: Vector3<f64>) -> Result<[f64; 2]> {
-    let s = steady_state(
-        &unit.truth,
-        &Condition {
-            phi_x: fx,
-            phi_y: fy,
-            omega_s: ws,
-            omega_c: w,
-        },
-    )
-    .with_context(|| format!("steady state at φx = {fx}, φy = {fy}, ωs = {ws}, ω_c = {w:?}"))?;
+    let cond = Condition {
+        phi_x: fx,
+        phi_y: fy,
+        omega_s: ws,
+        omega_c: w,
+    };
+    // the one envelope rule: only conditions inside the unit's envelope
+    let s = cond
+        .check_for(unit)
+        .and_then(|()| steady_state(&unit.truth, &cond))
+        .with_context(|| format!("steady state at φx = {fx}, φy = {fy}, ωs = {ws}, ω_c = {w:?}"))?;
     Ok([s.i_x, s.i_y])
 }
 
@@ -622,6 +623,7 @@ pub fn study(
             omega_z_rates: settings.z_rates.values(),
             omega_z: true,
             rate_derivative: false,
+            ..ExtensionSettings::default()
         },
     )?;
     let (z_fit_rms_max, z_rel) = (zfit.omega_z_fit_rms_max, zfit.surface_residual_rel_max);
