@@ -185,7 +185,7 @@ fn extended_model(d: &Path, aux_envelope: bool) -> PathBuf {
         }
     });
     let limits = if aux_envelope {
-        ", omega_z_max: 0.05, omega_dot_max: 0.02"
+        ", omega_z_max: Some(0.05), omega_dot_max: Some(0.02)"
     } else {
         ""
     };
@@ -252,7 +252,7 @@ fn aux_inputs_outside_their_calibrated_range_are_flagged() {
     // the range is refused when it is not a positive number
     let bad = std::fs::read_to_string(extended_model(d.path(), true))
         .unwrap()
-        .replace("omega_z_max: 0.05", "omega_z_max: -1.0");
+        .replace("omega_z_max: Some(0.05)", "omega_z_max: Some(-1.0)");
     let p = d.path().join("bad.ron");
     std::fs::write(&p, bad).unwrap();
     let e = CoupledModel::load_extended(&p).unwrap_err().to_string();
@@ -334,7 +334,7 @@ fn simulations_refuse_conditions_outside_the_unit_envelope() {
     assert!(e.contains("envelope"), "{e}");
     // coupled-loop: a calibration grid reaching 9° on the 4° unit
     let mut c = gyrowheel_studies::coupled_loop::CoupledLoopSettings::default();
-    c.grid.tilts_deg = vec![0.0, 3.0, 6.0, 9.0];
+    c.grid.tilts_deg = vec![0.0, 3.0, 5.0, 7.0, 9.0];
     let units = [gyrowheel_studies::coupled_loop::StudyUnit {
         unit: &unit,
         networks: &[],

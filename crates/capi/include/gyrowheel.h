@@ -102,10 +102,18 @@
 #define GW_FLAG_SECTOR 4
 
 /**
- * Envelope flag: a telemetry value is NaN or infinite, or (coupled) the model could
- * not be inverted; the rates are then NaN or meaningless.
+ * Envelope flag: a telemetry value is NaN or infinite, or the rates did not come out
+ * finite (a spin rate of 0, a coupled model that cannot be inverted); the rates are
+ * then NaN (always: NaN rates always carry this flag or `GW_FLAG_RANGE`).
  */
 #define GW_FLAG_NON_FINITE 8
+
+/**
+ * Envelope flag: not computed, the rates are NaN: a telemetry value beyond ±1e150 (the
+ * bound the command line's reader applies to every number), or a rate beyond the
+ * model's largest spin rate (at least 1 rad/s; e.g. from a spin rate of 1e-300).
+ */
+#define GW_FLAG_RANGE 16
 
 /**
  * Model kind: the paper's Eq. (28) (`kind: "paper-eq28"`).

@@ -595,3 +595,105 @@ fn every_code_has_its_own_message() {
     );
     assert_eq!(gw_has_file_loading(), 1);
 }
+
+/// The one envelope rule through the C interface (docs/robustness.md, "One envelope
+/// rule"), both model kinds, all three entry points: the bits and flags of the Rust
+/// estimators on hostile rows, NaN rates always flagged `GW_FLAG_NON_FINITE` or
+/// `GW_FLAG_RANGE`, NaN in always `GW_FLAG_NON_FINITE`, values beyond ±1e150 and
+/// absurd rates (a spin of 1e-300) `GW_FLAG_RANGE`, never a finite absurd rate.
+#[test]
+fn hostile_rows_follow_the_one_envelope_rule() {
+    let d = dir("hostile");
+    let base = GwTelemetry {
+        phi_x: 0.01,
+        phi_y: 0.02,
+        omega_s: 157.08,
+        i_x: 1e-3,
+        i_y: -2e-3,
+    };
+    let nan = f64::NAN;
+    let rows: Vec<(GwTelemetry, u8)> = vec![
+        (base, 0),
+        (GwTelemetry { omega_s: 0.0, ..base }, 0),
+        (GwTelemetry { omega_s: 1e-300, ..base }, 0),
+        (GwTelemetry { omega_s: nan, ..base }, GW_FLAG_NON_FINITE),
+        (GwTelemetry { i_x: nan, ..base }, GW_FLAG_NON_FINITE),
+        (GwTelemetry { phi_y: f64::NEG_INFINITY, ..base }, GW_FLAG_NON_FINITE),
+        (GwTelemetry { i_x: 1e308, ..base }, GW_FLAG_RANGE),
+        (GwTelemetry { i_y: -1e308, ..base }, GW_FLAG_RANGE),
+        (GwTelemetry { i_x: 1e100, ..base }, 0),
+        (GwTelemetry { phi_x: 0.5, ..base }, 0),
+    ];
+    let check = |r: &GwRate, want: u8, rate_max: f64, k: usize| {
+        let not_computed = r.flags & (GW_FLAG_NON_FINITE | GW_FLAG_RANGE) != 0;
+        assert_eq!(r.omega_cx.is_nan(), not_computed, "row {k}: {r:?}");
+        assert_eq!(r.omega_cy.is_nan(), not_computed, "row {k}: {r:?}");
+        assert_eq!(r.flags & want, want, "row {k}: {r:?}");
+        if not_computed {
+            assert_eq!(r.in_envelope, 0, "row {k}");
+        } else {
+            assert!(r.omega_cx.abs() <= rate_max && r.omega_cy.abs() <= rate_max, "row {k}: {r:?}");
+        }
+    };
+    let mut err = [0 as c_char; 256];
+    // the paper's kind with baselines (terms ∝ 1/ωs)
+    let m = paper_model();
+    let rust = PaperEstimator::from_model(&m).unwrap();
+    let path = write_paper(&d, &m);
+    let paper = Obj::<GwPaperEstimator>::new();
+    let rc = unsafe { gw_paper_load(paper.mut_ptr(), cstr(&path).as_ptr(), err.as_mut_ptr(), err.len()) };
+    assert_eq!(rc, GW_OK, "{}", msg(&err));
+    // the coupled kind
+    let cpath = write_coupled(&d);
+    let (_, crust) = CoupledModel::load(&cpath).unwrap();
+    let coupled = Obj::<GwCoupledEstimator>::new();
+    let rc = unsafe { gw_coupled_load(coupled.mut_ptr(), cstr(&cpath).as_ptr(), err.as_mut_ptr(), err.len()) };
+    assert_eq!(rc, GW_OK, "{}", msg(&err));
+    let tel: Vec<GwTelemetry> = rows.iter().map(|r| r.0).collect();
+    let n = tel.len();
+    for kind in 0..2 {
+        let rust: &dyn RateEstimator = if kind == 0 { &rust } else { &*crust };
+        let rate_max = rust.envelope().rate_max();
+        let mut by_rows = vec![GwRate::default(); n];
+        let rc = unsafe {
+            if kind == 0 {
+                gw_paper_estimate_rows(paper.ptr(), tel.as_ptr(), by_rows.as_mut_ptr(), n)
+            } else {
+                gw_coupled_estimate_rows(coupled.ptr(), tel.as_ptr(), by_rows.as_mut_ptr(), n)
+            }
+        };
+        assert_eq!(rc, GW_OK);
+        for (k, (t, want)) in rows.iter().enumerate() {
+            let mut one = GwRate::default();
+            let rc = unsafe {
+                if kind == 0 {
+                    gw_paper_estimate(paper.ptr(), t, &mut one)
+                } else {
+                    gw_coupled_estimate(coupled.ptr(), t, &mut one)
+                }
+            };
+            assert_eq!(rc, GW_OK);
+            let e = rust.estimate(&rust_telemetry(t));
+            for r in [&one, &by_rows[k]] {
+                check(r, *want, rate_max, k);
+                assert_eq!(r.flags, e.flags.bits(), "kind {kind} row {k}");
+                assert!(
+                    (same(r.omega_cx, e.omega_cx) && same(r.omega_cy, e.omega_cy))
+                        || (r.omega_cx.is_nan() && e.omega_cx.is_nan()),
+                    "kind {kind} row {k}"
+                );
+            }
+        }
+        // the rows named: inside; with the paper's baselines (∝ 1/ωs) spin 0 and 1e-300
+        // not computed (never 1e299 rad/s); a current of 1e100 A not computed
+        assert_eq!(by_rows[0].in_envelope, 1, "kind {kind}");
+        for k in [1, 2] {
+            assert_ne!(by_rows[k].flags & GW_FLAG_SPIN, 0);
+            if kind == 0 {
+                assert!(by_rows[k].omega_cx.is_nan(), "row {k}: {:?}", by_rows[k]);
+            }
+        }
+        assert!(by_rows[8].omega_cx.is_nan(), "kind {kind}: {:?}", by_rows[8]);
+    }
+    let _ = std::fs::remove_dir_all(&d);
+}
