@@ -32,7 +32,13 @@ ENVELOPE_SPIN: int
 ENVELOPE_SECTOR: int
 """Flag bit: the tilt direction is outside the trained sector of directions."""
 ENVELOPE_NON_FINITE: int
-"""Flag bit: a telemetry value is NaN or infinite."""
+"""Flag bit: a telemetry value is NaN or infinite, or the rates did not come out
+finite (e.g. a spin rate of 0); the rates are NaN."""
+ENVELOPE_RANGE: int
+"""Flag bit: not computed, the rates are NaN: a value beyond ±1e150 (the commands'
+bound on any number) or a rate beyond the model's largest spin rate."""
+MAX_STEADY_POINTS: int
+"""Largest ``points`` of ``steady_state`` (as ``cargo xtask steady --points``)."""
 
 class GyroWheelError(ValueError):
     """An error of the GyroWheel libraries; the message names the file, line and
@@ -90,7 +96,10 @@ def steady_state(
     torque ``t_m`` (N·m) per condition (model.md §6), as ``cargo xtask steady``.
 
     Tilts in rad, rates in rad/s; ``omega_cx``/``omega_cy`` default to 0. ``params``
-    is ``"truth"`` (the unit's true values, as the command) or ``"design"``.
+    is ``"truth"`` (the unit's true values, as the command) or ``"design"``. A
+    condition outside the unit's envelope, or ``points`` outside 1 …
+    ``MAX_STEADY_POINTS``, raises ``GyroWheelError``; ``None``, strings, complex or
+    object arrays raise ``TypeError``; Ctrl-C interrupts between chunks of conditions.
     """
 
 class RawData:
@@ -168,6 +177,8 @@ def campaign(
     ``grid``: ``"paper"`` (default, 287 conditions), ``"disc"`` (903), a CSV path, or
     a tuple of arrays (phi_x, phi_y, omega_s). ``settings``: a campaign settings file
     (RON); ``method`` (``"steady"``, ``"closed-loop"``) and ``seed`` override it.
+    A condition outside the unit's envelope raises ``GyroWheelError``; Ctrl-C stops
+    the campaign before its next condition and raises ``KeyboardInterrupt``.
     """
 
 def read_columns(path: PathLike, columns: Sequence[str]) -> Dict[str, FloatArray]:
@@ -217,7 +228,8 @@ class Model:
         i_y: ArrayLike,
     ) -> Dict[str, npt.NDArray[np.generic]]:
         """Rates from telemetry, as ``cargo xtask estimate``: omega_cx, omega_cy
-        (rad/s), in_envelope (bool), flags (uint8 ENVELOPE_* bits)."""
+        (rad/s), in_envelope (bool), flags (uint8 ENVELOPE_* bits). NaN rates always
+        carry ENVELOPE_NON_FINITE or ENVELOPE_RANGE (the one envelope rule)."""
     def coefficients(
         self, phi_x: ArrayLike, phi_y: ArrayLike, omega_s: ArrayLike
     ) -> Dict[str, FloatArray]:

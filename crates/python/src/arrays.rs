@@ -56,21 +56,23 @@ pub(crate) fn columns<const N: usize>(
 /// dropped and `None` never becomes NaN.
 pub(crate) fn check_real(name: &str, a: &Bound<'_, PyAny>) -> PyResult<()> {
     let refuse = |what: String| {
-        Err(PyTypeError::new_err(format!(
+        PyTypeError::new_err(format!(
             "parameter `{name}`: expected a real number or an array of real numbers, got {what}"
-        )))
+        ))
     };
     if a.is_none() {
-        return refuse("None".into());
+        return Err(refuse("None".into()));
     }
     let np = a.py().import("numpy")?;
-    let arr = np.call_method1("asarray", (a,)).or_else(|_| refuse("a value numpy cannot read as an array".into()))?;
+    let arr = np
+        .call_method1("asarray", (a,))
+        .map_err(|_| refuse("a value numpy cannot read as an array".into()))?;
     let kind: String = arr.getattr("dtype")?.getattr("kind")?.extract()?;
     match kind.as_str() {
         "i" | "u" | "f" => Ok(()),
         _ => {
             let dtype = arr.getattr("dtype")?.str()?.to_string();
-            refuse(format!("{} (dtype {dtype})", a.get_type().name()?))
+            Err(refuse(format!("{} (dtype {dtype})", a.get_type().name()?)))
         }
     }
 }

@@ -336,3 +336,52 @@ fn diagonal_axis_is_recorded_and_ignored_by_eq20() {
     let back = parse_raw("b.csv", text.as_bytes()).unwrap();
     assert_eq!(back.fit().unwrap(), b.fits);
 }
+
+/// An observer that asks to stop: the campaign stops before its next condition with
+/// `Cancelled` (conditions already started finish), and never returns a result.
+#[test]
+fn cancelled_campaign_stops_before_the_next_condition() {
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    struct StopAfter(AtomicUsize, usize);
+    impl Observer for StopAfter {
+        fn progress(&self, _p: Progress) {
+            self.0.fetch_add(1, Ordering::Relaxed);
+        }
+        fn cancelled(&self) -> bool {
+            self.0.load(Ordering::Relaxed) >= self.1
+        }
+    }
+    let unit = Unit::design();
+    let obs = StopAfter(AtomicUsize::new(0), 3);
+    let e = run_campaign(&unit, &Grid::Paper, &CampaignSettings::default(), &obs).unwrap_err();
+    assert!(matches!(e, RatetableError::Cancelled), "{e}");
+    // at most the conditions in flight finished after the request (one per thread)
+    let done = obs.0.load(Ordering::Relaxed);
+    assert!(done < 3 + rayon::current_num_threads() + 1, "{done} of 287");
+}
+
+/// The one envelope rule: a grid condition outside the unit's envelope is refused
+/// before any work, by either method, naming the condition.
+#[test]
+fn campaign_refuses_conditions_outside_the_unit_envelope() {
+    let unit = Unit::design();
+    let tilt = unit.envelope.tilt_max_deg.to_radians();
+    let mut s = CampaignSettings::default();
+    for method in [Method::Steady, Method::ClosedLoop] {
+        s.method = method;
+        let grid = Grid::Points(vec![
+            GridPoint {
+                phi_x: 0.5 * tilt,
+                phi_y: 0.0,
+                omega_s: 157.08,
+            },
+            GridPoint {
+                phi_x: 0.0,
+                phi_y: 1.01 * tilt,
+                omega_s: 157.08,
+            },
+        ]);
+        let e = run_campaign(&unit, &grid, &s, &Silent).unwrap_err().to_string();
+        assert!(e.starts_with("condition 1 (") && e.contains("envelope"), "{e}");
+    }
+}
