@@ -145,6 +145,39 @@ pub fn read_series(path: &Path, time: &str, rates: &[String], tolerance: f64) ->
             .into());
         }
     }
+    // The typical step, the median (a gap or a burst does not move it): a step away
+    // from it is reported at its own row, with its size. (τ0 itself stays the mean
+    // step, checked below.)
+    let mut steps: Vec<f64> = (1..n).map(|k| t[k] - t[k - 1]).collect();
+    steps.sort_by(f64::total_cmp);
+    let typical = steps[(steps.len() - 1) / 2];
+    for k in 1..n {
+        let step = t[k] - t[k - 1];
+        if (step - typical).abs() / typical > tolerance {
+            let ratio = step / typical;
+            let what = if step > typical {
+                let missing = (ratio.round() - 1.0).max(1.0);
+                format!(
+                    "a gap in the time stamps: {} s since the previous row, {ratio:.4} times the typical step {} s (about {missing:.0} sample(s) missing)",
+                    fmt_f64(step),
+                    fmt_f64(typical)
+                )
+            } else {
+                format!(
+                    "a short step: {} s since the previous row, {ratio:.4} times the typical step {} s",
+                    fmt_f64(step),
+                    fmt_f64(typical)
+                )
+            };
+            return Err(IoError::bad_value(
+                &table,
+                k,
+                time,
+                format!("not uniformly sampled: {what} (tolerance {tolerance:e}; see --tolerance)"),
+            )
+            .into());
+        }
+    }
     let mut jitter = 0.0f64;
     for k in 1..n {
         let d = ((t[k] - t[k - 1]) - tau0).abs() / tau0;
@@ -202,7 +235,7 @@ pub fn run(args: Args) -> Result<()> {
         if let Some(s) = args.seed {
             run.seed = s;
         }
-        run.unit = crate::settings_file::resolve(&args.config, &run.unit);
+        run.unit = crate::settings_file::named_file(&args.config, "unit", &run.unit)?;
         run.check()
             .map_err(|e| anyhow!("{}: {e}", args.config.display()))?;
         let unit = Unit::load(&run.unit)?;

@@ -1,7 +1,7 @@
 //! `cargo xtask coupled [--config assets/coupled.ron] --out DIR`: the coupled study
 //! (gyrowheel-studies) on the units the settings name.
 use crate::progress::Bars;
-use crate::settings_file::{read_ron, read_train, resolve};
+use crate::settings_file::{named_file, read_ron, read_train};
 use anyhow::{ensure, Result};
 use gyrowheel_dynamics::Unit;
 use gyrowheel_studies::coupled::{study, StudySettings, StudyUnit};
@@ -32,8 +32,12 @@ pub fn load(path: &Path) -> Result<StudySettings> {
         "{}: `units`: at most 64 unit files",
         path.display()
     );
-    s.units = s.units.iter().map(|u| resolve(path, u)).collect();
-    s.train = resolve(path, &s.train);
+    s.units = s
+        .units
+        .iter()
+        .map(|u| named_file(path, "units", u))
+        .collect::<Result<_>>()?;
+    s.train = named_file(path, "train", &s.train)?;
     s.check()
         .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
     Ok(s)

@@ -12,7 +12,7 @@
 //! Writes, in `--out`: `coupled-loop.md`, `coupled-loop.json` and the calibrated models
 //! `model-<unit>-<method>.ron`, each with a `.meta.json` provenance sidecar.
 use crate::progress::Bars;
-use crate::settings_file::{read_ron, read_train, resolve};
+use crate::settings_file::{named_file, read_ron, read_train, resolve};
 use anyhow::{Context, Result};
 use gyrowheel_dynamics::Unit;
 use gyrowheel_estimator::PaperEstimator;
@@ -58,7 +58,11 @@ pub fn load(path: &Path) -> Result<CoupledLoopSettings> {
         "{}: `units`: at most 64 unit files",
         path.display()
     );
-    s.units = s.units.iter().map(|u| resolve(path, u)).collect();
+    s.units = s
+        .units
+        .iter()
+        .map(|u| named_file(path, "units", u))
+        .collect::<Result<_>>()?;
     s.train = resolve(path, &s.train);
     s.check().with_context(|| path.display().to_string())?;
     Ok(s)

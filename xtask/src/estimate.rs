@@ -12,7 +12,7 @@
 //! computed and flagged `in_envelope = false`, never silently extrapolated. On any
 //! error: a message naming the file (and line and column), a non-zero exit, and no
 //! output file.
-use anyhow::{Context, Result};
+use anyhow::Result;
 use gyrowheel_estimator::coupled::file::{CoupledModel, KIND_COUPLED};
 use gyrowheel_estimator::coupled::{AuxRates, ExtendedCoupled};
 use gyrowheel_estimator::model::KIND_PAPER;
@@ -64,8 +64,7 @@ struct Loaded {
 /// Loads a model file of kind `paper-eq28` (the paper's Eq. 28) or
 /// `coupled-second-order`, dispatching on its `kind`.
 fn load_any(path: &std::path::Path) -> Result<Loaded> {
-    let text = std::fs::read_to_string(path)
-        .with_context(|| format!("{}: cannot read the model file", path.display()))?;
+    let text = gyrowheel_estimator::load::read_text(path)?;
     let header = parse_header(path, &text)?;
     if header.kind == KIND_COUPLED {
         let (m, est) = CoupledModel::load(path)?;

@@ -11,7 +11,7 @@
 //! `.meta.json` provenance sidecar. Everything is computed before anything is
 //! written.
 use crate::progress::Bars;
-use crate::settings_file::{read_ron, read_train, resolve};
+use crate::settings_file::{named_file, read_ron, read_train, resolve};
 use anyhow::{Context, Result};
 use gyrowheel_dynamics::Unit;
 use gyrowheel_estimator::coupled::CoupledEstimator;
@@ -47,7 +47,7 @@ pub struct Args {
 /// Reads and checks the settings; `unit` and `train` are resolved relative to the file.
 pub fn load(path: &Path) -> Result<GyroSettings> {
     let mut s: GyroSettings = read_ron(path, "gyro settings")?;
-    s.unit = resolve(path, &s.unit);
+    s.unit = named_file(path, "unit", &s.unit)?;
     s.train = resolve(path, &s.train);
     s.check().with_context(|| path.display().to_string())?;
     Ok(s)

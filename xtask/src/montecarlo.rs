@@ -1,7 +1,7 @@
 //! `cargo xtask montecarlo [--config assets/montecarlo.ron]`: units deviating from the
 //! design unit within ±10 %, each calibrated on its own simulated table and evaluated.
 use crate::progress::Bars;
-use crate::settings_file::{read_ron, read_train, resolve};
+use crate::settings_file::{named_file, read_ron, read_train};
 use anyhow::{Context, Result};
 use gyrowheel_dynamics::Unit;
 use gyrowheel_studies::montecarlo::{monte_carlo, Inputs, McSettings};
@@ -28,7 +28,7 @@ pub struct Args {
 /// Reads and checks the settings; `train` is resolved relative to the file.
 pub fn load(path: &Path) -> Result<McSettings> {
     let mut s: McSettings = read_ron(path, "Monte Carlo settings")?;
-    s.train = resolve(path, &s.train);
+    s.train = named_file(path, "train", &s.train)?;
     s.check().with_context(|| path.display().to_string())?;
     Ok(s)
 }

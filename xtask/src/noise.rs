@@ -2,7 +2,7 @@
 //! sensor-noise study (gyrowheel-studies), with the paper's networks trained for the
 //! settings' unit.
 use crate::progress::Bars;
-use crate::settings_file::{read_ron, read_train, resolve};
+use crate::settings_file::{named_file, read_ron, read_train, resolve};
 use anyhow::{Context, Result};
 use gyrowheel_dynamics::Unit;
 use gyrowheel_estimator::PaperEstimator;
@@ -31,8 +31,12 @@ pub struct Args {
 /// Reads and checks the settings; `unit` and `train` are resolved relative to the file.
 pub fn load(path: &Path) -> Result<NoiseSettings> {
     let mut s: NoiseSettings = read_ron(path, "noise settings")?;
-    s.unit = resolve(path, &s.unit);
-    s.train = resolve(path, &s.train);
+    s.unit = named_file(path, "unit", &s.unit)?;
+    s.train = if s.networks {
+        named_file(path, "train", &s.train)?
+    } else {
+        resolve(path, &s.train)
+    };
     s.check().with_context(|| path.display().to_string())?;
     Ok(s)
 }

@@ -3,7 +3,7 @@
 //! runs `gyrowheel_studies::pipeline::run` with progress bars, and writes the results
 //! with `gyrowheel-report`. Each stage is timed.
 use crate::progress::Bars;
-use crate::settings_file::{read_ron, read_train, resolve};
+use crate::settings_file::{named_file, read_ron, read_train, resolve};
 use anyhow::{bail, Context as _, Result};
 use gyrowheel_dynamics::Unit;
 use gyrowheel_ratetable::CampaignSettings;
@@ -122,10 +122,9 @@ pub fn parse_grid(s: &str, file: &Path) -> Result<gyrowheel_ratetable::Grid> {
 /// studies' settings and units). Nothing is created or written.
 pub fn load(path: &Path, no_ablation: bool) -> Result<Config> {
     let f: PipelineFile = read_ron(path, "pipeline configuration")?;
-    let at = |p: &Path| resolve(path, p);
-    let unit_path = at(&f.unit);
+    let unit_path = named_file(path, "unit", &f.unit)?;
     let unit = Unit::load(&unit_path)?;
-    let train_path = at(&f.train);
+    let train_path = named_file(path, "train", &f.train)?;
     let mut train = read_train(&train_path)?;
     if let Some(n) = f.train_overrides.n_hidden {
         train.n_hidden = n;
@@ -161,7 +160,7 @@ pub fn load(path: &Path, no_ablation: bool) -> Result<Config> {
     let grid = parse_grid(&f.grid, path).with_context(|| format!("{}: grid", path.display()))?;
     let coupled = match &f.coupled {
         Some(p) => {
-            let cp = at(p);
+            let cp = named_file(path, "coupled", p)?;
             let s = crate::coupled::load(&cp)?;
             let units = crate::coupled::units(&s)?;
             Some((s, units))
@@ -169,15 +168,15 @@ pub fn load(path: &Path, no_ablation: bool) -> Result<Config> {
         None => None,
     };
     let noise = match &f.noise {
-        Some(p) => Some(crate::noise::load(&at(p))?),
+        Some(p) => Some(crate::noise::load(&named_file(path, "noise", p)?)?),
         None => None,
     };
     let montecarlo = match &f.montecarlo {
-        Some(p) => Some(crate::montecarlo::load(&at(p))?),
+        Some(p) => Some(crate::montecarlo::load(&named_file(path, "montecarlo", p)?)?),
         None => None,
     };
     let gyro = match &f.gyro {
-        Some(p) => Some(crate::gyro::load(&at(p))?),
+        Some(p) => Some(crate::gyro::load(&named_file(path, "gyro", p)?)?),
         None => None,
     };
     Ok(Config {

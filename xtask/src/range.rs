@@ -1,7 +1,7 @@
 //! `cargo xtask range [--config assets/range.ron] --out DIR`: beyond the table's
 //! range (gyrowheel-studies `range`).
 use crate::progress::Bars;
-use crate::settings_file::{read_ron, read_train, resolve};
+use crate::settings_file::{named_file, read_ron, read_train};
 use anyhow::Result;
 use gyrowheel_dynamics::Unit;
 use gyrowheel_studies::range::{study, RangeSettings};
@@ -22,8 +22,8 @@ pub struct Args {
 /// Reads the settings; the unit and training files are resolved relative to it.
 pub fn load(path: &Path) -> Result<RangeSettings> {
     let mut s: RangeSettings = read_ron(path, "range-study settings")?;
-    s.unit = resolve(path, &s.unit);
-    s.train = resolve(path, &s.train);
+    s.unit = named_file(path, "unit", &s.unit)?;
+    s.train = named_file(path, "train", &s.train)?;
     s.check()
         .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
     Ok(s)

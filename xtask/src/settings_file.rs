@@ -1,15 +1,19 @@
 //! Reading settings files: one loader for every RON file, the message naming the file,
 //! the line and the column, and one rule for the paths a file names: relative to the
 //! file's own directory (so a command runs the same from any working directory).
-use anyhow::{Context, Result};
+use anyhow::Result;
 use serde::de::DeserializeOwned;
 use std::path::{Path, PathBuf};
 
-/// Parses the RON file at `path` as `T`; `what` names the settings in messages.
+/// Parses the RON file at `path` as `T`; `what` names the settings in messages. A
+/// byte-order mark is accepted; bytes that are not UTF-8 and syntax errors are named at
+/// their line and column, in the file's terms (`gyrowheel_io::text::explain_syntax`).
 pub fn read_ron<T: DeserializeOwned>(path: &Path, what: &str) -> Result<T> {
-    let text = std::fs::read_to_string(path)
+    let bytes = std::fs::read(path)
         .map_err(|e| anyhow::anyhow!("{}: cannot read the {what}: {e}", path.display()))?;
-    let text = gyrowheel_io::text::strip_bom(&text);
+    let text = gyrowheel_io::text::decode(&bytes).map_err(|e| {
+        anyhow::anyhow!("{}:{}:{}: {what}: {e}", path.display(), e.line, e.column)
+    })?;
     ron::from_str(text).map_err(|e| {
         anyhow::anyhow!(
             "{}:{}:{}: {what}: {}",
@@ -48,13 +52,85 @@ pub fn default_asset(name: &str) -> PathBuf {
         .join(name)
 }
 
-/// Reads GA/ANN settings from a RON file (the file named in errors).
+/// Reads GA/ANN settings from a RON file (the file named in errors, with the line and
+/// column of a syntax error, as every settings file: [`read_ron`]).
 pub fn read_train(path: &Path) -> Result<gyrowheel_gaann::TrainSettings> {
-    let text = std::fs::read_to_string(path).map_err(|e| {
-        anyhow::anyhow!("{}: cannot read the training settings: {e}", path.display())
-    })?;
-    let text = gyrowheel_io::text::strip_bom(&text);
-    gyrowheel_gaann::TrainSettings::from_ron(text).with_context(|| path.display().to_string())
+    read_ron(path, "training settings")
+}
+
+/// The file a settings file names in its field `field` (`p` as written, resolved by
+/// [`resolve`]), checked to be readable: otherwise the message names the settings
+/// file, the field, and whether the file wrote it or it is the default, so that a
+/// missing file is never blamed on another one.
+pub fn named_file(settings: &Path, field: &str, p: &Path) -> Result<PathBuf> {
+    let r = resolve(settings, p);
+    match std::fs::File::open(&r).and_then(|f| f.metadata()) {
+        Ok(m) if !m.is_dir() => Ok(r),
+        res => {
+            let why = match res {
+                Err(e) => e.to_string(),
+                Ok(_) => "it is a folder".to_string(),
+            };
+            let written = std::fs::read(settings)
+                .ok()
+                .is_some_and(|t| writes_field(&String::from_utf8_lossy(&t), field));
+            let how = if written {
+                String::new()
+            } else {
+                format!(" (not set in the file: the default `{}`)", p.display())
+            };
+            anyhow::bail!(
+                "{}: `{field}`{how}: cannot read {}: {why}",
+                settings.display(),
+                r.display()
+            )
+        }
+    }
+}
+
+/// Whether RON text sets the field `field` (a `field:` outside comments and strings).
+fn writes_field(text: &str, field: &str) -> bool {
+    let b = text.as_bytes();
+    let mut i = 0;
+    let ident = |c: u8| c.is_ascii_alphanumeric() || c == b'_';
+    while i < b.len() {
+        match b[i] {
+            b'/' if b.get(i + 1) == Some(&b'/') => {
+                while i < b.len() && b[i] != b'\n' {
+                    i += 1;
+                }
+            }
+            b'/' if b.get(i + 1) == Some(&b'*') => {
+                i += 2;
+                while i + 1 < b.len() && !(b[i] == b'*' && b[i + 1] == b'/') {
+                    i += 1;
+                }
+                i += 2;
+            }
+            b'"' => {
+                i += 1;
+                while i < b.len() && b[i] != b'"' {
+                    i += if b[i] == b'\\' { 2 } else { 1 };
+                }
+                i += 1;
+            }
+            c if ident(c) => {
+                let start = i;
+                while i < b.len() && ident(b[i]) {
+                    i += 1;
+                }
+                let mut j = i;
+                while j < b.len() && b[j].is_ascii_whitespace() {
+                    j += 1;
+                }
+                if &b[start..i] == field.as_bytes() && b.get(j) == Some(&b':') {
+                    return true;
+                }
+            }
+            _ => i += 1,
+        }
+    }
+    false
 }
 
 /// The output folder of a command, built beside `out` and swapped in whole by

@@ -1039,12 +1039,8 @@ mod files {
     ) -> i32 {
         let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
             let p = unsafe { prepare(obj, path) }?;
-            let text = std::fs::read_to_string(&p).map_err(|e| {
-                (
-                    GW_ERR_IO,
-                    format!("{}: cannot read the model file: {e}", p.display()),
-                )
-            })?;
+            let text = gyrowheel_estimator::load::read_text(&p)
+                .map_err(|e| (paper_code(&e), e.to_string()))?;
             let header = parse_header(&p, &text).map_err(|e| (paper_code(&e), e.to_string()))?;
             if header.kind != KIND_COUPLED {
                 return Err((
@@ -1078,12 +1074,8 @@ mod files {
                 return Err((GW_ERR_NULL, "`kind` is NULL".to_string()));
             }
             let p = path_of(path).map_err(|(c, m)| (c, m.to_string()))?;
-            let text = std::fs::read_to_string(&p).map_err(|e| {
-                (
-                    GW_ERR_IO,
-                    format!("{}: cannot read the model file: {e}", p.display()),
-                )
-            })?;
+            let text = gyrowheel_estimator::load::read_text(&p)
+                .map_err(|e| (paper_code(&e), e.to_string()))?;
             let header = parse_header(&p, &text).map_err(|e| (paper_code(&e), e.to_string()))?;
             let k = match header.kind.as_str() {
                 KIND_PAPER => GW_KIND_PAPER,

@@ -124,6 +124,9 @@ impl Params {
                     "must be a finite number",
                 ));
             }
+            if v.abs() > gyrowheel_io::INPUT_MAX {
+                return Err(ParamError::invalid(what, name, v, TOO_LARGE));
+            }
             let non_negative = matches!(name, "c_g" | "kappa");
             if non_negative && v < 0.0 {
                 return Err(ParamError::invalid(what, name, v, "must not be negative"));
@@ -232,6 +235,10 @@ pub struct Unit {
     pub envelope: EnvelopeSpec,
 }
 
+/// The reason given for a finite value beyond [`gyrowheel_io::INPUT_MAX`].
+const TOO_LARGE: &str =
+    "too large: above 1e150, beyond any physical value (the physics would overflow)";
+
 /// Errors of unit files and parameters.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
@@ -248,7 +255,7 @@ pub enum ParamError {
         column: usize,
         message: String,
     },
-    #[error("{what}: parameter `{parameter}` = {value}: {reason}")]
+    #[error("{what}: parameter `{parameter}` = {}: {reason}", gyrowheel_io::fmt_short(*.value))]
     Invalid {
         what: String,
         parameter: String,
@@ -311,7 +318,20 @@ impl UnitFile {
                 "must be a positive finite spin rate (rad/s)",
             ));
         }
-        if !e.spin_max.is_finite() || e.spin_max <= e.spin_min {
+        for (name, v) in [("spin_min", e.spin_min), ("spin_max", e.spin_max)] {
+            if v.abs() > gyrowheel_io::INPUT_MAX {
+                return Err(ParamError::invalid(&env, name, v, TOO_LARGE));
+            }
+        }
+        if !e.spin_max.is_finite() {
+            return Err(ParamError::invalid(
+                &env,
+                "spin_max",
+                e.spin_max,
+                "must be a finite spin rate (rad/s)",
+            ));
+        }
+        if e.spin_max <= e.spin_min {
             return Err(ParamError::invalid(
                 &env,
                 "spin_max",
@@ -390,11 +410,17 @@ impl Unit {
     /// Loads and checks a unit file.
     pub fn load(path: impl AsRef<Path>) -> Result<Unit, ParamError> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|source| ParamError::Read {
+        let bytes = std::fs::read(path).map_err(|source| ParamError::Read {
             path: path.to_path_buf(),
             source,
         })?;
-        Unit::parse(path, &text)
+        let text = gyrowheel_io::text::decode(&bytes).map_err(|e| ParamError::Syntax {
+            path: path.to_path_buf(),
+            line: e.line,
+            column: e.column,
+            message: e.to_string(),
+        })?;
+        Unit::parse(path, text)
     }
 
     /// The file form of this unit.

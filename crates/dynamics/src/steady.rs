@@ -64,7 +64,7 @@ pub struct SteadySample {
 #[derive(Debug, thiserror::Error, PartialEq)]
 #[non_exhaustive]
 pub enum SteadyError {
-    #[error("condition parameter `{parameter}` = {value}: {reason}")]
+    #[error("condition parameter `{parameter}` = {}: {reason}", gyrowheel_io::fmt_short(*.value))]
     Condition {
         parameter: &'static str,
         value: f64,

@@ -295,7 +295,7 @@ fn check_net(net: NetId, p: &NetParams<'_>) -> Result<(), ModelError> {
             let (g, _, _) = map_params(*r);
             let w = p.w1[j * N_INPUTS + i] * g;
             if !w.is_finite() {
-                return Err(ModelError::NonFinite {
+                return Err(ModelError::TooLarge {
                     net,
                     field: "w1",
                     index: j * N_INPUTS + i,

@@ -928,6 +928,25 @@ pub mod file {
                 }
             };
             crate::load::plausible_envelope(&self.envelope).map_err(implausible)?;
+            // the scaling as the file spells it (the estimator's own check says `scaling`)
+            for (what, v, positive) in [
+                ("tilt_max", self.tilt_max, true),
+                ("spin_mid", self.spin_mid, false),
+                ("spin_half", self.spin_half, true),
+                ("kappa", self.kappa, false),
+            ] {
+                if !v.is_finite() || (positive && v <= 0.0) {
+                    return Err(implausible((
+                        what.to_string(),
+                        v,
+                        if positive {
+                            "must be a finite positive number"
+                        } else {
+                            "must be a finite number"
+                        },
+                    )));
+                }
+            }
             for s in &self.surfaces {
                 if let Some(c) = s.coef.iter().find(|c| !c.is_finite() || c.abs() > 1e6) {
                     return Err(implausible((
@@ -1070,20 +1089,31 @@ pub mod file {
 
         /// Reads and parses a coupled model file.
         fn read(path: &Path) -> Result<CoupledModel, CoupledLoadError> {
-            let text = std::fs::read_to_string(path).map_err(|source| CoupledLoadError::Read {
+            let bytes = std::fs::read(path).map_err(|source| CoupledLoadError::Read {
                 path: path.to_path_buf(),
                 source,
             })?;
-            Self::parse(path, &text)
+            let text = crate::text::decode(&bytes).map_err(|e| CoupledLoadError::Syntax {
+                path: path.to_path_buf(),
+                line: e.line,
+                column: e.column,
+                message: e.to_string(),
+            })?;
+            Self::parse(path, text)
         }
 
-        /// Parses a coupled model file's text.
+        /// Parses a coupled model file's text (a leading byte-order mark accepted; a
+        /// syntax error at its line and column, in the file's terms).
         pub fn parse(path: &Path, text: &str) -> Result<CoupledModel, CoupledLoadError> {
-            ron::from_str(text).map_err(|e| CoupledLoadError::Syntax {
-                path: path.to_path_buf(),
-                line: e.span.start.line,
-                column: e.span.start.col,
-                message: e.code.to_string(),
+            let text = crate::text::strip_bom(text);
+            ron::from_str(text).map_err(|e| {
+                let (line, column) = (e.span.start.line, e.span.start.col);
+                CoupledLoadError::Syntax {
+                    path: path.to_path_buf(),
+                    line,
+                    column,
+                    message: crate::text::explain_syntax(text, line, column, &e.code.to_string()),
+                }
             })
         }
 

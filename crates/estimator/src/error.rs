@@ -83,6 +83,14 @@ pub enum ModelError {
         field: &'static str,
         reason: &'static str,
     },
+    /// A finite weight so large that, scaled by its input's min-max gain (Eq. 23), it
+    /// overflows a 64-bit float.
+    TooLarge {
+        net: NetId,
+        field: &'static str,
+        index: usize,
+        value: f64,
+    },
 }
 
 impl fmt::Display for ModelError {
@@ -113,7 +121,7 @@ impl fmt::Display for ModelError {
                 value,
             } => write!(
                 f,
-                "network `{net}`: `{field}[{index}]` = {value} is not finite"
+                "network `{net}`: `{field}[{index}]` = {value:?} is not finite"
             ),
             ModelError::Range {
                 net,
@@ -125,9 +133,18 @@ impl fmt::Display for ModelError {
                     Some(i) => write!(f, "network `{net}`: `input_map[{i}]`")?,
                     None => write!(f, "network `{net}`: `target_map`")?,
                 }
+                let why = if !(xmin.is_finite() && xmax.is_finite()) {
+                    "not finite"
+                } else if xmin > xmax {
+                    "inverted (xmin > xmax)"
+                } else if !(xmax - xmin).is_finite() {
+                    "too wide: xmax − xmin overflows a 64-bit float"
+                } else {
+                    "too narrow: 2 / (xmax − xmin) overflows a 64-bit float"
+                };
                 write!(
                     f,
-                    " has xmin = {xmin}, xmax = {xmax}: a range must be finite with xmin <= xmax"
+                    " has xmin = {xmin:?}, xmax = {xmax:?}: the range is {why} (a range must be finite, with xmin <= xmax, and mappable)"
                 )
             }
             ModelError::NetworkName { slot } => write!(
@@ -137,6 +154,15 @@ impl fmt::Display for ModelError {
             ModelError::Envelope { field, reason } => {
                 write!(f, "envelope: `{field}` {reason}")
             }
+            ModelError::TooLarge {
+                net,
+                field,
+                index,
+                value,
+            } => write!(
+                f,
+                "network `{net}`: `{field}[{index}]` = {value:?} is too large: scaled by its input's range it overflows a 64-bit float; not a weight of a trained network"
+            ),
         }
     }
 }

@@ -43,6 +43,8 @@ pub mod load;
 pub mod model;
 #[cfg(feature = "std")]
 pub mod synthetic;
+#[cfg(feature = "std")]
+pub mod text;
 
 pub use compiled::{
     Coefficients, NetParams, PaperEstimator, Range, RateColumns, RateEstimate, RateEstimator,

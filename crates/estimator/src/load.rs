@@ -80,11 +80,26 @@ pub struct LoadedModel {
 /// Reads and checks a model file of kind [`KIND_PAPER`].
 pub fn load(path: impl AsRef<Path>) -> Result<PaperModel, LoadError> {
     let path = path.as_ref();
-    let text = std::fs::read_to_string(path).map_err(|source| LoadError::Read {
+    parse(path, &read_text(path)?)
+}
+
+/// The text of a model file of any kind: a leading byte-order mark left out, bytes
+/// that are not UTF-8 refused at their line and column.
+pub fn read_text(path: impl AsRef<Path>) -> Result<String, LoadError> {
+    let path = path.as_ref();
+    let bytes = std::fs::read(path).map_err(|source| LoadError::Read {
         path: path.to_path_buf(),
         source,
     })?;
-    parse(path, &text)
+    match crate::text::decode(&bytes) {
+        Ok(t) => Ok(t.to_string()),
+        Err(e) => Err(LoadError::Syntax {
+            path: path.to_path_buf(),
+            line: e.line,
+            column: e.column,
+            message: e.to_string(),
+        }),
+    }
 }
 
 /// Reads, checks and compiles a model file.
@@ -118,9 +133,10 @@ pub struct ModelHeader {
 }
 
 /// Reads `format_version` and `kind` from model-file text of any kind, ignoring the
-/// other fields and a leading struct name; `path` names it in errors.
+/// other fields, a leading byte-order mark and struct name; `path` names it in errors.
 pub fn parse_header(path: impl AsRef<Path>, text: &str) -> Result<ModelHeader, LoadError> {
     let path = path.as_ref();
+    let text = crate::text::strip_bom(text);
     // blank out a leading struct name (`CoupledModel(…`), keeping every position
     let trimmed = text.trim_start();
     let lead = text.len() - trimmed.len();
@@ -141,14 +157,15 @@ pub fn parse_header(path: impl AsRef<Path>, text: &str) -> Result<ModelHeader, L
     } else {
         text
     };
-    let h: Header = ron::from_str(text).map_err(|e| syntax(path, e))?;
+    let h: Header = ron::from_str(text).map_err(|e| syntax(path, text, e))?;
     Ok(ModelHeader {
         format_version: h.format_version,
         kind: h.kind,
     })
 }
 
-fn syntax(path: &Path, e: ron::error::SpannedError) -> LoadError {
+/// A RON error of model-file text, at its line and column, in the file's terms.
+pub(crate) fn syntax(path: &Path, text: &str, e: ron::error::SpannedError) -> LoadError {
     let pos = e.span.start;
     if let ron::Error::MissingStructField { field, .. } = &e.code {
         if NetId::ALL.iter().any(|n| n.name() == *field) {
@@ -164,13 +181,15 @@ fn syntax(path: &Path, e: ron::error::SpannedError) -> LoadError {
         path: path.to_path_buf(),
         line: pos.line,
         column: pos.col,
-        message: e.code.to_string(),
+        message: crate::text::explain_syntax(text, pos.line, pos.col, &e.code.to_string()),
     }
 }
 
-/// Parses and checks model-file text; `path` names it in errors.
+/// Parses and checks model-file text (a leading byte-order mark accepted); `path` names
+/// it in errors.
 pub fn parse(path: impl AsRef<Path>, text: &str) -> Result<PaperModel, LoadError> {
     let path = path.as_ref();
+    let text = crate::text::strip_bom(text);
     let header = parse_header(path, text)?;
     if header.format_version != u64::from(FORMAT_VERSION) {
         return Err(LoadError::FormatVersion {
@@ -185,7 +204,7 @@ pub fn parse(path: impl AsRef<Path>, text: &str) -> Result<PaperModel, LoadError
             found: header.kind,
         });
     }
-    let model: PaperModel = ron::from_str(text).map_err(|e| syntax(path, e))?;
+    let model: PaperModel = ron::from_str(text).map_err(|e| syntax(path, text, e))?;
     for (id, net) in NetId::ALL.iter().zip(model.networks()) {
         if net.name != id.name() {
             return Err(LoadError::NetworkName {
@@ -258,9 +277,14 @@ pub fn plausible_envelope(e: &Envelope) -> Result<(), (String, f64, &'static str
             "the tilt envelope must be in (0, π/4) rad (below 45°); is it in degrees, or absurdly wide?",
         );
     }
-    if !(in_range(e.spin_min, 0.0, f64::INFINITY)
-        && in_range(e.spin_max, e.spin_min, SPIN_LIMIT * (1.0 + f64::EPSILON)))
-    {
+    if !in_range(e.spin_min, 0.0, SPIN_LIMIT) {
+        return fail(
+            "envelope.spin_min",
+            e.spin_min,
+            "the spin envelope must satisfy 0 < spin_min < spin_max ≤ 1e4 rad/s",
+        );
+    }
+    if !in_range(e.spin_max, e.spin_min, SPIN_LIMIT * (1.0 + f64::EPSILON)) {
         return fail(
             "envelope.spin_max",
             e.spin_max,

@@ -286,13 +286,22 @@ fn non_finite_weights() {
         xmax: 1e-300,
     };
     m.k_ty.w1[0] = 1e300;
-    assert!(matches!(
-        invalid(&m),
-        ModelError::NonFinite {
-            net: NetId::KTy,
-            ..
-        }
-    ));
+    let e = invalid(&m);
+    assert!(
+        matches!(
+            e,
+            ModelError::TooLarge {
+                net: NetId::KTy,
+                ..
+            }
+        ),
+        "{e}"
+    );
+    let t = e.to_string();
+    assert!(
+        t.contains("= 1e300 is too large") && !t.contains("not finite"),
+        "{t}"
+    );
 }
 
 #[test]
@@ -332,7 +341,13 @@ fn bad_ranges_and_envelope() {
         xmin: -1e308,
         xmax: 1e308,
     };
-    assert!(matches!(invalid(&m), ModelError::Range { .. }));
+    let e = invalid(&m);
+    assert!(matches!(e, ModelError::Range { .. }));
+    let t = e.to_string();
+    assert!(
+        t.contains("xmin = -1e308, xmax = 1e308") && t.contains("too wide"),
+        "{t}"
+    );
     let mut m = base.clone();
     m.envelope.spin_min = 200.0;
     assert!(matches!(

@@ -49,9 +49,17 @@ pub enum GaannError {
 
 impl GaannError {
     pub(crate) fn setting(parameter: &str, value: impl std::fmt::Display, reason: &str) -> Self {
+        let mut value = value.to_string();
+        // a float far from 1 as people write it (`1e308`, not 309 digits); integers
+        // (at most 20 digits) are left as they are
+        if value.len() > 24 {
+            if let Ok(v) = value.parse::<f64>() {
+                value = format!("{v:?}");
+            }
+        }
         GaannError::BadSetting {
             parameter: parameter.to_string(),
-            value: value.to_string(),
+            value,
             reason: reason.to_string(),
         }
     }

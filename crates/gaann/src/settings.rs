@@ -370,9 +370,20 @@ fn pos_finite(name: &str, v: f64) -> Result<(), GaannError> {
 }
 
 impl TrainSettings {
-    /// Parses RON text (e.g. `assets/train.ron`).
+    /// Parses RON text (e.g. `assets/train.ron`; a leading byte-order mark accepted).
+    /// A syntax error names its line and column, in the file's terms (an integer
+    /// expected, nested too deeply: `gyrowheel_estimator::text::explain_syntax`).
     pub fn from_ron(text: &str) -> Result<Self, GaannError> {
-        ron::from_str(text).map_err(|e| GaannError::setting("settings file", "RON", &e.to_string()))
+        use gyrowheel_estimator::text::{explain_syntax, strip_bom};
+        let text = strip_bom(text);
+        ron::from_str(text).map_err(|e| {
+            let (line, col) = (e.span.start.line, e.span.start.col);
+            GaannError::setting(
+                "settings file",
+                format!("line {line}, column {col}"),
+                &explain_syntax(text, line, col, &e.code.to_string()),
+            )
+        })
     }
 
     /// RON text of these settings.

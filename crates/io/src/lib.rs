@@ -106,6 +106,16 @@ pub enum IoError {
     Mismatch { path: PathBuf, message: String },
     #[error("cannot install the interrupt handler: {message}")]
     Signal { message: String },
+    /// A cell whose bytes are not UTF-8 text (`named` is `` `name` `` or empty).
+    #[error("{path}: line {line}, column {col_index}{named}: not UTF-8 text (byte 0x{byte:02x} after {chars} character(s) of the cell); save the file as UTF-8")]
+    NotUtf8 {
+        path: PathBuf,
+        line: u64,
+        col_index: usize,
+        named: String,
+        chars: usize,
+        byte: u8,
+    },
 }
 
 impl IoError {
@@ -266,18 +276,66 @@ pub(crate) fn line_of(lines: &std::sync::Mutex<Lines>, byte: u64) -> u64 {
     l.line + 1
 }
 
-/// Reads and checks the header: not empty, no column twice (a linear check).
+/// The fields of a record as text, or the first field that is not UTF-8 as an error
+/// at its line and column (named from `headers` when known), with the characters
+/// before the bad byte.
+pub(crate) fn utf8_record(
+    path: &Path,
+    headers: &[String],
+    rec: &csv::ByteRecord,
+    line: u64,
+) -> Result<csv::StringRecord, IoError> {
+    utf8_fields(path, headers, rec, line)?;
+    let mut s = csv::StringRecord::from_byte_record(rec.clone()).map_err(|e| IoError::Csv {
+        path: path.to_path_buf(),
+        line,
+        message: e.to_string(),
+    })?;
+    s.trim();
+    Ok(s)
+}
+
+/// Checks that every field of a record is UTF-8 text (each on its own: a character
+/// split between two fields is refused too); see [`utf8_record`].
+pub(crate) fn utf8_fields(
+    path: &Path,
+    headers: &[String],
+    rec: &csv::ByteRecord,
+    line: u64,
+) -> Result<(), IoError> {
+    for (i, f) in rec.iter().enumerate() {
+        if let Err(e) = std::str::from_utf8(f) {
+            let good = std::str::from_utf8(&f[..e.valid_up_to()]).unwrap_or("");
+            return Err(IoError::NotUtf8 {
+                path: path.to_path_buf(),
+                line,
+                col_index: i + 1,
+                named: headers
+                    .get(i)
+                    .map(|h| format!(" `{h}`"))
+                    .unwrap_or_default(),
+                chars: good.chars().count(),
+                byte: f[e.valid_up_to()],
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Reads and checks the header: not empty, not other than UTF-8, no column twice (a
+/// linear check).
 pub(crate) fn read_header<R: std::io::Read>(
     path: &Path,
     rdr: &mut csv::Reader<R>,
     line_of: impl FnOnce(u64) -> u64,
 ) -> Result<(Vec<String>, u64), IoError> {
-    let header_rec = rdr.headers().map_err(|e| csv_error(path, e))?.clone();
-    let header_line = header_rec
+    let bytes = rdr.byte_headers().map_err(|e| csv_error(path, e))?.clone();
+    let header_line = bytes
         .position()
         .map(|p| line_of(p.byte()))
         .unwrap_or(1)
         .max(1);
+    let header_rec = utf8_record(path, &[], &bytes, header_line)?;
     if header_rec.is_empty() || header_rec.iter().all(|h| h.is_empty()) {
         return Err(IoError::Empty {
             path: path.to_path_buf(),
@@ -331,7 +389,7 @@ impl Table {
         let (headers, header_line) = read_header(&path, &mut rdr, |b| line_of(&lines, b))?;
         let mut rows = Vec::new();
         let mut lines_of_rows = Vec::new();
-        for rec in rdr.records() {
+        for rec in rdr.byte_records() {
             let rec = rec.map_err(|e| csv_error(&path, e))?;
             let line = rec
                 .position()
@@ -340,6 +398,7 @@ impl Table {
             if rec.iter().all(|f| f.is_empty()) {
                 continue;
             }
+            let rec = utf8_record(&path, &headers, &rec, line)?;
             if rec.len() != headers.len() {
                 return Err(IoError::Csv {
                     path,
@@ -450,6 +509,18 @@ impl Table {
 /// Formats an `f64` with full round-trip precision.
 pub fn fmt_f64(v: f64) -> String {
     format!("{v:?}")
+}
+
+/// An `f64` for a message: its shortest round-trip digits, as written by people —
+/// plain (`150`, `0.01`) between 1e-5 and 1e16, with an exponent beyond (`1e308`, not
+/// a 309-digit number; `1e-300`, not 300 zeros).
+pub fn fmt_short(v: f64) -> String {
+    let a = v.abs();
+    if a == 0.0 || !a.is_finite() || (1e-5..1e16).contains(&a) {
+        format!("{v}")
+    } else {
+        format!("{v:?}")
+    }
 }
 
 /// A table built in memory and written atomically.

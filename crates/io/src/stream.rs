@@ -170,13 +170,7 @@ impl<R: Read> TableReader<R> {
                     ),
                 });
             }
-            if let Err(e) = std::str::from_utf8(row.rec.as_slice()) {
-                return Err(IoError::Csv {
-                    path: self.header.path.clone(),
-                    line: row.line,
-                    message: format!("invalid UTF-8: {e}"),
-                });
-            }
+            crate::utf8_fields(&self.header.path, &self.header.headers, &row.rec, row.line)?;
             return Ok(true);
         }
     }

@@ -82,12 +82,7 @@ impl PyModel {
     /// Loads and checks a model file (RON) of either kind.
     #[staticmethod]
     fn load(path: PathBuf) -> PyResult<Self> {
-        let text = std::fs::read_to_string(&path).map_err(|e| {
-            err(format!(
-                "{}: cannot read the model file: {e}",
-                path.display()
-            ))
-        })?;
+        let text = gyrowheel_estimator::load::read_text(&path).map_err(err)?;
         parse_any(&path, &text)
     }
 

@@ -138,9 +138,8 @@ pub fn run_campaign(
     for r in per {
         raw.extend(r?);
     }
-    let fits = fit_raw(&raw).map_err(|e| RatetableError::Fit {
-        path: "(campaign)".into(),
-        line: 0,
+    let fits = fit_raw(&raw).map_err(|e| RatetableError::FitInMemory {
+        source_name: "simulated campaign".into(),
         phi_x: e.phi_x,
         phi_y: e.phi_y,
         omega_s: e.omega_s,

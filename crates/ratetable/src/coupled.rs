@@ -65,14 +65,7 @@ pub fn fit_conditions(raw: &RawData) -> Result<Vec<ConditionFit>, RatetableError
     let mut out = Vec::new();
     for (first, rows) in group(raw) {
         let r0 = raw.rows[first];
-        let err = |message: String| RatetableError::Fit {
-            path: raw.path.clone(),
-            line: raw.lines.get(first).copied().unwrap_or(0),
-            phi_x: r0.phi_x,
-            phi_y: r0.phi_y,
-            omega_s: r0.omega_s,
-            message,
-        };
+        let err = |message: String| raw.fit_error(first, r0.phi_x, r0.phi_y, r0.omega_s, message);
         for axis in [Axis::X, Axis::Y, Axis::XY] {
             let mut rates: Vec<u64> = rows
                 .iter()

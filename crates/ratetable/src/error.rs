@@ -1,5 +1,6 @@
 //! Typed errors of the rate-table crate. Every variant that comes from a file names
 //! the file and the line.
+use gyrowheel_io::fmt_short as short;
 use std::path::PathBuf;
 
 /// Errors of campaigns, raw files and the fit of Eq. (20).
@@ -17,7 +18,7 @@ pub enum RatetableError {
         message: String,
     },
     /// The fit of Eq. (20) is impossible for a condition.
-    #[error("{path}: line {line}: condition (phi_x = {phi_x}, phi_y = {phi_y}, omega_s = {omega_s}): {message}")]
+    #[error("{path}: line {line}: condition (phi_x = {}, phi_y = {}, omega_s = {}): {message}", short(*.phi_x), short(*.phi_y), short(*.omega_s))]
     Fit {
         path: PathBuf,
         line: u64,
@@ -45,7 +46,7 @@ pub enum RatetableError {
         message: String,
     },
     /// The steady-state solve refused a condition.
-    #[error("condition {index} (phi_x = {phi_x}, phi_y = {phi_y}, omega_s = {omega_s}): {source}")]
+    #[error("condition {index} (phi_x = {}, phi_y = {}, omega_s = {}): {source}", short(*.phi_x), short(*.phi_y), short(*.omega_s))]
     Steady {
         index: usize,
         phi_x: f64,
@@ -54,7 +55,7 @@ pub enum RatetableError {
         source: gyrowheel_dynamics::SteadyError,
     },
     /// The closed-loop simulation failed (diverged, singular mass matrix, bad input).
-    #[error("closed-loop simulation at condition {index} (phi_x = {phi_x}, phi_y = {phi_y}, omega_s = {omega_s}): {message}")]
+    #[error("closed-loop simulation at condition {index} (phi_x = {}, phi_y = {}, omega_s = {}): {message}", short(*.phi_x), short(*.phi_y), short(*.omega_s))]
     Simulation {
         index: usize,
         phi_x: f64,
@@ -68,4 +69,15 @@ pub enum RatetableError {
     /// A campaign was asked of an empty grid.
     #[error("the grid has no conditions")]
     EmptyGrid,
+    /// The fit of Eq. (20) (or the coupled calibration) is impossible for a condition
+    /// of data computed in memory, not read from a file: `source` names it (e.g.
+    /// `simulated campaign`), and no file line is given.
+    #[error("{source_name}: condition (phi_x = {}, phi_y = {}, omega_s = {}): {message}", short(*.phi_x), short(*.phi_y), short(*.omega_s))]
+    FitInMemory {
+        source_name: String,
+        phi_x: f64,
+        phi_y: f64,
+        omega_s: f64,
+        message: String,
+    },
 }

@@ -141,7 +141,7 @@ fn slope(x: &[f64], y: &[f64]) -> f64 {
 
 /// Why a condition cannot be fitted; `row` indexes the rows given to [`fit_raw`].
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("row {row}: condition (phi_x = {phi_x}, phi_y = {phi_y}, omega_s = {omega_s}): {message}")]
+#[error("row {row}: condition (phi_x = {}, phi_y = {}, omega_s = {}): {message}", gyrowheel_io::fmt_short(*.phi_x), gyrowheel_io::fmt_short(*.phi_y), gyrowheel_io::fmt_short(*.omega_s))]
 pub struct FitIssue {
     pub row: usize,
     pub phi_x: f64,
@@ -257,16 +257,41 @@ fn fit_condition(rows: &[RawRow], group: &[usize]) -> Result<FitRow, FitIssue> {
 }
 
 impl RawData {
-    /// [`fit_raw`] with errors naming this file and the line.
+    /// [`fit_raw`] with errors naming this file and the line (or, for rows made in
+    /// memory, the source's name only: [`RawData::fit_error`]).
     pub fn fit(&self) -> Result<Vec<FitRow>, RatetableError> {
-        fit_raw(&self.rows).map_err(|e| RatetableError::Fit {
-            path: self.path.clone(),
-            line: self.lines.get(e.row).copied().unwrap_or(0),
-            phi_x: e.phi_x,
-            phi_y: e.phi_y,
-            omega_s: e.omega_s,
-            message: e.message,
+        fit_raw(&self.rows).map_err(|e| {
+            self.fit_error(e.row, e.phi_x, e.phi_y, e.omega_s, e.message)
         })
+    }
+
+    /// The error of a condition whose first row is `row`: at its file line when the
+    /// rows were read from a file, else naming the source without a location.
+    pub fn fit_error(
+        &self,
+        row: usize,
+        phi_x: f64,
+        phi_y: f64,
+        omega_s: f64,
+        message: String,
+    ) -> RatetableError {
+        match self.lines.get(row) {
+            Some(&line) => RatetableError::Fit {
+                path: self.path.clone(),
+                line,
+                phi_x,
+                phi_y,
+                omega_s,
+                message,
+            },
+            None => RatetableError::FitInMemory {
+                source_name: self.path.display().to_string(),
+                phi_x,
+                phi_y,
+                omega_s,
+                message,
+            },
+        }
     }
 }
 

@@ -70,8 +70,11 @@ pub struct RawRow {
 /// Raw rows read from a file, with the file line of each row (for messages).
 #[derive(Debug, Clone, PartialEq)]
 pub struct RawData {
+    /// The file read, or for rows made in memory a name of their source.
     pub path: PathBuf,
     pub rows: Vec<RawRow>,
+    /// The file line of each row; empty for rows made in memory (errors then give no
+    /// line).
     pub lines: Vec<u64>,
 }
 

@@ -206,13 +206,21 @@ impl CampaignSettings {
     /// Loads and validates a RON settings file.
     pub fn load(path: impl AsRef<Path>) -> Result<Self, RatetableError> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|source| {
+        let bytes = std::fs::read(path).map_err(|source| {
             RatetableError::Io(gyrowheel_io::IoError::Read {
                 path: path.to_path_buf(),
                 source,
             })
         })?;
-        Self::from_ron(path, &text)
+        let text = gyrowheel_io::text::decode(&bytes).map_err(|e| {
+            RatetableError::SettingsSyntax {
+                path: path.to_path_buf(),
+                line: e.line,
+                column: e.column,
+                message: e.to_string(),
+            }
+        })?;
+        Self::from_ron(path, text)
     }
 
     /// The settings as pretty RON.
@@ -236,9 +244,21 @@ impl CampaignSettings {
             if !max.is_finite() || max <= 0.0 {
                 return Err(bad("rates.max", "must be a positive finite rate (rad/s)"));
             }
+            if max > gyrowheel_io::INPUT_MAX {
+                return Err(bad(
+                    "rates.max",
+                    format!("{} is too large: above 1e150, beyond any physical rate", gyrowheel_io::fmt_short(max)),
+                ));
+            }
         }
         if let Some(r) = rates.iter().find(|r| !r.is_finite()) {
             return Err(bad("rates", format!("{r} is not a finite rate")));
+        }
+        if let Some(r) = rates.iter().find(|r| r.abs() > gyrowheel_io::INPUT_MAX) {
+            return Err(bad(
+                "rates",
+                format!("{} is too large: above 1e150, beyond any physical rate", gyrowheel_io::fmt_short(*r)),
+            ));
         }
         let mut distinct = rates.clone();
         distinct.sort_by(f64::total_cmp);

@@ -235,6 +235,17 @@ pub fn analyse(
     for (name, v) in series {
         let a = overlapping(v, tau0, settings)
             .map_err(|e| StudyError::invalid(format!("{source}: column `{name}`: {e}")))?;
+        if a.points.iter().all(|p| p.sigma == 0.0) {
+            let why = match v.first() {
+                Some(&v0) if v.iter().all(|&x| x == v0) => {
+                    format!("the series is constant (every sample is {v0:?})")
+                }
+                _ => "the series repeats itself at every cluster time".to_string(),
+            };
+            return Err(StudyError::invalid(format!(
+                "{source}: column `{name}`: the Allan deviation is zero at every cluster time: {why}; there is no noise to analyse"
+            )));
+        }
         let t = read_terms(&a)
             .with_context(|| format!("{source}: column `{name}`: no cluster time"))?;
         let ct = ColumnTerms::new(name, &t);

@@ -232,7 +232,7 @@ pub fn steady_disc_calibration(
         .with_context(|| format!("{label}: steady disc campaign"))?;
     let raw = RawData {
         path: PathBuf::from(label),
-        lines: (0..disc.raw.len() as u64).map(|l| l + 2).collect(),
+        lines: Vec::new(),
         rows: disc.raw,
     };
     let (mut model, fits) = gyrowheel_ratetable::coupled::calibrate(&raw, surfaces, label)?;

@@ -640,7 +640,7 @@ fn calibrate(
     progress.inc(1);
     let raw = RawData {
         path: PathBuf::from(format!("{}-{method}-reduced-disc-raw", unit.name)),
-        lines: (0..c.raw.len() as u64).map(|l| l + 2).collect(),
+        lines: Vec::new(),
         rows: c.raw,
     };
     let (model, fits) = gyrowheel_ratetable::coupled::calibrate(
