@@ -65,6 +65,72 @@ fn model_ok() -> String {
 
 const TEL_HEAD: &str = "phi_x,phi_y,omega_s,i_x,i_y\n";
 
+/// In a case's file text, this private-use character is written as the byte 0xff
+/// (never UTF-8): the files are text, a non-UTF-8 byte is spelled so.
+const NOT_UTF8: char = '\u{e000}';
+
+fn bytes_of(text: &str) -> Vec<u8> {
+    let mut b = Vec::with_capacity(text.len());
+    for c in text.chars() {
+        if c == NOT_UTF8 {
+            b.push(0xff);
+        } else {
+            b.extend_from_slice(c.encode_utf8(&mut [0; 4]).as_bytes());
+        }
+    }
+    b
+}
+
+/// A coupled model file (the scaling's `tilt_max` 0.07, the envelope's 0.0698).
+pub(crate) fn coupled_ok() -> String {
+    use gyrowheel_estimator::coupled::file::{CoupledModel, Surface, KIND_COUPLED};
+    use gyrowheel_estimator::coupled::COEF_NAMES;
+    CoupledModel {
+        format_version: gyrowheel_estimator::model::FORMAT_VERSION,
+        kind: KIND_COUPLED.into(),
+        producer: "test".into(),
+        data: "".into(),
+        settings: Default::default(),
+        envelope: gyrowheel_estimator::model::Envelope {
+            tilt_max: 0.0698,
+            spin_min: 133.52,
+            spin_max: 180.64,
+            lambda_min: 0.0,
+            lambda_max: std::f64::consts::FRAC_PI_2,
+        },
+        deg_xy: 1,
+        deg_z: 1,
+        tilt_max: 0.07,
+        spin_mid: 157.08,
+        spin_half: 23.56,
+        kappa: 0.0,
+        surfaces: COEF_NAMES
+            .iter()
+            .map(|n| Surface {
+                name: n.to_string(),
+                coef: vec![if *n == "a_xy" || *n == "a_yx" { 1.0 } else { 0.0 }; 6],
+                residual_max: 0.0,
+                value_max: 1.0,
+            })
+            .collect(),
+        omega_z_surfaces: vec![],
+        rate_derivative_surfaces: vec![],
+        rate_derivative_degrees: None,
+    }
+    .to_ron()
+}
+
+/// A time series for `allan`: 200 samples every 0.1 s, `gap` samples missing after
+/// the 100th, the rate `rate(k)`.
+fn series(gap: usize, rate: impl Fn(usize) -> f64) -> String {
+    let mut s = String::from("time,w\n");
+    for k in 0..200 {
+        let t = if k < 100 { k } else { k + gap } as f64 * 0.1;
+        s.push_str(&format!("{t:?},{:?}\n", rate(k)));
+    }
+    s
+}
+
 fn cases() -> Vec<Case> {
     let m = model_ok();
     vec![
@@ -569,6 +635,149 @@ fn cases() -> Vec<Case> {
             outputs: &["res/report.md", "res/campaign.csv"],
             needles: &["p.ron", "colour"],
         },
+        Case {
+            what: "model: a weight of 1e308 (finite, overflowing once scaled)",
+            args: "estimate --model {d}/m.ron --input {d}/t.csv --output {d}/o.csv",
+            files: vec![
+                ("m.ron", {
+                    let i = m.find("w1: [").unwrap() + 5;
+                    let j = i + m[i..].find(',').unwrap();
+                    format!("{}1e308{}", &m[..i], &m[j..])
+                }),
+                ("t.csv", format!("{TEL_HEAD}0,0,150,0,0\n")),
+            ],
+            outputs: &["o.csv"],
+            needles: &["m.ron", "`w1[0]` = 1e308", "too large"],
+        },
+        Case {
+            what: "model: a min-max range too wide for a 64-bit float",
+            args: "estimate --model {d}/m.ron --input {d}/t.csv --output {d}/o.csv",
+            files: vec![
+                ("m.ron", {
+                    let i = m.find("target_map: (").unwrap() + 13;
+                    let j = i + m[i..].find(')').unwrap();
+                    format!("{}xmin: -1e308, xmax: 1e308{}", &m[..i], &m[j..])
+                }),
+                ("t.csv", format!("{TEL_HEAD}0,0,150,0,0\n")),
+            ],
+            outputs: &["o.csv"],
+            needles: &["m.ron", "`target_map`", "too wide"],
+        },
+        Case {
+            what: "model file with a byte-order mark: read, its bad value named",
+            args: "estimate --model {d}/m.ron --input {d}/t.csv --output {d}/o.csv",
+            files: vec![
+                ("m.ron", {
+                    let i = m.find("b2: ").unwrap();
+                    let j = i + m[i..].find(',').unwrap();
+                    format!("\u{feff}{}b2: NaN{}", &m[..i], &m[j..])
+                }),
+                ("t.csv", format!("{TEL_HEAD}0,0,150,0,0\n")),
+            ],
+            outputs: &["o.csv"],
+            needles: &["m.ron", "`b2[0]` = NaN"],
+        },
+        Case {
+            what: "train settings: a fraction for n_hidden",
+            args: "train --data {d}/c.csv --config {d}/t.ron --output {d}/m.ron",
+            files: vec![
+                ("c.csv", campaign_ok(40)),
+                ("t.ron", "(n_hidden: 4.5)".into()),
+            ],
+            outputs: &["m.ron"],
+            needles: &["t.ron:1:", "training settings", "an integer", "`4.5`"],
+        },
+        Case {
+            what: "campaign: table rates too small to move the currents (a fit in memory)",
+            args: "campaign --unit {d}/u.ron --grid {d}/g.csv --config {d}/c.ron --out {d}/out",
+            files: vec![
+                ("u.ron", design()),
+                ("g.csv", "phi_x,phi_y,omega_s\n0.01,0,150\n".into()),
+                ("c.ron", "(rates: List([1e-300, 2e-300]))".into()),
+            ],
+            outputs: &["out/campaign.csv", "out/rate_table_raw.csv"],
+            needles: &["simulated campaign: condition (phi_x = 0.01", "does not vary"],
+        },
+        Case {
+            what: "range settings naming a missing unit, no train.ron beside them",
+            args: "range --config {d}/r.ron --out {d}/out",
+            files: vec![("r.ron", "(unit: \"nope.ron\")".into())],
+            outputs: &["out/range.md"],
+            needles: &["r.ron: `unit`: cannot read", "nope.ron"],
+        },
+        Case {
+            what: "coupled model: NaN for the scaling's tilt_max",
+            args: "estimate --model {d}/m.ron --input {d}/t.csv --output {d}/o.csv",
+            files: vec![
+                ("m.ron", coupled_ok().replacen("tilt_max: 0.07,", "tilt_max: NaN,", 1)),
+                ("t.csv", format!("{TEL_HEAD}0,0,150,0,0\n")),
+            ],
+            outputs: &["o.csv"],
+            needles: &["m.ron", "`tilt_max` = NaN"],
+        },
+        Case {
+            what: "model: brackets nested 300 deep",
+            args: "estimate --model {d}/m.ron --input {d}/t.csv --output {d}/o.csv",
+            files: vec![
+                ("m.ron", {
+                    let i = m.find("producer:").unwrap();
+                    format!("{}notes: {}", &m[..i], "[".repeat(300))
+                }),
+                ("t.csv", format!("{TEL_HEAD}0,0,150,0,0\n")),
+            ],
+            outputs: &["o.csv"],
+            needles: &["m.ron:", "nested too deeply"],
+        },
+        Case {
+            what: "telemetry: a byte that is not UTF-8",
+            args: "estimate --model {d}/m.ron --input {d}/t.csv --output {d}/o.csv",
+            files: vec![
+                ("m.ron", m.clone()),
+                ("t.csv", format!("{TEL_HEAD}0,0,150,0,0\n0,é{NOT_UTF8},150,0,0\n")),
+            ],
+            outputs: &["o.csv"],
+            needles: &["t.csv: line 3, column 2 `phi_y`", "not UTF-8", "0xff"],
+        },
+        Case {
+            what: "unit file: a byte that is not UTF-8",
+            args: "steady --unit {d}/u.ron --input {d}/c.csv --output {d}/o.csv",
+            files: vec![
+                ("u.ron", design().replacen("name: \"", &format!("name: \"é{NOT_UTF8}"), 1)),
+                (
+                    "c.csv",
+                    "phi_x,phi_y,omega_s,omega_cx,omega_cy\n0,0,150,0,0\n".into(),
+                ),
+            ],
+            outputs: &["o.csv"],
+            needles: &["u.ron:", "not UTF-8"],
+        },
+        Case {
+            what: "allan: a gap of 5 samples in the time stamps",
+            args: "allan --input {d}/s.csv --out {d}/out",
+            files: vec![("s.csv", series(5, |k| (k as f64 * 1.7).sin()))],
+            outputs: &["out/allan.csv", "out/allan_terms.json", "out/allan.png"],
+            needles: &["s.csv: line 102, column 1 `time`", "a gap", "5 sample(s) missing"],
+        },
+        Case {
+            what: "allan: a constant series",
+            args: "allan --input {d}/s.csv --out {d}/out",
+            files: vec![("s.csv", series(0, |_| 0.5))],
+            outputs: &["out/allan.csv", "out/allan_terms.json", "out/allan.png"],
+            needles: &["s.csv", "`w`", "constant"],
+        },
+        Case {
+            what: "unit: an inertia of 1e308",
+            args: "steady --unit {d}/u.ron --input {d}/c.csv --output {d}/o.csv",
+            files: vec![
+                ("u.ron", design().replace("i_rt: 3.458e-3", "i_rt: 1e308")),
+                (
+                    "c.csv",
+                    "phi_x,phi_y,omega_s,omega_cx,omega_cy\n0,0,150,0,0\n".into(),
+                ),
+            ],
+            outputs: &["o.csv"],
+            needles: &["u.ron", "`i_rt` = 1e308", "too large"],
+        },
     ]
 }
 
@@ -579,7 +788,7 @@ fn every_malformed_input_is_refused_naming_the_file_and_nothing_is_written() {
         let dir = tempfile::tempdir().unwrap();
         let d = dir.path();
         for (name, text) in &c.files {
-            std::fs::write(d.join(name), text).unwrap();
+            std::fs::write(d.join(name), bytes_of(text)).unwrap();
         }
         let line = c.args.replace("{d}", &d.display().to_string());
         let argv: Vec<&str> = std::iter::once("cargo xtask")
@@ -600,11 +809,21 @@ fn every_malformed_input_is_refused_naming_the_file_and_nothing_is_written() {
         for (name, text) in &c.files {
             let now = std::fs::read(d.join(name)).unwrap_or_default();
             assert!(
-                now == text.as_bytes(),
+                now == bytes_of(text),
                 "{}: input {name} was changed",
                 c.what
             );
         }
+        // in the file's terms: no library option or fake location, no 309-digit number
+        for bad in ["ron::", "recursion_limit", "line 0", "byte index", "(campaign)"] {
+            assert!(!err.contains(bad), "{}: `{bad}` in the message: {err}", c.what);
+        }
+        let digits = err
+            .split(|ch: char| !ch.is_ascii_digit())
+            .map(str::len)
+            .max()
+            .unwrap_or(0);
+        assert!(digits <= 20, "{}: a {digits}-digit number: {err}", c.what);
         for o in c.outputs {
             let p = d.join(o);
             assert!(!p.exists(), "{}: {} was written", c.what, p.display());

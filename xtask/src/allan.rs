@@ -151,6 +151,8 @@ pub fn read_series(path: &Path, time: &str, rates: &[String], tolerance: f64) ->
     let mut steps: Vec<f64> = (1..n).map(|k| t[k] - t[k - 1]).collect();
     steps.sort_by(f64::total_cmp);
     let typical = steps[(steps.len() - 1) / 2];
+    // six significant digits (a step of `0.1 s`, not `0.09999999999999964 s`)
+    let sig = |v: f64| fmt_f64(format!("{v:.5e}").parse().unwrap_or(v));
     for k in 1..n {
         let step = t[k] - t[k - 1];
         if (step - typical).abs() / typical > tolerance {
@@ -158,15 +160,17 @@ pub fn read_series(path: &Path, time: &str, rates: &[String], tolerance: f64) ->
             let what = if step > typical {
                 let missing = (ratio.round() - 1.0).max(1.0);
                 format!(
-                    "a gap in the time stamps: {} s since the previous row, {ratio:.4} times the typical step {} s (about {missing:.0} sample(s) missing)",
-                    fmt_f64(step),
-                    fmt_f64(typical)
+                    "a gap in the time stamps: {} s since the previous row, {} times the typical step {} s (about {missing:.0} sample(s) missing)",
+                    sig(step),
+                    sig(ratio),
+                    sig(typical)
                 )
             } else {
                 format!(
-                    "a short step: {} s since the previous row, {ratio:.4} times the typical step {} s",
-                    fmt_f64(step),
-                    fmt_f64(typical)
+                    "a short step: {} s since the previous row, {} times the typical step {} s",
+                    sig(step),
+                    sig(ratio),
+                    sig(typical)
                 )
             };
             return Err(IoError::bad_value(

@@ -538,3 +538,50 @@ fn coupled_extension_surfaces_are_checked() {
     m.rate_derivative_degrees = None; // the model's (1, 1): 6 values each, not 1
     bad(m, "d_xx");
 }
+
+/// A byte-order mark is accepted (as in every settings file); bytes that are not
+/// UTF-8, a fraction for an integer and brackets nested too deep are
+/// named at their line and column in the file's terms, in both kinds of model file.
+#[test]
+fn model_file_text_in_the_files_terms() {
+    use gyrowheel_estimator::coupled::file::CoupledModel;
+    let dir = tempfile::tempdir().unwrap();
+    let m = synthetic_model(3, 6);
+    let text = to_text(&m);
+    let p = write(&dir, "bom.ron", &format!("\u{feff}{text}"));
+    assert_eq!(load(&p).unwrap(), m);
+    assert_eq!(load::read_text(&p).unwrap(), text);
+    let mut bytes = text.clone().into_bytes();
+    let at = text.find("producer").unwrap();
+    bytes.insert(at, 0xff);
+    let p = dir.path().join("bytes.ron");
+    std::fs::write(&p, &bytes).unwrap();
+    let (line, col) = {
+        let before = &text[..at];
+        (
+            before.matches('\n').count() + 1,
+            before.rsplit('\n').next().unwrap().chars().count() + 1,
+        )
+    };
+    let e = load(&p).unwrap_err().to_string();
+    assert!(
+        e.starts_with(&format!("{}:{line}:{col}: ", p.display())) && e.contains("not UTF-8"),
+        "{e}"
+    );
+    let e = parse("frac.ron", &text.replacen("n_hidden: 6", "n_hidden: 4.5", 1))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("expected an integer") && e.contains("`4.5`"), "{e}");
+    let i = text.find("w1: [").unwrap() + 5;
+    let e = parse("deep.ron", &format!("{}{}", &text[..i], "[".repeat(200)))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("nested too deeply") && !e.contains("ron::") && !e.contains("recursion"),
+        "{e}"
+    );
+    let e = CoupledModel::parse(std::path::Path::new("c.ron"), "\u{feff}(format_version: 1.5)")
+        .unwrap_err()
+        .to_string();
+    assert!(e.starts_with("c.ron:1:") && e.contains("expected an integer"), "{e}");
+}

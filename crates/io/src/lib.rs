@@ -846,6 +846,42 @@ mod tests {
     }
 
     #[test]
+    fn bytes_that_are_not_utf8_are_named_by_line_and_column() {
+        // a header cell, a data cell (whole and streamed), a character split between
+        // two cells (each on its own is not UTF-8)
+        let e = Table::parse("t.csv", b"a,b\xff\n1,2\n").unwrap_err().to_string();
+        assert_eq!(
+            e,
+            "t.csv: line 1, column 2: not UTF-8 text (byte 0xff after 1 character(s) of the cell); save the file as UTF-8"
+        );
+        let text = b"# c\na,b\n1,2\n3,\xc3\xa9\xfe\n";
+        let e = Table::parse("t.csv", text).unwrap_err().to_string();
+        assert!(
+            e.starts_with("t.csv: line 4, column 2 `b`: not UTF-8 text (byte 0xfe after 1 character(s)"),
+            "{e}"
+        );
+        let mut r = TableReader::from_reader("t.csv", &text[..]).unwrap();
+        let mut row = RawRow::default();
+        assert!(r.read_row(&mut row).unwrap());
+        assert_eq!(r.read_row(&mut row).unwrap_err().to_string(), e);
+        let split = b"a,b\n\xc3,\xa9\n";
+        let e = Table::parse("t.csv", split).unwrap_err().to_string();
+        assert!(e.contains("line 2, column 1 `a`"), "{e}");
+        let mut r = TableReader::from_reader("t.csv", &split[..]).unwrap();
+        assert_eq!(r.read_row(&mut row).unwrap_err().to_string(), e);
+    }
+
+    #[test]
+    fn short_numbers_for_messages() {
+        assert_eq!(fmt_short(150.0), "150");
+        assert_eq!(fmt_short(-0.003458), "-0.003458");
+        assert_eq!(fmt_short(1e308), "1e308");
+        assert_eq!(fmt_short(-1e-300), "-1e-300");
+        assert_eq!(fmt_short(f64::NAN), "NaN");
+        assert_eq!(fmt_short(0.0), "0");
+    }
+
+    #[test]
     fn non_finite_output_is_refused_naming_line_and_column() {
         let d = tempfile::tempdir().unwrap();
         let p = d.path().join("o.csv");
