@@ -117,6 +117,16 @@ pub enum IoError {
     },
     #[error("cannot install the interrupt handler: {message}")]
     Signal { message: String },
+    /// A cell whose bytes are not UTF-8 text (`named` is `` `name` `` or empty).
+    #[error("{path}: line {line}, column {col_index}{named}: not UTF-8 text (byte 0x{byte:02x} after {chars} character(s) of the cell); save the file as UTF-8")]
+    NotUtf8 {
+        path: PathBuf,
+        line: u64,
+        col_index: usize,
+        named: String,
+        chars: usize,
+        byte: u8,
+    },
 }
 
 impl IoError {
@@ -277,18 +287,66 @@ pub(crate) fn line_of(lines: &std::sync::Mutex<Lines>, byte: u64) -> u64 {
     l.line + 1
 }
 
-/// Reads and checks the header: not empty, no column twice (a linear check).
+/// The fields of a record as text, or the first field that is not UTF-8 as an error
+/// at its line and column (named from `headers` when known), with the characters
+/// before the bad byte.
+pub(crate) fn utf8_record(
+    path: &Path,
+    headers: &[String],
+    rec: &csv::ByteRecord,
+    line: u64,
+) -> Result<csv::StringRecord, IoError> {
+    utf8_fields(path, headers, rec, line)?;
+    let mut s = csv::StringRecord::from_byte_record(rec.clone()).map_err(|e| IoError::Csv {
+        path: path.to_path_buf(),
+        line,
+        message: e.to_string(),
+    })?;
+    s.trim();
+    Ok(s)
+}
+
+/// Checks that every field of a record is UTF-8 text (each on its own: a character
+/// split between two fields is refused too); see [`utf8_record`].
+pub(crate) fn utf8_fields(
+    path: &Path,
+    headers: &[String],
+    rec: &csv::ByteRecord,
+    line: u64,
+) -> Result<(), IoError> {
+    for (i, f) in rec.iter().enumerate() {
+        if let Err(e) = std::str::from_utf8(f) {
+            let good = std::str::from_utf8(&f[..e.valid_up_to()]).unwrap_or("");
+            return Err(IoError::NotUtf8 {
+                path: path.to_path_buf(),
+                line,
+                col_index: i + 1,
+                named: headers
+                    .get(i)
+                    .map(|h| format!(" `{h}`"))
+                    .unwrap_or_default(),
+                chars: good.chars().count(),
+                byte: f[e.valid_up_to()],
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Reads and checks the header: not empty, not other than UTF-8, no column twice (a
+/// linear check).
 pub(crate) fn read_header<R: std::io::Read>(
     path: &Path,
     rdr: &mut csv::Reader<R>,
     line_of: impl FnOnce(u64) -> u64,
 ) -> Result<(Vec<String>, u64), IoError> {
-    let header_rec = rdr.headers().map_err(|e| csv_error(path, e))?.clone();
-    let header_line = header_rec
+    let bytes = rdr.byte_headers().map_err(|e| csv_error(path, e))?.clone();
+    let header_line = bytes
         .position()
         .map(|p| line_of(p.byte()))
         .unwrap_or(1)
         .max(1);
+    let header_rec = utf8_record(path, &[], &bytes, header_line)?;
     if header_rec.is_empty() || header_rec.iter().all(|h| h.is_empty()) {
         return Err(IoError::Empty {
             path: path.to_path_buf(),
@@ -342,7 +400,7 @@ impl Table {
         let (headers, header_line) = read_header(&path, &mut rdr, |b| line_of(&lines, b))?;
         let mut rows = Vec::new();
         let mut lines_of_rows = Vec::new();
-        for rec in rdr.records() {
+        for rec in rdr.byte_records() {
             let rec = rec.map_err(|e| csv_error(&path, e))?;
             let line = rec
                 .position()
@@ -351,6 +409,7 @@ impl Table {
             if rec.iter().all(|f| f.is_empty()) {
                 continue;
             }
+            let rec = utf8_record(&path, &headers, &rec, line)?;
             if rec.len() != headers.len() {
                 return Err(IoError::Csv {
                     path,
@@ -461,6 +520,18 @@ impl Table {
 /// Formats an `f64` with full round-trip precision.
 pub fn fmt_f64(v: f64) -> String {
     format!("{v:?}")
+}
+
+/// An `f64` for a message: its shortest round-trip digits, as written by people —
+/// plain (`150`, `0.01`) between 1e-5 and 1e16, with an exponent beyond (`1e308`, not
+/// a 309-digit number; `1e-300`, not 300 zeros).
+pub fn fmt_short(v: f64) -> String {
+    let a = v.abs();
+    if a == 0.0 || !a.is_finite() || (1e-5..1e16).contains(&a) {
+        format!("{v}")
+    } else {
+        format!("{v:?}")
+    }
 }
 
 /// A table built in memory and written atomically.
@@ -783,6 +854,42 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(!e.contains("line 0"), "{e}");
+    }
+
+    #[test]
+    fn bytes_that_are_not_utf8_are_named_by_line_and_column() {
+        // a header cell, a data cell (whole and streamed), a character split between
+        // two cells (each on its own is not UTF-8)
+        let e = Table::parse("t.csv", b"a,b\xff\n1,2\n").unwrap_err().to_string();
+        assert_eq!(
+            e,
+            "t.csv: line 1, column 2: not UTF-8 text (byte 0xff after 1 character(s) of the cell); save the file as UTF-8"
+        );
+        let text = b"# c\na,b\n1,2\n3,\xc3\xa9\xfe\n";
+        let e = Table::parse("t.csv", text).unwrap_err().to_string();
+        assert!(
+            e.starts_with("t.csv: line 4, column 2 `b`: not UTF-8 text (byte 0xfe after 1 character(s)"),
+            "{e}"
+        );
+        let mut r = TableReader::from_reader("t.csv", &text[..]).unwrap();
+        let mut row = RawRow::default();
+        assert!(r.read_row(&mut row).unwrap());
+        assert_eq!(r.read_row(&mut row).unwrap_err().to_string(), e);
+        let split = b"a,b\n\xc3,\xa9\n";
+        let e = Table::parse("t.csv", split).unwrap_err().to_string();
+        assert!(e.contains("line 2, column 1 `a`"), "{e}");
+        let mut r = TableReader::from_reader("t.csv", &split[..]).unwrap();
+        assert_eq!(r.read_row(&mut row).unwrap_err().to_string(), e);
+    }
+
+    #[test]
+    fn short_numbers_for_messages() {
+        assert_eq!(fmt_short(150.0), "150");
+        assert_eq!(fmt_short(-0.003458), "-0.003458");
+        assert_eq!(fmt_short(1e308), "1e308");
+        assert_eq!(fmt_short(-1e-300), "-1e-300");
+        assert_eq!(fmt_short(f64::NAN), "NaN");
+        assert_eq!(fmt_short(0.0), "0");
     }
 
     #[test]
