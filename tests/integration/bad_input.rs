@@ -116,6 +116,8 @@ pub(crate) fn coupled_ok() -> String {
         omega_z_surfaces: vec![],
         rate_derivative_surfaces: vec![],
         rate_derivative_degrees: None,
+        omega_z_max: None,
+        omega_dot_max: None,
     }
     .to_ron()
 }

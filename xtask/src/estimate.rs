@@ -701,6 +701,7 @@ fn estimate_part(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use anyhow::Context as _;
     use gyrowheel_estimator::synthetic::synthetic_model;
     use gyrowheel_estimator::{PaperEstimator, Telemetry};
     use gyrowheel_io::{Cell, Table, TableWriter};
