@@ -62,13 +62,18 @@ pub fn steady_condition(
 ) -> Result<Vec<RawRow>, RatetableError> {
     let rates = settings.rates.values();
     let mut out = Vec::with_capacity(rates.len() * settings.axes.len());
-    for &axis in &settings.axes {
-        for &w in &rates {
+    let lab = &settings.lab;
+    let per_condition = rates.len() * settings.axes.len();
+    for (a, &axis) in settings.axes.iter().enumerate() {
+        for (k, &w) in rates.iter().enumerate() {
+            // The true table motion (crate::lab): the indicated rate `w` is what is recorded.
+            let ripple =
+                lab.ripple_offset(settings.seed, index * per_condition + a * rates.len() + k);
             let cond = Condition {
                 phi_x: point.phi_x,
                 phi_y: point.phi_y,
                 omega_s: point.omega_s,
-                omega_c: axis.direction() * w,
+                omega_c: lab.true_rate(axis.direction(), w, ripple),
             };
             let s = steady_state_with(truth, &cond, settings.steady_points).map_err(|source| {
                 RatetableError::Steady {
@@ -107,7 +112,8 @@ pub fn run_condition(
     }
 }
 
-/// Runs the campaign: every condition of the grid (in parallel), then the fit of
+/// Runs the campaign: every condition of the grid (in parallel), the laboratory
+/// errors of `settings.lab` if any ([`crate::lab`], in test order), then the fit of
 /// Eq. (20) per condition. Results are collected in grid order, and the noise of
 /// each condition is seeded from (seed, condition index), so the output is
 /// bit-identical whatever the number of threads.
@@ -137,6 +143,9 @@ pub fn run_campaign(
     let mut raw = Vec::with_capacity(total * settings.axes.len() * settings.rates.values().len());
     for r in per {
         raw.extend(r?);
+    }
+    if !settings.lab.is_off() {
+        settings.lab.apply_to_currents(settings.seed, &mut raw)?;
     }
     let fits = fit_raw(&raw).map_err(|e| RatetableError::Fit {
         path: "(campaign)".into(),

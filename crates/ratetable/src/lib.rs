@@ -41,6 +41,7 @@ pub mod coupled;
 pub mod error;
 pub mod fit;
 pub mod grid;
+pub mod lab;
 pub mod profile;
 pub mod raw;
 pub mod settings;
@@ -53,9 +54,12 @@ pub use campaign::{
 pub use error::RatetableError;
 pub use fit::{campaign_table, fit_line, fit_raw, write_campaign, FitIssue, FitRow, LineFit};
 pub use grid::{Grid, GridPoint};
+pub use lab::{CurrentChannel, CurrentNoise, LabErrors};
 pub use raw::{parse_raw, raw_table, read_raw, write_raw, Axis, RawData, RawRow};
 pub use settings::{CampaignSettings, Method, TableRates};
 
+#[cfg(test)]
+mod lab_tests;
 #[cfg(test)]
 mod sim_tests;
 #[cfg(test)]

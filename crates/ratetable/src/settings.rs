@@ -2,6 +2,7 @@
 //! (De)serializable from RON (`assets/campaign.ron`); every field is optional and a
 //! missing one takes its default.
 use crate::error::RatetableError;
+use crate::lab::LabErrors;
 use crate::raw::Axis;
 use crate::sim::ClosedLoopSettings;
 use serde::{Deserialize, Serialize};
@@ -111,6 +112,10 @@ pub struct CampaignSettings {
     pub seed: u64,
     /// Settings of the closed-loop method.
     pub closed_loop: ClosedLoopSettings,
+    /// Laboratory errors ([`crate::lab`]): off by default, and then left out of the
+    /// settings' RON text, so that an ideal campaign's provenance is unchanged.
+    #[serde(skip_serializing_if = "LabErrors::is_default")]
+    pub lab: LabErrors,
 }
 
 impl Default for CampaignSettings {
@@ -122,6 +127,7 @@ impl Default for CampaignSettings {
             steady_points: gyrowheel_dynamics::steady::DEFAULT_POINTS,
             seed: 2017,
             closed_loop: ClosedLoopSettings::default(),
+            lab: LabErrors::default(),
         }
     }
 }
@@ -273,6 +279,13 @@ impl CampaignSettings {
         }
         if self.steady_points < 4 {
             return Err(bad("steady_points", "must be at least 4"));
+        }
+        self.lab.validate()?;
+        if !self.lab.is_off() && self.method != Method::Steady {
+            return Err(bad(
+                "lab",
+                "laboratory errors are simulated with the steady method only (the closed loop has its own sensor models)",
+            ));
         }
         self.closed_loop.validate()
     }
