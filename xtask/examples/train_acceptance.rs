@@ -8,8 +8,12 @@
 //!
 //!     cargo run --release -p xtask --example train_acceptance -- \
 //!         [--units 5] [--unit-seed 4242] [--seeds 1,2,3] [--config assets/train.ron] \
-//!         [--restarts N] [--n-eval 250] [--cv [--retrain] [--cv-generations G]]
+//!         [--restarts N] [--n-eval 250] [--cv [--retrain] [--cv-generations G]] \
+//!         [--sigma 0,1e-6,3e-6]
 //!
+//! `--sigma` runs every unit and seed at each σ (A) of current noise on each test
+//! mean (the campaign's lab errors, the noise drawn from the run's seed); the truth
+//! telemetry stays noise-free, so the error measured is the calibration's.
 //! `--cv` adds the accuracy estimate (the reference-surface method; `--retrain` the
 //! networks retrained on every fold) and the ratio of the estimated max to the true max.
 use anyhow::{Context, Result};
@@ -17,7 +21,7 @@ use gyrowheel_dynamics::steady::{steady_state, Condition};
 use gyrowheel_dynamics::{Deviation, Unit};
 use gyrowheel_estimator::{PaperEstimator, Telemetry};
 use gyrowheel_gaann::{derive_seed, CampaignData, NoObserver, TrainSettings};
-use gyrowheel_ratetable::{run_campaign, CampaignSettings, Grid, Silent};
+use gyrowheel_ratetable::{run_campaign, CampaignSettings, CurrentNoise, Grid, LabErrors, Silent};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha12Rng;
 
@@ -66,6 +70,8 @@ fn main() -> Result<()> {
     let seeds: Vec<u64> = seeds.split(',').filter_map(|s| s.parse().ok()).collect();
     let config: String = arg("--config", "assets/train.ron".to_string());
     let n_eval: usize = arg("--n-eval", 250);
+    let sigmas: String = arg("--sigma", "0".to_string());
+    let sigmas: Vec<f64> = sigmas.split(',').filter_map(|s| s.parse().ok()).collect();
     let mut settings = TrainSettings::from_ron(&std::fs::read_to_string(&config)?)?;
     if let Some(r) = std::env::args()
         .position(|x| x == "--restarts")
@@ -118,18 +124,6 @@ fn main() -> Result<()> {
     for (ui, dev) in devs.iter().enumerate().skip(first_unit) {
         let name = format!("u{ui}");
         let unit = Unit::with_deviation(&name, *dev)?;
-        let camp = run_campaign(&unit, &Grid::Paper, &CampaignSettings::default(), &Silent)?;
-        let f = &camp.fits;
-        let data = CampaignData {
-            source: name.clone(),
-            phi_x: f.iter().map(|f| f.phi_x).collect(),
-            phi_y: f.iter().map(|f| f.phi_y).collect(),
-            omega_s: f.iter().map(|f| f.omega_s).collect(),
-            delta_rex: f.iter().map(|f| f.delta_rex).collect(),
-            delta_rey: f.iter().map(|f| f.delta_rey).collect(),
-            k_tx: f.iter().map(|f| f.k_tx).collect(),
-            k_ty: f.iter().map(|f| f.k_ty).collect(),
-        };
         // Truth telemetry once per unit.
         let tele: Vec<(Telemetry, usize, f64)> = conds
             .iter()
@@ -162,7 +156,36 @@ fn main() -> Result<()> {
                 ))
             })
             .collect::<Result<_>>()?;
-        for &seed in &seeds {
+        for (&sigma, &seed) in sigmas
+            .iter()
+            .flat_map(|s| seeds.iter().map(move |d| (s, d)))
+        {
+            // The campaign with σ of current noise on each test mean (crate lab errors),
+            // its noise drawn from the run's seed; σ = 0 is the ideal campaign.
+            let cs = CampaignSettings {
+                seed,
+                lab: LabErrors {
+                    noise: if sigma > 0.0 {
+                        CurrentNoise::Sigma(sigma)
+                    } else {
+                        CurrentNoise::Off
+                    },
+                    ..LabErrors::default()
+                },
+                ..CampaignSettings::default()
+            };
+            let camp = run_campaign(&unit, &Grid::Paper, &cs, &Silent)?;
+            let f = &camp.fits;
+            let data = CampaignData {
+                source: name.clone(),
+                phi_x: f.iter().map(|f| f.phi_x).collect(),
+                phi_y: f.iter().map(|f| f.phi_y).collect(),
+                omega_s: f.iter().map(|f| f.omega_s).collect(),
+                delta_rex: f.iter().map(|f| f.delta_rex).collect(),
+                delta_rey: f.iter().map(|f| f.delta_rey).collect(),
+                k_tx: f.iter().map(|f| f.k_tx).collect(),
+                k_ty: f.iter().map(|f| f.k_ty).collect(),
+            };
             let t0 = std::time::Instant::now();
             let trained =
                 gyrowheel_gaann::train_paper_model_full(&data, &settings, seed, &mut NoObserver)
@@ -256,7 +279,7 @@ fn main() -> Result<()> {
                 .map(|a| (a.p95, a.max))
                 .unwrap_or((f64::NAN, f64::NAN));
             println!(
-                "{name} {seed} {:.2e} {:.2e} | {:.2e} {:.2e} ratio {:.2} |{nets} | {:.0}",
+                "{name} {seed} sigma {sigma:.1e} {:.2e} {:.2e} | {:.2e} {:.2e} ratio {:.2} |{nets} | {:.0}",
                 quantile(&e, 0.95),
                 e[e.len() - 1],
                 ep,

@@ -165,6 +165,15 @@ fn key(r: &RawRow) -> [u64; 3] {
 /// Every condition needs both axes, each with at least two distinct table rates and
 /// currents that vary.
 pub fn fit_raw(rows: &[RawRow]) -> Result<Vec<FitRow>, FitIssue> {
+    groups(rows)
+        .iter()
+        .map(|g| fit_condition(rows, g))
+        .collect()
+}
+
+/// The rows of each condition (φx, φy, ωs), grouped exactly, in order of first
+/// appearance (the order of [`fit_raw`]'s output).
+pub(crate) fn groups(rows: &[RawRow]) -> Vec<Vec<usize>> {
     let mut order: Vec<Vec<usize>> = Vec::new();
     let mut index: HashMap<[u64; 3], usize> = HashMap::new();
     for (i, r) in rows.iter().enumerate() {
@@ -174,7 +183,7 @@ pub fn fit_raw(rows: &[RawRow]) -> Result<Vec<FitRow>, FitIssue> {
         });
         order[g].push(i);
     }
-    order.iter().map(|g| fit_condition(rows, g)).collect()
+    order
 }
 
 fn fit_condition(rows: &[RawRow], group: &[usize]) -> Result<FitRow, FitIssue> {

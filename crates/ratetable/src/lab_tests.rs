@@ -319,3 +319,136 @@ fn roll_and_pitch_tilt_the_table_axis_towards_the_spin_axis() {
         }
     }
 }
+
+/// Every 7th paper condition: 41, the first at zero tilt.
+fn grid41() -> Grid {
+    Grid::paper_every(7)
+}
+
+fn run41(lab: LabErrors, rates: TableRates) -> CampaignResult {
+    let s = CampaignSettings {
+        lab,
+        rates,
+        ..CampaignSettings::default()
+    };
+    run_campaign(&Unit::design(), &grid41(), &s, &Silent).unwrap()
+}
+
+fn sigma_lab(sigma: f64) -> LabErrors {
+    LabErrors {
+        noise: CurrentNoise::Sigma(sigma),
+        ..LabErrors::default()
+    }
+}
+
+#[test]
+fn the_fit_infers_the_current_noise_and_the_standard_errors() {
+    let sigma = 1e-5;
+    let r = run41(sigma_lab(sigma), TableRates::default());
+    let d = diagnose(&r.raw, &r.fits);
+    // 41 conditions × 2 axes × (11 − 3) = 656 degrees of freedom: ±2.8 % (1σ).
+    assert_eq!(d.dof, 656);
+    assert!(
+        (d.sigma_current / sigma - 1.0).abs() < 0.12,
+        "{}",
+        d.sigma_current
+    );
+    // se(k) = s/√S_uu with s = k σ and S_uu = S_ωω/k²: k² σ/√S_ωω, S_ωω = 0.011.
+    let mut ratio = 0.0;
+    for (c, f) in d.conditions.iter().zip(&r.fits) {
+        ratio += c.x.se_k / (f.k_ty * f.k_ty * sigma / 0.011f64.sqrt());
+        // At the ends of ±0.05 rad/s the 1σ rate error is k σ √(1/11 + 0.05²/0.011).
+        let end = f.k_ty * d.sigma_current * (1.0f64 / 11.0 + 0.0025 / 0.011).sqrt();
+        assert!(
+            (c.x.rate_sd / end - 1.0).abs() < 0.02,
+            "{} {end}",
+            c.x.rate_sd
+        );
+    }
+    ratio /= d.conditions.len() as f64;
+    // Each se is from 9 degrees of freedom (±24 %); the mean of 41: ±4 %.
+    assert!((ratio - 1.0).abs() < 0.15, "{ratio}");
+    // Noise, not structure: the quadratic part is within the noise.
+    assert!(d.nonlinearity_f < d.nonlinearity_threshold, "{d:?}");
+    assert_eq!(d.n_outliers, 0);
+    // Monotonic rates: a drift cannot show in the residuals.
+    assert_eq!(d.drift_groups, 0);
+    assert!(d.drift_t.is_nan());
+}
+
+#[test]
+fn clean_data_shows_its_nonlinearity_as_structure_and_almost_no_noise() {
+    let r = run41(LabErrors::default(), TableRates::default());
+    let d = diagnose(&r.raw, &r.fits);
+    assert!(d.sigma_current < 1e-9, "{}", d.sigma_current);
+    // The residuals of Eq. (20) on a simulated table are its second-order term.
+    assert!(d.nonlinearity_f > d.nonlinearity_threshold, "{d:?}");
+    let rms = (r
+        .fits
+        .iter()
+        .map(|f| f.rms_x.powi(2) + f.rms_y.powi(2))
+        .sum::<f64>()
+        / (2 * r.fits.len()) as f64)
+        .sqrt();
+    assert!(
+        (d.nonlinearity_rms / rms - 1.0).abs() < 0.05,
+        "{} {rms}",
+        d.nonlinearity_rms
+    );
+    // The yaw of an ideal mount is zero.
+    assert!(d.yaw.abs() < 1e-12 && d.yaw_conditions == 1, "{}", d.yaw);
+}
+
+#[test]
+fn an_outlier_a_drift_and_a_yaw_are_found() {
+    let sigma = 3e-6;
+    let mut r = run41(sigma_lab(sigma), TableRates::default());
+    // Row 100: condition 4 (rows 88 … 109), its 13th test, on the y axis (read: i_x).
+    assert_eq!(r.raw[100].axis, Axis::Y);
+    r.raw[100].i_x += 1e-4;
+    let fits = fit_raw(&r.raw).unwrap();
+    let d = diagnose(&r.raw, &fits);
+    assert!(
+        d.n_outliers >= 1 && d.outliers[0].row == 100,
+        "{:?}",
+        d.outliers
+    );
+    // The rates in a shuffled order: a drift shows across the test order.
+    let shuffled = TableRates::List(vec![
+        0.0, 0.05, -0.05, 0.02, -0.03, 0.04, -0.01, 0.01, -0.04, 0.03, -0.02,
+    ]);
+    let still = run41(sigma_lab(sigma), shuffled.clone());
+    let ds = diagnose(&still.raw, &still.fits);
+    assert_eq!(ds.drift_groups, 82);
+    assert!(ds.drift_t.abs() < 4.0, "{}", ds.drift_t);
+    let drifting = run41(
+        LabErrors {
+            drift: Drift { x: 2e-8, y: 2e-8 },
+            ..sigma_lab(sigma)
+        },
+        shuffled,
+    );
+    let dd = diagnose(&drifting.raw, &drifting.fits);
+    // 2e-8 A/s × 20 s per test = 4e-7 A per test; its standard error here is about
+    // σ/√Σp̃² ≈ 3e-6/√8000 = 3.4e-8 A (t ≈ 12).
+    assert!(dd.drift_t > 6.0, "{}", dd.drift_t);
+    assert!(
+        (dd.drift_per_test / 4e-7 - 1.0).abs() < 0.3,
+        "{}",
+        dd.drift_per_test
+    );
+    // The mount's yaw from the zero-tilt cross slopes.
+    let gamma = 2e-3;
+    let yawed = run41(
+        LabErrors {
+            misalignment: Misalignment {
+                z: gamma,
+                ..Misalignment::default()
+            },
+            ..LabErrors::default()
+        },
+        TableRates::default(),
+    );
+    let dy = diagnose(&yawed.raw, &yawed.fits);
+    assert!((dy.yaw / gamma.sin() - 1.0).abs() < 1e-3, "{}", dy.yaw);
+}

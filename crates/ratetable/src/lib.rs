@@ -38,6 +38,7 @@
 
 pub mod campaign;
 pub mod coupled;
+pub mod diagnostics;
 pub mod error;
 pub mod fit;
 pub mod grid;
@@ -51,6 +52,7 @@ pub use campaign::{
     compare_methods, run_campaign, run_condition, CampaignResult, MethodComparison, Observer,
     Progress, Silent,
 };
+pub use diagnostics::{diagnose, FitDiagnostics};
 pub use error::RatetableError;
 pub use fit::{campaign_table, fit_line, fit_raw, write_campaign, FitIssue, FitRow, LineFit};
 pub use grid::{Grid, GridPoint};
