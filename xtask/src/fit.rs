@@ -1,11 +1,14 @@
-//! `cargo xtask fit --raw R --output O`: the least-squares fit of Eq. (20) to a raw
-//! rate-table file (simulated or measured in a lab, same format: columns by name,
-//! extra columns allowed); writes campaign.csv and its provenance sidecar. A
-//! malformed file gets an error naming the file and the line, and nothing is written.
+//! `cargo xtask fit --raw R --output O [--target T] [--share S]`: the least-squares
+//! fit of Eq. (20) to a raw rate-table file (simulated or measured in a lab, same
+//! format: columns by name, extra columns allowed); writes campaign.csv and its
+//! provenance sidecar, and beside it `<stem>.fit.json` (with its sidecar): the fit's
+//! diagnostics (gyrowheel_ratetable::diagnostics, docs/lab.md) and the warnings
+//! printed. A malformed file gets an error naming the file and the line, and nothing
+//! is written.
 use anyhow::{Context, Result};
 use gyrowheel_io::Provenance;
-use gyrowheel_ratetable::{campaign_table, read_raw};
-use std::path::PathBuf;
+use gyrowheel_ratetable::{campaign_table, diagnose, read_raw, FitDiagnostics, RawRow};
+use std::path::{Path, PathBuf};
 
 /// Arguments of `cargo xtask fit`.
 #[derive(clap::Args, Debug)]
@@ -16,13 +19,147 @@ pub struct Args {
     /// Output campaign table (CSV).
     #[arg(long)]
     pub output: PathBuf,
+    /// Target accuracy of the calibrated rate, rad/s (the warnings' reference).
+    #[arg(long, default_value_t = 1e-6)]
+    pub target: f64,
+    /// Share of the target that the noise (or a structure in the residuals) may cost
+    /// before a warning.
+    #[arg(long, default_value_t = 0.25)]
+    pub share: f64,
+}
+
+/// The diagnostics file written beside `output`: `<stem>.fit.json`.
+pub fn diagnostics_path(output: &Path) -> PathBuf {
+    let stem = output
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "campaign".into());
+    output.with_file_name(format!("{stem}.fit.json"))
+}
+
+/// The warnings of a campaign's diagnostics against a target accuracy (rad/s) and the
+/// share of it the noise or a structure may cost. The noise's cost is 3 × the largest
+/// per-condition 1σ rate error through Eq. (28) (a near-worst value over a grid of
+/// conditions, before the networks smooth across them).
+pub fn warnings(d: &FitDiagnostics, rows: &[RawRow], target: f64, share: f64) -> Vec<String> {
+    let budget = share * target;
+    let mut w = Vec::new();
+    if 3.0 * d.rate_sd_max > budget {
+        w.push(format!(
+            "the current noise inferred from the residuals ({:.2e} A per test mean) costs up to {:.2e} rad/s (3 x {:.2e}, 1 sigma at the worst condition, through Eq. (28)) per condition: more than {:.0} % of the target {:.1e} rad/s; average longer per test (the noise falls as 1/sqrt(dwell)) or use more table rates",
+            d.sigma_current,
+            3.0 * d.rate_sd_max,
+            d.rate_sd_max,
+            100.0 * share,
+            target
+        ));
+    }
+    if d.nonlinearity_f > d.nonlinearity_threshold && d.nonlinearity_rms > budget {
+        w.push(format!(
+            "the residuals are not noise: a quadratic in the current explains them (F = {:.3e} > {:.2}), RMS {:.2e} rad/s, more than {:.0} % of the target; check the table rates' range and the rate scale",
+            d.nonlinearity_f, d.nonlinearity_threshold, d.nonlinearity_rms, 100.0 * share
+        ));
+    }
+    let big: Vec<_> = d
+        .outliers
+        .iter()
+        .filter(|o| o.residual.abs() > 0.1 * target)
+        .collect();
+    if !big.is_empty() {
+        let list: Vec<String> = big
+            .iter()
+            .take(5)
+            .map(|o| {
+                let r = &rows[o.row];
+                format!(
+                    "test {} ({} axis, phi_x {}, phi_y {}, omega_s {}, rate {}: residual {:.2e} rad/s, {:.0} sigma)",
+                    o.row + 1,
+                    r.axis.name(),
+                    r.phi_x,
+                    r.phi_y,
+                    r.omega_s,
+                    r.table_rate,
+                    o.residual,
+                    o.z
+                )
+            })
+            .collect();
+        w.push(format!(
+            "{} test(s) far outside the noise (|z| > 5): {}; repeat them",
+            big.len(),
+            list.join("; ")
+        ));
+    }
+    if d.drift_t.abs() > 5.0 {
+        w.push(format!(
+            "the residuals drift across the test order: {:.2e} A per test (t = {:.1}, {} condition-axes): the current offsets are not stable over a condition",
+            d.drift_per_test, d.drift_t, d.drift_groups
+        ));
+    }
+    // The mount's yaw: significant when the zero-tilt cross slopes agree.
+    if d.yaw_conditions > 0 && d.yaw.abs() > 1e-5 {
+        w.push(format!(
+            "the zero-tilt cross slopes show a mount yaw of {:.2e} rad (sd {:.1e} over {} condition(s)): the unit is turned about its spin axis on the table",
+            d.yaw, d.yaw_sd, d.yaw_conditions
+        ));
+    }
+    w
+}
+
+/// The printed summary of the diagnostics.
+pub fn summary(d: &FitDiagnostics) -> String {
+    let mut s = format!(
+        "fit: current noise inferred {:.2e} A per test mean ({} degrees of freedom); 1 sigma rate error through Eq. (28) per condition: max {:.2e}, RMS {:.2e} rad/s\n",
+        d.sigma_current, d.dof, d.rate_sd_max, d.rate_sd_rms
+    );
+    s += &format!(
+        "fit: residual structure: quadratic part RMS {:.2e} rad/s (F = {:.3e}, noise would give < {:.2}); {} test(s) beyond 5 sigma of the noise (largest residual {:.2e} rad/s); ",
+        d.nonlinearity_rms,
+        d.nonlinearity_f,
+        d.nonlinearity_threshold,
+        d.n_outliers,
+        d.outliers.first().map_or(0.0, |o| o.residual.abs())
+    );
+    if d.drift_groups > 0 {
+        s += &format!(
+            "drift {:.2e} A per test (t = {:.1})\n",
+            d.drift_per_test, d.drift_t
+        );
+    } else {
+        s += "drift not testable (every condition's rates run in monotonic order: a linear drift is absorbed into k)\n";
+    }
+    if d.yaw_conditions > 0 {
+        s += &format!(
+            "fit: mount yaw from the zero-tilt cross slopes {:.2e} rad (sd {:.1e}, {} condition(s))\n",
+            d.yaw, d.yaw_sd, d.yaw_conditions
+        );
+    }
+    s
 }
 
 pub fn run(args: Args) -> Result<()> {
-    gyrowheel_io::check_distinct(&[("--raw", &args.raw)], &[("--output", &args.output)])?;
+    for (name, v) in [("--target", args.target), ("--share", args.share)] {
+        if !(v.is_finite() && v > 0.0) {
+            anyhow::bail!("{name} {v}: must be a positive finite number");
+        }
+    }
+    let diag_path = diagnostics_path(&args.output);
+    gyrowheel_io::check_distinct(
+        &[("--raw", &args.raw)],
+        &[("--output", &args.output), ("--output", &diag_path)],
+    )?;
     let data = read_raw(&args.raw)?;
     let fits = data.fit()?;
     let table = campaign_table(&fits);
+    let diag = diagnose(&data.rows, &fits);
+    let warns = warnings(&diag, &data.rows, args.target, args.share);
+    let json = serde_json::to_string_pretty(&serde_json::json!({
+        "target": args.target,
+        "share": args.share,
+        "warnings": warns,
+        "diagnostics": diag,
+    }))
+    .context("diagnostics serialize")?;
     if let Some(dir) = args.output.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir)
             .with_context(|| format!("{}: cannot create the output directory", dir.display()))?;
@@ -39,12 +176,18 @@ pub fn run(args: Args) -> Result<()> {
         }),
     };
     table.write_set(&args.output, &provenance)?;
+    gyrowheel_io::write_set(&diag_path, json.as_bytes(), &provenance)?;
     eprintln!(
-        "fit: {} conditions from {} tests -> {}",
+        "fit: {} conditions from {} tests -> {} (diagnostics: {})",
         fits.len(),
         data.rows.len(),
-        args.output.display()
+        args.output.display(),
+        diag_path.display()
     );
+    eprint!("{}", summary(&diag));
+    for w in &warns {
+        eprintln!("fit: WARNING: {w}");
+    }
     Ok(())
 }
 
@@ -94,8 +237,11 @@ mod tests {
         run(Args {
             raw,
             output: out.clone(),
+            target: 1e-6,
+            share: 0.25,
         })
         .unwrap();
+        assert!(d.path().join("sub/campaign.fit.json").exists());
         let t = gyrowheel_io::Table::read(&out).unwrap();
         assert_eq!(t.len(), 1);
         assert_eq!(t.f64_column("k_ty").unwrap()[0], 0.05);
@@ -126,6 +272,8 @@ mod tests {
             let e = run(Args {
                 raw,
                 output: out.clone(),
+                target: 1e-6,
+                share: 0.25,
             })
             .unwrap_err()
             .to_string();
