@@ -205,6 +205,14 @@ fn main() -> Result<()> {
                 None
             };
             let model = &trained.model;
+            for n in &trained.networks {
+                if !n.collapse_reasons.is_empty() {
+                    println!(
+                        "   kept network collapsed: {}",
+                        n.collapse_reasons.join("; ")
+                    );
+                }
+            }
             // Held-out split rows (validation + test) with the final networks.
             let mut ho: Vec<f64> = Vec::new();
             for &r in trained.split.validation.iter().chain(&trained.split.test) {

@@ -116,6 +116,46 @@ impl FittedNetwork {
     }
 }
 
+/// The data's noise floor in mapped target units: the residual variance, with the
+/// degrees of freedom counted (SS/(n − p)), of a least-squares Chebyshev surface
+/// T_a(x) T_b(y) T_c(z), a + b ≤ 4, c ≤ 3 (the accuracy estimate's reference basis)
+/// over the mapped inputs of `rows`. A smooth target leaves only the surface's lack of
+/// fit (far below the collapse threshold); noise on the target leaves its variance.
+/// 0 for other than three inputs or too few rows.
+pub fn noise_floor(
+    data: &Dataset,
+    rows: &[usize],
+    input_map: &[MinMax],
+    target_map: &MinMax,
+) -> f64 {
+    let basis = gyrowheel_estimator::coupled::ChebBasis {
+        deg_xy: 4,
+        deg_z: 3,
+    };
+    let p = basis.n_terms();
+    if data.inputs.len() != 3 || rows.len() <= p + 10 {
+        return 0.0;
+    }
+    let set = MappedSet::new(data, rows, input_map, target_map);
+    let mut u = vec![0.0; set.n_inputs];
+    let mut a = nalgebra::DMatrix::zeros(set.n, p);
+    let mut row = vec![0.0; p];
+    for s in 0..set.n {
+        set.row(s, &mut u);
+        basis.eval(u[0], u[1], u[2], &mut row);
+        for (j, v) in row.iter().enumerate() {
+            a[(s, j)] = *v;
+        }
+    }
+    let b = nalgebra::DVector::from_fn(set.n, |s, _| set.t[s]);
+    let svd = a.clone().svd(true, true);
+    let Ok(sol) = svd.solve(&b, 1e-12 * svd.singular_values.max()) else {
+        return 0.0;
+    };
+    let r = &a * sol - b;
+    r.norm_squared() / (set.n - p) as f64
+}
+
 /// MSE (mapped and physical) and R of a parameter vector on some rows.
 pub fn split_metrics(
     layout: &Layout,
@@ -161,15 +201,47 @@ pub fn diagnose(
     output_spread: f64,
     c: &CollapseSettings,
 ) -> Vec<String> {
+    diagnose_with_floor(metrics, training, output_spread, c, 0.0)
+}
+
+/// How many times the data's own noise floor (mapped MSE) a training MSE may reach
+/// before it counts as "did not fit": a network trained by trainbr on noisy data ends
+/// near the floor (1 − γ/n of it), so 10 × leaves a wide margin while a constant
+/// output of a target with any structure sits far above.
+pub const NOISE_FLOOR_FACTOR: f64 = 10.0;
+
+/// [`diagnose`] with the training-MSE rule relative to the data's noise floor: the
+/// threshold is max(`train_mse_max`, [`NOISE_FLOOR_FACTOR`] × `floor`), `floor` the
+/// mapped MSE a smooth model leaves ([`noise_floor`]). On noise-free data the floor is
+/// far below `train_mse_max` / 10 and the rule is the absolute one.
+pub fn diagnose_with_floor(
+    metrics: &Metrics,
+    training: &Training,
+    output_spread: f64,
+    c: &CollapseSettings,
+    floor: f64,
+) -> Vec<String> {
     let mut why = Vec::new();
     let m = metrics.mse_mapped;
+    let limit = if floor.is_finite() {
+        c.train_mse_max.max(NOISE_FLOOR_FACTOR * floor)
+    } else {
+        c.train_mse_max
+    };
     if !m.train.is_finite() {
         why.push(format!("training MSE is {}", m.train));
-    } else if m.train > c.train_mse_max {
-        why.push(format!(
-            "training MSE {:.3e} > collapse.train_mse_max {} (did not fit)",
-            m.train, c.train_mse_max
-        ));
+    } else if m.train > limit {
+        if limit > c.train_mse_max {
+            why.push(format!(
+                "training MSE {:.3e} > {NOISE_FLOOR_FACTOR} x the data's noise floor {:.3e} (did not fit)",
+                m.train, floor
+            ));
+        } else {
+            why.push(format!(
+                "training MSE {:.3e} > collapse.train_mse_max {} (did not fit)",
+                m.train, c.train_mse_max
+            ));
+        }
     }
     if !(training.gamma >= c.gamma_min) {
         why.push(format!(
@@ -370,7 +442,8 @@ pub fn fit_network(
     };
     let all_rows: Vec<usize> = (0..n_rows).collect();
     let spread = output_spread(&layout, &x, data, &all_rows, &input_map, &target_map);
-    let collapse_reasons = diagnose(&metrics, &training, spread, &s.collapse);
+    let floor = noise_floor(data, &train_rows, &input_map, &target_map);
+    let collapse_reasons = diagnose_with_floor(&metrics, &training, spread, &s.collapse, floor);
     observer.observe(
         net,
         &Event::Finished {

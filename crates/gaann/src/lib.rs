@@ -57,7 +57,10 @@ pub mod trainbr;
 pub use accuracy::{estimate_accuracy, estimate_accuracy_retrain, Reference};
 pub use data::{fit_minmax, map_value, unmap_value, Dataset, MappedSet, Split};
 pub use error::GaannError;
-pub use fit::{diagnose, fit_network, output_spread, pearson, split_metrics, FittedNetwork};
+pub use fit::{
+    diagnose, diagnose_with_floor, fit_network, noise_floor, output_spread, pearson, split_metrics,
+    FittedNetwork, NOISE_FLOOR_FACTOR,
+};
 pub use gyrowheel_estimator::model::{AccuracyEstimate, FoldRecord, RestartRecord};
 pub use mlp::{hidden_neuron_check, Layout, Warning};
 pub use observer::{Event, NoObserver, Observer};

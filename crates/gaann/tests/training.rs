@@ -535,11 +535,13 @@ fn reference_accuracy_is_exact_on_a_surface_it_can_represent_and_sees_a_broken_n
 fn every_restart_collapsed_gets_extra_restarts_and_the_reference_choice_keeps_records_consistent() {
     let d = synthetic_campaign();
     // Thresholds no training can meet: every restart counts as failed, so each network
-    // gets its extra restarts, then keeps the best of all (flagged collapsed).
+    // gets its extra restarts, then keeps the best of all (flagged collapsed). (The
+    // training-MSE rule cannot be forced so: its threshold is at least 10 × the data's
+    // noise floor; the γ rule can.)
     let mut s = reduced(Init::Ga);
     s.restarts = 2;
     s.extra_restarts = 2;
-    s.collapse.train_mse_max = 1e-300;
+    s.collapse.gamma_min = 1e300;
     let t = train_paper_model_full(&d, &s, 5, &mut NoObserver).unwrap();
     for n in &t.networks {
         assert_eq!(n.training.restarts.len(), 4, "2 restarts + 2 extra");
