@@ -93,6 +93,28 @@ fn main() {
     println!(
         "coupled-second-order model (benches/data/coupled.ron): batch {cb:.1} ns/estimate, single {cs:.1} ns, latency {cl:.1} ns"
     );
+    let mut k = 0;
+    let cc = min_ns(reps / 4 + 1, 1000, || {
+        k = (k + 1) & 1023;
+        let t = black_box(&cin[k]);
+        black_box(cst.coefficients(t.phi_x, t.phi_y, t.omega_s));
+    });
+    let cm: Vec<_> = cin
+        .iter()
+        .map(|t| cst.coefficients(t.phi_x, t.phi_y, t.omega_s))
+        .collect();
+    let ci = min_ns(reps / 4 + 1, 1000, || {
+        k = (k + 1) & 1023;
+        black_box(black_box(&cm[k]).invert([cin[k].i_x, cin[k].i_y]));
+    });
+    let ce = min_ns(reps / 4 + 1, 1000, || {
+        k = (k + 1) & 1023;
+        let t = black_box(&cin[k]);
+        black_box(cst.envelope().check(t.phi_x, t.phi_y, t.omega_s));
+    });
+    println!(
+        "  its parts, single: the 12 surfaces {cc:.1} ns, the inversion {ci:.1} ns, the envelope test {ce:.1} ns"
+    );
 
     let x: Vec<f64> = (0..1024).map(|i| (i as f64 - 512.0) / 100.0).collect();
     let mut y = vec![0.0; 1024];

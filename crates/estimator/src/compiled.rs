@@ -307,28 +307,86 @@ fn check_net(net: NetId, p: &NetParams<'_>) -> Result<(), ModelError> {
     Ok(())
 }
 
+/// The checks of [`PaperEstimator::with_baseline`].
+fn check_baseline(coef: &[&[f64]; 4]) -> Result<(), ModelError> {
+    for (m, c) in coef.iter().enumerate() {
+        if c.is_empty() {
+            continue;
+        }
+        let kind = BaselineKind::of_slot(m);
+        let net = NetId::ALL[m];
+        if c.len() != kind.len() {
+            return Err(ModelError::Length {
+                net,
+                field: "baseline",
+                found: c.len(),
+                expected: kind.len(),
+            });
+        }
+        if let Some((index, &value)) = c.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+            return Err(ModelError::NonFinite {
+                net,
+                field: "baseline",
+                index,
+                value,
+            });
+        }
+    }
+    Ok(())
+}
+
 impl PaperEstimator {
     /// Compiles the four networks `[δ_rex, δ_rey, k_tx, k_ty]` (Eq. 26 order) and the
     /// envelope, after checking them: `n_inputs = 3`, `1 ≤ n_hidden ≤ MAX_HIDDEN`,
     /// lengths `w1 = 3·n_h`, `b1 = w2 = n_h`, `input_map = 3`, all weights finite,
     /// ranges finite and not inverted, envelope valid.
     pub fn new(nets: [NetParams<'_>; 4], envelope: EnvelopeLimits) -> Result<Self, ModelError> {
+        let mut slot = core::mem::MaybeUninit::uninit();
+        Self::init_in_place(&mut slot, nets, envelope, [&[]; 4])?;
+        // SAFETY: `init_in_place` returned Ok: the object is initialized.
+        Ok(unsafe { slot.assume_init() })
+    }
+
+    /// [`PaperEstimator::new`] followed by [`PaperEstimator::with_baseline`], built in
+    /// the caller's storage (a `static`, a `Box::new_uninit`, a C caller's object):
+    /// every argument is checked first, then the object is written in place, so the
+    /// stack holds no copy of it. On error nothing is written.
+    pub fn init_in_place<'a>(
+        slot: &'a mut core::mem::MaybeUninit<Self>,
+        nets: [NetParams<'_>; 4],
+        envelope: EnvelopeLimits,
+        baseline: [&[f64]; 4],
+    ) -> Result<&'a mut Self, ModelError> {
         for (id, p) in NetId::ALL.iter().zip(nets.iter()) {
             check_net(*id, p)?;
         }
         let envelope = EnvelopeCheck::new(envelope)?;
-        let mut chunks = [Chunk::default(); MAX_CHUNKS];
-        let mut heads = [Head::default(); 4];
-        let mut head_v = HeadVectors::default();
+        check_baseline(&baseline)?;
+        let p = slot.as_mut_ptr();
+        // SAFETY: `p` is valid for writes of a `PaperEstimator`; every field of it is
+        // plain data (f64, usize, bool arrays and structs of them) for which zero bytes
+        // are a valid value (0.0, 0, false), so after the fill it is initialized.
+        let e = unsafe {
+            p.write_bytes(0, 1);
+            &mut *p
+        };
+        e.envelope = envelope;
+        e.fill(&nets);
+        e.set_baseline(&baseline);
+        Ok(e)
+    }
+
+    /// Writes the compiled networks into a zeroed object (checked arguments).
+    fn fill(&mut self, nets: &[NetParams<'_>; 4]) {
         let mut n_lanes = 0usize;
         for (m, p) in nets.iter().enumerate() {
             let maps: [(f64, f64, f64); N_INPUTS] =
                 core::array::from_fn(|i| map_params(p.input_map[i]));
-            for j in 0..p.n_hidden {
+            for j in 0..p.n_hidden.min(MAX_HIDDEN) {
                 // neuron-major, network-minor: lane 4j + m
                 let lane = lane_of(m, j);
                 n_lanes = n_lanes.max(lane + 1);
-                let ch = &mut chunks[lane / CHUNK];
+                let ch = &mut self.chunks[(lane / CHUNK) % MAX_CHUNKS];
                 let k = lane % CHUNK;
                 for (i, &(g, _, c)) in maps.iter().enumerate() {
                     ch.c[i][k] = c;
@@ -338,66 +396,46 @@ impl PaperEstimator {
                 ch.v[k] = p.w2[j];
             }
             let (_, h, c) = map_params(p.target_map);
-            heads[m] = Head {
+            self.heads[m] = Head {
                 n: p.n_hidden,
                 c_in: core::array::from_fn(|i| maps[i].2),
             };
-            head_v.b2[m] = p.b2;
-            head_v.h[m] = h;
-            head_v.c[m] = c;
+            self.head_v.b2[m] = p.b2;
+            self.head_v.h[m] = h;
+            self.head_v.c[m] = c;
         }
         // every lane, padding included, holds its network's centres (lane 4j + m), so
         // that x − c is the same vector for every chunk; padding lanes have zero weights
         for (l, ch) in (0..MAX_LANES).map(|l| (l, l / CHUNK)) {
             for i in 0..N_INPUTS {
-                chunks[ch].c[i][l % CHUNK] = heads[l % 4].c_in[i];
+                self.chunks[ch].c[i][l % CHUNK] = self.heads[l % 4].c_in[i];
             }
         }
-        Ok(PaperEstimator {
-            chunks,
-            n_chunks: n_lanes.div_ceil(CHUNK),
-            heads,
-            head_v,
-            envelope,
-            baseline: [[0.0; N_BASE]; 4],
-            base_t: [[0.0; 4]; N_BASE],
-            has_baseline: false,
-        })
+        self.n_chunks = n_lanes.div_ceil(CHUNK);
     }
 
     /// Adds the physics-shaped baselines of [`crate::baseline`] under the networks, in
     /// Eq. (26) order; an empty slice leaves that network without one. Each non-empty
     /// slice must have the length of its kind and finite values.
     pub fn with_baseline(mut self, coef: [&[f64]; 4]) -> Result<Self, ModelError> {
+        check_baseline(&coef)?;
+        self.set_baseline(&coef);
+        Ok(self)
+    }
+
+    /// Stores checked baselines.
+    fn set_baseline(&mut self, coef: &[&[f64]; 4]) {
         for (m, c) in coef.iter().enumerate() {
             if c.is_empty() {
                 continue;
             }
-            let kind = BaselineKind::of_slot(m);
-            let net = NetId::ALL[m];
-            if c.len() != kind.len() {
-                return Err(ModelError::Length {
-                    net,
-                    field: "baseline",
-                    found: c.len(),
-                    expected: kind.len(),
-                });
-            }
-            if let Some((index, &value)) = c.iter().enumerate().find(|(_, v)| !v.is_finite()) {
-                return Err(ModelError::NonFinite {
-                    net,
-                    field: "baseline",
-                    index,
-                    value,
-                });
-            }
-            self.baseline[m][..c.len()].copy_from_slice(c);
-            for (j, v) in c.iter().enumerate() {
+            let n = c.len().min(N_BASE);
+            self.baseline[m][..n].copy_from_slice(&c[..n]);
+            for (j, v) in c.iter().take(N_BASE).enumerate() {
                 self.base_t[j][m] = *v;
             }
             self.has_baseline = true;
         }
-        Ok(self)
     }
 
     /// The baselines at x (0 where a network has none): the features once, the four
@@ -812,7 +850,7 @@ macro_rules! multiversion {
 }
 
 #[inline]
-fn best_isa() -> Isa {
+pub(crate) fn best_isa() -> Isa {
     #[cfg(all(feature = "std", target_arch = "x86_64"))]
     {
         use std::sync::atomic::{AtomicU8, Ordering};

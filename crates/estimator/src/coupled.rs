@@ -31,9 +31,13 @@
 //! # Coefficient layout
 //! `c[2 j + k]` with j = 0 b, 1 a_·x, 2 a_·y, 3 q_·xx, 4 q_·yy, 5 q_·xy and k = 0 for
 //! i_x, 1 for i_y.
-use crate::compiled::{RateColumns, RateEstimate, RateEstimator, Telemetry, TelemetryColumns};
+use crate::compiled::{
+    best_isa, Isa, RateColumns, RateEstimate, RateEstimator, Telemetry, TelemetryColumns,
+};
 use crate::envelope::{EnvelopeCheck, EnvelopeFlags, EnvelopeLimits};
 use crate::error::BatchError;
+use crate::tanh::{madd, FUSED};
+use core::mem::MaybeUninit;
 
 /// Number of model coefficients per condition.
 pub const N_COEF: usize = 12;
@@ -89,18 +93,50 @@ impl SecondOrder {
     /// (|Q ω²| ≪ |A ω| in the envelope), so the iteration converges in 2–3 steps; it
     /// runs a fixed maximum of 8 and returns `None` if the Jacobian is singular or the
     /// result is not finite.
+    ///
+    /// Each step is one fused 2×2 solve: with `d = b − i` computed once, the residual
+    /// `r_k = d_k + ωx (a_kx + q_kxx ωx + q_kxy ωy) + ωy (a_ky + q_kyy ωy)` and the
+    /// Jacobian share their inner multiply-adds, and the step is
+    /// `(J⁻¹ r) = adj(J) r · (1/det J)` (one division). The first step, from ω = 0,
+    /// is the linear solution itself (`r = d`, `J = A`).
+    #[inline(always)]
     pub fn invert(&self, i: [f64; 2]) -> Option<[f64; 2]> {
-        let mut w = [0.0; 2];
-        for _ in 0..8 {
-            let f = self.currents(w);
-            let r = [f[0] - i[0], f[1] - i[1]];
-            let j = self.jacobian(w);
-            let det = j[0][0] * j[1][1] - j[0][1] * j[1][0];
+        let c = &self.c;
+        let m = |a: f64, b: f64, s: f64| madd(FUSED, a, b, s);
+        let d = [c[0] - i[0], c[1] - i[1]];
+        // the step from ω = 0: r = d, J = A
+        let det = m(c[2], c[5], -(c[4] * c[3]));
+        if det == 0.0 || !det.is_finite() {
+            return None;
+        }
+        let inv = 1.0 / det;
+        let mut w = [
+            -(m(d[0], c[5], -(d[1] * c[4])) * inv),
+            -(m(c[2], d[1], -(c[3] * d[0])) * inv),
+        ];
+        for _ in 1..8 {
+            // per current k: u_k = a_kx + q_kxy ωy, g_k0 = u_k + q_kxx ωx,
+            // g_k1 = a_ky + q_kyy ωy; r_k = d_k + ωx g_k0 + ωy g_k1;
+            // J_k0 = g_k0 + q_kxx ωx, J_k1 = g_k1 + q_kyy ωy + q_kxy ωx
+            let mut r = [0.0; 2];
+            let mut j = [[0.0; 2]; 2];
+            for k in 0..2 {
+                let u = m(c[10 + k], w[1], c[2 + k]);
+                let g0 = m(c[6 + k], w[0], u);
+                let g1 = m(c[8 + k], w[1], c[4 + k]);
+                r[k] = m(w[0], g0, m(w[1], g1, d[k]));
+                j[k] = [
+                    m(c[6 + k], w[0], g0),
+                    m(c[10 + k], w[0], m(c[8 + k], w[1], g1)),
+                ];
+            }
+            let det = m(j[0][0], j[1][1], -(j[0][1] * j[1][0]));
             if det == 0.0 || !det.is_finite() {
                 return None;
             }
-            let dx = (r[0] * j[1][1] - r[1] * j[0][1]) / det;
-            let dy = (j[0][0] * r[1] - j[1][0] * r[0]) / det;
+            let inv = 1.0 / det;
+            let dx = m(r[0], j[1][1], -(r[1] * j[0][1])) * inv;
+            let dy = m(j[0][0], r[1], -(j[1][0] * r[0])) * inv;
             w[0] -= dx;
             w[1] -= dy;
             if dx.abs() <= 1e-16 * (1.0 + w[0].abs()) && dy.abs() <= 1e-16 * (1.0 + w[1].abs()) {
@@ -112,14 +148,15 @@ impl SecondOrder {
 }
 
 /// Chebyshev polynomials T_0..=T_n at x into `out[..=n]`.
-#[inline]
-fn chebyshev(n: usize, x: f64, out: &mut [f64]) {
+#[inline(always)]
+fn chebyshev<const N: usize>(n: usize, x: f64, out: &mut [f64; N]) {
     out[0] = 1.0;
     if n >= 1 {
         out[1] = x;
     }
-    for k in 2..=n {
-        out[k] = 2.0 * x * out[k - 1] - out[k - 2];
+    let tx = 2.0 * x;
+    for k in 2..=n.min(N - 1) {
+        out[k] = tx * out[k - 1] - out[k - 2];
     }
 }
 
@@ -134,7 +171,12 @@ pub struct ChebBasis {
 impl ChebBasis {
     /// Number of terms.
     pub const fn n_terms(&self) -> usize {
-        (self.deg_xy + 1) * (self.deg_xy + 2) / 2 * (self.deg_z + 1)
+        self.n_xy() * (self.deg_z + 1)
+    }
+
+    /// Number of (x, y) terms per z degree: (deg_xy + 1)(deg_xy + 2)/2.
+    pub const fn n_xy(&self) -> usize {
+        (self.deg_xy + 1) * (self.deg_xy + 2) / 2
     }
 
     /// Whether the degrees fit the fixed storage.
@@ -143,6 +185,8 @@ impl ChebBasis {
     }
 
     /// Evaluates all terms at (x, y, z) into `out[..n_terms]`; returns n_terms.
+    /// (The reference order, `(T_a(x) T_c(z)) T_b(y)`; the estimator evaluates the
+    /// same terms as `(T_a(x) T_b(y)) T_c(z)`, see [`CoupledEstimator`].)
     #[allow(clippy::needless_range_loop)] // `a` also bounds the inner loop
     pub fn eval(&self, x: f64, y: f64, z: f64, out: &mut [f64]) -> usize {
         let mut tx = [0.0; MAX_DEG_XY + 1];
@@ -163,6 +207,178 @@ impl ChebBasis {
         }
         n
     }
+
+    /// Chunks of [`LANES`] terms per z degree.
+    const fn xy_chunks(&self) -> usize {
+        self.n_xy().div_ceil(LANES)
+    }
+
+    /// Where basis term `n` lives in the chunked layout: (chunk, lane).
+    const fn slot(&self, n: usize) -> (usize, usize) {
+        let (c, j) = (n / self.n_xy(), n % self.n_xy());
+        (c * self.xy_chunks() + j / LANES, j % LANES)
+    }
+
+    /// The basis factors at (x, y, z): the (x, y) triangle `T_a(x) T_b(y)` in chunks
+    /// of [`LANES`] (the j-th (a, b) of the triangle in chunk j/8, lane j mod 8;
+    /// padding lanes 0) and `T_c(z)`.
+    #[inline(always)]
+    fn factors(&self, x: f64, y: f64, z: f64) -> Factors {
+        let mut tx = [0.0; MAX_DEG_XY + 1];
+        let mut ty = [0.0; MAX_DEG_XY + 1];
+        let mut tz = [0.0; MAX_DEG_Z + 1];
+        chebyshev(self.deg_xy, x, &mut tx);
+        chebyshev(self.deg_xy, y, &mut ty);
+        chebyshev(self.deg_z, z, &mut tz);
+        let mut xy = [[0.0; LANES]; MAX_XY_CHUNKS];
+        let d = self.deg_xy.min(MAX_DEG_XY);
+        let mut j = 0;
+        for (a, ta) in tx.iter().enumerate().take(d + 1) {
+            for tb in ty.iter().take(d - a + 1) {
+                xy[(j / LANES) % MAX_XY_CHUNKS][j % LANES] = ta * tb;
+                j += 1;
+            }
+        }
+        Factors {
+            xy,
+            tz,
+            n_chunks: self.xy_chunks().clamp(1, MAX_XY_CHUNKS),
+            n_z: self.deg_z.min(MAX_DEG_Z) + 1,
+        }
+    }
+}
+
+/// The basis at one point, factored: see [`ChebBasis::factors`].
+struct Factors {
+    xy: [Lanes; MAX_XY_CHUNKS],
+    tz: [f64; MAX_DEG_Z + 1],
+    n_chunks: usize,
+    n_z: usize,
+}
+
+/// Lanes of the chunked surface layout (one AVX-512 vector of f64).
+pub const LANES: usize = 8;
+type Lanes = [f64; LANES];
+/// Chunks of the (x, y) triangle at the largest degree.
+const MAX_XY_CHUNKS: usize = ((MAX_DEG_XY + 1) * (MAX_DEG_XY + 2) / 2).div_ceil(LANES);
+/// Term chunks at the largest degrees.
+const MAX_CHUNKS: usize = MAX_XY_CHUNKS * (MAX_DEG_Z + 1);
+
+/// `K` coefficient surfaces over one basis, chunk-major: `v[g][k][l]` is surface k's
+/// coefficient of the term in chunk g, lane l ([`ChebBasis`]'s chunked layout), so
+/// that one pass over the chunks accumulates all K surfaces with whole-vector
+/// multiply-adds and the coefficients stream through memory in order.
+#[derive(Debug, Clone, PartialEq)]
+struct Surfaces<const K: usize> {
+    v: [[Lanes; K]; MAX_CHUNKS],
+}
+
+impl<const K: usize> Surfaces<K> {
+    const ZERO: Self = Surfaces {
+        v: [[[0.0; LANES]; K]; MAX_CHUNKS],
+    };
+
+    /// Surface `k` in basis order.
+    fn set(&mut self, basis: ChebBasis, k: usize, s: &[f64]) {
+        for (n, v) in s.iter().enumerate().take(basis.n_terms()) {
+            let (g, l) = basis.slot(n);
+            self.v[g % MAX_CHUNKS][k % K][l] = *v;
+        }
+    }
+
+    /// Coefficient `k` of basis term `n` (the reference evaluation reads it back).
+    fn get(&self, basis: ChebBasis, k: usize, n: usize) -> f64 {
+        let (g, l) = basis.slot(n);
+        self.v[g % MAX_CHUNKS][k % K][l]
+    }
+
+    /// The K surface values at a point, with the (x, y) sums nested inside the z sum:
+    /// per surface k and z degree c a lane vector `s_c = Σ_ch xy_ch ⊙ v[c][ch][k]`
+    /// (the first chunk a product, then fused multiply-adds in chunk order), folded
+    /// as `a = s_0` (T_0(z) = 1), `a = fma(T_c(z), s_c, a)` for c = 1, 2, …; then a
+    /// fixed pairwise tree over the lanes, `((l0 + l4) + (l2 + l6)) + ((l1 + l5) + (l3 + l7))`.
+    ///
+    /// `FIXED`: compile one straight-line form per chunk count (the (x, y) chunks then
+    /// stay in registers); otherwise one loop for every count (smaller code, for
+    /// flight builds). The operations, and so the bits, are the same.
+    #[inline(always)]
+    fn eval<const FIXED: bool>(&self, f: &Factors) -> [f64; K] {
+        if !FIXED {
+            return self.eval_n::<MAX_XY_CHUNKS>(f, f.n_chunks);
+        }
+        match f.n_chunks {
+            1 => self.eval_n::<1>(f, 1),
+            2 => self.eval_n::<2>(f, 2),
+            3 => self.eval_n::<3>(f, 3),
+            4 => self.eval_n::<4>(f, 4),
+            5 => self.eval_n::<5>(f, 5),
+            6 => self.eval_n::<6>(f, 6),
+            7 => self.eval_n::<7>(f, 7),
+            8 => self.eval_n::<8>(f, 8),
+            _ => self.eval_n::<MAX_XY_CHUNKS>(f, f.n_chunks),
+        }
+    }
+
+    /// [`Surfaces::eval`] for `n ≤ N` (x, y) chunks.
+    #[inline(always)]
+    #[allow(clippy::needless_range_loop)] // index form keeps the lanes in step
+    fn eval_n<const N: usize>(&self, f: &Factors, n: usize) -> [f64; K] {
+        let n = n.clamp(1, N.min(MAX_XY_CHUNKS));
+        let x = &f.xy;
+        let nz = f.n_z.min(MAX_DEG_Z + 1);
+        let mut out = [0.0; K];
+        for (k, o) in out.iter_mut().enumerate() {
+            let mut a = [0.0; LANES];
+            for (c, blk) in self.v.chunks_exact(n).take(nz).enumerate() {
+                let mut s = [0.0; LANES];
+                let v0 = &blk[0][k];
+                for l in 0..LANES {
+                    s[l] = x[0][l] * v0[l];
+                }
+                for ch in 1..n {
+                    let v = &blk[ch][k];
+                    for l in 0..LANES {
+                        s[l] = madd(FUSED, x[ch][l], v[l], s[l]);
+                    }
+                }
+                if c == 0 {
+                    a = s;
+                } else {
+                    let tc = f.tz[c];
+                    for l in 0..LANES {
+                        a[l] = madd(FUSED, tc, s[l], a[l]);
+                    }
+                }
+            }
+            let q = [a[0] + a[4], a[1] + a[5], a[2] + a[6], a[3] + a[7]];
+            *o = (q[0] + q[2]) + (q[1] + q[3]);
+        }
+        out
+    }
+}
+
+/// Checks surfaces `offset + j`: each of `basis.n_terms()` finite values.
+fn check_surfaces<const K: usize>(
+    basis: ChebBasis,
+    offset: usize,
+    names: &[&'static str; K],
+    surfaces: &[&[f64]],
+) -> Result<(), CoupledError> {
+    let n = basis.n_terms();
+    for (j, s) in surfaces.iter().enumerate() {
+        let name = names[(offset + j) % K];
+        if s.len() != n {
+            return Err(CoupledError::Length {
+                coefficient: name,
+                expected: n,
+                found: s.len(),
+            });
+        }
+        if !s.iter().all(|v| v.is_finite()) {
+            return Err(CoupledError::NonFinite { what: name });
+        }
+    }
+    Ok(())
 }
 
 /// The input scaling and the physics factor of the coefficient surfaces.
@@ -242,44 +458,44 @@ fn rate_estimate(w: Option<[f64; 2]>, flags: EnvelopeFlags) -> RateEstimate {
     }
 }
 
-/// Stores surfaces term-major: surface j (named `names[offset + j]`), each of `n`
-/// finite values, into column `offset + j` of `dest`.
-fn put_surfaces<const K: usize>(
-    dest: &mut [[f64; K]; MAX_TERMS],
-    offset: usize,
-    names: &[&'static str; K],
-    n: usize,
-    surfaces: &[&[f64]],
-) -> Result<(), CoupledError> {
-    for (j, s) in surfaces.iter().enumerate() {
-        let k = offset + j;
-        if s.len() != n {
-            return Err(CoupledError::Length {
-                coefficient: names[k],
-                expected: n,
-                found: s.len(),
-            });
-        }
-        for (t, v) in s.iter().enumerate() {
-            if !v.is_finite() {
-                return Err(CoupledError::NonFinite { what: names[k] });
-            }
-            dest[t][k] = *v;
-        }
-    }
-    Ok(())
-}
-
 /// The coupled estimator: 12 coefficient surfaces in fixed storage, no allocation,
-/// `no_std`. Large (≈ 44 KB): keep one in a `static` or a `Box`.
+/// `no_std`. Large (≈ 48 KB): keep one in a `static` or a `Box`, or build it in
+/// place ([`CoupledEstimator::init_in_place`]).
+///
+/// # Evaluation
+/// The basis is factored: the (x, y) triangle `T_a(x) T_b(y)` (a + b ≤ deg_xy, in
+/// chunks of [`LANES`]) and `T_c(z)` are computed once per estimate, and all 12
+/// surfaces are summed together from them (`Surfaces::eval`: per surface and z
+/// degree a lane vector of fused multiply-adds over the chunks, folded over the z
+/// degrees with T_c(z), then a fixed tree over the lanes), then multiplied by
+/// 1/(1 − κ̂ φ²) and inverted by [`SecondOrder::invert`]. Every instruction-set
+/// variant and a batch perform the same operations per row: the same bits.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CoupledEstimator {
     basis: ChebBasis,
     scaling: Scaling,
-    /// Surface coefficients, term-major: `coef[t][k]` for term t and coefficient k, so
-    /// that one pass over the terms accumulates all 12 coefficients.
-    coef: [[f64; N_COEF]; MAX_TERMS],
+    /// The surfaces in the chunked layout.
+    coef: Surfaces<N_COEF>,
     envelope: EnvelopeCheck,
+}
+
+/// The checks of [`CoupledEstimator::new`] short of the surfaces' values.
+fn check_base(basis: ChebBasis, scaling: &Scaling) -> Result<(), CoupledError> {
+    if !basis.is_supported() {
+        return Err(CoupledError::Degree {
+            deg_xy: basis.deg_xy,
+            deg_z: basis.deg_z,
+        });
+    }
+    let ok = |v: f64| v.is_finite() && v > 0.0;
+    if !ok(scaling.tilt_max)
+        || !ok(scaling.spin_half)
+        || !scaling.spin_mid.is_finite()
+        || !scaling.kappa.is_finite()
+    {
+        return Err(CoupledError::NonFinite { what: "scaling" });
+    }
+    Ok(())
 }
 
 impl CoupledEstimator {
@@ -291,29 +507,42 @@ impl CoupledEstimator {
         surfaces: [&[f64]; N_COEF],
         envelope: EnvelopeLimits,
     ) -> Result<Self, CoupledError> {
-        if !basis.is_supported() {
-            return Err(CoupledError::Degree {
-                deg_xy: basis.deg_xy,
-                deg_z: basis.deg_z,
-            });
-        }
-        let ok = |v: f64| v.is_finite() && v > 0.0;
-        if !ok(scaling.tilt_max)
-            || !ok(scaling.spin_half)
-            || !scaling.spin_mid.is_finite()
-            || !scaling.kappa.is_finite()
-        {
-            return Err(CoupledError::NonFinite { what: "scaling" });
-        }
-        let mut coef = [[0.0; N_COEF]; MAX_TERMS];
-        put_surfaces(&mut coef, 0, &COEF_NAMES, basis.n_terms(), &surfaces)?;
+        let mut slot = MaybeUninit::uninit();
+        Self::init_in_place(&mut slot, basis, scaling, surfaces, envelope)?;
+        // SAFETY: `init_in_place` returned Ok, so every field is written.
+        Ok(unsafe { slot.assume_init() })
+    }
+
+    /// As [`CoupledEstimator::new`], built in the caller's storage (a `static`, a
+    /// `Box::new_uninit`, a C caller's object): every argument is checked first, then
+    /// the fields are written in place, so the stack holds no copy of the ~48 KB
+    /// object. On error nothing is written. On success the slot is initialized and
+    /// returned.
+    pub fn init_in_place<'a>(
+        slot: &'a mut MaybeUninit<Self>,
+        basis: ChebBasis,
+        scaling: Scaling,
+        surfaces: [&[f64]; N_COEF],
+        envelope: EnvelopeLimits,
+    ) -> Result<&'a mut Self, CoupledError> {
+        check_base(basis, &scaling)?;
+        check_surfaces(basis, 0, &COEF_NAMES, &surfaces)?;
         let envelope = EnvelopeCheck::new(envelope).map_err(|_| CoupledError::Envelope)?;
-        Ok(CoupledEstimator {
-            basis,
-            scaling,
-            coef,
-            envelope,
-        })
+        let p = slot.as_mut_ptr();
+        // SAFETY: `p` is valid for writes of a `CoupledEstimator`; every field is written
+        // before the reference is made (the surfaces with zero bytes first, which are
+        // the value +0.0 of every f64 in them).
+        let e = unsafe {
+            core::ptr::addr_of_mut!((*p).basis).write(basis);
+            core::ptr::addr_of_mut!((*p).scaling).write(scaling);
+            core::ptr::addr_of_mut!((*p).envelope).write(envelope);
+            core::ptr::addr_of_mut!((*p).coef).write_bytes(0, 1);
+            &mut *p
+        };
+        for (k, s) in surfaces.iter().enumerate() {
+            e.coef.set(basis, k, s);
+        }
+        Ok(e)
     }
 
     /// The basis.
@@ -321,35 +550,145 @@ impl CoupledEstimator {
         self.basis
     }
 
-    /// The 12 model coefficients at an operating condition.
-    pub fn coefficients(&self, phi_x: f64, phi_y: f64, omega_s: f64) -> SecondOrder {
+    /// The input scaling.
+    pub fn scaling(&self) -> Scaling {
+        self.scaling
+    }
+
+    /// Coefficient `k` ([`COEF_NAMES`] order) of basis term `n`.
+    pub fn surface_coefficient(&self, k: usize, n: usize) -> f64 {
+        self.coef.get(self.basis, k, n)
+    }
+
+    #[inline(always)]
+    fn coefficients_g<const FIXED: bool>(
+        &self,
+        phi_x: f64,
+        phi_y: f64,
+        omega_s: f64,
+    ) -> SecondOrder {
         let ([x, y, z], f) = self.scaling.apply(phi_x, phi_y, omega_s);
-        let mut terms = [0.0; MAX_TERMS];
-        let n = self.basis.eval(x, y, z, &mut terms);
-        let mut c = [0.0; N_COEF];
-        for (t, row) in terms[..n].iter().zip(&self.coef[..n]) {
-            for k in 0..N_COEF {
-                c[k] += t * row[k];
-            }
-        }
+        let fac = self.basis.factors(x, y, z);
+        let mut c = self.coef.eval::<FIXED>(&fac);
         for v in &mut c {
             *v *= f;
         }
         SecondOrder { c }
     }
-}
 
-impl RateEstimator for CoupledEstimator {
-    fn estimate(&self, t: &Telemetry) -> RateEstimate {
+    #[inline(always)]
+    fn estimate_g<const FIXED: bool>(&self, t: &Telemetry) -> RateEstimate {
         let flags = self.envelope.check(t.phi_x, t.phi_y, t.omega_s);
         let finite = t.i_x.is_finite() && t.i_y.is_finite();
         let w = if finite && !flags.contains(EnvelopeFlags::NON_FINITE) {
-            self.coefficients(t.phi_x, t.phi_y, t.omega_s)
+            self.coefficients_g::<FIXED>(t.phi_x, t.phi_y, t.omega_s)
                 .invert([t.i_x, t.i_y])
         } else {
             None
         };
         rate_estimate(w, flags)
+    }
+
+    #[inline(always)]
+    fn slice_g<const FIXED: bool>(&self, input: &[Telemetry], out: &mut [RateEstimate]) {
+        for (t, o) in input.iter().zip(out.iter_mut()) {
+            *o = self.estimate_g::<FIXED>(t);
+        }
+    }
+
+    #[inline(always)]
+    fn columns_g<const FIXED: bool>(
+        &self,
+        input: &TelemetryColumns<'_>,
+        out: &mut RateColumns<'_>,
+    ) {
+        let rows = input
+            .phi_x
+            .iter()
+            .zip(input.phi_y)
+            .zip(input.omega_s)
+            .zip(input.i_x)
+            .zip(input.i_y);
+        let outs = out
+            .omega_cx
+            .iter_mut()
+            .zip(out.omega_cy.iter_mut())
+            .zip(out.flags.iter_mut());
+        for (((((phi_x, phi_y), omega_s), i_x), i_y), ((wx, wy), fl)) in rows.zip(outs) {
+            let e = self.estimate_g::<FIXED>(&Telemetry {
+                phi_x: *phi_x,
+                phi_y: *phi_y,
+                omega_s: *omega_s,
+                i_x: *i_x,
+                i_y: *i_y,
+            });
+            *wx = e.omega_cx;
+            *wy = e.omega_cy;
+            *fl = e.flags;
+        }
+    }
+}
+
+/// Generates `$name(&self, args)` (best variant) and `$isa_name(&self, isa, args)`,
+/// each calling `$inner::<FIXED>` compiled per instruction set (the x86-64 variants
+/// with one straight-line surface sum per chunk count, the baseline with one loop).
+macro_rules! coupled_multiversion {
+    ($(#[$m:meta])* $vis:vis fn $name:ident / $isa_name:ident (&self $(, $a:ident : $t:ty)*) -> $ret:ty => $inner:ident) => {
+        $(#[$m])*
+        #[inline]
+        $vis fn $name(&self $(, $a: $t)*) -> $ret {
+            self.$isa_name(best_isa() $(, $a)*)
+        }
+
+        #[doc(hidden)]
+        #[inline]
+        $vis fn $isa_name(&self, isa: Isa $(, $a: $t)*) -> $ret {
+            #[cfg(all(feature = "std", target_arch = "x86_64"))]
+            {
+                #[target_feature(enable = "avx512f,fma")]
+                fn v512(e: &CoupledEstimator $(, $a: $t)*) -> $ret {
+                    e.$inner::<true>($($a),*)
+                }
+                #[target_feature(enable = "avx2,fma")]
+                fn v256(e: &CoupledEstimator $(, $a: $t)*) -> $ret {
+                    e.$inner::<true>($($a),*)
+                }
+                match isa {
+                    // SAFETY: the variant is only called when the CPU has the feature.
+                    Isa::Avx512 if Isa::Avx512.available() => return unsafe { v512(self $(, $a)*) },
+                    Isa::Avx2 if Isa::Avx2.available() => return unsafe { v256(self $(, $a)*) },
+                    _ => {}
+                }
+            }
+            let _ = isa;
+            self.$inner::<false>($($a),*)
+        }
+    };
+}
+
+impl CoupledEstimator {
+    coupled_multiversion! {
+        /// The 12 model coefficients at an operating condition.
+        pub fn coefficients / coefficients_isa(&self, phi_x: f64, phi_y: f64, omega_s: f64) -> SecondOrder => coefficients_g
+    }
+
+    coupled_multiversion! {
+        /// One estimate (both rates) with the envelope flag, on the given variant.
+        pub fn estimate_best / estimate_isa(&self, t: &Telemetry) -> RateEstimate => estimate_g
+    }
+
+    coupled_multiversion! {
+        fn slice_best / slice_isa(&self, input: &[Telemetry], out: &mut [RateEstimate]) -> () => slice_g
+    }
+
+    coupled_multiversion! {
+        fn columns_best / columns_isa(&self, input: &TelemetryColumns<'_>, out: &mut RateColumns<'_>) -> () => columns_g
+    }
+}
+
+impl RateEstimator for CoupledEstimator {
+    fn estimate(&self, t: &Telemetry) -> RateEstimate {
+        self.estimate_best(t)
     }
 
     fn estimate_slice(
@@ -364,16 +703,14 @@ impl RateEstimator for CoupledEstimator {
                 expected: input.len(),
             });
         }
-        for (t, o) in input.iter().zip(out.iter_mut()) {
-            *o = self.estimate(t);
-        }
+        self.slice_best(input, out);
         Ok(())
     }
 
     fn estimate_columns(
         &self,
         input: TelemetryColumns<'_>,
-        out: RateColumns<'_>,
+        mut out: RateColumns<'_>,
     ) -> Result<(), BatchError> {
         let n = input.phi_x.len();
         let lens = [
@@ -394,23 +731,76 @@ impl RateEstimator for CoupledEstimator {
                 });
             }
         }
-        for r in 0..n {
-            let e = self.estimate(&Telemetry {
-                phi_x: input.phi_x[r],
-                phi_y: input.phi_y[r],
-                omega_s: input.omega_s[r],
-                i_x: input.i_x[r],
-                i_y: input.i_y[r],
-            });
-            out.omega_cx[r] = e.omega_cx;
-            out.omega_cy[r] = e.omega_cy;
-            out.flags[r] = e.flags;
-        }
+        self.columns_best(&input, &mut out);
         Ok(())
     }
 
     fn envelope(&self) -> &EnvelopeCheck {
         &self.envelope
+    }
+}
+
+/// The former evaluation of the coupled estimator, kept as the reference its
+/// current form is compared with (tests, `examples/coupled_change.rs`): the terms
+/// `(T_a(x) T_c(z)) T_b(y)` in basis order, each surface summed term by term with a
+/// product and a sum (no fused operations), and the Newton inversion with two
+/// divisions per step from ω = 0.
+#[doc(hidden)]
+pub mod reference {
+    use super::*;
+
+    /// The 12 coefficients, the former way.
+    pub fn coefficients(e: &CoupledEstimator, phi_x: f64, phi_y: f64, omega_s: f64) -> SecondOrder {
+        let ([x, y, z], f) = e.scaling.apply(phi_x, phi_y, omega_s);
+        let mut terms = [0.0; MAX_TERMS];
+        let n = e.basis.eval(x, y, z, &mut terms);
+        let mut c = [0.0; N_COEF];
+        for (t, tv) in terms[..n].iter().enumerate() {
+            for (k, ck) in c.iter_mut().enumerate() {
+                *ck += tv * e.coef.get(e.basis, k, t);
+            }
+        }
+        for v in &mut c {
+            *v *= f;
+        }
+        SecondOrder { c }
+    }
+
+    /// The former Newton inversion.
+    pub fn invert(m: &SecondOrder, i: [f64; 2]) -> Option<[f64; 2]> {
+        let mut w = [0.0; 2];
+        for _ in 0..8 {
+            let f = m.currents(w);
+            let r = [f[0] - i[0], f[1] - i[1]];
+            let j = m.jacobian(w);
+            let det = j[0][0] * j[1][1] - j[0][1] * j[1][0];
+            if det == 0.0 || !det.is_finite() {
+                return None;
+            }
+            let dx = (r[0] * j[1][1] - r[1] * j[0][1]) / det;
+            let dy = (j[0][0] * r[1] - j[1][0] * r[0]) / det;
+            w[0] -= dx;
+            w[1] -= dy;
+            if dx.abs() <= 1e-16 * (1.0 + w[0].abs()) && dy.abs() <= 1e-16 * (1.0 + w[1].abs()) {
+                break;
+            }
+        }
+        (w[0].is_finite() && w[1].is_finite()).then_some(w)
+    }
+
+    /// One estimate, the former way (the same envelope flags).
+    pub fn estimate(e: &CoupledEstimator, t: &Telemetry) -> RateEstimate {
+        let flags = e.envelope.check(t.phi_x, t.phi_y, t.omega_s);
+        let finite = t.i_x.is_finite() && t.i_y.is_finite();
+        let w = if finite && !flags.contains(EnvelopeFlags::NON_FINITE) {
+            invert(
+                &coefficients(e, t.phi_x, t.phi_y, t.omega_s),
+                [t.i_x, t.i_y],
+            )
+        } else {
+            None
+        };
+        rate_estimate(w, flags)
     }
 }
 
@@ -496,9 +886,10 @@ impl std::error::Error for AuxError {}
 #[derive(Debug, Clone, PartialEq)]
 pub struct ExtendedCoupled {
     base: CoupledEstimator,
-    /// The ω_cz surfaces over the base basis, then the ω̇_c surfaces over `d_basis`
-    /// (columns [`EXT_NAMES`] order), term-major.
-    ext: [[f64; N_EXT]; MAX_TERMS],
+    /// The ω_cz surfaces ([`EXT_NAMES`] 0..8) over the base basis.
+    ext_z: Surfaces<N_ZCOEF>,
+    /// The ω̇_c surfaces ([`EXT_NAMES`] 8..12) over `d_basis`.
+    ext_d: Surfaces<N_DCOEF>,
     /// The basis of the ω̇_c surfaces (a closed-loop ramp campaign may use a coarser grid
     /// than the steady one, so its own degrees); the base's scaling.
     d_basis: ChebBasis,
@@ -515,27 +906,106 @@ impl ExtendedCoupled {
         omega_z: Option<[&[f64]; N_ZCOEF]>,
         omega_dot: Option<(ChebBasis, [&[f64]; N_DCOEF])>,
     ) -> Result<Self, CoupledError> {
-        let mut ext = [[0.0; N_EXT]; MAX_TERMS];
-        let d_basis = omega_dot.as_ref().map_or(base.basis, |d| d.0);
+        let d_basis = Self::check_ext(base.basis, &omega_z, &omega_dot)?;
+        let mut ext_z = Surfaces::ZERO;
+        let mut ext_d = Surfaces::ZERO;
+        Self::fill(
+            base.basis, d_basis, &mut ext_z, &mut ext_d, &omega_z, &omega_dot,
+        );
+        Ok(ExtendedCoupled {
+            base,
+            ext_z,
+            ext_d,
+            d_basis,
+            has_z: omega_z.is_some(),
+            has_d: omega_dot.is_some(),
+        })
+    }
+
+    fn check_ext(
+        basis: ChebBasis,
+        omega_z: &Option<[&[f64]; N_ZCOEF]>,
+        omega_dot: &Option<(ChebBasis, [&[f64]; N_DCOEF])>,
+    ) -> Result<ChebBasis, CoupledError> {
+        let d_basis = omega_dot.as_ref().map_or(basis, |d| d.0);
         if !d_basis.is_supported() {
             return Err(CoupledError::Degree {
                 deg_xy: d_basis.deg_xy,
                 deg_z: d_basis.deg_z,
             });
         }
-        if let Some(z) = &omega_z {
-            put_surfaces(&mut ext, 0, &EXT_NAMES, base.basis.n_terms(), z)?;
+        let zn: [&'static str; N_ZCOEF] = core::array::from_fn(|k| EXT_NAMES[k]);
+        let dn: [&'static str; N_DCOEF] = core::array::from_fn(|k| EXT_NAMES[N_ZCOEF + k]);
+        if let Some(z) = omega_z {
+            check_surfaces(basis, 0, &zn, z)?;
         }
-        if let Some((b, d)) = &omega_dot {
-            put_surfaces(&mut ext, N_ZCOEF, &EXT_NAMES, b.n_terms(), d)?;
+        if let Some((b, d)) = omega_dot {
+            check_surfaces(*b, 0, &dn, d)?;
         }
-        Ok(ExtendedCoupled {
-            base,
-            ext,
+        Ok(d_basis)
+    }
+
+    fn fill(
+        basis: ChebBasis,
+        d_basis: ChebBasis,
+        ext_z: &mut Surfaces<N_ZCOEF>,
+        ext_d: &mut Surfaces<N_DCOEF>,
+        omega_z: &Option<[&[f64]; N_ZCOEF]>,
+        omega_dot: &Option<(ChebBasis, [&[f64]; N_DCOEF])>,
+    ) {
+        if let Some(z) = omega_z {
+            for (k, s) in z.iter().enumerate() {
+                ext_z.set(basis, k, s);
+            }
+        }
+        if let Some((_, d)) = omega_dot {
+            for (k, s) in d.iter().enumerate() {
+                ext_d.set(d_basis, k, s);
+            }
+        }
+    }
+
+    /// As [`ExtendedCoupled::new`] with the base built from its parts, in the
+    /// caller's storage (see [`CoupledEstimator::init_in_place`]): every argument is
+    /// checked first; on error nothing is written.
+    pub fn init_in_place<'a>(
+        slot: &'a mut MaybeUninit<Self>,
+        basis: ChebBasis,
+        scaling: Scaling,
+        surfaces: [&[f64]; N_COEF],
+        envelope: EnvelopeLimits,
+        omega_z: Option<[&[f64]; N_ZCOEF]>,
+        omega_dot: Option<(ChebBasis, [&[f64]; N_DCOEF])>,
+    ) -> Result<&'a mut Self, CoupledError> {
+        check_base(basis, &scaling)?;
+        check_surfaces(basis, 0, &COEF_NAMES, &surfaces)?;
+        EnvelopeCheck::new(envelope).map_err(|_| CoupledError::Envelope)?;
+        let d_basis = Self::check_ext(basis, &omega_z, &omega_dot)?;
+        let p = slot.as_mut_ptr();
+        // SAFETY: `base` is a valid place for a `CoupledEstimator` and the arguments
+        // were checked (the same checks `init_in_place` repeats cannot fail); the
+        // other fields are written before the reference is made (the surfaces with
+        // zero bytes first: +0.0 in every f64).
+        let e = unsafe {
+            let base =
+                &mut *(core::ptr::addr_of_mut!((*p).base) as *mut MaybeUninit<CoupledEstimator>);
+            CoupledEstimator::init_in_place(base, basis, scaling, surfaces, envelope)?;
+            core::ptr::addr_of_mut!((*p).ext_z).write_bytes(0, 1);
+            core::ptr::addr_of_mut!((*p).ext_d).write_bytes(0, 1);
+            core::ptr::addr_of_mut!((*p).d_basis).write(d_basis);
+            core::ptr::addr_of_mut!((*p).has_z).write(omega_z.is_some());
+            core::ptr::addr_of_mut!((*p).has_d).write(omega_dot.is_some());
+            &mut *p
+        };
+        Self::fill(
+            basis,
             d_basis,
-            has_z: omega_z.is_some(),
-            has_d: omega_dot.is_some(),
-        })
+            &mut e.ext_z,
+            &mut e.ext_d,
+            &omega_z,
+            &omega_dot,
+        );
+        Ok(e)
     }
 
     /// The base (second-order, ω_cz = 0, steady) estimator.
@@ -566,34 +1036,21 @@ impl ExtendedCoupled {
         phi_y: f64,
         omega_s: f64,
     ) -> (SecondOrder, [f64; N_EXT]) {
-        let ([x, y, z], f) = self.base.scaling.apply(phi_x, phi_y, omega_s);
-        let mut terms = [0.0; MAX_TERMS];
-        let n = self.base.basis.eval(x, y, z, &mut terms);
-        let mut c = [0.0; N_COEF];
+        let b = &self.base;
+        let ([x, y, z], f) = b.scaling.apply(phi_x, phi_y, omega_s);
+        let fac = b.basis.factors(x, y, z);
+        let mut c = b.coef.eval::<false>(&fac);
         let mut e = [0.0; N_EXT];
-        for ((t, row), erow) in terms[..n]
-            .iter()
-            .zip(&self.base.coef[..n])
-            .zip(&self.ext[..n])
-        {
-            for k in 0..N_COEF {
-                c[k] += t * row[k];
-            }
-            for k in 0..N_ZCOEF {
-                e[k] += t * erow[k];
-            }
+        if self.has_z {
+            e[..N_ZCOEF].copy_from_slice(&self.ext_z.eval::<false>(&fac));
         }
         if self.has_d {
-            let nd = if self.d_basis == self.base.basis {
-                n
+            let d = if self.d_basis == b.basis {
+                self.ext_d.eval::<false>(&fac)
             } else {
-                self.d_basis.eval(x, y, z, &mut terms)
+                self.ext_d.eval::<false>(&self.d_basis.factors(x, y, z))
             };
-            for (t, erow) in terms[..nd].iter().zip(&self.ext[..nd]) {
-                for k in N_ZCOEF..N_EXT {
-                    e[k] += t * erow[k];
-                }
-            }
+            e[N_ZCOEF..].copy_from_slice(&d);
         }
         for v in &mut c {
             *v *= f;
@@ -906,6 +1363,20 @@ pub mod file {
     impl CoupledModel {
         /// Checks the file and compiles the estimator (boxed: it is large).
         pub fn compile(&self, path: &Path) -> Result<Box<CoupledEstimator>, CoupledLoadError> {
+            // Build in place on the heap: the estimator is ~48 KB.
+            let mut est = Box::<CoupledEstimator>::new_uninit();
+            self.compile_into(path, &mut est)?;
+            // SAFETY: `compile_into` returned Ok: the object is initialized.
+            Ok(unsafe { est.assume_init() })
+        }
+
+        /// Checks the file and compiles the estimator into the caller's storage
+        /// (see [`CoupledEstimator::init_in_place`]); on error nothing is written.
+        pub fn compile_into<'a>(
+            &self,
+            path: &Path,
+            slot: &'a mut MaybeUninit<CoupledEstimator>,
+        ) -> Result<&'a mut CoupledEstimator, CoupledLoadError> {
             let p = || path.to_path_buf();
             if self.format_version != FORMAT_VERSION {
                 return Err(CoupledLoadError::FormatVersion {
@@ -980,10 +1451,8 @@ pub mod file {
                 spin_half: self.spin_half,
                 kappa: self.kappa,
             };
-            // Build on the heap: the estimator is ~44 KB.
-            let est = CoupledEstimator::new(basis, scaling, surfaces, limits)
-                .map_err(|source| CoupledLoadError::Invalid { path: p(), source })?;
-            Ok(Box::new(est))
+            CoupledEstimator::init_in_place(slot, basis, scaling, surfaces, limits)
+                .map_err(|source| CoupledLoadError::Invalid { path: p(), source })
         }
 
         /// Checks the file and compiles the estimator with its extension terms (the

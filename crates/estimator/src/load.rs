@@ -285,7 +285,9 @@ pub fn plausible_envelope(e: &Envelope) -> Result<(), (String, f64, &'static str
 /// Checks an in-memory model (everything [`load`] checks after parsing, except the
 /// format version and kind fields): e.g. for the trainer before it writes a file.
 pub fn validate(model: &PaperModel) -> Result<(), ModelError> {
-    PaperEstimator::from_model(model).map(|_| ())
+    // compiled on the heap: the check costs no stack for the object
+    let mut slot = Box::<PaperEstimator>::new_uninit();
+    PaperEstimator::from_model_into(model, &mut slot).map(|_| ())
 }
 
 impl From<MinMax> for Range {
@@ -320,6 +322,18 @@ impl PaperEstimator {
     /// Checks and compiles an in-memory model (see [`PaperEstimator::new`]; also
     /// checks that each network's `name` matches its slot).
     pub fn from_model(model: &PaperModel) -> Result<PaperEstimator, ModelError> {
+        let mut slot = core::mem::MaybeUninit::uninit();
+        Self::from_model_into(model, &mut slot)?;
+        // SAFETY: `from_model_into` returned Ok: the object is initialized.
+        Ok(unsafe { slot.assume_init() })
+    }
+
+    /// As [`PaperEstimator::from_model`], built in the caller's storage (see
+    /// [`PaperEstimator::init_in_place`]); on error nothing is written.
+    pub fn from_model_into<'a>(
+        model: &PaperModel,
+        slot: &'a mut core::mem::MaybeUninit<PaperEstimator>,
+    ) -> Result<&'a mut PaperEstimator, ModelError> {
         let nets = model.networks();
         for (id, net) in NetId::ALL.iter().zip(nets) {
             if net.name != id.name() {
@@ -341,8 +355,12 @@ impl PaperEstimator {
                 b2: n.b2,
             }
         });
-        PaperEstimator::new(params, model.envelope.into())?
-            .with_baseline(core::array::from_fn(|m| nets[m].baseline.as_slice()))
+        PaperEstimator::init_in_place(
+            slot,
+            params,
+            model.envelope.into(),
+            core::array::from_fn(|m| nets[m].baseline.as_slice()),
+        )
     }
 }
 

@@ -82,13 +82,27 @@ pub fn paper_rows(est: &PaperEstimator, n: usize) -> Vec<Telemetry> {
 
 /// Rows for the coupled model: the currents of its second-order form at the rates.
 pub fn coupled_rows(est: &CoupledEstimator, n: usize) -> Vec<Telemetry> {
+    coupled_rows_scaled(est, n, 1.0)
+}
+
+/// As [`coupled_rows`], with the tilt range and the spin range's half-width scaled by
+/// `scale` about the envelope's (1.25: rows around the envelope as well).
+pub fn coupled_rows_scaled(est: &CoupledEstimator, n: usize, scale: f64) -> Vec<Telemetry> {
     use gyrowheel_estimator::RateEstimator;
     let l = *est.envelope().limits();
+    let (mid, half) = (
+        0.5 * (l.spin_min + l.spin_max),
+        0.5 * (l.spin_max - l.spin_min),
+    );
     conditions(
         n,
-        l.tilt_max,
+        l.tilt_max * scale,
         (l.lambda_min, l.lambda_max),
-        (l.spin_min, l.spin_max),
+        if scale == 1.0 {
+            (l.spin_min, l.spin_max)
+        } else {
+            (mid - half * scale, mid + half * scale)
+        },
     )
     .into_iter()
     .map(|[px, py, s, wx, wy]| {
