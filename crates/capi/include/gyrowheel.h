@@ -10,9 +10,19 @@
 
 #include <stddef.h>
 #include <stdint.h>
-/* Alignment of the estimator objects (GCC and Clang syntax; adapt for another compiler). */
+/* Alignment of the estimator objects (GW_ESTIMATOR_ALIGN bytes), at the struct's
+   position in its typedef: GCC, Clang (and compilers compatible with them) and MSVC
+   are known; for another compiler define GW_ALIGNED(n) before this include (an
+   attribute valid between `struct` and the tag), or the include stops with an error
+   rather than give the objects a smaller alignment. */
 #ifndef GW_ALIGNED
+#if defined(__GNUC__) || defined(__clang__)
 #define GW_ALIGNED(n) __attribute__((aligned(n)))
+#elif defined(_MSC_VER)
+#define GW_ALIGNED(n) __declspec(align(n))
+#else
+#error "gyrowheel.h: define GW_ALIGNED(n) for this compiler (see the comment above)"
+#endif
 #endif
 
 /**
@@ -87,25 +97,26 @@
 #define GW_ERR_PANIC 13
 
 /**
- * Envelope flag: the tilt `√(φx² + φy²)` is above the trained `tilt_max`.
+ * Envelope flag: the tilt `sqrt(phi_x^2 + phi_y^2)` is above the trained `tilt_max`.
  */
-#define GW_FLAG_TILT 1
+#define GW_FLAG_TILT 1U
 
 /**
- * Envelope flag: the spin rate ωs is outside `[spin_min, spin_max]`.
+ * Envelope flag: the spin rate omega_s is outside `[spin_min, spin_max]`.
  */
-#define GW_FLAG_SPIN 2
+#define GW_FLAG_SPIN 2U
 
 /**
- * Envelope flag: the tilt direction λ = atan2(φy, φx) is outside the trained sector.
+ * Envelope flag: the tilt direction lambda = atan2(phi_y, phi_x) is outside the trained
+ * sector.
  */
-#define GW_FLAG_SECTOR 4
+#define GW_FLAG_SECTOR 4U
 
 /**
  * Envelope flag: a telemetry value is NaN or infinite, or (coupled) the model could
  * not be inverted; the rates are then NaN or meaningless.
  */
-#define GW_FLAG_NON_FINITE 8
+#define GW_FLAG_NON_FINITE 8U
 
 /**
  * Model kind: the paper's Eq. (28) (`kind: "paper-eq28"`).
@@ -118,23 +129,43 @@
 #define GW_KIND_COUPLED 2
 
 /**
+ * Major version of this interface (a change breaks callers).
+ */
+#define GW_VERSION_MAJOR 0U
+
+/**
+ * Minor version (additions).
+ */
+#define GW_VERSION_MINOR 1U
+
+/**
+ * Patch version.
+ */
+#define GW_VERSION_PATCH 0U
+
+/**
+ * The library's ABI does not match the header the caller was compiled with.
+ */
+#define GW_ERR_ABI 14
+
+/**
  * Bytes of a `GwPaperEstimator`.
  */
-#define GW_PAPER_ESTIMATOR_SIZE 5376
+#define GW_PAPER_ESTIMATOR_SIZE 5376U
 
 /**
  * Bytes of a `GwCoupledEstimator`.
  */
-#define GW_COUPLED_ESTIMATOR_SIZE 44544
+#define GW_COUPLED_ESTIMATOR_SIZE 48576U
 
 /**
  * Alignment the estimator objects need, bytes.
  */
-#define GW_ESTIMATOR_ALIGN 64
+#define GW_ESTIMATOR_ALIGN 64U
 
 /**
  * The paper's estimator (Eq. 28), compiled: a fixed-size object the caller owns
- * (4.8 kB), initialized by `gw_paper_load` or `gw_paper_init`. Opaque.
+ * (5376 bytes), initialized by `gw_paper_load` or `gw_paper_init`. Opaque.
  */
 typedef struct GW_ALIGNED(64) GwPaperEstimator {
   uint8_t opaque[GW_PAPER_ESTIMATOR_SIZE];
@@ -150,7 +181,7 @@ typedef struct GwRange {
 
 /**
  * One network of Eq. (21) (one tansig hidden layer, purelin output), as in the model
- * file: `w1[j*n_inputs + i]` is ¹W_{i,j}, `b1[j]` ¹b_j, `w2[j]` ²W_{j,1}, `b2` ²b₁;
+ * file: `w1[j*n_inputs + i]` is 1W_{i,j}, `b1[j]` 1b_j, `w2[j]` 2W_{j,1}, `b2` 2b_1;
  * `baseline` the physics-shaped baseline's coefficients (`baseline_len` 0: none, the
  * paper's network exactly). Every `*_len` is the number of elements its pointer
  * points to; a pointer may be NULL only when its length is 0.
@@ -173,7 +204,7 @@ typedef struct GwNetParams {
 } GwNetParams;
 
 /**
- * The trained operating envelope (rad, rad/s; λ sector in [0, 2π]).
+ * The trained operating envelope (rad, rad/s; lambda sector in [0, 2 pi]).
  */
 typedef struct GwEnvelope {
   double tilt_max;
@@ -184,7 +215,7 @@ typedef struct GwEnvelope {
 } GwEnvelope;
 
 /**
- * The paper's model: the four networks in Eq. (26) order (δ_rex, δ_rey, k_tx, k_ty)
+ * The paper's model: the four networks in Eq. (26) order (delta_rex, delta_rey, k_tx, k_ty)
  * and the envelope.
  */
 typedef struct GwPaperParams {
@@ -193,7 +224,7 @@ typedef struct GwPaperParams {
 } GwPaperParams;
 
 /**
- * One telemetry row: tilt angles φx, φy (rad), spin rate ωs (rad/s), torque-coil
+ * One telemetry row: tilt angles phi_x, phi_y (rad), spin rate omega_s (rad/s), torque-coil
  * currents i_x, i_y (A).
  */
 typedef struct GwTelemetry {
@@ -205,7 +236,7 @@ typedef struct GwTelemetry {
 } GwTelemetry;
 
 /**
- * One estimate: spacecraft rates ω_cx, ω_cy (rad/s), `in_envelope` (1 inside the
+ * One estimate: spacecraft rates omega_cx, omega_cy (rad/s), `in_envelope` (1 inside the
  * trained envelope, 0 outside) and the `GW_FLAG_*` bits saying why not.
  */
 typedef struct GwRate {
@@ -237,9 +268,9 @@ typedef struct GwColumnsOut {
 } GwColumnsOut;
 
 /**
- * The coupled second-order estimator: a fixed-size object the caller owns (44 kB; a
- * `static` or heap storage rather than the stack), initialized by `gw_coupled_load`
- * or `gw_coupled_init`. Opaque.
+ * The coupled second-order estimator: a fixed-size object the caller owns (48576
+ * bytes; a `static` or heap storage rather than the stack), initialized in place by
+ * `gw_coupled_load` or `gw_coupled_init`. Opaque.
  */
 typedef struct GW_ALIGNED(64) GwCoupledEstimator {
   uint8_t opaque[GW_COUPLED_ESTIMATOR_SIZE];
@@ -276,6 +307,14 @@ const char *gw_error_message(int32_t code);
  * The library's version, a static NUL-terminated string such as `"0.1.0"`.
  */
 const char *gw_version(void);
+
+/**
+ * Checks that the header the caller was compiled with matches this library: pass
+ * `GW_VERSION_MAJOR`, `GW_VERSION_MINOR`, `sizeof(GwPaperEstimator)` and
+ * `sizeof(GwCoupledEstimator)`. Returns `GW_OK`, or `GW_ERR_ABI` when the major
+ * version differs, the library is older than the header (minor), or a size differs.
+ */
+int32_t gw_abi_check(uint32_t version_major, uint32_t version_minor, size_t paper_size, size_t coupled_size);
 
 /**
  * 1 when this build can load model files (`gw_*_load`, `gw_model_kind`), 0 when it is

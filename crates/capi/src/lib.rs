@@ -34,7 +34,7 @@
 
 use core::ffi::c_char;
 use core::fmt::Write as _;
-use core::mem::{align_of, size_of};
+use core::mem::{align_of, size_of, MaybeUninit};
 use core::ptr;
 
 use gyrowheel_estimator::coupled::{ChebBasis, CoupledEstimator, Scaling, N_COEF};
@@ -75,11 +75,12 @@ pub const GW_ERR_UNSUPPORTED: i32 = 12;
 /// A panic was caught at the boundary (a bug in this library; please report).
 pub const GW_ERR_PANIC: i32 = 13;
 
-/// Envelope flag: the tilt `√(φx² + φy²)` is above the trained `tilt_max`.
+/// Envelope flag: the tilt `sqrt(phi_x^2 + phi_y^2)` is above the trained `tilt_max`.
 pub const GW_FLAG_TILT: u8 = 1;
-/// Envelope flag: the spin rate ωs is outside `[spin_min, spin_max]`.
+/// Envelope flag: the spin rate omega_s is outside `[spin_min, spin_max]`.
 pub const GW_FLAG_SPIN: u8 = 2;
-/// Envelope flag: the tilt direction λ = atan2(φy, φx) is outside the trained sector.
+/// Envelope flag: the tilt direction lambda = atan2(phi_y, phi_x) is outside the trained
+/// sector.
 pub const GW_FLAG_SECTOR: u8 = 4;
 /// Envelope flag: a telemetry value is NaN or infinite, or (coupled) the model could
 /// not be inverted; the rates are then NaN or meaningless.
@@ -99,7 +100,7 @@ const _: () = {
 
 // ------------------------------------------------------------------ plain data
 
-/// One telemetry row: tilt angles φx, φy (rad), spin rate ωs (rad/s), torque-coil
+/// One telemetry row: tilt angles phi_x, phi_y (rad), spin rate omega_s (rad/s), torque-coil
 /// currents i_x, i_y (A).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -111,7 +112,7 @@ pub struct GwTelemetry {
     pub i_y: f64,
 }
 
-/// One estimate: spacecraft rates ω_cx, ω_cy (rad/s), `in_envelope` (1 inside the
+/// One estimate: spacecraft rates omega_cx, omega_cy (rad/s), `in_envelope` (1 inside the
 /// trained envelope, 0 outside) and the `GW_FLAG_*` bits saying why not.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -151,7 +152,7 @@ pub struct GwRange {
     pub xmax: f64,
 }
 
-/// The trained operating envelope (rad, rad/s; λ sector in [0, 2π]).
+/// The trained operating envelope (rad, rad/s; lambda sector in [0, 2 pi]).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct GwEnvelope {
@@ -163,7 +164,7 @@ pub struct GwEnvelope {
 }
 
 /// One network of Eq. (21) (one tansig hidden layer, purelin output), as in the model
-/// file: `w1[j*n_inputs + i]` is ¹W_{i,j}, `b1[j]` ¹b_j, `w2[j]` ²W_{j,1}, `b2` ²b₁;
+/// file: `w1[j*n_inputs + i]` is 1W_{i,j}, `b1[j]` 1b_j, `w2[j]` 2W_{j,1}, `b2` 2b_1;
 /// `baseline` the physics-shaped baseline's coefficients (`baseline_len` 0: none, the
 /// paper's network exactly). Every `*_len` is the number of elements its pointer
 /// points to; a pointer may be NULL only when its length is 0.
@@ -186,7 +187,7 @@ pub struct GwNetParams {
     pub baseline_len: usize,
 }
 
-/// The paper's model: the four networks in Eq. (26) order (δ_rex, δ_rey, k_tx, k_ty)
+/// The paper's model: the four networks in Eq. (26) order (delta_rex, delta_rey, k_tx, k_ty)
 /// and the envelope.
 #[repr(C)]
 #[derive(Debug, Clone, Copy)]
@@ -212,25 +213,37 @@ pub struct GwCoupledParams {
     pub envelope: GwEnvelope,
 }
 
+// ------------------------------------------------------------------ version
+
+/// Major version of this interface (a change breaks callers).
+pub const GW_VERSION_MAJOR: u32 = 0;
+/// Minor version (additions).
+pub const GW_VERSION_MINOR: u32 = 1;
+/// Patch version.
+pub const GW_VERSION_PATCH: u32 = 0;
+
+/// The library's ABI does not match the header the caller was compiled with.
+pub const GW_ERR_ABI: i32 = 14;
+
 // ------------------------------------------------------------------ objects
 
 /// Bytes of a `GwPaperEstimator`.
 pub const GW_PAPER_ESTIMATOR_SIZE: usize = 5376;
 /// Bytes of a `GwCoupledEstimator`.
-pub const GW_COUPLED_ESTIMATOR_SIZE: usize = 44544;
+pub const GW_COUPLED_ESTIMATOR_SIZE: usize = 48576;
 /// Alignment the estimator objects need, bytes.
 pub const GW_ESTIMATOR_ALIGN: usize = 64;
 
 /// The paper's estimator (Eq. 28), compiled: a fixed-size object the caller owns
-/// (4.8 kB), initialized by `gw_paper_load` or `gw_paper_init`. Opaque.
+/// (5376 bytes), initialized by `gw_paper_load` or `gw_paper_init`. Opaque.
 #[repr(C, align(64))]
 pub struct GwPaperEstimator {
     opaque: [u8; GW_PAPER_ESTIMATOR_SIZE],
 }
 
-/// The coupled second-order estimator: a fixed-size object the caller owns (44 kB; a
-/// `static` or heap storage rather than the stack), initialized by `gw_coupled_load`
-/// or `gw_coupled_init`. Opaque.
+/// The coupled second-order estimator: a fixed-size object the caller owns (48576
+/// bytes; a `static` or heap storage rather than the stack), initialized in place by
+/// `gw_coupled_load` or `gw_coupled_init`. Opaque.
 #[repr(C, align(64))]
 pub struct GwCoupledEstimator {
     opaque: [u8; GW_COUPLED_ESTIMATOR_SIZE],
@@ -250,6 +263,11 @@ const _: () = {
     assert!(align_of::<Slot<PaperEstimator>>() <= align_of::<GwPaperEstimator>());
     assert!(size_of::<Slot<CoupledEstimator>>() <= GW_COUPLED_ESTIMATOR_SIZE);
     assert!(align_of::<Slot<CoupledEstimator>>() <= align_of::<GwCoupledEstimator>());
+    // the stated sizes are the true ones: the estimator rounded up to the alignment
+    assert!(size_of::<Slot<PaperEstimator>>() > GW_PAPER_ESTIMATOR_SIZE - GW_ESTIMATOR_ALIGN);
+    assert!(size_of::<Slot<CoupledEstimator>>() > GW_COUPLED_ESTIMATOR_SIZE - GW_ESTIMATOR_ALIGN);
+    assert!(size_of::<GwPaperEstimator>() == GW_PAPER_ESTIMATOR_SIZE);
+    assert!(size_of::<GwCoupledEstimator>() == GW_COUPLED_ESTIMATOR_SIZE);
     assert!(align_of::<GwPaperEstimator>() == GW_ESTIMATOR_ALIGN);
     assert!(align_of::<GwCoupledEstimator>() == GW_ESTIMATOR_ALIGN);
 };
@@ -306,16 +324,22 @@ unsafe fn invalidate<S: Storage>(obj: *mut S) {
     unsafe { ptr::write(ptr::addr_of_mut!((*slot).magic), 0) };
 }
 
-/// Moves `est` into `obj` and marks it initialized.
+/// The estimator's place in `obj`, for an initialization in place.
 ///
 /// # Safety
-/// As `invalidate`.
-unsafe fn install<S: Storage>(obj: *mut S, est: S::Est) {
+/// As `invalidate`; the object is marked uninitialized.
+unsafe fn slot_of<'a, S: Storage>(obj: *mut S) -> &'a mut MaybeUninit<S::Est> {
     let slot = obj.cast::<Slot<S::Est>>();
-    unsafe {
-        ptr::write(ptr::addr_of_mut!((*slot).est), est);
-        ptr::write(ptr::addr_of_mut!((*slot).magic), S::MAGIC);
-    }
+    unsafe { &mut *ptr::addr_of_mut!((*slot).est).cast::<MaybeUninit<S::Est>>() }
+}
+
+/// Marks `obj` initialized (its estimator written in place).
+///
+/// # Safety
+/// As `invalidate`, and the estimator in `obj` is initialized.
+unsafe fn mark<S: Storage>(obj: *mut S) {
+    let slot = obj.cast::<Slot<S::Est>>();
+    unsafe { ptr::write(ptr::addr_of_mut!((*slot).magic), S::MAGIC) };
 }
 
 // ------------------------------------------------------------------ boundary helpers
@@ -614,7 +638,10 @@ fn null_array(code: i32) -> BuildError {
 
 /// # Safety
 /// The pointers of `p` are valid for their lengths.
-unsafe fn build_paper(p: &GwPaperParams) -> Result<PaperEstimator, BuildError> {
+unsafe fn build_paper(
+    p: &GwPaperParams,
+    slot: &mut MaybeUninit<PaperEstimator>,
+) -> Result<(), BuildError> {
     let mut maps = [[Range {
         xmin: 0.0,
         xmax: 0.0,
@@ -657,19 +684,23 @@ unsafe fn build_paper(p: &GwPaperParams) -> Result<PaperEstimator, BuildError> {
     let [Some(a), Some(b), Some(c), Some(d)] = params else {
         return Err(BuildError::Code(GW_ERR_PANIC, "internal error"));
     };
-    PaperEstimator::new([a, b, c, d], limits(&p.envelope))
-        .and_then(|e| e.with_baseline(base))
+    PaperEstimator::init_in_place(slot, [a, b, c, d], limits(&p.envelope), base)
+        .map(|_| ())
         .map_err(BuildError::Model)
 }
 
 /// # Safety
 /// The pointers of `p` are valid for their lengths.
-unsafe fn build_coupled(p: &GwCoupledParams) -> Result<CoupledEstimator, BuildError> {
+unsafe fn build_coupled(
+    p: &GwCoupledParams,
+    slot: &mut MaybeUninit<CoupledEstimator>,
+) -> Result<(), BuildError> {
     let mut surfaces: [&[f64]; N_COEF] = [&[]; N_COEF];
     for (k, s) in surfaces.iter_mut().enumerate() {
         *s = unsafe { slice(p.surfaces[k], p.surface_len[k]) }.map_err(null_array)?;
     }
-    CoupledEstimator::new(
+    CoupledEstimator::init_in_place(
+        slot,
         ChebBasis {
             deg_xy: p.deg_xy,
             deg_z: p.deg_z,
@@ -683,6 +714,7 @@ unsafe fn build_coupled(p: &GwCoupledParams) -> Result<CoupledEstimator, BuildEr
         surfaces,
         limits(&p.envelope),
     )
+    .map(|_| ())
     .map_err(BuildError::Coupled)
 }
 
@@ -693,7 +725,7 @@ unsafe fn init<S: Storage, P>(
     params: *const P,
     err: *mut c_char,
     err_len: usize,
-    build: unsafe fn(&P) -> Result<S::Est, BuildError>,
+    build: unsafe fn(&P, &mut MaybeUninit<S::Est>) -> Result<(), BuildError>,
 ) -> i32 {
     let mut code = GW_OK;
     let r = guard(|| {
@@ -716,9 +748,10 @@ unsafe fn init<S: Storage, P>(
             return Err(code);
         }
         unsafe { invalidate(obj) };
-        match unsafe { build(&*params) } {
-            Ok(e) => {
-                unsafe { install(obj, e) };
+        // the estimator is built in place, in the caller's object
+        match unsafe { build(&*params, slot_of(obj)) } {
+            Ok(()) => {
+                unsafe { mark(obj) };
                 Ok(())
             }
             Err(e) => {
@@ -756,6 +789,7 @@ pub extern "C" fn gw_error_message(code: i32) -> *const c_char {
         GW_ERR_INVALID_MODEL => b"the model's parameters are refused\0",
         GW_ERR_UNSUPPORTED => b"file loading needs the library's std build\0",
         GW_ERR_PANIC => b"internal error: a panic was caught at the boundary\0",
+        GW_ERR_ABI => b"the header does not match the library (version or object sizes)\0",
         _ => b"unknown error code\0",
     };
     s.as_ptr().cast()
@@ -765,6 +799,27 @@ pub extern "C" fn gw_error_message(code: i32) -> *const c_char {
 #[no_mangle]
 pub extern "C" fn gw_version() -> *const c_char {
     concat!(env!("CARGO_PKG_VERSION"), "\0").as_ptr().cast()
+}
+
+/// Checks that the header the caller was compiled with matches this library: pass
+/// `GW_VERSION_MAJOR`, `GW_VERSION_MINOR`, `sizeof(GwPaperEstimator)` and
+/// `sizeof(GwCoupledEstimator)`. Returns `GW_OK`, or `GW_ERR_ABI` when the major
+/// version differs, the library is older than the header (minor), or a size differs.
+#[no_mangle]
+pub extern "C" fn gw_abi_check(
+    version_major: u32,
+    version_minor: u32,
+    paper_size: usize,
+    coupled_size: usize,
+) -> i32 {
+    if version_major != GW_VERSION_MAJOR
+        || version_minor > GW_VERSION_MINOR
+        || paper_size != GW_PAPER_ESTIMATOR_SIZE
+        || coupled_size != GW_COUPLED_ESTIMATOR_SIZE
+    {
+        return GW_ERR_ABI;
+    }
+    GW_OK
 }
 
 /// 1 when this build can load model files (`gw_*_load`, `gw_model_kind`), 0 when it is
@@ -954,7 +1009,7 @@ mod files {
     use super::*;
     use gyrowheel_estimator::coupled::file::{CoupledLoadError, CoupledModel, KIND_COUPLED};
     use gyrowheel_estimator::model::KIND_PAPER;
-    use gyrowheel_estimator::{load_estimator, parse_header, LoadError};
+    use gyrowheel_estimator::{load, parse_header, LoadError};
     use std::path::PathBuf;
 
     fn path_of(path: *const c_char) -> Result<PathBuf, (i32, &'static str)> {
@@ -1024,8 +1079,16 @@ mod files {
     ) -> i32 {
         let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
             let p = unsafe { prepare(obj, path) }?;
-            let loaded = load_estimator(&p).map_err(|e| (paper_code(&e), e.to_string()))?;
-            unsafe { install(obj, loaded.estimator) };
+            let model = load(&p).map_err(|e| (paper_code(&e), e.to_string()))?;
+            // built in place, in the caller's object
+            PaperEstimator::from_model_into(&model, unsafe { slot_of(obj) }).map_err(|source| {
+                let e = LoadError::Invalid {
+                    path: p.clone(),
+                    source,
+                };
+                (paper_code(&e), e.to_string())
+            })?;
+            unsafe { mark(obj) };
             Ok(())
         }));
         finish(caught(r), err, err_len)
@@ -1058,10 +1121,10 @@ mod files {
             }
             let m =
                 CoupledModel::parse(&p, &text).map_err(|e| (coupled_code(&e), e.to_string()))?;
-            let est = m
-                .compile(&p)
+            // built in place, in the caller's object
+            m.compile_into(&p, unsafe { slot_of(obj) })
                 .map_err(|e| (coupled_code(&e), e.to_string()))?;
-            unsafe { install(obj, *est) };
+            unsafe { mark(obj) };
             Ok(())
         }));
         finish(caught(r), err, err_len)

@@ -2,6 +2,34 @@
 //! crate now. Regenerate with `GYROWHEEL_BLESS=1 cargo test -p gyrowheel-capi --test header`.
 use std::path::Path;
 
+/// The `#define`s of unsigned quantities (flags, sizes, alignment, version) get a
+/// `U` suffix (MISRA C:2012 rule 7.2), which cbindgen does not write.
+fn misra_suffixes(h: &str) -> String {
+    let unsigned = [
+        "GW_FLAG_",
+        "GW_VERSION_",
+        "GW_PAPER_ESTIMATOR_SIZE",
+        "GW_COUPLED_ESTIMATOR_SIZE",
+        "GW_ESTIMATOR_ALIGN",
+    ];
+    let mut out = String::with_capacity(h.len() + 64);
+    for line in h.split_inclusive('\n') {
+        let body = line.trim_end_matches('\n');
+        let mut w = body.split(' ');
+        match (w.next(), w.next(), w.next(), w.next()) {
+            (Some("#define"), Some(name), Some(v), None)
+                if unsigned.iter().any(|p| name.starts_with(p))
+                    && v.bytes().all(|b| b.is_ascii_digit()) =>
+            {
+                out.push_str(&format!("#define {name} {v}U"));
+                out.push_str(&line[body.len()..]);
+            }
+            _ => out.push_str(line),
+        }
+    }
+    out
+}
+
 #[test]
 fn committed_header_is_up_to_date() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR"));
@@ -13,7 +41,8 @@ fn committed_header_is_up_to_date() {
         .expect("cbindgen generates the header");
     let mut fresh = Vec::new();
     bindings.write(&mut fresh);
-    let fresh = String::from_utf8(fresh).expect("UTF-8 header");
+    let fresh = misra_suffixes(&String::from_utf8(fresh).expect("UTF-8 header"));
+    assert!(fresh.is_ascii(), "the header must be ASCII only");
     let path = dir.join("include/gyrowheel.h");
     if std::env::var_os("GYROWHEEL_BLESS").is_some() {
         std::fs::write(&path, &fresh).expect("writing the header");
@@ -40,8 +69,37 @@ fn committed_header_is_up_to_date() {
         "gw_coupled_estimate_columns",
         "gw_error_message",
         "#define GW_ERR_PANIC 13",
+        "#define GW_FLAG_TILT 1U",
+        "#define GW_VERSION_MAJOR 0U",
+        "gw_abi_check",
         "GW_ALIGNED(64)",
     ] {
         assert!(fresh.contains(item), "header lacks `{item}`");
     }
+}
+
+#[test]
+fn version_constants_are_the_crate_version_and_the_abi_check_uses_them() {
+    use gyrowheel_capi::*;
+    let v = |s: &str| s.parse::<u32>().unwrap();
+    assert_eq!(GW_VERSION_MAJOR, v(env!("CARGO_PKG_VERSION_MAJOR")));
+    assert_eq!(GW_VERSION_MINOR, v(env!("CARGO_PKG_VERSION_MINOR")));
+    assert_eq!(GW_VERSION_PATCH, v(env!("CARGO_PKG_VERSION_PATCH")));
+    let (p, c) = (
+        size_of::<GwPaperEstimator>(),
+        size_of::<GwCoupledEstimator>(),
+    );
+    assert_eq!(
+        gw_abi_check(GW_VERSION_MAJOR, GW_VERSION_MINOR, p, c),
+        GW_OK
+    );
+    assert_eq!(gw_abi_check(GW_VERSION_MAJOR + 1, 0, p, c), GW_ERR_ABI);
+    assert_eq!(
+        gw_abi_check(GW_VERSION_MAJOR, GW_VERSION_MINOR + 1, p, c),
+        GW_ERR_ABI
+    );
+    assert_eq!(
+        gw_abi_check(GW_VERSION_MAJOR, GW_VERSION_MINOR, p, c - 64),
+        GW_ERR_ABI
+    );
 }

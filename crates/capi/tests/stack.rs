@@ -1,0 +1,232 @@
+//! Stack use of every initialization, load and estimate call, measured as the
+//! high-water mark of a painted stack: on a thread of its own, the region below the
+//! caller's frame is filled with a pattern, the call is made, and the lowest byte that
+//! no longer holds the pattern gives the depth the call reached. The bounds asserted
+//! here are the ones docs/capi.md states (the shipped models of
+//! `crates/estimator/benches/data`, release build, x86-64).
+mod common;
+
+use common::*;
+use gyrowheel_capi::*;
+use gyrowheel_estimator::coupled::file::CoupledModel;
+use gyrowheel_estimator::model::PaperModel;
+use std::path::PathBuf;
+
+const THREAD_STACK: usize = 1 << 21;
+/// Bytes painted below the measuring frame.
+const PAINT: usize = 1 << 20;
+const BYTE: u8 = 0xA7;
+
+fn fixture(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../estimator/benches/data")
+        .join(name)
+}
+
+#[inline(never)]
+fn paint(top: usize) {
+    for a in (top - PAINT)..(top - 512) {
+        // SAFETY: the addresses lie in this thread's stack, below every live frame
+        // (the thread's stack is THREAD_STACK bytes, PAINT of them are painted).
+        unsafe { core::ptr::with_exposed_provenance_mut::<u8>(a).write_volatile(BYTE) };
+    }
+}
+
+#[inline(never)]
+fn lowest_touched(top: usize) -> usize {
+    let mut a = top - PAINT;
+    // SAFETY: as in `paint`.
+    while a < top - 512
+        && unsafe { core::ptr::with_exposed_provenance::<u8>(a).read_volatile() } == BYTE
+    {
+        a += 1;
+    }
+    a
+}
+
+/// Bytes of stack `f` uses below the measuring frame (0 when it stays within the
+/// 512 bytes next to it, which are not painted).
+fn stack_use(f: impl FnOnce() -> i32 + Send + 'static) -> (usize, i32) {
+    std::thread::Builder::new()
+        .stack_size(THREAD_STACK)
+        .spawn(move || {
+            let here = 0u8;
+            let top = core::ptr::addr_of!(here).expose_provenance();
+            paint(top);
+            let rc = std::hint::black_box(f)();
+            let low = lowest_touched(top);
+            (top - low, rc)
+        })
+        .unwrap()
+        .join()
+        .unwrap()
+}
+
+struct Paper(PaperModel, Vec<[GwRange; 3]>);
+unsafe impl Send for Paper {}
+
+#[test]
+fn every_init_load_and_estimate_call_stays_within_its_stated_stack() {
+    let mut report = Vec::new();
+    let coupled = fixture("coupled.ron");
+    let paper = fixture("model.ron");
+
+    let (used, rc) = stack_use(move || {
+        let obj = Obj::<GwCoupledEstimator>::new();
+        let p = cstr(&coupled);
+        unsafe { gw_coupled_load(obj.mut_ptr(), p.as_ptr(), core::ptr::null_mut(), 0) }
+    });
+    assert_eq!(rc, GW_OK);
+    report.push(("gw_coupled_load", used, 8 * 1024));
+
+    let (used, rc) = stack_use(move || {
+        let (m, _) = CoupledModel::load(fixture("coupled.ron")).unwrap();
+        let params = GwCoupledParams {
+            deg_xy: m.deg_xy,
+            deg_z: m.deg_z,
+            tilt_max: m.tilt_max,
+            spin_mid: m.spin_mid,
+            spin_half: m.spin_half,
+            kappa: m.kappa,
+            surfaces: core::array::from_fn(|k| m.surfaces[k].coef.as_ptr()),
+            surface_len: core::array::from_fn(|k| m.surfaces[k].coef.len()),
+            envelope: GwEnvelope {
+                tilt_max: m.envelope.tilt_max,
+                spin_min: m.envelope.spin_min,
+                spin_max: m.envelope.spin_max,
+                lambda_min: m.envelope.lambda_min,
+                lambda_max: m.envelope.lambda_max,
+            },
+        };
+        let obj = Obj::<GwCoupledEstimator>::new();
+        // only the init is measured below this frame's depth: the loading above
+        // runs first and its stack is repainted
+        let top = {
+            let here = 0u8;
+            core::ptr::addr_of!(here).expose_provenance()
+        };
+        paint(top);
+        let rc = unsafe { gw_coupled_init(obj.mut_ptr(), &params, core::ptr::null_mut(), 0) };
+        let low = lowest_touched(top);
+        let mut t = GwRate::default();
+        let tel = telemetry(1)[0];
+        paint(top);
+        let rc2 = unsafe { gw_coupled_estimate(obj.ptr(), &tel, &mut t) };
+        let low2 = lowest_touched(top);
+        eprintln!("gw_coupled_estimate: {} bytes", top - low2);
+        assert_eq!(rc2, GW_OK);
+        assert!(
+            top - low2 <= 6 * 1024,
+            "gw_coupled_estimate: {}",
+            top - low2
+        );
+        if rc == GW_OK {
+            (top - low) as i32
+        } else {
+            -rc
+        }
+    });
+    assert!(rc >= 0, "gw_coupled_init failed: {}", -rc);
+    let _ = used;
+    report.push(("gw_coupled_init", rc as usize, 2 * 1024));
+
+    let (used, rc) = stack_use(move || {
+        let obj = Obj::<GwPaperEstimator>::new();
+        let p = cstr(&paper);
+        unsafe { gw_paper_load(obj.mut_ptr(), p.as_ptr(), core::ptr::null_mut(), 0) }
+    });
+    assert_eq!(rc, GW_OK);
+    report.push(("gw_paper_load", used, 32 * 1024));
+
+    let m = gyrowheel_estimator::load(fixture("model.ron")).unwrap();
+    let maps: Vec<[GwRange; 3]> = m
+        .networks()
+        .iter()
+        .map(|n| {
+            core::array::from_fn(|i| GwRange {
+                xmin: n.input_map[i].xmin,
+                xmax: n.input_map[i].xmax,
+            })
+        })
+        .collect();
+    let pp = Paper(m, maps);
+    let (used, rc) = stack_use(move || {
+        let pp = pp;
+        let nets = pp.0.networks();
+        let params = GwPaperParams {
+            nets: core::array::from_fn(|m| {
+                let n = nets[m];
+                GwNetParams {
+                    n_inputs: n.n_inputs,
+                    n_hidden: n.n_hidden,
+                    input_map: pp.1[m].as_ptr(),
+                    input_map_len: 3,
+                    target_map: GwRange {
+                        xmin: n.target_map.xmin,
+                        xmax: n.target_map.xmax,
+                    },
+                    w1: n.w1.as_ptr(),
+                    w1_len: n.w1.len(),
+                    b1: n.b1.as_ptr(),
+                    b1_len: n.b1.len(),
+                    w2: n.w2.as_ptr(),
+                    w2_len: n.w2.len(),
+                    b2: n.b2,
+                    baseline: n.baseline.as_ptr(),
+                    baseline_len: n.baseline.len(),
+                }
+            }),
+            envelope: GwEnvelope {
+                tilt_max: pp.0.envelope.tilt_max,
+                spin_min: pp.0.envelope.spin_min,
+                spin_max: pp.0.envelope.spin_max,
+                lambda_min: pp.0.envelope.lambda_min,
+                lambda_max: pp.0.envelope.lambda_max,
+            },
+        };
+        let obj = Obj::<GwPaperEstimator>::new();
+        let top = {
+            let here = 0u8;
+            core::ptr::addr_of!(here).expose_provenance()
+        };
+        paint(top);
+        let rc = unsafe { gw_paper_init(obj.mut_ptr(), &params, core::ptr::null_mut(), 0) };
+        let low = lowest_touched(top);
+        let tel = telemetry(1000);
+        let mut out = vec![GwRate::default(); tel.len()];
+        paint(top);
+        let rc2 = unsafe { gw_paper_estimate(obj.ptr(), &tel[0], &mut out[0]) };
+        let low2 = lowest_touched(top);
+        paint(top);
+        let rc3 =
+            unsafe { gw_paper_estimate_rows(obj.ptr(), tel.as_ptr(), out.as_mut_ptr(), tel.len()) };
+        let low3 = lowest_touched(top);
+        eprintln!(
+            "gw_paper_estimate: {} bytes, gw_paper_estimate_rows (1000 rows): {} bytes",
+            top - low2,
+            top - low3
+        );
+        assert!(rc2 == GW_OK && rc3 == GW_OK);
+        assert!(top - low2 <= 3 * 1024, "gw_paper_estimate: {}", top - low2);
+        assert!(
+            top - low3 <= 8 * 1024,
+            "gw_paper_estimate_rows: {}",
+            top - low3
+        );
+        if rc == GW_OK {
+            (top - low) as i32
+        } else {
+            -rc
+        }
+    });
+    let _ = used;
+    assert!(rc >= 0, "gw_paper_init failed: {}", -rc);
+    report.push(("gw_paper_init", rc as usize, 2 * 1024));
+
+    for (name, used, _) in &report {
+        eprintln!("{name}: {used} bytes of stack");
+    }
+    for (name, used, bound) in report {
+        assert!(used <= bound, "{name}: {used} bytes, stated bound {bound}");
+    }
+}
