@@ -113,7 +113,17 @@ fn main() {
         black_box(cst.envelope().check(t.phi_x, t.phi_y, t.omega_s));
     });
     println!(
-        "  its parts, single: the 12 surfaces {cc:.1} ns, the inversion {ci:.1} ns, the envelope test {ce:.1} ns"
+        "  its parts, single: the 12 surfaces {cc:.1} ns, the inversion {ci:.1} ns (baseline build, software fma), the envelope test {ce:.1} ns"
+    );
+    let c32 = Box::new(gyrowheel_estimator::coupled::CoupledEstimatorF32::new(&cst));
+    let cb32 = min_ns(reps / 4 + 1, 2, || {
+        for (t, o) in black_box(&cin).iter().zip(out.iter_mut()) {
+            *o = c32.estimate(t);
+        }
+    }) / 1024.0;
+    let (cs32, cl32) = single(reps / 4 + 1, &cin, |t| c32.estimate(t));
+    println!(
+        "  f32 surfaces: batch {cb32:.1} ns/estimate, single {cs32:.1} ns, latency {cl32:.1} ns"
     );
 
     let x: Vec<f64> = (0..1024).map(|i| (i as f64 - 512.0) / 100.0).collect();

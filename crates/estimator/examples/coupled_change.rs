@@ -4,7 +4,7 @@
 //! divisions per step), on the shipped coupled model, rows at random conditions in
 //! and around the envelope:
 //! `cargo run --release -p gyrowheel-estimator --example coupled_change [-- ROWS]`.
-use gyrowheel_estimator::coupled::reference;
+use gyrowheel_estimator::coupled::{reference, CoupledEstimatorF32};
 use gyrowheel_estimator::{RateEstimator, Telemetry};
 
 #[path = "../benches/common/mod.rs"]
@@ -53,6 +53,23 @@ fn main() {
             }
         }
         newton_stats(&est, &rows);
+        // the f32 surfaces against the f64 estimator
+        let e32 = Box::new(CoupledEstimatorF32::new(&est));
+        let (mut m32, mut ss, mut cnt) = (0.0f64, 0.0f64, 0usize);
+        for t in &rows {
+            let a = est.estimate(t);
+            let b = e32.estimate(t);
+            assert_eq!(a.flags, b.flags);
+            for d in [a.omega_cx - b.omega_cx, a.omega_cy - b.omega_cy] {
+                m32 = m32.max(d.abs());
+                ss += d * d;
+                cnt += 1;
+            }
+        }
+        println!(
+            "  f32 surfaces against f64: max |delta omega| {m32:.3e} rad/s, RMS {:.3e} rad/s",
+            (ss / cnt as f64).sqrt()
+        );
         println!(
             "{label}: {n} rows, identical bits {:.2} %, max |delta omega| {max_abs:.3e} rad/s, max {max_ulp:.1} ulp of omega, max relative change of a coefficient {max_rel_c:.3e}, flags differ {flags_differ}",
             100.0 * same as f64 / n as f64

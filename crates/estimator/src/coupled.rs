@@ -633,7 +633,7 @@ impl CoupledEstimator {
 /// each calling `$inner::<FIXED>` compiled per instruction set (the x86-64 variants
 /// with one straight-line surface sum per chunk count, the baseline with one loop).
 macro_rules! coupled_multiversion {
-    ($(#[$m:meta])* $vis:vis fn $name:ident / $isa_name:ident (&self $(, $a:ident : $t:ty)*) -> $ret:ty => $inner:ident) => {
+    ($ty:ty: $(#[$m:meta])* $vis:vis fn $name:ident / $isa_name:ident (&self $(, $a:ident : $t:ty)*) -> $ret:ty => $inner:ident) => {
         $(#[$m])*
         #[inline]
         $vis fn $name(&self $(, $a: $t)*) -> $ret {
@@ -646,11 +646,11 @@ macro_rules! coupled_multiversion {
             #[cfg(all(feature = "std", target_arch = "x86_64"))]
             {
                 #[target_feature(enable = "avx512f,fma")]
-                fn v512(e: &CoupledEstimator $(, $a: $t)*) -> $ret {
+                fn v512(e: &$ty $(, $a: $t)*) -> $ret {
                     e.$inner::<true>($($a),*)
                 }
                 #[target_feature(enable = "avx2,fma")]
-                fn v256(e: &CoupledEstimator $(, $a: $t)*) -> $ret {
+                fn v256(e: &$ty $(, $a: $t)*) -> $ret {
                     e.$inner::<true>($($a),*)
                 }
                 match isa {
@@ -667,21 +667,21 @@ macro_rules! coupled_multiversion {
 }
 
 impl CoupledEstimator {
-    coupled_multiversion! {
+    coupled_multiversion! { CoupledEstimator:
         /// The 12 model coefficients at an operating condition.
         pub fn coefficients / coefficients_isa(&self, phi_x: f64, phi_y: f64, omega_s: f64) -> SecondOrder => coefficients_g
     }
 
-    coupled_multiversion! {
+    coupled_multiversion! { CoupledEstimator:
         /// One estimate (both rates) with the envelope flag, on the given variant.
         pub fn estimate_best / estimate_isa(&self, t: &Telemetry) -> RateEstimate => estimate_g
     }
 
-    coupled_multiversion! {
+    coupled_multiversion! { CoupledEstimator:
         fn slice_best / slice_isa(&self, input: &[Telemetry], out: &mut [RateEstimate]) -> () => slice_g
     }
 
-    coupled_multiversion! {
+    coupled_multiversion! { CoupledEstimator:
         fn columns_best / columns_isa(&self, input: &TelemetryColumns<'_>, out: &mut RateColumns<'_>) -> () => columns_g
     }
 }
@@ -737,6 +737,157 @@ impl RateEstimator for CoupledEstimator {
 
     fn envelope(&self) -> &EnvelopeCheck {
         &self.envelope
+    }
+}
+
+/// Lanes of the `f32` surface layout (one AVX-512 vector of f32).
+pub const LANES_F32: usize = 16;
+type Lanes32 = [f32; LANES_F32];
+const MAX_XY_CHUNKS_F32: usize = ((MAX_DEG_XY + 1) * (MAX_DEG_XY + 2) / 2).div_ceil(LANES_F32);
+const MAX_CHUNKS_F32: usize = MAX_XY_CHUNKS_F32 * (MAX_DEG_Z + 1);
+
+/// The coupled estimator with its 12 surfaces in `f32`, for single-precision flight
+/// processors (a Cortex-M4F has no double-precision hardware): the coefficients
+/// rounded to `f32`, the basis and the surface sums in `f32` (the same nesting as
+/// [`CoupledEstimator`], 16 lanes per chunk), then in `f64` the factor 1/(1 − κ̂ φ²),
+/// the inversion ([`SecondOrder::invert`]) and the envelope test. The surfaces are
+/// nearly all the work (1728 multiply-adds against ~60 operations for the rest).
+/// ≈ 27 KB; no allocation, `no_std`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CoupledEstimatorF32 {
+    basis: ChebBasis,
+    scaling: Scaling,
+    v: [[Lanes32; N_COEF]; MAX_CHUNKS_F32],
+    envelope: EnvelopeCheck,
+}
+
+impl CoupledEstimatorF32 {
+    /// The `f32` form of `e`.
+    pub fn new(e: &CoupledEstimator) -> Self {
+        let mut slot = MaybeUninit::uninit();
+        Self::init_in_place(&mut slot, e);
+        // SAFETY: `init_in_place` initialized it.
+        unsafe { slot.assume_init() }
+    }
+
+    /// The `f32` form of `e`, built in the caller's storage.
+    pub fn init_in_place<'a>(
+        slot: &'a mut MaybeUninit<Self>,
+        e: &CoupledEstimator,
+    ) -> &'a mut Self {
+        let p = slot.as_mut_ptr();
+        // SAFETY: every field is written before the reference is made (the surfaces
+        // with zero bytes first: +0.0 in every f32).
+        let o = unsafe {
+            core::ptr::addr_of_mut!((*p).basis).write(e.basis);
+            core::ptr::addr_of_mut!((*p).scaling).write(e.scaling);
+            core::ptr::addr_of_mut!((*p).envelope).write(e.envelope);
+            core::ptr::addr_of_mut!((*p).v).write_bytes(0, 1);
+            &mut *p
+        };
+        let b = e.basis;
+        let (nxy, nch) = (b.n_xy(), b.n_xy().div_ceil(LANES_F32));
+        for n in 0..b.n_terms() {
+            let (c, j) = (n / nxy, n % nxy);
+            let g = (c * nch + j / LANES_F32) % MAX_CHUNKS_F32;
+            for k in 0..N_COEF {
+                o.v[g][k][j % LANES_F32] = e.surface_coefficient(k, n) as f32;
+            }
+        }
+        o
+    }
+
+    #[inline(always)]
+    #[allow(clippy::needless_range_loop)] // index form keeps the lanes in step
+    fn coefficients_g<const FIXED: bool>(
+        &self,
+        phi_x: f64,
+        phi_y: f64,
+        omega_s: f64,
+    ) -> SecondOrder {
+        let ([x, y, z], f) = self.scaling.apply(phi_x, phi_y, omega_s);
+        let (x, y, z) = (x as f32, y as f32, z as f32);
+        let cheb = |n: usize, x: f32, out: &mut [f32; MAX_DEG_XY + 1]| {
+            out[0] = 1.0;
+            out[1] = x;
+            let tx = 2.0 * x;
+            for k in 2..=n.min(MAX_DEG_XY) {
+                out[k] = tx * out[k - 1] - out[k - 2];
+            }
+        };
+        let b = self.basis;
+        let d = b.deg_xy.min(MAX_DEG_XY);
+        let (mut tx, mut ty, mut tz) = (
+            [0.0f32; MAX_DEG_XY + 1],
+            [0.0f32; MAX_DEG_XY + 1],
+            [0.0f32; MAX_DEG_XY + 1],
+        );
+        cheb(d, x, &mut tx);
+        cheb(d, y, &mut ty);
+        cheb(b.deg_z.min(MAX_DEG_Z), z, &mut tz);
+        let mut xy = [[0.0f32; LANES_F32]; MAX_XY_CHUNKS_F32];
+        let mut j = 0;
+        for (a, ta) in tx.iter().enumerate().take(d + 1) {
+            for tb in ty.iter().take(d - a + 1) {
+                xy[(j / LANES_F32) % MAX_XY_CHUNKS_F32][j % LANES_F32] = ta * tb;
+                j += 1;
+            }
+        }
+        let n = b.n_xy().div_ceil(LANES_F32).clamp(1, MAX_XY_CHUNKS_F32);
+        let nz = b.deg_z.min(MAX_DEG_Z) + 1;
+        let _ = FIXED;
+        let mut c = [0.0f64; N_COEF];
+        for (k, o) in c.iter_mut().enumerate() {
+            let mut acc = [0.0f32; LANES_F32];
+            for (ci, blk) in self.v.chunks_exact(n).take(nz).enumerate() {
+                let mut s = [0.0f32; LANES_F32];
+                let v0 = &blk[0][k];
+                for l in 0..LANES_F32 {
+                    s[l] = xy[0][l] * v0[l];
+                }
+                for ch in 1..n {
+                    let v = &blk[ch][k];
+                    for l in 0..LANES_F32 {
+                        s[l] = crate::single::madd32(xy[ch][l], v[l], s[l]);
+                    }
+                }
+                if ci == 0 {
+                    acc = s;
+                } else {
+                    let tc = tz[ci];
+                    for l in 0..LANES_F32 {
+                        acc[l] = crate::single::madd32(tc, s[l], acc[l]);
+                    }
+                }
+            }
+            let h: [f32; 8] = core::array::from_fn(|l| acc[l] + acc[l + 8]);
+            let q = [h[0] + h[4], h[1] + h[5], h[2] + h[6], h[3] + h[7]];
+            *o = f64::from((q[0] + q[2]) + (q[1] + q[3])) * f;
+        }
+        SecondOrder { c }
+    }
+
+    #[inline(always)]
+    fn estimate_g<const FIXED: bool>(&self, t: &Telemetry) -> RateEstimate {
+        let flags = self.envelope.check(t.phi_x, t.phi_y, t.omega_s);
+        let finite = t.i_x.is_finite() && t.i_y.is_finite();
+        let w = if finite && !flags.contains(EnvelopeFlags::NON_FINITE) {
+            self.coefficients_g::<FIXED>(t.phi_x, t.phi_y, t.omega_s)
+                .invert([t.i_x, t.i_y])
+        } else {
+            None
+        };
+        rate_estimate(w, flags)
+    }
+
+    coupled_multiversion! { CoupledEstimatorF32:
+        /// The 12 model coefficients at an operating condition (surfaces in `f32`).
+        pub fn coefficients / coefficients_isa(&self, phi_x: f64, phi_y: f64, omega_s: f64) -> SecondOrder => coefficients_g
+    }
+
+    coupled_multiversion! { CoupledEstimatorF32:
+        /// One estimate (both rates) with the envelope flag.
+        pub fn estimate / estimate_isa(&self, t: &Telemetry) -> RateEstimate => estimate_g
     }
 }
 
@@ -881,7 +1032,7 @@ impl std::error::Error for AuxError {}
 ///
 /// Each extension coefficient × (1 − κ̂ φ²) is a Chebyshev surface in the base model's
 /// basis and scaling. Without aux inputs the estimate is bit for bit the base
-/// estimator's. `no_std`, no allocation; large (≈ 88 KB): keep it in a `static` or a
+/// estimator's. `no_std`, no allocation; large (≈ 97 KB): keep it in a `static` or a
 /// `Box`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ExtendedCoupled {

@@ -23,7 +23,7 @@ const MAX_CHUNKS_F32: usize = 4 * crate::compiled::MAX_HIDDEN / CHUNK_F32;
 /// `a·b + c` in `f32`: fused (one rounding) with the `fma` feature, else a product and
 /// a sum.
 #[inline(always)]
-fn madd32(a: f32, b: f32, c: f32) -> f32 {
+pub(crate) fn madd32(a: f32, b: f32, c: f32) -> f32 {
     #[cfg(feature = "std")]
     {
         a.mul_add(b, c)

@@ -136,3 +136,27 @@ fn coupled_built_in_place_equals_the_built_value() {
     };
     assert_eq!(before, after);
 }
+
+/// The f32 surfaces against the f64 estimator: measured max 1.24e-8 rad/s over 2e5
+/// rows in and around the envelope (`examples/coupled_change.rs`), 1/80 of the
+/// 1e-6 rad/s accuracy.
+#[test]
+fn coupled_f32_surfaces_stay_within_their_measured_loss() {
+    use gyrowheel_estimator::coupled::CoupledEstimatorF32;
+    let est = common::coupled();
+    let e32 = Box::new(CoupledEstimatorF32::new(&est));
+    let mut worst = 0.0f64;
+    for scale in [1.0, 1.25] {
+        for t in common::coupled_rows_scaled(&est, 5000, scale) {
+            let a = est.estimate(&t);
+            let b = e32.estimate(&t);
+            assert_eq!(a.flags, b.flags);
+            for d in [a.omega_cx - b.omega_cx, a.omega_cy - b.omega_cy] {
+                assert!(d.abs() <= 5e-8, "{t:?}: {d:e}");
+                worst = worst.max(d.abs());
+            }
+        }
+    }
+    // the f32 form is a real change of arithmetic
+    assert!(worst > 1e-12, "{worst:e}");
+}
