@@ -159,6 +159,11 @@
 #define GW_COUPLED_ESTIMATOR_SIZE 48576U
 
 /**
+ * Bytes of a `GwExtendedEstimator`.
+ */
+#define GW_EXTENDED_ESTIMATOR_SIZE 96960
+
+/**
  * Alignment the estimator objects need, bytes.
  */
 #define GW_ESTIMATOR_ALIGN 64U
@@ -293,6 +298,29 @@ typedef struct GwCoupledParams {
   struct GwEnvelope envelope;
 } GwCoupledParams;
 
+/**
+ * The coupled estimator extended by its omega_cz and omega-dot terms (a coupled
+ * model file with `omega_z_surfaces` and/or `rate_derivative_surfaces`): a
+ * fixed-size object the caller owns (96960 bytes), initialized in place by
+ * `gw_extended_load`. Opaque.
+ */
+typedef struct GW_ALIGNED(64) GwExtendedEstimator {
+  uint8_t opaque[GW_EXTENDED_ESTIMATOR_SIZE];
+} GwExtendedEstimator;
+
+/**
+ * What the extended coupled model is given beyond the telemetry: the rate about the
+ * spin axis omega_cz (rad/s) when `has_omega_z` is 1, and the case's angular
+ * acceleration (rad/s^2) when `has_omega_dot` is 1 (0: taken as 0, a steady rate).
+ */
+typedef struct GwAux {
+  double omega_z;
+  double omega_dot_x;
+  double omega_dot_y;
+  uint8_t has_omega_z;
+  uint8_t has_omega_dot;
+} GwAux;
+
 #ifdef __cplusplus
 extern "C" {
 #endif // __cplusplus
@@ -426,6 +454,28 @@ int32_t gw_coupled_estimate_columns(const struct GwCoupledEstimator *est, const 
  * `gw_paper_load`.
  */
 int32_t gw_model_kind(const char *path, int32_t *kind, char *err, size_t err_len);
+
+/**
+ * Initializes `est` in place from a coupled model file with extension terms (kind
+ * `coupled-second-order`; its `omega_z_surfaces` and/or `rate_derivative_surfaces`;
+ * std builds). As `gw_coupled_load`.
+ *
+ * # Safety
+ * As `gw_paper_load`, for a `GwExtendedEstimator`.
+ */
+int32_t gw_extended_load(struct GwExtendedEstimator *est, const char *path, char *err, size_t err_len);
+
+/**
+ * One estimate of the extended coupled model: with no aux input (`aux` NULL or both
+ * `has_` fields 0) the coupled estimate bit for bit; with omega_cz the model with
+ * its omega_cz terms folded in, with the acceleration the currents less D
+ * omega-dot, inverted. `GW_ERR_ARGUMENT` when an aux input is given that the model
+ * has no terms for; a non-finite aux value is flagged `GW_FLAG_NON_FINITE`.
+ *
+ * # Safety
+ * `est`, `t`, `out` are NULL or valid for their types; `aux` is NULL or valid.
+ */
+int32_t gw_extended_estimate(const struct GwExtendedEstimator *est, const struct GwTelemetry *t, const struct GwAux *aux, struct GwRate *out);
 
 #ifdef __cplusplus
 }  // extern "C"

@@ -37,7 +37,9 @@ use core::fmt::Write as _;
 use core::mem::{align_of, size_of, MaybeUninit};
 use core::ptr;
 
-use gyrowheel_estimator::coupled::{ChebBasis, CoupledEstimator, Scaling, N_COEF};
+use gyrowheel_estimator::coupled::{
+    AuxRates, ChebBasis, CoupledEstimator, ExtendedCoupled, Scaling, N_COEF,
+};
 use gyrowheel_estimator::{
     EnvelopeFlags, EnvelopeLimits, ModelError, NetId, NetParams, PaperEstimator, Range,
     RateEstimate, RateEstimator, Telemetry, N_INPUTS,
@@ -231,6 +233,8 @@ pub const GW_ERR_ABI: i32 = 14;
 pub const GW_PAPER_ESTIMATOR_SIZE: usize = 5376;
 /// Bytes of a `GwCoupledEstimator`.
 pub const GW_COUPLED_ESTIMATOR_SIZE: usize = 48576;
+/// Bytes of a `GwExtendedEstimator`.
+pub const GW_EXTENDED_ESTIMATOR_SIZE: usize = 96960;
 /// Alignment the estimator objects need, bytes.
 pub const GW_ESTIMATOR_ALIGN: usize = 64;
 
@@ -249,6 +253,29 @@ pub struct GwCoupledEstimator {
     opaque: [u8; GW_COUPLED_ESTIMATOR_SIZE],
 }
 
+/// The coupled estimator extended by its omega_cz and omega-dot terms (a coupled
+/// model file with `omega_z_surfaces` and/or `rate_derivative_surfaces`): a
+/// fixed-size object the caller owns (96960 bytes), initialized in place by
+/// `gw_extended_load`. Opaque.
+#[repr(C, align(64))]
+pub struct GwExtendedEstimator {
+    opaque: [u8; GW_EXTENDED_ESTIMATOR_SIZE],
+}
+
+/// What the extended coupled model is given beyond the telemetry: the rate about the
+/// spin axis omega_cz (rad/s) when `has_omega_z` is 1, and the case's angular
+/// acceleration (rad/s^2) when `has_omega_dot` is 1 (0: taken as 0, a steady rate).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct GwAux {
+    pub omega_z: f64,
+    pub omega_dot_x: f64,
+    pub omega_dot_y: f64,
+    pub has_omega_z: u8,
+    pub has_omega_dot: u8,
+}
+
+const MAGIC_EXTENDED: u64 = u64::from_le_bytes(*b"gwextnd1");
 const MAGIC_PAPER: u64 = u64::from_le_bytes(*b"gwpaper1");
 const MAGIC_COUPLED: u64 = u64::from_le_bytes(*b"gwcoupl1");
 
@@ -268,18 +295,26 @@ const _: () = {
     assert!(size_of::<Slot<CoupledEstimator>>() > GW_COUPLED_ESTIMATOR_SIZE - GW_ESTIMATOR_ALIGN);
     assert!(size_of::<GwPaperEstimator>() == GW_PAPER_ESTIMATOR_SIZE);
     assert!(size_of::<GwCoupledEstimator>() == GW_COUPLED_ESTIMATOR_SIZE);
+    assert!(size_of::<Slot<ExtendedCoupled>>() <= GW_EXTENDED_ESTIMATOR_SIZE);
+    assert!(size_of::<Slot<ExtendedCoupled>>() > GW_EXTENDED_ESTIMATOR_SIZE - GW_ESTIMATOR_ALIGN);
+    assert!(align_of::<Slot<ExtendedCoupled>>() <= align_of::<GwExtendedEstimator>());
+    assert!(size_of::<GwExtendedEstimator>() == GW_EXTENDED_ESTIMATOR_SIZE);
     assert!(align_of::<GwPaperEstimator>() == GW_ESTIMATOR_ALIGN);
     assert!(align_of::<GwCoupledEstimator>() == GW_ESTIMATOR_ALIGN);
 };
 
 /// Storage of an estimator object of kind `E`.
 trait Storage {
-    type Est: RateEstimator;
+    type Est;
     const MAGIC: u64;
 }
 impl Storage for GwPaperEstimator {
     type Est = PaperEstimator;
     const MAGIC: u64 = MAGIC_PAPER;
+}
+impl Storage for GwExtendedEstimator {
+    type Est = ExtendedCoupled;
+    const MAGIC: u64 = MAGIC_EXTENDED;
 }
 impl Storage for GwCoupledEstimator {
     type Est = CoupledEstimator;
@@ -460,7 +495,11 @@ const STEP: usize = 32;
 
 /// # Safety
 /// `obj`, `t`, `out` are NULL or valid for their types.
-unsafe fn estimate_one<S: Storage>(obj: *const S, t: *const GwTelemetry, out: *mut GwRate) -> i32 {
+unsafe fn estimate_one<S: Storage<Est: RateEstimator>>(
+    obj: *const S,
+    t: *const GwTelemetry,
+    out: *mut GwRate,
+) -> i32 {
     guard(|| {
         let est = unsafe { estimator(obj) }?;
         if t.is_null() || out.is_null() {
@@ -477,7 +516,7 @@ unsafe fn estimate_one<S: Storage>(obj: *const S, t: *const GwTelemetry, out: *m
 
 /// # Safety
 /// As the exported row-batch functions.
-unsafe fn estimate_rows<S: Storage>(
+unsafe fn estimate_rows<S: Storage<Est: RateEstimator>>(
     obj: *const S,
     input: *const GwTelemetry,
     out: *mut GwRate,
@@ -511,7 +550,7 @@ unsafe fn estimate_rows<S: Storage>(
 
 /// # Safety
 /// As the exported column-batch functions.
-unsafe fn estimate_columns<S: Storage>(
+unsafe fn estimate_columns<S: Storage<Est: RateEstimator>>(
     obj: *const S,
     input: *const GwColumnsIn,
     out: *const GwColumnsOut,
@@ -1002,6 +1041,67 @@ pub unsafe extern "C" fn gw_model_kind(
     unsafe { files::model_kind(path, kind, err, err_len) }
 }
 
+// ------------------------------------------------------------------ exported: extended
+
+/// Initializes `est` in place from a coupled model file with extension terms (kind
+/// `coupled-second-order`; its `omega_z_surfaces` and/or `rate_derivative_surfaces`;
+/// std builds). As `gw_coupled_load`.
+///
+/// # Safety
+/// As `gw_paper_load`, for a `GwExtendedEstimator`.
+#[no_mangle]
+pub unsafe extern "C" fn gw_extended_load(
+    est: *mut GwExtendedEstimator,
+    path: *const c_char,
+    err: *mut c_char,
+    err_len: usize,
+) -> i32 {
+    unsafe { files::load_extended(est, path, err, err_len) }
+}
+
+/// One estimate of the extended coupled model: with no aux input (`aux` NULL or both
+/// `has_` fields 0) the coupled estimate bit for bit; with omega_cz the model with
+/// its omega_cz terms folded in, with the acceleration the currents less D
+/// omega-dot, inverted. `GW_ERR_ARGUMENT` when an aux input is given that the model
+/// has no terms for; a non-finite aux value is flagged `GW_FLAG_NON_FINITE`.
+///
+/// # Safety
+/// `est`, `t`, `out` are NULL or valid for their types; `aux` is NULL or valid.
+#[no_mangle]
+pub unsafe extern "C" fn gw_extended_estimate(
+    est: *const GwExtendedEstimator,
+    t: *const GwTelemetry,
+    aux: *const GwAux,
+    out: *mut GwRate,
+) -> i32 {
+    guard(|| {
+        let est = unsafe { estimator(est) }?;
+        if t.is_null() || out.is_null() {
+            return Err(GW_ERR_NULL);
+        }
+        if !aligned_to(t, align_of::<GwTelemetry>())
+            || !aligned_to(out, align_of::<GwRate>())
+            || !aligned_to(aux, align_of::<GwAux>())
+        {
+            return Err(GW_ERR_ALIGNMENT);
+        }
+        let a = if aux.is_null() {
+            GwAux::default()
+        } else {
+            unsafe { *aux }
+        };
+        let aux = AuxRates {
+            omega_z: (a.has_omega_z != 0).then_some(a.omega_z),
+            omega_dot: (a.has_omega_dot != 0).then_some([a.omega_dot_x, a.omega_dot_y]),
+        };
+        let e = est
+            .estimate_with(&telemetry(unsafe { &*t }), &aux)
+            .map_err(|_| GW_ERR_ARGUMENT)?;
+        unsafe { out.write(rate(&e)) };
+        Ok(())
+    })
+}
+
 // ------------------------------------------------------------------ file loading
 
 #[cfg(feature = "std")]
@@ -1130,6 +1230,42 @@ mod files {
         finish(caught(r), err, err_len)
     }
 
+    pub(super) unsafe fn load_extended(
+        obj: *mut GwExtendedEstimator,
+        path: *const c_char,
+        err: *mut c_char,
+        err_len: usize,
+    ) -> i32 {
+        let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            let p = unsafe { prepare(obj, path) }?;
+            let text = std::fs::read_to_string(&p).map_err(|e| {
+                (
+                    GW_ERR_IO,
+                    format!("{}: cannot read the model file: {e}", p.display()),
+                )
+            })?;
+            let header = parse_header(&p, &text).map_err(|e| (paper_code(&e), e.to_string()))?;
+            if header.kind != KIND_COUPLED {
+                return Err((
+                    GW_ERR_KIND,
+                    format!(
+                        "{}: model kind `{}` is not `{KIND_COUPLED}`",
+                        p.display(),
+                        header.kind
+                    ),
+                ));
+            }
+            let m =
+                CoupledModel::parse(&p, &text).map_err(|e| (coupled_code(&e), e.to_string()))?;
+            // built in place, in the caller's object
+            m.compile_extended_into(&p, unsafe { slot_of(obj) })
+                .map_err(|e| (coupled_code(&e), e.to_string()))?;
+            unsafe { mark(obj) };
+            Ok(())
+        }));
+        finish(caught(r), err, err_len)
+    }
+
     pub(super) unsafe fn model_kind(
         path: *const c_char,
         kind: *mut i32,
@@ -1190,6 +1326,18 @@ mod files {
 
     pub(super) unsafe fn load_coupled(
         obj: *mut GwCoupledEstimator,
+        _path: *const c_char,
+        err: *mut c_char,
+        err_len: usize,
+    ) -> i32 {
+        if !obj.is_null() && aligned(obj) {
+            unsafe { invalidate(obj) };
+        }
+        fail(err, err_len, GW_ERR_UNSUPPORTED, MSG)
+    }
+
+    pub(super) unsafe fn load_extended(
+        obj: *mut GwExtendedEstimator,
         _path: *const c_char,
         err: *mut c_char,
         err_len: usize,

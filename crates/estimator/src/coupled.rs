@@ -1159,6 +1159,52 @@ impl ExtendedCoupled {
         Ok(e)
     }
 
+    /// The place of the base estimator in an extended object's storage (to build it
+    /// there, then [`ExtendedCoupled::extend_in_place`]).
+    pub fn base_slot(slot: &mut MaybeUninit<Self>) -> &mut MaybeUninit<CoupledEstimator> {
+        // SAFETY: a field of the slot, of its type, uninitialized as the slot.
+        unsafe {
+            &mut *(core::ptr::addr_of_mut!((*slot.as_mut_ptr()).base)
+                as *mut MaybeUninit<CoupledEstimator>)
+        }
+    }
+
+    /// Completes an extended estimator whose base is already built in `slot` (through
+    /// [`ExtendedCoupled::base_slot`]): checks the extension surfaces, then writes them
+    /// in place. On error the extension fields are not written.
+    ///
+    /// # Safety
+    /// The base in `slot` is initialized.
+    pub unsafe fn extend_in_place<'a>(
+        slot: &'a mut MaybeUninit<Self>,
+        omega_z: Option<[&[f64]; N_ZCOEF]>,
+        omega_dot: Option<(ChebBasis, [&[f64]; N_DCOEF])>,
+    ) -> Result<&'a mut Self, CoupledError> {
+        let p = slot.as_mut_ptr();
+        // SAFETY: the caller guarantees the base is initialized.
+        let basis = unsafe { (*core::ptr::addr_of!((*p).base)).basis };
+        let d_basis = Self::check_ext(basis, &omega_z, &omega_dot)?;
+        // SAFETY: the remaining fields are written before the reference is made (the
+        // surfaces with zero bytes first: +0.0 in every f64).
+        let e = unsafe {
+            core::ptr::addr_of_mut!((*p).ext_z).write_bytes(0, 1);
+            core::ptr::addr_of_mut!((*p).ext_d).write_bytes(0, 1);
+            core::ptr::addr_of_mut!((*p).d_basis).write(d_basis);
+            core::ptr::addr_of_mut!((*p).has_z).write(omega_z.is_some());
+            core::ptr::addr_of_mut!((*p).has_d).write(omega_dot.is_some());
+            &mut *p
+        };
+        Self::fill(
+            basis,
+            d_basis,
+            &mut e.ext_z,
+            &mut e.ext_d,
+            &omega_z,
+            &omega_dot,
+        );
+        Ok(e)
+    }
+
     /// The base (second-order, ω_cz = 0, steady) estimator.
     pub fn base(&self) -> &CoupledEstimator {
         &self.base
@@ -1612,7 +1658,21 @@ pub mod file {
             &self,
             path: &Path,
         ) -> Result<Box<ExtendedCoupled>, CoupledLoadError> {
-            let base = self.compile(path)?;
+            // built in place on the heap: the estimator is ~97 KB
+            let mut est = Box::<ExtendedCoupled>::new_uninit();
+            self.compile_extended_into(path, &mut est)?;
+            // SAFETY: `compile_extended_into` returned Ok: the object is initialized.
+            Ok(unsafe { est.assume_init() })
+        }
+
+        /// As [`CoupledModel::compile_extended`], into the caller's storage (see
+        /// [`CoupledEstimator::init_in_place`]).
+        pub fn compile_extended_into<'a>(
+            &self,
+            path: &Path,
+            slot: &'a mut MaybeUninit<ExtendedCoupled>,
+        ) -> Result<&'a mut ExtendedCoupled, CoupledLoadError> {
+            self.compile_into(path, ExtendedCoupled::base_slot(slot))?;
             let check = |list: &[Surface], names: &'static [&'static str]| {
                 if list.is_empty() {
                     return Ok(());
@@ -1670,12 +1730,13 @@ pub mod file {
                         core::array::from_fn(|k| self.rate_derivative_surfaces[k].coef.as_slice()),
                     )
                 });
-            let est =
-                ExtendedCoupled::new(*base, z, d).map_err(|source| CoupledLoadError::Invalid {
+            // SAFETY: `compile_into` initialized the base in `slot`.
+            unsafe { ExtendedCoupled::extend_in_place(slot, z, d) }.map_err(|source| {
+                CoupledLoadError::Invalid {
                     path: path.to_path_buf(),
                     source,
-                })?;
-            Ok(Box::new(est))
+                }
+            })
         }
 
         /// Loads and checks a coupled model file with its extension terms.
