@@ -34,10 +34,12 @@
 
 use core::ffi::c_char;
 use core::fmt::Write as _;
-use core::mem::{align_of, size_of};
+use core::mem::{align_of, size_of, MaybeUninit};
 use core::ptr;
 
-use gyrowheel_estimator::coupled::{ChebBasis, CoupledEstimator, Scaling, N_COEF};
+use gyrowheel_estimator::coupled::{
+    AuxRates, ChebBasis, CoupledEstimator, ExtendedCoupled, Scaling, N_COEF,
+};
 use gyrowheel_estimator::{
     EnvelopeFlags, EnvelopeLimits, ModelError, NetId, NetParams, PaperEstimator, Range,
     RateEstimate, RateEstimator, Telemetry, N_INPUTS,
@@ -75,11 +77,12 @@ pub const GW_ERR_UNSUPPORTED: i32 = 12;
 /// A panic was caught at the boundary (a bug in this library; please report).
 pub const GW_ERR_PANIC: i32 = 13;
 
-/// Envelope flag: the tilt `√(φx² + φy²)` is above the trained `tilt_max`.
+/// Envelope flag: the tilt `sqrt(phi_x^2 + phi_y^2)` is above the trained `tilt_max`.
 pub const GW_FLAG_TILT: u8 = 1;
-/// Envelope flag: the spin rate ωs is outside `[spin_min, spin_max]`.
+/// Envelope flag: the spin rate omega_s is outside `[spin_min, spin_max]`.
 pub const GW_FLAG_SPIN: u8 = 2;
-/// Envelope flag: the tilt direction λ = atan2(φy, φx) is outside the trained sector.
+/// Envelope flag: the tilt direction lambda = atan2(phi_y, phi_x) is outside the trained
+/// sector.
 pub const GW_FLAG_SECTOR: u8 = 4;
 /// Envelope flag: a telemetry value is NaN or infinite, or the rates did not come out
 /// finite (a spin rate of 0, a coupled model that cannot be inverted); the rates are
@@ -105,7 +108,7 @@ const _: () = {
 
 // ------------------------------------------------------------------ plain data
 
-/// One telemetry row: tilt angles φx, φy (rad), spin rate ωs (rad/s), torque-coil
+/// One telemetry row: tilt angles phi_x, phi_y (rad), spin rate omega_s (rad/s), torque-coil
 /// currents i_x, i_y (A).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -117,7 +120,7 @@ pub struct GwTelemetry {
     pub i_y: f64,
 }
 
-/// One estimate: spacecraft rates ω_cx, ω_cy (rad/s), `in_envelope` (1 inside the
+/// One estimate: spacecraft rates omega_cx, omega_cy (rad/s), `in_envelope` (1 inside the
 /// trained envelope, 0 outside) and the `GW_FLAG_*` bits saying why not.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -157,7 +160,7 @@ pub struct GwRange {
     pub xmax: f64,
 }
 
-/// The trained operating envelope (rad, rad/s; λ sector in [0, 2π]).
+/// The trained operating envelope (rad, rad/s; lambda sector in [0, 2 pi]).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct GwEnvelope {
@@ -169,7 +172,7 @@ pub struct GwEnvelope {
 }
 
 /// One network of Eq. (21) (one tansig hidden layer, purelin output), as in the model
-/// file: `w1[j*n_inputs + i]` is ¹W_{i,j}, `b1[j]` ¹b_j, `w2[j]` ²W_{j,1}, `b2` ²b₁;
+/// file: `w1[j*n_inputs + i]` is 1W_{i,j}, `b1[j]` 1b_j, `w2[j]` 2W_{j,1}, `b2` 2b_1;
 /// `baseline` the physics-shaped baseline's coefficients (`baseline_len` 0: none, the
 /// paper's network exactly). Every `*_len` is the number of elements its pointer
 /// points to; a pointer may be NULL only when its length is 0.
@@ -192,7 +195,7 @@ pub struct GwNetParams {
     pub baseline_len: usize,
 }
 
-/// The paper's model: the four networks in Eq. (26) order (δ_rex, δ_rey, k_tx, k_ty)
+/// The paper's model: the four networks in Eq. (26) order (delta_rex, delta_rey, k_tx, k_ty)
 /// and the envelope.
 #[repr(C)]
 #[derive(Debug, Clone, Copy)]
@@ -218,30 +221,67 @@ pub struct GwCoupledParams {
     pub envelope: GwEnvelope,
 }
 
+// ------------------------------------------------------------------ version
+
+/// Major version of this interface (a change breaks callers).
+pub const GW_VERSION_MAJOR: u32 = 0;
+/// Minor version (additions).
+pub const GW_VERSION_MINOR: u32 = 1;
+/// Patch version.
+pub const GW_VERSION_PATCH: u32 = 0;
+
+/// The library's ABI does not match the header the caller was compiled with.
+pub const GW_ERR_ABI: i32 = 14;
+
 // ------------------------------------------------------------------ objects
 
 /// Bytes of a `GwPaperEstimator`.
 pub const GW_PAPER_ESTIMATOR_SIZE: usize = 5376;
 /// Bytes of a `GwCoupledEstimator`.
-pub const GW_COUPLED_ESTIMATOR_SIZE: usize = 44544;
+pub const GW_COUPLED_ESTIMATOR_SIZE: usize = 48576;
+/// Bytes of a `GwExtendedEstimator`.
+pub const GW_EXTENDED_ESTIMATOR_SIZE: usize = 97024;
 /// Alignment the estimator objects need, bytes.
 pub const GW_ESTIMATOR_ALIGN: usize = 64;
 
 /// The paper's estimator (Eq. 28), compiled: a fixed-size object the caller owns
-/// (4.8 kB), initialized by `gw_paper_load` or `gw_paper_init`. Opaque.
+/// (5376 bytes), initialized by `gw_paper_load` or `gw_paper_init`. Opaque.
 #[repr(C, align(64))]
 pub struct GwPaperEstimator {
     opaque: [u8; GW_PAPER_ESTIMATOR_SIZE],
 }
 
-/// The coupled second-order estimator: a fixed-size object the caller owns (44 kB; a
-/// `static` or heap storage rather than the stack), initialized by `gw_coupled_load`
-/// or `gw_coupled_init`. Opaque.
+/// The coupled second-order estimator: a fixed-size object the caller owns (48576
+/// bytes; a `static` or heap storage rather than the stack), initialized in place by
+/// `gw_coupled_load` or `gw_coupled_init`. Opaque.
 #[repr(C, align(64))]
 pub struct GwCoupledEstimator {
     opaque: [u8; GW_COUPLED_ESTIMATOR_SIZE],
 }
 
+/// The coupled estimator extended by its omega_cz and omega-dot terms (a coupled
+/// model file with `omega_z_surfaces` and/or `rate_derivative_surfaces`): a
+/// fixed-size object the caller owns (97024 bytes), initialized in place by
+/// `gw_extended_load`. Opaque.
+#[repr(C, align(64))]
+pub struct GwExtendedEstimator {
+    opaque: [u8; GW_EXTENDED_ESTIMATOR_SIZE],
+}
+
+/// What the extended coupled model is given beyond the telemetry: the rate about the
+/// spin axis omega_cz (rad/s) when `has_omega_z` is 1, and the case's angular
+/// acceleration (rad/s^2) when `has_omega_dot` is 1 (0: taken as 0, a steady rate).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct GwAux {
+    pub omega_z: f64,
+    pub omega_dot_x: f64,
+    pub omega_dot_y: f64,
+    pub has_omega_z: u8,
+    pub has_omega_dot: u8,
+}
+
+const MAGIC_EXTENDED: u64 = u64::from_le_bytes(*b"gwextnd1");
 const MAGIC_PAPER: u64 = u64::from_le_bytes(*b"gwpaper1");
 const MAGIC_COUPLED: u64 = u64::from_le_bytes(*b"gwcoupl1");
 
@@ -256,18 +296,31 @@ const _: () = {
     assert!(align_of::<Slot<PaperEstimator>>() <= align_of::<GwPaperEstimator>());
     assert!(size_of::<Slot<CoupledEstimator>>() <= GW_COUPLED_ESTIMATOR_SIZE);
     assert!(align_of::<Slot<CoupledEstimator>>() <= align_of::<GwCoupledEstimator>());
+    // the stated sizes are the true ones: the estimator rounded up to the alignment
+    assert!(size_of::<Slot<PaperEstimator>>() > GW_PAPER_ESTIMATOR_SIZE - GW_ESTIMATOR_ALIGN);
+    assert!(size_of::<Slot<CoupledEstimator>>() > GW_COUPLED_ESTIMATOR_SIZE - GW_ESTIMATOR_ALIGN);
+    assert!(size_of::<GwPaperEstimator>() == GW_PAPER_ESTIMATOR_SIZE);
+    assert!(size_of::<GwCoupledEstimator>() == GW_COUPLED_ESTIMATOR_SIZE);
+    assert!(size_of::<Slot<ExtendedCoupled>>() <= GW_EXTENDED_ESTIMATOR_SIZE);
+    assert!(size_of::<Slot<ExtendedCoupled>>() > GW_EXTENDED_ESTIMATOR_SIZE - GW_ESTIMATOR_ALIGN);
+    assert!(align_of::<Slot<ExtendedCoupled>>() <= align_of::<GwExtendedEstimator>());
+    assert!(size_of::<GwExtendedEstimator>() == GW_EXTENDED_ESTIMATOR_SIZE);
     assert!(align_of::<GwPaperEstimator>() == GW_ESTIMATOR_ALIGN);
     assert!(align_of::<GwCoupledEstimator>() == GW_ESTIMATOR_ALIGN);
 };
 
 /// Storage of an estimator object of kind `E`.
 trait Storage {
-    type Est: RateEstimator;
+    type Est;
     const MAGIC: u64;
 }
 impl Storage for GwPaperEstimator {
     type Est = PaperEstimator;
     const MAGIC: u64 = MAGIC_PAPER;
+}
+impl Storage for GwExtendedEstimator {
+    type Est = ExtendedCoupled;
+    const MAGIC: u64 = MAGIC_EXTENDED;
 }
 impl Storage for GwCoupledEstimator {
     type Est = CoupledEstimator;
@@ -312,16 +365,22 @@ unsafe fn invalidate<S: Storage>(obj: *mut S) {
     unsafe { ptr::write(ptr::addr_of_mut!((*slot).magic), 0) };
 }
 
-/// Moves `est` into `obj` and marks it initialized.
+/// The estimator's place in `obj`, for an initialization in place.
 ///
 /// # Safety
-/// As `invalidate`.
-unsafe fn install<S: Storage>(obj: *mut S, est: S::Est) {
+/// As `invalidate`; the object is marked uninitialized.
+unsafe fn slot_of<'a, S: Storage>(obj: *mut S) -> &'a mut MaybeUninit<S::Est> {
     let slot = obj.cast::<Slot<S::Est>>();
-    unsafe {
-        ptr::write(ptr::addr_of_mut!((*slot).est), est);
-        ptr::write(ptr::addr_of_mut!((*slot).magic), S::MAGIC);
-    }
+    unsafe { &mut *ptr::addr_of_mut!((*slot).est).cast::<MaybeUninit<S::Est>>() }
+}
+
+/// Marks `obj` initialized (its estimator written in place).
+///
+/// # Safety
+/// As `invalidate`, and the estimator in `obj` is initialized.
+unsafe fn mark<S: Storage>(obj: *mut S) {
+    let slot = obj.cast::<Slot<S::Est>>();
+    unsafe { ptr::write(ptr::addr_of_mut!((*slot).magic), S::MAGIC) };
 }
 
 // ------------------------------------------------------------------ boundary helpers
@@ -442,7 +501,11 @@ const STEP: usize = 32;
 
 /// # Safety
 /// `obj`, `t`, `out` are NULL or valid for their types.
-unsafe fn estimate_one<S: Storage>(obj: *const S, t: *const GwTelemetry, out: *mut GwRate) -> i32 {
+unsafe fn estimate_one<S: Storage<Est: RateEstimator>>(
+    obj: *const S,
+    t: *const GwTelemetry,
+    out: *mut GwRate,
+) -> i32 {
     guard(|| {
         let est = unsafe { estimator(obj) }?;
         if t.is_null() || out.is_null() {
@@ -459,7 +522,7 @@ unsafe fn estimate_one<S: Storage>(obj: *const S, t: *const GwTelemetry, out: *m
 
 /// # Safety
 /// As the exported row-batch functions.
-unsafe fn estimate_rows<S: Storage>(
+unsafe fn estimate_rows<S: Storage<Est: RateEstimator>>(
     obj: *const S,
     input: *const GwTelemetry,
     out: *mut GwRate,
@@ -493,7 +556,7 @@ unsafe fn estimate_rows<S: Storage>(
 
 /// # Safety
 /// As the exported column-batch functions.
-unsafe fn estimate_columns<S: Storage>(
+unsafe fn estimate_columns<S: Storage<Est: RateEstimator>>(
     obj: *const S,
     input: *const GwColumnsIn,
     out: *const GwColumnsOut,
@@ -620,7 +683,10 @@ fn null_array(code: i32) -> BuildError {
 
 /// # Safety
 /// The pointers of `p` are valid for their lengths.
-unsafe fn build_paper(p: &GwPaperParams) -> Result<PaperEstimator, BuildError> {
+unsafe fn build_paper(
+    p: &GwPaperParams,
+    slot: &mut MaybeUninit<PaperEstimator>,
+) -> Result<(), BuildError> {
     let mut maps = [[Range {
         xmin: 0.0,
         xmax: 0.0,
@@ -663,19 +729,23 @@ unsafe fn build_paper(p: &GwPaperParams) -> Result<PaperEstimator, BuildError> {
     let [Some(a), Some(b), Some(c), Some(d)] = params else {
         return Err(BuildError::Code(GW_ERR_PANIC, "internal error"));
     };
-    PaperEstimator::new([a, b, c, d], limits(&p.envelope))
-        .and_then(|e| e.with_baseline(base))
+    PaperEstimator::init_in_place(slot, [a, b, c, d], limits(&p.envelope), base)
+        .map(|_| ())
         .map_err(BuildError::Model)
 }
 
 /// # Safety
 /// The pointers of `p` are valid for their lengths.
-unsafe fn build_coupled(p: &GwCoupledParams) -> Result<CoupledEstimator, BuildError> {
+unsafe fn build_coupled(
+    p: &GwCoupledParams,
+    slot: &mut MaybeUninit<CoupledEstimator>,
+) -> Result<(), BuildError> {
     let mut surfaces: [&[f64]; N_COEF] = [&[]; N_COEF];
     for (k, s) in surfaces.iter_mut().enumerate() {
         *s = unsafe { slice(p.surfaces[k], p.surface_len[k]) }.map_err(null_array)?;
     }
-    CoupledEstimator::new(
+    CoupledEstimator::init_in_place(
+        slot,
         ChebBasis {
             deg_xy: p.deg_xy,
             deg_z: p.deg_z,
@@ -689,6 +759,7 @@ unsafe fn build_coupled(p: &GwCoupledParams) -> Result<CoupledEstimator, BuildEr
         surfaces,
         limits(&p.envelope),
     )
+    .map(|_| ())
     .map_err(BuildError::Coupled)
 }
 
@@ -699,7 +770,7 @@ unsafe fn init<S: Storage, P>(
     params: *const P,
     err: *mut c_char,
     err_len: usize,
-    build: unsafe fn(&P) -> Result<S::Est, BuildError>,
+    build: unsafe fn(&P, &mut MaybeUninit<S::Est>) -> Result<(), BuildError>,
 ) -> i32 {
     let mut code = GW_OK;
     let r = guard(|| {
@@ -722,9 +793,10 @@ unsafe fn init<S: Storage, P>(
             return Err(code);
         }
         unsafe { invalidate(obj) };
-        match unsafe { build(&*params) } {
-            Ok(e) => {
-                unsafe { install(obj, e) };
+        // the estimator is built in place, in the caller's object
+        match unsafe { build(&*params, slot_of(obj)) } {
+            Ok(()) => {
+                unsafe { mark(obj) };
                 Ok(())
             }
             Err(e) => {
@@ -762,6 +834,7 @@ pub extern "C" fn gw_error_message(code: i32) -> *const c_char {
         GW_ERR_INVALID_MODEL => b"the model's parameters are refused\0",
         GW_ERR_UNSUPPORTED => b"file loading needs the library's std build\0",
         GW_ERR_PANIC => b"internal error: a panic was caught at the boundary\0",
+        GW_ERR_ABI => b"the header does not match the library (version or object sizes)\0",
         _ => b"unknown error code\0",
     };
     s.as_ptr().cast()
@@ -771,6 +844,27 @@ pub extern "C" fn gw_error_message(code: i32) -> *const c_char {
 #[no_mangle]
 pub extern "C" fn gw_version() -> *const c_char {
     concat!(env!("CARGO_PKG_VERSION"), "\0").as_ptr().cast()
+}
+
+/// Checks that the header the caller was compiled with matches this library: pass
+/// `GW_VERSION_MAJOR`, `GW_VERSION_MINOR`, `sizeof(GwPaperEstimator)` and
+/// `sizeof(GwCoupledEstimator)`. Returns `GW_OK`, or `GW_ERR_ABI` when the major
+/// version differs, the library is older than the header (minor), or a size differs.
+#[no_mangle]
+pub extern "C" fn gw_abi_check(
+    version_major: u32,
+    version_minor: u32,
+    paper_size: usize,
+    coupled_size: usize,
+) -> i32 {
+    if version_major != GW_VERSION_MAJOR
+        || version_minor > GW_VERSION_MINOR
+        || paper_size != GW_PAPER_ESTIMATOR_SIZE
+        || coupled_size != GW_COUPLED_ESTIMATOR_SIZE
+    {
+        return GW_ERR_ABI;
+    }
+    GW_OK
 }
 
 /// 1 when this build can load model files (`gw_*_load`, `gw_model_kind`), 0 when it is
@@ -953,6 +1047,67 @@ pub unsafe extern "C" fn gw_model_kind(
     unsafe { files::model_kind(path, kind, err, err_len) }
 }
 
+// ------------------------------------------------------------------ exported: extended
+
+/// Initializes `est` in place from a coupled model file with extension terms (kind
+/// `coupled-second-order`; its `omega_z_surfaces` and/or `rate_derivative_surfaces`;
+/// std builds). As `gw_coupled_load`.
+///
+/// # Safety
+/// As `gw_paper_load`, for a `GwExtendedEstimator`.
+#[no_mangle]
+pub unsafe extern "C" fn gw_extended_load(
+    est: *mut GwExtendedEstimator,
+    path: *const c_char,
+    err: *mut c_char,
+    err_len: usize,
+) -> i32 {
+    unsafe { files::load_extended(est, path, err, err_len) }
+}
+
+/// One estimate of the extended coupled model: with no aux input (`aux` NULL or both
+/// `has_` fields 0) the coupled estimate bit for bit; with omega_cz the model with
+/// its omega_cz terms folded in, with the acceleration the currents less D
+/// omega-dot, inverted. `GW_ERR_ARGUMENT` when an aux input is given that the model
+/// has no terms for; a non-finite aux value is flagged `GW_FLAG_NON_FINITE`.
+///
+/// # Safety
+/// `est`, `t`, `out` are NULL or valid for their types; `aux` is NULL or valid.
+#[no_mangle]
+pub unsafe extern "C" fn gw_extended_estimate(
+    est: *const GwExtendedEstimator,
+    t: *const GwTelemetry,
+    aux: *const GwAux,
+    out: *mut GwRate,
+) -> i32 {
+    guard(|| {
+        let est = unsafe { estimator(est) }?;
+        if t.is_null() || out.is_null() {
+            return Err(GW_ERR_NULL);
+        }
+        if !aligned_to(t, align_of::<GwTelemetry>())
+            || !aligned_to(out, align_of::<GwRate>())
+            || !aligned_to(aux, align_of::<GwAux>())
+        {
+            return Err(GW_ERR_ALIGNMENT);
+        }
+        let a = if aux.is_null() {
+            GwAux::default()
+        } else {
+            unsafe { *aux }
+        };
+        let aux = AuxRates {
+            omega_z: (a.has_omega_z != 0).then_some(a.omega_z),
+            omega_dot: (a.has_omega_dot != 0).then_some([a.omega_dot_x, a.omega_dot_y]),
+        };
+        let e = est
+            .estimate_with(&telemetry(unsafe { &*t }), &aux)
+            .map_err(|_| GW_ERR_ARGUMENT)?;
+        unsafe { out.write(rate(&e)) };
+        Ok(())
+    })
+}
+
 // ------------------------------------------------------------------ file loading
 
 #[cfg(feature = "std")]
@@ -960,7 +1115,7 @@ mod files {
     use super::*;
     use gyrowheel_estimator::coupled::file::{CoupledLoadError, CoupledModel, KIND_COUPLED};
     use gyrowheel_estimator::model::KIND_PAPER;
-    use gyrowheel_estimator::{load_estimator, parse_header, LoadError};
+    use gyrowheel_estimator::{load, parse_header, LoadError};
     use std::path::PathBuf;
 
     fn path_of(path: *const c_char) -> Result<PathBuf, (i32, &'static str)> {
@@ -1030,8 +1185,16 @@ mod files {
     ) -> i32 {
         let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
             let p = unsafe { prepare(obj, path) }?;
-            let loaded = load_estimator(&p).map_err(|e| (paper_code(&e), e.to_string()))?;
-            unsafe { install(obj, loaded.estimator) };
+            let model = load(&p).map_err(|e| (paper_code(&e), e.to_string()))?;
+            // built in place, in the caller's object
+            PaperEstimator::from_model_into(&model, unsafe { slot_of(obj) }).map_err(|source| {
+                let e = LoadError::Invalid {
+                    path: p.clone(),
+                    source,
+                };
+                (paper_code(&e), e.to_string())
+            })?;
+            unsafe { mark(obj) };
             Ok(())
         }));
         finish(caught(r), err, err_len)
@@ -1060,10 +1223,46 @@ mod files {
             }
             let m =
                 CoupledModel::parse(&p, &text).map_err(|e| (coupled_code(&e), e.to_string()))?;
-            let est = m
-                .compile(&p)
+            // built in place, in the caller's object
+            m.compile_into(&p, unsafe { slot_of(obj) })
                 .map_err(|e| (coupled_code(&e), e.to_string()))?;
-            unsafe { install(obj, *est) };
+            unsafe { mark(obj) };
+            Ok(())
+        }));
+        finish(caught(r), err, err_len)
+    }
+
+    pub(super) unsafe fn load_extended(
+        obj: *mut GwExtendedEstimator,
+        path: *const c_char,
+        err: *mut c_char,
+        err_len: usize,
+    ) -> i32 {
+        let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            let p = unsafe { prepare(obj, path) }?;
+            let text = std::fs::read_to_string(&p).map_err(|e| {
+                (
+                    GW_ERR_IO,
+                    format!("{}: cannot read the model file: {e}", p.display()),
+                )
+            })?;
+            let header = parse_header(&p, &text).map_err(|e| (paper_code(&e), e.to_string()))?;
+            if header.kind != KIND_COUPLED {
+                return Err((
+                    GW_ERR_KIND,
+                    format!(
+                        "{}: model kind `{}` is not `{KIND_COUPLED}`",
+                        p.display(),
+                        header.kind
+                    ),
+                ));
+            }
+            let m =
+                CoupledModel::parse(&p, &text).map_err(|e| (coupled_code(&e), e.to_string()))?;
+            // built in place, in the caller's object
+            m.compile_extended_into(&p, unsafe { slot_of(obj) })
+                .map_err(|e| (coupled_code(&e), e.to_string()))?;
+            unsafe { mark(obj) };
             Ok(())
         }));
         finish(caught(r), err, err_len)
@@ -1125,6 +1324,18 @@ mod files {
 
     pub(super) unsafe fn load_coupled(
         obj: *mut GwCoupledEstimator,
+        _path: *const c_char,
+        err: *mut c_char,
+        err_len: usize,
+    ) -> i32 {
+        if !obj.is_null() && aligned(obj) {
+            unsafe { invalidate(obj) };
+        }
+        fail(err, err_len, GW_ERR_UNSUPPORTED, MSG)
+    }
+
+    pub(super) unsafe fn load_extended(
+        obj: *mut GwExtendedEstimator,
         _path: *const c_char,
         err: *mut c_char,
         err_len: usize,
