@@ -12,5 +12,6 @@ mod interrupt;
 mod longrun;
 mod noise;
 mod pipeline;
+mod plan;
 mod range;
 mod range_loop;

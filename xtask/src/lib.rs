@@ -19,6 +19,7 @@ pub mod gyro;
 pub mod montecarlo;
 pub mod noise;
 pub mod pipeline;
+pub mod plan;
 pub mod progress;
 pub mod range;
 pub mod settings_file;
@@ -74,6 +75,8 @@ pub enum Command {
     /// The coupled estimator calibrated from closed-loop campaigns and tested on
     /// closed-loop telemetry under the noise preset, both rates at once, and in a slew.
     CoupledLoop(coupled_loop::Args),
+    /// Plan a rate-table campaign for a target accuracy: grid, rates, dwell, table time, predicted error.
+    Plan(plan::Args),
 }
 
 /// Runs one parsed command.
@@ -94,6 +97,7 @@ pub fn run(command: Command) -> anyhow::Result<()> {
         Command::Allan(a) => allan::run(a),
         Command::Gyro(a) => gyro::run(a),
         Command::CoupledLoop(a) => coupled_loop::run(a),
+        Command::Plan(a) => plan::run(a),
     }
 }
 

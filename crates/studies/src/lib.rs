@@ -47,6 +47,7 @@ pub mod gyro_envelope;
 pub mod montecarlo;
 pub mod noise;
 pub mod pipeline;
+pub mod plan;
 pub mod progress;
 pub mod ramp;
 pub mod range;
