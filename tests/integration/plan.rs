@@ -14,7 +14,13 @@ fn settings(estimator: EstimatorKind, grid: &str, density: f64) -> PlanSettings 
         table: TableSpec {
             scale: 2e-5,
             tilt: 2e-4,
-            yaw: 2e-3,
+            // The coupled estimator reads a yaw γ as γ·ω (docs/plan.md): what is left
+            // after the correction from the cross slopes.
+            yaw: if estimator == EstimatorKind::Paper {
+                2e-3
+            } else {
+                2e-5
+            },
             ..TableSpec::default()
         },
         target: 2e-6,

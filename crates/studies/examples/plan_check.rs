@@ -5,11 +5,13 @@
 //! `assets/train.ron`, or the coupled calibration) at several seeds, and its true worst
 //! error set against the prediction.
 //!
-//! `cargo run --release -p gyrowheel-studies --example plan_check -- CONFIG [SEEDS] [best|grids]`
+//! `cargo run --release -p gyrowheel-studies --example plan_check -- CONFIG [SEEDS] [best|grids|all] [density=D] [dwells=A,B,..]`
 //!
 //! CONFIG: planner settings (`assets/plan.ron`); SEEDS: comma list (default 1,2,3);
 //! `best` (default) checks the recommended plan; `grids` checks every grid at its
-//! cheapest dwell that meets the target (its longest dwell if none does).
+//! cheapest dwell that meets the target (its longest dwell if none does); `all` every
+//! candidate. `density=D` replaces the noise by a density D (A/√Hz), `dwells=..` the
+//! candidate dwells (s).
 use gyrowheel_dynamics::Unit;
 use gyrowheel_studies::plan::{check_candidate, markdown, plan, truth, PlanSettings};
 
@@ -27,6 +29,17 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mode = args.get(2).map(String::as_str).unwrap_or("best");
     let text = std::fs::read_to_string(&config)?;
     let mut s: PlanSettings = ron::from_str(&text)?;
+    for a in args.iter().skip(3) {
+        match a.split_once('=') {
+            Some(("density", v)) => {
+                s.noise = gyrowheel_studies::plan::NoiseSpec::Density(v.parse()?)
+            }
+            Some(("dwells", v)) => {
+                s.search.dwells = v.split(',').map(|x| x.parse()).collect::<Result<_, _>>()?
+            }
+            _ => return Err(format!("unknown option `{a}` (density=D, dwells=A,B,..)").into()),
+        }
+    }
     s.unit = config
         .parent()
         .unwrap_or(std::path::Path::new(""))
@@ -56,7 +69,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     .unwrap_or(*of.last().expect("dwells"))
             })
             .collect(),
-        other => return Err(format!("unknown mode `{other}` (best or grids)").into()),
+        "all" => (0..p.candidates.len()).collect(),
+        other => return Err(format!("unknown mode `{other}` (best, grids or all)").into()),
     };
     // Truth on conditions the planner did not see (another seed).
     let t = truth(

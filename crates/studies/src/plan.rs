@@ -6,8 +6,11 @@
 //! tests = 2 × rates for the paper's networks (x_c and y_c on the table) and 3 × rates
 //! for the coupled estimator (x_c, y_c and the 45° diagonal).
 //!
-//! **Predicted worst error** = interpolation + noise + systematic (a bound: the parts
-//! add in magnitude). Every part is computed from the model of the unit, by the same
+//! **Predicted worst error**: the root sum of squares of the parts below (each peaks
+//! at other conditions and the signs of a table's errors are unknown); their plain sum
+//! is printed beside it as the bound if all peaked together.
+//!
+//! Every part is computed from the model of the unit, by the same
 //! steady campaign (model.md §6) the lab would run, calibrated by a *surrogate* of the
 //! estimator that is linear in the data:
 //!
@@ -41,7 +44,6 @@
 //!   component εω reads as a false transverse rate ≈ φ ε ω, absorbed into k: ≈
 //!   φ_max ε ω_max) and the mount's yaw γ (a rate γω on the other axis, read through
 //!   the cross-coupling); each part is the worst change of the surrogate's error.
-//!   Their magnitudes add (the signs of a table's errors are not known).
 //!
 //! Randomness: the evaluation conditions from [`Sampling::draw`] with `seed`, the noise
 //! draws from ChaCha12 streams [`seeds::derive`](crate::seeds::derive)(seed, 100 + d).
@@ -297,10 +299,15 @@ pub struct Predicted {
     pub scale: f64,
     pub tilt: f64,
     pub yaw: f64,
-    /// scale + tilt + yaw.
+    /// The systematic parts together, √(scale² + tilt² + yaw²).
     pub systematic: f64,
-    /// interpolation + noise + systematic.
+    /// The predicted worst error: the root sum of squares of interpolation, noise,
+    /// scale, tilt and yaw (each peaks at other conditions, and the signs of a
+    /// table's errors are not known).
     pub total: f64,
+    /// The bound if every part peaked at the same condition with the same sign: their
+    /// sum.
+    pub bound: f64,
 }
 
 /// One grid's assessment: everything that does not depend on the dwell.
@@ -784,8 +791,9 @@ pub fn candidate(unit: &Unit, s: &PlanSettings, a: &GridAssessment, dwell: f64) 
     let sigma = s.sigma_current(dwell, unit.envelope.spin_min);
     let ripple = s.ripple_sigma(dwell) / a.k_mean;
     let noise = a.noise_per_amp * (sigma * sigma + ripple * ripple).sqrt();
-    let systematic = a.scale + a.tilt + a.yaw;
-    let total = a.interpolation + noise + systematic;
+    let systematic = (a.scale.powi(2) + a.tilt.powi(2) + a.yaw.powi(2)).sqrt();
+    let total = (a.interpolation.powi(2) + noise.powi(2) + systematic.powi(2)).sqrt();
+    let bound = a.interpolation + noise + a.scale + a.tilt + a.yaw;
     let hours = a.conditions as f64
         * (s.table.change + a.tests_per_condition as f64 * (settle + dwell))
         / 3600.0;
@@ -806,6 +814,7 @@ pub fn candidate(unit: &Unit, s: &PlanSettings, a: &GridAssessment, dwell: f64) 
             yaw: a.yaw,
             systematic,
             total,
+            bound,
         },
         meets_target: total <= s.target,
     }
@@ -963,7 +972,7 @@ pub fn markdown(p: &Plan) -> String {
     let rmax = rates.iter().fold(0.0f64, |a, r| a.max(r.abs()));
     let _ = writeln!(
         o,
-        "{}: grid `{}` ({} conditions), {} table rates in ±{} rad/s per axis ({} tests per condition), dwell {} s, settle {} s, condition change {} s: **{:.1} h** of table time; predicted worst error **{}** rad/s = interpolation {} + noise {} + systematic {} (scale {}, axis tilt {}, yaw {}); test-mean current noise {} A.\n",
+        "{}: grid `{}` ({} conditions), {} table rates in ±{} rad/s per axis ({} tests per condition), dwell {} s, settle {} s, condition change {} s: **{:.1} h** of table time; predicted worst error **{}** rad/s (root sum of squares of interpolation {}, noise {}, systematic {}: scale {}, axis tilt {}, yaw {}; bound if all peaked together {}); test-mean current noise {} A.\n",
         if p.target_met { "Recommended (the cheapest plan that meets the target)" } else { "The target is not met by any candidate; the most accurate" },
         b.grid,
         b.conditions,
@@ -981,17 +990,18 @@ pub fn markdown(p: &Plan) -> String {
         sci(b.predicted.scale),
         sci(b.predicted.tilt),
         sci(b.predicted.yaw),
+        sci(b.predicted.bound),
         sci(b.sigma_current),
     );
     let _ = writeln!(
         o,
-        "| grid | conditions | dwell (s) | table time (h) | σ_i (A) | interpolation | noise | systematic | predicted worst (rad/s) | meets |"
+        "| grid | conditions | dwell (s) | table time (h) | σ_i (A) | interpolation | noise | systematic | predicted worst (rad/s) | bound | meets |"
     );
-    let _ = writeln!(o, "|---|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(o, "|---|---|---|---|---|---|---|---|---|---|---|");
     for (i, c) in p.candidates.iter().enumerate() {
         let _ = writeln!(
             o,
-            "| {}{} | {} | {} | {:.1} | {} | {} | {} | {} | {} | {} |",
+            "| {}{} | {} | {} | {:.1} | {} | {} | {} | {} | {} | {} | {} |",
             c.grid,
             if i == p.recommended { " ◀" } else { "" },
             c.conditions,
@@ -1002,6 +1012,7 @@ pub fn markdown(p: &Plan) -> String {
             sci(c.predicted.noise),
             sci(c.predicted.systematic),
             sci(c.predicted.total),
+            sci(c.predicted.bound),
             if c.meets_target { "yes" } else { "no" }
         );
     }
