@@ -6,9 +6,11 @@
 //! tests = 2 × rates for the paper's networks (x_c and y_c on the table) and 3 × rates
 //! for the coupled estimator (x_c, y_c and the 45° diagonal).
 //!
-//! **Predicted worst error**: the root sum of squares of the parts below (each peaks
-//! at other conditions and the signs of a table's errors are unknown); their plain sum
-//! is printed beside it as the bound if all peaked together.
+//! **Predicted worst error**: √(interpolation² + noise² + systematic²), the three parts
+//! below (they peak at different conditions), with the systematic part the sum of its
+//! scale, tilt and yaw parts (each proportional to the rate, all peaking at the largest
+//! rate); the plain sum of the three is printed beside it as the bound if all peaked
+//! together.
 //!
 //! Every part is computed from the model of the unit, by the same
 //! steady campaign (model.md §6) the lab would run, calibrated by a *surrogate* of the
@@ -299,11 +301,11 @@ pub struct Predicted {
     pub scale: f64,
     pub tilt: f64,
     pub yaw: f64,
-    /// The systematic parts together, √(scale² + tilt² + yaw²).
+    /// scale + tilt + yaw: each is proportional to the rate and peaks at the largest
+    /// rate, so a table within its specifications can have them add.
     pub systematic: f64,
-    /// The predicted worst error: the root sum of squares of interpolation, noise,
-    /// scale, tilt and yaw (each peaks at other conditions, and the signs of a
-    /// table's errors are not known).
+    /// The predicted worst error: √(interpolation² + noise² + systematic²) (the three
+    /// peak at different conditions).
     pub total: f64,
     /// The bound if every part peaked at the same condition with the same sign: their
     /// sum.
@@ -791,9 +793,9 @@ pub fn candidate(unit: &Unit, s: &PlanSettings, a: &GridAssessment, dwell: f64) 
     let sigma = s.sigma_current(dwell, unit.envelope.spin_min);
     let ripple = s.ripple_sigma(dwell) / a.k_mean;
     let noise = a.noise_per_amp * (sigma * sigma + ripple * ripple).sqrt();
-    let systematic = (a.scale.powi(2) + a.tilt.powi(2) + a.yaw.powi(2)).sqrt();
+    let systematic = a.scale + a.tilt + a.yaw;
     let total = (a.interpolation.powi(2) + noise.powi(2) + systematic.powi(2)).sqrt();
-    let bound = a.interpolation + noise + a.scale + a.tilt + a.yaw;
+    let bound = a.interpolation + noise + systematic;
     let hours = a.conditions as f64
         * (s.table.change + a.tests_per_condition as f64 * (settle + dwell))
         / 3600.0;
@@ -972,7 +974,7 @@ pub fn markdown(p: &Plan) -> String {
     let rmax = rates.iter().fold(0.0f64, |a, r| a.max(r.abs()));
     let _ = writeln!(
         o,
-        "{}: grid `{}` ({} conditions), {} table rates in ±{} rad/s per axis ({} tests per condition), dwell {} s, settle {} s, condition change {} s: **{:.1} h** of table time; predicted worst error **{}** rad/s (root sum of squares of interpolation {}, noise {}, systematic {}: scale {}, axis tilt {}, yaw {}; bound if all peaked together {}); test-mean current noise {} A.\n",
+        "{}: grid `{}` ({} conditions), {} table rates in ±{} rad/s per axis ({} tests per condition), dwell {} s, settle {} s, condition change {} s: **{:.1} h** of table time; predicted worst error **{}** rad/s (root sum of squares of interpolation {}, noise {} and systematic {} = scale {} + axis tilt {} + yaw {}; bound if all peaked together {}); test-mean current noise {} A.\n",
         if p.target_met { "Recommended (the cheapest plan that meets the target)" } else { "The target is not met by any candidate; the most accurate" },
         b.grid,
         b.conditions,
