@@ -14,5 +14,6 @@ mod longrun;
 mod noise;
 mod ownership;
 mod pipeline;
+mod plan;
 mod range;
 mod range_loop;
