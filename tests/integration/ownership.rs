@@ -37,7 +37,10 @@ fn snapshot(d: &Path) -> BTreeMap<String, String> {
             let rel = p.strip_prefix(root).unwrap().display().to_string();
             let m = std::fs::symlink_metadata(&p).unwrap();
             if m.file_type().is_symlink() {
-                out.insert(rel, format!("link {}", std::fs::read_link(&p).unwrap().display()));
+                out.insert(
+                    rel,
+                    format!("link {}", std::fs::read_link(&p).unwrap().display()),
+                );
             } else if m.is_dir() {
                 out.insert(rel, "dir".into());
                 walk(root, &p, out);
@@ -74,7 +77,11 @@ fn campaign(grid: &Path, unit: &str, out: &Path) -> String {
 fn synthetic_model(d: &Path) -> PathBuf {
     let p = d.join("m.ron");
     let m = gyrowheel_estimator::synthetic::synthetic_model(3, 10);
-    std::fs::write(&p, ron::ser::to_string_pretty(&m, Default::default()).unwrap()).unwrap();
+    std::fs::write(
+        &p,
+        ron::ser::to_string_pretty(&m, Default::default()).unwrap(),
+    )
+    .unwrap();
     p
 }
 
@@ -92,8 +99,14 @@ fn folder_commands(d: &Path) -> Vec<String> {
     std::fs::write(&grid, GRID).unwrap();
     vec![
         format!("pipeline --no-ablation --quiet --out"),
-        format!("campaign --unit {a}/units/design.ron --grid {} --out", grid.display()),
-        format!("evaluate --model {} --unit {a}/units/design.ron --n 5 --out", m.display()),
+        format!(
+            "campaign --unit {a}/units/design.ron --grid {} --out",
+            grid.display()
+        ),
+        format!(
+            "evaluate --model {} --unit {a}/units/design.ron --n 5 --out",
+            m.display()
+        ),
         format!("allan --input {} --out", series.display()),
         format!("allan --closed-loop --config {a}/allan.ron --out"),
         format!("coupled --config {a}/coupled-quick.ron --out"),
@@ -179,8 +192,11 @@ fn a_folder_of_the_tool_with_anything_added_or_changed_is_refused_before_any_wor
     let m2 = gyrowheel_io::verify_dir(&out).unwrap();
     assert_ne!(m1.run, m2.run);
     // a file, a dotfile, an empty folder added, or a file changed: refused
-    let cases: [(&str, &dyn Fn(&Path)); 4] = [
-        ("mine.txt", &|o| std::fs::write(o.join("mine.txt"), "x").unwrap()),
+    type Change<'a> = &'a dyn Fn(&Path);
+    let cases: [(&str, Change); 4] = [
+        ("mine.txt", &|o| {
+            std::fs::write(o.join("mine.txt"), "x").unwrap()
+        }),
         (".dot", &|o| std::fs::write(o.join(".dot"), "x").unwrap()),
         ("empty", &|o| std::fs::create_dir(o.join("empty")).unwrap()),
         ("campaign.csv", &|o| {
@@ -207,7 +223,12 @@ fn a_folder_of_the_tool_with_anything_added_or_changed_is_refused_before_any_wor
         s.push_str(&format!("{},{}\n", k as f64 * 0.1, (k % 5) as f64 * 1e-4));
     }
     std::fs::write(&series, s).unwrap();
-    xt(&format!("allan --input {} --out {}", series.display(), out.join("allan").display())).unwrap();
+    xt(&format!(
+        "allan --input {} --out {}",
+        series.display(),
+        out.join("allan").display()
+    ))
+    .unwrap();
     let before = snapshot(d);
     let e = xt(&campaign(&grid, "design.ron", &out)).unwrap_err();
     assert!(e.contains("allan/"), "{e}");
@@ -397,7 +418,11 @@ fn train_without_config_never_writes_over_the_default_settings() {
     std::fs::write(d.join("assets/train.ron"), TINY_TRAIN).unwrap();
     std::fs::write(d.join("campaign.csv"), "x\n").unwrap();
     let before = snapshot(d);
-    for output in ["assets/train.ron", "./assets/train.ron", "assets/../assets/train.ron"] {
+    for output in [
+        "assets/train.ron",
+        "./assets/train.ron",
+        "assets/../assets/train.ron",
+    ] {
         let o = child(d, &format!("train --data campaign.csv --output {output}"))
             .output()
             .unwrap();
@@ -423,17 +448,24 @@ fn symbolic_links_are_written_through_and_kept() {
     let link = d.join("link");
     std::os::unix::fs::symlink(&real, &link).unwrap();
     xt(&campaign(&grid, "unit-a.ron", &link)).unwrap();
-    assert!(std::fs::symlink_metadata(&link).unwrap().file_type().is_symlink());
+    assert!(std::fs::symlink_metadata(&link)
+        .unwrap()
+        .file_type()
+        .is_symlink());
     assert_eq!(std::fs::read_link(&link).unwrap(), real);
     let m = gyrowheel_io::verify_dir(&real).unwrap();
     assert!(m.run.contains("campaign"));
     let side: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(real.join("campaign.csv.meta.json")).unwrap()).unwrap();
+        serde_json::from_slice(&std::fs::read(real.join("campaign.csv.meta.json")).unwrap())
+            .unwrap();
     assert_eq!(side["config"]["unit"], "unit-a");
     let dangling = d.join("dangling");
     std::os::unix::fs::symlink("later", &dangling).unwrap();
     xt(&campaign(&grid, "design.ron", &dangling)).unwrap();
-    assert!(std::fs::symlink_metadata(&dangling).unwrap().file_type().is_symlink());
+    assert!(std::fs::symlink_metadata(&dangling)
+        .unwrap()
+        .file_type()
+        .is_symlink());
     gyrowheel_io::verify_dir(d.join("later")).unwrap();
     // a link to a user's folder is judged by what it points to
     let user = d.join("user");
@@ -448,15 +480,28 @@ fn symbolic_links_are_written_through_and_kept() {
     let raw = real.join("rate_table_raw.csv");
     let target = d.join("fit-target.csv");
     let flink = d.join("fit.csv");
-    xt(&format!("fit --raw {} --output {}", raw.display(), target.display())).unwrap();
+    xt(&format!(
+        "fit --raw {} --output {}",
+        raw.display(),
+        target.display()
+    ))
+    .unwrap();
     std::os::unix::fs::symlink(&target, &flink).unwrap();
     std::fs::copy(
         gyrowheel_io::Provenance::sidecar_path(&target),
         gyrowheel_io::Provenance::sidecar_path(&flink),
     )
     .unwrap();
-    xt(&format!("fit --raw {} --output {}", raw.display(), flink.display())).unwrap();
-    assert!(std::fs::symlink_metadata(&flink).unwrap().file_type().is_symlink());
+    xt(&format!(
+        "fit --raw {} --output {}",
+        raw.display(),
+        flink.display()
+    ))
+    .unwrap();
+    assert!(std::fs::symlink_metadata(&flink)
+        .unwrap()
+        .file_type()
+        .is_symlink());
     assert_eq!(
         gyrowheel_io::verify_set(&flink).unwrap(),
         gyrowheel_io::SetState::Consistent
@@ -501,16 +546,25 @@ fn staging_folders_of_dead_runs_are_removed_by_the_next_run() {
         .spawn()
         .unwrap();
     let t0 = Instant::now();
-    while !d.read_dir().unwrap().flatten().any(|e| {
-        e.file_name().to_string_lossy().starts_with(".ev.tmp-")
-    }) {
-        assert!(c.try_wait().unwrap().is_none(), "finished before it was killed");
+    while !d
+        .read_dir()
+        .unwrap()
+        .flatten()
+        .any(|e| e.file_name().to_string_lossy().starts_with(".ev.tmp-"))
+    {
+        assert!(
+            c.try_wait().unwrap().is_none(),
+            "finished before it was killed"
+        );
         assert!(t0.elapsed() < Duration::from_secs(120));
         std::thread::sleep(Duration::from_millis(2));
     }
     c.kill().unwrap();
     c.wait().unwrap();
-    assert!(!hidden_temporaries(d).is_empty(), "SIGKILL left nothing to clean");
+    assert!(
+        !hidden_temporaries(d).is_empty(),
+        "SIGKILL left nothing to clean"
+    );
     xt(&format!(
         "evaluate --model {} --unit {}/units/design.ron --n 5 --mode single --out {}",
         m.display(),
@@ -519,7 +573,10 @@ fn staging_folders_of_dead_runs_are_removed_by_the_next_run() {
     ))
     .unwrap();
     let left = hidden_temporaries(d);
-    assert!(left.iter().all(|l| l.starts_with(".out.tmp-notes")), "{left:?}");
+    assert!(
+        left.iter().all(|l| l.starts_with(".out.tmp-notes")),
+        "{left:?}"
+    );
     gyrowheel_io::verify_dir(&ev).unwrap();
 }
 
@@ -553,7 +610,9 @@ fn sigterm_mid_write_leaves_the_previous_complete_folder() {
         while t0.elapsed() < Duration::from_secs(120) {
             let writing = d.read_dir().unwrap().flatten().any(|e| {
                 e.file_name().to_string_lossy().starts_with(".ev.tmp-")
-                    && std::fs::read_dir(e.path()).map(|r| r.count() > 0).unwrap_or(false)
+                    && std::fs::read_dir(e.path())
+                        .map(|r| r.count() > 0)
+                        .unwrap_or(false)
             });
             if writing {
                 caught = true;
@@ -580,7 +639,11 @@ fn sigterm_mid_write_leaves_the_previous_complete_folder() {
         } else {
             assert_ne!(now.files, previous.files);
         }
-        assert!(hidden_temporaries(d).is_empty(), "{:?}", hidden_temporaries(d));
+        assert!(
+            hidden_temporaries(d).is_empty(),
+            "{:?}",
+            hidden_temporaries(d)
+        );
     }
     assert!(caught_mid_write > 0, "never interrupted mid-write");
 }
@@ -593,7 +656,10 @@ fn concurrent_campaigns_into_one_folder_end_with_one_consistent_set() {
     std::fs::write(&grid, GRID).unwrap();
     let out = d.join("out");
     for round in 0..6 {
-        let lines = [campaign(&grid, "design.ron", &out), campaign(&grid, "unit-a.ron", &out)];
+        let lines = [
+            campaign(&grid, "design.ron", &out),
+            campaign(&grid, "unit-a.ron", &out),
+        ];
         std::thread::scope(|s| {
             let hs: Vec<_> = lines.iter().map(|l| s.spawn(move || xt(l))).collect();
             for h in hs {
@@ -602,13 +668,16 @@ fn concurrent_campaigns_into_one_folder_end_with_one_consistent_set() {
         });
         gyrowheel_io::verify_dir(&out).unwrap_or_else(|e| panic!("round {round}: {e}"));
         let unit = |f: &str| -> serde_json::Value {
-            let s: serde_json::Value = serde_json::from_slice(
-                &std::fs::read(out.join(format!("{f}.meta.json"))).unwrap(),
-            )
-            .unwrap();
+            let s: serde_json::Value =
+                serde_json::from_slice(&std::fs::read(out.join(format!("{f}.meta.json"))).unwrap())
+                    .unwrap();
             s["config"]["unit"].clone()
         };
-        assert_eq!(unit("rate_table_raw.csv"), unit("campaign.csv"), "round {round}");
+        assert_eq!(
+            unit("rate_table_raw.csv"),
+            unit("campaign.csv"),
+            "round {round}"
+        );
         for f in ["rate_table_raw.csv", "campaign.csv"] {
             assert_eq!(
                 gyrowheel_io::verify_set(out.join(f)).unwrap(),
@@ -625,7 +694,11 @@ fn concurrent_trainings_to_one_model_leave_its_sidecar_and_hash() {
     let d = dir.path();
     let a = assets().display().to_string();
     let camp = d.join("camp");
-    xt(&format!("campaign --unit {a}/units/design.ron --out {}", camp.display())).unwrap();
+    xt(&format!(
+        "campaign --unit {a}/units/design.ron --out {}",
+        camp.display()
+    ))
+    .unwrap();
     let cfg = d.join("tiny.ron");
     std::fs::write(&cfg, TINY_TRAIN).unwrap();
     let model = d.join("model.ron");

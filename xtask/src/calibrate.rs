@@ -44,7 +44,11 @@ pub use gyrowheel_ratetable::coupled::calibrate;
 
 pub fn run(args: Args) -> Result<()> {
     let mut inputs: crate::settings_file::Inputs = vec![("--raw".into(), args.raw.clone())];
-    inputs.extend(args.extend_unit.iter().map(|p| ("--extend-unit".into(), p.clone())));
+    inputs.extend(
+        args.extend_unit
+            .iter()
+            .map(|p| ("--extend-unit".into(), p.clone())),
+    );
     inputs.extend(args.ramp.iter().map(|p| ("--ramp".into(), p.clone())));
     crate::settings_file::check_files(&inputs, &[("--output", &args.output)])?;
     if args.ramp.is_some() && args.extend_unit.is_none() {

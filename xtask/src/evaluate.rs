@@ -64,8 +64,7 @@ pub fn run(args: Args) -> Result<()> {
         ("--unit".into(), args.unit.clone()),
     ];
     inputs.extend(args.config.iter().map(|p| ("--config".into(), p.clone())));
-    let staging =
-        crate::settings_file::output_folder(&args.out, "cargo xtask evaluate", &inputs)?;
+    let staging = crate::settings_file::output_folder(&args.out, "cargo xtask evaluate", &inputs)?;
     let t0 = std::time::Instant::now();
     let (ml, ul) = (
         args.model.display().to_string(),

@@ -29,9 +29,9 @@
 //!   written at the link's target and the link stays.
 use crate::temp::{follow_links, locked, parent_dir, register_existing, TempDir, TempFile};
 use crate::{IoError, Provenance};
-use std::os::unix::fs::MetadataExt as _;
 use std::fs::File;
 use std::io::Write as _;
+use std::os::unix::fs::MetadataExt as _;
 use std::path::{Path, PathBuf};
 
 /// A 64-bit content hash, fed by byte slices of any split (the result depends on the
@@ -533,7 +533,9 @@ struct Found {
 }
 
 enum FoundKind {
-    File { bytes: u64 },
+    File {
+        bytes: u64,
+    },
     /// a folder with nothing in it
     EmptyDir,
     /// a symbolic link, a socket, a device

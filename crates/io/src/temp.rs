@@ -81,7 +81,10 @@ fn pid_alive(pid: u32) -> bool {
 /// The process id in a temporary's name `.<name>.tmp-<pid>-<n>` of destination
 /// file name `name`.
 fn temp_owner(entry: &str, name: &str) -> Option<u32> {
-    let rest = entry.strip_prefix('.')?.strip_prefix(name)?.strip_prefix(".tmp-")?;
+    let rest = entry
+        .strip_prefix('.')?
+        .strip_prefix(name)?
+        .strip_prefix(".tmp-")?;
     let (pid, n) = rest.split_once('-')?;
     if n.is_empty() || !n.bytes().all(|b| b.is_ascii_digit()) {
         return None;
