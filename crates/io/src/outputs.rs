@@ -778,3 +778,126 @@ pub fn seal(path: impl AsRef<Path>, provenance: &Provenance) -> Result<(), IoErr
         sidecar_text(provenance, &h).as_bytes(),
     )
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn prov() -> Provenance {
+        Provenance {
+            tool: "test".into(),
+            version: "0".into(),
+            seed: None,
+            inputs: vec![],
+            config: serde_json::json!({}),
+        }
+    }
+
+    #[test]
+    fn a_folder_is_the_tools_only_when_its_manifest_lists_everything_unchanged() {
+        let d = tempfile::tempdir().unwrap();
+        let dest = d.path().join("out");
+        assert_eq!(foreign_content(&dest).unwrap(), None); // absent
+        std::fs::create_dir(&dest).unwrap();
+        assert_eq!(foreign_content(&dest).unwrap(), None); // empty
+        std::fs::write(dest.join("mine.csv"), "x").unwrap();
+        let r = foreign_content(&dest).unwrap().unwrap();
+        assert!(
+            r.contains("mine.csv") && r.contains("no manifest.json"),
+            "{r}"
+        );
+        std::fs::remove_file(dest.join("mine.csv")).unwrap();
+        let o = OutputDir::create(&dest, "test").unwrap();
+        std::fs::create_dir(o.path().join("sub")).unwrap();
+        std::fs::write(o.path().join("sub/a.csv"), "a").unwrap();
+        o.commit().unwrap();
+        assert_eq!(foreign_content(&dest).unwrap(), None);
+        // a listed file gone is fine; its folder left empty too
+        std::fs::remove_file(dest.join("sub/a.csv")).unwrap();
+        assert_eq!(foreign_content(&dest).unwrap(), None);
+        std::fs::write(dest.join("sub/a.csv"), "b").unwrap();
+        let r = foreign_content(&dest).unwrap().unwrap();
+        assert!(r.contains("sub/a.csv") && r.contains("changed"), "{r}");
+        std::fs::write(dest.join("sub/a.csv"), "a").unwrap();
+        std::os::unix::fs::symlink("sub", dest.join("link")).unwrap();
+        assert!(foreign_content(&dest).unwrap().unwrap().contains("`link`"));
+        std::fs::remove_file(dest.join("link")).unwrap();
+        let f = d.path().join("file");
+        std::fs::write(&f, "x").unwrap();
+        assert!(foreign_content(&f).unwrap().unwrap().contains("is a file"));
+        // refused before any work, and nothing made beside it
+        std::fs::write(dest.join(".dot"), "x").unwrap();
+        let before: Vec<_> = std::fs::read_dir(d.path())
+            .unwrap()
+            .flatten()
+            .map(|e| e.file_name())
+            .collect();
+        let e = OutputDir::create(&dest, "test").unwrap_err().to_string();
+        assert!(e.contains(".dot") && e.contains("Choose"), "{e}");
+        let after: Vec<_> = std::fs::read_dir(d.path())
+            .unwrap()
+            .flatten()
+            .map(|e| e.file_name())
+            .collect();
+        assert_eq!(before, after);
+    }
+
+    #[test]
+    fn a_file_added_during_the_run_stops_the_swap() {
+        let d = tempfile::tempdir().unwrap();
+        let dest = d.path().join("out");
+        OutputDir::create(&dest, "test").unwrap().commit().unwrap();
+        let o = OutputDir::create(&dest, "test").unwrap();
+        std::fs::write(o.path().join("new.csv"), "n").unwrap();
+        std::fs::write(dest.join("late.txt"), "mine").unwrap();
+        let e = o.commit().unwrap_err().to_string();
+        assert!(
+            e.contains("late.txt") && e.contains("during the run"),
+            "{e}"
+        );
+        assert_eq!(std::fs::read(dest.join("late.txt")).unwrap(), b"mine");
+        assert!(!dest.join("new.csv").exists());
+    }
+
+    #[test]
+    fn a_file_is_the_tools_when_its_sidecar_says_so() {
+        let d = tempfile::tempdir().unwrap();
+        let p = d.path().join("o.csv");
+        check_output_file("--output", &p).unwrap();
+        std::fs::write(&p, "user").unwrap();
+        let e = check_output_file("--output", &p).unwrap_err().to_string();
+        assert!(e.contains("--output") && e.contains("did not write"), "{e}");
+        write_set(&p, b"ours", &prov()).unwrap();
+        check_output_file("--output", &p).unwrap();
+        std::fs::write(&p, "edited").unwrap();
+        let e = check_output_file("--output", &p).unwrap_err().to_string();
+        assert!(e.contains("changed"), "{e}");
+        let e = check_output_file("--output", d.path())
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("is a folder"), "{e}");
+        // seal: the sidecar of a file in place, with its hash
+        let q = d.path().join("f.png");
+        std::fs::write(&q, [1u8, 2, 3]).unwrap();
+        seal(&q, &prov()).unwrap();
+        assert_eq!(verify_set(&q).unwrap(), SetState::Consistent);
+    }
+
+    #[test]
+    fn temporaries_of_dead_processes_are_removed_others_kept() {
+        let d = tempfile::tempdir().unwrap();
+        let dest = d.path().join("o.csv");
+        let dead = d.path().join(".o.csv.tmp-4194999-3");
+        std::fs::create_dir(&dead).unwrap();
+        std::fs::write(dead.join("x"), "x").unwrap();
+        let live = d
+            .path()
+            .join(format!(".o.csv.tmp-{}-77777", std::process::id()));
+        std::fs::write(&live, "x").unwrap();
+        let other = d.path().join(".o.csv.tmp-4194999-x");
+        std::fs::write(&other, "x").unwrap();
+        let gone = crate::temp::remove_stale_beside(&dest);
+        assert_eq!(gone, vec![dead.clone()]);
+        assert!(!dead.exists() && live.exists() && other.exists());
+    }
+}
