@@ -72,8 +72,8 @@ fn same(a: f64, b: f64) -> bool {
 /// never a finite rate beyond the model's largest spin rate.
 fn check_rule(e: &gyrowheel_estimator::RateEstimate, rate_max: f64, row: usize) {
     let nan = e.omega_cx.is_nan() || e.omega_cy.is_nan();
-    let not_computed = e.flags.contains(EnvelopeFlags::NON_FINITE)
-        || e.flags.contains(EnvelopeFlags::RANGE);
+    let not_computed =
+        e.flags.contains(EnvelopeFlags::NON_FINITE) || e.flags.contains(EnvelopeFlags::RANGE);
     assert_eq!(nan, not_computed, "row {row}: {e:?}");
     if nan {
         assert!(e.omega_cx.is_nan() && e.omega_cy.is_nan() && !e.in_envelope);
@@ -151,7 +151,10 @@ fn command_line_and_library_agree_on_hostile_rows() {
             i_x: v,
             i_y: -2e-3,
         });
-        assert!(r.omega_cx.is_nan() && r.flags.contains(flag), "{cell}: {r:?}");
+        assert!(
+            r.omega_cx.is_nan() && r.flags.contains(flag),
+            "{cell}: {r:?}"
+        );
     }
 }
 
@@ -195,7 +198,11 @@ fn extended_model(d: &Path, aux_envelope: bool) -> PathBuf {
          deg_xy: 0, deg_z: 0, tilt_max: 0.07, spin_mid: 160.0, spin_half: 30.0, kappa: 0.0, surfaces: [{base}], \
          omega_z_surfaces: [{z}], rate_derivative_surfaces: [{dd}]{limits})"
     );
-    let p = d.join(if aux_envelope { "ext.ron" } else { "ext-old.ron" });
+    let p = d.join(if aux_envelope {
+        "ext.ron"
+    } else {
+        "ext-old.ron"
+    });
     std::fs::write(&p, text).unwrap();
     p
 }
@@ -304,7 +311,10 @@ fn simulations_refuse_conditions_outside_the_unit_envelope() {
         <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(1),
     )
     .unwrap_err();
-    assert!(e.contains("envelope") && e.contains("cannot be simulated"), "{e}");
+    assert!(
+        e.contains("envelope") && e.contains("cannot be simulated"),
+        "{e}"
+    );
     // the gyro study (closed loop) and the Allan closed-loop run
     let mut g = gyrowheel_studies::dynamic::GyroSettings::default();
     g.tilt = 1.25 * tilt_max;

@@ -121,9 +121,8 @@ fn tally(counts: &mut Counts, f: EnvelopeFlags) {
     counts[1] += usize::from(f.contains(EnvelopeFlags::TILT));
     counts[2] += usize::from(f.contains(EnvelopeFlags::SPIN));
     counts[3] += usize::from(f.contains(EnvelopeFlags::SECTOR));
-    counts[4] += usize::from(
-        f.contains(EnvelopeFlags::NON_FINITE) || f.contains(EnvelopeFlags::RANGE),
-    );
+    counts[4] +=
+        usize::from(f.contains(EnvelopeFlags::NON_FINITE) || f.contains(EnvelopeFlags::RANGE));
     counts[5] += usize::from(f.contains(EnvelopeFlags::AUX));
 }
 

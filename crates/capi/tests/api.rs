@@ -614,13 +614,43 @@ fn hostile_rows_follow_the_one_envelope_rule() {
     let nan = f64::NAN;
     let rows: Vec<(GwTelemetry, u8)> = vec![
         (base, 0),
-        (GwTelemetry { omega_s: 0.0, ..base }, 0),
-        (GwTelemetry { omega_s: 1e-300, ..base }, 0),
-        (GwTelemetry { omega_s: nan, ..base }, GW_FLAG_NON_FINITE),
+        (
+            GwTelemetry {
+                omega_s: 0.0,
+                ..base
+            },
+            0,
+        ),
+        (
+            GwTelemetry {
+                omega_s: 1e-300,
+                ..base
+            },
+            0,
+        ),
+        (
+            GwTelemetry {
+                omega_s: nan,
+                ..base
+            },
+            GW_FLAG_NON_FINITE,
+        ),
         (GwTelemetry { i_x: nan, ..base }, GW_FLAG_NON_FINITE),
-        (GwTelemetry { phi_y: f64::NEG_INFINITY, ..base }, GW_FLAG_NON_FINITE),
+        (
+            GwTelemetry {
+                phi_y: f64::NEG_INFINITY,
+                ..base
+            },
+            GW_FLAG_NON_FINITE,
+        ),
         (GwTelemetry { i_x: 1e308, ..base }, GW_FLAG_RANGE),
-        (GwTelemetry { i_y: -1e308, ..base }, GW_FLAG_RANGE),
+        (
+            GwTelemetry {
+                i_y: -1e308,
+                ..base
+            },
+            GW_FLAG_RANGE,
+        ),
         (GwTelemetry { i_x: 1e100, ..base }, 0),
         (GwTelemetry { phi_x: 0.5, ..base }, 0),
     ];
@@ -632,7 +662,10 @@ fn hostile_rows_follow_the_one_envelope_rule() {
         if not_computed {
             assert_eq!(r.in_envelope, 0, "row {k}");
         } else {
-            assert!(r.omega_cx.abs() <= rate_max && r.omega_cy.abs() <= rate_max, "row {k}: {r:?}");
+            assert!(
+                r.omega_cx.abs() <= rate_max && r.omega_cy.abs() <= rate_max,
+                "row {k}: {r:?}"
+            );
         }
     };
     let mut err = [0 as c_char; 256];
@@ -641,13 +674,27 @@ fn hostile_rows_follow_the_one_envelope_rule() {
     let rust = PaperEstimator::from_model(&m).unwrap();
     let path = write_paper(&d, &m);
     let paper = Obj::<GwPaperEstimator>::new();
-    let rc = unsafe { gw_paper_load(paper.mut_ptr(), cstr(&path).as_ptr(), err.as_mut_ptr(), err.len()) };
+    let rc = unsafe {
+        gw_paper_load(
+            paper.mut_ptr(),
+            cstr(&path).as_ptr(),
+            err.as_mut_ptr(),
+            err.len(),
+        )
+    };
     assert_eq!(rc, GW_OK, "{}", msg(&err));
     // the coupled kind
     let cpath = write_coupled(&d);
     let (_, crust) = CoupledModel::load(&cpath).unwrap();
     let coupled = Obj::<GwCoupledEstimator>::new();
-    let rc = unsafe { gw_coupled_load(coupled.mut_ptr(), cstr(&cpath).as_ptr(), err.as_mut_ptr(), err.len()) };
+    let rc = unsafe {
+        gw_coupled_load(
+            coupled.mut_ptr(),
+            cstr(&cpath).as_ptr(),
+            err.as_mut_ptr(),
+            err.len(),
+        )
+    };
     assert_eq!(rc, GW_OK, "{}", msg(&err));
     let tel: Vec<GwTelemetry> = rows.iter().map(|r| r.0).collect();
     let n = tel.len();
@@ -693,7 +740,11 @@ fn hostile_rows_follow_the_one_envelope_rule() {
                 assert!(by_rows[k].omega_cx.is_nan(), "row {k}: {:?}", by_rows[k]);
             }
         }
-        assert!(by_rows[8].omega_cx.is_nan(), "kind {kind}: {:?}", by_rows[8]);
+        assert!(
+            by_rows[8].omega_cx.is_nan(),
+            "kind {kind}: {:?}",
+            by_rows[8]
+        );
     }
     let _ = std::fs::remove_dir_all(&d);
 }

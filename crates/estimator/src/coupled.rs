@@ -476,9 +476,9 @@ impl AuxLimits {
             None => true,
         };
         let z = aux.omega_z.is_some_and(|z| outside(z, self.omega_z_max));
-        let d = aux.omega_dot.is_some_and(|[a, b]| {
-            outside(a, self.omega_dot_max) || outside(b, self.omega_dot_max)
-        });
+        let d = aux
+            .omega_dot
+            .is_some_and(|[a, b]| outside(a, self.omega_dot_max) || outside(b, self.omega_dot_max));
         if z || d {
             EnvelopeFlags::AUX
         } else {
@@ -733,7 +733,12 @@ impl ExtendedCoupled {
         } else {
             None
         };
-        Ok(rate_estimate(w, flags, &inputs, self.base.envelope.rate_max()))
+        Ok(rate_estimate(
+            w,
+            flags,
+            &inputs,
+            self.base.envelope.rate_max(),
+        ))
     }
 }
 

@@ -626,7 +626,8 @@ fn hostile_rows_follow_the_one_envelope_rule() {
         for f in &f32s {
             let s = f.estimate(t);
             assert_eq!(
-                s.flags.contains(EnvelopeFlags::NON_FINITE) || s.flags.contains(EnvelopeFlags::RANGE),
+                s.flags.contains(EnvelopeFlags::NON_FINITE)
+                    || s.flags.contains(EnvelopeFlags::RANGE),
                 s.omega_cx.is_nan(),
                 "row {k} f32"
             );

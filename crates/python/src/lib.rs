@@ -60,7 +60,10 @@ fn gyrowheel(m: &Bound<'_, PyModule>) -> PyResult<()> {
         "ENVELOPE_NON_FINITE",
         gyrowheel_estimator::EnvelopeFlags::NON_FINITE.bits(),
     )?;
-    m.add("ENVELOPE_RANGE", gyrowheel_estimator::EnvelopeFlags::RANGE.bits())?;
+    m.add(
+        "ENVELOPE_RANGE",
+        gyrowheel_estimator::EnvelopeFlags::RANGE.bits(),
+    )?;
     m.add("MAX_STEADY_POINTS", gyrowheel_dynamics::steady::MAX_POINTS)?;
     m.add_class::<unit::PyUnit>()?;
     m.add_function(wrap_pyfunction!(unit::load_unit, m)?)?;

@@ -9,11 +9,11 @@ use gyrowheel_ratetable::{
     campaign_table, parse_raw, raw_table, read_raw as lib_read_raw, run_campaign, CampaignSettings,
     FitRow, Grid, Method, Observer, Progress, RawData,
 };
-use std::sync::atomic::{AtomicBool, Ordering};
 use numpy::IntoPyArray;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString};
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Raw rate-table tests, one row per test: axis ("x", "y" or "xy"), condition
 /// (phi_x, phi_y in rad, omega_s in rad/s), table_rate (rad/s) and the mean coil
@@ -376,9 +376,9 @@ fn interruptible<T: Send>(
         let h = scope.spawn(move || work(&obs));
         loop {
             if h.is_finished() {
-                return h
-                    .join()
-                    .map_err(|_| err("internal error: the campaign's thread stopped unexpectedly"));
+                return h.join().map_err(|_| {
+                    err("internal error: the campaign's thread stopped unexpectedly")
+                });
             }
             if let Err(e) = py.check_signals() {
                 stop.store(true, Ordering::Relaxed);

@@ -381,7 +381,12 @@ fn campaign_refuses_conditions_outside_the_unit_envelope() {
                 omega_s: 157.08,
             },
         ]);
-        let e = run_campaign(&unit, &grid, &s, &Silent).unwrap_err().to_string();
-        assert!(e.starts_with("condition 1 (") && e.contains("envelope"), "{e}");
+        let e = run_campaign(&unit, &grid, &s, &Silent)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with("condition 1 (") && e.contains("envelope"),
+            "{e}"
+        );
     }
 }
