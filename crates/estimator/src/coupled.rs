@@ -468,8 +468,10 @@ pub struct AuxLimits {
 }
 
 impl AuxLimits {
-    /// The [`EnvelopeFlags::AUX`] flag of the aux inputs of a row.
+    /// The [`EnvelopeFlags::AUX`] flag of the aux inputs of a row (NaN is outside).
     #[inline]
+    // `!(a <= b)` on purpose: NaN compares false, so NaN is flagged.
+    #[allow(clippy::neg_cmp_op_on_partial_ord)]
     pub fn check(&self, aux: &AuxRates) -> EnvelopeFlags {
         let outside = |v: f64, max: Option<f64>| match max {
             Some(m) => !(v.abs() <= m * (1.0 + crate::SPIN_REL_TOL)),

@@ -197,6 +197,25 @@ pub fn sector(n: usize) -> Grid {
     )
 }
 
+/// The one envelope rule of the simulations: a condition a unit is simulated at must
+/// pass [`Condition::check_for`](gyrowheel_dynamics::steady::Condition::check_for)
+/// (finite; the tilt at most the unit's `tilt_max_deg`, the spin rate in its
+/// [`spin_min`, `spin_max`]; k_c(φ) positive with margin). Every simulation entry point
+/// of this crate (the campaign by either method, the closed-loop [`crate::sim::Simulation`])
+/// refuses a condition that does not, so every study and interface built on them does.
+pub fn check_point(
+    unit: &gyrowheel_dynamics::Unit,
+    p: &GridPoint,
+) -> Result<(), gyrowheel_dynamics::SteadyError> {
+    gyrowheel_dynamics::steady::Condition {
+        phi_x: p.phi_x,
+        phi_y: p.phi_y,
+        omega_s: p.omega_s,
+        omega_c: nalgebra::Vector3::zeros(),
+    }
+    .check_for(unit)
+}
+
 #[cfg(test)]
 mod sector_tests {
     use super::*;
@@ -216,23 +235,4 @@ mod sector_tests {
         }
         assert_eq!(sector(8).points().len(), (1 + 8 * 9) * 7);
     }
-}
-
-/// The one envelope rule of the simulations: a condition a unit is simulated at must
-/// pass [`Condition::check_for`](gyrowheel_dynamics::steady::Condition::check_for)
-/// (finite; the tilt at most the unit's `tilt_max_deg`, the spin rate in its
-/// [`spin_min`, `spin_max`]; k_c(φ) positive with margin). Every simulation entry point
-/// of this crate (the campaign by either method, the closed-loop [`crate::sim::Simulation`])
-/// refuses a condition that does not, so every study and interface built on them does.
-pub fn check_point(
-    unit: &gyrowheel_dynamics::Unit,
-    p: &GridPoint,
-) -> Result<(), gyrowheel_dynamics::SteadyError> {
-    gyrowheel_dynamics::steady::Condition {
-        phi_x: p.phi_x,
-        phi_y: p.phi_y,
-        omega_s: p.omega_s,
-        omega_c: nalgebra::Vector3::zeros(),
-    }
-    .check_for(unit)
 }
