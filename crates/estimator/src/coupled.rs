@@ -1009,17 +1009,19 @@ pub struct AuxLimits {
 }
 
 impl AuxLimits {
-    /// The [`EnvelopeFlags::AUX`] flag of the aux inputs of a row.
+    /// The [`EnvelopeFlags::AUX`] flag of the aux inputs of a row (NaN is outside).
     #[inline]
+    // `!(a <= b)` on purpose: NaN compares false, so NaN is flagged.
+    #[allow(clippy::neg_cmp_op_on_partial_ord)]
     pub fn check(&self, aux: &AuxRates) -> EnvelopeFlags {
         let outside = |v: f64, max: Option<f64>| match max {
             Some(m) => !(v.abs() <= m * (1.0 + crate::SPIN_REL_TOL)),
             None => true,
         };
         let z = aux.omega_z.is_some_and(|z| outside(z, self.omega_z_max));
-        let d = aux.omega_dot.is_some_and(|[a, b]| {
-            outside(a, self.omega_dot_max) || outside(b, self.omega_dot_max)
-        });
+        let d = aux
+            .omega_dot
+            .is_some_and(|[a, b]| outside(a, self.omega_dot_max) || outside(b, self.omega_dot_max));
         if z || d {
             EnvelopeFlags::AUX
         } else {
@@ -1395,7 +1397,12 @@ impl ExtendedCoupled {
         } else {
             None
         };
-        Ok(rate_estimate(w, flags, &inputs, self.base.envelope.rate_max()))
+        Ok(rate_estimate(
+            w,
+            flags,
+            &inputs,
+            self.base.envelope.rate_max(),
+        ))
     }
 }
 
