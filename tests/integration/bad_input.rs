@@ -108,7 +108,14 @@ pub(crate) fn coupled_ok() -> String {
             .iter()
             .map(|n| Surface {
                 name: n.to_string(),
-                coef: vec![if *n == "a_xy" || *n == "a_yx" { 1.0 } else { 0.0 }; 6],
+                coef: vec![
+                    if *n == "a_xy" || *n == "a_yx" {
+                        1.0
+                    } else {
+                        0.0
+                    };
+                    6
+                ],
                 residual_max: 0.0,
                 value_max: 1.0,
             })
@@ -696,7 +703,10 @@ fn cases() -> Vec<Case> {
                 ("c.ron", "(rates: List([1e-300, 2e-300]))".into()),
             ],
             outputs: &["out/campaign.csv", "out/rate_table_raw.csv"],
-            needles: &["simulated campaign: condition (phi_x = 0.01", "does not vary"],
+            needles: &[
+                "simulated campaign: condition (phi_x = 0.01",
+                "does not vary",
+            ],
         },
         Case {
             what: "range settings naming a missing unit, no train.ron beside them",
@@ -709,7 +719,10 @@ fn cases() -> Vec<Case> {
             what: "coupled model: NaN for the scaling's tilt_max",
             args: "estimate --model {d}/m.ron --input {d}/t.csv --output {d}/o.csv",
             files: vec![
-                ("m.ron", coupled_ok().replacen("tilt_max: 0.07,", "tilt_max: NaN,", 1)),
+                (
+                    "m.ron",
+                    coupled_ok().replacen("tilt_max: 0.07,", "tilt_max: NaN,", 1),
+                ),
                 ("t.csv", format!("{TEL_HEAD}0,0,150,0,0\n")),
             ],
             outputs: &["o.csv"],
@@ -733,7 +746,10 @@ fn cases() -> Vec<Case> {
             args: "estimate --model {d}/m.ron --input {d}/t.csv --output {d}/o.csv",
             files: vec![
                 ("m.ron", m.clone()),
-                ("t.csv", format!("{TEL_HEAD}0,0,150,0,0\n0,é{NOT_UTF8},150,0,0\n")),
+                (
+                    "t.csv",
+                    format!("{TEL_HEAD}0,0,150,0,0\n0,é{NOT_UTF8},150,0,0\n"),
+                ),
             ],
             outputs: &["o.csv"],
             needles: &["t.csv: line 3, column 2 `phi_y`", "not UTF-8", "0xff"],
@@ -742,7 +758,10 @@ fn cases() -> Vec<Case> {
             what: "unit file: a byte that is not UTF-8",
             args: "steady --unit {d}/u.ron --input {d}/c.csv --output {d}/o.csv",
             files: vec![
-                ("u.ron", design().replacen("name: \"", &format!("name: \"é{NOT_UTF8}"), 1)),
+                (
+                    "u.ron",
+                    design().replacen("name: \"", &format!("name: \"é{NOT_UTF8}"), 1),
+                ),
                 (
                     "c.csv",
                     "phi_x,phi_y,omega_s,omega_cx,omega_cy\n0,0,150,0,0\n".into(),
@@ -756,7 +775,11 @@ fn cases() -> Vec<Case> {
             args: "allan --input {d}/s.csv --out {d}/out",
             files: vec![("s.csv", series(5, |k| (k as f64 * 1.7).sin()))],
             outputs: &["out/allan.csv", "out/allan_terms.json", "out/allan.png"],
-            needles: &["s.csv: line 102, column 1 `time`", "a gap", "5 sample(s) missing"],
+            needles: &[
+                "s.csv: line 102, column 1 `time`",
+                "a gap",
+                "5 sample(s) missing",
+            ],
         },
         Case {
             what: "allan: a constant series",
@@ -815,8 +838,18 @@ fn every_malformed_input_is_refused_naming_the_file_and_nothing_is_written() {
             );
         }
         // in the file's terms: no library option or fake location, no 309-digit number
-        for bad in ["ron::", "recursion_limit", "line 0", "byte index", "(campaign)"] {
-            assert!(!err.contains(bad), "{}: `{bad}` in the message: {err}", c.what);
+        for bad in [
+            "ron::",
+            "recursion_limit",
+            "line 0",
+            "byte index",
+            "(campaign)",
+        ] {
+            assert!(
+                !err.contains(bad),
+                "{}: `{bad}` in the message: {err}",
+                c.what
+            );
         }
         let digits = err
             .split(|ch: char| !ch.is_ascii_digit())

@@ -191,7 +191,14 @@ mod readers {
     ];
 
     /// Numbers put in place of a number of the file.
-    const HUGE: &[&str] = &["1e308", "-1e308", "1e999", "1e-999", "1.7976931348623157e308", "NaN"];
+    const HUGE: &[&str] = &[
+        "1e308",
+        "-1e308",
+        "1e999",
+        "1e-999",
+        "1.7976931348623157e308",
+        "NaN",
+    ];
 
     #[derive(Debug, Clone)]
     enum Op {
@@ -252,7 +259,10 @@ mod readers {
                         b[i].is_ascii_digit() && (i == 0 || !b[i - 1].is_ascii_alphanumeric())
                     }) {
                         let mut e = s;
-                        while e < n && (b[e].is_ascii_digit() || matches!(b[e], b'.' | b'e' | b'E' | b'-' | b'+')) {
+                        while e < n
+                            && (b[e].is_ascii_digit()
+                                || matches!(b[e], b'.' | b'e' | b'E' | b'-' | b'+'))
+                        {
                             e += 1;
                         }
                         b.splice(s..e, HUGE[t].bytes());
@@ -392,30 +402,47 @@ mod readers {
     fn read_settings(kind: &str, p: &Path) -> Result<(), String> {
         use xtask::settings_file::read_ron;
         match kind {
-            "pipeline.ron" => xtask::pipeline::load(p, false).map(|_| ()).map_err(|e| xtask::message(&e)),
+            "pipeline.ron" => xtask::pipeline::load(p, false)
+                .map(|_| ())
+                .map_err(|e| xtask::message(&e)),
             "train.ron" => xtask::train::read_settings(p)
                 .and_then(|s| xtask::train::check_settings(&s, &p.display().to_string()))
                 .map_err(|e| xtask::message(&e)),
             "campaign.ron" => gyrowheel_ratetable::CampaignSettings::load(p)
                 .map(|_| ())
                 .map_err(msg),
-            "noise.ron" => xtask::noise::load(p).map(|_| ()).map_err(|e| xtask::message(&e)),
-            "range.ron" => xtask::range::load(p).map(|_| ()).map_err(|e| xtask::message(&e)),
-            "gyro.ron" => xtask::gyro::load(p).map(|_| ()).map_err(|e| xtask::message(&e)),
+            "noise.ron" => xtask::noise::load(p)
+                .map(|_| ())
+                .map_err(|e| xtask::message(&e)),
+            "range.ron" => xtask::range::load(p)
+                .map(|_| ())
+                .map_err(|e| xtask::message(&e)),
+            "gyro.ron" => xtask::gyro::load(p)
+                .map(|_| ())
+                .map_err(|e| xtask::message(&e)),
             "coupled.ron" => xtask::coupled::load(p)
                 .and_then(|s| xtask::coupled::units(&s))
                 .map(|_| ())
                 .map_err(|e| xtask::message(&e)),
-            "coupled-loop.ron" => xtask::coupled_loop::load(p).map(|_| ()).map_err(|e| xtask::message(&e)),
-            "montecarlo.ron" => xtask::montecarlo::load(p).map(|_| ()).map_err(|e| xtask::message(&e)),
-            "eval.ron" => read_ron::<gyrowheel_studies::evaluate::EvalSettings>(p, "evaluation settings")
-                .map_err(|e| xtask::message(&e))?
-                .check()
-                .map_err(|e| format!("{}: {e}", p.display())),
-            "allan.ron" => read_ron::<gyrowheel_studies::allan_run::ClosedLoopRun>(p, "Allan closed-loop settings")
-                .map_err(|e| xtask::message(&e))?
-                .check()
-                .map_err(|e| format!("{}: {e}", p.display())),
+            "coupled-loop.ron" => xtask::coupled_loop::load(p)
+                .map(|_| ())
+                .map_err(|e| xtask::message(&e)),
+            "montecarlo.ron" => xtask::montecarlo::load(p)
+                .map(|_| ())
+                .map_err(|e| xtask::message(&e)),
+            "eval.ron" => {
+                read_ron::<gyrowheel_studies::evaluate::EvalSettings>(p, "evaluation settings")
+                    .map_err(|e| xtask::message(&e))?
+                    .check()
+                    .map_err(|e| xtask::short_numbers(&format!("{}: {e}", p.display())))
+            }
+            "allan.ron" => read_ron::<gyrowheel_studies::allan_run::ClosedLoopRun>(
+                p,
+                "Allan closed-loop settings",
+            )
+            .map_err(|e| xtask::message(&e))?
+            .check()
+            .map_err(|e| xtask::short_numbers(&format!("{}: {e}", p.display()))),
             other => unreachable!("{other}"),
         }
     }

@@ -108,7 +108,8 @@ pub fn cli_main() {
 
 /// The message of an error and its causes, each said once: a cause whose text is
 /// already part of the message so far (an error that prints its source, an OS error
-/// repeated) is left out.
+/// repeated) is left out. A number printed with more than 21 digits (an `f64` far from
+/// 1 shown in full: 1e308 as 309 digits) is shown by its shortest round-trip text.
 pub fn message(e: &anyhow::Error) -> String {
     let mut out = String::new();
     for cause in e.chain() {
@@ -121,5 +122,67 @@ pub fn message(e: &anyhow::Error) -> String {
         }
         out.push_str(&s);
     }
+    short_numbers(&out)
+}
+
+/// `text` with every number of more than 21 digits (`1000…0`, `0.000…01`) replaced by
+/// the shortest text of the same `f64` (`1e308`, `1e-300`); numbers inside words or
+/// paths are left alone.
+pub fn short_numbers(text: &str) -> String {
+    let b = text.as_bytes();
+    let mut out = String::with_capacity(text.len());
+    let mut last = 0;
+    let mut i = 0;
+    let word = |c: u8| c.is_ascii_alphanumeric() || matches!(c, b'_' | b'/' | b'.' | b'\\');
+    while i < b.len() {
+        if b[i].is_ascii_digit() && (i == 0 || !word(b[i - 1])) {
+            let start = i;
+            let mut digits = 0;
+            let mut dot = false;
+            while i < b.len() && (b[i].is_ascii_digit() || (b[i] == b'.' && !dot)) {
+                if b[i] == b'.' {
+                    if !b.get(i + 1).is_some_and(u8::is_ascii_digit) {
+                        break;
+                    }
+                    dot = true;
+                } else {
+                    digits += 1;
+                }
+                i += 1;
+            }
+            let ends_word =
+                i < b.len() && (b[i].is_ascii_alphanumeric() || b[i] == b'_' || b[i] == b'/');
+            if digits > 21 && !ends_word {
+                if let Ok(v) = text[start..i].parse::<f64>() {
+                    out.push_str(&text[last..start]);
+                    out.push_str(&format!("{v:?}"));
+                    last = i;
+                }
+            }
+        } else {
+            i += 1;
+        }
+    }
+    out.push_str(&text[last..]);
     out
+}
+
+#[cfg(test)]
+mod message_tests {
+    #[test]
+    fn long_numbers_are_shortened_and_nothing_else() {
+        let big = format!("{}", 1e308);
+        let small = format!("{}", -1e-30);
+        let m = super::short_numbers(&format!(
+            "a.ron: `x` = {big}: too large; `y` = {small}; 1000000000000000000 rates; /tmp/{big}/f"
+        ));
+        assert_eq!(
+            m,
+            format!("a.ron: `x` = 1e308: too large; `y` = -1e-30; 1000000000000000000 rates; /tmp/{big}/f")
+        );
+        assert_eq!(
+            super::short_numbers("line 3, column 4: 1.5"),
+            "line 3, column 4: 1.5"
+        );
+    }
 }

@@ -172,7 +172,11 @@ pub fn load(path: &Path, no_ablation: bool) -> Result<Config> {
         None => None,
     };
     let montecarlo = match &f.montecarlo {
-        Some(p) => Some(crate::montecarlo::load(&named_file(path, "montecarlo", p)?)?),
+        Some(p) => Some(crate::montecarlo::load(&named_file(
+            path,
+            "montecarlo",
+            p,
+        )?)?),
         None => None,
     };
     let gyro = match &f.gyro {

@@ -11,9 +11,8 @@ use std::path::{Path, PathBuf};
 pub fn read_ron<T: DeserializeOwned>(path: &Path, what: &str) -> Result<T> {
     let bytes = std::fs::read(path)
         .map_err(|e| anyhow::anyhow!("{}: cannot read the {what}: {e}", path.display()))?;
-    let text = gyrowheel_io::text::decode(&bytes).map_err(|e| {
-        anyhow::anyhow!("{}:{}:{}: {what}: {e}", path.display(), e.line, e.column)
-    })?;
+    let text = gyrowheel_io::text::decode(&bytes)
+        .map_err(|e| anyhow::anyhow!("{}:{}:{}: {what}: {e}", path.display(), e.line, e.column))?;
     ron::from_str(text).map_err(|e| {
         anyhow::anyhow!(
             "{}:{}:{}: {what}: {}",

@@ -568,10 +568,16 @@ fn model_file_text_in_the_files_terms() {
         e.starts_with(&format!("{}:{line}:{col}: ", p.display())) && e.contains("not UTF-8"),
         "{e}"
     );
-    let e = parse("frac.ron", &text.replacen("n_hidden: 6", "n_hidden: 4.5", 1))
-        .unwrap_err()
-        .to_string();
-    assert!(e.contains("expected an integer") && e.contains("`4.5`"), "{e}");
+    let e = parse(
+        "frac.ron",
+        &text.replacen("n_hidden: 6", "n_hidden: 4.5", 1),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("expected an integer") && e.contains("`4.5`"),
+        "{e}"
+    );
     let i = text.find("w1: [").unwrap() + 5;
     let e = parse("deep.ron", &format!("{}{}", &text[..i], "[".repeat(200)))
         .unwrap_err()
@@ -580,8 +586,14 @@ fn model_file_text_in_the_files_terms() {
         e.contains("nested too deeply") && !e.contains("ron::") && !e.contains("recursion"),
         "{e}"
     );
-    let e = CoupledModel::parse(std::path::Path::new("c.ron"), "\u{feff}(format_version: 1.5)")
-        .unwrap_err()
-        .to_string();
-    assert!(e.starts_with("c.ron:1:") && e.contains("expected an integer"), "{e}");
+    let e = CoupledModel::parse(
+        std::path::Path::new("c.ron"),
+        "\u{feff}(format_version: 1.5)",
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.starts_with("c.ron:1:") && e.contains("expected an integer"),
+        "{e}"
+    );
 }

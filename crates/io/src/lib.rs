@@ -286,13 +286,13 @@ pub(crate) fn utf8_record(
     line: u64,
 ) -> Result<csv::StringRecord, IoError> {
     utf8_fields(path, headers, rec, line)?;
-    let mut s = csv::StringRecord::from_byte_record(rec.clone()).map_err(|e| IoError::Csv {
+    // the fields as trimmed by the reader (ASCII whitespace, as the streamed and plain
+    // paths trim them: the three read the same cells)
+    csv::StringRecord::from_byte_record(rec.clone()).map_err(|e| IoError::Csv {
         path: path.to_path_buf(),
         line,
         message: e.to_string(),
-    })?;
-    s.trim();
-    Ok(s)
+    })
 }
 
 /// Checks that every field of a record is UTF-8 text (each on its own: a character
@@ -398,7 +398,6 @@ impl Table {
             if rec.iter().all(|f| f.is_empty()) {
                 continue;
             }
-            let rec = utf8_record(&path, &headers, &rec, line)?;
             if rec.len() != headers.len() {
                 return Err(IoError::Csv {
                     path,
@@ -410,6 +409,7 @@ impl Table {
                     ),
                 });
             }
+            let rec = utf8_record(&path, &headers, &rec, line)?;
             rows.push(rec.iter().map(|s| s.to_string()).collect());
             lines_of_rows.push(line);
         }
@@ -849,7 +849,9 @@ mod tests {
     fn bytes_that_are_not_utf8_are_named_by_line_and_column() {
         // a header cell, a data cell (whole and streamed), a character split between
         // two cells (each on its own is not UTF-8)
-        let e = Table::parse("t.csv", b"a,b\xff\n1,2\n").unwrap_err().to_string();
+        let e = Table::parse("t.csv", b"a,b\xff\n1,2\n")
+            .unwrap_err()
+            .to_string();
         assert_eq!(
             e,
             "t.csv: line 1, column 2: not UTF-8 text (byte 0xff after 1 character(s) of the cell); save the file as UTF-8"
@@ -857,7 +859,9 @@ mod tests {
         let text = b"# c\na,b\n1,2\n3,\xc3\xa9\xfe\n";
         let e = Table::parse("t.csv", text).unwrap_err().to_string();
         assert!(
-            e.starts_with("t.csv: line 4, column 2 `b`: not UTF-8 text (byte 0xfe after 1 character(s)"),
+            e.starts_with(
+                "t.csv: line 4, column 2 `b`: not UTF-8 text (byte 0xfe after 1 character(s)"
+            ),
             "{e}"
         );
         let mut r = TableReader::from_reader("t.csv", &text[..]).unwrap();

@@ -171,7 +171,10 @@ mod tests {
             3,
             "Exceeded recursion limit, try increasing `ron::Options::recursion_limit` and using `serde_stacker` to protect against a stack overflow",
         );
-        assert!(m.contains("nested too deeply") && !m.contains("ron::"), "{m}");
+        assert!(
+            m.contains("nested too deeply") && !m.contains("ron::"),
+            "{m}"
+        );
         assert_eq!(
             explain_syntax(
                 "(colour: 3)",

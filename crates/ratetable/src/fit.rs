@@ -260,9 +260,8 @@ impl RawData {
     /// [`fit_raw`] with errors naming this file and the line (or, for rows made in
     /// memory, the source's name only: [`RawData::fit_error`]).
     pub fn fit(&self) -> Result<Vec<FitRow>, RatetableError> {
-        fit_raw(&self.rows).map_err(|e| {
-            self.fit_error(e.row, e.phi_x, e.phi_y, e.omega_s, e.message)
-        })
+        fit_raw(&self.rows)
+            .map_err(|e| self.fit_error(e.row, e.phi_x, e.phi_y, e.omega_s, e.message))
     }
 
     /// The error of a condition whose first row is `row`: at its file line when the

@@ -212,14 +212,13 @@ impl CampaignSettings {
                 source,
             })
         })?;
-        let text = gyrowheel_io::text::decode(&bytes).map_err(|e| {
-            RatetableError::SettingsSyntax {
+        let text =
+            gyrowheel_io::text::decode(&bytes).map_err(|e| RatetableError::SettingsSyntax {
                 path: path.to_path_buf(),
                 line: e.line,
                 column: e.column,
                 message: e.to_string(),
-            }
-        })?;
+            })?;
         Self::from_ron(path, text)
     }
 
@@ -247,7 +246,10 @@ impl CampaignSettings {
             if max > gyrowheel_io::INPUT_MAX {
                 return Err(bad(
                     "rates.max",
-                    format!("{} is too large: above 1e150, beyond any physical rate", gyrowheel_io::fmt_short(max)),
+                    format!(
+                        "{} is too large: above 1e150, beyond any physical rate",
+                        gyrowheel_io::fmt_short(max)
+                    ),
                 ));
             }
         }
@@ -257,7 +259,10 @@ impl CampaignSettings {
         if let Some(r) = rates.iter().find(|r| r.abs() > gyrowheel_io::INPUT_MAX) {
             return Err(bad(
                 "rates",
-                format!("{} is too large: above 1e150, beyond any physical rate", gyrowheel_io::fmt_short(*r)),
+                format!(
+                    "{} is too large: above 1e150, beyond any physical rate",
+                    gyrowheel_io::fmt_short(*r)
+                ),
             ));
         }
         let mut distinct = rates.clone();
