@@ -34,6 +34,19 @@ pub(crate) fn err(e: impl std::fmt::Display) -> PyErr {
     GyroWheelError::new_err(e.to_string())
 }
 
+/// Where a write may go (as the command line: absent, or a file this tool wrote, by
+/// its sidecar), and the provenance written beside it.
+pub(crate) fn output(path: &std::path::Path, what: &str) -> PyResult<gyrowheel_io::Provenance> {
+    gyrowheel_io::check_output_file("path", path).map_err(err)?;
+    Ok(gyrowheel_io::Provenance {
+        tool: format!("gyrowheel python {what}"),
+        version: env!("CARGO_PKG_VERSION").into(),
+        seed: None,
+        inputs: Vec::new(),
+        config: Default::default(),
+    })
+}
+
 /// GyroWheel rate sensing (Zhao et al., Sensors 2017): units, steady state, rate-table
 /// campaigns and the fit of Eq. (20), training, estimation, calibration, model files.
 #[pymodule]

@@ -191,9 +191,13 @@ impl PyModel {
         }
     }
 
-    /// Writes the model file atomically (nothing half-written on error).
+    /// Writes the model file and its provenance sidecar (`<path>.meta.json`, with the
+    /// content hash) as one set, nothing half-written on error. As the command line,
+    /// an existing file is replaced only when this tool wrote it (its sidecar says so):
+    /// a file of the user's, or a folder, at `path` is refused and left as it is.
     fn save(&self, path: PathBuf) -> PyResult<()> {
-        gyrowheel_io::write_atomic(&path, self.to_ron()?.as_bytes()).map_err(err)
+        let provenance = crate::output(&path, "Model.save")?;
+        gyrowheel_io::write_set(&path, self.to_ron()?.as_bytes(), &provenance).map_err(err)
     }
 
     /// Rates from telemetry (arrays or numbers, broadcast): tilts phi_x, phi_y (rad),

@@ -148,9 +148,13 @@ impl PyRawData {
         raw_table(&self.inner.rows).to_text()
     }
 
-    /// Writes `rate_table_raw.csv` atomically.
+    /// Writes `rate_table_raw.csv` and its provenance sidecar as one set; an existing
+    /// file is replaced only when this tool wrote it.
     fn write(&self, path: PathBuf) -> PyResult<()> {
-        raw_table(&self.inner.rows).write(path).map_err(err)
+        let provenance = crate::output(&path, "RawData.write")?;
+        raw_table(&self.inner.rows)
+            .write_set(path, &provenance)
+            .map_err(err)
     }
 
     /// The least-squares fit of Eq. (20) per condition (rows grouped by exact
@@ -223,9 +227,13 @@ impl PyFits {
         campaign_table(&self.rows).to_text()
     }
 
-    /// Writes `campaign.csv` atomically.
+    /// Writes `campaign.csv` and its provenance sidecar as one set; an existing file
+    /// is replaced only when this tool wrote it.
     fn write(&self, path: PathBuf) -> PyResult<()> {
-        campaign_table(&self.rows).write(path).map_err(err)
+        let provenance = crate::output(&path, "Fits.write")?;
+        campaign_table(&self.rows)
+            .write_set(path, &provenance)
+            .map_err(err)
     }
 
     /// Where the fitted data came from.

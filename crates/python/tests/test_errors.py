@@ -109,3 +109,21 @@ def test_coefficients_only_for_the_paper_kind(tmp_path, repo):
         m.coefficients(0.0, 0.0, 150.0)
     assert m.metrics() == {}
     assert m.seed is None
+
+
+def test_writes_never_replace_a_users_file(tmp_path):
+    """A file the tool did not write (no provenance sidecar) is refused and kept; a
+    file it wrote (with its sidecar) may be replaced."""
+    raw, fits = gw.campaign(gw.Unit.design_unit(), ([0.02, 0.0], [0.0, 0.02], [140.0, 160.0]))
+    mine = tmp_path / "notes.csv"
+    mine.write_text("my own notes\n")
+    for write in (raw.write, fits.write):
+        with pytest.raises(gw.GyroWheelError, match="did not write it"):
+            write(mine)
+        assert mine.read_text() == "my own notes\n"
+    out = tmp_path / "raw.csv"
+    raw.write(out)
+    assert (tmp_path / "raw.csv.meta.json").exists()
+    raw.write(out)  # its own file, with its sidecar: replaced
+    with pytest.raises(gw.GyroWheelError, match="folder"):
+        raw.write(tmp_path)
