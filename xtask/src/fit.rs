@@ -153,7 +153,11 @@ pub fn run(args: Args) -> Result<()> {
     let table = campaign_table(&fits);
     let diag = diagnose(&data.rows, &fits);
     let warns = warnings(&diag, &data.rows, args.target, args.share);
+    // the diagnostics name the campaign table they belong to (its content hash), so
+    // that a pair from two runs can be told apart
+    let campaign_hash = gyrowheel_io::ContentHash::of(table.to_text().as_bytes());
     let json = serde_json::to_string_pretty(&serde_json::json!({
+        "campaign_hash": campaign_hash,
         "target": args.target,
         "share": args.share,
         "warnings": warns,
@@ -175,6 +179,10 @@ pub fn run(args: Args) -> Result<()> {
             "conditions": fits.len(),
         }),
     };
+    // the two files as one set: concurrent fits to one output serialize on a lock of
+    // the pair (each file keeps its own lock inside), so the last leaves both of its
+    // files; the table goes first, the diagnostics (naming its hash) second
+    let _pair = gyrowheel_io::outputs::OutputLock::acquire(&diag_path.with_extension("pair"))?;
     table.write_set(&args.output, &provenance)?;
     gyrowheel_io::write_set(&diag_path, json.as_bytes(), &provenance)?;
     eprintln!(
