@@ -120,11 +120,11 @@
 #define GW_FLAG_NON_FINITE 8U
 
 /**
- * Envelope flag: not computed, the rates are NaN: a telemetry value beyond ±1e150 (the
+ * Envelope flag: not computed, the rates are NaN: a telemetry value beyond +-1e150 (the
  * bound the command line's reader applies to every number), or a rate beyond the
  * model's largest spin rate (at least 1 rad/s; e.g. from a spin rate of 1e-300).
  */
-#define GW_FLAG_RANGE 16
+#define GW_FLAG_RANGE 16U
 
 /**
  * Model kind: the paper's Eq. (28) (`kind: "paper-eq28"`).
@@ -169,7 +169,7 @@
 /**
  * Bytes of a `GwExtendedEstimator`.
  */
-#define GW_EXTENDED_ESTIMATOR_SIZE 97024
+#define GW_EXTENDED_ESTIMATOR_SIZE 97024U
 
 /**
  * Alignment the estimator objects need, bytes.

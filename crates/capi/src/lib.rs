@@ -88,7 +88,7 @@ pub const GW_FLAG_SECTOR: u8 = 4;
 /// finite (a spin rate of 0, a coupled model that cannot be inverted); the rates are
 /// then NaN (always: NaN rates always carry this flag or `GW_FLAG_RANGE`).
 pub const GW_FLAG_NON_FINITE: u8 = 8;
-/// Envelope flag: not computed, the rates are NaN: a telemetry value beyond ±1e150 (the
+/// Envelope flag: not computed, the rates are NaN: a telemetry value beyond +-1e150 (the
 /// bound the command line's reader applies to every number), or a rate beyond the
 /// model's largest spin rate (at least 1 rad/s; e.g. from a spin rate of 1e-300).
 pub const GW_FLAG_RANGE: u8 = 16;

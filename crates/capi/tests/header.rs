@@ -10,6 +10,7 @@ fn misra_suffixes(h: &str) -> String {
         "GW_VERSION_",
         "GW_PAPER_ESTIMATOR_SIZE",
         "GW_COUPLED_ESTIMATOR_SIZE",
+        "GW_EXTENDED_ESTIMATOR_SIZE",
         "GW_ESTIMATOR_ALIGN",
     ];
     let mut out = String::with_capacity(h.len() + 64);
