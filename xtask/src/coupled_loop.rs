@@ -58,13 +58,14 @@ pub fn load(path: &Path) -> Result<CoupledLoopSettings> {
         "{}: `units`: at most 64 unit files",
         path.display()
     );
+    // the values in the file first, then the files it names
+    s.check().with_context(|| path.display().to_string())?;
     s.units = s
         .units
         .iter()
         .map(|u| named_file(path, "units", u))
         .collect::<Result<_>>()?;
     s.train = resolve(path, &s.train);
-    s.check().with_context(|| path.display().to_string())?;
     Ok(s)
 }
 

@@ -36,8 +36,9 @@ pub fn inputs(config: &Path, s: &McSettings) -> crate::settings_file::Inputs {
 /// Reads and checks the settings; `train` is resolved relative to the file.
 pub fn load(path: &Path) -> Result<McSettings> {
     let mut s: McSettings = read_ron(path, "Monte Carlo settings")?;
-    s.train = named_file(path, "train", &s.train)?;
+    // the values in the file first, then the files it names
     s.check().with_context(|| path.display().to_string())?;
+    s.train = named_file(path, "train", &s.train)?;
     Ok(s)
 }
 

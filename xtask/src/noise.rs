@@ -40,13 +40,14 @@ pub fn inputs(config: &Path, s: &NoiseSettings) -> crate::settings_file::Inputs 
 /// Reads and checks the settings; `unit` and `train` are resolved relative to the file.
 pub fn load(path: &Path) -> Result<NoiseSettings> {
     let mut s: NoiseSettings = read_ron(path, "noise settings")?;
+    // the values in the file first, then the files it names
+    s.check().with_context(|| path.display().to_string())?;
     s.unit = named_file(path, "unit", &s.unit)?;
     s.train = if s.networks {
         named_file(path, "train", &s.train)?
     } else {
         resolve(path, &s.train)
     };
-    s.check().with_context(|| path.display().to_string())?;
     Ok(s)
 }
 

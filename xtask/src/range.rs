@@ -22,10 +22,11 @@ pub struct Args {
 /// Reads the settings; the unit and training files are resolved relative to it.
 pub fn load(path: &Path) -> Result<RangeSettings> {
     let mut s: RangeSettings = read_ron(path, "range-study settings")?;
-    s.unit = named_file(path, "unit", &s.unit)?;
-    s.train = named_file(path, "train", &s.train)?;
+    // the values in the file first, then the files it names
     s.check()
         .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+    s.unit = named_file(path, "unit", &s.unit)?;
+    s.train = named_file(path, "train", &s.train)?;
     Ok(s)
 }
 
