@@ -316,8 +316,10 @@ fn simulations_refuse_conditions_outside_the_unit_envelope() {
         "{e}"
     );
     // the gyro study (closed loop) and the Allan closed-loop run
-    let mut g = gyrowheel_studies::dynamic::GyroSettings::default();
-    g.tilt = 1.25 * tilt_max;
+    let g = gyrowheel_studies::dynamic::GyroSettings {
+        tilt: 1.25 * tilt_max,
+        ..Default::default()
+    };
     let exact = gyrowheel_studies::dynamic::exact_estimator(&g, &unit);
     let e = match exact {
         Err(e) => e.to_string(),
@@ -330,16 +332,16 @@ fn simulations_refuse_conditions_outside_the_unit_envelope() {
             )],
             &gyrowheel_studies::Silent,
         )
-        .err()
-        .expect("refused")
+        .expect_err("refused")
         .to_string(),
     };
     assert!(e.contains("envelope"), "{e}");
-    let mut a = gyrowheel_studies::allan_run::ClosedLoopRun::default();
-    a.omega_s = 400.0;
+    let a = gyrowheel_studies::allan_run::ClosedLoopRun {
+        omega_s: 400.0,
+        ..Default::default()
+    };
     let e = gyrowheel_studies::allan_run::closed_loop_series(&a, &unit)
-        .err()
-        .expect("refused")
+        .expect_err("refused")
         .to_string();
     assert!(e.contains("envelope"), "{e}");
     // coupled-loop: a calibration grid reaching 9° on the 4° unit
@@ -350,8 +352,7 @@ fn simulations_refuse_conditions_outside_the_unit_envelope() {
         networks: &[],
     }];
     let e = gyrowheel_studies::coupled_loop::study(&c, &units, &gyrowheel_studies::Silent)
-        .err()
-        .expect("refused")
+        .expect_err("refused")
         .to_string();
     assert!(e.contains("envelope"), "{e}");
 }
