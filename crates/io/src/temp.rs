@@ -163,10 +163,24 @@ pub fn remove_all_temporaries() -> usize {
     n
 }
 
+static CLEANUP_DISABLED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// Keeps [`install_interrupt_cleanup`] from ever starting its watcher in this process:
+/// for a host that handles SIGINT itself (the Python package, where Ctrl-C raises
+/// `KeyboardInterrupt`; the temporaries are then removed as the call unwinds, each
+/// dropped guard removing its own). Call before the first write; without effect once
+/// the watcher runs.
+pub fn disable_interrupt_cleanup() {
+    CLEANUP_DISABLED.store(true, std::sync::atomic::Ordering::SeqCst);
+}
+
 /// Starts, once per process, the watcher that removes the registered temporaries on
 /// SIGINT or SIGTERM and then ends the process by that signal. Idempotent; called by
 /// the first [`TempFile`] or [`TempDir`], and by a command that wants it from its start.
 pub fn install_interrupt_cleanup() -> Result<(), IoError> {
+    if CLEANUP_DISABLED.load(std::sync::atomic::Ordering::SeqCst) {
+        return Ok(());
+    }
     static INSTALLED: OnceLock<Result<(), String>> = OnceLock::new();
     let r = INSTALLED.get_or_init(|| {
         use signal_hook::consts::{SIGINT, SIGTERM};

@@ -51,6 +51,9 @@ pub(crate) fn output(path: &std::path::Path, what: &str) -> PyResult<gyrowheel_i
 /// campaigns and the fit of Eq. (20), training, estimation, calibration, model files.
 #[pymodule]
 fn gyrowheel(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    // Ctrl-C belongs to Python (KeyboardInterrupt), not to the command line's watcher
+    // that removes temporaries and ends the process
+    gyrowheel_io::temp::disable_interrupt_cleanup();
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add("GyroWheelError", m.py().get_type::<GyroWheelError>())?;
     m.add(

@@ -186,12 +186,16 @@ def telemetry(unit, n, seed):
     px, py_ = tilt * np.cos(lam), tilt * np.sin(lam)
     ws = rng.uniform(133.52, 180.64, n)
     cx, cy = rng.uniform(-0.05, 0.05, n), np.zeros(n)
+    s = gw.steady_state(unit, px, py_, ws, cx, cy)
+    # two rows outside the envelope (the steady state refuses to simulate there, so
+    # they carry the currents of the first row: the estimators flag them either way)
     px = np.append(px, [np.deg2rad(5.0), 0.01])
     py_ = np.append(py_, [0.0, 0.01])
     ws = np.append(ws, [150.0, 100.0])
-    cx, cy = np.append(cx, [0.0, 0.0]), np.append(cy, [0.0, 0.0])
-    s = gw.steady_state(unit, px, py_, ws, cx, cy)
-    return dict(phi_x=px, phi_y=py_, omega_s=ws, i_x=s["i_x"], i_y=s["i_y"]), cx
+    cx = np.append(cx, [0.0, 0.0])
+    i_x = np.append(s["i_x"], [s["i_x"][0]] * 2)
+    i_y = np.append(s["i_y"], [s["i_y"][0]] * 2)
+    return dict(phi_x=px, phi_y=py_, omega_s=ws, i_x=i_x, i_y=i_y), cx
 
 
 def write_telemetry(path, tel):
