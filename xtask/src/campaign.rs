@@ -8,7 +8,7 @@ use anyhow::{Context, Result};
 use gyrowheel_dynamics::{Condition, SteadyError, Unit};
 use gyrowheel_io::Provenance;
 use gyrowheel_ratetable::{
-    campaign_table, raw_table, run_campaign, CampaignResult, CampaignSettings, Grid, Method,
+    campaign_table, run_campaign, CampaignResult, CampaignSettings, Grid, Method,
     Progress,
 };
 use std::path::{Path, PathBuf};
@@ -108,7 +108,7 @@ pub fn check_grid(unit: &Unit, grid: &Grid, grid_arg: &str) -> Result<()> {
 /// sidecar as one set.
 pub fn write_outputs(out: &Path, r: &CampaignResult, provenance: &Provenance) -> Result<()> {
     // Render both tables first; the directory is created only when there is something to write.
-    let raw = raw_table(&r.raw);
+    let raw = gyrowheel_ratetable::raw::raw_table_with(&r.raw, &r.procedure);
     let camp = campaign_table(&r.fits);
     std::fs::create_dir_all(out)
         .with_context(|| format!("{}: cannot create the output directory", out.display()))?;

@@ -3,7 +3,7 @@
 use crate::error::RatetableError;
 use crate::fit::{fit_raw, FitRow};
 use crate::grid::{Grid, GridPoint};
-use crate::raw::RawRow;
+use crate::raw::{RawProcedure, RawRow};
 use crate::settings::{CampaignSettings, Method};
 use gyrowheel_dynamics::steady::{steady_state_with, Condition};
 use gyrowheel_dynamics::{Params, Unit};
@@ -55,6 +55,9 @@ pub struct CampaignResult {
     pub raw: Vec<RawRow>,
     /// One row per condition, in grid order.
     pub fits: Vec<FitRow>,
+    /// The test procedure's columns of the raw file (turned tests, measured rates:
+    /// `settings.lab`); empty unless asked for.
+    pub procedure: RawProcedure,
 }
 
 /// The tests of Section 4.2 at one condition by the steady method: for each axis and
@@ -69,17 +72,23 @@ pub fn steady_condition(
     let rates = settings.rates.values();
     let mut out = Vec::with_capacity(rates.len() * settings.axes.len());
     let lab = &settings.lab;
-    let per_condition = rates.len() * settings.axes.len();
+    // per axis the upright tests, then (lab.turned) the same rates turned
+    let turns: &[bool] = if lab.turned { &[false, true] } else { &[false] };
+    let per_condition = rates.len() * settings.axes.len() * turns.len();
     for (a, &axis) in settings.axes.iter().enumerate() {
-        for (k, &w) in rates.iter().enumerate() {
+        for (t, k, w) in turns
+            .iter()
+            .enumerate()
+            .flat_map(|(t, _)| rates.iter().enumerate().map(move |(k, &w)| (t, k, w)))
+        {
             // The true table motion (crate::lab): the indicated rate `w` is what is recorded.
-            let ripple =
-                lab.ripple_offset(settings.seed, index * per_condition + a * rates.len() + k);
+            let test = (a * turns.len() + t) * rates.len() + k;
+            let ripple = lab.ripple_offset(settings.seed, index * per_condition + test);
             let cond = Condition {
                 phi_x: point.phi_x,
                 phi_y: point.phi_y,
                 omega_s: point.omega_s,
-                omega_c: lab.true_rate(axis.direction(), w, ripple),
+                omega_c: lab.true_rate_as(axis.direction(), w, ripple, turns[t]),
             };
             let s = steady_state_with(truth, &cond, settings.steady_points).map_err(|source| {
                 RatetableError::Steady {
@@ -163,8 +172,17 @@ pub fn run_campaign(
     for r in per {
         raw.extend(r?);
     }
-    if !settings.lab.is_off() {
-        settings.lab.apply_to_currents(settings.seed, &mut raw)?;
+    let lab = &settings.lab;
+    let mut procedure = RawProcedure::default();
+    if lab.turned {
+        let n = settings.rates.values().len();
+        procedure.turned = (0..raw.len()).map(|i| (i / n) % 2 == 1).collect();
+    }
+    if let Some(m) = lab.measured_rates(settings.seed, &raw) {
+        procedure.measured_rate = m;
+    }
+    if !lab.is_off() {
+        lab.apply_to_currents(settings.seed, &mut raw)?;
     }
     let fits = fit_raw(&raw).map_err(|e| RatetableError::FitInMemory {
         source_name: "simulated campaign".into(),
@@ -173,7 +191,12 @@ pub fn run_campaign(
         omega_s: e.omega_s,
         message: e.message,
     })?;
-    Ok(CampaignResult { points, raw, fits })
+    Ok(CampaignResult {
+        points,
+        raw,
+        fits,
+        procedure,
+    })
 }
 
 /// The closed-loop campaign beside the steady one on the same grid: both fit tables

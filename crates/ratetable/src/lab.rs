@@ -54,6 +54,8 @@ use serde::{Deserialize, Serialize};
 pub const NOISE_STREAM: u64 = 1 << 62 | 1;
 /// Stream of the ripple phases.
 pub const RIPPLE_STREAM: u64 = 1 << 62 | 2;
+/// Stream of the measured rates' errors.
+pub const RATE_STREAM: u64 = 1 << 62 | 3;
 
 /// A current channel: white noise and an ADC step per sample, sampled at a fixed
 /// number of samples per spin period.
@@ -159,6 +161,17 @@ pub struct LabErrors {
     pub misalignment: Misalignment,
     /// Drift of the current offsets.
     pub drift: Drift,
+    /// The test procedure that reveals the axis tilt (docs/lab.md, "Systematic
+    /// errors"): every condition's tests on each axis repeated with the unit turned
+    /// 180° about its spin axis on the fixture (the raw file's `turn` column). The
+    /// fixture's error stays with the fixture: turned, the misalignment (x, y, z)
+    /// acts as (−x, −y, z) in the case frame.
+    pub turned: bool,
+    /// The table rate measured independently in every test (the raw file's
+    /// `measured_rate` column: the table's angle encoder timed by the lab's reference
+    /// clock over the averaging window), with this 1σ error, rad/s. `None`: not
+    /// measured.
+    pub measured_rate: Option<f64>,
 }
 
 impl Default for LabErrors {
@@ -172,6 +185,8 @@ impl Default for LabErrors {
             ripple: Ripple::default(),
             misalignment: Misalignment::default(),
             drift: Drift::default(),
+            turned: false,
+            measured_rate: None,
         }
     }
 }
@@ -191,6 +206,12 @@ impl LabErrors {
             && self.ripple.amplitude == 0.0
             && self.misalignment == Misalignment::default()
             && self.drift == Drift::default()
+    }
+
+    /// True when the test procedure adds tests or columns (turned tests, measured
+    /// rates); with the steady method only, like the errors.
+    pub fn has_procedure(&self) -> bool {
+        self.turned || self.measured_rate.is_some()
     }
 
     /// True when the settings equal the default (then the settings' RON omits `lab`).
@@ -276,6 +297,14 @@ impl LabErrors {
                 ));
             }
         }
+        if let Some(m) = self.measured_rate {
+            if !m.is_finite() || !(0.0..=1e-3).contains(&m) {
+                return Err(bad(
+                    "measured_rate",
+                    format!("Some({m}): the 1σ error of the measured rate must be finite, in 0 ..= 1e-3 rad/s"),
+                ));
+            }
+        }
         for (f, v) in [("drift.x", self.drift.x), ("drift.y", self.drift.y)] {
             if !v.is_finite() {
                 return Err(bad(f, format!("{v} must be finite (A/s)")));
@@ -317,8 +346,59 @@ impl LabErrors {
         if self.is_off() {
             return direction * rate;
         }
-        let w = rate / (1.0 + self.scale) + ripple;
-        self.mount() * direction * w
+        self.mount() * direction * self.true_table_rate(rate, ripple)
+    }
+
+    /// The rate the table truly turns at (about the nominal case axis, with the sign
+    /// of `rate`): rate / (1 + s) + ripple.
+    pub fn true_table_rate(&self, rate: f64, ripple: f64) -> f64 {
+        rate / (1.0 + self.scale) + ripple
+    }
+
+    /// The mount of a test with the unit turned 180° about its spin axis: the
+    /// fixture's error (x, y, z) seen in the turned case frame, R_z(π)ᵀ R R_z(π) =
+    /// R_z(z) R_y(−y) R_x(−x).
+    pub fn mount_turned(&self) -> Rotation3<f64> {
+        let m = self.misalignment;
+        Rotation3::from_axis_angle(&Vector3::z_axis(), m.z)
+            * Rotation3::from_axis_angle(&Vector3::y_axis(), -m.y)
+            * Rotation3::from_axis_angle(&Vector3::x_axis(), -m.x)
+    }
+
+    /// [`LabErrors::true_rate`] of an upright (`turned` false) or turned test.
+    pub fn true_rate_as(
+        &self,
+        direction: Vector3<f64>,
+        rate: f64,
+        ripple: f64,
+        turned: bool,
+    ) -> Vector3<f64> {
+        if !turned {
+            return self.true_rate(direction, rate, ripple);
+        }
+        self.mount_turned() * direction * self.true_table_rate(rate, ripple)
+    }
+
+    /// The measured rates of the tests (`None` when not measured): each test's true
+    /// table rate ([`LabErrors::true_table_rate`] with its ripple offset) plus the
+    /// measurement's error, drawn in test order from [`RATE_STREAM`].
+    pub fn measured_rates(&self, seed: u64, rows: &[RawRow]) -> Option<Vec<f64>> {
+        let sd = self.measured_rate?;
+        let mut rng = lab_rng(seed, RATE_STREAM);
+        let normal = Normal::new(0.0, 1.0).expect("unit normal");
+        Some(
+            rows.iter()
+                .enumerate()
+                .map(|(t, r)| {
+                    let e = if sd > 0.0 {
+                        sd * normal.sample(&mut rng)
+                    } else {
+                        0.0
+                    };
+                    self.true_table_rate(r.table_rate, self.ripple_offset(seed, t)) + e
+                })
+                .collect(),
+        )
     }
 
     /// The mean ripple offset of test number `test` (its index in the raw file's order),

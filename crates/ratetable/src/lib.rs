@@ -47,6 +47,7 @@ pub mod profile;
 pub mod raw;
 pub mod settings;
 pub mod sim;
+pub mod systematic;
 
 pub use campaign::{
     compare_methods, run_campaign, run_condition, CampaignResult, MethodComparison, Observer,
@@ -64,5 +65,7 @@ pub use settings::{CampaignSettings, Method, TableRates};
 mod lab_tests;
 #[cfg(test)]
 mod sim_tests;
+#[cfg(test)]
+mod systematic_tests;
 #[cfg(test)]
 mod tests;

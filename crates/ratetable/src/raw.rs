@@ -176,3 +176,153 @@ pub fn write_raw(path: impl AsRef<Path>, rows: &[RawRow]) -> Result<(), Ratetabl
     raw_table(rows).write(path)?;
     Ok(())
 }
+
+/// The optional column `turn`: the unit's rotation about its spin axis z_c on the
+/// fixture, degrees, 0 (upright) or 180 (turned). `table_rate` is always the rate about
+/// the named case axis (+x_c or +y_c), whichever way the unit is turned.
+pub const TURN_COLUMN: &str = "turn";
+/// The optional column `measured_rate`: the table rate measured independently of the
+/// table's own indication (its angle encoder timed by the lab's reference clock over
+/// the test's averaging window), rad/s, with the sign of `table_rate`; an empty cell
+/// where a test was not measured.
+pub const MEASURED_RATE_COLUMN: &str = "measured_rate";
+
+/// The test procedure's optional columns of `rate_table_raw.csv` (docs/lab.md,
+/// "Systematic errors"): what reveals the errors the plain campaign absorbs into k
+/// and δ. A file without them reads as before ([`read_raw`] ignores them; this reads
+/// them).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct RawProcedure {
+    /// Per row: the unit turned 180° about z_c (column `turn`). Empty: no column,
+    /// every test upright.
+    pub turned: Vec<bool>,
+    /// Per row: the independently measured table rate (column `measured_rate`), rad/s;
+    /// NaN where the cell is empty. Empty: no column.
+    pub measured_rate: Vec<f64>,
+}
+
+impl RawProcedure {
+    /// True when the file had neither column.
+    pub fn is_empty(&self) -> bool {
+        self.turned.is_empty() && self.measured_rate.is_empty()
+    }
+
+    /// Whether row `i` was turned (false without the column).
+    pub fn is_turned(&self, i: usize) -> bool {
+        self.turned.get(i).copied().unwrap_or(false)
+    }
+
+    /// True when some test was turned.
+    pub fn any_turned(&self) -> bool {
+        self.turned.iter().any(|&t| t)
+    }
+}
+
+/// Reads the optional procedure columns of a raw table (the rows must be those of
+/// [`raw_from_table`] of the same table). `turn` must be 0 or 180; `measured_rate`
+/// finite or empty, of the sign of `table_rate` and within 10 % of it (a rate in
+/// degrees per second or of the other axis is refused), each error naming the file,
+/// the line and the column.
+pub fn procedure_from_table(t: &Table) -> Result<RawProcedure, RatetableError> {
+    let mut p = RawProcedure::default();
+    if let Some(c) = t.index_of(TURN_COLUMN) {
+        for r in 0..t.len() {
+            let turned = match t.cell(r, c).trim() {
+                "0" | "0.0" => false,
+                "180" | "180.0" => true,
+                _ => {
+                    return Err(IoError::bad_value(
+                        t,
+                        r,
+                        TURN_COLUMN,
+                        "the unit's turn about its spin axis must be 0 or 180 (degrees)",
+                    )
+                    .into())
+                }
+            };
+            p.turned.push(turned);
+        }
+    }
+    if let Some(c) = t.index_of(MEASURED_RATE_COLUMN) {
+        let rate = t.require("table_rate")?;
+        for r in 0..t.len() {
+            if t.cell(r, c).trim().is_empty() {
+                p.measured_rate.push(f64::NAN);
+                continue;
+            }
+            let m = t.f64_at(r, c)?;
+            let w = t.f64_at(r, rate)?;
+            if (m - w).abs() > 0.1 * w.abs() + 1e-3 {
+                return Err(IoError::bad_value(
+                    t,
+                    r,
+                    MEASURED_RATE_COLUMN,
+                    format!(
+                        "the measured rate differs from table_rate ({w}) by more than 10 % (+ 1e-3 rad/s): rad/s about the same case axis, with its sign, is expected"
+                    ),
+                )
+                .into());
+            }
+            p.measured_rate.push(m);
+        }
+    }
+    Ok(p)
+}
+
+/// Reads a raw rate-table file with its procedure columns.
+pub fn read_raw_with_procedure(
+    path: impl AsRef<Path>,
+) -> Result<(RawData, RawProcedure), RatetableError> {
+    let t = Table::read(path)?;
+    Ok((raw_from_table(&t)?, procedure_from_table(&t)?))
+}
+
+/// Parses raw rate-table CSV bytes with their procedure columns.
+pub fn parse_raw_with_procedure(
+    name: impl AsRef<Path>,
+    bytes: &[u8],
+) -> Result<(RawData, RawProcedure), RatetableError> {
+    let t = Table::parse(name, bytes)?;
+    Ok((raw_from_table(&t)?, procedure_from_table(&t)?))
+}
+
+/// The raw rows as a table with the procedure's columns after the seven of
+/// [`RAW_COLUMNS`] (only those the procedure has: an empty procedure gives exactly
+/// [`raw_table`]).
+pub fn raw_table_with(rows: &[RawRow], procedure: &RawProcedure) -> TableWriter {
+    if procedure.is_empty() {
+        return raw_table(rows);
+    }
+    let mut cols: Vec<&str> = RAW_COLUMNS.to_vec();
+    let turn = !procedure.turned.is_empty();
+    let measured = !procedure.measured_rate.is_empty();
+    if turn {
+        cols.push(TURN_COLUMN);
+    }
+    if measured {
+        cols.push(MEASURED_RATE_COLUMN);
+    }
+    let mut w = TableWriter::new(&cols);
+    for (i, r) in rows.iter().enumerate() {
+        let mut cells = vec![
+            Cell::S(r.axis.name()),
+            Cell::F(r.phi_x),
+            Cell::F(r.phi_y),
+            Cell::F(r.omega_s),
+            Cell::F(r.table_rate),
+            Cell::F(r.i_x),
+            Cell::F(r.i_y),
+        ];
+        if turn {
+            cells.push(Cell::U(if procedure.is_turned(i) { 180 } else { 0 }));
+        }
+        if measured {
+            match procedure.measured_rate.get(i) {
+                Some(m) if m.is_finite() => cells.push(Cell::F(*m)),
+                _ => cells.push(Cell::S("")),
+            }
+        }
+        w.push(&cells);
+    }
+    w
+}

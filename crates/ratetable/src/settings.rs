@@ -306,7 +306,7 @@ impl CampaignSettings {
             return Err(bad("steady_points", "must be at least 4"));
         }
         self.lab.validate()?;
-        if !self.lab.is_off() && self.method != Method::Steady {
+        if (!self.lab.is_off() || self.lab.has_procedure()) && self.method != Method::Steady {
             return Err(bad(
                 "lab",
                 "laboratory errors are simulated with the steady method only (the closed loop has its own sensor models)",
