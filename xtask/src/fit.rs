@@ -7,7 +7,9 @@
 //! is written.
 use anyhow::{Context, Result};
 use gyrowheel_io::Provenance;
-use gyrowheel_ratetable::{campaign_table, diagnose, read_raw, FitDiagnostics, RawRow};
+use gyrowheel_ratetable::raw::read_raw_with_procedure;
+use gyrowheel_ratetable::systematic::{fit_corrected, TableSpec};
+use gyrowheel_ratetable::{campaign_table, FitDiagnostics, RawRow};
 use std::path::{Path, PathBuf};
 
 /// Arguments of `cargo xtask fit`.
@@ -23,9 +25,101 @@ pub struct Args {
     #[arg(long, default_value_t = 1e-6)]
     pub target: f64,
     /// Share of the target that the noise (or a structure in the residuals) may cost
-    /// before a warning.
+    /// before a warning; also the budget of the table specification printed (the
+    /// scale error and the axis tilt half of it each).
     #[arg(long, default_value_t = 0.25)]
     pub share: f64,
+    /// Write the plain fit of Eq. (20): do not correct the mount yaw (corrected when
+    /// the zero-tilt cross slopes show more than 1e-5 rad), the axis tilt (when the
+    /// raw file has turned tests, column `turn`) or the table-rate scale error (when
+    /// it has measured rates, column `measured_rate`); they are still estimated and
+    /// reported.
+    #[arg(long)]
+    pub no_correct: bool,
+}
+
+/// What `fit` found and corrected of the systematic errors (docs/lab.md,
+/// "Systematic errors").
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct Systematic {
+    /// The table-rate scale error from the measured rates (None without them).
+    pub scale: Option<gyrowheel_ratetable::systematic::ScaleEstimate>,
+    pub scale_corrected: bool,
+    /// The axis tilt toward the spin axis from the turned tests (None without them).
+    pub tilt: Option<gyrowheel_ratetable::systematic::TiltEstimate>,
+    pub tilt_corrected: bool,
+    /// The mount yaw γ = atan(diagnostics.yaw), rad (NaN without a zero tilt).
+    pub yaw: f64,
+    pub yaw_corrected: bool,
+    /// The table specification for share × target.
+    pub table_specification: gyrowheel_ratetable::systematic::TableSpec,
+}
+
+/// The printed lines of the systematic errors.
+pub fn systematic_summary(s: &Systematic, target: f64, share: f64) -> String {
+    let mut o = String::new();
+    match &s.scale {
+        Some(e) => {
+            o += &format!(
+                "fit: table-rate scale error from {} measured rates: {:.3e} (se {:.1e}){}\n",
+                e.tests,
+                e.scale,
+                e.se,
+                if s.scale_corrected {
+                    "; corrected (each table rate / (1 + s))"
+                } else {
+                    "; not corrected (--no-correct)"
+                }
+            )
+        }
+        None => o += "fit: table-rate scale error: not revealed by this campaign (no `measured_rate` column); it is absorbed into k and delta\n",
+    }
+    match &s.tilt {
+        Some(t) => {
+            o += &format!(
+                "fit: table axis tilt toward the spin axis from the turned tests: pitch (x_c tests) {:.3e} rad (se {:.1e}, {} condition(s)), roll (y_c tests) {:.3e} rad (se {:.1e}, {} condition(s)){}\n",
+                t.pitch,
+                t.pitch_se,
+                t.pitch_pairs,
+                t.roll,
+                t.roll_se,
+                t.roll_pairs,
+                if s.tilt_corrected {
+                    "; corrected (each table rate x (1 +/- phi eps))"
+                } else {
+                    "; not corrected (--no-correct)"
+                }
+            )
+        }
+        None => o += "fit: table axis tilt toward the spin axis: not revealed by this campaign (no turned tests, column `turn`); it is absorbed into k\n",
+    }
+    if s.yaw.is_finite() {
+        o += &format!(
+            "fit: mount yaw {:.3e} rad: {}\n",
+            s.yaw,
+            if s.yaw_corrected {
+                "corrected (both mounts' slopes rotated back)"
+            } else if s.yaw.abs() > gyrowheel_ratetable::systematic::YAW_THRESHOLD {
+                "not corrected (--no-correct)"
+            } else {
+                "below 1e-5 rad, not corrected"
+            }
+        );
+    }
+    let spec = &s.table_specification;
+    o += &format!(
+        "fit: table specification for {:.0} % of the target {:.1e} rad/s: {}{}\n",
+        100.0 * share,
+        target,
+        spec.describe(),
+        match (s.scale.is_some(), s.tilt.is_some()) {
+            (true, true) => "; both measured here",
+            (true, false) => "; the scale measured here, the tilt not",
+            (false, true) => "; the tilt measured here, the scale not",
+            (false, false) => "; neither can be seen in this campaign",
+        }
+    );
+    o
 }
 
 /// The diagnostics file written beside `output`: `<stem>.fit.json`.
@@ -148,11 +242,37 @@ pub fn run(args: Args) -> Result<()> {
         &[("--raw", &args.raw)],
         &[("--output", &args.output), ("--output", &diag_path)],
     )?;
-    let data = read_raw(&args.raw)?;
-    let fits = data.fit()?;
-    let table = campaign_table(&fits);
-    let diag = diagnose(&data.rows, &fits);
-    let warns = warnings(&diag, &data.rows, args.target, args.share);
+    let (data, procedure) = read_raw_with_procedure(&args.raw)?;
+    // the systematic errors the data reveal, estimated and corrected (docs/lab.md,
+    // "Systematic errors"); a plain campaign's fits are exactly Eq. (20)'s
+    let c = fit_corrected(&data, &procedure, !args.no_correct)?;
+    let (fits, diag) = (&c.fits, &c.diagnostics);
+    let (scale_corrected, tilt_corrected, yaw_corrected, yaw) =
+        (c.scale_corrected, c.tilt_corrected, c.yaw_corrected, c.yaw);
+    let (omega_max, _) = gyrowheel_ratetable::systematic::extent(&c.rows);
+    let systematic = Systematic {
+        scale: c.scale,
+        scale_corrected,
+        tilt: c.tilt,
+        tilt_corrected,
+        yaw,
+        yaw_corrected,
+        table_specification: TableSpec::for_budget(
+            args.share * args.target,
+            omega_max,
+            gyrowheel_ratetable::systematic::phi_max(fits),
+        ),
+    };
+    let table = campaign_table(fits);
+    let mut warns = warnings(diag, &c.rows, args.target, args.share);
+    if yaw_corrected {
+        if let Some(w) = warns.iter_mut().find(|w| w.contains("mount yaw")) {
+            w.push_str(&format!(
+                "; corrected in {} (--no-correct keeps it)",
+                args.output.display()
+            ));
+        }
+    }
     // the diagnostics name the campaign table they belong to (its content hash), so
     // that a pair from two runs can be told apart
     let campaign_hash = gyrowheel_io::ContentHash::of(table.to_text().as_bytes());
@@ -162,22 +282,42 @@ pub fn run(args: Args) -> Result<()> {
         "share": args.share,
         "warnings": warns,
         "diagnostics": diag,
+        "systematic": systematic,
     }))
     .context("diagnostics serialize")?;
     if let Some(dir) = args.output.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir)
             .with_context(|| format!("{}: cannot create the output directory", dir.display()))?;
     }
+    let mut config = serde_json::json!({
+        "method": "least squares of Eq. (20) per condition (phi_x, phi_y, omega_s), grouped exactly",
+        "rows": data.rows.len(),
+        "conditions": fits.len(),
+    });
+    // only a campaign that was corrected says so (a plain one keeps its record of before)
+    let mut corrected = serde_json::Map::new();
+    if let (Some(e), true) = (&systematic.scale, scale_corrected) {
+        corrected.insert("table_rate_scale".into(), serde_json::json!(e.scale));
+    }
+    if let (Some(t), true) = (&systematic.tilt, tilt_corrected) {
+        let (pitch, roll) = t.or_zero();
+        corrected.insert(
+            "axis_tilt".into(),
+            serde_json::json!({ "pitch": pitch, "roll": roll }),
+        );
+    }
+    if yaw_corrected {
+        corrected.insert("mount_yaw".into(), serde_json::json!(yaw));
+    }
+    if !corrected.is_empty() {
+        config["corrected"] = serde_json::Value::Object(corrected);
+    }
     let provenance = Provenance {
         tool: "cargo xtask fit".into(),
         version: env!("CARGO_PKG_VERSION").into(),
         seed: None,
         inputs: vec![args.raw.display().to_string()],
-        config: serde_json::json!({
-            "method": "least squares of Eq. (20) per condition (phi_x, phi_y, omega_s), grouped exactly",
-            "rows": data.rows.len(),
-            "conditions": fits.len(),
-        }),
+        config,
     };
     // the two files as one set: concurrent fits to one output serialize on a lock of
     // the pair (each file keeps its own lock inside), so the last leaves both of its
@@ -192,7 +332,8 @@ pub fn run(args: Args) -> Result<()> {
         args.output.display(),
         diag_path.display()
     );
-    eprint!("{}", summary(&diag));
+    eprint!("{}", summary(diag));
+    eprint!("{}", systematic_summary(&systematic, args.target, args.share));
     for w in &warns {
         eprintln!("fit: WARNING: {w}");
     }

@@ -314,3 +314,89 @@ impl MountCorrection {
         m * axis.direction() * (rate / (1.0 + self.scale))
     }
 }
+
+/// The fit of Eq. (20) with the systematic errors the data reveal estimated and (with
+/// `correct`) corrected: the scale error from measured rates and the axis tilt from
+/// turned tests on the tests, then the fit, its diagnostics, and the mount yaw (above
+/// [`YAW_THRESHOLD`]) on the fits. Without procedure columns and with a yaw below the
+/// threshold the fits are exactly those of [`crate::RawData::fit`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct Corrected {
+    /// The tests as fitted (corrected for scale and tilt when asked and revealed).
+    pub rows: Vec<RawRow>,
+    /// The fits (corrected for the yaw when asked and above the threshold).
+    pub fits: Vec<FitRow>,
+    /// The diagnostics of `rows` and their fits before the yaw correction (the yaw
+    /// there is the one estimated).
+    pub diagnostics: crate::FitDiagnostics,
+    pub scale: Option<ScaleEstimate>,
+    pub scale_corrected: bool,
+    pub tilt: Option<TiltEstimate>,
+    pub tilt_corrected: bool,
+    /// γ = atan(diagnostics.yaw), rad (NaN without a zero-tilt condition).
+    pub yaw: f64,
+    pub yaw_corrected: bool,
+}
+
+/// [`Corrected`] of raw tests and their procedure columns.
+pub fn fit_corrected(
+    data: &crate::RawData,
+    procedure: &RawProcedure,
+    correct: bool,
+) -> Result<Corrected, crate::RatetableError> {
+    let mut rows = data.rows.clone();
+    let scale = estimate_scale(&rows, procedure);
+    let scale_corrected = scale.is_some() && correct;
+    if let (Some(e), true) = (&scale, scale_corrected) {
+        rows = correct_scale(&rows, e.scale);
+    }
+    let tilt = estimate_tilt(&rows, procedure);
+    let tilt_corrected = tilt.is_some() && correct;
+    if let (Some(t), true) = (&tilt, tilt_corrected) {
+        let (pitch, roll) = t.or_zero();
+        rows = correct_tilt(&rows, procedure, pitch, roll);
+    }
+    let fitted = crate::RawData {
+        path: data.path.clone(),
+        rows,
+        lines: data.lines.clone(),
+    };
+    let mut fits = fitted.fit()?;
+    let diagnostics = crate::diagnose(&fitted.rows, &fits);
+    let yaw = diagnostics.yaw.atan();
+    let yaw_corrected = yaw.abs() > YAW_THRESHOLD && correct;
+    if yaw_corrected {
+        fits = correct_yaw(&fits, yaw);
+    }
+    Ok(Corrected {
+        rows: fitted.rows,
+        fits,
+        diagnostics,
+        scale,
+        scale_corrected,
+        tilt,
+        tilt_corrected,
+        yaw,
+        yaw_corrected,
+    })
+}
+
+impl Corrected {
+    /// The estimated errors as a [`MountCorrection`] of the rate vectors (those
+    /// corrected; zero for the others).
+    pub fn mount_correction(&self) -> MountCorrection {
+        let (pitch, roll) = match (&self.tilt, self.tilt_corrected) {
+            (Some(t), true) => t.or_zero(),
+            _ => (0.0, 0.0),
+        };
+        MountCorrection {
+            scale: match (&self.scale, self.scale_corrected) {
+                (Some(e), true) => e.scale,
+                _ => 0.0,
+            },
+            yaw: if self.yaw_corrected { self.yaw } else { 0.0 },
+            pitch,
+            roll,
+        }
+    }
+}

@@ -554,6 +554,7 @@ impl PlanSettings {
                 z: self.table.yaw,
             },
             drift: Default::default(),
+            ..LabErrors::default()
         }
     }
 }
