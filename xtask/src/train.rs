@@ -227,6 +227,17 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     for (k, v) in &trained.model.settings {
         config.insert(k.clone(), serde_json::Value::String(v.clone()));
     }
+    let spec = table_specification(
+        &data,
+        trained.model.accuracy.as_ref().map(|a| (a.max, a.rate)),
+        settings.accuracy.require,
+    );
+    if let Some((s, _)) = &spec {
+        config.insert(
+            "table_specification".into(),
+            serde_json::to_value(s).context("table specification")?,
+        );
+    }
     let prov = gyrowheel_io::Provenance {
         tool: "gyrowheel xtask train".into(),
         version: env!("CARGO_PKG_VERSION").into(),
@@ -320,6 +331,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 a.n_probes
             );
         }
+        if let Some((_, line)) = &spec {
+            eprintln!("{line}");
+        }
         if let Some(req) = settings.accuracy.require {
             if a.max.is_nan() || a.max > req {
                 anyhow::bail!(
@@ -336,4 +350,45 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
     }
     Ok(())
+}
+
+/// The table specification the calibration needs for the errors no campaign without
+/// measured rates and turned tests can show (gyrowheel_ratetable::systematic,
+/// docs/lab.md "Systematic errors"): with a required accuracy, the room it leaves
+/// above the accuracy estimate; without one, the estimate itself (the table's errors
+/// at most doubling it). `accuracy` is (estimated max, rate of the estimate). None
+/// without an estimate.
+pub fn table_specification(
+    data: &gyrowheel_gaann::CampaignData,
+    accuracy: Option<(f64, f64)>,
+    require: Option<f64>,
+) -> Option<(gyrowheel_ratetable::systematic::TableSpec, String)> {
+    let (max, rate) = accuracy?;
+    if !(max.is_finite() && rate > 0.0) {
+        return None;
+    }
+    let phi_max = data
+        .phi_x
+        .iter()
+        .zip(&data.phi_y)
+        .fold(0.0f64, |p, (x, y)| p.max(x.hypot(*y)));
+    let (budget, what) = match require {
+        Some(r) if r > max => (
+            r - max,
+            format!("the required {r:.2e} rad/s less the estimate {max:.2e}"),
+        ),
+        Some(r) => {
+            return Some((
+                gyrowheel_ratetable::systematic::TableSpec::for_budget(0.0, rate, phi_max),
+                format!("table specification: none (the estimate {max:.2e} rad/s leaves no room under the required {r:.2e} rad/s for table errors)"),
+            ))
+        }
+        None => (max, format!("the estimate {max:.2e} rad/s (no --require)")),
+    };
+    let spec = gyrowheel_ratetable::systematic::TableSpec::for_budget(budget, rate, phi_max);
+    let line = format!(
+        "table specification (errors the plain campaign cannot show; `fit` measures and corrects them only with measured rates and turned tests) for {budget:.2e} rad/s, {what}: {}",
+        spec.describe()
+    );
+    Some((spec, line))
 }
