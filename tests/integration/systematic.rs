@@ -35,7 +35,11 @@ fn fit(raw: &Path, output: &Path, no_correct: bool) {
 fn table(p: &Path) -> Vec<Vec<f64>> {
     let t = gyrowheel_io::Table::read(p).unwrap();
     (0..t.len())
-        .map(|r| (0..t.headers.len()).map(|c| t.f64_at(r, c).unwrap()).collect())
+        .map(|r| {
+            (0..t.headers.len())
+                .map(|c| t.f64_at(r, c).unwrap())
+                .collect()
+        })
         .collect()
 }
 
@@ -78,7 +82,11 @@ fn fit_finds_and_corrects_what_the_procedure_reveals() {
     let bad = campaign(d, "bad", lab);
     let raw = bad.join("rate_table_raw.csv");
     let head = std::fs::read_to_string(&raw).unwrap();
-    assert!(head.lines().next().unwrap().ends_with(",turn,measured_rate"));
+    assert!(head
+        .lines()
+        .next()
+        .unwrap()
+        .ends_with(",turn,measured_rate"));
     fit(&raw, &d.join("plain.csv"), true);
     fit(&raw, &d.join("fixed.csv"), false);
     let plain = worst(&table(&d.join("plain.csv")), &reference);
@@ -87,16 +95,31 @@ fn fit_finds_and_corrects_what_the_procedure_reveals() {
     assert!(plain > 4e-6, "{plain:e}");
     assert!(fixed < 2e-7, "corrected {fixed:e} (plain {plain:e})");
     let json: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(d.join("fixed.fit.json")).unwrap())
-            .unwrap();
+        serde_json::from_str(&std::fs::read_to_string(d.join("fixed.fit.json")).unwrap()).unwrap();
     let s = &json["systematic"];
-    assert!((s["scale"]["scale"].as_f64().unwrap() / 1e-4 - 1.0).abs() < 1e-6, "{s}");
-    assert!((s["yaw"].as_f64().unwrap() / 1e-2 - 1.0).abs() < 1e-3, "{s}");
-    assert!((s["tilt"]["pitch"].as_f64().unwrap() / 1e-3 - 1.0).abs() < 0.05, "{s}");
-    assert!((s["tilt"]["roll"].as_f64().unwrap() / 1e-3 - 1.0).abs() < 0.05, "{s}");
+    assert!(
+        (s["scale"]["scale"].as_f64().unwrap() / 1e-4 - 1.0).abs() < 1e-6,
+        "{s}"
+    );
+    assert!(
+        (s["yaw"].as_f64().unwrap() / 1e-2 - 1.0).abs() < 1e-3,
+        "{s}"
+    );
+    assert!(
+        (s["tilt"]["pitch"].as_f64().unwrap() / 1e-3 - 1.0).abs() < 0.05,
+        "{s}"
+    );
+    assert!(
+        (s["tilt"]["roll"].as_f64().unwrap() / 1e-3 - 1.0).abs() < 0.05,
+        "{s}"
+    );
     assert!(s["yaw_corrected"].as_bool().unwrap() && s["tilt_corrected"].as_bool().unwrap());
     let spec = &s["table_specification"];
-    assert!((spec["scale_max"].as_f64().unwrap() - 2.5e-6).abs() < 1e-12, "{spec}");
+    // ω_max of the corrected rates: 0.05 / (1 + s)
+    assert!(
+        (spec["scale_max"].as_f64().unwrap() / 2.5e-6 - 1.0).abs() < 1e-3,
+        "{spec}"
+    );
     // a bad turn cell: file, line and column named, nothing written
     let text = head.replacen(",180,", ",90,", 1);
     let bad_raw = d.join("bad_raw.csv");

@@ -16,7 +16,9 @@ use gyrowheel_estimator::{PaperEstimator, Telemetry};
 use gyrowheel_gaann::{derive_seed, CampaignData, NoObserver, TrainSettings};
 use gyrowheel_ratetable::lab::Misalignment;
 use gyrowheel_ratetable::systematic::fit_corrected;
-use gyrowheel_ratetable::{run_campaign, CampaignSettings, FitRow, Grid, LabErrors, RawData, Silent};
+use gyrowheel_ratetable::{
+    run_campaign, CampaignSettings, FitRow, Grid, LabErrors, RawData, Silent,
+};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha12Rng;
 
@@ -69,7 +71,13 @@ fn main() -> Result<()> {
         .map(|_| {
             let phi = u(0.0, env.tilt_max());
             let lam = u(0.0, std::f64::consts::FRAC_PI_2);
-            [phi * lam.cos(), phi * lam.sin(), u(env.spin_min, env.spin_max), u(-0.05, 0.05), u(-0.05, 0.05)]
+            [
+                phi * lam.cos(),
+                phi * lam.sin(),
+                u(env.spin_min, env.spin_max),
+                u(-0.05, 0.05),
+                u(-0.05, 0.05),
+            ]
         })
         .collect();
     let mut tele: Vec<(Telemetry, usize, f64)> = Vec::new();
@@ -109,7 +117,10 @@ fn main() -> Result<()> {
         measured_rate: measured,
         ..LabErrors::default()
     };
-    println!("design unit, paper grid, lab errors {lab:?}; {} conditions x 2 axes", conds.len());
+    println!(
+        "design unit, paper grid, lab errors {lab:?}; {} conditions x 2 axes",
+        conds.len()
+    );
     for &seed in &seeds {
         let camp = run_campaign(
             &unit,

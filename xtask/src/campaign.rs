@@ -8,8 +8,7 @@ use anyhow::{Context, Result};
 use gyrowheel_dynamics::{Condition, SteadyError, Unit};
 use gyrowheel_io::Provenance;
 use gyrowheel_ratetable::{
-    campaign_table, run_campaign, CampaignResult, CampaignSettings, Grid, Method,
-    Progress,
+    campaign_table, run_campaign, CampaignResult, CampaignSettings, Grid, Method, Progress,
 };
 use std::path::{Path, PathBuf};
 

@@ -333,7 +333,10 @@ pub fn run(args: Args) -> Result<()> {
         diag_path.display()
     );
     eprint!("{}", summary(diag));
-    eprint!("{}", systematic_summary(&systematic, args.target, args.share));
+    eprint!(
+        "{}",
+        systematic_summary(&systematic, args.target, args.share)
+    );
     for w in &warns {
         eprintln!("fit: WARNING: {w}");
     }

@@ -272,7 +272,12 @@ pub fn estimate_tilt(rows: &[RawRow], procedure: &RawProcedure) -> Option<TiltEs
 /// The tests with the axis tilt undone: each recorded rate replaced by the one the
 /// unit read, ω (1 + τ φy ε_y) about x_c and ω (1 + τ φx ε_x) about y_c, τ = +1 upright
 /// and −1 turned (module documentation). Tests about the diagonal are kept.
-pub fn correct_tilt(rows: &[RawRow], procedure: &RawProcedure, pitch: f64, roll: f64) -> Vec<RawRow> {
+pub fn correct_tilt(
+    rows: &[RawRow],
+    procedure: &RawProcedure,
+    pitch: f64,
+    roll: f64,
+) -> Vec<RawRow> {
     rows.iter()
         .enumerate()
         .map(|(i, r)| {

@@ -67,7 +67,10 @@ fn yaw_is_measured_and_corrected() {
         let after = worst(&fixed, &clean.fits);
         eprintln!("yaw {gamma:e}: worst rate error before {before:.3e}, after {after:.3e} rad/s");
         assert!(before > before_min, "{gamma}: before {before:e}");
-        assert!(after < after_max, "{gamma}: after {after:e} (before {before:e})");
+        assert!(
+            after < after_max,
+            "{gamma}: after {after:e} (before {before:e})"
+        );
         // the zero-tilt cross slopes are gone
         let d2 = diagnose(&r.raw, &fixed);
         assert!(d2.yaw.abs() < 1e-3 * gamma, "{}", d2.yaw);
@@ -107,7 +110,10 @@ fn turned_tests_reveal_the_axis_tilt() {
     };
     let r = run(lab);
     assert_eq!(r.raw.len(), 2 * plain.raw.len());
-    assert_eq!(r.procedure.turned.iter().filter(|&&t| t).count(), plain.raw.len());
+    assert_eq!(
+        r.procedure.turned.iter().filter(|&&t| t).count(),
+        plain.raw.len()
+    );
     let t = estimate_tilt(&r.raw, &r.procedure).unwrap();
     assert!((t.pitch / ey - 1.0).abs() < 0.02, "{t:?}");
     assert!((t.roll / ex - 1.0).abs() < 0.02, "{t:?}");
@@ -217,7 +223,11 @@ fn the_procedure_columns_round_trip_and_old_files_read_as_before() {
         ..LabErrors::default()
     });
     let text = raw_table_with(&r.raw, &r.procedure).to_text();
-    assert!(text.lines().next().unwrap().ends_with(",turn,measured_rate"));
+    assert!(text
+        .lines()
+        .next()
+        .unwrap()
+        .ends_with(",turn,measured_rate"));
     let (d, p) = parse_raw_with_procedure("r.csv", text.as_bytes()).unwrap();
     assert_eq!(d.rows, r.raw);
     assert_eq!(p, r.procedure);
@@ -247,7 +257,10 @@ fn the_procedure_columns_round_trip_and_old_files_read_as_before() {
             .unwrap_err()
             .to_string();
         assert!(
-            e.contains("b.csv") && e.contains(&format!("line {line}")) && e.contains(&format!("column {col}")) && e.contains(what),
+            e.contains("b.csv")
+                && e.contains(&format!("line {line}"))
+                && e.contains(&format!("column {col}"))
+                && e.contains(what),
             "{e}"
         );
     }
@@ -274,6 +287,12 @@ fn the_table_specification_bounds_the_simulated_errors() {
         ..LabErrors::default()
     });
     eprintln!("spec {spec:?}: scale at spec {es:.3e}, tilt at spec {et:.3e}");
-    assert!(es <= 0.5 * spec.budget * 1.01 && es > 0.45 * spec.budget, "{es:e}");
-    assert!(et <= 0.5 * spec.budget * 1.01 && et > 0.3 * spec.budget, "{et:e}");
+    assert!(
+        es <= 0.5 * spec.budget * 1.01 && es > 0.45 * spec.budget,
+        "{es:e}"
+    );
+    assert!(
+        et <= 0.5 * spec.budget * 1.01 && et > 0.3 * spec.budget,
+        "{et:e}"
+    );
 }
