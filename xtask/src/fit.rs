@@ -391,6 +391,7 @@ mod tests {
             output: out.clone(),
             target: 1e-6,
             share: 0.25,
+            no_correct: false,
         })
         .unwrap();
         assert!(d.path().join("sub/campaign.fit.json").exists());
@@ -426,6 +427,7 @@ mod tests {
                 output: out.clone(),
                 target: 1e-6,
                 share: 0.25,
+                no_correct: false,
             })
             .unwrap_err()
             .to_string();
