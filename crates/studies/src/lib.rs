@@ -12,7 +12,8 @@
 //! * [`coupled_loop`]: the coupled estimator calibrated and tested in the closed loop;
 //! * [`pipeline`]: all of it, the campaign and the networks computed once;
 //! * [`allan`]: the overlapping Allan deviation of a rate series (IEEE Std 952 /
-//!   1554), its confidence intervals and the noise terms read off it;
+//!   1554), its confidence intervals and the noise terms read off it: the crate
+//!   `gyrowheel-allan`, re-exported; [`allan_run`] applies it;
 //! * [`dynamic`]: the GyroWheel as a gyro in time: frequency response, bandwidth,
 //!   group delay, step and slew of the estimators run online through causal filters;
 //! * the shared pieces: one condition sampler and one steady-state probe
@@ -36,7 +37,8 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod ablation;
-pub mod allan;
+/// The overlapping Allan deviation: the crate `gyrowheel-allan`, re-exported.
+pub use gyrowheel_allan as allan;
 pub mod allan_run;
 pub mod coupled;
 pub mod coupled_loop;

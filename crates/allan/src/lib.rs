@@ -21,14 +21,76 @@
 //! random walk K, σ = K √(τ/3) (slope +1/2, read at τ = 3 s). [`read_terms`].
 //!
 //! SI units and radians throughout; f64.
+//!
+//! `no_std` with `alloc`: the default `std` feature only makes the floating-point
+//! functions the platform's (without it they come from `libm`, whose last bit can
+//! differ) and the error type a `std::error::Error`.
+//!
+//! ```
+//! use gyrowheel_allan::{overlapping, AllanSettings};
+//! // White rate noise of 1 rad/s per sample at τ0 = 1 s (a fixed pseudo-random series).
+//! let mut s = 12345u64;
+//! let rate: Vec<f64> = (0..4096)
+//!     .map(|_| {
+//!         s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+//!         ((s >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 12f64.sqrt()
+//!     })
+//!     .collect();
+//! let adev = overlapping(&rate, 1.0, &AllanSettings::default()).unwrap();
+//! // σ(1 s) is the standard deviation of one sample.
+//! assert!((adev.points[0].sigma - 1.0).abs() < 0.05);
+//! ```
+#![cfg_attr(not(feature = "std"), no_std)]
+#![warn(missing_docs)]
+
+extern crate alloc;
+
+use alloc::{format, string::String, vec, vec::Vec};
 use serde::{Deserialize, Serialize};
+
+#[cfg(not(feature = "std"))]
+use float::Float as _;
+
+/// The floating-point functions without std: libm behind the method names std uses, so
+/// the code reads the same with and without it (with std the inherent methods win).
+#[cfg(not(feature = "std"))]
+mod float {
+    pub trait Float {
+        fn sqrt(self) -> f64;
+        fn ln(self) -> f64;
+        fn exp(self) -> f64;
+        fn powi(self, n: i32) -> f64;
+        fn powf(self, e: f64) -> f64;
+        fn round(self) -> f64;
+    }
+    impl Float for f64 {
+        fn sqrt(self) -> f64 {
+            libm::sqrt(self)
+        }
+        fn ln(self) -> f64 {
+            libm::log(self)
+        }
+        fn exp(self) -> f64 {
+            libm::exp(self)
+        }
+        fn powi(self, n: i32) -> f64 {
+            libm::pow(self, n as f64)
+        }
+        fn powf(self, e: f64) -> f64 {
+            libm::pow(self, e)
+        }
+        fn round(self) -> f64 {
+            libm::round(self)
+        }
+    }
+}
 
 /// √(2 ln 2 / π): the flat level of the Allan deviation of flicker rate noise in units
 /// of the bias instability B (IEEE 952 Annex C).
 pub const BIAS_INSTABILITY_FACTOR: f64 = 0.664_282_095_674_964_9;
 
 /// Degrees per radian × √(s/h) (= 60): rad/√s to °/√h.
-pub const RAD_PER_SQRT_S_TO_DEG_PER_SQRT_H: f64 = 60.0 * 180.0 / std::f64::consts::PI;
+pub const RAD_PER_SQRT_S_TO_DEG_PER_SQRT_H: f64 = 60.0 * 180.0 / core::f64::consts::PI;
 
 /// Errors of the Allan deviation.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -36,16 +98,31 @@ pub const RAD_PER_SQRT_S_TO_DEG_PER_SQRT_H: f64 = 60.0 * 180.0 / std::f64::const
 pub enum AllanError {
     /// Fewer samples than the smallest cluster time needs (2 clusters of m samples).
     #[error("the rate series has {n} samples; at least {min} are needed")]
-    TooShort { n: usize, min: usize },
+    TooShort {
+        /// Samples given.
+        n: usize,
+        /// Samples needed.
+        min: usize,
+    },
     /// A rate sample is NaN or infinite.
     #[error("rate sample {index} is not finite ({value})")]
-    NonFinite { index: usize, value: f64 },
+    NonFinite {
+        /// Index of the sample (from 0).
+        index: usize,
+        /// Its value.
+        value: f64,
+    },
     /// The sample period is not a positive finite number.
     #[error("the sample period τ0 = {0} s must be positive and finite")]
     SamplePeriod(f64),
     /// A cluster time that cannot be used.
     #[error("cluster time {tau} s: {reason}")]
-    ClusterTime { tau: f64, reason: String },
+    ClusterTime {
+        /// The cluster time asked for, s.
+        tau: f64,
+        /// Why it cannot be used.
+        reason: String,
+    },
     /// A confidence level outside (0, 1).
     #[error("the confidence level {0} must lie strictly between 0 and 1")]
     Confidence(f64),
@@ -191,9 +268,11 @@ pub enum NoiseModel {
 /// Settings of [`overlapping`].
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct AllanSettings {
+    /// The cluster times τ evaluated.
     pub clusters: ClusterTimes,
     /// Two-sided confidence level of the intervals, e.g. 0.683 (1σ) or 0.95.
     pub confidence: f64,
+    /// How the noise type behind each point's EDF is chosen.
     pub noise: NoiseModel,
 }
 
@@ -224,6 +303,7 @@ pub struct AllanPoint {
     pub edf: f64,
     /// Confidence interval of σ(τ), rad/s.
     pub lower: f64,
+    /// Upper end of the interval, rad/s.
     pub upper: f64,
 }
 
@@ -236,6 +316,7 @@ pub struct AllanDeviation {
     pub samples: usize,
     /// Confidence level of the intervals.
     pub confidence: f64,
+    /// One point per cluster time, by increasing τ.
     pub points: Vec<AllanPoint>,
 }
 
@@ -578,11 +659,15 @@ pub enum Reading {
 /// point it was read at.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Term {
+    /// The value (an estimate, or the bound).
     pub value: f64,
+    /// Lower end of its confidence interval.
     pub lower: f64,
+    /// Upper end of its confidence interval.
     pub upper: f64,
     /// The cluster time read, s.
     pub tau: f64,
+    /// Estimate or upper bound.
     pub reading: Reading,
 }
 
