@@ -62,6 +62,8 @@ mod float {
         fn powi(self, n: i32) -> f64;
         fn powf(self, e: f64) -> f64;
         fn round(self) -> f64;
+        fn sin(self) -> f64;
+        fn cos(self) -> f64;
     }
     impl Float for f64 {
         fn sqrt(self) -> f64 {
@@ -81,6 +83,12 @@ mod float {
         }
         fn round(self) -> f64 {
             libm::round(self)
+        }
+        fn sin(self) -> f64 {
+            libm::sin(self)
+        }
+        fn cos(self) -> f64 {
+            libm::cos(self)
         }
     }
 }
@@ -122,6 +130,14 @@ pub enum AllanError {
         tau: f64,
         /// Why it cannot be used.
         reason: String,
+    },
+    /// A PSD segment length that is not a power of two in 8 … n.
+    #[error("PSD segment of {segment} samples: must be a power of two from 8 to n = {n}")]
+    Segment {
+        /// The segment length asked for.
+        segment: usize,
+        /// Samples in the series.
+        n: usize,
     },
     /// A confidence level outside (0, 1).
     #[error("the confidence level {0} must lie strictly between 0 and 1")]
@@ -259,7 +275,9 @@ pub enum ClusterTimes {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[non_exhaustive]
 pub enum NoiseModel {
-    /// From the local log-log slope of the measured σ(τ) (neighbouring points).
+    /// From a robust fit of the log-log slope of σ(τ) over two octaves either side
+    /// of each point, and at the tail (τ > T/10) the smallest EDF of the rate noise
+    /// types.
     Auto,
     /// One type everywhere (when it is known, as for synthetic series).
     Fixed(NoiseType),
@@ -305,6 +323,9 @@ pub struct AllanPoint {
     pub lower: f64,
     /// Upper end of the interval, rad/s.
     pub upper: f64,
+    /// Past T/10 (m > n/10, [`is_tail`]): with the automatic noise model the EDF there
+    /// is the conservative one ([`conservative_edf`]).
+    pub tail: bool,
 }
 
 /// The Allan deviation of one series.
@@ -462,14 +483,20 @@ pub fn overlapping(
     let n_angle = theta.len();
     let lo_p = 0.5 * (1.0 - c);
     let hi_p = 1.0 - lo_p;
+    let types = match settings.noise {
+        NoiseModel::Fixed(t) => vec![t; sig.len()],
+        NoiseModel::Auto => robust_types(&sig, rate.len(), n_angle),
+    };
     let points = (0..sig.len())
         .map(|i| {
             let (m, tau, sigma) = sig[i];
-            let noise = match settings.noise {
-                NoiseModel::Fixed(t) => t,
-                NoiseModel::Auto => NoiseType::from_slope(local_slope(&sig, i)),
+            let noise = types[i];
+            let tail = is_tail(m, rate.len());
+            let edf = match settings.noise {
+                NoiseModel::Fixed(t) => t.edf(n_angle, m),
+                NoiseModel::Auto if tail => conservative_edf(noise, n_angle, m),
+                NoiseModel::Auto => noise.edf(n_angle, m),
             };
-            let edf = noise.edf(n_angle, m);
             let (lower, upper) = interval(sigma, edf, lo_p, hi_p);
             AllanPoint {
                 m,
@@ -480,6 +507,7 @@ pub fn overlapping(
                 edf,
                 lower,
                 upper,
+                tail,
             }
         })
         .collect();
@@ -491,21 +519,82 @@ pub fn overlapping(
     })
 }
 
-/// The log-log slope of σ at point i from its neighbours (one-sided at the ends; 0
-/// where σ vanishes or only one point exists).
-fn local_slope(sig: &[(usize, f64, f64)], i: usize) -> f64 {
-    if sig.len() < 2 {
-        return 0.0;
-    }
-    let a = i.saturating_sub(1);
-    let b = (i + 1).min(sig.len() - 1);
-    let (ta, sa) = (sig[a].1, sig[a].2);
-    let (tb, sb) = (sig[b].1, sig[b].2);
-    if sa > 0.0 && sb > 0.0 && tb > ta {
-        (sb / sa).ln() / (tb / ta).ln()
-    } else {
-        0.0
-    }
+/// A point past T/10 (m > n/10): fewer than 20 independent cluster pairs, where the
+/// noise type cannot be told from the curve and the EDF formulas are least sure.
+pub fn is_tail(m: usize, n: usize) -> bool {
+    10 * m > n
+}
+
+/// The EDF at a tail point with the automatic noise model: the smallest of the typed
+/// one and those of white rate, flicker rate and rate random walk (the widest
+/// interval among the types the tail could hold; in practice the random walk's).
+pub fn conservative_edf(noise: NoiseType, n_angle: usize, m: usize) -> f64 {
+    [
+        noise,
+        NoiseType::WhiteRate,
+        NoiseType::FlickerRate,
+        NoiseType::RandomWalkRate,
+    ]
+    .iter()
+    .map(|t| t.edf(n_angle, m))
+    .fold(f64::INFINITY, f64::min)
+}
+
+/// The noise type at each point from a robust fit over several octaves: the slope of
+/// ln σ against ln τ by least squares, weighted by the white-rate EDF of each point
+/// (var ln σ̂ ≈ 1/(2ν)), over the points within two octaves either side that are not
+/// in the tail (m ≤ n/10). A tail point takes the slope of the last four octaves
+/// before the tail. Where fewer than two points qualify, every point within two
+/// octaves counts.
+fn robust_types(sig: &[(usize, f64, f64)], n: usize, n_angle: usize) -> Vec<NoiseType> {
+    let span = 4f64.ln() + 1e-9;
+    let good = |j: usize| sig[j].2 > 0.0;
+    let last_body = (0..sig.len())
+        .rev()
+        .find(|&j| !is_tail(sig[j].0, n) && good(j));
+    let slope_of = |idx: &[usize]| -> Option<f64> {
+        if idx.len() < 2 {
+            return None;
+        }
+        let (mut sw, mut sx, mut sy) = (0.0, 0.0, 0.0);
+        for &j in idx {
+            let w = NoiseType::WhiteRate.edf(n_angle, sig[j].0);
+            sw += w;
+            sx += w * sig[j].1.ln();
+            sy += w * sig[j].2.ln();
+        }
+        let (mx, my) = (sx / sw, sy / sw);
+        let (mut sxx, mut sxy) = (0.0, 0.0);
+        for &j in idx {
+            let w = NoiseType::WhiteRate.edf(n_angle, sig[j].0);
+            let dx = sig[j].1.ln() - mx;
+            sxx += w * dx * dx;
+            sxy += w * dx * (sig[j].2.ln() - my);
+        }
+        (sxx > 0.0).then(|| sxy / sxx)
+    };
+    (0..sig.len())
+        .map(|i| {
+            let tau = sig[i].1;
+            let body: Vec<usize> = match last_body {
+                Some(b) if is_tail(sig[i].0, n) => (0..=b)
+                    .filter(|&j| good(j) && sig[j].1 >= sig[b].1 / 16.0 * (1.0 - 1e-12))
+                    .collect(),
+                _ => (0..sig.len())
+                    .filter(|&j| {
+                        good(j) && !is_tail(sig[j].0, n) && (sig[j].1 / tau).ln().abs() <= span
+                    })
+                    .collect(),
+            };
+            let slope = slope_of(&body).or_else(|| {
+                let all: Vec<usize> = (0..sig.len())
+                    .filter(|&j| good(j) && (sig[j].1 / tau).ln().abs() <= span)
+                    .collect();
+                slope_of(&all)
+            });
+            NoiseType::from_slope(slope.unwrap_or(0.0))
+        })
+        .collect()
 }
 
 /// The chi-square interval of a deviation σ with `edf` degrees of freedom: (σ√(edf /
@@ -648,222 +737,483 @@ fn normal_quantile(p: f64) -> f64 {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[non_exhaustive]
 pub enum Reading {
-    /// From a cluster time where the term's slope dominates.
+    /// The joint fit gives the term, the term dominates σ² somewhere (half of it or
+    /// more) and the lower end of its interval is above 0.
     Estimate,
-    /// No cluster time shows the term's slope: the value is an upper bound (the
-    /// term is at most this large), read at the point that bounds it best.
+    /// Otherwise: the value is [`Term::bound`], an upper bound at the confidence
+    /// level, and the interval is [0, bound].
     UpperBound,
 }
 
-/// One noise term read off the Allan deviation, with the confidence interval of the
-/// point it was read at.
+/// One noise term with its confidence interval and an upper bound from the data.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Term {
-    /// The value (an estimate, or the bound).
+    /// The value (the joint fit's estimate, or the bound).
     pub value: f64,
     /// Lower end of its confidence interval.
     pub lower: f64,
     /// Upper end of its confidence interval.
     pub upper: f64,
-    /// The cluster time read, s.
+    /// The cluster time whose interval gives the term's (the point where the term
+    /// carries the most information: share² · EDF largest), s.
     pub tau: f64,
     /// Estimate or upper bound.
     pub reading: Reading,
+    /// An upper bound on the term at the confidence level, whatever the other terms:
+    /// σ²(τ) ≥ c·f(τ) at every τ, so c ≤ min over the points of U²(τ)/f(τ), with U the
+    /// upper end of each point's interval at the one-sided level 1 − (1 − confidence)/K
+    /// for K points (Bonferroni).
+    pub bound: f64,
+    /// The term's largest share of the fitted σ² over the points (0 … 1).
+    pub share: f64,
 }
 
-/// The IEEE 952 noise terms of one Allan deviation.
+/// The five IEEE 952 Annex C noise terms of one Allan deviation.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct NoiseTerms {
-    /// Angle random walk N, rad/√s (σ = N/√τ; ×[`RAD_PER_SQRT_S_TO_DEG_PER_SQRT_H`] for
-    /// °/√h).
+    /// Quantization (angle) noise Q, rad: σ² = 3Q²/τ².
+    pub quantization: Term,
+    /// Angle random walk N, rad/√s: σ² = N²/τ (×[`RAD_PER_SQRT_S_TO_DEG_PER_SQRT_H`]
+    /// for °/√h).
     pub arw: Term,
-    /// Bias instability B, rad/s (the flat minimum σ_min = 0.664 B).
+    /// Bias instability B, rad/s: σ² = (2 ln 2/π) B², the flat level σ = 0.664 B.
     pub bias_instability: Term,
-    /// Rate random walk K, rad/s/√s (σ = K √(τ/3)).
+    /// Rate random walk K, rad/s/√s: σ² = K²τ/3.
     pub rrw: Term,
+    /// Rate ramp R, rad/s²: σ² = R²τ²/2.
+    pub rate_ramp: Term,
 }
 
-fn scaled(p: &AllanPoint, f: f64, reading: Reading) -> Term {
-    Term {
-        value: p.sigma * f,
-        lower: p.lower * f,
-        upper: p.upper * f,
-        tau: p.tau,
-        reading,
+/// The number of terms of [`NoiseTerms`] (Q, N, B, K, R).
+pub const TERMS: usize = 5;
+
+/// σ²(τ) of each term per unit squared coefficient (IEEE 952 Annex C): 3/τ² (Q),
+/// 1/τ (N), 2 ln 2/π (B), τ/3 (K), τ²/2 (R).
+pub fn basis(j: usize, tau: f64) -> f64 {
+    match j {
+        0 => 3.0 / (tau * tau),
+        1 => 1.0 / tau,
+        2 => BIAS_INSTABILITY_FACTOR * BIAS_INSTABILITY_FACTOR,
+        3 => tau / 3.0,
+        _ => tau * tau / 2.0,
     }
 }
 
-/// Reads the IEEE 952 terms off an Allan deviation (docs/allan.md §3):
-///
-/// * N: at the point of the white-rate region (the type behind its EDF,
-///   [`AllanPoint::noise`], before the first flicker or walk point) nearest τ = 1 s
-///   on the log scale, N = σ(τ)√τ: the −1/2
-///   line through it read at τ = 1 s (σ(1 s) itself when 1 s is in the region);
-///   without such a point, the smallest σ√τ over all points, an upper bound (σ² ≥
-///   N²/τ everywhere).
-/// * B: σ_min / 0.664 at the minimum of σ; an estimate when the minimum is interior,
-///   flat (flicker-rate type there) and significantly above the white-rate line (the
-///   lower end of its interval above N/√τ), else an upper bound.
-/// * K: at the point of the rate-random-walk region (after the white region, each
-///   point significantly above the white line) nearest τ = 3 s, K = σ √(3/τ)
-///   (the +1/2 line read at τ = 3 s); without one, the smallest σ√(3/τ), an upper
-///   bound.
-///
-/// Where more than one term is an estimate, each is corrected for the others' share
-/// at its point ([`separate`]). The intervals are those of the single point read (the
-/// points are correlated, so no combination of them is claimed).
-pub fn read_terms(adev: &AllanDeviation) -> Option<NoiseTerms> {
-    let pts = &adev.points;
+/// The joint fit of σ²(τ) = Σ_j c_j basis_j(τ) with c_j ≥ 0 (c = Q², N², B², K², R²):
+/// weighted least squares with weights ν_i / s_i⁴ (the variance of σ̂² is about
+/// 2 s⁴/ν, s² the model at τ_i), iterated from s = σ̂ with s the fit (five rounds).
+/// Exact non-negative least squares by trying every subset of the terms and keeping
+/// the best fit whose coefficients are all positive. Points with σ̂ = 0 are left out.
+pub fn fit_terms(adev: &AllanDeviation) -> [f64; TERMS] {
+    let pts: Vec<&AllanPoint> = adev.points.iter().filter(|p| p.sigma > 0.0).collect();
+    let mut c = [0.0; TERMS];
     if pts.is_empty() {
+        return c;
+    }
+    let mut model: Vec<f64> = pts.iter().map(|p| p.sigma * p.sigma).collect();
+    for _ in 0..5 {
+        let w: Vec<f64> = pts
+            .iter()
+            .zip(&model)
+            .map(|(p, &s2)| p.edf / (s2 * s2))
+            .collect();
+        let y: Vec<f64> = pts.iter().map(|p| p.sigma * p.sigma).collect();
+        let mut best: Option<(f64, [f64; TERMS])> = None;
+        for subset in 1u32..(1 << TERMS) {
+            let idx: Vec<usize> = (0..TERMS).filter(|j| subset & (1 << j) != 0).collect();
+            if idx.len() > pts.len() {
+                continue;
+            }
+            let Some(x) = weighted_ls(&pts, &w, &y, &idx) else {
+                continue;
+            };
+            if x.iter().any(|&v| !(v > 0.0)) {
+                continue;
+            }
+            let mut cand = [0.0; TERMS];
+            for (k, &j) in idx.iter().enumerate() {
+                cand[j] = x[k];
+            }
+            let r: f64 = pts
+                .iter()
+                .zip(w.iter().zip(&y))
+                .map(|(p, (&wi, &yi))| {
+                    let f: f64 = (0..TERMS).map(|j| cand[j] * basis(j, p.tau)).sum();
+                    wi * (yi - f) * (yi - f)
+                })
+                .sum();
+            if best.as_ref().is_none_or(|b| r < b.0) {
+                best = Some((r, cand));
+            }
+        }
+        let Some((_, cand)) = best else {
+            break;
+        };
+        c = cand;
+        // The next weights from the fit (floored: a point the fit misses by far
+        // keeps a finite weight).
+        for (s2, p) in model.iter_mut().zip(&pts) {
+            let f: f64 = (0..TERMS).map(|j| c[j] * basis(j, p.tau)).sum();
+            *s2 = f.max(1e-3 * p.sigma * p.sigma);
+        }
+    }
+    c
+}
+
+/// Weighted least squares of y on the basis columns `idx` (normal equations on
+/// columns scaled to unit weighted norm; Gaussian elimination with partial pivoting).
+fn weighted_ls(pts: &[&AllanPoint], w: &[f64], y: &[f64], idx: &[usize]) -> Option<Vec<f64>> {
+    let k = idx.len();
+    let scale: Vec<f64> = idx
+        .iter()
+        .map(|&j| {
+            pts.iter()
+                .zip(w)
+                .map(|(p, &wi)| wi * basis(j, p.tau).powi(2))
+                .sum::<f64>()
+                .sqrt()
+        })
+        .collect();
+    if scale.iter().any(|&s| !(s > 0.0 && s.is_finite())) {
         return None;
     }
-    // For a sum of power-law terms the log-log slope of σ never decreases with τ, so
-    // the white-rate region comes before any flicker or walk point: white points past
-    // the first flicker/walk point are noise in the slope of a sparse tail.
-    let first_slow = pts
-        .iter()
-        .position(|p| matches!(p.noise, NoiseType::FlickerRate | NoiseType::RandomWalkRate))
-        .unwrap_or(pts.len());
-    let bound = |f: &dyn Fn(&AllanPoint) -> f64| {
-        pts.iter()
-            .min_by(|a, b| (a.sigma * f(a)).total_cmp(&(b.sigma * f(b))))
-            .expect("non-empty")
-    };
-    let white: Vec<&AllanPoint> = pts[..first_slow]
-        .iter()
-        .filter(|p| p.noise == NoiseType::WhiteRate && p.sigma > 0.0)
-        .collect();
-    let arw = match nearest(white, 1.0) {
-        Some(p) => scaled(p, p.tau.sqrt(), Reading::Estimate),
-        None => {
-            let p = bound(&|p| p.tau.sqrt());
-            scaled(p, p.tau.sqrt(), Reading::UpperBound)
-        }
-    };
-    // A walk point counts where it stands significantly above the white line read off
-    // (the lower end of its interval above N/√τ).
-    let above =
-        |p: &AllanPoint| arw.reading != Reading::Estimate || p.lower > arw.value / p.tau.sqrt();
-    let walk: Vec<&AllanPoint> = pts[first_slow..]
-        .iter()
-        .filter(|p| p.noise == NoiseType::RandomWalkRate && p.sigma > 0.0 && above(p))
-        .collect();
-    let rrw = match nearest(walk, 3.0) {
-        Some(p) => scaled(p, (3.0 / p.tau).sqrt(), Reading::Estimate),
-        None => {
-            let p = bound(&|p| (3.0 / p.tau).sqrt());
-            scaled(p, (3.0 / p.tau).sqrt(), Reading::UpperBound)
-        }
-    };
-    let (imin, pmin) = pts
-        .iter()
-        .enumerate()
-        .min_by(|a, b| a.1.sigma.total_cmp(&b.1.sigma))
-        .expect("non-empty");
-    let interior = imin > 0 && imin + 1 < pts.len();
-    // A flat minimum counts only where it stands significantly above the white-rate
-    // line read off (its interval's lower end above N/√τ): a noisy tail of a white
-    // curve is not a bias instability.
-    let above_white = above(pmin);
-    let reading = if interior && pmin.noise == NoiseType::FlickerRate && above_white {
-        Reading::Estimate
-    } else {
-        Reading::UpperBound
-    };
-    let bias_instability = scaled(pmin, 1.0 / BIAS_INSTABILITY_FACTOR, reading);
-    let mut terms = [arw, bias_instability, rrw];
-    separate(&mut terms);
-    Some(NoiseTerms {
-        arw: terms[0],
-        bias_instability: terms[1],
-        rrw: terms[2],
-    })
-}
-
-/// σ²(τ) of each term per unit coefficient (IEEE 952 Annex C, without the angle and
-/// ramp terms): N²/τ, (2 ln 2/π) B², K² τ/3.
-fn basis(j: usize, tau: f64) -> f64 {
-    match j {
-        0 => 1.0 / tau,
-        1 => BIAS_INSTABILITY_FACTOR * BIAS_INSTABILITY_FACTOR,
-        _ => tau / 3.0,
-    }
-}
-
-/// The estimated terms, each read at its own point, carry the others' share there
-/// (the white rate adds N²/τ at the walk's point, …). The squared terms solve the
-/// small linear system σ²(τ_i) = Σ_j basis_j(τ_i) x_j over the estimated terms; each
-/// term's interval is its point's interval with the other terms held at their values.
-/// Where the system gives a term ≤ 0 (inconsistent readings), the single-point
-/// readings are kept.
-fn separate(t: &mut [Term; 3]) {
-    let est: Vec<usize> = (0..3)
-        .filter(|&j| t[j].reading == Reading::Estimate)
-        .collect();
-    let k = est.len();
-    if k < 2 {
-        return;
-    }
-    let f = [1.0, BIAS_INSTABILITY_FACTOR, (1.0f64 / 3.0).sqrt()];
-    // σ at each point: the reading divided by its scale (N = σ√τ, B = σ/0.664, K = σ√(3/τ)).
-    let (tau_n, tau_k) = (t[0].tau, t[2].tau);
-    let sig = |j: usize, v: f64| -> f64 {
-        match j {
-            0 => v / tau_n.sqrt(),
-            1 => v * f[1],
-            _ => v * f[2] * tau_k.sqrt(),
-        }
-    };
     let mut a = vec![vec![0.0; k + 1]; k];
-    for (r, &i) in est.iter().enumerate() {
-        for (c, &j) in est.iter().enumerate() {
-            a[r][c] = basis(j, t[i].tau);
+    for (r, &jr) in idx.iter().enumerate() {
+        for (q, &jq) in idx.iter().enumerate() {
+            a[r][q] = pts
+                .iter()
+                .zip(w)
+                .map(|(p, &wi)| wi * basis(jr, p.tau) * basis(jq, p.tau))
+                .sum::<f64>()
+                / (scale[r] * scale[q]);
         }
-        a[r][k] = sig(i, t[i].value).powi(2);
+        a[r][k] = pts
+            .iter()
+            .zip(w.iter().zip(y))
+            .map(|(p, (&wi, &yi))| wi * basis(jr, p.tau) * yi)
+            .sum::<f64>()
+            / scale[r];
     }
-    // Gaussian elimination with partial pivoting.
-    for c in 0..k {
-        let p = (c..k)
-            .max_by(|&x, &y| a[x][c].abs().total_cmp(&a[y][c].abs()))
-            .unwrap_or(c);
-        a.swap(c, p);
-        if a[c][c] == 0.0 {
-            return;
+    for col in 0..k {
+        let piv = (col..k).max_by(|&x, &z| a[x][col].abs().total_cmp(&a[z][col].abs()))?;
+        a.swap(col, piv);
+        // A (nearly) singular system: two columns the points cannot tell apart.
+        if a[col][col].abs() < 1e-12 {
+            return None;
         }
-        let pivot = a[c].clone();
+        let pivot = a[col].clone();
         for (r, row) in a.iter_mut().enumerate() {
-            if r != c {
-                let m = row[c] / pivot[c];
-                for (v, &pv) in row.iter_mut().zip(&pivot).skip(c) {
-                    *v -= m * pv;
+            if r != col {
+                let f = row[col] / pivot[col];
+                for (v, &pv) in row.iter_mut().zip(&pivot).skip(col) {
+                    *v -= f * pv;
                 }
             }
         }
     }
-    let x: Vec<f64> = (0..k).map(|r| a[r][k] / a[r][r]).collect();
-    if x.iter().any(|&v| v.is_nan() || v <= 0.0) {
-        return;
+    Some((0..k).map(|r| a[r][k] / a[r][r] / scale[r]).collect())
+}
+
+/// Reads the five IEEE 952 noise terms off an Allan deviation (docs/allan.md §3):
+///
+/// * the joint fit [`fit_terms`] of σ²(τ) = 3Q²/τ² + N²/τ + (2 ln 2/π)B² + K²τ/3 +
+///   R²τ²/2 over every point, weighted by its EDF, coefficients ≥ 0;
+/// * each term's interval: at the point where it carries the most information
+///   (share² · ν largest, share = its part of the fitted σ² there), the point's
+///   interval of σ² less the other fitted terms there, divided by the term's basis
+///   (widened to hold the fitted value);
+/// * an estimate when the fit gives it, it makes half of σ² or more somewhere, and the
+///   lower end of its interval is above 0; otherwise an upper bound ([`Term::bound`],
+///   the interval [0, bound]).
+pub fn read_terms(adev: &AllanDeviation) -> Option<NoiseTerms> {
+    let pts: Vec<&AllanPoint> = adev.points.iter().filter(|p| p.sigma > 0.0).collect();
+    if pts.is_empty() {
+        return None;
     }
-    let old = *t;
-    for (r, &j) in est.iter().enumerate() {
-        let tau = old[j].tau;
-        let others: f64 = est
+    let c = fit_terms(adev);
+    let model = |tau: f64| -> f64 { (0..TERMS).map(|j| c[j] * basis(j, tau)).sum() };
+    // The Bonferroni upper ends: one-sided 1 − (1 − confidence)/K at each point.
+    let k = pts.len() as f64;
+    let p_hi = (1.0 - adev.confidence) / k;
+    let upper_bonf: Vec<f64> = pts
+        .iter()
+        .map(|p| p.sigma * (p.edf / chi2_quantile(p_hi, p.edf)).sqrt())
+        .collect();
+    let term = |j: usize| -> Term {
+        let bound = pts
             .iter()
-            .enumerate()
-            .filter(|&(q, _)| q != r)
-            .map(|(q, &l)| basis(l, tau) * x[q])
-            .sum();
-        let coef = |s: f64| ((s * s - others).max(0.0) / basis(j, tau)).sqrt();
-        t[j].value = x[r].sqrt();
-        t[j].lower = coef(sig(j, old[j].lower));
-        t[j].upper = coef(sig(j, old[j].upper));
+            .zip(&upper_bonf)
+            .map(|(p, &u)| u * u / basis(j, p.tau))
+            .fold(f64::INFINITY, f64::min)
+            .sqrt();
+        let share = |p: &AllanPoint| {
+            let m = model(p.tau);
+            if m > 0.0 {
+                c[j] * basis(j, p.tau) / m
+            } else {
+                0.0
+            }
+        };
+        let max_share = pts.iter().map(|p| share(p)).fold(0.0, f64::max);
+        let upper_bound = |tau: f64| Term {
+            value: bound,
+            lower: 0.0,
+            upper: bound,
+            tau,
+            reading: Reading::UpperBound,
+            bound,
+            share: max_share,
+        };
+        if !(c[j] > 0.0) {
+            let p = pts
+                .iter()
+                .zip(&upper_bonf)
+                .min_by(|a, b| {
+                    (a.1 * a.1 / basis(j, a.0.tau)).total_cmp(&(b.1 * b.1 / basis(j, b.0.tau)))
+                })
+                .map(|(p, _)| p.tau)
+                .unwrap_or(f64::NAN);
+            return upper_bound(p);
+        }
+        let p = pts
+            .iter()
+            .max_by(|a, b| {
+                (share(a).powi(2) * a.edf).total_cmp(&(share(b).powi(2) * b.edf))
+            })
+            .expect("non-empty");
+        let others = model(p.tau) - c[j] * basis(j, p.tau);
+        let (l, u) = (p.lower, p.upper);
+        let value = c[j].sqrt();
+        let lower = ((l * l - others).max(0.0) / basis(j, p.tau)).sqrt().min(value);
+        let upper = ((u * u - others).max(0.0) / basis(j, p.tau)).sqrt().max(value);
+        if max_share >= 0.5 && lower > 0.0 {
+            Term {
+                value,
+                lower,
+                upper,
+                tau: p.tau,
+                reading: Reading::Estimate,
+                bound,
+                share: max_share,
+            }
+        } else {
+            upper_bound(p.tau)
+        }
+    };
+    Some(NoiseTerms {
+        quantization: term(0),
+        arw: term(1),
+        bias_instability: term(2),
+        rrw: term(3),
+        rate_ramp: term(4),
+    })
+}
+
+/// The one-sided power spectral density of the rate by Welch's method.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Psd {
+    /// Frequencies f_k = k/(L τ0), k = 1 … L/2 (the mean's bin left out), Hz.
+    pub frequency: Vec<f64>,
+    /// One-sided PSD S₁(f) of the rate, (rad/s)²/Hz: the rate's variance is ∫₀^{1/2τ0}
+    /// S₁ df. For white rate noise S₁ = 2N², so N² = S₁/2 (IEEE 952's two-sided S_Ω).
+    pub one_sided: Vec<f64>,
+    /// Segment length L (samples) and the number of segments averaged.
+    pub segment: usize,
+    /// Segments averaged (50 % overlap).
+    pub segments: usize,
+}
+
+/// Welch's PSD of a rate series: segments of `segment` samples (a power of two ≥ 8,
+/// at most n), 50 % overlap, each less its mean and Hann-windowed (periodic), the
+/// periodograms averaged. S₁(f_k) = 2 τ0 |X_k|² / Σ w², and at the Nyquist bin
+/// without the 2.
+pub fn welch(rate: &[f64], tau0: f64, segment: usize) -> Result<Psd, AllanError> {
+    check_series(rate, tau0)?;
+    if !(segment.is_power_of_two() && segment >= 8 && segment <= rate.len()) {
+        return Err(AllanError::Segment {
+            segment,
+            n: rate.len(),
+        });
+    }
+    let l = segment;
+    let win: Vec<f64> = (0..l)
+        .map(|k| 0.5 * (1.0 - (core::f64::consts::TAU * k as f64 / l as f64).cos()))
+        .collect();
+    let w2: f64 = win.iter().map(|w| w * w).sum();
+    let mut acc = vec![0.0; l / 2 + 1];
+    let mut count = 0usize;
+    let mut start = 0usize;
+    let mut re = vec![0.0; l];
+    let mut im = vec![0.0; l];
+    while start + l <= rate.len() {
+        let seg = &rate[start..start + l];
+        let mean = seg.iter().sum::<f64>() / l as f64;
+        for k in 0..l {
+            re[k] = (seg[k] - mean) * win[k];
+            im[k] = 0.0;
+        }
+        fft(&mut re, &mut im);
+        for (k, a) in acc.iter_mut().enumerate() {
+            *a += re[k] * re[k] + im[k] * im[k];
+        }
+        count += 1;
+        start += l / 2;
+    }
+    let frequency = (1..=l / 2).map(|k| k as f64 / (l as f64 * tau0)).collect();
+    let one_sided = (1..=l / 2)
+        .map(|k| {
+            let two = if k == l / 2 { 1.0 } else { 2.0 };
+            two * tau0 * acc[k] / (w2 * count as f64)
+        })
+        .collect();
+    Ok(Psd {
+        frequency,
+        one_sided,
+        segment: l,
+        segments: count,
+    })
+}
+
+/// In-place radix-2 FFT (decimation in time), X_k = Σ x_j e^{−2πi jk/L}.
+fn fft(re: &mut [f64], im: &mut [f64]) {
+    let n = re.len();
+    let mut j = 0usize;
+    for i in 1..n {
+        let mut bit = n >> 1;
+        while j & bit != 0 {
+            j ^= bit;
+            bit >>= 1;
+        }
+        j |= bit;
+        if i < j {
+            re.swap(i, j);
+            im.swap(i, j);
+        }
+    }
+    let mut len = 2;
+    while len <= n {
+        let ang = -core::f64::consts::TAU / len as f64;
+        for start in (0..n).step_by(len) {
+            for k in 0..len / 2 {
+                let (wr, wi) = ((ang * k as f64).cos(), (ang * k as f64).sin());
+                let (a, b) = (start + k, start + k + len / 2);
+                let (xr, xi) = (re[b] * wr - im[b] * wi, re[b] * wi + im[b] * wr);
+                re[b] = re[a] - xr;
+                im[b] = im[a] - xi;
+                re[a] += xr;
+                im[a] += xi;
+            }
+        }
+        len <<= 1;
     }
 }
 
-/// The candidate nearest `at` on the log scale.
-fn nearest(cands: Vec<&AllanPoint>, at: f64) -> Option<&AllanPoint> {
-    let d = |p: &AllanPoint| (p.tau / at).ln().abs();
-    cands.into_iter().min_by(|a, b| d(a).total_cmp(&d(b)))
+/// The one-sided rate PSD each term gives (IEEE 952 Annex C, doubled to one-sided),
+/// for squared coefficients c = (Q², N², B², K², R²) at τ0: Q: 8 Q² sin²(π f τ0)/τ0
+/// (white angle of variance Q², differenced), N: 2N², B: B²/(π f), K: 2K²/(2πf)²,
+/// R: 2R²/(2πf)³.
+pub fn term_psd(j: usize, c: f64, f: f64, tau0: f64) -> f64 {
+    let w = core::f64::consts::TAU * f;
+    match j {
+        0 => 8.0 * c * (core::f64::consts::PI * f * tau0).sin().powi(2) / tau0,
+        1 => 2.0 * c,
+        2 => c / (core::f64::consts::PI * f),
+        3 => 2.0 * c / (w * w),
+        _ => 2.0 * c / (w * w * w),
+    }
+}
+
+/// The angle random walk from the PSD: N = √(S₁/2), S₁ the mean of the PSD over the
+/// bins where the fitted white term is half of the fitted PSD or more ([`term_psd`]
+/// with the [`fit_terms`] coefficients). None without such bins.
+pub fn arw_from_psd(psd: &Psd, coefficients: &[f64; TERMS], tau0: f64) -> Option<f64> {
+    let v: Vec<f64> = psd
+        .frequency
+        .iter()
+        .zip(&psd.one_sided)
+        .filter(|(&f, _)| {
+            let total: f64 = (0..TERMS)
+                .map(|j| term_psd(j, coefficients[j], f, tau0))
+                .sum();
+            total > 0.0 && term_psd(1, coefficients[1], f, tau0) >= 0.5 * total
+        })
+        .map(|(_, &s)| s)
+        .collect();
+    if v.is_empty() {
+        return None;
+    }
+    let mean = v.iter().sum::<f64>() / v.len() as f64;
+    Some((0.5 * mean).sqrt())
+}
+
+/// Synthetic power-law rate noise with its exact expected Allan variance, for checks:
+/// the rate Ω_k = Σ_{l ≤ k} h_{k−l} e_l of unit white noise e through a causal filter h
+/// (Kasdin and Walter 1992: h_0 = 1, h_k = h_{k−1} (α/2 + k − 1)/k gives S ∝ f^−α;
+/// α = 0 white rate, 1 flicker rate, 2 rate random walk).
+pub mod synth {
+    use super::fft;
+    use alloc::{vec, vec::Vec};
+    #[cfg(not(feature = "std"))]
+    use super::float::Float as _;
+
+    /// The first n coefficients of the Kasdin–Walter filter for S ∝ f^−α.
+    pub fn kasdin(alpha: f64, n: usize) -> Vec<f64> {
+        let mut h = Vec::with_capacity(n);
+        let mut v = 1.0;
+        for k in 0..n {
+            if k > 0 {
+                v *= (0.5 * alpha + k as f64 - 1.0) / k as f64;
+            }
+            h.push(v);
+        }
+        h
+    }
+
+    /// y_k = Σ_{l ≤ k} h_{k−l} e_l (k < e.len(); h at least as long as e), by FFT.
+    pub fn filter(h: &[f64], e: &[f64]) -> Vec<f64> {
+        let n = e.len();
+        let size = (2 * n).next_power_of_two();
+        let (mut ar, mut ai) = (vec![0.0; size], vec![0.0; size]);
+        let (mut br, mut bi) = (vec![0.0; size], vec![0.0; size]);
+        ar[..n].copy_from_slice(e);
+        br[..n].copy_from_slice(&h[..n]);
+        fft(&mut ar, &mut ai);
+        fft(&mut br, &mut bi);
+        // Product, then the inverse as the conjugate of the forward transform.
+        for k in 0..size {
+            let (r, i) = (ar[k] * br[k] - ai[k] * bi[k], ar[k] * bi[k] + ai[k] * br[k]);
+            ar[k] = r;
+            ai[k] = -i;
+        }
+        fft(&mut ar, &mut ai);
+        ar[..n].iter().map(|v| v / size as f64).collect()
+    }
+
+    /// The exact expected overlapping Allan variance at m of n samples Ω = h ∗ e
+    /// (e unit white) at τ0: with F(s) = Σ_{k<2m} w_k h_{s+k} (w = −1 for k < m, +1
+    /// after; h_{<0} = 0), E[d_j²] = τ0² Σ_{s=1−2m}^{j} F(s)², and E σ̂² = Σ_j E[d_j²] /
+    /// (2τ²(n + 1 − 2m)). O(n).
+    pub fn expected_avar(h: &[f64], n: usize, m: usize, tau0: f64) -> f64 {
+        // H(t) = Σ_{i<t} h_i, t = 0 … n.
+        let mut hh = vec![0.0; n + 1];
+        for t in 0..n {
+            hh[t + 1] = hh[t] + h.get(t).copied().unwrap_or(0.0);
+        }
+        let big = |t: i64| -> f64 { hh[t.clamp(0, n as i64) as usize] };
+        let m = m as i64;
+        let terms = n as i64 + 1 - 2 * m;
+        let mut c = 0.0;
+        let mut total = 0.0;
+        for s in (1 - 2 * m)..terms {
+            let f = (big(s + 2 * m) - big(s + m)) - (big(s + m) - big(s));
+            c += f * f;
+            if s >= 0 {
+                total += c;
+            }
+        }
+        let tau = m as f64 * tau0;
+        tau0 * tau0 * total / (2.0 * tau * tau * terms as f64)
+    }
 }
 
 #[cfg(test)]
