@@ -5,7 +5,7 @@
 //!
 //! `cargo run --release -p gyrowheel-allan --example coverage [SERIES [SAMPLES]]`
 //! (default 2000 series of 1024 samples).
-use gyrowheel_allan::{synth, overlapping, AllanSettings, ClusterTimes, NoiseModel, NoiseType};
+use gyrowheel_allan::{overlapping, synth, AllanSettings, ClusterTimes, NoiseModel, NoiseType};
 use rand::SeedableRng;
 use rand_chacha::ChaCha12Rng;
 use rand_distr::{Distribution, StandardNormal};

@@ -754,8 +754,8 @@ pub struct Term {
     pub lower: f64,
     /// Upper end of its confidence interval.
     pub upper: f64,
-    /// The cluster time whose interval gives the term's (the point where the term
-    /// carries the most information: share² · EDF largest), s.
+    /// The cluster time whose interval gives the term's (where the term is most
+    /// dominant: its share within 0.02 of its largest, the most EDF among those), s.
     pub tau: f64,
     /// Estimate or upper bound.
     pub reading: Reading,
@@ -918,8 +918,8 @@ fn weighted_ls(pts: &[&AllanPoint], w: &[f64], y: &[f64], idx: &[usize]) -> Opti
 ///
 /// * the joint fit [`fit_terms`] of σ²(τ) = 3Q²/τ² + N²/τ + (2 ln 2/π)B² + K²τ/3 +
 ///   R²τ²/2 over every point, weighted by its EDF, coefficients ≥ 0;
-/// * each term's interval: at the point where it carries the most information
-///   (share² · ν largest, share = its part of the fitted σ² there), the point's
+/// * each term's interval: at the point where it is most dominant (its share of the
+///   fitted σ² within 0.02 of its largest, the most EDF among those), the point's
 ///   interval of σ² less the other fitted terms there, divided by the term's basis
 ///   (widened to hold the fitted value);
 /// * an estimate when the fit gives it, it makes half of σ² or more somewhere, and the
@@ -975,17 +975,22 @@ pub fn read_terms(adev: &AllanDeviation) -> Option<NoiseTerms> {
                 .unwrap_or(f64::NAN);
             return upper_bound(p);
         }
+        // The point where the term is most dominant (within 0.02 of its largest
+        // share), the one with the most degrees of freedom among those.
         let p = pts
             .iter()
-            .max_by(|a, b| {
-                (share(a).powi(2) * a.edf).total_cmp(&(share(b).powi(2) * b.edf))
-            })
-            .expect("non-empty");
+            .filter(|p| share(p) >= max_share - 0.02)
+            .max_by(|a, b| a.edf.total_cmp(&b.edf))
+            .expect("the largest share is among the points");
         let others = model(p.tau) - c[j] * basis(j, p.tau);
         let (l, u) = (p.lower, p.upper);
         let value = c[j].sqrt();
-        let lower = ((l * l - others).max(0.0) / basis(j, p.tau)).sqrt().min(value);
-        let upper = ((u * u - others).max(0.0) / basis(j, p.tau)).sqrt().max(value);
+        let lower = ((l * l - others).max(0.0) / basis(j, p.tau))
+            .sqrt()
+            .min(value);
+        let upper = ((u * u - others).max(0.0) / basis(j, p.tau))
+            .sqrt()
+            .max(value);
         if max_share >= 0.5 && lower > 0.0 {
             Term {
                 value,
@@ -1012,7 +1017,8 @@ pub fn read_terms(adev: &AllanDeviation) -> Option<NoiseTerms> {
 /// The one-sided power spectral density of the rate by Welch's method.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Psd {
-    /// Frequencies f_k = k/(L τ0), k = 1 … L/2 (the mean's bin left out), Hz.
+    /// Frequencies f_k = k/(L τ0), k = 1 … L/2 − 1 (the mean's and the Nyquist bins
+    /// left out), Hz.
     pub frequency: Vec<f64>,
     /// One-sided PSD S₁(f) of the rate, (rad/s)²/Hz: the rate's variance is ∫₀^{1/2τ0}
     /// S₁ df. For white rate noise S₁ = 2N², so N² = S₁/2 (IEEE 952's two-sided S_Ω).
@@ -1025,8 +1031,7 @@ pub struct Psd {
 
 /// Welch's PSD of a rate series: segments of `segment` samples (a power of two ≥ 8,
 /// at most n), 50 % overlap, each less its mean and Hann-windowed (periodic), the
-/// periodograms averaged. S₁(f_k) = 2 τ0 |X_k|² / Σ w², and at the Nyquist bin
-/// without the 2.
+/// periodograms averaged: S₁(f_k) = 2 τ0 |X_k|² / Σ w² for 0 < k < L/2.
 pub fn welch(rate: &[f64], tau0: f64, segment: usize) -> Result<Psd, AllanError> {
     check_series(rate, tau0)?;
     if !(segment.is_power_of_two() && segment >= 8 && segment <= rate.len()) {
@@ -1059,12 +1064,9 @@ pub fn welch(rate: &[f64], tau0: f64, segment: usize) -> Result<Psd, AllanError>
         count += 1;
         start += l / 2;
     }
-    let frequency = (1..=l / 2).map(|k| k as f64 / (l as f64 * tau0)).collect();
-    let one_sided = (1..=l / 2)
-        .map(|k| {
-            let two = if k == l / 2 { 1.0 } else { 2.0 };
-            two * tau0 * acc[k] / (w2 * count as f64)
-        })
+    let frequency = (1..l / 2).map(|k| k as f64 / (l as f64 * tau0)).collect();
+    let one_sided = (1..l / 2)
+        .map(|k| 2.0 * tau0 * acc[k] / (w2 * count as f64))
         .collect();
     Ok(Psd {
         frequency,
@@ -1125,12 +1127,14 @@ pub fn term_psd(j: usize, c: f64, f: f64, tau0: f64) -> f64 {
 
 /// The angle random walk from the PSD: N = √(S₁/2), S₁ the mean of the PSD over the
 /// bins where the fitted white term is half of the fitted PSD or more ([`term_psd`]
-/// with the [`fit_terms`] coefficients). None without such bins.
+/// with the [`fit_terms`] coefficients), the first bin left out (the segment's mean,
+/// removed before the Hann window, takes part of its power). None without such bins.
 pub fn arw_from_psd(psd: &Psd, coefficients: &[f64; TERMS], tau0: f64) -> Option<f64> {
     let v: Vec<f64> = psd
         .frequency
         .iter()
         .zip(&psd.one_sided)
+        .skip(1)
         .filter(|(&f, _)| {
             let total: f64 = (0..TERMS)
                 .map(|j| term_psd(j, coefficients[j], f, tau0))
@@ -1152,9 +1156,9 @@ pub fn arw_from_psd(psd: &Psd, coefficients: &[f64; TERMS], tau0: f64) -> Option
 /// α = 0 white rate, 1 flicker rate, 2 rate random walk).
 pub mod synth {
     use super::fft;
-    use alloc::{vec, vec::Vec};
     #[cfg(not(feature = "std"))]
     use super::float::Float as _;
+    use alloc::{vec, vec::Vec};
 
     /// The first n coefficients of the Kasdin–Walter filter for S ∝ f^−α.
     pub fn kasdin(alpha: f64, n: usize) -> Vec<f64> {

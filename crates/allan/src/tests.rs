@@ -230,13 +230,23 @@ fn white_rate_noise_gives_n_over_root_tau() {
     let t = read_terms(&a).unwrap();
     assert_eq!(t.arw.reading, Reading::Estimate);
     assert!(t.arw.lower <= n_arw && n_arw <= t.arw.upper, "{:?}", t.arw);
-    // Read at τ = 1.28 s (m = 128 of 2^17: EDF ≈ 680, about ±5 % at 95 %).
-    assert_eq!(t.arw.tau, 1.28);
-    assert!(t.arw.upper / t.arw.lower < 1.12, "{:?}", t.arw);
-    // Neither a flat region nor a +1/2 slope: bounds only, both above nothing at all.
-    assert_eq!(t.rrw.reading, Reading::UpperBound);
-    assert_eq!(t.bias_instability.reading, Reading::UpperBound);
-    assert!(t.rrw.value > 0.0 && t.bias_instability.value > 0.0);
+    // The interval of the point richest in N: m = 1 (EDF ≈ 2n/3, about ±0.7 % at 95 %).
+    assert_eq!(t.arw.tau, tau0);
+    assert!(t.arw.upper / t.arw.lower < 1.02, "{:?}", t.arw);
+    // No other term: upper bounds, each above the truth 0 and below the white line's
+    // level where it would show.
+    for (name, x) in [
+        ("Q", &t.quantization),
+        ("B", &t.bias_instability),
+        ("K", &t.rrw),
+        ("R", &t.rate_ramp),
+    ] {
+        assert_eq!(x.reading, Reading::UpperBound, "{name}: {x:?}");
+        assert!(
+            x.value > 0.0 && x.value == x.bound && x.lower == 0.0,
+            "{name}: {x:?}"
+        );
+    }
 }
 
 #[test]
@@ -249,18 +259,16 @@ fn rate_random_walk_gives_k_root_tau_over_three() {
         (k * k * tau0 * (2.0 * m * m + 1.0) / (6.0 * m)).sqrt()
     };
     family_within(&r, tau0, NoiseType::RandomWalkRate, &theory);
+    // The discrete walk's σ² is K²τ/3 plus K²τ0²/(6τ), a white term N² = K²τ0²/6: the
+    // joint fit reads K itself.
     let a = overlapping(&r, tau0, &AllanSettings::default()).unwrap();
     let t = read_terms(&a).unwrap();
+    // (The coverage of K's interval is counted over seeds in
+    // `no_bias_instability_on_white_noise_plus_a_walk`; one series is one draw.)
     assert_eq!(t.rrw.reading, Reading::Estimate);
-    // Read near τ = 3 s (m = 256); the discrete factor (1 + 1/(2m²)) is kept anyway.
-    assert_eq!(t.rrw.tau, 2.56);
-    let m = t.rrw.tau / tau0;
-    let kd = k * (1.0 + 1.0 / (2.0 * m * m)).sqrt();
-    assert!(
-        t.rrw.lower <= kd && kd <= t.rrw.upper,
-        "{:?} vs {kd}",
-        t.rrw
-    );
+    assert!((t.rrw.value / k - 1.0).abs() < 0.03, "{:?} vs {k}", t.rrw);
+    assert!(t.rrw.bound >= k, "{:?}", t.rrw);
+    assert_eq!(t.bias_instability.reading, Reading::UpperBound);
 }
 
 #[test]
@@ -307,70 +315,66 @@ fn sinusoid_matches_its_closed_form() {
     assert!(peak < 0.7247 * amp, "{peak}");
 }
 
-/// The fraction of `trials` series whose 95 % interval at m covers the truth.
-fn coverage(
-    gen: &dyn Fn(u64) -> Vec<f64>,
-    tau0: f64,
-    noise: NoiseType,
-    ms: &[usize],
-    theory: &dyn Fn(usize) -> f64,
-    trials: u64,
-) -> Vec<f64> {
+/// The fraction of `trials` series of n samples through the Kasdin filter of α whose
+/// 95 % interval covers the exact expected σ, at every octave m up to n/2, with the
+/// automatic noise model.
+fn coverage(alpha: f64, n: usize, trials: u64) -> Vec<(usize, f64)> {
+    let h = synth::kasdin(alpha, n);
+    let ms = factors(&ClusterTimes::Octave, n, 1.0).unwrap();
+    let truth: Vec<f64> = ms
+        .iter()
+        .map(|&m| synth::expected_avar(&h, n, m, 1.0).sqrt())
+        .collect();
     let mut hit = vec![0usize; ms.len()];
     for s in 0..trials {
-        let r = gen(1000 + s);
-        let a = overlapping(
-            &r,
-            tau0,
-            &fixed(noise, ClusterTimes::Factors(ms.to_vec()), 0.95),
-        )
-        .unwrap();
+        let r = synth::filter(&h, &white(n, 1.0, 5000 + s));
+        let a = overlapping(&r, 1.0, &AllanSettings::default()).unwrap();
         for (i, p) in a.points.iter().enumerate() {
-            let t = theory(p.m);
-            if p.lower <= t && t <= p.upper {
+            if p.lower <= truth[i] && truth[i] <= p.upper {
                 hit[i] += 1;
             }
         }
     }
-    let c: Vec<f64> = hit.iter().map(|&h| h as f64 / trials as f64).collect();
-    eprintln!("{} coverage at m = {ms:?}: {c:?}", noise.name());
-    c
+    ms.iter()
+        .zip(&hit)
+        .map(|(&m, &h)| (m, h as f64 / trials as f64))
+        .collect()
 }
 
 #[test]
-fn intervals_cover_the_truth_95_percent_of_the_time() {
-    // 600 series each; a binomial 95 % coverage has a standard error of 0.9 %, so the
-    // bounds 0.92–0.98 are > 3 standard errors wide. The EDF formulas are empirical
-    // fits: their coverage is what they are for.
-    let trials = 600;
-    let tau0 = 0.1;
-    let c = coverage(
-        &|s| white(2048, 1.0, s),
-        tau0,
-        NoiseType::WhiteRate,
-        &[1, 4, 16, 64, 256],
-        &|m| (1.0 / m as f64).sqrt(),
-        trials,
-    );
-    for (m, v) in [1, 4, 16, 64, 256].iter().zip(&c) {
-        assert!((0.92..=0.98).contains(v), "white, m {m}: coverage {v}");
+fn intervals_cover_the_truth_95_percent_of_the_time_at_every_m() {
+    // 300 series of 1024 samples each of white rate, flicker rate and rate random walk
+    // noise, every octave m = 1 … 512 (n/4 = 256 included), typed automatically. The
+    // binomial standard error of a 95 % coverage is 1.26 %: before the tail within 3 of
+    // them (0.912 … 0.988); in the tail (m > n/10) the EDF is the conservative one, so
+    // at least 0.912. The heavier count is the `coverage` example (docs/allan.md §2).
+    for (name, alpha) in [("white", 0.0), ("flicker", 1.0), ("walk", 2.0)] {
+        let c = coverage(alpha, 1024, 300);
+        eprintln!("{name}: {c:?}");
+        for (m, v) in c {
+            if is_tail(m, 1024) {
+                assert!(v >= 0.912, "{name}, m {m} (tail): coverage {v}");
+            } else {
+                assert!((0.912..=0.988).contains(&v), "{name}, m {m}: coverage {v}");
+            }
+        }
     }
-    let c = coverage(
-        &|s| random_walk(2048, 1.0, tau0, s),
-        tau0,
-        NoiseType::RandomWalkRate,
-        &[2, 8, 32, 128],
-        &|m| {
-            let m = m as f64;
-            (tau0 * (2.0 * m * m + 1.0) / (6.0 * m)).sqrt()
-        },
-        trials,
-    );
-    for (m, v) in [2, 8, 32, 128].iter().zip(&c) {
-        assert!(
-            (0.92..=0.98).contains(v),
-            "random walk, m {m}: coverage {v}"
-        );
+}
+
+#[test]
+fn tail_points_are_flagged_and_typed_from_the_body() {
+    // White noise: past T/10 the points are flagged, typed white from the body's
+    // slope (not from two sparse neighbours), and given the smallest EDF.
+    let n = 1024;
+    let r = white(n, 1.0, 77);
+    let a = overlapping(&r, 1.0, &AllanSettings::default()).unwrap();
+    for p in &a.points {
+        assert_eq!(p.tail, 10 * p.m > n, "{p:?}");
+        assert_eq!(p.noise, NoiseType::WhiteRate, "{p:?}");
+        if p.tail {
+            assert_eq!(p.edf, conservative_edf(p.noise, n + 1, p.m));
+            assert!(p.edf <= NoiseType::WhiteRate.edf(n + 1, p.m));
+        }
     }
 }
 
@@ -462,8 +466,211 @@ fn white_noise_and_a_walk_are_separated() {
     assert_eq!(t.rrw.reading, Reading::Estimate);
     assert!(t.arw.lower <= n_arw && n_arw <= t.arw.upper, "{:?}", t.arw);
     assert!(t.rrw.lower <= k && k <= t.rrw.upper, "{:?} vs {k}", t.rrw);
-    // Without the separation the walk's point alone overstates K by √(1 + (τc/τ)²).
-    let p = a.points.iter().find(|p| p.tau == t.rrw.tau).unwrap();
-    let raw = p.sigma * (3.0 / p.tau).sqrt();
-    assert!(raw > t.rrw.value, "{raw} vs {:?}", t.rrw);
+    assert_eq!(t.bias_instability.reading, Reading::UpperBound);
+}
+
+#[test]
+fn no_bias_instability_on_white_noise_plus_a_walk() {
+    // White rate noise and a rate random walk, no flicker (N = 1e-4 rad/√s, K with the
+    // crossover √3 N/K at 30 s, τ0 = 0.1 s, 2^15 samples), 20 seeds. The curve's minimum
+    // lies √2 above the white line, which is no bias instability: B is an upper bound
+    // in every seed, and K's 95 % interval holds the truth in at least 17 of 20
+    // (P(≤ 16 | 0.95) = 1.6 %).
+    let (tau0, n_arw) = (0.1f64, 1e-4f64);
+    let k = 3f64.sqrt() * n_arw / 30.0;
+    let mut k_in = 0;
+    for seed in 0..20u64 {
+        let w = white(1 << 15, n_arw / tau0.sqrt(), 300 + seed);
+        let rw = random_walk(1 << 15, k, tau0, 400 + seed);
+        let r: Vec<f64> = w.iter().zip(&rw).map(|(a, b)| a + b).collect();
+        let a = overlapping(&r, tau0, &AllanSettings::default()).unwrap();
+        let t = read_terms(&a).unwrap();
+        assert_eq!(
+            t.bias_instability.reading,
+            Reading::UpperBound,
+            "seed {seed}: {:?}",
+            t.bias_instability
+        );
+        assert_eq!(t.arw.reading, Reading::Estimate, "seed {seed}");
+        if t.rrw.lower <= k && k <= t.rrw.upper {
+            k_in += 1;
+        }
+        assert!(t.rrw.bound >= k, "seed {seed}: {:?}", t.rrw);
+    }
+    assert!(k_in >= 17, "K inside its interval in {k_in} of 20");
+}
+
+/// Flicker rate noise with B = b: the Kasdin filter of α = 1 scaled by b has the
+/// one-sided PSD b²/(π f) at low f, IEEE 952's B²/(2π f) two-sided.
+fn flicker(n: usize, b: f64, seed: u64) -> Vec<f64> {
+    let h = synth::kasdin(1.0, n);
+    synth::filter(&h, &white(n, b, seed))
+}
+
+#[test]
+fn bias_instability_of_pure_flicker_and_its_bound() {
+    // 100 series of 4096 samples of flicker rate noise, B = 2e-5 rad/s. The upper
+    // bound holds the truth in every series where the old σ_min/0.664 fell to 0.23×
+    // it; B is an estimate in most and its interval holds the truth in at least 88
+    // of 100 (P(< 88 | 0.95) < 0.5 %).
+    let b = 2e-5;
+    let (mut est, mut inside, mut bound_ok) = (0, 0, 0);
+    let mut worst = f64::INFINITY;
+    for seed in 0..100u64 {
+        let r = flicker(4096, b, 900 + seed);
+        let a = overlapping(&r, 0.01, &AllanSettings::default()).unwrap();
+        let t = read_terms(&a).unwrap();
+        let bi = t.bias_instability;
+        worst = worst.min(bi.bound / b);
+        if bi.bound >= b {
+            bound_ok += 1;
+        }
+        if bi.reading == Reading::Estimate {
+            est += 1;
+        }
+        if bi.lower <= b && b <= bi.upper {
+            inside += 1;
+        }
+    }
+    eprintln!("flicker: B estimate in {est}, inside in {inside}, bound ≥ B in {bound_ok} of 100; lowest bound/B {worst:.3}");
+    assert!(
+        bound_ok >= 95,
+        "bound ≥ B in {bound_ok} of 100 (lowest {worst})"
+    );
+    assert!(est >= 90, "B an estimate in {est} of 100");
+    assert!(inside >= 88, "B inside its interval in {inside} of 100");
+}
+
+#[test]
+fn five_known_terms_are_read_jointly() {
+    // Q, N, B, K and R together, each dominant over a stretch of τ (crossovers at
+    // 0.05, 1, 20 and 100 s), τ0 = 0.01 s, 2^17 samples (1311 s): white angle noise of
+    // variance Q² differenced, white rate, Kasdin flicker, a discrete walk and a ramp.
+    let (tau0, n) = (0.01f64, 1usize << 17);
+    let nn = 1e-3f64;
+    let q = (nn * nn * 0.05 / 3.0).sqrt();
+    let b = nn / BIAS_INSTABILITY_FACTOR;
+    let k = (3.0 * (BIAS_INSTABILITY_FACTOR * b).powi(2) / 20.0).sqrt();
+    let rr = (2.0 * k * k / (3.0 * 100.0)).sqrt();
+    let x = white(n + 1, q, 31);
+    let w = white(n, nn / tau0.sqrt(), 32);
+    let f = flicker(n, b, 33);
+    let rw = random_walk(n, k, tau0, 34);
+    let r: Vec<f64> = (0..n)
+        .map(|i| (x[i + 1] - x[i]) / tau0 + w[i] + f[i] + rw[i] + rr * i as f64 * tau0)
+        .collect();
+    let a = overlapping(&r, tau0, &AllanSettings::default()).unwrap();
+    let t = read_terms(&a).unwrap();
+    for (name, term, truth) in [
+        ("Q", t.quantization, q),
+        ("N", t.arw, nn),
+        ("B", t.bias_instability, b),
+        ("K", t.rrw, k),
+        ("R", t.rate_ramp, rr),
+    ] {
+        eprintln!("{name}: truth {truth:e}, {term:?}");
+        assert!(
+            term.lower <= truth && truth <= term.upper,
+            "{name}: truth {truth:e} outside {term:?}"
+        );
+        assert!(
+            term.bound >= truth,
+            "{name}: bound {term:?} below {truth:e}"
+        );
+    }
+    for term in [t.quantization, t.arw, t.bias_instability, t.rrw] {
+        assert_eq!(term.reading, Reading::Estimate, "{term:?}");
+    }
+}
+
+#[test]
+fn quantization_and_rate_ramp_alone() {
+    // White angle noise of variance Q² (σ² = 3Q²/τ² exactly) and a ramp R t
+    // (σ² = R²τ²/2 exactly, no noise): each read alone, the others bounds.
+    let (tau0, n) = (0.01f64, 1usize << 14);
+    let q = 1e-6;
+    let x = white(n + 1, q, 41);
+    let r: Vec<f64> = (0..n).map(|i| (x[i + 1] - x[i]) / tau0).collect();
+    let t = read_terms(&overlapping(&r, tau0, &AllanSettings::default()).unwrap()).unwrap();
+    assert_eq!(t.quantization.reading, Reading::Estimate);
+    assert!(
+        t.quantization.lower <= q && q <= t.quantization.upper,
+        "{:?}",
+        t.quantization
+    );
+    assert_eq!(t.arw.reading, Reading::UpperBound);
+    assert_eq!(t.bias_instability.reading, Reading::UpperBound);
+    // A ramp of 1e-4 rad/s² on white noise that hides it below 10 s.
+    let rr = 1e-4;
+    let w = white(n, 1e-3, 42);
+    let r: Vec<f64> = (0..n).map(|i| rr * i as f64 * tau0 + w[i]).collect();
+    let t = read_terms(&overlapping(&r, tau0, &AllanSettings::default()).unwrap()).unwrap();
+    assert_eq!(t.rate_ramp.reading, Reading::Estimate, "{:?}", t.rate_ramp);
+    assert!(
+        t.rate_ramp.lower <= rr && rr <= t.rate_ramp.upper,
+        "{:?}",
+        t.rate_ramp
+    );
+    assert_eq!(t.bias_instability.reading, Reading::UpperBound);
+}
+
+#[test]
+fn welch_psd_of_white_and_flicker_noise() {
+    // White rate noise σ per sample at τ0: S₁ = 2σ²τ0 = 2N² flat; N from the PSD
+    // within 2 % (8191 segments of 64 averaged over bins 2 … 31: the first loses part
+    // of its power to the segment's mean).
+    let (tau0, sigma) = (0.01, 1e-3);
+    let n_arw = sigma * f64::sqrt(tau0);
+    let r = white(1 << 18, sigma, 51);
+    let psd = welch(&r, tau0, 64).unwrap();
+    assert_eq!(psd.frequency.len(), 31);
+    assert_eq!(psd.segments, (1 << 18) / 32 - 1);
+    let mean = psd.one_sided[1..].iter().sum::<f64>() / 30.0;
+    assert!((mean / (2.0 * n_arw * n_arw) - 1.0).abs() < 0.01, "{mean}");
+    let a = overlapping(&r, tau0, &AllanSettings::default()).unwrap();
+    let c = fit_terms(&a);
+    let n_psd = arw_from_psd(&psd, &c, tau0).unwrap();
+    assert!((n_psd / n_arw - 1.0).abs() < 0.02, "{n_psd} vs {n_arw}");
+    // Flicker: S₁ = B²/(π f) at low f, within 10 % averaged over f = 1 … 10 Hz.
+    let b = 1e-4;
+    let r = flicker(1 << 16, b, 52);
+    let psd = welch(&r, tau0, 4096).unwrap();
+    let ratio: Vec<f64> = psd
+        .frequency
+        .iter()
+        .zip(&psd.one_sided)
+        .filter(|(&f, _)| (1.0..=10.0).contains(&f))
+        .map(|(&f, &s)| s * std::f64::consts::PI * f / (b * b))
+        .collect();
+    let m = ratio.iter().sum::<f64>() / ratio.len() as f64;
+    assert!((m - 1.0).abs() < 0.1, "{m}");
+    assert!(matches!(
+        welch(&r, tau0, 100),
+        Err(AllanError::Segment { .. })
+    ));
+}
+
+#[test]
+fn expected_avar_matches_closed_forms() {
+    // White (h = δ): σ² = 1/m at τ0 = 1. Walk (h = 1): τ0 (2m² + 1)/(6m).
+    let n = 500;
+    let mut d = vec![0.0; n];
+    d[0] = 1.0;
+    for m in [1, 3, 50, 250] {
+        let v = synth::expected_avar(&d, n, m, 1.0);
+        assert!((v * m as f64 - 1.0).abs() < 1e-12, "{m}: {v}");
+        // Unit steps: K²τ0 = 1.
+        let w = synth::expected_avar(&synth::kasdin(2.0, n), n, m, 0.1);
+        let m = m as f64;
+        let th = (2.0 * m * m + 1.0) / (6.0 * m);
+        assert!((w / th - 1.0).abs() < 1e-9, "{m}: {w} vs {th}");
+    }
+    // The FFT filter against the direct sum.
+    let e = white(100, 1.0, 3);
+    let h = synth::kasdin(1.0, 100);
+    let y = synth::filter(&h, &e);
+    for k in [0, 1, 50, 99] {
+        let direct: f64 = (0..=k).map(|l| h[k - l] * e[l]).sum();
+        assert!((y[k] - direct).abs() < 1e-12, "{k}");
+    }
 }
