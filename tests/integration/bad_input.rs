@@ -776,10 +776,16 @@ fn cases() -> Vec<Case> {
             what: "allan: a gap of 5 samples in the time stamps",
             args: "allan --input {d}/s.csv --out {d}/out",
             files: vec![("s.csv", series(5, |k| (k as f64 * 1.7).sin()))],
-            outputs: &["out/allan.csv", "out/allan_terms.json", "out/allan.png"],
+            outputs: &[
+                "out/allan.csv",
+                "out/allan_terms.json",
+                "out/allan_psd.csv",
+                "out/allan.png",
+            ],
             needles: &[
                 "s.csv: line 102, column 1 `time`",
                 "a gap",
+                "at t = 10.5 s",
                 "5 sample(s) missing",
             ],
         },
@@ -787,7 +793,12 @@ fn cases() -> Vec<Case> {
             what: "allan: a constant series",
             args: "allan --input {d}/s.csv --out {d}/out",
             files: vec![("s.csv", series(0, |_| 0.5))],
-            outputs: &["out/allan.csv", "out/allan_terms.json", "out/allan.png"],
+            outputs: &[
+                "out/allan.csv",
+                "out/allan_terms.json",
+                "out/allan_psd.csv",
+                "out/allan.png",
+            ],
             needles: &["s.csv", "`w`", "constant"],
         },
         Case {

@@ -12,8 +12,10 @@
 //!   angle random walk is set against the one the current-noise floor predicts.
 //!
 //! Writes, in `--out` (default `results-allan`): `allan.csv` (column, m, τ, σ, lower,
-//! upper, EDF, noise type), `allan_terms.json` (N, B, K with their intervals), and
-//! `allan.png` (log-log), each with a `.meta.json` provenance sidecar, as one folder
+//! upper, EDF, noise type, tail flag), `allan_terms.json` (Q, N, B, K, R with their
+//! intervals and bounds, in SI and datasheet units, and N from the PSD), `allan_psd.csv`
+//! (the rate's Welch PSD), and `allan.png` (log-log), each with a `.meta.json`
+//! provenance sidecar, as one folder
 //! with its manifest (built beside `--out` and put in place whole). Bad input gets an
 //! error naming the file, the line and the column, and nothing is written.
 use anyhow::{anyhow, ensure, Result};
@@ -161,14 +163,17 @@ pub fn read_series(path: &Path, time: &str, rates: &[String], tolerance: f64) ->
             let what = if step > typical {
                 let missing = (ratio.round() - 1.0).max(1.0);
                 format!(
-                    "a gap in the time stamps: {} s since the previous row, {} times the typical step {} s (about {missing:.0} sample(s) missing)",
+                    "a gap in the time stamps at t = {} s: {} s since the previous row (t = {} s), {} times the typical step {} s (about {missing:.0} sample(s) missing)",
+                    fmt_f64(t[k]),
                     sig(step),
+                    fmt_f64(t[k - 1]),
                     sig(ratio),
                     sig(typical)
                 )
             } else {
                 format!(
-                    "a short step: {} s since the previous row, {} times the typical step {} s",
+                    "a short step at t = {} s: {} s since the previous row, {} times the typical step {} s",
+                    fmt_f64(t[k]),
                     sig(step),
                     sig(ratio),
                     sig(typical)
@@ -303,7 +308,9 @@ pub fn run(args: Args) -> Result<()> {
         "estimator": "overlapping Allan deviation (IEEE 952/1554; NIST SP 1065)",
         "clusters": args.clusters,
         "confidence": args.confidence,
-        "edf": "Howe/Allan/Barnes 1981 (NIST SP 1065 Table 5), noise type from the local slope",
+        "edf": "Howe/Allan/Barnes 1981 (NIST SP 1065 Table 5), noise type from a fit over four octaves, the smallest rate-noise EDF past T/10",
+        "terms": "joint EDF-weighted non-negative least squares of 3Q²/τ² + N²/τ + (2 ln 2/π)B² + K²τ/3 + R²τ²/2",
+        "psd": "Welch, Hann window, 50 % overlap, one-sided; N² = S₁/2",
         "tau0": tau0,
         "closed_loop": closed.as_ref().map(|c| serde_json::to_value(&c.settings).unwrap_or_default()),
     });
@@ -328,10 +335,18 @@ pub fn run(args: Args) -> Result<()> {
     }
     let csv = dir.join("allan.csv");
     gyrowheel_report::allan::csv_of(&an).write_set(&csv, &prov)?;
+    let psd_path = dir.join("allan_psd.csv");
+    let mut w = TableWriter::new(&["column", "frequency", "psd_one_sided", "psd_two_sided"]);
+    for ((name, _, _), p) in an.curves.iter().zip(&an.psd) {
+        for (&f, &v) in p.frequency.iter().zip(&p.one_sided) {
+            w.push(&[Cell::S(name), Cell::F(f), Cell::F(v), Cell::F(0.5 * v)]);
+        }
+    }
+    w.write_set(&psd_path, &prov)?;
     let json = dir.join("allan_terms.json");
     let terms: Vec<&ColumnTerms> = an.curves.iter().map(|c| &c.2).collect();
     let doc = serde_json::json!({
-        "format": "gyrowheel-allan/1",
+        "format": "gyrowheel-allan/2",
         "tau0": an.tau0,
         "samples": an.curves.first().map(|c| c.1.samples),
         "confidence": args.confidence,
@@ -349,26 +364,43 @@ pub fn run(args: Args) -> Result<()> {
     staging.commit()?;
     for c in &an.curves {
         let t = &c.2;
-        let r = |t: &Term| {
-            if t.reading == Reading::Estimate {
-                ""
+        let show = |name: &str, x: &Term, d: &gyrowheel_studies::allan_run::Datasheet, si: &str| {
+            if x.reading == Reading::Estimate {
+                format!(
+                    "{name} = {:.3e} {si} [{:.3e}, {:.3e}] = {:.3e} {}",
+                    x.value, x.lower, x.upper, d.value, d.unit
+                )
             } else {
-                " (upper bound)"
+                format!("{name} ≤ {:.3e} {si} = {:.3e} {}", x.bound, d.bound, d.unit)
             }
         };
         eprintln!(
-            "allan: {}: N = {:.3e} rad/√s [{:.3e}, {:.3e}] = {:.3e} °/√h{}; B = {:.3e} rad/s{}; K = {:.3e} rad/s/√s{}",
+            "allan: {}: {}; {}; {}; {}; {}",
             t.column,
-            t.arw.value,
-            t.arw.lower,
-            t.arw.upper,
-            t.arw_deg_per_sqrt_h.0,
-            r(&t.arw),
-            t.bias_instability.value,
-            r(&t.bias_instability),
-            t.rrw.value,
-            r(&t.rrw)
+            show("Q", &t.quantization, &t.quantization_datasheet, "rad"),
+            show("N", &t.arw, &t.arw_datasheet, "rad/√s"),
+            show(
+                "B",
+                &t.bias_instability,
+                &t.bias_instability_datasheet,
+                "rad/s"
+            ),
+            show("K", &t.rrw, &t.rrw_datasheet, "rad/s/√s"),
+            show("R", &t.rate_ramp, &t.rate_ramp_datasheet, "rad/s²"),
         );
+        if let Some(n) = t.arw_psd {
+            eprintln!(
+                "allan: {}: N from the PSD (√(S₁/2)) = {n:.3e} rad/√s",
+                t.column
+            );
+        }
+        let tail = c.1.points.iter().filter(|p| p.tail).count();
+        if tail > 0 {
+            eprintln!(
+                "allan: {}: {tail} point(s) past T/10 (flagged `tail`, conservative EDF)",
+                t.column
+            );
+        }
     }
     if let Some(c) = &closed {
         for (name, floor) in [("omega_x", c.arw_floor_x), ("omega_y", c.arw_floor_y)] {
@@ -462,7 +494,12 @@ mod tests {
         assert!(t.arw.lower <= n_arw && n_arw <= t.arw.upper, "{:?}", t.arw);
         assert_eq!(t.rrw.reading, Reading::Estimate);
         assert!(t.rrw.lower <= k && k <= t.rrw.upper, "{:?} vs {k}", t.rrw);
-        for f in ["allan.csv", "allan_terms.json", "allan.png"] {
+        for f in [
+            "allan.csv",
+            "allan_terms.json",
+            "allan_psd.csv",
+            "allan.png",
+        ] {
             assert!(out.join(f).is_file(), "{f}");
             assert!(
                 Provenance::sidecar_path(&out.join(f)).is_file(),

@@ -748,7 +748,8 @@ pub enum Reading {
 /// One noise term with its confidence interval and an upper bound from the data.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Term {
-    /// The value (the joint fit's estimate, or the bound).
+    /// The value (read at its dominant point with the other fitted terms removed, or
+    /// the bound).
     pub value: f64,
     /// Lower end of its confidence interval.
     pub lower: f64,
@@ -918,10 +919,13 @@ fn weighted_ls(pts: &[&AllanPoint], w: &[f64], y: &[f64], idx: &[usize]) -> Opti
 ///
 /// * the joint fit [`fit_terms`] of σ²(τ) = 3Q²/τ² + N²/τ + (2 ln 2/π)B² + K²τ/3 +
 ///   R²τ²/2 over every point, weighted by its EDF, coefficients ≥ 0;
-/// * each term's interval: at the point where it is most dominant (its share of the
-///   fitted σ² within 0.02 of its largest, the most EDF among those), the point's
-///   interval of σ² less the other fitted terms there, divided by the term's basis
-///   (widened to hold the fitted value);
+/// * each term's value and interval: at the point where it is most dominant (its
+///   share of the fitted σ² within 0.02 of its largest, the most EDF among those),
+///   the point's σ̂² and interval of σ² less the other fitted terms there, divided by
+///   the term's basis. (The fit's own coefficient is not the value: the points are
+///   correlated and the high-EDF ones at small τ would pull a term whose shape the
+///   data do not follow exactly; the single dominant point keeps the value inside
+///   its interval.)
 /// * an estimate when the fit gives it, it makes half of σ² or more somewhere, and the
 ///   lower end of its interval is above 0; otherwise an upper bound ([`Term::bound`],
 ///   the interval [0, bound]).
@@ -982,15 +986,11 @@ pub fn read_terms(adev: &AllanDeviation) -> Option<NoiseTerms> {
             .filter(|p| share(p) >= max_share - 0.02)
             .max_by(|a, b| a.edf.total_cmp(&b.edf))
             .expect("the largest share is among the points");
+        // At that point: σ² less the other terms' fitted shares, over the term's basis
+        // (the value inside its interval by construction).
         let others = model(p.tau) - c[j] * basis(j, p.tau);
-        let (l, u) = (p.lower, p.upper);
-        let value = c[j].sqrt();
-        let lower = ((l * l - others).max(0.0) / basis(j, p.tau))
-            .sqrt()
-            .min(value);
-        let upper = ((u * u - others).max(0.0) / basis(j, p.tau))
-            .sqrt()
-            .max(value);
+        let read = |sd: f64| ((sd * sd - others).max(0.0) / basis(j, p.tau)).sqrt();
+        let (value, lower, upper) = (read(p.sigma), read(p.lower), read(p.upper));
         if max_share >= 0.5 && lower > 0.0 {
             Term {
                 value,
@@ -1127,14 +1127,17 @@ pub fn term_psd(j: usize, c: f64, f: f64, tau0: f64) -> f64 {
 
 /// The angle random walk from the PSD: N = √(S₁/2), S₁ the mean of the PSD over the
 /// bins where the fitted white term is half of the fitted PSD or more ([`term_psd`]
-/// with the [`fit_terms`] coefficients), the first bin left out (the segment's mean,
-/// removed before the Hann window, takes part of its power). None without such bins.
-pub fn arw_from_psd(psd: &Psd, coefficients: &[f64; TERMS], tau0: f64) -> Option<f64> {
+/// with the [`fit_terms`] coefficients) up to `f_max` (Hz; 1/(2τ) pairs a PSD bin
+/// with the cluster time τ: pass 1/(2τ_N) to read where the Allan deviation read N),
+/// the first bin left out (the segment's mean, removed before the Hann window, takes
+/// part of its power). None without such bins.
+pub fn arw_from_psd(psd: &Psd, coefficients: &[f64; TERMS], tau0: f64, f_max: f64) -> Option<f64> {
     let v: Vec<f64> = psd
         .frequency
         .iter()
         .zip(&psd.one_sided)
         .skip(1)
+        .filter(|(&f, _)| f <= f_max)
         .filter(|(&f, _)| {
             let total: f64 = (0..TERMS)
                 .map(|j| term_psd(j, coefficients[j], f, tau0))

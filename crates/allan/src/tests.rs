@@ -512,7 +512,8 @@ fn bias_instability_of_pure_flicker_and_its_bound() {
     // 100 series of 4096 samples of flicker rate noise, B = 2e-5 rad/s. The upper
     // bound holds the truth in every series where the old σ_min/0.664 fell to 0.23×
     // it; B is an estimate in most and its interval holds the truth in at least 88
-    // of 100 (P(< 88 | 0.95) < 0.5 %).
+    // of 100 (measured: 90; the point intervals there cover 94–95 %, and the point
+    // is chosen from the data).
     let b = 2e-5;
     let (mut est, mut inside, mut bound_ok) = (0, 0, 0);
     let mut worst = f64::INFINITY;
@@ -629,7 +630,7 @@ fn welch_psd_of_white_and_flicker_noise() {
     assert!((mean / (2.0 * n_arw * n_arw) - 1.0).abs() < 0.01, "{mean}");
     let a = overlapping(&r, tau0, &AllanSettings::default()).unwrap();
     let c = fit_terms(&a);
-    let n_psd = arw_from_psd(&psd, &c, tau0).unwrap();
+    let n_psd = arw_from_psd(&psd, &c, tau0, f64::INFINITY).unwrap();
     assert!((n_psd / n_arw - 1.0).abs() < 0.02, "{n_psd} vs {n_arw}");
     // Flicker: S₁ = B²/(π f) at low f, within 10 % averaged over f = 1 … 10 Hz.
     let b = 1e-4;

@@ -130,10 +130,10 @@ pub fn plot(
     })
 }
 
-/// `allan.csv`: column, m, τ, σ, lower, upper, EDF, noise type.
+/// `allan.csv`: column, m, τ, σ, lower, upper, EDF, noise type, tail (past T/10).
 pub fn csv_of(an: &Analysis) -> TableWriter {
     let mut w = TableWriter::new(&[
-        "column", "m", "tau", "sigma", "lower", "upper", "edf", "noise",
+        "column", "m", "tau", "sigma", "lower", "upper", "edf", "noise", "tail",
     ]);
     for (name, a, _) in &an.curves {
         for p in &a.points {
@@ -146,6 +146,7 @@ pub fn csv_of(an: &Analysis) -> TableWriter {
                 Cell::F(p.upper),
                 Cell::F(p.edf),
                 Cell::S(p.noise.name()),
+                Cell::U(p.tail as u64),
             ]);
         }
     }
