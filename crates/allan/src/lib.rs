@@ -1161,8 +1161,6 @@ pub fn arw_from_psd(psd: &Psd, coefficients: &[f64; TERMS], tau0: f64, f_max: f6
 /// α = 0 white rate, 1 flicker rate, 2 rate random walk).
 pub mod synth {
     use super::fft;
-    #[cfg(not(feature = "std"))]
-    use super::float::Float as _;
     use alloc::{vec, vec::Vec};
 
     /// The first n coefficients of the Kasdin–Walter filter for S ∝ f^−α.
