@@ -342,3 +342,52 @@ pub fn analyse(
     }
     Ok(Analysis { tau0, curves, psd })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::allan::Reading;
+
+    #[test]
+    fn datasheet_units() {
+        // 1 rad = 206264.806″; 1 rad/√s = 3437.747 °/√h; 1 rad/s = 206264.806 °/h;
+        // 1 rad/s/√s = 12375888.4 °/h/√h; 1 rad/s² = 742553302 °/h².
+        let t = Term {
+            value: 1.0,
+            lower: 0.5,
+            upper: 2.0,
+            tau: 1.0,
+            reading: Reading::Estimate,
+            bound: 3.0,
+            share: 1.0,
+        };
+        let terms = NoiseTerms {
+            quantization: t,
+            arw: t,
+            bias_instability: t,
+            rrw: t,
+            rate_ramp: t,
+        };
+        let c = ColumnTerms::new("w", &terms, [0.0; 5], None);
+        for (d, f, unit) in [
+            (&c.quantization_datasheet, 206_264.806_247, "arcsec"),
+            (&c.arw_datasheet, 3_437.746_770_78, "°/√h"),
+            (&c.bias_instability_datasheet, 206_264.806_247, "°/h"),
+            (&c.rrw_datasheet, 12_375_888.374_8, "°/h/√h"),
+            (&c.rate_ramp_datasheet, 742_553_302.49, "°/h²"),
+        ] {
+            assert_eq!(d.unit, unit);
+            assert!((d.value / f - 1.0).abs() < 1e-9, "{unit}: {}", d.value);
+            assert!((d.bound / (3.0 * f) - 1.0).abs() < 1e-9, "{unit}");
+            assert!((d.lower / (0.5 * f) - 1.0).abs() < 1e-9, "{unit}");
+        }
+    }
+
+    #[test]
+    fn psd_segment_lengths() {
+        assert_eq!(psd_segment(16), 8);
+        assert_eq!(psd_segment(1000), 64);
+        assert_eq!(psd_segment(32768), 4096);
+        assert_eq!(psd_segment(25000), 2048);
+    }
+}
