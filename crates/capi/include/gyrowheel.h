@@ -363,7 +363,8 @@ int32_t gw_has_file_loading(void);
  * `embed_model_c` generates from a model file, for builds without a file system).
  * The arrays are copied: they may be freed afterwards. On error `est` is left
  * uninitialized, and a message naming the network and field is written to `err`
- * (`err_len` bytes, NUL-terminated, truncated; `err` may be NULL).
+ * (`err_len` bytes, NUL-terminated, truncated; `err` may be NULL). Built in place in
+ * `est`: at most 2 kB of stack (x86-64; docs/capi.md for thumbv7em).
  *
  * # Safety
  * `est` points to a writable `GwPaperEstimator`; `params` and every array it points to
@@ -374,7 +375,9 @@ int32_t gw_paper_init(struct GwPaperEstimator *est, const struct GwPaperParams *
 /**
  * Initializes `est` from a model file of kind `paper-eq28` (as `cargo xtask train`
  * writes it), checked whole as `cargo xtask estimate` checks it. On error `est` is left
- * uninitialized and the message (file, line, column) is written to `err`.
+ * uninitialized and the message (file, line, column) is written to `err`. Stack: at
+ * most 2 kB of the caller's (x86-64); the file is parsed on a stack segment of its own
+ * (1 MiB mapped for the call, the pages touched backed, unmapped before returning).
  *
  * # Safety
  * `est` points to a writable `GwPaperEstimator`; `path` is a NUL-terminated string;
@@ -412,7 +415,7 @@ int32_t gw_paper_estimate_columns(const struct GwPaperEstimator *est, const stru
 
 /**
  * Initializes `est` from the coupled model held in arrays; as `gw_paper_init`.
- * Building uses about 45 kB of stack on top of the object itself.
+ * Built in place in `est`: at most 2 kB of stack (x86-64; docs/capi.md for thumbv7em).
  *
  * # Safety
  * As `gw_paper_init`, for a `GwCoupledEstimator` and `GwCoupledParams`.

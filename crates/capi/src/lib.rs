@@ -880,7 +880,8 @@ pub extern "C" fn gw_has_file_loading() -> i32 {
 /// `embed_model_c` generates from a model file, for builds without a file system).
 /// The arrays are copied: they may be freed afterwards. On error `est` is left
 /// uninitialized, and a message naming the network and field is written to `err`
-/// (`err_len` bytes, NUL-terminated, truncated; `err` may be NULL).
+/// (`err_len` bytes, NUL-terminated, truncated; `err` may be NULL). Built in place in
+/// `est`: at most 2 kB of stack (x86-64; docs/capi.md for thumbv7em).
 ///
 /// # Safety
 /// `est` points to a writable `GwPaperEstimator`; `params` and every array it points to
@@ -897,7 +898,9 @@ pub unsafe extern "C" fn gw_paper_init(
 
 /// Initializes `est` from a model file of kind `paper-eq28` (as `cargo xtask train`
 /// writes it), checked whole as `cargo xtask estimate` checks it. On error `est` is left
-/// uninitialized and the message (file, line, column) is written to `err`.
+/// uninitialized and the message (file, line, column) is written to `err`. Stack: at
+/// most 2 kB of the caller's (x86-64); the file is parsed on a stack segment of its own
+/// (1 MiB mapped for the call, the pages touched backed, unmapped before returning).
 ///
 /// # Safety
 /// `est` points to a writable `GwPaperEstimator`; `path` is a NUL-terminated string;
@@ -960,7 +963,7 @@ pub unsafe extern "C" fn gw_paper_estimate_columns(
 // ------------------------------------------------------------------ exported: coupled
 
 /// Initializes `est` from the coupled model held in arrays; as `gw_paper_init`.
-/// Building uses about 45 kB of stack on top of the object itself.
+/// Built in place in `est`: at most 2 kB of stack (x86-64; docs/capi.md for thumbv7em).
 ///
 /// # Safety
 /// As `gw_paper_init`, for a `GwCoupledEstimator` and `GwCoupledParams`.
@@ -1118,6 +1121,19 @@ mod files {
     use gyrowheel_estimator::{load, parse_header, LoadError};
     use std::path::PathBuf;
 
+    /// Bytes of the stack segment a file is read and parsed on. The RON parser
+    /// recurses (about 22 kB for a pipeline model file on x86-64, and up to its
+    /// recursion limit of 128 levels for a hostile one); on a segment of its own, mapped
+    /// for the call and unmapped before it returns (only the pages touched are backed),
+    /// a load needs only a few kB of the caller's stack (`tests/stack.rs`).
+    const PARSE_STACK: usize = 1 << 20;
+
+    /// Runs `f` on a fresh stack segment of `PARSE_STACK` bytes (on the caller's thread;
+    /// a panic in `f` continues on the caller's stack, where the boundary catches it).
+    fn on_parse_stack<R>(f: impl FnOnce() -> R) -> R {
+        stacker::grow(PARSE_STACK, f)
+    }
+
     fn path_of(path: *const c_char) -> Result<PathBuf, (i32, &'static str)> {
         if path.is_null() {
             return Err((GW_ERR_NULL, "the path is NULL"));
@@ -1184,18 +1200,22 @@ mod files {
         err_len: usize,
     ) -> i32 {
         let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-            let p = unsafe { prepare(obj, path) }?;
-            let model = load(&p).map_err(|e| (paper_code(&e), e.to_string()))?;
-            // built in place, in the caller's object
-            PaperEstimator::from_model_into(&model, unsafe { slot_of(obj) }).map_err(|source| {
-                let e = LoadError::Invalid {
-                    path: p.clone(),
-                    source,
-                };
-                (paper_code(&e), e.to_string())
-            })?;
-            unsafe { mark(obj) };
-            Ok(())
+            on_parse_stack(|| {
+                let p = unsafe { prepare(obj, path) }?;
+                let model = load(&p).map_err(|e| (paper_code(&e), e.to_string()))?;
+                // built in place, in the caller's object
+                PaperEstimator::from_model_into(&model, unsafe { slot_of(obj) }).map_err(
+                    |source| {
+                        let e = LoadError::Invalid {
+                            path: p.clone(),
+                            source,
+                        };
+                        (paper_code(&e), e.to_string())
+                    },
+                )?;
+                unsafe { mark(obj) };
+                Ok(())
+            })
         }));
         finish(caught(r), err, err_len)
     }
@@ -1207,27 +1227,30 @@ mod files {
         err_len: usize,
     ) -> i32 {
         let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-            let p = unsafe { prepare(obj, path) }?;
-            let text = gyrowheel_estimator::load::read_text(&p)
-                .map_err(|e| (paper_code(&e), e.to_string()))?;
-            let header = parse_header(&p, &text).map_err(|e| (paper_code(&e), e.to_string()))?;
-            if header.kind != KIND_COUPLED {
-                return Err((
-                    GW_ERR_KIND,
-                    format!(
-                        "{}: model kind `{}` is not `{KIND_COUPLED}`",
-                        p.display(),
-                        header.kind
-                    ),
-                ));
-            }
-            let m =
-                CoupledModel::parse(&p, &text).map_err(|e| (coupled_code(&e), e.to_string()))?;
-            // built in place, in the caller's object
-            m.compile_into(&p, unsafe { slot_of(obj) })
-                .map_err(|e| (coupled_code(&e), e.to_string()))?;
-            unsafe { mark(obj) };
-            Ok(())
+            on_parse_stack(|| {
+                let p = unsafe { prepare(obj, path) }?;
+                let text = gyrowheel_estimator::load::read_text(&p)
+                    .map_err(|e| (paper_code(&e), e.to_string()))?;
+                let header =
+                    parse_header(&p, &text).map_err(|e| (paper_code(&e), e.to_string()))?;
+                if header.kind != KIND_COUPLED {
+                    return Err((
+                        GW_ERR_KIND,
+                        format!(
+                            "{}: model kind `{}` is not `{KIND_COUPLED}`",
+                            p.display(),
+                            header.kind
+                        ),
+                    ));
+                }
+                let m = CoupledModel::parse(&p, &text)
+                    .map_err(|e| (coupled_code(&e), e.to_string()))?;
+                // built in place, in the caller's object
+                m.compile_into(&p, unsafe { slot_of(obj) })
+                    .map_err(|e| (coupled_code(&e), e.to_string()))?;
+                unsafe { mark(obj) };
+                Ok(())
+            })
         }));
         finish(caught(r), err, err_len)
     }
@@ -1239,31 +1262,34 @@ mod files {
         err_len: usize,
     ) -> i32 {
         let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-            let p = unsafe { prepare(obj, path) }?;
-            let text = std::fs::read_to_string(&p).map_err(|e| {
-                (
-                    GW_ERR_IO,
-                    format!("{}: cannot read the model file: {e}", p.display()),
-                )
-            })?;
-            let header = parse_header(&p, &text).map_err(|e| (paper_code(&e), e.to_string()))?;
-            if header.kind != KIND_COUPLED {
-                return Err((
-                    GW_ERR_KIND,
-                    format!(
-                        "{}: model kind `{}` is not `{KIND_COUPLED}`",
-                        p.display(),
-                        header.kind
-                    ),
-                ));
-            }
-            let m =
-                CoupledModel::parse(&p, &text).map_err(|e| (coupled_code(&e), e.to_string()))?;
-            // built in place, in the caller's object
-            m.compile_extended_into(&p, unsafe { slot_of(obj) })
-                .map_err(|e| (coupled_code(&e), e.to_string()))?;
-            unsafe { mark(obj) };
-            Ok(())
+            on_parse_stack(|| {
+                let p = unsafe { prepare(obj, path) }?;
+                let text = std::fs::read_to_string(&p).map_err(|e| {
+                    (
+                        GW_ERR_IO,
+                        format!("{}: cannot read the model file: {e}", p.display()),
+                    )
+                })?;
+                let header =
+                    parse_header(&p, &text).map_err(|e| (paper_code(&e), e.to_string()))?;
+                if header.kind != KIND_COUPLED {
+                    return Err((
+                        GW_ERR_KIND,
+                        format!(
+                            "{}: model kind `{}` is not `{KIND_COUPLED}`",
+                            p.display(),
+                            header.kind
+                        ),
+                    ));
+                }
+                let m = CoupledModel::parse(&p, &text)
+                    .map_err(|e| (coupled_code(&e), e.to_string()))?;
+                // built in place, in the caller's object
+                m.compile_extended_into(&p, unsafe { slot_of(obj) })
+                    .map_err(|e| (coupled_code(&e), e.to_string()))?;
+                unsafe { mark(obj) };
+                Ok(())
+            })
         }));
         finish(caught(r), err, err_len)
     }
@@ -1275,14 +1301,16 @@ mod files {
         err_len: usize,
     ) -> i32 {
         let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-            if kind.is_null() {
-                return Err((GW_ERR_NULL, "`kind` is NULL".to_string()));
-            }
-            let p = path_of(path).map_err(|(c, m)| (c, m.to_string()))?;
-            let text = gyrowheel_estimator::load::read_text(&p)
-                .map_err(|e| (paper_code(&e), e.to_string()))?;
-            let header = parse_header(&p, &text).map_err(|e| (paper_code(&e), e.to_string()))?;
-            let k = match header.kind.as_str() {
+            on_parse_stack(|| {
+                if kind.is_null() {
+                    return Err((GW_ERR_NULL, "`kind` is NULL".to_string()));
+                }
+                let p = path_of(path).map_err(|(c, m)| (c, m.to_string()))?;
+                let text = gyrowheel_estimator::load::read_text(&p)
+                    .map_err(|e| (paper_code(&e), e.to_string()))?;
+                let header =
+                    parse_header(&p, &text).map_err(|e| (paper_code(&e), e.to_string()))?;
+                let k = match header.kind.as_str() {
                 KIND_PAPER => GW_KIND_PAPER,
                 KIND_COUPLED => GW_KIND_COUPLED,
                 other => {
@@ -1295,9 +1323,10 @@ mod files {
                     ))
                 }
             };
-            // SAFETY: checked non-NULL; the caller gives a writable int32_t.
-            unsafe { kind.write(k) };
-            Ok(())
+                // SAFETY: checked non-NULL; the caller gives a writable int32_t.
+                unsafe { kind.write(k) };
+                Ok(())
+            })
         }));
         finish(caught(r), err, err_len)
     }

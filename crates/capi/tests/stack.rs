@@ -77,7 +77,28 @@ fn every_init_load_and_estimate_call_stays_within_its_stated_stack() {
         unsafe { gw_coupled_load(obj.mut_ptr(), p.as_ptr(), core::ptr::null_mut(), 0) }
     });
     assert_eq!(rc, GW_OK);
-    report.push(("gw_coupled_load", used, 8 * 1024));
+    report.push(("gw_coupled_load", used, 2 * 1024));
+
+    let (used, rc) = stack_use(move || {
+        let obj = Obj::<GwExtendedEstimator>::new();
+        let p = cstr(&fixture("coupled.ron"));
+        unsafe { gw_extended_load(obj.mut_ptr(), p.as_ptr(), core::ptr::null_mut(), 0) }
+    });
+    assert_eq!(rc, GW_OK);
+    report.push(("gw_extended_load", used, 2 * 1024));
+
+    let (used, rc) = stack_use(move || {
+        let p = cstr(&fixture("model.ron"));
+        let mut kind = 0;
+        let rc = unsafe { gw_model_kind(p.as_ptr(), &mut kind, core::ptr::null_mut(), 0) };
+        if kind == GW_KIND_PAPER {
+            rc
+        } else {
+            -1
+        }
+    });
+    assert_eq!(rc, GW_OK);
+    report.push(("gw_model_kind", used, 2 * 1024));
 
     let (used, rc) = stack_use(move || {
         let (m, _) = CoupledModel::load(fixture("coupled.ron")).unwrap();
@@ -136,7 +157,7 @@ fn every_init_load_and_estimate_call_stays_within_its_stated_stack() {
         unsafe { gw_paper_load(obj.mut_ptr(), p.as_ptr(), core::ptr::null_mut(), 0) }
     });
     assert_eq!(rc, GW_OK);
-    report.push(("gw_paper_load", used, 32 * 1024));
+    report.push(("gw_paper_load", used, 2 * 1024));
 
     let m = gyrowheel_estimator::load(fixture("model.ron")).unwrap();
     let maps: Vec<[GwRange; 3]> = m
@@ -229,4 +250,52 @@ fn every_init_load_and_estimate_call_stays_within_its_stated_stack() {
     for (name, used, bound) in report {
         assert!(used <= bound, "{name}: {used} bytes, stated bound {bound}");
     }
+}
+
+/// A hand-edited file nested as deep as the RON parser goes (up to its recursion limit)
+/// and deeper: the parse runs on its own stack segment, so each is loaded or refused
+/// with a message, on a caller's thread of only 32 kB (the parse of the depth-63
+/// file takes 40 kB of stack on x86-64).
+#[test]
+fn deeply_nested_files_are_refused_cleanly_on_a_small_caller_stack() {
+    let d = dir("deep");
+    let text = std::fs::read_to_string(fixture("model.ron")).unwrap();
+    let mut deepest_loaded = 0;
+    for depth in (1usize..=130).chain([5000]) {
+        let deep = format!("{}{}", "[".repeat(depth), "]".repeat(depth));
+        let t = text.replacen(
+            "producer:",
+            &format!("unknown_field: {deep},\n    producer:"),
+            1,
+        );
+        assert_ne!(t, text);
+        let p = d.join(format!("deep{depth}.ron"));
+        std::fs::write(&p, t).unwrap();
+        let (rc, msg) = std::thread::Builder::new()
+            .stack_size(32 * 1024)
+            .spawn(move || {
+                let obj = Obj::<GwPaperEstimator>::new();
+                let c = cstr(&p);
+                let mut err = [0 as core::ffi::c_char; 512];
+                let rc = unsafe {
+                    gw_paper_load(obj.mut_ptr(), c.as_ptr(), err.as_mut_ptr(), err.len())
+                };
+                let msg = unsafe { core::ffi::CStr::from_ptr(err.as_ptr()) }
+                    .to_string_lossy()
+                    .into_owned();
+                (rc, msg)
+            })
+            .unwrap()
+            .join()
+            .unwrap();
+        if rc == GW_OK {
+            deepest_loaded = depth;
+        } else {
+            assert_eq!(rc, GW_ERR_PARSE, "depth {depth}: {msg}");
+            assert!(msg.contains(&format!("deep{depth}.ron:")), "{msg}");
+        }
+    }
+    eprintln!("deepest nesting loaded: {deepest_loaded} levels");
+    // the unknown field is ignored, so files nested within the limit load
+    assert!(deepest_loaded >= 32, "{deepest_loaded}");
 }
