@@ -56,7 +56,8 @@
 #define GW_ERR_OVERLAP 5
 
 /**
- * A text argument (a path) is not valid UTF-8.
+ * An argument is invalid: a path not valid UTF-8, an unknown option (the last step
+ * of `gw_paper_f32_init`), an aux input the model has no terms for.
  */
 #define GW_ERR_ARGUMENT 6
 
@@ -127,6 +128,43 @@
 #define GW_FLAG_RANGE 16U
 
 /**
+ * Last step of `gw_paper_f32_init`: the un-mapping, the physics baseline and Eq. (28)
+ * in `float`, like the networks (everything single precision).
+ */
+#define GW_FINAL_F32 0
+
+/**
+ * Last step of `gw_paper_f32_init`: the networks in `float`, the un-mapping, the
+ * baseline and Eq. (28) in `double` (about 60 double operations).
+ */
+#define GW_FINAL_F64 1
+
+/**
+ * `gw_object_size`: `GwPaperEstimator`.
+ */
+#define GW_OBJECT_PAPER 1
+
+/**
+ * `gw_object_size`: `GwCoupledEstimator`.
+ */
+#define GW_OBJECT_COUPLED 2
+
+/**
+ * `gw_object_size`: `GwExtendedEstimator`.
+ */
+#define GW_OBJECT_EXTENDED 3
+
+/**
+ * `gw_object_size`: `GwPaperEstimatorF32`.
+ */
+#define GW_OBJECT_PAPER_F32 4
+
+/**
+ * `gw_object_size`: `GwCoupledEstimatorF32`.
+ */
+#define GW_OBJECT_COUPLED_F32 5
+
+/**
  * Model kind: the paper's Eq. (28) (`kind: "paper-eq28"`).
  */
 #define GW_KIND_PAPER 1
@@ -170,6 +208,16 @@
  * Bytes of a `GwExtendedEstimator`.
  */
 #define GW_EXTENDED_ESTIMATOR_SIZE 97024U
+
+/**
+ * Bytes of a `GwPaperEstimatorF32`.
+ */
+#define GW_PAPER_F32_ESTIMATOR_SIZE 2304U
+
+/**
+ * Bytes of a `GwCoupledEstimatorF32`.
+ */
+#define GW_COUPLED_F32_ESTIMATOR_SIZE 27072U
 
 /**
  * Alignment the estimator objects need, bytes.
@@ -329,6 +377,47 @@ typedef struct GwAux {
   uint8_t has_omega_dot;
 } GwAux;
 
+/**
+ * The paper's estimator in single precision (networks, and with `GW_FINAL_F32` the
+ * last step, in `float`; for FPUs that are single precision only, such as a
+ * Cortex-M4F's): a fixed-size object the caller owns (2304 bytes), made from an
+ * initialized `GwPaperEstimator` by `gw_paper_f32_init`. Opaque.
+ */
+typedef struct GW_ALIGNED(64) GwPaperEstimatorF32 {
+  uint8_t opaque[GW_PAPER_F32_ESTIMATOR_SIZE];
+} GwPaperEstimatorF32;
+
+/**
+ * The coupled estimator with its 12 surfaces in single precision (the basis and the
+ * surface sums in `float`; the inversion and the envelope test in `double`): a
+ * fixed-size object the caller owns (27072 bytes), made from an initialized
+ * `GwCoupledEstimator` by `gw_coupled_f32_init`. Opaque.
+ */
+typedef struct GW_ALIGNED(64) GwCoupledEstimatorF32 {
+  uint8_t opaque[GW_COUPLED_F32_ESTIMATOR_SIZE];
+} GwCoupledEstimatorF32;
+
+/**
+ * One telemetry row in single precision (the units of `GwTelemetry`).
+ */
+typedef struct GwTelemetryF32 {
+  float phi_x;
+  float phi_y;
+  float omega_s;
+  float i_x;
+  float i_y;
+} GwTelemetryF32;
+
+/**
+ * One estimate in single precision (the fields of `GwRate`).
+ */
+typedef struct GwRateF32 {
+  float omega_cx;
+  float omega_cy;
+  uint8_t in_envelope;
+  uint8_t flags;
+} GwRateF32;
+
 #ifdef __cplusplus
 extern "C" {
 #endif // __cplusplus
@@ -487,6 +576,74 @@ int32_t gw_extended_load(struct GwExtendedEstimator *est, const char *path, char
  * `est`, `t`, `out` are NULL or valid for their types; `aux` is NULL or valid.
  */
 int32_t gw_extended_estimate(const struct GwExtendedEstimator *est, const struct GwTelemetry *t, const struct GwAux *aux, struct GwRate *out);
+
+/**
+ * The library's size in bytes of an object (`GW_OBJECT_*`), 0 for an unknown one:
+ * for a start-up check of every object's size beside `gw_abi_check`.
+ */
+size_t gw_object_size(int32_t object);
+
+/**
+ * Builds the single-precision form of an initialized `GwPaperEstimator` in `out`
+ * (in place; `src` is only read, and may be discarded afterwards): weights, biases
+ * and centres rounded to `float`, the last step as `final_step` says
+ * (`GW_FINAL_F32` or `GW_FINAL_F64`). `GW_ERR_NOT_INITIALIZED` for an uninitialized
+ * `src`, `GW_ERR_ARGUMENT` for another `final_step`, `GW_ERR_OVERLAP` when the two
+ * objects overlap; on error `out` is left uninitialized. Stack: well under 2 kB.
+ *
+ * # Safety
+ * `out` points to a writable `GwPaperEstimatorF32`, `src` to a `GwPaperEstimator`
+ * (or either is NULL: `GW_ERR_NULL`).
+ */
+int32_t gw_paper_f32_init(struct GwPaperEstimatorF32 *out, const struct GwPaperEstimator *src, int32_t final_step);
+
+/**
+ * Builds the single-precision form of an initialized `GwCoupledEstimator` in `out`
+ * (in place; `src` is only read): the 12 surfaces rounded to `float`. Errors as
+ * `gw_paper_f32_init`.
+ *
+ * # Safety
+ * `out` points to a writable `GwCoupledEstimatorF32`, `src` to a `GwCoupledEstimator`
+ * (or either is NULL).
+ */
+int32_t gw_coupled_f32_init(struct GwCoupledEstimatorF32 *out, const struct GwCoupledEstimator *src);
+
+/**
+ * One estimate of Eq. (28) with the single-precision networks, from and to `float`:
+ * the telemetry widened to `double` exactly, the envelope test (and with
+ * `GW_FINAL_F64` the last step) in `double`, the rates rounded to `float` (exact with
+ * `GW_FINAL_F32`). The loss against `gw_paper_estimate` is in docs/capi.md.
+ *
+ * # Safety
+ * As `gw_paper_estimate`, for a `GwPaperEstimatorF32`, `GwTelemetryF32`, `GwRateF32`.
+ */
+int32_t gw_paper_f32_estimate(const struct GwPaperEstimatorF32 *est, const struct GwTelemetryF32 *t, struct GwRateF32 *out);
+
+/**
+ * A batch of `n` rows in single precision (the same bits as one
+ * `gw_paper_f32_estimate` per row). `out` must not overlap `input`.
+ *
+ * # Safety
+ * `input` is readable and `out` writable for `n` elements (NULL only when `n` is 0).
+ */
+int32_t gw_paper_f32_estimate_rows(const struct GwPaperEstimatorF32 *est, const struct GwTelemetryF32 *input, struct GwRateF32 *out, size_t n);
+
+/**
+ * One estimate of the coupled model with single-precision surfaces, from and to
+ * `float` (as `gw_paper_f32_estimate`; the inversion in `double`).
+ *
+ * # Safety
+ * As `gw_paper_f32_estimate`, for a `GwCoupledEstimatorF32`.
+ */
+int32_t gw_coupled_f32_estimate(const struct GwCoupledEstimatorF32 *est, const struct GwTelemetryF32 *t, struct GwRateF32 *out);
+
+/**
+ * A batch of `n` rows; as `gw_paper_f32_estimate_rows`.
+ *
+ * # Safety
+ * As `gw_paper_f32_estimate_rows`.
+ */
+int32_t gw_coupled_f32_estimate_rows(const struct GwCoupledEstimatorF32 *est, const struct GwTelemetryF32 *input, struct GwRateF32 *out, size_t n);
 
 #ifdef __cplusplus
 }  // extern "C"

@@ -38,11 +38,11 @@ use core::mem::{align_of, size_of, MaybeUninit};
 use core::ptr;
 
 use gyrowheel_estimator::coupled::{
-    AuxRates, ChebBasis, CoupledEstimator, ExtendedCoupled, Scaling, N_COEF,
+    AuxRates, ChebBasis, CoupledEstimator, CoupledEstimatorF32, ExtendedCoupled, Scaling, N_COEF,
 };
 use gyrowheel_estimator::{
-    EnvelopeFlags, EnvelopeLimits, ModelError, NetId, NetParams, PaperEstimator, Range,
-    RateEstimate, RateEstimator, Telemetry, N_INPUTS,
+    EnvelopeFlags, EnvelopeLimits, FinalStep, ModelError, NetId, NetParams, PaperEstimator,
+    PaperEstimatorF32, Range, RateEstimate, RateEstimator, Telemetry, N_INPUTS,
 };
 
 // ------------------------------------------------------------------ error codes
@@ -59,7 +59,8 @@ pub const GW_ERR_NOT_INITIALIZED: i32 = 3;
 pub const GW_ERR_LENGTH: i32 = 4;
 /// An output array overlaps an input array or another output array.
 pub const GW_ERR_OVERLAP: i32 = 5;
-/// A text argument (a path) is not valid UTF-8.
+/// An argument is invalid: a path not valid UTF-8, an unknown option (the last step
+/// of `gw_paper_f32_init`), an aux input the model has no terms for.
 pub const GW_ERR_ARGUMENT: i32 = 6;
 /// The model file cannot be read.
 pub const GW_ERR_IO: i32 = 7;
@@ -92,6 +93,24 @@ pub const GW_FLAG_NON_FINITE: u8 = 8;
 /// bound the command line's reader applies to every number), or a rate beyond the
 /// model's largest spin rate (at least 1 rad/s; e.g. from a spin rate of 1e-300).
 pub const GW_FLAG_RANGE: u8 = 16;
+
+/// Last step of `gw_paper_f32_init`: the un-mapping, the physics baseline and Eq. (28)
+/// in `float`, like the networks (everything single precision).
+pub const GW_FINAL_F32: i32 = 0;
+/// Last step of `gw_paper_f32_init`: the networks in `float`, the un-mapping, the
+/// baseline and Eq. (28) in `double` (about 60 double operations).
+pub const GW_FINAL_F64: i32 = 1;
+
+/// `gw_object_size`: `GwPaperEstimator`.
+pub const GW_OBJECT_PAPER: i32 = 1;
+/// `gw_object_size`: `GwCoupledEstimator`.
+pub const GW_OBJECT_COUPLED: i32 = 2;
+/// `gw_object_size`: `GwExtendedEstimator`.
+pub const GW_OBJECT_EXTENDED: i32 = 3;
+/// `gw_object_size`: `GwPaperEstimatorF32`.
+pub const GW_OBJECT_PAPER_F32: i32 = 4;
+/// `gw_object_size`: `GwCoupledEstimatorF32`.
+pub const GW_OBJECT_COUPLED_F32: i32 = 5;
 
 /// Model kind: the paper's Eq. (28) (`kind: "paper-eq28"`).
 pub const GW_KIND_PAPER: i32 = 1;
@@ -127,6 +146,27 @@ pub struct GwTelemetry {
 pub struct GwRate {
     pub omega_cx: f64,
     pub omega_cy: f64,
+    pub in_envelope: u8,
+    pub flags: u8,
+}
+
+/// One telemetry row in single precision (the units of `GwTelemetry`).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct GwTelemetryF32 {
+    pub phi_x: f32,
+    pub phi_y: f32,
+    pub omega_s: f32,
+    pub i_x: f32,
+    pub i_y: f32,
+}
+
+/// One estimate in single precision (the fields of `GwRate`).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct GwRateF32 {
+    pub omega_cx: f32,
+    pub omega_cy: f32,
     pub in_envelope: u8,
     pub flags: u8,
 }
@@ -241,6 +281,10 @@ pub const GW_PAPER_ESTIMATOR_SIZE: usize = 5376;
 pub const GW_COUPLED_ESTIMATOR_SIZE: usize = 48576;
 /// Bytes of a `GwExtendedEstimator`.
 pub const GW_EXTENDED_ESTIMATOR_SIZE: usize = 97024;
+/// Bytes of a `GwPaperEstimatorF32`.
+pub const GW_PAPER_F32_ESTIMATOR_SIZE: usize = 2304;
+/// Bytes of a `GwCoupledEstimatorF32`.
+pub const GW_COUPLED_F32_ESTIMATOR_SIZE: usize = 27072;
 /// Alignment the estimator objects need, bytes.
 pub const GW_ESTIMATOR_ALIGN: usize = 64;
 
@@ -268,6 +312,24 @@ pub struct GwExtendedEstimator {
     opaque: [u8; GW_EXTENDED_ESTIMATOR_SIZE],
 }
 
+/// The paper's estimator in single precision (networks, and with `GW_FINAL_F32` the
+/// last step, in `float`; for FPUs that are single precision only, such as a
+/// Cortex-M4F's): a fixed-size object the caller owns (2304 bytes), made from an
+/// initialized `GwPaperEstimator` by `gw_paper_f32_init`. Opaque.
+#[repr(C, align(64))]
+pub struct GwPaperEstimatorF32 {
+    opaque: [u8; GW_PAPER_F32_ESTIMATOR_SIZE],
+}
+
+/// The coupled estimator with its 12 surfaces in single precision (the basis and the
+/// surface sums in `float`; the inversion and the envelope test in `double`): a
+/// fixed-size object the caller owns (27072 bytes), made from an initialized
+/// `GwCoupledEstimator` by `gw_coupled_f32_init`. Opaque.
+#[repr(C, align(64))]
+pub struct GwCoupledEstimatorF32 {
+    opaque: [u8; GW_COUPLED_F32_ESTIMATOR_SIZE],
+}
+
 /// What the extended coupled model is given beyond the telemetry: the rate about the
 /// spin axis omega_cz (rad/s) when `has_omega_z` is 1, and the case's angular
 /// acceleration (rad/s^2) when `has_omega_dot` is 1 (0: taken as 0, a steady rate).
@@ -282,6 +344,8 @@ pub struct GwAux {
 }
 
 const MAGIC_EXTENDED: u64 = u64::from_le_bytes(*b"gwextnd1");
+const MAGIC_PAPER_F32: u64 = u64::from_le_bytes(*b"gwpapf32");
+const MAGIC_COUPLED_F32: u64 = u64::from_le_bytes(*b"gwcouf32");
 const MAGIC_PAPER: u64 = u64::from_le_bytes(*b"gwpaper1");
 const MAGIC_COUPLED: u64 = u64::from_le_bytes(*b"gwcoupl1");
 
@@ -305,6 +369,18 @@ const _: () = {
     assert!(size_of::<Slot<ExtendedCoupled>>() > GW_EXTENDED_ESTIMATOR_SIZE - GW_ESTIMATOR_ALIGN);
     assert!(align_of::<Slot<ExtendedCoupled>>() <= align_of::<GwExtendedEstimator>());
     assert!(size_of::<GwExtendedEstimator>() == GW_EXTENDED_ESTIMATOR_SIZE);
+    assert!(size_of::<Slot<PaperEstimatorF32>>() <= GW_PAPER_F32_ESTIMATOR_SIZE);
+    assert!(
+        size_of::<Slot<PaperEstimatorF32>>() > GW_PAPER_F32_ESTIMATOR_SIZE - GW_ESTIMATOR_ALIGN
+    );
+    assert!(align_of::<Slot<PaperEstimatorF32>>() <= align_of::<GwPaperEstimatorF32>());
+    assert!(size_of::<GwPaperEstimatorF32>() == GW_PAPER_F32_ESTIMATOR_SIZE);
+    assert!(size_of::<Slot<CoupledEstimatorF32>>() <= GW_COUPLED_F32_ESTIMATOR_SIZE);
+    assert!(
+        size_of::<Slot<CoupledEstimatorF32>>() > GW_COUPLED_F32_ESTIMATOR_SIZE - GW_ESTIMATOR_ALIGN
+    );
+    assert!(align_of::<Slot<CoupledEstimatorF32>>() <= align_of::<GwCoupledEstimatorF32>());
+    assert!(size_of::<GwCoupledEstimatorF32>() == GW_COUPLED_F32_ESTIMATOR_SIZE);
     assert!(align_of::<GwPaperEstimator>() == GW_ESTIMATOR_ALIGN);
     assert!(align_of::<GwCoupledEstimator>() == GW_ESTIMATOR_ALIGN);
 };
@@ -325,6 +401,14 @@ impl Storage for GwExtendedEstimator {
 impl Storage for GwCoupledEstimator {
     type Est = CoupledEstimator;
     const MAGIC: u64 = MAGIC_COUPLED;
+}
+impl Storage for GwPaperEstimatorF32 {
+    type Est = PaperEstimatorF32;
+    const MAGIC: u64 = MAGIC_PAPER_F32;
+}
+impl Storage for GwCoupledEstimatorF32 {
+    type Est = CoupledEstimatorF32;
+    const MAGIC: u64 = MAGIC_COUPLED_F32;
 }
 
 /// `p` is a multiple of `align` (a power of two).
@@ -826,7 +910,7 @@ pub extern "C" fn gw_error_message(code: i32) -> *const c_char {
         GW_ERR_NOT_INITIALIZED => b"the estimator object was never successfully initialized\0",
         GW_ERR_LENGTH => b"the batch is too long to address\0",
         GW_ERR_OVERLAP => b"an output array overlaps an input array or another output array\0",
-        GW_ERR_ARGUMENT => b"a text argument is not valid UTF-8\0",
+        GW_ERR_ARGUMENT => b"an argument is invalid (a path not valid UTF-8, an unknown option, an aux input the model has no terms for)\0",
         GW_ERR_IO => b"the model file cannot be read\0",
         GW_ERR_PARSE => b"not a valid model file\0",
         GW_ERR_FORMAT_VERSION => b"the model file's format_version is not supported\0",
@@ -1109,6 +1193,215 @@ pub unsafe extern "C" fn gw_extended_estimate(
         unsafe { out.write(rate(&e)) };
         Ok(())
     })
+}
+
+// ------------------------------------------------------------------ exported: f32
+
+/// The library's size in bytes of an object (`GW_OBJECT_*`), 0 for an unknown one:
+/// for a start-up check of every object's size beside `gw_abi_check`.
+#[no_mangle]
+pub extern "C" fn gw_object_size(object: i32) -> usize {
+    match object {
+        GW_OBJECT_PAPER => GW_PAPER_ESTIMATOR_SIZE,
+        GW_OBJECT_COUPLED => GW_COUPLED_ESTIMATOR_SIZE,
+        GW_OBJECT_EXTENDED => GW_EXTENDED_ESTIMATOR_SIZE,
+        GW_OBJECT_PAPER_F32 => GW_PAPER_F32_ESTIMATOR_SIZE,
+        GW_OBJECT_COUPLED_F32 => GW_COUPLED_F32_ESTIMATOR_SIZE,
+        _ => 0,
+    }
+}
+
+/// Builds the single-precision form of an initialized `GwPaperEstimator` in `out`
+/// (in place; `src` is only read, and may be discarded afterwards): weights, biases
+/// and centres rounded to `float`, the last step as `final_step` says
+/// (`GW_FINAL_F32` or `GW_FINAL_F64`). `GW_ERR_NOT_INITIALIZED` for an uninitialized
+/// `src`, `GW_ERR_ARGUMENT` for another `final_step`, `GW_ERR_OVERLAP` when the two
+/// objects overlap; on error `out` is left uninitialized. Stack: well under 2 kB.
+///
+/// # Safety
+/// `out` points to a writable `GwPaperEstimatorF32`, `src` to a `GwPaperEstimator`
+/// (or either is NULL: `GW_ERR_NULL`).
+#[no_mangle]
+pub unsafe extern "C" fn gw_paper_f32_init(
+    out: *mut GwPaperEstimatorF32,
+    src: *const GwPaperEstimator,
+    final_step: i32,
+) -> i32 {
+    unsafe {
+        init_f32(out, src, |slot, e| {
+            let step = match final_step {
+                GW_FINAL_F32 => FinalStep::F32,
+                GW_FINAL_F64 => FinalStep::F64,
+                _ => return Err(GW_ERR_ARGUMENT),
+            };
+            PaperEstimatorF32::init_in_place(slot, e, step);
+            Ok(())
+        })
+    }
+}
+
+/// Builds the single-precision form of an initialized `GwCoupledEstimator` in `out`
+/// (in place; `src` is only read): the 12 surfaces rounded to `float`. Errors as
+/// `gw_paper_f32_init`.
+///
+/// # Safety
+/// `out` points to a writable `GwCoupledEstimatorF32`, `src` to a `GwCoupledEstimator`
+/// (or either is NULL).
+#[no_mangle]
+pub unsafe extern "C" fn gw_coupled_f32_init(
+    out: *mut GwCoupledEstimatorF32,
+    src: *const GwCoupledEstimator,
+) -> i32 {
+    unsafe {
+        init_f32(out, src, |slot, e| {
+            CoupledEstimatorF32::init_in_place(slot, e);
+            Ok(())
+        })
+    }
+}
+
+/// # Safety
+/// As `gw_paper_f32_init`.
+unsafe fn init_f32<D: Storage, S: Storage>(
+    out: *mut D,
+    src: *const S,
+    build: impl FnOnce(&mut MaybeUninit<D::Est>, &S::Est) -> Result<(), i32>,
+) -> i32 {
+    guard(|| {
+        if out.is_null() {
+            return Err(GW_ERR_NULL);
+        }
+        if !aligned(out) {
+            return Err(GW_ERR_ALIGNMENT);
+        }
+        if overlap(span(out.cast_const(), 1), span(src, 1)) {
+            return Err(GW_ERR_OVERLAP);
+        }
+        unsafe { invalidate(out) };
+        let e = unsafe { estimator(src) }?;
+        build(unsafe { slot_of(out) }, e)?;
+        unsafe { mark(out) };
+        Ok(())
+    })
+}
+
+fn telemetry_f32(t: &GwTelemetryF32) -> Telemetry {
+    Telemetry {
+        phi_x: f64::from(t.phi_x),
+        phi_y: f64::from(t.phi_y),
+        omega_s: f64::from(t.omega_s),
+        i_x: f64::from(t.i_x),
+        i_y: f64::from(t.i_y),
+    }
+}
+
+fn rate_f32(e: &RateEstimate) -> GwRateF32 {
+    GwRateF32 {
+        omega_cx: e.omega_cx as f32,
+        omega_cy: e.omega_cy as f32,
+        in_envelope: u8::from(e.in_envelope),
+        flags: e.flags.bits(),
+    }
+}
+
+/// An estimator that estimates from `f64` telemetry (the single-precision forms).
+trait EstimateOne {
+    fn one(&self, t: &Telemetry) -> RateEstimate;
+}
+impl EstimateOne for PaperEstimatorF32 {
+    #[inline(always)]
+    fn one(&self, t: &Telemetry) -> RateEstimate {
+        self.estimate(t)
+    }
+}
+impl EstimateOne for CoupledEstimatorF32 {
+    #[inline(always)]
+    fn one(&self, t: &Telemetry) -> RateEstimate {
+        self.estimate(t)
+    }
+}
+
+/// # Safety
+/// As the exported f32 row-batch functions (`n` is 1 for the single estimates).
+unsafe fn estimate_rows_f32<S: Storage<Est: EstimateOne>>(
+    obj: *const S,
+    input: *const GwTelemetryF32,
+    out: *mut GwRateF32,
+    n: usize,
+) -> i32 {
+    guard(|| {
+        let est = unsafe { estimator(obj) }?;
+        let input = unsafe { slice(input, n) }?;
+        let o = unsafe { slice(out.cast_const(), n) }?;
+        if n > 0 && overlap(span(input.as_ptr(), n), span(o.as_ptr(), n)) {
+            return Err(GW_ERR_OVERLAP);
+        }
+        // SAFETY: checked above: non-NULL, aligned, addressable, not overlapping.
+        let out = unsafe { core::slice::from_raw_parts_mut(out, n) };
+        for (d, s) in out.iter_mut().zip(input) {
+            *d = rate_f32(&est.one(&telemetry_f32(s)));
+        }
+        Ok(())
+    })
+}
+
+/// One estimate of Eq. (28) with the single-precision networks, from and to `float`:
+/// the telemetry widened to `double` exactly, the envelope test (and with
+/// `GW_FINAL_F64` the last step) in `double`, the rates rounded to `float` (exact with
+/// `GW_FINAL_F32`). The loss against `gw_paper_estimate` is in docs/capi.md.
+///
+/// # Safety
+/// As `gw_paper_estimate`, for a `GwPaperEstimatorF32`, `GwTelemetryF32`, `GwRateF32`.
+#[no_mangle]
+pub unsafe extern "C" fn gw_paper_f32_estimate(
+    est: *const GwPaperEstimatorF32,
+    t: *const GwTelemetryF32,
+    out: *mut GwRateF32,
+) -> i32 {
+    unsafe { estimate_rows_f32(est, t, out, 1) }
+}
+
+/// A batch of `n` rows in single precision (the same bits as one
+/// `gw_paper_f32_estimate` per row). `out` must not overlap `input`.
+///
+/// # Safety
+/// `input` is readable and `out` writable for `n` elements (NULL only when `n` is 0).
+#[no_mangle]
+pub unsafe extern "C" fn gw_paper_f32_estimate_rows(
+    est: *const GwPaperEstimatorF32,
+    input: *const GwTelemetryF32,
+    out: *mut GwRateF32,
+    n: usize,
+) -> i32 {
+    unsafe { estimate_rows_f32(est, input, out, n) }
+}
+
+/// One estimate of the coupled model with single-precision surfaces, from and to
+/// `float` (as `gw_paper_f32_estimate`; the inversion in `double`).
+///
+/// # Safety
+/// As `gw_paper_f32_estimate`, for a `GwCoupledEstimatorF32`.
+#[no_mangle]
+pub unsafe extern "C" fn gw_coupled_f32_estimate(
+    est: *const GwCoupledEstimatorF32,
+    t: *const GwTelemetryF32,
+    out: *mut GwRateF32,
+) -> i32 {
+    unsafe { estimate_rows_f32(est, t, out, 1) }
+}
+
+/// A batch of `n` rows; as `gw_paper_f32_estimate_rows`.
+///
+/// # Safety
+/// As `gw_paper_f32_estimate_rows`.
+#[no_mangle]
+pub unsafe extern "C" fn gw_coupled_f32_estimate_rows(
+    est: *const GwCoupledEstimatorF32,
+    input: *const GwTelemetryF32,
+    out: *mut GwRateF32,
+    n: usize,
+) -> i32 {
+    unsafe { estimate_rows_f32(est, input, out, n) }
 }
 
 // ------------------------------------------------------------------ file loading

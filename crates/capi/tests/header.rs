@@ -11,6 +11,8 @@ fn misra_suffixes(h: &str) -> String {
         "GW_PAPER_ESTIMATOR_SIZE",
         "GW_COUPLED_ESTIMATOR_SIZE",
         "GW_EXTENDED_ESTIMATOR_SIZE",
+        "GW_PAPER_F32_ESTIMATOR_SIZE",
+        "GW_COUPLED_F32_ESTIMATOR_SIZE",
         "GW_ESTIMATOR_ALIGN",
     ];
     let mut out = String::with_capacity(h.len() + 64);
@@ -73,6 +75,8 @@ fn committed_header_is_up_to_date() {
         "#define GW_FLAG_TILT 1U",
         "#define GW_VERSION_MAJOR 0U",
         "gw_abi_check",
+        "gw_paper_f32_estimate",
+        "#define GW_PAPER_F32_ESTIMATOR_SIZE 2304U",
         "GW_ALIGNED(64)",
     ] {
         assert!(fresh.contains(item), "header lacks `{item}`");

@@ -72,10 +72,49 @@ fn estimates_do_not_allocate() {
         omega_cy: cy.as_mut_ptr(),
         flags: fl.as_mut_ptr(),
     };
+    let p32 = Obj::<GwPaperEstimatorF32>::new();
+    let c32 = Obj::<GwCoupledEstimatorF32>::new();
+    let t32: Vec<GwTelemetryF32> = t
+        .iter()
+        .map(|t| GwTelemetryF32 {
+            phi_x: t.phi_x as f32,
+            phi_y: t.phi_y as f32,
+            omega_s: t.omega_s as f32,
+            i_x: t.i_x as f32,
+            i_y: t.i_y as f32,
+        })
+        .collect();
+    let mut r32 = vec![GwRateF32::default(); t.len()];
     // warm-up (one-time CPU feature detection), then count
     unsafe { gw_paper_estimate(paper.ptr(), &t[0], &mut r[0]) };
+    unsafe { gw_coupled_f32_init(c32.mut_ptr(), coupled.ptr()) };
+    unsafe { gw_coupled_f32_estimate(c32.ptr(), &t32[0], &mut r32[0]) };
     let before = ALLOCS.load(Ordering::SeqCst);
     unsafe {
+        // the single-precision forms: made and used without allocating
+        assert_eq!(
+            gw_paper_f32_init(p32.mut_ptr(), paper.ptr(), GW_FINAL_F32),
+            GW_OK
+        );
+        assert_eq!(gw_coupled_f32_init(c32.mut_ptr(), coupled.ptr()), GW_OK);
+        for k in 0..t.len() {
+            assert_eq!(
+                gw_paper_f32_estimate(p32.ptr(), &t32[k], &mut r32[k]),
+                GW_OK
+            );
+            assert_eq!(
+                gw_coupled_f32_estimate(c32.ptr(), &t32[k], &mut r32[k]),
+                GW_OK
+            );
+        }
+        assert_eq!(
+            gw_paper_f32_estimate_rows(p32.ptr(), t32.as_ptr(), r32.as_mut_ptr(), t.len()),
+            GW_OK
+        );
+        assert_eq!(
+            gw_coupled_f32_estimate_rows(c32.ptr(), t32.as_ptr(), r32.as_mut_ptr(), t.len()),
+            GW_OK
+        );
         for k in 0..t.len() {
             assert_eq!(gw_paper_estimate(paper.ptr(), &t[k], &mut r[k]), GW_OK);
             assert_eq!(gw_coupled_estimate(coupled.ptr(), &t[k], &mut r[k]), GW_OK);

@@ -141,6 +141,38 @@ fn every_init_load_and_estimate_call_stays_within_its_stated_stack() {
             "gw_coupled_estimate: {}",
             top - low2
         );
+        // the single-precision form, made from the initialized object
+        let obj32 = Obj::<GwCoupledEstimatorF32>::new();
+        paint(top);
+        let rc3 = unsafe { gw_coupled_f32_init(obj32.mut_ptr(), obj.ptr()) };
+        let low3 = lowest_touched(top);
+        let t32 = GwTelemetryF32 {
+            phi_x: tel.phi_x as f32,
+            phi_y: tel.phi_y as f32,
+            omega_s: tel.omega_s as f32,
+            i_x: tel.i_x as f32,
+            i_y: tel.i_y as f32,
+        };
+        let mut r32 = GwRateF32::default();
+        paint(top);
+        let rc4 = unsafe { gw_coupled_f32_estimate(obj32.ptr(), &t32, &mut r32) };
+        let low4 = lowest_touched(top);
+        eprintln!(
+            "gw_coupled_f32_init: {} bytes, gw_coupled_f32_estimate: {} bytes",
+            top - low3,
+            top - low4
+        );
+        assert!(rc3 == GW_OK && rc4 == GW_OK);
+        assert!(
+            top - low3 <= 2 * 1024,
+            "gw_coupled_f32_init: {}",
+            top - low3
+        );
+        assert!(
+            top - low4 <= 6 * 1024,
+            "gw_coupled_f32_estimate: {}",
+            top - low4
+        );
         if rc == GW_OK {
             (top - low) as i32
         } else {
@@ -228,6 +260,33 @@ fn every_init_load_and_estimate_call_stays_within_its_stated_stack() {
             top - low3
         );
         assert!(rc2 == GW_OK && rc3 == GW_OK);
+        let obj32 = Obj::<GwPaperEstimatorF32>::new();
+        paint(top);
+        let rc4 = unsafe { gw_paper_f32_init(obj32.mut_ptr(), obj.ptr(), GW_FINAL_F64) };
+        let low4 = lowest_touched(top);
+        let t32 = GwTelemetryF32 {
+            phi_x: tel[0].phi_x as f32,
+            phi_y: tel[0].phi_y as f32,
+            omega_s: tel[0].omega_s as f32,
+            i_x: tel[0].i_x as f32,
+            i_y: tel[0].i_y as f32,
+        };
+        let mut r32 = GwRateF32::default();
+        paint(top);
+        let rc5 = unsafe { gw_paper_f32_estimate(obj32.ptr(), &t32, &mut r32) };
+        let low5 = lowest_touched(top);
+        eprintln!(
+            "gw_paper_f32_init: {} bytes, gw_paper_f32_estimate: {} bytes",
+            top - low4,
+            top - low5
+        );
+        assert!(rc4 == GW_OK && rc5 == GW_OK);
+        assert!(top - low4 <= 2 * 1024, "gw_paper_f32_init: {}", top - low4);
+        assert!(
+            top - low5 <= 3 * 1024,
+            "gw_paper_f32_estimate: {}",
+            top - low5
+        );
         assert!(top - low2 <= 3 * 1024, "gw_paper_estimate: {}", top - low2);
         assert!(
             top - low3 <= 8 * 1024,

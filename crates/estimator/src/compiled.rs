@@ -192,9 +192,8 @@ pub(crate) struct LaneParts {
     pub v: f64,
 }
 
-/// The compiled values, by lane and by network.
-pub(crate) struct Parts {
-    pub lanes: [LaneParts; MAX_LANES],
+/// The compiled values by network (without the lanes, see [`PaperEstimator::lane`]).
+pub(crate) struct Heads {
     pub c_in: [[f64; N_INPUTS]; 4],
     pub b2: [f64; 4],
     pub h: [f64; 4],
@@ -202,6 +201,9 @@ pub(crate) struct Parts {
     pub base_t: [[f64; 4]; N_BASE],
     pub has_baseline: bool,
 }
+
+/// Lanes of the compiled form (every chunk's, padding included).
+pub(crate) const N_LANES: usize = MAX_LANES;
 
 /// The lane of hidden neuron `j` of network `m` (Eq. 26 order): neuron-major, so that
 /// the four networks' partial sums are vertical additions.
@@ -489,17 +491,20 @@ impl PaperEstimator {
         }
     }
 
-    /// The compiled values (for the `f32` form of [`crate::single`]).
-    pub(crate) fn parts(&self) -> Parts {
-        Parts {
-            lanes: core::array::from_fn(|l| {
-                let (ch, k) = (&self.chunks[l / CHUNK], l % CHUNK);
-                LaneParts {
-                    w: [ch.w[0][k], ch.w[1][k], ch.w[2][k]],
-                    b: ch.b[k],
-                    v: ch.v[k],
-                }
-            }),
+    /// The compiled values of lane `l < N_LANES` (for the `f32` form of
+    /// [`crate::single`]).
+    pub(crate) fn lane(&self, l: usize) -> LaneParts {
+        let (ch, k) = (&self.chunks[(l / CHUNK) % MAX_CHUNKS], l % CHUNK);
+        LaneParts {
+            w: [ch.w[0][k], ch.w[1][k], ch.w[2][k]],
+            b: ch.b[k],
+            v: ch.v[k],
+        }
+    }
+
+    /// The compiled values by network (for the `f32` form of [`crate::single`]).
+    pub(crate) fn heads(&self) -> Heads {
+        Heads {
             c_in: core::array::from_fn(|m| self.heads[m].c_in),
             b2: self.head_v.b2,
             h: self.head_v.h,

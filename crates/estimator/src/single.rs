@@ -116,38 +116,59 @@ impl PaperEstimatorF32 {
     /// The `f32` form of a compiled estimator: weights, biases and centres rounded to
     /// `f32` (the input gains stay folded into the weights, as in `f64`).
     pub fn new(e: &PaperEstimator, final_step: FinalStep) -> PaperEstimatorF32 {
-        let parts = e.parts();
-        let mut chunks = [ChunkF32::default(); MAX_CHUNKS_F32];
+        let mut slot = core::mem::MaybeUninit::uninit();
+        Self::init_in_place(&mut slot, e, final_step);
+        // SAFETY: `init_in_place` initialized it.
+        unsafe { slot.assume_init() }
+    }
+
+    /// As [`PaperEstimatorF32::new`], built in the caller's storage (no copy of the
+    /// object on the stack: for a flight processor's small stacks).
+    pub fn init_in_place<'a>(
+        slot: &'a mut core::mem::MaybeUninit<PaperEstimatorF32>,
+        e: &PaperEstimator,
+        final_step: FinalStep,
+    ) -> &'a mut PaperEstimatorF32 {
+        let p = slot.as_mut_ptr();
+        let hd = e.heads();
+        // SAFETY: every field is written before the reference is made; the chunks with
+        // zero bytes first (+0.0 in every f32), then lane by lane.
+        let o = unsafe {
+            core::ptr::addr_of_mut!((*p).chunks).write_bytes(0, 1);
+            core::ptr::addr_of_mut!((*p).n_chunks).write(0);
+            core::ptr::addr_of_mut!((*p).c_in).write(core::array::from_fn(|i| {
+                core::array::from_fn(|m| hd.c_in[m][i] as f32)
+            }));
+            core::ptr::addr_of_mut!((*p).b2).write(core::array::from_fn(|m| hd.b2[m] as f32));
+            core::ptr::addr_of_mut!((*p).h).write(hd.h);
+            core::ptr::addr_of_mut!((*p).c).write(hd.c);
+            core::ptr::addr_of_mut!((*p).base_t).write(hd.base_t);
+            core::ptr::addr_of_mut!((*p).base_t32).write(core::array::from_fn(|j| {
+                core::array::from_fn(|m| hd.base_t[j][m] as f32)
+            }));
+            core::ptr::addr_of_mut!((*p).h32).write(core::array::from_fn(|m| hd.h[m] as f32));
+            core::ptr::addr_of_mut!((*p).c32).write(core::array::from_fn(|m| hd.c[m] as f32));
+            core::ptr::addr_of_mut!((*p).has_baseline).write(hd.has_baseline);
+            core::ptr::addr_of_mut!((*p).final_step).write(final_step);
+            core::ptr::addr_of_mut!((*p).envelope).write(*e.envelope_check());
+            &mut *p
+        };
         let mut n_lanes = 0;
-        for (l, lane) in parts.lanes.iter().enumerate() {
-            let (ch, k) = (l / CHUNK_F32, l % CHUNK_F32);
-            if ch >= MAX_CHUNKS_F32 {
-                break;
-            }
+        for l in 0..crate::compiled::N_LANES.min(MAX_CHUNKS_F32 * CHUNK_F32) {
+            let lane = e.lane(l);
+            let ch = &mut o.chunks[l / CHUNK_F32];
+            let k = l % CHUNK_F32;
             for i in 0..3 {
-                chunks[ch].w[i][k] = lane.w[i] as f32;
+                ch.w[i][k] = lane.w[i] as f32;
             }
-            chunks[ch].b[k] = lane.b as f32;
-            chunks[ch].v[k] = lane.v as f32;
+            ch.b[k] = lane.b as f32;
+            ch.v[k] = lane.v as f32;
             if lane.v != 0.0 || lane.w != [0.0; 3] || lane.b != 0.0 {
                 n_lanes = l + 1;
             }
         }
-        PaperEstimatorF32 {
-            chunks,
-            n_chunks: n_lanes.div_ceil(CHUNK_F32),
-            c_in: core::array::from_fn(|i| core::array::from_fn(|m| parts.c_in[m][i] as f32)),
-            b2: core::array::from_fn(|m| parts.b2[m] as f32),
-            h: parts.h,
-            c: parts.c,
-            base_t: parts.base_t,
-            base_t32: core::array::from_fn(|j| core::array::from_fn(|m| parts.base_t[j][m] as f32)),
-            h32: core::array::from_fn(|m| parts.h[m] as f32),
-            c32: core::array::from_fn(|m| parts.c[m] as f32),
-            has_baseline: parts.has_baseline,
-            final_step,
-            envelope: *e.envelope_check(),
-        }
+        o.n_chunks = n_lanes.div_ceil(CHUNK_F32);
+        o
     }
 
     /// ȳ of the four networks (purelin output before un-mapping), in `f32`.
