@@ -524,11 +524,28 @@ impl core::fmt::Write for MsgBuf {
     }
 }
 
-/// Writes `msg` into the caller's buffer and returns `code`.
+/// Writes `msg` into the caller's buffer and returns `code`. With the `no-messages`
+/// feature the buffer gets the code's static text (`gw_error_message`) instead, so that
+/// the formatting of the detailed messages (core's float formatting among it) is left
+/// out of the build.
 fn fail(err: *mut c_char, err_len: usize, code: i32, msg: impl core::fmt::Display) -> i32 {
     let mut b = MsgBuf::new(err, err_len);
+    #[cfg(not(feature = "no-messages"))]
     let _ = write!(b, "{msg}");
+    #[cfg(feature = "no-messages")]
+    {
+        let _ = &msg;
+        let _ = b.write_str(message(code));
+    }
     code
+}
+
+/// The static text of `code` without its NUL.
+#[cfg(feature = "no-messages")]
+fn message(code: i32) -> &'static str {
+    // SAFETY: `gw_error_message` returns a static NUL-terminated ASCII string.
+    let c = unsafe { core::ffi::CStr::from_ptr(gw_error_message(code)) };
+    c.to_str().unwrap_or("")
 }
 
 /// A slice from a C pointer and length (NULL allowed for length 0).
