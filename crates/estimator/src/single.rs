@@ -28,9 +28,44 @@ pub(crate) fn madd32(a: f32, b: f32, c: f32) -> f32 {
     {
         a.mul_add(b, c)
     }
-    #[cfg(all(not(feature = "std"), feature = "fma"))]
+    #[cfg(all(
+        not(feature = "std"),
+        feature = "fma",
+        not(all(feature = "arm-vfma", target_arch = "arm"))
+    ))]
     {
         libm::fmaf(a, b, c)
+    }
+    #[cfg(all(
+        not(feature = "std"),
+        feature = "fma",
+        feature = "arm-vfma",
+        target_arch = "arm"
+    ))]
+    {
+        // the FPU's fused multiply-add (VFPv4 and later: Cortex-M4F, M7, M33): one
+        // rounding, the bits of `fmaf`
+        // (the operands pass through core registers: the `sreg` class needs a target
+        // feature that would also allow double-precision instructions)
+        let d: u32;
+        // SAFETY: register-only FPU instructions; the s registers used are declared.
+        unsafe {
+            core::arch::asm!(
+                "vmov s14, r1",
+                "vmov s15, r2",
+                "vmov s13, r0",
+                "vfma.f32 s13, s14, s15",
+                "vmov r0, s13",
+                in("r1") a.to_bits(),
+                in("r2") b.to_bits(),
+                inout("r0") c.to_bits() => d,
+                out("s13") _,
+                out("s14") _,
+                out("s15") _,
+                options(pure, nomem, nostack)
+            )
+        };
+        f32::from_bits(d)
     }
     #[cfg(all(not(feature = "std"), not(feature = "fma")))]
     {
