@@ -4,6 +4,8 @@
 #                  mps2-an386: every rate of the paper, coupled and f32 paths compared
 #                  with the host's bit for bit; SysTick ticks under -icount (time is
 #                  instructions there: 40 per tick, the calibration line says so)
+#                  and the entry points' worst-case stack read from the image's
+#                  disassembly (stack.py; needs llvm-objdump)
 #   run.sh sizes   link the image per configuration and print its sections (flash)
 # Needs the target (rustup target add thumbv7em-none-eabihf) and, for check,
 # qemu-system-arm.
@@ -34,7 +36,7 @@ case "${1:-check}" in
 check)
     cargo build --release --quiet --features f32 2>&1 | grep -v 'dropping unsupported crate type' || true
     test -x "$elf"
-    out="$(timeout 300 qemu-system-arm -M mps2-an386 -nographic -semihosting -icount shift=0 -kernel "$elf")" && rc=0 || rc=$?
+    out="$(timeout 300 qemu-system-arm -M mps2-an386 -nographic -semihosting -icount shift=0 -kernel "$elf" 2>&1 </dev/null)" && rc=0 || rc=$?
     printf '%s\n' "$out"
     if [ "$rc" -ne 0 ]; then
         echo "firmware: the emulated run failed (exit $rc)" >&2
@@ -43,6 +45,18 @@ check)
     # every path reported, every row identical
     test "$(printf '%s\n' "$out" | grep -c ' 64/64 rows bit-identical')" -eq 4
     echo "firmware: 4 paths, 64/64 rows each, bit-identical on the emulated Cortex-M4F"
+    # the entry points' worst-case stack from the image's disassembly (bounds in bytes)
+    objdump="$(command -v llvm-objdump || ls "$(rustc --print sysroot)"/lib/rustlib/*/bin/llvm-objdump 2>/dev/null | head -n 1 || true)"
+    if [ -n "$objdump" ]; then
+        "$objdump" -d --no-show-raw-insn "$elf" >"$CARGO_TARGET_DIR/firmware.dis"
+        python3 stack.py "$elf" "$CARGO_TARGET_DIR/firmware.dis" \
+            gw_paper_init=8192 gw_coupled_init=4096 gw_paper_estimate=2048 \
+            gw_coupled_estimate=3072 gw_paper_estimate_rows=8192 gw_coupled_estimate_rows=8192 \
+            gw_paper_f32_init=2048 gw_coupled_f32_init=2048 gw_paper_f32_estimate=2048 \
+            gw_coupled_f32_estimate=2048
+    else
+        echo "firmware: no llvm-objdump here; the stack analysis is skipped"
+    fi
     ;;
 sizes)
     printf '| configuration | .text | .rodata | .data | .bss |\n|---|---|---|---|---|\n'

@@ -228,6 +228,28 @@ fn report<R>(
     }
 }
 
+/// Every entry point kept as a function of its own in the image (with `check`), for the
+/// stack analysis of run.sh (stack.py) beside the inlined copies `run` calls.
+#[cfg(feature = "check")]
+struct Entries([*const (); 10]);
+// SAFETY: addresses only, never called through.
+#[cfg(feature = "check")]
+unsafe impl Sync for Entries {}
+#[cfg(feature = "check")]
+#[used]
+static ENTRIES: Entries = Entries([
+    gw_paper_init as *const (),
+    gw_coupled_init as *const (),
+    gw_paper_estimate as *const (),
+    gw_coupled_estimate as *const (),
+    gw_paper_estimate_rows as *const (),
+    gw_coupled_estimate_rows as *const (),
+    gw_paper_f32_init as *const (),
+    gw_coupled_f32_init as *const (),
+    gw_paper_f32_estimate as *const (),
+    gw_coupled_f32_estimate as *const (),
+]);
+
 static mut PAPER: MaybeUninit<GwPaperEstimator> = MaybeUninit::uninit();
 static mut COUPLED: MaybeUninit<GwCoupledEstimator> = MaybeUninit::uninit();
 #[cfg(feature = "f32")]
