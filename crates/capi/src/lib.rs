@@ -18,7 +18,8 @@
 //!
 //! # Guarantees
 //! * No allocation on the estimate path (tested with a counting allocator). Loading a
-//!   file allocates while it parses, and frees it all before returning.
+//!   file allocates while it parses (on a stack segment of its own, mapped for the
+//!   call), and frees it all before returning.
 //! * No panic crosses the boundary. In `std` builds every exported function runs its
 //!   body under `catch_unwind` and returns `GW_ERR_PANIC` if anything panicked (a bug:
 //!   no input is known to cause one). `no_std` builds cannot catch: there the code is
