@@ -40,7 +40,7 @@ pub struct ConditionFit {
 }
 
 /// Groups raw rows by exact condition, in order of first appearance.
-fn group(raw: &RawData) -> Vec<(usize, Vec<usize>)> {
+pub(crate) fn group(raw: &RawData) -> Vec<(usize, Vec<usize>)> {
     let mut order: Vec<(usize, Vec<usize>)> = Vec::new();
     let mut index: BTreeMap<(u64, u64, u64), usize> = BTreeMap::new();
     for (r, row) in raw.rows.iter().enumerate() {

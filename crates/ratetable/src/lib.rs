@@ -38,6 +38,7 @@
 
 pub mod campaign;
 pub mod coupled;
+pub mod coupled_accuracy;
 pub mod diagnostics;
 pub mod error;
 pub mod fit;

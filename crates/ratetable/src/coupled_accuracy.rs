@@ -1,0 +1,469 @@
+//! What the coupled calibration's data say about its noise, its systematic errors and
+//! its accuracy (beyond the paper; docs/lab.md, docs/coupled.md): the coupled
+//! estimator's counterpart of [`crate::diagnostics`] and of the networks' accuracy
+//! estimate.
+//!
+//! **Diagnostics** ([`diagnose`]), from the per-condition second-order fits of
+//! [`crate::coupled::fit_conditions`] (6 regressors f(ω) = (1, ωx, ωy, ωx², ωy², ωx ωy)
+//! per current, n tests per condition):
+//!
+//! * the residual RMS of i_x and i_y per condition, and the current noise that
+//!   condition alone implies, σ_c² = (SS_x + SS_y) / (2 (n − 6));
+//! * the campaign's current noise pooled over conditions and currents,
+//!   σ̂² = Σ SS / Σ 2 (n − 6) (on a simulated ideal table the form is exact and σ̂ is
+//!   round-off, ~1e-15 A);
+//! * through the coupled estimator, the 1σ rate error that noise implies at each
+//!   condition: with G = (XᵀX)⁻¹ of the condition's design, a current error
+//!   δi_k(ω) = f(ω)ᵀ δc_k has variance σ̂² f(ω)ᵀ G f(ω), and the rate read is off by
+//!   δω = −J(ω)⁻¹ δi (J = ∂i/∂ω), per component σ̂ √(fᵀGf) ‖row of J⁻¹‖, at the corners
+//!   and the axis ends of the rate square ±ω_max (before the surfaces' smoothing over
+//!   the conditions, so a conservative per-condition figure);
+//! * the mount's yaw γ: the table's rate arrives rotated by γ about the spin axis, so
+//!   at zero tilt (where the rate gain is a pure cross-coupling, a_xx = a_yy = 0 on a
+//!   true mount) tan γ = a_xx / a_xy = −a_yy / a_yx; `yaw` is the mean of the two over
+//!   the zero-tilt conditions, the same reading as the paper fit's zero-tilt cross
+//!   slopes ([`crate::diagnostics`]). The coupled estimator reads the rate *vector*,
+//!   so an uncorrected yaw costs |γ| ω_max on the other axis (docs/plan.md).
+//!
+//! **Accuracy estimate** ([`accuracy`]): the worst rate error of the calibrated
+//! estimator, both rates at once over its envelope, as
+//! √(interpolation² + noise² + yaw²):
+//!
+//! * *interpolation*: every condition held out of the Chebyshev surfaces in turn (the
+//!   least-squares leave-one-out identity r_i/(1 − h_i), h the surface fit's hat
+//!   diagonal, κ̂ kept), the held-out condition's own second-order fit taken as its
+//!   truth, its currents inverted through the held-out prediction at the 8 points of
+//!   the rate square. Each such error carries the condition's own noise, of 1σ
+//!   σ̂ √(fᵀGf/(1 − h)) ‖row of J⁻¹‖; an error counts as interpolation only above 5 of
+//!   those σ and then as √(d² − s²); the part is the largest of these, or the pooled
+//!   RMS √(mean(d² − s²)) if that is larger;
+//! * *noise*: a parametric bootstrap: `draws` copies of the raw tests with
+//!   N(0, σ̂²) added to every test's i_x and i_y (seeded), each calibrated again
+//!   exactly as the model was (per-condition fits, surfaces, κ̂'s search), and
+//!   compared with the model on `conditions` random conditions of its envelope with
+//!   both rates uniform in ±ω_max (the model's own currents as the truth): the mean
+//!   over the draws of the worst difference. The chain is linear in the noise apart
+//!   from κ̂, so the difference of a noisy calibration and a noisier one is
+//!   distributed as that of the clean calibration and the noisy one;
+//! * *yaw*: |γ̂| ω_max (zero when the data have no zero-tilt condition).
+//!
+//! What it cannot see: the table-rate scale error and the tilt of the table axis
+//! toward the spin axis are linear in the rate and absorbed into the coefficients
+//! (docs/lab.md, docs/plan.md); [`table_specification`] states what a target needs.
+//!
+//! Randomness: ChaCha8 ([`crate::lab::lab_rng`]) on the given seed, stream
+//! [`BOOTSTRAP_STREAM`] + d for draw d, [`CONDITION_STREAM`] for the evaluation
+//! conditions, drawn serially: a seed fixes every number.
+use crate::coupled::{calibrate, group, ConditionFit, SurfaceSettings};
+use crate::error::RatetableError;
+use crate::lab::lab_rng;
+use crate::raw::RawData;
+use gyrowheel_estimator::coupled::file::CoupledModel;
+use gyrowheel_estimator::coupled::{ChebBasis, Scaling, SecondOrder, MAX_TERMS, N_COEF};
+use gyrowheel_estimator::{RateEstimator, Telemetry};
+use nalgebra::{DMatrix, Matrix2};
+use rand::Rng;
+use rand_distr::{Distribution, Normal};
+use serde::{Deserialize, Serialize};
+
+/// Stream of the bootstrap's current noise (draw d uses this + d).
+pub const BOOTSTRAP_STREAM: u64 = 1 << 62 | 0x100;
+/// Stream of the evaluation conditions.
+pub const CONDITION_STREAM: u64 = 1 << 62 | 0xC0;
+
+/// The diagnostics of one condition of the coupled fit.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct CoupledConditionDiagnostics {
+    pub phi_x: f64,
+    pub phi_y: f64,
+    pub omega_s: f64,
+    /// Tests at this condition.
+    pub n: usize,
+    /// Residual RMS of the fit of i_x and of i_y, A.
+    pub residual_rms: [f64; 2],
+    /// The current noise this condition alone implies, A (NaN when n ≤ 6).
+    pub sigma_current: f64,
+    /// 1σ rate error of this condition's fit from the pooled noise, through the
+    /// coupled estimator, worst over the rate square and the two rates, rad/s.
+    pub rate_sd: f64,
+}
+
+/// The coupled calibration's diagnostics (module documentation).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CoupledDiagnostics {
+    /// Per condition, in the order of [`crate::coupled::fit_conditions`].
+    pub conditions: Vec<CoupledConditionDiagnostics>,
+    /// The current noise pooled over the conditions and both currents, A.
+    pub sigma_current: f64,
+    /// Its degrees of freedom.
+    pub dof: usize,
+    /// Largest and RMS per-condition 1σ rate error, rad/s.
+    pub rate_sd_max: f64,
+    pub rate_sd_rms: f64,
+    /// The largest table rate of the data, rad/s (ω_max).
+    pub rate_max: f64,
+    /// The mount's yaw from the zero-tilt conditions, rad, its standard deviation over
+    /// them, and their number (NaN, NaN, 0 without a zero tilt).
+    pub yaw: f64,
+    pub yaw_sd: f64,
+    pub yaw_conditions: usize,
+    /// What the yaw costs the coupled estimator if not corrected, |γ| ω_max, rad/s
+    /// (0 without a zero tilt).
+    pub yaw_rate_error: f64,
+}
+
+/// The 8 rate points of the square ±ω_max: corners and axis ends.
+fn rate_points(r: f64) -> [[f64; 2]; 8] {
+    [
+        [r, r],
+        [r, -r],
+        [-r, r],
+        [-r, -r],
+        [r, 0.0],
+        [-r, 0.0],
+        [0.0, r],
+        [0.0, -r],
+    ]
+}
+
+fn regressors(w: [f64; 2]) -> [f64; 6] {
+    [1.0, w[0], w[1], w[0] * w[0], w[1] * w[1], w[0] * w[1]]
+}
+
+/// (XᵀX)⁻¹ of one condition's design (columns scaled for the inverse, then unscaled).
+fn design_inverse(raw: &RawData, rows: &[usize]) -> Option<DMatrix<f64>> {
+    let n = rows.len();
+    let mut a = DMatrix::zeros(n, 6);
+    for (k, &r) in rows.iter().enumerate() {
+        let row = raw.rows[r];
+        let w = row.axis.direction() * row.table_rate;
+        for (j, v) in regressors([w.x, w.y]).iter().enumerate() {
+            a[(k, j)] = *v;
+        }
+    }
+    let scale: Vec<f64> = (0..6).map(|j| a.column(j).amax().max(1e-300)).collect();
+    for j in 0..6 {
+        a.column_mut(j).scale_mut(1.0 / scale[j]);
+    }
+    let g = (a.transpose() * &a).try_inverse()?;
+    Some(DMatrix::from_fn(6, 6, |i, j| g[(i, j)] / (scale[i] * scale[j])))
+}
+
+/// Per component, the 1σ rate error of a current error of variance `var` on each
+/// current (independent), through J(ω)⁻¹.
+fn rate_sd_of(m: &SecondOrder, w: [f64; 2], var: f64) -> f64 {
+    let j = m.jacobian(w);
+    let jm = Matrix2::new(j[0][0], j[0][1], j[1][0], j[1][1]);
+    match jm.try_inverse() {
+        Some(inv) => {
+            let r0 = (inv[(0, 0)].powi(2) + inv[(0, 1)].powi(2)).sqrt();
+            let r1 = (inv[(1, 0)].powi(2) + inv[(1, 1)].powi(2)).sqrt();
+            var.max(0.0).sqrt() * r0.max(r1)
+        }
+        None => f64::INFINITY,
+    }
+}
+
+fn quad_form(g: &DMatrix<f64>, f: &[f64; 6]) -> f64 {
+    let mut s = 0.0;
+    for i in 0..6 {
+        for j in 0..6 {
+            s += f[i] * g[(i, j)] * f[j];
+        }
+    }
+    s
+}
+
+/// The diagnostics of a coupled calibration: `raw` its tests and `fits` their
+/// per-condition fits ([`crate::coupled::fit_conditions`] of the same data).
+pub fn diagnose(raw: &RawData, fits: &[ConditionFit]) -> CoupledDiagnostics {
+    let groups = group(raw);
+    let rate_max = raw
+        .rows
+        .iter()
+        .fold(0.0f64, |a, r| a.max(r.table_rate.abs()));
+    let (mut ss, mut dof) = (0.0, 0usize);
+    for f in fits {
+        if f.n_tests > 6 {
+            ss += (f.residual_rms[0].powi(2) + f.residual_rms[1].powi(2)) * f.n_tests as f64;
+            dof += 2 * (f.n_tests - 6);
+        }
+    }
+    let sigma = if dof > 0 {
+        (ss / dof as f64).sqrt()
+    } else {
+        f64::NAN
+    };
+    let pts = rate_points(rate_max);
+    let conditions: Vec<CoupledConditionDiagnostics> = fits
+        .iter()
+        .zip(&groups)
+        .map(|(f, (_, rows))| {
+            let rate_sd = match design_inverse(raw, rows) {
+                Some(g) => pts
+                    .iter()
+                    .map(|&w| rate_sd_of(&f.model, w, sigma * sigma * quad_form(&g, &regressors(w))))
+                    .fold(0.0, f64::max),
+                None => f64::NAN,
+            };
+            let n = f.n_tests;
+            CoupledConditionDiagnostics {
+                phi_x: f.phi_x,
+                phi_y: f.phi_y,
+                omega_s: f.omega_s,
+                n,
+                residual_rms: f.residual_rms,
+                sigma_current: if n > 6 {
+                    ((f.residual_rms[0].powi(2) + f.residual_rms[1].powi(2)) * n as f64
+                        / (2 * (n - 6)) as f64)
+                        .sqrt()
+                } else {
+                    f64::NAN
+                },
+                rate_sd,
+            }
+        })
+        .collect();
+    let sds: Vec<f64> = conditions.iter().map(|c| c.rate_sd).collect();
+    let rate_sd_max = sds.iter().cloned().fold(0.0, f64::max);
+    let rate_sd_rms = (sds.iter().map(|a| a * a).sum::<f64>() / sds.len().max(1) as f64).sqrt();
+    let yaws: Vec<f64> = fits
+        .iter()
+        .filter(|f| f.phi_x == 0.0 && f.phi_y == 0.0)
+        .flat_map(|f| {
+            let c = &f.model.c;
+            [(c[2] / c[4]).atan(), (-c[5] / c[3]).atan()]
+        })
+        .collect();
+    let (yaw, yaw_sd) = if yaws.is_empty() {
+        (f64::NAN, f64::NAN)
+    } else {
+        let m = yaws.iter().sum::<f64>() / yaws.len() as f64;
+        let v = yaws.iter().map(|y| (y - m).powi(2)).sum::<f64>() / (yaws.len().max(2) - 1) as f64;
+        (m, v.sqrt())
+    };
+    CoupledDiagnostics {
+        conditions,
+        sigma_current: sigma,
+        dof,
+        rate_sd_max,
+        rate_sd_rms,
+        rate_max,
+        yaw,
+        yaw_sd,
+        yaw_conditions: yaws.len() / 2,
+        yaw_rate_error: if yaw.is_finite() {
+            yaw.abs() * rate_max
+        } else {
+            0.0
+        },
+    }
+}
+
+/// Settings of the accuracy estimate.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct AccuracySettings {
+    /// Bootstrap draws of the noise part.
+    pub draws: usize,
+    /// Random evaluation conditions of the noise part.
+    pub conditions: usize,
+    /// Seed of the draws and the conditions.
+    pub seed: u64,
+}
+
+impl Default for AccuracySettings {
+    fn default() -> Self {
+        AccuracySettings {
+            draws: 4,
+            conditions: 250,
+            seed: 1,
+        }
+    }
+}
+
+/// The accuracy estimate of a coupled calibration (module documentation), rad/s.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct CoupledAccuracy {
+    /// √(interpolation² + noise² + yaw²).
+    pub estimate: f64,
+    pub interpolation: f64,
+    /// The largest held-out error before the noise was taken out of it.
+    pub interpolation_raw: f64,
+    /// Held-out errors counted as interpolation (above 5 σ of their noise), of all.
+    pub interpolation_significant: usize,
+    pub interpolation_points: usize,
+    pub noise: f64,
+    /// The bootstrap's worst difference per draw: smallest and largest.
+    pub noise_min: f64,
+    pub noise_max: f64,
+    pub yaw: f64,
+    /// The rate range the estimate is for (±ω_max on both axes), rad/s.
+    pub rate_max: f64,
+    pub settings: AccuracySettings,
+}
+
+/// The accuracy estimate of the model `model` calibrated from `raw` (its fits `fits`,
+/// its diagnostics `diag`) with `surfaces`, the settings it was calibrated with.
+pub fn accuracy(
+    raw: &RawData,
+    fits: &[ConditionFit],
+    model: &CoupledModel,
+    surfaces: &SurfaceSettings,
+    diag: &CoupledDiagnostics,
+    s: &AccuracySettings,
+) -> Result<CoupledAccuracy, RatetableError> {
+    let bad = |field: &str, message: String| RatetableError::Settings {
+        field: field.into(),
+        message,
+    };
+    if s.draws == 0 || s.conditions == 0 {
+        return Err(bad(
+            "draws",
+            "the accuracy estimate needs at least one draw and one condition".into(),
+        ));
+    }
+    let path = std::path::Path::new(&model.data);
+    let compile_err = |e: gyrowheel_estimator::coupled::file::CoupledLoadError| {
+        RatetableError::Calibration {
+            path: raw.path.clone(),
+            message: format!("the calibrated model does not compile: {e}"),
+        }
+    };
+    let est = model.compile(path).map_err(compile_err)?;
+    let sigma = if diag.sigma_current.is_finite() {
+        diag.sigma_current
+    } else {
+        0.0
+    };
+    let r = diag.rate_max;
+    let pts = rate_points(r);
+
+    // Interpolation: leave-one-condition-out of the surfaces.
+    let basis = ChebBasis {
+        deg_xy: model.deg_xy,
+        deg_z: model.deg_z,
+    };
+    let probe = Scaling {
+        tilt_max: model.tilt_max,
+        spin_mid: model.spin_mid,
+        spin_half: model.spin_half,
+        kappa: 0.0,
+    };
+    let m = basis.n_terms();
+    let n = fits.len();
+    let mut b = DMatrix::zeros(n, m);
+    let mut terms = vec![0.0; MAX_TERMS];
+    for (i, f) in fits.iter().enumerate() {
+        let (xyz, _) = probe.apply(f.phi_x, f.phi_y, f.omega_s);
+        basis.eval(xyz[0], xyz[1], xyz[2], &mut terms);
+        for j in 0..m {
+            b[(i, j)] = terms[j];
+        }
+    }
+    let svd = b.svd(true, false);
+    let u = svd.u.ok_or_else(|| bad("deg_xy", "surface basis SVD failed".into()))?;
+    let smax = svd.singular_values.max();
+    let keep: Vec<usize> = (0..svd.singular_values.len())
+        .filter(|&j| svd.singular_values[j] > 1e-12 * smax)
+        .collect();
+    let groups = group(raw);
+    let (mut worst, mut worst_raw, mut sig, mut pooled, mut count) = (0.0f64, 0.0f64, 0, 0.0, 0);
+    for (i, f) in fits.iter().enumerate() {
+        let h: f64 = keep.iter().map(|&j| u[(i, j)] * u[(i, j)]).sum();
+        let fitted = est.coefficients(f.phi_x, f.phi_y, f.omega_s);
+        let mut loo = f.model;
+        let lever = 1.0 / (1.0 - h).max(1e-6);
+        for k in 0..N_COEF {
+            loo.c[k] = f.model.c[k] - (f.model.c[k] - fitted.c[k]) * lever;
+        }
+        let g = design_inverse(raw, &groups[i].1);
+        for &w in &pts {
+            let cur = f.model.currents(w);
+            let Some(wh) = loo.invert(cur) else {
+                continue;
+            };
+            let sd = match &g {
+                Some(g) => rate_sd_of(&f.model, w, sigma * sigma * quad_form(g, &regressors(w)) * lever),
+                None => 0.0,
+            };
+            for c in 0..2 {
+                let d = (wh[c] - w[c]).abs();
+                worst_raw = worst_raw.max(d);
+                pooled += d * d - sd * sd;
+                count += 1;
+                if d > 5.0 * sd {
+                    sig += 1;
+                    worst = worst.max((d * d - sd * sd).max(0.0).sqrt());
+                }
+            }
+        }
+    }
+    let pooled_rms = (pooled / count.max(1) as f64).max(0.0).sqrt();
+    let interpolation = worst.max(pooled_rms);
+
+    // Noise: parametric bootstrap.
+    let env = model.envelope;
+    let mut crng = lab_rng(s.seed, CONDITION_STREAM);
+    let mut uni = |lo: f64, hi: f64| lo + (hi - lo) * crng.random::<f64>();
+    let conds: Vec<(Telemetry, [f64; 2])> = (0..s.conditions)
+        .map(|_| {
+            let phi = uni(0.0, env.tilt_max);
+            let lam = uni(env.lambda_min, env.lambda_max);
+            let ws = uni(env.spin_min, env.spin_max);
+            let w = [uni(-r, r), uni(-r, r)];
+            let i = est.coefficients(phi * lam.cos(), phi * lam.sin(), ws).currents(w);
+            (
+                Telemetry {
+                    phi_x: phi * lam.cos(),
+                    phi_y: phi * lam.sin(),
+                    omega_s: ws,
+                    i_x: i[0],
+                    i_y: i[1],
+                },
+                w,
+            )
+        })
+        .collect();
+    let normal = Normal::new(0.0, 1.0).expect("unit normal");
+    let mut per_draw = Vec::with_capacity(s.draws);
+    for d in 0..s.draws {
+        let mut rng = lab_rng(s.seed, BOOTSTRAP_STREAM + d as u64);
+        let mut data = raw.clone();
+        for row in data.rows.iter_mut() {
+            row.i_x += sigma * normal.sample(&mut rng);
+            row.i_y += sigma * normal.sample(&mut rng);
+        }
+        let (m2, _) = calibrate(&data, surfaces, &model.data)?;
+        let e2 = m2.compile(path).map_err(compile_err)?;
+        let mut wd = 0.0f64;
+        for (t, w) in &conds {
+            let e = e2.estimate(t);
+            wd = wd.max((e.omega_cx - w[0]).abs()).max((e.omega_cy - w[1]).abs());
+        }
+        per_draw.push(wd);
+    }
+    let noise = per_draw.iter().sum::<f64>() / per_draw.len() as f64;
+    let yaw = diag.yaw_rate_error;
+    Ok(CoupledAccuracy {
+        estimate: (interpolation.powi(2) + noise.powi(2) + yaw.powi(2)).sqrt(),
+        interpolation,
+        interpolation_raw: worst_raw,
+        interpolation_significant: sig,
+        interpolation_points: count,
+        noise,
+        noise_min: per_draw.iter().cloned().fold(f64::INFINITY, f64::min),
+        noise_max: per_draw.iter().cloned().fold(0.0, f64::max),
+        yaw,
+        rate_max: r,
+        settings: *s,
+    })
+}
+
+/// The table specification a target accuracy `target` (rad/s) needs for the errors
+/// the campaign cannot show (docs/plan.md): the rate scale error s ≤ target/ω_max and
+/// the tilt of the table axis toward the spin axis ε ≤ target/(φ_max ω_max), each
+/// alone taking the whole target. Returns (s, ε).
+pub fn table_specification(target: f64, rate_max: f64, tilt_max: f64) -> (f64, f64) {
+    (target / rate_max, target / (tilt_max * rate_max))
+}

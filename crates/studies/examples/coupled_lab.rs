@@ -1,0 +1,146 @@
+//! The coupled calibration from lab-like campaigns, its accuracy estimate against the
+//! true worst error on units never seen (docs/lab.md, "The coupled estimator from a
+//! lab's campaign").
+//!
+//! `cargo run --release -p gyrowheel-studies --example coupled_lab -- [--units N]
+//! [--unit-seed S] [--seeds 1,2,3] [--sigma 0,1e-6,3e-6] [--yaw G] [--scale S]
+//! [--grid disc|disc:12] [--n-eval N] [--draws D]`
+//!
+//! Per unit (±10 % deviations of the design unit, drawn from the unit seed; `--units 0`
+//! takes the design unit itself), per current noise σ (A per test mean) and seed: the
+//! steady campaign of the grid with tests about x_c, y_c and the diagonal, the lab
+//! errors (`Sigma(σ)`, the mount's yaw, the scale error) on the campaign's seed, the
+//! coupled calibration, its diagnostics and accuracy estimate (seeded with the same
+//! seed), and the true worst error over `n-eval` random conditions of the full disc
+//! with both rates uniform in ±0.05 rad/s (truth: the unit's steady state, seed + 1000).
+use gyrowheel_dynamics::Unit;
+use gyrowheel_ratetable::coupled::{calibrate, SurfaceSettings};
+use gyrowheel_ratetable::coupled_accuracy::{accuracy, diagnose, AccuracySettings};
+use gyrowheel_ratetable::lab::{CurrentNoise, LabErrors, Misalignment};
+use gyrowheel_ratetable::{run_campaign, Axis, CampaignSettings, RawData, Silent, TableRates};
+use gyrowheel_estimator::RateEstimator;
+use gyrowheel_studies::plan::{truth, EstimatorKind, PlanGrid};
+use std::time::Instant;
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let get = |name: &str| -> Option<String> {
+        args.iter()
+            .position(|a| a == name)
+            .and_then(|i| args.get(i + 1).cloned())
+    };
+    let list = |name: &str, default: &str| -> Vec<f64> {
+        get(name)
+            .unwrap_or_else(|| default.into())
+            .split(',')
+            .map(|v| v.parse().expect("number"))
+            .collect()
+    };
+    let n_units: usize = get("--units").map_or(3, |v| v.parse().expect("--units"));
+    let unit_seed: u64 = get("--unit-seed").map_or(777, |v| v.parse().expect("--unit-seed"));
+    let seeds: Vec<u64> = list("--seeds", "1,2,3").iter().map(|&s| s as u64).collect();
+    let sigmas = list("--sigma", "0,1e-6,3e-6,1e-5,3e-5");
+    let yaw: f64 = get("--yaw").map_or(0.0, |v| v.parse().expect("--yaw"));
+    let scale: f64 = get("--scale").map_or(0.0, |v| v.parse().expect("--scale"));
+    let n_eval: usize = get("--n-eval").map_or(250, |v| v.parse().expect("--n-eval"));
+    let draws: usize = get("--draws").map_or(4, |v| v.parse().expect("--draws"));
+    let grid = PlanGrid::parse(&get("--grid").unwrap_or_else(|| "disc".into()))?;
+    let units: Vec<Unit> = if n_units == 0 {
+        vec![Unit::design()]
+    } else {
+        gyrowheel_studies::montecarlo::draw_deviations(n_units, 0.10, unit_seed)
+            .iter()
+            .enumerate()
+            .map(|(i, d)| Unit::with_deviation(&format!("u{i}"), *d))
+            .collect::<Result<_, _>>()?
+    };
+    let surfaces = grid.surfaces();
+    println!(
+        "grid {} (surfaces {}, {}), yaw {yaw}, scale {scale}, {n_eval} conditions, {draws} draws",
+        grid.name(),
+        surfaces.deg_xy,
+        surfaces.deg_z
+    );
+    println!("| unit | sigma (A) | seed | inferred sigma (A) | yaw read (rad) | true max | estimate | interpolation | noise | yaw part | ratio | s |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
+    for unit in &units {
+        for &sigma in &sigmas {
+            for &seed in &seeds {
+                let t0 = Instant::now();
+                let t = truth(unit, EstimatorKind::Coupled, n_eval, 0.05, seed + 1000)?;
+                let lab = LabErrors {
+                    noise: if sigma > 0.0 {
+                        CurrentNoise::Sigma(sigma)
+                    } else {
+                        CurrentNoise::Off
+                    },
+                    scale,
+                    misalignment: Misalignment {
+                        x: 0.0,
+                        y: 0.0,
+                        z: yaw,
+                    },
+                    ..LabErrors::default()
+                };
+                let cs = CampaignSettings {
+                    rates: TableRates::Even {
+                        count: 11,
+                        max: 0.05,
+                    },
+                    axes: vec![Axis::X, Axis::Y, Axis::XY],
+                    seed,
+                    lab,
+                    ..CampaignSettings::default()
+                };
+                let camp = run_campaign(unit, &grid.grid(), &cs, &Silent)?;
+                let raw = RawData {
+                    path: "lab".into(),
+                    lines: Vec::new(),
+                    rows: camp.raw,
+                };
+                let s: SurfaceSettings = surfaces;
+                let (model, fits) = calibrate(&raw, &s, "lab")?;
+                let diag = diagnose(&raw, &fits);
+                let acc = accuracy(
+                    &raw,
+                    &fits,
+                    &model,
+                    &s,
+                    &diag,
+                    &AccuracySettings {
+                        draws,
+                        conditions: 250,
+                        seed,
+                    },
+                )?;
+                let est = model.compile(std::path::Path::new("lab"))?;
+                let mut worst = 0.0f64;
+                for r in &t.runs {
+                    let e = est.estimate(&gyrowheel_estimator::Telemetry {
+                        phi_x: r[0],
+                        phi_y: r[1],
+                        omega_s: r[2],
+                        i_x: r[5],
+                        i_y: r[6],
+                    });
+                    worst = worst
+                        .max((e.omega_cx - r[3]).abs())
+                        .max((e.omega_cy - r[4]).abs());
+                }
+                println!(
+                    "| {} | {sigma:.1e} | {seed} | {:.2e} | {:.2e} | {worst:.2e} | {:.2e} | {:.2e} | {:.2e} | {:.2e} | {:.2} | {:.1} |",
+                    unit.name,
+                    diag.sigma_current,
+                    diag.yaw,
+                    acc.estimate,
+                    acc.interpolation,
+                    acc.noise,
+                    acc.yaw,
+                    acc.estimate / worst,
+                    t0.elapsed().as_secs_f64()
+                );
+            }
+        }
+    }
+    Ok(())
+}
