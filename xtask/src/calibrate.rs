@@ -7,9 +7,21 @@
 //! loop: simulation only, since `rate_table_raw.csv` does not carry those tests);
 //! `--ramp SETTINGS` then calibrates the ω̇_c term from ramp tests in the closed loop
 //! (`assets/ramp.ron`, docs/coupled.md).
-use anyhow::Result;
+//!
+//! Beside the model it writes `<stem>.calibrate.json` (with its sidecar; the two as
+//! one set under one lock): the calibration's diagnostics and accuracy estimate
+//! (`gyrowheel_ratetable::coupled_accuracy`: per condition the residual RMS, the current
+//! noise inferred, its rate cost through the coupled estimator, the mount's yaw; the
+//! estimate's interpolation, noise and yaw parts) and the warnings printed. The
+//! estimate is also stored in the model file's settings. `--require E` refuses to
+//! write anything (non-zero exit) when the estimate is above E rad/s.
+use anyhow::{Context, Result};
 use gyrowheel_io::{write_set, Provenance};
 use gyrowheel_ratetable::coupled::SurfaceSettings;
+use gyrowheel_ratetable::coupled_accuracy::{
+    accuracy, diagnose, table_specification, AccuracySettings, CoupledAccuracy,
+    CoupledDiagnostics,
+};
 use gyrowheel_ratetable::read_raw;
 use std::path::PathBuf;
 
@@ -38,6 +50,90 @@ pub struct Args {
     /// settings (RON, e.g. assets/ramp.ron).
     #[arg(long)]
     pub ramp: Option<PathBuf>,
+    /// Target accuracy, rad/s (the warnings' reference and the table specification).
+    #[arg(long, default_value_t = 1e-6)]
+    pub target: f64,
+    /// Share of the target the noise or the mount's yaw may cost before a warning.
+    #[arg(long, default_value_t = 0.25)]
+    pub share: f64,
+    /// Refuse the model (nothing written, non-zero exit) when the estimated worst
+    /// error is above this, rad/s.
+    #[arg(long)]
+    pub require: Option<f64>,
+    /// Bootstrap draws of the estimate's noise part.
+    #[arg(long, default_value_t = AccuracySettings::default().draws)]
+    pub draws: usize,
+    /// Seed of the estimate's bootstrap and evaluation conditions.
+    #[arg(long, default_value_t = AccuracySettings::default().seed)]
+    pub seed: u64,
+}
+
+/// The diagnostics file written beside `output`: `<stem>.calibrate.json`.
+pub fn diagnostics_path(output: &std::path::Path) -> PathBuf {
+    let stem = output
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "coupled".into());
+    output.with_file_name(format!("{stem}.calibrate.json"))
+}
+
+/// The warnings of a coupled calibration's diagnostics and estimate against a target
+/// (rad/s) and the share of it the noise or the yaw may cost.
+pub fn warnings(d: &CoupledDiagnostics, a: &CoupledAccuracy, target: f64, share: f64) -> Vec<String> {
+    let budget = share * target;
+    let mut w = Vec::new();
+    if a.noise > budget {
+        w.push(format!(
+            "the current noise inferred from the residuals ({:.2e} A per test mean) costs {:.2e} rad/s at worst through the calibration (bootstrap): more than {:.0} % of the target {:.1e} rad/s; average longer per test (the noise falls as 1/sqrt(dwell)) or use more table rates (cargo xtask plan)",
+            d.sigma_current, a.noise, 100.0 * share, target
+        ));
+    }
+    if d.yaw_conditions > 0 && d.yaw.abs() > 1e-5 {
+        w.push(format!(
+            "the zero-tilt conditions show a mount yaw of {:.2e} rad (sd {:.1e} over {} condition(s)): the coupled estimator reads it as a rotation of the rate, up to {:.2e} rad/s at the table's largest rate; correct the mount (or the data) and calibrate again",
+            d.yaw, d.yaw_sd, d.yaw_conditions, d.yaw_rate_error
+        ));
+    }
+    if a.interpolation > budget {
+        w.push(format!(
+            "the surfaces do not interpolate the conditions to the target: held-out conditions err up to {:.2e} rad/s beyond their noise (more than {:.0} % of the target); use a denser grid (disc) or lower surface degrees",
+            a.interpolation,
+            100.0 * share
+        ));
+    }
+    w
+}
+
+/// The printed summary of the diagnostics and the estimate.
+pub fn summary(d: &CoupledDiagnostics, a: &CoupledAccuracy, target: f64, tilt_max: f64) -> String {
+    let mut s = format!(
+        "calibrate: current noise inferred {:.2e} A per test mean ({} degrees of freedom); 1 sigma rate error per condition through the coupled estimator: max {:.2e}, RMS {:.2e} rad/s\n",
+        d.sigma_current, d.dof, d.rate_sd_max, d.rate_sd_rms
+    );
+    if d.yaw_conditions > 0 {
+        s += &format!(
+            "calibrate: mount yaw from the zero-tilt conditions {:.2e} rad (sd {:.1e}, {} condition(s)): {:.2e} rad/s at {} rad/s if not corrected\n",
+            d.yaw, d.yaw_sd, d.yaw_conditions, d.yaw_rate_error, d.rate_max
+        );
+    }
+    s += &format!(
+        "calibrate: accuracy estimate (both rates in +-{} rad/s over the envelope): worst error {:.2e} rad/s = rss of interpolation {:.2e} (held-out conditions, {} of {} above their noise), noise {:.2e} ({} bootstrap draws, {:.2e} to {:.2e}) and yaw {:.2e}\n",
+        a.rate_max,
+        a.estimate,
+        a.interpolation,
+        a.interpolation_significant,
+        a.interpolation_points,
+        a.noise,
+        a.settings.draws,
+        a.noise_min,
+        a.noise_max,
+        a.yaw
+    );
+    let (scale, tilt) = table_specification(target, a.rate_max, tilt_max);
+    s += &format!(
+        "calibrate: not visible in the data (absorbed into the coefficients): the table's rate scale error and its axis tilt toward the spin axis; each alone takes the target {target:.1e} rad/s at a scale error of {scale:.1e} or a tilt of {tilt:.1e} rad\n"
+    );
+    s
 }
 
 pub use gyrowheel_ratetable::coupled::calibrate;
@@ -50,7 +146,22 @@ pub fn run(args: Args) -> Result<()> {
             .map(|p| ("--extend-unit".into(), p.clone())),
     );
     inputs.extend(args.ramp.iter().map(|p| ("--ramp".into(), p.clone())));
-    crate::settings_file::check_files(&inputs, &[("--output", &args.output)])?;
+    for (name, v) in [("--target", args.target), ("--share", args.share)]
+        .into_iter()
+        .chain(args.require.map(|r| ("--require", r)))
+    {
+        if !(v.is_finite() && v > 0.0) {
+            anyhow::bail!("{name} {v}: must be a positive finite number");
+        }
+    }
+    if args.draws == 0 {
+        anyhow::bail!("--draws 0: the estimate needs at least one bootstrap draw");
+    }
+    let diag_path = diagnostics_path(&args.output);
+    crate::settings_file::check_files(
+        &inputs,
+        &[("--output", &args.output), ("--output", &diag_path)],
+    )?;
     if args.ramp.is_some() && args.extend_unit.is_none() {
         anyhow::bail!("--ramp needs --extend-unit: the unit whose closed loop runs the ramp tests");
     }
@@ -75,6 +186,38 @@ pub fn run(args: Args) -> Result<()> {
         kappa_scaling: !args.no_kappa,
     };
     let (mut model, fits) = calibrate(&raw, &settings, &args.raw.display().to_string())?;
+    let diag = diagnose(&raw, &fits);
+    let acc_settings = AccuracySettings {
+        draws: args.draws,
+        seed: args.seed,
+        ..AccuracySettings::default()
+    };
+    let acc = accuracy(&raw, &fits, &model, &settings, &diag, &acc_settings)?;
+    let warns = warnings(&diag, &acc, args.target, args.share);
+    eprint!("{}", summary(&diag, &acc, args.target, model.tilt_max));
+    for w in &warns {
+        eprintln!("calibrate: WARNING: {w}");
+    }
+    if let Some(req) = args.require {
+        if !(acc.estimate <= req) {
+            anyhow::bail!(
+                "the estimated worst error {:.2e} rad/s is above --require {:.2e} rad/s: no model written ({} untouched)",
+                acc.estimate,
+                req,
+                args.output.display()
+            );
+        }
+    }
+    for (k, v) in [
+        ("accuracy_estimate", acc.estimate),
+        ("accuracy_interpolation", acc.interpolation),
+        ("accuracy_noise", acc.noise),
+        ("accuracy_yaw", acc.yaw),
+        ("sigma_current", diag.sigma_current),
+        ("mount_yaw", diag.yaw),
+    ] {
+        model.settings.insert(k.into(), format!("{v:e}"));
+    }
     let mut inputs = vec![args.raw.display().to_string()];
     if let Some(unit) = &unit {
         let ext = gyrowheel_ratetable::coupled::ExtensionSettings::default();
@@ -116,15 +259,33 @@ pub fn run(args: Args) -> Result<()> {
     let provenance = Provenance {
         tool: "cargo xtask calibrate".into(),
         version: env!("CARGO_PKG_VERSION").into(),
-        seed: None,
+        seed: Some(args.seed),
         inputs,
         config: serde_json::json!({
             "surfaces": settings,
+            "accuracy": acc_settings,
             "extension": unit.as_ref().map(|_| gyrowheel_ratetable::coupled::ExtensionSettings::default()),
             "ramp": ramp_settings,
         }),
     };
+    let json = serde_json::to_string_pretty(&serde_json::json!({
+        "model_hash": gyrowheel_io::ContentHash::of(model.to_ron().as_bytes()),
+        "target": args.target,
+        "share": args.share,
+        "require": args.require,
+        "warnings": warns,
+        "accuracy": acc,
+        "diagnostics": diag,
+    }))
+    .context("diagnostics serialize")?;
+    if let Some(dir) = args.output.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("{}: cannot create the output directory", dir.display()))?;
+    }
+    // the model and its diagnostics as one set (the diagnostics name the model's hash)
+    let _pair = gyrowheel_io::outputs::OutputLock::acquire(&diag_path.with_extension("pair"))?;
     write_set(&args.output, model.to_ron().as_bytes(), &provenance)?;
+    write_set(&diag_path, json.as_bytes(), &provenance)?;
     eprintln!(
         "calibrate: {} conditions, κ̂ = {:.4}, degree ({}, {}) -> {}",
         fits.len(),
@@ -134,4 +295,152 @@ pub fn run(args: Args) -> Result<()> {
         args.output.display()
     );
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use gyrowheel_estimator::RateEstimator;
+    use gyrowheel_ratetable::lab::{CurrentNoise, LabErrors, Misalignment};
+    use gyrowheel_ratetable::{run_campaign, Axis, CampaignSettings, Grid, RawData, Silent};
+    use std::sync::atomic::{AtomicUsize, Ordering};
+
+    struct Tmp(PathBuf);
+    impl Tmp {
+        fn new() -> Tmp {
+            static N: AtomicUsize = AtomicUsize::new(0);
+            let p = std::env::temp_dir().join(format!(
+                "xtask-calibrate-test-{}-{}",
+                std::process::id(),
+                N.fetch_add(1, Ordering::Relaxed)
+            ));
+            std::fs::create_dir_all(&p).unwrap();
+            Tmp(p)
+        }
+    }
+    impl Drop for Tmp {
+        fn drop(&mut self) {
+            let _ = std::fs::remove_dir_all(&self.0);
+        }
+    }
+
+    /// The design unit's disc campaign (x, y, xy, 11 rates) with lab errors.
+    fn lab_campaign(sigma: f64, yaw: f64, seed: u64) -> RawData {
+        let cs = CampaignSettings {
+            axes: vec![Axis::X, Axis::Y, Axis::XY],
+            seed,
+            lab: LabErrors {
+                noise: CurrentNoise::Sigma(sigma),
+                misalignment: Misalignment {
+                    x: 0.0,
+                    y: 0.0,
+                    z: yaw,
+                },
+                ..LabErrors::default()
+            },
+            ..CampaignSettings::default()
+        };
+        let c = run_campaign(&gyrowheel_dynamics::Unit::design(), &Grid::Disc, &cs, &Silent)
+            .unwrap();
+        RawData {
+            path: "lab".into(),
+            lines: Vec::new(),
+            rows: c.raw,
+        }
+    }
+
+    #[test]
+    fn coupled_diagnostics_and_estimate_read_a_noisy_yawed_campaign() {
+        let unit = gyrowheel_dynamics::Unit::design();
+        let raw = lab_campaign(3e-6, 1e-4, 5);
+        let s = SurfaceSettings::default();
+        let (model, fits) = calibrate(&raw, &s, "lab").unwrap();
+        let d = diagnose(&raw, &fits);
+        // the noise configured, read back from the residuals (2 × 903 × 27 dof)
+        assert!(
+            (d.sigma_current / 3e-6 - 1.0).abs() < 0.03,
+            "{}",
+            d.sigma_current
+        );
+        // the yaw, from the 7 zero-tilt conditions
+        assert_eq!(d.yaw_conditions, 7);
+        assert!((d.yaw - 1e-4).abs() < 3e-6, "{}", d.yaw);
+        let a = accuracy(&raw, &fits, &model, &s, &d, &AccuracySettings::default()).unwrap();
+        assert!((a.yaw / (1e-4 * 0.05) - 1.0).abs() < 0.05, "{a:?}");
+        // the true worst error, both rates at once over the disc, unseen conditions
+        let t = gyrowheel_studies::plan::truth(
+            &unit,
+            gyrowheel_studies::plan::EstimatorKind::Coupled,
+            100,
+            0.05,
+            99,
+        )
+        .unwrap();
+        let est = model.compile(std::path::Path::new("lab")).unwrap();
+        let mut worst = 0.0f64;
+        for r in &t.runs {
+            let e = est.estimate(&gyrowheel_estimator::Telemetry {
+                phi_x: r[0],
+                phi_y: r[1],
+                omega_s: r[2],
+                i_x: r[5],
+                i_y: r[6],
+            });
+            worst = worst
+                .max((e.omega_cx - r[3]).abs())
+                .max((e.omega_cy - r[4]).abs());
+        }
+        let ratio = a.estimate / worst;
+        assert!((0.5..=2.0).contains(&ratio), "{a:?} true {worst:e}");
+        // the yaw dominates here; without it the noise part alone is the estimate
+        assert!(a.noise > 1e-8 && a.noise < a.yaw, "{a:?}");
+        assert!(a.interpolation < 0.5 * a.noise, "{a:?}");
+    }
+
+    #[test]
+    fn require_refuses_and_writes_nothing_or_writes_the_set() {
+        let tmp = Tmp::new();
+        let raw_path = tmp.0.join("raw.csv");
+        gyrowheel_ratetable::write_raw(&raw_path, &lab_campaign(3e-6, 0.0, 7).rows).unwrap();
+        let args = |out: &std::path::Path, require: Option<f64>| Args {
+            raw: raw_path.clone(),
+            output: out.to_path_buf(),
+            deg_xy: 7,
+            deg_z: 3,
+            no_kappa: false,
+            extend_unit: None,
+            ramp: None,
+            target: 1e-6,
+            share: 0.25,
+            require,
+            draws: 2,
+            seed: 1,
+        };
+        let out = tmp.0.join("refused/coupled.ron");
+        let e = run(args(&out, Some(1e-9))).unwrap_err().to_string();
+        assert!(e.contains("--require") && e.contains("no model written"), "{e}");
+        assert!(!tmp.0.join("refused").exists());
+        let out = tmp.0.join("kept/coupled.ron");
+        run(args(&out, Some(1e-6))).unwrap();
+        let j: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(tmp.0.join("kept/coupled.calibrate.json")).unwrap(),
+        )
+        .unwrap();
+        let est = j["accuracy"]["estimate"].as_f64().unwrap();
+        assert!(est > 1e-8 && est < 1e-6, "{est}");
+        let sigma = j["diagnostics"]["sigma_current"].as_f64().unwrap();
+        assert!((sigma / 3e-6 - 1.0).abs() < 0.03, "{sigma}");
+        let text = std::fs::read_to_string(&out).unwrap();
+        assert!(text.contains("accuracy_estimate"));
+        assert!(Provenance::sidecar_path(&out).exists());
+        assert!(Provenance::sidecar_path(&tmp.0.join("kept/coupled.calibrate.json")).exists());
+        // bad numbers are refused by name
+        let e = run(Args {
+            require: Some(-1.0),
+            ..args(&tmp.0.join("bad/coupled.ron"), None)
+        })
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("--require"), "{e}");
+    }
 }
