@@ -79,6 +79,11 @@ pub struct PipelineFile {
     /// coupled fields are ignored: the pipeline's are used); `None` skips it.
     #[serde(default)]
     pub gyro: Option<PathBuf>,
+    /// The pipeline's unit's coupled calibration from a lab-like campaign (the noise
+    /// preset's current channel at `dwell` s per test, seeded) beside the clean one;
+    /// `None` skips it.
+    #[serde(default)]
+    pub lab_coupled: Option<gyrowheel_studies::lab_coupled::LabCoupledSettings>,
 }
 
 fn default_eval_seed() -> u64 {
@@ -179,6 +184,9 @@ pub fn load(path: &Path, no_ablation: bool) -> Result<Config> {
         )?)?),
         None => None,
     };
+    if let Some(l) = &f.lab_coupled {
+        l.check().with_context(|| path.display().to_string())?;
+    }
     let gyro = match &f.gyro {
         Some(p) => Some(crate::gyro::load(&named_file(path, "gyro", p)?)?),
         None => None,
@@ -200,6 +208,7 @@ pub fn load(path: &Path, no_ablation: bool) -> Result<Config> {
         montecarlo,
         closed_loop_check: f.closed_loop_check,
         gyro,
+        lab_coupled: f.lab_coupled,
     })
 }
 

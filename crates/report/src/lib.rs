@@ -24,6 +24,7 @@ pub mod coupled;
 pub mod coupled_loop;
 pub mod eval;
 pub mod gyro;
+pub mod lab_coupled;
 pub mod montecarlo;
 pub mod noise;
 pub mod pipeline;

@@ -105,6 +105,10 @@ pub fn markdown(inp: &Inputs<'_>) -> Result<String> {
         md.push('\n');
         md.push_str(&crate::gyro::markdown(g, "gyro/"));
     }
+    if let Some(l) = &o.lab_coupled {
+        md.push('\n');
+        md.push_str(&crate::lab_coupled::markdown(l, "lab/"));
+    }
     Ok(md)
 }
 
@@ -1269,6 +1273,13 @@ pub fn write_pipeline(inp: &Inputs<'_>, out: &mut crate::Artifacts) -> Result<()
     if let Some(g) = &o.gyro {
         let mut sub = crate::Artifacts::new(out.dir().join("gyro"), with("gyro", g.seed));
         crate::gyro::write(g, &mut sub)?;
+    }
+    if let Some(l) = &o.lab_coupled {
+        let mut sub = crate::Artifacts::new(
+            out.dir().join("lab"),
+            with("lab-coupled", l.settings.seed),
+        );
+        crate::lab_coupled::write(l, &mut sub)?;
     }
     *out.provenance_mut() = with("report", cfg.seed);
     out.figure("figures/fig9_correlation.png", |p| fig9_file(inp, p))?;

@@ -4,7 +4,10 @@
 //!
 //! `cargo run --release -p gyrowheel-studies --example coupled_lab -- [--units N]
 //! [--unit-seed S] [--seeds 1,2,3] [--sigma 0,1e-6,3e-6] [--yaw G] [--scale S]
-//! [--grid disc|disc:12] [--n-eval N] [--draws D]`
+//! [--grid disc|disc:12] [--n-eval N] [--draws D] [--rates N] [--dwell T]`
+//!
+//! `--dwell T` replaces `--sigma` by the noise preset's current channel over T s per
+//! test; `--rates N` the table rates per axis (11).
 //!
 //! Per unit (±10 % deviations of the design unit, drawn from the unit seed; `--units 0`
 //! takes the design unit itself), per current noise σ (A per test mean) and seed: the
@@ -44,6 +47,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let scale: f64 = get("--scale").map_or(0.0, |v| v.parse().expect("--scale"));
     let n_eval: usize = get("--n-eval").map_or(250, |v| v.parse().expect("--n-eval"));
     let draws: usize = get("--draws").map_or(4, |v| v.parse().expect("--draws"));
+    let rates: usize = get("--rates").map_or(11, |v| v.parse().expect("--rates"));
+    // `--dwell T`: the noise preset's current channel over T s per test (replaces --sigma)
+    let dwell: Option<f64> = get("--dwell").map(|v| v.parse().expect("--dwell"));
+    let sigmas = if dwell.is_some() { vec![f64::NAN] } else { sigmas };
     let grid = PlanGrid::parse(&get("--grid").unwrap_or_else(|| "disc".into()))?;
     let units: Vec<Unit> = if n_units == 0 {
         vec![Unit::design()]
@@ -56,24 +63,27 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     };
     let surfaces = grid.surfaces();
     println!(
-        "grid {} (surfaces {}, {}), yaw {yaw}, scale {scale}, {n_eval} conditions, {draws} draws",
+        "grid {} (surfaces {}, {}), {rates} rates, dwell {dwell:?} (preset channel), yaw {yaw}, scale {scale}, {n_eval} conditions, {draws} draws",
         grid.name(),
         surfaces.deg_xy,
         surfaces.deg_z
     );
-    println!("| unit | sigma (A) | seed | inferred sigma (A) | yaw read (rad) | true max | estimate | interpolation | noise | yaw part | ratio | s |");
-    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
+    println!("| unit | sigma (A) | seed | inferred sigma (A) | yaw read (rad) | true max | estimate | interpolation | noise | yaw part | ratio | true RMS | s |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for unit in &units {
         for &sigma in &sigmas {
             for &seed in &seeds {
                 let t0 = Instant::now();
                 let t = truth(unit, EstimatorKind::Coupled, n_eval, 0.05, seed + 1000)?;
                 let lab = LabErrors {
-                    noise: if sigma > 0.0 {
+                    noise: if dwell.is_some() {
+                        CurrentNoise::Preset
+                    } else if sigma > 0.0 {
                         CurrentNoise::Sigma(sigma)
                     } else {
                         CurrentNoise::Off
                     },
+                    dwell: dwell.unwrap_or(0.0),
                     scale,
                     misalignment: Misalignment {
                         x: 0.0,
@@ -84,7 +94,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 };
                 let cs = CampaignSettings {
                     rates: TableRates::Even {
-                        count: 11,
+                        count: rates,
                         max: 0.05,
                     },
                     axes: vec![Axis::X, Axis::Y, Axis::XY],
@@ -115,6 +125,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 )?;
                 let est = model.compile(std::path::Path::new("lab"))?;
                 let mut worst = 0.0f64;
+                let mut ss = 0.0;
                 for r in &t.runs {
                     let e = est.estimate(&gyrowheel_estimator::Telemetry {
                         phi_x: r[0],
@@ -126,9 +137,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     worst = worst
                         .max((e.omega_cx - r[3]).abs())
                         .max((e.omega_cy - r[4]).abs());
+                    ss += (e.omega_cx - r[3]).powi(2) + (e.omega_cy - r[4]).powi(2);
                 }
+                let rms = (ss / (2 * t.runs.len()) as f64).sqrt();
                 println!(
-                    "| {} | {sigma:.1e} | {seed} | {:.2e} | {:.2e} | {worst:.2e} | {:.2e} | {:.2e} | {:.2e} | {:.2e} | {:.2} | {:.1} |",
+                    "| {} | {sigma:.1e} | {seed} | {:.2e} | {:.2e} | {worst:.2e} | {:.2e} | {:.2e} | {:.2e} | {:.2e} | {:.2} | {rms:.2e} | {:.1} |",
                     unit.name,
                     diag.sigma_current,
                     diag.yaw,

@@ -44,6 +44,7 @@ pub mod dynamic;
 pub mod error;
 pub mod evaluate;
 pub mod gyro_envelope;
+pub mod lab_coupled;
 pub mod montecarlo;
 pub mod noise;
 pub mod pipeline;

@@ -51,6 +51,9 @@ pub struct Config {
     pub closed_loop_check: Option<usize>,
     /// The GyroWheel as a gyro in time (run last, on the pipeline's unit and networks).
     pub gyro: Option<crate::dynamic::GyroSettings>,
+    /// The pipeline's unit's coupled calibration from a lab-like campaign beside the
+    /// clean one (run after the others; `None` skips it).
+    pub lab_coupled: Option<crate::lab_coupled::LabCoupledSettings>,
 }
 
 /// Wall time of one stage.
@@ -75,6 +78,8 @@ pub struct Outcome {
     /// The closed-loop campaign beside the steady one (reduced grid).
     pub closed_loop: Option<MethodComparison>,
     pub gyro: Option<crate::dynamic::GyroStudy>,
+    /// The coupled calibration from a lab-like campaign beside the clean one.
+    pub lab_coupled: Option<crate::lab_coupled::LabCoupled>,
     pub timings: Vec<StageTime>,
 }
 
@@ -292,6 +297,16 @@ pub fn run(cfg: &Config, progress: &dyn Progress) -> Result<Outcome> {
         }
         None => None,
     };
+    // 9. The coupled calibration from a lab-like campaign beside the clean one.
+    let lab_coupled = match &cfg.lab_coupled {
+        Some(ls) => {
+            let t0 = Instant::now();
+            let l = crate::lab_coupled::study(&cfg.unit, ls)?;
+            stage("lab-coupled", t0);
+            Some(l)
+        }
+        None => None,
+    };
     Ok(Outcome {
         campaign,
         data,
@@ -304,6 +319,7 @@ pub fn run(cfg: &Config, progress: &dyn Progress) -> Result<Outcome> {
         montecarlo,
         closed_loop,
         gyro,
+        lab_coupled,
         timings,
     })
 }

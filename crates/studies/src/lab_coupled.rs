@@ -1,0 +1,190 @@
+//! The design unit calibrated from a lab-like campaign beside the clean one (beyond the
+//! paper; docs/lab.md): the coupled estimator's calibration (cheap: no training), once
+//! from the ideal steady campaign and once from the same campaign with the current
+//! noise of a lab's table test (`campaign`'s lab-error model: the noise preset's
+//! current channel at a stated dwell per test, seeded), each with its diagnostics
+//! (the current noise inferred from the residuals, the mount's yaw), its accuracy
+//! estimate (`gyrowheel_ratetable::coupled_accuracy`) and its true worst error over
+//! random conditions of the full disc with both rates at once.
+//!
+//! Randomness: the lab campaign's current noise on `seed` (ChaCha8, the lab's noise
+//! stream), the estimate's bootstrap on `seed`, the evaluation conditions on
+//! `seed + 1` (the planner's truth).
+use crate::error::Result;
+use crate::plan::{truth, EstimatorKind};
+use gyrowheel_dynamics::Unit;
+use gyrowheel_estimator::RateEstimator;
+use gyrowheel_ratetable::coupled::{calibrate, SurfaceSettings};
+use gyrowheel_ratetable::coupled_accuracy::{accuracy, diagnose, AccuracySettings};
+use gyrowheel_ratetable::lab::{CurrentNoise, LabErrors};
+use gyrowheel_ratetable::{run_campaign, Axis, CampaignSettings, Grid, RawData, Silent, TableRates};
+use serde::{Deserialize, Serialize};
+
+/// Settings of the section.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct LabCoupledSettings {
+    /// Averaging time per test, s (the noise preset's current channel over it).
+    pub dwell: f64,
+    /// Seed of the lab campaign's noise and of the estimate's bootstrap.
+    pub seed: u64,
+    /// Random evaluation conditions (full disc, both rates in ±0.05 rad/s).
+    pub n_eval: usize,
+    /// Bootstrap draws of the estimate's noise part.
+    pub draws: usize,
+}
+
+impl Default for LabCoupledSettings {
+    fn default() -> Self {
+        LabCoupledSettings {
+            dwell: 10.0,
+            seed: 2017,
+            n_eval: 250,
+            draws: 4,
+        }
+    }
+}
+
+impl LabCoupledSettings {
+    /// The values checked (the field named).
+    pub fn check(&self) -> Result<()> {
+        crate::error::ensure!(
+            self.dwell.is_finite() && self.dwell > 0.0,
+            "lab_coupled: `dwell` {} must be a positive number of seconds",
+            self.dwell
+        );
+        crate::error::ensure!(
+            self.n_eval > 0 && self.draws > 0,
+            "lab_coupled: `n_eval` and `draws` must be at least 1"
+        );
+        Ok(())
+    }
+}
+
+/// One calibration of the section.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct LabCoupledRow {
+    /// `clean` or `lab`.
+    pub campaign: String,
+    /// The current noise per test mean configured, A (0 for the clean campaign; at the
+    /// lowest spin rate, the noisiest, for the lab one).
+    pub sigma_configured: f64,
+    /// The current noise inferred from the residuals, A, and its degrees of freedom.
+    pub sigma_inferred: f64,
+    pub dof: usize,
+    /// The mount's yaw read from the zero-tilt conditions, rad.
+    pub yaw: f64,
+    /// κ̂ of the calibration.
+    pub kappa: f64,
+    /// The true worst error over the evaluation, rad/s.
+    pub true_max: f64,
+    /// The accuracy estimate and its parts, rad/s.
+    pub estimate: f64,
+    pub interpolation: f64,
+    pub noise: f64,
+    pub yaw_part: f64,
+    /// The 1σ rate error per condition from the inferred noise, largest, rad/s.
+    pub rate_sd_max: f64,
+}
+
+/// The section's outcome.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct LabCoupled {
+    pub format: String,
+    pub unit: String,
+    pub settings: LabCoupledSettings,
+    /// The conditions of the disc grid and the tests per condition.
+    pub conditions: usize,
+    pub tests_per_condition: usize,
+    pub rows: Vec<LabCoupledRow>,
+}
+
+/// Runs the section on `unit`.
+pub fn study(unit: &Unit, s: &LabCoupledSettings) -> Result<LabCoupled> {
+    s.check()?;
+    let t = truth(unit, EstimatorKind::Coupled, s.n_eval, 0.05, s.seed + 1)?;
+    let surfaces = SurfaceSettings::default();
+    let mut rows = Vec::new();
+    let (mut conditions, mut tests) = (0, 0);
+    for (name, lab) in [
+        ("clean", LabErrors::default()),
+        (
+            "lab",
+            LabErrors {
+                noise: CurrentNoise::Preset,
+                dwell: s.dwell,
+                ..LabErrors::default()
+            },
+        ),
+    ] {
+        let cs = CampaignSettings {
+            rates: TableRates::Even {
+                count: 11,
+                max: 0.05,
+            },
+            axes: vec![Axis::X, Axis::Y, Axis::XY],
+            seed: s.seed,
+            lab,
+            ..CampaignSettings::default()
+        };
+        let camp = run_campaign(unit, &Grid::Disc, &cs, &Silent)?;
+        conditions = camp.points.len();
+        tests = camp.raw.len() / conditions.max(1);
+        let label = format!("{}-{name}", unit.name);
+        let raw = RawData {
+            path: label.clone().into(),
+            lines: Vec::new(),
+            rows: camp.raw,
+        };
+        let (model, fits) = calibrate(&raw, &surfaces, &label)?;
+        let diag = diagnose(&raw, &fits);
+        let acc = accuracy(
+            &raw,
+            &fits,
+            &model,
+            &surfaces,
+            &diag,
+            &AccuracySettings {
+                draws: s.draws,
+                conditions: s.n_eval,
+                seed: s.seed,
+            },
+        )?;
+        let est = model.compile(std::path::Path::new(&label))?;
+        let mut worst = 0.0f64;
+        for r in &t.runs {
+            let e = est.estimate(&gyrowheel_estimator::Telemetry {
+                phi_x: r[0],
+                phi_y: r[1],
+                omega_s: r[2],
+                i_x: r[5],
+                i_y: r[6],
+            });
+            worst = worst
+                .max((e.omega_cx - r[3]).abs())
+                .max((e.omega_cy - r[4]).abs());
+        }
+        rows.push(LabCoupledRow {
+            campaign: name.into(),
+            sigma_configured: lab.sigma(unit.envelope.spin_min)?,
+            sigma_inferred: diag.sigma_current,
+            dof: diag.dof,
+            yaw: diag.yaw,
+            kappa: model.kappa,
+            true_max: worst,
+            estimate: acc.estimate,
+            interpolation: acc.interpolation,
+            noise: acc.noise,
+            yaw_part: acc.yaw,
+            rate_sd_max: diag.rate_sd_max,
+        });
+    }
+    Ok(LabCoupled {
+        format: "gyrowheel-lab-coupled-1".into(),
+        unit: unit.name.clone(),
+        settings: *s,
+        conditions,
+        tests_per_condition: tests,
+        rows,
+    })
+}
