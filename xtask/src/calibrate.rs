@@ -19,8 +19,7 @@ use anyhow::{Context, Result};
 use gyrowheel_io::{write_set, Provenance};
 use gyrowheel_ratetable::coupled::SurfaceSettings;
 use gyrowheel_ratetable::coupled_accuracy::{
-    accuracy, diagnose, table_specification, AccuracySettings, CoupledAccuracy,
-    CoupledDiagnostics,
+    accuracy, diagnose, table_specification, AccuracySettings, CoupledAccuracy, CoupledDiagnostics,
 };
 use gyrowheel_ratetable::read_raw;
 use std::path::PathBuf;
@@ -79,7 +78,12 @@ pub fn diagnostics_path(output: &std::path::Path) -> PathBuf {
 
 /// The warnings of a coupled calibration's diagnostics and estimate against a target
 /// (rad/s) and the share of it the noise or the yaw may cost.
-pub fn warnings(d: &CoupledDiagnostics, a: &CoupledAccuracy, target: f64, share: f64) -> Vec<String> {
+pub fn warnings(
+    d: &CoupledDiagnostics,
+    a: &CoupledAccuracy,
+    target: f64,
+    share: f64,
+) -> Vec<String> {
     let budget = share * target;
     let mut w = Vec::new();
     if a.noise > budget {
@@ -117,7 +121,7 @@ pub fn summary(d: &CoupledDiagnostics, a: &CoupledAccuracy, target: f64, tilt_ma
         );
     }
     s += &format!(
-        "calibrate: accuracy estimate (both rates in +-{} rad/s over the envelope): worst error {:.2e} rad/s = rss of interpolation {:.2e} (held-out conditions, {} of {} above their noise), noise {:.2e} ({} bootstrap draws, {:.2e} to {:.2e}) and yaw {:.2e}\n",
+        "calibrate: accuracy estimate (both rates in +-{} rad/s over the envelope): worst error {:.2e} rad/s = rss of interpolation {:.2e} (held-out conditions, {} of {} above their noise), noise {:.2e} (the largest of {} bootstrap draws; smallest {:.2e}, mean {:.2e}) and yaw {:.2e}\n",
         a.rate_max,
         a.estimate,
         a.interpolation,
@@ -126,7 +130,7 @@ pub fn summary(d: &CoupledDiagnostics, a: &CoupledAccuracy, target: f64, tilt_ma
         a.noise,
         a.settings.draws,
         a.noise_min,
-        a.noise_max,
+        a.noise_mean,
         a.yaw
     );
     let (scale, tilt) = table_specification(target, a.rate_max, tilt_max);
@@ -340,8 +344,13 @@ mod tests {
             },
             ..CampaignSettings::default()
         };
-        let c = run_campaign(&gyrowheel_dynamics::Unit::design(), &Grid::Disc, &cs, &Silent)
-            .unwrap();
+        let c = run_campaign(
+            &gyrowheel_dynamics::Unit::design(),
+            &Grid::Disc,
+            &cs,
+            &Silent,
+        )
+        .unwrap();
         RawData {
             path: "lab".into(),
             lines: Vec::new(),
@@ -418,7 +427,10 @@ mod tests {
         };
         let out = tmp.0.join("refused/coupled.ron");
         let e = run(args(&out, Some(1e-9))).unwrap_err().to_string();
-        assert!(e.contains("--require") && e.contains("no model written"), "{e}");
+        assert!(
+            e.contains("--require") && e.contains("no model written"),
+            "{e}"
+        );
         assert!(!tmp.0.join("refused").exists());
         let out = tmp.0.join("kept/coupled.ron");
         run(args(&out, Some(1e-6))).unwrap();

@@ -41,10 +41,14 @@
 //!   N(0, σ̂²) added to every test's i_x and i_y (seeded), each calibrated again
 //!   exactly as the model was (per-condition fits, surfaces, κ̂'s search), and
 //!   compared with the model on `conditions` random conditions of its envelope with
-//!   both rates uniform in ±ω_max (the model's own currents as the truth): the mean
+//!   both rates uniform in ±ω_max (the model's own currents as the truth): the largest
 //!   over the draws of the worst difference. The chain is linear in the noise apart
 //!   from κ̂, so the difference of a noisy calibration and a noisier one is
-//!   distributed as that of the clean calibration and the noisy one;
+//!   distributed as that of the clean calibration and the noisy one; the campaign's
+//!   own error is one draw of that worst difference, which spreads by about ±25 %
+//!   from draw to draw, and the largest of the draws (rather than their mean, which a
+//!   single campaign exceeds about half the time) keeps the estimate from falling
+//!   short;
 //! * *yaw*: |γ̂| ω_max (zero when the data have no zero-tilt condition).
 //!
 //! What it cannot see: the table-rate scale error and the tilt of the table axis
@@ -146,7 +150,9 @@ fn design_inverse(raw: &RawData, rows: &[usize]) -> Option<DMatrix<f64>> {
         a.column_mut(j).scale_mut(1.0 / scale[j]);
     }
     let g = (a.transpose() * &a).try_inverse()?;
-    Some(DMatrix::from_fn(6, 6, |i, j| g[(i, j)] / (scale[i] * scale[j])))
+    Some(DMatrix::from_fn(6, 6, |i, j| {
+        g[(i, j)] / (scale[i] * scale[j])
+    }))
 }
 
 /// Per component, the 1σ rate error of a current error of variance `var` on each
@@ -202,7 +208,9 @@ pub fn diagnose(raw: &RawData, fits: &[ConditionFit]) -> CoupledDiagnostics {
             let rate_sd = match design_inverse(raw, rows) {
                 Some(g) => pts
                     .iter()
-                    .map(|&w| rate_sd_of(&f.model, w, sigma * sigma * quad_form(&g, &regressors(w))))
+                    .map(|&w| {
+                        rate_sd_of(&f.model, w, sigma * sigma * quad_form(&g, &regressors(w)))
+                    })
                     .fold(0.0, f64::max),
                 None => f64::NAN,
             };
@@ -294,9 +302,10 @@ pub struct CoupledAccuracy {
     pub interpolation_significant: usize,
     pub interpolation_points: usize,
     pub noise: f64,
-    /// The bootstrap's worst difference per draw: smallest and largest.
+    /// The bootstrap's worst difference per draw: smallest and mean (`noise` is the
+    /// largest).
     pub noise_min: f64,
-    pub noise_max: f64,
+    pub noise_mean: f64,
     pub yaw: f64,
     /// The rate range the estimate is for (±ω_max on both axes), rad/s.
     pub rate_max: f64,
@@ -324,12 +333,11 @@ pub fn accuracy(
         ));
     }
     let path = std::path::Path::new(&model.data);
-    let compile_err = |e: gyrowheel_estimator::coupled::file::CoupledLoadError| {
-        RatetableError::Calibration {
+    let compile_err =
+        |e: gyrowheel_estimator::coupled::file::CoupledLoadError| RatetableError::Calibration {
             path: raw.path.clone(),
             message: format!("the calibrated model does not compile: {e}"),
-        }
-    };
+        };
     let est = model.compile(path).map_err(compile_err)?;
     let sigma = if diag.sigma_current.is_finite() {
         diag.sigma_current
@@ -362,7 +370,9 @@ pub fn accuracy(
         }
     }
     let svd = b.svd(true, false);
-    let u = svd.u.ok_or_else(|| bad("deg_xy", "surface basis SVD failed".into()))?;
+    let u = svd
+        .u
+        .ok_or_else(|| bad("deg_xy", "surface basis SVD failed".into()))?;
     let smax = svd.singular_values.max();
     let keep: Vec<usize> = (0..svd.singular_values.len())
         .filter(|&j| svd.singular_values[j] > 1e-12 * smax)
@@ -384,7 +394,11 @@ pub fn accuracy(
                 continue;
             };
             let sd = match &g {
-                Some(g) => rate_sd_of(&f.model, w, sigma * sigma * quad_form(g, &regressors(w)) * lever),
+                Some(g) => rate_sd_of(
+                    &f.model,
+                    w,
+                    sigma * sigma * quad_form(g, &regressors(w)) * lever,
+                ),
                 None => 0.0,
             };
             for c in 0..2 {
@@ -412,7 +426,9 @@ pub fn accuracy(
             let lam = uni(env.lambda_min, env.lambda_max);
             let ws = uni(env.spin_min, env.spin_max);
             let w = [uni(-r, r), uni(-r, r)];
-            let i = est.coefficients(phi * lam.cos(), phi * lam.sin(), ws).currents(w);
+            let i = est
+                .coefficients(phi * lam.cos(), phi * lam.sin(), ws)
+                .currents(w);
             (
                 Telemetry {
                     phi_x: phi * lam.cos(),
@@ -439,11 +455,13 @@ pub fn accuracy(
         let mut wd = 0.0f64;
         for (t, w) in &conds {
             let e = e2.estimate(t);
-            wd = wd.max((e.omega_cx - w[0]).abs()).max((e.omega_cy - w[1]).abs());
+            wd = wd
+                .max((e.omega_cx - w[0]).abs())
+                .max((e.omega_cy - w[1]).abs());
         }
         per_draw.push(wd);
     }
-    let noise = per_draw.iter().sum::<f64>() / per_draw.len() as f64;
+    let noise = per_draw.iter().cloned().fold(0.0, f64::max);
     let yaw = diag.yaw_rate_error;
     Ok(CoupledAccuracy {
         estimate: (interpolation.powi(2) + noise.powi(2) + yaw.powi(2)).sqrt(),
@@ -453,7 +471,7 @@ pub fn accuracy(
         interpolation_points: count,
         noise,
         noise_min: per_draw.iter().cloned().fold(f64::INFINITY, f64::min),
-        noise_max: per_draw.iter().cloned().fold(0.0, f64::max),
+        noise_mean: per_draw.iter().sum::<f64>() / per_draw.len() as f64,
         yaw,
         rate_max: r,
         settings: *s,

@@ -1275,10 +1275,8 @@ pub fn write_pipeline(inp: &Inputs<'_>, out: &mut crate::Artifacts) -> Result<()
         crate::gyro::write(g, &mut sub)?;
     }
     if let Some(l) = &o.lab_coupled {
-        let mut sub = crate::Artifacts::new(
-            out.dir().join("lab"),
-            with("lab-coupled", l.settings.seed),
-        );
+        let mut sub =
+            crate::Artifacts::new(out.dir().join("lab"), with("lab-coupled", l.settings.seed));
         crate::lab_coupled::write(l, &mut sub)?;
     }
     *out.provenance_mut() = with("report", cfg.seed);

@@ -17,11 +17,11 @@
 //! seed), and the true worst error over `n-eval` random conditions of the full disc
 //! with both rates uniform in ±0.05 rad/s (truth: the unit's steady state, seed + 1000).
 use gyrowheel_dynamics::Unit;
+use gyrowheel_estimator::RateEstimator;
 use gyrowheel_ratetable::coupled::{calibrate, SurfaceSettings};
 use gyrowheel_ratetable::coupled_accuracy::{accuracy, diagnose, AccuracySettings};
 use gyrowheel_ratetable::lab::{CurrentNoise, LabErrors, Misalignment};
 use gyrowheel_ratetable::{run_campaign, Axis, CampaignSettings, RawData, Silent, TableRates};
-use gyrowheel_estimator::RateEstimator;
 use gyrowheel_studies::plan::{truth, EstimatorKind, PlanGrid};
 use std::time::Instant;
 
@@ -50,7 +50,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let rates: usize = get("--rates").map_or(11, |v| v.parse().expect("--rates"));
     // `--dwell T`: the noise preset's current channel over T s per test (replaces --sigma)
     let dwell: Option<f64> = get("--dwell").map(|v| v.parse().expect("--dwell"));
-    let sigmas = if dwell.is_some() { vec![f64::NAN] } else { sigmas };
+    let sigmas = if dwell.is_some() {
+        vec![f64::NAN]
+    } else {
+        sigmas
+    };
     let grid = PlanGrid::parse(&get("--grid").unwrap_or_else(|| "disc".into()))?;
     let units: Vec<Unit> = if n_units == 0 {
         vec![Unit::design()]

@@ -17,7 +17,9 @@ use gyrowheel_estimator::RateEstimator;
 use gyrowheel_ratetable::coupled::{calibrate, SurfaceSettings};
 use gyrowheel_ratetable::coupled_accuracy::{accuracy, diagnose, AccuracySettings};
 use gyrowheel_ratetable::lab::{CurrentNoise, LabErrors};
-use gyrowheel_ratetable::{run_campaign, Axis, CampaignSettings, Grid, RawData, Silent, TableRates};
+use gyrowheel_ratetable::{
+    run_campaign, Axis, CampaignSettings, Grid, RawData, Silent, TableRates,
+};
 use serde::{Deserialize, Serialize};
 
 /// Settings of the section.
