@@ -203,7 +203,8 @@ pub fn run(args: Args) -> Result<()> {
         eprintln!("calibrate: WARNING: {w}");
     }
     if let Some(req) = args.require {
-        if !(acc.estimate <= req) {
+        // a NaN estimate is refused too
+        if acc.estimate.is_nan() || acc.estimate > req {
             anyhow::bail!(
                 "the estimated worst error {:.2e} rad/s is above --require {:.2e} rad/s: no model written ({} untouched)",
                 acc.estimate,
