@@ -9,10 +9,16 @@ Arguments typed ``ArrayLike`` take a number or a 1-D array-like; numbers and
 length-1 arrays are repeated to the common length. Every library error is raised
 as :class:`GyroWheelError` with the library's message, naming the file, line and
 column or the parameter.
+
+Where columns are taken, a table works too: a dict of arrays or a pandas DataFrame
+(pandas is optional); a DataFrame in gives a DataFrame out, with its index. Units,
+raw data and models pickle (multiprocessing, Dask). Long calls (``campaign``,
+``train``) take ``progress``: a callable ``progress(stage, done, total)`` or True for
+tqdm bars; Ctrl-C raises ``KeyboardInterrupt`` in them.
 """
 
 import os
-from typing import Dict, List, Optional, Sequence, Tuple, Union
+from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -22,6 +28,9 @@ __version__: str
 ArrayLike = Union[float, Sequence[float], npt.NDArray[np.floating]]
 PathLike = Union[str, "os.PathLike[str]"]
 FloatArray = npt.NDArray[np.float64]
+# a dict of arrays or a pandas DataFrame (pandas optional)
+Table = Union[Mapping[str, ArrayLike], Any]
+Progress = Union[bool, None, Callable[[str, int, int], object]]
 
 DEFAULT_STEADY_POINTS: int
 """Quadrature points per spin period of the steady state (model.md §6)."""
@@ -78,20 +87,23 @@ class Unit:
         """sqrt(K / (I_gt − I_gs/2)) of the true values, rad/s."""
     def to_ron(self) -> str:
         """The unit file's RON text."""
+    def deviated(self, name: str, deviation: Dict[str, float]) -> "Unit":
+        """This unit's design values and envelope with the fractional deviations
+        ``deviation`` (by parameter name, a missing one 0), named ``name``."""
 
 def load_unit(path: PathLike) -> Unit:
     """Loads and checks a unit file (RON); the same as ``Unit.load(path)``."""
 
 def steady_state(
     unit: Unit,
-    phi_x: ArrayLike,
-    phi_y: ArrayLike,
-    omega_s: ArrayLike,
+    phi_x: Union[ArrayLike, Table],
+    phi_y: Optional[ArrayLike] = None,
+    omega_s: Optional[ArrayLike] = None,
     omega_cx: Optional[ArrayLike] = None,
     omega_cy: Optional[ArrayLike] = None,
     points: int = 64,
     params: str = "truth",
-) -> Dict[str, FloatArray]:
+) -> Union[Dict[str, FloatArray], Any]:
     """Sensor-mode steady-state mean coil currents ``i_x``, ``i_y`` (A) and motor
     torque ``t_m`` (N·m) per condition (model.md §6), as ``cargo xtask steady``.
 
@@ -100,7 +112,15 @@ def steady_state(
     condition outside the unit's envelope, or ``points`` outside 1 …
     ``MAX_STEADY_POINTS``, raises ``GyroWheelError``; ``None``, strings, complex or
     object arrays raise ``TypeError``; Ctrl-C interrupts between chunks of conditions.
+    A table in ``phi_x`` gives phi_x, phi_y, omega_s (and omega_cx, omega_cy when
+    present); a DataFrame gives a DataFrame back.
     """
+
+def draw_deviations(n: int, deviation: float = 0.1, seed: int = 2017) -> List[Dict[str, float]]:
+    """The Monte Carlo's deviations of ``n`` units (as ``cargo xtask montecarlo``)."""
+
+def derive_seed(seed: int, stream: int) -> int:
+    """Seed of stream ``stream`` of master seed ``seed`` (the trainer's)."""
 
 class RawData:
     """Raw rate-table tests: axis ("x", "y", "xy"), phi_x, phi_y (rad), omega_s,
@@ -136,6 +156,8 @@ class RawData:
         """The file line of each row."""
     def to_dict(self) -> Dict[str, Union[List[str], FloatArray]]:
         """Columns: axis (list of str) and float64 arrays."""
+    def to_frame(self) -> Any:
+        """The columns as a pandas DataFrame (pandas installed)."""
     def to_csv(self) -> str:
         """The rows as ``rate_table_raw.csv`` text."""
     def write(self, path: PathLike) -> None:
@@ -150,6 +172,8 @@ class Fits:
     def to_dict(self) -> Dict[str, npt.NDArray[np.generic]]:
         """phi_x, phi_y, omega_s, k_tx, k_ty, delta_rex, delta_rey, rms_x, rms_y,
         n_x, n_y (int64), cross_x, cross_y."""
+    def to_frame(self) -> Any:
+        """The columns of ``campaign.csv`` as a pandas DataFrame (pandas installed)."""
     def to_csv(self) -> str:
         """The rows as ``campaign.csv`` text."""
     def write(self, path: PathLike) -> None:
@@ -162,15 +186,16 @@ class Fits:
 def read_raw(path: PathLike) -> RawData:
     """Reads a raw rate-table file; the same as ``RawData.read(path)``."""
 
-def fit(raw: Union[RawData, PathLike]) -> Fits:
+def fit(raw: Union[RawData, PathLike, Table]) -> Fits:
     """The fit of Eq. (20) (what ``cargo xtask fit`` writes) of raw data or a file."""
 
 def campaign(
     unit: Unit,
-    grid: Union[str, PathLike, Tuple[ArrayLike, ArrayLike, ArrayLike], None] = None,
+    grid: Union[str, PathLike, Tuple[ArrayLike, ArrayLike, ArrayLike], Table, None] = None,
     method: Optional[str] = None,
     settings: Optional[PathLike] = None,
     seed: Optional[int] = None,
+    progress: Progress = None,
 ) -> Tuple[RawData, Fits]:
     """A simulated rate-table campaign (Section 4.2), as ``cargo xtask campaign``.
 
@@ -179,6 +204,8 @@ def campaign(
     (RON); ``method`` (``"steady"``, ``"closed-loop"``) and ``seed`` override it.
     A condition outside the unit's envelope raises ``GyroWheelError``; Ctrl-C stops
     the campaign before its next condition and raises ``KeyboardInterrupt``.
+    ``progress``: ``progress("campaign", done, total)`` per finished condition, on
+    the calling thread, or True for a tqdm bar.
     """
 
 def read_columns(path: PathLike, columns: Sequence[str]) -> Dict[str, FloatArray]:
@@ -219,40 +246,57 @@ class Model:
         """The model file's RON text."""
     def save(self, path: PathLike) -> None:
         """Writes the model file atomically."""
+    @property
+    def accuracy(self) -> Optional[Dict[str, object]]:
+        """The accuracy estimate in the model (paper kind, from ``train``): method,
+        rate, p95, max (rad/s), raw_p95, raw_max, gap_order, n_errors, audit_p95,
+        audit_max, n_probes, folds. None when there is none."""
     def estimate(
         self,
-        phi_x: ArrayLike,
-        phi_y: ArrayLike,
-        omega_s: ArrayLike,
-        i_x: ArrayLike,
-        i_y: ArrayLike,
-    ) -> Dict[str, npt.NDArray[np.generic]]:
+        phi_x: Union[ArrayLike, Table],
+        phi_y: Optional[ArrayLike] = None,
+        omega_s: Optional[ArrayLike] = None,
+        i_x: Optional[ArrayLike] = None,
+        i_y: Optional[ArrayLike] = None,
+    ) -> Union[Dict[str, npt.NDArray[np.generic]], Any]:
         """Rates from telemetry, as ``cargo xtask estimate``: omega_cx, omega_cy
         (rad/s), in_envelope (bool), flags (uint8 ENVELOPE_* bits). NaN rates always
-        carry ENVELOPE_NON_FINITE or ENVELOPE_RANGE (the one envelope rule)."""
+        carry ENVELOPE_NON_FINITE or ENVELOPE_RANGE (the one envelope rule). A table
+        in ``phi_x`` gives every column; a DataFrame gives a DataFrame back."""
     def coefficients(
-        self, phi_x: ArrayLike, phi_y: ArrayLike, omega_s: ArrayLike
-    ) -> Dict[str, FloatArray]:
+        self,
+        phi_x: Union[ArrayLike, Table],
+        phi_y: Optional[ArrayLike] = None,
+        omega_s: Optional[ArrayLike] = None,
+    ) -> Union[Dict[str, FloatArray], Any]:
         """The networks of Eq. (26) (paper kind): delta_rex, delta_rey, k_tx, k_ty."""
 
 def load_model(path: PathLike) -> Model:
     """Loads and checks a model file of either kind."""
 
 def train(
-    data: Union[Fits, PathLike],
+    data: Union[Fits, PathLike, Table],
     settings: Optional[PathLike] = None,
     seed: int = 2017,
     init: Optional[str] = None,
+    accuracy: Optional[bool] = None,
+    require: Optional[float] = None,
+    progress: Progress = None,
 ) -> Model:
-    """The four GA-optimized networks of Eq. (26), as ``cargo xtask train``.
+    """The four GA-optimized networks of Eq. (26) and the accuracy estimate: the file
+    ``cargo xtask train`` writes for the same data path, settings and seed.
 
-    ``data``: Fits or a ``campaign.csv`` path; ``settings``: a RON settings file
-    (default: the paper's Tables 3–4); ``init`` (``"ga"``, ``"random"``,
-    ``"memetic"``) overrides it. A seed fixes the model bit for bit.
+    ``data``: Fits, a ``campaign.csv`` path or a table of its columns; ``settings``:
+    a RON settings file (default: the paper's Tables 3–4); ``init`` (``"ga"``,
+    ``"random"``, ``"memetic"``) overrides it. A seed fixes the model bit for bit.
+    ``accuracy=False`` skips the estimate (``--no-accuracy``); ``require`` (rad/s,
+    ``--require``) raises ``GyroWheelError`` when it is not met (the model is the
+    exception's ``model``). ``progress``: stages ``"train"`` (restarts) and
+    ``"accuracy"`` (folds); Ctrl-C raises ``KeyboardInterrupt``.
     """
 
 def calibrate(
-    raw: Union[RawData, PathLike],
+    raw: Union[RawData, PathLike, Table],
     deg_xy: int = 7,
     deg_z: int = 3,
     kappa: bool = True,

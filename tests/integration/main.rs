@@ -17,3 +17,4 @@ mod pipeline;
 mod plan;
 mod range;
 mod range_loop;
+mod readme;

@@ -200,17 +200,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 pb.set_message(format!("fold {held_out}: max {max:.2e} rad/s"));
             }
         };
-        let acc = match settings.accuracy.method {
-            gyrowheel_gaann::AccuracyMethod::Reference => {
-                gyrowheel_gaann::estimate_accuracy(&data, &trained, &settings)
-            }
-            gyrowheel_gaann::AccuracyMethod::Retrain => gyrowheel_gaann::estimate_accuracy_retrain(
-                &data,
-                &settings,
-                args.seed,
-                &mut fold_obs,
-            ),
-        }
+        let acc = gyrowheel_gaann::estimate_accuracy_by_method(
+            &data,
+            &trained,
+            &settings,
+            args.seed,
+            &mut fold_obs,
+        )
         .with_context(|| format!("accuracy estimate on {}", args.data.display()));
         pb.finish_and_clear();
         match acc {

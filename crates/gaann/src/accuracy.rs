@@ -621,3 +621,23 @@ pub fn estimate_accuracy(
         ),
     })
 }
+
+/// The accuracy estimate `settings.accuracy.method` names, for the training
+/// `training` of `data` under master seed `seed`: [`estimate_accuracy`] (the reference
+/// surface) or [`estimate_accuracy_retrain`] (fold networks; `observer` gets their
+/// [`Event::Fold`]s). What `cargo xtask train` and the Python package's `train()` both
+/// run, so that their model files are the same bit for bit.
+pub fn estimate_accuracy_by_method(
+    data: &CampaignData,
+    training: &crate::paper::PaperTraining,
+    settings: &TrainSettings,
+    seed: u64,
+    observer: &mut (dyn Observer + Send),
+) -> Result<AccuracyEstimate, GaannError> {
+    match settings.accuracy.method {
+        crate::settings::AccuracyMethod::Reference => estimate_accuracy(data, training, settings),
+        crate::settings::AccuracyMethod::Retrain => {
+            estimate_accuracy_retrain(data, settings, seed, observer)
+        }
+    }
+}

@@ -18,7 +18,9 @@
 use pyo3::prelude::*;
 
 mod arrays;
+mod frame;
 mod model;
+mod run;
 mod table;
 mod unit;
 
@@ -84,6 +86,8 @@ fn gyrowheel(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<unit::PyUnit>()?;
     m.add_function(wrap_pyfunction!(unit::load_unit, m)?)?;
     m.add_function(wrap_pyfunction!(unit::steady_state, m)?)?;
+    m.add_function(wrap_pyfunction!(unit::draw_deviations, m)?)?;
+    m.add_function(wrap_pyfunction!(unit::derive_seed, m)?)?;
     m.add_class::<table::PyRawData>()?;
     m.add_class::<table::PyFits>()?;
     m.add_function(wrap_pyfunction!(table::read_raw, m)?)?;

@@ -2,6 +2,7 @@
 //! calibration.
 use crate::arrays::{columns, dict_of};
 use crate::err;
+use crate::frame::{required, table_in_first};
 use crate::table::{raw_arg, PyFits};
 use gyrowheel_estimator::coupled::file::{CoupledModel, KIND_COUPLED};
 use gyrowheel_estimator::coupled::CoupledEstimator;
@@ -9,7 +10,7 @@ use gyrowheel_estimator::model::{Envelope, PaperModel};
 use gyrowheel_estimator::{
     parse_header, EnvelopeFlags, PaperEstimator, RateColumns, RateEstimator, TelemetryColumns,
 };
-use gyrowheel_gaann::{CampaignData, Init, NoObserver, TrainSettings};
+use gyrowheel_gaann::{CampaignData, Event, Init, Observer, TrainSettings};
 use gyrowheel_ratetable::coupled::SurfaceSettings;
 use gyrowheel_ratetable::RawData;
 use numpy::IntoPyArray;
@@ -205,19 +206,34 @@ impl PyModel {
     /// omega_cx, omega_cy (float64, rad/s), in_envelope (bool) and flags (uint8 bits:
     /// ENVELOPE_TILT, ENVELOPE_SPIN, ENVELOPE_SECTOR, ENVELOPE_NON_FINITE). Rows outside
     /// the envelope are computed and flagged, never silently extrapolated.
+    ///
+    /// A table (a dict of arrays or a pandas DataFrame with those columns) in `phi_x`
+    /// gives every column; a DataFrame gives a DataFrame back, with its index.
+    #[pyo3(signature = (phi_x, phi_y = None, omega_s = None, i_x = None, i_y = None))]
     fn estimate<'py>(
         &self,
         py: Python<'py>,
         phi_x: &Bound<'py, PyAny>,
-        phi_y: &Bound<'py, PyAny>,
-        omega_s: &Bound<'py, PyAny>,
-        i_x: &Bound<'py, PyAny>,
-        i_y: &Bound<'py, PyAny>,
-    ) -> PyResult<Bound<'py, PyDict>> {
-        let [px, py_, ws, ix, iy] = columns(
-            ["phi_x", "phi_y", "omega_s", "i_x", "i_y"],
-            [phi_x, phi_y, omega_s, i_x, i_y],
-        )?;
+        phi_y: Option<&Bound<'py, PyAny>>,
+        omega_s: Option<&Bound<'py, PyAny>>,
+        i_x: Option<&Bound<'py, PyAny>>,
+        i_y: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        const NAMES: [&str; 5] = ["phi_x", "phi_y", "omega_s", "i_x", "i_y"];
+        let table = table_in_first(phi_x, &[phi_y, omega_s, i_x, i_y])?;
+        let [px, py_, ws, ix, iy] = match &table {
+            Some(t) => t.columns("phi_x", NAMES)?,
+            None => columns(
+                NAMES,
+                [
+                    phi_x,
+                    required("phi_y", phi_y)?,
+                    required("omega_s", omega_s)?,
+                    required("i_x", i_x)?,
+                    required("i_y", i_y)?,
+                ],
+            )?,
+        };
         let n = px.len();
         let mut cx = vec![0.0; n];
         let mut cy = vec![0.0; n];
@@ -243,29 +259,47 @@ impl PyModel {
         let d = dict_of(py, vec![("omega_cx", cx), ("omega_cy", cy)])?;
         d.set_item("in_envelope", inside.into_pyarray(py))?;
         d.set_item("flags", bits.into_pyarray(py))?;
-        Ok(d)
+        match table {
+            Some(t) => t.result(d),
+            None => Ok(d.into_any()),
+        }
     }
 
     /// The four network outputs of Eq. (26) at (phi_x, phi_y, omega_s) (paper kind
     /// only; arrays or numbers, broadcast): dict of delta_rex, delta_rey (rad/s) and
     /// k_tx, k_ty ((rad/s)/A). No envelope check.
+    /// A table (dict of arrays or DataFrame) in `phi_x` gives the three columns; a
+    /// DataFrame gives a DataFrame back.
+    #[pyo3(signature = (phi_x, phi_y = None, omega_s = None))]
     fn coefficients<'py>(
         &self,
         py: Python<'py>,
         phi_x: &Bound<'py, PyAny>,
-        phi_y: &Bound<'py, PyAny>,
-        omega_s: &Bound<'py, PyAny>,
-    ) -> PyResult<Bound<'py, PyDict>> {
+        phi_y: Option<&Bound<'py, PyAny>>,
+        omega_s: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyAny>> {
         let Kind::Paper(_, est) = &self.kind else {
             return Err(err(
                 "coefficients: only a model of kind `paper-eq28` has the networks of Eq. (26)",
             ));
         };
-        let [px, py_, ws] = columns(["phi_x", "phi_y", "omega_s"], [phi_x, phi_y, omega_s])?;
+        const NAMES: [&str; 3] = ["phi_x", "phi_y", "omega_s"];
+        let table = table_in_first(phi_x, &[phi_y, omega_s])?;
+        let [px, py_, ws] = match &table {
+            Some(t) => t.columns("phi_x", NAMES)?,
+            None => columns(
+                NAMES,
+                [
+                    phi_x,
+                    required("phi_y", phi_y)?,
+                    required("omega_s", omega_s)?,
+                ],
+            )?,
+        };
         let c: Vec<_> = (0..px.len())
             .map(|r| est.coefficients([px[r], py_[r], ws[r]]))
             .collect();
-        dict_of(
+        let d = dict_of(
             py,
             vec![
                 ("delta_rex", c.iter().map(|c| c.delta_rex).collect()),
@@ -273,7 +307,60 @@ impl PyModel {
                 ("k_tx", c.iter().map(|c| c.k_tx).collect()),
                 ("k_ty", c.iter().map(|c| c.k_ty).collect()),
             ],
-        )
+        )?;
+        match table {
+            Some(t) => t.result(d),
+            None => Ok(d.into_any()),
+        }
+    }
+
+    /// The accuracy estimate recorded in the model (paper kind, when `train` made
+    /// one): method, rate, p95, max (rad/s, single-axis), raw_p95, raw_max, gap_order,
+    /// n_errors, audit_p95, audit_max, n_probes and the folds (held_out, n_held_out,
+    /// p95, max each). None otherwise.
+    #[getter]
+    fn accuracy<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
+        let Kind::Paper(m, _) = &self.kind else {
+            return Ok(None);
+        };
+        let Some(a) = &m.accuracy else {
+            return Ok(None);
+        };
+        let d = PyDict::new(py);
+        d.set_item("method", &a.method)?;
+        for (k, v) in [
+            ("rate", a.rate),
+            ("p95", a.p95),
+            ("max", a.max),
+            ("raw_p95", a.raw_p95),
+            ("raw_max", a.raw_max),
+            ("gap_order", a.gap_order),
+            ("audit_p95", a.audit_p95),
+            ("audit_max", a.audit_max),
+        ] {
+            d.set_item(k, v)?;
+        }
+        d.set_item("n_errors", a.n_errors)?;
+        d.set_item("n_probes", a.n_probes)?;
+        let folds = pyo3::types::PyList::empty(py);
+        for f in &a.folds {
+            let fd = PyDict::new(py);
+            fd.set_item("held_out", &f.held_out)?;
+            fd.set_item("n_held_out", f.n_held_out)?;
+            fd.set_item("p95", f.p95)?;
+            fd.set_item("max", f.max)?;
+            folds.append(fd)?;
+        }
+        d.set_item("folds", folds)?;
+        Ok(Some(d))
+    }
+
+    /// Pickling (multiprocessing, Dask): the model file's text, parsed and checked
+    /// again on the other side, so a copy estimates bit for bit as the original.
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, (String, String))> {
+        let me = slf.get();
+        let parse = slf.get_type().getattr("parse")?;
+        Ok((parse, (me.to_ron()?, me.data().to_string())))
     }
 
     fn __repr__(&self) -> String {
@@ -306,20 +393,37 @@ fn read_campaign(path: &Path) -> PyResult<CampaignData> {
 }
 
 /// Trains the four GA-optimized networks of Eq. (26) (`cargo xtask train`) on a
-/// campaign: `data` is a `Fits` or a path to a `campaign.csv` (phi_x, phi_y, omega_s,
-/// k_tx, k_ty, delta_rex, delta_rey). `settings` is a GA/ANN settings file (RON, e.g.
+/// campaign: `data` is a `Fits`, a path to a `campaign.csv` or a table of its columns
+/// (a dict of arrays or a pandas DataFrame: phi_x, phi_y, omega_s, k_tx, k_ty,
+/// delta_rex, delta_rey). `settings` is a GA/ANN settings file (RON, e.g.
 /// assets/train.ron; default: the built-in defaults, the paper's Tables 3–4), `init`
 /// ("ga", "random", "memetic") overrides it. A seed fixes the model bit for bit at any
-/// thread count. Returns a Model of kind "paper-eq28" (without the cross-validated
-/// accuracy estimate: the same model as `cargo xtask train --no-accuracy`).
+/// thread count.
+///
+/// The accuracy estimate from the campaign alone runs as in the command (the
+/// settings' `accuracy`): the model is the file `cargo xtask train` writes for the
+/// same data path, settings and seed, byte for byte. `accuracy=False` skips it (as
+/// `--no-accuracy`); `require` (rad/s, as `--require`) implies it and raises
+/// `GyroWheelError` when the estimated max single-axis rate error is worse (the
+/// model is the exception's `model` attribute, for inspection). Without a
+/// requirement, an estimate the grid cannot give is a warning, as in the command.
+///
+/// `progress`: a callable `progress(stage, done, total)` called on this thread (stage
+/// "train": network restarts finished; "accuracy": cross-validation folds), or True
+/// for tqdm bars (tqdm installed). Ctrl-C stops the training within a GA generation
+/// or trainbr epoch with `KeyboardInterrupt`.
 #[pyfunction]
-#[pyo3(signature = (data, settings = None, seed = 2017, init = None))]
-pub fn train(
-    py: Python<'_>,
-    data: &Bound<'_, PyAny>,
+#[pyo3(signature = (data, settings = None, seed = 2017, init = None, accuracy = None, require = None, progress = None))]
+#[allow(clippy::too_many_arguments)]
+pub fn train<'py>(
+    py: Python<'py>,
+    data: &Bound<'py, PyAny>,
     settings: Option<PathBuf>,
     seed: u64,
     init: Option<&str>,
+    accuracy: Option<bool>,
+    require: Option<f64>,
+    progress: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<PyModel> {
     let mut s = match &settings {
         Some(p) => {
@@ -333,24 +437,143 @@ pub fn train(
     if let Some(i) = init {
         s.init = i.parse::<Init>().map_err(err)?;
     }
-    // The accuracy estimate is the command's (`cargo xtask train`), not the trainer's.
-    s.accuracy.enabled = false;
-    s.accuracy.require = None;
+    // the command's rules: --require implies the estimate, --no-accuracy refuses one
+    if let Some(r) = require {
+        s.accuracy.require = Some(r);
+        s.accuracy.enabled = true;
+    }
+    match accuracy {
+        Some(false) if s.accuracy.require.is_some() => {
+            return Err(err(
+                "parameter `accuracy` = False: a required accuracy (`require` or accuracy.require in the settings) needs the estimate",
+            ))
+        }
+        Some(a) => s.accuracy.enabled = a,
+        None => {}
+    }
     s.check().map_err(err)?;
-    let campaign = if let Ok(f) = data.cast::<PyFits>() {
-        let f = f.get();
-        gyrowheel_studies::campaign_data(&f.rows, &f.source)
-    } else {
-        let p: PathBuf = data
-            .extract()
-            .map_err(|_| err("parameter `data`: expected a Fits or a path to campaign.csv"))?;
-        read_campaign(&p)?
-    };
+    let campaign = campaign_arg(data)?;
+    let sink = crate::run::Sink::of(py, progress)?;
     let source = campaign.source.clone();
-    let model = py
-        .detach(|| gyrowheel_gaann::train_paper_model(&campaign, &s, seed, &mut NoObserver))
-        .map_err(|e| err(format!("training on {source}: {e}")))?;
-    PyModel::paper(model, Path::new(&source))
+    let (model, warning) = crate::run::interruptible(py, sink, |shared| {
+        train_as_command(&campaign, &s, seed, shared)
+    })??;
+    if let Some(w) = warning {
+        let warnings = py.import("warnings")?;
+        warnings.call_method1("warn", (w,))?;
+    }
+    let met = match (&model.accuracy, s.accuracy.require) {
+        (Some(a), Some(req)) if a.max.is_nan() || a.max > req => Some(format!(
+            "required accuracy not met: estimated max single-axis rate error {:.3e} rad/s > required {:.3e} rad/s (the model is this exception's `model`)",
+            a.max, req
+        )),
+        _ => None,
+    };
+    let model = PyModel::paper(model, Path::new(&source))?;
+    if let Some(msg) = met {
+        let e = crate::GyroWheelError::new_err(msg);
+        e.value(py).setattr("model", Py::new(py, model)?)?;
+        return Err(e);
+    }
+    Ok(model)
+}
+
+/// The trainer's data from a `Fits`, a path to a campaign table, or a table of its
+/// columns (dict of arrays or DataFrame).
+fn campaign_arg(data: &Bound<'_, PyAny>) -> PyResult<CampaignData> {
+    if let Ok(f) = data.cast::<PyFits>() {
+        let f = f.get();
+        return Ok(gyrowheel_studies::campaign_data(&f.rows, &f.source));
+    }
+    if let Some(t) = crate::frame::table_of(data)? {
+        let [phi_x, phi_y, omega_s, delta_rex, delta_rey, k_tx, k_ty] = t.columns(
+            "data",
+            [
+                "phi_x",
+                "phi_y",
+                "omega_s",
+                "delta_rex",
+                "delta_rey",
+                "k_tx",
+                "k_ty",
+            ],
+        )?;
+        return Ok(CampaignData {
+            source: t.name.clone(),
+            phi_x,
+            phi_y,
+            omega_s,
+            delta_rex,
+            delta_rey,
+            k_tx,
+            k_ty,
+        });
+    }
+    let p: PathBuf = data.extract().map_err(|_| {
+        err("parameter `data`: expected a Fits, a path to campaign.csv, or a table (dict of arrays or DataFrame) of its columns")
+    })?;
+    read_campaign(&p)
+}
+
+/// Progress of the training to Python, and its stop: the trainer has no cancellation
+/// of its own, so an observer call unwinds out of it when Python asked to stop.
+struct TrainProgress<'a> {
+    shared: &'a crate::run::Shared,
+    done: u64,
+    total: u64,
+}
+
+impl Observer for TrainProgress<'_> {
+    fn observe(&mut self, _net: usize, ev: &Event) {
+        self.shared.unwind_if_stopped();
+        match ev {
+            Event::RestartFinished { .. } => {
+                self.done += 1;
+                self.total = self.total.max(self.done);
+                self.shared.report("train", self.done, self.total);
+            }
+            Event::Fold { fold, folds, .. } => {
+                self.shared
+                    .report("accuracy", *fold as u64 + 1, *folds as u64);
+            }
+            _ => {}
+        }
+    }
+}
+
+/// Training and the accuracy estimate exactly as `cargo xtask train` runs them (the
+/// same library calls in the same order): the model, and the warning of an estimate
+/// the grid cannot give when none is required.
+fn train_as_command(
+    data: &CampaignData,
+    s: &TrainSettings,
+    seed: u64,
+    shared: &crate::run::Shared,
+) -> PyResult<(PaperModel, Option<String>)> {
+    let mut obs = TrainProgress {
+        shared,
+        done: 0,
+        total: 4 * s.restarts.max(1) as u64,
+    };
+    shared.report("train", 0, obs.total);
+    let mut trained = gyrowheel_gaann::train_paper_model_full(data, s, seed, &mut obs)
+        .map_err(|e| err(format!("training on {}: {e}", data.source)))?;
+    let mut warning = None;
+    if s.accuracy.enabled {
+        shared.report("accuracy", 0, 1);
+        match gyrowheel_gaann::estimate_accuracy_by_method(data, &trained, s, seed, &mut obs) {
+            Ok(a) => trained.model.accuracy = Some(a),
+            Err(e) if s.accuracy.require.is_none() => {
+                warning = Some(format!(
+                    "no accuracy estimate: accuracy estimate on {}: {e}",
+                    data.source
+                ))
+            }
+            Err(e) => return Err(err(format!("accuracy estimate on {}: {e}", data.source))),
+        }
+        shared.finish_stage();
+    }
+    Ok((trained.model, warning))
 }
 
 /// The coupled second-order calibration (`cargo xtask calibrate`): from rate-table

@@ -13,7 +13,6 @@ use numpy::IntoPyArray;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString};
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Raw rate-table tests, one row per test: axis ("x", "y" or "xy"), condition
 /// (phi_x, phi_y in rad, omega_s in rad/s), table_rate (rad/s) and the mean coil
@@ -143,6 +142,18 @@ impl PyRawData {
         Ok(d)
     }
 
+    /// The columns as a pandas DataFrame (pandas must be installed).
+    fn to_frame<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        crate::frame::frame(self.to_dict(py)?, None)
+    }
+
+    /// Pickling: the rows as raw-file text with their source, read back with the
+    /// file reader's checks.
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, (String, String))> {
+        let parse = slf.get_type().getattr("parse")?;
+        Ok((parse, (slf.get().to_csv(), slf.get().source())))
+    }
+
     /// The rows as `rate_table_raw.csv` text (shortest round-trip numbers).
     fn to_csv(&self) -> String {
         raw_table(&self.inner.rows).to_text()
@@ -222,6 +233,11 @@ impl PyFits {
         Ok(d)
     }
 
+    /// The columns of `campaign.csv` as a pandas DataFrame (pandas must be installed).
+    fn to_frame<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        crate::frame::frame(self.to_dict(py)?, None)
+    }
+
     /// The rows as `campaign.csv` text.
     fn to_csv(&self) -> String {
         campaign_table(&self.rows).to_text()
@@ -266,10 +282,31 @@ pub(crate) fn raw_arg(raw: &Bound<'_, PyAny>) -> PyResult<RawData> {
     if let Ok(r) = raw.cast::<PyRawData>() {
         return Ok(r.get().inner.clone());
     }
-    let path: PathBuf = raw
-        .extract()
-        .map_err(|_| err("parameter `raw`: expected a RawData or a path"))?;
+    if let Some(t) = crate::frame::table_of(raw)? {
+        return raw_of_table(&t);
+    }
+    let path: PathBuf = raw.extract().map_err(|_| {
+        err("parameter `raw`: expected a RawData, a path, or a table (dict of arrays or DataFrame) of its columns")
+    })?;
     lib_read_raw(&path).map_err(err)
+}
+
+/// Raw tests from a table of the raw file's columns (axis, phi_x, …, i_y), with the
+/// checks of the file reader.
+fn raw_of_table(t: &crate::frame::TableArg<'_>) -> PyResult<RawData> {
+    let axis = t.column("raw", "axis")?;
+    let c = |n: &str| t.column("raw", n);
+    Ok(PyRawData::new(
+        &axis,
+        &c("phi_x")?,
+        &c("phi_y")?,
+        &c("omega_s")?,
+        &c("table_rate")?,
+        &c("i_x")?,
+        &c("i_y")?,
+        &t.name,
+    )?
+    .inner)
 }
 
 /// The fit of Eq. (20) (what `cargo xtask fit` writes) of a `RawData` or of a raw
@@ -296,10 +333,14 @@ fn grid_arg(grid: &Bound<'_, PyAny>) -> PyResult<Grid> {
     if let Ok(p) = grid.extract::<PathBuf>() {
         return Grid::read_csv(&p).map_err(err);
     }
-    let (a, b, c): (Bound<'_, PyAny>, Bound<'_, PyAny>, Bound<'_, PyAny>) = grid.extract().map_err(|_| {
-        err("parameter `grid`: expected \"paper\", \"disc\", a path, or a tuple (phi_x, phi_y, omega_s) of arrays")
-    })?;
-    let [px, py_, ws] = columns(["phi_x", "phi_y", "omega_s"], [&a, &b, &c])?;
+    let [px, py_, ws] = if let Some(t) = crate::frame::table_of(grid)? {
+        t.columns("grid", ["phi_x", "phi_y", "omega_s"])?
+    } else {
+        let (a, b, c): (Bound<'_, PyAny>, Bound<'_, PyAny>, Bound<'_, PyAny>) = grid.extract().map_err(|_| {
+            err("parameter `grid`: expected \"paper\", \"disc\", a path, a tuple (phi_x, phi_y, omega_s) of arrays, or a table (dict of arrays or DataFrame) of those columns")
+        })?;
+        columns(["phi_x", "phi_y", "omega_s"], [&a, &b, &c])?
+    };
     let mut w = TableWriter::new(&["phi_x", "phi_y", "omega_s"]);
     for r in 0..px.len() {
         w.push(&[Cell::F(px[r]), Cell::F(py_[r]), Cell::F(ws[r])]);
@@ -315,16 +356,22 @@ fn grid_arg(grid: &Bound<'_, PyAny>) -> PyResult<Grid> {
 /// settings file (RON, e.g. assets/campaign.ron; default: the built-in defaults),
 /// `method` ("steady" or "closed-loop") and `seed` override it. Deterministic for a
 /// seed at any thread count. Returns (RawData, Fits).
+///
+/// `progress`: a callable `progress(stage, done, total)` called on this thread as
+/// conditions finish (stage "campaign"), or True for a tqdm bar (tqdm installed).
+/// Ctrl-C stops the campaign before its next condition with `KeyboardInterrupt`.
 #[pyfunction]
-#[pyo3(signature = (unit, grid = None, method = None, settings = None, seed = None))]
-pub fn campaign(
-    py: Python<'_>,
+#[pyo3(signature = (unit, grid = None, method = None, settings = None, seed = None, progress = None))]
+pub fn campaign<'py>(
+    py: Python<'py>,
     unit: &PyUnit,
-    grid: Option<&Bound<'_, PyAny>>,
+    grid: Option<&Bound<'py, PyAny>>,
     method: Option<&str>,
     settings: Option<PathBuf>,
     seed: Option<u64>,
+    progress: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<(PyRawData, PyFits)> {
+    let sink = crate::run::Sink::of(py, progress)?;
     let mut s = match &settings {
         Some(p) => CampaignSettings::load(p).map_err(err)?,
         None => CampaignSettings::default(),
@@ -343,7 +390,10 @@ pub fn campaign(
         None => Grid::Paper,
     };
     let u = &unit.inner;
-    let r = interruptible(py, |obs| run_campaign(u, &grid, &s, obs))?.map_err(err)?;
+    let r = crate::run::interruptible(py, sink, |shared| {
+        run_campaign(u, &grid, &s, &CampaignProgress(shared))
+    })?
+    .map_err(err)?;
     let n = r.raw.len() as u64;
     let name = "<campaign>";
     Ok((
@@ -361,43 +411,16 @@ pub fn campaign(
     ))
 }
 
-/// An observer that stops a campaign when asked (Ctrl-C from Python).
-struct Stop<'a>(&'a AtomicBool);
+/// A campaign's progress to Python, and its stop when Python asks (Ctrl-C).
+struct CampaignProgress<'a>(&'a crate::run::Shared);
 
-impl Observer for Stop<'_> {
-    fn progress(&self, _p: Progress) {}
-    fn cancelled(&self) -> bool {
-        self.0.load(Ordering::Relaxed)
+impl Observer for CampaignProgress<'_> {
+    fn progress(&self, p: Progress) {
+        self.0.report("campaign", p.done as u64, p.total as u64);
     }
-}
-
-/// Runs `work` on its own thread without the GIL while this thread checks for Python
-/// signals (Ctrl-C) every few milliseconds: on a signal the work is told to stop (it
-/// stops before its next condition), joined, and the signal's exception raised.
-fn interruptible<T: Send>(
-    py: Python<'_>,
-    work: impl FnOnce(&dyn Observer) -> T + Send,
-) -> PyResult<T> {
-    let stop = AtomicBool::new(false);
-    std::thread::scope(|scope| {
-        let obs = Stop(&stop);
-        let h = scope.spawn(move || work(&obs));
-        loop {
-            if h.is_finished() {
-                return h.join().map_err(|_| {
-                    err("internal error: the campaign's thread stopped unexpectedly")
-                });
-            }
-            if let Err(e) = py.check_signals() {
-                stop.store(true, Ordering::Relaxed);
-                py.detach(|| {
-                    let _ = h.join();
-                });
-                return Err(e);
-            }
-            py.detach(|| std::thread::sleep(std::time::Duration::from_millis(20)));
-        }
-    })
+    fn cancelled(&self) -> bool {
+        self.0.stopped()
+    }
 }
 
 /// Reads float columns of a CSV file by name (any order, extra columns ignored), with

@@ -4,11 +4,12 @@ use crate::err;
 use gyrowheel_dynamics::steady::{
     steady_state_for, Condition, SteadyError, DEFAULT_POINTS, MAX_POINTS,
 };
-use gyrowheel_dynamics::{Params, Unit};
+use gyrowheel_dynamics::{Deviation, Params, Unit};
 use nalgebra::Vector3;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use rayon::prelude::*;
+use std::collections::BTreeMap;
 use std::path::PathBuf;
 
 /// A checked GyroWheel unit: design values, deviations, true values
@@ -112,6 +113,43 @@ impl PyUnit {
             .map_err(err)
     }
 
+    /// A unit of this unit's design values and envelope with the fractional
+    /// deviations `deviation` (a dict by parameter name, as `.deviation`; a missing
+    /// one is 0), named `name`; checked as a unit file.
+    fn deviated(&self, name: &str, deviation: BTreeMap<String, f64>) -> PyResult<Self> {
+        let mut d = Deviation::default();
+        for (k, v) in &deviation {
+            let slot = match k.as_str() {
+                "i_rt" => &mut d.i_rt,
+                "i_rs" => &mut d.i_rs,
+                "i_gt" => &mut d.i_gt,
+                "i_gs" => &mut d.i_gs,
+                "i_mt" => &mut d.i_mt,
+                "i_mz" => &mut d.i_mz,
+                "k_x" => &mut d.k_x,
+                "k_y" => &mut d.k_y,
+                "c_g" => &mut d.c_g,
+                "k_c0" => &mut d.k_c0,
+                "kappa" => &mut d.kappa,
+                other => {
+                    return Err(err(format!(
+                        "parameter `deviation`: no parameter `{other}` (expected the names of Unit.deviation)"
+                    )))
+                }
+            };
+            *slot = *v;
+        }
+        Ok(PyUnit {
+            inner: self.inner.deviated(name, d).map_err(err)?,
+        })
+    }
+
+    /// Pickling (multiprocessing, Dask): the unit file's text, checked again on load.
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, (String, String))> {
+        let parse = slf.get_type().getattr("parse")?;
+        Ok((parse, (slf.get().to_ron()?, slf.get().inner.name.clone())))
+    }
+
     fn __repr__(&self) -> String {
         format!("Unit(name={:?})", self.inner.name)
     }
@@ -140,9 +178,66 @@ pub fn load_unit(path: PathBuf) -> PyResult<PyUnit> {
 /// (rad/s, default 0). `params` is "truth" (the unit's true values, as the command)
 /// or "design". Returns a dict of float64 arrays `i_x`, `i_y`, `t_m`.
 #[pyfunction]
-#[pyo3(signature = (unit, phi_x, phi_y, omega_s, omega_cx = None, omega_cy = None, points = 64, params = "truth"))]
+///
+/// A table (a dict of arrays or a pandas DataFrame) in `phi_x` gives the columns
+/// phi_x, phi_y, omega_s and, when present, omega_cx, omega_cy; a DataFrame gives a
+/// DataFrame back, with its index.
+#[pyo3(signature = (unit, phi_x, phi_y = None, omega_s = None, omega_cx = None, omega_cy = None, points = 64, params = "truth"))]
 #[allow(clippy::too_many_arguments)]
 pub fn steady_state<'py>(
+    py: Python<'py>,
+    unit: &PyUnit,
+    phi_x: &Bound<'py, PyAny>,
+    phi_y: Option<&Bound<'py, PyAny>>,
+    omega_s: Option<&Bound<'py, PyAny>>,
+    omega_cx: Option<&Bound<'py, PyAny>>,
+    omega_cy: Option<&Bound<'py, PyAny>>,
+    points: usize,
+    params: &str,
+) -> PyResult<Bound<'py, PyAny>> {
+    let table = crate::frame::table_in_first(phi_x, &[phi_y, omega_s, omega_cx, omega_cy])?;
+    let d = match &table {
+        Some(t) => {
+            let col = |name: &str| -> PyResult<Option<Bound<'py, PyAny>>> {
+                if t.has(name)? {
+                    Ok(Some(t.column("phi_x", name)?))
+                } else {
+                    Ok(None)
+                }
+            };
+            let (cx, cy) = (col("omega_cx")?, col("omega_cy")?);
+            steady_columns(
+                py,
+                unit,
+                &t.column("phi_x", "phi_x")?,
+                &t.column("phi_x", "phi_y")?,
+                &t.column("phi_x", "omega_s")?,
+                cx.as_ref(),
+                cy.as_ref(),
+                points,
+                params,
+            )?
+        }
+        None => steady_columns(
+            py,
+            unit,
+            phi_x,
+            crate::frame::required("phi_y", phi_y)?,
+            crate::frame::required("omega_s", omega_s)?,
+            omega_cx,
+            omega_cy,
+            points,
+            params,
+        )?,
+    };
+    match table {
+        Some(t) => t.result(d),
+        None => Ok(d.into_any()),
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn steady_columns<'py>(
     py: Python<'py>,
     unit: &PyUnit,
     phi_x: &Bound<'py, PyAny>,
@@ -214,4 +309,44 @@ pub fn steady_state<'py>(
         tm.push(s.t_m);
     }
     dict_of(py, vec![("i_x", ix), ("i_y", iy), ("t_m", tm)])
+}
+
+/// The Monte Carlo's units' deviations (`cargo xtask montecarlo`, the studies'
+/// `draw_deviations`): `n` dicts (by parameter name) each uniform in ±`deviation`,
+/// from the seeded stream of `seed`; `Unit.deviated` makes the units.
+#[pyfunction]
+#[pyo3(signature = (n, deviation = 0.1, seed = 2017))]
+pub fn draw_deviations(
+    py: Python<'_>,
+    n: usize,
+    deviation: f64,
+    seed: u64,
+) -> PyResult<Vec<Bound<'_, PyDict>>> {
+    if !(deviation.is_finite() && (0.0..0.5).contains(&deviation)) {
+        return Err(err(format!(
+            "parameter `deviation` = {deviation}: must be in [0, 0.5) (a fraction: 0.10 = ±10 %)"
+        )));
+    }
+    if n > gyrowheel_studies::MAX_UNITS {
+        return Err(err(format!(
+            "parameter `n` = {n}: at most {}",
+            gyrowheel_studies::MAX_UNITS
+        )));
+    }
+    gyrowheel_studies::montecarlo::draw_deviations(n, deviation, seed)
+        .iter()
+        .map(|d| {
+            let u = PyUnit {
+                inner: Unit::design().deviated("d", *d).map_err(err)?,
+            };
+            u.deviation(py)
+        })
+        .collect()
+}
+
+/// Seed of stream `stream` of master seed `seed` (the trainer's `derive_seed`): the
+/// Monte Carlo trains unit `i` (from 0) with `derive_seed(seed, 1000 + i)`.
+#[pyfunction]
+pub fn derive_seed(seed: u64, stream: u64) -> u64 {
+    gyrowheel_gaann::derive_seed(seed, stream)
 }

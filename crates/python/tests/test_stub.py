@@ -8,7 +8,7 @@ from pathlib import Path
 import gyrowheel as gw
 
 STUB = Path(__file__).resolve().parents[1] / "gyrowheel.pyi"
-ALIASES = {"ArrayLike", "PathLike", "FloatArray"}
+ALIASES = {"ArrayLike", "PathLike", "FloatArray", "Table", "Progress"}
 
 
 def stub_tree():
