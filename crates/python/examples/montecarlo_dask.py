@@ -12,8 +12,9 @@ it, serially or distributed::
     python montecarlo_dask.py --units 8 --workers 2            # LocalCluster
     python montecarlo_dask.py --units 100 --scheduler tcp://host:8786   # a cluster
 
-The workers need the ``gyrowheel`` package installed (the same build) and the
-settings file at the same path (or pass ``train=None`` for the built-in settings).
+The workers need the ``gyrowheel`` package installed (the same build), this file
+importable (``client.upload_file("montecarlo_dask.py")`` sends it) and the settings
+file at the same path (or pass ``train=None`` for the built-in settings).
 """
 
 import argparse
@@ -69,6 +70,7 @@ def main():
         from dask.distributed import Client, LocalCluster
 
         client = Client(a.scheduler) if a.scheduler else Client(LocalCluster(n_workers=a.workers, threads_per_worker=1))
+        client.upload_file(__file__)
     for r in monte_carlo(a.units, client, seed=a.seed, train=a.train):
         print(f"{r['name']}: p95 {r['p95']:.2e} rad/s, max {r['max']:.2e} rad/s")
 

@@ -3,7 +3,6 @@ progress and Ctrl-C in long calls, pickled models across processes, pandas table
 and out (optional), and the Monte Carlo example on a Dask LocalCluster."""
 
 import _thread
-import importlib.util
 import multiprocessing
 import pickle
 import subprocess
@@ -177,24 +176,23 @@ def test_works_without_pandas(repo):
 
 
 def load_example():
-    spec = importlib.util.spec_from_file_location("montecarlo_dask", EXAMPLE)
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules["montecarlo_dask"] = mod
-    spec.loader.exec_module(mod)
-    return mod
+    sys.path.insert(0, str(EXAMPLE.parent))
+    try:
+        import montecarlo_dask
+    finally:
+        sys.path.remove(str(EXAMPLE.parent))
+    return montecarlo_dask
 
 
 def test_monte_carlo_on_dask_is_the_serial_run(small):
     distributed = pytest.importorskip("dask.distributed")
-    import cloudpickle
-
     mc = load_example()
-    # the example's functions travel by value (the workers cannot import this file)
-    cloudpickle.register_pickle_by_value(mc)
     settings = dict(seed=5, train=str(small["config"]), n_eval=20)
     serial = mc.monte_carlo(3, **settings)
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
         with distributed.Client(cluster) as client:
+            # the workers import the example as a cluster's would: sent to them
+            client.upload_file(str(EXAMPLE))
             dist = mc.monte_carlo(3, client, **settings)
     assert [r["name"] for r in dist] == ["mc-001", "mc-002", "mc-003"]
     for a, b in zip(serial, dist):

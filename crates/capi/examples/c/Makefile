@@ -2,8 +2,8 @@
 #
 #   cargo build -p gyrowheel-capi --release            # -> target/release/libgyrowheel_capi.a
 #   make -C crates/capi/examples/c                     # -> estimate (loads model files)
-#   cargo run -p gyrowheel-capi --example embed_model_c -- MODEL.ron > model_data.c
-#   make -C crates/capi/examples/c estimate_embedded EMBED=model_data.c KIND=1   # 1 paper, 2 coupled
+#   cargo run --release -p gyrowheel-capi --example embed_model_c -- MODEL.ron > model_data.c
+#   make -f crates/capi/examples/c/Makefile estimate_embedded EMBED=model_data.c KIND=1   # 1 paper, 2 coupled; -f, not -C: EMBED and OUT are relative to where make runs
 #
 # LIBDIR is where libgyrowheel_capi.a is (default: the workspace's target/release, or
 # $CARGO_TARGET_DIR/release); OUT where the programs go.
