@@ -66,19 +66,34 @@ fn readme_first_run_commands_parse_and_name_existing_files() {
 
 #[test]
 fn readme_builds_are_release_builds() {
-    // every inline code span or block line that builds or runs with cargo, outside the
-    // commands of the front door (`cargo xtask` is a release alias)
+    // every line of a fenced block and every inline code span (line breaks joined)
+    // that builds, runs or tests with cargo (`cargo xtask` is a release alias)
     let text = readme();
-    let mut spans: Vec<String> = text
-        .split('`')
-        .skip(1)
-        .step_by(2)
-        .map(|s| s.split_whitespace().collect::<Vec<_>>().join(" "))
-        .collect();
-    spans.extend(text.lines().map(str::to_string));
-    for s in spans {
+    let mut code: Vec<String> = Vec::new();
+    let mut prose = String::new();
+    let mut fenced = false;
+    for line in text.lines() {
+        if line.trim_start().starts_with("```") {
+            fenced = !fenced;
+        } else if fenced {
+            code.push(line.to_string());
+        } else {
+            prose.push_str(line);
+            prose.push('\n');
+        }
+    }
+    code.extend(
+        prose
+            .split('`')
+            .skip(1)
+            .step_by(2)
+            .map(|s| s.split_whitespace().collect::<Vec<_>>().join(" ")),
+    );
+    let mut builds = 0;
+    for s in code {
         for verb in ["cargo build", "cargo run", "cargo test"] {
             if let Some(i) = s.find(verb) {
+                builds += 1;
                 let rest = &s[i..];
                 let cmd = rest
                     .split(['#', ';', '|', '>', '(', ')'])
@@ -91,4 +106,5 @@ fn readme_builds_are_release_builds() {
             }
         }
     }
+    assert!(builds >= 4, "README's builds found ({builds})");
 }

@@ -31,11 +31,12 @@ def one_unit(index, n_units, seed=2017, deviation=0.10, train=None, n_eval=100, 
     unit = gw.Unit.design_unit().deviated(f"mc-{index + 1:03}", dev)
     _, fits = gw.campaign(unit, "paper")
     model = gw.train(fits, settings=train, seed=gw.derive_seed(seed, 1000 + index), accuracy=False)
-    # conditions inside the envelope, from this unit's own stream
+    # conditions inside the model's envelope (the grid's tilts, sector of tilt
+    # directions and spin rates), from this unit's own stream
     rng = np.random.default_rng([seed, index])
-    env = unit.envelope
+    env = model.envelope
     tilt = 0.9 * env["tilt_max"] * np.sqrt(rng.uniform(0, 1, n_eval))
-    lam = rng.uniform(0, 2 * np.pi, n_eval)
+    lam = rng.uniform(env["lambda_min"], env["lambda_max"], n_eval)
     px, py = tilt * np.cos(lam), tilt * np.sin(lam)
     ws = rng.uniform(env["spin_min"], env["spin_max"], n_eval)
     rate = rng.uniform(-rate_max, rate_max, n_eval)

@@ -153,16 +153,15 @@ def trained(run_xtask, scratch, paper_campaign):
     cfg.write_text(SMALL_TRAIN)
     data = str(paper_campaign / "campaign.csv")
     out = scratch / "model.ron"
-    run_xtask(
-        "train", "--data", data, "--config", cfg, "--output", out, "--seed", 11, "--no-accuracy"
-    )
+    run_xtask("train", "--data", data, "--config", cfg, "--output", out, "--seed", 11)
     return dict(config=cfg, data=data, model=out)
 
 
 def test_train_matches_xtask_train_bit_for_bit(trained):
     m = gw.train(trained["data"], settings=trained["config"], seed=11)
     assert m.kind == "paper-eq28" and m.seed == 11
-    assert m.to_ron() == Path(trained["model"]).read_text()
+    # the command's file with its accuracy estimate, byte for byte
+    assert m.to_ron() == Path(trained["model"]).read_text() and m.accuracy is not None
     assert m.settings["n_hidden"] == "4"
     assert set(m.metrics()) == {"delta_rex", "delta_rey", "k_tx", "k_ty"}
     # another seed, another model
@@ -266,7 +265,7 @@ def test_train_with_the_paper_settings_matches_xtask(run_xtask, scratch, paper_c
     run_xtask(
         "train", "--data", data, "--config", "assets/train.ron", "--output", out, "--no-accuracy"
     )
-    m = gw.train(data, settings="assets/train.ron")
+    m = gw.train(data, settings="assets/train.ron", accuracy=False)
     assert m.seed == 2017
     assert m.to_ron() == out.read_text()
 
