@@ -189,7 +189,7 @@ def test_monte_carlo_on_dask_is_the_serial_run(small):
     mc = load_example()
     settings = dict(seed=5, train=str(small["config"]), n_eval=20)
     serial = mc.monte_carlo(3, **settings)
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster:
         with distributed.Client(cluster) as client:
             # the workers import the example as a cluster's would: sent to them
             client.upload_file(str(EXAMPLE))
