@@ -18,3 +18,4 @@ mod plan;
 mod range;
 mod range_loop;
 mod systematic;
+mod readme;
