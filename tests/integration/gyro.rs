@@ -273,7 +273,10 @@ fn gyro_envelope_scales_the_moving_average_with_the_spin_period() {
         assert!(loop_share > 0.0 && loop_share < 0.1 * t, "{r:?}");
     }
     let (lo, hi) = (&e.rows[0], &e.rows[1]);
-    let (blo, bhi) = (lo.bandwidth.unwrap(), hi.bandwidth.unwrap());
+    let (blo, bhi) = (
+        lo.bandwidth.frequency().unwrap(),
+        hi.bandwidth.frequency().unwrap(),
+    );
     let ratio = bhi / blo;
     assert!(
         ratio > 1.0 && ratio < 180.64 / 133.52 * 1.1,

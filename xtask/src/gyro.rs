@@ -241,12 +241,12 @@ pub fn run(args: Args) -> Result<()> {
                 c.step[0].settling.max(c.step[1].settling) * 1e3
             )
         };
-        let bw = match (c.bandwidth[0], c.bandwidth[1]) {
-            (Some(a), Some(b)) => format!("{:.2} Hz", a.min(b)),
-            _ => "above the highest frequency".into(),
-        };
+        let bw = format!(
+            "{} Hz",
+            gyrowheel_studies::dynamic::Bandwidth::worst(c.bandwidth[0], c.bandwidth[1]).text()
+        );
         eprintln!(
-            "gyro: {} {}: −3 dB {bw}, group delay {:.1} ms, rise {:.1} ms, {settling}, slew max error {:.2e} rad/s",
+            "gyro: {} {}: −3 dB {bw}, group delay at DC {:.1} ms, rise {:.1} ms, {settling}, slew max error {:.2e} rad/s",
             c.channel.estimator,
             c.channel.filter_name,
             c.group_delay[0].max(c.group_delay[1]) * 1e3,

@@ -5,7 +5,7 @@
 use crate::plot::{self, LinePanel, Series};
 use crate::{anyhow, Artifacts, Result};
 use gyrowheel_io::{Cell, TableWriter};
-use gyrowheel_studies::dynamic::{ChannelResult, Filter, GyroStudy, Trace};
+use gyrowheel_studies::dynamic::{Bandwidth, ChannelResult, Filter, GyroStudy, Trace};
 use plotters::prelude::*;
 use std::fmt::Write as _;
 use std::path::Path;
@@ -42,18 +42,14 @@ fn worst(v: [f64; 2]) -> f64 {
     }
 }
 
-fn bw(c: &ChannelResult, fmax: f64) -> String {
-    match (c.bandwidth[0], c.bandwidth[1]) {
-        (Some(a), Some(b)) => format!("{:.2}", a.min(b)),
-        _ => format!("> {fmax}"),
-    }
+fn bw(c: &ChannelResult) -> String {
+    Bandwidth::worst(c.bandwidth[0], c.bandwidth[1]).text()
 }
 
 /// The section as markdown; `prefix` is the figures' folder relative to the page.
 pub fn markdown(st: &GyroStudy, prefix: &str) -> String {
     let s = &st.settings;
     let mut o = String::new();
-    let fmax = s.sine.frequencies.last().copied().unwrap_or(0.0);
     let _ = writeln!(o, "## As a gyro: bandwidth, delay, step and slew\n");
     let _ = writeln!(
         o,
@@ -86,7 +82,7 @@ pub fn markdown(st: &GyroStudy, prefix: &str) -> String {
             "| {} | {} | {} | {} | {} | {} | {} | {:.1} | {} | {} | {} / {} |",
             c.channel.estimator,
             c.channel.filter_name,
-            bw(c, fmax),
+            bw(c),
             ms(c.group_delay[0].max(c.group_delay[1])),
             ms(c.filter_delay),
             ms(c.step[0].rise.max(c.step[1].rise)),
@@ -116,7 +112,7 @@ pub fn markdown(st: &GyroStudy, prefix: &str) -> String {
                 "**The loop alone** (`raw`, no filter): the estimate follows the rebalance loop's closed-loop response, peaking at {:+.2} dB at {} Hz, −3 dB at {} Hz, group delay {} ms at low frequency. Its spin-harmonic ripple (the 2ωs current ripple of the tilted rotor) is {} rad/s RMS at rest: the estimate needs a filter.\n",
                 p.gain_db,
                 p.frequency,
-                bw(r, fmax),
+                bw(r),
                 ms(r.group_delay[0].max(r.group_delay[1])),
                 sci(r.slew[0].rest_rms.max(r.slew[1].rest_rms))
             );
@@ -594,8 +590,7 @@ pub fn envelope_markdown(e: &gyrowheel_studies::gyro_envelope::Envelope) -> Stri
             r.spin_period * 1e3,
             r.estimator,
             r.filter,
-            r.bandwidth
-                .map_or("above the tests".to_string(), |b| format!("{b:.2}")),
+            r.bandwidth.text(),
             ms(r.group_delay),
             ms(r.filter_delay),
             ms(r.rise),

@@ -38,8 +38,13 @@
 //!
 //! **Measures.** Frequency response (gain and phase of the estimate against the true
 //! rate by a least-squares sine fit at the known frequency, over whole periods after
-//! the transient), the −3 dB bandwidth (interpolated in log f between tested
-//! frequencies), the group delay τ_g = −dφ/dω between the two lowest frequencies; the
+//! the transient); the −3 dB bandwidth relative to the gain at the lowest tested
+//! frequency, bracketed by the tested frequencies and refined by bisection with extra
+//! sine runs until the bracket is no wider than `sine.bandwidth_tolerance` (or reported
+//! as below or above the tested range, [`Bandwidth`]); the group delay
+//! τ_g(f) = −dφ/dω of the unwrapped phase at every tested frequency, from two extra
+//! sine runs at f(1 ± `sine.delay_step`), and its value at DC τ₀ extrapolated from the
+//! phase delays −φ/ω ≈ τ₀ + cω² at the two lowest (the phase is odd in ω); the
 //! step response (10–90 % rise time, 2 % settling time, overshoot, 50 % delay); the
 //! slew error e(t) = ω̂(t) − ω(t) and its maximum, set against the pure-delay
 //! prediction ω(t − τ_g) − ω(t) ≈ −ω̇ τ_g.
@@ -288,9 +293,9 @@ fn wrap(p: f64) -> f64 {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct SineSettings {
-    /// Test frequencies, Hz, increasing. The group delay is read between the two
-    /// lowest, which must lie well below the loop's peaking (≈ 3 Hz on the design
-    /// unit): ≤ 0.5 Hz.
+    /// Test frequencies, Hz, increasing. The lowest gives the reference gain of the
+    /// −3 dB point; the group delay at DC is extrapolated from the two lowest, which
+    /// must lie well below the loop's peaking (≈ 3 Hz on the design unit): ≤ 0.5 Hz.
     pub frequencies: Vec<f64>,
     /// Rate amplitude, rad/s (one axis at a time).
     pub amplitude: f64,
@@ -299,6 +304,12 @@ pub struct SineSettings {
     /// Fit window, s (rounded up to whole sine periods), at least `min_periods`.
     pub fit_seconds: f64,
     pub min_periods: usize,
+    /// The −3 dB point is refined by bisection until its bracket is at most this
+    /// wide, Hz.
+    pub bandwidth_tolerance: f64,
+    /// The group delay at f is the central difference of the phase between
+    /// f(1 − δ) and f(1 + δ), δ = `delay_step`.
+    pub delay_step: f64,
 }
 
 impl Default for SineSettings {
@@ -309,6 +320,8 @@ impl Default for SineSettings {
             settle: 1.0,
             fit_seconds: 1.0,
             min_periods: 2,
+            bandwidth_tolerance: 0.01,
+            delay_step: 0.05,
         }
     }
 }
@@ -498,10 +511,22 @@ impl GyroSettings {
                 "gyro: `sine.frequencies`[{k}] = {f}: must be increasing"
             );
             ensure!(
-                f < nyquist,
-                "gyro: `sine.frequencies`[{k}] = {f} Hz: at or above the output's Nyquist frequency {nyquist:.1} Hz"
+                f * (1.0 + sn.delay_step) < nyquist,
+                "gyro: `sine.frequencies`[{k}] = {f} Hz: its group-delay run at f(1 + delay_step) is at or above the output's Nyquist frequency {nyquist:.1} Hz"
             );
         }
+        ensure!(
+            sn.bandwidth_tolerance.is_finite()
+                && sn.bandwidth_tolerance >= 1e-6
+                && sn.bandwidth_tolerance <= 1e3,
+            "gyro: `sine.bandwidth_tolerance` = {} Hz: expected 1e-6 … 1e3 Hz",
+            sn.bandwidth_tolerance
+        );
+        ensure!(
+            sn.delay_step.is_finite() && sn.delay_step >= 1e-4 && sn.delay_step <= 0.25,
+            "gyro: `sine.delay_step` = {}: expected 1e-4 … 0.25 (relative)",
+            sn.delay_step
+        );
         pos("sine.amplitude", sn.amplitude)?;
         ensure!(
             sn.amplitude <= RATE_LIMIT,
@@ -525,7 +550,7 @@ impl GyroSettings {
         let longest = sn
             .frequencies
             .iter()
-            .map(|&f| self.sine_duration(f).1)
+            .map(|&f| self.sine_duration(f * (1.0 - sn.delay_step)).1)
             .fold(0.0, f64::max);
         ensure!(
             longest <= MAX_RUN,
@@ -758,6 +783,136 @@ pub struct Point {
     pub cross_phase: f64,
 }
 
+/// The −3 dB bandwidth of one axis of one channel, relative to the gain at the
+/// lowest tested frequency.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
+pub enum Bandwidth {
+    /// The crossing, Hz: bracketed by two tested frequencies, then bisected (in ln f)
+    /// with extra sine runs until `bracket` (Hz) is no wider than the tolerance, and
+    /// interpolated linearly in (ln f, dB) inside it.
+    At { frequency: f64, bracket: (f64, f64) },
+    /// Already 3 dB down at the second tested frequency (Hz): the crossing is below
+    /// it, so close to the lowest one that it cannot stand for the low-frequency
+    /// gain. Not a bandwidth: test lower frequencies.
+    Below { frequency: f64 },
+    /// Never 3 dB down up to the highest tested frequency (Hz).
+    Above { frequency: f64 },
+}
+
+impl Bandwidth {
+    /// The refined crossing, Hz (`None` below or above the tested range).
+    pub fn frequency(&self) -> Option<f64> {
+        match *self {
+            Bandwidth::At { frequency, .. } => Some(frequency),
+            _ => None,
+        }
+    }
+
+    /// The crossing as text: "8.27", "< 0.5" or "> 15".
+    pub fn text(&self) -> String {
+        match *self {
+            Bandwidth::At { frequency, .. } => format!("{frequency:.2}"),
+            Bandwidth::Below { frequency } => format!("< {frequency}"),
+            Bandwidth::Above { frequency } => format!("> {frequency}"),
+        }
+    }
+
+    /// The lower of two axes' figures (a crossing below the range is the lowest, one
+    /// above it the highest).
+    pub fn worst(a: Bandwidth, b: Bandwidth) -> Bandwidth {
+        let rank = |x: &Bandwidth| match *x {
+            Bandwidth::Below { frequency } => (0, frequency),
+            Bandwidth::At { frequency, .. } => (1, frequency),
+            Bandwidth::Above { frequency } => (2, frequency),
+        };
+        let (ra, rb) = (rank(&a), rank(&b));
+        if ra.0 < rb.0 || (ra.0 == rb.0 && ra.1 <= rb.1) {
+            a
+        } else {
+            b
+        }
+    }
+}
+
+/// The group delay and phase delay at one frequency.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
+pub struct DelayPoint {
+    pub frequency: f64,
+    /// −dφ/dω, s: the central difference of the unwrapped phase between f(1 − δ) and
+    /// f(1 + δ).
+    pub group_delay: f64,
+    /// −φ/ω, s.
+    pub phase_delay: f64,
+}
+
+/// The bracket of a −3 dB crossing among the tested frequencies.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Bracket {
+    /// Between points k − 1 and k (k ≥ 2).
+    Between(usize),
+    /// At or before point 1.
+    Below,
+    /// After the last point.
+    Above,
+}
+
+/// Where the gain first falls 3 dB below the gain at the first (lowest) point.
+pub fn bracket(points: &[Point]) -> Bracket {
+    let Some(first) = points.first() else {
+        return Bracket::Above;
+    };
+    let r = first.gain_db;
+    match points.iter().position(|p| p.gain_db - r < -3.0) {
+        None => Bracket::Above,
+        Some(k) if k <= 1 => Bracket::Below,
+        Some(k) => Bracket::Between(k),
+    }
+}
+
+/// One −3 dB bisection: `lo` at or above −3 dB, `hi` below, as (f Hz, dB relative to
+/// the reference).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Bisection {
+    pub lo: (f64, f64),
+    pub hi: (f64, f64),
+}
+
+impl Bisection {
+    /// The next frequency to measure (the geometric mean of the ends), or `None` when
+    /// the bracket is no wider than `tol` Hz.
+    pub fn next(&self, tol: f64) -> Option<f64> {
+        (self.hi.0 - self.lo.0 > tol).then(|| (self.lo.0 * self.hi.0).sqrt())
+    }
+
+    /// Takes the relative gain `db` measured at `f` (from [`Bisection::next`]).
+    pub fn update(&mut self, f: f64, db: f64) {
+        if db < -3.0 {
+            self.hi = (f, db);
+        } else {
+            self.lo = (f, db);
+        }
+    }
+
+    /// The crossing interpolated linearly in (ln f, dB) between the ends.
+    pub fn crossing(&self) -> f64 {
+        crossing(self.lo, self.hi)
+    }
+
+    /// The result.
+    pub fn bandwidth(&self) -> Bandwidth {
+        Bandwidth::At {
+            frequency: self.crossing(),
+            bracket: (self.lo.0, self.hi.0),
+        }
+    }
+}
+
+/// The −3 dB crossing between (f, dB) points `a` and `b`, linear in (ln f, dB).
+fn crossing(a: (f64, f64), b: (f64, f64)) -> f64 {
+    let x = (-3.0 - a.1) / (b.1 - a.1);
+    (a.0.ln() + x * (b.0.ln() - a.0.ln())).exp()
+}
+
 /// Step-response figures of one axis, s and %.
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
 pub struct StepFigures {
@@ -807,10 +962,23 @@ pub struct ChannelResult {
     pub channel: Channel,
     /// Frequency response per axis (x, y).
     pub response: [Vec<Point>; 2],
-    /// −3 dB bandwidth per axis, Hz (`None`: above the highest frequency tested).
-    pub bandwidth: [Option<f64>; 2],
-    /// Group delay −dφ/dω between the two lowest frequencies, per axis, s.
+    /// The reference of the −3 dB point per axis: the gain at the lowest tested
+    /// frequency, dB.
+    pub reference_db: [f64; 2],
+    /// −3 dB bandwidth per axis, relative to `reference_db`, refined by bisection.
+    pub bandwidth: [Bandwidth; 2],
+    /// The same crossing read a second way, per axis, Hz: the unfiltered channel of
+    /// the same estimator (the loop alone, measured at the final bracket's ends) times
+    /// the filter's exact |H(e^{iωh})|, interpolated in (ln f, dB) there (`None`
+    /// without a `Raw` filter, for `Raw` itself, or without a refined crossing).
+    pub bandwidth_check: [Option<f64>; 2],
+    /// Group delay at DC per axis, s: the phase is odd in ω, φ ≈ −τ₀ω − cω³, so the
+    /// phase delay −φ/ω ≈ τ₀ + cω²; τ₀ through the phase delays at the two lowest
+    /// tested frequencies (`delay`), extrapolated to DC.
     pub group_delay: [f64; 2],
+    /// The group delay τ_g(f) = −dφ/dω and the phase delay −φ/ω at each tested
+    /// frequency, per axis.
+    pub delay: [Vec<DelayPoint>; 2],
     /// The cross-axis response at the lowest frequency as a derivative: the other
     /// axis' estimate ≈ κ ω̇ of the driven axis, κ = Im(C)/ω with C the complex
     /// cross response, per driven axis, s (compare [`GyroStudy::inertia_ratio`]).
@@ -866,22 +1034,6 @@ fn response_at(
     let (ao, po, _) = fit(other)?;
     ensure!(aw > 0.0, "gyro: no input at {f} Hz");
     Ok((ae / aw, wrap(pe - pw), ao / aw, wrap(po - pw)))
-}
-
-/// The −3 dB bandwidth: the first crossing of −3 dB going up in frequency,
-/// interpolated linearly in (log f, dB).
-pub fn bandwidth(points: &[Point]) -> Option<f64> {
-    let lim = -3.0;
-    if points.first()?.gain_db < lim {
-        return Some(points[0].frequency);
-    }
-    points.windows(2).find_map(|w| {
-        let (a, b) = (w[0], w[1]);
-        (b.gain_db < lim).then(|| {
-            let x = (lim - a.gain_db) / (b.gain_db - a.gain_db);
-            (a.frequency.ln() + x * (b.frequency.ln() - a.frequency.ln())).exp()
-        })
-    })
 }
 
 /// The figures of a step response `y` at times `t` to a step from 0 to `r_final`
@@ -1044,6 +1196,61 @@ pub fn slew_figures(
     }
 }
 
+/// The sine profile of amplitude `a` about `axis` at `f` Hz.
+fn sine_profile(a: f64, f: f64, axis: usize) -> TableProfile {
+    TableProfile::Sine {
+        amplitude: if axis == 0 { (a, 0.0) } else { (0.0, a) },
+        frequency: f,
+        phase: (0.0, 0.0),
+    }
+}
+
+/// The response of every channel of a sine run at `f` about `axis` (phase wrapped).
+fn sine_points(s: &GyroSettings, tr: &Trace, f: f64, axis: usize) -> Result<Vec<Point>> {
+    let (t0, t1) = s.sine_duration(f);
+    let idx: Vec<usize> = (0..tr.t.len())
+        .filter(|&j| tr.t[j] >= t0 - 1e-12 && tr.t[j] < t1 - 1e-12)
+        .collect();
+    let pick = |v: &dyn Fn(usize) -> f64| idx.iter().map(|&j| v(j)).collect::<Vec<_>>();
+    let t = pick(&|j| tr.t[j]);
+    let comp = |p: (f64, f64), a: usize| if a == 0 { p.0 } else { p.1 };
+    let w = pick(&|j| comp(tr.rate[j], axis));
+    (0..tr.estimates.len())
+        .map(|c| {
+            let e = pick(&|j| comp(tr.estimates[c][j], axis));
+            let o = pick(&|j| comp(tr.estimates[c][j], 1 - axis));
+            let (g, ph, cross, cross_phase) = response_at(&t, &w, &e, &o, f)?;
+            Ok(Point {
+                frequency: f,
+                gain: g,
+                gain_db: 20.0 * g.log10(),
+                phase: ph,
+                cross,
+                cross_phase,
+            })
+        })
+        .collect()
+}
+
+/// Extra sine runs (frequency, axis), in parallel, with the noise streams
+/// `first`, `first + 1`, …: every channel's response at each.
+fn sine_batch(
+    s: &GyroSettings,
+    unit: &Unit,
+    ests: &[(String, Estimator<'_>)],
+    runs: &[(f64, usize)],
+    first: u64,
+) -> Result<Vec<Vec<Point>>> {
+    runs.par_iter()
+        .enumerate()
+        .map(|(k, &(f, axis))| {
+            let prof = sine_profile(s.sine.amplitude, f, axis);
+            let tr = run_profile(s, unit, ests, &prof, s.sine_duration(f).1, first + k as u64)?;
+            sine_points(s, &tr, f, axis)
+        })
+        .collect()
+}
+
 /// Runs the study on `unit` with the estimators `ests` (name, estimator).
 pub fn study(
     s: &GyroSettings,
@@ -1080,13 +1287,8 @@ pub fn study(
             let (prof, dur) = match *r {
                 Run::Sine(fi, axis) => {
                     let f = s.sine.frequencies[fi];
-                    let a = s.sine.amplitude;
                     (
-                        TableProfile::Sine {
-                            amplitude: if axis == 0 { (a, 0.0) } else { (0.0, a) },
-                            frequency: f,
-                            phase: (0.0, 0.0),
-                        },
+                        sine_profile(s.sine.amplitude, f, axis),
                         s.sine_duration(f).1,
                     )
                 }
@@ -1126,41 +1328,20 @@ pub fn study(
     let tau = TAU / s.omega_s;
     let h = tau / s.steps_per_period as f64;
     let inertia_ratio = (unit.design.i_rt + 0.5 * unit.design.i_gt) / unit.design.h_s(s.omega_s);
+    let nch = ests.len() * s.filters.len();
+    // Every channel's response at each tested frequency and axis.
+    let mut tested: Vec<[Vec<Point>; 2]> = Vec::with_capacity(nf);
+    for (k, &f) in s.sine.frequencies.iter().enumerate() {
+        let x = sine_points(s, &traces[2 * k], f, 0)?;
+        let y = sine_points(s, &traces[2 * k + 1], f, 1)?;
+        tested.push([x, y]);
+    }
     // The frequency responses of every channel first (the filter check divides by the
     // unfiltered channel of the same estimator).
-    let mut raw_responses: Vec<[Vec<Point>; 2]> = Vec::new();
-    for (ei, (ename, _)) in ests.iter().enumerate() {
-        for (fi, &filter) in s.filters.iter().enumerate() {
-            let c = ei * s.filters.len() + fi;
-            let mut response: [Vec<Point>; 2] = [Vec::new(), Vec::new()];
-            for (k, &f) in s.sine.frequencies.iter().enumerate() {
-                for axis in 0..2 {
-                    let tr = &traces[2 * k + axis];
-                    let (t0, t1) = s.sine_duration(f);
-                    let idx: Vec<usize> = (0..tr.t.len())
-                        .filter(|&j| tr.t[j] >= t0 - 1e-12 && tr.t[j] < t1 - 1e-12)
-                        .collect();
-                    let pick =
-                        |v: &dyn Fn(usize) -> f64| idx.iter().map(|&j| v(j)).collect::<Vec<_>>();
-                    let t = pick(&|j| tr.t[j]);
-                    let comp = |p: (f64, f64), a: usize| if a == 0 { p.0 } else { p.1 };
-                    let w = pick(&|j| comp(tr.rate[j], axis));
-                    let e = pick(&|j| comp(tr.estimates[c][j], axis));
-                    let o = pick(&|j| comp(tr.estimates[c][j], 1 - axis));
-                    let (g, ph, cross, cross_phase) =
-                        response_at(&t, &w, &e, &o, f).map_err(|er| {
-                            StudyError::invalid(format!("{ename}, {}: {er}", filter.name()))
-                        })?;
-                    response[axis].push(Point {
-                        frequency: f,
-                        gain: g,
-                        gain_db: 20.0 * g.log10(),
-                        phase: ph,
-                        cross,
-                        cross_phase,
-                    });
-                }
-            }
+    let raw_responses: Vec<[Vec<Point>; 2]> = (0..nch)
+        .map(|c| {
+            let mut response: [Vec<Point>; 2] =
+                [0, 1].map(|a| tested.iter().map(|t| t[a][c]).collect());
             // Unwrap the phase over frequency, starting near 0 at the lowest one.
             for r in response.iter_mut() {
                 for k in 1..r.len() {
@@ -1168,21 +1349,192 @@ pub fn study(
                     r[k].phase = prev + wrap(r[k].phase - prev);
                 }
             }
-            raw_responses.push(response);
+            response
+        })
+        .collect();
+    // Every run's frequency and every channel's response there, per axis (the tested
+    // ones, the group-delay and the bisection runs).
+    let mut measured: [Vec<(f64, Vec<Point>)>; 2] = [0, 1].map(|a| {
+        s.sine
+            .frequencies
+            .iter()
+            .zip(&tested)
+            .map(|(&f, t)| (f, t[a].clone()))
+            .collect()
+    });
+    let mut stream = runs.len() as u64;
+    // The group delay at each tested frequency: two more runs at f(1 ± δ).
+    let d = s.sine.delay_step;
+    let delay_runs: Vec<(f64, usize)> = s
+        .sine
+        .frequencies
+        .iter()
+        .flat_map(|&f| {
+            [
+                (f * (1.0 - d), 0),
+                (f * (1.0 + d), 0),
+                (f * (1.0 - d), 1),
+                (f * (1.0 + d), 1),
+            ]
+        })
+        .collect();
+    progress.start("gyro (group-delay runs)", delay_runs.len() as u64);
+    let delay_res = sine_batch(s, unit, ests, &delay_runs, stream)?;
+    progress.inc(delay_runs.len() as u64);
+    progress.finish();
+    stream += delay_runs.len() as u64;
+    let delays: Vec<[Vec<DelayPoint>; 2]> = (0..nch)
+        .map(|c| {
+            [0, 1].map(|a| {
+                (0..nf)
+                    .map(|k| {
+                        let p = raw_responses[c][a][k];
+                        let (lo, hi) = (
+                            &delay_res[4 * k + 2 * a][c],
+                            &delay_res[4 * k + 2 * a + 1][c],
+                        );
+                        let (pl, ph) = (
+                            p.phase + wrap(lo.phase - p.phase),
+                            p.phase + wrap(hi.phase - p.phase),
+                        );
+                        DelayPoint {
+                            frequency: p.frequency,
+                            group_delay: -(ph - pl) / (TAU * (hi.frequency - lo.frequency)),
+                            phase_delay: -p.phase / (TAU * p.frequency),
+                        }
+                    })
+                    .collect()
+            })
+        })
+        .collect();
+    for ((&(f, a), r), _) in delay_runs.iter().zip(delay_res).zip(0..) {
+        measured[a].push((f, r));
+    }
+    // The −3 dB points: bracketed by the tested frequencies, then bisected with extra
+    // runs, all channels and axes at once (a run serves every channel; equal brackets
+    // share their runs).
+    let reference = |c: usize, a: usize| raw_responses[c][a][0].gain_db;
+    let mut bws: Vec<Bandwidth> = Vec::with_capacity(2 * nch);
+    let mut bis: Vec<Option<Bisection>> = Vec::with_capacity(2 * nch);
+    for c in 0..nch {
+        for a in 0..2 {
+            let r = &raw_responses[c][a];
+            let (b, bi) = match bracket(r) {
+                Bracket::Below => (
+                    Bandwidth::Below {
+                        frequency: r[1].frequency,
+                    },
+                    None,
+                ),
+                Bracket::Above => (
+                    Bandwidth::Above {
+                        frequency: r[nf - 1].frequency,
+                    },
+                    None,
+                ),
+                Bracket::Between(k) => {
+                    let rel = |p: &Point| (p.frequency, p.gain_db - reference(c, a));
+                    let bi = Bisection {
+                        lo: rel(&r[k - 1]),
+                        hi: rel(&r[k]),
+                    };
+                    (bi.bandwidth(), Some(bi))
+                }
+            };
+            bws.push(b);
+            bis.push(bi);
         }
     }
+    let tol = s.sine.bandwidth_tolerance;
+    for round in 0..64 {
+        let mut req: Vec<(f64, usize)> = Vec::new();
+        for (i, b) in bis.iter().enumerate() {
+            if let Some(m) = b.and_then(|b| b.next(tol)) {
+                if !req
+                    .iter()
+                    .any(|q| q.0.to_bits() == m.to_bits() && q.1 == i % 2)
+                {
+                    req.push((m, i % 2));
+                }
+            }
+        }
+        if req.is_empty() {
+            break;
+        }
+        progress.start(
+            &format!("gyro (−3 dB bisection, round {})", round + 1),
+            req.len() as u64,
+        );
+        let res = sine_batch(s, unit, ests, &req, stream)?;
+        progress.inc(req.len() as u64);
+        progress.finish();
+        stream += req.len() as u64;
+        for (i, b) in bis.iter_mut().enumerate() {
+            let Some(b) = b else { continue };
+            let Some(m) = b.next(tol) else { continue };
+            let (c, a) = (i / 2, i % 2);
+            let q = req
+                .iter()
+                .position(|q| q.0.to_bits() == m.to_bits() && q.1 == a)
+                .expect("requested");
+            b.update(m, res[q][c].gain_db - reference(c, a));
+        }
+        for (&(f, a), r) in req.iter().zip(res) {
+            measured[a].push((f, r));
+        }
+    }
+    for (i, b) in bis.iter().enumerate() {
+        if let Some(b) = b {
+            bws[i] = b.bandwidth();
+        }
+    }
+    let at = |a: usize, f: f64, c: usize| {
+        measured[a]
+            .iter()
+            .find(|m| m.0.to_bits() == f.to_bits())
+            .map(|m| m.1[c].gain_db)
+    };
     let mut channels = Vec::new();
     for (ei, (ename, _)) in ests.iter().enumerate() {
         for (fi, &filter) in s.filters.iter().enumerate() {
             let c = ei * s.filters.len() + fi;
             let response = raw_responses[c].clone();
-            let gd = |r: &[Point]| {
-                -(r[1].phase - r[0].phase) / (TAU * (r[1].frequency - r[0].frequency))
+            let delay = delays[c].clone();
+            // The phase is odd in ω, φ ≈ −τ₀ω − cω³: the phase delay −φ/ω ≈ τ₀ + cω²
+            // through the two lowest, extrapolated to DC (the phase itself, not its
+            // difference, which noise and the unfiltered ripple spoil there).
+            let dc = |d: &[DelayPoint]| {
+                let (p, q) = (d[0], d[1]);
+                let b =
+                    (q.phase_delay - p.phase_delay) / (q.frequency.powi(2) - p.frequency.powi(2));
+                p.phase_delay - b * p.frequency.powi(2)
             };
-            let group_delay = [gd(&response[0]), gd(&response[1])];
+            let group_delay = [dc(&delay[0]), dc(&delay[1])];
             let kap = |r: &[Point]| r[0].cross * r[0].cross_phase.sin() / (TAU * r[0].frequency);
             let cross_derivative = [kap(&response[0]), kap(&response[1])];
-            let bw = [bandwidth(&response[0]), bandwidth(&response[1])];
+            let bw = [bws[2 * c], bws[2 * c + 1]];
+            let raw_c = s
+                .filters
+                .iter()
+                .position(|f| *f == Filter::Raw)
+                .map(|ri| ei * s.filters.len() + ri);
+            let bandwidth_check = [0, 1].map(|a| {
+                let rc = raw_c.filter(|&rc| rc != c)?;
+                let Bandwidth::At {
+                    bracket: (lo, hi), ..
+                } = bw[a]
+                else {
+                    return None;
+                };
+                let h_db = |f: f64| {
+                    let (re, im) = filter.response(f, h, s.steps_per_period);
+                    20.0 * re.hypot(im).log10()
+                };
+                let f0 = s.sine.frequencies[0];
+                let r0 = at(a, f0, rc)? + h_db(f0);
+                let rel = |f: f64| Some((f, at(a, f, rc)? + h_db(f) - r0));
+                Some(crossing(rel(lo)?, rel(hi)?))
+            });
             let step_axis = |a: usize| {
                 let tr = if a == 0 { &step_x } else { &step_y };
                 let comp = |p: &(f64, f64), b: usize| if b == 0 { p.0 } else { p.1 };
@@ -1256,8 +1608,11 @@ pub fn study(
                     filter,
                     filter_name: filter.name(),
                 },
+                reference_db: [reference(c, 0), reference(c, 1)],
                 bandwidth: bw,
+                bandwidth_check,
                 group_delay,
+                delay,
                 cross_derivative,
                 filter_delay: filter.delay(h, s.steps_per_period),
                 step: [step_axis(0), step_axis(1)],
@@ -1412,7 +1767,7 @@ mod tests {
     }
 
     #[test]
-    fn step_and_bandwidth_figures_on_known_signals() {
+    fn step_figures_on_known_signals() {
         // A first-order response y = 1 − e^{−t/τ} after t0: rise τ ln 9, 2 % settling τ ln 50.
         let tau = 0.05;
         let dt = 1e-4;
@@ -1432,24 +1787,132 @@ mod tests {
         assert!((s.settling - tau * 50f64.ln()).abs() < 2e-4, "{s:?}");
         assert!(s.overshoot < 1e-9 && s.static_error.abs() < 1e-6);
         assert!((s.delay50 - tau * 2f64.ln()).abs() < 2e-4);
-        // Bandwidth of 1/(1 + i f/fc) sampled at a few frequencies, fc = 4 Hz.
-        let pts: Vec<Point> = [1.0, 2.0, 4.0, 8.0]
+    }
+
+    fn point(f: f64, g: f64) -> Point {
+        Point {
+            frequency: f,
+            gain: g,
+            gain_db: 20.0 * g.log10(),
+            phase: 0.0,
+            cross: 0.0,
+            cross_phase: 0.0,
+        }
+    }
+
+    /// The −3 dB point relative to the low-frequency gain, bisected on a known response
+    /// (a peaking second-order loop times the moving average's exact H), against an
+    /// independent dense scan of the same response; below and above the range.
+    #[test]
+    fn bandwidth_is_bisected_relative_to_the_low_frequency_gain() {
+        let (n, t_spin) = (512, TAU / 157.08);
+        let h = t_spin / n as f64;
+        let (wn, zeta) = (TAU * 6.0, 0.5);
+        for scale in [1.0, 0.5, 1.3] {
+            // |L(iω)| |H(e^{iωh})| × a scale-factor error
+            let gain = |f: f64| {
+                let w = TAU * f;
+                let l =
+                    wn * wn / ((wn * wn - w * w).powi(2) + (2.0 * zeta * wn * w).powi(2)).sqrt();
+                let (re, im) = Filter::MovingAverage.response(f, h, n);
+                scale * l * re.hypot(im)
+            };
+            let db = |f: f64| 20.0 * gain(f).log10();
+            let pts: Vec<Point> = [0.2, 0.5, 2.0, 5.0, 10.0, 15.0]
+                .iter()
+                .map(|&f| point(f, gain(f)))
+                .collect();
+            let Bracket::Between(k) = bracket(&pts) else {
+                panic!("{:?}", bracket(&pts))
+            };
+            let r = pts[0].gain_db;
+            let rel = |p: &Point| (p.frequency, p.gain_db - r);
+            let mut b = Bisection {
+                lo: rel(&pts[k - 1]),
+                hi: rel(&pts[k]),
+            };
+            let linear = b.crossing();
+            let tol = 1e-3;
+            let mut runs = 0;
+            while let Some(m) = b.next(tol) {
+                b.update(m, db(m) - r);
+                runs += 1;
+            }
+            assert!(runs <= 13, "{runs}");
+            // independent: a scan in steps of 1e-5 Hz
+            let mut f = pts[k - 1].frequency;
+            while db(f + 1e-5) - r >= -3.0 {
+                f += 1e-5;
+            }
+            let Bandwidth::At { frequency, bracket } = b.bandwidth() else {
+                unreachable!()
+            };
+            assert!(bracket.1 - bracket.0 <= tol && bracket.0 <= f && f + 1e-5 >= bracket.0);
+            assert!((frequency - f).abs() < tol, "{frequency} vs {f}");
+            // the interpolation between 5 and 10 Hz alone is far off
+            assert!((linear - f).abs() > 20.0 * tol, "{linear} vs {f}");
+        }
+        // Already 3 dB down at the second point; never 3 dB down.
+        let down: Vec<Point> = [(1.0, 1.0), (2.0, 0.5), (4.0, 0.2)]
             .iter()
-            .map(|&f: &f64| {
-                let g = 1.0 / (1.0 + (f / 4.0f64).powi(2)).sqrt();
-                Point {
-                    frequency: f,
-                    gain: g,
-                    gain_db: 20.0 * g.log10(),
-                    phase: 0.0,
-                    cross: 0.0,
-                    cross_phase: 0.0,
-                }
-            })
+            .map(|&(f, g)| point(f, g))
             .collect();
-        let bw = bandwidth(&pts).unwrap();
-        assert!((bw - 4.0).abs() < 0.2, "{bw}");
-        assert_eq!(bandwidth(&pts[..2]), None);
+        assert_eq!(bracket(&down), Bracket::Below);
+        assert_eq!(bracket(&down[..1]), Bracket::Above);
+        let flat: Vec<Point> = [(1.0, 0.2), (2.0, 0.16), (4.0, 0.15)]
+            .iter()
+            .map(|&(f, g)| point(f, g))
+            .collect();
+        assert_eq!(bracket(&flat), Bracket::Above);
+        let w = Bandwidth::worst(
+            Bandwidth::Above { frequency: 15.0 },
+            Bandwidth::At {
+                frequency: 8.0,
+                bracket: (7.99, 8.0),
+            },
+        );
+        assert_eq!(w.frequency(), Some(8.0));
+    }
+
+    /// The study's refined −3 dB point of the moving average against the second way
+    /// (the unfiltered loop at the final bracket times the filter's exact H), its
+    /// bracket within the tolerance; the loop alone has no group delay at DC and the
+    /// moving average adds its own (T − h)/2.
+    #[test]
+    fn study_bandwidth_agrees_with_the_loop_times_the_filter() {
+        let unit = Unit::design();
+        let s = GyroSettings {
+            filters: vec![Filter::Raw, Filter::MovingAverage],
+            sine: SineSettings {
+                frequencies: vec![0.2, 0.5, 5.0, 12.0],
+                ..tiny().sine
+            },
+            ..tiny()
+        };
+        let c = exact_estimator(&s, &unit).unwrap();
+        let ests = [("exact".to_string(), Estimator::Exact(c))];
+        let st = study(&s, &unit, &ests, &crate::Silent).unwrap();
+        let tol = s.sine.bandwidth_tolerance;
+        let (raw, ma) = (&st.channels[0], &st.channels[1]);
+        for a in 0..2 {
+            let Bandwidth::At { frequency, bracket } = ma.bandwidth[a] else {
+                panic!("{:?}", ma.bandwidth)
+            };
+            assert!(bracket.1 - bracket.0 <= tol && bracket.0 <= frequency);
+            let check = ma.bandwidth_check[a].unwrap();
+            // The second way reads the unfiltered channel, whose spin ripple (4e-3 rad/s
+            // RMS against the 0.02 rad/s sine) limits it to about 0.01 Hz here.
+            assert!((frequency - check).abs() < 0.03, "{frequency} vs {check}");
+            assert!((8.0..8.6).contains(&frequency), "{frequency}");
+            assert!(raw.bandwidth[a].frequency().unwrap() > frequency);
+            assert!(raw.group_delay[a].abs() < 3e-4, "{:?}", raw.group_delay);
+            assert!(
+                (ma.group_delay[a] - ma.filter_delay).abs() < 3e-4,
+                "{:?} vs {}",
+                ma.group_delay,
+                ma.filter_delay
+            );
+        }
     }
 
     #[test]

@@ -105,10 +105,10 @@ pub struct EnvelopeRow {
     pub spin_period: f64,
     pub estimator: String,
     pub filter: String,
-    /// −3 dB bandwidth, the lower of the two axes, Hz (`None`: above the highest test
-    /// frequency).
-    pub bandwidth: Option<f64>,
-    /// Group delay at low frequency, the larger of the two axes, s; and the filter's
+    /// −3 dB bandwidth (relative to the gain at the lowest test frequency, refined),
+    /// the lower of the two axes.
+    pub bandwidth: crate::dynamic::Bandwidth,
+    /// Group delay at DC, the larger of the two axes, s; and the filter's
     /// own exact DC delay, s.
     pub group_delay: f64,
     pub filter_delay: f64,
@@ -172,10 +172,7 @@ pub fn envelope(
         }
         let st = study(&g, unit, &ests, &Silent)?;
         for ch in &st.channels {
-            let bw = match ch.bandwidth {
-                [Some(a), Some(b)] => Some(a.min(b)),
-                _ => None,
-            };
+            let bw = crate::dynamic::Bandwidth::worst(ch.bandwidth[0], ch.bandwidth[1]);
             let (lag, pred) = if ch.slew[0].lag.abs() >= ch.slew[1].lag.abs() {
                 (ch.slew[0].lag, ch.slew[0].lag_predicted)
             } else {
