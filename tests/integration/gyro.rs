@@ -268,9 +268,10 @@ fn gyro_envelope_scales_the_moving_average_with_the_spin_period() {
         let h = t / base.steps_per_period as f64;
         assert!((r.spin_period - t).abs() < 1e-15);
         assert!(((r.filter_delay - (t - h) / 2.0) / t).abs() < 1e-9, "{r:?}");
-        // the loop adds a little delay of its own, never removes the filter's
+        // at DC the loop adds no delay of its own (its phase is cubic at low
+        // frequency): the group delay there is the filter's
         let loop_share = r.group_delay - r.filter_delay;
-        assert!(loop_share > 0.0 && loop_share < 0.1 * t, "{r:?}");
+        assert!(loop_share.abs() < 0.02 * t, "{r:?}");
     }
     let (lo, hi) = (&e.rows[0], &e.rows[1]);
     let (blo, bhi) = (

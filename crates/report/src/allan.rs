@@ -6,13 +6,6 @@ use gyrowheel_studies::allan_run::{Analysis, ColumnTerms};
 use plotters::prelude::*;
 use std::path::Path;
 
-const COLORS: [RGBColor; 4] = [
-    RGBColor(31, 119, 180),
-    RGBColor(214, 39, 40),
-    RGBColor(44, 160, 44),
-    RGBColor(148, 103, 189),
-];
-
 /// The log-log figure: σ(τ) with its interval per column, and the N/√τ and K√(τ/3)
 /// lines read off (dashed: estimates only). Drawn to a temporary file, then renamed.
 pub fn plot(
@@ -55,7 +48,7 @@ pub fn plot(
                 .draw()
                 .map_err(|e| anyhow!("{e}"))?;
             for (k, (name, a, t)) in curves.iter().enumerate() {
-                let c = COLORS[k % COLORS.len()];
+                let c = crate::plot::distinct(k, curves.len());
                 let good: Vec<_> = a.points.iter().filter(|p| p.sigma > 0.0).collect();
                 chart
                     .draw_series(LineSeries::new(

@@ -46,6 +46,18 @@ fn bw(c: &ChannelResult) -> String {
     Bandwidth::worst(c.bandwidth[0], c.bandwidth[1]).text()
 }
 
+/// The largest group delay of a channel over the tested frequencies (Hz, s).
+fn gd_peak(c: &ChannelResult) -> (f64, f64) {
+    c.delay[0]
+        .iter()
+        .zip(&c.delay[1])
+        .map(|(x, y)| (x.frequency, x.group_delay.max(y.group_delay)))
+        .fold(
+            (0.0, f64::NEG_INFINITY),
+            |a, b| if b.1 > a.1 { b } else { a },
+        )
+}
+
 /// The section as markdown; `prefix` is the figures' folder relative to the page.
 pub fn markdown(st: &GyroStudy, prefix: &str) -> String {
     let s = &st.settings;
@@ -67,7 +79,7 @@ pub fn markdown(st: &GyroStudy, prefix: &str) -> String {
     );
     let _ = writeln!(
         o,
-        "| estimator | filter | −3 dB bandwidth (Hz) | group delay (ms) | filter's own delay (ms) | rise 10–90 % (ms) | settling 2 % (ms) | overshoot (%) | noise + ripple at rest, RMS (rad/s) | slew max error (rad/s) | slew lag: measured / predicted (rad/s) |"
+        "| estimator | filter | −3 dB bandwidth (Hz) | group delay at DC (ms) | filter's own delay (ms) | rise 10–90 % (ms) | settling 2 % (ms) | overshoot (%) | noise + ripple at rest, RMS (rad/s) | slew max error (rad/s) | slew lag: measured / predicted (rad/s) |"
     );
     let _ = writeln!(o, "|---|---|---|---|---|---|---|---|---|---|---|");
     for c in &st.channels {
@@ -95,6 +107,74 @@ pub fn markdown(st: &GyroStudy, prefix: &str) -> String {
         );
     }
     let _ = writeln!(o);
+    let f0 = s.sine.frequencies.first().copied().unwrap_or(0.0);
+    let _ = writeln!(
+        o,
+        "The −3 dB bandwidth is relative to each channel's gain at the lowest tested frequency ({f0} Hz; a scale-factor error does not move it): bracketed by the tested frequencies, then bisected with {} extra sine runs until the bracket is at most {} Hz wide, and interpolated in (ln f, dB) inside it (\"< f\": already 3 dB down at the second frequency; \"> f\": not 3 dB down up to the highest). The group delay at DC is τ₀ of the phase delay −φ/ω ≈ τ₀ + cω² through the two lowest frequencies (the phase is odd in ω); the group delay −dφ/dω against frequency (below) is the central difference of the phase between f(1 ± {}), {} extra runs.\n",
+        st.bisection_runs,
+        s.sine.bandwidth_tolerance,
+        s.sine.delay_step,
+        st.delay_runs
+    );
+    let second: Vec<String> = st
+        .channels
+        .iter()
+        .filter_map(|c| {
+            let b = c.bandwidth_check;
+            let (Some(x), Some(y)) = (b[0], b[1]) else {
+                return None;
+            };
+            Some(format!(
+                "{} {}: {} against {:.2} / {:.2} (x / y)",
+                c.channel.estimator,
+                c.channel.filter_name,
+                [0, 1].map(|a| c.bandwidth[a].text()).join(" / "),
+                x,
+                y
+            ))
+        })
+        .collect();
+    if !second.is_empty() {
+        let _ = writeln!(
+            o,
+            "**The −3 dB point read a second way**: the unfiltered loop of the same estimator, measured at the final bracket's ends, times the filter's exact |H(e^{{iωh}})|, interpolated there (Hz): {}.\n",
+            second.join("; ")
+        );
+    }
+    // The group delay against frequency (first estimator, worst axis).
+    let first = first_estimator(st);
+    if let Some((_, c0)) = first.first() {
+        let _ = write!(
+            o,
+            "| group delay −dφ/dω (ms), {} | DC |",
+            c0.channel.estimator
+        );
+        for p in &c0.delay[0] {
+            let _ = write!(o, " {} Hz |", p.frequency);
+        }
+        let _ = writeln!(o);
+        let _ = writeln!(o, "|---|---|{}", "---|".repeat(c0.delay[0].len()));
+        for (_, c) in &first {
+            let _ = write!(
+                o,
+                "| {} | {} |",
+                c.channel.filter_name,
+                ms(worst(c.group_delay))
+            );
+            for k in 0..c.delay[0].len() {
+                let _ = write!(
+                    o,
+                    " {} |",
+                    ms(worst([
+                        c.delay[0][k].group_delay,
+                        c.delay[1][k].group_delay
+                    ]))
+                );
+            }
+            let _ = writeln!(o);
+        }
+        let _ = writeln!(o);
+    }
     // What the loop does on its own, and the independent checks.
     let raw = st.channels.iter().find(|c| c.channel.filter == Filter::Raw);
     let ma = st
@@ -109,11 +189,13 @@ pub fn markdown(st: &GyroStudy, prefix: &str) -> String {
         if let Some(p) = peak {
             let _ = writeln!(
                 o,
-                "**The loop alone** (`raw`, no filter): the estimate follows the rebalance loop's closed-loop response, peaking at {:+.2} dB at {} Hz, −3 dB at {} Hz, group delay {} ms at low frequency. Its spin-harmonic ripple (the 2ωs current ripple of the tilted rotor) is {} rad/s RMS at rest: the estimate needs a filter.\n",
+                "**The loop alone** (`raw`, no filter): the estimate follows the rebalance loop's closed-loop response, peaking at {:+.2} dB at {} Hz, −3 dB at {} Hz, group delay {} ms at DC (its phase is cubic at low frequency) rising to {} ms at {} Hz. Its spin-harmonic ripple (the 2ωs current ripple of the tilted rotor) is {} rad/s RMS at rest: the estimate needs a filter.\n",
                 p.gain_db,
                 p.frequency,
                 bw(r),
-                ms(r.group_delay[0].max(r.group_delay[1])),
+                ms(worst(r.group_delay)),
+                ms(gd_peak(r).1),
+                gd_peak(r).0,
                 sci(r.slew[0].rest_rms.max(r.slew[1].rest_rms))
             );
         }
@@ -144,10 +226,22 @@ pub fn markdown(st: &GyroStudy, prefix: &str) -> String {
     if let Some(m) = ma {
         let _ = writeln!(
             o,
-            "**Where the delay comes from.** With the spin-period moving average the group delay is {} ms: the filter's own T/2 = {} ms plus {} ms of the loop. A case acceleration also leaks into the other axis' estimate as κ ω̇ with κ = {:.2e} / {:.2e} s (x, y driven), against J/H = {:.2e} s of the design: the inertia torque J ω̇ that Eq. (18) leaves out. Together they predict the slew's steady lag during the acceleration to within {:.0} % (−ω̇ τ_g + κ ω̇_other; the table's last column).\n",
-            ms(m.group_delay[0].max(m.group_delay[1])),
+            "**Where the delay comes from.** With the spin-period moving average the group delay at DC is {} ms: the filter's own (T − h)/2 = {} ms plus {} ms of the loop. It is not a pure delay: the loop's group delay grows with frequency, and the phase lag with it (measured against a pure delay of τ₀, worst axis: {}). A case acceleration also leaks into the other axis' estimate as κ ω̇ with κ = {:.2e} / {:.2e} s (x, y driven), against J/H = {:.2e} s of the design: the inertia torque J ω̇ that Eq. (18) leaves out. Together they predict the slew's steady lag during the acceleration to within {:.0} % (−ω̇ τ_g + κ ω̇_other; the table's last column).\n",
+            ms(worst(m.group_delay)),
             ms(m.filter_delay),
-            ms(m.group_delay[0].max(m.group_delay[1]) - m.filter_delay),
+            ms(worst(m.group_delay) - m.filter_delay),
+            m.delay[0]
+                .iter()
+                .zip(&m.delay[1])
+                .skip(1)
+                .map(|(x, y)| format!(
+                    "{} Hz: {:.1}° against {:.1}°",
+                    x.frequency,
+                    360.0 * x.frequency * x.phase_delay.max(y.phase_delay),
+                    360.0 * x.frequency * worst(m.group_delay)
+                ))
+                .collect::<Vec<_>>()
+                .join("; "),
             m.cross_derivative[0],
             m.cross_derivative[1],
             st.inertia_ratio,
@@ -263,69 +357,106 @@ fn trace_csv(st: &GyroStudy, traces: &[(&str, &Trace)], every: usize) -> TableWr
     w
 }
 
-/// The Bode plot: gain (dB) and phase (°) against frequency on a log axis, the
-/// measured response of the first estimator per filter (x axis; solid, points) and
-/// each filter's own transfer function (dashed).
+/// A filter's own response on a dense log grid from `x0` to `x1` Hz, as curve
+/// segments of (f, gain dB, phase °): a segment ends where the response passes a zero
+/// (the phase jumps by 180° where the sinc changes sign, and the gain in dB has no
+/// value there), so neither is drawn as a spike.
+fn theory_segments(f: &Filter, st: &GyroStudy, x0: f64, x1: f64) -> Vec<Vec<(f64, f64, f64)>> {
+    let mut segs: Vec<Vec<(f64, f64, f64)>> = vec![Vec::new()];
+    let mut prev: Option<f64> = None;
+    for i in 0..=480 {
+        let fq = x0 * (x1 / x0).powf(i as f64 / 480.0);
+        let (re, im) = f.response(fq, st.step_h, st.settings.steps_per_period);
+        let mag = re.hypot(im);
+        let raw = im.atan2(re).to_degrees();
+        let ph = match prev {
+            None => raw,
+            Some(p) => p + (raw - p + 180.0).rem_euclid(360.0) - 180.0,
+        };
+        let jump = prev.is_some_and(|p| (ph - p).abs() > 90.0);
+        if mag < 1e-6 || jump {
+            if segs.last().is_some_and(|s| !s.is_empty()) {
+                segs.push(Vec::new());
+            }
+            if mag < 1e-6 {
+                prev = None;
+                continue;
+            }
+        }
+        prev = Some(ph);
+        segs.last_mut()
+            .expect("a segment")
+            .push((fq, 20.0 * mag.log10(), ph));
+    }
+    segs.retain(|s| s.len() > 1);
+    segs
+}
+
+/// Splits a curve where it leaves [lo, hi] (no line drawn across the frame).
+fn inside(points: &[(f64, f64)], lo: f64, hi: f64) -> Vec<Vec<(f64, f64)>> {
+    let mut out = vec![Vec::new()];
+    for &p in points {
+        if p.1 >= lo && p.1 <= hi {
+            out.last_mut().expect("a run").push(p);
+        } else if out.last().is_some_and(|r| !r.is_empty()) {
+            out.push(Vec::new());
+        }
+    }
+    out.retain(|r| r.len() > 1);
+    out
+}
+
+/// The Bode plot: gain (dB), phase (°) and group delay (ms) against frequency on a
+/// log axis, for both sensing axes (columns x and y): the measured response of the
+/// first estimator per filter (points joined), each filter's own transfer function
+/// (dashed), and the refined −3 dB points (crosses).
 pub fn bode(st: &GyroStudy, path: &Path) -> Result<()> {
-    let est = st
-        .channels
+    let chans: Vec<&ChannelResult> = first_estimator(st).into_iter().map(|p| p.1).collect();
+    let est = chans
         .first()
         .map(|c| c.channel.estimator.clone())
         .unwrap_or_default();
-    let chans: Vec<&ChannelResult> = st
-        .channels
-        .iter()
-        .filter(|c| c.channel.estimator == est)
-        .collect();
     let f0 = st.settings.sine.frequencies.first().copied().unwrap_or(0.1);
     let f1 = st.settings.sine.frequencies.last().copied().unwrap_or(10.0);
     let (x0, x1) = (f0 / 1.3, f1 * 1.3);
-    let theory = |f: &Filter| -> Vec<(f64, f64, f64)> {
-        let mut prev = 0.0;
-        (0..=120)
-            .map(|i| x0 * (x1 / x0).powf(i as f64 / 120.0))
-            .map(|fq| {
-                let (re, im) = f.response(fq, st.step_h, st.settings.steps_per_period);
-                let g = 20.0 * re.hypot(im).log10();
-                let mut ph = im.atan2(re).to_degrees();
-                while ph - prev > 180.0 {
-                    ph -= 360.0;
-                }
-                while ph - prev < -180.0 {
-                    ph += 360.0;
-                }
-                prev = ph;
-                (fq, g, ph)
-            })
-            .collect()
-    };
-    let mut g_lo: f64 = -6.0;
-    let mut g_hi: f64 = 3.0;
-    let mut p_lo: f64 = -90.0;
+    let (mut g_lo, mut g_hi, mut p_lo, mut d_hi) = (-6.0f64, 3.0f64, -90.0f64, 10.0f64);
     for c in &chans {
-        for p in &c.response[0] {
-            g_lo = g_lo.min(p.gain_db);
-            g_hi = g_hi.max(p.gain_db);
-            p_lo = p_lo.min(p.phase.to_degrees());
+        for a in 0..2 {
+            for p in &c.response[a] {
+                g_lo = g_lo.min(p.gain_db);
+                g_hi = g_hi.max(p.gain_db);
+                p_lo = p_lo.min(p.phase.to_degrees());
+            }
+            for d in &c.delay[a] {
+                d_hi = d_hi.max(d.group_delay * 1e3);
+            }
         }
     }
-    let g_lo = (g_lo - 3.0).max(-80.0);
-    let g_hi = g_hi + 1.0;
-    let p_lo = p_lo - 20.0;
+    let (g_lo, g_hi, p_lo) = ((g_lo - 3.0).max(-80.0), g_hi + 1.0, p_lo - 20.0);
+    let d_hi = d_hi * 1.15;
+    let d_lo = chans
+        .iter()
+        .flat_map(|c| c.delay.iter().flatten())
+        .map(|d| d.group_delay * 1e3)
+        .fold(0.0f64, f64::min)
+        * 1.15
+        - 2.0;
     let e = |e: DrawingAreaErrorKind<_>| anyhow!("{e}");
-    plot::render(path, (1000, 900), |root| {
+    plot::render(path, (1300, 1200), |root| {
         let (top, body) = root.split_vertically(46);
         top.titled(
-            &format!("Frequency response of the estimate ({est}, x axis): measured (points) and the filter alone (dashed)"),
+            &format!("Frequency response of the estimate ({est}): measured (points), the filter alone (dashed), −3 dB points (×)"),
             ("sans-serif", 18),
         )
         .map_err(e)?;
-        let panels = body.split_evenly((2, 1));
-        for (k, area) in panels.iter().enumerate() {
-            let (y0, y1, ylab) = if k == 0 {
-                (g_lo, g_hi, "gain (dB)")
-            } else {
-                (p_lo, 10.0, "phase (°)")
+        let panels = body.split_evenly((3, 2));
+        for (pi, area) in panels.iter().enumerate() {
+            let (row, axis) = (pi / 2, pi % 2);
+            let an = ["x", "y"][axis];
+            let (y0, y1, ylab) = match row {
+                0 => (g_lo, g_hi, format!("gain, ω̂_{an}/ω_{an} (dB)")),
+                1 => (p_lo, 10.0, format!("phase, ω̂_{an} against ω_{an} (°)")),
+                _ => (d_lo, d_hi, format!("group delay −dφ/dω, {an} (ms)")),
             };
             let mut chart = ChartBuilder::on(area)
                 .margin(12)
@@ -342,31 +473,22 @@ pub fn bode(st: &GyroStudy, path: &Path) -> Result<()> {
                 .label_style(("sans-serif", 13))
                 .draw()
                 .map_err(e)?;
-            if k == 0 {
-                chart
-                    .draw_series(DashedLineSeries::new(
-                        vec![(x0, -3.0), (x1, -3.0)],
-                        4,
-                        4,
-                        BLACK.mix(0.4).stroke_width(1),
-                    ))
-                    .map_err(e)?;
-            }
             for (i, c) in chans.iter().enumerate() {
                 let col = plot::color(i);
-                let pts: Vec<(f64, f64)> = c.response[0]
-                    .iter()
-                    .map(|p| {
-                        (
-                            p.frequency,
-                            if k == 0 {
-                                p.gain_db
-                            } else {
-                                p.phase.to_degrees()
-                            },
-                        )
-                    })
-                    .collect();
+                let pts: Vec<(f64, f64)> = match row {
+                    0 => c.response[axis]
+                        .iter()
+                        .map(|p| (p.frequency, p.gain_db))
+                        .collect(),
+                    1 => c.response[axis]
+                        .iter()
+                        .map(|p| (p.frequency, p.phase.to_degrees()))
+                        .collect(),
+                    _ => c.delay[axis]
+                        .iter()
+                        .map(|d| (d.frequency, d.group_delay * 1e3))
+                        .collect(),
+                };
                 chart
                     .draw_series(LineSeries::new(pts.clone(), col.stroke_width(2)))
                     .map_err(e)?
@@ -377,26 +499,45 @@ pub fn bode(st: &GyroStudy, path: &Path) -> Result<()> {
                 chart
                     .draw_series(pts.iter().map(|&p| Circle::new(p, 4, col.filled())))
                     .map_err(e)?;
-                if c.channel.filter != Filter::Raw {
-                    let th: Vec<(f64, f64)> = theory(&c.channel.filter)
-                        .into_iter()
-                        .map(|(f, g, ph)| (f, if k == 0 { g } else { ph }))
-                        .filter(|p| p.1 >= y0 && p.1 <= y1)
-                        .collect();
-                    chart
-                        .draw_series(DashedLineSeries::new(
-                            th,
-                            6,
-                            4,
-                            col.mix(0.7).stroke_width(1),
-                        ))
-                        .map_err(e)?;
+                if row == 0 {
+                    if let Some(fb) = c.bandwidth[axis].frequency() {
+                        let yb = c.reference_db[axis] - 3.0;
+                        chart
+                            .draw_series(std::iter::once(Cross::new(
+                                (fb, yb),
+                                7,
+                                col.stroke_width(2),
+                            )))
+                            .map_err(e)?;
+                    }
+                }
+                if c.channel.filter != Filter::Raw && row < 2 {
+                    for seg in theory_segments(&c.channel.filter, st, x0, x1) {
+                        let th: Vec<(f64, f64)> = seg
+                            .iter()
+                            .map(|&(f, g, ph)| (f, if row == 0 { g } else { ph }))
+                            .collect();
+                        for run in inside(&th, y0, y1) {
+                            chart
+                                .draw_series(DashedLineSeries::new(
+                                    run,
+                                    6,
+                                    4,
+                                    col.mix(0.7).stroke_width(1),
+                                ))
+                                .map_err(e)?;
+                        }
+                    }
                 }
             }
             chart
                 .configure_series_labels()
-                .position(SeriesLabelPosition::LowerLeft)
-                .label_font(("sans-serif", 13))
+                .position(if row == 2 {
+                    SeriesLabelPosition::UpperRight
+                } else {
+                    SeriesLabelPosition::LowerLeft
+                })
+                .label_font(("sans-serif", 12))
                 .background_style(WHITE.mix(0.85))
                 .border_style(BLACK)
                 .draw()

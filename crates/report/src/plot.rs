@@ -71,6 +71,17 @@ pub fn color(i: usize) -> RGBColor {
     COLORS[i % COLORS.len()]
 }
 
+/// The colour of item `i` of `n`, distinct for every item: the palette when it is
+/// long enough, otherwise `n` hues evenly spaced around the colour wheel.
+pub fn distinct(i: usize, n: usize) -> RGBColor {
+    if n <= COLORS.len() {
+        return COLORS[i % COLORS.len()];
+    }
+    let hsl = HSLColor(i as f64 / n as f64, 0.75, 0.42);
+    let (r, g, b) = hsl.rgb();
+    RGBColor(r, g, b)
+}
+
 /// A padded range of finite values (never empty).
 fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);

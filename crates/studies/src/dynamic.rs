@@ -907,6 +907,48 @@ impl Bisection {
     }
 }
 
+/// The −3 dB crossing of a least-squares quadratic (a line with fewer than four
+/// points) through (u, dB) points: the root nearest u = 0 (`None` with fewer than two
+/// points, or no root).
+fn crossing_fit(p: &[(f64, f64)]) -> Option<f64> {
+    if p.len() < 2 {
+        return None;
+    }
+    let deg = if p.len() >= 4 { 3 } else { 2 };
+    let mut m = nalgebra::DMatrix::<f64>::zeros(deg, deg);
+    let mut r = nalgebra::DVector::<f64>::zeros(deg);
+    for &(u, y) in p {
+        let v: Vec<f64> = (0..deg).map(|k| u.powi(k as i32)).collect();
+        for i in 0..deg {
+            r[i] += v[i] * y;
+            for j in 0..deg {
+                m[(i, j)] += v[i] * v[j];
+            }
+        }
+    }
+    let c = m.lu().solve(&r)?;
+    let (a0, b) = (c[0] + 3.0, c[1]);
+    let q = if deg == 3 { c[2] } else { 0.0 };
+    let u = if q.abs() < 1e-12 * b.abs().max(1e-300) {
+        -a0 / b
+    } else {
+        let disc = b * b - 4.0 * q * a0;
+        if disc < 0.0 {
+            return None;
+        }
+        let roots = [
+            (-b + disc.sqrt()) / (2.0 * q),
+            (-b - disc.sqrt()) / (2.0 * q),
+        ];
+        if roots[0].abs() <= roots[1].abs() {
+            roots[0]
+        } else {
+            roots[1]
+        }
+    };
+    u.is_finite().then_some(u)
+}
+
 /// The −3 dB crossing between (f, dB) points `a` and `b`, linear in (ln f, dB).
 fn crossing(a: (f64, f64), b: (f64, f64)) -> f64 {
     let x = (-3.0 - a.1) / (b.1 - a.1);
@@ -968,8 +1010,8 @@ pub struct ChannelResult {
     /// −3 dB bandwidth per axis, relative to `reference_db`, refined by bisection.
     pub bandwidth: [Bandwidth; 2],
     /// The same crossing read a second way, per axis, Hz: the unfiltered channel of
-    /// the same estimator (the loop alone, measured at the final bracket's ends) times
-    /// the filter's exact |H(e^{iωh})|, interpolated in (ln f, dB) there (`None`
+    /// the same estimator (the loop alone) times the filter's exact |H(e^{iωh})|, at
+    /// every run within 10 % of the crossing, fitted by a quadratic in ln f (`None`
     /// without a `Raw` filter, for `Raw` itself, or without a refined crossing).
     pub bandwidth_check: [Option<f64>; 2],
     /// Group delay at DC per axis, s: the phase is odd in ω, φ ≈ −τ₀ω − cω³, so the
@@ -1008,6 +1050,10 @@ pub struct GyroStudy {
     /// coupling of a case acceleration into the other axis' estimate expected from the
     /// inertia torque J ω̇ that Eq. (18) leaves out.
     pub inertia_ratio: f64,
+    /// Extra sine runs: for the group delay (two per tested frequency and axis) and
+    /// for the −3 dB bisection.
+    pub delay_runs: usize,
+    pub bisection_runs: usize,
     /// The step traces (about x, about y) and the slew trace (output samples; not
     /// serialized: the report writes them as CSV).
     #[serde(skip)]
@@ -1488,7 +1534,7 @@ pub fn study(
             bws[i] = b.bandwidth();
         }
     }
-    let at = |a: usize, f: f64, c: usize| {
+    let at = |a: usize, f: f64, c: usize| -> Option<f64> {
         measured[a]
             .iter()
             .find(|m| m.0.to_bits() == f.to_bits())
@@ -1532,8 +1578,16 @@ pub fn study(
                 };
                 let f0 = s.sine.frequencies[0];
                 let r0 = at(a, f0, rc)? + h_db(f0);
-                let rel = |f: f64| Some((f, at(a, f, rc)? + h_db(f) - r0));
-                Some(crossing(rel(lo)?, rel(hi)?))
+                // Every run within 10 % of the crossing (the bisection's), fitted by a
+                // quadratic in ln f: the unfiltered channel carries the spin ripple, so
+                // two close points alone would give a noisy slope.
+                let fb = 0.5 * (lo + hi);
+                let near: Vec<(f64, f64)> = measured[a]
+                    .iter()
+                    .filter(|m| (m.0 / fb - 1.0).abs() <= 0.1)
+                    .map(|m| ((m.0 / fb).ln(), m.1[rc].gain_db + h_db(m.0) - r0))
+                    .collect();
+                crossing_fit(&near).map(|u| fb * u.exp())
             });
             let step_axis = |a: usize| {
                 let tr = if a == 0 { &step_x } else { &step_y };
@@ -1629,6 +1683,8 @@ pub fn study(
         output_step: h * s.decimation as f64,
         channels,
         inertia_ratio,
+        delay_runs: delay_runs.len(),
+        bisection_runs: stream as usize - runs.len() - delay_runs.len(),
         step_trace: [step_x, step_y],
         slew_trace,
         seed: s.seed,
