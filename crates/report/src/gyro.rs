@@ -137,7 +137,7 @@ pub fn markdown(st: &GyroStudy, prefix: &str) -> String {
     if !second.is_empty() {
         let _ = writeln!(
             o,
-            "**The −3 dB point read a second way**: the unfiltered loop of the same estimator, measured at the final bracket's ends, times the filter's exact |H(e^{{iωh}})|, interpolated there (Hz): {}.\n",
+            "**The −3 dB point read a second way**: the unfiltered loop of the same estimator at every run within 10 % of the crossing, times the filter's exact |H(e^{{iωh}})|, fitted by a quadratic in ln f (Hz; the unfiltered channel's spin ripple limits this reading to about 0.01 Hz): {}.\n",
             second.join("; ")
         );
     }
@@ -433,7 +433,7 @@ pub fn bode(st: &GyroStudy, path: &Path) -> Result<()> {
         }
     }
     let (g_lo, g_hi, p_lo) = ((g_lo - 3.0).max(-80.0), g_hi + 1.0, p_lo - 20.0);
-    let d_hi = d_hi * 1.15;
+    let d_hi = d_hi * 1.5; // room for the legend above the curves
     let d_lo = chans
         .iter()
         .flat_map(|c| c.delay.iter().flatten())
@@ -533,7 +533,7 @@ pub fn bode(st: &GyroStudy, path: &Path) -> Result<()> {
             chart
                 .configure_series_labels()
                 .position(if row == 2 {
-                    SeriesLabelPosition::UpperRight
+                    SeriesLabelPosition::UpperLeft
                 } else {
                     SeriesLabelPosition::LowerLeft
                 })

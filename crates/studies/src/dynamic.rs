@@ -1462,9 +1462,8 @@ pub fn study(
     let reference = |c: usize, a: usize| raw_responses[c][a][0].gain_db;
     let mut bws: Vec<Bandwidth> = Vec::with_capacity(2 * nch);
     let mut bis: Vec<Option<Bisection>> = Vec::with_capacity(2 * nch);
-    for c in 0..nch {
-        for a in 0..2 {
-            let r = &raw_responses[c][a];
+    for resp in &raw_responses {
+        for r in resp {
             let (b, bi) = match bracket(r) {
                 Bracket::Below => (
                     Bandwidth::Below {
@@ -1479,7 +1478,7 @@ pub fn study(
                     None,
                 ),
                 Bracket::Between(k) => {
-                    let rel = |p: &Point| (p.frequency, p.gain_db - reference(c, a));
+                    let rel = |p: &Point| (p.frequency, p.gain_db - r[0].gain_db);
                     let bi = Bisection {
                         lo: rel(&r[k - 1]),
                         hi: rel(&r[k]),
