@@ -86,6 +86,9 @@ fn main() -> Result<()> {
         settings.ga.generations = g;
     }
     let cv = flag("--cv");
+    let save_dir: Option<String> = std::env::args()
+        .position(|x| x == "--save")
+        .map(|_| arg("--save", String::new()));
     if let Some(g) = std::env::args()
         .position(|x| x == "--cv-generations")
         .map(|_| arg("--cv-generations", 10usize))
@@ -259,6 +262,53 @@ fn main() -> Result<()> {
                 quantile(&ho, 0.95),
                 ho[ho.len() - 1]
             );
+            if let Some(dir) = save_dir.as_ref() {
+                // The run's campaign, the kept networks' coefficients at the audit's
+                // probes and at the truth conditions, and the truth: enough to replay
+                // the accuracy estimate (`--example accuracy_replay`) without training.
+                let coef = |x: [f64; 3]| -> [f64; 4] {
+                    std::array::from_fn(|k| {
+                        let nets = [&model.delta_rex, &model.delta_rey, &model.k_tx, &model.k_ty];
+                        let mut y = trained.networks[k].predict(&x);
+                        if !nets[k].baseline.is_empty() {
+                            let mut c = [0.0; gyrowheel_estimator::baseline::N_BASE];
+                            c[..nets[k].baseline.len()].copy_from_slice(&nets[k].baseline);
+                            y += gyrowheel_estimator::baseline::eval(
+                                gyrowheel_estimator::baseline::BaselineKind::of_slot(k),
+                                &c,
+                                x,
+                            );
+                        }
+                        y
+                    })
+                };
+                let probes: Vec<[f64; 4]> = gyrowheel_gaann::accuracy::probes(&data)
+                    .into_iter()
+                    .map(coef)
+                    .collect();
+                let truth: Vec<[f64; 7]> = tele
+                    .iter()
+                    .map(|(t, k, w)| [t.phi_x, t.phi_y, t.omega_s, t.i_x, t.i_y, *k as f64, *w])
+                    .collect();
+                let truth_coef: Vec<[f64; 4]> = tele
+                    .iter()
+                    .map(|(t, _, _)| coef([t.phi_x, t.phi_y, t.omega_s]))
+                    .collect();
+                let rec = serde_json::json!({
+                    "unit": name, "seed": seed, "sigma": sigma,
+                    "phi_x": data.phi_x, "phi_y": data.phi_y, "omega_s": data.omega_s,
+                    "delta_rex": data.delta_rex, "delta_rey": data.delta_rey,
+                    "k_tx": data.k_tx, "k_ty": data.k_ty,
+                    "probes": probes, "truth": truth, "truth_coef": truth_coef,
+                    "gamma": trained.networks.iter().map(|n| n.training.gamma).collect::<Vec<f64>>(),
+                    "n_train": trained.split.train.len(),
+                });
+                std::fs::create_dir_all(dir)?;
+                std::fs::write(
+                    format!("{dir}/{name}-s{seed}-sig{sigma:.1e}.json"),
+                    serde_json::to_string(&rec)?,
+                )?;
+            }
             let est = PaperEstimator::from_model(model)?;
             let mut e: Vec<f64> = tele
                 .iter()

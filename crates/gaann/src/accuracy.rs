@@ -511,6 +511,25 @@ pub fn estimate_accuracy(
     settings: &TrainSettings,
 ) -> Result<AccuracyEstimate, GaannError> {
     data.validate()?;
+    let at_probes: Vec<[f64; 4]> = probes(data)
+        .into_iter()
+        .map(|x| {
+            std::array::from_fn(|k| {
+                predict_target(&training.networks[k], &training.baselines[k], k, x)
+            })
+        })
+        .collect();
+    estimate_accuracy_at_probes(data, &at_probes, settings)
+}
+
+/// [`estimate_accuracy`] from the kept networks' (δ_rex, δ_rey, k_tx, k_ty) at the
+/// [`probes`] of `data` (in their order) rather than from the networks themselves.
+pub fn estimate_accuracy_at_probes(
+    data: &CampaignData,
+    at_probes: &[[f64; 4]],
+    settings: &TrainSettings,
+) -> Result<AccuracyEstimate, GaannError> {
+    data.validate()?;
     let acc = &settings.accuracy;
     let rate = acc.rate;
     let bad = |why: &str| GaannError::setting("accuracy", "reference surface", why);
@@ -586,10 +605,11 @@ pub fn estimate_accuracy(
     }
     // The networks against the reference.
     let mut audit = Vec::new();
-    for x in probes(data) {
-        let p: [f64; 4] = std::array::from_fn(|k| {
-            predict_target(&training.networks[k], &training.baselines[k], k, x)
-        });
+    let xs = probes(data);
+    if xs.len() != at_probes.len() {
+        return Err(bad("the networks' values do not match the probe conditions"));
+    }
+    for (x, &p) in xs.into_iter().zip(at_probes) {
         audit.extend(
             rate_errors(p, full.predict(x), rate)
                 .iter()
