@@ -266,6 +266,13 @@ pub struct Reference {
     spin_half: f64,
     /// Per target: the baseline features' coefficients, then the surface's.
     coef: Vec<Vec<f64>>,
+    /// Per target: the rows V_j/s_j of the solve's right singular vectors over its
+    /// singular values (those kept), so that a condition's leverage c^T (A^T A)^+ c is
+    /// the squared norm of their products with its columns c.
+    lev: Vec<DMatrix<f64>>,
+    /// Per target: the residual variance on the fitted rows, SS/(n − rank) (0 when
+    /// n ≤ rank).
+    resid_var: Vec<f64>,
 }
 
 impl Reference {
@@ -303,6 +310,8 @@ impl Reference {
             spin_mid: 0.5 * (smin + smax),
             spin_half: 0.5 * (smax - smin),
             coef: Vec::with_capacity(4),
+            lev: Vec::with_capacity(4),
+            resid_var: Vec::with_capacity(4),
         };
         let inputs: Vec<[f64; 3]> = rows
             .iter()
@@ -310,22 +319,40 @@ impl Reference {
             .collect();
         let mut solved: Vec<(
             BaselineKind,
+            DMatrix<f64>,
             nalgebra::SVD<f64, nalgebra::Dyn, nalgebra::Dyn>,
+            DMatrix<f64>,
         )> = Vec::new();
         for k in 0..4 {
             let kind = BaselineKind::of_slot(k);
-            if !solved.iter().any(|(c, _)| *c == kind) {
+            if !solved.iter().any(|(c, ..)| *c == kind) {
                 let nb = kind.len();
                 let a = DMatrix::from_fn(rows.len(), nb + nt, |i, c| r.columns(kind, inputs[i])[c]);
-                solved.push((kind, a.svd(true, true)));
+                let svd = a.clone().svd(true, true);
+                let tol = rcond * svd.singular_values.max();
+                let v_t = svd.v_t.as_ref()?;
+                let kept: Vec<usize> = (0..svd.singular_values.len())
+                    .filter(|&j| svd.singular_values[j] > tol)
+                    .collect();
+                let lev = DMatrix::from_fn(kept.len(), nb + nt, |j, c| {
+                    v_t[(kept[j], c)] / svd.singular_values[kept[j]]
+                });
+                solved.push((kind, a, svd, lev));
             }
-            let svd = &solved.iter().find(|(c, _)| *c == kind)?.1;
+            let (_, a, svd, lev) = solved.iter().find(|(c, ..)| *c == kind)?;
             let target = data.dataset(k).target;
             let b = DVector::from_fn(rows.len(), |i, _| target[rows[i]]);
             let sol = svd.solve(&b, rcond * svd.singular_values.max()).ok()?;
             if sol.iter().any(|v| !v.is_finite()) {
                 return None;
             }
+            let dof = rows.len().saturating_sub(lev.nrows());
+            r.resid_var.push(if dof > 0 {
+                (a * &sol - b).norm_squared() / dof as f64
+            } else {
+                0.0
+            });
+            r.lev.push(lev.clone());
             r.coef.push(sol.iter().copied().collect());
         }
         Some(r)
@@ -343,6 +370,36 @@ impl Reference {
             &mut out[nb..],
         );
         out
+    }
+
+    /// Per target (δ_rex, δ_rey, k_tx, k_ty): the leverage c^T (A^T A)^+ c of the
+    /// condition x in the fit (the variance of the prediction at x per unit noise
+    /// variance on the fitted rows).
+    pub fn leverage(&self, x: [f64; 3]) -> [f64; 4] {
+        let cd = self.columns(BaselineKind::Delta, x);
+        let ck = self.columns(BaselineKind::TorqueFactor, x);
+        std::array::from_fn(|k| {
+            let c = if k < 2 { &cd } else { &ck };
+            let l = &self.lev[k];
+            (0..l.nrows())
+                .map(|j| {
+                    let v: f64 = (0..l.ncols()).map(|i| l[(j, i)] * c[i]).sum();
+                    v * v
+                })
+                .sum()
+        })
+    }
+
+    /// Per target: the residual variance SS/(n − rank) on the fitted rows (the data's
+    /// noise variance when the surface fits the smooth part; its lack of fit on
+    /// noise-free data).
+    pub fn residual_variance(&self) -> [f64; 4] {
+        std::array::from_fn(|k| self.resid_var[k])
+    }
+
+    /// Per target: the rank of the fit (the surface's effective number of parameters).
+    pub fn rank(&self) -> [usize; 4] {
+        std::array::from_fn(|k| self.lev[k].nrows())
     }
 
     /// (δ_rex, δ_rey, k_tx, k_ty) at (φx, φy, ωs).
@@ -486,6 +543,175 @@ fn determined_folds(
     })
 }
 
+/// The variances of the four single-axis rate errors of [`rate_errors`] (x at −rate,
+/// +rate; y at −rate, +rate) when the predicted (δ_rex, δ_rey, k_tx, k_ty) carry
+/// independent errors of variances `var` about the values `t`: Eq. (28) is linear in
+/// the coefficients, x axis e = −Δk_ty i_y − Δδ_rex, y axis e = Δk_tx i_x − Δδ_rey.
+pub fn rate_noise_var(t: [f64; 4], var: [f64; 4], rate: f64) -> [f64; 4] {
+    let mut v = [0.0; 4];
+    for (i, w) in [-rate, rate].into_iter().enumerate() {
+        let i_y = -(w + t[0]) / t[3];
+        v[i] = var[0] + i_y * i_y * var[3];
+        let i_x = (w + t[1]) / t[2];
+        v[2 + i] = var[1] + i_x * i_x * var[2];
+    }
+    v
+}
+
+/// Appended to [`AccuracyEstimate::method`] when the noise-aware parts are used.
+pub const METHOD_NOISE: &str = "noise-aware: interpolation and audit counted above the \
+     noise they carry, plus the networks' own noise (mean leverage of their effective \
+     parameters, median largest over them)";
+
+/// The median of the largest of m independent |N(0, 1)|: z with (2Φ(z) − 1)^m = 1/2.
+pub fn median_max_abs_normal(m: f64) -> f64 {
+    let target = 0.5f64.powf(1.0 / m.max(1.0));
+    let (mut lo, mut hi) = (0.0f64, 10.0f64);
+    for _ in 0..100 {
+        let z = 0.5 * (lo + hi);
+        if libm::erf(z / std::f64::consts::SQRT_2) < target {
+            lo = z;
+        } else {
+            hi = z;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+/// The networks' smoothing of the campaign's noise, per network: its effective number
+/// of parameters (the physics baseline's features + trainbr's γ) over its training
+/// rows, the mean leverage of its fitted values.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Smoothing {
+    /// Per network (δ_rex, δ_rey, k_tx, k_ty): effective parameters.
+    pub parameters: [f64; 4],
+    /// Rows the networks were trained on.
+    pub n_train: usize,
+}
+
+/// The noise-aware parts of the estimate (see [`estimate_accuracy`]): the
+/// interpolation part with the folds' own noise removed, the audit with the noise of
+/// the difference of two smoothers removed, and the networks' noise.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NoiseParts {
+    /// Interpolation part, already scaled (rad/s).
+    pub interp_p95: f64,
+    pub interp_max: f64,
+    /// The networks' departure from the reference, its noise removed.
+    pub audit_p95: f64,
+    pub audit_max: f64,
+    /// The networks' own noise: 1.96 σ at the 95th percentile of σ over the probes,
+    /// and the median largest of the independent values over the probes' largest σ.
+    pub noise_p95: f64,
+    pub noise_max: f64,
+    /// Per target noise variance inferred from the full surface's residuals.
+    pub var: [f64; 4],
+}
+
+/// The noise-aware parts of the estimate of networks whose values at the [`probes`]
+/// are `at_probes` and whose smoothing is `sm`; `determined`: the direction folds at
+/// the tilt degree their directions determine (scaled by [`DIRECTION_SCALE`]), else at
+/// the reference's (scaled by 2^−gap_order). None when a surface is not determined.
+pub fn noise_parts(
+    data: &CampaignData,
+    at_probes: &[[f64; 4]],
+    sm: Smoothing,
+    settings: &TrainSettings,
+    determined: bool,
+) -> Option<NoiseParts> {
+    let rate = settings.accuracy.rate;
+    let scale = 0.5f64.powf(settings.accuracy.gap_order);
+    let all: Vec<usize> = (0..data.n_rows()).collect();
+    let basis = reference_basis(data);
+    let full = Reference::fit(data, &all, basis)?;
+    let s2 = full.residual_variance();
+    let t_of = |r: usize| {
+        [
+            data.delta_rex[r],
+            data.delta_rey[r],
+            data.k_tx[r],
+            data.k_ty[r],
+        ]
+    };
+    // Interpolation: each fold error f = b + η, η the held-out value's own noise and
+    // the fold surface's prediction noise there (independent: the fold does not see
+    // the held-out row), of standard deviation s √(1 + leverage). b is counted by how
+    // far |f| exceeds what the noise alone reaches over the pooled errors: the median
+    // largest of their independent values (one per held-out condition and axis).
+    let mut interp = Vec::new();
+    let mut pooled_f: Vec<(f64, f64, f64)> = Vec::new();
+    for (label, held) in folds(data) {
+        let keep: Vec<usize> = all
+            .iter()
+            .copied()
+            .filter(|r| held.binary_search(r).is_err())
+            .collect();
+        let (fb, factor) = if label.starts_with("lambda=") && determined {
+            let m = n_directions(data, &keep);
+            (
+                ChebBasis {
+                    deg_xy: basis.deg_xy.min(m.saturating_sub(1)),
+                    deg_z: basis.deg_z,
+                },
+                DIRECTION_SCALE,
+            )
+        } else {
+            (basis, scale)
+        };
+        let fold = Reference::fit(data, &keep, fb)?;
+        for &r in &held {
+            let x = [data.phi_x[r], data.phi_y[r], data.omega_s[r]];
+            let lev = fold.leverage(x);
+            let f = rate_errors(fold.predict(x), t_of(r), rate);
+            let v = rate_noise_var(t_of(r), std::array::from_fn(|k| s2[k] * (1.0 + lev[k])), rate);
+            pooled_f.extend((0..4).map(|i| (factor, f[i].abs(), v[i].sqrt())));
+        }
+    }
+    let z_f = median_max_abs_normal(pooled_f.len() as f64 / 2.0);
+    interp.extend(
+        pooled_f
+            .iter()
+            .map(|&(factor, f, sd)| factor * (f - z_f * sd).max(0.0)),
+    );
+    interp.sort_by(f64::total_cmp);
+    // Audit and the networks' noise: the reference's prediction noise at x has
+    // variance s² lev(x); a network of p effective parameters on n rows averages the
+    // noise over many conditions, its fitted values' mean leverage p/n, so it carries
+    // s² p/n. The difference of the two is at least |sd_ref − sd_net| (the two noises
+    // fully correlated): the audit counts |net − ref| by how far it exceeds the median
+    // largest of that over the reference's independent values (its rank, per target).
+    let rank = full.rank();
+    let g: [f64; 4] = std::array::from_fn(|k| sm.parameters[k] / sm.n_train.max(1) as f64);
+    let z_a = median_max_abs_normal(rank.iter().sum::<usize>() as f64);
+    let xs = probes(data);
+    if xs.len() != at_probes.len() {
+        return None;
+    }
+    let mut audit = Vec::with_capacity(4 * xs.len());
+    let mut sd = Vec::with_capacity(4 * xs.len());
+    for (x, &p) in xs.into_iter().zip(at_probes) {
+        let r = full.predict(x);
+        let lev = full.leverage(x);
+        let d = rate_errors(p, r, rate);
+        let vr = rate_noise_var(r, std::array::from_fn(|k| s2[k] * lev[k]), rate);
+        let vn = rate_noise_var(r, std::array::from_fn(|k| s2[k] * g[k]), rate);
+        audit.extend((0..4).map(|i| (d[i].abs() - z_a * (vr[i].sqrt() - vn[i].sqrt()).abs()).max(0.0)));
+        sd.extend(vn.iter().map(|v| v.sqrt()));
+    }
+    audit.sort_by(f64::total_cmp);
+    sd.sort_by(f64::total_cmp);
+    let m: f64 = sm.parameters.iter().sum();
+    Some(NoiseParts {
+        interp_p95: quantile(&interp, 0.95),
+        interp_max: interp.last().copied().unwrap_or(f64::NAN),
+        audit_p95: quantile(&audit, 0.95),
+        audit_max: audit.last().copied().unwrap_or(f64::NAN),
+        noise_p95: 1.96 * quantile(&sd, 0.95),
+        noise_max: median_max_abs_normal(m) * sd.last().copied().unwrap_or(f64::NAN),
+        var: s2,
+    })
+}
+
 /// The accuracy estimate of trained networks from the calibration data alone, with no
 /// retraining and no random numbers.
 ///
@@ -519,7 +745,13 @@ pub fn estimate_accuracy(
             })
         })
         .collect();
-    estimate_accuracy_at_probes(data, &at_probes, settings)
+    let sm = Smoothing {
+        parameters: std::array::from_fn(|k| {
+            training.networks[k].training.gamma + training.baselines[k].len() as f64
+        }),
+        n_train: training.split.train.len(),
+    };
+    estimate_accuracy_at_probes(data, &at_probes, Some(sm), settings)
 }
 
 /// [`estimate_accuracy`] from the kept networks' (δ_rex, δ_rey, k_tx, k_ty) at the
@@ -527,6 +759,7 @@ pub fn estimate_accuracy(
 pub fn estimate_accuracy_at_probes(
     data: &CampaignData,
     at_probes: &[[f64; 4]],
+    smoothing: Option<Smoothing>,
     settings: &TrainSettings,
 ) -> Result<AccuracyEstimate, GaannError> {
     data.validate()?;
@@ -620,11 +853,31 @@ pub fn estimate_accuracy_at_probes(
     let audit_p95 = quantile(&audit, 0.95);
     // NaN (a broken network) sorts last and makes the max NaN: never a silent pass.
     let audit_max = audit.last().copied().unwrap_or(f64::NAN);
+    let determined = method.starts_with(METHOD_DETERMINED);
+    let mut p95 = scale * raw_p95 + audit_p95;
+    let mut max = scale * raw_max + audit_max;
+    let mut noise = None;
+    if let Some(np) =
+        smoothing.and_then(|sm| noise_parts(data, at_probes, sm, settings, determined))
+    {
+        // The noise-aware sum counts the campaign's noise once (through the networks'
+        // smoothing) where the parts above count it in each; with negligible noise the
+        // two agree, and the smaller is kept (so a noise-free campaign's estimate is
+        // the one measured before).
+        let m = np.interp_max + np.audit_max + np.noise_max;
+        if m < max {
+            max = m;
+            p95 = p95.min(np.interp_p95 + np.audit_p95 + np.noise_p95);
+            method = format!("{method}; {METHOD_NOISE}");
+            noise = Some(np);
+        }
+    }
+    let _ = noise;
     Ok(AccuracyEstimate {
         method,
         rate,
-        p95: scale * raw_p95 + audit_p95,
-        max: scale * raw_max + audit_max,
+        p95,
+        max,
         raw_p95,
         raw_max,
         gap_order: acc.gap_order,

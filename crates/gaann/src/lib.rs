@@ -54,7 +54,9 @@ pub mod settings;
 pub mod simd;
 pub mod trainbr;
 
-pub use accuracy::{estimate_accuracy, estimate_accuracy_retrain, Reference};
+pub use accuracy::{
+    estimate_accuracy, estimate_accuracy_at_probes, estimate_accuracy_retrain, Reference,
+};
 pub use data::{fit_minmax, map_value, unmap_value, Dataset, MappedSet, Split};
 pub use error::GaannError;
 pub use fit::{
