@@ -7,9 +7,7 @@
 //!
 //!     cargo run --release -p xtask --example accuracy_replay -- DIR [--require 2e-6]
 use anyhow::{Context, Result};
-use gyrowheel_gaann::accuracy::{
-    noise_parts, quantile, reference_basis, Reference, Smoothing,
-};
+use gyrowheel_gaann::accuracy::{noise_parts, quantile, reference_basis, Reference, Smoothing};
 use gyrowheel_gaann::{estimate_accuracy_at_probes, CampaignData, TrainSettings};
 use serde_json::Value;
 
@@ -49,7 +47,9 @@ fn err(c: [f64; 4], t: &[f64; 7]) -> f64 {
 
 fn main() -> Result<()> {
     let a: Vec<String> = std::env::args().collect();
-    let dir = a.get(1).context("usage: accuracy_replay DIR [--require R]")?;
+    let dir = a
+        .get(1)
+        .context("usage: accuracy_replay DIR [--require R]")?;
     let require: f64 = a
         .iter()
         .position(|x| x == "--require")
@@ -93,8 +93,7 @@ fn main() -> Result<()> {
         let est = estimate_accuracy_at_probes(&data, &probes, None, &settings)?;
         let sm = Smoothing {
             parameters: std::array::from_fn(|k| {
-                gamma[k]
-                    + gyrowheel_estimator::baseline::BaselineKind::of_slot(k).len() as f64
+                gamma[k] + gyrowheel_estimator::baseline::BaselineKind::of_slot(k).len() as f64
             }),
             n_train,
         };

@@ -663,7 +663,11 @@ pub fn noise_parts(
             let x = [data.phi_x[r], data.phi_y[r], data.omega_s[r]];
             let lev = fold.leverage(x);
             let f = rate_errors(fold.predict(x), t_of(r), rate);
-            let v = rate_noise_var(t_of(r), std::array::from_fn(|k| s2[k] * (1.0 + lev[k])), rate);
+            let v = rate_noise_var(
+                t_of(r),
+                std::array::from_fn(|k| s2[k] * (1.0 + lev[k])),
+                rate,
+            );
             pooled_f.extend((0..4).map(|i| (factor, f[i].abs(), v[i].sqrt())));
         }
     }
@@ -695,7 +699,9 @@ pub fn noise_parts(
         let d = rate_errors(p, r, rate);
         let vr = rate_noise_var(r, std::array::from_fn(|k| s2[k] * lev[k]), rate);
         let vn = rate_noise_var(r, std::array::from_fn(|k| s2[k] * g[k]), rate);
-        audit.extend((0..4).map(|i| (d[i].abs() - z_a * (vr[i].sqrt() - vn[i].sqrt()).abs()).max(0.0)));
+        audit.extend(
+            (0..4).map(|i| (d[i].abs() - z_a * (vr[i].sqrt() - vn[i].sqrt()).abs()).max(0.0)),
+        );
         sd.extend(vn.iter().map(|v| v.sqrt()));
     }
     audit.sort_by(f64::total_cmp);
@@ -745,17 +751,28 @@ pub fn estimate_accuracy(
             })
         })
         .collect();
-    let sm = Smoothing {
+    // The noise-aware parts ([`noise_parts`], `smoothing: Some`) are measured but not
+    // used here: on noise-free campaigns they count the reference's lack of fit in δ
+    // as noise and fall below the true error (docs/lab.md).
+    estimate_accuracy_at_probes(data, &at_probes, None, settings)
+}
+
+/// The networks' [`Smoothing`] of a training: per network the physics baseline's
+/// features + trainbr's γ, over the training rows.
+pub fn smoothing_of(training: &crate::paper::PaperTraining) -> Smoothing {
+    Smoothing {
         parameters: std::array::from_fn(|k| {
             training.networks[k].training.gamma + training.baselines[k].len() as f64
         }),
         n_train: training.split.train.len(),
-    };
-    estimate_accuracy_at_probes(data, &at_probes, Some(sm), settings)
+    }
 }
 
 /// [`estimate_accuracy`] from the kept networks' (δ_rex, δ_rey, k_tx, k_ty) at the
 /// [`probes`] of `data` (in their order) rather than from the networks themselves.
+/// With `smoothing` (the networks' [`Smoothing`]) the noise-aware sum of
+/// [`noise_parts`] replaces the estimate where it is smaller (measured, not the
+/// default: docs/lab.md); with None this is exactly [`estimate_accuracy`].
 pub fn estimate_accuracy_at_probes(
     data: &CampaignData,
     at_probes: &[[f64; 4]],
@@ -840,7 +857,9 @@ pub fn estimate_accuracy_at_probes(
     let mut audit = Vec::new();
     let xs = probes(data);
     if xs.len() != at_probes.len() {
-        return Err(bad("the networks' values do not match the probe conditions"));
+        return Err(bad(
+            "the networks' values do not match the probe conditions",
+        ));
     }
     for (x, &p) in xs.into_iter().zip(at_probes) {
         audit.extend(
@@ -856,7 +875,6 @@ pub fn estimate_accuracy_at_probes(
     let determined = method.starts_with(METHOD_DETERMINED);
     let mut p95 = scale * raw_p95 + audit_p95;
     let mut max = scale * raw_max + audit_max;
-    let mut noise = None;
     if let Some(np) =
         smoothing.and_then(|sm| noise_parts(data, at_probes, sm, settings, determined))
     {
@@ -869,10 +887,8 @@ pub fn estimate_accuracy_at_probes(
             max = m;
             p95 = p95.min(np.interp_p95 + np.audit_p95 + np.noise_p95);
             method = format!("{method}; {METHOD_NOISE}");
-            noise = Some(np);
         }
     }
-    let _ = noise;
     Ok(AccuracyEstimate {
         method,
         rate,
