@@ -910,3 +910,45 @@ pub fn estimate_accuracy_at_probes(
         ),
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn median_largest_of_one_is_the_quartile_and_grows_with_m() {
+        // m = 1: the median of |Z| is Φ⁻¹(0.75) = 0.674490 (tables).
+        assert!((median_max_abs_normal(1.0) - 0.674_490).abs() < 1e-5);
+        let z100 = median_max_abs_normal(100.0);
+        // (2Φ(z) − 1)^100 = 1/2: 2Φ(z) − 1 = 0.993092, z = 2.70127 (computed independently).
+        assert!((z100 - 2.701_27).abs() < 1e-4, "{z100}");
+        assert!(median_max_abs_normal(1000.0) > z100);
+    }
+
+    #[test]
+    fn leverages_on_the_fitted_rows_sum_to_the_rank_and_clean_rates_carry_no_noise() {
+        let d = crate::paper::synthetic_campaign();
+        let rows: Vec<usize> = (0..d.n_rows()).collect();
+        let r = Reference::fit(&d, &rows, reference_basis(&d)).unwrap();
+        let rank = r.rank();
+        let sums: [f64; 4] = std::array::from_fn(|k| {
+            rows.iter()
+                .map(|&i| r.leverage([d.phi_x[i], d.phi_y[i], d.omega_s[i]])[k])
+                .sum()
+        });
+        for k in 0..4 {
+            // The trace of the hat matrix is the rank of the fit.
+            assert!(
+                (sums[k] - rank[k] as f64).abs() < 1e-6 * rank[k] as f64,
+                "{k}: {sums:?} {rank:?}"
+            );
+        }
+        let v = rate_noise_var([1e-3, -1e-3, 0.06, 0.05], [0.0; 4], 0.05);
+        assert_eq!(v, [0.0; 4]);
+        // x axis at +rate: var δ_rex + i_y² var k_ty, i_y = −(0.05 + 1e-3)/0.05.
+        let v = rate_noise_var([1e-3, -1e-3, 0.06, 0.05], [1.0, 0.0, 0.0, 4.0], 0.05);
+        let i_y = -(0.05 + 1e-3) / 0.05;
+        assert!((v[1] - (1.0 + 4.0 * i_y * i_y)).abs() < 1e-12);
+        assert_eq!(v[2], 0.0);
+    }
+}
