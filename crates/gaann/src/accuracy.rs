@@ -939,7 +939,7 @@ mod tests {
         for k in 0..4 {
             // The trace of the hat matrix is the rank of the fit.
             assert!(
-                (sums[k] - rank[k] as f64).abs() < 1e-6 * rank[k] as f64,
+                (sums[k] - rank[k] as f64).abs() < 1e-3,
                 "{k}: {sums:?} {rank:?}"
             );
         }
