@@ -252,6 +252,15 @@ pub fn reference_basis(data: &CampaignData) -> ChebBasis {
     }
 }
 
+/// One least-squares system of [`Reference::fit_truncated`]: its kind, matrix, SVD and
+/// leverage rows.
+type Solved = (
+    BaselineKind,
+    DMatrix<f64>,
+    nalgebra::SVD<f64, nalgebra::Dyn, nalgebra::Dyn>,
+    DMatrix<f64>,
+);
+
 /// A second model of the same campaign, used to audit the networks: each target is
 /// fitted by one linear least-squares problem over the physics baseline's features
 /// ([`gyrowheel_estimator::baseline`]) together with a Chebyshev surface
@@ -317,12 +326,7 @@ impl Reference {
             .iter()
             .map(|&i| [data.phi_x[i], data.phi_y[i], data.omega_s[i]])
             .collect();
-        let mut solved: Vec<(
-            BaselineKind,
-            DMatrix<f64>,
-            nalgebra::SVD<f64, nalgebra::Dyn, nalgebra::Dyn>,
-            DMatrix<f64>,
-        )> = Vec::new();
+        let mut solved: Vec<Solved> = Vec::new();
         for k in 0..4 {
             let kind = BaselineKind::of_slot(k);
             if !solved.iter().any(|(c, ..)| *c == kind) {
