@@ -55,7 +55,8 @@ pub mod simd;
 pub mod trainbr;
 
 pub use accuracy::{
-    estimate_accuracy, estimate_accuracy_by_method, estimate_accuracy_retrain, Reference,
+    estimate_accuracy, estimate_accuracy_at_probes, estimate_accuracy_by_method,
+    estimate_accuracy_retrain, Reference,
 };
 pub use data::{fit_minmax, map_value, unmap_value, Dataset, MappedSet, Split};
 pub use error::GaannError;
