@@ -17,5 +17,5 @@ mod pipeline;
 mod plan;
 mod range;
 mod range_loop;
-mod systematic;
 mod readme;
+mod systematic;
