@@ -300,6 +300,11 @@ def calibrate(
     deg_xy: int = 7,
     deg_z: int = 3,
     kappa: bool = True,
+    accuracy: bool = True,
+    draws: int = 4,
+    seed: int = 1,
 ) -> Model:
     """The coupled second-order calibration (``cargo xtask calibrate``) from tests
-    about x, y and xy."""
+    about x, y and xy; with ``accuracy`` its accuracy estimate and diagnostics
+    (``draws`` bootstrap draws under ``seed``) recorded in the model's settings, as the
+    command records them."""

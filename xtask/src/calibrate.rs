@@ -213,16 +213,7 @@ pub fn run(args: Args) -> Result<()> {
             );
         }
     }
-    for (k, v) in [
-        ("accuracy_estimate", acc.estimate),
-        ("accuracy_interpolation", acc.interpolation),
-        ("accuracy_noise", acc.noise),
-        ("accuracy_yaw", acc.yaw),
-        ("sigma_current", diag.sigma_current),
-        ("mount_yaw", diag.yaw),
-    ] {
-        model.settings.insert(k.into(), format!("{v:e}"));
-    }
+    gyrowheel_ratetable::coupled_accuracy::record(&mut model, &diag, &acc);
     let mut inputs = vec![args.raw.display().to_string()];
     if let Some(unit) = &unit {
         let ext = gyrowheel_ratetable::coupled::ExtensionSettings::default();

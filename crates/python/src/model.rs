@@ -12,7 +12,6 @@ use gyrowheel_estimator::{
 };
 use gyrowheel_gaann::{CampaignData, Event, Init, Observer, TrainSettings};
 use gyrowheel_ratetable::coupled::SurfaceSettings;
-use gyrowheel_ratetable::RawData;
 use numpy::IntoPyArray;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -580,32 +579,53 @@ fn train_as_command(
 /// tests about x, y and the diagonal xy (a `RawData` or a path to
 /// `rate_table_raw.csv`) to a Model of kind "coupled-second-order". `deg_xy`, `deg_z`:
 /// Chebyshev degrees in (phi_x, phi_y) and in omega_s; `kappa`: identify κ̂ and take
-/// the coil factor out of the surfaces.
+/// the coil factor out of the surfaces. `accuracy`: compute the calibration's accuracy
+/// estimate and diagnostics (`gyrowheel_ratetable::coupled_accuracy`, `draws` bootstrap
+/// draws under `seed`) and record them in the model's settings, as the command does.
 #[pyfunction]
-// Literal defaults (shown by Python) = SurfaceSettings::default(), the command's;
-// the tests compare `calibrate(raw)` with `cargo xtask calibrate`.
-#[pyo3(signature = (raw, deg_xy = 7, deg_z = 3, kappa = true))]
+// Literal defaults (shown by Python) = SurfaceSettings::default() and
+// AccuracySettings::default(), the command's; the tests compare `calibrate(raw)` with
+// `cargo xtask calibrate`.
+#[pyo3(signature = (raw, deg_xy = 7, deg_z = 3, kappa = true, accuracy = true, draws = 4, seed = 1))]
+#[allow(clippy::too_many_arguments)]
 pub fn calibrate(
     py: Python<'_>,
     raw: &Bound<'_, PyAny>,
     deg_xy: usize,
     deg_z: usize,
     kappa: bool,
+    accuracy: bool,
+    draws: usize,
+    seed: u64,
 ) -> PyResult<PyModel> {
     let raw = raw_arg(raw)?;
+    if accuracy && draws == 0 {
+        return Err(err(
+            "draws = 0: the accuracy estimate needs at least one bootstrap draw",
+        ));
+    }
     let settings = SurfaceSettings {
         deg_xy,
         deg_z,
         kappa_scaling: kappa,
     };
     let data = raw.path.display().to_string();
-    let model = py.detach(|| coupled_model(&raw, &settings, &data))?;
+    let model = py.detach(|| -> PyResult<CoupledModel> {
+        let (mut model, fits) =
+            gyrowheel_ratetable::coupled::calibrate(&raw, &settings, &data).map_err(err)?;
+        if accuracy {
+            use gyrowheel_ratetable::coupled_accuracy as ca;
+            let diag = ca::diagnose(&raw, &fits);
+            let acc_settings = ca::AccuracySettings {
+                draws,
+                seed,
+                ..ca::AccuracySettings::default()
+            };
+            let acc =
+                ca::accuracy(&raw, &fits, &model, &settings, &diag, &acc_settings).map_err(err)?;
+            ca::record(&mut model, &diag, &acc);
+        }
+        Ok(model)
+    })?;
     PyModel::coupled(model, Path::new(&data))
-}
-
-/// The coupled calibration of the library (per-condition fits, surfaces, the model).
-fn coupled_model(raw: &RawData, settings: &SurfaceSettings, data: &str) -> PyResult<CoupledModel> {
-    gyrowheel_ratetable::coupled::calibrate(raw, settings, data)
-        .map(|(m, _)| m)
-        .map_err(err)
 }

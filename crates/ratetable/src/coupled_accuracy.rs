@@ -485,3 +485,24 @@ pub fn accuracy(
 pub fn table_specification(target: f64, rate_max: f64, tilt_max: f64) -> (f64, f64) {
     (target / rate_max, target / (tilt_max * rate_max))
 }
+
+/// Records the estimate and the diagnostics' noise and yaw in the model's settings
+/// (`accuracy_estimate`, `accuracy_interpolation`, `accuracy_noise`, `accuracy_yaw`,
+/// `sigma_current`, `mount_yaw`, in rad/s, A and rad): what `cargo xtask calibrate` and
+/// the Python package's `calibrate()` both write, so that their model files agree.
+pub fn record(
+    model: &mut gyrowheel_estimator::coupled::file::CoupledModel,
+    diag: &CoupledDiagnostics,
+    acc: &CoupledAccuracy,
+) {
+    for (k, v) in [
+        ("accuracy_estimate", acc.estimate),
+        ("accuracy_interpolation", acc.interpolation),
+        ("accuracy_noise", acc.noise),
+        ("accuracy_yaw", acc.yaw),
+        ("sigma_current", diag.sigma_current),
+        ("mount_yaw", diag.yaw),
+    ] {
+        model.settings.insert(k.into(), format!("{v:e}"));
+    }
+}
