@@ -19,7 +19,7 @@ use anyhow::{Context, Result};
 use gyrowheel_io::{write_set, Provenance};
 use gyrowheel_ratetable::coupled::SurfaceSettings;
 use gyrowheel_ratetable::coupled_accuracy::{
-    accuracy, diagnose, table_specification, AccuracySettings, CoupledAccuracy, CoupledDiagnostics,
+    accuracy, diagnose, AccuracySettings, CoupledAccuracy, CoupledDiagnostics,
 };
 use gyrowheel_ratetable::read_raw;
 use std::path::PathBuf;
@@ -133,9 +133,11 @@ pub fn summary(d: &CoupledDiagnostics, a: &CoupledAccuracy, target: f64, tilt_ma
         a.noise_mean,
         a.yaw
     );
-    let (scale, tilt) = table_specification(target, a.rate_max, tilt_max);
+    // the same specification `fit` and `train` state: half the target to each error
+    let spec = gyrowheel_ratetable::systematic::TableSpec::for_budget(target, a.rate_max, tilt_max);
     s += &format!(
-        "calibrate: not visible in the data (absorbed into the coefficients): the table's rate scale error and its axis tilt toward the spin axis; each alone takes the target {target:.1e} rad/s at a scale error of {scale:.1e} or a tilt of {tilt:.1e} rad\n"
+        "calibrate: not visible in the data (absorbed into the coefficients): the table's rate scale error and its axis tilt toward the spin axis; the target {target:.1e} rad/s needs {}\n",
+        spec.describe()
     );
     s
 }

@@ -53,7 +53,7 @@
 //!
 //! What it cannot see: the table-rate scale error and the tilt of the table axis
 //! toward the spin axis are linear in the rate and absorbed into the coefficients
-//! (docs/lab.md, docs/plan.md); [`table_specification`] states what a target needs.
+//! (docs/lab.md, docs/plan.md); `crate::systematic::TableSpec` states what a target needs.
 //!
 //! Randomness: ChaCha8 ([`crate::lab::lab_rng`]) on the given seed, stream
 //! [`BOOTSTRAP_STREAM`] + d for draw d, [`CONDITION_STREAM`] for the evaluation
@@ -476,14 +476,6 @@ pub fn accuracy(
         rate_max: r,
         settings: *s,
     })
-}
-
-/// The table specification a target accuracy `target` (rad/s) needs for the errors
-/// the campaign cannot show (docs/plan.md): the rate scale error s ≤ target/ω_max and
-/// the tilt of the table axis toward the spin axis ε ≤ target/(φ_max ω_max), each
-/// alone taking the whole target. Returns (s, ε).
-pub fn table_specification(target: f64, rate_max: f64, tilt_max: f64) -> (f64, f64) {
-    (target / rate_max, target / (tilt_max * rate_max))
 }
 
 /// Records the estimate and the diagnostics' noise and yaw in the model's settings
