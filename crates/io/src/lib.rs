@@ -19,6 +19,7 @@
 #![forbid(unsafe_code)]
 
 pub mod collide;
+mod identity;
 pub mod observe;
 pub mod outputs;
 pub mod plain;

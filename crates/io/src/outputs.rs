@@ -684,7 +684,7 @@ pub fn check_output_dir(
         Ok(m) if m.is_dir() => Some(OutputLock::acquire(&target)?),
         _ => None,
     };
-    let out = crate::collide::identity(&target).canonical;
+    let out = crate::identity::identity(&target).canonical;
     let mut inodes = Vec::new();
     if target.is_dir() {
         let mut found = Vec::new();
@@ -695,7 +695,7 @@ pub fn check_output_dir(
         inodes = found.into_iter().map(|f| (f.inode, f.rel)).collect();
     }
     for (iarg, ip) in inputs {
-        let id = crate::collide::identity(ip);
+        let id = crate::identity::identity(ip);
         let inside = id.canonical.starts_with(&out)
             || id
                 .inode
