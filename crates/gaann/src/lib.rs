@@ -7,6 +7,8 @@
 //! * [`data`]: the min-max mapping (Eq. 23, mapminmax) and the random split (dividerand).
 //! * [`ga`]: the genetic algorithm (Fig. 6, Table 3) with batched population fitness.
 //! * [`trainbr`]: Bayesian-regularized Levenberg–Marquardt (MATLAB trainbr, Table 4).
+//! * [`reference`]: the reference surface, a second model of the campaign that audits
+//!   the networks and chooses among their restarts.
 //! * [`fit_network`]: one network end to end; [`train_paper_model`]: the four networks
 //!   of Eq. (26) in parallel, as a [`gyrowheel_estimator::model::PaperModel`].
 //!
@@ -42,6 +44,7 @@
 )]
 
 pub mod accuracy;
+mod campaign;
 pub mod data;
 pub mod dense;
 pub mod error;
@@ -50,6 +53,7 @@ pub mod ga;
 pub mod mlp;
 pub mod observer;
 mod paper;
+pub mod reference;
 pub mod settings;
 pub mod simd;
 pub mod trainbr;
