@@ -227,6 +227,8 @@ pub(crate) struct Lines {
     line: u64,
     /// first byte of the current line
     first: Option<u8>,
+    /// the next read starts a line after a seek ([`crate::TableReader::resume_at`])
+    resumed: bool,
 }
 
 /// A reader that notes where its newlines are.
@@ -243,7 +245,10 @@ impl<R: std::io::Read> std::io::Read for Counting<R> {
             if l.offset == 0 {
                 let bom = buf[..n].starts_with(b"\xef\xbb\xbf");
                 l.first = buf[..n].get(if bom { 3 } else { 0 }).copied();
+            } else if l.resumed {
+                l.first = Some(buf[0]);
             }
+            l.resumed = false;
             if let Some(last) = l.pending.back_mut() {
                 if !last.2 {
                     *last = (last.0, buf[0], true);
@@ -258,6 +263,19 @@ impl<R: std::io::Read> std::io::Read for Counting<R> {
         }
         l.offset += n as u64;
         Ok(n)
+    }
+}
+
+impl<R: std::io::Seek> std::io::Seek for Counting<R> {
+    /// Seeks the inner reader; the newlines noted so far are dropped and the count
+    /// goes on from the new offset (its line is set by the caller).
+    fn seek(&mut self, pos: std::io::SeekFrom) -> std::io::Result<u64> {
+        let at = self.inner.seek(pos)?;
+        let mut l = self.lines.lock().unwrap_or_else(|p| p.into_inner());
+        l.pending.clear();
+        l.offset = at;
+        l.resumed = true;
+        Ok(at)
     }
 }
 

@@ -23,6 +23,27 @@ pub struct PlainBlocks {
     carry: Vec<u8>,
     block: usize,
     eof: bool,
+    /// where `carry` starts in the file
+    at: LineStart,
+}
+
+/// The start of a line in a file: its byte offset and its line number (1-based).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct LineStart {
+    /// The byte offset of the line's first byte.
+    pub byte: u64,
+    /// The line number (1-based, every line counted).
+    pub line: u64,
+}
+
+impl LineStart {
+    /// The start of the line after the whole lines `text`, which start here.
+    pub fn after(self, text: &[u8]) -> LineStart {
+        LineStart {
+            byte: self.byte + text.len() as u64,
+            line: self.line + memchr::memchr_iter(b'\n', text).count() as u64,
+        }
+    }
 }
 
 impl PlainBlocks {
@@ -42,6 +63,7 @@ impl PlainBlocks {
             carry: Vec::new(),
             block: block.max(1 << 12),
             eof: false,
+            at: LineStart { byte: 0, line: 1 },
         };
         // the lines up to and including the header line
         let want = usize::try_from(header.header_line).unwrap_or(usize::MAX);
@@ -60,6 +82,10 @@ impl PlainBlocks {
                             return Ok(None);
                         }
                         me.carry.drain(..start + p + 1);
+                        me.at = LineStart {
+                            byte: (start + p + 1) as u64,
+                            line: want as u64 + 1,
+                        };
                         return Ok(Some(me));
                     }
                     start += p + 1;
@@ -98,6 +124,12 @@ impl PlainBlocks {
         Ok(())
     }
 
+    /// Where the next block starts (the line after the last block given, or after the
+    /// header).
+    pub fn at(&self) -> LineStart {
+        self.at
+    }
+
     /// The next block of whole lines (the last may lack its newline at the end of the
     /// file) into `out` (replaced): `Some(true)` for a block, `Some(false)` at the end
     /// of the file, `None` if the block is not plain.
@@ -122,6 +154,7 @@ impl PlainBlocks {
                     let rest = self.carry.split_off(cut);
                     std::mem::swap(out, &mut self.carry);
                     self.carry = rest;
+                    self.at = self.at.after(out);
                     if !plain_bytes(out) {
                         return Ok(None);
                     }

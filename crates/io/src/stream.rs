@@ -115,6 +115,22 @@ impl TableReader<File> {
     }
 }
 
+impl TableReader<File> {
+    /// Goes on reading at `at`, the start of a data line (as
+    /// [`crate::plain::PlainBlocks::at`] gives it, after the header): the rows from
+    /// there on are read and named by line exactly as when read from the start.
+    pub fn resume_at(&mut self, at: crate::plain::LineStart) -> Result<(), IoError> {
+        let mut pos = csv::Position::new();
+        pos.set_byte(at.byte).set_line(at.line);
+        self.rdr
+            .seek_raw(std::io::SeekFrom::Start(at.byte), pos)
+            .map_err(|e| crate::csv_error(&self.header.path, e))?;
+        let mut l = self.lines.lock().unwrap_or_else(|p| p.into_inner());
+        l.line = at.line.saturating_sub(1);
+        Ok(())
+    }
+}
+
 impl<R: Read> TableReader<R> {
     /// Reads the header from `reader`; `name` names it in messages.
     pub fn from_reader(name: impl AsRef<Path>, reader: R) -> Result<Self, IoError> {

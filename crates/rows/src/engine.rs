@@ -1,19 +1,20 @@
 //! The pipeline: reader thread, parts in parallel, writer thread.
 use crate::part::{process, Counts, Layout, Part, PartIn, Stop};
 use crate::{Job, RowsError, CHUNK_ROWS, PART_ROWS, PLAIN_BLOCK, PLAIN_PART, SYNC_BYTES};
-use gyrowheel_io::plain::PlainBlocks;
+use gyrowheel_io::plain::{LineStart, PlainBlocks};
 use gyrowheel_io::{IoError, Provenance, RawRow, StreamWriter, TableReader};
 use rayon::prelude::*;
 use std::path::Path;
-use std::sync::mpsc::{channel, sync_channel};
+use std::sync::mpsc::{channel, sync_channel, SyncSender};
 
 /// How the engine reads the input.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 #[non_exhaustive]
 pub enum Mode {
-    /// Plain when the file allows (no quotes, no optional inputs), falling back to
-    /// [`Mode::Records`] (the same pipeline, from the start) when it does not or a row
-    /// is refused. The output is that of [`Mode::Records`], byte for byte.
+    /// Plain while the file allows (no quotes, no optional inputs), going on in
+    /// [`Mode::Records`] from the first line it does not or a row is refused (the same
+    /// pipeline and writer; the rows before are kept, not read again). The output is
+    /// that of [`Mode::Records`], byte for byte.
     #[default]
     Auto,
     /// Plain only: [`RowsError::NotPlain`] when the file is not plain, has optional
@@ -31,6 +32,12 @@ pub enum Used {
     Plain,
     /// CSV records.
     Records,
+    /// Plain up to the line `line` (the first the plain parser refused), CSV records
+    /// from it on ([`Mode::Auto`]): the rows before it were not read again.
+    Switched {
+        /// The first line read as CSV records (1-based).
+        line: u64,
+    },
 }
 
 /// The engine's options (batch sizes change the memory used, never the output).
@@ -89,7 +96,8 @@ pub struct Summary {
 
 /// A batch from the reader.
 enum Batch {
-    Plain(Vec<u8>),
+    /// Whole lines of a plain file and where they start.
+    Plain(Vec<u8>, LineStart),
     Records(Vec<RawRow>, usize),
 }
 
@@ -99,19 +107,36 @@ enum Source {
     Records(TableReader),
 }
 
+/// Why a run of the pipeline over one source stopped before the end.
+enum Halt {
+    /// The input is not plain from this line on (a block, or a part of one, that the
+    /// plain parser refuses): the rows before it are done. `None` from a record
+    /// source (which refuses nothing as not plain).
+    NotPlain(Option<LineStart>),
+    /// An error naming the file, line and column.
+    Io(IoError),
+}
+
+impl From<IoError> for Halt {
+    fn from(e: IoError) -> Self {
+        Halt::Io(e)
+    }
+}
+
 impl Source {
     /// The next batch (`buf`, a spent batch, is reused); `None` at the end.
-    fn next(&mut self, buf: Option<Batch>, chunk_rows: usize) -> Result<Option<Batch>, Stop> {
+    fn next(&mut self, buf: Option<Batch>, chunk_rows: usize) -> Result<Option<Batch>, Halt> {
         match self {
             Source::Plain(blocks) => {
                 let mut b = match buf {
-                    Some(Batch::Plain(b)) => b,
+                    Some(Batch::Plain(b, _)) => b,
                     _ => Vec::new(),
                 };
+                let at = blocks.at();
                 match blocks.next_block(&mut b)? {
-                    Some(true) => Ok(Some(Batch::Plain(b))),
+                    Some(true) => Ok(Some(Batch::Plain(b, at))),
                     Some(false) => Ok(None),
-                    None => Err(Stop::NotPlain),
+                    None => Err(Halt::NotPlain(Some(at))),
                 }
             }
             Source::Records(reader) => {
@@ -129,11 +154,12 @@ impl Source {
 }
 
 impl Batch {
-    /// The batch cut into parts of a fixed size (never by thread).
-    fn parts(&self) -> Result<Vec<PartIn<'_>>, Stop> {
+    /// The batch cut into parts of a fixed size (never by thread); a plain batch that
+    /// is not UTF-8 is not plain from its start.
+    fn parts(&self) -> Result<Vec<PartIn<'_>>, Halt> {
         Ok(match self {
-            Batch::Plain(b) => {
-                let text = std::str::from_utf8(b).map_err(|_| Stop::NotPlain)?;
+            Batch::Plain(b, at) => {
+                let text = std::str::from_utf8(b).map_err(|_| Halt::NotPlain(Some(*at)))?;
                 split_parts(text, PLAIN_PART)
                     .into_iter()
                     .map(PartIn::Plain)
@@ -141,6 +167,23 @@ impl Batch {
             }
             Batch::Records(rows, n) => rows[..*n].chunks(PART_ROWS).map(PartIn::Records).collect(),
         })
+    }
+
+    /// Where part `k` of [`Batch::parts`] starts (plain batches only).
+    fn part_start(&self, parts: &[PartIn<'_>], k: usize) -> Option<LineStart> {
+        match self {
+            Batch::Plain(b, at) => {
+                let before: usize = parts[..k]
+                    .iter()
+                    .map(|p| match p {
+                        PartIn::Plain(t) => t.len(),
+                        PartIn::Records(_) => 0,
+                    })
+                    .sum();
+                Some(at.after(&b[..before]))
+            }
+            Batch::Records(..) => None,
+        }
     }
 }
 
@@ -175,49 +218,37 @@ impl Job<'_> {
     ) -> Result<Summary, RowsError> {
         let output = output.as_ref();
         gyrowheel_io::check_output_file("output", output)?;
+        let not_plain = || RowsError::NotPlain {
+            path: self.input.clone(),
+        };
         let plain = match options.mode {
             Mode::Records => None,
-            Mode::Auto | Mode::Plain => match self.stream(output, options, Used::Plain) {
-                Ok(r) => Some(r),
-                Err(Stop::NotPlain) if options.mode == Mode::Auto => None,
-                Err(Stop::NotPlain) => {
-                    return Err(RowsError::NotPlain {
-                        path: self.input.clone(),
-                    })
-                }
-                Err(Stop::Io(e)) => return Err(e.into()),
-            },
+            Mode::Auto | Mode::Plain if self.aux.is_some() => None,
+            Mode::Auto | Mode::Plain => PlainBlocks::open(&self.head, options.plain_block)?,
         };
-        let (w, summary) = match plain {
-            Some(r) => r,
-            None => self
-                .stream(output, options, Used::Records)
-                .map_err(|s| match s {
-                    Stop::Io(e) => RowsError::Io(e),
-                    // the record mode refuses nothing as not plain
-                    Stop::NotPlain => RowsError::NotPlain {
-                        path: self.input.clone(),
-                    },
-                })?,
+        let source = match plain {
+            Some(blocks) => Source::Plain(blocks),
+            None if options.mode == Mode::Plain => return Err(not_plain()),
+            None => Source::Records(TableReader::open(&self.input)?),
         };
+        let (w, summary) = self.stream(output, options, source).map_err(|h| match h {
+            Halt::Io(e) => RowsError::Io(e),
+            Halt::NotPlain(_) => not_plain(),
+        })?;
         w.finish(&provenance(&summary))?;
         Ok(summary)
     }
 
-    /// The pipeline in one mode: the written (unfinished) output and the summary.
+    /// The pipeline from `source`: the written (unfinished) output and the summary.
+    /// In [`Mode::Auto`], where a plain source stops being plain the same pipeline
+    /// goes on with a record source from that line: the parts done are kept, the
+    /// writer is the same, nothing is read or estimated twice.
     fn stream(
         &self,
         output: &Path,
         options: &Options,
-        mode: Used,
-    ) -> Result<(StreamWriter, Summary), Stop> {
-        let mut source = match mode {
-            Used::Plain if self.aux.is_some() => return Err(Stop::NotPlain),
-            Used::Plain => Source::Plain(
-                PlainBlocks::open(&self.head, options.plain_block)?.ok_or(Stop::NotPlain)?,
-            ),
-            Used::Records => Source::Records(TableReader::open(&self.input)?),
-        };
+        source: Source,
+    ) -> Result<(StreamWriter, Summary), Halt> {
         let ncols = self.head.headers.len();
         let layout = Layout {
             est: &*self.model.estimator,
@@ -231,21 +262,15 @@ impl Job<'_> {
         };
         let header = self.output_header();
         let chunk_rows = options.chunk_rows.max(1);
+        let plain_start = match &source {
+            Source::Plain(blocks) => Some(blocks.at()),
+            Source::Records(_) => None,
+        };
 
-        let (w, rows, counts) = std::thread::scope(|s| {
-            let (batch_tx, batch_rx) = sync_channel::<Result<Option<Batch>, Stop>>(1);
-            let (spent_tx, spent_rx) = channel::<Batch>();
+        let (w, rows, counts, switched) = std::thread::scope(|s| {
             let (parts_tx, parts_rx) = sync_channel::<Vec<Part>>(2);
-            // reader: the batches in order, then None (or the first error)
-            s.spawn(move || loop {
-                let r = source.next(spent_rx.try_recv().ok(), chunk_rows);
-                let more = matches!(r, Ok(Some(_)));
-                if batch_tx.send(r).is_err() || !more {
-                    break;
-                }
-            });
             // writer: created at the first part (no output for a file without rows),
-            // the texts in order
+            // the texts in order, whatever source they came from
             let writer = s.spawn(
                 move || -> Result<Option<(StreamWriter, usize, Counts)>, IoError> {
                     let mut out: Option<(StreamWriter, usize, Counts)> = None;
@@ -267,49 +292,112 @@ impl Job<'_> {
                     Ok(out)
                 },
             );
-            let work = (|| -> Result<(), Stop> {
-                while let Ok(msg) = batch_rx.recv() {
-                    let Some(batch) = msg? else { break };
-                    // every part's result, then the first error in row order
-                    let parts = batch
-                        .parts()?
-                        .into_par_iter()
-                        .map(|p| process(&layout, p))
-                        .collect::<Vec<Result<Part, Stop>>>()
-                        .into_iter()
-                        .collect::<Result<Vec<Part>, Stop>>()?;
-                    if parts_tx.send(parts).is_err() {
-                        // the writer stopped: its error follows
-                        break;
+            let mut source = source;
+            let mut sent = 0usize;
+            // where the record source took over from the plain one
+            let mut switched: Option<LineStart> = None;
+            let work = loop {
+                let plain = matches!(source, Source::Plain(_));
+                let r = self.run_source(s, source, &layout, chunk_rows, &parts_tx, &mut sent);
+                // a plain file whose blocks hold no row: the record mode says why
+                let r = match (r, plain_start) {
+                    (Ok(()), Some(at)) if plain && sent == 0 => Err(Halt::NotPlain(Some(at))),
+                    (r, _) => r,
+                };
+                match r {
+                    Err(Halt::NotPlain(Some(at))) if plain && options.mode == Mode::Auto => {
+                        let mut reader = match TableReader::open(&self.input) {
+                            Ok(r) => r,
+                            Err(e) => break Err(Halt::Io(e)),
+                        };
+                        if let Err(e) = reader.resume_at(at) {
+                            break Err(Halt::Io(e));
+                        }
+                        switched = Some(at);
+                        source = Source::Records(reader);
                     }
-                    spent_tx.send(batch).ok();
+                    r => break r,
                 }
-                Ok(())
-            })();
-            drop(batch_rx);
+            };
             drop(parts_tx);
             let written = writer.join().expect("the writer thread does not panic");
             work?;
-            Ok::<_, Stop>(written?)
-        })?
-        .map_or((None, 0, Counts::default()), |(w, r, c)| (Some(w), r, c));
-        let w = match (w, rows, mode) {
-            (Some(w), 1.., _) => w,
-            // a plain file whose blocks hold no row: the record mode says why
-            (_, _, Used::Plain) => return Err(Stop::NotPlain),
-            (_, _, Used::Records) => {
-                return Err(Stop::Io(IoError::NoRows {
+            Ok::<_, Halt>((written?, switched))
+        })
+        .map(|(w, sw)| match w {
+            Some((w, r, c)) => (Some(w), r, c, sw),
+            None => (None, 0, Counts::default(), sw),
+        })?;
+        let w = match (w, rows) {
+            (Some(w), 1..) => w,
+            _ => {
+                return Err(Halt::Io(IoError::NoRows {
                     path: self.input.clone(),
                 }))
             }
         };
-        Ok((
-            w,
-            Summary {
-                rows,
-                counts,
-                used: mode,
-            },
-        ))
+        let used = match (switched, plain_start) {
+            (None, Some(_)) => Used::Plain,
+            (Some(at), Some(first)) if at != first => Used::Switched { line: at.line },
+            _ => Used::Records,
+        };
+        Ok((w, Summary { rows, counts, used }))
+    }
+
+    /// Reads `source` to its end (or to where it stops being plain) on a reader
+    /// thread, and sends the parts, processed in parallel, to the writer in order.
+    /// `sent` counts the rows sent.
+    fn run_source<'scope>(
+        &self,
+        s: &'scope std::thread::Scope<'scope, '_>,
+        mut source: Source,
+        layout: &Layout<'_>,
+        chunk_rows: usize,
+        parts_tx: &SyncSender<Vec<Part>>,
+        sent: &mut usize,
+    ) -> Result<(), Halt> {
+        let (batch_tx, batch_rx) = sync_channel::<Result<Option<Batch>, Halt>>(1);
+        let (spent_tx, spent_rx) = channel::<Batch>();
+        // reader: the batches in order, then None (or the first stop); it ends when
+        // the batches are no longer wanted
+        s.spawn(move || loop {
+            let r = source.next(spent_rx.try_recv().ok(), chunk_rows);
+            let more = matches!(r, Ok(Some(_)));
+            if batch_tx.send(r).is_err() || !more {
+                break;
+            }
+        });
+        while let Ok(msg) = batch_rx.recv() {
+            let Some(batch) = msg? else { break };
+            let inputs = batch.parts()?;
+            // every part's result, then the first stop in row order
+            let mut results = inputs
+                .par_iter()
+                .map(|p| process(layout, p.clone()))
+                .collect::<Vec<Result<Part, Stop>>>();
+            let bad = results.iter().position(|r| r.is_err());
+            let halt = match bad {
+                Some(k) => match results.swap_remove(k) {
+                    Err(Stop::Io(e)) => Some(Halt::Io(e)),
+                    Err(Stop::NotPlain) => Some(Halt::NotPlain(batch.part_start(&inputs, k))),
+                    Ok(_) => None,
+                },
+                None => None,
+            };
+            // the parts before the first stop are done: they are kept
+            results.truncate(bad.unwrap_or(results.len()));
+            let parts: Vec<Part> = results.into_iter().filter_map(Result::ok).collect();
+            *sent += parts.iter().map(|p| p.rows).sum::<usize>();
+            if !parts.is_empty() && parts_tx.send(parts).is_err() {
+                // the writer stopped: its error follows
+                return Ok(());
+            }
+            if let Some(h) = halt {
+                return Err(h);
+            }
+            drop(inputs);
+            spent_tx.send(batch).ok();
+        }
+        Ok(())
     }
 }

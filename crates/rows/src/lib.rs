@@ -19,9 +19,12 @@
 //!    (`gyrowheel_io::StreamWriter`).
 //!
 //! The two readers are two [`Mode`]s of the same pipeline. [`Mode::Auto`] reads a
-//! plain file as plain and falls back to the record mode (the same pipeline, started
-//! again) when the file turns out not to be plain or a row is refused, so that every
-//! error comes from the record mode with its file, line and column. Both modes give
+//! plain file as plain and, from the first block or part that turns out not to be
+//! plain or holds a row the plain parser refuses, goes on in the record mode: the
+//! same pipeline and writer, a record reader placed at that line
+//! (`gyrowheel_io::TableReader::resume_at`), the parts before kept and never read
+//! again ([`Used::Switched`] says from which line). Every error comes from the record
+//! mode with its file, line and column. Both modes give
 //! the same bytes: the same parser per field, the same batched estimate per row, the
 //! same number text (`gyrowheel_io::stream::push_f64`, the text of `{:?}`). The parts
 //! are cut at fixed sizes, not by thread, and every row's estimate depends on that row

@@ -64,6 +64,7 @@ pub(crate) struct Layout<'a> {
 }
 
 /// The input of a part, in the reader's form.
+#[derive(Clone, Copy)]
 pub(crate) enum PartIn<'a> {
     /// Whole lines of a plain file.
     Plain(&'a str),

@@ -329,3 +329,107 @@ fn parallel_columns_are_the_batched_call_bit_for_bit() {
         assert!(e.is_err());
     }
 }
+
+/// `tel-plain.csv` with its data lines repeated twelve times (some 150 KB, more than
+/// the plain reader's first read of 64 KiB), the line starting `r100,` of the tenth
+/// copy changed by `edit`, a comment and a blank line after it, written at `path`;
+/// the changed line's number (1-based).
+fn edited(path: &Path, edit: impl Fn(&str) -> String) -> usize {
+    let text = std::fs::read_to_string(data("tel-plain.csv")).unwrap();
+    let all: Vec<&str> = text.lines().collect();
+    let head = all.iter().position(|l| l.starts_with("note,")).unwrap() + 1;
+    let mut lines: Vec<String> = all[..head].iter().map(|l| l.to_string()).collect();
+    for _ in 0..12 {
+        lines.extend(all[head..].iter().map(|l| l.to_string()));
+    }
+    let n = lines
+        .iter()
+        .enumerate()
+        .filter(|(_, l)| l.starts_with("r100,"))
+        .nth(9)
+        .unwrap()
+        .0;
+    lines[n] = edit(&lines[n]);
+    lines.insert(n + 1, "# a comment after the quoted row".into());
+    lines.insert(n + 2, String::new());
+    std::fs::write(path, lines.join("\n") + "\n").unwrap();
+    n + 1
+}
+
+/// A quoted field far down a plain file: the default mode reads the file as plain
+/// up to the block holding it and goes on from there in the record mode, in the same
+/// run (the summary says from which line: the rows before are not read again); the
+/// output is the record mode's byte for byte, at 1 and 3 threads; a bad value after
+/// the switch is named by its true line and column.
+#[test]
+fn the_fallback_goes_on_from_where_the_plain_reading_stopped() {
+    let d = tempfile::tempdir().unwrap();
+    let input = d.path().join("quoted-far-down.csv");
+    let quoted = edited(&input, |l| l.replacen("r100,", "\"r100\",", 1));
+    let m = Model::load(bench_model("model.ron")).unwrap();
+    let job = Job::open(&m, &input).unwrap();
+    let records = d.path().join("records.csv");
+    let s = job
+        .write(
+            &records,
+            &Options::default().with_mode(Mode::Records),
+            provenance,
+        )
+        .unwrap();
+    assert_eq!(s.used, Used::Records);
+    let want = std::fs::read(&records).unwrap();
+    for threads in [1, 3] {
+        let out = d.path().join(format!("auto-{threads}.csv"));
+        let o = Options::default().with_plain_block(1);
+        let s = pool(threads)
+            .install(|| job.write(&out, &o, provenance))
+            .unwrap();
+        match s.used {
+            // the switch is at the start of the 4 KiB block (some 40 lines) holding the
+            // quote, far below the first read of 64 KiB
+            Used::Switched { line } => {
+                assert!(
+                    line as usize <= quoted && line as usize + 100 > quoted,
+                    "{line}"
+                )
+            }
+            u => panic!("{u:?}"),
+        }
+        assert!(std::fs::read(&out).unwrap() == want, "{threads} threads");
+        // the plain-only mode refuses the file and leaves nothing
+        let plain = d.path().join(format!("plain-{threads}.csv"));
+        let e = job
+            .write(&plain, &o.with_mode(Mode::Plain), provenance)
+            .unwrap_err();
+        assert!(matches!(e, RowsError::NotPlain { .. }), "{e}");
+        assert!(!plain.exists());
+    }
+    // the same with a bad value ten lines below the quote
+    let bad_input = d.path().join("bad-far-down.csv");
+    let text = std::fs::read_to_string(&input).unwrap();
+    let bad_line = quoted + 12;
+    let text: Vec<String> = text
+        .lines()
+        .enumerate()
+        .map(|(k, l)| {
+            if k + 1 == bad_line {
+                let (label, rest) = l.split_once(',').unwrap();
+                format!("{label},x{rest}")
+            } else {
+                l.to_string()
+            }
+        })
+        .collect();
+    std::fs::write(&bad_input, text.join("\n") + "\n").unwrap();
+    let job = Job::open(&m, &bad_input).unwrap();
+    let out = d.path().join("bad.csv");
+    let e = job
+        .write(&out, &Options::default().with_plain_block(1), provenance)
+        .unwrap_err();
+    let msg = e.to_string();
+    assert!(
+        msg.contains(&format!("line {bad_line}")) && msg.contains("`phi_x`"),
+        "{msg}"
+    );
+    assert!(!out.exists());
+}
