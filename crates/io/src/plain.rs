@@ -10,6 +10,7 @@
 //! (not plain) as soon as it meets anything else, and the caller then reads the file
 //! with [`crate::stream::TableReader`], which gives the exact records and errors. Line
 //! numbers are not tracked here: a caller that meets a bad row falls back the same way.
+pub use crate::stream::LineStart;
 use crate::stream::TableHeader;
 use crate::IoError;
 use std::fs::File;
@@ -25,25 +26,6 @@ pub struct PlainBlocks {
     eof: bool,
     /// where `carry` starts in the file
     at: LineStart,
-}
-
-/// The start of a line in a file: its byte offset and its line number (1-based).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct LineStart {
-    /// The byte offset of the line's first byte.
-    pub byte: u64,
-    /// The line number (1-based, every line counted).
-    pub line: u64,
-}
-
-impl LineStart {
-    /// The start of the line after the whole lines `text`, which start here.
-    pub fn after(self, text: &[u8]) -> LineStart {
-        LineStart {
-            byte: self.byte + text.len() as u64,
-            line: self.line + memchr::memchr_iter(b'\n', text).count() as u64,
-        }
-    }
 }
 
 impl PlainBlocks {

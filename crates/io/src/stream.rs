@@ -22,6 +22,25 @@ pub struct TableHeader {
     pub header_line: u64,
 }
 
+/// The start of a line in a file: its byte offset and its line number (1-based).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct LineStart {
+    /// The byte offset of the line's first byte.
+    pub byte: u64,
+    /// The line number (1-based, every line counted).
+    pub line: u64,
+}
+
+impl LineStart {
+    /// The start of the line after the whole lines `text`, which start here.
+    pub fn after(self, text: &[u8]) -> LineStart {
+        LineStart {
+            byte: self.byte + text.len() as u64,
+            line: self.line + memchr::memchr_iter(b'\n', text).count() as u64,
+        }
+    }
+}
+
 /// One data row as read: the fields and the file line.
 #[derive(Debug, Clone, Default)]
 pub struct RawRow {
@@ -119,7 +138,7 @@ impl TableReader<File> {
     /// Goes on reading at `at`, the start of a data line (as
     /// [`crate::plain::PlainBlocks::at`] gives it, after the header): the rows from
     /// there on are read and named by line exactly as when read from the start.
-    pub fn resume_at(&mut self, at: crate::plain::LineStart) -> Result<(), IoError> {
+    pub fn resume_at(&mut self, at: LineStart) -> Result<(), IoError> {
         let mut pos = csv::Position::new();
         pos.set_byte(at.byte).set_line(at.line);
         self.rdr
