@@ -1,7 +1,7 @@
 //! Closed loop vs steady at a few conditions: Δδ, relative Δk, time.
 use gyrowheel_dynamics::Unit;
+use gyrowheel_ratetable::campaign::closed_loop_condition;
 use gyrowheel_ratetable::campaign::steady_condition;
-use gyrowheel_ratetable::sim::closed_loop_condition;
 use gyrowheel_ratetable::*;
 fn main() {
     let a: Vec<usize> = std::env::args()

@@ -1,7 +1,8 @@
 //! Which realistic sensor costs what: Δ of the fit against the ideal loop at one condition.
 use gyrowheel_dynamics::Unit;
+use gyrowheel_ratetable::campaign::closed_loop_condition;
 use gyrowheel_ratetable::campaign::steady_condition;
-use gyrowheel_ratetable::sim::{closed_loop_condition, SensorModel, Sensors};
+use gyrowheel_ratetable::sim::{SensorModel, Sensors};
 use gyrowheel_ratetable::*;
 fn main() {
     let unit = Unit::design();

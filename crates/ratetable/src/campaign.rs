@@ -3,8 +3,9 @@
 use crate::error::RatetableError;
 use crate::fit::{fit_raw, FitRow};
 use crate::grid::{Grid, GridPoint};
-use crate::raw::{RawProcedure, RawRow};
+use crate::raw::{Axis, RawProcedure, RawRow};
 use crate::settings::{CampaignSettings, Method};
+use crate::sim;
 use gyrowheel_dynamics::steady::{steady_state_with, Condition};
 use gyrowheel_dynamics::{Params, Unit};
 use rayon::prelude::*;
@@ -24,6 +25,58 @@ pub struct CampaignResult {
     /// The test procedure's columns of the raw file (turned tests, measured rates:
     /// `settings.lab`); empty unless asked for.
     pub procedure: RawProcedure,
+}
+
+/// The tests of Section 4.2 at one condition by the closed-loop method.
+pub fn closed_loop_condition(
+    unit: &Unit,
+    point: &GridPoint,
+    settings: &CampaignSettings,
+    index: usize,
+) -> Result<Vec<RawRow>, RatetableError> {
+    let rates = settings.rates.values();
+    let cl = &settings.closed_loop;
+    let err = |message| RatetableError::Simulation {
+        index,
+        phi_x: point.phi_x,
+        phi_y: point.phi_y,
+        omega_s: point.omega_s,
+        message,
+    };
+    let row = |axis: Axis, m: &sim::WindowMean| RawRow {
+        axis,
+        phi_x: point.phi_x,
+        phi_y: point.phi_y,
+        omega_s: point.omega_s,
+        table_rate: m.table_rate,
+        i_x: m.i_x,
+        i_y: m.i_y,
+    };
+    let mut out = Vec::with_capacity(rates.len() * settings.axes.len());
+    match cl.start {
+        sim::Start::Rest => {
+            for &axis in &settings.axes {
+                let rng = sim::run_rng(settings.seed, index, axis);
+                let means = sim::simulate_axis(unit, point, axis, &rates, cl, rng).map_err(err)?;
+                out.extend(means.iter().map(|m| row(axis, m)));
+            }
+        }
+        sim::Start::Steady => {
+            // The axes in parallel (the rates of an axis are chained); collected in order.
+            let means: Vec<Result<Vec<sim::WindowMean>, String>> = settings
+                .axes
+                .par_iter()
+                .map(|&axis| {
+                    let rng = |k: usize| sim::test_rng(settings.seed, index, axis, k);
+                    sim::simulate_axis_from_steady(unit, point, axis, &rates, cl, &rng)
+                })
+                .collect();
+            for (&axis, m) in settings.axes.iter().zip(means) {
+                out.extend(m.map_err(err)?.iter().map(|m| row(axis, m)));
+            }
+        }
+    }
+    Ok(out)
 }
 
 /// The tests of Section 4.2 at one condition by the steady method: for each axis and
@@ -89,7 +142,7 @@ pub fn run_condition(
 ) -> Result<Vec<RawRow>, RatetableError> {
     match settings.method {
         Method::Steady => steady_condition(&unit.truth, point, settings, index),
-        Method::ClosedLoop => crate::sim::closed_loop_condition(unit, point, settings, index),
+        Method::ClosedLoop => closed_loop_condition(unit, point, settings, index),
     }
 }
 

@@ -47,8 +47,7 @@
 use crate::error::RatetableError;
 use crate::grid::GridPoint;
 pub use crate::profile::{SensorSample, TableProfile};
-use crate::raw::{Axis, RawRow};
-use crate::settings::CampaignSettings;
+use crate::raw::Axis;
 use gyrowheel_dynamics::eom::{
     forward_dynamics_reference, forward_dynamics_sc, generalized_torques, CaseMotion, Inputs,
     SinCos, State,
@@ -60,7 +59,6 @@ use nalgebra::{Complex, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::TAU;
 
@@ -1343,56 +1341,4 @@ pub fn simulate_axis(
 ) -> Result<Vec<WindowMean>, String> {
     let mut sim = Simulation::new(unit, point, axis, settings, rng);
     sim.run(&test_profile(rates, settings))
-}
-
-/// The tests of Section 4.2 at one condition by the closed-loop method.
-pub fn closed_loop_condition(
-    unit: &Unit,
-    point: &GridPoint,
-    settings: &CampaignSettings,
-    index: usize,
-) -> Result<Vec<RawRow>, RatetableError> {
-    let rates = settings.rates.values();
-    let cl = &settings.closed_loop;
-    let err = |message| RatetableError::Simulation {
-        index,
-        phi_x: point.phi_x,
-        phi_y: point.phi_y,
-        omega_s: point.omega_s,
-        message,
-    };
-    let row = |axis: Axis, m: &WindowMean| RawRow {
-        axis,
-        phi_x: point.phi_x,
-        phi_y: point.phi_y,
-        omega_s: point.omega_s,
-        table_rate: m.table_rate,
-        i_x: m.i_x,
-        i_y: m.i_y,
-    };
-    let mut out = Vec::with_capacity(rates.len() * settings.axes.len());
-    match cl.start {
-        Start::Rest => {
-            for &axis in &settings.axes {
-                let rng = run_rng(settings.seed, index, axis);
-                let means = simulate_axis(unit, point, axis, &rates, cl, rng).map_err(err)?;
-                out.extend(means.iter().map(|m| row(axis, m)));
-            }
-        }
-        Start::Steady => {
-            // The axes in parallel (the rates of an axis are chained); collected in order.
-            let means: Vec<Result<Vec<WindowMean>, String>> = settings
-                .axes
-                .par_iter()
-                .map(|&axis| {
-                    let rng = |k: usize| test_rng(settings.seed, index, axis, k);
-                    simulate_axis_from_steady(unit, point, axis, &rates, cl, &rng)
-                })
-                .collect();
-            for (&axis, m) in settings.axes.iter().zip(means) {
-                out.extend(m.map_err(err)?.iter().map(|m| row(axis, m)));
-            }
-        }
-    }
-    Ok(out)
 }
