@@ -13,7 +13,16 @@ pub enum StudyError {
     /// A numerical solve or a simulation that failed (`what` says which).
     #[error("{what}: {message}")]
     Solve { what: String, message: String },
-    /// An input the study cannot use (not a setting); the message names the parameter.
+    /// A condition (tilt, spin rate, rate) the study cannot use: outside the range of
+    /// the model or of the unit, or where a quantity it divides by vanishes.
+    #[error("{message}")]
+    Condition { message: String },
+    /// An input that is not a setting (the unit, the estimators, a campaign or a rate
+    /// series) the study cannot use: `input` names it.
+    #[error("{message}")]
+    Input { input: String, message: String },
+    /// A value refused by the datasheet study's own checks (its settings are being
+    /// moved to [`StudyError::Setting`]); the message names the parameter.
     #[error("{0}")]
     Invalid(String),
     #[error(transparent)]
@@ -43,9 +52,29 @@ pub enum StudyError {
 pub type Result<T, E = StudyError> = std::result::Result<T, E>;
 
 impl StudyError {
-    /// A refused value or setting.
+    /// A refused value of the datasheet study.
     pub fn invalid(msg: impl fmt::Display) -> Self {
         StudyError::Invalid(msg.to_string())
+    }
+    /// A refused setting, naming its field.
+    pub fn setting(field: impl fmt::Display, msg: impl fmt::Display) -> Self {
+        StudyError::Setting {
+            field: field.to_string(),
+            message: msg.to_string(),
+        }
+    }
+    /// A condition the study cannot use.
+    pub fn condition(msg: impl fmt::Display) -> Self {
+        StudyError::Condition {
+            message: msg.to_string(),
+        }
+    }
+    /// An input (not a setting) the study cannot use, naming it.
+    pub fn input(input: impl fmt::Display, msg: impl fmt::Display) -> Self {
+        StudyError::Input {
+            input: input.to_string(),
+            message: msg.to_string(),
+        }
     }
     /// A failed solve or simulation.
     pub fn solve(what: impl fmt::Display, msg: impl fmt::Display) -> Self {
@@ -85,12 +114,14 @@ impl<T, E: Into<StudyError>> Context<T> for std::result::Result<T, E> {
     }
 }
 
+/// A missing value: the condition where it is missing
+/// ([`StudyError::Condition`]).
 impl<T> Context<T> for Option<T> {
     fn context(self, c: impl fmt::Display) -> Result<T> {
-        self.ok_or_else(|| StudyError::Invalid(c.to_string()))
+        self.ok_or_else(|| StudyError::condition(c))
     }
     fn with_context<C: fmt::Display>(self, f: impl FnOnce() -> C) -> Result<T> {
-        self.ok_or_else(|| StudyError::Invalid(f().to_string()))
+        self.ok_or_else(|| StudyError::condition(f()))
     }
 }
 
@@ -107,12 +138,39 @@ macro_rules! bail_setting {
 macro_rules! ensure_setting {
     ($c:expr, $field:expr, $($t:tt)*) => { if !$c { $crate::error::bail_setting!($field, $($t)*); } };
 }
-/// Returns early with [`StudyError::Invalid`].
+/// Returns early with [`StudyError::Condition`] unless the condition holds.
+macro_rules! ensure_condition {
+    ($c:expr, $($t:tt)*) => {
+        if !$c {
+            return Err($crate::error::StudyError::condition(format!($($t)*)));
+        }
+    };
+}
+/// Returns early with [`StudyError::Solve`] (`what` failed) unless the condition holds.
+macro_rules! ensure_solve {
+    ($c:expr, $what:expr, $($t:tt)*) => {
+        if !$c {
+            return Err($crate::error::StudyError::solve($what, format!($($t)*)));
+        }
+    };
+}
+/// Returns early with [`StudyError::Input`] naming `input` unless the condition holds.
+macro_rules! ensure_input {
+    ($c:expr, $input:expr, $($t:tt)*) => {
+        if !$c {
+            return Err($crate::error::StudyError::input($input, format!($($t)*)));
+        }
+    };
+}
+/// Returns early with [`StudyError::Invalid`] (the datasheet study's checks).
 macro_rules! bail {
     ($($t:tt)*) => { return Err($crate::error::StudyError::Invalid(format!($($t)*))) };
 }
-/// Returns early with [`StudyError::Invalid`] unless the condition holds.
+/// Returns early with [`StudyError::Invalid`] unless the condition holds (the
+/// datasheet study's checks).
 macro_rules! ensure {
     ($c:expr, $($t:tt)*) => { if !$c { $crate::error::bail!($($t)*); } };
 }
-pub(crate) use {bail, bail_setting, ensure, ensure_setting};
+pub(crate) use {
+    bail, bail_setting, ensure, ensure_condition, ensure_input, ensure_setting, ensure_solve,
+};

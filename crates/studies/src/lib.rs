@@ -48,6 +48,12 @@
 //! The old flat paths (`gyrowheel_studies::noise`, `::sample`, `::ramp`, …) are kept
 //! as re-exports of the modules above.
 //!
+//! Errors are one type, [`StudyError`], by kind: a setting naming its field
+//! (`Setting`), a condition the study cannot use (`Condition`), an input that is not a
+//! setting, named (`Input`), a failed solve or simulation (`Solve`), and the domain
+//! crates' own errors, each with what the study was doing on top (`Context`). The
+//! crate's tests read its import graph (`tests/imports.rs`).
+//!
 //! [`allan`] is the crate `gyrowheel-allan` (the overlapping Allan deviation, IEEE Std
 //! 952 / 1554), re-exported.
 //!

@@ -13,8 +13,9 @@ pub fn check_sensors(prefix: &str, s: &gyrowheel_ratetable::sim::SensorModel) ->
         ("current_noise", s.current_noise),
         ("current_resolution", s.current_resolution),
     ] {
-        crate::error::ensure!(
+        crate::error::ensure_setting!(
             v.is_finite() && v >= 0.0,
+            format!("sensors.{name}"),
             "{prefix}: `sensors.{name}` = {v}: must be a non-negative number"
         );
     }

@@ -1,6 +1,6 @@
 //! The unit's exact inverse: the rates whose true ideal-loop steady currents equal a
 //! reading (model.md §6), the reference that leaves only the noise and the loop.
-use crate::error::{ensure, Result, StudyError};
+use crate::error::{ensure_solve, Result, StudyError};
 use gyrowheel_dynamics::steady::{steady_state, Condition};
 use gyrowheel_dynamics::Unit;
 use gyrowheel_estimator::coupled::SecondOrder;
@@ -34,9 +34,10 @@ pub fn exact_inverse(
         let r = [st.i_x - i[0], st.i_y - i[1]];
         let j = guess.jacobian(w);
         let det = j[0][0] * j[1][1] - j[0][1] * j[1][0];
-        ensure!(
+        ensure_solve!(
             det.is_finite() && det != 0.0,
-            "exact inverse: singular Jacobian"
+            "exact inverse",
+            "singular Jacobian"
         );
         let dx = (r[0] * j[1][1] - r[1] * j[0][1]) / det;
         let dy = (j[0][0] * r[1] - j[1][0] * r[0]) / det;

@@ -9,7 +9,7 @@
 //! **Probe**: at one condition the sensor-mode steady state of the unit's *true*
 //! parameters (model.md §6), then the networks (Eq. 28) on that telemetry and the
 //! linearized Eq. (14) with the *design* values.
-use crate::error::{ensure, Context as _, Result};
+use crate::error::{ensure_condition, Context as _, Result};
 use gyrowheel_dynamics::linear::rates_from_currents;
 use gyrowheel_dynamics::steady::{steady_state_with, Condition};
 use gyrowheel_dynamics::Unit;
@@ -54,11 +54,11 @@ impl Sampling {
         let tilt_max = e.tilt_max.min(unit.envelope.tilt_max());
         let spin_min = e.spin_min.max(unit.envelope.spin_min);
         let spin_max = e.spin_max.min(unit.envelope.spin_max);
-        ensure!(
+        ensure_condition!(
             tilt_max > 0.0,
             "the model's tilt range and the unit's do not overlap"
         );
-        ensure!(
+        ensure_condition!(
             spin_max > spin_min,
             "the model's spin range [{}, {}] and the unit's [{}, {}] do not overlap",
             e.spin_min,

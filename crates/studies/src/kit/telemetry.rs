@@ -5,7 +5,7 @@
 //! current-noise floor ([`CurrentFloor`], docs/noise.md §2) and the rate gain of
 //! Eq. (15) ([`rate_gain`]). Shared by the noise, Allan, dynamic, coupled-loop and
 //! range studies.
-use crate::error::{ensure, Context as _, Result, StudyError};
+use crate::error::{ensure_condition, ensure_solve, Context as _, Result, StudyError};
 use gyrowheel_dynamics::steady::{steady_state, Condition};
 use gyrowheel_dynamics::Unit;
 use gyrowheel_ratetable::sim::{
@@ -169,8 +169,9 @@ pub fn simulate_reported_about(
     let means = sim
         .run_with(&profile, &mut probe)
         .map_err(|m| StudyError::solve(format!("closed loop at {point:?}, axis {axis}"), m))?;
-    ensure!(
+    ensure_solve!(
         means.len() == windows.len(),
+        format!("closed loop at {point:?}, axis {axis}"),
         "the simulation returned {} windows, expected {}",
         means.len(),
         windows.len()
@@ -260,7 +261,7 @@ pub fn invert_single(
         Axis::X => (-fit.k_ty * iy - fit.delta_rex, -1.0 / fit.k_ty, iy),
         _ => (fit.k_tx * ix - fit.delta_rey, 1.0 / fit.k_tx, ix),
     };
-    ensure!(
+    ensure_condition!(
         slope.is_finite() && slope != 0.0,
         "Eq. (18) slope is zero at ({fx}, {fy}, {ws})"
     );

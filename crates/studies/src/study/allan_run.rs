@@ -6,7 +6,7 @@ use crate::allan::{
     arw_from_psd, fit_terms, overlapping, read_terms, welch, AllanDeviation, AllanSettings,
     NoiseTerms, Psd, Term, RAD_PER_SQRT_S_TO_DEG_PER_SQRT_H,
 };
-use crate::error::{ensure, ensure_setting, Context as _, Result, StudyError};
+use crate::error::{ensure_setting, ensure_solve, Context as _, Result, StudyError};
 use gyrowheel_dynamics::Unit;
 use gyrowheel_ratetable::sim::{
     run_rng, ClosedLoopSettings, Segment, SensorModel, Sensors, Simulation,
@@ -257,8 +257,9 @@ pub fn closed_loop_series(
     let means = sim
         .run(&profile)
         .map_err(|m| StudyError::solve(format!("closed loop at {p:?}"), m))?;
-    ensure!(
+    ensure_solve!(
         means.len() == periods,
+        format!("closed loop at {p:?}"),
         "the simulation returned {} windows",
         means.len()
     );
@@ -315,7 +316,7 @@ pub fn analyse(
     let mut psd = Vec::new();
     for (name, v) in series {
         let a = overlapping(v, tau0, settings)
-            .map_err(|e| StudyError::invalid(format!("{source}: column `{name}`: {e}")))?;
+            .map_err(|e| StudyError::input(name, format!("{source}: column `{name}`: {e}")))?;
         if a.points.iter().all(|p| p.sigma == 0.0) {
             let why = match v.first() {
                 Some(&v0) if v.iter().all(|&x| x == v0) => {
@@ -323,21 +324,22 @@ pub fn analyse(
                 }
                 _ => "the series repeats itself at every cluster time".to_string(),
             };
-            return Err(StudyError::invalid(format!(
-                "{source}: column `{name}`: the Allan deviation is zero at every cluster time: {why}; there is no noise to analyse"
-            )));
+            return Err(StudyError::input(
+                name,
+                format!("{source}: column `{name}`: the Allan deviation is zero at every cluster time: {why}; there is no noise to analyse"),
+            ));
         }
         let t = read_terms(&a)
             .with_context(|| format!("{source}: column `{name}`: no cluster time"))?;
         let c = fit_terms(&a);
-        let p = if v.len() >= 16 {
-            Some(
-                welch(v, tau0, psd_segment(v.len()))
-                    .map_err(|e| StudyError::invalid(format!("{source}: column `{name}`: {e}")))?,
-            )
-        } else {
-            None
-        };
+        let p =
+            if v.len() >= 16 {
+                Some(welch(v, tau0, psd_segment(v.len())).map_err(|e| {
+                    StudyError::input(name, format!("{source}: column `{name}`: {e}"))
+                })?)
+            } else {
+                None
+            };
         let f_max = 0.5 / t.arw.tau;
         let n_psd = p.as_ref().and_then(|p| arw_from_psd(p, &c, tau0, f_max));
         let ct = ColumnTerms::new(name, &t, c, n_psd);

@@ -50,7 +50,7 @@
 //! Randomness: the evaluation conditions from [`Sampling::draw`] with `seed`, the noise
 //! draws from ChaCha12 streams [`Stream::PlanNoiseDraws`](crate::kit::seeds::Stream) (noise draw d).
 //! Campaigns run in parallel, collected in order: a seed fixes every number.
-use crate::error::{ensure, ensure_setting, Context as _, Result, StudyError};
+use crate::error::{ensure_setting, Context as _, Result, StudyError};
 use crate::kit::seeds::Stream;
 pub use crate::kit::truth::{truth, EstimatorKind, Truth};
 use gyrowheel_dynamics::Unit;
@@ -189,7 +189,7 @@ impl PlanGrid {
     pub fn parse(s: &str) -> Result<PlanGrid> {
         let num = |t: &str| -> Result<usize> {
             t.parse::<usize>().map_err(|_| {
-                StudyError::invalid(format!("grid `{s}`: `{t}` is not a whole number"))
+                StudyError::setting("grid", format!("grid `{s}`: `{t}` is not a whole number"))
             })
         };
         match s.split_once(':') {
@@ -197,23 +197,26 @@ impl PlanGrid {
             None if s == "disc" => Ok(PlanGrid::Disc(16)),
             Some(("sector", n)) => {
                 let n = num(n)?;
-                ensure!(
+                ensure_setting!(
                     (2..=24).contains(&n),
+                    "grid",
                     "grid `{s}`: sector:N needs N in 2 ..= 24"
                 );
                 Ok(PlanGrid::Sector(n))
             }
             Some(("disc", n)) => {
                 let n = num(n)?;
-                ensure!(
+                ensure_setting!(
                     (4..=16).contains(&n) && n % 4 == 0,
+                    "grid",
                     "grid `{s}`: disc:N needs N in 4, 8, 12, 16 (directions over the circle)"
                 );
                 Ok(PlanGrid::Disc(n))
             }
-            _ => Err(StudyError::invalid(format!(
-                "grid `{s}`: expected paper, sector:N, disc or disc:N"
-            ))),
+            _ => Err(StudyError::setting(
+                "grid",
+                format!("grid `{s}`: expected paper, sector:N, disc or disc:N"),
+            )),
         }
     }
 
@@ -360,8 +363,9 @@ impl Plan {
 }
 
 fn finite_nonneg(name: &str, v: f64) -> Result<()> {
-    ensure!(
+    ensure_setting!(
         v.is_finite() && v >= 0.0,
+        name,
         "`{name}` = {v}: must be a finite value ≥ 0"
     );
     Ok(())
@@ -373,8 +377,9 @@ impl PlanSettings {
         match self.noise {
             NoiseSpec::Density(d) => {
                 finite_nonneg("noise: Density", d)?;
-                ensure!(
+                ensure_setting!(
                     d < 1.0,
+                    "noise",
                     "`noise: Density({d})` A/√Hz is above 1: is it in mA or µA by mistake?"
                 );
             }
@@ -603,9 +608,12 @@ fn surrogate_errors(rows: &[RawRow], grid: PlanGrid, truth: &Truth) -> Result<Ve
             let fits = fit_raw(rows).map_err(|e| StudyError::solve("plan: fit", e))?;
             let data = crate::kit::recipe::campaign_data(&fits, "plan");
             let all: Vec<usize> = (0..data.n_rows()).collect();
-            let basis = gyrowheel_gaann::accuracy::reference_basis(&data);
+            let basis = gyrowheel_gaann::reference::reference_basis(&data);
             let r = Reference::fit(&data, &all, basis).ok_or_else(|| {
-                StudyError::invalid("plan: the reference surface is not determined by this grid")
+                StudyError::setting(
+                    "grid",
+                    "plan: the reference surface is not determined by this grid",
+                )
             })?;
             Ok(errors(truth, &|t| {
                 let p = r.predict([t[0], t[1], t[2]]);

@@ -60,7 +60,7 @@
 //! runs with [a] and with [b].
 pub mod ramp;
 
-use crate::error::{ensure, ensure_setting, Context as _, Result, StudyError};
+use crate::error::{ensure_input, ensure_setting, Context as _, Result, StudyError};
 pub use crate::kit::exact::exact_inverse;
 use crate::kit::exact::inv_frobenius_sq;
 use crate::kit::filter::{Filter, FilterState};
@@ -720,8 +720,9 @@ pub fn rate_derivative_term(
     let a = s.ramp_acceleration;
     let dur = s.ramp_periods as f64 * tau;
     let (from, to) = (-0.5 * a * dur, 0.5 * a * dur);
-    ensure!(
+    ensure_setting!(
         to <= s.rate_max,
+        "rate_max",
         "the ramp reaches {to} rad/s: above `rate_max` = {} (shorten `ramp_periods` or lower `ramp_acceleration`)",
         s.rate_max
     );
@@ -1102,8 +1103,9 @@ fn evaluate(
             _ => all.clone(),
         };
         let runs = mask.iter().filter(|&&m| m).count();
-        ensure!(
+        ensure_setting!(
             runs >= 1,
+            "n_eval",
             "coupled-loop: {} seed {seed}: no evaluation run inside the envelope of `{name}` (draw more runs: `n_eval`)",
             unit.name
         );
@@ -1171,11 +1173,12 @@ pub fn study(
     progress: &dyn Progress,
 ) -> Result<CoupledLoopStudy> {
     s.check()?;
-    ensure!(!units_in.is_empty(), "coupled-loop: no unit");
+    ensure_input!(!units_in.is_empty(), "units", "coupled-loop: no unit");
     let seeds = s.evaluation_seeds();
     for su in units_in {
-        ensure!(
+        ensure_input!(
             su.networks.is_empty() || su.networks.len() == seeds.len(),
+            "networks",
             "coupled-loop: {}: {} network sets for {} evaluation seeds (`eval_seeds`): one per seed, or none",
             su.unit.name,
             su.networks.len(),

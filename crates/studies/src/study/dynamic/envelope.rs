@@ -11,7 +11,7 @@
 //! docs/gyro.md). Each row carries the filter's own delay beside the measured one, and
 //! the table can be read against that ratio.
 use super::{exact_estimator, study, Estimator, GyroSettings};
-use crate::error::{ensure, ensure_setting, Result};
+use crate::error::{ensure_setting, Result};
 use crate::kit::progress::{Progress, Silent};
 use gyrowheel_dynamics::Unit;
 use gyrowheel_estimator::coupled::CoupledEstimator;
@@ -72,22 +72,25 @@ impl EnvelopeSettings {
         );
         let env = &unit.envelope;
         for (k, c) in self.conditions.iter().enumerate() {
-            ensure!(
+            ensure_setting!(
                 c.tilt_deg.is_finite()
                     && c.tilt_deg >= 0.0
                     && c.tilt_deg <= env.tilt_max_deg * (1.0 + 1e-12),
+                format!("conditions[{k}].tilt_deg"),
                 "gyro envelope: conditions[{k}].tilt_deg = {}: must be in [0, {}]° (the unit's envelope)",
                 c.tilt_deg,
                 env.tilt_max_deg
             );
-            ensure!(
+            ensure_setting!(
                 c.lambda_deg.is_finite(),
+                format!("conditions[{k}].lambda_deg"),
                 "gyro envelope: conditions[{k}].lambda_deg must be finite"
             );
-            ensure!(
+            ensure_setting!(
                 c.omega_s.is_finite()
                     && c.omega_s >= env.spin_min * (1.0 - 1e-12)
                     && c.omega_s <= env.spin_max * (1.0 + 1e-12),
+                format!("conditions[{k}].omega_s"),
                 "gyro envelope: conditions[{k}].omega_s = {}: must be in [{}, {}] rad/s (the unit's envelope)",
                 c.omega_s,
                 env.spin_min,

@@ -55,7 +55,7 @@
 /// The dynamic study at every condition of an envelope.
 pub mod envelope;
 
-use crate::error::{ensure, ensure_setting, Result, StudyError};
+use crate::error::{ensure_input, ensure_setting, ensure_solve, Result, StudyError};
 pub use crate::kit::filter::{Filter, FilterState};
 pub use crate::kit::profile::SlewSettings;
 use crate::kit::progress::Progress;
@@ -234,16 +234,18 @@ impl Default for GyroSettings {
 }
 
 fn pos(name: &str, v: f64) -> Result<()> {
-    ensure!(
+    ensure_setting!(
         v.is_finite() && v > 0.0,
+        name,
         "gyro: `{name}` = {v}: must be a positive number"
     );
     Ok(())
 }
 
 fn nonneg(name: &str, v: f64) -> Result<()> {
-    ensure!(
+    ensure_setting!(
         v.is_finite() && v >= 0.0,
+        name,
         "gyro: `{name}` = {v}: must be a non-negative number"
     );
     Ok(())
@@ -897,7 +899,7 @@ fn response_at(
     let (aw, pw, _) = fit(w)?;
     let (ae, pe, _) = fit(e)?;
     let (ao, po, _) = fit(other)?;
-    ensure!(aw > 0.0, "gyro: no input at {f} Hz");
+    ensure_solve!(aw > 0.0, format!("gyro: sine fit at {f} Hz"), "no input");
     Ok((ae / aw, wrap(pe - pw), ao / aw, wrap(po - pw)))
 }
 
@@ -1124,10 +1126,11 @@ pub fn study(
     progress: &dyn Progress,
 ) -> Result<GyroStudy> {
     s.check()?;
-    ensure!(!ests.is_empty(), "gyro: no estimator");
+    ensure_input!(!ests.is_empty(), "estimators", "gyro: no estimator");
     for (k, (name, _)) in ests.iter().enumerate() {
-        ensure!(
+        ensure_input!(
             !ests[..k].iter().any(|e| &e.0 == name),
+            "estimators",
             "gyro: estimator name `{name}` given twice"
         );
     }

@@ -17,7 +17,7 @@ pub mod ablation;
 pub mod table2;
 
 use self::table2::{Table2, Table2Settings};
-use crate::error::{ensure, ensure_setting, Context as _, Result};
+use crate::error::{ensure_setting, Context as _, Result};
 use crate::kit::progress::Progress;
 use crate::kit::sampling::{probe, Point, Run, RunOut, Sample, Sampling};
 pub use crate::kit::stats::{Accuracy, Stats};
@@ -107,16 +107,21 @@ impl EvalSettings {
             self.n,
             crate::MAX_CONDITIONS
         );
-        ensure!(
-            self.steady_points <= 65536
-                && self.histogram_bins <= 10_000
-                && self.sweep.points <= 100_000
-                && self.sweep.spins.len() <= 64
-                && self.table2.spin_points <= 1_000_000
-                && self.table2.lambda_points <= 1_000_000
-                && self.table2.tilts_deg.len() <= 64,
-            "a count is beyond its limit: steady_points ≤ 65536, histogram_bins ≤ 10000, sweep.points ≤ 100000, at most 64 sweep.spins and table2.tilts_deg, table2.spin_points and table2.lambda_points ≤ 1000000"
-        );
+        for (field, count, limit) in [
+            ("steady_points", self.steady_points, 65536),
+            ("histogram_bins", self.histogram_bins, 10_000),
+            ("sweep.points", self.sweep.points, 100_000),
+            ("sweep.spins", self.sweep.spins.len(), 64),
+            ("table2.spin_points", self.table2.spin_points, 1_000_000),
+            ("table2.lambda_points", self.table2.lambda_points, 1_000_000),
+            ("table2.tilts_deg", self.table2.tilts_deg.len(), 64),
+        ] {
+            ensure_setting!(
+                count <= limit,
+                field,
+                "`{field}` = {count}: beyond its limit ({limit})"
+            );
+        }
         ensure_setting!(
             self.rate_max.is_finite() && self.rate_max > 0.0,
             "rate_max",
@@ -639,7 +644,7 @@ impl std::str::FromStr for ModeSel {
             "single" => Ok(ModeSel::Single),
             "both" => Ok(ModeSel::Both),
             "all" => Ok(ModeSel::All),
-            _ => crate::error::bail!("mode `{s}`: expected single, both or all"),
+            _ => crate::error::bail_setting!("mode", "mode `{s}`: expected single, both or all"),
         }
     }
 }

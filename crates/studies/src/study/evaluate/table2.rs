@@ -114,7 +114,12 @@ fn deviated(design: &Params, name: &str, d: f64) -> crate::error::Result<Params>
         "k_x" => &mut p.k_x,
         "k_y" => &mut p.k_y,
         "c_g" => &mut p.c_g,
-        _ => crate::error::bail!("table2: unknown parameter `{name}`"),
+        _ => {
+            return Err(crate::error::StudyError::input(
+                "parameter",
+                format!("table2: unknown parameter `{name}`"),
+            ))
+        }
     };
     *f *= 1.0 + d;
     Ok(p)
@@ -178,24 +183,28 @@ fn tc_known_error(
 
 /// Computes Table 2 for a unit's design values and spin range.
 pub fn table2(unit: &Unit, s: &Table2Settings, rate_b: f64) -> crate::error::Result<Table2> {
-    crate::error::ensure!(
+    crate::error::ensure_setting!(
         s.deviation.is_finite() && s.deviation > 0.0 && s.deviation < 1.0,
+        "table2.deviation",
         "table2.deviation = {}: must be a fraction in (0, 1)",
         s.deviation
     );
-    crate::error::ensure!(
+    crate::error::ensure_setting!(
         s.spin_points >= 2,
+        "table2.spin_points",
         "table2.spin_points = {}: at least 2",
         s.spin_points
     );
-    crate::error::ensure!(
+    crate::error::ensure_setting!(
         s.lambda_points >= 4,
+        "table2.lambda_points",
         "table2.lambda_points = {}: at least 4",
         s.lambda_points
     );
     for &t in &s.tilts_deg {
-        crate::error::ensure!(
+        crate::error::ensure_setting!(
             t.is_finite() && t > 0.0 && t < 45.0,
+            "table2.tilts_deg",
             "table2.tilts_deg: {t}: must be in (0, 45)"
         );
     }

@@ -50,7 +50,7 @@
 //! the sampler's ChaCha12 stream `derive_seed(seed, STREAM_CONDITIONS + s)`, the noise
 //! of run j from its own ChaCha8 generator on `derive_seed(seed, STREAM_RUN + j)`; rayon
 //! runs the runs and collects them in order.
-use crate::error::{ensure, ensure_setting, Context as _, Result, StudyError};
+use crate::error::{ensure_input, ensure_setting, ensure_solve, Context as _, Result, StudyError};
 use crate::kit::exact::{exact_inverse, inv_frobenius_sq};
 use crate::kit::progress::Progress;
 use crate::kit::sampling::{Sample, Sampling};
@@ -468,10 +468,10 @@ fn simulate(
     };
     sim.run_with(&profile, &mut probe)
         .map_err(|e| StudyError::solve(where_(), e))?;
-    ensure!(
+    ensure_solve!(
         n > 0 && nh[0] > 0 && nh[1] > 0,
-        "{}: the averaging window recorded no samples",
-        where_()
+        where_(),
+        "the averaging window recorded no samples"
     );
     let inv = 1.0 / n as f64;
     for v in [&mut w.phi_x, &mut w.phi_y, &mut w.omega_s] {
@@ -658,8 +658,9 @@ pub fn measure(
     progress: &dyn Progress,
 ) -> Result<RangeLoop> {
     s.check()?;
-    ensure!(
+    ensure_input!(
         !r.coupled.is_empty(),
+        "coupled estimator",
         "the closed-loop part needs a coupled estimator (the exact inverse's start)"
     );
     let n = s.n_conditions;

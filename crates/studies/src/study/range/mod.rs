@@ -31,7 +31,7 @@
 //! fourth-order model would add.
 pub mod closed_loop;
 
-use crate::error::{ensure, ensure_setting, Context as _, Result};
+use crate::error::{ensure_setting, Context as _, Result};
 use crate::kit::progress::Progress;
 use crate::kit::sampling::Sampling;
 use crate::kit::seeds::Stream;
@@ -111,15 +111,17 @@ impl Default for RangeSettings {
 
 fn check_rates(name: &str, r: &TableRates) -> Result<()> {
     let v = r.values();
-    ensure!(
+    ensure_setting!(
         v.iter().all(|x| x.is_finite()),
+        name,
         "`{name}`: every table rate must be finite"
     );
     let mut d: Vec<u64> = v.iter().map(|x| x.to_bits()).collect();
     d.sort_unstable();
     d.dedup();
-    ensure!(
+    ensure_setting!(
         d.len() >= 3,
+        name,
         "`{name}`: at least 3 distinct table rates (the second-order fit needs 3 per axis)"
     );
     Ok(())
