@@ -373,7 +373,7 @@ impl Job<'_> {
             // every part's result, then the first stop in row order
             let mut results = inputs
                 .par_iter()
-                .map(|p| process(layout, p.clone()))
+                .map(|p| process(layout, *p))
                 .collect::<Vec<Result<Part, Stop>>>();
             let bad = results.iter().position(|r| r.is_err());
             let halt = match bad {

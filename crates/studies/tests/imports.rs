@@ -204,7 +204,7 @@ fn graph() -> Graph {
         let to: BTreeSet<Vec<String>> = paths(&text, &m, &children_of(&m))
             .into_iter()
             .map(|p| match p.first().and_then(|a| aliases.get(a)) {
-                Some(real) if !modules.contains(&p[..1].to_vec()) => {
+                Some(real) if !modules.contains(&p[..1]) => {
                     real.iter().chain(&p[1..]).cloned().collect()
                 }
                 _ => p,
