@@ -10,6 +10,7 @@
 //! (not plain) as soon as it meets anything else, and the caller then reads the file
 //! with [`crate::stream::TableReader`], which gives the exact records and errors. Line
 //! numbers are not tracked here: a caller that meets a bad row falls back the same way.
+pub use crate::stream::LineStart;
 use crate::stream::TableHeader;
 use crate::IoError;
 use std::fs::File;
@@ -23,6 +24,8 @@ pub struct PlainBlocks {
     carry: Vec<u8>,
     block: usize,
     eof: bool,
+    /// where `carry` starts in the file
+    at: LineStart,
 }
 
 impl PlainBlocks {
@@ -42,6 +45,7 @@ impl PlainBlocks {
             carry: Vec::new(),
             block: block.max(1 << 12),
             eof: false,
+            at: LineStart { byte: 0, line: 1 },
         };
         // the lines up to and including the header line
         let want = usize::try_from(header.header_line).unwrap_or(usize::MAX);
@@ -60,6 +64,10 @@ impl PlainBlocks {
                             return Ok(None);
                         }
                         me.carry.drain(..start + p + 1);
+                        me.at = LineStart {
+                            byte: (start + p + 1) as u64,
+                            line: want as u64 + 1,
+                        };
                         return Ok(Some(me));
                     }
                     start += p + 1;
@@ -98,6 +106,12 @@ impl PlainBlocks {
         Ok(())
     }
 
+    /// Where the next block starts (the line after the last block given, or after the
+    /// header).
+    pub fn at(&self) -> LineStart {
+        self.at
+    }
+
     /// The next block of whole lines (the last may lack its newline at the end of the
     /// file) into `out` (replaced): `Some(true)` for a block, `Some(false)` at the end
     /// of the file, `None` if the block is not plain.
@@ -122,6 +136,7 @@ impl PlainBlocks {
                     let rest = self.carry.split_off(cut);
                     std::mem::swap(out, &mut self.carry);
                     self.carry = rest;
+                    self.at = self.at.after(out);
                     if !plain_bytes(out) {
                         return Ok(None);
                     }
