@@ -16,7 +16,7 @@ use gyrowheel_dynamics::Unit;
 use gyrowheel_estimator::coupled::file::CoupledModel;
 use gyrowheel_estimator::load_estimator;
 use gyrowheel_studies::dynamic::Estimator;
-use gyrowheel_studies::study::datasheet::{datasheet, Cost, DatasheetSettings};
+use gyrowheel_studies::study::datasheet::{datasheet, Cost, DatasheetSettings, UnitCalibration};
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -32,6 +32,10 @@ pub struct Args {
     /// A coupled model file (kind `coupled-second-order`).
     #[arg(long)]
     pub coupled: Option<PathBuf>,
+    /// The training settings of each unit's own networks in the unit-to-unit spread
+    /// (with `--model`); default assets/train.ron.
+    #[arg(long, requires = "model")]
+    pub train: Option<PathBuf>,
     /// Datasheet settings (RON); default assets/datasheet.ron. Its `unit` is not read
     /// (`--unit` is).
     #[arg(long)]
@@ -121,6 +125,17 @@ pub fn run(args: Args) -> Result<()> {
     if let Some(c) = &args.coupled {
         reads.push(("--coupled".into(), c.clone()));
     }
+    // The training settings of each unit's own networks (read with `--model` only).
+    let train_path = args
+        .train
+        .clone()
+        .unwrap_or_else(|| crate::settings_file::default_asset("train.ron"));
+    let train = if args.model.is_some() {
+        reads.push(("--train".into(), train_path.clone()));
+        crate::settings_file::read_train(&train_path)?
+    } else {
+        gyrowheel_gaann::TrainSettings::default()
+    };
     let staging = crate::settings_file::output_folder(&args.out, "cargo xtask datasheet", &reads)?;
     let bars = Bars::new(args.quiet);
     let t0 = Instant::now();
@@ -144,12 +159,16 @@ pub fn run(args: Args) -> Result<()> {
         }
         None => None,
     };
-    let (name, est) = match (&paper, &coupled) {
-        (Some(e), _) => ("paper", Estimator::Paper(e)),
-        (_, Some(c)) => ("coupled", Estimator::Coupled(c)),
-        _ => ("eq18-exact", Estimator::Exact(exact)),
+    let (name, est, calibration) = match (&paper, &coupled) {
+        (Some(e), _) => ("paper", Estimator::Paper(e), UnitCalibration::Paper(&train)),
+        (_, Some(c)) => ("coupled", Estimator::Coupled(c), UnitCalibration::Coupled),
+        _ => (
+            "eq18-exact",
+            Estimator::Exact(exact),
+            UnitCalibration::Exact,
+        ),
     };
-    let sheet = datasheet(&checked, &unit, est, name, &bars)?;
+    let sheet = datasheet(&checked, &unit, est, name, calibration, &bars)?;
     let i = (
         sheet.scale[0].curve[sheet.scale[0].curve.len() / 2]
             .current
@@ -167,6 +186,9 @@ pub fn run(args: Args) -> Result<()> {
     let mut inputs = vec![args.unit.display().to_string()];
     inputs.extend(config.iter().map(|c| c.display().to_string()));
     inputs.extend(args.model.iter().map(|m| m.display().to_string()));
+    if args.model.is_some() {
+        inputs.push(train_path.display().to_string());
+    }
     inputs.extend(args.coupled.iter().map(|m| m.display().to_string()));
     let prov = gyrowheel_report::provenance(
         "gyrowheel xtask datasheet",

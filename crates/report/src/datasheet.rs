@@ -131,8 +131,17 @@ pub fn summary_table(d: &Datasheet) -> String {
     }
     let _ = writeln!(
         m,
-        "| scale factor, unit to unit, not recalibrated (std, {} units) | {:.0} | {:.0} | ppm |",
-        d.unit_spread[2].count, d.unit_spread[2].std, d.unit_spread[3].std
+        "| scale factor, unit to unit, each unit calibrated on its own (std, {} units{}) | {:.1} | {:.1} | ppm |",
+        d.unit_spread[2].count,
+        if d.reduced_training { ", reduced training" } else { "" },
+        d.unit_spread[2].std,
+        d.unit_spread[3].std
+    );
+    let _ = writeln!(
+        m,
+        "| bias, unit to unit, each unit calibrated on its own (std) | {:.3} | {:.3} | °/h |",
+        d.unit_spread[0].std * DEG_H,
+        d.unit_spread[1].std * DEG_H
     );
     m
 }
@@ -322,17 +331,62 @@ pub fn markdown(d: &Datasheet, cost: Option<&Cost>) -> String {
         spread(&ss[3], 1.0, "ppm")
     );
     let us = &d.unit_spread;
+    let how = match d.unit_calibration.as_str() {
+        "paper" => format!(
+            "its own steady campaign over {} conditions and its own networks (Eq. 28){}",
+            s.recalibration.grid.points().len(),
+            if d.reduced_training {
+                format!(
+                    ", trained with a reduced training ({} restart(s) per network, {} GA generations, {} trainbr epochs: fewer than the networks of the unit, so the spread includes the reduced training's own error)",
+                    s.recalibration.restarts.map_or("the settings'".to_string(), |r| r.to_string()),
+                    s.recalibration.ga_generations.map_or("the settings'".to_string(), |g| g.to_string()),
+                    s.recalibration.trainbr_epochs.map_or("the settings'".to_string(), |e| e.to_string())
+                )
+            } else {
+                ", trained with the training settings given".to_string()
+            }
+        ),
+        "coupled" => format!(
+            "its own coupled calibration: a steady campaign about x_c, y_c and the diagonal over {} conditions, surfaces of degree {} in (φx, φy) and {} in ωs (the ω_cz and ω̇_c terms are not fitted: these tests hold a rate about x or y)",
+            s.recalibration.grid.points().len(),
+            s.recalibration.surfaces.deg_xy,
+            s.recalibration.surfaces.deg_z
+        ),
+        _ => "its own exact Eq. (20) coefficients at the test condition (Eq. 18)".to_string(),
+    };
     let _ = writeln!(
         m,
-        "**Unit to unit** ({} units, each of the 11 parameters deviated uniformly within ±{} of the unit's, the estimator calibrated once on the unit and not recalibrated): bias x {}; bias y {}; S_x {}; S_y {}; S_yx {}; S_xy {}. This is the spread a fleet shows without a calibration of its own; the paper calibrates each unit.\n",
+        "**Unit to unit** ({} units, each of the 11 parameters deviated uniformly within ±{} of the unit's), each unit calibrated on its own: {how}. Two-point figures at ±{} rad/s at the test condition: bias x {}; bias y {}; S_x {}; S_y {}; S_yx {}; S_xy {}.\n",
         us[0].count,
         s.deviation,
+        s.range,
         spread(&us[0], DEG_H, "°/h"),
         spread(&us[1], DEG_H, "°/h"),
         spread(&us[2], 1.0, "ppm"),
         spread(&us[3], 1.0, "ppm"),
         spread(&us[4], 1e6, "ppm"),
         spread(&us[5], 1e6, "ppm")
+    );
+    let r = &d.repeatability;
+    let _ = writeln!(
+        m,
+        "**Over units and seeds** (the unit-to-unit and run-to-run standard deviations in quadrature): bias x {:.3e} °/h, bias y {:.3e} °/h; S_x {:.2} ppm, S_y {:.2} ppm.\n",
+        r[0] * DEG_H,
+        r[1] * DEG_H,
+        r[2],
+        r[3]
+    );
+    let un = &d.uncalibrated_spread;
+    let _ = writeln!(
+        m,
+        "**Uncalibrated-unit sensitivity** (not a repeatability: the same units read by the estimator of unit `{}`, not recalibrated; the spread a fleet would show without a calibration of its own): bias x {}; bias y {}; S_x {}; S_y {}; S_yx {}; S_xy {}.\n",
+        d.unit,
+        spread(&un[0], DEG_H, "°/h"),
+        spread(&un[1], DEG_H, "°/h"),
+        spread(&un[2], 1.0, "ppm"),
+        spread(&un[3], 1.0, "ppm"),
+        spread(&un[4], 1e6, "ppm"),
+        spread(&un[5], 1e6, "ppm")
     );
     m.push_str("## 6. Frequency response, group delay and step\n\n");
     match &d.dynamics {

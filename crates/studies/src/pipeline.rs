@@ -301,6 +301,7 @@ pub fn run(cfg: &Config, progress: &dyn Progress) -> Result<Outcome> {
                 &cfg.unit,
                 crate::dynamic::Estimator::Paper(&est),
                 "paper",
+                crate::study::datasheet::UnitCalibration::Paper(&cfg.train),
                 progress,
             )?;
             stage("datasheet", t0);

@@ -14,7 +14,8 @@
 //! * [`recipe`]: campaign → trainer data → the paper's networks, and the ideal loop's
 //!   coupled model;
 //! * [`check`]: checks shared by the studies' settings;
-//! * [`progress`]: how a study reports its progress.
+//! * [`progress`]: how a study reports its progress;
+//! * [`units`]: the deviations of units drawn about a unit.
 pub mod check;
 pub mod exact;
 pub mod filter;
@@ -27,3 +28,4 @@ pub mod seeds;
 pub mod stats;
 pub mod telemetry;
 pub mod truth;
+pub mod units;

@@ -38,13 +38,18 @@ use crate::allan::AllanSettings;
 use crate::allan_run::{analyse, Analysis};
 use crate::dynamic::{self, ChannelResult, Estimator, Filter, GyroSettings};
 use crate::error::{ensure, Context as _, Result, StudyError};
+use crate::kit::grid::DiscGrid;
 use crate::kit::progress::Progress;
 use gyrowheel_dynamics::steady::{steady_state_with, Condition};
 use gyrowheel_dynamics::Unit;
+use gyrowheel_estimator::coupled::CoupledEstimator;
+use gyrowheel_estimator::PaperEstimator;
+use gyrowheel_gaann::TrainSettings;
+use gyrowheel_ratetable::coupled::SurfaceSettings;
 use gyrowheel_ratetable::sim::{
     run_rng, ClosedLoopSettings, Segment, SensorModel, Sensors, Simulation,
 };
-use gyrowheel_ratetable::{Axis, GridPoint};
+use gyrowheel_ratetable::{run_campaign, Axis, CampaignSettings, Grid, GridPoint, RawData, Silent};
 use nalgebra::Vector3;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -63,6 +68,8 @@ pub enum Stream {
     Units = 0xDA7A_0003,
     /// The gyro study's runs (frequency response, step).
     Dynamic = 0xDA7A_0004,
+    /// The training of each unit's own networks (one sub-stream per unit).
+    Training = 0xDA7A_0005,
 }
 
 impl Stream {
@@ -105,6 +112,8 @@ pub struct DatasheetSettings {
     /// parameter (uniform in ±deviation).
     pub units: usize,
     pub deviation: f64,
+    /// How each unit of the unit-to-unit spread is calibrated on its own.
+    pub recalibration: Recalibration,
     /// Closed-loop runs: RK4 steps per spin period, settling before each level (spin
     /// periods), spin periods averaged per level, and the repeat seeds.
     pub steps_per_period: usize,
@@ -140,6 +149,7 @@ impl Default for DatasheetSettings {
             spins: vec![133.52, 157.08, 180.64],
             units: 20,
             deviation: 0.05,
+            recalibration: Recalibration::default(),
             steps_per_period: 512,
             settle_periods: 60,
             average_periods: 50,
@@ -172,6 +182,7 @@ impl DatasheetSettings {
             tilts_deg: vec![1.0, 3.0],
             spins: vec![133.52, 180.64],
             units: 3,
+            recalibration: Recalibration::reduced(),
             steps_per_period: 128,
             settle_periods: 40,
             average_periods: 20,
@@ -287,6 +298,7 @@ impl DatasheetSettings {
             self.allan_seconds
         );
         crate::kit::check::check_sensors(p, &self.sensors)?;
+        self.recalibration.check()?;
         let checked = Checked(self);
         if checked.0.dynamic {
             checked
@@ -295,6 +307,223 @@ impl DatasheetSettings {
                 .context("datasheet: the dynamics' settings (`filter`, `sine`, `step`)")?;
         }
         Ok(checked)
+    }
+}
+
+/// How each unit of the unit-to-unit spread is calibrated on its own (its own
+/// campaign and estimator, as the paper calibrates each unit): the campaign's grid
+/// about the test condition, the overrides of the paper's training (the networks of
+/// each unit), and the coupled estimator's surfaces. Every field is optional.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Recalibration {
+    /// The calibration grid (tilt magnitudes in degrees with 0 once, directions λ over
+    /// 360°, spin rates in rad/s): each unit's steady campaign runs on it.
+    pub grid: DiscGrid,
+    /// Quadrature points per spin period of the campaign's steady states.
+    pub steady_points: usize,
+    /// The paper's networks: restarts per network, GA generations and trainbr epochs
+    /// in place of the training settings' (None keeps theirs).
+    pub restarts: Option<usize>,
+    pub ga_generations: Option<usize>,
+    pub trainbr_epochs: Option<u64>,
+    /// The coupled estimator's surfaces (docs/coupled.md), fitted on the grid.
+    pub surfaces: SurfaceSettings,
+}
+
+impl Default for Recalibration {
+    fn default() -> Self {
+        Recalibration {
+            grid: DiscGrid::default(),
+            steady_points: 64,
+            restarts: None,
+            ga_generations: None,
+            trainbr_epochs: None,
+            surfaces: SurfaceSettings::default(),
+        }
+    }
+}
+
+impl Recalibration {
+    /// The reduced calibration (seconds per unit): 111 conditions (tilts 0, 1, 2, 3°
+    /// in 12 directions at 3 spin rates), one training per network with 10 GA
+    /// generations and 300 trainbr epochs, surfaces of degree 5 in (x, y) and 2 in ωs.
+    pub fn reduced() -> Recalibration {
+        Recalibration {
+            grid: DiscGrid {
+                tilts_deg: vec![0.0, 1.0, 2.0, 3.0],
+                directions: 12,
+                spin_rates: vec![133.52, 157.08, 180.64],
+            },
+            steady_points: 32,
+            restarts: Some(1),
+            ga_generations: Some(10),
+            trainbr_epochs: Some(300),
+            surfaces: SurfaceSettings {
+                deg_xy: 5,
+                deg_z: 2,
+                kappa_scaling: true,
+            },
+        }
+    }
+
+    /// Errors name `recalibration.<field>`.
+    fn check(&self) -> Result<()> {
+        let p = "datasheet";
+        self.grid
+            .check(&self.surfaces)
+            .context("datasheet: `recalibration`")?;
+        ensure!(
+            (8..=4096).contains(&self.steady_points),
+            "{p}: `recalibration.steady_points` = {}: must be in 8 … 4096",
+            self.steady_points
+        );
+        ensure!(
+            self.restarts.is_none_or(|r| (1..=64).contains(&r)),
+            "{p}: `recalibration.restarts` = {:?}: 1 … 64",
+            self.restarts
+        );
+        ensure!(
+            self.ga_generations.is_none_or(|g| g <= 100_000),
+            "{p}: `recalibration.ga_generations` = {:?}: at most 100000",
+            self.ga_generations
+        );
+        ensure!(
+            self.trainbr_epochs
+                .is_none_or(|e| (1..=1_000_000).contains(&e)),
+            "{p}: `recalibration.trainbr_epochs` = {:?}: 1 … 1000000",
+            self.trainbr_epochs
+        );
+        Ok(())
+    }
+
+    /// The training settings of each unit's networks: `train` with the overrides.
+    pub fn train(&self, train: &TrainSettings) -> TrainSettings {
+        let mut t = train.clone();
+        if let Some(r) = self.restarts {
+            t.restarts = r;
+        }
+        if let Some(g) = self.ga_generations {
+            t.ga.generations = g;
+        }
+        if let Some(e) = self.trainbr_epochs {
+            t.trainbr.epochs = e;
+        }
+        t
+    }
+
+    /// Whether the paper's training is reduced from the settings given.
+    pub fn reduces_training(&self) -> bool {
+        self.restarts.is_some() || self.ga_generations.is_some() || self.trainbr_epochs.is_some()
+    }
+}
+
+/// How each unit of the unit-to-unit spread gets its own estimator (the datasheet's
+/// estimator is calibrated on the datasheet's unit; each other unit is calibrated on
+/// itself, the same way).
+#[derive(Debug, Clone, Copy)]
+pub enum UnitCalibration<'a> {
+    /// Eq. (18) with the unit's own exact Eq. (20) coefficients at the test condition.
+    Exact,
+    /// The paper's networks (Eq. 28) trained on the unit's own steady campaign over
+    /// [`Recalibration::grid`] with these training settings (and the overrides of
+    /// [`Recalibration`]).
+    Paper(&'a TrainSettings),
+    /// The coupled estimator fitted on the unit's own steady campaign (tests about x_c,
+    /// y_c and the 45° diagonal) over [`Recalibration::grid`] with
+    /// [`Recalibration::surfaces`]. The ω_cz and ω̇_c terms are not fitted: the
+    /// repeatability's tests hold a rate about x or y (ω_cz = 0, ω̇_c = 0).
+    Coupled,
+}
+
+impl UnitCalibration<'_> {
+    /// The calibration's name in the datasheet.
+    pub fn name(&self) -> &'static str {
+        match self {
+            UnitCalibration::Exact => "eq18-exact",
+            UnitCalibration::Paper(_) => "paper",
+            UnitCalibration::Coupled => "coupled",
+        }
+    }
+}
+
+/// One unit's own estimator (owned; borrowed as an [`Estimator`]).
+enum Calibrated {
+    Exact(gyrowheel_estimator::Coefficients),
+    Paper(Box<PaperEstimator>),
+    Coupled(Box<CoupledEstimator>),
+}
+
+impl Calibrated {
+    fn estimator(&self) -> Estimator<'_> {
+        match self {
+            Calibrated::Exact(c) => Estimator::Exact(*c),
+            Calibrated::Paper(e) => Estimator::Paper(e),
+            Calibrated::Coupled(e) => Estimator::Coupled(e),
+        }
+    }
+}
+
+/// Calibrates `unit` on itself the way `how` says (`index` names the unit and picks
+/// its training sub-stream).
+fn calibrate_unit(
+    unit: &Unit,
+    index: usize,
+    how: UnitCalibration<'_>,
+    s: &Checked,
+) -> Result<Calibrated> {
+    let st = s.get();
+    let r = &st.recalibration;
+    let p = s.point();
+    let name = &unit.name;
+    match how {
+        UnitCalibration::Exact => {
+            let c = crate::kit::telemetry::exact_coefficients(
+                unit,
+                p.phi_x,
+                p.phi_y,
+                p.omega_s,
+                &gyrowheel_ratetable::TableRates::default().values(),
+            )
+            .with_context(|| format!("datasheet: unit {name}: exact coefficients"))?;
+            Ok(Calibrated::Exact(c.coefficients()))
+        }
+        UnitCalibration::Paper(train) => {
+            let cs = CampaignSettings {
+                steady_points: r.steady_points,
+                ..CampaignSettings::default()
+            };
+            let camp = run_campaign(unit, &Grid::Points(r.grid.points()), &cs, &Silent)
+                .with_context(|| format!("datasheet: unit {name}: campaign"))?;
+            let data = crate::kit::recipe::campaign_data(&camp.fits, &format!("{name}: campaign"));
+            let seed = crate::kit::seeds::derive(Stream::Training.seed(st.seed), index as u64);
+            let model = gyrowheel_gaann::train_paper_model(&data, &r.train(train), seed, &Silent)
+                .with_context(|| format!("datasheet: unit {name}: training"))?;
+            let e = PaperEstimator::from_model(&model)
+                .with_context(|| format!("datasheet: unit {name}: networks"))?;
+            Ok(Calibrated::Paper(Box::new(e)))
+        }
+        UnitCalibration::Coupled => {
+            let cs = CampaignSettings {
+                steady_points: r.steady_points,
+                axes: vec![Axis::X, Axis::Y, Axis::XY],
+                ..CampaignSettings::default()
+            };
+            let camp = run_campaign(unit, &Grid::Points(r.grid.points()), &cs, &Silent)
+                .with_context(|| format!("datasheet: unit {name}: coupled campaign"))?;
+            let label = format!("{name}: coupled campaign");
+            let raw = RawData {
+                path: PathBuf::from(&label),
+                lines: Vec::new(),
+                rows: camp.raw,
+            };
+            let (model, _) = gyrowheel_ratetable::coupled::calibrate(&raw, &r.surfaces, &label)
+                .with_context(|| format!("datasheet: unit {name}: coupled calibration"))?;
+            let e = model
+                .compile(std::path::Path::new(&label))
+                .with_context(|| format!("datasheet: unit {name}: coupled model"))?;
+            Ok(Calibrated::Coupled(e))
+        }
     }
 }
 
@@ -476,6 +705,19 @@ pub struct UnitPoint {
     pub cross_axis: (f64, f64),
 }
 
+/// One unit of the unit-to-unit spread: its figures with its own calibration, and with
+/// the datasheet unit's estimator (not recalibrated: the sensitivity of an
+/// uncalibrated unit to the parameters' deviations).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FleetUnit {
+    /// The unit's name (`<unit>-unit<k>`).
+    pub name: String,
+    /// The unit's own estimator (calibrated on itself).
+    pub calibrated: UnitPoint,
+    /// The datasheet unit's estimator.
+    pub uncalibrated: UnitPoint,
+}
+
 /// The dynamics rows (from the gyro study).
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Dynamics {
@@ -547,10 +789,21 @@ pub struct Datasheet {
     pub envelope_spread: [Spread; 4],
     /// Over the repeat seeds: bias x, y (rad/s), scale factor x, y (ppm from 1).
     pub seed_spread: [Spread; 4],
-    /// Over the units: bias x, y (rad/s), scale factor x, y (ppm from 1), cross-axis
-    /// S_yx, S_xy.
-    pub units: Vec<UnitPoint>,
+    /// How each unit was calibrated on its own: the estimator's kind, and whether its
+    /// training was reduced from the settings given (the paper's networks only).
+    pub unit_calibration: String,
+    pub reduced_training: bool,
+    /// The units, each calibrated on its own and not.
+    pub units: Vec<FleetUnit>,
+    /// Over the units, each with its own calibration: bias x, y (rad/s), scale factor
+    /// x, y (ppm from 1), cross-axis S_yx, S_xy.
     pub unit_spread: [Spread; 6],
+    /// The same with the datasheet unit's estimator on every unit (not recalibrated).
+    pub uncalibrated_spread: [Spread; 6],
+    /// Repeatability over units and seeds: √(σ²_units + σ²_seeds) of bias x, y (rad/s)
+    /// and scale factor x, y (ppm), the calibrated units' spread with the run-to-run
+    /// spread of the closed loop.
+    pub repeatability: [f64; 4],
     pub dynamics: Option<Dynamics>,
     pub noise: Noise,
 }
@@ -861,16 +1114,29 @@ fn static_series(
     Ok((periods, tau0, wx, wy))
 }
 
-/// The datasheet of `unit` with the estimator `est` (named `name`).
+/// The datasheet of `unit` with the estimator `est` (named `name`); each unit of the
+/// unit-to-unit spread is calibrated on its own as `calibration` says (the same kind
+/// of estimator as `est`).
 pub fn datasheet(
     s: &Checked,
     unit: &Unit,
     est: Estimator<'_>,
     name: &str,
+    calibration: UnitCalibration<'_>,
     progress: &dyn Progress,
 ) -> Result<Datasheet> {
     let st = s.get();
     let p = s.point();
+    ensure!(
+        matches!(
+            (&est, &calibration),
+            (Estimator::Exact(_), UnitCalibration::Exact)
+                | (Estimator::Paper(_), UnitCalibration::Paper(_))
+                | (Estimator::Coupled(_), UnitCalibration::Coupled)
+        ),
+        "datasheet: the units' calibration ({}) is not of the estimator's kind",
+        calibration.name()
+    );
     progress.start("datasheet (steady states)", 4);
     let scale = [
         scale_factor(unit, &est, &p, 0, st)?,
@@ -932,9 +1198,10 @@ pub fn datasheet(
         },
         envelope.len(),
     );
-    // Units about the unit, the estimator calibrated once.
+    // Units about the unit: each calibrated on its own (its own campaign and
+    // estimator), and, apart, the unit's estimator on each (not recalibrated).
     let devs =
-        crate::montecarlo::draw_deviations(st.units, st.deviation, Stream::Units.seed(st.seed));
+        crate::kit::units::draw_deviations(st.units, st.deviation, Stream::Units.seed(st.seed));
     let units = devs
         .par_iter()
         .enumerate()
@@ -942,18 +1209,28 @@ pub fn datasheet(
             let u = unit
                 .deviated(&format!("{}-unit{k}", unit.name), *d)
                 .map_err(|e| StudyError::invalid(format!("datasheet: unit {k}: {e}")))?;
-            two_point(&u, &est, &p, st.range, st)
+            let own = calibrate_unit(&u, k, calibration, s)?;
+            Ok(FleetUnit {
+                name: u.name.clone(),
+                calibrated: two_point(&u, &own.estimator(), &p, st.range, st)?,
+                uncalibrated: two_point(&u, &est, &p, st.range, st)?,
+            })
         })
         .collect::<Result<Vec<_>>>()?;
-    let col = |f: &dyn Fn(&UnitPoint) -> f64| Spread::of(&units.iter().map(f).collect::<Vec<_>>());
-    let unit_spread = [
-        col(&|u| u.bias.0),
-        col(&|u| u.bias.1),
-        col(&|u| ppm(u.scale_factor.0)),
-        col(&|u| ppm(u.scale_factor.1)),
-        col(&|u| u.cross_axis.0),
-        col(&|u| u.cross_axis.1),
-    ];
+    let spread6 = |pick: &dyn Fn(&FleetUnit) -> UnitPoint| {
+        let v: Vec<UnitPoint> = units.iter().map(pick).collect();
+        let col = |f: &dyn Fn(&UnitPoint) -> f64| Spread::of(&v.iter().map(f).collect::<Vec<_>>());
+        [
+            col(&|u| u.bias.0),
+            col(&|u| u.bias.1),
+            col(&|u| ppm(u.scale_factor.0)),
+            col(&|u| ppm(u.scale_factor.1)),
+            col(&|u| u.cross_axis.0),
+            col(&|u| u.cross_axis.1),
+        ]
+    };
+    let unit_spread = spread6(&|u| u.calibrated);
+    let uncalibrated_spread = spread6(&|u| u.uncalibrated);
     progress.inc(1);
     // The closed loop: the second way and the repeat seeds (one job per seed and axis).
     let jobs: Vec<(usize, usize)> = (0..st.seeds).flat_map(|k| [(k, 0), (k, 1)]).collect();
@@ -988,6 +1265,15 @@ pub fn datasheet(
         },
         loop_checks.len(),
     );
+    // Over units and seeds: the two independent spreads added in quadrature (a unit
+    // with fewer than two values contributes 0).
+    let rss = |a: &Spread, b: &Spread| (a.std * a.std + b.std * b.std).sqrt();
+    let repeatability = [
+        rss(&unit_spread[0], &seed_spread[0]),
+        rss(&unit_spread[1], &seed_spread[1]),
+        rss(&unit_spread[2], &seed_spread[2]),
+        rss(&unit_spread[3], &seed_spread[3]),
+    ];
     progress.inc(1);
     progress.finish();
     // The static run: noise terms and PSD.
@@ -1029,8 +1315,13 @@ pub fn datasheet(
         envelope,
         envelope_spread,
         seed_spread,
+        unit_calibration: calibration.name().to_string(),
+        reduced_training: matches!(calibration, UnitCalibration::Paper(_))
+            && st.recalibration.reduces_training(),
         units,
         unit_spread,
+        uncalibrated_spread,
+        repeatability,
         dynamics,
         noise: Noise {
             periods,

@@ -22,8 +22,6 @@ use gyrowheel_dynamics::{Deviation, Unit};
 use gyrowheel_estimator::PaperEstimator;
 use gyrowheel_gaann::TrainSettings;
 use gyrowheel_ratetable::{run_campaign, CampaignSettings, Grid, Silent};
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha12Rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
@@ -222,26 +220,9 @@ pub struct MonteCarlo {
     pub eq14_design_unit: Stats,
 }
 
-/// Draws the deviations of `n` units serially (field order of [`Deviation`]).
-pub fn draw_deviations(n: usize, d: f64, seed: u64) -> Vec<Deviation> {
-    let mut rng = ChaCha12Rng::seed_from_u64(Stream::MonteCarloDeviations.seed(seed));
-    let mut u = || d * (2.0 * rng.random::<f64>() - 1.0);
-    (0..n)
-        .map(|_| Deviation {
-            i_rt: u(),
-            i_rs: u(),
-            i_gt: u(),
-            i_gs: u(),
-            i_mt: u(),
-            i_mz: u(),
-            k_x: u(),
-            k_y: u(),
-            c_g: u(),
-            k_c0: u(),
-            kappa: u(),
-        })
-        .collect()
-}
+/// Draws the deviations of `n` units serially (moved to the kit, where the datasheet
+/// draws its units too).
+pub use crate::kit::units::draw_deviations;
 
 fn ratio_range(units: &[UnitResult], f: impl Fn(&UnitResult) -> Option<f64>) -> Option<Range3> {
     let v: Vec<f64> = units.iter().filter_map(f).collect();
