@@ -131,7 +131,7 @@ pub fn summary_table(d: &Datasheet) -> String {
     }
     let _ = writeln!(
         m,
-        "| scale factor, unit to unit, each unit calibrated on its own (std, {} units{}) | {:.1} | {:.1} | ppm |",
+        "| scale factor, unit to unit, each unit calibrated on its own (std, {} units{}) | {:.2} | {:.2} | ppm |",
         d.unit_spread[2].count,
         if d.reduced_training { ", reduced training" } else { "" },
         d.unit_spread[2].std,
@@ -177,6 +177,21 @@ const NOT_COVERED: &[(&str, &str)] = &[
     ("vibration, shock and rectification", "no structural modes beyond the three-body plant"),
     ("ageing and long-term drift (B, K, R of a real unit)", "the sensor preset has white noise and quantization only: B, K and R are bounds set by the record"),
     ("power-supply sensitivity, electromagnetic compatibility", "not modelled"),
+];
+
+/// The datasheet's sections against the standards' items (IEEE Std 952-1997, 1554-2005,
+/// 813-1988): clause numbers only where certain (Annex C of IEEE 952), else the
+/// item's title; and what of the item is not covered.
+const STANDARDS: &[(&str, &str, &str)] = &[
+    ("1. Test conditions", "IEEE 952 and 813: the test procedures' test conditions (operating condition, equipment, data acquisition); IEEE 1554: test equipment and data acquisition", "the laboratory's environment and equipment tolerances (a simulated test)"),
+    ("2. Input range and scale factor", "IEEE 952: input rate limits, scale factor, scale-factor nonlinearity and asymmetry; IEEE 813: torquer scale factor and its linearity (the rebalance loop reads the coil currents)", "scale-factor stability over time and temperature"),
+    ("3. Cross-axis sensitivity and misalignment", "IEEE 952: input axis misalignment; IEEE 813: cross-coupling of the two sensing axes and input-axis misalignment", "misalignment against a mounting reference (no case)"),
+    ("4. Bias over the envelope", "IEEE 952: bias (drift rate) and its sensitivities; here to the unit's own operating variables, tilt and spin rate", "bias sensitivity to temperature, acceleration and field (§9)"),
+    ("5. Repeatability", "IEEE 952: bias and scale-factor repeatability; here run to run (noise seeds) and unit to unit (each unit calibrated on its own)", "turn-on to turn-on and day-to-day repeatability (no turn-on model)"),
+    ("6. Frequency response, group delay, step", "IEEE 952: bandwidth (frequency response) test; IEEE 813: frequency response of the rebalance loop", "response to angular acceleration and vibration inputs beyond the slew of the gyro study"),
+    ("7. Noise", "IEEE 952 Annex C (Allan variance: Q, N, B, K, R); IEEE 952: random drift (angle random walk, bias instability); IEEE 1554: Allan variance and PSD analysis", "long-term drift of a real unit (B, K, R are bounds set by the record and the white sensor preset)"),
+    ("8. Cost per sample", "none (a software estimator's figure; no standard item)", "—"),
+    ("9. Rows the model does not cover", "IEEE 952 and 813: the environmental sensitivities and their tests", "all of them (named in §9)"),
 ];
 
 /// `datasheet.md`.
@@ -234,7 +249,7 @@ pub fn markdown(d: &Datasheet, cost: Option<&Cost>) -> String {
     m.push_str("\n## 2. Input range and scale factor\n\n");
     let _ = writeln!(
         m,
-        "The steady state of the unit (Eqs. 2–9, the periodic solution at each held rate), its coil currents read through the converter (clipped at ±{} A), the estimator on the readings. Least-squares line over ±{} rad/s ({} points); nonlinearity = largest residual / (S·range); asymmetry = (S₊ − S₋)/S of the half-range fits. Figure: `datasheet_scale.png` (continued to ±{}× the range).\n",
+        "The steady state of the unit (Eqs. 2–9, the periodic solution at each held rate), its coil currents read through the converter (clipped at ±{} A), the estimator on the readings. Least-squares line over ±{} rad/s ({} points); nonlinearity = largest residual / (S·range); asymmetry = (S₊ − S₋)/S of the half-range fits. Figure: `datasheet_scale.png` (continued to ±{}× the range).\n\n![Scale-factor error and cross-axis output over and past the range](datasheet_scale.png)\n",
         s.current_full_scale, s.range, s.rate_points, s.past_range
     );
     let _ = writeln!(m, "| axis | S | S − 1 (ppm) | bias (rad/s) | nonlinearity (ppm FS) | asymmetry (ppm) | cross-axis (ppm) | converter limit (rad/s) | clipped past |\n|---|---|---|---|---|---|---|---|---|");
@@ -394,7 +409,7 @@ pub fn markdown(d: &Datasheet, cost: Option<&Cost>) -> String {
             let c = &dy.channel;
             let _ = writeln!(
                 m,
-                "The gyro study (docs/gyro.md) with `{}` through {}: sine tests at {:?} Hz of {} rad/s, each axis alone, {} closed-loop runs in all. −3 dB relative to the gain at the lowest frequency, bisected to {} Hz. Figure: `datasheet_response.png`.\n",
+                "The gyro study (docs/gyro.md) with `{}` through {}: sine tests at {:?} Hz of {} rad/s, each axis alone, {} closed-loop runs in all. −3 dB relative to the gain at the lowest frequency, bisected to {} Hz. Figures: `datasheet_response.png` (gain and group delay against frequency), `datasheet_step.png` (the step about each axis: the true rate and the estimate).\n\n![Frequency response](datasheet_response.png)\n",
                 d.estimator, c.channel.filter_name, s.sine.frequencies, s.sine.amplitude, dy.runs, s.sine.bandwidth_tolerance
             );
             let _ = writeln!(m, "| axis | −3 dB (Hz) | group delay at DC (ms) | rise 10–90 % (ms) | settling 2 % (ms) | overshoot (%) | static error (rad/s) | cross peak (%) |\n|---|---|---|---|---|---|---|---|");
@@ -416,6 +431,9 @@ pub fn markdown(d: &Datasheet, cost: Option<&Cost>) -> String {
                     st.static_error,
                     st.cross_peak
                 );
+            }
+            if dy.study.is_some() {
+                m.push_str("\n![Step responses](datasheet_step.png)\n");
             }
             m.push_str("\n| f (Hz) | gain x (dB) | phase x (°) | group delay x (ms) | gain y (dB) | group delay y (ms) |\n|---|---|---|---|---|---|\n");
             for (k, p) in c.response[0].iter().enumerate() {
@@ -446,7 +464,7 @@ pub fn markdown(d: &Datasheet, cost: Option<&Cost>) -> String {
     let n = &d.noise;
     let _ = writeln!(
         m,
-        "A static closed-loop run of {} spin periods (τ0 = {:.2} ms, {:.0} s), one estimate per period; overlapping Allan deviation with 95 % intervals and the joint five-term fit of IEEE 952 Annex C (docs/allan.md §3). Mean over the record: ({:+.2e}, {:+.2e}) rad/s. Figures: `datasheet_allan.png`, `datasheet_psd.png`.\n",
+        "A static closed-loop run of {} spin periods (τ0 = {:.2} ms, {:.0} s), one estimate per period; overlapping Allan deviation with 95 % intervals and the joint five-term fit of IEEE 952 Annex C (docs/allan.md §3). Mean over the record: ({:+.2e}, {:+.2e}) rad/s. Figures: `datasheet_allan.png`, `datasheet_psd.png`.\n\n![Allan deviation](datasheet_allan.png)\n\n![Rate PSD](datasheet_psd.png)\n",
         n.periods,
         n.tau0 * 1e3,
         n.periods as f64 * n.tau0,
@@ -496,7 +514,11 @@ pub fn markdown(d: &Datasheet, cost: Option<&Cost>) -> String {
         let _ = writeln!(m, "| {r} | {why} |");
     }
     m.push_str("\n## 10. The standards' form\n\n");
-    m.push_str("The layout follows the test report of IEEE Std 952-1997 (single-axis interferometric fibre-optic gyros: the specification format and test procedures), IEEE Std 1554-2005 (inertial sensor test equipment, data acquisition and analysis) and, for the two-axis flex-gimbal rotor, IEEE Std 813-1988 (two-degree-of-freedom dynamically tuned gyros). Covered, by the standards' items: test conditions; input range; scale factor, its nonlinearity and asymmetry; bias and its sensitivity to the operating condition (here tilt and spin rate, the unit's own variables); input-axis misalignment and cross-coupling (813's two sensing axes); frequency response and bandwidth; the Allan variance analysis of IEEE 952 Annex C (Q, N, B, K, R) and the rate PSD; repeatability. Not covered: the environmental sensitivities of §9 (temperature, acceleration, magnetic, vibration), warm-up and turn-on tests, and the standards' physical and electrical interface items. The clause numbers of the standards are not quoted here beyond Annex C of IEEE 952.\n");
+    m.push_str("The layout follows the test report of IEEE Std 952-1997 (specification format guide and test procedure for single-axis interferometric fiber optic gyros), IEEE Std 1554-2005 (recommended practice for inertial sensor test equipment, instrumentation, data acquisition and analysis) and, for the two-axis flex-gimbal rotor, IEEE Std 813-1988 (specification format guide and test procedure for two-degree-of-freedom dynamically tuned gyros). Each section against the standards' item it follows; clause numbers are quoted only where certain (Annex C of IEEE Std 952, the Allan variance), elsewhere the item is named by its title:\n\n| section | the standards' item it follows | not covered here |\n|---|---|---|\n");
+    for (sec, item, not) in STANDARDS {
+        let _ = writeln!(m, "| {sec} | {item} | {not} |");
+    }
+    m.push_str("\nRows of the standards the model does not cover at all: see §9 (temperature, acceleration, magnetic, warm-up and turn-on, vibration and shock, ageing, supply), and the standards' physical, electrical, interface, mounting, life and reliability items (no hardware).\n");
     m
 }
 
@@ -521,6 +543,9 @@ pub fn write(d: &Datasheet, cost: Option<&Cost>, out: &mut Artifacts) -> Result<
     out.figure("datasheet_scale.png", |p| scale_figure(d, p))?;
     if d.dynamics.is_some() {
         out.figure("datasheet_response.png", |p| response_figure(d, p))?;
+    }
+    if let Some(g) = d.dynamics.as_ref().and_then(|y| y.study.as_deref()) {
+        out.figure("datasheet_step.png", |p| crate::gyro::step_figure(g, p))?;
     }
     out.figure("datasheet_allan.png", |p| allan_figure(d, p))?;
     out.figure("datasheet_psd.png", |p| psd_figure(d, p))?;

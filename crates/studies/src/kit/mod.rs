@@ -15,11 +15,13 @@
 //!   coupled model;
 //! * [`check`]: checks shared by the studies' settings;
 //! * [`progress`]: how a study reports its progress;
-//! * [`units`]: the deviations of units drawn about a unit.
+//! * [`units`]: the deviations of units drawn about a unit;
+//! * [`noise_terms`]: a rate series' Allan deviation, its five terms and its PSD.
 pub mod check;
 pub mod exact;
 pub mod filter;
 pub mod grid;
+pub mod noise_terms;
 pub mod profile;
 pub mod progress;
 pub mod recipe;

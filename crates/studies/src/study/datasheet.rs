@@ -31,14 +31,14 @@
 //!   against frequency and at DC, step response.
 //! * **Noise**: a static closed-loop run of `allan_seconds`, one estimate per spin
 //!   period, its overlapping Allan deviation and the five IEEE 952 Annex C terms
-//!   ([`crate::allan_run::analyse`]), and its Welch PSD.
+//!   ([`crate::kit::noise_terms::analyse`]), and its Welch PSD.
 //!
 //! Seeds: one named stream per purpose ([`Stream`]) of the master seed.
 use crate::allan::AllanSettings;
-use crate::allan_run::{analyse, Analysis};
 use crate::dynamic::{self, ChannelResult, Estimator, Filter, GyroSettings};
 use crate::error::{ensure, Context as _, Result, StudyError};
 use crate::kit::grid::DiscGrid;
+use crate::kit::noise_terms::{analyse, Analysis};
 use crate::kit::progress::Progress;
 use gyrowheel_dynamics::steady::{steady_state_with, Condition};
 use gyrowheel_dynamics::Unit;
@@ -725,6 +725,10 @@ pub struct Dynamics {
     pub channel: ChannelResult,
     /// Sine and step runs, and the bisection and group-delay runs.
     pub runs: usize,
+    /// The gyro study itself, for its step traces (the step figure; not serialized:
+    /// the channel above has every figure).
+    #[serde(skip)]
+    pub study: Option<Box<dynamic::GyroStudy>>,
 }
 
 /// The noise rows.
@@ -745,7 +749,7 @@ pub struct AnalysisRecord {
     pub tau0: f64,
     pub columns: Vec<String>,
     pub adev: Vec<crate::allan::AllanDeviation>,
-    pub terms: Vec<crate::allan_run::ColumnTerms>,
+    pub terms: Vec<crate::kit::noise_terms::ColumnTerms>,
     pub psd: Vec<crate::allan::Psd>,
 }
 
@@ -1295,10 +1299,14 @@ pub fn datasheet(
         let runs = 2 * gs.sine.frequencies.len() + 3 + g.delay_runs + g.bisection_runs;
         let channel = g
             .channels
-            .into_iter()
-            .next()
+            .first()
+            .cloned()
             .context("datasheet: the gyro study returned no channel")?;
-        Some(Dynamics { channel, runs })
+        Some(Dynamics {
+            channel,
+            runs,
+            study: Some(Box::new(g)),
+        })
     } else {
         None
     };
