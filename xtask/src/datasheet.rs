@@ -3,10 +3,13 @@
 //! (gyrowheel-studies' `study::datasheet`; docs/datasheet.md). The estimator: the
 //! paper's networks of a model file (`--model`), the coupled estimator of a coupled
 //! model file (`--coupled`), or, with neither, Eq. (18) with the unit's exact Eq. (20)
-//! coefficients at the test condition (the reference).
+//! coefficients at the test condition (the reference). Each unit of the unit-to-unit
+//! spread is calibrated on its own, the same way (`--train`: the training settings of
+//! each unit's networks with `--model`, default assets/train.ron).
 //!
 //! Writes, in `--out`: `datasheet.md`, `datasheet.json`, `datasheet_scale.png`,
-//! `datasheet_response.png` (when the dynamics run), `datasheet_allan.png`,
+//! `datasheet_response.png` and `datasheet_step.png` (when the dynamics run),
+//! `datasheet_allan.png`,
 //! `datasheet_psd.png`, each with a `.meta.json` provenance sidecar. Everything is
 //! computed before anything is written; nothing the tool did not write is touched.
 use crate::progress::Bars;

@@ -24,8 +24,10 @@
 //! * **Bias over the envelope**: the steady-state estimate at rest (and the two-point
 //!   scale factor) at every tilt of `tilts` × spin rate of `spins`.
 //! * **Unit-to-unit spread**: `units` units drawn about the unit (`deviation`, the Monte
-//!   Carlo's uniform relative deviations of the 11 parameters), the same estimator
-//!   (calibrated once, on the unit): scale factor, bias and cross-axis over the fleet.
+//!   Carlo's uniform relative deviations of the 11 parameters), each calibrated on its
+//!   own ([`UnitCalibration`], [`Recalibration`]: its own campaign and estimator):
+//!   scale factor, bias and cross-axis over the fleet, and over units and seeds; apart,
+//!   the same units read by the unit's estimator (the uncalibrated-unit sensitivity).
 //! * **Dynamics**: the gyro study ([`crate::dynamic`]) with the one estimator and one
 //!   filter: −3 dB bandwidth relative to the low-frequency gain (bisected), group delay
 //!   against frequency and at DC, step response.
@@ -1360,6 +1362,17 @@ mod tests {
         .check()
         .unwrap_err();
         assert!(e.to_string().contains("`tilt`"), "{e}");
+        let mut r = DatasheetSettings::reduced();
+        r.recalibration.restarts = Some(0);
+        let e = r.check().unwrap_err();
+        assert!(e.to_string().contains("`recalibration.restarts`"), "{e}");
+        let mut r = DatasheetSettings::reduced();
+        r.recalibration.grid.directions = 4;
+        let e = format!("{:#}", r.check().unwrap_err());
+        assert!(
+            e.contains("recalibration") && e.contains("directions"),
+            "{e}"
+        );
         assert!(DatasheetSettings::default().check().is_ok());
         assert!(DatasheetSettings::reduced().check().is_ok());
     }
@@ -1371,9 +1384,10 @@ mod tests {
             Stream::Repeat,
             Stream::Units,
             Stream::Dynamic,
+            Stream::Training,
         ]
         .map(|k| k.seed(2017));
-        for i in 0..4 {
+        for i in 0..5 {
             for j in 0..i {
                 assert_ne!(s[i], s[j]);
             }
