@@ -14,11 +14,14 @@
 //! * [`recipe`]: campaign → trainer data → the paper's networks, and the ideal loop's
 //!   coupled model;
 //! * [`check`]: checks shared by the studies' settings;
-//! * [`progress`]: how a study reports its progress.
+//! * [`progress`]: how a study reports its progress;
+//! * [`units`]: the deviations of units drawn about a unit;
+//! * [`noise_terms`]: a rate series' Allan deviation, its five terms and its PSD.
 pub mod check;
 pub mod exact;
 pub mod filter;
 pub mod grid;
+pub mod noise_terms;
 pub mod profile;
 pub mod progress;
 pub mod recipe;
@@ -27,3 +30,4 @@ pub mod seeds;
 pub mod stats;
 pub mod telemetry;
 pub mod truth;
+pub mod units;
