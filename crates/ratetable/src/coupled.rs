@@ -220,6 +220,25 @@ pub struct Surfaces {
     pub residual_max: Vec<f64>,
     /// Largest absolute value of each coefficient over the conditions (for scale).
     pub value_max: Vec<f64>,
+    /// How κ̂ was found ([`KappaSearch`]; `None` without κ̂ scaling).
+    pub kappa_search: Option<KappaSearch>,
+}
+
+/// How κ̂ was found: the rate gain's reading ([`identify_kappa`]), the search's
+/// minimum of the weighed surface residual, and whether that minimum lay on the
+/// search's bracket (κ̂₀ ± (0.1 |κ̂₀| + 0.5)). A minimum on the bracket is not a
+/// minimum: the surfaces' residual does not determine κ̂ there (under current noise κ̂
+/// trades against the surfaces' own φ² terms), and κ̂ is then the gain's reading.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct KappaSearch {
+    /// κ̂₀ from the rate gain.
+    pub gain: f64,
+    /// Where the search ended.
+    pub searched: f64,
+    /// The search's bracket.
+    pub bracket: [f64; 2],
+    /// Whether the search ended on the bracket (then κ̂ = κ̂₀).
+    pub at_bracket: bool,
 }
 
 /// The power of the rate a coefficient multiplies in the current (0 for b, 1 for a, 2
@@ -334,6 +353,7 @@ pub fn fit_surfaces(
     // residual, weighed, still moved κ̂ by up to 2.5 for 3e-6 A (to the search's
     // bracket); the RMS over 903 conditions averages the noise (within 0.4 of the
     // clean κ̂ up to 1e-5 A; docs/coupled.md).
+    let mut kappa_search = None;
     let kappa = if settings.kappa_scaling {
         let k0 = identify_kappa(fits);
         let weight: Vec<f64> = COEF_RATE_POWER
@@ -345,6 +365,7 @@ pub fn fit_surfaces(
             Ok(r.iter().zip(&weight).map(|(r, w)| (r * w).powi(2)).sum())
         };
         let (mut lo, mut hi) = (k0 - 0.1 * k0.abs() - 0.5, k0 + 0.1 * k0.abs() + 0.5);
+        let bracket = [lo, hi];
         let g = 0.5 * (5f64.sqrt() - 1.0);
         let (mut x1, mut x2) = (hi - g * (hi - lo), lo + g * (hi - lo));
         let (mut f1, mut f2) = (cost(x1)?, cost(x2)?);
@@ -364,7 +385,18 @@ pub fn fit_surfaces(
             }
         }
         let best = 0.5 * (lo + hi);
-        if cost(best)? <= cost(k0)? {
+        // 40 golden-section steps shrink the bracket by 0.618^40 ≈ 4e-9: a search
+        // that ended within 1e-6 of the bracket's width from an end found no interior
+        // minimum
+        let width = bracket[1] - bracket[0];
+        let at_bracket = best - bracket[0] < 1e-6 * width || bracket[1] - best < 1e-6 * width;
+        kappa_search = Some(KappaSearch {
+            gain: k0,
+            searched: best,
+            bracket,
+            at_bracket,
+        });
+        if !at_bracket && cost(best)? <= cost(k0)? {
             best
         } else {
             k0
@@ -385,6 +417,7 @@ pub fn fit_surfaces(
         coef,
         residual_max,
         value_max,
+        kappa_search,
     })
 }
 
@@ -423,6 +456,88 @@ pub struct YawReading {
     pub sd: f64,
     /// The zero-tilt conditions read.
     pub conditions: usize,
+    /// The standard error of γ̂ from the cross slopes' regressions, rad: the current
+    /// noise pooled from the fits' residuals through each reading's coefficients
+    /// (σ̂² (XᵀX)⁻¹ of its condition's design, to first order in the slopes), the
+    /// readings independent (their currents and conditions are), over the mean of the
+    /// 2K readings ([`yaw_standard_error`]; NaN when unknown: no zero tilt, or no
+    /// degrees of freedom for the noise).
+    pub se: f64,
+}
+
+/// How many standard errors a yaw must be from zero to be read as the mount's rather
+/// than the noise's ([`YawReading::significant`]).
+pub const YAW_SIGNIFICANCE: f64 = 3.0;
+
+impl YawReading {
+    /// Whether the reading is a yaw to correct or report: above `fit`'s threshold
+    /// ([`YAW_THRESHOLD`], 1e-5 rad: 5e-7 rad/s at 0.05 rad/s, half a 1e-6 rad/s
+    /// target) *and*, when its standard error is known, more than
+    /// [`YAW_SIGNIFICANCE`] standard errors from zero (noise alone crosses 3 se in
+    /// 0.3 % of campaigns).
+    pub fn significant(&self) -> bool {
+        self.yaw.is_finite()
+            && self.yaw.abs() > YAW_THRESHOLD
+            && !(self.se.is_finite() && self.yaw.abs() <= YAW_SIGNIFICANCE * self.se)
+    }
+}
+
+/// The current noise pooled over the fits and both currents, A, with its degrees of
+/// freedom: σ̂² = Σ n (rms_x² + rms_y²) / Σ 2 (n − 6) (NaN without degrees of freedom).
+pub fn pooled_sigma(fits: &[ConditionFit]) -> (f64, usize) {
+    let (mut ss, mut dof) = (0.0, 0usize);
+    for f in fits {
+        if f.n_tests > 6 {
+            ss += (f.residual_rms[0].powi(2) + f.residual_rms[1].powi(2)) * f.n_tests as f64;
+            dof += 2 * (f.n_tests - 6);
+        }
+    }
+    let sigma = if dof > 0 {
+        (ss / dof as f64).sqrt()
+    } else {
+        f64::NAN
+    };
+    (sigma, dof)
+}
+
+/// The standard error of [`zero_tilt_yaw`] of `fits` (the fits of `raw` under
+/// `correction`), rad ([`YawReading::se`]). The readings are
+/// γ₁ = atan(a_xx / a_xy) of the i_x fit and γ₂ = atan(−a_yy / a_yx) of the i_y fit;
+/// with g the gradient of a reading in its two slopes and G = (XᵀX)⁻¹ of the
+/// condition's design (rows ωx, ωy), var γ = σ̂² gᵀ G g.
+pub fn yaw_standard_error(
+    raw: &RawData,
+    fits: &[ConditionFit],
+    correction: &MountCorrection,
+) -> f64 {
+    let (sigma, _) = pooled_sigma(fits);
+    if !sigma.is_finite() {
+        return f64::NAN;
+    }
+    let groups = group(raw);
+    let (mut var, mut count) = (0.0, 0usize);
+    for (f, (_, rows)) in fits.iter().zip(&groups) {
+        if !(f.phi_x == 0.0 && f.phi_y == 0.0) {
+            continue;
+        }
+        let Some(g) = crate::coupled_accuracy::design_inverse(raw, rows, correction) else {
+            return f64::NAN;
+        };
+        let c = &f.model.c;
+        // γ₁ = atan(c2 / c4): ∂/∂c2 = c4 / (c2² + c4²), ∂/∂c4 = −c2 / (c2² + c4²);
+        // γ₂ = atan(−c5 / c3): ∂/∂c3 = c5 / (c3² + c5²), ∂/∂c5 = −c3 / (c3² + c5²);
+        // regressor 1 is ωx (c2 of i_x, c3 of i_y), 2 is ωy (c4, c5)
+        let d1 = c[2] * c[2] + c[4] * c[4];
+        let d2 = c[3] * c[3] + c[5] * c[5];
+        for (gx, gy) in [(c[4] / d1, -c[2] / d1), (c[5] / d2, -c[3] / d2)] {
+            var += gx * gx * g[(1, 1)] + 2.0 * gx * gy * g[(1, 2)] + gy * gy * g[(2, 2)];
+            count += 1;
+        }
+    }
+    if count == 0 {
+        return f64::NAN;
+    }
+    sigma * var.max(0.0).sqrt() / count as f64
 }
 
 /// [`YawReading`] of `fits`.
@@ -440,6 +555,7 @@ pub fn zero_tilt_yaw(fits: &[ConditionFit]) -> YawReading {
             yaw: f64::NAN,
             sd: f64::NAN,
             conditions: 0,
+            se: f64::NAN,
         };
     }
     let m = yaws.iter().sum::<f64>() / yaws.len() as f64;
@@ -448,6 +564,7 @@ pub fn zero_tilt_yaw(fits: &[ConditionFit]) -> YawReading {
         yaw: m,
         sd: v.sqrt(),
         conditions: yaws.len() / 2,
+        se: f64::NAN,
     }
 }
 
@@ -456,8 +573,9 @@ pub fn zero_tilt_yaw(fits: &[ConditionFit]) -> YawReading {
 pub enum YawCorrection {
     /// Never (the indicated rate vectors).
     Off,
-    /// When |γ̂| is above [`YAW_THRESHOLD`] (`fit`'s rule; `cargo xtask calibrate`'s
-    /// default).
+    /// When the yaw read is significant ([`YawReading::significant`]: above
+    /// [`YAW_THRESHOLD`], `fit`'s rule, and more than [`YAW_SIGNIFICANCE`] standard
+    /// errors from zero; `cargo xtask calibrate`'s default).
     Auto,
     /// Whenever the data have a zero-tilt condition (the accuracy estimate's bootstrap
     /// re-estimates the yaw of a model that was corrected).
@@ -474,6 +592,8 @@ pub struct CoupledCalibration {
     pub yaw: YawReading,
     /// The correction applied to every test's rate vector (zero when none).
     pub correction: MountCorrection,
+    /// How κ̂ was found (`None` without κ̂ scaling).
+    pub kappa_search: Option<KappaSearch>,
 }
 
 /// [`calibrate`] with the mount's yaw γ̂ ([`zero_tilt_yaw`] of the fits of the
@@ -490,11 +610,14 @@ pub fn calibrate_with(
 ) -> Result<CoupledCalibration, RatetableError> {
     use gyrowheel_estimator::coupled::file::{CoupledModel, Surface, KIND_COUPLED};
     let plain = fit_conditions(raw)?;
-    let reading = zero_tilt_yaw(&plain);
+    let mut reading = zero_tilt_yaw(&plain);
+    if reading.conditions > 0 {
+        reading.se = yaw_standard_error(raw, &plain, &MountCorrection::default());
+    }
     let apply = reading.yaw.is_finite()
         && match yaw {
             YawCorrection::Off => false,
-            YawCorrection::Auto => reading.yaw.abs() > YAW_THRESHOLD,
+            YawCorrection::Auto => reading.significant(),
             YawCorrection::Always => true,
         };
     let correction = MountCorrection {
@@ -547,6 +670,15 @@ pub fn calibrate_with(
             format!("{:e}", correction.yaw),
         );
     }
+    if let Some(k) = s.kappa_search.filter(|k| k.at_bracket) {
+        map.insert(
+            "kappa_search".into(),
+            format!(
+                "undetermined: the surface residual's search ended on its bracket at {:e} (bracket [{:e}, {:e}]); kappa is the rate gain's reading",
+                k.searched, k.bracket[0], k.bracket[1]
+            ),
+        );
+    }
     let model = CoupledModel {
         format_version: gyrowheel_estimator::model::FORMAT_VERSION,
         kind: KIND_COUPLED.into(),
@@ -586,6 +718,7 @@ pub fn calibrate_with(
         fits,
         yaw: reading,
         correction,
+        kappa_search: s.kappa_search,
     })
 }
 
@@ -1004,5 +1137,100 @@ mod tests {
         raw.rows.retain(|r| r.axis != Axis::XY);
         let e = fit_conditions(&raw).unwrap_err().to_string();
         assert!(e.contains("xy") && e.contains("mem.csv"), "{e}");
+    }
+    /// The yaw read at the zero-tilt conditions and its standard error: a real mount
+    /// yaw of 1 to 10 mrad is found (within 4 standard errors) and, undone, leaves no
+    /// significant yaw, under a current noise of 1e-4 A per test mean; noise alone is
+    /// never significant over 20 seeds, and the standard error is the spread of the
+    /// readings over the seeds (within 0.6–1.6×).
+    #[test]
+    fn the_yaw_is_significant_beyond_its_standard_error_only() {
+        use rand_distr::{Distribution, Normal};
+        let p = Params::DESIGN;
+        let rates: Vec<f64> = (0..11).map(|k| -0.05 + 0.01 * k as f64).collect();
+        let conds = [(0.0, 0.0, 133.52), (0.0, 0.0, 157.08), (0.0, 0.0, 180.64)];
+        let sigma = 1e-4;
+        let yawed = |gamma: f64| {
+            let mount = MountCorrection {
+                yaw: gamma,
+                ..MountCorrection::default()
+            };
+            let mut raw = raw_for(&p, &[], &rates);
+            for &(fx, fy, ws) in &conds {
+                for axis in [Axis::X, Axis::Y, Axis::XY] {
+                    for &r in &rates {
+                        let w = mount.rate_vector(axis, r, false);
+                        let s = steady_state(
+                            &p,
+                            &Condition {
+                                phi_x: fx,
+                                phi_y: fy,
+                                omega_s: ws,
+                                omega_c: Vector3::new(w.x, w.y, 0.0),
+                            },
+                        )
+                        .unwrap();
+                        raw.rows.push(RawRow {
+                            axis,
+                            phi_x: fx,
+                            phi_y: fy,
+                            omega_s: ws,
+                            table_rate: r,
+                            i_x: s.i_x,
+                            i_y: s.i_y,
+                        });
+                    }
+                }
+            }
+            raw
+        };
+        let noisy = |raw: &RawData, seed: u64| {
+            let mut rng = crate::lab::lab_rng(seed, 7);
+            let n = Normal::new(0.0, sigma).unwrap();
+            let mut out = raw.clone();
+            for r in out.rows.iter_mut() {
+                r.i_x += n.sample(&mut rng);
+                r.i_y += n.sample(&mut rng);
+            }
+            out
+        };
+        let read = |raw: &RawData, c: &MountCorrection| {
+            let fits = fit_conditions_with(raw, c).unwrap();
+            let mut y = zero_tilt_yaw(&fits);
+            y.se = yaw_standard_error(raw, &fits, c);
+            y
+        };
+        let clean = yawed(0.0);
+        let mut readings = vec![];
+        let mut se = vec![];
+        for seed in 1..=20 {
+            let y = read(&noisy(&clean, seed), &MountCorrection::default());
+            assert!(!y.significant(), "noise alone flagged: {y:?}");
+            readings.push(y.yaw);
+            se.push(y.se);
+        }
+        let m = readings.iter().sum::<f64>() / 20.0;
+        let sd = (readings.iter().map(|y| (y - m).powi(2)).sum::<f64>() / 19.0).sqrt();
+        let se_mean = se.iter().sum::<f64>() / 20.0;
+        assert!(
+            sd > 0.6 * se_mean && sd < 1.6 * se_mean,
+            "spread {sd:e} against the standard error {se_mean:e}"
+        );
+        for gamma in [1e-3, 1e-2] {
+            let raw = yawed(gamma);
+            for seed in 1..=3 {
+                let data = noisy(&raw, seed);
+                let y = read(&data, &MountCorrection::default());
+                assert!(y.significant(), "{gamma}: {y:?}");
+                assert!((y.yaw - gamma).abs() < 4.0 * y.se, "{gamma}: {y:?}");
+                let undone = MountCorrection {
+                    yaw: y.yaw,
+                    ..MountCorrection::default()
+                };
+                let left = read(&data, &undone);
+                assert!(!left.significant(), "{gamma} undone: {left:?}");
+                assert!(left.yaw.abs() < 4.0 * left.se, "{gamma} undone: {left:?}");
+            }
+        }
     }
 }

@@ -29,14 +29,19 @@
 //! estimator, both rates at once over its envelope, as
 //! √(interpolation² + noise² + yaw²):
 //!
-//! * *interpolation*: every condition held out of the Chebyshev surfaces in turn (the
+//! * *interpolation*: twice ([`ALIASING_FACTOR`]) the held-out error: every condition
+//!   held out of the Chebyshev surfaces in turn (the
 //!   least-squares leave-one-out identity r_i/(1 − h_i), h the surface fit's hat
 //!   diagonal, κ̂ kept), the held-out condition's own second-order fit taken as its
 //!   truth, its currents inverted through the held-out prediction at the 8 points of
 //!   the rate square. Each such error carries the condition's own noise, of 1σ
 //!   σ̂ √(fᵀGf/(1 − h)) ‖row of J⁻¹‖; an error counts as interpolation only above 5 of
 //!   those σ and then as √(d² − s²); the part is the largest of these, or the pooled
-//!   RMS √(mean(d² − s²)) if that is larger;
+//!   RMS √(mean(d² − s²)) if that is larger; a held-out condition sees the surfaces'
+//!   error at the grid's conditions, where the part the grid aliases vanishes, and
+//!   between them the error is up to twice that (the aliasing bound of an
+//!   interpolating fit, [`accuracy`]); the Lebesgue function of the fit is reported
+//!   beside it (the looser bound (1 + Λ) × the held-out error);
 //! * *noise*: a parametric bootstrap: `draws` copies of the raw tests with
 //!   N(0, σ̂²) added to every test's i_x and i_y (seeded), each calibrated again
 //!   exactly as the model was (per-condition fits, surfaces, κ̂'s search), and
@@ -63,7 +68,7 @@
 //! conditions, drawn serially: a seed fixes every number.
 use crate::coupled::{
     calibrate_with, group, test_rate, zero_tilt_yaw, ConditionFit, CoupledCalibration,
-    SurfaceSettings, YawCorrection,
+    SurfaceSettings, YawCorrection, YawReading,
 };
 use crate::error::RatetableError;
 use crate::lab::lab_rng;
@@ -81,6 +86,10 @@ use serde::{Deserialize, Serialize};
 pub const BOOTSTRAP_STREAM: u64 = 1 << 62 | 0x100;
 /// Stream of the evaluation conditions.
 pub const CONDITION_STREAM: u64 = 1 << 62 | 0xC0;
+/// The surfaces' error between the grid's conditions against what a held-out
+/// condition shows: the aliasing bound of an interpolating fit (module documentation,
+/// [`accuracy`]).
+pub const ALIASING_FACTOR: f64 = 2.0;
 
 /// The diagnostics of one condition of the coupled fit.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -118,6 +127,12 @@ pub struct CoupledDiagnostics {
     pub yaw: f64,
     pub yaw_sd: f64,
     pub yaw_conditions: usize,
+    /// The standard error of the yaw read, rad ([`crate::coupled::YawReading::se`]),
+    /// and whether the yaw is significant (above `fit`'s threshold and more than
+    /// [`crate::coupled::YAW_SIGNIFICANCE`] standard errors: only then corrected, or
+    /// warned about when not).
+    pub yaw_se: f64,
+    pub yaw_significant: bool,
     /// What the yaw costs the coupled estimator as calibrated, rad/s: |γ̂| ω_max when
     /// not corrected, the yaw the corrected fits still show × ω_max when corrected (0
     /// without a zero tilt).
@@ -150,7 +165,7 @@ fn regressors(w: [f64; 2]) -> [f64; 6] {
 }
 
 /// (XᵀX)⁻¹ of one condition's design (columns scaled for the inverse, then unscaled).
-fn design_inverse(
+pub(crate) fn design_inverse(
     raw: &RawData,
     rows: &[usize],
     correction: &MountCorrection,
@@ -223,18 +238,7 @@ fn diagnose_with(
         .rows
         .iter()
         .fold(0.0f64, |a, r| a.max(r.table_rate.abs()));
-    let (mut ss, mut dof) = (0.0, 0usize);
-    for f in fits {
-        if f.n_tests > 6 {
-            ss += (f.residual_rms[0].powi(2) + f.residual_rms[1].powi(2)) * f.n_tests as f64;
-            dof += 2 * (f.n_tests - 6);
-        }
-    }
-    let sigma = if dof > 0 {
-        (ss / dof as f64).sqrt()
-    } else {
-        f64::NAN
-    };
+    let (sigma, dof) = crate::coupled::pooled_sigma(fits);
     let pts = rate_points(rate_max);
     let conditions: Vec<CoupledConditionDiagnostics> = fits
         .iter()
@@ -272,11 +276,12 @@ fn diagnose_with(
     let rate_sd_rms = (sds.iter().map(|a| a * a).sum::<f64>() / sds.len().max(1) as f64).sqrt();
     // the yaw the fits show (after a correction: what is left of it)
     let left = zero_tilt_yaw(fits);
-    let corrected = correction.yaw != 0.0;
-    let shown = match (read, corrected) {
-        (Some(r), true) => r,
-        _ => left,
-    };
+    // the reading of the indicated rates (uncorrected, the same as `left`, with its
+    // standard error)
+    let mut shown: YawReading = read.unwrap_or(left);
+    if shown.conditions > 0 && !shown.se.is_finite() {
+        shown.se = crate::coupled::yaw_standard_error(raw, fits, correction);
+    }
     CoupledDiagnostics {
         conditions,
         sigma_current: sigma,
@@ -286,6 +291,8 @@ fn diagnose_with(
         rate_max,
         yaw: shown.yaw,
         yaw_sd: shown.sd,
+        yaw_se: shown.se,
+        yaw_significant: shown.significant(),
         yaw_conditions: shown.conditions,
         yaw_rate_error: if left.yaw.is_finite() {
             left.yaw.abs() * rate_max
@@ -323,7 +330,17 @@ impl Default for AccuracySettings {
 pub struct CoupledAccuracy {
     /// √(interpolation² + noise² + yaw²).
     pub estimate: f64,
+    /// [`ALIASING_FACTOR`] × the held-out part (module documentation).
     pub interpolation: f64,
+    /// The held-out conditions' error beyond their noise (before the Lebesgue factor).
+    pub interpolation_held_out: f64,
+    /// Λ: the largest Lebesgue function of the surfaces' fit over the evaluation
+    /// conditions ((1 + Λ) × the held-out part is the Lebesgue inequality's bound).
+    pub lebesgue: f64,
+    /// κ̂'s standard deviation over the bootstrap draws (each repeats κ̂'s search on
+    /// the data with the inferred noise added once more): how well the campaign
+    /// determines κ̂ (NaN with one draw, 0 without κ̂ scaling).
+    pub kappa_sd: f64,
     /// The largest held-out error before the noise was taken out of it.
     pub interpolation_raw: f64,
     /// Held-out errors counted as interpolation (above 5 σ of their noise), of all.
@@ -397,9 +414,14 @@ pub fn accuracy(
             b[(i, j)] = terms[j];
         }
     }
-    let svd = b.svd(true, false);
+    let svd = b.svd(true, true);
     let u = svd
         .u
+        .as_ref()
+        .ok_or_else(|| bad("deg_xy", "surface basis SVD failed".into()))?;
+    let v_t = svd
+        .v_t
+        .as_ref()
         .ok_or_else(|| bad("deg_xy", "surface basis SVD failed".into()))?;
     let smax = svd.singular_values.max();
     let keep: Vec<usize> = (0..svd.singular_values.len())
@@ -453,7 +475,7 @@ pub fn accuracy(
         }
     }
     let pooled_rms = (pooled / count.max(1) as f64).max(0.0).sqrt();
-    let interpolation = worst.max(pooled_rms);
+    let held_out = worst.max(pooled_rms);
 
     // Noise: parametric bootstrap.
     let env = model.envelope;
@@ -480,8 +502,57 @@ pub fn accuracy(
             )
         })
         .collect();
+    // Between the grid's conditions. The held-out errors read the surfaces' error at
+    // the grid's conditions only, and part of it vanishes there: on the disc's 16
+    // equally spaced directions a direction harmonic k > 7 of a coefficient takes the
+    // values of its alias 16 − k (cos kλ_j = cos (16 − k)λ_j), which the degree-7
+    // surface absorbs, so the error is zero at the grid's directions and up to twice
+    // the harmonic's amplitude between them (|cos kλ − cos (16 − k)λ| ≤ 2); sin 8λ
+    // vanishes on all of them. The same holds in tilt and spin between the rings and
+    // spin rates: the classical aliasing bound of an interpolating fit,
+    // ‖f − I f‖∞ ≤ 2 Σ |tail|, against Σ |tail| for what a node held out sees
+    // ([`ALIASING_FACTOR`]). The interpolation part is the held-out part times 2.
+    // The Lebesgue function Λ(x) = Σ_i |ℓ_i(x)| w_i / w(x) of the surfaces'
+    // least-squares fit (ℓ(x) = U Σ⁻¹ Vᵀ b(x), w = 1 − κ̂ φ², largest over the
+    // evaluation conditions) is reported beside it: (1 + Λ) × the held-out error is
+    // the rigorous bound of the Lebesgue inequality, ‖f − P f‖∞ ≤ (1 + Λ) ‖f − p*‖∞,
+    // if the held-out error is taken as ‖f − p*‖∞; it is a bound, ~3× the truth on
+    // the disc (docs/lab.md).
+    let wi: Vec<f64> = fits
+        .iter()
+        .map(|f| 1.0 - model.kappa * (f.phi_x * f.phi_x + f.phi_y * f.phi_y))
+        .collect();
+    let mut lebesgue = 0.0f64;
+    {
+        let mut terms = vec![0.0; MAX_TERMS];
+        let sv = &svd.singular_values;
+        let mut z = vec![0.0; keep.len()];
+        for (t, _) in &conds {
+            let (xyz, _) = probe.apply(t.phi_x, t.phi_y, t.omega_s);
+            basis.eval(xyz[0], xyz[1], xyz[2], &mut terms);
+            let w = 1.0 - model.kappa * (t.phi_x * t.phi_x + t.phi_y * t.phi_y);
+            for (zk, &j) in z.iter_mut().zip(&keep) {
+                let mut acc = 0.0;
+                for l in 0..m {
+                    acc += v_t[(j, l)] * terms[l];
+                }
+                *zk = acc / sv[j];
+            }
+            let mut lam = 0.0;
+            for i in 0..n {
+                let mut li = 0.0;
+                for (zk, &j) in z.iter().zip(&keep) {
+                    li += u[(i, j)] * zk;
+                }
+                lam += li.abs() * wi[i] / w;
+            }
+            lebesgue = lebesgue.max(lam);
+        }
+    }
+    let interpolation = ALIASING_FACTOR * held_out;
     let normal = Normal::new(0.0, 1.0).expect("unit normal");
     let mut per_draw = Vec::with_capacity(s.draws);
+    let mut per_kappa = Vec::with_capacity(s.draws);
     for d in 0..s.draws {
         let mut rng = lab_rng(s.seed, BOOTSTRAP_STREAM + d as u64);
         let mut data = raw.clone();
@@ -490,6 +561,7 @@ pub fn accuracy(
             row.i_y += sigma * normal.sample(&mut rng);
         }
         let m2 = calibrate_with(&data, surfaces, &model.data, yaw_mode)?.model;
+        per_kappa.push(m2.kappa);
         let e2 = m2.compile(path).map_err(compile_err)?;
         let mut wd = 0.0f64;
         for (t, w) in &conds {
@@ -502,9 +574,21 @@ pub fn accuracy(
     }
     let noise = per_draw.iter().cloned().fold(0.0, f64::max);
     let yaw = diag.yaw_rate_error;
+    let kappas: Vec<f64> = per_kappa.iter().copied().filter(|k| k.is_finite()).collect();
+    let kappa_mean = kappas.iter().sum::<f64>() / kappas.len().max(1) as f64;
+    let kappa_sd = if kappas.len() > 1 {
+        (kappas.iter().map(|k| (k - kappa_mean).powi(2)).sum::<f64>()
+            / (kappas.len() - 1) as f64)
+            .sqrt()
+    } else {
+        f64::NAN
+    };
     Ok(CoupledAccuracy {
         estimate: (interpolation.powi(2) + noise.powi(2) + yaw.powi(2)).sqrt(),
         interpolation,
+        interpolation_held_out: held_out,
+        lebesgue,
+        kappa_sd,
         interpolation_raw: worst_raw,
         interpolation_significant: sig,
         interpolation_points: count,

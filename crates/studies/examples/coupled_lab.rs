@@ -4,10 +4,12 @@
 //!
 //! `cargo run --release -p gyrowheel-studies --example coupled_lab -- [--units N]
 //! [--unit-seed S] [--seeds 1,2,3] [--sigma 0,1e-6,3e-6] [--yaw G] [--scale S]
-//! [--grid disc|disc:12] [--n-eval N] [--draws D] [--rates N] [--dwell T] [--no-correct]`
+//! [--grid disc|disc:12] [--n-eval N] [--draws D] [--rates N] [--dwell T] [--no-correct]
+//! [--require E]`
 //!
 //! `--dwell T` replaces `--sigma` by the noise preset's current channel over T s per
-//! test; `--rates N` the table rates per axis (11).
+//! test; `--rates N` the table rates per axis (11); `--require E` the level whose
+//! decisions are printed (1e-6 rad/s).
 //!
 //! Per unit (±10 % deviations of the design unit, drawn from the unit seed; `--units 0`
 //! takes the design unit itself), per current noise σ (A per test mean) and seed: the
@@ -78,8 +80,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         surfaces.deg_xy,
         surfaces.deg_z
     );
-    println!("| unit | sigma (A) | seed | inferred sigma (A) | yaw read (rad) | kappa | true max | estimate | interpolation | noise | yaw part | ratio | true RMS | s |");
-    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    let require: f64 = get("--require").map_or(1e-6, |v| v.parse().expect("--require"));
+    println!("`--require {require:e}`: accept when the estimate is at most it; right when the true max is on the same side");
+    println!("| unit | sigma (A) | seed | inferred sigma (A) | yaw read (rad) | yaw se (rad) | yaw flagged | kappa | kappa sd | kappa at bracket | true max | estimate | held out | Lebesgue | interpolation | noise | yaw part | ratio | require | true RMS | s |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for unit in &units {
         for &sigma in &sigmas {
             for &seed in &seeds {
@@ -133,14 +137,30 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 let (model, diag, acc) = (&out.calibration.model, &out.diagnostics, &out.accuracy);
                 let est = model.compile(std::path::Path::new("lab"))?;
                 let (worst, rms) = true_error(&*est, &t);
+                let accept = acc.estimate <= require;
+                let decision = match (accept, worst <= require) {
+                    (true, true) => "accept (right)",
+                    (false, false) => "reject (right)",
+                    (true, false) => "accept (WRONG)",
+                    (false, true) => "reject (wrong, safe)",
+                };
+                let bracket = out
+                    .calibration
+                    .kappa_search
+                    .map_or("-", |k| if k.at_bracket { "yes" } else { "no" });
                 println!(
-                    "| {} | {sigma:.1e} | {seed} | {:.2e} | {:.2e}{} | {:.3} | {worst:.2e} | {:.2e} | {:.2e} | {:.2e} | {:.2e} | {:.2} | {rms:.2e} | {:.1} |",
+                    "| {} | {sigma:.1e} | {seed} | {:.2e} | {:.2e}{} | {:.1e} | {} | {:.3} | {:.2} | {bracket} | {worst:.2e} | {:.2e} | {:.2e} | {:.2} | {:.2e} | {:.2e} | {:.2e} | {:.2} | {decision} | {rms:.2e} | {:.1} |",
                     unit.name,
                     diag.sigma_current,
                     diag.yaw,
                     if diag.yaw_corrected != 0.0 { " (corrected)" } else { "" },
+                    diag.yaw_se,
+                    if diag.yaw_significant { "yes" } else { "no" },
                     model.kappa,
+                    acc.kappa_sd,
                     acc.estimate,
+                    acc.interpolation_held_out,
+                    acc.lebesgue,
                     acc.interpolation,
                     acc.noise,
                     acc.yaw,
