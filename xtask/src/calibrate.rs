@@ -19,7 +19,7 @@
 //! `fit`'s threshold (`--no-correct` keeps it; docs/lab.md §4).
 use anyhow::{Context, Result};
 use gyrowheel_io::{write_set, Provenance};
-use gyrowheel_ratetable::coupled::{SurfaceSettings, YawCorrection};
+use gyrowheel_ratetable::coupled::{KappaSearch, SurfaceSettings, YawCorrection};
 use gyrowheel_ratetable::coupled_accuracy::{
     calibrate_and_estimate, AccuracySettings, CoupledAccuracy, CoupledDiagnostics,
 };
@@ -98,10 +98,7 @@ pub fn warnings(
             d.sigma_current, a.noise, 100.0 * share, target
         ));
     }
-    if d.yaw_conditions > 0
-        && d.yaw.abs() > gyrowheel_ratetable::systematic::YAW_THRESHOLD
-        && d.yaw_corrected == 0.0
-    {
+    if d.yaw_conditions > 0 && d.yaw_significant && d.yaw_corrected == 0.0 {
         w.push(format!(
             "the zero-tilt conditions show a mount yaw of {:.2e} rad (sd {:.1e} over {} condition(s)), not corrected (--no-correct): the coupled estimator reads it as a rotation of the rate, up to {:.2e} rad/s at the table's largest rate; calibrate without --no-correct or correct the mount",
             d.yaw, d.yaw_sd, d.yaw_conditions, d.yaw_rate_error
@@ -118,35 +115,60 @@ pub fn warnings(
 }
 
 /// The printed summary of the diagnostics and the estimate.
-pub fn summary(d: &CoupledDiagnostics, a: &CoupledAccuracy, target: f64, tilt_max: f64) -> String {
+pub fn summary(
+    d: &CoupledDiagnostics,
+    a: &CoupledAccuracy,
+    kappa: Option<KappaSearch>,
+    target: f64,
+    tilt_max: f64,
+) -> String {
     let mut s = format!(
         "calibrate: current noise inferred {:.2e} A per test mean ({} degrees of freedom); 1 sigma rate error per condition through the coupled estimator: max {:.2e}, RMS {:.2e} rad/s\n",
         d.sigma_current, d.dof, d.rate_sd_max, d.rate_sd_rms
     );
     if d.yaw_conditions > 0 && d.yaw_corrected != 0.0 {
         s += &format!(
-            "calibrate: mount yaw from the zero-tilt conditions {:.2e} rad (sd {:.1e}, {} condition(s)): above {:.0e} rad, corrected in the tests' rate vectors (--no-correct keeps it); {:.2e} rad/s at {} rad/s left\n",
-            d.yaw, d.yaw_sd, d.yaw_conditions, gyrowheel_ratetable::systematic::YAW_THRESHOLD, d.yaw_rate_error, d.rate_max
+            "calibrate: mount yaw from the zero-tilt conditions {:.2e} rad (standard error {:.1e} from the noise, sd {:.1e}, {} condition(s)): above {:.0e} rad and {:.0} standard errors, corrected in the tests' rate vectors (--no-correct keeps it); {:.2e} rad/s at {} rad/s left\n",
+            d.yaw, d.yaw_se, d.yaw_sd, d.yaw_conditions, gyrowheel_ratetable::systematic::YAW_THRESHOLD, gyrowheel_ratetable::coupled::YAW_SIGNIFICANCE, d.yaw_rate_error, d.rate_max
         );
     } else if d.yaw_conditions > 0 {
         s += &format!(
-            "calibrate: mount yaw from the zero-tilt conditions {:.2e} rad (sd {:.1e}, {} condition(s)): {:.2e} rad/s at {} rad/s, not corrected\n",
-            d.yaw, d.yaw_sd, d.yaw_conditions, d.yaw_rate_error, d.rate_max
+            "calibrate: mount yaw from the zero-tilt conditions {:.2e} rad (standard error {:.1e} from the noise, sd {:.1e}, {} condition(s)): {}; {:.2e} rad/s at {} rad/s, not corrected\n",
+            d.yaw,
+            d.yaw_se,
+            d.yaw_sd,
+            d.yaw_conditions,
+            if d.yaw_significant {
+                "significant"
+            } else {
+                "not significant (at most 1e-5 rad or 3 standard errors: the noise's)"
+            },
+            d.yaw_rate_error,
+            d.rate_max
         );
     }
     s += &format!(
-        "calibrate: accuracy estimate (both rates in +-{} rad/s over the envelope): worst error {:.2e} rad/s = rss of interpolation {:.2e} (held-out conditions, {} of {} above their noise), noise {:.2e} (the largest of {} bootstrap draws; smallest {:.2e}, mean {:.2e}) and yaw {:.2e}\n",
+        "calibrate: accuracy estimate (both rates in +-{} rad/s over the envelope): worst error {:.2e} rad/s = rss of interpolation {:.2e} (twice the held-out conditions' {:.2e} for between them, {} of {} above their noise; the Lebesgue bound {:.2e}), noise {:.2e} (the largest of {} bootstrap draws; smallest {:.2e}, mean {:.2e}; kappa sd {:.2} over them) and yaw {:.2e}\n",
         a.rate_max,
         a.estimate,
         a.interpolation,
+        a.interpolation_held_out,
         a.interpolation_significant,
         a.interpolation_points,
+        (1.0 + a.lebesgue) * a.interpolation_held_out,
         a.noise,
         a.settings.draws,
         a.noise_min,
         a.noise_mean,
+        a.kappa_sd,
         a.yaw
     );
+    if let Some(k) = kappa.filter(|k| k.at_bracket) {
+        s += &format!(
+            "calibrate: kappa is not determined by the surfaces' residual: its search ended on its bracket ({:.3} in [{:.3}, {:.3}]); the rate gain's reading {:.3} is kept (the surfaces' own phi^2 terms take up the rest; the bootstrap repeats the search, so what it costs is in the noise part)\n",
+            k.searched, k.bracket[0], k.bracket[1], k.gain
+        );
+    }
     // the same specification `fit` and `train` state: half the target to each error
     let spec = gyrowheel_ratetable::systematic::TableSpec::for_budget(target, a.rate_max, tilt_max);
     s += &format!(
@@ -221,6 +243,7 @@ pub fn run(args: Args) -> Result<()> {
         },
         &acc_settings,
     )?;
+    let kappa_search = out.calibration.kappa_search;
     let (mut model, fits, diag, acc) = (
         out.calibration.model,
         out.calibration.fits,
@@ -228,7 +251,10 @@ pub fn run(args: Args) -> Result<()> {
         out.accuracy,
     );
     let warns = warnings(&diag, &acc, args.target, args.share);
-    eprint!("{}", summary(&diag, &acc, args.target, model.tilt_max));
+    eprint!(
+        "{}",
+        summary(&diag, &acc, kappa_search, args.target, model.tilt_max)
+    );
     for w in &warns {
         eprintln!("calibrate: WARNING: {w}");
     }
@@ -303,6 +329,7 @@ pub fn run(args: Args) -> Result<()> {
         "warnings": warns,
         "accuracy": acc,
         "diagnostics": diag,
+        "kappa_search": kappa_search,
     }))
     .context("diagnostics serialize")?;
     if let Some(dir) = args.output.parent().filter(|d| !d.as_os_str().is_empty()) {
@@ -491,7 +518,7 @@ mod tests {
         assert!(w.iter().any(|w| w.contains("--no-correct")), "{w:?}");
         let w = warnings(&on.diagnostics, &on.accuracy, 1e-6, 0.25);
         assert!(!w.iter().any(|w| w.contains("yaw")), "{w:?}");
-        assert!(summary(&on.diagnostics, &on.accuracy, 1e-6, 0.07).contains("corrected in"));
+        assert!(summary(&on.diagnostics, &on.accuracy, None, 1e-6, 0.07).contains("corrected in"));
     }
 
     #[test]

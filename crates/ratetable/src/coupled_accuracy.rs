@@ -574,11 +574,14 @@ pub fn accuracy(
     }
     let noise = per_draw.iter().cloned().fold(0.0, f64::max);
     let yaw = diag.yaw_rate_error;
-    let kappas: Vec<f64> = per_kappa.iter().copied().filter(|k| k.is_finite()).collect();
+    let kappas: Vec<f64> = per_kappa
+        .iter()
+        .copied()
+        .filter(|k| k.is_finite())
+        .collect();
     let kappa_mean = kappas.iter().sum::<f64>() / kappas.len().max(1) as f64;
     let kappa_sd = if kappas.len() > 1 {
-        (kappas.iter().map(|k| (k - kappa_mean).powi(2)).sum::<f64>()
-            / (kappas.len() - 1) as f64)
+        (kappas.iter().map(|k| (k - kappa_mean).powi(2)).sum::<f64>() / (kappas.len() - 1) as f64)
             .sqrt()
     } else {
         f64::NAN

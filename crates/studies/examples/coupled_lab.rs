@@ -83,7 +83,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let require: f64 = get("--require").map_or(1e-6, |v| v.parse().expect("--require"));
     println!("`--require {require:e}`: accept when the estimate is at most it; right when the true max is on the same side");
     println!("| unit | sigma (A) | seed | inferred sigma (A) | yaw read (rad) | yaw se (rad) | yaw flagged | kappa | kappa sd | kappa at bracket | true max | estimate | held out | Lebesgue | interpolation | noise | yaw part | ratio | require | true RMS | s |");
-    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    println!(
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+    );
     for unit in &units {
         for &sigma in &sigmas {
             for &seed in &seeds {
@@ -144,10 +146,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     (true, false) => "accept (WRONG)",
                     (false, true) => "reject (wrong, safe)",
                 };
-                let bracket = out
-                    .calibration
-                    .kappa_search
-                    .map_or("-", |k| if k.at_bracket { "yes" } else { "no" });
+                let bracket = out.calibration.kappa_search.map_or("-", |k| {
+                    if k.at_bracket {
+                        "yes"
+                    } else {
+                        "no"
+                    }
+                });
                 println!(
                     "| {} | {sigma:.1e} | {seed} | {:.2e} | {:.2e}{} | {:.1e} | {} | {:.3} | {:.2} | {bracket} | {worst:.2e} | {:.2e} | {:.2e} | {:.2} | {:.2e} | {:.2e} | {:.2e} | {:.2} | {decision} | {rms:.2e} | {:.1} |",
                     unit.name,
