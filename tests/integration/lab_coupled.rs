@@ -22,14 +22,13 @@ fn lab_section_calibrates_the_design_unit_from_a_clean_and_a_noisy_campaign() {
         ("clean", "lab")
     );
     // clean: round-off noise, κ̂ the unit's 20, an error far below the target and an
-    // estimate of the same order (no floor of the κ̂ search)
+    // estimate within 2x of it (no floor of the κ̂ search; the interpolation part
+    // twice the held-out error, for between the grid's conditions)
     assert!(clean.sigma_inferred < 1e-13, "{clean:?}");
     assert!((clean.kappa - 20.0).abs() < 0.01, "{clean:?}");
     assert!(clean.true_max < 1e-10, "{clean:?}");
-    assert!(
-        clean.estimate < 1e-10 && clean.estimate > 0.2 * clean.true_max,
-        "{clean:?}"
-    );
+    let clean_ratio = clean.estimate / clean.true_max;
+    assert!((0.5..=2.0).contains(&clean_ratio), "{clean:?}");
     // lab: the preset channel's noise at 10 s read back (pooled over the spin rates,
     // below the lowest spin rate's configured value), κ̂ near the clean one, the
     // estimate within 2x of the true error, which stays under 1e-6 rad/s
