@@ -628,7 +628,8 @@ pub fn calibrate(
     let model = py.detach(|| -> PyResult<CoupledModel> {
         use gyrowheel_ratetable::coupled::{calibrate_with, YawCorrection};
         use gyrowheel_ratetable::coupled_accuracy as ca;
-        // as the command: the mount's yaw corrected above fit's threshold
+        // as the command: the mount's yaw corrected when significant (above fit's
+        // threshold and 3 standard errors)
         if !accuracy {
             return Ok(calibrate_with(&raw, &settings, &data, YawCorrection::Auto)
                 .map_err(err)?
