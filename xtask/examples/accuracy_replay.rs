@@ -127,12 +127,9 @@ fn main() -> Result<()> {
             np.audit_indep_max,
             np.noise_max,
         );
-        let var = [
-            i + au + n,
-            i + ai + n,
-            ((i + ai).powi(2) + n * n).sqrt(),
-            ((i + au).powi(2) + n * n).sqrt(),
-        ];
+        let (as_, ns) = (np.audit_shrunk_max, np.noise_shaped_max);
+        let learn = to_learn(&data)?;
+        let var = [i + au + n, i + as_ + n, i + as_ + ns, i + au + ns];
         let dec = |x: f64| {
             if (x <= require) == (tmax <= require) {
                 "."
@@ -141,7 +138,7 @@ fn main() -> Result<()> {
             }
         };
         println!(
-            "{} {:.1e} | true {:.2e} ref {:.2e} | old {:.2e} ({:.2}) | i {:.2e} a {:.2e} ai {:.2e} araw {:.2e} n {:.2e} sd {:.1e} | lib {:.2} | A {:.2}{} B {:.2}{} C {:.2}{} D {:.2}{} | sig_i {:.1e} {:.1e} g {:.0} {:.0} {:.0} {:.0}",
+            "{} {:.1e} | true {:.2e} ref {:.2e} | old {:.2e} ({:.2}) | i {:.2e} a {:.2e} ai {:.2e} araw {:.2e} n {:.2e} sd {:.1e} | lib {:.2} | A {:.2}{} B {:.2}{} C {:.2}{} D {:.2}{} | sig_i {:.1e} {:.1e} g {:.0} {:.0} {:.0} {:.0} | as {:.2e} ns {:.2e} B {:.1e} {:.1e} {:.1e} {:.1e} | var/floor {:.3} {:.3} {:.3} {:.3}",
             f.file_stem().unwrap().to_string_lossy(),
             v["sigma"].as_f64().unwrap_or(f64::NAN),
             tmax,
@@ -169,6 +166,16 @@ fn main() -> Result<()> {
             sm.parameters[1],
             sm.parameters[2],
             sm.parameters[3],
+            as_,
+            ns,
+            np.audit_b[0],
+            np.audit_b[1],
+            np.audit_b[2],
+            np.audit_b[3],
+            learn[0],
+            learn[1],
+            learn[2],
+            learn[3],
         );
     }
     Ok(())
@@ -236,4 +243,35 @@ fn residuals(v: &Value, data: &CampaignData, unit_seed: u64) -> Result<Vec<FitRe
         "the regenerated campaign of {name} differs from the saved one (wrong --unit-seed?)"
     );
     Ok(gyrowheel_studies::campaign_data(&camp.fits, "").residuals)
+}
+
+/// Per network: the target's variance about the physics baseline over the data's
+/// noise floor (both mapped, on every row), what the collapse rules' "nothing to
+/// learn" reads.
+fn to_learn(data: &CampaignData) -> Result<[f64; 4]> {
+    use gyrowheel_estimator::baseline::{self, BaselineKind};
+    let inputs: Vec<[f64; 3]> = (0..data.n_rows())
+        .map(|r| [data.phi_x[r], data.phi_y[r], data.omega_s[r]])
+        .collect();
+    let rows: Vec<usize> = (0..data.n_rows()).collect();
+    let mut out = [0.0; 4];
+    for (k, o) in out.iter_mut().enumerate() {
+        let mut ds = data.dataset(k);
+        let kind = BaselineKind::of_slot(k);
+        let b = baseline::fit(kind, &inputs, &ds.target).context("baseline")?;
+        let mut c = [0.0; baseline::N_BASE];
+        c[..b.len()].copy_from_slice(&b);
+        for (t, x) in ds.target.iter_mut().zip(&inputs) {
+            *t -= baseline::eval(kind, &c, *x);
+        }
+        let im: Vec<_> = ds
+            .inputs
+            .iter()
+            .map(|c| gyrowheel_gaann::fit_minmax(c))
+            .collect();
+        let tm = gyrowheel_gaann::fit_minmax(&ds.target);
+        *o = gyrowheel_gaann::target_variance(&ds, &rows, &tm)
+            / gyrowheel_gaann::noise_floor(&ds, &rows, &im, &tm);
+    }
+    Ok(out)
 }

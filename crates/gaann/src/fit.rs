@@ -1,6 +1,6 @@
 //! Training one network: mapping, split, initialization (GA / Nguyen–Widrow /
 //! memetic), trainbr, metrics.
-use crate::data::{fit_minmax, unmap_value, Dataset, MappedSet, Split};
+use crate::data::{fit_minmax, map_value, unmap_value, Dataset, MappedSet, Split};
 use crate::error::GaannError;
 use crate::ga::{run_ga, GenerationRecord};
 use crate::mlp::{forward_reference, hidden_neuron_check, nguyen_widrow, Layout, Warning};
@@ -156,6 +156,40 @@ pub fn noise_floor(
     r.norm_squared() / (set.n - p) as f64
 }
 
+/// The target's own variance on `rows` in mapped units, SS about its mean/(n − 1): the
+/// training MSE of a constant output. Under the physics baseline the target is the
+/// residual about the baseline, so this is what there is to learn at all; compared
+/// with [`noise_floor`] it says whether anything of it stands above the data's noise
+/// ([`nothing_to_learn`]). NaN for fewer than two rows.
+pub fn target_variance(data: &Dataset, rows: &[usize], target_map: &MinMax) -> f64 {
+    if rows.len() < 2 {
+        return f64::NAN;
+    }
+    let t: Vec<f64> = rows
+        .iter()
+        .map(|&r| map_value(target_map, data.target[r]))
+        .collect();
+    let m = t.iter().sum::<f64>() / t.len() as f64;
+    t.iter().map(|v| (v - m).powi(2)).sum::<f64>() / (t.len() - 1) as f64
+}
+
+/// How many times the data's noise floor the target's own variance
+/// ([`target_variance`]) may be for the target to hold nothing above the noise: at
+/// 2 × the part a smooth surface could explain is at most as large as the noise
+/// itself (variance about the mean = explainable + noise), so a network that learns
+/// nothing of it (γ → 0, a constant output over the baseline) leaves at each
+/// condition an error of the order of the noise, which the accuracy estimate counts.
+/// Clean campaigns: the floor is the surface's lack of fit, 1e-9 … 1e-6 of the
+/// target's variance, far from this.
+pub const NOTHING_TO_LEARN_FACTOR: f64 = 2.0;
+
+/// Whether a target of variance `target_var` (mapped) holds nothing above a noise
+/// floor `floor` (mapped; [`noise_floor`]): `target_var` ≤
+/// [`NOTHING_TO_LEARN_FACTOR`] × `floor`, with a positive, finite floor.
+pub fn nothing_to_learn(target_var: f64, floor: f64) -> bool {
+    floor.is_finite() && floor > 0.0 && target_var <= NOTHING_TO_LEARN_FACTOR * floor
+}
+
 /// MSE (mapped and physical) and R of a parameter vector on some rows.
 pub fn split_metrics(
     layout: &Layout,
@@ -221,6 +255,24 @@ pub fn diagnose_with_floor(
     c: &CollapseSettings,
     floor: f64,
 ) -> Vec<String> {
+    diagnose_with_noise(metrics, training, output_spread, c, floor, f64::INFINITY)
+}
+
+/// [`diagnose_with_floor`] knowing also the target's own variance `target_var`
+/// (mapped; [`target_variance`]): when the target holds nothing above the noise
+/// floor ([`nothing_to_learn`]) the γ, output-spread and early μ_max rules do not
+/// apply (trainbr switching the weights off, a constant output over the baseline and
+/// Levenberg–Marquardt finding no step that lowers the error are then the right
+/// answer, not a collapse); every other rule does, the training-MSE one included.
+pub fn diagnose_with_noise(
+    metrics: &Metrics,
+    training: &Training,
+    output_spread: f64,
+    c: &CollapseSettings,
+    floor: f64,
+    target_var: f64,
+) -> Vec<String> {
+    let noise_only = nothing_to_learn(target_var, floor);
     let mut why = Vec::new();
     let m = metrics.mse_mapped;
     let limit = if floor.is_finite() {
@@ -243,19 +295,19 @@ pub fn diagnose_with_floor(
             ));
         }
     }
-    if !(training.gamma >= c.gamma_min) {
+    if !(training.gamma >= c.gamma_min) && !noise_only {
         why.push(format!(
             "gamma {:.3e} < collapse.gamma_min {}",
             training.gamma, c.gamma_min
         ));
     }
-    if !(output_spread >= c.output_spread_min) {
+    if !(output_spread >= c.output_spread_min) && !noise_only {
         why.push(format!(
             "output spread {:.3e} < collapse.output_spread_min {} (almost constant output)",
             output_spread, c.output_spread_min
         ));
     }
-    if training.stop_reason == "mu_max" && training.epochs_run < c.early_epochs {
+    if training.stop_reason == "mu_max" && training.epochs_run < c.early_epochs && !noise_only {
         why.push(format!(
             "mu_max reached after {} epochs (< collapse.early_epochs {})",
             training.epochs_run, c.early_epochs
@@ -446,7 +498,9 @@ pub fn fit_network(
     let all_rows: Vec<usize> = (0..n_rows).collect();
     let spread = output_spread(&layout, &x, data, &all_rows, &input_map, &target_map);
     let floor = noise_floor(data, &train_rows, &input_map, &target_map);
-    let collapse_reasons = diagnose_with_floor(&metrics, &training, spread, &s.collapse, floor);
+    let target_var = target_variance(data, &train_rows, &target_map);
+    let collapse_reasons =
+        diagnose_with_noise(&metrics, &training, spread, &s.collapse, floor, target_var);
     emit(
         observer,
         net,

@@ -61,8 +61,9 @@ pub use accuracy::{
 pub use data::{fit_minmax, map_value, unmap_value, Dataset, MappedSet, Split};
 pub use error::GaannError;
 pub use fit::{
-    diagnose, diagnose_with_floor, fit_network, noise_floor, output_spread, pearson, split_metrics,
-    FittedNetwork, NOISE_FLOOR_FACTOR,
+    diagnose, diagnose_with_floor, diagnose_with_noise, fit_network, noise_floor, nothing_to_learn,
+    output_spread, pearson, split_metrics, target_variance, FittedNetwork, NOISE_FLOOR_FACTOR,
+    NOTHING_TO_LEARN_FACTOR,
 };
 pub use gyrowheel_estimator::model::{AccuracyEstimate, FoldRecord, RestartRecord};
 pub use mlp::{hidden_neuron_check, Layout, Warning};

@@ -579,3 +579,124 @@ fn every_restart_collapsed_gets_extra_restarts_and_the_reference_choice_keeps_re
         assert_eq!(a.training.restarts[0].seed, b.training.restarts[0].seed);
     }
 }
+
+/// Three inputs over [-1, 1]³ (seeded) and two targets on them: a smooth one and pure
+/// noise of standard deviation `noise`, each plus `noise` × N(0, 1) when asked.
+fn three_input_sets(n: usize, noise: f64) -> (Dataset, Dataset, Dataset) {
+    use rand::{Rng, SeedableRng};
+    use rand_distr::{Distribution, StandardNormal};
+    let mut rng = rand_chacha::ChaCha12Rng::seed_from_u64(11);
+    let mut cols = vec![Vec::with_capacity(n); 3];
+    for _ in 0..n {
+        for c in cols.iter_mut() {
+            c.push(2.0 * rng.random::<f64>() - 1.0);
+        }
+    }
+    let smooth: Vec<f64> = (0..n)
+        .map(|r| (1.3 * cols[0][r]).sin() + 0.5 * cols[1][r] * cols[1][r] - 0.3 * cols[2][r])
+        .collect();
+    let z: Vec<f64> = (0..n)
+        .map(|_| {
+            let g: f64 = StandardNormal.sample(&mut rng);
+            noise * g
+        })
+        .collect();
+    let names = ["a", "b", "c"];
+    let clean = Dataset::new(&names, cols.clone(), "t", smooth.clone());
+    let noisy = Dataset::new(
+        &names,
+        cols.clone(),
+        "t",
+        smooth.iter().zip(&z).map(|(s, z)| s + z).collect(),
+    );
+    let pure = Dataset::new(&names, cols, "t", z);
+    (clean, noisy, pure)
+}
+
+#[test]
+fn a_noise_only_target_is_not_collapsed_but_a_collapsed_fit_of_structure_is() {
+    use gyrowheel_estimator::model::{Metrics, SplitValues, Training};
+    let (clean, noisy, pure) = three_input_sets(250, 1e-2);
+    let rows: Vec<usize> = (0..250).collect();
+    let ratio = |d: &Dataset| {
+        let im: Vec<_> = d.inputs.iter().map(|c| fit_minmax(c)).collect();
+        let tm = fit_minmax(&d.target);
+        let (v, f) = (
+            target_variance(d, &rows, &tm),
+            noise_floor(d, &rows, &im, &tm),
+        );
+        (v, f, nothing_to_learn(v, f))
+    };
+    let (vc, fc, lc) = ratio(&clean);
+    let (vn, fn_, ln) = ratio(&noisy);
+    let (vp, fp, lp) = ratio(&pure);
+    // A smooth target: the floor is the surface's lack of fit, far below its variance.
+    assert!(!lc && vc > 1e3 * fc, "clean {vc} {fc}");
+    // Structure well above a noise of 1 % of it: still something to learn.
+    assert!(!ln && vn > 10.0 * fn_, "noisy {vn} {fn_}");
+    // Pure noise: its variance is the floor's (within the scatter of 190 dof).
+    assert!(lp && (vp / fp - 1.0).abs() < 0.5, "pure {vp} {fp}");
+    // The diagnosis: a switched-off, constant network (γ ≈ 0, spread 0) whose training
+    // MSE is the target's own variance.
+    let c = CollapseSettings::default();
+    let m = |train: f64| Metrics {
+        mse_mapped: SplitValues {
+            train,
+            validation: train,
+            test: train,
+        },
+        ..Metrics::default()
+    };
+    let t = Training {
+        gamma: 1e-9,
+        epochs_run: 20,
+        stop_reason: "mu_max".into(),
+        ..Training::default()
+    };
+    assert!(diagnose_with_noise(&m(vp), &t, 0.0, &c, fp, vp).is_empty());
+    for (v, f) in [(vc, fc), (vn, fn_)] {
+        let why = diagnose_with_noise(&m(v), &t, 0.0, &c, f, v);
+        assert!(why.iter().any(|r| r.contains("gamma")), "{why:?}");
+        assert!(why.iter().any(|r| r.contains("output spread")), "{why:?}");
+        assert!(why.iter().any(|r| r.contains("mu_max reached")), "{why:?}");
+    }
+    // The exemption is only for the γ, spread and early μ_max rules: a noise-only target whose
+    // network did not even reach the noise (training MSE 20 × the floor) still fails.
+    let why = diagnose_with_noise(&m(20.0 * fp), &t, 0.0, &c, fp, vp);
+    assert!(why.iter().any(|r| r.contains("did not fit")), "{why:?}");
+    // And diagnose_with_floor (no target variance known) keeps the absolute rules.
+    assert!(!diagnose_with_floor(&m(vp), &t, 0.0, &c, fp).is_empty());
+}
+
+#[test]
+fn torque_factors_at_the_noise_floor_are_not_flagged_collapsed() {
+    use rand::SeedableRng;
+    use rand_distr::{Distribution, StandardNormal};
+    // The synthetic campaign with torque factors that the physics baseline explains
+    // (each its campaign mean) up to a noise of 1e-4 relative, as a lab's noisy k
+    // reads at high current noise: nothing above the noise to learn, so trainbr
+    // switches the weights off.
+    let mut d = synthetic_campaign();
+    let mut rng = rand_chacha::ChaCha12Rng::seed_from_u64(3);
+    for k in [&mut d.k_tx, &mut d.k_ty] {
+        let mean = k.iter().sum::<f64>() / k.len() as f64;
+        for v in k.iter_mut() {
+            let z: f64 = StandardNormal.sample(&mut rng);
+            *v = mean * (1.0 + 1e-4 * z);
+        }
+    }
+    let mut s = reduced(Init::Ga);
+    s.restarts = 1;
+    s.extra_restarts = 1;
+    s.trainbr.epochs = 200;
+    let t = train_paper_model_full(&d, &s, 5, &Silent).unwrap();
+    for n in &t.networks[2..] {
+        // γ below the rule's threshold: the absolute rule would call it collapsed.
+        assert!(
+            n.training.gamma < s.collapse.gamma_min,
+            "{}",
+            n.training.gamma
+        );
+        assert!(!n.training.collapsed, "{:?}", n.collapse_reasons);
+    }
+}
