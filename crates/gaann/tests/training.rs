@@ -586,7 +586,7 @@ fn three_input_sets(n: usize, noise: f64) -> (Dataset, Dataset, Dataset) {
     use rand::{Rng, SeedableRng};
     use rand_distr::{Distribution, StandardNormal};
     let mut rng = rand_chacha::ChaCha12Rng::seed_from_u64(11);
-    let mut cols = vec![Vec::with_capacity(n); 3];
+    let mut cols: Vec<Vec<f64>> = (0..3).map(|_| Vec::with_capacity(n)).collect();
     for _ in 0..n {
         for c in cols.iter_mut() {
             c.push(2.0 * rng.random::<f64>() - 1.0);
