@@ -5,23 +5,16 @@
 use crate::plot::{scatter_panels, ScatterPanel, Series};
 use crate::Result;
 use gyrowheel_estimator::model::PaperModel;
-use gyrowheel_studies::ablation::Ablation;
+use gyrowheel_studies::ablation::{Ablation, AblationSummary, GaFinding};
+use gyrowheel_studies::pipeline::Dominance;
+use gyrowheel_studies::stats::Range3;
 use gyrowheel_studies::evaluate::{AxisErrors, EvalReport};
 use gyrowheel_studies::pipeline::{Config, Outcome, StageTime};
 use gyrowheel_studies::Stats;
 use std::fmt::Write as _;
 use std::path::Path;
 
-/// The paper's Table 2 (Zhao et al. 2017): parameter, |Δω| at 0.5° and at 4° (the
-/// x and y columns print the same values), rad/s.
-pub const PAPER_TABLE2: [(&str, f64, f64); 6] = [
-    ("I_gt", 3.137e-4, 2.510e-3),
-    ("I_gs", 2.220e-4, 1.776e-3),
-    ("I_rs", 1.019e-4, 8.150e-4),
-    ("K_x", 4.690e-5, 3.752e-4),
-    ("K_y", 4.690e-5, 3.752e-4),
-    ("C_g", 4.220e-9, 3.376e-8),
-];
+pub use gyrowheel_studies::table2::PAPER_TABLE2;
 
 /// The paper's Table 5: MSE training, validation, testing for ANN 1–4 (δ_rex, δ_rey,
 /// k_tx, k_ty).
@@ -66,10 +59,9 @@ fn pct(v: f64) -> String {
     format!("{:.1} %", 100.0 * v)
 }
 
-/// (ours − paper) in units of the last digit of the paper's 4-digit value.
-fn last_digit_units(ours: f64, paper: f64) -> String {
-    let unit = 10f64.powi(paper.abs().log10().floor() as i32 - 3);
-    format!("{:+.2}", (ours - paper) / unit)
+/// A difference in units of the paper's last printed digit, signed, 2 decimals.
+fn digits(d: f64) -> String {
+    format!("{d:+.2}")
 }
 
 const NET_NAMES: [&str; 4] = ["δ_rex", "δ_rey", "k_tx", "k_ty"];
@@ -300,7 +292,7 @@ fn section_head(w: &mut String, c: &Ctx<'_>) -> Result<()> {
         cfg,
         model,
         eval,
-        ablation,
+        ..
     } = *c;
     let unit = &cfg.unit;
     let data = &inp.outcome.data;
@@ -309,7 +301,7 @@ fn section_head(w: &mut String, c: &Ctx<'_>) -> Result<()> {
         "# GyroWheel rate sensing with GA-optimized neural networks: reproduction report\n"
     )?;
     writeln!(w, "Reproduces Zhao et al., \"Angular Rate Sensing with GyroWheel Using Genetic Algorithm Optimized Neural Networks\", *Sensors* 2017, 17, 1692, Sections 3–4. Written by `cargo xtask pipeline` from this run's results; every number marked *paper* is the paper's printed value, every other number comes from this run, and is in its `model.ron`, `eval.json`, `ablation.json` and `campaign.csv`.\n")?;
-    summary(w, cfg, model, eval, ablation)?;
+    summary(w, c)?;
     writeln!(w, "## The run\n")?;
     writeln!(w, "| item | value |\n|---|---|")?;
     writeln!(w, "| configuration | `{}` |", inp.config_label)?;
@@ -346,7 +338,7 @@ fn section_head(w: &mut String, c: &Ctx<'_>) -> Result<()> {
         }
     )?;
     writeln!(w, "| producer | {} |", model.producer)?;
-    writeln!(w, "| studies beyond the paper | {} |", studies_run(cfg))?;
+    writeln!(w, "| studies beyond the paper | {} |", studies_run(cfg, inp.outcome))?;
     writeln!(w)?;
     writeln!(w, "Stage timings (wall, this machine; information only):\n")?;
     writeln!(w, "| stage | seconds |\n|---|---|")?;
@@ -444,45 +436,41 @@ fn section_table2(w: &mut String, c: &Ctx<'_>) -> Result<()> {
     )?;
     writeln!(w, "Reading used (model.md §8): {}. Spin range [{}, {}] rad/s ({} points). Our x and y columns come out equal, as the paper's.\n", t2.reading_a, t2.spin_min, t2.spin_max, t2.settings.spin_points)?;
     writeln!(w, "| parameter | tilt | paper \\|Δω_cxm\\| = \\|Δω_cym\\| | ours \\|Δω_cxm\\| | ours \\|Δω_cym\\| | ours − paper, in units of the paper's last digit | at ωs (rad/s), sign | reading B (T_c known, ±{} rad/s) | reading C (spring term over the design h_s) | C − paper, last digits |\n|---|---|---|---|---|---|---|---|---|---|", t2.rate_b)?;
-    for (label, p05, p4) in PAPER_TABLE2 {
-        for r in t2.rows.iter().filter(|r| r.label == label) {
-            let paper = if (r.tilt_deg - 0.5).abs() < 1e-9 {
-                Some(p05)
-            } else if (r.tilt_deg - 4.0).abs() < 1e-9 {
-                Some(p4)
-            } else {
-                None
-            };
-            let c = r.x_spring_design_h.max(r.y_spring_design_h);
-            let (ps, rs, cs) = match paper {
-                Some(p) => (
-                    format!("{p:.3e}"),
-                    last_digit_units(r.x.error, p),
-                    last_digit_units(c, p),
-                ),
-                None => ("—".into(), "—".into(), "—".into()),
-            };
-            writeln!(
-                w,
-                "| {} | {}° | {} | {} | {} | {} | {}, {:+} | {} | {} | {} |",
-                label,
-                r.tilt_deg,
-                ps,
-                e4(r.x.error),
-                e4(r.y.error),
-                rs,
-                r.x.omega_s,
-                r.x.sign,
-                e4(r.x_tc_known),
-                e4(c),
-                cs
-            )?;
-        }
+    let cmp = &c.inp.outcome.findings.table2;
+    for cell in &cmp.cells {
+        let r = &t2.rows[cell.row];
+        let (ps, rs, cs) = match (cell.paper, cell.a_digits, cell.c_digits) {
+            (Some(p), Some(a), Some(cd)) => (format!("{p:.3e}"), digits(a), digits(cd)),
+            _ => ("—".into(), "—".into(), "—".into()),
+        };
+        writeln!(
+            w,
+            "| {} | {}° | {} | {} | {} | {} | {}, {:+} | {} | {} | {} |",
+            r.label,
+            r.tilt_deg,
+            ps,
+            e4(r.x.error),
+            e4(r.y.error),
+            rs,
+            r.x.omega_s,
+            r.x.sign,
+            e4(r.x_tc_known),
+            e4(cell.c),
+            cs
+        )?;
     }
-    let irs: Vec<_> = t2.rows.iter().filter(|r| r.parameter == "i_rs").collect();
-    if let Some(r) = irs.first() {
-        let c = r.x_spring_design_h.max(r.y_spring_design_h);
-        writeln!(w, "\n**The I_rs row.** With reading A, I_rs enters Eq. (14) only through h_s in the residual terms, whose bracket vanishes at the tuned speed; the largest error is at the lowest spin rate ({} rad/s): {} rad/s at {}°, {:.3} of the paper's {:.3e}. Reading B (the coil torque known, so a wrong h_s also scales the torque term) gives {} rad/s, dominated by 10 % of the applied rate, and does not scale with the tilt as the paper's row does. **Reading C reproduces all twelve printed cells**, the I_rs row included ({} rad/s at {}°): the true values' spring term K·φ/h_s kept over the *design* h_s while the damping and dynamic-tuning terms go over the true h_s. The physics supports reading A: a unit with a wrong I_rs has one h_s, and Eq. (14) divides every term by it, the spring term included; reading C is what a computation that normalized the spring term once, with the design h_s, would print. We report reading A as our Table 2 and C beside it.", r.x.omega_s, e4(r.x.error), r.tilt_deg, r.x.error / PAPER_TABLE2[2].1, PAPER_TABLE2[2].1, e4(r.x_tc_known), e4(c), r.tilt_deg)?;
+    if let Some((k, paper, ratio)) = cmp.i_rs {
+        let cell = &cmp.cells[k];
+        let r = &t2.rows[cell.row];
+        let (matched, printed) = cmp.c_matches();
+        let c_says = if matched == printed && printed == 12 {
+            "**Reading C reproduces all twelve printed cells**, the I_rs row included".to_string()
+        } else if matched == printed {
+            format!("**Reading C reproduces all {printed} printed cells**, the I_rs row included")
+        } else {
+            format!("**Reading C reproduces {matched} of the {printed} printed cells**")
+        };
+        writeln!(w, "\n**The I_rs row.** With reading A, I_rs enters Eq. (14) only through h_s in the residual terms, whose bracket vanishes at the tuned speed; the largest error is at the lowest spin rate ({} rad/s): {} rad/s at {}°, {:.3} of the paper's {:.3e}. Reading B (the coil torque known, so a wrong h_s also scales the torque term) gives {} rad/s, dominated by 10 % of the applied rate, and does not scale with the tilt as the paper's row does. {c_says} ({} rad/s at {}°): the true values' spring term K·φ/h_s kept over the *design* h_s while the damping and dynamic-tuning terms go over the true h_s. The physics supports reading A: a unit with a wrong I_rs has one h_s, and Eq. (14) divides every term by it, the spring term included; reading C is what a computation that normalized the spring term once, with the design h_s, would print. We report reading A as our Table 2 and C beside it.", r.x.omega_s, e4(r.x.error), r.tilt_deg, ratio, paper, e4(r.x_tc_known), e4(cell.c), r.tilt_deg)?;
     }
     writeln!(w)?;
     Ok(())
@@ -491,15 +479,15 @@ fn section_table2(w: &mut String, c: &Ctx<'_>) -> Result<()> {
 /// The closed-loop campaign beside the steady one (when it ran).
 fn section_closed_loop(w: &mut String, c: &Ctx<'_>) -> Result<()> {
     let Ctx { inp, cfg, .. } = *c;
-    if let Some(c) = &inp.outcome.closed_loop {
-        closed_loop_section(w, c, &cfg.campaign)?;
+    if let (Some(c), Some(f)) = (&inp.outcome.closed_loop, &inp.outcome.findings.closed_loop) {
+        closed_loop_section(w, c, f, &cfg.campaign)?;
     }
     Ok(())
 }
 
 /// Fig. 3 and where Eq. (14) beats the networks.
 fn section_fig3(w: &mut String, c: &Ctx<'_>) -> Result<()> {
-    let Ctx { eval, .. } = *c;
+    let Ctx { inp, eval, .. } = *c;
     // Fig. 3.
     let sw = &eval.sweeps;
     writeln!(w, "## Fig. 3: Eq. (14) rate error against tilt\n")?;
@@ -515,11 +503,12 @@ fn section_fig3(w: &mut String, c: &Ctx<'_>) -> Result<()> {
             e4(p.networks_max_abs)
         )?;
     }
-    let eq14_wins: Vec<&str> = sw
-        .panels
+    let eq14_wins: Vec<&str> = inp
+        .outcome
+        .findings
+        .eq14_beats
         .iter()
-        .filter(|p| p.eq14_max_abs < p.networks_max_abs)
-        .map(|p| p.title.as_str())
+        .map(|&k| sw.panels[k].title.as_str())
         .collect();
     if eq14_wins.is_empty() {
         writeln!(w, "\nThe networks beat Eq. (14) in every panel.")?;
@@ -676,12 +665,11 @@ fn section_table6(w: &mut String, c: &Ctx<'_>) -> Result<()> {
 
 /// Fig. 10: the networks' rate error against tilt.
 fn section_fig10(w: &mut String, c: &Ctx<'_>) -> Result<()> {
-    let Ctx { eval, .. } = *c;
-    let sw = &eval.sweeps;
+    let (eq14_max, networks_max) = c.inp.outcome.findings.sweep_max;
     // Fig. 10.
     writeln!(w, "## Fig. 10: network rate error against tilt\n")?;
     writeln!(w, "![Fig. 10](figures/fig10_ann_error_vs_tilt.png)\n")?;
-    writeln!(w, "Same conditions as Fig. 3. *Paper*: the GA-ANN method improves the accuracy markedly over Eq. (14), even at 4° (its Fig. 10 gives no number in the text). Ours: max |error| per panel in the Fig. 3 table above; over all panels, networks {} rad/s against Eq. (14) {} rad/s.\n", e4(sw.panels.iter().map(|p| p.networks_max_abs).fold(0.0, f64::max)), e4(sw.panels.iter().map(|p| p.eq14_max_abs).fold(0.0, f64::max)))?;
+    writeln!(w, "Same conditions as Fig. 3. *Paper*: the GA-ANN method improves the accuracy markedly over Eq. (14), even at 4° (its Fig. 10 gives no number in the text). Ours: max |error| per panel in the Fig. 3 table above; over all panels, networks {} rad/s against Eq. (14) {} rad/s.\n", e4(networks_max), e4(eq14_max))?;
     Ok(())
 }
 
@@ -810,12 +798,12 @@ fn section_mode_effect(w: &mut String, c: &Ctx<'_>) -> Result<()> {
     let Ctx { inp, eval, .. } = *c;
     let sm = &eval.sampling;
     let f = &inp.outcome.findings;
-    if let (Some(s1), Some(b), Some((dx, dy))) = (
+    if let (Some(s1), Some(b), Some((dx, dy)), Some(cp)) = (
         eval.mode("single-axis"),
         eval.mode("both-at-once"),
         f.mode_effect,
+        f.coupling,
     ) {
-        let ratio = b.networks.pooled.max_abs / s1.networks.pooled.max_abs;
         let cross = f.cross;
         let cross = (
             cross.max_cross_x,
@@ -823,10 +811,11 @@ fn section_mode_effect(w: &mut String, c: &Ctx<'_>) -> Result<()> {
             cross.max_rate_per_rate,
         );
         writeln!(w, "### Why the mode changes the answer\n")?;
-        writeln!(w, "The torque factors and equivalent rates are identified one axis at a time on the table (Eq. 19): with x_c on the table only ω_cx is applied and only i_y is fitted. When both rates act together, a rate about one axis also shifts the other coil's current at a tilt (gyroscopic coupling through the tilted rotor); Eq. (28) has no term for it. In this run's campaign the cross-axis slopes are up to {} A/(rad/s) (d i_x/dω with x_c on the table) and {} A/(rad/s) (d i_y/dω with y_c on the table); times the torque factors that is up to {} rad/s of error per rad/s of the other axis' rate, i.e. up to {} rad/s at {} rad/s.\n", e4(cross.0), e4(cross.1), e4(cross.2), e4(cross.2 * sm.rate_max), sm.rate_max)?;
-        writeln!(w, "Measured on the same conditions: adding the other rate changes the networks' x-axis error by up to {} rad/s and the y-axis error by up to {} rad/s (both-at-once minus single-axis, per condition) — against an accuracy target of {:e} rad/s. Max |error| single-axis {} rad/s, both at once {} rad/s ({:.2}×): in this run {}.\n", e4(dx), e4(dy), eval.settings.accuracy.within, e4(s1.networks.pooled.max_abs), e4(b.networks.pooled.max_abs), ratio, {
-            let (m, c) = (s1.networks.pooled.max_abs, dx.max(dy));
-            if c < 0.5 * m { "the networks' own (single-axis) error dominates the coupling" } else if c > 2.0 * m { "the coupling dominates the networks' own (single-axis) error" } else { "the coupling and the networks' own error are of the same size" }
+        writeln!(w, "The torque factors and equivalent rates are identified one axis at a time on the table (Eq. 19): with x_c on the table only ω_cx is applied and only i_y is fitted. When both rates act together, a rate about one axis also shifts the other coil's current at a tilt (gyroscopic coupling through the tilted rotor); Eq. (28) has no term for it. In this run's campaign the cross-axis slopes are up to {} A/(rad/s) (d i_x/dω with x_c on the table) and {} A/(rad/s) (d i_y/dω with y_c on the table); times the torque factors that is up to {} rad/s of error per rad/s of the other axis' rate, i.e. up to {} rad/s at {} rad/s.\n", e4(cross.0), e4(cross.1), e4(cross.2), e4(cp.at_rate_max), sm.rate_max)?;
+        writeln!(w, "Measured on the same conditions: adding the other rate changes the networks' x-axis error by up to {} rad/s and the y-axis error by up to {} rad/s (both-at-once minus single-axis, per condition) — against an accuracy target of {:e} rad/s. Max |error| single-axis {} rad/s, both at once {} rad/s ({:.2}×): in this run {}.\n", e4(dx), e4(dy), eval.settings.accuracy.within, e4(s1.networks.pooled.max_abs), e4(b.networks.pooled.max_abs), cp.ratio, match cp.dominance {
+            Dominance::OwnError => "the networks' own (single-axis) error dominates the coupling",
+            Dominance::Coupling => "the coupling dominates the networks' own (single-axis) error",
+            Dominance::SameSize => "the coupling and the networks' own error are of the same size",
         })?;
     }
     Ok(())
@@ -834,10 +823,7 @@ fn section_mode_effect(w: &mut String, c: &Ctx<'_>) -> Result<()> {
 
 /// The ablation of the initial weights.
 fn section_ablation(w: &mut String, c: &Ctx<'_>) -> Result<()> {
-    let Ctx {
-        model, ablation, ..
-    } = *c;
-    let has_base = model.networks().iter().any(|n| !n.baseline.is_empty());
+    let Ctx { inp, ablation, .. } = *c;
     // Ablation.
     writeln!(
         w,
@@ -849,6 +835,9 @@ fn section_ablation(w: &mut String, c: &Ctx<'_>) -> Result<()> {
             "Not run (disabled in the configuration or `--no-ablation`).\n"
         )?,
         Some(a) => {
+            let Some(summary) = &inp.outcome.findings.ablation else {
+                return Ok(());
+            };
             writeln!(w, "Same campaign data, split and trainbr settings; only the initial weights differ: `ga` (the paper: GA best chromosome), `random` (Nguyen–Widrow, MATLAB's default), `memetic` (GA with a short trainbr run per chromosome). Seeds {:?}; rate errors single-axis on the evaluation's {} conditions. *Paper*: the GA is added \"to avoid local minima\"; it gives no comparison.\n", a.seeds, a.eval_conditions)?;
             writeln!(w, "Test MSE in each network's own mapping: of the residual target (target − baseline) for arms with the physics baseline, of the full target for `baseline none` (the paper's method), so the two kinds of rows are not comparable column by column; the rate errors are.\n")?;
             writeln!(w, "| init | seed | trainings per network | MSE of | test MSE δ_rex | test MSE δ_rey | test MSE k_tx | test MSE k_ty | max \\|rate error\\| (rad/s) | rms (rad/s) | within {:e} | estimated max (campaign only) | collapsed restarts | training time (s) |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|", a.within)?;
@@ -860,8 +849,11 @@ fn section_ablation(w: &mut String, c: &Ctx<'_>) -> Result<()> {
                     r.init,
                     r.seed,
                     r.restarts,
-                    if r.init.contains("baseline none")
-                        || (!has_base && !r.init.contains("baseline"))
+                    if summary
+                        .arms
+                        .iter()
+                        .find(|arm| arm.label == r.init)
+                        .is_some_and(|arm| arm.baseline == gyrowheel_gaann::Baseline::None)
                     {
                         "full target"
                     } else {
@@ -886,38 +878,69 @@ fn section_ablation(w: &mut String, c: &Ctx<'_>) -> Result<()> {
             }
             writeln!(w, "\nSpread over seeds (min / median / max; a median alone would hide a failed seed):\n")?;
             writeln!(w, "| init | max \\|rate error\\| (rad/s) | rms (rad/s) | within | median training time (s) |\n|---|---|---|---|---|")?;
-            for init in &a.inits {
-                let rs: Vec<_> = a.runs.iter().filter(|r| &r.init == init).collect();
-                let med = |f: &dyn Fn(&gyrowheel_studies::ablation::AblationRun) -> f64| {
-                    let mut v: Vec<f64> = rs.iter().map(|r| f(r)).collect();
-                    v.sort_by(f64::total_cmp);
-                    if v.is_empty() {
-                        f64::NAN
-                    } else if v.len() % 2 == 1 {
-                        v[v.len() / 2]
-                    } else {
-                        0.5 * (v[v.len() / 2 - 1] + v[v.len() / 2])
-                    }
-                };
-                let spread = |f: &dyn Fn(&gyrowheel_studies::ablation::AblationRun) -> f64,
-                              fmt: &dyn Fn(f64) -> String| {
-                    let r = gyrowheel_studies::montecarlo::Range3::of(rs.iter().map(|r| f(r)));
-                    format!("{} / {} / {}", fmt(r.min), fmt(r.median), fmt(r.max))
-                };
+            let spread = |r: &Range3, fmt: &dyn Fn(f64) -> String| {
+                format!("{} / {} / {}", fmt(r.min), fmt(r.median), fmt(r.max))
+            };
+            for arm in &summary.arms {
                 writeln!(
                     w,
                     "| {} | {} | {} | {} | {:.2} |",
-                    init,
-                    spread(&|r| r.max_abs_error, &e4),
-                    spread(&|r| r.rms_error, &e4),
-                    spread(&|r| r.fraction_within, &pct),
-                    med(&|r| r.train_seconds)
+                    arm.label,
+                    spread(&arm.max_abs_error, &e4),
+                    spread(&arm.rms_error, &e4),
+                    spread(&arm.fraction_within, &pct),
+                    arm.train_seconds_median
                 )?;
             }
             writeln!(w)?;
+            writeln!(w, "{}\n", ga_verdict(summary))?;
         }
     }
     Ok(())
+}
+
+/// The name of an initialization in a sentence.
+fn init_words(i: gyrowheel_gaann::Init) -> &'static str {
+    match i {
+        gyrowheel_gaann::Init::Ga => "GA",
+        gyrowheel_gaann::Init::Random => "random (Nguyen–Widrow)",
+        gyrowheel_gaann::Init::Memetic => "memetic",
+    }
+}
+
+/// "Does the GA help?" in words, from the ablation's verdicts.
+fn ga_verdict(s: &AblationSummary) -> String {
+    let mut v = Vec::new();
+    for g in &s.verdicts {
+        let (ga, o) = (&s.arms[g.ga], &s.arms[g.other]);
+        let (x, y) = (&ga.max_abs_error, &o.max_abs_error);
+        let sp = |r: &Range3| format!("{}–{} rad/s (median {})", e4(r.min), e4(r.max), e4(r.median));
+        let seeds = if ga.runs == o.runs {
+            format!("{} seeds each", ga.runs)
+        } else {
+            format!("{} and {} seeds", ga.runs, o.runs)
+        };
+        let other = init_words(o.init);
+        let answer = match g.finding {
+            GaFinding::BetterAtEverySeed => format!("**yes on this run**: the GA's worst seed is better than the best seed of {other} starts"),
+            GaFinding::WorseAtEverySeed => format!("**no on this run**: the GA's best seed is worse than the worst seed of {other} starts"),
+            GaFinding::Overlap { ga_median_lower } => format!(
+                "**not shown by this run**: the spreads overlap, and the median favours {}",
+                if ga_median_lower { "the GA".to_string() } else { format!("{other} starts") }
+            ),
+        };
+        v.push(format!(
+            "Does the GA help against {other} starts (`{}` against `{}`, {seeds})? The largest single-axis rate error is {} with the GA and {} with {other} starts: {answer}.",
+            ga.label, o.label, sp(x), sp(y)
+        ));
+    }
+    if v.is_empty() {
+        v.push("Does the GA help? No verdict: this ablation has no GA arm beside random or memetic starts of the same baseline and restarts.".into());
+    }
+    if !s.memetic_run {
+        v.push("Memetic starts were not run in this configuration (the ablation's `arms`).".into());
+    }
+    v.join(" ")
 }
 
 /// The files of the run.
@@ -959,22 +982,22 @@ fn departures(cfg: &Config, st: &std::collections::BTreeMap<String, String>) -> 
 /// The closed-loop campaign beside the steady one (reduced grid).
 /// What this run's configuration runs beyond the paper, at what size, and what it
 /// leaves out (the quick default leaves out the Monte Carlo).
-fn studies_run(cfg: &Config) -> String {
+fn studies_run(cfg: &Config, o: &Outcome) -> String {
     let mut v = Vec::new();
-    if cfg.ablation.enabled {
-        let n: usize = cfg.ablation.arms.iter().map(|a| a.seeds).sum();
+    if let Some((a, _)) = &o.ablation {
         v.push(format!(
-            "ablation: {} arms, {n} trainings",
-            cfg.ablation.arms.len()
+            "ablation: {} arms, {} trainings",
+            a.inits.len(),
+            a.runs.len()
         ));
     } else {
         v.push("ablation: not run".into());
     }
-    match &cfg.coupled {
-        Some((c, more)) => v.push(format!(
+    match (&cfg.coupled, &o.coupled) {
+        (Some((c, _)), Some(study)) => v.push(format!(
             "coupled: {} unit{}, {} conditions per cell{}",
-            1 + more.len(),
-            if more.is_empty() { "" } else { "s" },
+            study.units.len(),
+            if study.units.len() == 1 { "" } else { "s" },
             c.n_eval,
             if c.networks {
                 ""
@@ -982,7 +1005,7 @@ fn studies_run(cfg: &Config) -> String {
                 ", no networks of its own"
             }
         )),
-        None => v.push("coupled: not run".into()),
+        _ => v.push("coupled: not run".into()),
     }
     match &cfg.noise {
         Some(n) => v.push(format!(
@@ -1027,17 +1050,21 @@ fn ordinal(n: usize) -> String {
 fn closed_loop_section(
     w: &mut String,
     c: &gyrowheel_ratetable::MethodComparison,
+    f: &gyrowheel_studies::pipeline::ClosedLoopFinding,
     cs: &gyrowheel_ratetable::CampaignSettings,
 ) -> Result<()> {
-    let (dd, dk) = (1e-8, 1e-7);
+    let (dd, dk) = (
+        gyrowheel_studies::pipeline::CLOSED_LOOP_MAX_DELTA,
+        gyrowheel_studies::pipeline::CLOSED_LOOP_MAX_REL_K,
+    );
     writeln!(
         w,
         "## The closed-loop campaign beside the steady method
 "
     )?;
-    writeln!(w, "The campaign above uses the steady method: the exact periodic steady state of the ideal rebalance loop (model.md §6). The closed-loop method simulates the table test as a lab runs it: the spin-rate and rebalance loops, the sensors and the 3-body dynamics integrated by RK4 at {} steps per spin period, each test settling from the previous rate's state and averaging whole spin periods. Here both run on {} conditions of the grid (every n-th), with the same table rates, and the Eq. (20) fits are compared: largest |Δδ| = {} rad/s (acceptance ≤ {:e}), largest relative |Δk| = {} (≤ {:e}), largest |Δi| over every test {} A: **{}**.\n", cs.closed_loop.steps_per_period, c.points.len(), e4(c.max_abs_delta), dd, e4(c.max_rel_k), dk, e4(c.max_abs_current), if c.max_abs_delta <= dd && c.max_rel_k <= dk { "the two methods agree" } else { "the methods differ beyond the acceptance" })?;
+    writeln!(w, "The campaign above uses the steady method: the exact periodic steady state of the ideal rebalance loop (model.md §6). The closed-loop method simulates the table test as a lab runs it: the spin-rate and rebalance loops, the sensors and the 3-body dynamics integrated by RK4 at {} steps per spin period, each test settling from the previous rate's state and averaging whole spin periods. Here both run on {} conditions of the grid (every n-th), with the same table rates, and the Eq. (20) fits are compared: largest |Δδ| = {} rad/s (acceptance ≤ {:e}), largest relative |Δk| = {} (≤ {:e}), largest |Δi| over every test {} A: **{}**.\n", cs.closed_loop.steps_per_period, c.points.len(), e4(c.max_abs_delta), dd, e4(c.max_rel_k), dk, e4(c.max_abs_current), if f.agree { "the two methods agree" } else { "the methods differ beyond the acceptance" })?;
     writeln!(w, "| φx (°) | φy (°) | ωs (rad/s) | δ_rex steady (rad/s) | Δδ_rex closed − steady | δ_rey steady | Δδ_rey | k_tx steady ((rad/s)/A) | Δk_tx / k_tx | k_ty steady | Δk_ty / k_ty |\n|---|---|---|---|---|---|---|---|---|---|---|")?;
-    for ((p, a), b) in c.points.iter().zip(&c.closed_loop).zip(&c.steady) {
+    for ((p, d), b) in c.points.iter().zip(&f.differences).zip(&c.steady) {
         writeln!(
             w,
             "| {:.3} | {:.3} | {:.2} | {} | {:.2e} | {} | {:.2e} | {} | {:.2e} | {} | {:.2e} |",
@@ -1045,13 +1072,13 @@ fn closed_loop_section(
             p.phi_y.to_degrees(),
             p.omega_s,
             e4(b.delta_rex),
-            a.delta_rex - b.delta_rex,
+            d[0],
             e4(b.delta_rey),
-            a.delta_rey - b.delta_rey,
+            d[1],
             e4(b.k_tx),
-            (a.k_tx - b.k_tx) / b.k_tx,
+            d[2],
             e4(b.k_ty),
-            (a.k_ty - b.k_ty) / b.k_ty
+            d[3]
         )?;
     }
     writeln!(w)?;
@@ -1059,37 +1086,23 @@ fn closed_loop_section(
 }
 
 /// The headline numbers, each from the files of the run.
-fn summary(
-    w: &mut String,
-    cfg: &Config,
-    model: &PaperModel,
-    eval: &EvalReport,
-    ablation: Option<&Ablation>,
-) -> Result<()> {
+fn summary(w: &mut String, c: &Ctx<'_>) -> Result<()> {
+    let Ctx {
+        inp,
+        cfg,
+        model,
+        eval,
+        ablation,
+    } = *c;
     writeln!(w, "## Summary\n")?;
+    let f = &inp.outcome.findings;
     // First what the paper's own method reaches here, against its claim.
     // The paper's method as printed: the first `ga, baseline none` arm (with the
     // training's restarts, or one start per network).
-    if let Some(a) = ablation {
-        let paper_label = a
-            .inits
-            .iter()
-            .find(|l| l.starts_with("ga, baseline none"))
-            .cloned()
-            .unwrap_or_default();
-        let runs: Vec<_> = a.runs.iter().filter(|r| r.init == paper_label).collect();
-        if !runs.is_empty() {
-            let lo_hi = |f: &dyn Fn(&gyrowheel_studies::ablation::AblationRun) -> f64| {
-                let v: Vec<f64> = runs.iter().map(|r| f(r)).collect();
-                (
-                    v.iter().cloned().fold(f64::INFINITY, f64::min),
-                    v.iter().cloned().fold(f64::NEG_INFINITY, f64::max),
-                )
-            };
-            let (w0, w1) = lo_hi(&|r| r.fraction_within);
-            let (m0, m1) = lo_hi(&|r| r.max_abs_error);
-            let reached = m1 <= 2.0 * 1e-6;
-            let restarts = runs[0].restarts.max(1);
+    if let (Some(sum), Some(_)) = (&f.ablation, ablation) {
+        if let Some((k, reached)) = sum.paper_arm {
+            let arm = &sum.arms[k];
+            let restarts = arm.restarts;
             let how = if restarts == 1 {
                 "one training per network, as the paper trains".to_string()
             } else {
@@ -1101,31 +1114,29 @@ fn summary(
                     }
                 )
             };
-            writeln!(w, "- **The paper's method as printed** (GA + trainbr with Tables 3–4, the networks learning δ and k directly; {how}), {} training seeds on this run's campaign: {}–{} of single-axis errors within {:e} rad/s, worst error {}–{} rad/s over {} random conditions, against the paper's claim of about 1e-6 rad/s: **{}**.{}", runs.len(), pct(w0), pct(w1), eval.settings.accuracy.within, e4(m0), e4(m1), eval.settings.n, if reached { "reached" } else { "not reached here" }, if restarts == 1 { " With restarts (the full configuration) it does better but still misses (docs/gaann.md)." } else { " Trained once (one start per network) it does worse (the ablation below and docs/gaann.md)." })?;
+            let (w0, w1) = (arm.fraction_within.min, arm.fraction_within.max);
+            let (m0, m1) = (arm.max_abs_error.min, arm.max_abs_error.max);
+            writeln!(w, "- **The paper's method as printed** (GA + trainbr with Tables 3–4, the networks learning δ and k directly; {how}), {} training seeds on this run's campaign: {}–{} of single-axis errors within {:e} rad/s, worst error {}–{} rad/s over {} random conditions, against the paper's claim of about 1e-6 rad/s: **{}**.{}", arm.runs, pct(w0), pct(w1), eval.settings.accuracy.within, e4(m0), e4(m1), eval.settings.n, if reached { "reached" } else { "not reached here" }, if restarts == 1 { " With restarts (the full configuration) it does better but still misses (docs/gaann.md)." } else { " Trained once (one start per network) it does worse (the ablation below and docs/gaann.md)." })?;
         }
+        writeln!(w, "- {}", ga_verdict(sum))?;
     }
     if let Some(a) = &eval.acceptance {
         writeln!(w, "- **What the default adds** ({}): single-axis, {} random conditions: {} within {:e} rad/s, max {} rad/s — the acceptance asks ≥ {} within and none above {:e} rad/s: **{}** (*paper*: about 1e-6 rad/s).", departures(cfg, &model.settings).join(", "), eval.settings.n, pct(a.fraction_within), a.within, e4(a.max_abs_error), pct(a.required_fraction), a.limit, if a.pass { "pass" } else { "fail" })?;
-        if let Some(acc) = &model.accuracy {
-            writeln!(w, "- **Accuracy estimate from the campaign alone** (what a user without truth gets, docs/gaann.md): max {} rad/s, p95 {} rad/s, against the true max {} rad/s on the random conditions (ratio {:.2}).", e4(acc.max), e4(acc.p95), e4(a.max_abs_error), acc.max / a.max_abs_error)?;
+        if let (Some(acc), Some(ratio)) = (&model.accuracy, f.accuracy_ratio) {
+            writeln!(w, "- **Accuracy estimate from the campaign alone** (what a user without truth gets, docs/gaann.md): max {} rad/s, p95 {} rad/s, against the true max {} rad/s on the random conditions (ratio {:.2}).", e4(acc.max), e4(acc.p95), e4(a.max_abs_error), ratio)?;
         }
     }
-    let nets = model.networks();
-    let collapsed: usize = nets.iter().map(|n| n.training.collapsed_restarts).sum();
-    let kept_bad = nets.iter().filter(|n| n.training.collapsed).count();
-    let abl_bad = ablation
-        .map(|a| a.runs.iter().filter(|r| r.collapsed_kept).count())
-        .unwrap_or(0);
-    let abl_collapsed: usize = ablation
-        .map(|a| a.runs.iter().map(|r| r.collapsed_restarts).sum())
-        .unwrap_or(0);
-    writeln!(w, "- Training health: {collapsed} of {} restarts of the model's networks collapsed (detected, not kept){}; in the ablation {abl_collapsed} restarts collapsed and {abl_bad} runs kept a collapsed network.", nets.len() * cfg.train.restarts.max(1), if kept_bad > 0 { format!(", **{kept_bad} kept networks are collapsed (every restart failed)**") } else { ", every kept network healthy".into() })?;
-    let beats: Vec<String> = eval
-        .sweeps
-        .panels
+    let h = &f.health;
+    let (abl_collapsed, abl_bad) = f
+        .ablation
+        .as_ref()
+        .map_or((0, 0), |a| (a.collapsed_restarts, a.collapsed_kept_runs));
+    writeln!(w, "- Training health: {} of {} restarts of the model's networks collapsed (detected, not kept){}; in the ablation {abl_collapsed} restarts collapsed and {abl_bad} runs kept a collapsed network.", h.collapsed, h.restarts, if h.kept_collapsed > 0 { format!(", **{} kept networks are collapsed (every restart failed)**", h.kept_collapsed) } else { ", every kept network healthy".into() })?;
+    let beats: Vec<String> = f
+        .eq14_beats
         .iter()
-        .filter(|p| p.eq14_max_abs < p.networks_max_abs)
-        .map(|p| {
+        .map(|&k| {
+            let p = &eval.sweeps.panels[k];
             format!(
                 "{} (Eq. 14 {} against the networks' {})",
                 p.title,
@@ -1137,58 +1148,19 @@ fn summary(
     if !beats.is_empty() {
         writeln!(w, "- Where Eq. (14) beats the networks: {} — along a tilt axis the rate about that same axis is read almost exactly by the linearized model, while the networks carry their interpolation error everywhere (Figs. 3/10 on log axes: `figures/fig3_10_log_overlay.png`).", beats.join("; "))?;
     }
-    let mut agree = Vec::new();
-    let mut differ = Vec::new();
-    for (label, p05, p4) in PAPER_TABLE2 {
-        for r in eval.table2.rows.iter().filter(|r| r.label == label) {
-            let paper = if (r.tilt_deg - 0.5).abs() < 1e-9 {
-                p05
-            } else if (r.tilt_deg - 4.0).abs() < 1e-9 {
-                p4
-            } else {
-                continue;
-            };
-            let unit = 10f64.powi(paper.abs().log10().floor() as i32 - 3);
-            let d = (r.x.error.max(r.y.error) - paper) / unit;
-            let item = format!("{label} at {}° ({:+.2})", r.tilt_deg, d);
-            if d.abs() <= 1.0 {
-                agree.push(item);
-            } else {
-                differ.push(item);
-            }
-        }
-    }
-    let c_agree = PAPER_TABLE2
-        .iter()
-        .flat_map(|(label, p05, p4)| {
-            eval.table2
-                .rows
-                .iter()
-                .filter(move |r| r.label == *label)
-                .filter_map(move |r| {
-                    let paper = if (r.tilt_deg - 0.5).abs() < 1e-9 {
-                        *p05
-                    } else if (r.tilt_deg - 4.0).abs() < 1e-9 {
-                        *p4
-                    } else {
-                        return None;
-                    };
-                    let unit = 10f64.powi(paper.abs().log10().floor() as i32 - 3);
-                    Some(
-                        ((r.x_spring_design_h.max(r.y_spring_design_h) - paper) / unit).abs()
-                            <= 1.0,
-                    )
-                })
-        })
-        .collect::<Vec<bool>>();
-    writeln!(w, "- Table 2 (Eq. 14, ±10 % parameter errors), reading A: within one unit of the paper's last printed digit: {}; different: {}. Reading C (the spring term over the design h_s) matches {} of the {} printed cells (section Table 2 says which reading the physics supports).", if agree.is_empty() { "none".into() } else { agree.join(", ") }, if differ.is_empty() { "none".into() } else { differ.join(", ") }, c_agree.iter().filter(|b| **b).count(), c_agree.len())?;
-    let eq14_4 = eval
-        .sweeps
-        .panels
-        .iter()
-        .map(|p| p.eq14_max_abs)
-        .fold(0.0, f64::max);
-    writeln!(w, "- Fig. 3: Eq. (14)'s error reaches {} rad/s at {:.1}° (*paper*: up to about 1e-2 rad/s at 4°).", e4(eq14_4), eval.sweeps.tilt_deg.last().copied().unwrap_or(0.0))?;
+    let t2 = &f.table2;
+    let cells = |agree: bool| -> Vec<String> {
+        t2.a_cells(agree)
+            .map(|c| {
+                let r = &eval.table2.rows[c.row];
+                format!("{} at {}° ({})", r.label, r.tilt_deg, digits(c.a_digits.unwrap_or(f64::NAN)))
+            })
+            .collect()
+    };
+    let (agree, differ) = (cells(true), cells(false));
+    let (c_matched, c_printed) = t2.c_matches();
+    writeln!(w, "- Table 2 (Eq. 14, ±10 % parameter errors), reading A: within one unit of the paper's last printed digit: {}; different: {}. Reading C (the spring term over the design h_s) matches {} of the {} printed cells (section Table 2 says which reading the physics supports).", if agree.is_empty() { "none".into() } else { agree.join(", ") }, if differ.is_empty() { "none".into() } else { differ.join(", ") }, c_matched, c_printed)?;
+    writeln!(w, "- Fig. 3: Eq. (14)'s error reaches {} rad/s at {:.1}° (*paper*: up to about 1e-2 rad/s at 4°).", e4(f.sweep_max.0), eval.sweeps.tilt_deg.last().copied().unwrap_or(0.0))?;
     let t5: Vec<String> = model
         .networks()
         .iter()
@@ -1203,13 +1175,17 @@ fn summary(
         })
         .collect();
     writeln!(w, "- Table 5, test MSE (mapped): {}.", t5.join(", "))?;
-    if let Some(b) = eval.mode("both-at-once") {
+    if let Some(b) = &f.both_rates {
+        let beside = match (b.eq18_exact_max, b.coupled_max) {
+            (Some(floor), Some(coupled)) => format!(" This is the floor of the networks' model form, not of the training: Eq. (18) with k and δ fitted exactly at each condition errs up to {floor:.2e} rad/s with both rates (the coupled study's quadrant cells); the coupled estimator, whose model answers to both rates in both currents, reads them to {coupled:.2e} rad/s max on the same cells (section \"both rates at once, over the whole disc\" below)."),
+            _ => " The coupled estimator, whose model answers to both rates in both currents, is the one for both rates (`cargo xtask coupled`; not run here).".to_string(),
+        };
         writeln!(
             w,
-            "- Both rates at once: {} within {:e} rad/s, max {} rad/s.",
-            pct(b.networks.pooled.frac_within),
+            "- Both rates at once, the paper's networks (Eq. 28 reads each rate as if it acted alone): {} within {:e} rad/s, max {} rad/s.{beside}",
+            pct(b.networks.frac_within),
             eval.settings.accuracy.within,
-            e4(b.networks.pooled.max_abs)
+            e4(b.networks.max_abs)
         )?;
     }
     let dep = departures(cfg, &model.settings);

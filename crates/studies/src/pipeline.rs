@@ -308,7 +308,19 @@ pub fn run(cfg: &Config, progress: &dyn Progress) -> Result<Outcome> {
         }
         None => None,
     };
-    let findings = Findings::of(&est, &data, &training, &evaluation, &campaign);
+    let findings = Findings::of(
+        cfg,
+        &est,
+        &OutcomeParts {
+            data: &data,
+            training: &training,
+            evaluation: &evaluation,
+            campaign: &campaign,
+            ablation: ablation.as_ref().map(|a| &a.0),
+            coupled: coupled.as_ref(),
+            closed_loop: closed_loop.as_ref(),
+        },
+    );
     Ok(Outcome {
         findings,
         campaign,
@@ -346,6 +358,112 @@ pub struct Findings {
     /// Max |error(both at once) − error(single-axis)| of the networks per axis (x, y)
     /// over the conditions, rad/s (`None` unless both modes ran).
     pub mode_effect: Option<(f64, f64)>,
+    /// What adding the other rate does, against the networks' own error (`None`
+    /// unless both modes ran).
+    pub coupling: Option<CouplingFinding>,
+    /// Both rates at once: the networks' error beside the coupled estimator's (`None`
+    /// unless the both-at-once mode ran).
+    pub both_rates: Option<BothRates>,
+    /// Our Table 2 against the paper's printed cells.
+    pub table2: crate::table2::Table2Comparison,
+    /// The panels of Figs. 3/10 (indices) where Eq. (14)'s largest error is below the
+    /// networks'.
+    pub eq14_beats: Vec<usize>,
+    /// The largest |error| over every panel of Figs. 3/10: (Eq. 14, the networks),
+    /// rad/s.
+    pub sweep_max: (f64, f64),
+    /// The restarts of the model's networks and of the ablation.
+    pub health: TrainingHealth,
+    /// The accuracy estimate from the campaign alone over the true largest
+    /// single-axis error (`None` without either).
+    pub accuracy_ratio: Option<f64>,
+    /// The closed-loop campaign against the steady one (`None` unless it ran).
+    pub closed_loop: Option<ClosedLoopFinding>,
+    /// The ablation over its seeds and the GA's verdict (`None` unless it ran).
+    pub ablation: Option<crate::ablation::AblationSummary>,
+}
+
+/// The coupling of the two rates against the networks' own (single-axis) error.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CouplingFinding {
+    /// Max |error| both at once over max |error| single-axis (the networks').
+    pub ratio: f64,
+    pub dominance: Dominance,
+    /// The cross-coupling's rate error per rate ([`CrossCoupling::max_rate_per_rate`])
+    /// at the evaluation's largest rate, rad/s.
+    pub at_rate_max: f64,
+}
+
+/// Which of two errors is the larger, with a factor 2 of margin.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Dominance {
+    /// The networks' own error is more than twice the coupling's.
+    OwnError,
+    /// The coupling is more than twice the networks' own error.
+    Coupling,
+    /// Within a factor 2 of each other.
+    SameSize,
+}
+
+/// Both rates at once: the paper's networks beside the coupled estimator.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BothRates {
+    /// The networks' errors with both rates applied (pooled over the axes), on the
+    /// evaluation's conditions: their floor in this mode.
+    pub networks: crate::Stats,
+    /// The coupled study on the pipeline's unit, quadrant, both rates (`None` unless
+    /// it ran): Eq. (18) with exact k, δ (the floor of the paper's model form) and the
+    /// coupled estimator, max |error|, rad/s.
+    pub eq18_exact_max: Option<f64>,
+    pub coupled_max: Option<f64>,
+}
+
+/// The restarts of the model's networks and of the ablation's runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct TrainingHealth {
+    /// Restarts of the model's networks diagnosed collapsed (never kept while a
+    /// healthy one exists), of `restarts` (the networks × the restarts setting).
+    pub collapsed: usize,
+    pub restarts: usize,
+    /// Kept networks that are collapsed (every restart failed).
+    pub kept_collapsed: usize,
+}
+
+/// Acceptance of the closed-loop campaign against the steady one: |Δδ| in rad/s.
+pub const CLOSED_LOOP_MAX_DELTA: f64 = 1e-8;
+/// Acceptance of the closed-loop campaign against the steady one: relative |Δk|.
+pub const CLOSED_LOOP_MAX_REL_K: f64 = 1e-7;
+
+/// The closed-loop campaign's fits against the steady method's.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ClosedLoopFinding {
+    /// Within [`CLOSED_LOOP_MAX_DELTA`] and [`CLOSED_LOOP_MAX_REL_K`].
+    pub agree: bool,
+    /// Per condition: closed − steady of δ_rex and δ_rey (rad/s), and of k_tx and
+    /// k_ty relative to the steady value.
+    pub differences: Vec<[f64; 4]>,
+}
+
+impl ClosedLoopFinding {
+    /// The comparison's verdict and differences.
+    pub fn of(c: &MethodComparison) -> ClosedLoopFinding {
+        ClosedLoopFinding {
+            agree: c.max_abs_delta <= CLOSED_LOOP_MAX_DELTA && c.max_rel_k <= CLOSED_LOOP_MAX_REL_K,
+            differences: c
+                .closed_loop
+                .iter()
+                .zip(&c.steady)
+                .map(|(a, b)| {
+                    [
+                        a.delta_rex - b.delta_rex,
+                        a.delta_rey - b.delta_rey,
+                        (a.k_tx - b.k_tx) / b.k_tx,
+                        (a.k_ty - b.k_ty) / b.k_ty,
+                    ]
+                })
+                .collect(),
+        }
+    }
 }
 
 /// The campaign's cross-axis slopes and the rate error per unit off-axis rate they
@@ -384,13 +502,14 @@ pub struct ErrorBin {
 
 impl Findings {
     /// The findings of a run.
-    pub fn of(
-        est: &PaperEstimator,
-        data: &CampaignData,
-        training: &PaperTraining,
-        evaluation: &Evaluation,
-        campaign: &CampaignResult,
-    ) -> Findings {
+    pub fn of(cfg: &Config, est: &PaperEstimator, o: &OutcomeParts<'_>) -> Findings {
+        let OutcomeParts {
+            data,
+            training,
+            evaluation,
+            campaign,
+            ..
+        } = *o;
         let outputs: Vec<[f64; 4]> = (0..data.n_rows())
             .map(|i| {
                 let c = est.coefficients([data.phi_x[i], data.phi_y[i], data.omega_s[i]]);
@@ -409,14 +528,87 @@ impl Findings {
                 [r(&split.train), r(&split.validation), r(&split.test)]
             })
             .collect();
+        let report = &evaluation.report;
+        let cross = cross_coupling(&campaign.fits);
+        let mode_effect = mode_effect(evaluation);
+        let coupling = match (
+            report.mode("single-axis"),
+            report.mode("both-at-once"),
+            mode_effect,
+        ) {
+            (Some(s1), Some(b), Some((dx, dy))) => {
+                let (m, c) = (s1.networks.pooled.max_abs, dx.max(dy));
+                Some(CouplingFinding {
+                    at_rate_max: cross.max_rate_per_rate * report.sampling.rate_max,
+                    ratio: b.networks.pooled.max_abs / m,
+                    dominance: if c < 0.5 * m {
+                        Dominance::OwnError
+                    } else if c > 2.0 * m {
+                        Dominance::Coupling
+                    } else {
+                        Dominance::SameSize
+                    },
+                })
+            }
+            _ => None,
+        };
+        let coupled_cell = o.coupled.and_then(|c| {
+            c.cells
+                .iter()
+                .find(|k| k.unit == cfg.unit.name && k.sector == "quadrant" && k.mode == "both")
+        });
+        let both_rates = report.mode("both-at-once").map(|b| BothRates {
+            networks: b.networks.pooled,
+            eq18_exact_max: coupled_cell.map(|k| k.eq18_exact.max_abs),
+            coupled_max: coupled_cell.map(|k| k.coupled.max_abs),
+        });
+        let panels = &report.sweeps.panels;
+        let nets = training.model.networks();
+        let health = TrainingHealth {
+            collapsed: nets.iter().map(|n| n.training.collapsed_restarts).sum(),
+            restarts: nets.len() * cfg.train.restarts.max(1),
+            kept_collapsed: nets.iter().filter(|n| n.training.collapsed).count(),
+        };
+        let accuracy_ratio = match (&training.model.accuracy, &report.acceptance) {
+            (Some(acc), Some(a)) => Some(acc.max / a.max_abs_error),
+            _ => None,
+        };
         Findings {
             outputs,
             full_target_r,
-            cross: cross_coupling(&campaign.fits),
-            where_errors: where_errors(evaluation, data, &evaluation.report.settings.accuracy),
-            mode_effect: mode_effect(evaluation),
+            cross,
+            where_errors: where_errors(evaluation, data, &report.settings.accuracy),
+            mode_effect,
+            coupling,
+            both_rates,
+            table2: crate::table2::Table2Comparison::of(&report.table2),
+            eq14_beats: (0..panels.len())
+                .filter(|&k| panels[k].eq14_max_abs < panels[k].networks_max_abs)
+                .collect(),
+            sweep_max: (
+                panels.iter().map(|p| p.eq14_max_abs).fold(0.0, f64::max),
+                panels.iter().map(|p| p.networks_max_abs).fold(0.0, f64::max),
+            ),
+            health,
+            accuracy_ratio,
+            closed_loop: o.closed_loop.map(ClosedLoopFinding::of),
+            ablation: o.ablation.map(|a| {
+                crate::ablation::AblationSummary::of(a, &cfg.ablation, &cfg.train)
+            }),
         }
     }
+}
+
+/// The parts of an [`Outcome`] the [`Findings`] read.
+#[derive(Clone, Copy)]
+pub struct OutcomeParts<'a> {
+    pub data: &'a CampaignData,
+    pub training: &'a PaperTraining,
+    pub evaluation: &'a Evaluation,
+    pub campaign: &'a CampaignResult,
+    pub ablation: Option<&'a Ablation>,
+    pub coupled: Option<&'a CoupledStudy>,
+    pub closed_loop: Option<&'a MethodComparison>,
 }
 
 /// Max |cross slopes| of the campaign and the rate error per unit off-axis rate they

@@ -125,6 +125,42 @@ pub fn spread(stats: &[Stats], f: impl Fn(&Stats) -> f64) -> (f64, f64) {
         })
 }
 
+/// The median of the values: the middle one, or the mean of the middle two for an
+/// even count (NaN for none).
+pub fn median(v: impl IntoIterator<Item = f64>) -> f64 {
+    let mut a: Vec<f64> = v.into_iter().collect();
+    a.sort_by(f64::total_cmp);
+    let n = a.len();
+    if n == 0 {
+        f64::NAN
+    } else if n % 2 == 1 {
+        a[n / 2]
+    } else {
+        0.5 * (a[n / 2 - 1] + a[n / 2])
+    }
+}
+
+/// Min, median and max of a number over several results (units, seeds).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Range3 {
+    pub min: f64,
+    pub median: f64,
+    pub max: f64,
+}
+
+impl Range3 {
+    /// The min, nearest-rank median and max of the values.
+    pub fn of(v: impl Iterator<Item = f64>) -> Range3 {
+        let mut a: Vec<f64> = v.collect();
+        a.sort_by(f64::total_cmp);
+        Range3 {
+            min: a.first().copied().unwrap_or(f64::NAN),
+            median: quantile(&a, 0.5),
+            max: a.last().copied().unwrap_or(f64::NAN),
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

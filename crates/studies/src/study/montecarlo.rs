@@ -160,26 +160,8 @@ pub struct UnitResult {
     pub seconds: f64,
 }
 
-/// Across units: min, median and max of a per-unit number.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct Range3 {
-    pub min: f64,
-    pub median: f64,
-    pub max: f64,
-}
-
-impl Range3 {
-    /// The min, nearest-rank median and max of the values.
-    pub fn of(v: impl Iterator<Item = f64>) -> Range3 {
-        let mut a: Vec<f64> = v.collect();
-        a.sort_by(f64::total_cmp);
-        Range3 {
-            min: a.first().copied().unwrap_or(f64::NAN),
-            median: crate::kit::stats::quantile(&a, 0.5),
-            max: a.last().copied().unwrap_or(f64::NAN),
-        }
-    }
-}
+/// Across units: min, median and max of a per-unit number (the kit's).
+pub use crate::kit::stats::Range3;
 
 /// The Monte Carlo.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -6,6 +6,7 @@
 use super::{evaluate, EvalSettings, Evaluation, Inputs as EvalInputs, ModeSel};
 use crate::error::{ensure_setting, Context as _, Result};
 use crate::kit::progress::{Progress, Silent};
+use crate::kit::stats::{median, Range3};
 use gyrowheel_dynamics::Unit;
 use gyrowheel_estimator::model::{PaperModel, SplitValues};
 use gyrowheel_gaann::{train_paper_model_full, CampaignData, Init, TrainSettings};
@@ -311,9 +312,219 @@ pub fn ablation(
     ))
 }
 
+/// The worst error the paper claims to reach, with the factor the acceptance allows:
+/// the paper's method "reaches" its claim on this run when every seed's largest
+/// single-axis error is at most this, rad/s.
+pub const PAPER_CLAIM_LIMIT: f64 = 2.0 * 1e-6;
+
+/// One arm of the ablation over its seeds.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ArmSpread {
+    /// The arm's label (as in `ablation.json`'s `inits`).
+    pub label: String,
+    pub init: Init,
+    /// The arm's baseline (the training settings' unless the arm sets one).
+    pub baseline: gyrowheel_gaann::Baseline,
+    /// Trainings per network of the first run (at least 1).
+    pub restarts: usize,
+    /// The runs (seeds) of the arm.
+    pub runs: usize,
+    /// Over the seeds: the largest single-axis rate error, the RMS and the fraction
+    /// within the accuracy (min, nearest-rank median, max).
+    pub max_abs_error: Range3,
+    pub rms_error: Range3,
+    pub fraction_within: Range3,
+    /// The median training time over the seeds (mean of the middle two), s.
+    pub train_seconds_median: f64,
+}
+
+/// How the GA's starts compare with another initialization's of the same baseline and
+/// restarts, on the largest single-axis rate error over the seeds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum GaFinding {
+    /// The GA's worst seed is better than the other's best: the GA helps.
+    BetterAtEverySeed,
+    /// The GA's best seed is worse than the other's worst: the GA hurts.
+    WorseAtEverySeed,
+    /// The spreads overlap: no clear difference at this number of seeds;
+    /// `ga_median_lower` says which way the medians lean.
+    Overlap { ga_median_lower: bool },
+}
+
+/// The answer to "does the GA help?" for one pair of arms.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GaVerdict {
+    /// Index of the GA arm in [`AblationSummary::arms`].
+    pub ga: usize,
+    /// Index of the other arm (random or memetic starts).
+    pub other: usize,
+    pub finding: GaFinding,
+}
+
+/// What the ablation found: the spread of every arm over its seeds, the paper's method
+/// as printed against its claim, and the GA against the other starts.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AblationSummary {
+    pub arms: Vec<ArmSpread>,
+    /// The first arm that trains the paper's method as printed (GA, no baseline, when
+    /// the training settings have one), and whether every one of its seeds reached
+    /// [`PAPER_CLAIM_LIMIT`].
+    pub paper_arm: Option<(usize, bool)>,
+    /// Every GA arm against every random or memetic arm of the same baseline and
+    /// restarts, in arm order.
+    pub verdicts: Vec<GaVerdict>,
+    /// Whether an arm with memetic starts ran.
+    pub memetic_run: bool,
+    /// Restarts diagnosed collapsed over every run, and the runs that kept a collapsed
+    /// network.
+    pub collapsed_restarts: usize,
+    pub collapsed_kept_runs: usize,
+}
+
+impl AblationSummary {
+    /// The summary of `a`, run with the settings `s` on the training settings `base`.
+    pub fn of(a: &Ablation, s: &AblationSettings, base: &TrainSettings) -> AblationSummary {
+        let arms: Vec<ArmSpread> = a
+            .inits
+            .iter()
+            .zip(&s.arms)
+            .map(|(label, arm)| {
+                let rs: Vec<&AblationRun> = a.runs.iter().filter(|r| &r.init == label).collect();
+                ArmSpread {
+                    label: label.clone(),
+                    init: arm.init,
+                    baseline: arm.baseline.unwrap_or(base.baseline),
+                    restarts: rs.first().map_or(1, |r| r.restarts.max(1)),
+                    runs: rs.len(),
+                    max_abs_error: Range3::of(rs.iter().map(|r| r.max_abs_error)),
+                    rms_error: Range3::of(rs.iter().map(|r| r.rms_error)),
+                    fraction_within: Range3::of(rs.iter().map(|r| r.fraction_within)),
+                    train_seconds_median: median(rs.iter().map(|r| r.train_seconds)),
+                }
+            })
+            .collect();
+        let paper_arm = s
+            .arms
+            .iter()
+            .position(|arm| {
+                arm.init == Init::Ga
+                    && arm.baseline == Some(gyrowheel_gaann::Baseline::None)
+                    && base.baseline != gyrowheel_gaann::Baseline::None
+            })
+            .filter(|&k| arms.get(k).is_some_and(|a| a.runs > 0))
+            .map(|k| (k, arms[k].max_abs_error.max <= PAPER_CLAIM_LIMIT));
+        let mut verdicts = Vec::new();
+        for (g, ga) in arms.iter().enumerate().filter(|(_, a)| a.init == Init::Ga) {
+            for (o, other) in arms.iter().enumerate() {
+                if other.init == Init::Ga
+                    || other.baseline != ga.baseline
+                    || other.restarts != ga.restarts
+                    || ga.runs == 0
+                    || other.runs == 0
+                {
+                    continue;
+                }
+                let (x, y) = (ga.max_abs_error, other.max_abs_error);
+                let finding = if x.max < y.min {
+                    GaFinding::BetterAtEverySeed
+                } else if x.min > y.max {
+                    GaFinding::WorseAtEverySeed
+                } else {
+                    GaFinding::Overlap {
+                        ga_median_lower: x.median < y.median,
+                    }
+                };
+                verdicts.push(GaVerdict {
+                    ga: g,
+                    other: o,
+                    finding,
+                });
+            }
+        }
+        AblationSummary {
+            memetic_run: arms.iter().any(|a| a.init == Init::Memetic && a.runs > 0),
+            arms,
+            paper_arm,
+            verdicts,
+            collapsed_restarts: a.runs.iter().map(|r| r.collapsed_restarts).sum(),
+            collapsed_kept_runs: a.runs.iter().filter(|r| r.collapsed_kept).count(),
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn run(init: &str, seed: u64, max: f64) -> AblationRun {
+        AblationRun {
+            init: init.into(),
+            seed,
+            restarts: 1,
+            train_seconds: seed as f64,
+            mse_mapped: vec![],
+            epochs_run: vec![],
+            fraction_within: 0.5,
+            max_abs_error: max,
+            rms_error: max / 4.0,
+            collapsed_restarts: 0,
+            collapsed_kept: false,
+            estimated_max: None,
+            model: String::new(),
+            eval: String::new(),
+        }
+    }
+
+    #[test]
+    fn the_summary_gives_the_spread_and_the_ga_verdict() {
+        let base = TrainSettings {
+            baseline: gyrowheel_gaann::Baseline::Physics,
+            ..TrainSettings::default()
+        };
+        let arm = |init| AblationArm {
+            init,
+            seeds: 2,
+            baseline: Some(gyrowheel_gaann::Baseline::None),
+            restarts: Some(1),
+        };
+        let s = AblationSettings {
+            enabled: true,
+            arms: vec![arm(Init::Ga), arm(Init::Random)],
+        };
+        let (g, r) = (s.arms[0].label(&base), s.arms[1].label(&base));
+        let mk = |ga: [f64; 2], rnd: [f64; 2]| Ablation {
+            inits: vec![g.clone(), r.clone()],
+            seeds: vec![1, 2],
+            eval_conditions: 10,
+            within: 1e-6,
+            runs: vec![
+                run(&g, 1, ga[0]),
+                run(&g, 2, ga[1]),
+                run(&r, 1, rnd[0]),
+                run(&r, 2, rnd[1]),
+            ],
+        };
+        let sum = AblationSummary::of(&mk([1e-6, 3e-6], [4e-6, 5e-6]), &s, &base);
+        assert_eq!(sum.arms[0].max_abs_error.min, 1e-6);
+        assert_eq!(sum.arms[0].max_abs_error.max, 3e-6);
+        // the mean of the two middle training times
+        assert_eq!(sum.arms[0].train_seconds_median, 1.5);
+        assert_eq!(sum.paper_arm, Some((0, false)));
+        assert!(!sum.memetic_run);
+        assert_eq!(sum.verdicts.len(), 1);
+        assert_eq!(sum.verdicts[0].finding, GaFinding::BetterAtEverySeed);
+        let sum = AblationSummary::of(&mk([6e-6, 7e-6], [4e-6, 5e-6]), &s, &base);
+        assert_eq!(sum.verdicts[0].finding, GaFinding::WorseAtEverySeed);
+        let sum = AblationSummary::of(&mk([1e-6, 7e-6], [4e-6, 5e-6]), &s, &base);
+        assert_eq!(
+            sum.verdicts[0].finding,
+            GaFinding::Overlap {
+                ga_median_lower: true
+            }
+        );
+        let sum = AblationSummary::of(&mk([1e-6, 1.5e-6], [4e-6, 5e-6]), &s, &base);
+        assert_eq!(sum.paper_arm, Some((0, true)));
+    }
 
     #[test]
     fn arms_without_seeds_are_refused_and_labels_name_the_baseline() {

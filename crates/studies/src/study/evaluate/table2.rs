@@ -104,6 +104,109 @@ pub struct Table2 {
     pub rows: Vec<Table2Row>,
 }
 
+/// The paper's Table 2 (Zhao et al. 2017): parameter, |Δω| at 0.5° and at 4° (the
+/// x and y columns print the same values), rad/s.
+pub const PAPER_TABLE2: [(&str, f64, f64); 6] = [
+    ("I_gt", 3.137e-4, 2.510e-3),
+    ("I_gs", 2.220e-4, 1.776e-3),
+    ("I_rs", 1.019e-4, 8.150e-4),
+    ("K_x", 4.690e-5, 3.752e-4),
+    ("K_y", 4.690e-5, 3.752e-4),
+    ("C_g", 4.220e-9, 3.376e-8),
+];
+
+/// (ours − paper) in units of the last digit of the paper's 4-digit value.
+pub fn last_digit_units(ours: f64, paper: f64) -> f64 {
+    let unit = 10f64.powi(paper.abs().log10().floor() as i32 - 3);
+    (ours - paper) / unit
+}
+
+/// One row of our Table 2 beside the paper's printed cell.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Table2Cell {
+    /// Index of the row in [`Table2::rows`].
+    pub row: usize,
+    /// The paper's value at the row's tilt (it prints 0.5° and 4° only).
+    pub paper: Option<f64>,
+    /// Reading A: max of the x and y errors, and (it − paper) in units of the paper's
+    /// last printed digit.
+    pub a: f64,
+    pub a_digits: Option<f64>,
+    /// Reading C: max of the x and y errors, and its last-digit difference.
+    pub c: f64,
+    pub c_digits: Option<f64>,
+}
+
+impl Table2Cell {
+    /// Reading A within one unit of the paper's last printed digit (None: no paper cell).
+    pub fn a_agrees(&self) -> Option<bool> {
+        self.a_digits.map(|d| d.abs() <= 1.0)
+    }
+
+    /// Reading C within one unit of the paper's last printed digit.
+    pub fn c_agrees(&self) -> Option<bool> {
+        self.c_digits.map(|d| d.abs() <= 1.0)
+    }
+}
+
+/// Our Table 2 against the paper's: the rows of its parameters in its order.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Table2Comparison {
+    pub cells: Vec<Table2Cell>,
+    /// The first I_rs cell and its reading A as a fraction of the paper's cell (of
+    /// the paper's 0.5° cell when the row's tilt is not printed).
+    pub i_rs: Option<(usize, f64, f64)>,
+}
+
+impl Table2Comparison {
+    /// The comparison of `t` with [`PAPER_TABLE2`].
+    pub fn of(t: &Table2) -> Table2Comparison {
+        let mut cells = Vec::new();
+        for (label, p05, p4) in PAPER_TABLE2 {
+            for (i, r) in t.rows.iter().enumerate().filter(|(_, r)| r.label == label) {
+                let paper = if (r.tilt_deg - 0.5).abs() < 1e-9 {
+                    Some(p05)
+                } else if (r.tilt_deg - 4.0).abs() < 1e-9 {
+                    Some(p4)
+                } else {
+                    None
+                };
+                let a = r.x.error.max(r.y.error);
+                let c = r.x_spring_design_h.max(r.y_spring_design_h);
+                cells.push(Table2Cell {
+                    row: i,
+                    paper,
+                    a,
+                    a_digits: paper.map(|p| last_digit_units(a, p)),
+                    c,
+                    c_digits: paper.map(|p| last_digit_units(c, p)),
+                });
+            }
+        }
+        let i_rs = cells
+            .iter()
+            .position(|c| t.rows[c.row].parameter == "i_rs")
+            .map(|k| {
+                let paper = cells[k].paper.unwrap_or(PAPER_TABLE2[2].1);
+                (k, paper, t.rows[cells[k].row].x.error / paper)
+            });
+        Table2Comparison { cells, i_rs }
+    }
+
+    /// The cells with a paper value whose reading A agrees (`true`) or differs.
+    pub fn a_cells(&self, agree: bool) -> impl Iterator<Item = &Table2Cell> {
+        self.cells
+            .iter()
+            .filter(move |c| c.a_agrees() == Some(agree))
+    }
+
+    /// (cells of reading C within a last digit, cells with a paper value).
+    pub fn c_matches(&self) -> (usize, usize) {
+        let v: Vec<bool> = self.cells.iter().filter_map(|c| c.c_agrees()).collect();
+        (v.iter().filter(|b| **b).count(), v.len())
+    }
+}
+
 /// The design values with one parameter scaled by (1 + d).
 fn deviated(design: &Params, name: &str, d: f64) -> crate::error::Result<Params> {
     let mut p = *design;
@@ -325,5 +428,53 @@ mod tests {
             row.x.error
         );
         assert!((row.y.error - want).abs() < 1e-9 * want);
+    }
+
+    #[test]
+    fn the_comparison_counts_last_digits_of_the_paper() {
+        let unit = Unit::design();
+        let s = Table2Settings {
+            tilts_deg: vec![0.5, 1.0],
+            spin_points: 11,
+            lambda_points: 8,
+            ..Default::default()
+        };
+        let mut t = table2(&unit, &s, 0.05).unwrap();
+        // I_gt at 0.5° one half last digit above the paper, K_x two digits below.
+        for r in &mut t.rows {
+            let (a, c) = match (r.label.as_str(), r.tilt_deg == 0.5) {
+                ("I_gt", true) => (3.1375e-4, 3.1375e-4),
+                ("K_x", true) => (4.688e-5, 4.690e-5),
+                _ => continue,
+            };
+            r.x.error = a;
+            r.y.error = a;
+            r.x_spring_design_h = c;
+            r.y_spring_design_h = c;
+        }
+        let cmp = Table2Comparison::of(&t);
+        assert_eq!(cmp.cells.len(), 12);
+        let gt = &cmp.cells[0];
+        assert_eq!(t.rows[gt.row].label, "I_gt");
+        assert!((gt.a_digits.unwrap() - 0.5).abs() < 1e-6);
+        assert_eq!(gt.a_agrees(), Some(true));
+        // the 1° rows have no paper cell
+        assert_eq!(cmp.cells[1].paper, None);
+        assert_eq!(cmp.cells[1].a_agrees(), None);
+        let kx = cmp
+            .cells
+            .iter()
+            .find(|c| t.rows[c.row].label == "K_x" && c.paper.is_some())
+            .unwrap();
+        assert!((kx.a_digits.unwrap() + 2.0).abs() < 1e-6);
+        assert!(cmp.a_cells(false).any(|c| c.row == kx.row));
+        assert_eq!(kx.c_agrees(), Some(true));
+        let (matched, printed) = cmp.c_matches();
+        assert_eq!(printed, 6);
+        assert!(matched >= 2);
+        let (k, paper, ratio) = cmp.i_rs.unwrap();
+        assert_eq!(t.rows[cmp.cells[k].row].parameter, "i_rs");
+        assert_eq!(paper, 1.019e-4);
+        assert!(ratio > 0.0);
     }
 }
