@@ -101,7 +101,7 @@ pub fn print_summary(r: &EvalReport) {
     for m in &r.modes {
         eprintln!(
             "{:>13}: networks max |err| x {:.3e} y {:.3e} rad/s, rms {:.3e}; Eq. (14) max |err| {:.3e} rad/s ({} conditions)",
-            m.mode, m.networks.x.max_abs, m.networks.y.max_abs, m.networks.pooled.rms, m.eq14.pooled.max_abs, m.n_conditions
+            m.mode.long_name(), m.networks.x.max_abs, m.networks.y.max_abs, m.networks.pooled.rms, m.eq14.pooled.max_abs, m.n_conditions
         );
     }
     if let Some(a) = &r.acceptance {

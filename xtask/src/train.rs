@@ -195,6 +195,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     };
     let mut trained = train_paper_model_full(&data, &settings, args.seed, &obs)
         .with_context(|| format!("training on {}", args.data.display()))?;
+    // What the accuracy estimate did, for the provenance.
+    let mut accuracy_run = if settings.accuracy.enabled {
+        String::new()
+    } else if args.no_accuracy {
+        "not run (--no-accuracy)".to_string()
+    } else {
+        "not run (accuracy.enabled: false)".to_string()
+    };
     if settings.accuracy.enabled {
         let pb = multi.add(crate::progress::bar(1, "accuracy estimate"));
         let fold_obs = OnEvent(|_: usize, ev: &Event| {
@@ -216,9 +224,19 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .with_context(|| format!("accuracy estimate on {}", args.data.display()));
         pb.finish_and_clear();
         match acc {
-            Ok(a) => trained.model.accuracy = Some(a),
+            Ok(a) => {
+                accuracy_run = format!(
+                    "ran: method {}, {} folds, single-axis max {:e} rad/s at ±{} rad/s",
+                    a.method,
+                    a.folds.len(),
+                    a.max,
+                    a.rate
+                );
+                trained.model.accuracy = Some(a)
+            }
             // Without a requirement a grid the estimate cannot use is not an error.
             Err(e) if settings.accuracy.require.is_none() => {
+                accuracy_run = format!("failed, left out of the model: {e:#}");
                 eprintln!("warning: no accuracy estimate: {e:#}")
             }
             Err(e) => return Err(e),
@@ -240,6 +258,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             serde_json::to_value(s).context("table specification")?,
         );
     }
+    config.insert(
+        "run".into(),
+        run_record(&args, &settings, &trained.model, &source, &accuracy_run),
+    );
     let prov = gyrowheel_io::Provenance {
         tool: "gyrowheel xtask train".into(),
         version: env!("CARGO_PKG_VERSION").into(),
@@ -270,10 +292,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         );
         let t = &net.training;
         eprintln!(
-            "{:>10}  restart {} of {} kept (lowest validation MSE among the healthy); {} collapsed",
+            "{:>10}  restart {} of {} kept ({}); {} collapsed",
             "",
             t.chosen_restart,
             t.restarts.len(),
+            settings.choose.rule(),
             t.collapsed_restarts,
         );
         for r in t.restarts.iter().filter(|r| r.collapsed) {
@@ -449,4 +472,56 @@ mod tests {
         assert!(table_specification(&d, None, Some(1e-6)).is_none());
         assert!(table_specification(&d, Some((f64::NAN, 0.05)), None).is_none());
     }
+}
+
+/// What `train` did, for the provenance: the settings' source and the command line's
+/// departures from it, the seed, the restarts trained and kept per network by which
+/// rule, whether the accuracy estimate ran and by which method, and the version.
+fn run_record(
+    args: &Args,
+    settings: &TrainSettings,
+    model: &gyrowheel_estimator::model::PaperModel,
+    source: &str,
+    accuracy: &str,
+) -> serde_json::Value {
+    let mut overrides = Vec::new();
+    if let Some(i) = &args.init {
+        overrides.push(format!("--init {i}"));
+    }
+    if let Some(r) = args.restarts {
+        overrides.push(format!("--restarts {r}"));
+    }
+    if let Some(r) = args.require {
+        overrides.push(format!("--require {r:e}"));
+    }
+    if args.no_accuracy {
+        overrides.push("--no-accuracy".into());
+    }
+    let networks: Vec<serde_json::Value> = model
+        .networks()
+        .iter()
+        .map(|n| {
+            let t = &n.training;
+            serde_json::json!({
+                "network": n.name,
+                "restarts_trained": t.restarts.len(),
+                "kept_restart": t.chosen_restart,
+                "collapsed_restarts": t.collapsed_restarts,
+                "every_restart_collapsed": t.collapsed,
+                "epochs_run": t.epochs_run,
+                "stop_reason": t.stop_reason,
+            })
+        })
+        .collect();
+    serde_json::json!({
+        "settings_from": source,
+        "command_line_overrides": overrides,
+        "seed": args.seed,
+        "init": settings.init.as_str(),
+        "restarts_per_network": settings.restarts,
+        "kept_by": settings.choose.rule(),
+        "networks": networks,
+        "accuracy_estimate": accuracy,
+        "version": env!("CARGO_PKG_VERSION"),
+    })
 }

@@ -317,6 +317,16 @@ pub enum RestartChoice {
     Reference,
 }
 
+impl RestartChoice {
+    /// The rule of the choice in words (what the model file and `train` say).
+    pub fn rule(self) -> &'static str {
+        match self {
+            RestartChoice::Validation => "lowest validation MSE (mapped) among healthy restarts",
+            RestartChoice::Reference => "smallest largest departure from the reference surface (training and validation rows; test split unused) among healthy restarts",
+        }
+    }
+}
+
 /// Default of [`TrainSettings::restarts`] (measurements in `docs/gaann.md`).
 pub const DEFAULT_RESTARTS: usize = 4;
 
@@ -591,10 +601,7 @@ impl TrainSettings {
         put("restarts", self.restarts.to_string());
         put("choose", format!("{:?}", self.choose).to_lowercase());
         put("extra_restarts", self.extra_restarts.to_string());
-        put(
-            "restarts.choice",
-            "lowest validation MSE (mapped) among healthy restarts".into(),
-        );
+        put("restarts.choice", self.choose.rule().into());
         let c = &self.collapse;
         put("collapse.gamma_min", format!("{:?}", c.gamma_min));
         put(

@@ -54,7 +54,7 @@ pub fn write(ev: &Evaluation, out: &mut Artifacts) -> Result<()> {
                 Cell::B(o.in_envelope),
             ]);
         }
-        out.table(table_name(&m.mode), &t)?;
+        out.table(table_name(m.mode), &t)?;
     }
     sweeps_table(ev, out)?;
     let mut t = TableWriter::new(&[
@@ -181,7 +181,7 @@ fn figures(ev: &Evaluation, out: &mut Artifacts) -> Result<()> {
         out.figure(name, |p| plot::line_panels(p, &caption, &panels, 2))?;
     }
     for m in &ev.modes {
-        let single = m.mode == "single-axis";
+        let single = m.mode == gyrowheel_studies::evaluate::RateMode::SingleAxis;
         let pick = |run: Option<Run>, x: bool| -> Vec<f64> {
             m.jobs
                 .iter()
@@ -218,7 +218,7 @@ fn figures(ev: &Evaluation, out: &mut Artifacts) -> Result<()> {
         out.figure(name, |p| {
             plot::histogram_panels(
                 p,
-                &format!("Fig. 11: GA-ANN rate error histograms, {}", m.mode),
+                &format!("Fig. 11: GA-ANN rate error histograms, {}", m.mode.long_name()),
                 &panels,
                 2,
             )

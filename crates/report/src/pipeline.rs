@@ -6,6 +6,7 @@ use crate::plot::{scatter_panels, ScatterPanel, Series};
 use crate::Result;
 use gyrowheel_estimator::model::PaperModel;
 use gyrowheel_studies::ablation::{Ablation, AblationSummary, GaFinding};
+use gyrowheel_studies::evaluate::RateMode;
 use gyrowheel_studies::pipeline::Dominance;
 use gyrowheel_studies::stats::Range3;
 use gyrowheel_studies::evaluate::{AxisErrors, EvalReport};
@@ -364,7 +365,7 @@ fn section_conditions(w: &mut String, c: &Ctx<'_>) -> Result<()> {
     )?;
     writeln!(w, "{} random operating conditions (seed {}): tilt φ uniform in [0, {:.4}°], direction λ uniform in [{:.4}°, {:.4}°] (the model's trained sector), spin rate uniform in [{}, {}] rad/s, rates uniform in ±{} rad/s (the table's range). Telemetry: the sensor-mode steady-state mean coil currents of the unit's TRUE parameters (`gyrowheel-dynamics`, {} quadrature points per spin period). Eq. (14) uses the design values with T_c = k_c(φ)·i known.\n", eval.settings.n, eval.seed, sm.tilt_max_deg, sm.lambda_min_deg, sm.lambda_max_deg, sm.spin_min, sm.spin_max, sm.rate_max, eval.settings.steady_points)?;
     for m in &eval.modes {
-        writeln!(w, "- **{}**: {}.", m.mode, m.description)?;
+        writeln!(w, "- **{}**: {}.", m.mode.long_name(), m.description)?;
     }
     writeln!(w)?;
     Ok(())
@@ -684,7 +685,7 @@ fn section_fig11(w: &mut String, c: &Ctx<'_>) -> Result<()> {
     )?;
     writeln!(w, "*Paper*: the rate sensing accuracy reaches about 1e-6 rad/s (500 conditions; the mode is not stated, the paper's data are single-axis rate-table tests).\n")?;
     for m in &eval.modes {
-        let single = m.mode == "single-axis";
+        let single = m.mode == RateMode::SingleAxis;
         let fig = if single {
             "fig11_histograms_single.png"
         } else {
@@ -693,9 +694,9 @@ fn section_fig11(w: &mut String, c: &Ctx<'_>) -> Result<()> {
         writeln!(
             w,
             "### {} ({} conditions, {} flagged out of envelope)\n",
-            m.mode, m.n_conditions, m.out_of_envelope
+            m.mode.long_name(), m.n_conditions, m.out_of_envelope
         )?;
-        writeln!(w, "![Fig. 11 {}](figures/{fig})\n", m.mode)?;
+        writeln!(w, "![Fig. 11 {}](figures/{fig})\n", m.mode.long_name())?;
         writeln!(w, "GA-ANN networks (Eq. 28):\n")?;
         axis_table(w, &m.networks, single);
         writeln!(w, "\nEq. (14) with design values, same telemetry:\n")?;
@@ -799,8 +800,8 @@ fn section_mode_effect(w: &mut String, c: &Ctx<'_>) -> Result<()> {
     let sm = &eval.sampling;
     let f = &inp.outcome.findings;
     if let (Some(s1), Some(b), Some((dx, dy)), Some(cp)) = (
-        eval.mode("single-axis"),
-        eval.mode("both-at-once"),
+        eval.mode(RateMode::SingleAxis),
+        eval.mode(RateMode::Both),
         f.mode_effect,
         f.coupling,
     ) {
@@ -920,7 +921,7 @@ fn ga_verdict(s: &AblationSummary) -> String {
         } else {
             format!("{} and {} seeds", ga.runs, o.runs)
         };
-        let other = init_words(o.init);
+        let other = o.init.as_str();
         let answer = match g.finding {
             GaFinding::BetterAtEverySeed => format!("**yes on this run**: the GA's worst seed is better than the best seed of {other} starts"),
             GaFinding::WorseAtEverySeed => format!("**no on this run**: the GA's best seed is worse than the worst seed of {other} starts"),
@@ -930,8 +931,8 @@ fn ga_verdict(s: &AblationSummary) -> String {
             ),
         };
         v.push(format!(
-            "Does the GA help against {other} starts (`{}` against `{}`, {seeds})? The largest single-axis rate error is {} with the GA and {} with {other} starts: {answer}.",
-            ga.label, o.label, sp(x), sp(y)
+            "Does the GA help against {} starts (`{}` against `{}`, {seeds})? The largest single-axis rate error is {} with the GA and {} with {other} starts — {answer}.",
+            init_words(o.init), ga.label, o.label, sp(x), sp(y)
         ));
     }
     if v.is_empty() {

@@ -8,6 +8,7 @@ use crate::ablation::{ablation, Ablation, AblationModel, AblationSettings};
 use crate::coupled::{Study as CoupledStudy, StudySettings as CoupledSettings, StudyUnit};
 use crate::error::{Context as _, Result};
 use crate::evaluate::{evaluate, EvalSettings, Evaluation};
+use crate::kit::mode::RateMode;
 use crate::kit::progress::Progress;
 use crate::montecarlo::{McSettings, MonteCarlo};
 use crate::noise::{NoiseSettings, NoiseStudy};
@@ -532,8 +533,8 @@ impl Findings {
         let cross = cross_coupling(&campaign.fits);
         let mode_effect = mode_effect(evaluation);
         let coupling = match (
-            report.mode("single-axis"),
-            report.mode("both-at-once"),
+            report.mode(RateMode::SingleAxis),
+            report.mode(RateMode::Both),
             mode_effect,
         ) {
             (Some(s1), Some(b), Some((dx, dy))) => {
@@ -555,9 +556,9 @@ impl Findings {
         let coupled_cell = o.coupled.and_then(|c| {
             c.cells
                 .iter()
-                .find(|k| k.unit == cfg.unit.name && k.sector == "quadrant" && k.mode == "both")
+                .find(|k| k.unit == cfg.unit.name && k.sector == "quadrant" && k.mode == RateMode::Both)
         });
-        let both_rates = report.mode("both-at-once").map(|b| BothRates {
+        let both_rates = report.mode(RateMode::Both).map(|b| BothRates {
             networks: b.networks.pooled,
             eq18_exact_max: coupled_cell.map(|k| k.eq18_exact.max_abs),
             coupled_max: coupled_cell.map(|k| k.coupled.max_abs),
@@ -631,7 +632,7 @@ fn cross_coupling(fits: &[gyrowheel_ratetable::FitRow]) -> CrossCoupling {
 /// direction to the nearest direction of the campaign grid, and by tilt.
 fn where_errors(ev: &Evaluation, d: &CampaignData, acc: &crate::Accuracy) -> Option<WhereErrors> {
     use crate::sample::Run;
-    let m = ev.modes.iter().find(|m| m.mode == "single-axis")?;
+    let m = ev.modes.iter().find(|m| m.mode == RateMode::SingleAxis)?;
     let px: Vec<f64> = m.jobs.iter().map(|j| ev.conditions[j.0].phi_x).collect();
     let py: Vec<f64> = m.jobs.iter().map(|j| ev.conditions[j.0].phi_y).collect();
     let ex: Vec<f64> = m.outs.iter().map(|o| o.net_err().0).collect();
@@ -701,8 +702,8 @@ fn where_errors(ev: &Evaluation, d: &CampaignData, acc: &crate::Accuracy) -> Opt
 /// Max |error(both at once) − error(single-axis)| per axis over the conditions.
 fn mode_effect(ev: &Evaluation) -> Option<(f64, f64)> {
     use crate::sample::Run;
-    let s = ev.modes.iter().find(|m| m.mode == "single-axis")?;
-    let b = ev.modes.iter().find(|m| m.mode == "both-at-once")?;
+    let s = ev.modes.iter().find(|m| m.mode == RateMode::SingleAxis)?;
+    let b = ev.modes.iter().find(|m| m.mode == RateMode::Both)?;
     let n = ev.conditions.len();
     let mut ex = vec![f64::NAN; n];
     let mut ey = vec![f64::NAN; n];

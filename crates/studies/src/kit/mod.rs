@@ -27,3 +27,4 @@ pub mod seeds;
 pub mod stats;
 pub mod telemetry;
 pub mod truth;
+pub mod mode;

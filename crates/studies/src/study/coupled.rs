@@ -8,6 +8,7 @@
 //! of the paper's model form, free of any network error), the paper's networks
 //! (Eq. 28), and the coupled estimator; single-axis rates and both rates at once; the
 //! paper's quadrant and the full disc.
+use crate::kit::mode::RateMode;
 use crate::error::Result;
 use crate::kit::progress::Progress;
 use crate::kit::recipe::paper_networks;
@@ -88,7 +89,7 @@ impl StudySettings {
 pub struct Cell {
     pub unit: String,
     pub sector: String,
-    pub mode: String,
+    pub mode: RateMode,
     pub n: usize,
     pub eq14: Stats,
     pub eq18_exact: Stats,
@@ -308,7 +309,11 @@ pub fn study(
                 lambda_max_deg: lam_max_deg,
                 ..Sampling::of_unit(unit, rmax)
             };
-            for (mi, mode) in ["single-axis", "single-axis-cross", "both"]
+            for (mi, mode) in [
+                RateMode::SingleAxis,
+                RateMode::SingleAxisCross,
+                RateMode::Both,
+            ]
                 .into_iter()
                 .enumerate()
             {
@@ -323,7 +328,7 @@ pub fn study(
                     .iter()
                     .enumerate()
                     .map(|(k, c)| {
-                        let (wx, wy) = if mode == "both" {
+                        let (wx, wy) = if mode == RateMode::Both {
                             (c.w_x, c.w_y)
                         } else if k % 2 == 0 {
                             (c.w_x, 0.0)
@@ -356,8 +361,8 @@ pub fn study(
                         let e = |(ex, ey): (f64, f64)| {
                             let (dx, dy) = ((ex - wx).abs(), (ey - wy).abs());
                             match (mode, parity) {
-                                ("single-axis", 0) | ("single-axis-cross", 1) => dx,
-                                ("single-axis", _) | ("single-axis-cross", _) => dy,
+                                (RateMode::SingleAxis, 0) | (RateMode::SingleAxisCross, 1) => dx,
+                                (RateMode::SingleAxis, _) | (RateMode::SingleAxisCross, _) => dy,
                                 _ => dx.max(dy),
                             }
                         };
@@ -389,7 +394,7 @@ pub fn study(
                 cells.push(Cell {
                     unit: unit.name.clone(),
                     sector: sector.into(),
-                    mode: mode.into(),
+                    mode,
                     n: conds.len(),
                     eq14: col(0),
                     eq18_exact: col(1),

@@ -188,7 +188,7 @@ fn epochs(m: &PaperModel) -> Vec<u64> {
 
 fn single(e: &Evaluation) -> Result<crate::kit::stats::Stats> {
     e.report
-        .mode("single-axis")
+        .mode(super::RateMode::SingleAxis)
         .map(|m| m.networks.pooled)
         .context("single-axis result missing")
 }

@@ -16,6 +16,7 @@
 pub mod ablation;
 pub mod table2;
 
+pub use crate::kit::mode::RateMode;
 use self::table2::{Table2, Table2Settings};
 use crate::error::{ensure, ensure_setting, Context as _, Result};
 use crate::kit::progress::Progress;
@@ -200,8 +201,9 @@ pub struct AxisErrors {
 /// One evaluation mode's result.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ModeResult {
-    /// `single-axis` or `both-at-once`.
-    pub mode: String,
+    /// `single-axis` or `both-at-once` in the file.
+    #[serde(with = "crate::kit::mode::long")]
+    pub mode: RateMode,
     pub description: String,
     pub n_conditions: usize,
     /// Telemetry rows the estimator flagged out of its envelope.
@@ -217,7 +219,8 @@ pub struct ModeResult {
 /// The acceptance statistics (single-axis, the networks).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Acceptance {
-    pub mode: String,
+    #[serde(with = "crate::kit::mode::long")]
+    pub mode: RateMode,
     pub within: f64,
     pub required_fraction: f64,
     pub limit: f64,
@@ -289,15 +292,15 @@ pub struct EvalReport {
 }
 
 impl EvalReport {
-    /// The result of a mode (`single-axis` or `both-at-once`).
-    pub fn mode(&self, name: &str) -> Option<&ModeResult> {
-        self.modes.iter().find(|m| m.mode == name)
+    /// The result of a mode ([`RateMode::SingleAxis`] or [`RateMode::Both`]).
+    pub fn mode(&self, mode: RateMode) -> Option<&ModeResult> {
+        self.modes.iter().find(|m| m.mode == mode)
     }
 }
 
-fn runs_of(mode: ModeSel) -> Vec<(&'static str, Vec<Run>)> {
-    let single = ("single-axis", vec![Run::X, Run::Y]);
-    let both = ("both-at-once", vec![Run::Xy]);
+fn runs_of(mode: ModeSel) -> Vec<(RateMode, Vec<Run>)> {
+    let single = (RateMode::SingleAxis, vec![Run::X, Run::Y]);
+    let both = (RateMode::Both, vec![Run::Xy]);
     match mode {
         ModeSel::Single => vec![single],
         ModeSel::Both => vec![both],
@@ -357,7 +360,7 @@ pub struct Inputs<'a> {
 /// The runs of one mode: the conditions, which run of which condition, the outputs.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ModeRuns {
-    pub mode: String,
+    pub mode: RateMode,
     /// (condition index, run) per output, in order.
     pub jobs: Vec<(usize, Run)>,
     pub outs: Vec<RunOut>,
@@ -377,7 +380,7 @@ pub struct Evaluation {
 pub fn eval_files(s: &EvalSettings) -> Vec<String> {
     let mut f: Vec<String> = runs_of(s.mode)
         .iter()
-        .map(|(m, _)| table_name(m).to_string())
+        .map(|(m, _)| table_name(*m).to_string())
         .collect();
     f.push("sweeps.csv".into());
     f.push("table2.csv".into());
@@ -385,7 +388,7 @@ pub fn eval_files(s: &EvalSettings) -> Vec<String> {
         f.push("figures/fig3_eq14_error_vs_tilt.png".into());
         f.push("figures/fig10_ann_error_vs_tilt.png".into());
         for (m, _) in runs_of(s.mode) {
-            f.push(if m == "single-axis" {
+            f.push(if m == RateMode::SingleAxis {
                 "figures/fig11_histograms_single.png".into()
             } else {
                 "figures/fig11_histograms_both.png".into()
@@ -397,8 +400,8 @@ pub fn eval_files(s: &EvalSettings) -> Vec<String> {
 }
 
 /// The error table of a mode.
-pub fn table_name(mode: &str) -> &'static str {
-    if mode == "single-axis" {
+pub fn table_name(mode: RateMode) -> &'static str {
+    if mode == RateMode::SingleAxis {
         "errors_single.csv"
     } else {
         "errors_both.csv"
@@ -438,7 +441,7 @@ pub fn evaluate(inp: &Inputs<'_>, progress: &dyn Progress) -> Result<Evaluation>
                 o
             })
             .collect::<Result<_>>()?;
-        let single = *mode == "single-axis";
+        let single = *mode == RateMode::SingleAxis;
         let pairs: Vec<(Run, RunOut)> =
             jobs.iter().map(|j| j.1).zip(outs.iter().copied()).collect();
         let networks = errors(&pairs, &s.accuracy, false, single);
@@ -455,7 +458,7 @@ pub fn evaluate(inp: &Inputs<'_>, progress: &dyn Progress) -> Result<Evaluation>
             let all = Stats::of(&all, a);
             let p = &networks.pooled;
             acceptance = Some(Acceptance {
-                mode: mode.to_string(),
+                mode: *mode,
                 within: a.within,
                 required_fraction: a.fraction,
                 limit: a.limit,
@@ -474,7 +477,7 @@ pub fn evaluate(inp: &Inputs<'_>, progress: &dyn Progress) -> Result<Evaluation>
             });
         }
         modes.push(ModeResult {
-            mode: mode.to_string(),
+            mode: *mode,
             description: if single {
                 SINGLE_DESC.into()
             } else {
@@ -484,10 +487,10 @@ pub fn evaluate(inp: &Inputs<'_>, progress: &dyn Progress) -> Result<Evaluation>
             out_of_envelope: outs.iter().filter(|o| !o.in_envelope).count(),
             networks,
             eq14,
-            table: table_name(mode).into(),
+            table: table_name(*mode).into(),
         });
         runs_out.push(ModeRuns {
-            mode: mode.to_string(),
+            mode: *mode,
             jobs,
             outs,
         });
@@ -679,7 +682,7 @@ mod tests {
         let a = evaluate(&inp, &Silent).unwrap();
         assert_eq!(a, evaluate(&inp, &Silent).unwrap());
         let single = &a.modes[0];
-        assert_eq!(single.mode, "single-axis");
+        assert_eq!(single.mode, RateMode::SingleAxis);
         assert_eq!(single.outs.len(), 2 * s.n);
         // The pooled statistics are those of the on-axis errors of the runs.
         let e: Vec<f64> = single
@@ -695,7 +698,7 @@ mod tests {
             })
             .collect();
         let want = Stats::of(&e, &s.accuracy);
-        let got = a.report.mode("single-axis").unwrap().networks.pooled;
+        let got = a.report.mode(RateMode::SingleAxis).unwrap().networks.pooled;
         assert_eq!(got.n, want.n);
         assert_eq!(got.max_abs, want.max_abs);
         // The both-at-once runs apply the same conditions' two rates.
