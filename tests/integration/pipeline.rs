@@ -208,7 +208,7 @@ fn reduced_pipeline_writes_everything_and_the_report_matches_the_files() {
 
     // Acceptance statistics (single-axis).
     let a = eval.acceptance.as_ref().expect("single-axis ran");
-    assert_eq!(a.mode, "single-axis");
+    assert_eq!(a.mode, gyrowheel_studies::evaluate::RateMode::SingleAxis);
     let within = row(&report, &["fraction within 1e-6 rad/s"]);
     assert!((num(&within[1]) - 100.0 * a.fraction_within).abs() <= 0.051);
     let max = row(&report, &["max \\|error\\|"]);
@@ -216,11 +216,15 @@ fn reduced_pipeline_writes_everything_and_the_report_matches_the_files() {
     let beyond = row(&report, &["errors beyond 2e-6 rad/s"]);
     assert_eq!(beyond[1], format!("{} of {}", a.n_beyond_limit, a.n_errors));
     // The acceptance statistics are those of the single-axis on-axis errors.
-    let single = eval.mode(gyrowheel_studies::evaluate::RateMode::SingleAxis).unwrap();
+    let single = eval
+        .mode(gyrowheel_studies::evaluate::RateMode::SingleAxis)
+        .unwrap();
     assert_eq!(a.n_errors, 2 * eval.settings.n);
     assert_eq!(a.max_abs_error, single.networks.pooled.max_abs);
     assert_eq!(a.max_abs_error, a.max_abs_x.max(a.max_abs_y));
-    assert!(eval.mode(gyrowheel_studies::evaluate::RateMode::Both).is_some());
+    assert!(eval
+        .mode(gyrowheel_studies::evaluate::RateMode::Both)
+        .is_some());
     // The summary repeats the acceptance statistics.
     let summary = format!(
         "{:.1} % within 1e-6 rad/s, max {:.4e} rad/s",

@@ -4,10 +4,19 @@
 //! networks at 0.2 rad/s, ω_cz leaks in as φ·ω_cz and the ω_cz terms take it out.
 use crate::cli::assets;
 use gyrowheel_dynamics::Unit;
+use gyrowheel_studies::evaluate::RateMode;
 use gyrowheel_studies::range::{study, RangeSettings, RangeStudy};
 use gyrowheel_studies::Silent;
 
-fn max(s: &RangeStudy, part: &str, cal: &str, est: &str, mode: &str, rate: f64, wz: f64) -> f64 {
+fn max(
+    s: &RangeStudy,
+    part: &str,
+    cal: &str,
+    est: &str,
+    mode: RateMode,
+    rate: f64,
+    wz: f64,
+) -> f64 {
     s.cell(part, cal, est, mode, rate, wz)
         .unwrap_or_else(|| panic!("no cell {part} {cal} {est} {mode} {rate} {wz}"))
         .spread(|st| st.max_abs)
@@ -32,9 +41,9 @@ fn range_study_coupled_exact_past_the_table_networks_degrade_omega_z_corrected()
     // At 0.05 rad/s both estimators read as today (rates uniform in ±0.05), within
     // the sampling: the same order of magnitude.
     for (est, mode) in [
-        ("coupled", "single-axis"),
-        ("coupled", "both"),
-        ("networks", "both"),
+        ("coupled", RateMode::SingleAxis),
+        ("coupled", RateMode::Both),
+        ("networks", RateMode::Both),
     ] {
         let (at, today) = (
             m("magnitude", "narrow", est, mode, 0.05, 0.0),
@@ -47,12 +56,12 @@ fn range_study_coupled_exact_past_the_table_networks_degrade_omega_z_corrected()
     }
     // The coupled model is exact for the ideal loop at any rate: calibrated on
     // ±0.05 rad/s it still reads 0.2 rad/s to the surface fit's level.
-    for mode in ["single-axis", "both"] {
+    for mode in [RateMode::SingleAxis, RateMode::Both] {
         let e = m("magnitude", "narrow", "coupled", mode, 0.2, 0.0);
         assert!(e < 1e-9, "coupled {mode} at 0.2 rad/s: {e:e}");
     }
     // The networks (Eq. 28, linear in i) degrade past the range, monotonically.
-    for mode in ["single-axis", "both"] {
+    for mode in [RateMode::SingleAxis, RateMode::Both] {
         let e: Vec<f64> = [0.05, 0.1, 0.2]
             .iter()
             .map(|&r| m("magnitude", "narrow", "networks", mode, r, 0.0))
@@ -62,8 +71,22 @@ fn range_study_coupled_exact_past_the_table_networks_degrade_omega_z_corrected()
     // The wider table beats today's at 0.2 rad/s (single-axis, where the fit of
     // Eq. 20 is what limits), and costs accuracy inside ±0.05.
     let (n02, w02) = (
-        m("magnitude", "narrow", "networks", "single-axis", 0.2, 0.0),
-        m("magnitude", "wide", "networks", "single-axis", 0.2, 0.0),
+        m(
+            "magnitude",
+            "narrow",
+            "networks",
+            RateMode::SingleAxis,
+            0.2,
+            0.0,
+        ),
+        m(
+            "magnitude",
+            "wide",
+            "networks",
+            RateMode::SingleAxis,
+            0.2,
+            0.0,
+        ),
     );
     assert!(
         w02 < n02,
@@ -77,15 +100,15 @@ fn range_study_coupled_exact_past_the_table_networks_degrade_omega_z_corrected()
     // ω_cz: both estimators degrade by about φ·|ω_cz|; the ω_cz terms recover it.
     let phi_max = unit.envelope.tilt_max();
     for est in ["networks", "coupled"] {
-        let e = m("omega_z", "narrow", est, "both", 0.05, 0.1);
+        let e = m("omega_z", "narrow", est, RateMode::Both, 0.05, 0.1);
         assert!(e > 0.3 * phi_max * 0.1, "{est} at ω_cz = 0.1: {e:e}");
-        let sens = m("sensitivity", "narrow", est, "both", 0.05, 0.0);
+        let sens = m("sensitivity", "narrow", est, RateMode::Both, 0.05, 0.0);
         assert!(
             sens > 0.5 * phi_max && sens < 1.1 * phi_max,
             "{est}: |∂ω̂/∂ω_cz| {sens} against φ_max {phi_max}"
         );
     }
-    let z = m("omega_z", "narrow", "coupled+z", "both", 0.05, 0.1);
+    let z = m("omega_z", "narrow", "coupled+z", RateMode::Both, 0.05, 0.1);
     assert!(z < 1e-9, "coupled with ω_cz given at ω_cz = 0.1: {z:e}");
     assert!(s.z_fit_rms_max < 1e-12, "{}", s.z_fit_rms_max);
 }

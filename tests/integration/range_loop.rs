@@ -7,6 +7,7 @@
 use gyrowheel_dynamics::Unit;
 use gyrowheel_ratetable::coupled::SurfaceSettings;
 use gyrowheel_ratetable::TableRates;
+use gyrowheel_studies::evaluate::RateMode;
 use gyrowheel_studies::range_loop::{measure, LoopReaders, LoopSettings, RangeLoop};
 use gyrowheel_studies::sample::Sampling;
 use gyrowheel_studies::Silent;
@@ -60,13 +61,13 @@ fn range_loop_matches_coupled_loop_at_005_share_grows_with_rate_same_bits_any_th
             b.tilt_deviation_max_noisy, b.peak_current, b.settling.max_abs
         );
     }
-    let b = |mode: &str, r: f64| a.behaviour(mode, r).expect("behaviour");
-    let cell = |est: &str, cal: &str, mode: &str, r: f64, t: &str| {
+    let b = |mode: RateMode, r: f64| a.behaviour(mode, r).expect("behaviour");
+    let cell = |est: &str, cal: &str, mode: RateMode, r: f64, t: &str| {
         a.cell(est, cal, mode, r, t)
             .unwrap_or_else(|| panic!("no cell {est} {cal} {mode} {r} {t}"))
             .stats[0]
     };
-    for mode in ["single-axis", "both"] {
+    for mode in [RateMode::SingleAxis, RateMode::Both] {
         // At 0.05 rad/s the loop adds what coupled_loop measured on its 200 runs
         // (noise-free exact inverse 9.0e-10 RMS, 2.8e-9 max): ~1e-9, within 1e-8.
         let share = b(mode, 0.05).share;
@@ -122,10 +123,10 @@ fn range_loop_matches_coupled_loop_at_005_share_grows_with_rate_same_bits_any_th
         let floor = a
             .floor
             .iter()
-            .find(|f| f.0 == "single-axis" && f.1 == r)
+            .find(|f| f.0 == RateMode::SingleAxis && f.1 == r)
             .unwrap()
             .2;
-        let rms = cell("exact-inverse", "truth", "single-axis", r, "preset").rms;
+        let rms = cell("exact-inverse", "truth", RateMode::SingleAxis, r, "preset").rms;
         assert!(
             rms > 0.4 * floor && rms < 2.5 * floor,
             "{r}: RMS {rms:e} against the floor {floor:e}"

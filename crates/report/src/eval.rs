@@ -218,7 +218,10 @@ fn figures(ev: &Evaluation, out: &mut Artifacts) -> Result<()> {
         out.figure(name, |p| {
             plot::histogram_panels(
                 p,
-                &format!("Fig. 11: GA-ANN rate error histograms, {}", m.mode.long_name()),
+                &format!(
+                    "Fig. 11: GA-ANN rate error histograms, {}",
+                    m.mode.long_name()
+                ),
                 &panels,
                 2,
             )

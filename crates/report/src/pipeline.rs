@@ -7,10 +7,10 @@ use crate::Result;
 use gyrowheel_estimator::model::PaperModel;
 use gyrowheel_studies::ablation::{Ablation, AblationSummary, GaFinding};
 use gyrowheel_studies::evaluate::RateMode;
-use gyrowheel_studies::pipeline::Dominance;
-use gyrowheel_studies::stats::Range3;
 use gyrowheel_studies::evaluate::{AxisErrors, EvalReport};
+use gyrowheel_studies::pipeline::Dominance;
 use gyrowheel_studies::pipeline::{Config, Outcome, StageTime};
+use gyrowheel_studies::stats::Range3;
 use gyrowheel_studies::Stats;
 use std::fmt::Write as _;
 use std::path::Path;
@@ -339,7 +339,11 @@ fn section_head(w: &mut String, c: &Ctx<'_>) -> Result<()> {
         }
     )?;
     writeln!(w, "| producer | {} |", model.producer)?;
-    writeln!(w, "| studies beyond the paper | {} |", studies_run(cfg, inp.outcome))?;
+    writeln!(
+        w,
+        "| studies beyond the paper | {} |",
+        studies_run(cfg, inp.outcome)
+    )?;
     writeln!(w)?;
     writeln!(w, "Stage timings (wall, this machine; information only):\n")?;
     writeln!(w, "| stage | seconds |\n|---|---|")?;
@@ -694,7 +698,9 @@ fn section_fig11(w: &mut String, c: &Ctx<'_>) -> Result<()> {
         writeln!(
             w,
             "### {} ({} conditions, {} flagged out of envelope)\n",
-            m.mode.long_name(), m.n_conditions, m.out_of_envelope
+            m.mode.long_name(),
+            m.n_conditions,
+            m.out_of_envelope
         )?;
         writeln!(w, "![Fig. 11 {}](figures/{fig})\n", m.mode.long_name())?;
         writeln!(w, "GA-ANN networks (Eq. 28):\n")?;
@@ -915,7 +921,14 @@ fn ga_verdict(s: &AblationSummary) -> String {
     for g in &s.verdicts {
         let (ga, o) = (&s.arms[g.ga], &s.arms[g.other]);
         let (x, y) = (&ga.max_abs_error, &o.max_abs_error);
-        let sp = |r: &Range3| format!("{}–{} rad/s (median {})", e4(r.min), e4(r.max), e4(r.median));
+        let sp = |r: &Range3| {
+            format!(
+                "{}–{} rad/s (median {})",
+                e4(r.min),
+                e4(r.max),
+                e4(r.median)
+            )
+        };
         let seeds = if ga.runs == o.runs {
             format!("{} seeds each", ga.runs)
         } else {
@@ -1154,7 +1167,12 @@ fn summary(w: &mut String, c: &Ctx<'_>) -> Result<()> {
         t2.a_cells(agree)
             .map(|c| {
                 let r = &eval.table2.rows[c.row];
-                format!("{} at {}° ({})", r.label, r.tilt_deg, digits(c.a_digits.unwrap_or(f64::NAN)))
+                format!(
+                    "{} at {}° ({})",
+                    r.label,
+                    r.tilt_deg,
+                    digits(c.a_digits.unwrap_or(f64::NAN))
+                )
             })
             .collect()
     };

@@ -2,6 +2,7 @@
 //! rate magnitude, log scale).
 use crate::plot::{self, LinePanel, Series};
 use crate::{Artifacts, Result};
+use gyrowheel_studies::evaluate::RateMode;
 use gyrowheel_studies::range::{Cell, RangeStudy};
 use gyrowheel_studies::range_loop::{LoopCell, RangeLoop};
 
@@ -119,7 +120,7 @@ pub fn closed_loop_markdown(l: &RangeLoop) -> String {
         l.n_conditions, s.settle_periods, s.average_periods, s.steps_per_period, e2(l.sigma_mean), s.adc_full_scale
     ));
     m.push_str("| estimator, calibration, mode, \\|ω\\|, sector | steady max | loop max | loop − steady max | preset RMS (95 %) | preset max | clipped max |\n|---|---|---|---|---|---|---|\n");
-    type Key = (String, String, String, String, f64);
+    type Key = (String, String, String, RateMode, f64);
     let keys: Vec<Key> = {
         let mut v: Vec<Key> = Vec::new();
         for c in &l.cells {
@@ -127,7 +128,7 @@ pub fn closed_loop_markdown(l: &RangeLoop) -> String {
                 c.sector.clone(),
                 c.estimator.clone(),
                 c.calibration.clone(),
-                c.mode.clone(),
+                c.mode,
                 c.rate,
             );
             if !v.contains(&k) {
@@ -137,7 +138,7 @@ pub fn closed_loop_markdown(l: &RangeLoop) -> String {
         v
     };
     for (sector, est, cal, mode, rate) in &keys {
-        let get = |t: &str| l.cell_in(sector, est, cal, mode, *rate, t);
+        let get = |t: &str| l.cell_in(sector, est, cal, *mode, *rate, t);
         let (Some(st), Some(lp), Some(pr), Some(cl), Some(d)) = (
             get("steady"),
             get("loop"),
@@ -205,7 +206,7 @@ pub fn closed_loop_markdown(l: &RangeLoop) -> String {
 /// The figure: log₁₀ of the largest error against |ω|, per estimator and calibration
 /// (networks: the worst seed), one panel per mode.
 pub fn figure(s: &RangeStudy, path: &std::path::Path) -> Result<()> {
-    let panels: Vec<LinePanel> = ["single-axis", "both"]
+    let panels: Vec<LinePanel> = [RateMode::SingleAxis, RateMode::Both]
         .into_iter()
         .map(|mode| {
             let mut series = Vec::new();

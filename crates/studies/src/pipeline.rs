@@ -554,9 +554,9 @@ impl Findings {
             _ => None,
         };
         let coupled_cell = o.coupled.and_then(|c| {
-            c.cells
-                .iter()
-                .find(|k| k.unit == cfg.unit.name && k.sector == "quadrant" && k.mode == RateMode::Both)
+            c.cells.iter().find(|k| {
+                k.unit == cfg.unit.name && k.sector == "quadrant" && k.mode == RateMode::Both
+            })
         });
         let both_rates = report.mode(RateMode::Both).map(|b| BothRates {
             networks: b.networks.pooled,
@@ -588,14 +588,17 @@ impl Findings {
                 .collect(),
             sweep_max: (
                 panels.iter().map(|p| p.eq14_max_abs).fold(0.0, f64::max),
-                panels.iter().map(|p| p.networks_max_abs).fold(0.0, f64::max),
+                panels
+                    .iter()
+                    .map(|p| p.networks_max_abs)
+                    .fold(0.0, f64::max),
             ),
             health,
             accuracy_ratio,
             closed_loop: o.closed_loop.map(ClosedLoopFinding::of),
-            ablation: o.ablation.map(|a| {
-                crate::ablation::AblationSummary::of(a, &cfg.ablation, &cfg.train)
-            }),
+            ablation: o
+                .ablation
+                .map(|a| crate::ablation::AblationSummary::of(a, &cfg.ablation, &cfg.train)),
         }
     }
 }

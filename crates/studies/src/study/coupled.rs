@@ -8,8 +8,8 @@
 //! of the paper's model form, free of any network error), the paper's networks
 //! (Eq. 28), and the coupled estimator; single-axis rates and both rates at once; the
 //! paper's quadrant and the full disc.
-use crate::kit::mode::RateMode;
 use crate::error::Result;
+use crate::kit::mode::RateMode;
 use crate::kit::progress::Progress;
 use crate::kit::recipe::paper_networks;
 pub use crate::kit::recipe::steady_disc_calibration;
@@ -314,8 +314,8 @@ pub fn study(
                 RateMode::SingleAxisCross,
                 RateMode::Both,
             ]
-                .into_iter()
-                .enumerate()
+            .into_iter()
+            .enumerate()
             {
                 // The one sampler, on a named stream of the study's seed; the
                 // single-axis modes turn about x at even and about y at odd indices.

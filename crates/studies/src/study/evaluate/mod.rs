@@ -16,9 +16,9 @@
 pub mod ablation;
 pub mod table2;
 
-pub use crate::kit::mode::RateMode;
 use self::table2::{Table2, Table2Settings};
 use crate::error::{ensure, ensure_setting, Context as _, Result};
+pub use crate::kit::mode::RateMode;
 use crate::kit::progress::Progress;
 use crate::kit::sampling::{probe, Point, Run, RunOut, Sample, Sampling};
 pub use crate::kit::stats::{Accuracy, Stats};

@@ -52,6 +52,7 @@
 //! runs the runs and collects them in order.
 use crate::error::{ensure, ensure_setting, Context as _, Result, StudyError};
 use crate::kit::exact::{exact_inverse, inv_frobenius_sq};
+use crate::kit::mode::RateMode;
 use crate::kit::progress::Progress;
 use crate::kit::sampling::{Sample, Sampling};
 use crate::kit::seeds::Stream;
@@ -185,7 +186,7 @@ pub struct LoopCell {
     /// `narrow`, `wide` or `truth` (the exact inverse).
     pub calibration: String,
     /// `single-axis` or `both`.
-    pub mode: String,
+    pub mode: RateMode,
     /// |ω|, rad/s.
     pub rate: f64,
     /// One of [`TELEMETRY`].
@@ -204,7 +205,7 @@ impl LoopCell {
 /// What the loop does at one (mode, |ω|), both sectors pooled.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct LoopBehaviour {
-    pub mode: String,
+    pub mode: RateMode,
     pub rate: f64,
     pub runs: usize,
     /// Exact inverse on the noise-free loop telemetry minus the true ω (the metric of
@@ -243,7 +244,7 @@ pub struct LoopBehaviour {
 /// of the RMS share (`share`) and of the RMS rate-dependent part (`increment`).
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct ShareOrder {
-    pub mode: String,
+    pub mode: RateMode,
     pub from: f64,
     pub to: f64,
     pub share: f64,
@@ -265,7 +266,7 @@ pub struct RangeLoop {
     pub share_order: Vec<ShareOrder>,
     /// The current-noise floor per mode and |ω|: σ_ī √(mean ‖J⁻¹‖²_F / 2) over the disc
     /// runs (J = ∂ī/∂ω of the narrow coupled model at the run), rad/s per axis.
-    pub floor: Vec<(String, f64, f64)>,
+    pub floor: Vec<(RateMode, f64, f64)>,
 }
 
 impl RangeLoop {
@@ -275,7 +276,7 @@ impl RangeLoop {
         sector: &str,
         estimator: &str,
         calibration: &str,
-        mode: &str,
+        mode: RateMode,
         rate: f64,
         telemetry: &str,
     ) -> Option<&LoopCell> {
@@ -288,7 +289,7 @@ impl RangeLoop {
         &self,
         estimator: &str,
         calibration: &str,
-        mode: &str,
+        mode: RateMode,
         rate: f64,
         telemetry: &str,
     ) -> Option<&LoopCell> {
@@ -300,7 +301,7 @@ impl RangeLoop {
         sector: Option<&str>,
         estimator: &str,
         calibration: &str,
-        mode: &str,
+        mode: RateMode,
         rate: f64,
         telemetry: &str,
     ) -> Option<&LoopCell> {
@@ -315,7 +316,7 @@ impl RangeLoop {
     }
 
     /// The loop's behaviour at (mode, |ω|).
-    pub fn behaviour(&self, mode: &str, rate: f64) -> Option<&LoopBehaviour> {
+    pub fn behaviour(&self, mode: RateMode, rate: f64) -> Option<&LoopBehaviour> {
         self.behaviour
             .iter()
             .find(|b| b.mode == mode && b.rate == rate)
@@ -723,7 +724,7 @@ pub fn measure(
         .collect::<Result<_>>()?;
     progress.finish();
 
-    let modes = ["single-axis", "both"];
+    let modes = [RateMode::SingleAxis, RateMode::Both];
     let mut cells = Vec::new();
     let mut behaviour = Vec::new();
     let mut floor = Vec::new();
@@ -763,7 +764,7 @@ pub fn measure(
                             sector: if sec == 0 { "quadrant" } else { "disc" }.into(),
                             estimator: est.clone(),
                             calibration: cal.clone(),
-                            mode: mode.into(),
+                            mode,
                             rate,
                             telemetry: tname.into(),
                             stats,
@@ -777,7 +778,7 @@ pub fn measure(
             let mx = |f: &dyn Fn(&Out) -> f64| all.iter().map(|o| f(o)).fold(0.0, f64::max);
             let signed = col(&|o| o.share_signed);
             behaviour.push(LoopBehaviour {
-                mode: mode.into(),
+                mode,
                 rate,
                 runs: all.len(),
                 share: Stats::plain(&col(&|o| o.share)),
@@ -798,7 +799,7 @@ pub fn measure(
             let sigma =
                 CurrentFloor::new(&s.sensors, s.average_periods * s.steps_per_period).sigma_mean;
             let m2 = d.iter().map(|o| o.jinv2).sum::<f64>() / d.len() as f64;
-            floor.push((mode.to_string(), rate, sigma * (m2 / 2.0).sqrt()));
+            floor.push((mode, rate, sigma * (m2 / 2.0).sqrt()));
         }
     }
     let mut share_order = Vec::new();
@@ -818,7 +819,7 @@ pub fn measure(
             };
             let l = (w[1] / w[0]).ln();
             share_order.push(ShareOrder {
-                mode: mode.to_string(),
+                mode,
                 from: w[0],
                 to: w[1],
                 share: (rms(w[1]) / rms(w[0])).ln() / l,

@@ -32,6 +32,7 @@
 pub mod closed_loop;
 
 use crate::error::{ensure, ensure_setting, Context as _, Result};
+use crate::kit::mode::RateMode;
 use crate::kit::progress::Progress;
 use crate::kit::sampling::Sampling;
 use crate::kit::seeds::Stream;
@@ -182,7 +183,7 @@ pub struct Cell {
     /// `networks`, `coupled` or `coupled+z` (ω_cz given).
     pub estimator: String,
     /// `single-axis` or `both`.
-    pub mode: String,
+    pub mode: RateMode,
     /// |ω| (magnitude part), or the largest |ω_cx|, |ω_cy| (others), rad/s.
     pub rate: f64,
     /// |ω_cz|, rad/s.
@@ -249,7 +250,7 @@ impl RangeStudy {
         part: &str,
         calibration: &str,
         estimator: &str,
-        mode: &str,
+        mode: RateMode,
         rate: f64,
         omega_z: f64,
     ) -> Option<&Cell> {
@@ -665,13 +666,13 @@ pub fn study(
         coupled: vec![("narrow", &c_narrow, Some(&*zc))],
     };
     let mut cells = Vec::new();
-    let mut push = |part: &str, mode: &str, rate: f64, wz: f64, cols: Columns| {
+    let mut push = |part: &str, mode: RateMode, rate: f64, wz: f64, cols: Columns| {
         for (cal, est, per) in cols {
             cells.push(Cell {
                 part: part.into(),
                 calibration: cal,
                 estimator: est,
-                mode: mode.into(),
+                mode,
                 rate,
                 omega_z: wz,
                 stats: per.iter().map(|e| Stats::plain(e)).collect(),
@@ -683,7 +684,10 @@ pub fn study(
     progress.start("range: evaluation", jobs as u64);
     // Named streams: sector s (0 quadrant, 1 disc), part p, index i, mode m.
     let stream = |s: u64, p: u64, i: u64, m: u64| (s << 16) + (p << 12) + (i << 4) + m;
-    for (mi, mode) in ["single-axis", "both"].into_iter().enumerate() {
+    for (mi, mode) in [RateMode::SingleAxis, RateMode::Both]
+        .into_iter()
+        .enumerate()
+    {
         for (s, (dom, rd)) in [(&quadrant, &quad_readers), (&disc, &disc_readers)]
             .into_iter()
             .enumerate()
@@ -721,7 +725,13 @@ pub fn study(
             let seed =
                 Stream::RangeConditions.seed_at(settings.seed, stream(s as u64, 2, zi as u64, 1));
             let ev = draws(dom, n, seed, 2, narrow_max, wz);
-            push("omega_z", "both", narrow_max, wz, evaluate(unit, &ev, rd)?);
+            push(
+                "omega_z",
+                RateMode::Both,
+                narrow_max,
+                wz,
+                evaluate(unit, &ev, rd)?,
+            );
         }
         progress.inc(1);
     }
@@ -733,7 +743,7 @@ pub fn study(
         let ev = draws(dom, n, seed, 2, narrow_max, 0.0);
         push(
             "sensitivity",
-            "both",
+            RateMode::Both,
             narrow_max,
             0.0,
             sensitivity(unit, &ev, rd)?,
