@@ -731,3 +731,54 @@ fn concurrent_trainings_to_one_model_leave_its_sidecar_and_hash() {
     assert!(side["data_hash"].is_string());
     assert!(hidden_temporaries(d).is_empty());
 }
+
+#[test]
+fn train_records_what_it_did_in_the_model_and_its_sidecar() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let a = assets().display().to_string();
+    let camp = d.join("camp");
+    xt(&format!(
+        "campaign --unit {a}/units/design.ron --out {}",
+        camp.display()
+    ))
+    .unwrap();
+    let cfg = d.join("tiny.ron");
+    // choose: validation, so that the rule recorded is not the default's
+    std::fs::write(
+        &cfg,
+        TINY_TRAIN.replace("restarts: 1,", "restarts: 2, choose: validation,"),
+    )
+    .unwrap();
+    let model = d.join("model.ron");
+    xt(&format!(
+        "train --data {} --config {} --seed 7 --output {}",
+        camp.join("campaign.csv").display(),
+        cfg.display(),
+        model.display()
+    ))
+    .unwrap();
+    let side: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(d.join("model.ron.meta.json")).unwrap()).unwrap();
+    let run = &side["config"]["run"];
+    assert_eq!(run["seed"], 7);
+    assert_eq!(run["restarts_per_network"], 2);
+    assert_eq!(run["settings_from"], cfg.display().to_string());
+    let rule = gyrowheel_gaann::RestartChoice::Validation.rule();
+    assert_eq!(run["kept_by"], rule);
+    assert_eq!(side["config"]["restarts.choice"], rule);
+    assert_eq!(
+        run["accuracy_estimate"],
+        "not run (accuracy.enabled: false)"
+    );
+    let nets = run["networks"].as_array().unwrap();
+    assert_eq!(nets.len(), 4);
+    for n in nets {
+        assert_eq!(n["restarts_trained"], 2);
+        assert!(n["kept_restart"].as_u64().unwrap() < 2);
+    }
+    assert_eq!(run["version"], env!("CARGO_PKG_VERSION"));
+    // the model file records the same rule
+    let text = std::fs::read_to_string(&model).unwrap();
+    assert!(text.contains(rule), "{text}");
+}

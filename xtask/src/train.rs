@@ -419,6 +419,58 @@ pub fn table_specification(
     Some((spec, line))
 }
 
+/// What `train` did, for the provenance: the settings' source and the command line's
+/// departures from it, the seed, the restarts trained and kept per network by which
+/// rule, whether the accuracy estimate ran and by which method, and the version.
+fn run_record(
+    args: &Args,
+    settings: &TrainSettings,
+    model: &gyrowheel_estimator::model::PaperModel,
+    source: &str,
+    accuracy: &str,
+) -> serde_json::Value {
+    let mut overrides = Vec::new();
+    if let Some(i) = &args.init {
+        overrides.push(format!("--init {i}"));
+    }
+    if let Some(r) = args.restarts {
+        overrides.push(format!("--restarts {r}"));
+    }
+    if let Some(r) = args.require {
+        overrides.push(format!("--require {r:e}"));
+    }
+    if args.no_accuracy {
+        overrides.push("--no-accuracy".into());
+    }
+    let networks: Vec<serde_json::Value> = model
+        .networks()
+        .iter()
+        .map(|n| {
+            let t = &n.training;
+            serde_json::json!({
+                "network": n.name,
+                "restarts_trained": t.restarts.len(),
+                "kept_restart": t.chosen_restart,
+                "collapsed_restarts": t.collapsed_restarts,
+                "every_restart_collapsed": t.collapsed,
+                "epochs_run": t.epochs_run,
+                "stop_reason": t.stop_reason,
+            })
+        })
+        .collect();
+    serde_json::json!({
+        "settings_from": source,
+        "command_line_overrides": overrides,
+        "seed": args.seed,
+        "init": settings.init.as_str(),
+        "restarts_per_network": settings.restarts,
+        "kept_by": settings.choose.rule(),
+        "networks": networks,
+        "accuracy_estimate": accuracy,
+        "version": env!("CARGO_PKG_VERSION"),
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::table_specification;
@@ -472,56 +524,4 @@ mod tests {
         assert!(table_specification(&d, None, Some(1e-6)).is_none());
         assert!(table_specification(&d, Some((f64::NAN, 0.05)), None).is_none());
     }
-}
-
-/// What `train` did, for the provenance: the settings' source and the command line's
-/// departures from it, the seed, the restarts trained and kept per network by which
-/// rule, whether the accuracy estimate ran and by which method, and the version.
-fn run_record(
-    args: &Args,
-    settings: &TrainSettings,
-    model: &gyrowheel_estimator::model::PaperModel,
-    source: &str,
-    accuracy: &str,
-) -> serde_json::Value {
-    let mut overrides = Vec::new();
-    if let Some(i) = &args.init {
-        overrides.push(format!("--init {i}"));
-    }
-    if let Some(r) = args.restarts {
-        overrides.push(format!("--restarts {r}"));
-    }
-    if let Some(r) = args.require {
-        overrides.push(format!("--require {r:e}"));
-    }
-    if args.no_accuracy {
-        overrides.push("--no-accuracy".into());
-    }
-    let networks: Vec<serde_json::Value> = model
-        .networks()
-        .iter()
-        .map(|n| {
-            let t = &n.training;
-            serde_json::json!({
-                "network": n.name,
-                "restarts_trained": t.restarts.len(),
-                "kept_restart": t.chosen_restart,
-                "collapsed_restarts": t.collapsed_restarts,
-                "every_restart_collapsed": t.collapsed,
-                "epochs_run": t.epochs_run,
-                "stop_reason": t.stop_reason,
-            })
-        })
-        .collect();
-    serde_json::json!({
-        "settings_from": source,
-        "command_line_overrides": overrides,
-        "seed": args.seed,
-        "init": settings.init.as_str(),
-        "restarts_per_network": settings.restarts,
-        "kept_by": settings.choose.rule(),
-        "networks": networks,
-        "accuracy_estimate": accuracy,
-        "version": env!("CARGO_PKG_VERSION"),
-    })
 }
