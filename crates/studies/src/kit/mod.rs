@@ -22,6 +22,7 @@ pub mod exact;
 pub mod filter;
 pub mod grid;
 pub mod noise_terms;
+pub mod mode;
 pub mod profile;
 pub mod progress;
 pub mod recipe;
