@@ -73,7 +73,7 @@ proptest! {
         let text = String::from_utf8_lossy(&b);
         if let Ok(u) = Unit::parse(Path::new("u.ron"), &text) {
             // whatever parses is valid
-            prop_assert!(u.truth.validate("u").is_ok());
+            prop_assert!(u.truth.check("u").is_ok());
         }
     }
 

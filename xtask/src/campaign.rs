@@ -138,7 +138,7 @@ pub fn run(args: Args) -> Result<()> {
     if let Some(s) = args.seed {
         settings.seed = s;
     }
-    settings.validate()?;
+    settings.check()?;
     let grid = parse_grid(&args.grid)?;
     check_grid(&unit, &grid, &args.grid)?;
     // the two tables are one set: built beside --out and put in place together

@@ -78,7 +78,7 @@ pub enum SteadyError {
 
 impl Condition {
     /// Checks that the condition is finite and physically meaningful.
-    pub fn validate(&self) -> Result<(), SteadyError> {
+    pub fn check(&self) -> Result<(), SteadyError> {
         let checks = [
             ("phi_x", self.phi_x),
             ("phi_y", self.phi_y),
@@ -117,13 +117,13 @@ impl Condition {
 }
 
 impl Condition {
-    /// [`Condition::validate`], then the unit's envelope and its coil constant:
+    /// [`Condition::check`], then the unit's envelope and its coil constant:
     /// the tilt φ = √(φx² + φy²) at most `tilt_max_deg`, the spin rate in
     /// [`spin_min`, `spin_max`] (Table 1; relative tolerance [`ENVELOPE_REL_TOL`]),
     /// and k_c(φ) ≥ [`COIL_MARGIN`] · k_c0 for the unit's design and true values.
     /// Every command that takes conditions for a unit checks them with this.
     pub fn check_for(&self, unit: &Unit) -> Result<(), SteadyError> {
-        self.validate()?;
+        self.check()?;
         self.check_envelope(&unit.envelope)?;
         let tilt_param = if self.phi_x.abs() >= self.phi_y.abs() {
             "phi_x"
@@ -225,7 +225,7 @@ pub fn steady_samples(
     cond: &Condition,
     n: usize,
 ) -> Result<Vec<SteadySample>, SteadyError> {
-    cond.validate()?;
+    cond.check()?;
     let n = n.max(1);
     (0..n)
         .map(|k| sample_at(p, cond, std::f64::consts::TAU * k as f64 / n as f64))
@@ -260,7 +260,7 @@ pub fn steady_state_with(
     cond: &Condition,
     n: usize,
 ) -> Result<SteadyState, SteadyError> {
-    cond.validate()?;
+    cond.check()?;
     let n = n.max(1);
     let (mut sx, mut sy, mut sm) = (0.0, 0.0, 0.0);
     for k in 0..n {
@@ -314,7 +314,7 @@ pub fn rate_derivative_term(
         omega_c: Vector3::zeros(),
         ..*cond
     };
-    cond.validate()?;
+    cond.check()?;
     let n = n.max(1);
     let mut d = [[0.0; 2]; 2];
     for k in 0..n {

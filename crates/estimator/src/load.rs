@@ -214,7 +214,7 @@ pub fn parse(path: impl AsRef<Path>, text: &str) -> Result<PaperModel, LoadError
             });
         }
     }
-    validate(&model).map_err(|source| LoadError::Invalid {
+    check_model(&model).map_err(|source| LoadError::Invalid {
         path: path.to_path_buf(),
         source,
     })?;
@@ -308,7 +308,7 @@ pub fn plausible_envelope(e: &Envelope) -> Result<(), (String, f64, &'static str
 
 /// Checks an in-memory model (everything [`load`] checks after parsing, except the
 /// format version and kind fields): e.g. for the trainer before it writes a file.
-pub fn validate(model: &PaperModel) -> Result<(), ModelError> {
+pub fn check_model(model: &PaperModel) -> Result<(), ModelError> {
     // compiled on the heap: the check costs no stack for the object
     let mut slot = Box::<PaperEstimator>::new_uninit();
     PaperEstimator::from_model_into(model, &mut slot).map(|_| ())

@@ -370,9 +370,9 @@ fn bad_ranges_and_envelope() {
     m.envelope.lambda_max = 10.0;
     let e = refuse(&m);
     assert!(e.to_string().contains("lambda_max"), "{e}");
-    // validate() gives the same answers in memory
-    assert!(validate(&base).is_ok());
-    assert!(validate(&m).is_err());
+    // check() gives the same answers in memory
+    assert!(check_model(&base).is_ok());
+    assert!(check_model(&m).is_err());
 }
 
 /// Hand-edited and damaged files: random edits of a valid file are refused or

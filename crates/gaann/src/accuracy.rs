@@ -142,7 +142,7 @@ pub fn estimate_accuracy_retrain(
     observer: &dyn Observer,
 ) -> Result<AccuracyEstimate, GaannError> {
     settings.check()?;
-    data.validate()?;
+    data.check()?;
     let mut fs = settings.clone();
     if let Some(g) = settings.accuracy.ga_generations {
         fs.ga.generations = g;
@@ -846,7 +846,7 @@ pub fn estimate_accuracy(
     training: &crate::paper::PaperTraining,
     settings: &TrainSettings,
 ) -> Result<AccuracyEstimate, GaannError> {
-    data.validate()?;
+    data.check()?;
     let at_probes: Vec<[f64; 4]> = probes(data)
         .into_iter()
         .map(|x| {
@@ -883,7 +883,7 @@ pub fn estimate_accuracy_at_probes(
     smoothing: Option<Smoothing>,
     settings: &TrainSettings,
 ) -> Result<AccuracyEstimate, GaannError> {
-    data.validate()?;
+    data.check()?;
     let acc = &settings.accuracy;
     let rate = acc.rate;
     let bad = |why: &str| GaannError::setting("accuracy", "reference surface", why);

@@ -19,7 +19,7 @@ pub struct Dataset {
 }
 
 impl Dataset {
-    /// A dataset; nothing is checked until [`Dataset::validate`].
+    /// A dataset; nothing is checked until [`Dataset::check`].
     pub fn new(
         input_names: &[&str],
         inputs: Vec<Vec<f64>>,
@@ -43,7 +43,7 @@ impl Dataset {
     }
 
     /// Refuses NaN/inf, constant columns and columns of different lengths.
-    pub fn validate(&self) -> Result<(), GaannError> {
+    pub fn check(&self) -> Result<(), GaannError> {
         let n = self.target.len();
         if self.inputs.is_empty() {
             return Err(GaannError::setting(
@@ -299,7 +299,7 @@ mod tests {
             "t",
             vec![1.0, 2.0, 3.0],
         );
-        let e = d.validate().unwrap_err();
+        let e = d.check().unwrap_err();
         assert!(
             matches!(&e, GaannError::NonFinite { column, row: 1, .. } if column == "b"),
             "{e}"
@@ -310,16 +310,16 @@ mod tests {
             "t",
             vec![1.0, 2.0, 3.0],
         );
-        let e = d.validate().unwrap_err();
+        let e = d.check().unwrap_err();
         assert!(
             matches!(&e, GaannError::ConstantColumn { column, .. } if column == "b"),
             "{e}"
         );
         let d = Dataset::new(&["a"], vec![vec![1.0, 2.0, 3.0]], "t", vec![1.0, 1.0, 1.0]);
-        assert!(d.validate().unwrap_err().to_string().contains("`t`"));
+        assert!(d.check().unwrap_err().to_string().contains("`t`"));
         let d = Dataset::new(&["a"], vec![vec![1.0, 2.0]], "t", vec![1.0, 1.0, 1.0]);
         assert!(matches!(
-            d.validate(),
+            d.check(),
             Err(GaannError::LengthMismatch { .. })
         ));
     }

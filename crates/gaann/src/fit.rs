@@ -333,7 +333,7 @@ pub fn fit_network(
 ) -> Result<FittedNetwork, GaannError> {
     let start = std::time::Instant::now();
     let s = settings.get();
-    data.validate()?;
+    data.check()?;
     let n_rows = data.n_rows();
     if let Some(&bad) = split
         .train

@@ -384,7 +384,7 @@ pub fn campaign<'py>(
     if let Some(seed) = seed {
         s.seed = seed;
     }
-    s.validate().map_err(err)?;
+    s.check().map_err(err)?;
     let grid = match grid {
         Some(g) => grid_arg(g)?,
         None => Grid::Paper,

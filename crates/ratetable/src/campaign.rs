@@ -104,7 +104,7 @@ pub fn run_campaign(
     settings: &CampaignSettings,
     observer: &dyn Observer,
 ) -> Result<CampaignResult, RatetableError> {
-    settings.validate()?;
+    settings.check()?;
     let points = grid.points();
     if points.is_empty() {
         return Err(RatetableError::EmptyGrid);

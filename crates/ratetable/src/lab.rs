@@ -220,7 +220,7 @@ impl LabErrors {
     }
 
     /// Checks every value, naming the field.
-    pub fn validate(&self) -> Result<(), RatetableError> {
+    pub fn check(&self) -> Result<(), RatetableError> {
         let finite_nonneg = |field: &str, v: f64| {
             if !v.is_finite() || v < 0.0 {
                 Err(bad(field, format!("{v} must be a finite value ≥ 0")))

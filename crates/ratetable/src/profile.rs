@@ -82,7 +82,7 @@ fn finite(name: &str, v: (f64, f64)) -> Result<(), String> {
 impl TableProfile {
     /// Checks the values (finite; durations non-negative, rise and frequency
     /// positive; step times increasing, one rate per time).
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn check(&self) -> Result<(), String> {
         match self {
             TableProfile::Steps { times, rates, rise } => {
                 check("rise", *rise, true)?;

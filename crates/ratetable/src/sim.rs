@@ -174,7 +174,7 @@ impl SensorModel {
         }
     }
 
-    fn validate(&self) -> Result<(), RatetableError> {
+    fn check(&self) -> Result<(), RatetableError> {
         for (n, v) in [
             ("tilt_noise", self.tilt_noise),
             ("tilt_resolution", self.tilt_resolution),
@@ -289,7 +289,7 @@ fn bad(field: &str, message: &str) -> RatetableError {
 
 impl ClosedLoopSettings {
     /// Checks the values.
-    pub fn validate(&self) -> Result<(), RatetableError> {
+    pub fn check(&self) -> Result<(), RatetableError> {
         if self.steps_per_period < 32 {
             return Err(bad(
                 "closed_loop.steps_per_period",
@@ -341,7 +341,7 @@ impl ClosedLoopSettings {
                 ));
             }
         }
-        self.sensors.model().validate()
+        self.sensors.model().check()
     }
 }
 
@@ -842,7 +842,7 @@ impl<'a> Simulation<'a> {
             omega_s: point.omega_s,
             omega_c: direction * rate,
         };
-        cond.validate().map_err(|e| e.to_string())?;
+        cond.check().map_err(|e| e.to_string())?;
         let ctl = &sim.ctl;
         let n = STEADY_START_POINTS;
         let zero = Complex::new(0.0, 0.0);
@@ -1224,7 +1224,7 @@ impl Simulation<'_> {
         if let Some(m) = &self.refused {
             return Err(m.clone());
         }
-        profile.validate()?;
+        profile.check()?;
         if !duration.is_finite() || duration < 0.0 {
             return Err(format!(
                 "duration = {duration}: must be finite and non-negative (s)"

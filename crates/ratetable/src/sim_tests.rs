@@ -307,19 +307,19 @@ fn profile_has_whole_periods_and_ramps_between_rates() {
 fn closed_loop_settings_are_checked() {
     let mut s = CampaignSettings::default();
     s.closed_loop.steps_per_period = 8;
-    assert!(s.validate().is_err());
+    assert!(s.check().is_err());
     let mut s = CampaignSettings::default();
     s.closed_loop.gains.harmonics = vec![2, 2];
-    assert!(s.validate().is_err());
+    assert!(s.check().is_err());
     let mut s = CampaignSettings::default();
     s.closed_loop.gains.harmonics = vec![0];
-    assert!(s.validate().is_err());
+    assert!(s.check().is_err());
     let mut s = CampaignSettings::default();
     s.closed_loop.sensors = Sensors::Custom(SensorModel {
         tilt_noise: -1.0,
         ..SensorModel::IDEAL
     });
-    assert!(s.validate().is_err());
+    assert!(s.check().is_err());
     let r = CampaignSettings::from_ron(
         "c.ron".as_ref(),
         "(method: ClosedLoop, closed_loop: (sensors: Realistic, gains: (harmonics: [2])))",
@@ -618,7 +618,7 @@ fn steps_reach_each_rate_and_bad_profiles_are_refused() {
         rates: vec![(0.02, 0.0), (-0.01, 0.03)],
         rise: 0.05,
     };
-    prof.validate().unwrap();
+    prof.check().unwrap();
     assert_eq!(prof.motion(0.05).omega, Vector3::zeros());
     let m = prof.motion(0.125);
     assert!((m.omega.x - 0.01).abs() < 1e-15 && (m.omega_dot.x - 0.4).abs() < 1e-12);
@@ -647,7 +647,7 @@ fn steps_reach_each_rate_and_bad_profiles_are_refused() {
             coast: 0.0,
         },
     ] {
-        let e = bad.validate().unwrap_err();
+        let e = bad.check().unwrap_err();
         assert!(e.contains("table profile"), "{e}");
     }
 }

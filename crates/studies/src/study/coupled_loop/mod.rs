@@ -207,7 +207,7 @@ impl CoupledLoopSettings {
         );
         self.grid.check(&self.surfaces)?;
         self.calibration
-            .validate()
+            .check()
             .context("`calibration` (closed-loop settings)")?;
         crate::kit::check::check_sensors("coupled-loop", &self.sensors)?;
         ensure_setting!(
