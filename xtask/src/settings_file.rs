@@ -7,25 +7,13 @@ use std::path::{Path, PathBuf};
 
 /// Parses the RON file at `path` as `T`; `what` names the settings in messages. A
 /// byte-order mark is accepted; bytes that are not UTF-8 and syntax errors are named at
-/// their line and column, in the file's terms (`gyrowheel_io::text::explain_syntax`).
+/// their line and column, in the file's terms (the one RON reader,
+/// `gyrowheel_io::text::from_ron_bytes`).
 pub fn read_ron<T: DeserializeOwned>(path: &Path, what: &str) -> Result<T> {
     let bytes = std::fs::read(path)
         .map_err(|e| anyhow::anyhow!("{}: cannot read the {what}: {e}", path.display()))?;
-    let text = gyrowheel_io::text::decode(&bytes)
-        .map_err(|e| anyhow::anyhow!("{}:{}:{}: {what}: {e}", path.display(), e.line, e.column))?;
-    ron::from_str(text).map_err(|e| {
-        anyhow::anyhow!(
-            "{}:{}:{}: {what}: {}",
-            path.display(),
-            e.span.start.line,
-            e.span.start.col,
-            gyrowheel_io::text::explain_syntax(
-                text,
-                e.span.start.line,
-                e.span.start.col,
-                &e.code.to_string()
-            )
-        )
+    gyrowheel_io::text::from_ron_bytes(&bytes).map_err(|e| {
+        anyhow::anyhow!("{}:{}:{}: {what}: {e}", path.display(), e.line, e.column)
     })
 }
 

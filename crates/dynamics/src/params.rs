@@ -114,7 +114,7 @@ impl Params {
 
     /// Checks the values: inertias, stiffnesses and coil constant positive and finite,
     /// damping and κ finite and non-negative.
-    pub fn validate(&self, what: &str) -> Result<(), ParamError> {
+    pub fn check(&self, what: &str) -> Result<(), ParamError> {
         for (name, v) in self.fields() {
             if !v.is_finite() {
                 return Err(ParamError::invalid(
@@ -278,7 +278,7 @@ impl ParamError {
 impl UnitFile {
     /// Checks and combines into a [`Unit`]; `what` names the source in messages.
     pub fn check(self, what: &str) -> Result<Unit, ParamError> {
-        self.design.validate(&format!("{what}: design"))?;
+        self.design.check(&format!("{what}: design"))?;
         for ((name, _), d) in Params::DESIGN
             .fields()
             .iter()
@@ -299,7 +299,7 @@ impl UnitFile {
             t[i] = v * (1.0 + dev[i]);
         }
         let truth = Params::from_fields(t);
-        truth.validate(&format!("{what}: true values"))?;
+        truth.check(&format!("{what}: true values"))?;
         let e = self.envelope;
         let env = format!("{what}: envelope");
         if !e.tilt_max_deg.is_finite() || e.tilt_max_deg <= 0.0 || e.tilt_max_deg >= 45.0 {
@@ -392,17 +392,11 @@ impl Unit {
 
     /// Parses a unit file's text; `path` names it in errors.
     pub fn parse(path: &Path, text: &str) -> Result<Unit, ParamError> {
-        let text = gyrowheel_io::text::strip_bom(text);
-        let file: UnitFile = ron::from_str(text).map_err(|e| ParamError::Syntax {
+        let file: UnitFile = gyrowheel_io::text::from_ron(text).map_err(|e| ParamError::Syntax {
             path: path.to_path_buf(),
-            line: e.span.start.line,
-            column: e.span.start.col,
-            message: gyrowheel_io::text::explain_syntax(
-                text,
-                e.span.start.line,
-                e.span.start.col,
-                &e.code.to_string(),
-            ),
+            line: e.line,
+            column: e.column,
+            message: e.message,
         })?;
         file.check(&path.display().to_string())
     }

@@ -16,6 +16,7 @@
 //! * [`check_distinct`] ([`collide`]): no output is one of the inputs.
 //! * [`temp`]: every temporary is removed on SIGINT/SIGTERM.
 //! * [`observe`]: the one [`Observer`] every library reports its progress to.
+#![warn(missing_docs)]
 #![forbid(unsafe_code)]
 
 pub mod collide;
@@ -43,91 +44,165 @@ use std::path::{Path, PathBuf};
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum IoError {
+    /// A file that cannot be read (absent, a folder, no permission).
     #[error("{path}: cannot read: {source}")]
     Read {
+        /// The file.
         path: PathBuf,
+        /// The operating system's error.
         source: std::io::Error,
     },
+    /// A file that cannot be written (or its temporary renamed into place).
     #[error("{path}: cannot write: {source}")]
     Write {
+        /// The file.
         path: PathBuf,
+        /// The operating system's error.
         source: std::io::Error,
     },
+    /// A table file without even a header row.
     #[error("{path}: the file is empty (a header row is required)")]
-    Empty { path: PathBuf },
+    Empty {
+        /// The file.
+        path: PathBuf,
+    },
+    /// A CSV syntax error the parser places on a line.
     #[error("{path}: line {line}: malformed CSV: {message}")]
     Csv {
+        /// The file.
         path: PathBuf,
+        /// The 1-based line of the file.
         line: u64,
+        /// What is wrong, as the parser or the check says it.
         message: String,
     },
+    /// A CSV syntax error the parser cannot place on a line.
     #[error("{path}: malformed CSV: {message}")]
-    CsvNoLine { path: PathBuf, message: String },
+    CsvNoLine {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong, as the parser or the check says it.
+        message: String,
+    },
+    /// A column the reader needs is not in the header.
     #[error("{path}: line {line}: missing column `{column}` (header has: {header})")]
     MissingColumn {
+        /// The file.
         path: PathBuf,
+        /// The 1-based line of the file.
         line: u64,
+        /// The column's name.
         column: String,
+        /// The header's columns, comma-separated.
         header: String,
     },
+    /// A column name given twice in the header.
     #[error("{path}: line {line}: column `{column}` appears more than once in the header")]
     DuplicateColumn {
+        /// The file.
         path: PathBuf,
+        /// The 1-based line of the file.
         line: u64,
+        /// The column's name.
         column: String,
     },
+    /// A cell that is not a value of its column (not a number, not finite, …).
     #[error("{path}: line {line}, column {col_index} `{column}`: {reason}: `{value}`")]
     BadValue {
+        /// The file.
         path: PathBuf,
+        /// The 1-based line of the file.
         line: u64,
+        /// The 1-based position of the column in the row.
         col_index: usize,
+        /// The column's name.
         column: String,
+        /// The value as found.
         value: String,
+        /// Why it is refused.
         reason: String,
     },
+    /// A table with a header but no data rows where rows are needed.
     #[error("{path}: no data rows")]
-    NoRows { path: PathBuf },
+    NoRows {
+        /// The file.
+        path: PathBuf,
+    },
+    /// A computed output that is not finite: the row's inputs are out of range; nothing is written.
     #[error("{path}: line {line}, column `{column}`: the computed value is {value}: the inputs of this row are out of range (the computation overflows); nothing written")]
     OutputOverflow {
+        /// The file.
         path: PathBuf,
+        /// The 1-based line of the file.
         line: u64,
+        /// The column's name.
         column: String,
+        /// The value as found.
         value: f64,
     },
+    /// A row with more or fewer cells than the header has columns.
     #[error("{path}: line {line}: {found} cells for {expected} columns")]
     RowLength {
+        /// The file.
         path: PathBuf,
+        /// The 1-based line of the file.
         line: u64,
+        /// Cells found in the row.
         found: usize,
+        /// Columns of the header.
         expected: usize,
     },
+    /// An output that is one of the inputs (the same file by another name included).
     #[error("{output_arg} {output} is the same file as {input_arg} {input}: the command would overwrite its own input; choose another output")]
     Collision {
+        /// The argument naming the input (e.g. `--input`).
         input_arg: String,
+        /// The input file.
         input: PathBuf,
+        /// The argument naming the output (e.g. `--output`).
         output_arg: String,
+        /// The output file.
         output: PathBuf,
     },
+    /// A file that does not match what it must (a sidecar, a manifest, a header).
     #[error("{path}: {message}")]
-    Mismatch { path: PathBuf, message: String },
+    Mismatch {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong, as the parser or the check says it.
+        message: String,
+    },
     /// An output the command refuses before any work: a folder or file it did not
     /// write, or a folder holding one of its inputs ([`outputs`]).
     #[error("{arg} {path}: {reason}")]
     OutputRefused {
+        /// The argument naming the output (e.g. `--out`).
         arg: String,
+        /// The file.
         path: PathBuf,
+        /// Why it is refused.
         reason: String,
     },
+    /// The SIGINT/SIGTERM handler that removes temporaries cannot be installed.
     #[error("cannot install the interrupt handler: {message}")]
-    Signal { message: String },
+    Signal {
+        /// What is wrong, as the parser or the check says it.
+        message: String,
+    },
     /// A cell whose bytes are not UTF-8 text (`named` is `` `name` `` or empty).
     #[error("{path}: line {line}, column {col_index}{named}: not UTF-8 text (byte 0x{byte:02x} after {chars} character(s) of the cell); save the file as UTF-8")]
     NotUtf8 {
+        /// The file.
         path: PathBuf,
+        /// The 1-based line of the file.
         line: u64,
+        /// The 1-based position of the column in the row.
         col_index: usize,
+        /// `` `name` `` of the column, or empty when the header is not known.
         named: String,
+        /// Characters of the cell before the bad byte.
         chars: usize,
+        /// The first byte that is not UTF-8.
         byte: u8,
     },
 }
@@ -550,9 +625,13 @@ pub struct TableWriter {
 /// One cell of an output row.
 #[derive(Debug, Clone)]
 pub enum Cell<'a> {
+    /// A number, written with full round-trip precision (`{:?}`); non-finite refused.
     F(f64),
+    /// Text, quoted when CSV needs it.
     S(&'a str),
+    /// `true` or `false`.
     B(bool),
+    /// A whole number.
     U(u64),
 }
 

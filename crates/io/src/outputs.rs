@@ -315,6 +315,7 @@ pub fn verify_set(path: impl AsRef<Path>) -> Result<SetState, IoError> {
 pub struct ManifestEntry {
     /// Path relative to the folder, `/`-separated.
     pub path: String,
+    /// Size of the file in bytes.
     pub bytes: u64,
     /// [`ContentHash`] of the file.
     pub hash: String,
@@ -326,8 +327,11 @@ pub struct ManifestEntry {
 pub struct Manifest {
     /// Unique per run: `<tool>-<unix seconds>-<pid>-<n>`.
     pub run: String,
+    /// The command that wrote the folder (e.g. `gyrowheel xtask pipeline`).
     pub tool: String,
+    /// Its version.
     pub version: String,
+    /// Every file of the folder but the manifest, in path order.
     pub files: Vec<ManifestEntry>,
 }
 

@@ -17,8 +17,11 @@ use std::path::{Path, PathBuf};
 /// The header of a table being streamed: file name, column names, header line.
 #[derive(Debug, Clone)]
 pub struct TableHeader {
+    /// The file, as named by the caller.
     pub path: PathBuf,
+    /// The column names, in file order.
     pub headers: Vec<String>,
+    /// The 1-based line of the header row.
     pub header_line: u64,
 }
 

@@ -19,8 +19,11 @@ pub fn strip_bom(text: &str) -> &str {
 /// first bad byte.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct NotUtf8 {
+    /// Line of the bad byte, from 1.
     pub line: usize,
+    /// Column in characters, from 1.
     pub column: usize,
+    /// The first byte that is not UTF-8.
     pub byte: u8,
 }
 
@@ -128,6 +131,62 @@ fn without_type_names(message: &str) -> String {
         }
     }
     message.to_string()
+}
+
+/// A RON settings file that did not parse: where (1-based line, column in
+/// characters) and what, in the file's terms ([`explain_syntax`]).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Syntax {
+    /// Line of the error, from 1.
+    pub line: usize,
+    /// Column of the error in characters, from 1.
+    pub column: usize,
+    /// What is wrong, in the file's terms.
+    pub message: String,
+}
+
+impl std::fmt::Display for Syntax {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.message)
+    }
+}
+
+impl std::error::Error for Syntax {}
+
+/// The one RON reader of the project's settings files: `text` parsed as `T`, a
+/// leading byte-order mark accepted, a syntax error at its line and column with the
+/// parser's message in the file's terms ([`explain_syntax`]). Each crate wraps the
+/// [`Syntax`] into its own error, naming the file.
+///
+/// ```
+/// use gyrowheel_io::text::from_ron;
+/// #[derive(serde::Deserialize)]
+/// struct S { n: u32 }
+/// assert_eq!(from_ron::<S>("\u{feff}(n: 3)").unwrap().n, 3);
+/// let e = from_ron::<S>("(\n n: 2.5)").unwrap_err();
+/// assert_eq!((e.line, e.message.as_str()), (2, "expected an integer (a whole number), found `2.5`"));
+/// ```
+pub fn from_ron<T: serde::de::DeserializeOwned>(text: &str) -> Result<T, Syntax> {
+    let text = strip_bom(text);
+    ron::from_str(text).map_err(|e| {
+        let (line, column) = (e.span.start.line, e.span.start.col);
+        Syntax {
+            line,
+            column,
+            message: explain_syntax(text, line, column, &e.code.to_string()),
+        }
+    })
+}
+
+/// [`from_ron`] of a file's bytes: bytes that are not UTF-8 are a [`Syntax`] error at
+/// the first bad byte ([`decode`]).
+pub fn from_ron_bytes<T: serde::de::DeserializeOwned>(bytes: &[u8]) -> Result<T, Syntax> {
+    let text = decode(bytes).map_err(|e| Syntax {
+        line: e.line,
+        column: e.column,
+        message: e.to_string(),
+    })?;
+    from_ron(text)
 }
 
 #[cfg(test)]

@@ -185,20 +185,14 @@ impl CampaignSettings {
 
     /// Parses RON text; `path` names the source in errors. The result is validated.
     pub fn from_ron(path: &Path, text: &str) -> Result<Self, RatetableError> {
-        let text = gyrowheel_io::text::strip_bom(text);
         let s: CampaignSettings =
-            ron::from_str(text).map_err(|e| RatetableError::SettingsSyntax {
+            gyrowheel_io::text::from_ron(text).map_err(|e| RatetableError::SettingsSyntax {
                 path: path.to_path_buf(),
-                line: e.span.start.line,
-                column: e.span.start.col,
-                message: gyrowheel_io::text::explain_syntax(
-                    text,
-                    e.span.start.line,
-                    e.span.start.col,
-                    &e.code.to_string(),
-                ),
+                line: e.line,
+                column: e.column,
+                message: e.message,
             })?;
-        s.validate().map_err(|e| match e {
+        s.check().map_err(|e| match e {
             RatetableError::Settings { field, message } => RatetableError::SettingsValue {
                 path: path.to_path_buf(),
                 field,
@@ -236,7 +230,7 @@ impl CampaignSettings {
 
     /// Checks the values: at least two distinct finite rates, both x and y axes,
     /// positive quadrature, and sane closed-loop settings.
-    pub fn validate(&self) -> Result<(), RatetableError> {
+    pub fn check(&self) -> Result<(), RatetableError> {
         self.check_sizes()?;
         let rates = self.rates.values();
         if let TableRates::Even { count, max } = self.rates {
@@ -305,14 +299,14 @@ impl CampaignSettings {
         if self.steady_points < 4 {
             return Err(bad("steady_points", "must be at least 4"));
         }
-        self.lab.validate()?;
+        self.lab.check()?;
         if (!self.lab.is_off() || self.lab.has_procedure()) && self.method != Method::Steady {
             return Err(bad(
                 "lab",
                 "laboratory errors are simulated with the steady method only (the closed loop has its own sensor models)",
             ));
         }
-        self.closed_loop.validate()
+        self.closed_loop.check()
     }
 }
 
