@@ -152,11 +152,11 @@ pub fn load(path: &Path, no_ablation: bool) -> Result<Config> {
             gyrowheel_estimator::MAX_HIDDEN
         );
     }
-    train
+    let train = train
         .check()
         .with_context(|| format!("{}: bad settings", train_path.display()))?;
     f.campaign
-        .validate()
+        .check()
         .with_context(|| format!("{}: campaign", path.display()))?;
     f.eval
         .check()
@@ -311,7 +311,7 @@ pub fn execute(args: &Args) -> Result<Done> {
             "conditions": outcome.campaign.points.len(),
             "method": cfg.campaign.method.name(),
             "campaign_ron": cfg.campaign.to_ron(),
-            "train": cfg.train,
+            "train": cfg.train.get(),
             "eval": cfg.eval,
             "eval_seed": cfg.eval_seed,
         }),

@@ -4,7 +4,7 @@
 //! set.
 use anyhow::Context as _;
 use gyrowheel_gaann::{
-    train_paper_model_full, CampaignData, Event, Init, Observer, OnEvent, TrainEvent,
+    train_paper_model_full, CampaignData, CheckedSettings, Event, Init, Observer, OnEvent, TrainEvent,
     TrainSettings, TARGETS,
 };
 use std::path::PathBuf;
@@ -40,9 +40,10 @@ pub struct Args {
     pub no_accuracy: bool,
 }
 
-/// Refuses settings the estimator cannot load and warns when they do no training.
-pub fn check_settings(settings: &TrainSettings, source: &str) -> anyhow::Result<()> {
-    settings
+/// Checks the settings (once, here at the door), refuses settings the estimator
+/// cannot load and warns when they do no training.
+pub fn check_settings(settings: &TrainSettings, source: &str) -> anyhow::Result<CheckedSettings> {
+    let checked = settings
         .check()
         .with_context(|| format!("{source}: bad settings"))?;
     if settings.n_hidden > gyrowheel_estimator::MAX_HIDDEN {
@@ -63,7 +64,7 @@ pub fn check_settings(settings: &TrainSettings, source: &str) -> anyhow::Result<
             }
         );
     }
-    Ok(())
+    Ok(checked)
 }
 
 /// Reads a campaign table; errors name the file, line and column.
@@ -183,7 +184,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let source = config_path
         .as_ref()
         .map_or("built-in settings".to_string(), |p| p.display().to_string());
-    check_settings(&settings, &source)?;
+    let settings = check_settings(&settings, &source)?;
     let data = read_campaign(&args.data)?;
     let multi = indicatif::MultiProgress::new();
     let bars = (0..4)
@@ -226,9 +227,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     let text = gyrowheel_gaann::model_to_ron(&trained.model)?;
     let mut config = serde_json::Map::new();
-    for (k, v) in &trained.model.settings {
-        config.insert(k.clone(), serde_json::Value::String(v.clone()));
-    }
+    config.insert(
+        "settings".into(),
+        serde_json::to_value(settings.get()).context("training settings")?,
+    );
     let spec = table_specification(
         &data,
         trained.model.accuracy.as_ref().map(|a| (a.max, a.rate)),

@@ -12,7 +12,6 @@
 //!   output. `w1` is hidden-major: `w1[j * n_inputs + i]` is ¹W_{i,j}, the weight from
 //!   input i to hidden neuron j; `b1[j]` is ¹b_j; `w2[j]` is ²W_{j,1}; `b2` is ²b_1.
 use serde::{Deserialize, Serialize};
-use std::collections::BTreeMap;
 use std::f64::consts::PI;
 
 /// Current model-file format version.
@@ -270,23 +269,104 @@ impl Envelope {
     }
 }
 
+/// Rows of the training data in each part of the split ([`PaperModel::split_rows`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SplitRows {
+    /// Rows the networks were trained on.
+    pub train: usize,
+    /// Rows of the validation MSE.
+    pub validation: usize,
+    /// Rows of the test MSE (Table 5).
+    pub test: usize,
+}
+
+/// The settings record of a model file: the RON text of the settings struct that
+/// produced it, kept as written.
+///
+/// The runtime estimator never interprets it: the settings are the trainer's type,
+/// and this crate does not depend on the trainer. [`RecordedSettings::of`] writes a
+/// typed value, [`RecordedSettings::read`] reads one back; the default is `()` (no
+/// settings recorded, as in synthetic models).
+///
+/// ```
+/// use gyrowheel_estimator::model::RecordedSettings;
+/// let r = RecordedSettings::of(&(3u32, true)).unwrap();
+/// assert_eq!(r.ron(), "(3, true)");
+/// assert_eq!(r.read::<(u32, bool)>().unwrap(), (3, true));
+/// assert!(!r.is_legacy_map());
+/// ```
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(transparent)]
+pub struct RecordedSettings(Box<ron::value::RawValue>);
+
+impl RecordedSettings {
+    /// The RON form of `value`, laid out as a field of a model file (pretty, its
+    /// lines indented one level, as the rest of the file).
+    pub fn of<T: Serialize>(value: &T) -> Result<Self, ron::Error> {
+        let text = ron::ser::to_string_pretty(value, ron::ser::PrettyConfig::default())?;
+        let text = text.replace('\n', "\n    ");
+        ron::value::RawValue::from_boxed_ron(text.into_boxed_str())
+            .map(RecordedSettings)
+            .map_err(|e| e.code)
+    }
+
+    /// The recorded value as `T`.
+    pub fn read<T: serde::de::DeserializeOwned>(&self) -> Result<T, ron::error::SpannedError> {
+        ron::from_str(self.0.get_ron())
+    }
+
+    /// The RON text as recorded.
+    pub fn ron(&self) -> &str {
+        self.0.get_ron()
+    }
+
+    /// Whether this is the `{"key": "value"}` map of files written before the
+    /// settings were recorded typed.
+    pub fn is_legacy_map(&self) -> bool {
+        self.0.get_ron().trim_start().starts_with('{')
+    }
+}
+
+impl Default for RecordedSettings {
+    fn default() -> Self {
+        RecordedSettings::of(&()).expect("() serializes")
+    }
+}
+
 /// A model file of kind [`KIND_PAPER`]: the four networks of Eq. (26).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PaperModel {
+    /// The file format's version ([`FORMAT_VERSION`]).
     pub format_version: u32,
+    /// What the file holds: [`KIND_PAPER`].
     pub kind: String,
     /// Tool and version that wrote it, e.g. `gyrowheel-gaann 0.1.0`.
     pub producer: String,
     /// The master seed.
     pub seed: u64,
-    /// The trainer settings, as key = value text.
-    pub settings: BTreeMap<String, String>,
+    /// The trainer settings the networks were trained with: the trainer's typed
+    /// settings struct (`gyrowheel_gaann::TrainSettings`) as RON, read back typed by
+    /// `gyrowheel_gaann::TrainSettings::recorded`. Files written before the settings
+    /// were recorded typed hold a `{"key": "value"}` map here; they still load (the
+    /// estimator never reads the settings), and the typed reader names them.
+    pub settings: RecordedSettings,
     /// The training data it was made from (path as given).
     pub data: String,
+    /// Rows of the training data in the training, validation and test parts of the
+    /// split (the paper: 229/29/29 of 287). Absent in files written before it was
+    /// recorded here.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub split_rows: Option<SplitRows>,
+    /// The operating envelope of the training data (tilt, spin rate, tilt direction).
     pub envelope: Envelope,
+    /// The network of δ_rex (rad/s), Eq. (26).
     pub delta_rex: Network,
+    /// The network of δ_rey (rad/s), Eq. (26).
     pub delta_rey: Network,
+    /// The network of k_tx ((rad/s)/A), Eq. (26).
     pub k_tx: Network,
+    /// The network of k_ty ((rad/s)/A), Eq. (26).
     pub k_ty: Network,
     /// Beyond the paper (optional): the accuracy estimate from the calibration data.
     #[serde(default, skip_serializing_if = "Option::is_none")]

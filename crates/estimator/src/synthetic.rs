@@ -80,6 +80,7 @@ pub fn synthetic_model(seed: u64, n_hidden: usize) -> PaperModel {
         seed,
         settings: Default::default(),
         data: String::new(),
+        split_rows: None,
         envelope: Envelope {
             tilt_max: PAPER_TILT_MAX,
             spin_min: PAPER_SPIN.0,

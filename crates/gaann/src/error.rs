@@ -42,6 +42,10 @@ pub enum GaannError {
     /// A network description (e.g. from a model file) inconsistent with its layout.
     #[error("network `{name}`: {reason}")]
     BadNetwork { name: String, reason: String },
+    /// A model file's settings record that is not this trainer's settings: the older
+    /// `{"key": "value"}` map (`legacy`), or settings this version cannot read.
+    #[error("{}", if *legacy { "the model file records its settings as the older key = value map, not typed; retrain it with this version to record them typed".to_string() } else { format!("the model file's settings record is not this version's training settings: {reason}") })]
+    SettingsRecord { legacy: bool, reason: String },
     /// Serialization failure of the model file.
     #[error("cannot serialize the model: {0}")]
     Serialize(String),

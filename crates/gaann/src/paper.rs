@@ -4,10 +4,12 @@ use crate::data::{Dataset, Split};
 use crate::error::GaannError;
 use crate::fit::{fit_network, FittedNetwork};
 use crate::observer::{emit, Event, Observer, Shared};
-use crate::settings::{Baseline, TrainSettings};
+use crate::settings::{Baseline, CheckedSettings};
 use gyrowheel_estimator::baseline::BaselineKind;
 use gyrowheel_estimator::model::Network;
-use gyrowheel_estimator::model::{Envelope, PaperModel, FORMAT_VERSION, KIND_PAPER};
+use gyrowheel_estimator::model::{
+    Envelope, PaperModel, RecordedSettings, SplitRows, FORMAT_VERSION, KIND_PAPER,
+};
 use rand::SeedableRng;
 use rand_chacha::ChaCha12Rng;
 use rayon::prelude::*;
@@ -92,9 +94,9 @@ impl CampaignData {
     }
 
     /// Checks lengths, NaN/inf and constant columns of all seven columns.
-    pub fn validate(&self) -> Result<(), GaannError> {
+    pub fn check(&self) -> Result<(), GaannError> {
         for k in 0..4 {
-            self.dataset(k).validate()?;
+            self.dataset(k).check()?;
         }
         if !self.residuals.is_empty() {
             if self.residuals.len() != self.n_rows() {
@@ -163,7 +165,7 @@ pub struct PaperTraining {
 /// field `training.seconds`.
 pub fn train_paper_model(
     data: &CampaignData,
-    settings: &TrainSettings,
+    settings: &CheckedSettings,
     seed: u64,
     observer: &dyn Observer,
 ) -> Result<PaperModel, GaannError> {
@@ -171,34 +173,31 @@ pub fn train_paper_model(
 }
 
 /// As [`train_paper_model`], also returning the fitted networks (records, warnings)
-/// and the split.
+/// and the split. The model file records `settings` typed
+/// ([`crate::TrainSettings::recorded`] reads them back) and the split's row counts.
 pub fn train_paper_model_full(
     data: &CampaignData,
-    settings: &TrainSettings,
+    settings: &CheckedSettings,
     seed: u64,
     observer: &dyn Observer,
 ) -> Result<PaperTraining, GaannError> {
-    let checked = settings.check()?;
-    let (split, baselines, trained) = fit_parts(data, &checked, seed, observer)?;
+    let (split, baselines, trained) = fit_parts(data, settings, seed, observer)?;
     let (networks, alternates): (Vec<FittedNetwork>, Vec<Vec<FittedNetwork>>) =
         trained.into_iter().map(|t| (t.kept, t.alternates)).unzip();
-    let mut settings_map = settings.to_map();
-    settings_map.insert(
-        "split.rows".into(),
-        format!(
-            "{}/{}/{}",
-            split.train.len(),
-            split.validation.len(),
-            split.test.len()
-        ),
-    );
+    let recorded = RecordedSettings::of(settings.get())
+        .map_err(|e| GaannError::Serialize(e.to_string()))?;
     let model = PaperModel {
         format_version: FORMAT_VERSION,
         kind: KIND_PAPER.to_string(),
         producer: format!("gyrowheel-gaann {}", env!("CARGO_PKG_VERSION")),
         seed,
-        settings: settings_map,
+        settings: recorded,
         data: data.source.clone(),
+        split_rows: Some(SplitRows {
+            train: split.train.len(),
+            validation: split.validation.len(),
+            test: split.test.len(),
+        }),
         envelope: envelope(&data.phi_x, &data.phi_y, &data.omega_s),
         delta_rex: with_baseline(networks[0].to_network(TARGETS[0]), &baselines[0]),
         delta_rey: with_baseline(networks[1].to_network(TARGETS[1]), &baselines[1]),
@@ -226,7 +225,7 @@ pub(crate) fn fit_parts(
     seed: u64,
     observer: &dyn Observer,
 ) -> Result<Parts, GaannError> {
-    data.validate()?;
+    data.check()?;
     let mut split_rng = ChaCha12Rng::seed_from_u64(derive_seed(seed, SPLIT_STREAM));
     let split = Split::random(data.n_rows(), &checked.get().split, &mut split_rng)?;
     // Beyond the paper (checked.get().baseline = physics): fit the physics-shaped baseline

@@ -7,7 +7,6 @@
 //! into [`CheckedSettings`], whose `fit` trains (see [`crate::fit_network`]).
 use crate::error::GaannError;
 use serde::{Deserialize, Serialize};
-use std::collections::BTreeMap;
 
 /// How the initial weights given to trainbr are found.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
@@ -23,6 +22,7 @@ pub enum Init {
 }
 
 impl Init {
+    /// The name as written in a settings file (`ga`, `random`, `memetic`).
     pub fn as_str(&self) -> &'static str {
         match self {
             Init::Ga => "ga",
@@ -68,6 +68,7 @@ pub enum Baseline {
 }
 
 impl Baseline {
+    /// The name as written in a settings file (`none`, `physics`).
     pub fn as_str(&self) -> &'static str {
         match self {
             Baseline::None => "none",
@@ -81,8 +82,11 @@ impl Baseline {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct SplitRatios {
+    /// Fraction of the rows the networks are trained on (the paper: 0.8).
     pub train: f64,
+    /// Fraction held out for the validation MSE (the paper: 0.1).
     pub validation: f64,
+    /// Fraction held out for the test MSE of Table 5 (the paper: 0.1).
     pub test: f64,
 }
 
@@ -283,10 +287,15 @@ pub enum AccuracyMethod {
 pub struct TrainSettings {
     /// Hidden neurons n_h (Table 4: 10; Eqs. 24–25 checked, see [`crate::hidden_neuron_check`]).
     pub n_hidden: usize,
+    /// Division of the rows into training, validation and test (`dividerand`).
     pub split: SplitRatios,
+    /// How trainbr's initial weights are found (the paper: the GA, Fig. 6).
     pub init: Init,
+    /// The genetic algorithm (Table 3).
     pub ga: GaSettings,
+    /// Bayesian-regularized Levenberg–Marquardt (Table 4).
     pub trainbr: TrainbrSettings,
+    /// The memetic variant's local training (used with `init: memetic`).
     pub memetic: MemeticSettings,
     /// Beyond the paper: a physics-shaped baseline under each network.
     pub baseline: Baseline,
@@ -344,7 +353,20 @@ impl Default for TrainSettings {
 pub struct CheckedSettings(pub(crate) TrainSettings);
 
 impl CheckedSettings {
+    /// The settings.
     pub fn get(&self) -> &TrainSettings {
+        &self.0
+    }
+
+    /// The settings, no longer marked as checked.
+    pub fn into_inner(self) -> TrainSettings {
+        self.0
+    }
+}
+
+impl std::ops::Deref for CheckedSettings {
+    type Target = TrainSettings;
+    fn deref(&self) -> &TrainSettings {
         &self.0
     }
 }
@@ -372,16 +394,13 @@ fn pos_finite(name: &str, v: f64) -> Result<(), GaannError> {
 impl TrainSettings {
     /// Parses RON text (e.g. `assets/train.ron`; a leading byte-order mark accepted).
     /// A syntax error names its line and column, in the file's terms (an integer
-    /// expected, nested too deeply: `gyrowheel_estimator::text::explain_syntax`).
+    /// expected, nested too deeply: the one RON reader, `gyrowheel_io::text::from_ron`).
     pub fn from_ron(text: &str) -> Result<Self, GaannError> {
-        use gyrowheel_estimator::text::{explain_syntax, strip_bom};
-        let text = strip_bom(text);
-        ron::from_str(text).map_err(|e| {
-            let (line, col) = (e.span.start.line, e.span.start.col);
+        gyrowheel_io::text::from_ron(text).map_err(|e| {
             GaannError::setting(
                 "settings file",
-                format!("line {line}, column {col}"),
-                &explain_syntax(text, line, col, &e.code.to_string()),
+                format!("line {}, column {}", e.line, e.column),
+                &e.message,
             )
         })
     }
@@ -545,82 +564,36 @@ impl TrainSettings {
         Ok(CheckedSettings(self.clone()))
     }
 
-    /// The settings as `key = value` text, for the model file's `settings` map.
-    pub fn to_map(&self) -> BTreeMap<String, String> {
-        let mut m = BTreeMap::new();
-        let mut put = |k: &str, v: String| {
-            m.insert(k.to_string(), v);
-        };
-        put("n_hidden", self.n_hidden.to_string());
-        put("baseline", self.baseline.as_str().to_string());
-        put("init", self.init.to_string());
-        put("split.train", format!("{:?}", self.split.train));
-        put("split.validation", format!("{:?}", self.split.validation));
-        put("split.test", format!("{:?}", self.split.test));
-        let g = &self.ga;
-        put("ga.population", g.population.to_string());
-        put("ga.generations", g.generations.to_string());
-        put("ga.crossover", format!("{:?}", g.crossover));
-        put("ga.mutation", format!("{:?}", g.mutation));
-        put("ga.elitism", g.elitism.to_string());
-        put("ga.init_range", format!("{:?}", g.init_range));
-        put("ga.mutation_sigma", format!("{:?}", g.mutation_sigma));
-        put("ga.selection", "roulette-wheel on 1/MSE".into());
-        put(
-            "ga.crossover_operator",
-            "whole arithmetic, one r~U(0,1) per pair".into(),
-        );
-        put(
-            "ga.mutation_operator",
-            "gaussian N(0, sigma^2) added per gene".into(),
-        );
-        let t = &self.trainbr;
-        put("trainbr.epochs", t.epochs.to_string());
-        put("trainbr.mu", format!("{:?}", t.mu));
-        put("trainbr.mu_dec", format!("{:?}", t.mu_dec));
-        put("trainbr.mu_inc", format!("{:?}", t.mu_inc));
-        put("trainbr.mu_max", format!("{:?}", t.mu_max));
-        put("trainbr.min_grad", format!("{:?}", t.min_grad));
-        put("trainbr.goal", format!("{:?}", t.goal));
-        put("trainbr.return_best", t.return_best.to_string());
-        put("trainbr.fold_validation", t.fold_validation.to_string());
-        put(
-            "trainbr.release",
-            "MATLAB trainbr 2010+ loop, current-docs defaults".into(),
-        );
-        put("restarts", self.restarts.to_string());
-        put("choose", format!("{:?}", self.choose).to_lowercase());
-        put("extra_restarts", self.extra_restarts.to_string());
-        put(
-            "restarts.choice",
-            "lowest validation MSE (mapped) among healthy restarts".into(),
-        );
-        let c = &self.collapse;
-        put("collapse.gamma_min", format!("{:?}", c.gamma_min));
-        put(
-            "collapse.output_spread_min",
-            format!("{:?}", c.output_spread_min),
-        );
-        put("collapse.early_epochs", c.early_epochs.to_string());
-        put(
-            "collapse.validation_ratio_max",
-            format!("{:?}", c.validation_ratio_max),
-        );
-        put("collapse.train_mse_max", format!("{:?}", c.train_mse_max));
-        let a = &self.accuracy;
-        put("accuracy.enabled", a.enabled.to_string());
-        put("accuracy.method", format!("{:?}", a.method).to_lowercase());
-        put("accuracy.ga_generations", format!("{:?}", a.ga_generations));
-        put("accuracy.restarts", format!("{:?}", a.restarts));
-        put("accuracy.rate", format!("{:?}", a.rate));
-        put("accuracy.gap_order", format!("{:?}", a.gap_order));
-        put("accuracy.require", format!("{:?}", a.require));
-        put("memetic.epochs", self.memetic.epochs.to_string());
-        put("memetic.lamarckian", self.memetic.lamarckian.to_string());
-        put(
-            "rng",
-            "ChaCha12Rng::seed_from_u64(derive_seed(seed, stream))".into(),
-        );
-        m
+    /// The settings a model file records (its `settings` field, written by
+    /// [`crate::train_paper_model`]), read back typed; a field the file leaves out takes
+    /// its default. A file written before the settings were recorded typed holds a
+    /// `{"key": "value"}` map instead: [`GaannError::SettingsRecord`] with `legacy`
+    /// set (the caller names the file). The record is what was trained with, returned
+    /// as read (a record, not settings to train with: [`TrainSettings::check`] them
+    /// for that).
+    ///
+    /// ```
+    /// use gyrowheel_estimator::model::RecordedSettings;
+    /// use gyrowheel_gaann::TrainSettings;
+    /// let s = TrainSettings { n_hidden: 7, ..TrainSettings::default() };
+    /// let mut model = gyrowheel_estimator::synthetic::synthetic_model(1, 7);
+    /// model.settings = RecordedSettings::of(&s).unwrap();
+    /// assert_eq!(TrainSettings::recorded(&model).unwrap(), s);
+    /// ```
+    pub fn recorded(
+        model: &gyrowheel_estimator::model::PaperModel,
+    ) -> Result<TrainSettings, GaannError> {
+        let r = &model.settings;
+        if r.is_legacy_map() {
+            return Err(GaannError::SettingsRecord {
+                legacy: true,
+                reason: String::new(),
+            });
+        }
+        let s: TrainSettings = r.read().map_err(|e| GaannError::SettingsRecord {
+            legacy: false,
+            reason: e.to_string(),
+        })?;
+        Ok(s)
     }
 }

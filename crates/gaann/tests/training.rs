@@ -67,14 +67,14 @@ fn bad_data_refused_with_the_column() {
     let s = reduced(Init::Random);
     let mut d = synthetic_campaign();
     d.k_ty[17] = f64::NAN;
-    let e = train_paper_model(&d, &s, 1, &Silent).unwrap_err();
+    let e = train_paper_model(&d, &s.check().unwrap(), 1, &Silent).unwrap_err();
     assert!(
         matches!(&e, GaannError::NonFinite { column, row: 17, .. } if column == "k_ty"),
         "{e}"
     );
     let mut d = synthetic_campaign();
     d.omega_s.iter_mut().for_each(|w| *w = 150.0);
-    let e = train_paper_model(&d, &s, 1, &Silent).unwrap_err();
+    let e = train_paper_model(&d, &s.check().unwrap(), 1, &Silent).unwrap_err();
     assert!(
         matches!(&e, GaannError::ConstantColumn { column, .. } if column == "omega_s"),
         "{e}"
@@ -92,7 +92,7 @@ fn bad_data_refused_with_the_column() {
         c.truncate(4);
     }
     d.omega_s[1] = 140.0;
-    let e = train_paper_model(&d, &s, 1, &Silent).unwrap_err();
+    let e = train_paper_model(&d, &s.check().unwrap(), 1, &Silent).unwrap_err();
     assert!(
         matches!(
             e,
@@ -103,7 +103,7 @@ fn bad_data_refused_with_the_column() {
     let mut d = synthetic_campaign();
     d.k_tx.pop();
     assert!(matches!(
-        train_paper_model(&d, &s, 1, &Silent),
+        train_paper_model(&d, &s.check().unwrap(), 1, &Silent),
         Err(GaannError::LengthMismatch { .. })
     ));
 }
@@ -125,12 +125,12 @@ fn same_seed_same_bits_with_1_and_2_threads() {
                 .num_threads(threads)
                 .build()
                 .unwrap();
-            pool.install(|| train_paper_model(&d, &s, 42, &Silent).unwrap())
+            pool.install(|| train_paper_model(&d, &s.check().unwrap(), 42, &Silent).unwrap())
         };
         let a = ron_without_seconds(run(1));
         let b = ron_without_seconds(run(2));
         assert!(a == b, "{init}: 1-thread and 2-thread models differ");
-        let c = ron_without_seconds(train_paper_model(&d, &s, 43, &Silent).unwrap());
+        let c = ron_without_seconds(train_paper_model(&d, &s.check().unwrap(), 43, &Silent).unwrap());
         assert!(a != c, "another seed gives another model");
     }
 }
@@ -139,24 +139,29 @@ fn same_seed_same_bits_with_1_and_2_threads() {
 fn model_file_round_trips_and_matches_predictions() {
     let d = synthetic_campaign();
     let s = reduced(Init::Ga);
-    let t = train_paper_model_full(&d, &s, 7, &Silent).unwrap();
+    let t = train_paper_model_full(&d, &s.check().unwrap(), 7, &Silent).unwrap();
     let m = &t.model;
     assert_eq!(m.format_version, gyrowheel_estimator::model::FORMAT_VERSION);
     assert_eq!(m.kind, gyrowheel_estimator::model::KIND_PAPER);
     assert_eq!(m.delta_rex.name, "delta_rex");
     assert_eq!(m.k_ty.name, "k_ty");
     assert_eq!(m.delta_rex.w1.len(), 30);
-    assert_eq!(
-        m.settings.get("ga.population").map(String::as_str),
-        Some("20")
-    );
-    assert_eq!(
-        m.settings.get("split.rows").map(String::as_str),
-        Some("229/29/29")
-    );
+    // The settings are recorded typed, and read back as they were given.
+    assert_eq!(TrainSettings::recorded(m).unwrap(), s);
+    let rows = m.split_rows.unwrap();
+    assert_eq!((rows.train, rows.validation, rows.test), (229, 29, 29));
     let text = model_to_ron(m).unwrap();
     let back: gyrowheel_estimator::model::PaperModel = ron::from_str(&text).unwrap();
     assert_eq!(&back, m, "RON round trip is exact");
+    assert_eq!(TrainSettings::recorded(&back).unwrap(), s);
+    // A model file of the older form (settings as a key = value map) still loads for
+    // estimation; its settings record is named as the older form, not misread.
+    let old = text.replacen(back.settings.ron(), "{\"ga.population\": \"20\"}", 1);
+    let old = gyrowheel_estimator::load::parse("old.ron", &old).unwrap();
+    assert!(matches!(
+        TrainSettings::recorded(&old),
+        Err(GaannError::SettingsRecord { legacy: true, .. })
+    ));
     // Prediction from the model-file form equals the fitted network's.
     let (l, x) = FittedNetwork::params_from_network(&m.k_tx).unwrap();
     let net = &t.networks[2];
@@ -236,7 +241,7 @@ fn observer_sees_generations_and_epochs() {
         };
         counts.lock().unwrap()[net][k] += 1;
     });
-    let m = train_paper_model(&d, &s, 3, &obs).unwrap();
+    let m = train_paper_model(&d, &s.check().unwrap(), 3, &obs).unwrap();
     let counts = counts.into_inner().unwrap();
     let r = s.restarts;
     for (k, c) in counts.iter().enumerate() {
@@ -255,11 +260,11 @@ fn observer_sees_generations_and_epochs() {
 fn estimator_accepts_the_model_file() {
     let d = synthetic_campaign();
     let s = reduced(Init::Random);
-    let m = train_paper_model(&d, &s, 11, &Silent).unwrap();
+    let m = train_paper_model(&d, &s.check().unwrap(), 11, &Silent).unwrap();
     let text = model_to_ron(&m).unwrap();
     let back = gyrowheel_estimator::parse("model.ron", &text)
         .expect("the estimator parses the model file");
-    gyrowheel_estimator::validate(&back).expect("the estimator validates the model file");
+    gyrowheel_estimator::check_model(&back).expect("the estimator validates the model file");
     gyrowheel_estimator::PaperEstimator::from_model(&back)
         .expect("the estimator compiles the model");
 }
@@ -273,7 +278,7 @@ fn a_collapsing_setup_is_detected() {
     s.ga.init_range = 1e-9;
     s.ga.mutation_sigma = 0.0;
     s.trainbr.epochs = 0;
-    let t = train_paper_model_full(&d, &s, 5, &Silent).unwrap();
+    let t = train_paper_model_full(&d, &s.check().unwrap(), 5, &Silent).unwrap();
     for n in &t.networks {
         assert!(n.output_spread < 1e-3, "spread {}", n.output_spread);
         assert!(
@@ -295,7 +300,7 @@ fn a_collapsing_setup_is_detected() {
     let mut s = reduced(Init::Ga);
     s.restarts = 1;
     s.trainbr.mu_max = s.trainbr.mu;
-    let t = train_paper_model_full(&d, &s, 5, &Silent).unwrap();
+    let t = train_paper_model_full(&d, &s.check().unwrap(), 5, &Silent).unwrap();
     let early: Vec<_> = t
         .networks
         .iter()
@@ -315,7 +320,7 @@ fn a_collapsing_setup_is_detected() {
     let mut s = reduced(Init::Ga);
     s.restarts = 1;
     s.trainbr.epochs = 200;
-    let t = train_paper_model_full(&d, &s, 5, &Silent).unwrap();
+    let t = train_paper_model_full(&d, &s.check().unwrap(), 5, &Silent).unwrap();
     for n in &t.networks {
         assert!(n.collapse_reasons.is_empty(), "{:?}", n.collapse_reasons);
         assert!(n.training.gamma > 1.0 && n.output_spread > 0.9);
@@ -357,7 +362,7 @@ fn the_restart_kept_is_chosen_by_validation_only() {
     let d = synthetic_campaign();
     let mut s = reduced(Init::Ga);
     s.restarts = 1;
-    let base = train_paper_model_full(&d, &s, 9, &Silent)
+    let base = train_paper_model_full(&d, &s.check().unwrap(), 9, &Silent)
         .unwrap()
         .networks
         .remove(0);
@@ -402,7 +407,7 @@ fn restarts_and_accuracy_same_bits_with_1_and_2_threads() {
             .build()
             .unwrap();
         pool.install(|| {
-            let mut m = train_paper_model(&d, &s, 42, &Silent).unwrap();
+            let mut m = train_paper_model(&d, &s.check().unwrap(), 42, &Silent).unwrap();
             m.accuracy = Some(estimate_accuracy_retrain(&d, &s, 42, &Silent).unwrap());
             m
         })
@@ -426,7 +431,7 @@ fn model_files_without_the_restart_record_still_load() {
     let d = synthetic_campaign();
     let mut s = reduced(Init::Ga);
     s.restarts = 2;
-    let mut m = train_paper_model(&d, &s, 3, &Silent).unwrap();
+    let mut m = train_paper_model(&d, &s.check().unwrap(), 3, &Silent).unwrap();
     let text = model_to_ron(&m).unwrap();
     assert!(text.contains("restarts") && text.contains("chosen_restart"));
     let back = gyrowheel_estimator::parse(std::path::Path::new("new.ron"), &text).unwrap();
@@ -454,7 +459,7 @@ fn restart_zero_is_the_single_training_of_before() {
     let d = synthetic_campaign();
     let mut s = reduced(Init::Ga);
     s.restarts = 1;
-    let t = train_paper_model_full(&d, &s, 7, &Silent).unwrap();
+    let t = train_paper_model_full(&d, &s.check().unwrap(), 7, &Silent).unwrap();
     for (k, n) in t.networks.iter().enumerate() {
         assert_eq!(n.training.seed, derive_seed(7, k as u64));
         assert_eq!(restart_seed(7, k, 0), derive_seed(7, k as u64));
@@ -488,7 +493,7 @@ fn reference_accuracy_is_exact_on_a_surface_it_can_represent_and_sees_a_broken_n
         d.k_ty[r] = v[3];
     }
     let s = reduced(Init::Ga);
-    let t = train_paper_model_full(&d, &s, 3, &Silent).unwrap();
+    let t = train_paper_model_full(&d, &s.check().unwrap(), 3, &Silent).unwrap();
     let a = estimate_accuracy(&d, &t, &s).unwrap();
     assert_eq!(a.folds.len(), 8);
     for fold in &a.folds {
@@ -551,7 +556,7 @@ fn every_restart_collapsed_gets_extra_restarts_and_the_reference_choice_keeps_re
     s.restarts = 2;
     s.extra_restarts = 2;
     s.collapse.gamma_min = 1e300;
-    let t = train_paper_model_full(&d, &s, 5, &Silent).unwrap();
+    let t = train_paper_model_full(&d, &s.check().unwrap(), 5, &Silent).unwrap();
     for n in &t.networks {
         assert_eq!(n.training.restarts.len(), 4, "2 restarts + 2 extra");
         assert!(n.training.collapsed);
@@ -563,7 +568,7 @@ fn every_restart_collapsed_gets_extra_restarts_and_the_reference_choice_keeps_re
     let mut s = reduced(Init::Ga);
     s.restarts = 3;
     s.choose = RestartChoice::Reference;
-    let t = train_paper_model_full(&d, &s, 5, &Silent).unwrap();
+    let t = train_paper_model_full(&d, &s.check().unwrap(), 5, &Silent).unwrap();
     for (n, alts) in t.networks.iter().zip(&t.alternates) {
         let rec = &n.training.restarts[n.training.chosen_restart];
         assert!(!rec.collapsed);
@@ -573,7 +578,7 @@ fn every_restart_collapsed_gets_extra_restarts_and_the_reference_choice_keeps_re
     // The same data and seed chosen by validation MSE: the same restarts trained.
     let mut v = s.clone();
     v.choose = RestartChoice::Validation;
-    let tv = train_paper_model_full(&d, &v, 5, &Silent).unwrap();
+    let tv = train_paper_model_full(&d, &v.check().unwrap(), 5, &Silent).unwrap();
     for (a, b) in t.networks.iter().zip(&tv.networks) {
         assert_eq!(a.training.restarts.len(), b.training.restarts.len());
         assert_eq!(a.training.restarts[0].seed, b.training.restarts[0].seed);

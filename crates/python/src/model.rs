@@ -130,12 +130,23 @@ impl PyModel {
         }
     }
 
-    /// The settings recorded in the file, as key → value text.
+    /// The settings recorded in the file. A paper model: the training settings as a
+    /// nested dict (``settings["ga"]["population"]``), as typed in the file; a file of
+    /// the older form (settings as a key → value map) gives that map. A coupled model:
+    /// its key → value text.
     #[getter]
-    fn settings(&self) -> BTreeMap<String, String> {
+    fn settings<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         match &self.kind {
-            Kind::Paper(m, _) => m.settings.clone(),
-            Kind::Coupled(m, _) => m.settings.clone(),
+            Kind::Paper(m, _) if m.settings.is_legacy_map() => {
+                let map: BTreeMap<String, String> = m.settings.read().map_err(err)?;
+                Ok(map.into_pyobject(py)?.into_any())
+            }
+            Kind::Paper(m, _) => {
+                let s = TrainSettings::recorded(m).map_err(err)?;
+                let json = serde_json::to_string(&s).map_err(err)?;
+                py.import("json")?.call_method1("loads", (json,))
+            }
+            Kind::Coupled(m, _) => Ok(m.settings.clone().into_pyobject(py)?.into_any()),
         }
     }
 
@@ -457,7 +468,7 @@ pub fn train<'py>(
         Some(a) => s.accuracy.enabled = a,
         None => {}
     }
-    s.check().map_err(err)?;
+    let s = s.check().map_err(err)?;
     let campaign = campaign_arg(data)?;
     let sink = crate::run::Sink::of(py, progress)?;
     let source = campaign.source.clone();
@@ -560,7 +571,7 @@ impl Observer for TrainProgress<'_> {
 /// the grid cannot give when none is required.
 fn train_as_command(
     data: &CampaignData,
-    s: &TrainSettings,
+    s: &gyrowheel_gaann::CheckedSettings,
     seed: u64,
     shared: &crate::run::Shared,
 ) -> PyResult<(PaperModel, Option<String>)> {

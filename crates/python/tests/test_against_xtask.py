@@ -162,7 +162,7 @@ def test_train_matches_xtask_train_bit_for_bit(trained):
     assert m.kind == "paper-eq28" and m.seed == 11
     # the command's file with its accuracy estimate, byte for byte
     assert m.to_ron() == Path(trained["model"]).read_text() and m.accuracy is not None
-    assert m.settings["n_hidden"] == "4"
+    assert m.settings["n_hidden"] == 4 and m.settings["ga"]["population"] > 0
     assert set(m.metrics()) == {"delta_rex", "delta_rey", "k_tx", "k_ty"}
     # another seed, another model
     assert gw.train(trained["data"], settings=trained["config"], seed=12).to_ron() != m.to_ron()

@@ -327,15 +327,17 @@ fn section_head(w: &mut String, c: &Ctx<'_>) -> Result<()> {
             .iter()
             .fold(0.0f64, |m, r| m.max(r.abs()))
     )?;
-    let st = &model.settings;
-    let g = |k: &str| st.get(k).cloned().unwrap_or_else(|| "?".into());
-    writeln!(w, "| training | init `{}`, GA population {}, generations {}, crossover {}, mutation {}; trainbr epochs {}; split {} (train/val/test); `{}` |", g("init"), g("ga.population"), g("ga.generations"), g("ga.crossover"), g("ga.mutation"), g("trainbr.epochs"), g("split.rows"), cfg.train_label)?;
+    let st = &cfg.train;
+    let split = model
+        .split_rows
+        .map_or("?".to_string(), |r| format!("{}/{}/{}", r.train, r.validation, r.test));
+    writeln!(w, "| training | init `{}`, GA population {}, generations {}, crossover {:?}, mutation {:?}; trainbr epochs {}; split {} (train/val/test); `{}` |", st.init, st.ga.population, st.ga.generations, st.ga.crossover, st.ga.mutation, st.trainbr.epochs, split, cfg.train_label)?;
     writeln!(
         w,
         "| seeds | training {}, evaluation {} |",
         model.seed, eval.seed
     )?;
-    let departures = departures(cfg, st);
+    let departures = departures(cfg);
     writeln!(
         w,
         "| departures from the paper's settings | {} |",
@@ -535,15 +537,11 @@ fn section_fig3(w: &mut String, c: &Ctx<'_>) -> Result<()> {
 
 /// Table 5: the MSE of the four networks.
 fn section_table5(w: &mut String, c: &Ctx<'_>) -> Result<()> {
-    let Ctx { model, .. } = *c;
+    let Ctx { model, cfg, .. } = *c;
     // Table 5.
     writeln!(w, "## Table 5: MSE of the four networks\n")?;
     writeln!(w, "MSE of Eq. (22) on targets mapped to [−1, 1] by Eq. (23) (as the paper's Table 5; the physical-unit MSE is given beside).\n")?;
-    if let Some(b) = model
-        .settings
-        .get("baseline")
-        .filter(|b| b.as_str() != "none")
-    {
+    if let Some(b) = Some(cfg.train.baseline.as_str()).filter(|b| *b != "none") {
         writeln!(w, "**This model departs from the paper: baseline `{b}`** — each network learns what a fitted physics-shaped baseline leaves (docs/gaann.md), so its MSE is measured on a different, much smaller target and is not comparable with the paper's entry by entry; the rate errors below are the comparable result.\n")?;
     }
     writeln!(w, "| ANN | target | split | paper MSE | ours MSE (mapped) | ours MSE (SI) | ours R |\n|---|---|---|---|---|---|---|")?;
@@ -929,7 +927,7 @@ fn section_files(w: &mut String, c: &Ctx<'_>) -> Result<()> {
 }
 
 /// The paper's Tables 3 and 4 and its grid, against this run's settings.
-fn departures(cfg: &Config, st: &std::collections::BTreeMap<String, String>) -> Vec<String> {
+fn departures(cfg: &Config) -> Vec<String> {
     let mut d = Vec::new();
     if cfg.grid_label != "paper" {
         d.push(format!(
@@ -938,21 +936,20 @@ fn departures(cfg: &Config, st: &std::collections::BTreeMap<String, String>) -> 
         ));
     }
     // (setting, the paper's value: Table 3 GA, Table 4 ANN)
-    for (k, paper) in [
-        ("n_hidden", "10"),
-        ("trainbr.epochs", "2000"),
-        ("ga.population", "100"),
-        ("ga.generations", "50"),
-        ("ga.crossover", "0.6"),
-        ("ga.mutation", "0.005"),
-        ("init", "ga"),
-        ("baseline", "none"),
-    ] {
-        match st.get(k) {
-            Some(v) if v != paper => d.push(format!("{k} = {v} (paper: {paper})")),
-            _ => {}
+    let st = &cfg.train;
+    let mut differs = |k: &str, v: String, paper: &str| {
+        if v != paper {
+            d.push(format!("{k} = {v} (paper: {paper})"));
         }
-    }
+    };
+    differs("n_hidden", st.n_hidden.to_string(), "10");
+    differs("trainbr.epochs", st.trainbr.epochs.to_string(), "2000");
+    differs("ga.population", st.ga.population.to_string(), "100");
+    differs("ga.generations", st.ga.generations.to_string(), "50");
+    differs("ga.crossover", format!("{:?}", st.ga.crossover), "0.6");
+    differs("ga.mutation", format!("{:?}", st.ga.mutation), "0.005");
+    differs("init", st.init.to_string(), "ga");
+    differs("baseline", st.baseline.as_str().to_string(), "none");
     d
 }
 
@@ -1105,7 +1102,7 @@ fn summary(
         }
     }
     if let Some(a) = &eval.acceptance {
-        writeln!(w, "- **What the default adds** ({}): single-axis, {} random conditions: {} within {:e} rad/s, max {} rad/s — the acceptance asks ≥ {} within and none above {:e} rad/s: **{}** (*paper*: about 1e-6 rad/s).", departures(cfg, &model.settings).join(", "), eval.settings.n, pct(a.fraction_within), a.within, e4(a.max_abs_error), pct(a.required_fraction), a.limit, if a.pass { "pass" } else { "fail" })?;
+        writeln!(w, "- **What the default adds** ({}): single-axis, {} random conditions: {} within {:e} rad/s, max {} rad/s — the acceptance asks ≥ {} within and none above {:e} rad/s: **{}** (*paper*: about 1e-6 rad/s).", departures(cfg).join(", "), eval.settings.n, pct(a.fraction_within), a.within, e4(a.max_abs_error), pct(a.required_fraction), a.limit, if a.pass { "pass" } else { "fail" })?;
         if let Some(acc) = &model.accuracy {
             writeln!(w, "- **Accuracy estimate from the campaign alone** (what a user without truth gets, docs/gaann.md): max {} rad/s, p95 {} rad/s, against the true max {} rad/s on the random conditions (ratio {:.2}).", e4(acc.max), e4(acc.p95), e4(a.max_abs_error), acc.max / a.max_abs_error)?;
         }
@@ -1212,7 +1209,7 @@ fn summary(
             e4(b.networks.pooled.max_abs)
         )?;
     }
-    let dep = departures(cfg, &model.settings);
+    let dep = departures(cfg);
     writeln!(
         w,
         "- Settings: {}.\n",

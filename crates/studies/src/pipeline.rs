@@ -13,7 +13,9 @@ use crate::montecarlo::{McSettings, MonteCarlo};
 use crate::noise::{NoiseSettings, NoiseStudy};
 use gyrowheel_dynamics::Unit;
 use gyrowheel_estimator::PaperEstimator;
-use gyrowheel_gaann::{train_paper_model_full, CampaignData, PaperTraining, TrainSettings};
+use gyrowheel_gaann::{
+    train_paper_model_full, CampaignData, CheckedSettings, PaperTraining,
+};
 use gyrowheel_ratetable::{CampaignResult, CampaignSettings, Grid, MethodComparison};
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
@@ -30,8 +32,9 @@ pub struct Config {
     /// How files name the grid (`paper`, `disc`, `sector:N` or a path).
     pub grid_label: String,
     pub campaign: CampaignSettings,
-    /// The training settings, departures of the pipeline applied.
-    pub train: TrainSettings,
+    /// The training settings, departures of the pipeline applied, checked by the
+    /// caller (the command line checks them once, where it reads them).
+    pub train: CheckedSettings,
     /// How files name the training settings (their path, as given).
     pub train_label: String,
     /// Master seed of the training.
@@ -98,7 +101,7 @@ pub fn run(cfg: &Config, progress: &dyn Progress) -> Result<Outcome> {
             seconds: t0.elapsed().as_secs_f64(),
         });
     };
-    cfg.train.check().context("training settings")?;
+    let train = &cfg.train;
     cfg.eval.check().context("eval")?;
     cfg.ablation.check()?;
 
@@ -123,7 +126,7 @@ pub fn run(cfg: &Config, progress: &dyn Progress) -> Result<Outcome> {
     let t0 = Instant::now();
     let data = crate::kit::recipe::campaign_data(&campaign.fits, "campaign.csv");
     progress.start("train (GA-ANN)", training_steps(&cfg.train));
-    let training = train_paper_model_full(&data, &cfg.train, cfg.seed, progress)
+    let training = train_paper_model_full(&data, train, cfg.seed, progress)
         .with_context(|| format!("training (seed {})", cfg.seed))?;
     progress.finish();
     for n in &training.networks {

@@ -90,7 +90,7 @@ pub fn paper_networks(
     if let Some(stage) = stage {
         progress.start(stage, training_steps(train));
     }
-    let model = gyrowheel_gaann::train_paper_model(&data, train, seed, progress);
+    let model = gyrowheel_gaann::train_paper_model(&data, &train.check()?, seed, progress);
     if stage.is_some() {
         progress.finish();
     }

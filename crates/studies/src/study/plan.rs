@@ -867,7 +867,7 @@ pub fn check_candidate(
     let e = match s.estimator {
         EstimatorKind::Paper => {
             let data = crate::kit::recipe::campaign_data(&camp.fits, "plan check");
-            let model = gyrowheel_gaann::train_paper_model(&data, train, seed, &Silent)
+            let model = gyrowheel_gaann::train_paper_model(&data, &train.check()?, seed, &Silent)
                 .with_context(ctx)?;
             let est = PaperEstimator::from_model(&model).with_context(ctx)?;
             errors(truth, &|t| {

@@ -333,7 +333,7 @@ fn networks(
     // networks that change no network of the model) is not needed here.
     let mut train = train.clone();
     train.accuracy.enabled = false;
-    let train = &train;
+    let train = &train.check()?;
     seeds
         .iter()
         .map(|&s| {
