@@ -12,9 +12,8 @@ use std::path::{Path, PathBuf};
 pub fn read_ron<T: DeserializeOwned>(path: &Path, what: &str) -> Result<T> {
     let bytes = std::fs::read(path)
         .map_err(|e| anyhow::anyhow!("{}: cannot read the {what}: {e}", path.display()))?;
-    gyrowheel_io::text::from_ron_bytes(&bytes).map_err(|e| {
-        anyhow::anyhow!("{}:{}:{}: {what}: {e}", path.display(), e.line, e.column)
-    })
+    gyrowheel_io::text::from_ron_bytes(&bytes)
+        .map_err(|e| anyhow::anyhow!("{}:{}:{}: {what}: {e}", path.display(), e.line, e.column))
 }
 
 /// `p` as named by the settings file `file`: relative paths are relative to the

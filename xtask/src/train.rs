@@ -4,8 +4,8 @@
 //! set.
 use anyhow::Context as _;
 use gyrowheel_gaann::{
-    train_paper_model_full, CampaignData, CheckedSettings, Event, Init, Observer, OnEvent, TrainEvent,
-    TrainSettings, TARGETS,
+    train_paper_model_full, CampaignData, CheckedSettings, Event, Init, Observer, OnEvent,
+    TrainEvent, TrainSettings, TARGETS,
 };
 use std::path::PathBuf;
 

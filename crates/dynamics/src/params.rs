@@ -392,12 +392,13 @@ impl Unit {
 
     /// Parses a unit file's text; `path` names it in errors.
     pub fn parse(path: &Path, text: &str) -> Result<Unit, ParamError> {
-        let file: UnitFile = gyrowheel_io::text::from_ron(text).map_err(|e| ParamError::Syntax {
-            path: path.to_path_buf(),
-            line: e.line,
-            column: e.column,
-            message: e.message,
-        })?;
+        let file: UnitFile =
+            gyrowheel_io::text::from_ron(text).map_err(|e| ParamError::Syntax {
+                path: path.to_path_buf(),
+                line: e.line,
+                column: e.column,
+                message: e.message,
+            })?;
         file.check(&path.display().to_string())
     }
 

@@ -56,6 +56,6 @@ pub use envelope::{
 pub use error::{BatchError, ModelError, NetId};
 #[cfg(feature = "std")]
 pub use load::{
-    load, load_estimator, parse, parse_header, check_model, LoadError, LoadedModel, ModelHeader,
+    check_model, load, load_estimator, parse, parse_header, LoadError, LoadedModel, ModelHeader,
 };
 pub use single::{tanh_f32, FinalStep, PaperEstimatorF32};

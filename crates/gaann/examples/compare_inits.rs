@@ -44,7 +44,8 @@ fn main() {
         let mut secs = 0.0;
         for seed in 0..n_seeds {
             let t0 = std::time::Instant::now();
-            let t = train_paper_model_full(&data, &s.check().expect("settings"), seed, &Silent).expect("training");
+            let t = train_paper_model_full(&data, &s.check().expect("settings"), seed, &Silent)
+                .expect("training");
             secs += t0.elapsed().as_secs_f64();
             for (k, net) in t.networks.iter().enumerate() {
                 let tm = net.target_map;

@@ -318,9 +318,6 @@ mod tests {
         let d = Dataset::new(&["a"], vec![vec![1.0, 2.0, 3.0]], "t", vec![1.0, 1.0, 1.0]);
         assert!(d.check().unwrap_err().to_string().contains("`t`"));
         let d = Dataset::new(&["a"], vec![vec![1.0, 2.0]], "t", vec![1.0, 1.0, 1.0]);
-        assert!(matches!(
-            d.check(),
-            Err(GaannError::LengthMismatch { .. })
-        ));
+        assert!(matches!(d.check(), Err(GaannError::LengthMismatch { .. })));
     }
 }

@@ -27,7 +27,8 @@
 //! s.ga.population = 10;
 //! s.ga.generations = 2;
 //! s.trainbr.epochs = 20;
-//! let model = train_paper_model(&data, &s, 2017, &Silent).unwrap();
+//! let checked = s.check().unwrap(); // every setting checked once, errors name it
+//! let model = train_paper_model(&data, &checked, 2017, &Silent).unwrap();
 //! let est = gyrowheel_estimator::PaperEstimator::from_model(&model).unwrap();
 //! let c = est.coefficients([data.phi_x[5], data.phi_y[5], data.omega_s[5]]);
 //! assert!(c.k_tx.is_finite() && c.delta_rex.is_finite());

@@ -184,8 +184,8 @@ pub fn train_paper_model_full(
     let (split, baselines, trained) = fit_parts(data, settings, seed, observer)?;
     let (networks, alternates): (Vec<FittedNetwork>, Vec<Vec<FittedNetwork>>) =
         trained.into_iter().map(|t| (t.kept, t.alternates)).unzip();
-    let recorded = RecordedSettings::of(settings.get())
-        .map_err(|e| GaannError::Serialize(e.to_string()))?;
+    let recorded =
+        RecordedSettings::of(settings.get()).map_err(|e| GaannError::Serialize(e.to_string()))?;
     let model = PaperModel {
         format_version: FORMAT_VERSION,
         kind: KIND_PAPER.to_string(),

@@ -130,7 +130,8 @@ fn same_seed_same_bits_with_1_and_2_threads() {
         let a = ron_without_seconds(run(1));
         let b = ron_without_seconds(run(2));
         assert!(a == b, "{init}: 1-thread and 2-thread models differ");
-        let c = ron_without_seconds(train_paper_model(&d, &s.check().unwrap(), 43, &Silent).unwrap());
+        let c =
+            ron_without_seconds(train_paper_model(&d, &s.check().unwrap(), 43, &Silent).unwrap());
         assert!(a != c, "another seed gives another model");
     }
 }

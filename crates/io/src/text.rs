@@ -160,7 +160,7 @@ impl std::error::Error for Syntax {}
 ///
 /// ```
 /// use gyrowheel_io::text::from_ron;
-/// #[derive(serde::Deserialize)]
+/// #[derive(Debug, serde::Deserialize)]
 /// struct S { n: u32 }
 /// assert_eq!(from_ron::<S>("\u{feff}(n: 3)").unwrap().n, 3);
 /// let e = from_ron::<S>("(\n n: 2.5)").unwrap_err();

@@ -328,9 +328,9 @@ fn section_head(w: &mut String, c: &Ctx<'_>) -> Result<()> {
             .fold(0.0f64, |m, r| m.max(r.abs()))
     )?;
     let st = &cfg.train;
-    let split = model
-        .split_rows
-        .map_or("?".to_string(), |r| format!("{}/{}/{}", r.train, r.validation, r.test));
+    let split = model.split_rows.map_or("?".to_string(), |r| {
+        format!("{}/{}/{}", r.train, r.validation, r.test)
+    });
     writeln!(w, "| training | init `{}`, GA population {}, generations {}, crossover {:?}, mutation {:?}; trainbr epochs {}; split {} (train/val/test); `{}` |", st.init, st.ga.population, st.ga.generations, st.ga.crossover, st.ga.mutation, st.trainbr.epochs, split, cfg.train_label)?;
     writeln!(
         w,

@@ -40,7 +40,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         baseline: gyrowheel_gaann::Baseline::Physics,
         ..Default::default()
     };
-    let model = gyrowheel_gaann::train_paper_model(&data, &s.check()?, 2017, &gyrowheel_gaann::Silent)?;
+    let model =
+        gyrowheel_gaann::train_paper_model(&data, &s.check()?, 2017, &gyrowheel_gaann::Silent)?;
     let est = PaperEstimator::from_model(&model)?;
     // A condition off the grid, turned about y_c at 0.02 rad/s.
     let p = Point {

@@ -38,7 +38,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         for choose in [RestartChoice::Validation, RestartChoice::Reference] {
             let mut s = base.clone();
             s.choose = choose;
-            let t = gyrowheel_gaann::train_paper_model_full(&data, &s.check()?, train_seed, &Silent)?;
+            let t =
+                gyrowheel_gaann::train_paper_model_full(&data, &s.check()?, train_seed, &Silent)?;
             let a = gyrowheel_gaann::estimate_accuracy(&data, &t, &s)?;
             let est = PaperEstimator::from_model(&t.model)?;
             let (e, _, _) = single_axis_errors(

@@ -13,9 +13,7 @@ use crate::montecarlo::{McSettings, MonteCarlo};
 use crate::noise::{NoiseSettings, NoiseStudy};
 use gyrowheel_dynamics::Unit;
 use gyrowheel_estimator::PaperEstimator;
-use gyrowheel_gaann::{
-    train_paper_model_full, CampaignData, CheckedSettings, PaperTraining,
-};
+use gyrowheel_gaann::{train_paper_model_full, CampaignData, CheckedSettings, PaperTraining};
 use gyrowheel_ratetable::{CampaignResult, CampaignSettings, Grid, MethodComparison};
 use serde::{Deserialize, Serialize};
 use std::time::Instant;

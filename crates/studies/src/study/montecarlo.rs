@@ -279,8 +279,9 @@ fn one_unit(
     let train_seed = Stream::MonteCarloTraining.seed_at(seed, index as u64);
     let data = crate::kit::recipe::campaign_data(&camp.fits, &format!("{name}: campaign"));
     let calibrate = |settings: &TrainSettings, label: &str| -> Result<_> {
-        let t = gyrowheel_gaann::train_paper_model_full(&data, &settings.check()?, train_seed, &Silent)
-            .with_context(|| format!("unit {name}: training ({label})"))?;
+        let t =
+            gyrowheel_gaann::train_paper_model_full(&data, &settings.check()?, train_seed, &Silent)
+                .with_context(|| format!("unit {name}: training ({label})"))?;
         // Not available on grids without interior values to hold out: left out.
         let acc = if inp.accuracy {
             gyrowheel_gaann::estimate_accuracy(&data, &t, settings).ok()

@@ -249,8 +249,9 @@ pub fn ablation(
                 st.restarts = r;
             }
             let t0 = Instant::now();
-            let trained = train_paper_model_full(inp.data, &st.check()?, *seed, &gyrowheel_gaann::Silent)
-                .with_context(|| format!("ablation {label}, seed {seed}"))?;
+            let trained =
+                train_paper_model_full(inp.data, &st.check()?, *seed, &gyrowheel_gaann::Silent)
+                    .with_context(|| format!("ablation {label}, seed {seed}"))?;
             let mut model = trained.model.clone();
             if st.accuracy.enabled {
                 // Not available on grids without interior values to hold out: left out.
