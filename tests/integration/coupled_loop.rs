@@ -221,7 +221,7 @@ fn quadrant_networks(seed: u64) -> Networks {
     t.accuracy.enabled = false;
     let m = gyrowheel_gaann::train_paper_model(
         &gyrowheel_studies::campaign_data(&camp.fits, "paper"),
-        &t,
+        &t.check().unwrap(),
         seed,
         &gyrowheel_gaann::Silent,
     )

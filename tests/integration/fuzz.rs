@@ -407,6 +407,7 @@ mod readers {
                 .map_err(|e| xtask::message(&e)),
             "train.ron" => xtask::train::read_settings(p)
                 .and_then(|s| xtask::train::check_settings(&s, &p.display().to_string()))
+                .map(|_| ())
                 .map_err(|e| xtask::message(&e)),
             "campaign.ron" => gyrowheel_ratetable::CampaignSettings::load(p)
                 .map(|_| ())

@@ -47,7 +47,7 @@ fn quick_networks(seed: u64) -> gyrowheel_estimator::PaperEstimator {
     t.ga.generations = 2;
     let m = gyrowheel_gaann::train_paper_model(
         &gyrowheel_studies::campaign_data(&camp.fits, "paper"),
-        &t,
+        &t.check().unwrap(),
         seed,
         &gyrowheel_gaann::Silent,
     )

@@ -140,9 +140,13 @@ fn main() -> Result<()> {
         };
         for correct in [false, true] {
             let c = fit_corrected(&raw, &camp.procedure, correct)?;
-            let trained =
-                gyrowheel_gaann::train_paper_model_full(&data(&c.fits), &settings, seed, &Silent)
-                    .context("training")?;
+            let trained = gyrowheel_gaann::train_paper_model_full(
+                &data(&c.fits),
+                &settings.check()?,
+                seed,
+                &Silent,
+            )
+            .context("training")?;
             let est = PaperEstimator::from_model(&trained.model)?;
             let mut e: Vec<f64> = tele
                 .iter()

@@ -191,8 +191,9 @@ fn main() -> Result<()> {
                 residuals: gyrowheel_studies::campaign_data(f, "").residuals,
             };
             let t0 = std::time::Instant::now();
-            let trained = gyrowheel_gaann::train_paper_model_full(&data, &settings, seed, &Silent)
-                .context("training")?;
+            let trained =
+                gyrowheel_gaann::train_paper_model_full(&data, &settings.check()?, seed, &Silent)
+                    .context("training")?;
             let est_acc = if cv {
                 Some(if flag("--retrain") {
                     gyrowheel_gaann::estimate_accuracy_retrain(&data, &settings, seed, &Silent)?
