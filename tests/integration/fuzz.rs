@@ -73,7 +73,7 @@ proptest! {
         let text = String::from_utf8_lossy(&b);
         if let Ok(u) = Unit::parse(Path::new("u.ron"), &text) {
             // whatever parses is valid
-            prop_assert!(u.truth.validate("u").is_ok());
+            prop_assert!(u.truth.check("u").is_ok());
         }
     }
 
@@ -407,6 +407,7 @@ mod readers {
                 .map_err(|e| xtask::message(&e)),
             "train.ron" => xtask::train::read_settings(p)
                 .and_then(|s| xtask::train::check_settings(&s, &p.display().to_string()))
+                .map(|_| ())
                 .map_err(|e| xtask::message(&e)),
             "campaign.ron" => gyrowheel_ratetable::CampaignSettings::load(p)
                 .map(|_| ())

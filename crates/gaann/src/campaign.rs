@@ -81,9 +81,9 @@ impl CampaignData {
     }
 
     /// Checks lengths, NaN/inf and constant columns of all seven columns.
-    pub fn validate(&self) -> Result<(), GaannError> {
+    pub fn check(&self) -> Result<(), GaannError> {
         for k in 0..4 {
-            self.dataset(k).validate()?;
+            self.dataset(k).check()?;
         }
         if !self.residuals.is_empty() {
             if self.residuals.len() != self.n_rows() {
