@@ -418,6 +418,10 @@ impl<'a> Trainbr<'a> {
 
 /// Lower triangle of JᵀJ (N × N, column-major) for J (ld × N, column-major) by faer's
 /// triangular product: the reference and bench comparison for [`crate::dense::jtj_lower`].
+/// `#[inline]`: compiled only where it is called (the tests, the bench and the timing
+/// example), so a release build of the command does not compile faer's triangular
+/// product it never runs (docs/speed.md, "The first build").
+#[inline]
 pub fn jtj_lower_faer(jac: &[f64], n: usize, n_p: usize, out: &mut [f64]) {
     let j = MatRef::from_column_major_slice(&jac[..n * n_p], n, n_p);
     let dst = MatMut::from_column_major_slice_mut(&mut out[..n_p * n_p], n_p, n_p);
