@@ -695,7 +695,7 @@ fn torque_factors_at_the_noise_floor_are_not_flagged_collapsed() {
     s.restarts = 1;
     s.extra_restarts = 1;
     s.trainbr.epochs = 200;
-    let t = train_paper_model_full(&d, &s, 5, &Silent).unwrap();
+    let t = train_paper_model_full(&d, &s.check().unwrap(), 5, &Silent).unwrap();
     for n in &t.networks[2..] {
         // γ below the rule's threshold: the absolute rule would call it collapsed.
         assert!(
