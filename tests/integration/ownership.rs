@@ -766,7 +766,6 @@ fn train_records_what_it_did_in_the_model_and_its_sidecar() {
     assert_eq!(run["settings_from"], cfg.display().to_string());
     let rule = gyrowheel_gaann::RestartChoice::Validation.rule();
     assert_eq!(run["kept_by"], rule);
-    assert_eq!(side["config"]["restarts.choice"], rule);
     assert_eq!(
         run["accuracy_estimate"],
         "not run (accuracy.enabled: false)"
@@ -778,7 +777,7 @@ fn train_records_what_it_did_in_the_model_and_its_sidecar() {
         assert!(n["kept_restart"].as_u64().unwrap() < 2);
     }
     assert_eq!(run["version"], env!("CARGO_PKG_VERSION"));
-    // the model file records the same rule
+    // the model file records the same choice, in its typed settings
     let text = std::fs::read_to_string(&model).unwrap();
-    assert!(text.contains(rule), "{text}");
+    assert!(text.contains("choose: validation,"), "{text}");
 }

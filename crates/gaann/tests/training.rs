@@ -441,6 +441,10 @@ fn model_files_without_the_restart_record_still_load() {
     for n in [&mut m.delta_rex, &mut m.delta_rey, &mut m.k_tx, &mut m.k_ty] {
         n.training.restarts.clear();
     }
+    // ... and its settings recorded as a string map, as every file of that time.
+    let mut map = std::collections::BTreeMap::new();
+    map.insert("restarts".to_string(), "1".to_string());
+    m.settings = gyrowheel_estimator::model::RecordedSettings::of(&map).unwrap();
     let old: String = model_to_ron(&m)
         .unwrap()
         .lines()

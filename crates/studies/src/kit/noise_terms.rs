@@ -149,14 +149,14 @@ pub fn analyse(
         let t = read_terms(&a)
             .with_context(|| format!("{source}: column `{name}`: no cluster time"))?;
         let c = fit_terms(&a);
-        let p = if v.len() >= 16 {
-            Some(
-                welch(v, tau0, psd_segment(v.len()))
-                    .map_err(|e| StudyError::input(name, format!("{source}: column `{name}`: {e}")))?,
-            )
-        } else {
-            None
-        };
+        let p =
+            if v.len() >= 16 {
+                Some(welch(v, tau0, psd_segment(v.len())).map_err(|e| {
+                    StudyError::input(name, format!("{source}: column `{name}`: {e}"))
+                })?)
+            } else {
+                None
+            };
         let f_max = 0.5 / t.arw.tau;
         let n_psd = p.as_ref().and_then(|p| arw_from_psd(p, &c, tau0, f_max));
         let ct = ColumnTerms::new(name, &t, c, n_psd);

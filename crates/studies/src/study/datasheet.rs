@@ -499,10 +499,9 @@ fn calibrate_unit(
                 .with_context(|| format!("datasheet: unit {name}: campaign"))?;
             let data = crate::kit::recipe::campaign_data(&camp.fits, &format!("{name}: campaign"));
             let seed = crate::kit::seeds::derive(Stream::Training.seed(st.seed), index as u64);
-            let checked = r
-                .train(train)
-                .check()
-                .with_context(|| format!("datasheet: unit {name}: the recalibration's training settings"))?;
+            let checked = r.train(train).check().with_context(|| {
+                format!("datasheet: unit {name}: the recalibration's training settings")
+            })?;
             let model = gyrowheel_gaann::train_paper_model(&data, &checked, seed, &Silent)
                 .with_context(|| format!("datasheet: unit {name}: training"))?;
             let e = PaperEstimator::from_model(&model)
