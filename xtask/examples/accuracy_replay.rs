@@ -7,15 +7,14 @@
 //!
 //!     cargo run --release -p xtask --example accuracy_replay -- DIR [--require 2e-6]
 use anyhow::{Context, Result};
-use gyrowheel_dynamics::{Deviation, Unit};
+use gyrowheel_dynamics::Unit;
 use gyrowheel_gaann::accuracy::{
     noise_parts, reference_basis, CampaignNoise, Reference, Smoothing,
 };
-use gyrowheel_gaann::{derive_seed, FitResidual};
+use gyrowheel_gaann::FitResidual;
 use gyrowheel_gaann::{estimate_accuracy_at_probes, CampaignData, TrainSettings};
 use gyrowheel_ratetable::{run_campaign, CampaignSettings, CurrentNoise, Grid, LabErrors, Silent};
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha12Rng;
+use gyrowheel_studies::kit::units::draw_deviations;
 use serde_json::Value;
 
 fn col(v: &Value, k: &str) -> Result<Vec<f64>> {
@@ -201,24 +200,8 @@ fn residuals(v: &Value, data: &CampaignData, unit_seed: u64) -> Result<Vec<FitRe
     let ui: usize = name.trim_start_matches('u').parse()?;
     let seed = v["seed"].as_u64().context("seed")?;
     let sigma = v["sigma"].as_f64().context("sigma")?;
-    let mut rng = ChaCha12Rng::seed_from_u64(derive_seed(unit_seed, 0xDE71));
-    let mut dev = Deviation::default();
-    for _ in 0..=ui {
-        let mut u = || 0.10 * (2.0 * rng.random::<f64>() - 1.0);
-        dev = Deviation {
-            i_rt: u(),
-            i_rs: u(),
-            i_gt: u(),
-            i_gs: u(),
-            i_mt: u(),
-            i_mz: u(),
-            k_x: u(),
-            k_y: u(),
-            c_g: u(),
-            k_c0: u(),
-            kappa: u(),
-        };
-    }
+    // the unit as train_acceptance drew it (the Monte Carlo's ±10 % deviations)
+    let dev = draw_deviations(ui + 1, 0.10, unit_seed)[ui];
     let unit = Unit::with_deviation(name, dev)?;
     let cs = CampaignSettings {
         seed,

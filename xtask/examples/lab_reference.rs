@@ -6,12 +6,13 @@
 //!
 //!     cargo run --release -p xtask --example lab_reference -- [--units 3] [--sigma 0,1e-5]
 use anyhow::Result;
-use gyrowheel_dynamics::{Deviation, Unit};
+use gyrowheel_dynamics::Unit;
 use gyrowheel_gaann::accuracy::{folds, quantile, rate_errors, reference_basis, Reference};
-use gyrowheel_gaann::{derive_seed, CampaignData};
+use gyrowheel_gaann::CampaignData;
 use gyrowheel_ratetable::{
     run_campaign, CampaignSettings, CurrentNoise, FitRow, Grid, GridPoint, LabErrors, Silent,
 };
+use gyrowheel_studies::kit::{seeds::Stream, units::draw_deviations};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha12Rng;
 
@@ -52,9 +53,8 @@ fn main() -> Result<()> {
         .filter_map(|s| s.parse().ok())
         .collect();
     let unit_seed: u64 = arg("--unit-seed", "777").parse()?;
-    let mut rng = ChaCha12Rng::seed_from_u64(derive_seed(unit_seed, 0xDE71));
     let env = Unit::design().envelope;
-    let mut crng = ChaCha12Rng::seed_from_u64(derive_seed(unit_seed, 0xC04D));
+    let mut crng = ChaCha12Rng::seed_from_u64(Stream::MonteCarloConditions.seed(unit_seed));
     let probes: Vec<GridPoint> = (0..300)
         .map(|_| {
             let phi = env.tilt_max() * crng.random::<f64>();
@@ -66,21 +66,9 @@ fn main() -> Result<()> {
             }
         })
         .collect();
-    for u in 0..n_units {
-        let mut d = || 0.1 * (2.0 * rng.random::<f64>() - 1.0);
-        let dev = Deviation {
-            i_rt: d(),
-            i_rs: d(),
-            i_gt: d(),
-            i_gs: d(),
-            i_mt: d(),
-            i_mz: d(),
-            k_x: d(),
-            k_y: d(),
-            c_g: d(),
-            k_c0: d(),
-            kappa: d(),
-        };
+    // the Monte Carlo's ±10 % units, as train_acceptance draws them
+    let devs = draw_deviations(n_units, 0.10, unit_seed);
+    for (u, &dev) in devs.iter().enumerate() {
         let unit = Unit::with_deviation(&format!("u{u}"), dev)?;
         eprintln!("u{u}: {:?}", dev.k_c0);
         let truth = run_campaign(

@@ -13,12 +13,13 @@ use anyhow::{Context, Result};
 use gyrowheel_dynamics::steady::{steady_state, Condition};
 use gyrowheel_dynamics::Unit;
 use gyrowheel_estimator::{PaperEstimator, Telemetry};
-use gyrowheel_gaann::{derive_seed, CampaignData, TrainSettings};
+use gyrowheel_gaann::{CampaignData, TrainSettings};
 use gyrowheel_ratetable::lab::Misalignment;
 use gyrowheel_ratetable::systematic::fit_corrected;
 use gyrowheel_ratetable::{
     run_campaign, CampaignSettings, FitRow, Grid, LabErrors, RawData, Silent,
 };
+use gyrowheel_studies::kit::seeds::Stream;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha12Rng;
 
@@ -66,7 +67,7 @@ fn main() -> Result<()> {
     }
     let unit = Unit::design();
     let env = unit.envelope;
-    let mut crng = ChaCha12Rng::seed_from_u64(derive_seed(4242, 0xC04D));
+    let mut crng = ChaCha12Rng::seed_from_u64(Stream::MonteCarloConditions.seed(4242));
     let mut u = |lo: f64, hi: f64| lo + (hi - lo) * crng.random::<f64>();
     let conds: Vec<[f64; 5]> = (0..n_eval)
         .map(|_| {

@@ -20,8 +20,9 @@ use anyhow::{Context, Result};
 use gyrowheel_dynamics::steady::{steady_state, Condition};
 use gyrowheel_dynamics::{Deviation, Unit};
 use gyrowheel_estimator::{PaperEstimator, Telemetry};
-use gyrowheel_gaann::{derive_seed, CampaignData, TrainSettings};
+use gyrowheel_gaann::{CampaignData, TrainSettings};
 use gyrowheel_ratetable::{run_campaign, CampaignSettings, CurrentNoise, Grid, LabErrors, Silent};
+use gyrowheel_studies::kit::{seeds::Stream, units::draw_deviations};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha12Rng;
 
@@ -36,23 +37,6 @@ fn arg<T: std::str::FromStr>(name: &str, default: T) -> T {
 
 fn flag(name: &str) -> bool {
     std::env::args().any(|x| x == name)
-}
-
-fn draw_dev(rng: &mut ChaCha12Rng, d: f64) -> Deviation {
-    let mut u = || d * (2.0 * rng.random::<f64>() - 1.0);
-    Deviation {
-        i_rt: u(),
-        i_rs: u(),
-        i_gt: u(),
-        i_gs: u(),
-        i_mt: u(),
-        i_mz: u(),
-        k_x: u(),
-        k_y: u(),
-        c_g: u(),
-        k_c0: u(),
-        kappa: u(),
-    }
 }
 
 fn quantile(sorted: &[f64], q: f64) -> f64 {
@@ -95,13 +79,11 @@ fn main() -> Result<()> {
     {
         settings.accuracy.ga_generations = Some(g);
     }
-    let mut rng = ChaCha12Rng::seed_from_u64(derive_seed(unit_seed, 0xDE71));
-    let devs: Vec<Deviation> = (0..first_unit + n_units)
-        .map(|_| draw_dev(&mut rng, 0.10))
-        .collect();
+    // the Monte Carlo's units: ±10 % deviations from the unit seed's deviation stream
+    let devs: Vec<Deviation> = draw_deviations(first_unit + n_units, 0.10, unit_seed);
     // Conditions: φ ≤ 4°, λ ∈ [0, 90°], ωs in the spin range, rates ±0.05 rad/s.
     let env = Unit::design().envelope;
-    let mut crng = ChaCha12Rng::seed_from_u64(derive_seed(unit_seed, 0xC04D));
+    let mut crng = ChaCha12Rng::seed_from_u64(Stream::MonteCarloConditions.seed(unit_seed));
     let mut u = |lo: f64, hi: f64| lo + (hi - lo) * crng.random::<f64>();
     let conds: Vec<[f64; 5]> = (0..n_eval)
         .map(|_| {
