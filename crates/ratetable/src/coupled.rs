@@ -1023,11 +1023,22 @@ mod tests {
     use std::path::PathBuf;
 
     fn raw_for(p: &Params, conds: &[(f64, f64, f64)], rates: &[f64]) -> RawData {
+        raw_with(p, conds, rates, |axis, r| axis.direction() * r)
+    }
+
+    /// The noise-free raw file of `conds` × the three mounts × `rates`, the table's rate
+    /// vector of each test given by `rate(axis, table rate)` (a yawed mount, …).
+    fn raw_with(
+        p: &Params,
+        conds: &[(f64, f64, f64)],
+        rates: &[f64],
+        rate: impl Fn(Axis, f64) -> Vector3<f64>,
+    ) -> RawData {
         let mut rows = vec![];
         for &(fx, fy, ws) in conds {
             for axis in [Axis::X, Axis::Y, Axis::XY] {
                 for &r in rates {
-                    let w = axis.direction() * r;
+                    let w = rate(axis, r);
                     let s = steady_state(
                         p,
                         &Condition {
@@ -1155,34 +1166,9 @@ mod tests {
                 yaw: gamma,
                 ..MountCorrection::default()
             };
-            let mut raw = raw_for(&p, &[], &rates);
-            for &(fx, fy, ws) in &conds {
-                for axis in [Axis::X, Axis::Y, Axis::XY] {
-                    for &r in &rates {
-                        let w = mount.rate_vector(axis, r, false);
-                        let s = steady_state(
-                            &p,
-                            &Condition {
-                                phi_x: fx,
-                                phi_y: fy,
-                                omega_s: ws,
-                                omega_c: Vector3::new(w.x, w.y, 0.0),
-                            },
-                        )
-                        .unwrap();
-                        raw.rows.push(RawRow {
-                            axis,
-                            phi_x: fx,
-                            phi_y: fy,
-                            omega_s: ws,
-                            table_rate: r,
-                            i_x: s.i_x,
-                            i_y: s.i_y,
-                        });
-                    }
-                }
-            }
-            raw
+            raw_with(&p, &conds, &rates, |axis, r| {
+                mount.rate_vector(axis, r, false)
+            })
         };
         let noisy = |raw: &RawData, seed: u64| {
             let mut rng = crate::lab::lab_rng(seed, 7);
