@@ -21,3 +21,29 @@ pub fn check_sensors(prefix: &str, s: &gyrowheel_ratetable::sim::SensorModel) ->
     }
     Ok(())
 }
+
+/// Checks the number of evaluation conditions a study draws: at least 1 and at most
+/// [`crate::MAX_CONDITIONS`]; errors name `n_eval`.
+pub fn check_n_eval(n_eval: usize) -> Result<()> {
+    crate::error::ensure_setting!(n_eval >= 1, "n_eval", "`n_eval` must be at least 1");
+    crate::error::ensure_setting!(
+        n_eval <= crate::MAX_CONDITIONS,
+        "n_eval",
+        "`n_eval` = {}: at most {}",
+        n_eval,
+        crate::MAX_CONDITIONS
+    );
+    Ok(())
+}
+
+/// Checks the largest spacecraft rate a study applies: in (0, 1] rad/s; errors name
+/// `rate_max`.
+pub fn check_rate_max(rate_max: f64) -> Result<()> {
+    crate::error::ensure_setting!(
+        rate_max.is_finite() && rate_max > 0.0 && rate_max <= 1.0,
+        "rate_max",
+        "`rate_max` = {}: must be in (0, 1] rad/s (degrees by mistake?)",
+        rate_max
+    );
+    Ok(())
+}

@@ -72,14 +72,7 @@ impl Default for StudySettings {
 impl StudySettings {
     /// Checks the values (errors name the parameter).
     pub fn check(&self) -> Result<()> {
-        crate::error::ensure_setting!(self.n_eval >= 1, "n_eval", "`n_eval` must be at least 1");
-        crate::error::ensure_setting!(
-            self.n_eval <= crate::MAX_CONDITIONS,
-            "n_eval",
-            "`n_eval` = {}: at most {}",
-            self.n_eval,
-            crate::MAX_CONDITIONS
-        );
+        crate::kit::check::check_n_eval(self.n_eval)?;
         Ok(())
     }
 }

@@ -92,20 +92,8 @@ impl McSettings {
             "`deviation` = {}: must be in [0, 0.5) (a fraction: 0.10 = ±10 %)",
             self.deviation
         );
-        ensure_setting!(self.n_eval >= 1, "n_eval", "`n_eval` must be at least 1");
-        ensure_setting!(
-            self.n_eval <= crate::MAX_CONDITIONS,
-            "n_eval",
-            "`n_eval` = {}: at most {}",
-            self.n_eval,
-            crate::MAX_CONDITIONS
-        );
-        ensure_setting!(
-            self.rate_max.is_finite() && self.rate_max > 0.0 && self.rate_max <= 1.0,
-            "rate_max",
-            "`rate_max` = {}: must be in (0, 1] rad/s (degrees by mistake?)",
-            self.rate_max
-        );
+        crate::kit::check::check_n_eval(self.n_eval)?;
+        crate::kit::check::check_rate_max(self.rate_max)?;
         if let Some(g) = self.ga_generations {
             ensure_setting!(
                 g >= 1,

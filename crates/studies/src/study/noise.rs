@@ -181,12 +181,7 @@ impl NoiseSettings {
                 && self.floor_check_trials <= 10_000_000,
             "windows", "a count is beyond its limit: steps_per_period ≤ 65536, settle_periods, average_periods and each of `windows` ≤ 100000, at most 64 `windows`, floor_check_trials ≤ 10000000"
         );
-        ensure_setting!(
-            self.rate_max.is_finite() && self.rate_max > 0.0 && self.rate_max <= 1.0,
-            "rate_max",
-            "`rate_max` = {}: must be in (0, 1] rad/s (degrees by mistake?)",
-            self.rate_max
-        );
+        crate::kit::check::check_rate_max(self.rate_max)?;
         ensure_setting!(
             self.windows.iter().all(|&w| w >= 1),
             "windows",

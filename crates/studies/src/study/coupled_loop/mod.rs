@@ -258,12 +258,7 @@ impl CoupledLoopSettings {
             self.n_eval,
             crate::MAX_CONDITIONS
         );
-        ensure_setting!(
-            self.rate_max.is_finite() && self.rate_max > 0.0 && self.rate_max <= 1.0,
-            "rate_max",
-            "`rate_max` = {}: must be in (0, 1] rad/s",
-            self.rate_max
-        );
+        crate::kit::check::check_rate_max(self.rate_max)?;
         ensure_setting!(
             self.ramp_acceleration.is_finite() && self.ramp_acceleration > 0.0,
             "ramp_acceleration",
