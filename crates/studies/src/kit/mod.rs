@@ -16,7 +16,10 @@
 //! * [`check`]: checks shared by the studies' settings;
 //! * [`progress`]: how a study reports its progress;
 //! * [`units`]: the deviations of units drawn about a unit;
-//! * [`noise_terms`]: a rate series' Allan deviation, its five terms and its PSD.
+//! * [`noise_terms`]: a rate series' Allan deviation, its five terms and its PSD;
+//! * [`study`]: the one shape of a study ([`study::Study`]: settings → checked
+//!   settings → `run`) and the one set of estimators a study reads
+//!   ([`study::Estimators`]).
 pub mod check;
 pub mod exact;
 pub mod filter;
@@ -29,6 +32,7 @@ pub mod recipe;
 pub mod sampling;
 pub mod seeds;
 pub mod stats;
+pub mod study;
 pub mod telemetry;
 pub mod truth;
 pub mod units;
