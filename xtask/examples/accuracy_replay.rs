@@ -12,7 +12,9 @@ use gyrowheel_gaann::accuracy::{
     noise_parts, reference_basis, CampaignNoise, Reference, Smoothing,
 };
 use gyrowheel_gaann::FitResidual;
-use gyrowheel_gaann::{estimate_accuracy_at_probes, CampaignData, TrainSettings};
+use gyrowheel_gaann::{
+    decide, estimate_accuracy_at_probes, CampaignData, Requirement, TrainSettings,
+};
 use gyrowheel_ratetable::{run_campaign, CampaignSettings, CurrentNoise, Grid, LabErrors, Silent};
 use gyrowheel_studies::kit::units::draw_deviations;
 use serde_json::Value;
@@ -51,6 +53,10 @@ fn err(c: [f64; 4], t: &[f64; 7]) -> f64 {
     (w - t[6]).abs()
 }
 
+/// Per σ: runs, ratio min and max, within 2x, wrong, undecided, above the requirement,
+/// truth min and max.
+type Row = (usize, f64, f64, usize, usize, usize, usize, f64, f64);
+
 fn main() -> Result<()> {
     let a: Vec<String> = std::env::args().collect();
     let dir = a
@@ -75,8 +81,9 @@ fn main() -> Result<()> {
         .collect();
     files.sort();
     println!(
-        "run sigma | true max | old estimate | parts | ratios (W = --require {require:.0e} wrong)"
+        "run sigma | true max, the reference surface's | the estimate before (the sum of its parts) | the estimate, its band | --require | its parts | the inferred current noise | the collapse rule's target variance over the noise floor"
     );
+    let mut summary: std::collections::BTreeMap<String, Row> = Default::default();
     for f in files {
         let v: Value = serde_json::from_str(&std::fs::read_to_string(&f)?)?;
         let mut data = CampaignData {
@@ -120,61 +127,87 @@ fn main() -> Result<()> {
         let np = noise_parts(&data, &probes, sm, &noise, &settings, det).context("noise parts")?;
         let new = estimate_accuracy_at_probes(&data, &probes, Some(sm), &settings)?;
         let tmax = e[e.len() - 1];
-        let (i, au, ai, n) = (
-            np.interp_max,
-            np.audit_max,
-            np.audit_indep_max,
-            np.noise_max,
-        );
-        let (as_, ns) = (np.audit_shrunk_max, np.noise_shaped_max);
+        let sigma = v["sigma"].as_f64().unwrap_or(f64::NAN);
         let learn = to_learn(&data)?;
-        let var = [i + au + n, i + as_ + n, i + as_ + ns, i + au + ns];
-        let dec = |x: f64| {
-            if (x <= require) == (tmax <= require) {
-                "."
-            } else {
-                "W"
-            }
+        let bias = np.interp_max + np.audit_max;
+        let decision = |r: f64| match decide(&new, r) {
+            Requirement::Met => "accept",
+            Requirement::NotMet => "refuse",
+            _ => "undecided",
         };
+        let wrong = |d: &str, r: f64| match d {
+            "accept" if tmax > r => " WRONG",
+            "refuse" if tmax <= r => " WRONG",
+            _ => "",
+        };
+        let (low, high) = new
+            .band
+            .map(|b| (b.low, b.high))
+            .unwrap_or((new.max, new.max));
+        let d = decision(require);
         println!(
-            "{} {:.1e} | true {:.2e} ref {:.2e} | old {:.2e} ({:.2}) | i {:.2e} a {:.2e} ai {:.2e} araw {:.2e} n {:.2e} sd {:.1e} | lib {:.2} | A {:.2}{} B {:.2}{} C {:.2}{} D {:.2}{} | sig_i {:.1e} {:.1e} g {:.0} {:.0} {:.0} {:.0} | as {:.2e} ns {:.2e} B {:.1e} {:.1e} {:.1e} {:.1e} | var/floor {:.3} {:.3} {:.3} {:.3}",
+            "{} {:.1e} | true {:.2e} ref {:.2e} | before {:.2e} ({:.2}) | estimate {:.2e} ({:.2}) band {:.2e}..{:.2e} | --require {:.0e}: {}{} | bias {:.2e} (interp {:.2e} audit {:.2e} raw {:.2e}) sd {:.1e} m {:.0} edge {:.2} | sig_i {:.1e} {:.1e} | var/floor {:.1} {:.1} {:.1} {:.1}",
             f.file_stem().unwrap().to_string_lossy(),
-            v["sigma"].as_f64().unwrap_or(f64::NAN),
+            sigma,
             tmax,
             ref_max,
-            est.max,
-            est.max / tmax,
-            i,
-            au,
-            ai,
-            np.audit_raw_max,
-            n,
-            np.sd_max,
+            np.interp_max + np.audit_max + np.noise_max,
+            (np.interp_max + np.audit_max + np.noise_max).min(est.max) / tmax,
+            new.max,
             new.max / tmax,
-            var[0] / tmax,
-            dec(var[0]),
-            var[1] / tmax,
-            dec(var[1]),
-            var[2] / tmax,
-            dec(var[2]),
-            var[3] / tmax,
-            dec(var[3]),
+            low,
+            high,
+            require,
+            d,
+            wrong(d, require),
+            bias,
+            np.interp_max,
+            np.audit_max,
+            np.audit_raw_max,
+            np.sd_max,
+            np.independent,
+            np.edge,
             np.current_var[0].sqrt(),
             np.current_var[1].sqrt(),
-            sm.parameters[0],
-            sm.parameters[1],
-            sm.parameters[2],
-            sm.parameters[3],
-            as_,
-            ns,
-            np.audit_b[0],
-            np.audit_b[1],
-            np.audit_b[2],
-            np.audit_b[3],
             learn[0],
             learn[1],
             learn[2],
             learn[3],
+        );
+        let e = summary.entry(format!("{sigma:.0e}")).or_insert((
+            0,
+            f64::INFINITY,
+            0.0f64,
+            0,
+            0,
+            0,
+            0,
+            f64::INFINITY,
+            0.0f64,
+        ));
+        let ratio = new.max / tmax;
+        e.0 += 1;
+        e.1 = e.1.min(ratio);
+        e.2 = e.2.max(ratio);
+        e.3 += usize::from((0.5..=2.0).contains(&ratio));
+        e.4 += usize::from(!wrong(d, require).is_empty());
+        e.5 += usize::from(d == "undecided");
+        e.6 += usize::from(tmax > require);
+        e.7 = e.7.min(tmax);
+        e.8 = e.8.max(tmax);
+    }
+    println!("\nsigma (A) | runs | true max | estimate / true | within 2x | --require {require:.0e}: wrong, undecided");
+    let mut keys: Vec<_> = summary.keys().cloned().collect();
+    keys.sort_by(|a, b| {
+        a.parse::<f64>()
+            .unwrap_or(0.0)
+            .total_cmp(&b.parse::<f64>().unwrap_or(0.0))
+    });
+    for k in keys {
+        let e = summary[&k];
+        println!(
+            "{k} | {} | {:.2e}-{:.2e} ({} above) | {:.2}-{:.2} | {} of {} | {} wrong, {} undecided",
+            e.0, e.7, e.8, e.6, e.1, e.2, e.3, e.0, e.4, e.5
         );
     }
     Ok(())

@@ -359,19 +359,43 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         if let Some((_, line)) = &spec {
             eprintln!("{line}");
         }
+        if let Some(b) = &a.band {
+            eprintln!(
+                "accuracy band given the campaign's noise (current noise inferred {:.1e} A (x), {:.1e} A (y) per test mean): the true max lies in {:.2e} .. {:.2e} rad/s (bias {:.2e}, the networks' noise {:.1e} rad/s over {:.0} independent values, {:.1}x at the envelope's edge)",
+                b.current_sigma[0], b.current_sigma[1], b.low, b.high, b.bias, b.sd, b.independent, b.edge
+            );
+        }
         if let Some(req) = settings.accuracy.require {
-            if a.max.is_nan() || a.max > req {
-                anyhow::bail!(
-                    "required accuracy not met: estimated max single-axis rate error {:.3e} rad/s > required {:.3e} rad/s; nothing was written ({} not created or replaced)",
+            let band = a
+                .band
+                .map(|b| format!(" (band {:.2e} .. {:.2e})", b.low, b.high))
+                .unwrap_or_default();
+            match gyrowheel_gaann::decide(a, req) {
+                gyrowheel_gaann::Requirement::Met => eprintln!(
+                    "required accuracy met: estimated max {:.2e}{band} <= {:.2e} rad/s",
+                    a.max, req
+                ),
+                gyrowheel_gaann::Requirement::Undecided { dwell } => {
+                    let how = match dwell {
+                        Some(f) => format!(
+                            "a campaign with each test's dwell {f:.1}x longer (the noise down by its square root) would decide it"
+                        ),
+                        None => "no dwell decides it: the grid's interpolation alone leaves the band across the requirement (a denser grid: `cargo xtask plan`)".to_string(),
+                    };
+                    anyhow::bail!(
+                        "required accuracy undecided: estimated max single-axis rate error {:.3e} rad/s{band}, required {:.3e} rad/s: the campaign's noise leaves the true max on either side; {how}; nothing was written ({} not created or replaced; run without --require to inspect the model)",
+                        a.max,
+                        req,
+                        args.output.display()
+                    );
+                }
+                _ => anyhow::bail!(
+                    "required accuracy not met: estimated max single-axis rate error {:.3e} rad/s{band} > required {:.3e} rad/s; nothing was written ({} not created or replaced)",
                     a.max,
                     req,
                     args.output.display()
-                );
+                ),
             }
-            eprintln!(
-                "required accuracy met: estimated max {:.2e} <= {:.2e} rad/s",
-                a.max, req
-            );
         }
     }
     // the model and its sidecar (with the model's content hash) as one set, only once

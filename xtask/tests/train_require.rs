@@ -128,6 +128,16 @@ fn require_accepts_a_good_calibration_and_rejects_a_bad_one_writing_nothing() {
     );
     assert!(!no.exists(), "written although rejected");
     assert!(!gyrowheel_io::Provenance::sidecar_path(&no).exists());
+    // a requirement at the estimate itself, inside the band the bias' own spread
+    // leaves on a noise-free campaign: undecided, no dwell decides it, nothing written
+    let open = d.join("open.ron");
+    let e = train(&data, &good, &open, Some(est)).unwrap_err();
+    let msg = format!("{e:#}");
+    assert!(
+        msg.contains("required accuracy undecided") && msg.contains("no dwell decides it"),
+        "{msg}"
+    );
+    assert!(!open.exists(), "written although undecided");
 
     // the bad calibration: far worse in truth, rejected at the same requirement
     let b = d.join("b-free.ron");

@@ -148,6 +148,37 @@ pub struct AccuracyEstimate {
     /// The reference model (reference-surface method only).
     #[serde(default)]
     pub reference: String,
+    /// The band the true worst error lies in given the campaign's noise, and the
+    /// parts it is made of (reference-surface method with the noise-aware estimate;
+    /// absent in model files written before it, where `max` alone is the estimate).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub band: Option<AccuracyBand>,
+}
+
+/// The band of an [`AccuracyEstimate`] (beyond the paper): the networks' worst error
+/// over the evaluation is taken as the largest of m independent noise values of
+/// standard deviation σ_net, one of which sits on the bias b (the error the networks
+/// make between grid values without noise). `max` is the median of that largest
+/// value; the band runs from its 10th percentile with the bias at its low end to its
+/// 90th with the bias at its high end and the noise at the envelope's edge.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct AccuracyBand {
+    /// b: interpolation between grid values plus the networks' departure from the
+    /// reference surface, each counted above the noise it carries, rad/s.
+    pub bias: f64,
+    /// σ_net: the networks' own noise (a rate, rad/s) at the probes' largest, from the
+    /// mean leverage of their effective parameters.
+    pub sd: f64,
+    /// m: the networks' independent values (their effective parameters, summed).
+    pub independent: f64,
+    /// The noise at the envelope's edge over σ_net (√ of the reference surface's
+    /// largest leverage over its mean).
+    pub edge: f64,
+    /// The campaign's current noise inferred per axis (x, y), A per test mean.
+    pub current_sigma: [f64; 2],
+    /// The band's ends, rad/s.
+    pub low: f64,
+    pub high: f64,
 }
 
 /// One cross-validation fold of an [`AccuracyEstimate`].

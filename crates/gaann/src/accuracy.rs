@@ -28,7 +28,7 @@ use crate::reference::distinct;
 pub use crate::reference::{probes, reference_basis, Reference, REFERENCE_BASIS};
 use crate::settings::TrainSettings;
 use gyrowheel_estimator::coupled::ChebBasis;
-use gyrowheel_estimator::model::{AccuracyEstimate, FoldRecord};
+use gyrowheel_estimator::model::{AccuracyBand, AccuracyEstimate, FoldRecord};
 
 /// Stream index base of the fold trainings in [`derive_seed`].
 pub const FOLD_STREAM: u64 = 2_000;
@@ -347,9 +347,9 @@ pub fn rate_noise_var(t: [f64; 4], var: [f64; 4], rate: f64) -> [f64; 4] {
 /// Appended to [`AccuracyEstimate::method`] when the noise-aware parts are used.
 pub const METHOD_NOISE: &str = "noise-aware: the current noise inferred from the torque \
      factors' scatter about the reference surface, through each condition's Eq. (20) line \
-     fit and Eq. (28); interpolation and audit counted above the noise they carry, plus the \
-     networks' own noise (mean leverage of their effective parameters, median largest \
-     over them)";
+     fit and Eq. (28); interpolation and audit counted above the noise they carry (the \
+     bias), and the estimate the median of the largest of the networks' independent noise \
+     values (mean leverage of their effective parameters) with the bias on one of them";
 
 /// The median of the largest of m independent |N(0, 1)|: z with (2Φ(z) − 1)^m = 1/2.
 pub fn median_max_abs_normal(m: f64) -> f64 {
@@ -364,6 +364,118 @@ pub fn median_max_abs_normal(m: f64) -> f64 {
         }
     }
     0.5 * (lo + hi)
+}
+
+/// The q-quantile of the largest of m independent |N(0, s²)| values one of which is
+/// offset by b: of max(|b + s Z₀|, s max_{j=1..m−1} |Z_j|), whose distribution is
+/// P(max ≤ t) = [Φ((t − b)/s) − Φ((−t − b)/s)] (2Φ(t/s) − 1)^(m−1). With s = 0 it is
+/// |b|; with b = 0 and q = 1/2 it is s × [`median_max_abs_normal`]`(m)`.
+pub fn offset_max_quantile(b: f64, s: f64, m: f64, q: f64) -> f64 {
+    let b = b.abs();
+    if s <= 0.0 || !s.is_finite() {
+        return b;
+    }
+    let phi = |x: f64| 0.5 * (1.0 + libm::erf(x / std::f64::consts::SQRT_2));
+    let cdf = |t: f64| {
+        (phi((t - b) / s) - phi((-t - b) / s)) * (2.0 * phi(t / s) - 1.0).powf((m - 1.0).max(0.0))
+    };
+    let (mut lo, mut hi) = (0.0f64, b + 40.0 * s);
+    for _ in 0..200 {
+        let t = 0.5 * (lo + hi);
+        if cdf(t) < q {
+            lo = t;
+        } else {
+            hi = t;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+/// The bias part's spread against the truth: on noise-free campaigns the estimate
+/// (then the bias alone) was 0.86–1.41 × the true worst error over 27 runs (three unit
+/// sets of three ±10 % units, three seeds each; docs/lab.md), so the truth lies in
+/// [b/1.41, b/0.86].
+pub const BIAS_BAND: (f64, f64) = (1.0 / 1.41, 1.0 / 0.86);
+
+/// The quantiles of the noise's largest value at the band's ends.
+pub const BAND_QUANTILES: (f64, f64) = (0.1, 0.9);
+
+/// The band of the noise-aware estimate ([`AccuracyBand`]): from the 10th percentile of
+/// the largest value with the bias at its low end ([`BIAS_BAND`]) and the noise σ, to
+/// the 90th with the bias at its high end and the noise at the edge, `edge` × σ.
+pub fn accuracy_band(bias: f64, sd: f64, m: f64, edge: f64) -> (f64, f64) {
+    (
+        offset_max_quantile(BIAS_BAND.0 * bias, sd, m, BAND_QUANTILES.0),
+        offset_max_quantile(BIAS_BAND.1 * bias, edge * sd, m, BAND_QUANTILES.1),
+    )
+}
+
+/// What a required accuracy says of an estimate.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
+pub enum Requirement {
+    /// The band's high end (or, without a band, the estimate) is within the
+    /// requirement.
+    Met,
+    /// The band's low end (or, without a band, the estimate) is over it, or the
+    /// estimate is not a number.
+    NotMet,
+    /// The band straddles the requirement: the campaign's noise leaves the decision
+    /// open. `dwell`: the factor by which each test's dwell must grow (the noise
+    /// falling as its square root) for the band to clear the requirement on the side
+    /// of the estimate; None when no dwell does (the grid's interpolation alone leaves
+    /// the band across it: a denser grid is needed).
+    Undecided {
+        /// Dwell per test, as a multiple of the campaign's.
+        dwell: Option<f64>,
+    },
+}
+
+/// The decision on `require` (rad/s): [`Requirement::Met`] when the band's high end
+/// is within it, [`Requirement::NotMet`] when its low end is over it, else
+/// [`Requirement::Undecided`]. Model files without a band decide on `max` alone.
+pub fn decide(estimate: &AccuracyEstimate, require: f64) -> Requirement {
+    if estimate.max.is_nan() {
+        return Requirement::NotMet;
+    }
+    let Some(b) = estimate.band else {
+        return if estimate.max <= require {
+            Requirement::Met
+        } else {
+            Requirement::NotMet
+        };
+    };
+    if b.high <= require {
+        return Requirement::Met;
+    }
+    if b.low > require {
+        return Requirement::NotMet;
+    }
+    // The noise's share f of today's that clears the requirement on the estimate's
+    // side (the band shrinks monotonically with f), by bisection.
+    let clears = |f: f64| {
+        let (lo, hi) = accuracy_band(b.bias, f * b.sd, b.independent, b.edge);
+        if estimate.max <= require {
+            hi <= require
+        } else {
+            lo > require
+        }
+    };
+    if !clears(0.0) {
+        return Requirement::Undecided { dwell: None };
+    }
+    let (mut lo, mut hi) = (0.0f64, 1.0f64);
+    for _ in 0..60 {
+        let f = 0.5 * (lo + hi);
+        if clears(f) {
+            lo = f;
+        } else {
+            hi = f;
+        }
+    }
+    Requirement::Undecided {
+        dwell: (lo > 0.0).then(|| 1.0 / (lo * lo)),
+    }
 }
 
 /// The networks' smoothing of the campaign's noise, per network: its effective number
@@ -407,6 +519,14 @@ pub struct NoiseParts {
     /// The networks' noise with their leverage shaped as the reference's.
     pub noise_shaped_max: f64,
     pub noise_shaped_p95: f64,
+    /// m: the networks' independent values (their effective parameters, summed).
+    pub independent: f64,
+    /// √ of the reference surface's largest leverage at the probes over its mean
+    /// (rank / rows), the largest over the four targets.
+    pub edge: f64,
+    /// The estimate: the median of the largest of m noise values of σ `sd_max`, one of
+    /// them offset by the bias `interp_max + audit_max` ([`offset_max_quantile`]).
+    pub median_max: f64,
 }
 
 /// The campaign's current noise, and what a condition's line fit of Eq. (20) passes
@@ -579,11 +699,22 @@ pub fn noise_parts(
     let mut sd_shaped = Vec::with_capacity(4 * xs.len());
     // Per channel: d and the variance of its noise (nested smoothers, shaped).
     let mut dv: [Vec<(f64, f64)>; 4] = std::array::from_fn(|_| Vec::with_capacity(xs.len()));
+    // The edge: the reference's rate noise at a probe over what its mean leverage
+    // (rank / rows, per target) would give there, the largest over the probes.
+    let n_rows = data.n_rows().max(1) as f64;
+    let lev_mean: [f64; 4] = std::array::from_fn(|k| rank[k] as f64 / n_rows);
+    let mut edge2 = 1.0f64;
     for (x, &p) in xs.into_iter().zip(at_probes) {
         let r = full.predict(x);
         let lev = full.leverage(x);
         let d = rate_errors(p, r, rate);
         let vr = noise.rate_var(lev, [r[2], r[3]]);
+        let vm = noise.rate_var(lev_mean, [r[2], r[3]]);
+        for i in 0..4 {
+            if vm[i] > 0.0 {
+                edge2 = edge2.max(vr[i] / vm[i]);
+            }
+        }
         let vn = noise.rate_var(g, [r[2], r[3]]);
         let lev_n: [f64; 4] = std::array::from_fn(|k| lev[k] * shape[k]);
         let vs = noise.rate_var(lev_n, [r[2], r[3]]);
@@ -600,6 +731,7 @@ pub fn noise_parts(
             dv[i].push((d[i], (vr[i] - vs[i]).max(0.0)));
         }
     }
+    let edge = edge2.sqrt().sqrt().max(1.0);
     // Shrinkage of the audit (empirical Bayes): per channel the networks' mean square
     // departure from the reference's expectation, B = mean(d² − var_d) ≥ 0, and at
     // each probe the posterior mean of that departure, |d| B/(B + var_d).
@@ -624,16 +756,22 @@ pub fn noise_parts(
     audit_raw.sort_by(f64::total_cmp);
     sd.sort_by(f64::total_cmp);
     let m: f64 = sm.parameters.iter().sum();
+    let interp_max = interp.last().copied().unwrap_or(f64::NAN);
+    let audit_max = audit.last().copied().unwrap_or(f64::NAN);
+    let sd_max = sd.last().copied().unwrap_or(f64::NAN);
     Some(NoiseParts {
+        independent: m,
+        edge,
+        median_max: offset_max_quantile(interp_max + audit_max, sd_max, m, 0.5),
         interp_p95: quantile(&interp, 0.95),
-        interp_max: interp.last().copied().unwrap_or(f64::NAN),
+        interp_max,
         audit_p95: quantile(&audit, 0.95),
-        audit_max: audit.last().copied().unwrap_or(f64::NAN),
+        audit_max,
         audit_indep_max: audit_indep.last().copied().unwrap_or(f64::NAN),
         audit_raw_max: audit_raw.last().copied().unwrap_or(f64::NAN),
         noise_p95: 1.96 * quantile(&sd, 0.95),
         noise_max: median_max_abs_normal(m) * sd.last().copied().unwrap_or(f64::NAN),
-        sd_max: sd.last().copied().unwrap_or(f64::NAN),
+        sd_max,
         current_var: noise.current_var,
         audit_shrunk_max: audit_shrunk.last().copied().unwrap_or(f64::NAN),
         audit_shrunk_p95: quantile(&audit_shrunk, 0.95),
@@ -801,6 +939,7 @@ pub fn estimate_accuracy_at_probes(
     let mut p95 = scale * raw_p95 + audit_p95;
     let mut max = scale * raw_max + audit_max;
     let noise = CampaignNoise::of(data, &full, rate);
+    let mut band = None;
     if let Some(np) =
         smoothing.and_then(|sm| noise_parts(data, at_probes, sm, &noise, settings, determined))
     {
@@ -808,11 +947,26 @@ pub fn estimate_accuracy_at_probes(
         // smoothing) where the parts above count it in each; with negligible noise the
         // two agree, and the smaller is kept (so a noise-free campaign's estimate is
         // the one measured before).
-        let m = np.interp_max + np.audit_max + np.noise_max;
+        // The largest error is the median of the largest of the networks' noise
+        // values with the bias on one of them ([`offset_max_quantile`]): the bias and
+        // the noise's own largest value seldom fall on the same condition, so their
+        // sum (the estimate before) overstated it by up to 3.6x at σ = 1e-4 A.
+        let m = np.median_max;
         if m < max {
             max = m;
             p95 = p95.min(np.interp_p95 + np.audit_p95 + np.noise_p95);
             method = format!("{method}; {METHOD_NOISE}");
+            let bias = np.interp_max + np.audit_max;
+            let (low, high) = accuracy_band(bias, np.sd_max, np.independent, np.edge);
+            band = Some(AccuracyBand {
+                bias,
+                sd: np.sd_max,
+                independent: np.independent,
+                edge: np.edge,
+                current_sigma: np.current_var.map(f64::sqrt),
+                low,
+                high,
+            });
         }
     }
     Ok(AccuracyEstimate {
@@ -834,6 +988,7 @@ pub fn estimate_accuracy_at_probes(
             "Chebyshev deg_xy {} deg_z {} with the physics baseline's features",
             basis.deg_xy, basis.deg_z
         ),
+        band,
     })
 }
 
@@ -899,6 +1054,83 @@ mod tests {
         // (2Φ(z) − 1)^100 = 1/2: 2Φ(z) − 1 = 0.993092, z = 2.70127 (computed independently).
         assert!((z100 - 2.701_27).abs() < 1e-4, "{z100}");
         assert!(median_max_abs_normal(1000.0) > z100);
+    }
+
+    #[test]
+    fn the_offset_largest_meets_its_limits() {
+        // No noise: the bias itself.
+        assert_eq!(offset_max_quantile(1.5e-6, 0.0, 200.0, 0.5), 1.5e-6);
+        // No bias: the median largest of m |N(0, s²)|.
+        let s = 3e-7;
+        let z = median_max_abs_normal(150.0);
+        assert!((offset_max_quantile(0.0, s, 150.0, 0.5) / (s * z) - 1.0).abs() < 1e-9);
+        // m = 1: the quantiles of a folded normal |b + sZ|; at b = 0 the median is
+        // Φ⁻¹(0.75) s, the 90th percentile Φ⁻¹(0.95) s = 1.644854 s (tables).
+        assert!((offset_max_quantile(0.0, 1.0, 1.0, 0.9) - 1.644_854).abs() < 1e-5);
+        // A bias far above the noise: b + s Φ⁻¹(q) (one value decides the largest).
+        let q90 = offset_max_quantile(1.0, 1e-3, 100.0, 0.9);
+        assert!((q90 - (1.0 + 1e-3 * 1.281_552)).abs() < 1e-7, "{q90}");
+        // Between the two: above each, below their sum (the estimate before).
+        let (b, s, m) = (1.2e-6, 4e-7, 150.0);
+        let med = offset_max_quantile(b, s, m, 0.5);
+        assert!(med > b && med > s * z && med < b + s * z, "{med}");
+        // Monotone in q.
+        assert!(offset_max_quantile(b, s, m, 0.1) < med);
+        assert!(offset_max_quantile(b, s, m, 0.9) > med);
+    }
+
+    fn banded(bias: f64, sd: f64) -> AccuracyEstimate {
+        let (m, edge) = (150.0, 1.9);
+        let (low, high) = accuracy_band(bias, sd, m, edge);
+        AccuracyEstimate {
+            max: offset_max_quantile(bias, sd, m, 0.5),
+            band: Some(AccuracyBand {
+                bias,
+                sd,
+                independent: m,
+                edge,
+                current_sigma: [0.0; 2],
+                low,
+                high,
+            }),
+            ..AccuracyEstimate::default()
+        }
+    }
+
+    #[test]
+    fn a_requirement_is_met_refused_or_left_undecided_by_the_band() {
+        // Clean: the band is the bias' own spread.
+        let clean = banded(1.4e-6, 0.0);
+        let b = clean.band.unwrap();
+        assert!((b.low - 1.4e-6 * BIAS_BAND.0).abs() < 1e-18);
+        assert!((b.high - 1.4e-6 * BIAS_BAND.1).abs() < 1e-18);
+        assert_eq!(decide(&clean, 2e-6), Requirement::Met);
+        assert_eq!(decide(&clean, 0.5e-6), Requirement::NotMet);
+        // Across the band with no noise to remove: no dwell decides it.
+        assert_eq!(
+            decide(&clean, 1.5e-6),
+            Requirement::Undecided { dwell: None }
+        );
+        // Noisy: undecided, and the dwell it names decides it.
+        let noisy = banded(1.3e-6, 4e-7);
+        let Requirement::Undecided { dwell: Some(f) } = decide(&noisy, 2e-6) else {
+            panic!("{:?}", decide(&noisy, 2e-6));
+        };
+        assert!(f > 1.0, "{f}");
+        let longer = banded(1.3e-6, 4e-7 / f.sqrt() * (1.0 - 1e-9));
+        assert_eq!(decide(&longer, 2e-6), Requirement::Met);
+        // Not a number: refused. Without a band (older files): the estimate alone.
+        let nan = AccuracyEstimate {
+            max: f64::NAN,
+            ..banded(1.3e-6, 4e-7)
+        };
+        assert_eq!(decide(&nan, 2e-6), Requirement::NotMet);
+        let old = AccuracyEstimate {
+            max: 1.9e-6,
+            ..AccuracyEstimate::default()
+        };
+        assert_eq!(decide(&old, 2e-6), Requirement::Met);
+        assert_eq!(decide(&old, 1.8e-6), Requirement::NotMet);
     }
 
     #[test]

@@ -60,8 +60,8 @@ pub mod simd;
 pub mod trainbr;
 
 pub use accuracy::{
-    estimate_accuracy, estimate_accuracy_at_probes, estimate_accuracy_by_method,
-    estimate_accuracy_retrain, Reference,
+    decide, estimate_accuracy, estimate_accuracy_at_probes, estimate_accuracy_by_method,
+    estimate_accuracy_retrain, Reference, Requirement,
 };
 pub use data::{fit_minmax, map_value, unmap_value, Dataset, MappedSet, Split};
 pub use error::GaannError;
@@ -70,7 +70,7 @@ pub use fit::{
     output_spread, pearson, split_metrics, target_variance, FittedNetwork, NOISE_FLOOR_FACTOR,
     NOTHING_TO_LEARN_FACTOR,
 };
-pub use gyrowheel_estimator::model::{AccuracyEstimate, FoldRecord, RestartRecord};
+pub use gyrowheel_estimator::model::{AccuracyBand, AccuracyEstimate, FoldRecord, RestartRecord};
 pub use mlp::{hidden_neuron_check, Layout, Warning};
 pub use observer::{Event, Observer, OnEvent, Silent, TrainEvent};
 pub use paper::{

@@ -480,10 +480,22 @@ pub fn train<'py>(
         warnings.call_method1("warn", (w,))?;
     }
     let met = match (&model.accuracy, s.accuracy.require) {
-        (Some(a), Some(req)) if a.max.is_nan() || a.max > req => Some(format!(
-            "required accuracy not met: estimated max single-axis rate error {:.3e} rad/s > required {:.3e} rad/s (the model is this exception's `model`)",
-            a.max, req
-        )),
+        (Some(a), Some(req)) => match gyrowheel_gaann::decide(a, req) {
+            gyrowheel_gaann::Requirement::Met => None,
+            gyrowheel_gaann::Requirement::Undecided { dwell } => Some(format!(
+                "required accuracy undecided: estimated max single-axis rate error {:.3e} rad/s, required {:.3e} rad/s: the campaign's noise leaves the true max on either side ({}) (the model is this exception's `model`)",
+                a.max,
+                req,
+                match dwell {
+                    Some(f) => format!("each test's dwell {f:.1}x longer would decide it"),
+                    None => "no dwell decides it: a denser grid is needed".to_string(),
+                }
+            )),
+            _ => Some(format!(
+                "required accuracy not met: estimated max single-axis rate error {:.3e} rad/s > required {:.3e} rad/s (the model is this exception's `model`)",
+                a.max, req
+            )),
+        },
         _ => None,
     };
     let model = PyModel::paper(model, Path::new(&source))?;
