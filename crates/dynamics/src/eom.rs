@@ -37,7 +37,9 @@ pub struct State {
 /// The case's motion: inertial angular velocity ω_c and its rate ω̇_c, both in F_c.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct CaseMotion {
+    /// ω_c, the case's inertial angular velocity in F_c, rad/s.
     pub omega: Vector3<f64>,
+    /// ω̇_c, its time derivative (components in F_c), rad/s².
     pub omega_dot: Vector3<f64>,
 }
 
@@ -196,11 +198,17 @@ pub fn forward_dynamics(
 /// needs all three at every evaluation).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SinCos {
+    /// sin θx.
     pub sx: f64,
+    /// cos θx.
     pub cx: f64,
+    /// sin θy.
     pub sy: f64,
+    /// cos θy.
     pub cy: f64,
+    /// sin θz.
     pub sz: f64,
+    /// cos θz.
     pub cz: f64,
 }
 
@@ -358,8 +366,9 @@ pub fn potential_energy(p: &Params, q: &Vector3<f64>) -> f64 {
 /// Coil currents and motor torque: the actuator inputs.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Inputs {
-    /// Coil currents i_x, i_y, A (coils fixed to the case, model.md §3).
+    /// Coil current i_x, A (coils fixed to the case, model.md §3).
     pub i_x: f64,
+    /// Coil current i_y, A.
     pub i_y: f64,
     /// Spin-motor torque T_m about z_c, N·m.
     pub t_m: f64,

@@ -30,6 +30,7 @@
 //! assert!(wx.abs() < 1e-4 && (wy - 0.01).abs() < 1e-4, "Eq. (14) reads ({wx}, {wy})");
 //! ```
 #![forbid(unsafe_code)]
+#![warn(missing_docs)]
 
 pub mod eom;
 pub mod kinematics;

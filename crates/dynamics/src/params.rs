@@ -144,16 +144,27 @@ impl Params {
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Deviation {
+    /// Fraction by which the rotor's transverse inertia I_rt deviates.
     pub i_rt: f64,
+    /// Fraction by which the rotor's spin inertia I_rs deviates.
     pub i_rs: f64,
+    /// Fraction by which the gimbal's transverse inertia I_gt deviates.
     pub i_gt: f64,
+    /// Fraction by which the gimbal's spin inertia I_gs deviates.
     pub i_gs: f64,
+    /// Fraction by which the motor shaft's transverse inertia I_mt deviates.
     pub i_mt: f64,
+    /// Fraction by which the motor shaft's spin inertia I_mz deviates.
     pub i_mz: f64,
+    /// Fraction by which the flexure stiffness K_x deviates.
     pub k_x: f64,
+    /// Fraction by which the flexure stiffness K_y deviates.
     pub k_y: f64,
+    /// Fraction by which the flexure damping C_g deviates.
     pub c_g: f64,
+    /// Fraction by which the coil constant k_c0 deviates.
     pub k_c0: f64,
+    /// Fraction by which the coil constant's tilt loss κ deviates.
     pub kappa: f64,
 }
 
@@ -193,8 +204,9 @@ impl Deviation {
 pub struct EnvelopeSpec {
     /// Largest tilt φ = sqrt(φx² + φy²), degrees (Table 1: 4°).
     pub tilt_max_deg: f64,
-    /// Spin range, rad/s (Table 1: 133.52 … 180.64).
+    /// Lowest spin rate ωs, rad/s (Table 1: 133.52).
     pub spin_min: f64,
+    /// Highest spin rate ωs, rad/s (Table 1: 180.64).
     pub spin_max: f64,
 }
 
@@ -216,22 +228,30 @@ impl EnvelopeSpec {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct UnitFile {
+    /// The unit's name (used in reports and file names).
     pub name: String,
+    /// The design values, what Eq. (14) and the estimators may know.
     pub design: Params,
+    /// The unit's true values as fractions of design; left out: all 0 (the design
+    /// unit).
     #[serde(default)]
     pub deviation: Deviation,
+    /// The operating envelope the unit is run in.
     pub envelope: EnvelopeSpec,
 }
 
 /// A checked unit: true values, design values and envelope.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Unit {
+    /// The unit's name, as in its file.
     pub name: String,
     /// Design values: what the linearized Eq. (14) can know.
     pub design: Params,
     /// True values: what the plant is.
     pub truth: Params,
+    /// The deviations that make `truth` from `design`.
     pub deviation: Deviation,
+    /// The operating envelope the unit is run in.
     pub envelope: EnvelopeSpec,
 }
 
@@ -243,23 +263,36 @@ const TOO_LARGE: &str =
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum ParamError {
+    /// The unit file could not be read.
     #[error("{path}: cannot read unit file: {source}")]
     Read {
+        /// The file.
         path: PathBuf,
+        /// Why.
         source: std::io::Error,
     },
+    /// The unit file is not a unit's RON (or not UTF-8).
     #[error("{path}:{line}:{column}: unit file: {message}")]
     Syntax {
+        /// The file.
         path: PathBuf,
+        /// Line of the error, from 1.
         line: usize,
+        /// Column of the error, from 1.
         column: usize,
+        /// What is wrong there.
         message: String,
     },
+    /// A parameter out of its physical range (not finite, not positive, too large).
     #[error("{what}: parameter `{parameter}` = {}: {reason}", gyrowheel_io::fmt_short(*.value))]
     Invalid {
+        /// Where the parameter is (the file and its section, e.g. `design`).
         what: String,
+        /// The parameter's name, as in [`Params::fields`].
         parameter: String,
+        /// Its value.
         value: f64,
+        /// Why it is refused.
         reason: String,
     },
 }

@@ -32,8 +32,9 @@ pub const DEFAULT_POINTS: usize = 64;
 /// An operating condition with a constant case rate.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Condition {
-    /// Case-frame tilt φx, φy, rad (model.md §4).
+    /// Case-frame tilt φx, rad (model.md §4).
     pub phi_x: f64,
+    /// Case-frame tilt φy, rad.
     pub phi_y: f64,
     /// Spin rate ωs = θ̇z, rad/s.
     pub omega_s: f64,
@@ -44,8 +45,11 @@ pub struct Condition {
 /// Mean coil currents and motor torque over one spin period.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SteadyState {
+    /// Mean coil current i_x over the spin period, A.
     pub i_x: f64,
+    /// Mean coil current i_y over the spin period, A.
     pub i_y: f64,
+    /// Mean spin-motor torque T_m, N·m.
     pub t_m: f64,
 }
 
@@ -54,9 +58,13 @@ pub struct SteadyState {
 pub struct SteadySample {
     /// Spin angle θz, rad.
     pub theta_z: f64,
+    /// The gimbal angles and rates at this point.
     pub state: State,
+    /// Coil current i_x holding the motion here, A.
     pub i_x: f64,
+    /// Coil current i_y holding the motion here, A.
     pub i_y: f64,
+    /// Spin-motor torque T_m here, N·m.
     pub t_m: f64,
 }
 
@@ -64,16 +72,26 @@ pub struct SteadySample {
 #[derive(Debug, thiserror::Error, PartialEq)]
 #[non_exhaustive]
 pub enum SteadyError {
+    /// A condition value not finite or outside the model's range.
     #[error("condition parameter `{parameter}` = {}: {reason}", gyrowheel_io::fmt_short(*.value))]
     Condition {
+        /// The value's name (`phi_x`, `omega_s`, `omega_cy`, …).
         parameter: &'static str,
+        /// The value.
         value: f64,
+        /// Why it is refused.
         reason: &'static str,
     },
+    /// The currents cannot be found: the coil mapping's determinant cos θx is 0
+    /// (model.md §3).
     #[error("the coil mapping is singular at this condition (cos θx = 0)")]
     Singular,
+    /// A number of points per spin period out of range.
     #[error("`points` = {points}: must be between 1 and {MAX_POINTS}")]
-    Points { points: usize },
+    Points {
+        /// The number given.
+        points: usize,
+    },
 }
 
 impl Condition {
