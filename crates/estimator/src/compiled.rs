@@ -48,7 +48,9 @@ pub const BLOCK: usize = 16;
 /// A min-max range of Eq. (23) (no_std twin of `model::MinMax`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Range {
+    /// The smallest value of the variable over the training data (maps to −1).
     pub xmin: f64,
+    /// The largest value (maps to +1).
     pub xmax: f64,
 }
 
@@ -58,13 +60,21 @@ pub struct Range {
 /// is ²W_{j,1}, `b2` is ²b₁ (the model-file convention).
 #[derive(Debug, Clone, Copy)]
 pub struct NetParams<'a> {
+    /// Inputs of the network (3: φx, φy, ωs, in that order).
     pub n_inputs: usize,
+    /// Hidden neurons (the paper: 10; at most [`MAX_HIDDEN`]).
     pub n_hidden: usize,
+    /// The Eq. (23) range of each input, `n_inputs` of them.
     pub input_map: &'a [Range],
+    /// The Eq. (23) range of the target, undone on the output.
     pub target_map: Range,
+    /// Input weights ¹W, hidden-major, `n_hidden × n_inputs`.
     pub w1: &'a [f64],
+    /// Hidden biases ¹b, `n_hidden`.
     pub b1: &'a [f64],
+    /// Output weights ²W, `n_hidden`.
     pub w2: &'a [f64],
+    /// Output bias ²b₁.
     pub b2: f64,
 }
 
@@ -72,17 +82,24 @@ pub struct NetParams<'a> {
 /// currents i_x, i_y (A).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Telemetry {
+    /// Case-frame tilt φx, rad (model.md §4).
     pub phi_x: f64,
+    /// Case-frame tilt φy, rad.
     pub phi_y: f64,
+    /// Spin rate ωs = θ̇z, rad/s.
     pub omega_s: f64,
+    /// Torque-coil current i_x, A.
     pub i_x: f64,
+    /// Torque-coil current i_y, A.
     pub i_y: f64,
 }
 
 /// The estimated spacecraft rates ω_cx, ω_cy (rad/s, Eq. 28) and the envelope flag.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct RateEstimate {
+    /// The spacecraft rate about x_c, ω_cx, rad/s (NaN when it cannot be given).
     pub omega_cx: f64,
+    /// The spacecraft rate about y_c, ω_cy, rad/s.
     pub omega_cy: f64,
     /// The row is inside the trained envelope (`flags.in_envelope()`).
     pub in_envelope: bool,
@@ -106,26 +123,45 @@ pub struct Coefficients {
 /// Telemetry as columns (structure of arrays), all of the same length.
 #[derive(Debug, Clone, Copy)]
 pub struct TelemetryColumns<'a> {
+    /// Tilt φx per row, rad.
     pub phi_x: &'a [f64],
+    /// Tilt φy per row, rad.
     pub phi_y: &'a [f64],
+    /// Spin rate ωs per row, rad/s.
     pub omega_s: &'a [f64],
+    /// Coil current i_x per row, A.
     pub i_x: &'a [f64],
+    /// Coil current i_y per row, A.
     pub i_y: &'a [f64],
 }
 
 /// Output columns of a batched estimate, of the input's length.
 #[derive(Debug)]
 pub struct RateColumns<'a> {
+    /// Where ω_cx goes, per row, rad/s.
     pub omega_cx: &'a mut [f64],
+    /// Where ω_cy goes, per row, rad/s.
     pub omega_cy: &'a mut [f64],
     /// Per row; `flags[k].in_envelope()` is the `in_envelope` flag.
     pub flags: &'a mut [EnvelopeFlags],
 }
 
-/// What every runtime rate estimator of this crate provides (the paper's
-/// [`PaperEstimator`] now; further model kinds implement the same trait).
+/// The rate estimate from telemetry (φx, φy, ωs, i_x, i_y → ω_cx, ω_cy), whatever the
+/// model behind it: the paper's [`PaperEstimator`] (the four networks of Eq. 26 in
+/// Eq. 28) and the coupled second-order model's
+/// [`CoupledEstimator`](crate::coupled::CoupledEstimator) both implement it, so that a
+/// caller holding a `&dyn RateEstimator` serves either model file. The extended coupled
+/// model ([`ExtendedCoupled`](crate::coupled::ExtendedCoupled)) does not: it takes the
+/// aux inputs ω_cz and ω̇_c as well, and without them is its base estimator.
+///
+/// Every method is allocation-free and `no_std`; each runs the fastest instruction
+/// set the CPU offers (chosen at run time). Every estimate carries the envelope check
+/// of its row ([`RateEstimate::flags`]): a row outside the envelope is estimated all
+/// the same, and flagged; a row with a non-finite or out-of-range input, or whose
+/// rates the model cannot give, gets NaN rates and says why
+/// ([`crate::envelope::settle`], the one rule for every estimator).
 pub trait RateEstimator {
-    /// One estimate. Allocation-free.
+    /// One estimate.
     fn estimate(&self, t: &Telemetry) -> RateEstimate;
     /// A batch, rows of structs. `out.len()` must equal `input.len()`.
     fn estimate_slice(
@@ -139,7 +175,8 @@ pub trait RateEstimator {
         input: TelemetryColumns<'_>,
         out: RateColumns<'_>,
     ) -> Result<(), BatchError>;
-    /// The envelope the model was trained on.
+    /// The envelope the model was trained (paper kind) or calibrated (coupled kind)
+    /// over, against which each row is checked.
     fn envelope(&self) -> &EnvelopeCheck;
 }
 

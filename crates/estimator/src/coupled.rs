@@ -164,7 +164,9 @@ fn chebyshev<const N: usize>(n: usize, x: f64, out: &mut [f64; N]) {
 /// ordered c outermost, then a, then b.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct ChebBasis {
+    /// Largest total degree a + b in the scaled tilt (x, y).
     pub deg_xy: usize,
+    /// Largest degree c in the scaled spin rate z.
     pub deg_z: usize,
 }
 
@@ -456,8 +458,9 @@ fn check_surfaces<const K: usize>(
 pub struct Scaling {
     /// φ_max: x = φx/φ_max, y = φy/φ_max.
     pub tilt_max: f64,
-    /// z = (ωs − spin_mid)/spin_half.
+    /// The spin rate at z = 0, rad/s: z = (ωs − spin_mid)/spin_half.
     pub spin_mid: f64,
+    /// Half the spin range, rad/s: z = ±1 at its ends.
     pub spin_half: f64,
     /// κ̂: the surfaces represent c · (1 − κ̂ (φx² + φy²)).
     pub kappa: f64,
@@ -480,15 +483,26 @@ impl Scaling {
 #[non_exhaustive]
 pub enum CoupledError {
     /// Basis degrees beyond the fixed storage.
-    Degree { deg_xy: usize, deg_z: usize },
+    Degree {
+        /// The total degree in (x, y) asked.
+        deg_xy: usize,
+        /// The degree in z asked.
+        deg_z: usize,
+    },
     /// A surface has the wrong number of coefficients.
     Length {
+        /// The surface ([`COEF_NAMES`] or [`EXT_NAMES`]).
         coefficient: &'static str,
+        /// The basis's number of terms.
         expected: usize,
+        /// The number given.
         found: usize,
     },
     /// A coefficient or scaling value is not finite (or a scale is not positive).
-    NonFinite { what: &'static str },
+    NonFinite {
+        /// Which value (`scaling`, a surface's name).
+        what: &'static str,
+    },
     /// The envelope is invalid.
     Envelope,
 }
@@ -1084,7 +1098,9 @@ pub struct AuxRates {
 /// [`EnvelopeFlags::AUX`], since it is not known to be inside.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct AuxLimits {
+    /// The largest |ω_cz| the ω_cz terms were calibrated at, rad/s.
     pub omega_z_max: Option<f64>,
+    /// The largest |ω̇_cx|, |ω̇_cy| the ω̇_c term was calibrated for, rad/s².
     pub omega_dot_max: Option<f64>,
 }
 
@@ -1654,21 +1670,248 @@ pub mod file {
         pub value_max: f64,
     }
 
+    /// The settings record of a coupled model file: what the calibration was run
+    /// with and the figures it found, typed. Written by the calibration
+    /// (`gyrowheel_ratetable::coupled`); the estimator never reads it.
+    ///
+    /// A file written before the record was typed holds a `{"key": "value"}` map of
+    /// text instead; it loads, read into this record
+    /// ([`CoupledSettings::from_legacy_map`]).
+    ///
+    /// ```
+    /// use gyrowheel_estimator::coupled::file::CoupledSettings;
+    /// let old = r#"{"deg_xy": "7", "deg_z": "3", "kappa_scaling": "true", "conditions": "903"}"#;
+    /// let map: std::collections::BTreeMap<String, String> = ron::from_str(old).unwrap();
+    /// let s = CoupledSettings::from_legacy_map(map);
+    /// assert_eq!((s.deg_xy, s.deg_z, s.kappa_scaling, s.conditions), (7, 3, true, 903));
+    /// assert!(s.legacy.is_empty());
+    /// ```
+    #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+    #[serde(default, deny_unknown_fields)]
+    pub struct CoupledSettings {
+        /// Total degree of the surfaces in the scaled tilt (x, y).
+        pub deg_xy: usize,
+        /// Degree of the surfaces in the scaled spin rate.
+        pub deg_z: usize,
+        /// Whether κ̂ was identified and the coil factor (1 − κ̂ φ²) taken out of the
+        /// surfaces.
+        pub kappa_scaling: bool,
+        /// Operating conditions (tilt, direction, spin rate) the surfaces were fitted
+        /// at.
+        pub conditions: usize,
+        /// The largest RMS residual of the per-condition fits of the coil currents
+        /// (i_x, i_y), A.
+        pub condition_fit_rms_max: [f64; 2],
+        /// The mount's yaw γ̂ undone in every test's rate vector, rad; none when no
+        /// correction was applied.
+        #[serde(skip_serializing_if = "Option::is_none")]
+        pub mount_yaw_corrected: Option<f64>,
+        /// Present when κ̂'s search ended on its bracket, so that the surface residual
+        /// did not determine κ̂ and κ̂ is the rate gain's reading.
+        #[serde(skip_serializing_if = "Option::is_none")]
+        pub kappa_undetermined: Option<KappaBracket>,
+        /// How the ω_cz terms were found; none without them.
+        #[serde(skip_serializing_if = "Option::is_none")]
+        pub omega_z_terms: Option<OmegaZTerms>,
+        /// How the ω̇_c term was found; none without it.
+        #[serde(skip_serializing_if = "Option::is_none")]
+        pub rate_derivative_term: Option<RateDerivativeTerm>,
+        /// The accuracy estimate and the diagnostics it rests on; none when the
+        /// calibration was not estimated.
+        #[serde(skip_serializing_if = "Option::is_none")]
+        pub accuracy: Option<AccuracyRecord>,
+        /// Entries of an old file's key → value map that have no typed field (or whose
+        /// text does not parse), kept as read. Empty in files written typed.
+        #[serde(skip_serializing_if = "BTreeMap::is_empty")]
+        pub legacy: BTreeMap<String, String>,
+    }
+
+    /// Where κ̂'s search ended when it ended on its bracket.
+    #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+    #[serde(deny_unknown_fields)]
+    pub struct KappaBracket {
+        /// Where the search of the weighed surface residual ended.
+        pub searched: f64,
+        /// The search's bracket [low, high].
+        pub bracket: [f64; 2],
+    }
+
+    /// How the ω_cz terms of a coupled model were found.
+    #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+    #[serde(deny_unknown_fields)]
+    pub enum OmegaZTerms {
+        /// The steady method: the unit's ideal loop held in tests about z,
+        /// (x + z)/√2 and (y + z)/√2 at each of these table rates, rad/s.
+        Steady {
+            /// The table rates of the tests, rad/s.
+            rates: Vec<f64>,
+        },
+    }
+
+    /// How the ω̇_c term of a coupled model was found.
+    #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+    #[serde(deny_unknown_fields)]
+    pub enum RateDerivativeTerm {
+        /// The steady method: the held motion's inertia torque per unit case
+        /// acceleration, averaged over a spin period.
+        Steady,
+        /// Closed-loop ramp tests (quasi-static currents at the held tilt).
+        Ramp {
+            /// |ω̇_c| of the ramps, rad/s².
+            acceleration: f64,
+            /// Length of each ramp, spin periods.
+            periods: usize,
+            /// Whole spin periods averaged at the ramp's end.
+            average_periods: usize,
+            /// Conditions the ramps were run at.
+            conditions: usize,
+            /// Degrees (deg_xy, deg_z) of the four ω̇_c surfaces.
+            degrees: (usize, usize),
+        },
+    }
+
+    /// The accuracy estimate of a coupled calibration and the diagnostics it rests
+    /// on, as recorded in the model file.
+    #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+    #[serde(deny_unknown_fields)]
+    pub struct AccuracyRecord {
+        /// The estimated accuracy: the root sum of squares of the three parts below,
+        /// rad/s.
+        pub estimate: f64,
+        /// The interpolation part, rad/s.
+        pub interpolation: f64,
+        /// The current-noise part, rad/s.
+        pub noise: f64,
+        /// The part of the mount's yaw left in the rates, rad/s.
+        pub yaw: f64,
+        /// The coil-current noise σ inferred from the fits' residuals, A.
+        pub sigma_current: f64,
+        /// The mount's yaw γ̂ read from the fits, rad.
+        pub mount_yaw: f64,
+    }
+
+    impl CoupledSettings {
+        /// Reads the `{"key": "value"}` map of a file written before the settings
+        /// were recorded typed. Keys with a typed field are parsed into it (the
+        /// numbers as written, bit for bit); every other entry, and any whose text
+        /// does not parse, is kept in [`CoupledSettings::legacy`].
+        pub fn from_legacy_map(map: BTreeMap<String, String>) -> Self {
+            let mut s = CoupledSettings::default();
+            let mut acc = [None::<f64>; 6];
+            const ACC: [&str; 6] = [
+                "accuracy_estimate",
+                "accuracy_interpolation",
+                "accuracy_noise",
+                "accuracy_yaw",
+                "sigma_current",
+                "mount_yaw",
+            ];
+            for (k, v) in map {
+                let num = v.parse::<f64>().ok();
+                let done = match k.as_str() {
+                    "deg_xy" => v.parse().map(|n| s.deg_xy = n).is_ok(),
+                    "deg_z" => v.parse().map(|n| s.deg_z = n).is_ok(),
+                    "kappa_scaling" => v.parse().map(|b| s.kappa_scaling = b).is_ok(),
+                    "conditions" => v.parse().map(|n| s.conditions = n).is_ok(),
+                    "condition_fit_rms_max_i_x" => {
+                        num.map(|x| s.condition_fit_rms_max[0] = x).is_some()
+                    }
+                    "condition_fit_rms_max_i_y" => {
+                        num.map(|x| s.condition_fit_rms_max[1] = x).is_some()
+                    }
+                    "mount_yaw_corrected" => num.map(|x| s.mount_yaw_corrected = Some(x)).is_some(),
+                    "omega_z_terms" => legacy_rates(&v)
+                        .map(|rates| s.omega_z_terms = Some(OmegaZTerms::Steady { rates }))
+                        .is_some(),
+                    "rate_derivative_term" if v.starts_with("steady method") => {
+                        s.rate_derivative_term = Some(RateDerivativeTerm::Steady);
+                        true
+                    }
+                    _ => match ACC.iter().position(|a| *a == k) {
+                        Some(i) => num.map(|x| acc[i] = Some(x)).is_some(),
+                        None => false,
+                    },
+                };
+                if !done {
+                    s.legacy.insert(k, v);
+                }
+            }
+            if let [Some(estimate), Some(interpolation), Some(noise), Some(yaw), Some(sigma_current), Some(mount_yaw)] =
+                acc
+            {
+                s.accuracy = Some(AccuracyRecord {
+                    estimate,
+                    interpolation,
+                    noise,
+                    yaw,
+                    sigma_current,
+                    mount_yaw,
+                });
+            } else {
+                for (i, v) in acc.iter().enumerate() {
+                    if let Some(v) = v {
+                        s.legacy.insert(ACC[i].into(), format!("{v:e}"));
+                    }
+                }
+            }
+            s
+        }
+
+        /// Deserializes the `settings` field of a model file in either form: the
+        /// typed record, or the key → value map of older files
+        /// ([`CoupledSettings::from_legacy_map`]).
+        fn deserialize_either<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+            use serde::de::Error;
+            let raw = Box::<ron::value::RawValue>::deserialize(d)?;
+            let inner = |e: ron::error::SpannedError| {
+                D::Error::custom(format!(
+                    "settings (at their line {}, column {}): {}",
+                    e.span.start.line, e.span.start.col, e.code
+                ))
+            };
+            if raw.get_ron().trim_start().starts_with('{') {
+                let map: BTreeMap<String, String> = raw.into_rust().map_err(inner)?;
+                Ok(CoupledSettings::from_legacy_map(map))
+            } else {
+                raw.into_rust().map_err(inner)
+            }
+        }
+    }
+
+    /// The test rates `[a, b, …]` of an old file's `omega_z_terms` text.
+    fn legacy_rates(text: &str) -> Option<Vec<f64>> {
+        let list = &text[text.find('[')?..=text.find(']')?];
+        ron::from_str(list).ok()
+    }
+
     /// A model file of kind [`KIND_COUPLED`].
     #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
     pub struct CoupledModel {
+        /// The file format's version ([`FORMAT_VERSION`]).
         pub format_version: u32,
+        /// What the file holds: [`KIND_COUPLED`].
         pub kind: String,
+        /// Tool and version that wrote it, e.g. `gyrowheel calibrate 0.1.0`.
         pub producer: String,
         /// The calibration data (path as given).
         pub data: String,
-        /// Settings as key = value text.
-        pub settings: BTreeMap<String, String>,
+        /// The calibration's settings and the figures it recorded
+        /// ([`CoupledSettings`]). Files written before the settings were recorded
+        /// typed hold a `{"key": "value"}` map here; it is read into the typed
+        /// record ([`CoupledSettings::from_legacy_map`]).
+        #[serde(deserialize_with = "CoupledSettings::deserialize_either")]
+        pub settings: CoupledSettings,
+        /// The operating envelope of the calibration conditions.
         pub envelope: Envelope,
+        /// The surfaces' total degree in the scaled tilt ([`ChebBasis::deg_xy`]).
         pub deg_xy: usize,
+        /// The surfaces' degree in the scaled spin rate ([`ChebBasis::deg_z`]).
         pub deg_z: usize,
+        /// φ_max of the input scaling, rad ([`Scaling::tilt_max`]).
         pub tilt_max: f64,
+        /// The spin rate at z = 0, rad/s ([`Scaling::spin_mid`]).
         pub spin_mid: f64,
+        /// Half the spin range, rad/s ([`Scaling::spin_half`]).
         pub spin_half: f64,
         /// κ̂ of the coil factor taken out of the surfaces.
         pub kappa: f64,
@@ -1698,38 +1941,73 @@ pub mod file {
     #[derive(Debug, thiserror::Error)]
     #[non_exhaustive]
     pub enum CoupledLoadError {
+        /// The file could not be read.
         #[error("{path}: cannot read the model file: {source}")]
         Read {
+            /// The file.
             path: PathBuf,
+            /// Why.
             source: std::io::Error,
         },
+        /// The text is not a coupled model file's RON (or not UTF-8).
         #[error("{path}:{line}:{column}: not a valid coupled model file: {message}")]
         Syntax {
+            /// The file.
             path: PathBuf,
+            /// Line of the error, from 1.
             line: usize,
+            /// Column of the error, from 1.
             column: usize,
+            /// What is wrong there.
             message: String,
         },
+        /// A format version this build does not read.
         #[error("{path}: format_version {found} is not supported (this build reads version {FORMAT_VERSION})")]
-        FormatVersion { path: PathBuf, found: u32 },
+        FormatVersion {
+            /// The file.
+            path: PathBuf,
+            /// The version it gives.
+            found: u32,
+        },
+        /// A model file of another kind.
         #[error("{path}: model kind `{found}` is not `{KIND_COUPLED}`")]
-        Kind { path: PathBuf, found: String },
+        Kind {
+            /// The file.
+            path: PathBuf,
+            /// The kind it gives.
+            found: String,
+        },
+        /// A surface missing, extra or out of order.
         #[error("{path}: surface {index} is named `{found}`, expected `{expected}` (12 surfaces in the order {})", COEF_NAMES.join(", "))]
         Surface {
+            /// The file.
             path: PathBuf,
+            /// The surface's place in the list, from 0.
             index: usize,
+            /// The name found there (`(missing)` when the list is short).
             found: String,
+            /// The name that belongs there.
             expected: &'static str,
         },
+        /// The surfaces do not make an estimator (sizes, degrees, scaling).
         #[error("{path}: {source}")]
-        Invalid { path: PathBuf, source: CoupledError },
+        Invalid {
+            /// The file.
+            path: PathBuf,
+            /// What the estimator's check refused.
+            source: CoupledError,
+        },
         /// Valid numbers, but not a model of a GyroWheel (an absurd envelope, surface
         /// coefficients beyond any current).
         #[error("{path}: `{what}` = {value:e}: {reason}")]
         Implausible {
+            /// The file.
             path: PathBuf,
+            /// The field, as the file spells it.
             what: String,
+            /// Its value.
             value: f64,
+            /// Why it is refused.
             reason: &'static str,
         },
     }

@@ -85,11 +85,14 @@ const TWO_PI: f64 = core::f64::consts::TAU;
 pub struct EnvelopeLimits {
     /// Largest tilt magnitude φ = sqrt(φx² + φy²), rad.
     pub tilt_max: f64,
-    /// Spin-rate range, rad/s.
+    /// Lowest spin rate ωs, rad/s.
     pub spin_min: f64,
+    /// Highest spin rate ωs, rad/s.
     pub spin_max: f64,
-    /// Sector of tilt directions λ in `[0, 2π]`, rad: `[0, π/2]` for the paper's grid.
+    /// Start of the sector of tilt directions λ = atan2(φy, φx) in `[0, 2π]`, rad
+    /// (`[0, π/2]` for the paper's grid).
     pub lambda_min: f64,
+    /// End of the sector of tilt directions, rad.
     pub lambda_max: f64,
 }
 

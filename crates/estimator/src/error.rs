@@ -51,44 +51,75 @@ impl fmt::Display for NetId {
 #[non_exhaustive]
 pub enum ModelError {
     /// `n_inputs` is not 3 (the inputs are φx, φy, ωs).
-    Inputs { net: NetId, n_inputs: usize },
+    Inputs {
+        /// The network.
+        net: NetId,
+        /// Its `n_inputs`.
+        n_inputs: usize,
+    },
     /// `n_hidden` is 0 or above [`crate::MAX_HIDDEN`].
-    Hidden { net: NetId, n_hidden: usize },
+    Hidden {
+        /// The network.
+        net: NetId,
+        /// Its `n_hidden`.
+        n_hidden: usize,
+    },
     /// A parameter vector has the wrong length for `n_inputs`/`n_hidden`.
     Length {
+        /// The network.
         net: NetId,
+        /// The vector (`input_map`, `w1`, `b1`, `w2`, `baseline`).
         field: &'static str,
+        /// Its length.
         found: usize,
+        /// The length its network's sizes require.
         expected: usize,
     },
     /// A weight or bias is NaN or infinite.
     NonFinite {
+        /// The network.
         net: NetId,
+        /// The parameter (`w1`, `b1`, `w2`, `b2`, `baseline`).
         field: &'static str,
+        /// Its index in that vector, from 0.
         index: usize,
+        /// Its value.
         value: f64,
     },
     /// A min-max range (Eq. 23) is NaN, infinite, inverted, or too wide to map.
     /// `input` is the input index (0 = φx, 1 = φy, 2 = ωs), `None` for the target.
     Range {
+        /// The network.
         net: NetId,
+        /// The input whose range it is; `None`: the target's.
         input: Option<usize>,
+        /// The range's lower end, in the variable's unit.
         xmin: f64,
+        /// The range's upper end.
         xmax: f64,
     },
     /// The stored network's `name` does not match the slot it is stored in.
-    NetworkName { slot: NetId },
+    NetworkName {
+        /// The slot.
+        slot: NetId,
+    },
     /// The operating envelope is invalid.
     Envelope {
+        /// The envelope's field (`tilt_max`, `spin_min`, …).
         field: &'static str,
+        /// Why it is refused.
         reason: &'static str,
     },
     /// A finite weight so large that, scaled by its input's min-max gain (Eq. 23), it
     /// overflows a 64-bit float.
     TooLarge {
+        /// The network.
         net: NetId,
+        /// The parameter (`w1`).
         field: &'static str,
+        /// Its index in that vector, from 0.
         index: usize,
+        /// Its value.
         value: f64,
     },
 }
@@ -175,6 +206,7 @@ impl std::error::Error for ModelError {}
 pub struct BatchError {
     /// The offending slice (e.g. `phi_y`, `omega_cx`, `out`).
     pub slice: &'static str,
+    /// Its length.
     pub len: usize,
     /// The length of the first input slice.
     pub expected: usize,

@@ -27,6 +27,7 @@
 //! assert!(r.in_envelope);
 //! ```
 #![cfg_attr(not(feature = "std"), no_std)]
+#![warn(missing_docs)]
 
 pub mod baseline;
 pub mod compiled;

@@ -19,52 +19,88 @@ pub const KNOWN_KINDS: &[&str] = &[KIND_PAPER];
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum LoadError {
+    /// The file could not be read.
     #[error("{path}: cannot read the model file: {source}")]
     Read {
+        /// The file.
         path: PathBuf,
+        /// The underlying error.
         source: std::io::Error,
     },
+    /// The text is not a model file's RON (or not UTF-8).
     #[error("{path}:{line}:{column}: not a valid model file: {message}")]
     Syntax {
+        /// The file.
         path: PathBuf,
+        /// Line, from 1.
         line: usize,
+        /// Column, from 1.
         column: usize,
+        /// What is wrong there.
         message: String,
     },
+    /// A format version this build does not read.
     #[error(
         "{path}: format_version {found} is not supported (this build reads version {expected})"
     )]
     FormatVersion {
+        /// The file.
         path: PathBuf,
+        /// The version the file gives.
         found: u64,
+        /// The version this build reads.
         expected: u32,
     },
     #[error("{path}: model kind `{found}` is not supported (known kinds: {})", KNOWN_KINDS.join(", "))]
-    Kind { path: PathBuf, found: String },
-    #[error("{path}:{line}:{column}: network `{name}` is missing (a model of kind `{KIND_PAPER}` has delta_rex, delta_rey, k_tx, k_ty)")]
-    MissingNetwork {
+    /// A kind of model this build does not load.
+    Kind {
+        /// The file.
         path: PathBuf,
-        name: String,
-        line: usize,
-        column: usize,
-    },
-    #[error("{path}: the network stored as `{slot}` is named `{found}`")]
-    NetworkName {
-        path: PathBuf,
-        slot: NetId,
+        /// The kind the file gives.
         found: String,
     },
+    /// One of the four networks is not in the file.
+    #[error("{path}:{line}:{column}: network `{name}` is missing (a model of kind `{KIND_PAPER}` has delta_rex, delta_rey, k_tx, k_ty)")]
+    MissingNetwork {
+        /// The file.
+        path: PathBuf,
+        /// The missing network's name.
+        name: String,
+        /// Line, from 1.
+        line: usize,
+        /// Column, from 1.
+        column: usize,
+    },
+    /// A network stored under another network's field.
+    #[error("{path}: the network stored as `{slot}` is named `{found}`")]
+    NetworkName {
+        /// The file.
+        path: PathBuf,
+        /// The field it is stored in.
+        slot: NetId,
+        /// The name it gives.
+        found: String,
+    },
+    /// Valid numbers, but not a trained network of this model (an output bound
+    /// beyond any physical value, an absurd envelope).
     #[error("{path}: {what} = {value:e}: {reason}")]
     Implausible {
+        /// The file.
         path: PathBuf,
+        /// What the value is, as the file spells it.
         what: String,
+        /// The value.
         value: f64,
+        /// Why it is refused.
         reason: String,
     },
+    /// The networks do not make an estimator ([`ModelError`]).
     #[error("{path}: {source}")]
     Invalid {
+        /// The file.
         path: PathBuf,
         #[source]
+        /// The underlying error.
         source: ModelError,
     },
 }
@@ -72,8 +108,11 @@ pub enum LoadError {
 /// A loaded, checked model file with its compiled estimator.
 #[derive(Debug, Clone)]
 pub struct LoadedModel {
+    /// The file it was read from.
     pub path: PathBuf,
+    /// The file's contents, as read.
     pub model: PaperModel,
+    /// The estimator of Eq. (28) compiled from its four networks.
     pub estimator: PaperEstimator,
 }
 
@@ -128,7 +167,9 @@ struct Header {
 /// `format_version` and `kind` of a model file of any kind (to dispatch on the kind).
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct ModelHeader {
+    /// The file format's version ([`crate::model::FORMAT_VERSION`]).
     pub format_version: u64,
+    /// What the file holds (`paper-eq28` or `coupled-second-order`).
     pub kind: String,
 }
 

@@ -23,15 +23,20 @@ pub const KIND_PAPER: &str = "paper-eq28";
 /// Min-max mapping of one variable to [−1, 1] (Eq. 23).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct MinMax {
+    /// The smallest value of the variable over the training data (maps to −1).
     pub xmin: f64,
+    /// The largest value (maps to +1).
     pub xmax: f64,
 }
 
 /// One value per data split.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct SplitValues {
+    /// On the training rows.
     pub train: f64,
+    /// On the validation rows.
     pub validation: f64,
+    /// On the test rows (Table 5's column).
     pub test: f64,
 }
 
@@ -57,9 +62,11 @@ pub struct Training {
     pub epochs_run: u64,
     /// Why trainbr stopped (`epochs`, `mu_max`, `min_grad`, `goal`).
     pub stop_reason: String,
-    /// Final Bayesian hyper-parameters: effective number of parameters γ, α, β.
+    /// Final effective number of parameters γ of trainbr's Bayesian regularization.
     pub gamma: f64,
+    /// Final weight-decay hyper-parameter α (the objective is β E_D + α E_W).
     pub alpha: f64,
+    /// Final data hyper-parameter β.
     pub beta: f64,
     /// Final Levenberg–Marquardt μ.
     pub mu: f64,
@@ -87,12 +94,15 @@ pub struct Training {
 /// collapse diagnosis (see `docs/gaann.md`, "Restarts and collapse detection").
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct RestartRecord {
+    /// Its index among the network's restarts, from 0.
     pub restart: usize,
     /// `ga`, `random` (Nguyen–Widrow) or `memetic`.
     pub init: String,
     /// Seed of this restart's random stream.
     pub seed: u64,
+    /// trainbr epochs run.
     pub epochs_run: u64,
+    /// Why trainbr stopped (`epochs`, `mu_max`, `min_grad`, `goal`).
     pub stop_reason: String,
     /// Final effective number of parameters γ.
     pub gamma: f64,
@@ -101,6 +111,7 @@ pub struct RestartRecord {
     /// Standard deviation of the network output over all rows divided by that of the
     /// target (mapped units): ≈ 0 for a constant output.
     pub output_spread: f64,
+    /// Whether it was diagnosed as collapsed (a constant or failed output).
     pub collapsed: bool,
     /// Why it was diagnosed as collapsed (empty when healthy).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
@@ -120,10 +131,13 @@ pub struct AccuracyEstimate {
     /// folds, rad/s, each fold's errors scaled by 2^−`gap_order` (a fold doubles the
     /// grid gap the networks interpolate across; error ∝ gap^gap_order).
     pub p95: f64,
+    /// The maximum, as `p95`, rad/s.
     pub max: f64,
-    /// The same without the gap scaling (the fold errors themselves: conservative).
+    /// The 95th percentile without the gap scaling (the fold errors themselves:
+    /// conservative), rad/s.
     #[serde(default)]
     pub raw_p95: f64,
+    /// The maximum without the gap scaling, rad/s.
     #[serde(default)]
     pub raw_max: f64,
     /// The assumed order of the interpolation error in the grid gap.
@@ -131,15 +145,18 @@ pub struct AccuracyEstimate {
     pub gap_order: f64,
     /// Number of rate errors pooled.
     pub n_errors: usize,
-    /// GA generations and restarts used for the fold networks.
+    /// GA generations used for the fold networks.
     pub ga_generations: usize,
+    /// trainbr restarts per fold network.
     pub restarts: usize,
+    /// Each fold: what it held out and its errors.
     pub folds: Vec<FoldRecord>,
     /// The networks' departure from the reference surface over the probe lattice
     /// (95th percentile and maximum of the rate difference, Eq. 28 at ±rate), rad/s;
     /// part of `p95` and `max` (reference-surface method only).
     #[serde(default)]
     pub audit_p95: f64,
+    /// The maximum of that departure, rad/s.
     #[serde(default)]
     pub audit_max: f64,
     /// Probe conditions of the audit.
@@ -155,8 +172,11 @@ pub struct AccuracyEstimate {
 pub struct FoldRecord {
     /// e.g. `lambda=0.3927` or `omega_s=149.23`.
     pub held_out: String,
+    /// Conditions held out.
     pub n_held_out: usize,
+    /// 95th percentile of the held-out conditions' |single-axis rate error|, rad/s.
     pub p95: f64,
+    /// Their maximum, rad/s.
     pub max: f64,
     /// Collapsed restarts over the fold's four networks.
     pub collapsed_restarts: usize,
@@ -167,14 +187,21 @@ pub struct FoldRecord {
 pub struct Network {
     /// Which quantity it predicts: `delta_rex`, `delta_rey`, `k_tx`, `k_ty`.
     pub name: String,
+    /// Inputs (3: φx, φy, ωs, in that order).
     pub n_inputs: usize,
+    /// Hidden neurons (the paper: 10).
     pub n_hidden: usize,
-    /// One mapping per input.
+    /// One Eq. (23) mapping per input.
     pub input_map: Vec<MinMax>,
+    /// The Eq. (23) mapping of the target, undone on the output.
     pub target_map: MinMax,
+    /// Input weights ¹W of Eq. (21), hidden-major: `w1[j * n_inputs + i]` is ¹W_{i,j}.
     pub w1: Vec<f64>,
+    /// Hidden biases ¹b_j.
     pub b1: Vec<f64>,
+    /// Output weights ²W_{j,1}.
     pub w2: Vec<f64>,
+    /// Output bias ²b₁.
     pub b2: f64,
     /// Beyond the paper (optional): coefficients of the physics-shaped baseline under
     /// the network (`gyrowheel_estimator::baseline`); the target is baseline + network,
@@ -182,7 +209,9 @@ pub struct Network {
     /// default, and what the paper's method writes): no baseline.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub baseline: Vec<f64>,
+    /// Its MSE and R per split.
     pub metrics: Metrics,
+    /// How it was trained.
     pub training: Training,
 }
 
@@ -191,11 +220,14 @@ pub struct Network {
 pub struct Envelope {
     /// Largest tilt magnitude φ = sqrt(φx² + φy²).
     pub tilt_max: f64,
+    /// Lowest spin rate ωs, rad/s.
     pub spin_min: f64,
+    /// Highest spin rate ωs, rad/s.
     pub spin_max: f64,
-    /// Sector of tilt directions λ = atan2(φy, φx), taken in [0, 2π): the paper's
-    /// grid is [0, π/2]; the full disc is [0, 2π].
+    /// Start of the sector of tilt directions λ = atan2(φy, φx), taken in [0, 2π):
+    /// the paper's grid is [0, π/2]; the full disc is [0, 2π].
     pub lambda_min: f64,
+    /// End of the sector of tilt directions.
     pub lambda_max: f64,
 }
 

@@ -202,6 +202,7 @@ pub fn libm_tanh(x: f64) -> f64 {
 pub trait Tansig {
     /// Arithmetic of the layer sums around it (see [`madd`]).
     const FUSED: bool;
+    /// tansig(x) = tanh(x) (Eq. 27).
     fn tansig(x: f64) -> f64;
 }
 

@@ -19,8 +19,11 @@ pub fn strip_bom(text: &str) -> &str {
 /// first bad byte.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct NotUtf8 {
+    /// Line of the first bad byte, from 1.
     pub line: usize,
+    /// Column of the first bad byte, in characters from 1.
     pub column: usize,
+    /// The first bad byte.
     pub byte: u8,
 }
 

@@ -601,3 +601,83 @@ fn model_file_text_in_the_files_terms() {
         "{e}"
     );
 }
+
+/// A coupled model file written before the settings were recorded typed (the bench's
+/// file: settings as a `{"key": "value"}` map) still loads, its settings read into the
+/// typed record; written again it records them typed, and that text loads back to the
+/// same model and compiles to the same estimator.
+#[test]
+fn coupled_settings_old_map_loads_and_is_written_typed() {
+    use gyrowheel_estimator::coupled::file::{
+        AccuracyRecord, CoupledModel, CoupledSettings, OmegaZTerms, RateDerivativeTerm,
+    };
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("benches/data/coupled.ron");
+    let (old, est) = CoupledModel::load(&path).unwrap();
+    let s = &old.settings;
+    assert_eq!((s.deg_xy, s.deg_z, s.kappa_scaling, s.conditions), (7, 3, true, 903));
+    assert_eq!(
+        s.condition_fit_rms_max,
+        ["3.733641569114609e-15".parse().unwrap(), "3.57083360615831e-15".parse().unwrap()]
+    );
+    assert!(s.legacy.is_empty() && s.accuracy.is_none() && s.mount_yaw_corrected.is_none());
+    let text = old.to_ron();
+    assert!(text.contains("settings: (") && text.contains("condition_fit_rms_max: ("), "{text}");
+    assert!(!text.contains("\"deg_xy\""));
+    let again = CoupledModel::parse(&path, &text).unwrap();
+    assert_eq!(again, old);
+    let est2 = again.compile(&path).unwrap();
+    let t = Telemetry {
+        phi_x: 0.01,
+        phi_y: 0.02,
+        omega_s: 150.0,
+        i_x: 1e-3,
+        i_y: -2e-3,
+    };
+    assert_eq!(est.estimate(&t), est2.estimate(&t));
+
+    // every key an old file could hold, typed where it has a field, kept where not
+    let map = [
+        ("mount_yaw_corrected", "1e-3"),
+        ("omega_z_terms", "steady method, tests about z, (x+z)/sqrt2, (y+z)/sqrt2 at [-0.05, -0.025, 0.025, 0.05] rad/s"),
+        ("rate_derivative_term", "steady method: the held motion's inertia torque per unit case acceleration, averaged over a spin period"),
+        ("accuracy_estimate", "2e-9"),
+        ("accuracy_interpolation", "1e-9"),
+        ("accuracy_noise", "1.5e-9"),
+        ("accuracy_yaw", "0e0"),
+        ("sigma_current", "3e-6"),
+        ("mount_yaw", "1e-3"),
+        ("kappa_search", "undetermined: ..."),
+        ("deg_xy", "seven"),
+    ]
+    .map(|(k, v)| (k.to_string(), v.to_string()))
+    .into_iter()
+    .collect();
+    let s = CoupledSettings::from_legacy_map(map);
+    assert_eq!(s.mount_yaw_corrected, Some(1e-3));
+    assert_eq!(
+        s.omega_z_terms,
+        Some(OmegaZTerms::Steady {
+            rates: vec![-0.05, -0.025, 0.025, 0.05]
+        })
+    );
+    assert_eq!(s.rate_derivative_term, Some(RateDerivativeTerm::Steady));
+    assert_eq!(
+        s.accuracy,
+        Some(AccuracyRecord {
+            estimate: 2e-9,
+            interpolation: 1e-9,
+            noise: 1.5e-9,
+            yaw: 0.0,
+            sigma_current: 3e-6,
+            mount_yaw: 1e-3
+        })
+    );
+    assert_eq!(s.legacy.len(), 2, "{:?}", s.legacy);
+    assert_eq!(s.legacy["deg_xy"], "seven");
+
+    // a typed record with a field of the wrong type is refused at the file's settings
+    let bad = text.replacen("deg_xy: 7,\n        deg_z", "deg_xy: \"7\",\n        deg_z", 1);
+    assert_ne!(bad, text);
+    let e = CoupledModel::parse(&path, &bad).unwrap_err().to_string();
+    assert!(e.contains("coupled.ron") && e.contains("settings"), "{e}");
+}
