@@ -234,8 +234,12 @@ class Model:
     def seed(self) -> Optional[int]:
         """The training seed (paper kind), else None."""
     @property
-    def settings(self) -> Dict[str, str]:
-        """The settings recorded in the file."""
+    def settings(self) -> Dict[str, Any]:
+        """The settings recorded in the file, as a nested dict of their typed record
+        (paper kind: the training settings, ``settings["ga"]["population"]``; coupled
+        kind: the calibration's, ``settings["deg_xy"]``,
+        ``settings["accuracy"]["estimate"]``). An older file's key -> value text map is
+        given as that map (paper kind) or read into the typed record (coupled kind)."""
     @property
     def envelope(self) -> Dict[str, float]:
         """tilt_max (rad), spin_min, spin_max (rad/s), lambda_min, lambda_max (rad)."""

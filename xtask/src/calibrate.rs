@@ -492,10 +492,7 @@ mod tests {
         assert_eq!(d.yaw, d.yaw_corrected);
         assert!(on.accuracy.yaw < 1e-9, "{:?}", on.accuracy);
         assert!(
-            on.calibration.model.settings["mount_yaw_corrected"]
-                .parse::<f64>()
-                .unwrap()
-                == d.yaw_corrected
+            on.calibration.model.settings.mount_yaw_corrected == Some(d.yaw_corrected)
         );
         let (w_on, w_off) = (worst(&on), worst(&off));
         // plain: the rotation, |γ| ω_max = 5e-5 rad/s; corrected: the noise's ~2e-7

@@ -133,7 +133,9 @@ impl PyModel {
     /// The settings recorded in the file. A paper model: the training settings as a
     /// nested dict (``settings["ga"]["population"]``), as typed in the file; a file of
     /// the older form (settings as a key → value map) gives that map. A coupled model:
-    /// its key → value text.
+    /// its typed record as a nested dict (``settings["deg_xy"]``,
+    /// ``settings["accuracy"]["estimate"]``); an older file's key → value map is read
+    /// into that record, its unread entries under ``settings["legacy"]``.
     #[getter]
     fn settings<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         match &self.kind {
@@ -146,7 +148,10 @@ impl PyModel {
                 let json = serde_json::to_string(&s).map_err(err)?;
                 py.import("json")?.call_method1("loads", (json,))
             }
-            Kind::Coupled(m, _) => Ok(m.settings.clone().into_pyobject(py)?.into_any()),
+            Kind::Coupled(m, _) => {
+                let json = serde_json::to_string(&m.settings).map_err(err)?;
+                py.import("json")?.call_method1("loads", (json,))
+            }
         }
     }
 

@@ -233,9 +233,9 @@ pub struct MethodComparison {
     pub max_rel_k: f64,
     /// Largest |Δi| over every test (i_x and i_y), A.
     pub max_abs_current: f64,
-    /// Index (in `points`) of the condition with the largest |Δδ|, and of the one
-    /// with the largest relative |Δk|.
+    /// Index (in `points`) of the condition with the largest |Δδ|.
     pub worst_delta_at: usize,
+    /// Index (in `points`) of the condition with the largest relative |Δk|.
     pub worst_k_at: usize,
 }
 

@@ -30,9 +30,14 @@ use std::collections::BTreeMap;
 /// The second-order model fitted at one operating condition.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ConditionFit {
+    /// Case-frame tilt φx of the condition, rad.
     pub phi_x: f64,
+    /// Case-frame tilt φy, rad.
     pub phi_y: f64,
+    /// Spin rate ωs, rad/s.
     pub omega_s: f64,
+    /// The 12 coefficients of the currents' second-order model in the rates, fitted to
+    /// this condition's tests.
     pub model: SecondOrder,
     /// RMS residual of the fit of i_x and of i_y, A.
     pub residual_rms: [f64; 2],
@@ -212,7 +217,9 @@ impl Default for SurfaceSettings {
 /// Fitted coefficient surfaces.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Surfaces {
+    /// The Chebyshev basis of every surface.
     pub basis: ChebBasis,
+    /// The input scaling and κ̂ the surfaces are over.
     pub scaling: Scaling,
     /// One coefficient vector per model coefficient, in basis order.
     pub coef: Vec<Vec<f64>>,
@@ -585,6 +592,7 @@ pub enum YawCorrection {
 /// A coupled calibration with the mount's yaw estimated and (as asked) corrected.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CoupledCalibration {
+    /// The model file: surfaces, scaling, envelope and the settings record.
     pub model: gyrowheel_estimator::coupled::file::CoupledModel,
     /// The per-condition fits the surfaces were fitted to (of the corrected rates).
     pub fits: Vec<ConditionFit>,
@@ -608,7 +616,9 @@ pub fn calibrate_with(
     data: &str,
     yaw: YawCorrection,
 ) -> Result<CoupledCalibration, RatetableError> {
-    use gyrowheel_estimator::coupled::file::{CoupledModel, Surface, KIND_COUPLED};
+    use gyrowheel_estimator::coupled::file::{
+        CoupledModel, CoupledSettings, KappaBracket, Surface, KIND_COUPLED,
+    };
     let plain = fit_conditions(raw)?;
     let mut reading = zero_tilt_yaw(&plain);
     if reading.conditions > 0 {
@@ -650,41 +660,29 @@ pub fn calibrate_with(
         (envelope.spin_min, envelope.spin_max),
         rate_max,
     )?;
-    let mut map = BTreeMap::new();
-    map.insert("deg_xy".into(), settings.deg_xy.to_string());
-    map.insert("deg_z".into(), settings.deg_z.to_string());
-    map.insert("kappa_scaling".into(), settings.kappa_scaling.to_string());
-    map.insert("conditions".into(), fits.len().to_string());
     let worst = |k: usize| fits.iter().map(|f| f.residual_rms[k]).fold(0.0, f64::max);
-    map.insert(
-        "condition_fit_rms_max_i_x".into(),
-        format!("{:e}", worst(0)),
-    );
-    map.insert(
-        "condition_fit_rms_max_i_y".into(),
-        format!("{:e}", worst(1)),
-    );
-    if apply {
-        map.insert(
-            "mount_yaw_corrected".into(),
-            format!("{:e}", correction.yaw),
-        );
-    }
-    if let Some(k) = s.kappa_search.filter(|k| k.at_bracket) {
-        map.insert(
-            "kappa_search".into(),
-            format!(
-                "undetermined: the surface residual's search ended on its bracket at {:e} (bracket [{:e}, {:e}]); kappa is the rate gain's reading",
-                k.searched, k.bracket[0], k.bracket[1]
-            ),
-        );
-    }
+    let recorded = CoupledSettings {
+        deg_xy: settings.deg_xy,
+        deg_z: settings.deg_z,
+        kappa_scaling: settings.kappa_scaling,
+        conditions: fits.len(),
+        condition_fit_rms_max: [worst(0), worst(1)],
+        mount_yaw_corrected: apply.then_some(correction.yaw),
+        kappa_undetermined: s
+            .kappa_search
+            .filter(|k| k.at_bracket)
+            .map(|k| KappaBracket {
+                searched: k.searched,
+                bracket: k.bracket,
+            }),
+        ..CoupledSettings::default()
+    };
     let model = CoupledModel {
         format_version: gyrowheel_estimator::model::FORMAT_VERSION,
         kind: KIND_COUPLED.into(),
         producer: format!("gyrowheel calibrate {}", env!("CARGO_PKG_VERSION")),
         data: data.into(),
-        settings: map,
+        settings: recorded,
         envelope,
         deg_xy: s.basis.deg_xy,
         deg_z: s.basis.deg_z,
@@ -927,7 +925,9 @@ impl Default for ExtensionSettings {
 /// residual of any extension coefficient relative to that coefficient's range.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct ExtensionFit {
+    /// The largest per-condition RMS residual of the ω_cz fits, A.
     pub omega_z_fit_rms_max: f64,
+    /// The largest surface residual of an extension coefficient over its range.
     pub surface_residual_rel_max: f64,
 }
 
@@ -942,6 +942,7 @@ pub fn extend_by_steady_method(
     p: &Params,
     settings: &ExtensionSettings,
 ) -> Result<ExtensionFit, RatetableError> {
+    use gyrowheel_estimator::coupled::file::{OmegaZTerms, RateDerivativeTerm};
     use gyrowheel_estimator::coupled::EXT_NAMES;
     let mut out = ExtensionFit::default();
     let at: Vec<[f64; 3]> = fits.iter().map(|f| [f.phi_x, f.phi_y, f.omega_s]).collect();
@@ -971,13 +972,9 @@ pub fn extend_by_steady_method(
         // the envelope of the ω_cz input: the largest test rate
         model.omega_z_max = Some(rates.iter().map(|r| r.abs()).fold(0.0, f64::max));
         out.surface_residual_rel_max = rel(&model.omega_z_surfaces);
-        model.settings.insert(
-            "omega_z_terms".into(),
-            format!(
-                "steady method, tests about z, (x+z)/sqrt2, (y+z)/sqrt2 at {:?} rad/s",
-                settings.omega_z_rates
-            ),
-        );
+        model.settings.omega_z_terms = Some(OmegaZTerms::Steady {
+            rates: settings.omega_z_rates.clone(),
+        });
     }
     if settings.rate_derivative {
         let m = settings.omega_dot_max;
@@ -999,10 +996,7 @@ pub fn extend_by_steady_method(
         out.surface_residual_rel_max = out
             .surface_residual_rel_max
             .max(rel(&model.rate_derivative_surfaces));
-        model.settings.insert(
-            "rate_derivative_term".into(),
-            "steady method: the held motion's inertia torque per unit case acceleration, averaged over a spin period".into(),
-        );
+        model.settings.rate_derivative_term = Some(RateDerivativeTerm::Steady);
     }
     if let Err(e) = model.compile_extended(std::path::Path::new(&model.data)) {
         return Err(RatetableError::Calibration {

@@ -94,8 +94,11 @@ pub const ALIASING_FACTOR: f64 = 2.0;
 /// The diagnostics of one condition of the coupled fit.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct CoupledConditionDiagnostics {
+    /// Case-frame tilt φx of the condition, rad.
     pub phi_x: f64,
+    /// Case-frame tilt φy, rad.
     pub phi_y: f64,
+    /// Spin rate ωs, rad/s.
     pub omega_s: f64,
     /// Tests at this condition.
     pub n: usize,
@@ -117,21 +120,24 @@ pub struct CoupledDiagnostics {
     pub sigma_current: f64,
     /// Its degrees of freedom.
     pub dof: usize,
-    /// Largest and RMS per-condition 1σ rate error, rad/s.
+    /// Largest per-condition 1σ rate error, rad/s.
     pub rate_sd_max: f64,
+    /// RMS of the per-condition 1σ rate errors, rad/s.
     pub rate_sd_rms: f64,
     /// The largest table rate of the data, rad/s (ω_max).
     pub rate_max: f64,
-    /// The mount's yaw from the zero-tilt conditions, rad, its standard deviation over
-    /// them, and their number (NaN, NaN, 0 without a zero tilt).
+    /// The mount's yaw γ̂ from the zero-tilt conditions, rad (NaN without a zero
+    /// tilt).
     pub yaw: f64,
+    /// Its standard deviation over those conditions, rad (NaN without them).
     pub yaw_sd: f64,
+    /// The number of zero-tilt conditions (0 without them).
     pub yaw_conditions: usize,
-    /// The standard error of the yaw read, rad ([`crate::coupled::YawReading::se`]),
-    /// and whether the yaw is significant (above `fit`'s threshold and more than
+    /// The standard error of the yaw read, rad ([`crate::coupled::YawReading::se`]).
+    pub yaw_se: f64,
+    /// Whether the yaw is significant (above `fit`'s threshold and more than
     /// [`crate::coupled::YAW_SIGNIFICANCE`] standard errors: only then corrected, or
     /// warned about when not).
-    pub yaw_se: f64,
     pub yaw_significant: bool,
     /// What the yaw costs the coupled estimator as calibrated, rad/s: |γ̂| ω_max when
     /// not corrected, the yaw the corrected fits still show × ω_max when corrected (0
@@ -343,17 +349,23 @@ pub struct CoupledAccuracy {
     pub kappa_sd: f64,
     /// The largest held-out error before the noise was taken out of it.
     pub interpolation_raw: f64,
-    /// Held-out errors counted as interpolation (above 5 σ of their noise), of all.
+    /// Held-out errors counted as interpolation (above 5 σ of their noise).
     pub interpolation_significant: usize,
+    /// Held-out errors in all.
     pub interpolation_points: usize,
+    /// The noise part, rad/s: the largest over the bootstrap's draws of the worst
+    /// rate difference between a noisier calibration and the model (module
+    /// documentation).
     pub noise: f64,
-    /// The bootstrap's worst difference per draw: smallest and mean (`noise` is the
-    /// largest).
+    /// The smallest of the bootstrap's per-draw worst differences, rad/s.
     pub noise_min: f64,
+    /// Their mean, rad/s.
     pub noise_mean: f64,
+    /// The yaw part, rad/s: |γ̂| ω_max of the yaw the model's fits still show.
     pub yaw: f64,
     /// The rate range the estimate is for (±ω_max on both axes), rad/s.
     pub rate_max: f64,
+    /// The settings it was made with.
     pub settings: AccuracySettings,
 }
 
@@ -605,31 +617,32 @@ pub fn accuracy(
 }
 
 /// Records the estimate and the diagnostics' noise and yaw in the model's settings
-/// (`accuracy_estimate`, `accuracy_interpolation`, `accuracy_noise`, `accuracy_yaw`,
-/// `sigma_current`, `mount_yaw`, in rad/s, A and rad): what `cargo xtask calibrate` and
+/// (their `accuracy` record: estimate, interpolation, noise and yaw in rad/s, the
+/// current noise σ in A, the mount's yaw in rad): what `cargo xtask calibrate` and
 /// the Python package's `calibrate()` both write, so that their model files agree.
 pub fn record(
     model: &mut gyrowheel_estimator::coupled::file::CoupledModel,
     diag: &CoupledDiagnostics,
     acc: &CoupledAccuracy,
 ) {
-    for (k, v) in [
-        ("accuracy_estimate", acc.estimate),
-        ("accuracy_interpolation", acc.interpolation),
-        ("accuracy_noise", acc.noise),
-        ("accuracy_yaw", acc.yaw),
-        ("sigma_current", diag.sigma_current),
-        ("mount_yaw", diag.yaw),
-    ] {
-        model.settings.insert(k.into(), format!("{v:e}"));
-    }
+    model.settings.accuracy = Some(gyrowheel_estimator::coupled::file::AccuracyRecord {
+        estimate: acc.estimate,
+        interpolation: acc.interpolation,
+        noise: acc.noise,
+        yaw: acc.yaw,
+        sigma_current: diag.sigma_current,
+        mount_yaw: diag.yaw,
+    });
 }
 
 /// A coupled calibration with its diagnostics and accuracy estimate.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Estimated {
+    /// The calibration: the model and its per-condition fits.
     pub calibration: CoupledCalibration,
+    /// What the data say about its noise and systematic errors.
     pub diagnostics: CoupledDiagnostics,
+    /// Its accuracy estimate.
     pub accuracy: CoupledAccuracy,
 }
 

@@ -46,10 +46,12 @@ pub struct AxisDiagnostics {
     pub rms: f64,
     /// Residual RMS of the quadratic fit in u, rad/s (0 when n ≤ 3).
     pub rms_quadratic: f64,
-    /// Standard errors of k ((rad/s)/A) and δ (rad/s), and their covariance, from
-    /// this condition's own residuals (NaN when n ≤ 2).
+    /// Standard error of k, (rad/s)/A, from this condition's own residuals (NaN when
+    /// n ≤ 2).
     pub se_k: f64,
+    /// Standard error of δ, rad/s (NaN when n ≤ 2).
     pub se_delta: f64,
+    /// Covariance of k and δ, rad²/(s²·A) (NaN when n ≤ 2).
     pub cov_k_delta: f64,
     /// The current noise this condition's quadratic residuals alone imply, A.
     pub sigma_current: f64,
@@ -61,8 +63,11 @@ pub struct AxisDiagnostics {
 /// The diagnostics of one condition.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct ConditionDiagnostics {
+    /// Case-frame tilt φx of the condition, rad.
     pub phi_x: f64,
+    /// Case-frame tilt φy, rad.
     pub phi_y: f64,
+    /// Spin rate ωs, rad/s.
     pub omega_s: f64,
     /// x_c on the table (k_ty, δ_rex).
     pub x: AxisDiagnostics,
@@ -94,25 +99,29 @@ pub struct FitDiagnostics {
     pub rate_sd_max: f64,
     /// Its RMS over the conditions and axes, rad/s.
     pub rate_sd_rms: f64,
-    /// Non-linearity: pooled F statistic, its threshold (5σ of pure noise), and the
-    /// RMS of the quadratic part in rate, rad/s.
+    /// Non-linearity: the pooled F statistic of the quadratic term in rate.
     pub nonlinearity_f: f64,
+    /// Its threshold (5σ of pure noise).
     pub nonlinearity_threshold: f64,
+    /// The RMS of the quadratic part in rate, rad/s.
     pub nonlinearity_rms: f64,
-    /// Outliers (|z| > 5), at most [`MAX_OUTLIERS`] listed, the largest first, and
-    /// how many there were.
+    /// Outliers (|z| > 5), at most [`MAX_OUTLIERS`] listed, the largest first.
     pub outliers: Vec<Outlier>,
+    /// How many outliers there were (listed or not).
     pub n_outliers: usize,
-    /// Drift across the test order: pooled slope of the current residual per test
-    /// (A per test), its t statistic, and the condition-axes that could show it
-    /// (rates not in monotonic order). NaN when none could.
+    /// Drift across the test order: pooled slope of the current residual per test,
+    /// A per test (NaN when no condition-axis could show it).
     pub drift_per_test: f64,
+    /// Its t statistic.
     pub drift_t: f64,
+    /// The condition-axes that could show a drift (rates not in monotonic order).
     pub drift_groups: usize,
-    /// The mount's yaw from the zero-tilt cross slopes, rad, its standard deviation
-    /// over those conditions, and their number (NaN, NaN, 0 without a zero tilt).
+    /// The mount's yaw from the zero-tilt cross slopes, rad (NaN without a zero
+    /// tilt).
     pub yaw: f64,
+    /// Its standard deviation over those conditions, rad.
     pub yaw_sd: f64,
+    /// The number of zero-tilt conditions.
     pub yaw_conditions: usize,
 }
 

@@ -23,8 +23,11 @@ use std::path::Path;
 /// an operating condition (φx, φy, ωs), with the fit residuals.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FitRow {
+    /// Case-frame tilt φx of the condition, rad.
     pub phi_x: f64,
+    /// Case-frame tilt φy, rad.
     pub phi_y: f64,
+    /// Spin rate ωs, rad/s.
     pub omega_s: f64,
     /// Torque factor k_tx, (rad/s)/A (y_c on the table, from i_x).
     pub k_tx: f64,
@@ -38,8 +41,9 @@ pub struct FitRow {
     pub rms_x: f64,
     /// RMS residual of the y-axis fit (ω_k − (k_tx i_xk − δ_rey)), rad/s.
     pub rms_y: f64,
-    /// Number of x-axis and y-axis tests.
+    /// Number of x-axis tests.
     pub n_x: usize,
+    /// Number of y-axis tests.
     pub n_y: usize,
     /// Cross-axis slope d i_x / dω on the x-axis tests, A/(rad/s).
     pub cross_x: f64,
@@ -143,10 +147,16 @@ fn slope(x: &[f64], y: &[f64]) -> f64 {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("row {row}: condition (phi_x = {}, phi_y = {}, omega_s = {}): {message}", gyrowheel_io::fmt_short(*.phi_x), gyrowheel_io::fmt_short(*.phi_y), gyrowheel_io::fmt_short(*.omega_s))]
 pub struct FitIssue {
+    /// The row (index into the rows given, from 0) where the problem shows: the
+    /// first of the condition, or of its tests on the axis concerned.
     pub row: usize,
+    /// Its tilt φx, rad.
     pub phi_x: f64,
+    /// Its tilt φy, rad.
     pub phi_y: f64,
+    /// Its spin rate ωs, rad/s.
     pub omega_s: f64,
+    /// What is wrong with it.
     pub message: String,
 }
 

@@ -16,8 +16,9 @@ pub fn paper_tilts_deg() -> Vec<f64> {
 /// An operating condition of the campaign.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct GridPoint {
-    /// Commanded case-frame tilt φx, φy, rad.
+    /// Commanded case-frame tilt φx, rad.
     pub phi_x: f64,
+    /// Commanded case-frame tilt φy, rad.
     pub phi_y: f64,
     /// Spin rate ωs, rad/s.
     pub omega_s: f64,

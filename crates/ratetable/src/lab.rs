@@ -135,7 +135,9 @@ pub struct Misalignment {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
 #[serde(default, deny_unknown_fields)]
 pub struct Drift {
+    /// Drift of the i_x offset, A/s.
     pub x: f64,
+    /// Drift of the i_y offset, A/s.
     pub y: f64,
 }
 

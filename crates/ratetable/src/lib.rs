@@ -32,6 +32,7 @@
 //! assert!((f.k_tx / k15 - 1.0).abs() < 0.05 && (f.k_ty / k15 - 1.0).abs() < 0.05);
 //! ```
 #![forbid(unsafe_code)]
+#![warn(missing_docs)]
 // Index loops mirror the equations' subscripts; NaN-aware negated comparisons
 // (`!(x > 0.0)` refuses NaN too) are deliberate.
 #![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]

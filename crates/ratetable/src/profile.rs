@@ -17,24 +17,34 @@ pub enum TableProfile {
     /// increasing, the first ≥ 0; before it the rate is zero), each change a linear
     /// ramp over `rise` seconds (> 0) starting at `times[k]`.
     Steps {
+        /// When each rate starts, s.
         times: Vec<f64>,
+        /// The rates (ω_x, ω_y), rad/s.
         rates: Vec<(f64, f64)>,
+        /// The ramp time of each change, s.
         rise: f64,
     },
     /// ω_i(t) = a_i sin(2π f t + p_i) for i = x, y: amplitude (rad/s), frequency (Hz),
     /// phase (rad).
     Sine {
+        /// Amplitudes (a_x, a_y), rad/s.
         amplitude: (f64, f64),
+        /// Frequency f, Hz.
         frequency: f64,
+        /// Phases (p_x, p_y), rad.
         phase: (f64, f64),
     },
     /// A slew: at rest for `rest` s, then constant angular acceleration (ω̇_x, ω̇_y) =
     /// `acceleration` for `accelerate` s up to the rate, `coast` s at that rate, then
     /// the opposite acceleration for `accelerate` s to a stop, at rest afterwards.
     Slew {
+        /// Time at rest before the slew, s.
         rest: f64,
+        /// Angular acceleration (ω̇_x, ω̇_y), rad/s².
         acceleration: (f64, f64),
+        /// Time of each acceleration phase, s.
         accelerate: f64,
+        /// Time at the top rate, s.
         coast: f64,
     },
 }
@@ -44,19 +54,22 @@ pub enum TableProfile {
 pub struct SensorSample {
     /// Time from the start of the profile, s.
     pub t: f64,
-    /// Table rate (ω_x, ω_y), rad/s, and its rate, rad/s² (the profile's own values).
+    /// Table rate (ω_x, ω_y), rad/s (the profile's own values).
     pub table_rate: (f64, f64),
+    /// Its time derivative (ω̇_x, ω̇_y), rad/s².
     pub table_acceleration: (f64, f64),
     /// Tilt pick-offs (φx, φy) as read (noise and quantization of the sensor model), rad.
     pub tilt: (f64, f64),
     /// Tilt-rate signal as read (or the filtered derivative of the pick-off when the
     /// loop uses one), rad/s.
     pub tilt_rate: (f64, f64),
-    /// Spin angle and spin rate as read, rad and rad/s.
+    /// Spin angle θz as read, rad.
     pub spin_angle: f64,
+    /// Spin rate θ̇z as read, rad/s.
     pub spin_rate: f64,
-    /// Coil currents as read by the current sensor, A.
+    /// Coil current i_x as read by the current sensor, A.
     pub i_x: f64,
+    /// Coil current i_y as read, A.
     pub i_y: f64,
     /// True tilt error φ_c − φ (not a sensor; for diagnostics), rad.
     pub tilt_error: (f64, f64),

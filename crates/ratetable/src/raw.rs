@@ -54,16 +54,19 @@ impl Axis {
 /// One rate-table test: the condition, the axis, the table rate and the mean currents.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RawRow {
+    /// The case axis on the table's axis (x_c or y_c).
     pub axis: Axis,
-    /// Commanded case-frame tilt φx, φy, rad (model.md §4).
+    /// Commanded case-frame tilt φx, rad (model.md §4).
     pub phi_x: f64,
+    /// Commanded case-frame tilt φy, rad.
     pub phi_y: f64,
     /// Spin rate ωs, rad/s.
     pub omega_s: f64,
     /// Table rate ω_k about the table axis, rad/s.
     pub table_rate: f64,
-    /// Mean coil currents over whole spin periods, A.
+    /// Mean coil current i_x over whole spin periods, A.
     pub i_x: f64,
+    /// Mean coil current i_y over whole spin periods, A.
     pub i_y: f64,
 }
 
@@ -72,6 +75,7 @@ pub struct RawRow {
 pub struct RawData {
     /// The file read, or for rows made in memory a name of their source.
     pub path: PathBuf,
+    /// The tests, in the file's order.
     pub rows: Vec<RawRow>,
     /// The file line of each row; empty for rows made in memory (errors then give no
     /// line).

@@ -47,7 +47,12 @@ impl std::str::FromStr for Method {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub enum TableRates {
     /// `count` rates evenly spaced from −`max` to +`max` (model.md §7: 11 in ±0.05 rad/s).
-    Even { count: usize, max: f64 },
+    Even {
+        /// Number of rates (at least 2).
+        count: usize,
+        /// The largest rate, rad/s.
+        max: f64,
+    },
     /// An explicit list, in the order the table runs them.
     List(Vec<f64>),
 }

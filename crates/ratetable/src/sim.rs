@@ -348,12 +348,22 @@ impl ClosedLoopSettings {
 pub enum Segment {
     /// Hold `rate` for `periods` spin periods; `average` marks the averaging window.
     Hold {
+        /// The table rate, rad/s.
         rate: f64,
+        /// Its length, spin periods.
         periods: usize,
+        /// Whether the currents are averaged over it.
         average: bool,
     },
     /// Ramp linearly from `from` to `to` over `periods` spin periods (ω̇ constant).
-    Ramp { from: f64, to: f64, periods: usize },
+    Ramp {
+        /// The rate at the start, rad/s.
+        from: f64,
+        /// The rate at the end, rad/s.
+        to: f64,
+        /// Its length, spin periods.
+        periods: usize,
+    },
 }
 
 impl Segment {
@@ -414,8 +424,9 @@ pub fn test_profile(rates: &[f64], s: &ClosedLoopSettings) -> Vec<Segment> {
 pub struct WindowMean {
     /// The table rate, rad/s.
     pub table_rate: f64,
-    /// Mean recorded coil currents over the window, A.
+    /// Mean recorded coil current i_x over the window, A.
     pub i_x: f64,
+    /// Mean recorded coil current i_y over the window, A.
     pub i_y: f64,
     /// Mean of the true tilt error (φ_c − φ), rad.
     pub tilt_error_mean: (f64, f64),
@@ -430,13 +441,15 @@ pub struct WindowMean {
 pub struct Sample {
     /// Time, s.
     pub t: f64,
-    /// Applied coil currents, A.
+    /// Applied coil current i_x, A.
     pub i_x: f64,
+    /// Applied coil current i_y, A.
     pub i_y: f64,
     /// True tilt error φ_c − φ, rad.
     pub tilt_error: (f64, f64),
-    /// Spin-rate error θ̇z − ωs, rad/s, and spin-angle error θz − ωs t, rad.
+    /// Spin-rate error θ̇z − ωs, rad/s.
     pub spin_rate_error: f64,
+    /// Spin-angle error θz − ωs t, rad.
     pub spin_angle_error: f64,
     /// Inside an averaging window.
     pub averaging: bool,
@@ -452,23 +465,33 @@ pub struct Sample {
 /// The gains in absolute units at one spin rate, from the design (nominal) model.
 #[derive(Debug, Clone)]
 pub struct Controller {
-    /// Nominal H = (I_rs + I_gs/2) ωs, J = I_rt + I_gt/2, K_d (Eq. 13), M_z (spin inertia).
+    /// Nominal angular momentum H = h_s of Eq. (13), N·m·s.
     pub h: f64,
+    /// Nominal transverse inertia J = I_rt + I_gt/2, kg·m².
     pub j: f64,
+    /// Nominal dynamic stiffness K_d of Eq. (13), N·m/rad.
     pub k_d: f64,
+    /// Nominal spin inertia M_z = I_rs + I_gs + I_mz, kg·m².
     pub m_z: f64,
+    /// The spin rate ωs the loops are designed for, rad/s.
     pub omega_s: f64,
-    /// Tilt loop: precession gain k_p, damping c, derivative filter ω_f.
+    /// Tilt loop: precession gain k_p (the torque −i H k_p e makes ż = k_p e), 1/s.
     pub k_p: f64,
+    /// Tilt loop: nutation damping c, N·m/(rad/s).
     pub c: f64,
+    /// Tilt loop: corner of the derivative filter ω_f, rad/s.
     pub omega_f: f64,
-    /// Integrator gain g_0 and resonant gains g_n for n = +1, −1, +2, −2, … (complex).
+    /// Tilt loop: integrator gain g_0 (complex), N·m/(rad·s).
     pub g0: C64,
+    /// Tilt loop: resonant gains g_n at n ωs for n = +1, −1, +2, −2, … (complex).
     pub g: Vec<(i32, C64)>,
-    /// Spin loop: PD on the angle, integrator, resonant gains (n = 1 … N).
+    /// Spin loop: proportional gain on the spin-angle error, N·m/rad.
     pub kz_p: f64,
+    /// Spin loop: derivative gain, N·m/(rad/s).
     pub kz_d: f64,
+    /// Spin loop: integrator gain, N·m/(rad·s).
     pub gz0: f64,
+    /// Spin loop: resonant gains at n ωs for n = 1 … N (complex).
     pub gz: Vec<(i32, C64)>,
     /// Design coil constant at the commanded tilt (the loop's own k_c).
     pub k_c: f64,

@@ -56,8 +56,9 @@ pub fn tilt_error(tilt: f64, phi_max: f64, omega_max: f64) -> f64 {
 pub struct TableSpec {
     /// The rate error the two errors together may cost, rad/s.
     pub budget: f64,
-    /// The largest table rate, rad/s, and the largest tilt, rad, of the calibration.
+    /// The largest table rate of the calibration, rad/s.
     pub omega_max: f64,
+    /// The largest tilt of the calibration, rad.
     pub phi_max: f64,
     /// |s| at most (relative).
     pub scale_max: f64,
@@ -145,8 +146,9 @@ pub fn correct_yaw(fits: &[FitRow], yaw: f64) -> Vec<FitRow> {
 /// rate regressed on the measured one through the origin, 1 + s = Σ ω_ind ω_m / Σ ω_m².
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct ScaleEstimate {
-    /// s (relative) and its standard error.
+    /// The scale error s (relative).
     pub scale: f64,
+    /// Its standard error.
     pub se: f64,
     /// Tests with a measured rate.
     pub tests: usize,
@@ -190,14 +192,17 @@ pub fn correct_scale(rows: &[RawRow], scale: f64) -> Vec<RawRow> {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct TiltEstimate {
     /// Pitch ε_y (tilt of the x_c test's axis toward z_c, [`crate::lab::Misalignment`]'s
-    /// `y`), rad, its standard error, and the condition-axes that gave it (NaN, NaN,
-    /// 0 when none with φy ≠ 0).
+    /// `y`), rad (NaN when no condition has φy ≠ 0).
     pub pitch: f64,
+    /// Its standard error, rad.
     pub pitch_se: f64,
+    /// The condition-axes (upright and turned pairs) that gave it.
     pub pitch_pairs: usize,
     /// Roll ε_x (the y_c test's axis, `x`), rad, likewise from φx.
     pub roll: f64,
+    /// Its standard error, rad.
     pub roll_se: f64,
+    /// The condition-axes that gave it.
     pub roll_pairs: usize,
 }
 
@@ -303,9 +308,11 @@ pub fn correct_tilt(
 pub struct MountCorrection {
     /// Table-rate scale error s.
     pub scale: f64,
-    /// Yaw γ about z_c, pitch ε_y, roll ε_x, rad.
+    /// Yaw γ about z_c, rad.
     pub yaw: f64,
+    /// Pitch ε_y, rad.
     pub pitch: f64,
+    /// Roll ε_x, rad.
     pub roll: f64,
 }
 
@@ -334,12 +341,17 @@ pub struct Corrected {
     /// The diagnostics of `rows` and their fits before the yaw correction (the yaw
     /// there is the one estimated).
     pub diagnostics: crate::FitDiagnostics,
+    /// The scale error, when the data have measured rates.
     pub scale: Option<ScaleEstimate>,
+    /// Whether the tests were corrected for it.
     pub scale_corrected: bool,
+    /// The axis tilt, when the data have turned tests.
     pub tilt: Option<TiltEstimate>,
+    /// Whether the tests were corrected for it.
     pub tilt_corrected: bool,
     /// γ = atan(diagnostics.yaw), rad (NaN without a zero-tilt condition).
     pub yaw: f64,
+    /// Whether the fits were corrected for it.
     pub yaw_corrected: bool,
 }
 

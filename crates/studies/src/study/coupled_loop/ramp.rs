@@ -26,7 +26,7 @@ use crate::kit::grid::DiscGrid;
 use crate::kit::progress::Progress;
 use gyrowheel_dynamics::steady::{rate_derivative_term as steady_term, Condition};
 use gyrowheel_dynamics::Unit;
-use gyrowheel_estimator::coupled::file::CoupledModel;
+use gyrowheel_estimator::coupled::file::{CoupledModel, RateDerivativeTerm};
 use gyrowheel_estimator::coupled::{ChebBasis, EXT_NAMES, N_ZCOEF};
 use gyrowheel_ratetable::coupled::extension_surfaces;
 use nalgebra::Vector3;
@@ -242,18 +242,13 @@ pub fn calibrate_closed_loop(
     model.rate_derivative_degrees = Some((s.deg_xy, s.deg_z));
     // the envelope of the ω̇_c input: the ramps' acceleration
     model.omega_dot_max = Some(s.acceleration);
-    model.settings.insert(
-        "rate_derivative_term".into(),
-        format!(
-            "closed-loop ramp tests at {} rad/s^2 ({} periods, last {} averaged; quasi-static currents at the held tilt) on {} conditions, surfaces of degree ({}, {})",
-            s.acceleration,
-            s.periods,
-            s.average_periods,
-            points.len(),
-            s.deg_xy,
-            s.deg_z
-        ),
-    );
+    model.settings.rate_derivative_term = Some(RateDerivativeTerm::Ramp {
+        acceleration: s.acceleration,
+        periods: s.periods,
+        average_periods: s.average_periods,
+        conditions: points.len(),
+        degrees: (s.deg_xy, s.deg_z),
+    });
     model.compile_extended(&label)?;
     Ok(RampCalibration {
         points,
