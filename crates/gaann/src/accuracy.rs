@@ -384,16 +384,21 @@ pub struct Smoothing {
 pub struct NoiseParts {
     /// Interpolation part, already scaled (rad/s).
     pub interp_p95: f64,
+    /// Its maximum, rad/s.
     pub interp_max: f64,
-    /// The networks' departure from the reference, its noise removed.
+    /// The networks' departure from the reference, its noise removed (95th
+    /// percentile, rad/s).
     pub audit_p95: f64,
+    /// Its maximum, rad/s.
     pub audit_max: f64,
     /// The same with the two noises taken independent, and with nothing removed.
     pub audit_indep_max: f64,
+    /// The departure's maximum with no noise removed, rad/s.
     pub audit_raw_max: f64,
     /// The networks' own noise: 1.96 σ at the 95th percentile of σ over the probes,
     /// and the median largest of the independent values over the probes' largest σ.
     pub noise_p95: f64,
+    /// The networks' own noise at the maximum (the second figure above), rad/s.
     pub noise_max: f64,
     /// The probes' largest σ of the networks' noise.
     pub sd_max: f64,
@@ -401,11 +406,13 @@ pub struct NoiseParts {
     pub current_var: [f64; 2],
     /// The audit shrunk: per probe the posterior mean |d| B/(B + var_d).
     pub audit_shrunk_max: f64,
+    /// The shrunk audit's 95th percentile, rad/s.
     pub audit_shrunk_p95: f64,
     /// Per channel √B, the networks' RMS departure from the reference's expectation.
     pub audit_b: [f64; 4],
     /// The networks' noise with their leverage shaped as the reference's.
     pub noise_shaped_max: f64,
+    /// Its 95th percentile, rad/s.
     pub noise_shaped_p95: f64,
 }
 

@@ -13,12 +13,19 @@ pub const TARGETS: [&str; 4] = ["delta_rex", "delta_rey", "k_tx", "k_ty"];
 pub struct CampaignData {
     /// Where it came from (path as given), recorded in the model file.
     pub source: String,
+    /// Case-frame tilt φx per condition, rad.
     pub phi_x: Vec<f64>,
+    /// Case-frame tilt φy per condition, rad.
     pub phi_y: Vec<f64>,
+    /// Spin rate ωs per condition, rad/s.
     pub omega_s: Vec<f64>,
+    /// Equivalent rate δ_rex of Eq. (20) per condition, rad/s.
     pub delta_rex: Vec<f64>,
+    /// Equivalent rate δ_rey per condition, rad/s.
     pub delta_rey: Vec<f64>,
+    /// Torque factor k_tx of Eq. (20) per condition, (rad/s)/A.
     pub k_tx: Vec<f64>,
+    /// Torque factor k_ty per condition, (rad/s)/A.
     pub k_ty: Vec<f64>,
     /// Per condition, the Eq. (20) fits' residuals (`rms_x`, `rms_y`, `n_x`, `n_y` of
     /// campaign.csv), in row order; empty when not known. The accuracy estimate takes
@@ -31,9 +38,13 @@ pub struct CampaignData {
 /// the table: δ_rex, k_ty; y_c: δ_rey, k_tx).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct FitResidual {
+    /// RMS residual of the x-axis fit, rad/s.
     pub rms_x: f64,
+    /// RMS residual of the y-axis fit, rad/s.
     pub rms_y: f64,
+    /// Number of x-axis tests.
     pub n_x: usize,
+    /// Number of y-axis tests.
     pub n_y: usize,
 }
 
@@ -60,6 +71,7 @@ impl FitResidual {
 }
 
 impl CampaignData {
+    /// Conditions (rows of the table).
     pub fn n_rows(&self) -> usize {
         self.phi_x.len()
     }

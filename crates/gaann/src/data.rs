@@ -11,10 +11,13 @@ use rand::Rng;
 /// length. Physical (SI) units.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Dataset {
+    /// The input columns' names (`phi_x`, `phi_y`, `omega_s` for the paper's networks).
     pub input_names: Vec<String>,
     /// One vector per input column.
     pub inputs: Vec<Vec<f64>>,
+    /// The target column's name (`delta_rex`, …).
     pub target_name: String,
+    /// The target, one value per row.
     pub target: Vec<f64>,
 }
 
@@ -34,10 +37,12 @@ impl Dataset {
         }
     }
 
+    /// Rows (samples).
     pub fn n_rows(&self) -> usize {
         self.target.len()
     }
 
+    /// Input columns.
     pub fn n_inputs(&self) -> usize {
         self.inputs.len()
     }
@@ -129,8 +134,11 @@ pub fn unmap_value(m: &MinMax, y: f64) -> f64 {
 /// Row indices of the three splits.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Split {
+    /// Rows trained on.
     pub train: Vec<usize>,
+    /// Rows of the validation MSE (the restart kept is chosen on it).
     pub validation: Vec<usize>,
+    /// Rows of the test MSE (Table 5), never seen in training.
     pub test: Vec<usize>,
 }
 
@@ -192,9 +200,13 @@ impl Split {
 /// column-major (n × n_i: `u[i * n + s]` is input i of sample s), `t` the mapped target.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MappedSet {
+    /// Samples.
     pub n: usize,
+    /// Inputs per sample.
     pub n_inputs: usize,
+    /// Mapped inputs, column-major.
     pub u: Vec<f64>,
+    /// Mapped targets.
     pub t: Vec<f64>,
 }
 

@@ -14,12 +14,17 @@ use rand_chacha::ChaCha12Rng;
 /// A trained network with its mappings, metrics and training records.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FittedNetwork {
+    /// Its sizes (inputs, hidden neurons).
     pub layout: Layout,
     /// Parameters in gene order ([`crate::mlp`]).
     pub params: Vec<f64>,
+    /// The Eq. (23) mapping of each input, from the training rows.
     pub input_map: Vec<MinMax>,
+    /// The Eq. (23) mapping of the target.
     pub target_map: MinMax,
+    /// MSE and R per split (Table 5, Fig. 9).
     pub metrics: Metrics,
+    /// How it was trained (start, trainbr's end, restarts).
     pub training: Training,
     /// GA history (empty for `random`).
     pub ga_record: Vec<GenerationRecord>,

@@ -53,6 +53,8 @@ pub struct PopulationEvaluator<'a> {
 }
 
 impl<'a> PopulationEvaluator<'a> {
+    /// An evaluator of populations of up to `population` chromosomes of networks
+    /// shaped `layout`, on the mapped set `set` (its workspaces allocated here, once).
     pub fn new(layout: Layout, set: &'a MappedSet, population: usize) -> Self {
         let n = set.n;
         let ni = layout.n_inputs;
@@ -151,8 +153,11 @@ multiversion! {
 /// One GA generation's statistics.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GenerationRecord {
+    /// The generation's index, from 0.
     pub generation: usize,
+    /// The generation's best training MSE of Eq. (22), mapped units.
     pub best_mse: f64,
+    /// The population's mean training MSE, mapped units.
     pub mean_mse: f64,
 }
 
@@ -163,6 +168,7 @@ pub struct GaOutcome {
     pub best: Vec<f64>,
     /// Its training MSE (mapped).
     pub best_mse: f64,
+    /// Every generation's statistics, in order.
     pub history: Vec<GenerationRecord>,
 }
 

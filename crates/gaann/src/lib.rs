@@ -36,6 +36,7 @@
 //! assert!(c.k_tx.is_finite() && c.delta_rex.is_finite());
 //! ```
 
+#![warn(missing_docs)]
 // Index loops mirror the paper's subscripts; NaN-aware negated comparisons are deliberate.
 #![allow(
     clippy::needless_range_loop,

@@ -19,11 +19,14 @@ use rand_distr::{Distribution, Uniform};
 /// Sizes of a network and the index of each parameter in the vector `x`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Layout {
+    /// Inputs n_i (3 for the paper's networks: φx, φy, ωs).
     pub n_inputs: usize,
+    /// Hidden neurons n_h (the paper: 10).
     pub n_hidden: usize,
 }
 
 impl Layout {
+    /// The layout of a network with `n_inputs` inputs and `n_hidden` hidden neurons.
     pub fn new(n_inputs: usize, n_hidden: usize) -> Self {
         Layout { n_inputs, n_hidden }
     }
@@ -31,18 +34,22 @@ impl Layout {
     pub fn n_params(&self) -> usize {
         self.n_hidden * (self.n_inputs + 2) + 1
     }
+    /// The index of ¹W_{i,j} (input i to hidden neuron j, Eq. 21).
     #[inline]
     pub fn w1(&self, j: usize, i: usize) -> usize {
         j * self.n_inputs + i
     }
+    /// The index of ¹b_j, hidden neuron j's bias.
     #[inline]
     pub fn b1(&self, j: usize) -> usize {
         self.n_hidden * self.n_inputs + j
     }
+    /// The index of ²W_{j,1}, hidden neuron j's output weight.
     #[inline]
     pub fn w2(&self, j: usize) -> usize {
         self.n_hidden * (self.n_inputs + 1) + j
     }
+    /// The index of ²b₁, the output bias (the last parameter).
     #[inline]
     pub fn b2(&self) -> usize {
         self.n_hidden * (self.n_inputs + 2)
@@ -209,12 +216,20 @@ pub fn nguyen_widrow<R: Rng + ?Sized>(layout: &Layout, rng: &mut R) -> Vec<f64> 
 pub enum Warning {
     /// Eq. (24): n_h = sqrt(n_i + n_o) + a with a an integer in 1..=10.
     HiddenOutsideEq24 {
+        /// The hidden neurons n_h asked.
         n_hidden: usize,
+        /// The lowest n_h of Eq. (24).
         low: f64,
+        /// The highest n_h of Eq. (24).
         high: f64,
     },
     /// Eq. (25): n_h ≤ n_t / (4 (n_i + 1)) (Belman-Flores).
-    HiddenAboveEq25 { n_hidden: usize, bound: f64 },
+    HiddenAboveEq25 {
+        /// The hidden neurons n_h asked.
+        n_hidden: usize,
+        /// The bound n_t / (4 (n_i + 1)) of Eq. (25).
+        bound: f64,
+    },
 }
 
 impl std::fmt::Display for Warning {

@@ -40,6 +40,7 @@ pub fn envelope(phi_x: &[f64], phi_y: &[f64], omega_s: &[f64]) -> Envelope {
 /// The four trained networks and the model file built from them.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PaperTraining {
+    /// The model file of the four networks (Eq. 26), with settings and envelope.
     pub model: PaperModel,
     /// δ_rex, δ_rey, k_tx, k_ty, with their GA and trainbr records.
     pub networks: Vec<FittedNetwork>,
@@ -48,6 +49,7 @@ pub struct PaperTraining {
     pub alternates: Vec<Vec<FittedNetwork>>,
     /// The baselines' coefficients per network (empty without a baseline).
     pub baselines: Vec<Vec<f64>>,
+    /// The rows of each split (the same for the four networks).
     pub split: Split,
 }
 
@@ -244,6 +246,7 @@ pub fn train_networks(
 /// One network's restarts: the one kept and the healthy ones that were not.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TrainedNetwork {
+    /// The restart [`choose_restart`] keeps.
     pub kept: FittedNetwork,
     /// Healthy restarts other than the kept one, in restart order.
     pub alternates: Vec<FittedNetwork>,

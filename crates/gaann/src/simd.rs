@@ -398,6 +398,7 @@ pub struct AlignedBuf {
 }
 
 impl AlignedBuf {
+    /// `len` zeros, the first on a 64-byte boundary.
     pub fn zeros(len: usize) -> Self {
         let raw = vec![0.0f64; len + 8];
         let addr = raw.as_ptr() as usize;

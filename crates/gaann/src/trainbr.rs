@@ -33,9 +33,13 @@ use nalgebra::{DMatrix, DVector};
 /// Why trainbr stopped.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum StopReason {
+    /// The epoch limit was reached.
     Epochs,
+    /// μ grew beyond `mu_max` (no step reduces the objective).
     MuMax,
+    /// The gradient's norm fell below `min_grad`.
     MinGrad,
+    /// The training MSE reached `goal`.
     Goal,
 }
 
@@ -54,13 +58,17 @@ impl StopReason {
 /// One row of the training record (MATLAB `tr`): after `epoch` epochs.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EpochRecord {
+    /// Epochs done.
     pub epoch: u64,
     /// Training MSE E_D / n in mapped units.
     pub mse: f64,
     /// Effective number of parameters γ.
     pub gamma: f64,
+    /// The weight-decay hyper-parameter α (objective β E_D + α E_W).
     pub alpha: f64,
+    /// The data hyper-parameter β.
     pub beta: f64,
+    /// Levenberg–Marquardt's μ.
     pub mu: f64,
     /// E_W = Σ x².
     pub ssx: f64,
@@ -407,10 +415,12 @@ impl<'a> Trainbr<'a> {
         self.ld
     }
 
+    /// Epochs run so far.
     pub fn epochs_run(&self) -> u64 {
         self.epoch
     }
 
+    /// Why it stopped; `None` while it may go on.
     pub fn stop_reason(&self) -> Option<StopReason> {
         self.stopped
     }
