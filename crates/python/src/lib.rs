@@ -14,6 +14,7 @@
 //! (`pip install ./crates/python`); the Python-side documentation is the stub
 //! `gyrowheel.pyi` and docs/python.md.
 #![forbid(unsafe_code)]
+#![warn(missing_docs)]
 
 use pyo3::prelude::*;
 
