@@ -236,7 +236,13 @@ typedef struct GW_ALIGNED(64) GwPaperEstimator {
  * A min-max range of Eq. (23).
  */
 typedef struct GwRange {
+  /**
+   * The smallest value of the variable over the training data (maps to -1).
+   */
   double xmin;
+  /**
+   * The largest value (maps to +1).
+   */
   double xmax;
 } GwRange;
 
@@ -248,19 +254,61 @@ typedef struct GwRange {
  * points to; a pointer may be NULL only when its length is 0.
  */
 typedef struct GwNetParams {
+  /**
+   * Inputs (3: phi_x, phi_y, omega_s, in that order).
+   */
   size_t n_inputs;
+  /**
+   * Hidden neurons (the paper: 10).
+   */
   size_t n_hidden;
+  /**
+   * The Eq. (23) range of each input.
+   */
   const struct GwRange *input_map;
+  /**
+   * Elements of `input_map` (`n_inputs`).
+   */
   size_t input_map_len;
+  /**
+   * The Eq. (23) range of the target, undone on the output.
+   */
   struct GwRange target_map;
+  /**
+   * Input weights 1W, hidden-major.
+   */
   const double *w1;
+  /**
+   * Elements of `w1` (`n_hidden * n_inputs`).
+   */
   size_t w1_len;
+  /**
+   * Hidden biases 1b.
+   */
   const double *b1;
+  /**
+   * Elements of `b1` (`n_hidden`).
+   */
   size_t b1_len;
+  /**
+   * Output weights 2W.
+   */
   const double *w2;
+  /**
+   * Elements of `w2` (`n_hidden`).
+   */
   size_t w2_len;
+  /**
+   * Output bias 2b_1.
+   */
   double b2;
+  /**
+   * The physics-shaped baseline's coefficients (NULL with length 0: none).
+   */
   const double *baseline;
+  /**
+   * Elements of `baseline`.
+   */
   size_t baseline_len;
 } GwNetParams;
 
@@ -268,10 +316,25 @@ typedef struct GwNetParams {
  * The trained operating envelope (rad, rad/s; lambda sector in [0, 2 pi]).
  */
 typedef struct GwEnvelope {
+  /**
+   * Largest tilt magnitude phi = sqrt(phi_x^2 + phi_y^2), rad.
+   */
   double tilt_max;
+  /**
+   * Lowest spin rate, rad/s.
+   */
   double spin_min;
+  /**
+   * Highest spin rate, rad/s.
+   */
   double spin_max;
+  /**
+   * Start of the sector of tilt directions lambda = atan2(phi_y, phi_x), rad.
+   */
   double lambda_min;
+  /**
+   * End of the sector of tilt directions, rad.
+   */
   double lambda_max;
 } GwEnvelope;
 
@@ -280,7 +343,13 @@ typedef struct GwEnvelope {
  * and the envelope.
  */
 typedef struct GwPaperParams {
+  /**
+   * The networks of delta_rex, delta_rey (rad/s), k_tx, k_ty ((rad/s)/A).
+   */
   struct GwNetParams nets[4];
+  /**
+   * The trained envelope.
+   */
   struct GwEnvelope envelope;
 } GwPaperParams;
 
@@ -289,10 +358,25 @@ typedef struct GwPaperParams {
  * currents i_x, i_y (A).
  */
 typedef struct GwTelemetry {
+  /**
+   * Case-frame tilt phi_x, rad.
+   */
   double phi_x;
+  /**
+   * Case-frame tilt phi_y, rad.
+   */
   double phi_y;
+  /**
+   * Spin rate omega_s, rad/s.
+   */
   double omega_s;
+  /**
+   * Torque-coil current i_x, A.
+   */
   double i_x;
+  /**
+   * Torque-coil current i_y, A.
+   */
   double i_y;
 } GwTelemetry;
 
@@ -301,9 +385,21 @@ typedef struct GwTelemetry {
  * trained envelope, 0 outside) and the `GW_FLAG_*` bits saying why not.
  */
 typedef struct GwRate {
+  /**
+   * Spacecraft rate about x_c, omega_cx, rad/s (NaN when it cannot be given).
+   */
   double omega_cx;
+  /**
+   * Spacecraft rate about y_c, omega_cy, rad/s.
+   */
   double omega_cy;
+  /**
+   * 1 inside the envelope, 0 outside.
+   */
   uint8_t in_envelope;
+  /**
+   * The `GW_FLAG_*` bits: why the row is outside (0 inside).
+   */
   uint8_t flags;
 } GwRate;
 
@@ -311,10 +407,25 @@ typedef struct GwRate {
  * Telemetry as columns (structure of arrays), each of the batch's length.
  */
 typedef struct GwColumnsIn {
+  /**
+   * Tilt phi_x per row, rad.
+   */
   const double *phi_x;
+  /**
+   * Tilt phi_y per row, rad.
+   */
   const double *phi_y;
+  /**
+   * Spin rate omega_s per row, rad/s.
+   */
   const double *omega_s;
+  /**
+   * Coil current i_x per row, A.
+   */
   const double *i_x;
+  /**
+   * Coil current i_y per row, A.
+   */
   const double *i_y;
 } GwColumnsIn;
 
@@ -323,8 +434,17 @@ typedef struct GwColumnsIn {
  * is inside the envelope.
  */
 typedef struct GwColumnsOut {
+  /**
+   * Where omega_cx goes, per row, rad/s.
+   */
   double *omega_cx;
+  /**
+   * Where omega_cy goes, per row, rad/s.
+   */
   double *omega_cy;
+  /**
+   * Where the `GW_FLAG_*` bits go, per row.
+   */
   uint8_t *flags;
 } GwColumnsOut;
 
@@ -343,14 +463,41 @@ typedef struct GW_ALIGNED(64) GwCoupledEstimator {
  * q_yxy, each of `surface_len[k]` values in basis order) and the envelope.
  */
 typedef struct GwCoupledParams {
+  /**
+   * Largest total degree of the surfaces in the scaled tilt (x, y).
+   */
   size_t deg_xy;
+  /**
+   * Largest degree in the scaled spin rate z.
+   */
   size_t deg_z;
+  /**
+   * phi_max of the scaling, rad: x = phi_x / phi_max, y = phi_y / phi_max.
+   */
   double tilt_max;
+  /**
+   * The spin rate at z = 0, rad/s: z = (omega_s - spin_mid) / spin_half.
+   */
   double spin_mid;
+  /**
+   * Half the spin range, rad/s.
+   */
   double spin_half;
+  /**
+   * kappa-hat, rad^-2: the surfaces represent c * (1 - kappa (phi_x^2 + phi_y^2)).
+   */
   double kappa;
+  /**
+   * The 12 surfaces' coefficients, in the order above.
+   */
   const double *surfaces[12];
+  /**
+   * Elements of each surface.
+   */
   size_t surface_len[12];
+  /**
+   * The calibrated envelope.
+   */
   struct GwEnvelope envelope;
 } GwCoupledParams;
 
@@ -370,10 +517,25 @@ typedef struct GW_ALIGNED(64) GwExtendedEstimator {
  * acceleration (rad/s^2) when `has_omega_dot` is 1 (0: taken as 0, a steady rate).
  */
 typedef struct GwAux {
+  /**
+   * The rate about the spin axis omega_cz, rad/s.
+   */
   double omega_z;
+  /**
+   * The case's angular acceleration about x_c, rad/s^2.
+   */
   double omega_dot_x;
+  /**
+   * The case's angular acceleration about y_c, rad/s^2.
+   */
   double omega_dot_y;
+  /**
+   * 1: `omega_z` is given; 0: taken as 0.
+   */
   uint8_t has_omega_z;
+  /**
+   * 1: `omega_dot_x`, `omega_dot_y` are given; 0: taken as 0.
+   */
   uint8_t has_omega_dot;
 } GwAux;
 
@@ -401,10 +563,25 @@ typedef struct GW_ALIGNED(64) GwCoupledEstimatorF32 {
  * One telemetry row in single precision (the units of `GwTelemetry`).
  */
 typedef struct GwTelemetryF32 {
+  /**
+   * Case-frame tilt phi_x, rad.
+   */
   float phi_x;
+  /**
+   * Case-frame tilt phi_y, rad.
+   */
   float phi_y;
+  /**
+   * Spin rate omega_s, rad/s.
+   */
   float omega_s;
+  /**
+   * Torque-coil current i_x, A.
+   */
   float i_x;
+  /**
+   * Torque-coil current i_y, A.
+   */
   float i_y;
 } GwTelemetryF32;
 
@@ -412,9 +589,21 @@ typedef struct GwTelemetryF32 {
  * One estimate in single precision (the fields of `GwRate`).
  */
 typedef struct GwRateF32 {
+  /**
+   * Spacecraft rate about x_c, omega_cx, rad/s (NaN when it cannot be given).
+   */
   float omega_cx;
+  /**
+   * Spacecraft rate about y_c, omega_cy, rad/s.
+   */
   float omega_cy;
+  /**
+   * 1 inside the envelope, 0 outside.
+   */
   uint8_t in_envelope;
+  /**
+   * The `GW_FLAG_*` bits: why the row is outside (0 inside).
+   */
   uint8_t flags;
 } GwRateF32;
 

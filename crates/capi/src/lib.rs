@@ -32,6 +32,7 @@
 //! * Batches give the same bits as one estimate per row, and a `std` build the same
 //!   bits as `cargo xtask estimate`.
 #![cfg_attr(not(feature = "std"), no_std)]
+#![warn(missing_docs)]
 
 use core::ffi::c_char;
 use core::fmt::Write as _;
@@ -133,10 +134,15 @@ const _: () = {
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct GwTelemetry {
+    /// Case-frame tilt phi_x, rad.
     pub phi_x: f64,
+    /// Case-frame tilt phi_y, rad.
     pub phi_y: f64,
+    /// Spin rate omega_s, rad/s.
     pub omega_s: f64,
+    /// Torque-coil current i_x, A.
     pub i_x: f64,
+    /// Torque-coil current i_y, A.
     pub i_y: f64,
 }
 
@@ -145,9 +151,13 @@ pub struct GwTelemetry {
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct GwRate {
+    /// Spacecraft rate about x_c, omega_cx, rad/s (NaN when it cannot be given).
     pub omega_cx: f64,
+    /// Spacecraft rate about y_c, omega_cy, rad/s.
     pub omega_cy: f64,
+    /// 1 inside the envelope, 0 outside.
     pub in_envelope: u8,
+    /// The `GW_FLAG_*` bits: why the row is outside (0 inside).
     pub flags: u8,
 }
 
@@ -155,10 +165,15 @@ pub struct GwRate {
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct GwTelemetryF32 {
+    /// Case-frame tilt phi_x, rad.
     pub phi_x: f32,
+    /// Case-frame tilt phi_y, rad.
     pub phi_y: f32,
+    /// Spin rate omega_s, rad/s.
     pub omega_s: f32,
+    /// Torque-coil current i_x, A.
     pub i_x: f32,
+    /// Torque-coil current i_y, A.
     pub i_y: f32,
 }
 
@@ -166,9 +181,13 @@ pub struct GwTelemetryF32 {
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct GwRateF32 {
+    /// Spacecraft rate about x_c, omega_cx, rad/s (NaN when it cannot be given).
     pub omega_cx: f32,
+    /// Spacecraft rate about y_c, omega_cy, rad/s.
     pub omega_cy: f32,
+    /// 1 inside the envelope, 0 outside.
     pub in_envelope: u8,
+    /// The `GW_FLAG_*` bits: why the row is outside (0 inside).
     pub flags: u8,
 }
 
@@ -176,10 +195,15 @@ pub struct GwRateF32 {
 #[repr(C)]
 #[derive(Debug, Clone, Copy)]
 pub struct GwColumnsIn {
+    /// Tilt phi_x per row, rad.
     pub phi_x: *const f64,
+    /// Tilt phi_y per row, rad.
     pub phi_y: *const f64,
+    /// Spin rate omega_s per row, rad/s.
     pub omega_s: *const f64,
+    /// Coil current i_x per row, A.
     pub i_x: *const f64,
+    /// Coil current i_y per row, A.
     pub i_y: *const f64,
 }
 
@@ -188,8 +212,11 @@ pub struct GwColumnsIn {
 #[repr(C)]
 #[derive(Debug, Clone, Copy)]
 pub struct GwColumnsOut {
+    /// Where omega_cx goes, per row, rad/s.
     pub omega_cx: *mut f64,
+    /// Where omega_cy goes, per row, rad/s.
     pub omega_cy: *mut f64,
+    /// Where the `GW_FLAG_*` bits go, per row.
     pub flags: *mut u8,
 }
 
@@ -197,7 +224,9 @@ pub struct GwColumnsOut {
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct GwRange {
+    /// The smallest value of the variable over the training data (maps to -1).
     pub xmin: f64,
+    /// The largest value (maps to +1).
     pub xmax: f64,
 }
 
@@ -205,10 +234,15 @@ pub struct GwRange {
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct GwEnvelope {
+    /// Largest tilt magnitude phi = sqrt(phi_x^2 + phi_y^2), rad.
     pub tilt_max: f64,
+    /// Lowest spin rate, rad/s.
     pub spin_min: f64,
+    /// Highest spin rate, rad/s.
     pub spin_max: f64,
+    /// Start of the sector of tilt directions lambda = atan2(phi_y, phi_x), rad.
     pub lambda_min: f64,
+    /// End of the sector of tilt directions, rad.
     pub lambda_max: f64,
 }
 
@@ -220,19 +254,33 @@ pub struct GwEnvelope {
 #[repr(C)]
 #[derive(Debug, Clone, Copy)]
 pub struct GwNetParams {
+    /// Inputs (3: phi_x, phi_y, omega_s, in that order).
     pub n_inputs: usize,
+    /// Hidden neurons (the paper: 10).
     pub n_hidden: usize,
+    /// The Eq. (23) range of each input.
     pub input_map: *const GwRange,
+    /// Elements of `input_map` (`n_inputs`).
     pub input_map_len: usize,
+    /// The Eq. (23) range of the target, undone on the output.
     pub target_map: GwRange,
+    /// Input weights 1W, hidden-major.
     pub w1: *const f64,
+    /// Elements of `w1` (`n_hidden * n_inputs`).
     pub w1_len: usize,
+    /// Hidden biases 1b.
     pub b1: *const f64,
+    /// Elements of `b1` (`n_hidden`).
     pub b1_len: usize,
+    /// Output weights 2W.
     pub w2: *const f64,
+    /// Elements of `w2` (`n_hidden`).
     pub w2_len: usize,
+    /// Output bias 2b_1.
     pub b2: f64,
+    /// The physics-shaped baseline's coefficients (NULL with length 0: none).
     pub baseline: *const f64,
+    /// Elements of `baseline`.
     pub baseline_len: usize,
 }
 
@@ -241,7 +289,9 @@ pub struct GwNetParams {
 #[repr(C)]
 #[derive(Debug, Clone, Copy)]
 pub struct GwPaperParams {
+    /// The networks of delta_rex, delta_rey (rad/s), k_tx, k_ty ((rad/s)/A).
     pub nets: [GwNetParams; 4],
+    /// The trained envelope.
     pub envelope: GwEnvelope,
 }
 
@@ -251,14 +301,23 @@ pub struct GwPaperParams {
 #[repr(C)]
 #[derive(Debug, Clone, Copy)]
 pub struct GwCoupledParams {
+    /// Largest total degree of the surfaces in the scaled tilt (x, y).
     pub deg_xy: usize,
+    /// Largest degree in the scaled spin rate z.
     pub deg_z: usize,
+    /// phi_max of the scaling, rad: x = phi_x / phi_max, y = phi_y / phi_max.
     pub tilt_max: f64,
+    /// The spin rate at z = 0, rad/s: z = (omega_s - spin_mid) / spin_half.
     pub spin_mid: f64,
+    /// Half the spin range, rad/s.
     pub spin_half: f64,
+    /// kappa-hat, rad^-2: the surfaces represent c * (1 - kappa (phi_x^2 + phi_y^2)).
     pub kappa: f64,
+    /// The 12 surfaces' coefficients, in the order above.
     pub surfaces: [*const f64; 12],
+    /// Elements of each surface.
     pub surface_len: [usize; 12],
+    /// The calibrated envelope.
     pub envelope: GwEnvelope,
 }
 
@@ -337,10 +396,15 @@ pub struct GwCoupledEstimatorF32 {
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct GwAux {
+    /// The rate about the spin axis omega_cz, rad/s.
     pub omega_z: f64,
+    /// The case's angular acceleration about x_c, rad/s^2.
     pub omega_dot_x: f64,
+    /// The case's angular acceleration about y_c, rad/s^2.
     pub omega_dot_y: f64,
+    /// 1: `omega_z` is given; 0: taken as 0.
     pub has_omega_z: u8,
+    /// 1: `omega_dot_x`, `omega_dot_y` are given; 0: taken as 0.
     pub has_omega_dot: u8,
 }
 
