@@ -491,9 +491,7 @@ mod tests {
         assert!((d.yaw_corrected - 1e-3).abs() < 3e-6, "{d:?}");
         assert_eq!(d.yaw, d.yaw_corrected);
         assert!(on.accuracy.yaw < 1e-9, "{:?}", on.accuracy);
-        assert!(
-            on.calibration.model.settings.mount_yaw_corrected == Some(d.yaw_corrected)
-        );
+        assert!(on.calibration.model.settings.mount_yaw_corrected == Some(d.yaw_corrected));
         let (w_on, w_off) = (worst(&on), worst(&off));
         // plain: the rotation, |γ| ω_max = 5e-5 rad/s; corrected: the noise's ~2e-7
         assert!(w_off > 4e-5, "{w_off:e}");

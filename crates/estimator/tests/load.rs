@@ -614,14 +614,23 @@ fn coupled_settings_old_map_loads_and_is_written_typed() {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("benches/data/coupled.ron");
     let (old, est) = CoupledModel::load(&path).unwrap();
     let s = &old.settings;
-    assert_eq!((s.deg_xy, s.deg_z, s.kappa_scaling, s.conditions), (7, 3, true, 903));
+    assert_eq!(
+        (s.deg_xy, s.deg_z, s.kappa_scaling, s.conditions),
+        (7, 3, true, 903)
+    );
     assert_eq!(
         s.condition_fit_rms_max,
-        ["3.733641569114609e-15".parse().unwrap(), "3.57083360615831e-15".parse().unwrap()]
+        [
+            "3.733641569114609e-15".parse().unwrap(),
+            "3.57083360615831e-15".parse().unwrap()
+        ]
     );
     assert!(s.legacy.is_empty() && s.accuracy.is_none() && s.mount_yaw_corrected.is_none());
     let text = old.to_ron();
-    assert!(text.contains("settings: (") && text.contains("condition_fit_rms_max: ("), "{text}");
+    assert!(
+        text.contains("settings: (") && text.contains("condition_fit_rms_max: ("),
+        "{text}"
+    );
     assert!(!text.contains("\"deg_xy\""));
     let again = CoupledModel::parse(&path, &text).unwrap();
     assert_eq!(again, old);
@@ -676,7 +685,11 @@ fn coupled_settings_old_map_loads_and_is_written_typed() {
     assert_eq!(s.legacy["deg_xy"], "seven");
 
     // a typed record with a field of the wrong type is refused at the file's settings
-    let bad = text.replacen("deg_xy: 7,\n        deg_z", "deg_xy: \"7\",\n        deg_z", 1);
+    let bad = text.replacen(
+        "deg_xy: 7,\n        deg_z",
+        "deg_xy: \"7\",\n        deg_z",
+        1,
+    );
     assert_ne!(bad, text);
     let e = CoupledModel::parse(&path, &bad).unwrap_err().to_string();
     assert!(e.contains("coupled.ron") && e.contains("settings"), "{e}");
