@@ -8,7 +8,7 @@
 //!   [`PaperEstimator::estimate_columns`]), with the envelope flag of [`envelope`].
 //! * The `f32` form for single-precision flight processors: [`PaperEstimatorF32`]
 //!   ([`single`]).
-//! * With the default `std` feature: the model file ([`model`]), [`load`] with typed
+//! * With the default `std` feature: the model file ([`model`]), [`load()`] with typed
 //!   errors, and [`PaperEstimator::from_model`].
 //!
 //! See `docs/estimator.md` for the equations, the layout, the tanh and the figures.

@@ -7,7 +7,7 @@
 //! * [`data`]: the min-max mapping (Eq. 23, mapminmax) and the random split (dividerand).
 //! * [`ga`]: the genetic algorithm (Fig. 6, Table 3) with batched population fitness.
 //! * [`trainbr`]: Bayesian-regularized Levenberg–Marquardt (MATLAB trainbr, Table 4).
-//! * [`reference`]: the reference surface, a second model of the campaign that audits
+//! * [`reference`](mod@reference): the reference surface, a second model of the campaign that audits
 //!   the networks and chooses among their restarts.
 //! * [`fit_network`]: one network end to end; [`train_paper_model`]: the four networks
 //!   of Eq. (26) in parallel, as a [`gyrowheel_estimator::model::PaperModel`].
