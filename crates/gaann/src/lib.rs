@@ -7,7 +7,7 @@
 //! * [`data`]: the min-max mapping (Eq. 23, mapminmax) and the random split (dividerand).
 //! * [`ga`]: the genetic algorithm (Fig. 6, Table 3) with batched population fitness.
 //! * [`trainbr`]: Bayesian-regularized Levenberg–Marquardt (MATLAB trainbr, Table 4).
-//! * [`reference`]: the reference surface, a second model of the campaign that audits
+//! * [`reference`](mod@reference): the reference surface, a second model of the campaign that audits
 //!   the networks and chooses among their restarts.
 //! * [`fit_network`]: one network end to end; [`train_paper_model`]: the four networks
 //!   of Eq. (26) in parallel, as a [`gyrowheel_estimator::model::PaperModel`].
@@ -36,6 +36,7 @@
 //! assert!(c.k_tx.is_finite() && c.delta_rex.is_finite());
 //! ```
 
+#![warn(missing_docs)]
 // Index loops mirror the paper's subscripts; NaN-aware negated comparisons are deliberate.
 #![allow(
     clippy::needless_range_loop,
