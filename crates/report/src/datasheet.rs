@@ -254,16 +254,9 @@ pub fn markdown(d: &Datasheet, cost: Option<&Cost>) -> String {
     );
     let _ = writeln!(m, "| axis | S | S − 1 (ppm) | bias (rad/s) | nonlinearity (ppm FS) | asymmetry (ppm) | cross-axis (ppm) | converter limit (rad/s) | clipped past |\n|---|---|---|---|---|---|---|---|---|");
     for a in &d.scale {
-        let first_clip = a
-            .curve
-            .iter()
-            .filter(|c| c.clipped)
-            .map(|c| c.rate.abs())
-            .fold(f64::INFINITY, f64::min);
-        let clip = if first_clip.is_finite() {
-            format!("{first_clip:.4} rad/s")
-        } else {
-            "not within the curve".into()
+        let clip = match a.first_clipped {
+            Some(r) => format!("{r:.4} rad/s"),
+            None => "not within the curve".into(),
         };
         let _ = writeln!(
             m,
@@ -673,6 +666,7 @@ fn psd_figure(d: &Datasheet, path: &Path) -> Result<()> {
                 .map(|(&f, &s)| (f, 0.5 * s))
                 .collect(),
             dashed: false,
+            ring: false,
         })
         .collect();
     for (n, t) in a.columns.iter().zip(&a.terms) {
@@ -686,6 +680,7 @@ fn psd_figure(d: &Datasheet, path: &Path) -> Result<()> {
                         (*p.frequency.last().unwrap_or(&p.frequency[0]), v),
                     ],
                     dashed: true,
+                    ring: false,
                 });
             }
         }

@@ -35,11 +35,15 @@ pub fn markdown(m: &MonteCarlo, prefix: &str) -> String {
         sci(m.networks_max.max),
         m.collapsed_kept
     );
-    if let (Some(r), Some(w)) = (m.estimate_ratio, m.estimate_within_2x) {
+    if let (Some(r), Some(w), Some(f)) = (
+        m.estimate_ratio,
+        m.estimate_within_2x,
+        m.estimate_within_2x_fraction,
+    ) {
         let _ = writeln!(
             o,
             "- **Accuracy estimate from the campaign alone** (reference-surface method, docs/gaann.md) against the true max: within a factor of 2 on **{w} of {n} units** ({:.0} %); estimated / true max from {:.2} to {:.2} (median {:.2}).{}",
-            100.0 * w as f64 / n as f64,
+            100.0 * f,
             r.min,
             r.max,
             r.median,
@@ -121,8 +125,8 @@ pub fn markdown(m: &MonteCarlo, prefix: &str) -> String {
             u.collapsed_restarts,
             if u.collapsed_kept { " (kept one!)" } else { "" },
             u.estimated_max.map(sci).unwrap_or_else(|| "–".into()),
-            u.estimated_max
-                .map(|e| format!("{:.2}", e / u.networks.max_abs))
+            u.estimate_ratio
+                .map(|r| format!("{r:.2}"))
                 .unwrap_or_else(|| "–".into()),
             if paper {
                 format!(

@@ -94,7 +94,7 @@ pub fn markdown(st: &NoiseStudy, prefix: &str) -> String {
             sci(n.noise_free.rms),
             sci(n.noise_free.max_abs),
             sci(st.estimators.get(2).map(|e| e.reported.rms).unwrap_or(f64::NAN)),
-            sci(n.noise_free.rms.hypot(st.estimators[0].reported.rms)),
+            sci(n.independent_rms),
             st.out_of_envelope,
             st.n_runs
         );
@@ -191,21 +191,25 @@ pub fn figures(st: &NoiseStudy, out: &mut Artifacts) -> Result<()> {
                         label: "measured, exact inverse".into(),
                         points: pts(|w| w.inverse.rms),
                         dashed: false,
+                        ring: false,
                     },
                     plot::Curve {
                         label: "without the current sensor".into(),
                         points: pts(|w| w.inverse_no_current_sensor.rms),
                         dashed: false,
+                        ring: false,
                     },
                     plot::Curve {
                         label: "Eq. (18), exact coefficients".into(),
                         points: pts(|w| w.exact.rms),
                         dashed: false,
+                        ring: false,
                     },
                     plot::Curve {
                         label: "derived current-noise floor k·σ_eff/√N".into(),
                         points: pts(|w| w.floor_rms),
                         dashed: true,
+                        ring: false,
                     },
                 ],
             )

@@ -178,22 +178,25 @@ fn baseline_feature_names(k: usize) -> Vec<String> {
 pub fn log_overlay(eval: &EvalReport, path: &Path) -> Result<()> {
     let sw = &eval.sweeps;
     let mut curves = Vec::new();
-    for p in &sw.panels {
-        for (label, e, dashed) in [
-            ("Eq. (14)", &p.eq14, true),
-            ("networks", &p.networks, false),
+    for (k, p) in sw.panels.iter().enumerate() {
+        // Eq. (14)'s error in (a) can lie on (b)'s, and (c)'s on (d)'s (a unit
+        // symmetric in x and y): rings on the first of each pair keep it visible.
+        for (label, e, dashed, ring) in [
+            ("Eq. (14)", &p.eq14_max_over_spins, true, k % 2 == 0),
+            ("networks", &p.networks_max_over_spins, false, false),
         ] {
             let pts = sw
                 .tilt_deg
                 .iter()
-                .enumerate()
-                .map(|(j, &t)| (t, e.iter().map(|v| v[j].abs()).fold(0.0f64, f64::max)))
+                .zip(e)
+                .map(|(&t, &v)| (t, v))
                 .filter(|(t, v)| *t > 0.0 && *v > 0.0)
                 .collect();
             curves.push(crate::plot::Curve {
                 label: format!("{} {label}", &p.title[..3]),
                 points: pts,
                 dashed,
+                ring,
             });
         }
     }
@@ -314,11 +317,7 @@ fn section_head(w: &mut String, c: &Ctx<'_>) -> Result<()> {
         data.n_rows(),
         cfg.campaign.method.name(),
         cfg.campaign.rates.values().len(),
-        cfg.campaign
-            .rates
-            .values()
-            .iter()
-            .fold(0.0f64, |m, r| m.max(r.abs()))
+        inp.outcome.findings.largest_table_rate
     )?;
     let st = &cfg.train;
     let split = model.split_rows.map_or("?".to_string(), |r| {
@@ -355,7 +354,7 @@ fn section_head(w: &mut String, c: &Ctx<'_>) -> Result<()> {
     writeln!(
         w,
         "| total before the report | {:.2} |\n",
-        inp.timings.iter().map(|t| t.seconds).sum::<f64>()
+        inp.outcome.total_seconds
     )?;
     Ok(())
 }

@@ -474,6 +474,44 @@ pub struct Curve {
     pub label: String,
     pub points: Vec<(f64, f64)>,
     pub dashed: bool,
+    /// Hollow rings at the points, wider than the line: a curve that a later one may
+    /// lie on stays visible around it.
+    pub ring: bool,
+}
+
+/// The 1-2-5 values of every decade within `lo..hi` (the ticks of a log axis that
+/// spans less than a few decades; plotters alone labels the powers of ten only).
+fn log_ticks(lo: f64, hi: f64) -> Vec<f64> {
+    let mut v = Vec::new();
+    if !(lo > 0.0 && hi > lo && lo.is_finite() && hi.is_finite()) {
+        return v;
+    }
+    let mut e = lo.log10().floor() as i32;
+    while 10f64.powi(e) <= hi {
+        for m in [1.0, 2.0, 5.0] {
+            let t = m * 10f64.powi(e);
+            if t >= lo && t <= hi {
+                v.push(t);
+            }
+        }
+        e += 1;
+    }
+    v
+}
+
+/// A log axis' tick label: the value with its significant digits, no trailing zeros.
+fn log_tick(v: f64) -> String {
+    if (1e-3..1e4).contains(&v.abs()) {
+        let digits = (2 - v.abs().log10().floor() as i32).max(0) as usize;
+        let s = format!("{v:.digits$}");
+        if s.contains('.') {
+            s.trim_end_matches('0').trim_end_matches('.').to_string()
+        } else {
+            s
+        }
+    } else {
+        tick(v)
+    }
 }
 
 /// A log-log line plot.
@@ -498,20 +536,34 @@ pub fn loglog(
     }
     let (x0, x1) = (x0 / 1.3, x1 * 1.3);
     let (y0, y1) = (y0 / 2.0, y1 * 2.0);
+    // Ticks at 1, 2 and 5 of each decade when the axis spans few decades, else at the
+    // powers of ten only.
+    let x_ticks: Vec<f64> = {
+        let all = log_ticks(x0, x1);
+        if all.len() > 12 {
+            all.into_iter()
+                .filter(|t| (t.log10() - t.log10().round()).abs() < 1e-9)
+                .collect()
+        } else {
+            all
+        }
+    };
     render(path, (900, 600), |root| {
         let mut chart = ChartBuilder::on(root)
             .caption(caption, ("sans-serif", 20))
             .margin(16)
             .x_label_area_size(48)
             .y_label_area_size(70)
-            .build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())
+            .build_cartesian_2d(
+                (x0..x1).log_scale().with_key_points(x_ticks.clone()),
+                (y0..y1).log_scale(),
+            )
             .map_err(e)?;
         chart
             .configure_mesh()
             .x_desc(x_label)
             .y_desc(y_label)
-            .x_label_formatter(&|v| format!("{v:.0}"))
-            .x_labels(6)
+            .x_label_formatter(&|v| log_tick(*v))
             .y_label_formatter(&|v| tick(*v))
             .label_style(("sans-serif", 14))
             .draw()
@@ -524,13 +576,22 @@ pub fn loglog(
                 .copied()
                 .filter(|p| p.0 > 0.0 && p.1 > 0.0 && p.1.is_finite())
                 .collect();
+            if c.ring {
+                chart
+                    .draw_series(pts.iter().map(|&p| Circle::new(p, 6, col.stroke_width(2))))
+                    .map_err(e)?;
+            }
+            let ring = c.ring;
             if c.dashed {
                 chart
                     .draw_series(DashedLineSeries::new(pts, 8, 5, col.stroke_width(2)))
                     .map_err(e)?
                     .label(c.label.as_str())
                     .legend(move |(x, y)| {
-                        PathElement::new(vec![(x, y), (x + 20, y)], col.stroke_width(2))
+                        let mark = col.mix(if ring { 1.0 } else { 0.0 }).stroke_width(2);
+                        EmptyElement::at((x, y))
+                            + PathElement::new(vec![(0, 0), (20, 0)], col.stroke_width(2))
+                            + Circle::new((10, 0), 5, mark)
                     });
             } else {
                 chart

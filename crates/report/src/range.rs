@@ -148,17 +148,15 @@ pub fn closed_loop_markdown(l: &RangeLoop) -> String {
         ) else {
             continue;
         };
-        let n = pr.stats.first().map_or(0, |x| x.n).max(1) as f64;
-        let h = 1.96 / (2.0 * n).sqrt();
-        let (a, b) = pr.spread(|x| x.rms);
+        let (a, b) = pr.rms_interval;
         m.push_str(&format!(
             "| {est}, {cal}, {mode}, {rate}, {sector} | {} | {} | {} | {} ({} – {}) | {} | {} |\n",
             lspread(st, |x| x.max_abs),
             lspread(lp, |x| x.max_abs),
             lspread(d, |x| x.max_abs),
             lspread(pr, |x| x.rms),
-            e2(a * (1.0 - h)),
-            e2(b * (1.0 + h)),
+            e2(a),
+            e2(b),
             lspread(pr, |x| x.max_abs),
             lspread(cl, |x| x.max_abs),
         ));

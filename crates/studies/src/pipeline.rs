@@ -85,6 +85,8 @@ pub struct Outcome {
     /// The datasheet of the pipeline's unit and networks.
     pub datasheet: Option<crate::study::datasheet::Datasheet>,
     pub timings: Vec<StageTime>,
+    /// The stages' wall time together, s (the report's own excluded).
+    pub total_seconds: f64,
     /// What the report states beyond the files' values, computed from the above.
     pub findings: Findings,
 }
@@ -324,8 +326,10 @@ pub fn run(cfg: &Config, progress: &dyn Progress) -> Result<Outcome> {
             closed_loop: closed_loop.as_ref(),
         },
     );
+    let total_seconds = timings.iter().map(|t| t.seconds).sum::<f64>();
     Ok(Outcome {
         findings,
+        total_seconds,
         campaign,
         data,
         training,
@@ -375,6 +379,8 @@ pub struct Findings {
     /// The largest |error| over every panel of Figs. 3/10: (Eq. 14, the networks),
     /// rad/s.
     pub sweep_max: (f64, f64),
+    /// The campaign's largest |table rate|, rad/s.
+    pub largest_table_rate: f64,
     /// The restarts of the model's networks and of the ablation.
     pub health: TrainingHealth,
     /// The accuracy estimate from the campaign alone over the true largest
@@ -595,6 +601,12 @@ impl Findings {
                     .map(|p| p.networks_max_abs)
                     .fold(0.0, f64::max),
             ),
+            largest_table_rate: cfg
+                .campaign
+                .rates
+                .values()
+                .iter()
+                .fold(0.0f64, |m, r| m.max(r.abs())),
             health,
             accuracy_ratio,
             closed_loop: o.closed_loop.map(ClosedLoopFinding::of),

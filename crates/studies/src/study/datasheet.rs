@@ -633,6 +633,10 @@ pub struct ScaleFactor {
     pub two_point_cross: f64,
     /// The curve over the range and past it.
     pub curve: Vec<CurvePoint>,
+    /// The smallest |rate| of the curve read clipped, rad/s (`None`: none is; not
+    /// written: it follows from the curve).
+    #[serde(skip)]
+    pub first_clipped: Option<f64>,
 }
 
 /// Misalignment of the sensing axes, rad.
@@ -1007,6 +1011,14 @@ fn scale_factor(
         clip_rate,
         two_point: (hi.0 - lo.0) / (2.0 * r),
         two_point_cross: (hi.1 - lo.1) / (2.0 * r),
+        first_clipped: Some(
+            curve
+                .iter()
+                .filter(|c| c.clipped)
+                .map(|c| c.rate.abs())
+                .fold(f64::INFINITY, f64::min),
+        )
+        .filter(|v| v.is_finite()),
         curve,
     })
 }

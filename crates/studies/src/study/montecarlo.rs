@@ -137,6 +137,10 @@ pub struct UnitResult {
     /// The accuracy estimate from the unit's campaign alone (p95, max; rad/s).
     pub estimated_p95: Option<f64>,
     pub estimated_max: Option<f64>,
+    /// The estimated max over the networks' true max (not written: it follows from
+    /// the file's values).
+    #[serde(skip)]
+    pub estimate_ratio: Option<f64>,
     /// The paper's method as printed on the same campaign (same restarts and seed).
     pub paper: Option<Stats>,
     pub paper_estimated_max: Option<f64>,
@@ -176,6 +180,9 @@ pub struct MonteCarlo {
     /// of 2 (0.5 ≤ ratio ≤ 2); the same for the p95.
     pub estimate_ratio: Option<Range3>,
     pub estimate_within_2x: Option<usize>,
+    /// [`MonteCarlo::estimate_within_2x`] as a fraction of the units (not written).
+    #[serde(skip)]
+    pub estimate_within_2x_fraction: Option<f64>,
     pub estimate_ratio_p95: Option<Range3>,
     pub estimate_within_2x_p95: Option<usize>,
     /// The paper's method as printed: across units, per-unit p95, max, fraction within
@@ -282,6 +289,7 @@ fn one_unit(
             .fold(0.0, f64::max),
         eq14: Stats::plain(&e14),
         pass: networks.p95_abs <= inp.pass.0 && networks.max_abs <= inp.pass.1,
+        estimate_ratio: acc.as_ref().map(|a| a.max / networks.max_abs),
         networks,
         collapsed_restarts: nets.iter().map(|n| n.training.collapsed_restarts).sum(),
         collapsed_kept: nets.iter().any(|n| n.training.collapsed),
@@ -373,6 +381,8 @@ pub fn monte_carlo(
         collapsed_kept: units.iter().filter(|u| u.collapsed_kept).count(),
         estimate_ratio: ratio_range(&units, |u| u.estimated_max.map(|e| e / u.networks.max_abs)),
         estimate_within_2x: within_2x(&units, |u| u.estimated_max.map(|e| e / u.networks.max_abs)),
+        estimate_within_2x_fraction: within_2x(&units, |u| u.estimate_ratio)
+            .map(|w| w as f64 / units.len() as f64),
         estimate_ratio_p95: ratio_range(&units, |u| {
             u.estimated_p95.map(|e| e / u.networks.p95_abs)
         }),

@@ -478,6 +478,11 @@ pub struct NetworksInfo {
     /// The networks' own error on noise-free steady telemetry at the same conditions
     /// (single-axis), rad/s: their model error.
     pub noise_free: Stats,
+    /// √(model² + exact-inverse²), rad/s: the networks' RMS under the noise if their
+    /// model error and the exact inverse's noise error add independently (not written:
+    /// it follows from the file's values).
+    #[serde(skip)]
+    pub independent_rms: f64,
 }
 
 /// Everything the study produced.
@@ -665,13 +670,15 @@ pub fn study(
                 &conds,
                 gyrowheel_dynamics::steady::DEFAULT_POINTS,
             )?;
+            let noise_free = Stats::plain(&e);
             Some(NetworksInfo {
                 campaign: n.campaign.clone(),
                 train_settings: n.train_settings.clone(),
                 ga_generations: n.ga_generations,
                 seed: n.seed,
                 seconds: n.seconds,
-                noise_free: Stats::plain(&e),
+                independent_rms: noise_free.rms.hypot(estimators[0].reported.rms),
+                noise_free,
             })
         }
         _ => None,

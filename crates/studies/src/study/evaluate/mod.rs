@@ -260,6 +260,13 @@ pub struct SweepPanel {
     pub networks_max_abs: f64,
     pub eq14_max_abs: f64,
     pub out_of_envelope: usize,
+    /// Per tilt, the largest |error| of the networks over the spin rates, rad/s (the
+    /// log overlay of Figs. 3 and 10; not in `eval.json`, which holds the errors).
+    #[serde(skip)]
+    pub networks_max_over_spins: Vec<f64>,
+    /// The same for Eq. (14).
+    #[serde(skip)]
+    pub eq14_max_over_spins: Vec<f64>,
 }
 
 /// The sweeps of Figs. 3 and 10.
@@ -615,6 +622,11 @@ fn sweeps(
             lin.push(chunk.iter().map(|o| pick(o.eq14_err())).collect::<Vec<_>>());
         }
         let max_abs = |v: &Vec<Vec<f64>>| v.iter().flatten().fold(0.0f64, |m, e| m.max(e.abs()));
+        let max_over_spins = |v: &Vec<Vec<f64>>| -> Vec<f64> {
+            (0..np)
+                .map(|j| v.iter().map(|r| r[j].abs()).fold(0.0f64, f64::max))
+                .collect()
+        };
         panels.push(SweepPanel {
             id: id.into(),
             title: title.into(),
@@ -622,6 +634,8 @@ fn sweeps(
             error_axis: err_axis.into(),
             networks_max_abs: max_abs(&net),
             eq14_max_abs: max_abs(&lin),
+            networks_max_over_spins: max_over_spins(&net),
+            eq14_max_over_spins: max_over_spins(&lin),
             networks: net,
             eq14: lin,
             out_of_envelope: outs.iter().filter(|o| !o.in_envelope).count(),

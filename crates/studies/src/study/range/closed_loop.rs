@@ -193,6 +193,11 @@ pub struct LoopCell {
     pub telemetry: String,
     /// One entry per training seed (networks) or one, rad/s.
     pub stats: Vec<Stats>,
+    /// The 95 % sampling interval of the RMS, rad/s: the smallest RMS over the seeds
+    /// × (1 − 1.96/√(2n)) to the largest × (1 + 1.96/√(2n)), n runs (not written: it
+    /// follows from the file's values).
+    #[serde(skip)]
+    pub rms_interval: (f64, f64),
 }
 
 impl LoopCell {
@@ -754,14 +759,18 @@ pub fn measure(
                 columns.push(("exact-inverse".into(), "truth".into(), 1));
                 for (est, cal, seeds) in columns {
                     for (ti, tname) in TELEMETRY.into_iter().enumerate() {
-                        let stats = (0..seeds)
+                        let stats: Vec<Stats> = (0..seeds)
                             .map(|sd| {
                                 Stats::plain(
                                     &os.iter().map(|o| o.errs[col + sd][ti]).collect::<Vec<_>>(),
                                 )
                             })
                             .collect();
+                        let n = stats.first().map_or(0, |x| x.n).max(1) as f64;
+                        let h = 1.96 / (2.0 * n).sqrt();
+                        let (lo, hi) = crate::kit::stats::spread(&stats, |x| x.rms);
                         cells.push(LoopCell {
+                            rms_interval: (lo * (1.0 - h), hi * (1.0 + h)),
                             sector: if sec == 0 { "quadrant" } else { "disc" }.into(),
                             estimator: est.clone(),
                             calibration: cal.clone(),
