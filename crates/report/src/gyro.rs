@@ -597,7 +597,14 @@ pub fn step_figure(st: &GyroStudy, path: &Path) -> Result<()> {
             }
         })
         .collect();
-    plot::line_panels(path, "Step responses (one axis at a time)", &panels, 2)
+    // The estimates rise to the upper right: the legend in the lower right covers none.
+    plot::line_panels_with(
+        path,
+        "Step responses (one axis at a time)",
+        &panels,
+        2,
+        plot::Legend::LowerRight,
+    )
 }
 
 /// The slew: the rates with the moving average's estimates, then the error of each
@@ -674,7 +681,13 @@ pub fn slew_figure(st: &GyroStudy, path: &Path) -> Result<()> {
             series,
         });
     }
-    plot::line_panels(path, "Slew: rates and estimation errors", &panels, 3)
+    plot::line_panels_with(
+        path,
+        "Slew: rates and estimation errors",
+        &panels,
+        3,
+        plot::Legend::AboveData,
+    )
 }
 
 /// Writes gyro.json, gyro.md, the CSV files and the figures (each with its sidecar).

@@ -118,14 +118,14 @@ fn fig9(inp: &Inputs<'_>, p: &Path) -> Result<()> {
     let out = &f.outputs;
     let panels: Vec<ScatterPanel> = (0..4)
         .map(|k| {
-            let [train, validation, test] = f.full_target_r[k];
+            let [train, validation, test] = f.full_target_one_minus_r[k];
             let group = |label: &str, rows: &[usize]| Series {
                 label: label.to_string(),
                 points: rows.iter().map(|&i| (targets[k][i], out[i][k])).collect(),
             };
             ScatterPanel {
                 title: format!(
-                    "ANN {} ({}): R train {:.8}, val {:.8}, test {:.8}",
+                    "ANN {} ({}): 1 − R train {:.1e}, val {:.1e}, test {:.1e}",
                     k + 1,
                     NET_NAMES[k],
                     train,

@@ -179,8 +179,31 @@ fn grid_size(n: usize, cols: usize) -> (usize, usize) {
     (n.div_ceil(cols).max(1), cols)
 }
 
+/// Where a line panel's legend goes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Legend {
+    /// Inside, upper left.
+    UpperLeft,
+    /// Inside, lower right (curves that rise to the upper right: step responses).
+    LowerRight,
+    /// Upper left, above the data: the y axis is extended so that the legend covers
+    /// no curve (curves that fill the panel's width).
+    AboveData,
+}
+
 /// Panels of line plots on a grid with `cols` columns.
 pub fn line_panels(path: &Path, caption: &str, panels: &[LinePanel], cols: usize) -> Result<()> {
+    line_panels_with(path, caption, panels, cols, Legend::UpperLeft)
+}
+
+/// [`line_panels`] with the legend placed by `legend`.
+pub fn line_panels_with(
+    path: &Path,
+    caption: &str,
+    panels: &[LinePanel],
+    cols: usize,
+    legend: Legend,
+) -> Result<()> {
     let (rows, cols) = grid_size(panels.len(), cols);
     let size = (620 * cols as u32, 460 * rows as u32 + 50);
     render(path, size, |root| {
@@ -201,6 +224,14 @@ pub fn line_panels(path: &Path, caption: &str, panels: &[LinePanel], cols: usize
                     .iter()
                     .flat_map(|s| s.points.iter().map(|p| p.1)),
             );
+            let y1 = if legend == Legend::AboveData {
+                // The legend's rows (about 20 px each, of a plot about 370 px high)
+                // above the data.
+                let f = (20.0 * panel.series.len() as f64 + 24.0) / 370.0;
+                y0 + (y1 - y0) / (1.0 - f).max(0.3)
+            } else {
+                y1
+            };
             let mut chart = ChartBuilder::on(area)
                 .caption(&panel.title, ("sans-serif", 17))
                 .margin(12)
@@ -229,7 +260,10 @@ pub fn line_panels(path: &Path, caption: &str, panels: &[LinePanel], cols: usize
             }
             chart
                 .configure_series_labels()
-                .position(SeriesLabelPosition::UpperLeft)
+                .position(match legend {
+                    Legend::LowerRight => SeriesLabelPosition::LowerRight,
+                    Legend::UpperLeft | Legend::AboveData => SeriesLabelPosition::UpperLeft,
+                })
                 .label_font(("sans-serif", 13))
                 .background_style(WHITE.mix(0.85))
                 .border_style(BLACK)
@@ -413,21 +447,22 @@ pub fn histogram_with_marks(
     }
     let pad = 0.05 * (hi - lo).max(1e-300);
     let (lo, hi) = (lo - pad, hi + pad);
-    let ymax = h.iter().map(|b| b.2).max().unwrap_or(1).max(1) as f64 * 1.12;
+    // A whole-number counts axis: its ticks are whole numbers, each labelled once.
+    let ymax = (h.iter().map(|b| b.2).max().unwrap_or(1).max(1) as f64 * 1.12).ceil() as u32;
     render(path, (900, 600), |root| {
         let mut chart = ChartBuilder::on(root)
             .caption(caption, ("sans-serif", 20))
             .margin(16)
             .x_label_area_size(48)
             .y_label_area_size(60)
-            .build_cartesian_2d(lo..hi, 0.0..ymax)
+            .build_cartesian_2d(lo..hi, 0u32..ymax)
             .map_err(e)?;
         chart
             .configure_mesh()
             .x_desc(x_label)
             .y_desc("number of runs")
             .x_label_formatter(&|v| tick(*v))
-            .y_label_formatter(&|v| format!("{v:.0}"))
+            .y_label_formatter(&|v| format!("{v}"))
             .label_style(("sans-serif", 14))
             .x_labels(7)
             .draw()
@@ -436,7 +471,7 @@ pub fn histogram_with_marks(
         chart
             .draw_series(
                 h.iter()
-                    .map(|&(a, b, c)| Rectangle::new([(a, 0.0), (b, c as f64)], fill)),
+                    .map(|&(a, b, c)| Rectangle::new([(a, 0), (b, c as u32)], fill)),
             )
             .map_err(e)?;
         for (k, (label, x)) in marks.iter().enumerate() {
@@ -444,7 +479,7 @@ pub fn histogram_with_marks(
             let x = *x;
             chart
                 .draw_series(DashedLineSeries::new(
-                    vec![(x, 0.0), (x, ymax)],
+                    vec![(x, 0), (x, ymax)],
                     8,
                     5,
                     c.stroke_width(2),
@@ -548,6 +583,35 @@ pub fn loglog(
             all
         }
     };
+    // The legend in the corner with the fewest points under it (a box of about its
+    // size: 30 % of the width, a row of about 4.5 % of the height per curve), the
+    // upper right first.
+    let legend = {
+        let (lx0, lx1, ly0, ly1) = (x0.ln(), x1.ln(), y0.ln(), y1.ln());
+        let h = (0.045 * curves.len() as f64 + 0.04).min(0.9);
+        let under = |right: bool, upper: bool| {
+            curves
+                .iter()
+                .flat_map(|c| c.points.iter())
+                .filter(|p| p.0 > 0.0 && p.1 > 0.0)
+                .filter(|p| {
+                    let u = (p.0.ln() - lx0) / (lx1 - lx0);
+                    let v = (p.1.ln() - ly0) / (ly1 - ly0);
+                    (if right { u >= 0.7 } else { u <= 0.3 })
+                        && (if upper { v >= 1.0 - h } else { v <= h })
+                })
+                .count()
+        };
+        [
+            (SeriesLabelPosition::UpperRight, under(true, true)),
+            (SeriesLabelPosition::UpperLeft, under(false, true)),
+            (SeriesLabelPosition::LowerRight, under(true, false)),
+            (SeriesLabelPosition::LowerLeft, under(false, false)),
+        ]
+        .into_iter()
+        .min_by_key(|c| c.1)
+        .map_or(SeriesLabelPosition::UpperRight, |c| c.0)
+    };
     render(path, (900, 600), |root| {
         let mut chart = ChartBuilder::on(root)
             .caption(caption, ("sans-serif", 20))
@@ -611,7 +675,7 @@ pub fn loglog(
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK)
             .label_font(("sans-serif", 14))
-            .position(SeriesLabelPosition::UpperRight)
+            .position(legend)
             .draw()
             .map_err(e)?;
         Ok(())

@@ -357,6 +357,9 @@ pub struct Findings {
     /// Per network, R (Pearson) of the full target against [`Findings::outputs`] on
     /// the training, validation and test rows.
     pub full_target_r: Vec<[f64; 3]>,
+    /// The same as 1 − R, computed without the cancellation of 1 minus a number that
+    /// rounds to 1 (Fig. 9's panels, where R prints as 1.00000000).
+    pub full_target_one_minus_r: Vec<[f64; 3]>,
     /// The campaign's cross-axis coupling.
     pub cross: CrossCoupling,
     /// Where the single-axis errors are (`None` without the single-axis mode or a
@@ -509,6 +512,28 @@ pub struct ErrorBin {
     pub stats: crate::Stats,
 }
 
+/// 1 − R (Pearson) of `a` and `b`: half the mean squared difference of their
+/// standardized values (population normalization), which equals 1 − R and keeps its
+/// digits where R rounds to 1. NaN for fewer than two values or a constant one.
+fn one_minus_r(a: &[f64], b: &[f64]) -> f64 {
+    if a.len() < 2 || a.len() != b.len() {
+        return f64::NAN;
+    }
+    let n = a.len() as f64;
+    let z = |v: &[f64]| -> Vec<f64> {
+        let m = v.iter().sum::<f64>() / n;
+        let s = (v.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / n).sqrt();
+        v.iter().map(|x| (x - m) / s).collect()
+    };
+    let (za, zb) = (z(a), z(b));
+    0.5 * za
+        .iter()
+        .zip(&zb)
+        .map(|(x, y)| (x - y) * (x - y))
+        .sum::<f64>()
+        / n
+}
+
 impl Findings {
     /// The findings of a run.
     pub fn of(cfg: &Config, est: &PaperEstimator, o: &OutcomeParts<'_>) -> Findings {
@@ -533,6 +558,16 @@ impl Findings {
                     let a: Vec<f64> = rows.iter().map(|&i| targets[k][i]).collect();
                     let b: Vec<f64> = rows.iter().map(|&i| outputs[i][k]).collect();
                     gyrowheel_gaann::pearson(&a, &b)
+                };
+                [r(&split.train), r(&split.validation), r(&split.test)]
+            })
+            .collect();
+        let full_target_one_minus_r = (0..4)
+            .map(|k| {
+                let r = |rows: &[usize]| {
+                    let a: Vec<f64> = rows.iter().map(|&i| targets[k][i]).collect();
+                    let b: Vec<f64> = rows.iter().map(|&i| outputs[i][k]).collect();
+                    one_minus_r(&a, &b)
                 };
                 [r(&split.train), r(&split.validation), r(&split.test)]
             })
@@ -585,6 +620,7 @@ impl Findings {
         Findings {
             outputs,
             full_target_r,
+            full_target_one_minus_r,
             cross,
             where_errors: where_errors(evaluation, data, &report.settings.accuracy),
             mode_effect,
@@ -738,4 +774,27 @@ fn mode_effect(ev: &Evaluation) -> Option<(f64, f64)> {
         dy = dy.max((y - ey[j.0]).abs());
     }
     Some((dx, dy))
+}
+
+#[cfg(test)]
+mod one_minus_r_tests {
+    use super::one_minus_r;
+
+    #[test]
+    fn one_minus_r_is_one_minus_pearson_and_keeps_its_digits_near_one() {
+        let a: Vec<f64> = (0..50).map(|i| (i as f64 * 0.37).sin()).collect();
+        let b: Vec<f64> = (0..50)
+            .map(|i| (i as f64 * 0.37).sin() + 0.3 * (i as f64 * 1.9).cos())
+            .collect();
+        let r = gyrowheel_gaann::pearson(&a, &b);
+        assert!((one_minus_r(&a, &b) - (1.0 - r)).abs() < 1e-12);
+        // Outputs within 1e-9 of the targets: R prints as 1.00000000, 1 − R does not.
+        let c: Vec<f64> = (0..50)
+            .map(|i| a[i] + 1e-9 * (i as f64 * 2.3).cos())
+            .collect();
+        let d = one_minus_r(&a, &c);
+        assert!(d > 0.0 && d < 1e-15, "{d}");
+        assert!(one_minus_r(&a, &a[..]) == 0.0);
+        assert!(one_minus_r(&a[..1], &a[..1]).is_nan());
+    }
 }
