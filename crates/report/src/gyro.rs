@@ -46,18 +46,6 @@ fn bw(c: &ChannelResult) -> String {
     Bandwidth::worst(c.bandwidth[0], c.bandwidth[1]).text()
 }
 
-/// The largest group delay of a channel over the tested frequencies (Hz, s).
-fn gd_peak(c: &ChannelResult) -> (f64, f64) {
-    c.delay[0]
-        .iter()
-        .zip(&c.delay[1])
-        .map(|(x, y)| (x.frequency, x.group_delay.max(y.group_delay)))
-        .fold(
-            (0.0, f64::NEG_INFINITY),
-            |a, b| if b.1 > a.1 { b } else { a },
-        )
-}
-
 /// The section as markdown; `prefix` is the figures' folder relative to the page.
 pub fn markdown(st: &GyroStudy, prefix: &str) -> String {
     let s = &st.settings;
@@ -194,8 +182,8 @@ pub fn markdown(st: &GyroStudy, prefix: &str) -> String {
                 p.frequency,
                 bw(r),
                 ms(worst(r.group_delay)),
-                ms(gd_peak(r).1),
-                gd_peak(r).0,
+                ms(r.group_delay_peak.1),
+                r.group_delay_peak.0,
                 sci(r.slew[0].rest_rms.max(r.slew[1].rest_rms))
             );
         }
@@ -245,12 +233,7 @@ pub fn markdown(st: &GyroStudy, prefix: &str) -> String {
             m.cross_derivative[0],
             m.cross_derivative[1],
             st.inertia_ratio,
-            100.0
-                * (0..2)
-                    .map(|a| {
-                        ((m.slew[a].lag - m.slew[a].lag_predicted) / m.slew[a].lag_predicted).abs()
-                    })
-                    .fold(0.0, f64::max)
+            100.0 * m.slew_lag_prediction_error
         );
     }
     let _ = writeln!(

@@ -855,6 +855,14 @@ pub struct ChannelResult {
     pub filter_check: Option<(f64, f64)>,
     pub step: [StepFigures; 2],
     pub slew: [SlewFigures; 2],
+    /// The largest group delay over the tested frequencies, the worse axis at each:
+    /// (frequency, Hz; delay, s) (not written: it follows from `delay`).
+    #[serde(skip)]
+    pub group_delay_peak: (f64, f64),
+    /// The largest |lag − predicted| / |predicted| of the slew over the axes (not
+    /// written: it follows from `slew`).
+    #[serde(skip)]
+    pub slew_lag_prediction_error: f64,
 }
 
 /// The study's outcome.
@@ -1476,7 +1484,20 @@ pub fn study(
                 }
                 (db, dp)
             });
+            let slew = [slew_axis(0), slew_axis(1)];
             channels.push(ChannelResult {
+                group_delay_peak: delay[0]
+                    .iter()
+                    .zip(&delay[1])
+                    .map(|(x, y)| (x.frequency, x.group_delay.max(y.group_delay)))
+                    .fold(
+                        (0.0, f64::NEG_INFINITY),
+                        |a, b| if b.1 > a.1 { b } else { a },
+                    ),
+                slew_lag_prediction_error: slew
+                    .iter()
+                    .map(|m| ((m.lag - m.lag_predicted) / m.lag_predicted).abs())
+                    .fold(0.0, f64::max),
                 filter_check,
                 channel: Channel {
                     estimator: ename.clone(),
@@ -1491,7 +1512,7 @@ pub fn study(
                 cross_derivative,
                 filter_delay: filter.delay(h, s.steps_per_period),
                 step: [step_axis(0), step_axis(1)],
-                slew: [slew_axis(0), slew_axis(1)],
+                slew,
                 response,
             });
         }
