@@ -40,7 +40,7 @@ pub fn markdown(l: &LabCoupled, dir: &str) -> String {
             sci(r.interpolation),
             sci(r.noise),
             sci(r.yaw_part),
-            r.estimate / r.true_max
+            r.estimate_ratio
         ));
     }
     m.push_str(&format!("\nFile: `{dir}lab.json`.\n"));

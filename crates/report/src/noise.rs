@@ -191,7 +191,8 @@ pub fn figures(st: &NoiseStudy, out: &mut Artifacts) -> Result<()> {
                         label: "measured, exact inverse".into(),
                         points: pts(|w| w.inverse.rms),
                         dashed: false,
-                        ring: false,
+                        // Eq. (18) with exact coefficients lies on it.
+                        ring: true,
                     },
                     plot::Curve {
                         label: "without the current sensor".into(),

@@ -112,6 +112,15 @@ fn tick(v: f64) -> String {
     }
 }
 
+/// `v`, or 0 when it is within a billionth of the axis' `span` of zero.
+fn snap(v: f64, span: f64) -> f64 {
+    if v.abs() <= 1e-9 * span.abs() {
+        0.0
+    } else {
+        v
+    }
+}
+
 fn tmp_path(path: &Path) -> PathBuf {
     let name = path
         .file_name()
@@ -243,8 +252,9 @@ pub fn line_panels_with(
                 .configure_mesh()
                 .x_desc(panel.x_label.as_str())
                 .y_desc(panel.y_label.as_str())
-                .x_label_formatter(&|v| tick(*v))
-                .y_label_formatter(&|v| tick(*v))
+                // A tick a rounding error off zero reads 0, not 3.5e-18.
+                .x_label_formatter(&|v| tick(snap(*v, x1 - x0)))
+                .y_label_formatter(&|v| tick(snap(*v, y1 - y0)))
                 .label_style(("sans-serif", 13))
                 .draw()
                 .map_err(|e| anyhow!("{e}"))?;

@@ -89,6 +89,9 @@ pub struct LabCoupledRow {
     pub yaw_part: f64,
     /// The 1σ rate error per condition from the inferred noise, largest, rad/s.
     pub rate_sd_max: f64,
+    /// The estimate over the true worst error (not written: it follows from the two).
+    #[serde(skip)]
+    pub estimate_ratio: f64,
 }
 
 /// The section's outcome.
@@ -183,6 +186,7 @@ pub fn study(unit: &Unit, s: &LabCoupledSettings) -> Result<LabCoupled> {
             yaw: diag.yaw,
             kappa: model.kappa,
             true_max: worst,
+            estimate_ratio: acc.estimate / worst,
             estimate: acc.estimate,
             interpolation: acc.interpolation,
             noise: acc.noise,
