@@ -673,7 +673,10 @@ pub fn loglog(
                     .map_err(e)?
                     .label(c.label.as_str())
                     .legend(move |(x, y)| {
-                        PathElement::new(vec![(x, y), (x + 20, y)], col.stroke_width(2))
+                        let mark = col.mix(if ring { 1.0 } else { 0.0 }).stroke_width(2);
+                        EmptyElement::at((x, y))
+                            + PathElement::new(vec![(0, 0), (20, 0)], col.stroke_width(2))
+                            + Circle::new((10, 0), 5, mark)
                     });
                 chart
                     .draw_series(pts.iter().map(|&p| Circle::new(p, 4, col.filled())))
