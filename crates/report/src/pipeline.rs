@@ -118,14 +118,14 @@ fn fig9(inp: &Inputs<'_>, p: &Path) -> Result<()> {
     let out = &f.outputs;
     let panels: Vec<ScatterPanel> = (0..4)
         .map(|k| {
-            let [train, validation, test] = f.full_target_r[k];
+            let [train, validation, test] = f.full_target_one_minus_r[k];
             let group = |label: &str, rows: &[usize]| Series {
                 label: label.to_string(),
                 points: rows.iter().map(|&i| (targets[k][i], out[i][k])).collect(),
             };
             ScatterPanel {
                 title: format!(
-                    "ANN {} ({}): R train {:.8}, val {:.8}, test {:.8}",
+                    "ANN {} ({}): 1 − R train {:.1e}, val {:.1e}, test {:.1e}",
                     k + 1,
                     NET_NAMES[k],
                     train,
@@ -178,22 +178,25 @@ fn baseline_feature_names(k: usize) -> Vec<String> {
 pub fn log_overlay(eval: &EvalReport, path: &Path) -> Result<()> {
     let sw = &eval.sweeps;
     let mut curves = Vec::new();
-    for p in &sw.panels {
-        for (label, e, dashed) in [
-            ("Eq. (14)", &p.eq14, true),
-            ("networks", &p.networks, false),
+    for (k, p) in sw.panels.iter().enumerate() {
+        // Eq. (14)'s error in (a) can lie on (b)'s, and (c)'s on (d)'s (a unit
+        // symmetric in x and y): rings on the first of each pair keep it visible.
+        for (label, e, dashed, ring) in [
+            ("Eq. (14)", &p.eq14_max_over_spins, true, k % 2 == 0),
+            ("networks", &p.networks_max_over_spins, false, false),
         ] {
             let pts = sw
                 .tilt_deg
                 .iter()
-                .enumerate()
-                .map(|(j, &t)| (t, e.iter().map(|v| v[j].abs()).fold(0.0f64, f64::max)))
+                .zip(e)
+                .map(|(&t, &v)| (t, v))
                 .filter(|(t, v)| *t > 0.0 && *v > 0.0)
                 .collect();
             curves.push(crate::plot::Curve {
                 label: format!("{} {label}", &p.title[..3]),
                 points: pts,
                 dashed,
+                ring,
             });
         }
     }
@@ -314,11 +317,7 @@ fn section_head(w: &mut String, c: &Ctx<'_>) -> Result<()> {
         data.n_rows(),
         cfg.campaign.method.name(),
         cfg.campaign.rates.values().len(),
-        cfg.campaign
-            .rates
-            .values()
-            .iter()
-            .fold(0.0f64, |m, r| m.max(r.abs()))
+        inp.outcome.findings.largest_table_rate
     )?;
     let st = &cfg.train;
     let split = model.split_rows.map_or("?".to_string(), |r| {
@@ -355,7 +354,7 @@ fn section_head(w: &mut String, c: &Ctx<'_>) -> Result<()> {
     writeln!(
         w,
         "| total before the report | {:.2} |\n",
-        inp.timings.iter().map(|t| t.seconds).sum::<f64>()
+        inp.outcome.total_seconds
     )?;
     Ok(())
 }

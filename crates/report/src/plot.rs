@@ -112,6 +112,15 @@ fn tick(v: f64) -> String {
     }
 }
 
+/// `v`, or 0 when it is within a billionth of the axis' `span` of zero.
+fn snap(v: f64, span: f64) -> f64 {
+    if v.abs() <= 1e-9 * span.abs() {
+        0.0
+    } else {
+        v
+    }
+}
+
 fn tmp_path(path: &Path) -> PathBuf {
     let name = path
         .file_name()
@@ -179,8 +188,31 @@ fn grid_size(n: usize, cols: usize) -> (usize, usize) {
     (n.div_ceil(cols).max(1), cols)
 }
 
+/// Where a line panel's legend goes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Legend {
+    /// Inside, upper left.
+    UpperLeft,
+    /// Inside, lower right (curves that rise to the upper right: step responses).
+    LowerRight,
+    /// Upper left, above the data: the y axis is extended so that the legend covers
+    /// no curve (curves that fill the panel's width).
+    AboveData,
+}
+
 /// Panels of line plots on a grid with `cols` columns.
 pub fn line_panels(path: &Path, caption: &str, panels: &[LinePanel], cols: usize) -> Result<()> {
+    line_panels_with(path, caption, panels, cols, Legend::UpperLeft)
+}
+
+/// [`line_panels`] with the legend placed by `legend`.
+pub fn line_panels_with(
+    path: &Path,
+    caption: &str,
+    panels: &[LinePanel],
+    cols: usize,
+    legend: Legend,
+) -> Result<()> {
     let (rows, cols) = grid_size(panels.len(), cols);
     let size = (620 * cols as u32, 460 * rows as u32 + 50);
     render(path, size, |root| {
@@ -201,6 +233,14 @@ pub fn line_panels(path: &Path, caption: &str, panels: &[LinePanel], cols: usize
                     .iter()
                     .flat_map(|s| s.points.iter().map(|p| p.1)),
             );
+            let y1 = if legend == Legend::AboveData {
+                // The legend's rows (about 20 px each, of a plot about 370 px high)
+                // above the data.
+                let f = (20.0 * panel.series.len() as f64 + 24.0) / 370.0;
+                y0 + (y1 - y0) / (1.0 - f).max(0.3)
+            } else {
+                y1
+            };
             let mut chart = ChartBuilder::on(area)
                 .caption(&panel.title, ("sans-serif", 17))
                 .margin(12)
@@ -212,8 +252,9 @@ pub fn line_panels(path: &Path, caption: &str, panels: &[LinePanel], cols: usize
                 .configure_mesh()
                 .x_desc(panel.x_label.as_str())
                 .y_desc(panel.y_label.as_str())
-                .x_label_formatter(&|v| tick(*v))
-                .y_label_formatter(&|v| tick(*v))
+                // A tick a rounding error off zero reads 0, not 3.5e-18.
+                .x_label_formatter(&|v| tick(snap(*v, x1 - x0)))
+                .y_label_formatter(&|v| tick(snap(*v, y1 - y0)))
                 .label_style(("sans-serif", 13))
                 .draw()
                 .map_err(|e| anyhow!("{e}"))?;
@@ -229,7 +270,10 @@ pub fn line_panels(path: &Path, caption: &str, panels: &[LinePanel], cols: usize
             }
             chart
                 .configure_series_labels()
-                .position(SeriesLabelPosition::UpperLeft)
+                .position(match legend {
+                    Legend::LowerRight => SeriesLabelPosition::LowerRight,
+                    Legend::UpperLeft | Legend::AboveData => SeriesLabelPosition::UpperLeft,
+                })
                 .label_font(("sans-serif", 13))
                 .background_style(WHITE.mix(0.85))
                 .border_style(BLACK)
@@ -413,21 +457,22 @@ pub fn histogram_with_marks(
     }
     let pad = 0.05 * (hi - lo).max(1e-300);
     let (lo, hi) = (lo - pad, hi + pad);
-    let ymax = h.iter().map(|b| b.2).max().unwrap_or(1).max(1) as f64 * 1.12;
+    // A whole-number counts axis: its ticks are whole numbers, each labelled once.
+    let ymax = (h.iter().map(|b| b.2).max().unwrap_or(1).max(1) as f64 * 1.12).ceil() as u32;
     render(path, (900, 600), |root| {
         let mut chart = ChartBuilder::on(root)
             .caption(caption, ("sans-serif", 20))
             .margin(16)
             .x_label_area_size(48)
             .y_label_area_size(60)
-            .build_cartesian_2d(lo..hi, 0.0..ymax)
+            .build_cartesian_2d(lo..hi, 0u32..ymax)
             .map_err(e)?;
         chart
             .configure_mesh()
             .x_desc(x_label)
             .y_desc("number of runs")
             .x_label_formatter(&|v| tick(*v))
-            .y_label_formatter(&|v| format!("{v:.0}"))
+            .y_label_formatter(&|v| format!("{v}"))
             .label_style(("sans-serif", 14))
             .x_labels(7)
             .draw()
@@ -436,7 +481,7 @@ pub fn histogram_with_marks(
         chart
             .draw_series(
                 h.iter()
-                    .map(|&(a, b, c)| Rectangle::new([(a, 0.0), (b, c as f64)], fill)),
+                    .map(|&(a, b, c)| Rectangle::new([(a, 0), (b, c as u32)], fill)),
             )
             .map_err(e)?;
         for (k, (label, x)) in marks.iter().enumerate() {
@@ -444,7 +489,7 @@ pub fn histogram_with_marks(
             let x = *x;
             chart
                 .draw_series(DashedLineSeries::new(
-                    vec![(x, 0.0), (x, ymax)],
+                    vec![(x, 0), (x, ymax)],
                     8,
                     5,
                     c.stroke_width(2),
@@ -474,6 +519,44 @@ pub struct Curve {
     pub label: String,
     pub points: Vec<(f64, f64)>,
     pub dashed: bool,
+    /// Hollow rings at the points, wider than the line: a curve that a later one may
+    /// lie on stays visible around it.
+    pub ring: bool,
+}
+
+/// The 1-2-5 values of every decade within `lo..hi` (the ticks of a log axis that
+/// spans less than a few decades; plotters alone labels the powers of ten only).
+fn log_ticks(lo: f64, hi: f64) -> Vec<f64> {
+    let mut v = Vec::new();
+    if !(lo > 0.0 && hi > lo && lo.is_finite() && hi.is_finite()) {
+        return v;
+    }
+    let mut e = lo.log10().floor() as i32;
+    while 10f64.powi(e) <= hi {
+        for m in [1.0, 2.0, 5.0] {
+            let t = m * 10f64.powi(e);
+            if t >= lo && t <= hi {
+                v.push(t);
+            }
+        }
+        e += 1;
+    }
+    v
+}
+
+/// A log axis' tick label: the value with its significant digits, no trailing zeros.
+fn log_tick(v: f64) -> String {
+    if (1e-3..1e4).contains(&v.abs()) {
+        let digits = (2 - v.abs().log10().floor() as i32).max(0) as usize;
+        let s = format!("{v:.digits$}");
+        if s.contains('.') {
+            s.trim_end_matches('0').trim_end_matches('.').to_string()
+        } else {
+            s
+        }
+    } else {
+        tick(v)
+    }
 }
 
 /// A log-log line plot.
@@ -498,20 +581,63 @@ pub fn loglog(
     }
     let (x0, x1) = (x0 / 1.3, x1 * 1.3);
     let (y0, y1) = (y0 / 2.0, y1 * 2.0);
+    // Ticks at 1, 2 and 5 of each decade when the axis spans few decades, else at the
+    // powers of ten only.
+    let x_ticks: Vec<f64> = {
+        let all = log_ticks(x0, x1);
+        if all.len() > 12 {
+            all.into_iter()
+                .filter(|t| (t.log10() - t.log10().round()).abs() < 1e-9)
+                .collect()
+        } else {
+            all
+        }
+    };
+    // The legend in the corner with the fewest points under it (a box of about its
+    // size: 30 % of the width, a row of about 4.5 % of the height per curve), the
+    // upper right first.
+    let legend = {
+        let (lx0, lx1, ly0, ly1) = (x0.ln(), x1.ln(), y0.ln(), y1.ln());
+        let h = (0.045 * curves.len() as f64 + 0.04).min(0.9);
+        let under = |right: bool, upper: bool| {
+            curves
+                .iter()
+                .flat_map(|c| c.points.iter())
+                .filter(|p| p.0 > 0.0 && p.1 > 0.0)
+                .filter(|p| {
+                    let u = (p.0.ln() - lx0) / (lx1 - lx0);
+                    let v = (p.1.ln() - ly0) / (ly1 - ly0);
+                    (if right { u >= 0.7 } else { u <= 0.3 })
+                        && (if upper { v >= 1.0 - h } else { v <= h })
+                })
+                .count()
+        };
+        [
+            (SeriesLabelPosition::UpperRight, under(true, true)),
+            (SeriesLabelPosition::UpperLeft, under(false, true)),
+            (SeriesLabelPosition::LowerRight, under(true, false)),
+            (SeriesLabelPosition::LowerLeft, under(false, false)),
+        ]
+        .into_iter()
+        .min_by_key(|c| c.1)
+        .map_or(SeriesLabelPosition::UpperRight, |c| c.0)
+    };
     render(path, (900, 600), |root| {
         let mut chart = ChartBuilder::on(root)
             .caption(caption, ("sans-serif", 20))
             .margin(16)
             .x_label_area_size(48)
             .y_label_area_size(70)
-            .build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())
+            .build_cartesian_2d(
+                (x0..x1).log_scale().with_key_points(x_ticks.clone()),
+                (y0..y1).log_scale(),
+            )
             .map_err(e)?;
         chart
             .configure_mesh()
             .x_desc(x_label)
             .y_desc(y_label)
-            .x_label_formatter(&|v| format!("{v:.0}"))
-            .x_labels(6)
+            .x_label_formatter(&|v| log_tick(*v))
             .y_label_formatter(&|v| tick(*v))
             .label_style(("sans-serif", 14))
             .draw()
@@ -524,13 +650,22 @@ pub fn loglog(
                 .copied()
                 .filter(|p| p.0 > 0.0 && p.1 > 0.0 && p.1.is_finite())
                 .collect();
+            if c.ring {
+                chart
+                    .draw_series(pts.iter().map(|&p| Circle::new(p, 6, col.stroke_width(2))))
+                    .map_err(e)?;
+            }
+            let ring = c.ring;
             if c.dashed {
                 chart
                     .draw_series(DashedLineSeries::new(pts, 8, 5, col.stroke_width(2)))
                     .map_err(e)?
                     .label(c.label.as_str())
                     .legend(move |(x, y)| {
-                        PathElement::new(vec![(x, y), (x + 20, y)], col.stroke_width(2))
+                        let mark = col.mix(if ring { 1.0 } else { 0.0 }).stroke_width(2);
+                        EmptyElement::at((x, y))
+                            + PathElement::new(vec![(0, 0), (20, 0)], col.stroke_width(2))
+                            + Circle::new((10, 0), 5, mark)
                     });
             } else {
                 chart
@@ -538,7 +673,10 @@ pub fn loglog(
                     .map_err(e)?
                     .label(c.label.as_str())
                     .legend(move |(x, y)| {
-                        PathElement::new(vec![(x, y), (x + 20, y)], col.stroke_width(2))
+                        let mark = col.mix(if ring { 1.0 } else { 0.0 }).stroke_width(2);
+                        EmptyElement::at((x, y))
+                            + PathElement::new(vec![(0, 0), (20, 0)], col.stroke_width(2))
+                            + Circle::new((10, 0), 5, mark)
                     });
                 chart
                     .draw_series(pts.iter().map(|&p| Circle::new(p, 4, col.filled())))
@@ -550,7 +688,7 @@ pub fn loglog(
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK)
             .label_font(("sans-serif", 14))
-            .position(SeriesLabelPosition::UpperRight)
+            .position(legend)
             .draw()
             .map_err(e)?;
         Ok(())
