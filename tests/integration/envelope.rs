@@ -340,9 +340,13 @@ fn simulations_refuse_conditions_outside_the_unit_envelope() {
         omega_s: 400.0,
         ..Default::default()
     };
-    let e = gyrowheel_studies::allan_run::closed_loop_series(&a, &unit)
-        .expect_err("refused")
-        .to_string();
+    let e = <gyrowheel_studies::allan_run::AllanRun as gyrowheel_studies::kit::study::Study>::run(
+        &a.check().unwrap(),
+        &gyrowheel_studies::allan_run::Inputs { unit: &unit },
+        &gyrowheel_studies::Silent,
+    )
+    .expect_err("refused")
+    .to_string();
     assert!(e.contains("envelope"), "{e}");
     // coupled-loop: a calibration grid reaching 9° on the 4° unit
     let mut c = gyrowheel_studies::coupled_loop::CoupledLoopSettings::default();

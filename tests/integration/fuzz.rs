@@ -435,6 +435,7 @@ mod readers {
                 read_ron::<gyrowheel_studies::evaluate::EvalSettings>(p, "evaluation settings")
                     .map_err(|e| xtask::message(&e))?
                     .check()
+                    .map(|_| ())
                     .map_err(|e| xtask::short_numbers(&format!("{}: {e}", p.display())))
             }
             "allan.ron" => read_ron::<gyrowheel_studies::allan_run::ClosedLoopRun>(
@@ -443,6 +444,7 @@ mod readers {
             )
             .map_err(|e| xtask::message(&e))?
             .check()
+            .map(|_| ())
             .map_err(|e| xtask::short_numbers(&format!("{}: {e}", p.display()))),
             other => unreachable!("{other}"),
         }

@@ -4,7 +4,8 @@
 //! over 10 s per test, each with its diagnostics, its accuracy estimate and its true
 //! worst error over random conditions of the full disc with both rates at once.
 use gyrowheel_dynamics::Unit;
-use gyrowheel_studies::lab_coupled::{study, LabCoupledSettings};
+use gyrowheel_studies::kit::study::Study;
+use gyrowheel_studies::lab_coupled::{Inputs, LabCoupledSettings, LabCoupledStudy};
 
 #[test]
 fn lab_section_calibrates_the_design_unit_from_a_clean_and_a_noisy_campaign() {
@@ -13,7 +14,9 @@ fn lab_section_calibrates_the_design_unit_from_a_clean_and_a_noisy_campaign() {
         draws: 2,
         ..LabCoupledSettings::default()
     };
-    let out = study(&Unit::design(), &s).unwrap();
+    let unit = Unit::design();
+    let s = LabCoupledStudy::check(s).unwrap();
+    let out = LabCoupledStudy::run(&s, &Inputs { unit: &unit }, &gyrowheel_studies::Silent).unwrap();
     assert_eq!(out.conditions, 903);
     assert_eq!(out.tests_per_condition, 33);
     let (clean, lab) = (&out.rows[0], &out.rows[1]);

@@ -3,8 +3,10 @@
 //! calibrated (a reduced version of `examples/plan_check`, docs/plan.md), and its
 //! settings refused by name.
 use gyrowheel_dynamics::Unit;
+use gyrowheel_studies::kit::study::Study;
 use gyrowheel_studies::plan::{
-    check_candidate, plan, truth, EstimatorKind, NoiseSpec, PlanSettings, Search, TableSpec,
+    check_candidate, truth, EstimatorKind, Inputs, NoiseSpec, PlanSettings, Planner, Search,
+    TableSpec,
 };
 
 fn settings(estimator: EstimatorKind, grid: &str, density: f64) -> PlanSettings {
@@ -52,8 +54,8 @@ fn planned_campaigns_achieve_their_predicted_accuracy_within_2x() {
         (EstimatorKind::Paper, "paper", 4e-5),
         (EstimatorKind::Coupled, "disc:12", 4e-5),
     ] {
-        let s = settings(kind, grid, density);
-        let p = plan(&unit, &s).unwrap();
+        let s = Planner::check(settings(kind, grid, density)).unwrap();
+        let p = Planner::run(&s, &Inputs { unit: &unit }, &gyrowheel_studies::Silent).unwrap();
         let c = p.best().clone();
         let pr = c.predicted;
         assert!(pr.interpolation > 0.0 && pr.noise > 0.0, "{grid}: {pr:?}");

@@ -22,7 +22,8 @@ use anyhow::{anyhow, ensure, Result};
 use gyrowheel_dynamics::Unit;
 use gyrowheel_io::{fmt_f64, write_set, Cell, IoError, Provenance, Table, TableWriter};
 use gyrowheel_studies::allan::{AllanSettings, ClusterTimes, NoiseModel, Reading, Term};
-use gyrowheel_studies::allan_run::{analyse, closed_loop_series, ClosedLoopRun, ColumnTerms};
+use gyrowheel_studies::allan_run::{analyse, AllanRun, ClosedLoopRun, ColumnTerms, Inputs};
+use gyrowheel_studies::kit::study::Study as _;
 use std::path::{Path, PathBuf};
 
 /// Arguments of `cargo xtask allan`.
@@ -247,7 +248,8 @@ pub fn run(args: Args) -> Result<()> {
             run.seed = s;
         }
         run.unit = crate::settings_file::named_file(&args.config, "unit", &run.unit)?;
-        run.check()
+        let run = run
+            .check()
             .map_err(|e| anyhow!("{}: {e}", args.config.display()))?;
         let unit = Unit::load(&run.unit)?;
         staging = Some(crate::settings_file::output_folder(
@@ -259,7 +261,8 @@ pub fn run(args: Args) -> Result<()> {
             ],
         )?);
         let t0 = std::time::Instant::now();
-        let (res, wx, wy) = closed_loop_series(&run, &unit)?;
+        let r = AllanRun::run(&run, &Inputs { unit: &unit }, &gyrowheel_studies::Silent)?;
+        let (res, wx, wy) = (r.result, r.omega_x, r.omega_y);
         eprintln!(
             "allan: closed loop, {} spin periods ({:.1} s simulated) in {:.1} s",
             res.periods,

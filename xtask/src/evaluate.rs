@@ -4,7 +4,8 @@
 use crate::progress::Bars;
 use anyhow::{bail, Context as _, Result};
 use gyrowheel_dynamics::Unit;
-use gyrowheel_studies::evaluate::{evaluate, EvalReport, EvalSettings, Inputs, ModeSel};
+use gyrowheel_studies::evaluate::{EvalReport, EvalSettings, Evaluate, Inputs, ModeSel};
+use gyrowheel_studies::kit::study::{Checked, Study as _};
 use std::path::PathBuf;
 
 /// Arguments of `cargo xtask evaluate`.
@@ -34,17 +35,17 @@ pub struct Args {
 }
 
 /// Reads and checks evaluation settings.
-pub fn load_settings(path: &std::path::Path) -> Result<EvalSettings> {
+pub fn load_settings(path: &std::path::Path) -> Result<Checked<EvalSettings>> {
     let s: EvalSettings = crate::settings_file::read_ron(path, "evaluation settings")?;
     s.check()
-        .with_context(|| format!("{}: bad evaluation settings", path.display()))?;
-    Ok(s)
+        .with_context(|| format!("{}: bad evaluation settings", path.display()))
 }
 
 /// `cargo xtask evaluate`.
 pub fn run(args: Args) -> Result<()> {
+    // Read, the overrides applied, then checked once.
     let mut settings = match &args.config {
-        Some(p) => load_settings(p)?,
+        Some(p) => crate::settings_file::read_ron(p, "evaluation settings")?,
         None => EvalSettings::default(),
     };
     if let Some(n) = args.n {
@@ -56,7 +57,13 @@ pub fn run(args: Args) -> Result<()> {
     if settings.n == 0 {
         bail!("--n 0: at least one condition is needed");
     }
-    settings.check().context("command-line overrides")?;
+    let settings = settings.check().with_context(|| match &args.config {
+        Some(p) => format!(
+            "{}: bad evaluation settings (with the command-line overrides)",
+            p.display()
+        ),
+        None => "command-line overrides".to_string(),
+    })?;
     let loaded = gyrowheel_estimator::load_estimator(&args.model)?;
     let unit = Unit::load(&args.unit)?;
     let mut inputs: crate::settings_file::Inputs = vec![
@@ -70,13 +77,13 @@ pub fn run(args: Args) -> Result<()> {
         args.model.display().to_string(),
         args.unit.display().to_string(),
     );
-    let ev = evaluate(
+    let ev = Evaluate::run(
+        &settings,
         &Inputs {
             model_label: &ml,
             model: &loaded.model,
             unit_label: &ul,
             unit: &unit,
-            settings: &settings,
             seed: args.seed,
             table2: None,
         },
@@ -86,7 +93,7 @@ pub fn run(args: Args) -> Result<()> {
         "gyrowheel xtask evaluate",
         Some(args.seed),
         vec![ml, ul],
-        serde_json::to_value(&settings)?,
+        serde_json::to_value(&*settings)?,
     );
     let mut out = gyrowheel_report::Artifacts::new(staging.path(), prov);
     gyrowheel_report::eval::write(&ev, &mut out)?;

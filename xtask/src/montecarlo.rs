@@ -4,7 +4,8 @@ use crate::progress::Bars;
 use crate::settings_file::{named_file, read_ron, read_train};
 use anyhow::{Context, Result};
 use gyrowheel_dynamics::Unit;
-use gyrowheel_studies::montecarlo::{monte_carlo, Inputs, McSettings};
+use gyrowheel_studies::kit::study::{Checked, Study as _};
+use gyrowheel_studies::montecarlo::{Inputs, McSettings, MonteCarloStudy};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -34,12 +35,16 @@ pub fn inputs(config: &Path, s: &McSettings) -> crate::settings_file::Inputs {
 }
 
 /// Reads and checks the settings; `train` is resolved relative to the file.
-pub fn load(path: &Path) -> Result<McSettings> {
-    let mut s: McSettings = read_ron(path, "Monte Carlo settings")?;
+pub fn load(path: &Path) -> Result<Checked<McSettings>> {
+    let s: McSettings = read_ron(path, "Monte Carlo settings")?;
     // the values in the file first, then the files it names
-    s.check().with_context(|| path.display().to_string())?;
+    let mut s = s
+        .check()
+        .with_context(|| path.display().to_string())?
+        .into_inner();
     s.train = named_file(path, "train", &s.train)?;
-    Ok(s)
+    // the path resolved changes no checked value
+    s.check().with_context(|| path.display().to_string())
 }
 
 pub fn run(args: Args) -> Result<()> {
@@ -48,13 +53,16 @@ pub fn run(args: Args) -> Result<()> {
         .clone()
         .unwrap_or_else(|| crate::settings_file::default_asset("montecarlo.ron"));
     let mut s = load(&config)?;
-    if let Some(n) = args.units {
-        s.n_units = n;
+    if args.units.is_some() || args.seed.is_some() {
+        let mut o = s.into_inner();
+        if let Some(n) = args.units {
+            o.n_units = n;
+        }
+        if let Some(seed) = args.seed {
+            o.seed = seed;
+        }
+        s = o.check().context("command-line overrides")?;
     }
-    if let Some(seed) = args.seed {
-        s.seed = seed;
-    }
-    s.check().context("command-line overrides")?;
     let train = read_train(&s.train)?;
     let staging = crate::settings_file::output_folder(
         &args.out,
@@ -63,7 +71,7 @@ pub fn run(args: Args) -> Result<()> {
     )?;
     let t0 = Instant::now();
     let unit = Unit::design();
-    let m = monte_carlo(
+    let m = MonteCarloStudy::run(
         &s,
         &Inputs {
             unit: &unit,
@@ -77,7 +85,7 @@ pub fn run(args: Args) -> Result<()> {
         "gyrowheel xtask montecarlo",
         Some(m.seed),
         vec![config.display().to_string(), s.train.display().to_string()],
-        serde_json::to_value(&s)?,
+        serde_json::to_value(&*s)?,
     );
     let mut out = gyrowheel_report::Artifacts::new(staging.path(), prov);
     gyrowheel_report::montecarlo::write(&m, &mut out)?;

@@ -5,7 +5,8 @@ use crate::progress::Bars;
 use crate::settings_file::{named_file, read_ron, read_train, resolve};
 use anyhow::{Context, Result};
 use gyrowheel_dynamics::Unit;
-use gyrowheel_studies::noise::{study, Networks, NoiseSettings};
+use gyrowheel_studies::kit::study::{Checked, Estimators, NetworksMade, PaperNetworks, Study};
+use gyrowheel_studies::noise::{Inputs, Noise, NoiseSettings};
 use gyrowheel_studies::Progress as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -37,17 +38,21 @@ pub fn inputs(config: &Path, s: &NoiseSettings) -> crate::settings_file::Inputs 
 }
 
 /// Reads and checks the settings; `unit` and `train` are resolved relative to the file.
-pub fn load(path: &Path) -> Result<NoiseSettings> {
-    let mut s: NoiseSettings = read_ron(path, "noise settings")?;
+pub fn load(path: &Path) -> Result<Checked<NoiseSettings>> {
+    let s: NoiseSettings = read_ron(path, "noise settings")?;
     // the values in the file first, then the files it names
-    s.check().with_context(|| path.display().to_string())?;
+    let mut s = s
+        .check()
+        .with_context(|| path.display().to_string())?
+        .into_inner();
     s.unit = named_file(path, "unit", &s.unit)?;
     s.train = if s.networks {
         named_file(path, "train", &s.train)?
     } else {
         resolve(path, &s.train)
     };
-    Ok(s)
+    // the paths resolved change no checked value
+    s.check().with_context(|| path.display().to_string())
 }
 
 pub fn run(args: Args) -> Result<()> {
@@ -56,13 +61,16 @@ pub fn run(args: Args) -> Result<()> {
         .clone()
         .unwrap_or_else(|| crate::settings_file::default_asset("noise.ron"));
     let mut s = load(&config)?;
-    if let Some(n) = args.n {
-        s.n_conditions = n;
+    if args.n.is_some() || args.seed.is_some() {
+        let mut o = s.into_inner();
+        if let Some(n) = args.n {
+            o.n_conditions = n;
+        }
+        if let Some(seed) = args.seed {
+            o.seed = seed;
+        }
+        s = o.check().context("command-line overrides")?;
     }
-    if let Some(seed) = args.seed {
-        s.seed = seed;
-    }
-    s.check().context("command-line overrides")?;
     let staging =
         crate::settings_file::output_folder(&args.out, "cargo xtask noise", &inputs(&config, &s))?;
     let bars = Bars::new(false);
@@ -100,15 +108,29 @@ pub fn run(args: Args) -> Result<()> {
         nets = Some((est, train.ga.generations));
     }
     let secs = t0.elapsed().as_secs_f64();
-    let networks = nets.as_ref().map(|(e, g)| Networks {
-        estimator: e,
+    let made = nets.as_ref().map(|(e, g)| NetworksMade {
         campaign: "steady method, paper grid (287 conditions), noise-free".into(),
         train_settings: s.train.display().to_string(),
         ga_generations: *g,
-        seed: s.seed,
+        training_seed: s.seed,
+        full_disc: e.envelope_check().is_full_disc(),
         seconds: secs,
     });
-    let st = study(&s, &unit, networks, &bars)?;
+    let paper: Vec<PaperNetworks> = match (&nets, &made) {
+        (Some((e, _)), Some(m)) => vec![PaperNetworks {
+            estimator: e,
+            made: m,
+        }],
+        _ => vec![],
+    };
+    let inputs = Inputs {
+        unit: &unit,
+        estimators: Estimators {
+            paper: &paper,
+            coupled: None,
+        },
+    };
+    let st = Noise::run(&s, &inputs, &bars)?;
     let prov = gyrowheel_report::provenance(
         "gyrowheel xtask noise",
         Some(st.seed),
@@ -117,7 +139,7 @@ pub fn run(args: Args) -> Result<()> {
             s.unit.display().to_string(),
             s.train.display().to_string(),
         ],
-        serde_json::to_value(&s)?,
+        serde_json::to_value(&*s)?,
     );
     let mut out = gyrowheel_report::Artifacts::new(staging.path(), prov);
     gyrowheel_report::noise::write(&st, &mut out)?;

@@ -158,12 +158,14 @@ pub fn load(path: &Path, no_ablation: bool) -> Result<Config> {
     f.campaign
         .check()
         .with_context(|| format!("{}: campaign", path.display()))?;
-    f.eval
+    let eval = f
+        .eval
+        .clone()
         .check()
         .with_context(|| format!("{}: eval", path.display()))?;
     let mut ablation = f.ablation.clone();
     ablation.enabled &= !no_ablation;
-    ablation
+    let ablation = ablation
         .check()
         .with_context(|| path.display().to_string())?;
     let grid = parse_grid(&f.grid, path).with_context(|| format!("{}: grid", path.display()))?;
@@ -188,9 +190,10 @@ pub fn load(path: &Path, no_ablation: bool) -> Result<Config> {
         )?)?),
         None => None,
     };
-    if let Some(l) = &f.lab_coupled {
-        l.check().with_context(|| path.display().to_string())?;
-    }
+    let lab_coupled = match f.lab_coupled {
+        Some(l) => Some(l.check().with_context(|| path.display().to_string())?),
+        None => None,
+    };
     let gyro = match &f.gyro {
         Some(p) => Some(crate::gyro::load(&named_file(path, "gyro", p)?)?),
         None => None,
@@ -204,7 +207,7 @@ pub fn load(path: &Path, no_ablation: bool) -> Result<Config> {
         train,
         train_label: train_path.display().to_string(),
         seed: f.seed,
-        eval: f.eval,
+        eval,
         eval_seed: f.eval_seed,
         ablation,
         coupled,
@@ -212,7 +215,7 @@ pub fn load(path: &Path, no_ablation: bool) -> Result<Config> {
         montecarlo,
         closed_loop_check: f.closed_loop_check,
         gyro,
-        lab_coupled: f.lab_coupled,
+        lab_coupled,
         datasheet: match f.datasheet {
             Some(d) => Some(
                 d.check()

@@ -5,7 +5,8 @@
 use crate::settings_file::{read_ron, resolve};
 use anyhow::Result;
 use gyrowheel_dynamics::Unit;
-use gyrowheel_studies::plan::{markdown, plan, PlanSettings};
+use gyrowheel_studies::kit::study::{Checked, Study as _};
+use gyrowheel_studies::plan::{markdown, Inputs, PlanSettings, Planner};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -21,12 +22,11 @@ pub struct Args {
 }
 
 /// Reads the settings; the unit file is resolved relative to it.
-pub fn load(path: &Path) -> Result<PlanSettings> {
+pub fn load(path: &Path) -> Result<Checked<PlanSettings>> {
     let mut s: PlanSettings = read_ron(path, "planner settings")?;
     s.unit = resolve(path, &s.unit);
     s.check()
-        .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
-    Ok(s)
+        .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))
 }
 
 pub fn run(args: Args) -> Result<()> {
@@ -37,7 +37,8 @@ pub fn run(args: Args) -> Result<()> {
     let settings = load(&config)?;
     let unit = Unit::load(&settings.unit)?;
     let t0 = Instant::now();
-    let p = plan(&unit, &settings).map_err(|e| anyhow::anyhow!("{}: {e}", config.display()))?;
+    let p = Planner::run(&settings, &Inputs { unit: &unit }, &gyrowheel_studies::Silent)
+        .map_err(|e| anyhow::anyhow!("{}: {e}", config.display()))?;
     let md = markdown(&p);
     print!("{md}");
     if let Some(out) = &args.out {
@@ -48,7 +49,7 @@ pub fn run(args: Args) -> Result<()> {
                 config.display().to_string(),
                 settings.unit.display().to_string(),
             ],
-            serde_json::to_value(&settings)?,
+            serde_json::to_value(&*settings)?,
         );
         let mut a = gyrowheel_report::Artifacts::new(out, prov);
         a.json("plan.json", &p)?;

@@ -13,7 +13,8 @@
 //! candidate. `density=D` replaces the noise by a density D (A/√Hz), `dwells=..` the
 //! candidate dwells (s).
 use gyrowheel_dynamics::Unit;
-use gyrowheel_studies::plan::{check_candidate, markdown, plan, truth, PlanSettings};
+use gyrowheel_studies::kit::study::Study as _;
+use gyrowheel_studies::plan::{check_candidate, markdown, truth, Inputs, PlanSettings, Planner};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -51,7 +52,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .join("train.ron");
     let train = gyrowheel_gaann::TrainSettings::from_ron(&std::fs::read_to_string(&train_path)?)?;
     let t0 = std::time::Instant::now();
-    let p = plan(&unit, &s)?;
+    let s = s.check()?;
+    let p = Planner::run(&s, &Inputs { unit: &unit }, &gyrowheel_studies::Silent)?;
     eprintln!("planned in {:.1} s", t0.elapsed().as_secs_f64());
     print!("{}", markdown(&p));
     let picks: Vec<usize> = match mode {

@@ -2,7 +2,14 @@
 //! `cargo run --release -p gyrowheel-studies --example table2_readings`.
 fn main() {
     let unit = gyrowheel_dynamics::Unit::design();
-    let t = gyrowheel_studies::table2::table2(&unit, &Default::default(), 0.05).unwrap();
+    use gyrowheel_studies::kit::study::Study as _;
+    use gyrowheel_studies::table2::{Inputs, Table2Settings, Table2Study};
+    let s = Table2Settings::default().check().unwrap();
+    let inputs = Inputs {
+        unit: &unit,
+        rate_b: 0.05,
+    };
+    let t = Table2Study::run(&s, &inputs, &gyrowheel_studies::Silent).unwrap();
     println!(
         "| parameter | tilt | A (T_c/h_s known) | B (T_c known) | C (spring over design h_s) |"
     );

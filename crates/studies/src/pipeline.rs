@@ -4,14 +4,15 @@
 //! sensor-noise study and the Monte Carlo over units. The campaign and the networks
 //! of the pipeline's unit are computed once and handed to every study, and every study
 //! follows the pipeline's unit, campaign settings and training settings.
-use crate::ablation::{ablation, Ablation, AblationModel, AblationSettings};
+use crate::ablation::{Ablation, AblationModel, AblationSettings, AblationStudy};
 use crate::coupled::{Study as CoupledStudy, StudySettings as CoupledSettings, StudyUnit};
 use crate::error::{Context as _, Result};
-use crate::evaluate::{evaluate, EvalSettings, Evaluation};
+use crate::evaluate::{EvalSettings, Evaluate, Evaluation};
 use crate::kit::mode::RateMode;
 use crate::kit::progress::Progress;
-use crate::montecarlo::{McSettings, MonteCarlo};
-use crate::noise::{NoiseSettings, NoiseStudy};
+use crate::montecarlo::{McSettings, MonteCarlo, MonteCarloStudy};
+use crate::kit::study::{Checked, Estimators, NetworksMade, PaperNetworks, Study};
+use crate::noise::{Noise, NoiseSettings, NoiseStudy};
 use gyrowheel_dynamics::Unit;
 use gyrowheel_estimator::PaperEstimator;
 use gyrowheel_gaann::{train_paper_model_full, CampaignData, CheckedSettings, PaperTraining};
@@ -38,14 +39,14 @@ pub struct Config {
     pub train_label: String,
     /// Master seed of the training.
     pub seed: u64,
-    pub eval: EvalSettings,
+    pub eval: Checked<EvalSettings>,
     /// Seed of the evaluation's random conditions.
     pub eval_seed: u64,
-    pub ablation: AblationSettings,
+    pub ablation: Checked<AblationSettings>,
     /// The coupled study with its further units (the pipeline's unit comes first).
     pub coupled: Option<(CoupledSettings, Vec<Unit>)>,
-    pub noise: Option<NoiseSettings>,
-    pub montecarlo: Option<McSettings>,
+    pub noise: Option<Checked<NoiseSettings>>,
+    pub montecarlo: Option<Checked<McSettings>>,
     /// Beyond the paper: the closed-loop campaign (spin and rebalance loops simulated)
     /// beside the steady one on every `n`-th condition of the grid (`None` skips it).
     pub closed_loop_check: Option<usize>,
@@ -53,7 +54,7 @@ pub struct Config {
     pub gyro: Option<crate::dynamic::GyroSettings>,
     /// The pipeline's unit's coupled calibration from a lab-like campaign beside the
     /// clean one (run after the others; `None` skips it).
-    pub lab_coupled: Option<crate::lab_coupled::LabCoupledSettings>,
+    pub lab_coupled: Option<Checked<crate::lab_coupled::LabCoupledSettings>>,
     /// The datasheet of the pipeline's unit and networks (run last; `None` skips it).
     pub datasheet: Option<crate::study::datasheet::Checked>,
 }
@@ -101,8 +102,6 @@ pub fn run(cfg: &Config, progress: &dyn Progress) -> Result<Outcome> {
         });
     };
     let train = &cfg.train;
-    cfg.eval.check().context("eval")?;
-    cfg.ablation.check()?;
 
     // 1. Campaign.
     let t0 = Instant::now();
@@ -146,13 +145,13 @@ pub fn run(cfg: &Config, progress: &dyn Progress) -> Result<Outcome> {
 
     // 3. Evaluation.
     let t0 = Instant::now();
-    let evaluation = evaluate(
+    let evaluation = Evaluate::run(
+        &cfg.eval,
         &crate::evaluate::Inputs {
             model_label: "model.ron",
             model: &training.model,
             unit_label: &cfg.unit_label,
             unit: &cfg.unit,
-            settings: &cfg.eval,
             seed: cfg.eval_seed,
             table2: None,
         },
@@ -163,7 +162,7 @@ pub fn run(cfg: &Config, progress: &dyn Progress) -> Result<Outcome> {
     // 4. Ablation.
     let ablation = if cfg.ablation.enabled {
         let t0 = Instant::now();
-        let a = ablation(
+        let a = AblationStudy::run(
             &cfg.ablation,
             &crate::ablation::Inputs {
                 data: &data,
@@ -215,8 +214,7 @@ pub fn run(cfg: &Config, progress: &dyn Progress) -> Result<Outcome> {
     let noise = match &cfg.noise {
         Some(ns) => {
             let t0 = Instant::now();
-            let nets = crate::noise::Networks {
-                estimator: &est,
+            let made = NetworksMade {
                 campaign: format!(
                     "{} method, {} grid ({} conditions), noise-free",
                     cfg.campaign.method.name(),
@@ -225,10 +223,22 @@ pub fn run(cfg: &Config, progress: &dyn Progress) -> Result<Outcome> {
                 ),
                 train_settings: cfg.train_label.clone(),
                 ga_generations: cfg.train.ga.generations,
-                seed: cfg.seed,
+                training_seed: cfg.seed,
+                full_disc: est.envelope_check().is_full_disc(),
                 seconds: train_seconds,
             };
-            let st = crate::noise::study(ns, &cfg.unit, Some(nets), progress)?;
+            let paper = [PaperNetworks {
+                estimator: &est,
+                made: &made,
+            }];
+            let inputs = crate::noise::Inputs {
+                unit: &cfg.unit,
+                estimators: Estimators {
+                    paper: &paper,
+                    coupled: None,
+                },
+            };
+            let st = Noise::run(ns, &inputs, progress)?;
             stage("noise", t0);
             Some(st)
         }
@@ -239,7 +249,7 @@ pub fn run(cfg: &Config, progress: &dyn Progress) -> Result<Outcome> {
     let montecarlo = match &cfg.montecarlo {
         Some(ms) => {
             let t0 = Instant::now();
-            let m = crate::montecarlo::monte_carlo(
+            let m = MonteCarloStudy::run(
                 ms,
                 &crate::montecarlo::Inputs {
                     unit: &cfg.unit,
@@ -288,7 +298,11 @@ pub fn run(cfg: &Config, progress: &dyn Progress) -> Result<Outcome> {
     let lab_coupled = match &cfg.lab_coupled {
         Some(ls) => {
             let t0 = Instant::now();
-            let l = crate::lab_coupled::study(&cfg.unit, ls)?;
+            let l = crate::lab_coupled::LabCoupledStudy::run(
+                ls,
+                &crate::lab_coupled::Inputs { unit: &cfg.unit },
+                progress,
+            )?;
             stage("lab-coupled", t0);
             Some(l)
         }

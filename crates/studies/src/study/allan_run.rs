@@ -3,6 +3,8 @@
 //! sensor preset whose angle random walk is set against the current-noise floor's
 //! prediction N = k·σ_eff·√h (docs/allan.md).
 use crate::error::{ensure_setting, ensure_solve, Result, StudyError};
+use crate::kit::progress::Progress;
+use crate::kit::study::{Checked, Study};
 use gyrowheel_dynamics::Unit;
 use gyrowheel_ratetable::sim::{
     run_rng, ClosedLoopSettings, Segment, SensorModel, Sensors, Simulation,
@@ -54,8 +56,14 @@ impl Default for ClosedLoopRun {
 }
 
 impl ClosedLoopRun {
-    /// Checks the values (errors name the parameter).
-    pub fn check(&self) -> Result<()> {
+    /// Checks the values once (errors name the parameter): the settings
+    /// [`AllanRun::run`] takes.
+    pub fn check(self) -> Result<Checked<ClosedLoopRun>> {
+        self.validate()?;
+        Ok(Checked::new(self))
+    }
+
+    fn validate(&self) -> Result<()> {
         let p = "closed-loop run";
         ensure_setting!(
             self.tilt.is_finite() && (0.0..=0.1).contains(&self.tilt),
@@ -119,13 +127,68 @@ pub struct ClosedLoopResult {
     pub mean_y: f64,
 }
 
-/// Runs the static closed loop: settle, then one averaging window per spin period;
-/// the per-period estimates (rad/s) about x_c and y_c.
-pub fn closed_loop_series(
+/// What the closed-loop run reads beyond its settings.
+#[derive(Clone, Copy)]
+pub struct Inputs<'a> {
+    /// The unit simulated; the estimate is Eq. (18) with its exact coefficients at the
+    /// condition (no estimator is read).
+    pub unit: &'a Unit,
+}
+
+/// The closed-loop run's record: the result and the per-period estimates, rad/s.
+#[derive(Debug, Clone)]
+pub struct ClosedLoopSeries {
+    pub result: ClosedLoopResult,
+    /// One estimate per spin period about x_c, then y_c.
+    pub omega_x: Vec<f64>,
+    pub omega_y: Vec<f64>,
+}
+
+/// The static closed-loop run whose Allan deviation is analysed ([`analyse`]):
+/// [`ClosedLoopRun`] → [`Checked`] → [`AllanRun::run`] → [`ClosedLoopSeries`]. Settle,
+/// then one averaging window per spin period.
+///
+/// ```
+/// use gyrowheel_dynamics::Unit;
+/// use gyrowheel_studies::allan_run::{AllanRun, ClosedLoopRun, Inputs};
+/// use gyrowheel_studies::kit::study::Study;
+///
+/// // A tenth of a second at the default condition, coarse steps.
+/// let s = ClosedLoopRun { steps_per_period: 64, settle_periods: 4, seconds: 0.2, ..ClosedLoopRun::default() };
+/// let unit = Unit::design();
+/// let r = AllanRun::run(&AllanRun::check(s).unwrap(), &Inputs { unit: &unit }, &gyrowheel_studies::Silent).unwrap();
+/// assert_eq!(r.omega_x.len(), r.result.periods);
+/// ```
+pub struct AllanRun;
+
+impl Study for AllanRun {
+    type Settings = ClosedLoopRun;
+    type Inputs<'a> = Inputs<'a>;
+    type Outcome = ClosedLoopSeries;
+
+    fn check(settings: ClosedLoopRun) -> Result<Checked<ClosedLoopRun>> {
+        settings.check()
+    }
+
+    /// Runs the closed loop (no progress is reported: one simulation).
+    fn run(
+        s: &Checked<ClosedLoopRun>,
+        inputs: &Inputs<'_>,
+        _progress: &dyn Progress,
+    ) -> Result<ClosedLoopSeries> {
+        let (result, omega_x, omega_y) = closed_loop_series(s, inputs.unit)?;
+        Ok(ClosedLoopSeries {
+            result,
+            omega_x,
+            omega_y,
+        })
+    }
+}
+
+fn closed_loop_series(
     run: &ClosedLoopRun,
     unit: &Unit,
 ) -> Result<(ClosedLoopResult, Vec<f64>, Vec<f64>)> {
-    run.check()?;
     let p = GridPoint {
         phi_x: run.tilt * run.lambda.cos(),
         phi_y: run.tilt * run.lambda.sin(),

@@ -11,6 +11,8 @@
 //! stream), the estimate's bootstrap on `seed`, the evaluation conditions on
 //! `seed + 1` (the planner's truth).
 use crate::error::Result;
+use crate::kit::progress::Progress;
+use crate::kit::study::{Checked, Study};
 use crate::kit::truth::{truth, EstimatorKind, Truth};
 use gyrowheel_dynamics::Unit;
 use gyrowheel_estimator::RateEstimator;
@@ -48,8 +50,14 @@ impl Default for LabCoupledSettings {
 }
 
 impl LabCoupledSettings {
-    /// The values checked (the field named).
-    pub fn check(&self) -> Result<()> {
+    /// The values checked once (the field named): the settings [`LabCoupledStudy::run`]
+    /// takes.
+    pub fn check(self) -> Result<Checked<LabCoupledSettings>> {
+        self.validate()?;
+        Ok(Checked::new(self))
+    }
+
+    fn validate(&self) -> Result<()> {
         crate::error::ensure_setting!(
             self.dwell.is_finite() && self.dwell > 0.0,
             "dwell",
@@ -122,9 +130,54 @@ pub fn true_error<E: RateEstimator + ?Sized>(est: &E, t: &Truth) -> (f64, f64) {
     (worst, (ss / (2 * t.runs.len()).max(1) as f64).sqrt())
 }
 
-/// Runs the section on `unit`.
-pub fn study(unit: &Unit, s: &LabCoupledSettings) -> Result<LabCoupled> {
-    s.check()?;
+/// What the section reads beyond its settings.
+#[derive(Clone, Copy)]
+pub struct Inputs<'a> {
+    /// The unit calibrated (it calibrates its own coupled estimator: no estimator is
+    /// read).
+    pub unit: &'a Unit,
+}
+
+/// The coupled calibration from a lab-like campaign beside the clean one:
+/// [`LabCoupledSettings`] → [`Checked`] → [`LabCoupledStudy::run`] → [`LabCoupled`].
+///
+/// ```
+/// use gyrowheel_dynamics::Unit;
+/// use gyrowheel_studies::kit::study::Study;
+/// use gyrowheel_studies::lab_coupled::{Inputs, LabCoupledSettings, LabCoupledStudy};
+///
+/// let s = LabCoupledSettings { n_eval: 10, draws: 1, ..LabCoupledSettings::default() };
+/// let unit = Unit::design();
+/// let out = LabCoupledStudy::run(
+///     &LabCoupledStudy::check(s).unwrap(),
+///     &Inputs { unit: &unit },
+///     &gyrowheel_studies::Silent,
+/// )
+/// .unwrap();
+/// assert_eq!(out.rows.len(), 2); // clean, lab
+/// ```
+pub struct LabCoupledStudy;
+
+impl Study for LabCoupledStudy {
+    type Settings = LabCoupledSettings;
+    type Inputs<'a> = Inputs<'a>;
+    type Outcome = LabCoupled;
+
+    fn check(settings: LabCoupledSettings) -> Result<Checked<LabCoupledSettings>> {
+        settings.check()
+    }
+
+    /// Runs the section (no progress is reported: no training, a few campaigns).
+    fn run(
+        s: &Checked<LabCoupledSettings>,
+        inputs: &Inputs<'_>,
+        _progress: &dyn Progress,
+    ) -> Result<LabCoupled> {
+        study(inputs.unit, s)
+    }
+}
+
+fn study(unit: &Unit, s: &LabCoupledSettings) -> Result<LabCoupled> {
     let t = truth(unit, EstimatorKind::Coupled, s.n_eval, 0.05, s.seed + 1)?;
     let surfaces = SurfaceSettings::default();
     let mut rows = Vec::new();

@@ -15,6 +15,7 @@
 //! RAYON_NUM_THREADS is.
 use crate::error::{ensure_setting, Context as _, Result};
 use crate::kit::progress::Progress;
+use crate::kit::study::{Checked, Study};
 use crate::kit::sampling::{single_axis_errors, Sample, Sampling};
 use crate::kit::seeds::Stream;
 use crate::kit::stats::Stats;
@@ -76,8 +77,14 @@ impl Default for McSettings {
 }
 
 impl McSettings {
-    /// Checks the values (errors name the parameter).
-    pub fn check(&self) -> Result<()> {
+    /// Checks the values once (errors name the parameter): the settings
+    /// [`MonteCarloStudy::run`] takes.
+    pub fn check(self) -> Result<Checked<McSettings>> {
+        self.validate()?;
+        Ok(Checked::new(self))
+    }
+
+    fn validate(&self) -> Result<()> {
         ensure_setting!(self.n_units >= 1, "n_units", "`n_units` must be at least 1");
         ensure_setting!(
             self.n_units <= crate::MAX_UNITS,
@@ -313,13 +320,50 @@ struct UnitInputs<'a> {
     pass: (f64, f64),
 }
 
-/// Runs the Monte Carlo; `progress` counts the units.
-pub fn monte_carlo(
-    s: &McSettings,
-    inp: &Inputs<'_>,
-    progress: &dyn Progress,
-) -> Result<MonteCarlo> {
-    s.check()?;
+/// The Monte Carlo over units: [`McSettings`] → [`Checked`] → [`MonteCarloStudy::run`]
+/// → [`MonteCarlo`]. Every unit is calibrated by its own campaign and networks (no
+/// estimator is read).
+///
+/// ```
+/// use gyrowheel_dynamics::Unit;
+/// use gyrowheel_studies::kit::study::Study;
+/// use gyrowheel_studies::montecarlo::{Inputs, McSettings, MonteCarloStudy};
+///
+/// // One unit on a two-direction sector, a training of one GA generation and a few
+/// // epochs: seconds.
+/// let mut train = gyrowheel_gaann::TrainSettings::default();
+/// train.ga.population = 4;
+/// train.trainbr.epochs = 5;
+/// train.restarts = 1;
+/// let s = McSettings { n_units: 1, ga_generations: Some(1), n_eval: 5, figures: false, accuracy: false, ..McSettings::default() };
+/// let unit = Unit::design();
+/// let inputs = Inputs {
+///     unit: &unit,
+///     grid: gyrowheel_ratetable::grid::sector(1),
+///     campaign: &Default::default(),
+///     train: &train,
+/// };
+/// let m = MonteCarloStudy::run(&MonteCarloStudy::check(s).unwrap(), &inputs, &gyrowheel_studies::Silent).unwrap();
+/// assert_eq!(m.units.len(), 1);
+/// ```
+pub struct MonteCarloStudy;
+
+impl Study for MonteCarloStudy {
+    type Settings = McSettings;
+    type Inputs<'a> = Inputs<'a>;
+    type Outcome = MonteCarlo;
+
+    fn check(settings: McSettings) -> Result<Checked<McSettings>> {
+        settings.check()
+    }
+
+    /// Runs the Monte Carlo; `progress` counts the units.
+    fn run(s: &Checked<McSettings>, inputs: &Inputs<'_>, progress: &dyn Progress) -> Result<MonteCarlo> {
+        monte_carlo(s, inputs, progress)
+    }
+}
+
+fn monte_carlo(s: &McSettings, inp: &Inputs<'_>, progress: &dyn Progress) -> Result<MonteCarlo> {
     let mut train = inp.train.clone();
     if let Some(g) = s.ga_generations {
         train.ga.generations = g;
@@ -358,7 +402,7 @@ pub fn monte_carlo(
         tool: "gyrowheel montecarlo".into(),
         version: env!("CARGO_PKG_VERSION").into(),
         seed: s.seed,
-        settings: s.clone(),
+        settings: (*s).clone(),
         ga_generations: train.ga.generations,
         n_conditions: conds.len(),
         eq14_p95: Range3::of(units.iter().map(|u| u.eq14.p95_abs)),

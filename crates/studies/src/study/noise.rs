@@ -22,6 +22,7 @@
 //! bit-identical for a seed whatever RAYON_NUM_THREADS is.
 use crate::error::{ensure_setting, Result};
 use crate::kit::progress::Progress;
+use crate::kit::study::{Checked, Estimators, Study};
 use crate::kit::sampling::{single_axis_errors, Sample, Sampling};
 use crate::kit::seeds::Stream;
 pub use crate::kit::stats::{quantile, rms, Stats};
@@ -115,8 +116,14 @@ impl Default for NoiseSettings {
 }
 
 impl NoiseSettings {
-    /// Checks the values (errors name the parameter).
-    pub fn check(&self) -> Result<()> {
+    /// Checks the values once (errors name the parameter): the settings [`Noise::run`]
+    /// takes.
+    pub fn check(self) -> Result<Checked<NoiseSettings>> {
+        self.validate()?;
+        Ok(Checked::new(self))
+    }
+
+    fn validate(&self) -> Result<()> {
         let m = &self.sensors;
         for (n, v) in [
             ("tilt_noise", m.tilt_noise),
@@ -329,13 +336,13 @@ pub struct RunErrors {
     pub out_of_envelope: bool,
 }
 
-struct Estimators<'a> {
+struct RunEstimators<'a> {
     unit: &'a Unit,
     rates: Vec<f64>,
     nets: Option<&'a PaperEstimator>,
 }
 
-impl Estimators<'_> {
+impl RunEstimators<'_> {
     fn errors(
         &self,
         c: &Sample,
@@ -527,27 +534,67 @@ fn variant_seed(seed: u64, v: usize) -> u64 {
     Stream::NoiseVariant.seed_at(seed, v as u64)
 }
 
-/// The paper's networks the study evaluates, with how they were made.
-pub struct Networks<'a> {
-    pub estimator: &'a PaperEstimator,
-    /// The campaign they were trained on, in words.
-    pub campaign: String,
-    /// The training settings file, as given.
-    pub train_settings: String,
-    pub ga_generations: usize,
-    pub seed: u64,
-    /// Training wall time, s.
-    pub seconds: f64,
+/// What the noise study reads beyond its settings.
+#[derive(Clone, Copy)]
+pub struct Inputs<'a> {
+    /// The unit simulated (its true values) and inverted exactly.
+    pub unit: &'a Unit,
+    /// The estimators: the first set of the paper's networks, if any, is evaluated
+    /// beside the exact estimators when `networks` is set (its provenance is
+    /// recorded in `networks`); the coupled estimator is not read.
+    pub estimators: Estimators<'a>,
 }
 
-/// Runs the study. `progress(done, total, stage)` is called as simulations finish.
-pub fn study(
-    s: &NoiseSettings,
-    unit: &Unit,
-    networks: Option<Networks<'_>>,
-    progress: &dyn Progress,
-) -> Result<NoiseStudy> {
-    s.check()?;
+/// The sensor-noise study: [`NoiseSettings`] → [`Checked`] → [`Noise::run`] →
+/// [`NoiseStudy`].
+///
+/// ```
+/// use gyrowheel_dynamics::Unit;
+/// use gyrowheel_studies::kit::study::{Estimators, Study};
+/// use gyrowheel_studies::noise::{Inputs, Noise, NoiseSettings};
+///
+/// // Two conditions, short runs, no sweep: the exact estimators against the floor.
+/// let s = NoiseSettings {
+///     steps_per_period: 64,
+///     settle_periods: 4,
+///     average_periods: 2,
+///     n_conditions: 2,
+///     shares: false,
+///     windows: vec![],
+///     networks: false,
+///     floor_check_trials: 10,
+///     ..NoiseSettings::default()
+/// };
+/// let unit = Unit::design();
+/// let inputs = Inputs { unit: &unit, estimators: Estimators::none() };
+/// let st = Noise::run(&Noise::check(s).unwrap(), &inputs, &gyrowheel_studies::Silent).unwrap();
+/// assert_eq!(st.n_runs, 4);
+/// assert!(st.floor_rms > 0.0);
+/// ```
+pub struct Noise;
+
+impl Study for Noise {
+    type Settings = NoiseSettings;
+    type Inputs<'a> = Inputs<'a>;
+    type Outcome = NoiseStudy;
+
+    fn check(settings: NoiseSettings) -> Result<Checked<NoiseSettings>> {
+        settings.check()
+    }
+
+    /// Runs the study; `progress` counts the simulations.
+    fn run(
+        s: &Checked<NoiseSettings>,
+        inputs: &Inputs<'_>,
+        progress: &dyn Progress,
+    ) -> Result<NoiseStudy> {
+        study(s, inputs, progress)
+    }
+}
+
+fn study(s: &NoiseSettings, inputs: &Inputs<'_>, progress: &dyn Progress) -> Result<NoiseStudy> {
+    let unit = inputs.unit;
+    let networks = inputs.estimators.first_paper();
     let rates = TableRates::default().values();
     let nets = networks
         .as_ref()
@@ -557,7 +604,7 @@ pub fn study(
     let conds = domain.draw(s.n_conditions, s.seed);
     let n_samples = s.average_periods * s.steps_per_period;
     let fl = CurrentFloor::new(&s.sensors, n_samples);
-    let ests = Estimators {
+    let ests = RunEstimators {
         unit,
         rates: rates.clone(),
         nets,
@@ -657,7 +704,7 @@ pub fn study(
         })
         .collect();
     // The networks' own (noise-free, steady) error at the same conditions.
-    let networks = match (networks.as_ref(), nets) {
+    let networks = match (networks.map(|n| n.made), nets) {
         (Some(n), Some(est)) => {
             let (e, _, _) = single_axis_errors(
                 unit,
@@ -669,7 +716,7 @@ pub fn study(
                 campaign: n.campaign.clone(),
                 train_settings: n.train_settings.clone(),
                 ga_generations: n.ga_generations,
-                seed: n.seed,
+                seed: n.training_seed,
                 seconds: n.seconds,
                 noise_free: Stats::plain(&e),
             })
@@ -699,7 +746,7 @@ pub fn study(
                 let rate = if axis == Axis::X { c.w_x } else { c.w_y };
                 let rng = run_rng(variant_seed(s.seed, 100), ci, axis);
                 let rs = simulate_reported(unit, &p, axis, rate, &cl, &s.windows, rng)?;
-                let no_nets = Estimators {
+                let no_nets = RunEstimators {
                     unit,
                     rates: rates.clone(),
                     nets: None,
@@ -757,7 +804,7 @@ pub fn study(
         version: env!("CARGO_PKG_VERSION").into(),
         seed: s.seed,
         unit: unit.name.clone(),
-        settings: s.clone(),
+        settings: (*s).clone(),
         window_seconds: (
             s.average_periods as f64 * tau / wmax,
             s.average_periods as f64 * tau / wmin,

@@ -51,7 +51,9 @@
 //! draws from ChaCha12 streams [`Stream::PlanNoiseDraws`](crate::kit::seeds::Stream) (noise draw d).
 //! Campaigns run in parallel, collected in order: a seed fixes every number.
 use crate::error::{ensure_setting, Context as _, Result, StudyError};
+use crate::kit::progress::Progress;
 use crate::kit::seeds::Stream;
+use crate::kit::study::{Checked, Study};
 pub use crate::kit::truth::{truth, EstimatorKind, Truth};
 use gyrowheel_dynamics::Unit;
 use gyrowheel_estimator::coupled::CoupledEstimator;
@@ -372,8 +374,14 @@ fn finite_nonneg(name: &str, v: f64) -> Result<()> {
 }
 
 impl PlanSettings {
-    /// Checks every value, naming the parameter.
-    pub fn check(&self) -> Result<()> {
+    /// Checks every value once, naming the parameter: the settings [`Planner::run`]
+    /// takes.
+    pub fn check(self) -> Result<Checked<PlanSettings>> {
+        self.validate()?;
+        Ok(Checked::new(self))
+    }
+
+    fn validate(&self) -> Result<()> {
         match self.noise {
             NoiseSpec::Density(d) => {
                 finite_nonneg("noise: Density", d)?;
@@ -782,11 +790,60 @@ pub fn candidate(unit: &Unit, s: &PlanSettings, a: &GridAssessment, dwell: f64) 
     }
 }
 
-/// Plans the campaign: every candidate grid assessed, every dwell tried; the
-/// recommendation is the cheapest in table time that meets the target, else the
-/// most accurate.
-pub fn plan(unit: &Unit, s: &PlanSettings) -> Result<Plan> {
-    s.check()?;
+/// What the planner reads beyond its settings.
+#[derive(Clone, Copy)]
+pub struct Inputs<'a> {
+    /// The unit (its design values, or a measured unit); the planner calibrates its
+    /// own estimators (no estimator is read).
+    pub unit: &'a Unit,
+}
+
+/// The campaign planner: [`PlanSettings`] → [`Checked`] → [`Planner::run`] → [`Plan`].
+/// Every candidate grid assessed, every dwell tried; the recommendation is the
+/// cheapest in table time that meets the target, else the most accurate.
+///
+/// ```
+/// use gyrowheel_dynamics::Unit;
+/// use gyrowheel_studies::kit::study::Study;
+/// use gyrowheel_studies::plan::{EstimatorKind, Inputs, NoiseSpec, PlanSettings, Planner, Search};
+///
+/// // The coupled estimator on a coarse disc grid, two dwells, few conditions.
+/// let s = PlanSettings {
+///     unit: "design".into(),
+///     noise: NoiseSpec::Density(4e-5),
+///     table: Default::default(),
+///     target: 2e-6,
+///     estimator: EstimatorKind::Coupled,
+///     search: Search {
+///         grids: vec!["disc:8".into()],
+///         dwells: vec![10.0, 60.0],
+///         conditions: 10,
+///         draws: 1,
+///         ..Search::default()
+///     },
+/// };
+/// let unit = Unit::design();
+/// let p = Planner::run(&Planner::check(s).unwrap(), &Inputs { unit: &unit }, &gyrowheel_studies::Silent).unwrap();
+/// assert_eq!(p.candidates.len(), 2);
+/// ```
+pub struct Planner;
+
+impl Study for Planner {
+    type Settings = PlanSettings;
+    type Inputs<'a> = Inputs<'a>;
+    type Outcome = Plan;
+
+    fn check(settings: PlanSettings) -> Result<Checked<PlanSettings>> {
+        settings.check()
+    }
+
+    /// Plans the campaign (no progress is reported).
+    fn run(s: &Checked<PlanSettings>, inputs: &Inputs<'_>, _progress: &dyn Progress) -> Result<Plan> {
+        plan(inputs.unit, s)
+    }
+}
+
+fn plan(unit: &Unit, s: &PlanSettings) -> Result<Plan> {
     let grids = s.grids()?;
     let t = truth(
         unit,

@@ -4,6 +4,7 @@
 //! Every (arm, seed) trains independently from its own seed, so the runs go in
 //! parallel and the result is the same at any thread count.
 use super::{evaluate, EvalSettings, Evaluation, Inputs as EvalInputs, ModeSel};
+use crate::kit::study::{Checked, Study};
 use crate::error::{ensure_setting, Context as _, Result};
 use crate::kit::progress::{Progress, Silent};
 use crate::kit::stats::{median, Range3};
@@ -75,8 +76,14 @@ impl Default for AblationSettings {
 }
 
 impl AblationSettings {
-    /// Checks the values (errors name the parameter).
-    pub fn check(&self) -> Result<()> {
+    /// Checks the values once (errors name the parameter): the settings
+    /// [`AblationStudy::run`] takes.
+    pub fn check(self) -> Result<Checked<AblationSettings>> {
+        self.validate()?;
+        Ok(Checked::new(self))
+    }
+
+    fn validate(&self) -> Result<()> {
         if !self.enabled {
             return Ok(());
         }
@@ -161,7 +168,8 @@ pub struct Inputs<'a> {
     pub seed: u64,
     pub unit: &'a Unit,
     pub unit_label: &'a str,
-    pub eval: &'a EvalSettings,
+    /// The evaluation's settings (each run is evaluated single-axis, no figures).
+    pub eval: &'a Checked<EvalSettings>,
     pub eval_seed: u64,
     /// The pipeline's own model, its evaluation and training time.
     pub main_model: &'a PaperModel,
@@ -193,18 +201,58 @@ fn single(e: &Evaluation) -> Result<crate::kit::stats::Stats> {
         .context("single-axis result missing")
 }
 
-/// Runs the ablation; `progress` counts the trainings.
-pub fn ablation(
+/// The ablation of the initialization (GA against random and memetic starts):
+/// [`AblationSettings`] → [`Checked`] → [`AblationStudy::run`] → ([`Ablation`], the
+/// models trained with their evaluations).
+///
+/// It trains and evaluates one model per arm and seed, each a full training: the
+/// example does not run (the pipeline's tests run a reduced one).
+///
+/// ```no_run
+/// use gyrowheel_studies::ablation::{AblationSettings, AblationStudy, Inputs};
+/// use gyrowheel_studies::evaluate::EvalSettings;
+/// use gyrowheel_studies::kit::study::Study;
+/// # fn inputs<'a>(_: &'a gyrowheel_studies::kit::study::Checked<EvalSettings>) -> Inputs<'a> { unimplemented!() }
+///
+/// let eval = EvalSettings::default().check().unwrap();
+/// let inp: Inputs<'_> = inputs(&eval); // the pipeline's campaign, model and evaluation
+/// let s = AblationStudy::check(AblationSettings::default()).unwrap();
+/// let (ablation, models) = AblationStudy::run(&s, &inp, &gyrowheel_studies::Silent).unwrap();
+/// assert!(ablation.runs.len() >= models.len());
+/// ```
+pub struct AblationStudy;
+
+impl Study for AblationStudy {
+    type Settings = AblationSettings;
+    type Inputs<'a> = Inputs<'a>;
+    type Outcome = (Ablation, Vec<AblationModel>);
+
+    fn check(settings: AblationSettings) -> Result<Checked<AblationSettings>> {
+        settings.check()
+    }
+
+    /// Runs the ablation; `progress` counts the trainings.
+    fn run(
+        s: &Checked<AblationSettings>,
+        inputs: &Inputs<'_>,
+        progress: &dyn Progress,
+    ) -> Result<(Ablation, Vec<AblationModel>)> {
+        ablation(s, inputs, progress)
+    }
+}
+
+fn ablation(
     s: &AblationSettings,
     inp: &Inputs<'_>,
     progress: &dyn Progress,
 ) -> Result<(Ablation, Vec<AblationModel>)> {
-    s.check()?;
     let max_seeds = s.arms.iter().map(|a| a.seeds).max().unwrap_or(0) as u64;
     let seeds: Vec<u64> = (0..max_seeds).map(|k| inp.seed.wrapping_add(k)).collect();
-    let mut eval_settings = inp.eval.clone();
+    let mut eval_settings: EvalSettings = (**inp.eval).clone();
     eval_settings.mode = ModeSel::Single;
     eval_settings.figures = false;
+    // The mode and the figures are not checked values: the settings stay checked.
+    let eval_settings = Checked::new(eval_settings);
     // The jobs, in table order; the pipeline's own model is not trained twice.
     let mut jobs = Vec::new();
     for arm in &s.arms {
@@ -261,12 +309,12 @@ pub fn ablation(
             let secs = t0.elapsed().as_secs_f64();
             let stem = format!("{}-{seed}", label.replace(", ", "-").replace(' ', "-"));
             let e = evaluate(
+                &eval_settings,
                 &EvalInputs {
                     model_label: &format!("ablation/model-{stem}.ron"),
                     model: &model,
                     unit_label: inp.unit_label,
                     unit: inp.unit,
-                    settings: &eval_settings,
                     seed: inp.eval_seed,
                     table2: Some(&inp.main_eval.report.table2),
                 },

@@ -20,6 +20,7 @@ use self::table2::{Table2, Table2Settings};
 use crate::error::{ensure_setting, Context as _, Result};
 pub use crate::kit::mode::RateMode;
 use crate::kit::progress::Progress;
+use crate::kit::study::{Checked, Study};
 use crate::kit::sampling::{probe, Point, Run, RunOut, Sample, Sampling};
 pub use crate::kit::stats::{Accuracy, Stats};
 use gyrowheel_dynamics::Unit;
@@ -98,8 +99,15 @@ impl Default for EvalSettings {
 }
 
 impl EvalSettings {
-    /// Checks every value; errors name the parameter.
-    pub fn check(&self) -> Result<()> {
+    /// Checks every value once (errors name the parameter): the settings
+    /// [`Evaluate::run`] takes.
+    pub fn check(self) -> Result<Checked<EvalSettings>> {
+        self.validate()?;
+        Ok(Checked::new(self))
+    }
+
+    fn validate(&self) -> Result<()> {
+        self.table2.validate()?;
         ensure_setting!(self.n >= 1, "n", "n = {}: at least one condition", self.n);
         ensure_setting!(
             self.n <= crate::MAX_CONDITIONS,
@@ -346,7 +354,8 @@ fn errors(outs: &[(Run, RunOut)], acc: &Accuracy, eq14: bool, single: bool) -> A
 const SINGLE_DESC: &str = "one rate at a time, as on the rate table: ω_cx alone (error of ω_cx), then ω_cy alone (error of ω_cy), at the same condition";
 const BOTH_DESC: &str = "ω_cx and ω_cy applied together, as a spacecraft turns; the networks were fitted to single-axis table data, so any coupling of one rate into the other axis' current is not in their model";
 
-/// Everything `evaluate` needs, in memory.
+/// What the evaluation reads beyond its settings.
+#[derive(Clone, Copy)]
 pub struct Inputs<'a> {
     /// How the model is named in `eval.json` (its file, as given).
     pub model_label: &'a str,
@@ -354,7 +363,7 @@ pub struct Inputs<'a> {
     /// How the unit is named in `eval.json` (its file, as given).
     pub unit_label: &'a str,
     pub unit: &'a Unit,
-    pub settings: &'a EvalSettings,
+    /// Seed of the random conditions.
     pub seed: u64,
     /// Table 2 when it is already computed for this unit's design values, spin range
     /// and `settings.table2` (it does not depend on the model): the ablation's runs
@@ -413,10 +422,68 @@ pub fn table_name(mode: RateMode) -> &'static str {
     }
 }
 
-/// Runs the evaluation in memory. `progress` counts the probes of the random runs.
-pub fn evaluate(inp: &Inputs<'_>, progress: &dyn Progress) -> Result<Evaluation> {
-    let s = inp.settings;
-    s.check()?;
+/// The evaluation of a model (model.md §9) with the sweeps of Figs. 3/10 and Table 2:
+/// [`EvalSettings`] → [`Checked`] → [`Evaluate::run`] → [`Evaluation`].
+///
+/// ```
+/// use gyrowheel_dynamics::Unit;
+/// use gyrowheel_studies::evaluate::{EvalSettings, Evaluate, Inputs, ModeSel, SweepSettings};
+/// use gyrowheel_studies::kit::study::Study;
+/// use gyrowheel_studies::table2::Table2Settings;
+///
+/// // The design unit's networks in a reduced training, then ten conditions, a coarse
+/// // sweep and a coarse Table 2.
+/// let unit = Unit::design();
+/// let grid = gyrowheel_ratetable::Grid::Points(gyrowheel_ratetable::grid::sector(2).points());
+/// let camp = gyrowheel_studies::campaign(&unit, &grid, &Default::default(), &gyrowheel_studies::Silent).unwrap();
+/// let mut t = gyrowheel_gaann::TrainSettings::default();
+/// t.ga.generations = 1;
+/// t.ga.population = 4;
+/// t.trainbr.epochs = 5;
+/// t.restarts = 1;
+/// let data = gyrowheel_studies::campaign_data(&camp.fits, "campaign");
+/// let model = gyrowheel_gaann::train_paper_model(&data, &t.check().unwrap(), 1, &gyrowheel_gaann::Silent).unwrap();
+/// let s = EvalSettings {
+///     n: 10,
+///     mode: ModeSel::Single,
+///     sweep: SweepSettings { points: 3, spins: vec![157.08], rate: 0.05 },
+///     table2: Table2Settings { spin_points: 5, lambda_points: 8, ..Table2Settings::default() },
+///     figures: false,
+///     ..EvalSettings::default()
+/// };
+/// let inputs = Inputs {
+///     model_label: "model.ron",
+///     model: &model,
+///     unit_label: "design",
+///     unit: &unit,
+///     seed: 2017,
+///     table2: None,
+/// };
+/// let e = Evaluate::run(&Evaluate::check(s).unwrap(), &inputs, &gyrowheel_studies::Silent).unwrap();
+/// assert_eq!(e.conditions.len(), 10);
+/// ```
+pub struct Evaluate;
+
+impl Study for Evaluate {
+    type Settings = EvalSettings;
+    type Inputs<'a> = Inputs<'a>;
+    type Outcome = Evaluation;
+
+    fn check(settings: EvalSettings) -> Result<Checked<EvalSettings>> {
+        settings.check()
+    }
+
+    /// Runs the evaluation in memory; `progress` counts the probes of the random runs.
+    fn run(
+        s: &Checked<EvalSettings>,
+        inputs: &Inputs<'_>,
+        progress: &dyn Progress,
+    ) -> Result<Evaluation> {
+        evaluate(s, inputs, progress)
+    }
+}
+
+fn evaluate(s: &EvalSettings, inp: &Inputs<'_>, progress: &dyn Progress) -> Result<Evaluation> {
     let est = PaperEstimator::from_model(inp.model)
         .with_context(|| format!("{}: cannot compile the model", inp.model_label))?;
     let unit = inp.unit;

@@ -18,6 +18,8 @@
 //! the same as A's (their parameters do not change h_s, or, for I_gs, only through
 //! I_gs/2 in h_s). The physics supports A: a wrong I_rs changes h_s, and Eq. (14)
 //! divides every term by the one h_s the unit has, the spring term included.
+use crate::kit::progress::Progress;
+use crate::kit::study::{Checked, Study};
 use gyrowheel_dynamics::linear::rates_eq14;
 use gyrowheel_dynamics::{Params, Unit};
 use rayon::prelude::*;
@@ -284,8 +286,18 @@ fn tc_known_error(
     }
 }
 
-/// Computes Table 2 for a unit's design values and spin range.
-pub fn table2(unit: &Unit, s: &Table2Settings, rate_b: f64) -> crate::error::Result<Table2> {
+impl Table2Settings {
+    /// Checks the values once (errors name the parameter): the settings
+    /// [`Table2Study::run`] takes.
+    pub fn check(self) -> crate::error::Result<Checked<Table2Settings>> {
+        self.validate()?;
+        Ok(Checked::new(self))
+    }
+
+    /// The checks of [`Table2Settings::check`] (the evaluation's check runs them on
+    /// its `table2`).
+    pub(crate) fn validate(&self) -> crate::error::Result<()> {
+        let s = self;
     crate::error::ensure_setting!(
         s.deviation.is_finite() && s.deviation > 0.0 && s.deviation < 1.0,
         "table2.deviation",
@@ -311,6 +323,61 @@ pub fn table2(unit: &Unit, s: &Table2Settings, rate_b: f64) -> crate::error::Res
             "table2.tilts_deg: {t}: must be in (0, 45)"
         );
     }
+        Ok(())
+    }
+}
+
+/// What Table 2 reads beyond its settings.
+#[derive(Clone, Copy)]
+pub struct Inputs<'a> {
+    /// The unit: its design values and spin range.
+    pub unit: &'a Unit,
+    /// The rate of reading B (the table's largest rate), rad/s.
+    pub rate_b: f64,
+}
+
+/// The paper's Table 2: [`Table2Settings`] → [`Checked`] → [`Table2Study::run`] →
+/// [`Table2`].
+///
+/// ```
+/// use gyrowheel_dynamics::Unit;
+/// use gyrowheel_studies::kit::study::Study;
+/// use gyrowheel_studies::table2::{Inputs, Table2Settings, Table2Study};
+///
+/// // A coarse spin grid: six parameters × two tilts, in a moment.
+/// let s = Table2Settings { spin_points: 11, lambda_points: 8, ..Table2Settings::default() };
+/// let unit = Unit::design();
+/// let t = Table2Study::run(
+///     &Table2Study::check(s).unwrap(),
+///     &Inputs { unit: &unit, rate_b: 0.05 },
+///     &gyrowheel_studies::Silent,
+/// )
+/// .unwrap();
+/// assert_eq!(t.rows.len(), 12);
+/// ```
+pub struct Table2Study;
+
+impl Study for Table2Study {
+    type Settings = Table2Settings;
+    type Inputs<'a> = Inputs<'a>;
+    type Outcome = Table2;
+
+    fn check(settings: Table2Settings) -> crate::error::Result<Checked<Table2Settings>> {
+        settings.check()
+    }
+
+    /// Computes the table (no progress is reported: it takes a moment).
+    fn run(
+        s: &Checked<Table2Settings>,
+        inputs: &Inputs<'_>,
+        _progress: &dyn Progress,
+    ) -> crate::error::Result<Table2> {
+        table2(inputs.unit, s, inputs.rate_b)
+    }
+}
+
+/// Computes Table 2 for a unit's design values and spin range (the settings checked).
+pub(crate) fn table2(unit: &Unit, s: &Table2Settings, rate_b: f64) -> crate::error::Result<Table2> {
     let design = unit.design;
     let (smin, smax) = (unit.envelope.spin_min, unit.envelope.spin_max);
     // One row per (parameter, tilt), computed in parallel, collected in table order.
