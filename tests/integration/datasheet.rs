@@ -2,10 +2,8 @@
 //! command end to end on the reduced configuration, and its scale-factor and
 //! cross-axis figures against a second way to the same numbers.
 use gyrowheel_dynamics::Unit;
-use gyrowheel_studies::dynamic::Estimator;
-use gyrowheel_studies::study::datasheet::{
-    datasheet, DatasheetSettings, Recalibration, UnitCalibration,
-};
+use gyrowheel_studies::kit::study::{Estimators, NetworksMade, PaperNetworks, Study};
+use gyrowheel_studies::study::datasheet::{DatasheetSettings, DatasheetStudy, Inputs, Recalibration};
 use gyrowheel_studies::Silent;
 
 fn design() -> std::path::PathBuf {
@@ -37,12 +35,13 @@ fn scale_factor_and_cross_axis_agree_with_the_closed_loop_and_the_model() {
     )
     .unwrap()
     .coefficients();
-    let d = datasheet(
+    let d = DatasheetStudy::run(
         &s,
-        &unit,
-        Estimator::Exact(c),
-        "eq18-exact",
-        UnitCalibration::Exact,
+        &Inputs {
+            unit: &unit,
+            estimators: Estimators::none(),
+            train: None,
+        },
         &Silent,
     )
     .unwrap();
@@ -89,12 +88,13 @@ fn scale_factor_and_cross_axis_agree_with_the_closed_loop_and_the_model() {
     assert_eq!(d.units.len(), 3);
     assert_eq!(d.loop_checks.len(), 2);
     // A seed fixes every result.
-    let d2 = datasheet(
+    let d2 = DatasheetStudy::run(
         &s,
-        &unit,
-        Estimator::Exact(c),
-        "eq18-exact",
-        UnitCalibration::Exact,
+        &Inputs {
+            unit: &unit,
+            estimators: Estimators::none(),
+            train: None,
+        },
         &Silent,
     )
     .unwrap();
@@ -237,12 +237,21 @@ fn each_unit_is_calibrated_on_its_own() {
         &camp.fits, "design", &train, 7, None, &Silent,
     )
     .unwrap();
-    let d = datasheet(
+    let made = NetworksMade::default();
+    let paper = [PaperNetworks {
+        estimator: &est,
+        made: &made,
+    }];
+    let d = DatasheetStudy::run(
         &s,
-        &unit,
-        Estimator::Paper(&est),
-        "paper",
-        UnitCalibration::Paper(&train),
+        &Inputs {
+            unit: &unit,
+            estimators: Estimators {
+                paper: &paper,
+                coupled: None,
+            },
+            train: Some(&train),
+        },
         &Silent,
     )
     .unwrap();

@@ -19,7 +19,8 @@ use gyrowheel_dynamics::Unit;
 use gyrowheel_estimator::coupled::file::CoupledModel;
 use gyrowheel_estimator::load_estimator;
 use gyrowheel_studies::dynamic::Estimator;
-use gyrowheel_studies::study::datasheet::{datasheet, Cost, DatasheetSettings, UnitCalibration};
+use gyrowheel_studies::kit::study::{Estimators, NetworksMade, PaperNetworks, Study as _};
+use gyrowheel_studies::study::datasheet::{Cost, DatasheetSettings, DatasheetStudy, Inputs};
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -143,14 +144,6 @@ pub fn run(args: Args) -> Result<()> {
     let bars = Bars::new(args.quiet);
     let t0 = Instant::now();
     let p = checked.point();
-    let exact = gyrowheel_studies::noise::exact_coefficients(
-        &unit,
-        p.phi_x,
-        p.phi_y,
-        p.omega_s,
-        &gyrowheel_ratetable::TableRates::default().values(),
-    )?
-    .coefficients();
     let paper = match &args.model {
         Some(m) => Some(load_estimator(m)?.estimator),
         None => None,
@@ -162,16 +155,29 @@ pub fn run(args: Args) -> Result<()> {
         }
         None => None,
     };
-    let (name, est, calibration) = match (&paper, &coupled) {
-        (Some(e), _) => ("paper", Estimator::Paper(e), UnitCalibration::Paper(&train)),
-        (_, Some(c)) => ("coupled", Estimator::Coupled(c), UnitCalibration::Coupled),
-        _ => (
-            "eq18-exact",
-            Estimator::Exact(exact),
-            UnitCalibration::Exact,
-        ),
+    let made = NetworksMade::default();
+    let nets: Vec<PaperNetworks> = paper
+        .iter()
+        .map(|e| PaperNetworks {
+            estimator: e,
+            made: &made,
+        })
+        .collect();
+    let inputs = Inputs {
+        unit: &unit,
+        estimators: Estimators {
+            paper: &nets,
+            coupled: coupled.as_deref(),
+        },
+        train: Some(&train),
     };
-    let sheet = datasheet(&checked, &unit, est, name, calibration, &bars)?;
+    let (_, est, _) = inputs.estimator(&checked)?;
+    let (_, exact, _) = Inputs {
+        estimators: Estimators::none(),
+        ..inputs
+    }
+    .estimator(&checked)?;
+    let sheet = DatasheetStudy::run(&checked, &inputs, &bars)?;
     let i = (
         sheet.scale[0].curve[sheet.scale[0].curve.len() / 2]
             .current
@@ -182,7 +188,7 @@ pub fn run(args: Args) -> Result<()> {
     );
     let cost = measure_cost(
         &est,
-        &Estimator::Exact(exact),
+        &exact,
         &[p.phi_x, p.phi_y, p.omega_s, i.0, i.1],
         20_000,
     );

@@ -162,15 +162,4 @@ macro_rules! ensure_input {
         }
     };
 }
-/// Returns early with [`StudyError::Invalid`] (the datasheet study's checks).
-macro_rules! bail {
-    ($($t:tt)*) => { return Err($crate::error::StudyError::Invalid(format!($($t)*))) };
-}
-/// Returns early with [`StudyError::Invalid`] unless the condition holds (the
-/// datasheet study's checks).
-macro_rules! ensure {
-    ($c:expr, $($t:tt)*) => { if !$c { $crate::error::bail!($($t)*); } };
-}
-pub(crate) use {
-    bail, bail_setting, ensure, ensure_condition, ensure_input, ensure_setting, ensure_solve,
-};
+pub(crate) use {bail_setting, ensure_condition, ensure_input, ensure_setting, ensure_solve};

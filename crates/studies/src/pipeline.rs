@@ -56,7 +56,7 @@ pub struct Config {
     /// clean one (run after the others; `None` skips it).
     pub lab_coupled: Option<Checked<crate::lab_coupled::LabCoupledSettings>>,
     /// The datasheet of the pipeline's unit and networks (run last; `None` skips it).
-    pub datasheet: Option<crate::study::datasheet::Checked>,
+    pub datasheet: Option<Checked<crate::study::datasheet::DatasheetSettings>>,
 }
 
 /// Wall time of one stage.
@@ -312,12 +312,21 @@ pub fn run(cfg: &Config, progress: &dyn Progress) -> Result<Outcome> {
     let datasheet = match &cfg.datasheet {
         Some(ds) => {
             let t0 = Instant::now();
-            let d = crate::study::datasheet::datasheet(
+            let made = NetworksMade::default();
+            let paper = [PaperNetworks {
+                estimator: &est,
+                made: &made,
+            }];
+            let d = crate::study::datasheet::DatasheetStudy::run(
                 ds,
-                &cfg.unit,
-                crate::dynamic::Estimator::Paper(&est),
-                "paper",
-                crate::study::datasheet::UnitCalibration::Paper(&cfg.train),
+                &crate::study::datasheet::Inputs {
+                    unit: &cfg.unit,
+                    estimators: Estimators {
+                        paper: &paper,
+                        coupled: None,
+                    },
+                    train: Some(&cfg.train),
+                },
                 progress,
             )?;
             stage("datasheet", t0);

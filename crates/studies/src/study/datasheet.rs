@@ -38,10 +38,11 @@
 //! Seeds: one named stream per purpose ([`Stream`]) of the master seed.
 use crate::allan::AllanSettings;
 use crate::dynamic::{self, ChannelResult, Estimator, Filter, GyroSettings};
-use crate::error::{ensure, Context as _, Result, StudyError};
+use crate::error::{ensure_input, ensure_setting, ensure_solve, Context as _, Result, StudyError};
 use crate::kit::grid::DiscGrid;
 use crate::kit::noise_terms::{analyse, Analysis};
 use crate::kit::progress::Progress;
+use crate::kit::study::{Checked, Estimators, Study};
 use gyrowheel_dynamics::steady::{steady_state_with, Condition};
 use gyrowheel_dynamics::Unit;
 use gyrowheel_estimator::coupled::CoupledEstimator;
@@ -208,101 +209,102 @@ impl DatasheetSettings {
         }
     }
 
-    /// Checks every value once (errors name the parameter); the study takes the result.
-    pub fn check(self) -> Result<Checked> {
+    /// Checks every value once (errors name the parameter): the settings
+    /// [`DatasheetStudy::run`] takes.
+    pub fn check(self) -> Result<Checked<DatasheetSettings>> {
         let p = "datasheet";
         let pos = |name: &str, v: f64| -> Result<()> {
-            ensure!(
-                v.is_finite() && v > 0.0,
+            ensure_setting!(
+                v.is_finite() && v > 0.0, name,
                 "{p}: `{name}` = {v}: must be a positive number"
             );
             Ok(())
         };
-        ensure!(
-            self.tilt.is_finite() && (0.0..=0.1).contains(&self.tilt),
+        ensure_setting!(
+            self.tilt.is_finite() && (0.0..=0.1).contains(&self.tilt), "tilt",
             "{p}: `tilt` = {} rad: expected 0 … 0.1 rad (radians, not degrees)",
             self.tilt
         );
-        ensure!(self.lambda.is_finite(), "{p}: `lambda` must be finite");
+        ensure_setting!(self.lambda.is_finite(), "lambda", "{p}: `lambda` must be finite");
         pos("omega_s", self.omega_s)?;
         pos("current_full_scale", self.current_full_scale)?;
         pos("range", self.range)?;
-        ensure!(
-            self.range <= 1.0,
+        ensure_setting!(
+            self.range <= 1.0, "range",
             "{p}: `range` = {} rad/s: at most 1 rad/s",
             self.range
         );
-        ensure!(
-            self.rate_points >= 5 && self.rate_points % 2 == 1 && self.rate_points <= 1001,
+        ensure_setting!(
+            self.rate_points >= 5 && self.rate_points % 2 == 1 && self.rate_points <= 1001, "rate_points",
             "{p}: `rate_points` = {}: an odd number in 5 … 1001",
             self.rate_points
         );
-        ensure!(
-            self.past_range.is_finite() && (1.0..=20.0).contains(&self.past_range),
+        ensure_setting!(
+            self.past_range.is_finite() && (1.0..=20.0).contains(&self.past_range), "past_range",
             "{p}: `past_range` = {}: expected 1 … 20",
             self.past_range
         );
-        ensure!(
-            self.past_points <= 1000,
+        ensure_setting!(
+            self.past_points <= 1000, "past_points",
             "{p}: `past_points` = {}: at most 1000",
             self.past_points
         );
-        ensure!(
-            (8..=4096).contains(&self.quadrature),
+        ensure_setting!(
+            (8..=4096).contains(&self.quadrature), "quadrature",
             "{p}: `quadrature` = {}: must be in 8 … 4096",
             self.quadrature
         );
-        ensure!(!self.tilts_deg.is_empty(), "{p}: `tilts_deg` is empty");
+        ensure_setting!(!self.tilts_deg.is_empty(), "tilts_deg", "{p}: `tilts_deg` is empty");
         for &t in &self.tilts_deg {
-            ensure!(
-                t.is_finite() && t > 0.0 && t <= 5.0,
+            ensure_setting!(
+                t.is_finite() && t > 0.0 && t <= 5.0, "tilts_deg",
                 "{p}: `tilts_deg` holds {t}: each tilt in (0, 5] degrees"
             );
         }
-        ensure!(!self.spins.is_empty(), "{p}: `spins` is empty");
+        ensure_setting!(!self.spins.is_empty(), "spins", "{p}: `spins` is empty");
         for &w in &self.spins {
             pos("spins", w)?;
         }
-        ensure!(
-            self.units <= crate::MAX_UNITS,
+        ensure_setting!(
+            self.units <= crate::MAX_UNITS, "units",
             "{p}: `units` = {}: at most {}",
             self.units,
             crate::MAX_UNITS
         );
-        ensure!(
-            self.deviation.is_finite() && (0.0..=0.5).contains(&self.deviation),
+        ensure_setting!(
+            self.deviation.is_finite() && (0.0..=0.5).contains(&self.deviation), "deviation",
             "{p}: `deviation` = {}: expected 0 … 0.5",
             self.deviation
         );
-        ensure!(
-            (16..=65536).contains(&self.steps_per_period),
+        ensure_setting!(
+            (16..=65536).contains(&self.steps_per_period), "steps_per_period",
             "{p}: `steps_per_period` = {}: must be in 16 … 65536",
             self.steps_per_period
         );
-        ensure!(
-            (1..=100_000).contains(&self.settle_periods),
+        ensure_setting!(
+            (1..=100_000).contains(&self.settle_periods), "settle_periods",
             "{p}: `settle_periods` = {}: 1 … 100000",
             self.settle_periods
         );
-        ensure!(
-            (1..=100_000).contains(&self.average_periods),
+        ensure_setting!(
+            (1..=100_000).contains(&self.average_periods), "average_periods",
             "{p}: `average_periods` = {}: 1 … 100000",
             self.average_periods
         );
-        ensure!(
-            (1..=100).contains(&self.seeds),
+        ensure_setting!(
+            (1..=100).contains(&self.seeds), "seeds",
             "{p}: `seeds` = {}: 1 … 100",
             self.seeds
         );
-        ensure!(
-            self.allan_seconds.is_finite() && self.allan_seconds > 0.0 && self.allan_seconds <= 1e5,
+        ensure_setting!(
+            self.allan_seconds.is_finite() && self.allan_seconds > 0.0 && self.allan_seconds <= 1e5, "allan_seconds",
             "{p}: `allan_seconds` = {}: expected 0 < seconds ≤ 1e5",
             self.allan_seconds
         );
         crate::kit::check::check_sensors(p, &self.sensors)?;
         self.recalibration.check()?;
-        let checked = Checked(self);
-        if checked.0.dynamic {
+        let checked = Checked::new(self);
+        if checked.dynamic {
             checked
                 .gyro_settings()
                 .check()
@@ -375,24 +377,24 @@ impl Recalibration {
         self.grid
             .check(&self.surfaces)
             .context("datasheet: `recalibration`")?;
-        ensure!(
-            (8..=4096).contains(&self.steady_points),
+        ensure_setting!(
+            (8..=4096).contains(&self.steady_points), "recalibration.steady_points",
             "{p}: `recalibration.steady_points` = {}: must be in 8 … 4096",
             self.steady_points
         );
-        ensure!(
-            self.restarts.is_none_or(|r| (1..=64).contains(&r)),
+        ensure_setting!(
+            self.restarts.is_none_or(|r| (1..=64).contains(&r)), "recalibration.restarts",
             "{p}: `recalibration.restarts` = {:?}: 1 … 64",
             self.restarts
         );
-        ensure!(
-            self.ga_generations.is_none_or(|g| g <= 100_000),
+        ensure_setting!(
+            self.ga_generations.is_none_or(|g| g <= 100_000), "recalibration.ga_generations",
             "{p}: `recalibration.ga_generations` = {:?}: at most 100000",
             self.ga_generations
         );
-        ensure!(
+        ensure_setting!(
             self.trainbr_epochs
-                .is_none_or(|e| (1..=1_000_000).contains(&e)),
+                .is_none_or(|e| (1..=1_000_000).contains(&e)), "recalibration.trainbr_epochs",
             "{p}: `recalibration.trainbr_epochs` = {:?}: 1 … 1000000",
             self.trainbr_epochs
         );
@@ -472,7 +474,7 @@ fn calibrate_unit(
     unit: &Unit,
     index: usize,
     how: UnitCalibration<'_>,
-    s: &Checked,
+    s: &Checked<DatasheetSettings>,
 ) -> Result<Calibrated> {
     let st = s.get();
     let r = &st.recalibration;
@@ -532,19 +534,16 @@ fn calibrate_unit(
     }
 }
 
-/// Settings that passed [`DatasheetSettings::check`].
-#[derive(Debug, Clone, PartialEq)]
-pub struct Checked(DatasheetSettings);
-
-impl Checked {
+/// What the datasheet derives from its checked settings.
+impl Checked<DatasheetSettings> {
     /// The checked values.
     pub fn get(&self) -> &DatasheetSettings {
-        &self.0
+        self.settings()
     }
 
     /// The test condition.
     pub fn point(&self) -> GridPoint {
-        let s = &self.0;
+        let s = self.settings();
         GridPoint {
             phi_x: s.tilt * s.lambda.cos(),
             phi_y: s.tilt * s.lambda.sin(),
@@ -554,7 +553,7 @@ impl Checked {
 
     /// The gyro study's settings for the dynamics rows.
     pub fn gyro_settings(&self) -> GyroSettings {
-        let s = &self.0;
+        let s = self.settings();
         GyroSettings {
             unit: s.unit.clone(),
             tilt: s.tilt,
@@ -1025,7 +1024,7 @@ fn loop_settings(s: &DatasheetSettings) -> ClosedLoopSettings {
 fn loop_levels(
     unit: &Unit,
     est: &Estimator<'_>,
-    s: &Checked,
+    s: &Checked<DatasheetSettings>,
     axis: usize,
     seed: u64,
 ) -> Result<[(f64, f64); 3]> {
@@ -1056,9 +1055,9 @@ fn loop_levels(
     let mut sim = Simulation::new(unit, &p, ax, &loop_settings(st), run_rng(seed, axis, ax));
     let means = sim
         .run(&profile)
-        .map_err(|m| StudyError::invalid(format!("datasheet: closed loop at {p:?}: {m}")))?;
-    ensure!(
-        means.len() == 3 * st.average_periods,
+        .map_err(|m| StudyError::solve(format!("datasheet: closed loop at {p:?}"), m))?;
+    ensure_solve!(
+        means.len() == 3 * st.average_periods, "datasheet: the closed loop",
         "datasheet: the simulation returned {} windows, not {}",
         means.len(),
         3 * st.average_periods
@@ -1082,7 +1081,7 @@ fn loop_levels(
 fn static_series(
     unit: &Unit,
     est: &Estimator<'_>,
-    s: &Checked,
+    s: &Checked<DatasheetSettings>,
 ) -> Result<(usize, f64, Vec<f64>, Vec<f64>)> {
     let st = s.get();
     let p = s.point();
@@ -1108,9 +1107,9 @@ fn static_series(
     );
     let means = sim
         .run(&profile)
-        .map_err(|m| StudyError::invalid(format!("datasheet: static run at {p:?}: {m}")))?;
-    ensure!(
-        means.len() == periods,
+        .map_err(|m| StudyError::solve(format!("datasheet: static run at {p:?}"), m))?;
+    ensure_solve!(
+        means.len() == periods, "datasheet: the closed loop",
         "datasheet: the static run returned {} windows",
         means.len()
     );
@@ -1123,11 +1122,107 @@ fn static_series(
     Ok((periods, tau0, wx, wy))
 }
 
+/// What the datasheet reads beyond its settings.
+#[derive(Clone, Copy)]
+pub struct Inputs<'a> {
+    /// The unit the datasheet is of.
+    pub unit: &'a Unit,
+    /// The estimator: the first set of the paper's networks if any (each unit of the
+    /// unit-to-unit spread gets its own networks, trained with `train`), else the
+    /// coupled estimator (each unit its own calibration), else Eq. (18) with the unit's
+    /// exact Eq. (20) coefficients at the test condition (each unit its own).
+    pub estimators: Estimators<'a>,
+    /// The training settings of each unit's own networks (needed with the paper's
+    /// networks only).
+    pub train: Option<&'a TrainSettings>,
+}
+
+impl<'a> Inputs<'a> {
+    /// The datasheet's estimator, its name in the datasheet and how each unit of the
+    /// spread is calibrated, as [`Inputs::estimators`] says.
+    pub fn estimator(
+        &self,
+        s: &Checked<DatasheetSettings>,
+    ) -> Result<(&'static str, Estimator<'a>, UnitCalibration<'a>)> {
+        if let Some(n) = self.estimators.first_paper() {
+            let train = self.train.ok_or_else(|| {
+                StudyError::input(
+                    "train",
+                    "datasheet: the paper's networks need the training settings of each unit's own networks",
+                )
+            })?;
+            return Ok(("paper", Estimator::Paper(n.estimator), UnitCalibration::Paper(train)));
+        }
+        if let Some(c) = self.estimators.coupled {
+            return Ok(("coupled", Estimator::Coupled(c), UnitCalibration::Coupled));
+        }
+        let p = s.point();
+        let exact = crate::kit::telemetry::exact_coefficients(
+            self.unit,
+            p.phi_x,
+            p.phi_y,
+            p.omega_s,
+            &gyrowheel_ratetable::TableRates::default().values(),
+        )
+        .context("datasheet: the exact coefficients at the test condition")?
+        .coefficients();
+        Ok(("eq18-exact", Estimator::Exact(exact), UnitCalibration::Exact))
+    }
+}
+
+/// The unit's datasheet in the form of a gyro test report (docs/datasheet.md):
+/// [`DatasheetSettings`] → [`Checked`] → [`DatasheetStudy::run`] → [`Datasheet`].
+///
+/// ```
+/// use gyrowheel_dynamics::Unit;
+/// use gyrowheel_studies::kit::study::{Estimators, Study};
+/// use gyrowheel_studies::study::datasheet::{DatasheetSettings, DatasheetStudy, Inputs};
+///
+/// // The reference estimator (Eq. 18, exact), no dynamics, one unit about, a short
+/// // static run.
+/// let s = DatasheetSettings {
+///     dynamic: false,
+///     units: 1,
+///     seeds: 1,
+///     rate_points: 5,
+///     past_points: 0,
+///     tilts_deg: vec![2.0],
+///     spins: vec![157.08],
+///     allan_seconds: 2.0,
+///     ..DatasheetSettings::reduced()
+/// };
+/// let unit = Unit::design();
+/// let inputs = Inputs { unit: &unit, estimators: Estimators::none(), train: None };
+/// let d = DatasheetStudy::run(&DatasheetStudy::check(s).unwrap(), &inputs, &gyrowheel_studies::Silent).unwrap();
+/// assert_eq!(d.estimator, "eq18-exact");
+/// ```
+pub struct DatasheetStudy;
+
+impl Study for DatasheetStudy {
+    type Settings = DatasheetSettings;
+    type Inputs<'a> = Inputs<'a>;
+    type Outcome = Datasheet;
+
+    fn check(settings: DatasheetSettings) -> Result<Checked<DatasheetSettings>> {
+        settings.check()
+    }
+
+    /// Writes the datasheet; `progress` counts its stages.
+    fn run(
+        s: &Checked<DatasheetSettings>,
+        inputs: &Inputs<'_>,
+        progress: &dyn Progress,
+    ) -> Result<Datasheet> {
+        let (name, est, calibration) = inputs.estimator(s)?;
+        datasheet(s, inputs.unit, est, name, calibration, progress)
+    }
+}
+
 /// The datasheet of `unit` with the estimator `est` (named `name`); each unit of the
 /// unit-to-unit spread is calibrated on its own as `calibration` says (the same kind
 /// of estimator as `est`).
-pub fn datasheet(
-    s: &Checked,
+fn datasheet(
+    s: &Checked<DatasheetSettings>,
     unit: &Unit,
     est: Estimator<'_>,
     name: &str,
@@ -1136,13 +1231,13 @@ pub fn datasheet(
 ) -> Result<Datasheet> {
     let st = s.get();
     let p = s.point();
-    ensure!(
+    ensure_input!(
         matches!(
             (&est, &calibration),
             (Estimator::Exact(_), UnitCalibration::Exact)
                 | (Estimator::Paper(_), UnitCalibration::Paper(_))
                 | (Estimator::Coupled(_), UnitCalibration::Coupled)
-        ),
+        ), "estimators",
         "datasheet: the units' calibration ({}) is not of the estimator's kind",
         calibration.name()
     );
@@ -1217,7 +1312,7 @@ pub fn datasheet(
         .map(|(k, d)| {
             let u = unit
                 .deviated(&format!("{}-unit{k}", unit.name), *d)
-                .map_err(|e| StudyError::invalid(format!("datasheet: unit {k}: {e}")))?;
+                .with_context(|| format!("datasheet: unit {k}"))?;
             let own = calibrate_unit(&u, k, calibration, s)?;
             Ok(FleetUnit {
                 name: u.name.clone(),
