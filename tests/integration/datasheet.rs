@@ -25,16 +25,6 @@ fn scale_factor_and_cross_axis_agree_with_the_closed_loop_and_the_model() {
     }
     .check()
     .unwrap();
-    let p = s.point();
-    let c = gyrowheel_studies::noise::exact_coefficients(
-        &unit,
-        p.phi_x,
-        p.phi_y,
-        p.omega_s,
-        &gyrowheel_ratetable::TableRates::default().values(),
-    )
-    .unwrap()
-    .coefficients();
     let d = DatasheetStudy::run(
         &s,
         &Inputs {

@@ -2,7 +2,8 @@
 //! for a seed, and the numbers they report are consistent:
 //! the derived current-noise floor against a direct Monte Carlo of the averaging and
 //! against the current sensor's own contribution in the closed-loop runs.
-use gyrowheel_studies::montecarlo::{monte_carlo, McSettings};
+use gyrowheel_studies::kit::study::{Estimators, NetworksMade, PaperNetworks, Study};
+use gyrowheel_studies::montecarlo::{McSettings, MonteCarloStudy};
 use gyrowheel_studies::noise::{floor_check, preset, CurrentFloor, NoiseSettings};
 use gyrowheel_studies::Silent;
 
@@ -15,15 +16,29 @@ fn study_with(
     est: Option<&gyrowheel_estimator::PaperEstimator>,
 ) -> gyrowheel_studies::Result<gyrowheel_studies::noise::NoiseStudy> {
     let unit = gyrowheel_dynamics::Unit::load(&s.unit).unwrap();
-    let nets = est.map(|e| gyrowheel_studies::noise::Networks {
-        estimator: e,
+    let made = NetworksMade {
         campaign: "steady, paper grid".into(),
         train_settings: "train.ron".into(),
         ga_generations: 2,
-        seed: s.seed,
+        training_seed: s.seed,
+        full_disc: false,
         seconds: 0.0,
-    });
-    gyrowheel_studies::noise::study(s, &unit, nets, &Silent)
+    };
+    let paper: Vec<PaperNetworks> = est
+        .map(|e| PaperNetworks {
+            estimator: e,
+            made: &made,
+        })
+        .into_iter()
+        .collect();
+    let inputs = gyrowheel_studies::noise::Inputs {
+        unit: &unit,
+        estimators: Estimators {
+            paper: &paper,
+            coupled: None,
+        },
+    };
+    gyrowheel_studies::noise::Noise::run(&s.clone().check()?, &inputs, &Silent)
 }
 
 fn artifacts(dir: &std::path::Path) -> gyrowheel_report::Artifacts {
@@ -259,8 +274,9 @@ fn montecarlo_is_deterministic_and_consistent() {
         campaign: &Default::default(),
         train: &train,
     };
-    let a = monte_carlo(&s, &inp, &Silent).unwrap();
-    let b = monte_carlo(&s, &inp, &Silent).unwrap();
+    let s = MonteCarloStudy::check(s).unwrap();
+    let a = MonteCarloStudy::run(&s, &inp, &Silent).unwrap();
+    let b = MonteCarloStudy::run(&s, &inp, &Silent).unwrap();
     let ja = serde_json::to_string(&a).unwrap();
     assert_eq!(ja, serde_json::to_string(&b).unwrap());
     assert_eq!(a.units.len(), 2);

@@ -303,13 +303,14 @@ fn evaluate_with(dir: &Path, model: &Path, seed: u64, s: &EvalSettings) -> EvalR
     let loaded = gyrowheel_estimator::load(model).unwrap();
     let unit_path = assets().join("units/unit-a.ron");
     let unit = Unit::load(&unit_path).unwrap();
-    let ev = gyrowheel_studies::evaluate::evaluate(
+    use gyrowheel_studies::kit::study::Study as _;
+    let ev = gyrowheel_studies::evaluate::Evaluate::run(
+        &s.clone().check().unwrap(),
         &gyrowheel_studies::evaluate::Inputs {
             model_label: &model.display().to_string(),
             model: &loaded,
             unit_label: &unit_path.display().to_string(),
             unit: &unit,
-            settings: s,
             seed,
             table2: None,
         },

@@ -171,7 +171,7 @@ pub fn run(args: Args) -> Result<()> {
         },
         train: Some(&train),
     };
-    let (_, est, _) = inputs.estimator(&checked)?;
+    let (name, est, _) = inputs.estimator(&checked)?;
     let (_, exact, _) = Inputs {
         estimators: Estimators::none(),
         ..inputs

@@ -315,7 +315,7 @@ pub fn execute(args: &Args) -> Result<Done> {
             "method": cfg.campaign.method.name(),
             "campaign_ron": cfg.campaign.to_ron(),
             "train": cfg.train.get(),
-            "eval": cfg.eval,
+            "eval": *cfg.eval,
             "eval_seed": cfg.eval_seed,
         }),
     );

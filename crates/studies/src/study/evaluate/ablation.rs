@@ -579,7 +579,12 @@ mod tests {
     fn arms_without_seeds_are_refused_and_labels_name_the_baseline() {
         let mut s = AblationSettings::default();
         s.arms[0].seeds = 0;
-        assert!(s.check().unwrap_err().to_string().contains("seeds = 0"));
+        assert!(s
+            .clone()
+            .check()
+            .unwrap_err()
+            .to_string()
+            .contains("seeds = 0"));
         s.enabled = false;
         assert!(s.check().is_ok());
         let base = TrainSettings::default();

@@ -431,18 +431,10 @@ pub fn table_name(mode: RateMode) -> &'static str {
 /// use gyrowheel_studies::kit::study::Study;
 /// use gyrowheel_studies::table2::Table2Settings;
 ///
-/// // The design unit's networks in a reduced training, then ten conditions, a coarse
-/// // sweep and a coarse Table 2.
+/// // A small synthetic model (no training), ten conditions, a coarse sweep and a
+/// // coarse Table 2.
 /// let unit = Unit::design();
-/// let grid = gyrowheel_ratetable::Grid::Points(gyrowheel_ratetable::grid::sector(2).points());
-/// let camp = gyrowheel_studies::campaign(&unit, &grid, &Default::default(), &gyrowheel_studies::Silent).unwrap();
-/// let mut t = gyrowheel_gaann::TrainSettings::default();
-/// t.ga.generations = 1;
-/// t.ga.population = 4;
-/// t.trainbr.epochs = 5;
-/// t.restarts = 1;
-/// let data = gyrowheel_studies::campaign_data(&camp.fits, "campaign");
-/// let model = gyrowheel_gaann::train_paper_model(&data, &t.check().unwrap(), 1, &gyrowheel_gaann::Silent).unwrap();
+/// let model = gyrowheel_estimator::synthetic::synthetic_model(3, 6);
 /// let s = EvalSettings {
 ///     n: 10,
 ///     mode: ModeSel::Single,
@@ -747,12 +739,12 @@ mod tests {
             model: &model,
             unit_label: "u",
             unit: &unit,
-            settings: &s,
             seed: 9,
             table2: None,
         };
-        let a = evaluate(&inp, &Silent).unwrap();
-        assert_eq!(a, evaluate(&inp, &Silent).unwrap());
+        let c = s.clone().check().unwrap();
+        let a = Evaluate::run(&c, &inp, &Silent).unwrap();
+        assert_eq!(a, Evaluate::run(&c, &inp, &Silent).unwrap());
         let single = &a.modes[0];
         assert_eq!(single.mode, RateMode::SingleAxis);
         assert_eq!(single.outs.len(), 2 * s.n);
