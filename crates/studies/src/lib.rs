@@ -27,20 +27,21 @@
 //!
 //! | study | settings | entry | outcome |
 //! |---|---|---|---|
-//! | [`study::evaluate`]: a model over random conditions (model.md §9), Figs. 3/10 sweeps | `EvalSettings` | `evaluate(&Inputs, &dyn Progress)` | `Evaluation` |
-//! | [`study::evaluate::table2`]: the paper's Table 2 | `Table2Settings` | `table2(&Unit, &settings, rate)` | `Table2` |
-//! | [`study::evaluate::ablation`]: GA against random and memetic starts | `AblationSettings` | `ablation(&settings, &Inputs, &dyn Progress)` | `(Ablation, Vec<AblationModel>)` |
-//! | [`study::noise`]: the rate error under a sensor preset against the current-noise floor | `NoiseSettings` | `study(&settings, &Unit, Option<Networks>, &dyn Progress)` | `NoiseStudy` |
-//! | [`study::montecarlo`]: units with random deviations, each calibrated and evaluated | `McSettings` | `monte_carlo(&settings, &Inputs, &dyn Progress)` | `MonteCarlo` |
+//! | [`study::evaluate`]: a model over random conditions (model.md §9), Figs. 3/10 sweeps | `EvalSettings` | `Evaluate::run(&checked, &Inputs, &dyn Progress)` | `Evaluation` |
+//! | [`study::evaluate::table2`]: the paper's Table 2 | `Table2Settings` | `Table2Study::run(&checked, &Inputs, &dyn Progress)` | `Table2` |
+//! | [`study::evaluate::ablation`]: GA against random and memetic starts | `AblationSettings` | `AblationStudy::run(&checked, &Inputs, &dyn Progress)` | `(Ablation, Vec<AblationModel>)` |
+//! | [`study::noise`]: the rate error under a sensor preset against the current-noise floor | `NoiseSettings` | `Noise::run(&checked, &Inputs, &dyn Progress)` | `NoiseStudy` |
+//! | [`study::montecarlo`]: units with random deviations, each calibrated and evaluated | `McSettings` | `MonteCarloStudy::run(&checked, &Inputs, &dyn Progress)` | `MonteCarlo` |
 //! | [`study::coupled`]: both rates at once over the disc, the coupled estimator | `StudySettings` | `study(&settings, &[StudyUnit], &TrainSettings, &dyn Progress)` | `Study` |
 //! | [`study::coupled_loop`]: the coupled estimator in the closed loop | `CoupledLoopSettings` | `study(&settings, &[StudyUnit], &dyn Progress)` | `CoupledLoopStudy` |
 //! | [`study::coupled_loop::ramp`]: the ω̇_c surfaces from closed-loop ramp tests | `RampSettings` | `calibrate_closed_loop(&settings, &Unit, &mut CoupledModel, &dyn Progress)` | `RampCalibration` |
 //! | [`study::dynamic`]: the GyroWheel as a gyro in time (bandwidth, delay, step, slew) | `GyroSettings` | `study(&settings, &Unit, &[(String, Estimator)], &dyn Progress)` | `GyroStudy` |
 //! | [`study::dynamic::envelope`]: the dynamic study over an envelope of conditions | `EnvelopeSettings` | `envelope(&settings, &GyroSettings, &Unit, …, &dyn Progress)` | `Envelope` |
 //! | [`study::range`]: accuracy against the calibrated range (+ its closed-loop part, [`study::range::closed_loop`]) | `RangeSettings` | `study(&settings, &Unit, &TrainSettings, &dyn Progress)` | `RangeStudy` |
-//! | [`study::allan_run`]: the Allan deviation of a closed-loop rate series | `AllanSettings` | `closed_loop_series`, then `analyse` | `AllanRun` |
-//! | [`study::plan`]: the campaign a lab needs for a target accuracy | `PlanSettings` | `plan(&Unit, &settings)` | `Plan` |
-//! | [`study::lab_coupled`]: the coupled calibration from a lab-like campaign | `LabCoupledSettings` | `study(&Unit, &settings)` | `LabCoupled` |
+//! | [`study::allan_run`]: the closed-loop rate series whose Allan deviation is analysed (`analyse`) | `ClosedLoopRun` | `AllanRun::run(&checked, &Inputs, &dyn Progress)` | `ClosedLoopSeries` |
+//! | [`study::plan`]: the campaign a lab needs for a target accuracy | `PlanSettings` | `Planner::run(&checked, &Inputs, &dyn Progress)` | `Plan` |
+//! | [`study::lab_coupled`]: the coupled calibration from a lab-like campaign | `LabCoupledSettings` | `LabCoupledStudy::run(&checked, &Inputs, &dyn Progress)` | `LabCoupled` |
+//! | [`study::datasheet`]: the unit's datasheet as a gyro test report | `DatasheetSettings` | `DatasheetStudy::run(&checked, &Inputs, &dyn Progress)` | `Datasheet` |
 //!
 //! The pipeline is the exception that joins them: [`pipeline::run`]`(&Config, &dyn
 //! Progress) -> Outcome`.

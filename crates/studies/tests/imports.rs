@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 /// Studies whose imports of other studies are still being removed: each name here
 /// must really import another study (the test says when one no longer does).
-const STILL_IMPORTING: &[&str] = &["datasheet"];
+const STILL_IMPORTING: &[&str] = &[];
 
 fn src() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("src")

@@ -9,6 +9,8 @@
 //! * [`exact`]: the unit's exact inverse;
 //! * [`grid`]: the reduced disc grid of the coupled calibrations;
 //! * [`filter`]: causal filters on the sensor streams;
+//! * [`gyro`]: the GyroWheel as a gyro in time (sine tests, steps, a slew through the
+//!   closed loop): the engine of the dynamic study and the datasheet's dynamics rows;
 //! * [`profile`]: table profiles (the slew);
 //! * [`truth`]: the truth an estimator is judged against;
 //! * [`recipe`]: campaign → trainer data → the paper's networks, and the ideal loop's
@@ -24,6 +26,7 @@ pub mod check;
 pub mod exact;
 pub mod filter;
 pub mod grid;
+pub mod gyro;
 pub mod mode;
 pub mod noise_terms;
 pub mod profile;

@@ -28,7 +28,7 @@
 //!   own ([`UnitCalibration`], [`Recalibration`]: its own campaign and estimator):
 //!   scale factor, bias and cross-axis over the fleet, and over units and seeds; apart,
 //!   the same units read by the unit's estimator (the uncalibrated-unit sensitivity).
-//! * **Dynamics**: the gyro study ([`crate::dynamic`]) with the one estimator and one
+//! * **Dynamics**: the gyro study ([`crate::kit::gyro`]) with the one estimator and one
 //!   filter: −3 dB bandwidth relative to the low-frequency gain (bisected), group delay
 //!   against frequency and at DC, step response.
 //! * **Noise**: a static closed-loop run of `allan_seconds`, one estimate per spin
@@ -37,7 +37,7 @@
 //!
 //! Seeds: one named stream per purpose ([`Stream`]) of the master seed.
 use crate::allan::AllanSettings;
-use crate::dynamic::{self, ChannelResult, Estimator, Filter, GyroSettings};
+use crate::kit::gyro::{self, ChannelResult, Estimator, Filter, GyroSettings};
 use crate::error::{ensure_input, ensure_setting, ensure_solve, Context as _, Result, StudyError};
 use crate::kit::grid::DiscGrid;
 use crate::kit::noise_terms::{analyse, Analysis};
@@ -129,8 +129,8 @@ pub struct DatasheetSettings {
     /// this filter, these sine and step settings; `dynamic: false` leaves the rows out.
     pub dynamic: bool,
     pub filter: Filter,
-    pub sine: dynamic::SineSettings,
-    pub step: dynamic::StepSettings,
+    pub sine: gyro::SineSettings,
+    pub step: gyro::StepSettings,
     pub seed: u64,
 }
 
@@ -160,7 +160,7 @@ impl Default for DatasheetSettings {
             allan_seconds: 300.0,
             dynamic: true,
             filter: Filter::MovingAverage,
-            sine: dynamic::SineSettings {
+            sine: gyro::SineSettings {
                 frequencies: vec![0.2, 0.5, 2.0, 5.0, 10.0, 15.0],
                 amplitude: 0.02,
                 settle: 0.5,
@@ -168,7 +168,7 @@ impl Default for DatasheetSettings {
                 min_periods: 1,
                 ..Default::default()
             },
-            step: dynamic::StepSettings::default(),
+            step: gyro::StepSettings::default(),
             seed: 2017,
         }
     }
@@ -191,7 +191,7 @@ impl DatasheetSettings {
             average_periods: 20,
             seeds: 2,
             allan_seconds: 20.0,
-            sine: dynamic::SineSettings {
+            sine: gyro::SineSettings {
                 frequencies: vec![0.2, 0.5, 15.0, 30.0],
                 amplitude: 0.02,
                 settle: 0.3,
@@ -200,7 +200,7 @@ impl DatasheetSettings {
                 bandwidth_tolerance: 2.0,
                 delay_step: 0.05,
             },
-            step: dynamic::StepSettings {
+            step: gyro::StepSettings {
                 duration: 0.5,
                 tail: 0.2,
                 ..Default::default()
@@ -566,7 +566,7 @@ impl Checked<DatasheetSettings> {
             filters: vec![s.filter],
             sine: s.sine.clone(),
             step: s.step.clone(),
-            slew: dynamic::SlewSettings {
+            slew: gyro::SlewSettings {
                 rest: 0.1,
                 acceleration: (0.01, -0.01),
                 accelerate: 0.2,
@@ -732,7 +732,7 @@ pub struct Dynamics {
     /// The gyro study itself, for its step traces (the step figure; not serialized:
     /// the channel above has every figure).
     #[serde(skip)]
-    pub study: Option<Box<dynamic::GyroStudy>>,
+    pub study: Option<Box<gyro::GyroStudy>>,
 }
 
 /// The noise rows.
@@ -1395,7 +1395,7 @@ fn datasheet(
     progress.finish();
     let dynamics = if st.dynamic {
         let gs = s.gyro_settings();
-        let g = dynamic::study(&gs, unit, &[(name.to_string(), est)], progress)?;
+        let g = gyro::study(&gs, unit, &[(name.to_string(), est)], progress)?;
         let runs = 2 * gs.sine.frequencies.len() + 3 + g.delay_runs + g.bisection_runs;
         let channel = g
             .channels
