@@ -3,7 +3,9 @@
 //! cross-axis figures against a second way to the same numbers.
 use gyrowheel_dynamics::Unit;
 use gyrowheel_studies::kit::study::{Estimators, NetworksMade, PaperNetworks, Study};
-use gyrowheel_studies::study::datasheet::{DatasheetSettings, DatasheetStudy, Inputs, Recalibration};
+use gyrowheel_studies::study::datasheet::{
+    DatasheetSettings, DatasheetStudy, Inputs, Recalibration,
+};
 use gyrowheel_studies::Silent;
 
 fn design() -> std::path::PathBuf {

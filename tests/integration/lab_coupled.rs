@@ -16,7 +16,8 @@ fn lab_section_calibrates_the_design_unit_from_a_clean_and_a_noisy_campaign() {
     };
     let unit = Unit::design();
     let s = LabCoupledStudy::check(s).unwrap();
-    let out = LabCoupledStudy::run(&s, &Inputs { unit: &unit }, &gyrowheel_studies::Silent).unwrap();
+    let out =
+        LabCoupledStudy::run(&s, &Inputs { unit: &unit }, &gyrowheel_studies::Silent).unwrap();
     assert_eq!(out.conditions, 903);
     assert_eq!(out.tests_per_condition, 33);
     let (clean, lab) = (&out.rows[0], &out.rows[1]);

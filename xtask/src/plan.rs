@@ -37,8 +37,12 @@ pub fn run(args: Args) -> Result<()> {
     let settings = load(&config)?;
     let unit = Unit::load(&settings.unit)?;
     let t0 = Instant::now();
-    let p = Planner::run(&settings, &Inputs { unit: &unit }, &gyrowheel_studies::Silent)
-        .map_err(|e| anyhow::anyhow!("{}: {e}", config.display()))?;
+    let p = Planner::run(
+        &settings,
+        &Inputs { unit: &unit },
+        &gyrowheel_studies::Silent,
+    )
+    .map_err(|e| anyhow::anyhow!("{}: {e}", config.display()))?;
     let md = markdown(&p);
     print!("{md}");
     if let Some(out) = &args.out {

@@ -37,9 +37,9 @@
 //!
 //! Seeds: one named stream per purpose ([`Stream`]) of the master seed.
 use crate::allan::AllanSettings;
-use crate::kit::gyro::{self, ChannelResult, Estimator, Filter, GyroSettings};
 use crate::error::{ensure_input, ensure_setting, ensure_solve, Context as _, Result, StudyError};
 use crate::kit::grid::DiscGrid;
+use crate::kit::gyro::{self, ChannelResult, Estimator, Filter, GyroSettings};
 use crate::kit::noise_terms::{analyse, Analysis};
 use crate::kit::progress::Progress;
 use crate::kit::study::{Checked, Estimators, Study};
@@ -215,49 +215,65 @@ impl DatasheetSettings {
         let p = "datasheet";
         let pos = |name: &str, v: f64| -> Result<()> {
             ensure_setting!(
-                v.is_finite() && v > 0.0, name,
+                v.is_finite() && v > 0.0,
+                name,
                 "{p}: `{name}` = {v}: must be a positive number"
             );
             Ok(())
         };
         ensure_setting!(
-            self.tilt.is_finite() && (0.0..=0.1).contains(&self.tilt), "tilt",
+            self.tilt.is_finite() && (0.0..=0.1).contains(&self.tilt),
+            "tilt",
             "{p}: `tilt` = {} rad: expected 0 … 0.1 rad (radians, not degrees)",
             self.tilt
         );
-        ensure_setting!(self.lambda.is_finite(), "lambda", "{p}: `lambda` must be finite");
+        ensure_setting!(
+            self.lambda.is_finite(),
+            "lambda",
+            "{p}: `lambda` must be finite"
+        );
         pos("omega_s", self.omega_s)?;
         pos("current_full_scale", self.current_full_scale)?;
         pos("range", self.range)?;
         ensure_setting!(
-            self.range <= 1.0, "range",
+            self.range <= 1.0,
+            "range",
             "{p}: `range` = {} rad/s: at most 1 rad/s",
             self.range
         );
         ensure_setting!(
-            self.rate_points >= 5 && self.rate_points % 2 == 1 && self.rate_points <= 1001, "rate_points",
+            self.rate_points >= 5 && self.rate_points % 2 == 1 && self.rate_points <= 1001,
+            "rate_points",
             "{p}: `rate_points` = {}: an odd number in 5 … 1001",
             self.rate_points
         );
         ensure_setting!(
-            self.past_range.is_finite() && (1.0..=20.0).contains(&self.past_range), "past_range",
+            self.past_range.is_finite() && (1.0..=20.0).contains(&self.past_range),
+            "past_range",
             "{p}: `past_range` = {}: expected 1 … 20",
             self.past_range
         );
         ensure_setting!(
-            self.past_points <= 1000, "past_points",
+            self.past_points <= 1000,
+            "past_points",
             "{p}: `past_points` = {}: at most 1000",
             self.past_points
         );
         ensure_setting!(
-            (8..=4096).contains(&self.quadrature), "quadrature",
+            (8..=4096).contains(&self.quadrature),
+            "quadrature",
             "{p}: `quadrature` = {}: must be in 8 … 4096",
             self.quadrature
         );
-        ensure_setting!(!self.tilts_deg.is_empty(), "tilts_deg", "{p}: `tilts_deg` is empty");
+        ensure_setting!(
+            !self.tilts_deg.is_empty(),
+            "tilts_deg",
+            "{p}: `tilts_deg` is empty"
+        );
         for &t in &self.tilts_deg {
             ensure_setting!(
-                t.is_finite() && t > 0.0 && t <= 5.0, "tilts_deg",
+                t.is_finite() && t > 0.0 && t <= 5.0,
+                "tilts_deg",
                 "{p}: `tilts_deg` holds {t}: each tilt in (0, 5] degrees"
             );
         }
@@ -266,38 +282,45 @@ impl DatasheetSettings {
             pos("spins", w)?;
         }
         ensure_setting!(
-            self.units <= crate::MAX_UNITS, "units",
+            self.units <= crate::MAX_UNITS,
+            "units",
             "{p}: `units` = {}: at most {}",
             self.units,
             crate::MAX_UNITS
         );
         ensure_setting!(
-            self.deviation.is_finite() && (0.0..=0.5).contains(&self.deviation), "deviation",
+            self.deviation.is_finite() && (0.0..=0.5).contains(&self.deviation),
+            "deviation",
             "{p}: `deviation` = {}: expected 0 … 0.5",
             self.deviation
         );
         ensure_setting!(
-            (16..=65536).contains(&self.steps_per_period), "steps_per_period",
+            (16..=65536).contains(&self.steps_per_period),
+            "steps_per_period",
             "{p}: `steps_per_period` = {}: must be in 16 … 65536",
             self.steps_per_period
         );
         ensure_setting!(
-            (1..=100_000).contains(&self.settle_periods), "settle_periods",
+            (1..=100_000).contains(&self.settle_periods),
+            "settle_periods",
             "{p}: `settle_periods` = {}: 1 … 100000",
             self.settle_periods
         );
         ensure_setting!(
-            (1..=100_000).contains(&self.average_periods), "average_periods",
+            (1..=100_000).contains(&self.average_periods),
+            "average_periods",
             "{p}: `average_periods` = {}: 1 … 100000",
             self.average_periods
         );
         ensure_setting!(
-            (1..=100).contains(&self.seeds), "seeds",
+            (1..=100).contains(&self.seeds),
+            "seeds",
             "{p}: `seeds` = {}: 1 … 100",
             self.seeds
         );
         ensure_setting!(
-            self.allan_seconds.is_finite() && self.allan_seconds > 0.0 && self.allan_seconds <= 1e5, "allan_seconds",
+            self.allan_seconds.is_finite() && self.allan_seconds > 0.0 && self.allan_seconds <= 1e5,
+            "allan_seconds",
             "{p}: `allan_seconds` = {}: expected 0 < seconds ≤ 1e5",
             self.allan_seconds
         );
@@ -378,23 +401,27 @@ impl Recalibration {
             .check(&self.surfaces)
             .context("datasheet: `recalibration`")?;
         ensure_setting!(
-            (8..=4096).contains(&self.steady_points), "recalibration.steady_points",
+            (8..=4096).contains(&self.steady_points),
+            "recalibration.steady_points",
             "{p}: `recalibration.steady_points` = {}: must be in 8 … 4096",
             self.steady_points
         );
         ensure_setting!(
-            self.restarts.is_none_or(|r| (1..=64).contains(&r)), "recalibration.restarts",
+            self.restarts.is_none_or(|r| (1..=64).contains(&r)),
+            "recalibration.restarts",
             "{p}: `recalibration.restarts` = {:?}: 1 … 64",
             self.restarts
         );
         ensure_setting!(
-            self.ga_generations.is_none_or(|g| g <= 100_000), "recalibration.ga_generations",
+            self.ga_generations.is_none_or(|g| g <= 100_000),
+            "recalibration.ga_generations",
             "{p}: `recalibration.ga_generations` = {:?}: at most 100000",
             self.ga_generations
         );
         ensure_setting!(
             self.trainbr_epochs
-                .is_none_or(|e| (1..=1_000_000).contains(&e)), "recalibration.trainbr_epochs",
+                .is_none_or(|e| (1..=1_000_000).contains(&e)),
+            "recalibration.trainbr_epochs",
             "{p}: `recalibration.trainbr_epochs` = {:?}: 1 … 1000000",
             self.trainbr_epochs
         );
@@ -1057,7 +1084,8 @@ fn loop_levels(
         .run(&profile)
         .map_err(|m| StudyError::solve(format!("datasheet: closed loop at {p:?}"), m))?;
     ensure_solve!(
-        means.len() == 3 * st.average_periods, "datasheet: the closed loop",
+        means.len() == 3 * st.average_periods,
+        "datasheet: the closed loop",
         "datasheet: the simulation returned {} windows, not {}",
         means.len(),
         3 * st.average_periods
@@ -1109,7 +1137,8 @@ fn static_series(
         .run(&profile)
         .map_err(|m| StudyError::solve(format!("datasheet: static run at {p:?}"), m))?;
     ensure_solve!(
-        means.len() == periods, "datasheet: the closed loop",
+        means.len() == periods,
+        "datasheet: the closed loop",
         "datasheet: the static run returned {} windows",
         means.len()
     );
@@ -1151,7 +1180,11 @@ impl<'a> Inputs<'a> {
                     "datasheet: the paper's networks need the training settings of each unit's own networks",
                 )
             })?;
-            return Ok(("paper", Estimator::Paper(n.estimator), UnitCalibration::Paper(train)));
+            return Ok((
+                "paper",
+                Estimator::Paper(n.estimator),
+                UnitCalibration::Paper(train),
+            ));
         }
         if let Some(c) = self.estimators.coupled {
             return Ok(("coupled", Estimator::Coupled(c), UnitCalibration::Coupled));
@@ -1166,7 +1199,11 @@ impl<'a> Inputs<'a> {
         )
         .context("datasheet: the exact coefficients at the test condition")?
         .coefficients();
-        Ok(("eq18-exact", Estimator::Exact(exact), UnitCalibration::Exact))
+        Ok((
+            "eq18-exact",
+            Estimator::Exact(exact),
+            UnitCalibration::Exact,
+        ))
     }
 }
 
@@ -1237,7 +1274,8 @@ fn datasheet(
             (Estimator::Exact(_), UnitCalibration::Exact)
                 | (Estimator::Paper(_), UnitCalibration::Paper(_))
                 | (Estimator::Coupled(_), UnitCalibration::Coupled)
-        ), "estimators",
+        ),
+        "estimators",
         "datasheet: the units' calibration ({}) is not of the estimator's kind",
         calibration.name()
     );

@@ -15,10 +15,10 @@
 //! RAYON_NUM_THREADS is.
 use crate::error::{ensure_setting, Context as _, Result};
 use crate::kit::progress::Progress;
-use crate::kit::study::{Checked, Study};
 use crate::kit::sampling::{single_axis_errors, Sample, Sampling};
 use crate::kit::seeds::Stream;
 use crate::kit::stats::Stats;
+use crate::kit::study::{Checked, Study};
 use gyrowheel_dynamics::{Deviation, Unit};
 use gyrowheel_estimator::PaperEstimator;
 use gyrowheel_gaann::TrainSettings;
@@ -358,7 +358,11 @@ impl Study for MonteCarloStudy {
     }
 
     /// Runs the Monte Carlo; `progress` counts the units.
-    fn run(s: &Checked<McSettings>, inputs: &Inputs<'_>, progress: &dyn Progress) -> Result<MonteCarlo> {
+    fn run(
+        s: &Checked<McSettings>,
+        inputs: &Inputs<'_>,
+        progress: &dyn Progress,
+    ) -> Result<MonteCarlo> {
         monte_carlo(s, inputs, progress)
     }
 }

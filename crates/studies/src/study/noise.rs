@@ -22,10 +22,10 @@
 //! bit-identical for a seed whatever RAYON_NUM_THREADS is.
 use crate::error::{ensure_setting, Result};
 use crate::kit::progress::Progress;
-use crate::kit::study::{Checked, Estimators, Study};
 use crate::kit::sampling::{single_axis_errors, Sample, Sampling};
 use crate::kit::seeds::Stream;
 pub use crate::kit::stats::{quantile, rms, Stats};
+use crate::kit::study::{Checked, Estimators, Study};
 use crate::kit::telemetry::quantize;
 pub use crate::kit::telemetry::{
     exact_coefficients, invert_single, preset, rate_gain, simulate_reported,

@@ -838,7 +838,11 @@ impl Study for Planner {
     }
 
     /// Plans the campaign (no progress is reported).
-    fn run(s: &Checked<PlanSettings>, inputs: &Inputs<'_>, _progress: &dyn Progress) -> Result<Plan> {
+    fn run(
+        s: &Checked<PlanSettings>,
+        inputs: &Inputs<'_>,
+        _progress: &dyn Progress,
+    ) -> Result<Plan> {
         plan(inputs.unit, s)
     }
 }

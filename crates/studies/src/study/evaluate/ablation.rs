@@ -4,10 +4,10 @@
 //! Every (arm, seed) trains independently from its own seed, so the runs go in
 //! parallel and the result is the same at any thread count.
 use super::{evaluate, EvalSettings, Evaluation, Inputs as EvalInputs, ModeSel};
-use crate::kit::study::{Checked, Study};
 use crate::error::{ensure_setting, Context as _, Result};
 use crate::kit::progress::{Progress, Silent};
 use crate::kit::stats::{median, Range3};
+use crate::kit::study::{Checked, Study};
 use gyrowheel_dynamics::Unit;
 use gyrowheel_estimator::model::{PaperModel, SplitValues};
 use gyrowheel_gaann::{train_paper_model_full, CampaignData, Init, TrainSettings};

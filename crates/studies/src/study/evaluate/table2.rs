@@ -298,31 +298,31 @@ impl Table2Settings {
     /// its `table2`).
     pub(crate) fn validate(&self) -> crate::error::Result<()> {
         let s = self;
-    crate::error::ensure_setting!(
-        s.deviation.is_finite() && s.deviation > 0.0 && s.deviation < 1.0,
-        "table2.deviation",
-        "table2.deviation = {}: must be a fraction in (0, 1)",
-        s.deviation
-    );
-    crate::error::ensure_setting!(
-        s.spin_points >= 2,
-        "table2.spin_points",
-        "table2.spin_points = {}: at least 2",
-        s.spin_points
-    );
-    crate::error::ensure_setting!(
-        s.lambda_points >= 4,
-        "table2.lambda_points",
-        "table2.lambda_points = {}: at least 4",
-        s.lambda_points
-    );
-    for &t in &s.tilts_deg {
         crate::error::ensure_setting!(
-            t.is_finite() && t > 0.0 && t < 45.0,
-            "table2.tilts_deg",
-            "table2.tilts_deg: {t}: must be in (0, 45)"
+            s.deviation.is_finite() && s.deviation > 0.0 && s.deviation < 1.0,
+            "table2.deviation",
+            "table2.deviation = {}: must be a fraction in (0, 1)",
+            s.deviation
         );
-    }
+        crate::error::ensure_setting!(
+            s.spin_points >= 2,
+            "table2.spin_points",
+            "table2.spin_points = {}: at least 2",
+            s.spin_points
+        );
+        crate::error::ensure_setting!(
+            s.lambda_points >= 4,
+            "table2.lambda_points",
+            "table2.lambda_points = {}: at least 4",
+            s.lambda_points
+        );
+        for &t in &s.tilts_deg {
+            crate::error::ensure_setting!(
+                t.is_finite() && t > 0.0 && t < 45.0,
+                "table2.tilts_deg",
+                "table2.tilts_deg: {t}: must be in (0, 45)"
+            );
+        }
         Ok(())
     }
 }
