@@ -2,9 +2,10 @@
 //! (gyrowheel-studies) on the units the settings name.
 use crate::progress::Bars;
 use crate::settings_file::{named_file, read_ron, read_train};
-use anyhow::{ensure, Result};
+use anyhow::{ensure, Context as _, Result};
 use gyrowheel_dynamics::Unit;
-use gyrowheel_studies::coupled::{study, StudySettings, StudyUnit};
+use gyrowheel_studies::coupled::{Coupled, Inputs, StudySettings};
+use gyrowheel_studies::kit::study::{Checked, Estimators, Study as _, UnitEstimators};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -19,8 +20,9 @@ pub struct Args {
     pub out: PathBuf,
 }
 
-/// Reads the settings; the unit and training files are resolved relative to it.
-pub fn load(path: &Path) -> Result<StudySettings> {
+/// Reads and checks the settings; the unit and training files are resolved relative
+/// to it.
+pub fn load(path: &Path) -> Result<Checked<StudySettings>> {
     let mut s: StudySettings = read_ron(path, "coupled-study settings")?;
     ensure!(
         !s.units.is_empty(),
@@ -39,8 +41,7 @@ pub fn load(path: &Path) -> Result<StudySettings> {
         .collect::<Result<_>>()?;
     s.train = named_file(path, "train", &s.train)?;
     s.check()
-        .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
-    Ok(s)
+        .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))
 }
 
 /// The files the settings `s` (read from `config`) make a run read.
@@ -65,7 +66,9 @@ pub fn run(args: Args) -> Result<()> {
         .clone()
         .unwrap_or_else(|| crate::settings_file::default_asset("coupled.ron"));
     let settings = load(&config)?;
-    let train = read_train(&settings.train)?;
+    let train = read_train(&settings.train)?
+        .check()
+        .with_context(|| settings.train.display().to_string())?;
     let us = units(&settings)?;
     let staging = crate::settings_file::output_folder(
         &args.out,
@@ -73,21 +76,28 @@ pub fn run(args: Args) -> Result<()> {
         &inputs(&config, &settings),
     )?;
     let t0 = Instant::now();
-    let su: Vec<StudyUnit<'_>> = us
+    let su: Vec<UnitEstimators<'_>> = us
         .iter()
-        .map(|u| StudyUnit {
+        .map(|u| UnitEstimators {
             unit: u,
-            quadrant_networks: None,
+            estimators: Estimators::none(),
         })
         .collect();
-    let st = study(&settings, &su, &train, &Bars::new(false))?;
+    let st = Coupled::run(
+        &settings,
+        &Inputs {
+            units: &su,
+            train: &train,
+        },
+        &Bars::new(false),
+    )?;
     let prov = gyrowheel_report::provenance(
         "gyrowheel xtask coupled",
         Some(settings.seed),
         std::iter::once(config.display().to_string())
             .chain(settings.units.iter().map(|p| p.display().to_string()))
             .collect(),
-        serde_json::to_value(&settings)?,
+        serde_json::to_value(&*settings)?,
     );
     let mut out = gyrowheel_report::Artifacts::new(staging.path(), prov);
     gyrowheel_report::coupled::write(&st, &mut out)?;

@@ -16,8 +16,10 @@ use crate::settings_file::{named_file, read_ron, read_train, resolve};
 use anyhow::{Context, Result};
 use gyrowheel_dynamics::Unit;
 use gyrowheel_ratetable::Grid;
-use gyrowheel_studies::coupled_loop::{
-    network_seed, study, CoupledLoopSettings, Networks, StudyUnit,
+use gyrowheel_estimator::PaperEstimator;
+use gyrowheel_studies::coupled_loop::{network_seed, CoupledLoop, CoupledLoopSettings, Inputs};
+use gyrowheel_studies::kit::study::{
+    Estimators, NetworksMade, PaperNetworks, Study as _, UnitEstimators,
 };
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -48,7 +50,9 @@ pub struct Args {
     pub quiet: bool,
 }
 
-/// Reads and checks the settings; `units` and `train` are resolved relative to the file.
+/// Reads the settings, refusing a bad value before a missing file; `units` and `train`
+/// are resolved relative to the file. `run` checks them, with the command line's
+/// overrides, into the settings the study takes.
 pub fn load(path: &Path) -> Result<CoupledLoopSettings> {
     let mut s: CoupledLoopSettings = read_ron(path, "coupled-loop settings")?;
     anyhow::ensure!(
@@ -57,7 +61,9 @@ pub fn load(path: &Path) -> Result<CoupledLoopSettings> {
         path.display()
     );
     // the values in the file first, then the files it names
-    s.check().with_context(|| path.display().to_string())?;
+    s.clone()
+        .check()
+        .with_context(|| path.display().to_string())?;
     s.units = s
         .units
         .iter()
@@ -70,7 +76,11 @@ pub fn load(path: &Path) -> Result<CoupledLoopSettings> {
 /// The paper's networks of `unit`, one set per evaluation seed: one steady campaign on
 /// the disc grid (x, y), then a training per seed with the settings' training file and
 /// GA generations and the master seed [`network_seed`] of the evaluation seed.
-pub fn networks(s: &CoupledLoopSettings, unit: &Unit, bars: &Bars) -> Result<Vec<Networks>> {
+pub fn networks(
+    s: &CoupledLoopSettings,
+    unit: &Unit,
+    bars: &Bars,
+) -> Result<Vec<(PaperEstimator, NetworksMade)>> {
     let mut settings = read_train(&s.train)?;
     if let Some(g) = s.ga_generations {
         settings.ga.generations = g;
@@ -85,6 +95,7 @@ pub fn networks(s: &CoupledLoopSettings, unit: &Unit, bars: &Bars) -> Result<Vec
     s.evaluation_seeds()
         .into_iter()
         .map(|e| {
+            let t0 = Instant::now();
             let seed = network_seed(e);
             let estimator = gyrowheel_studies::kit::recipe::paper_networks(
                 &camp.fits,
@@ -97,11 +108,15 @@ pub fn networks(s: &CoupledLoopSettings, unit: &Unit, bars: &Bars) -> Result<Vec
                 )),
                 bars,
             )?;
-            Ok(Networks {
-                estimator,
-                training_seed: seed,
+            let made = NetworksMade {
                 campaign: "steady campaign, disc grid".into(),
-            })
+                train_settings: s.train.display().to_string(),
+                ga_generations: settings.ga.generations,
+                training_seed: seed,
+                full_disc: estimator.envelope_check().is_full_disc(),
+                seconds: t0.elapsed().as_secs_f64(),
+            };
+            Ok((estimator, made))
         })
         .collect()
 }
@@ -125,7 +140,9 @@ pub fn run(args: Args) -> Result<()> {
     if args.no_networks {
         s.networks = false;
     }
-    s.check().context("command-line overrides")?;
+    let s = s
+        .check()
+        .with_context(|| format!("{} (with the command-line overrides)", config.display()))?;
     let bars = Bars::new(args.quiet);
     let t0 = Instant::now();
     let units = s
@@ -140,7 +157,7 @@ pub fn run(args: Args) -> Result<()> {
     }
     let staging =
         crate::settings_file::output_folder(&args.out, "cargo xtask coupled-loop", &reads)?;
-    let nets: Vec<Vec<Networks>> = if s.networks {
+    let nets: Vec<Vec<(PaperEstimator, NetworksMade)>> = if s.networks {
         units
             .iter()
             .map(|u| networks(&s, u, &bars))
@@ -148,12 +165,26 @@ pub fn run(args: Args) -> Result<()> {
     } else {
         units.iter().map(|_| Vec::new()).collect()
     };
-    let su: Vec<StudyUnit<'_>> = units
+    let paper: Vec<Vec<PaperNetworks<'_>>> = nets
         .iter()
-        .zip(&nets)
-        .map(|(unit, n)| StudyUnit { unit, networks: n })
+        .map(|n| {
+            n.iter()
+                .map(|(estimator, made)| PaperNetworks { estimator, made })
+                .collect()
+        })
         .collect();
-    let st = study(&s, &su, &bars)?;
+    let su: Vec<UnitEstimators<'_>> = units
+        .iter()
+        .zip(&paper)
+        .map(|(unit, p)| UnitEstimators {
+            unit,
+            estimators: Estimators {
+                paper: p,
+                coupled: None,
+            },
+        })
+        .collect();
+    let st = CoupledLoop::run(&s, &Inputs { units: &su }, &bars)?;
     let mut inputs = vec![config.display().to_string()];
     inputs.extend(s.units.iter().map(|p| p.display().to_string()));
     if s.networks {
@@ -163,7 +194,7 @@ pub fn run(args: Args) -> Result<()> {
         "gyrowheel xtask coupled-loop",
         Some(st.settings.seed),
         inputs,
-        serde_json::to_value(&s)?,
+        serde_json::to_value(&*s)?,
     );
     let mut out = gyrowheel_report::Artifacts::new(staging.path(), prov);
     gyrowheel_report::coupled_loop::write(&st, &mut out)?;

@@ -17,7 +17,8 @@ use gyrowheel_dynamics::Unit;
 use gyrowheel_estimator::coupled::CoupledEstimator;
 use gyrowheel_estimator::PaperEstimator;
 use gyrowheel_ratetable::Grid;
-use gyrowheel_studies::dynamic::{exact_estimator, study, Estimator, GyroSettings};
+use gyrowheel_studies::dynamic::{Dynamic, GyroSettings, Inputs};
+use gyrowheel_studies::kit::study::{Checked, Estimators, NetworksMade, PaperNetworks, Study as _};
 use gyrowheel_studies::Progress as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -57,17 +58,43 @@ pub fn inputs(config: &Path, s: &GyroSettings) -> crate::settings_file::Inputs {
 }
 
 /// Reads and checks the settings; `unit` and `train` are resolved relative to the file.
-pub fn load(path: &Path) -> Result<GyroSettings> {
+pub fn load(path: &Path) -> Result<Checked<GyroSettings>> {
     let mut s: GyroSettings = read_ron(path, "gyro settings")?;
     s.unit = named_file(path, "unit", &s.unit)?;
     s.train = resolve(path, &s.train);
-    s.check().with_context(|| path.display().to_string())?;
-    Ok(s)
+    s.check().with_context(|| path.display().to_string())
+}
+
+/// `s` with the command line's seed, when given (checked again: new settings).
+fn with_seed(s: Checked<GyroSettings>, seed: Option<u64>) -> Result<Checked<GyroSettings>> {
+    match seed {
+        None => Ok(s),
+        Some(seed) => {
+            let mut s = s.into_inner();
+            s.seed = seed;
+            s.check().context("command-line overrides")
+        }
+    }
+}
+
+/// The estimators calibrated for the unit, as the studies read them.
+fn estimators<'a>(
+    nets: &'a [PaperNetworks<'a>],
+    coupled: Option<&'a CoupledEstimator>,
+) -> Estimators<'a> {
+    Estimators {
+        paper: nets,
+        coupled,
+    }
 }
 
 /// The paper's networks of `unit` (steady campaign on the paper grid, the settings'
 /// training file and seed).
-pub fn networks(s: &GyroSettings, unit: &Unit, bars: &Bars) -> Result<PaperEstimator> {
+pub fn networks(
+    s: &GyroSettings,
+    unit: &Unit,
+    bars: &Bars,
+) -> Result<(PaperEstimator, NetworksMade)> {
     networks_on(
         unit,
         &Grid::Paper,
@@ -81,7 +108,7 @@ pub fn networks(s: &GyroSettings, unit: &Unit, bars: &Bars) -> Result<PaperEstim
 
 /// The paper's networks of `unit` trained for a command: a steady campaign on `grid`
 /// (named `grid_name`), the training file `train` with its GA generations overridden
-/// when given, the master seed `seed`.
+/// when given, the master seed `seed`; with how they were made.
 pub fn networks_on(
     unit: &Unit,
     grid: &Grid,
@@ -90,7 +117,8 @@ pub fn networks_on(
     ga_generations: Option<usize>,
     seed: u64,
     bars: &Bars,
-) -> Result<PaperEstimator> {
+) -> Result<(PaperEstimator, NetworksMade)> {
+    let t0 = Instant::now();
     let mut settings = read_train(train)?;
     if let Some(g) = ga_generations {
         settings.ga.generations = g;
@@ -99,14 +127,23 @@ pub fn networks_on(
         .check()
         .with_context(|| train.display().to_string())?;
     let camp = gyrowheel_studies::campaign(unit, grid, &Default::default(), bars)?;
-    Ok(gyrowheel_studies::kit::recipe::paper_networks(
+    let est = gyrowheel_studies::kit::recipe::paper_networks(
         &camp.fits,
         &format!("steady campaign, {grid_name}"),
         &settings,
         seed,
         Some(&format!("train (GA-ANN, {}, {grid_name})", unit.name)),
         bars,
-    )?)
+    )?;
+    let made = NetworksMade {
+        campaign: format!("steady campaign, {grid_name}"),
+        train_settings: train.display().to_string(),
+        ga_generations: settings.ga.generations,
+        training_seed: seed,
+        full_disc: est.envelope_check().is_full_disc(),
+        seconds: t0.elapsed().as_secs_f64(),
+    };
+    Ok((est, made))
 }
 
 /// The coupled estimator of `unit` (steady campaign on the disc grid, x, y and xy
@@ -131,7 +168,10 @@ fn calibrated(
     s: &GyroSettings,
     unit: &Unit,
     bars: &Bars,
-) -> Result<(Option<PaperEstimator>, Option<Box<CoupledEstimator>>)> {
+) -> Result<(
+    Option<(PaperEstimator, NetworksMade)>,
+    Option<Box<CoupledEstimator>>,
+)> {
     let nets = if s.networks {
         Some(networks(s, unit, bars)?)
     } else {
@@ -147,23 +187,34 @@ fn calibrated(
 
 /// `--envelope FILE`: the gyro study at every condition of FILE.
 fn run_envelope(args: &Args, path: &Path) -> Result<()> {
-    use gyrowheel_studies::gyro_envelope::{envelope, EnvelopeSettings};
+    use gyrowheel_studies::gyro_envelope::{EnvelopeSettings, GyroEnvelope};
     let mut e: EnvelopeSettings = read_ron(path, "gyro envelope settings")?;
     e.gyro = resolve(path, &e.gyro);
-    let mut s = load(&e.gyro)?;
-    if let Some(seed) = args.seed {
-        s.seed = seed;
-    }
+    let e = e.check().with_context(|| path.display().to_string())?;
+    let s = with_seed(load(&e.gyro)?, args.seed)?;
     let bars = Bars::new(args.quiet);
     let t0 = Instant::now();
     let unit = Unit::load(&s.unit)?;
-    e.check(&unit).with_context(|| path.display().to_string())?;
+    e.check_against(&unit)
+        .with_context(|| path.display().to_string())?;
     let mut reads = vec![("--envelope".to_string(), path.to_path_buf())];
     reads.extend(inputs(&e.gyro, &s));
     let staging =
         crate::settings_file::output_folder(&args.out, "cargo xtask gyro --envelope", &reads)?;
     let (nets, coupled_est) = calibrated(&s, &unit, &bars)?;
-    let env = envelope(&e, &s, &unit, nets.as_ref(), coupled_est.as_deref(), &bars)?;
+    let paper: Vec<PaperNetworks<'_>> = nets
+        .iter()
+        .map(|(estimator, made)| PaperNetworks { estimator, made })
+        .collect();
+    let env = GyroEnvelope::run(
+        &e,
+        &gyrowheel_studies::gyro_envelope::Inputs {
+            unit: &unit,
+            base: &s,
+            estimators: estimators(&paper, coupled_est.as_deref()),
+        },
+        &bars,
+    )?;
     let prov = gyrowheel_report::provenance(
         "gyrowheel xtask gyro --envelope",
         Some(s.seed),
@@ -173,7 +224,7 @@ fn run_envelope(args: &Args, path: &Path) -> Result<()> {
             s.unit.display().to_string(),
             s.train.display().to_string(),
         ],
-        serde_json::to_value(&e)?,
+        serde_json::to_value(&*e)?,
     );
     let mut out = gyrowheel_report::Artifacts::new(staging.path(), prov);
     gyrowheel_report::gyro::write_envelope(&env, &mut out)?;
@@ -195,26 +246,25 @@ pub fn run(args: Args) -> Result<()> {
         .config
         .clone()
         .unwrap_or_else(|| crate::settings_file::default_asset("gyro.ron"));
-    let mut s = load(&config)?;
-    if let Some(seed) = args.seed {
-        s.seed = seed;
-    }
-    s.check().context("command-line overrides")?;
+    let s = with_seed(load(&config)?, args.seed)?;
     let bars = Bars::new(args.quiet);
     let t0 = Instant::now();
     let unit = Unit::load(&s.unit)?;
     let staging =
         crate::settings_file::output_folder(&args.out, "cargo xtask gyro", &inputs(&config, &s))?;
-    let exact = exact_estimator(&s, &unit)?;
     let (nets, coupled_est) = calibrated(&s, &unit, &bars)?;
-    let mut ests = vec![("eq18-exact".to_string(), Estimator::Exact(exact))];
-    if let Some(n) = &nets {
-        ests.push(("paper".to_string(), Estimator::Paper(n)));
-    }
-    if let Some(c) = &coupled_est {
-        ests.push(("coupled".to_string(), Estimator::Coupled(c)));
-    }
-    let st = study(&s, &unit, &ests, &bars)?;
+    let paper: Vec<PaperNetworks<'_>> = nets
+        .iter()
+        .map(|(estimator, made)| PaperNetworks { estimator, made })
+        .collect();
+    let st = Dynamic::run(
+        &s,
+        &Inputs {
+            unit: &unit,
+            estimators: estimators(&paper, coupled_est.as_deref()),
+        },
+        &bars,
+    )?;
     let prov = gyrowheel_report::provenance(
         "gyrowheel xtask gyro",
         Some(st.seed),
@@ -223,7 +273,7 @@ pub fn run(args: Args) -> Result<()> {
             s.unit.display().to_string(),
             s.train.display().to_string(),
         ],
-        serde_json::to_value(&s)?,
+        serde_json::to_value(&*s)?,
     );
     let mut out = gyrowheel_report::Artifacts::new(staging.path(), prov);
     gyrowheel_report::gyro::write(&st, &mut out)?;

@@ -2,9 +2,10 @@
 //! range (gyrowheel-studies `range`).
 use crate::progress::Bars;
 use crate::settings_file::{named_file, read_ron, read_train};
-use anyhow::Result;
+use anyhow::{Context as _, Result};
 use gyrowheel_dynamics::Unit;
-use gyrowheel_studies::range::{study, RangeSettings};
+use gyrowheel_studies::kit::study::{Checked, Study as _};
+use gyrowheel_studies::range::{Inputs, Range, RangeSettings};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -19,15 +20,19 @@ pub struct Args {
     pub out: PathBuf,
 }
 
-/// Reads the settings; the unit and training files are resolved relative to it.
-pub fn load(path: &Path) -> Result<RangeSettings> {
-    let mut s: RangeSettings = read_ron(path, "range-study settings")?;
+/// Reads and checks the settings; the unit and training files are resolved relative
+/// to it.
+pub fn load(path: &Path) -> Result<Checked<RangeSettings>> {
+    let s: RangeSettings = read_ron(path, "range-study settings")?;
     // the values in the file first, then the files it names
-    s.check()
-        .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+    let mut s = s
+        .check()
+        .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?
+        .into_inner();
     s.unit = named_file(path, "unit", &s.unit)?;
     s.train = named_file(path, "train", &s.train)?;
-    Ok(s)
+    s.check()
+        .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))
 }
 
 pub fn run(args: Args) -> Result<()> {
@@ -36,7 +41,9 @@ pub fn run(args: Args) -> Result<()> {
         .clone()
         .unwrap_or_else(|| crate::settings_file::default_asset("range.ron"));
     let settings = load(&config)?;
-    let train = read_train(&settings.train)?;
+    let train = read_train(&settings.train)?
+        .check()
+        .with_context(|| settings.train.display().to_string())?;
     let unit = Unit::load(&settings.unit)?;
     let staging = crate::settings_file::output_folder(
         &args.out,
@@ -48,7 +55,14 @@ pub fn run(args: Args) -> Result<()> {
         ],
     )?;
     let t0 = Instant::now();
-    let st = study(&settings, &unit, &train, &Bars::new(false))?;
+    let st = Range::run(
+        &settings,
+        &Inputs {
+            unit: &unit,
+            train: &train,
+        },
+        &Bars::new(false),
+    )?;
     let prov = gyrowheel_report::provenance(
         "gyrowheel xtask range",
         Some(settings.seed),
@@ -56,7 +70,7 @@ pub fn run(args: Args) -> Result<()> {
             config.display().to_string(),
             settings.unit.display().to_string(),
         ],
-        serde_json::to_value(&settings)?,
+        serde_json::to_value(&*settings)?,
     );
     let mut out = gyrowheel_report::Artifacts::new(staging.path(), prov);
     gyrowheel_report::range::write(&st, &mut out)?;

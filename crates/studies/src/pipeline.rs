@@ -5,11 +5,12 @@
 //! of the pipeline's unit are computed once and handed to every study, and every study
 //! follows the pipeline's unit, campaign settings and training settings.
 use crate::ablation::{ablation, Ablation, AblationModel, AblationSettings};
-use crate::coupled::{Study as CoupledStudy, StudySettings as CoupledSettings, StudyUnit};
+use crate::coupled::{Study as CoupledStudy, StudySettings as CoupledSettings};
 use crate::error::{Context as _, Result};
 use crate::evaluate::{evaluate, EvalSettings, Evaluation};
 use crate::kit::mode::RateMode;
 use crate::kit::progress::Progress;
+use crate::kit::study::{Checked, Estimators, NetworksMade, PaperNetworks, Study as _, UnitEstimators};
 use crate::montecarlo::{McSettings, MonteCarlo};
 use crate::noise::{NoiseSettings, NoiseStudy};
 use gyrowheel_dynamics::Unit;
@@ -43,14 +44,14 @@ pub struct Config {
     pub eval_seed: u64,
     pub ablation: AblationSettings,
     /// The coupled study with its further units (the pipeline's unit comes first).
-    pub coupled: Option<(CoupledSettings, Vec<Unit>)>,
+    pub coupled: Option<(Checked<CoupledSettings>, Vec<Unit>)>,
     pub noise: Option<NoiseSettings>,
     pub montecarlo: Option<McSettings>,
     /// Beyond the paper: the closed-loop campaign (spin and rebalance loops simulated)
     /// beside the steady one on every `n`-th condition of the grid (`None` skips it).
     pub closed_loop_check: Option<usize>,
     /// The GyroWheel as a gyro in time (run last, on the pipeline's unit and networks).
-    pub gyro: Option<crate::dynamic::GyroSettings>,
+    pub gyro: Option<Checked<crate::dynamic::GyroSettings>>,
     /// The pipeline's unit's coupled calibration from a lab-like campaign beside the
     /// clean one (run after the others; `None` skips it).
     pub lab_coupled: Option<crate::lab_coupled::LabCoupledSettings>,
@@ -185,6 +186,25 @@ pub fn run(cfg: &Config, progress: &dyn Progress) -> Result<Outcome> {
         None
     };
 
+    // The pipeline's networks as the studies read them.
+    let made = NetworksMade {
+        campaign: format!(
+            "{} method, {} grid ({} conditions), noise-free",
+            cfg.campaign.method.name(),
+            cfg.grid_label,
+            campaign.points.len()
+        ),
+        train_settings: cfg.train_label.clone(),
+        ga_generations: cfg.train.ga.generations,
+        training_seed: cfg.seed,
+        full_disc: est.envelope_check().is_full_disc(),
+        seconds: train_seconds,
+    };
+    let nets = [PaperNetworks {
+        estimator: &est,
+        made: &made,
+    }];
+
     // 5. The coupled study: the pipeline's unit first, with its networks when the
     //    study's table rates are the pipeline's.
     let coupled = match &cfg.coupled {
@@ -194,17 +214,24 @@ pub fn run(cfg: &Config, progress: &dyn Progress) -> Result<Outcome> {
                 && cfg.campaign.method == gyrowheel_ratetable::Method::Steady
                 && matches!(cfg.grid, Grid::Paper)
                 && cs.seed == cfg.seed;
-            let mut units = vec![StudyUnit {
+            let mut units = vec![UnitEstimators {
                 unit: &cfg.unit,
-                quadrant_networks: reuse.then_some(&est),
+                estimators: Estimators {
+                    paper: if reuse { &nets } else { &[] },
+                    coupled: None,
+                },
             }];
             for u in others.iter().filter(|u| u.name != cfg.unit.name) {
-                units.push(StudyUnit {
+                units.push(UnitEstimators {
                     unit: u,
-                    quadrant_networks: None,
+                    estimators: Estimators::none(),
                 });
             }
-            let st = crate::coupled::study(cs, &units, &cfg.train, progress)?;
+            let inputs = crate::coupled::Inputs {
+                units: &units,
+                train: &cfg.train,
+            };
+            let st = crate::coupled::Coupled::run(cs, &inputs, progress)?;
             stage("coupled", t0);
             Some(st)
         }
@@ -260,7 +287,6 @@ pub fn run(cfg: &Config, progress: &dyn Progress) -> Result<Outcome> {
     let gyro = match &cfg.gyro {
         Some(gs) => {
             let t0 = Instant::now();
-            let exact = crate::dynamic::exact_estimator(gs, &cfg.unit)?;
             let coupled_est = match coupled
                 .as_ref()
                 .and_then(|c| c.models.iter().find(|m| m.0 == cfg.unit.name))
@@ -268,17 +294,14 @@ pub fn run(cfg: &Config, progress: &dyn Progress) -> Result<Outcome> {
                 Some((_, m)) => Some(m.compile(std::path::Path::new("coupled"))?),
                 None => None,
             };
-            let mut ests = vec![
-                (
-                    "eq18-exact".to_string(),
-                    crate::dynamic::Estimator::Exact(exact),
-                ),
-                ("paper".to_string(), crate::dynamic::Estimator::Paper(&est)),
-            ];
-            if let Some(c) = &coupled_est {
-                ests.push(("coupled".to_string(), crate::dynamic::Estimator::Coupled(c)));
-            }
-            let st = crate::dynamic::study(gs, &cfg.unit, &ests, progress)?;
+            let inputs = crate::dynamic::Inputs {
+                unit: &cfg.unit,
+                estimators: Estimators {
+                    paper: &nets,
+                    coupled: coupled_est.as_deref(),
+                },
+            };
+            let st = crate::dynamic::Dynamic::run(gs, &inputs, progress)?;
             stage("gyro", t0);
             Some(st)
         }

@@ -19,6 +19,7 @@
 //! ```
 use crate::error::Result;
 use crate::kit::progress::Progress;
+use gyrowheel_dynamics::Unit;
 use gyrowheel_estimator::coupled::CoupledEstimator;
 use gyrowheel_estimator::PaperEstimator;
 use std::ops::Deref;
@@ -103,6 +104,15 @@ impl<'a> Estimators<'a> {
     pub fn first_paper(&self) -> Option<&PaperNetworks<'a>> {
         self.paper.first()
     }
+}
+
+/// One unit with the estimators a study reads for it (the studies over several units).
+#[derive(Clone, Copy)]
+pub struct UnitEstimators<'a> {
+    /// The unit (its true values are simulated).
+    pub unit: &'a Unit,
+    /// The estimators calibrated for it.
+    pub estimators: Estimators<'a>,
 }
 
 /// The one shape of a study: checked settings and inputs in, outcome out, progress to

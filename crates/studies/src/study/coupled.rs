@@ -20,8 +20,9 @@ use gyrowheel_dynamics::linear::rates_from_currents;
 use gyrowheel_dynamics::steady::{steady_state, Condition};
 use gyrowheel_dynamics::Unit;
 use gyrowheel_estimator::coupled::CoupledEstimator;
-use gyrowheel_estimator::{PaperEstimator, RateEstimator, Telemetry};
-use gyrowheel_gaann::TrainSettings;
+use gyrowheel_estimator::{RateEstimator, Telemetry};
+use crate::kit::study::{Checked, UnitEstimators};
+use gyrowheel_gaann::CheckedSettings;
 use gyrowheel_ratetable::coupled::SurfaceSettings;
 use gyrowheel_ratetable::{run_campaign, CampaignSettings, Grid, Silent, TableRates};
 use nalgebra::Vector3;
@@ -70,10 +71,11 @@ impl Default for StudySettings {
 }
 
 impl StudySettings {
-    /// Checks the values (errors name the parameter).
-    pub fn check(&self) -> Result<()> {
+    /// Checks the values once (errors name the parameter): the settings [`Coupled`]
+    /// runs on.
+    pub fn check(self) -> Result<Checked<Self>> {
         crate::kit::check::check_n_eval(self.n_eval)?;
-        Ok(())
+        Ok(Checked::new(self))
     }
 }
 
@@ -127,11 +129,36 @@ pub struct Study {
     pub models: Vec<(String, gyrowheel_estimator::coupled::file::CoupledModel)>,
 }
 
-/// One unit of the study, with its quadrant networks when they are already trained
-/// (the pipeline's own, on the same campaign settings): not trained twice.
-pub struct StudyUnit<'a> {
-    pub unit: &'a Unit,
-    pub quadrant_networks: Option<&'a PaperEstimator>,
+/// What the study reads: its units, each with the quadrant networks when they are
+/// already trained (the first set of the unit's [`Estimators::paper`]: the pipeline's
+/// own, on the same campaign settings, not trained twice), and the training settings of
+/// the networks it trains itself.
+pub struct Inputs<'a> {
+    pub units: &'a [UnitEstimators<'a>],
+    pub train: &'a CheckedSettings,
+}
+
+/// The coupled study ([`crate::kit::study::Study`]): [`StudySettings`] and [`Inputs`]
+/// in, [`Study`] out.
+pub struct Coupled;
+
+impl crate::kit::study::Study for Coupled {
+    type Settings = StudySettings;
+    type Inputs<'a> = Inputs<'a>;
+    type Outcome = Study;
+
+    fn check(settings: StudySettings) -> Result<Checked<StudySettings>> {
+        settings.check()
+    }
+
+    /// Runs the whole study on the inputs' units.
+    fn run(
+        settings: &Checked<StudySettings>,
+        inputs: &Inputs<'_>,
+        progress: &dyn Progress,
+    ) -> Result<Study> {
+        study(settings, inputs.units, inputs.train, progress)
+    }
 }
 
 /// Eq. (18) with the coefficients fitted by Eq. (20) at exactly this condition.
@@ -156,17 +183,16 @@ fn eq18_exact(
 fn ann_surfaces(
     fits: &[gyrowheel_ratetable::coupled::ConditionFit],
     kappa: f64,
-    train: &TrainSettings,
+    checked: &CheckedSettings,
     seed: u64,
 ) -> Result<Vec<gyrowheel_gaann::FittedNetwork>> {
-    let checked = train.check()?;
     let inputs = vec![
         fits.iter().map(|f| f.phi_x).collect::<Vec<_>>(),
         fits.iter().map(|f| f.phi_y).collect::<Vec<_>>(),
         fits.iter().map(|f| f.omega_s).collect::<Vec<_>>(),
     ];
     let mut rng = ChaCha12Rng::seed_from_u64(Stream::CoupledSplit.seed(seed));
-    let split = gyrowheel_gaann::Split::random(fits.len(), &train.split, &mut rng)?;
+    let split = gyrowheel_gaann::Split::random(fits.len(), &checked.split, &mut rng)?;
     (0..gyrowheel_estimator::coupled::N_COEF)
         .into_par_iter()
         .map(|k| {
@@ -181,7 +207,7 @@ fn ann_surfaces(
                 target,
             );
             gyrowheel_gaann::fit_network(
-                &checked,
+                checked,
                 &data,
                 &split,
                 Stream::CoupledNetworks.seed_at(seed, k as u64),
@@ -205,14 +231,13 @@ fn ann_estimate(nets: &[gyrowheel_gaann::FittedNetwork], kappa: f64, t: &Telemet
     }
 }
 
-/// Runs the whole study on `units` with the paper's networks trained by `train`.
-pub fn study(
+/// The study on `units_in` with the paper's networks trained by `train`.
+fn study(
     settings: &StudySettings,
-    units_in: &[StudyUnit<'_>],
-    train: &TrainSettings,
+    units_in: &[UnitEstimators<'_>],
+    train: &CheckedSettings,
     progress: &dyn Progress,
 ) -> Result<Study> {
-    settings.check()?;
     let rates = settings.rates.values();
     let rmax = rates.iter().fold(0.0f64, |a, r| a.max(r.abs()));
     let mut units = Vec::new();
@@ -239,7 +264,7 @@ pub fn study(
         };
         progress.inc(1);
         let trained_q;
-        let est_q = match su.quadrant_networks {
+        let est_q = match su.estimators.first_paper().map(|n| n.estimator) {
             Some(e) => Some(e),
             None if !settings.networks => None,
             None => {
@@ -443,5 +468,6 @@ mod tests {
         }
         .check()
         .is_err());
+        assert!(StudySettings::default().check().is_ok());
     }
 }

@@ -70,6 +70,7 @@ use crate::kit::progress::Progress;
 use crate::kit::sampling::Sampling;
 use crate::kit::seeds::Stream;
 use crate::kit::stats::rms;
+use crate::kit::study::{Checked, UnitEstimators};
 use crate::kit::telemetry::{simulate_reported_about, CurrentFloor, Reported};
 use gyrowheel_dynamics::steady::{steady_state, Condition};
 use gyrowheel_dynamics::Unit;
@@ -151,7 +152,7 @@ pub struct CoupledLoopSettings {
     /// Train the paper's networks (Eq. 28) for the command: steady campaign of the
     /// unit on ratetable's disc grid (x and y tests, Eq. 20), the GA/ANN settings file
     /// `train` (relative to the settings file), `ga_generations` overriding its GA
-    /// generations. The study itself takes them from the caller ([`StudyUnit`]).
+    /// generations. The study itself takes them from the caller ([`Inputs`]).
     pub networks: bool,
     pub train: PathBuf,
     pub ga_generations: Option<usize>,
@@ -198,8 +199,14 @@ impl Default for CoupledLoopSettings {
 }
 
 impl CoupledLoopSettings {
-    /// Checks the values (errors name the parameter).
-    pub fn check(&self) -> Result<()> {
+    /// Checks the values once (errors name the parameter): the settings
+    /// [`CoupledLoop`] runs on.
+    pub fn check(self) -> Result<Checked<Self>> {
+        self.check_values()?;
+        Ok(Checked::new(self))
+    }
+
+    fn check_values(&self) -> Result<()> {
         ensure_setting!(
             !self.units.is_empty(),
             "units",
@@ -521,19 +528,38 @@ pub struct NetworksInfo {
     pub full_disc: bool,
 }
 
-/// The paper's networks (Eq. 28) of one evaluation seed.
-pub struct Networks {
-    pub estimator: PaperEstimator,
-    pub training_seed: u64,
-    pub campaign: String,
+/// What the study reads: its units, each with the paper's networks (Eq. 28) to
+/// compare when given ([`Estimators::paper`](crate::kit::study::Estimators::paper):
+/// one set per evaluation seed, [`CoupledLoopSettings::evaluation_seeds`], the same
+/// order, or none; their [`NetworksMade`](crate::kit::study::NetworksMade) gives the
+/// training seed and the campaign recorded per seed).
+pub struct Inputs<'a> {
+    pub units: &'a [UnitEstimators<'a>],
 }
 
-/// One unit of the study, with the paper's networks (Eq. 28) to compare when given:
-/// one set per evaluation seed ([`CoupledLoopSettings::evaluation_seeds`], the same
-/// order), or none.
-pub struct StudyUnit<'a> {
-    pub unit: &'a Unit,
-    pub networks: &'a [Networks],
+/// The coupled estimator in the closed loop ([`crate::kit::study::Study`]):
+/// [`CoupledLoopSettings`] and [`Inputs`] in, [`CoupledLoopStudy`] out.
+pub struct CoupledLoop;
+
+impl crate::kit::study::Study for CoupledLoop {
+    type Settings = CoupledLoopSettings;
+    type Inputs<'a> = Inputs<'a>;
+    type Outcome = CoupledLoopStudy;
+
+    fn check(settings: CoupledLoopSettings) -> Result<Checked<CoupledLoopSettings>> {
+        settings.check()
+    }
+
+    /// Runs the study: per unit the calibrations once (seed `seed`), then one
+    /// evaluation per evaluation seed ([`CoupledLoopSettings::evaluation_seeds`]) and
+    /// the spread over them; the slew once (first unit).
+    fn run(
+        s: &Checked<CoupledLoopSettings>,
+        inputs: &Inputs<'_>,
+        progress: &dyn Progress,
+    ) -> Result<CoupledLoopStudy> {
+        study(s, inputs.units, progress)
+    }
 }
 
 fn calibrate(
@@ -1159,24 +1185,20 @@ fn evaluate(
     })
 }
 
-/// Runs the study: per unit the calibrations once (seed `seed`), then one evaluation
-/// per evaluation seed ([`CoupledLoopSettings::evaluation_seeds`]) and the spread over
-/// them; the slew once (first unit).
-pub fn study(
+fn study(
     s: &CoupledLoopSettings,
-    units_in: &[StudyUnit<'_>],
+    units_in: &[UnitEstimators<'_>],
     progress: &dyn Progress,
 ) -> Result<CoupledLoopStudy> {
-    s.check()?;
     ensure_input!(!units_in.is_empty(), "units", "coupled-loop: no unit");
     let seeds = s.evaluation_seeds();
     for su in units_in {
         ensure_input!(
-            su.networks.is_empty() || su.networks.len() == seeds.len(),
+            su.estimators.paper.is_empty() || su.estimators.paper.len() == seeds.len(),
             "networks",
             "coupled-loop: {}: {} network sets for {} evaluation seeds (`eval_seeds`): one per seed, or none",
             su.unit.name,
-            su.networks.len(),
+            su.estimators.paper.len(),
             seeds.len()
         );
     }
@@ -1221,13 +1243,13 @@ pub fn study(
                 .iter()
                 .map(|(n, e)| (n.clone(), Est::Coupled(e)))
                 .collect();
-            let net = su.networks.get(si);
+            let net = su.estimators.paper.get(si);
             if let Some(n) = net {
-                ests.push(("paper networks (Eq. 28)".into(), Est::Paper(&n.estimator)));
+                ests.push(("paper networks (Eq. 28)".into(), Est::Paper(n.estimator)));
             }
             let info = net.map(|n| NetworksInfo {
-                training_seed: n.training_seed,
-                campaign: n.campaign.clone(),
+                training_seed: n.made.training_seed,
+                campaign: n.made.campaign.clone(),
                 full_disc: n.estimator.envelope_check().is_full_disc(),
             });
             per_seed.push(evaluate(
@@ -1284,7 +1306,7 @@ mod tests {
     #[test]
     fn settings_out_of_range_are_refused_by_name() {
         let ok = CoupledLoopSettings::default();
-        ok.check().unwrap();
+        ok.clone().check().unwrap();
         let bad = |f: &dyn Fn(&mut CoupledLoopSettings), name: &str| {
             let mut s = ok.clone();
             f(&mut s);

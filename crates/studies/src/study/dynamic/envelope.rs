@@ -10,12 +10,11 @@
 //! it, less the loop's own share (its peaking near 3–5 Hz and ~1 ms of delay,
 //! docs/gyro.md). Each row carries the filter's own delay beside the measured one, and
 //! the table can be read against that ratio.
-use super::{exact_estimator, study, Estimator, GyroSettings};
+use super::{labelled, run_with, GyroSettings};
 use crate::error::{ensure_setting, Result};
 use crate::kit::progress::{Progress, Silent};
+use crate::kit::study::{Checked, Estimators};
 use gyrowheel_dynamics::Unit;
-use gyrowheel_estimator::coupled::CoupledEstimator;
-use gyrowheel_estimator::PaperEstimator;
 use serde::{Deserialize, Serialize};
 
 /// One operating condition: tilt and its direction in degrees (as a user writes them),
@@ -63,13 +62,20 @@ impl Default for EnvelopeSettings {
 }
 
 impl EnvelopeSettings {
-    /// Checks the values against `unit`'s envelope (errors name the parameter).
-    pub fn check(&self, unit: &Unit) -> Result<()> {
+    /// Checks the values once (errors name the parameter): the settings
+    /// [`GyroEnvelope`] runs on. Each condition is checked against the unit's envelope
+    /// when the study runs ([`EnvelopeSettings::check_against`]).
+    pub fn check(self) -> Result<Checked<Self>> {
         ensure_setting!(
             !self.conditions.is_empty() && self.conditions.len() <= 64,
             "conditions",
             "gyro envelope: `conditions`: between 1 and 64"
         );
+        Ok(Checked::new(self))
+    }
+
+    /// Checks the conditions against `unit`'s envelope (errors name the parameter).
+    pub fn check_against(&self, unit: &Unit) -> Result<()> {
         let env = &unit.envelope;
         for (k, c) in self.conditions.iter().enumerate() {
             ensure_setting!(
@@ -143,38 +149,60 @@ fn worse(a: f64, b: f64) -> f64 {
     }
 }
 
-/// Runs [`super::study`] at every condition of `s` with `base`'s tests and
-/// filters; the estimators: Eq. (18) with the exact coefficients at each condition,
-/// and `networks` and `coupled` when given (calibrated once for the unit). `progress`
-/// counts the conditions.
-pub fn envelope(
+/// What the envelope study reads: the unit, the gyro study it repeats (its condition
+/// replaced by each of the settings'), and the estimators run beside Eq. (18) with
+/// the exact coefficients at each condition (the first set of the paper's networks and
+/// the coupled estimator, when given, calibrated once for the unit).
+pub struct Inputs<'a> {
+    pub unit: &'a Unit,
+    pub base: &'a Checked<GyroSettings>,
+    pub estimators: Estimators<'a>,
+}
+
+/// The dynamic study across the operating envelope ([`crate::kit::study::Study`]):
+/// [`EnvelopeSettings`] and [`Inputs`] in, [`Envelope`] out; `progress` counts the
+/// conditions.
+pub struct GyroEnvelope;
+
+impl crate::kit::study::Study for GyroEnvelope {
+    type Settings = EnvelopeSettings;
+    type Inputs<'a> = Inputs<'a>;
+    type Outcome = Envelope;
+
+    fn check(settings: EnvelopeSettings) -> Result<Checked<EnvelopeSettings>> {
+        settings.check()
+    }
+
+    fn run(
+        s: &Checked<EnvelopeSettings>,
+        inputs: &Inputs<'_>,
+        progress: &dyn Progress,
+    ) -> Result<Envelope> {
+        envelope(s, inputs.base, inputs.unit, &inputs.estimators, progress)
+    }
+}
+
+fn envelope(
     s: &EnvelopeSettings,
     base: &GyroSettings,
     unit: &Unit,
-    networks: Option<&PaperEstimator>,
-    coupled: Option<&CoupledEstimator>,
+    estimators: &Estimators<'_>,
     progress: &dyn Progress,
 ) -> Result<Envelope> {
-    s.check(unit)?;
-    base.check()?;
+    s.check_against(unit)?;
     progress.start("gyro envelope", s.conditions.len() as u64);
     let mut rows = Vec::new();
     for c in &s.conditions {
+        // The base at this condition: new values, checked.
         let g = GyroSettings {
             tilt: c.tilt_deg.to_radians(),
             lambda: c.lambda_deg.to_radians(),
             omega_s: c.omega_s,
             ..base.clone()
-        };
-        let exact = exact_estimator(&g, unit)?;
-        let mut ests = vec![("eq18-exact".to_string(), Estimator::Exact(exact))];
-        if let Some(n) = networks {
-            ests.push(("paper".to_string(), Estimator::Paper(n)));
         }
-        if let Some(k) = coupled {
-            ests.push(("coupled".to_string(), Estimator::Coupled(k)));
-        }
-        let st = study(&g, unit, &ests, &Silent)?;
+        .check()?;
+        let ests = labelled(&g, unit, estimators)?;
+        let st = run_with(&g, unit, &ests, &Silent)?;
         for ch in &st.channels {
             let bw = super::Bandwidth::worst(ch.bandwidth[0], ch.bandwidth[1]);
             let (lag, pred) = if ch.slew[0].lag.abs() >= ch.slew[1].lag.abs() {
@@ -215,15 +243,15 @@ mod tests {
     fn conditions_outside_the_envelope_are_refused_with_their_index() {
         let unit = Unit::design();
         let mut s = EnvelopeSettings::default();
-        assert!(s.check(&unit).is_ok());
+        assert!(s.check_against(&unit).is_ok());
         s.conditions[3].omega_s = 100.0;
-        let e = s.check(&unit).unwrap_err().to_string();
+        let e = s.check_against(&unit).unwrap_err().to_string();
         assert!(e.contains("conditions[3].omega_s"), "{e}");
         s.conditions[3].omega_s = 157.08;
         s.conditions[1].tilt_deg = 9.0;
-        let e = s.check(&unit).unwrap_err().to_string();
+        let e = s.check_against(&unit).unwrap_err().to_string();
         assert!(e.contains("conditions[1].tilt_deg"), "{e}");
         s.conditions.clear();
-        assert!(s.check(&unit).is_err());
+        assert!(s.check().is_err());
     }
 }

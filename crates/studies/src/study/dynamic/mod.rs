@@ -70,6 +70,7 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::{PI, TAU};
+use crate::kit::study::{Checked, Estimators};
 use std::path::PathBuf;
 
 /// Least-squares fit of y ≈ a sin(2πft) + b cos(2πft) + c (normal equations, LU);
@@ -257,8 +258,14 @@ const RATE_LIMIT: f64 = 0.05;
 const MAX_RUN: f64 = 3600.0;
 
 impl GyroSettings {
-    /// Checks the values (errors name the parameter).
-    pub fn check(&self) -> Result<()> {
+    /// Checks the values once (errors name the parameter): the settings [`Dynamic`]
+    /// runs on.
+    pub fn check(self) -> Result<Checked<Self>> {
+        self.check_values()?;
+        Ok(Checked::new(self))
+    }
+
+    fn check_values(&self) -> Result<()> {
         ensure_setting!(
             self.tilt.is_finite() && (0.0..=0.1).contains(&self.tilt),
             "tilt",
@@ -1118,14 +1125,77 @@ fn sine_batch(
         .collect()
 }
 
-/// Runs the study on `unit` with the estimators `ests` (name, estimator).
-pub fn study(
+/// What the study reads: the unit and the estimators it runs beside Eq. (18) with the
+/// unit's exact coefficients ([`exact_estimator`], always run, as `eq18-exact`): the
+/// first set of the paper's networks (as `paper`) and the coupled estimator (as
+/// `coupled`), each when given.
+pub struct Inputs<'a> {
+    pub unit: &'a Unit,
+    pub estimators: Estimators<'a>,
+}
+
+/// The GyroWheel as a gyro in time ([`crate::kit::study::Study`]): [`GyroSettings`]
+/// and [`Inputs`] in, [`GyroStudy`] out.
+pub struct Dynamic;
+
+impl crate::kit::study::Study for Dynamic {
+    type Settings = GyroSettings;
+    type Inputs<'a> = Inputs<'a>;
+    type Outcome = GyroStudy;
+
+    fn check(settings: GyroSettings) -> Result<Checked<GyroSettings>> {
+        settings.check()
+    }
+
+    fn run(
+        s: &Checked<GyroSettings>,
+        inputs: &Inputs<'_>,
+        progress: &dyn Progress,
+    ) -> Result<GyroStudy> {
+        let ests = labelled(s, inputs.unit, &inputs.estimators)?;
+        run_with(s, inputs.unit, &ests, progress)
+    }
+}
+
+/// The estimators of a run at the settings' condition, labelled: `eq18-exact`, then
+/// `paper` and `coupled` when `estimators` has them.
+pub(crate) fn labelled<'a>(
+    s: &GyroSettings,
+    unit: &Unit,
+    estimators: &Estimators<'a>,
+) -> Result<Vec<(String, Estimator<'a>)>> {
+    let mut ests = vec![(
+        "eq18-exact".to_string(),
+        Estimator::Exact(exact_estimator(s, unit)?),
+    )];
+    if let Some(n) = estimators.first_paper() {
+        ests.push(("paper".to_string(), Estimator::Paper(n.estimator)));
+    }
+    if let Some(c) = estimators.coupled {
+        ests.push(("coupled".to_string(), Estimator::Coupled(c)));
+    }
+    Ok(ests)
+}
+
+/// The study on `unit` with the estimators `ests` (name, estimator), for a caller that
+/// builds gyro settings of its own (the datasheet): checks them, then runs.
+pub(crate) fn study(
     s: &GyroSettings,
     unit: &Unit,
     ests: &[(String, Estimator<'_>)],
     progress: &dyn Progress,
 ) -> Result<GyroStudy> {
-    s.check()?;
+    run_with(&*s.clone().check()?, unit, ests, progress)
+}
+
+/// The study on `unit` with the estimators `ests` (name, estimator), on checked
+/// settings.
+fn run_with(
+    s: &GyroSettings,
+    unit: &Unit,
+    ests: &[(String, Estimator<'_>)],
+    progress: &dyn Progress,
+) -> Result<GyroStudy> {
     ensure_input!(!ests.is_empty(), "estimators", "gyro: no estimator");
     for (k, (name, _)) in ests.iter().enumerate() {
         ensure_input!(

@@ -57,6 +57,7 @@ use crate::kit::progress::Progress;
 use crate::kit::sampling::{Sample, Sampling};
 use crate::kit::seeds::Stream;
 use crate::kit::stats::Stats;
+use crate::kit::study::Checked;
 use crate::kit::telemetry::{rate_gain, CurrentFloor};
 use gyrowheel_dynamics::steady::{steady_state, Condition};
 use gyrowheel_dynamics::Unit;
@@ -119,8 +120,16 @@ impl Default for LoopSettings {
 }
 
 impl LoopSettings {
-    /// Checks the values (errors name the parameter, prefixed `closed_loop.`).
-    pub fn check(&self) -> Result<()> {
+    /// Checks the values once (errors name the parameter, prefixed `closed_loop.`):
+    /// the settings [`ClosedLoop`] runs on.
+    pub fn check(self) -> Result<Checked<Self>> {
+        self.check_values()?;
+        Ok(Checked::new(self))
+    }
+
+    /// The checks of [`LoopSettings::check`] (the range study's check runs them on its
+    /// `closed_loop`).
+    pub(crate) fn check_values(&self) -> Result<()> {
         ensure_setting!(
             !self.magnitudes.is_empty() && self.magnitudes.len() <= 16,
             "closed_loop.magnitudes",
@@ -646,10 +655,41 @@ fn rates(c: &Sample, mi: usize, k: usize, rate: f64) -> [f64; 2] {
     }
 }
 
-/// Runs the closed-loop part on `unit` with the study's seed. `quadrant` and `disc`
-/// are the range study's two samplers (their `rate_max` is replaced by 1: the rates
-/// come from the draws' ω_cx, ω_cy as signs and angles).
-pub fn measure(
+/// What the closed-loop part reads: the unit, the range study's seed, its two
+/// samplers (`quadrant` and `disc`; their `rate_max` is replaced by 1: the rates come
+/// from the draws' ω_cx, ω_cy as signs and angles) and the estimators, labelled by
+/// their calibration.
+pub struct Inputs<'a> {
+    pub unit: &'a Unit,
+    pub seed: u64,
+    pub quadrant: &'a Sampling,
+    pub disc: &'a Sampling,
+    pub readers: LoopReaders<'a>,
+}
+
+/// The range study's closed-loop part ([`crate::kit::study::Study`]):
+/// [`LoopSettings`] and [`Inputs`] in, [`RangeLoop`] out.
+pub struct ClosedLoop;
+
+impl crate::kit::study::Study for ClosedLoop {
+    type Settings = LoopSettings;
+    type Inputs<'a> = Inputs<'a>;
+    type Outcome = RangeLoop;
+
+    fn check(settings: LoopSettings) -> Result<Checked<LoopSettings>> {
+        settings.check()
+    }
+
+    fn run(
+        s: &Checked<LoopSettings>,
+        i: &Inputs<'_>,
+        progress: &dyn Progress,
+    ) -> Result<RangeLoop> {
+        measure(s, i.unit, i.seed, i.quadrant, i.disc, &i.readers, progress)
+    }
+}
+
+fn measure(
     s: &LoopSettings,
     unit: &Unit,
     seed: u64,
@@ -658,7 +698,6 @@ pub fn measure(
     r: &LoopReaders<'_>,
     progress: &dyn Progress,
 ) -> Result<RangeLoop> {
-    s.check()?;
     ensure_input!(
         !r.coupled.is_empty(),
         "coupled estimator",

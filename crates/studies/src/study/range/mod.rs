@@ -42,7 +42,8 @@ use gyrowheel_dynamics::Unit;
 use gyrowheel_estimator::coupled::file::CoupledModel;
 use gyrowheel_estimator::coupled::{AuxRates, CoupledEstimator, ExtendedCoupled};
 use gyrowheel_estimator::{PaperEstimator, RateEstimator, Telemetry};
-use gyrowheel_gaann::TrainSettings;
+use crate::kit::study::Checked;
+use gyrowheel_gaann::{CheckedSettings, TrainSettings};
 use gyrowheel_ratetable::coupled::{
     extend_by_steady_method, ConditionFit, ExtensionSettings, SurfaceSettings,
 };
@@ -129,8 +130,14 @@ fn check_rates(name: &str, r: &TableRates) -> Result<()> {
 }
 
 impl RangeSettings {
-    /// Checks the values (errors name the parameter).
-    pub fn check(&self) -> Result<()> {
+    /// Checks the values once (errors name the parameter): the settings [`Range`]
+    /// runs on.
+    pub fn check(self) -> Result<Checked<Self>> {
+        self.check_values()?;
+        Ok(Checked::new(self))
+    }
+
+    fn check_values(&self) -> Result<()> {
         check_rates("narrow", &self.narrow)?;
         check_rates("wide", &self.wide)?;
         check_rates("z_rates", &self.z_rates)?;
@@ -169,7 +176,7 @@ impl RangeSettings {
             "`network_seeds` = {}: from 1 to 16",
             self.network_seeds
         );
-        self.closed_loop.check()?;
+        self.closed_loop.check_values()?;
         Ok(())
     }
 }
@@ -607,14 +614,41 @@ fn draws(
         .collect()
 }
 
-/// Runs the study on `unit` with the paper's networks trained by `train`.
-pub fn study(
+/// What the study reads: the unit and the training settings of the paper's networks
+/// it trains (per calibration, `network_seeds` of them).
+pub struct Inputs<'a> {
+    pub unit: &'a Unit,
+    pub train: &'a CheckedSettings,
+}
+
+/// Accuracy against the calibrated range ([`crate::kit::study::Study`]):
+/// [`RangeSettings`] and [`Inputs`] in, [`RangeStudy`] out.
+pub struct Range;
+
+impl crate::kit::study::Study for Range {
+    type Settings = RangeSettings;
+    type Inputs<'a> = Inputs<'a>;
+    type Outcome = RangeStudy;
+
+    fn check(settings: RangeSettings) -> Result<Checked<RangeSettings>> {
+        settings.check()
+    }
+
+    fn run(
+        settings: &Checked<RangeSettings>,
+        inputs: &Inputs<'_>,
+        progress: &dyn Progress,
+    ) -> Result<RangeStudy> {
+        study(settings, inputs.unit, inputs.train, progress)
+    }
+}
+
+fn study(
     settings: &RangeSettings,
     unit: &Unit,
     train: &TrainSettings,
     progress: &dyn Progress,
 ) -> Result<RangeStudy> {
-    settings.check()?;
     let nseeds = settings.network_seeds;
     let seeds: Vec<u64> = (0..nseeds as u64)
         .map(|k| Stream::RangeNetworks.seed_at(settings.seed, k))
@@ -802,20 +836,19 @@ pub(crate) fn part(
     if !settings.closed_loop.enabled {
         return Ok(None);
     }
-    let r = closed_loop::LoopReaders {
-        networks: networks.to_vec(),
-        coupled: coupled.to_vec(),
-    };
-    closed_loop::measure(
-        &settings.closed_loop,
+    // Checked with the range study's settings.
+    let s = Checked::new(settings.closed_loop.clone());
+    let inputs = closed_loop::Inputs {
         unit,
-        settings.seed,
+        seed: settings.seed,
         quadrant,
         disc,
-        &r,
-        progress,
-    )
-    .map(Some)
+        readers: closed_loop::LoopReaders {
+            networks: networks.to_vec(),
+            coupled: coupled.to_vec(),
+        },
+    };
+    <closed_loop::ClosedLoop as crate::kit::study::Study>::run(&s, &inputs, progress).map(Some)
 }
 
 #[cfg(test)]
@@ -879,7 +912,7 @@ mod tests {
                 ..RangeSettings::default()
             },
         ] {
-            assert!(bad.check().is_err(), "{bad:?}");
+            assert!(bad.clone().check().is_err(), "{bad:?}");
         }
     }
 
