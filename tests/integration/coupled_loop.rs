@@ -8,8 +8,55 @@ use gyrowheel_dynamics::Unit;
 use gyrowheel_ratetable::coupled::SurfaceSettings;
 use gyrowheel_ratetable::TableRates;
 use gyrowheel_studies::coupled_loop::{
-    network_seed, study, CoupledLoopSettings, CoupledLoopStudy, DiscGrid, Networks, StudyUnit,
+    network_seed, CoupledLoop, CoupledLoopSettings, CoupledLoopStudy, DiscGrid, Inputs,
 };
+use gyrowheel_studies::kit::study::{
+    Estimators, NetworksMade, PaperNetworks, Study as _, UnitEstimators,
+};
+
+/// The paper's networks of one evaluation seed, with how they were made.
+struct Networks {
+    estimator: gyrowheel_estimator::PaperEstimator,
+    made: NetworksMade,
+}
+
+/// One unit with its network sets (one per evaluation seed, or none).
+struct StudyUnit<'a> {
+    unit: &'a Unit,
+    networks: &'a [Networks],
+}
+
+/// The study on `units`, its settings checked here.
+fn study(
+    s: &CoupledLoopSettings,
+    units: &[StudyUnit<'_>],
+    progress: &dyn gyrowheel_studies::Progress,
+) -> gyrowheel_studies::Result<CoupledLoopStudy> {
+    let paper: Vec<Vec<PaperNetworks<'_>>> = units
+        .iter()
+        .map(|u| {
+            u.networks
+                .iter()
+                .map(|n| PaperNetworks {
+                    estimator: &n.estimator,
+                    made: &n.made,
+                })
+                .collect()
+        })
+        .collect();
+    let su: Vec<UnitEstimators<'_>> = units
+        .iter()
+        .zip(&paper)
+        .map(|(u, p)| UnitEstimators {
+            unit: u.unit,
+            estimators: Estimators {
+                paper: p,
+                coupled: None,
+            },
+        })
+        .collect();
+    CoupledLoop::run(&s.clone().check()?, &Inputs { units: &su }, progress)
+}
 use gyrowheel_studies::dynamic::SlewSettings;
 
 fn reduced(seed: u64) -> CoupledLoopSettings {
@@ -228,8 +275,11 @@ fn quadrant_networks(seed: u64) -> Networks {
     .unwrap();
     Networks {
         estimator: gyrowheel_estimator::PaperEstimator::from_model(&m).unwrap(),
-        training_seed: seed,
-        campaign: "steady campaign, paper grid".into(),
+        made: NetworksMade {
+            campaign: "steady campaign, paper grid".into(),
+            training_seed: seed,
+            ..NetworksMade::default()
+        },
     }
 }
 

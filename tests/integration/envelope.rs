@@ -8,6 +8,7 @@ use crate::cli::{assets, must_fail};
 use gyrowheel_estimator::coupled::file::CoupledModel;
 use gyrowheel_estimator::coupled::{AuxRates, COEF_NAMES, EXT_NAMES};
 use gyrowheel_estimator::{load_estimator, EnvelopeFlags, RateEstimator, Telemetry};
+use gyrowheel_studies::kit::study::{Estimators, Study, UnitEstimators};
 use std::path::{Path, PathBuf};
 use xtask::{run, Command};
 
@@ -320,16 +321,14 @@ fn simulations_refuse_conditions_outside_the_unit_envelope() {
         tilt: 1.25 * tilt_max,
         ..Default::default()
     };
-    let exact = gyrowheel_studies::dynamic::exact_estimator(&g, &unit);
-    let e = match exact {
+    let e = match g.check() {
         Err(e) => e.to_string(),
-        Ok(c) => gyrowheel_studies::dynamic::study(
+        Ok(g) => <gyrowheel_studies::dynamic::Dynamic as Study>::run(
             &g,
-            &unit,
-            &[(
-                "exact".into(),
-                gyrowheel_studies::dynamic::Estimator::Exact(c),
-            )],
+            &gyrowheel_studies::dynamic::Inputs {
+                unit: &unit,
+                estimators: Estimators::none(),
+            },
             &gyrowheel_studies::Silent,
         )
         .expect_err("refused")
@@ -347,13 +346,20 @@ fn simulations_refuse_conditions_outside_the_unit_envelope() {
     // coupled-loop: a calibration grid reaching 9° on the 4° unit
     let mut c = gyrowheel_studies::coupled_loop::CoupledLoopSettings::default();
     c.grid.tilts_deg = vec![0.0, 3.0, 5.0, 7.0, 9.0];
-    let units = [gyrowheel_studies::coupled_loop::StudyUnit {
+    let units = [UnitEstimators {
         unit: &unit,
-        networks: &[],
+        estimators: Estimators::none(),
     }];
-    let e = gyrowheel_studies::coupled_loop::study(&c, &units, &gyrowheel_studies::Silent)
+    let e = match c.check() {
+        Err(e) => e.to_string(),
+        Ok(c) => <gyrowheel_studies::coupled_loop::CoupledLoop as Study>::run(
+            &c,
+            &gyrowheel_studies::coupled_loop::Inputs { units: &units },
+            &gyrowheel_studies::Silent,
+        )
         .expect_err("refused")
-        .to_string();
+        .to_string(),
+    };
     assert!(e.contains("envelope"), "{e}");
 }
 

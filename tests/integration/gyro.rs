@@ -8,9 +8,10 @@ use gyrowheel_ratetable::profile::TableProfile;
 use gyrowheel_ratetable::sim::{ClosedLoopSettings, Segment, Sensors, Simulation};
 use gyrowheel_ratetable::Axis;
 use gyrowheel_studies::dynamic::{
-    exact_estimator, run_rng, study, Estimator, Filter, GyroSettings, SineSettings, SlewSettings,
+    exact_estimator, run_rng, Dynamic, Filter, GyroSettings, Inputs, SineSettings, SlewSettings,
     StepSettings,
 };
+use gyrowheel_studies::kit::study::{Estimators, Study as _};
 use std::f64::consts::TAU;
 
 fn reduced() -> GyroSettings {
@@ -122,9 +123,16 @@ fn scale(a: (f64, f64), k: f64) -> (f64, f64) {
 fn gyro_study_matches_a_hand_sine_test_and_the_moving_average_at_low_frequency() {
     let unit = Unit::design();
     let s = reduced();
-    let c = exact_estimator(&s, &unit).unwrap();
-    let ests = [("exact".to_string(), Estimator::Exact(c))];
-    let st = study(&s, &unit, &ests, &gyrowheel_studies::Silent).unwrap();
+    // The study runs Eq. (18) with the exact coefficients (`eq18-exact`) alone.
+    let st = Dynamic::run(
+        &s.clone().check().unwrap(),
+        &Inputs {
+            unit: &unit,
+            estimators: Estimators::none(),
+        },
+        &gyrowheel_studies::Silent,
+    )
+    .unwrap();
     let ch = &st.channels[0];
     for k in 0..s.sine.frequencies.len() {
         let (g, ph) = hand_sine(&s, &unit, k);
@@ -220,7 +228,7 @@ fn gyro_settings_files_are_the_default_and_the_pipeline_names_the_reduced_one() 
         train: assets.join("train.ron"),
         ..GyroSettings::default()
     };
-    assert_eq!(s, d);
+    assert_eq!(*s, d);
     let cfg = xtask::pipeline::load(&assets.join("pipeline.ron"), true).unwrap();
     let g = cfg.gyro.expect("pipeline.ron names the gyro study");
     assert!(g.sine.frequencies.len() < d.sine.frequencies.len());
@@ -232,7 +240,7 @@ fn gyro_envelope_scales_the_moving_average_with_the_spin_period() {
     // MA(T) with T = 2π/ωs: its own delay is (T − h)/2 exactly, and the measured
     // bandwidth must grow with the spin rate (the −3 dB point of the filter alone is
     // near 0.443/T, 1.35× higher at 180.64 than at 133.52 rad/s).
-    use gyrowheel_studies::gyro_envelope::{envelope, EnvelopeSettings, OperatingPoint};
+    use gyrowheel_studies::gyro_envelope::{EnvelopeSettings, GyroEnvelope, OperatingPoint};
     let unit = Unit::design();
     let base = GyroSettings {
         sine: SineSettings {
@@ -253,12 +261,14 @@ fn gyro_envelope_scales_the_moving_average_with_the_spin_period() {
         gyro: "unused".into(),
         conditions: vec![p(133.52), p(180.64)],
     };
-    let e = envelope(
-        &s,
-        &base,
-        &unit,
-        None,
-        None,
+    let checked_base = base.clone().check().unwrap();
+    let e = GyroEnvelope::run(
+        &s.check().unwrap(),
+        &gyrowheel_studies::gyro_envelope::Inputs {
+            unit: &unit,
+            base: &checked_base,
+            estimators: Estimators::none(),
+        },
         &gyrowheel_studies::progress::Silent,
     )
     .unwrap();

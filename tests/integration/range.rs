@@ -5,7 +5,8 @@
 use crate::cli::assets;
 use gyrowheel_dynamics::Unit;
 use gyrowheel_studies::evaluate::RateMode;
-use gyrowheel_studies::range::{study, RangeSettings, RangeStudy};
+use gyrowheel_studies::kit::study::Study as _;
+use gyrowheel_studies::range::{Inputs, Range, RangeSettings, RangeStudy};
 use gyrowheel_studies::Silent;
 
 fn max(
@@ -25,7 +26,10 @@ fn max(
 
 #[test]
 fn range_study_coupled_exact_past_the_table_networks_degrade_omega_z_corrected() {
-    let train = xtask::settings_file::read_train(&assets().join("train.ron")).unwrap();
+    let train = xtask::settings_file::read_train(&assets().join("train.ron"))
+        .unwrap()
+        .check()
+        .unwrap();
     let settings = RangeSettings {
         magnitudes: vec![0.05, 0.1, 0.2],
         omega_z: vec![0.0, 0.1],
@@ -35,7 +39,15 @@ fn range_study_coupled_exact_past_the_table_networks_degrade_omega_z_corrected()
         ..RangeSettings::default()
     };
     let unit = Unit::design();
-    let s = study(&settings, &unit, &train, &Silent).unwrap();
+    let s = Range::run(
+        &settings.check().unwrap(),
+        &Inputs {
+            unit: &unit,
+            train: &train,
+        },
+        &Silent,
+    )
+    .unwrap();
     let m = |part, cal, est, mode, rate, wz| max(&s, part, cal, est, mode, rate, wz);
 
     // At 0.05 rad/s both estimators read as today (rates uniform in ±0.05), within

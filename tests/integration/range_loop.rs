@@ -8,7 +8,8 @@ use gyrowheel_dynamics::Unit;
 use gyrowheel_ratetable::coupled::SurfaceSettings;
 use gyrowheel_ratetable::TableRates;
 use gyrowheel_studies::evaluate::RateMode;
-use gyrowheel_studies::range_loop::{measure, LoopReaders, LoopSettings, RangeLoop};
+use gyrowheel_studies::kit::study::Study as _;
+use gyrowheel_studies::range_loop::{ClosedLoop, Inputs, LoopReaders, LoopSettings, RangeLoop};
 use gyrowheel_studies::sample::Sampling;
 use gyrowheel_studies::Silent;
 
@@ -22,21 +23,29 @@ fn run(
         magnitudes: vec![0.05, 0.1, 0.2],
         n_conditions: 4,
         ..LoopSettings::default()
-    };
+    }
+    .check()
+    .unwrap();
     let quadrant = Sampling::of_unit(unit, 1.0);
     let disc = Sampling {
         lambda_max_deg: 360.0,
         ..quadrant.clone()
     };
-    let r = LoopReaders {
-        networks: vec![],
-        coupled: vec![("narrow", est)],
+    let inputs = Inputs {
+        unit,
+        seed: 2017,
+        quadrant: &quadrant,
+        disc: &disc,
+        readers: LoopReaders {
+            networks: vec![],
+            coupled: vec![("narrow", est)],
+        },
     };
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
         .unwrap();
-    pool.install(|| measure(&s, unit, 2017, &quadrant, &disc, &r, &Silent).unwrap())
+    pool.install(|| ClosedLoop::run(&s, &inputs, &Silent).unwrap())
 }
 
 #[test]

@@ -15,8 +15,8 @@ use crate::progress::Bars;
 use crate::settings_file::{named_file, read_ron, read_train, resolve};
 use anyhow::{Context, Result};
 use gyrowheel_dynamics::Unit;
-use gyrowheel_ratetable::Grid;
 use gyrowheel_estimator::PaperEstimator;
+use gyrowheel_ratetable::Grid;
 use gyrowheel_studies::coupled_loop::{network_seed, CoupledLoop, CoupledLoopSettings, Inputs};
 use gyrowheel_studies::kit::study::{
     Estimators, NetworksMade, PaperNetworks, Study as _, UnitEstimators,

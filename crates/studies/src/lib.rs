@@ -32,12 +32,13 @@
 //! | [`study::evaluate::ablation`]: GA against random and memetic starts | `AblationSettings` | `ablation(&settings, &Inputs, &dyn Progress)` | `(Ablation, Vec<AblationModel>)` |
 //! | [`study::noise`]: the rate error under a sensor preset against the current-noise floor | `NoiseSettings` | `study(&settings, &Unit, Option<Networks>, &dyn Progress)` | `NoiseStudy` |
 //! | [`study::montecarlo`]: units with random deviations, each calibrated and evaluated | `McSettings` | `monte_carlo(&settings, &Inputs, &dyn Progress)` | `MonteCarlo` |
-//! | [`study::coupled`]: both rates at once over the disc, the coupled estimator | `StudySettings` | `study(&settings, &[StudyUnit], &TrainSettings, &dyn Progress)` | `Study` |
-//! | [`study::coupled_loop`]: the coupled estimator in the closed loop | `CoupledLoopSettings` | `study(&settings, &[StudyUnit], &dyn Progress)` | `CoupledLoopStudy` |
+//! | [`study::coupled`]: both rates at once over the disc, the coupled estimator | `StudySettings` → `Checked<StudySettings>` | `Coupled::run(&checked, &Inputs, &dyn Progress)` | `Study` |
+//! | [`study::coupled_loop`]: the coupled estimator in the closed loop | `CoupledLoopSettings` → `Checked<CoupledLoopSettings>` | `CoupledLoop::run(&checked, &Inputs, &dyn Progress)` | `CoupledLoopStudy` |
 //! | [`study::coupled_loop::ramp`]: the ω̇_c surfaces from closed-loop ramp tests | `RampSettings` | `calibrate_closed_loop(&settings, &Unit, &mut CoupledModel, &dyn Progress)` | `RampCalibration` |
-//! | [`study::dynamic`]: the GyroWheel as a gyro in time (bandwidth, delay, step, slew) | `GyroSettings` | `study(&settings, &Unit, &[(String, Estimator)], &dyn Progress)` | `GyroStudy` |
-//! | [`study::dynamic::envelope`]: the dynamic study over an envelope of conditions | `EnvelopeSettings` | `envelope(&settings, &GyroSettings, &Unit, …, &dyn Progress)` | `Envelope` |
-//! | [`study::range`]: accuracy against the calibrated range (+ its closed-loop part, [`study::range::closed_loop`]) | `RangeSettings` | `study(&settings, &Unit, &TrainSettings, &dyn Progress)` | `RangeStudy` |
+//! | [`study::dynamic`]: the GyroWheel as a gyro in time (bandwidth, delay, step, slew) | `GyroSettings` → `Checked<GyroSettings>` | `Dynamic::run(&checked, &Inputs, &dyn Progress)` | `GyroStudy` |
+//! | [`study::dynamic::envelope`]: the dynamic study over an envelope of conditions | `EnvelopeSettings` → `Checked<EnvelopeSettings>` | `GyroEnvelope::run(&checked, &Inputs, &dyn Progress)` | `Envelope` |
+//! | [`study::range`]: accuracy against the calibrated range | `RangeSettings` → `Checked<RangeSettings>` | `Range::run(&checked, &Inputs, &dyn Progress)` | `RangeStudy` |
+//! | [`study::range::closed_loop`]: the range study's closed-loop part | `LoopSettings` → `Checked<LoopSettings>` | `ClosedLoop::run(&checked, &Inputs, &dyn Progress)` | `RangeLoop` |
 //! | [`study::allan_run`]: the Allan deviation of a closed-loop rate series | `AllanSettings` | `closed_loop_series`, then `analyse` | `AllanRun` |
 //! | [`study::plan`]: the campaign a lab needs for a target accuracy | `PlanSettings` | `plan(&Unit, &settings)` | `Plan` |
 //! | [`study::lab_coupled`]: the coupled calibration from a lab-like campaign | `LabCoupledSettings` | `study(&Unit, &settings)` | `LabCoupled` |

@@ -10,7 +10,9 @@ use crate::error::{Context as _, Result};
 use crate::evaluate::{evaluate, EvalSettings, Evaluation};
 use crate::kit::mode::RateMode;
 use crate::kit::progress::Progress;
-use crate::kit::study::{Checked, Estimators, NetworksMade, PaperNetworks, Study as _, UnitEstimators};
+use crate::kit::study::{
+    Checked, Estimators, NetworksMade, PaperNetworks, Study as _, UnitEstimators,
+};
 use crate::montecarlo::{McSettings, MonteCarlo};
 use crate::noise::{NoiseSettings, NoiseStudy};
 use gyrowheel_dynamics::Unit;

@@ -59,6 +59,7 @@ use crate::error::{ensure_input, ensure_setting, ensure_solve, Result, StudyErro
 pub use crate::kit::filter::{Filter, FilterState};
 pub use crate::kit::profile::SlewSettings;
 use crate::kit::progress::Progress;
+use crate::kit::study::{Checked, Estimators};
 use gyrowheel_dynamics::Unit;
 use gyrowheel_estimator::coupled::CoupledEstimator;
 use gyrowheel_estimator::{Coefficients, PaperEstimator, RateEstimator, Telemetry};
@@ -70,7 +71,6 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::{PI, TAU};
-use crate::kit::study::{Checked, Estimators};
 use std::path::PathBuf;
 
 /// Least-squares fit of y ≈ a sin(2πft) + b cos(2πft) + c (normal equations, LU);

@@ -37,12 +37,12 @@ use crate::kit::progress::Progress;
 use crate::kit::sampling::Sampling;
 use crate::kit::seeds::Stream;
 pub use crate::kit::stats::Stats;
+use crate::kit::study::Checked;
 use gyrowheel_dynamics::steady::{steady_state, Condition};
 use gyrowheel_dynamics::Unit;
 use gyrowheel_estimator::coupled::file::CoupledModel;
 use gyrowheel_estimator::coupled::{AuxRates, CoupledEstimator, ExtendedCoupled};
 use gyrowheel_estimator::{PaperEstimator, RateEstimator, Telemetry};
-use crate::kit::study::Checked;
 use gyrowheel_gaann::{CheckedSettings, TrainSettings};
 use gyrowheel_ratetable::coupled::{
     extend_by_steady_method, ConditionFit, ExtensionSettings, SurfaceSettings,
