@@ -6,7 +6,8 @@
 //! replaces the seed and evaluates that one seed only).
 type Result<T> = std::result::Result<T, Box<dyn std::error::Error + Send + Sync>>;
 use gyrowheel_dynamics::Unit;
-use gyrowheel_studies::coupled_loop::{study, CoupledLoopSettings, StudyUnit};
+use gyrowheel_studies::coupled_loop::{CoupledLoop, CoupledLoopSettings, Inputs};
+use gyrowheel_studies::kit::study::{Estimators, Study as _, UnitEstimators};
 
 fn main() -> Result<()> {
     let args: Vec<String> = std::env::args().collect();
@@ -26,15 +27,16 @@ fn main() -> Result<()> {
         .iter()
         .map(|u| Unit::load(dir.join(u)))
         .collect::<std::result::Result<Vec<_>, _>>()?;
-    let su: Vec<StudyUnit<'_>> = units
+    let su: Vec<UnitEstimators<'_>> = units
         .iter()
-        .map(|unit| StudyUnit {
+        .map(|unit| UnitEstimators {
             unit,
-            networks: &[],
+            estimators: Estimators::none(),
         })
         .collect();
+    let s = s.check()?;
     let t0 = std::time::Instant::now();
-    let r = study(&s, &su, &gyrowheel_studies::Silent)?;
+    let r = CoupledLoop::run(&s, &Inputs { units: &su }, &gyrowheel_studies::Silent)?;
     for u in &r.units {
         for c in &u.calibrations {
             eprintln!("{} {}: {:.1} s", u.unit, c.method, c.seconds);
