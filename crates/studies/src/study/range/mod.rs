@@ -821,7 +821,7 @@ fn study(
     })
 }
 
-/// The part as [`study`] runs it (`None` unless
+/// The part as [`Range`] runs it (`None` unless
 /// `closed_loop.enabled`): the narrow and wide networks in the quadrant, the narrow and
 /// wide coupled estimators on the disc.
 pub(crate) fn part(
