@@ -193,8 +193,9 @@ pub struct AccuracyBand {
     pub edge: f64,
     /// The campaign's current noise inferred per axis (x, y), A per test mean.
     pub current_sigma: [f64; 2],
-    /// The band's ends, rad/s.
+    /// The band's low end, rad/s.
     pub low: f64,
+    /// The band's high end, rad/s.
     pub high: f64,
 }
 

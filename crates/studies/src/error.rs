@@ -21,10 +21,6 @@ pub enum StudyError {
     /// series) the study cannot use: `input` names it.
     #[error("{message}")]
     Input { input: String, message: String },
-    /// A value refused by the datasheet study's own checks (its settings are being
-    /// moved to [`StudyError::Setting`]); the message names the parameter.
-    #[error("{0}")]
-    Invalid(String),
     #[error(transparent)]
     Param(#[from] gyrowheel_dynamics::ParamError),
     #[error(transparent)]
@@ -52,10 +48,6 @@ pub enum StudyError {
 pub type Result<T, E = StudyError> = std::result::Result<T, E>;
 
 impl StudyError {
-    /// A refused value of the datasheet study.
-    pub fn invalid(msg: impl fmt::Display) -> Self {
-        StudyError::Invalid(msg.to_string())
-    }
     /// A refused setting, naming its field.
     pub fn setting(field: impl fmt::Display, msg: impl fmt::Display) -> Self {
         StudyError::Setting {

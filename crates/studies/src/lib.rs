@@ -23,7 +23,8 @@
 //! `Default` = the documented configuration) with `check()`, which refuses a bad value
 //! naming its field; then one entry function that takes the settings, the inputs (the
 //! unit, the estimators it reads) and a `&dyn Progress`, and returns the study's
-//! outcome struct. The entry functions do not share one signature yet; they are:
+//! outcome struct. Every study but the ramp calibration (a step of the coupled loop's
+//! calibration) is a marker type implementing [`kit::study::Study`]:
 //!
 //! | study | settings | entry | outcome |
 //! |---|---|---|---|
@@ -32,12 +33,13 @@
 //! | [`study::evaluate::ablation`]: GA against random and memetic starts | `AblationSettings` | `AblationStudy::run(&checked, &Inputs, &dyn Progress)` | `(Ablation, Vec<AblationModel>)` |
 //! | [`study::noise`]: the rate error under a sensor preset against the current-noise floor | `NoiseSettings` | `Noise::run(&checked, &Inputs, &dyn Progress)` | `NoiseStudy` |
 //! | [`study::montecarlo`]: units with random deviations, each calibrated and evaluated | `McSettings` | `MonteCarloStudy::run(&checked, &Inputs, &dyn Progress)` | `MonteCarlo` |
-//! | [`study::coupled`]: both rates at once over the disc, the coupled estimator | `StudySettings` | `study(&settings, &[StudyUnit], &TrainSettings, &dyn Progress)` | `Study` |
-//! | [`study::coupled_loop`]: the coupled estimator in the closed loop | `CoupledLoopSettings` | `study(&settings, &[StudyUnit], &dyn Progress)` | `CoupledLoopStudy` |
+//! | [`study::coupled`]: both rates at once over the disc, the coupled estimator | `StudySettings` → `Checked<StudySettings>` | `Coupled::run(&checked, &Inputs, &dyn Progress)` | `Study` |
+//! | [`study::coupled_loop`]: the coupled estimator in the closed loop | `CoupledLoopSettings` → `Checked<CoupledLoopSettings>` | `CoupledLoop::run(&checked, &Inputs, &dyn Progress)` | `CoupledLoopStudy` |
 //! | [`study::coupled_loop::ramp`]: the ω̇_c surfaces from closed-loop ramp tests | `RampSettings` | `calibrate_closed_loop(&settings, &Unit, &mut CoupledModel, &dyn Progress)` | `RampCalibration` |
-//! | [`study::dynamic`]: the GyroWheel as a gyro in time (bandwidth, delay, step, slew) | `GyroSettings` | `study(&settings, &Unit, &[(String, Estimator)], &dyn Progress)` | `GyroStudy` |
-//! | [`study::dynamic::envelope`]: the dynamic study over an envelope of conditions | `EnvelopeSettings` | `envelope(&settings, &GyroSettings, &Unit, …, &dyn Progress)` | `Envelope` |
-//! | [`study::range`]: accuracy against the calibrated range (+ its closed-loop part, [`study::range::closed_loop`]) | `RangeSettings` | `study(&settings, &Unit, &TrainSettings, &dyn Progress)` | `RangeStudy` |
+//! | [`study::dynamic`]: the GyroWheel as a gyro in time (bandwidth, delay, step, slew) | `GyroSettings` → `Checked<GyroSettings>` | `Dynamic::run(&checked, &Inputs, &dyn Progress)` | `GyroStudy` |
+//! | [`study::dynamic::envelope`]: the dynamic study over an envelope of conditions | `EnvelopeSettings` → `Checked<EnvelopeSettings>` | `GyroEnvelope::run(&checked, &Inputs, &dyn Progress)` | `Envelope` |
+//! | [`study::range`]: accuracy against the calibrated range | `RangeSettings` → `Checked<RangeSettings>` | `Range::run(&checked, &Inputs, &dyn Progress)` | `RangeStudy` |
+//! | [`study::range::closed_loop`]: the range study's closed-loop part | `LoopSettings` → `Checked<LoopSettings>` | `ClosedLoop::run(&checked, &Inputs, &dyn Progress)` | `RangeLoop` |
 //! | [`study::allan_run`]: the closed-loop rate series whose Allan deviation is analysed (`analyse`) | `ClosedLoopRun` | `AllanRun::run(&checked, &Inputs, &dyn Progress)` | `ClosedLoopSeries` |
 //! | [`study::plan`]: the campaign a lab needs for a target accuracy | `PlanSettings` | `Planner::run(&checked, &Inputs, &dyn Progress)` | `Plan` |
 //! | [`study::lab_coupled`]: the coupled calibration from a lab-like campaign | `LabCoupledSettings` | `LabCoupledStudy::run(&checked, &Inputs, &dyn Progress)` | `LabCoupled` |

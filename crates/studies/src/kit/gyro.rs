@@ -57,6 +57,7 @@ use crate::error::{ensure_input, ensure_setting, ensure_solve, Result, StudyErro
 pub use crate::kit::filter::{Filter, FilterState};
 pub use crate::kit::profile::SlewSettings;
 use crate::kit::progress::Progress;
+use crate::kit::study::Checked;
 use gyrowheel_dynamics::Unit;
 use gyrowheel_estimator::coupled::CoupledEstimator;
 use gyrowheel_estimator::{Coefficients, PaperEstimator, RateEstimator, Telemetry};
@@ -255,8 +256,14 @@ const RATE_LIMIT: f64 = 0.05;
 const MAX_RUN: f64 = 3600.0;
 
 impl GyroSettings {
-    /// Checks the values (errors name the parameter).
-    pub fn check(&self) -> Result<()> {
+    /// Checks the values once (errors name the parameter): the settings the dynamic
+    /// study (`study::dynamic::Dynamic`) runs on.
+    pub fn check(self) -> Result<Checked<Self>> {
+        self.check_values()?;
+        Ok(Checked::new(self))
+    }
+
+    fn check_values(&self) -> Result<()> {
         ensure_setting!(
             self.tilt.is_finite() && (0.0..=0.1).contains(&self.tilt),
             "tilt",
@@ -1124,14 +1131,26 @@ fn sine_batch(
         .collect()
 }
 
-/// Runs the study on `unit` with the estimators `ests` (name, estimator).
+/// The study on `unit` with the estimators `ests` (name, estimator), for a caller that
+/// builds gyro settings of its own (the datasheet): checks them, then runs.
 pub fn study(
     s: &GyroSettings,
     unit: &Unit,
     ests: &[(String, Estimator<'_>)],
     progress: &dyn Progress,
 ) -> Result<GyroStudy> {
-    s.check()?;
+    let checked = s.clone().check()?;
+    run_with(&checked, unit, ests, progress)
+}
+
+/// The study on `unit` with the estimators `ests` (name, estimator), on checked
+/// settings.
+pub fn run_with(
+    s: &GyroSettings,
+    unit: &Unit,
+    ests: &[(String, Estimator<'_>)],
+    progress: &dyn Progress,
+) -> Result<GyroStudy> {
     ensure_input!(!ests.is_empty(), "estimators", "gyro: no estimator");
     for (k, (name, _)) in ests.iter().enumerate() {
         ensure_input!(
