@@ -554,7 +554,8 @@ mod tests {
         let sigma = j["diagnostics"]["sigma_current"].as_f64().unwrap();
         assert!((sigma / 3e-6 - 1.0).abs() < 0.03, "{sigma}");
         let text = std::fs::read_to_string(&out).unwrap();
-        assert!(text.contains("accuracy_estimate"));
+        // the model records its accuracy in its typed settings
+        assert!(text.contains("accuracy: Some("), "{text}");
         assert!(Provenance::sidecar_path(&out).exists());
         assert!(Provenance::sidecar_path(&tmp.0.join("kept/coupled.calibrate.json")).exists());
         // bad numbers are refused by name
