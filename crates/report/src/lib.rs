@@ -18,6 +18,7 @@
 //! # Ok(()) }
 //! ```
 #![forbid(unsafe_code)]
+#![warn(missing_docs)]
 
 pub mod allan;
 pub mod coupled;
@@ -40,14 +41,19 @@ use std::path::{Path, PathBuf};
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum ReportError {
+    /// A file could not be read or written (the path is in the error).
     #[error(transparent)]
     Io(#[from] gyrowheel_io::IoError),
+    /// A study refused its settings or failed while running.
     #[error(transparent)]
     Study(#[from] gyrowheel_studies::StudyError),
+    /// The rate estimator's model was invalid (a network of the wrong shape, a bad field).
     #[error(transparent)]
     Model(#[from] gyrowheel_estimator::ModelError),
+    /// The GA-ANN trainer failed.
     #[error(transparent)]
     Gaann(#[from] gyrowheel_gaann::GaannError),
+    /// The rate-table campaign or a calibration failed.
     #[error(transparent)]
     Ratetable(#[from] gyrowheel_ratetable::RatetableError),
     /// JSON rendering failed (a value serde cannot write).
@@ -56,9 +62,12 @@ pub enum ReportError {
     /// A figure could not be drawn, or a markdown line written.
     #[error("{0}")]
     Render(String),
+    /// Another error, with what was being done when it happened (a file, a figure).
     #[error("{context}: {source}")]
     Context {
+        /// What was being done, for people ("writing fig-3.png").
         context: String,
+        /// The error underneath.
         #[source]
         source: Box<ReportError>,
     },
@@ -85,6 +94,7 @@ pub type Result<T, E = ReportError> = std::result::Result<T, E>;
 
 /// Adds what was being done to an error.
 pub trait Context<T> {
+    /// Wraps the error, if any, with the context `f` makes (called only on an error).
     fn with_context<C: fmt::Display>(self, f: impl FnOnce() -> C) -> Result<T>;
 }
 

@@ -45,7 +45,9 @@ pub const PAPER_TABLE1: [(&str, &str, &str); 8] = [
 pub struct Inputs<'a> {
     /// How the report names the configuration (its file, as given).
     pub config_label: &'a str,
+    /// The pipeline's settings, as run (every study's settings, the seed, the unit).
     pub config: &'a Config,
+    /// The pipeline's outcome in memory: every study's result the report renders.
     pub outcome: &'a Outcome,
     /// Every stage's time, the report's excluded.
     pub timings: &'a [StageTime],

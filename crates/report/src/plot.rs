@@ -23,34 +23,48 @@ pub fn font() -> Result<()> {
 /// One named curve or point group.
 #[derive(Debug, Clone)]
 pub struct Series {
+    /// The legend entry.
     pub label: String,
+    /// The (x, y) points in the axes' units, in drawing order.
     pub points: Vec<(f64, f64)>,
 }
 
 /// One panel of line plots.
 #[derive(Debug, Clone)]
 pub struct LinePanel {
+    /// The panel's caption.
     pub title: String,
+    /// The horizontal axis's description (with its unit).
     pub x_label: String,
+    /// The vertical axis's description (with its unit).
     pub y_label: String,
+    /// The curves, each in its own palette colour.
     pub series: Vec<Series>,
 }
 
 /// One histogram panel.
 #[derive(Debug, Clone)]
 pub struct HistPanel {
+    /// The panel's caption.
     pub title: String,
+    /// The horizontal axis's description (with its unit).
     pub x_label: String,
+    /// The sample whose distribution is drawn.
     pub values: Vec<f64>,
+    /// The number of equal-width bins between the sample's minimum and maximum.
     pub bins: usize,
 }
 
 /// One scatter panel (output against target, with the y = x line).
 #[derive(Debug, Clone)]
 pub struct ScatterPanel {
+    /// The panel's caption.
     pub title: String,
+    /// The horizontal axis's description: the target (with its unit).
     pub x_label: String,
+    /// The vertical axis's description: the output (with its unit).
     pub y_label: String,
+    /// The point groups (each a model or a data split), each in its own colour.
     pub groups: Vec<Series>,
 }
 
@@ -440,6 +454,10 @@ fn e<E: std::fmt::Display>(err: E) -> crate::ReportError {
     anyhow!("{err}")
 }
 
+/// Writes one histogram of `values` (`bins` equal bins, counts as whole numbers) to
+/// `path` as a PNG, with a dashed vertical line and a legend entry for each `(label, x)`
+/// of `marks` (a median, a quantile, the paper's value); the x range widens to show every
+/// mark.
 pub fn histogram_with_marks(
     path: &Path,
     caption: &str,
@@ -516,8 +534,11 @@ pub fn histogram_with_marks(
 
 /// One named curve of a log-log plot; `dashed` for a model line, else points joined.
 pub struct Curve {
+    /// The legend entry.
     pub label: String,
+    /// The (x, y) points, both positive (the axes are logarithmic).
     pub points: Vec<(f64, f64)>,
+    /// `true` draws a dashed line (a model); `false` joins the points (a measurement).
     pub dashed: bool,
     /// Hollow rings at the points, wider than the line: a curve that a later one may
     /// lie on stays visible around it.
@@ -698,6 +719,7 @@ pub fn loglog(
 /// Per-unit bars on a log scale: for each unit index and each group, a vertical line
 /// from p95 to max with a marker at p95 and at max.
 pub struct UnitBars {
+    /// The legend entry (the estimator).
     pub label: String,
     /// (p95, max) per unit.
     pub values: Vec<(f64, f64)>,
