@@ -9,36 +9,63 @@ pub enum StudyError {
     /// A setting the study cannot use: `field` is its path in the settings
     /// (`sensors.current_noise`, `grid.directions`, …); the message names it too.
     #[error("{message}")]
-    Setting { field: String, message: String },
+    Setting {
+        /// The setting's path (`sensors.current_noise`).
+        field: String,
+        /// What is wrong with it, naming the field, for people.
+        message: String,
+    },
     /// A numerical solve or a simulation that failed (`what` says which).
     #[error("{what}: {message}")]
-    Solve { what: String, message: String },
+    Solve {
+        /// What was being solved or simulated.
+        what: String,
+        /// Why it failed.
+        message: String,
+    },
     /// A condition (tilt, spin rate, rate) the study cannot use: outside the range of
     /// the model or of the unit, or where a quantity it divides by vanishes.
     #[error("{message}")]
-    Condition { message: String },
+    Condition {
+        /// The condition and why it cannot be used, for people.
+        message: String,
+    },
     /// An input that is not a setting (the unit, the estimators, a campaign or a rate
     /// series) the study cannot use: `input` names it.
     #[error("{message}")]
-    Input { input: String, message: String },
+    Input {
+        /// Which input (`unit`, `campaign`, `paper model`).
+        input: String,
+        /// What is wrong with it, for people.
+        message: String,
+    },
+    /// The unit's parameters were refused (a non-positive inertia, a bad deviation).
     #[error(transparent)]
     Param(#[from] gyrowheel_dynamics::ParamError),
+    /// The sensor-mode steady state (model.md §6) could not be computed.
     #[error(transparent)]
     Steady(#[from] gyrowheel_dynamics::steady::SteadyError),
+    /// The rate-table campaign or a calibration failed.
     #[error(transparent)]
     Ratetable(#[from] gyrowheel_ratetable::RatetableError),
+    /// The GA-ANN trainer failed.
     #[error(transparent)]
     Gaann(#[from] gyrowheel_gaann::GaannError),
+    /// The paper's model (the four networks of Eq. 26) was invalid.
     #[error(transparent)]
     Model(#[from] gyrowheel_estimator::ModelError),
+    /// The coupled second-order estimator could not be built or solved.
     #[error(transparent)]
     Coupled(#[from] gyrowheel_estimator::coupled::CoupledError),
+    /// A coupled-model file could not be read.
     #[error(transparent)]
     CoupledLoad(#[from] gyrowheel_estimator::coupled::file::CoupledLoadError),
     /// An error with what the study was doing when it happened.
     #[error("{context}: {source}")]
     Context {
+        /// What the study was doing ("unit 3", "condition 12").
         context: String,
+        /// The error underneath.
         #[source]
         source: Box<StudyError>,
     },
@@ -87,7 +114,9 @@ impl StudyError {
 
 /// Adds what the study was doing to an error.
 pub trait Context<T> {
+    /// Wraps the error, if any, with the context `c`.
     fn context(self, c: impl fmt::Display) -> Result<T>;
+    /// Wraps the error, if any, with the context `f` makes (called only on an error).
     fn with_context<C: fmt::Display>(self, f: impl FnOnce() -> C) -> Result<T>;
 }
 

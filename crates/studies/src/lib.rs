@@ -74,6 +74,7 @@
 //! assert!((out.eq14.0 - c.w_x).abs() < 0.05);
 //! ```
 #![forbid(unsafe_code)]
+#![warn(missing_docs)]
 // `ensure!(x > 0.0, …)` refuses NaN too: negated comparisons are deliberate.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 

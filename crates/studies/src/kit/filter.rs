@@ -14,7 +14,10 @@ pub enum Filter {
     /// Two spin-period boxcars in cascade.
     TwoStage,
     /// Two first-order stages with their pole at `corner` Hz.
-    CriticallyDamped { corner: f64 },
+    CriticallyDamped {
+        /// The stages' corner frequency, Hz.
+        corner: f64,
+    },
 }
 
 impl Filter {

@@ -55,10 +55,12 @@ pub mod long {
     use super::RateMode;
     use serde::{Deserialize, Deserializer, Serializer};
 
+    /// Writes `m` as its long name.
     pub fn serialize<S: Serializer>(m: &RateMode, s: S) -> Result<S::Ok, S::Error> {
         s.serialize_str(m.long_name())
     }
 
+    /// Reads a rate mode by its long or its short name.
     pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<RateMode, D::Error> {
         RateMode::deserialize(d)
     }

@@ -6,10 +6,13 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct SlewSettings {
+    /// At rest before the slew starts, s.
     pub rest: f64,
     /// (ω̇_x, ω̇_y), rad/s².
     pub acceleration: (f64, f64),
+    /// Duration of the constant-ω̇ phase, s (the rate reached is ω̇ × this).
     pub accelerate: f64,
+    /// Duration at the constant rate before the stop, s.
     pub coast: f64,
     /// At rest after the stop, s.
     pub after: f64,

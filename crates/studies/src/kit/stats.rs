@@ -32,16 +32,23 @@ impl Default for Accuracy {
 /// Statistics of one set of errors (rad/s).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Stats {
+    /// Number of errors.
     pub n: usize,
+    /// Mean error, rad/s.
     pub mean: f64,
+    /// Standard deviation of the errors (population, 1/n), rad/s.
     pub std: f64,
+    /// Root mean square error, rad/s.
     pub rms: f64,
+    /// Largest |error|, rad/s (a NaN error counts as infinite).
     pub max_abs: f64,
     /// 50 % and 95 % quantiles of |error| (nearest rank, see the module docs).
     pub p50_abs: f64,
+    /// 95 % quantile of |error|, rad/s (nearest rank).
     pub p95_abs: f64,
     /// Fraction with |error| ≤ accuracy.within and ≤ accuracy.limit.
     pub frac_within: f64,
+    /// Fraction with |error| ≤ accuracy.limit.
     pub frac_within_limit: f64,
     /// Number with |error| > accuracy.limit.
     pub n_beyond_limit: usize,
@@ -143,8 +150,11 @@ pub fn median(v: impl IntoIterator<Item = f64>) -> f64 {
 /// Min, median and max of a number over several results (units, seeds).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Range3 {
+    /// Smallest value.
     pub min: f64,
+    /// Median value (nearest rank).
     pub median: f64,
+    /// Largest value.
     pub max: f64,
 }
 

@@ -47,18 +47,23 @@ pub struct Reported {
     pub samples: usize,
     /// Mean of the tilt pick-off readings, rad.
     pub phi_x: f64,
+    /// Mean of the φy pick-off readings, rad.
     pub phi_y: f64,
     /// Mean of the spin-rate sensor readings, rad/s.
     pub omega_s: f64,
     /// Mean of the current-sensor readings, A.
     pub i_x: f64,
+    /// Mean of the i_y current-sensor readings, A.
     pub i_y: f64,
     /// Mean true tilt, rad; mean true spin rate, rad/s.
     pub true_phi_x: f64,
+    /// Mean true tilt φy, rad.
     pub true_phi_y: f64,
+    /// Mean true spin rate ωs, rad/s.
     pub true_omega_s: f64,
     /// Mean applied (true) coil currents, A.
     pub applied_i_x: f64,
+    /// Mean applied (true) coil current i_y, A.
     pub applied_i_y: f64,
 }
 
@@ -298,6 +303,7 @@ pub struct CurrentFloor {
 }
 
 impl CurrentFloor {
+    /// The floor of `m`'s current sensor for windows of `samples` samples.
     pub fn new(m: &SensorModel, samples: usize) -> CurrentFloor {
         let sq = m.current_resolution / 12f64.sqrt();
         let se = (m.current_noise.powi(2) + sq * sq).sqrt();

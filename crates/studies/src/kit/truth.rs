@@ -21,6 +21,7 @@ pub enum EstimatorKind {
 /// The evaluation conditions of an estimator and their true currents.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Truth {
+    /// The estimator these conditions evaluate (the networks or the coupled estimator).
     pub estimator: EstimatorKind,
     /// (φx, φy, ωs, ω_cx, ω_cy, i_x, i_y) per run: single-axis x then y runs per
     /// condition for the networks, both rates for the coupled estimator.

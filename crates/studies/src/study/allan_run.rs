@@ -25,7 +25,9 @@ pub struct ClosedLoopRun {
     pub sensors: SensorModel,
     /// Tilt φ, rad, and its direction λ, rad; spin rate ωs, rad/s.
     pub tilt: f64,
+    /// Direction λ of the tilt (model.md §4), rad.
     pub lambda: f64,
+    /// Spin rate ωs, rad/s.
     pub omega_s: f64,
     /// Table axis (at rest: the rate is 0; the axis fixes the loop's set-up only).
     pub axis: Axis,
@@ -35,6 +37,7 @@ pub struct ClosedLoopRun {
     pub settle_periods: usize,
     /// Length of the record, s (rounded to whole spin periods).
     pub seconds: f64,
+    /// Seed of the run's sensor-noise stream: it fixes the record bit for bit.
     pub seed: u64,
 }
 
@@ -107,23 +110,29 @@ impl ClosedLoopRun {
 /// The result of the closed-loop run, beside the current-noise floor's prediction.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct ClosedLoopResult {
+    /// The settings run.
     pub settings: ClosedLoopRun,
     /// Spin periods recorded; τ0 = one spin period, s.
     pub periods: usize,
+    /// The Allan averaging time τ0 of one spin period, s.
     pub tau0: f64,
     /// Eq. (18) exact coefficients at the condition (Eq. 20 fit of the unit's steady
     /// states): ω̂_x = −k_ty ī_y − δ_rex, ω̂_y = k_tx ī_x − δ_rey.
     pub k_ty: f64,
+    /// k_tx of Eq. (18) at the condition, rad/s per A.
     pub k_tx: f64,
     /// σ_eff = √(σ_i² + Δ²/12), A per sample; h, s (one RK4 step).
     pub sigma_eff: f64,
+    /// The RK4 step h, s.
     pub step: f64,
     /// The floor's angle random walk N = k σ_eff √h (rad/√s) per axis: the floor
     /// σ_ω(T) = k σ_eff/√(T/h) times √T.
     pub arw_floor_x: f64,
+    /// The floor's angle random walk about y_c, rad/√s.
     pub arw_floor_y: f64,
     /// Mean estimate over the record (the closed loop's bias), rad/s.
     pub mean_x: f64,
+    /// Mean estimate about y_c over the record, rad/s.
     pub mean_y: f64,
 }
 
@@ -138,9 +147,11 @@ pub struct Inputs<'a> {
 /// The closed-loop run's record: the result and the per-period estimates, rad/s.
 #[derive(Debug, Clone)]
 pub struct ClosedLoopSeries {
+    /// The result, beside the floor's prediction.
     pub result: ClosedLoopResult,
     /// One estimate per spin period about x_c, then y_c.
     pub omega_x: Vec<f64>,
+    /// One estimate per spin period about y_c, rad/s.
     pub omega_y: Vec<f64>,
 }
 

@@ -83,6 +83,7 @@ pub struct LabCoupledRow {
     pub sigma_configured: f64,
     /// The current noise inferred from the residuals, A, and its degrees of freedom.
     pub sigma_inferred: f64,
+    /// Degrees of freedom of the inferred noise (residuals less fitted coefficients).
     pub dof: usize,
     /// The mount's yaw read from the zero-tilt conditions, rad.
     pub yaw: f64,
@@ -92,8 +93,11 @@ pub struct LabCoupledRow {
     pub true_max: f64,
     /// The accuracy estimate and its parts, rad/s.
     pub estimate: f64,
+    /// The accuracy estimate's interpolation part (the model's error between grid points), rad/s.
     pub interpolation: f64,
+    /// The accuracy estimate's current-noise part, rad/s.
     pub noise: f64,
+    /// The accuracy estimate's part from the mount's yaw, rad/s.
     pub yaw_part: f64,
     /// The 1σ rate error per condition from the inferred noise, largest, rad/s.
     pub rate_sd_max: f64,
@@ -105,12 +109,17 @@ pub struct LabCoupledRow {
 /// The section's outcome.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct LabCoupled {
+    /// The file format's name and version (`gyrowheel-lab-coupled-1`).
     pub format: String,
+    /// The unit's name.
     pub unit: String,
+    /// The settings run.
     pub settings: LabCoupledSettings,
     /// The conditions of the disc grid and the tests per condition.
     pub conditions: usize,
+    /// The rate-table tests at each condition.
     pub tests_per_condition: usize,
+    /// One row per campaign (the clean one, the lab one).
     pub rows: Vec<LabCoupledRow>,
 }
 
