@@ -119,6 +119,7 @@ pub struct SineSettings {
     pub settle: f64,
     /// Fit window, s (rounded up to whole sine periods), at least `min_periods`.
     pub fit_seconds: f64,
+    /// The fit window holds at least this many sine periods.
     pub min_periods: usize,
     /// The −3 dB point is refined by bisection until its bracket is at most this
     /// wide, Hz.
@@ -154,6 +155,7 @@ pub struct StepSettings {
     pub rise: f64,
     /// Total duration, s; the final value is the mean over the last `tail` s.
     pub duration: f64,
+    /// The final value's averaging window at the end of the run, s.
     pub tail: f64,
 }
 
@@ -178,7 +180,9 @@ pub struct GyroSettings {
     /// The operating condition: tilt φ (rad), its direction λ (rad), spin rate ωs
     /// (rad/s).
     pub tilt: f64,
+    /// Direction λ of the tilt, rad.
     pub lambda: f64,
+    /// Spin rate ωs, rad/s.
     pub omega_s: f64,
     /// The sensor model (docs/noise.md §1).
     pub sensors: SensorModel,
@@ -188,9 +192,13 @@ pub struct GyroSettings {
     pub settle_periods: usize,
     /// The estimators run every `decimation` samples (the output rate).
     pub decimation: usize,
+    /// The causal filters applied to each estimator's output; each pair is a channel.
     pub filters: Vec<Filter>,
+    /// The sine (frequency response) tests.
     pub sine: SineSettings,
+    /// The step tests.
     pub step: StepSettings,
+    /// The slew test.
     pub slew: SlewSettings,
     /// Train the paper's networks for the command (steady campaign, paper grid).
     pub networks: bool,
@@ -200,6 +208,7 @@ pub struct GyroSettings {
     pub ga_generations: Option<usize>,
     /// Calibrate the coupled estimator for the command (steady disc campaign).
     pub coupled: bool,
+    /// The study's seed: run k's sensor noise is stream k of it ([`run_rng`]).
     pub seed: u64,
 }
 
@@ -501,6 +510,7 @@ pub struct Trace {
     pub t: Vec<f64>,
     /// True rate (ω_x, ω_y) and its derivative, rad/s and rad/s².
     pub rate: Vec<(f64, f64)>,
+    /// True rate derivative (ω̇_x, ω̇_y), rad/s².
     pub acceleration: Vec<(f64, f64)>,
     /// `estimates[c]`: channel c = estimator index × filters + filter index.
     pub estimates: Vec<Vec<(f64, f64)>>,
@@ -590,22 +600,29 @@ fn run_profile(
 /// One (estimator, filter) channel.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Channel {
+    /// The estimator's name.
     pub estimator: String,
+    /// The filter on its output.
     pub filter: Filter,
+    /// The filter's name, for tables and file names.
     pub filter_name: String,
 }
 
 /// The response at one frequency and axis of one channel.
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
 pub struct Point {
+    /// Test frequency f, Hz.
     pub frequency: f64,
     /// |ω̂|/|ω| and in dB; phase of ω̂ against ω, rad (unwrapped over frequency).
     pub gain: f64,
+    /// Gain in dB, 20 log10 of `gain`.
     pub gain_db: f64,
+    /// Phase of ω̂ against ω, rad, unwrapped over frequency.
     pub phase: f64,
     /// The other axis' estimate at this frequency, relative to the input amplitude,
     /// and its phase against the input, rad.
     pub cross: f64,
+    /// Phase of the other axis' estimate against the input, rad.
     pub cross_phase: f64,
 }
 
@@ -616,13 +633,24 @@ pub enum Bandwidth {
     /// The crossing, Hz: bracketed by two tested frequencies, then bisected (in ln f)
     /// with extra sine runs until `bracket` (Hz) is no wider than the tolerance, and
     /// interpolated linearly in (ln f, dB) inside it.
-    At { frequency: f64, bracket: (f64, f64) },
+    At {
+        /// The crossing, Hz.
+        frequency: f64,
+        /// The final bracket (low, high), Hz.
+        bracket: (f64, f64),
+    },
     /// Already 3 dB down at the second tested frequency (Hz): the crossing is below
     /// it, so close to the lowest one that it cannot stand for the low-frequency
     /// gain. Not a bandwidth: test lower frequencies.
-    Below { frequency: f64 },
+    Below {
+        /// The second tested frequency, Hz.
+        frequency: f64,
+    },
     /// Never 3 dB down up to the highest tested frequency (Hz).
-    Above { frequency: f64 },
+    Above {
+        /// The highest tested frequency, Hz.
+        frequency: f64,
+    },
 }
 
 impl Bandwidth {
@@ -663,6 +691,7 @@ impl Bandwidth {
 /// The group delay and phase delay at one frequency.
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
 pub struct DelayPoint {
+    /// Frequency f, Hz.
     pub frequency: f64,
     /// −dφ/dω, s: the central difference of the unwrapped phase between f(1 − δ) and
     /// f(1 + δ).
@@ -699,7 +728,9 @@ pub fn bracket(points: &[Point]) -> Bracket {
 /// the reference).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Bisection {
+    /// The point (f Hz, dB) at or above −3 dB.
     pub lo: (f64, f64),
+    /// The point (f Hz, dB) below −3 dB.
     pub hi: (f64, f64),
 }
 
@@ -809,7 +840,9 @@ pub struct SlewFigures {
     /// cross-axis coefficient (both measured by the sine tests), and −ω̇ τ_f with the
     /// filter's own delay alone.
     pub lag: f64,
+    /// The lag predicted, −ω̇ τ_g + κ ω̇_other, rad/s.
     pub lag_predicted: f64,
+    /// The lag the filter alone would cause, −ω̇ τ_f, rad/s.
     pub lag_filter: f64,
     /// RMS error over the rest before the slew (noise and ripple), rad/s.
     pub rest_rms: f64,
@@ -820,13 +853,16 @@ pub struct SlewFigures {
     /// max and RMS of the error left after the model ω(t − τ_g) − ω(t) + κ ω̇_other,
     /// rad/s; RMS of the error itself.
     pub max_residual: f64,
+    /// RMS of the residual after that model, rad/s.
     pub rms_residual: f64,
+    /// RMS of the error itself over the slew, rad/s.
     pub rms_error: f64,
 }
 
 /// Everything measured on one channel.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct ChannelResult {
+    /// The estimator and filter.
     pub channel: Channel,
     /// Frequency response per axis (x, y).
     pub response: [Vec<Point>; 2],
@@ -858,7 +894,9 @@ pub struct ChannelResult {
     /// response divided by the same estimator's unfiltered one and the filter's exact
     /// H(e^{iωh}) (`None` without a `Raw` filter in the study).
     pub filter_check: Option<(f64, f64)>,
+    /// Step-response figures per stepped axis (x, y).
     pub step: [StepFigures; 2],
+    /// Slew-error figures per axis (x, y).
     pub slew: [SlewFigures; 2],
     /// The largest group delay over the tested frequencies, the worse axis at each:
     /// (frequency, Hz; delay, s) (not written: it follows from `delay`).
@@ -873,12 +911,17 @@ pub struct ChannelResult {
 /// The study's outcome.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct GyroStudy {
+    /// The settings run.
     pub settings: GyroSettings,
     /// The unit's name; spin period T, s; sample step h, s; output step, s.
     pub unit: String,
+    /// Spin period T = 2π/ωs, s.
     pub spin_period: f64,
+    /// Sample step h (one RK4 step), s.
     pub step_h: f64,
+    /// Output step (h × decimation), s.
     pub output_step: f64,
+    /// Every channel's measurements, estimators × filters.
     pub channels: Vec<ChannelResult>,
     /// J/H of the design (J = I_rt + I_gt/2, H = (I_rs + I_gs/2) ωs), s: the
     /// coupling of a case acceleration into the other axis' estimate expected from the
@@ -887,13 +930,16 @@ pub struct GyroStudy {
     /// Extra sine runs: for the group delay (two per tested frequency and axis) and
     /// for the −3 dB bisection.
     pub delay_runs: usize,
+    /// Extra sine runs of the −3 dB bisection.
     pub bisection_runs: usize,
     /// The step traces (about x, about y) and the slew trace (output samples; not
     /// serialized: the report writes them as CSV).
     #[serde(skip)]
     pub step_trace: [Trace; 2],
+    /// The slew trace.
     #[serde(skip)]
     pub slew_trace: Trace,
+    /// The seed run.
     pub seed: u64,
 }
 
@@ -985,10 +1031,13 @@ pub fn step_figures(
 /// `accel_end`.
 #[derive(Debug, Clone, Copy)]
 pub struct SlewPhases {
+    /// End of the rest phase, s.
     pub rest: f64,
+    /// End of the acceleration phase, s.
     pub accel_end: f64,
     /// ω̇ during the acceleration, rad/s² (this axis and the other).
     pub acceleration: f64,
+    /// The other axis' ω̇ during the acceleration, rad/s².
     pub other_acceleration: f64,
     /// The other axis' acceleration into this axis' estimate, s (κ of
     /// [`ChannelResult::cross_derivative`]).

@@ -23,12 +23,19 @@ use serde::{Deserialize, Serialize};
 /// Where random conditions are drawn.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Sampling {
+    /// Largest tilt φ drawn, degrees (for people; converted to rad when drawn).
     pub tilt_max_deg: f64,
+    /// Smallest tilt direction λ drawn, degrees.
     pub lambda_min_deg: f64,
+    /// Largest tilt direction λ drawn, degrees.
     pub lambda_max_deg: f64,
+    /// Smallest spin rate ωs drawn, rad/s.
     pub spin_min: f64,
+    /// Largest spin rate ωs drawn, rad/s.
     pub spin_max: f64,
+    /// Largest |ω_cx|, |ω_cy| drawn, rad/s (each uniform in ±`rate_max`).
     pub rate_max: f64,
+    /// How the conditions are drawn from the seed, for people (the stream and the order).
     pub rng: String,
 }
 
@@ -108,12 +115,19 @@ impl Sampling {
 /// One random operating condition with its two rates.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Sample {
+    /// Tilt magnitude φ (model.md §4), rad.
     pub phi: f64,
+    /// Tilt direction λ, rad.
     pub lambda: f64,
+    /// Tilt φx = φ cos λ, rad.
     pub phi_x: f64,
+    /// Tilt φy = φ sin λ, rad.
     pub phi_y: f64,
+    /// Spin rate ωs, rad/s.
     pub omega_s: f64,
+    /// The rate ω_cx drawn, rad/s (applied by a [`Run::X`] or [`Run::Xy`] run).
     pub w_x: f64,
+    /// The rate ω_cy drawn, rad/s (applied by a [`Run::Y`] or [`Run::Xy`] run).
     pub w_y: f64,
 }
 
@@ -151,21 +165,28 @@ impl Run {
 /// The telemetry and the estimates of one probe.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct RunOut {
+    /// The applied rate ω_cx, rad/s.
     pub omega_cx: f64,
+    /// The applied rate ω_cy, rad/s.
     pub omega_cy: f64,
+    /// The steady mean coil current i_x (model.md §6), A.
     pub i_x: f64,
+    /// The steady mean coil current i_y, A.
     pub i_y: f64,
     /// The networks' estimate (NaN without networks).
     pub net: (f64, f64),
+    /// Whether the networks' inputs were inside the envelope they were trained over.
     pub in_envelope: bool,
     /// Eq. (14) with design values.
     pub eq14: (f64, f64),
 }
 
 impl RunOut {
+    /// The networks' error (ω̂_x − ω_cx, ω̂_y − ω_cy), rad/s.
     pub fn net_err(&self) -> (f64, f64) {
         (self.net.0 - self.omega_cx, self.net.1 - self.omega_cy)
     }
+    /// Eq. (14)'s error (ω̂_x − ω_cx, ω̂_y − ω_cy), rad/s.
     pub fn eq14_err(&self) -> (f64, f64) {
         (self.eq14.0 - self.omega_cx, self.eq14.1 - self.omega_cy)
     }
@@ -174,10 +195,15 @@ impl RunOut {
 /// One operating point with the rates applied.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Point {
+    /// Tilt φx, rad.
     pub phi_x: f64,
+    /// Tilt φy, rad.
     pub phi_y: f64,
+    /// Spin rate ωs, rad/s.
     pub omega_s: f64,
+    /// Applied rate ω_cx, rad/s.
     pub omega_cx: f64,
+    /// Applied rate ω_cy, rad/s.
     pub omega_cy: f64,
 }
 
