@@ -170,6 +170,7 @@ pub struct PlanSettings {
     pub target: f64,
     /// Which estimator.
     pub estimator: EstimatorKind,
+    /// What the planner searches (the grids and the dwells).
     #[serde(default)]
     pub search: Search,
 }
@@ -290,10 +291,15 @@ impl PlanGrid {
 /// The predicted worst error of a plan and its parts, rad/s.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Predicted {
+    /// The interpolation part: the estimator's error between the grid's conditions, rad/s.
     pub interpolation: f64,
+    /// The current-noise part at the candidate's dwell, rad/s.
     pub noise: f64,
+    /// The part from the table's rate scale error s, rad/s.
     pub scale: f64,
+    /// The part from the table axis's alignment error ε, rad/s.
     pub tilt: f64,
+    /// The part from the mount's yaw about the spin axis, rad/s.
     pub yaw: f64,
     /// scale + tilt + yaw: each is proportional to the rate and peaks at the largest
     /// rate, so a table within its specifications can have them add.
@@ -309,26 +315,36 @@ pub struct Predicted {
 /// One grid's assessment: everything that does not depend on the dwell.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct GridAssessment {
+    /// The grid's name.
     pub grid: String,
+    /// The number of conditions of the grid.
     pub conditions: usize,
+    /// Table tests at each condition (rates × axes).
     pub tests_per_condition: usize,
     /// The table rates, rad/s.
     pub rates: Vec<f64>,
+    /// The interpolation part of the worst error, rad/s.
     pub interpolation: f64,
     /// Worst noise error per ampere of test-mean current noise, (rad/s)/A.
     pub noise_per_amp: f64,
     /// Mean |k| over the grid, (rad/s)/A.
     pub k_mean: f64,
+    /// The scale-error part of the worst error, rad/s.
     pub scale: f64,
+    /// The alignment (tilt) part of the worst error, rad/s.
     pub tilt: f64,
+    /// The yaw part of the worst error, rad/s.
     pub yaw: f64,
 }
 
 /// One candidate plan: a grid and a dwell.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Candidate {
+    /// The grid's name.
     pub grid: String,
+    /// The number of conditions of the grid.
     pub conditions: usize,
+    /// Table tests at each condition.
     pub tests_per_condition: usize,
     /// Averaging time per test, s.
     pub dwell: f64,
@@ -340,20 +356,26 @@ pub struct Candidate {
     pub sigma_current: f64,
     /// Table time, h.
     pub hours: f64,
+    /// The predicted worst error and its parts.
     pub predicted: Predicted,
+    /// Whether the predicted worst error is within the target.
     pub meets_target: bool,
 }
 
 /// The planner's answer.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Plan {
+    /// Which estimator the plan calibrates.
     pub estimator: EstimatorKind,
+    /// Target worst rate error, rad/s.
     pub target: f64,
+    /// Every grid searched, assessed.
     pub grids: Vec<GridAssessment>,
     /// Every grid × dwell, grid-major.
     pub candidates: Vec<Candidate>,
     /// The cheapest candidate that meets the target; if none does, the most accurate.
     pub recommended: usize,
+    /// Whether the recommended candidate meets the target.
     pub target_met: bool,
 }
 
@@ -896,9 +918,13 @@ fn plan(unit: &Unit, s: &PlanSettings) -> Result<Plan> {
 /// One simulated run of a planned campaign.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct CheckRun {
+    /// The grid's name.
     pub grid: String,
+    /// Averaging time per test, s.
     pub dwell: f64,
+    /// The run's seed (the campaign's noise).
     pub seed: u64,
+    /// The predicted worst error of the candidate, rad/s.
     pub predicted: f64,
     /// True worst error of the calibrated estimator at the evaluation conditions.
     pub achieved: f64,

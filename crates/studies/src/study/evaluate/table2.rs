@@ -76,33 +76,46 @@ pub struct AxisMax {
 /// One row of Table 2 at one tilt.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Table2Row {
+    /// The deviated parameter's field name in the unit file (`i_gt`, `k_x`, …).
     pub parameter: String,
+    /// The parameter as the paper's Table 2 prints it (I_gt, K_x, …).
     pub label: String,
+    /// The tilt φ of the row, degrees.
     pub tilt_deg: f64,
     /// Reading A (model.md §8): T_c/h_s known.
     pub x: AxisMax,
+    /// Reading A about y_c.
     pub y: AxisMax,
     /// Reading B: T_c known, rates ±`rate_b` applied on the measured axis.
     pub x_tc_known: f64,
+    /// Reading B about y_c, rad/s.
     pub y_tc_known: f64,
     /// Reading C: as A, but the spring term K·φ/h_s of the true values kept over the
     /// design h_s (the damping and gyroscopic terms over the true h_s); max over spin
     /// and direction (exact), both signs.
     pub x_spring_design_h: f64,
+    /// Reading C about y_c, rad/s.
     pub y_spring_design_h: f64,
 }
 
 /// Table 2 with its settings.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Table2 {
+    /// The settings run.
     pub settings: Table2Settings,
+    /// The smallest spin rate of the unit's envelope, rad/s (the maximum is taken over it).
     pub spin_min: f64,
+    /// The largest spin rate of the unit's envelope, rad/s.
     pub spin_max: f64,
     /// Rate applied in reading B, rad/s.
     pub rate_b: f64,
+    /// What reading A is, for people.
     pub reading_a: String,
+    /// What reading B is, for people.
     pub reading_b: String,
+    /// What reading C is, for people.
     pub reading_c: String,
+    /// One row per parameter and tilt.
     pub rows: Vec<Table2Row>,
 }
 
@@ -133,9 +146,11 @@ pub struct Table2Cell {
     /// Reading A: max of the x and y errors, and (it − paper) in units of the paper's
     /// last printed digit.
     pub a: f64,
+    /// (a − paper) in units of the paper's last printed digit (None: no paper cell).
     pub a_digits: Option<f64>,
     /// Reading C: max of the x and y errors, and its last-digit difference.
     pub c: f64,
+    /// (c − paper) in units of the paper's last printed digit.
     pub c_digits: Option<f64>,
 }
 
@@ -154,6 +169,7 @@ impl Table2Cell {
 /// Our Table 2 against the paper's: the rows of its parameters in its order.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Table2Comparison {
+    /// One cell per row of the paper's parameters, in its order.
     pub cells: Vec<Table2Cell>,
     /// The first I_rs cell and its reading A as a fraction of the paper's cell (of
     /// the paper's 0.5° cell when the row's tilt is not printed).
