@@ -22,8 +22,11 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct OperatingPoint {
+    /// Tilt φ, degrees.
     pub tilt_deg: f64,
+    /// Tilt direction λ, degrees.
     pub lambda_deg: f64,
+    /// Spin rate ωs, rad/s.
     pub omega_s: f64,
 }
 
@@ -34,6 +37,7 @@ pub struct EnvelopeSettings {
     /// The gyro study run at each condition (its own condition is replaced), a path
     /// relative to this file.
     pub gyro: std::path::PathBuf,
+    /// The operating conditions, each run through the whole gyro study.
     pub conditions: Vec<OperatingPoint>,
 }
 
@@ -110,10 +114,13 @@ impl EnvelopeSettings {
 /// One (condition, estimator, filter) row.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct EnvelopeRow {
+    /// The operating condition.
     pub condition: OperatingPoint,
     /// Spin period T = 2π/ωs, s.
     pub spin_period: f64,
+    /// The estimator's name.
     pub estimator: String,
+    /// The filter's name.
     pub filter: String,
     /// −3 dB bandwidth (relative to the gain at the lowest test frequency, refined),
     /// the lower of the two axes.
@@ -121,23 +128,30 @@ pub struct EnvelopeRow {
     /// Group delay at DC, the larger of the two axes, s; and the filter's
     /// own exact DC delay, s.
     pub group_delay: f64,
+    /// The filter's own exact DC group delay, s.
     pub filter_delay: f64,
     /// Step response, the worse of the two axes: 10–90 % rise, s; settling to 2 %, s
     /// (NaN: not within 2 %); overshoot, %.
     pub rise: f64,
+    /// Settling time to within 2 % of the final value, s (NaN: never within 2 %).
     pub settling: f64,
+    /// Largest overshoot past the final value, % of the step.
     pub overshoot: f64,
     /// Slew: the worse axis' steady lag, rad/s, and its prediction from the measured
     /// delay and cross-axis coefficient.
     pub slew_lag: f64,
+    /// The lag predicted from the measured delay and cross-axis coefficient, rad/s.
     pub slew_lag_predicted: f64,
 }
 
 /// The study's outcome.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Envelope {
+    /// The unit's name.
     pub unit: String,
+    /// The gyro study repeated, as read (its own condition is replaced by each row's).
     pub base: GyroSettings,
+    /// One row per condition × estimator × filter.
     pub rows: Vec<EnvelopeRow>,
 }
 
@@ -154,8 +168,11 @@ fn worse(a: f64, b: f64) -> f64 {
 /// the exact coefficients at each condition (the first set of the paper's networks and
 /// the coupled estimator, when given, calibrated once for the unit).
 pub struct Inputs<'a> {
+    /// The unit simulated.
     pub unit: &'a Unit,
+    /// The gyro study repeated at each condition, checked.
     pub base: &'a Checked<GyroSettings>,
+    /// The estimators run beside Eq. (18): the paper's networks and the coupled one, when given.
     pub estimators: Estimators<'a>,
 }
 

@@ -83,6 +83,7 @@ pub struct RangeSettings {
     pub n_third: usize,
     /// Trainings of the paper's networks per calibration (seeds derived from `seed`).
     pub network_seeds: usize,
+    /// The study's seed: the conditions' draws and, derived from it, the trainings' seeds.
     pub seed: u64,
     /// The closed-loop part ([`crate::range_loop`]; off unless `enabled`).
     pub closed_loop: closed_loop::LoopSettings,
@@ -214,38 +215,53 @@ impl Cell {
 pub struct Orders {
     /// `xy` (directions in the x–y plane) or `z` (about the spin axis).
     pub direction: String,
+    /// The largest magnitude r of the sweep, rad/s.
     pub rate: f64,
     /// |quadratic term| / gain (for scale).
     pub second: Stats,
+    /// |cubic term| / gain over the random directions, rad/s at |ω| = r.
     pub third: Stats,
+    /// |quartic term| / gain over the random directions, rad/s at |ω| = r.
     pub fourth: Stats,
 }
 
 /// What each calibration found.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct Calibration {
+    /// The calibration's name (`narrow`, `wide`).
     pub name: String,
+    /// The largest table rate of the calibration, rad/s.
     pub rate_max: f64,
     /// Largest RMS residual of the per-condition second-order fit, A.
     pub condition_fit_rms_max: f64,
+    /// The coil-constant loss κ (model.md §3) the coupled calibration identified, rad⁻².
     pub kappa_identified: f64,
 }
 
 /// The study's results.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct RangeStudy {
+    /// The file format's name and version (`gyrowheel-range/1`).
     pub format: String,
+    /// The crate version that wrote it.
     pub version: String,
+    /// The unit's name.
     pub unit: String,
+    /// The study's seed.
     pub seed: u64,
+    /// Random conditions per cell.
     pub n_eval: usize,
+    /// The seeds of the paper's networks' trainings, one per training.
     pub network_seeds: Vec<u64>,
+    /// What each calibration found.
     pub calibrations: Vec<Calibration>,
     /// Largest RMS residual of the per-condition ω_cz fit, A.
     pub z_fit_rms_max: f64,
     /// Largest surface residual of the ω_cz coefficients relative to their range.
     pub z_surface_residual_rel_max: f64,
+    /// The sweeps' cells: one per (sweep, value, estimator, calibration).
     pub cells: Vec<Cell>,
+    /// The second-, third- and fourth-order sizes along random directions.
     pub orders: Vec<Orders>,
     /// The closed-loop part ([`crate::range_loop`]), when run.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -617,7 +633,9 @@ fn draws(
 /// What the study reads: the unit and the training settings of the paper's networks
 /// it trains (per calibration, `network_seeds` of them).
 pub struct Inputs<'a> {
+    /// The unit calibrated and simulated.
     pub unit: &'a Unit,
+    /// The training settings of the paper's networks, checked.
     pub train: &'a CheckedSettings,
 }
 
