@@ -47,6 +47,7 @@ pub struct StudySettings {
     pub train: PathBuf,
     /// Random conditions per (sector, mode).
     pub n_eval: usize,
+    /// The study's seed: the evaluation conditions' draws.
     pub seed: u64,
     /// Also train the comparisons that need networks of their own: the paper's
     /// networks on the disc grid (for the disc cells; the quadrant cells use the
@@ -82,14 +83,21 @@ impl StudySettings {
 /// One (unit, sector, mode) cell of the comparison.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct Cell {
+    /// The unit's name.
     pub unit: String,
+    /// The sector evaluated: `quadrant` (λ ∈ [0°, 90°]) or `disc`.
     pub sector: String,
+    /// The rate mode (single-axis or both at once).
     pub mode: RateMode,
+    /// Conditions evaluated.
     pub n: usize,
+    /// Error of the linearized baseline, Eq. (14) with design values, rad/s.
     pub eq14: Stats,
+    /// Error of Eq. (18) with the exact coefficients at each condition, rad/s.
     pub eq18_exact: Stats,
     /// The paper's networks (None: not trained, `networks: false`).
     pub paper_networks: Option<Stats>,
+    /// Error of the coupled second-order estimator, rad/s.
     pub coupled: Stats,
     /// The same coupled model with its 12 coefficients learned by the GA-optimized
     /// networks (same scaled targets, same data) instead of Chebyshev surfaces (None:
@@ -100,11 +108,17 @@ pub struct Cell {
 /// Per unit: what the calibration found.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct UnitSummary {
+    /// The unit's name.
     pub unit: String,
+    /// Conditions of the disc grid calibrated.
     pub conditions: usize,
+    /// The unit's true coil-constant loss κ (model.md §3), rad⁻².
     pub kappa_true: f64,
+    /// The κ the calibration identified, rad⁻².
     pub kappa_identified: f64,
+    /// Largest RMS residual of the per-condition second-order fit, A.
     pub condition_fit_rms_max: f64,
+    /// Largest residual of the coefficient surfaces relative to each coefficient's range.
     pub surface_residual_rel_max: f64,
     /// Wall time (not written: the JSON is bit-identical for a seed).
     #[serde(skip)]
@@ -114,15 +128,21 @@ pub struct UnitSummary {
 /// The study's results.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct Study {
+    /// The file format's name and version (`gyrowheel-coupled/1`).
     pub format: String,
+    /// The crate version that wrote it.
     pub version: String,
+    /// The study's seed.
     pub seed: u64,
+    /// Random conditions per (sector, mode).
     pub n_eval: usize,
     /// The largest table rate, rad/s.
     pub rate_max: f64,
     /// Whether the study trained networks of its own (its `networks` setting).
     pub networks: bool,
+    /// What each unit's calibration found.
     pub units: Vec<UnitSummary>,
+    /// The comparison's cells, one per (unit, sector, mode).
     pub cells: Vec<Cell>,
     /// The calibrated coupled model of each unit (written as `model-<unit>.ron`).
     #[serde(skip)]
@@ -134,7 +154,9 @@ pub struct Study {
 /// own, on the same campaign settings, not trained twice), and the training settings of
 /// the networks it trains itself.
 pub struct Inputs<'a> {
+    /// The units, each with its estimators.
     pub units: &'a [UnitEstimators<'a>],
+    /// The training settings of the networks the study trains itself, checked.
     pub train: &'a CheckedSettings,
 }
 

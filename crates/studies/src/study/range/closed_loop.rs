@@ -97,6 +97,7 @@ pub struct LoopSettings {
     pub steps_per_period: usize,
     /// Settling on the steady state, then the averaging window, spin periods.
     pub settle_periods: usize,
+    /// The averaging window after the settling, spin periods.
     pub average_periods: usize,
     /// The noisy runs' sensors (default the noise preset, docs/noise.md §1).
     pub sensors: SensorModel,
@@ -219,8 +220,11 @@ impl LoopCell {
 /// What the loop does at one (mode, |ω|), both sectors pooled.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct LoopBehaviour {
+    /// The rate mode (single-axis or both at once).
     pub mode: RateMode,
+    /// The rate magnitude |ω|, rad/s.
     pub rate: f64,
+    /// Runs pooled over both sectors.
     pub runs: usize,
     /// Exact inverse on the noise-free loop telemetry minus the true ω (the metric of
     /// the mode), rad/s.
@@ -238,6 +242,7 @@ pub struct LoopBehaviour {
     pub share_gain: Stats,
     /// Largest |φ_c − φ| over the averaging window, rad: noise-free and noisy runs.
     pub tilt_deviation_max: f64,
+    /// Largest |φ_c − φ| over the averaging window of the noisy runs, rad.
     pub tilt_deviation_max_noisy: f64,
     /// Largest |mean (φ_c − φ)| over the window, rad (noise-free).
     pub tilt_mean_max: f64,
@@ -245,10 +250,12 @@ pub struct LoopBehaviour {
     /// noise-free and the noisy run), A; largest ideal-loop steady
     /// mean max(|ī_x|, |ī_y|), A.
     pub peak_current: f64,
+    /// Largest ideal-loop steady mean max(|ī_x|, |ī_y|), A.
     pub steady_mean_current_max: f64,
     /// Runs whose peak current exceeds `adc_full_scale`, and the largest fraction of a
     /// noisy run's current readings beyond it.
     pub runs_beyond_full_scale: usize,
+    /// The largest fraction of a noisy run's current readings beyond `adc_full_scale`.
     pub readings_beyond_full_scale_max: f64,
     /// k |ī(second half) − ī(first half)| of the averaging window, rad/s (noise-free).
     pub settling: Stats,
@@ -258,22 +265,30 @@ pub struct LoopBehaviour {
 /// of the RMS share (`share`) and of the RMS rate-dependent part (`increment`).
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct ShareOrder {
+    /// The rate mode.
     pub mode: RateMode,
+    /// The smaller magnitude r₁, rad/s.
     pub from: f64,
+    /// The larger magnitude r₂, rad/s.
     pub to: f64,
+    /// The order of the RMS share: log(s₂/s₁)/log(r₂/r₁).
     pub share: f64,
+    /// The order of the RMS rate-dependent part (`share_increment`).
     pub increment: f64,
 }
 
 /// The closed-loop part's results.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct RangeLoop {
+    /// The closed-loop part's settings, as run.
     pub settings: LoopSettings,
     /// Runs per sector per (mode, |ω|), each noise-free and noisy.
     pub n_conditions: usize,
     /// σ_eff/√N of the noisy runs' window-mean current, A (docs/noise.md §2).
     pub sigma_mean: f64,
+    /// The error cells: one per (sector, mode, |ω|, estimator, calibration).
     pub cells: Vec<LoopCell>,
+    /// What the loop does at each (mode, |ω|).
     pub behaviour: Vec<LoopBehaviour>,
     /// Per mode, between consecutive magnitudes (r₁, r₂): log(s₂/s₁)/log(r₂/r₁) of the
     /// RMS share (the order of the loop's share in |ω|).
@@ -665,10 +680,15 @@ fn rates(c: &Sample, mi: usize, k: usize, rate: f64) -> [f64; 2] {
 /// from the draws' ω_cx, ω_cy as signs and angles) and the estimators, labelled by
 /// their calibration.
 pub struct Inputs<'a> {
+    /// The unit simulated.
     pub unit: &'a Unit,
+    /// The range study's seed (the conditions' draws and the sensor noise).
     pub seed: u64,
+    /// The quadrant sampler (the networks' sector), its `rate_max` replaced by 1.
     pub quadrant: &'a Sampling,
+    /// The disc sampler (the coupled estimator's sector), its `rate_max` replaced by 1.
     pub disc: &'a Sampling,
+    /// The estimators read, labelled by their calibration.
     pub readers: LoopReaders<'a>,
 }
 
