@@ -30,9 +30,11 @@ pub struct Config {
     pub unit: Unit,
     /// How files name the unit (its path, as given).
     pub unit_label: String,
+    /// The rate-table grid of the campaign (the paper's, the disc, a sector or a file's).
     pub grid: Grid,
     /// How files name the grid (`paper`, `disc`, `sector:N` or a path).
     pub grid_label: String,
+    /// The campaign's settings (its table rates, the steady or closed-loop method).
     pub campaign: CampaignSettings,
     /// The training settings, departures of the pipeline applied, checked by the
     /// caller (the command line checks them once, where it reads them).
@@ -41,13 +43,17 @@ pub struct Config {
     pub train_label: String,
     /// Master seed of the training.
     pub seed: u64,
+    /// The evaluation's settings (model.md §9), checked.
     pub eval: Checked<EvalSettings>,
     /// Seed of the evaluation's random conditions.
     pub eval_seed: u64,
+    /// The ablation's settings, checked.
     pub ablation: Checked<AblationSettings>,
     /// The coupled study with its further units (the pipeline's unit comes first).
     pub coupled: Option<(Checked<CoupledSettings>, Vec<Unit>)>,
+    /// The noise study's settings (`None` skips it), checked.
     pub noise: Option<Checked<NoiseSettings>>,
+    /// The Monte Carlo study's settings (`None` skips it), checked.
     pub montecarlo: Option<Checked<McSettings>>,
     /// Beyond the paper: the closed-loop campaign (spin and rebalance loops simulated)
     /// beside the steady one on every `n`-th condition of the grid (`None` skips it).
@@ -64,29 +70,41 @@ pub struct Config {
 /// Wall time of one stage.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct StageTime {
+    /// The stage's name.
     pub stage: String,
+    /// Its wall time, s.
     pub seconds: f64,
 }
 
 /// What the pipeline produced, in memory.
 pub struct Outcome {
+    /// The rate-table campaign: the steady currents at every grid test and their Eq. (20) fits.
     pub campaign: CampaignResult,
     /// The campaign's fits as the trainer's data.
     pub data: CampaignData,
+    /// The paper's four networks of Eq. (26), trained on the campaign.
     pub training: PaperTraining,
+    /// Wall time of the training, s.
     pub train_seconds: f64,
+    /// The evaluation of the networks beside Eq. (14) and Eq. (18) exact.
     pub evaluation: Evaluation,
+    /// The ablation and its models (`None` unless it ran).
     pub ablation: Option<(Ablation, Vec<AblationModel>)>,
+    /// The coupled study (`None` unless it ran).
     pub coupled: Option<CoupledStudy>,
+    /// The noise study (`None` unless it ran).
     pub noise: Option<NoiseStudy>,
+    /// The Monte Carlo study (`None` unless it ran).
     pub montecarlo: Option<MonteCarlo>,
     /// The closed-loop campaign beside the steady one (reduced grid).
     pub closed_loop: Option<MethodComparison>,
+    /// The dynamic study (`None` unless it ran).
     pub gyro: Option<crate::dynamic::GyroStudy>,
     /// The coupled calibration from a lab-like campaign beside the clean one.
     pub lab_coupled: Option<crate::lab_coupled::LabCoupled>,
     /// The datasheet of the pipeline's unit and networks.
     pub datasheet: Option<crate::study::datasheet::Datasheet>,
+    /// Every stage's wall time, in run order.
     pub timings: Vec<StageTime>,
     /// The stages' wall time together, s (the report's own excluded).
     pub total_seconds: f64,
@@ -447,6 +465,7 @@ pub struct Findings {
 pub struct CouplingFinding {
     /// Max |error| both at once over max |error| single-axis (the networks').
     pub ratio: f64,
+    /// Which of the two is the larger.
     pub dominance: Dominance,
     /// The cross-coupling's rate error per rate ([`CrossCoupling::max_rate_per_rate`])
     /// at the evaluation's largest rate, rad/s.
@@ -474,6 +493,7 @@ pub struct BothRates {
     /// it ran): Eq. (18) with exact k, δ (the floor of the paper's model form) and the
     /// coupled estimator, max |error|, rad/s.
     pub eq18_exact_max: Option<f64>,
+    /// The coupled estimator's max |error| on the same cells, rad/s (`None` unless it ran).
     pub coupled_max: Option<f64>,
 }
 
@@ -483,6 +503,7 @@ pub struct TrainingHealth {
     /// Restarts of the model's networks diagnosed collapsed (never kept while a
     /// healthy one exists), of `restarts` (the networks × the restarts setting).
     pub collapsed: usize,
+    /// Restarts in all: the networks × the restarts setting.
     pub restarts: usize,
     /// Kept networks that are collapsed (every restart failed).
     pub kept_collapsed: usize,
@@ -554,8 +575,11 @@ pub struct WhereErrors {
 /// The errors of one bin `[lo, hi)`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ErrorBin {
+    /// The bin's lower edge (included), degrees.
     pub lo: f64,
+    /// The bin's upper edge (excluded), degrees.
     pub hi: f64,
+    /// The errors in the bin, rad/s.
     pub stats: crate::Stats,
 }
 
@@ -703,12 +727,19 @@ impl Findings {
 /// The parts of an [`Outcome`] the [`Findings`] read.
 #[derive(Clone, Copy)]
 pub struct OutcomeParts<'a> {
+    /// The campaign's fits as the trainer's data.
     pub data: &'a CampaignData,
+    /// The paper's networks.
     pub training: &'a PaperTraining,
+    /// The networks' evaluation.
     pub evaluation: &'a Evaluation,
+    /// The rate-table campaign.
     pub campaign: &'a CampaignResult,
+    /// The ablation (`None` unless it ran).
     pub ablation: Option<&'a Ablation>,
+    /// The coupled study (`None` unless it ran).
     pub coupled: Option<&'a CoupledStudy>,
+    /// The closed-loop campaign beside the steady one (`None` unless it ran).
     pub closed_loop: Option<&'a MethodComparison>,
 }
 
