@@ -19,6 +19,7 @@ use std::time::Instant;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct AblationArm {
+    /// The networks' initialization: GA (the paper's, Fig. 6), Nguyen–Widrow or memetic starts.
     pub init: Init,
     /// Training seeds: seed, seed + 1, …
     pub seeds: usize,
@@ -51,6 +52,7 @@ impl AblationArm {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct AblationSettings {
+    /// Run the ablation (`false` skips it).
     pub enabled: bool,
     /// Initializations compared (the paper's is `ga`) with their seed counts.
     pub arms: Vec<AblationArm>,
@@ -114,7 +116,9 @@ impl AblationSettings {
 /// One trained alternative of the ablation.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct AblationRun {
+    /// The arm's label (as in [`Ablation::inits`]).
     pub init: String,
+    /// The training seed of this run.
     pub seed: u64,
     /// Trainings per network (the kept one chosen among them).
     #[serde(default)]
@@ -123,15 +127,19 @@ pub struct AblationRun {
     pub train_seconds: f64,
     /// Mapped MSE per network (δ_rex, δ_rey, k_tx, k_ty).
     pub mse_mapped: Vec<SplitValues>,
+    /// Epochs the Levenberg–Marquardt training ran per network (δ_rex, δ_rey, k_tx, k_ty).
     pub epochs_run: Vec<u64>,
     /// Single-axis rate errors of the networks on the evaluation's conditions.
     pub fraction_within: f64,
+    /// Largest single-axis rate error of the networks on the evaluation's conditions, rad/s.
     pub max_abs_error: f64,
+    /// RMS single-axis rate error of the networks on the evaluation's conditions, rad/s.
     pub rms_error: f64,
     /// Restarts diagnosed as collapsed over the four networks, and whether a kept
     /// network is one (every restart of it collapsed).
     #[serde(default)]
     pub collapsed_restarts: usize,
+    /// Whether a kept network is collapsed (every restart of it collapsed).
     #[serde(default)]
     pub collapsed_kept: bool,
     /// The accuracy estimate from the campaign alone (max, rad/s), when computed.
@@ -139,16 +147,22 @@ pub struct AblationRun {
     pub estimated_max: Option<f64>,
     /// Model and evaluation files (relative to the output directory).
     pub model: String,
+    /// The run's evaluation file (relative to the output directory).
     pub eval: String,
 }
 
 /// `ablation.json`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Ablation {
+    /// The arms' labels, in settings order.
     pub inits: Vec<String>,
+    /// Every training seed used.
     pub seeds: Vec<u64>,
+    /// Random conditions of each run's evaluation.
     pub eval_conditions: usize,
+    /// The accuracy the fraction within counts against, rad/s.
     pub within: f64,
+    /// One entry per (arm, seed).
     pub runs: Vec<AblationRun>,
 }
 
@@ -157,23 +171,33 @@ pub struct Ablation {
 pub struct AblationModel {
     /// File stem under `ablation/`, e.g. `random-2018`.
     pub stem: String,
+    /// The trained networks (Eq. 26).
     pub model: PaperModel,
+    /// Their evaluation (single-axis).
     pub eval: Evaluation,
 }
 
 /// What the ablation works on: the pipeline's campaign, settings and own result.
 pub struct Inputs<'a> {
+    /// The campaign's fits as the trainer's data.
     pub data: &'a CampaignData,
+    /// The pipeline's training settings (each arm departs from them).
     pub base: &'a TrainSettings,
+    /// The pipeline's training seed: an arm's n seeds are seed, seed + 1, …, seed + n − 1.
     pub seed: u64,
+    /// The unit simulated.
     pub unit: &'a Unit,
+    /// How files name the unit (its path, as given).
     pub unit_label: &'a str,
     /// The evaluation's settings (each run is evaluated single-axis, no figures).
     pub eval: &'a Checked<EvalSettings>,
+    /// Seed of the evaluation's random conditions (the same draws for every run).
     pub eval_seed: u64,
     /// The pipeline's own model, its evaluation and training time.
     pub main_model: &'a PaperModel,
+    /// The pipeline's own model's evaluation.
     pub main_eval: &'a Evaluation,
+    /// The pipeline's own model's training time, s.
     pub main_seconds: f64,
 }
 
@@ -371,6 +395,7 @@ pub const PAPER_CLAIM_LIMIT: f64 = 2.0 * 1e-6;
 pub struct ArmSpread {
     /// The arm's label (as in `ablation.json`'s `inits`).
     pub label: String,
+    /// The arm's initialization.
     pub init: Init,
     /// The arm's baseline (the training settings' unless the arm sets one).
     pub baseline: gyrowheel_gaann::Baseline,
@@ -381,7 +406,9 @@ pub struct ArmSpread {
     /// Over the seeds: the largest single-axis rate error, the RMS and the fraction
     /// within the accuracy (min, nearest-rank median, max).
     pub max_abs_error: Range3,
+    /// RMS single-axis rate error over the seeds (min, median, max), rad/s.
     pub rms_error: Range3,
+    /// The fraction within the accuracy over the seeds (min, median, max).
     pub fraction_within: Range3,
     /// The median training time over the seeds (mean of the middle two), s.
     pub train_seconds_median: f64,
@@ -397,7 +424,10 @@ pub enum GaFinding {
     WorseAtEverySeed,
     /// The spreads overlap: no clear difference at this number of seeds;
     /// `ga_median_lower` says which way the medians lean.
-    Overlap { ga_median_lower: bool },
+    Overlap {
+        /// The GA arm's median is lower (better) than the other's.
+        ga_median_lower: bool,
+    },
 }
 
 /// The answer to "does the GA help?" for one pair of arms.
@@ -407,6 +437,7 @@ pub struct GaVerdict {
     pub ga: usize,
     /// Index of the other arm (random or memetic starts).
     pub other: usize,
+    /// How the GA arm compares with the other.
     pub finding: GaFinding,
 }
 
@@ -414,6 +445,7 @@ pub struct GaVerdict {
 /// as printed against its claim, and the GA against the other starts.
 #[derive(Debug, Clone, PartialEq)]
 pub struct AblationSummary {
+    /// Every arm's spread over its seeds, in settings order.
     pub arms: Vec<ArmSpread>,
     /// The first arm that trains the paper's method as printed (GA, no baseline, when
     /// the training settings have one), and whether every one of its seeds reached
@@ -427,6 +459,7 @@ pub struct AblationSummary {
     /// Restarts diagnosed collapsed over every run, and the runs that kept a collapsed
     /// network.
     pub collapsed_restarts: usize,
+    /// Runs that kept a collapsed network.
     pub collapsed_kept_runs: usize,
 }
 
