@@ -35,6 +35,8 @@ pub struct McSettings {
     pub n_units: usize,
     /// Every deviation is uniform in ±deviation (relative; 0.10 = ±10 %).
     pub deviation: f64,
+    /// The master seed: the deviations, the conditions and (with the unit index) the
+    /// training seeds derive from it.
     pub seed: u64,
     /// GA/ANN settings file (read by the command line; the pipeline gives its own).
     pub train: std::path::PathBuf,
@@ -44,6 +46,7 @@ pub struct McSettings {
     pub n_eval: usize,
     /// Rates uniform in ±rate_max, rad/s.
     pub rate_max: f64,
+    /// Draw the Monte Carlo figures (the report reads this; the study computes the same).
     pub figures: bool,
     /// Beyond the paper: each unit's accuracy estimate from its own campaign alone
     /// (`gaann::estimate_accuracy`), beside its true error.
@@ -54,6 +57,7 @@ pub struct McSettings {
     /// The acceptance of a unit: p95 ≤ `pass_p95` and max ≤ `pass_max` (rad/s,
     /// single-axis, noise-free).
     pub pass_p95: f64,
+    /// A unit passes only with max |error| ≤ `pass_max`, rad/s.
     pub pass_max: f64,
 }
 
@@ -122,8 +126,11 @@ impl McSettings {
 /// One unit's result.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct UnitResult {
+    /// The unit's index, 0-based, in draw order.
     pub index: usize,
+    /// The unit's name.
     pub name: String,
+    /// The unit's fractional deviations from the design (true = design × (1 + deviation)).
     pub deviation: Deviation,
     /// Largest |deviation| of the unit.
     pub max_deviation: f64,
@@ -133,16 +140,20 @@ pub struct UnitResult {
     pub train_seed: u64,
     /// Largest RMS residual of the Eq. (20) fits of its campaign, rad/s.
     pub fit_rms_max: f64,
+    /// Single-axis errors of Eq. (14) with design values, rad/s.
     pub eq14: Stats,
+    /// Single-axis errors of the unit's networks (Eq. 28), rad/s.
     pub networks: Stats,
     /// p95 ≤ pass_p95 and max ≤ pass_max.
     pub pass: bool,
     /// Restarts diagnosed as collapsed over the four networks, and whether a kept
     /// network is one (every restart of it collapsed).
     pub collapsed_restarts: usize,
+    /// Whether a kept network is collapsed.
     pub collapsed_kept: bool,
     /// The accuracy estimate from the unit's campaign alone (p95, max; rad/s).
     pub estimated_p95: Option<f64>,
+    /// The accuracy estimate's max, rad/s.
     pub estimated_max: Option<f64>,
     /// The estimated max over the networks' true max (not written: it follows from
     /// the file's values).
@@ -150,7 +161,9 @@ pub struct UnitResult {
     pub estimate_ratio: Option<f64>,
     /// The paper's method as printed on the same campaign (same restarts and seed).
     pub paper: Option<Stats>,
+    /// The accuracy estimate of the paper's method as printed (max, rad/s).
     pub paper_estimated_max: Option<f64>,
+    /// Runs whose networks' inputs fell outside the envelope they were trained over.
     pub out_of_envelope: usize,
     /// Wall time (not written: the JSON is bit-identical for a seed).
     #[serde(skip)]
@@ -163,19 +176,29 @@ pub use crate::kit::stats::Range3;
 /// The Monte Carlo.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct MonteCarlo {
+    /// The file format's name and version (`gyrowheel-montecarlo/1`).
     pub format: String,
+    /// The tool that wrote it.
     pub tool: String,
+    /// The crate version that wrote it.
     pub version: String,
+    /// The study's seed.
     pub seed: u64,
+    /// The settings run.
     pub settings: McSettings,
     /// GA generations actually used.
     pub ga_generations: usize,
+    /// Random conditions per unit.
     pub n_conditions: usize,
+    /// One result per unit, in index order.
     pub units: Vec<UnitResult>,
     /// Across units: per-unit p95 and max of |error|.
     pub eq14_p95: Range3,
+    /// Across units: the per-unit max |error| of Eq. (14), rad/s.
     pub eq14_max: Range3,
+    /// Across units: the per-unit p95 |error| of the networks, rad/s.
     pub networks_p95: Range3,
+    /// Across units: the per-unit max |error| of the networks, rad/s.
     pub networks_max: Range3,
     /// Units whose networks' max |error| is below Eq. (14)'s.
     pub networks_better: usize,
@@ -186,18 +209,25 @@ pub struct MonteCarlo {
     /// Estimated max / true max across units, and how many units are within a factor
     /// of 2 (0.5 ≤ ratio ≤ 2); the same for the p95.
     pub estimate_ratio: Option<Range3>,
+    /// Units whose estimated max is within a factor 2 of the true max.
     pub estimate_within_2x: Option<usize>,
     /// [`MonteCarlo::estimate_within_2x`] as a fraction of the units (not written).
     #[serde(skip)]
     pub estimate_within_2x_fraction: Option<f64>,
+    /// The estimated p95 over the true p95 across units.
     pub estimate_ratio_p95: Option<Range3>,
+    /// Units whose estimated p95 is within a factor 2 of the true p95.
     pub estimate_within_2x_p95: Option<usize>,
     /// The paper's method as printed: across units, per-unit p95, max, fraction within
     /// the accuracy bound, the units passing, and its estimate's tracking.
     pub paper_p95: Option<Range3>,
+    /// The paper's method as printed: per-unit max |error| across units, rad/s.
     pub paper_max: Option<Range3>,
+    /// The paper's method as printed: per-unit fraction within the accuracy bound, across units.
     pub paper_within: Option<Range3>,
+    /// The paper's method as printed: the units passing.
     pub paper_passed: Option<usize>,
+    /// The paper's method as printed: units whose estimated max is within a factor 2 of the true.
     pub paper_estimate_within_2x: Option<usize>,
     /// For reference: Eq. (14) on the design unit itself (no deviation) at the same
     /// conditions: its linearization error alone.
@@ -312,9 +342,13 @@ fn one_unit(
 /// What the Monte Carlo works on: the base unit whose design values every unit
 /// deviates from, and the calibration chain (grid, campaign, training) each unit gets.
 pub struct Inputs<'a> {
+    /// The base unit: every unit deviates from its design values.
     pub unit: &'a Unit,
+    /// The rate-table grid of each unit's campaign.
     pub grid: Grid,
+    /// The campaign settings of each unit.
     pub campaign: &'a CampaignSettings,
+    /// The training settings of each unit's networks (seeds per unit).
     pub train: &'a TrainSettings,
 }
 
