@@ -92,7 +92,9 @@ pub struct DatasheetSettings {
     pub unit: PathBuf,
     /// The test condition: tilt φ (rad), its direction λ (rad), spin rate ωs (rad/s).
     pub tilt: f64,
+    /// The test condition's tilt direction λ, rad.
     pub lambda: f64,
+    /// The test condition's spin rate ωs, rad/s.
     pub omega_s: f64,
     /// The sensor model (docs/noise.md §1) of the closed-loop runs.
     pub sensors: SensorModel,
@@ -101,36 +103,47 @@ pub struct DatasheetSettings {
     /// The rated range ±range, rad/s, and the points of the scale-factor curve over it
     /// (odd: 0 is one of them).
     pub range: f64,
+    /// Points of the scale-factor curve over ±range (odd: 0 is one of them).
     pub rate_points: usize,
     /// The curve continues to ±past_range·range (≥ 1) in `past_points` more points a
     /// side.
     pub past_range: f64,
+    /// Points a side of the curve past the range.
     pub past_points: usize,
     /// Quadrature points per spin period of the steady states.
     pub quadrature: usize,
     /// Bias over the envelope: tilts, degrees, and spin rates, rad/s (at λ).
     pub tilts_deg: Vec<f64>,
+    /// Bias over the envelope: the spin rates, rad/s.
     pub spins: Vec<f64>,
     /// Unit-to-unit spread: units drawn, and the largest relative deviation of each
     /// parameter (uniform in ±deviation).
     pub units: usize,
+    /// The largest relative deviation of each parameter (uniform in ±deviation; 0.1 = ±10 %).
     pub deviation: f64,
     /// How each unit of the unit-to-unit spread is calibrated on its own.
     pub recalibration: Recalibration,
     /// Closed-loop runs: RK4 steps per spin period, settling before each level (spin
     /// periods), spin periods averaged per level, and the repeat seeds.
     pub steps_per_period: usize,
+    /// Closed-loop runs: settling before each level, spin periods.
     pub settle_periods: usize,
+    /// Closed-loop runs: spin periods averaged per level.
     pub average_periods: usize,
+    /// Closed-loop runs: the number of repeat seeds (each a run of the `Repeat` stream).
     pub seeds: usize,
     /// The static run of the noise terms, s.
     pub allan_seconds: f64,
     /// The dynamics: run the gyro study (frequency response, group delay, step) with
     /// this filter, these sine and step settings; `dynamic: false` leaves the rows out.
     pub dynamic: bool,
+    /// The causal filter of the dynamics rows' channel.
     pub filter: Filter,
+    /// The sine (frequency-response) tests of the dynamics rows.
     pub sine: gyro::SineSettings,
+    /// The step tests of the dynamics rows.
     pub step: gyro::StepSettings,
+    /// The datasheet's master seed (every noise stream of its runs derives from it).
     pub seed: u64,
 }
 
@@ -352,7 +365,9 @@ pub struct Recalibration {
     /// The paper's networks: restarts per network, GA generations and trainbr epochs
     /// in place of the training settings' (None keeps theirs).
     pub restarts: Option<usize>,
+    /// GA generations in place of the training settings' (None keeps theirs).
     pub ga_generations: Option<usize>,
+    /// trainbr epochs in place of the training settings' (None keeps theirs).
     pub trainbr_epochs: Option<u64>,
     /// The coupled estimator's surfaces (docs/coupled.md), fitted on the grid.
     pub surfaces: SurfaceSettings,
@@ -627,6 +642,7 @@ pub struct CurvePoint {
     pub rate: f64,
     /// The estimate about the axis and about the other axis, rad/s.
     pub output: f64,
+    /// The estimate about the other axis, rad/s.
     pub cross: f64,
     /// The true coil currents (x, y), A, before the converter.
     pub current: (f64, f64),
@@ -656,6 +672,7 @@ pub struct ScaleFactor {
     pub clip_rate: f64,
     /// The two-point figures at ±range (the closed-loop check's definition).
     pub two_point: f64,
+    /// The two-point cross-axis slope at ±range (the other axis' estimate per input).
     pub two_point_cross: f64,
     /// The curve over the range and past it.
     pub curve: Vec<CurvePoint>,
@@ -670,6 +687,7 @@ pub struct ScaleFactor {
 pub struct Misalignment {
     /// m_x = atan2(S_yx, S_xx), m_y = atan2(−S_xy, S_yy).
     pub x: f64,
+    /// m_y = atan2(−S_xy, S_yy), rad.
     pub y: f64,
     /// m_x − m_y.
     pub non_orthogonality: f64,
@@ -694,6 +712,7 @@ pub struct LoopCheck {
 pub struct EnvelopePoint {
     /// Tilt φ (rad), spin rate ωs (rad/s).
     pub tilt: f64,
+    /// The spin rate ωs, rad/s.
     pub omega_s: f64,
     /// The estimate at rest (x, y), rad/s.
     pub bias: (f64, f64),
@@ -704,10 +723,15 @@ pub struct EnvelopePoint {
 /// Spread of a set of values: mean, standard deviation (n − 1), min, max.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Spread {
+    /// Mean.
     pub mean: f64,
+    /// Standard deviation (n − 1; 0 for one value).
     pub std: f64,
+    /// Smallest value.
     pub min: f64,
+    /// Largest value.
     pub max: f64,
+    /// Number of values.
     pub count: usize,
 }
 
@@ -736,7 +760,9 @@ impl Spread {
 pub struct UnitPoint {
     /// Two-point scale factors (x, y), bias at rest (x, y), rad/s, cross-axis (S_yx, S_xy).
     pub scale_factor: (f64, f64),
+    /// Bias at rest (x, y), rad/s.
     pub bias: (f64, f64),
+    /// Cross-axis sensitivities (S_yx, S_xy).
     pub cross_axis: (f64, f64),
 }
 
@@ -771,6 +797,7 @@ pub struct Dynamics {
 pub struct Noise {
     /// Spin periods recorded; τ0 (one spin period), s.
     pub periods: usize,
+    /// τ0 = one spin period, s.
     pub tau0: f64,
     /// The mean estimate over the record (x, y), rad/s.
     pub mean: (f64, f64),
@@ -781,10 +808,15 @@ pub struct Noise {
 /// [`Analysis`] in a serializable form.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct AnalysisRecord {
+    /// The basic averaging time τ0 (one spin period), s.
     pub tau0: f64,
+    /// The names of the series analysed (ω̂_x, ω̂_y).
     pub columns: Vec<String>,
+    /// The Allan deviation of each series, in `columns` order.
     pub adev: Vec<crate::allan::AllanDeviation>,
+    /// The noise terms (angle random walk, bias instability, …) fitted to each series.
     pub terms: Vec<crate::kit::noise_terms::ColumnTerms>,
+    /// The power spectral densities of the series.
     pub psd: Vec<crate::allan::Psd>,
 }
 
@@ -811,14 +843,19 @@ impl From<Analysis> for AnalysisRecord {
 pub struct Datasheet {
     /// The crate's version, the unit's name, the estimator's name and the settings.
     pub version: String,
+    /// The unit's name.
     pub unit: String,
+    /// The estimator's name.
     pub estimator: String,
+    /// The settings run.
     pub settings: DatasheetSettings,
+    /// The seed run.
     pub seed: u64,
     /// Spin period, s.
     pub spin_period: f64,
     /// Scale factor per axis (x, y).
     pub scale: [ScaleFactor; 2],
+    /// The misalignment of the sensing axes.
     pub misalignment: Misalignment,
     /// The closed-loop runs, one per repeat seed (the first is the second way).
     pub loop_checks: Vec<LoopCheck>,
@@ -831,6 +868,7 @@ pub struct Datasheet {
     /// How each unit was calibrated on its own: the estimator's kind, and whether its
     /// training was reduced from the settings given (the paper's networks only).
     pub unit_calibration: String,
+    /// Whether the units' training was reduced from the settings given.
     pub reduced_training: bool,
     /// The units, each calibrated on its own and not.
     pub units: Vec<FleetUnit>,
@@ -843,7 +881,9 @@ pub struct Datasheet {
     /// and scale factor x, y (ppm), the calibrated units' spread with the run-to-run
     /// spread of the closed loop.
     pub repeatability: [f64; 4],
+    /// The dynamics rows (`None`: `dynamic: false`).
     pub dynamics: Option<Dynamics>,
+    /// The noise rows (the static run).
     pub noise: Noise,
 }
 
