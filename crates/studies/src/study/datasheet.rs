@@ -143,7 +143,7 @@ pub struct DatasheetSettings {
     pub sine: gyro::SineSettings,
     /// The step tests of the dynamics rows.
     pub step: gyro::StepSettings,
-    /// The datasheet's master seed (every noise stream of its runs derives from it).
+    /// The datasheet's master seed (every named stream, [`Stream`], derives from it).
     pub seed: u64,
 }
 
