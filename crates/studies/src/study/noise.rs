@@ -68,6 +68,7 @@ pub struct NoiseSettings {
     pub n_conditions: usize,
     /// Table rates drawn uniformly in ±rate_max, rad/s.
     pub rate_max: f64,
+    /// The study's seed: the conditions, the rates and every run's sensor noise derive from it.
     pub seed: u64,
     /// Also run each condition with only one sensor group noisy (ideal, current only,
     /// tilt only, spin only) to measure each group's share.
@@ -85,6 +86,7 @@ pub struct NoiseSettings {
     pub ga_generations: Option<usize>,
     /// Trials of the direct Monte Carlo of the current averaging (floor check).
     pub floor_check_trials: usize,
+    /// Bins of the error histograms (figures).
     pub histogram_bins: usize,
     /// Draw the figures.
     pub figures: bool,
@@ -221,15 +223,23 @@ impl NoiseSettings {
 /// mean current) against σ_eff/√N.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct FloorCheck {
+    /// Windows simulated.
     pub trials: usize,
+    /// Readings per window N.
     pub samples: usize,
+    /// The measured RMS of (mean reading − mean current), A.
     pub measured_rms: f64,
+    /// The derived floor σ_eff/√N, A.
     pub derived: f64,
+    /// measured_rms / derived (1 when the derivation holds).
     pub ratio: f64,
     /// Relative standard error of the measured RMS, 1/√(2·trials).
     pub relative_standard_error: f64,
 }
 
+/// The direct Monte Carlo of the current averaging ([`FloorCheck`]) for `m`'s current
+/// sensor: `trials` windows of `samples` readings, the 2ωs ripple sampled
+/// `steps_per_period` times per spin period, from the floor-check stream of `seed`.
 pub fn floor_check(
     m: &SensorModel,
     samples: usize,
@@ -305,9 +315,11 @@ pub fn variants(m: &SensorModel) -> Vec<(&'static str, SensorModel)> {
 /// The errors of one run (estimate − truth on the axis turned about), rad/s.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct RunErrors {
+    /// Index of the condition, 0-based, in draw order.
     pub condition: usize,
     /// `x` (ω_cx alone) or `y` (ω_cy alone).
     pub axis: char,
+    /// The table rate applied, rad/s.
     pub rate: f64,
     /// The current-noise floor of this run, k·σ_eff/√N, rad/s.
     pub floor: f64,
@@ -416,6 +428,7 @@ impl RunEstimators<'_> {
 /// Statistics of one estimator in the main study.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct EstimatorResult {
+    /// The estimator's name.
     pub estimator: String,
     /// Reported telemetry (what the acceptance is about).
     pub reported: Stats,
@@ -431,7 +444,9 @@ pub struct EstimatorResult {
 /// One sensor group's share (the condition set of the main study).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Share {
+    /// The variant's name: which sensor group is noisy (`ideal`, `current only`, …).
     pub variant: String,
+    /// The sensor model of the variant.
     pub sensors: SensorModel,
     /// Exact inverse, reported telemetry.
     pub inverse: Stats,
@@ -448,36 +463,51 @@ pub struct Share {
 /// One point of the window sweep.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct WindowPoint {
+    /// Averaging window, spin periods.
     pub periods: usize,
+    /// Averaging window, samples N.
     pub samples: usize,
     /// Exact inverse, reported telemetry; and with the applied currents.
     pub inverse: Stats,
+    /// Exact inverse with the applied currents instead of the current sensor's.
     pub inverse_no_current_sensor: Stats,
     /// Eq. (18) exact.
     pub exact: Stats,
+    /// RMS of the current-noise floor k·σ_eff/√N over the runs, rad/s.
     pub floor_rms: f64,
+    /// The exact inverse's RMS / floor RMS.
     pub ratio_to_floor: f64,
 }
 
 /// The acceptance: rate-error RMS within 1.5× of the derived floor.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Acceptance {
+    /// The estimator judged (the first: the exact inverse of the unit's map).
     pub estimator: String,
+    /// Its rate-error RMS on the reported telemetry, rad/s.
     pub rms: f64,
+    /// The floor's RMS, rad/s.
     pub floor_rms: f64,
+    /// rms / floor_rms.
     pub ratio: f64,
+    /// The acceptance bound on the ratio (1.5).
     pub bound: f64,
     /// 95 % interval of the ratio from the sampling error of the RMS (1.96/√(2n)).
     pub ratio_interval: (f64, f64),
+    /// ratio ≤ bound.
     pub pass: bool,
 }
 
 /// Training summary of the networks.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct NetworksInfo {
+    /// How the networks' campaign is named.
     pub campaign: String,
+    /// How the networks' training settings are named (their file).
     pub train_settings: String,
+    /// GA generations actually used.
     pub ga_generations: usize,
+    /// The training seed.
     pub seed: u64,
     /// Wall time of the training (not written: the JSON is bit-identical for a seed).
     #[serde(skip)]
@@ -495,30 +525,47 @@ pub struct NetworksInfo {
 /// Everything the study produced.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct NoiseStudy {
+    /// The file format's name and version (`gyrowheel-noise/1`).
     pub format: String,
+    /// The tool that wrote it.
     pub tool: String,
+    /// The crate version that wrote it.
     pub version: String,
+    /// The study's seed.
     pub seed: u64,
+    /// The unit's name.
     pub unit: String,
+    /// The settings run.
     pub settings: NoiseSettings,
     /// Window length in seconds at the ends of the spin range.
     pub window_seconds: (f64, f64),
     /// Sensor sample rate at the ends of the spin range, Hz.
     pub sample_rate_hz: (f64, f64),
+    /// The current-noise floor of the sensor preset (docs/noise.md §2).
     pub floor: CurrentFloor,
     /// The rate gain k = k_c/h_s of Eq. (15) over the runs: min, max, RMS.
     pub rate_gain: (f64, f64, f64),
     /// RMS over the runs of k·σ_eff/√N, rad/s.
     pub floor_rms: f64,
+    /// The direct Monte Carlo of the current averaging.
     pub floor_check: FloorCheck,
+    /// Random operating conditions.
     pub n_conditions: usize,
+    /// Runs: two per condition (ω_cx alone, then ω_cy alone).
     pub n_runs: usize,
+    /// Each estimator's statistics over the runs (the exact inverse first).
     pub estimators: Vec<EstimatorResult>,
+    /// Each sensor group's share (empty unless `shares`).
     pub shares: Vec<Share>,
+    /// The window sweep (empty unless `windows`).
     pub windows: Vec<WindowPoint>,
+    /// The networks' training summary (`None` unless `networks`).
     pub networks: Option<NetworksInfo>,
+    /// Runs whose networks' inputs fell outside the envelope they were trained over.
     pub out_of_envelope: usize,
+    /// The acceptance of the exact inverse against the floor.
     pub acceptance: Acceptance,
+    /// Every run's errors.
     pub runs: Vec<RunErrors>,
 }
 
