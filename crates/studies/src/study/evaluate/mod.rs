@@ -69,14 +69,19 @@ impl Default for SweepSettings {
 pub struct EvalSettings {
     /// Random operating conditions (the paper: 500).
     pub n: usize,
+    /// Which modes run: single-axis, both rates at once, or all.
     pub mode: ModeSel,
     /// Rates are drawn uniformly in ±rate_max, rad/s (the table's range).
     pub rate_max: f64,
     /// Quadrature points per spin period of the steady state.
     pub steady_points: usize,
+    /// The accuracy the statistics count against (within, required fraction, limit).
     pub accuracy: Accuracy,
+    /// Bins of the error histograms (figures).
     pub histogram_bins: usize,
+    /// The sweeps of Figs. 3 and 10.
     pub sweep: SweepSettings,
+    /// Table 2's settings (the parameter deviations and tilts).
     pub table2: Table2Settings,
     /// Draw the PNG figures.
     pub figures: bool,
@@ -208,6 +213,7 @@ pub struct AxisErrors {
     /// Single-axis only: the other output's error (true value 0): ω_cy with ω_cx
     /// alone applied, and ω_cx with ω_cy alone applied.
     pub cross_in_x_run: Option<Stats>,
+    /// ω_cx's error with ω_cy alone applied (single-axis only).
     pub cross_in_y_run: Option<Stats>,
 }
 
@@ -217,7 +223,9 @@ pub struct ModeResult {
     /// `single-axis` or `both-at-once` in the file.
     #[serde(with = "crate::kit::mode::long")]
     pub mode: RateMode,
+    /// The mode in words.
     pub description: String,
+    /// Random operating conditions evaluated.
     pub n_conditions: usize,
     /// Telemetry rows the estimator flagged out of its envelope.
     pub out_of_envelope: usize,
@@ -232,23 +240,36 @@ pub struct ModeResult {
 /// The acceptance statistics (single-axis, the networks).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Acceptance {
+    /// The mode judged (single-axis).
     #[serde(with = "crate::kit::mode::long")]
     pub mode: RateMode,
+    /// The error most conditions must stay within, rad/s.
     pub within: f64,
+    /// The fraction of errors that must be within `within`.
     pub required_fraction: f64,
+    /// The error no condition may exceed, rad/s.
     pub limit: f64,
     /// On-axis errors counted: ω_cx of the x runs and ω_cy of the y runs.
     pub n_errors: usize,
+    /// Fraction of the on-axis errors within `within`.
     pub fraction_within: f64,
+    /// The same for the x runs alone.
     pub fraction_within_x: f64,
+    /// The same for the y runs alone.
     pub fraction_within_y: f64,
+    /// Largest on-axis |error|, rad/s.
     pub max_abs_error: f64,
+    /// Largest |error| of the x runs, rad/s.
     pub max_abs_x: f64,
+    /// Largest |error| of the y runs, rad/s.
     pub max_abs_y: f64,
+    /// On-axis errors beyond `limit`.
     pub n_beyond_limit: usize,
+    /// Whether the fraction within reaches `required_fraction` and no error exceeds `limit`.
     pub pass: bool,
     /// The same including the off-axis outputs (true value 0) of each run.
     pub fraction_within_all_outputs: f64,
+    /// Largest |error| including the off-axis outputs, rad/s.
     pub max_abs_all_outputs: f64,
     /// What was counted, in words.
     pub definition: String,
@@ -257,16 +278,23 @@ pub struct Acceptance {
 /// One panel of Fig. 3 / Fig. 10.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SweepPanel {
+    /// The panel's letter (`a`–`d`, as in [`PANELS`]).
     pub id: String,
+    /// The panel's caption.
     pub title: String,
     /// The tilt axis swept (`x`: λ = 0, `y`: λ = 90°) and the error axis shown.
     pub tilt_axis: String,
+    /// The error axis shown (`x`: ω_cx, `y`: ω_cy).
     pub error_axis: String,
     /// Errors per spin rate (outer) and tilt (inner), rad/s.
     pub networks: Vec<Vec<f64>>,
+    /// Eq. (14)'s errors with design values, per spin rate and tilt, rad/s.
     pub eq14: Vec<Vec<f64>>,
+    /// Largest |error| of the networks over the panel, rad/s.
     pub networks_max_abs: f64,
+    /// Largest |error| of Eq. (14) over the panel, rad/s.
     pub eq14_max_abs: f64,
+    /// Sweep points the networks flagged out of their envelope.
     pub out_of_envelope: usize,
     /// Per tilt, the largest |error| of the networks over the spin rates, rad/s (the
     /// log overlay of Figs. 3 and 10; not in `eval.json`, which holds the errors).
@@ -282,30 +310,46 @@ pub struct SweepPanel {
 pub struct Sweeps {
     /// Single-axis rate applied, rad/s.
     pub rate: f64,
+    /// The spin rates ωs swept, rad/s.
     pub spins: Vec<f64>,
+    /// The tilts swept, degrees.
     pub tilt_deg: Vec<f64>,
+    /// The four panels, in [`PANELS`] order.
     pub panels: Vec<SweepPanel>,
+    /// The sweeps' error table (relative to the output directory).
     pub table: String,
 }
 
 /// Everything `eval.json` holds.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct EvalReport {
+    /// The file format's name and version (`gyrowheel-eval/1`).
     pub format: String,
+    /// The tool that wrote it.
     pub tool: String,
+    /// The crate version that wrote it.
     pub version: String,
+    /// Seed of the random conditions.
     pub seed: u64,
     /// The model file (path as given) and its training seed.
     pub model: String,
+    /// The model's training seed.
     pub model_seed: u64,
+    /// The unit's name.
     pub unit: String,
+    /// The unit file (path as given).
     pub unit_file: String,
+    /// The settings run.
     pub settings: EvalSettings,
+    /// Where the conditions were drawn.
     pub sampling: Sampling,
+    /// Each mode's result.
     pub modes: Vec<ModeResult>,
     /// Present when the single-axis mode ran.
     pub acceptance: Option<Acceptance>,
+    /// The sweeps of Figs. 3 and 10.
     pub sweeps: Sweeps,
+    /// Table 2 for the unit's design values.
     pub table2: Table2,
     /// Files written (relative to the output directory).
     pub files: Vec<String>,
@@ -366,9 +410,11 @@ const BOTH_DESC: &str = "ω_cx and ω_cy applied together, as a spacecraft turns
 pub struct Inputs<'a> {
     /// How the model is named in `eval.json` (its file, as given).
     pub model_label: &'a str,
+    /// The paper's model (the four networks of Eq. 26) evaluated.
     pub model: &'a PaperModel,
     /// How the unit is named in `eval.json` (its file, as given).
     pub unit_label: &'a str,
+    /// The unit simulated (its true steady states are the truth).
     pub unit: &'a Unit,
     /// Seed of the random conditions.
     pub seed: u64,
@@ -381,17 +427,22 @@ pub struct Inputs<'a> {
 /// The runs of one mode: the conditions, which run of which condition, the outputs.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ModeRuns {
+    /// The mode.
     pub mode: RateMode,
     /// (condition index, run) per output, in order.
     pub jobs: Vec<(usize, Run)>,
+    /// The probe's output per job, in the same order.
     pub outs: Vec<RunOut>,
 }
 
 /// The evaluation: `eval.json`'s content and the per-condition runs behind it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Evaluation {
+    /// What `eval.json` holds.
     pub report: EvalReport,
+    /// The random conditions, in draw order.
     pub conditions: Vec<Sample>,
+    /// The runs of each mode.
     pub modes: Vec<ModeRuns>,
     /// The sweep outputs per panel (spin rate outer, tilt inner), in [`PANELS`] order.
     pub sweep_runs: Vec<Vec<RunOut>>,
