@@ -129,6 +129,7 @@ pub struct CoupledLoopSettings {
     /// Evaluation runs: settling on the steady state, then the averaging window, in
     /// spin periods.
     pub settle_periods: usize,
+    /// The averaging window after the settling, spin periods.
     pub average_periods: usize,
     /// Random conditions per unit.
     pub n_eval: usize,
@@ -141,20 +142,27 @@ pub struct CoupledLoopSettings {
     /// The slew (both axes at once) and its condition (tilt φ and direction λ, rad;
     /// spin rate, rad/s); the first unit only.
     pub slew: SlewSettings,
+    /// The slew's tilt φ, rad.
     pub slew_tilt: f64,
+    /// The slew's tilt direction λ, rad.
     pub slew_lambda: f64,
+    /// The slew's spin rate ωs, rad/s.
     pub slew_omega_s: f64,
     /// The ramp that measures the ω̇_c term: |ω̇| (rad/s²), its length and the
     /// averaging window at its end (spin periods).
     pub ramp_acceleration: f64,
+    /// The ramp's length, spin periods.
     pub ramp_periods: usize,
+    /// The averaging window at the ramp's end, spin periods.
     pub ramp_average_periods: usize,
     /// Train the paper's networks (Eq. 28) for the command: steady campaign of the
     /// unit on ratetable's disc grid (x and y tests, Eq. 20), the GA/ANN settings file
     /// `train` (relative to the settings file), `ga_generations` overriding its GA
     /// generations. The study itself takes them from the caller ([`Inputs`]).
     pub networks: bool,
+    /// The GA/ANN settings file of that training (relative to the settings file).
     pub train: PathBuf,
+    /// Override of the GA generations of that training (None: as in the file).
     pub ga_generations: Option<usize>,
     /// The seed of the calibrations (the noisy calibration's sensor noise) and of the
     /// slew; with `eval_seeds` empty, also the one evaluation seed.
@@ -339,8 +347,11 @@ impl CoupledLoopSettings {
 pub struct Calibration {
     /// `steady`, `closed-loop` or `closed-loop-noisy`.
     pub method: String,
+    /// Conditions of the calibration grid.
     pub conditions: usize,
+    /// Rate-table tests of the campaign (every condition × rate × axis).
     pub tests: usize,
+    /// The coil-constant loss κ (model.md §3) the calibration identified, rad⁻².
     pub kappa_identified: f64,
     /// The largest RMS residual of the per-condition fits, A.
     pub condition_fit_rms_max: f64,
@@ -354,6 +365,7 @@ pub struct Calibration {
 /// One estimator on the evaluation runs of a unit (errors per axis, both axes pooled).
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct EstimatorRow {
+    /// The estimator's name.
     pub name: String,
     /// The runs scored: every run for the coupled estimators and the exact inverse;
     /// for the networks the runs whose true condition (φx, φy, ωs) lies inside the
@@ -364,8 +376,11 @@ pub struct EstimatorRow {
     /// Noisy telemetry: error RMS (rad/s) and RMS / floor, with the 95 % interval of the
     /// ratio from the sampling of an RMS of 2n errors (± 1.96/√(4n) relative).
     pub rms: f64,
+    /// rms / floor.
     pub ratio: f64,
+    /// Lower end of the ratio's 95 % interval.
     pub ratio_low: f64,
+    /// Upper end of the ratio's 95 % interval.
     pub ratio_high: f64,
     /// RMS over the runs of (this estimate − the exact inverse's) on the same noisy
     /// telemetry: the estimator's own excess, free of the sampling of the noise, rad/s.
@@ -373,7 +388,9 @@ pub struct EstimatorRow {
     /// Noise-free closed-loop telemetry: error RMS, largest error and mean (ω_cx, ω_cy)
     /// error (the bias common to every rate), rad/s.
     pub noise_free_rms: f64,
+    /// Noise-free closed-loop telemetry: the largest |error|, rad/s.
     pub noise_free_max: f64,
+    /// Noise-free closed-loop telemetry: the mean (ω_cx, ω_cy) error, rad/s.
     pub noise_free_mean: (f64, f64),
 }
 
@@ -407,36 +424,50 @@ pub struct RateDerivativeTerm {
 pub struct SlewAxis {
     /// The acceleration of this axis and the other during the ramp-up, rad/s².
     pub acceleration: f64,
+    /// The other axis' acceleration during the ramp-up, rad/s².
     pub other_acceleration: f64,
     /// Mean error over the second half of the ramp-up (the steady lag), rad/s, of the
     /// coupled estimator and of the one extended by D ω̇_c.
     pub lag: f64,
+    /// The steady lag of the estimator extended by D ω̇_c, rad/s.
     pub lag_extended: f64,
     /// The filter's delay alone, −ω̇ τ_f, and with the measured ω̇_c term,
     /// −ω̇ τ_f + (A⁻¹ D ω̇_c) of this axis ([`RateDerivativeTerm::rate_equivalent`]).
     pub lag_filter: f64,
+    /// The lag predicted with the measured ω̇_c term, −ω̇ τ_f + (A⁻¹ D ω̇_c), rad/s.
     pub lag_predicted: f64,
     /// Largest |error| and RMS error over the slew (after the first 0.1 s), both
     /// estimators; the extended one's error against the pure filter delay
     /// ω(t − τ_f) − ω(t): its largest |residual| and RMS.
     pub max_error: f64,
+    /// Largest |error| of the extended estimator over the slew, rad/s.
     pub max_error_extended: f64,
+    /// RMS error of the coupled estimator over the slew, rad/s.
     pub rms_error: f64,
+    /// RMS error of the extended estimator over the slew, rad/s.
     pub rms_error_extended: f64,
+    /// Largest |residual| of the extended estimator against the pure filter delay, rad/s.
     pub max_residual_extended: f64,
+    /// RMS residual of the extended estimator against the pure filter delay, rad/s.
     pub rms_residual_extended: f64,
 }
 
 /// The slew result.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct Slew {
+    /// The unit's name (the first unit's).
     pub unit: String,
+    /// The slew's tilt φx, rad.
     pub phi_x: f64,
+    /// The slew's tilt φy, rad.
     pub phi_y: f64,
+    /// The slew's spin rate ωs, rad/s.
     pub omega_s: f64,
     /// MA(T)'s delay τ_f = (n − 1) h / 2, s.
     pub filter_delay: f64,
+    /// The ω̇_c term measured by ramps at the slew's condition.
     pub term: RateDerivativeTerm,
+    /// The two axes' figures (x, y).
     pub axes: [SlewAxis; 2],
 }
 
@@ -449,6 +480,7 @@ pub struct SeedResult {
     /// The networks of this seed (when given): their training master seed and the grid
     /// they were trained on.
     pub networks: Option<NetworksInfo>,
+    /// Evaluation runs of this seed.
     pub n_runs: usize,
     /// The current-noise floor of the runs (docs/noise.md §2), per axis, rad/s:
     /// σ_ī √(mean over the runs of ‖J⁻¹‖²_F / 2), J = ∂ī/∂ω of the unit at the run's
@@ -456,6 +488,7 @@ pub struct SeedResult {
     pub floor: f64,
     /// σ_ī = σ_eff/√N, A.
     pub sigma_mean: f64,
+    /// Each estimator on this seed's runs.
     pub estimators: Vec<EstimatorRow>,
     /// The loop's own share on noise-free telemetry, free of any surface error: the RMS
     /// error of the exact inverse of the ideal loop's map (what the loop adds to the
@@ -465,6 +498,7 @@ pub struct SeedResult {
     /// (their surface errors are the same linear fit of nearly the same data, so their
     /// difference is the fitted loop share), rad/s.
     pub loop_share_rms: f64,
+    /// What is left of the loop's share after the closed-loop calibration, rad/s.
     pub loop_share_after_rms: f64,
 }
 
@@ -473,19 +507,29 @@ pub struct SeedResult {
 /// that a seed that fails shows in the maximum instead of being averaged away.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct SeedSpread {
+    /// The estimator's name.
     pub name: String,
+    /// The evaluation seeds, in order.
     pub seeds: Vec<u64>,
+    /// RMS / floor per seed.
     pub ratio: Vec<f64>,
+    /// Smallest RMS / floor over the seeds.
     pub ratio_min: f64,
+    /// Median RMS / floor over the seeds.
     pub ratio_median: f64,
+    /// Largest RMS / floor over the seeds.
     pub ratio_max: f64,
     /// RMS (rad/s) per seed, and its smallest, median and largest value.
     pub rms: Vec<f64>,
+    /// Smallest RMS over the seeds, rad/s.
     pub rms_min: f64,
+    /// Median RMS over the seeds, rad/s.
     pub rms_median: f64,
+    /// Largest RMS over the seeds, rad/s.
     pub rms_max: f64,
     /// The largest excess RMS and noise-free RMS over the seeds, rad/s.
     pub excess_rms_max: f64,
+    /// The largest noise-free RMS over the seeds, rad/s.
     pub noise_free_rms_max: f64,
     /// Scored runs summed over the seeds.
     pub runs: usize,
@@ -494,7 +538,9 @@ pub struct SeedSpread {
 /// Per unit.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct UnitResult {
+    /// The unit's name.
     pub unit: String,
+    /// Each calibration of the unit (steady, closed-loop, closed-loop noisy).
     pub calibrations: Vec<Calibration>,
     /// One evaluation per seed, in the order of the evaluation seeds.
     pub seeds: Vec<SeedResult>,
@@ -505,11 +551,17 @@ pub struct UnitResult {
 /// The study's results.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct CoupledLoopStudy {
+    /// The file format's name and version (`gyrowheel-coupled-loop/2`).
     pub format: String,
+    /// The crate version that wrote it.
     pub version: String,
+    /// The settings run.
     pub settings: CoupledLoopSettings,
+    /// Conditions of the calibration grid.
     pub conditions: usize,
+    /// Each unit's result.
     pub units: Vec<UnitResult>,
+    /// The slew (`None` unless it ran).
     pub slew: Option<Slew>,
     /// The calibrated models (unit, method, model); written as `model-<unit>-<method>.ron`.
     #[serde(skip)]
@@ -534,6 +586,7 @@ pub struct NetworksInfo {
 /// order, or none; their [`NetworksMade`](crate::kit::study::NetworksMade) gives the
 /// training seed and the campaign recorded per seed).
 pub struct Inputs<'a> {
+    /// The units, each with its estimators.
     pub units: &'a [UnitEstimators<'a>],
 }
 
