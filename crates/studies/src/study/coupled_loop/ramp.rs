@@ -43,11 +43,14 @@ pub struct RampSettings {
     /// with a, b, c smooth in the spin rate: degree 3 in (x, y) leaves room; `deg_xy`
     /// must stay below half the number of directions, whose harmonic it aliases).
     pub deg_xy: usize,
+    /// Degree of the surfaces in the spin rate (z).
     pub deg_z: usize,
     /// |ω̇_c| of the ramps, rad/s², their length and the whole spin periods averaged at
     /// their end.
     pub acceleration: f64,
+    /// The ramps' length, spin periods.
     pub periods: usize,
+    /// The whole spin periods averaged at the ramps' end.
     pub average_periods: usize,
 }
 
@@ -151,17 +154,24 @@ impl RampSettings {
 /// commanded tilt, and by the steady method.
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
 pub struct RampPoint {
+    /// The condition's tilt φx, rad.
     pub phi_x: f64,
+    /// The condition's tilt φy, rad.
     pub phi_y: f64,
+    /// The condition's spin rate ωs, rad/s.
     pub omega_s: f64,
+    /// D of the closed-loop ramps against the held tilt (what is calibrated), A/(rad/s²).
     pub d_loop: [[f64; 2]; 2],
+    /// D of the closed-loop ramps against the commanded tilt, A/(rad/s²).
     pub d_commanded: [[f64; 2]; 2],
+    /// D by the steady method, A/(rad/s²).
     pub d_steady: [[f64; 2]; 2],
 }
 
 /// What the calibration measured.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct RampCalibration {
+    /// Every ramp condition's D, in grid order.
     pub points: Vec<RampPoint>,
     /// The largest |surface − measured D| over the grid, A/(rad/s²).
     pub surface_residual_max: f64,
