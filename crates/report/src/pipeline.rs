@@ -70,7 +70,7 @@ fn digits(d: f64) -> String {
 const NET_NAMES: [&str; 4] = ["δ_rex", "δ_rey", "k_tx", "k_ty"];
 
 /// The pipeline's report: `report.md`'s text (the studies beyond the paper
-/// appended), written by [`crate::write_pipeline`] with Fig. 9.
+/// appended), written by [`write_pipeline`] with Fig. 9.
 pub fn markdown(inp: &Inputs<'_>) -> Result<String> {
     let o = inp.outcome;
     let mut md = render(

@@ -1,7 +1,7 @@
 //! One seed scheme for every study: independent named streams of a master seed.
 //!
 //! Every random number of a study comes from a generator seeded by
-//! [`derive`]`(master, stream)` (gyrowheel-gaann's SplitMix64 scheme, which the
+//! [`derive()`]`(master, stream)` (gyrowheel-gaann's SplitMix64 scheme, which the
 //! trainer uses for its own streams), with `stream` one [`Stream`]'s base number plus
 //! an index where a study draws a family of streams (one per unit, variant, draw…).
 //! The numbers are those the studies have always used, so results are unchanged; two

@@ -94,7 +94,7 @@ struct Acc {
 /// `rate`: settle for `settings.settle_periods`, then consecutive averaging windows of
 /// `windows` spin periods; the reported telemetry of each window, averaged from what
 /// the simulation's sensors read at every step. `rng` is the run's noise generator
-/// (ratetable's [`run_rng`]).
+/// (ratetable's [`run_rng`](gyrowheel_ratetable::sim::run_rng)).
 pub fn simulate_reported(
     unit: &Unit,
     point: &GridPoint,

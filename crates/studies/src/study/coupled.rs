@@ -150,7 +150,7 @@ pub struct Study {
 }
 
 /// What the study reads: its units, each with the quadrant networks when they are
-/// already trained (the first set of the unit's [`Estimators::paper`]: the pipeline's
+/// already trained (the first set of the unit's [`Estimators::paper`](crate::kit::study::Estimators::paper): the pipeline's
 /// own, on the same campaign settings, not trained twice), and the training settings of
 /// the networks it trains itself.
 pub struct Inputs<'a> {

@@ -4,7 +4,7 @@
 //! single-axis as on the table, against the floor that the coil-current noise alone
 //! imposes after averaging (docs/noise.md derives it).
 //!
-//! Each run is a closed-loop simulation (gyrowheel-ratetable's [`Simulation`]: the
+//! Each run is a closed-loop simulation (gyrowheel-ratetable's [`Simulation`](gyrowheel_ratetable::sim::Simulation): the
 //! nonlinear plant, the spin and rebalance loops, the sensors) at one condition with
 //! the table holding one rate; after settling, the telemetry is averaged over the
 //! window *as the sensors report it*: the simulation hands every step's tilt

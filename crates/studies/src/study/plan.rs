@@ -47,7 +47,7 @@
 //!   φ_max ε ω_max) and the mount's yaw γ (a rate γω on the other axis, read through
 //!   the cross-coupling); each part is the worst change of the surrogate's error.
 //!
-//! Randomness: the evaluation conditions from [`Sampling::draw`] with `seed`, the noise
+//! Randomness: the evaluation conditions from [`Sampling::draw`](crate::kit::sampling::Sampling::draw) with `seed`, the noise
 //! draws from ChaCha12 streams [`Stream::PlanNoiseDraws`](crate::kit::seeds::Stream) (noise draw d).
 //! Campaigns run in parallel, collected in order: a seed fixes every number.
 use crate::error::{ensure_setting, Context as _, Result, StudyError};

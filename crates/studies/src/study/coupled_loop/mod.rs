@@ -54,10 +54,10 @@
 //!
 //! Deterministic for a seed at any thread count: the conditions of evaluation seed e
 //! come from the one sampler's ChaCha12 stream of e, the noise of run k from its own
-//! ChaCha8 generator seeded by [`derive_seed`] of e on a named stream; rayon runs the
+//! ChaCha8 generator seeded by [`derive_seed`](gyrowheel_gaann::derive_seed) of e on a named stream; rayon runs the
 //! evaluation and collects it in order. The evaluation of a seed depends on that seed
-//! and the calibrations only: a run with seeds [a, b] gives, per seed, the bits of the
-//! runs with [a] and with [b].
+//! and the calibrations only: a run with seeds `[a, b]` gives, per seed, the bits of the
+//! runs with `[a]` and with `[b]`.
 pub mod ramp;
 
 use crate::error::{ensure_input, ensure_setting, Context as _, Result, StudyError};
