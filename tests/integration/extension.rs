@@ -6,9 +6,9 @@ use gyrowheel_dynamics::Unit;
 use gyrowheel_estimator::coupled::AuxRates;
 use gyrowheel_estimator::{RateEstimator, Telemetry};
 use gyrowheel_ratetable::coupled::SurfaceSettings;
+use gyrowheel_ratetable::ramp::{calibrate_closed_loop, RampSettings};
+use gyrowheel_ratetable::DiscGrid;
 use gyrowheel_ratetable::TableRates;
-use gyrowheel_studies::coupled_loop::DiscGrid;
-use gyrowheel_studies::ramp::{calibrate_closed_loop, RampSettings};
 use nalgebra::Vector3;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -149,18 +149,20 @@ fn closed_loop_ramp_tests_give_the_held_motion_term_at_the_held_tilt() {
         deg_z: 1,
         ..RampSettings::default()
     };
-    let r = calibrate_closed_loop(&s, &unit, &mut model, &gyrowheel_studies::Silent).unwrap();
+    let base = gyrowheel_studies::coupled_loop::CoupledLoopSettings::default().ramp_test();
+    let r =
+        calibrate_closed_loop(&s, &base, &unit, &mut model, &gyrowheel_studies::Silent).unwrap();
     assert_eq!(r.points.len(), 34);
     // Against the commanded tilt, the ramps' D exceeds the held motion's: at zero tilt
     // by a small part that changes sign with the spin rate (−1.5 % at 133.52 rad/s,
     // +1 % at 180.64 rad/s), and by a part growing as φ² (about 4 % of the diagonal at
     // 2°, 20 % at 4°, along the tilt): the loop's tracking error in the tilt.
-    let share = |p: &gyrowheel_studies::ramp::RampPoint| {
+    let share = |p: &gyrowheel_ratetable::ramp::RampPoint| {
         (0..2)
             .map(|k| p.d_commanded[k][k] / p.d_steady[k][k] - 1.0)
             .fold(0.0f64, |a, b| a.max(b.abs()))
     };
-    let tilt = |p: &gyrowheel_studies::ramp::RampPoint| p.phi_x.hypot(p.phi_y).to_degrees();
+    let tilt = |p: &gyrowheel_ratetable::ramp::RampPoint| p.phi_x.hypot(p.phi_y).to_degrees();
     for p in &r.points {
         if tilt(p) < 0.1 {
             assert!(share(p) < 0.02, "zero tilt: {}", share(p));

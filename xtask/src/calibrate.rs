@@ -210,7 +210,7 @@ pub fn run(args: Args) -> Result<()> {
     let ramp_settings = match &args.ramp {
         None => None,
         Some(p) => {
-            let s: gyrowheel_studies::ramp::RampSettings =
+            let s: gyrowheel_ratetable::ramp::RampSettings =
                 crate::settings_file::read_ron(p, "ramp settings")?;
             s.check()
                 .map_err(|e| anyhow::anyhow!("{}: {e}", p.display()))?;
@@ -285,8 +285,9 @@ pub fn run(args: Args) -> Result<()> {
             unit.name, f.omega_z_fit_rms_max
         );
         if let Some(rs) = &ramp_settings {
-            let r = gyrowheel_studies::ramp::calibrate_closed_loop(
+            let r = gyrowheel_ratetable::ramp::calibrate_closed_loop(
                 rs,
+                &gyrowheel_studies::coupled_loop::CoupledLoopSettings::default().ramp_test(),
                 unit,
                 &mut model,
                 &crate::progress::Bars::new(false),

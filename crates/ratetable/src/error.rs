@@ -124,4 +124,25 @@ pub enum RatetableError {
         /// What is wrong there.
         message: String,
     },
+    /// Settings of the closed-loop ramp tests ([`crate::ramp`]) that cannot be used.
+    #[error("ramp settings: `{field}`: {message}")]
+    RampSettings {
+        /// The setting, by its name in the settings file.
+        field: String,
+        /// What is wrong with it.
+        message: String,
+    },
+    /// A ramp test ([`crate::ramp`]) failed at a condition: the steady state, the
+    /// closed-loop simulation or the surface fit refused it.
+    #[error("ramp test at condition (phi_x = {}, phi_y = {}, omega_s = {}): {message}", short(*.phi_x), short(*.phi_y), short(*.omega_s))]
+    Ramp {
+        /// The condition's tilt φx, rad.
+        phi_x: f64,
+        /// Its tilt φy, rad.
+        phi_y: f64,
+        /// Its spin rate ωs, rad/s.
+        omega_s: f64,
+        /// What is wrong there.
+        message: String,
+    },
 }

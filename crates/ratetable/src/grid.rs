@@ -237,3 +237,58 @@ mod sector_tests {
         assert_eq!(sector(8).points().len(), (1 + 8 * 9) * 7);
     }
 }
+
+/// The reduced disc grid of the coupled calibrations (the closed-loop calibration and
+/// the ramp tests of [`crate::ramp`]): every tilt magnitude φ of `tilts_deg` (0 once)
+/// in `directions` equispaced directions λ = 360° k/`directions`, at every spin rate
+/// ωs of `spin_rates`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct DiscGrid {
+    /// Tilt magnitudes φ, degrees, ascending (0 first for the zero-tilt condition).
+    pub tilts_deg: Vec<f64>,
+    /// Directions λ over 360°.
+    pub directions: usize,
+    /// Spin rates ωs, rad/s.
+    pub spin_rates: Vec<f64>,
+}
+
+impl Default for DiscGrid {
+    fn default() -> Self {
+        DiscGrid {
+            tilts_deg: vec![0.0, 1.0, 2.0, 3.0, 4.0],
+            directions: 16,
+            spin_rates: vec![133.52, 149.23, 164.93, 180.64],
+        }
+    }
+}
+
+impl DiscGrid {
+    /// The conditions (φx = φ cos λ, φy = φ sin λ in rad, ωs), tilt-major then spin
+    /// rate.
+    pub fn points(&self) -> Vec<GridPoint> {
+        let mut tilts = Vec::new();
+        for &p in &self.tilts_deg {
+            if p == 0.0 {
+                tilts.push((0.0, 0.0));
+                continue;
+            }
+            for k in 0..self.directions {
+                let l = std::f64::consts::TAU * k as f64 / self.directions as f64;
+                let phi = p.to_radians();
+                tilts.push((phi * l.cos(), phi * l.sin()));
+            }
+        }
+        let mut v = Vec::with_capacity(tilts.len() * self.spin_rates.len());
+        for &(phi_x, phi_y) in &tilts {
+            for &omega_s in &self.spin_rates {
+                v.push(GridPoint {
+                    phi_x,
+                    phi_y,
+                    omega_s,
+                });
+            }
+        }
+        v
+    }
+}

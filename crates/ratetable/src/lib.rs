@@ -12,6 +12,7 @@
 //! * [`fit`]: the least-squares fit of Eq. (20) giving k_ty, δ_rex (x_c on the table)
 //!   and k_tx, δ_rey (y_c on the table), with residuals: `campaign.csv`.
 //! * [`raw`]: `rate_table_raw.csv`, simulated or measured in a lab.
+//! * [`ramp`]: the ω̇_c term of the coupled model from closed-loop ramp tests.
 //!
 //! SI units and radians throughout; f64. The library never prints; progress goes to
 //! an [`Observer`].
@@ -46,6 +47,7 @@ pub mod fit;
 pub mod grid;
 pub mod lab;
 pub mod profile;
+pub mod ramp;
 pub mod raw;
 pub mod settings;
 pub mod sim;
@@ -58,7 +60,7 @@ pub use campaign::{
 pub use diagnostics::{diagnose, FitDiagnostics};
 pub use error::RatetableError;
 pub use fit::{campaign_table, fit_line, fit_raw, write_campaign, FitIssue, FitRow, LineFit};
-pub use grid::{Grid, GridPoint};
+pub use grid::{DiscGrid, Grid, GridPoint};
 pub use lab::{CurrentChannel, CurrentNoise, LabErrors};
 pub use raw::{parse_raw, raw_table, read_raw, write_raw, Axis, RawData, RawRow};
 pub use settings::{CampaignSettings, Method, TableRates};

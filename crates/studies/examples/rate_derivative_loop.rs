@@ -9,10 +9,9 @@
 type Result<T> = std::result::Result<T, Box<dyn std::error::Error + Send + Sync>>;
 use gyrowheel_dynamics::Unit;
 use gyrowheel_ratetable::grid::GridPoint;
+use gyrowheel_ratetable::ramp::rate_derivative_term;
 use gyrowheel_ratetable::TableRates;
-use gyrowheel_studies::coupled_loop::{
-    rate_derivative_term, slew, CoupledLoopSettings, RateDerivativeTerm,
-};
+use gyrowheel_studies::coupled_loop::{slew, CoupledLoopSettings, RateDerivativeTerm};
 
 fn main() -> Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -37,10 +36,11 @@ fn main() -> Result<()> {
         let ext = model.compile_extended(std::path::Path::new(&label))?;
         let base = ext.base().clone();
         let mut ramp_model = model.clone();
-        let rs: gyrowheel_studies::ramp::RampSettings =
+        let rs: gyrowheel_ratetable::ramp::RampSettings =
             ron::from_str(&std::fs::read_to_string(root.join("../ramp.ron"))?)?;
-        gyrowheel_studies::ramp::calibrate_closed_loop(
+        gyrowheel_ratetable::ramp::calibrate_closed_loop(
             &rs,
+            &CoupledLoopSettings::default().ramp_test(),
             &unit,
             &mut ramp_model,
             &gyrowheel_studies::Silent,
@@ -66,7 +66,7 @@ fn main() -> Result<()> {
             let dr = ext_ramp
                 .rate_derivative(p.phi_x, p.phi_y, p.omega_s)
                 .ok_or("the model has no ω̇_c term")?;
-            let cl = rate_derivative_term(&s, &unit, &base, &p)?;
+            let cl = rate_derivative_term(&s.ramp_test(), &unit, &base, &p)?;
             let (dc, dh) = (cl.d, cl.d_held);
             println!(
                 "| {} | {tilt} | {lam} | {ws} | [[{:.5}, {:.5}], [{:.5}, {:.5}]] | {:+.2} %, {:+.2} % | {:+.5}, {:+.5} | {:+.2} %, {:+.2} % | {:+.2} %, {:+.2} % |",

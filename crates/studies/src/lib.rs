@@ -35,7 +35,7 @@
 //! | [`study::montecarlo`]: units with random deviations, each calibrated and evaluated | `McSettings` | `MonteCarloStudy::run(&checked, &Inputs, &dyn Progress)` | `MonteCarlo` |
 //! | [`study::coupled`]: both rates at once over the disc, the coupled estimator | `StudySettings` → `Checked<StudySettings>` | `Coupled::run(&checked, &Inputs, &dyn Progress)` | `Study` |
 //! | [`study::coupled_loop`]: the coupled estimator in the closed loop | `CoupledLoopSettings` → `Checked<CoupledLoopSettings>` | `CoupledLoop::run(&checked, &Inputs, &dyn Progress)` | `CoupledLoopStudy` |
-//! | [`study::coupled_loop::ramp`]: the ω̇_c surfaces from closed-loop ramp tests | `RampSettings` | `calibrate_closed_loop(&settings, &Unit, &mut CoupledModel, &dyn Progress)` | `RampCalibration` |
+//! | [`gyrowheel_ratetable::ramp`] (beside ratetable's coupled calibration; `base` from [`study::coupled_loop::CoupledLoopSettings::ramp_test`]): the ω̇_c surfaces from closed-loop ramp tests | `RampSettings` | `calibrate_closed_loop(&settings, &base, &Unit, &mut CoupledModel, &dyn Progress)` | `RampCalibration` |
 //! | [`study::dynamic`]: the GyroWheel as a gyro in time (bandwidth, delay, step, slew) | `GyroSettings` → `Checked<GyroSettings>` | `Dynamic::run(&checked, &Inputs, &dyn Progress)` | `GyroStudy` |
 //! | [`study::dynamic::envelope`]: the dynamic study over an envelope of conditions | `EnvelopeSettings` → `Checked<EnvelopeSettings>` | `GyroEnvelope::run(&checked, &Inputs, &dyn Progress)` | `Envelope` |
 //! | [`study::range`]: accuracy against the calibrated range | `RangeSettings` → `Checked<RangeSettings>` | `Range::run(&checked, &Inputs, &dyn Progress)` | `RangeStudy` |
@@ -90,11 +90,11 @@ pub use kit::recipe::{campaign, campaign_data, compare_methods};
 pub use kit::stats::{Accuracy, Stats};
 
 // The flat paths of the modules, kept for the code written against them.
+pub use gyrowheel_ratetable::ramp;
 pub use kit::progress;
 pub use kit::sampling as sample;
 pub use kit::seeds;
 pub use kit::stats;
-pub use study::coupled_loop::ramp;
 pub use study::dynamic::envelope as gyro_envelope;
 pub use study::evaluate::{ablation, table2};
 pub use study::range::closed_loop as range_loop;

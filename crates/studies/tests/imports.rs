@@ -228,7 +228,10 @@ fn study_of(m: &[String]) -> Option<String> {
 #[test]
 fn no_study_imports_another_and_the_kit_imports_none() {
     let g = graph();
-    assert_eq!(g.aliases["ramp"].join("::"), "study::coupled_loop::ramp");
+    assert_eq!(
+        g.aliases["gyro_envelope"].join("::"),
+        "study::dynamic::envelope"
+    );
     assert_eq!(g.aliases["noise"].join("::"), "study::noise");
     let mut bad = Vec::new();
     let mut importing = BTreeSet::new();

@@ -397,8 +397,7 @@ impl Recalibration {
     /// Errors name `recalibration.<field>`.
     fn check(&self) -> Result<()> {
         let p = "datasheet";
-        self.grid
-            .check(&self.surfaces)
+        crate::kit::grid::check(&self.grid, &self.surfaces)
             .context("datasheet: `recalibration`")?;
         ensure_setting!(
             (8..=4096).contains(&self.steady_points),

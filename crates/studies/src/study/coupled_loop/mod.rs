@@ -58,7 +58,6 @@
 //! evaluation and collects it in order. The evaluation of a seed depends on that seed
 //! and the calibrations only: a run with seeds [a, b] gives, per seed, the bits of the
 //! runs with [a] and with [b].
-pub mod ramp;
 
 use crate::error::{ensure_input, ensure_setting, Context as _, Result, StudyError};
 pub use crate::kit::exact::exact_inverse;
@@ -72,13 +71,13 @@ use crate::kit::seeds::Stream;
 use crate::kit::stats::rms;
 use crate::kit::study::{Checked, UnitEstimators};
 use crate::kit::telemetry::{simulate_reported_about, CurrentFloor, Reported};
-use gyrowheel_dynamics::steady::{steady_state, Condition};
 use gyrowheel_dynamics::Unit;
 use gyrowheel_estimator::coupled::file::CoupledModel;
 use gyrowheel_estimator::coupled::CoupledEstimator;
 use gyrowheel_estimator::{PaperEstimator, RateEstimator, Telemetry};
 use gyrowheel_ratetable::coupled::SurfaceSettings;
 use gyrowheel_ratetable::profile::TableProfile;
+use gyrowheel_ratetable::ramp::{rate_derivative_term, RampTest};
 use gyrowheel_ratetable::sim::{ClosedLoopSettings, Segment, SensorModel, Sensors, Simulation};
 use gyrowheel_ratetable::{
     run_campaign, Axis, CampaignSettings, Grid, GridPoint, Method, RawData, Silent, TableRates,
@@ -212,7 +211,7 @@ impl CoupledLoopSettings {
             "units",
             "`units`: at least one unit"
         );
-        self.grid.check(&self.surfaces)?;
+        crate::kit::grid::check(&self.grid, &self.surfaces)?;
         self.calibration
             .check()
             .context("`calibration` (closed-loop settings)")?;
@@ -324,6 +323,21 @@ impl CoupledLoopSettings {
         }
     }
 
+    /// The ramp test that measures the ω̇_c term
+    /// ([`gyrowheel_ratetable::ramp::rate_derivative_term`]): the evaluation loop with
+    /// ideal sensors, `ramp_acceleration`, `ramp_periods`, `ramp_average_periods`,
+    /// `rate_max`, and the seeds of the runs about x_c and y_c from `seed`.
+    pub fn ramp_test(&self) -> RampTest {
+        RampTest {
+            closed_loop: self.eval_loop(SensorModel::default()),
+            acceleration: self.ramp_acceleration,
+            periods: self.ramp_periods,
+            average_periods: self.ramp_average_periods,
+            rate_max: self.rate_max,
+            seeds: [1, 2].map(|j| Stream::CoupledLoopSlew.seed_at(self.seed, j)),
+        }
+    }
+
     fn eval_loop(&self, sensors: SensorModel) -> ClosedLoopSettings {
         ClosedLoopSettings {
             steps_per_period: self.steps_per_period,
@@ -377,30 +391,7 @@ pub struct EstimatorRow {
     pub noise_free_mean: (f64, f64),
 }
 
-/// The ω̇_c term measured at one condition: the mean currents during a ramp at
-/// constant ω̇_c exceed the model's quasi-static currents (the mean of the model over
-/// the window's true rates) by D ω̇_c.
-#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
-pub struct RateDerivativeTerm {
-    /// D, A/(rad/s²): rows = (i_x, i_y), columns = (ω̇_cx, ω̇_cy), against the
-    /// quasi-static currents at the commanded tilt.
-    pub d: [[f64; 2]; 2],
-    /// D of the same ramps against the quasi-static currents at the tilt and spin rate
-    /// the loop holds (the model at φ_c − tilt error, ωs + spin-rate error, at every
-    /// sample): what an estimator reading the tilt pick-offs sees. The difference from
-    /// `d` is the loop's tracking error in the tilt (docs/coupled.md).
-    #[serde(default)]
-    pub d_held: [[f64; 2]; 2],
-    /// The inertia torque alone, J/k_c(φ) (design J = I_rt + I_gt/2): the diagonal D
-    /// would have without the loop's lag, A/(rad/s²).
-    pub inertia_only: f64,
-    /// κ = J/H of docs/gyro.md (design values), s.
-    pub kappa: f64,
-    /// A⁻¹ D (A = ∂ī/∂ω of the model at ω = 0), s: the rate error the term gives an
-    /// estimator that omits it, per unit ω̇_c (rows ω̂_cx, ω̂_cy). The off-diagonal is the
-    /// inertia coupling (≈ ±κ), the diagonal the loop's own lag.
-    pub rate_equivalent: [[f64; 2]; 2],
-}
+pub use gyrowheel_ratetable::ramp::RateDerivativeTerm;
 
 /// One axis of the slew through MA(T).
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
@@ -720,127 +711,6 @@ impl Est<'_> {
         };
         (r.omega_cx, r.omega_cy)
     }
-}
-
-/// Measures the ω̇_c term at `p` with ideal sensors: for each axis j ∈ {x, y}, a run
-/// started on the steady state at ω_j = −a T_r/2 ramps at ω̇_j = a for T_r =
-/// `ramp_periods` spin periods; over the last `ramp_average_periods` (whole periods,
-/// so the spin ripple averages out) the mean applied currents minus the mean of the
-/// unit's quasi-static (ideal-loop steady) currents at the true rates of those
-/// samples, divided by a, is column j of D. `model` gives A for
-/// [`RateDerivativeTerm::rate_equivalent`] and, evaluated at every sample's held tilt
-/// and spin rate, the reference of [`RateDerivativeTerm::d_held`] (the same runs).
-pub fn rate_derivative_term(
-    s: &CoupledLoopSettings,
-    unit: &Unit,
-    model: &CoupledEstimator,
-    p: &GridPoint,
-) -> Result<RateDerivativeTerm> {
-    let cl = s.eval_loop(SensorModel::default());
-    let tau = std::f64::consts::TAU / p.omega_s;
-    let a = s.ramp_acceleration;
-    let dur = s.ramp_periods as f64 * tau;
-    let (from, to) = (-0.5 * a * dur, 0.5 * a * dur);
-    ensure_setting!(
-        to <= s.rate_max,
-        "rate_max",
-        "the ramp reaches {to} rad/s: above `rate_max` = {} (shorten `ramp_periods` or lower `ramp_acceleration`)",
-        s.rate_max
-    );
-    let so = model.coefficients(p.phi_x, p.phi_y, p.omega_s);
-    let (mut d, mut d_held) = ([[0.0; 2]; 2], [[0.0; 2]; 2]);
-    for (j, axis) in [Axis::X, Axis::Y].into_iter().enumerate() {
-        // The quasi-static currents along the ramp: the unit's ideal-loop steady map
-        // about this axis, exactly quadratic in the rate (docs/coupled.md), from three
-        // rates (not the calibrated model: its own error would leak into D).
-        let st = |w: f64| -> Result<[f64; 2]> {
-            let x = steady_state(
-                &unit.truth,
-                &Condition {
-                    phi_x: p.phi_x,
-                    phi_y: p.phi_y,
-                    omega_s: p.omega_s,
-                    omega_c: axis.direction() * w,
-                },
-            )?;
-            Ok([x.i_x, x.i_y])
-        };
-        let (i0, ip, im) = (st(0.0)?, st(to)?, st(from)?);
-        let quad = |w: f64| -> [f64; 2] {
-            let u = w / to;
-            let f = |r: usize| {
-                i0[r] + 0.5 * (ip[r] - im[r]) * u + 0.5 * (ip[r] + im[r] - 2.0 * i0[r]) * u * u
-            };
-            [f(0), f(1)]
-        };
-        let mut sim = Simulation::at_steady_state(
-            unit,
-            p,
-            axis,
-            from,
-            &cl,
-            ChaCha8Rng::seed_from_u64(Stream::CoupledLoopSlew.seed_at(s.seed, 1 + j as u64)),
-        )
-        .map_err(|m| StudyError::solve(format!("ramp at {p:?}"), m))?;
-        let h = sim.h;
-        let n_total = s.ramp_periods * s.steps_per_period;
-        let n_avg = s.ramp_average_periods * s.steps_per_period;
-        let mut k = 0usize;
-        let (mut si, mut sm, mut sh) = ([0.0; 2], [0.0; 2], [0.0; 2]);
-        sim.run_with(
-            &[Segment::Ramp {
-                from,
-                to,
-                periods: s.ramp_periods,
-            }],
-            &mut |x| {
-                if k >= n_total - n_avg {
-                    let w = from + a * (k as f64 * h);
-                    let m = quad(w);
-                    let wv = axis.direction() * w;
-                    let mh = model
-                        .coefficients(
-                            p.phi_x - x.tilt_error.0,
-                            p.phi_y - x.tilt_error.1,
-                            p.omega_s + x.spin_rate_error,
-                        )
-                        .currents([wv.x, wv.y]);
-                    for r in 0..2 {
-                        let i = [x.i_x, x.i_y][r];
-                        si[r] += i;
-                        sm[r] += m[r];
-                        sh[r] += i - mh[r];
-                    }
-                }
-                k += 1;
-            },
-        )
-        .map_err(|m| StudyError::solve(format!("ramp at {p:?}"), m))?;
-        for r in 0..2 {
-            d[r][j] = (si[r] - sm[r]) / n_avg as f64 / a;
-            d_held[r][j] = sh[r] / n_avg as f64 / a;
-        }
-    }
-    let j_design = unit.design.i_rt + 0.5 * unit.design.i_gt;
-    let a = so.jacobian([0.0, 0.0]);
-    let det = a[0][0] * a[1][1] - a[0][1] * a[1][0];
-    let ainv = [
-        [a[1][1] / det, -a[0][1] / det],
-        [-a[1][0] / det, a[0][0] / det],
-    ];
-    let mut re = [[0.0; 2]; 2];
-    for r in 0..2 {
-        for c in 0..2 {
-            re[r][c] = ainv[r][0] * d[0][c] + ainv[r][1] * d[1][c];
-        }
-    }
-    Ok(RateDerivativeTerm {
-        rate_equivalent: re,
-        d,
-        d_held,
-        inertia_only: j_design / unit.design.coil_constant(p.phi_x, p.phi_y),
-        kappa: j_design / unit.design.h_s(p.omega_s),
-    })
 }
 
 /// The slew of the dynamic study (both axes at once) through MA(T) on the five
@@ -1263,7 +1133,7 @@ fn study(
                 omega_s: s.slew_omega_s,
             };
             let cl_model = &compiled[2].1;
-            let term = rate_derivative_term(s, unit, cl_model, &p)?;
+            let term = rate_derivative_term(&s.ramp_test(), unit, cl_model, &p)?;
             slew_out = Some(slew(s, unit, cl_model, &term, &p)?);
             progress.inc(1);
         }
@@ -1289,6 +1159,7 @@ fn study(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use gyrowheel_dynamics::steady::{steady_state, Condition};
     use gyrowheel_estimator::coupled::SecondOrder;
 
     #[test]
