@@ -392,9 +392,9 @@ pub fn offset_max_quantile(b: f64, s: f64, m: f64, q: f64) -> f64 {
 }
 
 /// The bias part's spread against the truth: on noise-free campaigns the estimate
-/// (then the bias alone) was 0.86–1.41 × the true worst error over 27 runs (three unit
-/// sets of three ±10 % units, three seeds each; docs/lab.md), so the truth lies in
-/// [b/1.41, b/0.86].
+/// (then the bias alone) was 0.86–1.41 × the true worst error over 26 runs (three unit
+/// sets of three ±10 % units at three seeds, one run missing; docs/lab.md), so the
+/// truth lies in `[b/1.41, b/0.86]`.
 pub const BIAS_BAND: (f64, f64) = (1.0 / 1.41, 1.0 / 0.86);
 
 /// The quantiles of the noise's largest value at the band's ends.
