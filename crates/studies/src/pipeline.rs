@@ -262,27 +262,10 @@ pub fn run(cfg: &Config, progress: &dyn Progress) -> Result<Outcome> {
     let noise = match &cfg.noise {
         Some(ns) => {
             let t0 = Instant::now();
-            let made = NetworksMade {
-                campaign: format!(
-                    "{} method, {} grid ({} conditions), noise-free",
-                    cfg.campaign.method.name(),
-                    cfg.grid_label,
-                    campaign.points.len()
-                ),
-                train_settings: cfg.train_label.clone(),
-                ga_generations: cfg.train.ga.generations,
-                training_seed: cfg.seed,
-                full_disc: est.envelope_check().is_full_disc(),
-                seconds: train_seconds,
-            };
-            let paper = [PaperNetworks {
-                estimator: &est,
-                made: &made,
-            }];
             let inputs = crate::noise::Inputs {
                 unit: &cfg.unit,
                 estimators: Estimators {
-                    paper: &paper,
+                    paper: &nets,
                     coupled: None,
                 },
             };
