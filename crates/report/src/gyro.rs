@@ -5,7 +5,7 @@
 use crate::plot::{self, LinePanel, Series};
 use crate::{anyhow, Artifacts, Result};
 use gyrowheel_io::{Cell, TableWriter};
-use gyrowheel_studies::dynamic::{Bandwidth, ChannelResult, Filter, GyroStudy, Trace};
+use gyrowheel_studies::dynamic::{ChannelResult, Filter, GyroStudy, Trace};
 use plotters::prelude::*;
 use std::fmt::Write as _;
 use std::path::Path;
@@ -18,11 +18,11 @@ fn ms(v: f64) -> String {
     }
 }
 
-fn settling(v: [f64; 2]) -> String {
-    if v[0].is_nan() || v[1].is_nan() {
+fn settling(v: f64) -> String {
+    if v.is_nan() {
         "not within 2 %".into()
     } else {
-        ms(v[0].max(v[1]))
+        ms(v)
     }
 }
 
@@ -34,16 +34,8 @@ fn sci(v: f64) -> String {
     }
 }
 
-fn worst(v: [f64; 2]) -> f64 {
-    if v[0].abs() >= v[1].abs() {
-        v[0]
-    } else {
-        v[1]
-    }
-}
-
 fn bw(c: &ChannelResult) -> String {
-    Bandwidth::worst(c.bandwidth[0], c.bandwidth[1]).text()
+    c.worse.bandwidth.text()
 }
 
 /// The section as markdown; `prefix` is the figures' folder relative to the page.
@@ -71,27 +63,22 @@ pub fn markdown(st: &GyroStudy, prefix: &str) -> String {
     );
     let _ = writeln!(o, "|---|---|---|---|---|---|---|---|---|---|---|");
     for c in &st.channels {
-        let lag = worst([c.slew[0].lag, c.slew[1].lag]);
-        let k = if c.slew[0].lag.abs() >= c.slew[1].lag.abs() {
-            0
-        } else {
-            1
-        };
+        let w = &c.worse;
         let _ = writeln!(
             o,
             "| {} | {} | {} | {} | {} | {} | {} | {:.1} | {} | {} | {} / {} |",
             c.channel.estimator,
             c.channel.filter_name,
             bw(c),
-            ms(c.group_delay[0].max(c.group_delay[1])),
+            ms(w.group_delay),
             ms(c.filter_delay),
-            ms(c.step[0].rise.max(c.step[1].rise)),
-            settling([c.step[0].settling, c.step[1].settling]),
-            c.step[0].overshoot.max(c.step[1].overshoot),
-            sci(c.slew[0].rest_rms.max(c.slew[1].rest_rms)),
-            sci(c.slew[0].max_error.max(c.slew[1].max_error)),
-            sci(lag),
-            sci(c.slew[k].lag_predicted),
+            ms(w.rise),
+            settling(w.settling),
+            w.overshoot,
+            sci(w.rest_rms),
+            sci(w.max_error),
+            sci(w.slew_lag),
+            sci(w.slew_lag_predicted),
         );
     }
     let _ = writeln!(o);
@@ -147,17 +134,10 @@ pub fn markdown(st: &GyroStudy, prefix: &str) -> String {
                 o,
                 "| {} | {} |",
                 c.channel.filter_name,
-                ms(worst(c.group_delay))
+                ms(c.worse.group_delay)
             );
-            for k in 0..c.delay[0].len() {
-                let _ = write!(
-                    o,
-                    " {} |",
-                    ms(worst([
-                        c.delay[0][k].group_delay,
-                        c.delay[1][k].group_delay
-                    ]))
-                );
+            for d in &c.worse.delay {
+                let _ = write!(o, " {} |", ms(d.group_delay));
             }
             let _ = writeln!(o);
         }
@@ -170,21 +150,17 @@ pub fn markdown(st: &GyroStudy, prefix: &str) -> String {
         .iter()
         .find(|c| c.channel.filter == Filter::MovingAverage);
     if let Some(r) = raw {
-        let peak = r.response[0]
-            .iter()
-            .chain(&r.response[1])
-            .max_by(|a, b| a.gain_db.total_cmp(&b.gain_db));
-        if let Some(p) = peak {
+        if let Some((peak_f, peak_db)) = r.worse.gain_peak {
             let _ = writeln!(
                 o,
                 "**The loop alone** (`raw`, no filter): the estimate follows the rebalance loop's closed-loop response, peaking at {:+.2} dB at {} Hz, −3 dB at {} Hz, group delay {} ms at DC (its phase is cubic at low frequency) rising to {} ms at {} Hz. Its spin-harmonic ripple (the 2ωs current ripple of the tilted rotor) is {} rad/s RMS at rest: the estimate needs a filter.\n",
-                p.gain_db,
-                p.frequency,
+                peak_db,
+                peak_f,
                 bw(r),
-                ms(worst(r.group_delay)),
+                ms(r.worse.group_delay),
                 ms(r.group_delay_peak.1),
                 r.group_delay_peak.0,
-                sci(r.slew[0].rest_rms.max(r.slew[1].rest_rms))
+                sci(r.worse.rest_rms)
             );
         }
     }
@@ -215,18 +191,18 @@ pub fn markdown(st: &GyroStudy, prefix: &str) -> String {
         let _ = writeln!(
             o,
             "**Where the delay comes from.** With the spin-period moving average the group delay at DC is {} ms: the filter's own (T − h)/2 = {} ms plus {} ms of the loop. It is not a pure delay: the loop's group delay grows with frequency, and the phase lag with it (measured against a pure delay of τ₀, worst axis: {}). A case acceleration also leaks into the other axis' estimate as κ ω̇ with κ = {:.2e} / {:.2e} s (x, y driven), against J/H = {:.2e} s of the design: the inertia torque J ω̇ that Eq. (18) leaves out. Together they predict the slew's steady lag during the acceleration to within {:.0} % (−ω̇ τ_g + κ ω̇_other; the table's last column).\n",
-            ms(worst(m.group_delay)),
+            ms(m.worse.group_delay),
             ms(m.filter_delay),
-            ms(worst(m.group_delay) - m.filter_delay),
-            m.delay[0]
+            ms(m.worse.loop_delay),
+            m.worse
+                .phase_lag
                 .iter()
-                .zip(&m.delay[1])
                 .skip(1)
-                .map(|(x, y)| format!(
+                .map(|p| format!(
                     "{} Hz: {:.1}° against {:.1}°",
-                    x.frequency,
-                    360.0 * x.frequency * x.phase_delay.max(y.phase_delay),
-                    360.0 * x.frequency * worst(m.group_delay)
+                    p.frequency,
+                    p.measured.to_degrees(),
+                    p.pure_delay.to_degrees()
                 ))
                 .collect::<Vec<_>>()
                 .join("; "),
@@ -340,41 +316,6 @@ fn trace_csv(st: &GyroStudy, traces: &[(&str, &Trace)], every: usize) -> TableWr
     w
 }
 
-/// A filter's own response on a dense log grid from `x0` to `x1` Hz, as curve
-/// segments of (f, gain dB, phase °): a segment ends where the response passes a zero
-/// (the phase jumps by 180° where the sinc changes sign, and the gain in dB has no
-/// value there), so neither is drawn as a spike.
-fn theory_segments(f: &Filter, st: &GyroStudy, x0: f64, x1: f64) -> Vec<Vec<(f64, f64, f64)>> {
-    let mut segs: Vec<Vec<(f64, f64, f64)>> = vec![Vec::new()];
-    let mut prev: Option<f64> = None;
-    for i in 0..=480 {
-        let fq = x0 * (x1 / x0).powf(i as f64 / 480.0);
-        let (re, im) = f.response(fq, st.step_h, st.settings.steps_per_period);
-        let mag = re.hypot(im);
-        let raw = im.atan2(re).to_degrees();
-        let ph = match prev {
-            None => raw,
-            Some(p) => p + (raw - p + 180.0).rem_euclid(360.0) - 180.0,
-        };
-        let jump = prev.is_some_and(|p| (ph - p).abs() > 90.0);
-        if mag < 1e-6 || jump {
-            if segs.last().is_some_and(|s| !s.is_empty()) {
-                segs.push(Vec::new());
-            }
-            if mag < 1e-6 {
-                prev = None;
-                continue;
-            }
-        }
-        prev = Some(ph);
-        segs.last_mut()
-            .expect("a segment")
-            .push((fq, 20.0 * mag.log10(), ph));
-    }
-    segs.retain(|s| s.len() > 1);
-    segs
-}
-
 /// Splits a curve where it leaves [lo, hi] (no line drawn across the frame).
 fn inside(points: &[(f64, f64)], lo: f64, hi: f64) -> Vec<Vec<(f64, f64)>> {
     let mut out = vec![Vec::new()];
@@ -399,9 +340,7 @@ pub fn bode(st: &GyroStudy, path: &Path) -> Result<()> {
         .first()
         .map(|c| c.channel.estimator.clone())
         .unwrap_or_default();
-    let f0 = st.settings.sine.frequencies.first().copied().unwrap_or(0.1);
-    let f1 = st.settings.sine.frequencies.last().copied().unwrap_or(10.0);
-    let (x0, x1) = (f0 / 1.3, f1 * 1.3);
+    let (x0, x1) = st.response_span;
     let (mut g_lo, mut g_hi, mut p_lo, mut d_hi) = (-6.0f64, 3.0f64, -90.0f64, 10.0f64);
     for c in &chans {
         for a in 0..2 {
@@ -494,8 +433,13 @@ pub fn bode(st: &GyroStudy, path: &Path) -> Result<()> {
                             .map_err(e)?;
                     }
                 }
-                if c.channel.filter != Filter::Raw && row < 2 {
-                    for seg in theory_segments(&c.channel.filter, st, x0, x1) {
+                let theory = st
+                    .filter_response
+                    .iter()
+                    .find(|(f, _)| *f == c.channel.filter)
+                    .filter(|_| row < 2);
+                if let Some((_, segs)) = theory {
+                    for seg in segs {
                         let th: Vec<(f64, f64)> = seg
                             .iter()
                             .map(|&(f, g, ph)| (f, if row == 0 { g } else { ph }))
@@ -620,23 +564,15 @@ pub fn slew_figure(st: &GyroStudy, path: &Path) -> Result<()> {
     }];
     for a in 0..2 {
         let mut series = Vec::new();
-        if let Some(&(_, m)) = chans
-            .iter()
-            .find(|(_, c)| c.channel.filter == Filter::MovingAverage)
-        {
-            let tau = m.group_delay[a];
-            let kappa = m.cross_derivative[1 - a];
+        if let Some(m) = &st.slew_model {
             series.push(Series {
-                label: format!("model −ω̇τ_g + κω̇_other (MA, τ_g = {:.1} ms)", tau * 1e3),
+                label: format!(
+                    "model −ω̇τ_g + κω̇_other (MA, τ_g = {:.1} ms)",
+                    m.group_delay[a] * 1e3
+                ),
                 points: idx
                     .iter()
-                    .map(|&k| {
-                        (
-                            tr.t[k],
-                            -comp(&tr.acceleration[k], a) * tau
-                                + kappa * comp(&tr.acceleration[k], 1 - a),
-                        )
-                    })
+                    .map(|&k| (tr.t[k], comp(&m.error[k], a)))
                     .collect(),
             });
         }
@@ -648,12 +584,7 @@ pub fn slew_figure(st: &GyroStudy, path: &Path) -> Result<()> {
                 label: format!("{} {}", c.channel.estimator, c.channel.filter_name),
                 points: idx
                     .iter()
-                    .map(|&k| {
-                        (
-                            tr.t[k],
-                            comp(&tr.estimates[ci][k], a) - comp(&tr.rate[k], a),
-                        )
-                    })
+                    .map(|&k| (tr.t[k], comp(&st.slew_error[ci][k], a)))
                     .collect(),
             });
         }

@@ -88,6 +88,67 @@ impl Filter {
         }
     }
 
+    /// The filter's own response H(e^{iωh}) at `points` + 1 frequencies spaced evenly
+    /// in ln f from `f0` to `f1` Hz, as curve segments of (f Hz, gain dB, phase °,
+    /// unwrapped along f). A segment ends where the response passes a zero (|H| <
+    /// 1e−6, where the gain in dB has no value) or the phase jumps by more than 90°
+    /// (the sinc's change of sign), so that neither is drawn as a spike; segments of
+    /// one point are dropped.
+    ///
+    /// ```
+    /// use gyrowheel_studies::kit::filter::Filter;
+    /// // 100 samples per period of 10 ms: the moving average's first zero is at 100 Hz.
+    /// let (h, n) = (1e-4, 100);
+    /// let segs = Filter::MovingAverage.response_curve(h, n, 1.0, 1000.0, 300);
+    /// assert!(segs.len() >= 2, "split at the zeros");
+    /// let (f, db, ph) = segs[0][0];
+    /// assert_eq!(f, 1.0);
+    /// // At 1 Hz: |H| ≈ 1 and the phase is the delay (n − 1)h/2 = 4.95 ms.
+    /// assert!(db.abs() < 1e-3);
+    /// assert!((ph + 360.0 * f * 4.95e-3).abs() < 1e-9);
+    /// // The first segment ends below the first zero.
+    /// assert!(segs[0].last().unwrap().0 < 100.0);
+    /// assert_eq!(Filter::Raw.response_curve(h, n, 1.0, 10.0, 4).concat().len(), 5);
+    /// ```
+    pub fn response_curve(
+        &self,
+        h: f64,
+        n: usize,
+        f0: f64,
+        f1: f64,
+        points: usize,
+    ) -> Vec<Vec<(f64, f64, f64)>> {
+        let mut segs: Vec<Vec<(f64, f64, f64)>> = vec![Vec::new()];
+        let mut prev: Option<f64> = None;
+        let m = points.max(1) as f64;
+        for i in 0..=points.max(1) {
+            let fq = f0 * (f1 / f0).powf(i as f64 / m);
+            let (re, im) = self.response(fq, h, n);
+            let mag = re.hypot(im);
+            let raw = im.atan2(re).to_degrees();
+            let ph = match prev {
+                None => raw,
+                Some(p) => p + (raw - p + 180.0).rem_euclid(360.0) - 180.0,
+            };
+            let jump = prev.is_some_and(|p| (ph - p).abs() > 90.0);
+            if mag < 1e-6 || jump {
+                if segs.last().is_some_and(|s| !s.is_empty()) {
+                    segs.push(Vec::new());
+                }
+                if mag < 1e-6 {
+                    prev = None;
+                    continue;
+                }
+            }
+            prev = Some(ph);
+            if let Some(s) = segs.last_mut() {
+                s.push((fq, 20.0 * mag.log10(), ph));
+            }
+        }
+        segs.retain(|s| s.len() > 1);
+        segs
+    }
+
     /// The DC group delay of the exact discrete filter, s.
     pub fn delay(&self, h: f64, n: usize) -> f64 {
         match *self {

@@ -906,6 +906,152 @@ pub struct ChannelResult {
     /// written: it follows from `slew`).
     #[serde(skip)]
     pub slew_lag_prediction_error: f64,
+    /// The figures at the worse of the two axes (not written: they follow from the
+    /// per-axis figures).
+    #[serde(skip)]
+    pub worse: WorseAxis,
+}
+
+/// A channel's figures at the worse of its two axes, the ones a one-line summary
+/// quotes. A figure measured on one axis only (NaN on the other: a step that never
+/// settles) is NaN here.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WorseAxis {
+    /// The worse −3 dB bandwidth ([`Bandwidth::worst`]).
+    pub bandwidth: Bandwidth,
+    /// Group delay at DC, s: the axis with the larger |τ₀|.
+    pub group_delay: f64,
+    /// The loop's share of `group_delay`: τ₀ minus the filter's own delay, s.
+    pub loop_delay: f64,
+    /// At each tested frequency: the group delay of the axis with the larger |τ_g|,
+    /// and the larger phase delay, s.
+    pub delay: Vec<DelayPoint>,
+    /// At each tested frequency: the phase lag 2πf × (the larger phase delay) against
+    /// the lag 2πf τ₀ of a pure delay of `group_delay`, rad.
+    pub phase_lag: Vec<PhaseLag>,
+    /// The largest gain over both axes and the tested frequencies: (f Hz, dB).
+    pub gain_peak: Option<(f64, f64)>,
+    /// 10–90 % rise time, s.
+    pub rise: f64,
+    /// Settling time to 2 %, s (NaN when an axis does not settle).
+    pub settling: f64,
+    /// Overshoot, % of the step.
+    pub overshoot: f64,
+    /// RMS error at rest before the slew, rad/s.
+    pub rest_rms: f64,
+    /// max |ω̂ − ω| over the slew, rad/s.
+    pub max_error: f64,
+    /// The slew's steady lag of the axis with the larger |lag|, rad/s.
+    pub slew_lag: f64,
+    /// The lag predicted for that axis, −ω̇ τ_g + κ ω̇_other, rad/s.
+    pub slew_lag_predicted: f64,
+}
+
+/// The phase lag at one tested frequency, measured against a pure delay.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PhaseLag {
+    /// Frequency f, Hz.
+    pub frequency: f64,
+    /// 2πf × the phase delay −φ/ω (the worse axis), rad.
+    pub measured: f64,
+    /// 2πf τ₀ with τ₀ the DC group delay (the worse axis), rad.
+    pub pure_delay: f64,
+}
+
+impl Default for WorseAxis {
+    fn default() -> Self {
+        WorseAxis {
+            bandwidth: Bandwidth::Above {
+                frequency: f64::NAN,
+            },
+            group_delay: f64::NAN,
+            loop_delay: f64::NAN,
+            delay: Vec::new(),
+            phase_lag: Vec::new(),
+            gain_peak: None,
+            rise: f64::NAN,
+            settling: f64::NAN,
+            overshoot: f64::NAN,
+            rest_rms: f64::NAN,
+            max_error: f64::NAN,
+            slew_lag: f64::NAN,
+            slew_lag_predicted: f64::NAN,
+        }
+    }
+}
+
+/// The larger of `a` and `b`; NaN when either is (f64::max would hide it).
+pub fn worse(a: f64, b: f64) -> f64 {
+    if a.is_nan() || b.is_nan() {
+        f64::NAN
+    } else {
+        a.max(b)
+    }
+}
+
+/// The value of the larger magnitude, with its sign (`a` on a tie).
+pub fn larger_magnitude(a: f64, b: f64) -> f64 {
+    if a.abs() >= b.abs() {
+        a
+    } else {
+        b
+    }
+}
+
+impl WorseAxis {
+    /// The worse-axis figures of a channel's per-axis ones.
+    ///
+    /// ```
+    /// use gyrowheel_studies::kit::gyro::{larger_magnitude, worse};
+    /// assert_eq!(worse(1.0, 2.0), 2.0);
+    /// assert!(worse(1.0, f64::NAN).is_nan());
+    /// assert_eq!(larger_magnitude(-3.0, 2.0), -3.0);
+    /// ```
+    pub fn of(c: &ChannelResult) -> WorseAxis {
+        let group_delay = larger_magnitude(c.group_delay[0], c.group_delay[1]);
+        let delay: Vec<DelayPoint> = c.delay[0]
+            .iter()
+            .zip(&c.delay[1])
+            .map(|(x, y)| DelayPoint {
+                frequency: x.frequency,
+                group_delay: larger_magnitude(x.group_delay, y.group_delay),
+                phase_delay: x.phase_delay.max(y.phase_delay),
+            })
+            .collect();
+        let phase_lag = delay
+            .iter()
+            .map(|d| PhaseLag {
+                frequency: d.frequency,
+                measured: TAU * d.frequency * d.phase_delay,
+                pure_delay: TAU * d.frequency * group_delay,
+            })
+            .collect();
+        let gain_peak = c.response[0]
+            .iter()
+            .chain(&c.response[1])
+            .max_by(|a, b| a.gain_db.total_cmp(&b.gain_db))
+            .map(|p| (p.frequency, p.gain_db));
+        let k = if c.slew[0].lag.abs() >= c.slew[1].lag.abs() {
+            0
+        } else {
+            1
+        };
+        WorseAxis {
+            bandwidth: Bandwidth::worst(c.bandwidth[0], c.bandwidth[1]),
+            group_delay,
+            loop_delay: group_delay - c.filter_delay,
+            delay,
+            phase_lag,
+            gain_peak,
+            rise: worse(c.step[0].rise, c.step[1].rise),
+            settling: worse(c.step[0].settling, c.step[1].settling),
+            overshoot: worse(c.step[0].overshoot, c.step[1].overshoot),
+            rest_rms: c.slew[0].rest_rms.max(c.slew[1].rest_rms),
+            max_error: c.slew[0].max_error.max(c.slew[1].max_error),
+            slew_lag: c.slew[k].lag,
+            slew_lag_predicted: c.slew[k].lag_predicted,
+        }
+    }
 }
 
 /// The study's outcome.
@@ -939,8 +1085,69 @@ pub struct GyroStudy {
     /// The slew trace.
     #[serde(skip)]
     pub slew_trace: Trace,
+    /// `slew_error[c]`: channel c's estimate minus the true rate, (x, y) rad/s, at
+    /// the slew trace's output samples (not written: it follows from the trace).
+    #[serde(skip)]
+    pub slew_error: Vec<Vec<(f64, f64)>>,
+    /// The slew error the delay-and-coupling model predicts for the first
+    /// estimator's spin-period moving average, when the study has that channel (not
+    /// written: it follows from the trace and the channel's figures).
+    #[serde(skip)]
+    pub slew_model: Option<SlewModel>,
+    /// Each filter's own response but `Raw`'s ([`Filter::response_curve`], 481
+    /// frequencies over [`GyroStudy::response_span`]; not written: it follows from
+    /// the settings).
+    #[serde(skip)]
+    pub filter_response: Vec<(Filter, Vec<Vec<(f64, f64, f64)>>)>,
+    /// The frequencies the responses cover, Hz: the lowest tested one ÷ 1.3 to the
+    /// highest × 1.3.
+    #[serde(skip)]
+    pub response_span: (f64, f64),
     /// The seed run.
     pub seed: u64,
+}
+
+/// The slew error predicted from a channel's sine-test figures: −ω̇ τ_g + κ ω̇_other
+/// per axis, τ_g the axis' DC group delay and κ the other axis' cross derivative.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct SlewModel {
+    /// The channel modelled (index into [`GyroStudy::channels`]).
+    pub channel: usize,
+    /// τ_g per axis, s.
+    pub group_delay: [f64; 2],
+    /// The predicted error (x, y), rad/s, at the slew trace's output samples.
+    pub error: Vec<(f64, f64)>,
+}
+
+impl SlewModel {
+    /// The model of channel `c` of `channels` over the accelerations `acceleration`
+    /// (ω̇_x, ω̇_y), rad/s².
+    ///
+    /// ```
+    /// use gyrowheel_studies::kit::gyro::SlewModel;
+    /// // τ_g = 10 ms on both axes, no cross coupling: a steady −ω̇ τ_g.
+    /// let m = SlewModel::new(0, [0.01, 0.01], [0.0, 0.0], &[(2.0, -1.0)]);
+    /// assert_eq!(m.error, vec![(-0.02, 0.01)]);
+    /// // κ alone: the other axis' acceleration times κ.
+    /// let m = SlewModel::new(0, [0.0, 0.0], [1e-3, 2e-3], &[(2.0, -1.0)]);
+    /// assert_eq!(m.error, vec![(-2e-3, 4e-3)]);
+    /// ```
+    pub fn new(
+        channel: usize,
+        group_delay: [f64; 2],
+        cross_derivative: [f64; 2],
+        acceleration: &[(f64, f64)],
+    ) -> SlewModel {
+        let comp = |p: &(f64, f64), a: usize| if a == 0 { p.0 } else { p.1 };
+        let at = |p: &(f64, f64), a: usize| {
+            -comp(p, a) * group_delay[a] + cross_derivative[1 - a] * comp(p, 1 - a)
+        };
+        SlewModel {
+            channel,
+            group_delay,
+            error: acceleration.iter().map(|p| (at(p, 0), at(p, 1))).collect(),
+        }
+    }
 }
 
 /// Gain and phase of the estimate `e` (one axis) against the input `w` at `f`.
@@ -1580,10 +1787,53 @@ pub fn run_with(
                 step: [step_axis(0), step_axis(1)],
                 slew,
                 response,
+                worse: WorseAxis::default(),
             });
+            let last = channels.last_mut().expect("just pushed");
+            last.worse = WorseAxis::of(last);
         }
     }
+    let slew_error = slew_trace
+        .estimates
+        .iter()
+        .map(|e| {
+            e.iter()
+                .zip(&slew_trace.rate)
+                .map(|(e, w)| (e.0 - w.0, e.1 - w.1))
+                .collect()
+        })
+        .collect();
+    let slew_model = s
+        .filters
+        .iter()
+        .position(|f| *f == Filter::MovingAverage)
+        .map(|c| {
+            let m = &channels[c];
+            SlewModel::new(
+                c,
+                m.group_delay,
+                m.cross_derivative,
+                &slew_trace.acceleration,
+            )
+        });
+    let f0 = s.sine.frequencies.first().copied().unwrap_or(0.1);
+    let f1 = s.sine.frequencies.last().copied().unwrap_or(10.0);
+    let response_span = (f0 / 1.3, f1 * 1.3);
+    let filter_response = s
+        .filters
+        .iter()
+        .filter(|f| **f != Filter::Raw)
+        .map(|f| {
+            let curve =
+                f.response_curve(h, s.steps_per_period, response_span.0, response_span.1, 480);
+            (*f, curve)
+        })
+        .collect();
     Ok(GyroStudy {
+        slew_error,
+        slew_model,
+        filter_response,
+        response_span,
         settings: s.clone(),
         unit: unit.name.clone(),
         spin_period: tau,

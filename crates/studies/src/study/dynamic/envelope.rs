@@ -125,8 +125,7 @@ pub struct EnvelopeRow {
     /// −3 dB bandwidth (relative to the gain at the lowest test frequency, refined),
     /// the lower of the two axes.
     pub bandwidth: super::Bandwidth,
-    /// Group delay at DC, the larger of the two axes, s; and the filter's
-    /// own exact DC delay, s.
+    /// Group delay at DC of the axis with the larger |τ₀|, s.
     pub group_delay: f64,
     /// The filter's own exact DC group delay, s.
     pub filter_delay: f64,
@@ -153,14 +152,6 @@ pub struct Envelope {
     pub base: GyroSettings,
     /// One row per condition × estimator × filter.
     pub rows: Vec<EnvelopeRow>,
-}
-
-fn worse(a: f64, b: f64) -> f64 {
-    if a.is_nan() || b.is_nan() {
-        f64::NAN
-    } else {
-        a.max(b)
-    }
 }
 
 /// What the envelope study reads: the unit, the gyro study it repeats (its condition
@@ -221,25 +212,20 @@ fn envelope(
         let ests = labelled(&g, unit, estimators)?;
         let st = run_with(&g, unit, &ests, &Silent)?;
         for ch in &st.channels {
-            let bw = super::Bandwidth::worst(ch.bandwidth[0], ch.bandwidth[1]);
-            let (lag, pred) = if ch.slew[0].lag.abs() >= ch.slew[1].lag.abs() {
-                (ch.slew[0].lag, ch.slew[0].lag_predicted)
-            } else {
-                (ch.slew[1].lag, ch.slew[1].lag_predicted)
-            };
+            let w = &ch.worse;
             rows.push(EnvelopeRow {
                 condition: *c,
                 spin_period: st.spin_period,
                 estimator: ch.channel.estimator.clone(),
                 filter: ch.channel.filter_name.clone(),
-                bandwidth: bw,
-                group_delay: ch.group_delay[0].max(ch.group_delay[1]),
+                bandwidth: w.bandwidth,
+                group_delay: w.group_delay,
                 filter_delay: ch.filter_delay,
-                rise: worse(ch.step[0].rise, ch.step[1].rise),
-                settling: worse(ch.step[0].settling, ch.step[1].settling),
-                overshoot: worse(ch.step[0].overshoot, ch.step[1].overshoot),
-                slew_lag: lag,
-                slew_lag_predicted: pred,
+                rise: w.rise,
+                settling: w.settling,
+                overshoot: w.overshoot,
+                slew_lag: w.slew_lag,
+                slew_lag_predicted: w.slew_lag_predicted,
             });
         }
         progress.inc(1);
