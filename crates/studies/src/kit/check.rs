@@ -3,6 +3,20 @@ use crate::error::Result;
 
 /// Checks a sensor model's values (each finite and non-negative); errors name
 /// `{prefix}: sensors.<field>`.
+///
+/// ```
+/// use gyrowheel_studies::kit::check::{check_n_eval, check_rate_max, check_sensors};
+/// use gyrowheel_studies::kit::telemetry::preset;
+///
+/// assert!(check_sensors("noise", &preset()).is_ok());
+/// let mut s = preset();
+/// s.current_noise = -1.0;
+/// let e = check_sensors("noise", &s).unwrap_err().to_string();
+/// assert!(e.contains("sensors.current_noise"), "{e}");
+/// assert!(check_n_eval(1).is_ok() && check_n_eval(0).is_err());
+/// assert!(check_rate_max(0.05).is_ok());
+/// assert!(check_rate_max(3.0).is_err(), "degrees by mistake");
+/// ```
 pub fn check_sensors(prefix: &str, s: &gyrowheel_ratetable::sim::SensorModel) -> Result<()> {
     for (name, v) in [
         ("tilt_noise", s.tilt_noise),

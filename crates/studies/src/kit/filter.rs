@@ -103,8 +103,9 @@ impl Filter {
     /// assert!(segs.len() >= 2, "split at the zeros");
     /// let (f, db, ph) = segs[0][0];
     /// assert_eq!(f, 1.0);
-    /// // At 1 Hz: |H| ≈ 1 and the phase is the delay (n − 1)h/2 = 4.95 ms.
-    /// assert!(db.abs() < 1e-3);
+    /// // At 1 Hz: |H| = sin(πfnh)/(n sin(πfh)) ≈ 1 − (πf)²((nh)² − h²)/6, a loss of
+    /// // 1.4e-3 dB, and the phase is the delay (n − 1)h/2 = 4.95 ms.
+    /// assert!((db + 1.43e-3).abs() < 1e-5, "{db}");
     /// assert!((ph + 360.0 * f * 4.95e-3).abs() < 1e-9);
     /// // The first segment ends below the first zero.
     /// assert!(segs[0].last().unwrap().0 < 100.0);
@@ -165,6 +166,29 @@ impl Filter {
 
 /// The running state of a [`Filter`] on `C` channels.
 #[derive(Debug, Clone)]
+///
+/// ```
+/// use gyrowheel_studies::kit::filter::{Filter, FilterState};
+/// let (h, n) = (1e-4, 8);
+/// // A constant passes every filter unchanged (unit gain at DC, initialized on the
+/// // first input).
+/// for f in [Filter::Raw, Filter::MovingAverage, Filter::TwoStage,
+///           Filter::CriticallyDamped { corner: 5.0 }] {
+///     let mut st = FilterState::<2>::new(f, h, n);
+///     for _ in 0..50 {
+///         let y = st.push([1.5, -2.0]);
+///         assert!((y[0] - 1.5).abs() < 1e-12 && (y[1] + 2.0).abs() < 1e-12);
+///     }
+///     assert_eq!(f.response(0.0, h, n), (1.0, 0.0));
+/// }
+/// // The moving average of a ramp lags it by its delay (n − 1)h/2.
+/// let mut ma = FilterState::<1>::new(Filter::MovingAverage, h, n);
+/// let mut y = [0.0];
+/// for k in 0..100 {
+///     y = ma.push([k as f64 * h]);
+/// }
+/// assert!((99.0 * h - y[0] - Filter::MovingAverage.delay(h, n)).abs() < 1e-15);
+/// ```
 pub struct FilterState<const C: usize> {
     filter: Filter,
     n: usize,

@@ -6,6 +6,17 @@ use gyrowheel_ratetable::coupled::SurfaceSettings;
 pub use gyrowheel_ratetable::grid::DiscGrid;
 
 /// Checks `grid` against the surfaces `s` it must resolve; errors name `grid.<field>`.
+///
+/// ```
+/// use gyrowheel_ratetable::coupled::SurfaceSettings;
+/// use gyrowheel_studies::kit::grid::{check, DiscGrid};
+///
+/// let s = SurfaceSettings::default();
+/// assert!(check(&DiscGrid::default(), &s).is_ok());
+/// let few = DiscGrid { directions: 1, ..DiscGrid::default() };
+/// let e = check(&few, &s).unwrap_err().to_string();
+/// assert!(e.contains("grid.directions"), "{e}");
+/// ```
 pub fn check(grid: &DiscGrid, s: &SurfaceSettings) -> Result<()> {
     grid.check_against(s)
 }

@@ -74,6 +74,15 @@ use std::path::PathBuf;
 /// Least-squares fit of y ≈ a sin(2πft) + b cos(2πft) + c (normal equations, LU);
 /// returns (A, φ, c) with y ≈ A sin(2πft + φ) + c, A = √(a² + b²), φ = atan2(b, a).
 /// `None` when fewer than four samples or the system is singular.
+///
+/// ```
+/// use gyrowheel_studies::kit::gyro::sine_fit;
+/// let t: Vec<f64> = (0..1000).map(|k| k as f64 * 1e-3).collect();
+/// let y: Vec<f64> = t.iter().map(|t| 2.0 * (std::f64::consts::TAU * 3.0 * t + 0.5).sin() + 0.25).collect();
+/// let (a, ph, c) = sine_fit(&t, &y, 3.0).unwrap();
+/// assert!((a - 2.0).abs() < 1e-12 && (ph - 0.5).abs() < 1e-12 && (c - 0.25).abs() < 1e-12);
+/// assert!(sine_fit(&t[..3], &y[..3], 3.0).is_none());
+/// ```
 pub fn sine_fit(t: &[f64], y: &[f64], f: f64) -> Option<(f64, f64, f64)> {
     if t.len() != y.len() || t.len() < 4 {
         return None;
@@ -673,6 +682,14 @@ impl Bandwidth {
 
     /// The lower of two axes' figures (a crossing below the range is the lowest, one
     /// above it the highest).
+    ///
+    /// ```
+    /// use gyrowheel_studies::kit::gyro::Bandwidth;
+    /// let at = |f: f64| Bandwidth::At { frequency: f, bracket: (f, f) };
+    /// assert_eq!(Bandwidth::worst(at(5.0), at(3.0)), at(3.0));
+    /// assert_eq!(Bandwidth::worst(Bandwidth::Above { frequency: 15.0 }, at(5.0)), at(5.0));
+    /// assert_eq!(Bandwidth::worst(at(5.0), Bandwidth::Below { frequency: 0.5 }).text(), "< 0.5");
+    /// ```
     pub fn worst(a: Bandwidth, b: Bandwidth) -> Bandwidth {
         let rank = |x: &Bandwidth| match *x {
             Bandwidth::Below { frequency } => (0, frequency),
@@ -727,6 +744,17 @@ pub fn bracket(points: &[Point]) -> Bracket {
 /// One −3 dB bisection: `lo` at or above −3 dB, `hi` below, as (f Hz, dB relative to
 /// the reference).
 #[derive(Debug, Clone, Copy, PartialEq)]
+///
+/// ```
+/// use gyrowheel_studies::kit::gyro::Bisection;
+/// let mut b = Bisection { lo: (1.0, -1.0), hi: (4.0, -5.0) };
+/// assert_eq!(b.next(0.1), Some(2.0)); // the geometric mean
+/// b.update(2.0, -2.0);
+/// assert_eq!(b.lo, (2.0, -2.0));
+/// // −3 dB a third of the way from −2 to −5 dB, in ln f: 2 · 2^(1/3) Hz.
+/// assert!((b.crossing() - 2.0 * 2f64.cbrt()).abs() < 1e-12);
+/// assert_eq!(b.next(10.0), None);
+/// ```
 pub struct Bisection {
     /// The point (f Hz, dB) at or above −3 dB.
     pub lo: (f64, f64),
@@ -1128,9 +1156,10 @@ impl SlewModel {
     /// // τ_g = 10 ms on both axes, no cross coupling: a steady −ω̇ τ_g.
     /// let m = SlewModel::new(0, [0.01, 0.01], [0.0, 0.0], &[(2.0, -1.0)]);
     /// assert_eq!(m.error, vec![(-0.02, 0.01)]);
-    /// // κ alone: the other axis' acceleration times κ.
-    /// let m = SlewModel::new(0, [0.0, 0.0], [1e-3, 2e-3], &[(2.0, -1.0)]);
-    /// assert_eq!(m.error, vec![(-2e-3, 4e-3)]);
+    /// // κ alone: each axis reads the other's acceleration times the other axis' κ
+    /// // (κ of a drive about y leaks into x).
+    /// let m = SlewModel::new(0, [0.0, 0.0], [1e-3, 3e-3], &[(2.0, -1.0)]);
+    /// assert_eq!(m.error, vec![(-3e-3, 2e-3)]);
     /// ```
     pub fn new(
         channel: usize,
@@ -1171,6 +1200,20 @@ fn response_at(
 
 /// The figures of a step response `y` at times `t` to a step from 0 to `r_final`
 /// starting at `t0` with ramp time `rise`.
+///
+/// A first-order lag of time constant T: rise 10–90 % = T ln 9, settling to 2 % = T ln 50,
+/// no overshoot.
+///
+/// ```
+/// use gyrowheel_studies::kit::gyro::step_figures;
+/// let (t0, tc) = (0.1, 0.05);
+/// let t: Vec<f64> = (0..2000).map(|k| k as f64 * 1e-3).collect();
+/// let y: Vec<f64> = t.iter().map(|&t| if t < t0 { 0.0 } else { 1.0 - (-(t - t0) / tc).exp() }).collect();
+/// let f = step_figures(&t, &y, t0, 0.0, 0.2, 1.0);
+/// assert!((f.rise - tc * 9f64.ln()).abs() < 1e-3, "{}", f.rise);
+/// assert!((f.settling - tc * 50f64.ln()).abs() < 2e-3, "{}", f.settling);
+/// assert!(f.overshoot < 1e-9 && f.static_error.abs() < 1e-9);
+/// ```
 pub fn step_figures(
     t: &[f64],
     y: &[f64],

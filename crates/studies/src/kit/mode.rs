@@ -7,6 +7,18 @@ use std::fmt;
 
 /// Which rates act in a run, and which error is read.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+///
+/// ```
+/// use gyrowheel_studies::kit::mode::RateMode;
+/// for m in [RateMode::SingleAxis, RateMode::SingleAxisCross, RateMode::Both] {
+///     // Either name reads back as the mode.
+///     let short: RateMode = serde_json::from_str(&format!("\"{}\"", m.name())).unwrap();
+///     let long: RateMode = serde_json::from_str(&format!("\"{}\"", m.long_name())).unwrap();
+///     assert_eq!((short, long), (m, m));
+/// }
+/// assert_eq!(RateMode::Both.to_string(), "both");
+/// assert!(RateMode::SingleAxisCross.is_single() && !RateMode::Both.is_single());
+/// ```
 pub enum RateMode {
     /// One rate at a time, about x_c or about y_c; the error of the axis turned about.
     #[serde(rename = "single-axis")]

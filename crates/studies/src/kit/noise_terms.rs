@@ -123,6 +123,25 @@ pub fn psd_segment(n: usize) -> usize {
 }
 
 /// The Allan deviation and the terms of every column of a series.
+///
+/// White rate noise of σ per sample at τ₀: the angle random walk N = σ √τ₀ is read off
+/// the Allan deviation (and the PSD).
+///
+/// ```
+/// use gyrowheel_studies::allan::AllanSettings;
+/// use gyrowheel_studies::kit::noise_terms::{analyse, psd_segment};
+/// use rand::SeedableRng;
+/// use rand_distr::{Distribution, Normal};
+///
+/// let (sigma, tau0, n) = (1e-4, 0.01, 20_000);
+/// let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+/// let d = Normal::new(0.0, sigma).unwrap();
+/// let x: Vec<f64> = (0..n).map(|_| d.sample(&mut rng)).collect();
+/// let a = analyse(&[("x".to_string(), x)], tau0, &AllanSettings::default(), "white").unwrap();
+/// let arw = a.curves[0].2.arw.value;
+/// assert!((arw / (sigma * tau0.sqrt()) - 1.0).abs() < 0.1, "{arw}");
+/// assert_eq!(psd_segment(n), 2048);
+/// ```
 pub fn analyse(
     series: &[(String, Vec<f64>)],
     tau0: f64,

@@ -5,6 +5,14 @@ use serde::{Deserialize, Serialize};
 /// The slew: rest, constant ω̇ up to the rate, coast, stop, about both axes.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
+///
+/// ```
+/// use gyrowheel_studies::kit::profile::SlewSettings;
+/// // Missing fields take their defaults; an unknown field is refused.
+/// let s: SlewSettings = serde_json::from_str(r#"{"rest": 1.0}"#).unwrap();
+/// assert_eq!(s, SlewSettings { rest: 1.0, ..SlewSettings::default() });
+/// assert!(serde_json::from_str::<SlewSettings>(r#"{"rset": 1.0}"#).is_err());
+/// ```
 pub struct SlewSettings {
     /// At rest before the slew starts, s.
     pub rest: f64,

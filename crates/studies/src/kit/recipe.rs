@@ -12,6 +12,24 @@ use gyrowheel_ratetable::{
 use std::path::PathBuf;
 
 /// The campaign's fits as the trainer's data (Eq. 20 results → the targets of Eq. 26).
+///
+/// ```
+/// use gyrowheel_dynamics::Unit;
+/// use gyrowheel_ratetable::TableRates;
+/// use gyrowheel_studies::kit::recipe::campaign_data;
+/// use gyrowheel_studies::kit::telemetry::exact_coefficients;
+///
+/// let unit = Unit::design();
+/// let fits = [
+///     exact_coefficients(&unit, 0.0, 0.0, 157.08, &TableRates::default().values()).unwrap(),
+///     exact_coefficients(&unit, 0.03, 0.01, 150.0, &TableRates::default().values()).unwrap(),
+/// ];
+/// let d = campaign_data(&fits, "two conditions");
+/// assert_eq!(d.source, "two conditions");
+/// assert_eq!((d.phi_x[1], d.omega_s[1]), (0.03, 150.0));
+/// assert_eq!((d.k_tx[0], d.delta_rey[1]), (fits[0].k_tx, fits[1].delta_rey));
+/// assert_eq!(d.residuals.len(), 2);
+/// ```
 pub fn campaign_data(fits: &[FitRow], source: &str) -> CampaignData {
     CampaignData {
         source: source.to_string(),
@@ -66,6 +84,17 @@ pub fn compare_methods(
 
 /// The number of progress steps of one training (four networks, each restart): the
 /// trainer reports one step per GA generation and per trainbr epoch.
+///
+/// ```
+/// use gyrowheel_gaann::TrainSettings;
+/// use gyrowheel_studies::kit::recipe::training_steps;
+/// let mut s = TrainSettings::default();
+/// s.ga.generations = 10;
+/// s.trainbr.epochs = 20;
+/// s.restarts = 3;
+/// // Four networks × three restarts × (10 + 20 + 2).
+/// assert_eq!(training_steps(&s), 4 * 3 * 32);
+/// ```
 pub fn training_steps(s: &TrainSettings) -> u64 {
     (s.ga.generations as u64)
         .saturating_add(s.trainbr.epochs)

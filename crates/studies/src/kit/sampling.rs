@@ -85,6 +85,21 @@ impl Sampling {
     }
 
     /// Draws `n` conditions serially from one ChaCha12 stream of `seed`.
+    ///
+    /// ```
+    /// use gyrowheel_dynamics::Unit;
+    /// use gyrowheel_studies::kit::sampling::Sampling;
+    /// let unit = Unit::design();
+    /// let s = Sampling::of_unit(&unit, 0.05);
+    /// let a = s.draw(100, 7);
+    /// assert_eq!(a, s.draw(100, 7), "a seed fixes the draw");
+    /// assert_ne!(a, s.draw(100, 8));
+    /// for c in &a {
+    ///     assert!(c.phi <= unit.envelope.tilt_max() && (0.0..=std::f64::consts::FRAC_PI_2).contains(&c.lambda));
+    ///     assert!((c.phi_x.hypot(c.phi_y) - c.phi).abs() < 1e-15);
+    ///     assert!(c.w_x.abs() <= 0.05 && c.w_y.abs() <= 0.05);
+    /// }
+    /// ```
     pub fn draw(&self, n: usize, seed: u64) -> Vec<Sample> {
         let mut rng = ChaCha12Rng::seed_from_u64(seed);
         let mut u = |lo: f64, hi: f64| lo + (hi - lo) * rng.random::<f64>();
@@ -223,6 +238,20 @@ impl Point {
 
 /// The probe: the unit's true steady state at `p` (`points` quadrature points per
 /// spin period), the networks' estimate (when given) and Eq. (14).
+///
+/// Without networks, only the linearized Eq. (14) reads the true steady currents:
+///
+/// ```
+/// use gyrowheel_dynamics::Unit;
+/// use gyrowheel_dynamics::steady::DEFAULT_POINTS;
+/// use gyrowheel_studies::kit::sampling::{probe, Point};
+/// let unit = Unit::design();
+/// let p = Point { phi_x: 0.0, phi_y: 0.0, omega_s: 157.08, omega_cx: 0.01, omega_cy: 0.0 };
+/// let o = probe(&unit, None, &p, DEFAULT_POINTS).unwrap();
+/// assert!(o.net.0.is_nan());
+/// // Untilted, the design's linear map is close: Eq. (14)'s error is a small part of ω.
+/// assert!(o.eq14_err().0.abs() < 1e-3 * 0.01, "{:?}", o.eq14_err());
+/// ```
 pub fn probe(
     unit: &Unit,
     est: Option<&PaperEstimator>,

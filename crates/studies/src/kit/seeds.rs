@@ -15,6 +15,14 @@ pub fn derive(master: u64, stream: u64) -> u64 {
 /// The named random streams of the studies.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 #[non_exhaustive]
+///
+/// ```
+/// use gyrowheel_studies::kit::seeds::{derive, Stream};
+/// assert_eq!(Stream::NoiseVariant.seed(7), derive(7, Stream::NoiseVariant.base()));
+/// assert_eq!(Stream::NoiseVariant.seed_at(7, 0), Stream::NoiseVariant.seed(7));
+/// assert_ne!(Stream::NoiseVariant.seed_at(7, 1), Stream::NoiseVariant.seed(7));
+/// assert_ne!(Stream::CoupledSplit.seed(7), Stream::CoupledSplit.seed(8));
+/// ```
 pub enum Stream {
     /// Monte Carlo: the units' random parameter deviations (drawn serially).
     MonteCarloDeviations,

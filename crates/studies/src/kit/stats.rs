@@ -70,6 +70,19 @@ impl Stats {
     }
 
     /// The statistics of `e`, with the fractions counted against `acc`.
+    ///
+    /// ```
+    /// use gyrowheel_studies::kit::stats::{Accuracy, Stats};
+    /// let acc = Accuracy { within: 1.5, fraction: 0.95, limit: 2.5 };
+    /// let s = Stats::of(&[1.0, -1.0, 2.0, -2.0, 3.0], &acc);
+    /// assert_eq!((s.n, s.mean, s.max_abs), (5, 0.6, 3.0));
+    /// assert!((s.rms - 19f64.sqrt() / 5f64.sqrt()).abs() < 1e-15);
+    /// // Nearest rank of |e| sorted (1, 1, 2, 2, 3): p50 the 3rd, p95 the 5th.
+    /// assert_eq!((s.p50_abs, s.p95_abs), (2.0, 3.0));
+    /// assert_eq!((s.frac_within, s.frac_within_limit, s.n_beyond_limit), (0.4, 0.8, 1));
+    /// // A NaN error counts as infinite.
+    /// assert_eq!(Stats::plain(&[0.0, f64::NAN]).max_abs, f64::INFINITY);
+    /// ```
     pub fn of(e: &[f64], acc: &Accuracy) -> Stats {
         let n = e.len();
         if n == 0 {
@@ -113,6 +126,17 @@ impl Stats {
 }
 
 /// Root mean square (0 for no values).
+///
+/// ```
+/// use gyrowheel_studies::kit::stats::{median, rms, spread, Range3, Stats};
+/// assert_eq!(rms([3.0, -3.0]), 3.0);
+/// assert_eq!(rms(std::iter::empty()), 0.0);
+/// assert_eq!(median([4.0, 1.0, 2.0, 3.0]), 2.5);
+/// let r = Range3::of([5.0, 1.0, 3.0].into_iter());
+/// assert_eq!((r.min, r.median, r.max), (1.0, 3.0, 5.0));
+/// let runs = [Stats::plain(&[1.0]), Stats::plain(&[4.0])];
+/// assert_eq!(spread(&runs, |s| s.rms), (1.0, 4.0));
+/// ```
 pub fn rms(v: impl IntoIterator<Item = f64>) -> f64 {
     let (mut s, mut n) = (0.0, 0usize);
     for x in v {

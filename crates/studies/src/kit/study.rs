@@ -9,13 +9,16 @@
 //! its `Inputs`; the estimators it reads are one type for every study, [`Estimators`].
 //!
 //! ```
-//! use gyrowheel_studies::kit::study::Checked;
+//! use gyrowheel_studies::dynamic::{Dynamic, GyroSettings};
+//! use gyrowheel_studies::kit::study::{Checked, Study};
 //!
-//! // Checked settings are made by a study's `check` only; they read as the settings.
-//! fn tilt_count(s: &Checked<Vec<f64>>) -> usize {
-//!     s.len()
-//! }
-//! # let _ = tilt_count;
+//! // Checked settings are made by a study's `check` only; they read as the settings
+//! // and come back out to be changed and checked again.
+//! let c: Checked<GyroSettings> = Dynamic::check(GyroSettings::default()).unwrap();
+//! assert_eq!(c.seed, GyroSettings::default().seed);
+//! let mut s = c.into_inner();
+//! s.tilt = -0.01;
+//! assert_eq!(Dynamic::check(s).unwrap_err().setting_field(), Some("tilt"));
 //! ```
 use crate::error::Result;
 use crate::kit::progress::Progress;

@@ -95,6 +95,22 @@ struct Acc {
 /// `windows` spin periods; the reported telemetry of each window, averaged from what
 /// the simulation's sensors read at every step. `rng` is the run's noise generator
 /// (ratetable's [`run_rng`](gyrowheel_ratetable::sim::run_rng)).
+///
+/// With ideal sensors the reported means are the true ones:
+///
+/// ```
+/// use gyrowheel_dynamics::Unit;
+/// use gyrowheel_ratetable::sim::{run_rng, ClosedLoopSettings, Sensors};
+/// use gyrowheel_ratetable::{Axis, GridPoint};
+/// use gyrowheel_studies::kit::telemetry::simulate_reported;
+///
+/// let unit = Unit::design();
+/// let p = GridPoint { phi_x: 0.02, phi_y: 0.0, omega_s: 157.08 };
+/// let s = ClosedLoopSettings { steps_per_period: 64, settle_periods: 2, sensors: Sensors::Ideal, ..ClosedLoopSettings::default() };
+/// let r = simulate_reported(&unit, &p, Axis::X, 0.01, &s, &[2, 3], run_rng(1, 0, Axis::X)).unwrap();
+/// assert_eq!((r[0].samples, r[1].samples), (128, 192));
+/// assert!((r[1].i_x - r[1].applied_i_x).abs() < 1e-15 && (r[1].phi_x - r[1].true_phi_x).abs() < 1e-15);
+/// ```
 pub fn simulate_reported(
     unit: &Unit,
     point: &GridPoint,
@@ -226,6 +242,30 @@ fn table_steady(
 /// Eq. (18) with the coefficients fitted by Eq. (20) at exactly this condition from
 /// the unit's steady states (its true parameters): the paper's model form free of any
 /// network error.
+///
+/// A single-axis rate's steady currents read back by Eq. (18) with these coefficients,
+/// and exactly by [`invert_single`]:
+///
+/// ```
+/// use gyrowheel_dynamics::steady::{steady_state, Condition};
+/// use gyrowheel_dynamics::Unit;
+/// use gyrowheel_ratetable::{Axis, TableRates};
+/// use gyrowheel_studies::kit::telemetry::{exact_coefficients, invert_single, rate_gain};
+///
+/// let unit = Unit::design();
+/// let (fx, fy, ws) = (0.03, 0.02, 157.08);
+/// let fit = exact_coefficients(&unit, fx, fy, ws, &TableRates::default().values()).unwrap();
+/// let w = 0.021;
+/// let c = Condition { phi_x: fx, phi_y: fy, omega_s: ws, omega_c: Axis::X.direction() * w };
+/// let st = steady_state(&unit.truth, &c).unwrap();
+/// let eq18 = -fit.k_ty * st.i_y - fit.delta_rex;
+/// // Eq. (18) is linear in the current: a few ppm of the rate are left here.
+/// assert!((eq18 - w).abs() < 1e-5 * w, "{eq18}");
+/// let exact = invert_single(&unit, fx, fy, ws, Axis::X, st.i_x, st.i_y, &fit).unwrap();
+/// assert!((exact - w).abs() < 1e-14, "{exact}");
+/// // Eq. (15)'s rate gain is the slope of Eq. (18) to first order.
+/// assert!((rate_gain(&unit, fx, fy, ws) / fit.k_ty.abs() - 1.0).abs() < 0.05);
+/// ```
 pub fn exact_coefficients(unit: &Unit, fx: f64, fy: f64, ws: f64, rates: &[f64]) -> Result<FitRow> {
     let mut rows = Vec::with_capacity(2 * rates.len());
     for axis in [Axis::X, Axis::Y] {
@@ -304,6 +344,16 @@ pub struct CurrentFloor {
 
 impl CurrentFloor {
     /// The floor of `m`'s current sensor for windows of `samples` samples.
+    ///
+    /// ```
+    /// use gyrowheel_studies::kit::telemetry::{preset, CurrentFloor};
+    /// let f = CurrentFloor::new(&preset(), 100);
+    /// // 1 mA of noise dithers the 0.98 mA step: σ_eff = √(σ² + Δ²/12), σ_mean = σ_eff/√N.
+    /// assert!(f.dithered);
+    /// let d = 4.0 / 4096.0;
+    /// assert!((f.sigma_eff - (1e-6 + d * d / 12.0f64).sqrt()).abs() < 1e-18);
+    /// assert!((f.sigma_mean - f.sigma_eff / 10.0).abs() < 1e-18);
+    /// ```
     pub fn new(m: &SensorModel, samples: usize) -> CurrentFloor {
         let sq = m.current_resolution / 12f64.sqrt();
         let se = (m.current_noise.powi(2) + sq * sq).sqrt();

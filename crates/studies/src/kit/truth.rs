@@ -30,6 +30,20 @@ pub struct Truth {
 
 /// The evaluation: `n` random conditions (the quadrant for the networks, single-axis;
 /// the disc for the coupled estimator, both rates at once), ±`rate_max`.
+///
+/// ```
+/// use gyrowheel_dynamics::Unit;
+/// use gyrowheel_studies::kit::truth::{truth, EstimatorKind};
+/// let unit = Unit::design();
+/// let t = truth(&unit, EstimatorKind::Paper, 2, 0.05, 7).unwrap();
+/// // The networks: a run about x, then about y, per condition.
+/// assert_eq!(t.runs.len(), 4);
+/// assert_eq!((t.runs[0][4], t.runs[1][3]), (0.0, 0.0));
+/// assert_eq!(t, truth(&unit, EstimatorKind::Paper, 2, 0.05, 7).unwrap());
+/// // The coupled estimator: both rates at once, one run per condition.
+/// let c = truth(&unit, EstimatorKind::Coupled, 2, 0.05, 7).unwrap();
+/// assert!(c.runs.len() == 2 && c.runs.iter().all(|r| r[3] != 0.0 && r[4] != 0.0));
+/// ```
 pub fn truth(
     unit: &Unit,
     kind: EstimatorKind,

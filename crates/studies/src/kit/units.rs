@@ -7,6 +7,17 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha12Rng;
 
 /// Draws the deviations of `n` units serially (field order of [`Deviation`]).
+///
+/// ```
+/// use gyrowheel_studies::kit::units::draw_deviations;
+/// let d = draw_deviations(20, 0.01, 7);
+/// assert_eq!(d.len(), 20);
+/// assert!(d.iter().all(|u| u.i_rt.abs() <= 0.01 && u.kappa.abs() <= 0.01));
+/// assert_eq!(d, draw_deviations(20, 0.01, 7));
+/// // Serial draws: the first units do not depend on how many are drawn.
+/// assert_eq!(d[..5], draw_deviations(5, 0.01, 7)[..]);
+/// assert_ne!(d, draw_deviations(20, 0.01, 8));
+/// ```
 pub fn draw_deviations(n: usize, d: f64, seed: u64) -> Vec<Deviation> {
     let mut rng = ChaCha12Rng::seed_from_u64(Stream::MonteCarloDeviations.seed(seed));
     let mut u = || d * (2.0 * rng.random::<f64>() - 1.0);

@@ -162,6 +162,19 @@ pub struct Inputs<'a> {
 
 /// The coupled study ([`crate::kit::study::Study`]): [`StudySettings`] and [`Inputs`]
 /// in, [`Study`] out.
+///
+/// Settings are checked once, before anything runs (a full run calibrates each unit on
+/// the disc and takes minutes: `cargo xtask coupled`):
+///
+/// ```
+/// use gyrowheel_studies::coupled::{Coupled, StudySettings};
+/// use gyrowheel_studies::kit::study::Study;
+///
+/// let ok = Coupled::check(StudySettings { n_eval: 10, ..StudySettings::default() }).unwrap();
+/// assert_eq!(ok.n_eval, 10);
+/// let e = Coupled::check(StudySettings { n_eval: 0, ..StudySettings::default() }).unwrap_err();
+/// assert_eq!(e.setting_field(), Some("n_eval"));
+/// ```
 pub struct Coupled;
 
 impl crate::kit::study::Study for Coupled {

@@ -583,6 +583,19 @@ pub struct Inputs<'a> {
 
 /// The coupled estimator in the closed loop ([`crate::kit::study::Study`]):
 /// [`CoupledLoopSettings`] and [`Inputs`] in, [`CoupledLoopStudy`] out.
+///
+/// Settings are checked once, before anything runs (a full run calibrates in the closed
+/// loop and takes minutes: `cargo xtask coupled-loop`):
+///
+/// ```
+/// use gyrowheel_studies::coupled_loop::{CoupledLoop, CoupledLoopSettings};
+/// use gyrowheel_studies::kit::study::Study;
+///
+/// let d = CoupledLoopSettings::default();
+/// assert!(CoupledLoop::check(d.clone()).is_ok());
+/// let e = CoupledLoop::check(CoupledLoopSettings { steps_per_period: 8, ..d }).unwrap_err();
+/// assert_eq!(e.setting_field(), Some("steps_per_period"));
+/// ```
 pub struct CoupledLoop;
 
 impl crate::kit::study::Study for CoupledLoop {

@@ -170,6 +170,24 @@ pub struct Inputs<'a> {
 /// The dynamic study across the operating envelope ([`crate::kit::study::Study`]):
 /// [`EnvelopeSettings`] and [`Inputs`] in, [`Envelope`] out; `progress` counts the
 /// conditions.
+///
+/// Settings are checked once, before anything runs, and against the unit's envelope
+/// (each condition is a whole dynamic study: `cargo xtask gyro --envelope`):
+///
+/// ```
+/// use gyrowheel_dynamics::Unit;
+/// use gyrowheel_studies::gyro_envelope::{EnvelopeSettings, GyroEnvelope};
+/// use gyrowheel_studies::kit::study::Study;
+///
+/// let d = EnvelopeSettings::default();
+/// assert!(GyroEnvelope::check(d.clone()).is_ok());
+/// let e = GyroEnvelope::check(EnvelopeSettings { conditions: vec![], ..d.clone() }).unwrap_err();
+/// assert_eq!(e.setting_field(), Some("conditions"));
+/// let mut far = d;
+/// far.conditions[0].omega_s = 100.0;
+/// let e = far.check_against(&Unit::design()).unwrap_err();
+/// assert_eq!(e.setting_field(), Some("conditions[0].omega_s"));
+/// ```
 pub struct GyroEnvelope;
 
 impl crate::kit::study::Study for GyroEnvelope {

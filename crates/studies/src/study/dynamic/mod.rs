@@ -26,6 +26,20 @@ pub struct Inputs<'a> {
 
 /// The GyroWheel as a gyro in time ([`crate::kit::study::Study`]): [`GyroSettings`]
 /// and [`Inputs`] in, [`GyroStudy`] out.
+///
+/// Settings are checked once, before anything runs (a full run simulates the closed
+/// loop for every sine, step and slew test and takes minutes: `cargo xtask gyro`):
+///
+/// ```
+/// use gyrowheel_studies::dynamic::{Dynamic, GyroSettings};
+/// use gyrowheel_studies::kit::study::Study;
+///
+/// let d = GyroSettings::default();
+/// assert_eq!(Dynamic::check(d.clone()).unwrap().settings(), &d);
+/// // Degrees by mistake are refused, naming the field.
+/// let e = Dynamic::check(GyroSettings { tilt: 3.0, ..d }).unwrap_err();
+/// assert_eq!(e.setting_field(), Some("tilt"));
+/// ```
 pub struct Dynamic;
 
 impl crate::kit::study::Study for Dynamic {

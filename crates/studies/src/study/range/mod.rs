@@ -641,6 +641,19 @@ pub struct Inputs<'a> {
 
 /// Accuracy against the calibrated range ([`crate::kit::study::Study`]):
 /// [`RangeSettings`] and [`Inputs`] in, [`RangeStudy`] out.
+///
+/// Settings are checked once, before anything runs (a full run trains networks per
+/// calibration and takes minutes: `cargo xtask range`):
+///
+/// ```
+/// use gyrowheel_studies::kit::study::Study;
+/// use gyrowheel_studies::range::{Range, RangeSettings};
+///
+/// let d = RangeSettings::default();
+/// assert!(Range::check(d.clone()).is_ok());
+/// let e = Range::check(RangeSettings { magnitudes: vec![], ..d }).unwrap_err();
+/// assert_eq!(e.setting_field(), Some("magnitudes"));
+/// ```
 pub struct Range;
 
 impl crate::kit::study::Study for Range {
