@@ -72,10 +72,11 @@ pub fn plot(
                         )
                     }))
                     .map_err(|e| anyhow!("{e}"))?;
-                let line = |f: &dyn Fn(f64) -> f64| -> Vec<(f64, f64)> {
+                // The lines sampled at 41 cluster times across the frame, clipped to it.
+                let line = |f: &dyn Fn(f64) -> Option<f64>| -> Vec<(f64, f64)> {
                     (0..=40)
                         .map(|i| x0 * (x1 / x0).powf(i as f64 / 40.0))
-                        .map(|x| (x, f(x)))
+                        .filter_map(|x| f(x).map(|y| (x, y)))
                         .filter(|&(_, y)| y >= y0 && y <= y1)
                         .collect()
                 };
@@ -83,7 +84,7 @@ pub fn plot(
                     let n = t.arw.value;
                     chart
                         .draw_series(DashedLineSeries::new(
-                            line(&|x| n / x.sqrt()),
+                            line(&|x| t.arw_line(x)),
                             6,
                             4,
                             c.mix(0.6).stroke_width(1),
@@ -98,7 +99,7 @@ pub fn plot(
                     let kk = t.rrw.value;
                     chart
                         .draw_series(DashedLineSeries::new(
-                            line(&|x| kk * (x / 3.0).sqrt()),
+                            line(&|x| t.rrw_line(x)),
                             2,
                             4,
                             c.mix(0.6).stroke_width(1),

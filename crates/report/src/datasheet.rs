@@ -161,7 +161,7 @@ pub fn pipeline_section(d: Option<&Datasheet>) -> String {
         d.envelope.len(),
         d.units.len(),
         d.loop_checks.len(),
-        d.noise.periods as f64 * d.noise.tau0,
+        d.noise.seconds,
         if d.dynamics.is_some() { "" } else { "; bandwidth and delay in the gyro section" }
     );
     m.push_str(&summary_table(d));
@@ -460,7 +460,7 @@ pub fn markdown(d: &Datasheet, cost: Option<&Cost>) -> String {
         "A static closed-loop run of {} spin periods (τ0 = {:.2} ms, {:.0} s), one estimate per period; overlapping Allan deviation with 95 % intervals and the joint five-term fit of IEEE 952 Annex C (docs/allan.md §3). Mean over the record: ({:+.2e}, {:+.2e}) rad/s. Figures: `datasheet_allan.png`, `datasheet_psd.png`.\n\n![Allan deviation](datasheet_allan.png)\n\n![Rate PSD](datasheet_psd.png)\n",
         n.periods,
         n.tau0 * 1e3,
-        n.periods as f64 * n.tau0,
+        n.seconds,
         n.mean.0,
         n.mean.1
     );
@@ -497,7 +497,7 @@ pub fn markdown(d: &Datasheet, cost: Option<&Cost>) -> String {
             let _ = writeln!(
                 m,
                 "Measured in this run over {} estimates: {:.1} ns per estimate, {:.1}× Eq. (18) with fixed coefficients ({:.2} ns) on the same samples. Wall clock on the machine of the run, not fixed by the seed; the benches of `gyrowheel-estimator` (`cargo bench -p gyrowheel-estimator`) are the reference.",
-                c.samples, c.ns_per_sample, c.ns_per_sample / c.reference_ns_per_sample, c.reference_ns_per_sample
+                c.samples, c.ns_per_sample, c.relative(), c.reference_ns_per_sample
             );
         }
         None => m.push_str("Not measured in this run: see the benches of `gyrowheel-estimator` (`cargo bench -p gyrowheel-estimator`).\n"),
@@ -559,26 +559,11 @@ fn scale_figure(d: &Datasheet, path: &Path) -> Result<()> {
             series: vec![
                 Series {
                     label: "error".into(),
-                    points: a
-                        .curve
-                        .iter()
-                        .map(|c| {
-                            (
-                                c.rate,
-                                (c.output - a.bias - a.scale_factor * c.rate)
-                                    / (a.scale_factor * d.settings.range)
-                                    * 1e6,
-                            )
-                        })
-                        .collect(),
+                    points: a.curve.iter().map(|c| (c.rate, c.error_fs * 1e6)).collect(),
                 },
                 Series {
                     label: "cross axis (ppm of full scale)".into(),
-                    points: a
-                        .curve
-                        .iter()
-                        .map(|c| (c.rate, c.cross / d.settings.range * 1e6))
-                        .collect(),
+                    points: a.curve.iter().map(|c| (c.rate, c.cross_fs * 1e6)).collect(),
                 },
             ],
         })
@@ -656,23 +641,18 @@ fn psd_figure(d: &Datasheet, path: &Path) -> Result<()> {
     let mut curves: Vec<Curve> = a
         .columns
         .iter()
-        .zip(&a.psd)
+        .zip(&a.psd_two_sided)
         .map(|(n, p)| Curve {
             label: format!("ω̂_{n}: S₁/2"),
-            points: p
-                .frequency
-                .iter()
-                .zip(&p.one_sided)
-                .map(|(&f, &s)| (f, 0.5 * s))
-                .collect(),
+            points: p.clone(),
             dashed: false,
             ring: false,
         })
         .collect();
     for (n, t) in a.columns.iter().zip(&a.terms) {
-        if t.arw.reading == Reading::Estimate {
+        if let Some(v) = t.arw_psd_level() {
+            // drawn across the first spectrum's frequencies
             if let Some(p) = a.psd.first().filter(|p| !p.frequency.is_empty()) {
-                let v = t.arw.value * t.arw.value;
                 curves.push(Curve {
                     label: format!("ω̂_{n}: N² (Allan)"),
                     points: vec![

@@ -4,6 +4,10 @@ use crate::error::{ensure_setting, Result};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::TAU;
 
+/// A filter's own response as curve segments of (f Hz, gain dB, phase °)
+/// ([`Filter::response_curve`]).
+pub type ResponseCurve = Vec<Vec<(f64, f64, f64)>>;
+
 /// A causal filter on the sensor streams (see the module documentation).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub enum Filter {
@@ -118,8 +122,8 @@ impl Filter {
         f0: f64,
         f1: f64,
         points: usize,
-    ) -> Vec<Vec<(f64, f64, f64)>> {
-        let mut segs: Vec<Vec<(f64, f64, f64)>> = vec![Vec::new()];
+    ) -> ResponseCurve {
+        let mut segs: ResponseCurve = vec![Vec::new()];
         let mut prev: Option<f64> = None;
         let m = points.max(1) as f64;
         for i in 0..=points.max(1) {

@@ -54,7 +54,7 @@
 //! (ChaCha8 on stream k of the seed); runs go in parallel (rayon) and are collected in
 //! order, so the outcome is bit-identical at any thread count.
 use crate::error::{ensure_input, ensure_setting, ensure_solve, Result, StudyError};
-pub use crate::kit::filter::{Filter, FilterState};
+pub use crate::kit::filter::{Filter, FilterState, ResponseCurve};
 pub use crate::kit::profile::SlewSettings;
 use crate::kit::progress::Progress;
 use crate::kit::study::Checked;
@@ -1126,7 +1126,7 @@ pub struct GyroStudy {
     /// frequencies over [`GyroStudy::response_span`]; not written: it follows from
     /// the settings).
     #[serde(skip)]
-    pub filter_response: Vec<(Filter, Vec<Vec<(f64, f64, f64)>>)>,
+    pub filter_response: Vec<(Filter, ResponseCurve)>,
     /// The frequencies the responses cover, Hz: the lowest tested one ÷ 1.3 to the
     /// highest × 1.3.
     #[serde(skip)]

@@ -3,7 +3,7 @@
 //! column (docs/allan.md). Used by the Allan study and the datasheet.
 use crate::allan::{
     arw_from_psd, fit_terms, overlapping, read_terms, welch, AllanDeviation, AllanSettings,
-    NoiseTerms, Psd, Term, RAD_PER_SQRT_S_TO_DEG_PER_SQRT_H,
+    NoiseTerms, Psd, Reading, Term, RAD_PER_SQRT_S_TO_DEG_PER_SQRT_H,
 };
 use crate::error::{Context as _, Result, StudyError};
 use serde::{Deserialize, Serialize};
@@ -99,6 +99,38 @@ impl ColumnTerms {
             coefficients,
             arw_psd,
         }
+    }
+}
+
+impl ColumnTerms {
+    /// The angle random walk's line on the Allan deviation, N/√τ at `tau` s (`None`
+    /// unless N was read as an estimate).
+    ///
+    /// ```
+    /// use gyrowheel_studies::allan::{NoiseTerms, Reading, Term};
+    /// use gyrowheel_studies::kit::noise_terms::ColumnTerms;
+    /// let mut t = NoiseTerms::default();
+    /// t.arw = Term { value: 2e-3, reading: Reading::Estimate, ..t.arw };
+    /// let c = ColumnTerms::new("x", &t, [0.0; 5], None);
+    /// // σ(τ) = N/√τ: N itself at τ = 1 s, half of it at 4 s; the PSD level N².
+    /// assert_eq!((c.arw_line(1.0), c.arw_line(4.0)), (Some(2e-3), Some(1e-3)));
+    /// assert_eq!(c.arw_psd_level(), Some(4e-6));
+    /// assert_eq!(c.rrw_line(3.0), None, "not read");
+    /// ```
+    pub fn arw_line(&self, tau: f64) -> Option<f64> {
+        (self.arw.reading == Reading::Estimate).then(|| self.arw.value / tau.sqrt())
+    }
+
+    /// The rate random walk's line on the Allan deviation, K √(τ/3) at `tau` s
+    /// (`None` unless K was read as an estimate).
+    pub fn rrw_line(&self, tau: f64) -> Option<f64> {
+        (self.rrw.reading == Reading::Estimate).then(|| self.rrw.value * (tau / 3.0).sqrt())
+    }
+
+    /// The two-sided PSD of white rate noise of that angle random walk, N²,
+    /// (rad/s)²/Hz (`None` unless N was read as an estimate).
+    pub fn arw_psd_level(&self) -> Option<f64> {
+        (self.arw.reading == Reading::Estimate).then_some(self.arw.value * self.arw.value)
     }
 }
 

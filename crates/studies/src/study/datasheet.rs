@@ -647,6 +647,14 @@ pub struct CurvePoint {
     pub current: (f64, f64),
     /// A current past the converter's full scale (read clipped).
     pub clipped: bool,
+    /// The scale-factor error here, (estimate − S·rate − b) / (S·range): a fraction
+    /// of full scale (not written: it follows from the curve and the fit).
+    #[serde(skip)]
+    pub error_fs: f64,
+    /// The estimate about the other axis over the range: a fraction of full scale
+    /// (not written: it follows from `cross`).
+    #[serde(skip)]
+    pub cross_fs: f64,
 }
 
 /// The scale-factor figures of one axis.
@@ -802,6 +810,9 @@ pub struct Noise {
     pub mean: (f64, f64),
     /// The Allan deviations, terms and PSDs of ω̂_x and ω̂_y.
     pub analysis: AnalysisRecord,
+    /// The record's length, `periods` × τ0, s (not written: it follows from both).
+    #[serde(skip)]
+    pub seconds: f64,
 }
 
 /// [`Analysis`] in a serializable form.
@@ -817,6 +828,9 @@ pub struct AnalysisRecord {
     pub terms: Vec<crate::kit::noise_terms::ColumnTerms>,
     /// The power spectral densities of the series.
     pub psd: Vec<crate::allan::Psd>,
+    /// Each series' two-sided PSD, (f Hz, S₁/2) (not written: it follows from `psd`).
+    #[serde(skip)]
+    pub psd_two_sided: Vec<Vec<(f64, f64)>>,
 }
 
 impl From<Analysis> for AnalysisRecord {
@@ -826,6 +840,17 @@ impl From<Analysis> for AnalysisRecord {
             columns: vec![],
             adev: vec![],
             terms: vec![],
+            psd_two_sided: a
+                .psd
+                .iter()
+                .map(|p| {
+                    p.frequency
+                        .iter()
+                        .zip(&p.one_sided)
+                        .map(|(&f, &s)| (f, 0.5 * s))
+                        .collect()
+                })
+                .collect(),
             psd: a.psd,
         };
         for (name, adev, t) in a.curves {
@@ -897,6 +922,19 @@ pub struct Cost {
     pub ns_per_sample: f64,
     /// Eq. (18) with fixed coefficients (two multiply-adds) on the same samples, ns.
     pub reference_ns_per_sample: f64,
+}
+
+impl Cost {
+    /// The estimator's time per estimate over Eq. (18)'s.
+    ///
+    /// ```
+    /// use gyrowheel_studies::study::datasheet::Cost;
+    /// let c = Cost { samples: 10, ns_per_sample: 30.0, reference_ns_per_sample: 1.5 };
+    /// assert_eq!(c.relative(), 20.0);
+    /// ```
+    pub fn relative(&self) -> f64 {
+        self.ns_per_sample / self.reference_ns_per_sample
+    }
 }
 
 /// The estimate from the telemetry [φx, φy, ωs, i_x, i_y], the currents read through a
@@ -1017,6 +1055,8 @@ fn scale_factor(
                 cross: pick(1 - axis, o),
                 current: i,
                 clipped,
+                error_fs: f64::NAN,
+                cross_fs: f64::NAN,
             })
         })
         .collect::<Result<Vec<_>>>()?;
@@ -1065,6 +1105,11 @@ fn scale_factor(
             .expect("±range is on the curve")
     };
     let (hi, lo) = (end(1.0), end(-1.0));
+    let mut curve = curve;
+    for c in &mut curve {
+        c.error_fs = (c.output - bias - sf * c.rate) / (sf * r);
+        c.cross_fs = c.cross / r;
+    }
     Ok(ScaleFactor {
         axis: ["x", "y"][axis].to_string(),
         scale_factor: sf,
@@ -1525,6 +1570,7 @@ fn datasheet(
             tau0,
             mean: mean_xy,
             analysis: analysis.into(),
+            seconds: periods as f64 * tau0,
         },
     })
 }
