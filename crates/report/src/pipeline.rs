@@ -1022,12 +1022,8 @@ fn studies_run(cfg: &Config, o: &Outcome) -> String {
     match &cfg.noise {
         Some(n) => v.push(format!(
             "noise: {} closed-loop runs, window sweep {} runs",
-            2 * n.n_conditions,
-            if n.windows.is_empty() {
-                0
-            } else {
-                2 * n.n_window_conditions
-            }
+            n.runs(),
+            n.window_runs()
         )),
         None => v.push("noise: not run".into()),
     }

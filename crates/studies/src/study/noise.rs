@@ -125,6 +125,30 @@ impl NoiseSettings {
         Ok(Checked::new(self))
     }
 
+    /// The closed-loop runs of one sensor variant: one about each axis per condition.
+    ///
+    /// ```
+    /// use gyrowheel_studies::noise::NoiseSettings;
+    /// let s = NoiseSettings { n_conditions: 3, n_window_conditions: 5, ..NoiseSettings::default() };
+    /// assert_eq!(s.runs(), 6);
+    /// assert_eq!(s.window_runs(), 10);
+    /// let none = NoiseSettings { windows: vec![], ..s };
+    /// assert_eq!(none.window_runs(), 0);
+    /// ```
+    pub fn runs(&self) -> usize {
+        2 * self.n_conditions
+    }
+
+    /// The runs of the window sweep: one about each axis per condition of the sweep
+    /// (none without `windows`).
+    pub fn window_runs(&self) -> usize {
+        if self.windows.is_empty() {
+            0
+        } else {
+            2 * self.n_window_conditions
+        }
+    }
+
     fn validate(&self) -> Result<()> {
         let m = &self.sensors;
         for (n, v) in [
@@ -672,12 +696,7 @@ fn study(s: &NoiseSettings, inputs: &Inputs<'_>, progress: &dyn Progress) -> Res
         .iter()
         .flat_map(|&v| (0..conds.len()).flat_map(move |c| [(v, c, Axis::X), (v, c, Axis::Y)]))
         .collect();
-    let total = jobs.len() as u64
-        + if s.windows.is_empty() {
-            0
-        } else {
-            2 * s.n_window_conditions as u64
-        };
+    let total = jobs.len() as u64 + s.window_runs() as u64;
     progress.start("noise", total);
     let results: Vec<RunErrors> = jobs
         .par_iter()
