@@ -1009,6 +1009,13 @@ impl Default for WorseAxis {
 }
 
 /// The larger of `a` and `b`; NaN when either is (f64::max would hide it).
+///
+/// ```
+/// use gyrowheel_studies::kit::gyro::{larger_magnitude, worse};
+/// assert_eq!(worse(1.0, 2.0), 2.0);
+/// assert!(worse(1.0, f64::NAN).is_nan() && worse(f64::NAN, 1.0).is_nan());
+/// assert_eq!((larger_magnitude(-3.0, 2.0), larger_magnitude(2.0, -2.0)), (-3.0, 2.0));
+/// ```
 pub fn worse(a: f64, b: f64) -> f64 {
     if a.is_nan() || b.is_nan() {
         f64::NAN
@@ -1027,14 +1034,9 @@ pub fn larger_magnitude(a: f64, b: f64) -> f64 {
 }
 
 impl WorseAxis {
-    /// The worse-axis figures of a channel's per-axis ones.
-    ///
-    /// ```
-    /// use gyrowheel_studies::kit::gyro::{larger_magnitude, worse};
-    /// assert_eq!(worse(1.0, 2.0), 2.0);
-    /// assert!(worse(1.0, f64::NAN).is_nan());
-    /// assert_eq!(larger_magnitude(-3.0, 2.0), -3.0);
-    /// ```
+    /// The worse-axis figures of a channel's per-axis ones ([`worse`] of the step
+    /// figures, [`larger_magnitude`] of the delays and lags, the larger RMS and max
+    /// errors, [`Bandwidth::worst`]).
     pub fn of(c: &ChannelResult) -> WorseAxis {
         let group_delay = larger_magnitude(c.group_delay[0], c.group_delay[1]);
         let delay: Vec<DelayPoint> = c.delay[0]

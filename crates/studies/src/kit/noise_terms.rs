@@ -109,8 +109,15 @@ impl ColumnTerms {
     /// ```
     /// use gyrowheel_studies::allan::{NoiseTerms, Reading, Term};
     /// use gyrowheel_studies::kit::noise_terms::ColumnTerms;
-    /// let mut t = NoiseTerms::default();
-    /// t.arw = Term { value: 2e-3, reading: Reading::Estimate, ..t.arw };
+    /// let term = |value, reading| Term { value, lower: value, upper: value, tau: 1.0, reading, bound: value, share: 1.0 };
+    /// let bound = term(1e-9, Reading::UpperBound);
+    /// let t = NoiseTerms {
+    ///     quantization: bound,
+    ///     arw: term(2e-3, Reading::Estimate),
+    ///     bias_instability: bound,
+    ///     rrw: bound,
+    ///     rate_ramp: bound,
+    /// };
     /// let c = ColumnTerms::new("x", &t, [0.0; 5], None);
     /// // σ(τ) = N/√τ: N itself at τ = 1 s, half of it at 4 s; the PSD level N².
     /// assert_eq!((c.arw_line(1.0), c.arw_line(4.0)), (Some(2e-3), Some(1e-3)));
