@@ -694,6 +694,19 @@ pub struct Inputs<'a> {
 
 /// The range study's closed-loop part ([`crate::kit::study::Study`]):
 /// [`LoopSettings`] and [`Inputs`] in, [`RangeLoop`] out.
+///
+/// Settings are checked once, before anything runs (a full run simulates the closed
+/// loop at every magnitude and condition: the range study runs it, `cargo xtask range`):
+///
+/// ```
+/// use gyrowheel_studies::kit::study::Study;
+/// use gyrowheel_studies::range_loop::{ClosedLoop, LoopSettings};
+///
+/// let d = LoopSettings::default();
+/// assert!(ClosedLoop::check(d.clone()).is_ok());
+/// let e = ClosedLoop::check(LoopSettings { magnitudes: vec![2.0], ..d }).unwrap_err();
+/// assert_eq!(e.setting_field(), Some("closed_loop.magnitudes"));
+/// ```
 pub struct ClosedLoop;
 
 impl crate::kit::study::Study for ClosedLoop {
