@@ -4,6 +4,10 @@ use crate::error::{ensure_setting, Result};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::TAU;
 
+/// A filter's own response as curve segments of (f Hz, gain dB, phase °)
+/// ([`Filter::response_curve`]).
+pub type ResponseCurve = Vec<Vec<(f64, f64, f64)>>;
+
 /// A causal filter on the sensor streams (see the module documentation).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub enum Filter {
@@ -88,6 +92,68 @@ impl Filter {
         }
     }
 
+    /// The filter's own response H(e^{iωh}) at `points` + 1 frequencies spaced evenly
+    /// in ln f from `f0` to `f1` Hz, as curve segments of (f Hz, gain dB, phase °,
+    /// unwrapped along f). A segment ends where the response passes a zero (|H| <
+    /// 1e−6, where the gain in dB has no value) or the phase jumps by more than 90°
+    /// (the sinc's change of sign), so that neither is drawn as a spike; segments of
+    /// one point are dropped.
+    ///
+    /// ```
+    /// use gyrowheel_studies::kit::filter::Filter;
+    /// // 100 samples per period of 10 ms: the moving average's first zero is at 100 Hz.
+    /// let (h, n) = (1e-4, 100);
+    /// let segs = Filter::MovingAverage.response_curve(h, n, 1.0, 1000.0, 300);
+    /// assert!(segs.len() >= 2, "split at the zeros");
+    /// let (f, db, ph) = segs[0][0];
+    /// assert_eq!(f, 1.0);
+    /// // At 1 Hz: |H| = sin(πfnh)/(n sin(πfh)) ≈ 1 − (πf)²((nh)² − h²)/6, a loss of
+    /// // 1.4e-3 dB, and the phase is the delay (n − 1)h/2 = 4.95 ms.
+    /// assert!((db + 1.43e-3).abs() < 1e-5, "{db}");
+    /// assert!((ph + 360.0 * f * 4.95e-3).abs() < 1e-9);
+    /// // The first segment ends below the first zero.
+    /// assert!(segs[0].last().unwrap().0 < 100.0);
+    /// assert_eq!(Filter::Raw.response_curve(h, n, 1.0, 10.0, 4).concat().len(), 5);
+    /// ```
+    pub fn response_curve(
+        &self,
+        h: f64,
+        n: usize,
+        f0: f64,
+        f1: f64,
+        points: usize,
+    ) -> ResponseCurve {
+        let mut segs: ResponseCurve = vec![Vec::new()];
+        let mut prev: Option<f64> = None;
+        let m = points.max(1) as f64;
+        for i in 0..=points.max(1) {
+            let fq = f0 * (f1 / f0).powf(i as f64 / m);
+            let (re, im) = self.response(fq, h, n);
+            let mag = re.hypot(im);
+            let raw = im.atan2(re).to_degrees();
+            let ph = match prev {
+                None => raw,
+                Some(p) => p + (raw - p + 180.0).rem_euclid(360.0) - 180.0,
+            };
+            let jump = prev.is_some_and(|p| (ph - p).abs() > 90.0);
+            if mag < 1e-6 || jump {
+                if segs.last().is_some_and(|s| !s.is_empty()) {
+                    segs.push(Vec::new());
+                }
+                if mag < 1e-6 {
+                    prev = None;
+                    continue;
+                }
+            }
+            prev = Some(ph);
+            if let Some(s) = segs.last_mut() {
+                s.push((fq, 20.0 * mag.log10(), ph));
+            }
+        }
+        segs.retain(|s| s.len() > 1);
+        segs
+    }
+
     /// The DC group delay of the exact discrete filter, s.
     pub fn delay(&self, h: f64, n: usize) -> f64 {
         match *self {
@@ -104,6 +170,29 @@ impl Filter {
 
 /// The running state of a [`Filter`] on `C` channels.
 #[derive(Debug, Clone)]
+///
+/// ```
+/// use gyrowheel_studies::kit::filter::{Filter, FilterState};
+/// let (h, n) = (1e-4, 8);
+/// // A constant passes every filter unchanged (unit gain at DC, initialized on the
+/// // first input).
+/// for f in [Filter::Raw, Filter::MovingAverage, Filter::TwoStage,
+///           Filter::CriticallyDamped { corner: 5.0 }] {
+///     let mut st = FilterState::<2>::new(f, h, n);
+///     for _ in 0..50 {
+///         let y = st.push([1.5, -2.0]);
+///         assert!((y[0] - 1.5).abs() < 1e-12 && (y[1] + 2.0).abs() < 1e-12);
+///     }
+///     assert_eq!(f.response(0.0, h, n), (1.0, 0.0));
+/// }
+/// // The moving average of a ramp lags it by its delay (n − 1)h/2.
+/// let mut ma = FilterState::<1>::new(Filter::MovingAverage, h, n);
+/// let mut y = [0.0];
+/// for k in 0..100 {
+///     y = ma.push([k as f64 * h]);
+/// }
+/// assert!((99.0 * h - y[0] - Filter::MovingAverage.delay(h, n)).abs() < 1e-15);
+/// ```
 pub struct FilterState<const C: usize> {
     filter: Filter,
     n: usize,

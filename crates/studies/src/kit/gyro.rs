@@ -54,7 +54,7 @@
 //! (ChaCha8 on stream k of the seed); runs go in parallel (rayon) and are collected in
 //! order, so the outcome is bit-identical at any thread count.
 use crate::error::{ensure_input, ensure_setting, ensure_solve, Result, StudyError};
-pub use crate::kit::filter::{Filter, FilterState};
+pub use crate::kit::filter::{Filter, FilterState, ResponseCurve};
 pub use crate::kit::profile::SlewSettings;
 use crate::kit::progress::Progress;
 use crate::kit::study::Checked;
@@ -74,6 +74,15 @@ use std::path::PathBuf;
 /// Least-squares fit of y ≈ a sin(2πft) + b cos(2πft) + c (normal equations, LU);
 /// returns (A, φ, c) with y ≈ A sin(2πft + φ) + c, A = √(a² + b²), φ = atan2(b, a).
 /// `None` when fewer than four samples or the system is singular.
+///
+/// ```
+/// use gyrowheel_studies::kit::gyro::sine_fit;
+/// let t: Vec<f64> = (0..1000).map(|k| k as f64 * 1e-3).collect();
+/// let y: Vec<f64> = t.iter().map(|t| 2.0 * (std::f64::consts::TAU * 3.0 * t + 0.5).sin() + 0.25).collect();
+/// let (a, ph, c) = sine_fit(&t, &y, 3.0).unwrap();
+/// assert!((a - 2.0).abs() < 1e-12 && (ph - 0.5).abs() < 1e-12 && (c - 0.25).abs() < 1e-12);
+/// assert!(sine_fit(&t[..3], &y[..3], 3.0).is_none());
+/// ```
 pub fn sine_fit(t: &[f64], y: &[f64], f: f64) -> Option<(f64, f64, f64)> {
     if t.len() != y.len() || t.len() < 4 {
         return None;
@@ -673,6 +682,14 @@ impl Bandwidth {
 
     /// The lower of two axes' figures (a crossing below the range is the lowest, one
     /// above it the highest).
+    ///
+    /// ```
+    /// use gyrowheel_studies::kit::gyro::Bandwidth;
+    /// let at = |f: f64| Bandwidth::At { frequency: f, bracket: (f, f) };
+    /// assert_eq!(Bandwidth::worst(at(5.0), at(3.0)), at(3.0));
+    /// assert_eq!(Bandwidth::worst(Bandwidth::Above { frequency: 15.0 }, at(5.0)), at(5.0));
+    /// assert_eq!(Bandwidth::worst(at(5.0), Bandwidth::Below { frequency: 0.5 }).text(), "< 0.5");
+    /// ```
     pub fn worst(a: Bandwidth, b: Bandwidth) -> Bandwidth {
         let rank = |x: &Bandwidth| match *x {
             Bandwidth::Below { frequency } => (0, frequency),
@@ -727,6 +744,17 @@ pub fn bracket(points: &[Point]) -> Bracket {
 /// One −3 dB bisection: `lo` at or above −3 dB, `hi` below, as (f Hz, dB relative to
 /// the reference).
 #[derive(Debug, Clone, Copy, PartialEq)]
+///
+/// ```
+/// use gyrowheel_studies::kit::gyro::Bisection;
+/// let mut b = Bisection { lo: (1.0, -1.0), hi: (4.0, -5.0) };
+/// assert_eq!(b.next(0.1), Some(2.0)); // the geometric mean
+/// b.update(2.0, -2.0);
+/// assert_eq!(b.lo, (2.0, -2.0));
+/// // −3 dB a third of the way from −2 to −5 dB, in ln f: 2 · 2^(1/3) Hz.
+/// assert!((b.crossing() - 2.0 * 2f64.cbrt()).abs() < 1e-12);
+/// assert_eq!(b.next(10.0), None);
+/// ```
 pub struct Bisection {
     /// The point (f Hz, dB) at or above −3 dB.
     pub lo: (f64, f64),
@@ -906,6 +934,154 @@ pub struct ChannelResult {
     /// written: it follows from `slew`).
     #[serde(skip)]
     pub slew_lag_prediction_error: f64,
+    /// The figures at the worse of the two axes (not written: they follow from the
+    /// per-axis figures).
+    #[serde(skip)]
+    pub worse: WorseAxis,
+}
+
+/// A channel's figures at the worse of its two axes, the ones a one-line summary
+/// quotes. A figure measured on one axis only (NaN on the other: a step that never
+/// settles) is NaN here.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WorseAxis {
+    /// The worse −3 dB bandwidth ([`Bandwidth::worst`]).
+    pub bandwidth: Bandwidth,
+    /// Group delay at DC, s: the axis with the larger |τ₀|.
+    pub group_delay: f64,
+    /// The loop's share of `group_delay`: τ₀ minus the filter's own delay, s.
+    pub loop_delay: f64,
+    /// At each tested frequency: the group delay of the axis with the larger |τ_g|,
+    /// and the larger phase delay, s.
+    pub delay: Vec<DelayPoint>,
+    /// At each tested frequency: the phase lag 2πf × (the larger phase delay) against
+    /// the lag 2πf τ₀ of a pure delay of `group_delay`, rad.
+    pub phase_lag: Vec<PhaseLag>,
+    /// The largest gain over both axes and the tested frequencies: (f Hz, dB).
+    pub gain_peak: Option<(f64, f64)>,
+    /// 10–90 % rise time, s.
+    pub rise: f64,
+    /// Settling time to 2 %, s (NaN when an axis does not settle).
+    pub settling: f64,
+    /// Overshoot, % of the step.
+    pub overshoot: f64,
+    /// RMS error at rest before the slew, rad/s.
+    pub rest_rms: f64,
+    /// max |ω̂ − ω| over the slew, rad/s.
+    pub max_error: f64,
+    /// The slew's steady lag of the axis with the larger |lag|, rad/s.
+    pub slew_lag: f64,
+    /// The lag predicted for that axis, −ω̇ τ_g + κ ω̇_other, rad/s.
+    pub slew_lag_predicted: f64,
+}
+
+/// The phase lag at one tested frequency, measured against a pure delay.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PhaseLag {
+    /// Frequency f, Hz.
+    pub frequency: f64,
+    /// 2πf × the phase delay −φ/ω (the worse axis), rad.
+    pub measured: f64,
+    /// 2πf τ₀ with τ₀ the DC group delay (the worse axis), rad.
+    pub pure_delay: f64,
+}
+
+impl Default for WorseAxis {
+    fn default() -> Self {
+        WorseAxis {
+            bandwidth: Bandwidth::Above {
+                frequency: f64::NAN,
+            },
+            group_delay: f64::NAN,
+            loop_delay: f64::NAN,
+            delay: Vec::new(),
+            phase_lag: Vec::new(),
+            gain_peak: None,
+            rise: f64::NAN,
+            settling: f64::NAN,
+            overshoot: f64::NAN,
+            rest_rms: f64::NAN,
+            max_error: f64::NAN,
+            slew_lag: f64::NAN,
+            slew_lag_predicted: f64::NAN,
+        }
+    }
+}
+
+/// The larger of `a` and `b`; NaN when either is (f64::max would hide it).
+///
+/// ```
+/// use gyrowheel_studies::kit::gyro::{larger_magnitude, worse};
+/// assert_eq!(worse(1.0, 2.0), 2.0);
+/// assert!(worse(1.0, f64::NAN).is_nan() && worse(f64::NAN, 1.0).is_nan());
+/// assert_eq!((larger_magnitude(-3.0, 2.0), larger_magnitude(2.0, -2.0)), (-3.0, 2.0));
+/// ```
+pub fn worse(a: f64, b: f64) -> f64 {
+    if a.is_nan() || b.is_nan() {
+        f64::NAN
+    } else {
+        a.max(b)
+    }
+}
+
+/// The value of the larger magnitude, with its sign (`a` on a tie).
+pub fn larger_magnitude(a: f64, b: f64) -> f64 {
+    if a.abs() >= b.abs() {
+        a
+    } else {
+        b
+    }
+}
+
+impl WorseAxis {
+    /// The worse-axis figures of a channel's per-axis ones ([`worse`] of the step
+    /// figures, [`larger_magnitude`] of the delays and lags, the larger RMS and max
+    /// errors, [`Bandwidth::worst`]).
+    pub fn of(c: &ChannelResult) -> WorseAxis {
+        let group_delay = larger_magnitude(c.group_delay[0], c.group_delay[1]);
+        let delay: Vec<DelayPoint> = c.delay[0]
+            .iter()
+            .zip(&c.delay[1])
+            .map(|(x, y)| DelayPoint {
+                frequency: x.frequency,
+                group_delay: larger_magnitude(x.group_delay, y.group_delay),
+                phase_delay: x.phase_delay.max(y.phase_delay),
+            })
+            .collect();
+        let phase_lag = delay
+            .iter()
+            .map(|d| PhaseLag {
+                frequency: d.frequency,
+                measured: TAU * d.frequency * d.phase_delay,
+                pure_delay: TAU * d.frequency * group_delay,
+            })
+            .collect();
+        let gain_peak = c.response[0]
+            .iter()
+            .chain(&c.response[1])
+            .max_by(|a, b| a.gain_db.total_cmp(&b.gain_db))
+            .map(|p| (p.frequency, p.gain_db));
+        let k = if c.slew[0].lag.abs() >= c.slew[1].lag.abs() {
+            0
+        } else {
+            1
+        };
+        WorseAxis {
+            bandwidth: Bandwidth::worst(c.bandwidth[0], c.bandwidth[1]),
+            group_delay,
+            loop_delay: group_delay - c.filter_delay,
+            delay,
+            phase_lag,
+            gain_peak,
+            rise: worse(c.step[0].rise, c.step[1].rise),
+            settling: worse(c.step[0].settling, c.step[1].settling),
+            overshoot: worse(c.step[0].overshoot, c.step[1].overshoot),
+            rest_rms: c.slew[0].rest_rms.max(c.slew[1].rest_rms),
+            max_error: c.slew[0].max_error.max(c.slew[1].max_error),
+            slew_lag: c.slew[k].lag,
+            slew_lag_predicted: c.slew[k].lag_predicted,
+        }
+    }
 }
 
 /// The study's outcome.
@@ -939,8 +1115,70 @@ pub struct GyroStudy {
     /// The slew trace.
     #[serde(skip)]
     pub slew_trace: Trace,
+    /// `slew_error[c]`: channel c's estimate minus the true rate, (x, y) rad/s, at
+    /// the slew trace's output samples (not written: it follows from the trace).
+    #[serde(skip)]
+    pub slew_error: Vec<Vec<(f64, f64)>>,
+    /// The slew error the delay-and-coupling model predicts for the first
+    /// estimator's spin-period moving average, when the study has that channel (not
+    /// written: it follows from the trace and the channel's figures).
+    #[serde(skip)]
+    pub slew_model: Option<SlewModel>,
+    /// Each filter's own response but `Raw`'s ([`Filter::response_curve`], 481
+    /// frequencies over [`GyroStudy::response_span`]; not written: it follows from
+    /// the settings).
+    #[serde(skip)]
+    pub filter_response: Vec<(Filter, ResponseCurve)>,
+    /// The frequencies the responses cover, Hz: the lowest tested one ÷ 1.3 to the
+    /// highest × 1.3.
+    #[serde(skip)]
+    pub response_span: (f64, f64),
     /// The seed run.
     pub seed: u64,
+}
+
+/// The slew error predicted from a channel's sine-test figures: −ω̇ τ_g + κ ω̇_other
+/// per axis, τ_g the axis' DC group delay and κ the other axis' cross derivative.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct SlewModel {
+    /// The channel modelled (index into [`GyroStudy::channels`]).
+    pub channel: usize,
+    /// τ_g per axis, s.
+    pub group_delay: [f64; 2],
+    /// The predicted error (x, y), rad/s, at the slew trace's output samples.
+    pub error: Vec<(f64, f64)>,
+}
+
+impl SlewModel {
+    /// The model of channel `c` of `channels` over the accelerations `acceleration`
+    /// (ω̇_x, ω̇_y), rad/s².
+    ///
+    /// ```
+    /// use gyrowheel_studies::kit::gyro::SlewModel;
+    /// // τ_g = 10 ms on both axes, no cross coupling: a steady −ω̇ τ_g.
+    /// let m = SlewModel::new(0, [0.01, 0.01], [0.0, 0.0], &[(2.0, -1.0)]);
+    /// assert_eq!(m.error, vec![(-0.02, 0.01)]);
+    /// // κ alone: each axis reads the other's acceleration times the other axis' κ
+    /// // (κ of a drive about y leaks into x).
+    /// let m = SlewModel::new(0, [0.0, 0.0], [1e-3, 3e-3], &[(2.0, -1.0)]);
+    /// assert_eq!(m.error, vec![(-3e-3, 2e-3)]);
+    /// ```
+    pub fn new(
+        channel: usize,
+        group_delay: [f64; 2],
+        cross_derivative: [f64; 2],
+        acceleration: &[(f64, f64)],
+    ) -> SlewModel {
+        let comp = |p: &(f64, f64), a: usize| if a == 0 { p.0 } else { p.1 };
+        let at = |p: &(f64, f64), a: usize| {
+            -comp(p, a) * group_delay[a] + cross_derivative[1 - a] * comp(p, 1 - a)
+        };
+        SlewModel {
+            channel,
+            group_delay,
+            error: acceleration.iter().map(|p| (at(p, 0), at(p, 1))).collect(),
+        }
+    }
 }
 
 /// Gain and phase of the estimate `e` (one axis) against the input `w` at `f`.
@@ -964,6 +1202,20 @@ fn response_at(
 
 /// The figures of a step response `y` at times `t` to a step from 0 to `r_final`
 /// starting at `t0` with ramp time `rise`.
+///
+/// A first-order lag of time constant T: rise 10–90 % = T ln 9, settling to 2 % = T ln 50,
+/// no overshoot.
+///
+/// ```
+/// use gyrowheel_studies::kit::gyro::step_figures;
+/// let (t0, tc) = (0.1, 0.05);
+/// let t: Vec<f64> = (0..2000).map(|k| k as f64 * 1e-3).collect();
+/// let y: Vec<f64> = t.iter().map(|&t| if t < t0 { 0.0 } else { 1.0 - (-(t - t0) / tc).exp() }).collect();
+/// let f = step_figures(&t, &y, t0, 0.0, 0.2, 1.0);
+/// assert!((f.rise - tc * 9f64.ln()).abs() < 1e-3, "{}", f.rise);
+/// assert!((f.settling - tc * 50f64.ln()).abs() < 2e-3, "{}", f.settling);
+/// assert!(f.overshoot < 1e-9 && f.static_error.abs() < 1e-9);
+/// ```
 pub fn step_figures(
     t: &[f64],
     y: &[f64],
@@ -1580,10 +1832,53 @@ pub fn run_with(
                 step: [step_axis(0), step_axis(1)],
                 slew,
                 response,
+                worse: WorseAxis::default(),
             });
+            let last = channels.last_mut().expect("just pushed");
+            last.worse = WorseAxis::of(last);
         }
     }
+    let slew_error = slew_trace
+        .estimates
+        .iter()
+        .map(|e| {
+            e.iter()
+                .zip(&slew_trace.rate)
+                .map(|(e, w)| (e.0 - w.0, e.1 - w.1))
+                .collect()
+        })
+        .collect();
+    let slew_model = s
+        .filters
+        .iter()
+        .position(|f| *f == Filter::MovingAverage)
+        .map(|c| {
+            let m = &channels[c];
+            SlewModel::new(
+                c,
+                m.group_delay,
+                m.cross_derivative,
+                &slew_trace.acceleration,
+            )
+        });
+    let f0 = s.sine.frequencies.first().copied().unwrap_or(0.1);
+    let f1 = s.sine.frequencies.last().copied().unwrap_or(10.0);
+    let response_span = (f0 / 1.3, f1 * 1.3);
+    let filter_response = s
+        .filters
+        .iter()
+        .filter(|f| **f != Filter::Raw)
+        .map(|f| {
+            let curve =
+                f.response_curve(h, s.steps_per_period, response_span.0, response_span.1, 480);
+            (*f, curve)
+        })
+        .collect();
     Ok(GyroStudy {
+        slew_error,
+        slew_model,
+        filter_response,
+        response_span,
         settings: s.clone(),
         unit: unit.name.clone(),
         spin_period: tau,

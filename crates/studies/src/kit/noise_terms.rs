@@ -3,7 +3,7 @@
 //! column (docs/allan.md). Used by the Allan study and the datasheet.
 use crate::allan::{
     arw_from_psd, fit_terms, overlapping, read_terms, welch, AllanDeviation, AllanSettings,
-    NoiseTerms, Psd, Term, RAD_PER_SQRT_S_TO_DEG_PER_SQRT_H,
+    NoiseTerms, Psd, Reading, Term, RAD_PER_SQRT_S_TO_DEG_PER_SQRT_H,
 };
 use crate::error::{Context as _, Result, StudyError};
 use serde::{Deserialize, Serialize};
@@ -102,6 +102,45 @@ impl ColumnTerms {
     }
 }
 
+impl ColumnTerms {
+    /// The angle random walk's line on the Allan deviation, N/√τ at `tau` s (`None`
+    /// unless N was read as an estimate).
+    ///
+    /// ```
+    /// use gyrowheel_studies::allan::{NoiseTerms, Reading, Term};
+    /// use gyrowheel_studies::kit::noise_terms::ColumnTerms;
+    /// let term = |value, reading| Term { value, lower: value, upper: value, tau: 1.0, reading, bound: value, share: 1.0 };
+    /// let bound = term(1e-9, Reading::UpperBound);
+    /// let t = NoiseTerms {
+    ///     quantization: bound,
+    ///     arw: term(2e-3, Reading::Estimate),
+    ///     bias_instability: bound,
+    ///     rrw: bound,
+    ///     rate_ramp: bound,
+    /// };
+    /// let c = ColumnTerms::new("x", &t, [0.0; 5], None);
+    /// // σ(τ) = N/√τ: N itself at τ = 1 s, half of it at 4 s; the PSD level N².
+    /// assert_eq!((c.arw_line(1.0), c.arw_line(4.0)), (Some(2e-3), Some(1e-3)));
+    /// assert_eq!(c.arw_psd_level(), Some(4e-6));
+    /// assert_eq!(c.rrw_line(3.0), None, "not read");
+    /// ```
+    pub fn arw_line(&self, tau: f64) -> Option<f64> {
+        (self.arw.reading == Reading::Estimate).then(|| self.arw.value / tau.sqrt())
+    }
+
+    /// The rate random walk's line on the Allan deviation, K √(τ/3) at `tau` s
+    /// (`None` unless K was read as an estimate).
+    pub fn rrw_line(&self, tau: f64) -> Option<f64> {
+        (self.rrw.reading == Reading::Estimate).then(|| self.rrw.value * (tau / 3.0).sqrt())
+    }
+
+    /// The two-sided PSD of white rate noise of that angle random walk, N²,
+    /// (rad/s)²/Hz (`None` unless N was read as an estimate).
+    pub fn arw_psd_level(&self) -> Option<f64> {
+        (self.arw.reading == Reading::Estimate).then_some(self.arw.value * self.arw.value)
+    }
+}
+
 /// Everything the command computes, before anything is written.
 pub struct Analysis {
     /// Sample period, s.
@@ -123,6 +162,25 @@ pub fn psd_segment(n: usize) -> usize {
 }
 
 /// The Allan deviation and the terms of every column of a series.
+///
+/// White rate noise of σ per sample at τ₀: the angle random walk N = σ √τ₀ is read off
+/// the Allan deviation (and the PSD).
+///
+/// ```
+/// use gyrowheel_studies::allan::AllanSettings;
+/// use gyrowheel_studies::kit::noise_terms::{analyse, psd_segment};
+/// use rand::SeedableRng;
+/// use rand_distr::{Distribution, Normal};
+///
+/// let (sigma, tau0, n) = (1e-4, 0.01, 20_000);
+/// let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+/// let d = Normal::new(0.0, sigma).unwrap();
+/// let x: Vec<f64> = (0..n).map(|_| d.sample(&mut rng)).collect();
+/// let a = analyse(&[("x".to_string(), x)], tau0, &AllanSettings::default(), "white").unwrap();
+/// let arw = a.curves[0].2.arw.value;
+/// assert!((arw / (sigma * tau0.sqrt()) - 1.0).abs() < 0.1, "{arw}");
+/// assert_eq!(psd_segment(n), 2048);
+/// ```
 pub fn analyse(
     series: &[(String, Vec<f64>)],
     tau0: f64,
