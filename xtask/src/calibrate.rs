@@ -13,8 +13,10 @@
 //! (`gyrowheel_ratetable::coupled_accuracy`: per condition the residual RMS, the current
 //! noise inferred, its rate cost through the coupled estimator, the mount's yaw; the
 //! estimate's interpolation, noise and yaw parts) and the warnings printed. The
-//! estimate is also stored in the model file's settings. `--require E` refuses to
-//! write anything (non-zero exit) when the estimate is above E rad/s. The mount's yaw
+//! estimate and its band are also stored in the model file's settings. `--require E`
+//! writes only when the band's high end is at most E rad/s; when its low end is above
+//! E (not met) or the band straddles E (undecided: the dwell per test that would
+//! decide it is named) nothing is written and the exit is non-zero. The mount's yaw
 //! read at the zero-tilt conditions is undone in the tests' rate vectors when above
 //! `fit`'s threshold (`--no-correct` keeps it; docs/lab.md §4).
 use anyhow::{Context, Result};
@@ -23,6 +25,7 @@ use gyrowheel_ratetable::coupled::{KappaSearch, SurfaceSettings, YawCorrection};
 use gyrowheel_ratetable::coupled_accuracy::{
     calibrate_and_estimate, AccuracySettings, CoupledAccuracy, CoupledDiagnostics,
 };
+use gyrowheel_estimator::model::Requirement;
 use gyrowheel_ratetable::read_raw;
 use std::path::PathBuf;
 
@@ -57,8 +60,9 @@ pub struct Args {
     /// Share of the target the noise or the mount's yaw may cost before a warning.
     #[arg(long, default_value_t = 0.25)]
     pub share: f64,
-    /// Refuse the model (nothing written, non-zero exit) when the estimated worst
-    /// error is above this, rad/s.
+    /// Write the model only when the estimate's band lies within this, rad/s: refused
+    /// (nothing written, non-zero exit) when its low end is above it, undecided (the
+    /// same, naming the dwell that would decide it) when the band straddles it.
     #[arg(long)]
     pub require: Option<f64>,
     /// Bootstrap draws of the estimate's noise part.
@@ -148,7 +152,7 @@ pub fn summary(
         );
     }
     s += &format!(
-        "calibrate: accuracy estimate (both rates in +-{} rad/s over the envelope): worst error {:.2e} rad/s = rss of interpolation {:.2e} (twice the held-out conditions' {:.2e} for between them, {} of {} above their noise; the Lebesgue bound {:.2e}), noise {:.2e} (the largest of {} bootstrap draws; smallest {:.2e}, mean {:.2e}; kappa sd {:.2} over them) and yaw {:.2e}\n",
+        "calibrate: accuracy estimate (both rates in +-{} rad/s over the envelope): worst error {:.2e} rad/s = rss of interpolation {:.2e} (twice the held-out conditions' {:.2e} for between them, {} of {} above their noise; the Lebesgue bound {:.2e}), noise {:.2e} (the geometric mean of {} bootstrap draws' worst differences; smallest {:.2e}, largest {:.2e}; kappa sd {:.2} over them) and yaw {:.2e}\ncalibrate: the true worst error lies in {:.2e} .. {:.2e} rad/s (interpolation {:.2e} .. {:.2e}: the surfaces' own error at the grid's conditions to the Lebesgue bound; noise {:.2e} .. {:.2e}: one more draw, 80 % prediction interval of the draws)\n",
         a.rate_max,
         a.estimate,
         a.interpolation,
@@ -159,9 +163,15 @@ pub fn summary(
         a.noise,
         a.settings.draws,
         a.noise_min,
-        a.noise_mean,
+        a.noise_max,
         a.kappa_sd,
-        a.yaw
+        a.yaw,
+        a.band.low,
+        a.band.high,
+        a.band.interpolation_low,
+        a.band.interpolation_high,
+        a.band.noise_low,
+        a.band.noise_high
     );
     if let Some(k) = kappa.filter(|k| k.at_bracket) {
         s += &format!(
@@ -258,18 +268,42 @@ pub fn run(args: Args) -> Result<()> {
     for w in &warns {
         eprintln!("calibrate: WARNING: {w}");
     }
+    gyrowheel_ratetable::coupled_accuracy::record(&mut model, &diag, &acc);
     if let Some(req) = args.require {
-        // a NaN estimate is refused too
-        if acc.estimate.is_nan() || acc.estimate > req {
-            anyhow::bail!(
-                "the estimated worst error {:.2e} rad/s is above --require {:.2e} rad/s: no model written ({} untouched)",
+        let band = format!(" (band {:.2e} .. {:.2e})", acc.band.low, acc.band.high);
+        // the model's own record decides (a NaN estimate is not met)
+        match model
+            .settings
+            .accuracy
+            .map(|a| a.decide(req))
+            .unwrap_or(Requirement::NotMet)
+        {
+            Requirement::Met => eprintln!(
+                "calibrate: required accuracy met: estimated worst error {:.2e}{band} <= {:.2e} rad/s",
+                acc.estimate, req
+            ),
+            Requirement::Undecided { dwell } => {
+                let how = match dwell {
+                    Some(f) => format!(
+                        "a campaign with each test's dwell {f:.1}x longer (the noise down by its square root) would decide it"
+                    ),
+                    None => "no dwell decides it: the interpolation part alone leaves the band across the requirement (a denser grid: `cargo xtask plan`)".to_string(),
+                };
+                anyhow::bail!(
+                    "required accuracy undecided: the estimated worst error {:.2e} rad/s{band}, --require {:.2e} rad/s: the campaign's noise leaves the true worst error on either side; {how}; no model written ({} untouched)",
+                    acc.estimate,
+                    req,
+                    args.output.display()
+                );
+            }
+            _ => anyhow::bail!(
+                "required accuracy not met: the estimated worst error {:.2e} rad/s{band} is above --require {:.2e} rad/s: no model written ({} untouched)",
                 acc.estimate,
                 req,
                 args.output.display()
-            );
+            ),
         }
     }
-    gyrowheel_ratetable::coupled_accuracy::record(&mut model, &diag, &acc);
     let mut inputs = vec![args.raw.display().to_string()];
     if let Some(unit) = &unit {
         let ext = gyrowheel_ratetable::coupled::ExtensionSettings::default();

@@ -1788,6 +1788,64 @@ pub mod file {
         pub sigma_current: f64,
         /// The mount's yaw γ̂ read from the fits, rad.
         pub mount_yaw: f64,
+        /// The band the true worst error lies in (absent in files written before it,
+        /// which decide on `estimate` alone).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        pub band: Option<AccuracyBand>,
+    }
+
+    /// The band of a coupled accuracy estimate (beyond the paper): the true worst
+    /// error of the calibrated chain is taken as one more draw of the bootstrap's
+    /// worst differences (the campaign's own noise is one draw of the same
+    /// distribution), beside the interpolation part's range and the yaw part;
+    /// `low` = √(interpolation_low² + noise_low² + yaw²), `high` likewise.
+    #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+    #[serde(deny_unknown_fields)]
+    pub struct AccuracyBand {
+        /// The band's low end, rad/s.
+        pub low: f64,
+        /// The band's high end, rad/s.
+        pub high: f64,
+        /// The noise part's low end (a prediction bound of one more draw), rad/s.
+        pub noise_low: f64,
+        /// The noise part's high end, rad/s.
+        pub noise_high: f64,
+        /// The interpolation part's low end, rad/s.
+        pub interpolation_low: f64,
+        /// The interpolation part's high end, rad/s.
+        pub interpolation_high: f64,
+    }
+
+    impl AccuracyBand {
+        /// The band with the noise part at `f` × today's (a dwell 1/f² as long).
+        pub fn with_noise(&self, f: f64, yaw: f64) -> (f64, f64) {
+            let rss = |a: f64, b: f64| (a * a + b * b + yaw * yaw).sqrt();
+            (
+                rss(self.interpolation_low, f * self.noise_low),
+                rss(self.interpolation_high, f * self.noise_high),
+            )
+        }
+    }
+
+    impl AccuracyRecord {
+        /// The three-way decision on `require`, rad/s
+        /// ([`crate::model::decide_band`]): met when the band's high end is within
+        /// it, not met when its low end is over it, else undecided with the dwell
+        /// factor that would decide it. A record without a band decides on its
+        /// estimate alone.
+        pub fn decide(&self, require: f64) -> crate::model::Requirement {
+            let band = self.band;
+            let yaw = self.yaw;
+            crate::model::decide_band(
+                self.estimate,
+                band.map(|b| (b.low, b.high)),
+                require,
+                |f| match band {
+                    Some(b) => b.with_noise(f, yaw),
+                    None => (self.estimate, self.estimate),
+                },
+            )
+        }
     }
 
     impl CoupledSettings {
@@ -1846,6 +1904,7 @@ pub mod file {
                     yaw,
                     sigma_current,
                     mount_yaw,
+                    band: None,
                 });
             } else {
                 for (i, v) in acc.iter().enumerate() {

@@ -199,6 +199,83 @@ pub struct AccuracyBand {
     pub high: f64,
 }
 
+/// What a required accuracy says of an estimate with a band: the three-way decision
+/// both the networks' `train --require` and the coupled calibration's
+/// `calibrate --require` take ([`decide_band`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
+pub enum Requirement {
+    /// The band's high end (or, without a band, the estimate) is within the
+    /// requirement.
+    Met,
+    /// The band's low end (or, without a band, the estimate) is over it, or the
+    /// estimate is not a number.
+    NotMet,
+    /// The band straddles the requirement: the campaign's noise leaves the decision
+    /// open. `dwell`: the factor by which each test's dwell must grow (the noise
+    /// falling as its square root) for the band to clear the requirement on the side
+    /// of the estimate; None when no dwell does (the grid's interpolation alone leaves
+    /// the band across it: a denser grid is needed).
+    Undecided {
+        /// Dwell per test, as a multiple of the campaign's.
+        dwell: Option<f64>,
+    },
+}
+
+/// The three-way decision on `require` of an estimate `estimate` with the band
+/// `band` = (low, high) (None: decided on the estimate alone): [`Requirement::Met`]
+/// when high ≤ `require`, [`Requirement::NotMet`] when low > `require` (or the
+/// estimate is NaN), else [`Requirement::Undecided`] with the dwell factor 1/f² for
+/// the largest share f of today's noise at which `band_at(f)` (the band with the
+/// noise at f × today's, shrinking with f) clears `require` on the estimate's side,
+/// found by bisection.
+pub fn decide_band(
+    estimate: f64,
+    band: Option<(f64, f64)>,
+    require: f64,
+    band_at: impl Fn(f64) -> (f64, f64),
+) -> Requirement {
+    if estimate.is_nan() {
+        return Requirement::NotMet;
+    }
+    let Some((low, high)) = band else {
+        return if estimate <= require {
+            Requirement::Met
+        } else {
+            Requirement::NotMet
+        };
+    };
+    if high <= require {
+        return Requirement::Met;
+    }
+    if low > require {
+        return Requirement::NotMet;
+    }
+    let clears = |f: f64| {
+        let (lo, hi) = band_at(f);
+        if estimate <= require {
+            hi <= require
+        } else {
+            lo > require
+        }
+    };
+    if !clears(0.0) {
+        return Requirement::Undecided { dwell: None };
+    }
+    let (mut lo, mut hi) = (0.0f64, 1.0f64);
+    for _ in 0..60 {
+        let f = 0.5 * (lo + hi);
+        if clears(f) {
+            lo = f;
+        } else {
+            hi = f;
+        }
+    }
+    Requirement::Undecided {
+        dwell: (lo > 0.0).then(|| 1.0 / (lo * lo)),
+    }
+}
+
 /// One cross-validation fold of an [`AccuracyEstimate`].
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct FoldRecord {

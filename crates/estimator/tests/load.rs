@@ -678,7 +678,8 @@ fn coupled_settings_old_map_loads_and_is_written_typed() {
             noise: 1.5e-9,
             yaw: 0.0,
             sigma_current: 3e-6,
-            mount_yaw: 1e-3
+            mount_yaw: 1e-3,
+            band: None,
         })
     );
     assert_eq!(s.legacy.len(), 2, "{:?}", s.legacy);

@@ -410,72 +410,25 @@ pub fn accuracy_band(bias: f64, sd: f64, m: f64, edge: f64) -> (f64, f64) {
     )
 }
 
-/// What a required accuracy says of an estimate.
-#[derive(Debug, Clone, Copy, PartialEq)]
-#[non_exhaustive]
-pub enum Requirement {
-    /// The band's high end (or, without a band, the estimate) is within the
-    /// requirement.
-    Met,
-    /// The band's low end (or, without a band, the estimate) is over it, or the
-    /// estimate is not a number.
-    NotMet,
-    /// The band straddles the requirement: the campaign's noise leaves the decision
-    /// open. `dwell`: the factor by which each test's dwell must grow (the noise
-    /// falling as its square root) for the band to clear the requirement on the side
-    /// of the estimate; None when no dwell does (the grid's interpolation alone leaves
-    /// the band across it: a denser grid is needed).
-    Undecided {
-        /// Dwell per test, as a multiple of the campaign's.
-        dwell: Option<f64>,
-    },
-}
+pub use gyrowheel_estimator::model::Requirement;
 
 /// The decision on `require` (rad/s): [`Requirement::Met`] when the band's high end
 /// is within it, [`Requirement::NotMet`] when its low end is over it, else
-/// [`Requirement::Undecided`]. Model files without a band decide on `max` alone.
+/// [`Requirement::Undecided`] (the dwell factor that would decide it from
+/// [`accuracy_band`] with the noise scaled). Model files without a band decide on
+/// `max` alone. The three-way rule is [`gyrowheel_estimator::model::decide_band`],
+/// shared with the coupled calibration's.
 pub fn decide(estimate: &AccuracyEstimate, require: f64) -> Requirement {
-    if estimate.max.is_nan() {
-        return Requirement::NotMet;
-    }
-    let Some(b) = estimate.band else {
-        return if estimate.max <= require {
-            Requirement::Met
-        } else {
-            Requirement::NotMet
-        };
-    };
-    if b.high <= require {
-        return Requirement::Met;
-    }
-    if b.low > require {
-        return Requirement::NotMet;
-    }
-    // The noise's share f of today's that clears the requirement on the estimate's
-    // side (the band shrinks monotonically with f), by bisection.
-    let clears = |f: f64| {
-        let (lo, hi) = accuracy_band(b.bias, f * b.sd, b.independent, b.edge);
-        if estimate.max <= require {
-            hi <= require
-        } else {
-            lo > require
-        }
-    };
-    if !clears(0.0) {
-        return Requirement::Undecided { dwell: None };
-    }
-    let (mut lo, mut hi) = (0.0f64, 1.0f64);
-    for _ in 0..60 {
-        let f = 0.5 * (lo + hi);
-        if clears(f) {
-            lo = f;
-        } else {
-            hi = f;
-        }
-    }
-    Requirement::Undecided {
-        dwell: (lo > 0.0).then(|| 1.0 / (lo * lo)),
-    }
+    let band = estimate.band;
+    gyrowheel_estimator::model::decide_band(
+        estimate.max,
+        band.map(|b| (b.low, b.high)),
+        require,
+        |f| match band {
+            Some(b) => accuracy_band(b.bias, f * b.sd, b.independent, b.edge),
+            None => (estimate.max, estimate.max),
+        },
+    )
 }
 
 /// The networks' smoothing of the campaign's noise, per network: its effective number

@@ -26,8 +26,8 @@
 //!   so an uncorrected yaw costs |γ| ω_max on the other axis (docs/plan.md).
 //!
 //! **Accuracy estimate** ([`accuracy`]): the worst rate error of the calibrated
-//! estimator, both rates at once over its envelope, as
-//! √(interpolation² + noise² + yaw²):
+//! estimator, both rates at once over its envelope (its random conditions and its
+//! extremes), as √(interpolation² + noise² + yaw²), a central value with a band:
 //!
 //! * *interpolation*: twice ([`ALIASING_FACTOR`]) the held-out error: every condition
 //!   held out of the Chebyshev surfaces in turn (the
@@ -45,15 +45,34 @@
 //! * *noise*: a parametric bootstrap: `draws` copies of the raw tests with
 //!   N(0, σ̂²) added to every test's i_x and i_y (seeded), each calibrated again
 //!   exactly as the model was (per-condition fits, surfaces, κ̂'s search), and
-//!   compared with the model on `conditions` random conditions of its envelope with
-//!   both rates uniform in ±ω_max (the model's own currents as the truth): the largest
-//!   over the draws of the worst difference. The chain is linear in the noise apart
-//!   from κ̂, so the difference of a noisy calibration and a noisier one is
-//!   distributed as that of the clean calibration and the noisy one; the campaign's
-//!   own error is one draw of that worst difference, which spreads by about ±25 %
-//!   from draw to draw, and the largest of the draws (rather than their mean, which a
-//!   single campaign exceeds about half the time) keeps the estimate from falling
-//!   short;
+//!   compared with the model (its own currents as the truth) on `conditions` random
+//!   conditions of its envelope with both rates uniform in ±ω_max *and* on the
+//!   envelope's extremes ([`envelope_extremes`]: the rim tilt at 96 directions × the
+//!   spin-rate ends × the rate square's 8 boundary points), where the surfaces'
+//!   leverage, and so their noise, is largest (about three times the noise error of
+//!   random conditions, which seldom reach that corner). The chain is linear in the
+//!   noise apart from κ̂, so the difference of a noisier calibration and the model is
+//!   distributed as that of the model and the truth: the campaign's own worst error
+//!   is one more draw of the per-draw worst differences W_d. The part is their
+//!   geometric mean exp(mean ln W_d), the central value;
+//!
+//! **The band** ([`AccuracyBand`], recorded in the model file and the JSON): the true
+//! worst error lies in [low, high], √(interpolation_low² + noise_low² + yaw²) to
+//! √(interpolation_high² + noise_high² + yaw²):
+//!
+//! * noise: the 80 % prediction interval of one more draw of a log-normal W from D
+//!   draws, exp(mean ln W ± t₀.₉(D − 1) s √(1 + 1/D)), s the draws' standard
+//!   deviation of ln W and t₀.₉ Student's 90 % quantile ([`student_t_90`]): the
+//!   same 10th–90th percentiles as the networks' band (`gaann::accuracy_band`);
+//! * interpolation: from the surfaces' own (in-sample) error at the grid's
+//!   conditions, which are part of the envelope (each counted above 5 of its σ, its
+//!   noise being (1 − h) of the held-out one's), to the Lebesgue inequality's bound
+//!   (1 + Λ) × the held-out error.
+//!
+//! [`decide`] (the model record's `decide`, the three-way rule shared with the
+//! networks, `gyrowheel_estimator::model::decide_band`): met when high ≤ R, not met
+//! when low > R, undecided otherwise, naming the dwell factor (the noise part falling
+//! as its square root) that would decide it;
 //! * *yaw*: |γ̂| ω_max (zero when the data have no zero-tilt condition); for a model
 //!   whose yaw was corrected ([`crate::coupled::calibrate_with`], [`diagnose_calibration`])
 //!   the yaw its corrected fits still show × ω_max, and the bootstrap reads and undoes
@@ -74,7 +93,7 @@ use crate::error::RatetableError;
 use crate::lab::lab_rng;
 use crate::raw::RawData;
 use crate::systematic::MountCorrection;
-use gyrowheel_estimator::coupled::file::CoupledModel;
+use gyrowheel_estimator::coupled::file::{AccuracyBand, CoupledModel};
 use gyrowheel_estimator::coupled::{ChebBasis, Scaling, SecondOrder, MAX_TERMS, N_COEF};
 use gyrowheel_estimator::{RateEstimator, Telemetry};
 use nalgebra::{DMatrix, Matrix2};
@@ -150,6 +169,67 @@ pub struct CoupledDiagnostics {
 
 fn is_zero(v: &f64) -> bool {
     *v == 0.0
+}
+
+/// Tilt directions of [`envelope_extremes`] over a full circle: 96, every 3.75°, so
+/// that both the disc's 16 directions and the midpoints between them (11.25°) and
+/// those of a 12-direction disc (15°) are among them.
+pub const EXTREME_DIRECTIONS: usize = 96;
+
+/// The envelope's extremes, where an interpolating fit's error and its noise are
+/// largest (the Chebyshev surfaces' error and leverage grow toward the edges of their
+/// domain): the rim tilt φ = `tilt_max` at [`EXTREME_DIRECTIONS`] directions over the
+/// sector `lambda` (both ends when it is not the full circle) × the two spin-rate
+/// ends × the 8 boundary points of the rate square ±`rate_max` (corners and axis
+/// ends). Each row is (φx, φy, ωs, ω_cx, ω_cy). Random conditions over the envelope
+/// seldom reach this corner (φ within 5 % of the rim, a spin end and a rate corner at
+/// once), so a worst error over them alone depends on the draw; the truth
+/// (`gyrowheel_studies::kit::truth::envelope_truth`) and the estimate's bootstrap
+/// ([`accuracy`]) both add this set.
+pub fn envelope_extremes(
+    tilt_max: f64,
+    lambda: [f64; 2],
+    spin: [f64; 2],
+    rate_max: f64,
+) -> Vec<[f64; 5]> {
+    let span = lambda[1] - lambda[0];
+    let full = span >= std::f64::consts::TAU * (1.0 - 1e-9);
+    let steps = ((EXTREME_DIRECTIONS as f64) * span / std::f64::consts::TAU)
+        .ceil()
+        .max(1.0) as usize;
+    let dirs: Vec<f64> = if full {
+        (0..EXTREME_DIRECTIONS)
+            .map(|j| lambda[0] + span * j as f64 / EXTREME_DIRECTIONS as f64)
+            .collect()
+    } else {
+        (0..=steps)
+            .map(|j| lambda[0] + span * j as f64 / steps as f64)
+            .collect()
+    };
+    let mut out = Vec::with_capacity(dirs.len() * 2 * 8);
+    for &l in &dirs {
+        for &ws in &spin {
+            for w in rate_points(rate_max) {
+                out.push([tilt_max * l.cos(), tilt_max * l.sin(), ws, w[0], w[1]]);
+            }
+        }
+    }
+    out
+}
+
+/// The one-sided 90 % quantile of Student's t with `dof` degrees of freedom (the
+/// normal's 1.2816 beyond 30; 0 without degrees of freedom: no spread to scale).
+pub fn student_t_90(dof: usize) -> f64 {
+    const T: [f64; 30] = [
+        3.078, 1.886, 1.638, 1.533, 1.476, 1.440, 1.415, 1.397, 1.383, 1.372, 1.363, 1.356,
+        1.350, 1.345, 1.341, 1.337, 1.333, 1.330, 1.328, 1.325, 1.323, 1.321, 1.319, 1.318,
+        1.316, 1.315, 1.314, 1.313, 1.311, 1.310,
+    ];
+    match dof {
+        0 => 0.0,
+        d if d <= 30 => T[d - 1],
+        _ => 1.2816,
+    }
 }
 
 /// The 8 rate points of the square ±ω_max: corners and axis ends.
@@ -353,14 +433,20 @@ pub struct CoupledAccuracy {
     pub interpolation_significant: usize,
     /// Held-out errors in all.
     pub interpolation_points: usize,
-    /// The noise part, rad/s: the largest over the bootstrap's draws of the worst
-    /// rate difference between a noisier calibration and the model (module
+    /// The noise part, rad/s: the geometric mean over the bootstrap's draws of the
+    /// worst rate difference between a noisier calibration and the model (module
     /// documentation).
     pub noise: f64,
     /// The smallest of the bootstrap's per-draw worst differences, rad/s.
     pub noise_min: f64,
     /// Their mean, rad/s.
     pub noise_mean: f64,
+    /// Their largest, rad/s.
+    pub noise_max: f64,
+    /// The standard deviation of their logarithms (the band's spread).
+    pub noise_log_sd: f64,
+    /// The band the true worst error lies in (module documentation).
+    pub band: AccuracyBand,
     /// The yaw part, rad/s: |γ̂| ω_max of the yaw the model's fits still show.
     pub yaw: f64,
     /// The rate range the estimate is for (±ω_max on both axes), rad/s.
@@ -452,6 +538,9 @@ pub fn accuracy(
     };
     let groups = group(raw);
     let (mut worst, mut worst_raw, mut sig, mut pooled, mut count) = (0.0f64, 0.0f64, 0, 0.0, 0);
+    // the surfaces' own error at the grid's conditions (in-sample, not held out): a
+    // lower bound of the worst error over the envelope, which holds them
+    let mut worst_in = 0.0f64;
     for (i, f) in fits.iter().enumerate() {
         let h: f64 = keep.iter().map(|&j| u[(i, j)] * u[(i, j)]).sum();
         let fitted = est.coefficients(f.phi_x, f.phi_y, f.omega_s);
@@ -466,6 +555,7 @@ pub fn accuracy(
             let Some(wh) = loo.invert(cur) else {
                 continue;
             };
+            let w_in = fitted.invert(cur);
             let sd = match &g {
                 Some(g) => rate_sd_of(
                     &f.model,
@@ -482,6 +572,13 @@ pub fn accuracy(
                 if d > 5.0 * sd {
                     sig += 1;
                     worst = worst.max((d * d - sd * sd).max(0.0).sqrt());
+                }
+                // in-sample: the residual's noise is (1 − h) of the held-out one's
+                if let Some(wi) = w_in {
+                    let (di, si) = ((wi[c] - w[c]).abs(), sd * (1.0 - h).max(0.0));
+                    if di > 5.0 * si {
+                        worst_in = worst_in.max((di * di - si * si).max(0.0).sqrt());
+                    }
                 }
             }
         }
@@ -514,6 +611,29 @@ pub fn accuracy(
             )
         })
         .collect();
+    // the envelope's extremes (rim × spin ends × the rate square's boundary), where
+    // the surfaces' error and noise are largest and random conditions seldom reach
+    let extremes: Vec<(Telemetry, [f64; 2])> = envelope_extremes(
+        env.tilt_max,
+        [env.lambda_min, env.lambda_max],
+        [env.spin_min, env.spin_max],
+        r,
+    )
+    .into_iter()
+    .map(|[px, py, ws, wx, wy]| {
+        let i = est.coefficients(px, py, ws).currents([wx, wy]);
+        (
+            Telemetry {
+                phi_x: px,
+                phi_y: py,
+                omega_s: ws,
+                i_x: i[0],
+                i_y: i[1],
+            },
+            [wx, wy],
+        )
+    })
+    .collect();
     // Between the grid's conditions. The held-out errors read the surfaces' error at
     // the grid's conditions only, and part of it vanishes there: on the disc's 16
     // equally spaced directions a direction harmonic k > 7 of a coefficient takes the
@@ -539,7 +659,7 @@ pub fn accuracy(
         let mut terms = vec![0.0; MAX_TERMS];
         let sv = &svd.singular_values;
         let mut z = vec![0.0; keep.len()];
-        for (t, _) in &conds {
+        for (t, _) in conds.iter().chain(extremes.iter().step_by(8)) {
             let (xyz, _) = probe.apply(t.phi_x, t.phi_y, t.omega_s);
             basis.eval(xyz[0], xyz[1], xyz[2], &mut terms);
             let w = 1.0 - model.kappa * (t.phi_x * t.phi_x + t.phi_y * t.phi_y);
@@ -576,7 +696,7 @@ pub fn accuracy(
         per_kappa.push(m2.kappa);
         let e2 = m2.compile(path).map_err(compile_err)?;
         let mut wd = 0.0f64;
-        for (t, w) in &conds {
+        for (t, w) in conds.iter().chain(&extremes) {
             let e = e2.estimate(t);
             wd = wd
                 .max((e.omega_cx - w[0]).abs())
@@ -584,8 +704,40 @@ pub fn accuracy(
         }
         per_draw.push(wd);
     }
-    let noise = per_draw.iter().cloned().fold(0.0, f64::max);
+    // The campaign's own noise error is one more draw of the per-draw worst
+    // differences: their geometric mean is the central value and a prediction
+    // interval of one more draw (log-normal, Student's t on the draws' spread) the
+    // band; without a spread (one draw, or a round-off σ̂) the band is the value.
+    let logs: Vec<f64> = per_draw
+        .iter()
+        .map(|&w| w.max(f64::MIN_POSITIVE).ln())
+        .collect();
+    let log_mean = logs.iter().sum::<f64>() / logs.len() as f64;
+    let log_sd = if logs.len() > 1 {
+        (logs.iter().map(|l| (l - log_mean).powi(2)).sum::<f64>() / (logs.len() - 1) as f64)
+            .sqrt()
+    } else {
+        0.0
+    };
+    let noise = log_mean.exp();
+    let half = student_t_90(logs.len().saturating_sub(1))
+        * log_sd
+        * (1.0 + 1.0 / logs.len() as f64).sqrt();
+    let (noise_low, noise_high) = (noise * (-half).exp(), noise * half.exp());
     let yaw = diag.yaw_rate_error;
+    // the interpolation part's band: from the surfaces' own error at the grid's
+    // conditions (part of the envelope) to the Lebesgue inequality's bound
+    let (interpolation_low, interpolation_high) =
+        (worst_in.min(interpolation), (1.0 + lebesgue) * held_out);
+    let rss = |a: f64, b: f64| (a * a + b * b + yaw * yaw).sqrt();
+    let band = AccuracyBand {
+        low: rss(interpolation_low, noise_low),
+        high: rss(interpolation_high, noise_high),
+        noise_low,
+        noise_high,
+        interpolation_low,
+        interpolation_high,
+    };
     let kappas: Vec<f64> = per_kappa
         .iter()
         .copied()
@@ -610,6 +762,9 @@ pub fn accuracy(
         noise,
         noise_min: per_draw.iter().cloned().fold(f64::INFINITY, f64::min),
         noise_mean: per_draw.iter().sum::<f64>() / per_draw.len() as f64,
+        noise_max: per_draw.iter().cloned().fold(0.0, f64::max),
+        noise_log_sd: log_sd,
+        band,
         yaw,
         rate_max: r,
         settings: *s,
@@ -632,6 +787,7 @@ pub fn record(
         yaw: acc.yaw,
         sigma_current: diag.sigma_current,
         mount_yaw: diag.yaw,
+        band: Some(acc.band),
     });
 }
 
@@ -671,5 +827,15 @@ pub fn calibrate_and_estimate(
         calibration,
         diagnostics,
         accuracy,
+    })
+}
+
+/// The three-way decision of an estimate on `require`, rad/s (module documentation;
+/// [`AccuracyRecord::decide`](gyrowheel_estimator::coupled::file::AccuracyRecord::decide)
+/// on what [`record`] writes).
+pub fn decide(acc: &CoupledAccuracy, require: f64) -> gyrowheel_estimator::model::Requirement {
+    let b = acc.band;
+    gyrowheel_estimator::model::decide_band(acc.estimate, Some((b.low, b.high)), require, |f| {
+        b.with_noise(f, acc.yaw)
     })
 }

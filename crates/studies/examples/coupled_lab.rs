@@ -5,7 +5,7 @@
 //! `cargo run --release -p gyrowheel-studies --example coupled_lab -- [--units N]
 //! [--unit-seed S] [--seeds 1,2,3] [--sigma 0,1e-6,3e-6] [--yaw G] [--scale S]
 //! [--grid disc|disc:12] [--n-eval N] [--draws D] [--rates N] [--dwell T] [--no-correct]
-//! [--require E]`
+//! [--require E] [--truth-offset K]`
 //!
 //! `--dwell T` replaces `--sigma` by the noise preset's current channel over T s per
 //! test; `--rates N` the table rates per axis (11); `--require E` the level whose
@@ -17,13 +17,18 @@
 //! errors (`Sigma(σ)`, the mount's yaw, the scale error) on the campaign's seed, the
 //! coupled calibration, its diagnostics and accuracy estimate (seeded with the same
 //! seed), and the true worst error over `n-eval` random conditions of the full disc
-//! with both rates uniform in ±0.05 rad/s (truth: the unit's steady state, seed + 1000).
+//! with both rates uniform in ±0.05 rad/s (truth: the unit's steady state, seed +
+//! `--truth-offset`, 1000) and over the envelope's extremes (the rim at 96 directions ×
+//! the spin-rate ends × the rate square's 8 boundary points, no seed); `--require`
+//! decided three ways on the estimate's band (met, not met, undecided).
 use gyrowheel_dynamics::Unit;
 use gyrowheel_ratetable::coupled::{SurfaceSettings, YawCorrection};
 use gyrowheel_ratetable::coupled_accuracy::{calibrate_and_estimate, AccuracySettings};
 use gyrowheel_ratetable::lab::{CurrentNoise, LabErrors, Misalignment};
 use gyrowheel_ratetable::{run_campaign, Axis, CampaignSettings, RawData, Silent, TableRates};
 use gyrowheel_studies::lab_coupled::true_error;
+use gyrowheel_estimator::model::Requirement;
+use gyrowheel_studies::kit::truth::envelope_truth;
 use gyrowheel_studies::plan::{truth, EstimatorKind, PlanGrid};
 use std::time::Instant;
 
@@ -47,6 +52,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let sigmas = list("--sigma", "0,1e-6,3e-6,1e-5,3e-5");
     let yaw: f64 = get("--yaw").map_or(0.0, |v| v.parse().expect("--yaw"));
     let scale: f64 = get("--scale").map_or(0.0, |v| v.parse().expect("--scale"));
+    // `--truth-offset K`: the truth's random conditions on seed + K (1000)
+    let truth_offset: u64 = get("--truth-offset").map_or(1000, |v| v.parse().expect("--truth-offset"));
     let n_eval: usize = get("--n-eval").map_or(250, |v| v.parse().expect("--n-eval"));
     let draws: usize = get("--draws").map_or(4, |v| v.parse().expect("--draws"));
     let rates: usize = get("--rates").map_or(11, |v| v.parse().expect("--rates"));
@@ -81,16 +88,20 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         surfaces.deg_z
     );
     let require: f64 = get("--require").map_or(1e-6, |v| v.parse().expect("--require"));
-    println!("`--require {require:e}`: accept when the estimate is at most it; right when the true max is on the same side");
-    println!("| unit | sigma (A) | seed | inferred sigma (A) | yaw read (rad) | yaw se (rad) | yaw flagged | kappa | kappa sd | kappa at bracket | true max | estimate | held out | Lebesgue | interpolation | noise | yaw part | ratio | require | true RMS | s |");
+    println!("`--require {require:e}`: met when the band's high end is at most it, not met when its low end is over it, else undecided; right when the true max is on the same side; true max over the random conditions and the envelope's extremes");
+    println!("| unit | sigma (A) | seed | inferred sigma (A) | yaw read (rad) | yaw se (rad) | yaw flagged | kappa | kappa sd | kappa at bracket | true max | true max random / rim | estimate | band | held out | Lebesgue | interpolation | noise (min, max of draws) | yaw part | ratio | require | true RMS | s |");
     println!(
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
     );
     for unit in &units {
+        // the envelope's extremes (no seed), once per unit
+        let rim = envelope_truth(unit, 0.05)?;
         for &sigma in &sigmas {
             for &seed in &seeds {
                 let t0 = Instant::now();
-                let t = truth(unit, EstimatorKind::Coupled, n_eval, 0.05, seed + 1000)?;
+                let mut t = truth(unit, EstimatorKind::Coupled, n_eval, 0.05, seed + truth_offset)?;
+                let random_only = t.clone();
+                t.runs.extend_from_slice(&rim.runs);
                 let lab = LabErrors {
                     noise: if dwell.is_some() {
                         CurrentNoise::Preset
@@ -139,12 +150,26 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 let (model, diag, acc) = (&out.calibration.model, &out.diagnostics, &out.accuracy);
                 let est = model.compile(std::path::Path::new("lab"))?;
                 let (worst, rms) = true_error(&*est, &t);
-                let accept = acc.estimate <= require;
-                let decision = match (accept, worst <= require) {
-                    (true, true) => "accept (right)",
-                    (false, false) => "reject (right)",
-                    (true, false) => "accept (WRONG)",
-                    (false, true) => "reject (wrong, safe)",
+                let (worst_random, _) = true_error(&*est, &random_only);
+                let (worst_rim, _) = true_error(&*est, &rim);
+                let mut record = model.clone();
+                gyrowheel_ratetable::coupled_accuracy::record(&mut record, diag, acc);
+                let verdict = record
+                    .settings
+                    .accuracy
+                    .expect("recorded")
+                    .decide(require);
+                let decision = match (verdict, worst <= require) {
+                    (Requirement::Met, true) => "met (right)".to_string(),
+                    (Requirement::NotMet, false) => "not met (right)".to_string(),
+                    (Requirement::Met, false) => "met (WRONG)".to_string(),
+                    (Requirement::NotMet, true) => "not met (WRONG)".to_string(),
+                    (Requirement::Undecided { dwell }, t) => format!(
+                        "undecided (true {}; dwell {})",
+                        if t { "within" } else { "over" },
+                        dwell.map_or("-".to_string(), |d| format!("x{d:.2}"))
+                    ),
+                    (_, _) => "?".to_string(),
                 };
                 let bracket = out.calibration.kappa_search.map_or("-", |k| {
                     if k.at_bracket {
@@ -154,7 +179,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     }
                 });
                 println!(
-                    "| {} | {sigma:.1e} | {seed} | {:.2e} | {:.2e}{} | {:.1e} | {} | {:.3} | {:.2} | {bracket} | {worst:.2e} | {:.2e} | {:.2e} | {:.2} | {:.2e} | {:.2e} | {:.2e} | {:.2} | {decision} | {rms:.2e} | {:.1} |",
+                    "| {} | {sigma:.1e} | {seed} | {:.2e} | {:.2e}{} | {:.1e} | {} | {:.3} | {:.2} | {bracket} | {worst:.2e} | {worst_random:.2e} / {worst_rim:.2e} | {:.2e} | {:.2e} – {:.2e} | {:.2e} | {:.2} | {:.2e} | {:.2e} ({:.2e}, {:.2e}) | {:.2e} | {:.2} | {decision} | {rms:.2e} | {:.1} |",
                     unit.name,
                     diag.sigma_current,
                     diag.yaw,
@@ -164,10 +189,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     model.kappa,
                     acc.kappa_sd,
                     acc.estimate,
+                    acc.band.low,
+                    acc.band.high,
                     acc.interpolation_held_out,
                     acc.lebesgue,
                     acc.interpolation,
                     acc.noise,
+                    acc.noise_min,
+                    acc.noise_max,
                     acc.yaw,
                     acc.estimate / worst,
                     t0.elapsed().as_secs_f64()

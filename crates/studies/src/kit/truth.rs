@@ -71,3 +71,36 @@ pub fn truth(
         runs: runs.into_iter().collect::<Result<_>>()?,
     })
 }
+
+/// The coupled estimator's evaluation at the envelope's extremes
+/// ([`gyrowheel_ratetable::coupled_accuracy::envelope_extremes`]: the rim tilt at 96
+/// directions over the full disc × the spin-rate ends × the 8 boundary points of the
+/// rate square ±`rate_max`, 1536 runs), with the unit's true steady currents there.
+/// No seed: added to [`truth`]'s random conditions it makes the worst error over the
+/// envelope depend little on the random draw.
+pub fn envelope_truth(unit: &Unit, rate_max: f64) -> Result<Truth> {
+    let pts = gyrowheel_ratetable::coupled_accuracy::envelope_extremes(
+        unit.envelope.tilt_max(),
+        [0.0, std::f64::consts::TAU],
+        [unit.envelope.spin_min, unit.envelope.spin_max],
+        rate_max,
+    );
+    let runs: Vec<Result<[f64; 7]>> = pts
+        .par_iter()
+        .map(|&[px, py, ws, wx, wy]| {
+            let cond = Condition {
+                phi_x: px,
+                phi_y: py,
+                omega_s: ws,
+                omega_c: Vector3::new(wx, wy, 0.0),
+            };
+            let ss = steady_state_with(&unit.truth, &cond, DEFAULT_POINTS)
+                .context("truth: steady state at the envelope's extremes")?;
+            Ok([px, py, ws, wx, wy, ss.i_x, ss.i_y])
+        })
+        .collect();
+    Ok(Truth {
+        estimator: EstimatorKind::Coupled,
+        runs: runs.into_iter().collect::<Result<_>>()?,
+    })
+}
