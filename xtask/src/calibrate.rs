@@ -470,10 +470,18 @@ mod tests {
             99,
         )
         .unwrap();
+        // and the envelope's extremes, where the noise is largest
+        let mut t = t;
+        t.runs.extend_from_slice(
+            &gyrowheel_studies::kit::truth::envelope_truth(&unit, 0.05)
+                .unwrap()
+                .runs,
+        );
         let est = model.compile(std::path::Path::new("lab")).unwrap();
         let (worst, _) = gyrowheel_studies::lab_coupled::true_error(&*est, &t);
         let ratio = a.estimate / worst;
         assert!((0.5..=2.0).contains(&ratio), "{a:?} true {worst:e}");
+        assert!(a.band.low <= a.estimate && a.estimate <= a.band.high, "{a:?}");
         // the yaw dominates here; without it the noise part alone is the estimate
         assert!(a.noise > 1e-8 && a.noise < a.yaw, "{a:?}");
         assert!(a.interpolation < 0.5 * a.noise, "{a:?}");
@@ -511,14 +519,25 @@ mod tests {
             99,
         )
         .unwrap();
-        let worst = |e: &gyrowheel_ratetable::coupled_accuracy::Estimated| {
+        // the truth over the envelope: the random conditions and its extremes
+        let mut envelope = t.clone();
+        envelope.runs.extend_from_slice(
+            &gyrowheel_studies::kit::truth::envelope_truth(&unit, 0.05)
+                .unwrap()
+                .runs,
+        );
+        let worst_over = |e: &gyrowheel_ratetable::coupled_accuracy::Estimated,
+                          t: &gyrowheel_studies::plan::Truth| {
             let est = e
                 .calibration
                 .model
                 .compile(std::path::Path::new("lab"))
                 .unwrap();
-            gyrowheel_studies::lab_coupled::true_error(&*est, &t).0
+            gyrowheel_studies::lab_coupled::true_error(&*est, t).0
         };
+        let worst = |e: &gyrowheel_ratetable::coupled_accuracy::Estimated| worst_over(e, &t);
+        let worst_envelope =
+            |e: &gyrowheel_ratetable::coupled_accuracy::Estimated| worst_over(e, &envelope);
         let yawed = lab_campaign(3e-6, 1e-3, 3);
         let on = calibrate_and_estimate(&yawed, &s, "lab", YawCorrection::Auto, &a).unwrap();
         let off = calibrate_and_estimate(&yawed, &s, "lab", YawCorrection::Off, &a).unwrap();
@@ -531,6 +550,8 @@ mod tests {
         // plain: the rotation, |γ| ω_max = 5e-5 rad/s; corrected: the noise's ~2e-7
         assert!(w_off > 4e-5, "{w_off:e}");
         assert!(w_on < 5e-7, "{w_on:e}");
+        // the estimate against the worst over the envelope
+        let (w_on, w_off) = (worst_envelope(&on), worst_envelope(&off));
         let ratio = on.accuracy.estimate / w_on;
         assert!(
             (0.5..=2.0).contains(&ratio),
@@ -574,23 +595,59 @@ mod tests {
         let out = tmp.0.join("refused/coupled.ron");
         let e = run(args(&out, Some(1e-9))).unwrap_err().to_string();
         assert!(
-            e.contains("--require") && e.contains("no model written"),
+            e.contains("not met") && e.contains("--require") && e.contains("no model written"),
             "{e}"
         );
         assert!(!tmp.0.join("refused").exists());
+        // the band straddles a requirement at the estimate itself: undecided, the
+        // longer dwell that would decide it named, nothing written
+        let a = calibrate_and_estimate(
+            &read_raw(&raw_path).unwrap(),
+            &SurfaceSettings::default(),
+            &raw_path.display().to_string(),
+            YawCorrection::Auto,
+            &AccuracySettings {
+                draws: 2,
+                seed: 1,
+                ..AccuracySettings::default()
+            },
+        )
+        .unwrap()
+        .accuracy;
+        assert!(a.band.low < a.estimate && a.estimate < a.band.high, "{a:?}");
+        let out = tmp.0.join("open/coupled.ron");
+        let e = run(args(&out, Some(a.estimate))).unwrap_err().to_string();
+        assert!(
+            e.contains("undecided") && e.contains("dwell") && e.contains("no model written"),
+            "{e}"
+        );
+        assert!(!tmp.0.join("open").exists());
         let out = tmp.0.join("kept/coupled.ron");
-        run(args(&out, Some(1e-6))).unwrap();
+        run(args(&out, Some(1.01 * a.band.high))).unwrap();
         let j: serde_json::Value = serde_json::from_str(
             &std::fs::read_to_string(tmp.0.join("kept/coupled.calibrate.json")).unwrap(),
         )
         .unwrap();
         let est = j["accuracy"]["estimate"].as_f64().unwrap();
         assert!(est > 1e-8 && est < 1e-6, "{est}");
+        // (serde_json's parse is exact to the last bit or one off)
+        assert!((est / a.estimate - 1.0).abs() < 1e-15, "{est} {a:?}");
+        let high = j["accuracy"]["band"]["high"].as_f64().unwrap();
+        assert!((high / a.band.high - 1.0).abs() < 1e-15, "{high} {a:?}");
         let sigma = j["diagnostics"]["sigma_current"].as_f64().unwrap();
         assert!((sigma / 3e-6 - 1.0).abs() < 0.03, "{sigma}");
         let text = std::fs::read_to_string(&out).unwrap();
-        // the model records its accuracy in its typed settings
+        // the model records its accuracy and band in its typed settings, and decides
+        // on them as the command did
         assert!(text.contains("accuracy: Some("), "{text}");
+        assert!(text.contains("band: Some("), "{text}");
+        let m = gyrowheel_estimator::coupled::file::CoupledModel::parse(&out, &text).unwrap();
+        let rec = m.settings.accuracy.unwrap();
+        assert_eq!(rec.decide(1.01 * a.band.high), Requirement::Met);
+        assert!(matches!(
+            rec.decide(a.estimate),
+            Requirement::Undecided { dwell: Some(_) }
+        ));
         assert!(Provenance::sidecar_path(&out).exists());
         assert!(Provenance::sidecar_path(&tmp.0.join("kept/coupled.calibrate.json")).exists());
         // bad numbers are refused by name

@@ -4,8 +4,9 @@
 //! noise of a lab's table test (`campaign`'s lab-error model: the noise preset's
 //! current channel at a stated dwell per test, seeded), each with its diagnostics
 //! (the current noise inferred from the residuals, the mount's yaw), its accuracy
-//! estimate (`gyrowheel_ratetable::coupled_accuracy`) and its true worst error over
-//! random conditions of the full disc with both rates at once.
+//! estimate with its band (`gyrowheel_ratetable::coupled_accuracy`) and its true
+//! worst error over random conditions of the full disc with both rates at once and
+//! over the envelope's extremes (`kit::truth::envelope_truth`).
 //!
 //! Randomness: the lab campaign's current noise on `seed` (ChaCha8, the lab's noise
 //! stream), the estimate's bootstrap on `seed`, the evaluation conditions on
@@ -13,7 +14,7 @@
 use crate::error::Result;
 use crate::kit::progress::Progress;
 use crate::kit::study::{Checked, Study};
-use crate::kit::truth::{truth, EstimatorKind, Truth};
+use crate::kit::truth::{envelope_truth, truth, EstimatorKind, Truth};
 use gyrowheel_dynamics::Unit;
 use gyrowheel_estimator::RateEstimator;
 use gyrowheel_ratetable::coupled::{SurfaceSettings, YawCorrection};
@@ -32,7 +33,8 @@ pub struct LabCoupledSettings {
     pub dwell: f64,
     /// Seed of the lab campaign's noise and of the estimate's bootstrap.
     pub seed: u64,
-    /// Random evaluation conditions (full disc, both rates in ±0.05 rad/s).
+    /// Random evaluation conditions (full disc, both rates in ±0.05 rad/s), beside
+    /// the envelope's extremes.
     pub n_eval: usize,
     /// Bootstrap draws of the estimate's noise part.
     pub draws: usize,
@@ -99,6 +101,10 @@ pub struct LabCoupledRow {
     pub noise: f64,
     /// The accuracy estimate's part from the mount's yaw, rad/s.
     pub yaw_part: f64,
+    /// The estimate's band: the true worst error's low end, rad/s.
+    pub band_low: f64,
+    /// The band's high end, rad/s.
+    pub band_high: f64,
     /// The 1σ rate error per condition from the inferred noise, largest, rad/s.
     pub rate_sd_max: f64,
     /// The estimate over the true worst error (not written: it follows from the two).
@@ -190,7 +196,9 @@ impl Study for LabCoupledStudy {
 }
 
 fn study(unit: &Unit, s: &LabCoupledSettings) -> Result<LabCoupled> {
-    let t = truth(unit, EstimatorKind::Coupled, s.n_eval, 0.05, s.seed + 1)?;
+    let mut t = truth(unit, EstimatorKind::Coupled, s.n_eval, 0.05, s.seed + 1)?;
+    t.runs
+        .extend_from_slice(&envelope_truth(unit, 0.05)?.runs);
     let surfaces = SurfaceSettings::default();
     let mut rows = Vec::new();
     let (mut conditions, mut tests) = (0, 0);
@@ -253,6 +261,8 @@ fn study(unit: &Unit, s: &LabCoupledSettings) -> Result<LabCoupled> {
             interpolation: acc.interpolation,
             noise: acc.noise,
             yaw_part: acc.yaw,
+            band_low: acc.band.low,
+            band_high: acc.band.high,
             rate_sd_max: diag.rate_sd_max,
         });
     }
