@@ -513,3 +513,37 @@ pub struct PaperModel {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub accuracy: Option<AccuracyEstimate>,
 }
+
+#[cfg(test)]
+mod decide_tests {
+    use super::*;
+
+    /// A band whose both ends scale with the noise share f about a fixed bias.
+    fn band(f: f64) -> (f64, f64) {
+        (1.0 + 0.5 * f, 2.0 + 1.0 * f)
+    }
+
+    #[test]
+    fn the_three_outcomes_and_the_dwell_that_decides() {
+        let (lo, hi) = band(1.0);
+        assert_eq!(decide_band(2.0, Some((lo, hi)), 3.5, band), Requirement::Met);
+        assert_eq!(decide_band(2.0, Some((lo, hi)), 1.0, band), Requirement::NotMet);
+        assert_eq!(decide_band(f64::NAN, Some((lo, hi)), 10.0, band), Requirement::NotMet);
+        // without a band: the estimate alone
+        assert_eq!(decide_band(2.0, None, 2.0, band), Requirement::Met);
+        assert_eq!(decide_band(2.0, None, 1.9, band), Requirement::NotMet);
+        // straddled, the estimate within: the high end 2 + f clears 2.5 at f = 0.5,
+        // a dwell 4× as long
+        let Requirement::Undecided { dwell: Some(d) } = decide_band(2.0, Some((lo, hi)), 2.5, band)
+        else {
+            panic!("undecided with a dwell expected");
+        };
+        assert!((d - 4.0).abs() < 1e-9, "{d}");
+        // straddled, the estimate over: the low end 1 + f/2 falls to 1 with the noise
+        // and never clears 1.6: no dwell decides it (the bias alone)
+        assert_eq!(
+            decide_band(1.7, Some((lo, hi)), 1.6, band),
+            Requirement::Undecided { dwell: None }
+        );
+    }
+}
