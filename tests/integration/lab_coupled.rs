@@ -2,7 +2,8 @@
 //! lab-like campaign"), reduced: the design unit's coupled calibration from the clean
 //! disc campaign and from the same campaign with the preset channel's current noise
 //! over 10 s per test, each with its diagnostics, its accuracy estimate and its true
-//! worst error over random conditions of the full disc with both rates at once.
+//! worst error over random conditions of the full disc with both rates at once and
+//! over the envelope's extremes.
 use gyrowheel_dynamics::Unit;
 use gyrowheel_studies::kit::study::Study;
 use gyrowheel_studies::lab_coupled::{Inputs, LabCoupledSettings, LabCoupledStudy};
@@ -43,4 +44,15 @@ fn lab_section_calibrates_the_design_unit_from_a_clean_and_a_noisy_campaign() {
     let ratio = lab.estimate / lab.true_max;
     assert!((0.5..=2.0).contains(&ratio), "{lab:?}");
     assert!(lab.yaw.abs() < 1e-5 && lab.yaw_part < 1e-8, "{lab:?}");
+    // the band around the estimate, and where the truth over the envelope lies
+    for r in [clean, lab] {
+        assert!(
+            r.band_low <= r.estimate && r.estimate <= r.band_high,
+            "{r:?}"
+        );
+    }
+    assert!(
+        lab.band_low <= lab.true_max && lab.true_max <= lab.band_high,
+        "{lab:?}"
+    );
 }

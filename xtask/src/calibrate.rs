@@ -20,12 +20,12 @@
 //! read at the zero-tilt conditions is undone in the tests' rate vectors when above
 //! `fit`'s threshold (`--no-correct` keeps it; docs/lab.md §4).
 use anyhow::{Context, Result};
+use gyrowheel_estimator::model::Requirement;
 use gyrowheel_io::{write_set, Provenance};
 use gyrowheel_ratetable::coupled::{KappaSearch, SurfaceSettings, YawCorrection};
 use gyrowheel_ratetable::coupled_accuracy::{
     calibrate_and_estimate, AccuracySettings, CoupledAccuracy, CoupledDiagnostics,
 };
-use gyrowheel_estimator::model::Requirement;
 use gyrowheel_ratetable::read_raw;
 use std::path::PathBuf;
 
@@ -481,7 +481,10 @@ mod tests {
         let (worst, _) = gyrowheel_studies::lab_coupled::true_error(&*est, &t);
         let ratio = a.estimate / worst;
         assert!((0.5..=2.0).contains(&ratio), "{a:?} true {worst:e}");
-        assert!(a.band.low <= a.estimate && a.estimate <= a.band.high, "{a:?}");
+        assert!(
+            a.band.low <= a.estimate && a.estimate <= a.band.high,
+            "{a:?}"
+        );
         // the yaw dominates here; without it the noise part alone is the estimate
         assert!(a.noise > 1e-8 && a.noise < a.yaw, "{a:?}");
         assert!(a.interpolation < 0.5 * a.noise, "{a:?}");

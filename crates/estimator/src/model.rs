@@ -526,9 +526,18 @@ mod decide_tests {
     #[test]
     fn the_three_outcomes_and_the_dwell_that_decides() {
         let (lo, hi) = band(1.0);
-        assert_eq!(decide_band(2.0, Some((lo, hi)), 3.5, band), Requirement::Met);
-        assert_eq!(decide_band(2.0, Some((lo, hi)), 1.0, band), Requirement::NotMet);
-        assert_eq!(decide_band(f64::NAN, Some((lo, hi)), 10.0, band), Requirement::NotMet);
+        assert_eq!(
+            decide_band(2.0, Some((lo, hi)), 3.5, band),
+            Requirement::Met
+        );
+        assert_eq!(
+            decide_band(2.0, Some((lo, hi)), 1.0, band),
+            Requirement::NotMet
+        );
+        assert_eq!(
+            decide_band(f64::NAN, Some((lo, hi)), 10.0, band),
+            Requirement::NotMet
+        );
         // without a band: the estimate alone
         assert_eq!(decide_band(2.0, None, 2.0, band), Requirement::Met);
         assert_eq!(decide_band(2.0, None, 1.9, band), Requirement::NotMet);

@@ -221,9 +221,9 @@ pub fn envelope_extremes(
 /// normal's 1.2816 beyond 30; 0 without degrees of freedom: no spread to scale).
 pub fn student_t_90(dof: usize) -> f64 {
     const T: [f64; 30] = [
-        3.078, 1.886, 1.638, 1.533, 1.476, 1.440, 1.415, 1.397, 1.383, 1.372, 1.363, 1.356,
-        1.350, 1.345, 1.341, 1.337, 1.333, 1.330, 1.328, 1.325, 1.323, 1.321, 1.319, 1.318,
-        1.316, 1.315, 1.314, 1.313, 1.311, 1.310,
+        3.078, 1.886, 1.638, 1.533, 1.476, 1.440, 1.415, 1.397, 1.383, 1.372, 1.363, 1.356, 1.350,
+        1.345, 1.341, 1.337, 1.333, 1.330, 1.328, 1.325, 1.323, 1.321, 1.319, 1.318, 1.316, 1.315,
+        1.314, 1.313, 1.311, 1.310,
     ];
     match dof {
         0 => 0.0,
@@ -714,8 +714,7 @@ pub fn accuracy(
         .collect();
     let log_mean = logs.iter().sum::<f64>() / logs.len() as f64;
     let log_sd = if logs.len() > 1 {
-        (logs.iter().map(|l| (l - log_mean).powi(2)).sum::<f64>() / (logs.len() - 1) as f64)
-            .sqrt()
+        (logs.iter().map(|l| (l - log_mean).powi(2)).sum::<f64>() / (logs.len() - 1) as f64).sqrt()
     } else {
         0.0
     };

@@ -22,13 +22,13 @@
 //! the spin-rate ends × the rate square's 8 boundary points, no seed); `--require`
 //! decided three ways on the estimate's band (met, not met, undecided).
 use gyrowheel_dynamics::Unit;
+use gyrowheel_estimator::model::Requirement;
 use gyrowheel_ratetable::coupled::{SurfaceSettings, YawCorrection};
 use gyrowheel_ratetable::coupled_accuracy::{calibrate_and_estimate, AccuracySettings};
 use gyrowheel_ratetable::lab::{CurrentNoise, LabErrors, Misalignment};
 use gyrowheel_ratetable::{run_campaign, Axis, CampaignSettings, RawData, Silent, TableRates};
-use gyrowheel_studies::lab_coupled::true_error;
-use gyrowheel_estimator::model::Requirement;
 use gyrowheel_studies::kit::truth::envelope_truth;
+use gyrowheel_studies::lab_coupled::true_error;
 use gyrowheel_studies::plan::{truth, EstimatorKind, PlanGrid};
 use std::time::Instant;
 
@@ -53,7 +53,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let yaw: f64 = get("--yaw").map_or(0.0, |v| v.parse().expect("--yaw"));
     let scale: f64 = get("--scale").map_or(0.0, |v| v.parse().expect("--scale"));
     // `--truth-offset K`: the truth's random conditions on seed + K (1000)
-    let truth_offset: u64 = get("--truth-offset").map_or(1000, |v| v.parse().expect("--truth-offset"));
+    let truth_offset: u64 =
+        get("--truth-offset").map_or(1000, |v| v.parse().expect("--truth-offset"));
     let n_eval: usize = get("--n-eval").map_or(250, |v| v.parse().expect("--n-eval"));
     let draws: usize = get("--draws").map_or(4, |v| v.parse().expect("--draws"));
     let rates: usize = get("--rates").map_or(11, |v| v.parse().expect("--rates"));
@@ -99,7 +100,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         for &sigma in &sigmas {
             for &seed in &seeds {
                 let t0 = Instant::now();
-                let mut t = truth(unit, EstimatorKind::Coupled, n_eval, 0.05, seed + truth_offset)?;
+                let mut t = truth(
+                    unit,
+                    EstimatorKind::Coupled,
+                    n_eval,
+                    0.05,
+                    seed + truth_offset,
+                )?;
                 let random_only = t.clone();
                 t.runs.extend_from_slice(&rim.runs);
                 let lab = LabErrors {
@@ -154,11 +161,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 let (worst_rim, _) = true_error(&*est, &rim);
                 let mut record = model.clone();
                 gyrowheel_ratetable::coupled_accuracy::record(&mut record, diag, acc);
-                let verdict = record
-                    .settings
-                    .accuracy
-                    .expect("recorded")
-                    .decide(require);
+                let verdict = record.settings.accuracy.expect("recorded").decide(require);
                 let decision = match (verdict, worst <= require) {
                     (Requirement::Met, true) => "met (right)".to_string(),
                     (Requirement::NotMet, false) => "not met (right)".to_string(),

@@ -197,8 +197,7 @@ impl Study for LabCoupledStudy {
 
 fn study(unit: &Unit, s: &LabCoupledSettings) -> Result<LabCoupled> {
     let mut t = truth(unit, EstimatorKind::Coupled, s.n_eval, 0.05, s.seed + 1)?;
-    t.runs
-        .extend_from_slice(&envelope_truth(unit, 0.05)?.runs);
+    t.runs.extend_from_slice(&envelope_truth(unit, 0.05)?.runs);
     let surfaces = SurfaceSettings::default();
     let mut rows = Vec::new();
     let (mut conditions, mut tests) = (0, 0);
