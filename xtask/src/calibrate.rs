@@ -285,9 +285,9 @@ pub fn run(args: Args) -> Result<()> {
             Requirement::Undecided { dwell } => {
                 let how = match dwell {
                     Some(f) => format!(
-                        "a campaign with each test's dwell {f:.1}x longer (the noise down by its square root) would decide it"
+                        "a campaign with each test's dwell {f:.2}x longer (the noise part down by its square root) would meet it"
                     ),
-                    None => "no dwell decides it: the interpolation part alone leaves the band across the requirement (a denser grid: `cargo xtask plan`)".to_string(),
+                    None => "no dwell meets it: the interpolation part alone leaves the band across the requirement (a denser grid: `cargo xtask plan`)".to_string(),
                 };
                 anyhow::bail!(
                     "required accuracy undecided: the estimated worst error {:.2e} rad/s{band}, --require {:.2e} rad/s: the campaign's noise leaves the true worst error on either side; {how}; no model written ({} untouched)",

@@ -1836,12 +1836,16 @@ pub mod file {
         pub fn decide(&self, require: f64) -> crate::model::Requirement {
             let band = self.band;
             let yaw = self.yaw;
-            crate::model::decide_band(self.estimate, band.map(|b| (b.low, b.high)), require, |f| {
-                match band {
+            crate::model::decide_band(
+                self.estimate,
+                band.map(|b| (b.low, b.high)),
+                require,
+                true,
+                |f| match band {
                     Some(b) => b.with_noise(f, yaw),
                     None => (self.estimate, self.estimate),
-                }
-            })
+                },
+            )
         }
     }
 

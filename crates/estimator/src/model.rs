@@ -227,12 +227,16 @@ pub enum Requirement {
 /// when high ≤ `require`, [`Requirement::NotMet`] when low > `require` (or the
 /// estimate is NaN), else [`Requirement::Undecided`] with the dwell factor 1/f² for
 /// the largest share f of today's noise at which `band_at(f)` (the band with the
-/// noise at f × today's, shrinking with f) clears `require` on the estimate's side,
-/// found by bisection.
+/// noise at f × today's, shrinking with f) clears `require`, found by bisection: on
+/// the estimate's side (`toward_met` false: the networks', whose band keeps the
+/// bias's spread as the noise falls), or below it (`toward_met` true: the coupled
+/// estimator's, whose error falls with the noise to its interpolation part, so that a
+/// longer dwell can only meet a requirement).
 pub fn decide_band(
     estimate: f64,
     band: Option<(f64, f64)>,
     require: f64,
+    toward_met: bool,
     band_at: impl Fn(f64) -> (f64, f64),
 ) -> Requirement {
     if estimate.is_nan() {
@@ -253,7 +257,7 @@ pub fn decide_band(
     }
     let clears = |f: f64| {
         let (lo, hi) = band_at(f);
-        if estimate <= require {
+        if toward_met || estimate <= require {
             hi <= require
         } else {
             lo > require
@@ -524,26 +528,47 @@ mod decide_tests {
     }
 
     #[test]
+    fn toward_met_names_the_dwell_that_meets_it() {
+        // the estimate over R: a dwell long enough brings the high end 2 + f under 2.5
+        let (lo, hi) = band(1.0);
+        let Requirement::Undecided { dwell: Some(d) } =
+            decide_band(2.9, Some((lo, hi)), 2.5, true, band)
+        else {
+            panic!("undecided with a dwell expected");
+        };
+        assert!((d - 4.0).abs() < 1e-9, "{d}");
+        // the bias alone over R: no dwell
+        assert_eq!(
+            decide_band(2.9, Some((lo, hi)), 1.9, true, band),
+            Requirement::Undecided { dwell: None }
+        );
+    }
+
+    #[test]
     fn the_three_outcomes_and_the_dwell_that_decides() {
         let (lo, hi) = band(1.0);
         assert_eq!(
-            decide_band(2.0, Some((lo, hi)), 3.5, band),
+            decide_band(2.0, Some((lo, hi)), 3.5, false, band),
             Requirement::Met
         );
         assert_eq!(
-            decide_band(2.0, Some((lo, hi)), 1.0, band),
+            decide_band(2.0, Some((lo, hi)), 1.0, false, band),
             Requirement::NotMet
         );
         assert_eq!(
-            decide_band(f64::NAN, Some((lo, hi)), 10.0, band),
+            decide_band(f64::NAN, Some((lo, hi)), 10.0, false, band),
             Requirement::NotMet
         );
         // without a band: the estimate alone
-        assert_eq!(decide_band(2.0, None, 2.0, band), Requirement::Met);
-        assert_eq!(decide_band(2.0, None, 1.9, band), Requirement::NotMet);
+        assert_eq!(decide_band(2.0, None, 2.0, false, band), Requirement::Met);
+        assert_eq!(
+            decide_band(2.0, None, 1.9, false, band),
+            Requirement::NotMet
+        );
         // straddled, the estimate within: the high end 2 + f clears 2.5 at f = 0.5,
         // a dwell 4× as long
-        let Requirement::Undecided { dwell: Some(d) } = decide_band(2.0, Some((lo, hi)), 2.5, band)
+        let Requirement::Undecided { dwell: Some(d) } =
+            decide_band(2.0, Some((lo, hi)), 2.5, false, band)
         else {
             panic!("undecided with a dwell expected");
         };
@@ -551,7 +576,7 @@ mod decide_tests {
         // straddled, the estimate over: the low end 1 + f/2 falls to 1 with the noise
         // and never clears 1.6: no dwell decides it (the bias alone)
         assert_eq!(
-            decide_band(1.7, Some((lo, hi)), 1.6, band),
+            decide_band(1.7, Some((lo, hi)), 1.6, false, band),
             Requirement::Undecided { dwell: None }
         );
     }

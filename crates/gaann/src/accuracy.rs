@@ -424,6 +424,7 @@ pub fn decide(estimate: &AccuracyEstimate, require: f64) -> Requirement {
         estimate.max,
         band.map(|b| (b.low, b.high)),
         require,
+        false,
         |f| match band {
             Some(b) => accuracy_band(b.bias, f * b.sd, b.independent, b.edge),
             None => (estimate.max, estimate.max),

@@ -834,7 +834,11 @@ pub fn calibrate_and_estimate(
 /// on what [`record`] writes).
 pub fn decide(acc: &CoupledAccuracy, require: f64) -> gyrowheel_estimator::model::Requirement {
     let b = acc.band;
-    gyrowheel_estimator::model::decide_band(acc.estimate, Some((b.low, b.high)), require, |f| {
-        b.with_noise(f, acc.yaw)
-    })
+    gyrowheel_estimator::model::decide_band(
+        acc.estimate,
+        Some((b.low, b.high)),
+        require,
+        true,
+        |f| b.with_noise(f, acc.yaw),
+    )
 }
