@@ -3,7 +3,7 @@
 //! disc campaign and from the same campaign with the preset channel's current noise
 //! over 10 s per test, each with its diagnostics, its accuracy estimate and its true
 //! worst error over random conditions of the full disc with both rates at once and
-//! over the envelope's extremes.
+//! over the envelope's extremes (100 random conditions, the pipeline's 4 draws).
 use gyrowheel_dynamics::Unit;
 use gyrowheel_studies::kit::study::Study;
 use gyrowheel_studies::lab_coupled::{Inputs, LabCoupledSettings, LabCoupledStudy};
@@ -12,7 +12,8 @@ use gyrowheel_studies::lab_coupled::{Inputs, LabCoupledSettings, LabCoupledStudy
 fn lab_section_calibrates_the_design_unit_from_a_clean_and_a_noisy_campaign() {
     let s = LabCoupledSettings {
         n_eval: 100,
-        draws: 2,
+        // the pipeline's draws: the band's spread rests on them
+        draws: 4,
         ..LabCoupledSettings::default()
     };
     let unit = Unit::design();
@@ -51,6 +52,7 @@ fn lab_section_calibrates_the_design_unit_from_a_clean_and_a_noisy_campaign() {
             "{r:?}"
         );
     }
+    // (an 80 % band: on this campaign and seed the truth lies inside)
     assert!(
         lab.band_low <= lab.true_max && lab.true_max <= lab.band_high,
         "{lab:?}"
