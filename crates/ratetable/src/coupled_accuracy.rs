@@ -842,3 +842,53 @@ pub fn decide(acc: &CoupledAccuracy, require: f64) -> gyrowheel_estimator::model
         |f| b.with_noise(f, acc.yaw),
     )
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_extremes_hold_the_rim_the_spin_ends_and_the_rate_boundary() {
+        let tau = std::f64::consts::TAU;
+        let x = envelope_extremes(0.07, [0.0, tau], [130.0, 180.0], 0.05);
+        assert_eq!(x.len(), EXTREME_DIRECTIONS * 2 * 8);
+        for p in &x {
+            assert!(((p[0] * p[0] + p[1] * p[1]).sqrt() - 0.07).abs() < 1e-15);
+            assert!(p[2] == 130.0 || p[2] == 180.0);
+            assert!(p[3].abs().max(p[4].abs()) == 0.05);
+        }
+        // the disc's 16 directions, the midpoints between them and a 12-direction
+        // disc's midpoints are all among them
+        let has = |deg: f64| {
+            let l = deg.to_radians();
+            x.iter().any(|p| {
+                (p[0] - 0.07 * l.cos()).abs() < 1e-12 && (p[1] - 0.07 * l.sin()).abs() < 1e-12
+            })
+        };
+        for k in 0..32 {
+            assert!(has(11.25 * k as f64), "{}", 11.25 * k as f64);
+        }
+        for k in 0..12 {
+            assert!(has(15.0 + 30.0 * k as f64));
+        }
+        assert!(!has(1.0));
+        // a sector: both ends
+        let q = envelope_extremes(0.07, [0.0, tau / 4.0], [130.0, 180.0], 0.05);
+        assert_eq!(q.len(), (EXTREME_DIRECTIONS / 4 + 1) * 16);
+        assert!(q
+            .iter()
+            .any(|p| p[0].abs() < 1e-15 && (p[1] - 0.07).abs() < 1e-15));
+    }
+
+    #[test]
+    fn student_t_quantiles() {
+        assert_eq!(student_t_90(0), 0.0);
+        assert_eq!(student_t_90(3), 1.638);
+        assert_eq!(student_t_90(30), 1.310);
+        assert_eq!(student_t_90(31), 1.2816);
+        // decreasing toward the normal's
+        for d in 1..40 {
+            assert!(student_t_90(d + 1) <= student_t_90(d));
+        }
+    }
+}
