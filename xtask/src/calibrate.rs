@@ -13,11 +13,14 @@
 //! (`gyrowheel_ratetable::coupled_accuracy`: per condition the residual RMS, the current
 //! noise inferred, its rate cost through the coupled estimator, the mount's yaw; the
 //! estimate's interpolation, noise and yaw parts) and the warnings printed. The
-//! estimate is also stored in the model file's settings. `--require E` refuses to
-//! write anything (non-zero exit) when the estimate is above E rad/s. The mount's yaw
+//! estimate and its band are also stored in the model file's settings. `--require E`
+//! writes only when the band's high end is at most E rad/s; when its low end is above
+//! E (not met) or the band straddles E (undecided: the dwell per test that would
+//! decide it is named) nothing is written and the exit is non-zero. The mount's yaw
 //! read at the zero-tilt conditions is undone in the tests' rate vectors when above
 //! `fit`'s threshold (`--no-correct` keeps it; docs/lab.md §4).
 use anyhow::{Context, Result};
+use gyrowheel_estimator::model::Requirement;
 use gyrowheel_io::{write_set, Provenance};
 use gyrowheel_ratetable::coupled::{KappaSearch, SurfaceSettings, YawCorrection};
 use gyrowheel_ratetable::coupled_accuracy::{
@@ -57,8 +60,9 @@ pub struct Args {
     /// Share of the target the noise or the mount's yaw may cost before a warning.
     #[arg(long, default_value_t = 0.25)]
     pub share: f64,
-    /// Refuse the model (nothing written, non-zero exit) when the estimated worst
-    /// error is above this, rad/s.
+    /// Write the model only when the estimate's band lies within this, rad/s: refused
+    /// (nothing written, non-zero exit) when its low end is above it, undecided (the
+    /// same, naming the dwell that would decide it) when the band straddles it.
     #[arg(long)]
     pub require: Option<f64>,
     /// Bootstrap draws of the estimate's noise part.
@@ -148,7 +152,7 @@ pub fn summary(
         );
     }
     s += &format!(
-        "calibrate: accuracy estimate (both rates in +-{} rad/s over the envelope): worst error {:.2e} rad/s = rss of interpolation {:.2e} (twice the held-out conditions' {:.2e} for between them, {} of {} above their noise; the Lebesgue bound {:.2e}), noise {:.2e} (the largest of {} bootstrap draws; smallest {:.2e}, mean {:.2e}; kappa sd {:.2} over them) and yaw {:.2e}\n",
+        "calibrate: accuracy estimate (both rates in +-{} rad/s over the envelope): worst error {:.2e} rad/s = rss of interpolation {:.2e} (twice the held-out conditions' {:.2e} for between them, {} of {} above their noise; the Lebesgue bound {:.2e}), noise {:.2e} (the geometric mean of {} bootstrap draws' worst differences; smallest {:.2e}, largest {:.2e}; kappa sd {:.2} over them) and yaw {:.2e}\ncalibrate: the true worst error lies in {:.2e} .. {:.2e} rad/s (interpolation {:.2e} .. {:.2e}: the surfaces' own error at the grid's conditions to the Lebesgue bound; noise {:.2e} .. {:.2e}: one more draw, 80 % prediction interval of the draws)\n",
         a.rate_max,
         a.estimate,
         a.interpolation,
@@ -159,9 +163,15 @@ pub fn summary(
         a.noise,
         a.settings.draws,
         a.noise_min,
-        a.noise_mean,
+        a.noise_max,
         a.kappa_sd,
-        a.yaw
+        a.yaw,
+        a.band.low,
+        a.band.high,
+        a.band.interpolation_low,
+        a.band.interpolation_high,
+        a.band.noise_low,
+        a.band.noise_high
     );
     if let Some(k) = kappa.filter(|k| k.at_bracket) {
         s += &format!(
@@ -258,18 +268,42 @@ pub fn run(args: Args) -> Result<()> {
     for w in &warns {
         eprintln!("calibrate: WARNING: {w}");
     }
+    gyrowheel_ratetable::coupled_accuracy::record(&mut model, &diag, &acc);
     if let Some(req) = args.require {
-        // a NaN estimate is refused too
-        if acc.estimate.is_nan() || acc.estimate > req {
-            anyhow::bail!(
-                "the estimated worst error {:.2e} rad/s is above --require {:.2e} rad/s: no model written ({} untouched)",
+        let band = format!(" (band {:.2e} .. {:.2e})", acc.band.low, acc.band.high);
+        // the model's own record decides (a NaN estimate is not met)
+        match model
+            .settings
+            .accuracy
+            .map(|a| a.decide(req))
+            .unwrap_or(Requirement::NotMet)
+        {
+            Requirement::Met => eprintln!(
+                "calibrate: required accuracy met: estimated worst error {:.2e}{band} <= {:.2e} rad/s",
+                acc.estimate, req
+            ),
+            Requirement::Undecided { dwell } => {
+                let how = match dwell {
+                    Some(f) => format!(
+                        "a campaign with each test's dwell {f:.2}x longer (the noise part down by its square root) would meet it"
+                    ),
+                    None => "no dwell meets it: the interpolation part alone leaves the band across the requirement (a denser grid: `cargo xtask plan`)".to_string(),
+                };
+                anyhow::bail!(
+                    "required accuracy undecided: the estimated worst error {:.2e} rad/s{band}, --require {:.2e} rad/s: the campaign's noise leaves the true worst error on either side; {how}; no model written ({} untouched)",
+                    acc.estimate,
+                    req,
+                    args.output.display()
+                );
+            }
+            _ => anyhow::bail!(
+                "required accuracy not met: the estimated worst error {:.2e} rad/s{band} is above --require {:.2e} rad/s: no model written ({} untouched)",
                 acc.estimate,
                 req,
                 args.output.display()
-            );
+            ),
         }
     }
-    gyrowheel_ratetable::coupled_accuracy::record(&mut model, &diag, &acc);
     let mut inputs = vec![args.raw.display().to_string()];
     if let Some(unit) = &unit {
         let ext = gyrowheel_ratetable::coupled::ExtensionSettings::default();
@@ -436,10 +470,21 @@ mod tests {
             99,
         )
         .unwrap();
+        // and the envelope's extremes, where the noise is largest
+        let mut t = t;
+        t.runs.extend_from_slice(
+            &gyrowheel_studies::kit::truth::envelope_truth(&unit, 0.05)
+                .unwrap()
+                .runs,
+        );
         let est = model.compile(std::path::Path::new("lab")).unwrap();
         let (worst, _) = gyrowheel_studies::lab_coupled::true_error(&*est, &t);
         let ratio = a.estimate / worst;
         assert!((0.5..=2.0).contains(&ratio), "{a:?} true {worst:e}");
+        assert!(
+            a.band.low <= a.estimate && a.estimate <= a.band.high,
+            "{a:?}"
+        );
         // the yaw dominates here; without it the noise part alone is the estimate
         assert!(a.noise > 1e-8 && a.noise < a.yaw, "{a:?}");
         assert!(a.interpolation < 0.5 * a.noise, "{a:?}");
@@ -477,14 +522,25 @@ mod tests {
             99,
         )
         .unwrap();
-        let worst = |e: &gyrowheel_ratetable::coupled_accuracy::Estimated| {
+        // the truth over the envelope: the random conditions and its extremes
+        let mut envelope = t.clone();
+        envelope.runs.extend_from_slice(
+            &gyrowheel_studies::kit::truth::envelope_truth(&unit, 0.05)
+                .unwrap()
+                .runs,
+        );
+        let worst_over = |e: &gyrowheel_ratetable::coupled_accuracy::Estimated,
+                          t: &gyrowheel_studies::plan::Truth| {
             let est = e
                 .calibration
                 .model
                 .compile(std::path::Path::new("lab"))
                 .unwrap();
-            gyrowheel_studies::lab_coupled::true_error(&*est, &t).0
+            gyrowheel_studies::lab_coupled::true_error(&*est, t).0
         };
+        let worst = |e: &gyrowheel_ratetable::coupled_accuracy::Estimated| worst_over(e, &t);
+        let worst_envelope =
+            |e: &gyrowheel_ratetable::coupled_accuracy::Estimated| worst_over(e, &envelope);
         let yawed = lab_campaign(3e-6, 1e-3, 3);
         let on = calibrate_and_estimate(&yawed, &s, "lab", YawCorrection::Auto, &a).unwrap();
         let off = calibrate_and_estimate(&yawed, &s, "lab", YawCorrection::Off, &a).unwrap();
@@ -497,6 +553,8 @@ mod tests {
         // plain: the rotation, |γ| ω_max = 5e-5 rad/s; corrected: the noise's ~2e-7
         assert!(w_off > 4e-5, "{w_off:e}");
         assert!(w_on < 5e-7, "{w_on:e}");
+        // the estimate against the worst over the envelope
+        let (w_on, w_off) = (worst_envelope(&on), worst_envelope(&off));
         let ratio = on.accuracy.estimate / w_on;
         assert!(
             (0.5..=2.0).contains(&ratio),
@@ -540,23 +598,59 @@ mod tests {
         let out = tmp.0.join("refused/coupled.ron");
         let e = run(args(&out, Some(1e-9))).unwrap_err().to_string();
         assert!(
-            e.contains("--require") && e.contains("no model written"),
+            e.contains("not met") && e.contains("--require") && e.contains("no model written"),
             "{e}"
         );
         assert!(!tmp.0.join("refused").exists());
+        // the band straddles a requirement at the estimate itself: undecided, the
+        // longer dwell that would decide it named, nothing written
+        let a = calibrate_and_estimate(
+            &read_raw(&raw_path).unwrap(),
+            &SurfaceSettings::default(),
+            &raw_path.display().to_string(),
+            YawCorrection::Auto,
+            &AccuracySettings {
+                draws: 2,
+                seed: 1,
+                ..AccuracySettings::default()
+            },
+        )
+        .unwrap()
+        .accuracy;
+        assert!(a.band.low < a.estimate && a.estimate < a.band.high, "{a:?}");
+        let out = tmp.0.join("open/coupled.ron");
+        let e = run(args(&out, Some(a.estimate))).unwrap_err().to_string();
+        assert!(
+            e.contains("undecided") && e.contains("dwell") && e.contains("no model written"),
+            "{e}"
+        );
+        assert!(!tmp.0.join("open").exists());
         let out = tmp.0.join("kept/coupled.ron");
-        run(args(&out, Some(1e-6))).unwrap();
+        run(args(&out, Some(1.01 * a.band.high))).unwrap();
         let j: serde_json::Value = serde_json::from_str(
             &std::fs::read_to_string(tmp.0.join("kept/coupled.calibrate.json")).unwrap(),
         )
         .unwrap();
         let est = j["accuracy"]["estimate"].as_f64().unwrap();
         assert!(est > 1e-8 && est < 1e-6, "{est}");
+        // (serde_json's parse is exact to the last bit or one off)
+        assert!((est / a.estimate - 1.0).abs() < 1e-15, "{est} {a:?}");
+        let high = j["accuracy"]["band"]["high"].as_f64().unwrap();
+        assert!((high / a.band.high - 1.0).abs() < 1e-15, "{high} {a:?}");
         let sigma = j["diagnostics"]["sigma_current"].as_f64().unwrap();
         assert!((sigma / 3e-6 - 1.0).abs() < 0.03, "{sigma}");
         let text = std::fs::read_to_string(&out).unwrap();
-        // the model records its accuracy in its typed settings
+        // the model records its accuracy and band in its typed settings, and decides
+        // on them as the command did
         assert!(text.contains("accuracy: Some("), "{text}");
+        assert!(text.contains("band: Some("), "{text}");
+        let m = gyrowheel_estimator::coupled::file::CoupledModel::parse(&out, &text).unwrap();
+        let rec = m.settings.accuracy.unwrap();
+        assert_eq!(rec.decide(1.01 * a.band.high), Requirement::Met);
+        assert!(matches!(
+            rec.decide(a.estimate),
+            Requirement::Undecided { dwell: Some(_) }
+        ));
         assert!(Provenance::sidecar_path(&out).exists());
         assert!(Provenance::sidecar_path(&tmp.0.join("kept/coupled.calibrate.json")).exists());
         // bad numbers are refused by name

@@ -199,6 +199,87 @@ pub struct AccuracyBand {
     pub high: f64,
 }
 
+/// What a required accuracy says of an estimate with a band: the three-way decision
+/// both the networks' `train --require` and the coupled calibration's
+/// `calibrate --require` take ([`decide_band`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
+pub enum Requirement {
+    /// The band's high end (or, without a band, the estimate) is within the
+    /// requirement.
+    Met,
+    /// The band's low end (or, without a band, the estimate) is over it, or the
+    /// estimate is not a number.
+    NotMet,
+    /// The band straddles the requirement: the campaign's noise leaves the decision
+    /// open. `dwell`: the factor by which each test's dwell must grow (the noise
+    /// falling as its square root) for the band to clear the requirement on the side
+    /// of the estimate; None when no dwell does (the grid's interpolation alone leaves
+    /// the band across it: a denser grid is needed).
+    Undecided {
+        /// Dwell per test, as a multiple of the campaign's.
+        dwell: Option<f64>,
+    },
+}
+
+/// The three-way decision on `require` of an estimate `estimate` with the band
+/// `band` = (low, high) (None: decided on the estimate alone): [`Requirement::Met`]
+/// when high ≤ `require`, [`Requirement::NotMet`] when low > `require` (or the
+/// estimate is NaN), else [`Requirement::Undecided`] with the dwell factor 1/f² for
+/// the largest share f of today's noise at which `band_at(f)` (the band with the
+/// noise at f × today's, shrinking with f) clears `require`, found by bisection: on
+/// the estimate's side (`toward_met` false: the networks', whose band keeps the
+/// bias's spread as the noise falls), or below it (`toward_met` true: the coupled
+/// estimator's, whose error falls with the noise to its interpolation part, so that a
+/// longer dwell can only meet a requirement).
+pub fn decide_band(
+    estimate: f64,
+    band: Option<(f64, f64)>,
+    require: f64,
+    toward_met: bool,
+    band_at: impl Fn(f64) -> (f64, f64),
+) -> Requirement {
+    if estimate.is_nan() {
+        return Requirement::NotMet;
+    }
+    let Some((low, high)) = band else {
+        return if estimate <= require {
+            Requirement::Met
+        } else {
+            Requirement::NotMet
+        };
+    };
+    if high <= require {
+        return Requirement::Met;
+    }
+    if low > require {
+        return Requirement::NotMet;
+    }
+    let clears = |f: f64| {
+        let (lo, hi) = band_at(f);
+        if toward_met || estimate <= require {
+            hi <= require
+        } else {
+            lo > require
+        }
+    };
+    if !clears(0.0) {
+        return Requirement::Undecided { dwell: None };
+    }
+    let (mut lo, mut hi) = (0.0f64, 1.0f64);
+    for _ in 0..60 {
+        let f = 0.5 * (lo + hi);
+        if clears(f) {
+            lo = f;
+        } else {
+            hi = f;
+        }
+    }
+    Requirement::Undecided {
+        dwell: (lo > 0.0).then(|| 1.0 / (lo * lo)),
+    }
+}
+
 /// One cross-validation fold of an [`AccuracyEstimate`].
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct FoldRecord {
@@ -435,4 +516,68 @@ pub struct PaperModel {
     /// Beyond the paper (optional): the accuracy estimate from the calibration data.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub accuracy: Option<AccuracyEstimate>,
+}
+
+#[cfg(test)]
+mod decide_tests {
+    use super::*;
+
+    /// A band whose both ends scale with the noise share f about a fixed bias.
+    fn band(f: f64) -> (f64, f64) {
+        (1.0 + 0.5 * f, 2.0 + 1.0 * f)
+    }
+
+    #[test]
+    fn toward_met_names_the_dwell_that_meets_it() {
+        // the estimate over R: a dwell long enough brings the high end 2 + f under 2.5
+        let (lo, hi) = band(1.0);
+        let Requirement::Undecided { dwell: Some(d) } =
+            decide_band(2.9, Some((lo, hi)), 2.5, true, band)
+        else {
+            panic!("undecided with a dwell expected");
+        };
+        assert!((d - 4.0).abs() < 1e-9, "{d}");
+        // the bias alone over R: no dwell
+        assert_eq!(
+            decide_band(2.9, Some((lo, hi)), 1.9, true, band),
+            Requirement::Undecided { dwell: None }
+        );
+    }
+
+    #[test]
+    fn the_three_outcomes_and_the_dwell_that_decides() {
+        let (lo, hi) = band(1.0);
+        assert_eq!(
+            decide_band(2.0, Some((lo, hi)), 3.5, false, band),
+            Requirement::Met
+        );
+        assert_eq!(
+            decide_band(2.0, Some((lo, hi)), 1.0, false, band),
+            Requirement::NotMet
+        );
+        assert_eq!(
+            decide_band(f64::NAN, Some((lo, hi)), 10.0, false, band),
+            Requirement::NotMet
+        );
+        // without a band: the estimate alone
+        assert_eq!(decide_band(2.0, None, 2.0, false, band), Requirement::Met);
+        assert_eq!(
+            decide_band(2.0, None, 1.9, false, band),
+            Requirement::NotMet
+        );
+        // straddled, the estimate within: the high end 2 + f clears 2.5 at f = 0.5,
+        // a dwell 4× as long
+        let Requirement::Undecided { dwell: Some(d) } =
+            decide_band(2.0, Some((lo, hi)), 2.5, false, band)
+        else {
+            panic!("undecided with a dwell expected");
+        };
+        assert!((d - 4.0).abs() < 1e-9, "{d}");
+        // straddled, the estimate over: the low end 1 + f/2 falls to 1 with the noise
+        // and never clears 1.6: no dwell decides it (the bias alone)
+        assert_eq!(
+            decide_band(1.7, Some((lo, hi)), 1.6, false, band),
+            Requirement::Undecided { dwell: None }
+        );
+    }
 }
