@@ -350,7 +350,7 @@ fn coupled_loop_scores_the_networks_inside_their_trained_quadrant_per_seed() {
 #[test]
 fn coupled_loop_settings_file_loads_with_three_seeds_and_the_networks() {
     let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/coupled-loop.ron");
-    let s = xtask::coupled_loop::load(&p).unwrap();
+    let s = xtask::coupled_loop::load(&p).unwrap().settings;
     assert_eq!(s.evaluation_seeds(), vec![2017, 2018, 2019]);
     assert!(s.networks && s.noisy_calibration);
     assert_eq!(s.n_eval, 200);

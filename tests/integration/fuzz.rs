@@ -422,7 +422,7 @@ mod readers {
                 .map(|_| ())
                 .map_err(|e| xtask::message(&e)),
             "coupled.ron" => xtask::coupled::load(p)
-                .and_then(|s| xtask::coupled::units(&s))
+                .and_then(|f| xtask::coupled::units(&f.files))
                 .map(|_| ())
                 .map_err(|e| xtask::message(&e)),
             "coupled-loop.ron" => xtask::coupled_loop::load(p)

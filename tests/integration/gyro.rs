@@ -166,14 +166,21 @@ fn gyro_study_matches_a_hand_sine_test_and_the_moving_average_at_low_frequency()
     );
 }
 
+/// The gyro settings `s` as a settings file naming the design unit of assets/ (the file
+/// field beside the study's settings).
+fn with_design_unit(s: &GyroSettings) -> String {
+    let unit = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/units/design.ron");
+    let text = ron::to_string(s).unwrap();
+    format!("(unit: {:?}, {}", unit.display().to_string(), &text[1..])
+}
+
 #[test]
 fn xtask_gyro_writes_its_section_figures_and_data() {
     let dir = tempfile::tempdir().unwrap();
     let mut s = reduced();
-    s.unit = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/units/design.ron");
     s.filters = vec![Filter::Raw, Filter::MovingAverage];
     let cfg = dir.path().join("gyro.ron");
-    std::fs::write(&cfg, ron::to_string(&s).unwrap()).unwrap();
+    std::fs::write(&cfg, with_design_unit(&s)).unwrap();
     let out = dir.path().join("out");
     xtask::run(xtask::Command::Gyro(xtask::gyro::Args {
         config: Some(cfg.clone()),
@@ -203,7 +210,7 @@ fn xtask_gyro_writes_its_section_figures_and_data() {
     assert_eq!(j["channels"].as_array().unwrap().len(), 2);
     // A bad setting is refused with the parameter named, and nothing is written.
     s.sine.amplitude = 1.0;
-    std::fs::write(&cfg, ron::to_string(&s).unwrap()).unwrap();
+    std::fs::write(&cfg, with_design_unit(&s)).unwrap();
     let out2 = dir.path().join("out2");
     let e = xtask::run(xtask::Command::Gyro(xtask::gyro::Args {
         config: Some(cfg),
@@ -222,13 +229,11 @@ fn xtask_gyro_writes_its_section_figures_and_data() {
 #[test]
 fn gyro_settings_files_are_the_default_and_the_pipeline_names_the_reduced_one() {
     let assets = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets");
-    let s = xtask::gyro::load(&assets.join("gyro.ron")).unwrap();
-    let d = GyroSettings {
-        unit: assets.join("units/design.ron"),
-        train: assets.join("train.ron"),
-        ..GyroSettings::default()
-    };
-    assert_eq!(*s, d);
+    let f = xtask::gyro::load(&assets.join("gyro.ron")).unwrap();
+    let d = GyroSettings::default();
+    assert_eq!(*f.settings, d);
+    assert_eq!(f.files.unit, assets.join("units/design.ron"));
+    assert_eq!(f.files.train, assets.join("train.ron"));
     let cfg = xtask::pipeline::load(&assets.join("pipeline.ron"), true).unwrap();
     let g = cfg.gyro.expect("pipeline.ron names the gyro study");
     assert!(g.sine.frequencies.len() < d.sine.frequencies.len());
@@ -258,7 +263,6 @@ fn gyro_envelope_scales_the_moving_average_with_the_spin_period() {
         omega_s,
     };
     let s = EnvelopeSettings {
-        gyro: "unused".into(),
         conditions: vec![p(133.52), p(180.64)],
     };
     let checked_base = base.clone().check().unwrap();
@@ -299,9 +303,8 @@ fn gyro_envelope_scales_the_moving_average_with_the_spin_period() {
 #[test]
 fn xtask_gyro_envelope_writes_its_table_and_refuses_a_condition_outside_the_envelope() {
     let dir = tempfile::tempdir().unwrap();
-    let mut s = reduced();
-    s.unit = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/units/design.ron");
-    std::fs::write(dir.path().join("base.ron"), ron::to_string(&s).unwrap()).unwrap();
+    let s = reduced();
+    std::fs::write(dir.path().join("base.ron"), with_design_unit(&s)).unwrap();
     let env = dir.path().join("env.ron");
     let write_env = |omega_s: f64| {
         std::fs::write(

@@ -20,4 +20,5 @@ mod plan;
 mod range;
 mod range_loop;
 mod readme;
+mod settings_files;
 mod systematic;

@@ -15,7 +15,7 @@ fn study_with(
     s: &NoiseSettings,
     est: Option<&gyrowheel_estimator::PaperEstimator>,
 ) -> gyrowheel_studies::Result<gyrowheel_studies::noise::NoiseStudy> {
-    let unit = gyrowheel_dynamics::Unit::load(&s.unit).unwrap();
+    let unit = gyrowheel_dynamics::Unit::load(&assets("units/design.ron")).unwrap();
     let made = NetworksMade {
         campaign: "steady, paper grid".into(),
         train_settings: "train.ron".into(),
@@ -79,8 +79,6 @@ fn assets(p: &str) -> std::path::PathBuf {
 /// A small, fast study: 256 samples per spin period, short settling, a short window.
 fn reduced(n: usize) -> NoiseSettings {
     NoiseSettings {
-        unit: assets("units/design.ron"),
-        train: assets("train.ron"),
         steps_per_period: 256,
         settle_periods: 40,
         average_periods: 4,
@@ -262,7 +260,6 @@ fn montecarlo_is_deterministic_and_consistent() {
         n_units: 2,
         n_eval: 6,
         ga_generations: Some(2),
-        train: assets("train.ron"),
         figures: false,
         ..McSettings::default()
     };

@@ -11,7 +11,6 @@ use gyrowheel_studies::plan::{
 
 fn settings(estimator: EstimatorKind, grid: &str, density: f64) -> PlanSettings {
     PlanSettings {
-        unit: "design".into(),
         noise: NoiseSpec::Density(density),
         table: TableSpec {
             scale: 2e-5,

@@ -127,13 +127,18 @@ fn range_study_coupled_exact_past_the_table_networks_degrade_omega_z_corrected()
 
 #[test]
 fn range_settings_file_loads_and_bad_values_name_the_file() {
-    let s = xtask::range::load(&assets().join("range.ron")).unwrap();
+    let f = xtask::range::load(&assets().join("range.ron")).unwrap();
+    let s = &f.settings;
     let d = RangeSettings::default();
     assert_eq!(s.narrow, d.narrow);
     assert_eq!(s.wide, d.wide);
     assert_eq!(s.magnitudes, d.magnitudes);
     assert_eq!(s.omega_z, d.omega_z);
-    assert!(s.unit.exists() && s.train.exists(), "{s:?}");
+    assert!(
+        f.files.unit.exists() && f.files.train.exists(),
+        "{:?}",
+        f.files
+    );
     let dir = tempfile::tempdir().unwrap();
     let bad = dir.path().join("bad-range.ron");
     std::fs::write(&bad, "(magnitudes: [0.05, -0.1])").unwrap();

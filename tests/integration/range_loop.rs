@@ -148,7 +148,9 @@ fn range_loop_matches_coupled_loop_at_005_share_grows_with_rate_same_bits_any_th
 
 #[test]
 fn range_loop_settings_in_the_file_and_bad_values_name_the_field() {
-    let s = xtask::range::load(&crate::cli::assets().join("range.ron")).unwrap();
+    let s = xtask::range::load(&crate::cli::assets().join("range.ron"))
+        .unwrap()
+        .settings;
     assert!(s.closed_loop.enabled, "{:?}", s.closed_loop);
     assert_eq!(s.closed_loop.magnitudes, vec![0.05, 0.1, 0.15, 0.2]);
     let dir = tempfile::tempdir().unwrap();

@@ -225,6 +225,16 @@ pub fn read_series(path: &Path, time: &str, rates: &[String], tolerance: f64) ->
     })
 }
 
+/// Reads the closed-loop run's settings file: the unit file it names (resolved relative
+/// to it, checked to be readable) and the run's settings, unchecked (`run` checks them
+/// once, with the command line's overrides).
+pub fn load_closed_loop(path: &Path) -> Result<(PathBuf, ClosedLoopRun)> {
+    let f: crate::settings_file::SettingsFile<crate::settings_file::UnitFile, ClosedLoopRun> =
+        crate::settings_file::read_ron(path, "Allan closed-loop settings")?;
+    let unit = crate::settings_file::named_file(path, "unit", &f.files.unit)?;
+    Ok((unit, f.settings))
+}
+
 pub fn run(args: Args) -> Result<()> {
     ensure!(
         args.confidence > 0.0 && args.confidence < 1.0,
@@ -239,25 +249,23 @@ pub fn run(args: Args) -> Result<()> {
     let mut closed = None;
     let staging;
     let (series, tau0, inputs, source, seed) = if args.closed_loop {
-        let mut run: ClosedLoopRun =
-            crate::settings_file::read_ron(&args.config, "Allan closed-loop settings")?;
+        let (unit_path, mut run) = load_closed_loop(&args.config)?;
         if let Some(s) = args.seconds {
             run.seconds = s;
         }
         if let Some(s) = args.seed {
             run.seed = s;
         }
-        run.unit = crate::settings_file::named_file(&args.config, "unit", &run.unit)?;
         let run = run
             .check()
             .map_err(|e| anyhow!("{}: {e}", args.config.display()))?;
-        let unit = Unit::load(&run.unit)?;
+        let unit = Unit::load(&unit_path)?;
         staging = Some(crate::settings_file::output_folder(
             &args.out,
             "cargo xtask allan",
             &[
                 ("--config".into(), args.config.clone()),
-                ("unit".into(), run.unit.clone()),
+                ("unit".into(), unit_path.clone()),
             ],
         )?);
         let t0 = std::time::Instant::now();

@@ -1,7 +1,7 @@
 //! `cargo xtask coupled [--config assets/coupled.ron] --out DIR`: the coupled study
 //! (gyrowheel-studies) on the units the settings name.
 use crate::progress::Bars;
-use crate::settings_file::{named_file, read_ron, read_train};
+use crate::settings_file::{named_file, read_ron, read_train, SettingsFile, UnitsTrainFiles};
 use anyhow::{ensure, Context as _, Result};
 use gyrowheel_dynamics::Unit;
 use gyrowheel_studies::coupled::{Coupled, Inputs, StudySettings};
@@ -20,41 +20,61 @@ pub struct Args {
     pub out: PathBuf,
 }
 
-/// Reads and checks the settings; the unit and training files are resolved relative
-/// to it.
-pub fn load(path: &Path) -> Result<Checked<StudySettings>> {
-    let mut s: StudySettings = read_ron(path, "coupled-study settings")?;
+/// A coupled-study settings file as loaded: the unit and training files it names
+/// (resolved) and the study's checked settings.
+pub type CoupledFile = SettingsFile<UnitsTrainFiles, Checked<StudySettings>>;
+
+/// Reads the settings file, resolves the unit and training files relative to it
+/// (checked to be readable) and checks the settings, once.
+pub fn load(path: &Path) -> Result<CoupledFile> {
+    let f: SettingsFile<UnitsTrainFiles, StudySettings> = read_ron(path, "coupled-study settings")?;
+    let files = resolve_units_train(path, &f.files)?;
+    let settings = f
+        .settings
+        .check()
+        .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+    Ok(SettingsFile { files, settings })
+}
+
+/// The unit files (1 to 64) and the training file a settings file `path` names,
+/// resolved and checked to be readable (the messages name the file and the field).
+pub fn resolve_units_train(path: &Path, f: &UnitsTrainFiles) -> Result<UnitsTrainFiles> {
     ensure!(
-        !s.units.is_empty(),
+        !f.units.is_empty(),
         "{}: `units` must name at least one unit file",
         path.display()
     );
     ensure!(
-        s.units.len() <= 64,
+        f.units.len() <= 64,
         "{}: `units`: at most 64 unit files",
         path.display()
     );
-    s.units = s
-        .units
-        .iter()
-        .map(|u| named_file(path, "units", u))
-        .collect::<Result<_>>()?;
-    s.train = named_file(path, "train", &s.train)?;
-    s.check()
-        .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))
+    Ok(UnitsTrainFiles {
+        units: f
+            .units
+            .iter()
+            .map(|u| named_file(path, "units", u))
+            .collect::<Result<_>>()?,
+        train: named_file(path, "train", &f.train)?,
+    })
 }
 
-/// The files the settings `s` (read from `config`) make a run read.
-pub fn inputs(config: &Path, s: &StudySettings) -> crate::settings_file::Inputs {
+/// The files the settings file `f` (read from `config`) makes a run read.
+pub fn inputs(config: &Path, f: &CoupledFile) -> crate::settings_file::Inputs {
     let mut v = vec![("coupled settings".to_string(), config.to_path_buf())];
-    v.extend(s.units.iter().map(|u| ("unit".to_string(), u.clone())));
-    v.push(("train".into(), s.train.clone()));
+    v.extend(
+        f.files
+            .units
+            .iter()
+            .map(|u| ("unit".to_string(), u.clone())),
+    );
+    v.push(("train".into(), f.files.train.clone()));
     v
 }
 
-/// The units the settings name, loaded.
-pub fn units(s: &StudySettings) -> Result<Vec<Unit>> {
-    s.units
+/// The units the settings file names, loaded.
+pub fn units(f: &UnitsTrainFiles) -> Result<Vec<Unit>> {
+    f.units
         .iter()
         .map(|p| Unit::load(p).map_err(Into::into))
         .collect()
@@ -65,15 +85,16 @@ pub fn run(args: Args) -> Result<()> {
         .config
         .clone()
         .unwrap_or_else(|| crate::settings_file::default_asset("coupled.ron"));
-    let settings = load(&config)?;
-    let train = read_train(&settings.train)?
+    let file = load(&config)?;
+    let settings = &file.settings;
+    let train = read_train(&file.files.train)?
         .check()
-        .with_context(|| settings.train.display().to_string())?;
-    let us = units(&settings)?;
+        .with_context(|| file.files.train.display().to_string())?;
+    let us = units(&file.files)?;
     let staging = crate::settings_file::output_folder(
         &args.out,
         "cargo xtask coupled",
-        &inputs(&config, &settings),
+        &inputs(&config, &file),
     )?;
     let t0 = Instant::now();
     let su: Vec<UnitEstimators<'_>> = us
@@ -84,7 +105,7 @@ pub fn run(args: Args) -> Result<()> {
         })
         .collect();
     let st = Coupled::run(
-        &settings,
+        settings,
         &Inputs {
             units: &su,
             train: &train,
@@ -95,9 +116,9 @@ pub fn run(args: Args) -> Result<()> {
         "gyrowheel xtask coupled",
         Some(settings.seed),
         std::iter::once(config.display().to_string())
-            .chain(settings.units.iter().map(|p| p.display().to_string()))
+            .chain(file.files.units.iter().map(|p| p.display().to_string()))
             .collect(),
-        serde_json::to_value(&*settings)?,
+        serde_json::to_value(&**settings)?,
     );
     let mut out = gyrowheel_report::Artifacts::new(staging.path(), prov);
     gyrowheel_report::coupled::write(&st, &mut out)?;

@@ -12,14 +12,16 @@
 //! Writes, in `--out`: `coupled-loop.md`, `coupled-loop.json` and the calibrated models
 //! `model-<unit>-<method>.ron`, each with a `.meta.json` provenance sidecar.
 use crate::progress::Bars;
-use crate::settings_file::{named_file, read_ron, read_train, resolve};
+use crate::settings_file::{
+    named_file, read_ron, read_train, resolve, SettingsFile, UnitsTrainFiles,
+};
 use anyhow::{Context, Result};
 use gyrowheel_dynamics::Unit;
 use gyrowheel_estimator::PaperEstimator;
 use gyrowheel_ratetable::Grid;
 use gyrowheel_studies::coupled_loop::{network_seed, CoupledLoop, CoupledLoopSettings, Inputs};
 use gyrowheel_studies::kit::study::{
-    Estimators, NetworksMade, PaperNetworks, Study as _, UnitEstimators,
+    Checked, Estimators, NetworksMade, PaperNetworks, Study as _, UnitEstimators,
 };
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -50,27 +52,40 @@ pub struct Args {
     pub quiet: bool,
 }
 
-/// Reads the settings, refusing a bad value before a missing file; `units` and `train`
-/// are resolved relative to the file. `run` checks them, with the command line's
-/// overrides, into the settings the study takes.
-pub fn load(path: &Path) -> Result<CoupledLoopSettings> {
-    let mut s: CoupledLoopSettings = read_ron(path, "coupled-loop settings")?;
+/// A coupled-loop settings file as loaded: the files it names (resolved) and the
+/// study's checked settings.
+pub type CoupledLoopFile = SettingsFile<UnitsTrainFiles, Checked<CoupledLoopSettings>>;
+
+/// Reads the settings file, resolves the files it names relative to it (`units`, 1 to
+/// 64, checked to be readable; `train`, read when networks are trained) and checks the
+/// settings, once. `run` checks again only settings the command line changed.
+pub fn load(path: &Path) -> Result<CoupledLoopFile> {
+    let f: SettingsFile<UnitsTrainFiles, CoupledLoopSettings> =
+        read_ron(path, "coupled-loop settings")?;
     anyhow::ensure!(
-        s.units.len() <= 64,
+        !f.files.units.is_empty(),
+        "{}: `units` must name at least one unit file",
+        path.display()
+    );
+    anyhow::ensure!(
+        f.files.units.len() <= 64,
         "{}: `units`: at most 64 unit files",
         path.display()
     );
-    // the values in the file first, then the files it names
-    s.clone()
+    let files = UnitsTrainFiles {
+        units: f
+            .files
+            .units
+            .iter()
+            .map(|u| named_file(path, "units", u))
+            .collect::<Result<_>>()?,
+        train: resolve(path, &f.files.train),
+    };
+    let settings = f
+        .settings
         .check()
         .with_context(|| path.display().to_string())?;
-    s.units = s
-        .units
-        .iter()
-        .map(|u| named_file(path, "units", u))
-        .collect::<Result<_>>()?;
-    s.train = resolve(path, &s.train);
-    Ok(s)
+    Ok(SettingsFile { files, settings })
 }
 
 /// The paper's networks of `unit`, one set per evaluation seed: one steady campaign on
@@ -78,10 +93,11 @@ pub fn load(path: &Path) -> Result<CoupledLoopSettings> {
 /// GA generations and the master seed [`network_seed`] of the evaluation seed.
 pub fn networks(
     s: &CoupledLoopSettings,
+    train: &Path,
     unit: &Unit,
     bars: &Bars,
 ) -> Result<Vec<(PaperEstimator, NetworksMade)>> {
-    let mut settings = read_train(&s.train)?;
+    let mut settings = read_train(train)?;
     if let Some(g) = s.ga_generations {
         settings.ga.generations = g;
     }
@@ -90,7 +106,7 @@ pub fn networks(
     settings.accuracy.enabled = false;
     settings
         .check()
-        .with_context(|| s.train.display().to_string())?;
+        .with_context(|| train.display().to_string())?;
     let camp = gyrowheel_studies::campaign(unit, &Grid::Disc, &Default::default(), bars)?;
     s.evaluation_seeds()
         .into_iter()
@@ -110,7 +126,7 @@ pub fn networks(
             )?;
             let made = NetworksMade {
                 campaign: "steady campaign, disc grid".into(),
-                train_settings: s.train.display().to_string(),
+                train_settings: train.display().to_string(),
                 ga_generations: settings.ga.generations,
                 training_seed: seed,
                 full_disc: estimator.envelope_check().is_full_disc(),
@@ -126,7 +142,10 @@ pub fn run(args: Args) -> Result<()> {
         .config
         .clone()
         .unwrap_or_else(|| crate::settings_file::default_asset("coupled-loop.ron"));
-    let mut s = load(&config)?;
+    let SettingsFile { files, settings } = load(&config)?;
+    let overridden =
+        args.seed.is_some() || args.seeds.is_some() || args.n.is_some() || args.no_networks;
+    let mut s = settings.clone().into_inner();
     if let Some(seed) = args.seed {
         s.seed = seed;
         s.eval_seeds.clear();
@@ -140,27 +159,30 @@ pub fn run(args: Args) -> Result<()> {
     if args.no_networks {
         s.networks = false;
     }
-    let s = s
-        .check()
-        .with_context(|| format!("{} (with the command-line overrides)", config.display()))?;
+    let s = if overridden {
+        s.check()
+            .with_context(|| format!("{} (with the command-line overrides)", config.display()))?
+    } else {
+        settings
+    };
     let bars = Bars::new(args.quiet);
     let t0 = Instant::now();
-    let units = s
+    let units = files
         .units
         .iter()
         .map(|p| Unit::load(p).map_err(anyhow::Error::from))
         .collect::<Result<Vec<_>>>()?;
     let mut reads = vec![("coupled-loop settings".to_string(), config.clone())];
-    reads.extend(s.units.iter().map(|u| ("unit".to_string(), u.clone())));
+    reads.extend(files.units.iter().map(|u| ("unit".to_string(), u.clone())));
     if s.networks {
-        reads.push(("train".into(), s.train.clone()));
+        reads.push(("train".into(), files.train.clone()));
     }
     let staging =
         crate::settings_file::output_folder(&args.out, "cargo xtask coupled-loop", &reads)?;
     let nets: Vec<Vec<(PaperEstimator, NetworksMade)>> = if s.networks {
         units
             .iter()
-            .map(|u| networks(&s, u, &bars))
+            .map(|u| networks(&s, &files.train, u, &bars))
             .collect::<Result<_>>()?
     } else {
         units.iter().map(|_| Vec::new()).collect()
@@ -186,9 +208,9 @@ pub fn run(args: Args) -> Result<()> {
         .collect();
     let st = CoupledLoop::run(&s, &Inputs { units: &su }, &bars)?;
     let mut inputs = vec![config.display().to_string()];
-    inputs.extend(s.units.iter().map(|p| p.display().to_string()));
+    inputs.extend(files.units.iter().map(|p| p.display().to_string()));
     if s.networks {
-        inputs.push(s.train.display().to_string());
+        inputs.push(files.train.display().to_string());
     }
     let prov = gyrowheel_report::provenance(
         "gyrowheel xtask coupled-loop",

@@ -21,7 +21,7 @@ use gyrowheel_estimator::load_estimator;
 use gyrowheel_studies::dynamic::Estimator;
 use gyrowheel_studies::kit::study::{Estimators, NetworksMade, PaperNetworks, Study as _};
 use gyrowheel_studies::study::datasheet::{Cost, DatasheetSettings, DatasheetStudy, Inputs};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 /// Arguments of `cargo xtask datasheet`.
@@ -98,6 +98,14 @@ fn measure_cost(est: &Estimator<'_>, reference: &Estimator<'_>, s: &[f64; 5], n:
     }
 }
 
+/// Reads a datasheet settings file, unchecked (`run` checks them once, with the command
+/// line's seed). A `unit` the file may name is not read: `--unit` gives the unit.
+pub fn read_settings(path: &Path) -> Result<DatasheetSettings> {
+    let f: crate::settings_file::SettingsFile<crate::settings_file::UnitFile, DatasheetSettings> =
+        read_ron(path, "datasheet settings")?;
+    Ok(f.settings)
+}
+
 pub fn run(args: Args) -> Result<()> {
     let (mut s, config): (DatasheetSettings, Option<PathBuf>) = if args.reduced {
         (DatasheetSettings::reduced(), None)
@@ -106,9 +114,8 @@ pub fn run(args: Args) -> Result<()> {
             .config
             .clone()
             .unwrap_or_else(|| crate::settings_file::default_asset("datasheet.ron"));
-        (read_ron(&c, "datasheet settings")?, Some(c))
+        (read_settings(&c)?, Some(c))
     };
-    s.unit = args.unit.clone();
     if let Some(seed) = args.seed {
         s.seed = seed;
     }

@@ -11,13 +11,17 @@
 //! `.meta.json` provenance sidecar. Everything is computed before anything is
 //! written.
 use crate::progress::Bars;
-use crate::settings_file::{named_file, read_ron, read_train, resolve};
+use crate::settings_file::{
+    file_fields, named_file, read_ron, read_train, resolve, FileFields, SettingsFile,
+    UnitTrainFiles,
+};
 use anyhow::{Context, Result};
 use gyrowheel_dynamics::Unit;
 use gyrowheel_estimator::coupled::CoupledEstimator;
 use gyrowheel_estimator::PaperEstimator;
 use gyrowheel_ratetable::Grid;
 use gyrowheel_studies::dynamic::{Dynamic, GyroSettings, Inputs};
+use gyrowheel_studies::gyro_envelope::EnvelopeSettings;
 use gyrowheel_studies::kit::study::{Checked, Estimators, NetworksMade, PaperNetworks, Study as _};
 use gyrowheel_studies::Progress as _;
 use std::path::{Path, PathBuf};
@@ -45,37 +49,64 @@ pub struct Args {
     pub envelope: Option<PathBuf>,
 }
 
-/// The files the settings `s` (read from `config`) make a run read.
-pub fn inputs(config: &Path, s: &GyroSettings) -> crate::settings_file::Inputs {
+/// A gyro settings file as loaded: the files it names (resolved) and the study's
+/// checked settings.
+pub type GyroFile = SettingsFile<UnitTrainFiles, Checked<GyroSettings>>;
+
+/// The files the settings file `f` (read from `config`) makes a run read.
+pub fn inputs(config: &Path, f: &GyroFile) -> crate::settings_file::Inputs {
     let mut v = vec![
         ("gyro settings".to_string(), config.to_path_buf()),
-        ("unit".into(), s.unit.clone()),
+        ("unit".into(), f.files.unit.clone()),
     ];
-    if s.networks {
-        v.push(("train".into(), s.train.clone()));
+    if f.settings.networks {
+        v.push(("train".into(), f.files.train.clone()));
     }
     v
 }
 
-/// Reads and checks the settings; `unit` and `train` are resolved relative to the file.
-pub fn load(path: &Path) -> Result<Checked<GyroSettings>> {
-    let mut s: GyroSettings = read_ron(path, "gyro settings")?;
-    s.unit = named_file(path, "unit", &s.unit)?;
-    s.train = resolve(path, &s.train);
-    s.check().with_context(|| path.display().to_string())
+/// Reads the settings file, resolves `unit` (checked to be readable) and `train`
+/// relative to it and checks the settings, once.
+pub fn load(path: &Path) -> Result<GyroFile> {
+    let f: SettingsFile<UnitTrainFiles, GyroSettings> = read_ron(path, "gyro settings")?;
+    let files = UnitTrainFiles {
+        unit: named_file(path, "unit", &f.files.unit)?,
+        train: resolve(path, &f.files.train),
+    };
+    let settings = f
+        .settings
+        .check()
+        .with_context(|| path.display().to_string())?;
+    Ok(SettingsFile { files, settings })
 }
 
-/// `s` with the command line's seed, when given (checked again: new settings).
-fn with_seed(s: Checked<GyroSettings>, seed: Option<u64>) -> Result<Checked<GyroSettings>> {
-    match seed {
-        None => Ok(s),
-        Some(seed) => {
-            let mut s = s.into_inner();
-            s.seed = seed;
-            s.check().context("command-line overrides")
+/// `f` with the command line's seed, when given (checked again: new settings).
+fn with_seed(mut f: GyroFile, seed: Option<u64>) -> Result<GyroFile> {
+    if let Some(seed) = seed {
+        let mut s = f.settings.into_inner();
+        s.seed = seed;
+        f.settings = s.check().context("command-line overrides")?;
+    }
+    Ok(f)
+}
+
+/// The file field of the envelope settings: the gyro settings file it repeats
+/// (`gyro`, default `gyro-pipeline.ron`, relative to the envelope file).
+#[derive(Debug, Clone)]
+pub struct EnvelopeFiles {
+    /// The gyro settings file, as written.
+    pub gyro: PathBuf,
+}
+
+impl Default for EnvelopeFiles {
+    fn default() -> Self {
+        EnvelopeFiles {
+            gyro: "gyro-pipeline.ron".into(),
         }
     }
 }
+
+file_fields!(EnvelopeFiles, gyro);
 
 /// The estimators calibrated for the unit, as the studies read them.
 fn estimators<'a>(
@@ -88,18 +119,15 @@ fn estimators<'a>(
     }
 }
 
-/// The paper's networks of `unit` (steady campaign on the paper grid, the settings'
-/// training file and seed).
-pub fn networks(
-    s: &GyroSettings,
-    unit: &Unit,
-    bars: &Bars,
-) -> Result<(PaperEstimator, NetworksMade)> {
+/// The paper's networks of `unit` (steady campaign on the paper grid, the settings
+/// file's training file, the settings' seed).
+pub fn networks(f: &GyroFile, unit: &Unit, bars: &Bars) -> Result<(PaperEstimator, NetworksMade)> {
+    let s = &f.settings;
     networks_on(
         unit,
         &Grid::Paper,
         "paper grid",
-        &s.train,
+        &f.files.train,
         s.ga_generations,
         s.seed,
         bars,
@@ -165,19 +193,19 @@ pub fn coupled(unit: &Unit, bars: &Bars) -> Result<Box<CoupledEstimator>> {
 /// (`networks`) and the coupled estimator (`coupled`).
 #[allow(clippy::type_complexity)]
 fn calibrated(
-    s: &GyroSettings,
+    f: &GyroFile,
     unit: &Unit,
     bars: &Bars,
 ) -> Result<(
     Option<(PaperEstimator, NetworksMade)>,
     Option<Box<CoupledEstimator>>,
 )> {
-    let nets = if s.networks {
-        Some(networks(s, unit, bars)?)
+    let nets = if f.settings.networks {
+        Some(networks(f, unit, bars)?)
     } else {
         None
     };
-    let coupled_est = if s.coupled {
+    let coupled_est = if f.settings.coupled {
         Some(coupled(unit, bars)?)
     } else {
         None
@@ -185,23 +213,41 @@ fn calibrated(
     Ok((nets, coupled_est))
 }
 
+/// Reads the envelope settings file: the gyro settings file it names (resolved relative
+/// to it, checked to be readable) and the envelope's checked settings.
+pub fn load_envelope(path: &Path) -> Result<SettingsFile<PathBuf, Checked<EnvelopeSettings>>> {
+    let f: SettingsFile<EnvelopeFiles, EnvelopeSettings> =
+        read_ron(path, "gyro envelope settings")?;
+    let gyro = named_file(path, "gyro", &f.files.gyro)?;
+    let settings = f
+        .settings
+        .check()
+        .with_context(|| path.display().to_string())?;
+    Ok(SettingsFile {
+        files: gyro,
+        settings,
+    })
+}
+
 /// `--envelope FILE`: the gyro study at every condition of FILE.
 fn run_envelope(args: &Args, path: &Path) -> Result<()> {
-    use gyrowheel_studies::gyro_envelope::{EnvelopeSettings, GyroEnvelope};
-    let mut e: EnvelopeSettings = read_ron(path, "gyro envelope settings")?;
-    e.gyro = resolve(path, &e.gyro);
-    let e = e.check().with_context(|| path.display().to_string())?;
-    let s = with_seed(load(&e.gyro)?, args.seed)?;
+    use gyrowheel_studies::gyro_envelope::GyroEnvelope;
+    let SettingsFile {
+        files: gyro,
+        settings: e,
+    } = load_envelope(path)?;
+    let f = with_seed(load(&gyro)?, args.seed)?;
+    let s = &f.settings;
     let bars = Bars::new(args.quiet);
     let t0 = Instant::now();
-    let unit = Unit::load(&s.unit)?;
+    let unit = Unit::load(&f.files.unit)?;
     e.check_against(&unit)
         .with_context(|| path.display().to_string())?;
     let mut reads = vec![("--envelope".to_string(), path.to_path_buf())];
-    reads.extend(inputs(&e.gyro, &s));
+    reads.extend(inputs(&gyro, &f));
     let staging =
         crate::settings_file::output_folder(&args.out, "cargo xtask gyro --envelope", &reads)?;
-    let (nets, coupled_est) = calibrated(&s, &unit, &bars)?;
+    let (nets, coupled_est) = calibrated(&f, &unit, &bars)?;
     let paper: Vec<PaperNetworks<'_>> = nets
         .iter()
         .map(|(estimator, made)| PaperNetworks { estimator, made })
@@ -210,7 +256,7 @@ fn run_envelope(args: &Args, path: &Path) -> Result<()> {
         &e,
         &gyrowheel_studies::gyro_envelope::Inputs {
             unit: &unit,
-            base: &s,
+            base: s,
             estimators: estimators(&paper, coupled_est.as_deref()),
         },
         &bars,
@@ -220,9 +266,9 @@ fn run_envelope(args: &Args, path: &Path) -> Result<()> {
         Some(s.seed),
         vec![
             path.display().to_string(),
-            e.gyro.display().to_string(),
-            s.unit.display().to_string(),
-            s.train.display().to_string(),
+            gyro.display().to_string(),
+            f.files.unit.display().to_string(),
+            f.files.train.display().to_string(),
         ],
         serde_json::to_value(&*e)?,
     );
@@ -246,19 +292,20 @@ pub fn run(args: Args) -> Result<()> {
         .config
         .clone()
         .unwrap_or_else(|| crate::settings_file::default_asset("gyro.ron"));
-    let s = with_seed(load(&config)?, args.seed)?;
+    let f = with_seed(load(&config)?, args.seed)?;
+    let s = &f.settings;
     let bars = Bars::new(args.quiet);
     let t0 = Instant::now();
-    let unit = Unit::load(&s.unit)?;
+    let unit = Unit::load(&f.files.unit)?;
     let staging =
-        crate::settings_file::output_folder(&args.out, "cargo xtask gyro", &inputs(&config, &s))?;
-    let (nets, coupled_est) = calibrated(&s, &unit, &bars)?;
+        crate::settings_file::output_folder(&args.out, "cargo xtask gyro", &inputs(&config, &f))?;
+    let (nets, coupled_est) = calibrated(&f, &unit, &bars)?;
     let paper: Vec<PaperNetworks<'_>> = nets
         .iter()
         .map(|(estimator, made)| PaperNetworks { estimator, made })
         .collect();
     let st = Dynamic::run(
-        &s,
+        s,
         &Inputs {
             unit: &unit,
             estimators: estimators(&paper, coupled_est.as_deref()),
@@ -270,10 +317,10 @@ pub fn run(args: Args) -> Result<()> {
         Some(st.seed),
         vec![
             config.display().to_string(),
-            s.unit.display().to_string(),
-            s.train.display().to_string(),
+            f.files.unit.display().to_string(),
+            f.files.train.display().to_string(),
         ],
-        serde_json::to_value(&*s)?,
+        serde_json::to_value(&**s)?,
     );
     let mut out = gyrowheel_report::Artifacts::new(staging.path(), prov);
     gyrowheel_report::gyro::write(&st, &mut out)?;

@@ -1,7 +1,7 @@
 //! `cargo xtask montecarlo [--config assets/montecarlo.ron]`: units deviating from the
 //! design unit within ±10 %, each calibrated on its own simulated table and evaluated.
 use crate::progress::Bars;
-use crate::settings_file::{named_file, read_ron, read_train};
+use crate::settings_file::{named_file, read_ron, read_train, SettingsFile, TrainFile};
 use anyhow::{Context, Result};
 use gyrowheel_dynamics::Unit;
 use gyrowheel_studies::kit::study::{Checked, Study as _};
@@ -26,25 +26,30 @@ pub struct Args {
     pub seed: Option<u64>,
 }
 
-/// The files the settings `s` (read from `config`) make a run read.
-pub fn inputs(config: &Path, s: &McSettings) -> crate::settings_file::Inputs {
+/// A Monte Carlo settings file as loaded: the training file it names (resolved) and
+/// the study's checked settings.
+pub type McFile = SettingsFile<TrainFile, Checked<McSettings>>;
+
+/// The files the settings file `f` (read from `config`) makes a run read.
+pub fn inputs(config: &Path, f: &McFile) -> crate::settings_file::Inputs {
     vec![
         ("Monte Carlo settings".into(), config.to_path_buf()),
-        ("train".into(), s.train.clone()),
+        ("train".into(), f.files.train.clone()),
     ]
 }
 
-/// Reads and checks the settings; `train` is resolved relative to the file.
-pub fn load(path: &Path) -> Result<Checked<McSettings>> {
-    let s: McSettings = read_ron(path, "Monte Carlo settings")?;
-    // the values in the file first, then the files it names
-    let mut s = s
-        .check()
-        .with_context(|| path.display().to_string())?
-        .into_inner();
-    s.train = named_file(path, "train", &s.train)?;
-    // the path resolved changes no checked value
-    s.check().with_context(|| path.display().to_string())
+/// Reads the settings file, resolves `train` relative to it (checked to be readable)
+/// and checks the settings, once.
+pub fn load(path: &Path) -> Result<McFile> {
+    let f: SettingsFile<TrainFile, McSettings> = read_ron(path, "Monte Carlo settings")?;
+    let train = named_file(path, "train", &f.files.train)?;
+    Ok(SettingsFile {
+        files: TrainFile { train },
+        settings: f
+            .settings
+            .check()
+            .with_context(|| path.display().to_string())?,
+    })
 }
 
 pub fn run(args: Args) -> Result<()> {
@@ -52,7 +57,9 @@ pub fn run(args: Args) -> Result<()> {
         .config
         .clone()
         .unwrap_or_else(|| crate::settings_file::default_asset("montecarlo.ron"));
-    let mut s = load(&config)?;
+    let file = load(&config)?;
+    let train_path = &file.files.train;
+    let mut s = file.settings.clone();
     if args.units.is_some() || args.seed.is_some() {
         let mut o = s.into_inner();
         if let Some(n) = args.units {
@@ -63,11 +70,11 @@ pub fn run(args: Args) -> Result<()> {
         }
         s = o.check().context("command-line overrides")?;
     }
-    let train = read_train(&s.train)?;
+    let train = read_train(train_path)?;
     let staging = crate::settings_file::output_folder(
         &args.out,
         "cargo xtask montecarlo",
-        &inputs(&config, &s),
+        &inputs(&config, &file),
     )?;
     let t0 = Instant::now();
     let unit = Unit::design();
@@ -84,7 +91,10 @@ pub fn run(args: Args) -> Result<()> {
     let prov = gyrowheel_report::provenance(
         "gyrowheel xtask montecarlo",
         Some(m.seed),
-        vec![config.display().to_string(), s.train.display().to_string()],
+        vec![
+            config.display().to_string(),
+            train_path.display().to_string(),
+        ],
         serde_json::to_value(&*s)?,
     );
     let mut out = gyrowheel_report::Artifacts::new(staging.path(), prov);

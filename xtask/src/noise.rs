@@ -2,7 +2,9 @@
 //! sensor-noise study (gyrowheel-studies), with the paper's networks trained for the
 //! settings' unit.
 use crate::progress::Bars;
-use crate::settings_file::{named_file, read_ron, read_train, resolve};
+use crate::settings_file::{
+    named_file, read_ron, read_train, resolve, SettingsFile, UnitTrainFiles,
+};
 use anyhow::{Context, Result};
 use gyrowheel_dynamics::Unit;
 use gyrowheel_studies::kit::study::{Checked, Estimators, NetworksMade, PaperNetworks, Study};
@@ -28,31 +30,36 @@ pub struct Args {
     pub seed: Option<u64>,
 }
 
-/// The files the settings `s` (read from `config`) make a run read.
-pub fn inputs(config: &Path, s: &NoiseSettings) -> crate::settings_file::Inputs {
+/// A noise settings file as loaded: the files it names (resolved) and the study's
+/// checked settings.
+pub type NoiseFile = SettingsFile<UnitTrainFiles, Checked<NoiseSettings>>;
+
+/// The files the settings file `f` (read from `config`) makes a run read.
+pub fn inputs(config: &Path, f: &NoiseFile) -> crate::settings_file::Inputs {
     vec![
         ("noise settings".into(), config.to_path_buf()),
-        ("unit".into(), s.unit.clone()),
-        ("train".into(), s.train.clone()),
+        ("unit".into(), f.files.unit.clone()),
+        ("train".into(), f.files.train.clone()),
     ]
 }
 
-/// Reads and checks the settings; `unit` and `train` are resolved relative to the file.
-pub fn load(path: &Path) -> Result<Checked<NoiseSettings>> {
-    let s: NoiseSettings = read_ron(path, "noise settings")?;
-    // the values in the file first, then the files it names
-    let mut s = s
-        .check()
-        .with_context(|| path.display().to_string())?
-        .into_inner();
-    s.unit = named_file(path, "unit", &s.unit)?;
-    s.train = if s.networks {
-        named_file(path, "train", &s.train)?
+/// Reads the settings file, resolves the files it names relative to it (checked to be
+/// readable: `train` only when `networks`) and checks the settings, once.
+pub fn load(path: &Path) -> Result<NoiseFile> {
+    let f: SettingsFile<UnitTrainFiles, NoiseSettings> = read_ron(path, "noise settings")?;
+    let unit = named_file(path, "unit", &f.files.unit)?;
+    let train = if f.settings.networks {
+        named_file(path, "train", &f.files.train)?
     } else {
-        resolve(path, &s.train)
+        resolve(path, &f.files.train)
     };
-    // the paths resolved change no checked value
-    s.check().with_context(|| path.display().to_string())
+    Ok(SettingsFile {
+        files: UnitTrainFiles { unit, train },
+        settings: f
+            .settings
+            .check()
+            .with_context(|| path.display().to_string())?,
+    })
 }
 
 pub fn run(args: Args) -> Result<()> {
@@ -60,7 +67,9 @@ pub fn run(args: Args) -> Result<()> {
         .config
         .clone()
         .unwrap_or_else(|| crate::settings_file::default_asset("noise.ron"));
-    let mut s = load(&config)?;
+    let file = load(&config)?;
+    let (unit_path, train_path) = (&file.files.unit, &file.files.train);
+    let mut s = file.settings.clone();
     if args.n.is_some() || args.seed.is_some() {
         let mut o = s.into_inner();
         if let Some(n) = args.n {
@@ -71,8 +80,11 @@ pub fn run(args: Args) -> Result<()> {
         }
         s = o.check().context("command-line overrides")?;
     }
-    let staging =
-        crate::settings_file::output_folder(&args.out, "cargo xtask noise", &inputs(&config, &s))?;
+    let staging = crate::settings_file::output_folder(
+        &args.out,
+        "cargo xtask noise",
+        &inputs(&config, &file),
+    )?;
     let bars = Bars::new(false);
     if 2 * s.n_conditions < 100 {
         bars.note(&format!(
@@ -81,16 +93,16 @@ pub fn run(args: Args) -> Result<()> {
         ));
     }
     let t0 = Instant::now();
-    let unit = Unit::load(&s.unit)?;
+    let unit = Unit::load(unit_path)?;
     let mut nets = None;
     if s.networks {
-        let mut train = read_train(&s.train)?;
+        let mut train = read_train(train_path)?;
         if let Some(g) = s.ga_generations {
             train.ga.generations = g;
         }
         train
             .check()
-            .with_context(|| s.train.display().to_string())?;
+            .with_context(|| train_path.display().to_string())?;
         let camp = gyrowheel_studies::campaign(
             &unit,
             &gyrowheel_ratetable::Grid::Paper,
@@ -110,7 +122,7 @@ pub fn run(args: Args) -> Result<()> {
     let secs = t0.elapsed().as_secs_f64();
     let made = nets.as_ref().map(|(e, g)| NetworksMade {
         campaign: "steady method, paper grid (287 conditions), noise-free".into(),
-        train_settings: s.train.display().to_string(),
+        train_settings: train_path.display().to_string(),
         ga_generations: *g,
         training_seed: s.seed,
         full_disc: e.envelope_check().is_full_disc(),
@@ -136,8 +148,8 @@ pub fn run(args: Args) -> Result<()> {
         Some(st.seed),
         vec![
             config.display().to_string(),
-            s.unit.display().to_string(),
-            s.train.display().to_string(),
+            unit_path.display().to_string(),
+            train_path.display().to_string(),
         ],
         serde_json::to_value(&*s)?,
     );

@@ -3,7 +3,7 @@
 //! runs `gyrowheel_studies::pipeline::run` with progress bars, and writes the results
 //! with `gyrowheel-report`. Each stage is timed.
 use crate::progress::Bars;
-use crate::settings_file::{named_file, read_ron, read_train, resolve};
+use crate::settings_file::{named_file, read_ron, read_train, resolve, SettingsFile, UnitFile};
 use anyhow::{bail, Context as _, Result};
 use gyrowheel_dynamics::Unit;
 use gyrowheel_ratetable::CampaignSettings;
@@ -36,7 +36,7 @@ pub struct Args {
 }
 
 /// `assets/pipeline.ron`. Every path in it is relative to the file's directory.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PipelineFile {
     /// Unit file (its true values are simulated; its design values feed Eq. 14).
@@ -87,7 +87,8 @@ pub struct PipelineFile {
     /// The datasheet of the pipeline's unit and networks (`cargo xtask datasheet`
     /// settings, inline; its `unit` is not read); `None` skips it.
     #[serde(default)]
-    pub datasheet: Option<gyrowheel_studies::study::datasheet::DatasheetSettings>,
+    pub datasheet:
+        Option<SettingsFile<UnitFile, gyrowheel_studies::study::datasheet::DatasheetSettings>>,
 }
 
 fn default_eval_seed() -> u64 {
@@ -172,22 +173,18 @@ pub fn load(path: &Path, no_ablation: bool) -> Result<Config> {
     let coupled = match &f.coupled {
         Some(p) => {
             let cp = named_file(path, "coupled", p)?;
-            let s = crate::coupled::load(&cp)?;
-            let units = crate::coupled::units(&s)?;
-            Some((s, units))
+            let f = crate::coupled::load(&cp)?;
+            let units = crate::coupled::units(&f.files)?;
+            Some((f.settings, units))
         }
         None => None,
     };
     let noise = match &f.noise {
-        Some(p) => Some(crate::noise::load(&named_file(path, "noise", p)?)?),
+        Some(p) => Some(crate::noise::load(&named_file(path, "noise", p)?)?.settings),
         None => None,
     };
     let montecarlo = match &f.montecarlo {
-        Some(p) => Some(crate::montecarlo::load(&named_file(
-            path,
-            "montecarlo",
-            p,
-        )?)?),
+        Some(p) => Some(crate::montecarlo::load(&named_file(path, "montecarlo", p)?)?.settings),
         None => None,
     };
     let lab_coupled = match f.lab_coupled {
@@ -195,7 +192,7 @@ pub fn load(path: &Path, no_ablation: bool) -> Result<Config> {
         None => None,
     };
     let gyro = match &f.gyro {
-        Some(p) => Some(crate::gyro::load(&named_file(path, "gyro", p)?)?),
+        Some(p) => Some(crate::gyro::load(&named_file(path, "gyro", p)?)?.settings),
         None => None,
     };
     Ok(Config {
@@ -218,7 +215,8 @@ pub fn load(path: &Path, no_ablation: bool) -> Result<Config> {
         lab_coupled,
         datasheet: match f.datasheet {
             Some(d) => Some(
-                d.check()
+                d.settings
+                    .check()
                     .with_context(|| format!("{}: `datasheet`", path.display()))?,
             ),
             None => None,
@@ -240,17 +238,25 @@ pub fn inputs(path: &Path, cfg: &Config) -> Result<crate::settings_file::Inputs>
     if !(matches!(f.grid.as_str(), "paper" | "disc") || f.grid.starts_with("sector:")) {
         v.push(("grid".into(), at(Path::new(&f.grid))));
     }
-    if let (Some(p), Some((s, _))) = (&f.coupled, &cfg.coupled) {
-        v.extend(crate::coupled::inputs(&at(p), s));
+    // The files each study's settings file names (the configuration holds only what
+    // the studies read): its settings file read again.
+    if let (Some(p), Some(_)) = (&f.coupled, &cfg.coupled) {
+        v.extend(crate::coupled::inputs(
+            &at(p),
+            &crate::coupled::load(&at(p))?,
+        ));
     }
-    if let (Some(p), Some(s)) = (&f.noise, &cfg.noise) {
-        v.extend(crate::noise::inputs(&at(p), s));
+    if let (Some(p), Some(_)) = (&f.noise, &cfg.noise) {
+        v.extend(crate::noise::inputs(&at(p), &crate::noise::load(&at(p))?));
     }
-    if let (Some(p), Some(s)) = (&f.montecarlo, &cfg.montecarlo) {
-        v.extend(crate::montecarlo::inputs(&at(p), s));
+    if let (Some(p), Some(_)) = (&f.montecarlo, &cfg.montecarlo) {
+        v.extend(crate::montecarlo::inputs(
+            &at(p),
+            &crate::montecarlo::load(&at(p))?,
+        ));
     }
-    if let (Some(p), Some(s)) = (&f.gyro, &cfg.gyro) {
-        v.extend(crate::gyro::inputs(&at(p), s));
+    if let (Some(p), Some(_)) = (&f.gyro, &cfg.gyro) {
+        v.extend(crate::gyro::inputs(&at(p), &crate::gyro::load(&at(p))?));
     }
     Ok(v)
 }

@@ -2,7 +2,7 @@
 //! (gyrowheel-studies `plan`, docs/plan.md): the grid, table rates, dwell and settling
 //! time for a target accuracy, the table time and the predicted worst error with its
 //! parts.
-use crate::settings_file::{read_ron, resolve};
+use crate::settings_file::{named_file, read_ron, FileFields, SettingsFile};
 use anyhow::Result;
 use gyrowheel_dynamics::Unit;
 use gyrowheel_studies::kit::study::{Checked, Study as _};
@@ -21,12 +21,45 @@ pub struct Args {
     pub out: Option<PathBuf>,
 }
 
-/// Reads the settings; the unit file is resolved relative to it.
-pub fn load(path: &Path) -> Result<Checked<PlanSettings>> {
-    let mut s: PlanSettings = read_ron(path, "planner settings")?;
-    s.unit = resolve(path, &s.unit);
-    s.check()
-        .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))
+/// The file field of the planner's settings: the unit file (`unit`, required).
+#[derive(Debug, Clone, Default)]
+pub struct PlanFiles {
+    /// The unit file (its design values, or a measured unit), as written.
+    pub unit: Option<PathBuf>,
+}
+
+impl FileFields for PlanFiles {
+    const FIELDS: &'static [&'static str] = &["unit"];
+    fn read<'de, A: serde::de::MapAccess<'de>>(
+        &mut self,
+        _field: &'static str,
+        map: &mut A,
+    ) -> std::result::Result<(), A::Error> {
+        self.unit = Some(map.next_value()?);
+        Ok(())
+    }
+}
+
+/// A planner settings file as loaded: the unit file it names (resolved) and the
+/// planner's checked settings.
+pub type PlanFile = SettingsFile<PathBuf, Checked<PlanSettings>>;
+
+/// Reads the settings file, resolves the unit file relative to it (checked to be
+/// readable) and checks the settings, once.
+pub fn load(path: &Path) -> Result<PlanFile> {
+    let f: SettingsFile<PlanFiles, PlanSettings> = read_ron(path, "planner settings")?;
+    let Some(unit) = &f.files.unit else {
+        anyhow::bail!("{}: missing field `unit` (the unit file)", path.display());
+    };
+    let unit = named_file(path, "unit", unit)?;
+    let settings = f
+        .settings
+        .check()
+        .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+    Ok(SettingsFile {
+        files: unit,
+        settings,
+    })
 }
 
 pub fn run(args: Args) -> Result<()> {
@@ -34,8 +67,11 @@ pub fn run(args: Args) -> Result<()> {
         .config
         .clone()
         .unwrap_or_else(|| crate::settings_file::default_asset("plan.ron"));
-    let settings = load(&config)?;
-    let unit = Unit::load(&settings.unit)?;
+    let SettingsFile {
+        files: unit_path,
+        settings,
+    } = load(&config)?;
+    let unit = Unit::load(&unit_path)?;
     let t0 = Instant::now();
     let p = Planner::run(
         &settings,
@@ -51,7 +87,7 @@ pub fn run(args: Args) -> Result<()> {
             Some(settings.search.seed),
             vec![
                 config.display().to_string(),
-                settings.unit.display().to_string(),
+                unit_path.display().to_string(),
             ],
             serde_json::to_value(&*settings)?,
         );

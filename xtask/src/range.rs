@@ -1,7 +1,7 @@
 //! `cargo xtask range [--config assets/range.ron] --out DIR`: beyond the table's
 //! range (gyrowheel-studies `range`).
 use crate::progress::Bars;
-use crate::settings_file::{named_file, read_ron, read_train};
+use crate::settings_file::{named_file, read_ron, read_train, SettingsFile, UnitTrainFiles};
 use anyhow::{Context as _, Result};
 use gyrowheel_dynamics::Unit;
 use gyrowheel_studies::kit::study::{Checked, Study as _};
@@ -20,19 +20,23 @@ pub struct Args {
     pub out: PathBuf,
 }
 
-/// Reads and checks the settings; the unit and training files are resolved relative
-/// to it.
-pub fn load(path: &Path) -> Result<Checked<RangeSettings>> {
-    let s: RangeSettings = read_ron(path, "range-study settings")?;
-    // the values in the file first, then the files it names
-    let mut s = s
+/// A range settings file as loaded: the unit and training files it names (resolved)
+/// and the study's checked settings.
+pub type RangeFile = SettingsFile<UnitTrainFiles, Checked<RangeSettings>>;
+
+/// Reads the settings file, resolves the unit and training files relative to it
+/// (checked to be readable) and checks the settings, once.
+pub fn load(path: &Path) -> Result<RangeFile> {
+    let f: SettingsFile<UnitTrainFiles, RangeSettings> = read_ron(path, "range-study settings")?;
+    let files = UnitTrainFiles {
+        unit: named_file(path, "unit", &f.files.unit)?,
+        train: named_file(path, "train", &f.files.train)?,
+    };
+    let settings = f
+        .settings
         .check()
-        .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?
-        .into_inner();
-    s.unit = named_file(path, "unit", &s.unit)?;
-    s.train = named_file(path, "train", &s.train)?;
-    s.check()
-        .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))
+        .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+    Ok(SettingsFile { files, settings })
 }
 
 pub fn run(args: Args) -> Result<()> {
@@ -40,18 +44,18 @@ pub fn run(args: Args) -> Result<()> {
         .config
         .clone()
         .unwrap_or_else(|| crate::settings_file::default_asset("range.ron"));
-    let settings = load(&config)?;
-    let train = read_train(&settings.train)?
+    let SettingsFile { files, settings } = load(&config)?;
+    let train = read_train(&files.train)?
         .check()
-        .with_context(|| settings.train.display().to_string())?;
-    let unit = Unit::load(&settings.unit)?;
+        .with_context(|| files.train.display().to_string())?;
+    let unit = Unit::load(&files.unit)?;
     let staging = crate::settings_file::output_folder(
         &args.out,
         "cargo xtask range",
         &[
             ("range settings".into(), config.clone()),
-            ("unit".into(), settings.unit.clone()),
-            ("train".into(), settings.train.clone()),
+            ("unit".into(), files.unit.clone()),
+            ("train".into(), files.train.clone()),
         ],
     )?;
     let t0 = Instant::now();
@@ -68,7 +72,7 @@ pub fn run(args: Args) -> Result<()> {
         Some(settings.seed),
         vec![
             config.display().to_string(),
-            settings.unit.display().to_string(),
+            files.unit.display().to_string(),
         ],
         serde_json::to_value(&*settings)?,
     );

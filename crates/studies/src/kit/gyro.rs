@@ -69,7 +69,6 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::{PI, TAU};
-use std::path::PathBuf;
 
 /// Least-squares fit of y ≈ a sin(2πft) + b cos(2πft) + c (normal equations, LU);
 /// returns (A, φ, c) with y ≈ A sin(2πft + φ) + c, A = √(a² + b²), φ = atan2(b, a).
@@ -175,8 +174,6 @@ impl Default for StepSettings {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct GyroSettings {
-    /// The unit file (read by the command line, relative to the settings file).
-    pub unit: PathBuf,
     /// The operating condition: tilt φ (rad), its direction λ (rad), spin rate ωs
     /// (rad/s).
     pub tilt: f64,
@@ -202,9 +199,8 @@ pub struct GyroSettings {
     pub slew: SlewSettings,
     /// Train the paper's networks for the command (steady campaign, paper grid).
     pub networks: bool,
-    /// GA/ANN settings file of that training (relative to the settings file).
-    pub train: PathBuf,
-    /// Override of the GA generations of that training (a quicker run).
+    /// Override of the GA generations of that training (a quicker run; the command
+    /// line trains with the settings file's `train`).
     pub ga_generations: Option<usize>,
     /// Calibrate the coupled estimator for the command (steady disc campaign).
     pub coupled: bool,
@@ -215,7 +211,6 @@ pub struct GyroSettings {
 impl Default for GyroSettings {
     fn default() -> Self {
         GyroSettings {
-            unit: PathBuf::from("units/design.ron"),
             tilt: 2f64.to_radians(),
             lambda: 30f64.to_radians(),
             omega_s: 157.08,
@@ -233,7 +228,6 @@ impl Default for GyroSettings {
             step: StepSettings::default(),
             slew: SlewSettings::default(),
             networks: true,
-            train: PathBuf::from("train.ron"),
             ga_generations: None,
             coupled: true,
             seed: 2017,

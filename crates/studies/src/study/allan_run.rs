@@ -11,7 +11,6 @@ use gyrowheel_ratetable::sim::{
 };
 use gyrowheel_ratetable::{Axis, GridPoint, TableRates};
 use serde::{Deserialize, Serialize};
-use std::path::PathBuf;
 
 pub use crate::kit::noise_terms::{analyse, psd_segment, Analysis, ColumnTerms, Datasheet};
 
@@ -19,8 +18,6 @@ pub use crate::kit::noise_terms::{analyse, psd_segment, Analysis, ColumnTerms, D
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct ClosedLoopRun {
-    /// The unit file (read by the command line, relative to the settings file).
-    pub unit: PathBuf,
     /// The sensor preset (docs/noise.md §1).
     pub sensors: SensorModel,
     /// Tilt φ, rad, and its direction λ, rad; spin rate ωs, rad/s.
@@ -44,7 +41,6 @@ pub struct ClosedLoopRun {
 impl Default for ClosedLoopRun {
     fn default() -> Self {
         ClosedLoopRun {
-            unit: PathBuf::from("units/design.ron"),
             sensors: SensorModel::IDEAL,
             tilt: 2f64.to_radians(),
             lambda: 30f64.to_radians(),

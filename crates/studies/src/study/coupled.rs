@@ -30,21 +30,17 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha12Rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::Instant;
 
 /// Settings of the study (`assets/coupled.ron`).
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct StudySettings {
-    /// Unit files (the command line resolves them relative to the settings file).
-    pub units: Vec<PathBuf>,
     /// Table rates of every test.
     pub rates: TableRates,
     /// The surface fit.
     pub surfaces: SurfaceSettings,
-    /// GA/ANN settings file for the paper's networks (relative to the settings file).
-    pub train: PathBuf,
     /// Random conditions per (sector, mode).
     pub n_eval: usize,
     /// The study's seed: the evaluation conditions' draws.
@@ -60,10 +56,8 @@ pub struct StudySettings {
 impl Default for StudySettings {
     fn default() -> Self {
         StudySettings {
-            units: vec!["units/design.ron".into(), "units/unit-a.ron".into()],
             rates: TableRates::default(),
             surfaces: SurfaceSettings::default(),
-            train: "train.ron".into(),
             n_eval: 500,
             seed: 2017,
             networks: true,

@@ -88,8 +88,6 @@ impl Stream {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct DatasheetSettings {
-    /// The unit file (read by the command line, relative to the settings file).
-    pub unit: PathBuf,
     /// The test condition: tilt φ (rad), its direction λ (rad), spin rate ωs (rad/s).
     pub tilt: f64,
     /// The test condition's tilt direction λ, rad.
@@ -150,7 +148,6 @@ pub struct DatasheetSettings {
 impl Default for DatasheetSettings {
     fn default() -> Self {
         DatasheetSettings {
-            unit: PathBuf::from("units/design.ron"),
             tilt: 2f64.to_radians(),
             lambda: 30f64.to_radians(),
             omega_s: 157.08,
@@ -596,7 +593,6 @@ impl Checked<DatasheetSettings> {
     pub fn gyro_settings(&self) -> GyroSettings {
         let s = self.settings();
         GyroSettings {
-            unit: s.unit.clone(),
             tilt: s.tilt,
             lambda: s.lambda,
             omega_s: s.omega_s,
@@ -615,7 +611,6 @@ impl Checked<DatasheetSettings> {
                 after: 0.1,
             },
             networks: false,
-            train: PathBuf::new(),
             ga_generations: None,
             coupled: false,
             seed: Stream::Dynamic.seed(s.seed),

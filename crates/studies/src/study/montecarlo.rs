@@ -38,9 +38,9 @@ pub struct McSettings {
     /// The master seed: the deviations, the conditions and (with the unit index) the
     /// training seeds derive from it.
     pub seed: u64,
-    /// GA/ANN settings file (read by the command line; the pipeline gives its own).
-    pub train: std::path::PathBuf,
-    /// Overrides the GA generations of the training settings (None: as in the file).
+    /// Overrides the GA generations of the training settings (None: as given; the
+    /// command line reads them from the settings file's `train`, the pipeline gives
+    /// its own).
     pub ga_generations: Option<usize>,
     /// Random conditions per unit (each: ω_cx alone, then ω_cy alone).
     pub n_eval: usize,
@@ -67,7 +67,6 @@ impl Default for McSettings {
             n_units: 20,
             deviation: 0.10,
             seed: 2017,
-            train: "assets/train.ron".into(),
             ga_generations: None,
             n_eval: 250,
             rate_max: 0.05,

@@ -41,15 +41,11 @@ use rand_chacha::ChaCha12Rng;
 use rand_distr::{Distribution, StandardNormal};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
-use std::path::PathBuf;
 
 /// Settings of the study (`assets/noise.ron`); every field is optional.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct NoiseSettings {
-    /// Unit file (read by the command line, relative to the settings file; the
-    /// pipeline gives its own unit).
-    pub unit: PathBuf,
     /// The sensor preset.
     pub sensors: SensorModel,
     /// RK4 steps per spin period = sensor samples per spin period.
@@ -77,12 +73,11 @@ pub struct NoiseSettings {
     pub windows: Vec<usize>,
     /// Conditions of the window sweep.
     pub n_window_conditions: usize,
-    /// Evaluate the paper's networks too (the command line trains them with `train`;
-    /// the pipeline gives its own).
+    /// Evaluate the paper's networks too (the command line trains them with the
+    /// settings file's `train`; the pipeline gives its own).
     pub networks: bool,
-    /// GA/ANN settings file (relative to the settings file).
-    pub train: PathBuf,
-    /// Overrides the GA generations of the training settings (None: as in the file).
+    /// Overrides the GA generations of the networks' training settings (None: as
+    /// given).
     pub ga_generations: Option<usize>,
     /// Trials of the direct Monte Carlo of the current averaging (floor check).
     pub floor_check_trials: usize,
@@ -95,7 +90,6 @@ pub struct NoiseSettings {
 impl Default for NoiseSettings {
     fn default() -> Self {
         NoiseSettings {
-            unit: "units/design.ron".into(),
             sensors: preset(),
             steps_per_period: 512,
             start: Start::Steady,
@@ -108,7 +102,6 @@ impl Default for NoiseSettings {
             windows: vec![1, 2, 5, 10, 25, 50],
             n_window_conditions: 30,
             networks: true,
-            train: "train.ron".into(),
             ga_generations: None,
             floor_check_trials: 2000,
             histogram_bins: 30,

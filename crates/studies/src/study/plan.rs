@@ -159,8 +159,6 @@ impl Default for Search {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PlanSettings {
-    /// The unit file (its design values, or a measured unit).
-    pub unit: PathBuf,
     /// The current noise.
     pub noise: NoiseSpec,
     /// The table's specifications.

@@ -103,8 +103,6 @@ pub fn network_seed(eval_seed: u64) -> u64 {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct CoupledLoopSettings {
-    /// Unit files (the command line resolves them relative to the settings file).
-    pub units: Vec<PathBuf>,
     /// Table rates of every calibration test (x, y and xy).
     pub rates: TableRates,
     /// The calibration grid.
@@ -156,11 +154,9 @@ pub struct CoupledLoopSettings {
     pub ramp_average_periods: usize,
     /// Train the paper's networks (Eq. 28) for the command: steady campaign of the
     /// unit on ratetable's disc grid (x and y tests, Eq. 20), the GA/ANN settings file
-    /// `train` (relative to the settings file), `ga_generations` overriding its GA
+    /// the settings file names in `train`, `ga_generations` overriding its GA
     /// generations. The study itself takes them from the caller ([`Inputs`]).
     pub networks: bool,
-    /// The GA/ANN settings file of that training (relative to the settings file).
-    pub train: PathBuf,
     /// Override of the GA generations of that training (None: as in the file).
     pub ga_generations: Option<usize>,
     /// The seed of the calibrations (the noisy calibration's sensor noise) and of the
@@ -175,7 +171,6 @@ pub struct CoupledLoopSettings {
 impl Default for CoupledLoopSettings {
     fn default() -> Self {
         CoupledLoopSettings {
-            units: vec!["units/design.ron".into(), "units/unit-a.ron".into()],
             rates: TableRates::default(),
             grid: DiscGrid::default(),
             surfaces: SurfaceSettings::default(),
@@ -197,7 +192,6 @@ impl Default for CoupledLoopSettings {
             ramp_periods: 100,
             ramp_average_periods: 50,
             networks: true,
-            train: "train.ron".into(),
             ga_generations: None,
             seed: 2017,
             eval_seeds: Vec::new(),
@@ -214,11 +208,6 @@ impl CoupledLoopSettings {
     }
 
     fn check_values(&self) -> Result<()> {
-        ensure_setting!(
-            !self.units.is_empty(),
-            "units",
-            "`units`: at least one unit"
-        );
         crate::kit::grid::check(&self.grid, &self.surfaces)?;
         self.calibration
             .check()
@@ -1248,7 +1237,6 @@ mod tests {
         bad(&|s| s.ramp_average_periods = 200, "ramp_average_periods");
         bad(&|s| s.sensors.current_noise = -1.0, "current_noise");
         bad(&|s| s.slew.acceleration = (0.1, 0.0), "slew");
-        bad(&|s| s.units.clear(), "units");
         bad(&|s| s.eval_spin = Some((160.0, 150.0)), "eval_spin");
         bad(&|s| s.eval_seeds = vec![2017, 2018, 2017], "eval_seeds");
         bad(&|s| s.eval_seeds = (0..65).collect(), "eval_seeds");

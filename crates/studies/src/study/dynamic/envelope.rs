@@ -34,9 +34,6 @@ pub struct OperatingPoint {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct EnvelopeSettings {
-    /// The gyro study run at each condition (its own condition is replaced), a path
-    /// relative to this file.
-    pub gyro: std::path::PathBuf,
     /// The operating conditions, each run through the whole gyro study.
     pub conditions: Vec<OperatingPoint>,
 }
@@ -49,7 +46,6 @@ impl Default for EnvelopeSettings {
             omega_s,
         };
         EnvelopeSettings {
-            gyro: "gyro-pipeline.ron".into(),
             conditions: vec![
                 p(0.5, 133.52),
                 p(0.5, 157.08),

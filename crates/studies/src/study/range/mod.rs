@@ -51,7 +51,6 @@ use gyrowheel_ratetable::{run_campaign, CampaignSettings, Grid, Silent, TableRat
 use nalgebra::Vector3;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
-use std::path::PathBuf;
 
 /// Step of the central difference of ∂ω̂/∂ω_cz, rad/s.
 pub const DZ_STEP: f64 = 1e-3;
@@ -60,10 +59,6 @@ pub const DZ_STEP: f64 = 1e-3;
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct RangeSettings {
-    /// The unit file (the command line resolves it relative to the settings file).
-    pub unit: PathBuf,
-    /// GA/ANN settings file for the paper's networks (relative to the settings file).
-    pub train: PathBuf,
     /// Today's table rates (about x, y and, for the coupled model, the diagonal).
     pub narrow: TableRates,
     /// The wider table range.
@@ -92,8 +87,6 @@ pub struct RangeSettings {
 impl Default for RangeSettings {
     fn default() -> Self {
         RangeSettings {
-            unit: "units/design.ron".into(),
-            train: "train.ron".into(),
             narrow: TableRates::default(),
             wide: TableRates::Even {
                 count: 21,
