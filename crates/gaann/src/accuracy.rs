@@ -503,8 +503,6 @@ pub struct NoiseParts {
     pub audit_p95: f64,
     /// Its maximum, rad/s.
     pub audit_max: f64,
-    /// The same with the two noises taken independent, and with nothing removed.
-    pub audit_indep_max: f64,
     /// The departure's maximum with no noise removed, rad/s.
     pub audit_raw_max: f64,
     /// The networks' own noise: 1.96 σ at the 95th percentile of σ over the probes,
@@ -516,16 +514,6 @@ pub struct NoiseParts {
     pub sd_max: f64,
     /// Per axis, the campaign's current noise variance (A²).
     pub current_var: [f64; 2],
-    /// The audit shrunk: per probe the posterior mean |d| B/(B + var_d).
-    pub audit_shrunk_max: f64,
-    /// The shrunk audit's 95th percentile, rad/s.
-    pub audit_shrunk_p95: f64,
-    /// Per channel √B, the networks' RMS departure from the reference's expectation.
-    pub audit_b: [f64; 4],
-    /// The networks' noise with their leverage shaped as the reference's.
-    pub noise_shaped_max: f64,
-    /// Its 95th percentile, rad/s.
-    pub noise_shaped_p95: f64,
     /// m: the networks' independent values (their effective parameters, summed).
     pub independent: f64,
     /// √ of the reference surface's largest leverage at the probes over its mean
@@ -696,16 +684,8 @@ pub fn noise_parts(
         return None;
     }
     let mut audit = Vec::with_capacity(4 * xs.len());
-    let mut audit_indep = Vec::with_capacity(4 * xs.len());
     let mut audit_raw = Vec::with_capacity(4 * xs.len());
     let mut sd = Vec::with_capacity(4 * xs.len());
-    // The networks' leverage shaped as the reference's: lev_net(x) = lev_ref(x) p/rank
-    // per target (two smoothers on the same design; the network the smaller).
-    let shape: [f64; 4] =
-        std::array::from_fn(|k| (sm.parameters[k] / rank[k].max(1) as f64).min(1.0));
-    let mut sd_shaped = Vec::with_capacity(4 * xs.len());
-    // Per channel: d and the variance of its noise (nested smoothers, shaped).
-    let mut dv: [Vec<(f64, f64)>; 4] = std::array::from_fn(|_| Vec::with_capacity(xs.len()));
     // The edge: the reference's rate noise at a probe over what its mean leverage
     // (rank / rows, per target) would give there, the largest over the probes.
     let n_rows = data.n_rows().max(1) as f64;
@@ -723,43 +703,16 @@ pub fn noise_parts(
             }
         }
         let vn = noise.rate_var(g, [r[2], r[3]]);
-        let lev_n: [f64; 4] = std::array::from_fn(|k| lev[k] * shape[k]);
-        let vs = noise.rate_var(lev_n, [r[2], r[3]]);
         audit.extend(
             (0..4).map(|i| {
                 (d[i].abs() - z_a * (vr[i].max(vn[i]) - vr[i].min(vn[i])).sqrt()).max(0.0)
             }),
         );
-        audit_indep.extend((0..4).map(|i| (d[i].abs() - z_a * (vr[i] + vn[i]).sqrt()).max(0.0)));
         audit_raw.extend(d.iter().map(|v| v.abs()));
         sd.extend(vn.iter().map(|v| v.sqrt()));
-        sd_shaped.extend(vs.iter().map(|v| v.sqrt()));
-        for i in 0..4 {
-            dv[i].push((d[i], (vr[i] - vs[i]).max(0.0)));
-        }
     }
     let edge = edge2.sqrt().sqrt().max(1.0);
-    // Shrinkage of the audit (empirical Bayes): per channel the networks' mean square
-    // departure from the reference's expectation, B = mean(d² − var_d) ≥ 0, and at
-    // each probe the posterior mean of that departure, |d| B/(B + var_d).
-    let mut audit_shrunk = Vec::with_capacity(4 * dv[0].len());
-    let mut audit_b = [0.0; 4];
-    for i in 0..4 {
-        let n = dv[i].len().max(1) as f64;
-        let b = (dv[i].iter().map(|(d, v)| d * d - v).sum::<f64>() / n).max(0.0);
-        audit_b[i] = b;
-        audit_shrunk.extend(dv[i].iter().map(|&(d, v)| {
-            if b + v > 0.0 {
-                d.abs() * b / (b + v)
-            } else {
-                d.abs()
-            }
-        }));
-    }
-    audit_shrunk.sort_by(f64::total_cmp);
-    sd_shaped.sort_by(f64::total_cmp);
     audit.sort_by(f64::total_cmp);
-    audit_indep.sort_by(f64::total_cmp);
     audit_raw.sort_by(f64::total_cmp);
     sd.sort_by(f64::total_cmp);
     let m: f64 = sm.parameters.iter().sum();
@@ -774,17 +727,11 @@ pub fn noise_parts(
         interp_max,
         audit_p95: quantile(&audit, 0.95),
         audit_max,
-        audit_indep_max: audit_indep.last().copied().unwrap_or(f64::NAN),
         audit_raw_max: audit_raw.last().copied().unwrap_or(f64::NAN),
         noise_p95: 1.96 * quantile(&sd, 0.95),
         noise_max: median_max_abs_normal(m) * sd.last().copied().unwrap_or(f64::NAN),
         sd_max,
         current_var: noise.current_var,
-        audit_shrunk_max: audit_shrunk.last().copied().unwrap_or(f64::NAN),
-        audit_shrunk_p95: quantile(&audit_shrunk, 0.95),
-        audit_b: audit_b.map(f64::sqrt),
-        noise_shaped_max: median_max_abs_normal(m) * sd_shaped.last().copied().unwrap_or(f64::NAN),
-        noise_shaped_p95: 1.96 * quantile(&sd_shaped, 0.95),
     })
 }
 

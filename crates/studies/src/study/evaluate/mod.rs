@@ -337,8 +337,6 @@ pub struct EvalReport {
     pub model_seed: u64,
     /// The unit's name.
     pub unit: String,
-    /// The unit file (path as given).
-    pub unit_file: String,
     /// The settings run.
     pub settings: EvalSettings,
     /// Where the conditions were drawn.
@@ -412,7 +410,7 @@ pub struct Inputs<'a> {
     pub model_label: &'a str,
     /// The paper's model (the four networks of Eq. 26) evaluated.
     pub model: &'a PaperModel,
-    /// How the unit is named in `eval.json` (its file, as given).
+    /// How the unit is named in messages (its file, as given).
     pub unit_label: &'a str,
     /// The unit simulated (its true steady states are the truth).
     pub unit: &'a Unit,
@@ -639,7 +637,6 @@ fn evaluate(s: &EvalSettings, inp: &Inputs<'_>, progress: &dyn Progress) -> Resu
         model: inp.model_label.to_string(),
         model_seed: inp.model.seed,
         unit: unit.name.clone(),
-        unit_file: inp.unit_label.to_string(),
         settings: s.clone(),
         sampling: samp,
         modes,
