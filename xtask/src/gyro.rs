@@ -12,8 +12,7 @@
 //! written.
 use crate::progress::Bars;
 use crate::settings_file::{
-    file_fields, named_file, read_ron, read_train, resolve, FileFields, SettingsFile,
-    UnitTrainFiles,
+    file_fields, named_file, read_ron, read_train, resolve, SettingsFile, UnitTrainFiles,
 };
 use anyhow::{Context, Result};
 use gyrowheel_dynamics::Unit;

@@ -24,6 +24,7 @@ mod identity;
 pub mod observe;
 pub mod outputs;
 pub mod plain;
+pub mod settings;
 pub mod stream;
 pub mod temp;
 pub mod text;

@@ -6,8 +6,27 @@
 //! replaces the seed and evaluates that one seed only).
 type Result<T> = std::result::Result<T, Box<dyn std::error::Error + Send + Sync>>;
 use gyrowheel_dynamics::Unit;
+use gyrowheel_io::settings::SettingsFile;
 use gyrowheel_studies::coupled_loop::{CoupledLoop, CoupledLoopSettings, Inputs};
 use gyrowheel_studies::kit::study::{Estimators, Study as _, UnitEstimators};
+
+/// The files the settings file names (its `train` is not read: no networks here).
+#[derive(Debug)]
+struct Files {
+    units: Vec<std::path::PathBuf>,
+    train: std::path::PathBuf,
+}
+
+impl Default for Files {
+    fn default() -> Self {
+        Files {
+            units: vec!["units/design.ron".into(), "units/unit-a.ron".into()],
+            train: "train.ron".into(),
+        }
+    }
+}
+
+gyrowheel_io::file_fields!(Files, units, train);
 
 fn main() -> Result<()> {
     let args: Vec<String> = std::env::args().collect();
@@ -16,13 +35,16 @@ fn main() -> Result<()> {
         .get(1)
         .map(std::path::PathBuf::from)
         .unwrap_or_else(|| root.join("coupled-loop.ron"));
-    let mut s: CoupledLoopSettings = ron::from_str(&std::fs::read_to_string(&path)?)?;
+    let f: SettingsFile<Files, CoupledLoopSettings> =
+        gyrowheel_io::text::from_ron(&std::fs::read_to_string(&path)?)?;
+    let mut s = f.settings;
     if let Some(seed) = args.get(2) {
         s.seed = seed.parse()?;
         s.eval_seeds.clear();
     }
     let dir = path.parent().unwrap_or(std::path::Path::new("."));
-    let units = s
+    let units = f
+        .files
         .units
         .iter()
         .map(|u| Unit::load(dir.join(u)))

@@ -16,6 +16,14 @@ use gyrowheel_dynamics::Unit;
 use gyrowheel_studies::kit::study::Study as _;
 use gyrowheel_studies::plan::{check_candidate, markdown, truth, Inputs, PlanSettings, Planner};
 
+/// The unit file the settings file names.
+#[derive(Debug, Default)]
+struct Files {
+    unit: std::path::PathBuf,
+}
+
+gyrowheel_io::file_fields!(Files, unit);
+
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let config = std::path::PathBuf::from(
@@ -29,7 +37,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .unwrap_or_else(|| vec![1, 2, 3]);
     let mode = args.get(2).map(String::as_str).unwrap_or("best");
     let text = std::fs::read_to_string(&config)?;
-    let mut s: PlanSettings = ron::from_str(&text)?;
+    let f: gyrowheel_io::settings::SettingsFile<Files, PlanSettings> =
+        gyrowheel_io::text::from_ron(&text)?;
+    let mut s = f.settings;
     for a in args.iter().skip(3) {
         match a.split_once('=') {
             Some(("density", v)) => {
@@ -41,11 +51,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             _ => return Err(format!("unknown option `{a}` (density=D, dwells=A,B,..)").into()),
         }
     }
-    s.unit = config
-        .parent()
-        .unwrap_or(std::path::Path::new(""))
-        .join(&s.unit);
-    let unit = Unit::load(&s.unit)?;
+    let unit = Unit::load(
+        config
+            .parent()
+            .unwrap_or(std::path::Path::new(""))
+            .join(&f.files.unit),
+    )?;
     let train_path = config
         .parent()
         .unwrap_or(std::path::Path::new(""))

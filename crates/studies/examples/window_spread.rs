@@ -17,14 +17,33 @@ use gyrowheel_studies::noise::{
 use gyrowheel_studies::sample::Sampling;
 use rayon::prelude::*;
 
+/// The files the settings file names (its `train` is not read here).
+#[derive(Debug)]
+struct Files {
+    unit: std::path::PathBuf,
+    train: std::path::PathBuf,
+}
+
+impl Default for Files {
+    fn default() -> Self {
+        Files {
+            unit: "units/design.ron".into(),
+            train: "train.ron".into(),
+        }
+    }
+}
+
+gyrowheel_io::file_fields!(Files, unit, train);
+
 fn main() -> Result<()> {
     let args: Vec<String> = std::env::args().collect();
     let reps: u64 = args.get(1).map(|a| a.parse()).transpose()?.unwrap_or(8);
     let nc: usize = args.get(2).map(|a| a.parse()).transpose()?.unwrap_or(10);
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets");
-    let s: NoiseSettings =
-        ron::from_str(&std::fs::read_to_string(root.join("noise-pipeline.ron"))?)?;
-    let unit = Unit::load(root.join(&s.unit))?;
+    let f: gyrowheel_io::settings::SettingsFile<Files, NoiseSettings> =
+        gyrowheel_io::text::from_ron(&std::fs::read_to_string(root.join("noise-pipeline.ron"))?)?;
+    let s = f.settings;
+    let unit = Unit::load(root.join(&f.files.unit))?;
     let rates = TableRates::default().values();
     let cl = ClosedLoopSettings {
         steps_per_period: s.steps_per_period,

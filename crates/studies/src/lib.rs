@@ -21,7 +21,8 @@
 //!
 //! Every study follows one pattern: a settings struct (serde, every field optional,
 //! `Default` = the documented configuration) with `check()`, which refuses a bad value
-//! naming its field; then one entry function that takes the settings, the inputs (the
+//! naming its field, and holding no file path (the command line reads the files a
+//! settings file names and passes what they hold in the inputs); then one entry function that takes the settings, the inputs (the
 //! unit, the estimators it reads) and a `&dyn Progress`, and returns the study's
 //! outcome struct. Every study but the ramp calibration (a step of the coupled loop's
 //! calibration) is a marker type implementing [`kit::study::Study`]:

@@ -829,7 +829,6 @@ pub struct Inputs<'a> {
 ///
 /// // The coupled estimator on a coarse disc grid, two dwells, few conditions.
 /// let s = PlanSettings {
-///     unit: "design".into(),
 ///     noise: NoiseSpec::Density(4e-5),
 ///     table: Default::default(),
 ///     target: 2e-6,
@@ -1095,7 +1094,6 @@ mod tests {
     #[test]
     fn noise_conventions() {
         let s = PlanSettings {
-            unit: "u".into(),
             noise: NoiseSpec::Density(13e-6),
             table: TableSpec::default(),
             target: 2e-6,
