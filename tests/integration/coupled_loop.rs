@@ -356,6 +356,7 @@ fn coupled_loop_settings_file_loads_with_three_seeds_and_the_networks() {
     assert_eq!(s.n_eval, 200);
     // A seed given twice is refused, the file and the field named.
     let dir = tempfile::tempdir().unwrap();
+    crate::settings_files::with_default_files(dir.path());
     let bad = dir.path().join("bad.ron");
     std::fs::write(&bad, "(eval_seeds: [1, 2, 1])").unwrap();
     let e = format!("{:#}", xtask::coupled_loop::load(&bad).unwrap_err());

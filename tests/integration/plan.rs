@@ -98,6 +98,7 @@ fn planned_campaigns_achieve_their_predicted_accuracy_within_2x() {
 #[test]
 fn bad_plan_settings_name_the_file_and_parameter() {
     let dir = tempfile::tempdir().unwrap();
+    crate::settings_files::with_default_files(dir.path());
     let base = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../assets/plan.ron"))
         .unwrap();
     for (from, to, what) in [

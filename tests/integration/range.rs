@@ -140,6 +140,7 @@ fn range_settings_file_loads_and_bad_values_name_the_file() {
         f.files
     );
     let dir = tempfile::tempdir().unwrap();
+    crate::settings_files::with_default_files(dir.path());
     let bad = dir.path().join("bad-range.ron");
     std::fs::write(&bad, "(magnitudes: [0.05, -0.1])").unwrap();
     let msg = xtask::range::load(&bad).unwrap_err().to_string();

@@ -154,6 +154,7 @@ fn range_loop_settings_in_the_file_and_bad_values_name_the_field() {
     assert!(s.closed_loop.enabled, "{:?}", s.closed_loop);
     assert_eq!(s.closed_loop.magnitudes, vec![0.05, 0.1, 0.15, 0.2]);
     let dir = tempfile::tempdir().unwrap();
+    crate::settings_files::with_default_files(dir.path());
     let bad = dir.path().join("bad-loop.ron");
     std::fs::write(&bad, "(closed_loop: (enabled: true, adc_full_scale: -2.0))").unwrap();
     let msg = xtask::range::load(&bad).unwrap_err().to_string();

@@ -137,3 +137,13 @@ fn file_fields_are_read_beside_the_settings_and_errors_keep_their_place() {
     let e = format!("{:#}", xtask::plan::load(&p).unwrap_err());
     assert!(e.contains("f.ron") && e.contains("unit"), "{e}");
 }
+
+/// Copies the files the asset settings name by default (`units/design.ron`,
+/// `units/unit-a.ron`, `train.ron`) into `dir`, so that a settings file written there
+/// finds them (the files are resolved, and checked readable, before the values).
+pub fn with_default_files(dir: &Path) {
+    std::fs::create_dir_all(dir.join("units")).unwrap();
+    for f in ["units/design.ron", "units/unit-a.ron", "train.ron"] {
+        std::fs::copy(assets().join(f), dir.join(f)).unwrap();
+    }
+}
