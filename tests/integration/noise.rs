@@ -15,7 +15,7 @@ fn study_with(
     s: &NoiseSettings,
     est: Option<&gyrowheel_estimator::PaperEstimator>,
 ) -> gyrowheel_studies::Result<gyrowheel_studies::noise::NoiseStudy> {
-    let unit = gyrowheel_dynamics::Unit::load(&assets("units/design.ron")).unwrap();
+    let unit = gyrowheel_dynamics::Unit::load(assets("units/design.ron")).unwrap();
     let made = NetworksMade {
         campaign: "steady, paper grid".into(),
         train_settings: "train.ron".into(),
