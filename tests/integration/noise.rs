@@ -234,6 +234,7 @@ fn ideal_sensors_leave_only_the_closed_loop_error() {
 #[test]
 fn bad_noise_and_montecarlo_settings_name_the_file_and_parameter() {
     let dir = tempfile::tempdir().unwrap();
+    crate::settings_files::with_default_files(dir.path());
     let p = dir.path().join("noise.ron");
     std::fs::write(&p, "(rate_max: 5.0)").unwrap();
     let e = format!("{:#}", xtask::noise::load(&p).unwrap_err());
