@@ -153,3 +153,88 @@ pub fn output_folder(
 pub fn check_files(inputs: &[(String, PathBuf)], outputs: &[(&str, &Path)]) -> Result<()> {
     Ok(gyrowheel_io::check_distinct(&pairs(inputs), outputs)?)
 }
+
+pub use gyrowheel_io::settings::{FileFields, SettingsFile};
+
+/// The file fields of a study that reads one unit (`unit`, default
+/// `units/design.ron`).
+#[derive(Debug, Clone)]
+pub struct UnitFile {
+    /// The unit file, as written.
+    pub unit: PathBuf,
+}
+
+/// The file fields of a study that reads one unit and GA/ANN training settings
+/// (`unit`, default `units/design.ron`; `train`, default `train.ron`).
+#[derive(Debug, Clone)]
+pub struct UnitTrainFiles {
+    /// The unit file, as written.
+    pub unit: PathBuf,
+    /// The GA/ANN settings file, as written.
+    pub train: PathBuf,
+}
+
+/// The file fields of a study that reads several units and training settings
+/// (`units`, default `["units/design.ron", "units/unit-a.ron"]`; `train`, default
+/// `train.ron`).
+#[derive(Debug, Clone)]
+pub struct UnitsTrainFiles {
+    /// The unit files, as written.
+    pub units: Vec<PathBuf>,
+    /// The GA/ANN settings file, as written.
+    pub train: PathBuf,
+}
+
+/// The default unit file of a settings file.
+pub const DEFAULT_UNIT: &str = "units/design.ron";
+/// The default GA/ANN settings file of a settings file.
+pub const DEFAULT_TRAIN: &str = "train.ron";
+
+impl Default for UnitFile {
+    fn default() -> Self {
+        UnitFile {
+            unit: DEFAULT_UNIT.into(),
+        }
+    }
+}
+
+impl Default for UnitTrainFiles {
+    fn default() -> Self {
+        UnitTrainFiles {
+            unit: DEFAULT_UNIT.into(),
+            train: DEFAULT_TRAIN.into(),
+        }
+    }
+}
+
+impl Default for UnitsTrainFiles {
+    fn default() -> Self {
+        UnitsTrainFiles {
+            units: vec![DEFAULT_UNIT.into(), "units/unit-a.ron".into()],
+            train: DEFAULT_TRAIN.into(),
+        }
+    }
+}
+
+/// The file field of a study that reads training settings only (`train`, default
+/// `train.ron`).
+#[derive(Debug, Clone)]
+pub struct TrainFile {
+    /// The GA/ANN settings file, as written.
+    pub train: PathBuf,
+}
+
+impl Default for TrainFile {
+    fn default() -> Self {
+        TrainFile {
+            train: DEFAULT_TRAIN.into(),
+        }
+    }
+}
+
+pub(crate) use gyrowheel_io::file_fields;
+
+file_fields!(UnitFile, unit);
+file_fields!(UnitTrainFiles, unit, train);
+file_fields!(UnitsTrainFiles, units, train);
+file_fields!(TrainFile, train);

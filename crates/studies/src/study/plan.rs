@@ -159,8 +159,6 @@ impl Default for Search {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PlanSettings {
-    /// The unit file (its design values, or a measured unit).
-    pub unit: PathBuf,
     /// The current noise.
     pub noise: NoiseSpec,
     /// The table's specifications.
@@ -831,7 +829,6 @@ pub struct Inputs<'a> {
 ///
 /// // The coupled estimator on a coarse disc grid, two dwells, few conditions.
 /// let s = PlanSettings {
-///     unit: "design".into(),
 ///     noise: NoiseSpec::Density(4e-5),
 ///     table: Default::default(),
 ///     target: 2e-6,
@@ -1097,7 +1094,6 @@ mod tests {
     #[test]
     fn noise_conventions() {
         let s = PlanSettings {
-            unit: "u".into(),
             noise: NoiseSpec::Density(13e-6),
             table: TableSpec::default(),
             target: 2e-6,
