@@ -56,34 +56,40 @@ pub fn truth(
         s.lambda_max_deg = 360.0;
     }
     let conds: Vec<Sample> = s.draw(n, seed);
-    let pts: Vec<(f64, f64, f64, f64, f64)> = conds
+    let pts: Vec<[f64; 5]> = conds
         .iter()
         .flat_map(|c| match kind {
             EstimatorKind::Paper => vec![
-                (c.phi_x, c.phi_y, c.omega_s, c.w_x, 0.0),
-                (c.phi_x, c.phi_y, c.omega_s, 0.0, c.w_y),
+                [c.phi_x, c.phi_y, c.omega_s, c.w_x, 0.0],
+                [c.phi_x, c.phi_y, c.omega_s, 0.0, c.w_y],
             ],
-            EstimatorKind::Coupled => vec![(c.phi_x, c.phi_y, c.omega_s, c.w_x, c.w_y)],
+            EstimatorKind::Coupled => vec![[c.phi_x, c.phi_y, c.omega_s, c.w_x, c.w_y]],
         })
         .collect();
+    Ok(Truth {
+        estimator: kind,
+        runs: steady_runs(unit, &pts, "plan: evaluation steady state")?,
+    })
+}
+
+/// The unit's true steady currents at each (φx, φy, ωs, ω_cx, ω_cy) of `pts`, in
+/// parallel (each run independent, so the result does not depend on the threads), as
+/// the runs of a [`Truth`]; `what` names the evaluation in an error.
+fn steady_runs(unit: &Unit, pts: &[[f64; 5]], what: &'static str) -> Result<Vec<[f64; 7]>> {
     let runs: Vec<Result<[f64; 7]>> = pts
         .par_iter()
-        .map(|&(px, py, ws, wx, wy)| {
+        .map(|&[px, py, ws, wx, wy]| {
             let cond = Condition {
                 phi_x: px,
                 phi_y: py,
                 omega_s: ws,
                 omega_c: Vector3::new(wx, wy, 0.0),
             };
-            let ss = steady_state_with(&unit.truth, &cond, DEFAULT_POINTS)
-                .context("plan: evaluation steady state")?;
+            let ss = steady_state_with(&unit.truth, &cond, DEFAULT_POINTS).context(what)?;
             Ok([px, py, ws, wx, wy, ss.i_x, ss.i_y])
         })
         .collect();
-    Ok(Truth {
-        estimator: kind,
-        runs: runs.into_iter().collect::<Result<_>>()?,
-    })
+    runs.into_iter().collect()
 }
 
 /// The coupled estimator's evaluation at the envelope's extremes
@@ -99,22 +105,8 @@ pub fn envelope_truth(unit: &Unit, rate_max: f64) -> Result<Truth> {
         [unit.envelope.spin_min, unit.envelope.spin_max],
         rate_max,
     );
-    let runs: Vec<Result<[f64; 7]>> = pts
-        .par_iter()
-        .map(|&[px, py, ws, wx, wy]| {
-            let cond = Condition {
-                phi_x: px,
-                phi_y: py,
-                omega_s: ws,
-                omega_c: Vector3::new(wx, wy, 0.0),
-            };
-            let ss = steady_state_with(&unit.truth, &cond, DEFAULT_POINTS)
-                .context("truth: steady state at the envelope's extremes")?;
-            Ok([px, py, ws, wx, wy, ss.i_x, ss.i_y])
-        })
-        .collect();
     Ok(Truth {
         estimator: EstimatorKind::Coupled,
-        runs: runs.into_iter().collect::<Result<_>>()?,
+        runs: steady_runs(unit, &pts, "truth: steady state at the envelope's extremes")?,
     })
 }
