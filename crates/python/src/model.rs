@@ -600,6 +600,7 @@ fn train_as_command(
     shared.report("train", 0, total);
     let mut trained = gyrowheel_gaann::train_paper_model_full(data, s, seed, &obs)
         .map_err(|e| err(format!("training on {}: {e}", data.source)))?;
+    shared.finish_stage();
     let mut warning = None;
     if s.accuracy.enabled {
         shared.report("accuracy", 0, 1);

@@ -18,10 +18,18 @@ struct State {
     total: u64,
 }
 
-/// What the work and the calling thread share: the latest progress and the stop flag.
+/// The progress not yet shown: the last state of each stage that ended since the
+/// calling thread last looked (so that no stage's end is skipped), and the latest.
+#[derive(Default)]
+struct Pending {
+    ended: Vec<State>,
+    now: Option<State>,
+}
+
+/// What the work and the calling thread share: the progress and the stop flag.
 #[derive(Default)]
 pub(crate) struct Shared {
-    state: Mutex<Option<State>>,
+    state: Mutex<Pending>,
     stop: AtomicBool,
 }
 
@@ -38,11 +46,15 @@ impl Shared {
             Ok(g) => g,
             Err(p) => p.into_inner(),
         };
-        *g = Some(State {
+        let next = State {
             stage: stage.to_string(),
             done: done.min(total),
             total,
-        });
+        };
+        if let Some(prev) = g.now.take_if(|p| p.stage != next.stage) {
+            g.ended.push(prev);
+        }
+        g.now = Some(next);
     }
 
     /// The current stage is done (its steps all counted).
@@ -51,7 +63,7 @@ impl Shared {
             Ok(g) => g,
             Err(p) => p.into_inner(),
         };
-        if let Some(s) = g.as_mut() {
+        if let Some(s) = g.now.as_mut() {
             s.done = s.total;
         }
     }
@@ -68,17 +80,24 @@ impl Shared {
         }
     }
 
-    fn take(&self, last: &mut Option<State>) -> Option<State> {
-        let g = match self.state.lock() {
+    /// The states to show since `last` (the last one shown): every stage's end that
+    /// came since, then the latest state if it is new.
+    fn take(&self, last: &mut Option<State>) -> Vec<State> {
+        let mut g = match self.state.lock() {
             Ok(g) => g,
             Err(p) => p.into_inner(),
         };
-        if *g != *last {
-            last.clone_from(&g);
-            g.clone()
-        } else {
-            None
+        let mut out: Vec<State> = Vec::new();
+        for s in std::mem::take(&mut g.ended)
+            .into_iter()
+            .chain(g.now.clone())
+        {
+            if last.as_ref() != Some(&s) {
+                last.replace(s.clone());
+                out.push(s);
+            }
         }
+        out
     }
 }
 
@@ -174,10 +193,12 @@ pub(crate) fn interruptible<'py, T: Send>(
         let h = scope.spawn(|| work(&shared));
         let failure = loop {
             let finished = h.is_finished();
-            if let Some(s) = shared.take(&mut last) {
-                if let Err(e) = sink.show(py, &s) {
-                    break Some(e);
-                }
+            if let Some(e) = shared
+                .take(&mut last)
+                .iter()
+                .find_map(|s| sink.show(py, s).err())
+            {
+                break Some(e);
             }
             if finished {
                 break None;
