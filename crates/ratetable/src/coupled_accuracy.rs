@@ -69,7 +69,8 @@
 //!   noise being (1 − h) of the held-out one's), to the Lebesgue inequality's bound
 //!   (1 + Λ) × the held-out error.
 //!
-//! [`decide`] (the model record's `decide`, the three-way rule shared with the
+//! The decision on a requirement is the record's that [`record`] writes
+//! ([`AccuracyRecord::decide`](gyrowheel_estimator::coupled::file::AccuracyRecord::decide), the three-way rule shared with the
 //! networks, `gyrowheel_estimator::model::decide_band`): met when high ≤ R, not met
 //! when low > R, undecided otherwise, naming the dwell factor (the noise part falling
 //! as its square root) that would decide it;
@@ -827,20 +828,6 @@ pub fn calibrate_and_estimate(
         diagnostics,
         accuracy,
     })
-}
-
-/// The three-way decision of an estimate on `require`, rad/s (module documentation;
-/// [`AccuracyRecord::decide`](gyrowheel_estimator::coupled::file::AccuracyRecord::decide)
-/// on what [`record`] writes).
-pub fn decide(acc: &CoupledAccuracy, require: f64) -> gyrowheel_estimator::model::Requirement {
-    let b = acc.band;
-    gyrowheel_estimator::model::decide_band(
-        acc.estimate,
-        Some((b.low, b.high)),
-        require,
-        true,
-        |f| b.with_noise(f, acc.yaw),
-    )
 }
 
 #[cfg(test)]
