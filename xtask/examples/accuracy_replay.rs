@@ -6,6 +6,14 @@
 //! decision against the truth.
 //!
 //!     cargo run --release -p xtask --example accuracy_replay -- DIR [--require 2e-6]
+//!
+//! With `--pairs`, no estimate: each noisy run is set beside the noise-free run of the
+//! same unit and seed (the same truth conditions), and the networks' response to the
+//! campaign's noise, the difference of their signed rate errors, is measured where the
+//! noise-free networks err most (their three worst conditions) against its RMS over
+//! all the truth conditions.
+//!
+//!     cargo run --release -p xtask --example accuracy_replay -- DIR --pairs
 use anyhow::{Context, Result};
 use gyrowheel_dynamics::Unit;
 use gyrowheel_gaann::accuracy::{
@@ -74,6 +82,9 @@ fn main() -> Result<()> {
         .and_then(|i| a.get(i + 1))
         .and_then(|v| v.parse().ok())
         .unwrap_or(777);
+    if a.iter().any(|x| x == "--pairs") {
+        return pairs(dir);
+    }
     let settings = TrainSettings::from_ron(&std::fs::read_to_string("assets/train.ron")?)?;
     let mut files: Vec<_> = std::fs::read_dir(dir)?
         .filter_map(|e| e.ok().map(|e| e.path()))
@@ -290,4 +301,101 @@ fn to_learn(data: &CampaignData) -> Result<[f64; 4]> {
             / gyrowheel_gaann::noise_floor(&ds, &rows, &im, &tm);
     }
     Ok(out)
+}
+
+/// The signed rate error of Eq. (28) on a truth row (see [`err`]).
+fn signed_err(c: [f64; 4], t: &[f64; 7]) -> f64 {
+    let w = if t[5] == 0.0 {
+        -c[3] * t[4] - c[0]
+    } else {
+        c[2] * t[3] - c[1]
+    };
+    w - t[6]
+}
+
+/// `--pairs`: per noisy run with a noise-free sibling (same unit, same seed), the
+/// networks' response to the noise d = e_noisy − e_clean over the truth conditions:
+/// its RMS, its largest value, and its value at the noise-free run's three worst
+/// conditions, signed so that positive adds to the noise-free error there. Per σ: the
+/// RMS of those values over their count, in units of each run's overall RMS (1 if the
+/// response were as large there as anywhere), and their mean (0 if it were noise alone).
+fn pairs(dir: &str) -> Result<()> {
+    let mut runs: std::collections::BTreeMap<(String, u64, String), Value> = Default::default();
+    for e in std::fs::read_dir(dir)? {
+        let p = e?.path();
+        if p.extension().is_some_and(|e| e == "json") {
+            let v: Value = serde_json::from_str(&std::fs::read_to_string(&p)?)?;
+            let key = (
+                v["unit"].as_str().context("unit")?.to_string(),
+                v["seed"].as_u64().context("seed")?,
+                format!("{:.0e}", v["sigma"].as_f64().context("sigma")?),
+            );
+            runs.insert(key, v);
+        }
+    }
+    let errs = |v: &Value| -> Result<Vec<f64>> {
+        let truth = rows::<7>(v, "truth")?;
+        let tc = rows::<4>(v, "truth_coef")?;
+        Ok(truth
+            .iter()
+            .zip(&tc)
+            .map(|(t, c)| signed_err(*c, t))
+            .collect())
+    };
+    println!("run sigma | true max: clean, noisy | response RMS, max, max/RMS | at the clean worst three / RMS");
+    let mut per_sigma: std::collections::BTreeMap<String, Vec<f64>> = Default::default();
+    for ((unit, seed, sigma), v) in &runs {
+        if sigma == "0e0" {
+            continue;
+        }
+        let Some(c) = runs.get(&(unit.clone(), *seed, "0e0".to_string())) else {
+            continue;
+        };
+        anyhow::ensure!(
+            v["truth"] == c["truth"],
+            "{unit} seed {seed}: the noisy and the noise-free runs have different truth conditions"
+        );
+        let (en, ec) = (errs(v)?, errs(c)?);
+        let d: Vec<f64> = en.iter().zip(&ec).map(|(a, b)| a - b).collect();
+        let rms = (d.iter().map(|x| x * x).sum::<f64>() / d.len().max(1) as f64).sqrt();
+        let dmax = d.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        let mut idx: Vec<usize> = (0..ec.len()).collect();
+        idx.sort_by(|&i, &j| ec[j].abs().total_cmp(&ec[i].abs()));
+        let at: Vec<f64> = idx
+            .iter()
+            .take(3)
+            .map(|&i| d[i] * ec[i].signum() / rms)
+            .collect();
+        let tmax = |e: &[f64]| e.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        println!(
+            "{unit}-s{seed} {sigma} | {:.2e} {:.2e} | {:.2e} {:.2e} {:.2} | {:+.2} {:+.2} {:+.2}",
+            tmax(&ec),
+            tmax(&en),
+            rms,
+            dmax,
+            dmax / rms,
+            at[0],
+            at[1],
+            at[2]
+        );
+        per_sigma.entry(sigma.clone()).or_default().extend(at);
+    }
+    println!("\nsigma (A) | values | at the clean worst conditions: RMS / overall RMS, mean / overall RMS");
+    let mut keys: Vec<_> = per_sigma.keys().cloned().collect();
+    keys.sort_by(|a, b| {
+        a.parse::<f64>()
+            .unwrap_or(0.0)
+            .total_cmp(&b.parse::<f64>().unwrap_or(0.0))
+    });
+    for k in keys {
+        let v = &per_sigma[&k];
+        let n = v.len().max(1) as f64;
+        println!(
+            "{k} | {} | {:.2} | {:+.2}",
+            v.len(),
+            (v.iter().map(|x| x * x).sum::<f64>() / n).sqrt(),
+            v.iter().sum::<f64>() / n
+        );
+    }
+    Ok(())
 }
