@@ -208,13 +208,7 @@ fn main() -> Result<()> {
         e.8 = e.8.max(tmax);
     }
     println!("\nsigma (A) | runs | true max | estimate / true | within 2x | --require {require:.0e}: wrong, undecided");
-    let mut keys: Vec<_> = summary.keys().cloned().collect();
-    keys.sort_by(|a, b| {
-        a.parse::<f64>()
-            .unwrap_or(0.0)
-            .total_cmp(&b.parse::<f64>().unwrap_or(0.0))
-    });
-    for k in keys {
+    for k in by_sigma(summary.keys()) {
         let e = summary[&k];
         println!(
             "{k} | {} | {:.2e}-{:.2e} ({} above) | {:.2}-{:.2} | {} of {} | {} wrong, {} undecided",
@@ -303,6 +297,17 @@ fn to_learn(data: &CampaignData) -> Result<[f64; 4]> {
     Ok(out)
 }
 
+/// The σ labels ("1e-5", …) in the order of their values.
+fn by_sigma<'a>(keys: impl Iterator<Item = &'a String>) -> Vec<String> {
+    let mut k: Vec<String> = keys.cloned().collect();
+    k.sort_by(|a, b| {
+        a.parse::<f64>()
+            .unwrap_or(0.0)
+            .total_cmp(&b.parse::<f64>().unwrap_or(0.0))
+    });
+    k
+}
+
 /// The signed rate error of Eq. (28) on a truth row (see [`err`]).
 fn signed_err(c: [f64; 4], t: &[f64; 7]) -> f64 {
     let w = if t[5] == 0.0 {
@@ -381,13 +386,7 @@ fn pairs(dir: &str) -> Result<()> {
         per_sigma.entry(sigma.clone()).or_default().extend(at);
     }
     println!("\nsigma (A) | values | at the clean worst conditions: RMS / overall RMS, mean / overall RMS");
-    let mut keys: Vec<_> = per_sigma.keys().cloned().collect();
-    keys.sort_by(|a, b| {
-        a.parse::<f64>()
-            .unwrap_or(0.0)
-            .total_cmp(&b.parse::<f64>().unwrap_or(0.0))
-    });
-    for k in keys {
+    for k in by_sigma(per_sigma.keys()) {
         let v = &per_sigma[&k];
         let n = v.len().max(1) as f64;
         println!(
