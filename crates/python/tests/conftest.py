@@ -4,6 +4,7 @@ and compare the results."""
 
 import json
 import os
+import signal
 import subprocess
 from pathlib import Path
 
@@ -15,6 +16,18 @@ REPO = Path(__file__).resolve().parents[3]
 @pytest.fixture(scope="session")
 def repo() -> Path:
     return REPO
+
+
+@pytest.fixture
+def ctrl_c():
+    """Python's own Ctrl-C handler for one test, whatever the process inherited. A process
+    started in the background by a non-interactive shell (`cmd &`, `nohup`) inherits
+    SIGINT ignored, and Python then installs no handler: a simulated Ctrl-C
+    (`_thread.interrupt_main`, `signal.raise_signal`) would do nothing. The previous
+    handler is restored afterwards."""
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, previous)
 
 
 @pytest.fixture(scope="session")

@@ -84,7 +84,7 @@ def test_progress_with_tqdm(small, capsys):
     assert "train" in capsys.readouterr().err
 
 
-def test_ctrl_c_interrupts_train_and_campaign(small, repo):
+def test_ctrl_c_interrupts_train_and_campaign(small, repo, ctrl_c):
     slow = SMALL_TRAIN.replace("epochs: 40", "epochs: 100000").replace("generations: 3", "generations: 1000")
     cfg = Path(small["config"]).with_name("slow-train.ron")
     cfg.write_text(slow)

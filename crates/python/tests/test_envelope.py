@@ -123,7 +123,7 @@ def test_command_line_limits_and_the_unit_envelope():
         gw.campaign(u, grid=(np.array([0.09]), np.array([0.0]), np.array([157.08])))
 
 
-def test_ctrl_c_interrupts_a_campaign():
+def test_ctrl_c_interrupts_a_campaign(ctrl_c):
     """A SIGINT during a closed-loop campaign raises KeyboardInterrupt from the call
     (the campaign is told to stop before its next condition: the library's test
     `cancelled_campaign_stops_before_the_next_condition`)."""
