@@ -21,7 +21,7 @@ def repo() -> Path:
 @pytest.fixture
 def ctrl_c():
     """Python's own Ctrl-C handler for one test, whatever the process inherited. A process
-    started in the background by a non-interactive shell (`cmd &`, `nohup`) inherits
+    started in the background by a non-interactive shell (`cmd &` in a script) inherits
     SIGINT ignored, and Python then installs no handler: a simulated Ctrl-C
     (`_thread.interrupt_main`, `signal.raise_signal`) would do nothing. The previous
     handler is restored afterwards."""
