@@ -39,24 +39,26 @@ pub fn load(path: &Path) -> Result<CoupledFile> {
 /// The unit files (1 to 64) and the training file a settings file `path` names,
 /// resolved and checked to be readable (the messages name the file and the field).
 pub fn resolve_units_train(path: &Path, f: &UnitsTrainFiles) -> Result<UnitsTrainFiles> {
+    Ok(UnitsTrainFiles {
+        units: resolve_units(path, &f.units)?,
+        train: named_file(path, "train", &f.train)?,
+    })
+}
+
+/// The unit files (1 to 64) a settings file `path` names in `units`, resolved and
+/// checked to be readable.
+pub fn resolve_units(path: &Path, units: &[PathBuf]) -> Result<Vec<PathBuf>> {
     ensure!(
-        !f.units.is_empty(),
+        !units.is_empty(),
         "{}: `units` must name at least one unit file",
         path.display()
     );
     ensure!(
-        f.units.len() <= 64,
+        units.len() <= 64,
         "{}: `units`: at most 64 unit files",
         path.display()
     );
-    Ok(UnitsTrainFiles {
-        units: f
-            .units
-            .iter()
-            .map(|u| named_file(path, "units", u))
-            .collect::<Result<_>>()?,
-        train: named_file(path, "train", &f.train)?,
-    })
+    units.iter().map(|u| named_file(path, "units", u)).collect()
 }
 
 /// The files the settings file `f` (read from `config`) makes a run read.

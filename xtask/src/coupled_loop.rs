@@ -12,9 +12,7 @@
 //! Writes, in `--out`: `coupled-loop.md`, `coupled-loop.json` and the calibrated models
 //! `model-<unit>-<method>.ron`, each with a `.meta.json` provenance sidecar.
 use crate::progress::Bars;
-use crate::settings_file::{
-    named_file, read_ron, read_train, resolve, SettingsFile, UnitsTrainFiles,
-};
+use crate::settings_file::{read_ron, read_train, resolve, SettingsFile, UnitsTrainFiles};
 use anyhow::{Context, Result};
 use gyrowheel_dynamics::Unit;
 use gyrowheel_estimator::PaperEstimator;
@@ -62,23 +60,8 @@ pub type CoupledLoopFile = SettingsFile<UnitsTrainFiles, Checked<CoupledLoopSett
 pub fn load(path: &Path) -> Result<CoupledLoopFile> {
     let f: SettingsFile<UnitsTrainFiles, CoupledLoopSettings> =
         read_ron(path, "coupled-loop settings")?;
-    anyhow::ensure!(
-        !f.files.units.is_empty(),
-        "{}: `units` must name at least one unit file",
-        path.display()
-    );
-    anyhow::ensure!(
-        f.files.units.len() <= 64,
-        "{}: `units`: at most 64 unit files",
-        path.display()
-    );
     let files = UnitsTrainFiles {
-        units: f
-            .files
-            .units
-            .iter()
-            .map(|u| named_file(path, "units", u))
-            .collect::<Result<_>>()?,
+        units: crate::coupled::resolve_units(path, &f.files.units)?,
         train: resolve(path, &f.files.train),
     };
     let settings = f
