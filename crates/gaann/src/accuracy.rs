@@ -443,6 +443,77 @@ pub struct Smoothing {
     pub n_train: usize,
 }
 
+/// One held-out condition's fold errors ([`fold_errors`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FoldError {
+    /// The campaign row held out.
+    pub row: usize,
+    /// The scale applied to its fold's errors: [`DIRECTION_SCALE`] for a direction fold
+    /// at the tilt degree its directions determine, else 2^−`gap_order`.
+    pub factor: f64,
+    /// The four signed single-axis rate errors of [`rate_errors`] (unscaled).
+    pub error: [f64; 4],
+    /// Their noise sd: the held-out value's own noise and the fold surface's
+    /// prediction noise there, (1 + leverage) times the condition's noise.
+    pub sd: [f64; 4],
+}
+
+/// The interpolation part's fold errors of [`noise_parts`]: each interior tilt direction
+/// and spin rate of [`folds`] held out in turn, the reference surface refitted on the
+/// rest (`determined`: each direction fold at the tilt degree its remaining directions
+/// determine), its rate errors at the held-out conditions against the campaign's values
+/// with their noise sd from `noise`. None when a fold surface is not determined.
+pub fn fold_errors(
+    data: &CampaignData,
+    noise: &CampaignNoise,
+    settings: &TrainSettings,
+    determined: bool,
+) -> Option<Vec<FoldError>> {
+    let rate = settings.accuracy.rate;
+    let scale = 0.5f64.powf(settings.accuracy.gap_order);
+    let basis = reference_basis(data);
+    let all: Vec<usize> = (0..data.n_rows()).collect();
+    let mut out = Vec::new();
+    for (label, held) in folds(data) {
+        let keep: Vec<usize> = all
+            .iter()
+            .copied()
+            .filter(|r| held.binary_search(r).is_err())
+            .collect();
+        let (fb, factor) = if label.starts_with("lambda=") && determined {
+            let m = n_directions(data, &keep);
+            (
+                ChebBasis {
+                    deg_xy: basis.deg_xy.min(m.saturating_sub(1)),
+                    deg_z: basis.deg_z,
+                },
+                DIRECTION_SCALE,
+            )
+        } else {
+            (basis, scale)
+        };
+        let fold = Reference::fit(data, &keep, fb)?;
+        for &r in &held {
+            let x = [data.phi_x[r], data.phi_y[r], data.omega_s[r]];
+            let lev = fold.leverage(x);
+            let t = [
+                data.delta_rex[r],
+                data.delta_rey[r],
+                data.k_tx[r],
+                data.k_ty[r],
+            ];
+            let v = noise.rate_var(lev.map(|l| 1.0 + l), [t[2], t[3]]);
+            out.push(FoldError {
+                row: r,
+                factor,
+                error: rate_errors(fold.predict(x), t, rate),
+                sd: v.map(f64::sqrt),
+            });
+        }
+    }
+    Some(out)
+}
+
 /// The noise-aware parts of the estimate (see [`estimate_accuracy`]): the
 /// interpolation part with the folds' own noise removed, the audit with the noise of
 /// the difference of two smoothers removed, and the networks' noise.
@@ -572,53 +643,18 @@ pub fn noise_parts(
     determined: bool,
 ) -> Option<NoiseParts> {
     let rate = settings.accuracy.rate;
-    let scale = 0.5f64.powf(settings.accuracy.gap_order);
     let all: Vec<usize> = (0..data.n_rows()).collect();
-    let basis = reference_basis(data);
-    let full = Reference::fit(data, &all, basis)?;
-    let t_of = |r: usize| {
-        [
-            data.delta_rex[r],
-            data.delta_rey[r],
-            data.k_tx[r],
-            data.k_ty[r],
-        ]
-    };
+    let full = Reference::fit(data, &all, reference_basis(data))?;
     // Interpolation: each fold error f = b + η, η the held-out value's own noise and
     // the fold surface's prediction noise there (independent: the fold does not see
     // the held-out row), of variance (1 + leverage) times the condition's noise. b is
     // counted by how far |f| exceeds what the noise alone reaches over the pooled
     // errors: the median largest of their independent values (one per held-out
     // condition and axis).
-    let mut pooled_f: Vec<(f64, f64, f64)> = Vec::new();
-    for (label, held) in folds(data) {
-        let keep: Vec<usize> = all
-            .iter()
-            .copied()
-            .filter(|r| held.binary_search(r).is_err())
-            .collect();
-        let (fb, factor) = if label.starts_with("lambda=") && determined {
-            let m = n_directions(data, &keep);
-            (
-                ChebBasis {
-                    deg_xy: basis.deg_xy.min(m.saturating_sub(1)),
-                    deg_z: basis.deg_z,
-                },
-                DIRECTION_SCALE,
-            )
-        } else {
-            (basis, scale)
-        };
-        let fold = Reference::fit(data, &keep, fb)?;
-        for &r in &held {
-            let x = [data.phi_x[r], data.phi_y[r], data.omega_s[r]];
-            let lev = fold.leverage(x);
-            let t = t_of(r);
-            let f = rate_errors(fold.predict(x), t, rate);
-            let v = noise.rate_var(lev.map(|l| 1.0 + l), [t[2], t[3]]);
-            pooled_f.extend((0..4).map(|i| (factor, f[i].abs(), v[i].sqrt())));
-        }
-    }
+    let pooled_f: Vec<(f64, f64, f64)> = fold_errors(data, noise, settings, determined)?
+        .into_iter()
+        .flat_map(|e| (0..4).map(move |i| (e.factor, e.error[i].abs(), e.sd[i])))
+        .collect();
     let z_f = median_max_abs_normal(pooled_f.len() as f64 / 2.0);
     let mut interp: Vec<f64> = pooled_f
         .iter()
@@ -952,6 +988,55 @@ mod tests {
         }
         assert!((n1.delta_share[0] - 1.0 / 11.0).abs() < 1e-12);
         assert!((n1.slope_share[0] - 30.0 / 132.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn fold_errors_carry_the_noise_their_sd_says() {
+        // A second way to the fold errors' sd: the same campaign with and without
+        // Eq. (20) noise of σ_i per test mean (11 tests evenly in ±rate), the folds'
+        // response (noisy − clean, at the same held-out rows) in units of the sd
+        // `fold_errors` gives it has an RMS near 1 (0.92–1.03 on the saved runs of
+        // docs/lab.md).
+        use rand::SeedableRng;
+        use rand_distr::{Distribution, StandardNormal};
+        let settings = TrainSettings::default();
+        let rate = settings.accuracy.rate;
+        let clean = crate::paper::synthetic_campaign();
+        let all: Vec<usize> = (0..clean.n_rows()).collect();
+        let sigma = 1e-5;
+        let n = 11.0;
+        let sum_w2 = rate * rate * n * (n + 1.0) / (3.0 * (n - 1.0));
+        let mut rng = rand_chacha::ChaCha12Rng::seed_from_u64(11);
+        let mut z = || -> f64 { StandardNormal.sample(&mut rng) };
+        let mut noisy = clean.clone();
+        for r in 0..noisy.n_rows() {
+            // x axis: δ_rex with k_ty; y axis: δ_rey with k_tx (s = k σ_i per test)
+            let (kx, ky) = (clean.k_ty[r], clean.k_tx[r]);
+            noisy.delta_rex[r] += kx * sigma / n.sqrt() * z();
+            noisy.k_ty[r] += kx * kx * sigma / sum_w2.sqrt() * z();
+            noisy.delta_rey[r] += ky * sigma / n.sqrt() * z();
+            noisy.k_tx[r] += ky * ky * sigma / sum_w2.sqrt() * z();
+        }
+        let full = Reference::fit(&noisy, &all, reference_basis(&noisy)).unwrap();
+        let noise = CampaignNoise::of(&noisy, &full, rate);
+        for determined in [true, false] {
+            let fn_ = fold_errors(&noisy, &noise, &settings, determined).unwrap();
+            let fc = fold_errors(&clean, &noise, &settings, determined).unwrap();
+            assert_eq!(fn_.len(), fc.len());
+            let (mut q, mut m) = (0.0, 0.0);
+            for (a, b) in fn_.iter().zip(&fc) {
+                assert_eq!(a.row, b.row);
+                for i in 0..4 {
+                    q += ((a.error[i] - b.error[i]) / a.sd[i]).powi(2);
+                    m += 1.0;
+                }
+            }
+            let rms = (q / m).sqrt();
+            assert!(
+                (0.8..1.25).contains(&rms),
+                "determined {determined}: RMS {rms}"
+            );
+        }
     }
 
     #[test]
