@@ -14,10 +14,19 @@
 //! all the truth conditions.
 //!
 //!     cargo run --release -p xtask --example accuracy_replay -- DIR --pairs
+//!
+//! Three more twin modes measure each part's noise model against the twin's response
+//! (docs/lab.md, "Independent noise draws"): `--fold-pairs` (the interpolation part's
+//! fold errors against their sd), `--net-pairs` (the networks at the truth conditions
+//! against the noise part's sd, at the mean leverage and shaped by the reference's), and
+//! `--audit-pairs` (the reference and the networks at the probes against the audit's
+//! noise models). `--outliers` prints per run the largest externally studentized residual
+//! of the campaign's values about the reference surface.
 use anyhow::{Context, Result};
 use gyrowheel_dynamics::Unit;
 use gyrowheel_gaann::accuracy::{
-    noise_parts, reference_basis, CampaignNoise, Reference, Smoothing,
+    fold_errors, noise_parts, probes, rate_errors, reference_basis, CampaignNoise, Reference,
+    Smoothing,
 };
 use gyrowheel_gaann::FitResidual;
 use gyrowheel_gaann::{
@@ -85,6 +94,18 @@ fn main() -> Result<()> {
     if a.iter().any(|x| x == "--pairs") {
         return pairs(dir);
     }
+    if a.iter().any(|x| x == "--audit-pairs") {
+        return audit_pairs(dir);
+    }
+    if a.iter().any(|x| x == "--outliers") {
+        return outliers(dir);
+    }
+    if a.iter().any(|x| x == "--fold-pairs") {
+        return fold_pairs(dir);
+    }
+    if a.iter().any(|x| x == "--net-pairs") {
+        return net_pairs(dir);
+    }
     let settings = TrainSettings::from_ron(&std::fs::read_to_string("assets/train.ron")?)?;
     let mut files: Vec<_> = std::fs::read_dir(dir)?
         .filter_map(|e| e.ok().map(|e| e.path()))
@@ -97,17 +118,7 @@ fn main() -> Result<()> {
     let mut summary: std::collections::BTreeMap<String, Row> = Default::default();
     for f in files {
         let v: Value = serde_json::from_str(&std::fs::read_to_string(&f)?)?;
-        let mut data = CampaignData {
-            source: "replay".into(),
-            phi_x: col(&v, "phi_x")?,
-            phi_y: col(&v, "phi_y")?,
-            omega_s: col(&v, "omega_s")?,
-            delta_rex: col(&v, "delta_rex")?,
-            delta_rey: col(&v, "delta_rey")?,
-            k_tx: col(&v, "k_tx")?,
-            k_ty: col(&v, "k_ty")?,
-            residuals: Vec::new(),
-        };
+        let mut data = campaign_of(&v)?;
         // old saved runs have no residuals (11 tests per condition assumed); a
         // regenerated campaign is used only with --regenerate
         if v.get("rms_x").is_some() || a.iter().any(|x| x == "--regenerate") {
@@ -325,19 +336,7 @@ fn signed_err(c: [f64; 4], t: &[f64; 7]) -> f64 {
 /// RMS of those values over their count, in units of each run's overall RMS (1 if the
 /// response were as large there as anywhere), and their mean (0 if it were noise alone).
 fn pairs(dir: &str) -> Result<()> {
-    let mut runs: std::collections::BTreeMap<(String, u64, String), Value> = Default::default();
-    for e in std::fs::read_dir(dir)? {
-        let p = e?.path();
-        if p.extension().is_some_and(|e| e == "json") {
-            let v: Value = serde_json::from_str(&std::fs::read_to_string(&p)?)?;
-            let key = (
-                v["unit"].as_str().context("unit")?.to_string(),
-                v["seed"].as_u64().context("seed")?,
-                format!("{:.0e}", v["sigma"].as_f64().context("sigma")?),
-            );
-            runs.insert(key, v);
-        }
-    }
+    let runs = load_runs(dir)?;
     let errs = |v: &Value| -> Result<Vec<f64>> {
         let truth = rows::<7>(v, "truth")?;
         let tc = rows::<4>(v, "truth_coef")?;
@@ -349,13 +348,7 @@ fn pairs(dir: &str) -> Result<()> {
     };
     println!("run sigma | true max: clean, noisy | response RMS, max, max/RMS | at the clean worst three / RMS");
     let mut per_sigma: std::collections::BTreeMap<String, Vec<f64>> = Default::default();
-    for ((unit, seed, sigma), v) in &runs {
-        if sigma == "0e0" {
-            continue;
-        }
-        let Some(c) = runs.get(&(unit.clone(), *seed, "0e0".to_string())) else {
-            continue;
-        };
+    for (unit, seed, sigma, v, c) in with_twins(&runs) {
         anyhow::ensure!(
             v["truth"] == c["truth"],
             "{unit} seed {seed}: the noisy and the noise-free runs have different truth conditions"
@@ -397,4 +390,276 @@ fn pairs(dir: &str) -> Result<()> {
         );
     }
     Ok(())
+}
+
+fn campaign_of(v: &Value) -> Result<CampaignData> {
+    Ok(CampaignData {
+        source: "replay".into(),
+        phi_x: col(v, "phi_x")?,
+        phi_y: col(v, "phi_y")?,
+        omega_s: col(v, "omega_s")?,
+        delta_rex: col(v, "delta_rex")?,
+        delta_rey: col(v, "delta_rey")?,
+        k_tx: col(v, "k_tx")?,
+        k_ty: col(v, "k_ty")?,
+        residuals: Vec::new(),
+    })
+}
+
+/// `--audit-pairs`: per noisy run with a noise-free twin, the audit's noise at the
+/// probes measured: the reference's response n_ref = ref_noisy − ref_clean and the
+/// networks' n_net = net_noisy − net_clean (single-axis rate errors, Eq. 28), against
+/// the model's sd (leverage: vr; the networks' mean leverage: vn).
+fn audit_pairs(dir: &str) -> Result<()> {
+    let settings = TrainSettings::from_ron(&std::fs::read_to_string("assets/train.ron")?)?;
+    let rate = settings.accuracy.rate;
+    let runs = load_runs(dir)?;
+    println!("run sigma | rms n_ref/sd_r, rms n_net/sd_n, corr | rms (n_net-n_ref)/sqrt(vr-vn), /sqrt(vr), /sqrt(vr+vn) | sup of the same three");
+    for (unit, seed, sigma, v, c) in with_twins(&runs) {
+        let (dn, dc) = (campaign_of(v)?, campaign_of(c)?);
+        let all: Vec<usize> = (0..dn.n_rows()).collect();
+        let rn = Reference::fit(&dn, &all, reference_basis(&dn)).context("reference")?;
+        let rc = Reference::fit(&dc, &all, reference_basis(&dc)).context("reference")?;
+        let noise = CampaignNoise::of(&dn, &rn, rate);
+        let (pn, pc) = (rows::<4>(v, "probes")?, rows::<4>(c, "probes")?);
+        let gamma = col(v, "gamma")?;
+        let n_train = v["n_train"].as_u64().context("n_train")? as usize;
+        let g: [f64; 4] = std::array::from_fn(|k| {
+            (gamma[k] + gyrowheel_estimator::baseline::BaselineKind::of_slot(k).len() as f64)
+                / n_train as f64
+        });
+        let xs = probes(&dn);
+        let (mut a, mut b, mut ab, mut q1, mut q2, mut q3) =
+            (0.0f64, 0.0f64, 0.0f64, 0.0f64, 0.0f64, 0.0f64);
+        let (mut s1, mut s2, mut s3) = (0.0f64, 0.0f64, 0.0f64);
+        let mut n = 0.0f64;
+        for (i, &x) in xs.iter().enumerate() {
+            let nr = rate_errors(rn.predict(x), rc.predict(x), rate);
+            let nn = rate_errors(pn[i], pc[i], rate);
+            let r = rn.predict(x);
+            let vr = noise.rate_var(rn.leverage(x), [r[2], r[3]]);
+            let vn = noise.rate_var(g, [r[2], r[3]]);
+            for j in 0..4 {
+                let d = nn[j] - nr[j];
+                a += nr[j] * nr[j] / vr[j];
+                b += nn[j] * nn[j] / vn[j];
+                ab += nr[j] * nn[j] / (vr[j] * vn[j]).sqrt();
+                let (v1, v2, v3) = ((vr[j] - vn[j]).abs(), vr[j], vr[j] + vn[j]);
+                q1 += d * d / v1;
+                q2 += d * d / v2;
+                q3 += d * d / v3;
+                s1 = s1.max(d.abs() / v1.sqrt());
+                s2 = s2.max(d.abs() / v2.sqrt());
+                s3 = s3.max(d.abs() / v3.sqrt());
+                n += 1.0;
+            }
+        }
+        println!(
+            "{unit}-s{seed} {sigma} | {:.2} {:.2} {:.2} | {:.2} {:.2} {:.2} | {:.2} {:.2} {:.2}",
+            (a / n).sqrt(),
+            (b / n).sqrt(),
+            ab / (a * b).sqrt(),
+            (q1 / n).sqrt(),
+            (q2 / n).sqrt(),
+            (q3 / n).sqrt(),
+            s1,
+            s2,
+            s3
+        );
+    }
+    Ok(())
+}
+
+/// `--net-pairs`: per noisy run with a noise-free twin, the networks' response at the
+/// truth conditions against two models of its sd: the mean leverage p/n everywhere, and
+/// p/n shaped by the reference's leverage over its mean (rank/rows).
+fn net_pairs(dir: &str) -> Result<()> {
+    let settings = TrainSettings::from_ron(&std::fs::read_to_string("assets/train.ron")?)?;
+    let rate = settings.accuracy.rate;
+    let runs = load_runs(dir)?;
+    println!("run sigma | mean model: rms, max | shaped: rms, max | at the clean worst: d/sd_mean, d/sd_shaped, shape ratio");
+    for (unit, seed, sigma, v, c) in with_twins(&runs) {
+        let dn = campaign_of(v)?;
+        let all: Vec<usize> = (0..dn.n_rows()).collect();
+        let rn = Reference::fit(&dn, &all, reference_basis(&dn)).context("reference")?;
+        let noise = CampaignNoise::of(&dn, &rn, rate);
+        let gamma = col(v, "gamma")?;
+        let n_train = v["n_train"].as_u64().context("n_train")? as usize;
+        let g: [f64; 4] = std::array::from_fn(|k| {
+            (gamma[k] + gyrowheel_estimator::baseline::BaselineKind::of_slot(k).len() as f64)
+                / n_train as f64
+        });
+        let rank = rn.rank();
+        let lm: [f64; 4] = std::array::from_fn(|k| rank[k] as f64 / dn.n_rows() as f64);
+        let truth = rows::<7>(v, "truth")?;
+        let (tn, tc) = (rows::<4>(v, "truth_coef")?, rows::<4>(c, "truth_coef")?);
+        let (mut q1, mut q2, mut m1, mut m2, mut n) = (0.0f64, 0.0f64, 0.0f64, 0.0f64, 0.0f64);
+        let (mut worst, mut wi) = (0.0f64, 0usize);
+        let mut per = Vec::new();
+        for (i, t) in truth.iter().enumerate() {
+            let ec = signed_err(tc[i], t);
+            let d = signed_err(tn[i], t) - ec;
+            let x = [t[0], t[1], t[2]];
+            let r = rn.predict(x);
+            let lev = rn.leverage(x);
+            let sh: [f64; 4] = std::array::from_fn(|k| g[k] * lev[k] / lm[k]);
+            let j = if t[5] == 0.0 { 0 } else { 2 };
+            let s1 = noise.rate_var(g, [r[2], r[3]])[j].sqrt();
+            let s2 = noise.rate_var(sh, [r[2], r[3]])[j].sqrt();
+            q1 += (d / s1).powi(2);
+            q2 += (d / s2).powi(2);
+            m1 = m1.max((d / s1).abs());
+            m2 = m2.max((d / s2).abs());
+            n += 1.0;
+            if ec.abs() > worst {
+                worst = ec.abs();
+                wi = i;
+            }
+            per.push((d * ec.signum() / s1, d * ec.signum() / s2, s2 / s1));
+        }
+        let _ = wi;
+        let w = per[wi];
+        println!(
+            "{unit}-s{seed} {sigma} | {:.2} {:.2} | {:.2} {:.2} | {:+.2} {:+.2} {:.2}",
+            (q1 / n).sqrt(),
+            m1,
+            (q2 / n).sqrt(),
+            m2,
+            w.0,
+            w.1,
+            w.2
+        );
+    }
+    Ok(())
+}
+
+/// `--fold-pairs`: the fold errors' response to the noise (the noisy run's signed fold
+/// errors against its noise-free twin's at the same held-out conditions), in units of
+/// the sd the estimate gives them (`gaann::accuracy::fold_errors`): RMS and largest, for
+/// the direction folds at the tilt degree their directions determine; and the largest
+/// scaled fold error of the noisy run and of its twin, with its response in sd.
+fn fold_pairs(dir: &str) -> Result<()> {
+    let settings = TrainSettings::from_ron(&std::fs::read_to_string("assets/train.ron")?)?;
+    let rate = settings.accuracy.rate;
+    let runs = load_runs(dir)?;
+    println!("run sigma | response / sd: RMS, largest | largest scaled fold error: noisy, noise-free, its response / sd");
+    for (unit, seed, sigma, v, c) in with_twins(&runs) {
+        let (dn, dc) = (campaign_of(v)?, campaign_of(c)?);
+        let all: Vec<usize> = (0..dn.n_rows()).collect();
+        let rn = Reference::fit(&dn, &all, reference_basis(&dn)).context("reference")?;
+        let noise = CampaignNoise::of(&dn, &rn, rate);
+        let rc = Reference::fit(&dc, &all, reference_basis(&dc)).context("reference")?;
+        let noise_c = CampaignNoise::of(&dc, &rc, rate);
+        let fn_ = fold_errors(&dn, &noise, &settings, true).context("folds")?;
+        let fc = fold_errors(&dc, &noise_c, &settings, true).context("folds")?;
+        let (mut q, mut mx, mut n) = (0.0f64, 0.0f64, 0.0f64);
+        let (mut big_n, mut big_c, mut big_d) = (0.0f64, 0.0f64, 0.0f64);
+        for (a, b) in fn_.iter().zip(&fc) {
+            anyhow::ensure!(a.row == b.row, "{unit} seed {seed}: the folds differ");
+            for i in 0..4 {
+                let d = (a.error[i] - b.error[i]) / a.sd[i];
+                q += d * d;
+                mx = mx.max(d.abs());
+                n += 1.0;
+                if a.factor * a.error[i].abs() > big_n {
+                    big_n = a.factor * a.error[i].abs();
+                    big_d = d * a.error[i].signum();
+                }
+                big_c = big_c.max(b.factor * b.error[i].abs());
+            }
+        }
+        println!(
+            "{unit}-s{seed} {sigma} | {:.2} {:.2} | {:.2e} {:.2e} {:+.2}",
+            (q / n).sqrt(),
+            mx,
+            big_n,
+            big_c,
+            big_d
+        );
+    }
+    Ok(())
+}
+
+/// `--outliers`: per run, the largest externally studentized residual of the campaign's
+/// values (δ_rex, δ_rey, k_tx, k_ty) about the reference surface, its target and
+/// condition.
+fn outliers(dir: &str) -> Result<()> {
+    let mut files: Vec<_> = std::fs::read_dir(dir)?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|e| e == "json"))
+        .collect();
+    files.sort();
+    for f in files {
+        let v: Value = serde_json::from_str(&std::fs::read_to_string(&f)?)?;
+        let d = campaign_of(&v)?;
+        let all: Vec<usize> = (0..d.n_rows()).collect();
+        let full = Reference::fit(&d, &all, reference_basis(&d)).context("reference")?;
+        let s2 = full.residual_variance();
+        let rank = full.rank();
+        let n = d.n_rows() as f64;
+        let mut best = (0.0f64, 0usize, 0usize);
+        let mut tops = Vec::new();
+        for r in 0..d.n_rows() {
+            let x = [d.phi_x[r], d.phi_y[r], d.omega_s[r]];
+            let p = full.predict(x);
+            let h = full.leverage(x);
+            let t = [d.delta_rex[r], d.delta_rey[r], d.k_tx[r], d.k_ty[r]];
+            for k in 0..4 {
+                let e = t[k] - p[k];
+                let dof = n - rank[k] as f64;
+                let sd2 = ((dof * s2[k] - e * e / (1.0 - h[k])) / (dof - 1.0)).max(1e-300);
+                let z = e / (sd2 * (1.0 - h[k])).sqrt();
+                tops.push(z.abs());
+                if z.abs() > best.0 {
+                    best = (z.abs(), k, r);
+                }
+            }
+        }
+        tops.sort_by(f64::total_cmp);
+        let (z, k, r) = best;
+        println!(
+            "{} | max t {:.2} target {} at phi ({:.4}, {:.4}) ws {:.1} lev {:.3} | 2nd {:.2}",
+            f.file_stem().unwrap().to_string_lossy(),
+            z,
+            k,
+            d.phi_x[r],
+            d.phi_y[r],
+            d.omega_s[r],
+            full.leverage([d.phi_x[r], d.phi_y[r], d.omega_s[r]])[k],
+            tops[tops.len() - 2]
+        );
+    }
+    Ok(())
+}
+
+/// The saved runs of `dir` by (unit, seed, σ as printed).
+type Runs = std::collections::BTreeMap<(String, u64, String), Value>;
+
+fn load_runs(dir: &str) -> Result<Runs> {
+    let mut runs: Runs = Default::default();
+    for e in std::fs::read_dir(dir)? {
+        let p = e?.path();
+        if p.extension().is_some_and(|e| e == "json") {
+            let v: Value = serde_json::from_str(&std::fs::read_to_string(&p)?)?;
+            let key = (
+                v["unit"].as_str().context("unit")?.to_string(),
+                v["seed"].as_u64().context("seed")?,
+                format!("{:.0e}", v["sigma"].as_f64().context("sigma")?),
+            );
+            runs.insert(key, v);
+        }
+    }
+    Ok(runs)
+}
+
+/// The noisy runs of `runs` with their noise-free twins (same unit and seed, σ = 0):
+/// (unit, seed, σ, the noisy run, its twin).
+fn with_twins(runs: &Runs) -> impl Iterator<Item = (&String, u64, &String, &Value, &Value)> {
+    runs.iter().filter_map(|((unit, seed, sigma), v)| {
+        if sigma == "0e0" {
+            return None;
+        }
+        let c = runs.get(&(unit.clone(), *seed, "0e0".to_string()))?;
+        Some((unit, *seed, sigma, v, c))
+    })
 }

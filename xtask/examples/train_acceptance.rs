@@ -9,10 +9,12 @@
 //!     cargo run --release -p xtask --example train_acceptance -- \
 //!         [--units 5] [--unit-seed 4242] [--seeds 1,2,3] [--config assets/train.ron] \
 //!         [--restarts N] [--n-eval 250] [--cv [--retrain] [--cv-generations G]] \
-//!         [--sigma 0,1e-6,3e-6]
+//!         [--sigma 0,1e-6,3e-6 [--noise-per-unit]] [--save DIR]
 //!
 //! `--sigma` runs every unit and seed at each σ (A) of current noise on each test
-//! mean (the campaign's lab errors, the noise drawn from the run's seed); the truth
+//! mean (the campaign's lab errors, the noise drawn from the run's seed, so the same
+//! draws, scaled, for every unit and σ; with `--noise-per-unit` from the run's seed,
+//! the unit seed and the unit's index, so that each unit and seed has its own); the truth
 //! telemetry stays noise-free, so the error measured is the calibration's.
 //! `--cv` adds the accuracy estimate (the reference-surface method; `--retrain` the
 //! networks retrained on every fold) and the ratio of the estimated max to the true max.
@@ -25,6 +27,14 @@ use gyrowheel_ratetable::{run_campaign, CampaignSettings, CurrentNoise, Grid, La
 use gyrowheel_studies::kit::{seeds::Stream, units::draw_deviations};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha12Rng;
+
+/// SplitMix64's output function: a campaign seed of its own per (unit seed, unit, seed).
+fn splitmix(x: u64) -> u64 {
+    let mut z = x.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
 
 fn arg<T: std::str::FromStr>(name: &str, default: T) -> T {
     let a: Vec<String> = std::env::args().collect();
@@ -79,6 +89,7 @@ fn main() -> Result<()> {
     {
         settings.accuracy.ga_generations = Some(g);
     }
+    let noise_per_unit = std::env::args().any(|x| x == "--noise-per-unit");
     // the Monte Carlo's units: ±10 % deviations from the unit seed's deviation stream
     let devs: Vec<Deviation> = draw_deviations(first_unit + n_units, 0.10, unit_seed);
     // Conditions: φ ≤ 4°, λ ∈ [0, 90°], ωs in the spin range, rates ±0.05 rad/s.
@@ -148,7 +159,11 @@ fn main() -> Result<()> {
             // The campaign with σ of current noise on each test mean (crate lab errors),
             // its noise drawn from the run's seed; σ = 0 is the ideal campaign.
             let cs = CampaignSettings {
-                seed,
+                seed: if noise_per_unit {
+                    splitmix(splitmix(unit_seed) ^ splitmix(ui as u64 + 1) ^ seed)
+                } else {
+                    seed
+                },
                 lab: LabErrors {
                     noise: if sigma > 0.0 {
                         CurrentNoise::Sigma(sigma)
@@ -273,7 +288,7 @@ fn main() -> Result<()> {
                     .map(|(t, _, _)| coef([t.phi_x, t.phi_y, t.omega_s]))
                     .collect();
                 let rec = serde_json::json!({
-                    "unit": name, "seed": seed, "sigma": sigma,
+                    "unit": name, "seed": seed, "sigma": sigma, "campaign_seed": cs.seed,
                     "phi_x": data.phi_x, "phi_y": data.phi_y, "omega_s": data.omega_s,
                     "delta_rex": data.delta_rex, "delta_rey": data.delta_rey,
                     "k_tx": data.k_tx, "k_ty": data.k_ty,
