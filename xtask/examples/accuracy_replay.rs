@@ -416,11 +416,8 @@ fn audit_pairs(dir: &str) -> Result<()> {
     let runs = load_runs(dir)?;
     println!("run sigma | rms n_ref/sd_r, rms n_net/sd_n, corr | rms (n_net-n_ref)/sqrt(vr-vn), /sqrt(vr), /sqrt(vr+vn) | sup of the same three");
     for (unit, seed, sigma, v, c) in with_twins(&runs) {
-        let (dn, dc) = (campaign_of(v)?, campaign_of(c)?);
-        let all: Vec<usize> = (0..dn.n_rows()).collect();
-        let rn = Reference::fit(&dn, &all, reference_basis(&dn)).context("reference")?;
-        let rc = Reference::fit(&dc, &all, reference_basis(&dc)).context("reference")?;
-        let noise = CampaignNoise::of(&dn, &rn, rate);
+        let (dn, rn, noise) = fitted(v, rate)?;
+        let (_, rc, _) = fitted(c, rate)?;
         let (pn, pc) = (rows::<4>(v, "probes")?, rows::<4>(c, "probes")?);
         let gamma = col(v, "gamma")?;
         let n_train = v["n_train"].as_u64().context("n_train")? as usize;
@@ -479,10 +476,7 @@ fn net_pairs(dir: &str) -> Result<()> {
     let runs = load_runs(dir)?;
     println!("run sigma | mean model: rms, max | shaped: rms, max | at the clean worst: d/sd_mean, d/sd_shaped, shape ratio");
     for (unit, seed, sigma, v, c) in with_twins(&runs) {
-        let dn = campaign_of(v)?;
-        let all: Vec<usize> = (0..dn.n_rows()).collect();
-        let rn = Reference::fit(&dn, &all, reference_basis(&dn)).context("reference")?;
-        let noise = CampaignNoise::of(&dn, &rn, rate);
+        let (dn, rn, noise) = fitted(v, rate)?;
         let gamma = col(v, "gamma")?;
         let n_train = v["n_train"].as_u64().context("n_train")? as usize;
         let g: [f64; 4] = std::array::from_fn(|k| {
@@ -544,12 +538,8 @@ fn fold_pairs(dir: &str) -> Result<()> {
     let runs = load_runs(dir)?;
     println!("run sigma | response / sd: RMS, largest | largest scaled fold error: noisy, noise-free, its response / sd");
     for (unit, seed, sigma, v, c) in with_twins(&runs) {
-        let (dn, dc) = (campaign_of(v)?, campaign_of(c)?);
-        let all: Vec<usize> = (0..dn.n_rows()).collect();
-        let rn = Reference::fit(&dn, &all, reference_basis(&dn)).context("reference")?;
-        let noise = CampaignNoise::of(&dn, &rn, rate);
-        let rc = Reference::fit(&dc, &all, reference_basis(&dc)).context("reference")?;
-        let noise_c = CampaignNoise::of(&dc, &rc, rate);
+        let (dn, _, noise) = fitted(v, rate)?;
+        let (dc, _, noise_c) = fitted(c, rate)?;
         let fn_ = fold_errors(&dn, &noise, &settings, true).context("folds")?;
         let fc = fold_errors(&dc, &noise_c, &settings, true).context("folds")?;
         let (mut q, mut mx, mut n) = (0.0f64, 0.0f64, 0.0f64);
@@ -630,6 +620,16 @@ fn outliers(dir: &str) -> Result<()> {
         );
     }
     Ok(())
+}
+
+/// A saved run's campaign, its reference surface on every row, and the campaign's
+/// noise inferred from it.
+fn fitted(v: &Value, rate: f64) -> Result<(CampaignData, Reference, CampaignNoise)> {
+    let d = campaign_of(v)?;
+    let all: Vec<usize> = (0..d.n_rows()).collect();
+    let full = Reference::fit(&d, &all, reference_basis(&d)).context("reference")?;
+    let noise = CampaignNoise::of(&d, &full, rate);
+    Ok((d, full, noise))
 }
 
 /// The saved runs of `dir` by (unit, seed, σ as printed).
