@@ -995,8 +995,9 @@ mod tests {
         // A second way to the fold errors' sd: the same campaign with and without
         // Eq. (20) noise of σ_i per test mean (11 tests evenly in ±rate), the folds'
         // response (noisy − clean, at the same held-out rows) in units of the sd
-        // `fold_errors` gives it has an RMS near 1 (0.92–1.03 on the saved runs of
-        // docs/lab.md).
+        // `fold_errors` gives it has an RMS near 1 (0.92–1.07 on the saved runs of
+        // docs/lab.md). Not exactly 1: the leverage takes each target's noise as even
+        // over the rows, where it scales with k per row (1.03 and 0.87 here).
         use rand::SeedableRng;
         use rand_distr::{Distribution, StandardNormal};
         let settings = TrainSettings::default();
