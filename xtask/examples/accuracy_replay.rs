@@ -127,8 +127,6 @@ fn main() -> Result<()> {
         let probes = rows::<4>(&v, "probes")?;
         let truth = rows::<7>(&v, "truth")?;
         let tc = rows::<4>(&v, "truth_coef")?;
-        let gamma = col(&v, "gamma")?;
-        let n_train = v["n_train"].as_u64().context("n_train")? as usize;
         let mut e: Vec<f64> = truth.iter().zip(&tc).map(|(t, c)| err(*c, t)).collect();
         e.sort_by(f64::total_cmp);
         let all: Vec<usize> = (0..data.n_rows()).collect();
@@ -138,12 +136,7 @@ fn main() -> Result<()> {
             .map(|t| err(full.predict([t[0], t[1], t[2]]), t))
             .fold(0.0, f64::max);
         let est = estimate_accuracy_at_probes(&data, &probes, None, &settings)?;
-        let sm = Smoothing {
-            parameters: std::array::from_fn(|k| {
-                gamma[k] + gyrowheel_estimator::baseline::BaselineKind::of_slot(k).len() as f64
-            }),
-            n_train,
-        };
+        let sm = smoothing_of(&v)?;
         let det = est.method.contains("determined");
         let noise = CampaignNoise::of(&data, &full, settings.accuracy.rate);
         let np = noise_parts(&data, &probes, sm, &noise, &settings, det).context("noise parts")?;
@@ -419,12 +412,7 @@ fn audit_pairs(dir: &str) -> Result<()> {
         let (dn, rn, noise) = fitted(v, rate)?;
         let (_, rc, _) = fitted(c, rate)?;
         let (pn, pc) = (rows::<4>(v, "probes")?, rows::<4>(c, "probes")?);
-        let gamma = col(v, "gamma")?;
-        let n_train = v["n_train"].as_u64().context("n_train")? as usize;
-        let g: [f64; 4] = std::array::from_fn(|k| {
-            (gamma[k] + gyrowheel_estimator::baseline::BaselineKind::of_slot(k).len() as f64)
-                / n_train as f64
-        });
+        let g = smoothing_of(v)?.mean_leverage();
         let xs = probes(&dn);
         let (mut a, mut b, mut ab, mut q1, mut q2, mut q3) =
             (0.0f64, 0.0f64, 0.0f64, 0.0f64, 0.0f64, 0.0f64);
@@ -477,12 +465,7 @@ fn net_pairs(dir: &str) -> Result<()> {
     println!("run sigma | mean model: rms, max | shaped: rms, max | at the clean worst: d/sd_mean, d/sd_shaped, shape ratio");
     for (unit, seed, sigma, v, c) in with_twins(&runs) {
         let (dn, rn, noise) = fitted(v, rate)?;
-        let gamma = col(v, "gamma")?;
-        let n_train = v["n_train"].as_u64().context("n_train")? as usize;
-        let g: [f64; 4] = std::array::from_fn(|k| {
-            (gamma[k] + gyrowheel_estimator::baseline::BaselineKind::of_slot(k).len() as f64)
-                / n_train as f64
-        });
+        let g = smoothing_of(v)?.mean_leverage();
         let rank = rn.rank();
         let lm: [f64; 4] = std::array::from_fn(|k| rank[k] as f64 / dn.n_rows() as f64);
         let truth = rows::<7>(v, "truth")?;
@@ -630,6 +613,19 @@ fn fitted(v: &Value, rate: f64) -> Result<(CampaignData, Reference, CampaignNois
     let full = Reference::fit(&d, &all, reference_basis(&d)).context("reference")?;
     let noise = CampaignNoise::of(&d, &full, rate);
     Ok((d, full, noise))
+}
+
+/// The kept networks' [`Smoothing`] of a saved run: per network trainbr's γ plus the
+/// physics baseline's features, over the training rows.
+fn smoothing_of(v: &Value) -> Result<Smoothing> {
+    let gamma = col(v, "gamma")?;
+    anyhow::ensure!(gamma.len() == 4, "gamma: 4 networks expected");
+    Ok(Smoothing {
+        parameters: std::array::from_fn(|k| {
+            gamma[k] + gyrowheel_estimator::baseline::BaselineKind::of_slot(k).len() as f64
+        }),
+        n_train: v["n_train"].as_u64().context("n_train")? as usize,
+    })
 }
 
 /// The saved runs of `dir` by (unit, seed, σ as printed).

@@ -13,8 +13,9 @@
 //!
 //! `--sigma` runs every unit and seed at each σ (A) of current noise on each test
 //! mean (the campaign's lab errors, the noise drawn from the run's seed, so the same
-//! draws, scaled, for every unit and σ; with `--noise-per-unit` from the run's seed,
-//! the unit seed and the unit's index, so that each unit and seed has its own); the truth
+//! draws, scaled, for every unit and σ; with `--noise-per-unit` from the run's seed
+//! and the unit's own stream of the unit seed, so that each unit and seed has its own);
+//! the truth
 //! telemetry stays noise-free, so the error measured is the calibration's.
 //! `--cv` adds the accuracy estimate (the reference-surface method; `--retrain` the
 //! networks retrained on every fold) and the ratio of the estimated max to the true max.
@@ -24,17 +25,12 @@ use gyrowheel_dynamics::{Deviation, Unit};
 use gyrowheel_estimator::{PaperEstimator, Telemetry};
 use gyrowheel_gaann::{CampaignData, TrainSettings};
 use gyrowheel_ratetable::{run_campaign, CampaignSettings, CurrentNoise, Grid, LabErrors, Silent};
-use gyrowheel_studies::kit::{seeds::Stream, units::draw_deviations};
+use gyrowheel_studies::kit::{
+    seeds::{derive, Stream},
+    units::draw_deviations,
+};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha12Rng;
-
-/// SplitMix64's output function: a campaign seed of its own per (unit seed, unit, seed).
-fn splitmix(x: u64) -> u64 {
-    let mut z = x.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
-}
 
 fn arg<T: std::str::FromStr>(name: &str, default: T) -> T {
     let a: Vec<String> = std::env::args().collect();
@@ -160,7 +156,10 @@ fn main() -> Result<()> {
             // its noise drawn from the run's seed; σ = 0 is the ideal campaign.
             let cs = CampaignSettings {
                 seed: if noise_per_unit {
-                    splitmix(splitmix(unit_seed) ^ splitmix(ui as u64 + 1) ^ seed)
+                    derive(
+                        seed,
+                        Stream::AcceptanceCampaignNoise.seed_at(unit_seed, ui as u64),
+                    )
                 } else {
                     seed
                 },

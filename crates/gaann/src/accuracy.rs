@@ -443,6 +443,13 @@ pub struct Smoothing {
     pub n_train: usize,
 }
 
+impl Smoothing {
+    /// Per network, the mean leverage p/n of its fitted values.
+    pub fn mean_leverage(&self) -> [f64; 4] {
+        std::array::from_fn(|k| self.parameters[k] / self.n_train.max(1) as f64)
+    }
+}
+
 /// One held-out condition's fold errors ([`fold_errors`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FoldError {
@@ -667,7 +674,7 @@ pub fn noise_parts(
     // counts |net − ref| by how far it exceeds the median largest of the difference's
     // noise over the reference's independent values (its rank, per target).
     let rank = full.rank();
-    let g: [f64; 4] = std::array::from_fn(|k| sm.parameters[k] / sm.n_train.max(1) as f64);
+    let g = sm.mean_leverage();
     let z_a = median_max_abs_normal(rank.iter().sum::<usize>() as f64);
     let xs = probes(data);
     if xs.len() != at_probes.len() {

@@ -62,6 +62,9 @@ pub enum Stream {
     CoupledLoopNetworks,
     /// Campaign planner: noise draw `index`.
     PlanNoiseDraws,
+    /// Acceptance study of the trainer: the campaign noise of unit `index` (mixed with
+    /// the run's seed).
+    AcceptanceCampaignNoise,
 }
 
 impl Stream {
@@ -87,6 +90,7 @@ impl Stream {
             Stream::CoupledLoopSlew => 0xC1_3000,
             Stream::CoupledLoopNetworks => 0xC1_4000,
             Stream::PlanNoiseDraws => 100,
+            Stream::AcceptanceCampaignNoise => 0xAC_0000,
         }
     }
 
