@@ -28,6 +28,7 @@ use gyrowheel_gaann::accuracy::{
     fold_errors, noise_parts, probes, rate_errors, reference_basis, CampaignNoise, Reference,
     Smoothing,
 };
+use gyrowheel_gaann::response::ResponseLeverage;
 use gyrowheel_gaann::FitResidual;
 use gyrowheel_gaann::{
     decide, estimate_accuracy_at_probes, CampaignData, Requirement, TrainSettings,
@@ -135,12 +136,21 @@ fn main() -> Result<()> {
             .iter()
             .map(|t| err(full.predict([t[0], t[1], t[2]]), t))
             .fold(0.0, f64::max);
-        let est = estimate_accuracy_at_probes(&data, &probes, None, &settings)?;
+        let est = estimate_accuracy_at_probes(&data, &probes, None, None, &settings)?;
+        // `--mean`: the networks' noise at their mean leverage even where the run has
+        // their responses.
+        let local = if a.iter().any(|x| x == "--mean") {
+            None
+        } else {
+            local_of(&v, "lev_probes")?
+        };
         let sm = smoothing_of(&v)?;
         let det = est.method.contains("determined");
         let noise = CampaignNoise::of(&data, &full, settings.accuracy.rate);
-        let np = noise_parts(&data, &probes, sm, &noise, &settings, det).context("noise parts")?;
-        let new = estimate_accuracy_at_probes(&data, &probes, Some(sm), &settings)?;
+        let np = noise_parts(&data, &probes, sm, local.as_deref(), &noise, &settings, det)
+            .context("noise parts")?;
+        let new =
+            estimate_accuracy_at_probes(&data, &probes, Some(sm), local.as_deref(), &settings)?;
         let tmax = e[e.len() - 1];
         let sigma = v["sigma"].as_f64().unwrap_or(f64::NAN);
         let learn = to_learn(&data)?;
@@ -407,7 +417,7 @@ fn audit_pairs(dir: &str) -> Result<()> {
     let settings = TrainSettings::from_ron(&std::fs::read_to_string("assets/train.ron")?)?;
     let rate = settings.accuracy.rate;
     let runs = load_runs(dir)?;
-    println!("run sigma | rms n_ref/sd_r, rms n_net/sd_n, corr | rms (n_net-n_ref)/sqrt(vr-vn), /sqrt(vr), /sqrt(vr+vn) | sup of the same three");
+    println!("run sigma | rms n_ref/sd_r, rms n_net/sd_n, corr | rms (n_net-n_ref)/sqrt(vr-vn), /sqrt(vr), /sqrt(vr+vn) | sup of the same three | response leverage: rms n_net/sd, rms and sup (n_net-n_ref)/sd of the difference");
     for (unit, seed, sigma, v, c) in with_twins(&runs) {
         let (dn, rn, noise) = fitted(v, rate)?;
         let (_, rc, _) = fitted(c, rate)?;
@@ -418,6 +428,8 @@ fn audit_pairs(dir: &str) -> Result<()> {
             (0.0f64, 0.0f64, 0.0f64, 0.0f64, 0.0f64, 0.0f64);
         let (mut s1, mut s2, mut s3) = (0.0f64, 0.0f64, 0.0f64);
         let mut n = 0.0f64;
+        let local = local_of(v, "lev_probes")?;
+        let (mut l1, mut l2, mut l3) = (0.0f64, 0.0f64, 0.0f64);
         for (i, &x) in xs.iter().enumerate() {
             let nr = rate_errors(rn.predict(x), rc.predict(x), rate);
             let nn = rate_errors(pn[i], pc[i], rate);
@@ -437,10 +449,22 @@ fn audit_pairs(dir: &str) -> Result<()> {
                 s2 = s2.max(d.abs() / v2.sqrt());
                 s3 = s3.max(d.abs() / v3.sqrt());
                 n += 1.0;
+                if let Some(l) = &local {
+                    let vl = noise.rate_var(l[i].network, [r[2], r[3]])[j];
+                    let vd = noise.rate_var(l[i].difference, [r[2], r[3]])[j];
+                    l1 += nn[j] * nn[j] / vl;
+                    l2 += d * d / vd;
+                    l3 = l3.max(d.abs() / vd.sqrt());
+                }
             }
         }
+        let lt = if local.is_some() {
+            format!(" | {:.2} {:.2} {:.2}", (l1 / n).sqrt(), (l2 / n).sqrt(), l3)
+        } else {
+            String::new()
+        };
         println!(
-            "{unit}-s{seed} {sigma} | {:.2} {:.2} {:.2} | {:.2} {:.2} {:.2} | {:.2} {:.2} {:.2}",
+            "{unit}-s{seed} {sigma} | {:.2} {:.2} {:.2} | {:.2} {:.2} {:.2} | {:.2} {:.2} {:.2}{lt}",
             (a / n).sqrt(),
             (b / n).sqrt(),
             ab / (a * b).sqrt(),
@@ -462,7 +486,7 @@ fn net_pairs(dir: &str) -> Result<()> {
     let settings = TrainSettings::from_ron(&std::fs::read_to_string("assets/train.ron")?)?;
     let rate = settings.accuracy.rate;
     let runs = load_runs(dir)?;
-    println!("run sigma | mean model: rms, max | shaped: rms, max | at the clean worst: d/sd_mean, d/sd_shaped, shape ratio");
+    println!("run sigma | mean model: rms, max | shaped: rms, max | at the clean worst: d/sd_mean, d/sd_shaped, shape ratio | response leverage: rms, max, at the clean worst, its sd over the mean model's");
     for (unit, seed, sigma, v, c) in with_twins(&runs) {
         let (dn, rn, noise) = fitted(v, rate)?;
         let g = smoothing_of(v)?.mean_leverage();
@@ -473,6 +497,9 @@ fn net_pairs(dir: &str) -> Result<()> {
         let (mut q1, mut q2, mut m1, mut m2, mut n) = (0.0f64, 0.0f64, 0.0f64, 0.0f64, 0.0f64);
         let (mut worst, mut wi) = (0.0f64, 0usize);
         let mut per = Vec::new();
+        let local = local_of(v, "lev_truth")?;
+        let (mut q3, mut m3) = (0.0f64, 0.0f64);
+        let mut per3 = Vec::new();
         for (i, t) in truth.iter().enumerate() {
             let ec = signed_err(tc[i], t);
             let d = signed_err(tn[i], t) - ec;
@@ -493,11 +520,28 @@ fn net_pairs(dir: &str) -> Result<()> {
                 wi = i;
             }
             per.push((d * ec.signum() / s1, d * ec.signum() / s2, s2 / s1));
+            if let Some(l) = &local {
+                let s3 = noise.rate_var(l[i].network, [r[2], r[3]])[j].sqrt();
+                q3 += (d / s3).powi(2);
+                m3 = m3.max((d / s3).abs());
+                per3.push((d * ec.signum() / s3, s3 / s1));
+            }
         }
-        let _ = wi;
         let w = per[wi];
+        let w3 = per3
+            .get(wi)
+            .map(|w3| {
+                format!(
+                    " | {:.2} {:.2} {:+.2} {:.2}",
+                    (q3 / n).sqrt(),
+                    m3,
+                    w3.0,
+                    w3.1
+                )
+            })
+            .unwrap_or_default();
         println!(
-            "{unit}-s{seed} {sigma} | {:.2} {:.2} | {:.2} {:.2} | {:+.2} {:+.2} {:.2}",
+            "{unit}-s{seed} {sigma} | {:.2} {:.2} | {:.2} {:.2} | {:+.2} {:+.2} {:.2}{w3}",
             (q1 / n).sqrt(),
             m1,
             (q2 / n).sqrt(),
@@ -626,6 +670,25 @@ fn smoothing_of(v: &Value) -> Result<Smoothing> {
         }),
         n_train: v["n_train"].as_u64().context("n_train")? as usize,
     })
+}
+
+/// The networks' and the reference's response leverages of a saved run at the probes
+/// (`lev_probes`) or the truth conditions (`lev_truth`), None in runs saved before
+/// `train_acceptance` wrote them.
+fn local_of(v: &Value, key: &str) -> Result<Option<Vec<ResponseLeverage>>> {
+    if v.get(key).is_none() {
+        return Ok(None);
+    }
+    Ok(Some(
+        rows::<12>(v, key)?
+            .into_iter()
+            .map(|r| ResponseLeverage {
+                network: std::array::from_fn(|k| r[k]),
+                difference: std::array::from_fn(|k| r[4 + k]),
+                reference: std::array::from_fn(|k| r[8 + k]),
+            })
+            .collect(),
+    ))
 }
 
 /// The saved runs of `dir` by (unit, seed, σ as printed).

@@ -286,7 +286,39 @@ fn main() -> Result<()> {
                     .iter()
                     .map(|(t, _, _)| coef([t.phi_x, t.phi_y, t.omega_s]))
                     .collect();
+                // The networks' and the reference's linearized response leverages
+                // (gaann::response) at the probes and at the truth conditions.
+                let all: Vec<usize> = (0..data.n_rows()).collect();
+                let full = gyrowheel_gaann::reference::Reference::fit(
+                    &data,
+                    &all,
+                    gyrowheel_gaann::reference::reference_basis(&data),
+                )
+                .context("reference")?;
+                let lev_of = |xs: &[[f64; 3]]| -> Result<Vec<[f64; 12]>> {
+                    Ok(
+                        gyrowheel_gaann::response::response_leverage(&data, &trained, &full, xs)
+                            .context("response leverage")?
+                            .into_iter()
+                            .map(|l| {
+                                let mut o = [0.0; 12];
+                                o[..4].copy_from_slice(&l.network);
+                                o[4..8].copy_from_slice(&l.difference);
+                                o[8..].copy_from_slice(&l.reference);
+                                o
+                            })
+                            .collect(),
+                    )
+                };
+                let lev_probes = lev_of(&gyrowheel_gaann::accuracy::probes(&data))?;
+                let lev_truth = lev_of(
+                    &tele
+                        .iter()
+                        .map(|(t, _, _)| [t.phi_x, t.phi_y, t.omega_s])
+                        .collect::<Vec<_>>(),
+                )?;
                 let rec = serde_json::json!({
+                    "lev_probes": lev_probes, "lev_truth": lev_truth,
                     "unit": name, "seed": seed, "sigma": sigma, "campaign_seed": cs.seed,
                     "phi_x": data.phi_x, "phi_y": data.phi_y, "omega_s": data.omega_s,
                     "delta_rex": data.delta_rex, "delta_rey": data.delta_rey,

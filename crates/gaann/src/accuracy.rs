@@ -24,6 +24,7 @@ use crate::fit::FittedNetwork;
 use crate::observer::{emit, Event, Observer, Silent};
 use crate::paper::{derive_seed, fit_parts, predict_target, CampaignData};
 use crate::reference::distinct;
+use crate::response::ResponseLeverage;
 // The reference surface, at its former paths.
 pub use crate::reference::{probes, reference_basis, Reference, REFERENCE_BASIS};
 use crate::settings::TrainSettings;
@@ -391,6 +392,51 @@ pub fn offset_max_quantile(b: f64, s: f64, m: f64, q: f64) -> f64 {
     0.5 * (lo + hi)
 }
 
+/// [`offset_max_quantile`] with values of unequal sd: the q-quantile of the largest of
+/// m independent values, one of sd `s_b` offset by b, the other m − 1 spread evenly
+/// over the conditions whose sds are `sds` (each counting (m − 1)/len of a value):
+/// P(max ≤ t) = [Φ((t − b)/s_b) − Φ((−t − b)/s_b)] Π_j (2Φ(t/s_j) − 1)^((m − 1)/len).
+/// With every s_j = s_b it is [`offset_max_quantile`].
+pub fn offset_max_quantile_spread(b: f64, s_b: f64, sds: &[f64], m: f64, q: f64) -> f64 {
+    let b = b.abs();
+    let s_max = sds.iter().copied().fold(s_b, f64::max);
+    if !(s_max > 0.0) || !s_max.is_finite() || sds.is_empty() {
+        return offset_max_quantile(b, s_b, m, q);
+    }
+    let phi = |x: f64| 0.5 * (1.0 + libm::erf(x / std::f64::consts::SQRT_2));
+    let w = (m - 1.0).max(0.0) / sds.len() as f64;
+    let cdf = |t: f64| {
+        let head = if s_b > 0.0 {
+            phi((t - b) / s_b) - phi((-t - b) / s_b)
+        } else if t >= b {
+            1.0
+        } else {
+            0.0
+        };
+        let log_rest: f64 = sds
+            .iter()
+            .map(|&s| {
+                if s > 0.0 {
+                    (2.0 * phi(t / s) - 1.0).max(f64::MIN_POSITIVE).ln()
+                } else {
+                    0.0
+                }
+            })
+            .sum();
+        head * (w * log_rest).exp()
+    };
+    let (mut lo, mut hi) = (0.0f64, b + 40.0 * s_max);
+    for _ in 0..100 {
+        let t = 0.5 * (lo + hi);
+        if cdf(t) < q {
+            lo = t;
+        } else {
+            hi = t;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
 /// The bias part's spread against the truth: on noise-free campaigns the estimate
 /// (then the bias alone) was 0.86–1.41 × the true worst error over 26 runs (three unit
 /// sets of three ±10 % units at three seeds, one run missing; docs/lab.md), so the
@@ -544,6 +590,10 @@ pub struct NoiseParts {
     pub noise_max: f64,
     /// The probes' largest σ of the networks' noise.
     pub sd_max: f64,
+    /// The one σ that, on every one of the m values, gives the same median largest
+    /// ([`NoiseParts::median_max`]): `sd_max` when the noise has the mean leverage
+    /// everywhere, less with the networks' responses. The band's σ.
+    pub sd_eff: f64,
     /// Per axis, the campaign's current noise variance (A²).
     pub current_var: [f64; 2],
     /// m: the networks' independent values (their effective parameters, summed).
@@ -645,6 +695,7 @@ pub fn noise_parts(
     data: &CampaignData,
     at_probes: &[[f64; 4]],
     sm: Smoothing,
+    local: Option<&[ResponseLeverage]>,
     noise: &CampaignNoise,
     settings: &TrainSettings,
     determined: bool,
@@ -677,7 +728,7 @@ pub fn noise_parts(
     let g = sm.mean_leverage();
     let z_a = median_max_abs_normal(rank.iter().sum::<usize>() as f64);
     let xs = probes(data);
-    if xs.len() != at_probes.len() {
+    if xs.len() != at_probes.len() || local.is_some_and(|l| l.len() != xs.len()) {
         return None;
     }
     let mut audit = Vec::with_capacity(4 * xs.len());
@@ -688,7 +739,7 @@ pub fn noise_parts(
     let n_rows = data.n_rows().max(1) as f64;
     let lev_mean: [f64; 4] = std::array::from_fn(|k| rank[k] as f64 / n_rows);
     let mut edge2 = 1.0f64;
-    for (x, &p) in xs.into_iter().zip(at_probes) {
+    for (j, (x, &p)) in xs.into_iter().zip(at_probes).enumerate() {
         let r = full.predict(x);
         let lev = full.leverage(x);
         let d = rate_errors(p, r, rate);
@@ -699,16 +750,22 @@ pub fn noise_parts(
                 edge2 = edge2.max(vr[i] / vm[i]);
             }
         }
-        let vn = noise.rate_var(g, [r[2], r[3]]);
-        audit.extend(
-            (0..4).map(|i| {
-                (d[i].abs() - z_a * (vr[i].max(vn[i]) - vr[i].min(vn[i])).sqrt()).max(0.0)
-            }),
-        );
+        // The networks' noise and the difference's: from their responses where given
+        // ([`crate::response`]), else the mean leverage and the nested model vr − vn.
+        let (vn, vd) = match local {
+            Some(l) => (
+                noise.rate_var(l[j].network, [r[2], r[3]]),
+                noise.rate_var(l[j].difference, [r[2], r[3]]),
+            ),
+            None => {
+                let vn = noise.rate_var(g, [r[2], r[3]]);
+                (vn, std::array::from_fn(|i| (vr[i] - vn[i]).abs()))
+            }
+        };
+        audit.extend((0..4).map(|i| (d[i].abs() - z_a * vd[i].sqrt()).max(0.0)));
         audit_raw.extend(d.iter().map(|v| v.abs()));
         sd.extend(vn.iter().map(|v| v.sqrt()));
     }
-    let edge = edge2.sqrt().sqrt().max(1.0);
     audit.sort_by(f64::total_cmp);
     audit_raw.sort_by(f64::total_cmp);
     sd.sort_by(f64::total_cmp);
@@ -716,17 +773,49 @@ pub fn noise_parts(
     let interp_max = interp.last().copied().unwrap_or(f64::NAN);
     let audit_max = audit.last().copied().unwrap_or(f64::NAN);
     let sd_max = sd.last().copied().unwrap_or(f64::NAN);
+    let bias = interp_max + audit_max;
+    // With the responses the noise differs from probe to probe: the median largest
+    // counts each probe's own sd, the bias on the largest ([`offset_max_quantile_spread`]),
+    // and the band's sd is the one sd that gives the same median, its edge √ of the
+    // largest over it. Without, every value has the mean leverage's sd and the edge
+    // is the reference's largest leverage over its mean, to the power 1/4.
+    let (median_max, sd_eff, edge) = if local.is_some() {
+        let med = offset_max_quantile_spread(bias, sd_max, &sd, m, 0.5);
+        let (mut lo, mut hi) = (0.0f64, sd_max);
+        for _ in 0..100 {
+            let s = 0.5 * (lo + hi);
+            if offset_max_quantile(bias, s, m, 0.5) < med {
+                lo = s;
+            } else {
+                hi = s;
+            }
+        }
+        let s_eff = 0.5 * (lo + hi);
+        let edge = if s_eff > 0.0 {
+            (sd_max / s_eff).sqrt().max(1.0)
+        } else {
+            1.0
+        };
+        (med, s_eff, edge)
+    } else {
+        (
+            offset_max_quantile(bias, sd_max, m, 0.5),
+            sd_max,
+            edge2.sqrt().sqrt().max(1.0),
+        )
+    };
     Some(NoiseParts {
         independent: m,
         edge,
-        median_max: offset_max_quantile(interp_max + audit_max, sd_max, m, 0.5),
+        median_max,
+        sd_eff,
         interp_p95: quantile(&interp, 0.95),
         interp_max,
         audit_p95: quantile(&audit, 0.95),
         audit_max,
         audit_raw_max: audit_raw.last().copied().unwrap_or(f64::NAN),
         noise_p95: 1.96 * quantile(&sd, 0.95),
-        noise_max: median_max_abs_normal(m) * sd.last().copied().unwrap_or(f64::NAN),
+        noise_max: median_max_abs_normal(m) * sd_eff,
         sd_max,
         current_var: noise.current_var,
     })
@@ -767,7 +856,16 @@ pub fn estimate_accuracy(
         .collect();
     // The noise-aware parts ([`noise_parts`]) replace the sum where smaller: on a
     // noise-free campaign they are the same sum (docs/lab.md).
-    estimate_accuracy_at_probes(data, &at_probes, Some(smoothing_of(training)), settings)
+    let all: Vec<usize> = (0..data.n_rows()).collect();
+    let local = Reference::fit(data, &all, reference_basis(data))
+        .and_then(|full| crate::response::response_leverage(data, training, &full, &probes(data)));
+    estimate_accuracy_at_probes(
+        data,
+        &at_probes,
+        Some(smoothing_of(training)),
+        local.as_deref(),
+        settings,
+    )
 }
 
 /// The networks' [`Smoothing`] of a training: per network the physics baseline's
@@ -791,6 +889,7 @@ pub fn estimate_accuracy_at_probes(
     data: &CampaignData,
     at_probes: &[[f64; 4]],
     smoothing: Option<Smoothing>,
+    local: Option<&[ResponseLeverage]>,
     settings: &TrainSettings,
 ) -> Result<AccuracyEstimate, GaannError> {
     data.check()?;
@@ -891,8 +990,8 @@ pub fn estimate_accuracy_at_probes(
     let mut max = scale * raw_max + audit_max;
     let noise = CampaignNoise::of(data, &full, rate);
     let mut band = None;
-    if let Some(np) =
-        smoothing.and_then(|sm| noise_parts(data, at_probes, sm, &noise, settings, determined))
+    if let Some(np) = smoothing
+        .and_then(|sm| noise_parts(data, at_probes, sm, local, &noise, settings, determined))
     {
         // The noise-aware sum counts the campaign's noise once (through the networks'
         // smoothing) where the parts above count it in each; with negligible noise the
@@ -908,10 +1007,10 @@ pub fn estimate_accuracy_at_probes(
             p95 = p95.min(np.interp_p95 + np.audit_p95 + np.noise_p95);
             method = format!("{method}; {METHOD_NOISE}");
             let bias = np.interp_max + np.audit_max;
-            let (low, high) = accuracy_band(bias, np.sd_max, np.independent, np.edge);
+            let (low, high) = accuracy_band(bias, np.sd_eff, np.independent, np.edge);
             band = Some(AccuracyBand {
                 bias,
-                sd: np.sd_max,
+                sd: np.sd_eff,
                 independent: np.independent,
                 edge: np.edge,
                 current_sigma: np.current_var.map(f64::sqrt),

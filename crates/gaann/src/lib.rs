@@ -9,6 +9,7 @@
 //! * [`trainbr`]: Bayesian-regularized Levenberg–Marquardt (MATLAB trainbr, Table 4).
 //! * [`reference`](mod@reference): the reference surface, a second model of the campaign that audits
 //!   the networks and chooses among their restarts.
+//! * [`response`]: the networks' and the reference's linearized response to the campaign's values.
 //! * [`fit_network`]: one network end to end; [`train_paper_model`]: the four networks
 //!   of Eq. (26) in parallel, as a [`gyrowheel_estimator::model::PaperModel`].
 //!
@@ -56,6 +57,7 @@ pub mod mlp;
 pub mod observer;
 mod paper;
 pub mod reference;
+pub mod response;
 pub mod settings;
 pub mod simd;
 pub mod trainbr;

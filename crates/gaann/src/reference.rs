@@ -190,6 +190,29 @@ impl Reference {
         })
     }
 
+    /// The columns A of the fit at the fitted rows' conditions `fitted` (in their
+    /// order), for δ (0) and for k (1): what [`Reference::response`] multiplies.
+    pub fn design(&self, fitted: &[[f64; 3]]) -> [DMatrix<f64>; 2] {
+        [BaselineKind::Delta, BaselineKind::TorqueFactor].map(|kind| {
+            let rows: Vec<Vec<f64>> = fitted.iter().map(|&x| self.columns(kind, x)).collect();
+            let nc = rows.first().map_or(0, |r| r.len());
+            DMatrix::from_fn(fitted.len(), nc, |i, j| rows[i][j])
+        })
+    }
+
+    /// Per target: the response h(x) = A (AᵀA)⁺ a(x) of the prediction at x to the
+    /// fitted rows' values (one weight per row), `design` the fit's [`Reference::design`];
+    /// its squared norm is [`Reference::leverage`].
+    pub fn response(&self, design: &[DMatrix<f64>; 2], x: [f64; 3]) -> [DVector<f64>; 4] {
+        let c = [BaselineKind::Delta, BaselineKind::TorqueFactor]
+            .map(|kind| DVector::from_vec(self.columns(kind, x)));
+        std::array::from_fn(|k| {
+            let kind = usize::from(k >= 2);
+            let l = &self.lev[k];
+            &design[kind] * (l.transpose() * (l * &c[kind]))
+        })
+    }
+
     /// Per target: the residual variance SS/(n − rank) on the fitted rows (the data's
     /// noise variance when the surface fits the smooth part; its lack of fit on
     /// noise-free data).
