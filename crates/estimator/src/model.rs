@@ -189,8 +189,14 @@ pub struct AccuracyBand {
     /// m: the networks' independent values (their effective parameters, summed).
     pub independent: f64,
     /// The noise at the envelope's edge over σ_net (√ of the reference surface's
-    /// largest leverage over its mean).
+    /// largest leverage over its mean, or with `sd_bias` √ of it over σ_net).
     pub edge: f64,
+    /// The sd of the value that carries the bias when it is not σ_net: the networks'
+    /// noise where it is largest, from their responses to the campaign's values
+    /// (the other values then count with σ_net, the one sd that gives their median
+    /// largest). Absent: σ_net for every value (files written before).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sd_bias: Option<f64>,
     /// The campaign's current noise inferred per axis (x, y), A per test mean.
     pub current_sigma: [f64; 2],
     /// The band's low end, rad/s.

@@ -372,15 +372,32 @@ pub fn median_max_abs_normal(m: f64) -> f64 {
 /// P(max ≤ t) = [Φ((t − b)/s) − Φ((−t − b)/s)] (2Φ(t/s) − 1)^(m−1). With s = 0 it is
 /// |b|; with b = 0 and q = 1/2 it is s × [`median_max_abs_normal`]`(m)`.
 pub fn offset_max_quantile(b: f64, s: f64, m: f64, q: f64) -> f64 {
+    offset_max_quantile2(b, s, s, m, q)
+}
+
+/// [`offset_max_quantile`] with the offset value's sd `s_b` apart from the other
+/// m − 1 values' `s`: P(max ≤ t) = [Φ((t − b)/s_b) − Φ((−t − b)/s_b)] (2Φ(t/s) − 1)^(m−1).
+pub fn offset_max_quantile2(b: f64, s_b: f64, s: f64, m: f64, q: f64) -> f64 {
     let b = b.abs();
-    if s <= 0.0 || !s.is_finite() {
+    let s_top = s_b.max(s);
+    if !(s_top > 0.0) || !s_top.is_finite() {
         return b;
     }
     let phi = |x: f64| 0.5 * (1.0 + libm::erf(x / std::f64::consts::SQRT_2));
     let cdf = |t: f64| {
-        (phi((t - b) / s) - phi((-t - b) / s)) * (2.0 * phi(t / s) - 1.0).powf((m - 1.0).max(0.0))
+        let head = if s_b > 0.0 {
+            phi((t - b) / s_b) - phi((-t - b) / s_b)
+        } else {
+            f64::from(u8::from(t >= b))
+        };
+        let rest = if s > 0.0 {
+            (2.0 * phi(t / s) - 1.0).powf((m - 1.0).max(0.0))
+        } else {
+            1.0
+        };
+        head * rest
     };
-    let (mut lo, mut hi) = (0.0f64, b + 40.0 * s);
+    let (mut lo, mut hi) = (0.0f64, b + 40.0 * s_top);
     for _ in 0..200 {
         let t = 0.5 * (lo + hi);
         if cdf(t) < q {
@@ -392,49 +409,34 @@ pub fn offset_max_quantile(b: f64, s: f64, m: f64, q: f64) -> f64 {
     0.5 * (lo + hi)
 }
 
-/// [`offset_max_quantile`] with values of unequal sd: the q-quantile of the largest of
-/// m independent values, one of sd `s_b` offset by b, the other m − 1 spread evenly
-/// over the conditions whose sds are `sds` (each counting (m − 1)/len of a value):
-/// P(max ≤ t) = [Φ((t − b)/s_b) − Φ((−t − b)/s_b)] Π_j (2Φ(t/s_j) − 1)^((m − 1)/len).
-/// With every s_j = s_b it is [`offset_max_quantile`].
-pub fn offset_max_quantile_spread(b: f64, s_b: f64, sds: &[f64], m: f64, q: f64) -> f64 {
-    let b = b.abs();
-    let s_max = sds.iter().copied().fold(s_b, f64::max);
-    if !(s_max > 0.0) || !s_max.is_finite() || sds.is_empty() {
-        return offset_max_quantile(b, s_b, m, q);
+/// The one sd s that gives the m − 1 values whose sds are `sds` (each of them counting
+/// (m − 1)/len of a value, spread evenly over the conditions) the same median largest
+/// as s on all of them: t with Π_j (2Φ(t/s_j) − 1)^((m − 1)/len) = 1/2, over
+/// [`median_max_abs_normal`]`(m − 1)`. With every s_j equal it is that s_j.
+pub fn equivalent_sd(sds: &[f64], m: f64) -> f64 {
+    let s_max = sds.iter().copied().fold(0.0, f64::max);
+    if !(s_max > 0.0) || !s_max.is_finite() {
+        return s_max;
     }
     let phi = |x: f64| 0.5 * (1.0 + libm::erf(x / std::f64::consts::SQRT_2));
-    let w = (m - 1.0).max(0.0) / sds.len() as f64;
-    let cdf = |t: f64| {
-        let head = if s_b > 0.0 {
-            phi((t - b) / s_b) - phi((-t - b) / s_b)
-        } else if t >= b {
-            1.0
-        } else {
-            0.0
-        };
-        let log_rest: f64 = sds
-            .iter()
-            .map(|&s| {
-                if s > 0.0 {
-                    (2.0 * phi(t / s) - 1.0).max(f64::MIN_POSITIVE).ln()
-                } else {
-                    0.0
-                }
-            })
-            .sum();
-        head * (w * log_rest).exp()
+    let w = (m - 1.0).max(1.0) / sds.len() as f64;
+    let log_cdf = |t: f64| -> f64 {
+        sds.iter()
+            .filter(|&&s| s > 0.0)
+            .map(|&s| (2.0 * phi(t / s) - 1.0).max(f64::MIN_POSITIVE).ln())
+            .sum::<f64>()
+            * w
     };
-    let (mut lo, mut hi) = (0.0f64, b + 40.0 * s_max);
+    let (mut lo, mut hi) = (0.0f64, 40.0 * s_max);
     for _ in 0..100 {
         let t = 0.5 * (lo + hi);
-        if cdf(t) < q {
+        if log_cdf(t) < 0.5f64.ln() {
             lo = t;
         } else {
             hi = t;
         }
     }
-    0.5 * (lo + hi)
+    0.5 * (lo + hi) / median_max_abs_normal((m - 1.0).max(1.0))
 }
 
 /// The bias part's spread against the truth: on noise-free campaigns the estimate
@@ -449,10 +451,15 @@ pub const BAND_QUANTILES: (f64, f64) = (0.1, 0.9);
 /// The band of the noise-aware estimate ([`AccuracyBand`]): from the 10th percentile of
 /// the largest value with the bias at its low end ([`BIAS_BAND`]) and the noise σ, to
 /// the 90th with the bias at its high end and the noise at the edge, `edge` × σ.
-pub fn accuracy_band(bias: f64, sd: f64, m: f64, edge: f64) -> (f64, f64) {
+///
+/// `sd_bias`: the sd of the value that carries the bias when it is not `sd`
+/// ([`offset_max_quantile2`]; the networks' responses give the noise at the bias's
+/// corner), None when it is.
+pub fn accuracy_band(bias: f64, sd: f64, sd_bias: Option<f64>, m: f64, edge: f64) -> (f64, f64) {
+    let s_b = sd_bias.unwrap_or(sd);
     (
-        offset_max_quantile(BIAS_BAND.0 * bias, sd, m, BAND_QUANTILES.0),
-        offset_max_quantile(BIAS_BAND.1 * bias, edge * sd, m, BAND_QUANTILES.1),
+        offset_max_quantile2(BIAS_BAND.0 * bias, s_b, sd, m, BAND_QUANTILES.0),
+        offset_max_quantile2(BIAS_BAND.1 * bias, edge * s_b, edge * sd, m, BAND_QUANTILES.1),
     )
 }
 
@@ -472,7 +479,13 @@ pub fn decide(estimate: &AccuracyEstimate, require: f64) -> Requirement {
         require,
         false,
         |f| match band {
-            Some(b) => accuracy_band(b.bias, f * b.sd, b.independent, b.edge),
+            Some(b) => accuracy_band(
+                b.bias,
+                f * b.sd,
+                b.sd_bias.map(|s| f * s),
+                b.independent,
+                b.edge,
+            ),
             None => (estimate.max, estimate.max),
         },
     )
@@ -590,9 +603,8 @@ pub struct NoiseParts {
     pub noise_max: f64,
     /// The probes' largest σ of the networks' noise.
     pub sd_max: f64,
-    /// The one σ that, on every one of the m values, gives the same median largest
-    /// ([`NoiseParts::median_max`]): `sd_max` when the noise has the mean leverage
-    /// everywhere, less with the networks' responses. The band's σ.
+    /// The σ of the m − 1 values that do not carry the bias ([`equivalent_sd`] of the
+    /// probes' σs with the networks' responses; `sd_max` at the mean leverage).
     pub sd_eff: f64,
     /// Per axis, the campaign's current noise variance (A²).
     pub current_var: [f64; 2],
@@ -774,29 +786,20 @@ pub fn noise_parts(
     let audit_max = audit.last().copied().unwrap_or(f64::NAN);
     let sd_max = sd.last().copied().unwrap_or(f64::NAN);
     let bias = interp_max + audit_max;
-    // With the responses the noise differs from probe to probe: the median largest
-    // counts each probe's own sd, the bias on the largest ([`offset_max_quantile_spread`]),
-    // and the band's sd is the one sd that gives the same median, its edge √ of the
-    // largest over it. Without, every value has the mean leverage's sd and the edge
-    // is the reference's largest leverage over its mean, to the power 1/4.
+    // With the responses the noise differs from probe to probe: the bias sits on a
+    // value of the probes' largest sd (the corners, where both are largest), the
+    // other values count with the one sd that gives their own median largest
+    // ([`equivalent_sd`]), and the band's edge is √ of the largest sd over that one.
+    // Without, every value has the mean leverage's sd and the edge is the
+    // reference's largest leverage over its mean, to the power 1/4.
     let (median_max, sd_eff, edge) = if local.is_some() {
-        let med = offset_max_quantile_spread(bias, sd_max, &sd, m, 0.5);
-        let (mut lo, mut hi) = (0.0f64, sd_max);
-        for _ in 0..100 {
-            let s = 0.5 * (lo + hi);
-            if offset_max_quantile(bias, s, m, 0.5) < med {
-                lo = s;
-            } else {
-                hi = s;
-            }
-        }
-        let s_eff = 0.5 * (lo + hi);
+        let s_eff = equivalent_sd(&sd, m);
         let edge = if s_eff > 0.0 {
             (sd_max / s_eff).sqrt().max(1.0)
         } else {
             1.0
         };
-        (med, s_eff, edge)
+        (offset_max_quantile2(bias, sd_max, s_eff, m, 0.5), s_eff, edge)
     } else {
         (
             offset_max_quantile(bias, sd_max, m, 0.5),
@@ -1007,10 +1010,12 @@ pub fn estimate_accuracy_at_probes(
             p95 = p95.min(np.interp_p95 + np.audit_p95 + np.noise_p95);
             method = format!("{method}; {METHOD_NOISE}");
             let bias = np.interp_max + np.audit_max;
-            let (low, high) = accuracy_band(bias, np.sd_eff, np.independent, np.edge);
+            let sd_bias = (np.sd_max != np.sd_eff).then_some(np.sd_max);
+            let (low, high) = accuracy_band(bias, np.sd_eff, sd_bias, np.independent, np.edge);
             band = Some(AccuracyBand {
                 bias,
                 sd: np.sd_eff,
+                sd_bias,
                 independent: np.independent,
                 edge: np.edge,
                 current_sigma: np.current_var.map(f64::sqrt),
@@ -1181,7 +1186,7 @@ mod tests {
 
     fn banded(bias: f64, sd: f64) -> AccuracyEstimate {
         let (m, edge) = (150.0, 1.9);
-        let (low, high) = accuracy_band(bias, sd, m, edge);
+        let (low, high) = accuracy_band(bias, sd, None, m, edge);
         AccuracyEstimate {
             max: offset_max_quantile(bias, sd, m, 0.5),
             band: Some(AccuracyBand {
@@ -1189,6 +1194,7 @@ mod tests {
                 sd,
                 independent: m,
                 edge,
+                sd_bias: None,
                 current_sigma: [0.0; 2],
                 low,
                 high,

@@ -77,8 +77,9 @@ struct TargetResponse {
     n: usize,
     /// n_train × N: ∂y/∂w at the training rows.
     jac: DMatrix<f64>,
-    /// The Cholesky factor of β JᵀJ + α I.
-    chol: nalgebra::Cholesky<f64, nalgebra::Dyn>,
+    /// The Cholesky factor of β JᵀJ + α I; None when trainbr regularized every
+    /// weight away (the network's output does not respond).
+    chol: Option<nalgebra::Cholesky<f64, nalgebra::Dyn>>,
     beta: f64,
     train: Vec<usize>,
 }
@@ -128,14 +129,21 @@ impl TargetResponse {
             }
         }
         let (alpha, beta) = (net.training.alpha, net.training.beta);
-        if !(alpha.is_finite() && beta.is_finite() && beta > 0.0 && alpha >= 0.0) {
-            return None;
-        }
-        let mut a = jac.transpose() * &jac * beta;
-        for c in 0..np {
-            a[(c, c)] += alpha;
-        }
-        let chol = a.cholesky()?;
+        // trainbr can end with every weight regularized away (γ = 0: the data's noise
+        // leaves the network nothing to learn above the baseline; α then is 0, huge
+        // or, from γ's round-off, negative). Its output no longer responds to the
+        // data: α → ∞, (β JᵀJ + α I)⁻¹ → 0, and only the baseline's response is left.
+        let frozen = !(net.training.gamma > 1e-9 && alpha.is_finite() && alpha > 0.0)
+            || !(beta.is_finite() && beta > 0.0);
+        let chol = if frozen {
+            None
+        } else {
+            let mut a = jac.transpose() * &jac * beta;
+            for c in 0..a.ncols() {
+                a[(c, c)] += alpha;
+            }
+            Some(a.cholesky()?)
+        };
         Some(TargetResponse {
             kind,
             u,
@@ -156,11 +164,13 @@ impl TargetResponse {
             .zip(&net.input_map)
             .map(|(&v, m)| crate::data::map_value(m, v))
             .collect();
-        let j = DVector::from_vec(output_gradient(&net.layout, &net.params, &u));
-        let g = &self.jac * self.chol.solve(&j) * self.beta;
         let mut q = DVector::zeros(n);
-        for (s, &r) in self.train.iter().enumerate() {
-            q[r] = g[s];
+        if let Some(chol) = &self.chol {
+            let j = DVector::from_vec(output_gradient(&net.layout, &net.params, &u));
+            let g = &self.jac * chol.solve(&j) * self.beta;
+            for (s, &r) in self.train.iter().enumerate() {
+                q[r] = g[s];
+            }
         }
         if self.w.ncols() > 0 {
             let f = baseline::features(self.kind, x);
@@ -265,7 +275,7 @@ mod tests {
         // (computed there with the α, β of the epoch before, so not to round-off).
         for k in 0..4 {
             let tr = TargetResponse::new(&d, &t, k).unwrap();
-            let hat = &tr.jac * tr.chol.solve(&tr.jac.transpose()) * tr.beta;
+            let hat = &tr.jac * tr.chol.as_ref().unwrap().solve(&tr.jac.transpose()) * tr.beta;
             let gamma = t.networks[k].training.gamma;
             assert!(
                 (hat.trace() - gamma).abs() < 0.001 * gamma,
