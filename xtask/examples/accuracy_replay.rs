@@ -137,12 +137,12 @@ fn main() -> Result<()> {
             .map(|t| err(full.predict([t[0], t[1], t[2]]), t))
             .fold(0.0, f64::max);
         let est = estimate_accuracy_at_probes(&data, &probes, None, None, &settings)?;
-        // `--mean`: the networks' noise at their mean leverage even where the run has
-        // their responses.
-        let local = if a.iter().any(|x| x == "--mean") {
-            None
+        // `--local`: the variant with the networks' noise and the audit's from their
+        // responses (saved by `train_acceptance`), not the mean leverage.
+        let local = if a.iter().any(|x| x == "--local") {
+            Some(local_of(&v, "lev_probes")?.context("--local: the run has no lev_probes")?)
         } else {
-            local_of(&v, "lev_probes")?
+            None
         };
         let sm = smoothing_of(&v)?;
         let det = est.method.contains("determined");

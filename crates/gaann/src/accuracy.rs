@@ -352,6 +352,13 @@ pub const METHOD_NOISE: &str = "noise-aware: the current noise inferred from the
      bias), and the estimate the median of the largest of the networks' independent noise \
      values (mean leverage of their effective parameters) with the bias on one of them";
 
+/// Appended to [`METHOD_NOISE`] in the variant whose networks' noise and audit's come
+/// from the networks' and the reference's responses to the campaign's values
+/// ([`crate::response`]; not the default: docs/lab.md).
+pub const METHOD_RESPONSE: &str = "variant: the networks' noise and the audit's difference \
+     from their linearized responses to the campaign's values instead of the mean leverage, \
+     the bias on the probes' largest";
+
 /// The median of the largest of m independent |N(0, 1)|: z with (2Φ(z) − 1)^m = 1/2.
 pub fn median_max_abs_normal(m: f64) -> f64 {
     let target = 0.5f64.powf(1.0 / m.max(1.0));
@@ -459,7 +466,13 @@ pub fn accuracy_band(bias: f64, sd: f64, sd_bias: Option<f64>, m: f64, edge: f64
     let s_b = sd_bias.unwrap_or(sd);
     (
         offset_max_quantile2(BIAS_BAND.0 * bias, s_b, sd, m, BAND_QUANTILES.0),
-        offset_max_quantile2(BIAS_BAND.1 * bias, edge * s_b, edge * sd, m, BAND_QUANTILES.1),
+        offset_max_quantile2(
+            BIAS_BAND.1 * bias,
+            edge * s_b,
+            edge * sd,
+            m,
+            BAND_QUANTILES.1,
+        ),
     )
 }
 
@@ -799,7 +812,11 @@ pub fn noise_parts(
         } else {
             1.0
         };
-        (offset_max_quantile2(bias, sd_max, s_eff, m, 0.5), s_eff, edge)
+        (
+            offset_max_quantile2(bias, sd_max, s_eff, m, 0.5),
+            s_eff,
+            edge,
+        )
     } else {
         (
             offset_max_quantile(bias, sd_max, m, 0.5),
@@ -859,14 +876,14 @@ pub fn estimate_accuracy(
         .collect();
     // The noise-aware parts ([`noise_parts`]) replace the sum where smaller: on a
     // noise-free campaign they are the same sum (docs/lab.md).
-    let all: Vec<usize> = (0..data.n_rows()).collect();
-    let local = Reference::fit(data, &all, reference_basis(data))
-        .and_then(|full| crate::response::response_leverage(data, training, &full, &probes(data)));
+    // The networks' noise at their mean leverage (the default measured best over the
+    // acceptance sets: docs/lab.md); their responses ([`crate::response`]) are the
+    // variant `estimate_accuracy_at_probes` takes.
     estimate_accuracy_at_probes(
         data,
         &at_probes,
         Some(smoothing_of(training)),
-        local.as_deref(),
+        None,
         settings,
     )
 }
@@ -1009,6 +1026,9 @@ pub fn estimate_accuracy_at_probes(
             max = m;
             p95 = p95.min(np.interp_p95 + np.audit_p95 + np.noise_p95);
             method = format!("{method}; {METHOD_NOISE}");
+            if local.is_some() {
+                method = format!("{method}; {METHOD_RESPONSE}");
+            }
             let bias = np.interp_max + np.audit_max;
             let sd_bias = (np.sd_max != np.sd_eff).then_some(np.sd_max);
             let (low, high) = accuracy_band(bias, np.sd_eff, sd_bias, np.independent, np.edge);
@@ -1182,6 +1202,34 @@ mod tests {
         // Monotone in q.
         assert!(offset_max_quantile(b, s, m, 0.1) < med);
         assert!(offset_max_quantile(b, s, m, 0.9) > med);
+    }
+
+    #[test]
+    fn unequal_sds_reduce_to_equal_ones_and_the_bias_value_decides_when_far_above() {
+        // One sd among many: the equivalent sd is that sd, whatever the count.
+        let s = 3e-7;
+        for m in [2.0, 40.0, 150.0] {
+            let e = equivalent_sd(&vec![s; 500], m);
+            assert!((e / s - 1.0).abs() < 1e-9, "{m}: {e}");
+        }
+        // A few values of twice the sd count for more than their share of the rest.
+        let mut sds = vec![s; 500];
+        sds[..25].fill(2.0 * s);
+        let e = equivalent_sd(&sds, 150.0);
+        assert!(e > s && e < 2.0 * s, "{e}");
+        // The same sd on the bias value: offset_max_quantile.
+        let (b, m) = (1.2e-6, 150.0);
+        for q in [0.1, 0.5, 0.9] {
+            let a = offset_max_quantile2(b, s, s, m, q);
+            assert_eq!(a, offset_max_quantile(b, s, m, q));
+        }
+        // A bias far above both: b + s_b Φ⁻¹(q), the other values' sd irrelevant.
+        let q90 = offset_max_quantile2(1.0, 1e-3, 1e-4, 100.0, 0.9);
+        assert!((q90 - (1.0 + 1e-3 * 1.281_552)).abs() < 1e-7, "{q90}");
+        // No bias and a bias value of larger sd: above the equal-sd median largest.
+        let z = median_max_abs_normal(m);
+        let med = offset_max_quantile2(0.0, 3.0 * s, s, m, 0.5);
+        assert!(med > s * z && med < 3.0 * s * z, "{med}");
     }
 
     fn banded(bias: f64, sd: f64) -> AccuracyEstimate {
