@@ -133,9 +133,12 @@ impl TargetResponse {
         // leaves the network nothing to learn above the baseline; α then is 0, huge
         // or, from γ's round-off, negative). Its output no longer responds to the
         // data: α → ∞, (β JᵀJ + α I)⁻¹ → 0, and only the baseline's response is left.
-        let frozen = !(net.training.gamma > 1e-9 && alpha.is_finite() && alpha > 0.0)
-            || !(beta.is_finite() && beta > 0.0);
-        let chol = if frozen {
+        let responds = net.training.gamma > 1e-9
+            && alpha.is_finite()
+            && alpha > 0.0
+            && beta.is_finite()
+            && beta > 0.0;
+        let chol = if !responds {
             None
         } else {
             let mut a = jac.transpose() * &jac * beta;
