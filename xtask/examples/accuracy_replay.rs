@@ -21,7 +21,10 @@
 //! against the noise part's sd, at the mean leverage and shaped by the reference's), and
 //! `--audit-pairs` (the reference and the networks at the probes against the audit's
 //! noise models). `--outliers` prints per run the largest externally studentized residual
-//! of the campaign's values about the reference surface.
+//! of the campaign's values about the reference surface. Runs saved with the models'
+//! response leverages (`lev_probes`, `lev_truth`: `gaann::response`) get one more column
+//! in `--net-pairs` and `--audit-pairs`, the same responses against those, and
+//! `--local` replays the estimate's variant that counts the noise from them.
 use anyhow::{Context, Result};
 use gyrowheel_dynamics::Unit;
 use gyrowheel_gaann::accuracy::{

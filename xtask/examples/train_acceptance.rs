@@ -19,6 +19,8 @@
 //! telemetry stays noise-free, so the error measured is the calibration's.
 //! `--cv` adds the accuracy estimate (the reference-surface method; `--retrain` the
 //! networks retrained on every fold) and the ratio of the estimated max to the true max.
+//! `--save DIR` writes each run for `accuracy_replay`, with the networks' and the
+//! reference's response leverages at the probes and the truth conditions.
 use anyhow::{Context, Result};
 use gyrowheel_dynamics::steady::{steady_state, Condition};
 use gyrowheel_dynamics::{Deviation, Unit};
