@@ -417,9 +417,7 @@ fn campaign_of(v: &Value) -> Result<CampaignData> {
 /// networks' n_net = net_noisy − net_clean (single-axis rate errors, Eq. 28), against
 /// the model's sd (leverage: vr; the networks' mean leverage: vn).
 fn audit_pairs(dir: &str) -> Result<()> {
-    let settings = TrainSettings::from_ron(&std::fs::read_to_string("assets/train.ron")?)?;
-    let rate = settings.accuracy.rate;
-    let runs = load_runs(dir)?;
+    let (_, rate, runs) = twin_setup(dir)?;
     println!("run sigma | rms n_ref/sd_r, rms n_net/sd_n, corr | rms (n_net-n_ref)/sqrt(vr-vn), /sqrt(vr), /sqrt(vr+vn) | sup of the same three | response leverage: rms n_net/sd, rms and sup (n_net-n_ref)/sd of the difference");
     for (unit, seed, sigma, v, c) in with_twins(&runs) {
         let (dn, rn, noise) = fitted(v, rate)?;
@@ -486,9 +484,7 @@ fn audit_pairs(dir: &str) -> Result<()> {
 /// truth conditions against two models of its sd: the mean leverage p/n everywhere, and
 /// p/n shaped by the reference's leverage over its mean (rank/rows).
 fn net_pairs(dir: &str) -> Result<()> {
-    let settings = TrainSettings::from_ron(&std::fs::read_to_string("assets/train.ron")?)?;
-    let rate = settings.accuracy.rate;
-    let runs = load_runs(dir)?;
+    let (_, rate, runs) = twin_setup(dir)?;
     println!("run sigma | mean model: rms, max | shaped: rms, max | at the clean worst: d/sd_mean, d/sd_shaped, shape ratio | response leverage: rms, max, at the clean worst, its sd over the mean model's");
     for (unit, seed, sigma, v, c) in with_twins(&runs) {
         let (dn, rn, noise) = fitted(v, rate)?;
@@ -563,9 +559,7 @@ fn net_pairs(dir: &str) -> Result<()> {
 /// the direction folds at the tilt degree their directions determine; and the largest
 /// scaled fold error of the noisy run and of its twin, with its response in sd.
 fn fold_pairs(dir: &str) -> Result<()> {
-    let settings = TrainSettings::from_ron(&std::fs::read_to_string("assets/train.ron")?)?;
-    let rate = settings.accuracy.rate;
-    let runs = load_runs(dir)?;
+    let (settings, rate, runs) = twin_setup(dir)?;
     println!("run sigma | response / sd: RMS, largest | largest scaled fold error: noisy, noise-free, its response / sd");
     for (unit, seed, sigma, v, c) in with_twins(&runs) {
         let (dn, _, noise) = fitted(v, rate)?;
@@ -692,6 +686,14 @@ fn local_of(v: &Value, key: &str) -> Result<Option<Vec<ResponseLeverage>>> {
             })
             .collect(),
     ))
+}
+
+/// What every twin mode starts from: the training settings (`assets/train.ron`), their
+/// accuracy rate, and the saved runs of `dir`.
+fn twin_setup(dir: &str) -> Result<(TrainSettings, f64, Runs)> {
+    let settings = TrainSettings::from_ron(&std::fs::read_to_string("assets/train.ron")?)?;
+    let rate = settings.accuracy.rate;
+    Ok((settings, rate, load_runs(dir)?))
 }
 
 /// The saved runs of `dir` by (unit, seed, σ as printed).

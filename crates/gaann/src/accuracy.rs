@@ -1030,7 +1030,7 @@ pub fn estimate_accuracy_at_probes(
                 method = format!("{method}; {METHOD_RESPONSE}");
             }
             let bias = np.interp_max + np.audit_max;
-            let sd_bias = (np.sd_max != np.sd_eff).then_some(np.sd_max);
+            let sd_bias = local.is_some().then_some(np.sd_max);
             let (low, high) = accuracy_band(bias, np.sd_eff, sd_bias, np.independent, np.edge);
             band = Some(AccuracyBand {
                 bias,
