@@ -210,12 +210,11 @@ fn main() -> Result<()> {
                     );
                 }
             }
-            // Held-out split rows (validation + test) with the final networks.
-            let mut ho: Vec<f64> = Vec::new();
-            for &r in trained.split.validation.iter().chain(&trained.split.test) {
-                let x = [data.phi_x[r], data.phi_y[r], data.omega_s[r]];
-                let nets = [&model.delta_rex, &model.delta_rey, &model.k_tx, &model.k_ty];
-                let p: [f64; 4] = std::array::from_fn(|k| {
+            // The kept networks' (δ_rex, δ_rey, k_tx, k_ty) at a condition, each with its
+            // baseline.
+            let coef = |x: [f64; 3]| -> [f64; 4] {
+                std::array::from_fn(|k| {
+                    let nets = [&model.delta_rex, &model.delta_rey, &model.k_tx, &model.k_ty];
                     let mut y = trained.networks[k].predict(&x);
                     if !nets[k].baseline.is_empty() {
                         let mut c = [0.0; gyrowheel_estimator::baseline::N_BASE];
@@ -227,7 +226,12 @@ fn main() -> Result<()> {
                         );
                     }
                     y
-                });
+                })
+            };
+            // Held-out split rows (validation + test) with the final networks.
+            let mut ho: Vec<f64> = Vec::new();
+            for &r in trained.split.validation.iter().chain(&trained.split.test) {
+                let p = coef([data.phi_x[r], data.phi_y[r], data.omega_s[r]]);
                 let t = [
                     data.delta_rex[r],
                     data.delta_rey[r],
@@ -260,22 +264,6 @@ fn main() -> Result<()> {
                 // The run's campaign, the kept networks' coefficients at the audit's
                 // probes and at the truth conditions, and the truth: enough to replay
                 // the accuracy estimate (`--example accuracy_replay`) without training.
-                let coef = |x: [f64; 3]| -> [f64; 4] {
-                    std::array::from_fn(|k| {
-                        let nets = [&model.delta_rex, &model.delta_rey, &model.k_tx, &model.k_ty];
-                        let mut y = trained.networks[k].predict(&x);
-                        if !nets[k].baseline.is_empty() {
-                            let mut c = [0.0; gyrowheel_estimator::baseline::N_BASE];
-                            c[..nets[k].baseline.len()].copy_from_slice(&nets[k].baseline);
-                            y += gyrowheel_estimator::baseline::eval(
-                                gyrowheel_estimator::baseline::BaselineKind::of_slot(k),
-                                &c,
-                                x,
-                            );
-                        }
-                        y
-                    })
-                };
                 let probes: Vec<[f64; 4]> = gyrowheel_gaann::accuracy::probes(&data)
                     .into_iter()
                     .map(coef)
