@@ -348,16 +348,20 @@ pub fn rate_noise_var(t: [f64; 4], var: [f64; 4], rate: f64) -> [f64; 4] {
 /// Appended to [`AccuracyEstimate::method`] when the noise-aware parts are used.
 pub const METHOD_NOISE: &str = "noise-aware: the current noise inferred from the torque \
      factors' scatter about the reference surface, through each condition's Eq. (20) line \
-     fit and Eq. (28); interpolation and audit counted above the noise they carry (the \
-     bias), and the estimate the median of the largest of the networks' independent noise \
-     values (mean leverage of their effective parameters) with the bias on one of them";
+     fit and Eq. (28); interpolation counted above the noise it carries in quadrature and \
+     the audit above its noise (the bias), and the estimate the median of the largest of \
+     the networks' independent noise values with the bias on one of them";
 
-/// Appended to [`METHOD_NOISE`] in the variant whose networks' noise and audit's come
-/// from the networks' and the reference's responses to the campaign's values
-/// ([`crate::response`]; not the default: docs/lab.md).
-pub const METHOD_RESPONSE: &str = "variant: the networks' noise and the audit's difference \
-     from their linearized responses to the campaign's values instead of the mean leverage, \
-     the bias on the probes' largest";
+/// Appended to [`METHOD_NOISE`] when the networks' noise and the audit's come from the
+/// networks' and the reference's responses to the campaign's values ([`crate::response`]:
+/// the default).
+pub const METHOD_RESPONSE: &str = "the networks' noise and the audit's difference from their \
+     linearized responses to the campaign's values, the bias on the probes' largest";
+
+/// Appended to [`METHOD_NOISE`] when the networks' responses cannot be formed and their
+/// noise is counted at the mean leverage of their effective parameters.
+pub const METHOD_MEAN_LEVERAGE: &str = "the networks' noise at the mean leverage of their \
+     effective parameters, the audit's difference nested";
 
 /// The median of the largest of m independent |N(0, 1)|: z with (2Φ(z) − 1)^m = 1/2.
 pub fn median_max_abs_normal(m: f64) -> f64 {
@@ -711,6 +715,24 @@ impl CampaignNoise {
     }
 }
 
+/// The bias of a fold error of magnitude `f` whose noise alone reaches `reach` (z_f σ):
+/// (f² − reach²)^½, 0 below it. Right in both limits of the interpolation part: a
+/// bias far above the noise is kept nearly whole (f − reach²/(2f)), where the linear
+/// removal f − reach took a whole z_f σ ≈ 3.3 σ from it (measured against noise-free
+/// twins: the noise at the fold value that carries the bias is +0.8 to +3.5 σ, so the
+/// linear removal left 0.16–1.01e-6 of a 1.29e-6 rad/s bias, docs/lab.md), and a value
+/// the noise alone reaches counts nothing. Between, a noise value at t σ above the
+/// median largest leaves (t² − z_f²)^½ σ (t = 4.5: 3.1 σ).
+pub fn interp_removal(f: f64, reach: f64) -> f64 {
+    let d = f * f - reach * reach;
+    if d.is_nan() {
+        // a broken fold is never a silent pass
+        f64::NAN
+    } else {
+        d.max(0.0).sqrt()
+    }
+}
+
 /// The noise-aware parts of the estimate of networks whose values at the [`probes`]
 /// are `at_probes` and whose smoothing is `sm`, with the campaign's noise `noise`;
 /// `determined`: the direction folds at the tilt degree their directions determine
@@ -732,8 +754,9 @@ pub fn noise_parts(
     // the fold surface's prediction noise there (independent: the fold does not see
     // the held-out row), of variance (1 + leverage) times the condition's noise. b is
     // counted by how far |f| exceeds what the noise alone reaches over the pooled
-    // errors: the median largest of their independent values (one per held-out
-    // condition and axis).
+    // errors, z_f σ (z_f the median largest of their independent values, one per
+    // held-out condition and axis), in quadrature: (f² − z_f² σ²)^½
+    // ([`interp_removal`]).
     let pooled_f: Vec<(f64, f64, f64)> = fold_errors(data, noise, settings, determined)?
         .into_iter()
         .flat_map(|e| (0..4).map(move |i| (e.factor, e.error[i].abs(), e.sd[i])))
@@ -741,7 +764,7 @@ pub fn noise_parts(
     let z_f = median_max_abs_normal(pooled_f.len() as f64 / 2.0);
     let mut interp: Vec<f64> = pooled_f
         .iter()
-        .map(|&(factor, f, sd)| factor * (f - z_f * sd).max(0.0))
+        .map(|&(factor, f, sd)| factor * interp_removal(f, z_f * sd))
         .collect();
     interp.sort_by(f64::total_cmp);
     // Audit and the networks' noise: the reference's prediction noise at x has
@@ -875,15 +898,18 @@ pub fn estimate_accuracy(
         })
         .collect();
     // The noise-aware parts ([`noise_parts`]) replace the sum where smaller: on a
-    // noise-free campaign they are the same sum (docs/lab.md).
-    // The networks' noise at their mean leverage (the default measured best over the
-    // acceptance sets: docs/lab.md); their responses ([`crate::response`]) are the
-    // variant `estimate_accuracy_at_probes` takes.
+    // noise-free campaign they are the same sum (docs/lab.md). The networks' noise and
+    // the audit's difference come from their linearized responses to the campaign's
+    // values ([`crate::response`]); where those cannot be formed, from the networks'
+    // mean leverage.
+    let all: Vec<usize> = (0..data.n_rows()).collect();
+    let local = Reference::fit(data, &all, reference_basis(data))
+        .and_then(|full| crate::response::response_leverage(data, training, &full, &probes(data)));
     estimate_accuracy_at_probes(
         data,
         &at_probes,
         Some(smoothing_of(training)),
-        None,
+        local.as_deref(),
         settings,
     )
 }
@@ -1026,9 +1052,12 @@ pub fn estimate_accuracy_at_probes(
             max = m;
             p95 = p95.min(np.interp_p95 + np.audit_p95 + np.noise_p95);
             method = format!("{method}; {METHOD_NOISE}");
-            if local.is_some() {
-                method = format!("{method}; {METHOD_RESPONSE}");
-            }
+            let how = if local.is_some() {
+                METHOD_RESPONSE
+            } else {
+                METHOD_MEAN_LEVERAGE
+            };
+            method = format!("{method}; {how}");
             let bias = np.interp_max + np.audit_max;
             let sd_bias = local.is_some().then_some(np.sd_max);
             let (low, high) = accuracy_band(bias, np.sd_eff, sd_bias, np.independent, np.edge);
@@ -1119,6 +1148,48 @@ mod tests {
         }
         assert!((n1.delta_share[0] - 1.0 / 11.0).abs() < 1e-12);
         assert!((n1.slope_share[0] - 30.0 / 132.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_interpolation_removal_keeps_a_large_bias_and_counts_noise_alone_as_nothing() {
+        // m unit-sd values, one offset by b; the removal's largest with the reach
+        // z σ, z the median largest of m, over 201 draws: its median against b.
+        use rand::SeedableRng;
+        use rand_distr::{Distribution, StandardNormal};
+        let m = 373;
+        let z = median_max_abs_normal(m as f64);
+        let mut rng = rand_chacha::ChaCha12Rng::seed_from_u64(11);
+        let mut median_of = |b: f64, linear: bool| {
+            let mut best: Vec<f64> = (0..201)
+                .map(|_| {
+                    (0..m)
+                        .map(|j| {
+                            let e: f64 = StandardNormal.sample(&mut rng);
+                            let f = (if j == 0 { b } else { 0.0 } + e).abs();
+                            if linear {
+                                (f - z).max(0.0)
+                            } else {
+                                interp_removal(f, z)
+                            }
+                        })
+                        .fold(0.0, f64::max)
+                })
+                .collect();
+            best.sort_by(f64::total_cmp);
+            best[100]
+        };
+        // a bias far above the noise: kept within 0.6 σ (the linear removal lost z σ)
+        let big = median_of(10.0, false);
+        assert!((big - 10.0).abs() < 0.6, "{big}");
+        assert!(median_of(10.0, true) < 10.0 - 0.8 * z);
+        // no bias: the median largest is the noise's own, which counts nothing
+        let none = median_of(0.0, false);
+        assert!(none < 0.5, "{none}");
+        // the limits of the formula itself
+        assert!((interp_removal(100.0, 3.0) - (100.0 - 0.045)).abs() < 1e-3);
+        assert_eq!(interp_removal(3.0, 3.0), 0.0);
+        assert_eq!(interp_removal(2.0, 3.0), 0.0);
+        assert!(interp_removal(f64::NAN, 3.0).is_nan());
     }
 
     #[test]

@@ -516,6 +516,8 @@ fn reference_accuracy_is_exact_on_a_surface_it_can_represent_and_sees_a_broken_n
     let plain = a.raw_max * 0.125 + a.audit_max;
     if a.method.contains(accuracy::METHOD_NOISE) {
         assert!(a.max < plain && a.max >= 0.9 * plain, "{} {plain}", a.max);
+        // the networks' noise from their responses, the default
+        assert!(a.method.contains(accuracy::METHOD_RESPONSE), "{}", a.method);
     } else {
         assert!((a.max - plain).abs() <= 1e-15 * a.max);
     }
