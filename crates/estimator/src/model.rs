@@ -183,8 +183,10 @@ pub struct AccuracyBand {
     /// b: interpolation between grid values plus the networks' departure from the
     /// reference surface, each counted above the noise it carries, rad/s.
     pub bias: f64,
-    /// σ_net: the networks' own noise (a rate, rad/s) at the probes' largest, from the
-    /// mean leverage of their effective parameters.
+    /// σ_net: the networks' own noise (a rate, rad/s): with `sd_bias`, the one sd that
+    /// gives the values that do not carry the bias their median largest (from the
+    /// networks' responses to the campaign's values); without, the probes' largest
+    /// from the mean leverage of their effective parameters.
     pub sd: f64,
     /// m: the networks' independent values (their effective parameters, summed).
     pub independent: f64,

@@ -356,7 +356,8 @@ pub const METHOD_NOISE: &str = "noise-aware: the current noise inferred from the
 /// networks' and the reference's responses to the campaign's values ([`crate::response`]:
 /// the default).
 pub const METHOD_RESPONSE: &str = "the networks' noise and the audit's difference from their \
-     linearized responses to the campaign's values, the bias on the probes' largest";
+     linearized responses to the campaign's values, the audit above the median largest of \
+     its noise over the probes, the bias on the probes' largest";
 
 /// Appended to [`METHOD_NOISE`] when the networks' responses cannot be formed and their
 /// noise is counted at the mean leverage of their effective parameters.
@@ -771,11 +772,19 @@ pub fn noise_parts(
     // leverage lev(x); a network of p effective parameters on n rows averages the
     // noise over many conditions, its fitted values' mean leverage p/n. The audit
     // counts |net − ref| by how far it exceeds the median largest of the difference's
-    // noise over the reference's independent values (its rank, per target).
+    // noise: with the responses, over the probes' values, two per probe (each axis's
+    // ±rate pair counted once; measured against the noise-free twins the difference's
+    // largest over the probes is 3.4–18 of its sd, median 4.7, docs/lab.md), else
+    // over the reference's independent values (its rank, per target), as the nested
+    // model counts them.
     let rank = full.rank();
     let g = sm.mean_leverage();
-    let z_a = median_max_abs_normal(rank.iter().sum::<usize>() as f64);
     let xs = probes(data);
+    let z_a = if local.is_some() {
+        median_max_abs_normal(2.0 * xs.len() as f64)
+    } else {
+        median_max_abs_normal(rank.iter().sum::<usize>() as f64)
+    };
     if xs.len() != at_probes.len() || local.is_some_and(|l| l.len() != xs.len()) {
         return None;
     }
@@ -930,7 +939,9 @@ pub fn smoothing_of(training: &crate::paper::PaperTraining) -> Smoothing {
 /// With `smoothing` (the networks' [`Smoothing`]) the noise-aware sum of
 /// [`noise_parts`] replaces the estimate where it is smaller (the default, as
 /// [`estimate_accuracy`] calls it: docs/lab.md); with None the sum without it (the
-/// estimate before the noise-aware default).
+/// estimate before the noise-aware default). `local`: the networks' and the
+/// reference's responses at the probes ([`crate::response::response_leverage`], as
+/// [`estimate_accuracy`] passes them), None for the mean leverage.
 pub fn estimate_accuracy_at_probes(
     data: &CampaignData,
     at_probes: &[[f64; 4]],

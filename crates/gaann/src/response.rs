@@ -8,10 +8,9 @@
 //! variance σ² ‖h(x)‖²: the "leverage" of x in that model. It measures the networks'
 //! own noise ([`ResponseLeverage::network`]) and the noise of the audit's difference
 //! network − reference ([`ResponseLeverage::difference`]), where the two models'
-//! responses are neither equal nor nested; the accuracy estimate's variant
-//! ([`crate::accuracy::estimate_accuracy_at_probes`] with them) counts its noise so. The
-//! default estimate keeps the mean leverage: measured against noise-free twins these
-//! responses are the right noise model, but the variant did worse (docs/lab.md).
+//! responses are neither equal nor nested. The accuracy estimate
+//! ([`crate::accuracy::estimate_accuracy`]) counts both noises so: measured against
+//! noise-free twins these responses are the right noise model (docs/lab.md).
 //!
 //! * **Physics baseline** (least squares on every row, features B): its prediction at x
 //!   responds with h_b(x) = B (BᵀB)⁻¹ b(x), b(x) the features at x.
