@@ -1,5 +1,7 @@
 //! criterion benches: one GA generation's fitness (batched on 1 and 2 threads, and
-//! the per-sample reference), one trainbr epoch, JᵀJ alone, one network's training.
+//! the per-sample reference), one trainbr epoch, JᵀJ alone, one network's training,
+//! and the accuracy estimate of a trained model with the networks' responses (the
+//! default) against the same estimate at their mean leverage.
 //! Data: the synthetic paper-grid campaign (δ_rex network, 229 training rows).
 use criterion::{criterion_group, criterion_main, Criterion};
 use gyrowheel_gaann::ga::PopulationEvaluator;
@@ -78,6 +80,38 @@ fn benches(c: &mut Criterion) {
             .build()
             .unwrap();
         pool.install(|| b.iter(|| fit_network(&checked, &d, &split, 3, 0, &Silent).unwrap()))
+    });
+    g.finish();
+
+    // The accuracy estimate of one trained model (four reduced networks).
+    let campaign = synthetic_campaign();
+    let mut rs = TrainSettings::default();
+    rs.ga.population = 20;
+    rs.ga.generations = 4;
+    rs.trainbr.epochs = 60;
+    let model = train_paper_model_full(&campaign, &rs.check().unwrap(), 3, &Silent).unwrap();
+    let at_probes: Vec<[f64; 4]> = accuracy::probes(&campaign)
+        .into_iter()
+        .map(|x| {
+            std::array::from_fn(|k| predict_target(&model.networks[k], &model.baselines[k], k, x))
+        })
+        .collect();
+    let mut g = c.benchmark_group("accuracy_estimate");
+    g.sample_size(10);
+    g.bench_function("responses_default", |b| {
+        b.iter(|| estimate_accuracy(black_box(&campaign), &model, &rs).unwrap())
+    });
+    g.bench_function("mean_leverage", |b| {
+        b.iter(|| {
+            estimate_accuracy_at_probes(
+                black_box(&campaign),
+                &at_probes,
+                Some(accuracy::smoothing_of(&model)),
+                None,
+                &rs,
+            )
+            .unwrap()
+        })
     });
     g.finish();
 }

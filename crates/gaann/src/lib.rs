@@ -77,9 +77,10 @@ pub use gyrowheel_estimator::model::{AccuracyBand, AccuracyEstimate, FoldRecord,
 pub use mlp::{hidden_neuron_check, Layout, Warning};
 pub use observer::{Event, Observer, OnEvent, Silent, TrainEvent};
 pub use paper::{
-    choose_restart, derive_seed, envelope, model_to_ron, restart_seed, synthetic_campaign,
-    synthetic_point, train_candidates, train_networks, train_paper_model, train_paper_model_full,
-    CampaignData, FitResidual, PaperTraining, TrainedNetwork, INPUTS, SPLIT_STREAM, TARGETS,
+    choose_restart, derive_seed, envelope, model_to_ron, predict_target, restart_seed,
+    synthetic_campaign, synthetic_point, train_candidates, train_networks, train_paper_model,
+    train_paper_model_full, CampaignData, FitResidual, PaperTraining, TrainedNetwork, INPUTS,
+    SPLIT_STREAM, TARGETS,
 };
 pub use settings::{
     AccuracyMethod, AccuracySettings, Baseline, CheckedSettings, CollapseSettings, GaSettings,

@@ -170,7 +170,7 @@ pub(crate) fn fit_parts(
 
 /// Target `k` (0 = δ_rex … 3 = k_ty) predicted at one condition: the baseline (if
 /// any) plus the network (Eq. 21, `f64::tanh`).
-pub(crate) fn predict_target(net: &FittedNetwork, baseline: &[f64], k: usize, x: [f64; 3]) -> f64 {
+pub fn predict_target(net: &FittedNetwork, baseline: &[f64], k: usize, x: [f64; 3]) -> f64 {
     let mut y = net.predict(&x);
     if !baseline.is_empty() {
         let mut c = [0.0; gyrowheel_estimator::baseline::N_BASE];
