@@ -24,7 +24,8 @@
 //! of the campaign's values about the reference surface. Runs saved with the models'
 //! response leverages (`lev_probes`, `lev_truth`: `gaann::response`) get one more column
 //! in `--net-pairs` and `--audit-pairs`, the same responses against those, and
-//! `--local` replays the estimate's variant that counts the noise from them.
+//! `--local` replays the estimate as `train` makes it, its noise from them; without it
+//! the replay takes the mean leverage (the estimate's fallback).
 use anyhow::{Context, Result};
 use gyrowheel_dynamics::Unit;
 use gyrowheel_gaann::accuracy::{
@@ -140,8 +141,8 @@ fn main() -> Result<()> {
             .map(|t| err(full.predict([t[0], t[1], t[2]]), t))
             .fold(0.0, f64::max);
         let est = estimate_accuracy_at_probes(&data, &probes, None, None, &settings)?;
-        // `--local`: the variant with the networks' noise and the audit's from their
-        // responses (saved by `train_acceptance`), not the mean leverage.
+        // `--local`: the networks' noise and the audit's from their responses (saved by
+        // `train_acceptance`), as `train` counts them; else the mean leverage.
         let local = if a.iter().any(|x| x == "--local") {
             Some(local_of(&v, "lev_probes")?.context("--local: the run has no lev_probes")?)
         } else {
