@@ -119,7 +119,7 @@ pub enum IoError {
         col_index: usize,
         /// The column's name.
         column: String,
-        /// The value as found.
+        /// The value as found ([`cell_shown`]: a long one shortened).
         value: String,
         /// Why it is refused.
         reason: String,
@@ -218,9 +218,26 @@ impl IoError {
             line: table.lines[row],
             col_index: col_index + 1,
             column: column.to_string(),
-            value: table.rows[row].get(col_index).cloned().unwrap_or_default(),
+            value: cell_shown(
+                table.rows[row]
+                    .get(col_index)
+                    .map(String::as_str)
+                    .unwrap_or_default(),
+            ),
             reason: reason.into(),
         }
+    }
+}
+
+/// A cell's text as an error message quotes it: whole up to 24 characters, else its
+/// first 20 and how long it is (a fuzzed or corrupted cell can be a line long).
+pub fn cell_shown(text: &str) -> String {
+    let n = text.chars().count();
+    if n <= 24 {
+        text.to_string()
+    } else {
+        let head: String = text.chars().take(20).collect();
+        format!("{head}… ({n} characters)")
     }
 }
 
@@ -590,7 +607,7 @@ impl Table {
             line: self.lines[row],
             col_index: col + 1,
             column: self.headers[col].clone(),
-            value: text.clone(),
+            value: cell_shown(text),
             reason,
         })
     }
@@ -1049,6 +1066,27 @@ mod tests {
         );
         let e = h.f64_at(&chunk[1], 1).unwrap_err().to_string();
         assert!(e.contains("line 3, column 2 `b`: not a number"), "{e}");
+    }
+
+    #[test]
+    fn a_long_bad_cell_is_quoted_shortened_by_both_readers() {
+        let cell = "(1.184467440737095516167976931348623157e308";
+        let text = format!("a,b\n1,{cell}\n");
+        let mut r = TableReader::from_reader("t.csv", text.as_bytes()).unwrap();
+        let h = r.header().clone();
+        let mut chunk = Vec::new();
+        r.read_chunk(&mut chunk, 10).unwrap();
+        let streamed = h.f64_at(&chunk[0], 1).unwrap_err().to_string();
+        assert_eq!(
+            streamed,
+            "t.csv: line 2, column 2 `b`: not a number: `(1.18446744073709551… (43 characters)`"
+        );
+        assert_eq!(cell_shown("1.5"), "1.5");
+        assert_eq!(cell_shown(&"é".repeat(24)), "é".repeat(24));
+        assert_eq!(
+            cell_shown(&"é".repeat(25)),
+            format!("{}… (25 characters)", "é".repeat(20))
+        );
     }
 
     #[test]

@@ -106,7 +106,7 @@ impl TableHeader {
             line: row.line,
             col_index: col + 1,
             column: self.headers.get(col).cloned().unwrap_or_default(),
-            value: self.str_at(row, col).to_string(),
+            value: crate::cell_shown(self.str_at(row, col)),
             reason: reason.into(),
         }
     }
