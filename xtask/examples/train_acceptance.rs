@@ -214,18 +214,12 @@ fn main() -> Result<()> {
             // baseline.
             let coef = |x: [f64; 3]| -> [f64; 4] {
                 std::array::from_fn(|k| {
-                    let nets = [&model.delta_rex, &model.delta_rey, &model.k_tx, &model.k_ty];
-                    let mut y = trained.networks[k].predict(&x);
-                    if !nets[k].baseline.is_empty() {
-                        let mut c = [0.0; gyrowheel_estimator::baseline::N_BASE];
-                        c[..nets[k].baseline.len()].copy_from_slice(&nets[k].baseline);
-                        y += gyrowheel_estimator::baseline::eval(
-                            gyrowheel_estimator::baseline::BaselineKind::of_slot(k),
-                            &c,
-                            x,
-                        );
-                    }
-                    y
+                    gyrowheel_gaann::predict_target(
+                        &trained.networks[k],
+                        &trained.baselines[k],
+                        k,
+                        x,
+                    )
                 })
             };
             // Held-out split rows (validation + test) with the final networks.
